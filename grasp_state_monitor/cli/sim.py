@@ -1,0 +1,99 @@
+"""``grasp-state-sim``: run catalogue scenarios in MuJoCo and record them as rosbag2 bags.
+
+Examples::
+
+    grasp-state-sim --list
+    grasp-state-sim set2_closing_ejection set1_equilibrium --out bags/ --storage mcap
+    grasp-state-sim --all --out bags/ --rate 100 --noise 0.002 --dropout 0.05 --seed 3
+
+Each scenario NAME gives ``DIR/NAME/bag/`` (the rosbag2 bag) and
+``DIR/NAME/ground_truth.json`` next to it.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import sys
+
+__all__ = ['build_parser', 'main']
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``grasp-state-sim``."""
+    parser = argparse.ArgumentParser(
+        prog='grasp-state-sim',
+        description='Simulate grasp scenarios in MuJoCo and write rosbag2 bags plus '
+                    'ground_truth.json (outcome judged from the simulation).')
+    parser.add_argument('scenarios', nargs='*', metavar='SCENARIO',
+                        help='catalogue scenario names (see --list)')
+    parser.add_argument('--list', action='store_true', help='list the scenarios and exit')
+    parser.add_argument('--all', action='store_true', help='run every catalogue scenario')
+    parser.add_argument('--out', type=Path, help='output directory')
+    parser.add_argument('--storage', choices=('sqlite3', 'mcap'), default='sqlite3',
+                        help='rosbag2 storage (default: sqlite3)')
+    parser.add_argument('--rate', type=float, default=200.0,
+                        help='sample rate in Hz (default: 200)')
+    parser.add_argument('--noise', type=float, default=0.0, metavar='STD',
+                        help='Gaussian noise std on joint angles (rad); contact locations '
+                             'get STD * l1 (config units)')
+    parser.add_argument('--dropout', type=float, default=0.0, metavar='P',
+                        help='probability of dropping each joint/contact message')
+    parser.add_argument('--seed', type=int, default=0, help='noise/dropout seed')
+    parser.add_argument('--finger', default='finger',
+                        help='finger name: topic, joint and frame prefix (default: finger)')
+    return parser
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the command line; return the exit status (0 ok, 1 failure, 2 usage)."""
+    parser = build_parser()
+    opts = parser.parse_args(args)
+    from grasp_state_monitor.sim.scenarios import CATALOGUE
+
+    if opts.list:
+        width = max(len(n) for n in CATALOGUE)
+        for name, scenario in CATALOGUE.items():
+            print(f'{name:<{width}}  {scenario.expected or "-":<20}  {scenario.description}')
+        return 0
+    names = list(CATALOGUE) if opts.all else list(opts.scenarios)
+    if not names:
+        parser.error('give SCENARIO names, --all or --list')
+    unknown = [n for n in names if n not in CATALOGUE]
+    if unknown:
+        parser.error(f'unknown scenario(s): {", ".join(unknown)} (see --list)')
+    if opts.out is None:
+        parser.error('--out DIR is required to write bags')
+    if not opts.rate > 0:
+        parser.error('--rate must be > 0')
+    if not 0.0 <= opts.dropout < 1.0:
+        parser.error('--dropout must be in [0, 1)')
+    if opts.noise < 0:
+        parser.error('--noise must be >= 0')
+
+    from grasp_state_monitor.bags.writer import BagWriteError, write_bag, write_ground_truth
+    from grasp_state_monitor.sim.mjcf import SimConfigError
+    from grasp_state_monitor.sim.simulate import simulate
+
+    status = 0
+    for name in names:
+        target = opts.out / name
+        try:
+            result = simulate(CATALOGUE[name], rate=opts.rate, noise_std=opts.noise,
+                              dropout=opts.dropout, seed=opts.seed)
+            counts = write_bag(result.samples, target / 'bag', storage=opts.storage,
+                               finger=opts.finger)
+            truth_path = write_ground_truth(result.truth, target / 'ground_truth.json')
+        except (SimConfigError, BagWriteError) as exc:
+            print(f'{name}: error: {exc}', file=sys.stderr)
+            status = 1
+            continue
+        truth = result.truth
+        print(f'{name}: {truth.outcome} (expected {CATALOGUE[name].expected}), '
+              f'{sum(counts.values())} messages, {result.sim_time:.2f} s simulated, '
+              f'real-time factor {result.real_time_factor:.1f} -> {truth_path.parent}')
+    return status
+
+
+if __name__ == '__main__':
+    sys.exit(main())
