@@ -1,0 +1,156 @@
+"""Speed of the grasp-state plane: classification, exact prediction of one state, lookup.
+
+Rows (the ``run()`` contract of ``bench/run_all.py``):
+
+* ``plane_compute``: :meth:`GraspPlane.compute` of a 400 x 400 plane (set 1, point contact),
+  best of 3 after a warm-up, against one vectorised evaluation of f1 and f2
+  (:func:`~grasp_state_monitor.statics.contact_forces`) over the same grid, best of 5, in the
+  same run. Target: at most 20 times the force evaluation.
+* ``predict``: :func:`~grasp_state_monitor.prediction.predict` of one live state, mean over
+  3000 random states of the set 1 and set 2 planes (fastest of 3 sweeps). Target: below
+  100 us. Baseline: the cost of one state in the vectorised plane classification.
+* ``plane_lookup``: :meth:`GraspPlane.lookup`, mean over 100 000 calls (fastest of 3
+  sweeps). Target: below 10 us. Baseline: the exact prediction.
+
+Run: ``python bench/bench_plane.py`` (or ``python bench/run_all.py``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import sys
+import time
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from grasp_state_monitor.config_file import load_finger_config  # noqa: E402
+from grasp_state_monitor.contact import ContactShape  # noqa: E402
+from grasp_state_monitor.finger import Finger  # noqa: E402
+from grasp_state_monitor.plane import GraspPlane  # noqa: E402
+from grasp_state_monitor.prediction import predict  # noqa: E402
+from grasp_state_monitor.statics import contact_forces  # noqa: E402
+import numpy as np  # noqa: E402
+
+GRID = 400
+PREDICT_STATES = 3000
+LOOKUPS = 100_000
+SEED = 0
+#: Sweeps of the random states; the fastest sweep's mean is reported (less load noise).
+REPEAT = 3
+
+
+def _finger(name: str) -> Finger:
+    return load_finger_config(ROOT / 'config' / f'{name}.yaml').finger
+
+
+def _best(fn: Any, repeat: int) -> float:
+    """Best wall time (s) of ``repeat`` calls of ``fn``."""
+    best = float('inf')
+    for _ in range(repeat):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def _grid(finger: Finger, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return the plane's cell-centred (k2 (m), theta2 (rad)) grid, as compute() builds it."""
+    u = (np.arange(n) + 0.5) / n
+    th = finger.theta2_min + (np.arange(n) + 0.5) * ((finger.theta2_max - finger.theta2_min) / n)
+    return u[None, :] * finger.l2 * np.ones((n, 1)), th[:, None] * np.ones((1, n))
+
+
+def _random_states(finger: Finger, count: int, rng: np.random.Generator) -> tuple[list, list]:
+    k2 = finger.l2 * (1.0 - rng.random(count))  # in (0, l2]
+    th = rng.uniform(finger.theta2_min, finger.theta2_max, count)
+    return k2.tolist(), th.tolist()
+
+
+def bench_compute() -> tuple[dict[str, Any], float]:
+    """Time the 400 x 400 plane of set 1 against one f1, f2 evaluation on its grid."""
+    finger = _finger('set1')
+    shape = ContactShape.point()
+    GraspPlane.compute(finger, shape, GRID, GRID)  # warm-up (R table, caches)
+    compute = _best(lambda: GraspPlane.compute(finger, shape, GRID, GRID), 3)
+    k2, th = _grid(finger, GRID)
+    forces = _best(lambda: contact_forces(finger, 0.5 * finger.l1, k2, th), 5)
+    row = {
+        'name': f'plane_compute[set1, point, {GRID}x{GRID}]',
+        'value': compute,
+        'unit': 's',
+        'baseline': f'contact_forces (f1, f2) on the same {GRID}x{GRID} grid',
+        'baseline_value': forces,
+        'ratio': compute / forces,
+        'target': 'ratio <= 20',
+    }
+    return row, compute / (GRID * GRID)
+
+
+def bench_predict(name: str, per_state_s: float) -> tuple[dict[str, Any], float]:
+    """Mean time of one exact prediction on random states of a Table 1 finger (point)."""
+    finger = _finger(name)
+    shape = ContactShape.point()
+    k2, th = _random_states(finger, PREDICT_STATES, np.random.default_rng(SEED))
+    for i in range(50):  # warm-up
+        predict(finger, shape, k2[i], th[i])
+
+    def sweep() -> None:
+        for a, b in zip(k2, th, strict=True):
+            predict(finger, shape, a, b)
+
+    mean_us = _best(sweep, REPEAT) / PREDICT_STATES * 1e6
+    baseline_us = per_state_s * 1e6
+    return {
+        'name': f'predict[{name}, point]',
+        'value': mean_us,
+        'unit': 'us',
+        'baseline': f'one state of the vectorised {GRID}x{GRID} classification',
+        'baseline_value': baseline_us,
+        'ratio': mean_us / baseline_us,
+        'target': '< 100',
+    }, mean_us
+
+
+def bench_lookup(predict_us: float) -> dict[str, Any]:
+    """Mean time of one GraspPlane.lookup on random states of the set 1 plane."""
+    finger = _finger('set1')
+    plane = GraspPlane.compute(finger, ContactShape.point(), GRID, GRID)
+    k2, th = _random_states(finger, LOOKUPS, np.random.default_rng(SEED + 1))
+    lookup = plane.lookup
+
+    def sweep() -> None:
+        for a, b in zip(k2, th, strict=True):
+            lookup(a, b)
+
+    mean_us = _best(sweep, REPEAT) / LOOKUPS * 1e6
+    return {
+        'name': f'plane_lookup[set1, point, {GRID}x{GRID}]',
+        'value': mean_us,
+        'unit': 'us',
+        'baseline': 'exact predict of one state (set 1)',
+        'baseline_value': predict_us,
+        'ratio': mean_us / predict_us,
+        'target': '< 10',
+    }
+
+
+def run() -> list[dict[str, Any]]:
+    """Return the benchmark rows (see the module docstring)."""
+    compute_row, per_state = bench_compute()
+    rows = [compute_row]
+    predict_us = {}
+    for name in ('set1', 'set2'):
+        row, predict_us[name] = bench_predict(name, per_state)
+        rows.append(row)
+    rows.append(bench_lookup(predict_us['set1']))
+    return rows
+
+
+if __name__ == '__main__':
+    for r in run():
+        print(f"{r['name']:<40} {r['value']:>10.4g} {r['unit']:<3} baseline "
+              f"{r['baseline_value']:.4g} ({r['baseline']}), ratio {r['ratio']:.3g}, "
+              f"target {r['target']}")

@@ -1,0 +1,268 @@
+r"""``grasp-state-plane``: compute a finger's grasp-state plane and export it.
+
+Reads a finger from a ROS 2 parameter file (:mod:`~grasp_state_monitor.config_file`),
+computes (or loads from the cache) its plane (:class:`~grasp_state_monitor.plane.GraspPlane`)
+and writes it as CSV (one row per grid state), as a figure (PNG) or as a JSON summary on
+stdout; without an output option it prints a short table::
+
+    grasp-state-plane --config config/set2.yaml --json
+    grasp-state-plane --config config/set1.yaml --theta2-min -1.2 --theta2-max 3 --png set1.png
+    grasp-state-plane --config config/example_finger.yaml --contact line --length 0.01 \\
+        --csv plane.csv
+
+Units: lengths in the finger's unit (m for a real finger), angles in radians, torques in
+N m, forces in N. Bad input is reported on stderr with exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+import csv
+import json
+import math
+import sys
+import time
+from typing import Any
+
+from grasp_state_monitor import statics
+from grasp_state_monitor.config_file import load_finger_config
+from grasp_state_monitor.contact import ContactShape
+from grasp_state_monitor.errors import FingerConfigError
+from grasp_state_monitor.finger import Finger
+from grasp_state_monitor.plane import GraspPlane
+import numpy as np
+
+__all__ = ['CSV_HEADER', 'build_parser', 'main', 'plane_summary', 'write_csv']
+
+PROG = 'grasp-state-plane'
+CSV_HEADER = ('k2_over_l2', 'theta2_rad', 'f1', 'f2', 'outcome')
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the argument parser of ``grasp-state-plane``."""
+    p = argparse.ArgumentParser(
+        prog=PROG,
+        description='Compute the grasp-state plane of a two-phalanx underactuated finger '
+                    "(Birglen & Gosselin 2006) and export it. Lengths in the finger's unit "
+                    '(m), angles in rad, torques in N m.')
+    p.add_argument('--config', required=True, metavar='FILE',
+                   help='ROS 2 parameter YAML file describing the finger (config/*.yaml)')
+    p.add_argument('--finger', metavar='NAME',
+                   help='finger of the file (default: the first of its "fingers" list)')
+    g = p.add_argument_group("contact shape (default: the config file's)")
+    g.add_argument('--contact', choices=('point', 'circle', 'line'),
+                   help='local object shape at the distal contact')
+    g.add_argument('--radius', type=float, metavar='R', help='circle radius Rc (m)')
+    g.add_argument('--length', type=float, metavar='L', help='line length L (m)')
+    g = p.add_argument_group('finger overrides')
+    g.add_argument('--theta2-min', type=float, metavar='A', help='lower distal joint limit (rad)')
+    g.add_argument('--theta2-max', type=float, metavar='B', help='upper distal joint limit (rad)')
+    g.add_argument('--torque', type=float, metavar='TA', help='actuation torque Ta (N m)')
+    g.add_argument('--k1', type=float, metavar='K1',
+                   help='proximal contact location for the f1 values (m; default l1/2)')
+    g = p.add_argument_group('grid')
+    g.add_argument('--k2-steps', type=int, default=400, metavar='N',
+                   help='grid cells along k2/l2 (default 400)')
+    g.add_argument('--theta2-steps', type=int, default=400, metavar='M',
+                   help='grid cells along theta2 (default 400)')
+    g = p.add_argument_group('output (default: a short summary table)')
+    g.add_argument('--csv', metavar='FILE',
+                   help='write one row per grid state: ' + ','.join(CSV_HEADER))
+    g.add_argument('--png', metavar='FILE', help='write the figure of the plane')
+    g.add_argument('--json', action='store_true', help='print a JSON summary on stdout')
+    cache = p.add_mutually_exclusive_group()
+    cache.add_argument('--cache-dir', metavar='DIR',
+                       help='plane cache directory (default $GRASP_STATE_CACHE or '
+                            '~/.cache/grasp_state_monitor)')
+    cache.add_argument('--no-cache', action='store_true',
+                       help='always compute, never read or write the cache')
+    return p
+
+
+def _check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Cross-option rules argparse cannot express (exits with code 2 through parser.error)."""
+    if args.contact == 'circle' and args.radius is None:
+        parser.error('--contact circle requires --radius R (m)')
+    if args.contact == 'line' and args.length is None:
+        parser.error('--contact line requires --length L (m)')
+    if args.radius is not None and args.contact != 'circle':
+        parser.error('--radius applies only to --contact circle')
+    if args.length is not None and args.contact != 'line':
+        parser.error('--length applies only to --contact line')
+
+
+def _finger_and_shape(args: argparse.Namespace) -> tuple[str, Finger, ContactShape]:
+    config = load_finger_config(args.config, args.finger)
+    finger = config.finger
+    if args.theta2_min is not None or args.theta2_max is not None:
+        lo = finger.theta2_min if args.theta2_min is None else args.theta2_min
+        hi = finger.theta2_max if args.theta2_max is None else args.theta2_max
+        try:
+            finger = finger.with_joint_limits(lo, hi)
+        except FingerConfigError as exc:
+            raise FingerConfigError(f'--theta2-min/--theta2-max: {exc}') from None
+    if args.torque is not None:
+        if not (math.isfinite(args.torque) and args.torque > 0.0):
+            raise ValueError(f'--torque: must be a finite number > 0 N m (got {args.torque})')
+        finger = finger.with_torque(args.torque)
+    shape = config.shape
+    if args.contact is not None:
+        shape = ContactShape.from_mapping(
+            {'shape': args.contact, 'radius': args.radius or 0.0, 'length': args.length or 0.0})
+    return config.name, finger, shape
+
+
+def _finite(value: float) -> float | None:
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def plane_summary(plane: GraspPlane, config: str, finger_name: str,
+                  compute_time_s: float) -> dict[str, Any]:
+    """JSON-ready summary of a plane (angles in rad, e/l2 unitless, time in s).
+
+    Keys: ``config``, ``finger``, ``contact``, ``grid``, ``fractions`` (every outcome),
+    ``positive_fraction`` (f1 > 0 and f2 > 0), ``hyperflexion_hyperextension_angles_rad``
+    (f2 = 0 over [-pi, pi]), ``in_joint_range`` (those of them inside the joint range),
+    ``degeneracy_angles_rad`` (eq. 15, in the joint range), ``equilibrium_max_over_l2``
+    (largest e/l2 over the joint range, None if the locus is nowhere defined),
+    ``paradox_points`` ([k2/l2, theta2] pairs) and ``compute_time_s``.
+    """
+    finger = plane.finger
+    lo, hi = finger.theta2_min, finger.theta2_max
+    loss = statics.distal_loss_angles(finger, plane.torque)
+    degenerate = statics.degeneracy_angles(finger, plane.torque)
+    e = np.asarray(plane.equilibrium, dtype=float)
+    e = e[np.isfinite(e)]
+    return {
+        'config': config,
+        'finger': finger_name,
+        'contact': plane.shape.to_mapping(),
+        'grid': {
+            'k2_steps': int(plane.k2_over_l2.size),
+            'theta2_steps': int(plane.theta2.size),
+            'theta2_min_rad': lo,
+            'theta2_max_rad': hi,
+            'k1': plane.k1,
+            'torque': plane.torque,
+        },
+        'fractions': plane.fractions(),
+        'positive_fraction': plane.positive_fraction(),
+        'hyperflexion_hyperextension_angles_rad': [float(a) for a in loss],
+        'in_joint_range': [float(a) for a in loss if lo <= a <= hi],
+        'degeneracy_angles_rad': [float(a) for a in degenerate],
+        'equilibrium_max_over_l2': float(e.max()) if e.size else None,
+        'paradox_points': [[float(u), float(t)] for u, t in plane.paradox.reshape(-1, 2)],
+        'compute_time_s': compute_time_s,
+    }
+
+
+def write_csv(plane: GraspPlane, path: str) -> int:
+    """Write one row per grid state (header :data:`CSV_HEADER`); return the row count.
+
+    Floats are written at full (repr) precision; f1 is given at the plane's k1.
+    """
+    rows = 0
+    with open(path, 'w', newline='', encoding='utf-8') as fh:
+        writer = csv.writer(fh)
+        writer.writerow(CSV_HEADER)
+        for row in plane.rows():
+            writer.writerow(row)
+            rows += 1
+    return rows
+
+
+def _angles(values: list[float]) -> str:
+    if not values:
+        return 'none'
+    rad = ', '.join(f'{a:.4f}' for a in values)
+    deg = ', '.join(f'{math.degrees(a):.1f}' for a in values)
+    return f'{rad} rad ({deg} deg)'
+
+
+def _print_table(summary: dict[str, Any], description: str) -> None:
+    grid = summary['grid']
+    print(f"grasp-state plane of finger '{summary['finger']}' ({summary['config']})")
+    print(f'  {description}')
+    print(f"  grid {grid['k2_steps']} x {grid['theta2_steps']} (k2/l2 x theta2), theta2 in "
+          f"[{grid['theta2_min_rad']:.4g}, {grid['theta2_max_rad']:.4g}] rad, "
+          f"{summary['compute_time_s']:.3f} s")
+    print(f"  {'outcome':<22} fraction")
+    for name, share in summary['fractions'].items():
+        if share > 0.0:
+            print(f'  {name:<22} {share:8.2%}')
+    print(f"  f1 > 0 and f2 > 0 (two contacts, k1 = {grid['k1']:.4g}): "
+          f"{summary['positive_fraction']:.2%}")
+    print('  hyperflexion/hyperextension (f2 = 0): '
+          + _angles(summary['hyperflexion_hyperextension_angles_rad'])
+          + '; in the joint range: ' + _angles(summary['in_joint_range']))
+    print('  spring degeneracy in the joint range: ' + _angles(summary['degeneracy_angles_rad']))
+    emax = summary['equilibrium_max_over_l2']
+    print('  largest equilibrium e/l2: ' + ('undefined' if emax is None else f'{emax:.4g}'))
+    points = summary['paradox_points']
+    print('  paradox points (k2/l2, theta2 rad): '
+          + (', '.join(f'({u:.3f}, {t:.3f})' for u, t in points) if points else 'none'))
+
+
+def _json_ready(value: Any) -> Any:
+    if isinstance(value, float):
+        return _finite(value)
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_ready(v) for v in value]
+    return value
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``grasp-state-plane``; return the exit code (0 ok, 2 bad input or unwritable file).
+
+    Args:
+        argv: Command-line arguments without the program name; ``sys.argv[1:]`` if None.
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        _check_args(parser, args)
+    except SystemExit as exc:  # argparse has printed its message on stderr
+        return exc.code if isinstance(exc.code, int) else 2
+    try:
+        name, finger, shape = _finger_and_shape(args)
+        start = time.perf_counter()
+        if args.no_cache:
+            plane = GraspPlane.compute(finger, shape, args.k2_steps, args.theta2_steps, args.k1)
+        else:
+            plane = GraspPlane.load_or_compute(finger, shape, args.k2_steps, args.theta2_steps,
+                                               args.k1, cache_dir=args.cache_dir)
+        elapsed = time.perf_counter() - start
+    except (FingerConfigError, ValueError) as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 2
+    summary = plane_summary(plane, args.config, name, elapsed)
+    target = None
+    try:
+        if args.csv:
+            target = args.csv
+            rows = write_csv(plane, args.csv)
+            print(f'{PROG}: wrote {args.csv} ({rows} rows)', file=sys.stderr)
+        if args.png:
+            from grasp_state_monitor.plotting import plot_plane_png
+
+            target = args.png
+            written = plot_plane_png(plane, args.png)
+            print(f'{PROG}: wrote {written}', file=sys.stderr)
+    except OSError as exc:
+        print(f'{PROG}: error: cannot write {target}: {exc.strerror or exc}', file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(_json_ready(summary), indent=2, allow_nan=False))
+    elif not (args.csv or args.png):
+        from grasp_state_monitor.plotting import finger_summary
+
+        _print_table(summary, finger_summary(finger, shape))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
