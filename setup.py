@@ -1,0 +1,35 @@
+"""Build and install script of the grasp_state_monitor ament_python package."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'grasp_state_monitor'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
+    ],
+    package_data={package_name: ['resources/*.xml']},
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='grasp_state_monitor maintainers',
+    maintainer_email='maintainers@example.com',
+    description='Live grasp-state monitor for two-phalanx underactuated fingers.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'grasp_state_monitor = grasp_state_monitor.node:main',
+            'grasp-state-plane = grasp_state_monitor.cli.plane:main',
+            'grasp-state-demo = grasp_state_monitor.cli.demo:main',
+            'grasp-state-replay = grasp_state_monitor.cli.replay:main',
+            'grasp-state-sim = grasp_state_monitor.cli.sim:main',
+        ],
+    },
+)
