@@ -23,6 +23,8 @@ import hashlib
 import json
 import logging
 import os
+import zipfile
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -201,7 +203,8 @@ class GraspPlane:
         try:
             with np.load(path, allow_pickle=False) as z:
                 data = {k: z[k] for k in z.files}
-        except (EOFError, ValueError) as exc:  # truncated or not an npz file
+        except (EOFError, ValueError, NotImplementedError, zipfile.BadZipFile,
+                zlib.error) as exc:  # truncated, damaged or not an npz file
             raise ValueError(f'{path}: not a grasp plane file ({exc})') from exc
         if str(data.get('digest')) != finger.digest():
             raise ValueError(f'{path}: computed for another finger description')

@@ -62,6 +62,9 @@ EVENT_EQUILIBRIUM = 6   # f1 changes sign: attractive equilibrium locus (eq. 6)
 EVENT_EXIT = 7          # k2 reaches l2: the contact leaves the fingertip
 
 _TABLE_SAMPLES = 8193
+_REFINE_SAMPLES = 64     # sub-samples of a fast interval in march_state
+_FAST_THETA2 = 0.02      # rad: theta2 change between samples that calls for sub-samples
+_POLISH = 2              # regula falsi steps on the margin of the event found
 
 
 _EVENT_OUTCOME = {
@@ -329,9 +332,11 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
     """March one distal-only state along its own trajectory to its end.
 
     The trajectory is sampled from the state to the fingertip in the direction of motion
-    (``samples`` points) and the first event is located by linear interpolation of the
-    margin of the test that triggers it. This is the exact prediction of one live state; it
-    does not use any precomputed grid. Units: m, rad, N m.
+    (``samples`` points). In the first interval where the motion stops (sub-sampled where
+    theta2 moves fast, near the distal joint), the event whose margin is crossed first is
+    chosen by linear interpolation of each margin, and its crossing is polished by regula
+    falsi. This is the exact prediction of one live state; it does not use any precomputed
+    grid. Units: m, rad, N m.
     """
     ta = finger.actuator.torque if torque is None else float(torque)
     th_tab, r_tab = _r_table(finger)
@@ -339,22 +344,25 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
     kk, rest = finger.spring.stiffness, finger.spring.rest_angle
     tmin, tmax = finger.theta2_min, finger.theta2_max
 
-    def margins(k: float, th: float) -> tuple[float, list[float]]:
+    def margins(k: float, th: float, sb: float) -> tuple[float, list[float]]:
         r = float(np.interp(th, th_tab, r_tab))
         t2 = -kk * (th - rest)
         n = t2 - r * ta
         d = ta * (1.0 + r) - t2
         g = k * d - l1 * math.cos(th) * n
         band = l1 * mu * abs(math.sin(th)) * n if mu > 0.0 else -math.inf
-        # Margins, index = EVENT_* code (positive: not reached).
-        return g, [math.inf, abs(g) - band, d, n, k, min(th - tmin, tmax - th)]
+        # Margins, index = EVENT_* code (positive: not reached). Moving with d beta/dt of
+        # sign sb, g has the sign of -sb until the locus; the friction band is entered where
+        # -sb g falls to the band's half-width. Both margins are smooth along the slide.
+        return g, [math.inf, -sb * g - band, d, n, k, min(th - tmin, tmax - th), -sb * g]
 
-    g0, m0 = margins(k2, theta2)
+    g0, _ = margins(k2, theta2, 1.0)
+    sb = -1.0 if g0 > 0.0 else 1.0
+    _, m0 = margins(k2, theta2, sb)
     rc = family.radius
     cx = l1 + k2 * math.cos(theta2) - rc * math.sin(theta2)
     cy = k2 * math.sin(theta2) + rc * math.cos(theta2)
     dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
-    sb = -1.0 if g0 > 0.0 else 1.0
     start = next((ev for ev in (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE,
                                 EVENT_FRICTION) if m0[ev] <= 0.0), EVENT_NONE)
     if g0 == 0.0 or start not in (EVENT_NONE, EVENT_LIMIT):
@@ -382,26 +390,61 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
     k = int(stop.argmax())
     if not stop[k]:
         dth = _wrapped(ths[-1] - ths[-2])
+        if dth == 0.0:  # starting at the fingertip: no samples to difference
+            dth = float(_theta2_direction(family, np.array(dc), np.array(end), np.array(sb)))
         return March(EVENT_EXIT, l2, float(ths[-1]), abs(end - beta0), int(sb),
                      1 if dth > 0 else -1)
+    ba, bb = float(betas[k - 1]), float(betas[k])
     ka, kb = float(k2s[k - 1]), float(k2s[k])
     ta_, tb = float(ths[k - 1]), float(ths[k])
-    ga, ma = margins(ka, ta_) if k > 1 else (g0, m0)
-    gb, mb = margins(kb, tb)
-    ev = next((e for e in (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE,
-                           EVENT_FRICTION) if mb[e] <= 0.0), EVENT_EQUILIBRIUM)
-    if abs(tb - ta_) > math.pi:
-        ev, fa, fb = EVENT_LIMIT, 1.0, 0.0
-    elif ev == EVENT_EQUILIBRIUM:
-        fa, fb = -ga * sb, -gb * sb
-    else:
-        fa, fb = ma[ev], mb[ev]
-    frac = min(max(fa / (fa - fb), 0.0), 1.0) if fa != fb else 1.0
-    b = float(betas[k - 1] + frac * (betas[k] - betas[k - 1]))
-    fk2, fth = (float(x) for x in family.to_state(dc, b))
-    if ev == EVENT_LIMIT:
-        fth = min(max(fth, tmin), tmax)
+    if abs(_wrapped(tb - ta_)) > _FAST_THETA2:
+        # theta2 moves fast here (near the distal joint): find the first stopping sub-sample.
+        sub = ba + (bb - ba) * _unit_samples(_REFINE_SAMPLES)
+        sk2, sth = family.to_state(dc, sub)
+        r = np.interp(sth, th_tab, r_tab)
+        t2 = kk * (rest - sth)
+        n = t2 - r * ta
+        d = (1.0 + r) * ta - t2
+        g = sk2 * d - l1 * np.cos(sth) * n
+        sub_stop = (g * sb >= 0.0) | (n <= 0.0) | (d <= 0.0) | (sk2 <= 0.0) | (sth <= tmin) | (
+            sth >= tmax)
+        if mu > 0.0:
+            sub_stop |= np.abs(g) <= l1 * mu * np.abs(np.sin(sth)) * n
+        sub_stop[1:] |= np.abs(np.diff(sth)) > math.pi
+        sub_stop[0] = False
+        q = int(sub_stop.argmax()) if sub_stop.any() else _REFINE_SAMPLES - 1
+        ba, bb = float(sub[q - 1]), float(sub[q])
+        ka, kb = float(sk2[q - 1]), float(sk2[q])
+        ta_, tb = float(sth[q - 1]), float(sth[q])
     dth = _wrapped(tb - ta_)
+    if abs(tb - ta_) > math.pi:
+        # Went round +-pi between two samples: the joint limit there.
+        ev, b, fk2, fth = EVENT_LIMIT, bb, kb, math.copysign(math.pi, ta_)
+    else:
+        # The first of the events crossed in the interval, by linear interpolation of each
+        # margin (several events may lie between two samples).
+        _, ma = margins(ka, ta_, sb)
+        _, mb = margins(kb, tb, sb)
+
+        def fraction(e: int) -> float:
+            fa, fb = ma[e], mb[e]
+            return min(max(fa / (fa - fb), 0.0), 1.0) if fa != fb else 1.0
+
+        crossed = [e for e in (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE,
+                               EVENT_FRICTION, EVENT_EQUILIBRIUM) if mb[e] <= 0.0]
+        ev = min(crossed, key=fraction) if crossed else EVENT_EQUILIBRIUM
+        b = ba + (fraction(ev) if crossed else 1.0) * (bb - ba)
+        fk2, fth = (float(x) for x in family.to_state(dc, b))
+        fa, fb = ma[ev], mb[ev]
+        for _ in range(_POLISH if crossed else 0):  # regula falsi on the event's margin
+            fm = margins(fk2, fth, sb)[1][ev]
+            if fm == 0.0 or not fa > 0.0 >= fb:
+                break
+            ba, fa, bb, fb = (b, fm, bb, fb) if fm > 0.0 else (ba, fa, b, fm)
+            b = ba + fa / (fa - fb) * (bb - ba)
+            fk2, fth = (float(x) for x in family.to_state(dc, b))
+    if ev == EVENT_LIMIT:  # on the limit it reached
+        fth = tmin if abs(fth - tmin) <= abs(fth - tmax) else tmax
     return March(ev, fk2, fth, abs(b - beta0), int(sb), 1 if dth > 0 else -1)
 
 

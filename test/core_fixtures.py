@@ -1,0 +1,89 @@
+"""Shared helpers of the numerical-core tests: shipped finger files and independent physics."""
+
+import copy
+import functools
+import math
+from pathlib import Path
+
+from grasp_state_monitor.finger import Finger
+import numpy as np
+import yaml
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
+FINGER_FILES = ('set1', 'set2', 'soft_gripper', 'example_finger')
+
+
+@functools.cache
+def _model(name: str) -> dict:
+    with open(CONFIG_DIR / f'{name}.yaml', encoding='utf-8') as fh:
+        document = yaml.safe_load(fh)
+    return document['grasp_state_monitor']['ros__parameters']['finger']['model']
+
+
+def model_mapping(name: str) -> dict:
+    """Return a fresh copy of the ``model`` mapping of ``config/<name>.yaml``."""
+    return copy.deepcopy(_model(name))
+
+
+@functools.cache
+def load_finger(name: str) -> Finger:
+    """Build the finger of ``config/<name>.yaml`` (set1, set2, soft_gripper, example_finger)."""
+    return Finger.from_mapping(model_mapping(name))
+
+
+def modified(finger: Finger, **fields) -> Finger:
+    """Return a validated copy of ``finger`` with top-level fields of its mapping replaced."""
+    mapping = finger.to_mapping()
+    mapping.update(fields)
+    return Finger.from_mapping(mapping)
+
+
+def spring_torque(finger: Finger, theta2):
+    """T2 = -K (theta2 - rest) (N m), written out here rather than taken from the package."""
+    return -finger.spring.stiffness * (np.asarray(theta2, dtype=float) - finger.spring.rest_angle)
+
+
+def closed_form(finger: Finger, k1, k2, theta2, mu=0.0, torque=None):
+    """Contact forces (f1, f2) from the closed form of paper eq. 1-2 with spring and friction.
+
+    ``f2 = (T2 - R Ta) / k2`` and ``f1 = (k2 Ta - m (T2 - R Ta)) / (k1 k2)`` with
+    ``m = k2 + l1 (cos theta2 + mu sin theta2)``. Only R(theta2) is taken from the package.
+    """
+    ta = finger.actuator.torque if torque is None else torque
+    th = np.asarray(theta2, dtype=float)
+    n = spring_torque(finger, th) - finger.R(th) * ta
+    m = np.asarray(k2) + finger.l1 * (np.cos(th) + mu * np.sin(th))
+    return (np.asarray(k2) * ta - m * n) / (np.asarray(k1) * np.asarray(k2)), n / np.asarray(k2)
+
+
+def locus(finger: Finger, theta2, mu=0.0, torque=None):
+    """Equilibrium location e(theta2) (f1 = 0), solved by hand from :func:`closed_form`."""
+    ta = finger.actuator.torque if torque is None else torque
+    th = np.asarray(theta2, dtype=float)
+    t2 = spring_torque(finger, th)
+    r = finger.R(th)
+    return finger.l1 * (np.cos(th) + mu * np.sin(th)) * (t2 - r * ta) / (ta * (1 + r) - t2)
+
+
+def start_theta2_direction(finger: Finger, k2: float, theta2: float) -> int:
+    """Sign of d theta2/dt when a distal-only contact starts to slide.
+
+    The admissible joint velocity is ``w ~ sign(f1) (k2, -m)`` (DESIGN sect. 1), so
+    ``d theta2/dt`` has the sign of ``-f1 m``.
+    """
+    f1, _ = closed_form(finger, 1.0, k2, theta2)
+    m = k2 + finger.l1 * math.cos(theta2)
+    return int(-np.sign(f1) * np.sign(m))
+
+
+def point_distance(finger: Finger, k2, theta2):
+    """Distance |O P| of a point contact, constant along a trajectory (paper eq. 14)."""
+    k2 = np.asarray(k2, dtype=float)
+    return np.sqrt(finger.l1 ** 2 + k2 ** 2 + 2 * finger.l1 * k2 * np.cos(theta2))
+
+
+def circle_distance(finger: Finger, radius: float, k2, theta2):
+    """Distance from O to the centre of a circle of radius Rc (paper eq. 16)."""
+    k2 = np.asarray(k2, dtype=float)
+    c, s = np.cos(theta2), np.sin(theta2)
+    return np.hypot(finger.l1 + k2 * c - radius * s, k2 * s + radius * c)
