@@ -135,6 +135,24 @@ class ContactFamily:
         theta2 = np.arctan2(wy, wx) - np.arctan2(self.radius, np.maximum(k2, 0.0))
         return k2, (theta2 + math.pi) % (2 * math.pi) - math.pi
 
+    def state_at(self, dc: float, beta: float) -> tuple[float, float]:
+        """Scalar :meth:`to_state` with ``math``, for the hot path of one live state."""
+        wx = dc * math.cos(beta) - self.l1
+        wy = dc * math.sin(beta)
+        if self.radius == 0.0:
+            return math.hypot(wx, wy), math.atan2(wy, wx)
+        w2 = wx * wx + wy * wy - self.radius * self.radius
+        k2 = math.copysign(math.sqrt(abs(w2)), w2)
+        theta2 = math.atan2(wy, wx) - math.atan2(self.radius, max(k2, 0.0))
+        return k2, (theta2 + math.pi) % (2 * math.pi) - math.pi
+
+    def beta_limit(self, dc: float, l2: float) -> float:
+        """Scalar :meth:`beta_max` with ``math``."""
+        if dc <= 0.0:
+            return 0.0
+        cos_b = (dc * dc + self.l1 ** 2 - l2 * l2 - self.radius ** 2) / (2 * dc * self.l1)
+        return math.acos(min(max(cos_b, -1.0), 1.0))
+
     def beta_max(self, dc: FloatArray, l2: float) -> FloatArray:
         """Largest |beta| (rad) for which trajectory ``dc`` stays on the phalanx, k2 <= l2."""
         with np.errstate(divide='ignore', invalid='ignore'):
@@ -367,7 +385,7 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
                                 EVENT_FRICTION) if m0[ev] <= 0.0), EVENT_NONE)
     if g0 == 0.0 or start not in (EVENT_NONE, EVENT_LIMIT):
         return March(start or EVENT_EQUILIBRIUM, k2, theta2, 0.0, 0, 0)
-    end = sb * float(family.beta_max(np.array(dc), l2))
+    end = sb * family.beta_limit(dc, l2)
     betas = beta0 + (end - beta0) * _unit_samples(samples)
     k2s, ths = family.to_state(dc, betas)
     if start == EVENT_LIMIT:
@@ -434,7 +452,7 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
                                EVENT_FRICTION, EVENT_EQUILIBRIUM) if mb[e] <= 0.0]
         ev = min(crossed, key=fraction) if crossed else EVENT_EQUILIBRIUM
         b = ba + (fraction(ev) if crossed else 1.0) * (bb - ba)
-        fk2, fth = (float(x) for x in family.to_state(dc, b))
+        fk2, fth = family.state_at(dc, b)
         fa, fb = ma[ev], mb[ev]
         for _ in range(_POLISH if crossed else 0):  # regula falsi on the event's margin
             fm = margins(fk2, fth, sb)[1][ev]
@@ -442,7 +460,7 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
                 break
             ba, fa, bb, fb = (b, fm, bb, fb) if fm > 0.0 else (ba, fa, b, fm)
             b = ba + fa / (fa - fb) * (bb - ba)
-            fk2, fth = (float(x) for x in family.to_state(dc, b))
+            fk2, fth = family.state_at(dc, b)
     if ev == EVENT_LIMIT:  # on the limit it reached
         fth = tmin if abs(fth - tmin) <= abs(fth - tmax) else tmax
     return March(ev, fk2, fth, abs(b - beta0), int(sb), 1 if dth > 0 else -1)
