@@ -22,7 +22,7 @@ from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 from grasp_state_monitor.finger import Finger
 from grasp_state_monitor.outcome import Outcome
 from grasp_state_monitor.plane import GraspPlane
-from grasp_state_monitor.prediction import Prediction, predict, predict_grasp
+from grasp_state_monitor.prediction import predict, predict_grasp, Prediction
 
 __all__ = [
     'ContactShape',

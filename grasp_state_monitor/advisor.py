@@ -19,12 +19,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-import numpy as np
-
 from grasp_state_monitor.contact import ContactShape
 from grasp_state_monitor.finger import Finger
 from grasp_state_monitor.outcome import Outcome
-from grasp_state_monitor.prediction import Prediction, predict_grasp
+from grasp_state_monitor.prediction import predict_grasp, Prediction
+import numpy as np
 
 __all__ = ['Recommendation', 'recommend']
 

@@ -11,9 +11,9 @@ Lengths are in the units of the finger description (metres for a real finger).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
+import math
 from typing import Any
 
 from grasp_state_monitor.errors import FingerConfigError
@@ -39,17 +39,17 @@ class ContactShape:
 
     @classmethod
     def point(cls) -> ContactShape:
-        """A point contact."""
+        """Return a point contact."""
         return cls('point')
 
     @classmethod
     def circle(cls, radius: float) -> ContactShape:
-        """A circular contact of radius ``radius`` (m), > 0."""
+        """Return a circular contact of radius ``radius`` (m), > 0."""
         return cls.from_mapping({'shape': 'circle', 'radius': radius})
 
     @classmethod
     def line(cls, length: float) -> ContactShape:
-        """A line contact of length ``length`` (m), > 0."""
+        """Return a line contact of length ``length`` (m), > 0."""
         return cls.from_mapping({'shape': 'line', 'length': length})
 
     @classmethod

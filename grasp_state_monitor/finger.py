@@ -22,16 +22,14 @@ message naming the field, e.g. ``"spring.stiffness: must be >= 0 (got -1)"``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 import dataclasses
+from dataclasses import dataclass
 import hashlib
+import itertools
 import json
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
-
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
 
 from grasp_state_monitor.errors import FingerConfigError
 from grasp_state_monitor.transmission import (
@@ -40,6 +38,8 @@ from grasp_state_monitor.transmission import (
     TendonTransmission,
     Transmission,
 )
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = ['Actuator', 'Finger', 'Spring']
 
@@ -179,7 +179,8 @@ class Finger:
 
     def with_torque(self, torque: float) -> Finger:
         """Return a copy with another actuation torque Ta (N m), limits unchanged."""
-        return dataclasses.replace(self, actuator=dataclasses.replace(self.actuator, torque=torque))
+        actuator = dataclasses.replace(self.actuator, torque=torque)
+        return dataclasses.replace(self, actuator=actuator)
 
     def with_spring(self, *, stiffness: float | None = None,
                     rest_angle: float | None = None) -> Finger:
@@ -329,7 +330,7 @@ def _transmission(m: _Fields, l1: float) -> Transmission:
                 f"{m.name('R_samples')}: needs one value per theta2 sample, at least 2 "
                 f'(got {len(r)} values for {len(th)} samples)'
             )
-        if any(b <= a for a, b in zip(th, th[1:], strict=False)):
+        if any(b <= a for a, b in itertools.pairwise(th)):
             raise FingerConfigError(f"{m.name('theta2_samples')}: must be strictly increasing")
         result = TableTransmission(th, r)
     m.reject_unknown(others)

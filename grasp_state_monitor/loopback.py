@@ -56,11 +56,12 @@ def confine_dds_to_loopback(domain_id: int) -> None:
     """Set the environment so that DDS participants created afterwards use 127.0.0.1 only.
 
     Sets ``FASTRTPS_DEFAULT_PROFILES_FILE`` to the packaged loopback profile,
-    ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`` (see the module docstring), ``ROS_DOMAIN_ID`` and
-    ``RMW_IMPLEMENTATION=rmw_fastrtps_cpp``, and removes the variables that would add peers
-    or transports or bypass the profile (``ROS_STATIC_PEERS``, ``ROS_DISCOVERY_SERVER``,
-    ``ROS_LOCALHOST_ONLY``, ``FASTDDS_BUILTIN_TRANSPORTS``, ``FASTDDS_ENVIRONMENT_FILE``,
-    ``SKIP_DEFAULT_XML_FILE``). Call it before ``rclpy.init``.
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT`` (see the module docstring),
+    ``ROS_DOMAIN_ID`` and ``RMW_IMPLEMENTATION=rmw_fastrtps_cpp``, and removes the
+    variables that would add peers or transports or bypass the profile
+    (``ROS_STATIC_PEERS``, ``ROS_DISCOVERY_SERVER``, ``ROS_LOCALHOST_ONLY``,
+    ``FASTDDS_BUILTIN_TRANSPORTS``, ``FASTDDS_ENVIRONMENT_FILE``, ``SKIP_DEFAULT_XML_FILE``).
+    Call it before ``rclpy.init``.
 
     Args:
         domain_id: ROS domain id, an integer in 0..101.

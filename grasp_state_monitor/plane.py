@@ -19,26 +19,23 @@ The grid is cell-centred: ``k2/l2 = (i + 1/2) / N`` and
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 import hashlib
 import json
 import logging
 import os
+from pathlib import Path
 import zipfile
 import zlib
-from collections.abc import Iterator
-from dataclasses import dataclass, field
-from pathlib import Path
-
-import numpy as np
-from numpy.typing import NDArray
 
 from grasp_state_monitor.contact import ContactShape
 from grasp_state_monitor.finger import ANALYSIS_VERSION, Finger
-from grasp_state_monitor.line_contact import HELD, VERTEX1, line_decision
+from grasp_state_monitor.line_contact import HELD, line_decision, VERTEX1
 from grasp_state_monitor.outcome import Outcome
 from grasp_state_monitor.sliding import (
-    ContactFamily,
     classify_states,
+    ContactFamily,
     event_outcome_codes,
     theta2_direction,
 )
@@ -47,6 +44,8 @@ from grasp_state_monitor.statics import (
     equilibrium_locus,
     proximal_force_numerator,
 )
+import numpy as np
+from numpy.typing import NDArray
 
 __all__ = ['GraspPlane', 'default_cache_dir']
 
@@ -336,5 +335,3 @@ def _curves(finger: Finger, torque: float, samples: int = 721):
     pe = e[idx] + t * (e[idx + 1] - e[idx])
     paradox = np.stack([pe, pth], axis=-1) if idx.size else np.zeros((0, 2))
     return th, e, lo, hi, attractive, paradox
-
-

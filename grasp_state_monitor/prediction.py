@@ -12,14 +12,12 @@ N m.
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
-
-import numpy as np
+import math
 
 from grasp_state_monitor.contact import ContactShape
 from grasp_state_monitor.finger import Finger
-from grasp_state_monitor.line_contact import HELD, VERTEX1, LineRule, line_decision
+from grasp_state_monitor.line_contact import HELD, line_decision, LineRule, VERTEX1
 from grasp_state_monitor.outcome import Outcome
 from grasp_state_monitor.sliding import (
     ContactFamily,
@@ -28,8 +26,10 @@ from grasp_state_monitor.sliding import (
     theta2_direction,
 )
 from grasp_state_monitor.statics import contact_forces
+import numpy as np
 
 __all__ = ['Prediction', 'event_outcome', 'predict', 'predict_grasp']
+
 
 @dataclass(frozen=True)
 class Prediction:
@@ -146,4 +146,3 @@ def predict_grasp(finger: Finger, shape: ContactShape, k1: float | None, k2: flo
         if f1 >= 0.0:
             return Prediction(Outcome.STABLE_TWO_CONTACT, float(k2), float(theta2), 0.0, 0)
     return predict(finger, shape, k2, theta2, torque)
-

@@ -22,15 +22,14 @@ radians, N m.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import functools
 import math
-from dataclasses import dataclass
-
-import numpy as np
-from numpy.typing import NDArray
 
 from grasp_state_monitor.finger import Finger
 from grasp_state_monitor.outcome import Outcome
+import numpy as np
+from numpy.typing import NDArray
 
 __all__ = [
     'EVENT_BASE',

@@ -18,21 +18,20 @@ from __future__ import annotations
 
 import math
 
+from grasp_state_monitor.finger import Finger
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-from grasp_state_monitor.finger import Finger
 
 __all__ = [
     'contact_forces',
     'degeneracy_angles',
+    'distal_force_numerator',
     'distal_loss_angles',
     'equilibrium_denominator',
     'equilibrium_locus',
     'find_roots',
     'joint_torques',
     'proximal_force_numerator',
-    'distal_force_numerator',
 ]
 
 FloatArray = NDArray[np.float64]

@@ -17,10 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-from grasp_state_monitor.errors import FingerConfigError
 
 __all__ = [
     'LinkageTransmission',
@@ -76,7 +75,7 @@ class TendonTransmission:
         return {'type': 'tendon', 'r1': self.r1, 'r2': self.r2}
 
     def check(self, theta2_min: float, theta2_max: float) -> None:
-        """A tendon serves any joint range."""
+        """Accept any joint range: a tendon always transmits."""
 
 
 @dataclass(frozen=True)
@@ -206,7 +205,7 @@ class TableTransmission:
     """
 
     theta2_samples: tuple[float, ...]
-    R_samples: tuple[float, ...]  # noqa: N815 (paper symbol)
+    R_samples: tuple[float, ...]
     kind: str = 'table'
 
     def R(self, theta2: ArrayLike) -> FloatArray:  # noqa: N802 (paper symbol)
@@ -237,4 +236,3 @@ class TableTransmission:
                 f'transmission.theta2_samples: must cover the joint range '
                 f'[{theta2_min:.4g}, {theta2_max:.4g}] rad (table spans [{lo:.4g}, {hi:.4g}])'
             )
-

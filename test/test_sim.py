@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 
-def reference_R(model, theta2):
+def reference_R(model, theta2):  # noqa: N802 (paper symbol R)
     """Transmission factor of DESIGN §1 for a linkage or tendon mapping."""
     tr = model['transmission']
     if tr['type'] == 'tendon':
@@ -77,7 +77,7 @@ def test_linkage_torque_ratio_matches_design_numbers_at_zero():
 
 @pytest.mark.parametrize('name', ['set1', 'set2'])
 @pytest.mark.parametrize('theta2', [-0.6, 0.4, 0.9, 1.4])
-def test_linkage_torque_ratio_is_minus_R_of_theta2(name, theta2):
+def test_linkage_torque_ratio_is_minus_R_of_theta2(name, theta2):  # noqa: N802 (paper R)
     model = finger_model(name)
     tau1, tau2 = measure_joint_torques(model, theta2)
     assert -tau2 / tau1 == pytest.approx(reference_R(model, theta2), abs=2e-3)

@@ -1,0 +1,238 @@
+"""Read grasp inputs from recorded bags with rosbags' AnyReader.
+
+Reads rosbag2 (sqlite3 and mcap storage) and ROS 1 bags. The topics and joint names are
+configurable (other people's bags use other names): a :class:`TopicMap` says which topic
+carries the joint states, which carry each finger's proximal and distal contacts, and which
+carries ``/clock``. Messages are converted to plain samples that the ROS-free supervisor
+consumes, so the offline replay drives exactly the same code path as the live node.
+
+Every failure raises :class:`BagError`, whose message names the bag and the problem: a
+missing or unreadable bag, a topic that the bag does not have, a message type that no
+typestore here knows or that is not the expected one, a truncated or corrupt message.
+Samples read before a failure have already been yielded, so a caller keeps them.
+Times are in seconds (float) at this interface; bag timestamps are nanoseconds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+import contextlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from grasp_state_monitor.errors import GraspStateError
+
+__all__ = [
+    'BagError',
+    'ClockSample',
+    'ContactSample',
+    'JointSample',
+    'TopicMap',
+    'read_samples',
+]
+
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
+CLOCK = 'rosgraph_msgs/msg/Clock'
+# ROS 1 names of the same types, as AnyReader reports them for ROS 1 bags.
+_ALIASES = {
+    'sensor_msgs/msg/JointState': JOINT_STATE,
+    'geometry_msgs/msg/PointStamped': POINT_STAMPED,
+    'rosgraph_msgs/msg/Clock': CLOCK,
+}
+
+
+class BagError(GraspStateError):
+    """A bag cannot be read (fully): the message names the bag and the problem."""
+
+
+@dataclass(frozen=True)
+class TopicMap:
+    """Where a bag keeps the inputs of the grasp monitor.
+
+    Attributes:
+        joint_states: Topic of sensor_msgs/JointState.
+        contacts: Per finger, the (proximal, distal) geometry_msgs/PointStamped topics.
+        clock: Topic of rosgraph_msgs/Clock ('' to ignore it).
+    """
+
+    joint_states: str = '/joint_states'
+    contacts: Mapping[str, tuple[str, str]] = field(
+        default_factory=lambda: {'finger': ('/finger/contact/proximal',
+                                            '/finger/contact/distal')})
+    clock: str = '/clock'
+
+    @classmethod
+    def for_fingers(cls, fingers: Sequence[str], overrides: Mapping[str, Any] | None = None
+                    ) -> TopicMap:
+        """Default topics for the named fingers, with optional overrides.
+
+        ``overrides`` is the mapping of a ``--topics-from`` YAML file::
+
+            joint_states: /hand/joint_states
+            clock: /clock
+            fingers:
+              finger: {proximal: /tactile/prox, distal: /tactile/dist}
+
+        Raises:
+            BagError: if the overrides name an unknown key or finger.
+        """
+        o = dict(overrides or {})
+        unknown = sorted(set(o) - {'joint_states', 'clock', 'fingers'})
+        if unknown:
+            raise BagError(f'topic map: unknown key {unknown[0]!r} '
+                           '(expected joint_states, clock, fingers)')
+        per = o.get('fingers') or {}
+        if not isinstance(per, Mapping):
+            raise BagError('topic map: fingers must be a mapping of finger -> topics')
+        extra = sorted(set(per) - set(fingers))
+        if extra:
+            raise BagError(f'topic map: finger {extra[0]!r} is not in the configuration '
+                           f'(fingers: {", ".join(fingers)})')
+        contacts = {}
+        for name in fingers:
+            t = per.get(name) or {}
+            contacts[name] = (_topic(t.get('proximal', f'/{name}/contact/proximal')),
+                              _topic(t.get('distal', f'/{name}/contact/distal')))
+        return cls(_topic(o.get('joint_states', '/joint_states')), contacts,
+                   _topic(o.get('clock', '/clock'), allow_empty=True))
+
+    def expected(self) -> dict[str, str]:
+        """Topic -> expected message type."""
+        out = {self.joint_states: JOINT_STATE}
+        for prox, dist in self.contacts.values():
+            out[prox] = POINT_STAMPED
+            out[dist] = POINT_STAMPED
+        if self.clock:
+            out[self.clock] = CLOCK
+        return out
+
+
+def _topic(value: Any, allow_empty: bool = False) -> str:
+    if not isinstance(value, str) or (not value and not allow_empty):
+        raise BagError(f'topic map: a topic must be a non-empty string (got {value!r})')
+    return value if not value or value.startswith('/') else '/' + value
+
+
+@dataclass(frozen=True, slots=True)
+class JointSample:
+    """One JointState message: names, positions (rad), velocities (rad/s), efforts (N m)."""
+
+    stamp: float
+    names: tuple[str, ...]
+    positions: tuple[float, ...]
+    velocities: tuple[float, ...]
+    efforts: tuple[float, ...]
+    receive: float
+
+
+@dataclass(frozen=True, slots=True)
+class ContactSample:
+    """One contact message: location x along the phalanx (NaN = no contact)."""
+
+    stamp: float
+    finger: str
+    which: str  # 'proximal' or 'distal'
+    x: float
+    frame_id: str
+    receive: float
+
+
+@dataclass(frozen=True, slots=True)
+class ClockSample:
+    """One /clock message (s)."""
+
+    stamp: float
+    receive: float
+
+
+Sample = JointSample | ContactSample | ClockSample
+
+
+def _stamp(header: Any, fallback: float) -> float:
+    s = header.stamp.sec + header.stamp.nanosec * 1e-9
+    return s if s > 0.0 else fallback
+
+
+def read_samples(bag: str | Path, topics: TopicMap, *, require_all: bool = True
+                 ) -> Iterator[Sample]:
+    """Yield the grasp inputs of a bag in recording order.
+
+    Args:
+        bag: A rosbag2 directory (sqlite3 or mcap) or a ROS 1 ``.bag`` file.
+        topics: Which topics to read.
+        require_all: Fail if a contact or joint-state topic is missing (clock is optional).
+
+    Raises:
+        BagError: naming the bag and the problem; samples before it were already yielded.
+    """
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.typesys import get_typestore, Stores
+
+    path = Path(bag)
+    name = str(path)
+    if not path.exists():
+        raise BagError(f'{name}: no such bag')
+    expected = topics.expected()
+    try:
+        reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY))
+        reader.open()
+    except (AnyReaderError, OSError, ValueError, KeyError) as exc:
+        raise BagError(f'{name}: cannot open bag: {exc}') from exc
+    except Exception as exc:  # storage plugins raise their own types (sqlite3, mcap)
+        raise BagError(f'{name}: cannot open bag: {type(exc).__name__}: {exc}') from exc
+    try:
+        present = {c.topic: c for c in reader.connections}
+        for topic, msgtype in expected.items():
+            conn = present.get(topic)
+            if conn is None:
+                if topic == topics.clock or not require_all:
+                    continue
+                raise BagError(f'{name}: no topic {topic} (the bag has: '
+                               f'{", ".join(sorted(present)) or "no topics"})')
+            got = _ALIASES.get(conn.msgtype, conn.msgtype)
+            if got != msgtype:
+                raise BagError(f'{name}: topic {topic} has type {conn.msgtype}, '
+                               f'expected {msgtype}')
+        wanted = [c for c in reader.connections if c.topic in expected]
+        contact_of = {}
+        for finger, (prox, dist) in topics.contacts.items():
+            contact_of[prox] = (finger, 'proximal')
+            contact_of[dist] = (finger, 'distal')
+        count = 0
+        iterator = reader.messages(connections=wanted)
+        while True:
+            try:
+                item = next(iterator)
+            except StopIteration:
+                break
+            except Exception as exc:
+                raise BagError(f'{name}: bag is truncated or corrupt after {count} messages: '
+                               f'{type(exc).__name__}: {exc}') from exc
+            conn, t_ns, raw = item
+            receive = t_ns * 1e-9
+            try:
+                msg = reader.deserialize(raw, conn.msgtype)
+            except Exception as exc:
+                raise BagError(f'{name}: message {count} on {conn.topic} at {receive:.6f} s '
+                               f'cannot be decoded ({conn.msgtype}): {exc}') from exc
+            count += 1
+            if conn.topic == topics.joint_states:
+                yield JointSample(_stamp(msg.header, receive), tuple(msg.name),
+                                  tuple(float(v) for v in msg.position),
+                                  tuple(float(v) for v in msg.velocity),
+                                  tuple(float(v) for v in msg.effort), receive)
+            elif conn.topic in contact_of:
+                finger, which = contact_of[conn.topic]
+                yield ContactSample(_stamp(msg.header, receive), finger, which,
+                                    float(msg.point.x), str(msg.header.frame_id), receive)
+            elif conn.topic == topics.clock:
+                yield ClockSample(msg.clock.sec + msg.clock.nanosec * 1e-9, receive)
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f'{name}: {type(exc).__name__}: {exc}') from exc
+    finally:
+        with contextlib.suppress(Exception):  # closing a corrupt bag may fail too
+            reader.close()
