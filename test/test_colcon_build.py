@@ -122,9 +122,6 @@ def test_installed_package_ships_loopback_profile(prefix: Path):
 
 
 @pytest.mark.ros
-@pytest.mark.skipif(
-    not (REPO / PACKAGE / 'node.py').exists(),
-    reason='grasp_state_monitor/node.py does not exist yet')
 def test_installed_node_starts_and_stops_on_sigint(prefix: Path):
     params = prefix / 'share' / PACKAGE / 'config' / 'set1.yaml'
     assert params.is_file(), f'{params} not installed'
