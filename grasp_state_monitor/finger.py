@@ -204,6 +204,10 @@ class Finger:
         """Transmission factor R at ``theta2`` (rad) (paper eq. 3, 4 or a table)."""
         return self.transmission.R(theta2)
 
+    def R_at(self, theta2: float) -> float:  # noqa: N802 (paper symbol)
+        """Transmission factor at one angle ``theta2`` (rad), as a float (hot paths)."""
+        return self.transmission.R_at(theta2)
+
     def h(self, theta2: ArrayLike) -> FloatArray:
         """Equivalent directed distance ``h = -R l1 / (1 + R)`` (m), inverse of eq. 3."""
         r = self.R(theta2)

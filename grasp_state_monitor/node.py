@@ -81,7 +81,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
-    qos_profile_sensor_data,
     QoSProfile,
     ReliabilityPolicy,
 )
@@ -114,6 +113,11 @@ _PARAMETER_TYPES = {
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL,
                          history=HistoryPolicy.KEEP_LAST)
+#: Inputs: sensor-data QoS (best effort, volatile, so reliable and best-effort publishers
+#: both connect) with a deeper queue than qos_profile_sensor_data's 5, so that a burst of
+#: samples at 1 kHz waits for the callback instead of being dropped.
+INPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 #: Reliable, volatile, depth 10, for streams (a best-effort subscriber connects too).
 STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
@@ -248,13 +252,13 @@ class GraspStateMonitorNode(Node):
             data_offset=0)
 
         self.create_subscription(JointState, config.joint_states_topic, self._on_joint_state,
-                                 qos_profile_sensor_data)
+                                 INPUT_QOS)
         for fs in config.monitor.fingers:
             for which in ('proximal', 'distal'):
                 self.create_subscription(
                     PointStamped, fs.topic(which),
                     lambda msg, f=fs.name, w=which: self._on_contact(f, w, msg),
-                    qos_profile_sensor_data)
+                    INPUT_QOS)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(1.0 / config.diagnostics_rate, self._on_diagnostics_timer,

@@ -25,7 +25,7 @@ from grasp_state_monitor.sliding import (
     march_state,
     theta2_direction,
 )
-from grasp_state_monitor.statics import contact_forces
+from grasp_state_monitor.statics import contact_forces_at
 import numpy as np
 
 __all__ = ['Prediction', 'event_outcome', 'predict', 'predict_grasp']
@@ -140,7 +140,7 @@ def predict_grasp(finger: Finger, shape: ContactShape, k1: float | None, k2: flo
     if k2 is None:
         raise ValueError('no distal contact: there is no grasp state to predict')
     if k1 is not None:
-        f1, f2 = (float(x) for x in contact_forces(finger, k1, k2, theta2, torque=torque))
+        f1, f2 = contact_forces_at(finger, float(k1), float(k2), float(theta2), torque=torque)
         if f2 < 0.0:
             return Prediction(Outcome.DISTAL_CONTACT_LOST, float(k2), float(theta2), 0.0, 0)
         if f1 >= 0.0:

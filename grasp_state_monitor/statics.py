@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     'contact_forces',
+    'contact_forces_at',
     'degeneracy_angles',
     'distal_force_numerator',
     'distal_loss_angles',
@@ -118,6 +119,23 @@ def contact_forces(finger: Finger, k1: ArrayLike, k2: ArrayLike, theta2: ArrayLi
         f2 = n / k2a
         f1 = (k2a * ta - m * n) / (k1a * k2a)
     return f1, f2
+
+
+def contact_forces_at(finger: Finger, k1: float, k2: float, theta2: float, mu: float = 0.0,
+                      torque: float | None = None) -> tuple[float, float]:
+    """Scalar :func:`contact_forces` with ``math`` for one live state (paper eq. 1-2).
+
+    Same arguments and units as :func:`contact_forces`; k1 and k2 must be > 0.
+
+    >>> f = Finger.from_mapping({'l1': 1, 'l2': 1,
+    ...                          'transmission': {'type': 'tendon', 'r1': 1, 'r2': 0.5}})
+    >>> contact_forces_at(f, 0.5, 0.5, 0.0)
+    (-1.0, 1.0)
+    """
+    ta = _torque(finger, torque)
+    n = finger.spring.stiffness * (finger.spring.rest_angle - theta2) - finger.R_at(theta2) * ta
+    m = k2 + finger.l1 * (math.cos(theta2) + mu * math.sin(theta2))
+    return (k2 * ta - m * n) / (k1 * k2), n / k2
 
 
 def equilibrium_locus(finger: Finger, theta2: ArrayLike, mu: ArrayLike = 0.0,

@@ -64,7 +64,7 @@ from grasp_state_monitor.outcome import Outcome
 from grasp_state_monitor.plane import GraspPlane
 from grasp_state_monitor.prediction import predict_grasp, Prediction
 from grasp_state_monitor.sliding import ContactFamily
-from grasp_state_monitor.statics import contact_forces
+from grasp_state_monitor.statics import contact_forces_at
 import numpy as np
 from numpy.typing import NDArray
 
@@ -793,9 +793,20 @@ class FingerSupervisor:
     def update(self, now_s: float) -> FingerReport:
         """Compute the finger's report at clock time ``now_s`` (s); see the module docstring."""
         with self._lock:
-            return self._update(now_s)
+            report = self._update(now_s, False)
+        assert report is not None
+        return report
 
-    def _update(self, now_s: float) -> FingerReport:
+    def update_if_new(self, now_s: float) -> FingerReport | None:
+        """Like :meth:`update`, but None if the joined samples are those of the last report.
+
+        A sample that does not advance the joined time (e.g. a contact message arriving
+        before the joint state of the same instant) then costs no prediction and no output.
+        """
+        with self._lock:
+            return self._update(now_s, True)
+
+    def _update(self, now_s: float, only_if_new: bool) -> FingerReport | None:
         model = self._model
         settings = self.settings
         mon = self.monitor
@@ -831,6 +842,12 @@ class FingerSupervisor:
             e_stamp, effort = self._effort
             if effort > 0.0 and abs(t_data - e_stamp) <= mon.joint_timeout:
                 ta, source = effort, 'live'
+        # The same joined samples (one message of each stream triggers an update) are not
+        # predicted twice, and with only_if_new they are not reported twice either.
+        key = (id(model), joints, prox if has_prox else None, dist if has_dist else None, ta)
+        memo = self._memo
+        if only_if_new and memo is not None and memo[0] == key:
+            return None
         rate = joints.rate
         common = {
             'stamp_s': t_data, 'theta2': joints.theta2,
@@ -841,6 +858,7 @@ class FingerSupervisor:
             'input_problems': self._problems_text(),
         }
         if not has_dist:
+            self._memo = (key, None)
             self._rec = None
             self._rec_outcome = None
             text = 'no object in contact'
@@ -854,16 +872,11 @@ class FingerSupervisor:
         k2 = min(max(dist.x, 1e-9 * l2), l2)
         k1 = min(max(prox.x, 1e-9 * l1), l1) if prox is not None and has_prox else None
         theta2 = joints.theta2
-        # The same joined samples (one message of each stream triggers an update) are not
-        # predicted twice.
-        key = (id(model), joints, prox if has_prox else None, dist, ta)
-        memo = self._memo
         if memo is not None and memo[0] == key:
             f1, f2, pred = memo[1]
         else:
-            f1a, f2a = contact_forces(finger, k1 if k1 is not None else 0.5 * l1, k2, theta2,
-                                      torque=ta)
-            f1, f2 = float(f1a), float(f2a)
+            f1, f2 = contact_forces_at(finger, k1 if k1 is not None else 0.5 * l1, k2, theta2,
+                                       torque=ta)
             pred = predict_grasp(finger, shape, k1, k2, theta2, ta)
             self._memo = (key, (f1, f2, pred))
         held = k1 is not None and f1 >= 0.0 and f2 >= 0.0
@@ -1108,8 +1121,8 @@ class Supervisor:
                                      float(record.positions[i2]), rate, effort)
             if problems:
                 update.problems.extend(problems)
-            else:
-                update.reports[name] = sup.update(now_s)
+            elif (report := sup.update_if_new(now_s)) is not None:
+                update.reports[name] = report
         self._record(update.problems, now_s)
         return update
 
@@ -1121,8 +1134,8 @@ class Supervisor:
         if problems:
             update.problems.extend(problems)
             self._record(problems, now_s)
-        else:
-            update.reports[finger] = sup.update(now_s)
+        elif (report := sup.update_if_new(now_s)) is not None:
+            update.reports[finger] = report
         return update
 
     def contact_route(self, topic: str) -> tuple[str, str] | None:

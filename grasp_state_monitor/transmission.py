@@ -14,7 +14,9 @@ Lengths are in metres (or any consistent unit), angles in radians.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
+import math
 from typing import Any, Protocol
 
 from grasp_state_monitor.errors import FingerConfigError
@@ -38,6 +40,10 @@ class Transmission(Protocol):
 
     def R(self, theta2: ArrayLike) -> FloatArray:  # noqa: N802 (paper symbol)
         """Transmission factor at the distal joint angles ``theta2`` (rad)."""
+        ...
+
+    def R_at(self, theta2: float) -> float:  # noqa: N802 (paper symbol)
+        """Transmission factor at one angle ``theta2`` (rad), with ``math`` (hot paths)."""
         ...
 
     def to_mapping(self) -> dict[str, Any]:
@@ -69,6 +75,10 @@ class TendonTransmission:
         [-0.5, -0.5]
         """
         return np.full(np.shape(theta2), -self.r2 / self.r1)
+
+    def R_at(self, theta2: float) -> float:  # noqa: N802 (paper symbol)
+        """Return ``-r2 / r1`` (scalar)."""
+        return -self.r2 / self.r1
 
     def to_mapping(self) -> dict[str, Any]:
         """Return the plain mapping of this transmission."""
@@ -152,6 +162,20 @@ class LinkageTransmission:
         with np.errstate(divide='ignore', invalid='ignore'):
             return self.l1 * (p2y - p1y) / cross - 1.0
 
+    def R_at(self, theta2: float) -> float:  # noqa: N802 (paper symbol)
+        """Scalar :meth:`R` with ``math`` (NaN where the linkage does not assemble)."""
+        phi = theta2 - self.psi
+        p2x = self.l1 + self.c * math.cos(phi)
+        p2y = self.c * math.sin(phi)
+        s2 = p2x * p2x + p2y * p2y
+        x0 = (self.a * self.a - self.b * self.b + s2) / 2.0
+        y0sq = self.a * self.a * s2 - x0 * x0
+        if not y0sq > 0.0:
+            return math.nan
+        y0s = math.sqrt(y0sq)
+        p1y = (x0 * p2y - y0s * p2x) / s2
+        return self.l1 * (p2y - p1y) / y0s - 1.0
+
     def h(self, theta2: ArrayLike) -> FloatArray:
         """Directed distance h from O1 to (O O1) x (P1 P2), positive beyond O1 (m)."""
         r = self.R(theta2)
@@ -215,6 +239,17 @@ class TableTransmission:
         -0.30000000000000004
         """
         return np.interp(np.asarray(theta2, dtype=float), self.theta2_samples, self.R_samples)
+
+    def R_at(self, theta2: float) -> float:  # noqa: N802 (paper symbol)
+        """Scalar :meth:`R` (linear interpolation, clamped at the table's ends)."""
+        th, r = self.theta2_samples, self.R_samples
+        if theta2 <= th[0]:
+            return r[0]
+        if theta2 >= th[-1]:
+            return r[-1]
+        i = bisect.bisect_right(th, theta2)
+        t = (theta2 - th[i - 1]) / (th[i] - th[i - 1])
+        return r[i - 1] + t * (r[i] - r[i - 1])
 
     def to_mapping(self) -> dict[str, Any]:
         """Return the plain mapping of this transmission."""

@@ -104,7 +104,10 @@ def test_contact_older_than_timeout_counts_as_lost(cache_dir: str) -> None:
     l2 = sup.fingers['finger'].model.finger.l2
     feed(sup, 5.0, 0.5, 0.5, 0.5, 0.8 * l2)
     update = sup.on_joint_state(JointStateRecord([J1, J2], [0.5, 0.5], [], [], 5.2), 5.2)
-    assert update.reports['finger'].contacts == 'proximal+distal'
+    # Contacts lag by 0.2 s < contact_timeout: the joined time stays at 5.0 s, so this
+    # sample adds no new report, and the contacts still count.
+    assert update.reports == {}
+    assert sup.update_all(5.2)['finger'].contacts == 'proximal+distal'
     update = sup.on_joint_state(JointStateRecord([J1, J2], [0.5, 0.5], [], [], 5.3), 5.3)
     report = update.reports['finger']
     assert report.contacts == 'none'
@@ -436,12 +439,14 @@ def test_samples_are_joined_by_stamp(cache_dir: str) -> None:
     sup = make_supervisor('set2', cache_dir)
     l2 = sup.fingers['finger'].model.finger.l2
     first = feed(sup, 1.0, 0.6, 0.2, math.nan, 0.9 * l2).reports['finger']
-    # The contact of the next instant arrives before its joint state: the update still
-    # pairs samples of one instant (the previous one), not new contact with old angles.
-    early = sup.on_contact('finger', 'distal', ContactRecord(1.02, 0.5 * l2, DIST),
-                           1.02).reports['finger']
-    assert early.k2_over_l2 == pytest.approx(first.k2_over_l2)
-    assert early.stamp_s == 1.0
+    # The contact of the next instant arrives before its joint state: it does not advance
+    # the joined time, so it adds no report (no new contact paired with old angles), and a
+    # report asked for now still pairs the samples of the previous instant.
+    early = sup.on_contact('finger', 'distal', ContactRecord(1.02, 0.5 * l2, DIST), 1.02)
+    assert early.reports == {}
+    now = sup.update_all(1.02)['finger']
+    assert now.k2_over_l2 == pytest.approx(first.k2_over_l2)
+    assert now.stamp_s == 1.0
     sup.on_contact('finger', 'proximal', ContactRecord(1.02, math.nan, PROX), 1.02)
     joined = sup.on_joint_state(JointStateRecord([J1, J2], [0.6, 1.2], [], [], 1.02),
                                 1.02).reports['finger']

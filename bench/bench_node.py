@@ -1,0 +1,691 @@
+"""End-to-end latency and sample accounting of the live node, against a pass-through node.
+
+What is measured (the ``run()`` rows of ``bench/run_all.py``):
+
+* ``node_latency_p50/p99[<node>, 500 Hz]``: time from the publication of the inputs of one
+  instant (two contacts, then the JointState, one header stamp) to the node's publication of
+  the ``~/finger/grasp_state`` message that first reflects all three, for the grasp-state
+  monitor and for a pass-through node. The p99 row of the monitor has the pass-through p99
+  as baseline; ``node_latency_p99_ratio`` is that ratio. Target: <= 1.5.
+* ``probe_latency_p50/p99[<node>, 500 Hz]``: the same, up to the probe's callback here (adds
+  the output transport and this process's executor, shared by both nodes).
+* ``node_cpu_per_tick[<node>, 500 Hz]``: CPU time (user + system, all threads) of the node's
+  process per instant (three inputs, three outputs), less sensitive to the machine's load than
+  the latency tails.
+* ``joint_states_answered[<node>, 1 kHz]``: instants sent at 1 kHz for which an output
+  reflecting all three inputs arrived (answered / sent); ``drops_node[1 kHz]``: instants lost
+  by the monitor beyond what the pass-through loses at the same rate (target 0);
+  ``drops_dds[1 kHz]``: the monitor's losses explained by the transport (the pass-through's
+  loss rate).
+
+Design choices:
+
+* Layout. The monitor runs in its own process, exactly as deployed
+  (``python -m grasp_state_monitor.node --ros-args --params-file config/set2.yaml`` with an
+  80 x 80 plane in a temporary cache). The pass-through runs in its own process too, from this
+  file (``python bench/bench_node.py --pass-through``): an rclpy node spun by ``rclpy.spin``
+  like the monitor, with the monitor's QoS (best effort in, reliable depth 10 out) and message
+  types; each input message is answered by one Float64MultiArray of 10 values (the monitor
+  answers each instant once, see Counting). The load generator and the probe share this
+  process: a paced loop publishes, a second thread spins the probe's subscriptions
+  (reliable, keep all). DDS is confined to 127.0.0.1
+  (domain ``BENCH_NODE_DOMAIN_ID``, default 31) before anything creates a participant.
+* The two nodes are driven one at a time, on separate topics, in interleaved segments
+  (pass-through, monitor, monitor, pass-through at 500 Hz, then the reverse at 1 kHz), so
+  that both see the same machine load on average and never compete for the 2 cores. Each
+  node gets a 1 s warm-up segment first; each segment starts with a 0.25 s lead-in (not
+  measured) and ends with a 0.3 s drain.
+* The stream. Table 1 set 2, point contact, a 2 s cycle: 0.8 s of a held two-contact grasp
+  (the state of largest min(f1, f2)), then the proximal contact is lost (x = NaN) and the
+  distal contact slides for 0.9 s along its contact trajectory (dc constant,
+  :class:`~grasp_state_monitor.sliding.ContactFamily`, theta1 = phi - beta) from a state that
+  slides to the equilibrium locus, and rests there for 0.3 s. The velocity of theta1 is in
+  the JointState. Per instant the two contacts are published first, then the JointState,
+  all with the same header stamp (the send time, CLOCK_REALTIME). Pacing sleeps until the
+  next deadline of a fixed grid (perf_counter_ns); a tick later than one period is sent at
+  once and the grid restarts from it (no burst of catch-up ticks, as a sensor driver would
+  behave), so the achieved rate can be slightly below the nominal one; none is skipped.
+* Correlation. grasp_state has no header, but it carries theta2 of the joined joint sample
+  bit for bit (float64 all the way). The low 20 bits of the mantissa of theta2 carry the tick
+  number (a change below 3e-10 rad). The monitor joins samples by stamp, so the first
+  grasp_state carrying tick k is the one computed once the JointState and both contacts of
+  instant k are in, whatever order the executor takes them in; before that its updates
+  report the previous instant. The pass-through echoes the kind and the header stamp of each
+  input; its tick k completes with the last of its three echoes. Both latencies are thus
+  "inputs of instant k published -> output reflecting all of them published".
+* Clocks. The node's publication time is the DDS source timestamp of the output sample
+  (``MessageInfo``, CLOCK_REALTIME, stamped by the writer of the node); the receive time of
+  the sample here is the DDS reception timestamp. Both are compared with the send time taken
+  with ``time.time_ns()`` just before the first publication of the instant. The probe
+  latency uses ``time.perf_counter_ns()`` at both ends.
+* Counting. The monitor publishes one grasp_state each time the joined time of a finger
+  advances (normally once per instant, when the last of its three inputs arrives); the
+  pass-through echoes every input. An instant counts as answered when an output reflecting
+  all three of its inputs arrived. The pass-through at the same rate, with a trivial
+  callback, measures what transport and rclpy alone lose; the monitor's losses beyond that
+  rate are attributed to the node. (The ``in_lost`` column of the printed details still
+  compares inputs with outputs, which only means "lost" for the pass-through.)
+
+Run: ``python bench/bench_node.py`` (about 25 s; ``--json FILE`` writes the rows), or
+``python bench/run_all.py node``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from dataclasses import dataclass, field
+import json
+import math
+import os
+from pathlib import Path
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from grasp_state_monitor import parameters  # noqa: E402
+from grasp_state_monitor.loopback import confine_dds_to_loopback  # noqa: E402
+from grasp_state_monitor.outcome import Outcome  # noqa: E402
+from grasp_state_monitor.prediction import predict  # noqa: E402
+from grasp_state_monitor.sliding import ContactFamily  # noqa: E402
+from grasp_state_monitor.statics import contact_forces  # noqa: E402
+import numpy as np  # noqa: E402
+
+#: ROS domain of the benchmark (outside the test range 40..89 and the demo range 90..101).
+DOMAIN_ID = int(os.environ.get('BENCH_NODE_DOMAIN_ID', '31'))
+CONFIG = ROOT / 'config' / 'set2.yaml'
+#: Plane grid of the monitor under test (cells along k2/l2 and theta2).
+PLANE_STEPS = 80
+RATE_LOW_HZ = 500.0
+RATE_HIGH_HZ = 1000.0
+WARMUP_S = 1.0
+#: Measured seconds per node at each rate, split over two interleaved segments.
+LOW_S = 5.0
+HIGH_S = 3.0
+LEAD_IN_S = 0.25
+DRAIN_S = 0.3
+P99_RATIO_TARGET = 1.5
+#: Low mantissa bits of theta2 that carry the tick number.
+SEQ_BITS = 20
+SEQ_MASK = (1 << SEQ_BITS) - 1
+CYCLE_S = 2.0
+HOLD_S = 0.8
+SLIDE_S = 0.9
+STARTUP_TIMEOUT_S = 60.0
+
+GRASP = 'grasp_state_monitor'
+PASS = 'pass_through'
+PASS_PREFIX = '/bench_pass_through'
+KIND_PROXIMAL, KIND_DISTAL, KIND_JOINTS = 0.0, 1.0, 2.0
+
+
+# -- the stream (ROS-free) --------------------------------------------------------------------
+
+
+def encode_tick(value: float, tick: int) -> float:
+    """Return ``value`` (a positive normal float) with ``tick`` in its low mantissa bits."""
+    bits = struct.unpack('<q', struct.pack('<d', value))[0]
+    return struct.unpack('<d', struct.pack('<q', (bits & ~SEQ_MASK) | (tick & SEQ_MASK)))[0]
+
+
+def decode_tick(value: float) -> int:
+    """Return the tick number carried by a value of :func:`encode_tick`."""
+    return struct.unpack('<q', struct.pack('<d', value))[0] & SEQ_MASK
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One instant of the grasp: angles (rad), d theta1/dt (rad/s), contacts (m, NaN = none)."""
+
+    theta1: float
+    theta2: float
+    theta1_rate: float
+    x1: float
+    x2: float
+
+
+class GraspStream:
+    """A realistic grasp of a finger, cyclic: a two-contact hold, then a distal-only slide.
+
+    Args:
+        finger: The finger (m, rad, N m).
+        shape: Local object shape at the distal contact.
+    """
+
+    def __init__(self, finger: Any, shape: Any) -> None:
+        self.finger = finger
+        lo, hi = finger.theta2_min, finger.theta2_max
+        u, th = np.meshgrid(np.linspace(0.2, 0.95, 16),
+                            np.linspace(lo + 0.05 * (hi - lo), hi - 0.05 * (hi - lo), 16))
+        k2, th = u.ravel() * finger.l2, th.ravel()
+        f1, f2 = contact_forces(finger, 0.5 * finger.l1, k2, th)
+        i = int(np.argmax(np.minimum(f1, f2)))
+        self.hold = Sample(0.8, float(th[i]), 0.0, 0.5 * finger.l1, float(k2[i]))
+        start, best = None, -1.0
+        for a, b in zip(k2, th, strict=True):
+            p = predict(finger, shape, float(a), float(b))
+            if (p.outcome is Outcome.STABLE_EQUILIBRIUM and 0.05 < p.travel < 0.4
+                    and p.travel > best):
+                start, best = (float(a), float(b), p), p.travel
+        if start is None:
+            raise RuntimeError('no distal-only state of this finger slides to equilibrium')
+        k2s, ths, pred = start
+        radius = shape.radius if shape.kind == 'circle' else 0.0
+        self.family = ContactFamily(finger.l1, radius)
+        dc, beta0 = (float(v) for v in self.family.to_param(np.array(k2s), np.array(ths)))
+        beta1 = float(self.family.to_param(np.array(pred.final_k2),
+                                           np.array(pred.final_theta2))[1])
+        self._dc, self._beta0, self._beta1 = dc, beta0, beta1
+        self.slide_outcome = pred.outcome
+
+    def sample(self, t: float) -> Sample:
+        """Return the grasp at time ``t`` (s) since the start of the stream."""
+        u = t % CYCLE_S
+        if u < HOLD_S:
+            return self.hold
+        s = min((u - HOLD_S) / SLIDE_S, 1.0)
+        beta = self._beta0 + (self._beta1 - self._beta0) * s
+        k2, th2 = self.family.state_at(self._dc, beta)
+        rate = -(self._beta1 - self._beta0) / SLIDE_S if s < 1.0 else 0.0
+        return Sample(0.6 + self._beta0 - beta, th2, rate, math.nan, k2)
+
+
+# -- the pass-through node (its own process) --------------------------------------------------
+
+
+def pass_through_main(domain_id: int, prefix: str) -> int:
+    """Run the pass-through node until SIGINT/SIGTERM (see the module docstring)."""
+    confine_dds_to_loopback(domain_id)
+    from geometry_msgs.msg import PointStamped
+    from grasp_state_monitor.node import INPUT_QOS, STREAM_QOS
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
+
+    class PassThrough(Node):
+        """Subscribe like the monitor; answer each input with one Float64MultiArray."""
+
+        def __init__(self) -> None:
+            super().__init__('bench_pass_through')
+            self._pub = self.create_publisher(Float64MultiArray, f'{prefix}/finger/grasp_state',
+                                              STREAM_QOS)
+            self._layout = MultiArrayLayout(
+                dim=[MultiArrayDimension(label='kind,stamp_sec,stamp_nanosec,value', size=10,
+                                         stride=10)], data_offset=0)
+            self.create_subscription(JointState, f'{prefix}/joint_states', self._on_joints,
+                                     INPUT_QOS)
+            for kind, which in ((KIND_PROXIMAL, 'proximal'), (KIND_DISTAL, 'distal')):
+                self.create_subscription(
+                    PointStamped, f'{prefix}/finger/contact/{which}',
+                    lambda msg, k=kind: self._echo(k, msg.header.stamp, msg.point.x),
+                    INPUT_QOS)
+
+        def _on_joints(self, msg: JointState) -> None:
+            self._echo(KIND_JOINTS, msg.header.stamp, msg.position[1])
+
+        def _echo(self, kind: float, stamp: Any, value: float) -> None:
+            self._pub.publish(Float64MultiArray(
+                layout=self._layout,
+                data=[kind, float(stamp.sec), float(stamp.nanosec), value, 0.0, 0.0, 0.0, 0.0,
+                      0.0, 0.0]))
+
+    node = None
+    try:
+        rclpy.init(args=sys.argv)
+        node = PassThrough()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+# -- the probe (this process) -----------------------------------------------------------------
+
+
+@dataclass
+class Segment:
+    """One streaming period of one node."""
+
+    node: str
+    rate_hz: float
+    duration_s: float
+    measured: bool
+    first_tick: int = 0
+    measured_tick: int = 0
+    end_tick: int = 0
+    cpu_s: float = math.nan
+    wall_s: float = math.nan
+    late_ticks: int = 0
+    records: list[tuple[int, int, int, int, float, float, float]] = field(default_factory=list)
+
+
+@dataclass
+class Target:
+    """The probe's side of one node under test: publishers, sends, received outputs."""
+
+    name: str
+    pid: int
+    pubs: dict[str, Any]
+    sends: dict[int, tuple[int, int]] = field(default_factory=dict)  # tick -> (rt ns, pc ns)
+    tick: int = 0
+    current: Segment | None = None
+    sub: Any = None
+
+
+def _cpu_s(pid: int) -> float:
+    """User + system CPU time (s) of a process so far."""
+    with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
+        fields = fh.read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def _schedule() -> list[Segment]:
+    low, high = LOW_S / 2, HIGH_S / 2
+    return [Segment(PASS, RATE_LOW_HZ, WARMUP_S, False),
+            Segment(GRASP, RATE_LOW_HZ, WARMUP_S, False),
+            Segment(PASS, RATE_LOW_HZ, low, True), Segment(GRASP, RATE_LOW_HZ, low, True),
+            Segment(GRASP, RATE_LOW_HZ, low, True), Segment(PASS, RATE_LOW_HZ, low, True),
+            Segment(GRASP, RATE_HIGH_HZ, high, True), Segment(PASS, RATE_HIGH_HZ, high, True),
+            Segment(PASS, RATE_HIGH_HZ, high, True), Segment(GRASP, RATE_HIGH_HZ, high, True)]
+
+
+class Bench:
+    """Start both nodes, stream the grasp to each in turn and collect what comes back."""
+
+    def __init__(self, domain_id: int = DOMAIN_ID, node_cmd: list[str] | None = None,
+                 log: Callable[[str], None] | None = None) -> None:
+        self.domain_id = domain_id
+        self.node_cmd = node_cmd or [sys.executable, '-m', 'grasp_state_monitor.node']
+        self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
+        config = parameters.config_from_overrides(parameters.read_parameters_file(CONFIG))
+        self.settings = config.monitor.fingers[0]
+        self.stream = GraspStream(self.settings.finger, self.settings.shape)
+        self.joint_topic = '/' + config.joint_states_topic.lstrip('/')
+        self.segments = _schedule()
+
+    # processes
+    def _start(self, tmp: Path) -> dict[str, subprocess.Popen[bytes]]:
+        cache = tmp / 'plane_cache'
+        cache.mkdir()
+        name = self.settings.name
+        grasp_cmd = [*self.node_cmd, '--ros-args', '--params-file', str(CONFIG),
+                     '-p', f'plane.k2_steps:={PLANE_STEPS}',
+                     '-p', f'plane.theta2_steps:={PLANE_STEPS}',
+                     '-p', f'plane.cache_dir:={cache}']
+        pass_cmd = [sys.executable, str(Path(__file__).resolve()), '--pass-through',
+                    '--domain-id', str(self.domain_id)]
+        procs = {}
+        for key, cmd in ((GRASP, grasp_cmd), (PASS, pass_cmd)):
+            out = open(tmp / f'{key}.log', 'wb')  # noqa: SIM115 (closed with the process)
+            procs[key] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
+                                          cwd=str(ROOT), env=os.environ.copy())
+            out.close()
+        self.topics = {
+            GRASP: {'joints': self.joint_topic,
+                    'proximal': '/' + self.settings.topic('proximal').lstrip('/'),
+                    'distal': '/' + self.settings.topic('distal').lstrip('/'),
+                    'out': f'/{parameters.NODE_NAME}/{name}/grasp_state'},
+            PASS: {'joints': f'{PASS_PREFIX}/joint_states',
+                   'proximal': f'{PASS_PREFIX}/finger/contact/proximal',
+                   'distal': f'{PASS_PREFIX}/finger/contact/distal',
+                   'out': f'{PASS_PREFIX}/finger/grasp_state'}}
+        return procs
+
+    def run(self) -> dict[str, Any]:
+        """Run the whole benchmark; return the raw results (see :func:`analyse`)."""
+        confine_dds_to_loopback(self.domain_id)
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        with tempfile.TemporaryDirectory(prefix='bench_node_') as tmp_name:
+            tmp = Path(tmp_name)
+            procs = self._start(tmp)
+            context = Context()
+            rclpy.init(args=[], context=context)
+            executor = SingleThreadedExecutor(context=context)
+            node = rclpy.create_node('bench_node_probe', context=context)
+            executor.add_node(node)
+            spinner = threading.Thread(target=self._spin, args=(executor, context), daemon=True)
+            try:
+                targets = self._targets(node, procs)
+                spinner.start()
+                self._wait_ready(targets, procs, tmp)
+                self._stream(targets)
+                time.sleep(DRAIN_S)
+            finally:
+                for proc in procs.values():
+                    if proc.poll() is None:
+                        proc.send_signal(2)
+                for proc in procs.values():
+                    try:
+                        proc.wait(5.0)
+                    except subprocess.TimeoutExpired:
+                        proc.kill()
+                        proc.wait()
+                executor.shutdown(timeout_sec=1.0)
+                node.destroy_node()
+                rclpy.try_shutdown(context=context)
+            logs = {key: (tmp / f'{key}.log').read_text(errors='replace') for key in procs}
+        return {'segments': self.segments, 'targets': targets, 'logs': logs}
+
+    @staticmethod
+    def _spin(executor: Any, context: Any) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            while context.ok():
+                executor.spin_once(timeout_sec=0.1)
+        except (ExternalShutdownException, RuntimeError):
+            pass
+
+    def _targets(self, node: Any, procs: dict[str, Any]) -> dict[str, Target]:
+        from geometry_msgs.msg import PointStamped
+        from rclpy.qos import (
+            HistoryPolicy,
+            qos_profile_sensor_data,
+            QoSProfile,
+            ReliabilityPolicy,
+        )
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray
+
+        probe_qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL,
+                               reliability=ReliabilityPolicy.RELIABLE)
+        targets = {}
+        for key in (GRASP, PASS):
+            topics = self.topics[key]
+            pubs = {'joints': node.create_publisher(JointState, topics['joints'],
+                                                    qos_profile_sensor_data)}
+            for which in ('proximal', 'distal'):
+                pubs[which] = node.create_publisher(PointStamped, topics[which],
+                                                    qos_profile_sensor_data)
+            target = Target(key, procs[key].pid, pubs)
+
+            def on_output(msg: Any, info: dict[str, Any], t: Target = target) -> None:
+                now = time.perf_counter_ns()
+                segment = t.current
+                if segment is not None:
+                    data = msg.data
+                    segment.records.append(
+                        (now, info['source_timestamp'], info['received_timestamp'],
+                         info['publication_sequence_number'], data[0], data[1], data[2]))
+
+            target.sub = node.create_subscription(Float64MultiArray, topics['out'], on_output,
+                                                  probe_qos)
+            targets[key] = target
+        return targets
+
+    def _wait_ready(self, targets: dict[str, Target], procs: dict[str, Any],
+                    tmp: Path) -> None:
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        while True:
+            ready = all(p.get_subscription_count() >= 1 for t in targets.values()
+                        for p in t.pubs.values())
+            ready = ready and all(t.sub.get_publisher_count() >= 1 for t in targets.values())
+            if ready:
+                break
+            for key, proc in procs.items():
+                if proc.poll() is not None:
+                    text = (tmp / f'{key}.log').read_text(errors='replace')
+                    raise RuntimeError(f'{key} exited with {proc.returncode}: {text[-2000:]}')
+            if time.monotonic() > deadline:
+                raise RuntimeError('nodes not discovered within '
+                                   f'{STARTUP_TIMEOUT_S:g} s')
+            time.sleep(0.05)
+        time.sleep(0.5)  # let the matched endpoints settle (reliable handshakes)
+
+    def _stream(self, targets: dict[str, Target]) -> None:
+        from geometry_msgs.msg import PointStamped
+        from sensor_msgs.msg import JointState
+
+        s = self.settings
+        joints = JointState(name=[s.proximal_joint, s.distal_joint])
+        contacts = {}
+        for which in ('proximal', 'distal'):
+            contacts[which] = PointStamped()
+            contacts[which].header.frame_id = s.frame(which)
+        t_start = time.perf_counter_ns()
+        for segment in self.segments:
+            target = targets[segment.node]
+            target.current = segment
+            period_ns = int(1e9 / segment.rate_hz)
+            lead = int(LEAD_IN_S * segment.rate_hz) if segment.measured else 0
+            count = lead + round(segment.duration_s * segment.rate_hz)
+            segment.first_tick = target.tick
+            segment.measured_tick = target.tick + lead
+            cpu0, wall0 = _cpu_s(target.pid), time.perf_counter_ns()
+            pubs, sends = target.pubs, target.sends
+            next_ns = time.perf_counter_ns()
+            for _ in range(count):
+                now = time.perf_counter_ns()
+                if now < next_ns:
+                    time.sleep((next_ns - now) * 1e-9)
+                elif now - next_ns > period_ns:
+                    segment.late_ticks += 1
+                    next_ns = now  # re-anchor the grid: no burst of catch-up ticks
+                next_ns += period_ns
+                tick = target.tick
+                target.tick += 1
+                sample = self.stream.sample((time.perf_counter_ns() - t_start) * 1e-9)
+                rt_ns, pc_ns = time.time_ns(), time.perf_counter_ns()
+                stamp = joints.header.stamp
+                stamp.sec, stamp.nanosec = divmod(rt_ns, 1_000_000_000)
+                for which, x in (('proximal', sample.x1), ('distal', sample.x2)):
+                    msg = contacts[which]
+                    msg.header.stamp = stamp
+                    msg.point.x = x
+                    pubs[which].publish(msg)
+                joints.position = [sample.theta1, encode_tick(sample.theta2, tick)]
+                joints.velocity = [sample.theta1_rate, 0.0]
+                pubs['joints'].publish(joints)
+                sends[tick] = (rt_ns, pc_ns)
+            segment.end_tick = target.tick
+            time.sleep(DRAIN_S)
+            segment.cpu_s = _cpu_s(target.pid) - cpu0
+            segment.wall_s = (time.perf_counter_ns() - wall0) * 1e-9
+            target.current = None
+            self.log(f'  {segment.node:<20} {segment.rate_hz:6.0f} Hz  '
+                     f'{segment.end_tick - segment.first_tick:5d} ticks  '
+                     f'{len(segment.records):5d} outputs  late {segment.late_ticks}')
+
+
+# -- analysis ---------------------------------------------------------------------------------
+
+
+@dataclass
+class Result:
+    """Latencies (us) and counts of one node at one rate, over its measured segments."""
+
+    latency_us: list[float] = field(default_factory=list)     # send -> node publishes
+    probe_us: list[float] = field(default_factory=list)       # send -> probe callback
+    ticks: int = 0
+    inputs: int = 0
+    published: int = 0
+    received: int = 0
+    answered: int = 0          # JointStates that produced an output
+    cpu_s: float = 0.0
+    wall_s: float = 0.0
+    late_ticks: int = 0
+
+    @property
+    def input_losses(self) -> int:
+        """Inputs that the node did not process (transport or its reader queue)."""
+        return self.inputs - self.published
+
+    @property
+    def output_losses(self) -> int:
+        """Outputs published but not received here."""
+        return self.published - self.received
+
+
+def _completions(node: str, segment: Segment) -> dict[int, tuple[int, int, int]]:
+    """Tick -> (probe ns, source ns, reception ns) of the output completing that tick."""
+    done: dict[int, tuple[int, int, int]] = {}
+    if node == GRASP:
+        for now, src, rcv, _, _, theta2, _ in segment.records:
+            if theta2 > 0.0 and math.isfinite(theta2):
+                done.setdefault(decode_tick(theta2), (now, src, rcv))
+        return done
+    seen: dict[int, int] = {}
+    for now, src, rcv, _, _, sec, nsec in segment.records:
+        key = int(sec) * 1_000_000_000 + int(nsec)
+        seen[key] = seen.get(key, 0) + 1
+        if seen[key] == 3:
+            done[key] = (now, src, rcv)
+    return done
+
+
+def analyse(raw: dict[str, Any]) -> dict[tuple[str, float], Result]:
+    """Latencies and counts of each node at each rate."""
+    targets: dict[str, Target] = raw['targets']
+    results: dict[tuple[str, float], Result] = {}
+    last_seq = {GRASP: 0, PASS: 0}
+    for segment in raw['segments']:
+        target = targets[segment.node]
+        seqs = [r[3] for r in segment.records]
+        top = max(seqs, default=last_seq[segment.node])
+        published = top - last_seq[segment.node]
+        last_seq[segment.node] = top
+        if not segment.measured:
+            continue
+        res = results.setdefault((segment.node, segment.rate_hz), Result())
+        done = _completions(segment.node, segment)
+        ticks = range(segment.first_tick, segment.end_tick)
+        res.ticks += len(ticks)
+        res.inputs += 3 * len(ticks)
+        res.published += published
+        res.received += len(segment.records)
+        res.cpu_s += segment.cpu_s
+        res.wall_s += segment.wall_s
+        res.late_ticks += segment.late_ticks
+        if segment.node == GRASP:
+            res.answered += sum(1 for k in ticks if k in done)
+        else:
+            res.answered += sum(1 for k in ticks if target.sends[k][0] in done)
+        for k in range(segment.measured_tick, segment.end_tick):
+            rt_ns, pc_ns = target.sends[k]
+            key = k if segment.node == GRASP else rt_ns
+            if key in done:
+                now, src, _ = done[key]
+                res.latency_us.append((src - rt_ns) * 1e-3)
+                res.probe_us.append((now - pc_ns) * 1e-3)
+    return results
+
+
+def _pct(values: list[float], q: float) -> float:
+    return float(np.percentile(values, q)) if values else math.nan
+
+
+def rows_from(results: dict[tuple[str, float], Result]) -> list[dict[str, Any]]:
+    """Return the benchmark rows (see the module docstring)."""
+    lo, hi = RATE_LOW_HZ, RATE_HIGH_HZ
+    g, p = results[(GRASP, lo)], results[(PASS, lo)]
+    rows: list[dict[str, Any]] = []
+    for kind, attr in (('node_latency', 'latency_us'), ('probe_latency', 'probe_us')):
+        gv, pv = getattr(g, attr), getattr(p, attr)
+        p99_g, p99_p = _pct(gv, 99), _pct(pv, 99)
+        rows += [
+            {'name': f'{kind}_p50[{PASS}, {lo:g} Hz]', 'value': _pct(pv, 50), 'unit': 'us'},
+            {'name': f'{kind}_p99[{PASS}, {lo:g} Hz]', 'value': p99_p, 'unit': 'us'},
+            {'name': f'{kind}_p50[{GRASP}, {lo:g} Hz]', 'value': _pct(gv, 50), 'unit': 'us',
+             'baseline': f'{PASS} p50', 'baseline_value': _pct(pv, 50),
+             'ratio': _pct(gv, 50) / _pct(pv, 50)},
+            {'name': f'{kind}_p99[{GRASP}, {lo:g} Hz]', 'value': p99_g, 'unit': 'us',
+             'baseline': f'{PASS} p99', 'baseline_value': p99_p, 'ratio': p99_g / p99_p},
+        ]
+        if kind == 'node_latency':
+            rows.append({'name': f'{kind}_p99_ratio[{GRASP} / {PASS}, {lo:g} Hz]',
+                         'value': p99_g / p99_p, 'unit': '', 'target': P99_RATIO_TARGET})
+    cpu_g, cpu_p = g.cpu_s / g.ticks * 1e6, p.cpu_s / p.ticks * 1e6
+    rows += [
+        {'name': f'node_cpu_per_tick[{PASS}, {lo:g} Hz]', 'value': cpu_p, 'unit': 'us'},
+        {'name': f'node_cpu_per_tick[{GRASP}, {lo:g} Hz]', 'value': cpu_g, 'unit': 'us',
+         'baseline': f'{PASS} CPU per tick', 'baseline_value': cpu_p, 'ratio': cpu_g / cpu_p},
+    ]
+    gh, ph = results[(GRASP, hi)], results[(PASS, hi)]
+    for name, res in ((PASS, ph), (GRASP, gh)):
+        row = {'name': f'joint_states_answered[{name}, {hi:g} Hz]', 'value': res.answered,
+               'unit': 'msgs', 'baseline': 'JointStates sent', 'baseline_value': res.ticks,
+               'ratio': res.answered / res.ticks}
+        if name == GRASP:
+            row['target'] = 'ratio >= 1'
+        rows.append(row)
+    # An instant is lost if no output reflects all three of its inputs. The pass-through's
+    # loss rate at the same rate is what transport and rclpy lose; beyond it, the node.
+    transport_rate = (ph.ticks - ph.answered) / ph.ticks
+    expected = round(transport_rate * gh.ticks)
+    lost = gh.ticks - gh.answered
+    node_drops = max(lost - expected, 0)
+    dds_drops = min(lost, expected)
+    rows.append({'name': f'drops_node[{GRASP}, {hi:g} Hz]', 'value': node_drops,
+                 'unit': 'instants', 'baseline': f'{PASS} loss rate x instants',
+                 'baseline_value': expected, 'target': 0})
+    rows.append({'name': f'drops_dds[{GRASP}, {hi:g} Hz]', 'value': dds_drops,
+                 'unit': 'instants', 'baseline': 'instants sent', 'baseline_value': gh.ticks})
+    return rows
+
+
+def details(results: dict[tuple[str, float], Result]) -> str:
+    """Return the counts, CPU load and latency tails of each node, for the printed report."""
+    lines = ['node                  rate   ticks  inputs  published  received  answered  '
+             'in_lost  out_lost  late  node_cpu  p50/p99/max to node publish (us)']
+    for (name, rate), r in sorted(results.items(), key=lambda kv: (kv[0][1], kv[0][0])):
+        lat = r.latency_us
+        lines.append(
+            f'{name:<20} {rate:5.0f} {r.ticks:7d} {r.inputs:7d} {r.published:10d} '
+            f'{r.received:9d} {r.answered:9d} {r.input_losses:8d} {r.output_losses:9d} '
+            f'{r.late_ticks:5d} {r.cpu_s / r.wall_s:8.0%}  '
+            f'{_pct(lat, 50):.0f}/{_pct(lat, 99):.0f}/{max(lat, default=math.nan):.0f}')
+    return '\n'.join(lines)
+
+
+def run(domain_id: int = DOMAIN_ID) -> list[dict[str, Any]]:
+    """Return the benchmark rows (see the module docstring)."""
+    return rows_from(analyse(Bench(domain_id).run()))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print a table, or run the pass-through node."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--pass-through', action='store_true',
+                        help='run the pass-through node (used by the benchmark itself)')
+    parser.add_argument('--domain-id', type=int, default=DOMAIN_ID)
+    parser.add_argument('--json', metavar='FILE', help='also write the rows as JSON')
+    parser.add_argument('--node-cmd', nargs='+', default=None,
+                        help='command starting the monitor (default: python -m '
+                             'grasp_state_monitor.node); --ros-args ... is appended')
+    args, _ = parser.parse_known_args(argv)
+    if args.pass_through:
+        return pass_through_main(args.domain_id, PASS_PREFIX)
+    from run_all import format_table
+
+    bench = Bench(args.domain_id, args.node_cmd)
+    print(f'bench_node: set 2, slide outcome {bench.stream.slide_outcome}, DDS on 127.0.0.1 '
+          f'domain {args.domain_id}', file=sys.stderr, flush=True)
+    results = analyse(bench.run())
+    rows = rows_from(results)
+    print(format_table(rows))
+    print()
+    print(details(results))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2, default=str) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
