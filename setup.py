@@ -30,6 +30,7 @@ setup(
             'grasp-state-demo = grasp_state_monitor.cli.demo:main',
             'grasp-state-replay = grasp_state_monitor.cli.replay:main',
             'grasp-state-sim = grasp_state_monitor.cli.sim:main',
+            'grasp-state-play = grasp_state_monitor.cli.play:main',
         ],
     },
 )

@@ -1,5 +1,20 @@
-"""rosbag2 recording of simulated runs and of node outputs (rosbags, ROS 2 Jazzy types)."""
+"""Bags with rosbags: read the monitor's inputs, record simulated runs and node outputs.
 
+* :mod:`~grasp_state_monitor.bags.reader`: read joint states, contacts and /clock from
+  rosbag2 (sqlite3, mcap) and ROS 1 bags (:func:`read_samples`, :class:`TopicMap`);
+* :mod:`~grasp_state_monitor.bags.writer`: write rosbag2 bags (ROS 2 Jazzy types);
+* :mod:`~grasp_state_monitor.bags.player`: play a bag into a running node over DDS and
+  record the node's outputs (imports rclpy when used; not imported here).
+"""
+
+from grasp_state_monitor.bags.reader import (
+    BagError,
+    ClockSample,
+    ContactSample,
+    JointSample,
+    read_samples,
+    TopicMap,
+)
 from grasp_state_monitor.bags.writer import (
     BagWriteError,
     clock,
@@ -16,10 +31,16 @@ from grasp_state_monitor.bags.writer import (
 __all__ = [
     'EPOCH_NS',
     'STORAGES',
+    'BagError',
     'BagWriteError',
+    'ClockSample',
+    'ContactSample',
+    'JointSample',
+    'TopicMap',
     'clock',
     'joint_state',
     'point_stamped',
+    'read_samples',
     'samples_to_messages',
     'write_bag',
     'write_ground_truth',

@@ -66,7 +66,7 @@ class TopicMap:
     @classmethod
     def for_fingers(cls, fingers: Sequence[str], overrides: Mapping[str, Any] | None = None
                     ) -> TopicMap:
-        """Default topics for the named fingers, with optional overrides.
+        """Return the default topics of the named fingers, with optional overrides.
 
         ``overrides`` is the mapping of a ``--topics-from`` YAML file::
 
