@@ -1,31 +1,48 @@
-"""``grasp-state-demo``: the live monitor on a scripted finger, over DDS on loopback.
+"""``grasp-state-demo``: the live monitor on a MuJoCo scenario, over DDS on loopback.
 
 Examples::
 
     grasp-state-demo
-    grasp-state-demo --config config/set2.yaml --out demo_output --duration 10
+    grasp-state-demo --scenario set1_opening_ejection --rate 0.25 --out demo_output
+    grasp-state-demo --list
+    grasp-state-demo --scripted --duration 10
 
-The demo confines DDS to 127.0.0.1 (a domain id of its own), starts the grasp-state monitor
-node in this process on a bundled finger (Table 1 set 2 by default) and a second node that
-plays a scripted finger over the same DDS: joint states and the two contact topics at 50 Hz.
+By default the demo confines DDS to 127.0.0.1 (a domain id of its own), simulates a scenario
+of the MuJoCo catalogue (Table 1 set 2, closing ejection, by default), writes its rosbag2 bag
+to ``DIR/<scenario>/bag`` and MuJoCo's ground truth to ``DIR/<scenario>/ground_truth.json``,
+starts the grasp-state monitor node in this process with the scenario's finger
+(``DIR/<scenario>/config.yaml``, or the bundled ``config/set2.yaml`` when the finger is the
+same) and ``use_sim_time``, and plays the bag into it with
+:class:`~grasp_state_monitor.bags.player.BagPlayer` and ``/clock``, slowed down by
+``--rate`` (the catalogue runs last less than a second of simulated time). The terminal shows
+the monitor's outcome and its changes as they arrive on /diagnostics (bag time in s since the
+start of the run, finger, level, outcome, message), then a verdict: the monitor's predicted
+outcome, its first warning, the loss of the object in MuJoCo and the lead time. The plane
+image the node publishes is saved as ``DIR/grasp_plane.png`` (and one snapshot per outcome,
+``DIR/grasp_plane_<OUTCOME>.png``).
 
-The script: (1) a stable two-contact grasp; (2) the proximal contact is lost at a state of
-the closing-ejection region and the contact slides along its trajectory (paper eq. 14) to
-the fingertip, where the object is ejected; (3) the finger opens; (4) a regrasp with the
-distal contact only slides to the equilibrium locus and rests there. The terminal shows the
-monitor's outcome and its changes as they arrive on /diagnostics (time, finger, level,
-outcome, message); the plane image the node publishes is saved as ``DIR/grasp_plane.png``
-(and one snapshot per outcome, ``DIR/grasp_plane_<OUTCOME>.png``).
+``--scripted`` runs the former demo, which needs no MuJoCo: a second node plays a scripted
+finger over the same DDS (joint states and the two contact topics at 50 Hz): (1) a stable
+two-contact grasp; (2) the proximal contact is lost at a state of the closing-ejection
+region and the contact slides along its trajectory (paper eq. 14) to the fingertip, where
+the object is ejected; (3) the finger opens; (4) a regrasp with the distal contact only
+slides to the equilibrium locus and rests there. Times are then wall-clock seconds.
+
+Exit status: 0 on success, 1 if MuJoCo is not available, a file cannot be written or no
+report arrived, 2 for bad options or an unknown scenario.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
+import shutil
 import sys
+import threading
 import time
 from typing import Any
 
@@ -38,11 +55,26 @@ from grasp_state_monitor.statics import contact_forces
 from grasp_state_monitor.supervisor import build_model, FingerModel, FingerSettings, PlaneSettings
 import numpy as np
 
-__all__ = ['FingerScript', 'build_parser', 'default_config', 'main']
+__all__ = ['DEFAULT_SCENARIO', 'Change', 'DemoError', 'FingerScript', 'build_parser',
+           'default_config', 'main', 'scenario_parameters']
 
+PROG = 'grasp-state-demo'
+#: Catalogue scenario of the default run: Table 1 set 2, region 2 of Fig. 10.
+DEFAULT_SCENARIO = 'set2_closing_ejection'
+#: Default playback speed factor of the scenario's bag (bag seconds per wall second).
+DEFAULT_RATE = 0.1
+#: Sample rate of the simulated sensors (Hz), as ``grasp-state-sim`` records by default.
+SIM_RATE_HZ = 200.0
+#: Plane images per second asked of the node (Hz).
+IMAGE_RATE_HZ = 5.0
 #: Publication rate of the scripted finger (Hz).
 STREAM_RATE_HZ = 50.0
 _LEVELS = ('OK', 'WARN', 'ERROR', 'STALE')
+_OUTCOMES = frozenset(o.value for o in Outcome)
+_LOSSES = frozenset(o.value for o in Outcome if not o.is_stable)
+_TERMINATIONS = {'tip': 'the object left at the fingertip',
+                 'separated': 'the distal contact separated',
+                 'rest': 'the finger came to rest', 'timeout': 'no rest and no loss'}
 
 
 def default_config(name: str = 'set2.yaml') -> Path:
@@ -61,18 +93,61 @@ def default_config(name: str = 'set2.yaml') -> Path:
 def build_parser() -> argparse.ArgumentParser:
     """Return the argument parser of ``grasp-state-demo``."""
     parser = argparse.ArgumentParser(
-        prog='grasp-state-demo',
-        description='Run the grasp-state monitor live on a scripted finger (DDS on 127.0.0.1 '
-                    'only): a stable grasp, a closing ejection, a regrasp that converges.')
-    parser.add_argument('--config', type=Path, default=None,
-                        help='ROS 2 parameter file of the finger (default: bundled set2.yaml)')
+        prog=PROG,
+        description='Run the grasp-state monitor live (DDS on 127.0.0.1 only) on a MuJoCo '
+                    'scenario played from its bag, and compare its prediction with what '
+                    'MuJoCo did; or, with --scripted, on a scripted finger.')
+    parser.add_argument('--scenario', default=DEFAULT_SCENARIO, metavar='NAME',
+                        help=f'catalogue scenario to simulate (default: {DEFAULT_SCENARIO}; '
+                             'see --list)')
+    parser.add_argument('--list', action='store_true',
+                        help='list the catalogue scenarios and exit')
+    parser.add_argument('--rate', type=float, default=DEFAULT_RATE, metavar='F',
+                        help='playback speed factor of the bag (default: '
+                             f'{DEFAULT_RATE:g}, i.e. ten times slower than real time)')
     parser.add_argument('--out', type=Path, default=Path('demo_output'),
-                        help='directory for grasp_plane.png (default: ./demo_output)')
-    parser.add_argument('--duration', type=float, default=10.0,
-                        help='length of the script in seconds (default: 10)')
+                        help='directory for the bag, ground truth and grasp_plane.png '
+                             '(default: ./demo_output)')
     parser.add_argument('--domain-id', type=int, default=90 + os.getpid() % 12,
                         help='ROS_DOMAIN_ID of the demo (default: 90..101, from the pid)')
+    scripted = parser.add_argument_group('scripted finger (no MuJoCo needed)')
+    scripted.add_argument('--scripted', action='store_true',
+                          help='play the scripted finger instead of a MuJoCo scenario')
+    scripted.add_argument('--config', type=Path, default=None,
+                          help='ROS 2 parameter file of the finger (default: bundled '
+                               'set2.yaml)')
+    scripted.add_argument('--duration', type=float, default=None,
+                          help='length of the script in seconds (default: 10)')
     return parser
+
+
+def scenario_parameters(scenario: Any) -> dict[str, Any]:
+    """Return the node's parameter-file mapping for a catalogue scenario's finger.
+
+    The finger is named ``finger``; its model and contact are the scenario's, and the
+    actuator joint ``finger_actuator`` of the bag gives the live Ta.
+
+    Args:
+        scenario: A :class:`~grasp_state_monitor.sim.simulate.Scenario`.
+
+    Returns:
+        ``{'grasp_state_monitor': {'ros__parameters': {...}}}``.
+    """
+    ros = {
+        'fingers': ['finger'],
+        'finger': {'model': _plain(scenario.model), 'contact': _plain(scenario.contact),
+                   'joints': {'actuator': 'finger_actuator'}},
+    }
+    return {parameters.NODE_NAME: {'ros__parameters': ros}}
+
+
+def _plain(value: Any) -> Any:
+    """Return nested mappings and sequences as dicts and lists (for YAML)."""
+    if isinstance(value, dict) or hasattr(value, 'items'):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
 
 
 # -- the scripted finger (ROS-free) -----------------------------------------------------------
@@ -196,6 +271,24 @@ class FingerScript:
 # -- the ROS part ------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class Change:
+    """A change of a finger's level or outcome, as the monitor reported it.
+
+    Attributes:
+        t: Time of the report (s): bag time since the start of the run, or wall-clock time
+            since the start of the demo with ``--scripted``; None before the first input.
+        level: 'OK', 'WARN', 'ERROR' or 'STALE'.
+        outcome: An :class:`~grasp_state_monitor.outcome.Outcome` value, NO_CONTACT or STALE.
+        message: The monitor's message.
+    """
+
+    t: float | None
+    level: str
+    outcome: str
+    message: str
+
+
 def _save_png(msg: Any, path: Path) -> None:
     from PIL import Image as PilImage
 
@@ -205,7 +298,71 @@ def _save_png(msg: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def _run(args: argparse.Namespace, config: Path) -> int:
+def _stamp(t: float | None) -> str:
+    return '[     -- s]' if t is None else f'[{t:7.3f} s]'
+
+
+class _Console:
+    """Print one finger's /diagnostics changes and live state; save the plane images.
+
+    Args:
+        finger: Finger name (the status' hardware id).
+        out: Directory of the PNG files.
+        clock: Time (s) of a status from its key-values (None if unknown).
+        live_period_s: Wall-clock seconds between two lines of live state.
+    """
+
+    def __init__(self, finger: str, out: Path, clock: Callable[[dict[str, str]], float | None],
+                 live_period_s: float) -> None:
+        self.finger = finger
+        self.out = out
+        self.clock = clock
+        self.live_period_s = live_period_s
+        self.changes: list[Change] = []
+        self.outcome = ''
+        self.images = 0
+        self._shown: tuple[int, str] | None = None
+        self._saved: set[str] = set()
+        self._next_live = math.inf
+        self._lock = threading.Lock()
+
+    def on_diagnostics(self, msg: Any) -> None:
+        """Print a status of the finger if its level or outcome changed, or live state."""
+        for status in msg.status:
+            if status.hardware_id != self.finger:
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            outcome = values.get('outcome', '?')
+            code = status.level[0]
+            level = _LEVELS[code] if code < len(_LEVELS) else str(code)
+            t = self.clock(values)
+            head = f'{_stamp(t)} {self.finger:<8} {level:<5} {outcome:<20}'
+            with self._lock:
+                self.outcome = outcome
+                wall = time.monotonic()
+                if self._shown != (code, outcome):
+                    self._shown = (code, outcome)
+                    self._next_live = wall + self.live_period_s
+                    self.changes.append(Change(t, level, outcome, status.message))
+                    print(f'{head} {status.message}', flush=True)
+                elif wall >= self._next_live:
+                    self._next_live = wall + self.live_period_s
+                    print(f"{head}   live: k2/l2 = {values.get('k2_over_l2', '?')}, "
+                          f"theta2 = {values.get('theta2 (rad)', '?')} rad, "
+                          f"time to event {values.get('time_to_event (s)', '?')} s",
+                          flush=True)
+
+    def on_image(self, msg: Any) -> None:
+        """Save the plane image, and a snapshot for an outcome not seen in an image yet."""
+        _save_png(msg, self.out / 'grasp_plane.png')
+        self.images += 1
+        outcome = self.outcome
+        if outcome and outcome not in self._saved:
+            self._saved.add(outcome)
+            _save_png(msg, self.out / f'grasp_plane_{outcome}.png')
+
+
+def _run_scripted(args: argparse.Namespace, config: Path) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped
     from grasp_state_monitor.node import ConfigurationError, GraspStateMonitorNode
@@ -224,9 +381,15 @@ def _run(args: argparse.Namespace, config: Path) -> int:
     name = settings.name
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
+    start = time.monotonic()
 
+    def elapsed() -> float:
+        return time.monotonic() - start
+
+    console = _Console(name, out, lambda _values: elapsed(), live_period_s=1.0)
     context = Context()
-    rclpy.init(args=['--ros-args', '--params-file', str(config)], context=context)
+    rclpy.init(args=['--ros-args', '--params-file', str(config), '--log-level',
+                     f'{parameters.NODE_NAME}:=warn'], context=context)
     monitor = None
     driver = None
     try:
@@ -237,48 +400,9 @@ def _run(args: argparse.Namespace, config: Path) -> int:
         joints = driver.create_publisher(JointState, node_config.joint_states_topic, 10)
         contacts = {w: driver.create_publisher(PointStamped, settings.topic(w), 10)
                     for w in ('proximal', 'distal')}
-        start = time.monotonic()
-        shown: dict[str, tuple[int, str]] = {}
-        images: dict[str, Any] = {}
-        saved: set[str] = set()
-        current = {'outcome': ''}
-        live = {'next': 1.0}
-
-        def elapsed() -> float:
-            return time.monotonic() - start
-
-        def on_diagnostics(msg: DiagnosticArray) -> None:
-            for status in msg.status:
-                if status.hardware_id != name:
-                    continue
-                values = {kv.key: kv.value for kv in status.values}
-                outcome = values.get('outcome', '?')
-                key = (status.level[0], outcome)
-                current['outcome'] = outcome
-                level = _LEVELS[key[0]] if key[0] < len(_LEVELS) else str(key[0])
-                head = f'[{elapsed():6.2f} s] {name:<8} {level:<5} {outcome:<20}'
-                if shown.get(name) != key:
-                    shown[name] = key
-                    live['next'] = elapsed() + 1.0
-                    print(f'{head} {status.message}', flush=True)
-                elif elapsed() >= live['next']:
-                    live['next'] += 1.0
-                    print(f"{head}   live: k2/l2 = {values.get('k2_over_l2', '?')}, "
-                          f"theta2 = {values.get('theta2 (rad)', '?')} rad, "
-                          f"time to event {values.get('time_to_event (s)', '?')} s",
-                          flush=True)
-
-        def on_image(msg: Image) -> None:
-            images['latest'] = msg
-            _save_png(msg, out / 'grasp_plane.png')
-            outcome = current['outcome']
-            if outcome and outcome not in saved:
-                saved.add(outcome)
-                _save_png(msg, out / f'grasp_plane_{outcome}.png')
-
-        driver.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 50)
+        driver.create_subscription(DiagnosticArray, '/diagnostics', console.on_diagnostics, 50)
         driver.create_subscription(Image, f'/{monitor.get_name()}/{name}/grasp_plane',
-                                   on_image, 5)
+                                   console.on_image, 5)
         phase = {'index': -1}
 
         def on_stream() -> None:
@@ -286,7 +410,7 @@ def _run(args: argparse.Namespace, config: Path) -> int:
             index = max(i for i, (t0, _) in enumerate(script.phases) if t >= t0)
             if index != phase['index']:
                 phase['index'] = index
-                print(f'[{t:6.2f} s] script   {script.phases[index][1]}', flush=True)
+                print(f'{_stamp(t)} script   {script.phases[index][1]}', flush=True)
             s = script.sample(t)
             stamp = driver.get_clock().now().to_msg()
             for which, x in (('proximal', s.x1), ('distal', s.x2)):
@@ -300,12 +424,13 @@ def _run(args: argparse.Namespace, config: Path) -> int:
             state.header.stamp = stamp
             joints.publish(state)
 
-        driver.create_timer(1.0 / STREAM_RATE_HZ, on_stream)
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(monitor)
         executor.add_node(driver)
-        print(f'grasp-state-demo: {config.name}, finger {name!r} ({settings.shape}), '
+        print(f'{PROG} --scripted: {config.name}, finger {name!r} ({settings.shape}), '
               f'{args.duration:g} s, DDS on 127.0.0.1 domain {args.domain_id}', flush=True)
+        start = time.monotonic()
+        driver.create_timer(1.0 / STREAM_RATE_HZ, on_stream)
         while elapsed() < script.duration + 0.3:
             executor.spin_once(timeout_sec=0.02)
         executor.shutdown()
@@ -322,30 +447,272 @@ def _run(args: argparse.Namespace, config: Path) -> int:
             if node is not None:
                 node.destroy_node()
         context.try_shutdown()
+    _print_png(out)
+    return 0
+
+
+def _print_png(out: Path) -> None:
     png = out / 'grasp_plane.png'
     if png.is_file():
         print(f'plane image: {png}', flush=True)
     else:
         print('no plane image was received', flush=True)
+
+
+# -- the MuJoCo scenario -----------------------------------------------------------------------
+
+
+class DemoError(Exception):
+    """The demo cannot run (a file cannot be written, MuJoCo is missing); exit status 1."""
+
+
+def _write_scenario_files(scenario: Any, target: Path) -> tuple[Any, Path, bool]:
+    """Simulate the scenario and write its bag, ground truth and the node's parameter file.
+
+    Returns:
+        (SimResult, parameter file, whether it is the bundled set2.yaml).
+
+    Raises:
+        DemoError: A file cannot be written, or the output is in the way.
+    """
+    from grasp_state_monitor.bags.writer import BagWriteError, write_bag, write_ground_truth
+    from grasp_state_monitor.sim import SimConfigError, simulate
+    import yaml
+
+    bag = target / 'bag'
+    if bag.exists():
+        if not (bag / 'metadata.yaml').is_file():
+            raise DemoError(f'{bag}: exists and is not a rosbag2 bag; choose another --out')
+        shutil.rmtree(bag)  # the bag of an earlier demo run
+    try:
+        run = simulate(scenario, rate=SIM_RATE_HZ)
+        write_bag(run.samples, bag)
+        write_ground_truth(run.truth, target / 'ground_truth.json')
+    except (SimConfigError, BagWriteError) as exc:
+        raise DemoError(str(exc)) from exc
+    params = scenario_parameters(scenario)
+    values = parameters.flatten_parameters(params[parameters.NODE_NAME]['ros__parameters'])
+    ours = parameters.config_from_overrides(values).monitor.fingers[0]
+    bundled = default_config()
+    if bundled.is_file():
+        theirs = parameters.config_from_overrides(
+            parameters.read_parameters_file(bundled)).monitor.fingers[0]
+        if (theirs.finger, theirs.shape) == (ours.finger, ours.shape):
+            return run, bundled, True
+    config = target / 'config.yaml'
+    try:
+        config.write_text(f'# Node parameters of the MuJoCo scenario {scenario.name} '
+                          f'(written by {PROG}).\n' + yaml.safe_dump(params, sort_keys=False),
+                          encoding='utf-8')
+    except OSError as exc:
+        raise DemoError(f'{config}: {exc}') from exc
+    return run, config, False
+
+
+def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
+    from diagnostic_msgs.msg import DiagnosticArray
+    from grasp_state_monitor.bags.player import BagPlayer
+    from grasp_state_monitor.bags.reader import BagError
+    from grasp_state_monitor.bags.writer import EPOCH_NS
+    from grasp_state_monitor.node import ConfigurationError, GraspStateMonitorNode
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.logging import LoggingSeverity
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import Image
+
+    out: Path = args.out
+    target = out / scenario.name
+    run, config, bundled = _write_scenario_files(scenario, target)
+    truth = run.truth
+    node_config = parameters.config_from_overrides(parameters.read_parameters_file(config))
+    settings: FingerSettings = node_config.monitor.fingers[0]
+    name = settings.name
+    epoch_s = EPOCH_NS * 1e-9
+
+    def bag_time(values: dict[str, str]) -> float | None:
+        try:
+            t = float(values.get('stamp (s)', 'nan')) - epoch_s
+        except ValueError:
+            return None
+        return t if t >= -1e-9 else None
+
+    console = _Console(name, out, bag_time, live_period_s=0.5)
+    duration = run.sim_time
+    print(f'{PROG}: scenario {scenario.name}: {scenario.description}', flush=True)
+    print(f'  MuJoCo: {duration:.3f} s simulated, {len(run.samples)} samples at '
+          f'{SIM_RATE_HZ:g} Hz -> {target / "bag"} (+ ground_truth.json)', flush=True)
+    print(f'  node: {parameters.NODE_NAME} in this process, '
+          f'{"bundled " if bundled else ""}{config}, finger {name!r} ({settings.shape}), '
+          f'use_sim_time, DDS on 127.0.0.1 domain {args.domain_id}', flush=True)
+
+    context = Context()
+    rclpy.init(args=['--ros-args', '--params-file', str(config), '--log-level',
+                     f'{parameters.NODE_NAME}:=warn'], context=context)
+    monitor = None
+    driver = None
+    executor = None
+    spinner = None
+    try:
+        # The player's publishers exist before the node, so that the node's best-effort
+        # readers match them during its start-up.
+        driver = rclpy.create_node('grasp_state_demo', context=context)
+        player = BagPlayer(driver, target / 'bag', rate=args.rate)
+        diagnostics = driver.create_subscription(DiagnosticArray, '/diagnostics',
+                                                 console.on_diagnostics, 50)
+        monitor = GraspStateMonitorNode(
+            context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
+                                                  Parameter('image_rate',
+                                                            value=IMAGE_RATE_HZ)])
+        monitor.get_logger().set_level(LoggingSeverity.WARN)  # the demo prints the changes
+        images = driver.create_subscription(
+            Image, f'/{monitor.get_name()}/{name}/grasp_plane', console.on_image, 5)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(monitor)
+        executor.add_node(driver)
+        spinner = threading.Thread(target=executor.spin, name='demo_spin', daemon=True)
+        spinner.start()
+        matched = player.wait_for_subscribers(10.0)
+        deadline = time.monotonic() + 10.0
+        while (diagnostics.get_publisher_count() == 0 or images.get_publisher_count() == 0) \
+                and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if not matched:
+            print(f'{PROG}: warning: the node has not subscribed to every topic of the bag; '
+                  'playing anyway', file=sys.stderr, flush=True)
+        time.sleep(0.3)
+        print(f'  playing {duration:.3f} s of bag time at rate {args.rate:g} '
+              f'({duration / args.rate:.1f} s); bag time in s since the start of the run:',
+              flush=True)
+        stats = player.play()
+        time.sleep(max(0.5, 2.0 / IMAGE_RATE_HZ))  # the last reports and a last image
+        executor.shutdown()
+        spinner.join(timeout=5.0)
+    except ConfigurationError:
+        return 1
+    except BagError as exc:
+        print(f'{PROG}: {exc}', file=sys.stderr)
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    except Exception:
+        if context.ok():
+            raise
+        return 0  # a signal shut the context down while a callback ran
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if spinner is not None:
+            spinner.join(timeout=5.0)
+        for node in (driver, monitor):
+            if node is not None:
+                node.destroy_node()
+        context.try_shutdown()
+    print(f'  played {stats.total} messages in {stats.wall_duration_s:.2f} s', flush=True)
+    if not console.changes:
+        print(f'{PROG}: no report of the monitor was received', file=sys.stderr)
+        return 1
+    _print_verdict(console.changes, truth, args.rate)
+    _print_png(out)
     return 0
 
 
+def _print_verdict(changes: list[Change], truth: Any, rate: float) -> None:
+    """Print the monitor's prediction next to MuJoCo's ground truth (bag seconds)."""
+    lost = truth.time_lost
+    before = [c for c in changes if c.outcome in _OUTCOMES and c.t is not None
+              and (lost is None or c.t < lost)]
+    predicted = before[-1] if before else None
+    warning = next((c for c in changes if c.level in ('WARN', 'ERROR')
+                    and c.outcome in _LOSSES and c.t is not None), None)
+    agree = predicted is not None and predicted.outcome == truth.outcome
+    print(f'verdict: {"the monitor agrees with MuJoCo" if agree else "MISMATCH"}', flush=True)
+    if predicted is None:
+        print('  predicted outcome:  none (no grasp state was reported)')
+    else:
+        print(f'  predicted outcome:  {predicted.outcome} (since t = {predicted.t:.3f} s)')
+    ended = _TERMINATIONS.get(truth.termination, truth.termination)
+    print(f'  ground truth:       {truth.outcome} (MuJoCo: {ended})')
+    if warning is None:
+        print('  first warning:      none')
+    else:
+        print(f'  first warning:      t = {warning.t:.3f} s ({warning.level} '
+              f'{warning.outcome})')
+    if lost is None:
+        print('  observed loss:      none (the object is held)')
+    else:
+        print(f'  observed loss:      t = {lost:.3f} s (ground truth)')
+    if lost is not None and warning is not None and warning.t is not None:
+        lead = lost - warning.t
+        print(f'  lead time:          {lead:.3f} s ({lead / rate:.2f} s on the terminal at '
+              f'rate {rate:g})')
+    else:
+        print('  lead time:          -')
+    sys.stdout.flush()
+
+
+def _load_catalogue() -> Any:
+    """Return the scenario catalogue module (imports MuJoCo).
+
+    Raises:
+        DemoError: MuJoCo cannot be imported.
+    """
+    try:
+        from grasp_state_monitor.sim import scenarios
+    except (ImportError, OSError) as exc:
+        raise DemoError(f'MuJoCo is not available ({type(exc).__name__}: {exc}); install it '
+                        f'(pip install mujoco) or run `{PROG} --scripted`, which needs no '
+                        'MuJoCo') from None
+    return scenarios
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Run the demo; return the exit status (0 ok, 1 bad config, 2 usage)."""
+    """Run the demo; return the exit status (0 ok, 1 failure, 2 usage)."""
     args = build_parser().parse_args(argv)
-    if not args.duration > 0.0:
-        print('grasp-state-demo: --duration must be > 0', file=sys.stderr)
-        return 2
-    config = args.config or default_config()
+    if args.scripted:
+        if args.duration is None:
+            args.duration = 10.0
+        if not args.duration > 0.0:
+            print(f'{PROG}: --duration must be > 0', file=sys.stderr)
+            return 2
+    else:
+        given = [o for o, v in (('--config', args.config), ('--duration', args.duration))
+                 if v is not None]
+        if given:
+            print(f'{PROG}: {" and ".join(given)} apply to --scripted only', file=sys.stderr)
+            return 2
+        if not args.rate > 0.0:
+            print(f'{PROG}: --rate must be > 0', file=sys.stderr)
+            return 2
     try:
-        confine_dds_to_loopback(args.domain_id)
-    except ValueError as exc:
-        print(f'grasp-state-demo: --domain-id: {exc}', file=sys.stderr)
-        return 2
-    try:
-        return _run(args, config)
+        if args.scripted:
+            scenario = None
+        else:
+            catalogue = _load_catalogue()
+            if args.list:
+                width = max(len(n) for n in catalogue.CATALOGUE)
+                for name, item in catalogue.CATALOGUE.items():
+                    print(f'{name:<{width}}  {item.expected or "-":<20}  {item.description}')
+                return 0
+            if args.scenario not in catalogue.CATALOGUE:
+                print(f'{PROG}: unknown scenario {args.scenario!r}; known scenarios:\n  '
+                      + '\n  '.join(catalogue.scenario_names()), file=sys.stderr)
+                return 2
+            scenario = catalogue.get_scenario(args.scenario)
+        try:
+            confine_dds_to_loopback(args.domain_id)
+        except ValueError as exc:
+            print(f'{PROG}: --domain-id: {exc}', file=sys.stderr)
+            return 2
+        if scenario is None:
+            return _run_scripted(args, args.config or default_config())
+        return _run_scenario(args, scenario)
+    except DemoError as exc:
+        print(f'{PROG}: {exc}', file=sys.stderr)
+        return 1
     except parameters.ParameterError as exc:
-        print(f'grasp-state-demo: {exc}', file=sys.stderr)
+        print(f'{PROG}: {exc}', file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         return 0
