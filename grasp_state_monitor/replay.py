@@ -261,6 +261,7 @@ def _salvaged_samples(bag: Path, topics: TopicMap) -> Iterator[Sample]:
 _U32 = struct.Struct('<I')
 _F64 = struct.Struct('<d')
 _TIME_LEN = struct.Struct('<iII')        # stamp.sec, stamp.nanosec, frame_id length
+_TIME = struct.Struct('<iI')             # stamp.sec, stamp.nanosec
 
 
 def _cdr_string(buf: bytes, pos: int) -> tuple[str, int]:
@@ -297,7 +298,14 @@ def _doubles(buf: bytes, pos: int) -> tuple[tuple[float, ...], int]:
     end = pos + 8 * n
     if end > len(buf):
         raise ValueError(f'{n} doubles at offset {pos} run past the message')
-    return struct.unpack_from(f'<{n}d', buf, pos), end
+    unpack = _DOUBLES.get(n)
+    if unpack is None:
+        unpack = _DOUBLES[n] = struct.Struct(f'<{n}d').unpack_from
+    return unpack(buf, pos), end
+
+
+#: Compiled ``<nd`` layouts by count, for :func:`_doubles`.
+_DOUBLES: dict[int, Callable[[bytes, int], tuple[float, ...]]] = {}
 
 
 class _Decoder:
@@ -316,32 +324,55 @@ class _Decoder:
             self.contact_of[prox] = (finger, 'proximal')
             self.contact_of[dist] = (finger, 'distal')
         self._ts: Any = None
+        # The bytes from the frame id's length to the end of the joint names of the last
+        # JointState, its names and where they end: the next message with the same bytes
+        # there has the same names (a robot publishes the same ones every time).
+        self._names: tuple[bytes, tuple[str, ...], int] = (b'', (), 0)
+        # Frame id bytes (length and text) of the last contact of each topic, its text and
+        # where it ends.
+        self._frames: dict[str, tuple[bytes, str, int]] = {}
 
     def __call__(self, topic: str, t_ns: int, raw: bytes) -> Sample:
         receive = t_ns * 1e-9
         if raw[1:2] != b'\x01':                    # not CDR little endian: rosbags decodes
             return self._slow(topic, receive, raw)
         if topic == self.joint_states:
-            stamp, _, pos = _header(raw)
-            pos = _align(pos, 4)
-            (count,) = _U32.unpack_from(raw, pos)
-            pos += 4
-            names = []
-            for _ in range(count):
-                name, pos = _cdr_string(raw, _align(pos, 4))
-                names.append(name)
+            known, names, pos = self._names
+            if not (pos and raw[12:pos] == known):
+                _, _, pos = _header(raw)
+                pos = _align(pos, 4)
+                (count,) = _U32.unpack_from(raw, pos)
+                pos += 4
+                decoded = []
+                for _ in range(count):
+                    name, pos = _cdr_string(raw, _align(pos, 4))
+                    decoded.append(name)
+                names = tuple(decoded)
+                self._names = (raw[12:pos], names, pos)
+            sec, nanosec = _TIME.unpack_from(raw, 4)
+            stamp = sec + nanosec * 1e-9
             positions, pos = _doubles(raw, pos)
             velocities, pos = _doubles(raw, pos)
             efforts, _ = _doubles(raw, pos)
-            return JointSample(stamp if stamp > 0.0 else receive, tuple(names), positions,
+            return JointSample(stamp if stamp > 0.0 else receive, names, positions,
                                velocities, efforts, receive)
         where = self.contact_of.get(topic)
         if where is not None:
-            stamp, frame, pos = _header(raw)
+            known_frame = self._frames.get(topic)
+            if known_frame is not None and raw[12:known_frame[2]] == known_frame[0]:
+                sec, nanosec = _TIME.unpack_from(raw, 4)
+                stamp = sec + nanosec * 1e-9
+                frame, pos = known_frame[1], known_frame[2]
+            else:
+                stamp, frame, pos = _header(raw)
+                self._frames[topic] = (raw[12:pos], frame, pos)
             (x,) = _F64.unpack_from(raw, _align(pos, 8))
             return ContactSample(stamp if stamp > 0.0 else receive, where[0], where[1], x,
                                  frame, receive)
-        sec, nanosec, _ = _TIME_LEN.unpack_from(raw + bytes(4), 4)
+        if len(raw) >= 12:
+            sec, nanosec = _TIME.unpack_from(raw, 4)
+        else:                                       # too short: the same error as before
+            sec, nanosec, _ = _TIME_LEN.unpack_from(raw + bytes(4), 4)
         return ClockSample(sec + nanosec * 1e-9, receive)
 
     def _slow(self, topic: str, receive: float, raw: bytes) -> Sample:
@@ -710,8 +741,9 @@ class BagReplay:
                 now)
         else:
             return
-        for name, report in update.reports.items():
-            self._note(name, report)
+        if update.reports:
+            for name, report in update.reports.items():
+                self._note(name, report)
 
     def _note(self, name: str, r: FingerReport) -> None:
         if self.keep_rows:

@@ -22,6 +22,7 @@ radians, N m.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 import functools
 import math
@@ -32,6 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = [
+    'DC_TOLERANCE',
     'EVENT_BASE',
     'EVENT_DEGENERATE',
     'EVENT_EQUILIBRIUM',
@@ -40,6 +42,8 @@ __all__ = [
     'EVENT_LIMIT',
     'EVENT_LOST',
     'ContactFamily',
+    'March',
+    'TrajectoryMemo',
     'classify_states',
     'event_outcome',
     'event_outcome_codes',
@@ -356,113 +360,315 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
     grid. Units: m, rad, N m.
     """
     ta = finger.actuator.torque if torque is None else float(torque)
-    th_tab, r_tab = _r_table(finger)
-    l1, l2, mu = finger.l1, finger.l2, finger.friction
-    kk, rest = finger.spring.stiffness, finger.spring.rest_angle
-    tmin, tmax = finger.theta2_min, finger.theta2_max
+    slide = _Slide(finger, ta)
+    begin = slide.start(family, k2, theta2)
+    if type(begin) is March:
+        return begin
+    return slide.march(family, k2, theta2, begin, samples)[0]
 
-    def margins(k: float, th: float, sb: float) -> tuple[float, list[float]]:
-        r = float(np.interp(th, th_tab, r_tab))
-        t2 = -kk * (th - rest)
+
+#: Relative tolerance on the trajectory parameter dc (with l1 + dc as the scale) within which
+#: :class:`TrajectoryMemo` treats two states as lying on the same contact trajectory. Rounding
+#: leaves about 1e-16 of a fixed object's dc. A change of dc by the tolerance moves the end of
+#: a slide by about 4e-9 (at most 6e-8 measured, rad and relative k2): what a change of the
+#: measured state itself by 1e-9 does, and far below the march's own worst case (about 1e-5,
+#: see :class:`TrajectoryMemo`).
+DC_TOLERANCE = 1e-9
+
+
+class TrajectoryMemo:
+    """:func:`march_state` for successive live states of one finger, reusing the last march.
+
+    While the object is fixed, the successive states of a slide lie on one contact
+    trajectory (same dc of the :class:`ContactFamily`) and end at the same event. The memo
+    keeps the last march (dc, direction of motion, start, the event's beta and its
+    :class:`March`). A new state is answered from it without marching when the torque is
+    the same, ``|dc - dc_last| <= DC_TOLERANCE (l1 + dc_last)``, it moves in the same
+    direction (same sign of f1), is not at rest or on a joint limit, and its beta lies
+    between the last start (inclusive) and the event (exclusive) in the direction of motion:
+    the answer is the same event and end state, with ``travel = |beta_event - beta|``.
+    Every other state is marched (and remembered if it slides). The start test is the
+    march's own, so rest states are answered exactly as :func:`march_state` answers them.
+
+    Accuracy: a fresh march from a later state of the slide samples the rest of the same
+    trajectory on another grid and locates the same event crossing; the two agree to the
+    march's accuracy (against a 64x finer march, in rad and relative k2: typically 1e-12;
+    at worst about 1e-5 for a fresh march from a late state of a circle slide, while the kept
+    end was within 2e-7). Within :data:`DC_TOLERANCE` the change of dc adds at most about
+    6e-8.
+
+    Args:
+        finger: The finger.
+        family: Its contact trajectory family (point, circle, or a line's vertex as a point).
+        samples: Samples of each march (see :func:`march_state`).
+    """
+
+    __slots__ = ('_finger', '_memo', '_slide', '_tol', 'family', 'marched', 'reused',
+                 'samples')
+
+    def __init__(self, finger: Finger, family: ContactFamily, samples: int = 256) -> None:
+        self._finger = finger
+        self.family = family
+        self.samples = samples
+        self._slide: _Slide | None = None
+        # (dc, beta direction, start beta, event beta, March) of the last slide marched.
+        self._memo: tuple[float, float, float, float, March] | None = None
+        self._tol = DC_TOLERANCE
+        #: Number of states answered from the memo, and number of marches run.
+        self.reused = 0
+        self.marched = 0
+
+    def reset(self) -> None:
+        """Forget the last march."""
+        self._memo = None
+
+    def march(self, k2: float, theta2: float, torque: float | None = None) -> March:
+        """Return what :func:`march_state` returns for this state (see the class docstring)."""
+        ta = self._finger.actuator.torque if torque is None else float(torque)
+        slide = self._slide
+        if slide is None or slide.ta != ta:
+            slide = self._slide = _Slide(self._finger, ta)
+            self._memo = None
+        family = self.family
+        begin = slide.start(family, k2, theta2)
+        if type(begin) is March:
+            return begin
+        sb, dc, beta0, start = begin
+        memo = self._memo
+        if (memo is not None and start == EVENT_NONE and sb == memo[1]
+                and abs(dc - memo[0]) <= self._tol * (slide.l1 + memo[0])
+                and sb * (beta0 - memo[2]) >= 0.0 and sb * (memo[3] - beta0) > 0.0):
+            # On the kept trajectory, between its start and its event: the same end.
+            self.reused += 1
+            m = memo[4]
+            return March(m.event, m.final_k2, m.final_theta2, abs(memo[3] - beta0),
+                         m.beta_direction, m.theta2_direction)
+        self.marched += 1
+        m, beta_end = slide.march(family, k2, theta2, begin, self.samples)
+        if start == EVENT_NONE and m.travel > 0.0:
+            self._memo = (dc, sb, beta0, beta_end, m)
+        return m
+
+
+try:  # the compiled kernel of np.interp, without its wrapper's checks (same values)
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # pragma: no cover - other numpy layouts
+    _interp = np.interp
+
+_START_EVENTS = (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE, EVENT_FRICTION)
+_CROSS_EVENTS = (*_START_EVENTS, EVENT_EQUILIBRIUM)
+
+
+@functools.lru_cache(maxsize=64)
+def _r_lists(finger: Finger) -> tuple[list[float], list[float]]:
+    th, r = _r_table(finger)
+    return th.tolist(), r.tolist()
+
+
+class _Slide:
+    """The march of :func:`march_state` for one finger at one actuation torque ``ta``."""
+
+    __slots__ = ('kk', 'l1', 'l2', 'mu', 'n_tab', 'r_list', 'r_tab', 'rest', 'ta', 'th_list',
+                 'th_tab', 'tmax', 'tmin', 'wide')
+
+    def __init__(self, finger: Finger, ta: float) -> None:
+        self.ta = ta
+        self.th_tab, self.r_tab = _r_table(finger)
+        self.th_list, self.r_list = _r_lists(finger)
+        self.n_tab = len(self.th_list)
+        self.l1, self.l2, self.mu = finger.l1, finger.l2, finger.friction
+        self.kk, self.rest = finger.spring.stiffness, finger.spring.rest_angle
+        self.tmin, self.tmax = finger.theta2_min, finger.theta2_max
+        self.wide = self.tmax - self.tmin > math.pi  # a range this wide may wrap at +-pi
+
+    def r_at(self, th: float) -> float:
+        """``float(np.interp(th, th_tab, r_tab))``, value for value, without numpy."""
+        xs, ys, n = self.th_list, self.r_list, self.n_tab
+        if th != th:
+            return th
+        if th < xs[0]:
+            return ys[0]
+        if th > xs[n - 1]:
+            return ys[n - 1]
+        j = bisect.bisect_right(xs, th) - 1
+        if j == n - 1 or xs[j] == th:
+            return ys[j]
+        slope = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])
+        r = slope * (th - xs[j]) + ys[j]
+        if r != r:
+            r = slope * (th - xs[j + 1]) + ys[j + 1]
+            if r != r and ys[j] == ys[j + 1]:
+                r = ys[j]
+        return r
+
+    def margins(self, k: float, th: float, sb: float) -> list[float]:
+        """Margins of the events at one state, index = EVENT_* code (positive: not reached).
+
+        Moving with d beta/dt of sign sb, g has the sign of -sb until the locus; the friction
+        band is entered where -sb g falls to the band's half-width. Both margins are smooth
+        along the slide.
+        """
+        ta = self.ta
+        r = self.r_at(th)
+        t2 = -self.kk * (th - self.rest)
         n = t2 - r * ta
         d = ta * (1.0 + r) - t2
-        g = k * d - l1 * math.cos(th) * n
-        band = l1 * mu * abs(math.sin(th)) * n if mu > 0.0 else -math.inf
-        # Margins, index = EVENT_* code (positive: not reached). Moving with d beta/dt of
-        # sign sb, g has the sign of -sb until the locus; the friction band is entered where
-        # -sb g falls to the band's half-width. Both margins are smooth along the slide.
-        return g, [math.inf, -sb * g - band, d, n, k, min(th - tmin, tmax - th), -sb * g]
+        g = k * d - self.l1 * math.cos(th) * n
+        mu = self.mu
+        band = self.l1 * mu * abs(math.sin(th)) * n if mu > 0.0 else -math.inf
+        return [math.inf, -sb * g - band, d, n, k, min(th - self.tmin, self.tmax - th), -sb * g]
 
-    g0, _ = margins(k2, theta2, 1.0)
-    sb = -1.0 if g0 > 0.0 else 1.0
-    _, m0 = margins(k2, theta2, sb)
-    rc = family.radius
-    cx = l1 + k2 * math.cos(theta2) - rc * math.sin(theta2)
-    cy = k2 * math.sin(theta2) + rc * math.cos(theta2)
-    dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
-    start = next((ev for ev in (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE,
-                                EVENT_FRICTION) if m0[ev] <= 0.0), EVENT_NONE)
-    if g0 == 0.0 or start not in (EVENT_NONE, EVENT_LIMIT):
-        return March(start or EVENT_EQUILIBRIUM, k2, theta2, 0.0, 0, 0)
-    end = sb * family.beta_limit(dc, l2)
-    betas = beta0 + (end - beta0) * _unit_samples(samples)
-    k2s, ths = family.to_state(dc, betas)
-    if start == EVENT_LIMIT:
-        # Resting on a limit unless the motion leads back into the joint range.
-        step = ths[1] - theta2
-        if not ((theta2 <= tmin and step > 0.0) or (theta2 >= tmax and step < 0.0)):
-            return March(EVENT_LIMIT, k2, theta2, 0.0, 0, 0)
-    r = np.interp(ths, th_tab, r_tab)
-    t2 = kk * (rest - ths)
-    n = t2 - r * ta
-    d = (1.0 + r) * ta - t2
-    g = k2s * d - l1 * np.cos(ths) * n
-    stop = (g * sb >= 0.0) | (n <= 0.0) | (d <= 0.0) | (k2s <= 0.0) | (ths <= tmin) | (
-        ths >= tmax)
-    if mu > 0.0:
-        stop |= np.abs(g) <= l1 * mu * np.abs(np.sin(ths)) * n
-    if tmax - tmin > math.pi:  # a range this wide may wrap round at +-pi
-        stop[1:] |= np.abs(np.diff(ths)) > math.pi
-    stop[0] = False
-    k = int(stop.argmax())
-    if not stop[k]:
-        dth = _wrapped(ths[-1] - ths[-2])
-        if dth == 0.0:  # starting at the fingertip: no samples to difference
-            dth = float(_theta2_direction(family, np.array(dc), np.array(end), np.array(sb)))
-        return March(EVENT_EXIT, l2, float(ths[-1]), abs(end - beta0), int(sb),
-                     1 if dth > 0 else -1)
-    ba, bb = float(betas[k - 1]), float(betas[k])
-    ka, kb = float(k2s[k - 1]), float(k2s[k])
-    ta_, tb = float(ths[k - 1]), float(ths[k])
-    if abs(_wrapped(tb - ta_)) > _FAST_THETA2:
-        # theta2 moves fast here (near the distal joint): find the first stopping sub-sample.
-        sub = ba + (bb - ba) * _unit_samples(_REFINE_SAMPLES)
-        sk2, sth = family.to_state(dc, sub)
-        r = np.interp(sth, th_tab, r_tab)
-        t2 = kk * (rest - sth)
+    def start(self, family: ContactFamily, k2: float, theta2: float
+              ) -> March | tuple[float, float, float, int]:
+        """Run the march's start test: a :class:`March` at rest, else (sb, dc, beta0, start).
+
+        ``sb`` is the sign of d beta/dt, ``(dc, beta0)`` the state's trajectory parameters
+        and ``start`` EVENT_LIMIT for a state on a joint limit (it may move away), else
+        EVENT_NONE.
+        """
+        ta = self.ta
+        r = self.r_at(theta2)
+        t2 = -self.kk * (theta2 - self.rest)
         n = t2 - r * ta
-        d = (1.0 + r) * ta - t2
-        g = sk2 * d - l1 * np.cos(sth) * n
-        sub_stop = (g * sb >= 0.0) | (n <= 0.0) | (d <= 0.0) | (sk2 <= 0.0) | (sth <= tmin) | (
-            sth >= tmax)
-        if mu > 0.0:
-            sub_stop |= np.abs(g) <= l1 * mu * np.abs(np.sin(sth)) * n
-        sub_stop[1:] |= np.abs(np.diff(sth)) > math.pi
-        sub_stop[0] = False
-        q = int(sub_stop.argmax()) if sub_stop.any() else _REFINE_SAMPLES - 1
-        ba, bb = float(sub[q - 1]), float(sub[q])
-        ka, kb = float(sk2[q - 1]), float(sk2[q])
-        ta_, tb = float(sth[q - 1]), float(sth[q])
-    dth = _wrapped(tb - ta_)
-    if abs(tb - ta_) > math.pi:
-        # Went round +-pi between two samples: the joint limit there.
-        ev, b, fk2, fth = EVENT_LIMIT, bb, kb, math.copysign(math.pi, ta_)
-    else:
-        # The first of the events crossed in the interval, by linear interpolation of each
-        # margin (several events may lie between two samples).
-        _, ma = margins(ka, ta_, sb)
-        _, mb = margins(kb, tb, sb)
+        d = ta * (1.0 + r) - t2
+        g0 = k2 * d - self.l1 * math.cos(theta2) * n
+        sb = -1.0 if g0 > 0.0 else 1.0
+        inside = min(theta2 - self.tmin, self.tmax - theta2)
+        if inside <= 0.0:
+            start = EVENT_LIMIT
+        elif k2 <= 0.0:
+            start = EVENT_BASE
+        elif n <= 0.0:
+            start = EVENT_LOST
+        elif d <= 0.0:
+            start = EVENT_DEGENERATE
+        elif self.mu > 0.0 and -sb * g0 - self.l1 * self.mu * abs(math.sin(theta2)) * n <= 0.0:
+            start = EVENT_FRICTION
+        else:
+            start = EVENT_NONE
+        if g0 == 0.0 or start not in (EVENT_NONE, EVENT_LIMIT):
+            return March(start or EVENT_EQUILIBRIUM, k2, theta2, 0.0, 0, 0)
+        rc = family.radius
+        cx = self.l1 + k2 * math.cos(theta2) - rc * math.sin(theta2)
+        cy = k2 * math.sin(theta2) + rc * math.cos(theta2)
+        return sb, math.hypot(cx, cy), math.atan2(cy, cx), start
 
-        def fraction(e: int) -> float:
-            fa, fb = ma[e], mb[e]
-            return min(max(fa / (fa - fb), 0.0), 1.0) if fa != fb else 1.0
+    def _stops(self, family: ContactFamily, dc: float, sb: float, betas: FloatArray
+               ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        """States and stop flags of trajectory samples (the first sample is never a stop)."""
+        ta, l1 = self.ta, self.l1
+        k2s, ths = family.to_state(dc, betas)
+        r = _interp(ths, self.th_tab, self.r_tab, None, None)
+        if self.kk == 0.0:
+            # No spring: T2 is +-0, so n = -(R Ta) and d = (1 + R) Ta exactly (up to the sign
+            # of a zero, which no test below sees).
+            rt = r * ta
+            d = (1.0 + r) * ta
+            g = k2s * d + l1 * np.cos(ths) * rt
+            stop = rt >= 0.0
+            n = -rt if self.mu > 0.0 else rt
+        else:
+            t2 = self.kk * (self.rest - ths)
+            n = t2 - r * ta
+            d = (1.0 + r) * ta - t2
+            g = k2s * d - l1 * np.cos(ths) * n
+            stop = n <= 0.0
+        # g * sb >= 0 with sb = +-1, exactly.
+        stop |= (g >= 0.0) if sb > 0.0 else (g <= 0.0)
+        stop |= d <= 0.0
+        stop |= k2s <= 0.0
+        stop |= ths <= self.tmin
+        stop |= ths >= self.tmax
+        if self.mu > 0.0:
+            stop |= np.abs(g) <= l1 * self.mu * np.abs(np.sin(ths)) * n
+        return k2s, ths, stop
 
-        crossed = [e for e in (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE,
-                               EVENT_FRICTION, EVENT_EQUILIBRIUM) if mb[e] <= 0.0]
-        ev = min(crossed, key=fraction) if crossed else EVENT_EQUILIBRIUM
-        b = ba + (fraction(ev) if crossed else 1.0) * (bb - ba)
-        fk2, fth = family.state_at(dc, b)
-        fa, fb = ma[ev], mb[ev]
-        for _ in range(_POLISH if crossed else 0):  # regula falsi on the event's margin
-            fm = margins(fk2, fth, sb)[1][ev]
-            if fm == 0.0 or not fa > 0.0 >= fb:
-                break
-            ba, fa, bb, fb = (b, fm, bb, fb) if fm > 0.0 else (ba, fa, b, fm)
-            b = ba + fa / (fa - fb) * (bb - ba)
+    def march(self, family: ContactFamily, k2: float, theta2: float,
+              begin: tuple[float, float, float, int], samples: int) -> tuple[March, float]:
+        """March a state that :meth:`start` found moving; also return the event's beta."""
+        sb, dc, beta0, start = begin
+        tmin, tmax = self.tmin, self.tmax
+        end = sb * family.beta_limit(dc, self.l2)
+        unit = _unit_samples(samples)
+        span = end - beta0
+        if start == EVENT_LIMIT:
+            # Resting on a limit unless the motion leads back into the joint range (the
+            # first sample after the state says which way theta2 goes).
+            step = family.to_state(dc, beta0 + span * unit[1:2])[1][0] - theta2
+            if not ((theta2 <= tmin and step > 0.0) or (theta2 >= tmax and step < 0.0)):
+                return March(EVENT_LIMIT, k2, theta2, 0.0, 0, 0), beta0
+        betas = beta0 + span * unit
+        k2s, ths, stop = self._stops(family, dc, sb, betas)
+        if self.wide:
+            stop[1:] |= np.abs(np.diff(ths)) > math.pi
+        stop[0] = False
+        k = int(stop.argmax())
+        if not stop[k]:
+            dth = _wrapped(ths[-1] - ths[-2])
+            if dth == 0.0:  # starting at the fingertip: no samples to difference
+                dth = float(_theta2_direction(family, np.array(dc), np.array(end),
+                                              np.array(sb)))
+            return March(EVENT_EXIT, self.l2, float(ths[-1]), abs(end - beta0), int(sb),
+                         1 if dth > 0 else -1), end
+        return self._event(family, dc, sb, beta0, betas, k2s, ths, k)
+
+    def _event(self, family: ContactFamily, dc: float, sb: float, beta0: float,
+               betas: FloatArray, k2s: FloatArray, ths: FloatArray, k: int
+               ) -> tuple[March, float]:
+        """Locate the event between samples k - 1 and k (the first stop)."""
+        ta, l1, mu = self.ta, self.l1, self.mu
+        tmin, tmax = self.tmin, self.tmax
+        ba, bb = float(betas[k - 1]), float(betas[k])
+        ka, kb = float(k2s[k - 1]), float(k2s[k])
+        ta_, tb = float(ths[k - 1]), float(ths[k])
+        if abs(_wrapped(tb - ta_)) > _FAST_THETA2:
+            # theta2 moves fast here (near the distal joint): find the first stopping sub-sample.
+            sub = ba + (bb - ba) * _unit_samples(_REFINE_SAMPLES)
+            sk2, sth = family.to_state(dc, sub)
+            r = _interp(sth, self.th_tab, self.r_tab, None, None)
+            t2 = self.kk * (self.rest - sth)
+            n = t2 - r * ta
+            d = (1.0 + r) * ta - t2
+            g = sk2 * d - l1 * np.cos(sth) * n
+            sub_stop = (g * sb >= 0.0) | (n <= 0.0) | (d <= 0.0) | (sk2 <= 0.0) | (
+                sth <= tmin) | (sth >= tmax)
+            if mu > 0.0:
+                sub_stop |= np.abs(g) <= l1 * mu * np.abs(np.sin(sth)) * n
+            sub_stop[1:] |= np.abs(np.diff(sth)) > math.pi
+            sub_stop[0] = False
+            q = int(sub_stop.argmax()) if sub_stop.any() else _REFINE_SAMPLES - 1
+            ba, bb = float(sub[q - 1]), float(sub[q])
+            ka, kb = float(sk2[q - 1]), float(sk2[q])
+            ta_, tb = float(sth[q - 1]), float(sth[q])
+        dth = _wrapped(tb - ta_)
+        if abs(tb - ta_) > math.pi:
+            # Went round +-pi between two samples: the joint limit there.
+            ev, b, fk2, fth = EVENT_LIMIT, bb, kb, math.copysign(math.pi, ta_)
+        else:
+            # The first of the events crossed in the interval, by linear interpolation of
+            # each margin (several events may lie between two samples).
+            ma = self.margins(ka, ta_, sb)
+            mb = self.margins(kb, tb, sb)
+
+            def fraction(e: int) -> float:
+                fa, fb = ma[e], mb[e]
+                return min(max(fa / (fa - fb), 0.0), 1.0) if fa != fb else 1.0
+
+            crossed = [e for e in _CROSS_EVENTS if mb[e] <= 0.0]
+            ev = min(crossed, key=fraction) if crossed else EVENT_EQUILIBRIUM
+            b = ba + (fraction(ev) if crossed else 1.0) * (bb - ba)
             fk2, fth = family.state_at(dc, b)
-    if ev == EVENT_LIMIT:  # on the limit it reached
-        fth = tmin if abs(fth - tmin) <= abs(fth - tmax) else tmax
-    return March(ev, fk2, fth, abs(b - beta0), int(sb), 1 if dth > 0 else -1)
+            fa, fb = ma[ev], mb[ev]
+            for _ in range(_POLISH if crossed else 0):  # regula falsi on the event's margin
+                fm = self.margins(fk2, fth, sb)[ev]
+                if fm == 0.0 or not fa > 0.0 >= fb:
+                    break
+                ba, fa, bb, fb = (b, fm, bb, fb) if fm > 0.0 else (ba, fa, b, fm)
+                b = ba + fa / (fa - fb) * (bb - ba)
+                fk2, fth = family.state_at(dc, b)
+        if ev == EVENT_LIMIT:  # on the limit it reached
+            fth = tmin if abs(fth - tmin) <= abs(fth - tmax) else tmax
+        return March(ev, fk2, fth, abs(b - beta0), int(sb), 1 if dth > 0 else -1), b
 
 
 @functools.lru_cache(maxsize=8)

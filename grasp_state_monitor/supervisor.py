@@ -23,14 +23,16 @@ What a report says (all decided here, nowhere else):
 * Fresh inputs without a distal contact: no grasp state; **OK**, outcome ``NO_CONTACT``,
   message "no object in contact".
 * Otherwise the grasp state (k2/l2, theta2, f1, f2) and the exact prediction of
-  :func:`~grasp_state_monitor.prediction.predict_grasp`. f1 needs k1: the proximal contact
-  location when that contact is present, else l1/2 (only its sign matters then, paper
-  sect. 3.1). The level is **OK** for a two-contact grasp held with f1, f2 >= 0 and for a
-  distal-only grasp at rest on a stable end (travel <= ``rest_travel`` rad); **WARN** for a
-  grasp that ends stable after sliding (travel > ``rest_travel``), one held by friction
-  (STABLE_FRICTION), or a resting distal-only grasp near a frontier (a plane cell within
-  ``frontier_margin`` cells has a non-stable outcome); **ERROR** for a predicted ejection,
-  DISTAL_CONTACT_LOST or DEGENERATE.
+  :func:`~grasp_state_monitor.prediction.predict_grasp`, made by one
+  :class:`~grasp_state_monitor.prediction.LivePredictor` per finger (renewed with the model),
+  which reuses the march of a slide while the states stay on its trajectory. f1 needs k1:
+  the proximal contact location when that contact is present, else l1/2 (only its sign
+  matters then, paper sect. 3.1). The level is **OK** for a two-contact grasp held with
+  f1, f2 >= 0 and for a distal-only grasp at rest on a stable end (travel <= ``rest_travel``
+  rad); **WARN** for a grasp that ends stable after sliding (travel > ``rest_travel``), one
+  held by friction (STABLE_FRICTION), or a resting distal-only grasp near a frontier (a plane
+  cell within ``frontier_margin`` cells has a non-stable outcome); **ERROR** for a predicted
+  ejection, DISTAL_CONTACT_LOST or DEGENERATE.
 * Samples are joined by header stamp: the state is evaluated at the newest stamp that the
   joint stream and every live contact stream have reached, with each stream's sample at or
   before that time (so a contact message arriving before the joint message of the same
@@ -49,6 +51,7 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Mapping, Sequence
+import dataclasses
 from dataclasses import dataclass, field
 import enum
 import math
@@ -62,7 +65,7 @@ from grasp_state_monitor.contact import ContactShape
 from grasp_state_monitor.finger import Finger
 from grasp_state_monitor.outcome import Outcome
 from grasp_state_monitor.plane import GraspPlane
-from grasp_state_monitor.prediction import predict_grasp, Prediction
+from grasp_state_monitor.prediction import LivePredictor, Prediction
 from grasp_state_monitor.sliding import ContactFamily
 from grasp_state_monitor.statics import contact_forces_at
 import numpy as np
@@ -119,6 +122,10 @@ CONTACTS = ('proximal', 'distal')
 
 _NAN = math.nan
 _STABLE_BY_CODE = np.array([o.is_stable for o in Outcome])
+#: Outcome properties by member, for the per-report hot path.
+_STABLE = frozenset(o for o in Outcome if o.is_stable)
+_VALUE = {o: o.value for o in Outcome}
+_CODE = {o: o.code for o in Outcome}
 #: Smoothing factor of the finite-difference rate (weight of the newest difference).
 _RATE_SMOOTHING = 0.5
 #: Samples kept per input stream for the join by stamp.
@@ -475,6 +482,23 @@ class FingerReport:
         return '+'.join(names) or 'none'
 
 
+_REPORT_DEFAULTS = {f.name: f.default for f in dataclasses.fields(FingerReport)
+                    if f.default is not dataclasses.MISSING}
+
+
+def _report(**fields: Any) -> FingerReport:
+    """Return ``FingerReport(**fields)``, built without the frozen per-field __setattr__.
+
+    The supervisor's hot path makes one report per joined instant; this is the same frozen
+    instance (equal, hashable, same repr) at a fraction of the cost.
+    """
+    report = object.__new__(FingerReport)
+    attrs = report.__dict__
+    attrs.update(_REPORT_DEFAULTS)
+    attrs.update(fields)
+    return report
+
+
 @dataclass(frozen=True)
 class Status:
     """A diagnostic status as plain data (diagnostic_msgs/DiagnosticStatus).
@@ -596,6 +620,9 @@ class _Contact:
 
 def _at(samples: deque[Any], t: float) -> Any:
     """Return the newest sample stamped at or before ``t``, else the oldest one kept."""
+    newest = samples[-1]
+    if newest.stamp_s <= t:
+        return newest
     for sample in reversed(samples):
         if sample.stamp_s <= t:
             return sample
@@ -621,6 +648,8 @@ class FingerSupervisor:
         self.reset()
         self._problem_count = 0
         self._last_problem = ''
+        # (model, pending, problem count) -> shape, plane and input problem texts.
+        self._texts: tuple[tuple[object, ...], tuple[str, str, str]] | None = None
 
     # -- configuration ----------------------------------------------------------------------
 
@@ -633,6 +662,11 @@ class FingerSupervisor:
     def model(self) -> FingerModel:
         """The model in use (finger, shape, plane)."""
         return self._model
+
+    @property
+    def predictor(self) -> LivePredictor | None:
+        """The exact predictor of the current model's slides (None before the first one)."""
+        return self._predictor
 
     @property
     def model_pending(self) -> bool:
@@ -659,6 +693,7 @@ class FingerSupervisor:
             if final:
                 self._pending_model = False
             self._rec = None
+            self._predictor = None
 
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
@@ -672,9 +707,12 @@ class FingerSupervisor:
         self._joints: deque[_Joints] = deque(maxlen=_HISTORY)
         self._contacts: dict[str, deque[_Contact]] = {
             w: deque(maxlen=_HISTORY) for w in CONTACTS}
+        self._prox_buf, self._dist_buf = self._contacts['proximal'], self._contacts['distal']
         self._memo: tuple[tuple[Any, ...], Any] | None = None
+        self._predictor: LivePredictor | None = None
         self._effort: tuple[float, float] | None = None
         self._rec: Recommendation | None = None
+        self._rec_advice = ''
         self._rec_outcome: str | None = None
         self._rec_time = -math.inf
 
@@ -740,27 +778,33 @@ class FingerSupervisor:
         configured one (an empty frame id is accepted), ``x`` is infinite or outside
         [0, l], or its stamp is older than the last accepted one of that stream.
         """
-        if which not in CONTACTS:
+        if which == 'proximal':
+            settings = self.settings
+            expected, length = settings.proximal_frame, self._model.finger.l1
+        elif which == 'distal':
+            settings = self.settings
+            expected, length = settings.distal_frame, self._model.finger.l2
+        else:
             raise ValueError(f"which must be 'proximal' or 'distal' (got {which!r})")
-        source = self.settings.topic(which) or f'{self.name}/contact/{which}'
-        expected = self.settings.frame(which)
         if frame_id and expected and frame_id != expected:
+            source = self._source(which)
             return self._problem(
                 'frame_mismatch', source,
                 f"{source}: frame_id '{frame_id}' is not the {which} phalanx frame "
                 f"'{expected}'")
         if math.isinf(x):
+            source = self._source(which)
             return self._problem('non_finite', source, f'{source}: contact x = {x} is infinite')
-        finger = self._model.finger
-        length = finger.l1 if which == 'proximal' else finger.l2
         if not math.isnan(x) and not -_LENGTH_TOLERANCE * length <= x <= length * (
                 1.0 + _LENGTH_TOLERANCE):
+            source = self._source(which)
             return self._problem(
                 'contact_out_of_range', source,
                 f'{source}: contact x = {x:.6g} lies outside the {which} phalanx '
                 f'[0, {length:.6g}]')
         stream = self._contacts[which]
         if stream and stamp_s < stream[-1].stamp_s:
+            source = self._source(which)
             return self._problem(
                 'non_monotonic', source,
                 f'{source}: stamp {stamp_s:.6f} s is older than the last accepted one '
@@ -768,18 +812,31 @@ class FingerSupervisor:
         stream.append(_Contact(stamp_s, x))
         return []
 
+    def _source(self, which: str) -> str:
+        return self.settings.topic(which) or f'{self.name}/contact/{which}'
+
     # -- update --------------------------------------------------------------------------------
 
     def _stale(self, now_s: float, message: str, model: FingerModel) -> FingerReport:
         self._rec = None
         self._rec_outcome = None
         joints = self._joints[-1] if self._joints else None
-        return FingerReport(
-            self.name, Level.STALE, STALE, STALE_CODE, message, now_s,
+        shape_text, plane_text, problems_text = self._context(model)
+        return _report(
+            finger=self.name, level=Level.STALE, outcome=STALE, outcome_code=STALE_CODE,
+            message=message, now_s=now_s,
             stamp_s=joints.stamp_s if joints else _NAN,
             theta2=joints.theta2 if joints else _NAN,
-            contact_shape=str(model.shape), plane=self._plane_text(model),
-            input_problems=self._problems_text())
+            contact_shape=shape_text, plane=plane_text, input_problems=problems_text)
+
+    def _context(self, model: FingerModel) -> tuple[str, str, str]:
+        """Return the shape, plane and input problem texts of a report (kept until changed)."""
+        key = (model, self._pending_model, self._problem_count, self._last_problem)
+        texts = self._texts
+        if texts is None or texts[0] != key:
+            texts = self._texts = (key, (str(model.shape), self._plane_text(model),
+                                         self._problems_text()))
+        return texts[1]
 
     def _plane_text(self, model: FingerModel) -> str:
         text = model.describe()
@@ -808,55 +865,61 @@ class FingerSupervisor:
 
     def _update(self, now_s: float, only_if_new: bool) -> FingerReport | None:
         model = self._model
-        settings = self.settings
         mon = self.monitor
-        if not self._joints:
+        joints_buf = self._joints
+        if not joints_buf:
+            settings = self.settings
             return self._stale(
                 now_s, f'no input yet: no joint state for {settings.proximal_joint}, '
                        f'{settings.distal_joint}', model)
-        newest = self._joints[-1]
-        age = now_s - newest.stamp_s
+        newest = joints_buf[-1]
+        t_joint = newest.stamp_s
+        age = now_s - t_joint
         if age > mon.joint_timeout:
             return self._stale(
                 now_s, f'joint state is {age:.2f} s old (joint_timeout {mon.joint_timeout:g} s)',
                 model)
-        missing = [settings.topic(w) or w for w in CONTACTS if not self._contacts[w]]
-        if missing:
+        prox_buf, dist_buf = self._prox_buf, self._dist_buf
+        if not prox_buf or not dist_buf:
+            settings = self.settings
+            missing = [settings.topic(w) or w for w in CONTACTS if not self._contacts[w]]
             return self._stale(now_s, f"no input yet: no contact message on {', '.join(missing)}",
                                model)
         # Join by header stamp: evaluate at the newest time every live stream has reached; a
         # contact stream more than contact_timeout behind the newest sample counts as lost.
-        prox_buf, dist_buf = self._contacts['proximal'], self._contacts['distal']
-        t_newest = max(newest.stamp_s, prox_buf[-1].stamp_s, dist_buf[-1].stamp_s)
-        live = [buf for buf in (prox_buf, dist_buf)
-                if t_newest - buf[-1].stamp_s <= mon.contact_timeout]
-        t_data = min([newest.stamp_s] + [buf[-1].stamp_s for buf in live])
-        joints = _at(self._joints, t_data)
-        prox = _at(prox_buf, t_data) if prox_buf in live else None
-        dist = _at(dist_buf, t_data) if dist_buf in live else None
+        t_prox, t_dist = prox_buf[-1].stamp_s, dist_buf[-1].stamp_s
+        t_newest = max(t_joint, t_prox, t_dist)
+        prox_live = t_newest - t_prox <= mon.contact_timeout
+        dist_live = t_newest - t_dist <= mon.contact_timeout
+        t_data = t_joint
+        if prox_live and t_prox < t_data:
+            t_data = t_prox
+        if dist_live and t_dist < t_data:
+            t_data = t_dist
+        joints = newest if t_joint <= t_data else _at(joints_buf, t_data)
+        prox = (prox_buf[-1] if t_prox <= t_data else _at(prox_buf, t_data)) if prox_live else None
+        dist = (dist_buf[-1] if t_dist <= t_data else _at(dist_buf, t_data)) if dist_live else None
         has_prox = prox is not None and not math.isnan(prox.x)
         has_dist = dist is not None and not math.isnan(dist.x)
-        finger, shape = model.finger, model.shape
+        finger = model.finger
         ta, source = finger.actuator.torque, 'configured'
-        if settings.actuator_joint and self._effort is not None:
-            e_stamp, effort = self._effort
-            if effort > 0.0 and abs(t_data - e_stamp) <= mon.joint_timeout:
-                ta, source = effort, 'live'
+        effort = self._effort
+        if effort is not None and self.settings.actuator_joint:
+            e_stamp, e_value = effort
+            if e_value > 0.0 and abs(t_data - e_stamp) <= mon.joint_timeout:
+                ta, source = e_value, 'live'
         # The same joined samples (one message of each stream triggers an update) are not
         # predicted twice, and with only_if_new they are not reported twice either.
         key = (id(model), joints, prox if has_prox else None, dist if has_dist else None, ta)
         memo = self._memo
-        if only_if_new and memo is not None and memo[0] == key:
-            return None
+        if memo is not None and memo[0] == key:
+            if only_if_new:
+                return None
+            known = memo[1]
+        else:
+            known = None
         rate = joints.rate
-        common = {
-            'stamp_s': t_data, 'theta2': joints.theta2,
-            'theta1_rate': rate if rate is not None else _NAN,
-            'proximal_contact': has_prox, 'distal_contact': has_dist,
-            'actuator_torque': ta, 'actuator_torque_source': source,
-            'contact_shape': str(shape), 'plane': self._plane_text(model),
-            'input_problems': self._problems_text(),
-        }
+        shape_text, plane_text, problems_text = self._context(model)
         if not has_dist:
             self._memo = (key, None)
             self._rec = None
@@ -864,45 +927,65 @@ class FingerSupervisor:
             text = 'no object in contact'
             if has_prox:
                 text += ' at the distal phalanx (proximal contact only)'
-            return FingerReport(self.name, Level.OK, NO_CONTACT, NO_CONTACT_CODE, text, now_s,
-                                k1=prox.x if prox is not None and has_prox else _NAN, **common)
+            return _report(
+                finger=self.name, level=Level.OK, outcome=NO_CONTACT,
+                outcome_code=NO_CONTACT_CODE, message=text, now_s=now_s, stamp_s=t_data,
+                theta2=joints.theta2, theta1_rate=rate if rate is not None else _NAN,
+                proximal_contact=has_prox, distal_contact=False,
+                k1=prox.x if prox is not None and has_prox else _NAN, actuator_torque=ta,
+                actuator_torque_source=source, contact_shape=shape_text, plane=plane_text,
+                input_problems=problems_text)
 
         assert dist is not None
+        shape = model.shape
         l1, l2 = finger.l1, finger.l2
         k2 = min(max(dist.x, 1e-9 * l2), l2)
         k1 = min(max(prox.x, 1e-9 * l1), l1) if prox is not None and has_prox else None
         theta2 = joints.theta2
-        if memo is not None and memo[0] == key:
-            f1, f2, pred = memo[1]
+        if known is not None:
+            f1, f2, pred = known
         else:
             f1, f2 = contact_forces_at(finger, k1 if k1 is not None else 0.5 * l1, k2, theta2,
                                        torque=ta)
-            pred = predict_grasp(finger, shape, k1, k2, theta2, ta)
+            predictor = self._predictor
+            if predictor is None or predictor.finger is not finger or predictor.shape is not shape:
+                predictor = self._predictor = LivePredictor(finger, shape)
+            pred = predictor.predict_grasp(k1, k2, theta2, ta)
             self._memo = (key, (f1, f2, pred))
         held = k1 is not None and f1 >= 0.0 and f2 >= 0.0
-        if pred.travel == 0.0 or (pred.outcome.is_stable and pred.travel <= mon.rest_travel):
+        outcome = pred.outcome
+        travel = pred.travel
+        stable = outcome in _STABLE
+        rest_travel = mon.rest_travel
+        at_rest = travel <= rest_travel
+        if travel == 0.0 or (stable and at_rest):
             tte = 0.0  # at rest
         elif rate is None:
             tte = math.inf
         else:
             tte = pred.time_to_event(rate)
-        outcome = pred.outcome
-        near = (not held and outcome.is_stable and pred.travel <= mon.rest_travel
-                and outcome is not Outcome.STABLE_FRICTION
+        near = (not held and stable and at_rest and outcome is not Outcome.STABLE_FRICTION
                 and model.near_unstable(k2, theta2, mon.frontier_margin))
-        level = _level(outcome, held, pred.travel, near, mon.rest_travel)
-        rec = self._recommendation(now_s, outcome.value, finger, shape, k2, theta2, ta, k1)
-        message = _describe(pred, held, f1, f2, tte, l2, near, mon.frontier_margin,
-                            mon.rest_travel, rec)
-        return FingerReport(
-            self.name, level, outcome.value, outcome.code, message, now_s,
+        level = _level(outcome, held, travel, near, rest_travel)
+        value = _VALUE[outcome]
+        rec = self._recommendation(now_s, value, finger, shape, k2, theta2, ta, k1)
+        advice = self._rec_advice
+        message = _describe(pred, held, f1, f2, tte, l2, near, mon.frontier_margin, at_rest,
+                            advice)
+        return _report(
+            finger=self.name, level=level, outcome=value, outcome_code=_CODE[outcome],
+            message=message, now_s=now_s, stamp_s=t_data, theta2=theta2,
             k2_over_l2=k2 / l2, f1=f1, f2=f2, time_to_event=tte,
             final_k2_over_l2=pred.final_k2 / l2, final_theta2=pred.final_theta2,
-            travel=pred.travel, k1=k1 if k1 is not None else _NAN,
+            travel=travel, theta1_rate=rate if rate is not None else _NAN,
+            proximal_contact=has_prox, distal_contact=True,
+            k1=k1 if k1 is not None else _NAN, actuator_torque=ta,
+            actuator_torque_source=source,
             recommended_actuator_torque=_or_nan(rec.torque),
             recommended_spring_stiffness=_or_nan(rec.stiffness),
-            recommendation=_advice(rec), recommendation_time_s=self._rec_time,
-            near_frontier=near, **common)
+            recommendation=advice, recommendation_time_s=self._rec_time,
+            near_frontier=near, contact_shape=shape_text, plane=plane_text,
+            input_problems=problems_text)
 
     def _recommendation(self, now_s: float, outcome: str, finger: Finger, shape: ContactShape,
                         k2: float, theta2: float, ta: float, k1: float | None) -> Recommendation:
@@ -912,6 +995,7 @@ class FingerSupervisor:
                 or now_s < self._rec_time):
             rec = recommend(finger, shape, k2, theta2, ta, k1)
             self._rec = rec
+            self._rec_advice = _advice(rec)
             self._rec_outcome = outcome
             self._rec_time = now_s
         return rec
@@ -961,14 +1045,13 @@ _RESTS = {
 
 
 def _describe(pred: Prediction, held: bool, f1: float, f2: float, tte: float, l2: float,
-              near: bool, margin: int, rest_travel: float, rec: Recommendation) -> str:
-    """Say what happens next, in words."""
-    outcome = pred.outcome
-    end = f'k2/l2 = {pred.final_k2 / l2:.2f}, theta2 = {pred.final_theta2:.2f} rad'
-    at_rest = pred.travel <= rest_travel
+              near: bool, margin: int, at_rest: bool, advice: str) -> str:
+    """Say what happens next, in words (``advice``: the advisor's, see :func:`_advice`)."""
     if held:
         return f'stable two-contact grasp: f1 = {f1:.3g} N, f2 = {f2:.3g} N'
-    if outcome.is_stable:
+    outcome = pred.outcome
+    if outcome in _STABLE:
+        end = f'k2/l2 = {pred.final_k2 / l2:.2f}, theta2 = {pred.final_theta2:.2f} rad'
         if at_rest:
             text = f'{_RESTS[outcome]} at {end}'
             if outcome is Outcome.STABLE_FRICTION:
@@ -993,7 +1076,7 @@ def _describe(pred: Prediction, held: bool, f1: float, f2: float, tte: float, l2
     else:
         text = (f'spring degeneracy {_when(tte)} at theta2 = {pred.final_theta2:.2f} rad: '
                 'no equilibrium can be reached')
-    return f'{text}; {_advice(rec)}'
+    return f'{text}; {advice}'
 
 
 # -- several fingers ---------------------------------------------------------------------------
@@ -1017,6 +1100,7 @@ class Supervisor:
             model = models.get(settings.name) or build_model(settings, config.plane)
             self.fingers[settings.name] = FingerSupervisor(settings, config.monitor, model)
         self._routes = self._build_routes(config)
+        self._indices: tuple[tuple[str, ...], list[Any], list[Any]] | None = None
         self._counts = dict.fromkeys(PROBLEM_KINDS, 0)
         self._latest_problem: InputProblem | None = None
         self._latest_problem_s = -math.inf
@@ -1055,6 +1139,7 @@ class Supervisor:
                 changed.append(settings.name)
         self.config = config
         self._routes = self._build_routes(config)
+        self._indices = None
         return changed
 
     def set_model(self, name: str, model: FingerModel, final: bool = True) -> None:
@@ -1094,14 +1179,10 @@ class Supervisor:
                 f'{lengths[2]} efforts (velocity and effort may be empty)'))
             self._record(update.problems, now_s)
             return update
-        index = {name: i for i, name in enumerate(names)}
         stamp = record.stamp_s
         vel, eff = record.velocities, record.efforts
-        for name, sup in self.fingers.items():
+        for name, sup, i1, i2, ia in self._joint_indices(names):
             settings = sup.settings
-            i1 = index.get(settings.proximal_joint)
-            i2 = index.get(settings.distal_joint)
-            ia = index.get(settings.actuator_joint) if settings.actuator_joint else None
             effort = float(eff[ia]) if ia is not None and eff else None
             if i1 is None and i2 is None:
                 if effort is not None:
@@ -1123,8 +1204,30 @@ class Supervisor:
                 update.problems.extend(problems)
             elif (report := sup.update_if_new(now_s)) is not None:
                 update.reports[name] = report
-        self._record(update.problems, now_s)
+        if update.problems:
+            self._record(update.problems, now_s)
         return update
+
+    def _joint_indices(self, names: Sequence[str]
+                       ) -> list[tuple[str, FingerSupervisor, int | None, int | None, int | None]]:
+        """Per finger: (name, supervisor, proximal, distal and actuator index in ``names``).
+
+        Kept for the last list of names (a robot publishes the same names every time).
+        """
+        key = names if type(names) is tuple else tuple(names)
+        cached = self._indices
+        if cached is not None and cached[0] == key and all(
+                sup.settings is settings for sup, settings in cached[2]):
+            return cached[1]
+        index = {name: i for i, name in enumerate(key)}
+        out = []
+        for name, sup in self.fingers.items():
+            settings = sup.settings
+            out.append((name, sup, index.get(settings.proximal_joint),
+                        index.get(settings.distal_joint),
+                        index.get(settings.actuator_joint) if settings.actuator_joint else None))
+        self._indices = (key, out, [(sup, sup.settings) for sup in self.fingers.values()])
+        return out
 
     def on_contact(self, finger: str, which: str, record: ContactRecord, now_s: float) -> Update:
         """Accept a contact sample of ``finger`` ('proximal' or 'distal' phalanx) and update."""

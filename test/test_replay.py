@@ -6,6 +6,7 @@ command-line tool is run in-process on real bags: timelines, summaries, figures,
 unknown topics and types, several formats and parallel jobs.
 """
 
+import dataclasses
 import fcntl
 import json
 import math
@@ -36,6 +37,7 @@ from grasp_state_monitor.replay import (
 )
 from grasp_state_monitor.sim import CATALOGUE, simulate
 from grasp_state_monitor.supervisor import ContactRecord, JointStateRecord, Supervisor
+import numpy as np
 import pytest
 import yaml
 
@@ -491,10 +493,16 @@ def test_parameter_overrides_reach_the_supervisor(scenarios, tmp_path):
 
 def test_progress_bar_shows_on_a_terminal_and_not_otherwise(scenarios, tmp_path):
     pytest.importorskip('tqdm')
-    # About 15 000 messages: a second or more of analysis (the bar waits 0.5 s to appear).
-    long_run = simulate(CATALOGUE['set1_equilibrium'], rate=5000.0)
+    # About 75 000 messages (the run five times back to back): a second or more of analysis
+    # (the bar waits 0.5 s to appear).
+    run = simulate(CATALOGUE['set1_equilibrium'], rate=5000.0).samples
+    span = float(run.t[-1]) + 0.1
+    repeats = 5
+    tiled = {f.name: (np.concatenate([run.t + i * span for i in range(repeats)])
+                      if f.name == 't' else np.tile(getattr(run, f.name), repeats))
+             for f in dataclasses.fields(run) if isinstance(getattr(run, f.name), np.ndarray)}
     bag = tmp_path / 'long'
-    write_bag(long_run.samples, bag)
+    write_bag(dataclasses.replace(run, **tiled), bag)
     config = scenarios['set1_equilibrium']['config']
     args = [sys.executable, '-m', 'grasp_state_monitor.cli.replay', str(bag), '--config',
             str(config), '--no-report']
