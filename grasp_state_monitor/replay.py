@@ -47,6 +47,7 @@ from grasp_state_monitor.bags.reader import (
     ContactSample,
     JointSample,
     read_samples,
+    samples_from_cdr,
     TopicMap,
 )
 from grasp_state_monitor.errors import GraspStateError
@@ -78,7 +79,6 @@ __all__ = [
     'load_config',
     'read_timeline',
     'replay_bag',
-    'rosbag2_samples',
     'salvage_messages',
     'topic_map',
     'write_summary',
@@ -194,8 +194,8 @@ _STORAGE_DAMAGE = (': cannot open bag: ', ': bag is truncated or corrupt after '
 def iter_bag_samples(bag: str | os.PathLike[str], topics: TopicMap) -> Iterator[Sample]:
     """Yield a bag's samples, as :func:`~grasp_state_monitor.bags.reader.read_samples` does.
 
-    rosbag2 bags are decoded by :func:`rosbag2_samples` (the same samples, faster), ROS 1
-    bags by ``read_samples``. When rosbags cannot read a rosbag2 bag's storage file to its
+    Messages are read and deserialized by rosbags (``read_samples``). When rosbags cannot
+    read a rosbag2 bag's storage file to its
     end (truncated or corrupt: it cannot be opened, or a chunk cannot be read), the messages
     that remain readable are recovered with :func:`salvage_messages`: those not yielded yet
     are yielded, then the original error is raised with the number of messages recovered.
@@ -207,9 +207,8 @@ def iter_bag_samples(bag: str | os.PathLike[str], topics: TopicMap) -> Iterator[
     """
     yielded = 0
     last: Sample | None = None
-    source = rosbag2_samples if Path(bag).is_dir() else read_samples
     try:
-        for sample in source(bag, topics):
+        for sample in read_samples(bag, topics):
             yielded += 1
             last = sample
             yield sample
@@ -239,235 +238,8 @@ def iter_bag_samples(bag: str | os.PathLike[str], topics: TopicMap) -> Iterator[
 
 
 def _salvaged_samples(bag: Path, topics: TopicMap) -> Iterator[Sample]:
-    """Decode the messages of :func:`salvage_messages` into samples."""
-    expected = topics.expected()
-    decode = _Decoder(topics)
-    seen: set[str] = set()
-    for index, (topic, msgtype, t_ns, raw) in enumerate(salvage_messages(bag)):
-        if topic not in expected:
-            continue
-        if topic not in seen:
-            if msgtype != expected[topic]:
-                raise BagError(f'{bag}: topic {topic} has type {msgtype}, '
-                               f'expected {expected[topic]}')
-            seen.add(topic)
-        try:
-            yield decode(topic, t_ns, raw)
-        except Exception as exc:
-            raise BagError(f'{bag}: message {index} on {topic} at {t_ns * 1e-9:.6f} s cannot '
-                           f'be decoded ({msgtype}): {exc}') from exc
-
-
-_U32 = struct.Struct('<I')
-_F64 = struct.Struct('<d')
-_TIME_LEN = struct.Struct('<iII')        # stamp.sec, stamp.nanosec, frame_id length
-_TIME = struct.Struct('<iI')             # stamp.sec, stamp.nanosec
-
-
-def _cdr_string(buf: bytes, pos: int) -> tuple[str, int]:
-    """Read a CDR string (uint32 length with the NUL, then the bytes) at an aligned pos."""
-    (n,) = _U32.unpack_from(buf, pos)
-    end = pos + 4 + n
-    if n == 0 or end > len(buf):
-        raise ValueError(f'string of {n} bytes at offset {pos} runs past the message')
-    return buf[pos + 4:end - 1].decode('utf-8'), end
-
-
-def _align(pos: int, size: int) -> int:
-    """Align a buffer position to ``size`` bytes of the CDR payload (after its 4-byte header)."""
-    return 4 + ((pos - 4 + size - 1) & -size)
-
-
-def _header(buf: bytes) -> tuple[float, str, int]:
-    """Read the std_msgs/Header at the start of a CDR message: (stamp (s), frame_id, pos)."""
-    sec, nanosec, n = _TIME_LEN.unpack_from(buf, 4)
-    end = 16 + n
-    if n == 0 or end > len(buf):
-        raise ValueError(f'frame_id of {n} bytes runs past the message')
-    return sec + nanosec * 1e-9, buf[16:end - 1].decode('utf-8'), end
-
-
-def _doubles(buf: bytes, pos: int) -> tuple[tuple[float, ...], int]:
-    """Read a CDR sequence<float64> at ``pos``: (values, next pos)."""
-    pos = _align(pos, 4)
-    (n,) = _U32.unpack_from(buf, pos)
-    pos += 4
-    if not n:
-        return (), pos
-    pos = _align(pos, 8)
-    end = pos + 8 * n
-    if end > len(buf):
-        raise ValueError(f'{n} doubles at offset {pos} run past the message')
-    unpack = _DOUBLES.get(n)
-    if unpack is None:
-        unpack = _DOUBLES[n] = struct.Struct(f'<{n}d').unpack_from
-    return unpack(buf, pos), end
-
-
-#: Compiled ``<nd`` layouts by count, for :func:`_doubles`.
-_DOUBLES: dict[int, Callable[[bytes, int], tuple[float, ...]]] = {}
-
-
-class _Decoder:
-    """Turn the CDR bytes of the monitor's input messages into samples.
-
-    Decodes only the fields the supervisor uses, straight from little-endian CDR (what
-    rosbag2 records); other encodings go through rosbags' deserializer. The samples are
-    those of :func:`~grasp_state_monitor.bags.reader.read_samples`, value for value.
-    """
-
-    def __init__(self, topics: TopicMap) -> None:
-        self.joint_states = topics.joint_states
-        self.clock = topics.clock
-        self.contact_of: dict[str, tuple[str, str]] = {}
-        for finger, (prox, dist) in topics.contacts.items():
-            self.contact_of[prox] = (finger, 'proximal')
-            self.contact_of[dist] = (finger, 'distal')
-        self._ts: Any = None
-        # The bytes from the frame id's length to the end of the joint names of the last
-        # JointState, its names and where they end: the next message with the same bytes
-        # there has the same names (a robot publishes the same ones every time).
-        self._names: tuple[bytes, tuple[str, ...], int] = (b'', (), 0)
-        # Frame id bytes (length and text) of the last contact of each topic, its text and
-        # where it ends.
-        self._frames: dict[str, tuple[bytes, str, int]] = {}
-
-    def __call__(self, topic: str, t_ns: int, raw: bytes) -> Sample:
-        receive = t_ns * 1e-9
-        if raw[1:2] != b'\x01':                    # not CDR little endian: rosbags decodes
-            return self._slow(topic, receive, raw)
-        if topic == self.joint_states:
-            known, names, pos = self._names
-            if not (pos and raw[12:pos] == known):
-                _, _, pos = _header(raw)
-                pos = _align(pos, 4)
-                (count,) = _U32.unpack_from(raw, pos)
-                pos += 4
-                decoded = []
-                for _ in range(count):
-                    name, pos = _cdr_string(raw, _align(pos, 4))
-                    decoded.append(name)
-                names = tuple(decoded)
-                self._names = (raw[12:pos], names, pos)
-            sec, nanosec = _TIME.unpack_from(raw, 4)
-            stamp = sec + nanosec * 1e-9
-            positions, pos = _doubles(raw, pos)
-            velocities, pos = _doubles(raw, pos)
-            efforts, _ = _doubles(raw, pos)
-            return JointSample(stamp if stamp > 0.0 else receive, names, positions,
-                               velocities, efforts, receive)
-        where = self.contact_of.get(topic)
-        if where is not None:
-            known_frame = self._frames.get(topic)
-            if known_frame is not None and raw[12:known_frame[2]] == known_frame[0]:
-                sec, nanosec = _TIME.unpack_from(raw, 4)
-                stamp = sec + nanosec * 1e-9
-                frame, pos = known_frame[1], known_frame[2]
-            else:
-                stamp, frame, pos = _header(raw)
-                self._frames[topic] = (raw[12:pos], frame, pos)
-            (x,) = _F64.unpack_from(raw, _align(pos, 8))
-            return ContactSample(stamp if stamp > 0.0 else receive, where[0], where[1], x,
-                                 frame, receive)
-        if len(raw) >= 12:
-            sec, nanosec = _TIME.unpack_from(raw, 4)
-        else:                                       # too short: the same error as before
-            sec, nanosec, _ = _TIME_LEN.unpack_from(raw + bytes(4), 4)
-        return ClockSample(sec + nanosec * 1e-9, receive)
-
-    def _slow(self, topic: str, receive: float, raw: bytes) -> Sample:
-        from grasp_state_monitor.bags.writer import jazzy_typestore
-
-        if self._ts is None:
-            self._ts = jazzy_typestore()
-        if topic == self.joint_states:
-            msg = self._ts.deserialize_cdr(raw, 'sensor_msgs/msg/JointState')
-            return JointSample(_stamp(msg.header, receive), tuple(msg.name),
-                               tuple(float(v) for v in msg.position),
-                               tuple(float(v) for v in msg.velocity),
-                               tuple(float(v) for v in msg.effort), receive)
-        where = self.contact_of.get(topic)
-        if where is not None:
-            msg = self._ts.deserialize_cdr(raw, 'geometry_msgs/msg/PointStamped')
-            return ContactSample(_stamp(msg.header, receive), where[0], where[1],
-                                 float(msg.point.x), str(msg.header.frame_id), receive)
-        msg = self._ts.deserialize_cdr(raw, 'rosgraph_msgs/msg/Clock')
-        return ClockSample(msg.clock.sec + msg.clock.nanosec * 1e-9, receive)
-
-
-def rosbag2_samples(bag: str | os.PathLike[str], topics: TopicMap, *,
-                    require_all: bool = True) -> Iterator[Sample]:
-    """Yield a rosbag2 bag's samples like ``read_samples``, decoding only what is needed.
-
-    The same samples, checks and error messages as
-    :func:`~grasp_state_monitor.bags.reader.read_samples` (which decodes every field of every
-    message with rosbags): rosbags' AnyReader still opens the bag, checks it and iterates
-    over the raw messages; the CDR bytes of the three input types are then read directly.
-    Connections not serialized as CDR are decoded by AnyReader.
-
-    Raises:
-        BagError: naming the bag and the problem; samples before it were already yielded.
-    """
-    from rosbags.highlevel import AnyReader, AnyReaderError
-    from rosbags.typesys import get_typestore, Stores
-
-    path = Path(bag)
-    name = str(path)
-    if not path.exists():
-        raise BagError(f'{name}: no such bag')
-    expected = topics.expected()
-    try:
-        reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY))
-        reader.open()
-    except (AnyReaderError, OSError, ValueError, KeyError) as exc:
-        raise BagError(f'{name}: cannot open bag: {exc}') from exc
-    except Exception as exc:  # storage plugins raise their own types (sqlite3, mcap)
-        raise BagError(f'{name}: cannot open bag: {type(exc).__name__}: {exc}') from exc
-    try:
-        present = {c.topic: c for c in reader.connections}
-        for topic, msgtype in expected.items():
-            conn = present.get(topic)
-            if conn is None:
-                if topic == topics.clock or not require_all:
-                    continue
-                raise BagError(f'{name}: no topic {topic} (the bag has: '
-                               f'{", ".join(sorted(present)) or "no topics"})')
-            if conn.msgtype != msgtype:
-                raise BagError(f'{name}: topic {topic} has type {conn.msgtype}, '
-                               f'expected {msgtype}')
-        wanted = [c for c in reader.connections if c.topic in expected]
-        slow = {c.id for c in wanted
-                if getattr(c.ext, 'serialization_format', 'cdr') != 'cdr'}
-        decode = _Decoder(topics)
-        count = 0
-        iterator = reader.messages(connections=wanted)
-        while True:
-            try:
-                conn, t_ns, raw = next(iterator)
-            except StopIteration:
-                break
-            except Exception as exc:
-                raise BagError(f'{name}: bag is truncated or corrupt after {count} messages: '
-                               f'{type(exc).__name__}: {exc}') from exc
-            try:
-                if conn.id in slow:
-                    raw = bytes(reader.typestore.serialize_cdr(
-                        reader.deserialize(raw, conn.msgtype), conn.msgtype))
-                sample = decode(conn.topic, t_ns, raw)
-            except Exception as exc:
-                raise BagError(f'{name}: message {count} on {conn.topic} at '
-                               f'{t_ns * 1e-9:.6f} s cannot be decoded ({conn.msgtype}): '
-                               f'{exc}') from exc
-            count += 1
-            yield sample
-    finally:
-        with contextlib.suppress(Exception):  # closing a corrupt bag may fail too
-            reader.close()
-
-
-def _stamp(header: Any, fallback: float) -> float:
-    s = header.stamp.sec + header.stamp.nanosec * 1e-9
-    return s if s > 0.0 else fallback
+    """Decode the messages of :func:`salvage_messages` into samples (with rosbags)."""
+    return samples_from_cdr(salvage_messages(bag), topics, bag)
 
 
 def salvage_messages(bag: str | os.PathLike[str]) -> Iterator[tuple[str, str, int, bytes]]:
@@ -556,6 +328,12 @@ def _mcap_string(buf: memoryview, pos: int) -> tuple[str, int]:
 
 
 def _salvage_mcap(file: Path) -> Iterator[tuple[str, str, int, bytes]]:
+    """Scan the complete message records of a damaged mcap file, chunks included.
+
+    The mcap library's readers need complete records, but a recorder killed in the middle
+    of a chunk leaves one partial chunk (rosbag2 writes large ones): its complete message
+    records are still readable. Only used on files that rosbags refuses to read.
+    """
     data = file.read_bytes()
     if not data.startswith(_MCAP_MAGIC):
         return

@@ -239,7 +239,7 @@ def test_custom_type_without_definition_is_named(run, tmp_path):
             'geometry_msgs/msg/PointStamped') in text
 
 
-def test_deleted_type_definition_fails_at_the_first_message_of_that_type(run, tmp_path):
+def test_deleted_standard_type_definition_is_read_with_the_jazzy_typestore(run, tmp_path):
     bag = tmp_path / 'nodef'
     write_bag(run.samples, bag)
     db = next(bag.glob('*.db3'))
@@ -248,15 +248,31 @@ def test_deleted_type_definition_fails_at_the_first_message_of_that_type(run, tm
                      "WHERE topic_type = 'geometry_msgs/msg/PointStamped'")
         conn.execute("UPDATE topics SET type_description_hash = '' "
                      "WHERE type = 'geometry_msgs/msg/PointStamped'")
+    intact = tmp_path / 'intact'
+    write_bag(run.samples, intact)
+    got = plain(read_samples(bag, TOPICS))
+    assert len(got) > 100
+    assert got == plain(read_samples(intact, TOPICS))
+
+
+def test_undecodable_message_names_the_bag_topic_and_type(run, tmp_path):
+    bag = tmp_path / 'cut'
+    write_bag(run.samples, bag)
+    db = next(bag.glob('*.db3'))
+    with sqlite3.connect(db) as conn:
+        (tid,) = conn.execute("SELECT id FROM topics WHERE name = '/finger/contact/distal'"
+                              ).fetchone()
+        conn.execute('UPDATE messages SET data = ? WHERE id = (SELECT MIN(id) FROM messages '
+                     'WHERE topic_id = ?)', (b'\x00\x01\x00\x00\x01', tid))
     got = []
     with pytest.raises(BagError) as info:
         for sample in read_samples(bag, TOPICS):
             got.append(sample)
     text = str(info.value)
     assert text.startswith(f'{bag}: ') and 'cannot be decoded' in text
-    assert 'geometry_msgs/msg/PointStamped' in text
-    # The messages before the first contact message were yielded: /clock, then the joints.
-    assert [type(s).__name__ for s in got] == ['ClockSample', 'JointSample']
+    assert '/finger/contact/distal' in text and 'geometry_msgs/msg/PointStamped' in text
+    assert got and all(not (type(s).__name__ == 'ContactSample' and s.which == 'distal')
+                       for s in got)
 
 
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])

@@ -21,7 +21,6 @@ import sys
 import termios
 
 from grasp_state_monitor.bags import write_bag
-from grasp_state_monitor.bags.reader import BagError, read_samples, TopicMap
 from grasp_state_monitor.bags.writer import EPOCH_NS
 from grasp_state_monitor.cli.replay import main as replay_main
 from grasp_state_monitor.outcome import Outcome
@@ -31,7 +30,6 @@ from grasp_state_monitor.replay import (
     read_timeline,
     replay_bag,
     ReplayError,
-    rosbag2_samples,
     TIMELINE_COLUMNS,
     topic_map,
 )
@@ -330,29 +328,9 @@ def item_timeline_text(item, tmp_path):
     return write_timeline(item['result'].rows, tmp_path / 'cached.csv').read_text()
 
 
-@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
-def test_fast_rosbag2_decoding_gives_the_readers_samples_and_errors(tmp_path_factory,
-                                                                    tmp_path, storage):
-    from test_bag_reader import plain
-
-    item = catalogue(tmp_path_factory, 'noisy')['set1_two_contact']   # with dropouts
-    bag = tmp_path / 'bag'
-    write_bag(item['run'].samples, bag, storage=storage)
-    topics = topic_map(load_config(item['config']))
-    fast = plain(rosbag2_samples(bag, topics))
-    assert len(fast) > 400 and fast == plain(read_samples(bag, topics))
-    wrong = TopicMap.for_fingers(['finger'], {'joint_states': '/hand/joint_states'})
-    errors = []
-    for source in (rosbag2_samples, read_samples):
-        with pytest.raises(BagError) as info:
-            list(source(bag, wrong))
-        errors.append(str(info.value))
-    assert errors[0] == errors[1] and 'no topic /hand/joint_states' in errors[0]
-
-
 def test_bag_without_the_definition_of_a_standard_type_is_still_replayed(scenarios,
                                                                          tmp_path):
-    # The replay decodes the three input types by name; rosbags needs their definition.
+    # rosbags falls back on the Jazzy typestore for the three input types.
     item = scenarios['set2_two_contact']
     bag = tmp_path / 'bag'
     shutil.copytree(item['bag'], bag)
@@ -362,8 +340,6 @@ def test_bag_without_the_definition_of_a_standard_type_is_still_replayed(scenari
         conn.execute("UPDATE topics SET type_description_hash = '' "
                      "WHERE type = 'geometry_msgs/msg/PointStamped'")
     config = load_config(item['config'])
-    with pytest.raises(BagError, match='cannot be decoded'):
-        list(read_samples(bag, topic_map(config)))
     result = replay_bag(bag, config, topic_map(config))
     assert result.error is None
     assert rows_equal(result.rows, item['result'].rows)

@@ -15,7 +15,7 @@ Times are in seconds (float) at this interface; bag timestamps are nanoseconds.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +30,7 @@ __all__ = [
     'JointSample',
     'TopicMap',
     'read_samples',
+    'samples_from_cdr',
 ]
 
 JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -155,6 +156,64 @@ def _stamp(header: Any, fallback: float) -> float:
     return s if s > 0.0 else fallback
 
 
+class _Samples:
+    """Turns deserialized messages of the mapped topics into samples."""
+
+    def __init__(self, topics: TopicMap) -> None:
+        self.topics = topics
+        self.contact_of: dict[str, tuple[str, str]] = {}
+        for finger, (prox, dist) in topics.contacts.items():
+            self.contact_of[prox] = (finger, 'proximal')
+            self.contact_of[dist] = (finger, 'distal')
+
+    def __call__(self, topic: str, msg: Any, receive: float) -> Sample:
+        if topic == self.topics.joint_states:
+            return JointSample(_stamp(msg.header, receive), tuple(msg.name),
+                               tuple(float(v) for v in msg.position),
+                               tuple(float(v) for v in msg.velocity),
+                               tuple(float(v) for v in msg.effort), receive)
+        where = self.contact_of.get(topic)
+        if where is not None:
+            return ContactSample(_stamp(msg.header, receive), where[0], where[1],
+                                 float(msg.point.x), str(msg.header.frame_id), receive)
+        return ClockSample(msg.clock.sec + msg.clock.nanosec * 1e-9, receive)
+
+
+def _jazzy() -> Any:
+    from rosbags.typesys import get_typestore, Stores
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def samples_from_cdr(messages: Iterable[tuple[str, str, int, bytes]], topics: TopicMap,
+                     bag: str | Path) -> Iterator[Sample]:
+    """Decode raw rosbag2 messages ``(topic, msgtype, timestamp_ns, cdr)`` into samples.
+
+    For messages read from a storage file without rosbags' reader (the readable part of a
+    truncated bag); they are deserialized by rosbags with the ROS 2 Jazzy typestore.
+    Messages of other topics are skipped.
+
+    Raises:
+        BagError: naming the bag, if a mapped topic has another type or a message cannot be
+            decoded.
+    """
+    expected = topics.expected()
+    convert = _Samples(topics)
+    store = _jazzy()
+    for index, (topic, msgtype, t_ns, raw) in enumerate(messages):
+        if topic not in expected:
+            continue
+        if msgtype != expected[topic]:
+            raise BagError(f'{bag}: topic {topic} has type {msgtype}, expected '
+                           f'{expected[topic]}')
+        try:
+            msg = store.deserialize_cdr(raw, msgtype)
+        except Exception as exc:
+            raise BagError(f'{bag}: message {index} on {topic} at {t_ns * 1e-9:.6f} s cannot '
+                           f'be decoded ({msgtype}): {exc}') from exc
+        yield convert(topic, msg, t_ns * 1e-9)
+
+
 def read_samples(bag: str | Path, topics: TopicMap, *, require_all: bool = True
                  ) -> Iterator[Sample]:
     """Yield the grasp inputs of a bag in recording order.
@@ -196,10 +255,8 @@ def read_samples(bag: str | Path, topics: TopicMap, *, require_all: bool = True
                 raise BagError(f'{name}: topic {topic} has type {conn.msgtype}, '
                                f'expected {msgtype}')
         wanted = [c for c in reader.connections if c.topic in expected]
-        contact_of = {}
-        for finger, (prox, dist) in topics.contacts.items():
-            contact_of[prox] = (finger, 'proximal')
-            contact_of[dist] = (finger, 'distal')
+        convert = _Samples(topics)
+        fallback = _jazzy() if reader.is2 else None
         count = 0
         iterator = reader.messages(connections=wanted)
         while True:
@@ -215,20 +272,19 @@ def read_samples(bag: str | Path, topics: TopicMap, *, require_all: bool = True
             try:
                 msg = reader.deserialize(raw, conn.msgtype)
             except Exception as exc:
-                raise BagError(f'{name}: message {count} on {conn.topic} at {receive:.6f} s '
-                               f'cannot be decoded ({conn.msgtype}): {exc}') from exc
+                # A rosbag2 bag may lack the definition of a standard type: the Jazzy
+                # typestore knows the three input types.
+                try:
+                    if fallback is None:
+                        raise
+                    msg = fallback.deserialize_cdr(raw, _ALIASES.get(conn.msgtype,
+                                                                     conn.msgtype))
+                except Exception:
+                    raise BagError(f'{name}: message {count} on {conn.topic} at '
+                                   f'{receive:.6f} s cannot be decoded ({conn.msgtype}): '
+                                   f'{exc}') from exc
             count += 1
-            if conn.topic == topics.joint_states:
-                yield JointSample(_stamp(msg.header, receive), tuple(msg.name),
-                                  tuple(float(v) for v in msg.position),
-                                  tuple(float(v) for v in msg.velocity),
-                                  tuple(float(v) for v in msg.effort), receive)
-            elif conn.topic in contact_of:
-                finger, which = contact_of[conn.topic]
-                yield ContactSample(_stamp(msg.header, receive), finger, which,
-                                    float(msg.point.x), str(msg.header.frame_id), receive)
-            elif conn.topic == topics.clock:
-                yield ClockSample(msg.clock.sec + msg.clock.nanosec * 1e-9, receive)
+            yield convert(conn.topic, msg, receive)
     except BagError:
         raise
     except Exception as exc:
