@@ -443,10 +443,7 @@ def _run_scripted(args: argparse.Namespace, config: Path) -> int:
             raise
         return 0  # a signal shut the context down while a callback ran
     finally:
-        for node in (driver, monitor):
-            if node is not None:
-                node.destroy_node()
-        context.try_shutdown()
+        _shut_down(context, driver, monitor)
     _print_png(out)
     return 0
 
@@ -605,10 +602,7 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
             executor.shutdown()
         if spinner is not None:
             spinner.join(timeout=5.0)
-        for node in (driver, monitor):
-            if node is not None:
-                node.destroy_node()
-        context.try_shutdown()
+        _shut_down(context, driver, monitor)
     print(f'  played {stats.total} messages in {stats.wall_duration_s:.2f} s', flush=True)
     if not console.changes:
         print(f'{PROG}: no report of the monitor was received', file=sys.stderr)
@@ -665,6 +659,14 @@ def _load_catalogue() -> Any:
                         f'(pip install mujoco) or run `{PROG} --scripted`, which needs no '
                         'MuJoCo') from None
     return scenarios
+
+
+def _shut_down(context: Any, *nodes: Any) -> None:
+    """Destroy the nodes that were created and shut the context down."""
+    for node in nodes:
+        if node is not None:
+            node.destroy_node()
+    context.try_shutdown()
 
 
 def main(argv: list[str] | None = None) -> int:
