@@ -66,6 +66,7 @@ EVENT_EXIT = 7          # k2 reaches l2: the contact leaves the fingertip
 
 _TABLE_SAMPLES = 8193
 _REFINE_SAMPLES = 64     # sub-samples of a fast interval in march_state
+_PROBE_SAMPLES = 17      # first samples of a march, evaluated before the rest
 _FAST_THETA2 = 0.02      # rad: theta2 change between samples that calls for sub-samples
 _POLISH = 2              # regula falsi steps on the margin of the event found
 
@@ -597,12 +598,23 @@ class _Slide:
             step = family.to_state(dc, beta0 + span * unit[1:2])[1][0] - theta2
             if not ((theta2 <= tmin and step > 0.0) or (theta2 >= tmax and step < 0.0)):
                 return March(EVENT_LIMIT, k2, theta2, 0.0, 0, 0), beta0
-        betas = beta0 + span * unit
+        # Most live states stop within the first samples (a resting finger jitters about its
+        # equilibrium): evaluate those first and the rest of the grid only if none stops.
+        # Elementwise, the probe computes exactly the values of the full grid's first samples.
+        probe = min(_PROBE_SAMPLES, len(unit))
+        betas = beta0 + span * unit[:probe]
         k2s, ths, stop = self._stops(family, dc, sb, betas)
         if self.wide:
             stop[1:] |= np.abs(np.diff(ths)) > math.pi
         stop[0] = False
         k = int(stop.argmax())
+        if not stop[k] and probe < len(unit):
+            betas = beta0 + span * unit
+            k2s, ths, stop = self._stops(family, dc, sb, betas)
+            if self.wide:
+                stop[1:] |= np.abs(np.diff(ths)) > math.pi
+            stop[0] = False
+            k = int(stop.argmax())
         if not stop[k]:
             dth = _wrapped(ths[-1] - ths[-2])
             if dth == 0.0:  # starting at the fingertip: no samples to difference
