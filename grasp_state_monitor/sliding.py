@@ -584,6 +584,15 @@ class _Slide:
             stop |= np.abs(g) <= l1 * self.mu * np.abs(np.sin(ths)) * n
         return k2s, ths, stop
 
+    def _first_stop(self, family: ContactFamily, dc: float, sb: float, betas: FloatArray
+                    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], int]:
+        """:meth:`_stops` of the samples, with a wrap at +-pi as a stop, and the first stop."""
+        k2s, ths, stop = self._stops(family, dc, sb, betas)
+        if self.wide:
+            stop[1:] |= np.abs(np.diff(ths)) > math.pi
+        stop[0] = False
+        return k2s, ths, stop, int(stop.argmax())
+
     def march(self, family: ContactFamily, k2: float, theta2: float,
               begin: tuple[float, float, float, int], samples: int) -> tuple[March, float]:
         """March a state that :meth:`start` found moving; also return the event's beta."""
@@ -603,18 +612,10 @@ class _Slide:
         # Elementwise, the probe computes exactly the values of the full grid's first samples.
         probe = min(_PROBE_SAMPLES, len(unit))
         betas = beta0 + span * unit[:probe]
-        k2s, ths, stop = self._stops(family, dc, sb, betas)
-        if self.wide:
-            stop[1:] |= np.abs(np.diff(ths)) > math.pi
-        stop[0] = False
-        k = int(stop.argmax())
+        k2s, ths, stop, k = self._first_stop(family, dc, sb, betas)
         if not stop[k] and probe < len(unit):
             betas = beta0 + span * unit
-            k2s, ths, stop = self._stops(family, dc, sb, betas)
-            if self.wide:
-                stop[1:] |= np.abs(np.diff(ths)) > math.pi
-            stop[0] = False
-            k = int(stop.argmax())
+            k2s, ths, stop, k = self._first_stop(family, dc, sb, betas)
         if not stop[k]:
             dth = _wrapped(ths[-1] - ths[-2])
             if dth == 0.0:  # starting at the fingertip: no samples to difference
