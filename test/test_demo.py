@@ -6,6 +6,7 @@ import json
 import os
 from pathlib import Path
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -34,14 +35,20 @@ LINE = re.compile(r'\[ *(-?\d+\.\d+|--) s\] finger +(\w+) +(\w+) +(.*)')
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 
-def run_demo(tmp_path: Path, *args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
-    """Run ``python -m grasp_state_monitor.cli.demo ARGS`` with a plane cache in tmp_path."""
+def _demo_env(tmp_path: Path) -> dict[str, str]:
+    """Return a demo process's environment: this checkout, plane cache and logs in tmp_path."""
     env = dict(os.environ)
     env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO), env.get('PYTHONPATH')) if p)
     env['GRASP_STATE_CACHE'] = str(tmp_path / 'cache')
     env['ROS_LOG_DIR'] = str(tmp_path / 'log')
+    return env
+
+
+def run_demo(tmp_path: Path, *args: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
+    """Run ``python -m grasp_state_monitor.cli.demo ARGS`` with a plane cache in tmp_path."""
     return subprocess.run([sys.executable, '-m', 'grasp_state_monitor.cli.demo', *args],
-                          env=env, capture_output=True, text=True, timeout=timeout)
+                          env=_demo_env(tmp_path), capture_output=True, text=True,
+                          timeout=timeout)
 
 
 def changes(stdout: str) -> list[tuple[float | None, str, str]]:
@@ -210,3 +217,57 @@ def test_unknown_scenario_is_a_usage_error_that_lists_the_names(tmp_path: Path) 
 def test_bad_options_exit_2(tmp_path: Path, args: list[str], message: str) -> None:
     proc = run_demo(tmp_path, *args, '--out', str(tmp_path / 'out'))
     assert proc.returncode == 2 and message in proc.stderr
+
+
+def _start_demo(tmp_path: Path, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, '-m', 'grasp_state_monitor.cli.demo', *args],
+                            env=_demo_env(tmp_path), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize('mode, sig, ready', [
+    ('mujoco', signal.SIGINT, '  playing '),
+    ('mujoco', signal.SIGTERM, '  playing '),
+    ('scripted', signal.SIGINT, ' script '),
+    ('scripted', signal.SIGTERM, ' script '),
+])
+def test_interrupted_demo_exits_0_without_traceback(tmp_path: Path, mode: str, sig: int,
+                                                    ready: str) -> None:
+    """Ctrl-C or SIGTERM while the bag plays (or the script runs) ends the demo cleanly."""
+    args = ['--out', str(tmp_path / 'out')]
+    if mode == 'scripted':
+        args += ['--scripted', '--duration', '30']
+    proc = _start_demo(tmp_path, *args)
+    assert proc.stdout is not None
+    lines = []
+    try:
+        for line in proc.stdout:
+            lines.append(line)
+            if ready in line:
+                break
+        assert any(ready in line for line in lines), ''.join(lines)
+        time.sleep(0.5)
+        start = time.monotonic()
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, ''.join(lines) + out + err
+    assert time.monotonic() - start < 10.0
+    assert 'Traceback' not in err, err
+    assert 'verdict: ' not in out  # stopped before the end
+
+
+def test_scripted_demo_refuses_a_bad_parameter_file(tmp_path: Path) -> None:
+    """A parameter file the node rejects: exit 1, naming the parameter, no traceback."""
+    text = (REPO / 'config' / 'set2.yaml').read_text(encoding='utf-8')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(re.sub(r'(\n\s+l2: )[^\n]+', r'\g<1>-1.0', text, count=1), encoding='utf-8')
+    assert bad.read_text(encoding='utf-8') != text
+    proc = run_demo(tmp_path, '--scripted', '--config', str(bad), '--duration', '2')
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert 'l2' in proc.stderr
+    assert 'Traceback' not in proc.stderr

@@ -365,10 +365,9 @@ class _Console:
 def _run_scripted(args: argparse.Namespace, config: Path) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped
-    from grasp_state_monitor.node import ConfigurationError, GraspStateMonitorNode
+    from grasp_state_monitor.node import GraspStateMonitorNode
     import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.logging import LoggingSeverity
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import Image, JointState
@@ -387,16 +386,11 @@ def _run_scripted(args: argparse.Namespace, config: Path) -> int:
         return time.monotonic() - start
 
     console = _Console(name, out, lambda _values: elapsed(), live_period_s=1.0)
-    context = Context()
-    rclpy.init(args=['--ros-args', '--params-file', str(config), '--log-level',
-                     f'{parameters.NODE_NAME}:=warn'], context=context)
-    monitor = None
-    driver = None
-    try:
-        monitor = GraspStateMonitorNode(
-            context=context, parameter_overrides=[Parameter('image_rate', value=2.0)])
+    with _RosRun(config) as ros:
+        monitor = ros.add(GraspStateMonitorNode(
+            context=ros.context, parameter_overrides=[Parameter('image_rate', value=2.0)]))
         monitor.get_logger().set_level(LoggingSeverity.WARN)  # the demo prints the changes
-        driver = rclpy.create_node('grasp_state_demo', context=context)
+        driver = ros.add(rclpy.create_node('grasp_state_demo', context=ros.context))
         joints = driver.create_publisher(JointState, node_config.joint_states_topic, 10)
         contacts = {w: driver.create_publisher(PointStamped, settings.topic(w), 10)
                     for w in ('proximal', 'distal')}
@@ -424,26 +418,19 @@ def _run_scripted(args: argparse.Namespace, config: Path) -> int:
             state.header.stamp = stamp
             joints.publish(state)
 
-        executor = SingleThreadedExecutor(context=context)
+        executor = SingleThreadedExecutor(context=ros.context)
         executor.add_node(monitor)
         executor.add_node(driver)
+        ros.on_exit(executor.shutdown)
         print(f'{PROG} --scripted: {config.name}, finger {name!r} ({settings.shape}), '
               f'{args.duration:g} s, DDS on 127.0.0.1 domain {args.domain_id}', flush=True)
         start = time.monotonic()
         driver.create_timer(1.0 / STREAM_RATE_HZ, on_stream)
         while elapsed() < script.duration + 0.3:
             executor.spin_once(timeout_sec=0.02)
-        executor.shutdown()
-    except ConfigurationError:
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    except Exception:
-        if context.ok():
-            raise
-        return 0  # a signal shut the context down while a callback ran
-    finally:
-        _shut_down(context, driver, monitor)
+        ros.completed = True
+    if not ros.completed:
+        return ros.status
     _print_png(out)
     return 0
 
@@ -509,12 +496,10 @@ def _write_scenario_files(scenario: Any, target: Path) -> tuple[Any, Path, bool]
 def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from grasp_state_monitor.bags.player import BagPlayer
-    from grasp_state_monitor.bags.reader import BagError
     from grasp_state_monitor.bags.writer import EPOCH_NS
-    from grasp_state_monitor.node import ConfigurationError, GraspStateMonitorNode
+    from grasp_state_monitor.node import GraspStateMonitorNode
     import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.logging import LoggingSeverity
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import Image
@@ -544,32 +529,32 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
           f'{"bundled " if bundled else ""}{config}, finger {name!r} ({settings.shape}), '
           f'use_sim_time, DDS on 127.0.0.1 domain {args.domain_id}', flush=True)
 
-    context = Context()
-    rclpy.init(args=['--ros-args', '--params-file', str(config), '--log-level',
-                     f'{parameters.NODE_NAME}:=warn'], context=context)
-    monitor = None
-    driver = None
-    executor = None
-    spinner = None
-    try:
+    with _RosRun(config) as ros:
         # The player's publishers exist before the node, so that the node's best-effort
         # readers match them during its start-up.
-        driver = rclpy.create_node('grasp_state_demo', context=context)
+        driver = ros.add(rclpy.create_node('grasp_state_demo', context=ros.context))
         player = BagPlayer(driver, target / 'bag', rate=args.rate)
         diagnostics = driver.create_subscription(DiagnosticArray, '/diagnostics',
                                                  console.on_diagnostics, 50)
-        monitor = GraspStateMonitorNode(
-            context=context, parameter_overrides=[Parameter('use_sim_time', value=True),
-                                                  Parameter('image_rate',
-                                                            value=IMAGE_RATE_HZ)])
+        monitor = ros.add(GraspStateMonitorNode(
+            context=ros.context, parameter_overrides=[Parameter('use_sim_time', value=True),
+                                                      Parameter('image_rate',
+                                                                value=IMAGE_RATE_HZ)]))
         monitor.get_logger().set_level(LoggingSeverity.WARN)  # the demo prints the changes
         images = driver.create_subscription(
             Image, f'/{monitor.get_name()}/{name}/grasp_plane', console.on_image, 5)
-        executor = SingleThreadedExecutor(context=context)
+        executor = SingleThreadedExecutor(context=ros.context)
         executor.add_node(monitor)
         executor.add_node(driver)
-        spinner = threading.Thread(target=executor.spin, name='demo_spin', daemon=True)
+        spinner = threading.Thread(target=ros.spin, args=(executor,), name='demo_spin',
+                                   daemon=True)
         spinner.start()
+
+        def stop_spinning() -> None:
+            executor.shutdown()
+            spinner.join(timeout=5.0)
+
+        ros.on_exit(stop_spinning)
         matched = player.wait_for_subscribers(10.0)
         deadline = time.monotonic() + 10.0
         while (diagnostics.get_publisher_count() == 0 or images.get_publisher_count() == 0) \
@@ -584,25 +569,9 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
               flush=True)
         stats = player.play()
         time.sleep(max(0.5, 2.0 / IMAGE_RATE_HZ))  # the last reports and a last image
-        executor.shutdown()
-        spinner.join(timeout=5.0)
-    except ConfigurationError:
-        return 1
-    except BagError as exc:
-        print(f'{PROG}: {exc}', file=sys.stderr)
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    except Exception:
-        if context.ok():
-            raise
-        return 0  # a signal shut the context down while a callback ran
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if spinner is not None:
-            spinner.join(timeout=5.0)
-        _shut_down(context, driver, monitor)
+        ros.completed = True
+    if not ros.completed:
+        return ros.status
     print(f'  played {stats.total} messages in {stats.wall_duration_s:.2f} s', flush=True)
     if not console.changes:
         print(f'{PROG}: no report of the monitor was received', file=sys.stderr)
@@ -661,12 +630,86 @@ def _load_catalogue() -> Any:
     return scenarios
 
 
-def _shut_down(context: Any, *nodes: Any) -> None:
-    """Destroy the nodes that were created and shut the context down."""
-    for node in nodes:
-        if node is not None:
+class _RosRun:
+    """The rclpy context of one demo run, and the exit status of how the run ends.
+
+    ``with _RosRun(config) as ros:`` initialises a context of its own with the parameter
+    file; on leaving, it runs the :meth:`on_exit` callbacks (last first), destroys the nodes
+    given to :meth:`add` and shuts the context down. A run that ends early is not an error
+    of the demo: the node's refusal of its configuration (which it has logged) and an
+    unreadable bag give status 1, Ctrl-C and an external shutdown status 0; both are
+    swallowed, and ``completed`` stays False.
+    """
+
+    def __init__(self, config: Path) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.signals import SignalHandlerOptions
+
+        self.context = Context()
+        # rclpy installs its SIGINT and SIGTERM handlers for the default context only.
+        rclpy.init(args=['--ros-args', '--params-file', str(config), '--log-level',
+                         f'{parameters.NODE_NAME}:=warn'], context=self.context,
+                   signal_handler_options=SignalHandlerOptions.ALL)
+        self.completed = False
+        self.status = 0
+        self._nodes: list[Any] = []
+        self._exits: list[Callable[[], Any]] = []
+
+    def add(self, node: Any) -> Any:
+        """Destroy ``node`` when the run ends; return it."""
+        self._nodes.append(node)
+        return node
+
+    def on_exit(self, callback: Callable[[], Any]) -> None:
+        """Call ``callback`` when the run ends, before the nodes are destroyed."""
+        self._exits.append(callback)
+
+    def spin(self, executor: Any) -> None:
+        """Spin ``executor`` until the context shuts down (for a thread of its own).
+
+        A signal shuts the context down asynchronously: a callback running at that moment
+        may fail to publish, which is part of the shutdown, not an error.
+        """
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            executor.spin()
+        except ExternalShutdownException:
+            pass
+        except Exception:
+            if self.context.ok():
+                raise
+
+    def __enter__(self) -> _RosRun:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 tb: Any) -> bool:
+        from grasp_state_monitor.bags.reader import BagError
+        from grasp_state_monitor.node import ConfigurationError
+        from rclpy.executors import ExternalShutdownException
+
+        for callback in reversed(self._exits):
+            callback()
+        for node in reversed(self._nodes):
             node.destroy_node()
-    context.try_shutdown()
+        ok = self.context.ok()
+        self.context.try_shutdown()
+        if exc is None:
+            return False
+        if isinstance(exc, ConfigurationError):
+            self.status = 1
+        elif isinstance(exc, BagError):
+            print(f'{PROG}: {exc}', file=sys.stderr)
+            self.status = 1
+        elif isinstance(exc, (KeyboardInterrupt, ExternalShutdownException)):
+            self.status = 0
+        elif isinstance(exc, Exception) and not ok:
+            self.status = 0  # a signal shut the context down while a callback ran
+        else:
+            return False
+        return True
 
 
 def main(argv: list[str] | None = None) -> int:
