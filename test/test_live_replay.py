@@ -294,17 +294,52 @@ def test_player_keeps_the_bag_timing_at_the_rate_factor(ros_context, scenarios, 
     assert all(min(abs(c - t * 1e-9) for t in stamps) < 1e-9 for c in clock)
 
 
+def play_command(bag, out, rate):
+    """Return the grasp-state-play command that plays ``bag`` and records into ``out``."""
+    return [sys.executable, '-m', 'grasp_state_monitor.cli.play', str(bag), '--rate',
+            str(rate), '--record', str(out), '--domain-id', str(TEST_DOMAIN_ID), '--storage',
+            'mcap', '--wait', '20']
+
+
 def test_play_command_records_the_node_outputs(scenarios, tmp_path):
     item = scenarios['set1_opening_ejection']
     out = tmp_path / 'live'
     with monitor_node(item['config'], tmp_path / 'log'):
-        done = subprocess.run(
-            [sys.executable, '-m', 'grasp_state_monitor.cli.play', str(item['bag']),
-             '--rate', '1', '--record', str(out), '--domain-id', str(TEST_DOMAIN_ID),
-             '--storage', 'mcap', '--wait', '20'],
-            capture_output=True, text=True, timeout=120,
-            env={**os.environ, 'ROS_LOG_DIR': str(tmp_path / 'log')})
+        done = subprocess.run(play_command(item['bag'], out, 1), capture_output=True,
+                              text=True, timeout=120,
+                              env={**os.environ, 'ROS_LOG_DIR': str(tmp_path / 'log')})
     assert done.returncode == 0, done.stderr
     assert f'{item["bag"]}: played' in done.stdout and f'{out}: recorded' in done.stdout
     recorded = read_bag(out)
     compare('set1_opening_ejection (grasp-state-play)', item['result'], recorded)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
+def test_play_command_stopped_by_a_signal_keeps_the_recording(scenarios, tmp_path, sig):
+    """A signal while the bag plays: exit 1, no traceback, the recording so far reads back."""
+    item = scenarios['set1_opening_ejection']
+    out = tmp_path / 'live'
+    with monitor_node(item['config'], tmp_path / 'log'):
+        proc = subprocess.Popen(play_command(item['bag'], out, 0.02), stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True,
+                                env={**os.environ, 'ROS_LOG_DIR': str(tmp_path / 'log')})
+        try:
+            deadline = time.monotonic() + 30.0
+            while not out.exists() and time.monotonic() < deadline:  # recording started
+                time.sleep(0.1)
+            time.sleep(3.0)
+            proc.send_signal(sig)
+            stdout, stderr = proc.communicate(timeout=15)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate()
+    assert proc.returncode == 1, stdout + stderr
+    assert 'Traceback' not in stderr, stderr
+    if sig == signal.SIGTERM:  # Ctrl-C interrupts the playing as KeyboardInterrupt
+        assert f'{item["bag"]}: stopped after ' in stdout, stdout + stderr
+    assert f'{out}: recorded ' in stdout, stdout
+    recorded = read_bag(out)
+    states = recorded[STATE_TOPIC][1]
+    assert len(states) > 0
+    assert {outcome_name(m.data[9]) for _, m in states} <= _OUTCOMES | {'NO_CONTACT', 'STALE'}

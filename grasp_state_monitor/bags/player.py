@@ -236,7 +236,8 @@ class BagPlayer:
 
         Message ``i`` is published at wall time ``start + (t_i - t_0) / rate``; a message
         that is late is published at once (``max_lag_s`` says by how much). With
-        ``publish_clock``, ``/clock`` carries ``t_i`` just before each new bag time.
+        ``publish_clock``, ``/clock`` carries ``t_i`` just before each new bag time. The
+        playing stops (``stopped``) at :meth:`stop` or when the node's context shuts down.
 
         Args:
             on_message: Optional callback ``(topic, bag timestamp ns)`` after each publish.
@@ -249,6 +250,7 @@ class BagPlayer:
                 published).
         """
         self._stop.clear()
+        context = self.node.context
         stats = PlayStats()
         counts = stats.counts
         t0_ns: int | None = None
@@ -257,9 +259,6 @@ class BagPlayer:
         last_ns = 0
         try:
             for topic, t_ns, data in self._messages():
-                if self._stop.is_set():
-                    stats.stopped = True
-                    break
                 if t0_ns is None:
                     t0_ns = t_ns
                     wall0 = time.monotonic()
@@ -269,6 +268,11 @@ class BagPlayer:
                     if wait <= 0.0 or self._stop.is_set():
                         break
                     time.sleep(min(wait, _SLEEP_SLICE_S))
+                # Stopped, or the context was shut down (e.g. by a signal: rclpy's handler
+                # does not run the context's on_shutdown callbacks).
+                if self._stop.is_set() or not context.ok():
+                    stats.stopped = True
+                    break
                 stats.max_lag_s = max(stats.max_lag_s, time.monotonic() - due)
                 if self._clock_pub is not None and t_ns != last_clock_ns:
                     sec, nsec = divmod(t_ns, 1_000_000_000)

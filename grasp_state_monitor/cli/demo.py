@@ -47,6 +47,7 @@ import time
 from typing import Any
 
 from grasp_state_monitor import parameters
+from grasp_state_monitor.cli.ros_run import RosRun
 from grasp_state_monitor.loopback import confine_dds_to_loopback
 from grasp_state_monitor.outcome import Outcome
 from grasp_state_monitor.prediction import predict
@@ -386,7 +387,7 @@ def _run_scripted(args: argparse.Namespace, config: Path) -> int:
         return time.monotonic() - start
 
     console = _Console(name, out, lambda _values: elapsed(), live_period_s=1.0)
-    with _RosRun(config) as ros:
+    with RosRun(PROG, config) as ros:
         monitor = ros.add(GraspStateMonitorNode(
             context=ros.context, parameter_overrides=[Parameter('image_rate', value=2.0)]))
         monitor.get_logger().set_level(LoggingSeverity.WARN)  # the demo prints the changes
@@ -529,7 +530,7 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
           f'{"bundled " if bundled else ""}{config}, finger {name!r} ({settings.shape}), '
           f'use_sim_time, DDS on 127.0.0.1 domain {args.domain_id}', flush=True)
 
-    with _RosRun(config) as ros:
+    with RosRun(PROG, config) as ros:
         # The player's publishers exist before the node, so that the node's best-effort
         # readers match them during its start-up.
         driver = ros.add(rclpy.create_node('grasp_state_demo', context=ros.context))
@@ -546,15 +547,7 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
         executor = SingleThreadedExecutor(context=ros.context)
         executor.add_node(monitor)
         executor.add_node(driver)
-        spinner = threading.Thread(target=ros.spin, args=(executor,), name='demo_spin',
-                                   daemon=True)
-        spinner.start()
-
-        def stop_spinning() -> None:
-            executor.shutdown()
-            spinner.join(timeout=5.0)
-
-        ros.on_exit(stop_spinning)
+        ros.spin_in_thread(executor, 'demo_spin')
         matched = player.wait_for_subscribers(10.0)
         deadline = time.monotonic() + 10.0
         while (diagnostics.get_publisher_count() == 0 or images.get_publisher_count() == 0) \
@@ -568,6 +561,8 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
               f'({duration / args.rate:.1f} s); bag time in s since the start of the run:',
               flush=True)
         stats = player.play()
+        if stats.stopped:  # a signal shut the run down
+            return ros.interrupted_status
         time.sleep(max(0.5, 2.0 / IMAGE_RATE_HZ))  # the last reports and a last image
         ros.completed = True
     if not ros.completed:
@@ -628,88 +623,6 @@ def _load_catalogue() -> Any:
                         f'(pip install mujoco) or run `{PROG} --scripted`, which needs no '
                         'MuJoCo') from None
     return scenarios
-
-
-class _RosRun:
-    """The rclpy context of one demo run, and the exit status of how the run ends.
-
-    ``with _RosRun(config) as ros:`` initialises a context of its own with the parameter
-    file; on leaving, it runs the :meth:`on_exit` callbacks (last first), destroys the nodes
-    given to :meth:`add` and shuts the context down. A run that ends early is not an error
-    of the demo: the node's refusal of its configuration (which it has logged) and an
-    unreadable bag give status 1, Ctrl-C and an external shutdown status 0; both are
-    swallowed, and ``completed`` stays False.
-    """
-
-    def __init__(self, config: Path) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.signals import SignalHandlerOptions
-
-        self.context = Context()
-        # rclpy installs its SIGINT and SIGTERM handlers for the default context only.
-        rclpy.init(args=['--ros-args', '--params-file', str(config), '--log-level',
-                         f'{parameters.NODE_NAME}:=warn'], context=self.context,
-                   signal_handler_options=SignalHandlerOptions.ALL)
-        self.completed = False
-        self.status = 0
-        self._nodes: list[Any] = []
-        self._exits: list[Callable[[], Any]] = []
-
-    def add(self, node: Any) -> Any:
-        """Destroy ``node`` when the run ends; return it."""
-        self._nodes.append(node)
-        return node
-
-    def on_exit(self, callback: Callable[[], Any]) -> None:
-        """Call ``callback`` when the run ends, before the nodes are destroyed."""
-        self._exits.append(callback)
-
-    def spin(self, executor: Any) -> None:
-        """Spin ``executor`` until the context shuts down (for a thread of its own).
-
-        A signal shuts the context down asynchronously: a callback running at that moment
-        may fail to publish, which is part of the shutdown, not an error.
-        """
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            executor.spin()
-        except ExternalShutdownException:
-            pass
-        except Exception:
-            if self.context.ok():
-                raise
-
-    def __enter__(self) -> _RosRun:
-        return self
-
-    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
-                 tb: Any) -> bool:
-        from grasp_state_monitor.bags.reader import BagError
-        from grasp_state_monitor.node import ConfigurationError
-        from rclpy.executors import ExternalShutdownException
-
-        for callback in reversed(self._exits):
-            callback()
-        for node in reversed(self._nodes):
-            node.destroy_node()
-        ok = self.context.ok()
-        self.context.try_shutdown()
-        if exc is None:
-            return False
-        if isinstance(exc, ConfigurationError):
-            self.status = 1
-        elif isinstance(exc, BagError):
-            print(f'{PROG}: {exc}', file=sys.stderr)
-            self.status = 1
-        elif isinstance(exc, (KeyboardInterrupt, ExternalShutdownException)):
-            self.status = 0
-        elif isinstance(exc, Exception) and not ok:
-            self.status = 0  # a signal shut the context down while a callback ran
-        else:
-            return False
-        return True
 
 
 def main(argv: list[str] | None = None) -> int:

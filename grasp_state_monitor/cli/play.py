@@ -18,7 +18,9 @@ DDS traffic of this tool is confined to 127.0.0.1
 (:func:`~grasp_state_monitor.loopback.confine_dds_to_loopback`): the node must run on the
 same machine, with the same ``ROS_DOMAIN_ID`` (``--domain-id``, default: the environment's
 or 0) and the same loopback profile (the node's tests and launch use it too).
-Exit status: 0 on success, 1 if the bag or the recording failed, 2 for bad options.
+Ctrl-C or SIGTERM stops the playing at the next message; the recording made so far is
+closed and kept. Exit status: 0 on success, 1 if the bag or the recording failed or the
+playing was stopped, 2 for bad options.
 """
 
 from __future__ import annotations
@@ -28,7 +30,6 @@ from collections.abc import Sequence
 import os
 from pathlib import Path
 import sys
-import threading
 
 __all__ = ['build_parser', 'main']
 
@@ -83,28 +84,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(exc))
 
     from grasp_state_monitor.bags.player import BagPlayer, BagRecorder, node_output_topics
-    from grasp_state_monitor.bags.reader import BagError
+    from grasp_state_monitor.cli.ros_run import RosRun
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context)
-    node = rclpy.create_node(
-        'grasp_state_player', context=context,
-        parameter_overrides=[Parameter('use_sim_time', value=True)])
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, name='player_spin', daemon=True)
-    spinner.start()
-    recorder: BagRecorder | None = None
-    status = 0
-    try:
+    with RosRun(PROG, interrupted_status=1) as ros:
+        node = ros.add(rclpy.create_node(
+            'grasp_state_player', context=ros.context,
+            parameter_overrides=[Parameter('use_sim_time', value=True)]))
+        executor = SingleThreadedExecutor(context=ros.context)
+        executor.add_node(node)
+        ros.spin_in_thread(executor, 'player_spin')
         player = BagPlayer(node, opts.bag, rate=opts.rate, topics=opts.topics,
                            publish_clock=not opts.no_clock)
+        recorder: BagRecorder | None = None
         if opts.record:
             topics = node_output_topics(node, opts.node, opts.namespace, timeout_s=opts.wait)
             recorder = BagRecorder(node, opts.record, topics, storage=opts.storage)
+
+            def finish_recording(recorder: BagRecorder = recorder) -> None:
+                counts = recorder.close()
+                print(f'{opts.record}: recorded {sum(counts.values())} messages on '
+                      f'{len(counts)} topics')
+                for topic, count in sorted(counts.items()):
+                    print(f'  {topic}: {count}')
+
+            ros.on_exit(finish_recording)  # what was recorded is kept, whatever happens
             if not recorder.wait_for_publishers(opts.wait):
                 print(f'{PROG}: warning: not every output topic has a publisher yet',
                       file=sys.stderr)
@@ -112,35 +118,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f'{PROG}: warning: no subscriber on some played topics after '
                   f'{opts.wait:g} s; playing anyway', file=sys.stderr)
         stats = player.play()
-        print(f'{opts.bag}: played {stats.total} messages, {stats.bag_duration_s:.2f} s of '
-              f'bag time in {stats.wall_duration_s:.2f} s (rate {opts.rate:g}, largest lag '
+        print(f'{opts.bag}: {"stopped after" if stats.stopped else "played"} {stats.total} '
+              f'messages, {stats.bag_duration_s:.2f} s of bag time in '
+              f'{stats.wall_duration_s:.2f} s (rate {opts.rate:g}, largest lag '
               f'{stats.max_lag_s * 1e3:.1f} ms)')
-        if recorder is not None:
+        if recorder is not None and not stats.stopped:
             updates = [t for t in recorder.topics if t.endswith('/grasp_state')]
             recorder.wait_quiet(opts.quiet, timeout_s=max(10.0, 2 * opts.quiet),
                                 topic=updates or None)
-            counts = recorder.close()
-            print(f'{opts.record}: recorded {sum(counts.values())} messages on '
-                  f'{len(counts)} topics')
-            for topic, count in sorted(counts.items()):
-                print(f'  {topic}: {count}')
-    except BagError as exc:
-        print(f'{PROG}: error: {exc}', file=sys.stderr)
-        status = 1
-    except KeyboardInterrupt:
-        status = 1
-    finally:
-        if recorder is not None:
-            try:
-                recorder.close()
-            except BagError as exc:
-                print(f'{PROG}: error: {exc}', file=sys.stderr)
-                status = 1
-        executor.shutdown()
-        spinner.join(timeout=5.0)
-        node.destroy_node()
-        context.try_shutdown()
-    return status
+        ros.completed = not stats.stopped
+        ros.status = 0 if ros.completed else ros.interrupted_status
+    return 0 if ros.completed else ros.status
 
 
 if __name__ == '__main__':
