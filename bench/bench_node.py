@@ -92,6 +92,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from grasp_state_monitor import parameters  # noqa: E402
+from grasp_state_monitor.cli.demo import Sample  # noqa: E402
 from grasp_state_monitor.loopback import confine_dds_to_loopback  # noqa: E402
 from grasp_state_monitor.outcome import Outcome  # noqa: E402
 from grasp_state_monitor.prediction import predict  # noqa: E402
@@ -139,17 +140,6 @@ def encode_tick(value: float, tick: int) -> float:
 def decode_tick(value: float) -> int:
     """Return the tick number carried by a value of :func:`encode_tick`."""
     return struct.unpack('<q', struct.pack('<d', value))[0] & SEQ_MASK
-
-
-@dataclass(frozen=True)
-class Sample:
-    """One instant of the grasp: angles (rad), d theta1/dt (rad/s), contacts (m, NaN = none)."""
-
-    theta1: float
-    theta2: float
-    theta1_rate: float
-    x1: float
-    x2: float
 
 
 class GraspStream:
