@@ -47,3 +47,24 @@ def test_output_topics_are_documented():
 def test_the_paper_is_cited():
     assert 'Grasp-state plane analysis of two-phalanx underactuated' in README
     assert 'Mechanism and Machine Theory' in README
+
+
+def test_documented_loopback_environment_is_the_one_the_package_sets():
+    """The shell lines that confine DDS by hand set what confine_dds_to_loopback sets."""
+    import os
+
+    from grasp_state_monitor.loopback import confine_dds_to_loopback
+
+    saved = dict(os.environ)
+    try:
+        confine_dds_to_loopback(7)
+        expected = os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+    docs = {'README.md': README,
+            'docs/analyse_your_own_bags.md': (ROOT / 'docs' / 'analyse_your_own_bags.md'
+                                              ).read_text(encoding='utf-8')}
+    for name, text in docs.items():
+        found = re.findall(r'ROS_AUTOMATIC_DISCOVERY_RANGE=(\w+)', text)
+        assert found and set(found) == {expected}, (name, found)
