@@ -158,8 +158,7 @@ def run() -> list[dict]:
                              f'ratio >= {TARGET_RATIO}'))
             rows.append(_row(f'decode_analysed_topics[{storage}]', decode[1] * 1e3, 'ms',
                              'rosbags AnyReader.messages + deserialize, all topics',
-                             base[1] * 1e3,
-                             f'ratio < {1 / TARGET_RATIO:g} leaves room for the analysis'))
+                             base[1] * 1e3, ''))
             updates = len(result.rows)
             update_costs.append(((wall - read[1]) / updates,
                                  (result.messages / (TARGET_RATIO * base_rate) - read[1])
