@@ -28,8 +28,9 @@ region and the contact slides along its trajectory (paper eq. 14) to the fingert
 the object is ejected; (3) the finger opens; (4) a regrasp with the distal contact only
 slides to the equilibrium locus and rests there. Times are then wall-clock seconds.
 
-Exit status: 0 on success, 1 if MuJoCo is not available, a file cannot be written or no
-report arrived, 2 for bad options or an unknown scenario.
+Exit status: 0 on success and when stopped by Ctrl-C or SIGTERM, 1 if MuJoCo is not
+available, a file cannot be written, the node refuses the parameter file or no report
+arrived, 2 for bad options or an unknown scenario.
 """
 
 from __future__ import annotations
