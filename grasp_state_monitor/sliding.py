@@ -502,6 +502,20 @@ class _Slide:
                 r = ys[j]
         return r
 
+    def terms(self, k: float, th: float) -> tuple[float, float, float]:
+        """Return ``(n, d, g)`` at one state (k2 = k, theta2 = th), the terms of every test.
+
+        ``n = T2 - R Ta`` (f2 <= 0 where n <= 0), ``d = Ta (1 + R) - T2`` (spring degeneracy,
+        eq. 15, where d <= 0) and ``g = k d - l1 cos(theta2) n``, which changes sign on the
+        equilibrium locus (eq. 6) and has the sign of -d beta/dt of the motion.
+        """
+        ta = self.ta
+        r = self.r_at(th)
+        t2 = -self.kk * (th - self.rest)
+        n = t2 - r * ta
+        d = ta * (1.0 + r) - t2
+        return n, d, k * d - self.l1 * math.cos(th) * n
+
     def margins(self, k: float, th: float, sb: float) -> list[float]:
         """Margins of the events at one state, index = EVENT_* code (positive: not reached).
 
@@ -509,12 +523,7 @@ class _Slide:
         band is entered where -sb g falls to the band's half-width. Both margins are smooth
         along the slide.
         """
-        ta = self.ta
-        r = self.r_at(th)
-        t2 = -self.kk * (th - self.rest)
-        n = t2 - r * ta
-        d = ta * (1.0 + r) - t2
-        g = k * d - self.l1 * math.cos(th) * n
+        n, d, g = self.terms(k, th)
         mu = self.mu
         band = self.l1 * mu * abs(math.sin(th)) * n if mu > 0.0 else -math.inf
         return [math.inf, -sb * g - band, d, n, k, min(th - self.tmin, self.tmax - th), -sb * g]
@@ -527,12 +536,7 @@ class _Slide:
         and ``start`` EVENT_LIMIT for a state on a joint limit (it may move away), else
         EVENT_NONE.
         """
-        ta = self.ta
-        r = self.r_at(theta2)
-        t2 = -self.kk * (theta2 - self.rest)
-        n = t2 - r * ta
-        d = ta * (1.0 + r) - t2
-        g0 = k2 * d - self.l1 * math.cos(theta2) * n
+        n, d, g0 = self.terms(k2, theta2)
         sb = -1.0 if g0 > 0.0 else 1.0
         inside = min(theta2 - self.tmin, self.tmax - theta2)
         if inside <= 0.0:
@@ -629,7 +633,6 @@ class _Slide:
                betas: FloatArray, k2s: FloatArray, ths: FloatArray, k: int
                ) -> tuple[March, float]:
         """Locate the event between samples k - 1 and k (the first stop)."""
-        ta, l1, mu = self.ta, self.l1, self.mu
         tmin, tmax = self.tmin, self.tmax
         ba, bb = float(betas[k - 1]), float(betas[k])
         ka, kb = float(k2s[k - 1]), float(k2s[k])
@@ -637,19 +640,9 @@ class _Slide:
         if abs(_wrapped(tb - ta_)) > _FAST_THETA2:
             # theta2 moves fast here (near the distal joint): find the first stopping sub-sample.
             sub = ba + (bb - ba) * _unit_samples(_REFINE_SAMPLES)
-            sk2, sth = family.to_state(dc, sub)
-            r = _interp(sth, self.th_tab, self.r_tab, None, None)
-            t2 = self.kk * (self.rest - sth)
-            n = t2 - r * ta
-            d = (1.0 + r) * ta - t2
-            g = sk2 * d - l1 * np.cos(sth) * n
-            sub_stop = (g * sb >= 0.0) | (n <= 0.0) | (d <= 0.0) | (sk2 <= 0.0) | (
-                sth <= tmin) | (sth >= tmax)
-            if mu > 0.0:
-                sub_stop |= np.abs(g) <= l1 * mu * np.abs(np.sin(sth)) * n
-            sub_stop[1:] |= np.abs(np.diff(sth)) > math.pi
-            sub_stop[0] = False
-            q = int(sub_stop.argmax()) if sub_stop.any() else _REFINE_SAMPLES - 1
+            sk2, sth, sub_stop, q = self._first_stop(family, dc, sb, sub)
+            if not sub_stop[q]:
+                q = _REFINE_SAMPLES - 1
             ba, bb = float(sub[q - 1]), float(sub[q])
             ka, kb = float(sk2[q - 1]), float(sk2[q])
             ta_, tb = float(sth[q - 1]), float(sth[q])
