@@ -27,6 +27,7 @@ from grasp_state_monitor.parameters import (
 from grasp_state_monitor.prediction import predict, predict_grasp
 from grasp_state_monitor.sim import CATALOGUE, get_scenario
 from grasp_state_monitor.supervisor import build_model, PlaneSettings
+from processes import running
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -219,12 +220,6 @@ def test_bad_options_exit_2(tmp_path: Path, args: list[str], message: str) -> No
     assert proc.returncode == 2 and message in proc.stderr
 
 
-def _start_demo(tmp_path: Path, *args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, '-m', 'grasp_state_monitor.cli.demo', *args],
-                            env=_demo_env(tmp_path), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-
-
 @pytest.mark.ros
 @pytest.mark.parametrize('mode, sig, ready', [
     ('mujoco', signal.SIGINT, '  playing '),
@@ -238,10 +233,10 @@ def test_interrupted_demo_exits_0_without_traceback(tmp_path: Path, mode: str, s
     args = ['--out', str(tmp_path / 'out')]
     if mode == 'scripted':
         args += ['--scripted', '--duration', '30']
-    proc = _start_demo(tmp_path, *args)
-    assert proc.stdout is not None
     lines = []
-    try:
+    with running([sys.executable, '-m', 'grasp_state_monitor.cli.demo', *args],
+                 env=_demo_env(tmp_path)) as proc:
+        assert proc.stdout is not None
         for line in proc.stdout:
             lines.append(line)
             if ready in line:
@@ -251,10 +246,6 @@ def test_interrupted_demo_exits_0_without_traceback(tmp_path: Path, mode: str, s
         start = time.monotonic()
         proc.send_signal(sig)
         out, err = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
     assert proc.returncode == 0, ''.join(lines) + out + err
     assert time.monotonic() - start < 10.0
     assert 'Traceback' not in err, err

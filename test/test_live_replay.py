@@ -44,6 +44,7 @@ from grasp_state_monitor.bags.player import BagPlayer, BagRecorder, node_output_
 from grasp_state_monitor.outcome import Outcome
 from grasp_state_monitor.sim import CATALOGUE
 from grasp_state_monitor.supervisor import GRASP_STATE_LABEL
+from processes import running
 import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -319,21 +320,15 @@ def test_play_command_stopped_by_a_signal_keeps_the_recording(scenarios, tmp_pat
     """A signal while the bag plays: exit 1, no traceback, the recording so far reads back."""
     item = scenarios['set1_opening_ejection']
     out = tmp_path / 'live'
-    with monitor_node(item['config'], tmp_path / 'log'):
-        proc = subprocess.Popen(play_command(item['bag'], out, 0.02), stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True,
-                                env={**os.environ, 'ROS_LOG_DIR': str(tmp_path / 'log')})
-        try:
-            deadline = time.monotonic() + 30.0
-            while not out.exists() and time.monotonic() < deadline:  # recording started
-                time.sleep(0.1)
-            time.sleep(3.0)
-            proc.send_signal(sig)
-            stdout, stderr = proc.communicate(timeout=15)
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-                proc.communicate()
+    env = {**os.environ, 'ROS_LOG_DIR': str(tmp_path / 'log')}
+    with (monitor_node(item['config'], tmp_path / 'log'),
+          running(play_command(item['bag'], out, 0.02), env=env) as proc):
+        deadline = time.monotonic() + 30.0
+        while not out.exists() and time.monotonic() < deadline:  # recording started
+            time.sleep(0.1)
+        time.sleep(3.0)
+        proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=15)
     assert proc.returncode == 1, stdout + stderr
     assert 'Traceback' not in stderr, stderr
     if sig == signal.SIGTERM:  # Ctrl-C interrupts the playing as KeyboardInterrupt
