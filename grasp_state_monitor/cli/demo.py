@@ -432,7 +432,7 @@ def _run_scripted(args: argparse.Namespace, config: Path) -> int:
             executor.spin_once(timeout_sec=0.02)
         ros.completed = True
     if not ros.completed:
-        return ros.status
+        return ros.exit_status
     _print_png(out)
     return 0
 
@@ -563,11 +563,12 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
               flush=True)
         stats = player.play()
         if stats.stopped:  # a signal shut the run down
-            return ros.interrupted_status
+            ros.stopped()
+            return ros.exit_status
         time.sleep(max(0.5, 2.0 / IMAGE_RATE_HZ))  # the last reports and a last image
         ros.completed = True
     if not ros.completed:
-        return ros.status
+        return ros.exit_status
     print(f'  played {stats.total} messages in {stats.wall_duration_s:.2f} s', flush=True)
     if not console.changes:
         print(f'{PROG}: no report of the monitor was received', file=sys.stderr)

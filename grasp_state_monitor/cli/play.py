@@ -126,9 +126,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             updates = [t for t in recorder.topics if t.endswith('/grasp_state')]
             recorder.wait_quiet(opts.quiet, timeout_s=max(10.0, 2 * opts.quiet),
                                 topic=updates or None)
-        ros.completed = not stats.stopped
-        ros.status = 0 if ros.completed else ros.interrupted_status
-    return 0 if ros.completed else ros.status
+        if stats.stopped:
+            ros.stopped()
+        else:
+            ros.completed = True
+    return ros.exit_status
 
 
 if __name__ == '__main__':

@@ -9,7 +9,7 @@
         ...
         ros.completed = True
     if not ros.completed:
-        return ros.status
+        return ros.exit_status
 
 rclpy installs its SIGINT and SIGTERM handlers only for the default context; a run
 installs them for its own, so that both signals shut the context down and the run ends
@@ -64,6 +64,16 @@ class RosRun:
         self.status = 0
         self._nodes: list[Any] = []
         self._exits: list[Callable[[], Any]] = []
+
+    @property
+    def exit_status(self) -> int:
+        """The command's exit status: 0 for a completed run, else :attr:`status`."""
+        return 0 if self.completed else self.status
+
+    def stopped(self) -> None:
+        """Note that the run was stopped before its end (e.g. its context shut down)."""
+        self.completed = False
+        self.status = max(self.status, self.interrupted_status)
 
     def add(self, node: Any) -> Any:
         """Destroy ``node`` when the run ends; return it."""
@@ -131,7 +141,7 @@ class RosRun:
         elif isinstance(exc, (KeyboardInterrupt, ExternalShutdownException)) or (
                 isinstance(exc, Exception) and not ok):
             # not ok: a signal shut the context down while the run published
-            self.status = max(self.status, self.interrupted_status)
+            self.stopped()
         else:
             return False
         return True
