@@ -15,7 +15,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
     ],
-    package_data={package_name: ['resources/*.xml']},
+    package_data={package_name: ['ros/resources/*.xml']},
     install_requires=['setuptools'],
     zip_safe=True,
     maintainer='grasp_state_monitor maintainers',
@@ -25,7 +25,7 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'grasp_state_monitor = grasp_state_monitor.node:main',
+            'grasp_state_monitor = grasp_state_monitor.ros.node:main',
             'grasp-state-plane = grasp_state_monitor.cli.plane:main',
             'grasp-state-demo = grasp_state_monitor.cli.demo:main',
             'grasp-state-replay = grasp_state_monitor.cli.replay:main',

@@ -21,7 +21,7 @@ What is measured (the ``run()`` rows of ``bench/run_all.py``):
 Design choices:
 
 * Layout. The monitor runs in its own process, exactly as deployed
-  (``python -m grasp_state_monitor.node --ros-args --params-file config/set2.yaml`` with an
+  (``python -m grasp_state_monitor.ros.node --ros-args --params-file config/set2.yaml`` with an
   80 x 80 plane in a temporary cache). The pass-through runs in its own process too, from this
   file (``python bench/bench_node.py --pass-through``): an rclpy node spun by ``rclpy.spin``
   like the monitor, with the monitor's QoS (best effort in, reliable depth 10 out) and message
@@ -38,7 +38,7 @@ Design choices:
 * The stream. Table 1 set 2, point contact, a 2 s cycle: 0.8 s of a held two-contact grasp
   (the state of largest min(f1, f2)), then the proximal contact is lost (x = NaN) and the
   distal contact slides for 0.9 s along its contact trajectory (dc constant,
-  :class:`~grasp_state_monitor.sliding.ContactFamily`, theta1 = phi - beta) from a state that
+  :class:`~grasp_state_monitor.core.sliding.ContactFamily`, theta1 = phi - beta) from a state that
   slides to the equilibrium locus, and rests there for 0.3 s. The velocity of theta1 is in
   the JointState. Per instant the two contacts are published first, then the JointState,
   all with the same header stamp (the send time, CLOCK_REALTIME). Pacing sleeps until the
@@ -91,13 +91,13 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from grasp_state_monitor import parameters  # noqa: E402
 from grasp_state_monitor.cli.demo import Sample  # noqa: E402
-from grasp_state_monitor.loopback import confine_dds_to_loopback  # noqa: E402
-from grasp_state_monitor.outcome import Outcome  # noqa: E402
-from grasp_state_monitor.prediction import predict  # noqa: E402
-from grasp_state_monitor.sliding import ContactFamily  # noqa: E402
-from grasp_state_monitor.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.core.outcome import Outcome  # noqa: E402
+from grasp_state_monitor.core.prediction import predict  # noqa: E402
+from grasp_state_monitor.core.sliding import ContactFamily  # noqa: E402
+from grasp_state_monitor.core.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.ros.loopback import confine_dds_to_loopback  # noqa: E402
+from grasp_state_monitor.supervision import parameters  # noqa: E402
 import numpy as np  # noqa: E402
 
 #: ROS domain of the benchmark (outside the test range 40..89 and the demo range 90..101).
@@ -195,7 +195,7 @@ def pass_through_main(domain_id: int, prefix: str) -> int:
     """Run the pass-through node until SIGINT/SIGTERM (see the module docstring)."""
     confine_dds_to_loopback(domain_id)
     from geometry_msgs.msg import PointStamped
-    from grasp_state_monitor.node import INPUT_QOS, STREAM_QOS
+    from grasp_state_monitor.ros.node import INPUT_QOS, STREAM_QOS
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
@@ -299,7 +299,7 @@ class Bench:
     def __init__(self, domain_id: int = DOMAIN_ID, node_cmd: list[str] | None = None,
                  log: Callable[[str], None] | None = None) -> None:
         self.domain_id = domain_id
-        self.node_cmd = node_cmd or [sys.executable, '-m', 'grasp_state_monitor.node']
+        self.node_cmd = node_cmd or [sys.executable, '-m', 'grasp_state_monitor.ros.node']
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
         config = parameters.config_from_overrides(parameters.read_parameters_file(CONFIG))
         self.settings = config.monitor.fingers[0]
@@ -658,7 +658,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--json', metavar='FILE', help='also write the rows as JSON')
     parser.add_argument('--node-cmd', nargs='+', default=None,
                         help='command starting the monitor (default: python -m '
-                             'grasp_state_monitor.node); --ros-args ... is appended')
+                             'grasp_state_monitor.ros.node); --ros-args ... is appended')
     args, _ = parser.parse_known_args(argv)
     if args.pass_through:
         return pass_through_main(args.domain_id, PASS_PREFIX)

@@ -4,9 +4,9 @@ Rows (the ``run()`` contract of ``bench/run_all.py``):
 
 * ``plane_compute``: :meth:`GraspPlane.compute` of a 400 x 400 plane (set 1, point contact),
   best of 3 after a warm-up, against one vectorised evaluation of f1 and f2
-  (:func:`~grasp_state_monitor.statics.contact_forces`) over the same grid, best of 5, in the
+  (:func:`~grasp_state_monitor.core.statics.contact_forces`) over the same grid, best of 5, in the
   same run. Target: at most 20 times the force evaluation.
-* ``predict``: :func:`~grasp_state_monitor.prediction.predict` of one live state, mean over
+* ``predict``: :func:`~grasp_state_monitor.core.prediction.predict` of one live state, mean over
   3000 random states of the set 1 and set 2 planes (fastest of 3 sweeps). Target: below
   100 us. Baseline: the cost of one state in the vectorised plane classification.
 * ``plane_lookup``: :meth:`GraspPlane.lookup`, mean over 100 000 calls (fastest of 3
@@ -26,12 +26,12 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from grasp_state_monitor.config_file import load_finger_config  # noqa: E402
-from grasp_state_monitor.contact import ContactShape  # noqa: E402
-from grasp_state_monitor.finger import Finger  # noqa: E402
-from grasp_state_monitor.plane import GraspPlane  # noqa: E402
-from grasp_state_monitor.prediction import predict  # noqa: E402
-from grasp_state_monitor.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.core.contact import ContactShape  # noqa: E402
+from grasp_state_monitor.core.finger import Finger  # noqa: E402
+from grasp_state_monitor.core.plane import GraspPlane  # noqa: E402
+from grasp_state_monitor.core.prediction import predict  # noqa: E402
+from grasp_state_monitor.core.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.supervision.config_file import load_finger_config  # noqa: E402
 import numpy as np  # noqa: E402
 
 GRID = 400

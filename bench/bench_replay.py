@@ -7,7 +7,7 @@ the two contact topics), written as sqlite3 and as mcap.
 
 Rows (all measured in the same run, best of ``REPEAT``):
 
-* ``replay_throughput[<storage>]``: :func:`grasp_state_monitor.replay.replay_bag`, i.e.
+* ``replay_throughput[<storage>]``: :func:`grasp_state_monitor.replay.bag_replay.replay_bag`, i.e.
   reading, decoding and feeding every message to the supervisor, collecting the timeline
   rows and the summary; baseline: ``AnyReader.messages`` + ``deserialize`` of every message.
   Target ratio >= 0.8.
@@ -94,8 +94,8 @@ def _rosbags_read(bag: Path, topics: set[str] | None = None) -> tuple[int, float
 
 def _read_only(bag: Path, topics: object) -> tuple[int, float]:
     from grasp_state_monitor.bags.reader import ContactSample, JointSample
-    from grasp_state_monitor.replay import iter_bag_samples
-    from grasp_state_monitor.supervisor import ContactRecord, JointStateRecord
+    from grasp_state_monitor.replay.bag_replay import iter_bag_samples
+    from grasp_state_monitor.supervision.supervisor import ContactRecord, JointStateRecord
 
     start = time.perf_counter()
     n = 0
@@ -110,7 +110,7 @@ def _read_only(bag: Path, topics: object) -> tuple[int, float]:
 
 def _best_replay(bag: Path, config: object, topics: object, supervisor: object
                  ) -> tuple[float, object]:
-    from grasp_state_monitor.replay import replay_bag
+    from grasp_state_monitor.replay.bag_replay import replay_bag
 
     best = None
     for _ in range(REPEAT):
@@ -128,7 +128,7 @@ def _best_replay(bag: Path, config: object, topics: object, supervisor: object
 def run() -> list[dict]:
     """Return the benchmark rows (see the module docstring)."""
     from grasp_state_monitor.bags.writer import write_bag
-    from grasp_state_monitor.replay import build_supervisor, load_config, topic_map
+    from grasp_state_monitor.replay.bag_replay import build_supervisor, load_config, topic_map
 
     rows: list[dict] = []
     with tempfile.TemporaryDirectory(prefix='bench-replay-') as tmp:

@@ -3,26 +3,28 @@
 Implements L. Birglen and C. M. Gosselin, "Grasp-state plane analysis of two-phalanx
 underactuated fingers", Mechanism and Machine Theory, 2006.
 
-The top-level package is the ROS-free numerical core (numpy only):
+The package is built in floors; a module imports only from its own floor or the ones below:
 
-* :mod:`~grasp_state_monitor.finger` and :mod:`~grasp_state_monitor.transmission`: the finger
-  description and its validation;
-* :mod:`~grasp_state_monitor.statics`: contact forces, equilibrium locus, degeneracy;
-* :mod:`~grasp_state_monitor.sliding`: contact trajectories and the direction of sliding;
-* :mod:`~grasp_state_monitor.line_contact`: the line-contact rules;
-* :mod:`~grasp_state_monitor.prediction`: the outcome of one live state;
-* :mod:`~grasp_state_monitor.plane`: the precomputed plane with O(1) lookup and disk cache;
-* :mod:`~grasp_state_monitor.advisor`: actuator-torque and spring recommendations.
+0. :mod:`~grasp_state_monitor.errors`: the exception types;
+1. :mod:`~grasp_state_monitor.core`: the paper, numpy only (finger, transmission, statics,
+   sliding, line contact, prediction, plane, advisor, outcome, contact shape);
+2. :mod:`~grasp_state_monitor.supervision`: the ROS-free runtime shared by the node and the
+   replay (settings, the parameter reader, the finger supervisor, reports, analysis);
+3. :mod:`~grasp_state_monitor.bags` (rosbags), :mod:`~grasp_state_monitor.viz` (figures) and
+   :mod:`~grasp_state_monitor.sim` (MuJoCo, independent of the core);
+4. :mod:`~grasp_state_monitor.replay` (offline bag analysis, files) and
+   :mod:`~grasp_state_monitor.ros` (the rclpy node, loopback DDS, the bag player);
+5. :mod:`~grasp_state_monitor.cli`: the command-line tools (parsing and exit codes).
 
-The ROS adapters (``node``, ``bags``, ``cli``) import rclpy or rosbags only when used.
+This module re-exports the core's main types; importing it loads numpy only.
 """
 
-from grasp_state_monitor.contact import ContactShape
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.core.prediction import predict, predict_grasp, Prediction
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
-from grasp_state_monitor.finger import Finger
-from grasp_state_monitor.outcome import Outcome
-from grasp_state_monitor.plane import GraspPlane
-from grasp_state_monitor.prediction import predict, predict_grasp, Prediction
 
 __all__ = [
     'ContactShape',

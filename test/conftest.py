@@ -2,7 +2,7 @@
 
 At import time, before any test module can call ``rclpy.init``, the environment of this
 pytest process is confined to 127.0.0.1 by
-:func:`grasp_state_monitor.loopback.confine_dds_to_loopback`. Subprocesses started by tests
+:func:`grasp_state_monitor.ros.loopback.confine_dds_to_loopback`. Subprocesses started by tests
 inherit it, so nodes started as separate processes are confined too.
 """
 
@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator
 import os
 import time
 
-from grasp_state_monitor.loopback import confine_dds_to_loopback
+from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
 import pytest
 
 #: ROS_DOMAIN_ID of this pytest process, in 40..89. It is derived from the process id so

@@ -5,7 +5,7 @@ import functools
 import math
 from pathlib import Path
 
-from grasp_state_monitor.finger import Finger
+from grasp_state_monitor.core.finger import Finger
 import numpy as np
 import yaml
 

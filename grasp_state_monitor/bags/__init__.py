@@ -3,7 +3,7 @@
 * :mod:`~grasp_state_monitor.bags.reader`: read joint states, contacts and /clock from
   rosbag2 (sqlite3, mcap) and ROS 1 bags (:func:`read_samples`, :class:`TopicMap`);
 * :mod:`~grasp_state_monitor.bags.writer`: write rosbag2 bags (ROS 2 Jazzy types);
-* :mod:`~grasp_state_monitor.bags.player`: play a bag into a running node over DDS and
+* :mod:`~grasp_state_monitor.ros.player`: play a bag into a running node over DDS and
   record the node's outputs (imports rclpy when used; not imported here).
 """
 

@@ -13,7 +13,7 @@ to ``DIR/<scenario>/bag`` and MuJoCo's ground truth to ``DIR/<scenario>/ground_t
 starts the grasp-state monitor node in this process with the scenario's finger
 (``DIR/<scenario>/config.yaml``, or the bundled ``config/set2.yaml`` when the finger is the
 same) and ``use_sim_time``, and plays the bag into it with
-:class:`~grasp_state_monitor.bags.player.BagPlayer` and ``/clock``, slowed down by
+:class:`~grasp_state_monitor.ros.player.BagPlayer` and ``/clock``, slowed down by
 ``--rate`` (the catalogue runs last less than a second of simulated time). The terminal shows
 the monitor's outcome and its changes as they arrive on /diagnostics (bag time in s since the
 start of the run, finger, level, outcome, message), then a verdict: the monitor's predicted
@@ -47,14 +47,19 @@ import threading
 import time
 from typing import Any
 
-from grasp_state_monitor import parameters
-from grasp_state_monitor.cli.ros_run import RosRun
-from grasp_state_monitor.loopback import confine_dds_to_loopback
-from grasp_state_monitor.outcome import Outcome
-from grasp_state_monitor.prediction import predict
-from grasp_state_monitor.sliding import ContactFamily
-from grasp_state_monitor.statics import contact_forces
-from grasp_state_monitor.supervisor import build_model, FingerModel, FingerSettings, PlaneSettings
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.prediction import predict
+from grasp_state_monitor.core.sliding import ContactFamily
+from grasp_state_monitor.core.statics import contact_forces
+from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
+from grasp_state_monitor.ros.run import RosRun
+from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.supervisor import (
+    build_model,
+    FingerModel,
+    FingerSettings,
+    PlaneSettings,
+)
 import numpy as np
 
 __all__ = ['DEFAULT_SCENARIO', 'Change', 'DemoError', 'FingerScript', 'build_parser',
@@ -281,7 +286,7 @@ class Change:
         t: Time of the report (s): bag time since the start of the run, or wall-clock time
             since the start of the demo with ``--scripted``; None before the first input.
         level: 'OK', 'WARN', 'ERROR' or 'STALE'.
-        outcome: An :class:`~grasp_state_monitor.outcome.Outcome` value, NO_CONTACT or STALE.
+        outcome: An :class:`~grasp_state_monitor.core.outcome.Outcome` value, NO_CONTACT or STALE.
         message: The monitor's message.
     """
 
@@ -367,7 +372,7 @@ class _Console:
 def _run_scripted(args: argparse.Namespace, config: Path) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped
-    from grasp_state_monitor.node import GraspStateMonitorNode
+    from grasp_state_monitor.ros.node import GraspStateMonitorNode
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.logging import LoggingSeverity
@@ -497,9 +502,9 @@ def _write_scenario_files(scenario: Any, target: Path) -> tuple[Any, Path, bool]
 
 def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
-    from grasp_state_monitor.bags.player import BagPlayer
     from grasp_state_monitor.bags.writer import EPOCH_NS
-    from grasp_state_monitor.node import GraspStateMonitorNode
+    from grasp_state_monitor.ros.node import GraspStateMonitorNode
+    from grasp_state_monitor.ros.player import BagPlayer
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.logging import LoggingSeverity

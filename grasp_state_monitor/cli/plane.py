@@ -1,7 +1,7 @@
 r"""``grasp-state-plane``: compute a finger's grasp-state plane and export it.
 
-Reads a finger from a ROS 2 parameter file (:mod:`~grasp_state_monitor.config_file`),
-computes (or loads from the cache) its plane (:class:`~grasp_state_monitor.plane.GraspPlane`)
+Reads a finger from a ROS 2 parameter file (:mod:`~grasp_state_monitor.supervision.config_file`),
+computes (or loads from the cache) its plane (:class:`~grasp_state_monitor.core.plane.GraspPlane`)
 and writes it as CSV (one row per grid state), as a figure (PNG) or as a JSON summary on
 stdout; without an output option it prints a short table::
 
@@ -25,12 +25,12 @@ import sys
 import time
 from typing import Any
 
-from grasp_state_monitor import statics
-from grasp_state_monitor.config_file import load_finger_config
-from grasp_state_monitor.contact import ContactShape
+from grasp_state_monitor.core import statics
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.plane import GraspPlane
 from grasp_state_monitor.errors import FingerConfigError
-from grasp_state_monitor.finger import Finger
-from grasp_state_monitor.plane import GraspPlane
+from grasp_state_monitor.supervision.config_file import load_finger_config
 import numpy as np
 
 __all__ = ['CSV_HEADER', 'build_parser', 'main', 'plane_summary', 'write_csv']
@@ -247,7 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             rows = write_csv(plane, args.csv)
             print(f'{PROG}: wrote {args.csv} ({rows} rows)', file=sys.stderr)
         if args.png:
-            from grasp_state_monitor.plotting import plot_plane_png
+            from grasp_state_monitor.viz.plotting import plot_plane_png
 
             target = args.png
             written = plot_plane_png(plane, args.png)
@@ -258,7 +258,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         print(json.dumps(_json_ready(summary), indent=2, allow_nan=False))
     elif not (args.csv or args.png):
-        from grasp_state_monitor.plotting import finger_summary
+        from grasp_state_monitor.viz.plotting import finger_summary
 
         _print_table(summary, finger_summary(finger, shape))
     return 0

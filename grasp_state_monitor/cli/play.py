@@ -15,7 +15,7 @@ the node publishes (found through the ROS graph: ``/diagnostics``, ``~/<finger>/
 the bag time, so that ``grasp-state-replay`` of the same bag can be compared with it.
 
 DDS traffic of this tool is confined to 127.0.0.1
-(:func:`~grasp_state_monitor.loopback.confine_dds_to_loopback`): the node must run on the
+(:func:`~grasp_state_monitor.ros.loopback.confine_dds_to_loopback`): the node must run on the
 same machine, with the same ``ROS_DOMAIN_ID`` (``--domain-id``, default: the environment's
 or 0) and the same loopback profile (the node's tests and launch use it too).
 Ctrl-C or SIGTERM stops the playing at the next message; the recording made so far is
@@ -76,15 +76,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     domain = opts.domain_id if opts.domain_id is not None else int(
         os.environ.get('ROS_DOMAIN_ID', '0') or 0)
 
-    from grasp_state_monitor.loopback import confine_dds_to_loopback
+    from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
 
     try:
         confine_dds_to_loopback(domain)
     except ValueError as exc:
         parser.error(str(exc))
 
-    from grasp_state_monitor.bags.player import BagPlayer, BagRecorder, node_output_topics
-    from grasp_state_monitor.cli.ros_run import RosRun
+    from grasp_state_monitor.ros.player import BagPlayer, BagRecorder, node_output_topics
+    from grasp_state_monitor.ros.run import RosRun
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter

@@ -134,7 +134,7 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
         ``{'bag', 'out', 'error', 'fingers': {finger: {predicted_outcome, first_warning_s,
         contact_loss_s, lead_time_s}}, 'messages', 'updates', 'wall_time_s'}``.
     """
-    from grasp_state_monitor.replay import (
+    from grasp_state_monitor.replay.bag_replay import (
         build_supervisor,
         load_config,
         replay_bag,
@@ -171,7 +171,7 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
         errors.append(f'{out}: cannot write the results: {exc}')
     if report:
         try:
-            from grasp_state_monitor.report import write_report
+            from grasp_state_monitor.viz.report import write_report
 
             planes = {name: sup.model.plane for name, sup in supervisor.fingers.items()}
             write_report(result.rows, result.summary(), planes, out / 'report.png')
@@ -209,7 +209,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     if opts.jobs < 1:
         parser.error('--jobs must be >= 1')
     from grasp_state_monitor.bags.reader import BagError
-    from grasp_state_monitor.replay import bag_output_names, load_config, ReplayError, topic_map
+    from grasp_state_monitor.replay.bag_replay import (
+        bag_output_names,
+        load_config,
+        ReplayError,
+        topic_map,
+    )
 
     try:
         params = _parse_params(opts.param)

@@ -1,0 +1,473 @@
+"""The grasp-state monitor node: a thin rclpy adapter around :mod:`~.supervisor`.
+
+Run it with a parameter file of ``config/``::
+
+    python -m grasp_state_monitor.ros.node --ros-args --params-file config/set2.yaml
+    ros2 run grasp_state_monitor grasp_state_monitor --ros-args --params-file ...
+
+What it does (the decisions themselves are made by :class:`~.supervisor.Supervisor`):
+
+* declares every parameter of :func:`~.parameters.parameter_table` with a descriptor
+  (description, FloatingPointRange / IntegerRange, read-only flag) and validates them with
+  :func:`~.parameters.config_from_overrides`; a bad file makes it log the parameter and the
+  rule with ``fatal`` and exit with code 1;
+* validates every runtime ``set_parameters`` the same way, rejecting a bad one with its
+  reason; a good change of a finger model, contact shape or plane grid recomputes the plane
+  in a worker thread while the old plane (and model) keeps serving;
+* converts messages to the supervisor's plain records (an unset, zero header stamp is
+  replaced by the node clock time) and publishes what the supervisor reports.
+
+Topics (``~`` is the node's name, /grasp_state_monitor by default):
+
+=========================================  ==================================  ===============
+topic                                      type                                QoS
+=========================================  ==================================  ===============
+``joint_states`` (parameter)               sensor_msgs/JointState (in)         sensor data
+``<finger>/contact/proximal|distal``       geometry_msgs/PointStamped (in)     sensor data
+``/diagnostics``                           diagnostic_msgs/DiagnosticArray     reliable, 10
+``~/<finger>/outcome``                     std_msgs/String                     latched (1)
+``~/<finger>/recommended_actuator_torque``  std_msgs/Float64 (N m)             latched (1)
+``~/<finger>/recommended_spring_stiffness`` std_msgs/Float64 (N m/rad)         latched (1)
+``~/<finger>/grasp_state``                 std_msgs/Float64MultiArray          reliable, 10
+``~/<finger>/grasp_plane``                 sensor_msgs/Image (rgb8)            reliable, 10
+=========================================  ==================================  ===============
+
+Sensor data = best effort, depth 5, so reliable and best-effort publishers both connect;
+latched = reliable, transient local, depth 1, so late joiners get the latest value.
+Timers run on the steady clock, so that /diagnostics keeps flowing while a simulated /clock
+is paused; staleness is judged with the node clock (``use_sim_time`` follows /clock).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+import sys
+import threading
+import time
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped
+from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
+from grasp_state_monitor.supervision.supervisor import (
+    build_model,
+    ContactRecord,
+    finger_status,
+    FingerReport,
+    FingerSettings,
+    GRASP_STATE_LABEL,
+    grasp_state_vector,
+    JointStateRecord,
+    PlaneSettings,
+    predicted_path,
+    Status,
+    Supervisor,
+    Update,
+)
+import numpy as np
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import (
+    Float64,
+    Float64MultiArray,
+    MultiArrayDimension,
+    MultiArrayLayout,
+    String,
+)
+
+__all__ = ['ConfigurationError', 'GraspStateMonitorNode', 'main', 'parameter_descriptor']
+
+#: Seconds between two log lines about input problems.
+PROBLEM_LOG_PERIOD_S = 2.0
+#: A ROS time step back larger than this (s) resets the inputs (e.g. a bag replay looping).
+CLOCK_JUMP_BACK_S = 1.0
+
+_PARAMETER_TYPES = {
+    'bool': Parameter.Type.BOOL,
+    'integer': Parameter.Type.INTEGER,
+    'double': Parameter.Type.DOUBLE,
+    'string': Parameter.Type.STRING,
+    'double_array': Parameter.Type.DOUBLE_ARRAY,
+    'string_array': Parameter.Type.STRING_ARRAY,
+}
+
+#: Reliable, transient-local, depth 1: late joiners get the latest value.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                         history=HistoryPolicy.KEEP_LAST)
+#: Inputs: sensor-data QoS (best effort, volatile, so reliable and best-effort publishers
+#: both connect) with a deeper queue than qos_profile_sensor_data's 5, so that a burst of
+#: samples at 1 kHz waits for the callback instead of being dropped.
+INPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+#: Reliable, volatile, depth 10, for streams (a best-effort subscriber connects too).
+STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+
+
+class ConfigurationError(RuntimeError):
+    """The node's parameters break a rule; the node refuses to start."""
+
+
+def parameter_descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """Return the ROS descriptor of a table entry: type, description, range, read-only."""
+    descriptor = ParameterDescriptor(
+        name=spec.name, type=_PARAMETER_TYPES[spec.param_type].value,
+        description=spec.description, additional_constraints=spec.constraints,
+        read_only=spec.read_only)
+    if spec.minimum is not None:
+        if spec.param_type == 'double':
+            top = math.inf if spec.maximum is None else float(spec.maximum)
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(spec.minimum), to_value=top, step=0.0)]
+        elif spec.param_type == 'integer':
+            top_int = 2 ** 62 if spec.maximum is None else int(spec.maximum)
+            descriptor.integer_range = [
+                IntegerRange(from_value=int(spec.minimum), to_value=top_int, step=1)]
+    return descriptor
+
+
+def _stamp_s(msg: Any, now_s: float) -> float:
+    """Header stamp in seconds; an unset (zero) stamp is replaced by the clock time."""
+    stamp = msg.header.stamp
+    if stamp.sec == 0 and stamp.nanosec == 0:
+        return now_s
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class _PlaneWorker:
+    """Compute finger models in background threads; the newest request of a finger wins."""
+
+    def __init__(self, supervisor: Supervisor, node: GraspStateMonitorNode) -> None:
+        self._sup = supervisor
+        self._node = node
+        self._lock = threading.Lock()
+        self._generation: dict[str, int] = {}
+        self._threads: list[threading.Thread] = []
+
+    def submit(self, settings: FingerSettings, plane: PlaneSettings) -> None:
+        with self._lock:
+            generation = self._generation.get(settings.name, 0) + 1
+            self._generation[settings.name] = generation
+            self._threads = [t for t in self._threads if t.is_alive()]
+            thread = threading.Thread(target=self._run, args=(settings, plane, generation),
+                                      name=f'grasp_plane_{settings.name}', daemon=True)
+            self._threads.append(thread)
+        thread.start()
+
+    def _run(self, settings: FingerSettings, plane: PlaneSettings, generation: int) -> None:
+        logger = self._node.get_logger()
+        try:
+            model = build_model(settings, plane)
+        except Exception as exc:
+            logger.error(f'{settings.name}: cannot compute the grasp plane: {exc}')
+            with self._lock:
+                if self._generation.get(settings.name) == generation:
+                    self._sup.fingers[settings.name].cancel_model_change()
+            return
+        with self._lock:
+            if self._generation.get(settings.name) != generation:
+                return
+            self._sup.set_model(settings.name, model)
+        logger.info(f'{settings.name}: grasp plane ready ({model.describe()}, '
+                    f'{model.compute_time_s:.2f} s)')
+
+    def join(self, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        with self._lock:
+            threads = list(self._threads)
+        for thread in threads:
+            thread.join(max(0.0, deadline - time.monotonic()))
+
+
+class GraspStateMonitorNode(Node):
+    """ROS 2 node that supervises the grasps of one hand (see the module docstring).
+
+    Args:
+        node_name: Node name; parameter files are keyed by it.
+        **kwargs: Passed to :class:`rclpy.node.Node` (context, namespace,
+            parameter_overrides, ...).
+
+    Raises:
+        ConfigurationError: if a parameter breaks a rule (logged with ``fatal`` first).
+    """
+
+    def __init__(self, node_name: str = parameters.NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            config = parameters.config_from_overrides(self._overrides())
+        except ParameterError as exc:
+            self.get_logger().fatal(f'refusing to start: {exc}')
+            self.destroy_node()
+            raise ConfigurationError(str(exc)) from None
+        self._config = config
+        self._table = {spec.name: spec for spec in parameters.parameter_table(config.fingers)}
+        for spec in self._table.values():
+            self.declare_parameter(spec.name, config.values[spec.name],
+                                   parameter_descriptor(spec), ignore_override=True)
+        start = time.perf_counter()
+        self._sup = Supervisor(config.monitor)
+        plane_time = time.perf_counter() - start
+        self._worker = _PlaneWorker(self._sup, self)
+        self._latest: dict[str, FingerReport] = {}
+        self._shown: dict[str, tuple[int, str]] = {}
+        self._outcome_sent: dict[str, str] = {}
+        self._advice_sent: dict[str, tuple[str, str]] = {}
+        self._inputs_level = -1
+        self._last_now_s = self._now_s()
+
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', STREAM_QOS)
+        self._pubs: dict[str, dict[str, Any]] = {}
+        for name in config.fingers:
+            self._pubs[name] = {
+                'outcome': self.create_publisher(String, f'~/{name}/outcome', LATCHED_QOS),
+                'torque': self.create_publisher(
+                    Float64, f'~/{name}/recommended_actuator_torque', LATCHED_QOS),
+                'stiffness': self.create_publisher(
+                    Float64, f'~/{name}/recommended_spring_stiffness', LATCHED_QOS),
+                'state': self.create_publisher(Float64MultiArray, f'~/{name}/grasp_state',
+                                               STREAM_QOS),
+                'image': self.create_publisher(Image, f'~/{name}/grasp_plane', STREAM_QOS),
+            }
+        self._layout = MultiArrayLayout(
+            dim=[MultiArrayDimension(label=GRASP_STATE_LABEL, size=10, stride=10)],
+            data_offset=0)
+
+        self.create_subscription(JointState, config.joint_states_topic, self._on_joint_state,
+                                 INPUT_QOS)
+        for fs in config.monitor.fingers:
+            for which in ('proximal', 'distal'):
+                self.create_subscription(
+                    PointStamped, fs.topic(which),
+                    lambda msg, f=fs.name, w=which: self._on_contact(f, w, msg),
+                    INPUT_QOS)
+
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0 / config.diagnostics_rate, self._on_diagnostics_timer,
+                          clock=steady)
+        if config.outcome_rate > 0.0:
+            self.create_timer(1.0 / config.outcome_rate, self._on_outcome_timer, clock=steady)
+        if config.image_rate > 0.0:
+            self.create_timer(1.0 / config.image_rate, self._on_image_timer, clock=steady)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        now = self._now_s()
+        for name, report in self._sup.update_all(now).items():
+            self._latest[name] = report
+            self._publish_outcome(name, report)
+        self._publish_diagnostics(now)
+        self.get_logger().info(
+            f"ready: fingers {', '.join(config.fingers)}; joint states on "
+            f"'{config.joint_states_topic}'; planes ready in {plane_time:.2f} s")
+
+    # -- parameters --------------------------------------------------------------------------
+
+    def _overrides(self) -> dict[str, Any]:
+        """Return the initial parameter values given to the node (--params-file, -p)."""
+        # rclpy keeps them in Node._parameter_overrides and has no public accessor; reading
+        # them before declaring lets the whole file be validated as one configuration.
+        raw = getattr(self, '_parameter_overrides', {})
+        return {name: param.value for name, param in raw.items()}
+
+    @property
+    def config(self) -> NodeConfig:
+        """The configuration in use."""
+        return self._config
+
+    @property
+    def supervisor(self) -> Supervisor:
+        """The supervisor this node drives."""
+        return self._sup
+
+    def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
+        ours = [p for p in params if p.name in self._table]
+        if not ours:
+            return SetParametersResult(successful=True)
+        values = dict(self._config.values)
+        for param in ours:
+            values[param.name] = param.value
+        try:
+            config = parameters.build_config(parameters.resolve_values(values))
+        except ParameterError as exc:
+            self.get_logger().warning(f'parameter change rejected: {exc}')
+            return SetParametersResult(successful=False, reason=str(exc))
+        self._config = config
+        for name in self._sup.apply_config(config.monitor):
+            self._worker.submit(config.monitor.finger(name), config.monitor.plane)
+        changes = ', '.join(f'{p.name} = {p.value!r}' for p in ours)
+        self.get_logger().info(f'parameters changed: {changes}')
+        return SetParametersResult(successful=True)
+
+    # -- inputs -------------------------------------------------------------------------------
+
+    def _now_s(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        now = self._now_s()
+        record = JointStateRecord(msg.name, msg.position, msg.velocity, msg.effort,
+                                  _stamp_s(msg, now))
+        self._handle(self._sup.on_joint_state(record, now), now)
+
+    def _on_contact(self, finger: str, which: str, msg: PointStamped) -> None:
+        now = self._now_s()
+        record = ContactRecord(_stamp_s(msg, now), msg.point.x, msg.header.frame_id)
+        self._handle(self._sup.on_contact(finger, which, record, now), now)
+
+    def _handle(self, update: Update, now: float) -> None:
+        changed = False
+        for name, report in update.reports.items():
+            pubs = self._pubs[name]
+            pubs['state'].publish(Float64MultiArray(layout=self._layout,
+                                                    data=grasp_state_vector(report)))
+            changed |= self._note(name, report)
+        if update.problems:
+            self.get_logger().warning(
+                f'input problem: {update.problems[-1].message}',
+                throttle_duration_sec=PROBLEM_LOG_PERIOD_S)
+            if self._inputs_level != self._sup.inputs_status(now).level:
+                changed = True
+        if changed:
+            self._publish_diagnostics(now)
+
+    def _note(self, name: str, report: FingerReport) -> bool:
+        """Store a report, publish what changed; True if its level or outcome changed."""
+        self._latest[name] = report
+        self._publish_outcome(name, report)
+        advice = (repr(report.recommended_actuator_torque),
+                  repr(report.recommended_spring_stiffness))
+        if self._advice_sent.get(name) != advice:
+            self._advice_sent[name] = advice
+            pubs = self._pubs[name]
+            pubs['torque'].publish(Float64(data=report.recommended_actuator_torque))
+            pubs['stiffness'].publish(Float64(data=report.recommended_spring_stiffness))
+        shown = (int(report.level), report.outcome)
+        previous = self._shown.get(name)
+        if previous == shown:
+            return False
+        self._shown[name] = shown
+        if previous is not None:
+            self.get_logger().info(
+                f'{name}: {report.level.name} {report.outcome}: {report.message}')
+        return True
+
+    # -- outputs ------------------------------------------------------------------------------
+
+    def _publish_outcome(self, name: str, report: FingerReport, force: bool = False) -> None:
+        if force or self._outcome_sent.get(name) != report.outcome:
+            self._outcome_sent[name] = report.outcome
+            self._pubs[name]['outcome'].publish(String(data=report.outcome))
+
+    def _status_msg(self, status: Status) -> DiagnosticStatus:
+        return DiagnosticStatus(
+            level=bytes([int(status.level)]), name=status.name, message=status.message,
+            hardware_id=status.hardware_id,
+            values=[KeyValue(key=k, value=v) for k, v in status.values])
+
+    def _publish_diagnostics(self, now: float) -> None:
+        node_name = self.get_name()
+        statuses = [self._status_msg(finger_status(self._latest[name], node_name))
+                    for name in self._config.fingers if name in self._latest]
+        inputs = self._sup.inputs_status(now, node_name)
+        self._inputs_level = inputs.level
+        statuses.append(self._status_msg(inputs))
+        msg = DiagnosticArray(status=statuses)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(msg)
+
+    def _on_diagnostics_timer(self) -> None:
+        now = self._now_s()
+        if now < self._last_now_s - CLOCK_JUMP_BACK_S:
+            self.get_logger().info(
+                f'clock jumped back by {self._last_now_s - now:.2f} s: inputs reset')
+            self._sup.reset()
+        self._last_now_s = now
+        for name, report in self._sup.update_all(now).items():
+            self._note(name, report)
+        self._publish_diagnostics(now)
+
+    def _on_outcome_timer(self) -> None:
+        for name, report in self._latest.items():
+            self._publish_outcome(name, report, force=True)
+
+    def _on_image_timer(self) -> None:
+        from grasp_state_monitor.viz.plotting import overlay_state, render_plane_rgb
+
+        size = int(self._config.image_size)
+        stamp = self.get_clock().now().to_msg()
+        for name, report in self._latest.items():
+            model = self._sup.fingers[name].model
+            base = render_plane_rgb(model.plane, size, size)
+            path = predicted_path(model, report)
+            points = np.column_stack(path) if path is not None else None
+            end = None
+            if math.isfinite(report.final_k2_over_l2) and math.isfinite(report.final_theta2):
+                end = (report.final_k2_over_l2, report.final_theta2)
+            theta2 = report.theta2 if math.isfinite(report.theta2) else 0.0
+            image = overlay_state(base, model.plane, report.k2_over_l2, theta2, path=points,
+                                  end=end)
+            msg = Image(height=image.shape[0], width=image.shape[1], encoding='rgb8',
+                        is_bigendian=0, step=3 * image.shape[1])
+            msg.header.stamp = stamp
+            msg.header.frame_id = ''
+            msg.data = image.tobytes()
+            self._pubs[name]['image'].publish(msg)
+
+    def destroy_node(self) -> None:
+        """Wait briefly for plane computations, then destroy the node."""
+        worker = getattr(self, '_worker', None)
+        if worker is not None:
+            worker.join(5.0)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until Ctrl-C or SIGTERM.
+
+    Args:
+        args: Command-line arguments (``--ros-args ...``); ``sys.argv`` if None.
+
+    Returns:
+        0 after a clean shutdown, 1 if the parameters were refused.
+    """
+    node: GraspStateMonitorNode | None = None
+    try:
+        rclpy.init(args=args)
+        node = GraspStateMonitorNode()
+        rclpy.spin(node)
+    except ConfigurationError:
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        # A signal shuts the context down asynchronously: a callback running at that moment
+        # may fail to publish. That is part of the shutdown, not an error.
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,593 @@
+"""The node's parameters: one table, and pure functions that validate and build settings.
+
+Everything here works without rclpy. :func:`parameter_table` lists every parameter of a node
+following the given fingers (:class:`ParamSpec`: name, type, default, description, range);
+the node declares exactly these, with descriptors built from the specs. The functions
+:func:`resolve_values` (types, ranges, defaults, unknown names) and :func:`build_config`
+(finger models through :meth:`Finger.from_mapping`, contact shapes through
+:meth:`ContactShape.from_mapping`, joints, frames, topics) validate a flat mapping of dotted
+parameter names to values, as a ROS 2 parameter file gives them, and raise
+:class:`ParameterError` naming the parameter and the rule, e.g.
+``"finger.model.l2: must be > 0 (got -1)"``.
+
+Per-finger parameters are prefixed by the finger name, ``<finger>.model.*`` being the mapping
+of :meth:`Finger.from_mapping` rebuilt from the dotted names. A spec whose default is
+"``= <other>``" (e.g. ``model.spring.stiffness_max``) defaults to the value of that other
+parameter of the same finger, as :meth:`Finger.from_mapping` does for an absent field.
+
+Units: lengths in m (or the finger's unit), angles in rad, torques in N m, times in s, rates
+in Hz.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+import difflib
+import math
+import os
+import re
+from typing import Any
+
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.errors import FingerConfigError, GraspStateError
+from grasp_state_monitor.supervision.supervisor import (
+    FingerSettings,
+    MonitorConfig,
+    MonitorSettings,
+    PlaneSettings,
+)
+import yaml
+
+__all__ = [
+    'DEFAULT_FINGERS',
+    'IGNORED_PARAMETERS',
+    'NODE_NAME',
+    'NodeConfig',
+    'ParamSpec',
+    'ParameterError',
+    'build_config',
+    'check_value',
+    'config_from_overrides',
+    'finger_specs',
+    'flatten_parameters',
+    'node_specs',
+    'parameter_table',
+    'read_parameters_file',
+    'resolve_values',
+    'table_rows',
+]
+
+#: Default node name, and the key of its section in parameter files.
+NODE_NAME = 'grasp_state_monitor'
+#: Default value of the ``fingers`` parameter.
+DEFAULT_FINGERS = ('finger',)
+#: Parameters the node accepts without declaring them here (rclpy declares or reads them).
+IGNORED_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+_IGNORED_PREFIXES = ('qos_overrides.',)
+#: Finger names may not shadow the node-level parameter groups.
+_RESERVED_FINGER_NAMES = ('plane', 'qos_overrides', 'use_sim_time')
+_FINGER_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
+
+_TYPES = ('bool', 'integer', 'double', 'string', 'double_array', 'string_array')
+_INF = math.inf
+
+
+class ParameterError(GraspStateError, ValueError):
+    """A parameter value breaks a rule; the message names the parameter and the rule."""
+
+    def __init__(self, name: str, rule: str) -> None:
+        super().__init__(f'{name}: {rule}')
+        self.name = name
+        self.rule = rule
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter of the table.
+
+    Attributes:
+        name: Full dotted name (per-finger specs carry the finger prefix).
+        param_type: One of 'bool', 'integer', 'double', 'string', 'double_array',
+            'string_array'.
+        default: Default value (see ``default_from``).
+        description: What it means, with its unit.
+        minimum: Smallest allowed value (numbers), or None.
+        maximum: Largest allowed value (numbers), or None.
+        exclusive_min: Whether the value must be strictly greater than ``minimum``.
+        choices: Allowed values of a string, or () for any.
+        read_only: Whether it can only be set at start-up.
+        default_from: Name of the parameter whose value is the default, or ''.
+    """
+
+    name: str
+    param_type: str
+    default: Any
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    exclusive_min: bool = False
+    choices: tuple[str, ...] = ()
+    read_only: bool = False
+    default_from: str = ''
+
+    def __post_init__(self) -> None:
+        """Check the spec itself."""
+        if self.param_type not in _TYPES:
+            raise ValueError(f'{self.name}: unknown parameter type {self.param_type!r}')
+
+    @property
+    def constraints(self) -> str:
+        """The rule in words, e.g. ``'> 0'``, ``'[0, 3.142]'``, ``'one of: point, circle'``."""
+        if self.choices:
+            return 'one of: ' + ', '.join(self.choices)
+        parts = []
+        if self.minimum is not None:
+            parts.append(f"{'>' if self.exclusive_min else '>='} {self.minimum:g}")
+        if self.maximum is not None and math.isfinite(self.maximum):
+            parts.append(f'<= {self.maximum:g}')
+        text = ' and '.join(parts)
+        if self.read_only:
+            text = (text + '; ' if text else '') + 'read-only (set at start-up)'
+        return text
+
+
+def _double(name: str, default: float, description: str, lo: float | None = 0.0,
+            hi: float | None = _INF, *, gt: bool = False, read_only: bool = False,
+            default_from: str = '') -> ParamSpec:
+    return ParamSpec(name, 'double', default, description, lo, hi, gt, (), read_only,
+                     default_from)
+
+
+def _int(name: str, default: int, description: str, lo: int, hi: int, *,
+         read_only: bool = False) -> ParamSpec:
+    return ParamSpec(name, 'integer', default, description, lo, hi, read_only=read_only)
+
+
+def _str(name: str, default: str, description: str, *, choices: tuple[str, ...] = (),
+         read_only: bool = False) -> ParamSpec:
+    return ParamSpec(name, 'string', default, description, choices=choices,
+                     read_only=read_only)
+
+
+def node_specs() -> list[ParamSpec]:
+    """Specs of the node-level parameters, in declaration order."""
+    return [
+        ParamSpec('fingers', 'string_array', list(DEFAULT_FINGERS),
+                  'Names of the fingers this node follows; each has its own <finger>.* '
+                  'parameters', read_only=True),
+        _str('joint_states_topic', 'joint_states',
+             'Topic of sensor_msgs/JointState with the finger joints (theta1, theta2 in rad)',
+             read_only=True),
+        _double('contact_timeout', 0.25,
+                'A contact sample older than this (s) than the newest sample of its finger '
+                'counts as lost', 0.0, 3600.0, gt=True),
+        _double('joint_timeout', 0.5,
+                'Joint states older than this (s), by the node clock, make the finger STALE',
+                0.0, 3600.0, gt=True),
+        _double('diagnostics_rate', 5.0, 'Rate of /diagnostics (Hz); also sent on each change',
+                0.0, 1000.0, gt=True, read_only=True),
+        _double('outcome_rate', 1.0,
+                'Rate of ~/<finger>/outcome (Hz), also sent on change; 0 = on change only',
+                0.0, 1000.0, read_only=True),
+        _double('image_rate', 1.0, 'Rate of ~/<finger>/grasp_plane images (Hz); 0 disables',
+                0.0, 100.0, read_only=True),
+        _int('image_size', 320, 'Width and height of the grasp_plane images (pixels)', 16, 4096),
+        _int('plane.k2_steps', 200, 'Grid cells of the precomputed plane along k2/l2', 2, 4000),
+        _int('plane.theta2_steps', 200, 'Grid cells of the precomputed plane along theta2',
+             2, 4000),
+        _str('plane.cache_dir', '',
+             "Directory of the plane cache; '' = $GRASP_STATE_CACHE or "
+             '~/.cache/grasp_state_monitor'),
+        _double('rest_travel', 0.02,
+                'A stable slide shorter than this (rad of theta1) counts as at rest (OK)',
+                0.0, math.pi),
+        _int('frontier_margin', 2,
+             'A resting distal-only grasp warns if a non-stable plane cell lies within this '
+             'many cells', 0, 100),
+        _double('recommendation_period', 0.2,
+                'Shortest interval between two recommendations (s), unless the outcome '
+                'changes', 0.0, 3600.0),
+    ]
+
+
+def finger_specs(finger: str) -> list[ParamSpec]:
+    """Specs of the parameters of the finger called ``finger``, in declaration order."""
+    p = f'{finger}.'
+    m = f'{p}model.'
+    t = f'{m}transmission.'
+    s = f'{m}spring.'
+    a = f'{m}actuator.'
+    two_pi = 2.0 * math.pi
+    return [
+        _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', gt=True),
+        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', gt=True),
+        _str(f'{t}type', 'linkage', 'Transmission: four-bar linkage, pulley-tendon or R table',
+             choices=('linkage', 'tendon', 'table')),
+        _double(f'{t}a', 0.05, 'Linkage: input link |O P1| (m)', gt=True),
+        _double(f'{t}b', 0.05, 'Linkage: coupler |P1 P2| (m)', gt=True),
+        _double(f'{t}c', 0.0167, 'Linkage: distal link |O1 P2| (m)', gt=True),
+        _double(f'{t}psi', math.pi / 2, 'Linkage: angle of link c on the distal phalanx (rad)',
+                -two_pi, two_pi),
+        _double(f'{t}r1', 0.01, 'Tendon: proximal pulley radius (m); R = -r2/r1', gt=True),
+        _double(f'{t}r2', 0.005, 'Tendon: distal pulley radius (m)', gt=True),
+        ParamSpec(f'{t}theta2_samples', 'double_array', [0.0, math.pi / 2],
+                  'Table: strictly increasing theta2 samples covering the joint range (rad)'),
+        ParamSpec(f'{t}R_samples', 'double_array', [-0.3, -0.3],
+                  'Table: transmission factor R at each theta2 sample'),
+        _double(f'{s}stiffness', 0.0,
+                'Distal spring stiffness K (N m/rad); T2 = -K (theta2 - rest_angle)'),
+        _double(f'{s}rest_angle', 0.0, 'Spring rest angle (rad)', -two_pi, two_pi),
+        _double(f'{s}stiffness_min', 0.0,
+                'Smallest stiffness the advisor may recommend (N m/rad)',
+                default_from=f'{s}stiffness'),
+        _double(f'{s}stiffness_max', 0.0,
+                'Largest stiffness the advisor may recommend (N m/rad)',
+                default_from=f'{s}stiffness'),
+        ParamSpec(f'{s}rest_angle_adjustable', 'bool', False,
+                  'Whether the advisor may recommend another spring rest angle'),
+        _double(f'{s}rest_angle_min', 0.0, 'Smallest recommendable rest angle (rad)',
+                -two_pi, two_pi, default_from=f'{s}rest_angle'),
+        _double(f'{s}rest_angle_max', 0.0, 'Largest recommendable rest angle (rad)',
+                -two_pi, two_pi, default_from=f'{s}rest_angle'),
+        _double(f'{m}friction', 0.0, 'Static friction coefficient mu_s at the distal contact'),
+        _double(f'{m}theta2_min', 0.0, 'Lower distal joint limit (rad)', -math.pi, math.pi),
+        _double(f'{m}theta2_max', math.pi / 2, 'Upper distal joint limit (rad)',
+                -math.pi, math.pi),
+        _double(f'{a}torque', 1.0,
+                'Configured actuation torque Ta (N m), used without a live actuator effort',
+                gt=True),
+        _double(f'{a}torque_min', 1.0, 'Smallest torque the advisor may recommend (N m)',
+                gt=True, default_from=f'{a}torque'),
+        _double(f'{a}torque_max', 1.0, 'Largest torque the advisor may recommend (N m)',
+                gt=True, default_from=f'{a}torque'),
+        _str(f'{p}contact.shape', 'point', 'Local object shape at the distal contact',
+             choices=('point', 'circle', 'line')),
+        _double(f'{p}contact.radius', 0.0, 'Circle contact radius Rc (m), > 0 for a circle'),
+        _double(f'{p}contact.length', 0.0, 'Line contact length L (m), > 0 for a line'),
+        _str(f'{p}joints.proximal', f'{finger}_joint_1',
+             'Joint state name of the proximal joint (theta1, rad)'),
+        _str(f'{p}joints.distal', f'{finger}_joint_2',
+             'Joint state name of the distal joint (theta2, rad)'),
+        _str(f'{p}joints.actuator', '',
+             'Joint whose effort is the live actuator torque Ta (N m, used while > 0); '
+             "'' = none"),
+        _str(f'{p}frames.proximal', f'{finger}_proximal_link',
+             "Expected frame_id of proximal contacts; '' accepts any"),
+        _str(f'{p}frames.distal', f'{finger}_distal_link',
+             "Expected frame_id of distal contacts; '' accepts any"),
+        _str(f'{p}topics.proximal', f'{finger}/contact/proximal',
+             'Topic of the proximal contacts (geometry_msgs/PointStamped, x in m)',
+             read_only=True),
+        _str(f'{p}topics.distal', f'{finger}/contact/distal',
+             'Topic of the distal contacts (geometry_msgs/PointStamped, x in m)',
+             read_only=True),
+    ]
+
+
+def parameter_table(fingers: Sequence[str] = DEFAULT_FINGERS) -> list[ParamSpec]:
+    """Every parameter of a node following ``fingers``, in declaration order."""
+    table = node_specs()
+    for finger in fingers:
+        table.extend(finger_specs(finger))
+    return table
+
+
+def table_rows(finger: str = '<finger>') -> list[tuple[str, str, str, str, str]]:
+    """Rows ``(name, type, default, range/rule, description)`` of the table, for docs."""
+    rows = []
+    for spec in parameter_table([finger]):
+        if spec.default_from:
+            default = '= ' + spec.default_from[len(finger) + 1:]
+        elif spec.param_type == 'string':
+            default = repr(spec.default)
+        else:
+            default = str(spec.default)
+        rows.append((spec.name, spec.param_type, default, spec.constraints, spec.description))
+    return rows
+
+
+# -- values ------------------------------------------------------------------------------------
+
+
+def _got(value: Any) -> str:
+    return f'got {value!r}'
+
+
+def _number(spec: ParamSpec, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(spec.name, f'must be a number ({_got(value)})')
+    x = float(value)
+    if not math.isfinite(x):
+        raise ParameterError(spec.name, f'must be finite (got {x})')
+    return x
+
+
+def _check_range(spec: ParamSpec, x: float) -> None:
+    if spec.minimum is not None:
+        if spec.exclusive_min and not x > spec.minimum:
+            raise ParameterError(spec.name, f'must be > {spec.minimum:g} (got {x:g})')
+        if not x >= spec.minimum:
+            raise ParameterError(spec.name, f'must be >= {spec.minimum:g} (got {x:g})')
+    if spec.maximum is not None and not x <= spec.maximum:
+        raise ParameterError(spec.name, f'must be <= {spec.maximum:g} (got {x:g})')
+
+
+def check_value(spec: ParamSpec, value: Any) -> Any:
+    """Check one value against its spec and return it in its canonical Python type.
+
+    Integers are accepted for doubles (and returned as floats), numeric sequences for double
+    arrays.
+
+    Raises:
+        ParameterError: naming the parameter and the rule.
+    """
+    kind = spec.param_type
+    if kind == 'bool':
+        if not isinstance(value, bool):
+            raise ParameterError(spec.name, f'must be true or false ({_got(value)})')
+        return value
+    if kind == 'integer':
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(spec.name, f'must be an integer ({_got(value)})')
+        _check_range(spec, value)
+        return int(value)
+    if kind == 'double':
+        x = _number(spec, value)
+        _check_range(spec, x)
+        return x
+    if kind == 'string':
+        if not isinstance(value, str):
+            raise ParameterError(spec.name, f'must be a string ({_got(value)})')
+        if spec.choices and value not in spec.choices:
+            raise ParameterError(spec.name,
+                                 f"must be one of {', '.join(spec.choices)} ({_got(value)})")
+        return value
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        raise ParameterError(spec.name, f'must be a list ({_got(value)})')
+    items = list(value)
+    if kind == 'string_array':
+        if not all(isinstance(v, str) for v in items):
+            raise ParameterError(spec.name, f'must be a list of strings ({_got(items)})')
+        return items
+    if not items:
+        raise ParameterError(spec.name, 'must be a non-empty list of numbers (got [])')
+    out = []
+    for i, v in enumerate(items):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ParameterError(f'{spec.name}[{i}]', f'must be a finite number ({_got(v)})')
+        out.append(float(v))
+    return out
+
+
+def _check_fingers(value: Any) -> list[str]:
+    spec = node_specs()[0]
+    fingers = check_value(spec, value)
+    if not fingers:
+        raise ParameterError('fingers', 'must name at least one finger (got [])')
+    seen: set[str] = set()
+    for name in fingers:
+        if not _FINGER_NAME.match(name):
+            raise ParameterError(
+                'fingers', f'finger name {name!r} must start with a letter and contain only '
+                           'letters, digits and underscores')
+        if name in _RESERVED_FINGER_NAMES:
+            raise ParameterError('fingers', f'finger name {name!r} is reserved')
+        if name in seen:
+            raise ParameterError('fingers', f'finger name {name!r} appears twice')
+        seen.add(name)
+    return fingers
+
+
+def _ignored(name: str) -> bool:
+    return name in IGNORED_PARAMETERS or name.startswith(_IGNORED_PREFIXES)
+
+
+def resolve_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Complete and check a flat mapping of parameter values (e.g. from a parameter file).
+
+    Missing parameters take their defaults; every value is checked (:func:`check_value`).
+    Names rclpy handles itself (``use_sim_time``, ``qos_overrides.*``) are left out.
+
+    Returns:
+        Every parameter of :func:`parameter_table` with its value, in declaration order.
+
+    Raises:
+        ParameterError: for an unknown parameter (with the closest known name), a wrong type
+            or a value out of range.
+    """
+    fingers = _check_fingers(overrides.get('fingers', list(DEFAULT_FINGERS)))
+    table = parameter_table(fingers)
+    known = {spec.name for spec in table}
+    for name in overrides:
+        if name not in known and not _ignored(name):
+            close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.75)
+            hint = f' (did you mean {close[0]}?)' if close else ''
+            raise ParameterError(name, f'unknown parameter{hint}')
+    values: dict[str, Any] = {}
+    for spec in table:
+        if spec.name in overrides:
+            raw = overrides[spec.name]
+        elif spec.default_from:
+            raw = values[spec.default_from]
+        else:
+            raw = spec.default
+        values[spec.name] = check_value(spec, raw)
+    return values
+
+
+# -- settings ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """Validated configuration of the node.
+
+    Attributes:
+        monitor: What the ROS-free supervisor needs (fingers, timing, plane).
+        joint_states_topic: Topic of the joint states.
+        diagnostics_rate: Rate of /diagnostics (Hz).
+        outcome_rate: Rate of the outcome topics (Hz), 0 = on change only.
+        image_rate: Rate of the plane images (Hz), 0 = none.
+        image_size: Width and height of the plane images (pixels).
+        values: Every parameter value, by name.
+    """
+
+    monitor: MonitorConfig
+    joint_states_topic: str
+    diagnostics_rate: float
+    outcome_rate: float
+    image_rate: float
+    image_size: int
+    values: Mapping[str, Any]
+
+    @property
+    def fingers(self) -> list[str]:
+        """Finger names, in order."""
+        return [f.name for f in self.monitor.fingers]
+
+
+def _nested(values: Mapping[str, Any], prefix: str) -> dict[str, Any]:
+    """Rebuild the nested mapping of the parameters under ``prefix`` (dotted names)."""
+    out: dict[str, Any] = {}
+    for name, value in values.items():
+        if not name.startswith(prefix):
+            continue
+        node = out
+        *parents, leaf = name[len(prefix):].split('.')
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return out
+
+
+def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
+    p = f'{name}.'
+    try:
+        finger = Finger.from_mapping(_nested(values, f'{p}model.'))
+    except FingerConfigError as exc:
+        raise ParameterError(f'{p}model.' + str(exc).split(': ', 1)[0],
+                             str(exc).split(': ', 1)[-1]) from None
+    try:
+        shape = ContactShape.from_mapping(_nested(values, f'{p}contact.'))
+    except FingerConfigError as exc:
+        field_name, _, rule = str(exc).partition(': ')
+        raise ParameterError(p + field_name, rule) from None
+    joints = {w: values[f'{p}joints.{w}'] for w in ('proximal', 'distal', 'actuator')}
+    for which in ('proximal', 'distal'):
+        if not joints[which]:
+            raise ParameterError(f'{p}joints.{which}', 'must name a joint (got empty string)')
+    if joints['proximal'] == joints['distal']:
+        raise ParameterError(f'{p}joints.distal',
+                             f"must differ from joints.proximal (both {joints['distal']!r})")
+    if joints['actuator'] in (joints['proximal'], joints['distal']):
+        raise ParameterError(f'{p}joints.actuator',
+                             f"must differ from the finger joints (got {joints['actuator']!r})")
+    topics = {w: values[f'{p}topics.{w}'] for w in ('proximal', 'distal')}
+    for which, topic in topics.items():
+        if not topic:
+            raise ParameterError(f'{p}topics.{which}', 'must name a topic (got empty string)')
+    return FingerSettings(
+        name, finger, shape, joints['proximal'], joints['distal'], joints['actuator'],
+        values[f'{p}frames.proximal'], values[f'{p}frames.distal'],
+        topics['proximal'], topics['distal'])
+
+
+def build_config(values: Mapping[str, Any]) -> NodeConfig:
+    """Build the node configuration from complete, checked values (:func:`resolve_values`).
+
+    Raises:
+        ParameterError: naming the parameter and the rule: a finger model breaking a rule of
+            :meth:`Finger.from_mapping` (e.g. ``finger.model.l2: must be > 0 (got -1)`` or
+            ``finger.model.transmission: linkage cannot be assembled ...``), a bad contact
+            shape, a joint or topic used twice.
+    """
+    fingers = _check_fingers(values['fingers'])
+    settings = [_finger_settings(values, name) for name in fingers]
+    joint_owners: dict[str, str] = {}
+    topic_owners: dict[str, str] = {}
+    for fs in settings:
+        for which, joint in (('proximal', fs.proximal_joint), ('distal', fs.distal_joint),
+                             ('actuator', fs.actuator_joint)):
+            name = f'{fs.name}.joints.{which}'
+            if joint and joint in joint_owners:
+                raise ParameterError(name, f'joint {joint!r} is already used by '
+                                           f'{joint_owners[joint]}')
+            joint_owners[joint] = name
+        for which in ('proximal', 'distal'):
+            topic = fs.topic(which).lstrip('/')
+            name = f'{fs.name}.topics.{which}'
+            if topic in topic_owners:
+                raise ParameterError(name, f'topic {topic!r} is already used by '
+                                           f'{topic_owners[topic]}')
+            topic_owners[topic] = name
+    monitor = MonitorSettings(values['contact_timeout'], values['joint_timeout'],
+                              values['rest_travel'], values['frontier_margin'],
+                              values['recommendation_period'])
+    plane = PlaneSettings(values['plane.k2_steps'], values['plane.theta2_steps'],
+                          values['plane.cache_dir'])
+    return NodeConfig(MonitorConfig(tuple(settings), monitor, plane),
+                      values['joint_states_topic'], values['diagnostics_rate'],
+                      values['outcome_rate'], values['image_rate'], values['image_size'],
+                      dict(values))
+
+
+def config_from_overrides(overrides: Mapping[str, Any]) -> NodeConfig:
+    """Validate a flat mapping of parameter values and build the configuration.
+
+    Raises:
+        ParameterError: naming the parameter and the rule.
+    """
+    return build_config(resolve_values(overrides))
+
+
+# -- parameter files ---------------------------------------------------------------------------
+
+
+def flatten_parameters(mapping: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Flatten a nested ``ros__parameters`` mapping to dotted names, as ROS 2 does."""
+    out: dict[str, Any] = {}
+    for key, value in mapping.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            out.update(flatten_parameters(value, f'{name}.'))
+        else:
+            out[name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+class _Loader(yaml.SafeLoader):
+    """Safe YAML loader reading ``1e-3`` as a float, like the ROS 2 parameter parser."""
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$'),
+    list('-+0123456789'),
+)
+
+
+def read_parameters_file(path: str | os.PathLike[str],
+                         node_name: str = NODE_NAME) -> dict[str, Any]:
+    """Read the flat parameter values of ``node_name`` (or ``/**``) from a ROS 2 YAML file.
+
+    Raises:
+        ParameterError: if the file cannot be read or has no section for the node.
+    """
+    name = os.fspath(path)
+    try:
+        with open(name, encoding='utf-8') as fh:
+            doc = yaml.load(fh, Loader=_Loader)
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParameterError(name, f'cannot read the parameter file ({exc})') from None
+    if not isinstance(doc, Mapping):
+        raise ParameterError(name, 'not a ROS 2 parameter file (expected a mapping)')
+    values: dict[str, Any] = {}
+    for key in ('/**', node_name, '/' + node_name):
+        section = doc.get(key)
+        if isinstance(section, Mapping) and isinstance(section.get('ros__parameters'), Mapping):
+            values.update(flatten_parameters(section['ros__parameters']))
+    if not values and not any(k in doc for k in ('/**', node_name, '/' + node_name)):
+        raise ParameterError(name, f"no section for node '{node_name}' or '/**'")
+    return values

@@ -1,0 +1,70 @@
+"""The README stays true to the code: parameters, executables, topics and the CI command."""
+
+from pathlib import Path
+import re
+
+from grasp_state_monitor.supervision import parameters
+
+ROOT = Path(__file__).resolve().parents[2]
+README = (ROOT / 'README.md').read_text()
+
+
+def test_every_parameter_is_in_the_parameter_table():
+    rows = parameters.table_rows()
+    assert len(rows) > 20
+    missing = [name for name, *_ in rows if f'| `{name}` |' not in README]
+    assert missing == []
+
+
+def test_parameter_defaults_in_the_table_match_the_code():
+    for name, _type, default, _rule, _meaning in parameters.table_rows():
+        row = next(line for line in README.splitlines() if line.startswith(f'| `{name}` |'))
+        assert f'`{default}`' in row, (name, default, row)
+
+
+def test_every_console_script_is_documented():
+    setup = (ROOT / 'setup.py').read_text()
+    scripts = re.findall(r"'([\w-]+) = grasp_state_monitor\.", setup)
+    assert 'grasp_state_monitor' in scripts and 'grasp-state-plane' in scripts
+    assert [s for s in scripts if s not in README] == []
+
+
+def test_ci_runs_the_readme_test_command():
+    lines = [line.strip() for line in (ROOT / '.ci' / 'run').read_text().splitlines()
+             if line.strip() and not line.lstrip().startswith('#')]
+    assert lines[-1] == 'bash scripts/test.sh'
+    assert 'bash scripts/test.sh' in README
+    assert 'bash scripts/demo.sh' in README
+
+
+def test_output_topics_are_documented():
+    node = (ROOT / 'grasp_state_monitor' / 'node.py').read_text()
+    topics = set(re.findall(r"f'~/\{name\}/(\w+)'", node))
+    assert {'outcome', 'grasp_state', 'grasp_plane'} <= topics
+    assert [t for t in topics if f'~/<finger>/{t}' not in README] == []
+
+
+def test_the_paper_is_cited():
+    assert 'Grasp-state plane analysis of two-phalanx underactuated' in README
+    assert 'Mechanism and Machine Theory' in README
+
+
+def test_documented_loopback_environment_is_the_one_the_package_sets():
+    """The shell lines that confine DDS by hand set what confine_dds_to_loopback sets."""
+    import os
+
+    from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
+
+    saved = dict(os.environ)
+    try:
+        confine_dds_to_loopback(7)
+        expected = os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']
+    finally:
+        os.environ.clear()
+        os.environ.update(saved)
+    docs = {'README.md': README,
+            'docs/analyse_your_own_bags.md': (ROOT / 'docs' / 'analyse_your_own_bags.md'
+                                              ).read_text(encoding='utf-8')}
+    for name, text in docs.items():
+        found = re.findall(r'ROS_AUTOMATIC_DISCOVERY_RANGE=(\w+)', text)
+        assert found and set(found) == {expected}, (name, found)

@@ -1,0 +1,508 @@
+"""Offline replay of bags (grasp-state-replay) on the MuJoCo scenario catalogue.
+
+Every catalogue scenario is simulated, written as a rosbag2 bag in tmp_path and replayed
+through the supervisor; the predicted outcome is compared with what MuJoCo did. The
+command-line tool is run in-process on real bags: timelines, summaries, figures, damaged bags,
+unknown topics and types, several formats and parallel jobs.
+"""
+
+import dataclasses
+import fcntl
+import json
+import math
+import os
+from pathlib import Path
+import pty
+import shutil
+import sqlite3
+import struct
+import subprocess
+import sys
+import termios
+
+from grasp_state_monitor.bags import write_bag
+from grasp_state_monitor.bags.writer import EPOCH_NS
+from grasp_state_monitor.cli.replay import main as replay_main
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.replay.bag_replay import (
+    bag_output_names,
+    load_config,
+    read_timeline,
+    replay_bag,
+    ReplayError,
+    TIMELINE_COLUMNS,
+    topic_map,
+)
+from grasp_state_monitor.sim import CATALOGUE, simulate
+from grasp_state_monitor.supervision.supervisor import ContactRecord, JointStateRecord, Supervisor
+import numpy as np
+import pytest
+import yaml
+
+#: Agreement of the final predicted outcome with MuJoCo's ground truth on the 22 catalogue
+#: scenarios sampled at 200 Hz, measured when this test was written: 22 of 22 agree. The
+#: test fails if the rate drops below it; disagreements (MuJoCo dynamics vs the paper's
+#: quasi-static analysis near a frontier) are printed, not tuned away.
+AGREEMENT_RATE = 22 / 22
+#: Same with Gaussian noise of 0.002 rad on the joint angles and 0.002 l1 on the contact
+#: locations, and 5 % of the joint and contact messages dropped (seed 1): 22 of 22 agree.
+NOISY_AGREEMENT_RATE = 22 / 22
+
+RATE_HZ = 200.0
+NOISE = {'clean': {}, 'noisy': {'noise_std': 0.002, 'dropout': 0.05, 'seed': 1}}
+LOSSES = ('EJECTION_CLOSING', 'EJECTION_OPENING', 'DISTAL_CONTACT_LOST')
+_CACHE = {}
+
+
+def scenario_parameters(scenario, cache_dir, **params):
+    """Return the node's parameter-file mapping for a catalogue scenario's finger."""
+    ros = {
+        'fingers': ['finger'],
+        'finger': {'model': scenario.model, 'contact': dict(scenario.contact),
+                   'joints': {'actuator': 'finger_actuator'}},
+        'plane': {'k2_steps': 80, 'theta2_steps': 80, 'cache_dir': str(cache_dir)},
+        'image_rate': 0.0,
+    }
+    ros.update(params)
+    return {'grasp_state_monitor': {'ros__parameters': ros}}
+
+
+def write_scenario_config(scenario, path, cache_dir, **params):
+    """Write the node's parameter file of a scenario; return its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(yaml.safe_dump(scenario_parameters(scenario, cache_dir, **params)),
+                    encoding='utf-8')
+    return path
+
+
+def catalogue(tmp_path_factory, variant='clean'):
+    """Simulate, record and replay every catalogue scenario once per test session.
+
+    Returns:
+        name -> {'scenario', 'run', 'bag', 'config', 'result'}: the MuJoCo run, its rosbag2
+        bag (sqlite3), the node's parameter file and the offline replay result.
+    """
+    root = tmp_path_factory.getbasetemp() / f'catalogue_{variant}'
+    key = str(root)
+    if key not in _CACHE:
+        cache = tmp_path_factory.getbasetemp() / 'plane_cache'
+        out = {}
+        for name, scenario in CATALOGUE.items():
+            run = simulate(scenario, rate=RATE_HZ, **NOISE[variant])
+            bag = root / name / 'bag'
+            write_bag(run.samples, bag)
+            config = write_scenario_config(scenario, root / name / 'config.yaml', cache)
+            node_config = load_config(config)
+            result = replay_bag(bag, node_config, topic_map(node_config),
+                                config_path=str(config))
+            out[name] = {'scenario': scenario, 'run': run, 'bag': bag, 'config': config,
+                         'result': result}
+        _CACHE[key] = out
+    return _CACHE[key]
+
+
+@pytest.fixture(scope='module')
+def scenarios(tmp_path_factory):
+    return catalogue(tmp_path_factory)
+
+
+def cli(*args):
+    """Run grasp-state-replay in-process without progress bar; return its exit status."""
+    return replay_main([str(a) for a in args] + ['--no-progress'])
+
+
+def rows_equal(a, b):
+    """Compare timeline rows (tuples or CSV dicts) with NaN equal to NaN."""
+    def norm(row):
+        values = row.values() if isinstance(row, dict) else row
+        out = []
+        for v in values:
+            if isinstance(v, bool):
+                v = int(v)
+            if isinstance(v, (int, float)) and not isinstance(v, bool):
+                v = float(v)
+                out.append('nan' if math.isnan(v) else v)
+            else:
+                out.append(v)
+        return out
+    return [norm(r) for r in a] == [norm(r) for r in b]
+
+
+# -- agreement with MuJoCo ----------------------------------------------------------------
+
+
+@pytest.mark.parametrize('variant, floor', [('clean', AGREEMENT_RATE),
+                                            ('noisy', NOISY_AGREEMENT_RATE)])
+def test_predicted_outcome_agrees_with_mujoco_ground_truth(tmp_path_factory, variant, floor):
+    runs = catalogue(tmp_path_factory, variant)
+    lines, disagree = [], []
+    for name, item in runs.items():
+        truth = item['run'].truth.outcome
+        summary = item['result'].fingers['finger']
+        ok = summary.predicted_outcome == truth
+        lines.append(f'  {name:<36} truth {truth:<20} predicted '
+                     f'{summary.predicted_outcome!s:<20} (first: '
+                     f'{summary.initial_predicted_outcome}) {"ok" if ok else "DIFFERENT"}')
+        if not ok:
+            disagree.append(f'{name}: MuJoCo {truth}, predicted {summary.predicted_outcome}')
+        assert item['result'].error is None
+    rate = 1.0 - len(disagree) / len(runs)
+    print(f'\n{variant} catalogue ({len(runs)} scenarios at {RATE_HZ:g} Hz):')
+    print('\n'.join(lines))
+    print(f'agreement rate {rate:.3f} ({len(runs) - len(disagree)}/{len(runs)}); '
+          f'disagreements: {disagree or "none"}')
+    assert rate >= floor - 1e-12, f'agreement dropped to {rate:.3f}: {disagree}'
+
+
+def test_catalogue_covers_every_outcome_class(scenarios):
+    truths = {item['run'].truth.outcome for item in scenarios.values()}
+    assert truths >= {'STABLE_TWO_CONTACT', 'STABLE_EQUILIBRIUM', 'STABLE_JOINT_LIMIT',
+                      'STABLE_FRICTION', 'EJECTION_CLOSING', 'EJECTION_OPENING',
+                      'DISTAL_CONTACT_LOST'}
+    assert {'set1_proximal_loss', 'soft_gripper_proximal_loss',
+            'example_proximal_loss'} <= set(scenarios)
+
+
+# -- warnings before the loss (from summary.json) -------------------------------------------
+
+
+def test_every_loss_is_warned_before_the_object_is_lost(scenarios, tmp_path):
+    lost = {n: i for n, i in scenarios.items() if i['run'].truth.outcome in LOSSES}
+    assert len(lost) >= 5
+    print('\nlead times (contact loss observed in the bag - first loss warning):')
+    for name, item in lost.items():
+        assert cli(item['bag'], '--config', item['config'], '--out', tmp_path / name,
+                   '--no-report') == 0
+        summary = json.loads((tmp_path / name / 'bag' / 'summary.json').read_text())
+        finger = summary['fingers']['finger']
+        truth = item['run'].truth
+        lead = finger['lead_time_s']
+        print(f'  {name:<32} {truth.outcome:<20} warned at {finger["first_warning_s"]:.3f} s '
+              f'({finger["first_warning_outcome"]}), lost at {finger["contact_loss_s"]:.3f} s '
+              f'({finger["contact_loss_kind"]}): lead {lead:.3f} s')
+        assert summary['error'] is None
+        assert finger['predicted_outcome'] == truth.outcome
+        assert finger['first_warning_outcome'] in LOSSES
+        assert lead is not None and lead > 0.0
+        assert lead == pytest.approx(finger['contact_loss_s'] - finger['first_warning_s'])
+        # The loss seen in the bag data is MuJoCo's, to the sample period and the hold.
+        assert finger['contact_loss_s'] == pytest.approx(
+            truth.time_lost + EPOCH_NS * 1e-9, abs=2.0 / RATE_HZ + 0.001)
+        assert finger['contact_loss_kind'] == ('separated' if truth.termination == 'separated'
+                                               else 'tip')
+
+
+def test_stable_grasps_raise_no_loss_warning_and_lose_no_contact(scenarios):
+    for name, item in scenarios.items():
+        if item['run'].truth.outcome in LOSSES:
+            continue
+        summary = item['result'].fingers['finger']
+        assert summary.contact_loss_s is None, name
+        assert summary.first_warning_s is None, (name, summary.first_warning_message)
+        assert summary.lead_time_s is None
+
+
+# -- timeline and summary -----------------------------------------------------------------
+
+
+def drive_supervisor_from_arrays(config_path, samples):
+    """Feed a fresh supervisor from the simulation arrays, in the bag's message order."""
+    config = load_config(config_path)
+    sup = Supervisor(config.monitor)
+    rows = []
+
+    def note(update):
+        for name, r in update.reports.items():
+            rows.append((r.now_s, name, r.level.name, r.outcome, r.k2_over_l2, r.theta2,
+                         r.f1, r.f2, int(r.proximal_contact), int(r.distal_contact),
+                         r.final_k2_over_l2, r.final_theta2, r.time_to_event,
+                         r.recommended_actuator_torque, r.recommended_spring_stiffness,
+                         r.message))
+
+    s = samples
+    nan = math.nan
+    for i in range(len(s)):
+        t = (EPOCH_NS + round(float(s.t[i]) * 1e9)) * 1e-9
+        if s.joint_valid[i]:
+            note(sup.on_joint_state(JointStateRecord(
+                ['finger_joint_1', 'finger_joint_2', 'finger_actuator'],
+                [s.theta1[i], s.theta2[i], s.actuator_position[i]],
+                [s.omega1[i], s.omega2[i], s.actuator_velocity[i]],
+                [nan, nan, s.effort[i]], t), t))
+        for which, valid, x in (('proximal', s.proximal_valid, s.k1),
+                                ('distal', s.distal_valid, s.k2)):
+            if valid[i]:
+                note(sup.on_contact('finger', which, ContactRecord(
+                    t, float(x[i]), f'finger_{which}_link'), t))
+    return rows
+
+
+@pytest.mark.parametrize('name', ['set1_proximal_loss', 'example_friction'])
+def test_timeline_is_the_supervisor_fed_with_the_recorded_messages(scenarios, tmp_path, name):
+    item = scenarios[name]
+    assert cli(item['bag'], '--config', item['config'], '--out', tmp_path, '--no-report') == 0
+    path = tmp_path / 'bag' / 'timeline.csv'
+    assert path.read_text().splitlines()[0] == ','.join(TIMELINE_COLUMNS)
+    rows = read_timeline(path)
+    expected = drive_supervisor_from_arrays(item['config'], item['run'].samples)
+    assert len(rows) == len(expected) > 50
+    assert rows_equal(rows, expected)
+    summary = json.loads((tmp_path / 'bag' / 'summary.json').read_text())
+    assert summary['updates'] == len(rows)
+    assert summary['messages'] == sum(int(v) for v in (
+        len(item['run'].samples), item['run'].samples.joint_valid.sum(),
+        item['run'].samples.proximal_valid.sum(), item['run'].samples.distal_valid.sum()))
+
+
+def test_summary_follows_from_the_timeline_and_the_bag(scenarios, tmp_path):
+    item = scenarios['set2_closing_ejection']
+    assert cli(item['bag'], '--config', item['config'], '--out', tmp_path, '--no-report') == 0
+    rows = read_timeline(tmp_path / 'bag' / 'timeline.csv')
+    finger = json.loads((tmp_path / 'bag' / 'summary.json').read_text())['fingers']['finger']
+    # Events: every change of (level, outcome), in order.
+    changes, last = [], None
+    for r in rows:
+        if (r['level'], r['outcome']) != last:
+            last = (r['level'], r['outcome'])
+            changes.append({'stamp_s': r['stamp_s'], 'level': r['level'],
+                            'outcome': r['outcome'], 'message': r['message']})
+    assert finger['events'] == changes and finger['event_count'] == len(changes)
+    # First warning: the first WARN/ERROR row predicting a loss.
+    first = next(r for r in rows if r['level'] in ('WARN', 'ERROR')
+                 and r['outcome'] in LOSSES)
+    assert finger['first_warning_s'] == first['stamp_s']
+    assert finger['first_warning_outcome'] == first['outcome'] == 'EJECTION_CLOSING'
+    # Observed loss: the first distal contact sample at the fingertip (k2 >= l2).
+    s = item['run'].samples
+    l2 = item['scenario'].model['l2']
+    tip = next(i for i in range(len(s)) if s.distal_valid[i] and s.k2[i] >= l2)
+    assert finger['contact_loss_s'] == pytest.approx(s.t[tip] + 1.0, abs=1e-9)
+    # Final prediction: the last outcome predicted before the loss.
+    before = [r for r in rows if r['stamp_s'] < finger['contact_loss_s']
+              and r['outcome'] in {o.value for o in Outcome}]
+    assert finger['predicted_outcome'] == before[-1]['outcome']
+    assert finger['level_counts'] == {lv: sum(r['level'] == lv for r in rows)
+                                      for lv in {r['level'] for r in rows}}
+
+
+def test_report_png_is_drawn(scenarios, tmp_path):
+    item = scenarios['set1_opening_ejection']
+    assert cli(item['bag'], '--config', item['config'], '--out', tmp_path) == 0
+    png = (tmp_path / 'bag' / 'report.png').read_bytes()
+    assert png[:8] == b'\x89PNG\r\n\x1a\n'
+    width, height = int.from_bytes(png[16:20], 'big'), int.from_bytes(png[20:24], 'big')
+    assert (width, height) == (1280, 576)
+    assert 20_000 < len(png) < 400_000
+
+
+# -- formats, names, parallel jobs --------------------------------------------------------
+
+
+def test_formats_and_parallel_jobs_give_the_same_results(scenarios, tmp_path):
+    from test_bag_reader import write_ros1_bag
+
+    item = scenarios['set2_line_closing_ejection']
+    bags = tmp_path / 'bags'
+    write_bag(item['run'].samples, bags / 'sqlite3')
+    write_bag(item['run'].samples, bags / 'mcap', storage='mcap')
+    write_ros1_bag(item['run'].samples, bags / 'run.bag')
+    inputs = [bags / 'sqlite3', bags / 'mcap', bags / 'run.bag']
+    assert bag_output_names(inputs) == ['sqlite3', 'mcap', 'run']
+    assert cli(*inputs, '--config', item['config'], '--out', tmp_path / 'par', '--jobs', '3',
+               '--no-report') == 0
+    assert cli(inputs[0], '--config', item['config'], '--out', tmp_path / 'seq',
+               '--no-report') == 0
+    reference = (tmp_path / 'seq' / 'sqlite3' / 'timeline.csv').read_text()
+    assert reference == item_timeline_text(item, tmp_path)
+    for name in ('sqlite3', 'mcap', 'run'):
+        assert (tmp_path / 'par' / name / 'timeline.csv').read_text() == reference
+        summary = json.loads((tmp_path / 'par' / name / 'summary.json').read_text())
+        assert summary['fingers']['finger']['predicted_outcome'] == 'EJECTION_CLOSING'
+
+
+def item_timeline_text(item, tmp_path):
+    """Return the timeline CSV of the cached offline replay of a catalogue item."""
+    from grasp_state_monitor.replay.bag_replay import write_timeline
+
+    return write_timeline(item['result'].rows, tmp_path / 'cached.csv').read_text()
+
+
+def test_bag_without_the_definition_of_a_standard_type_is_still_replayed(scenarios,
+                                                                         tmp_path):
+    # rosbags falls back on the Jazzy typestore for the three input types.
+    item = scenarios['set2_two_contact']
+    bag = tmp_path / 'bag'
+    shutil.copytree(item['bag'], bag)
+    with sqlite3.connect(next(bag.glob('*.db3'))) as conn:
+        conn.execute('DELETE FROM message_definitions '
+                     "WHERE topic_type = 'geometry_msgs/msg/PointStamped'")
+        conn.execute("UPDATE topics SET type_description_hash = '' "
+                     "WHERE type = 'geometry_msgs/msg/PointStamped'")
+    config = load_config(item['config'])
+    result = replay_bag(bag, config, topic_map(config))
+    assert result.error is None
+    assert rows_equal(result.rows, item['result'].rows)
+
+
+def test_output_names_stay_unique():
+    assert bag_output_names(['a/set1/bag', 'a/set2/bag', 'x.bag']) == [
+        'set1_bag', 'set2_bag', 'x']
+    assert bag_output_names(['r/bag', 'r/bag']) == ['bag', 'bag_1']
+
+
+# -- damaged bags, unknown topics and types -----------------------------------------------
+
+
+def damage(src, dst, how, fraction=0.5):
+    """Copy a bag and truncate or overwrite its storage file at ``fraction`` of its size."""
+    shutil.copytree(src, dst)
+    file = next(p for p in Path(dst).iterdir() if p.suffix in ('.db3', '.mcap'))
+    size = file.stat().st_size
+    with open(file, 'r+b') as fh:
+        if how == 'truncate':
+            fh.truncate(int(size * fraction))
+        else:
+            fh.seek(int(size * fraction))
+            fh.write(b'\xff' * 256)
+    return Path(dst)
+
+
+def test_damaged_bags_keep_the_results_of_their_readable_part(scenarios, tmp_path):
+    long_run = simulate(CATALOGUE['set1_equilibrium'], rate=1000.0)
+    config = scenarios['set1_equilibrium']['config']
+    src = tmp_path / 'src'
+    write_bag(long_run.samples, src / 'sqlite3' / 'bag')
+    write_bag(long_run.samples, src / 'mcap' / 'bag', storage='mcap')
+    from test_bag_reader import write_custom_type_bag
+
+    custom = write_custom_type_bag(long_run.samples, src / 'custom' / 'bag')
+    bad = {
+        'truncated_sqlite3': damage(src / 'sqlite3' / 'bag', tmp_path / 'truncated_sqlite3',
+                                    'truncate', 0.6),
+        'corrupt_sqlite3': damage(src / 'sqlite3' / 'bag', tmp_path / 'corrupt_sqlite3',
+                                  'corrupt', 0.6),
+        'truncated_mcap': damage(src / 'mcap' / 'bag', tmp_path / 'truncated_mcap',
+                                 'truncate'),
+        'corrupt_mcap': damage(src / 'mcap' / 'bag', tmp_path / 'corrupt_mcap', 'corrupt'),
+        'custom_type': custom,
+    }
+    good = src / 'sqlite3' / 'bag'
+    out = tmp_path / 'out'
+    status = cli(good, *bad.values(), '--config', config, '--out', out, '--jobs', '2')
+    assert status == 1
+    names = bag_output_names([good, *bad.values()])
+    intact = read_timeline(out / names[0] / 'timeline.csv')
+    assert json.loads((out / names[0] / 'summary.json').read_text())['error'] is None
+    assert len(intact) > 500
+    problems = {'truncated_sqlite3': 'cannot open bag', 'corrupt_sqlite3': 'cannot open bag',
+                'truncated_mcap': 'cannot open bag', 'corrupt_mcap': 'truncated or corrupt',
+                'custom_type': 'topic /finger/contact/distal has type '
+                               'acme_msgs/msg/TactileContact, expected '
+                               'geometry_msgs/msg/PointStamped'}
+    print('\ndamaged bags:')
+    for (kind, bag), name in zip(bad.items(), names[1:], strict=True):
+        summary = json.loads((out / name / 'summary.json').read_text())
+        rows = read_timeline(out / name / 'timeline.csv')
+        print(f'  {kind}: {len(rows)} of {len(intact)} rows kept; error: {summary["error"]}')
+        assert summary['error'].startswith(f'{bag}: ')
+        assert problems[kind] in summary['error']
+        assert summary['updates'] == len(rows)
+        assert rows_equal(rows, intact[:len(rows)])
+        assert (out / name / 'report.png').stat().st_size > 10_000
+        if kind == 'custom_type':
+            assert rows == []                  # refused before the first message
+        else:
+            assert 0.2 * len(intact) < len(rows) < len(intact)
+            assert 'more messages recovered from the readable part' in summary['error']
+
+
+def test_unknown_topic_from_topics_file_names_the_bag_and_keeps_going(
+        scenarios, tmp_path, capsys):
+    a, b = scenarios['set1_equilibrium'], scenarios['set1_joint_limit']
+    both = tmp_path / 'both'
+    shutil.copytree(a['bag'], both / 'a')
+    shutil.copytree(b['bag'], both / 'b')
+    topics = tmp_path / 'topics.yaml'
+    topics.write_text('fingers:\n  finger: {distal: /tactile/distal}\n')
+    status = cli(both / 'a', both / 'b', '--config', a['config'], '--topics-from', topics,
+                 '--out', tmp_path / 'out', '--no-report')
+    assert status == 1
+    err = capsys.readouterr().err
+    for name in ('a', 'b'):
+        summary = json.loads((tmp_path / 'out' / name / 'summary.json').read_text())
+        assert summary['error'].startswith(f'{both / name}: no topic /tactile/distal')
+        assert '/finger/contact/distal' in summary['error']      # what the bag has
+        assert summary['error'] in err
+        assert read_timeline(tmp_path / 'out' / name / 'timeline.csv') == []
+
+
+def test_bad_configuration_or_topic_file_is_a_usage_error(scenarios, tmp_path, capsys):
+    item = scenarios['set1_equilibrium']
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(item['config'].read_text().replace('l2: 0.6666666666666666', 'l2: -1.0'))
+    assert cli(item['bag'], '--config', bad, '--out', tmp_path) == 2
+    assert f'{bad}: finger.model.l2: must be > 0' in capsys.readouterr().err
+    topics = tmp_path / 'topics.yaml'
+    topics.write_text('jointstates: /x\n')
+    assert cli(item['bag'], '--config', item['config'], '--topics-from', topics) == 2
+    assert "unknown key 'jointstates'" in capsys.readouterr().err
+    with pytest.raises(ReplayError, match='cannot read the parameter file'):
+        load_config(tmp_path / 'missing.yaml')
+
+
+def test_parameter_overrides_reach_the_supervisor(scenarios, tmp_path):
+    item = scenarios['set1_equilibrium']
+    default = [r[2] for r in item['result'].rows if r[15].startswith('object slides')]
+    assert default and set(default) == {'WARN'}
+    assert cli(item['bag'], '--config', item['config'], '--out', tmp_path, '--no-report',
+               '-p', 'rest_travel=3.0', '-p', 'recommendation_period=1e-3') == 0
+    rows = read_timeline(tmp_path / 'bag' / 'timeline.csv')
+    # A slide shorter than 3 rad of theta1 now counts as at rest: OK, not WARN.
+    assert not any(r['message'].startswith('object slides') for r in rows)
+    assert len(rows) == len(item['result'].rows)
+    assert {r['level'] for r in rows if r['outcome'] == 'STABLE_EQUILIBRIUM'} == {'OK'}
+
+
+# -- progress bar -------------------------------------------------------------------------
+
+
+def test_progress_bar_shows_on_a_terminal_and_not_otherwise(scenarios, tmp_path):
+    pytest.importorskip('tqdm')
+    # About 75 000 messages (the run five times back to back): a second or more of analysis
+    # (the bar waits 0.5 s to appear).
+    run = simulate(CATALOGUE['set1_equilibrium'], rate=5000.0).samples
+    span = float(run.t[-1]) + 0.1
+    repeats = 5
+    tiled = {f.name: (np.concatenate([run.t + i * span for i in range(repeats)])
+                      if f.name == 't' else np.tile(getattr(run, f.name), repeats))
+             for f in dataclasses.fields(run) if isinstance(getattr(run, f.name), np.ndarray)}
+    bag = tmp_path / 'long'
+    write_bag(dataclasses.replace(run, **tiled), bag)
+    config = scenarios['set1_equilibrium']['config']
+    args = [sys.executable, '-m', 'grasp_state_monitor.cli.replay', str(bag), '--config',
+            str(config), '--no-report']
+    env = dict(os.environ)
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack('HHHH', 24, 100, 0, 0))
+    with subprocess.Popen([*args, '--out', str(tmp_path / 'tty')], stdout=subprocess.PIPE,
+                          stderr=slave, env=env) as proc:
+        os.close(slave)
+        chunks = []
+        while True:
+            try:
+                data = os.read(master, 4096)
+            except OSError:
+                break
+            if not data:
+                break
+            chunks.append(data)
+        proc.wait(timeout=60)
+    os.close(master)
+    shown = b''.join(chunks).decode(errors='replace')
+    assert proc.returncode == 0
+    assert 'long:' in shown and 'msg' in shown and '%' in shown
+    quiet = subprocess.run([*args, '--out', str(tmp_path / 'pipe')], capture_output=True,
+                           text=True, env=env, timeout=60, check=True)
+    assert quiet.stderr == ''
+    assert 'STABLE_EQUILIBRIUM' in quiet.stdout
