@@ -5,6 +5,7 @@ Examples::
     grasp-state-replay runs/set2_closing_ejection/bag --config config/set2.yaml
     grasp-state-replay hand_*.mcap.d/ old_hand.bag --config my_hand.yaml \
         --topics-from my_topics.yaml --out analysis/ --jobs 4
+    grasp-state-replay /shared/bags/*/ --config my_hand.yaml --scheduler tcp://10.0.0.5:8786
 
 Reads rosbag2 bags (sqlite3 or mcap directories) and ROS 1 ``.bag`` files. The finger models,
 joint names and default topics come from the node's parameter file (``--config``; the
@@ -21,19 +22,35 @@ time per finger) and ``report.png``. A bag that cannot be read to its end (trunc
 corrupt, a missing topic or message type) is reported with its name and the problem; the
 files are still written for the part that was read, the summary says ``"error"``, the other
 bags are processed and the exit status is 1. Bad options or configuration exit with 2.
+
+``OUT/fleet.csv`` and ``OUT/fleet.png`` sum up all bags, one row per bag and finger
+(:mod:`grasp_state_monitor.replay.fleet`). ``--jobs N`` analyses bags in N local processes;
+``--scheduler ADDRESS`` on an existing ``dask.distributed`` cluster, whose workers must read
+the bags at the same paths (a shared file system); the files are written by this command, so
+``OUT`` needs to exist here only. Every way gives the same files.
 """
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Sequence
-from concurrent.futures import as_completed, ProcessPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 import contextlib
 import multiprocessing
 import os
 from pathlib import Path
 import sys
 from typing import Any
+
+from grasp_state_monitor.replay.fleet import (
+    fleet_rows,
+    late_or_missing,
+    process_bag,
+    progress_bar,
+    run_tasks,
+    Task,
+    write_fleet_csv,
+)
 
 __all__ = ['build_parser', 'main', 'process_bag']
 
@@ -57,7 +74,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', default='replay', metavar='DIR',
                    help='output directory (default: ./replay)')
     p.add_argument('--jobs', type=int, default=1, metavar='N',
-                   help='bags analysed in parallel processes (default: 1)')
+                   help='bags analysed in parallel local processes (default: 1)')
+    p.add_argument('--scheduler', metavar='ADDRESS',
+                   help='run the bags on this dask.distributed scheduler, e.g. '
+                        'tcp://10.0.0.5:8786 (the workers must read the bags at the same '
+                        'paths; the files are written here)')
+    p.add_argument('--scheduler-timeout', type=float, default=10.0, metavar='S',
+                   help='time to connect to the scheduler (s, default: 10)')
     p.add_argument('-p', '--param', action='append', default=[], metavar='NAME=VALUE',
                    help='override a node parameter, e.g. -p plane.k2_steps=100 (YAML value)')
     p.add_argument('--no-report', action='store_true', help='do not draw report.png')
@@ -100,95 +123,6 @@ def _read_topics(path: str | None) -> dict[str, Any]:
     return doc
 
 
-def _message_total(bag: str) -> int | None:
-    """Return the number of messages in a bag (for the progress bar), None if unreadable."""
-    try:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import get_typestore, Stores
-
-        with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
-            return int(r.message_count)
-    except Exception:
-        return None
-
-
-def _progress_bar(enabled: bool, total: int | None, desc: str, unit: str) -> Any:
-    if not enabled:
-        return None
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return None
-    return tqdm(total=total, desc=desc, unit=unit, delay=0.5, file=sys.stderr,
-                dynamic_ncols=True, leave=False)
-
-
-def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
-                topics_override: dict[str, Any], *, report: bool = True,
-                progress: bool = False) -> dict[str, Any]:
-    """Replay one bag and write its three files into ``out_dir``; return a short result.
-
-    Runs in a worker process with ``--jobs``; the configuration is read again here.
-
-    Returns:
-        ``{'bag', 'out', 'error', 'fingers': {finger: {predicted_outcome, first_warning_s,
-        contact_loss_s, lead_time_s}}, 'messages', 'updates', 'wall_time_s'}``.
-    """
-    from grasp_state_monitor.replay.bag_replay import (
-        build_supervisor,
-        load_config,
-        replay_bag,
-        topic_map,
-        write_summary,
-        write_timeline,
-    )
-
-    config = load_config(config_path, params)
-    topics = topic_map(config, topics_override)
-    supervisor = build_supervisor(config)
-    out = Path(out_dir)
-    bar = _progress_bar(progress, _message_total(bag) if progress else None,
-                        os.path.basename(os.path.normpath(bag)), 'msg')
-    done = [0]
-
-    def tick(count: int) -> None:
-        if bar is not None:
-            bar.update(count - done[0])
-            done[0] = count
-
-    try:
-        result = replay_bag(bag, config, topics, supervisor=supervisor,
-                            config_path=config_path,
-                            progress=tick if bar is not None else None)
-    finally:
-        if bar is not None:
-            bar.close()
-    errors = [result.error] if result.error else []
-    try:
-        write_timeline(result.rows, out / 'timeline.csv')
-        write_summary(result, out / 'summary.json')
-    except OSError as exc:
-        errors.append(f'{out}: cannot write the results: {exc}')
-    if report:
-        try:
-            from grasp_state_monitor.viz.report import write_report
-
-            planes = {name: sup.model.plane for name, sup in supervisor.fingers.items()}
-            write_report(result.rows, result.summary(), planes, out / 'report.png')
-        except Exception as exc:  # a figure problem must not lose the other results
-            errors.append(f'{out / "report.png"}: cannot draw the report: '
-                          f'{type(exc).__name__}: {exc}')
-    return {
-        'bag': bag, 'out': str(out), 'error': '; '.join(errors) or None,
-        'messages': result.messages, 'updates': len(result.rows),
-        'wall_time_s': result.wall_time_s,
-        'fingers': {n: {'predicted_outcome': s.predicted_outcome,
-                        'first_warning_s': s.first_warning_s,
-                        'contact_loss_s': s.contact_loss_s, 'lead_time_s': s.lead_time_s}
-                    for n, s in result.fingers.items()},
-    }
-
-
 def _line(result: dict[str, Any]) -> str:
     parts = []
     for name, f in result['fingers'].items():
@@ -202,12 +136,92 @@ def _line(result: dict[str, Any]) -> str:
             f"{result['wall_time_s']:.2f} s) -> {result['out']}")
 
 
+def _executor(opts: argparse.Namespace, tasks: int) -> contextlib.AbstractContextManager[Any]:
+    """Return the executor of the bag tasks: a Dask cluster's or a local process pool.
+
+    Raises:
+        ValueError: if the Dask scheduler cannot be reached.
+    """
+    if opts.scheduler:
+        try:
+            from distributed import Client
+
+            client = Client(opts.scheduler, timeout=opts.scheduler_timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise ValueError(f'--scheduler {opts.scheduler}: cannot connect to the Dask '
+                             f'scheduler: {exc}') from None
+        return _DaskExecutor(client)
+    # 'spawn': workers start clean, even when the caller has threads (e.g. DDS ones).
+    return ProcessPoolExecutor(max_workers=min(opts.jobs, tasks),
+                               mp_context=multiprocessing.get_context('spawn'))
+
+
+class _DaskExecutor(contextlib.AbstractContextManager[Any]):
+    """The concurrent.futures executor of a Dask client, closing the client on exit."""
+
+    def __init__(self, client: Any) -> None:
+        self.client = client
+
+    def __enter__(self) -> Any:
+        return self.client.get_executor(pure=False)
+
+    def __exit__(self, *exc: object) -> None:
+        self.client.close()
+
+
+def _run(opts: argparse.Namespace, tasks: list[Task], done: Callable[[dict[str, Any]], None],
+         show: bool) -> None:
+    """Run the bag tasks in this process, in a local pool or on the Dask cluster."""
+    if not opts.scheduler and (opts.jobs == 1 or len(tasks) == 1):
+        bar = progress_bar(show and len(tasks) > 1, len(tasks), 'bags', 'bag')
+        for bag, out, config_path, params, topics, report in tasks:
+            done(process_bag(bag, out, config_path, params, topics, report=report,
+                             progress=show and len(tasks) == 1))
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+        return
+    bar = progress_bar(show, len(tasks), 'bags', 'bag')
+
+    def finished(result: dict[str, Any]) -> None:
+        done(result)
+        if bar is not None:
+            bar.update(1)
+
+    try:
+        with _executor(opts, len(tasks)) as executor:
+            run_tasks(executor, tasks, finished)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _write_fleet(out_dir: str, results: list[dict[str, Any]], figure: bool) -> list[str]:
+    """Write ``fleet.csv`` (and ``fleet.png``) of the results; return the problems."""
+    rows = list(fleet_rows(results))
+    try:
+        write_fleet_csv(rows, Path(out_dir) / 'fleet.csv')
+    except OSError as exc:
+        return [f'{out_dir}: cannot write fleet.csv: {exc}']
+    if figure:
+        try:
+            from grasp_state_monitor.viz.fleet import write_fleet_figure
+
+            write_fleet_figure(rows, Path(out_dir) / 'fleet.png', late_or_missing)
+        except Exception as exc:  # a figure problem must not lose the table
+            return [f'{out_dir}: cannot draw fleet.png: {type(exc).__name__}: {exc}']
+    return []
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 1 a bag failed, 2 usage)."""
     parser = build_parser()
     opts = parser.parse_args(argv)
     if opts.jobs < 1:
         parser.error('--jobs must be >= 1')
+    if not opts.scheduler_timeout > 0:
+        parser.error('--scheduler-timeout must be > 0')
     from grasp_state_monitor.bags.reader import BagError
     from grasp_state_monitor.replay.bag_replay import (
         bag_output_names,
@@ -224,45 +238,27 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, ReplayError, BagError) as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
-    names = bag_output_names(opts.bags)
-    outs = [os.path.join(opts.out, n) for n in names]
-    show = not opts.no_progress and sys.stderr.isatty()
-    status = 0
-    results: list[dict[str, Any]] = []
+    outs = [os.path.join(opts.out, n) for n in bag_output_names(opts.bags)]
+    tasks: list[Task] = [(bag, out, opts.config, params, topics_override, not opts.no_report)
+                         for bag, out in zip(opts.bags, outs, strict=True)]
+    results: dict[str, dict[str, Any]] = {}
 
     def done(result: dict[str, Any]) -> None:
-        nonlocal status
-        results.append(result)
+        results[result['out']] = result
         print(_line(result), flush=True)
         if result['error']:
             print(f"{PROG}: error: {result['error']}", file=sys.stderr, flush=True)
-            status = 1
 
-    if opts.jobs == 1 or len(opts.bags) == 1:
-        for bag, out in zip(opts.bags, outs, strict=True):
-            done(process_bag(bag, out, opts.config, params, topics_override,
-                             report=not opts.no_report, progress=show))
-    else:
-        bar = _progress_bar(show, len(opts.bags), 'bags', 'bag')
-        # 'spawn': workers start clean, even when the caller has threads (e.g. DDS ones).
-        context = multiprocessing.get_context('spawn')
-        with ProcessPoolExecutor(max_workers=min(opts.jobs, len(opts.bags)),
-                                 mp_context=context) as pool:
-            futures = {pool.submit(process_bag, bag, out, opts.config, params,
-                                   topics_override, report=not opts.no_report): bag
-                       for bag, out in zip(opts.bags, outs, strict=True)}
-            for future in as_completed(futures):
-                try:
-                    done(future.result())
-                except Exception as exc:
-                    done({'bag': futures[future], 'out': '', 'messages': 0, 'updates': 0,
-                          'wall_time_s': 0.0, 'fingers': {},
-                          'error': f'{futures[future]}: {type(exc).__name__}: {exc}'})
-                if bar is not None:
-                    bar.update(1)
-        if bar is not None:
-            bar.close()
-    return status
+    try:
+        _run(opts, tasks, done, not opts.no_progress and sys.stderr.isatty())
+    except ValueError as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 2
+    ordered = [results[out] for out in outs if out in results]
+    problems = _write_fleet(opts.out, ordered, not opts.no_report)
+    for problem in problems:
+        print(f'{PROG}: error: {problem}', file=sys.stderr)
+    return 1 if problems or any(r['error'] for r in ordered) else 0
 
 
 if __name__ == '__main__':

@@ -1,0 +1,274 @@
+"""Many bags at once: run the replay of each bag locally or on a Dask cluster, and sum up.
+
+A bag is analysed by one task (:func:`analyse_bag_files`): it replays the bag, draws its files
+into a scratch directory on the machine that runs it and returns their bytes with a short
+result. The caller writes the files (:func:`write_bag_files`), so that only the bags need to
+be readable where the tasks run; the outputs land on the caller's machine. The same task runs
+in a local process pool (``--jobs``) and on a ``dask.distributed`` cluster
+(``--scheduler``), so both give the same files, byte for byte.
+
+The fleet files sum the results up, one row per bag and finger (:data:`FLEET_COLUMNS`):
+``fleet.csv`` (:func:`write_fleet_csv`) and ``fleet.png``
+(:func:`grasp_state_monitor.viz.fleet.write_fleet_figure`).
+
+Times are bag seconds; lead times are ``contact_loss_s - first_warning_s`` (s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from concurrent.futures import as_completed, Executor, Future
+import csv
+import math
+import os
+from pathlib import Path
+import sys
+import tempfile
+from typing import Any
+
+__all__ = [
+    'BAG_FILES',
+    'FLEET_COLUMNS',
+    'LEVELS',
+    'analyse_bag_files',
+    'failed_result',
+    'fleet_rows',
+    'late_or_missing',
+    'process_bag',
+    'progress_bar',
+    'run_tasks',
+    'write_bag_files',
+    'write_fleet_csv',
+]
+
+#: Files of one bag's analysis, in the order they are written.
+BAG_FILES = ('timeline.csv', 'summary.json', 'report.png')
+#: Diagnostic levels counted per finger in the fleet table.
+LEVELS = ('OK', 'WARN', 'ERROR', 'STALE')
+#: Columns of ``fleet.csv``: one row per bag and finger (a bag without any finger result,
+#: e.g. unreadable, has one row with an empty finger and its error).
+FLEET_COLUMNS = ('bag', 'finger', 'predicted_outcome', 'first_warning_s', 'contact_loss_s',
+                 'lead_time_s', *(f'{level.lower()}_reports' for level in LEVELS), 'messages',
+                 'error')
+
+#: A bag task: ``(bag, out_dir, config_path, params, topics_override, report)``.
+Task = tuple[str, str, str, dict[str, Any], dict[str, Any], bool]
+
+
+def _message_total(bag: str) -> int | None:
+    """Return the number of messages in a bag (for the progress bar), None if unreadable."""
+    try:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import get_typestore, Stores
+
+        with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+            return int(r.message_count)
+    except Exception:
+        return None
+
+
+def progress_bar(enabled: bool, total: int | None, desc: str, unit: str) -> Any:
+    """Return a tqdm bar on stderr (shown after 0.5 s), or None if disabled or unavailable."""
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc=desc, unit=unit, delay=0.5, file=sys.stderr,
+                dynamic_ncols=True, leave=False)
+
+
+def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
+                topics_override: dict[str, Any], *, report: bool = True,
+                progress: bool = False) -> dict[str, Any]:
+    """Replay one bag and write its three files into ``out_dir``; return a short result.
+
+    Runs in the task's process (a local worker with ``--jobs``, a Dask worker with
+    ``--scheduler``); the configuration is read again here.
+
+    Returns:
+        ``{'bag', 'out', 'error', 'fingers': {finger: {predicted_outcome, first_warning_s,
+        contact_loss_s, lead_time_s, level_counts}}, 'messages', 'updates', 'wall_time_s'}``.
+    """
+    from grasp_state_monitor.replay.bag_replay import (
+        build_supervisor,
+        load_config,
+        replay_bag,
+        topic_map,
+        write_summary,
+        write_timeline,
+    )
+
+    config = load_config(config_path, params)
+    topics = topic_map(config, topics_override)
+    supervisor = build_supervisor(config)
+    out = Path(out_dir)
+    bar = progress_bar(progress, _message_total(bag) if progress else None,
+                        os.path.basename(os.path.normpath(bag)), 'msg')
+    done = [0]
+
+    def tick(count: int) -> None:
+        if bar is not None:
+            bar.update(count - done[0])
+            done[0] = count
+
+    try:
+        result = replay_bag(bag, config, topics, supervisor=supervisor,
+                            config_path=config_path,
+                            progress=tick if bar is not None else None)
+    finally:
+        if bar is not None:
+            bar.close()
+    errors = [result.error] if result.error else []
+    try:
+        write_timeline(result.rows, out / 'timeline.csv')
+        write_summary(result, out / 'summary.json')
+    except OSError as exc:
+        errors.append(f'{out}: cannot write the results: {exc}')
+    if report:
+        try:
+            from grasp_state_monitor.viz.report import write_report
+
+            planes = {name: sup.model.plane for name, sup in supervisor.fingers.items()}
+            write_report(result.rows, result.summary(), planes, out / 'report.png')
+        except Exception as exc:  # a figure problem must not lose the other results
+            errors.append(f'{out / "report.png"}: cannot draw the report: '
+                          f'{type(exc).__name__}: {exc}')
+    return {
+        'bag': bag, 'out': str(out), 'error': '; '.join(errors) or None,
+        'messages': result.messages, 'updates': len(result.rows),
+        'wall_time_s': result.wall_time_s,
+        'fingers': {n: {'predicted_outcome': s.predicted_outcome,
+                        'first_warning_s': s.first_warning_s,
+                        'contact_loss_s': s.contact_loss_s, 'lead_time_s': s.lead_time_s,
+                        'level_counts': dict(s.level_counts)}
+                    for n, s in result.fingers.items()},
+    }
+
+
+def analyse_bag_files(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
+                      topics_override: dict[str, Any], report: bool = True
+                      ) -> tuple[dict[str, Any], dict[str, bytes]]:
+    """Analyse one bag where the task runs; return its result and the bytes of its files.
+
+    The files are drawn into a scratch directory and read back, so the task needs no
+    access to ``out_dir`` (it only names the result); write them with
+    :func:`write_bag_files`.
+
+    Returns:
+        ``(result, {file name: bytes})``, ``result`` as :func:`process_bag` returns it, with
+        ``out`` = ``out_dir``.
+    """
+    with tempfile.TemporaryDirectory(prefix='grasp-state-replay-') as scratch:
+        result = process_bag(bag, scratch, config_path, params, topics_override,
+                             report=report)
+        files = {name: (Path(scratch) / name).read_bytes() for name in BAG_FILES
+                 if (Path(scratch) / name).is_file()}
+    result['out'] = out_dir
+    if result.get('error'):
+        result['error'] = result['error'].replace(scratch, out_dir)
+    return result, files
+
+
+def write_bag_files(out_dir: str | os.PathLike[str], files: Mapping[str, bytes]) -> list[str]:
+    """Write the files of one bag's analysis into ``out_dir``; return the problems, if any."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for name in BAG_FILES:
+            if name in files:
+                (out / name).write_bytes(files[name])
+    except OSError as exc:
+        return [f'{out}: cannot write the results: {exc}']
+    return []
+
+
+def failed_result(bag: str, out_dir: str, exc: BaseException) -> dict[str, Any]:
+    """Return the result of a bag whose task itself failed (e.g. a lost worker)."""
+    return {'bag': bag, 'out': out_dir, 'messages': 0, 'updates': 0, 'wall_time_s': 0.0,
+            'fingers': {}, 'error': f'{bag}: {type(exc).__name__}: {exc}'}
+
+
+def run_tasks(executor: Executor, tasks: Sequence[Task],
+              done: Callable[[dict[str, Any]], None]) -> None:
+    """Run bag tasks on ``executor`` (a process pool or a Dask executor) as they complete.
+
+    Each finished task's files are written on this machine, then ``done(result)`` is called,
+    in completion order. A task that raises gives a :func:`failed_result`.
+    """
+    futures: dict[Future[Any], Task] = {
+        executor.submit(analyse_bag_files, *task): task for task in tasks}
+    for future in as_completed(futures):
+        bag, out_dir = futures[future][:2]
+        try:
+            result, files = future.result()
+        except Exception as exc:
+            done(failed_result(bag, out_dir, exc))
+            continue
+        problems = write_bag_files(out_dir, files)
+        if problems:
+            result['error'] = '; '.join([*filter(None, [result.get('error')]), *problems])
+        done(result)
+
+
+def _number(value: Any) -> str:
+    if value is None:
+        return ''
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def fleet_rows(results: Iterable[Mapping[str, Any]]) -> Iterator[dict[str, str]]:
+    """Rows of the fleet table (:data:`FLEET_COLUMNS`, as text) of bag results, in order.
+
+    ``results`` are the short results of :func:`process_bag`.
+    Missing values are empty cells; times keep every digit (``repr``).
+    """
+    for result in results:
+        fingers = result.get('fingers') or {'': {}}
+        for name, finger in fingers.items():
+            counts = finger.get('level_counts') or {}
+            row = {
+                'bag': str(result['bag']), 'finger': name,
+                'predicted_outcome': finger.get('predicted_outcome') or '',
+                **{key: _number(finger.get(key)) for key in
+                   ('first_warning_s', 'contact_loss_s', 'lead_time_s')},
+                **{f'{level.lower()}_reports': str(counts.get(level, 0)) if name else ''
+                   for level in LEVELS},
+                'messages': str(result.get('messages', 0)),
+                'error': result.get('error') or '',
+            }
+            yield row
+
+
+def write_fleet_csv(rows: Iterable[Mapping[str, str]], path: str | os.PathLike[str]) -> Path:
+    """Write ``fleet.csv`` (:data:`FLEET_COLUMNS`) and return its path."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with out.open('w', newline='', encoding='utf-8') as fh:
+        writer = csv.DictWriter(fh, fieldnames=FLEET_COLUMNS, lineterminator='\n')
+        writer.writeheader()
+        writer.writerows(rows)
+    return out
+
+
+def late_or_missing(row: Mapping[str, str]) -> str | None:
+    """Why a fleet row's warning was late or missing, or None if it was in time (or moot).
+
+    A warning is *missing* when the contact was lost and no report predicted a loss before
+    the end of the bag, and *late* when it came after the loss (negative lead time).
+
+    >>> late_or_missing({'contact_loss_s': '1.5', 'first_warning_s': '', 'lead_time_s': ''})
+    'missing'
+    >>> late_or_missing({'contact_loss_s': '1.5', 'first_warning_s': '1.6',
+    ...                  'lead_time_s': '-0.1'})
+    'late'
+    """
+    if not row.get('contact_loss_s'):
+        return None
+    if not row.get('first_warning_s'):
+        return 'missing'
+    lead = row.get('lead_time_s')
+    return 'late' if lead and float(lead) < 0.0 else None

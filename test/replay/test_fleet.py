@@ -1,0 +1,127 @@
+"""Many bags: the fleet table and figure, and the same results on a real Dask cluster."""
+
+import csv
+import json
+from pathlib import Path
+
+from grasp_state_monitor.bags import write_bag
+from grasp_state_monitor.cli.replay import main as replay_main
+from grasp_state_monitor.replay.fleet import FLEET_COLUMNS, fleet_rows, late_or_missing
+from grasp_state_monitor.sim import CATALOGUE, simulate
+import pytest
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'set2.yaml'
+#: Bags of the set-2 finger (config/set2.yaml): an ejection, a convergence, a wrap.
+SCENARIOS = ('set2_closing_ejection', 'set2_equilibrium', 'set2_two_contact')
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp('fleet')
+    paths = []
+    for name in SCENARIOS:
+        write_bag(simulate(CATALOGUE[name], rate=200.0).samples, root / name)
+        paths.append(str(root / name))
+    return paths
+
+
+def replay(bags, out, *extra):
+    return replay_main([*bags, '--config', str(CONFIG), '--out', str(out), '--no-progress',
+                        *extra])
+
+
+def tree(out):
+    """Every file under ``out`` by relative path; summaries without their wall time."""
+    files = {}
+    for path in sorted(Path(out).rglob('*')):
+        if not path.is_file():
+            continue
+        data = path.read_bytes()
+        if path.name == 'summary.json':
+            summary = json.loads(data)
+            summary.pop('wall_time_s')
+            data = json.dumps(summary, sort_keys=True).encode()
+        files[str(path.relative_to(out))] = data
+    return files
+
+
+def read_fleet(out):
+    with (Path(out) / 'fleet.csv').open(newline='') as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_fleet_table_has_one_row_per_bag_and_finger(bags, tmp_path):
+    assert replay(bags, tmp_path) == 0
+    rows = read_fleet(tmp_path)
+    assert tuple(rows[0]) == FLEET_COLUMNS
+    assert [(Path(r['bag']).name, r['finger']) for r in rows] == [(n, 'finger') for n in SCENARIOS]
+    eject, converge, wrap = rows
+    assert eject['predicted_outcome'] == 'EJECTION_CLOSING'
+    lead = float(eject['contact_loss_s']) - float(eject['first_warning_s'])
+    assert float(eject['lead_time_s']) == pytest.approx(lead)
+    assert float(eject['lead_time_s']) > 0.1
+    assert int(eject['error_reports']) > 0
+    assert converge['predicted_outcome'] == 'STABLE_EQUILIBRIUM'
+    assert wrap['predicted_outcome'] == 'STABLE_TWO_CONTACT'
+    for row in (converge, wrap):
+        assert row['first_warning_s'] == row['lead_time_s'] == row['error'] == ''
+        assert late_or_missing(row) is None
+    for row in rows:
+        summary = json.loads((Path(tmp_path) / Path(row['bag']).name / 'summary.json')
+                             .read_text())['fingers']['finger']
+        counts = {level: int(row[f'{level.lower()}_reports']) for level in summary['level_counts']}
+        assert counts == summary['level_counts']
+        assert int(row['messages']) > 0
+    assert (tmp_path / 'fleet.png').stat().st_size > 10_000
+
+
+def test_late_and_missing_warnings_are_named():
+    results = [
+        {'bag': 'a', 'messages': 5, 'error': None, 'fingers': {'f': {
+            'predicted_outcome': 'EJECTION_CLOSING', 'first_warning_s': None,
+            'contact_loss_s': 2.0, 'lead_time_s': None, 'level_counts': {'OK': 3}}}},
+        {'bag': 'b', 'messages': 5, 'error': None, 'fingers': {'f': {
+            'predicted_outcome': 'EJECTION_CLOSING', 'first_warning_s': 2.5,
+            'contact_loss_s': 2.0, 'lead_time_s': -0.5, 'level_counts': {'ERROR': 1}}}},
+        {'bag': 'c', 'messages': 0, 'error': 'c: cannot open', 'fingers': {}},
+    ]
+    rows = list(fleet_rows(results))
+    assert [late_or_missing(r) for r in rows] == ['missing', 'late', None]
+    assert rows[0]['ok_reports'] == '3' and rows[0]['error_reports'] == '0'
+    assert rows[2]['finger'] == '' and rows[2]['error'] == 'c: cannot open'
+
+
+def test_unreadable_bag_is_a_fleet_row_with_its_error(bags, tmp_path):
+    missing = str(tmp_path / 'no_such_bag')
+    assert replay([bags[0], missing], tmp_path / 'out', '--no-report') == 1
+    rows = read_fleet(tmp_path / 'out')
+    assert [r['bag'] for r in rows] == [bags[0], missing]
+    assert rows[0]['error'] == ''
+    assert 'no_such_bag' in rows[1]['error']
+
+
+def test_local_jobs_give_the_serial_results(bags, tmp_path):
+    assert replay(bags, tmp_path / 'serial') == 0
+    assert replay(bags, tmp_path / 'pool', '--jobs', '2') == 0
+    assert tree(tmp_path / 'pool') == tree(tmp_path / 'serial')
+
+
+@pytest.mark.slow
+def test_dask_cluster_gives_the_local_results(bags, tmp_path):
+    distributed = pytest.importorskip('distributed')
+    assert replay(bags, tmp_path / 'local') == 0
+    # Scheduler, workers and their http servers on loopback only, ports chosen by the OS.
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host='127.0.0.1',
+                                  dashboard_address='127.0.0.1:0', processes=True) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith('tcp://127.0.0.1:')
+        assert replay(bags, tmp_path / 'dask', '--scheduler', address) == 0
+    assert tree(tmp_path / 'dask') == tree(tmp_path / 'local')
+
+
+def test_unreachable_scheduler_is_a_usage_error(bags, tmp_path, capsys):
+    pytest.importorskip('distributed')
+    assert replay(bags[:1], tmp_path, '--scheduler', 'tcp://127.0.0.1:9',
+                  '--scheduler-timeout', '1') == 2
+    err = capsys.readouterr().err
+    assert '--scheduler tcp://127.0.0.1:9' in err and 'cannot connect' in err
