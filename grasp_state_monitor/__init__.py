@@ -16,15 +16,24 @@ The package is built in floors; a module imports only from its own floor or the 
    :mod:`~grasp_state_monitor.ros` (the rclpy node, loopback DDS, the bag player);
 5. :mod:`~grasp_state_monitor.cli`: the command-line tools (parsing and exit codes).
 
-This module re-exports the core's main types; importing it loads numpy only.
+This module re-exports the core's main types. It imports them on first use (PEP 562), so that
+importing a lower floor, such as ``grasp_state_monitor.errors``, does not load the core;
+``from grasp_state_monitor import Finger`` loads the core (numpy) and nothing else.
 """
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.prediction import predict, predict_grasp, Prediction
+from __future__ import annotations
+
+import importlib
+from typing import Any, TYPE_CHECKING
+
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
+
+if TYPE_CHECKING:
+    from grasp_state_monitor.core.contact import ContactShape
+    from grasp_state_monitor.core.finger import Finger
+    from grasp_state_monitor.core.outcome import Outcome
+    from grasp_state_monitor.core.plane import GraspPlane
+    from grasp_state_monitor.core.prediction import predict, predict_grasp, Prediction
 
 __all__ = [
     'ContactShape',
@@ -39,3 +48,29 @@ __all__ = [
 ]
 
 __version__ = '0.1.0'
+
+#: The module of each name re-exported from the core, imported when the name is first used.
+_CORE_EXPORTS = {
+    'ContactShape': 'grasp_state_monitor.core.contact',
+    'Finger': 'grasp_state_monitor.core.finger',
+    'GraspPlane': 'grasp_state_monitor.core.plane',
+    'Outcome': 'grasp_state_monitor.core.outcome',
+    'Prediction': 'grasp_state_monitor.core.prediction',
+    'predict': 'grasp_state_monitor.core.prediction',
+    'predict_grasp': 'grasp_state_monitor.core.prediction',
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import a re-exported core name on first use (PEP 562) and keep it in the module."""
+    module = _CORE_EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """List the module's names, the lazily imported ones included."""
+    return sorted(set(globals()) | set(__all__))

@@ -116,7 +116,8 @@ def test_installed_package_ships_loopback_profile(prefix: Path):
         'print(loopback_profile_path())\n',
         prefix)
     profile = Path(out.strip())
-    assert profile == prefix / SITE_PACKAGES / PACKAGE / 'ros' / 'resources' / 'fastdds_loopback.xml'
+    assert profile == (
+        prefix / SITE_PACKAGES / PACKAGE / 'ros' / 'resources' / 'fastdds_loopback.xml')
     assert profile.read_text() == (
         REPO / PACKAGE / 'ros' / 'resources' / 'fastdds_loopback.xml').read_text()
 

@@ -33,3 +33,28 @@ def test_core_runs_without_ros_and_plotting_libraries():
     out = subprocess.run([sys.executable, '-c', SCRIPT], capture_output=True, text=True,
                          check=True, timeout=120)
     assert out.stdout.split() == ['EJECTION_CLOSING', '[]']
+
+
+LAZY_SCRIPT = r"""
+import sys
+
+import grasp_state_monitor as g
+
+before = sorted(m for m in sys.modules if m.startswith('grasp_state_monitor'))
+from grasp_state_monitor import Finger, predict  # noqa: E402
+try:
+    g.no_such_name
+except AttributeError as exc:
+    print(exc)
+print(before, Finger.__module__, predict.__module__, 'ContactShape' in dir(g))
+"""
+
+
+def test_the_package_imports_the_core_names_on_first_use():
+    out = subprocess.run([sys.executable, '-c', LAZY_SCRIPT], capture_output=True, text=True,
+                         check=True, timeout=120)
+    assert out.stdout.splitlines() == [
+        "module 'grasp_state_monitor' has no attribute 'no_such_name'",
+        "['grasp_state_monitor', 'grasp_state_monitor.errors'] grasp_state_monitor.core.finger "
+        'grasp_state_monitor.core.prediction True',
+    ]
