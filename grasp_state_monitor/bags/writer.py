@@ -23,6 +23,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from grasp_state_monitor.bags.reader import BagError
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
@@ -56,7 +57,7 @@ CLOCK = 'rosgraph_msgs/msg/Clock'
 _TYPESTORE: Typestore | None = None
 
 
-class BagWriteError(ValueError):
+class BagWriteError(BagError, ValueError):
     """A bag or ground-truth file cannot be written; the message names the cause."""
 
 

@@ -51,6 +51,7 @@ from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.prediction import predict
 from grasp_state_monitor.core.sliding import ContactFamily
 from grasp_state_monitor.core.statics import contact_forces
+from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
 from grasp_state_monitor.ros.run import RosRun
 from grasp_state_monitor.supervision import parameters
@@ -453,7 +454,7 @@ def _print_png(out: Path) -> None:
 # -- the MuJoCo scenario -----------------------------------------------------------------------
 
 
-class DemoError(Exception):
+class DemoError(GraspStateError):
     """The demo cannot run (a file cannot be written, MuJoCo is missing); exit status 1."""
 
 

@@ -44,16 +44,24 @@ from grasp_state_monitor.core.statics import (
     equilibrium_locus,
     proximal_force_numerator,
 )
+from grasp_state_monitor.errors import GraspStateError
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['GraspPlane', 'default_cache_dir']
+__all__ = ['GraspPlane', 'PlaneError', 'default_cache_dir']
 
 _log = logging.getLogger(__name__)
 FloatArray = NDArray[np.float64]
 CodeArray = NDArray[np.uint8]
 
 _STABLE_CODES = np.array([o.is_stable for o in Outcome])
+
+
+class PlaneError(GraspStateError, ValueError):
+    """A plane cannot be computed on the grid asked for, or a plane file is not usable.
+
+    The message names the argument or the file, e.g. ``"<path>: unknown outcome code"``.
+    """
 
 
 def default_cache_dir() -> Path:
@@ -122,14 +130,14 @@ class GraspPlane:
             torque: Actuation torque Ta (N m); the configured Ta if None.
 
         Raises:
-            ValueError: for grids smaller than 2 x 2 or a k1 outside (0, l1].
+            PlaneError: for grids smaller than 2 x 2 or a k1 outside (0, l1].
         """
         shape = shape or ContactShape.point()
         if k2_steps < 2 or theta2_steps < 2:
-            raise ValueError(f'grid must be at least 2 x 2 (got {k2_steps} x {theta2_steps})')
+            raise PlaneError(f'grid must be at least 2 x 2 (got {k2_steps} x {theta2_steps})')
         k1 = 0.5 * finger.l1 if k1 is None else float(k1)
         if not 0.0 < k1 <= finger.l1:
-            raise ValueError(f'k1 = {k1:g} must lie on the proximal phalanx (0, {finger.l1:g}]')
+            raise PlaneError(f'k1 = {k1:g} must lie on the proximal phalanx (0, {finger.l1:g}]')
         ta = finger.actuator.torque if torque is None else float(torque)
         u = (np.arange(k2_steps) + 0.5) / k2_steps
         th = finger.theta2_min + (np.arange(theta2_steps) + 0.5) * (
@@ -196,7 +204,7 @@ class GraspPlane:
         """Read a plane written by :meth:`save` for this finger and shape.
 
         Raises:
-            ValueError: if the file is not a plane of this finger or is inconsistent.
+            PlaneError: if the file is not a plane of this finger or is inconsistent.
             OSError: if it cannot be read.
         """
         try:
@@ -204,16 +212,16 @@ class GraspPlane:
                 data = {k: z[k] for k in z.files}
         except (EOFError, ValueError, NotImplementedError, zipfile.BadZipFile,
                 zlib.error) as exc:  # truncated, damaged or not an npz file
-            raise ValueError(f'{path}: not a grasp plane file ({exc})') from exc
+            raise PlaneError(f'{path}: not a grasp plane file ({exc})') from exc
         if str(data.get('digest')) != finger.digest():
-            raise ValueError(f'{path}: computed for another finger description')
+            raise PlaneError(f'{path}: computed for another finger description')
         n, m = data['k2_over_l2'].size, data['theta2'].size
         for name in ('f1', 'f2', 'outcome'):
             if data[name].shape != (m, n):
-                raise ValueError(f'{path}: array {name} has shape {data[name].shape}, '
+                raise PlaneError(f'{path}: array {name} has shape {data[name].shape}, '
                                  f'expected {(m, n)}')
         if data['outcome'].size and int(data['outcome'].max()) >= len(Outcome):
-            raise ValueError(f'{path}: unknown outcome code')
+            raise PlaneError(f'{path}: unknown outcome code')
         return cls(finger, shape, float(data['k1']), float(data['torque']),
                    data['k2_over_l2'], data['theta2'], data['f1'], data['f2'],
                    data['outcome'].astype(np.uint8), data['curve_theta2'], data['equilibrium'],

@@ -49,6 +49,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
+from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
 from grasp_state_monitor.supervision.supervisor import (
@@ -123,7 +124,7 @@ STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 
-class ConfigurationError(RuntimeError):
+class ConfigurationError(GraspStateError, RuntimeError):
     """The node's parameters break a rule; the node refuses to start."""
 
 

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
+from grasp_state_monitor.errors import GraspStateError
+
 __all__ = [
     'SIM_L1',
     'ObjectPose',
@@ -51,7 +53,7 @@ _TRANSMISSIONS = ('linkage', 'tendon', 'table')
 _SHAPES = ('point', 'circle', 'line')
 
 
-class SimConfigError(ValueError):
+class SimConfigError(GraspStateError, ValueError):
     """A finger or object mapping cannot be simulated; the message names the field."""
 
 

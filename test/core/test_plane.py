@@ -7,9 +7,10 @@ import shutil
 from core_fixtures import closed_form, load_finger, locus, modified
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.core.plane import GraspPlane, PlaneError
 from grasp_state_monitor.core.prediction import predict
 from grasp_state_monitor.core.statics import equilibrium_locus
+from grasp_state_monitor.errors import GraspStateError
 import numpy as np
 import pytest
 
@@ -271,6 +272,18 @@ def test_compute_rejects_bad_grids():
         GraspPlane.compute(finger, k2_steps=1)
     with pytest.raises(ValueError, match='proximal phalanx'):
         GraspPlane.compute(finger, k2_steps=4, theta2_steps=4, k1=2 * finger.l1)
+
+
+def test_plane_errors_are_grasp_state_errors(tmp_path):
+    """A bad grid or a file that is not a plane raises PlaneError, a GraspStateError."""
+    finger = load_finger('set1')
+    with pytest.raises(PlaneError, match=r'^grid must be at least 2 x 2 \(got 1 x 400\)$'):
+        GraspPlane.compute(finger, k2_steps=1)
+    junk = tmp_path / 'junk.npz'
+    junk.write_bytes(b'not a zip file')
+    with pytest.raises(GraspStateError, match=rf'^{junk}: not a grasp plane file \('):
+        GraspPlane.load(junk, finger, ContactShape.point())
+    assert issubclass(PlaneError, ValueError)
 
 
 def test_curves_match_statics():

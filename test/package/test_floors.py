@@ -12,13 +12,11 @@ from collections.abc import Iterator
 import importlib
 import json
 from pathlib import Path
-import pkgutil
 import subprocess
 import sys
 
+from package_modules import PACKAGE, package_modules
 import pytest
-
-PACKAGE = 'grasp_state_monitor'
 
 #: Floor of each part of the package (the name after ``grasp_state_monitor.``; '' is the
 #: package itself, which re-exports the core), from low to high. A part may load its own
@@ -54,17 +52,6 @@ if 'rclpy' in sys.modules:
     assert not rclpy.ok(), 'importing the module initialised rclpy'
 print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] == sys.argv[2])))
 """
-
-
-def _raise(name: str) -> None:
-    raise ImportError(f'cannot walk {name}')
-
-
-def package_modules() -> list[str]:
-    """Return the name of every module and subpackage of the package, the package first."""
-    package = importlib.import_module(PACKAGE)
-    walk = pkgutil.walk_packages(package.__path__, prefix=f'{PACKAGE}.', onerror=_raise)
-    return [PACKAGE, *sorted(info.name for info in walk)]
 
 
 def part(module: str) -> str:
