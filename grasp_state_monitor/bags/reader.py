@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 import contextlib
 from dataclasses import dataclass, field
+import os
 from pathlib import Path
 from typing import Any
 
@@ -214,7 +215,7 @@ def samples_from_cdr(messages: Iterable[tuple[str, str, int, bytes]], topics: To
         yield convert(topic, msg, t_ns * 1e-9)
 
 
-def read_samples(bag: str | Path, topics: TopicMap, *, require_all: bool = True
+def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: bool = True
                  ) -> Iterator[Sample]:
     """Yield the grasp inputs of a bag in recording order.
 

@@ -140,8 +140,8 @@ class GraspPlane:
             raise PlaneError(f'k1 = {k1:g} must lie on the proximal phalanx (0, {finger.l1:g}]')
         ta = finger.actuator.torque if torque is None else float(torque)
         u = (np.arange(k2_steps) + 0.5) / k2_steps
-        th = finger.theta2_min + (np.arange(theta2_steps) + 0.5) * (
-            (finger.theta2_max - finger.theta2_min) / theta2_steps)
+        th = np.asarray(finger.theta2_min + (np.arange(theta2_steps) + 0.5) * (
+            (finger.theta2_max - finger.theta2_min) / theta2_steps), dtype=np.float64)
         k2g = u[None, :] * finger.l2 * np.ones((theta2_steps, 1))
         thg = th[:, None] * np.ones((1, k2_steps))
         f1, f2 = contact_forces(finger, k1, k2g, thg, torque=ta)
@@ -312,7 +312,8 @@ def _classify(finger: Finger, shape: ContactShape, k2: FloatArray, theta2: Float
     return out.reshape(k2.shape).astype(np.uint8)
 
 
-def _curves(finger: Finger, torque: float, samples: int = 721):
+def _curves(finger: Finger, torque: float, samples: int = 721) -> tuple[
+        FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_], FloatArray]:
     """Equilibrium curve, friction band, attractive part and paradox points."""
     th = np.linspace(finger.theta2_min, finger.theta2_max, samples)
     l2 = finger.l2

@@ -195,6 +195,7 @@ class LivePredictor:
     def __init__(self, finger: Finger, shape: ContactShape) -> None:
         self.finger = finger
         self.shape = shape
+        self._memos: tuple[TrajectoryMemo, ...]
         if shape.kind == 'line':
             point = ContactFamily(finger.l1)
             self._memos = (TrajectoryMemo(finger, point), TrajectoryMemo(finger, point))

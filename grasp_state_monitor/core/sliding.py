@@ -26,6 +26,7 @@ import bisect
 from dataclasses import dataclass
 import functools
 import math
+from typing import TypeVar
 
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
@@ -53,6 +54,8 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+#: One angle (float) or an array of them.
+_Angles = TypeVar('_Angles', float, FloatArray)
 
 # Events that end a slide, in increasing priority when several hold at one sample.
 EVENT_NONE = 0
@@ -125,7 +128,8 @@ class ContactFamily:
         cy = k2 * s + self.radius * c
         return np.hypot(cx, cy), np.arctan2(cy, cx)
 
-    def to_state(self, dc: FloatArray, beta: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def to_state(self, dc: FloatArray | float, beta: FloatArray
+                 ) -> tuple[FloatArray, FloatArray]:
         """Return ``(k2, theta2)`` on trajectory ``dc`` at parameter ``beta`` (m, rad).
 
         ``k2`` is negative where the contact would lie behind the distal joint.
@@ -209,7 +213,8 @@ def _events_full(finger: Finger, k2: FloatArray, theta2: FloatArray, torque: flo
     return code, g, margin
 
 
-def _wrapped(dtheta: FloatArray) -> FloatArray:
+def _wrapped(dtheta: _Angles) -> _Angles:
+    """Wrap angle differences (rad) into [-pi, pi)."""
     return (dtheta + math.pi) % (2 * math.pi) - math.pi
 
 
@@ -363,7 +368,7 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
     ta = finger.actuator.torque if torque is None else float(torque)
     slide = _Slide(finger, ta)
     begin = slide.start(family, k2, theta2)
-    if type(begin) is March:
+    if isinstance(begin, March):
         return begin
     return slide.march(family, k2, theta2, begin, samples)[0]
 
@@ -432,7 +437,7 @@ class TrajectoryMemo:
             self._memo = None
         family = self.family
         begin = slide.start(family, k2, theta2)
-        if type(begin) is March:
+        if isinstance(begin, March):
             return begin
         sb, dc, beta0, start = begin
         memo = self._memo

@@ -16,6 +16,7 @@ N (torque unit / length unit). All functions broadcast over numpy arrays.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 
 from grasp_state_monitor.core.finger import Finger
@@ -170,7 +171,8 @@ def find_roots(values: FloatArray, grid: FloatArray) -> FloatArray:
     return np.sort(np.concatenate([exact, x[i] + t * (x[i + 1] - x[i])]))
 
 
-def _refined_roots(fn, lo: float, hi: float, samples: int = 4097) -> FloatArray:
+def _refined_roots(fn: Callable[[FloatArray], FloatArray], lo: float, hi: float,
+                   samples: int = 4097) -> FloatArray:
     grid = np.linspace(lo, hi, samples)
     roots = find_roots(fn(grid), grid)
     if roots.size == 0:

@@ -36,7 +36,10 @@ FloatArray = NDArray[np.float64]
 class Transmission(Protocol):
     """What a finger needs from its transmission."""
 
-    kind: str
+    @property
+    def kind(self) -> str:
+        """The transmission's type: 'linkage', 'tendon' or 'table' (read-only)."""
+        ...
 
     def R(self, theta2: ArrayLike) -> FloatArray:  # noqa: N802 (paper symbol)
         """Transmission factor at the distal joint angles ``theta2`` (rad)."""

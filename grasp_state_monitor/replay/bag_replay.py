@@ -384,10 +384,10 @@ def _decompress(compression: str, body: memoryview, size: int) -> bytes | memory
             try:
                 from compression import zstd  # type: ignore[import-not-found]
             except ImportError:
-                from backports import zstd  # type: ignore[import-not-found,no-redef]
+                from backports import zstd
             return zstd.decompress(bytes(body))
         if compression == 'lz4':
-            import lz4.frame  # type: ignore[import-not-found]
+            import lz4.frame
 
             return lz4.frame.decompress(bytes(body))
     except Exception:  # a cut or corrupt chunk ends the readable part

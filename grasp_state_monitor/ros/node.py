@@ -41,6 +41,7 @@ is paused; staleness is judged with the node clock (``use_sim_time`` follows /cl
 from __future__ import annotations
 
 from collections.abc import Sequence
+import functools
 import math
 import sys
 import threading
@@ -258,7 +259,7 @@ class GraspStateMonitorNode(Node):
             for which in ('proximal', 'distal'):
                 self.create_subscription(
                     PointStamped, fs.topic(which),
-                    lambda msg, f=fs.name, w=which: self._on_contact(f, w, msg),
+                    functools.partial(self._on_contact, fs.name, which),
                     INPUT_QOS)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)

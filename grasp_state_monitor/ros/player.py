@@ -431,14 +431,18 @@ class BagRecorder:
                                         name='bag_recorder', daemon=True)
         self._thread.start()
         self._ready.wait()
-        if self._error is not None:
+        if (error := self._writer_error()) is not None:
             self._thread.join()
-            raise BagError(f'{self.path}: cannot create the bag: {self._error}')
+            raise BagError(f'{self.path}: cannot create the bag: {error}')
         self._closed = False
         self._subscriptions = [
             node.create_subscription(message_class(m), t, self._callback(t),
                                      _matching_qos(node, t, qos_depth), raw=True)
             for t, m in self.topics.items()]
+
+    def _writer_error(self) -> BaseException | None:
+        """Return the exception that stopped the writer thread, if one did (set by it)."""
+        return self._error
 
     def _write_loop(self, storage: str) -> None:
         from grasp_state_monitor.bags.writer import jazzy_typestore, STORAGES

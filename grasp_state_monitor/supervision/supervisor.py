@@ -638,6 +638,10 @@ class FingerSupervisor:
         model: Finger model with its plane (see :func:`build_model`).
     """
 
+    #: Cleared by reset() and by a new model, made again on the next update.
+    _predictor: LivePredictor | None
+    _rec: Recommendation | None
+
     def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
                  model: FingerModel) -> None:
         self.settings = settings
@@ -709,9 +713,9 @@ class FingerSupervisor:
             w: deque(maxlen=_HISTORY) for w in CONTACTS}
         self._prox_buf, self._dist_buf = self._contacts['proximal'], self._contacts['distal']
         self._memo: tuple[tuple[Any, ...], Any] | None = None
-        self._predictor: LivePredictor | None = None
+        self._predictor = None
         self._effort: tuple[float, float] | None = None
-        self._rec: Recommendation | None = None
+        self._rec = None
         self._rec_advice = ''
         self._rec_outcome: str | None = None
         self._rec_time = -math.inf

@@ -17,6 +17,7 @@ Both use one colour per :class:`~grasp_state_monitor.core.outcome.Outcome`,
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 import os
 from pathlib import Path
@@ -249,7 +250,8 @@ def _draw(ax: Axes, plane: GraspPlane, trajectories: int,
     for outcome, share in plane.fractions().items():
         if share > 0.0:
             o = Outcome(outcome)
-            handles.append(Patch(color=np.array(OUTCOME_COLOURS[o]) / 255.0,
+            red, green, blue = OUTCOME_COLOURS[o]
+            handles.append(Patch(color=(red / 255.0, green / 255.0, blue / 255.0),
                                  label=f'{OUTCOME_LABELS[o]} ({_share(share)})'))
     ax.axhspan(y_lo, lo, color='0.93', zorder=0)
     ax.axhspan(hi, y_hi, color='0.93', zorder=0)
@@ -275,7 +277,7 @@ def _draw(ax: Axes, plane: GraspPlane, trajectories: int,
                              label=f'friction band (mu = +-{finger.friction:g})'))
 
     # Contact trajectories with the direction of motion.
-    traj_style = {'color': '0.15', 'lw': 0.9, 'ls': ':', 'zorder': 3}
+    traj_style: dict[str, Any] = {'color': '0.15', 'lw': 0.9, 'ls': ':', 'zorder': 3}
     for k2, th0 in _trajectory_seeds(plane, trajectories):
         tu, tt, sign = plane.trajectory_through(k2, th0, samples=400)
         pu, pt = _break_wraps(tu, tt)
@@ -384,6 +386,13 @@ def _label_curve(ax: Axes, e: FloatArray, th: FloatArray, text: str, u_max: floa
 _BASE_CACHE: dict[int, tuple[weakref.ref[GraspPlane], dict[tuple[int, int], ImageArray]]] = {}
 
 
+def _forget_base(key: int) -> Callable[[weakref.ref[GraspPlane]], None]:
+    """Return the callback that drops a plane's cached rasters when the plane is deleted."""
+    def forget(_ref: weakref.ref[GraspPlane]) -> None:
+        _BASE_CACHE.pop(key, None)
+    return forget
+
+
 def _to_pixels(plane: GraspPlane, width: int, height: int, u: ArrayLike,
                theta2: ArrayLike) -> tuple[FloatArray, FloatArray]:
     """Continuous pixel coordinates (x right, y down) of states (k2/l2, theta2 (rad))."""
@@ -419,7 +428,7 @@ def render_plane_rgb(plane: GraspPlane, width: int = 320, height: int = 320) -> 
     key = id(plane)
     entry = _BASE_CACHE.get(key)
     if entry is None or entry[0]() is not plane:
-        entry = (weakref.ref(plane, lambda _ref, k=key: _BASE_CACHE.pop(k, None)), {})
+        entry = (weakref.ref(plane, _forget_base(key)), {})
         _BASE_CACHE[key] = entry
     images = entry[1]
     image = images.get((width, height))
