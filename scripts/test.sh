@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The project's test command (README and CI): set up .venv, run ruff, run the whole test suite.
-# Extra arguments go to pytest, e.g. `bash scripts/test.sh -k loopback`.
-# Exits non-zero if the setup, ruff or any test fails, and also if pytest collects no test.
+# The project's test command (README and CI): set up .venv, run ruff and mypy, run the whole
+# test suite with the package's doctests. Extra arguments go to pytest, e.g.
+# `bash scripts/test.sh -k loopback`.
+# Exits non-zero if the setup, ruff, mypy or any test fails, and also if pytest collects no
+# test.
 set -uo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
@@ -11,15 +13,19 @@ echo '[test] ruff check .'
 .venv/bin/ruff check .
 ruff_rc=$?
 
-echo '[test] python -m pytest test -q'
-.venv/bin/python -m pytest test -q "$@"
+echo '[test] mypy (pyproject.toml [tool.mypy]: the package)'
+.venv/bin/mypy
+mypy_rc=$?
+
+echo '[test] python -m pytest test grasp_state_monitor -q (tests and doctests)'
+.venv/bin/python -m pytest test grasp_state_monitor -q "$@"
 pytest_rc=$?
 if [ "$pytest_rc" -eq 5 ]; then
   echo '[test] pytest collected no tests: that counts as a failure' >&2
 fi
 
-if [ "$ruff_rc" -ne 0 ] || [ "$pytest_rc" -ne 0 ]; then
-  echo "[test] FAILED (ruff exit $ruff_rc, pytest exit $pytest_rc)" >&2
+if [ "$ruff_rc" -ne 0 ] || [ "$mypy_rc" -ne 0 ] || [ "$pytest_rc" -ne 0 ]; then
+  echo "[test] FAILED (ruff exit $ruff_rc, mypy exit $mypy_rc, pytest exit $pytest_rc)" >&2
   exit 1
 fi
 echo '[test] all checks passed'

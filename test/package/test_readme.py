@@ -38,7 +38,7 @@ def test_ci_runs_the_readme_test_command():
 
 
 def test_output_topics_are_documented():
-    node = (ROOT / 'grasp_state_monitor' / 'node.py').read_text()
+    node = (ROOT / 'grasp_state_monitor' / 'ros' / 'node.py').read_text()
     topics = set(re.findall(r"f'~/\{name\}/(\w+)'", node))
     assert {'outcome', 'grasp_state', 'grasp_plane'} <= topics
     assert [t for t in topics if f'~/<finger>/{t}' not in README] == []
