@@ -187,14 +187,3 @@ def test_a_signal_ends_the_run_through_its_cleanup(signum, tmp_path):
         out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
     assert out.splitlines() == ['cleanup', 'status 130']
-
-
-def test_without_the_run_sigterm_would_kill_the_process(tmp_path):
-    """What RosRun's handlers are for: the same process without them dies on SIGTERM."""
-    script = Path(tmp_path) / 'plain.py'
-    script.write_text("import time\nprint('ready', flush=True)\ntime.sleep(60)\n")
-    with running([sys.executable, str(script)]) as proc:
-        assert proc.stdout.readline() == 'ready\n'
-        proc.send_signal(signal.SIGTERM)
-        proc.communicate(timeout=30)
-    assert proc.returncode == -signal.SIGTERM
