@@ -2,7 +2,10 @@
 
 Every error the package raises on purpose derives from :class:`GraspStateError`, so that an
 application can catch the package's errors in one place. Each message names what is wrong
-(the field, the file, the bag) and the rule that was broken.
+(the field, the file, the bag) and the rule that was broken. The subpackages define their
+own types under it (e.g. ``bags.BagError``, ``sim.SimConfigError``), which keep the built-in
+base they had (ValueError, RuntimeError) for existing ``except`` clauses;
+test/package/test_errors.py checks every exception type of the package.
 """
 
 from __future__ import annotations
