@@ -86,7 +86,8 @@ def proximal_force_numerator(finger: Finger, k2: ArrayLike, theta2: ArrayLike,
     t2 = finger.spring.torque(th)
     n = t2 - r * ta
     d = ta * (1.0 + r) - t2
-    return np.asarray(k2) * d - finger.l1 * (np.cos(th) + np.asarray(mu) * np.sin(th)) * n
+    g: FloatArray = np.asarray(k2) * d - finger.l1 * (np.cos(th) + np.asarray(mu) * np.sin(th)) * n
+    return g
 
 
 def contact_forces(finger: Finger, k1: ArrayLike, k2: ArrayLike, theta2: ArrayLike,

@@ -241,7 +241,9 @@ class TableTransmission:
         >>> TableTransmission((0.0, 1.0), (-0.2, -0.4)).R(0.5).item()
         -0.30000000000000004
         """
-        return np.interp(np.asarray(theta2, dtype=float), self.theta2_samples, self.R_samples)
+        r: FloatArray = np.interp(np.asarray(theta2, dtype=float), self.theta2_samples,
+                                  self.R_samples)
+        return r
 
     def R_at(self, theta2: float) -> float:  # noqa: N802 (paper symbol)
         """Scalar :meth:`R` (linear interpolation, clamped at the table's ends)."""

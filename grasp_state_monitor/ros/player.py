@@ -59,7 +59,8 @@ def message_class(msgtype: str) -> type:
         raise BagError(f'message type {msgtype!r}: expected package/msg/Name')
     pkg, kind, name = parts
     try:
-        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+        message_type: type = getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+        return message_type
     except (ImportError, AttributeError) as exc:
         raise BagError(f'message type {msgtype}: no ROS 2 Python type installed '
                        f'({type(exc).__name__}: {exc})') from exc

@@ -247,7 +247,8 @@ class GroundTruth:
 
     def to_mapping(self) -> dict[str, Any]:
         """Return a JSON-ready mapping (NaN replaced by None)."""
-        return _plain(asdict(self))
+        mapping: dict[str, Any] = _plain(asdict(self))
+        return mapping
 
 
 @dataclass

@@ -153,7 +153,8 @@ def _curve_parts(plane: GraspPlane) -> tuple[FloatArray, FloatArray, FloatArray]
         out = mask.copy()
         out[1:] |= mask[:-1]
         out[:-1] |= mask[1:]
-        return out & on
+        widened: NDArray[np.bool_] = out & on
+        return widened
 
     th = np.asarray(plane.curve_theta2, dtype=float)
     return th, np.where(widen(att), e, np.nan), np.where(widen(rep), e, np.nan)
@@ -209,7 +210,7 @@ def plot_plane(plane: GraspPlane, path_or_ax: Any, trajectories: int = 9,
         _draw(path_or_ax, plane, trajectories, live)
         return path_or_ax
     fig = _figure()
-    ax = fig.add_subplot()
+    ax: Axes = fig.add_subplot()
     _draw(ax, plane, trajectories, live)
     fig.savefig(os.fspath(path_or_ax))
     return ax
