@@ -16,6 +16,7 @@ N (torque unit / length unit). All functions broadcast over numpy arrays.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 import math
 
 from grasp_state_monitor.core.finger import Finger
@@ -85,7 +86,8 @@ def proximal_force_numerator(finger: Finger, k2: ArrayLike, theta2: ArrayLike,
     t2 = finger.spring.torque(th)
     n = t2 - r * ta
     d = ta * (1.0 + r) - t2
-    return np.asarray(k2) * d - finger.l1 * (np.cos(th) + np.asarray(mu) * np.sin(th)) * n
+    g: FloatArray = np.asarray(k2) * d - finger.l1 * (np.cos(th) + np.asarray(mu) * np.sin(th)) * n
+    return g
 
 
 def contact_forces(finger: Finger, k1: ArrayLike, k2: ArrayLike, theta2: ArrayLike,
@@ -170,7 +172,8 @@ def find_roots(values: FloatArray, grid: FloatArray) -> FloatArray:
     return np.sort(np.concatenate([exact, x[i] + t * (x[i + 1] - x[i])]))
 
 
-def _refined_roots(fn, lo: float, hi: float, samples: int = 4097) -> FloatArray:
+def _refined_roots(fn: Callable[[FloatArray], FloatArray], lo: float, hi: float,
+                   samples: int = 4097) -> FloatArray:
     grid = np.linspace(lo, hi, samples)
     roots = find_roots(fn(grid), grid)
     if roots.size == 0:
