@@ -94,7 +94,7 @@ def _rosbags_read(bag: Path, topics: set[str] | None = None) -> tuple[int, float
 
 def _read_only(bag: Path, topics: object) -> tuple[int, float]:
     from grasp_state_monitor.bags.reader import ContactSample, JointSample
-    from grasp_state_monitor.replay.bag_replay import iter_bag_samples
+    from grasp_state_monitor.bags.salvage import iter_bag_samples
     from grasp_state_monitor.supervision.supervisor import ContactRecord, JointStateRecord
 
     start = time.perf_counter()

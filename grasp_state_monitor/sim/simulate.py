@@ -4,7 +4,8 @@ A scenario either closes the finger from open under an actuator torque ramp, or 
 from a contact state (k2, theta2) with the distal contact only, the object being placed
 from the kinematics so that it touches the distal phalanx at k2.  The run ends when the
 finger is at rest (joint velocities below ``REST_SPEED`` for ``REST_HOLD``) or the object is
-lost (contact at the fingertip, k2 >= l2, or no distal contact for ``LOSS_HOLD``).
+lost (contact at the fingertip, k2 >= l2, or no distal contact for ``LOSS_HOLD_S``, the rule of
+:mod:`grasp_state_monitor.conventions` that the monitor's analysis of a bag applies too).
 
 Ground truth is what MuJoCo did:
 
@@ -30,6 +31,7 @@ import math
 import time
 from typing import Any
 
+from grasp_state_monitor.conventions import LOSS_HOLD_S
 from grasp_state_monitor.sim.mjcf import (
     auto_length_scale,
     build_mjcf,
@@ -60,8 +62,6 @@ __all__ = [
 REST_SPEED = 0.01
 #: Time (s) the finger must stay below REST_SPEED to be at rest.
 REST_HOLD = 0.15
-#: Time (s) without distal contact after which the object counts as lost.
-LOSS_HOLD = 0.05
 #: Period (s) of the termination checks (independent of the sample rate).
 CHECK_PERIOD = 1e-3
 #: Simulated time (s) recorded after the terminating event.
@@ -521,7 +521,7 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
                     rest_since = None
                 if not math.isnan(k2) and k2 >= l2_m:
                     termination = 'tip'
-                elif distal_seen and t - last_distal_time >= LOSS_HOLD:
+                elif distal_seen and t - last_distal_time >= LOSS_HOLD_S:
                     termination = 'separated'
                 elif rest_since is not None and t - rest_since >= REST_HOLD:
                     termination = 'rest'

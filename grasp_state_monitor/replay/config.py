@@ -1,0 +1,90 @@
+"""What a replay reads and how: the node's parameter file and the topics of its bag.
+
+The supervisor of a replay is built from the node's parameter file, as the node builds it
+(:func:`load_config`, :func:`build_supervisor`), and the topics to read are the node's, with
+an optional ``--topics-from`` mapping on top (:func:`topic_map`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+import os
+from typing import Any
+
+from grasp_state_monitor.bags.reader import BagError, TopicMap
+from grasp_state_monitor.errors import GraspStateError
+from grasp_state_monitor.supervision.parameters import (
+    config_from_overrides,
+    NodeConfig,
+    ParameterError,
+    read_parameters_file,
+)
+from grasp_state_monitor.supervision.supervisor import Supervisor
+
+__all__ = ['ReplayError', 'build_supervisor', 'load_config', 'topic_map']
+
+
+class ReplayError(GraspStateError):
+    """A replay cannot start (configuration or topic map); the message names the file."""
+
+
+def load_config(path: str | os.PathLike[str],
+                overrides: Mapping[str, Any] | None = None) -> NodeConfig:
+    """Read the node's parameter file and build its configuration, as the node does.
+
+    Args:
+        path: ROS 2 parameter YAML file (``config/*.yaml``).
+        overrides: Flat parameter values that replace the file's, e.g.
+            ``{'plane.k2_steps': 80}`` (like ``--ros-args -p``).
+
+    Raises:
+        ReplayError: naming the file and the parameter rule that is broken.
+    """
+    name = os.fspath(path)
+    try:
+        values = read_parameters_file(name)
+        values.update(overrides or {})
+        return config_from_overrides(values)
+    except ParameterError as exc:
+        text = str(exc)
+        raise ReplayError(text if text.startswith(name) else f'{name}: {text}') from None
+
+
+def build_supervisor(config: NodeConfig) -> Supervisor:
+    """Build the supervisor of a node configuration (planes loaded from the cache or computed)."""
+    return Supervisor(config.monitor)
+
+
+def _absolute(topic: str) -> str:
+    return topic if topic.startswith('/') else '/' + topic
+
+
+def topic_map(config: NodeConfig, overrides: Mapping[str, Any] | None = None) -> TopicMap:
+    """Return the topics to read: the node's, then a ``--topics-from`` mapping on top.
+
+    The node's relative topic names (``joint_states``, ``<finger>/contact/proximal``) are
+    resolved in the root namespace. ``overrides`` has the layout of
+    :meth:`~grasp_state_monitor.bags.reader.TopicMap.for_fingers`.
+
+    Raises:
+        BagError: if the overrides name an unknown key or finger.
+    """
+    base: dict[str, Any] = {
+        'joint_states': _absolute(config.joint_states_topic),
+        'fingers': {f.name: {'proximal': _absolute(f.proximal_topic),
+                             'distal': _absolute(f.distal_topic)}
+                    for f in config.monitor.fingers},
+    }
+    o = dict(overrides or {})
+    per = o.get('fingers')
+    if per is not None and not isinstance(per, Mapping):
+        raise BagError('topic map: fingers must be a mapping of finger -> topics')
+    for name, topics in (per or {}).items():
+        if name in base['fingers'] and isinstance(topics, Mapping):
+            base['fingers'][name] = {**base['fingers'][name], **topics}
+        else:
+            base['fingers'][name] = topics
+    for key, value in o.items():
+        if key != 'fingers':
+            base[key] = value
+    return TopicMap.for_fingers(config.fingers, base)
