@@ -91,11 +91,11 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from grasp_state_monitor.cli.demo import Sample  # noqa: E402
 from grasp_state_monitor.core.outcome import Outcome  # noqa: E402
 from grasp_state_monitor.core.prediction import predict  # noqa: E402
 from grasp_state_monitor.core.sliding import ContactFamily  # noqa: E402
 from grasp_state_monitor.core.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.demo.scripted import Sample  # noqa: E402
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback  # noqa: E402
 from grasp_state_monitor.supervision import parameters  # noqa: E402
 import numpy as np  # noqa: E402

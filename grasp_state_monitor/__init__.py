@@ -6,6 +6,8 @@ underactuated fingers", Mechanism and Machine Theory, 2006.
 The package is built in floors; a module imports only from its own floor or the ones below:
 
 0. :mod:`~grasp_state_monitor.errors`: the exception types;
+   :mod:`~grasp_state_monitor.conventions`: definitions shared by floors that must not import
+   each other (the rule of a lost object, for the analysis and the MuJoCo judge);
 1. :mod:`~grasp_state_monitor.core`: the paper, numpy only (finger, transmission, statics,
    sliding, line contact, prediction, plane, advisor, outcome, contact shape);
 2. :mod:`~grasp_state_monitor.supervision`: the ROS-free runtime shared by the node and the
@@ -14,7 +16,8 @@ The package is built in floors; a module imports only from its own floor or the 
    :mod:`~grasp_state_monitor.sim` (MuJoCo, independent of the core);
 4. :mod:`~grasp_state_monitor.replay` (offline bag analysis, files) and
    :mod:`~grasp_state_monitor.ros` (the rclpy node, loopback DDS, the bag player);
-5. :mod:`~grasp_state_monitor.cli`: the command-line tools (parsing and exit codes).
+5. :mod:`~grasp_state_monitor.demo`: the live demonstration (scripted finger, MuJoCo runs);
+6. :mod:`~grasp_state_monitor.cli`: the command-line tools (parsing and exit codes).
 
 This module re-exports the core's main types; importing it loads numpy only.
 """

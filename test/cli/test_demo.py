@@ -15,18 +15,14 @@ from grasp_state_monitor.cli.demo import (
     build_parser,
     default_config,
     DEFAULT_SCENARIO,
-    FingerScript,
     scenario_parameters,
 )
-from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict, predict_grasp
 from grasp_state_monitor.sim import CATALOGUE, get_scenario
 from grasp_state_monitor.supervision.parameters import (
     config_from_overrides,
     flatten_parameters,
     read_parameters_file,
 )
-from grasp_state_monitor.supervision.supervisor import build_model, PlaneSettings
 from processes import running
 import pytest
 
@@ -109,24 +105,6 @@ def test_scenario_parameters_give_the_node_the_scenario_finger() -> None:
     assert bundled.finger.transmission == settings.finger.transmission
     assert (bundled.finger.actuator.torque_min, settings.finger.actuator.torque_min) == (
         0.5, 0.1)
-
-
-def test_script_plays_a_grasp_an_ejection_and_a_regrasp(tmp_path: Path) -> None:
-    config = config_from_overrides(read_parameters_file(default_config()))
-    model = build_model(config.monitor.fingers[0], PlaneSettings(80, 80, str(tmp_path)))
-    script = FingerScript(model, 10.0)
-    finger, shape = model.finger, model.shape
-    grasp = script.sample(1.0)
-    assert predict_grasp(finger, shape, grasp.x1, grasp.x2, grasp.theta2).outcome is (
-        Outcome.STABLE_TWO_CONTACT)
-    lost = script.sample(2.6)
-    assert lost.x1 != lost.x1  # NaN: the proximal contact is lost
-    assert predict(finger, shape, lost.x2, lost.theta2).outcome is Outcome.EJECTION_CLOSING
-    assert lost.theta1_rate < 0.0
-    assert script.sample(5.9).x2 != script.sample(5.9).x2  # ejected: no contact
-    rest = script.sample(9.5)
-    end = predict(finger, shape, rest.x2, rest.theta2)
-    assert end.outcome is Outcome.STABLE_EQUILIBRIUM and end.travel < 1e-3
 
 
 @pytest.mark.ros
