@@ -2,6 +2,9 @@
 
 * :mod:`~grasp_state_monitor.bags.reader`: read joint states, contacts and /clock from
   rosbag2 (sqlite3, mcap) and ROS 1 bags (:func:`read_samples`, :class:`TopicMap`);
+* :mod:`~grasp_state_monitor.bags.salvage`: recover the readable part of a damaged rosbag2
+  bag from its sqlite3 or mcap bytes, and read bags with that fallback
+  (:func:`iter_bag_samples`);
 * :mod:`~grasp_state_monitor.bags.writer`: write rosbag2 bags (ROS 2 Jazzy types);
 * :mod:`~grasp_state_monitor.ros.player`: play a bag into a running node over DDS and
   record the node's outputs (imports rclpy when used; not imported here).
@@ -15,6 +18,7 @@ from grasp_state_monitor.bags.reader import (
     read_samples,
     TopicMap,
 )
+from grasp_state_monitor.bags.salvage import iter_bag_samples, salvage_messages
 from grasp_state_monitor.bags.writer import (
     BagWriteError,
     clock,
@@ -38,9 +42,11 @@ __all__ = [
     'JointSample',
     'TopicMap',
     'clock',
+    'iter_bag_samples',
     'joint_state',
     'point_stamped',
     'read_samples',
+    'salvage_messages',
     'samples_to_messages',
     'write_bag',
     'write_ground_truth',
