@@ -214,6 +214,27 @@ def samples_from_cdr(messages: Iterable[tuple[str, str, int, bytes]], topics: To
         yield convert(topic, msg, t_ns * 1e-9)
 
 
+#: First bytes of a ROS 1 bag (format 2.0).
+ROS1_MAGIC = b'#ROSBAG V2.0\n'
+
+
+def _not_a_bag(path: Path) -> str | None:
+    """Return why ``path`` is neither a rosbag2 directory nor a ROS 1 bag, None if it may be."""
+    if path.is_dir():
+        if not (path / 'metadata.yaml').is_file():
+            return 'not a rosbag2 bag: the directory has no metadata.yaml'
+        return None
+    try:
+        with open(path, 'rb') as fh:
+            head = fh.read(len(ROS1_MAGIC))
+    except OSError as exc:
+        return f'cannot open bag: {exc.strerror or exc}'
+    if head != ROS1_MAGIC:
+        return (f'not a ROS 1 bag: the file does not start with {ROS1_MAGIC[:-1].decode()!r} '
+                '(a rosbag2 bag is a directory with metadata.yaml)')
+    return None
+
+
 def read_samples(bag: str | Path, topics: TopicMap, *, require_all: bool = True
                  ) -> Iterator[Sample]:
     """Yield the grasp inputs of a bag in recording order.
@@ -233,10 +254,16 @@ def read_samples(bag: str | Path, topics: TopicMap, *, require_all: bool = True
     name = str(path)
     if not path.exists():
         raise BagError(f'{name}: no such bag')
+    problem = _not_a_bag(path)
+    if problem is not None:
+        raise BagError(f'{name}: {problem}')
     expected = topics.expected()
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY))
         reader.open()
+    except UnicodeDecodeError as exc:
+        raise BagError(f'{name}: cannot open bag: the bag is damaged or not a bag: a field that '
+                       f'should be UTF-8 text is not ({exc.reason})') from exc
     except (AnyReaderError, OSError, ValueError, KeyError) as exc:
         raise BagError(f'{name}: cannot open bag: {exc}') from exc
     except Exception as exc:  # storage plugins raise their own types (sqlite3, mcap)

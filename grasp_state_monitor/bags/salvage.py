@@ -20,6 +20,7 @@ import struct
 import tempfile
 from typing import Any
 
+from grasp_state_monitor.bags import mcap
 from grasp_state_monitor.bags.reader import (
     BagError,
     read_samples,
@@ -28,7 +29,8 @@ from grasp_state_monitor.bags.reader import (
     TopicMap,
 )
 
-__all__ = ['iter_bag_samples', 'salvage_messages']
+__all__ = ['iter_bag_samples', 'message_count_problem', 'salvage_messages',
+           'storage_crc_problems', 'storage_topic_counts']
 
 
 def _key(sample: Sample) -> tuple[Any, ...]:
@@ -42,6 +44,109 @@ _STORAGE_DAMAGE = (': cannot open bag: ', ': bag is truncated or corrupt after '
 
 
 def iter_bag_samples(bag: str | os.PathLike[str], topics: TopicMap) -> Iterator[Sample]:
+    """Yield a bag's samples, with the checks and the recovery that rosbags does not make.
+
+    * A storage file that rosbags cannot read to its end is recovered
+      (:func:`salvage_messages`), as :func:`_read_with_recovery` says.
+    * An mcap chunk (or data section) that fails its CRC is raised once the samples were
+      yielded: mcap's CRC says that a chunk is damaged, not which of its messages are.
+    * A bag read to its end whose storage holds another number of messages than its
+      ``metadata.yaml`` says is raised once all its samples were yielded.
+
+    Raises:
+        BagError: naming the bag and the problem; the samples read were yielded.
+    """
+    path = Path(bag)
+    damage = storage_crc_problems(path) if path.is_dir() else []
+    crc = (f'{"; ".join(damage)}, so the messages read from it may be wrong'
+           if damage else '')
+    try:
+        yield from _read_with_recovery(bag, topics)
+    except BagError as exc:
+        if crc:
+            raise BagError(f'{exc}; {crc}') from exc
+        raise
+    if crc:
+        raise BagError(f'{path}: {crc}')
+    problem = message_count_problem(path) if path.is_dir() else None
+    if problem is not None:
+        raise BagError(problem)
+
+
+def storage_crc_problems(bag: Path) -> list[str]:
+    """Return the CRC failures of a rosbag2 bag's mcap files, each named by its file."""
+    return [f'{file.name}: {problem}' for file in sorted(bag.glob('*.mcap'))
+            for problem in mcap.crc_problems(file.read_bytes())]
+
+
+def storage_topic_counts(file: Path) -> dict[str, int] | None:
+    """Return the number of messages per topic in a storage file, None if unreadable."""
+    import sqlite3
+
+    if file.suffix == '.mcap':
+        return mcap.topic_counts(file.read_bytes())
+    try:
+        conn = sqlite3.connect(f'file:{file}?immutable=1', uri=True)
+        try:
+            rows = conn.execute('SELECT t.name, COUNT(*) FROM messages AS m JOIN topics AS t '
+                                'ON m.topic_id = t.id GROUP BY t.name').fetchall()
+        finally:
+            conn.close()
+    except sqlite3.Error:
+        return None
+    return {str(name): int(n) for name, n in rows}
+
+
+def _declared_counts(info: Any) -> dict[str, int]:
+    """Return the message counts a metadata.yaml states: the total, per file, per topic."""
+    out = {'messages': int(info['message_count'])}
+    for entry in info.get('files') or []:
+        if 'message_count' in entry:
+            out[f'messages in {entry["path"]}'] = int(entry['message_count'])
+    for entry in info.get('topics_with_message_count') or []:
+        out[f'messages on {entry["topic_metadata"]["name"]}'] = int(entry['message_count'])
+    return out
+
+
+def _held_counts(bag: Path) -> dict[str, int] | None:
+    """Return the message counts of a bag's storage, with the keys of :func:`_declared_counts`."""
+    out = {'messages': 0}
+    for file in sorted(p for p in bag.iterdir() if p.suffix in ('.db3', '.mcap')):
+        counts = storage_topic_counts(file)
+        if counts is None:
+            return None
+        out[f'messages in {file.name}'] = sum(counts.values())
+        out['messages'] += sum(counts.values())
+        for name, n in counts.items():
+            out[f'messages on {name}'] = out.get(f'messages on {name}', 0) + n
+    return out
+
+
+def message_count_problem(bag: Path) -> str | None:
+    """Return what is wrong when ``metadata.yaml`` and the storage disagree on the messages.
+
+    The total, the count of each storage file and the count of each topic are compared.
+    None if they agree, or if either cannot be read (rosbags then says what is wrong).
+    """
+    import yaml
+
+    try:
+        info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
+        declared = _declared_counts(info['rosbag2_bagfile_information'])
+    except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError, ValueError):
+        return None
+    held = _held_counts(bag)
+    if held is None:
+        return None
+    wrong = [f'{n} {what} (the storage holds {held.get(what, 0)})'
+             for what, n in declared.items() if held.get(what, 0) != n]
+    if not wrong:
+        return None
+    return (f'{bag}: metadata.yaml says {", ".join(wrong)}: the bag was changed after it was '
+            'recorded (the results cover the messages it holds)')
+
+
+def _read_with_recovery(bag: str | os.PathLike[str], topics: TopicMap) -> Iterator[Sample]:
     """Yield a bag's samples, as :func:`~grasp_state_monitor.bags.reader.read_samples` does.
 
     Messages are read and deserialized by rosbags (``read_samples``). When rosbags cannot
@@ -137,44 +242,91 @@ def _salvage_sqlite(file: Path) -> Iterator[tuple[str, str, int, bytes]]:
             try:
                 topics = {tid: (name, msgtype) for tid, name, msgtype in
                           conn.execute('SELECT id, name, type FROM topics')}
-                rows = conn.execute('SELECT topic_id, timestamp, data FROM messages ORDER BY id')
-                for tid, t_ns, data in rows:
-                    if tid in topics:
-                        yield topics[tid][0], topics[tid][1], int(t_ns), bytes(data)
             except sqlite3.DatabaseError:
                 return
+            for tid, t_ns, data in _sqlite_rows(conn):
+                if tid in topics:
+                    yield topics[tid][0], topics[tid][1], int(t_ns), bytes(data)
         finally:
             conn.close()
 
 
-_MCAP_MAGIC = b'\x89MCAP0\r\n'
-_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x03, 0x04, 0x05, 0x06
+#: Largest message id searched for rows after a damaged page of a sqlite3 file.
+_MAX_ROW_ID = 1 << 48
 
 
-def _mcap_records(data: bytes | memoryview, start: int = 0
-                  ) -> Iterator[tuple[int, memoryview, bool]]:
-    """``(opcode, content, complete)`` records of an mcap byte range.
+def _sqlite_rows(conn: Any) -> Iterator[tuple[int, int, bytes]]:
+    """Yield ``(topic_id, timestamp, data)`` of the readable rows of ``messages``, by id.
 
-    The last record may be cut short (``complete`` False, the content is what is there);
-    nothing is yielded after it.
+    The rows are read in id order; at a damaged page the scan resumes at the first readable
+    row after it (:func:`_next_readable_id`), so that only the rows on damaged pages are lost.
     """
-    view = memoryview(data)
-    pos, end = start, len(view)
-    while pos + 9 <= end:
-        op = view[pos]
-        (length,) = struct.unpack_from('<Q', view, pos + 1)
-        if pos + 9 + length > end:
-            yield op, view[pos + 9:end], False
+    import sqlite3
+
+    start = -1 << 62
+    while True:
+        last: int | None = None
+        try:
+            for rid, tid, t_ns, data in conn.execute(
+                    'SELECT id, topic_id, timestamp, data FROM messages WHERE id >= ? '
+                    'ORDER BY id', (start,)):
+                last = rid
+                yield tid, t_ns, data
             return
-        yield op, view[pos + 9:pos + 9 + length], True
-        pos += 9 + length
+        except sqlite3.DatabaseError:
+            pass
+        resume = _next_readable_id(conn, start if last is None else last + 1)
+        if resume is None:
+            return
+        start = resume
 
 
-def _mcap_string(buf: memoryview, pos: int) -> tuple[str, int]:
-    (n,) = struct.unpack_from('<I', buf, pos)
-    if pos + 4 + n > len(buf):
-        raise struct.error('string beyond the record')
-    return bytes(buf[pos + 4:pos + 4 + n]).decode('utf-8'), pos + 4 + n
+def _first_id_from(conn: Any, rid: int) -> int | None:
+    """Return the first message id >= ``rid`` if its row can be read, else None."""
+    import sqlite3
+
+    try:
+        row = conn.execute('SELECT id, topic_id, timestamp, data FROM messages WHERE id >= ? '
+                           'ORDER BY id LIMIT 1', (rid,)).fetchone()
+    except sqlite3.DatabaseError:
+        return None
+    return None if row is None else int(row[0])
+
+
+def _next_readable_id(conn: Any, bad: int) -> int | None:
+    """Return the first readable message id after a scan from id ``bad`` failed, or None.
+
+    Looks ahead in growing steps for a start from which a row can be read, then narrows
+    the step down (bisection) so that no readable row after the damage is skipped.
+    """
+    step = 1
+    while bad + step <= _MAX_ROW_ID:
+        found = _first_id_from(conn, bad + step)
+        if found is not None:
+            lo, hi = bad + step // 2, bad + step       # a start at lo fails, at hi reads
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                first = _first_id_from(conn, mid)
+                if first is None:
+                    lo = mid
+                else:
+                    hi, found = mid, first
+            return found
+        if _any_row_after(conn, bad + step) is False:
+            return None
+        step *= 2
+    return None
+
+
+def _any_row_after(conn: Any, rid: int) -> bool | None:
+    """Return whether a message id >= ``rid`` exists (None if the index cannot tell)."""
+    import sqlite3
+
+    try:
+        return conn.execute('SELECT 1 FROM messages WHERE id >= ? LIMIT 1',
+                            (rid,)).fetchone() is not None
+    except sqlite3.DatabaseError:
+        return None
 
 
 def _salvage_mcap(file: Path) -> Iterator[tuple[str, str, int, bytes]]:
@@ -185,37 +337,32 @@ def _salvage_mcap(file: Path) -> Iterator[tuple[str, str, int, bytes]]:
     records are still readable. Only used on files that rosbags refuses to read.
     """
     data = file.read_bytes()
-    if not data.startswith(_MCAP_MAGIC):
+    if not data.startswith(mcap.MAGIC):
         return
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, int]] = {}
 
-    def walk(records: Iterator[tuple[int, memoryview, bool]]
+    def walk(records: Iterator[tuple[int, int, memoryview, bool]]
              ) -> Iterator[tuple[str, str, int, bytes]]:
-        for op, rec, complete in records:
-            if op == _OP_CHUNK:
+        for _, op, rec, complete in records:
+            if op == mcap.OP_CHUNK:
+                chunk = mcap.read_chunk(rec, complete)
                 # A chunk cut short still gives its complete records if it is uncompressed.
-                (size,) = struct.unpack_from('<Q', rec, 16)
-                compression, pos = _mcap_string(rec, 28)
-                body = rec[pos + 8:]
-                if complete:
-                    (n,) = struct.unpack_from('<Q', rec, pos)
-                    body = body[:n]
-                elif compression:
+                if not complete and chunk.compression:
                     return
-                inner = _decompress(compression, body, size)
+                inner = mcap.decompress(chunk.compression, chunk.body, chunk.size)
                 if inner is None:
                     return
-                yield from walk(_mcap_records(inner))
+                yield from walk(mcap.records(inner))
             elif not complete:
                 return
-            elif op == _OP_SCHEMA:
+            elif op == mcap.OP_SCHEMA:
                 (sid,) = struct.unpack_from('<H', rec, 0)
-                schemas[sid] = _mcap_string(rec, 2)[0]
-            elif op == _OP_CHANNEL:
+                schemas[sid] = mcap.read_string(rec, 2)[0]
+            elif op == mcap.OP_CHANNEL:
                 cid, sid = struct.unpack_from('<HH', rec, 0)
-                channels[cid] = (_mcap_string(rec, 4)[0], sid)
-            elif op == _OP_MESSAGE:
+                channels[cid] = (mcap.read_string(rec, 4)[0], sid)
+            elif op == mcap.OP_MESSAGE:
                 (cid,) = struct.unpack_from('<H', rec, 0)
                 (log_time,) = struct.unpack_from('<Q', rec, 6)
                 topic, sid = channels.get(cid, ('', -1))
@@ -223,23 +370,4 @@ def _salvage_mcap(file: Path) -> Iterator[tuple[str, str, int, bytes]]:
                     yield topic, schemas[sid], int(log_time), bytes(rec[22:])
 
     with contextlib.suppress(struct.error, UnicodeDecodeError):
-        yield from walk(_mcap_records(data, len(_MCAP_MAGIC)))
-
-
-def _decompress(compression: str, body: memoryview, size: int) -> bytes | memoryview | None:
-    try:
-        if compression == '':
-            return body
-        if compression == 'zstd':
-            try:
-                from compression import zstd  # type: ignore[import-not-found]
-            except ImportError:
-                from backports import zstd  # type: ignore[import-not-found,no-redef]
-            return zstd.decompress(bytes(body))
-        if compression == 'lz4':
-            import lz4.frame  # type: ignore[import-not-found]
-
-            return lz4.frame.decompress(bytes(body))
-    except Exception:  # a cut or corrupt chunk ends the readable part
-        return None
-    return None
+        yield from walk(mcap.records(data, len(mcap.MAGIC)))

@@ -23,6 +23,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from grasp_state_monitor.bags.mcap import write_crcs
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
@@ -126,7 +127,8 @@ def write_messages(path: str | Path, messages: Iterable[tuple[str, str, int, Any
     """Write ``(topic, msgtype, timestamp_ns, message)`` tuples to a new rosbag2 bag.
 
     Connections are created on first use of a topic.  Messages are written in the order
-    given (give them in time order).
+    given (give them in time order). An mcap file gets the CRC-32 of its chunks and data
+    section, as rosbag2 writes them.
 
     Args:
         path: Bag directory to create (must not exist).
@@ -169,6 +171,8 @@ def write_messages(path: str | Path, messages: Iterable[tuple[str, str, int, Any
                     raise BagWriteError(f'{topic}: cannot serialize {msgtype}: {exc}') from exc
                 writer.write(known[1], int(timestamp_ns), data)
                 counts[topic] = counts.get(topic, 0) + 1
+        for file in path.glob('*.mcap'):
+            write_crcs(file)          # rosbags leaves them at 0 (no CRC); rosbag2 writes them
     except OSError as exc:
         raise BagWriteError(f'{path}: {exc}') from exc
     return counts

@@ -300,3 +300,15 @@ def test_damaged_storage_file_names_the_bag(run, tmp_path, storage, damage):
     intact = tmp_path / 'intact'
     write_bag(run.samples, intact, storage=storage)
     assert plain(got) == plain(read_samples(intact, TOPICS))[:len(got)]
+
+
+def test_a_file_that_is_not_a_bag_is_named_with_the_problem(tmp_path):
+    random_bag = tmp_path / 'random.bag'
+    random_bag.write_bytes(bytes(range(256)) * 20)
+    with pytest.raises(BagError, match=f'^{random_bag}: not a ROS 1 bag: the file does not '
+                                       "start with '#ROSBAG V2.0'"):
+        list(read_samples(random_bag, TOPICS))
+    (tmp_path / 'dir').mkdir()
+    with pytest.raises(BagError, match=f'^{tmp_path / "dir"}: not a rosbag2 bag: the '
+                                       'directory has no metadata.yaml'):
+        list(read_samples(tmp_path / 'dir', TOPICS))

@@ -5,25 +5,40 @@ recovered is compared with what rosbags reads from the intact bag.
 """
 
 from pathlib import Path
+import struct
+import zlib
 
+from grasp_state_monitor.bags import mcap
 from grasp_state_monitor.bags.reader import BagError, ContactSample, read_samples, TopicMap
 from grasp_state_monitor.bags.salvage import iter_bag_samples, salvage_messages
-from grasp_state_monitor.bags.writer import EPOCH_NS, point_stamped, write_messages
+from grasp_state_monitor.bags.writer import EPOCH_NS, joint_state, point_stamped, write_messages
 import pytest
 from rosbags.highlevel import AnyReader
+import yaml
 
 TOPICS = TopicMap.for_fingers(['finger'])
 TOPIC = '/finger/contact/distal'
 TYPE = 'geometry_msgs/msg/PointStamped'
+JOINT = 'sensor_msgs/msg/JointState'
 COUNT = 3000
 
 
 def write_points(path: Path, storage: str) -> Path:
-    """Write COUNT distal contacts at 1 kHz, x = i * 1e-5 m, and return the bag."""
-    messages = ((TOPIC, TYPE, EPOCH_NS + i * 1_000_000,
-                 point_stamped(EPOCH_NS + i * 1_000_000, 'finger_distal', i * 1e-5))
-                for i in range(COUNT))
-    write_messages(path, messages, storage=storage)
+    """Write COUNT messages: at 1 kHz a joint state, a proximal and a distal contact.
+
+    The distal contact of instant i is at x = i * 1e-5 m; the bag holds COUNT messages.
+    """
+    def messages():
+        for i in range(COUNT // 3):
+            t = EPOCH_NS + i * 1_000_000
+            yield ('/joint_states', JOINT, t,
+                   joint_state(t, ['finger_joint_1', 'finger_joint_2'], [0.1, 0.2], [0.0, 0.0],
+                               [0.0, 0.0]))
+            yield ('/finger/contact/proximal', TYPE, t, point_stamped(t, 'finger_proximal',
+                                                                      float('nan')))
+            yield (TOPIC, TYPE, t, point_stamped(t, 'finger_distal', i * 1e-5))
+
+    write_messages(path, messages(), storage=storage)
     return path
 
 
@@ -80,8 +95,8 @@ def test_reading_falls_back_on_the_recovery_and_says_so(intact, tmp_path):
             got.append(sample)
     assert str(info.value).startswith(f'{damaged}: ')
     assert len(got) > 0.3 * COUNT
-    assert all(isinstance(s, ContactSample) for s in got)
-    assert [s.x for s in got] == pytest.approx([i * 1e-5 for i in range(len(got))])
+    distal = [s.x for s in got if isinstance(s, ContactSample) and s.which == 'distal']
+    assert distal == pytest.approx([i * 1e-5 for i in range(len(distal))])
 
 
 def test_bag_without_storage_file_is_named(tmp_path):
@@ -96,3 +111,82 @@ def test_storage_file_of_another_format_gives_nothing(tmp_path, name):
     bag.mkdir()
     (bag / name).write_bytes(b'not a storage file' * 100)
     assert list(salvage_messages(bag)) == []
+
+
+# -- damage that rosbags does not notice ----------------------------------------------------
+
+
+def copy_bag(intact_bag: Path, dst: Path) -> Path:
+    dst.mkdir()
+    for p in intact_bag.iterdir():
+        dst.joinpath(p.name).write_bytes(p.read_bytes())
+    return dst
+
+
+def test_written_mcap_files_carry_chunk_and_data_section_crcs(tmp_path):
+    bag = write_points(tmp_path / 'bag', 'mcap')
+    data = storage_file(bag).read_bytes()
+    crcs = []
+    for offset, op, rec, _ in mcap.records(data, len(mcap.MAGIC)):
+        if op == mcap.OP_CHUNK:
+            crcs.append(mcap.read_chunk(rec).crc)
+        elif op == mcap.OP_DATA_END:
+            crcs.append(struct.unpack_from('<I', rec, 0)[0])
+            assert crcs[-1] == zlib.crc32(data[:offset])
+    assert len(crcs) >= 2 and all(crcs)
+    assert mcap.crc_problems(data) == []
+
+
+def test_a_changed_byte_in_an_mcap_chunk_fails_its_crc(tmp_path):
+    bag = copy_bag(write_points(tmp_path / 'src', 'mcap'), tmp_path / 'bag')
+    file = storage_file(bag)
+    data = bytearray(file.read_bytes())
+    at = data.index(struct.pack('<d', 500 * 1e-5))         # the x of instant 500
+    data[at + 3] ^= 0x01
+    file.write_bytes(bytes(data))
+    with pytest.raises(BagError, match=r'chunk at byte \d+ .* fails its CRC, so the messages '
+                                       'read from it may be wrong$') as info:
+        got = []
+        for sample in iter_bag_samples(bag, TOPICS):
+            got.append(sample)
+    assert len(got) == COUNT                      # what can be read is still read
+    assert str(info.value).startswith(f'{bag}: ')
+    assert f'; {file.name}: chunk at byte ' in str(info.value)
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+@pytest.mark.parametrize('field', ['total', 'file', 'topic'])
+def test_a_wrong_message_count_in_the_metadata_is_reported(tmp_path, storage, field):
+    bag = copy_bag(write_points(tmp_path / 'src', storage), tmp_path / 'bag')
+    meta = bag / 'metadata.yaml'
+    doc = yaml.safe_load(meta.read_text())
+    info = doc['rosbag2_bagfile_information']
+    target = {'total': info, 'file': info['files'][0],
+              'topic': info['topics_with_message_count'][0]}[field]
+    held = target['message_count']
+    target['message_count'] = held + 2
+    meta.write_text(yaml.safe_dump(doc))
+    got = []
+    with pytest.raises(BagError, match=f'metadata.yaml says {held + 2} messages.* '
+                                       f'\\(the storage holds {held}\\)'):
+        for sample in iter_bag_samples(bag, TOPICS):
+            got.append(sample)
+    assert len(got) == COUNT                      # every message was read first
+
+
+def test_sqlite3_recovery_goes_on_after_damaged_pages(tmp_path):
+    bag = write_points(tmp_path / 'src', 'sqlite3')
+    expected = raw_messages(bag)
+    damaged = copy_bag(bag, tmp_path / 'bag')
+    file = storage_file(damaged)
+    data = bytearray(file.read_bytes())
+    at = len(data) // 4
+    data[at:at + 256] = b'\xff' * 256
+    file.write_bytes(bytes(data))
+    got = list(salvage_messages(damaged))
+    assert len(got) > 0.95 * COUNT                # before: the rows before the damage only
+    assert got[-1] == expected[-1]
+    # sqlite3 has no checksums: a row whose bytes were overwritten comes back changed.
+    position = {m: i for i, m in enumerate(expected)}
+    kept = [position[m] for m in got if m in position]
+    assert kept == sorted(kept) and len(got) - len(kept) <= 3

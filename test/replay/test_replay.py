@@ -408,8 +408,16 @@ def test_damaged_bags_keep_the_results_of_their_readable_part(scenarios, tmp_pat
         assert summary['error'].startswith(f'{bag}: ')
         assert problems[kind] in summary['error']
         assert summary['updates'] == len(rows)
-        assert rows_equal(rows, intact[:len(rows)])
         assert (out / name / 'report.png').stat().st_size > 10_000
+        if kind == 'corrupt_sqlite3':
+            # The rows after the damaged pages are recovered too: the timeline matches the
+            # intact one up to the damage (at 60 % of the file) and goes on to its end.
+            assert rows_equal(rows[:len(intact) // 2], intact[:len(intact) // 2])
+            assert len(rows) > 0.95 * len(intact)
+            assert rows[-1]['stamp_s'] == pytest.approx(intact[-1]['stamp_s'], abs=0.01)
+            assert 'more messages recovered from the readable part' in summary['error']
+            continue
+        assert rows_equal(rows, intact[:len(rows)])
         if kind == 'custom_type':
             assert rows == []                  # refused before the first message
         else:
