@@ -246,6 +246,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     def done(result: dict[str, Any]) -> None:
         results[result['out']] = result
         print(_line(result), flush=True)
+        for warning in result.get('warnings', []):
+            print(f'{PROG}: warning: {warning}', file=sys.stderr, flush=True)
         if result['error']:
             print(f"{PROG}: error: {result['error']}", file=sys.stderr, flush=True)
 

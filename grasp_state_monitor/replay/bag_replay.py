@@ -46,7 +46,12 @@ from grasp_state_monitor.replay.config import (
     ReplayError,
     topic_map,
 )
-from grasp_state_monitor.supervision.analysis import LOSS_HOLD_S, LossWatch, OutcomeWatch
+from grasp_state_monitor.supervision.analysis import (
+    ContactScaleWatch,
+    LOSS_HOLD_S,
+    LossWatch,
+    OutcomeWatch,
+)
 from grasp_state_monitor.supervision.parameters import NodeConfig
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
@@ -159,6 +164,10 @@ class BagReplay:
         self.summaries = {n: FingerSummary(n) for n in names}
         self._watch = {n: LossWatch(supervisor.fingers[n].model.finger.l2) for n in names}
         self._outcomes = {n: OutcomeWatch() for n in names}
+        self._scale = {n: ContactScaleWatch(supervisor.fingers[n].model.finger.l1,
+                                            supervisor.fingers[n].model.finger.l2)
+                       for n in names}
+        self._joint_names: set[tuple[str, ...]] = set()
         self._last_key: dict[str, tuple[int, str]] = {}
         self._last: dict[str, FingerReport] = {}
 
@@ -170,6 +179,7 @@ class BagReplay:
             self.first_s = now
         self.last_s = now
         if type(sample) is JointSample:
+            self._joint_names.add(sample.names)
             update = self.supervisor.on_joint_state(
                 JointStateRecord(sample.names, sample.positions, sample.velocities,
                                  sample.efforts, sample.stamp), now)
@@ -177,6 +187,7 @@ class BagReplay:
             finger = sample.finger
             if finger not in self._watch:
                 return
+            self._scale[finger].feed(sample.which, sample.x)
             if sample.which == 'distal':
                 self._watch[finger].feed(now, sample.x)
             update = self.supervisor.on_contact(
@@ -233,6 +244,25 @@ class BagReplay:
                 self.summaries[name].level_counts = c
         return self.summaries
 
+    def joint_problems(self) -> list[str]:
+        """Return the fingers that never got a joint state, with the joints the bag has."""
+        carried = sorted({n for names in self._joint_names for n in names})
+        out = []
+        for name, finger in self.supervisor.fingers.items():
+            wanted = (finger.settings.proximal_joint, finger.settings.distal_joint)
+            if not any(set(wanted) <= set(names) for names in self._joint_names):
+                out.append(f'finger {name!r} never got a joint state: no JointState of the '
+                           f'bag carries both its joints {wanted[0]!r} and {wanted[1]!r} '
+                           f'(the bag\'s JointState carries: {", ".join(carried) or "none"}); '
+                           f'set {name}.joints.proximal and {name}.joints.distal')
+        return out if self._joint_names else []
+
+    def input_warnings(self) -> list[str]:
+        """Return what is implausible about the inputs for each finger's size."""
+        return [f'finger {name!r}: {problem}: are the bag and the parameter file in the same '
+                'length unit?' for name, watch in self._scale.items()
+                for problem in watch.problems()]
+
 
 @dataclass
 class ReplayResult:
@@ -246,8 +276,10 @@ class ReplayResult:
         messages: Messages read (joint states, contacts and clock).
         start_s: Bag time of the first message read (s), None if none.
         end_s: Bag time of the last message read (s), None if none.
-        error: What went wrong, naming the bag; None if the whole bag was read.
+        error: What went wrong, naming the bag; None if the whole bag was read and every
+            finger got a joint state.
         wall_time_s: Time the analysis took (s).
+        warnings: What is implausible in the inputs, naming the bag (the results stand).
     """
 
     bag: str
@@ -259,6 +291,7 @@ class ReplayResult:
     end_s: float | None
     error: str | None = None
     wall_time_s: float = 0.0
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -273,7 +306,7 @@ class ReplayResult:
             'bag': self.bag, 'config': self.config, 'error': self.error,
             'messages': self.messages, 'updates': len(self.rows),
             'start_s': self.start_s, 'end_s': self.end_s, 'duration_s': duration,
-            'wall_time_s': self.wall_time_s,
+            'wall_time_s': self.wall_time_s, 'warnings': list(self.warnings),
             'fingers': {n: asdict(s) for n, s in self.fingers.items()},
         })
 
@@ -301,7 +334,7 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
 
     start = time.perf_counter()
     if supervisor is None:
-        supervisor = build_supervisor(config)
+        supervisor = build_supervisor(config, topics)
     else:
         supervisor.reset()
     replay = BagReplay(supervisor)
@@ -319,8 +352,13 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
     if progress is not None:
         progress(count)
     fingers = replay.finish()
-    return ReplayResult(os.fspath(bag), config_path, fingers, replay.rows, replay.messages,
-                        replay.first_s, replay.last_s, error, time.perf_counter() - start)
+    name = os.fspath(bag)
+    problems = [error] if error else []
+    problems += [f'{name}: {p}' for p in replay.joint_problems()]
+    return ReplayResult(name, config_path, fingers, replay.rows, replay.messages,
+                        replay.first_s, replay.last_s, '; '.join(problems) or None,
+                        time.perf_counter() - start,
+                        [f'{name}: {w}' for w in replay.input_warnings()])
 
 
 # -- output files ---------------------------------------------------------------------------

@@ -8,6 +8,7 @@ an optional ``--topics-from`` mapping on top (:func:`topic_map`).
 from __future__ import annotations
 
 from collections.abc import Mapping
+import dataclasses
 import os
 from typing import Any
 
@@ -21,7 +22,7 @@ from grasp_state_monitor.supervision.parameters import (
 )
 from grasp_state_monitor.supervision.supervisor import Supervisor
 
-__all__ = ['ReplayError', 'build_supervisor', 'load_config', 'topic_map']
+__all__ = ['ReplayError', 'build_supervisor', 'config_for_topics', 'load_config', 'topic_map']
 
 
 class ReplayError(GraspStateError):
@@ -50,9 +51,37 @@ def load_config(path: str | os.PathLike[str],
         raise ReplayError(text if text.startswith(name) else f'{name}: {text}') from None
 
 
-def build_supervisor(config: NodeConfig) -> Supervisor:
-    """Build the supervisor of a node configuration (planes loaded from the cache or computed)."""
+def build_supervisor(config: NodeConfig, topics: TopicMap | None = None) -> Supervisor:
+    """Build the supervisor of a node configuration (planes loaded from the cache or computed).
+
+    With ``topics``, the supervisor's messages name the bag's topics
+    (:func:`config_for_topics`).
+    """
+    if topics is not None:
+        config = config_for_topics(config, topics)
     return Supervisor(config.monitor)
+
+
+def config_for_topics(config: NodeConfig, topics: TopicMap) -> NodeConfig:
+    """Return the configuration with the topics of a bag where they differ from the node's.
+
+    The topics of a ``--topics-from`` mapping replace the node's in the settings, so that
+    what the supervisor says ("no contact message on ...") names the topics of the bag. A
+    topic that is the node's own keeps the node's (relative) spelling.
+    """
+    fingers = []
+    for f in config.monitor.fingers:
+        prox, dist = topics.contacts.get(f.name, (_absolute(f.proximal_topic),
+                                                  _absolute(f.distal_topic)))
+        fingers.append(dataclasses.replace(
+            f, proximal_topic=f.proximal_topic if prox == _absolute(f.proximal_topic) else prox,
+            distal_topic=f.distal_topic if dist == _absolute(f.distal_topic) else dist))
+    joints = config.joint_states_topic
+    if topics.joint_states != _absolute(joints):
+        joints = topics.joint_states
+    return dataclasses.replace(
+        config, monitor=dataclasses.replace(config.monitor, fingers=tuple(fingers)),
+        joint_states_topic=joints)
 
 
 def _absolute(topic: str) -> str:

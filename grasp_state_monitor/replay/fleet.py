@@ -89,7 +89,8 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
 
     Returns:
         ``{'bag', 'out', 'error', 'fingers': {finger: {predicted_outcome, first_warning_s,
-        contact_loss_s, lead_time_s, level_counts}}, 'messages', 'updates', 'wall_time_s'}``.
+        contact_loss_s, lead_time_s, level_counts}}, 'messages', 'updates', 'wall_time_s',
+        'warnings'}``.
     """
     from grasp_state_monitor.replay.bag_replay import (
         build_supervisor,
@@ -102,7 +103,7 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
 
     config = load_config(config_path, params)
     topics = topic_map(config, topics_override)
-    supervisor = build_supervisor(config)
+    supervisor = build_supervisor(config, topics)
     out = Path(out_dir)
     bar = progress_bar(progress, _message_total(bag) if progress else None,
                         os.path.basename(os.path.normpath(bag)), 'msg')
@@ -138,7 +139,7 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     return {
         'bag': bag, 'out': str(out), 'error': '; '.join(errors) or None,
         'messages': result.messages, 'updates': len(result.rows),
-        'wall_time_s': result.wall_time_s,
+        'wall_time_s': result.wall_time_s, 'warnings': list(result.warnings),
         'fingers': {n: {'predicted_outcome': s.predicted_outcome,
                         'first_warning_s': s.first_warning_s,
                         'contact_loss_s': s.contact_loss_s, 'lead_time_s': s.lead_time_s,

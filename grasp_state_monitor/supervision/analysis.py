@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+import math
 
 from grasp_state_monitor.conventions import LOSS_HOLD_S
 from grasp_state_monitor.core.outcome import Outcome
@@ -35,7 +36,10 @@ __all__ = [
     'GRASP_OUTCOMES',
     'LOSS_HOLD_S',
     'LOSS_OUTCOMES',
+    'PLAUSIBLE_FRACTION',
+    'PLAUSIBLE_MIN_CONTACTS',
     'WARNING_LEVELS',
+    'ContactScaleWatch',
     'LossWatch',
     'OutcomeWatch',
     'Verdict',
@@ -117,6 +121,66 @@ class LossWatch:
                 self.absent_since = t
             elif t - self.absent_since >= LOSS_HOLD_S:
                 self.loss_s, self.kind = self.absent_since, 'separated'
+
+
+#: A contact stream whose every location lies below this fraction of its phalanx length is
+#: implausible for the finger's size (e.g. a bag in metres and a unitless parameter file).
+PLAUSIBLE_FRACTION = 0.05
+#: Contacts needed before their scale is judged.
+PLAUSIBLE_MIN_CONTACTS = 10
+
+
+class ContactScaleWatch:
+    """Watch whether one finger's contact locations fit the size of its phalanges.
+
+    Every contact location (m) of a phalanx of length ``l`` normally lies in [0, l]. When all
+    of them lie below :data:`PLAUSIBLE_FRACTION` of ``l``, or all beyond ``l``, the inputs
+    and the finger are very likely in different units: the analysis would be confidently
+    wrong. NaN (no contact) is not counted.
+
+    Args:
+        l1: Proximal phalanx length (m).
+        l2: Distal phalanx length (m).
+
+    >>> watch = ContactScaleWatch(0.05, 0.04)
+    >>> for _ in range(20):
+    ...     watch.feed('distal', 0.0004)
+    >>> watch.problems()
+    ['every distal contact lies below 5 % of l2 (largest x = 0.0004 for l2 = 0.04)']
+    """
+
+    __slots__ = ('_length', '_max', '_min', '_n')
+
+    def __init__(self, l1: float, l2: float) -> None:
+        self._length = {'proximal': l1, 'distal': l2}
+        self._n = {'proximal': 0, 'distal': 0}
+        self._max = {'proximal': -math.inf, 'distal': -math.inf}
+        self._min = {'proximal': math.inf, 'distal': math.inf}
+
+    def feed(self, which: str, x: float) -> None:
+        """Feed one contact location ``x`` (m, NaN = none) of the ``which`` phalanx."""
+        if x == x and which in self._n:
+            self._n[which] += 1
+            if x > self._max[which]:
+                self._max[which] = x
+            if x < self._min[which]:
+                self._min[which] = x
+
+    def problems(self) -> list[str]:
+        """Return what is implausible about the contacts fed so far (empty if nothing)."""
+        out = []
+        for which, length in self._length.items():
+            name = 'l1' if which == 'proximal' else 'l2'
+            if self._n[which] < PLAUSIBLE_MIN_CONTACTS:
+                continue
+            if self._max[which] < PLAUSIBLE_FRACTION * length:
+                out.append(f'every {which} contact lies below {PLAUSIBLE_FRACTION * 100:g} % '
+                           f'of {name} (largest x = {self._max[which]:.4g} for {name} = '
+                           f'{length:.4g})')
+            elif self._min[which] > length:
+                out.append(f'every {which} contact lies beyond the end of the phalanx '
+                           f'(smallest x = {self._min[which]:.4g} for {name} = {length:.4g})')
+        return out
 
 
 @dataclass(frozen=True)

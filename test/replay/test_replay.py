@@ -472,6 +472,79 @@ def test_parameter_overrides_reach_the_supervisor(scenarios, tmp_path):
     assert {r['level'] for r in rows if r['outcome'] == 'STABLE_EQUILIBRIUM'} == {'OK'}
 
 
+# -- foreign bags: other topics, other joints, other units --------------------------------
+
+
+FOREIGN = {'/joint_states': '/hand/joint_states', '/finger/contact/proximal': '/tactile/prox',
+           '/finger/contact/distal': '/tactile/dist'}
+
+
+def write_foreign_bag(run, path, scale=1.0):
+    """Write a run's messages on other topics, contact locations multiplied by ``scale``."""
+    from grasp_state_monitor.bags.writer import samples_to_messages, write_messages
+
+    def messages():
+        for topic, msgtype, t_ns, msg in samples_to_messages(run.samples):
+            if msgtype == 'geometry_msgs/msg/PointStamped':
+                msg.point.x *= scale
+            yield FOREIGN.get(topic, topic), msgtype, t_ns, msg
+
+    write_messages(path, messages())
+    return path
+
+
+def foreign_topics(tmp_path):
+    path = tmp_path / 'topics.yaml'
+    path.write_text(yaml.safe_dump({'joint_states': '/hand/joint_states', 'fingers': {
+        'finger': {'proximal': '/tactile/prox', 'distal': '/tactile/dist'}}}))
+    return path
+
+
+def test_messages_name_the_topics_of_the_bag(scenarios, tmp_path):
+    item = scenarios['set2_closing_ejection']
+    bag = write_foreign_bag(item['run'], tmp_path / 'bag')
+    assert cli(bag, '--config', item['config'], '--topics-from', foreign_topics(tmp_path),
+               '--out', tmp_path / 'out', '--no-report') == 0
+    messages = {r['message'] for r in read_timeline(tmp_path / 'out' / 'bag' / 'timeline.csv')}
+    waiting = [m for m in messages if m.startswith('no input yet: no contact message')]
+    assert waiting and all('/tactile/' in m and 'finger/contact' not in m for m in waiting)
+
+
+def test_joints_missing_from_the_bag_are_named_with_those_it_has(scenarios, tmp_path, capsys):
+    item = scenarios['set2_closing_ejection']
+    config = tmp_path / 'config.yaml'
+    doc = yaml.safe_load(item['config'].read_text())
+    doc['grasp_state_monitor']['ros__parameters']['finger']['joints'].update(
+        {'proximal': 'j1', 'distal': 'j2'})
+    config.write_text(yaml.safe_dump(doc))
+    assert cli(item['bag'], '--config', config, '--out', tmp_path / 'out', '--no-report') == 1
+    summary = json.loads((tmp_path / 'out' / 'bag' / 'summary.json').read_text())
+    assert summary['error'] == (
+        f"{item['bag']}: finger 'finger' never got a joint state: no JointState of the bag "
+        "carries both its joints 'j1' and 'j2' (the bag's JointState carries: "
+        'finger_actuator, finger_joint_1, finger_joint_2); set finger.joints.proximal and '
+        'finger.joints.distal')
+    assert summary['error'] in capsys.readouterr().err
+
+
+def test_contacts_implausible_for_the_finger_size_are_warned(scenarios, tmp_path, capsys):
+    item = scenarios['set2_closing_ejection']
+    l2 = CATALOGUE['set2_closing_ejection'].model['l2']
+    metres = write_foreign_bag(item['run'], tmp_path / 'metres', scale=0.03)  # l2 = 2/3 unitless
+    topics = foreign_topics(tmp_path)
+    assert cli(metres, '--config', item['config'], '--topics-from', topics,
+               '--out', tmp_path / 'out', '--no-report') == 0
+    summary = json.loads((tmp_path / 'out' / 'metres' / 'summary.json').read_text())
+    assert len(summary['warnings']) == 1
+    warning = summary['warnings'][0]
+    assert warning.startswith(f"{metres}: finger 'finger': every distal contact lies below "
+                              f'5 % of l2 (largest x = ')
+    assert f'for l2 = {l2:.4g}): are the bag and the parameter file in the same length ' \
+        'unit?' in warning
+    assert f'warning: {warning}' in capsys.readouterr().err
+    assert scenarios['set2_closing_ejection']['result'].warnings == []
+
+
 # -- progress bar -------------------------------------------------------------------------
 
 
