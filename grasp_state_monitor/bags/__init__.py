@@ -3,8 +3,10 @@
 * :mod:`~grasp_state_monitor.bags.reader`: read joint states, contacts and /clock from
   rosbag2 (sqlite3, mcap) and ROS 1 bags (:func:`read_samples`, :class:`TopicMap`);
 * :mod:`~grasp_state_monitor.bags.salvage`: recover the readable part of a damaged rosbag2
-  bag from its sqlite3 or mcap bytes, and read bags with that fallback
+  bag from its sqlite3 or mcap bytes, and read bags with that fallback and the checks of
+  :mod:`~grasp_state_monitor.bags.integrity` (mcap CRCs, metadata message counts)
   (:func:`iter_bag_samples`);
+* :mod:`~grasp_state_monitor.bags.mcap`: the records, chunks and CRCs of an mcap file;
 * :mod:`~grasp_state_monitor.bags.writer`: write rosbag2 bags (ROS 2 Jazzy types);
 * :mod:`~grasp_state_monitor.ros.player`: play a bag into a running node over DDS and
   record the node's outputs (imports rclpy when used; not imported here).

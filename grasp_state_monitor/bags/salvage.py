@@ -3,7 +3,8 @@
 A rosbag2 bag whose storage file is truncated (e.g. the recorder was killed) or corrupt cannot
 be opened, or read to its end, by rosbags. Its readable part is then recovered directly from
 the bytes of the sqlite3 or mcap file (:func:`salvage_messages`) and deserialized with rosbags
-as usual; :func:`iter_bag_samples` reads a bag with rosbags and falls back on the recovery.
+as usual. :func:`iter_bag_samples` reads a bag with rosbags, falls back on the recovery and
+adds the checks of :mod:`~grasp_state_monitor.bags.integrity` (mcap CRCs, message counts).
 
 Floor 3 of the package (rosbags only): it knows bags and storage formats, not the supervisor.
 Times are nanoseconds in the storage records and bag seconds (float) in the samples.
@@ -21,6 +22,7 @@ import tempfile
 from typing import Any
 
 from grasp_state_monitor.bags import mcap
+from grasp_state_monitor.bags.integrity import message_count_problem, storage_crc_problems
 from grasp_state_monitor.bags.reader import (
     BagError,
     read_samples,
@@ -29,8 +31,7 @@ from grasp_state_monitor.bags.reader import (
     TopicMap,
 )
 
-__all__ = ['iter_bag_samples', 'message_count_problem', 'salvage_messages',
-           'storage_crc_problems', 'storage_topic_counts']
+__all__ = ['iter_bag_samples', 'salvage_messages']
 
 
 def _key(sample: Sample) -> tuple[Any, ...]:
@@ -71,79 +72,6 @@ def iter_bag_samples(bag: str | os.PathLike[str], topics: TopicMap) -> Iterator[
     problem = message_count_problem(path) if path.is_dir() else None
     if problem is not None:
         raise BagError(problem)
-
-
-def storage_crc_problems(bag: Path) -> list[str]:
-    """Return the CRC failures of a rosbag2 bag's mcap files, each named by its file."""
-    return [f'{file.name}: {problem}' for file in sorted(bag.glob('*.mcap'))
-            for problem in mcap.crc_problems(file.read_bytes())]
-
-
-def storage_topic_counts(file: Path) -> dict[str, int] | None:
-    """Return the number of messages per topic in a storage file, None if unreadable."""
-    import sqlite3
-
-    if file.suffix == '.mcap':
-        return mcap.topic_counts(file.read_bytes())
-    try:
-        conn = sqlite3.connect(f'file:{file}?immutable=1', uri=True)
-        try:
-            rows = conn.execute('SELECT t.name, COUNT(*) FROM messages AS m JOIN topics AS t '
-                                'ON m.topic_id = t.id GROUP BY t.name').fetchall()
-        finally:
-            conn.close()
-    except sqlite3.Error:
-        return None
-    return {str(name): int(n) for name, n in rows}
-
-
-def _declared_counts(info: Any) -> dict[str, int]:
-    """Return the message counts a metadata.yaml states: the total, per file, per topic."""
-    out = {'messages': int(info['message_count'])}
-    for entry in info.get('files') or []:
-        if 'message_count' in entry:
-            out[f'messages in {entry["path"]}'] = int(entry['message_count'])
-    for entry in info.get('topics_with_message_count') or []:
-        out[f'messages on {entry["topic_metadata"]["name"]}'] = int(entry['message_count'])
-    return out
-
-
-def _held_counts(bag: Path) -> dict[str, int] | None:
-    """Return the message counts of a bag's storage, with the keys of :func:`_declared_counts`."""
-    out = {'messages': 0}
-    for file in sorted(p for p in bag.iterdir() if p.suffix in ('.db3', '.mcap')):
-        counts = storage_topic_counts(file)
-        if counts is None:
-            return None
-        out[f'messages in {file.name}'] = sum(counts.values())
-        out['messages'] += sum(counts.values())
-        for name, n in counts.items():
-            out[f'messages on {name}'] = out.get(f'messages on {name}', 0) + n
-    return out
-
-
-def message_count_problem(bag: Path) -> str | None:
-    """Return what is wrong when ``metadata.yaml`` and the storage disagree on the messages.
-
-    The total, the count of each storage file and the count of each topic are compared.
-    None if they agree, or if either cannot be read (rosbags then says what is wrong).
-    """
-    import yaml
-
-    try:
-        info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
-        declared = _declared_counts(info['rosbag2_bagfile_information'])
-    except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError, ValueError):
-        return None
-    held = _held_counts(bag)
-    if held is None:
-        return None
-    wrong = [f'{n} {what} (the storage holds {held.get(what, 0)})'
-             for what, n in declared.items() if held.get(what, 0) != n]
-    if not wrong:
-        return None
-    return (f'{bag}: metadata.yaml says {", ".join(wrong)}: the bag was changed after it was '
-            'recorded (the results cover the messages it holds)')
 
 
 def _read_with_recovery(bag: str | os.PathLike[str], topics: TopicMap) -> Iterator[Sample]:

@@ -1,0 +1,91 @@
+"""Checks of a rosbag2 bag that rosbags does not make: mcap CRCs and message counts.
+
+* :func:`storage_crc_problems`: the chunks (and data sections) of a bag's mcap files that
+  fail their CRC-32;
+* :func:`message_count_problem`: the message counts that ``metadata.yaml`` states (total,
+  per storage file, per topic) against the messages the storage files hold.
+
+Floor 3 of the package (the storage formats; PyYAML for metadata.yaml).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from grasp_state_monitor.bags import mcap
+
+__all__ = ['message_count_problem', 'storage_crc_problems', 'storage_topic_counts']
+
+
+def storage_crc_problems(bag: Path) -> list[str]:
+    """Return the CRC failures of a rosbag2 bag's mcap files, each named by its file."""
+    return [f'{file.name}: {problem}' for file in sorted(bag.glob('*.mcap'))
+            for problem in mcap.crc_problems(file.read_bytes())]
+
+
+def storage_topic_counts(file: Path) -> dict[str, int] | None:
+    """Return the number of messages per topic in a storage file, None if unreadable."""
+    import sqlite3
+
+    if file.suffix == '.mcap':
+        return mcap.topic_counts(file.read_bytes())
+    try:
+        conn = sqlite3.connect(f'file:{file}?immutable=1', uri=True)
+        try:
+            rows = conn.execute('SELECT t.name, COUNT(*) FROM messages AS m JOIN topics AS t '
+                                'ON m.topic_id = t.id GROUP BY t.name').fetchall()
+        finally:
+            conn.close()
+    except sqlite3.Error:
+        return None
+    return {str(name): int(n) for name, n in rows}
+
+
+def _declared_counts(info: Any) -> dict[str, int]:
+    """Return the message counts a metadata.yaml states: the total, per file, per topic."""
+    out = {'messages': int(info['message_count'])}
+    for entry in info.get('files') or []:
+        if 'message_count' in entry:
+            out[f'messages in {entry["path"]}'] = int(entry['message_count'])
+    for entry in info.get('topics_with_message_count') or []:
+        out[f'messages on {entry["topic_metadata"]["name"]}'] = int(entry['message_count'])
+    return out
+
+
+def _held_counts(bag: Path) -> dict[str, int] | None:
+    """Return the message counts of a bag's storage, with the keys of :func:`_declared_counts`."""
+    out = {'messages': 0}
+    for file in sorted(p for p in bag.iterdir() if p.suffix in ('.db3', '.mcap')):
+        counts = storage_topic_counts(file)
+        if counts is None:
+            return None
+        out[f'messages in {file.name}'] = sum(counts.values())
+        out['messages'] += sum(counts.values())
+        for name, n in counts.items():
+            out[f'messages on {name}'] = out.get(f'messages on {name}', 0) + n
+    return out
+
+
+def message_count_problem(bag: Path) -> str | None:
+    """Return what is wrong when ``metadata.yaml`` and the storage disagree on the messages.
+
+    The total, the count of each storage file and the count of each topic are compared.
+    None if they agree, or if either cannot be read (rosbags then says what is wrong).
+    """
+    import yaml
+
+    try:
+        info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
+        declared = _declared_counts(info['rosbag2_bagfile_information'])
+    except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError, ValueError):
+        return None
+    held = _held_counts(bag)
+    if held is None:
+        return None
+    wrong = [f'{n} {what} (the storage holds {held.get(what, 0)})'
+             for what, n in declared.items() if held.get(what, 0) != n]
+    if not wrong:
+        return None
+    return (f'{bag}: metadata.yaml says {", ".join(wrong)}: the bag was changed after it was '
+            'recorded (the results cover the messages it holds)')
