@@ -86,8 +86,8 @@ def test_loss_known_while_streaming_gives_the_verdict_of_the_known_loss():
 
 
 def test_warnings_are_warn_or_error_levels_predicting_a_loss():
-    assert LOSS_OUTCOMES == {'EJECTION_CLOSING', 'EJECTION_OPENING', 'DISTAL_CONTACT_LOST',
-                             'DEGENERATE'}
+    assert sorted(LOSS_OUTCOMES) == ['DEGENERATE', 'DISTAL_CONTACT_LOST', 'EJECTION_CLOSING',
+                                     'EJECTION_OPENING']
     assert is_loss_warning('ERROR', 'DISTAL_CONTACT_LOST')
     assert not is_loss_warning('OK', 'EJECTION_CLOSING')
     assert not is_loss_warning('WARN', 'STABLE_FRICTION')
