@@ -106,7 +106,7 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     supervisor = build_supervisor(config, topics)
     out = Path(out_dir)
     bar = progress_bar(progress, _message_total(bag) if progress else None,
-                        os.path.basename(os.path.normpath(bag)), 'msg')
+                       os.path.basename(os.path.normpath(bag)), 'msg')
     done = [0]
 
     def tick(count: int) -> None:
