@@ -33,13 +33,14 @@ def storage_topic_counts(file: Path) -> dict[str, int] | None:
     try:
         conn = sqlite3.connect(f'file:{file}?immutable=1', uri=True)
         try:
-            rows = conn.execute('SELECT t.name, COUNT(*) FROM messages AS m JOIN topics AS t '
-                                'ON m.topic_id = t.id GROUP BY t.name').fetchall()
+            names = dict(conn.execute('SELECT id, name FROM topics').fetchall())
+            rows = conn.execute('SELECT topic_id, COUNT(*) FROM messages GROUP BY topic_id'
+                                ).fetchall()
         finally:
             conn.close()
     except sqlite3.Error:
         return None
-    return {str(name): int(n) for name, n in rows}
+    return {str(names.get(tid, '')): int(n) for tid, n in rows}
 
 
 def _declared_counts(info: Any) -> dict[str, int]:
