@@ -23,6 +23,7 @@ import pytest
 #: floor and the floors below. A new subpackage is one more line.
 FLOORS: dict[str, float] = {
     'errors': 0,
+    'conventions': 0,
     '': 1,
     'core': 1,
     'supervision': 2,
@@ -31,13 +32,14 @@ FLOORS: dict[str, float] = {
     'sim': 3,
     'replay': 4,
     'ros': 4,
-    'cli': 5,
+    'demo': 5,
+    'cli': 6,
 }
 
 #: Parts that may load only the parts named here (and themselves), whatever their floor:
 #: the simulator is an independent check of the core's equations, so it never loads them.
 ONLY: dict[str, frozenset[str]] = {
-    'sim': frozenset({'errors'}),
+    'sim': frozenset({'errors', 'conventions'}),
 }
 
 #: Run in a fresh interpreter: import one module, print the package's modules then loaded.
