@@ -14,6 +14,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
+        ('share/' + package_name + '/config/planar', sorted(glob('config/planar/*.yaml'))),
     ],
     package_data={package_name: ['ros/resources/*.xml']},
     install_requires=['setuptools'],
@@ -31,6 +32,7 @@ setup(
             'grasp-state-replay = grasp_state_monitor.cli.replay:main',
             'grasp-state-sim = grasp_state_monitor.cli.sim:main',
             'grasp-state-play = grasp_state_monitor.cli.play:main',
+            'grasp-state-finger = grasp_state_monitor.cli.finger:main',
         ],
     },
 )
