@@ -121,7 +121,7 @@ class JointSpring:
     rest_angle: float = 0.0
 
     def torque(self, theta: ArrayLike) -> FloatArray:
-        """Spring torque (N m) at the joint angle ``theta`` (rad).
+        """Return the spring's torque, in N m, at the joint angle ``theta`` (rad).
 
         >>> JointSpring(0.05, 2.62).torque(0.0).item()
         0.131
@@ -165,7 +165,7 @@ class JointMap:
     offset: float = 0.0
 
     def angle(self, q: ArrayLike) -> FloatArray:
-        """Paper angle (rad) of the joint coordinate ``q`` (rad)."""
+        """Return the paper's angle of the joint coordinate ``q`` (both in rad)."""
         return self.sign * np.asarray(q, dtype=float) + self.offset
 
     def joint(self, theta: ArrayLike) -> FloatArray:
@@ -238,7 +238,7 @@ class CrankTransmission:
                 y0sq, s)
 
     def theta_a(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
-        """Input angle theta_a (rad) closing the loop, in (-pi, pi]; NaN where it cannot."""
+        """Return the input angle that closes the loop, in rad within (-pi, pi]; NaN if none."""
         _, _, p1, y0sq, _ = self.points(theta1, theta2)
         th = np.arctan2(p1[..., 1] - self.pivot_y, p1[..., 0] - self.pivot_x)
         return np.where(y0sq > 0.0, th, np.nan)
@@ -322,7 +322,7 @@ class GradientTableTransmission:
                 + (1 - u) * v * grid[i, j + 1] + u * v * grid[i + 1, j + 1])
 
     def theta_a(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
-        """Input angle theta_a (rad), interpolated (clamped at the table's edges)."""
+        """Return the input angle, in rad, interpolated (clamped at the table's edges)."""
         return self._interp(self.theta_a_samples, theta1, theta2)
 
     def gradient(self, theta1: ArrayLike, theta2: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -480,7 +480,7 @@ class PlanarFinger:
     # -- transmission and joint torques ----------------------------------------------------
 
     def theta_a(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
-        """Input angle theta_a (rad) of the loop closure at (theta1, theta2) (rad)."""
+        """Return the input angle of the loop closure, in rad, at (theta1, theta2) (rad)."""
         return self.transmission.theta_a(theta1, theta2)
 
     def gradient(self, theta1: ArrayLike, theta2: ArrayLike) -> tuple[FloatArray, FloatArray]:

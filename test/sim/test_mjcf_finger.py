@@ -51,8 +51,8 @@ def test_menagerie_geometry_is_the_measured_one(chain):
     m = chain.model
     data = mujoco.MjData(m)
     mujoco.mj_kinematics(m, data)
-    e, d, a, p1 = (data.xanchor[j] for j in (chain.proximal, chain.distal, chain.actuator,
-                                              chain.coupler))
+    joints = (chain.proximal, chain.distal, chain.actuator, chain.coupler)
+    e, d, a, p1 = (data.xanchor[j] for j in joints)
     c = data.xpos[m.body('right_follower').id]
     for got, want in ((d - e, 0.0575), (a - e, 0.0184), (p1 - a, 0.0318), (c - p1, 0.0480),
                       (c - d, 0.0191)):
@@ -65,7 +65,7 @@ def test_menagerie_geometry_is_the_measured_one(chain):
 
 
 def test_menagerie_transmission_ratio_depends_on_theta1(chain):
-    """MuJoCo alone: b/a = 0.375, 0.409, 0.498 at theta1 = 0, 0.4, 0.8, theta2 = 0."""
+    """Measure with MuJoCo alone: b/a = 0.375, 0.409, 0.498 at theta1 = 0, 0.4, 0.8, theta2 = 0."""
     ratios = [input_gradient(chain, t1, 0.0) for t1 in (0.0, 0.4, 0.8)]
     np.testing.assert_allclose([b / a for a, b in ratios], [0.375, 0.409, 0.498], atol=5e-4)
     assert [round(a, 3) for a, _ in ratios] == [1.567, 1.522, 1.521]
