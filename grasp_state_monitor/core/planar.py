@@ -272,6 +272,27 @@ class CrankTransmission:
         coupler = np.arctan2(c[..., 1] - p1[..., 1], c[..., 0] - p1[..., 0])
         return np.where(y0sq > 0.0, _wrap(coupler - crank), np.nan)
 
+    def coupler_angle_gradient(self, theta1: ArrayLike,
+                               theta2: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``(d gamma/d theta1, d gamma/d theta2)`` of :meth:`coupler_angle` (unitless).
+
+        With ``v = C - P1`` (``|v| = b``), ``d gamma/d theta_i = v x dv/d theta_i / b^2 -
+        ga_i`` and ``dv/d theta_i = z x (C - Q_i) - ga_i z x (P1 - A)`` (``Q_1 = O``,
+        ``Q_2 = O1``). While the coupler rests on its stop, the finger moves only along
+        ``grad gamma . d theta = 0``: one degree of freedom (the 2F-85's parallel pinch).
+        """
+        d, c, p1, _, _ = self.points(theta1, theta2)
+        ga = self.gradient(theta1, theta2)
+        vx, vy = c[..., 0] - p1[..., 0], c[..., 1] - p1[..., 1]
+        rx, ry = p1[..., 0] - self.pivot_x, p1[..., 1] - self.pivot_y
+        out = []
+        for (qx, qy), g in zip(((0.0, 0.0), (d[..., 0], d[..., 1])), ga, strict=True):
+            # z x (x, y) = (-y, x)
+            dvx = -(c[..., 1] - qy) + g * ry
+            dvy = (c[..., 0] - qx) - g * rx
+            out.append(cross2(vx, vy, dvx, dvy) / (vx * vx + vy * vy) - g)
+        return out[0], out[1]
+
     def to_mapping(self) -> dict[str, Any]:
         """Return the plain mapping of this transmission (infinite limits left out)."""
         out: dict[str, Any] = {'type': 'crank', 'pivot_x': self.pivot_x,

@@ -150,6 +150,19 @@ def test_joint_torques_do_the_actuators_virtual_work(name):
     np.testing.assert_allclose(tau1 * d1 + tau2 * d2, work, rtol=1e-6, atol=1e-15)
 
 
+@pytest.mark.parametrize('name', ['offset_crank', 'robotiq_2f85'])
+def test_coupler_angle_gradient_equals_central_differences(name):
+    finger = FINGERS[name]()
+    tr = finger.transmission
+    t1, t2 = grid(finger)
+    h = 1e-6
+    g1, g2 = tr.coupler_angle_gradient(t1, t2)
+    fd1 = (tr.coupler_angle(t1 + h, t2) - tr.coupler_angle(t1 - h, t2)) / (2 * h)
+    fd2 = (tr.coupler_angle(t1, t2 + h) - tr.coupler_angle(t1, t2 - h)) / (2 * h)
+    np.testing.assert_allclose(g1, fd1, rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(g2, fd2, rtol=1e-7, atol=1e-8)
+
+
 # -- (3) closed forms equal J^-T T^-T t ------------------------------------------------------
 
 

@@ -86,6 +86,12 @@ def test_core_gradient_equals_mujocos(chain, finger):
         gamma = finger.transmission.coupler_angle(th1, th2)
         assert float(gamma) == pytest.approx(finger.transmission.stop_max + q_coupler,
                                              abs=1e-10)
+        h = 1e-5
+        dq1 = (solve_loop(chain, th1 + h, th2)[1] - solve_loop(chain, th1 - h, th2)[1]) / (2 * h)
+        dq2 = (solve_loop(chain, th1, th2 + h)[1] - solve_loop(chain, th1, th2 - h)[1]) / (2 * h)
+        np.testing.assert_allclose(
+            [float(g) for g in finger.transmission.coupler_angle_gradient(th1, th2)],
+            [dq1, dq2], rtol=0, atol=GRADIENT_TOLERANCE)
 
 
 def test_shipped_file_is_what_the_model_gives(chain):
