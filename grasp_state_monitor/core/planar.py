@@ -73,6 +73,7 @@ import math
 from typing import Any
 
 from grasp_state_monitor.core.finger import _actuator, _Fields, Actuator, Finger
+from grasp_state_monitor.core.sliding import ContactFamily
 from grasp_state_monitor.core.transmission import LinkageTransmission
 from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
@@ -610,6 +611,33 @@ class PlanarFinger:
         c, s = np.cos(angle), np.sin(angle)
         return ox + c * px - s * py, oy + s * px + c * py
 
+    # -- contact trajectories --------------------------------------------------------------
+
+    def contact_family(self, radius: float = 0.0) -> ContactFamily:
+        """Distal-only contact trajectories of a fixed point (radius 0) or circle (m).
+
+        A point on the offset, inclined distal surface sits at
+        ``(l1, 0) + Rot(theta2 + angle2) (k2, offset2)`` in the proximal frame: the paper's
+        circle contact (eq. 16-17) of radius ``offset2 + radius`` at the shifted angle
+        ``theta2 + angle2``. So the returned family takes and gives ``theta2 + angle2``
+        (:meth:`trajectory` and :meth:`trajectory_state` do the shift); along a trajectory
+        ``theta1 = phi - beta`` with phi fixed, as for the paper's finger.
+        """
+        return ContactFamily(self.l1, self.distal_surface.offset + radius)
+
+    def trajectory(self, k2: ArrayLike, theta2: ArrayLike,
+                   radius: float = 0.0) -> tuple[FloatArray, FloatArray]:
+        """Return ``(dc, beta)``: the trajectory (m) and position (rad) of a distal state."""
+        phi = np.asarray(theta2, dtype=float) + self.distal_surface.angle
+        return self.contact_family(radius).to_param(np.asarray(k2, dtype=float), phi)
+
+    def trajectory_state(self, dc: ArrayLike, beta: ArrayLike,
+                         radius: float = 0.0) -> tuple[FloatArray, FloatArray]:
+        """Return ``(k2, theta2)`` (m, rad) at position ``beta`` of trajectory ``dc``."""
+        k2, phi = self.contact_family(radius).to_state(np.asarray(dc, dtype=float),
+                                                       np.asarray(beta, dtype=float))
+        return k2, _wrap(phi - self.distal_surface.angle)
+
     # -- limits ----------------------------------------------------------------------------
 
     def input_margin(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
@@ -678,8 +706,10 @@ def _planar_transmission(m: _Fields, l1: float) -> PlanarTransmission:
     if kind not in _PLANAR_TRANSMISSION_KEYS:
         raise FingerConfigError(
             f"{m.name('type')}: must be one of crank, gradient_table (got {kind!r})")
-    others = tuple(k for t, keys in _PLANAR_TRANSMISSION_KEYS.items() if t != kind
-                   for k in keys)
+    # Fields of the other types may be present (ROS declares them all) and are ignored, as
+    # are those of the paper finger's tendon and R table.
+    others = (*(k for t, keys in _PLANAR_TRANSMISSION_KEYS.items() if t != kind
+                for k in keys), 'r1', 'r2', 'R_samples')
     result: PlanarTransmission
     if kind == 'crank':
         result = CrankTransmission(

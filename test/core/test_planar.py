@@ -14,6 +14,7 @@ from grasp_state_monitor.core.planar import (
     LIMIT_TOLERANCE,
     PlanarFinger,
 )
+from grasp_state_monitor.core.sliding import ContactFamily
 from grasp_state_monitor.core.statics import contact_forces, equilibrium_locus
 from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
@@ -234,6 +235,44 @@ def test_equilibrium_locus_zeroes_the_proximal_force():
         np.testing.assert_allclose(f1, 0.0, atol=1e-9 * np.max(np.abs(tau1)) / 0.01)
 
 
+# -- contact trajectories on offset surfaces -------------------------------------------------
+
+
+@pytest.mark.parametrize('radius', [0.0, 0.01])
+@pytest.mark.parametrize('name', ['offset_crank', 'robotiq_2f85'])
+def test_trajectory_keeps_the_object_fixed(name, radius):
+    """Along (dc, beta) with theta1 = phi - beta, the contact point (or circle centre) stays."""
+    finger = FINGERS[name]()
+    s = finger.distal_surface
+    rng = np.random.default_rng(8)
+    th1 = rng.uniform(finger.theta1_min, finger.theta1_max, 40)
+    k2 = rng.uniform(0.01, finger.l2, 40)
+    th2 = rng.uniform(finger.theta2_min, finger.theta2_max, 40)
+
+    def centre(k, t1, t2):
+        x, y = finger.contact_point(2, k, t1, t2)
+        a = t1 + t2 + s.angle      # outward normal of the surface in the palm frame
+        return np.stack([x - radius * np.sin(a), y + radius * np.cos(a)])
+
+    dc, beta = finger.trajectory(k2, th2, radius)
+    k_back, th_back = finger.trajectory_state(dc, beta, radius)
+    np.testing.assert_allclose(k_back, k2, atol=1e-12)
+    np.testing.assert_allclose(th_back, th2, atol=1e-12)
+    start = centre(k2, th1, th2)
+    for step in (-0.05, 0.03):
+        k_new, th_new = finger.trajectory_state(dc, beta + step, radius)
+        np.testing.assert_allclose(centre(k_new, th1 - step, th_new), start, atol=1e-12)
+
+
+def test_coaxial_trajectories_are_the_papers():
+    finger = load_finger('set2')
+    planar = PlanarFinger.from_finger(finger)
+    k2, th2 = np.meshgrid(np.linspace(0.05, 0.6, 5), np.linspace(0.0, 1.5, 5))
+    family = planar.contact_family(0.1)
+    assert family == ContactFamily(finger.l1, 0.1)
+    np.testing.assert_array_equal(planar.trajectory(k2, th2, 0.1), family.to_param(k2, th2))
+
+
 # -- (4) springs and preloads ----------------------------------------------------------------
 
 
@@ -374,6 +413,14 @@ def test_gradient_table_validation():
     with pytest.raises(FingerConfigError, match=r'^transmission.theta2_samples: must be at '
                                                 r'least 2 strictly increasing'):
         PlanarFinger.from_mapping(unsorted)
+
+
+def test_fields_of_other_transmission_types_are_ignored():
+    """As in the paper finger's parser: ROS declares every type's fields for every finger."""
+    mapping = robotiq_model()
+    mapping['transmission'].update({'r1': 1.0, 'r2': 0.5, 'R_samples': [0.1],
+                                    'ga1_samples': [1.0]})
+    assert PlanarFinger.from_mapping(mapping) == robotiq()
 
 
 def test_a_missing_field_is_named():
