@@ -402,7 +402,7 @@ def _actuator_torque(chain: PlanarChain) -> dict[str, float]:
                        and m.wrap_objid[w] == chain.actuator)
         force = float(np.max(np.abs(m.actuator_forcerange[act])))
         best = max(best, abs(coef * m.actuator_gear[act, 0]) * force)
-    top = best if best > 0.0 else 1.0
+    top = float(best) if best > 0.0 else 1.0
     return {'torque': top / 2.0, 'torque_min': top / 100.0, 'torque_max': top}
 
 
