@@ -34,6 +34,13 @@
 #   Friction: the pads have 0.7 (right_pad1) and 0.6 (right_pad2); mu_s is the smaller.
 #   Actuator: forcerange +-5 on the tendon `split`, coefficient 0.5 on the right driver:
 #   at most 2.5 N m on the input.
+# What follows from it (tests: test/core/test_planar.py, test/sim/test_mjcf_finger.py):
+#   d theta_a/d theta1 = 1.31..1.73 over the reachable states (joint ranges, driver travel,
+#   coupler stop), where the paper's linkage has 1; (d theta_a/d theta2)/(d theta_a/d theta1)
+#   = 0.375, 0.409, 0.498 at theta2 = 0 for theta1 = 0, 0.4, 0.8 (0.25..0.43 overall); on the
+#   stop, theta2 = -0.96 theta1 and the driver turns with theta1 (parallel pinch).
+# Contact locations (topics right/contact/proximal|distal, x in m): along the contact surface,
+# from its point nearest the phalanx's joint axis, towards the tip.
 grasp_state_monitor:
   ros__parameters:
     fingers: [right]
