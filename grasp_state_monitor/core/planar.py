@@ -627,7 +627,7 @@ class PlanarFinger:
 
     def trajectory(self, k2: ArrayLike, theta2: ArrayLike,
                    radius: float = 0.0) -> tuple[FloatArray, FloatArray]:
-        """Return ``(dc, beta)``: the trajectory (m) and position (rad) of a distal state."""
+        """Return ``(dc, beta)`` of a distal state: its path, in m, and its place on it, in rad."""
         phi = np.asarray(theta2, dtype=float) + self.distal_surface.angle
         return self.contact_family(radius).to_param(np.asarray(k2, dtype=float), phi)
 
