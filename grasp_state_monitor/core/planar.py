@@ -173,6 +173,17 @@ class JointMap:
         """Joint coordinate (rad) of the paper angle ``theta`` (rad)."""
         return self.sign * (np.asarray(theta, dtype=float) - self.offset)
 
+    def torque(self, effort: ArrayLike) -> FloatArray:
+        """Torque (N m) about the paper angle of a joint effort (N m): ``sign effort``.
+
+        The effort of the input joint is the live Ta; virtual work ``T d theta = effort d q``
+        with ``d theta = sign d q`` gives ``T = sign effort``.
+
+        >>> JointMap(-1.0, 0.2).torque(0.5).item()
+        -0.5
+        """
+        return self.sign * np.asarray(effort, dtype=float)
+
 
 # -- transmissions ---------------------------------------------------------------------------
 

@@ -338,6 +338,10 @@ def test_joint_map_converts_both_ways():
     jmap = JointMap(-1.0, 0.25)
     assert float(jmap.angle(0.5)) == -0.25
     assert float(jmap.joint(jmap.angle(0.3))) == pytest.approx(0.3)
+    # The effort's virtual work is the same in both coordinates: T d theta = effort d q.
+    q, dq, effort = 0.3, 1e-3, 0.7
+    d_theta = float(jmap.angle(q + dq) - jmap.angle(q))
+    assert float(jmap.torque(effort)) * d_theta == pytest.approx(effort * dq)
 
 
 def test_gradient_table_interpolates_bilinearly():
