@@ -112,6 +112,10 @@ class PlanarChain:
         w = np.asarray(point, dtype=float) - self.origin
         return np.array([w @ self.ex, w @ self.ey])
 
+    def world(self, point: FloatArray) -> FloatArray:
+        """World point (m) of palm-frame coordinates (m), in the chain's plane at qpos0."""
+        return self.origin + float(point[0]) * self.ex + float(point[1]) * self.ey
+
     def qpos_address(self, joint: int) -> int:
         """Index of a joint's coordinate in qpos."""
         return int(self.model.jnt_qposadr[joint])
