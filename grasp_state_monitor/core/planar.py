@@ -298,7 +298,8 @@ class CrankTransmission:
         vx, vy = c[..., 0] - p1[..., 0], c[..., 1] - p1[..., 1]
         rx, ry = p1[..., 0] - self.pivot_x, p1[..., 1] - self.pivot_y
         out = []
-        for (qx, qy), g in zip(((0.0, 0.0), (d[..., 0], d[..., 1])), ga, strict=True):
+        joints: tuple[tuple[Any, Any], ...] = ((0.0, 0.0), (d[..., 0], d[..., 1]))
+        for (qx, qy), g in zip(joints, ga, strict=True):
             # z x (x, y) = (-y, x)
             dvx = -(c[..., 1] - qy) + g * ry
             dvy = (c[..., 0] - qx) - g * rx
@@ -752,7 +753,9 @@ def _gradient_table(m: _Fields) -> GradientTableTransmission:
                 f'{m.name(key)}: needs len(theta1_samples) x len(theta2_samples) = '
                 f'{len(th1) * len(th2)} values, row-major by theta1 (got {len(values)})')
         tables.append(values)
-    return GradientTableTransmission(th1, th2, *tables, *_limits(m, 'input'))
+    theta_a, ga1, ga2 = tables
+    input_min, input_max = _limits(m, 'input')
+    return GradientTableTransmission(th1, th2, theta_a, ga1, ga2, input_min, input_max)
 
 
 def _joint_spring(m: _Fields) -> JointSpring:

@@ -383,8 +383,8 @@ def _proximal_surface(chain: PlanarChain, data: mujoco.MjData) -> dict[str, floa
     """Support line, parallel to E->D, of the proximal body's collision geoms (+y side)."""
     m = chain.model
     geoms = _collision_geoms(m, {int(m.jnt_bodyid[chain.proximal])})
-    pts = [_geom_points(m, data, g) for g in geoms]
-    pts = np.concatenate(pts) if pts else np.empty((0, 3))
+    parts = [_geom_points(m, data, g) for g in geoms]
+    pts = np.concatenate(parts) if parts else np.empty((0, 3))
     offset = max((float(chain.plane(q)[1]) for q in pts), default=0.0)
     return {'offset': offset, 'angle': 0.0}
 

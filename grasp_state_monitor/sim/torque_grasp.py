@@ -131,8 +131,10 @@ def settle(model: mujoco.MjModel, joints: tuple[str, str, str], q1: float, q2: f
         still = still + 1 if np.abs(data.qvel[dofs]).max() < rest_speed else 0
         if free * dt > 0.04 or still * dt > 0.05:
             break
-    q = [float(data.qpos[chain.qpos_address(j)]) for j in chain_joints]
-    return Settled(*q, _touching(data, geom), float(np.abs(data.qvel[dofs]).max()))
+    theta1, theta2, q_input, q_coupler = (float(data.qpos[chain.qpos_address(j)])
+                                          for j in chain_joints)
+    speed = float(np.abs(data.qvel[dofs]).max())
+    return Settled(theta1, theta2, q_input, q_coupler, _touching(data, geom), speed)
 
 
 def _touching(data: mujoco.MjData, geom: int) -> int:
