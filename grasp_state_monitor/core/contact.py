@@ -18,9 +18,15 @@ from typing import Any
 
 from grasp_state_monitor.errors import FingerConfigError
 
-__all__ = ['ContactShape']
+__all__ = ['MAX_SIZE_OVER_L2', 'ContactShape']
 
 _SHAPES = ('point', 'circle', 'line')
+#: Largest circle radius Rc or line length L, in distal phalanx lengths l2. A circle of
+#: 1e4 l2 already gives the plane of a flat (its outcomes no longer change with Rc), and from
+#: about 1e8 l2 the cancellation |W|^2 - Rc^2 of paper eq. 16-17 leaves no significant digit
+#: of k2 (and Rc^2 overflows above 1.3e154). A line longer than l2 reaches past the tip
+#: whatever its length.
+MAX_SIZE_OVER_L2 = 1e4
 
 
 @dataclass(frozen=True)
@@ -88,6 +94,24 @@ class ContactShape:
         if kind == 'circle':
             return cls('circle', radius=float(value))
         return cls('line', length=float(value))
+
+    def check_size(self, l2: float) -> None:
+        """Check the shape against a finger of distal phalanx length ``l2`` (m).
+
+        Raises:
+            FingerConfigError: if the radius or length exceeds :data:`MAX_SIZE_OVER_L2` l2.
+
+        >>> ContactShape.circle(1.0).check_size(0.04)  # 1 m <= 1e4 x 0.04 m
+        """
+        if self.kind == 'point':
+            return
+        key, value = ('radius', self.radius) if self.kind == 'circle' else ('length', self.length)
+        limit = MAX_SIZE_OVER_L2 * l2
+        if not value <= limit:
+            raise FingerConfigError(
+                f'contact.{key}: must be <= {MAX_SIZE_OVER_L2:g} l2 = {limit:g} for this finger '
+                f'(got {value:g})'
+            )
 
     def to_mapping(self) -> dict[str, Any]:
         """Return the plain mapping of this shape."""

@@ -41,12 +41,15 @@ from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['Actuator', 'Finger', 'Spring']
+__all__ = ['MIN_JOINT_RANGE', 'Actuator', 'Finger', 'Spring']
 
 FloatArray = NDArray[np.float64]
 
 #: Bump when a change of the analysis invalidates cached planes.
 ANALYSIS_VERSION = 1
+#: Smallest distal joint range theta2_max - theta2_min (rad, 0.06 deg): below it a plane's
+#: cells are thinner than any joint encoder resolves.
+MIN_JOINT_RANGE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -148,6 +151,11 @@ class Finger:
         if not theta2_min < theta2_max:
             raise FingerConfigError(
                 f'theta2_min: must be < theta2_max (got {theta2_min:.4g} >= {theta2_max:.4g})'
+            )
+        if not theta2_max - theta2_min >= MIN_JOINT_RANGE:
+            raise FingerConfigError(
+                f'theta2_max: must exceed theta2_min by at least {MIN_JOINT_RANGE:g} rad '
+                f'(got a range of {theta2_max - theta2_min:.4g} rad)'
             )
         friction = m.number('friction', default=0.0, ge=0.0)
         transmission = _transmission(m.sub('transmission', required=True), l1)

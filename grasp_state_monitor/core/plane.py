@@ -20,6 +20,7 @@ The grid is cell-centred: ``k2/l2 = (i + 1/2) / N`` and
 from __future__ import annotations
 
 from collections.abc import Iterator
+import contextlib
 from dataclasses import dataclass, field
 import hashlib
 import json
@@ -157,29 +158,48 @@ class GraspPlane:
         """Return the cached plane if one matches, else compute it and cache it.
 
         A cache file that cannot be read is recomputed and replaced (and logged); a cache
-        directory that cannot be written is logged and skipped.
+        directory that cannot be used at all (not writable, a name too long, not a
+        directory...) is logged and skipped: the plane is computed as without a cache.
         """
         shape = shape or ContactShape.point()
         folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
         key = cls.cache_key(finger, shape, k2_steps, theta2_steps, k1, torque)
         path = folder / f'plane-{key[:24]}.npz'
-        if path.exists():
+        plane = cls._cached(path, finger, shape)
+        if plane is None:
+            plane = cls.compute(finger, shape, k2_steps, theta2_steps, k1, torque)
             try:
-                return cls.load(path, finger, shape)
-            except (OSError, ValueError, KeyError) as exc:
-                _log.warning('grasp plane cache %s unreadable (%s); recomputing', path, exc)
-        plane = cls.compute(finger, shape, k2_steps, theta2_steps, k1, torque)
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            plane.save(path)
-        except OSError as exc:
-            _log.warning('cannot write grasp plane cache %s: %s', path, exc)
+                folder.mkdir(parents=True, exist_ok=True)
+                plane.save(path)
+            except OSError as exc:
+                _log.warning('cannot write grasp plane cache %s: %s', _short(path), _short(exc))
         return plane
+
+    @classmethod
+    def _cached(cls, path: Path, finger: Finger, shape: ContactShape) -> GraspPlane | None:
+        """Return the plane cached at ``path``; None if there is none or it is unusable."""
+        try:
+            if not path.is_file():
+                return None
+            return cls.load(path, finger, shape)
+        except (OSError, ValueError, KeyError) as exc:
+            _log.warning('grasp plane cache %s unusable (%s); recomputing', _short(path),
+                         _short(exc))
+            return None
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the plane's arrays to an npz file (atomically: write, then rename)."""
         path = Path(path)
         tmp = path.with_name(path.name + f'.{os.getpid()}.tmp')
+        try:
+            self._write(tmp)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            raise
+
+    def _write(self, tmp: Path) -> None:
         with open(tmp, 'wb') as fh:
             np.savez_compressed(
                 fh, k1=self.k1, torque=self.torque, k2_over_l2=self.k2_over_l2,
@@ -188,7 +208,6 @@ class GraspPlane:
                 band_low=self.band_low, band_high=self.band_high, attractive=self.attractive,
                 paradox=self.paradox, digest=np.array(self.finger.digest()),
             )
-        os.replace(tmp, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], finger: Finger,
@@ -277,6 +296,14 @@ class GraspPlane:
         tk2, tth = fam.to_state(np.full(samples, float(dc)), betas)
         g = proximal_force_numerator(self.finger, tk2, tth, torque=self.torque)
         return tk2 / self.finger.l2, tth, -np.sign(g)
+
+
+def _short(item: object, limit: int = 200) -> str:
+    """Return a path (or a message) for a log line, its middle cut out if it is very long."""
+    text = str(item)
+    if len(text) <= limit:
+        return text
+    return f'{text[:limit // 2]}...{text[-limit // 2:]} ({len(text)} characters)'
 
 
 def _classify(finger: Finger, shape: ContactShape, k2: FloatArray, theta2: FloatArray,

@@ -5,8 +5,9 @@ import math
 import re
 
 from core_fixtures import FINGER_FILES, load_finger, model_mapping
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.contact import ContactShape, MAX_SIZE_OVER_L2
+from grasp_state_monitor.core.finger import Finger, MIN_JOINT_RANGE
+from grasp_state_monitor.core.plane import GraspPlane
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 import numpy as np
 import pytest
@@ -155,6 +156,14 @@ def test_transmission_type_not_a_string():
 def test_theta2_min_not_below_theta2_max(low, high):
     mapping = _set(_set(_tendon(), 'theta2_min', low), 'theta2_max', high)
     _expect(mapping, f'^theta2_min: must be < theta2_max \\(got {low:.4g} >= {high:.4g}\\)$')
+
+
+@pytest.mark.parametrize('low, high', [(-1e-300, 1e-300), (0.5, 0.5009)])
+def test_joint_range_too_small_for_a_plane(low, high):
+    mapping = _set(_set(_tendon(), 'theta2_min', low), 'theta2_max', high)
+    _expect(mapping, r'^theta2_max: must exceed theta2_min by at least 0.001 rad \(got a range '
+                     f'of {high - low:.4g} rad\\)$')
+    Finger.from_mapping(_set(mapping, 'theta2_max', low + MIN_JOINT_RANGE))
 
 
 @pytest.mark.parametrize('path, value, rule', [
@@ -331,6 +340,26 @@ def test_contact_shapes():
 def test_contact_shape_errors(mapping, message):
     with pytest.raises(FingerConfigError, match=message):
         ContactShape.from_mapping(mapping)
+
+
+@pytest.mark.parametrize('shape, key', [(ContactShape.circle(1e308), 'radius'),
+                                        (ContactShape.line(1e308), 'length'),
+                                        (ContactShape.circle(400.01), 'radius')])
+def test_contact_shape_larger_than_the_finger_allows(shape, key):
+    with pytest.raises(FingerConfigError,
+                       match=rf'^contact\.{key}: must be <= 10000 l2 = 400 for this finger '):
+        shape.check_size(0.04)
+
+
+def test_contact_shape_size_bound_is_where_the_plane_no_longer_changes():
+    # Circles of 1e4 l2 and more give the plane of a flat; the bound loses nothing.
+    finger = load_finger('example_finger')
+    big = [GraspPlane.compute(finger, ContactShape.circle(f * finger.l2), 40, 40).outcome
+           for f in (MAX_SIZE_OVER_L2, 1e5, 1e6)]
+    assert np.array_equal(big[0], big[1]) and np.array_equal(big[0], big[2])
+    for shape in (ContactShape.point(), ContactShape.circle(MAX_SIZE_OVER_L2 * finger.l2),
+                  ContactShape.line(MAX_SIZE_OVER_L2 * finger.l2)):
+        shape.check_size(finger.l2)
 
 
 def test_contact_shape_constructors_validate():

@@ -246,6 +246,20 @@ def test_randomly_damaged_cache_never_raises(tmp_path):
         assert _arrays_equal(good, again)
 
 
+@pytest.mark.parametrize('where', ['name too long', 'a file', 'inside a file'])
+def test_unusable_cache_dir_is_skipped(tmp_path, caplog, where):
+    """A cache directory that cannot be used at all: computed as without a cache, logged."""
+    finger = load_finger('set2')
+    (tmp_path / 'file').write_text('not a directory')
+    folder = {'name too long': tmp_path / ('x' * 5000), 'a file': tmp_path / 'file',
+              'inside a file': tmp_path / 'file' / 'cache'}[where]
+    plane = GraspPlane.load_or_compute(finger, k2_steps=30, theta2_steps=20, cache_dir=folder)
+    assert _arrays_equal(plane, GraspPlane.compute(finger, k2_steps=30, theta2_steps=20))
+    assert 'cannot write grasp plane cache' in caplog.text
+    assert all(len(r.getMessage()) < 1000 for r in caplog.records)  # long paths are cut
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['file']  # no stray temporary file
+
+
 def test_cache_of_another_finger_is_not_used(tmp_path):
     """A file computed for another finger, under this finger's cache name, is not trusted."""
     set1, set2 = load_finger('set1'), load_finger('set2')
