@@ -301,7 +301,7 @@ class Bench:
         self.domain_id = domain_id
         self.node_cmd = node_cmd or [sys.executable, '-m', 'grasp_state_monitor.ros.node']
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
-        config = parameters.config_from_overrides(parameters.read_parameters_file(CONFIG))
+        config = parameters.config_from_files([CONFIG])
         self.settings = config.monitor.fingers[0]
         self.stream = GraspStream(self.settings.finger, self.settings.shape)
         self.joint_topic = '/' + config.joint_states_topic.lstrip('/')

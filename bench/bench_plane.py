@@ -31,7 +31,7 @@ from grasp_state_monitor.core.finger import Finger  # noqa: E402
 from grasp_state_monitor.core.plane import GraspPlane  # noqa: E402
 from grasp_state_monitor.core.prediction import predict  # noqa: E402
 from grasp_state_monitor.core.statics import contact_forces  # noqa: E402
-from grasp_state_monitor.supervision.config_file import load_finger_config  # noqa: E402
+from grasp_state_monitor.supervision.parameters import config_from_files  # noqa: E402
 import numpy as np  # noqa: E402
 
 GRID = 400
@@ -43,7 +43,7 @@ REPEAT = 3
 
 
 def _finger(name: str) -> Finger:
-    return load_finger_config(ROOT / 'config' / f'{name}.yaml').finger
+    return config_from_files([ROOT / 'config' / f'{name}.yaml']).monitor.fingers[0].finger
 
 
 def _best(fn: Any, repeat: int) -> float:

@@ -379,8 +379,7 @@ def _run_scripted(args: argparse.Namespace, config: Path) -> int:
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import Image, JointState
 
-    values = parameters.read_parameters_file(config)
-    node_config = parameters.config_from_overrides(values)
+    node_config = parameters.config_from_files([config])
     settings: FingerSettings = node_config.monitor.fingers[0]
     model = build_model(settings, PlaneSettings(80, 80, node_config.monitor.plane.cache_dir))
     script = FingerScript(model, args.duration)
@@ -486,8 +485,7 @@ def _write_scenario_files(scenario: Any, target: Path) -> tuple[Any, Path, bool]
     ours = parameters.config_from_overrides(values).monitor.fingers[0]
     bundled = default_config()
     if bundled.is_file():
-        theirs = parameters.config_from_overrides(
-            parameters.read_parameters_file(bundled)).monitor.fingers[0]
+        theirs = parameters.config_from_files([bundled]).monitor.fingers[0]
         if (theirs.finger, theirs.shape) == (ours.finger, ours.shape):
             return run, bundled, True
     config = target / 'config.yaml'
@@ -515,7 +513,7 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
     target = out / scenario.name
     run, config, bundled = _write_scenario_files(scenario, target)
     truth = run.truth
-    node_config = parameters.config_from_overrides(parameters.read_parameters_file(config))
+    node_config = parameters.config_from_files([config])
     settings: FingerSettings = node_config.monitor.fingers[0]
     name = settings.name
     epoch_s = EPOCH_NS * 1e-9

@@ -1,9 +1,10 @@
 r"""``grasp-state-plane``: compute a finger's grasp-state plane and export it.
 
-Reads a finger from a ROS 2 parameter file (:mod:`~grasp_state_monitor.supervision.config_file`),
-computes (or loads from the cache) its plane (:class:`~grasp_state_monitor.core.plane.GraspPlane`)
-and writes it as CSV (one row per grid state), as a figure (PNG) or as a JSON summary on
-stdout; without an output option it prints a short table::
+Reads a finger from a ROS 2 parameter file with the node's reader
+(:func:`~grasp_state_monitor.supervision.parameters.config_from_files`), computes (or loads
+from the cache) its plane (:class:`~grasp_state_monitor.core.plane.GraspPlane`) and writes it
+as CSV (one row per grid state), as a figure (PNG) or as a JSON summary on stdout; without an
+output option it prints a short table::
 
     grasp-state-plane --config config/set2.yaml --json
     grasp-state-plane --config config/set1.yaml --theta2-min -1.2 --theta2-max 3 --png set1.png
@@ -11,7 +12,9 @@ stdout; without an output option it prints a short table::
         --csv plane.csv
 
 Units: lengths in the finger's unit (m for a real finger), angles in radians, torques in
-N m, forces in N. Bad input is reported on stderr with exit code 2.
+N m, forces in N. Bad input is reported on stderr with exit code 2, naming the option (or
+the file and the parameter); the grid is bounded by the node's ``plane.*_steps`` limits, so
+that a run needs at most about 0.6 GB.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.plane import GraspPlane
 from grasp_state_monitor.errors import FingerConfigError
-from grasp_state_monitor.supervision.config_file import load_finger_config
+from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.supervisor import FingerSettings
 import numpy as np
 
 __all__ = ['CSV_HEADER', 'build_parser', 'main', 'plane_summary', 'write_csv']
@@ -62,10 +66,11 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument('--k1', type=float, metavar='K1',
                    help='proximal contact location for the f1 values (m; default l1/2)')
     g = p.add_argument_group('grid')
+    top = parameters.PLANE_STEPS_MAX
     g.add_argument('--k2-steps', type=int, default=400, metavar='N',
-                   help='grid cells along k2/l2 (default 400)')
+                   help=f'grid cells along k2/l2, 2..{top} (default 400)')
     g.add_argument('--theta2-steps', type=int, default=400, metavar='M',
-                   help='grid cells along theta2 (default 400)')
+                   help=f'grid cells along theta2, 2..{top} (default 400)')
     g = p.add_argument_group('output (default: a short summary table)')
     g.add_argument('--csv', metavar='FILE',
                    help='write one row per grid state: ' + ','.join(CSV_HEADER))
@@ -92,25 +97,74 @@ def _check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> No
         parser.error('--length applies only to --contact line')
 
 
-def _finger_and_shape(args: argparse.Namespace) -> tuple[str, Finger, ContactShape]:
-    config = load_finger_config(args.config, args.finger)
-    finger = config.finger
-    if args.theta2_min is not None or args.theta2_max is not None:
-        lo = finger.theta2_min if args.theta2_min is None else args.theta2_min
-        hi = finger.theta2_max if args.theta2_max is None else args.theta2_max
+class _OptionError(ValueError):
+    """A command-line value breaks a rule; the message names the option."""
+
+
+def _settings(args: argparse.Namespace) -> FingerSettings:
+    """Return the finger of the file that ``--finger`` names (the first if not given)."""
+    config = parameters.config_from_files([args.config])
+    if args.finger is None:
+        return config.monitor.fingers[0]
+    for settings in config.monitor.fingers:
+        if settings.name == args.finger:
+            return settings
+    raise _OptionError(f'--finger: unknown finger {args.finger!r} '
+                       f"(the file declares: {', '.join(config.fingers)})")
+
+
+def _check_grid(args: argparse.Namespace) -> None:
+    for option, name in (('--k2-steps', 'plane.k2_steps'),
+                         ('--theta2-steps', 'plane.theta2_steps')):
+        spec = next(s for s in parameters.node_specs() if s.name == name)
         try:
-            finger = finger.with_joint_limits(lo, hi)
-        except FingerConfigError as exc:
-            raise FingerConfigError(f'--theta2-min/--theta2-max: {exc}') from None
-    if args.torque is not None:
-        if not (math.isfinite(args.torque) and args.torque > 0.0):
-            raise ValueError(f'--torque: must be a finite number > 0 N m (got {args.torque})')
-        finger = finger.with_torque(args.torque)
-    shape = config.shape
-    if args.contact is not None:
+            parameters.check_value(spec, getattr(args, option[2:].replace('-', '_')))
+        except parameters.ParameterError as exc:
+            raise _OptionError(f'{option}: {exc.rule}') from None
+
+
+def _with_limits(finger: Finger, args: argparse.Namespace) -> Finger:
+    if args.theta2_min is None and args.theta2_max is None:
+        return finger
+    lo = finger.theta2_min if args.theta2_min is None else args.theta2_min
+    hi = finger.theta2_max if args.theta2_max is None else args.theta2_max
+    try:
+        return finger.with_joint_limits(lo, hi)
+    except FingerConfigError as exc:
+        raise _OptionError(f'--theta2-min/--theta2-max: {exc}') from None
+
+
+def _with_torque(finger: Finger, torque: float | None) -> Finger:
+    if torque is None:
+        return finger
+    top = parameters.TORQUE_MAX
+    if not (math.isfinite(torque) and 0.0 < torque <= top):
+        raise _OptionError(f'--torque: must be a finite number > 0 and <= {top:g} N m '
+                           f'(got {torque:g})')
+    return finger.with_torque(torque)
+
+
+def _shape(args: argparse.Namespace, settings: FingerSettings, finger: Finger) -> ContactShape:
+    if args.contact is None:
+        return settings.shape
+    option = {'circle': '--radius', 'line': '--length'}.get(args.contact, '--contact')
+    try:
         shape = ContactShape.from_mapping(
             {'shape': args.contact, 'radius': args.radius or 0.0, 'length': args.length or 0.0})
-    return config.name, finger, shape
+        shape.check_size(finger.l2)
+    except FingerConfigError as exc:
+        raise _OptionError(f'{option}: {exc}') from None
+    return shape
+
+
+def _finger_and_shape(args: argparse.Namespace) -> tuple[str, Finger, ContactShape]:
+    _check_grid(args)
+    settings = _settings(args)
+    finger = _with_torque(_with_limits(settings.finger, args), args.torque)
+    if args.k1 is not None and not 0.0 < args.k1 <= finger.l1:
+        raise _OptionError(f'--k1: k1 = {args.k1:g} must lie on the proximal phalanx '
+                           f'(0, {finger.l1:g}]')
+    return settings.name, finger, _shape(args, settings, finger)
 
 
 def _finite(value: float) -> float | None:

@@ -53,10 +53,9 @@ from grasp_state_monitor.bags.reader import (
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision.parameters import (
-    config_from_overrides,
+    config_from_files,
     NodeConfig,
     ParameterError,
-    read_parameters_file,
 )
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
@@ -127,9 +126,7 @@ def load_config(path: str | os.PathLike[str],
     """
     name = os.fspath(path)
     try:
-        values = read_parameters_file(name)
-        values.update(overrides or {})
-        return config_from_overrides(values)
+        return config_from_files([name], overrides)
     except ParameterError as exc:
         text = str(exc)
         raise ReplayError(text if text.startswith(name) else f'{name}: {text}') from None

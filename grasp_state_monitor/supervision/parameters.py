@@ -29,7 +29,7 @@ import os
 import re
 from typing import Any
 
-from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.contact import ContactShape, MAX_SIZE_OVER_L2
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 from grasp_state_monitor.supervision.supervisor import (
@@ -48,15 +48,21 @@ __all__ = [
     'ParamSpec',
     'ParameterError',
     'build_config',
+    'check_required',
     'check_value',
+    'clip',
+    'config_from_files',
     'config_from_overrides',
     'finger_specs',
     'flatten_parameters',
+    'fully_qualified_name',
     'node_specs',
     'parameter_table',
     'read_parameters_file',
     'resolve_values',
+    'section_applies',
     'table_rows',
+    'unknown_parameter',
 ]
 
 #: Default node name, and the key of its section in parameter files.
@@ -70,17 +76,47 @@ _IGNORED_PREFIXES = ('qos_overrides.',)
 _RESERVED_FINGER_NAMES = ('plane', 'qos_overrides', 'use_sim_time')
 _FINGER_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 
+#: Largest plane grid along each axis. The plane's trajectory table grows with the square of
+#: the larger side: 1000 x 1000 takes about 3 s and a 0.6 GB peak per finger (4000 x 4000:
+#: 42 s, 7 GB), which a hand controller recomputing at runtime can afford.
+PLANE_STEPS_MAX = 1000
+#: Longest parameter name, value and rule quoted in a rejection reason (characters).
+MAX_NAME_CHARS = 100
+MAX_VALUE_CHARS = 60
+MAX_REASON_CHARS = 300
+#: Largest actuation torque (N m): far above any finger, far below an overflow of the forces.
+TORQUE_MAX = 1e6
+
 _TYPES = ('bool', 'integer', 'double', 'string', 'double_array', 'string_array')
 _INF = math.inf
 
 
 class ParameterError(GraspStateError, ValueError):
-    """A parameter value breaks a rule; the message names the parameter and the rule."""
+    """A parameter value breaks a rule; the message names the parameter and the rule.
 
-    def __init__(self, name: str, rule: str) -> None:
-        super().__init__(f'{name}: {rule}')
+    Attributes:
+        name: The parameter (or, for a file that cannot be read, the file).
+        rule: The rule broken, with the value (clipped to :data:`MAX_REASON_CHARS`).
+        path: The parameter file that gave the value, or ''.
+    """
+
+    def __init__(self, name: str, rule: str, path: str = '') -> None:
         self.name = name
-        self.rule = rule
+        self.rule = clip(rule, MAX_REASON_CHARS)
+        self.path = path
+        where = f'{path}: ' if path else ''
+        super().__init__(f'{where}{clip(name, MAX_NAME_CHARS)}: {self.rule}')
+
+
+def clip(text: str, limit: int) -> str:
+    """Return ``text`` cut to about ``limit`` characters, saying how long it was.
+
+    >>> clip('x' * 1000, 10)
+    'xxxxxxxxxx... (1000 characters)'
+    """
+    if len(text) <= limit:
+        return text
+    return f'{text[:limit]}... ({len(text)} characters)'
 
 
 @dataclass(frozen=True)
@@ -99,6 +135,10 @@ class ParamSpec:
         choices: Allowed values of a string, or () for any.
         read_only: Whether it can only be set at start-up.
         default_from: Name of the parameter whose value is the default, or ''.
+        required: Whether a parameter file must give it (a node started without any file
+            still runs on the default).
+        required_if: ``(name, value)``: a parameter file must give it when parameter
+            ``name`` of the file has ``value``; () if never.
     """
 
     name: str
@@ -111,6 +151,8 @@ class ParamSpec:
     choices: tuple[str, ...] = ()
     read_only: bool = False
     default_from: str = ''
+    required: bool = False
+    required_if: tuple[str, str] = ()
 
     def __post_init__(self) -> None:
         """Check the spec itself."""
@@ -120,24 +162,32 @@ class ParamSpec:
     @property
     def constraints(self) -> str:
         """The rule in words, e.g. ``'> 0'``, ``'[0, 3.142]'``, ``'one of: point, circle'``."""
-        if self.choices:
-            return 'one of: ' + ', '.join(self.choices)
         parts = []
-        if self.minimum is not None:
-            parts.append(f"{'>' if self.exclusive_min else '>='} {self.minimum:g}")
-        if self.maximum is not None and math.isfinite(self.maximum):
-            parts.append(f'<= {self.maximum:g}')
-        text = ' and '.join(parts)
+        if self.choices:
+            parts.append('one of: ' + ', '.join(self.choices))
+        else:
+            bounds = []
+            if self.minimum is not None:
+                bounds.append(f"{'>' if self.exclusive_min else '>='} {self.minimum:g}")
+            if self.maximum is not None and math.isfinite(self.maximum):
+                bounds.append(f'<= {self.maximum:g}')
+            parts.append(' and '.join(bounds))
+        if self.required:
+            parts.append('required in a parameter file')
+        if self.required_if:
+            other = self.required_if[0].split('.', 1)[-1]
+            parts.append(f'required in a parameter file when {other} = {self.required_if[1]}')
         if self.read_only:
-            text = (text + '; ' if text else '') + 'read-only (set at start-up)'
-        return text
+            parts.append('read-only (set at start-up)')
+        return '; '.join(part for part in parts if part)
 
 
 def _double(name: str, default: float, description: str, lo: float | None = 0.0,
             hi: float | None = _INF, *, gt: bool = False, read_only: bool = False,
-            default_from: str = '') -> ParamSpec:
+            default_from: str = '', required: bool = False,
+            required_if: tuple[str, str] = ()) -> ParamSpec:
     return ParamSpec(name, 'double', default, description, lo, hi, gt, (), read_only,
-                     default_from)
+                     default_from, required, required_if)
 
 
 def _int(name: str, default: int, description: str, lo: int, hi: int, *,
@@ -174,9 +224,11 @@ def node_specs() -> list[ParamSpec]:
         _double('image_rate', 1.0, 'Rate of ~/<finger>/grasp_plane images (Hz); 0 disables',
                 0.0, 100.0, read_only=True),
         _int('image_size', 320, 'Width and height of the grasp_plane images (pixels)', 16, 4096),
-        _int('plane.k2_steps', 200, 'Grid cells of the precomputed plane along k2/l2', 2, 4000),
-        _int('plane.theta2_steps', 200, 'Grid cells of the precomputed plane along theta2',
-             2, 4000),
+        _int('plane.k2_steps', 200, 'Grid cells of the precomputed plane along k2/l2 (at '
+             f'{PLANE_STEPS_MAX} x {PLANE_STEPS_MAX}: about 3 s and 0.6 GB per finger)',
+             2, PLANE_STEPS_MAX),
+        _int('plane.theta2_steps', 200, 'Grid cells of the precomputed plane along theta2 '
+             f'(at most {PLANE_STEPS_MAX}, see plane.k2_steps)', 2, PLANE_STEPS_MAX),
         _str('plane.cache_dir', '',
              "Directory of the plane cache; '' = $GRASP_STATE_CACHE or "
              '~/.cache/grasp_state_monitor'),
@@ -200,22 +252,28 @@ def finger_specs(finger: str) -> list[ParamSpec]:
     s = f'{m}spring.'
     a = f'{m}actuator.'
     two_pi = 2.0 * math.pi
+    linkage, tendon, table = ((f'{t}type', kind) for kind in ('linkage', 'tendon', 'table'))
     return [
-        _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', gt=True),
-        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', gt=True),
-        _str(f'{t}type', 'linkage', 'Transmission: four-bar linkage, pulley-tendon or R table',
-             choices=('linkage', 'tendon', 'table')),
-        _double(f'{t}a', 0.05, 'Linkage: input link |O P1| (m)', gt=True),
-        _double(f'{t}b', 0.05, 'Linkage: coupler |P1 P2| (m)', gt=True),
-        _double(f'{t}c', 0.0167, 'Linkage: distal link |O1 P2| (m)', gt=True),
+        _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', gt=True, required=True),
+        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', gt=True, required=True),
+        ParamSpec(f'{t}type', 'string', 'linkage',
+                  'Transmission: four-bar linkage, pulley-tendon or R table',
+                  choices=('linkage', 'tendon', 'table'), required=True),
+        _double(f'{t}a', 0.05, 'Linkage: input link |O P1| (m)', gt=True, required_if=linkage),
+        _double(f'{t}b', 0.05, 'Linkage: coupler |P1 P2| (m)', gt=True, required_if=linkage),
+        _double(f'{t}c', 0.0167, 'Linkage: distal link |O1 P2| (m)', gt=True,
+                required_if=linkage),
         _double(f'{t}psi', math.pi / 2, 'Linkage: angle of link c on the distal phalanx (rad)',
-                -two_pi, two_pi),
-        _double(f'{t}r1', 0.01, 'Tendon: proximal pulley radius (m); R = -r2/r1', gt=True),
-        _double(f'{t}r2', 0.005, 'Tendon: distal pulley radius (m)', gt=True),
+                -two_pi, two_pi, required_if=linkage),
+        _double(f'{t}r1', 0.01, 'Tendon: proximal pulley radius (m); R = -r2/r1', gt=True,
+                required_if=tendon),
+        _double(f'{t}r2', 0.005, 'Tendon: distal pulley radius (m)', gt=True,
+                required_if=tendon),
         ParamSpec(f'{t}theta2_samples', 'double_array', [0.0, math.pi / 2],
-                  'Table: strictly increasing theta2 samples covering the joint range (rad)'),
+                  'Table: strictly increasing theta2 samples covering the joint range (rad)',
+                  required_if=table),
         ParamSpec(f'{t}R_samples', 'double_array', [-0.3, -0.3],
-                  'Table: transmission factor R at each theta2 sample'),
+                  'Table: transmission factor R at each theta2 sample', required_if=table),
         _double(f'{s}stiffness', 0.0,
                 'Distal spring stiffness K (N m/rad); T2 = -K (theta2 - rest_angle)'),
         _double(f'{s}rest_angle', 0.0, 'Spring rest angle (rad)', -two_pi, two_pi),
@@ -237,15 +295,17 @@ def finger_specs(finger: str) -> list[ParamSpec]:
                 -math.pi, math.pi),
         _double(f'{a}torque', 1.0,
                 'Configured actuation torque Ta (N m), used without a live actuator effort',
-                gt=True),
+                hi=TORQUE_MAX, gt=True),
         _double(f'{a}torque_min', 1.0, 'Smallest torque the advisor may recommend (N m)',
-                gt=True, default_from=f'{a}torque'),
+                hi=TORQUE_MAX, gt=True, default_from=f'{a}torque'),
         _double(f'{a}torque_max', 1.0, 'Largest torque the advisor may recommend (N m)',
-                gt=True, default_from=f'{a}torque'),
+                hi=TORQUE_MAX, gt=True, default_from=f'{a}torque'),
         _str(f'{p}contact.shape', 'point', 'Local object shape at the distal contact',
              choices=('point', 'circle', 'line')),
-        _double(f'{p}contact.radius', 0.0, 'Circle contact radius Rc (m), > 0 for a circle'),
-        _double(f'{p}contact.length', 0.0, 'Line contact length L (m), > 0 for a line'),
+        _double(f'{p}contact.radius', 0.0,
+                f'Circle contact radius Rc (m), > 0 and <= {MAX_SIZE_OVER_L2:g} l2 for a circle'),
+        _double(f'{p}contact.length', 0.0,
+                f'Line contact length L (m), > 0 and <= {MAX_SIZE_OVER_L2:g} l2 for a line'),
         _str(f'{p}joints.proximal', f'{finger}_joint_1',
              'Joint state name of the proximal joint (theta1, rad)'),
         _str(f'{p}joints.distal', f'{finger}_joint_2',
@@ -292,7 +352,7 @@ def table_rows(finger: str = '<finger>') -> list[tuple[str, str, str, str, str]]
 
 
 def _got(value: Any) -> str:
-    return f'got {value!r}'
+    return f'got {clip(repr(value), MAX_VALUE_CHARS)}'
 
 
 def _number(spec: ParamSpec, value: Any) -> float:
@@ -384,6 +444,15 @@ def _ignored(name: str) -> bool:
     return name in IGNORED_PARAMETERS or name.startswith(_IGNORED_PREFIXES)
 
 
+def unknown_parameter(name: str, known: Iterable[str]) -> ParameterError:
+    """Return the error for a name not in the table, with the closest known name."""
+    if not name:
+        return ParameterError("''", 'a parameter name must not be empty')
+    close = difflib.get_close_matches(name[:MAX_NAME_CHARS], sorted(known), n=1, cutoff=0.75)
+    hint = f' (did you mean {close[0]}?)' if close else ''
+    return ParameterError(name, f'unknown parameter{hint}')
+
+
 def resolve_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """Complete and check a flat mapping of parameter values (e.g. from a parameter file).
 
@@ -402,9 +471,7 @@ def resolve_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
     known = {spec.name for spec in table}
     for name in overrides:
         if name not in known and not _ignored(name):
-            close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.75)
-            hint = f' (did you mean {close[0]}?)' if close else ''
-            raise ParameterError(name, f'unknown parameter{hint}')
+            raise unknown_parameter(name, known)
     values: dict[str, Any] = {}
     for spec in table:
         if spec.name in overrides:
@@ -471,6 +538,7 @@ def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
                              str(exc).split(': ', 1)[-1]) from None
     try:
         shape = ContactShape.from_mapping(_nested(values, f'{p}contact.'))
+        shape.check_size(finger.l2)
     except FingerConfigError as exc:
         field_name, _, rule = str(exc).partition(': ')
         raise ParameterError(p + field_name, rule) from None
@@ -568,26 +636,162 @@ _Loader.add_implicit_resolver(
 )
 
 
-def read_parameters_file(path: str | os.PathLike[str],
-                         node_name: str = NODE_NAME) -> dict[str, Any]:
-    """Read the flat parameter values of ``node_name`` (or ``/**``) from a ROS 2 YAML file.
-
-    Raises:
-        ParameterError: if the file cannot be read or has no section for the node.
-    """
-    name = os.fspath(path)
+def _load_yaml(name: str) -> Any:
+    """Parse a YAML file; raise ParameterError naming the file (and the line) if it fails."""
     try:
         with open(name, encoding='utf-8') as fh:
-            doc = yaml.load(fh, Loader=_Loader)
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError(name, f'cannot read the parameter file ({exc})') from None
-    if not isinstance(doc, Mapping):
-        raise ParameterError(name, 'not a ROS 2 parameter file (expected a mapping)')
+            text = fh.read()
+    except FileNotFoundError:
+        raise ParameterError(name, 'file not found') from None
+    except UnicodeDecodeError as exc:
+        raise ParameterError(name, f'cannot read the parameter file (not UTF-8 text: byte '
+                                   f'{exc.start} is {exc.object[exc.start]:#04x})') from None
+    except OSError as exc:
+        raise ParameterError(name, 'cannot read the parameter file '
+                                   f'({exc.strerror or exc})') from None
+    try:
+        return yaml.load(text, Loader=_Loader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        problem = getattr(exc, 'problem', None) or str(exc)
+        raise ParameterError(name, f'YAML syntax error{where}: {problem}') from None
+
+
+def fully_qualified_name(node_name: str = NODE_NAME, namespace: str = '/') -> str:
+    """Return the node's fully qualified name, e.g. ``/grasp_state_monitor``."""
+    return namespace.rstrip('/') + '/' + node_name
+
+
+def section_applies(key: str, fqn: str) -> bool:
+    """Whether the section ``key`` of a parameter file applies to the node ``fqn``.
+
+    As in ROS 2: the key names the node (a leading ``/`` is optional), ``/*`` matches one
+    name token and ``/**`` any number of them.
+
+    >>> [section_applies(k, '/grasp_state_monitor') for k in
+    ...  ('/**', 'grasp_state_monitor', '/**/grasp_state_monitor', 'other', '/robot/*')]
+    [True, True, True, False, False]
+    """
+    pattern = key if key.startswith('/') else '/' + key
+    regex = re.escape(pattern).replace(r'/\*\*', '(?:/[^/]+)*').replace(r'/\*', '/[^/]+')
+    return re.fullmatch(regex, fqn) is not None
+
+
+def read_parameters_file(path: str | os.PathLike[str], node_name: str = NODE_NAME,
+                         namespace: str = '/') -> dict[str, Any]:
+    """Read the flat parameter values that a ROS 2 YAML file gives the node.
+
+    Every section that applies to the node (:func:`section_applies`: its name, ``/**``...)
+    is read, in file order, a later one overriding an earlier one, as ROS 2 does.
+
+    Args:
+        path: The parameter file.
+        node_name: Name of the node.
+        namespace: Namespace of the node.
+
+    Raises:
+        ParameterError: naming the file and the problem: missing or unreadable file, YAML
+            syntax error (with its line), not a mapping of node sections, no section for the
+            node, a section without a ``ros__parameters`` mapping.
+    """
+    name = os.fspath(path)
+    doc = _load_yaml(name)
+    if not isinstance(doc, Mapping) or not doc:
+        raise ParameterError(name, 'not a ROS 2 parameter file: expected a mapping of node '
+                                   f'name to ros__parameters (got {_kind(doc)})')
+    fqn = fully_qualified_name(node_name, namespace)
+    keys = [str(key) for key in doc]
+    ours = [key for key in keys if section_applies(key, fqn)]
+    if not ours:
+        shown = node_name if namespace == '/' else fqn
+        raise ParameterError(name, f"no section for node '{shown}' or '/**' (the file has: "
+                                   f"{', '.join(keys)})")
     values: dict[str, Any] = {}
-    for key in ('/**', node_name, '/' + node_name):
-        section = doc.get(key)
-        if isinstance(section, Mapping) and isinstance(section.get('ros__parameters'), Mapping):
-            values.update(flatten_parameters(section['ros__parameters']))
-    if not values and not any(k in doc for k in ('/**', node_name, '/' + node_name)):
-        raise ParameterError(name, f"no section for node '{node_name}' or '/**'")
+    for key, section in doc.items():
+        if str(key) not in ours:
+            continue
+        if not isinstance(section, Mapping) or 'ros__parameters' not in section:
+            raise ParameterError(name, f"no ros__parameters under node '{key}'")
+        params = section['ros__parameters']
+        if not isinstance(params, Mapping):
+            raise ParameterError(name, f'{key}.ros__parameters: must be a mapping of parameter '
+                                       f'names to values (got {_kind(params)})')
+        values.update(flatten_parameters(params))
     return values
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return 'nothing'
+    return f'{type(value).__name__} {clip(repr(value), MAX_VALUE_CHARS)}'
+
+
+def check_required(given: Mapping[str, Any]) -> None:
+    """Check that parameter values read from files give every required parameter.
+
+    Each finger must give its model lengths ``model.l1``, ``model.l2``, its
+    ``model.transmission.type`` and the fields of that transmission (``a``, ``b``, ``c``,
+    ``psi`` for a linkage...): a default finger is no description of a real one. A node
+    started without any parameter file runs on the defaults of the table.
+
+    Raises:
+        ParameterError: naming the first missing parameter.
+    """
+    fingers = _check_fingers(given.get('fingers', list(DEFAULT_FINGERS)))
+    for spec in parameter_table(fingers):
+        if spec.name in given:
+            continue
+        if spec.required:
+            raise ParameterError(spec.name, 'missing: a parameter file must give it')
+        if spec.required_if and given.get(spec.required_if[0]) == spec.required_if[1]:
+            raise ParameterError(spec.name, f'missing: a {spec.required_if[1]} transmission '
+                                            'needs it')
+
+
+def _source(exc: ParameterError, sources: Mapping[str, str], files: Sequence[str]) -> str:
+    """Return the file that gave the parameter of ``exc`` (every file if unknown)."""
+    base = exc.name.split('[', 1)[0]
+    if base in sources:
+        return sources[base]
+    under = [f for n, f in sources.items() if n.startswith(base + '.')]
+    return under[-1] if under else ', '.join(files)
+
+
+def config_from_files(paths: Sequence[str | os.PathLike[str]],
+                      overrides: Mapping[str, Any] | None = None, node_name: str = NODE_NAME,
+                      namespace: str = '/') -> NodeConfig:
+    """Read parameter files (later ones override earlier ones) and build the configuration.
+
+    This is the one reader of parameter files: the node (for its ``--params-file``
+    arguments), the replay, the demo and ``grasp-state-plane`` all use it.
+
+    Args:
+        paths: The files, in the order given to the node.
+        overrides: Flat values that replace the files' (like ``--ros-args -p``).
+        node_name: Name of the node the files are read for.
+        namespace: Its namespace.
+
+    Raises:
+        ParameterError: with the file first, e.g.
+            ``config/bad.yaml: finger.model.l2: must be > 0 (got -1)``; see
+            :func:`read_parameters_file`, :func:`check_required`, :func:`resolve_values` and
+            :func:`build_config` for the rules.
+    """
+    files = [os.fspath(p) for p in paths]
+    given: dict[str, Any] = {}
+    sources: dict[str, str] = {}
+    for name in files:
+        values = read_parameters_file(name, node_name, namespace)
+        sources.update(dict.fromkeys(values, name))
+        given.update(values)
+    given.update(overrides or {})
+    try:
+        values = resolve_values(given)
+        if files:
+            check_required(given)
+        return build_config(values)
+    except ParameterError as exc:
+        if not files:
+            raise
+        raise ParameterError(exc.name, exc.rule, _source(exc, sources, files)) from None

@@ -7,11 +7,12 @@ from pathlib import Path
 import subprocess
 import sys
 
-from grasp_state_monitor.cli.plane import CSV_HEADER, main
+from grasp_state_monitor.cli.plane import CSV_HEADER, main, PROG
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.plane import GraspPlane
 from grasp_state_monitor.core.statics import contact_forces
-from grasp_state_monitor.supervision.config_file import load_finger_config
+from grasp_state_monitor.supervision.parameters import config_from_files
+from grasp_state_monitor.supervision.supervisor import FingerSettings
 from grasp_state_monitor.viz.plotting import (
     OUTCOME_COLOURS,
     outcome_palette,
@@ -31,6 +32,11 @@ N, M = 60, 60
 GRID = ['--k2-steps', str(N), '--theta2-steps', str(M)]
 VOCABULARY = {o.value for o in Outcome}
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
+
+
+def first_finger(path: Path) -> FingerSettings:
+    """The first finger of a parameter file, read with the node's reader."""
+    return config_from_files([path]).monitor.fingers[0]
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:
@@ -102,7 +108,7 @@ def test_csv_has_one_row_per_grid_state(outputs, name: str):
 
 @pytest.mark.parametrize('name', TABLE_1)
 def test_csv_forces_are_those_of_the_statics_at_half_l1(outputs, name: str):
-    finger = load_finger_config(CONFIG_DIR / f'{name}.yaml').finger
+    finger = first_finger(CONFIG_DIR / f'{name}.yaml').finger
     _, rows = read_csv(outputs[name]['csv'])
     for row in rows[::397]:
         u, th, f1, f2 = (float(x) for x in row[:4])
@@ -188,7 +194,7 @@ def test_no_cache_writes_nothing(capsys, tmp_path: Path, monkeypatch):
 
 def test_stiff_spring_degenerates_inside_the_range(capsys, tmp_path: Path):
     path = spring_config(tmp_path)
-    finger = load_finger_config(path).finger
+    finger = first_finger(path).finger
     ta = finger.actuator.torque
     th = np.linspace(finger.theta2_min, finger.theta2_max, 2001)
     excess = finger.spring.torque(th) / ta - (1.0 + finger.R(th))
@@ -224,7 +230,7 @@ def test_overrides(capsys, tmp_path: Path):
     assert len(rows) == 20 * 30
     thetas = [float(r[1]) for r in rows]
     assert min(thetas) > -1.2 and max(thetas) < 3.0
-    finger = load_finger_config(CONFIG_DIR / 'set1.yaml').finger
+    finger = first_finger(CONFIG_DIR / 'set1.yaml').finger
     u, th, f1 = (float(x) for x in rows[123][:3])
     expected, _ = contact_forces(finger, 0.25, u * finger.l2, th, torque=1.5)
     assert f1 == pytest.approx(float(expected), rel=1e-12)
@@ -257,7 +263,7 @@ def test_summary_table(capsys):
     (['--theta2-min', '1.0', '--theta2-max', '0.5'], 'theta2_min: must be < theta2_max'),
     (['--theta2-max', '4'], 'theta2_max: must be <= 3.14159'),
     (['--torque', '-1'], '--torque: must be a finite number > 0'),
-    (['--k2-steps', '1'], 'grid must be at least 2 x 2'),
+    (['--k2-steps', '1'], '--k2-steps: must be >= 2 (got 1)'),
     (['--k1', '5'], 'must lie on the proximal phalanx'),
     (['--finger', 'thumb'], "unknown finger 'thumb'"),
     (['--k2-steps', 'many'], "invalid int value: 'many'"),
@@ -270,6 +276,49 @@ def test_bad_options_exit_2(capsys, argv: list[str], message: str):
     assert out == ''
 
 
+@pytest.mark.parametrize(('argv', 'message'), [
+    # Grids beyond the node's limit (10^5 x 2 asked for a 298 GiB table).
+    (['--k2-steps', '100000', '--theta2-steps', '2'], '--k2-steps: must be <= 1000 (got 100000)'),
+    (['--theta2-steps', '4000'], '--theta2-steps: must be <= 1000 (got 4000)'),
+    (['--k2-steps', str(10 ** 30)], '--k2-steps: must be <= 1000 (got 1e+30)'),
+    (['--theta2-steps', '-5'], '--theta2-steps: must be >= 2 (got -5)'),
+    # Shapes far larger than the finger (Rc = 1e308 overflowed).
+    (['--contact', 'circle', '--radius', '1e308'],
+     '--radius: contact.radius: must be <= 10000 l2 = 6666.67 for this finger (got 1e+308)'),
+    (['--contact', 'circle', '--radius', 'inf'], '--radius: contact.radius: must be a finite'),
+    (['--contact', 'line', '--length', '1e308'],
+     '--length: contact.length: must be <= 10000 l2 = 6666.67 for this finger (got 1e+308)'),
+    (['--contact', 'line', '--length', 'nan'], '--length: contact.length: must be a finite'),
+    (['--torque', '1e308'], '--torque: must be a finite number > 0 and <= 1e+06 N m (got 1e+308)'),
+    (['--torque', 'nan'], '--torque: must be a finite number > 0'),
+    (['--theta2-min=-1e-300', '--theta2-max=1e-300'],
+     '--theta2-min/--theta2-max: theta2_max: must exceed theta2_min by at least 0.001 rad'),
+    (['--theta2-min', 'nan'], '--theta2-min/--theta2-max: theta2_min: must be'),
+    (['--k1', '0'], '--k1: k1 = 0 must lie on the proximal phalanx (0, 1]'),
+    (['--k1', 'nan'], '--k1: k1 = nan must lie on the proximal phalanx'),
+    (['--finger', 'thumb'], "--finger: unknown finger 'thumb' (the file declares: finger)"),
+])
+@pytest.mark.filterwarnings('error')  # no overflow warnings either
+def test_nonsense_exits_2_naming_the_option(capsys, argv: list[str], message: str):
+    code, out, err = run(capsys, '--config', str(CONFIG_DIR / 'set1.yaml'), '--no-cache', *argv)
+    assert (code, out) == (2, '')
+    assert f'{PROG}: error: {message}' in err
+    assert 'Traceback' not in err
+
+
+def test_largest_grid_runs_in_bounded_memory(tmp_path: Path):
+    # 1000 x 2 (the thinnest grid at the limit) needs a 2000 x 2000 trajectory table.
+    code = ('import resource, sys\n'
+            'from grasp_state_monitor.cli.plane import main\n'
+            "sys.exit(main(['--config', 'config/set1.yaml', '--k2-steps', '1000',\n"
+            "               '--theta2-steps', '2', '--no-cache', '--json']))\n")
+    limit = 'import resource; resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))\n'
+    out = subprocess.run([sys.executable, '-c', limit + code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)['grid']['k2_steps'] == 1000
+
+
 def test_bad_config_exit_2_names_the_file(capsys, tmp_path: Path):
     doc = yaml.safe_load((CONFIG_DIR / 'set1.yaml').read_text())
     doc['grasp_state_monitor']['ros__parameters']['finger']['model']['l2'] = -1
@@ -278,7 +327,7 @@ def test_bad_config_exit_2_names_the_file(capsys, tmp_path: Path):
     code, out, err = run(capsys, '--config', str(path), '--no-cache', '--json')
     assert code == 2
     assert str(path) in err
-    assert "finger 'finger': model.l2: must be > 0 (got -1)" in err
+    assert f'{path}: finger.model.l2: must be > 0 (got -1)' in err
     assert 'Traceback' not in err and out == ''
     code, _, err = run(capsys, '--config', str(tmp_path / 'absent.yaml'))
     assert code == 2 and 'absent.yaml: file not found' in err
@@ -301,7 +350,7 @@ def test_help_exits_0(capsys):
 
 @pytest.fixture(scope='module')
 def set2_plane() -> GraspPlane:
-    config = load_finger_config(CONFIG_DIR / 'set2.yaml')
+    config = first_finger(CONFIG_DIR / 'set2.yaml')
     return GraspPlane.compute(config.finger, config.shape, 80, 80)
 
 
@@ -375,10 +424,10 @@ def test_raster_path_does_not_import_matplotlib():
     code = (
         'import sys\n'
         'from grasp_state_monitor.cli import plane as cli\n'
-        'from grasp_state_monitor.supervision.config_file import load_finger_config\n'
+        'from grasp_state_monitor.supervision.parameters import config_from_files\n'
         'from grasp_state_monitor.core.plane import GraspPlane\n'
         'from grasp_state_monitor.viz.plotting import overlay_state, render_plane_rgb\n'
-        "c = load_finger_config('config/set1.yaml')\n"
+        "c = config_from_files(['config/set1.yaml']).monitor.fingers[0]\n"
         'p = GraspPlane.compute(c.finger, c.shape, 20, 20)\n'
         'overlay_state(render_plane_rgb(p), p, 0.5, 0.5, path=[[0.5, 0.5], [0.6, 0.6]])\n'
         "assert 'matplotlib' not in sys.modules, 'matplotlib was imported'\n"

@@ -8,15 +8,16 @@ from pathlib import Path
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.supervision import parameters
-from grasp_state_monitor.supervision.config_file import load_finger_config
 from grasp_state_monitor.supervision.parameters import (
     check_value,
+    config_from_files,
     config_from_overrides,
     ParameterError,
     ParamSpec,
     resolve_values,
 )
 import pytest
+import yaml
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
@@ -80,13 +81,15 @@ def test_other_fingers_get_their_own_default_names() -> None:
 
 
 @pytest.mark.parametrize('name', ['set1', 'set2', 'soft_gripper', 'example_finger'])
-def test_config_files_build_the_same_finger_as_the_file_reader(name: str) -> None:
+def test_config_files_build_the_finger_the_file_describes(name: str) -> None:
     path = CONFIG / f'{name}.yaml'
     config = config_from_overrides(parameters.read_parameters_file(path))
     settings = config.monitor.fingers[0]
-    expected = load_finger_config(path)
-    assert settings.finger.digest() == expected.finger.digest()
-    assert settings.shape == expected.shape
+    section = yaml.safe_load(path.read_text())['grasp_state_monitor']['ros__parameters']
+    expected = Finger.from_mapping(section['finger']['model'])
+    assert settings.finger.digest() == expected.digest()
+    assert settings.shape == ContactShape.from_mapping(section['finger'].get('contact', {}))
+    assert parameters.config_from_files([path]) == config
 
 
 def test_defaults_from_other_parameters() -> None:
@@ -189,7 +192,7 @@ def test_settings_and_node_values() -> None:
     assert config.monitor.plane.k2_steps == 80 and config.monitor.plane.theta2_steps == 200
     assert config.image_rate == 0.0 and config.joint_states_topic == 'joint_states'
     assert settings.finger == Finger.from_mapping(
-        load_finger_config(CONFIG / 'set1.yaml').finger.to_mapping())
+        config_from_files([CONFIG / 'set1.yaml']).monitor.fingers[0].finger.to_mapping())
     assert 'use_sim_time' not in config.values
 
 
@@ -225,5 +228,7 @@ def test_read_parameters_file(tmp_path: Path) -> None:
         bad = tmp_path / 'other.yaml'
         bad.write_text('other_node:\n  ros__parameters: {x: 1}\n')
         parameters.read_parameters_file(bad)
-    with pytest.raises(ParameterError, match='cannot read the parameter file'):
+    with pytest.raises(ParameterError, match='missing.yaml: file not found'):
         parameters.read_parameters_file(tmp_path / 'missing.yaml')
+    with pytest.raises(ParameterError, match='cannot read the parameter file'):
+        parameters.read_parameters_file(tmp_path)
