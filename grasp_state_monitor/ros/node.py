@@ -41,6 +41,7 @@ is paused; staleness is judged with the node clock (``use_sim_time`` follows /cl
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 import math
 import sys
 import threading
@@ -75,7 +76,9 @@ from rcl_interfaces.msg import (
 )
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -92,8 +95,12 @@ from std_msgs.msg import (
     MultiArrayLayout,
     String,
 )
+import yaml
 
-__all__ = ['ConfigurationError', 'GraspStateMonitorNode', 'main', 'parameter_descriptor']
+RCLError = _rclpy.RCLError
+
+__all__ = ['ConfigurationError', 'GraspStateMonitorNode', 'RosArgs', 'check_params_files', 'main',
+           'parameter_descriptor', 'ros_args']
 
 #: Seconds between two log lines about input problems.
 PROBLEM_LOG_PERIOD_S = 2.0
@@ -107,6 +114,17 @@ _PARAMETER_TYPES = {
     'string': Parameter.Type.STRING,
     'double_array': Parameter.Type.DOUBLE_ARRAY,
     'string_array': Parameter.Type.STRING_ARRAY,
+}
+
+#: The parameter types in words, for rejection reasons (by table type and rclpy type name).
+_TYPE_WORDS = {
+    'bool': 'true or false', 'integer': 'an integer',
+    'double': 'a double (a number with a decimal point)', 'string': 'a string',
+    'double_array': 'a list of doubles', 'string_array': 'a list of strings',
+    'NOT_SET': 'no value', 'BOOL': 'a bool', 'INTEGER': 'an integer', 'DOUBLE': 'a double',
+    'STRING': 'a string', 'BYTE_ARRAY': 'a byte array', 'BOOL_ARRAY': 'a list of bools',
+    'INTEGER_ARRAY': 'a list of integers', 'DOUBLE_ARRAY': 'a list of doubles',
+    'STRING_ARRAY': 'a list of strings',
 }
 
 #: Reliable, transient-local, depth 1: late joiners get the latest value.
@@ -143,6 +161,11 @@ def parameter_descriptor(spec: ParamSpec) -> ParameterDescriptor:
             descriptor.integer_range = [
                 IntegerRange(from_value=int(spec.minimum), to_value=top_int, step=1)]
     return descriptor
+
+
+def _plain(value: Any) -> Any:
+    """Return a parameter value as plain Python (rclpy gives arrays as array.array)."""
+    return value.tolist() if hasattr(value, 'tolist') else value
 
 
 def _stamp_s(msg: Any, now_s: float) -> float:
@@ -297,6 +320,47 @@ class GraspStateMonitorNode(Node):
         """The supervisor this node drives."""
         return self._sup
 
+    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
+        """Set parameters as rclpy does, first refusing unknown names and wrong types.
+
+        rclpy's own reasons for those do not name the parameter, and an empty name passes
+        its check on undeclared names; here the reason names the parameter (clipped).
+        """
+        refused = self._screen(parameter_list)
+        if refused is not None:
+            return refused
+        return super().set_parameters_atomically(parameter_list)
+
+    def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
+        """Set parameters one by one (see :meth:`set_parameters_atomically`)."""
+        return [self.set_parameters_atomically([param]) for param in parameter_list]
+
+    def _screen(self, params: Sequence[Parameter]) -> SetParametersResult | None:
+        table = getattr(self, '_table', None)
+        if table is None:
+            return None
+        for param in params:
+            spec = table.get(param.name)
+            if spec is None:
+                if param.name and self.has_parameter(param.name):
+                    continue  # rclpy's own (use_sim_time, qos_overrides...)
+                return self._reject(parameters.unknown_parameter(param.name, table))
+            if param.type_ != _PARAMETER_TYPES[spec.param_type]:
+                got = parameters.clip(repr(_plain(param.value)), parameters.MAX_VALUE_CHARS)
+                return self._reject(ParameterError(
+                    spec.name, f'must be {_TYPE_WORDS[spec.param_type]} '
+                               f'(got {_TYPE_WORDS.get(param.type_.name, param.type_.name)} '
+                               f'{got})'))
+            try:
+                parameters.check_value(spec, param.value)
+            except ParameterError as exc:
+                return self._reject(exc)
+        return None
+
+    def _reject(self, exc: ParameterError) -> SetParametersResult:
+        self.get_logger().warning(f'parameter change rejected: {exc}')
+        return SetParametersResult(successful=False, reason=str(exc))
+
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         ours = [p for p in params if p.name in self._table]
         if not ours:
@@ -307,12 +371,13 @@ class GraspStateMonitorNode(Node):
         try:
             config = parameters.build_config(parameters.resolve_values(values))
         except ParameterError as exc:
-            self.get_logger().warning(f'parameter change rejected: {exc}')
-            return SetParametersResult(successful=False, reason=str(exc))
+            return self._reject(exc)
         self._config = config
         for name in self._sup.apply_config(config.monitor):
             self._worker.submit(config.monitor.finger(name), config.monitor.plane)
-        changes = ', '.join(f'{p.name} = {p.value!r}' for p in ours)
+        changes = ', '.join(
+            f'{p.name} = {parameters.clip(repr(_plain(p.value)), parameters.MAX_VALUE_CHARS)}'
+            for p in ours)
         self.get_logger().info(f'parameters changed: {changes}')
         return SetParametersResult(successful=True)
 
@@ -439,22 +504,126 @@ class GraspStateMonitorNode(Node):
         super().destroy_node()
 
 
+@dataclass
+class RosArgs:
+    """What the node's command line gives to its parameters (see :func:`ros_args`).
+
+    Attributes:
+        params_files: The ``--params-file`` files, in order.
+        overrides: The ``-p name:=value`` values (YAML-parsed, as ROS 2 does).
+        node_name: The node name (``-r __node:=...``), else the default.
+        namespace: The namespace (``-r __ns:=...``), else ``/``.
+    """
+
+    params_files: list[str] = field(default_factory=list)
+    overrides: dict[str, Any] = field(default_factory=dict)
+    node_name: str = parameters.NODE_NAME
+    namespace: str = '/'
+
+
+def ros_args(argv: Sequence[str]) -> RosArgs:
+    """Pick the parameter files, ``-p`` values and node name out of ``--ros-args`` blocks.
+
+    Malformed arguments are left to rclpy, which refuses them.
+    """
+    out = RosArgs()
+    inside = False
+    items = list(argv)
+    for i, arg in enumerate(items):
+        if arg == '--ros-args':
+            inside = True
+        elif arg == '--':
+            inside = False
+        elif inside and i + 1 < len(items):
+            value = items[i + 1]
+            if arg == '--params-file':
+                out.params_files.append(value)
+            elif arg in ('-p', '--param') and ':=' in value:
+                name, _, text = value.partition(':=')
+                out.overrides[name] = _yaml_value(text)
+            elif arg in ('-r', '--remap') and value.startswith(('__node:=', '__ns:=')):
+                key, _, text = value.partition(':=')
+                if key == '__node':
+                    out.node_name = text
+                else:
+                    out.namespace = text
+    return out
+
+
+def _yaml_value(text: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def _refuse(message: str) -> int:
+    print(f'[FATAL] [{parameters.NODE_NAME}]: refusing to start: {message}', file=sys.stderr)
+    return 1
+
+
+def check_params_files(argv: Sequence[str]) -> str | None:
+    """Read the node's parameter files with the node's reader, before rclpy does.
+
+    Returns:
+        None if they are good (or there are none), else the reason, naming the file.
+    """
+    given = ros_args(argv)
+    if not given.params_files:
+        return None
+    try:
+        parameters.config_from_files(given.params_files, given.overrides, given.node_name,
+                                     given.namespace)
+    except ParameterError as exc:
+        return str(exc)
+    return None
+
+
+def _init(args: list[str] | None) -> str | None:
+    """rclpy.init; the reason (naming the parameter files) if rclpy refuses the arguments."""
+    try:
+        rclpy.init(args=args)
+    except RCLError as exc:
+        files = ros_args(sys.argv if args is None else args).params_files
+        detail = str(exc).replace('failed to initialize rcl: ', '').split(', at /')[0]
+        where = f"{', '.join(files)}: " if files else ''
+        return f'{where}rclpy refused the arguments: {detail.strip()}'
+    return None
+
+
+def _create_node() -> GraspStateMonitorNode | None:
+    """Create the node; None (the reason printed) if its parameters or name are refused."""
+    try:
+        return GraspStateMonitorNode()
+    except ConfigurationError:
+        return None  # logged with fatal by the node
+    except (ParameterException, NameValidationException) as exc:
+        _refuse(f'rclpy refused the node: {parameters.clip(str(exc), 300)}')
+        return None
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the node until Ctrl-C or SIGTERM.
+
+    The ``--params-file`` files are first read and validated with the node's own reader
+    (:func:`~grasp_state_monitor.supervision.parameters.config_from_files`), so that a bad
+    file is refused with the file, the parameter and the rule, as the offline tools do.
 
     Args:
         args: Command-line arguments (``--ros-args ...``); ``sys.argv`` if None.
 
     Returns:
-        0 after a clean shutdown, 1 if the parameters were refused.
+        0 after a clean shutdown, 1 if the parameters or the arguments were refused.
     """
+    problem = check_params_files(sys.argv if args is None else args) or _init(args)
+    if problem is not None:
+        return _refuse(problem)
     node: GraspStateMonitorNode | None = None
     try:
-        rclpy.init(args=args)
-        node = GraspStateMonitorNode()
+        node = _create_node()
+        if node is None:
+            return 1
         rclpy.spin(node)
-    except ConfigurationError:
-        return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:

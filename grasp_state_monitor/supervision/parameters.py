@@ -472,6 +472,9 @@ def resolve_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
     for name in overrides:
         if name not in known and not _ignored(name):
             raise unknown_parameter(name, known)
+    if not isinstance(overrides.get('use_sim_time', False), bool):  # rclpy would raise
+        raise ParameterError('use_sim_time',
+                             f"must be true or false ({_got(overrides['use_sim_time'])})")
     values: dict[str, Any] = {}
     for spec in table:
         if spec.name in overrides:
@@ -718,7 +721,21 @@ def read_parameters_file(path: str | os.PathLike[str], node_name: str = NODE_NAM
             raise ParameterError(name, f'{key}.ros__parameters: must be a mapping of parameter '
                                        f'names to values (got {_kind(params)})')
         values.update(flatten_parameters(params))
+    for key, value in values.items():
+        _check_list(name, key, value)
     return values
+
+
+def _check_list(path: str, name: str, value: Any) -> None:
+    """Refuse a list mixing value types, as the ROS 2 parameter parser does."""
+    if not isinstance(value, list):
+        return
+    kinds = {type(item).__name__ for item in value}
+    if len(kinds) > 1:
+        hint = '; write 1.0 for a double' if kinds == {'int', 'float'} else ''
+        raise ParameterError(name, f"must be a list of one type, as ROS 2 requires (got "
+                                   f"{', '.join(sorted(kinds))} in {_got(value)[4:]}{hint})",
+                             path)
 
 
 def _kind(value: Any) -> str:

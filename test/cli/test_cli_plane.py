@@ -35,7 +35,7 @@ PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 
 def first_finger(path: Path) -> FingerSettings:
-    """The first finger of a parameter file, read with the node's reader."""
+    """Return the first finger of a parameter file, read with the node's reader."""
     return config_from_files([path]).monitor.fingers[0]
 
 

@@ -25,7 +25,13 @@ from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.prediction import predict
 from grasp_state_monitor.core.sliding import ContactFamily
-from grasp_state_monitor.ros.node import ConfigurationError, GraspStateMonitorNode
+from grasp_state_monitor.ros.node import (
+    check_params_files,
+    ConfigurationError,
+    GraspStateMonitorNode,
+    ros_args,
+    RosArgs,
+)
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.supervisor import GRASP_STATE_LABEL
 import numpy as np
@@ -268,6 +274,81 @@ def test_bad_file_makes_the_node_exit_1(tmp_path: Path, old: str, new: str,
     assert 'Traceback' not in output
 
 
+def _run_node(*ros_args: str) -> tuple[int, str]:
+    proc = subprocess.run(
+        [sys.executable, '-m', 'grasp_state_monitor.ros.node', '--ros-args', *ros_args],
+        env=_node_env(), capture_output=True, text=True, timeout=60)
+    return proc.returncode, proc.stdout + proc.stderr
+
+
+def _set1_with(extra: str) -> str:
+    return (CONFIG / 'set1.yaml').read_text() + extra
+
+
+@pytest.mark.parametrize(('name', 'content', 'message'), [
+    ('missing', None, 'missing.yaml: file not found'),
+    ('malformed', 'grasp_state_monitor:\n  ros__parameters:\n    fingers: [finger\n',
+     'malformed.yaml: YAML syntax error at line 4, column 1'),
+    ('binary', b'\x7fELF\x02\x01\x01\x00\xff\xfe\x00\x00',
+     'binary.yaml: cannot read the parameter file (not UTF-8 text: byte 8 is 0xff)'),
+    ('scalar', 'grasp_state_monitor:\n  ros__parameters: 42\n',
+     'scalar.yaml: grasp_state_monitor.ros__parameters: must be a mapping of parameter names '
+     'to values (got int 42)'),
+    ('empty', '', 'empty.yaml: not a ROS 2 parameter file'),
+    ('alias', _set1_with('    joint_timeout: &t 0.5\n    contact_timeout: *t\n'),
+     'alias.yaml: rclpy refused the arguments: '),
+    ('radius', _set1_with('    plane: {k2_steps: 20}\n').replace(
+        'contact: {shape: point, radius: 0.0', 'contact: {shape: circle, radius: 1e308'),
+     'radius.yaml: finger.contact.radius: must be <= 10000 l2 = 6666.67 for this finger '
+     '(got 1e+308)'),
+    ('sim_time', _set1_with('    use_sim_time: null\n'),
+     'sim_time.yaml: use_sim_time: must be true or false (got None)'),
+])
+def test_bad_parameter_file_exits_1_naming_the_file(tmp_path: Path, name: str,
+                                                    content: str | bytes | None,
+                                                    message: str) -> None:
+    path = tmp_path / f'{name}.yaml'
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    elif content is not None:
+        path.write_text(content)
+    code, output = _run_node('--params-file', str(path))
+    assert code == 1, output
+    assert message in output
+    assert '[FATAL]' in output and 'refusing to start' in output
+    assert 'Traceback' not in output
+    if name == 'alias':
+        assert 'aliasing at line 23' in output  # rclpy's line
+
+
+def test_bad_ros_arguments_exit_1() -> None:
+    code, output = _run_node('-p', 'nonsense')
+    assert code == 1, output
+    assert "refusing to start: rclpy refused the arguments: Couldn't parse parameter override "\
+           "rule: '-p nonsense'" in output
+    assert 'Traceback' not in output
+
+
+def test_ros_args_of_the_command_line() -> None:
+    given = ros_args(['prog', '--ros-args', '--params-file', 'a.yaml', '-p', 'x:=1.5', '-r',
+                      '__node:=other', '--', 'tail', '--ros-args', '--params-file', 'b.yaml',
+                      '--remap', '__ns:=/robot', '-p', 'y:=[1, 2]', '--params-file'])
+    assert given == RosArgs(['a.yaml', 'b.yaml'], {'x': 1.5, 'y': [1, 2]}, 'other', '/robot')
+    assert ros_args(['--params-file', 'outside.yaml']) == RosArgs()
+
+
+def test_params_files_are_read_with_the_node_name_and_namespace(tmp_path: Path) -> None:
+    text = (CONFIG / 'set1.yaml').read_text()
+    path = tmp_path / 'named.yaml'
+    path.write_text(text.replace('grasp_state_monitor:', '/robot/gripper:', 1))
+    assert check_params_files(['--ros-args', '--params-file', str(path)]) == (
+        f"{path}: no section for node 'grasp_state_monitor' or '/**' (the file has: "
+        '/robot/gripper)')
+    assert check_params_files(['--ros-args', '--params-file', str(path), '-r',
+                               '__node:=gripper', '-r', '__ns:=/robot']) is None
+    assert check_params_files(['--ros-args', '-p', 'finger.model.l2:=-1.0']) is None  # no file
+
+
 # -- grasp cases -----------------------------------------------------------------------------
 
 
@@ -468,6 +549,67 @@ def test_runtime_parameter_changes(harness_factory, small_plane) -> None:
     assert all(r.successful for r in results)
     assert h.spin_until(lambda: h.latest().values['contact_shape'] == 'circle (Rc = 0.1)',
                         timeout_s=5.0)
+
+
+def test_runtime_values_are_refused_with_a_reason_naming_the_parameter(
+        harness_factory, small_plane, capfd) -> None:
+    h = harness_factory([CONFIG / 'example_finger.yaml'], small_plane)
+    client = AsyncParameterClient(h.io, 'grasp_state_monitor')
+    assert client.wait_for_services(timeout_sec=5.0)
+    huge = 'x' * 2 ** 20
+    double = 'a double (a number with a decimal point)'
+    cases = [
+        (Parameter('finger.contact.radius', value=1e308),
+         'finger.contact.radius: must be <= 10000 l2 = 350 for this finger (got 1e+308)'),
+        (Parameter('plane.k2_steps', value=4000), 'plane.k2_steps: must be <= 1000 (got 4000)'),
+        (Parameter('plane.theta2_steps', value=1001),
+         'plane.theta2_steps: must be <= 1000 (got 1001)'),
+        (Parameter('', value=1.0), "'': a parameter name must not be empty"),
+        (Parameter('finger.model.l1', value='long'),
+         f"finger.model.l1: must be {double} (got a string 'long')"),
+        (Parameter('finger.model.l1', value=1), f'finger.model.l1: must be {double} (got an '
+                                                'integer 1)'),
+        (Parameter('image_size', value=[1, 2]),
+         'image_size: must be an integer (got a list of integers [1, 2])'),
+        (Parameter('contact_timout', value=0.3),
+         'contact_timout: unknown parameter (did you mean contact_timeout?)'),
+        (Parameter('finger.contact.shape', value=huge),
+         "finger.contact.shape: must be one of point, circle, line (got 'xxxx"),
+        (Parameter(huge, value=1.0), 'xxxx'),
+    ]
+    results = _set(h, client, [param for param, _ in cases])
+    for (param, message), result in zip(cases, results, strict=True):
+        assert not result.successful, param.name[:40]
+        assert result.reason.startswith(message), result.reason[:400]
+        assert len(result.reason) < 500
+    assert results[-1].reason.endswith(f'... ({2 ** 20} characters): unknown parameter')
+    assert not h.node.has_parameter('')
+    assert h.node.get_parameter('finger.contact.radius').value == pytest.approx(0.02)
+    h.spin_for(0.3)
+    assert h.latest().values['contact_shape'] == 'circle (Rc = 0.02)'
+    assert not h.latest().values['plane'].endswith('recomputing')
+    logged = capfd.readouterr().err
+    assert 'parameter change rejected: finger.contact.radius: must be <= 10000 l2' in logged
+    assert 'cannot compute the grasp plane' not in logged
+    assert max(len(line) for line in logged.splitlines()) < 600
+
+
+def test_unusable_cache_dir_at_runtime_still_recomputes(tmp_path: Path, harness_factory,
+                                                        small_plane, capfd) -> None:
+    h = harness_factory([CONFIG / 'set2.yaml'], small_plane)
+    client = AsyncParameterClient(h.io, 'grasp_state_monitor')
+    assert client.wait_for_services(timeout_sec=5.0)
+    results = _set(h, client, [Parameter('plane.cache_dir', value=str(tmp_path / ('c' * 5000))),
+                               Parameter('plane.k2_steps', value=60)])
+    assert all(r.successful for r in results), [r.reason for r in results]
+    def replaced() -> bool:
+        latest = h.latest()
+        return latest is not None and latest.values['plane'] == '60 x 80 cells, point'
+
+    assert h.spin_until(replaced, timeout_s=10.0)
+    logged = capfd.readouterr().err
+    assert 'cannot compute the grasp plane' not in logged
+    assert 'c' * 1000 not in logged  # the path is cut in the log
 
 
 # -- several fingers, sim time -----------------------------------------------------------------

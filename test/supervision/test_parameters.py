@@ -228,7 +228,7 @@ def test_read_parameters_file(tmp_path: Path) -> None:
         bad = tmp_path / 'other.yaml'
         bad.write_text('other_node:\n  ros__parameters: {x: 1}\n')
         parameters.read_parameters_file(bad)
-    with pytest.raises(ParameterError, match='missing.yaml: file not found'):
+    with pytest.raises(ParameterError, match=r'missing\.yaml: file not found'):
         parameters.read_parameters_file(tmp_path / 'missing.yaml')
     with pytest.raises(ParameterError, match='cannot read the parameter file'):
         parameters.read_parameters_file(tmp_path)
