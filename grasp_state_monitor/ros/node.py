@@ -7,13 +7,19 @@ Run it with a parameter file of ``config/``::
 
 What it does (the decisions themselves are made by :class:`~.supervisor.Supervisor`):
 
+* before rclpy reads them, reads its ``--params-file`` files with the one reader of
+  parameter files (:func:`~.parameters.config_from_files`, as the replay, the demo and
+  ``grasp-state-plane`` do): a bad file (missing, not YAML, binary, a rule broken) makes it
+  print the file, the parameter and the rule with ``[FATAL]`` and exit with code 1, as do
+  arguments that rclpy refuses (with rclpy's reason and line);
 * declares every parameter of :func:`~.parameters.parameter_table` with a descriptor
   (description, FloatingPointRange / IntegerRange, read-only flag) and validates them with
-  :func:`~.parameters.config_from_overrides`; a bad file makes it log the parameter and the
-  rule with ``fatal`` and exit with code 1;
-* validates every runtime ``set_parameters`` the same way, rejecting a bad one with its
-  reason; a good change of a finger model, contact shape or plane grid recomputes the plane
-  in a worker thread while the old plane (and model) keeps serving;
+  :func:`~.parameters.config_from_overrides`;
+* validates every runtime ``set_parameters`` the same way, rejecting a bad one (unknown or
+  empty name, wrong type, value out of range, a finger rule broken) with a reason that names
+  the parameter, long values clipped in the reason and the log; a good change of a finger
+  model, contact shape or plane grid recomputes the plane in a worker thread while the old
+  plane (and model) keeps serving;
 * converts messages to the supervisor's plain records (an unset, zero header stamp is
   replaced by the node clock time) and publishes what the supervisor reports.
 

@@ -10,6 +10,13 @@ parameter names to values, as a ROS 2 parameter file gives them, and raise
 :class:`ParameterError` naming the parameter and the rule, e.g.
 ``"finger.model.l2: must be > 0 (got -1)"``.
 
+Parameter files are read here only: :func:`config_from_files` (used by the node for its
+``--params-file`` arguments, by the replay, the demo and ``grasp-state-plane``) reads the
+sections that apply to the node (:func:`read_parameters_file`), checks that the files give
+what a finger description needs (:func:`check_required`: ``model.l1``, ``model.l2``, the
+transmission and its fields) and builds the configuration. A node started without any file
+runs on the defaults of the table.
+
 Per-finger parameters are prefixed by the finger name, ``<finger>.model.*`` being the mapping
 of :meth:`Finger.from_mapping` rebuilt from the dotted names. A spec whose default is
 "``= <other>``" (e.g. ``model.spring.stiffness_max``) defaults to the value of that other
@@ -645,7 +652,7 @@ def _load_yaml(name: str) -> Any:
         with open(name, encoding='utf-8') as fh:
             text = fh.read()
     except FileNotFoundError:
-        raise ParameterError(name, 'file not found') from None
+        raise ParameterError(name, 'file not found (cannot read the parameter file)') from None
     except UnicodeDecodeError as exc:
         raise ParameterError(name, f'cannot read the parameter file (not UTF-8 text: byte '
                                    f'{exc.start} is {exc.object[exc.start]:#04x})') from None

@@ -226,7 +226,8 @@ def test_table_says_what_a_file_must_give():
 
 def test_missing_file(tmp_path: Path):
     path = tmp_path / 'absent.yaml'
-    with pytest.raises(ParameterError, match=f'^{re.escape(str(path))}: file not found$'):
+    message = f'{path}: file not found (cannot read the parameter file)'
+    with pytest.raises(ParameterError, match=f'^{re.escape(message)}$'):
         config_from_files([path])
 
 
