@@ -740,9 +740,9 @@ def _check_list(path: str, name: str, value: Any) -> None:
     kinds = {type(item).__name__ for item in value}
     if len(kinds) > 1:
         hint = '; write 1.0 for a double' if kinds == {'int', 'float'} else ''
-        raise ParameterError(name, f"must be a list of one type, as ROS 2 requires (got "
-                                   f"{', '.join(sorted(kinds))} in {_got(value)[4:]}{hint})",
-                             path)
+        types = ', '.join(sorted(kinds))
+        raise ParameterError(name, 'must be a list of one type, as ROS 2 requires (got '
+                                   f'{types} in {_got(value)[4:]}{hint})', path)
 
 
 def _kind(value: Any) -> str:

@@ -602,6 +602,7 @@ def test_unusable_cache_dir_at_runtime_still_recomputes(tmp_path: Path, harness_
     results = _set(h, client, [Parameter('plane.cache_dir', value=str(tmp_path / ('c' * 5000))),
                                Parameter('plane.k2_steps', value=60)])
     assert all(r.successful for r in results), [r.reason for r in results]
+
     def replaced() -> bool:
         latest = h.latest()
         return latest is not None and latest.values['plane'] == '60 x 80 cells, point'
