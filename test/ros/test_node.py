@@ -594,6 +594,48 @@ def test_runtime_values_are_refused_with_a_reason_naming_the_parameter(
     assert max(len(line) for line in logged.splitlines()) < 600
 
 
+def _fuzz_parameter(rng: np.random.Generator, names: list[str]) -> Parameter:
+    """A random parameter: a real, mangled, empty or huge name with a value of any type."""
+    name = names[int(rng.integers(len(names)))]
+    pick = int(rng.integers(10))
+    if pick == 0:
+        name = ''
+    elif pick == 1:
+        name = name[:-1] + 'x'
+    elif pick == 2:
+        name = 'n' * 5000
+    values = [True, 0, 2, 50, -5, 10 ** 12, math.nan, math.inf, -1.0, 0.0, 0.5, 1e308, 1e-300,
+              '', 'circle', 'line', 'x' * 100_000, [0.0, 1.0], [1, 2], ['a', 'b'], []]
+    return Parameter(name, value=values[int(rng.integers(len(values)))])
+
+
+def test_parameter_fuzz_through_the_set_parameters_service(harness_factory, small_plane,
+                                                           capfd) -> None:
+    h = harness_factory([CONFIG / 'example_finger.yaml'], small_plane)
+    client = AsyncParameterClient(h.io, 'grasp_state_monitor')
+    assert client.wait_for_services(timeout_sec=5.0)
+    names = [spec.name for spec in parameters.parameter_table(['finger'])]
+    rng = np.random.default_rng(11)
+    accepted = 0
+    for _ in range(12):
+        batch = [_fuzz_parameter(rng, names) for _ in range(6)]
+        for param, result in zip(batch, _set(h, client, batch), strict=True):
+            accepted += result.successful
+            if not result.successful:
+                assert len(result.reason) < 500
+                assert result.reason.startswith((param.name[:40] or "''", 'Trying to set a '
+                                                 'read-only parameter', 'finger.')), (
+                    param.name[:40], result.reason)
+    assert accepted > 0
+    assert h.node.has_parameter('finger.model.l1') and not h.node.has_parameter('')
+    parameters.config_from_overrides(h.node.config.values)  # still a valid configuration
+    h.diag.clear()
+    assert h.spin_until(lambda: h.latest() is not None, timeout_s=5.0)  # still reporting
+    logged = capfd.readouterr().err
+    assert 'Traceback' not in logged and 'cannot compute the grasp plane' not in logged
+    assert max(len(line) for line in logged.splitlines()) < 600
+
+
 def test_unusable_cache_dir_at_runtime_still_recomputes(tmp_path: Path, harness_factory,
                                                         small_plane, capfd) -> None:
     h = harness_factory([CONFIG / 'set2.yaml'], small_plane)
