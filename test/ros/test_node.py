@@ -595,7 +595,7 @@ def test_runtime_values_are_refused_with_a_reason_naming_the_parameter(
 
 
 def _fuzz_parameter(rng: np.random.Generator, names: list[str]) -> Parameter:
-    """A random parameter: a real, mangled, empty or huge name with a value of any type."""
+    """Return a random parameter: a real, mangled, empty or huge name, any type of value."""
     name = names[int(rng.integers(len(names)))]
     pick = int(rng.integers(10))
     if pick == 0:
