@@ -774,11 +774,11 @@ def check_required(given: Mapping[str, Any]) -> None:
 
 
 def _source(exc: ParameterError, sources: Mapping[str, str], files: Sequence[str]) -> str:
-    """Return the file that gave the parameter of ``exc`` (every file if unknown)."""
+    """Return the file that gave the parameter of ``exc``: '' for an override, all if unknown."""
     base = exc.name.split('[', 1)[0]
     if base in sources:
         return sources[base]
-    under = [f for n, f in sources.items() if n.startswith(base + '.')]
+    under = [f for n, f in sources.items() if n.startswith(base + '.') and f]
     return under[-1] if under else ', '.join(files)
 
 
@@ -810,6 +810,7 @@ def config_from_files(paths: Sequence[str | os.PathLike[str]],
         sources.update(dict.fromkeys(values, name))
         given.update(values)
     given.update(overrides or {})
+    sources.update(dict.fromkeys(overrides or {}, ''))
     try:
         values = resolve_values(given)
         if files:

@@ -347,6 +347,9 @@ def test_params_files_are_read_with_the_node_name_and_namespace(tmp_path: Path) 
     assert check_params_files(['--ros-args', '--params-file', str(path), '-r',
                                '__node:=gripper', '-r', '__ns:=/robot']) is None
     assert check_params_files(['--ros-args', '-p', 'finger.model.l2:=-1.0']) is None  # no file
+    assert check_params_files(['--ros-args', '--params-file', str(CONFIG / 'set1.yaml'), '-p',
+                               'finger.model.l2:=-1.0']) == (
+        'finger.model.l2: must be > 0 (got -1)')  # the value of -p, not of the file
 
 
 # -- grasp cases -----------------------------------------------------------------------------

@@ -341,6 +341,13 @@ def test_error_of_the_file_that_gave_the_value(tmp_path: Path):
         config_from_files([good, bad])
 
 
+def test_error_of_an_override_names_no_file(tmp_path: Path):
+    path = write_params(tmp_path, {'finger': {'model': SET1_MODEL}})
+    with pytest.raises(ParameterError, match=r'^finger\.model\.l2: must be > 0') as info:
+        config_from_files([path], {'finger.model.l2': -1.0})
+    assert info.value.path == ''
+
+
 def test_error_is_a_value_error(tmp_path: Path):
     with pytest.raises(ValueError, match='file not found'):
         config_from_files([tmp_path / 'absent.yaml'])
