@@ -591,9 +591,10 @@ def _init(args: list[str] | None) -> str | None:
         rclpy.init(args=args)
     except RCLError as exc:
         files = ros_args(sys.argv if args is None else args).params_files
-        detail = str(exc).replace('failed to initialize rcl: ', '').split(', at /')[0]
-        where = f"{', '.join(files)}: " if files else ''
-        return f'{where}rclpy refused the arguments: {detail.strip()}'
+        detail = str(exc).replace('failed to initialize rcl: ', '').split(', at /')[0].strip()
+        named = [name for name in files if f'--params-file {name}' in detail]
+        where = f"{', '.join(named)}: " if named else ''
+        return f'{where}rclpy refused the arguments: {detail}'
     return None
 
 
