@@ -669,8 +669,13 @@ def _load_yaml(name: str) -> Any:
 
 
 def fully_qualified_name(node_name: str = NODE_NAME, namespace: str = '/') -> str:
-    """Return the node's fully qualified name, e.g. ``/grasp_state_monitor``."""
-    return namespace.rstrip('/') + '/' + node_name
+    """Return the node's fully qualified name, e.g. ``/grasp_state_monitor``.
+
+    >>> fully_qualified_name('gripper', 'robot'), fully_qualified_name()
+    ('/robot/gripper', '/grasp_state_monitor')
+    """
+    ns = namespace.strip('/')
+    return f'/{ns}/{node_name}' if ns else f'/{node_name}'
 
 
 def section_applies(key: str, fqn: str) -> bool:
