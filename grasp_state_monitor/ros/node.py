@@ -127,7 +127,7 @@ _TYPE_WORDS = {
     'bool': 'true or false', 'integer': 'an integer',
     'double': 'a double (a number with a decimal point)', 'string': 'a string',
     'double_array': 'a list of doubles', 'string_array': 'a list of strings',
-    'NOT_SET': 'no value', 'BOOL': 'a bool', 'INTEGER': 'an integer', 'DOUBLE': 'a double',
+    'NOT_SET': 'no value', 'BOOL': 'true or false', 'INTEGER': 'an integer', 'DOUBLE': 'a double',
     'STRING': 'a string', 'BYTE_ARRAY': 'a byte array', 'BOOL_ARRAY': 'a list of bools',
     'INTEGER_ARRAY': 'a list of integers', 'DOUBLE_ARRAY': 'a list of doubles',
     'STRING_ARRAY': 'a list of strings',
@@ -172,6 +172,13 @@ def parameter_descriptor(spec: ParamSpec) -> ParameterDescriptor:
 def _plain(value: Any) -> Any:
     """Return a parameter value as plain Python (rclpy gives arrays as array.array)."""
     return value.tolist() if hasattr(value, 'tolist') else value
+
+
+def _type_error(param: Parameter, expected: str) -> ParameterError:
+    """Return the error for a value of the wrong type, naming the parameter and the types."""
+    got = parameters.clip(repr(_plain(param.value)), parameters.MAX_VALUE_CHARS)
+    kind = _TYPE_WORDS.get(param.type_.name, param.type_.name)
+    return ParameterError(param.name, f'must be {expected} (got {kind} {got})')
 
 
 def _stamp_s(msg: Any, now_s: float) -> float:
@@ -348,15 +355,15 @@ class GraspStateMonitorNode(Node):
         for param in params:
             spec = table.get(param.name)
             if spec is None:
-                if param.name and self.has_parameter(param.name):
-                    continue  # rclpy's own (use_sim_time, qos_overrides...)
-                return self._reject(parameters.unknown_parameter(param.name, table))
+                if not (param.name and self.has_parameter(param.name)):
+                    return self._reject(parameters.unknown_parameter(param.name, table))
+                current = self.get_parameter(param.name).type_  # rclpy's own: use_sim_time...
+                if (param.type_ != current
+                        and not self.describe_parameter(param.name).dynamic_typing):
+                    return self._reject(_type_error(param, _TYPE_WORDS[current.name]))
+                continue
             if param.type_ != _PARAMETER_TYPES[spec.param_type]:
-                got = parameters.clip(repr(_plain(param.value)), parameters.MAX_VALUE_CHARS)
-                return self._reject(ParameterError(
-                    spec.name, f'must be {_TYPE_WORDS[spec.param_type]} '
-                               f'(got {_TYPE_WORDS.get(param.type_.name, param.type_.name)} '
-                               f'{got})'))
+                return self._reject(_type_error(param, _TYPE_WORDS[spec.param_type]))
             try:
                 parameters.check_value(spec, param.value)
             except ParameterError as exc:

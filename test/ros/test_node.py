@@ -574,6 +574,8 @@ def test_runtime_values_are_refused_with_a_reason_naming_the_parameter(
                                                 'integer 1)'),
         (Parameter('image_size', value=[1, 2]),
          'image_size: must be an integer (got a list of integers [1, 2])'),
+        (Parameter('use_sim_time', value='yes'),
+         "use_sim_time: must be true or false (got a string 'yes')"),
         (Parameter('contact_timout', value=0.3),
          'contact_timout: unknown parameter (did you mean contact_timeout?)'),
         (Parameter('finger.contact.shape', value=huge),
