@@ -48,6 +48,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+import functools
 import math
 import sys
 import threading
@@ -56,6 +57,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
+from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
 from grasp_state_monitor.supervision.supervisor import (
@@ -147,7 +149,7 @@ STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 
-class ConfigurationError(RuntimeError):
+class ConfigurationError(GraspStateError, RuntimeError):
     """The node's parameters break a rule; the node refuses to start."""
 
 
@@ -293,7 +295,7 @@ class GraspStateMonitorNode(Node):
             for which in ('proximal', 'distal'):
                 self.create_subscription(
                     PointStamped, fs.topic(which),
-                    lambda msg, f=fs.name, w=which: self._on_contact(f, w, msg),
+                    functools.partial(self._on_contact, fs.name, which),
                     INPUT_QOS)
 
         steady = Clock(clock_type=ClockType.STEADY_TIME)

@@ -59,7 +59,8 @@ def message_class(msgtype: str) -> type:
         raise BagError(f'message type {msgtype!r}: expected package/msg/Name')
     pkg, kind, name = parts
     try:
-        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+        message_type: type = getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+        return message_type
     except (ImportError, AttributeError) as exc:
         raise BagError(f'message type {msgtype}: no ROS 2 Python type installed '
                        f'({type(exc).__name__}: {exc})') from exc
@@ -431,14 +432,18 @@ class BagRecorder:
                                         name='bag_recorder', daemon=True)
         self._thread.start()
         self._ready.wait()
-        if self._error is not None:
+        if (error := self._writer_error()) is not None:
             self._thread.join()
-            raise BagError(f'{self.path}: cannot create the bag: {self._error}')
+            raise BagError(f'{self.path}: cannot create the bag: {error}')
         self._closed = False
         self._subscriptions = [
             node.create_subscription(message_class(m), t, self._callback(t),
                                      _matching_qos(node, t, qos_depth), raw=True)
             for t, m in self.topics.items()]
+
+    def _writer_error(self) -> BaseException | None:
+        """Return the exception that stopped the writer thread, if one did (set by it)."""
+        return self._error
 
     def _write_loop(self, storage: str) -> None:
         from grasp_state_monitor.bags.writer import jazzy_typestore, STORAGES
