@@ -32,7 +32,7 @@ from grasp_state_monitor.core import statics
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.errors import FingerConfigError
+from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.supervisor import FingerSettings
 import numpy as np
@@ -97,7 +97,7 @@ def _check_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> No
         parser.error('--length applies only to --contact line')
 
 
-class _OptionError(ValueError):
+class _OptionError(GraspStateError, ValueError):
     """A command-line value breaks a rule; the message names the option."""
 
 

@@ -159,7 +159,7 @@ class ParamSpec:
     read_only: bool = False
     default_from: str = ''
     required: bool = False
-    required_if: tuple[str, str] = ()
+    required_if: tuple[str, str] | tuple[()] = ()
 
     def __post_init__(self) -> None:
         """Check the spec itself."""
@@ -192,7 +192,7 @@ class ParamSpec:
 def _double(name: str, default: float, description: str, lo: float | None = 0.0,
             hi: float | None = _INF, *, gt: bool = False, read_only: bool = False,
             default_from: str = '', required: bool = False,
-            required_if: tuple[str, str] = ()) -> ParamSpec:
+            required_if: tuple[str, str] | tuple[()] = ()) -> ParamSpec:
     return ParamSpec(name, 'double', default, description, lo, hi, gt, (), read_only,
                      default_from, required, required_if)
 
