@@ -48,7 +48,7 @@ def _read_config(config: Path) -> tuple[Any, FingerSettings]:
     Raises:
         ParameterError: the file breaks a parameter rule (the node would refuse it).
     """
-    node_config = parameters.config_from_overrides(parameters.read_parameters_file(config))
+    node_config = parameters.config_from_files([config])
     return node_config, node_config.monitor.fingers[0]
 
 

@@ -97,8 +97,7 @@ def write_scenario_files(scenario: Any, target: Path) -> tuple[Any, Path, bool]:
     ours = parameters.config_from_overrides(values).monitor.fingers[0]
     bundled = default_config()
     if bundled.is_file():
-        theirs = parameters.config_from_overrides(
-            parameters.read_parameters_file(bundled)).monitor.fingers[0]
+        theirs = parameters.config_from_files([bundled]).monitor.fingers[0]
         if (theirs.finger, theirs.shape) == (ours.finger, ours.shape):
             return run, bundled, True
     config = target / 'config.yaml'

@@ -15,10 +15,9 @@ from typing import Any
 from grasp_state_monitor.bags.reader import BagError, TopicMap
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision.parameters import (
-    config_from_overrides,
+    config_from_files,
     NodeConfig,
     ParameterError,
-    read_parameters_file,
 )
 from grasp_state_monitor.supervision.supervisor import Supervisor
 
@@ -43,9 +42,7 @@ def load_config(path: str | os.PathLike[str],
     """
     name = os.fspath(path)
     try:
-        values = read_parameters_file(name)
-        values.update(overrides or {})
-        return config_from_overrides(values)
+        return config_from_files([name], overrides)
     except ParameterError as exc:
         text = str(exc)
         raise ReplayError(text if text.startswith(name) else f'{name}: {text}') from None
