@@ -9,15 +9,35 @@ description:
 * the spring stiffness in ``[stiffness_min, stiffness_max]`` closest to the current one;
 * the spring rest angle in ``[rest_angle_min, rest_angle_max]``, if it is adjustable;
 
-for which the predicted outcome from the current state becomes stable, each changed alone.
-The search samples the range, then bisects the bracket nearest to the current value, and
-returns the stable end of it. Units: N m, N m/rad, rad.
+for which the predicted outcome from the current state becomes stable *with a margin*, each
+changed alone. The search samples the range, then bisects the bracket nearest to the current
+value, and returns the end of it that meets the margin. Units: N m, N m/rad, rad.
+
+The margin (:class:`Margin`). The stable setting nearest to an ejection lies on a frontier:
+there the predicted slide ends on the fingertip (k2 = l2), and a setting a little off either
+way ejects. A setting meets the margin when, from the current state,
+
+* the predicted outcome is stable and the predicted end lies at least ``end`` l2 inside the
+  distal phalanx: final k2 <= (1 - ``end``) l2; and
+* the predicted outcome stays stable with the actuator torque perturbed by the relative
+  ``torque`` margin, at Ta (1 - ``torque``) and Ta (1 + ``torque``).
+
+The end margin applies to the final contact location whatever the outcome (a two-contact
+grasp ends where it is). The default, :data:`DEFAULT_MARGIN` (end 0.005, torque 0.2), was
+chosen from MuJoCo runs (``test/core/test_advisor_margin.py``): for Table 1 set 2 at
+l1 = 0.05 m with a distal spring, point contact, MuJoCo holds up to 0.93-1.02 times the
+frontier torque, so a torque margin of 0.2 (advice at most 1 / 1.2 = 0.83 times the frontier)
+keeps twice the largest model error measured; 0.005 l2 is the contact-location noise near a
+frontier measured in issue 11. A grasp already stable with the margin needs no change; one
+stable without it gets the nearest setting that meets it, or keeps its settings if none does.
+:data:`NO_MARGIN` gives the frontier settings themselves.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+import math
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
@@ -25,7 +45,49 @@ from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.prediction import predict_grasp, Prediction
 import numpy as np
 
-__all__ = ['Recommendation', 'recommend']
+__all__ = [
+    'DEFAULT_MARGIN',
+    'NO_MARGIN',
+    'Margin',
+    'Recommendation',
+    'meets_margin',
+    'recommend',
+]
+
+
+@dataclass(frozen=True)
+class Margin:
+    """How far inside the stable settings a recommendation must lie (see the module doc).
+
+    Attributes:
+        end: Distance the predicted end must keep from the fingertip, as a fraction of l2,
+            in [0, 1): final k2 <= (1 - end) l2.
+        torque: Relative perturbation of the actuator torque, in [0, 1), under which the
+            predicted outcome must stay stable: at Ta (1 - torque) and Ta (1 + torque).
+
+    Raises:
+        ValueError: if a margin is not a finite number in [0, 1).
+
+    >>> Margin(end=0.01, torque=0.1).torque
+    0.1
+    """
+
+    end: float = 0.005
+    torque: float = 0.2
+
+    def __post_init__(self) -> None:
+        """Check both margins."""
+        for name in ('end', 'torque'):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                    math.isfinite(value) and 0.0 <= value < 1.0):
+                raise ValueError(f'margin.{name}: must be a number in [0, 1) (got {value!r})')
+
+
+#: The margin of every recommendation unless the caller gives another.
+DEFAULT_MARGIN = Margin()
+#: No margin: the recommendation is the stable setting on the frontier itself.
+NO_MARGIN = Margin(end=0.0, torque=0.0)
 
 
 @dataclass(frozen=True)
@@ -35,7 +97,8 @@ class Recommendation:
     Attributes:
         outcome: Outcome predicted with the current settings.
         torque: Recommended actuator torque Ta (N m): the current one if the grasp is
-            already stable, None if no torque within the limits makes it stable.
+            already stable (with the margin, or with no torque in the limits that gives it),
+            None if no torque within the limits makes it stable with the margin.
         torque_outcome: Outcome predicted with the recommended torque (None if none).
         stiffness: Recommended spring stiffness (N m/rad), None if none helps or it is
             not adjustable; the current one if already stable.
@@ -51,18 +114,44 @@ class Recommendation:
     message: str
 
 
-def _nearest_stable(evaluate: Callable[[float], Prediction], current: float, lo: float,
-                    hi: float, steps: int) -> tuple[float, Outcome] | None:
-    """Value in [lo, hi] closest to ``current`` whose prediction is stable, or None."""
+def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: float,
+                 theta2: float, torque: float, margin: Margin = DEFAULT_MARGIN,
+                 prediction: Prediction | None = None) -> bool:
+    """Whether a setting ends stable with the margin, from the given state.
+
+    Args:
+        finger: The finger with the setting (spring) to judge.
+        shape: Local object shape at the distal contact.
+        k1: Proximal contact location (m), or None without proximal contact.
+        k2: Distal contact location (m).
+        theta2: Distal joint angle (rad).
+        torque: Actuator torque Ta (N m).
+        margin: The margin to meet.
+        prediction: The prediction at ``torque`` if already made (saves one).
+    """
+    pred = prediction or predict_grasp(finger, shape, k1, k2, theta2, torque)
+    if not pred.outcome.is_stable:
+        return False
+    if margin.end > 0.0 and pred.final_k2 > (1.0 - margin.end) * finger.l2:
+        return False
+    if margin.torque == 0.0:
+        return True
+    return all(predict_grasp(finger, shape, k1, k2, theta2, torque * factor).outcome.is_stable
+               for factor in (1.0 + margin.torque, 1.0 - margin.torque))
+
+
+def _nearest_stable(accept: Callable[[float], bool], current: float, lo: float, hi: float,
+                    steps: int) -> float | None:
+    """Value in [lo, hi] closest to ``current`` that ``accept`` takes, or None."""
     if not hi > lo:
         return None
     grid = np.linspace(lo, hi, steps)
-    stable = [evaluate(float(x)).outcome.is_stable for x in grid]
+    stable = [accept(float(x)) for x in grid]
     if not any(stable):
         return None
     order = np.argsort(np.abs(grid - current))
     best = int(next(i for i in order if stable[i]))
-    # Bisect between the best stable sample and its unstable neighbour toward `current`.
+    # Bisect between the best accepted sample and its rejected neighbour toward `current`.
     toward = best - 1 if grid[best] > current else best + 1
     good = float(grid[best])
     if 0 <= toward < steps and not stable[toward]:
@@ -71,16 +160,94 @@ def _nearest_stable(evaluate: Callable[[float], Prediction], current: float, lo:
             bad = current if lo <= current <= hi else bad
         for _ in range(12):
             mid = 0.5 * (good + bad)
-            if evaluate(mid).outcome.is_stable:
+            if accept(mid):
                 good = mid
             else:
                 bad = mid
-    return good, evaluate(good).outcome
+    return good
+
+
+#: A lever: maps its value to the finger and actuator torque (N m) that it sets.
+_Lever = Callable[[float], tuple[Finger, float]]
+
+
+@dataclass(frozen=True)
+class _State:
+    """The observed state a recommendation starts from (m, rad)."""
+
+    shape: ContactShape
+    k1: float | None
+    k2: float
+    theta2: float
+
+    def predict(self, finger: Finger, torque: float) -> Prediction:
+        return predict_grasp(finger, self.shape, self.k1, self.k2, self.theta2, torque)
+
+    def meets(self, finger: Finger, torque: float, margin: Margin) -> bool:
+        return meets_margin(finger, self.shape, self.k1, self.k2, self.theta2, torque, margin)
+
+
+def _lever_search(state: _State, make: _Lever, current: float, lo: float, hi: float,
+                  steps: int, margin: Margin) -> tuple[float, Outcome] | None:
+    """Return the value of one lever nearest to ``current`` with the margin, and its outcome."""
+    x = _nearest_stable(lambda v: state.meets(*make(v), margin), current, lo, hi, steps)
+    if x is None:
+        return None
+    return x, state.predict(*make(x)).outcome
+
+
+@dataclass(frozen=True)
+class _Found:
+    """Settings found by the search: value and predicted outcome of each lever, or None."""
+
+    torque: tuple[float, Outcome] | None
+    stiffness: tuple[float, Outcome] | None
+    rest_angle: tuple[float, Outcome] | None
+
+
+def _search(finger: Finger, state: _State, ta: float, steps: int, margin: Margin) -> _Found:
+    """Search each lever alone for the setting nearest to the current one with the margin."""
+    spring, act = finger.spring, finger.actuator
+    by_torque = by_rest = None
+    if spring.stiffness > 0.0:
+        by_torque = _lever_search(state, lambda x: (finger, x), ta, act.torque_min,
+                                  act.torque_max, steps, margin)
+    by_stiffness = _lever_search(state, lambda x: (finger.with_spring(stiffness=x), ta),
+                                 spring.stiffness, spring.stiffness_min, spring.stiffness_max,
+                                 steps, margin)
+    if spring.rest_angle_adjustable and spring.stiffness > 0.0:
+        by_rest = _lever_search(state, lambda x: (finger.with_spring(rest_angle=x), ta),
+                                spring.rest_angle, spring.rest_angle_min, spring.rest_angle_max,
+                                steps, margin)
+    return _Found(by_torque, by_stiffness, by_rest)
+
+
+def _advice(finger: Finger, ta: float, found: _Found, stable_now: bool) -> list[str]:
+    """Return the parts of the message: one per lever that helps, or why none does."""
+    spring, act = finger.spring, finger.actuator
+    parts = []
+    if found.torque is not None:
+        verb = 'raise' if found.torque[0] > ta else 'lower'
+        parts.append(f'{verb} Ta from {ta:.3g} to {found.torque[0]:.3g} N m '
+                     f'({found.torque[1].value})')
+    elif spring.stiffness == 0.0:
+        parts.append('no spring: the equilibrium does not depend on Ta')
+    else:
+        parts.append(f'no Ta in [{act.torque_min:.3g}, {act.torque_max:.3g}] N m helps')
+    if found.stiffness is not None:
+        parts.append(f'set the spring stiffness to {found.stiffness[0]:.3g} N m/rad '
+                     f'({found.stiffness[1].value})')
+    if found.rest_angle is not None:
+        parts.append(f'set the spring rest angle to {found.rest_angle[0]:.3g} rad '
+                     f'({found.rest_angle[1].value})')
+    if found == _Found(None, None, None):
+        parts.append('keep the settings' if stable_now else 'open and regrasp')
+    return parts
 
 
 def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
               torque: float | None = None, k1: float | None = None,
-              steps: int = 17) -> Recommendation:
+              steps: int = 17, *, margin: Margin = DEFAULT_MARGIN) -> Recommendation:
     """Recommend a torque or spring change that makes the predicted outcome stable.
 
     Args:
@@ -91,51 +258,29 @@ def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
         torque: Current actuation torque Ta (N m); the configured one if None.
         k1: Proximal contact location (m), or None without proximal contact.
         steps: Samples per searched range before bisection.
+        margin: The margin every recommended setting meets (module doc);
+            :data:`DEFAULT_MARGIN` unless given, :data:`NO_MARGIN` for the frontier itself.
     """
     ta = finger.actuator.torque if torque is None else float(torque)
-    now = predict_grasp(finger, shape, k1, k2, theta2, ta)
+    state = _State(shape, k1, k2, theta2)
+    now = state.predict(finger, ta)
     spring = finger.spring
-    if now.outcome.is_stable:
+    stable = now.outcome.is_stable
+    if stable and meets_margin(finger, shape, k1, k2, theta2, ta, margin, now):
         return Recommendation(now.outcome, ta, now.outcome, spring.stiffness, None,
                               f'{now.outcome.value}: no change needed (Ta = {ta:.3g} N m)')
-
-    act = finger.actuator
-    by_torque = None
-    if spring.stiffness > 0.0:
-        by_torque = _nearest_stable(
-            lambda x: predict_grasp(finger, shape, k1, k2, theta2, x), ta,
-            act.torque_min, act.torque_max, steps)
-    by_stiffness = _nearest_stable(
-        lambda x: predict_grasp(finger.with_spring(stiffness=x), shape, k1, k2, theta2, ta),
-        spring.stiffness, spring.stiffness_min, spring.stiffness_max, steps)
-    by_rest = None
-    if spring.rest_angle_adjustable and spring.stiffness > 0.0:
-        by_rest = _nearest_stable(
-            lambda x: predict_grasp(finger.with_spring(rest_angle=x), shape, k1, k2, theta2,
-                                    ta),
-            spring.rest_angle, spring.rest_angle_min, spring.rest_angle_max, steps)
-
-    parts = []
-    if by_torque is not None:
-        verb = 'raise' if by_torque[0] > ta else 'lower'
-        parts.append(f'{verb} Ta from {ta:.3g} to {by_torque[0]:.3g} N m '
-                     f'({by_torque[1].value})')
-    elif spring.stiffness == 0.0:
-        parts.append('no spring: the equilibrium does not depend on Ta')
+    found = _search(finger, state, ta, steps, margin)
+    head = f'{now.outcome.value}: '
+    if stable:
+        head += 'stable, within the margin of a frontier: '
+    message = head + '; '.join(_advice(finger, ta, found, stable))
+    if found.torque is not None:
+        by_torque: tuple[float | None, Outcome | None] = found.torque
     else:
-        parts.append(f'no Ta in [{act.torque_min:.3g}, {act.torque_max:.3g}] N m helps')
-    if by_stiffness is not None:
-        parts.append(f'set the spring stiffness to {by_stiffness[0]:.3g} N m/rad '
-                     f'({by_stiffness[1].value})')
-    if by_rest is not None:
-        parts.append(f'set the spring rest angle to {by_rest[0]:.3g} rad ({by_rest[1].value})')
-    if by_torque is None and by_stiffness is None and by_rest is None:
-        parts.append('open and regrasp')
-    return Recommendation(
-        now.outcome,
-        None if by_torque is None else by_torque[0],
-        None if by_torque is None else by_torque[1],
-        None if by_stiffness is None else by_stiffness[0],
-        None if by_rest is None else by_rest[0],
-        f'{now.outcome.value}: ' + '; '.join(parts),
-    )
+        by_torque = (ta, now.outcome) if stable else (None, None)
+    if found.stiffness is not None:
+        by_stiffness: float | None = found.stiffness[0]
+    else:
+        by_stiffness = spring.stiffness if stable else None
+    return Recommendation(now.outcome, by_torque[0], by_torque[1], by_stiffness,
+                          None if found.rest_angle is None else found.rest_angle[0], message)

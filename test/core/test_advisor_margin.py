@@ -1,0 +1,172 @@
+"""The margin of the advisor's recommendations, against the prediction and against MuJoCo.
+
+Scenario of issue 11: Table 1 set 2 scaled to l1 = 0.05 m, a distal spring K = 0.001 N m/rad
+with rest angle 0, Ta = 0.02 N m within [0.002, 0.04] N m, a point contact. The lattice is the
+distal-only starts (k2/l2 in {0.90, 0.93, 0.96}, theta2 in {0.05, 0.2, 0.35} rad) that the
+prediction gives as EJECTION_CLOSING: 8 of the 9.
+
+Measured on 2026-12-15 (mujoco 4.0.1), by bisecting in MuJoCo the largest torque at which it
+holds each start (the frontier T*) and comparing with the advice without margin (Ta0):
+T* / Ta0 = 0.929, 0.935, 0.973, 0.985, 0.979, 1.006, 1.019, 1.018 (same order as LATTICE).
+Without margin, MuJoCo holds 3 of the 8 starts at the advised torque; with the default margin
+(advice = Ta0 / 1.2 = 0.833 Ta0 here, the torque margin binding) it holds all 8.
+On a denser grid (k2/l2 = 0.89, 0.90, ..., 0.99 by theta2 = 0, 0.05, ..., 0.6 rad: 96 starts
+predicted EJECTION_CLOSING), MuJoCo holds 49 and loses 45 at the advice without margin (2 get
+none); with the margin it holds 93 and loses 0 (3 get none: open and regrasp).
+"""
+
+from __future__ import annotations
+
+import math
+
+from grasp_state_monitor.core.advisor import (
+    DEFAULT_MARGIN,
+    Margin,
+    meets_margin,
+    NO_MARGIN,
+    recommend,
+)
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.prediction import predict
+import pytest
+
+L1 = 0.05
+#: The finger of issue 11 (m, rad, N m, N m/rad), as a 'model' mapping.
+MODEL = {
+    'l1': L1, 'l2': L1 * 2.0 / 3.0,
+    'transmission': {'type': 'linkage', 'a': L1 * 2.0 / 3.0, 'b': L1, 'c': L1 / 3.0,
+                     'psi': math.pi / 2},
+    'spring': {'stiffness': 0.001, 'rest_angle': 0.0}, 'friction': 0.0,
+    'theta2_min': 0.0, 'theta2_max': math.pi / 2,
+    'actuator': {'torque': 0.02, 'torque_min': 0.002, 'torque_max': 0.04},
+}
+FINGER = Finger.from_mapping(MODEL)
+POINT = ContactShape.point()
+#: Distal-only starts (k2/l2, theta2 in rad) predicted EJECTION_CLOSING.
+LATTICE = [(0.90, 0.05), (0.90, 0.20), (0.93, 0.05), (0.93, 0.20), (0.93, 0.35),
+           (0.96, 0.05), (0.96, 0.20), (0.96, 0.35)]
+#: Starts MuJoCo holds at the advice without margin (its frontier lies above Ta0 there).
+HELD_WITHOUT_MARGIN = {(0.96, 0.05), (0.96, 0.20), (0.96, 0.35)}
+
+
+def _advice(u: float, theta2: float, margin: Margin = DEFAULT_MARGIN) -> float:
+    rec = recommend(FINGER, POINT, u * FINGER.l2, theta2, margin=margin)
+    assert rec.torque is not None
+    return rec.torque
+
+
+def test_lattice_is_predicted_to_eject() -> None:
+    outcomes = {start: predict(FINGER, POINT, start[0] * FINGER.l2, start[1]).outcome
+                for start in LATTICE}
+    assert set(outcomes.values()) == {Outcome.EJECTION_CLOSING}
+    assert predict(FINGER, POINT, 0.90 * FINGER.l2, 0.35).outcome.is_stable  # the 9th
+
+
+@pytest.mark.parametrize('start', LATTICE)
+def test_advice_without_margin_ends_on_the_fingertip(start: tuple[float, float]) -> None:
+    u, theta2 = start
+    ta0 = _advice(u, theta2, NO_MARGIN)
+    end = predict(FINGER, POINT, u * FINGER.l2, theta2, ta0)
+    assert end.outcome is Outcome.STABLE_EQUILIBRIUM
+    assert end.final_k2 / FINGER.l2 > 0.9999
+    assert not meets_margin(FINGER, POINT, None, u * FINGER.l2, theta2, ta0)
+
+
+@pytest.mark.parametrize('start', LATTICE)
+def test_advice_with_margin_ends_inside_the_margin(start: tuple[float, float]) -> None:
+    u, theta2 = start
+    k2 = u * FINGER.l2
+    ta = _advice(u, theta2)
+    rec = recommend(FINGER, POINT, k2, theta2)
+    assert rec.torque_outcome is Outcome.STABLE_EQUILIBRIUM
+    assert 'lower Ta from 0.02' in rec.message
+    end = predict(FINGER, POINT, k2, theta2, ta)
+    assert end.outcome.is_stable
+    assert end.final_k2 <= (1.0 - DEFAULT_MARGIN.end) * FINGER.l2
+    assert end.final_k2 / FINGER.l2 < 0.995  # 0.991-0.994 on this lattice
+    for factor in (0.8, 1.2):
+        assert predict(FINGER, POINT, k2, theta2, ta * factor).outcome.is_stable
+    # Here the torque margin binds: the advice is the frontier torque / 1.2.
+    assert ta / _advice(u, theta2, NO_MARGIN) == pytest.approx(1.0 / 1.2, abs=0.005)
+
+
+def test_default_margin_values() -> None:
+    assert (DEFAULT_MARGIN.end, DEFAULT_MARGIN.torque) == (0.005, 0.2)
+    assert (NO_MARGIN.end, NO_MARGIN.torque) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize('field, value', [('end', 1.0), ('end', -0.1), ('torque', math.nan),
+                                          ('torque', 1.5), ('end', True), ('torque', '0.1')])
+def test_bad_margin_is_refused_with_its_name(field: str, value: object) -> None:
+    with pytest.raises(ValueError, match=f'margin.{field}: must be a number in'):
+        Margin(**{field: value})
+
+
+def test_stable_within_the_margin_needs_no_change() -> None:
+    k2, theta2 = 0.88 * FINGER.l2, 0.15
+    rec = recommend(FINGER, POINT, k2, theta2)
+    assert rec.outcome is Outcome.STABLE_EQUILIBRIUM
+    assert rec.torque == 0.02
+    assert rec.message == 'STABLE_EQUILIBRIUM: no change needed (Ta = 0.02 N m)'
+
+
+def test_stable_near_the_fingertip_is_moved_inside_the_margin() -> None:
+    # Stable at Ta = 0.02, but the slide ends at k2/l2 = 0.9994.
+    k2, theta2 = 0.89 * FINGER.l2, 0.15
+    assert predict(FINGER, POINT, k2, theta2).final_k2 / FINGER.l2 > 0.999
+    rec = recommend(FINGER, POINT, k2, theta2)
+    assert rec.outcome is Outcome.STABLE_EQUILIBRIUM
+    assert rec.torque is not None and 0.015 < rec.torque < 0.02
+    assert 'within the margin of a frontier: lower Ta from 0.02' in rec.message
+    assert meets_margin(FINGER, POINT, None, k2, theta2, rec.torque)
+    # Without margin the same state needs no change, as before the margin existed.
+    assert recommend(FINGER, POINT, k2, theta2, margin=NO_MARGIN).torque == 0.02
+
+
+def test_stable_with_no_setting_meeting_the_margin_keeps_the_settings() -> None:
+    narrow = Finger.from_mapping({**MODEL, 'actuator': {'torque': 0.02, 'torque_min': 0.0195,
+                                                       'torque_max': 0.0205}})
+    k2, theta2 = 0.89 * FINGER.l2, 0.15
+    rec = recommend(narrow, POINT, k2, theta2)
+    assert rec.outcome is Outcome.STABLE_EQUILIBRIUM
+    assert rec.torque == 0.02  # stable: no regrasp, keep the torque
+    assert rec.message.endswith('keep the settings')
+
+
+def test_ejection_with_no_setting_meeting_the_margin_is_a_regrasp() -> None:
+    # Ta0 = 0.0136 N m saves (0.90, 0.05) without margin; with torque_min 0.013 N m only the
+    # frontier itself lies within the limits, and no torque meets the margin.
+    limited = Finger.from_mapping({**MODEL, 'actuator': {'torque': 0.02, 'torque_min': 0.013,
+                                                        'torque_max': 0.04}})
+    k2 = 0.90 * limited.l2
+    assert recommend(limited, POINT, k2, 0.05, margin=NO_MARGIN).torque is not None
+    rec = recommend(limited, POINT, k2, 0.05)
+    assert rec.torque is None and rec.torque_outcome is None
+    assert rec.message.endswith('open and regrasp')
+
+
+def test_positional_signature_is_kept() -> None:
+    rec = recommend(FINGER, POINT, 0.93 * FINGER.l2, 0.2, 0.02, None, 17)
+    assert rec.torque == pytest.approx(_advice(0.93, 0.2))
+
+
+def _mujoco_holds(u: float, theta2: float, torque: float) -> bool:
+    """Run the start in MuJoCo at ``torque`` (N m); True if the object stays in the hand."""
+    from grasp_state_monitor.sim import DistalStart, Scenario, simulate
+
+    model = {**MODEL, 'actuator': {'torque': torque}}
+    scenario = Scenario(name='margin', model=model, contact={'shape': 'point'},
+                        start=DistalStart(k2=u * FINGER.l2, theta2=theta2), duration=6.0)
+    truth = simulate(scenario).truth
+    return truth.outcome is not None and Outcome(truth.outcome).is_stable
+
+
+@pytest.mark.slow
+def test_mujoco_holds_every_lattice_start_at_the_advice_with_margin() -> None:
+    pytest.importorskip('mujoco')
+    without = {s for s in LATTICE if _mujoco_holds(*s, _advice(*s, NO_MARGIN))}
+    assert without == HELD_WITHOUT_MARGIN  # 3 of 8: the defect of issue 11
+    with_margin = {s for s in LATTICE if _mujoco_holds(*s, _advice(*s))}
+    assert with_margin == set(LATTICE)  # 8 of 8
