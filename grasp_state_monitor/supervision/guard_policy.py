@@ -1,0 +1,454 @@
+"""The grasp guard's decisions and parameters (ROS-free): from the monitor's advice to torque.
+
+The guard (:mod:`grasp_state_monitor.ros.guard`) closes the loop on a hand controller: it
+follows what the monitor publishes for each finger (the outcome and the recommended actuator
+torque) and commands the actuator torque. Every decision is made here, by pure functions:
+:func:`decide` gives the next command of one finger from what the guard knows of the monitor
+(:class:`MonitorView`), the current command, the finger's limits (:class:`GuardLimits`) and
+the time step. The rules, in this order:
+
+1. No output of the monitor yet: **wait** (no command).
+2. No outcome message for longer than ``monitor_timeout``, or outcome ``STALE``: **hold** the
+   current command.
+3. A losing outcome (an ejection, ``DISTAL_CONTACT_LOST``, ``DEGENERATE``) with no
+   recommended torque (NaN: no torque within the monitor's limits saves the grasp), or with
+   one outside ``[torque_min, torque_max]``: **regrasp**. The guard announces it once
+   (``Decision.regrasp_started``) and ramps the command to ``open_torque``; the regrasp
+   lasts until the monitor recommends a torque for a grasp that is not losing.
+4. A recommended torque: **ramp** to it, clamped to ``[torque_min, torque_max]``, at most
+   ``rate_limit`` N m/s; **hold** once there.
+5. Anything else (``NO_CONTACT``, a stable grasp without a recommended torque): **hold**.
+
+The parameters of the guard node are one table (:func:`parameter_table`) of
+:class:`~grasp_state_monitor.supervision.parameters.ParamSpec`, validated by
+:func:`config_from_overrides` with a reason naming the parameter and the rule.
+
+Units: torques in N m, rates in N m/s, times in s, control rate in Hz.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+import difflib
+import enum
+import math
+import re
+from typing import Any
+
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.supervision.parameters import check_value, ParameterError, ParamSpec
+from grasp_state_monitor.supervision.supervisor import STALE
+
+__all__ = [
+    'LOSING_OUTCOMES',
+    'NODE_NAME',
+    'Action',
+    'Decision',
+    'FingerGuard',
+    'GuardConfig',
+    'GuardLimits',
+    'GuardState',
+    'MonitorView',
+    'config_from_overrides',
+    'decide',
+    'finger_specs',
+    'node_specs',
+    'parameter_table',
+    'ramp',
+    'resolve_values',
+    'step',
+    'table_rows',
+]
+
+#: Default name of the guard node.
+NODE_NAME = 'grasp_state_guard'
+#: Outcomes that lose the object.
+LOSING_OUTCOMES = frozenset(o.value for o in Outcome if not o.is_stable)
+#: Two torques closer than this (N m) are the same command.
+TORQUE_TOLERANCE = 1e-9
+_FINGER_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
+_RESERVED = ('enabled', 'monitor', 'control_rate', 'monitor_timeout', 'use_sim_time')
+_IGNORED = ('use_sim_time', 'start_type_description_service')
+
+
+class Action(enum.StrEnum):
+    """What the guard does for one finger."""
+
+    WAIT = 'wait'
+    """Nothing to act on yet: no command is sent."""
+    HOLD = 'hold'
+    """Keep the current command."""
+    RAMP = 'ramp'
+    """Move the command toward the recommended torque at the rate limit."""
+    REGRASP = 'regrasp'
+    """No torque within the limits saves the grasp: move to the open torque and regrasp."""
+
+
+@dataclass(frozen=True)
+class GuardLimits:
+    """Limits of one finger's actuator command.
+
+    Attributes:
+        torque_min: Smallest torque command (N m).
+        torque_max: Largest torque command (N m).
+        rate_limit: Largest change of the command (N m/s), > 0.
+        open_torque: Command that opens the finger for a regrasp (N m), at most torque_max;
+            the only command allowed below torque_min.
+    """
+
+    torque_min: float
+    torque_max: float
+    rate_limit: float
+    open_torque: float
+
+
+@dataclass(frozen=True)
+class MonitorView:
+    """What the guard knows of the monitor's outputs for one finger.
+
+    Attributes:
+        outcome: Latest ``~/<finger>/outcome`` ('' before the first).
+        recommended_torque: Latest ``~/<finger>/recommended_actuator_torque`` (N m), NaN
+            when none helps or before the first.
+        age_s: Time since the latest outcome message (s), inf before the first.
+    """
+
+    outcome: str = ''
+    recommended_torque: float = math.nan
+    age_s: float = math.inf
+
+
+@dataclass(frozen=True)
+class GuardState:
+    """The guard's memory of one finger between two decisions.
+
+    Attributes:
+        command: Current torque command (N m).
+        regrasping: Whether a regrasp is in progress.
+    """
+
+    command: float
+    regrasping: bool = False
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision for one finger.
+
+    Attributes:
+        action: What the guard does.
+        command: The next torque command (N m).
+        target: Where the command is heading (N m).
+        reason: Why, in words, with the numbers.
+        regrasp_started: Whether a regrasp starts with this decision (announce it).
+    """
+
+    action: Action
+    command: float
+    target: float
+    reason: str
+    regrasp_started: bool = False
+
+
+def ramp(current: float, target: float, rate_limit: float, dt: float) -> float:
+    """Move ``current`` toward ``target`` by at most ``rate_limit * dt`` (N m, N m/s, s).
+
+    >>> ramp(0.02, 0.01, 0.05, 0.02)
+    0.019
+    >>> ramp(0.02, 0.0199, 0.05, 0.02)
+    0.0199
+    """
+    step_max = rate_limit * max(dt, 0.0)
+    return target if abs(target - current) <= step_max else (
+        current + math.copysign(step_max, target - current))
+
+
+def _fmt(x: float) -> str:
+    return f'{x:.4g}'
+
+
+def _toward(action: Action, current: float, target: float, limits: GuardLimits, dt: float,
+            reason: str, started: bool = False) -> Decision:
+    """Return the decision moving ``current`` to ``target`` at the rate limit."""
+    return Decision(action, ramp(current, target, limits.rate_limit, dt), target, reason,
+                    started)
+
+
+def _regrasp(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
+             why: str) -> Decision:
+    reason = (f'{view.outcome}: {why}: open (Ta -> {_fmt(limits.open_torque)} N m) and '
+              'regrasp')
+    return _toward(Action.REGRASP, state.command, limits.open_torque, limits, dt, reason,
+                   not state.regrasping)
+
+
+def _follow(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float) -> Decision:
+    """Ramp to the recommended torque, clamped to the limits (rule 4)."""
+    rec = view.recommended_torque
+    target = min(max(rec, limits.torque_min), limits.torque_max)
+    clamp = '' if target == rec else (
+        f' (recommended {_fmt(rec)} N m, clamped to [{_fmt(limits.torque_min)}, '
+        f'{_fmt(limits.torque_max)}] N m)')
+    current = state.command
+    if abs(target - current) <= TORQUE_TOLERANCE:
+        return Decision(Action.HOLD, target, target,
+                        f'{view.outcome}: at the recommended torque {_fmt(target)} N m{clamp}')
+    seconds = abs(target - current) / limits.rate_limit
+    verb = 'raise' if target > current else 'lower'
+    reason = (f'{view.outcome}: {verb} Ta from {_fmt(current)} to {_fmt(target)} N m at '
+              f'{_fmt(limits.rate_limit)} N m/s ({seconds:.3g} s){clamp}')
+    return _toward(Action.RAMP, current, target, limits, dt, reason)
+
+
+def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
+           monitor_timeout: float = 0.0) -> Decision:
+    """Decide the next command of one finger (the rules of the module docstring).
+
+    Args:
+        view: The monitor's latest outputs for the finger.
+        state: The current command (N m) and whether a regrasp is in progress.
+        limits: The finger's command limits.
+        dt: Time since the previous decision (s): the ramp moves at most
+            ``limits.rate_limit * dt``.
+        monitor_timeout: Hold when the latest outcome is older than this (s); 0 = never.
+
+    Returns:
+        The decision; its ``command`` is the next command.
+    """
+    current = state.command
+    if not view.outcome:
+        return Decision(Action.WAIT, current, current, 'no output of the monitor yet')
+    if monitor_timeout > 0.0 and view.age_s > monitor_timeout:
+        return Decision(Action.HOLD, current, current,
+                        f'no outcome from the monitor for {view.age_s:.3g} s '
+                        f'(monitor_timeout {monitor_timeout:g} s): hold {_fmt(current)} N m')
+    if view.outcome == STALE:
+        return Decision(Action.HOLD, current, current,
+                        f'STALE: the monitor lacks inputs: hold {_fmt(current)} N m')
+    rec = view.recommended_torque
+    losing = view.outcome in LOSING_OUTCOMES
+    if losing and not math.isfinite(rec):
+        return _regrasp(view, state, limits, dt,
+                        "no torque within the monitor's limits saves the grasp")
+    if losing and not limits.torque_min <= rec <= limits.torque_max:
+        return _regrasp(view, state, limits, dt,
+                        f'the recommended {_fmt(rec)} N m lies outside '
+                        f'[{_fmt(limits.torque_min)}, {_fmt(limits.torque_max)}] N m')
+    if math.isfinite(rec):
+        return _follow(view, state, limits, dt)
+    if state.regrasping:
+        return _toward(Action.REGRASP, current, limits.open_torque, limits, dt,
+                       f'{view.outcome}: regrasp in progress (Ta -> '
+                       f'{_fmt(limits.open_torque)} N m)')
+    return Decision(Action.HOLD, current, current,
+                    f'{view.outcome}: no torque to follow: hold {_fmt(current)} N m')
+
+
+def step(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
+         monitor_timeout: float = 0.0) -> tuple[GuardState, Decision]:
+    """Decide (:func:`decide`) and return the finger's next state with the decision."""
+    decision = decide(view, state, limits, dt, monitor_timeout)
+    if decision.action is Action.REGRASP:
+        regrasping = True
+    elif decision.action in (Action.RAMP, Action.HOLD) and math.isfinite(
+            view.recommended_torque) and view.outcome not in LOSING_OUTCOMES:
+        regrasping = False  # a grasp that is not losing, with advice: the regrasp is over
+    else:
+        regrasping = state.regrasping
+    return GuardState(decision.command, regrasping), decision
+
+
+# -- parameters --------------------------------------------------------------------------------
+
+
+def node_specs() -> list[ParamSpec]:
+    """Specs of the guard's node-level parameters, in declaration order."""
+    return [
+        ParamSpec('fingers', 'string_array', ['finger'],
+                  'Fingers the guard follows; each has its own <finger>.* parameters',
+                  read_only=True),
+        ParamSpec('enabled', 'bool', False,
+                  'Whether the guard sends commands; false: it only logs what it would do'),
+        ParamSpec('monitor', 'string', '/grasp_state_monitor',
+                  "Full name of the monitor node; its topics are '<monitor>/<finger>/...'",
+                  read_only=True),
+        ParamSpec('control_rate', 'double', 50.0,
+                  'Rate of the decisions (Hz); each may move a command by rate_limit / rate',
+                  0.0, 1000.0, exclusive_min=True, read_only=True),
+        ParamSpec('monitor_timeout', 'double', 3.0,
+                  'Hold the commands when the monitor has sent no outcome for this long (s); '
+                  '0 = never', 0.0, 3600.0),
+    ]
+
+
+def finger_specs(finger: str) -> list[ParamSpec]:
+    """Specs of the guard's parameters of the finger called ``finger``."""
+    p = f'{finger}.'
+    return [
+        ParamSpec(f'{p}command_topic', 'string', f'{finger}/effort_controller/commands',
+                  'Topic of the std_msgs/Float64MultiArray effort command (N m); fingers '
+                  'sharing a topic share one array, in the order of fingers', read_only=True),
+        ParamSpec(f'{p}torque_min', 'double', 0.0, 'Smallest torque command (N m)', None,
+                  None),
+        ParamSpec(f'{p}torque_max', 'double', 1.0, 'Largest torque command (N m)', None, None),
+        ParamSpec(f'{p}rate_limit', 'double', 0.5,
+                  'Largest change of the torque command (N m/s)', 0.0, None,
+                  exclusive_min=True),
+        ParamSpec(f'{p}initial_torque', 'double', 0.0,
+                  'Torque the hand applies before the guard acts (N m); ramps start there',
+                  None, None, default_from=f'{p}torque_min'),
+        ParamSpec(f'{p}open_torque', 'double', 0.0,
+                  'Torque command that opens the finger for a regrasp (N m); may be below '
+                  'torque_min', None, None),
+    ]
+
+
+def parameter_table(fingers: Sequence[str] = ('finger',)) -> list[ParamSpec]:
+    """Every parameter of a guard following ``fingers``, in declaration order."""
+    table = node_specs()
+    for finger in fingers:
+        table.extend(finger_specs(finger))
+    return table
+
+
+def table_rows(finger: str = '<finger>') -> list[tuple[str, str, str, str, str]]:
+    """Rows ``(name, type, default, range/rule, description)`` of the table, for docs."""
+    rows = []
+    for spec in parameter_table([finger]):
+        default = ('= ' + spec.default_from[len(finger) + 1:] if spec.default_from
+                   else repr(spec.default) if spec.param_type == 'string' else str(spec.default))
+        rows.append((spec.name, spec.param_type, default, spec.constraints, spec.description))
+    return rows
+
+
+@dataclass(frozen=True)
+class FingerGuard:
+    """The guard's settings of one finger.
+
+    Attributes:
+        name: Finger name (as the monitor names it).
+        command_topic: Topic of the effort command.
+        limits: Command limits.
+        initial_torque: Command in force before the guard acts (N m).
+    """
+
+    name: str
+    command_topic: str
+    limits: GuardLimits
+    initial_torque: float
+
+
+@dataclass(frozen=True)
+class GuardConfig:
+    """Validated configuration of the guard node.
+
+    Attributes:
+        fingers: Per-finger settings, in the order of the ``fingers`` parameter.
+        enabled: Whether commands are sent.
+        monitor: Full name of the monitor node.
+        control_rate: Rate of the decisions (Hz).
+        monitor_timeout: Hold after this long without an outcome (s); 0 = never.
+        values: Every parameter value, by name.
+    """
+
+    fingers: tuple[FingerGuard, ...]
+    enabled: bool
+    monitor: str
+    control_rate: float
+    monitor_timeout: float
+    values: Mapping[str, Any]
+
+    def topic(self, finger: str, output: str) -> str:
+        """Return the monitor's topic ``output`` of ``finger`` (e.g. 'outcome')."""
+        return f"{self.monitor.rstrip('/')}/{finger}/{output}"
+
+    def command_groups(self) -> dict[str, list[str]]:
+        """Return the fingers of each command topic, in the order of ``fingers``."""
+        groups: dict[str, list[str]] = {}
+        for fg in self.fingers:
+            groups.setdefault(fg.command_topic, []).append(fg.name)
+        return groups
+
+
+def _check_fingers(value: Any) -> list[str]:
+    fingers = check_value(node_specs()[0], value)
+    if not fingers:
+        raise ParameterError('fingers', 'must name at least one finger (got [])')
+    for name in fingers:
+        if not _FINGER_NAME.match(name):
+            raise ParameterError('fingers', f'finger name {name!r} must start with a letter '
+                                            'and contain only letters, digits and underscores')
+        if name in _RESERVED:
+            raise ParameterError('fingers', f'finger name {name!r} is reserved')
+    if len(set(fingers)) != len(fingers):
+        raise ParameterError('fingers', f'a finger name appears twice ({fingers!r})')
+    return fingers
+
+
+def resolve_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Complete and check a flat mapping of the guard's parameter values.
+
+    Raises:
+        ParameterError: for an unknown parameter (with the closest known name), a wrong type
+            or a value out of range.
+    """
+    table = parameter_table(_check_fingers(overrides.get('fingers', ['finger'])))
+    known = {spec.name for spec in table}
+    for name in overrides:
+        if name not in known and name not in _IGNORED and not name.startswith('qos_overrides.'):
+            close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.75)
+            hint = f' (did you mean {close[0]}?)' if close else ''
+            raise ParameterError(name, f'unknown parameter{hint}')
+    values: dict[str, Any] = {}
+    for spec in table:
+        raw = overrides.get(spec.name, values[spec.default_from] if spec.default_from
+                            else spec.default)
+        values[spec.name] = check_value(spec, raw)
+    return values
+
+
+def _finger_guard(values: Mapping[str, Any], name: str) -> FingerGuard:
+    p = f'{name}.'
+    lo, hi = values[f'{p}torque_min'], values[f'{p}torque_max']
+    if not lo < hi:
+        raise ParameterError(f'{p}torque_max', f'must be > torque_min ({hi:g} <= {lo:g})')
+    initial = values[f'{p}initial_torque']
+    if not lo <= initial <= hi:
+        raise ParameterError(f'{p}initial_torque',
+                             f'must lie in [torque_min, torque_max] = [{lo:g}, {hi:g}] '
+                             f'(got {initial:g})')
+    opened = values[f'{p}open_torque']
+    if opened > hi:
+        raise ParameterError(f'{p}open_torque', f'must be <= torque_max = {hi:g} '
+                                                f'(got {opened:g})')
+    topic = values[f'{p}command_topic']
+    if not topic:
+        raise ParameterError(f'{p}command_topic', 'must name a topic (got empty string)')
+    return FingerGuard(name, topic, GuardLimits(lo, hi, values[f'{p}rate_limit'], opened),
+                       initial)
+
+
+def build_config(values: Mapping[str, Any]) -> GuardConfig:
+    """Build the guard's configuration from complete, checked values (:func:`resolve_values`).
+
+    Raises:
+        ParameterError: naming the parameter and the rule (torque_max <= torque_min, an
+            initial torque outside the limits, an open torque above torque_max, an empty
+            topic or monitor name).
+    """
+    fingers = tuple(_finger_guard(values, n) for n in _check_fingers(values['fingers']))
+    monitor = values['monitor']
+    if not monitor.strip('/'):
+        raise ParameterError('monitor', f'must name the monitor node (got {monitor!r})')
+    return GuardConfig(fingers, values['enabled'], monitor, values['control_rate'],
+                       values['monitor_timeout'], dict(values))
+
+
+def config_from_overrides(overrides: Mapping[str, Any]) -> GuardConfig:
+    """Validate a flat mapping of parameter values and build the guard's configuration.
+
+    Raises:
+        ParameterError: naming the parameter and the rule.
+    """
+    return build_config(resolve_values(overrides))

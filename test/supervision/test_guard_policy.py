@@ -1,0 +1,201 @@
+"""The grasp guard's decisions and parameters, without ROS."""
+
+from __future__ import annotations
+
+import math
+
+from grasp_state_monitor.supervision import guard_policy
+from grasp_state_monitor.supervision.guard_policy import (
+    Action,
+    config_from_overrides,
+    decide,
+    GuardLimits,
+    GuardState,
+    LOSING_OUTCOMES,
+    MonitorView,
+    ramp,
+    step,
+)
+from grasp_state_monitor.supervision.parameters import ParameterError
+import pytest
+
+#: The actuator of issue 11's finger: [0.002, 0.04] N m, 0.05 N m/s, opens at 0 N m.
+LIMITS = GuardLimits(torque_min=0.002, torque_max=0.04, rate_limit=0.05, open_torque=0.0)
+DT = 0.02  # 50 Hz: at most 0.001 N m a step
+
+
+def view(outcome: str, torque: float = math.nan, age_s: float = 0.1) -> MonitorView:
+    return MonitorView(outcome, torque, age_s)
+
+
+# -- ramp ----------------------------------------------------------------------------------
+
+
+def test_ramp_moves_at_most_rate_times_dt_and_stops_on_the_target() -> None:
+    assert ramp(0.02, 0.0113, 0.05, 0.02) == pytest.approx(0.019)
+    assert ramp(0.02, 0.03, 0.05, 0.02) == pytest.approx(0.021)
+    assert ramp(0.02, 0.0195, 0.05, 0.02) == 0.0195
+    assert ramp(0.02, 0.01, 0.05, -1.0) == 0.02  # time never runs backwards
+
+
+def test_ramp_to_the_recommendation_reaches_it_in_distance_over_rate() -> None:
+    state = GuardState(0.02)
+    commands = []
+    for _ in range(20):
+        state, decision = step(view('EJECTION_CLOSING', 0.0113), state, LIMITS, DT)
+        commands.append(state.command)
+    # 0.0087 N m at 0.05 N m/s: 0.174 s, i.e. 8.7 steps of 0.02 s.
+    assert commands[:8] == pytest.approx([0.02 - 0.001 * (i + 1) for i in range(8)])
+    assert commands[8:] == pytest.approx([0.0113] * 12)
+    assert decision.action is Action.HOLD
+    assert decision.reason == 'EJECTION_CLOSING: at the recommended torque 0.0113 N m'
+
+
+def test_ramp_decision_gives_its_reason_with_numbers() -> None:
+    decision = decide(view('EJECTION_CLOSING', 0.0113), GuardState(0.02), LIMITS, DT)
+    assert decision.action is Action.RAMP
+    assert decision.command == pytest.approx(0.019)
+    assert decision.target == 0.0113
+    assert decision.reason == ('EJECTION_CLOSING: lower Ta from 0.02 to 0.0113 N m at '
+                               '0.05 N m/s (0.174 s)')
+    assert not decision.regrasp_started
+
+
+# -- limits and regrasp ----------------------------------------------------------------------
+
+
+def test_stable_recommendation_outside_the_limits_is_clamped() -> None:
+    decision = decide(view('STABLE_EQUILIBRIUM', 0.05), GuardState(0.0395), LIMITS, DT)
+    assert decision.action is Action.RAMP
+    assert decision.target == 0.04
+    assert decision.command == 0.04
+    assert 'clamped to [0.002, 0.04] N m' in decision.reason
+    low = decide(view('STABLE_EQUILIBRIUM', 0.001), GuardState(0.0025), LIMITS, DT)
+    assert (low.target, low.command) == (0.002, 0.002)
+
+
+@pytest.mark.parametrize('outcome', sorted(LOSING_OUTCOMES))
+def test_losing_outcome_without_torque_is_a_regrasp(outcome: str) -> None:
+    state, decision = step(view(outcome), GuardState(0.02), LIMITS, DT)
+    assert decision.action is Action.REGRASP
+    assert decision.regrasp_started
+    assert decision.target == 0.0
+    assert decision.command == pytest.approx(0.019)  # rate-limited toward the open torque
+    assert decision.reason == (f"{outcome}: no torque within the monitor's limits saves the "
+                               'grasp: open (Ta -> 0 N m) and regrasp')
+    assert state.regrasping
+    # Announced once: the next decisions continue the regrasp without a new announcement.
+    state, again = step(view(outcome), state, LIMITS, DT)
+    assert again.action is Action.REGRASP and not again.regrasp_started
+    assert state.command == pytest.approx(0.018)
+
+
+def test_losing_outcome_with_a_torque_outside_the_limits_is_a_regrasp() -> None:
+    decision = decide(view('EJECTION_CLOSING', 0.001), GuardState(0.02), LIMITS, DT)
+    assert decision.action is Action.REGRASP and decision.regrasp_started
+    assert 'the recommended 0.001 N m lies outside [0.002, 0.04] N m' in decision.reason
+
+
+def test_regrasp_lasts_until_a_grasp_is_advised_again() -> None:
+    state, _ = step(view('EJECTION_CLOSING'), GuardState(0.02), LIMITS, DT)
+    state, lost = step(view('NO_CONTACT'), state, LIMITS, DT)
+    assert lost.action is Action.REGRASP and not lost.regrasp_started
+    assert lost.reason == 'NO_CONTACT: regrasp in progress (Ta -> 0 N m)'
+    state, regrasped = step(view('STABLE_TWO_CONTACT', 0.02), state, LIMITS, DT)
+    assert regrasped.action is Action.RAMP and regrasped.target == 0.02
+    assert not state.regrasping
+
+
+# -- holding and waiting --------------------------------------------------------------------
+
+
+def test_no_monitor_output_waits() -> None:
+    decision = decide(MonitorView(), GuardState(0.02), LIMITS, DT)
+    assert (decision.action, decision.command) == (Action.WAIT, 0.02)
+    assert decision.reason == 'no output of the monitor yet'
+
+
+def test_silent_monitor_or_stale_inputs_hold_the_command() -> None:
+    silent = decide(view('EJECTION_CLOSING', 0.0113, age_s=4.0), GuardState(0.02), LIMITS,
+                    DT, monitor_timeout=3.0)
+    assert (silent.action, silent.command) == (Action.HOLD, 0.02)
+    assert silent.reason.startswith('no outcome from the monitor for 4 s')
+    # With monitor_timeout = 0 the age is not judged.
+    assert decide(view('EJECTION_CLOSING', 0.0113, age_s=4.0), GuardState(0.02), LIMITS,
+                  DT).action is Action.RAMP
+    stale = decide(view('STALE', 0.0113), GuardState(0.02), LIMITS, DT)
+    assert (stale.action, stale.command) == (Action.HOLD, 0.02)
+    assert 'STALE' in stale.reason
+
+
+def test_no_contact_and_stable_without_torque_hold() -> None:
+    for outcome in ('NO_CONTACT', 'STABLE_TWO_CONTACT'):
+        decision = decide(view(outcome), GuardState(0.02), LIMITS, DT)
+        assert (decision.action, decision.command) == (Action.HOLD, 0.02)
+        assert decision.reason == f'{outcome}: no torque to follow: hold 0.02 N m'
+
+
+# -- parameters ---------------------------------------------------------------------------
+
+
+def test_defaults_build_a_disabled_guard_of_one_finger() -> None:
+    config = config_from_overrides({})
+    assert not config.enabled
+    assert config.monitor == '/grasp_state_monitor'
+    assert config.control_rate == 50.0 and config.monitor_timeout == 3.0
+    (finger,) = config.fingers
+    assert finger.name == 'finger'
+    assert finger.command_topic == 'finger/effort_controller/commands'
+    assert finger.limits == GuardLimits(0.0, 1.0, 0.5, 0.0)
+    assert finger.initial_torque == 0.0  # = torque_min
+    assert config.topic('finger', 'outcome') == '/grasp_state_monitor/finger/outcome'
+
+
+def test_fingers_sharing_a_command_topic_share_one_array() -> None:
+    config = config_from_overrides({
+        'fingers': ['left', 'right', 'thumb'], 'monitor': '/hand/monitor/',
+        'left.command_topic': 'hand/commands', 'right.command_topic': 'hand/commands'})
+    assert config.command_groups() == {'hand/commands': ['left', 'right'],
+                                       'thumb/effort_controller/commands': ['thumb']}
+    assert config.topic('left', 'recommended_actuator_torque') == (
+        '/hand/monitor/left/recommended_actuator_torque')
+
+
+def test_initial_torque_defaults_to_torque_min() -> None:
+    config = config_from_overrides({'finger.torque_min': 0.002, 'finger.torque_max': 0.04})
+    assert config.fingers[0].initial_torque == 0.002
+
+
+@pytest.mark.parametrize('overrides, message', [
+    ({'finger.torque_min': 0.04, 'finger.torque_max': 0.002},
+     r'finger.torque_max: must be > torque_min \(0.002 <= 0.04\)'),
+    ({'finger.torque_max': 0.04, 'finger.initial_torque': 0.05},
+     r'finger.initial_torque: must lie in \[torque_min, torque_max\] = \[0, 0.04\] '
+     r'\(got 0.05\)'),
+    ({'finger.torque_max': 0.04, 'finger.open_torque': 0.05},
+     r'finger.open_torque: must be <= torque_max = 0.04 \(got 0.05\)'),
+    ({'finger.rate_limit': 0.0}, 'finger.rate_limit: must be > 0'),
+    ({'control_rate': 0.0}, 'control_rate: must be > 0'),
+    ({'monitor_timeout': -1.0}, 'monitor_timeout: must be >= 0'),
+    ({'enabled': 'yes'}, 'enabled: must be true or false'),
+    ({'monitor': '/'}, r"monitor: must name the monitor node \(got '/'\)"),
+    ({'finger.command_topic': ''}, 'finger.command_topic: must name a topic'),
+    ({'fingers': []}, r'fingers: must name at least one finger \(got \[\]\)'),
+    ({'fingers': ['a', 'a']}, 'fingers: a finger name appears twice'),
+    ({'fingers': ['enabled']}, "fingers: finger name 'enabled' is reserved"),
+    ({'finger.rate_limt': 1.0}, r'finger.rate_limt: unknown parameter \(did you mean '
+                                r'finger.rate_limit\?\)'),
+])
+def test_bad_parameters_are_refused_with_their_reason(overrides: dict, message: str) -> None:
+    with pytest.raises(ParameterError, match=message):
+        config_from_overrides(overrides)
+
+
+def test_every_parameter_has_a_description_and_the_table_documents_it() -> None:
+    table = guard_policy.parameter_table(['finger'])
+    assert all(spec.description for spec in table)
+    rows = {row[0]: row for row in guard_policy.table_rows()}
+    assert rows['<finger>.initial_torque'][2] == '= torque_min'
+    assert rows['<finger>.rate_limit'][3] == '> 0'
+    assert rows['enabled'][2] == 'False'
+    assert rows['control_rate'][3] == '> 0 and <= 1000; read-only (set at start-up)'
