@@ -1,0 +1,273 @@
+"""The grasp guard node: closes the loop from the monitor's advice to a hand controller.
+
+Run it next to the monitor::
+
+    python -m grasp_state_monitor.ros.guard --ros-args -p enabled:=true -p finger.torque_max:=0.04
+    ros2 run grasp_state_monitor grasp_state_guard --ros-args --params-file ...
+
+It is a thin rclpy adapter around
+:mod:`~grasp_state_monitor.supervision.guard_policy`, which makes every decision (wait, hold,
+ramp to the recommended torque within the limits and the rate limit, or open and regrasp).
+It declares the parameters of :func:`~.guard_policy.parameter_table` with descriptors,
+validates them (a bad file: ``fatal`` log and exit code 1; a bad runtime change: rejected with
+its reason), and decides at ``control_rate`` Hz on the steady clock. It is **off unless
+enabled**: with ``enabled`` false it makes the same decisions and logs them ("would ...")
+but publishes nothing; switching ``enabled`` on at runtime starts from ``initial_torque``
+(the hand's own setting). Every change of action, target or outcome is logged with its
+reason.
+
+Topics (``<monitor>`` is the parameter ``monitor``, ``~`` the guard's name):
+
+==================================================  ==========================  ============
+topic                                               type                        QoS
+==================================================  ==========================  ============
+``<monitor>/<finger>/outcome``                      std_msgs/String (in)        latched (1)
+``<monitor>/<finger>/recommended_actuator_torque``  std_msgs/Float64 (in, N m)  latched (1)
+``<finger>.command_topic`` (parameter)              std_msgs/Float64MultiArray  reliable, 10
+``~/<finger>/regrasp``                              std_msgs/String (out)       reliable, 10
+==================================================  ==========================  ============
+
+The effort command is what ros2_control's ``forward_command_controller`` (an
+``effort_controllers/JointGroupEffortController``) takes: ``data`` holds one torque (N m) per
+finger on that topic, in the order of the ``fingers`` parameter, with a single layout
+dimension labelled ``'<finger>,<finger>,...'``. It is sent on each change of a command (each
+tick of a ramp), never while the commands stay where they are; a finger of a shared topic that
+the guard has not acted on carries its ``initial_torque``. A regrasp sends, once when it
+starts, the reason on ``~/<finger>/regrasp`` (for the hand's regrasp sequence), and ramps the
+finger's command to ``open_torque``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+import math
+import sys
+import time
+from typing import Any
+
+from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS, parameter_descriptor
+from grasp_state_monitor.supervision import guard_policy
+from grasp_state_monitor.supervision.guard_policy import (
+    Action,
+    Decision,
+    GuardConfig,
+    GuardState,
+    MonitorView,
+)
+from grasp_state_monitor.supervision.parameters import ParameterError
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import (
+    Float64,
+    Float64MultiArray,
+    MultiArrayDimension,
+    MultiArrayLayout,
+    String,
+)
+
+__all__ = ['GraspStateGuardNode', 'main']
+
+#: Reliable, volatile, depth 10: the commands and the regrasp events.
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+#: A tick later than this many control periods moves a command by at most this many steps.
+MAX_TICK_PERIODS = 2.0
+
+
+class _Inputs:
+    """The latest monitor outputs of one finger, with the steady time of the outcome."""
+
+    def __init__(self) -> None:
+        self.outcome = ''
+        self.torque = math.nan
+        self.outcome_time = -math.inf
+
+    def view(self, now: float) -> MonitorView:
+        return MonitorView(self.outcome, self.torque, now - self.outcome_time)
+
+
+class GraspStateGuardNode(Node):
+    """ROS 2 node that follows the monitor and commands the actuators (module docstring).
+
+    Args:
+        node_name: Node name; parameter files are keyed by it.
+        **kwargs: Passed to :class:`rclpy.node.Node` (context, namespace,
+            parameter_overrides, ...).
+
+    Raises:
+        ConfigurationError: if a parameter breaks a rule (logged with ``fatal`` first).
+    """
+
+    def __init__(self, node_name: str = guard_policy.NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        raw = getattr(self, '_parameter_overrides', {})
+        try:
+            config = guard_policy.config_from_overrides(
+                {name: p.value for name, p in raw.items()})
+        except ParameterError as exc:
+            self.get_logger().fatal(f'refusing to start: {exc}')
+            self.destroy_node()
+            raise ConfigurationError(str(exc)) from None
+        self._config = config
+        self._table = {s.name: s for s in guard_policy.parameter_table(
+            [f.name for f in config.fingers])}
+        for spec in self._table.values():
+            self.declare_parameter(spec.name, config.values[spec.name],
+                                   parameter_descriptor(spec), ignore_override=True)
+        self._inputs = {f.name: _Inputs() for f in config.fingers}
+        self._decisions: dict[str, Decision] = {}
+        self._logged: dict[str, tuple[Any, ...]] = {}
+        self._reset_commands()
+        for fg in config.fingers:
+            self.create_subscription(String, config.topic(fg.name, 'outcome'),
+                                     lambda m, f=fg.name: self._on_outcome(f, m), LATCHED_QOS)
+            self.create_subscription(
+                Float64, config.topic(fg.name, 'recommended_actuator_torque'),
+                lambda m, f=fg.name: self._on_torque(f, m), LATCHED_QOS)
+        self._command_pubs = {topic: self.create_publisher(Float64MultiArray, topic,
+                                                           COMMAND_QOS)
+                              for topic in config.command_groups()}
+        self._regrasp_pubs = {f.name: self.create_publisher(String, f'~/{f.name}/regrasp',
+                                                            COMMAND_QOS)
+                              for f in config.fingers}
+        self._last_tick = time.monotonic()
+        self.create_timer(1.0 / config.control_rate, self._on_tick,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        groups = '; '.join(f"{t} <- [{', '.join(n)}]"
+                           for t, n in config.command_groups().items())
+        self.get_logger().info(
+            f"{'enabled' if config.enabled else 'disabled (logging only)'}: following "
+            f"{config.monitor} for {', '.join(self._inputs)}; commands: {groups}")
+
+    @property
+    def config(self) -> GuardConfig:
+        """The configuration in use."""
+        return self._config
+
+    def decision(self, finger: str) -> Decision | None:
+        """Return the latest decision for ``finger`` (None before the first tick)."""
+        return self._decisions.get(finger)
+
+    def command(self, finger: str) -> float:
+        """Return the current torque command of ``finger`` (N m), sent or (disabled) not."""
+        return self._states[finger].command
+
+    # -- inputs and parameters ------------------------------------------------------------------
+
+    def _on_outcome(self, finger: str, msg: String) -> None:
+        inputs = self._inputs[finger]
+        inputs.outcome = msg.data
+        inputs.outcome_time = time.monotonic()
+
+    def _on_torque(self, finger: str, msg: Float64) -> None:
+        self._inputs[finger].torque = float(msg.data)
+
+    def _reset_commands(self) -> None:
+        """Start every finger from its initial torque, as the hand is when the guard starts."""
+        self._states = {f.name: GuardState(f.initial_torque) for f in self._config.fingers}
+        self._sent = {topic: [self._states[n].command for n in names]
+                      for topic, names in self._config.command_groups().items()}
+
+    def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
+        ours = [p for p in params if p.name in self._table]
+        if not ours:
+            return SetParametersResult(successful=True)
+        values = dict(self._config.values)
+        values.update({p.name: p.value for p in ours})
+        try:
+            config = guard_policy.build_config(guard_policy.resolve_values(values))
+        except ParameterError as exc:
+            self.get_logger().warning(f'parameter change rejected: {exc}')
+            return SetParametersResult(successful=False, reason=str(exc))
+        was_enabled = self._config.enabled
+        self._config = config
+        changes = ', '.join(f'{p.name} = {p.value!r}' for p in ours)
+        self.get_logger().info(f'parameters changed: {changes}')
+        if config.enabled and not was_enabled:
+            self._reset_commands()
+            self._logged.clear()
+            self.get_logger().info('enabled: commands start from the initial torques')
+        elif was_enabled and not config.enabled:
+            self.get_logger().info('disabled: the last commands stay with the controller')
+        return SetParametersResult(successful=True)
+
+    # -- decisions ------------------------------------------------------------------------------
+
+    def _on_tick(self) -> None:
+        now = time.monotonic()
+        config = self._config
+        dt = min(now - self._last_tick, MAX_TICK_PERIODS / config.control_rate)
+        self._last_tick = now
+        for fg in config.fingers:
+            state, decision = guard_policy.step(self._inputs[fg.name].view(now),
+                                                self._states[fg.name], fg.limits, dt,
+                                                config.monitor_timeout)
+            self._states[fg.name] = state
+            self._decisions[fg.name] = decision
+            self._log(fg.name, decision)
+            if config.enabled and decision.regrasp_started:
+                self._regrasp_pubs[fg.name].publish(String(data=decision.reason))
+        if config.enabled:
+            self._publish_commands()
+
+    def _log(self, finger: str, decision: Decision) -> None:
+        key = (decision.action, decision.target, self._inputs[finger].outcome,
+               decision.regrasp_started)
+        if self._logged.get(finger) == key:
+            return
+        self._logged[finger] = key
+        prefix = '' if self._config.enabled else 'disabled, would '
+        text = f'{finger}: {prefix}{decision.action.value}: {decision.reason}'
+        if decision.action is Action.REGRASP:
+            self.get_logger().warning(text)
+        else:
+            self.get_logger().info(text)
+
+    def _publish_commands(self) -> None:
+        for topic, names in self._config.command_groups().items():
+            commands = [self._states[n].command for n in names]
+            if commands == self._sent[topic]:
+                continue
+            self._sent[topic] = commands
+            layout = MultiArrayLayout(
+                dim=[MultiArrayDimension(label=','.join(names), size=len(names), stride=1)],
+                data_offset=0)
+            self._command_pubs[topic].publish(Float64MultiArray(layout=layout, data=commands))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the guard until Ctrl-C or SIGTERM.
+
+    Args:
+        args: Command-line arguments (``--ros-args ...``); ``sys.argv`` if None.
+
+    Returns:
+        0 after a clean shutdown, 1 if the parameters were refused.
+    """
+    node: GraspStateGuardNode | None = None
+    try:
+        rclpy.init(args=args)
+        node = GraspStateGuardNode()
+        rclpy.spin(node)
+    except ConfigurationError:
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,291 @@
+"""The grasp guard node over real DDS (confined to 127.0.0.1 by conftest.py).
+
+A driver node stands in for the monitor: it publishes ``/grasp_state_monitor/<finger>/outcome``
+and ``.../recommended_actuator_torque`` with the monitor's latched QoS, and records what the
+guard sends on the command topics and on ``/grasp_state_guard/<finger>/regrasp``.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable, Iterator
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+from grasp_state_monitor.ros.guard import GraspStateGuardNode
+from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS
+from grasp_state_monitor.supervision.guard_policy import Action
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64, Float64MultiArray, String
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[2]
+#: Issue 11's actuator: [0.002, 0.04] N m, Ta = 0.02 N m; 0.05 N m/s, 50 Hz decisions.
+ACTUATOR = {'finger.torque_min': 0.002, 'finger.torque_max': 0.04,
+            'finger.initial_torque': 0.02, 'finger.rate_limit': 0.05,
+            'finger.open_torque': 0.0, 'control_rate': 50.0}
+#: Largest step of a command: the rate limit over two control periods (a late tick).
+MAX_STEP = 0.05 * 2.0 / 50.0
+
+
+class Harness:
+    """The guard under test plus a driver node standing in for the monitor."""
+
+    def __init__(self, overrides: dict[str, Any], fingers: tuple[str, ...] = ('finger',),
+                 command_topics: tuple[str, ...] = ('finger/effort_controller/commands',)
+                 ) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.guard = GraspStateGuardNode(
+            context=self.context,
+            parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+        io = rclpy.create_node('test_monitor', context=self.context)
+        self.io = io
+        self.outcome = {f: io.create_publisher(String, f'/grasp_state_monitor/{f}/outcome',
+                                               LATCHED_QOS) for f in fingers}
+        self.torque = {f: io.create_publisher(
+            Float64, f'/grasp_state_monitor/{f}/recommended_actuator_torque', LATCHED_QOS)
+            for f in fingers}
+        self.commands: dict[str, list[tuple[float, list[float], str]]] = defaultdict(list)
+        self.regrasps: dict[str, list[str]] = defaultdict(list)
+        for topic in command_topics:
+            io.create_subscription(
+                Float64MultiArray, topic,
+                lambda m, t=topic: self.commands[t].append(
+                    (time.monotonic(), list(m.data), m.layout.dim[0].label)), 100)
+        for f in fingers:
+            io.create_subscription(String, f'/grasp_state_guard/{f}/regrasp',
+                                   lambda m, f=f: self.regrasps[f].append(m.data), 10)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.guard)
+        self.executor.add_node(io)
+
+    def advise(self, outcome: str, torque: float, finger: str = 'finger') -> None:
+        """Publish the monitor's outcome and recommended torque (N m, NaN: none)."""
+        self.torque[finger].publish(Float64(data=float(torque)))
+        self.outcome[finger].publish(String(data=outcome))
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin both nodes for ``seconds`` of wall time."""
+        deadline = time.monotonic() + seconds
+        while (remaining := deadline - time.monotonic()) > 0.0:
+            self.executor.spin_once(timeout_sec=min(remaining, 0.005))
+
+    def spin_until(self, predicate: Callable[[], bool], timeout_s: float = 5.0) -> bool:
+        """Spin until ``predicate()`` holds (True) or ``timeout_s`` passed (False)."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.005)
+        return True
+
+    def sent(self, topic: str = 'finger/effort_controller/commands') -> list[float]:
+        """Return the first element of every command received on ``topic`` (N m)."""
+        return [data[0] for _, data, _ in self.commands[topic]]
+
+    def close(self) -> None:
+        """Destroy the nodes and shut the context down."""
+        self.executor.shutdown()
+        self.guard.destroy_node()
+        self.io.destroy_node()
+        self.context.try_shutdown()
+
+
+@pytest.fixture
+def harness_factory() -> Iterator[Callable[..., Harness]]:
+    made: list[Harness] = []
+
+    def make(*args: Any, **kwargs: Any) -> Harness:
+        made.append(Harness(*args, **kwargs))
+        return made[-1]
+
+    yield make
+    for harness in made:
+        harness.close()
+
+
+def _assert_ramp(values: list[float], start: float, target: float) -> None:
+    """Assert a monotone ramp from ``start`` to ``target`` in steps of at most MAX_STEP."""
+    assert values, 'no command received'
+    steps = [b - a for a, b in zip([start, *values], values, strict=False)]
+    assert all(abs(s) <= MAX_STEP + 1e-12 for s in steps), steps
+    assert all(math.copysign(1.0, s) == math.copysign(1.0, target - start) for s in steps)
+    assert values[-1] == target
+
+
+def test_ejection_ramps_the_command_to_the_recommendation(harness_factory) -> None:
+    h = harness_factory({**ACTUATOR, 'enabled': True})
+    h.spin_for(0.2)
+    assert h.sent() == []  # nothing to act on: the hand keeps its own torque
+    h.advise('EJECTION_CLOSING', 0.0113)
+    assert h.spin_until(lambda: h.sent()[-1:] == [0.0113], timeout_s=5.0)
+    values = h.sent()
+    _assert_ramp(values, 0.02, 0.0113)
+    # 0.0087 N m at 0.05 N m/s: at least 0.0087 / MAX_STEP = 4.35 steps, 0.17 s of ramp.
+    assert len(values) >= 5
+    times = [t for t, _, _ in h.commands['finger/effort_controller/commands']]
+    assert times[-1] - times[0] >= (0.0087 - 2 * MAX_STEP) / 0.05 - 0.02
+    assert {label for _, _, label in h.commands['finger/effort_controller/commands']} == {
+        'finger'}
+    # At the recommendation the guard holds: no further command.
+    h.spin_for(0.3)
+    assert h.sent() == values
+    assert h.guard.decision('finger').action is Action.HOLD
+    assert h.regrasps['finger'] == []
+
+
+def test_recommendation_beyond_the_limits_is_clamped(harness_factory) -> None:
+    h = harness_factory({**ACTUATOR, 'enabled': True, 'finger.initial_torque': 0.038})
+    h.advise('STABLE_EQUILIBRIUM', 0.06)
+    assert h.spin_until(lambda: h.sent()[-1:] == [0.04], timeout_s=5.0)
+    h.spin_for(0.2)
+    values = h.sent()
+    _assert_ramp(values, 0.038, 0.04)
+    assert max(values) == 0.04
+    assert 'clamped to [0.002, 0.04] N m' in h.guard.decision('finger').reason
+
+
+def test_ejection_that_no_torque_saves_opens_and_regrasps(harness_factory) -> None:
+    h = harness_factory({**ACTUATOR, 'enabled': True})
+    h.advise('EJECTION_CLOSING', math.nan)
+    assert h.spin_until(lambda: bool(h.regrasps['finger']) and h.sent()[-1:] == [0.0],
+                        timeout_s=5.0)
+    h.spin_for(0.2)
+    assert h.regrasps['finger'] == [
+        "EJECTION_CLOSING: no torque within the monitor's limits saves the grasp: open "
+        '(Ta -> 0 N m) and regrasp']
+    _assert_ramp(h.sent(), 0.02, 0.0)
+    # The object is then lost: the guard keeps the finger open, with no new announcement.
+    h.advise('NO_CONTACT', math.nan)
+    h.spin_for(0.2)
+    assert len(h.regrasps['finger']) == 1
+    assert h.guard.decision('finger').action is Action.REGRASP
+
+
+def test_disabled_guard_sends_nothing_then_starts_from_the_initial_torque(
+        harness_factory) -> None:
+    h = harness_factory(ACTUATOR)  # enabled defaults to false
+    assert h.guard.get_parameter('enabled').value is False
+    h.advise('EJECTION_CLOSING', 0.0113)
+    h.spin_for(0.5)
+    assert h.commands['finger/effort_controller/commands'] == []
+    decision = h.guard.decision('finger')
+    assert decision is not None and decision.action is Action.HOLD
+    assert decision.target == 0.0113  # it would have ramped there, and says so in its log
+    h.advise('EJECTION_CLOSING', math.nan)
+    h.spin_for(0.3)
+    assert h.regrasps['finger'] == [] and h.commands['finger/effort_controller/commands'] == []
+    # Enabled at runtime: the ramp starts from the hand's own torque, 0.02 N m.
+    h.advise('EJECTION_CLOSING', 0.0113)
+    result = h.guard.set_parameters([Parameter('enabled', value=True)])[0]
+    assert result.successful
+    assert h.spin_until(lambda: h.sent()[-1:] == [0.0113], timeout_s=5.0)
+    _assert_ramp(h.sent(), 0.02, 0.0113)
+
+
+def test_fingers_sharing_a_command_topic_get_one_array(harness_factory) -> None:
+    topic = 'hand/effort_controller/commands'
+    h = harness_factory({'fingers': ['left', 'right'], 'enabled': True,
+                         'left.command_topic': topic, 'right.command_topic': topic,
+                         'left.torque_max': 0.04, 'right.torque_max': 0.04,
+                         'left.initial_torque': 0.02, 'right.initial_torque': 0.03,
+                         'left.rate_limit': 0.05, 'right.rate_limit': 0.05},
+                        fingers=('left', 'right'), command_topics=(topic,))
+    h.advise('EJECTION_CLOSING', 0.015, finger='left')
+    h.advise('STABLE_EQUILIBRIUM', 0.03, finger='right')  # already there: holds
+    assert h.spin_until(lambda: h.commands[topic][-1:] != [] and
+                        h.commands[topic][-1][1] == [0.015, 0.03], timeout_s=5.0)
+    assert {label for _, _, label in h.commands[topic]} == {'left,right'}
+    assert all(data[1] == 0.03 for _, data, _ in h.commands[topic])
+    _assert_ramp([data[0] for _, data, _ in h.commands[topic]], 0.02, 0.015)
+
+
+def test_bad_parameters_are_refused_in_process_and_at_runtime(harness_factory) -> None:
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ConfigurationError, match=r'finger.rate_limit: must be > 0'):
+            GraspStateGuardNode(context=context,
+                                parameter_overrides=[Parameter('finger.rate_limit', value=0.0)])
+    finally:
+        context.try_shutdown()
+    h = harness_factory(ACTUATOR)
+    result = h.guard.set_parameters([Parameter('finger.torque_max', value=0.001)])[0]
+    assert not result.successful
+    assert result.reason == 'finger.torque_max: must be > torque_min (0.001 <= 0.002)'
+    assert h.guard.config.fingers[0].limits.torque_max == 0.04
+    ok = h.guard.set_parameters([Parameter('finger.rate_limit', value=0.1)])[0]
+    assert ok.successful and h.guard.config.fingers[0].limits.rate_limit == 0.1
+    descriptor = h.guard.describe_parameter('finger.rate_limit')
+    assert 'N m/s' in descriptor.description and descriptor.additional_constraints == '> 0'
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)  # conftest.py confined DDS to loopback in this environment
+    env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO), env.get('PYTHONPATH')) if p)
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def test_guard_process_logs_what_it_would_do_and_stops_on_sigint(ros_context) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, '-m', 'grasp_state_monitor.ros.guard', '--ros-args',
+         *[a for k, v in ACTUATOR.items() for a in ('-p', f'{k}:={v}')]],
+        env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    logged = threading.Event()
+
+    def read() -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.append(line)
+            if 'would ramp' in line:
+                logged.set()
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    io = rclpy.create_node('test_monitor', context=ros_context)
+    torque = io.create_publisher(
+        Float64, '/grasp_state_monitor/finger/recommended_actuator_torque', LATCHED_QOS)
+    outcome = io.create_publisher(String, '/grasp_state_monitor/finger/outcome', LATCHED_QOS)
+    try:
+        torque.publish(Float64(data=0.0113))
+        outcome.publish(String(data='EJECTION_CLOSING'))
+        assert logged.wait(30.0), ''.join(lines)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20.0) == 0, ''.join(lines)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        io.destroy_node()
+    reader.join(5.0)
+    text = ''.join(lines)
+    assert 'disabled (logging only): following /grasp_state_monitor for finger' in text
+    assert ('finger: disabled, would ramp: EJECTION_CLOSING: lower Ta from 0.02 to 0.0113 N m '
+            'at 0.05 N m/s (0.174 s)') in text
+    assert 'Traceback' not in text
+
+
+def test_guard_process_with_bad_parameters_exits_1() -> None:
+    proc = subprocess.run(
+        [sys.executable, '-m', 'grasp_state_monitor.ros.guard', '--ros-args', '-p',
+         'finger.torque_max:=0.0'], env=_env(), capture_output=True, text=True, timeout=60)
+    output = proc.stdout + proc.stderr
+    assert proc.returncode == 1, output
+    assert 'finger.torque_max: must be > torque_min (0 <= 0)' in output
+    assert '[FATAL]' in output and 'refusing to start' in output
+    assert 'Traceback' not in output
