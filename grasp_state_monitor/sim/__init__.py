@@ -19,6 +19,7 @@ from grasp_state_monitor.sim.scenarios import (
 )
 from grasp_state_monitor.sim.simulate import (
     ClosingStart,
+    Controller,
     DistalStart,
     GroundTruth,
     measure_joint_torques,
@@ -34,6 +35,7 @@ __all__ = [
     'FINGERS',
     'OUTCOMES',
     'ClosingStart',
+    'Controller',
     'DistalStart',
     'GroundTruth',
     'ObjectPose',

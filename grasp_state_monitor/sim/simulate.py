@@ -25,8 +25,8 @@ weighted when there are several, in config units, NaN without contact).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field, replace
 import math
 import time
 from typing import Any
@@ -46,7 +46,9 @@ import mujoco
 import numpy as np
 
 __all__ = [
+    'SAMPLE_FIELDS',
     'ClosingStart',
+    'Controller',
     'DistalStart',
     'GroundTruth',
     'Samples',
@@ -72,6 +74,14 @@ LIMIT_TOL = 0.03
 FRICTION_DRIFT = 0.01
 #: Duration (s) of the frictionless restart.
 FRICTION_CHECK_TIME = 0.3
+
+#: Fields of one sample, as a :data:`Controller` receives them (Samples attributes).
+SAMPLE_FIELDS = ('theta1', 'theta2', 'omega1', 'omega2', 'actuator_position',
+                 'actuator_velocity', 'effort', 'k1', 'k2', 'f1', 'f2')
+#: A closed-loop controller: called at each sample with the simulated time (s) and the
+#: noise-free sample (SAMPLE_FIELDS, config units); returns the actuator torque Ta (config
+#: torque units) to apply from then on, or None to keep the current command.
+Controller = Callable[[float, Mapping[str, float]], float | None]
 
 OUTCOMES = ('STABLE_TWO_CONTACT', 'STABLE_EQUILIBRIUM', 'STABLE_JOINT_LIMIT',
             'STABLE_FRICTION', 'EJECTION_CLOSING', 'EJECTION_OPENING',
@@ -437,7 +447,7 @@ def _resolve(scenario: Scenario) -> tuple[SimFinger, SimObject, ObjectPose, floa
 
 def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
              contact_noise_std: float | None = None, dropout: float = 0.0,
-             seed: int = 0) -> SimResult:
+             seed: int = 0, controller: Controller | None = None) -> SimResult:
     """Run a scenario in MuJoCo; return its samples and the judged ground truth.
 
     Args:
@@ -450,6 +460,8 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
             locations (config units); None -> ``noise_std * l1``.
         dropout: Probability that each joint-state / contact message is dropped.
         seed: Seed of the noise and dropout generator.
+        controller: Closes the loop: its torque replaces the scenario's (and its ramp) from
+            the sample it answers on; the judged outcome is that of the closed loop.
 
     Returns:
         The samples, ground truth (independent of rate, noise and dropout) and timing.
@@ -479,6 +491,7 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
     ta_sim = finger.torque * tscale
     ramp = max(scenario.start.ramp_time, 0.0)
     distal_start = isinstance(scenario.start, DistalStart)
+    commanded: float | None = None             # the controller's torque (N m), once given
 
     rows: list[tuple[float, ...]] = []
     step = 0
@@ -500,13 +513,18 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
             mujoco.mj_step(m, d, target - step)
             step = target
         t = step * dt
-        d.ctrl[0] = ta_sim * (min(1.0, t / ramp) if ramp > 0 else 1.0)   # held until next
+        d.ctrl[0] = (ta_sim * (min(1.0, t / ramp) if ramp > 0 else 1.0) if commanded is None
+                     else commanded)   # held until next
         k1, k2, f1, f2 = engine.contacts()
         if step == sample_step:
             ap, av = engine.actuator_state()
             rows.append((t, d.qpos[0], d.qpos[1], d.qvel[0], d.qvel[1], ap, av,
                          d.ctrl[0] / tscale, k1 / lscale, k2 / lscale, f1, f2))
             next_sample += 1
+            if controller is not None and end_step is None:
+                torque = controller(t, dict(zip(SAMPLE_FIELDS, rows[-1][1:], strict=True)))
+                if torque is not None:
+                    commanded = d.ctrl[0] = float(torque) * tscale
         if step == next_check * check_steps:
             next_check += 1
             if end_step is None:
@@ -540,6 +558,8 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
     wall = time.perf_counter() - wall0
     sim_time = step * dt
 
+    if commanded is not None:   # a frictionless restart applies the last command
+        finger = replace(finger, torque=commanded / tscale)
     truth = _judge(scenario, finger, obj, pose, lscale, tscale, termination, event, history)
     samples = _make_samples(np.array(rows), rate, lscale, tscale, finger.l1, noise_std,
                             contact_noise_std, dropout, seed)

@@ -1,0 +1,174 @@
+"""Closed loop in MuJoCo: the simulator's samples feed the supervisor, a policy sets the torque.
+
+Scenario of issue 11: Table 1 set 2 scaled to l1 = 0.05 m, a distal spring K = 0.001 N m/rad
+with rest angle 0, Ta = 0.02 N m within [0.002, 0.04] N m, point contact, distal-only starts
+predicted EJECTION_CLOSING. The supervisor reads the live actuator torque from the samples'
+effort (``joints.actuator``), as a monitor wired to the hand does. Three policies, each
+moving the command at most ``RATE_LIMIT`` N m/s, deciding at every sample (200 Hz):
+
+* open loop: Ta stays 0.02 N m;
+* the guard: :func:`~grasp_state_monitor.supervision.guard_policy.step` on the supervisor's
+  outcome and recommended torque;
+* naive: ramp to torque_max on any warning (level WARN or ERROR).
+
+Measured on 2026-12-15 (mujoco 4.0.1), rate limit 0.05 N m/s (time lost in s; the first
+warning comes with the first sample in contact, 5 ms, and both policies act on that sample):
+
+=============  ===============  ==================  ===============
+start          open loop        guard               naive (max Ta)
+=============  ===============  ==================  ===============
+(0.90, 0.05)   lost at 0.889    held (Ta 0.0103)    lost at 0.477
+(0.93, 0.20)   lost at 0.537    held (Ta 0.0073)    lost at 0.340
+(0.96, 0.35)   lost at 0.310    held (Ta 0.0067)    lost at 0.223
+=============  ===============  ==================  ===============
+
+With 0.1 or 0.03 N m/s the guard still holds all three (naive: lost at 0.19-0.55 s); with
+0.01 N m/s it holds only (0.90, 0.05): the ramp to the advice (1.2-1.3 s) is then longer than
+the slide (0.31-0.54 s), and the object is lost later (0.744 and 0.357 s instead of 0.537 and
+0.310 s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+import math
+
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.supervision import guard_policy
+from grasp_state_monitor.supervision.guard_policy import GuardLimits, GuardState, MonitorView
+from grasp_state_monitor.supervision.supervisor import (
+    ContactRecord,
+    FingerReport,
+    FingerSettings,
+    JointStateRecord,
+    Level,
+    MonitorConfig,
+    MonitorSettings,
+    PlaneSettings,
+    Supervisor,
+)
+import pytest
+
+pytest.importorskip('mujoco')
+
+from grasp_state_monitor.sim import DistalStart, Scenario, simulate
+
+L1 = 0.05
+MODEL = {
+    'l1': L1, 'l2': L1 * 2.0 / 3.0,
+    'transmission': {'type': 'linkage', 'a': L1 * 2.0 / 3.0, 'b': L1, 'c': L1 / 3.0,
+                     'psi': math.pi / 2},
+    'spring': {'stiffness': 0.001, 'rest_angle': 0.0}, 'friction': 0.0,
+    'theta2_min': 0.0, 'theta2_max': math.pi / 2,
+    'actuator': {'torque': 0.02, 'torque_min': 0.002, 'torque_max': 0.04},
+}
+FINGER = Finger.from_mapping(MODEL)
+TA = 0.02
+RATE_LIMIT = 0.05
+LIMITS = GuardLimits(torque_min=0.002, torque_max=0.04, rate_limit=RATE_LIMIT, open_torque=0.0)
+JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
+
+#: policy(report, current command, dt) -> next command (N m); its state lives in the loop.
+Policy = Callable[['Loop', FingerReport, float], float]
+
+
+class Loop:
+    """A simulator controller: supervisor + policy, with the times of warning and action."""
+
+    def __init__(self, cache_dir: str, policy: Policy) -> None:
+        settings = FingerSettings('finger', FINGER, ContactShape.point(), JOINTS[0],
+                                  JOINTS[1], JOINTS[2])
+        self.sup = Supervisor(MonitorConfig((settings,), MonitorSettings(),
+                                            PlaneSettings(80, 80, cache_dir)))
+        self.policy = policy
+        self.state = GuardState(TA)
+        self.first_warning: float | None = None
+        self.first_action: float | None = None
+        self._t = 0.0
+
+    def __call__(self, t: float, sample: Mapping[str, float]) -> float | None:
+        """Feed one sample (s, config units) to the supervisor; return the command (N m)."""
+        sup = self.sup
+        sup.on_contact('finger', 'proximal', ContactRecord(t, sample['k1']), t)
+        sup.on_contact('finger', 'distal', ContactRecord(t, sample['k2']), t)
+        update = sup.on_joint_state(JointStateRecord(
+            JOINTS, [sample['theta1'], sample['theta2'], 0.0],
+            [sample['omega1'], sample['omega2'], 0.0], [0.0, 0.0, sample['effort']], t), t)
+        report = update.reports.get('finger')
+        if report is None:
+            return None
+        dt, self._t = t - self._t, t
+        if self.first_warning is None and report.level in (Level.WARN, Level.ERROR):
+            self.first_warning = t
+        command = self.policy(self, report, dt)
+        if self.first_action is None and command != TA:
+            self.first_action = t
+        return command
+
+
+def guard(loop: Loop, report: FingerReport, dt: float) -> float:
+    view = MonitorView(report.outcome, report.recommended_actuator_torque, 0.0)
+    loop.state, _ = guard_policy.step(view, loop.state, LIMITS, dt)
+    return loop.state.command
+
+
+def naive(loop: Loop, report: FingerReport, dt: float) -> float:
+    if report.level in (Level.WARN, Level.ERROR) or loop.state.command != TA:
+        loop.state = GuardState(guard_policy.ramp(loop.state.command, LIMITS.torque_max,
+                                                  RATE_LIMIT, dt))
+    return loop.state.command
+
+
+def run(start: tuple[float, float], controller: Loop | None = None,
+        torque: float = TA) -> tuple[str | None, float | None]:
+    """Run a start (k2/l2, theta2 in rad); return MuJoCo's outcome and time lost (s)."""
+    scenario = Scenario(name='closed_loop', model={**MODEL, 'actuator': {'torque': torque}},
+                        contact={'shape': 'point'},
+                        start=DistalStart(k2=start[0] * FINGER.l2, theta2=start[1]),
+                        duration=6.0)
+    truth = simulate(scenario, controller=controller).truth
+    return truth.outcome, truth.time_lost
+
+
+@pytest.fixture(scope='module')
+def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
+    return str(tmp_path_factory.mktemp('plane_cache'))
+
+
+def test_controller_torque_replaces_the_scenario_torque() -> None:
+    start = (0.93, 0.20)
+    assert run(start)[0] == 'EJECTION_CLOSING'
+    seen: list[float] = []
+
+    def hold_low(t: float, sample: Mapping[str, float]) -> float:
+        seen.append(sample['effort'])
+        return 0.0076
+
+    scenario = Scenario(name='low', model=MODEL, contact={'shape': 'point'},
+                        start=DistalStart(k2=0.93 * FINGER.l2, theta2=0.20), duration=6.0)
+    result = simulate(scenario, controller=hold_low)
+    assert result.truth.outcome == 'STABLE_EQUILIBRIUM'
+    assert seen[0] == pytest.approx(TA)  # the first sample is taken before the first answer
+    assert seen[1:] == pytest.approx([0.0076] * (len(seen) - 1))
+    assert result.samples.effort[1:] == pytest.approx([0.0076] * (len(result.samples) - 1))
+    # Keeping the command (None) is the open loop.
+    assert simulate(scenario, controller=lambda t, s: None).truth == simulate(scenario).truth
+
+
+@pytest.mark.parametrize('start, open_lost, naive_lost', [
+    ((0.90, 0.05), 0.889, 0.477), ((0.93, 0.20), 0.537, 0.340), ((0.96, 0.35), 0.310, 0.223)])
+def test_guard_holds_what_open_loop_and_naive_policy_lose(
+        cache_dir: str, start: tuple[float, float], open_lost: float,
+        naive_lost: float) -> None:
+    outcome, lost = run(start)
+    assert outcome == 'EJECTION_CLOSING' and lost == pytest.approx(open_lost, abs=0.01)
+    loop = Loop(cache_dir, guard)
+    assert run(start, loop) == ('STABLE_EQUILIBRIUM', None)
+    assert loop.first_warning == pytest.approx(0.005)  # the first sample in contact
+    assert loop.first_action == loop.first_warning  # the guard acts on the first warning
+    assert 0.006 < loop.state.command < 0.011  # lowered, within the limits
+    rash = Loop(cache_dir, naive)
+    outcome, lost = run(start, rash)
+    assert outcome == 'EJECTION_CLOSING' and lost == pytest.approx(naive_lost, abs=0.01)
+    assert rash.first_action == rash.first_warning == pytest.approx(0.005)
