@@ -20,7 +20,8 @@ way ejects. A setting meets the margin when, from the current state,
 * the predicted outcome is stable and the predicted end lies at least ``end`` l2 inside the
   distal phalanx: final k2 <= (1 - ``end``) l2; and
 * the predicted outcome stays stable with the actuator torque perturbed by the relative
-  ``torque`` margin, at Ta (1 - ``torque``) and Ta (1 + ``torque``).
+  ``torque`` margin, at Ta (1 - ``torque``) and Ta (1 + ``torque``) (always, without a
+  spring: the outcome then does not depend on Ta).
 
 The end margin applies to the final contact location whatever the outcome (a two-contact
 grasp ends where it is). The default, :data:`DEFAULT_MARGIN` (end 0.005, torque 0.2), was
@@ -134,8 +135,8 @@ def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: floa
         return False
     if margin.end > 0.0 and pred.final_k2 > (1.0 - margin.end) * finger.l2:
         return False
-    if margin.torque == 0.0:
-        return True
+    if margin.torque == 0.0 or finger.spring.stiffness == 0.0:
+        return True  # without a spring the outcome does not depend on Ta (paper eq. 10)
     return all(predict_grasp(finger, shape, k1, k2, theta2, torque * factor).outcome.is_stable
                for factor in (1.0 + margin.torque, 1.0 - margin.torque))
 

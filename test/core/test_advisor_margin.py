@@ -170,3 +170,21 @@ def test_mujoco_holds_every_lattice_start_at_the_advice_with_margin() -> None:
     assert without == HELD_WITHOUT_MARGIN  # 3 of 8: the defect of issue 11
     with_margin = {s for s in LATTICE if _mujoco_holds(*s, _advice(*s))}
     assert with_margin == set(LATTICE)  # 8 of 8
+
+
+def test_without_spring_only_the_end_margin_counts() -> None:
+    # Table 1 set 2 without spring: the outcome does not depend on Ta (paper eq. 10).
+    set2 = Finger.from_mapping({**MODEL, 'l1': 1.0, 'l2': 2.0 / 3.0,
+                                'transmission': {'type': 'linkage', 'a': 2.0 / 3.0, 'b': 1.0,
+                                                 'c': 1.0 / 3.0, 'psi': math.pi / 2},
+                                'spring': {'stiffness': 0.0, 'rest_angle': 0.0},
+                                'actuator': {'torque': 1.0, 'torque_min': 0.5,
+                                             'torque_max': 2.0}})
+    assert meets_margin(set2, POINT, None, 0.3 * set2.l2, 0.5, 1.0)
+    k2 = 0.85 * set2.l2  # stable, but the slide ends at k2/l2 = 0.9975
+    assert predict(set2, POINT, k2, 0.15).final_k2 / set2.l2 > 0.995
+    assert not meets_margin(set2, POINT, None, k2, 0.15, 1.0)
+    rec = recommend(set2, POINT, k2, 0.15)
+    assert (rec.torque, rec.stiffness) == (1.0, 0.0)
+    assert rec.message == ('STABLE_EQUILIBRIUM: stable, within the margin of a frontier: no '
+                           'spring: the equilibrium does not depend on Ta; keep the settings')
