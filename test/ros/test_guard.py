@@ -289,3 +289,64 @@ def test_guard_process_with_bad_parameters_exits_1() -> None:
     assert 'finger.torque_max: must be > torque_min (0 <= 0)' in output
     assert '[FATAL]' in output and 'refusing to start' in output
     assert 'Traceback' not in output
+
+
+def test_guard_follows_the_real_monitor_to_a_held_grasp(harness_factory, tmp_path: Path) -> None:
+    """The monitor (issue 11's finger) and the guard over DDS, the effort echoing the command."""
+    from geometry_msgs.msg import PointStamped
+    from grasp_state_monitor.ros.node import GraspStateMonitorNode
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    h = harness_factory({**ACTUATOR, 'enabled': True})
+    l1 = 0.05
+    model = {'l1': l1, 'l2': l1 * 2 / 3, 'transmission.a': l1 * 2 / 3, 'transmission.b': l1,
+             'transmission.c': l1 / 3, 'transmission.psi': math.pi / 2,
+             'spring.stiffness': 0.001, 'actuator.torque': 0.02,
+             'actuator.torque_min': 0.002, 'actuator.torque_max': 0.04}
+    overrides = {f'finger.model.{k}': v for k, v in model.items()}
+    overrides.update({'finger.joints.actuator': 'finger_actuator', 'plane.k2_steps': 60,
+                      'plane.theta2_steps': 60, 'plane.cache_dir': str(tmp_path),
+                      'image_rate': 0.0})
+    monitor = GraspStateMonitorNode(
+        context=h.context,
+        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+    h.executor.add_node(monitor)
+    joints = h.io.create_publisher(JointState, 'joint_states', 10)
+    contacts = {w: h.io.create_publisher(PointStamped, f'finger/contact/{w}',
+                                         qos_profile_sensor_data) for w in ('proximal', 'distal')}
+    k2 = 0.93 * l1 * 2 / 3
+
+    def publish() -> None:
+        stamp = h.io.get_clock().now().to_msg()
+        for which, x in (('proximal', math.nan), ('distal', k2)):
+            msg = PointStamped()
+            msg.header.stamp = stamp
+            msg.header.frame_id = f'finger_{which}_link'
+            msg.point.x = x
+            contacts[which].publish(msg)
+        effort = h.guard.command('finger')  # the hand applies what the guard commands
+        msg = JointState(name=['finger_joint_1', 'finger_joint_2', 'finger_actuator'],
+                         position=[0.3, 0.2, 0.0], effort=[0.0, 0.0, effort])
+        msg.header.stamp = stamp
+        joints.publish(msg)
+
+    try:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:
+            publish()
+            h.spin_for(0.02)
+            decision = h.guard.decision('finger')
+            if h.sent() and decision is not None and decision.action is Action.HOLD:
+                break
+        values = h.sent()
+        assert values, 'the guard sent no command'
+        # Ramp from 0.02 N m down to the advice with margin (0.0076 N m = frontier / 1.2),
+        # then the monitor, predicting with the live torque, finds the grasp stable.
+        assert values[-1] == pytest.approx(0.0076, abs=0.0003)
+        _assert_ramp(values, 0.02, values[-1])
+        assert h.guard.decision('finger').reason.startswith('STABLE_EQUILIBRIUM: at the '
+                                                            'recommended torque')
+    finally:
+        h.executor.remove_node(monitor)
+        monitor.destroy_node()
