@@ -126,8 +126,8 @@ def test_stable_near_the_fingertip_is_moved_inside_the_margin() -> None:
 
 
 def test_stable_with_no_setting_meeting_the_margin_keeps_the_settings() -> None:
-    narrow = Finger.from_mapping({**MODEL, 'actuator': {'torque': 0.02, 'torque_min': 0.0195,
-                                                       'torque_max': 0.0205}})
+    actuator = {'torque': 0.02, 'torque_min': 0.0195, 'torque_max': 0.0205}
+    narrow = Finger.from_mapping({**MODEL, 'actuator': actuator})
     k2, theta2 = 0.89 * FINGER.l2, 0.15
     rec = recommend(narrow, POINT, k2, theta2)
     assert rec.outcome is Outcome.STABLE_EQUILIBRIUM
@@ -136,10 +136,10 @@ def test_stable_with_no_setting_meeting_the_margin_keeps_the_settings() -> None:
 
 
 def test_ejection_with_no_setting_meeting_the_margin_is_a_regrasp() -> None:
-    # Ta0 = 0.0136 N m saves (0.90, 0.05) without margin; with torque_min 0.013 N m only the
-    # frontier itself lies within the limits, and no torque meets the margin.
-    limited = Finger.from_mapping({**MODEL, 'actuator': {'torque': 0.02, 'torque_min': 0.013,
-                                                        'torque_max': 0.04}})
+    # Without margin Ta0 = 0.0136 N m saves (0.90, 0.05); the margin asks for at most
+    # Ta0 / 1.2 = 0.0113 N m, below torque_min = 0.013 N m.
+    actuator = {'torque': 0.02, 'torque_min': 0.013, 'torque_max': 0.04}
+    limited = Finger.from_mapping({**MODEL, 'actuator': actuator})
     k2 = 0.90 * limited.l2
     assert recommend(limited, POINT, k2, 0.05, margin=NO_MARGIN).torque is not None
     rec = recommend(limited, POINT, k2, 0.05)

@@ -68,3 +68,13 @@ def test_documented_loopback_environment_is_the_one_the_package_sets():
     for name, text in docs.items():
         found = re.findall(r'ROS_AUTOMATIC_DISCOVERY_RANGE=(\w+)', text)
         assert found and set(found) == {expected}, (name, found)
+
+
+def test_every_guard_parameter_is_in_the_grasp_guard_section():
+    from grasp_state_monitor.supervision import guard_policy
+
+    section = README.partition('### Grasp guard')[2].partition('\n## ')[0]
+    assert section, 'README has no "### Grasp guard" section'
+    missing = [f'`{name}`' for name, kind, default, *_ in guard_policy.table_rows()
+               if f'| `{name}` | {kind} | `{default}` |' not in section]
+    assert missing == []

@@ -35,6 +35,7 @@ import math
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.sim import DistalStart, Scenario, simulate
 from grasp_state_monitor.supervision import guard_policy
 from grasp_state_monitor.supervision.guard_policy import GuardLimits, GuardState, MonitorView
 from grasp_state_monitor.supervision.supervisor import (
@@ -49,10 +50,6 @@ from grasp_state_monitor.supervision.supervisor import (
     Supervisor,
 )
 import pytest
-
-pytest.importorskip('mujoco')
-
-from grasp_state_monitor.sim import DistalStart, Scenario, simulate
 
 L1 = 0.05
 MODEL = {
