@@ -12,7 +12,23 @@ Without margin, MuJoCo holds 3 of the 8 starts at the advised torque; with the d
 (advice = Ta0 / 1.2 = 0.833 Ta0 here, the torque margin binding) it holds all 8.
 On a denser grid (k2/l2 = 0.89, 0.90, ..., 0.99 by theta2 = 0, 0.05, ..., 0.6 rad: 96 starts
 predicted EJECTION_CLOSING), MuJoCo holds 49 and loses 45 at the advice without margin (2 get
-none); with the margin it holds 93 and loses 0 (3 get none: open and regrasp).
+none); with the margin it holds 93 and loses 0 (3 get none: open and regrasp). Each margin
+alone, on that grid (held / lost / no advice):
+
+==========================  ====  ====  =========
+margin                      held  lost  no advice
+==========================  ====  ====  =========
+none                          49    45          2
+end 0.005 only                93     0          3
+torque 0.05 only              83    11          2
+torque 0.10 only              91     2          3
+torque 0.15 only              93     0          3
+default: end 0.005, 0.2       93     0          3
+torque 0.30 only              92     0          4
+==========================  ====  ====  =========
+
+A torque margin of 0.15 is the least that loses none here; 0.2 also covers the frontier at
+0.88 Ta0 that issue 11 measured in an independent simulation (0.88 * 1.2 > 1).
 """
 
 from __future__ import annotations
