@@ -27,9 +27,11 @@ The end margin applies to the final contact location whatever the outcome (a two
 grasp ends where it is). The default, :data:`DEFAULT_MARGIN` (end 0.005, torque 0.2), was
 chosen from MuJoCo runs (``test/core/test_advisor_margin.py``): for Table 1 set 2 at
 l1 = 0.05 m with a distal spring, point contact, MuJoCo holds up to 0.93-1.02 times the
-frontier torque, so a torque margin of 0.2 (advice at most 1 / 1.2 = 0.83 times the frontier)
-keeps twice the largest model error measured; 0.005 l2 is the contact-location noise near a
-frontier measured in issue 11. A grasp already stable with the margin needs no change; one
+frontier torque (an independent simulation in issue 11: 0.88-1.14). Without margin it loses
+45 of 96 starts at the advice; the end margin alone, or a torque margin of 0.15 or more alone,
+loses none. 0.2 keeps the advice at most 1 / 1.2 = 0.83 times the frontier, below 0.88; 0.005
+l2 is the contact-location noise near a frontier measured in issue 11. A grasp already stable
+with the margin needs no change; one
 stable without it gets the nearest setting that meets it, or keeps its settings if none does.
 :data:`NO_MARGIN` gives the frontier settings themselves.
 """
