@@ -16,7 +16,10 @@ the time step. The rules, in this order:
    (``Decision.regrasp_started``) and ramps the command to ``open_torque``; the regrasp
    lasts until the monitor recommends a torque for a grasp that is not losing.
 4. A recommended torque: **ramp** to it, clamped to ``[torque_min, torque_max]``, at most
-   ``rate_limit`` N m/s; **hold** once there.
+   ``rate_limit`` N m/s; **hold** once there. A recommendation within
+   :data:`RELATIVE_DEADBAND` of the current command counts as reached: successive
+   recommendations of one grasp differ by the advisor's search resolution, and the guard
+   does not chase them.
 5. Anything else (``NO_CONTACT``, a stable grasp without a recommended torque): **hold**.
 
 The parameters of the guard node are one table (:func:`parameter_table`) of
@@ -43,6 +46,7 @@ from grasp_state_monitor.supervision.supervisor import STALE
 __all__ = [
     'LOSING_OUTCOMES',
     'NODE_NAME',
+    'RELATIVE_DEADBAND',
     'Action',
     'Decision',
     'FingerGuard',
@@ -65,8 +69,8 @@ __all__ = [
 NODE_NAME = 'grasp_state_guard'
 #: Outcomes that lose the object.
 LOSING_OUTCOMES = frozenset(o.value for o in Outcome if not o.is_stable)
-#: Two torques closer than this (N m) are the same command.
-TORQUE_TOLERANCE = 1e-9
+#: A recommendation closer than this fraction of itself to the command counts as reached.
+RELATIVE_DEADBAND = 1e-3
 _FINGER_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _RESERVED = ('enabled', 'monitor', 'control_rate', 'monitor_timeout', 'use_sim_time')
 _IGNORED = ('use_sim_time', 'start_type_description_service')
@@ -191,8 +195,8 @@ def _follow(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float
         f' (recommended {_fmt(rec)} N m, clamped to [{_fmt(limits.torque_min)}, '
         f'{_fmt(limits.torque_max)}] N m)')
     current = state.command
-    if abs(target - current) <= TORQUE_TOLERANCE:
-        return Decision(Action.HOLD, target, target,
+    if abs(target - current) <= RELATIVE_DEADBAND * abs(target):
+        return Decision(Action.HOLD, current, target,
                         f'{view.outcome}: at the recommended torque {_fmt(target)} N m{clamp}')
     seconds = abs(target - current) / limits.rate_limit
     verb = 'raise' if target > current else 'lower'

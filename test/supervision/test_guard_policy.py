@@ -61,6 +61,17 @@ def test_ramp_decision_gives_its_reason_with_numbers() -> None:
     assert not decision.regrasp_started
 
 
+def test_recommendation_within_the_deadband_is_not_chased() -> None:
+    # Recomputed recommendations of one grasp differ by the advisor's search resolution.
+    state = GuardState(0.0076020)
+    decision = decide(view('STABLE_EQUILIBRIUM', 0.0076025), state, LIMITS, DT)
+    assert (decision.action, decision.command) == (Action.HOLD, 0.0076020)
+    assert decision.target == 0.0076025
+    assert decision.reason == 'STABLE_EQUILIBRIUM: at the recommended torque 0.007602 N m'
+    moved = decide(view('STABLE_EQUILIBRIUM', 0.0077), state, LIMITS, DT)  # 1.3 % away
+    assert (moved.action, moved.command) == (Action.RAMP, 0.0077)
+
+
 # -- limits and regrasp ----------------------------------------------------------------------
 
 
