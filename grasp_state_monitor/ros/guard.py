@@ -40,6 +40,7 @@ finger's command to ``open_torque``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+import functools
 import math
 import sys
 import time
@@ -125,10 +126,10 @@ class GraspStateGuardNode(Node):
         self._reset_commands()
         for fg in config.fingers:
             self.create_subscription(String, config.topic(fg.name, 'outcome'),
-                                     lambda m, f=fg.name: self._on_outcome(f, m), LATCHED_QOS)
+                                     functools.partial(self._on_outcome, fg.name), LATCHED_QOS)
             self.create_subscription(
                 Float64, config.topic(fg.name, 'recommended_actuator_torque'),
-                lambda m, f=fg.name: self._on_torque(f, m), LATCHED_QOS)
+                functools.partial(self._on_torque, fg.name), LATCHED_QOS)
         self._command_pubs = {topic: self.create_publisher(Float64MultiArray, topic,
                                                            COMMAND_QOS)
                               for topic in config.command_groups()}

@@ -1,7 +1,11 @@
-"""Tests of the advisor: which torque, stiffness or rest angle makes a predicted grasp stable."""
+"""Tests of the advisor: which torque, stiffness or rest angle makes a predicted grasp stable.
+
+The tests of the search's nearest stable setting give ``margin=NO_MARGIN``: they check the
+frontier itself (a little less ejects again); test_advisor_margin.py checks the margin.
+"""
 
 from core_fixtures import load_finger, modified
-from grasp_state_monitor.core.advisor import recommend
+from grasp_state_monitor.core.advisor import NO_MARGIN, recommend
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
@@ -53,7 +57,7 @@ def test_without_a_spring_the_torque_is_no_lever():
 
 def test_without_a_spring_a_stiffness_in_range_is_recommended():
     finger = sprung(stiffness=0.0)
-    rec = recommend(finger, POINT, U * finger.l2, THETA2)
+    rec = recommend(finger, POINT, U * finger.l2, THETA2, margin=NO_MARGIN)
     assert rec.torque is None
     assert rec.stiffness == pytest.approx(0.0567, abs=5e-4)
     assert outcome(finger.with_spring(stiffness=rec.stiffness)) is Outcome.STABLE_EQUILIBRIUM
@@ -67,7 +71,7 @@ def test_without_a_spring_a_stiffness_in_range_is_recommended():
 def test_with_a_spring_the_nearest_stable_torque_is_recommended():
     finger = sprung(stiffness=0.04)
     assert outcome(finger) is Outcome.EJECTION_CLOSING
-    rec = recommend(finger, POINT, U * finger.l2, THETA2)
+    rec = recommend(finger, POINT, U * finger.l2, THETA2, margin=NO_MARGIN)
     assert rec.torque == pytest.approx(0.7056, abs=5e-4)
     assert finger.actuator.torque_min <= rec.torque < finger.actuator.torque
     assert rec.torque_outcome is Outcome.STABLE_EQUILIBRIUM
@@ -81,7 +85,7 @@ def test_with_a_spring_the_nearest_stable_torque_is_recommended():
 
 def test_the_torque_limits_bound_the_search():
     finger = sprung(stiffness=0.04, torque_min=0.9, torque_max=2.0)
-    rec = recommend(finger, POINT, U * finger.l2, THETA2)
+    rec = recommend(finger, POINT, U * finger.l2, THETA2, margin=NO_MARGIN)
     assert rec.torque is None and rec.torque_outcome is None
     assert rec.message.startswith('EJECTION_CLOSING: no Ta in [0.9, 2] N m helps; ')
     # the spring is still adjustable
@@ -94,7 +98,7 @@ def test_an_adjustable_rest_angle_is_recommended_when_nothing_else_helps():
               'rest_angle_max': 0.0}
     finger = modified(load_finger('set2'), spring=spring,
                       actuator={'torque': 1.0, 'torque_min': 0.9, 'torque_max': 2.0})
-    rec = recommend(finger, POINT, U * finger.l2, THETA2)
+    rec = recommend(finger, POINT, U * finger.l2, THETA2, margin=NO_MARGIN)
     assert (rec.torque, rec.stiffness) == (None, None)
     assert rec.rest_angle == pytest.approx(-0.255, abs=1e-3)
     assert outcome(finger.with_spring(rest_angle=rec.rest_angle)) is Outcome.STABLE_EQUILIBRIUM

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 
+from core_fixtures import load_finger, modified
 from grasp_state_monitor.core.advisor import (
     DEFAULT_MARGIN,
     Margin,
@@ -204,3 +205,25 @@ def test_without_spring_only_the_end_margin_counts() -> None:
     assert (rec.torque, rec.stiffness) == (1.0, 0.0)
     assert rec.message == ('STABLE_EQUILIBRIUM: stable, within the margin of a frontier: no '
                            'spring: the equilibrium does not depend on Ta; keep the settings')
+
+
+def test_every_lever_of_the_search_meets_the_margin() -> None:
+    """Torque, stiffness and rest angle of test_advisor.py's state, with and without margin."""
+    spring = {'stiffness': 0.04, 'rest_angle': 0.0, 'stiffness_min': 0.0, 'stiffness_max': 1.0,
+              'rest_angle_adjustable': True, 'rest_angle_min': -1.0, 'rest_angle_max': 0.0}
+    set2 = modified(load_finger('set2'), spring=spring)
+    k2, theta2 = 0.9 * set2.l2, 0.2
+    rec = recommend(set2, POINT, k2, theta2)
+    frontier = recommend(set2, POINT, k2, theta2, margin=NO_MARGIN)
+    assert (frontier.torque, frontier.stiffness, frontier.rest_angle) == pytest.approx(
+        (0.7056, 0.0567, -0.2552), abs=5e-4)
+    assert (rec.torque, rec.stiffness, rec.rest_angle) == pytest.approx(
+        (0.5879, 0.0680, -0.4286), abs=5e-4)
+    assert {rec.torque_outcome} == {Outcome.STABLE_EQUILIBRIUM}
+    for lever in (rec, frontier):
+        met = [meets_margin(set2, POINT, None, k2, theta2, lever.torque),
+               meets_margin(set2.with_spring(stiffness=lever.stiffness), POINT, None, k2,
+                            theta2, 1.0),
+               meets_margin(set2.with_spring(rest_angle=lever.rest_angle), POINT, None, k2,
+                            theta2, 1.0)]
+        assert met == ([True] * 3 if lever is rec else [False] * 3)
