@@ -403,7 +403,7 @@ class ParameterFuzz:
         assert self.obs.wait_for(future.done, 20.0), 'no answer from the node'
         return future.result()
 
-    def set(self, params: list[Parameter]) -> list[Any]:
+    def set_params(self, params: list[Parameter]) -> list[Any]:
         """Set ``params`` through the SetParameters service; return one result each."""
         return list(self._wait(self.client.set_parameters(params)).results)
 
@@ -411,7 +411,7 @@ class ParameterFuzz:
         """Set ``params`` through the SetParametersAtomically service."""
         return self._wait(self.client.set_parameters_atomically(params)).result
 
-    def get(self, names: list[str]) -> list[Any]:
+    def get_values(self, names: list[str]) -> list[Any]:
         """Return the values of ``names``."""
         values = self._wait(self.client.get_parameters(names)).values
         return [parameter_value_to_python(value) for value in values]
@@ -433,7 +433,7 @@ def _fuzz_parameters(fuzz: ParameterFuzz, node: NodeProcess, rng: random.Random,
     rejected = 0
     for _ in range(calls):
         params = [_random_change(rng, table) for _ in range(rng.randrange(1, 4))]
-        for param, result in zip(params, fuzz.set(params), strict=True):
+        for param, result in zip(params, fuzz.set_params(params), strict=True):
             if result.successful:
                 if param.name in table:
                     accepted[param.name] = param.value
@@ -462,15 +462,15 @@ def test_parameter_fuzz_through_set_parameters(tmp_path: Path, observer: Observe
     table = {spec.name: spec for spec in parameters.parameter_table(['finger'])}
     with monitor_process(tmp_path) as node:
         fuzz = ParameterFuzz(observer)
-        original = dict(zip(table, fuzz.get(list(table)), strict=True))
+        original = dict(zip(table, fuzz.get_values(list(table)), strict=True))
         accepted = _fuzz_parameters(fuzz, node, random.Random(SEED), table, 60)
         # Accepted changes took effect; rejected ones left the value alone.
         names = sorted(accepted)
-        for name, value in zip(names, fuzz.get(names), strict=True):
+        for name, value in zip(names, fuzz.get_values(names), strict=True):
             assert _same(value, accepted[name]), (name, value, accepted[name])
-        fuzz.set([Parameter('finger.contact.shape', value='circle')])
+        fuzz.set_params([Parameter('finger.contact.shape', value='circle')])
         for param in _must_refuse():
-            result = fuzz.set([param])[0]
+            result = fuzz.set_params([param])[0]
             assert not result.successful, param.name
             _check_reason(param, result)
 
@@ -481,9 +481,10 @@ def test_parameter_fuzz_through_set_parameters(tmp_path: Path, observer: Observe
         assert back.successful, back.reason
         if 'unusable_cache' not in KNOWN_OPEN_PARAMS:
             # An unusable cache is skipped: the plane is still recomputed.
-            result = fuzz.set([Parameter('plane.cache_dir', value=str(tmp_path / ('d' * 5000)))])
+            long_dir = str(tmp_path / ('d' * 5000))
+            result = fuzz.set_params([Parameter('plane.cache_dir', value=long_dir)])
             assert result[0].successful or result[0].reason.strip()
-        results = fuzz.set([Parameter('finger.contact.radius', value=0.05),
+        results = fuzz.set_params([Parameter('finger.contact.radius', value=0.05),
                             Parameter('finger.contact.shape', value='circle')])
         assert all(r.successful for r in results), [r.reason for r in results]
         assert observer.wait_for(
