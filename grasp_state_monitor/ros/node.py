@@ -93,7 +93,7 @@ from std_msgs.msg import (
     String,
 )
 
-__all__ = ['ConfigurationError', 'GraspStateMonitorNode', 'main', 'parameter_descriptor']
+__all__ = ['ConfigurationError', 'GraspStateMonitorNode', 'main', 'parameter_descriptor', 'spin']
 
 #: Seconds between two log lines about input problems.
 PROBLEM_LOG_PERIOD_S = 2.0
@@ -108,6 +108,9 @@ _PARAMETER_TYPES = {
     'double_array': Parameter.Type.DOUBLE_ARRAY,
     'string_array': Parameter.Type.STRING_ARRAY,
 }
+
+#: Longest wait of one executor turn (s): how soon a shut-down context is noticed.
+SPIN_TIMEOUT_S = 0.1
 
 #: Reliable, transient-local, depth 1: late joiners get the latest value.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -439,6 +442,28 @@ class GraspStateMonitorNode(Node):
         super().destroy_node()
 
 
+def spin(node: Node) -> None:
+    """Run the callbacks of ``node`` until its context is shut down (Ctrl-C, SIGTERM).
+
+    The executor is rclpy's ``EventsExecutor`` (rclpy.experimental): each message is handed
+    to its callback from the middleware's event, without the wait set that
+    ``SingleThreadedExecutor`` (what ``rclpy.spin`` uses) rebuilds for every message. At 1 kHz
+    (a JointState and two contacts per instant) that executor costs more CPU than the
+    supervision itself, and on a loaded machine the node then loses samples (see
+    ``bench/bench_soak.py``). ``EventsExecutor.spin()`` is not used: in rclpy 7.1 it never
+    ran a callback here; turns of :data:`SPIN_TIMEOUT_S` do.
+    """
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+    finally:
+        executor.shutdown()
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the node until Ctrl-C or SIGTERM.
 
@@ -452,7 +477,7 @@ def main(args: list[str] | None = None) -> int:
     try:
         rclpy.init(args=args)
         node = GraspStateMonitorNode()
-        rclpy.spin(node)
+        spin(node)
     except ConfigurationError:
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):
