@@ -452,6 +452,9 @@ def spin(node: Node) -> None:
     supervision itself, and on a loaded machine the node then loses samples (see
     ``bench/bench_soak.py``). ``EventsExecutor.spin()`` is not used: in rclpy 7.1 it never
     ran a callback here; turns of :data:`SPIN_TIMEOUT_S` do.
+
+    Raises:
+        Exception: what a callback raised while the context was still running.
     """
     from rclpy.experimental import EventsExecutor
 
@@ -459,7 +462,13 @@ def spin(node: Node) -> None:
     executor.add_node(node)
     try:
         while node.context.ok():
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            try:
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            except Exception:
+                # A signal shuts the context down asynchronously: a callback running at that
+                # moment may fail to publish. That is part of the shutdown, not an error.
+                if node.context.ok():
+                    raise
     finally:
         executor.shutdown()
 
