@@ -485,7 +485,7 @@ def test_parameter_fuzz_through_set_parameters(tmp_path: Path, observer: Observe
             result = fuzz.set_params([Parameter('plane.cache_dir', value=long_dir)])
             assert result[0].successful or result[0].reason.strip()
         results = fuzz.set_params([Parameter('finger.contact.radius', value=0.05),
-                            Parameter('finger.contact.shape', value='circle')])
+                                   Parameter('finger.contact.shape', value='circle')])
         assert all(r.successful for r in results), [r.reason for r in results]
         assert observer.wait_for(
             lambda: (observer.latest('finger') or (0, '', {}))[2].get('contact_shape')
