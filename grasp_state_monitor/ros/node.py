@@ -108,7 +108,7 @@ import yaml
 RCLError = _rclpy.RCLError
 
 __all__ = ['ConfigurationError', 'GraspStateMonitorNode', 'RosArgs', 'check_params_files', 'main',
-           'parameter_descriptor', 'ros_args']
+           'parameter_descriptor', 'ros_args', 'spin']
 
 #: Seconds between two log lines about input problems.
 PROBLEM_LOG_PERIOD_S = 2.0
@@ -134,6 +134,9 @@ _TYPE_WORDS = {
     'INTEGER_ARRAY': 'a list of integers', 'DOUBLE_ARRAY': 'a list of doubles',
     'STRING_ARRAY': 'a list of strings',
 }
+
+#: Longest wait of one executor turn (s): how soon a shut-down context is noticed.
+SPIN_TIMEOUT_S = 0.1
 
 #: Reliable, transient-local, depth 1: late joiners get the latest value.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -618,6 +621,37 @@ def _create_node() -> GraspStateMonitorNode | None:
         return None
 
 
+def spin(node: Node) -> None:
+    """Run the callbacks of ``node`` until its context is shut down (Ctrl-C, SIGTERM).
+
+    The executor is rclpy's ``EventsExecutor`` (rclpy.experimental): each message is handed
+    to its callback from the middleware's event, without the wait set that
+    ``SingleThreadedExecutor`` (what ``rclpy.spin`` uses) rebuilds for every message. At 1 kHz
+    (a JointState and two contacts per instant) that executor costs more CPU than the
+    supervision itself, and on a loaded machine the node then loses samples (see
+    ``bench/bench_soak.py``). ``EventsExecutor.spin()`` is not used: in rclpy 7.1 it never
+    ran a callback here; turns of :data:`SPIN_TIMEOUT_S` do.
+
+    Raises:
+        Exception: what a callback raised while the context was still running.
+    """
+    from rclpy.experimental import EventsExecutor
+
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            try:
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+            except Exception:
+                # A signal shuts the context down asynchronously: a callback running at that
+                # moment may fail to publish. That is part of the shutdown, not an error.
+                if node.context.ok():
+                    raise
+    finally:
+        executor.shutdown()
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the node until Ctrl-C or SIGTERM.
 
@@ -639,7 +673,7 @@ def main(args: list[str] | None = None) -> int:
         node = _create_node()
         if node is None:
             return 1
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception:
