@@ -1,0 +1,72 @@
+"""The advisor's recommendation for a finger, recomputed at most once per period.
+
+:func:`~grasp_state_monitor.core.advisor.recommend` searches for an actuator torque and a
+spring stiffness that keep the grasp; it is too slow for every joined instant, so a finger
+keeps the latest one for ``recommendation_period`` s, or until the outcome or the model
+changes (:class:`AdviceMemo`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from grasp_state_monitor.core.advisor import recommend, Recommendation
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+
+__all__ = ['AdviceMemo', 'advice_text']
+
+
+def advice_text(rec: Recommendation) -> str:
+    """Return the advisor's message without its leading 'OUTCOME: '."""
+    head = f'{rec.outcome.value}: '
+    return rec.message[len(head):] if rec.message.startswith(head) else rec.message
+
+
+class AdviceMemo:
+    """The latest recommendation of a finger, its words and when it was made.
+
+    Attributes:
+        recommendation: The latest recommendation, None if none is kept.
+        advice: Its message in words (:func:`advice_text`), '' if none.
+        outcome: The outcome it was made for.
+        time_s: Clock time (s) it was made, -inf if never.
+    """
+
+    def __init__(self) -> None:
+        self.forget()
+
+    def forget(self) -> None:
+        """Drop the kept recommendation; the next :meth:`get` recomputes it."""
+        self.recommendation: Recommendation | None = None
+        self.advice = ''
+        self.outcome: str | None = None
+        self.time_s = -math.inf
+
+    def drop(self) -> None:
+        """Drop the kept recommendation, but keep its words and time (model or settings change)."""
+        self.recommendation = None
+
+    def leave_grasp(self) -> None:
+        """Note that the finger has no grasp state: the next grasp gets a new recommendation."""
+        self.recommendation = None
+        self.outcome = None
+
+    def get(self, now_s: float, period: float, outcome: str, finger: Finger,
+            shape: ContactShape, k2: float, theta2: float, ta: float,
+            k1: float | None) -> Recommendation:
+        """Return the recommendation at clock time ``now_s`` (s), recomputed if needed.
+
+        It is recomputed when none is kept, the outcome changed, ``period`` s passed since the
+        last one, or the clock went back. Arguments as
+        :func:`~grasp_state_monitor.core.advisor.recommend` (m, rad, N m).
+        """
+        rec = self.recommendation
+        if (rec is None or outcome != self.outcome or now_s - self.time_s >= period
+                or now_s < self.time_s):
+            rec = recommend(finger, shape, k2, theta2, ta, k1)
+            self.recommendation = rec
+            self.advice = advice_text(rec)
+            self.outcome = outcome
+            self.time_s = now_s
+        return rec

@@ -1,0 +1,175 @@
+"""Assess a joined grasp state: live torque, forces, prediction, time to event, frontier test.
+
+Pure functions of a joined instant (:mod:`grasp_state_monitor.supervision.join`) and the
+finger model; the finger supervisor memoizes :func:`forces_and_prediction`, the costly step.
+Units: m (or the finger's length unit), rad, rad/s, N m, N, s.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.prediction import LivePredictor, Prediction
+from grasp_state_monitor.core.statics import contact_forces_at
+from grasp_state_monitor.supervision.join import ContactSample, JointSample
+from grasp_state_monitor.supervision.model import FingerModel
+from grasp_state_monitor.supervision.settings import MonitorSettings
+
+__all__ = ['RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess', 'contact_locations',
+           'estimate_rate', 'forces_and_prediction', 'near_frontier', 'time_to_event']
+
+#: Smoothing factor of the finite-difference rate (weight of the newest difference).
+RATE_SMOOTHING = 0.5
+#: Outcomes that end stable (a set, for the per-report hot path).
+_STABLE = frozenset(o for o in Outcome if o.is_stable)
+
+
+def estimate_rate(last: JointSample | None, stamp_s: float, theta1: float,
+                measured: float | None, joint_timeout: float) -> float | None:
+    """Return d theta1/dt (rad/s) at a new joint sample, None if unknown.
+
+    The measured rate when it is given and finite; else a lightly smoothed finite
+    difference of theta1 against the previous sample ``last`` (within ``joint_timeout`` s),
+    the previous rate for an equal stamp, and None without a usable previous sample.
+
+    >>> last = JointSample(1.0, 0.10, 0.0, None)
+    >>> round(estimate_rate(last, 1.1, 0.12, None, 0.5), 6)
+    0.2
+    >>> estimate_rate(last, 1.1, 0.12, -0.3, 0.5)
+    -0.3
+    """
+    if measured is not None and math.isfinite(measured):
+        return measured
+    if last is None:
+        return None
+    dt = stamp_s - last.stamp_s
+    if 0.0 < dt <= joint_timeout:
+        diff = (theta1 - last.theta1) / dt
+        return diff if last.rate is None else last.rate + RATE_SMOOTHING * (diff - last.rate)
+    if dt == 0.0:
+        return last.rate
+    return None
+
+
+def actuator_torque(finger: Finger, effort: tuple[float, float] | None, actuator_joint: str,
+                    t: float, joint_timeout: float) -> tuple[float, str]:
+    """Return the actuator torque Ta (N m) of a joined instant and its source.
+
+    Args:
+        finger: The finger (its configured actuator torque).
+        effort: ``(stamp (s), effort (N m))`` of the latest actuator effort, None if none.
+        actuator_joint: The actuator joint's name; '' means no live torque.
+        t: Time of the joined instant (s).
+        joint_timeout: The effort is used within this many seconds of ``t``.
+
+    Returns:
+        ``(Ta, 'live')`` for a positive effort stamped near ``t``, else
+        ``(configured torque, 'configured')``.
+    """
+    if effort is not None and actuator_joint:
+        e_stamp, e_value = effort
+        if e_value > 0.0 and abs(t - e_stamp) <= joint_timeout:
+            return e_value, 'live'
+    return finger.actuator.torque, 'configured'
+
+
+def contact_locations(finger: Finger, proximal: ContactSample | None,
+                      distal: ContactSample) -> tuple[float | None, float]:
+    """Return (k1, k2) (m) clamped into (0, l1] and (0, l2]; k1 is None without a contact."""
+    l1, l2 = finger.l1, finger.l2
+    k2 = min(max(distal.x, 1e-9 * l2), l2)
+    k1 = min(max(proximal.x, 1e-9 * l1), l1) if proximal is not None else None
+    return k1, k2
+
+
+def forces_and_prediction(finger: Finger, predictor: LivePredictor, k1: float | None,
+                          k2: float, theta2: float, ta: float
+                          ) -> tuple[float, float, Prediction]:
+    """Return the contact forces f1, f2 (N, paper eq. 1-2) and the exact prediction.
+
+    f1 needs k1: without a proximal contact l1/2 stands in (only the sign of f1 matters
+    then, paper sect. 3.1). The prediction is the predictor's
+    :meth:`~grasp_state_monitor.core.prediction.LivePredictor.predict_grasp`.
+    """
+    f1, f2 = contact_forces_at(finger, k1 if k1 is not None else 0.5 * finger.l1, k2, theta2,
+                               torque=ta)
+    return f1, f2, predictor.predict_grasp(k1, k2, theta2, ta)
+
+
+def time_to_event(prediction: Prediction, rate: float | None, rest_travel: float) -> float:
+    """Time (s) until the predicted end: ``travel / |d theta1/dt|``.
+
+    0 at rest (no travel, or a stable end within ``rest_travel`` rad), inf when the rate is
+    unknown (None) or zero.
+    """
+    travel = prediction.travel
+    if travel == 0.0 or (prediction.outcome in _STABLE and travel <= rest_travel):
+        return 0.0
+    if rate is None:
+        return math.inf
+    return prediction.time_to_event(rate)
+
+
+def near_frontier(model: FingerModel, prediction: Prediction, held: bool, k2: float,
+                  theta2: float, monitor: MonitorSettings) -> bool:
+    """Frontier test of a resting distal-only grasp (O(1) on the plane).
+
+    True when the grasp is not held, ends stable but not by friction within ``rest_travel``,
+    and a plane cell within ``frontier_margin`` cells of (k2 (m), theta2 (rad)) has a
+    non-stable outcome.
+    """
+    outcome = prediction.outcome
+    return (not held and outcome in _STABLE and prediction.travel <= monitor.rest_travel
+            and outcome is not Outcome.STABLE_FRICTION
+            and model.near_unstable(k2, theta2, monitor.frontier_margin))
+
+
+class Assessment(NamedTuple):
+    """What a joined grasp state leads to.
+
+    Attributes:
+        k1: Proximal contact location (m), None without a proximal contact.
+        k2: Distal contact location (m).
+        f1: Proximal contact force (N).
+        f2: Distal contact force (N).
+        prediction: The exact prediction of the slide.
+        held: Whether it is a two-contact grasp held with f1, f2 >= 0.
+        at_rest: Whether the predicted travel is within ``rest_travel``.
+        time_to_event: Time until the predicted end (s), see :func:`time_to_event`.
+        near_frontier: Whether the frontier test fired, see :func:`near_frontier`.
+    """
+
+    k1: float | None
+    k2: float
+    f1: float
+    f2: float
+    prediction: Prediction
+    held: bool
+    at_rest: bool
+    time_to_event: float
+    near_frontier: bool
+
+
+def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: float,
+           theta2: float, forces: tuple[float, float, Prediction],
+           rate: float | None) -> Assessment:
+    """Assess a grasp state from its forces and prediction (:func:`forces_and_prediction`).
+
+    Args:
+        model: The finger model (plane of the frontier test).
+        monitor: Thresholds (``rest_travel``, ``frontier_margin``).
+        k1: Proximal contact location (m), None without a proximal contact.
+        k2: Distal contact location (m).
+        theta2: Distal joint angle (rad).
+        forces: ``(f1 (N), f2 (N), prediction)``.
+        rate: d theta1/dt (rad/s), None if unknown.
+    """
+    f1, f2, prediction = forces
+    held = k1 is not None and f1 >= 0.0 and f2 >= 0.0
+    return Assessment(k1, k2, f1, f2, prediction, held,
+                      prediction.travel <= monitor.rest_travel,
+                      time_to_event(prediction, rate, monitor.rest_travel),
+                      near_frontier(model, prediction, held, k2, theta2, monitor))

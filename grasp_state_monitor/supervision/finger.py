@@ -1,0 +1,301 @@
+"""The supervisor of one finger: its input buffers, its lock and its memo.
+
+An update runs small pure steps on the buffered samples:
+:func:`~grasp_state_monitor.supervision.join.stale_reason` and
+:func:`~grasp_state_monitor.supervision.join.join` (the join by stamp) ->
+:mod:`~grasp_state_monitor.supervision.assess` (live torque, forces, prediction, time to
+event, frontier test) -> :func:`~grasp_state_monitor.supervision.level.grasp_level` ->
+:mod:`~grasp_state_monitor.supervision.wording` -> a
+:class:`~grasp_state_monitor.supervision.report.FingerReport`. Samples are checked by
+:mod:`~grasp_state_monitor.supervision.checks` on the way in.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+import math
+import threading
+from typing import Any
+
+from grasp_state_monitor.core.prediction import LivePredictor, Prediction
+from grasp_state_monitor.supervision.advice import AdviceMemo
+from grasp_state_monitor.supervision.assess import (
+    actuator_torque,
+    assess,
+    contact_locations,
+    estimate_rate,
+    forces_and_prediction,
+)
+from grasp_state_monitor.supervision.checks import contact_problem, joint_problem, Problem
+from grasp_state_monitor.supervision.join import (
+    ContactSample,
+    HISTORY,
+    join,
+    JointSample,
+    stale_reason,
+)
+from grasp_state_monitor.supervision.level import grasp_level
+from grasp_state_monitor.supervision.model import FingerModel
+from grasp_state_monitor.supervision.records import InputProblem
+from grasp_state_monitor.supervision.report import (
+    FingerReport,
+    grasp_report,
+    no_contact_report,
+    stale_report,
+    Texts,
+)
+from grasp_state_monitor.supervision.settings import CONTACTS, FingerSettings, MonitorSettings
+from grasp_state_monitor.supervision.wording import describe, no_contact_text
+
+__all__ = ['FingerSupervisor']
+
+#: Memo of the forces and prediction: (key of the joined samples, (f1, f2, prediction) or
+#: None without a distal contact).
+_Memo = tuple[tuple[Any, ...], tuple[float, float, Prediction] | None]
+
+
+class FingerSupervisor:
+    """Supervise one finger from timestamped samples.
+
+    See :mod:`grasp_state_monitor.supervision.supervisor` for what a report says.
+
+    Args:
+        settings: The finger's settings.
+        monitor: Timing and thresholds.
+        model: Finger model with its plane (see
+            :func:`~grasp_state_monitor.supervision.model.build_model`).
+    """
+
+    def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
+                 model: FingerModel) -> None:
+        self.settings = settings
+        self.monitor = monitor
+        self._model = model
+        self._pending_model = False
+        self._lock = threading.Lock()
+        self._advice = AdviceMemo()
+        self.reset()
+        self._problem_count = 0
+        self._last_problem = ''
+        # (model, pending, problem count, latest problem) -> shape, plane, input problem texts.
+        self._texts: tuple[tuple[object, ...], Texts] | None = None
+
+    # -- configuration ----------------------------------------------------------------------
+
+    @property
+    def name(self) -> str:
+        """Finger name."""
+        return self.settings.name
+
+    @property
+    def model(self) -> FingerModel:
+        """The model in use (finger, shape, plane)."""
+        return self._model
+
+    @property
+    def predictor(self) -> LivePredictor | None:
+        """The exact predictor of the current model's slides (None before the first one)."""
+        return self._predictor
+
+    @property
+    def model_pending(self) -> bool:
+        """Whether a new model is being computed (the old one serves meanwhile)."""
+        return self._pending_model
+
+    def begin_model_change(self) -> None:
+        """Mark that a new model is being computed; reports say 'recomputing' until then."""
+        self._pending_model = True
+
+    def cancel_model_change(self) -> None:
+        """Clear the 'recomputing' mark without a new model (its computation failed)."""
+        self._pending_model = False
+
+    def set_model(self, model: FingerModel, final: bool = True) -> None:
+        """Swap in a new model (thread-safe); the next update uses it.
+
+        Args:
+            model: The new model.
+            final: Whether no further model is pending after this one.
+        """
+        with self._lock:
+            self._model = model
+            if final:
+                self._pending_model = False
+            self._advice.drop()
+            self._predictor = None
+
+    def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
+        """Apply new joint, frame and timing settings now (the model is swapped separately)."""
+        with self._lock:
+            self.settings = settings
+            self.monitor = monitor
+            self._advice.drop()
+
+    def reset(self) -> None:
+        """Forget every sample (e.g. after the clock jumped back); the finger becomes STALE."""
+        self._joints: deque[JointSample] = deque(maxlen=HISTORY)
+        self._contacts: dict[str, deque[ContactSample]] = {
+            w: deque(maxlen=HISTORY) for w in CONTACTS}
+        self._effort: tuple[float, float] | None = None
+        self._memo: _Memo | None = None
+        self._predictor: LivePredictor | None = None
+        self._advice.forget()
+
+    # -- inputs --------------------------------------------------------------------------------
+
+    def _problem(self, source: str, problem: Problem) -> list[InputProblem]:
+        kind, message = problem
+        self._problem_count += 1
+        self._last_problem = message
+        return [InputProblem(kind, source, message, self.name)]
+
+    def note_problem(self, problem: InputProblem) -> None:
+        """Count a problem of this finger found outside it (e.g. a missing joint)."""
+        self._problem_count += 1
+        self._last_problem = problem.message
+
+    def on_joints(self, stamp_s: float, theta1: float, theta2: float,
+                  theta1_rate: float | None = None,
+                  effort: float | None = None) -> list[InputProblem]:
+        """Accept a joint sample: theta1, theta2 (rad), d theta1/dt (rad/s), effort (N m).
+
+        ``theta1_rate`` None (or NaN) means "not measured": the rate is then estimated by a
+        finite difference of theta1. ``effort`` is the actuator joint's effort, None if not
+        given. The sample is dropped, and a problem returned, if an angle is not finite or the
+        stamp is older than the last accepted one.
+        """
+        last = self._joints[-1] if self._joints else None
+        problem = joint_problem(self.name, stamp_s, theta1, theta2,
+                                last.stamp_s if last is not None else None)
+        if problem is not None:
+            return self._problem('joint_states', problem)
+        rate = estimate_rate(last, stamp_s, theta1, theta1_rate, self.monitor.joint_timeout)
+        self._joints.append(JointSample(stamp_s, theta1, theta2, rate))
+        if effort is not None:
+            self.on_effort(stamp_s, effort)
+        return []
+
+    def on_effort(self, stamp_s: float, effort: float) -> None:
+        """Accept an actuator effort sample (N m), e.g. from a message without finger joints."""
+        if math.isfinite(effort):
+            self._effort = (stamp_s, effort)
+
+    def on_contact(self, which: str, stamp_s: float, x: float,
+                   frame_id: str = '') -> list[InputProblem]:
+        """Accept a contact sample on the ``which`` ('proximal' or 'distal') phalanx.
+
+        ``x`` is the contact location along that phalanx from its own joint (m); NaN means no
+        contact. The sample is dropped, and a problem returned, if its frame differs from the
+        configured one (an empty frame id is accepted), ``x`` is infinite or outside
+        [0, l], or its stamp is older than the last accepted one of that stream.
+        """
+        if which not in CONTACTS:
+            raise ValueError(f"which must be 'proximal' or 'distal' (got {which!r})")
+        finger = self._model.finger
+        length = finger.l1 if which == 'proximal' else finger.l2
+        stream = self._contacts[which]
+        source = self._source(which)
+        problem = contact_problem(source, which, x, frame_id, self.settings.frame(which),
+                                  length, stamp_s, stream[-1].stamp_s if stream else None)
+        if problem is not None:
+            return self._problem(source, problem)
+        stream.append(ContactSample(stamp_s, x))
+        return []
+
+    def _source(self, which: str) -> str:
+        return self.settings.topic(which) or f'{self.name}/contact/{which}'
+
+    # -- texts ---------------------------------------------------------------------------------
+
+    def _context(self, model: FingerModel) -> Texts:
+        """Return the shape, plane and input problem texts of a report (kept until changed)."""
+        key = (model, self._pending_model, self._problem_count, self._last_problem)
+        texts = self._texts
+        if texts is None or texts[0] != key:
+            plane = model.describe() + (', recomputing' if self._pending_model else '')
+            problems = (f'{self._problem_count} (latest: {self._last_problem})'
+                        if self._problem_count else 'none')
+            texts = self._texts = (key, (str(model.shape), plane, problems))
+        return texts[1]
+
+    # -- update --------------------------------------------------------------------------------
+
+    def update(self, now_s: float) -> FingerReport:
+        """Compute the finger's report at clock time ``now_s`` (s).
+
+        See :mod:`grasp_state_monitor.supervision.supervisor` for what it says.
+        """
+        with self._lock:
+            report = self._update(now_s, False)
+        assert report is not None
+        return report
+
+    def update_if_new(self, now_s: float) -> FingerReport | None:
+        """Like :meth:`update`, but None if the joined samples are those of the last report.
+
+        A sample that does not advance the joined time (e.g. a contact message arriving
+        before the joint state of the same instant) then costs no prediction and no output.
+        """
+        with self._lock:
+            return self._update(now_s, True)
+
+    def _update(self, now_s: float, only_if_new: bool) -> FingerReport | None:
+        model = self._model
+        mon = self.monitor
+        joints_buf = self._joints
+        prox_buf, dist_buf = self._contacts['proximal'], self._contacts['distal']
+        reason = stale_reason(self.settings, mon, joints_buf, prox_buf, dist_buf, now_s)
+        if reason is not None:
+            self._advice.leave_grasp()
+            return stale_report(self.name, now_s, reason,
+                                joints_buf[-1] if joints_buf else None, self._context(model))
+        t, joints, prox, dist = join(joints_buf, prox_buf, dist_buf, mon.contact_timeout)
+        torque = actuator_torque(model.finger, self._effort, self.settings.actuator_joint, t,
+                                 mon.joint_timeout)
+        # The same joined samples (one message of each stream triggers an update) are not
+        # predicted twice, and with only_if_new they are not reported twice either.
+        key = (id(model), joints, prox, dist, torque[0])
+        memo = self._memo
+        known = None
+        if memo is not None and memo[0] == key:
+            if only_if_new:
+                return None
+            known = memo[1]
+        if dist is None:
+            self._memo = (key, None)
+            self._advice.leave_grasp()
+            return no_contact_report(self.name, now_s, t, joints, prox, torque,
+                                     no_contact_text(prox is not None), self._context(model))
+        return self._grasp(now_s, t, joints, prox, dist, torque, key, known)
+
+    def _grasp(self, now_s: float, t: float, joints: JointSample,
+               prox: ContactSample | None, dist: ContactSample, torque: tuple[float, str],
+               key: tuple[Any, ...], known: tuple[float, float, Prediction] | None
+               ) -> FingerReport:
+        """Assess, level and word a joined grasp state (``known``: its memoized physics)."""
+        model = self._model
+        mon = self.monitor
+        finger = model.finger
+        k1, k2 = contact_locations(finger, prox, dist)
+        if known is None:
+            known = forces_and_prediction(finger, self._live_predictor(model), k1, k2,
+                                          joints.theta2, torque[0])
+            self._memo = (key, known)
+        a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate)
+        pred = a.prediction
+        level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
+                            mon.rest_travel)
+        memo = self._advice
+        rec = memo.get(now_s, mon.recommendation_period, pred.outcome.value, finger,
+                       model.shape, k2, joints.theta2, torque[0], k1)
+        message = describe(a, finger.l2, mon.frontier_margin, memo.advice)
+        return grasp_report(self.name, now_s, t, joints, a, level, finger.l2, torque,
+                            (rec, memo.advice, memo.time_s), message, self._context(model))
+
+    def _live_predictor(self, model: FingerModel) -> LivePredictor:
+        """Return the predictor of the model's finger and shape (renewed with the model)."""
+        predictor = self._predictor
+        if predictor is None or predictor.finger is not model.finger or (
+                predictor.shape is not model.shape):
+            predictor = self._predictor = LivePredictor(model.finger, model.shape)
+        return predictor

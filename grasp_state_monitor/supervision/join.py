@@ -1,0 +1,137 @@
+"""The join by header stamp of a finger's three input streams, and when a finger is STALE.
+
+A finger has one joint stream and two contact streams (proximal, distal), each a short
+history of accepted samples in stamp order. The state is evaluated at the newest stamp that
+the joint stream and every live contact stream have reached, with each stream's sample at or
+before that time, so a contact message arriving before the joint message of the same
+instant does not pair with the previous joint angles. A contact stream whose newest sample
+is more than ``contact_timeout`` older than the finger's newest sample counts as lost.
+
+Times in s (header stamps; the caller's clock ``now_s``), angles in rad, rates in rad/s,
+contact locations in m (or the finger's length unit).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+import math
+from typing import TypeVar
+
+from grasp_state_monitor.supervision.settings import FingerSettings, MonitorSettings
+
+__all__ = ['HISTORY', 'ContactSample', 'Joined', 'JointSample', 'at', 'join', 'stale_reason']
+
+#: Samples kept per input stream for the join by stamp.
+HISTORY = 64
+
+
+@dataclass(frozen=True)
+class JointSample:
+    """An accepted joint sample.
+
+    Attributes:
+        stamp_s: Header stamp (s).
+        theta1: Proximal joint angle (rad).
+        theta2: Distal joint angle (rad).
+        rate: Measured or estimated d theta1/dt at this sample (rad/s); None if unknown.
+    """
+
+    stamp_s: float
+    theta1: float
+    theta2: float
+    rate: float | None
+
+
+@dataclass(frozen=True)
+class ContactSample:
+    """An accepted contact sample.
+
+    Attributes:
+        stamp_s: Header stamp (s).
+        x: Contact location along the phalanx from its own joint (m); NaN = no contact.
+    """
+
+    stamp_s: float
+    x: float
+
+
+_S = TypeVar('_S', JointSample, ContactSample)
+
+#: A joined instant: ``(t, joints, proximal, distal)``: the time (s) of the join, the joint
+#: sample, and the contact samples present at it (None: stream lost or no contact (NaN)).
+Joined = tuple[float, JointSample, ContactSample | None, ContactSample | None]
+
+
+def at(samples: deque[_S], t: float) -> _S:
+    """Return the newest sample stamped at or before ``t``, else the oldest one kept.
+
+    >>> s = deque([ContactSample(1.0, 0.1), ContactSample(2.0, 0.2)])
+    >>> at(s, 1.5).x, at(s, 9.0).x, at(s, 0.0).x
+    (0.1, 0.2, 0.1)
+    """
+    newest = samples[-1]
+    if newest.stamp_s <= t:
+        return newest
+    for sample in reversed(samples):
+        if sample.stamp_s <= t:
+            return sample
+    return samples[0]
+
+
+def stale_reason(settings: FingerSettings, monitor: MonitorSettings,
+                 joints: deque[JointSample], proximal: deque[ContactSample],
+                 distal: deque[ContactSample], now_s: float) -> str | None:
+    """Say why the finger is STALE at clock time ``now_s`` (s), or None if it is not.
+
+    It is STALE without a joint state, when the newest one is more than ``joint_timeout``
+    older than ``now_s``, and before the first message on each contact stream.
+    """
+    if not joints:
+        return (f'no input yet: no joint state for {settings.proximal_joint}, '
+                f'{settings.distal_joint}')
+    age = now_s - joints[-1].stamp_s
+    if age > monitor.joint_timeout:
+        return f'joint state is {age:.2f} s old (joint_timeout {monitor.joint_timeout:g} s)'
+    if not proximal or not distal:
+        missing = [settings.topic(w) or w for w, buf in (('proximal', proximal),
+                                                         ('distal', distal)) if not buf]
+        return f"no input yet: no contact message on {', '.join(missing)}"
+    return None
+
+
+def join(joints: deque[JointSample], proximal: deque[ContactSample],
+         distal: deque[ContactSample], contact_timeout: float) -> Joined:
+    """Join the three non-empty streams by stamp (see the module docstring).
+
+    Args:
+        joints: The joint stream, oldest first.
+        proximal: The proximal contact stream, oldest first.
+        distal: The distal contact stream, oldest first.
+        contact_timeout: A contact stream this much (s) behind the newest sample is lost.
+
+    Returns:
+        ``(t, joints, proximal, distal)`` (see :data:`Joined`).
+    """
+    newest = joints[-1]
+    t_joint = newest.stamp_s
+    t_prox, t_dist = proximal[-1].stamp_s, distal[-1].stamp_s
+    t_newest = max(t_joint, t_prox, t_dist)
+    prox_live = t_newest - t_prox <= contact_timeout
+    dist_live = t_newest - t_dist <= contact_timeout
+    t = t_joint
+    if prox_live and t_prox < t:
+        t = t_prox
+    if dist_live and t_dist < t:
+        t = t_dist
+    joint = newest if t_joint <= t else at(joints, t)
+    prox = _present(proximal, t) if prox_live else None
+    dist = _present(distal, t) if dist_live else None
+    return t, joint, prox, dist
+
+
+def _present(stream: deque[ContactSample], t: float) -> ContactSample | None:
+    """Return the stream's sample at ``t`` if it reports a contact (x not NaN), else None."""
+    newest = stream[-1]
+    sample = newest if newest.stamp_s <= t else at(stream, t)
+    return None if math.isnan(sample.x) else sample

@@ -1,0 +1,67 @@
+"""Inputs of the supervisor as plain data: joint states, contacts, and rejected samples.
+
+The node converts its messages into these records, the replay its bag messages; neither
+needs rclpy here. Units: rad, rad/s, N m, m (or the finger's length unit), s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+__all__ = ['PROBLEM_KINDS', 'ContactRecord', 'InputProblem', 'JointStateRecord']
+
+#: Kinds of input problem, as counted in the ``inputs`` status.
+PROBLEM_KINDS = ('non_finite', 'missing_joint', 'unequal_arrays', 'contact_out_of_range',
+                 'frame_mismatch', 'non_monotonic')
+
+
+@dataclass(frozen=True)
+class JointStateRecord:
+    """A sensor_msgs/JointState as plain data.
+
+    Attributes:
+        names: Joint names.
+        positions: Joint positions (rad), one per name.
+        velocities: Joint velocities (rad/s), one per name or empty.
+        efforts: Joint efforts (N m), one per name or empty.
+        stamp_s: Header stamp (s).
+    """
+
+    names: Sequence[str]
+    positions: Sequence[float]
+    velocities: Sequence[float] = ()
+    efforts: Sequence[float] = ()
+    stamp_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class ContactRecord:
+    """A geometry_msgs/PointStamped contact sample as plain data.
+
+    Attributes:
+        stamp_s: Header stamp (s).
+        x: Contact location along the phalanx from its own joint (m); NaN = no contact.
+        frame_id: Header frame id; '' is accepted for any phalanx.
+    """
+
+    stamp_s: float
+    x: float
+    frame_id: str = ''
+
+
+@dataclass(frozen=True)
+class InputProblem:
+    """A rejected input sample.
+
+    Attributes:
+        kind: One of :data:`PROBLEM_KINDS`.
+        source: Where it came from: 'joint_states' or the contact topic.
+        message: What is wrong, in words.
+        finger: The finger concerned, '' if the whole message is bad.
+    """
+
+    kind: str
+    source: str
+    message: str
+    finger: str = ''

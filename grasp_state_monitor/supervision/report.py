@@ -1,0 +1,240 @@
+"""What the monitor says about one finger: the :class:`FingerReport`, and the status type.
+
+A report is made by the finger supervisor
+(:class:`~grasp_state_monitor.supervision.finger.FingerSupervisor`) and written out in
+three forms, all generated from one field table
+(:mod:`grasp_state_monitor.supervision.fields`): diagnostic key-values, the ``grasp_state``
+array and a timeline row.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+import math
+from typing import Any
+
+from grasp_state_monitor.core.advisor import Recommendation
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.supervision.assess import Assessment
+from grasp_state_monitor.supervision.join import ContactSample, JointSample
+from grasp_state_monitor.supervision.level import Level
+from grasp_state_monitor.supervision.settings import CONTACTS
+
+__all__ = ['NO_CONTACT', 'NO_CONTACT_CODE', 'STALE', 'STALE_CODE', 'FingerReport', 'Status',
+           'Texts', 'grasp_report', 'make_report', 'no_contact_report', 'stale_report']
+
+#: Outcome string of a finger with fresh inputs but no distal contact (no grasp state).
+NO_CONTACT = 'NO_CONTACT'
+#: Outcome string of a finger whose inputs are missing or too old.
+STALE = 'STALE'
+#: ``outcome_code`` of :data:`NO_CONTACT` in the grasp_state array (Outcome codes are >= 0).
+NO_CONTACT_CODE = -1
+#: ``outcome_code`` of :data:`STALE` in the grasp_state array.
+STALE_CODE = -2
+
+_NAN = math.nan
+#: Outcome properties by member, for the per-report hot path.
+_VALUE = {o: o.value for o in Outcome}
+_CODE = {o: o.code for o in Outcome}
+
+#: The slowly changing texts of a finger's reports: ``(contact_shape, plane, input_problems)``.
+Texts = tuple[str, str, str]
+
+
+@dataclass(frozen=True)
+class FingerReport:
+    """Everything the monitor publishes about one finger after an update.
+
+    Attributes:
+        finger: Finger name.
+        level: Diagnostic level.
+        outcome: An :class:`Outcome` value, :data:`NO_CONTACT` or :data:`STALE`.
+        outcome_code: :attr:`Outcome.code`, :data:`NO_CONTACT_CODE` or :data:`STALE_CODE`.
+        message: What happens next, in words.
+        now_s: Clock time of the update (s).
+        stamp_s: Newest input stamp of the finger (s), NaN if none.
+        k2_over_l2: Distal contact location over l2, NaN without grasp state.
+        theta2: Distal joint angle (rad), NaN without joint state.
+        f1: Proximal contact force (N), NaN without grasp state.
+        f2: Distal contact force (N), NaN without grasp state.
+        time_to_event: Time until the predicted end (s); 0 at rest (a stable end within
+            ``rest_travel``), inf when the finger is not moving.
+        final_k2_over_l2: Predicted final k2/l2, NaN without grasp state.
+        final_theta2: Predicted final theta2 (rad), NaN without grasp state.
+        travel: Predicted |change of theta1| until the end (rad).
+        theta1_rate: Observed d theta1/dt (rad/s), NaN if unknown.
+        proximal_contact: Whether the proximal contact is present.
+        distal_contact: Whether the distal contact is present.
+        k1: Proximal contact location (m), NaN without proximal contact.
+        actuator_torque: Ta used for the prediction (N m).
+        actuator_torque_source: 'live' (actuator joint effort) or 'configured'.
+        recommended_actuator_torque: Recommended Ta (N m); NaN when none helps.
+        recommended_spring_stiffness: Recommended spring stiffness (N m/rad); NaN when none.
+        recommendation: The advisor's advice in words ('' without grasp state).
+        recommendation_time_s: Clock time (s) the recommendation was computed, NaN if none.
+        near_frontier: Whether the frontier test fired.
+        contact_shape: The object shape in words.
+        plane: The plane in use, in words (', recomputing' while a new one is computed).
+        input_problems: Rejected samples of this finger: count and latest, or 'none'.
+    """
+
+    finger: str
+    level: Level
+    outcome: str
+    outcome_code: int
+    message: str
+    now_s: float
+    stamp_s: float = _NAN
+    k2_over_l2: float = _NAN
+    theta2: float = _NAN
+    f1: float = _NAN
+    f2: float = _NAN
+    time_to_event: float = _NAN
+    final_k2_over_l2: float = _NAN
+    final_theta2: float = _NAN
+    travel: float = _NAN
+    theta1_rate: float = _NAN
+    proximal_contact: bool = False
+    distal_contact: bool = False
+    k1: float = _NAN
+    actuator_torque: float = _NAN
+    actuator_torque_source: str = 'configured'
+    recommended_actuator_torque: float = _NAN
+    recommended_spring_stiffness: float = _NAN
+    recommendation: str = ''
+    recommendation_time_s: float = _NAN
+    near_frontier: bool = False
+    contact_shape: str = ''
+    plane: str = ''
+    input_problems: str = 'none'
+
+    @property
+    def contacts(self) -> str:
+        """Present contacts: 'proximal+distal', 'distal', 'proximal' or 'none'."""
+        names = [n for n, on in zip(CONTACTS, (self.proximal_contact, self.distal_contact),
+                                    strict=True) if on]
+        return '+'.join(names) or 'none'
+
+
+_REPORT_DEFAULTS = {f.name: f.default for f in dataclasses.fields(FingerReport)
+                    if f.default is not dataclasses.MISSING}
+
+
+def make_report(**fields: Any) -> FingerReport:
+    """Return ``FingerReport(**fields)``, built without the frozen per-field __setattr__.
+
+    The supervisor's hot path makes one report per joined instant; this is the same frozen
+    instance (equal, hashable, same repr) at a fraction of the cost.
+    """
+    report = object.__new__(FingerReport)
+    attrs = report.__dict__
+    attrs.update(_REPORT_DEFAULTS)
+    attrs.update(fields)
+    return report
+
+
+@dataclass(frozen=True)
+class Status:
+    """A diagnostic status as plain data (diagnostic_msgs/DiagnosticStatus).
+
+    Attributes:
+        name: Status name, e.g. ``'grasp_state_monitor: finger'``.
+        hardware_id: Hardware id (the finger name).
+        level: Diagnostic level.
+        message: Summary in words.
+        values: Key-value pairs; units are in the keys.
+    """
+
+    name: str
+    hardware_id: str
+    level: Level
+    message: str
+    values: tuple[tuple[str, str], ...] = ()
+
+
+def _or_nan(x: float | None) -> float:
+    return _NAN if x is None else float(x)
+
+
+def stale_report(finger: str, now_s: float, message: str, joints: JointSample | None,
+                 texts: Texts) -> FingerReport:
+    """Report of a finger whose inputs are missing or too old (level STALE).
+
+    Args:
+        finger: Finger name.
+        now_s: Clock time (s).
+        message: Why it is STALE.
+        joints: Its newest joint sample, None if none (stamp and theta2 are reported).
+        texts: Shape, plane and input problem texts.
+    """
+    shape, plane, problems = texts
+    return make_report(
+        finger=finger, level=Level.STALE, outcome=STALE, outcome_code=STALE_CODE,
+        message=message, now_s=now_s, stamp_s=joints.stamp_s if joints else _NAN,
+        theta2=joints.theta2 if joints else _NAN, contact_shape=shape, plane=plane,
+        input_problems=problems)
+
+
+def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
+                      proximal: ContactSample | None, torque: tuple[float, str],
+                      message: str, texts: Texts) -> FingerReport:
+    """Report of a finger with fresh inputs but no distal contact (OK, NO_CONTACT).
+
+    Args:
+        finger: Finger name.
+        now_s: Clock time (s).
+        t: Time of the joined instant (s).
+        joints: The joint sample joined.
+        proximal: The proximal contact joined, None without one.
+        torque: ``(Ta (N m), source)``.
+        message: The message.
+        texts: Shape, plane and input problem texts.
+    """
+    shape, plane, problems = texts
+    rate = joints.rate
+    return make_report(
+        finger=finger, level=Level.OK, outcome=NO_CONTACT, outcome_code=NO_CONTACT_CODE,
+        message=message, now_s=now_s, stamp_s=t, theta2=joints.theta2,
+        theta1_rate=rate if rate is not None else _NAN, proximal_contact=proximal is not None,
+        distal_contact=False, k1=proximal.x if proximal is not None else _NAN,
+        actuator_torque=torque[0], actuator_torque_source=torque[1], contact_shape=shape,
+        plane=plane, input_problems=problems)
+
+
+def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: Assessment,
+                 level: Level, l2: float, torque: tuple[float, str],
+                 advice: tuple[Recommendation, str, float], message: str,
+                 texts: Texts) -> FingerReport:
+    """Report of a finger with a grasp state (a distal contact).
+
+    Args:
+        finger: Finger name.
+        now_s: Clock time (s).
+        t: Time of the joined instant (s).
+        joints: The joint sample joined.
+        a: The assessment of the grasp state.
+        level: Its level.
+        l2: Distal phalanx length (m), for k2/l2.
+        torque: ``(Ta (N m), source)``.
+        advice: ``(recommendation, its words, clock time (s) it was made)``.
+        message: The message.
+        texts: Shape, plane and input problem texts.
+    """
+    shape, plane, problems = texts
+    pred = a.prediction
+    rec, words, rec_time = advice
+    rate = joints.rate
+    return make_report(
+        finger=finger, level=level, outcome=_VALUE[pred.outcome],
+        outcome_code=_CODE[pred.outcome], message=message, now_s=now_s, stamp_s=t,
+        theta2=joints.theta2, k2_over_l2=a.k2 / l2, f1=a.f1, f2=a.f2,
+        time_to_event=a.time_to_event, final_k2_over_l2=pred.final_k2 / l2,
+        final_theta2=pred.final_theta2, travel=pred.travel,
+        theta1_rate=rate if rate is not None else _NAN, proximal_contact=a.k1 is not None,
+        distal_contact=True, k1=a.k1 if a.k1 is not None else _NAN,
+        actuator_torque=torque[0], actuator_torque_source=torque[1],
+        recommended_actuator_torque=_or_nan(rec.torque),
+        recommended_spring_stiffness=_or_nan(rec.stiffness), recommendation=words,
+        recommendation_time_s=rec_time, near_frontier=a.near_frontier, contact_shape=shape,
+        plane=plane, input_problems=problems)

@@ -1,0 +1,125 @@
+"""Settings of a supervised hand: its fingers, the timing and thresholds, the plane grid.
+
+Plain frozen data, built by :mod:`grasp_state_monitor.supervision.parameters` from the
+node's parameters and read by every step of the supervision. Units: m (or the finger's
+length unit), rad, N m, s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+
+__all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PlaneSettings']
+
+#: Which contact: the proximal or the distal phalanx.
+CONTACTS = ('proximal', 'distal')
+
+
+@dataclass(frozen=True)
+class FingerSettings:
+    """Everything the supervisor needs to know about one finger.
+
+    Attributes:
+        name: Finger name (status name, topic and joint prefix).
+        finger: The validated finger model (m, rad, N m).
+        shape: Local object shape at the distal contact.
+        proximal_joint: Name of the proximal joint (theta1) in the joint states.
+        distal_joint: Name of the distal joint (theta2) in the joint states.
+        actuator_joint: Joint whose effort is the live actuator torque Ta (N m); '' for none.
+        proximal_frame: Expected header frame of proximal contacts; '' accepts any.
+        distal_frame: Expected header frame of distal contacts; '' accepts any.
+        proximal_topic: Topic of the proximal contacts (as configured).
+        distal_topic: Topic of the distal contacts (as configured).
+    """
+
+    name: str
+    finger: Finger
+    shape: ContactShape = field(default_factory=ContactShape.point)
+    proximal_joint: str = ''
+    distal_joint: str = ''
+    actuator_joint: str = ''
+    proximal_frame: str = ''
+    distal_frame: str = ''
+    proximal_topic: str = ''
+    distal_topic: str = ''
+
+    @classmethod
+    def default(cls, name: str, finger: Finger,
+                shape: ContactShape | None = None) -> FingerSettings:
+        """Return settings with the default joint, frame and topic names of ``name``."""
+        return cls(name, finger, shape or ContactShape.point(), f'{name}_joint_1',
+                   f'{name}_joint_2', '', f'{name}_proximal_link', f'{name}_distal_link',
+                   f'{name}/contact/proximal', f'{name}/contact/distal')
+
+    def frame(self, which: str) -> str:
+        """Return the expected frame of the ``which`` ('proximal' or 'distal') contact."""
+        return self.proximal_frame if which == 'proximal' else self.distal_frame
+
+    def topic(self, which: str) -> str:
+        """Return the topic of the ``which`` ('proximal' or 'distal') contact."""
+        return self.proximal_topic if which == 'proximal' else self.distal_topic
+
+
+@dataclass(frozen=True)
+class MonitorSettings:
+    """Timing and decision thresholds shared by all fingers.
+
+    Attributes:
+        contact_timeout: A contact older than this (s) than the finger's newest sample is lost.
+        joint_timeout: Joint states older than this (s) by the clock make the finger STALE.
+        rest_travel: A stable slide shorter than this (rad of theta1) counts as at rest.
+        frontier_margin: Plane cells around a resting state checked for non-stable outcomes.
+        recommendation_period: Shortest interval (s) between two recommendations, unless the
+            outcome changes.
+    """
+
+    contact_timeout: float = 0.25
+    joint_timeout: float = 0.5
+    rest_travel: float = 0.02
+    frontier_margin: int = 2
+    recommendation_period: float = 0.2
+
+
+@dataclass(frozen=True)
+class PlaneSettings:
+    """Grid and cache of the precomputed grasp-state planes.
+
+    Attributes:
+        k2_steps: Grid cells along k2/l2.
+        theta2_steps: Grid cells along theta2.
+        cache_dir: Plane cache directory; '' for the default one
+            (:func:`~grasp_state_monitor.core.plane.default_cache_dir`).
+    """
+
+    k2_steps: int = 200
+    theta2_steps: int = 200
+    cache_dir: str = ''
+
+
+@dataclass(frozen=True)
+class MonitorConfig:
+    """Configuration of a :class:`Supervisor`.
+
+    Attributes:
+        fingers: The fingers, in order.
+        monitor: Timing and thresholds.
+        plane: Plane grid and cache.
+    """
+
+    fingers: tuple[FingerSettings, ...]
+    monitor: MonitorSettings = field(default_factory=MonitorSettings)
+    plane: PlaneSettings = field(default_factory=PlaneSettings)
+
+    def finger(self, name: str) -> FingerSettings:
+        """Return the settings of the finger called ``name``.
+
+        Raises:
+            KeyError: if there is no such finger.
+        """
+        for settings in self.fingers:
+            if settings.name == name:
+                return settings
+        raise KeyError(name)

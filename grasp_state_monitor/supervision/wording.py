@@ -1,0 +1,105 @@
+"""The message of a finger's status: what happens next, in words.
+
+Pure functions of the prediction and the assessment
+(:mod:`grasp_state_monitor.supervision.assess`); numbers are given with their units (N,
+rad, s) and k2 relative to l2.
+"""
+
+from __future__ import annotations
+
+import math
+
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.supervision.assess import Assessment
+
+__all__ = ['describe', 'no_contact_text', 'when']
+
+_STABLE = frozenset(o for o in Outcome if o.is_stable)
+
+
+def when(tte: float) -> str:
+    """Say when an event comes, from its time to event (s): 'now', 'in 1.50 s' or never.
+
+    >>> when(0.0), when(1.5)
+    ('now', 'in 1.50 s')
+    """
+    if tte == 0.0:
+        return 'now'
+    if math.isinf(tte):
+        return 'once the finger moves (no motion observed)'
+    return f'in {tte:.2f} s'
+
+
+_ENDS = {
+    Outcome.STABLE_EQUILIBRIUM: 'comes to rest on the equilibrium locus',
+    Outcome.STABLE_JOINT_LIMIT: 'is stopped by the distal joint limit',
+    Outcome.STABLE_FRICTION: 'is then held by friction',
+    Outcome.STABLE_TWO_CONTACT: 'reaches the distal joint and rests on both phalanges',
+}
+_RESTS = {
+    Outcome.STABLE_EQUILIBRIUM: 'object at rest on the equilibrium locus',
+    Outcome.STABLE_JOINT_LIMIT: 'object at rest against the distal joint limit',
+    Outcome.STABLE_FRICTION: 'object held by friction',
+    Outcome.STABLE_TWO_CONTACT: 'object at rest against both phalanges',
+}
+
+
+def no_contact_text(proximal_contact: bool) -> str:
+    """Return the message of a finger with fresh inputs but no distal contact."""
+    text = 'no object in contact'
+    if proximal_contact:
+        text += ' at the distal phalanx (proximal contact only)'
+    return text
+
+
+def describe(a: Assessment, l2: float, margin: int, advice: str) -> str:
+    """Say what happens next to a grasp, in words.
+
+    Args:
+        a: The assessment of the grasp state.
+        l2: Distal phalanx length (m), for k2/l2.
+        margin: The frontier margin (plane cells), named when the frontier test fired.
+        advice: The advisor's advice (:func:`~grasp_state_monitor.supervision.advice.advice_text`),
+            appended for a non-stable outcome.
+    """
+    if a.held:
+        return f'stable two-contact grasp: f1 = {a.f1:.3g} N, f2 = {a.f2:.3g} N'
+    if a.prediction.outcome in _STABLE:
+        return _stable_text(a, l2, margin)
+    return f'{_loss_text(a, l2)}; {advice}'
+
+
+def _stable_text(a: Assessment, l2: float, margin: int) -> str:
+    """Words of a grasp that ends stable: at rest, or after a slide."""
+    pred = a.prediction
+    outcome = pred.outcome
+    end = f'k2/l2 = {pred.final_k2 / l2:.2f}, theta2 = {pred.final_theta2:.2f} rad'
+    if a.at_rest:
+        text = f'{_RESTS[outcome]} at {end}'
+        if outcome is Outcome.STABLE_FRICTION:
+            text += ': it slides if friction drops'
+    else:
+        motion = 'closing' if pred.theta1_direction > 0 else 'opening'
+        text = f'object slides ({motion}) and {_ENDS[outcome]} {when(a.time_to_event)} at {end}'
+    if a.near_frontier:
+        text += f'; near a frontier: a non-stable outcome lies within {margin} plane cells'
+    return text
+
+
+def _loss_text(a: Assessment, l2: float) -> str:
+    """Words of a grasp that ends in an ejection, a lost distal contact or a degeneracy."""
+    pred = a.prediction
+    outcome = pred.outcome
+    tte = a.time_to_event
+    if outcome.is_ejection:
+        motion = 'closing' if outcome is Outcome.EJECTION_CLOSING else 'opening'
+        return (f'object will be ejected while {motion} {when(tte)} at '
+                f'k2/l2 = {pred.final_k2 / l2:.2f}')
+    if outcome is Outcome.DISTAL_CONTACT_LOST:
+        if pred.travel == 0.0:
+            return (f'distal contact is being lost: f2 = {a.f2:.3g} N < 0 '
+                    '(hyperflexion or hyperextension)')
+        return (f'distal contact will be lost (f2 < 0: hyperflexion or hyperextension) '
+                f'{when(tte)} at theta2 = {pred.final_theta2:.2f} rad')
+    return (f'spring degeneracy {when(tte)} at theta2 = {pred.final_theta2:.2f} rad: '
+            'no equilibrium can be reached')
