@@ -54,6 +54,7 @@ from grasp_state_monitor.core.statics import contact_forces
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
 from grasp_state_monitor.ros.run import RosRun
 from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
 from grasp_state_monitor.supervision.supervisor import (
     build_model,
     FingerModel,
@@ -339,7 +340,7 @@ class _Console:
             if status.hardware_id != self.finger:
                 continue
             values = {kv.key: kv.value for kv in status.values}
-            outcome = values.get('outcome', '?')
+            outcome = values.get(KEYS['outcome'], '?')
             code = status.level[0]
             level = _LEVELS[code] if code < len(_LEVELS) else str(code)
             t = self.clock(values)
@@ -354,9 +355,9 @@ class _Console:
                     print(f'{head} {status.message}', flush=True)
                 elif wall >= self._next_live:
                     self._next_live = wall + self.live_period_s
-                    print(f"{head}   live: k2/l2 = {values.get('k2_over_l2', '?')}, "
-                          f"theta2 = {values.get('theta2 (rad)', '?')} rad, "
-                          f"time to event {values.get('time_to_event (s)', '?')} s",
+                    print(f"{head}   live: k2/l2 = {values.get(KEYS['k2_over_l2'], '?')}, "
+                          f"theta2 = {values.get(KEYS['theta2'], '?')} rad, "
+                          f"time to event {values.get(KEYS['time_to_event'], '?')} s",
                           flush=True)
 
     def on_image(self, msg: Any) -> None:
@@ -522,7 +523,7 @@ def _run_scenario(args: argparse.Namespace, scenario: Any) -> int:
 
     def bag_time(values: dict[str, str]) -> float | None:
         try:
-            t = float(values.get('stamp (s)', 'nan')) - epoch_s
+            t = float(values.get(KEYS['stamp_s'], 'nan')) - epoch_s
         except ValueError:
             return None
         return t if t >= -1e-9 else None

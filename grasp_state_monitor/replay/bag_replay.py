@@ -52,6 +52,11 @@ from grasp_state_monitor.bags.reader import (
 )
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.errors import GraspStateError
+from grasp_state_monitor.supervision.fields import (
+    parse_timeline_cell,
+    TIMELINE_COLUMNS,
+    timeline_row,
+)
 from grasp_state_monitor.supervision.parameters import (
     config_from_overrides,
     NodeConfig,
@@ -84,14 +89,6 @@ __all__ = [
     'write_summary',
     'write_timeline',
 ]
-
-#: Columns of ``timeline.csv``, one row per finger report.
-TIMELINE_COLUMNS = (
-    'stamp_s', 'finger', 'level', 'outcome', 'k2_over_l2', 'theta2_rad', 'f1_N', 'f2_N',
-    'proximal_contact', 'distal_contact', 'final_k2_over_l2', 'final_theta2_rad',
-    'time_to_event_s', 'recommended_actuator_torque_Nm',
-    'recommended_spring_stiffness_Nm_per_rad', 'message',
-)
 
 #: The distal contact counts as lost when it is absent for at least this long (s) after it
 #: was present (the MuJoCo generator uses the same hold), or at once when it reaches the
@@ -525,11 +522,7 @@ class BagReplay:
 
     def _note(self, name: str, r: FingerReport) -> None:
         if self.keep_rows:
-            self.rows.append((
-                r.now_s, name, r.level.name, r.outcome, r.k2_over_l2, r.theta2, r.f1, r.f2,
-                int(r.proximal_contact), int(r.distal_contact), r.final_k2_over_l2,
-                r.final_theta2, r.time_to_event, r.recommended_actuator_torque,
-                r.recommended_spring_stiffness, r.message))
+            self.rows.append(timeline_row(r))
         s = self.summaries[name]
         s.reports += 1
         key = (int(r.level), r.outcome)
@@ -701,22 +694,13 @@ def write_timeline(rows: Sequence[tuple[Any, ...]], path: str | os.PathLike[str]
 
 
 def read_timeline(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Read a ``timeline.csv`` back: numbers as floats, flags as bools, text as str."""
-    text_columns = {'finger', 'level', 'outcome', 'message'}
-    flags = {'proximal_contact', 'distal_contact'}
-    out = []
+    """Read a ``timeline.csv`` back by column name: numbers as floats, flags as bools, text.
+
+    See :func:`~grasp_state_monitor.supervision.fields.parse_timeline_cell`.
+    """
     with open(path, encoding='utf-8', newline='') as fh:
-        for row in csv.DictReader(fh):
-            item: dict[str, Any] = {}
-            for key, value in row.items():
-                if key in text_columns:
-                    item[key] = value
-                elif key in flags:
-                    item[key] = value == '1'
-                else:
-                    item[key] = float(value)
-            out.append(item)
-    return out
+        return [{key: parse_timeline_cell(key, value) for key, value in row.items()}
+                for row in csv.DictReader(fh)]
 
 
 def write_summary(result: ReplayResult, path: str | os.PathLike[str]) -> Path:

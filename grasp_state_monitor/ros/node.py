@@ -50,6 +50,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
 from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
 from grasp_state_monitor.supervision.supervisor import (
     build_model,
@@ -248,7 +249,8 @@ class GraspStateMonitorNode(Node):
                 'image': self.create_publisher(Image, f'~/{name}/grasp_plane', STREAM_QOS),
             }
         self._layout = MultiArrayLayout(
-            dim=[MultiArrayDimension(label=GRASP_STATE_LABEL, size=10, stride=10)],
+            dim=[MultiArrayDimension(label=GRASP_STATE_LABEL, size=GRASP_STATE_SIZE,
+                                     stride=GRASP_STATE_SIZE)],
             data_offset=0)
 
         self.create_subscription(JointState, config.joint_states_topic, self._on_joint_state,

@@ -10,7 +10,8 @@ One row of panels per finger:
   with the first loss warning and the observed contact loss marked.
 
 matplotlib is imported only here (Agg canvas, no pyplot state). Input: the rows of
-:data:`~grasp_state_monitor.replay.bag_replay.TIMELINE_COLUMNS` and the summary mapping of
+:data:`~grasp_state_monitor.supervision.fields.TIMELINE_COLUMNS`, read by column name, and
+the summary mapping of
 :meth:`~grasp_state_monitor.replay.bag_replay.ReplayResult.summary`.
 """
 
@@ -24,6 +25,7 @@ from typing import Any
 
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.supervision.fields import timeline_value
 from grasp_state_monitor.viz.plotting import OUTCOME_COLOURS, OUTCOME_LABELS, plot_plane
 import numpy as np
 
@@ -35,10 +37,6 @@ MAX_POINTS = 4000
 _LEVEL_COLOURS = {'OK': '#31a354', 'WARN': '#fdae6b', 'ERROR': '#de2d26', 'STALE': '#bdbdbd'}
 _EXTRA_COLOURS = {'NO_CONTACT': '#f0f0f0', 'STALE': '#d9d9d9'}
 _EXTRA_LABELS = {'NO_CONTACT': 'no distal contact', 'STALE': 'stale inputs'}
-
-# Column indices of a timeline row (see replay.TIMELINE_COLUMNS).
-_T, _FINGER, _LEVEL, _OUTCOME, _K2, _TH2, _F1, _F2 = range(8)
-_PROX, _DIST, _FK2, _FTH2 = 8, 9, 10, 11
 
 
 def _outcome_colour(outcome: str) -> Any:
@@ -80,13 +78,19 @@ def _thin(n: int) -> np.ndarray:
     return np.unique(np.linspace(0, n - 1, MAX_POINTS).round().astype(int))
 
 
-def write_report(rows: Sequence[Sequence[Any]], summary: Mapping[str, Any],
+def _columns(rows: Sequence[Any], names: Sequence[str]) -> dict[str, np.ndarray]:
+    """Return the timeline columns ``names`` of ``rows`` as float arrays, by column name."""
+    return {c: np.array([float(timeline_value(r, c)) for r in rows]) for c in names}
+
+
+def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]], summary: Mapping[str, Any],
                  planes: Mapping[str, GraspPlane], path: str | os.PathLike[str], *,
                  dpi: int = 80, trajectories: int = 5) -> Path:
     """Draw ``report.png`` for a replayed bag.
 
     Args:
-        rows: Timeline rows (``TIMELINE_COLUMNS`` order), all fingers mixed.
+        rows: Timeline rows, all fingers mixed: tuples in ``TIMELINE_COLUMNS`` order or
+            mappings of column names (as read back from ``timeline.csv``).
         summary: The summary mapping (bag, start_s, error, fingers with their events).
         planes: Grasp-state plane of each finger to draw.
         path: PNG file to write.
@@ -98,15 +102,14 @@ def write_report(rows: Sequence[Sequence[Any]], summary: Mapping[str, Any],
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
 
     fingers = list(planes)
     fig = Figure(figsize=(16.0, 6.8 * max(len(fingers), 1) + 0.4), dpi=dpi,
                  layout='constrained')
     FigureCanvasAgg(fig)
     t0 = summary.get('start_s')
-    t0 = float(t0) if t0 is not None else (float(rows[0][_T]) if rows else 0.0)
+    t0 = float(t0) if t0 is not None else (
+        float(timeline_value(rows[0], 'stamp_s')) if rows else 0.0)
     t_end = summary.get('end_s')
     t_end = float(t_end) if t_end is not None else t0
     title = f"grasp-state replay of {summary.get('bag', '')}  (t = 0 at bag time {t0:.3f} s)"
@@ -116,100 +119,122 @@ def write_report(rows: Sequence[Sequence[Any]], summary: Mapping[str, Any],
     outer = fig.add_gridspec(len(fingers) or 1, 1)
     finger_info = summary.get('fingers', {})
     for fi, name in enumerate(fingers):
-        grid = outer[fi].subgridspec(3, 2, width_ratios=[1.3, 1.0], height_ratios=[1, 1, 0.5])
-        ax_plane = fig.add_subplot(grid[:, 0])
-        ax_ang = fig.add_subplot(grid[0, 1])
-        ax_f = fig.add_subplot(grid[1, 1], sharex=ax_ang)
-        ax_o = fig.add_subplot(grid[2, 1], sharex=ax_ang)
-        mine = [r for r in rows if r[_FINGER] == name]
-        keep = _thin(len(mine))
-        sel = [mine[i] for i in keep]
-        t = np.array([float(r[_T]) for r in sel]) - t0
-        col = {c: np.array([float(r[c]) for r in sel]) for c in (_K2, _TH2, _F1, _F2, _FK2,
-                                                                 _FTH2)}
-        info = finger_info.get(name, {})
-
-        plot_plane(planes[name], ax_plane, trajectories=trajectories)
-        extra: list[Any] = []
-        on = np.isfinite(col[_K2]) & np.isfinite(col[_TH2])
-        if on.any():
-            ax_plane.plot(col[_K2][on], col[_TH2][on], color='k', lw=0.8, alpha=0.6, zorder=9)
-            pts = ax_plane.scatter(col[_K2][on], col[_TH2][on], c=t[on], cmap='viridis',
-                                   s=10, zorder=10, edgecolors='none')
-            cbar = fig.colorbar(pts, ax=ax_plane, location='bottom', shrink=0.6, pad=0.01,
-                                aspect=40)
-            cbar.set_label('time since bag start (s)', fontsize=8)
-            first, last = np.nonzero(on)[0][[0, -1]]
-            ax_plane.plot(col[_K2][first], col[_TH2][first], 'o', ms=9, mfc='white', mec='k',
-                          mew=1.5, zorder=11)
-            ax_plane.plot(col[_K2][last], col[_TH2][last], 's', ms=9, mfc='yellow', mec='k',
-                          mew=1.5, zorder=11)
-            extra += [Line2D([], [], marker='o', ls='none', mfc='white', mec='k',
-                             label='first grasp state'),
-                      Line2D([], [], marker='s', ls='none', mfc='yellow', mec='k',
-                             label='last grasp state')]
-            fin = np.isfinite(col[_FK2]) & np.isfinite(col[_FTH2])
-            if fin.any():
-                j = np.nonzero(fin)[0][-1]
-                ax_plane.plot(col[_FK2][j], col[_FTH2][j], 'X', ms=11, mfc='magenta',
-                              mec='k', zorder=11)
-                extra.append(Line2D([], [], marker='X', ls='none', mfc='magenta', mec='k',
-                                    label='last predicted end'))
-        legend = ax_plane.get_legend()
-        if legend is not None and extra:
-            handles = [*legend.legend_handles, *extra]
-            labels = [h.get_label() for h in handles]
-            legend.remove()
-            ax_plane.legend(handles=handles, labels=labels, loc='upper left',
-                            bbox_to_anchor=(1.09, 1.0), fontsize=7, framealpha=0.95)
-        ax_plane.set_title(f'finger {name}: ' + ax_plane.get_title(), fontsize=9)
-
-        ax_ang.plot(t, col[_TH2], color='#08519c', lw=1.2, label='theta2 (rad)')
-        ax_ang.plot(t, col[_K2], color='#e6550d', lw=1.2, label='k2 / l2')
-        ax_ang.set_ylabel('theta2 (rad), k2/l2')
-        ax_ang.legend(loc='best', fontsize=8)
-        ax_ang.grid(alpha=0.3)
-        ax_f.plot(t, col[_F1], color='#756bb1', lw=1.2, label='f1 (N)')
-        ax_f.plot(t, col[_F2], color='#31a354', lw=1.2, label='f2 (N)')
-        ax_f.axhline(0.0, color='k', lw=0.6)
-        ax_f.set_ylabel('contact force (N)')
-        ax_f.legend(loc='best', fontsize=8)
-        ax_f.grid(alpha=0.3)
-
-        full_t = np.array([float(r[_T]) for r in mine]) - t0
-        end = max(t_end - t0, float(full_t[-1]) if len(full_t) else 0.0)
-        seen: dict[str, Any] = {}
-        for label, start, width in _runs(full_t, [r[_OUTCOME] for r in mine], end):
-            c = _outcome_colour(label)
-            ax_o.broken_barh([(start, width)], (1.1, 0.8), facecolors=c, edgecolors='none')
-            seen.setdefault(label, c)
-        for label, start, width in _runs(full_t, [r[_LEVEL] for r in mine], end):
-            ax_o.broken_barh([(start, width)], (0.1, 0.8),
-                             facecolors=_LEVEL_COLOURS.get(label, '#ffffff'), edgecolors='none')
-        marks = []
-        warn = info.get('first_warning_s')
-        loss = info.get('contact_loss_s')
-        for value, colour, text in ((warn, '#de2d26', 'first loss warning'),
-                                    (loss, 'k', 'contact lost (observed)')):
-            if value is not None:
-                for ax in (ax_ang, ax_f, ax_o):
-                    ax.axvline(float(value) - t0, color=colour, lw=1.3, ls='--')
-                marks.append(Line2D([], [], color=colour, ls='--', label=text))
-        ax_o.set_yticks([0.5, 1.5], ['level', 'outcome'])
-        ax_o.set_ylim(0.0, 2.0)
-        ax_o.set_xlabel('time since bag start (s)')
-        lead = info.get('lead_time_s')
-        ax_o.set_title(f"predicted outcome: {info.get('predicted_outcome')}"
-                       + (f';  lead time {lead:.3f} s' if lead is not None else ''), fontsize=9)
-        handles = [Patch(color=c, label=_outcome_label(o)) for o, c in seen.items()]
-        handles += [Patch(color=_LEVEL_COLOURS[lv], label=f'level {lv}')
-                    for lv in _LEVEL_COLOURS if any(r[_LEVEL] == lv for r in mine)]
-        ax_o.legend(handles=handles + marks, loc='upper center', bbox_to_anchor=(0.5, -0.55),
-                    ncol=4, fontsize=7, framealpha=0.95)
-        if not math.isfinite(end) or end <= 0.0:
-            end = 1.0
-        ax_ang.set_xlim(0.0, end)
+        mine = [r for r in rows if timeline_value(r, 'finger') == name]
+        _draw_finger(fig, outer[fi], name, mine, planes[name], finger_info.get(name, {}),
+                     (t0, t_end), trajectories)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(os.fspath(path), format='png')
     return path
+
+
+def _draw_finger(fig: Any, cell: Any, name: str, mine: Sequence[Any], plane: GraspPlane,
+                 info: Mapping[str, Any], span: tuple[float, float], trajectories: int) -> None:
+    """Draw the panel row of one finger: its plane and path, and its time series."""
+    t0, t_end = span
+    grid = cell.subgridspec(3, 2, width_ratios=[1.3, 1.0], height_ratios=[1, 1, 0.5])
+    ax_plane = fig.add_subplot(grid[:, 0])
+    ax_ang = fig.add_subplot(grid[0, 1])
+    ax_f = fig.add_subplot(grid[1, 1], sharex=ax_ang)
+    ax_o = fig.add_subplot(grid[2, 1], sharex=ax_ang)
+    sel = [mine[i] for i in _thin(len(mine))]
+    col = _columns(sel, ('stamp_s', 'k2_over_l2', 'theta2_rad', 'f1_N', 'f2_N',
+                         'final_k2_over_l2', 'final_theta2_rad'))
+    t = col['stamp_s'] - t0
+    plot_plane(plane, ax_plane, trajectories=trajectories)
+    _draw_path(fig, ax_plane, col, t)
+    ax_plane.set_title(f'finger {name}: ' + ax_plane.get_title(), fontsize=9)
+    _draw_series(ax_ang, ax_f, col, t)
+    full_t = _columns(mine, ('stamp_s',))['stamp_s'] - t0
+    end = max(t_end - t0, float(full_t[-1]) if len(full_t) else 0.0)
+    _draw_bands(ax_o, (ax_ang, ax_f, ax_o), mine, full_t, end, info, t0)
+    if not math.isfinite(end) or end <= 0.0:
+        end = 1.0
+    ax_ang.set_xlim(0.0, end)
+
+
+def _draw_path(fig: Any, ax: Any, col: Mapping[str, np.ndarray], t: np.ndarray) -> None:
+    """Draw the observed grasp state's path on the plane, its ends and the last prediction."""
+    from matplotlib.lines import Line2D
+
+    k2, th2 = col['k2_over_l2'], col['theta2_rad']
+    on = np.isfinite(k2) & np.isfinite(th2)
+    if not on.any():
+        return
+    ax.plot(k2[on], th2[on], color='k', lw=0.8, alpha=0.6, zorder=9)
+    pts = ax.scatter(k2[on], th2[on], c=t[on], cmap='viridis', s=10, zorder=10,
+                     edgecolors='none')
+    cbar = fig.colorbar(pts, ax=ax, location='bottom', shrink=0.6, pad=0.01, aspect=40)
+    cbar.set_label('time since bag start (s)', fontsize=8)
+    first, last = np.nonzero(on)[0][[0, -1]]
+    ax.plot(k2[first], th2[first], 'o', ms=9, mfc='white', mec='k', mew=1.5, zorder=11)
+    ax.plot(k2[last], th2[last], 's', ms=9, mfc='yellow', mec='k', mew=1.5, zorder=11)
+    extra = [Line2D([], [], marker='o', ls='none', mfc='white', mec='k',
+                    label='first grasp state'),
+             Line2D([], [], marker='s', ls='none', mfc='yellow', mec='k',
+                    label='last grasp state')]
+    fk2, fth2 = col['final_k2_over_l2'], col['final_theta2_rad']
+    fin = np.isfinite(fk2) & np.isfinite(fth2)
+    if fin.any():
+        j = np.nonzero(fin)[0][-1]
+        ax.plot(fk2[j], fth2[j], 'X', ms=11, mfc='magenta', mec='k', zorder=11)
+        extra.append(Line2D([], [], marker='X', ls='none', mfc='magenta', mec='k',
+                            label='last predicted end'))
+    legend = ax.get_legend()
+    if legend is not None:
+        handles = [*legend.legend_handles, *extra]
+        labels = [h.get_label() for h in handles]
+        legend.remove()
+        ax.legend(handles=handles, labels=labels, loc='upper left',
+                  bbox_to_anchor=(1.09, 1.0), fontsize=7, framealpha=0.95)
+
+
+def _draw_series(ax_ang: Any, ax_f: Any, col: Mapping[str, np.ndarray], t: np.ndarray) -> None:
+    """Draw theta2 (rad) and k2/l2, and the contact forces f1, f2 (N), against time (s)."""
+    ax_ang.plot(t, col['theta2_rad'], color='#08519c', lw=1.2, label='theta2 (rad)')
+    ax_ang.plot(t, col['k2_over_l2'], color='#e6550d', lw=1.2, label='k2 / l2')
+    ax_ang.set_ylabel('theta2 (rad), k2/l2')
+    ax_ang.legend(loc='best', fontsize=8)
+    ax_ang.grid(alpha=0.3)
+    ax_f.plot(t, col['f1_N'], color='#756bb1', lw=1.2, label='f1 (N)')
+    ax_f.plot(t, col['f2_N'], color='#31a354', lw=1.2, label='f2 (N)')
+    ax_f.axhline(0.0, color='k', lw=0.6)
+    ax_f.set_ylabel('contact force (N)')
+    ax_f.legend(loc='best', fontsize=8)
+    ax_f.grid(alpha=0.3)
+
+
+def _draw_bands(ax_o: Any, axes: Sequence[Any], mine: Sequence[Any], full_t: np.ndarray,
+                end: float, info: Mapping[str, Any], t0: float) -> None:
+    """Draw the outcome and level bands, and mark the first warning and the contact loss."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    seen: dict[str, Any] = {}
+    outcomes = [timeline_value(r, 'outcome') for r in mine]
+    levels = [timeline_value(r, 'level') for r in mine]
+    for label, start, width in _runs(full_t, outcomes, end):
+        c = _outcome_colour(label)
+        ax_o.broken_barh([(start, width)], (1.1, 0.8), facecolors=c, edgecolors='none')
+        seen.setdefault(label, c)
+    for label, start, width in _runs(full_t, levels, end):
+        ax_o.broken_barh([(start, width)], (0.1, 0.8),
+                         facecolors=_LEVEL_COLOURS.get(label, '#ffffff'), edgecolors='none')
+    marks = []
+    for value, colour, text in ((info.get('first_warning_s'), '#de2d26', 'first loss warning'),
+                                (info.get('contact_loss_s'), 'k', 'contact lost (observed)')):
+        if value is not None:
+            for ax in axes:
+                ax.axvline(float(value) - t0, color=colour, lw=1.3, ls='--')
+            marks.append(Line2D([], [], color=colour, ls='--', label=text))
+    ax_o.set_yticks([0.5, 1.5], ['level', 'outcome'])
+    ax_o.set_ylim(0.0, 2.0)
+    ax_o.set_xlabel('time since bag start (s)')
+    lead = info.get('lead_time_s')
+    ax_o.set_title(f"predicted outcome: {info.get('predicted_outcome')}"
+                   + (f';  lead time {lead:.3f} s' if lead is not None else ''), fontsize=9)
+    handles = [Patch(color=c, label=_outcome_label(o)) for o, c in seen.items()]
+    handles += [Patch(color=_LEVEL_COLOURS[lv], label=f'level {lv}')
+                for lv in _LEVEL_COLOURS if lv in levels]
+    ax_o.legend(handles=handles + marks, loc='upper center', bbox_to_anchor=(0.5, -0.55),
+                ncol=4, fontsize=7, framealpha=0.95)
