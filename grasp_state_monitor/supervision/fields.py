@@ -163,9 +163,9 @@ _ROW_EXPR = {FLAG: 'int(r.{})', LEVEL: 'r.{}.name'}
 _STATE_EXPR = {FLAG: 'float(r.{})', CODE: 'float(r.{})'}
 
 
-def _compile(fields: Sequence[ReportField], exprs: Mapping[str, str],
+def _compile(name: str, doc: str, fields: Sequence[ReportField], exprs: Mapping[str, str],
              brackets: str) -> Callable[[FingerReport], Any]:
-    """Compile ``lambda r: (<one expression per field>)`` from the table.
+    """Compile ``def <name>(report): return (<one expression per field>)`` from the table.
 
     The hot paths (one grasp_state array per report in the node, one timeline row per report
     in the replay) then cost what a hand-written tuple or list does. Only attribute names
@@ -176,14 +176,16 @@ def _compile(fields: Sequence[ReportField], exprs: Mapping[str, str],
         if not f.attr.isidentifier():
             raise ValueError(f'report fields: {f.attr!r} is not an attribute name')
         parts.append(exprs.get(f.kind, 'r.{}').format(f.attr))
-    source = f'lambda r: {brackets[0]}{", ".join(parts)},{brackets[1]}'
-    return eval(compile(source, f'<report fields: {brackets}>', 'eval'), {})
+    source = f'def {name}(r):\n    return {brackets[0]}{", ".join(parts)},{brackets[1]}\n'
+    namespace: dict[str, Any] = {}
+    exec(compile(source, f'<report fields: {name}>', 'exec'), namespace)
+    function: Callable[[FingerReport], Any] = namespace[name]
+    function.__doc__ = doc
+    function.__module__ = __name__
+    return function
 
 
 _KEY_WRITERS = tuple((f.key, attrgetter(f.attr), _key_text(f)) for f in _KEYED)
-_state: Callable[[FingerReport], list[float]] = _compile(_placed('state_index'), _STATE_EXPR,
-                                                         '[]')
-_row: Callable[[FingerReport], tuple[Any, ...]] = _compile(_COLUMNS, _ROW_EXPR, '()')
 _COLUMN_KIND = {f.column: f.kind for f in _COLUMNS}
 
 
@@ -198,17 +200,19 @@ def finger_status(report: FingerReport, node_name: str = 'grasp_state_monitor') 
                   tuple(report_key_values(report)))
 
 
-def grasp_state_vector(report: FingerReport) -> list[float]:
-    """Return the ``grasp_state`` array of a report, ordered as :data:`GRASP_STATE_LABEL`."""
-    return _state(report)
+#: Return the ``grasp_state`` array of a report, ordered as :data:`GRASP_STATE_LABEL`.
+grasp_state_vector: Callable[[FingerReport], list[float]] = _compile(
+    'grasp_state_vector',
+    'Return the ``grasp_state`` array of a report, ordered as :data:`GRASP_STATE_LABEL`.',
+    _placed('state_index'), _STATE_EXPR, '[]')
 
-
-def timeline_row(report: FingerReport) -> tuple[Any, ...]:
-    """Return the timeline row of a report, in :data:`TIMELINE_COLUMNS` order.
-
-    Numbers stay floats (NaN and inf included), flags become 1 or 0 and the level its name.
-    """
-    return _row(report)
+#: Return the timeline row of a report, in :data:`TIMELINE_COLUMNS` order: numbers stay
+#: floats (NaN and inf included), flags become 1 or 0 and the level its name.
+timeline_row: Callable[[FingerReport], tuple[Any, ...]] = _compile(
+    'timeline_row',
+    'Return the timeline row of a report, in :data:`TIMELINE_COLUMNS` order.\n\n'
+    'Numbers stay floats (NaN and inf included), flags become 1 or 0 and the level its name.',
+    _COLUMNS, _ROW_EXPR, '()')
 
 
 def timeline_value(row: Sequence[Any] | Mapping[str, Any], column: str) -> Any:

@@ -52,6 +52,8 @@ __all__ = ['FingerSupervisor']
 #: Memo of the forces and prediction: (key of the joined samples, (f1, f2, prediction) or
 #: None without a distal contact).
 _Memo = tuple[tuple[Any, ...], tuple[float, float, Prediction] | None]
+#: Message without a distal contact, by whether the proximal contact is present.
+_NO_CONTACT_TEXT = {False: no_contact_text(False), True: no_contact_text(True)}
 
 
 class FingerSupervisor:
@@ -68,7 +70,7 @@ class FingerSupervisor:
 
     def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
                  model: FingerModel) -> None:
-        self.settings = settings
+        self._set_settings(settings)
         self.monitor = monitor
         self._model = model
         self._pending_model = False
@@ -127,7 +129,7 @@ class FingerSupervisor:
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
         with self._lock:
-            self.settings = settings
+            self._set_settings(settings)
             self.monitor = monitor
             self._advice.drop()
 
@@ -189,21 +191,25 @@ class FingerSupervisor:
         configured one (an empty frame id is accepted), ``x`` is infinite or outside
         [0, l], or its stamp is older than the last accepted one of that stream.
         """
-        if which not in CONTACTS:
+        ends = self._ends.get(which)
+        if ends is None:
             raise ValueError(f"which must be 'proximal' or 'distal' (got {which!r})")
+        source, expected = ends
         finger = self._model.finger
         length = finger.l1 if which == 'proximal' else finger.l2
         stream = self._contacts[which]
-        source = self._source(which)
-        problem = contact_problem(source, which, x, frame_id, self.settings.frame(which),
-                                  length, stamp_s, stream[-1].stamp_s if stream else None)
+        problem = contact_problem(source, which, x, frame_id, expected, length, stamp_s,
+                                  stream[-1].stamp_s if stream else None)
         if problem is not None:
             return self._problem(source, problem)
         stream.append(ContactSample(stamp_s, x))
         return []
 
-    def _source(self, which: str) -> str:
-        return self.settings.topic(which) or f'{self.name}/contact/{which}'
+    def _set_settings(self, settings: FingerSettings) -> None:
+        self.settings = settings
+        # (source named in problems, expected frame) of each contact stream.
+        self._ends = {w: (settings.topic(w) or f'{settings.name}/contact/{w}',
+                          settings.frame(w)) for w in CONTACTS}
 
     # -- texts ---------------------------------------------------------------------------------
 
@@ -265,7 +271,7 @@ class FingerSupervisor:
             self._memo = (key, None)
             self._advice.leave_grasp()
             return no_contact_report(self.name, now_s, t, joints, prox, torque,
-                                     no_contact_text(prox is not None), self._context(model))
+                                     _NO_CONTACT_TEXT[prox is not None], self._context(model))
         return self._grasp(now_s, t, joints, prox, dist, torque, key, known)
 
     def _grasp(self, now_s: float, t: float, joints: JointSample,

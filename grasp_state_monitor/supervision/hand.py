@@ -133,22 +133,26 @@ class Supervisor:
         actuator effort, if named, is still used).
         """
         update = Update()
-        bad = _unequal_arrays(record)
-        if bad is not None:
-            update.problems.append(bad)
+        n = len(record.names)
+        if len(record.positions) != n or len(record.velocities) not in (0, n) or len(
+                record.efforts) not in (0, n):
+            update.problems.append(_unequal_arrays(record))
         else:
             for name, sup, i1, i2, ia in self._joint_indices(record.names):
-                self._feed_joints(update, record, now_s, name, sup, (i1, i2, ia))
+                self._feed_joints(update, record, now_s, name, sup, i1, i2, ia)
         if update.problems:
             self._record(update.problems, now_s)
         return update
 
     @staticmethod
     def _feed_joints(update: Update, record: JointStateRecord, now_s: float, name: str,
-                     sup: FingerSupervisor, indices: tuple[int | None, int | None, int | None]
+                     sup: FingerSupervisor, i1: int | None, i2: int | None, ia: int | None
                      ) -> None:
-        """Feed one finger its part of a joint-state message; add its report or problems."""
-        i1, i2, ia = indices
+        """Feed one finger its part of a joint-state message; add its report or problems.
+
+        ``i1``, ``i2``, ``ia``: indices of its proximal, distal and actuator joint in the
+        message (None: not named).
+        """
         eff = record.efforts
         effort = float(eff[ia]) if ia is not None and eff else None
         if i1 is None and i2 is None:
@@ -245,12 +249,10 @@ class Supervisor:
         return Status(f'{node_name}: inputs', node_name, level, message, tuple(values))
 
 
-def _unequal_arrays(record: JointStateRecord) -> InputProblem | None:
+def _unequal_arrays(record: JointStateRecord) -> InputProblem:
     """Return the problem of a joint-state message whose arrays and names differ in length."""
     n = len(record.names)
     lengths = (len(record.positions), len(record.velocities), len(record.efforts))
-    if lengths[0] == n and lengths[1] in (0, n) and lengths[2] in (0, n):
-        return None
     return InputProblem(
         'unequal_arrays', 'joint_states',
         f'joint_states: {n} names but {lengths[0]} positions, {lengths[1]} velocities, '

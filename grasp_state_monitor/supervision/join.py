@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
-import math
 from typing import TypeVar
 
 from grasp_state_monitor.supervision.settings import FingerSettings, MonitorSettings
@@ -125,13 +124,11 @@ def join(joints: deque[JointSample], proximal: deque[ContactSample],
     if dist_live and t_dist < t:
         t = t_dist
     joint = newest if t_joint <= t else at(joints, t)
-    prox = _present(proximal, t) if prox_live else None
-    dist = _present(distal, t) if dist_live else None
+    # Inline (this is the per-sample hot path): the sample at t, None if lost or NaN.
+    prox = (proximal[-1] if t_prox <= t else at(proximal, t)) if prox_live else None
+    if prox is not None and prox.x != prox.x:
+        prox = None
+    dist = (distal[-1] if t_dist <= t else at(distal, t)) if dist_live else None
+    if dist is not None and dist.x != dist.x:
+        dist = None
     return t, joint, prox, dist
-
-
-def _present(stream: deque[ContactSample], t: float) -> ContactSample | None:
-    """Return the stream's sample at ``t`` if it reports a contact (x not NaN), else None."""
-    newest = stream[-1]
-    sample = newest if newest.stamp_s <= t else at(stream, t)
-    return None if math.isnan(sample.x) else sample
