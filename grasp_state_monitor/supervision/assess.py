@@ -169,7 +169,12 @@ def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: f
     """
     f1, f2, prediction = forces
     held = k1 is not None and f1 >= 0.0 and f2 >= 0.0
-    return Assessment(k1, k2, f1, f2, prediction, held,
-                      prediction.travel <= monitor.rest_travel,
-                      time_to_event(prediction, rate, monitor.rest_travel),
-                      near_frontier(model, prediction, held, k2, theta2, monitor))
+    return _tuple_new(Assessment, (k1, k2, f1, f2, prediction, held,
+                                   prediction.travel <= monitor.rest_travel,
+                                   time_to_event(prediction, rate, monitor.rest_travel),
+                                   near_frontier(model, prediction, held, k2, theta2, monitor)))
+
+
+#: Builds an :class:`Assessment` from its values in order without the Python-level
+#: ``__new__`` of a NamedTuple (one per joined instant on the hot path).
+_tuple_new = tuple.__new__

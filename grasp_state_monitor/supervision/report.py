@@ -169,11 +169,15 @@ def stale_report(finger: str, now_s: float, message: str, joints: JointSample | 
         texts: Shape, plane and input problem texts.
     """
     shape, plane, problems = texts
-    return make_report(
+    report = object.__new__(FingerReport)
+    attrs = report.__dict__
+    attrs.update(_REPORT_DEFAULTS)
+    attrs.update(
         finger=finger, level=Level.STALE, outcome=STALE, outcome_code=STALE_CODE,
         message=message, now_s=now_s, stamp_s=joints.stamp_s if joints else _NAN,
         theta2=joints.theta2 if joints else _NAN, contact_shape=shape, plane=plane,
         input_problems=problems)
+    return report
 
 
 def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
@@ -193,13 +197,17 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
     """
     shape, plane, problems = texts
     rate = joints.rate
-    return make_report(
+    report = object.__new__(FingerReport)
+    attrs = report.__dict__
+    attrs.update(_REPORT_DEFAULTS)
+    attrs.update(
         finger=finger, level=Level.OK, outcome=NO_CONTACT, outcome_code=NO_CONTACT_CODE,
         message=message, now_s=now_s, stamp_s=t, theta2=joints.theta2,
         theta1_rate=rate if rate is not None else _NAN, proximal_contact=proximal is not None,
         distal_contact=False, k1=proximal.x if proximal is not None else _NAN,
         actuator_torque=torque[0], actuator_torque_source=torque[1], contact_shape=shape,
         plane=plane, input_problems=problems)
+    return report
 
 
 def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: Assessment,
@@ -225,7 +233,10 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
     pred = a.prediction
     rec, words, rec_time = advice
     rate = joints.rate
-    return make_report(
+    report = object.__new__(FingerReport)
+    attrs = report.__dict__
+    attrs.update(_REPORT_DEFAULTS)
+    attrs.update(
         finger=finger, level=level, outcome=_VALUE[pred.outcome],
         outcome_code=_CODE[pred.outcome], message=message, now_s=now_s, stamp_s=t,
         theta2=joints.theta2, k2_over_l2=a.k2 / l2, f1=a.f1, f2=a.f2,
@@ -238,3 +249,4 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         recommended_spring_stiffness=_or_nan(rec.stiffness), recommendation=words,
         recommendation_time_s=rec_time, near_frontier=a.near_frontier, contact_shape=shape,
         plane=plane, input_problems=problems)
+    return report
