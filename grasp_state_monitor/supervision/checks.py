@@ -10,39 +10,52 @@ from __future__ import annotations
 
 import math
 
-__all__ = ['LENGTH_TOLERANCE', 'Problem', 'contact_problem', 'joint_problem']
+__all__ = ['JOINT_RANGE_TOLERANCE', 'LENGTH_TOLERANCE', 'STAMP_LEAD_TOLERANCE_S', 'Problem',
+           'contact_problem', 'joint_problem', 'stamp_problem']
 
 #: Relative tolerance on the phalanx length when checking a contact location.
 LENGTH_TOLERANCE = 1e-9
+#: A distal joint angle more than this (rad) outside [theta2_min, theta2_max] is refused. The
+#: analysis covers states past the mechanical limits (hyperflexion and hyperextension, where
+#: f2 < 0 and the distal contact is lost), so the margin is a quarter turn: beyond it no
+#: distal phalanx can be, and the sample is a broken reading.
+JOINT_RANGE_TOLERANCE = math.pi / 2
+#: A stamp more than this (s) ahead of the caller's clock is refused: one sample stamped in
+#: the future would otherwise hold back every later sample of its stream.
+STAMP_LEAD_TOLERANCE_S = 0.5
 
 #: A problem found: ``(kind, message)``.
 Problem = tuple[str, str]
 
 
-def joint_problem(finger: str, stamp_s: float, theta1: float, theta2: float,
-                  last_stamp_s: float | None) -> Problem | None:
-    """Check a joint sample of ``finger``: finite angles (rad), a stamp (s) not going back.
+def joint_problem(finger: str, theta1: float, theta2: float,
+                  theta2_range: tuple[float, float]) -> Problem | None:
+    """Check the angles (rad) of a joint sample of ``finger``: finite, theta2 in its range.
 
-    >>> joint_problem('f', 1.0, 0.1, float('nan'), None)[0]
+    ``theta2_range`` is the distal joint's ``(theta2_min, theta2_max)`` (rad); it is widened
+    by :data:`JOINT_RANGE_TOLERANCE`.
+
+    >>> joint_problem('f', 0.1, float('nan'), (0.0, 1.5))[0]
     'non_finite'
-    >>> joint_problem('f', 1.0, 0.1, 0.2, 2.0)[0]
-    'non_monotonic'
-    >>> joint_problem('f', 2.0, 0.1, 0.2, 2.0) is None
+    >>> joint_problem('f', 0.1, 100.0, (0.0, 1.5))[0]
+    'joint_out_of_range'
+    >>> joint_problem('f', 0.1, -0.9, (0.0, 1.5)) is None
     True
     """
-    source = 'joint_states'
     if not (math.isfinite(theta1) and math.isfinite(theta2)):
-        return ('non_finite', f'{source}: finger {finger}: non-finite joint position '
+        return ('non_finite', f'joint_states: finger {finger}: non-finite joint position '
                               f'(theta1 = {theta1}, theta2 = {theta2} rad)')
-    if last_stamp_s is not None and stamp_s < last_stamp_s:
-        return ('non_monotonic', f'{source}: finger {finger}: stamp {stamp_s:.6f} s is older '
-                                 f'than the last accepted one ({last_stamp_s:.6f} s)')
+    low, high = theta2_range
+    if not low - JOINT_RANGE_TOLERANCE <= theta2 <= high + JOINT_RANGE_TOLERANCE:
+        return ('joint_out_of_range',
+                f'joint_states: finger {finger}: theta2 = {theta2:.6g} rad lies outside the '
+                f'distal joint range [{low:.6g}, {high:.6g}] rad (tolerance '
+                f'{JOINT_RANGE_TOLERANCE:.4g} rad)')
     return None
 
 
 def contact_problem(source: str, which: str, x: float, frame_id: str, expected_frame: str,
-                    length: float, stamp_s: float, last_stamp_s: float | None
-                    ) -> Problem | None:
+                    length: float) -> Problem | None:
     """Check a contact sample on the ``which`` ('proximal' or 'distal') phalanx.
 
     Args:
@@ -52,12 +65,10 @@ def contact_problem(source: str, which: str, x: float, frame_id: str, expected_f
         frame_id: The sample's frame; '' is accepted for any phalanx.
         expected_frame: The phalanx frame; '' accepts any.
         length: The phalanx length (m): x must lie in [0, length].
-        stamp_s: The sample's stamp (s).
-        last_stamp_s: The stamp of the stream's last accepted sample, None if none.
 
-    >>> contact_problem('c', 'distal', 0.5, 'a', 'b', 1.0, 0.0, None)[0]
+    >>> contact_problem('c', 'distal', 0.5, 'a', 'b', 1.0)[0]
     'frame_mismatch'
-    >>> contact_problem('c', 'distal', 1.5, '', 'b', 1.0, 0.0, None)[0]
+    >>> contact_problem('c', 'distal', 1.5, '', 'b', 1.0)[0]
     'contact_out_of_range'
     """
     if frame_id and expected_frame and frame_id != expected_frame:
@@ -69,6 +80,34 @@ def contact_problem(source: str, which: str, x: float, frame_id: str, expected_f
             1.0 + LENGTH_TOLERANCE):
         return ('contact_out_of_range', f'{source}: contact x = {x:.6g} lies outside the '
                                         f'{which} phalanx [0, {length:.6g}]')
+    return None
+
+
+def stamp_problem(source: str, stamp_s: float, last_stamp_s: float | None,
+                  now_s: float | None) -> Problem | None:
+    """Check the stamp (s) of a sample against its stream and the caller's clock.
+
+    Args:
+        source: The stream, named in the message ('joint_states: finger f', a topic).
+        stamp_s: The sample's stamp (s).
+        last_stamp_s: The stamp of the stream's last accepted sample (s), None if none.
+        now_s: The caller's clock (s), None to skip the check of the lead.
+
+    Returns:
+        ``future_stamp`` for a stamp more than :data:`STAMP_LEAD_TOLERANCE_S` ahead of
+        ``now_s``, ``non_monotonic`` for one older than ``last_stamp_s``, else None.
+
+    >>> stamp_problem('joint_states', 3610.0, None, 10.0)[0]
+    'future_stamp'
+    >>> stamp_problem('joint_states', 9.0, 9.5, 10.0)[0]
+    'non_monotonic'
+    >>> stamp_problem('joint_states', 10.2, 9.5, 10.0) is None
+    True
+    """
+    if now_s is not None and stamp_s - now_s > STAMP_LEAD_TOLERANCE_S:
+        return ('future_stamp', f'{source}: stamp {stamp_s:.6f} s is {stamp_s - now_s:.6g} s '
+                                f'ahead of the clock ({now_s:.6f} s; at most '
+                                f'{STAMP_LEAD_TOLERANCE_S:g} s)')
     if last_stamp_s is not None and stamp_s < last_stamp_s:
         return ('non_monotonic', f'{source}: stamp {stamp_s:.6f} s is older than the last '
                                  f'accepted one ({last_stamp_s:.6f} s)')

@@ -15,8 +15,9 @@ from __future__ import annotations
 from collections import deque
 import math
 import threading
-from typing import Any
+from typing import Any, TypeVar
 
+from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.prediction import LivePredictor, Prediction
 from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
@@ -26,7 +27,13 @@ from grasp_state_monitor.supervision.assess import (
     estimate_rate,
     forces_and_prediction,
 )
-from grasp_state_monitor.supervision.checks import contact_problem, joint_problem, Problem
+from grasp_state_monitor.supervision.checks import (
+    contact_problem,
+    joint_problem,
+    Problem,
+    STAMP_LEAD_TOLERANCE_S,
+    stamp_problem,
+)
 from grasp_state_monitor.supervision.join import (
     ContactSample,
     HISTORY,
@@ -52,6 +59,8 @@ __all__ = ['FingerSupervisor']
 #: Memo of the forces and prediction: (key of the joined samples, (f1, f2, prediction) or
 #: None without a distal contact).
 _Memo = tuple[tuple[Any, ...], tuple[float, float, Prediction] | None]
+#: Outcome value by member (the enum's ``value`` is a slower property).
+_VALUE = {o: o.value for o in Outcome}
 #: Message without a distal contact, by whether the proximal contact is present.
 _NO_CONTACT_TEXT = {False: no_contact_text(False), True: no_contact_text(True)}
 
@@ -157,18 +166,24 @@ class FingerSupervisor:
         self._last_problem = problem.message
 
     def on_joints(self, stamp_s: float, theta1: float, theta2: float,
-                  theta1_rate: float | None = None,
-                  effort: float | None = None) -> list[InputProblem]:
+                  theta1_rate: float | None = None, effort: float | None = None,
+                  now_s: float | None = None) -> list[InputProblem]:
         """Accept a joint sample: theta1, theta2 (rad), d theta1/dt (rad/s), effort (N m).
 
         ``theta1_rate`` None (or NaN) means "not measured": the rate is then estimated by a
         finite difference of theta1. ``effort`` is the actuator joint's effort, None if not
-        given. The sample is dropped, and a problem returned, if an angle is not finite or the
-        stamp is older than the last accepted one.
+        given. The sample is dropped, and a problem returned, if an angle is not finite,
+        theta2 lies outside the distal joint range (beyond
+        :data:`~grasp_state_monitor.supervision.checks.JOINT_RANGE_TOLERANCE`), the stamp is
+        more than :data:`~grasp_state_monitor.supervision.checks.STAMP_LEAD_TOLERANCE_S`
+        ahead of the clock ``now_s`` (s; None skips that check) or older than the last
+        accepted one.
         """
-        last = self._joints[-1] if self._joints else None
-        problem = joint_problem(self.name, stamp_s, theta1, theta2,
-                                last.stamp_s if last is not None else None)
+        name = self.name
+        last = _newest_behind(self._joints, now_s)
+        problem = joint_problem(name, theta1, theta2, self._model.theta2_range) or (
+            stamp_problem(f'joint_states: finger {name}', stamp_s,
+                          last.stamp_s if last is not None else None, now_s))
         if problem is not None:
             return self._problem('joint_states', problem)
         rate = estimate_rate(last, stamp_s, theta1, theta1_rate, self.monitor.joint_timeout)
@@ -182,14 +197,15 @@ class FingerSupervisor:
         if math.isfinite(effort):
             self._effort = (stamp_s, effort)
 
-    def on_contact(self, which: str, stamp_s: float, x: float,
-                   frame_id: str = '') -> list[InputProblem]:
+    def on_contact(self, which: str, stamp_s: float, x: float, frame_id: str = '',
+                   now_s: float | None = None) -> list[InputProblem]:
         """Accept a contact sample on the ``which`` ('proximal' or 'distal') phalanx.
 
         ``x`` is the contact location along that phalanx from its own joint (m); NaN means no
         contact. The sample is dropped, and a problem returned, if its frame differs from the
         configured one (an empty frame id is accepted), ``x`` is infinite or outside
-        [0, l], or its stamp is older than the last accepted one of that stream.
+        [0, l], its stamp is too far ahead of the clock ``now_s`` (s; see :meth:`on_joints`)
+        or older than the last accepted one of that stream.
         """
         ends = self._ends.get(which)
         if ends is None:
@@ -198,8 +214,9 @@ class FingerSupervisor:
         finger = self._model.finger
         length = finger.l1 if which == 'proximal' else finger.l2
         stream = self._contacts[which]
-        problem = contact_problem(source, which, x, frame_id, expected, length, stamp_s,
-                                  stream[-1].stamp_s if stream else None)
+        last = _newest_behind(stream, now_s)
+        problem = contact_problem(source, which, x, frame_id, expected, length) or (
+            stamp_problem(source, stamp_s, last.stamp_s if last is not None else None, now_s))
         if problem is not None:
             return self._problem(source, problem)
         stream.append(ContactSample(stamp_s, x))
@@ -292,7 +309,7 @@ class FingerSupervisor:
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)
         memo = self._advice
-        rec = memo.get(now_s, mon.recommendation_period, pred.outcome.value, finger,
+        rec = memo.get(now_s, mon.recommendation_period, _VALUE[pred.outcome], finger,
                        model.shape, k2, joints.theta2, torque[0], k1)
         message = describe(a, finger.l2, mon.frontier_margin, memo.advice)
         return grasp_report(self.name, now_s, t, joints, a, level, finger.l2, torque,
@@ -305,3 +322,22 @@ class FingerSupervisor:
                 predictor.shape is not model.shape):
             predictor = self._predictor = LivePredictor(model.finger, model.shape)
         return predictor
+
+
+_S = TypeVar('_S', JointSample, ContactSample)
+
+
+def _newest_behind(stream: deque[_S], now_s: float | None) -> _S | None:
+    """Return the stream's newest sample; first forget the stream if that one is ahead.
+
+    A sample stamped more than :data:`STAMP_LEAD_TOLERANCE_S` ahead of the clock ``now_s``
+    (s) can only be there because the clock went back since: the stream then starts afresh,
+    so that no sample blocks it for good.
+    """
+    if not stream:
+        return None
+    newest = stream[-1]
+    if now_s is not None and newest.stamp_s - now_s > STAMP_LEAD_TOLERANCE_S:
+        stream.clear()
+        return None
+    return newest

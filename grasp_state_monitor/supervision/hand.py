@@ -167,7 +167,7 @@ class Supervisor:
         vel = record.velocities
         problems = sup.on_joints(record.stamp_s, float(record.positions[i1]),
                                  float(record.positions[i2]),
-                                 float(vel[i1]) if vel else None, effort)
+                                 float(vel[i1]) if vel else None, effort, now_s)
         if problems:
             update.problems.extend(problems)
         elif (report := sup.update_if_new(now_s)) is not None:
@@ -198,7 +198,7 @@ class Supervisor:
         """Accept a contact sample of ``finger`` ('proximal' or 'distal' phalanx) and update."""
         sup = self.fingers[finger]
         update = Update()
-        problems = sup.on_contact(which, record.stamp_s, record.x, record.frame_id)
+        problems = sup.on_contact(which, record.stamp_s, record.x, record.frame_id, now_s)
         if problems:
             update.problems.extend(problems)
             self._record(problems, now_s)
@@ -225,8 +225,8 @@ class Supervisor:
 
     @property
     def problem_counts(self) -> dict[str, int]:
-        """Number of input problems of each kind since the start."""
-        return dict(self._counts)
+        """Number of input problems of each kind that occurred since the start."""
+        return {kind: n for kind, n in self._counts.items() if n}
 
     def inputs_status(self, now_s: float, node_name: str = 'grasp_state_monitor') -> Status:
         """Return the ``'<node_name>: inputs'`` status.

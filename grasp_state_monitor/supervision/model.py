@@ -54,6 +54,8 @@ class FingerModel:
         self._m = plane.theta2.size
         self._n = plane.k2_over_l2.size
         self._t0 = finger.theta2_min
+        #: The distal joint range ``(theta2_min, theta2_max)`` (rad).
+        self.theta2_range = (finger.theta2_min, finger.theta2_max)
         self._tscale = self._m / (finger.theta2_max - finger.theta2_min)
         self._kscale = self._n / finger.l2
         self._masks: dict[int, list[bytes]] = {}
@@ -64,11 +66,15 @@ class FingerModel:
         return f'{self._n} x {self._m} cells, {self.shape}'
 
     def cell(self, k2: float, theta2: float) -> tuple[int, int]:
-        """Grid cell ``(theta2 index, k2 index)`` holding (k2 (m), theta2 (rad)), clamped."""
-        i = int((theta2 - self._t0) * self._tscale)
-        j = int(k2 * self._kscale)
-        i = 0 if i < 0 else (self._m - 1 if i >= self._m else i)
-        j = 0 if j < 0 else (self._n - 1 if j >= self._n else j)
+        """Grid cell ``(theta2 index, k2 index)`` holding (k2 (m), theta2 (rad)), clamped.
+
+        Any float is clamped onto the grid, huge and infinite ones included (NaN: index 0).
+        """
+        x = (theta2 - self._t0) * self._tscale
+        y = k2 * self._kscale
+        m, n = self._m, self._n
+        i = int(x) if 0.0 < x < m else (m - 1 if x >= m else 0)
+        j = int(y) if 0.0 < y < n else (n - 1 if y >= n else 0)
         return i, j
 
     def near_unstable(self, k2: float, theta2: float, margin: int) -> bool:

@@ -13,7 +13,7 @@ __all__ = ['PROBLEM_KINDS', 'ContactRecord', 'InputProblem', 'JointStateRecord']
 
 #: Kinds of input problem, as counted in the ``inputs`` status.
 PROBLEM_KINDS = ('non_finite', 'missing_joint', 'unequal_arrays', 'contact_out_of_range',
-                 'frame_mismatch', 'non_monotonic')
+                 'frame_mismatch', 'non_monotonic', 'joint_out_of_range', 'future_stamp')
 
 
 @dataclass(frozen=True)

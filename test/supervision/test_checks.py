@@ -4,25 +4,48 @@ from __future__ import annotations
 
 import math
 
-from grasp_state_monitor.supervision.checks import contact_problem, joint_problem
+from grasp_state_monitor.supervision.checks import (
+    contact_problem,
+    joint_problem,
+    JOINT_RANGE_TOLERANCE,
+    STAMP_LEAD_TOLERANCE_S,
+    stamp_problem,
+)
 from grasp_state_monitor.supervision.records import PROBLEM_KINDS
+
+RANGE = (0.0, 1.5)
 
 
 def test_joint_problems() -> None:
-    assert joint_problem('f', 1.0, 0.1, 0.2, 0.5) is None
-    assert joint_problem('f', 1.0, 0.1, 0.2, 1.0) is None           # an equal stamp is fine
-    assert joint_problem('f', 1.0, math.inf, 0.2, None) == (
+    assert joint_problem('f', 0.1, 0.2, RANGE) is None
+    assert joint_problem('f', 0.1, -0.9, RANGE) is None           # hyperextension: analysed
+    assert joint_problem('f', math.inf, 0.2, RANGE) == (
         'non_finite', 'joint_states: finger f: non-finite joint position '
                       '(theta1 = inf, theta2 = 0.2 rad)')
-    assert joint_problem('f', 1.0, 0.1, 0.2, 1.5) == (
+    assert joint_problem('f', 0.1, 100.0, RANGE) == (
+        'joint_out_of_range', 'joint_states: finger f: theta2 = 100 rad lies outside the '
+                              'distal joint range [0, 1.5] rad (tolerance 1.571 rad)')
+    assert joint_problem('f', 0.1, 1.5 + JOINT_RANGE_TOLERANCE + 1e-9, RANGE)[0] == (
+        'joint_out_of_range')
+    assert joint_problem('f', 0.1, -1e307, RANGE)[0] == 'joint_out_of_range'
+
+
+def test_stamp_problems() -> None:
+    assert stamp_problem('s', 1.0, 0.5, 1.0) is None
+    assert stamp_problem('s', 1.0, 1.0, None) is None              # an equal stamp is fine
+    assert stamp_problem('s', 1.0 + STAMP_LEAD_TOLERANCE_S, None, 1.0) is None
+    assert stamp_problem('joint_states: finger f', 1.0, 1.5, 2.0) == (
         'non_monotonic', 'joint_states: finger f: stamp 1.000000 s is older than the last '
                          'accepted one (1.500000 s)')
+    assert stamp_problem('s', 2.0 ** 31 - 1, None, 10.0) == (
+        'future_stamp', 's: stamp 2147483647.000000 s is 2.14748e+09 s ahead of the clock '
+                        '(10.000000 s; at most 0.5 s)')
+    assert stamp_problem('s', 3610.0, 9.0, 10.0)[0] == 'future_stamp'   # lead first
 
 
 def test_contact_problems() -> None:
-    def check(x: float, frame: str = '', stamp: float = 1.0, last: float | None = None):
-        return contact_problem('f/contact/distal', 'distal', x, frame, 'f_distal_link', 0.04,
-                               stamp, last)
+    def check(x: float, frame: str = ''):
+        return contact_problem('f/contact/distal', 'distal', x, frame, 'f_distal_link', 0.04)
 
     assert check(0.02) is None
     assert check(math.nan) is None                          # no contact
@@ -34,6 +57,5 @@ def test_contact_problems() -> None:
     assert check(-math.inf) == ('non_finite', 'f/contact/distal: contact x = -inf is infinite')
     assert check(0.05) == ('contact_out_of_range', 'f/contact/distal: contact x = 0.05 lies '
                                                    'outside the distal phalanx [0, 0.04]')
-    assert check(0.02, stamp=1.0, last=2.0)[0] == 'non_monotonic'
     kinds = {check(0.02, 'other')[0], check(math.inf)[0], check(0.05)[0]}
     assert kinds <= set(PROBLEM_KINDS)
