@@ -91,7 +91,9 @@ def stamp_problem(source: str, stamp_s: float, last_stamp_s: float | None,
         source: The stream, named in the message ('joint_states: finger f', a topic).
         stamp_s: The sample's stamp (s).
         last_stamp_s: The stamp of the stream's last accepted sample (s), None if none.
-        now_s: The caller's clock (s), None to skip the check of the lead.
+        now_s: The caller's clock (s), None to skip the check of the lead. A clock at or
+            below 0 has not started (ROS time stays 0 under ``use_sim_time`` until the first
+            /clock message): the lead is not checked either.
 
     Returns:
         ``future_stamp`` for a stamp more than :data:`STAMP_LEAD_TOLERANCE_S` ahead of
@@ -104,7 +106,7 @@ def stamp_problem(source: str, stamp_s: float, last_stamp_s: float | None,
     >>> stamp_problem('joint_states', 10.2, 9.5, 10.0) is None
     True
     """
-    if now_s is not None and stamp_s - now_s > STAMP_LEAD_TOLERANCE_S:
+    if now_s is not None and now_s > 0.0 and stamp_s - now_s > STAMP_LEAD_TOLERANCE_S:
         return ('future_stamp', f'{source}: stamp {stamp_s:.6f} s is {stamp_s - now_s:.6g} s '
                                 f'ahead of the clock ({now_s:.6f} s; at most '
                                 f'{STAMP_LEAD_TOLERANCE_S:g} s)')

@@ -332,12 +332,13 @@ def _newest_behind(stream: deque[_S], now_s: float | None) -> _S | None:
 
     A sample stamped more than :data:`STAMP_LEAD_TOLERANCE_S` ahead of the clock ``now_s``
     (s) can only be there because the clock went back since: the stream then starts afresh,
-    so that no sample blocks it for good.
+    so that no sample blocks it for good. A clock at or below 0 has not started: nothing is
+    forgotten.
     """
     if not stream:
         return None
     newest = stream[-1]
-    if now_s is not None and newest.stamp_s - now_s > STAMP_LEAD_TOLERANCE_S:
+    if now_s is not None and now_s > 0.0 and newest.stamp_s - now_s > STAMP_LEAD_TOLERANCE_S:
         stream.clear()
         return None
     return newest

@@ -404,6 +404,26 @@ def test_bad_messages_are_reported_and_the_node_keeps_answering(harness_factory,
     assert _inputs(h).values['non_finite (count)'] == '2'
 
 
+def test_huge_angles_and_future_stamps_neither_kill_nor_freeze_the_node(harness_factory,
+                                                                        small_plane) -> None:
+    h = harness_factory([CONFIG / 'set1.yaml'], small_plane)
+    good = {'theta1': 0.4, 'theta2': 0.5, 'x1': 0.5, 'x2': 0.8 * L2}
+    h.hold(0.2, **good)
+    assert h.latest().level == OK
+    j = ['finger_joint_1', 'finger_joint_2']
+    for theta2, stamp_s in ((1.5e306, h.now_s()), (100.0, h.now_s()), (0.6, 2.0 ** 31 - 1)):
+        msg = JointState(name=j, position=[0.4, theta2])
+        msg.header.stamp = Time(nanoseconds=int(stamp_s * 1e9)).to_msg()
+        h.joints.publish(msg)
+    assert h.spin_until(lambda: _inputs(h).values['joint_out_of_range (count)'] == '2'
+                        and _inputs(h).values['future_stamp (count)'] == '1', timeout_s=3.0)
+    # The node is alive and its finger follows the real samples that come after.
+    h.diag.clear()
+    h.hold(0.3, **{**good, 'theta2': 0.7})
+    diag = h.latest()
+    assert diag.level != STALE and diag.values['theta2 (rad)'] == '0.7'
+
+
 # -- runtime parameters ----------------------------------------------------------------------
 
 

@@ -41,6 +41,7 @@ def test_stamp_problems() -> None:
         'future_stamp', 's: stamp 2147483647.000000 s is 2.14748e+09 s ahead of the clock '
                         '(10.000000 s; at most 0.5 s)')
     assert stamp_problem('s', 3610.0, 9.0, 10.0)[0] == 'future_stamp'   # lead first
+    assert stamp_problem('s', 3610.0, None, 0.0) is None      # the clock has not started
 
 
 def test_contact_problems() -> None:

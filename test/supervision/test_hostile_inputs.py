@@ -144,3 +144,12 @@ def test_streams_recover_after_the_clock_went_back(cache_dir: str) -> None:
     report = update.reports['finger']
     assert report.theta2 == 0.7 and report.k2_over_l2 == pytest.approx(0.6)
     assert report.level != Level.STALE
+
+
+def test_before_the_clock_starts_no_stamp_is_too_far_ahead(cache_dir: str) -> None:
+    # Under use_sim_time the node's clock reads 0 until the first /clock message.
+    sup = make_supervisor('set1', cache_dir)
+    l2 = sup.fingers['finger'].model.finger.l2
+    contact(sup, 'proximal', 1.0, math.nan, now=0.0)
+    contact(sup, 'distal', 1.0, 0.5 * l2, now=0.0)
+    assert not joints(sup, 1.0, 0.4, 0.5, now=0.0).problems
