@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections import deque
 import math
 import threading
-from typing import Any, TypeVar
+from typing import Any
 
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.prediction import LivePredictor, Prediction
@@ -179,10 +179,13 @@ class FingerSupervisor:
         ahead of the clock ``now_s`` (s; None skips that check) or older than the last
         accepted one.
         """
-        name = self.name
-        last = _newest_behind(self._joints, now_s)
-        problem = joint_problem(name, theta1, theta2, self._model.theta2_range) or (
-            stamp_problem(f'joint_states: finger {name}', stamp_s,
+        stream = self._joints
+        last = stream[-1] if stream else None
+        if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
+            stream.clear()
+            last = None
+        problem = joint_problem(self.name, theta1, theta2, self._model.theta2_range) or (
+            stamp_problem(self._joint_source, stamp_s,
                           last.stamp_s if last is not None else None, now_s))
         if problem is not None:
             return self._problem('joint_states', problem)
@@ -214,7 +217,10 @@ class FingerSupervisor:
         finger = self._model.finger
         length = finger.l1 if which == 'proximal' else finger.l2
         stream = self._contacts[which]
-        last = _newest_behind(stream, now_s)
+        last = stream[-1] if stream else None
+        if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
+            stream.clear()
+            last = None
         problem = contact_problem(source, which, x, frame_id, expected, length) or (
             stamp_problem(source, stamp_s, last.stamp_s if last is not None else None, now_s))
         if problem is not None:
@@ -224,6 +230,7 @@ class FingerSupervisor:
 
     def _set_settings(self, settings: FingerSettings) -> None:
         self.settings = settings
+        self._joint_source = f'joint_states: finger {settings.name}'
         # (source named in problems, expected frame) of each contact stream.
         self._ends = {w: (settings.topic(w) or f'{settings.name}/contact/{w}',
                           settings.frame(w)) for w in CONTACTS}
@@ -324,21 +331,12 @@ class FingerSupervisor:
         return predictor
 
 
-_S = TypeVar('_S', JointSample, ContactSample)
+def _far_ahead(sample: JointSample | ContactSample, now_s: float | None) -> bool:
+    """Whether a stream's newest sample is stamped too far ahead of the clock ``now_s`` (s).
 
-
-def _newest_behind(stream: deque[_S], now_s: float | None) -> _S | None:
-    """Return the stream's newest sample; first forget the stream if that one is ahead.
-
-    A sample stamped more than :data:`STAMP_LEAD_TOLERANCE_S` ahead of the clock ``now_s``
-    (s) can only be there because the clock went back since: the stream then starts afresh,
-    so that no sample blocks it for good. A clock at or below 0 has not started: nothing is
-    forgotten.
+    It can only be there because the clock went back since (the stamp was checked on the way
+    in): the stream then starts afresh, so that no sample blocks it for good. A clock at or
+    below 0 has not started.
     """
-    if not stream:
-        return None
-    newest = stream[-1]
-    if now_s is not None and now_s > 0.0 and newest.stamp_s - now_s > STAMP_LEAD_TOLERANCE_S:
-        stream.clear()
-        return None
-    return newest
+    return now_s is not None and now_s > 0.0 and (
+        sample.stamp_s - now_s > STAMP_LEAD_TOLERANCE_S)
