@@ -18,7 +18,8 @@ from grasp_state_monitor.supervision.join import ContactSample, JointSample
 from grasp_state_monitor.supervision.model import FingerModel
 from grasp_state_monitor.supervision.settings import MonitorSettings
 
-__all__ = ['RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess', 'contact_locations',
+__all__ = ['RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess', 'configured_torque',
+           'contact_locations',
            'estimate_rate', 'forces_and_prediction', 'near_frontier', 'time_to_event']
 
 #: Smoothing factor of the finite-difference rate (weight of the newest difference).
@@ -73,6 +74,11 @@ def actuator_torque(finger: Finger, effort: tuple[float, float] | None, actuator
         e_stamp, e_value = effort
         if e_value > 0.0 and abs(t - e_stamp) <= joint_timeout:
             return e_value, 'live'
+    return configured_torque(finger)
+
+
+def configured_torque(finger: Finger) -> tuple[float, str]:
+    """Return ``(the finger's configured actuator torque (N m), 'configured')``."""
     return finger.actuator.torque, 'configured'
 
 

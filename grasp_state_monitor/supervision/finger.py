@@ -23,6 +23,7 @@ from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
     actuator_torque,
     assess,
+    configured_torque,
     contact_locations,
     estimate_rate,
     forces_and_prediction,
@@ -82,6 +83,7 @@ class FingerSupervisor:
         self._set_settings(settings)
         self.monitor = monitor
         self._model = model
+        self._configured = configured_torque(model.finger)
         self._pending_model = False
         self._lock = threading.Lock()
         self._advice = AdviceMemo()
@@ -130,6 +132,7 @@ class FingerSupervisor:
         """
         with self._lock:
             self._model = model
+            self._configured = configured_torque(model.finger)
             if final:
                 self._pending_model = False
             self._advice.drop()
@@ -280,8 +283,9 @@ class FingerSupervisor:
             return stale_report(self.name, now_s, reason,
                                 joints_buf[-1] if joints_buf else None, self._context(model))
         t, joints, prox, dist = join(joints_buf, prox_buf, dist_buf, mon.contact_timeout)
-        torque = actuator_torque(model.finger, self._effort, self.settings.actuator_joint, t,
-                                 mon.joint_timeout)
+        effort = self._effort
+        torque = self._configured if effort is None else actuator_torque(
+            model.finger, effort, self.settings.actuator_joint, t, mon.joint_timeout)
         # The same joined samples (one message of each stream triggers an update) are not
         # predicted twice, and with only_if_new they are not reported twice either.
         key = (id(model), joints, prox, dist, torque[0])
