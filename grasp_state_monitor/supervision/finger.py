@@ -17,7 +17,6 @@ import math
 import threading
 from typing import Any
 
-from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.prediction import LivePredictor, Prediction
 from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
@@ -60,8 +59,6 @@ __all__ = ['FingerSupervisor']
 #: Memo of the forces and prediction: (key of the joined samples, (f1, f2, prediction) or
 #: None without a distal contact).
 _Memo = tuple[tuple[Any, ...], tuple[float, float, Prediction] | None]
-#: Outcome value by member (the enum's ``value`` is a slower property).
-_VALUE = {o: o.value for o in Outcome}
 #: Message without a distal contact, by whether the proximal contact is present.
 _NO_CONTACT_TEXT = {False: no_contact_text(False), True: no_contact_text(True)}
 
@@ -320,7 +317,7 @@ class FingerSupervisor:
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)
         memo = self._advice
-        rec = memo.get(now_s, mon.recommendation_period, _VALUE[pred.outcome], finger,
+        rec = memo.get(now_s, mon.recommendation_period, str(pred.outcome), finger,
                        model.shape, k2, joints.theta2, torque[0], k1)
         message = describe(a, finger.l2, mon.frontier_margin, memo.advice)
         return grasp_report(self.name, now_s, t, joints, a, level, finger.l2, torque,

@@ -34,8 +34,7 @@ NO_CONTACT_CODE = -1
 STALE_CODE = -2
 
 _NAN = math.nan
-#: Outcome properties by member, for the per-report hot path.
-_VALUE = {o: o.value for o in Outcome}
+#: Outcome code by member, for the per-report hot path (``str(outcome)`` is its value).
 _CODE = {o: o.code for o in Outcome}
 
 #: The slowly changing texts of a finger's reports: ``(contact_shape, plane, input_problems)``.
@@ -237,7 +236,7 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
     attrs = report.__dict__
     attrs.update(_REPORT_DEFAULTS)
     attrs.update(
-        finger=finger, level=level, outcome=_VALUE[pred.outcome],
+        finger=finger, level=level, outcome=str(pred.outcome),
         outcome_code=_CODE[pred.outcome], message=message, now_s=now_s, stamp_s=t,
         theta2=joints.theta2, k2_over_l2=a.k2 / l2, f1=a.f1, f2=a.f2,
         time_to_event=a.time_to_event, final_k2_over_l2=pred.final_k2 / l2,
