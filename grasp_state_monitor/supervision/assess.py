@@ -29,7 +29,7 @@ _STABLE = frozenset(o for o in Outcome if o.is_stable)
 
 
 def estimate_rate(last: JointSample | None, stamp_s: float, theta1: float,
-                measured: float | None, joint_timeout: float) -> float | None:
+                  measured: float | None, joint_timeout: float) -> float | None:
     """Return d theta1/dt (rad/s) at a new joint sample, None if unknown.
 
     The measured rate when it is given and finite; else a lightly smoothed finite
