@@ -19,6 +19,7 @@ import time
 from typing import Any
 
 from grasp_state_monitor.supervision.analysis import judge
+from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
 from grasp_state_monitor.supervision.supervisor import Level
 import numpy as np
 
@@ -92,7 +93,7 @@ class Console:
             if status.hardware_id != self.finger:
                 continue
             values = {kv.key: kv.value for kv in status.values}
-            outcome = values.get('outcome', '?')
+            outcome = values.get(KEYS['outcome'], '?')
             code = status.level[0]
             level = _LEVELS[code] if code < len(_LEVELS) else str(code)
             t = self.clock(values)
@@ -107,9 +108,9 @@ class Console:
                     print(f'{head} {status.message}', flush=True)
                 elif wall >= self._next_live:
                     self._next_live = wall + self.live_period_s
-                    print(f"{head}   live: k2/l2 = {values.get('k2_over_l2', '?')}, "
-                          f"theta2 = {values.get('theta2 (rad)', '?')} rad, "
-                          f"time to event {values.get('time_to_event (s)', '?')} s",
+                    print(f"{head}   live: k2/l2 = {values.get(KEYS['k2_over_l2'], '?')}, "
+                          f"theta2 = {values.get(KEYS['theta2'], '?')} rad, "
+                          f"time to event {values.get(KEYS['time_to_event'], '?')} s",
                           flush=True)
 
     def on_image(self, msg: Any) -> None:

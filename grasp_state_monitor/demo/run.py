@@ -28,6 +28,7 @@ from grasp_state_monitor.demo.scenario import PROG, SIM_RATE_HZ, write_scenario_
 from grasp_state_monitor.demo.scripted import FingerScript
 from grasp_state_monitor.ros.run import RosRun
 from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
 from grasp_state_monitor.supervision.supervisor import (
     build_model,
     FingerSettings,
@@ -159,7 +160,7 @@ def _bag_clock() -> Callable[[dict[str, str]], float | None]:
 
     def bag_time(values: dict[str, str]) -> float | None:
         try:
-            t = float(values.get('stamp (s)', 'nan')) - epoch_s
+            t = float(values.get(KEYS['stamp_s'], 'nan')) - epoch_s
         except ValueError:
             return None
         return t if t >= -1e-9 else None

@@ -59,6 +59,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
 from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
 from grasp_state_monitor.supervision.supervisor import (
     build_model,
@@ -289,7 +290,8 @@ class GraspStateMonitorNode(Node):
                 'image': self.create_publisher(Image, f'~/{name}/grasp_plane', STREAM_QOS),
             }
         self._layout = MultiArrayLayout(
-            dim=[MultiArrayDimension(label=GRASP_STATE_LABEL, size=10, stride=10)],
+            dim=[MultiArrayDimension(label=GRASP_STATE_LABEL, size=GRASP_STATE_SIZE,
+                                     stride=GRASP_STATE_SIZE)],
             data_offset=0)
 
         self.create_subscription(JointState, config.joint_states_topic, self._on_joint_state,

@@ -56,19 +56,9 @@ MIN_DELIVERED = 0.9
 
 #: Message classes of fuzz_inputs.CLASSES with an open defect (issue 9); not sent until fixed.
 #: Remove each one once its fix is merged.
-KNOWN_OPEN = {
-    'huge_angle',          # item 1: OverflowError in FingerModel.cell, the node exits 1
-    'future_stamp',        # item 2: a far-future stamp blocks its stream for good
-    'angle_out_of_range',  # item 3: theta2 = 100 rad accepted as STABLE_JOINT_LIMIT
-}
+KNOWN_OPEN: set[str] = set()
 #: Parameter inputs with an open defect (issue 9); not sent, or not checked, until fixed.
-KNOWN_OPEN_PARAMS = {
-    'heavy_plane',     # item 10: plane sizes up to 4000 x 4000 accepted (42 s, 6.95 GB)
-    'huge_radius',     # item 6: circle radius 1e308 accepted, the old shape is kept
-    'unusable_cache',  # item 7: a cache_dir that cannot be used stops recomputation
-    'empty_name',      # item 8: the parameter name '' is accepted and declared
-    'reasons',         # item 9: reasons that do not name the parameter, long values echoed
-}
+KNOWN_OPEN_PARAMS: set[str] = set()
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 L2 = fuzz_inputs.L2
