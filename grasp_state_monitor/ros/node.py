@@ -391,7 +391,7 @@ class GraspStateMonitorNode(Node):
         try:
             config = parameters.build_config(parameters.resolve_values(values))
         except ParameterError as exc:
-            return self._reject(exc)
+            return self._reject(_naming_the_change(exc, ours))
         self._config = config
         for name in self._sup.apply_config(config.monitor):
             self._worker.submit(config.monitor.finger(name), config.monitor.plane)
@@ -575,6 +575,18 @@ def _yaml_value(text: str) -> Any:
         return yaml.safe_load(text)
     except yaml.YAMLError:
         return text
+
+
+def _naming_the_change(exc: ParameterError, changed: Sequence[Parameter]) -> ParameterError:
+    """Return the error of a rule between parameters, led by the names that were changed.
+
+    Such a rule names the field it checks (``...stiffness: must lie within [stiffness_min,
+    stiffness_max]``), which may not be the one that was set (``stiffness_min``).
+    """
+    names = [p.name for p in changed]
+    if exc.name in names:
+        return exc
+    return ParameterError(', '.join(names), f'refused: {exc}')
 
 
 def _refuse(message: str) -> int:

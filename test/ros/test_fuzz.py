@@ -435,17 +435,18 @@ def _fuzz_parameters(fuzz: ParameterFuzz, node: NodeProcess, rng: random.Random,
     return accepted
 
 
-def _must_refuse() -> list[Parameter]:
-    """Return the changes to refuse once their defects are fixed (:data:`KNOWN_OPEN_PARAMS`)."""
-    params = []
+def _must_refuse() -> list[list[Parameter]]:
+    """Return the changes to refuse (each set atomically; the reason names the first)."""
+    changes = []
     if 'empty_name' not in KNOWN_OPEN_PARAMS:
-        params.append(Parameter('', value=1.0))
+        changes.append([Parameter('', value=1.0)])
     if 'huge_radius' not in KNOWN_OPEN_PARAMS:
-        params.append(Parameter('finger.contact.radius', value=1e308))
+        changes.append([Parameter('finger.contact.radius', value=1e308),
+                        Parameter('finger.contact.shape', value='circle')])
     if 'heavy_plane' not in KNOWN_OPEN_PARAMS:
-        params += [Parameter('plane.k2_steps', value=4000),
-                   Parameter('plane.theta2_steps', value=4000)]
-    return params
+        changes += [[Parameter('plane.k2_steps', value=4000)],
+                    [Parameter('plane.theta2_steps', value=4000)]]
+    return changes
 
 
 def test_parameter_fuzz_through_set_parameters(tmp_path: Path, observer: Observer) -> None:
@@ -458,11 +459,10 @@ def test_parameter_fuzz_through_set_parameters(tmp_path: Path, observer: Observe
         names = sorted(accepted)
         for name, value in zip(names, fuzz.get_values(names), strict=True):
             assert _same(value, accepted[name]), (name, value, accepted[name])
-        fuzz.set_params([Parameter('finger.contact.shape', value='circle')])
-        for param in _must_refuse():
-            result = fuzz.set_params([param])[0]
-            assert not result.successful, param.name
-            _check_reason(param, result)
+        for change in _must_refuse():
+            result = fuzz.set_atomically(change)
+            assert not result.successful, change[0].name
+            _check_reason(change[0], result)
 
         # Back to the start, as one atomic change (a valid configuration); then a valid change
         # takes effect: the plane is recomputed for a circle.
