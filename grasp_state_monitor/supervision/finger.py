@@ -37,9 +37,11 @@ from grasp_state_monitor.supervision.checks import (
 from grasp_state_monitor.supervision.join import (
     ContactSample,
     HISTORY,
+    history_span,
     join,
     JointSample,
     stale_reason,
+    trim,
 )
 from grasp_state_monitor.supervision.level import grasp_level
 from grasp_state_monitor.supervision.model import FingerModel
@@ -61,6 +63,9 @@ __all__ = ['FingerSupervisor']
 _Memo = tuple[tuple[Any, ...], tuple[float, float, Prediction] | None]
 #: Message without a distal contact, by whether the proximal contact is present.
 _NO_CONTACT_TEXT = {False: no_contact_text(False), True: no_contact_text(True)}
+#: Why a finger is STALE while its streams hold no samples of one instant yet.
+_NOT_JOINED = ('no joint state and contacts of one instant yet: each stream starts after '
+               'the newest sample of another')
 
 
 class FingerSupervisor:
@@ -197,6 +202,7 @@ class FingerSupervisor:
             return self._problem('joint_states', problem)
         rate = estimate_rate(last, stamp_s, theta1, theta1_rate, self.monitor.joint_timeout)
         self._joints.append(JointSample(stamp_s, theta1, theta2, rate))
+        trim(self._joints, history_span(self.monitor))
         if effort is not None:
             self.on_effort(stamp_s, effort)
         return []
@@ -232,6 +238,7 @@ class FingerSupervisor:
         if problem is not None:
             return self._problem(source, problem)
         stream.append(ContactSample(stamp_s, x))
+        trim(stream, history_span(self.monitor))
         return []
 
     def _set_settings(self, settings: FingerSettings) -> None:
@@ -285,7 +292,14 @@ class FingerSupervisor:
             self._advice.leave_grasp()
             return stale_report(self.name, now_s, reason,
                                 joints_buf[-1] if joints_buf else None, self._context(model))
-        t, joints, prox, dist = join(joints_buf, prox_buf, dist_buf, mon.contact_timeout)
+        joined = join(joints_buf, prox_buf, dist_buf, mon.contact_timeout)
+        if joined is None:
+            if only_if_new:
+                return None
+            self._advice.leave_grasp()
+            return stale_report(self.name, now_s, _NOT_JOINED, joints_buf[-1],
+                                self._context(model))
+        t, joints, prox, dist = joined
         effort = self._effort
         torque = self._configured if effort is None else actuator_torque(
             model.finger, effort, self.settings.actuator_joint, t, mon.joint_timeout)
@@ -326,8 +340,10 @@ class FingerSupervisor:
         rec = memo.get(now_s, mon.recommendation_period, str(pred.outcome), finger,
                        model.shape, k2, joints.theta2, torque[0], k1)
         message = describe(a, finger.l2, mon.frontier_margin, memo.advice)
+        ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)
         return grasp_report(self.name, now_s, t, joints, a, level, finger.l2, torque,
-                            (rec, memo.advice, memo.time_s), message, self._context(model))
+                            (rec, memo.advice, memo.time_s), message, self._context(model),
+                            ages)
 
     def _live_predictor(self, model: FingerModel) -> LivePredictor:
         """Return the predictor of the model's finger and shape (renewed with the model)."""

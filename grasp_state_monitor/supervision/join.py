@@ -1,11 +1,15 @@
 """The join by header stamp of a finger's three input streams, and when a finger is STALE.
 
-A finger has one joint stream and two contact streams (proximal, distal), each a short
-history of accepted samples in stamp order. The state is evaluated at the newest stamp that
-the joint stream and every live contact stream have reached, with each stream's sample at or
-before that time, so a contact message arriving before the joint message of the same
-instant does not pair with the previous joint angles. A contact stream whose newest sample
-is more than ``contact_timeout`` older than the finger's newest sample counts as lost.
+A finger has one joint stream and two contact streams (proximal, distal), each a history of
+accepted samples in stamp order, kept for :func:`history_span` s. The state is evaluated at
+the newest stamp that the joint stream and every live contact stream have reached, with each
+stream's newest sample at or before that time (never a later one), so a contact message
+arriving before the joint message of the same instant does not pair with the previous joint
+angles. A stream without a sample of that instant (a lost message) contributes its newest
+earlier one: sample-and-hold, for at most ``contact_timeout``, and the report gives the age
+of each contact used (``proximal_contact_age``, ``distal_contact_age``). A contact stream
+whose newest sample is more than ``contact_timeout`` older than the finger's newest sample
+counts as lost.
 
 Times in s (header stamps; the caller's clock ``now_s``), angles in rad, rates in rad/s,
 contact locations in m (or the finger's length unit).
@@ -15,14 +19,17 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+import math
 from typing import TypeVar
 
 from grasp_state_monitor.supervision.settings import FingerSettings, MonitorSettings
 
-__all__ = ['HISTORY', 'ContactSample', 'Joined', 'JointSample', 'at', 'join', 'stale_reason']
+__all__ = ['HISTORY', 'ContactSample', 'Joined', 'JointSample', 'at', 'history_span', 'join',
+           'stale_reason', 'trim']
 
-#: Samples kept per input stream for the join by stamp.
-HISTORY = 64
+#: Most samples kept per input stream (a bound on memory whatever the rates; at 1 kHz it
+#: holds 4 s, more than :func:`history_span` with the default timeouts).
+HISTORY = 4096
 
 
 @dataclass(frozen=True)
@@ -60,14 +67,33 @@ _S = TypeVar('_S', JointSample, ContactSample)
 #: A joined instant: ``(t, joints, proximal, distal)``: the time (s) of the join, the joint
 #: sample, and the contact samples present at it (None: stream lost or no contact (NaN)).
 Joined = tuple[float, JointSample, ContactSample | None, ContactSample | None]
+#: What :func:`join` gives for a sample that a stream does not have (see :func:`at`).
+_MISSING = ContactSample(math.nan, math.nan)
 
 
-def at(samples: deque[_S], t: float) -> _S:
-    """Return the newest sample stamped at or before ``t``, else the oldest one kept.
+def history_span(monitor: MonitorSettings) -> float:
+    """Time (s) a stream's samples are kept behind its newest one, for the join.
+
+    The joined time is at most ``contact_timeout`` behind the newest contact of a live
+    stream, and a joint stream older than ``joint_timeout`` makes the finger STALE: a span of
+    both covers every joined time that can occur.
+    """
+    return monitor.contact_timeout + monitor.joint_timeout
+
+
+def trim(samples: deque[_S], span_s: float) -> None:
+    """Drop the samples stamped more than ``span_s`` (s) before the newest one."""
+    oldest = samples[-1].stamp_s - span_s
+    while samples[0].stamp_s < oldest:
+        samples.popleft()
+
+
+def at(samples: deque[_S], t: float) -> _S | None:
+    """Return the newest sample stamped at or before ``t``, None if every one is later.
 
     >>> s = deque([ContactSample(1.0, 0.1), ContactSample(2.0, 0.2)])
-    >>> at(s, 1.5).x, at(s, 9.0).x, at(s, 0.0).x
-    (0.1, 0.2, 0.1)
+    >>> at(s, 1.5).x, at(s, 9.0).x, at(s, 0.0)
+    (0.1, 0.2, None)
     """
     newest = samples[-1]
     if newest.stamp_s <= t:
@@ -75,7 +101,7 @@ def at(samples: deque[_S], t: float) -> _S:
     for sample in reversed(samples):
         if sample.stamp_s <= t:
             return sample
-    return samples[0]
+    return None
 
 
 def stale_reason(settings: FingerSettings, monitor: MonitorSettings,
@@ -100,7 +126,7 @@ def stale_reason(settings: FingerSettings, monitor: MonitorSettings,
 
 
 def join(joints: deque[JointSample], proximal: deque[ContactSample],
-         distal: deque[ContactSample], contact_timeout: float) -> Joined:
+         distal: deque[ContactSample], contact_timeout: float) -> Joined | None:
     """Join the three non-empty streams by stamp (see the module docstring).
 
     Args:
@@ -110,7 +136,8 @@ def join(joints: deque[JointSample], proximal: deque[ContactSample],
         contact_timeout: A contact stream this much (s) behind the newest sample is lost.
 
     Returns:
-        ``(t, joints, proximal, distal)`` (see :data:`Joined`).
+        ``(t, joints, proximal, distal)`` (see :data:`Joined`), or None if a stream holds no
+        sample at or before the joined time (its history starts later).
     """
     newest = joints[-1]
     t_joint = newest.stamp_s
@@ -125,10 +152,12 @@ def join(joints: deque[JointSample], proximal: deque[ContactSample],
         t = t_dist
     joint = newest if t_joint <= t else at(joints, t)
     # Inline (this is the per-sample hot path): the sample at t, None if lost or NaN.
-    prox = (proximal[-1] if t_prox <= t else at(proximal, t)) if prox_live else None
+    prox = (proximal[-1] if t_prox <= t else at(proximal, t) or _MISSING) if prox_live else None
+    dist = (distal[-1] if t_dist <= t else at(distal, t) or _MISSING) if dist_live else None
+    if joint is None or prox is _MISSING or dist is _MISSING:
+        return None
     if prox is not None and prox.x != prox.x:
         prox = None
-    dist = (distal[-1] if t_dist <= t else at(distal, t)) if dist_live else None
     if dist is not None and dist.x != dist.x:
         dist = None
     return t, joint, prox, dist

@@ -66,6 +66,10 @@ class FingerReport:
         proximal_contact: Whether the proximal contact is present.
         distal_contact: Whether the distal contact is present.
         k1: Proximal contact location (m), NaN without proximal contact.
+        proximal_contact_age: How much older (s) the proximal contact used is than the
+            joined instant (> 0: held from an earlier instant whose sample was lost; see
+            :mod:`~grasp_state_monitor.supervision.join`), NaN without proximal contact.
+        distal_contact_age: The same for the distal contact, NaN without distal contact.
         actuator_torque: Ta used for the prediction (N m).
         actuator_torque_source: 'live' (actuator joint effort) or 'configured'.
         recommended_actuator_torque: Recommended Ta (N m); NaN when none helps.
@@ -97,6 +101,8 @@ class FingerReport:
     proximal_contact: bool = False
     distal_contact: bool = False
     k1: float = _NAN
+    proximal_contact_age: float = _NAN
+    distal_contact_age: float = _NAN
     actuator_torque: float = _NAN
     actuator_torque_source: str = 'configured'
     recommended_actuator_torque: float = _NAN
@@ -204,6 +210,7 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
         message=message, now_s=now_s, stamp_s=t, theta2=joints.theta2,
         theta1_rate=rate if rate is not None else _NAN, proximal_contact=proximal is not None,
         distal_contact=False, k1=proximal.x if proximal is not None else _NAN,
+        proximal_contact_age=t - proximal.stamp_s if proximal is not None else _NAN,
         actuator_torque=torque[0], actuator_torque_source=torque[1], contact_shape=shape,
         plane=plane, input_problems=problems)
     return report
@@ -212,7 +219,7 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
 def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: Assessment,
                  level: Level, l2: float, torque: tuple[float, str],
                  advice: tuple[Recommendation, str, float], message: str,
-                 texts: Texts) -> FingerReport:
+                 texts: Texts, ages: tuple[float, float]) -> FingerReport:
     """Report of a finger with a grasp state (a distal contact).
 
     Args:
@@ -227,6 +234,7 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         advice: ``(recommendation, its words, clock time (s) it was made)``.
         message: The message.
         texts: Shape, plane and input problem texts.
+        ages: Ages (s) of the proximal and distal contacts used (see :class:`FingerReport`).
     """
     shape, plane, problems = texts
     pred = a.prediction
@@ -243,6 +251,7 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         final_theta2=pred.final_theta2, travel=pred.travel,
         theta1_rate=rate if rate is not None else _NAN, proximal_contact=a.k1 is not None,
         distal_contact=True, k1=a.k1 if a.k1 is not None else _NAN,
+        proximal_contact_age=ages[0], distal_contact_age=ages[1],
         actuator_torque=torque[0], actuator_torque_source=torque[1],
         recommended_actuator_torque=_or_nan(rec.torque),
         recommended_spring_stiffness=_or_nan(rec.stiffness), recommendation=words,

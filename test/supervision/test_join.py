@@ -32,7 +32,7 @@ def test_at_picks_the_newest_sample_at_or_before_the_time() -> None:
     assert at(stream, 2.0).x == 0.2
     assert at(stream, 2.9).x == 0.2
     assert at(stream, 5.0).x == 0.3
-    assert at(stream, 0.5).x == 0.1          # before every sample: the oldest kept
+    assert at(stream, 0.5) is None           # before every sample: none (never a later one)
 
 
 def test_join_waits_for_the_stream_that_lags() -> None:
@@ -70,3 +70,26 @@ def test_stale_reasons_name_what_is_missing() -> None:
     assert stale_reason(SETTINGS, MONITOR, joints(1.0), none, none, 1.0) == (
         'no input yet: no contact message on finger/contact/proximal, finger/contact/distal')
     assert stale_reason(SETTINGS, MONITOR, joints(1.0), one, one, 1.5) is None
+
+
+def test_join_needs_a_sample_of_every_stream_at_the_joined_time() -> None:
+    from grasp_state_monitor.supervision.join import join, JointSample
+
+    joints = deque([JointSample(1.0, 0.1, 0.2, None)])
+    contacts = deque([ContactSample(1.1, 0.01), ContactSample(1.2, 0.02)])
+    # The joined time is the joint stamp, 1.0 s: the contacts start later, so none is used.
+    assert join(joints, contacts, deque(contacts), contact_timeout=0.25) is None
+    contacts.appendleft(ContactSample(0.9, 0.005))
+    t, joint, prox, dist = join(joints, contacts, deque(contacts), contact_timeout=0.25)
+    assert (t, joint.stamp_s, prox.stamp_s, dist.x) == (1.0, 1.0, 0.9, 0.005)
+
+
+def test_history_keeps_the_span_of_both_timeouts() -> None:
+    from grasp_state_monitor.supervision.join import history_span, trim
+    from grasp_state_monitor.supervision.settings import MonitorSettings
+
+    span = history_span(MonitorSettings(contact_timeout=0.25, joint_timeout=0.5))
+    assert span == 0.75
+    stream = deque(ContactSample(k * 0.001, 0.0) for k in range(2001))
+    trim(stream, span)
+    assert (len(stream), stream[0].stamp_s) == (751, 1.25)

@@ -1,14 +1,10 @@
 """Which samples a report joins when one is lost or the streams run at different rates.
 
-The README says that a contact is never paired with the angles of another instant. Under load
-(issue 9, item 4; ``bench/bench_soak.py`` counts them as ``soak_other_instant_contact``) a
-report did pair the angles of instant k with a contact of another instant. These tests pin
-down where: the join by stamp of ``FingerSupervisor._update`` holds, for a stream without a
-sample at the joined time, its newest earlier sample (sample-and-hold within
-``contact_timeout``) and, when its history does not reach back that far, its oldest kept
-sample, which is later than the joined time. The tests marked ``xfail`` state what the fix
-must give (issue 9, item 4): the age of the contact used, in the report and its key-values,
-and never a contact sample from after the joint sample.
+Under load (``bench/bench_soak.py`` counts them as ``soak_other_instant_contact``) a report
+pairs the angles of instant k with a contact of an earlier instant when the contact message of
+instant k was lost: the join holds a stream's newest earlier sample (sample-and-hold within
+``contact_timeout``) and reports its age. It never uses a sample from after the joined time,
+however far a stream's history reaches.
 """
 
 from __future__ import annotations
@@ -108,8 +104,6 @@ def test_lost_contact_pairs_the_angles_with_the_held_contact(cache_dir: str) -> 
     assert held.stamp_s == pytest.approx(1.0 + 4 * DT)
 
 
-@pytest.mark.xfail(strict=True, reason='issue 9 item 4: the age of the contact used is not '
-                                       'reported')
 def test_held_contact_reports_its_age(cache_dir: str) -> None:
     sup = _supervisor(cache_dir)
     l2 = sup.fingers['finger'].model.finger.l2
@@ -118,8 +112,6 @@ def test_held_contact_reports_its_age(cache_dir: str) -> None:
     assert dict(report_key_values(held))['distal_contact_age (s)'] == '0.001'
 
 
-@pytest.mark.xfail(strict=True, reason='issue 9 item 4: a contact stream ahead of the joints '
-                                       'by more than its history pairs a later contact')
 def test_contact_from_after_the_joint_sample_is_never_used(cache_dir: str) -> None:
     # Joints at 10 Hz, contacts at 1 kHz (a tactile skin faster than the joint encoders): the
     # joined time is the joint stamp, 1.0 s; the 64 contact samples kept start at 1.036 s.
