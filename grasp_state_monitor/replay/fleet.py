@@ -97,31 +97,42 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
         load_config,
         replay_bag,
         topic_map,
-        write_summary,
-        write_timeline,
     )
 
     config = load_config(config_path, params)
     topics = topic_map(config, topics_override)
     supervisor = build_supervisor(config, topics)
-    out = Path(out_dir)
     bar = progress_bar(progress, _message_total(bag) if progress else None,
                        os.path.basename(os.path.normpath(bag)), 'msg')
-    done = [0]
-
-    def tick(count: int) -> None:
-        if bar is not None:
-            bar.update(count - done[0])
-            done[0] = count
-
     try:
         result = replay_bag(bag, config, topics, supervisor=supervisor,
-                            config_path=config_path,
-                            progress=tick if bar is not None else None)
+                            config_path=config_path, progress=_ticker(bar))
     finally:
         if bar is not None:
             bar.close()
     errors = [result.error] if result.error else []
+    errors += _write_files(result, supervisor, Path(out_dir), report)
+    return _short_result(bag, out_dir, result, errors)
+
+
+def _ticker(bar: Any) -> Callable[[int], None] | None:
+    """Return the replay's progress callback that moves ``bar`` (None without a bar)."""
+    if bar is None:
+        return None
+    done = [0]
+
+    def tick(count: int) -> None:
+        bar.update(count - done[0])
+        done[0] = count
+
+    return tick
+
+
+def _write_files(result: Any, supervisor: Any, out: Path, report: bool) -> list[str]:
+    """Write ``timeline.csv``, ``summary.json`` and ``report.png``; return the problems."""
+    from grasp_state_monitor.replay.bag_replay import write_summary, write_timeline
+
+    errors = []
     try:
         write_timeline(result.rows, out / 'timeline.csv')
         write_summary(result, out / 'summary.json')
@@ -136,8 +147,13 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
         except Exception as exc:  # a figure problem must not lose the other results
             errors.append(f'{out / "report.png"}: cannot draw the report: '
                           f'{type(exc).__name__}: {exc}')
+    return errors
+
+
+def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dict[str, Any]:
+    """Return what :func:`process_bag` returns of a replay result."""
     return {
-        'bag': bag, 'out': str(out), 'error': '; '.join(errors) or None,
+        'bag': bag, 'out': out_dir, 'error': '; '.join(errors) or None,
         'messages': result.messages, 'updates': len(result.rows),
         'wall_time_s': result.wall_time_s, 'warnings': list(result.warnings),
         'fingers': {n: {'predicted_outcome': s.predicted_outcome,

@@ -578,15 +578,19 @@ def _yaml_value(text: str) -> Any:
 
 
 def _naming_the_change(exc: ParameterError, changed: Sequence[Parameter]) -> ParameterError:
-    """Return the error of a rule between parameters, led by the names that were changed.
+    """Return the error of a rule between parameters, naming the changes that broke it.
 
-    Such a rule names the field it checks (``...stiffness: must lie within [stiffness_min,
-    stiffness_max]``), which may not be the one that was set (``stiffness_min``).
+    Such a rule names the field it checks (``finger.contact.length: must be ... > 0 for a
+    line contact``), which may not be the one that was set (``finger.contact.shape``): the
+    reason then ends with ``(setting finger.contact.shape)``.
     """
-    names = [p.name for p in changed]
-    if exc.name in names:
+    names = [p.name for p in changed if p.name != exc.name]
+    if not names:
         return exc
-    return ParameterError(', '.join(names), f'refused: {exc}')
+    suffix = f" (setting {parameters.clip(', '.join(names), parameters.MAX_NAME_CHARS)})"
+    # Room for the suffix within the reason's length limit (clip() adds ~25 characters).
+    rule = parameters.clip(exc.rule, parameters.MAX_REASON_CHARS - len(suffix) - 30)
+    return ParameterError(exc.name, rule + suffix, exc.path)
 
 
 def _refuse(message: str) -> int:

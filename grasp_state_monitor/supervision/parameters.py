@@ -253,11 +253,14 @@ def node_specs() -> list[ParamSpec]:
 
 def finger_specs(finger: str) -> list[ParamSpec]:
     """Specs of the parameters of the finger called ``finger``, in declaration order."""
-    p = f'{finger}.'
-    m = f'{p}model.'
+    m = f'{finger}.model.'
+    return [*_transmission_specs(m), *_spring_specs(f'{m}spring.'), *_limit_specs(m),
+            *_io_specs(finger)]
+
+
+def _transmission_specs(m: str) -> list[ParamSpec]:
+    """Return the specs of the phalanx lengths and the transmission (model prefix ``m``)."""
     t = f'{m}transmission.'
-    s = f'{m}spring.'
-    a = f'{m}actuator.'
     two_pi = 2.0 * math.pi
     linkage, tendon, table = ((f'{t}type', kind) for kind in ('linkage', 'tendon', 'table'))
     return [
@@ -281,6 +284,13 @@ def finger_specs(finger: str) -> list[ParamSpec]:
                   required_if=table),
         ParamSpec(f'{t}R_samples', 'double_array', [-0.3, -0.3],
                   'Table: transmission factor R at each theta2 sample', required_if=table),
+    ]
+
+
+def _spring_specs(s: str) -> list[ParamSpec]:
+    """Return the specs of the distal spring and the advisor's range (spring prefix ``s``)."""
+    two_pi = 2.0 * math.pi
+    return [
         _double(f'{s}stiffness', 0.0,
                 'Distal spring stiffness K (N m/rad); T2 = -K (theta2 - rest_angle)'),
         _double(f'{s}rest_angle', 0.0, 'Spring rest angle (rad)', -two_pi, two_pi),
@@ -296,6 +306,13 @@ def finger_specs(finger: str) -> list[ParamSpec]:
                 -two_pi, two_pi, default_from=f'{s}rest_angle'),
         _double(f'{s}rest_angle_max', 0.0, 'Largest recommendable rest angle (rad)',
                 -two_pi, two_pi, default_from=f'{s}rest_angle'),
+    ]
+
+
+def _limit_specs(m: str) -> list[ParamSpec]:
+    """Return the specs of friction, joint limits and actuator torques (model prefix ``m``)."""
+    a = f'{m}actuator.'
+    return [
         _double(f'{m}friction', 0.0, 'Static friction coefficient mu_s at the distal contact'),
         _double(f'{m}theta2_min', 0.0, 'Lower distal joint limit (rad)', -math.pi, math.pi),
         _double(f'{m}theta2_max', math.pi / 2, 'Upper distal joint limit (rad)',
@@ -307,6 +324,13 @@ def finger_specs(finger: str) -> list[ParamSpec]:
                 hi=TORQUE_MAX, gt=True, default_from=f'{a}torque'),
         _double(f'{a}torque_max', 1.0, 'Largest torque the advisor may recommend (N m)',
                 hi=TORQUE_MAX, gt=True, default_from=f'{a}torque'),
+    ]
+
+
+def _io_specs(finger: str) -> list[ParamSpec]:
+    """Return the specs of the contact shape, joints, frames and topics of ``finger``."""
+    p = f'{finger}.'
+    return [
         _str(f'{p}contact.shape', 'point', 'Local object shape at the distal contact',
              choices=('point', 'circle', 'line')),
         _double(f'{p}contact.radius', 0.0,

@@ -459,16 +459,17 @@ def test_parameter_fuzz_through_set_parameters(tmp_path: Path, observer: Observe
         names = sorted(accepted)
         for name, value in zip(names, fuzz.get_values(names), strict=True):
             assert _same(value, accepted[name]), (name, value, accepted[name])
+
+        # Back to the start, as one atomic change (a valid configuration), where the changes
+        # that must be refused are refused (after the fuzz, l2 may be 1e300 and a radius of
+        # 1e308 within 1e4 l2); then a valid change takes effect: the plane is recomputed.
+        back = fuzz.set_atomically([_param(n, v) for n, v in original.items()
+                                    if not table[n].read_only])
+        assert back.successful, back.reason
         for change in _must_refuse():
             result = fuzz.set_atomically(change)
             assert not result.successful, change[0].name
             _check_reason(change[0], result)
-
-        # Back to the start, as one atomic change (a valid configuration); then a valid change
-        # takes effect: the plane is recomputed for a circle.
-        back = fuzz.set_atomically([_param(n, v) for n, v in original.items()
-                                    if not table[n].read_only])
-        assert back.successful, back.reason
         if 'unusable_cache' not in KNOWN_OPEN_PARAMS:
             # An unusable cache is skipped: the plane is still recomputed.
             long_dir = str(tmp_path / ('d' * 5000))
