@@ -87,3 +87,17 @@ def circle_distance(finger: Finger, radius: float, k2, theta2):
     k2 = np.asarray(k2, dtype=float)
     c, s = np.cos(theta2), np.sin(theta2)
     return np.hypot(finger.l1 + k2 * c - radius * s, k2 * s + radius * c)
+
+
+#: Table 1 set 2 scaled to l1 = 0.05 m, with a distal spring K = 0.001 N m/rad (rest angle 0),
+#: Ta = 0.02 N m in [0.002, 0.04] N m and no friction: the finger of the advice-margin and
+#: closed-loop tests (m, rad, N m, N m/rad), as a 'model' mapping.
+SPRING_SET2_L1 = 0.05
+SPRING_SET2_MODEL = {
+    'l1': SPRING_SET2_L1, 'l2': SPRING_SET2_L1 * 2.0 / 3.0,
+    'transmission': {'type': 'linkage', 'a': SPRING_SET2_L1 * 2.0 / 3.0, 'b': SPRING_SET2_L1,
+                     'c': SPRING_SET2_L1 / 3.0, 'psi': math.pi / 2},
+    'spring': {'stiffness': 0.001, 'rest_angle': 0.0}, 'friction': 0.0,
+    'theta2_min': 0.0, 'theta2_max': math.pi / 2,
+    'actuator': {'torque': 0.02, 'torque_min': 0.002, 'torque_max': 0.04},
+}

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 
-from core_fixtures import load_finger, modified
+from core_fixtures import load_finger, modified, SPRING_SET2_L1, SPRING_SET2_MODEL
 from grasp_state_monitor.core.advisor import (
     DEFAULT_MARGIN,
     Margin,
@@ -49,16 +49,7 @@ from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.prediction import predict
 import pytest
 
-L1 = 0.05
-#: The finger of issue 11 (m, rad, N m, N m/rad), as a 'model' mapping.
-MODEL = {
-    'l1': L1, 'l2': L1 * 2.0 / 3.0,
-    'transmission': {'type': 'linkage', 'a': L1 * 2.0 / 3.0, 'b': L1, 'c': L1 / 3.0,
-                     'psi': math.pi / 2},
-    'spring': {'stiffness': 0.001, 'rest_angle': 0.0}, 'friction': 0.0,
-    'theta2_min': 0.0, 'theta2_max': math.pi / 2,
-    'actuator': {'torque': 0.02, 'torque_min': 0.002, 'torque_max': 0.04},
-}
+L1, MODEL = SPRING_SET2_L1, SPRING_SET2_MODEL
 FINGER = Finger.from_mapping(MODEL)
 POINT = ContactShape.point()
 #: Distal-only starts (k2/l2, theta2 in rad) predicted EJECTION_CLOSING.

@@ -31,8 +31,8 @@ the slide (0.31-0.54 s), and the object is lost later (0.744 and 0.357 s instead
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-import math
 
+from core_fixtures import SPRING_SET2_L1, SPRING_SET2_MODEL
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.sim import DistalStart, Scenario, simulate
@@ -51,15 +51,7 @@ from grasp_state_monitor.supervision.supervisor import (
 )
 import pytest
 
-L1 = 0.05
-MODEL = {
-    'l1': L1, 'l2': L1 * 2.0 / 3.0,
-    'transmission': {'type': 'linkage', 'a': L1 * 2.0 / 3.0, 'b': L1, 'c': L1 / 3.0,
-                     'psi': math.pi / 2},
-    'spring': {'stiffness': 0.001, 'rest_angle': 0.0}, 'friction': 0.0,
-    'theta2_min': 0.0, 'theta2_max': math.pi / 2,
-    'actuator': {'torque': 0.02, 'torque_min': 0.002, 'torque_max': 0.04},
-}
+L1, MODEL = SPRING_SET2_L1, SPRING_SET2_MODEL
 FINGER = Finger.from_mapping(MODEL)
 TA = 0.02
 RATE_LIMIT = 0.05
