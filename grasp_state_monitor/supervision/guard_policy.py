@@ -40,7 +40,12 @@ import re
 from typing import Any
 
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.supervision.parameters import check_value, ParameterError, ParamSpec
+from grasp_state_monitor.supervision.parameters import (
+    check_value,
+    ParameterError,
+    ParamSpec,
+    spec_rows,
+)
 from grasp_state_monitor.supervision.supervisor import STALE
 
 __all__ = [
@@ -318,12 +323,7 @@ def parameter_table(fingers: Sequence[str] = ('finger',)) -> list[ParamSpec]:
 
 def table_rows(finger: str = '<finger>') -> list[tuple[str, str, str, str, str]]:
     """Rows ``(name, type, default, range/rule, description)`` of the table, for docs."""
-    rows = []
-    for spec in parameter_table([finger]):
-        default = ('= ' + spec.default_from[len(finger) + 1:] if spec.default_from
-                   else repr(spec.default) if spec.param_type == 'string' else str(spec.default))
-        rows.append((spec.name, spec.param_type, default, spec.constraints, spec.description))
-    return rows
+    return spec_rows(parameter_table([finger]), finger)
 
 
 @dataclass(frozen=True)

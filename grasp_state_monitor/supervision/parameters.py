@@ -68,6 +68,7 @@ __all__ = [
     'read_parameters_file',
     'resolve_values',
     'section_applies',
+    'spec_rows',
     'table_rows',
     'unknown_parameter',
 ]
@@ -367,8 +368,17 @@ def parameter_table(fingers: Sequence[str] = DEFAULT_FINGERS) -> list[ParamSpec]
 
 def table_rows(finger: str = '<finger>') -> list[tuple[str, str, str, str, str]]:
     """Rows ``(name, type, default, range/rule, description)`` of the table, for docs."""
+    return spec_rows(parameter_table([finger]), finger)
+
+
+def spec_rows(specs: Sequence[ParamSpec],
+              finger: str) -> list[tuple[str, str, str, str, str]]:
+    """Rows ``(name, type, default, range/rule, description)`` of ``specs``, for docs.
+
+    A default taken from another parameter of the finger reads ``= <that parameter>``.
+    """
     rows = []
-    for spec in parameter_table([finger]):
+    for spec in specs:
         if spec.default_from:
             default = '= ' + spec.default_from[len(finger) + 1:]
         elif spec.param_type == 'string':
