@@ -15,6 +15,9 @@ class Outcome(enum.StrEnum):
 
     A state with both contacts and f1, f2 >= 0 is ``STABLE_TWO_CONTACT``. A state with the
     distal contact only slides along its contact trajectory until one of the other outcomes.
+    The last two occur only for planar fingers with a transmission stop or an input travel
+    (:mod:`~grasp_state_monitor.core.planar`); they come last so that the raster codes of the
+    paper's outcomes are unchanged.
     """
 
     STABLE_TWO_CONTACT = 'STABLE_TWO_CONTACT'
@@ -33,6 +36,12 @@ class Outcome(enum.StrEnum):
     """The distal force becomes negative: hyperflexion or hyperextension (f2 < 0)."""
     DEGENERATE = 'DEGENERATE'
     """The path meets a spring degeneracy (paper eq. 15): no equilibrium can be reached."""
+    STABLE_TRANSMISSION_STOP = 'STABLE_TRANSMISSION_STOP'
+    """The slide ends on a stop inside the transmission (a planar finger's coupler limit, as
+    the Robotiq 2F-85's): the finger rests there, locked against the object."""
+    STABLE_INPUT_LIMIT = 'STABLE_INPUT_LIMIT'
+    """The slide ends where the actuated input reaches the end of its travel: the input no
+    longer drives the finger and the state rests there against the object."""
 
     @property
     def is_stable(self) -> bool:
@@ -61,6 +70,8 @@ _STABLE = frozenset(
         Outcome.STABLE_EQUILIBRIUM,
         Outcome.STABLE_JOINT_LIMIT,
         Outcome.STABLE_FRICTION,
+        Outcome.STABLE_TRANSMISSION_STOP,
+        Outcome.STABLE_INPUT_LIMIT,
     )
 )
 _BY_CODE = tuple(Outcome)

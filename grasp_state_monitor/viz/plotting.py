@@ -62,6 +62,8 @@ OUTCOME_COLOURS: dict[Outcome, RGB] = {
     Outcome.EJECTION_OPENING: (253, 141, 60),
     Outcome.DISTAL_CONTACT_LOST: (150, 150, 150),
     Outcome.DEGENERATE: (128, 90, 170),
+    Outcome.STABLE_TRANSMISSION_STOP: (49, 130, 189),
+    Outcome.STABLE_INPUT_LIMIT: (107, 174, 214),
 }
 
 #: Words for each outcome, used in legends.
@@ -74,6 +76,8 @@ OUTCOME_LABELS: dict[Outcome, str] = {
     Outcome.EJECTION_OPENING: 'ejection, opening',
     Outcome.DISTAL_CONTACT_LOST: 'distal contact lost',
     Outcome.DEGENERATE: 'degenerate (spring)',
+    Outcome.STABLE_TRANSMISSION_STOP: 'stable: transmission stop',
+    Outcome.STABLE_INPUT_LIMIT: 'stable: input at its limit',
 }
 
 _PALETTE = np.array([OUTCOME_COLOURS[o] for o in Outcome], dtype=np.uint8)

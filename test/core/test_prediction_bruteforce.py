@@ -197,4 +197,5 @@ def test_cases_cover_every_sliding_outcome():
         k2 = rng.uniform(0.02, 0.99, 100) * finger.l2
         th = rng.uniform(finger.theta2_min, finger.theta2_max, 100)
         seen.update(_brute_force(finger, k2, th, radius, step=2e-3)[0])
-    assert seen >= {o.value for o in Outcome} - {Outcome.STABLE_TWO_CONTACT.value}
+    planar_only = {Outcome.STABLE_TRANSMISSION_STOP.value, Outcome.STABLE_INPUT_LIMIT.value}
+    assert seen >= {o.value for o in Outcome} - {Outcome.STABLE_TWO_CONTACT.value} - planar_only
