@@ -14,7 +14,6 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
-        ('share/' + package_name + '/config/planar', sorted(glob('config/planar/*.yaml'))),
     ],
     package_data={package_name: ['ros/resources/*.xml']},
     install_requires=['setuptools'],

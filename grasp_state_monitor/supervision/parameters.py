@@ -38,7 +38,9 @@ from typing import Any
 
 from grasp_state_monitor.core.contact import ContactShape, MAX_SIZE_OVER_L2
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
+from grasp_state_monitor.supervision.model import reference_theta1, slice_finger
 from grasp_state_monitor.supervision.supervisor import (
     FingerSettings,
     MonitorConfig,
@@ -95,6 +97,10 @@ MAX_REASON_CHARS = 300
 #: Largest actuation torque (N m): far above any finger, far below an overflow of the forces.
 TORQUE_MAX = 1e6
 
+#: Transmission types of the paper's finger and of a planar finger.
+PAPER_TRANSMISSIONS = ('linkage', 'tendon', 'table')
+PLANAR_TRANSMISSIONS = ('crank', 'gradient_table')
+
 _TYPES = ('bool', 'integer', 'double', 'string', 'double_array', 'string_array')
 _INF = math.inf
 
@@ -145,8 +151,8 @@ class ParamSpec:
         default_from: Name of the parameter whose value is the default, or ''.
         required: Whether a parameter file must give it (a node started without any file
             still runs on the default).
-        required_if: ``(name, value)``: a parameter file must give it when parameter
-            ``name`` of the file has ``value``; () if never.
+        required_if: ``(name, value, ...)``: a parameter file must give it when parameter
+            ``name`` of the file has one of the values; () if never.
     """
 
     name: str
@@ -160,7 +166,7 @@ class ParamSpec:
     read_only: bool = False
     default_from: str = ''
     required: bool = False
-    required_if: tuple[str, str] | tuple[()] = ()
+    required_if: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         """Check the spec itself."""
@@ -184,7 +190,8 @@ class ParamSpec:
             parts.append('required in a parameter file')
         if self.required_if:
             other = self.required_if[0].split('.', 1)[-1]
-            parts.append(f'required in a parameter file when {other} = {self.required_if[1]}')
+            values = ' or '.join(self.required_if[1:])
+            parts.append(f'required in a parameter file when {other} = {values}')
         if self.read_only:
             parts.append('read-only (set at start-up)')
         return '; '.join(part for part in parts if part)
@@ -193,7 +200,7 @@ class ParamSpec:
 def _double(name: str, default: float, description: str, lo: float | None = 0.0,
             hi: float | None = _INF, *, gt: bool = False, read_only: bool = False,
             default_from: str = '', required: bool = False,
-            required_if: tuple[str, str] | tuple[()] = ()) -> ParamSpec:
+            required_if: tuple[str, ...] = ()) -> ParamSpec:
     return ParamSpec(name, 'double', default, description, lo, hi, gt, (), read_only,
                      default_from, required, required_if)
 
@@ -237,6 +244,9 @@ def node_specs() -> list[ParamSpec]:
              2, PLANE_STEPS_MAX),
         _int('plane.theta2_steps', 200, 'Grid cells of the precomputed plane along theta2 '
              f'(at most {PLANE_STEPS_MAX}, see plane.k2_steps)', 2, PLANE_STEPS_MAX),
+        _double('plane.theta1_step', 0.1, 'Planar fingers: largest theta1 step (rad) between '
+                'the precomputed theta1 slices of the plane; the frontier test and the image '
+                'use the slice nearest the live theta1', 0.001, math.pi, gt=True),
         _str('plane.cache_dir', '',
              "Directory of the plane cache; '' = $GRASP_STATE_CACHE or "
              '~/.cache/grasp_state_monitor'),
@@ -256,36 +266,108 @@ def finger_specs(finger: str) -> list[ParamSpec]:
     """Specs of the parameters of the finger called ``finger``, in declaration order."""
     m = f'{finger}.model.'
     return [*_transmission_specs(m), *_spring_specs(f'{m}spring.'), *_limit_specs(m),
-            *_io_specs(finger)]
+            *_planar_specs(m), *_io_specs(finger)]
 
 
 def _transmission_specs(m: str) -> list[ParamSpec]:
-    """Return the specs of the phalanx lengths and the transmission (model prefix ``m``)."""
+    """Return the specs of the phalanx lengths and the transmission (model prefix ``m``).
+
+    The types ``crank`` and ``gradient_table`` describe a planar finger
+    (:class:`~grasp_state_monitor.core.planar.PlanarFinger`); a crank shares the linkage's
+    ``a``, ``b``, ``c``, ``psi``, a gradient table the R table's ``theta2_samples``.
+    """
     t = f'{m}transmission.'
     two_pi = 2.0 * math.pi
-    linkage, tendon, table = ((f'{t}type', kind) for kind in ('linkage', 'tendon', 'table'))
+    kind = f'{t}type'
+    linkage = (kind, 'linkage', 'crank')
+    tendon, table = (kind, 'tendon'), (kind, 'table')
+    crank, gradient = (kind, 'crank'), (kind, 'gradient_table')
     return [
         _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', gt=True, required=True),
-        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', gt=True, required=True),
-        ParamSpec(f'{t}type', 'string', 'linkage',
-                  'Transmission: four-bar linkage, pulley-tendon or R table',
-                  choices=('linkage', 'tendon', 'table'), required=True),
-        _double(f'{t}a', 0.05, 'Linkage: input link |O P1| (m)', gt=True, required_if=linkage),
-        _double(f'{t}b', 0.05, 'Linkage: coupler |P1 P2| (m)', gt=True, required_if=linkage),
-        _double(f'{t}c', 0.0167, 'Linkage: distal link |O1 P2| (m)', gt=True,
+        _double(f'{m}l2', 0.04, 'Distal phalanx length (m); planar finger: end of the distal '
+                'contact surface, as k2 (m)', gt=True, required=True),
+        ParamSpec(kind, 'string', 'linkage',
+                  'Transmission: four-bar linkage, pulley-tendon or R table; planar finger: '
+                  'crank (closed chain) or gradient_table',
+                  choices=PAPER_TRANSMISSIONS + PLANAR_TRANSMISSIONS, required=True),
+        _double(f'{t}a', 0.05, 'Linkage, crank: input link |A P1| (m; A = O for a linkage)',
+                gt=True, required_if=linkage),
+        _double(f'{t}b', 0.05, 'Linkage, crank: coupler |P1 P2| (m)', gt=True,
                 required_if=linkage),
-        _double(f'{t}psi', math.pi / 2, 'Linkage: angle of link c on the distal phalanx (rad)',
-                -two_pi, two_pi, required_if=linkage),
+        _double(f'{t}c', 0.0167, 'Linkage, crank: distal link |O1 P2| (m)', gt=True,
+                required_if=linkage),
+        _double(f'{t}psi', math.pi / 2, 'Linkage, crank: angle of link c on the distal '
+                'phalanx (rad)', -two_pi, two_pi, required_if=linkage),
         _double(f'{t}r1', 0.01, 'Tendon: proximal pulley radius (m); R = -r2/r1', gt=True,
                 required_if=tendon),
         _double(f'{t}r2', 0.005, 'Tendon: distal pulley radius (m)', gt=True,
                 required_if=tendon),
         ParamSpec(f'{t}theta2_samples', 'double_array', [0.0, math.pi / 2],
-                  'Table: strictly increasing theta2 samples covering the joint range (rad)',
-                  required_if=table),
+                  'Table, gradient_table: strictly increasing theta2 samples covering the '
+                  'joint range (rad)', required_if=(kind, 'table', 'gradient_table')),
         ParamSpec(f'{t}R_samples', 'double_array', [-0.3, -0.3],
                   'Table: transmission factor R at each theta2 sample', required_if=table),
+        _double(f'{t}pivot_x', 0.0, 'Crank: palm-frame x of the crank pivot A (m)', None,
+                required_if=crank),
+        _double(f'{t}pivot_y', 0.0, 'Crank: palm-frame y of the crank pivot A (m)', None,
+                required_if=crank),
+        _int(f'{t}branch', -1, 'Crank: assembly branch, -1 or 1 (P1 right or left of A->C)',
+             -1, 1),
+        _double(f'{t}input_min', -two_pi, 'Crank, gradient_table: lower travel limit of the '
+                'input angle theta_a (rad, palm frame); <= -pi: none', -two_pi, two_pi),
+        _double(f'{t}input_max', two_pi, 'Crank, gradient_table: upper travel limit of '
+                'theta_a (rad); >= pi: none', -two_pi, two_pi),
+        _double(f'{t}stop_min', -two_pi, 'Crank: lower stop on the coupler angle (rad); '
+                '<= -pi: none', -two_pi, two_pi),
+        _double(f'{t}stop_max', two_pi, 'Crank: upper stop on the coupler angle (rad); '
+                '>= pi: none', -two_pi, two_pi),
+        ParamSpec(f'{t}theta1_samples', 'double_array', [0.0, math.pi / 2],
+                  'Gradient_table: strictly increasing theta1 samples covering the joint '
+                  'range (rad)', required_if=gradient),
+        *(ParamSpec(f'{t}{key}_samples', 'double_array', [0.0] * 4,
+                    f'Gradient_table: {what} at the (theta1, theta2) samples, row-major by '
+                    'theta1', required_if=gradient)
+          for key, what in (('theta_a', 'input angle theta_a (rad)'),
+                            ('ga1', 'd theta_a / d theta1'), ('ga2', 'd theta_a / d theta2'))),
     ]
+
+
+def _planar_specs(m: str) -> list[ParamSpec]:
+    """Return the specs that only a planar finger reads (model prefix ``m``)."""
+    two_pi = 2.0 * math.pi
+    specs = [
+        _double(f'{m}theta1_min', 0.0, 'Planar finger: lower proximal joint limit (rad)',
+                -math.pi, math.pi),
+        _double(f'{m}theta1_max', math.pi / 2, 'Planar finger: upper proximal joint limit '
+                '(rad)', -math.pi, math.pi),
+    ]
+    for joint, symbol in (('proximal', 'T1, theta1'), ('distal', 'T2, theta2')):
+        s = f'{m}springs.{joint}.'
+        specs += [
+            _double(f'{s}stiffness', 0.0, f'Planar finger: {joint} spring stiffness '
+                    f'(N m/rad); {symbol}: T = -K (theta - rest_angle)'),
+            _double(f'{s}rest_angle', 0.0, f'Planar finger: {joint} spring rest angle (rad); '
+                    'outside the joint range: a preload', -two_pi, two_pi),
+        ]
+    for phalanx in ('proximal', 'distal'):
+        s = f'{m}surfaces.{phalanx}.'
+        specs += [
+            _double(f'{s}offset', 0.0, f'Planar finger: distance of the {phalanx} contact '
+                    'surface from the joint axis, positive on the object side (m)', None),
+            _double(f'{s}angle', 0.0, f'Planar finger: inclination of the {phalanx} contact '
+                    "surface to the phalanx's x axis (rad), within (-pi/2, pi/2)",
+                    -math.pi / 2, math.pi / 2),
+        ]
+    effort = '; Ta = sign x the effort of joints.actuator'
+    for joint, angle in (('proximal', 'theta1'), ('distal', 'theta2'), ('input', 'theta_a')):
+        s = f'{m}joint_map.{joint}.'
+        specs += [
+            _int(f'{s}sign', 1, f'Planar finger: {angle} = sign q + offset, q the robot '
+                 f'joint coordinate (rad); -1 or 1{effort if joint == "input" else ""}', -1, 1),
+            _double(f'{s}offset', 0.0, f'Planar finger: {angle} at q = 0 (rad)', -two_pi,
+                    two_pi),
+        ]
+    return specs
 
 
 def _spring_specs(s: str) -> list[ParamSpec]:
@@ -573,19 +655,69 @@ def _nested(values: Mapping[str, Any], prefix: str) -> dict[str, Any]:
     return out
 
 
+#: Model fields that only a planar finger reads, at the top and in the transmission.
+_PLANAR_ONLY = ('springs', 'surfaces', 'joint_map', 'theta1_min', 'theta1_max')
+_PLANAR_TRANSMISSION_ONLY = ('pivot_x', 'pivot_y', 'branch', 'input_min', 'input_max',
+                             'stop_min', 'stop_max', 'theta1_samples', 'theta_a_samples',
+                             'ga1_samples', 'ga2_samples')
+
+
+def _model_error(prefix: str, exc: FingerConfigError) -> ParameterError:
+    """Turn the core's ``'<field>: <rule>'`` into a ParameterError naming ``<prefix><field>``."""
+    field_name, _, rule = str(exc).partition(': ')
+    return ParameterError(prefix + field_name, rule)
+
+
+def _paper_mapping(model: dict[str, Any]) -> dict[str, Any]:
+    """Return the paper finger's mapping: the fields of a planar finger left out."""
+    out = {k: v for k, v in model.items() if k not in _PLANAR_ONLY}
+    out['transmission'] = {k: v for k, v in model.get('transmission', {}).items()
+                           if k not in _PLANAR_TRANSMISSION_ONLY}
+    return out
+
+
+def _planar_mapping(model: dict[str, Any]) -> dict[str, Any]:
+    """Return a planar finger's mapping: no paper spring, limits beyond +-pi as none."""
+    out = {k: v for k, v in model.items() if k != 'spring'}
+    tr = dict(model.get('transmission', {}))
+    for name in ('input', 'stop'):
+        if tr.get(f'{name}_min', -math.inf) <= -math.pi:
+            tr.pop(f'{name}_min', None)
+        if tr.get(f'{name}_max', math.inf) >= math.pi:
+            tr.pop(f'{name}_max', None)
+    out['transmission'] = tr
+    return out
+
+
+def _finger_models(values: Mapping[str, Any],
+                   prefix: str) -> tuple[Finger, PlanarFinger | None]:
+    """Build the finger under ``prefix`` (``<finger>.model.``): paper or planar.
+
+    A planar finger (transmission ``crank`` or ``gradient_table``) is validated by
+    :meth:`PlanarFinger.from_mapping`; its paper finger is the slice at the reference theta1.
+    """
+    model = _nested(values, prefix)
+    try:
+        if model.get('transmission', {}).get('type') in PLANAR_TRANSMISSIONS:
+            planar = PlanarFinger.from_mapping(_planar_mapping(model))
+            return slice_finger(planar, reference_theta1(planar)), planar
+        return Finger.from_mapping(_paper_mapping(model)), None
+    except FingerConfigError as exc:
+        raise _model_error(prefix, exc) from None
+
+
 def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
     p = f'{name}.'
-    try:
-        finger = Finger.from_mapping(_nested(values, f'{p}model.'))
-    except FingerConfigError as exc:
-        raise ParameterError(f'{p}model.' + str(exc).split(': ', 1)[0],
-                             str(exc).split(': ', 1)[-1]) from None
+    finger, planar = _finger_models(values, f'{p}model.')
     try:
         shape = ContactShape.from_mapping(_nested(values, f'{p}contact.'))
         shape.check_size(finger.l2)
     except FingerConfigError as exc:
-        field_name, _, rule = str(exc).partition(': ')
-        raise ParameterError(p + field_name, rule) from None
+        raise _model_error(p, exc) from None
+    if planar is not None and shape.kind == 'line':
+        raise ParameterError(f'{p}contact.shape', 'a planar finger (crank or gradient_table '
+                                                  "transmission) takes 'point' or 'circle' "
+                                                  "(got 'line')")
     joints = {w: values[f'{p}joints.{w}'] for w in ('proximal', 'distal', 'actuator')}
     for which in ('proximal', 'distal'):
         if not joints[which]:
@@ -603,7 +735,7 @@ def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
     return FingerSettings(
         name, finger, shape, joints['proximal'], joints['distal'], joints['actuator'],
         values[f'{p}frames.proximal'], values[f'{p}frames.distal'],
-        topics['proximal'], topics['distal'])
+        topics['proximal'], topics['distal'], planar)
 
 
 def build_config(values: Mapping[str, Any]) -> NodeConfig:
@@ -638,7 +770,7 @@ def build_config(values: Mapping[str, Any]) -> NodeConfig:
                               values['rest_travel'], values['frontier_margin'],
                               values['recommendation_period'])
     plane = PlaneSettings(values['plane.k2_steps'], values['plane.theta2_steps'],
-                          values['plane.cache_dir'])
+                          values['plane.cache_dir'], values['plane.theta1_step'])
     return NodeConfig(MonitorConfig(tuple(settings), monitor, plane),
                       values['joint_states_topic'], values['diagnostics_rate'],
                       values['outcome_rate'], values['image_rate'], values['image_size'],
@@ -807,9 +939,9 @@ def check_required(given: Mapping[str, Any]) -> None:
             continue
         if spec.required:
             raise ParameterError(spec.name, 'missing: a parameter file must give it')
-        if spec.required_if and given.get(spec.required_if[0]) == spec.required_if[1]:
-            raise ParameterError(spec.name, f'missing: a {spec.required_if[1]} transmission '
-                                            'needs it')
+        if spec.required_if and given.get(spec.required_if[0]) in spec.required_if[1:]:
+            kind = given[spec.required_if[0]]
+            raise ParameterError(spec.name, f'missing: a {kind} transmission needs it')
 
 
 def _source(exc: ParameterError, sources: Mapping[str, str], files: Sequence[str]) -> str:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.planar import PlanarFinger
 
 __all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PlaneSettings']
 
@@ -24,7 +25,10 @@ class FingerSettings:
 
     Attributes:
         name: Finger name (status name, topic and joint prefix).
-        finger: The validated finger model (m, rad, N m).
+        finger: The validated finger model (m, rad, N m); for a planar finger, the paper's
+            finger equivalent at its reference theta1
+            (:func:`~grasp_state_monitor.supervision.model.slice_finger`): its lengths,
+            distal joint range, friction and actuator.
         shape: Local object shape at the distal contact.
         proximal_joint: Name of the proximal joint (theta1) in the joint states.
         distal_joint: Name of the distal joint (theta2) in the joint states.
@@ -33,6 +37,10 @@ class FingerSettings:
         distal_frame: Expected header frame of distal contacts; '' accepts any.
         proximal_topic: Topic of the proximal contacts (as configured).
         distal_topic: Topic of the distal contacts (as configured).
+        planar: The planar finger (crank or gradient-table transmission), None for the
+            paper's finger. Its forces and predictions replace the paper's; its joint map
+            turns the robot's joint coordinates into theta1, theta2 and the input's effort
+            into Ta.
     """
 
     name: str
@@ -45,6 +53,7 @@ class FingerSettings:
     distal_frame: str = ''
     proximal_topic: str = ''
     distal_topic: str = ''
+    planar: PlanarFinger | None = None
 
     @classmethod
     def default(cls, name: str, finger: Finger,
@@ -92,11 +101,14 @@ class PlaneSettings:
         theta2_steps: Grid cells along theta2.
         cache_dir: Plane cache directory; '' for the default one
             (:func:`~grasp_state_monitor.core.plane.default_cache_dir`).
+        theta1_step: Largest theta1 step (rad) between the precomputed slices of a planar
+            finger's plane.
     """
 
     k2_steps: int = 200
     theta2_steps: int = 200
     cache_dir: str = ''
+    theta1_step: float = 0.1
 
 
 @dataclass(frozen=True)

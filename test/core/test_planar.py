@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import yaml
 
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'planar' / 'robotiq_2f85.yaml'
+ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 #: Coaxial reduction: the general formulas and the paper's agree to rounding (relative).
 REDUCTION_RTOL = 1e-12

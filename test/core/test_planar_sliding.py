@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import yaml
 
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'planar' / 'robotiq_2f85.yaml'
+ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 #: The two marches locate an event to these (rad, and relative to l1); the paper's march
 #: runs with 2048 samples here (at its default 256 it can be 1e-4 off near theta2 = 0, where
