@@ -499,15 +499,18 @@ class GraspStateMonitorNode(Node):
         size = int(self._config.image_size)
         stamp = self.get_clock().now().to_msg()
         for name, report in self._latest.items():
-            model = self._sup.fingers[name].model
-            base = render_plane_rgb(model.plane, size, size)
+            finger = self._sup.fingers[name]
+            model = finger.model
+            # A planar finger's slice nearest the live theta1 (its reference one before any).
+            plane = model.plane_at(finger.theta1)
+            base = render_plane_rgb(plane, size, size)
             path = predicted_path(model, report)
             points = np.column_stack(path) if path is not None else None
             end = None
             if math.isfinite(report.final_k2_over_l2) and math.isfinite(report.final_theta2):
                 end = (report.final_k2_over_l2, report.final_theta2)
             theta2 = report.theta2 if math.isfinite(report.theta2) else 0.0
-            image = overlay_state(base, model.plane, report.k2_over_l2, theta2, path=points,
+            image = overlay_state(base, plane, report.k2_over_l2, theta2, path=points,
                                   end=end)
             msg = Image(height=image.shape[0], width=image.shape[1], encoding='rgb8',
                         is_bigendian=0, step=3 * image.shape[1])

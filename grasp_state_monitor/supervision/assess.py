@@ -12,6 +12,8 @@ from typing import NamedTuple
 
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.planar_prediction import predict_planar
 from grasp_state_monitor.core.prediction import LivePredictor, Prediction
 from grasp_state_monitor.core.statics import contact_forces_at
 from grasp_state_monitor.supervision.join import ContactSample, JointSample
@@ -20,7 +22,8 @@ from grasp_state_monitor.supervision.settings import MonitorSettings
 
 __all__ = ['RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess', 'configured_torque',
            'contact_locations',
-           'estimate_rate', 'forces_and_prediction', 'near_frontier', 'time_to_event']
+           'estimate_rate', 'forces_and_prediction', 'near_frontier',
+           'planar_forces_and_prediction', 'time_to_event']
 
 #: Smoothing factor of the finite-difference rate (weight of the newest difference).
 RATE_SMOOTHING = 0.5
@@ -105,6 +108,29 @@ def forces_and_prediction(finger: Finger, predictor: LivePredictor, k1: float | 
     return f1, f2, predictor.predict_grasp(k1, k2, theta2, ta)
 
 
+def planar_forces_and_prediction(finger: PlanarFinger, radius: float, k1: float | None,
+                                 k2: float, theta1: float, theta2: float, ta: float
+                                 ) -> tuple[float, float, Prediction]:
+    """Return f1, f2 (N) and the exact prediction of a planar finger's grasp state.
+
+    The forces are :meth:`PlanarFinger.contact_forces` at the live (theta1, theta2) and Ta
+    (the generalised paper eq. 1-2, frictionless normal forces), with l1/2 standing in for a
+    missing k1 as for the paper's finger. With both contacts, f2 < 0 loses the distal contact
+    and f1, f2 >= 0 holds the grasp (paper eq. 5); otherwise the distal contact slides:
+    :func:`~grasp_state_monitor.core.planar_prediction.predict_planar`, which marches theta1
+    and theta2 together. A state where the chain does not assemble has NaN forces and loses
+    the distal contact. Units: m, rad, N m, N.
+    """
+    f1, f2 = (float(f) for f in finger.contact_forces(
+        k1 if k1 is not None else 0.5 * finger.l1, k2, theta1, theta2, torque=ta))
+    if k1 is not None or not math.isfinite(f2):
+        if not f2 >= 0.0:
+            return f1, f2, Prediction(Outcome.DISTAL_CONTACT_LOST, k2, theta2, 0.0, 0)
+        if f1 >= 0.0:
+            return f1, f2, Prediction(Outcome.STABLE_TWO_CONTACT, k2, theta2, 0.0, 0)
+    return f1, f2, predict_planar(finger, theta1, k2, theta2, ta, radius)
+
+
 def time_to_event(prediction: Prediction, rate: float | None, rest_travel: float) -> float:
     """Time (s) until the predicted end: ``travel / |d theta1/dt|``.
 
@@ -120,17 +146,17 @@ def time_to_event(prediction: Prediction, rate: float | None, rest_travel: float
 
 
 def near_frontier(model: FingerModel, prediction: Prediction, held: bool, k2: float,
-                  theta2: float, monitor: MonitorSettings) -> bool:
+                  theta2: float, monitor: MonitorSettings, theta1: float = math.nan) -> bool:
     """Frontier test of a resting distal-only grasp (O(1) on the plane).
 
     True when the grasp is not held, ends stable but not by friction within ``rest_travel``,
     and a plane cell within ``frontier_margin`` cells of (k2 (m), theta2 (rad)) has a
-    non-stable outcome.
+    non-stable outcome (on the theta1 slice nearest ``theta1`` (rad), planar fingers).
     """
     outcome = prediction.outcome
     return (not held and outcome in _STABLE and prediction.travel <= monitor.rest_travel
             and outcome is not Outcome.STABLE_FRICTION
-            and model.near_unstable(k2, theta2, monitor.frontier_margin))
+            and model.near_unstable(k2, theta2, monitor.frontier_margin, theta1))
 
 
 class Assessment(NamedTuple):
@@ -161,7 +187,7 @@ class Assessment(NamedTuple):
 
 def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: float,
            theta2: float, forces: tuple[float, float, Prediction],
-           rate: float | None) -> Assessment:
+           rate: float | None, theta1: float = math.nan) -> Assessment:
     """Assess a grasp state from its forces and prediction (:func:`forces_and_prediction`).
 
     Args:
@@ -172,13 +198,15 @@ def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: f
         theta2: Distal joint angle (rad).
         forces: ``(f1 (N), f2 (N), prediction)``.
         rate: d theta1/dt (rad/s), None if unknown.
+        theta1: Proximal joint angle (rad): the plane slice of a planar finger.
     """
     f1, f2, prediction = forces
     held = k1 is not None and f1 >= 0.0 and f2 >= 0.0
     return _tuple_new(Assessment, (k1, k2, f1, f2, prediction, held,
                                    prediction.travel <= monitor.rest_travel,
                                    time_to_event(prediction, rate, monitor.rest_travel),
-                                   near_frontier(model, prediction, held, k2, theta2, monitor)))
+                                   near_frontier(model, prediction, held, k2, theta2, monitor,
+                                                 theta1)))
 
 
 #: Builds an :class:`Assessment` from its values in order without the Python-level

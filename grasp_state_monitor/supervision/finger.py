@@ -17,6 +17,7 @@ import math
 import threading
 from typing import Any
 
+from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.prediction import LivePredictor, Prediction
 from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
@@ -26,6 +27,7 @@ from grasp_state_monitor.supervision.assess import (
     contact_locations,
     estimate_rate,
     forces_and_prediction,
+    planar_forces_and_prediction,
 )
 from grasp_state_monitor.supervision.checks import (
     contact_problem,
@@ -115,6 +117,12 @@ class FingerSupervisor:
         return self._model
 
     @property
+    def theta1(self) -> float:
+        """theta1 (rad) of the newest accepted joint sample, NaN before the first one."""
+        joints = self._joints
+        return joints[-1].theta1 if joints else math.nan
+
+    @property
     def predictor(self) -> LivePredictor | None:
         """The exact predictor of the current model's slides (None before the first one)."""
         return self._predictor
@@ -181,6 +189,10 @@ class FingerSupervisor:
                   now_s: float | None = None) -> list[InputProblem]:
         """Accept a joint sample: theta1, theta2 (rad), d theta1/dt (rad/s), effort (N m).
 
+        For a planar finger these are the robot's joint coordinates, position and velocity of
+        the proximal and distal joints and the input joint's effort, turned into the paper's
+        angles by the finger's joint map (``theta = sign q + offset``, Ta = sign x effort).
+
         ``theta1_rate`` None (or NaN) means "not measured": the rate is then estimated by a
         finite difference of theta1. ``effort`` is the actuator joint's effort, None if not
         given. The sample is dropped, and a problem returned, if an angle is not finite,
@@ -190,6 +202,10 @@ class FingerSupervisor:
         ahead of the clock ``now_s`` (s; None skips that check) or older than the last
         accepted one.
         """
+        planar = self._model.planar
+        if planar is not None:
+            theta1, theta2, theta1_rate, effort = _paper_joints(
+                planar, theta1, theta2, theta1_rate, effort)
         stream = self._joints
         last = stream[-1] if stream else None
         if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
@@ -203,12 +219,19 @@ class FingerSupervisor:
         rate = estimate_rate(last, stamp_s, theta1, theta1_rate, self.monitor.joint_timeout)
         self._joints.append(JointSample(stamp_s, theta1, theta2, rate))
         trim(self._joints, history_span(self.monitor))
-        if effort is not None:
-            self.on_effort(stamp_s, effort)
+        if effort is not None and math.isfinite(effort):
+            self._effort = (stamp_s, effort)
         return []
 
     def on_effort(self, stamp_s: float, effort: float) -> None:
-        """Accept an actuator effort sample (N m), e.g. from a message without finger joints."""
+        """Accept an actuator effort sample (N m), e.g. from a message without finger joints.
+
+        A planar finger's effort is that of its input joint: Ta = sign x effort
+        (:meth:`~grasp_state_monitor.core.planar.JointMap.torque`).
+        """
+        planar = self._model.planar
+        if planar is not None:
+            effort = planar.input_map.sign * effort
         if math.isfinite(effort):
             self._effort = (stamp_s, effort)
 
@@ -328,17 +351,24 @@ class FingerSupervisor:
         mon = self.monitor
         finger = model.finger
         k1, k2 = contact_locations(finger, prox, dist)
+        planar = model.planar
         if known is None:
-            known = forces_and_prediction(finger, self._live_predictor(model), k1, k2,
-                                          joints.theta2, torque[0])
+            if planar is None:
+                known = forces_and_prediction(finger, self._live_predictor(model), k1, k2,
+                                              joints.theta2, torque[0])
+            else:
+                shape = model.shape
+                radius = shape.radius if shape.kind == 'circle' else 0.0
+                known = planar_forces_and_prediction(planar, radius, k1, k2, joints.theta1,
+                                                     joints.theta2, torque[0])
             self._memo = (key, known)
-        a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate)
+        a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate, joints.theta1)
         pred = a.prediction
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)
         memo = self._advice
         rec = memo.get(now_s, mon.recommendation_period, str(pred.outcome), finger,
-                       model.shape, k2, joints.theta2, torque[0], k1)
+                       model.shape, k2, joints.theta2, torque[0], k1, planar, joints.theta1)
         message = describe(a, finger.l2, mon.frontier_margin, memo.advice)
         ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)
         return grasp_report(self.name, now_s, t, joints, a, level, finger.l2, torque,
@@ -352,6 +382,15 @@ class FingerSupervisor:
                 predictor.shape is not model.shape):
             predictor = self._predictor = LivePredictor(model.finger, model.shape)
         return predictor
+
+
+def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None,
+                  effort: float | None) -> tuple[float, float, float | None, float | None]:
+    """Map robot joint coordinates (rad, rad/s, N m) to theta1, theta2, d theta1/dt, Ta."""
+    m1, m2 = planar.proximal_map, planar.distal_map
+    return (m1.sign * q1 + m1.offset, m2.sign * q2 + m2.offset,
+            None if rate is None else m1.sign * rate,
+            None if effort is None else planar.input_map.sign * effort)
 
 
 def _far_ahead(sample: JointSample | ContactSample, now_s: float | None) -> bool:

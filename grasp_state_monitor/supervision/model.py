@@ -186,6 +186,7 @@ class FingerModel:
         self.planar = planar
         self.slices = slices or ((math.nan, plane),)
         self._planes = [p for _, p in self.slices]
+        self._ref = next((i for i, p in enumerate(self._planes) if p is plane), 0)
         first, last = self.slices[0][0], self.slices[-1][0]
         self._s0 = first
         self._sscale = (len(self.slices) - 1) / (last - first) if len(self.slices) > 1 else 0.0
@@ -207,10 +208,12 @@ class FingerModel:
         return text
 
     def slice_index(self, theta1: float) -> int:
-        """Index of the slice nearest ``theta1`` (rad), clamped; 0 for one slice or NaN. O(1)."""
+        """Index of the slice nearest ``theta1`` (rad), clamped; NaN: the reference one. O(1)."""
         x = (theta1 - self._s0) * self._sscale + 0.5
         last = len(self._planes) - 1
-        return int(x) if 0.0 < x < last + 1 else (last if x >= last + 1 else 0)
+        if 0.0 < x < last + 1:
+            return int(x)
+        return last if x >= last + 1 else (0 if x <= 0.0 else self._ref)
 
     def plane_at(self, theta1: float) -> GraspPlane:
         """Return the plane of the slice nearest ``theta1`` (rad) (a paper finger: its plane)."""
@@ -234,7 +237,7 @@ class FingerModel:
 
         On the slice nearest ``theta1`` (rad) for a planar finger.
         """
-        index = self.slice_index(theta1) if len(self._planes) > 1 else 0
+        index = self.slice_index(theta1)
         mask = self._masks.get((index, margin))
         if mask is None:
             mask = self._build_mask(index, margin)

@@ -94,6 +94,8 @@ PLANE_STEPS_MAX = 1000
 MAX_NAME_CHARS = 100
 MAX_VALUE_CHARS = 60
 MAX_REASON_CHARS = 300
+#: Largest magnitude of a planar finger's signed lengths (pivot, surface offsets; m).
+LENGTH_MAX = 1e6
 #: Largest actuation torque (N m): far above any finger, far below an overflow of the forces.
 TORQUE_MAX = 1e6
 
@@ -307,10 +309,10 @@ def _transmission_specs(m: str) -> list[ParamSpec]:
                   'joint range (rad)', required_if=(kind, 'table', 'gradient_table')),
         ParamSpec(f'{t}R_samples', 'double_array', [-0.3, -0.3],
                   'Table: transmission factor R at each theta2 sample', required_if=table),
-        _double(f'{t}pivot_x', 0.0, 'Crank: palm-frame x of the crank pivot A (m)', None,
-                required_if=crank),
-        _double(f'{t}pivot_y', 0.0, 'Crank: palm-frame y of the crank pivot A (m)', None,
-                required_if=crank),
+        _double(f'{t}pivot_x', 0.0, 'Crank: palm-frame x of the crank pivot A (m)',
+                -LENGTH_MAX, LENGTH_MAX, required_if=crank),
+        _double(f'{t}pivot_y', 0.0, 'Crank: palm-frame y of the crank pivot A (m)',
+                -LENGTH_MAX, LENGTH_MAX, required_if=crank),
         _int(f'{t}branch', -1, 'Crank: assembly branch, -1 or 1 (P1 right or left of A->C)',
              -1, 1),
         _double(f'{t}input_min', -two_pi, 'Crank, gradient_table: lower travel limit of the '
@@ -353,7 +355,8 @@ def _planar_specs(m: str) -> list[ParamSpec]:
         s = f'{m}surfaces.{phalanx}.'
         specs += [
             _double(f'{s}offset', 0.0, f'Planar finger: distance of the {phalanx} contact '
-                    'surface from the joint axis, positive on the object side (m)', None),
+                    'surface from the joint axis, positive on the object side (m)',
+                    -LENGTH_MAX, LENGTH_MAX),
             _double(f'{s}angle', 0.0, f'Planar finger: inclination of the {phalanx} contact '
                     "surface to the phalanx's x axis (rad), within (-pi/2, pi/2)",
                     -math.pi / 2, math.pi / 2),

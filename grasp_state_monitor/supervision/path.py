@@ -18,8 +18,8 @@ def predicted_path(model: FingerModel, report: FingerReport,
     """Contact trajectory from the report's state to its predicted end, for the plane image.
 
     Samples the trajectory of the state's contact family (paper eq. 14 for a point and a
-    line's vertex, eq. 16-17 for a circle) between the parameters beta of the state and of the
-    predicted end.
+    line's vertex, eq. 16-17 for a circle; a planar finger's offset pad as a circle) between
+    the parameters beta of the state and of the predicted end.
 
     Returns:
         ``(k2_over_l2, theta2)`` arrays (rad), or None without a slide to draw.
@@ -30,9 +30,16 @@ def predicted_path(model: FingerModel, report: FingerReport,
         return None
     finger = model.finger
     radius = model.shape.radius if model.shape.kind == 'circle' else 0.0
-    fam = ContactFamily(finger.l1, radius)
     k2 = np.array([report.k2_over_l2, report.final_k2_over_l2]) * finger.l2
     th = np.array([report.theta2, report.final_theta2])
+    planar = model.planar
+    if planar is not None:
+        # The offset, inclined pad's trajectory (PlanarFinger.contact_family).
+        dc, beta = planar.trajectory(k2, th, radius)
+        betas = np.linspace(beta[0], beta[1], samples)
+        pk2, pth = planar.trajectory_state(np.full(samples, dc[0]), betas, radius)
+        return np.clip(pk2 / finger.l2, 0.0, 1.0), pth
+    fam = ContactFamily(finger.l1, radius)
     dc, beta = fam.to_param(k2, th)
     betas = np.linspace(beta[0], beta[1], samples)
     pk2, pth = fam.to_state(np.full(samples, dc[0]), betas)

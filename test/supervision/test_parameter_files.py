@@ -65,7 +65,8 @@ def test_every_shipped_config_loads_as_written(path: Path):
     assert settings.finger.theta2_min == pytest.approx(float(model.get('theta2_min', 0.0)))
     assert settings.finger.theta2_max == pytest.approx(
         float(model.get('theta2_max', math.pi / 2)))
-    assert settings.finger.transmission.to_mapping()['type'] == model['transmission']['type']
+    described = settings.planar if settings.planar is not None else settings.finger
+    assert described.transmission.to_mapping()['type'] == model['transmission']['type']
     assert settings.shape.kind == section.get('contact', {}).get('shape', 'point')
     flat = parameters.flatten_parameters(model, f'{names[0]}.model.')
     assert {k: config.values[k] for k in flat} == pytest.approx(flat)
@@ -216,9 +217,11 @@ def test_table_says_what_a_file_must_give():
     rows = {row[0]: row for row in parameters.table_rows()}
     assert rows['<finger>.model.l1'][3] == '> 0; required in a parameter file'
     assert rows['<finger>.model.transmission.type'][3] == (
-        'one of: linkage, tendon, table; required in a parameter file')
+        'one of: linkage, tendon, table, crank, gradient_table; required in a parameter file')
     assert rows['<finger>.model.transmission.r1'][3] == (
         '> 0; required in a parameter file when model.transmission.type = tendon')
+    assert rows['<finger>.model.transmission.a'][3] == (
+        '> 0; required in a parameter file when model.transmission.type = linkage or crank')
     assert 'required' not in rows['<finger>.model.friction'][3]
 
 

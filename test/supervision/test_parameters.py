@@ -7,6 +7,7 @@ from pathlib import Path
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.parameters import (
     check_value,
@@ -24,6 +25,12 @@ CONFIG = Path(__file__).resolve().parents[2] / 'config'
 
 def set1() -> dict[str, object]:
     return parameters.read_parameters_file(CONFIG / 'set1.yaml')
+
+
+def _robotiq_model() -> dict:
+    path = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
+    params = yaml.safe_load(path.read_text())['grasp_state_monitor']['ros__parameters']
+    return params['right']['model']
 
 
 def _flat_keys(mapping: dict, prefix: str = '') -> set[str]:
@@ -65,6 +72,11 @@ def test_every_field_of_the_finger_mapping_is_a_parameter() -> None:
     model_names = {n[len('finger.model.'):] for n in values if n.startswith('finger.model.')}
     fields = _flat_keys(finger.to_mapping())
     fields |= {'transmission.' + k for k in ('r1', 'r2', 'theta2_samples', 'R_samples')}
+    # A planar finger's fields: a crank's and a gradient table's, springs, surfaces, joint map.
+    planar = PlanarFinger.from_mapping(_robotiq_model())
+    fields |= _flat_keys(planar.to_mapping()) - {'spring'}
+    fields |= {'transmission.' + k for k in ('theta1_samples', 'theta_a_samples',
+                                             'ga1_samples', 'ga2_samples')}
     assert fields == model_names
     for which in ('radius', 'length', 'shape'):
         assert f'finger.contact.{which}' in values
