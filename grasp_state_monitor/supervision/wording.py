@@ -35,12 +35,16 @@ _ENDS = {
     Outcome.STABLE_JOINT_LIMIT: 'is stopped by the distal joint limit',
     Outcome.STABLE_FRICTION: 'is then held by friction',
     Outcome.STABLE_TWO_CONTACT: 'reaches the distal joint and rests on both phalanges',
+    Outcome.STABLE_TRANSMISSION_STOP: 'is stopped by the transmission stop',
+    Outcome.STABLE_INPUT_LIMIT: 'is stopped where the input reaches the end of its travel',
 }
 _RESTS = {
     Outcome.STABLE_EQUILIBRIUM: 'object at rest on the equilibrium locus',
     Outcome.STABLE_JOINT_LIMIT: 'object at rest against the distal joint limit',
     Outcome.STABLE_FRICTION: 'object held by friction',
     Outcome.STABLE_TWO_CONTACT: 'object at rest against both phalanges',
+    Outcome.STABLE_TRANSMISSION_STOP: 'object at rest, the transmission on its stop',
+    Outcome.STABLE_INPUT_LIMIT: 'object at rest, the input at the end of its travel',
 }
 
 
