@@ -10,6 +10,12 @@ output option it prints a short table::
     grasp-state-plane --config config/set1.yaml --theta2-min -1.2 --theta2-max 3 --png set1.png
     grasp-state-plane --config config/example_finger.yaml --contact line --length 0.01 \\
         --csv plane.csv
+    grasp-state-plane --config config/robotiq_2f85.yaml --theta1 0.3 --png slice.png
+
+A planar finger's plane depends on theta1: the command computes the slice at ``--theta1``
+(rad), by default the middle of the proximal joint range
+(:func:`~grasp_state_monitor.supervision.model.reference_theta1`), with
+:func:`~grasp_state_monitor.supervision.model.slice_plane` (not cached).
 
 Units: lengths in the finger's unit (m for a real finger), angles in radians, torques in
 N m, forces in N. Bad input is reported on stderr with exit code 2, naming the option (or
@@ -31,13 +37,17 @@ from typing import Any
 from grasp_state_monitor.core import statics
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.plane import GraspPlane
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.model import reference_theta1, slice_plane
 from grasp_state_monitor.supervision.supervisor import FingerSettings
 import numpy as np
+from numpy.typing import NDArray
 
-__all__ = ['CSV_HEADER', 'build_parser', 'main', 'plane_summary', 'write_csv']
+__all__ = ['CSV_HEADER', 'build_parser', 'main', 'planar_angles', 'plane_summary',
+           'write_csv']
 
 PROG = 'grasp-state-plane'
 CSV_HEADER = ('k2_over_l2', 'theta2_rad', 'f1', 'f2', 'outcome')
@@ -64,7 +74,11 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument('--theta2-max', type=float, metavar='B', help='upper distal joint limit (rad)')
     g.add_argument('--torque', type=float, metavar='TA', help='actuation torque Ta (N m)')
     g.add_argument('--k1', type=float, metavar='K1',
-                   help='proximal contact location for the f1 values (m; default l1/2)')
+                   help='proximal contact location for the f1 values (m; default l1/2; '
+                        "the paper's fingers only)")
+    g.add_argument('--theta1', type=float, metavar='RAD',
+                   help='planar finger: the theta1 slice (rad; default the middle of the '
+                        'proximal joint range)')
     g = p.add_argument_group('grid')
     top = parameters.PLANE_STEPS_MAX
     g.add_argument('--k2-steps', type=int, default=400, metavar='N',
@@ -157,9 +171,42 @@ def _shape(args: argparse.Namespace, settings: FingerSettings, finger: Finger) -
     return shape
 
 
+def _planar(args: argparse.Namespace, planar: PlanarFinger) -> tuple[PlanarFinger, float]:
+    """Return the planar finger with the overrides applied and the slice's theta1 (rad)."""
+    if args.k1 is not None:
+        raise _OptionError("--k1: applies only to the paper's fingers (a planar finger's f1 "
+                           'is given at l1/2)')
+    if args.contact == 'line':
+        raise _OptionError("--contact: a planar finger takes 'point' or 'circle' (got 'line')")
+    mapping = planar.to_mapping()
+    for key in ('theta2_min', 'theta2_max'):
+        if getattr(args, key) is not None:
+            mapping[key] = getattr(args, key)
+    if args.torque is not None:
+        _with_torque(Finger.from_mapping({'l1': 1, 'l2': 1, 'transmission': {
+            'type': 'tendon', 'r1': 1, 'r2': 1}}), args.torque)  # the same rule
+        mapping['actuator']['torque'] = args.torque
+        act = mapping['actuator']
+        act['torque_min'] = min(act['torque_min'], args.torque)
+        act['torque_max'] = max(act['torque_max'], args.torque)
+    try:
+        planar = PlanarFinger.from_mapping(mapping)
+    except FingerConfigError as exc:
+        raise _OptionError(f'--theta2-min/--theta2-max: {exc}') from None
+    theta1 = reference_theta1(planar) if args.theta1 is None else args.theta1
+    if not planar.theta1_min <= theta1 <= planar.theta1_max:
+        raise _OptionError(f'--theta1: must lie in the proximal joint range '
+                           f'[{planar.theta1_min:.4g}, {planar.theta1_max:.4g}] rad '
+                           f'(got {theta1:g})')
+    return planar, theta1
+
+
 def _finger_and_shape(args: argparse.Namespace) -> tuple[str, Finger, ContactShape]:
     _check_grid(args)
     settings = _settings(args)
+    if settings.planar is None and args.theta1 is not None:
+        raise _OptionError('--theta1: applies only to a planar finger (transmission crank '
+                           'or gradient_table)')
     finger = _with_torque(_with_limits(settings.finger, args), args.torque)
     if args.k1 is not None and not 0.0 < args.k1 <= finger.l1:
         raise _OptionError(f'--k1: k1 = {args.k1:g} must lie on the proximal phalanx '
@@ -172,8 +219,36 @@ def _finite(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
+def _roots(theta: NDArray[np.float64], values: NDArray[np.float64]) -> list[float]:
+    """Angles (rad) where ``values`` changes sign between samples, linearly interpolated."""
+    v0, v1 = values[:-1], values[1:]
+    with np.errstate(invalid='ignore'):
+        idx = np.nonzero(np.isfinite(v0) & np.isfinite(v1) & (v0 * v1 < 0.0))[0]
+    return [float(theta[i] - v0[i] * (theta[i + 1] - theta[i]) / (v1[i] - v0[i]))
+            for i in idx]
+
+
+def planar_angles(planar: PlanarFinger, theta1: float,
+                  torque: float) -> tuple[list[float], list[float]]:
+    """Return a planar finger's f2 = 0 angles over [-pi, pi] and its degeneracy angles.
+
+    At the slice theta1 (rad) and Ta (N m): f2 = tau2 / J22 vanishes with tau2 (the
+    generalised paper eq. 1-2, hyperflexion/hyperextension), and the equilibrium locus has
+    no solution where tau1 = tau2 (the generalised eq. 15); the degeneracy angles are given
+    in the distal joint range. Both where the chain assembles.
+    """
+    theta = np.linspace(-math.pi, math.pi, 7201)
+    tau2 = np.asarray(planar.joint_torques(np.full_like(theta, theta1), theta, torque)[1],
+                      dtype=float)
+    inside = theta[(theta >= planar.theta2_min) & (theta <= planar.theta2_max)]
+    t1, t2 = (np.asarray(t, dtype=float) for t in
+              planar.joint_torques(np.full_like(inside, theta1), inside, torque))
+    return _roots(theta, tau2), _roots(inside, t1 - t2)
+
+
 def plane_summary(plane: GraspPlane, config: str, finger_name: str,
-                  compute_time_s: float) -> dict[str, Any]:
+                  compute_time_s: float, planar: PlanarFinger | None = None,
+                  theta1: float | None = None) -> dict[str, Any]:
     """JSON-ready summary of a plane (angles in rad, e/l2 unitless, time in s).
 
     Keys: ``config``, ``finger``, ``contact``, ``grid``, ``fractions`` (every outcome),
@@ -181,12 +256,17 @@ def plane_summary(plane: GraspPlane, config: str, finger_name: str,
     (f2 = 0 over [-pi, pi]), ``in_joint_range`` (those of them inside the joint range),
     ``degeneracy_angles_rad`` (eq. 15, in the joint range), ``equilibrium_max_over_l2``
     (largest e/l2 over the joint range, None if the locus is nowhere defined),
-    ``paradox_points`` ([k2/l2, theta2] pairs) and ``compute_time_s``.
+    ``paradox_points`` ([k2/l2, theta2] pairs) and ``compute_time_s``. For a planar finger
+    (``planar``, slice ``theta1`` rad) the angles are :func:`planar_angles` and the grid
+    holds ``theta1_rad``; no paradox points are given.
     """
     finger = plane.finger
     lo, hi = finger.theta2_min, finger.theta2_max
-    loss = statics.distal_loss_angles(finger, plane.torque)
-    degenerate = statics.degeneracy_angles(finger, plane.torque)
+    if planar is not None and theta1 is not None:
+        loss, degenerate = planar_angles(planar, theta1, plane.torque)
+    else:
+        loss = statics.distal_loss_angles(finger, plane.torque)
+        degenerate = statics.degeneracy_angles(finger, plane.torque)
     e = np.asarray(plane.equilibrium, dtype=float)
     e = e[np.isfinite(e)]
     return {
@@ -200,6 +280,7 @@ def plane_summary(plane: GraspPlane, config: str, finger_name: str,
             'theta2_max_rad': hi,
             'k1': plane.k1,
             'torque': plane.torque,
+            **({'theta1_rad': theta1} if planar is not None else {}),
         },
         'fractions': plane.fractions(),
         'positive_fraction': plane.positive_fraction(),
@@ -281,10 +362,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         _check_args(parser, args)
     except SystemExit as exc:  # argparse has printed its message on stderr
         return exc.code if isinstance(exc.code, int) else 2
+    planar: PlanarFinger | None = None
+    theta1: float | None = None
     try:
         name, finger, shape = _finger_and_shape(args)
+        settings = _settings(args)
         start = time.perf_counter()
-        if args.no_cache:
+        if settings.planar is not None:
+            planar, theta1 = _planar(args, settings.planar)
+            plane = slice_plane(planar, shape, theta1, args.k2_steps, args.theta2_steps)
+        elif args.no_cache:
             plane = GraspPlane.compute(finger, shape, args.k2_steps, args.theta2_steps, args.k1)
         else:
             plane = GraspPlane.load_or_compute(finger, shape, args.k2_steps, args.theta2_steps,
@@ -293,7 +380,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (FingerConfigError, ValueError) as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
-    summary = plane_summary(plane, args.config, name, elapsed)
+    summary = plane_summary(plane, args.config, name, elapsed, planar, theta1)
     target = None
     try:
         if args.csv:
@@ -314,7 +401,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     elif not (args.csv or args.png):
         from grasp_state_monitor.viz.plotting import finger_summary
 
-        _print_table(summary, finger_summary(finger, shape))
+        description = finger_summary(finger, shape)
+        if theta1 is not None:
+            description = f'planar finger, slice theta1 = {theta1:.4g} rad; ' + description
+        _print_table(summary, description)
     return 0
 
 

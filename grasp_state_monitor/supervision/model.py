@@ -13,6 +13,7 @@ middle of the theta1 range (:func:`reference_theta1`), shown before any joint st
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import math
@@ -149,10 +150,36 @@ def slice_plane(finger: PlanarFinger, shape: ContactShape, theta1: float, k2_ste
         return np.where(np.isfinite(e) & (e >= 0.0), e, np.nan)
 
     low, high = locus(-mu), locus(mu)
+    e = locus(0.0)
     return GraspPlane(ref, shape, 0.5 * l1, ta, u, th, np.asarray(f1, float),
-                      np.asarray(f2, float), outcome, curve, locus(0.0),
-                      np.fmin(low, high), np.fmax(low, high), np.zeros(curve.size, bool),
-                      np.zeros((0, 2)))
+                      np.asarray(f2, float), outcome, curve, e,
+                      np.fmin(low, high), np.fmax(low, high),
+                      _attractive(finger, theta1, curve, e, radius), np.zeros((0, 2)))
+
+
+def _attractive(finger: PlanarFinger, theta1: float, curve: NDArray[np.float64],
+                e: NDArray[np.float64], radius: float,
+                samples: int = SLICE_SUBGRID) -> NDArray[np.bool_]:
+    """Whether the locus e / l2 attracts the sliding state, at each curve sample.
+
+    Judged at ``samples`` points of the locus inside the phalanx (nearest one held between
+    them): attractive where the frictionless predictions from both sides, 2 % of l2 off the
+    locus, end on it (STABLE_EQUILIBRIUM).
+    """
+    out = np.zeros(curve.size, dtype=bool)
+    on = np.nonzero(np.isfinite(e) & (e > 0.04) & (e < 0.96))[0]
+    if on.size == 0:
+        return out
+    smooth = dataclasses.replace(finger, friction=0.0)
+    picks = on[np.linspace(0, on.size - 1, min(samples, on.size)).round().astype(int)]
+    verdict = []
+    for i in picks:
+        ends = [predict_planar(smooth, theta1, float((e[i] + d) * finger.l2), float(curve[i]),
+                               radius=radius).outcome for d in (-0.02, 0.02)]
+        verdict.append(all(o is Outcome.STABLE_EQUILIBRIUM for o in ends))
+    nearest = np.abs(on[:, None] - picks[None, :]).argmin(axis=1)
+    out[on] = np.asarray(verdict)[nearest]
+    return out
 
 
 class FingerModel:
