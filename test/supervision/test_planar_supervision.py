@@ -1,0 +1,153 @@
+"""Supervision of a planar finger (the 2F-85): joint map, forces, prediction, advice, slices."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+from grasp_state_monitor.core.advisor import Margin
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.planar_prediction import predict_planar
+from grasp_state_monitor.supervision.advice import recommend_planar_torque
+from grasp_state_monitor.supervision.assess import planar_forces_and_prediction
+from grasp_state_monitor.supervision.model import (
+    build_model,
+    reference_theta1,
+    theta1_slices,
+)
+from grasp_state_monitor.supervision.parameters import config_from_files
+from grasp_state_monitor.supervision.path import predicted_path
+from grasp_state_monitor.supervision.settings import PlaneSettings
+from grasp_state_monitor.supervision.supervisor import (
+    ContactRecord,
+    JointStateRecord,
+    Supervisor,
+)
+import numpy as np
+import pytest
+
+CONFIG = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
+NAMES = ['right_driver_joint', 'right_spring_link_joint', 'right_follower_joint']
+#: Small planes of two slices (the outcomes are the exact predictions, not the plane's).
+COARSE = {'plane.k2_steps': 20, 'plane.theta2_steps': 20, 'plane.theta1_step': 1.2}
+# A distal-only start in encompassing mode that slides to the equilibrium locus, frictionless.
+START = (0.097, 0.0200, 0.525, 0.5)
+
+
+@pytest.fixture(scope='module')
+def frictionless() -> Supervisor:
+    config = config_from_files([CONFIG], {**COARSE, 'right.model.friction': 0.0})
+    return Supervisor(config.monitor)
+
+
+def feed(sup: Supervisor, t: float, q: tuple[float, float], effort: float, x1: float,
+         x2: float, rate: float | None = None):
+    sup.on_contact('right', 'proximal', ContactRecord(t, x1), t)
+    sup.on_contact('right', 'distal', ContactRecord(t, x2), t)
+    velocities = [] if rate is None else [0.0, rate, 0.0]
+    update = sup.on_joint_state(JointStateRecord(NAMES, [0.3, *q], velocities,
+                                                 [effort, 0.0, 0.0], t), t)
+    return update.reports['right']
+
+
+def test_slices_cover_the_theta1_range_and_the_live_theta1_picks_one() -> None:
+    config = config_from_files([CONFIG], {**COARSE, 'plane.theta1_step': 0.4})
+    model = Supervisor(config.monitor).fingers['right'].model
+    planar = model.planar
+    thetas = [t for t, _ in model.slices]
+    assert thetas == pytest.approx(theta1_slices(planar, 0.4).tolist())
+    assert thetas[0] == planar.theta1_min and thetas[-1] == planar.theta1_max
+    assert np.diff(thetas).max() <= 0.4
+    step = np.diff(thetas)[0]
+    for i, t in enumerate(thetas):
+        assert model.plane_at(t) is model.slices[i][1]
+        assert model.plane_at(t + 0.4 * step) is model.slices[i][1]
+        assert model.plane_at(t - 0.6 * step) is model.slices[max(i - 1, 0)][1]
+    assert model.plane_at(-10.0) is model.slices[0][1]
+    assert model.plane_at(10.0) is model.slices[-1][1]
+    ref = min(thetas, key=lambda t: abs(t - reference_theta1(planar)))
+    assert model.plane_at(math.nan) is model.plane is model.slices[thetas.index(ref)][1]
+    # The slices differ: what lies beyond the stop and the travel moves with theta1.
+    assert not np.array_equal(model.slices[0][1].outcome, model.slices[-1][1].outcome)
+    assert model.describe() == f'20 x 20 cells, point, {len(thetas)} theta1 slices'
+
+
+def test_distal_only_state_is_the_planar_prediction_at_the_live_torque(frictionless) -> None:
+    sup = frictionless
+    sup.reset()
+    planar = sup.fingers['right'].model.planar
+    th1, k2, th2, ta = START
+    report = feed(sup, 1.0, (th1, th2), ta, math.nan, k2, rate=0.5)
+    expected = predict_planar(planar, th1, k2, th2, ta)
+    assert report.outcome == expected.outcome.value == 'STABLE_EQUILIBRIUM'
+    assert (report.actuator_torque, report.actuator_torque_source) == (ta, 'live')
+    f1, f2 = planar.contact_forces(0.5 * planar.l1, k2, th1, th2, torque=ta)
+    assert (report.f1, report.f2) == pytest.approx((float(f1), float(f2)))
+    assert report.final_theta2 == pytest.approx(expected.final_theta2)
+    assert report.travel == pytest.approx(expected.travel)
+    assert report.time_to_event == pytest.approx(expected.travel / 0.5)
+    assert report.level.name == 'WARN'                # a slide before it rests
+    path = predicted_path(sup.fingers['right'].model, report)
+    assert path is not None
+    assert path[0][0] == pytest.approx(k2 / planar.l2)
+    assert path[1][0] == pytest.approx(th2) and path[1][-1] == pytest.approx(
+        expected.final_theta2)
+    # Without a live effort (or a non-positive one) the configured torque applies.
+    report = feed(sup, 1.1, (th1, th2), -1.0, math.nan, k2)
+    assert (report.actuator_torque, report.actuator_torque_source) == (1.25, 'configured')
+
+
+def test_two_contacts_hold_or_lose_the_distal_contact() -> None:
+    config = config_from_files([CONFIG], COARSE)
+    planar = config.monitor.fingers[0].planar
+    th1, k2, th2, ta = START
+    f1, f2, held = planar_forces_and_prediction(planar, 0.0, 0.03, k2, th1, th2, ta)
+    assert f1 >= 0.0 and f2 >= 0.0 and held.outcome is Outcome.STABLE_TWO_CONTACT
+    assert held.travel == 0.0
+    # Against a large opening spring preload the distal force turns negative.
+    pulled = dataclasses.replace(planar, distal_spring=dataclasses.replace(
+        planar.distal_spring, stiffness=5.0, rest_angle=-1.0))
+    f1, f2, lost = planar_forces_and_prediction(pulled, 0.0, 0.03, k2, th1, th2, ta)
+    assert f2 < 0.0 and lost.outcome is Outcome.DISTAL_CONTACT_LOST
+    # Distal only: the prediction marches the slide.
+    _, _, slide = planar_forces_and_prediction(planar, 0.0, None, k2, th1, th2, ta)
+    assert slide == predict_planar(planar, th1, k2, th2, ta)
+
+
+def test_joint_map_turns_robot_coordinates_into_the_papers_angles(tmp_path: Path) -> None:
+    overrides = {**COARSE, 'right.model.joint_map.distal.sign': -1,
+                 'right.model.joint_map.distal.offset': 0.1,
+                 'right.model.joint_map.input.sign': -1}
+    sup = Supervisor(config_from_files([CONFIG], overrides).monitor)
+    planar = sup.fingers['right'].model.planar
+    th1, k2, th2, ta = START
+    q2 = -(th2 - 0.1)                                   # theta2 = -q2 + 0.1
+    report = feed(sup, 1.0, (th1, q2), -ta, math.nan, k2)
+    assert report.theta2 == pytest.approx(th2)
+    assert (report.actuator_torque, report.actuator_torque_source) == (ta, 'live')
+    assert report.outcome == predict_planar(planar, th1, k2, th2, ta).outcome.value
+
+
+def test_planar_advice_is_the_torque_only() -> None:
+    config = config_from_files([CONFIG], COARSE)
+    settings = config.monitor.fingers[0]
+    planar = settings.planar
+    th1, k2, th2, ta = START
+    rec = recommend_planar_torque(planar, settings.shape, None, k2, th1, th2, ta)
+    assert rec.outcome.is_stable and rec.torque == ta and rec.stiffness is None
+    assert rec.message == f'{rec.outcome.value}: no change needed (Ta = 0.5 N m)'
+    # A margin no torque meets (the end within 0.1 l2 of the distal joint): keep Ta.
+    rec = recommend_planar_torque(planar, settings.shape, None, k2, th1, th2, ta, steps=3,
+                                  margin=Margin(end=0.9, torque=0.2))
+    assert rec.outcome.is_stable and rec.torque == ta and rec.torque_outcome is rec.outcome
+    assert rec.message == (f'{rec.outcome.value}: stable, within the margin of a frontier: '
+                           'no Ta in [0.025, 2.5] N m helps; keep the settings')
+
+
+def test_a_planar_model_is_rebuilt_when_its_slices_change() -> None:
+    config = config_from_files([CONFIG], COARSE)
+    settings = config.monitor.fingers[0]
+    a = build_model(settings, PlaneSettings(8, 8, '', 0.6))
+    b = build_model(settings, PlaneSettings(8, 8, '', 1.2))
+    assert a.key != b.key and len(b.slices) < len(a.slices)
