@@ -433,3 +433,52 @@ def test_raster_path_does_not_import_matplotlib():
         "assert 'matplotlib' not in sys.modules, 'matplotlib was imported'\n"
     )
     subprocess.run([sys.executable, '-c', code], cwd=ROOT, check=True)
+
+
+# -- planar fingers: the theta1 slice -------------------------------------------------------
+
+ROBOTIQ = CONFIG_DIR / 'robotiq_2f85.yaml'
+SMALL = ('--k2-steps', '20', '--theta2-steps', '20')
+
+
+def test_planar_finger_slice_at_the_named_theta1(capsys, tmp_path: Path):
+    from grasp_state_monitor.supervision.model import slice_plane
+
+    csv_path = tmp_path / 'slice.csv'
+    code, out, _ = run(capsys, '--config', str(ROBOTIQ), *SMALL, '--theta1', '0.3',
+                       '--csv', str(csv_path), '--json')
+    assert code == 0
+    summary = json.loads(out)
+    assert summary['grid']['theta1_rad'] == 0.3
+    settings = config_from_files([ROBOTIQ]).monitor.fingers[0]
+    plane = slice_plane(settings.planar, settings.shape, 0.3, 20, 20)
+    assert summary['fractions'] == pytest.approx(plane.fractions())
+    rows = list(csv.reader(csv_path.open()))
+    assert rows[0] == list(CSV_HEADER) and len(rows) == 401
+    assert float(rows[1][2]) == pytest.approx(float(plane.f1[0, 0]))
+    # tau2 = 0 (f2 = 0) at the reported angles, none inside the 2F-85's joint range.
+    planar = settings.planar
+    for angle in summary['hyperflexion_hyperextension_angles_rad']:
+        assert float(planar.joint_torques(0.3, angle)[1]) == pytest.approx(0.0, abs=1e-3)
+    assert summary['in_joint_range'] == []
+
+
+def test_planar_finger_default_slice_is_the_middle_of_the_theta1_range(capsys):
+    code, out, _ = run(capsys, '--config', str(ROBOTIQ), *SMALL)
+    assert code == 0
+    theta1 = 0.5 * (-0.2967059728 + 0.8)
+    assert f'planar finger, slice theta1 = {theta1:.4g} rad' in out
+
+
+@pytest.mark.parametrize(('args', 'message'), [
+    (('--config', str(CONFIG_DIR / 'set2.yaml'), '--theta1', '0.1'),
+     '--theta1: applies only to a planar finger'),
+    (('--config', str(ROBOTIQ), '--theta1', '1.0'),
+     '--theta1: must lie in the proximal joint range [-0.2967, 0.8] rad (got 1)'),
+    (('--config', str(ROBOTIQ), '--k1', '0.01'), "--k1: applies only to the paper's fingers"),
+    (('--config', str(ROBOTIQ), '--contact', 'line', '--length', '0.01'),
+     "--contact: a planar finger takes 'point' or 'circle'"),
+])
+def test_planar_options_are_checked(capsys, args: tuple[str, ...], message: str):
+    code, _, err = run(capsys, *args, *SMALL)
+    assert code == 2 and message in err
