@@ -265,8 +265,8 @@ def plane_summary(plane: GraspPlane, config: str, finger_name: str,
     if planar is not None and theta1 is not None:
         loss, degenerate = planar_angles(planar, theta1, plane.torque)
     else:
-        loss = statics.distal_loss_angles(finger, plane.torque)
-        degenerate = statics.degeneracy_angles(finger, plane.torque)
+        loss = [float(a) for a in statics.distal_loss_angles(finger, plane.torque)]
+        degenerate = [float(a) for a in statics.degeneracy_angles(finger, plane.torque)]
     e = np.asarray(plane.equilibrium, dtype=float)
     e = e[np.isfinite(e)]
     return {

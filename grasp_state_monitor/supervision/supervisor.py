@@ -39,6 +39,13 @@ What a report says (all decided here, nowhere else):
   before that time (so a contact message arriving before the joint message of the same
   instant does not pair with the previous joint angles). A contact stream whose newest sample
   is more than ``contact_timeout`` older than the finger's newest sample counts as lost.
+* A planar finger (:class:`~grasp_state_monitor.core.planar.PlanarFinger`, crank or gradient
+  table transmission) gets its forces and
+  :func:`~grasp_state_monitor.core.planar_prediction.predict_planar` at the live (theta1, k2,
+  theta2) instead, its joint map turning the robot's joint coordinates and the input's effort
+  into theta1, theta2 and Ta; its frontier test uses the plane's theta1 slice nearest the
+  live theta1, and its advice is the torque only
+  (:func:`~grasp_state_monitor.supervision.advice.recommend_planar_torque`).
 * The time to the event is ``Prediction.travel / |d theta1/dt|`` with the rate from the
   joint velocity when given, else a lightly smoothed finite difference of theta1.
 * The recommendation (:func:`~grasp_state_monitor.core.advisor.recommend`) is recomputed at most

@@ -1,5 +1,8 @@
-"""The parameter reader accepts planar fingers: a crank or a gradient table, springs at either
-joint, input travel, stop, contact surfaces, joint map; errors name the field and the rule."""
+"""The parameter reader accepts planar fingers; errors name the field and the rule.
+
+A crank or a gradient table, springs at either joint, input travel, stop, contact surfaces,
+joint map.
+"""
 
 from __future__ import annotations
 
