@@ -57,9 +57,9 @@ def recommend_planar_torque(finger: PlanarFinger, shape: ContactShape, k1: float
         pred = pred or predict(torque)
         if not pred.outcome.is_stable or pred.final_k2 > (1.0 - margin.end) * finger.l2:
             return False
-        return margin.torque == 0.0 or all(
-            predict(torque * f).outcome.is_stable for f in (1 + margin.torque,
-                                                           1 - margin.torque))
+        factors = (1.0 + margin.torque, 1.0 - margin.torque)
+        return margin.torque == 0.0 or all(predict(torque * f).outcome.is_stable
+                                           for f in factors)
 
     now = predict(ta)
     head = f'{now.outcome.value}: '

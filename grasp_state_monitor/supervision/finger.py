@@ -118,7 +118,7 @@ class FingerSupervisor:
 
     @property
     def theta1(self) -> float:
-        """theta1 (rad) of the newest accepted joint sample, NaN before the first one."""
+        """The proximal angle (rad) of the newest accepted joint sample, NaN before any."""
         joints = self._joints
         return joints[-1].theta1 if joints else math.nan
 

@@ -286,8 +286,7 @@ def _transmission_specs(m: str) -> list[ParamSpec]:
     crank, gradient = (kind, 'crank'), (kind, 'gradient_table')
     return [
         _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', gt=True, required=True),
-        _double(f'{m}l2', 0.04, 'Distal phalanx length (m); planar finger: end of the distal '
-                'contact surface, as k2 (m)', gt=True, required=True),
+        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', gt=True, required=True),
         ParamSpec(kind, 'string', 'linkage',
                   'Transmission: four-bar linkage, pulley-tendon or R table; planar finger: '
                   'crank (closed chain) or gradient_table',
@@ -378,7 +377,8 @@ def _spring_specs(s: str) -> list[ParamSpec]:
     two_pi = 2.0 * math.pi
     return [
         _double(f'{s}stiffness', 0.0,
-                'Distal spring stiffness K (N m/rad); T2 = -K (theta2 - rest_angle)'),
+                'Distal spring stiffness K (N m/rad); T2 = -K (theta2 - rest_angle); not read '
+                'for a planar finger (model.springs)'),
         _double(f'{s}rest_angle', 0.0, 'Spring rest angle (rad)', -two_pi, two_pi),
         _double(f'{s}stiffness_min', 0.0,
                 'Smallest stiffness the advisor may recommend (N m/rad)',

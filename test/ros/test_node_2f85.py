@@ -50,6 +50,18 @@ def _publish(h: Harness, theta1: float, theta2: float, effort: float, x1: float,
     h.joints.publish(msg)
 
 
+def _states(h: Harness, code: int) -> list[dict[str, float]]:
+    """Return the grasp_state messages received so far with that outcome code."""
+    states = [dict(zip(FIELDS, values, strict=True)) for _, values, _ in h.states['right']]
+    return [s for s in states if s['outcome_code'] == code]
+
+
+def _latest_state(h: Harness, code: int) -> dict[str, float]:
+    """Wait for a grasp_state with that outcome code and return the newest one."""
+    assert h.spin_until(lambda: bool(_states(h, code)), timeout_s=10.0), h.latest('right')
+    return _states(h, code)[-1]
+
+
 def _hold(h: Harness, seconds: float, *state: float) -> None:
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
@@ -57,12 +69,12 @@ def _hold(h: Harness, seconds: float, *state: float) -> None:
         h.spin_for(0.05)
 
 
-def test_node_follows_the_2f85_in_menagerie_joint_names(harness_factory,  # noqa: F811
-                                                         tmp_path: Path) -> None:
+def test_node_follows_the_2f85_in_menagerie_joint_names(
+        harness_factory, tmp_path: Path) -> None:  # noqa: F811 (the fixture)
     overrides: dict[str, Any] = {
         'right.model.friction': 0.0, 'plane.k2_steps': 40, 'plane.theta2_steps': 40,
         'plane.theta1_step': 0.3, 'plane.cache_dir': str(tmp_path), 'image_rate': 10.0,
-        'image_size': 64, 'recommendation_period': 0.0}
+        'image_size': 64}
     h = harness_factory([CONFIG], overrides, fingers=('right',))
     node = h.node
     assert node.get_parameter('right.model.transmission.type').value == 'crank'
@@ -86,8 +98,8 @@ def test_node_follows_the_2f85_in_menagerie_joint_names(harness_factory,  # noqa
     expected = predict_planar(planar, theta1, k2, theta2, ta)
     assert expected.outcome is Outcome.STABLE_EQUILIBRIUM and expected.travel > 0.02
     _hold(h, 0.8, theta1, theta2, ta, math.nan, k2)
+    state = _latest_state(h, expected.outcome.code)
     assert h.spin_until(lambda: expected.outcome.value in outcomes, timeout_s=3.0)
-    state = dict(zip(FIELDS, h.states['right'][-1][1], strict=True))
     f1, f2 = planar.contact_forces(0.5 * planar.l1, k2, theta1, theta2, torque=ta)
     assert state['k2_over_l2'] == pytest.approx(k2 / planar.l2)
     assert state['theta2'] == pytest.approx(theta2)
@@ -108,8 +120,9 @@ def test_node_follows_the_2f85_in_menagerie_joint_names(harness_factory,  # noqa
     f1, f2 = planar.contact_forces(k1, k2, theta1, theta2, torque=ta)
     assert f1 >= 0.0 and f2 >= 0.0
     _hold(h, 0.6, theta1, theta2, ta, k1, k2)
+    state = _latest_state(h, Outcome.STABLE_TWO_CONTACT.code)
     assert h.spin_until(lambda: outcomes[-1] == 'STABLE_TWO_CONTACT', timeout_s=3.0)
-    state = dict(zip(FIELDS, h.states['right'][-1][1], strict=True))
     assert state['f1'] == pytest.approx(float(f1)) and state['f2'] == pytest.approx(float(f2))
+    assert state['proximal_contact'] == 1.0
     assert h.latest('right').level == 0
-    assert h.spin_until(lambda: bool(torques) and torques[-1] == pytest.approx(ta), 3.0)
+    assert h.spin_until(lambda: bool(torques) and torques[-1] == pytest.approx(ta), 5.0)

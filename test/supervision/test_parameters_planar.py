@@ -140,6 +140,6 @@ def test_a_crank_needs_its_pivot(tmp_path: Path) -> None:
 
 def test_a_planar_finger_takes_no_line_contact(tmp_path: Path) -> None:
     path = write_finger(tmp_path, MODEL, contact={'shape': 'line', 'length': 0.01})
-    with pytest.raises(ParameterError, match=r"right\.contact\.shape: a planar finger .* "
-                                             r"takes 'point' or 'circle'"):
+    rule = r'right\.contact\.shape: a planar finger .* takes .point. or .circle.'
+    with pytest.raises(ParameterError, match=rule):
         config_from_files([path])
