@@ -16,8 +16,10 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import logging
 import math
 import os
+from pathlib import Path
 import threading
 import time
 
@@ -26,18 +28,23 @@ from grasp_state_monitor.core.finger import Finger, Spring
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_prediction import predict_planar
-from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.core.plane import default_cache_dir, GraspPlane
 from grasp_state_monitor.core.transmission import TableTransmission
 from grasp_state_monitor.supervision.settings import FingerSettings, PlaneSettings
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['SLICE_SUBGRID', 'FingerModel', 'build_model', 'model_key', 'planar_digest',
-           'reference_theta1', 'slice_finger', 'slice_plane', 'theta1_slices']
+__all__ = ['SLICE_SUBGRID', 'SLICE_VERSION', 'FingerModel', 'build_model', 'cached_slice_plane',
+           'model_key', 'planar_digest', 'reference_theta1', 'slice_finger', 'slice_plane',
+           'theta1_slices']
 
 _STABLE_BY_CODE = np.array([o.is_stable for o in Outcome])
 #: Cells per axis at whose centres :func:`slice_plane` predicts a slice's outcomes exactly.
 SLICE_SUBGRID = 10
+#: Bump when :func:`slice_plane` changes: cached slices of another version are not used.
+SLICE_VERSION = 1
+
+_log = logging.getLogger(__name__)
 
 
 def model_key(settings: FingerSettings, plane: PlaneSettings) -> tuple[object, ...]:
@@ -155,6 +162,33 @@ def slice_plane(finger: PlanarFinger, shape: ContactShape, theta1: float, k2_ste
                       np.asarray(f2, float), outcome, curve, e,
                       np.fmin(low, high), np.fmax(low, high),
                       _attractive(finger, theta1, curve, e, radius), np.zeros((0, 2)))
+
+
+def cached_slice_plane(finger: PlanarFinger, shape: ContactShape, theta1: float,
+                       k2_steps: int, theta2_steps: int,
+                       cache_dir: str | os.PathLike[str] | None = None) -> GraspPlane:
+    """Return :func:`slice_plane` from the plane cache, computing and caching it if needed.
+
+    The file is keyed by the planar finger's digest, theta1 (rad), the shape, the grid and
+    :data:`SLICE_VERSION`; as for the paper's planes, an unreadable file is recomputed and a
+    cache directory that cannot be used is logged and skipped.
+    """
+    folder = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    text = json.dumps([SLICE_VERSION, SLICE_SUBGRID, planar_digest(finger), float(theta1),
+                       shape.to_mapping(), k2_steps, theta2_steps], sort_keys=True)
+    path = folder / f'slice-{hashlib.sha256(text.encode()).hexdigest()[:24]}.npz'
+    try:
+        if path.is_file():
+            return GraspPlane.load(path, slice_finger(finger, theta1), shape)
+    except (OSError, ValueError, KeyError) as exc:
+        _log.warning('grasp plane cache %s unusable (%s); recomputing', path, exc)
+    plane = slice_plane(finger, shape, theta1, k2_steps, theta2_steps)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        plane.save(path)
+    except OSError as exc:
+        _log.warning('cannot write grasp plane cache %s: %s', path, exc)
+    return plane
 
 
 def _attractive(finger: PlanarFinger, theta1: float, curve: NDArray[np.float64],
@@ -299,23 +333,24 @@ def _dilate(mask: NDArray[np.bool_], margin: int) -> NDArray[np.bool_]:
 def build_model(settings: FingerSettings, plane: PlaneSettings) -> FingerModel:
     """Load the finger's plane from the cache or compute it (tens of ms at 200 x 200).
 
-    For a planar finger, compute its theta1 slices (:func:`theta1_slices`,
-    :func:`slice_plane`). This is the slow step of a configuration change; the node runs it
+    For a planar finger, load or compute its theta1 slices (:func:`theta1_slices`,
+    :func:`cached_slice_plane`). This is the slow step of a configuration change; the node runs it
     in a worker thread.
     """
     start = time.perf_counter()
     planar = settings.planar
+    cache = plane.cache_dir or None
+    folder = os.path.expanduser(cache) if cache else None
     if planar is not None:
-        slices = tuple((float(t), slice_plane(planar, settings.shape, float(t), plane.k2_steps,
-                                              plane.theta2_steps))
+        slices = tuple((float(t), cached_slice_plane(planar, settings.shape, float(t),
+                                                     plane.k2_steps, plane.theta2_steps,
+                                                     folder))
                        for t in theta1_slices(planar, plane.theta1_step))
         ref = slices[min(range(len(slices)),
                          key=lambda i: abs(slices[i][0] - reference_theta1(planar)))][1]
         return FingerModel(settings.finger, settings.shape, ref, model_key(settings, plane),
                            time.perf_counter() - start, planar, slices)
-    cache = plane.cache_dir or None
     grid = GraspPlane.load_or_compute(settings.finger, settings.shape, plane.k2_steps,
-                                      plane.theta2_steps,
-                                      cache_dir=os.path.expanduser(cache) if cache else None)
+                                      plane.theta2_steps, cache_dir=folder)
     return FingerModel(settings.finger, settings.shape, grid, model_key(settings, plane),
                        time.perf_counter() - start)

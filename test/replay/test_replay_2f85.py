@@ -41,7 +41,7 @@ def test_replayed_2f85_bag_gives_mujocos_outcome(tmp_path: Path, name: str) -> N
              else Outcome.STABLE_EQUILIBRIUM)
     assert truth is (Outcome.STABLE_TRANSMISSION_STOP if name == 'stop'
                      else Outcome.STABLE_EQUILIBRIUM)
-    config = config_from_files([CONFIG], OVERRIDES)
+    config = config_from_files([CONFIG], {**OVERRIDES, 'plane.cache_dir': str(tmp_path)})
     assert config.monitor.fingers[0].planar.friction == 0.0
     result = replay_bag(run.bag, config, topic_map(config))
     assert result.error is None and result.warnings == []

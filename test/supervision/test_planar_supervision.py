@@ -13,6 +13,7 @@ from grasp_state_monitor.supervision.advice import recommend_planar_torque
 from grasp_state_monitor.supervision.assess import planar_forces_and_prediction
 from grasp_state_monitor.supervision.model import (
     build_model,
+    cached_slice_plane,
     reference_theta1,
     theta1_slices,
 )
@@ -36,8 +37,10 @@ START = (0.097, 0.0200, 0.525, 0.5)
 
 
 @pytest.fixture(scope='module')
-def frictionless() -> Supervisor:
-    config = config_from_files([CONFIG], {**COARSE, 'right.model.friction': 0.0})
+def frictionless(tmp_path_factory: pytest.TempPathFactory) -> Supervisor:
+    cache = str(tmp_path_factory.mktemp('cache'))
+    config = config_from_files([CONFIG], {**COARSE, 'right.model.friction': 0.0,
+                                          'plane.cache_dir': cache})
     return Supervisor(config.monitor)
 
 
@@ -51,8 +54,9 @@ def feed(sup: Supervisor, t: float, q: tuple[float, float], effort: float, x1: f
     return update.reports['right']
 
 
-def test_slices_cover_the_theta1_range_and_the_live_theta1_picks_one() -> None:
-    config = config_from_files([CONFIG], {**COARSE, 'plane.theta1_step': 0.4})
+def test_slices_cover_the_theta1_range_and_the_live_theta1_picks_one(tmp_path: Path) -> None:
+    config = config_from_files([CONFIG], {**COARSE, 'plane.theta1_step': 0.4,
+                                          'plane.cache_dir': str(tmp_path)})
     model = Supervisor(config.monitor).fingers['right'].model
     planar = model.planar
     thetas = [t for t, _ in model.slices]
@@ -116,7 +120,8 @@ def test_two_contacts_hold_or_lose_the_distal_contact() -> None:
 
 
 def test_joint_map_turns_robot_coordinates_into_the_papers_angles(tmp_path: Path) -> None:
-    overrides = {**COARSE, 'right.model.joint_map.distal.sign': -1,
+    overrides = {**COARSE, 'plane.cache_dir': str(tmp_path),
+                 'right.model.joint_map.distal.sign': -1,
                  'right.model.joint_map.distal.offset': 0.1,
                  'right.model.joint_map.input.sign': -1}
     sup = Supervisor(config_from_files([CONFIG], overrides).monitor)
@@ -145,9 +150,28 @@ def test_planar_advice_is_the_torque_only() -> None:
                            'no Ta in [0.025, 2.5] N m helps; keep the settings')
 
 
-def test_a_planar_model_is_rebuilt_when_its_slices_change() -> None:
+def test_a_planar_model_is_rebuilt_when_its_slices_change(tmp_path: Path) -> None:
     config = config_from_files([CONFIG], COARSE)
     settings = config.monitor.fingers[0]
-    a = build_model(settings, PlaneSettings(8, 8, '', 0.6))
-    b = build_model(settings, PlaneSettings(8, 8, '', 1.2))
+    a = build_model(settings, PlaneSettings(8, 8, str(tmp_path), 0.6))
+    b = build_model(settings, PlaneSettings(8, 8, str(tmp_path), 1.2))
     assert a.key != b.key and len(b.slices) < len(a.slices)
+
+
+def test_slices_are_cached_per_planar_finger(tmp_path: Path) -> None:
+    config = config_from_files([CONFIG], COARSE)
+    planar, shape = config.monitor.fingers[0].planar, config.monitor.fingers[0].shape
+    first = cached_slice_plane(planar, shape, 0.2, 8, 8, tmp_path)
+    files = sorted(tmp_path.glob('slice-*.npz'))
+    assert len(files) == 1
+    again = cached_slice_plane(planar, shape, 0.2, 8, 8, tmp_path)
+    assert again is not first and np.array_equal(again.outcome, first.outcome)
+    assert np.array_equal(again.f1, first.f1) and again.finger == first.finger
+    # Another finger (friction), another slice: other files.
+    cached_slice_plane(dataclasses.replace(planar, friction=0.0), shape, 0.2, 8, 8, tmp_path)
+    cached_slice_plane(planar, shape, 0.3, 8, 8, tmp_path)
+    assert len(list(tmp_path.glob('slice-*.npz'))) == 3
+    # A damaged file is recomputed.
+    files[0].write_bytes(b'not a plane')
+    assert np.array_equal(cached_slice_plane(planar, shape, 0.2, 8, 8, tmp_path).outcome,
+                          first.outcome)
