@@ -386,7 +386,10 @@ class FingerSupervisor:
 
 def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None,
                   effort: float | None) -> tuple[float, float, float | None, float | None]:
-    """Map robot joint coordinates (rad, rad/s, N m) to theta1, theta2, d theta1/dt, Ta."""
+    """Map robot joint coordinates (rad, rad/s, N m) to theta1, theta2, d theta1/dt, Ta.
+
+    :meth:`~grasp_state_monitor.core.planar.JointMap.angle` and ``torque`` for scalars.
+    """
     m1, m2 = planar.proximal_map, planar.distal_map
     return (m1.sign * q1 + m1.offset, m2.sign * q2 + m2.offset,
             None if rate is None else m1.sign * rate,
