@@ -110,6 +110,7 @@ REPORT_FIELDS: tuple[ReportField, ...] = (
        'recommended_spring_stiffness_Nm_per_rad', 14),
     _F('recommendation', TEXT, 'recommendation'),
     _F('near_frontier', FLAG, 'near_frontier'),
+    _F('loss_probability', NUMBER, 'loss_probability', 'loss_probability', 18),
     _F('contact_shape', TEXT, 'contact_shape'),
     _F('plane', TEXT, 'plane'),
     _F('input_problems', TEXT, 'input_problems'),

@@ -45,6 +45,7 @@ from grasp_state_monitor.supervision.join import (
 )
 from grasp_state_monitor.supervision.level import grasp_level
 from grasp_state_monitor.supervision.model import FingerModel
+from grasp_state_monitor.supervision.outlook import Outlook, probability_level, probability_text
 from grasp_state_monitor.supervision.records import InputProblem
 from grasp_state_monitor.supervision.report import (
     FingerReport,
@@ -243,6 +244,7 @@ class FingerSupervisor:
 
     def _set_settings(self, settings: FingerSettings) -> None:
         self.settings = settings
+        self._outlook = Outlook(settings.damping, settings.noise)
         self._joint_source = f'joint_states: finger {settings.name}'
         # (source named in problems, expected frame) of each contact stream.
         self._ends = {w: (settings.topic(w) or f'{settings.name}/contact/{w}',
@@ -334,16 +336,24 @@ class FingerSupervisor:
             self._memo = (key, known)
         a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate)
         pred = a.prediction
+        outlook = self._outlook
+        if outlook.damping.known:
+            a = a._replace(time_to_event=outlook.time_to_event(
+                model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event))
+        loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0])
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)
+        raised = probability_level(level, pred.outcome, loss, mon.loss_warn_probability)
         memo = self._advice
         rec = memo.get(now_s, mon.recommendation_period, str(pred.outcome), finger,
                        model.shape, k2, joints.theta2, torque[0], k1)
         message = describe(a, finger.l2, mon.frontier_margin, memo.advice)
+        if raised is not level:
+            message += probability_text(loss)
         ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)
-        return grasp_report(self.name, now_s, t, joints, a, level, finger.l2, torque,
+        return grasp_report(self.name, now_s, t, joints, a, raised, finger.l2, torque,
                             (rec, memo.advice, memo.time_s), message, self._context(model),
-                            ages)
+                            ages, loss)
 
     def _live_predictor(self, model: FingerModel) -> LivePredictor:
         """Return the predictor of the model's finger and shape (renewed with the model)."""

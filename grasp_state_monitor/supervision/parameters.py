@@ -38,6 +38,8 @@ from typing import Any
 
 from grasp_state_monitor.core.contact import ContactShape, MAX_SIZE_OVER_L2
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.motion import Damping
+from grasp_state_monitor.core.probability import SensorNoise
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 from grasp_state_monitor.supervision.supervisor import (
     FingerSettings,
@@ -249,6 +251,9 @@ def node_specs() -> list[ParamSpec]:
         _double('recommendation_period', 0.2,
                 'Shortest interval between two recommendations (s), unless the outcome '
                 'changes', 0.0, 3600.0),
+        _double('loss_warn_probability', 0.2,
+                'An OK grasp whose stable outcome has at least this loss_probability is WARN',
+                0.0, 1.0, gt=True),
     ]
 
 
@@ -256,7 +261,23 @@ def finger_specs(finger: str) -> list[ParamSpec]:
     """Specs of the parameters of the finger called ``finger``, in declaration order."""
     m = f'{finger}.model.'
     return [*_transmission_specs(m), *_spring_specs(f'{m}spring.'), *_limit_specs(m),
-            *_io_specs(finger)]
+            *_io_specs(finger), *_outlook_specs(finger)]
+
+
+def _outlook_specs(finger: str) -> list[ParamSpec]:
+    """Return the specs of the motion model and the sensor noise of ``finger``."""
+    p = f'{finger}.'
+    return [
+        _double(f'{p}motion.joint_damping', 0.0,
+                'Viscous damping at each finger joint (N m s/rad) of the motion model of '
+                'the time to event; 0 with actuator_damping 0: travel / observed rate'),
+        _double(f'{p}motion.actuator_damping', 0.0,
+                'Viscous damping at the actuator input (N m s/rad)'),
+        _double(f'{p}noise.contact', 0.0,
+                'Standard deviation of the contact location noise (m) for loss_probability'),
+        _double(f'{p}noise.joint', 0.0,
+                'Standard deviation of the joint angle noise (rad) for loss_probability'),
+    ]
 
 
 def _transmission_specs(m: str) -> list[ParamSpec]:
@@ -603,7 +624,9 @@ def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
     return FingerSettings(
         name, finger, shape, joints['proximal'], joints['distal'], joints['actuator'],
         values[f'{p}frames.proximal'], values[f'{p}frames.distal'],
-        topics['proximal'], topics['distal'])
+        topics['proximal'], topics['distal'],
+        Damping(values[f'{p}motion.joint_damping'], values[f'{p}motion.actuator_damping']),
+        SensorNoise(values[f'{p}noise.contact'], values[f'{p}noise.joint']))
 
 
 def build_config(values: Mapping[str, Any]) -> NodeConfig:
@@ -636,7 +659,8 @@ def build_config(values: Mapping[str, Any]) -> NodeConfig:
             topic_owners[topic] = name
     monitor = MonitorSettings(values['contact_timeout'], values['joint_timeout'],
                               values['rest_travel'], values['frontier_margin'],
-                              values['recommendation_period'])
+                              values['recommendation_period'],
+                              values['loss_warn_probability'])
     plane = PlaneSettings(values['plane.k2_steps'], values['plane.theta2_steps'],
                           values['plane.cache_dir'])
     return NodeConfig(MonitorConfig(tuple(settings), monitor, plane),

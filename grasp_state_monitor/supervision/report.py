@@ -80,6 +80,8 @@ class FingerReport:
         contact_shape: The object shape in words.
         plane: The plane in use, in words (', recomputing' while a new one is computed).
         input_problems: Rejected samples of this finger: count and latest, or 'none'.
+        loss_probability: Probability in [0, 1] that the grasp ends in an outcome that loses
+            the object, under the configured sensor noise; NaN without grasp state.
     """
 
     finger: str
@@ -113,6 +115,7 @@ class FingerReport:
     contact_shape: str = ''
     plane: str = ''
     input_problems: str = 'none'
+    loss_probability: float = _NAN
 
     @property
     def contacts(self) -> str:
@@ -219,7 +222,8 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
 def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: Assessment,
                  level: Level, l2: float, torque: tuple[float, str],
                  advice: tuple[Recommendation, str, float], message: str,
-                 texts: Texts, ages: tuple[float, float]) -> FingerReport:
+                 texts: Texts, ages: tuple[float, float],
+                 loss_probability: float = _NAN) -> FingerReport:
     """Report of a finger with a grasp state (a distal contact).
 
     Args:
@@ -235,6 +239,7 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         message: The message.
         texts: Shape, plane and input problem texts.
         ages: Ages (s) of the proximal and distal contacts used (see :class:`FingerReport`).
+        loss_probability: Probability of losing the object (see :class:`FingerReport`).
     """
     shape, plane, problems = texts
     pred = a.prediction
@@ -256,5 +261,5 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         recommended_actuator_torque=_or_nan(rec.torque),
         recommended_spring_stiffness=_or_nan(rec.stiffness), recommendation=words,
         recommendation_time_s=rec_time, near_frontier=a.near_frontier, contact_shape=shape,
-        plane=plane, input_problems=problems)
+        plane=plane, input_problems=problems, loss_probability=loss_probability)
     return report

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.motion import Damping
+from grasp_state_monitor.core.probability import SensorNoise
 
 __all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PlaneSettings']
 
@@ -33,6 +35,10 @@ class FingerSettings:
         distal_frame: Expected header frame of distal contacts; '' accepts any.
         proximal_topic: Topic of the proximal contacts (as configured).
         distal_topic: Topic of the distal contacts (as configured).
+        damping: Viscous damping of the joints and the actuator (N m s/rad) for the time to
+            event's motion model; zero: the observed rate of theta1 is used.
+        noise: Standard deviations of the contact location (m) and joint angle (rad)
+            noise for the loss probability; zero: exact measurements.
     """
 
     name: str
@@ -45,6 +51,8 @@ class FingerSettings:
     distal_frame: str = ''
     proximal_topic: str = ''
     distal_topic: str = ''
+    damping: Damping = field(default_factory=Damping)
+    noise: SensorNoise = field(default_factory=SensorNoise)
 
     @classmethod
     def default(cls, name: str, finger: Finger,
@@ -74,6 +82,8 @@ class MonitorSettings:
         frontier_margin: Plane cells around a resting state checked for non-stable outcomes.
         recommendation_period: Shortest interval (s) between two recommendations, unless the
             outcome changes.
+        loss_warn_probability: An OK grasp whose stable outcome has at least this loss
+            probability (under the sensor noise) is WARN.
     """
 
     contact_timeout: float = 0.25
@@ -81,6 +91,7 @@ class MonitorSettings:
     rest_travel: float = 0.02
     frontier_margin: int = 2
     recommendation_period: float = 0.2
+    loss_warn_probability: float = 0.2
 
 
 @dataclass(frozen=True)
