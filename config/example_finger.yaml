@@ -31,3 +31,9 @@ grasp_state_monitor:
         shape: circle                # local object shape: point | circle | line
         radius: 0.02                 # circle radius Rc (m)
         length: 0.0                  # line length L (m), for shape: line
+      motion:                        # damping of the time to event's motion model; 0 and 0:
+        joint_damping: 0.002         #   travel / observed rate. At each joint (N m s/rad)
+        actuator_damping: 0.0001     # at the actuator input (N m s/rad)
+      noise:                         # sensor noise for loss_probability; 0: exact sensors
+        contact: 0.0005              # standard deviation of the contact location (m)
+        joint: 0.002                 # standard deviation of the joint angles (rad)

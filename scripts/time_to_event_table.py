@@ -102,7 +102,7 @@ def feed(scenario: Scenario, result: SimResult, settings: FingerSettings,
 
 
 def event_time(result: SimResult, clean: SimResult, rest_travel: float) -> float | None:
-    """MuJoCo's time of the end: the loss, or theta1 within rest_travel of its final value."""
+    """Return MuJoCo's time of the end: the loss, or theta1 within rest_travel of its end."""
     truth = result.truth
     if truth.outcome in LOSSES:
         return truth.time_lost

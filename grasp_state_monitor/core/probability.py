@@ -51,7 +51,7 @@ class SensorNoise:
     joint: float = 0.0
 
     @property
-    def any(self) -> bool:
+    def given(self) -> bool:
         """Whether any noise is given."""
         return self.contact > 0.0 or self.joint > 0.0
 

@@ -94,7 +94,7 @@ class Outlook:
         Else the loss map of the model's plane at (k2 (m), theta2 (rad)).
         """
         exact = 0.0 if prediction.outcome.is_stable else 1.0
-        if held or not self.noise.any:
+        if held or not self.noise.given:
             return exact
         plane = model.plane
         if abs(torque - plane.torque) > TORQUE_TOLERANCE * max(abs(plane.torque), 1e-300):

@@ -48,8 +48,8 @@ def test_published_names_and_orders_stay_as_documented() -> None:
         'contacts', 'proximal_contact_age (s)', 'distal_contact_age (s)',
         'actuator_torque (N m)', 'actuator_torque_source',
         'recommended_actuator_torque (N m)', 'recommended_spring_stiffness (N m/rad)',
-        'recommendation', 'near_frontier', 'loss_probability', 'contact_shape', 'plane', 'input_problems',
-        'stamp (s)']
+        'recommendation', 'near_frontier', 'loss_probability', 'contact_shape', 'plane',
+        'input_problems', 'stamp (s)']
 
 
 def test_every_form_comes_from_the_table() -> None:

@@ -1,0 +1,95 @@
+"""Cost of the motion model's time to event and of loss_probability per supervisor update.
+
+A MuJoCo run of ``set2_closing_ejection`` (200 Hz, its slide to the ejection) is fed to a
+supervisor, instant by instant (two contacts and a joint state, as the node and the replay
+feed it), four ways: the defaults (travel / observed rate, no noise: the baseline), with
+the finger's damping (``motion.*``), with sensor noise (``noise.*``) and with both. The
+cost per joined instant is the best of several interleaved passes, on clean samples (the
+slide's march and its time table are kept and reused) and on samples with 0.002 rad of
+noise (each state lies on another trajectory: marched afresh, its time table sampled
+afresh).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+import tempfile
+import time
+from typing import Any
+
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.motion import Damping
+from grasp_state_monitor.core.probability import SensorNoise
+from grasp_state_monitor.sim.scenarios import get_scenario
+from grasp_state_monitor.sim.simulate import Samples, simulate
+from grasp_state_monitor.supervision.supervisor import (
+    ContactRecord,
+    FingerSettings,
+    JointStateRecord,
+    MonitorConfig,
+    MonitorSettings,
+    PlaneSettings,
+    Supervisor,
+)
+
+JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
+PASSES = 5
+
+
+def _records(s: Samples, offset: float) -> list[tuple[Any, Any, Any]]:
+    out = []
+    for i in range(len(s)):
+        t = offset + float(s.t[i])
+        out.append((ContactRecord(t, float(s.k1[i])), ContactRecord(t, float(s.k2[i])),
+                    JointStateRecord(JOINTS, [float(s.theta1[i]), float(s.theta2[i]), 0.0],
+                                     [float(s.omega1[i]), float(s.omega2[i]), 0.0],
+                                     [0.0, 0.0, float(s.effort[i])], t)))
+    return out
+
+
+def _pass(sup: Supervisor, records: list[tuple[Any, Any, Any]]) -> float:
+    """Feed every instant; return the wall time per instant (s)."""
+    start = time.perf_counter()
+    for prox, dist, joints in records:
+        t = joints.stamp_s
+        sup.on_contact('finger', 'proximal', prox, t)
+        sup.on_contact('finger', 'distal', dist, t)
+        sup.on_joint_state(joints, t)
+    return (time.perf_counter() - start) / len(records)
+
+
+def run() -> list[dict[str, Any]]:
+    """Measure the four configurations on clean and on noisy samples."""
+    scenario = get_scenario('set2_closing_ejection')
+    finger = Finger.from_mapping(scenario.model)
+    base = FingerSettings('finger', finger, ContactShape.point(), *JOINTS, '', '', '', '')
+    damping = Damping(0.04, 0.002)          # the MuJoCo finger's, in the finger's units
+    noise = SensorNoise(0.002, 0.002)
+    configs = {'defaults': base, 'damping': replace(base, damping=damping),
+               'noise': replace(base, noise=noise),
+               'damping + noise': replace(base, damping=damping, noise=noise)}
+    rows: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as cache:
+        for label, noise_std in (('clean', 0.0), ('noisy', 0.002)):
+            samples = simulate(scenario, rate=200.0, noise_std=noise_std, seed=3).samples
+            best = {name: float('inf') for name in configs}
+            for p in range(PASSES):
+                for name, settings in configs.items():
+                    sup = Supervisor(MonitorConfig((settings,), MonitorSettings(),
+                                                   PlaneSettings(200, 200, cache)))
+                    _pass(sup, _records(samples, 0.0))   # warm: plane, loss map, memos
+                    records = _records(samples, 100.0 * (p + 1))
+                    best[name] = min(best[name], _pass(sup, records))
+            for name in configs:
+                rows.append({'name': f'supervisor instant, {label}, {name}',
+                             'value': best[name] * 1e6, 'unit': 'us',
+                             'baseline': f'{label}, defaults',
+                             'baseline_value': best['defaults'] * 1e6,
+                             'ratio': best[name] / best['defaults']})
+    return rows
+
+
+if __name__ == '__main__':
+    for r in run():
+        print(f"{r['name']:<45} {r['value']:>8.1f} {r['unit']:<3} ratio {r['ratio']:.2f}")
