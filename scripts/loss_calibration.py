@@ -1,6 +1,7 @@
 """Calibration of loss_probability against MuJoCo runs with noisy sensors.
 
-Distal-only starts of Table 1 set 2 (point contact, no spring) are drawn uniformly in a box
+Distal-only starts of Table 1 set 2 (a MuJoCo "point": a rod of radius 0.01 l1, described
+to the monitor as that circle; no spring) are drawn uniformly in a box
 across its closing-ejection frontier (k2/l2 in [0.80, 0.99], theta2 in [0.05, 0.60] rad).
 Each is simulated in MuJoCo with seeded Gaussian noise on the contact locations and the
 joint angles; the first sample in contact is fed to a supervisor configured with the same
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 from dataclasses import dataclass, replace
+import itertools
 import math
 import sys
 import tempfile
@@ -63,7 +65,7 @@ class Run:
 
 
 def starts(count: int, seed: int) -> list[tuple[float, float]]:
-    """Return ``count`` starts (k2/l2, theta2 (rad)) drawn uniformly in :data:`BOX`."""
+    """Return ``count`` start states: k2/l2 and theta2 (rad), uniform in :data:`BOX`."""
     rng = np.random.default_rng(seed)
     (k_lo, k_hi), (t_lo, t_hi) = BOX
     return list(zip(rng.uniform(k_lo, k_hi, count).tolist(),
@@ -104,7 +106,7 @@ def run(sup: Supervisor, index: int, start: tuple[float, float], draws: int,
 def reliability(runs: list[Run], attr: str) -> list[tuple[float, float, int, float, float]]:
     """Return per bin: (low, high, count, mean predicted, observed loss frequency)."""
     rows = []
-    for lo, hi in zip(BINS[:-1], BINS[1:], strict=True):
+    for lo, hi in itertools.pairwise(BINS):
         inside = [r for r in runs if lo <= getattr(r, attr) < hi]
         if inside:
             rows.append((lo, min(hi, 1.0), len(inside),
@@ -116,6 +118,11 @@ def reliability(runs: list[Run], attr: str) -> list[tuple[float, float, int, flo
 def brier(runs: list[Run], attr: str) -> float:
     """Return the Brier score of a probability against MuJoCo's losses."""
     return sum((getattr(r, attr) - r.lost) ** 2 for r in runs) / len(runs)
+
+
+def thresholded_brier(runs: list[Run]) -> float:
+    """Return the Brier score of the loss map thresholded at 1/2 (a bare outcome)."""
+    return sum((float(r.predicted >= 0.5) - r.lost) ** 2 for r in runs) / len(runs)
 
 
 def report(runs: list[Run]) -> str:
@@ -134,10 +141,8 @@ def report(runs: list[Run]) -> str:
     gaps = [abs(r.predicted - r.sampled) for r in runs]
     out.append(f'loss map vs sampling: mean |difference| {np.mean(gaps):.4f}, '
                f'max {max(gaps):.4f}, 95th percentile {np.percentile(gaps, 95):.4f}')
-    exact = [float(r.predicted >= 0.5) for r in runs]
-    out.append('without noise (the exact outcome, 0 or 1): Brier score '
-               f'{sum((e - r.lost) ** 2 for e, r in zip(exact, runs, strict=True)) / len(runs):.4f}'
-               ' (the thresholded loss map)')
+    out.append(f'thresholded at 0.5 (an outcome without a probability): Brier score '
+               f'{thresholded_brier(runs):.4f}')
     return '\n'.join(out)
 
 

@@ -6,7 +6,7 @@ import math
 
 from core_fixtures import load_finger, modified
 from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.motion import beta_rate, Damping, SlideClock, slide_time
+from grasp_state_monitor.core.motion import beta_rate, Damping, slide_time, SlideClock
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.prediction import predict
 from grasp_state_monitor.core.sliding import ContactFamily
@@ -21,11 +21,10 @@ JOINT, INPUT = 0.04, 0.002
 
 
 def by_hand(finger, k2: float, theta2: float, ta: float, c: float, ca: float) -> float:
-    """d theta1/dt of a point contact from the geometry alone (not through the family).
+    """Return d theta1/dt of a point contact from the geometry alone (not the family).
 
-    The contact point P is fixed in the proximal frame rotated by theta1: theta1 + phi(theta2)
-    constant where phi is the polar angle of P = (l1 + k2 cos theta2, k2 sin theta2) and
-    |P| constant, so d theta2 = d|P|-preserving motion: solve |P| fixed for k2(theta2).
+    The contact point P = (l1 + k2 cos theta2, k2 sin theta2) in the proximal frame is fixed
+    in the ground: |P| stays constant (which gives k2(theta2)) and theta1 + polar(P) too.
     """
     def along(th2: float) -> tuple[float, float]:
         # |P|^2 = l1^2 + k^2 + 2 l1 k cos th2 = d^2: the k2 of the same trajectory at th2.
@@ -39,7 +38,7 @@ def by_hand(finger, k2: float, theta2: float, ta: float, c: float, ca: float) ->
     dtheta1 = -(a_hi - a_lo) / (2 * h)          # theta1 = const - polar angle
     r = finger.R_at(theta2)
     t2 = -finger.spring.stiffness * (theta2 - finger.spring.rest_angle)
-    # Per unit theta2: q' = (dtheta1, 1); input angle d theta_a = d theta1 - R d theta2.
+    # Per unit theta2: q' = (dtheta1, 1); the input angle d theta_a = d theta1 - R d theta2.
     da = dtheta1 - r
     force = ta * da + t2
     damping = c * (dtheta1 ** 2 + 1) + ca * da ** 2
@@ -69,7 +68,7 @@ def test_rate_equals_the_geometry_by_hand(name: str, k2_ratio: float, theta2: fl
 
 
 def test_rate_follows_mujoco_along_a_closing_ejection() -> None:
-    """MuJoCo's d theta1/dt against the model's at the measured states (within 2 %)."""
+    """Check MuJoCo's d theta1/dt against the model's at the measured states (within 2 %)."""
     scenario = get_scenario('set2_closing_ejection')
     s = simulate(scenario, rate=200.0).samples
     finger = load_finger('set2')

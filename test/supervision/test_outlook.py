@@ -161,7 +161,7 @@ def test_loss_calibration_subset() -> None:
     runs = calibration.calibrate(60, 200)
     assert len(runs) == 60
     brier = calibration.brier(runs, 'predicted')
-    exact = sum((float(r.predicted >= 0.5) - r.lost) ** 2 for r in runs) / len(runs)
+    exact = calibration.thresholded_brier(runs)
     assert brier < 0.06 and brier <= exact
     gaps = [abs(r.predicted - r.sampled) for r in runs]
     assert sum(gaps) / len(gaps) < 0.02 and max(gaps) < 0.15
