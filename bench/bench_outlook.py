@@ -34,7 +34,7 @@ from grasp_state_monitor.supervision.supervisor import (
 )
 
 JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
-PASSES = 5
+PASSES = 15
 
 
 def _records(s: Samples, offset: float) -> list[tuple[Any, Any, Any]]:

@@ -26,22 +26,22 @@ N m s/rad, s.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 import math
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.prediction import Prediction
-from grasp_state_monitor.core.sliding import ContactFamily, DC_TOLERANCE
+from grasp_state_monitor.core.sliding import _r_table, ContactFamily
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['Damping', 'SlideClock', 'beta_rate', 'slide_time']
+__all__ = ['CLOCK_DC_TOLERANCE', 'Damping', 'SlideClock', 'beta_rate', 'slide_time']
 
 FloatArray = NDArray[np.float64]
 
 #: Samples of the path between the state and the end of its slide.
 PATH_SAMPLES = 48
-_EPS = 1e-6  # rad: step of the central difference of theta2(beta)
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,8 @@ def beta_rate(finger: Finger, family: ContactFamily, dc: float, betas: FloatArra
     """Return d beta/dt (rad/s) of the damped quasi-static slide at samples of a trajectory.
 
     d theta1/dt is its opposite. See the module docstring for the model (paper eq. 9 for
-    the input angle, sect. 4.2.2 for the friction band).
+    the input angle, sect. 4.2.2 for the friction band); theta2(beta) and its derivative
+    come from the trajectory of eq. 14 (point) or 16-17 (circle) in closed form.
 
     Args:
         finger: The finger.
@@ -78,11 +79,9 @@ def beta_rate(finger: Finger, family: ContactFamily, dc: float, betas: FloatArra
         torque: Actuation torque Ta (N m).
         damping: The finger's damping.
     """
-    k2s, ths = family.to_state(dc, betas)
-    _, th_hi = family.to_state(dc, betas + _EPS)
-    _, th_lo = family.to_state(dc, betas - _EPS)
-    dth2 = ((th_hi - th_lo + math.pi) % (2 * math.pi) - math.pi) / (2 * _EPS)
-    r = finger.R(ths)
+    k2s, ths, dth2 = _path(family, dc, betas)
+    th_tab, r_tab = _r_table(finger)
+    r = np.interp(ths, th_tab, r_tab)
     spring = finger.spring
     t2 = -spring.stiffness * (ths - spring.rest_angle)
     da = -1.0 - r * dth2
@@ -91,11 +90,36 @@ def beta_rate(finger: Finger, family: ContactFamily, dc: float, betas: FloatArra
         n = t2 - r * torque
         g = k2s * (torque * (1.0 + r) - t2) - finger.l1 * np.cos(ths) * n
         band = finger.l1 * finger.friction * np.abs(np.sin(ths)) * np.maximum(n, 0.0)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            q = q * np.where(g != 0.0, np.maximum(np.abs(g) - band, 0.0) / np.abs(g), 0.0)
+        ga = np.abs(g)
+        q = q * (np.maximum(ga - band, 0.0) / np.maximum(ga, 1e-300))
     m = damping.joint * (1.0 + dth2 * dth2) + damping.actuator * da * da
     rate: FloatArray = q / m
     return rate
+
+
+def _path(family: ContactFamily, dc: float, betas: FloatArray
+          ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Return k2 (m), theta2 (rad) and d theta2/d beta along trajectory ``dc`` (eq. 14-17).
+
+    The contact centre seen from the distal joint is ``w = dc (cos beta, sin beta) - (l1,
+    0)``; for a point theta2 is its polar angle, for a circle of radius Rc the polar angle
+    less ``atan2(Rc, k2)`` with ``k2 = sqrt(|w|^2 - Rc^2)`` (as
+    :meth:`~grasp_state_monitor.core.sliding.ContactFamily.to_state`).
+    """
+    c, s = np.cos(betas), np.sin(betas)
+    wx, wy = dc * c - family.l1, dc * s
+    w2 = wx * wx + wy * wy
+    # dw/dbeta = dc (-sin beta, cos beta) = (-wy, wx + l1)
+    dphi = (wx * (wx + family.l1) + wy * wy) / w2
+    polar = np.arctan2(wy, wx)
+    rc = family.radius
+    if rc == 0.0:
+        return np.sqrt(w2), polar, dphi
+    kk = w2 - rc * rc
+    k2s = np.sign(kk) * np.sqrt(np.abs(kk))
+    dk = (-wx * wy + wy * (wx + family.l1)) / np.where(k2s != 0.0, k2s, np.inf)
+    ths = polar - np.arctan2(rc, np.maximum(k2s, 0.0))
+    return k2s, (ths + math.pi) % (2 * math.pi) - math.pi, dphi + rc * dk / (rc * rc + k2s * k2s)
 
 
 def _progress(travel: float, stop_before: float, samples: int) -> FloatArray:
@@ -104,9 +128,16 @@ def _progress(travel: float, stop_before: float, samples: int) -> FloatArray:
     Uniform for a slide to an event at speed; geometric towards the end when the slide
     creeps to rest there (``stop_before`` > 0), where 1/rate grows like 1/distance.
     """
+    unit = _unit(samples)
     if stop_before <= 0.0:
-        return np.linspace(0.0, travel, samples)
-    return travel - np.geomspace(travel, stop_before, samples)
+        return travel * unit
+    out: FloatArray = travel - travel * np.exp(unit * math.log(stop_before / travel))
+    return out
+
+
+@functools.lru_cache(maxsize=8)
+def _unit(samples: int) -> FloatArray:
+    return np.linspace(0.0, 1.0, samples)
 
 
 def slide_time(finger: Finger, family: ContactFamily, dc: float, beta0: float,
@@ -122,18 +153,30 @@ def slide_time(finger: Finger, family: ContactFamily, dc: float, beta0: float,
     dist = _progress(travel, stop_before, samples)
     rate = direction * beta_rate(finger, family, dc, beta0 + direction * dist, torque,
                                  damping)
-    with np.errstate(divide='ignore'):
-        inv = np.where(rate > 0.0, 1.0 / np.maximum(rate, 1e-300), np.inf)
-    steps = 0.5 * (inv[1:] + inv[:-1]) * np.diff(dist)
-    return dist, np.concatenate(([0.0], np.cumsum(steps)))
+    moving = rate > 0.0
+    inv = 1.0 / rate if moving.all() else np.where(moving, 1.0 / np.where(moving, rate, 1.0),
+                                                       np.inf)
+    times = np.zeros(samples)
+    np.cumsum(0.5 * (inv[1:] + inv[:-1]) * (dist[1:] - dist[:-1]), out=times[1:])
+    return dist, times
+
+
+#: Relative tolerance on the trajectory parameter dc (with l1 + dc as the scale) within
+#: which :class:`SlideClock` reads the time of a state from the kept slide's table. The time
+#: left is a smooth function of dc at a given travel left: a change of dc by this much moves
+#: it by about 0.1 % (1 % at 1e-3), while measured states of one slide drift across
+#: neighbouring trajectories (MuJoCo's soft contacts: about 1e-3 over a slide).
+CLOCK_DC_TOLERANCE = 1e-4
 
 
 class SlideClock:
     """Time to the end of a predicted slide, for the successive states of one live finger.
 
-    The sampled time along the slide (:func:`slide_time`) is kept while the states stay on
-    its trajectory (as :class:`~grasp_state_monitor.core.sliding.TrajectoryMemo` keeps the
-    march): a later state of the same slide costs one interpolation.
+    The time left is sampled along the slide (:func:`slide_time`) as a function of the
+    travel left, and the table is kept: a later state of the same slide, or of a slide on a
+    neighbouring trajectory (within :data:`CLOCK_DC_TOLERANCE`) in the same direction at the
+    same torque with the same kind of end, is answered by one interpolation at its own
+    travel left.
 
     Args:
         finger: The finger.
@@ -148,8 +191,8 @@ class SlideClock:
         self._family = ContactFamily(finger.l1,
                                      shape.radius if shape.kind == 'circle' else 0.0)
         self._point = ContactFamily(finger.l1)
-        # (torque, dc, direction, beta0, beta_end, distances, times) of the kept slide.
-        self._kept: tuple[float, float, int, float, float, FloatArray, FloatArray] | None = None
+        # (torque, direction, stop, dc, travel left (ascending), time left) of the kept slide.
+        self._kept: tuple[float, int, float, float, list[float], list[float]] | None = None
         #: Number of slides sampled.
         self.sampled = 0
 
@@ -182,20 +225,15 @@ class SlideClock:
             return 0.0
         direction = -prediction.theta1_direction
         fam, dc, beta0 = self._start(k2, theta2, prediction)
-        beta_end = beta0 + direction * travel
+        left = travel - stop
         kept = self._kept
-        scale = self.finger.l1 + dc
-        if (kept is not None and kept[0] == torque and kept[2] == direction
-                and abs(kept[1] - dc) <= DC_TOLERANCE * scale
-                and abs(kept[4] - beta_end) <= 1e-7
-                and direction * (beta0 - kept[3]) >= 0.0):
-            dist, times = kept[5], kept[6]
-            done = direction * (beta0 - kept[3])
-            if done <= dist[-1]:
-                return float(times[-1] - np.interp(done, dist, times))
-            return 0.0
+        if (kept is not None and kept[0] == torque and kept[1] == direction
+                and kept[2] == stop and left <= kept[4][-1]
+                and abs(kept[3] - dc) <= CLOCK_DC_TOLERANCE * (self.finger.l1 + dc)):
+            return float(np.interp(left, kept[4], kept[5]))
         dist, times = slide_time(self.finger, fam, dc, beta0, direction, travel, stop, torque,
                                  self.damping)
         self.sampled += 1
-        self._kept = (torque, dc, direction, beta0, beta_end, dist, times)
+        self._kept = (torque, direction, stop, dc, (dist[-1] - dist)[::-1].tolist(),
+                      (times[-1] - times)[::-1].tolist())
         return float(times[-1])
