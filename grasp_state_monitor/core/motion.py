@@ -154,8 +154,10 @@ def slide_time(finger: Finger, family: ContactFamily, dc: float, beta0: float,
     rate = direction * beta_rate(finger, family, dc, beta0 + direction * dist, torque,
                                  damping)
     moving = rate > 0.0
-    inv = 1.0 / rate if moving.all() else np.where(moving, 1.0 / np.where(moving, rate, 1.0),
-                                                       np.inf)
+    if moving.all():
+        inv = 1.0 / rate
+    else:   # stuck or driven back from there on: the end is not reached
+        inv = np.where(moving, 1.0 / np.where(moving, rate, 1.0), np.inf)
     times = np.zeros(samples)
     np.cumsum(0.5 * (inv[1:] + inv[:-1]) * (dist[1:] - dist[:-1]), out=times[1:])
     return dist, times

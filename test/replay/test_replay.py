@@ -218,7 +218,8 @@ def drive_supervisor_from_arrays(config_path, samples):
                          r.f1, r.f2, int(r.proximal_contact), int(r.distal_contact),
                          r.final_k2_over_l2, r.final_theta2, r.time_to_event,
                          r.recommended_actuator_torque, r.recommended_spring_stiffness,
-                         r.message, r.proximal_contact_age, r.distal_contact_age))
+                         r.message, r.proximal_contact_age, r.distal_contact_age,
+                         r.loss_probability))
 
     s = samples
     nan = math.nan

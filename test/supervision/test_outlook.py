@@ -168,3 +168,18 @@ def test_loss_calibration_subset() -> None:
     for lo, hi, count, predicted, observed in calibration.reliability(runs, 'predicted'):
         if count >= 20:
             assert abs(observed - predicted) < 0.1, (lo, hi, count, predicted, observed)
+
+
+def test_noise_and_damping_change_at_runtime_without_a_new_plane(cache_dir: str) -> None:
+    values = parameters.read_parameters_file(ROOT / 'config' / 'set2.yaml')
+    values.update({'plane.k2_steps': 200, 'plane.theta2_steps': 200,
+                   'plane.cache_dir': cache_dir, 'frontier_margin': 0})
+    sup = Supervisor(parameters.config_from_overrides(values).monitor)
+    l2 = sup.fingers['finger'].model.finger.l2
+    assert feed(sup, 1.0, 0.05, 0.85 * l2).loss_probability in (0.0, 1.0)
+    values.update({'finger.noise.contact': 0.01 * l2, 'finger.noise.joint': 0.01,
+                   'finger.motion.joint_damping': 0.04})
+    assert sup.apply_config(parameters.config_from_overrides(values).monitor) == []
+    report = feed(sup, 2.0, 0.05, 0.85 * l2)
+    assert 0.0 < report.loss_probability < 1.0
+    assert math.isfinite(report.time_to_event) and report.time_to_event > 0.0
