@@ -20,9 +20,11 @@ from typing import Any
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.motion import Damping
+from grasp_state_monitor.core.prediction import LivePredictor
 from grasp_state_monitor.core.probability import SensorNoise
 from grasp_state_monitor.sim.scenarios import get_scenario
 from grasp_state_monitor.sim.simulate import Samples, simulate
+from grasp_state_monitor.supervision.outlook import Outlook
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
     FingerSettings,
@@ -59,6 +61,33 @@ def _pass(sup: Supervisor, records: list[tuple[Any, Any, Any]]) -> float:
     return (time.perf_counter() - start) / len(records)
 
 
+def _steps(sup: Supervisor, samples: Samples, damping: Damping, noise: SensorNoise
+           ) -> tuple[float, float]:
+    """Return the best time (s) per update of the two outlook steps alone on a run's states."""
+    model = sup.fingers['finger'].model
+    predictor = LivePredictor(model.finger, model.shape)
+    states = []
+    for i in range(len(samples)):
+        k2, theta2 = float(samples.k2[i]), float(samples.theta2[i])
+        if 0.0 < k2 <= model.finger.l2:
+            pred = predictor.predict(k2, theta2, 1.0)
+            states.append((float(samples.t[i]), k2, theta2, pred))
+    best_time = best_loss = float('inf')
+    for _ in range(PASSES):
+        outlook = Outlook(damping, noise)
+        outlook.loss_probability(model, states[0][3], False, states[0][1], states[0][2], 1.0)
+        start = time.perf_counter()
+        for t, k2, theta2, pred in states:
+            outlook.time_to_event(model, t, k2, theta2, 1.0, pred, 0.02, 0.0)
+        mid = time.perf_counter()
+        for t, k2, theta2, pred in states:
+            outlook.loss_probability(model, pred, False, k2, theta2, 1.0)
+        end = time.perf_counter()
+        best_time = min(best_time, (mid - start) / len(states))
+        best_loss = min(best_loss, (end - mid) / len(states))
+    return best_time, best_loss
+
+
 def run() -> list[dict[str, Any]]:
     """Measure the four configurations on clean and on noisy samples."""
     scenario = get_scenario('set2_closing_ejection')
@@ -87,9 +116,19 @@ def run() -> list[dict[str, Any]]:
                              'baseline': f'{label}, defaults',
                              'baseline_value': best['defaults'] * 1e6,
                              'ratio': best[name] / best['defaults']})
+            sup = Supervisor(MonitorConfig((base,), MonitorSettings(),
+                                           PlaneSettings(200, 200, cache)))
+            tte, loss = _steps(sup, samples, damping, noise)
+            for step, value in (('time to event (motion model)', tte),
+                                ('loss_probability (loss map)', loss)):
+                rows.append({'name': f'{step} per update, {label}', 'value': value * 1e6,
+                             'unit': 'us', 'baseline': f'{label}, supervisor instant, '
+                                                       'defaults',
+                             'baseline_value': best['defaults'] * 1e6,
+                             'ratio': value / best['defaults']})
     return rows
 
 
 if __name__ == '__main__':
     for r in run():
-        print(f"{r['name']:<45} {r['value']:>8.1f} {r['unit']:<3} ratio {r['ratio']:.2f}")
+        print(f"{r['name']:<48} {r['value']:>8.1f} {r['unit']:<3} ratio {r['ratio']:.2f}")
