@@ -80,7 +80,7 @@ def _steps(sup: Supervisor, samples: Samples, damping: Damping, noise: SensorNoi
         for t, k2, theta2, pred in states:
             outlook.time_to_event(model, t, k2, theta2, 1.0, pred, 0.02, 0.0)
         mid = time.perf_counter()
-        for t, k2, theta2, pred in states:
+        for _t, k2, theta2, pred in states:
             outlook.loss_probability(model, pred, False, k2, theta2, 1.0)
         end = time.perf_counter()
         best_time = min(best_time, (mid - start) / len(states))
