@@ -11,7 +11,9 @@ from dataclasses import dataclass, field
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.motion import Damping
 from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.probability import SensorNoise
 
 __all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PlaneSettings']
 
@@ -41,6 +43,10 @@ class FingerSettings:
             paper's finger. Its forces and predictions replace the paper's; its joint map
             turns the robot's joint coordinates into theta1, theta2 and the input's effort
             into Ta.
+        damping: Viscous damping of the joints and the actuator (N m s/rad) for the time to
+            event's motion model; zero: the observed rate of theta1 is used.
+        noise: Standard deviations of the contact location (m) and joint angle (rad)
+            noise for the loss probability; zero: exact measurements.
     """
 
     name: str
@@ -54,6 +60,8 @@ class FingerSettings:
     proximal_topic: str = ''
     distal_topic: str = ''
     planar: PlanarFinger | None = None
+    damping: Damping = field(default_factory=Damping)
+    noise: SensorNoise = field(default_factory=SensorNoise)
 
     @classmethod
     def default(cls, name: str, finger: Finger,
@@ -83,6 +91,8 @@ class MonitorSettings:
         frontier_margin: Plane cells around a resting state checked for non-stable outcomes.
         recommendation_period: Shortest interval (s) between two recommendations, unless the
             outcome changes.
+        loss_warn_probability: An OK grasp whose stable outcome has at least this loss
+            probability (under the sensor noise) is WARN.
     """
 
     contact_timeout: float = 0.25
@@ -90,6 +100,7 @@ class MonitorSettings:
     rest_travel: float = 0.02
     frontier_margin: int = 2
     recommendation_period: float = 0.2
+    loss_warn_probability: float = 0.2
 
 
 @dataclass(frozen=True)

@@ -16,10 +16,11 @@ def test_every_parameter_is_in_the_parameter_table():
     assert missing == []
 
 
-def test_parameter_defaults_in_the_table_match_the_code():
-    for name, _type, default, _rule, _meaning in parameters.table_rows():
+def test_parameter_rows_in_the_table_match_the_code():
+    """Type, default, rule and meaning of every row are the code's own words."""
+    for name, kind, default, rule, meaning in parameters.table_rows():
         row = next(line for line in README.splitlines() if line.startswith(f'| `{name}` |'))
-        assert f'`{default}`' in row, (name, default, row)
+        assert row == f'| `{name}` | {kind} | `{default}` | {rule} | {meaning} |', row
 
 
 def test_every_console_script_is_documented():
