@@ -18,21 +18,26 @@ reason.
 
 Topics (``<monitor>`` is the parameter ``monitor``, ``~`` the guard's name):
 
-==================================================  ==========================  ============
-topic                                               type                        QoS
-==================================================  ==========================  ============
-``<monitor>/<finger>/outcome``                      std_msgs/String (in)        latched (1)
-``<monitor>/<finger>/recommended_actuator_torque``  std_msgs/Float64 (in, N m)  latched (1)
-``<finger>.command_topic`` (parameter)              std_msgs/Float64MultiArray  reliable, 10
-``~/<finger>/regrasp``                              std_msgs/String (out)       reliable, 10
-==================================================  ==========================  ============
+===================================================  ==========================  ============
+topic                                                type                        QoS
+===================================================  ==========================  ============
+``<monitor>/<finger>/outcome``                       std_msgs/String (in)        latched (1)
+``<monitor>/<finger>/recommended_actuator_torque``   std_msgs/Float64 (in, N m)  latched (1)
+``<monitor>/<finger>/recommended_spring_stiffness``  std_msgs/Float64 (in)       latched (1)
+``<finger>.command_topic`` (parameter)               std_msgs/Float64MultiArray  reliable, 10
+``<finger>.stiffness_command_topic`` (parameter)     std_msgs/Float64MultiArray  reliable, 10
+``~/<finger>/regrasp``                               std_msgs/String (out)       reliable, 10
+===================================================  ==========================  ============
 
 The effort command is what ros2_control's ``forward_command_controller`` (an
 ``effort_controllers/JointGroupEffortController``) takes: ``data`` holds one torque (N m) per
 finger on that topic, in the order of the ``fingers`` parameter, with a single layout
 dimension labelled ``'<finger>,<finger>,...'``. It is sent on each change of a command (each
 tick of a ramp), never while the commands stay where they are; a finger of a shared topic that
-the guard has not acted on carries its ``initial_torque``. A regrasp sends, once when it
+the guard has not acted on carries its ``initial_torque``. A finger with a
+``stiffness_command_topic`` (a spring that changes at runtime) also gets its spring stiffness
+command (N m/rad) there, in the same layout, and follows the recommended spring stiffness
+(subscribed only then) when the torque does not help. A regrasp sends, once when it
 starts, the reason on ``~/<finger>/regrasp`` (for the hand's regrasp sequence), and ramps the
 finger's command to ``open_torque``.
 """
@@ -52,7 +57,6 @@ from grasp_state_monitor.supervision.guard_policy import (
     Action,
     Decision,
     GuardConfig,
-    GuardState,
     MonitorView,
 )
 from grasp_state_monitor.supervision.parameters import ParameterError
@@ -86,10 +90,11 @@ class _Inputs:
     def __init__(self) -> None:
         self.outcome = ''
         self.torque = math.nan
+        self.stiffness = math.nan
         self.outcome_time = -math.inf
 
     def view(self, now: float) -> MonitorView:
-        return MonitorView(self.outcome, self.torque, now - self.outcome_time)
+        return MonitorView(self.outcome, self.torque, now - self.outcome_time, self.stiffness)
 
 
 class GraspStateGuardNode(Node):
@@ -130,9 +135,16 @@ class GraspStateGuardNode(Node):
             self.create_subscription(
                 Float64, config.topic(fg.name, 'recommended_actuator_torque'),
                 functools.partial(self._on_torque, fg.name), LATCHED_QOS)
+            if fg.stiffness_topic:
+                self.create_subscription(
+                    Float64, config.topic(fg.name, 'recommended_spring_stiffness'),
+                    functools.partial(self._on_stiffness, fg.name), LATCHED_QOS)
         self._command_pubs = {topic: self.create_publisher(Float64MultiArray, topic,
                                                            COMMAND_QOS)
                               for topic in config.command_groups()}
+        self._stiffness_pubs = {topic: self.create_publisher(Float64MultiArray, topic,
+                                                             COMMAND_QOS)
+                                for topic in config.stiffness_groups()}
         self._regrasp_pubs = {f.name: self.create_publisher(String, f'~/{f.name}/regrasp',
                                                             COMMAND_QOS)
                               for f in config.fingers}
@@ -141,7 +153,8 @@ class GraspStateGuardNode(Node):
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         groups = '; '.join(f"{t} <- [{', '.join(n)}]"
-                           for t, n in config.command_groups().items())
+                           for t, n in (config.command_groups()
+                                        | config.stiffness_groups()).items())
         self.get_logger().info(
             f"{'enabled' if config.enabled else 'disabled (logging only)'}: following "
             f"{config.monitor} for {', '.join(self._inputs)}; commands: {groups}")
@@ -159,6 +172,10 @@ class GraspStateGuardNode(Node):
         """Return the current torque command of ``finger`` (N m), sent or (disabled) not."""
         return self._states[finger].command
 
+    def stiffness_command(self, finger: str) -> float:
+        """Return the current stiffness command of ``finger`` (N m/rad), NaN without one."""
+        return self._states[finger].stiffness
+
     # -- inputs and parameters ------------------------------------------------------------------
 
     def _on_outcome(self, finger: str, msg: String) -> None:
@@ -169,11 +186,16 @@ class GraspStateGuardNode(Node):
     def _on_torque(self, finger: str, msg: Float64) -> None:
         self._inputs[finger].torque = float(msg.data)
 
+    def _on_stiffness(self, finger: str, msg: Float64) -> None:
+        self._inputs[finger].stiffness = float(msg.data)
+
     def _reset_commands(self) -> None:
         """Start every finger from its initial torque, as the hand is when the guard starts."""
-        self._states = {f.name: GuardState(f.initial_torque) for f in self._config.fingers}
+        self._states = {f.name: f.initial_state() for f in self._config.fingers}
         self._sent = {topic: [self._states[n].command for n in names]
                       for topic, names in self._config.command_groups().items()}
+        self._sent_stiffness = {topic: [self._states[n].stiffness for n in names]
+                                for topic, names in self._config.stiffness_groups().items()}
 
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         ours = [p for p in params if p.name in self._table]
@@ -218,8 +240,8 @@ class GraspStateGuardNode(Node):
             self._publish_commands()
 
     def _log(self, finger: str, decision: Decision) -> None:
-        key = (decision.action, decision.target, self._inputs[finger].outcome,
-               decision.regrasp_started)
+        key = (decision.action, decision.target, decision.stiffness_target,
+               self._inputs[finger].outcome, decision.regrasp_started)
         if self._logged.get(finger) == key:
             return
         self._logged[finger] = key
@@ -231,15 +253,25 @@ class GraspStateGuardNode(Node):
             self.get_logger().info(text)
 
     def _publish_commands(self) -> None:
-        for topic, names in self._config.command_groups().items():
-            commands = [self._states[n].command for n in names]
-            if commands == self._sent[topic]:
+        config = self._config
+        self._publish(config.command_groups(), self._command_pubs, self._sent,
+                      lambda n: self._states[n].command)
+        self._publish(config.stiffness_groups(), self._stiffness_pubs, self._sent_stiffness,
+                      lambda n: self._states[n].stiffness)
+
+    @staticmethod
+    def _publish(groups: dict[str, list[str]], pubs: dict[str, Any],
+                 sent: dict[str, list[float]], value: Any) -> None:
+        """Send each topic's commands (one value per finger) when one of them changed."""
+        for topic, names in groups.items():
+            commands = [value(n) for n in names]
+            if commands == sent[topic]:
                 continue
-            self._sent[topic] = commands
+            sent[topic] = commands
             layout = MultiArrayLayout(
                 dim=[MultiArrayDimension(label=','.join(names), size=len(names), stride=1)],
                 data_offset=0)
-            self._command_pubs[topic].publish(Float64MultiArray(layout=layout, data=commands))
+            pubs[topic].publish(Float64MultiArray(layout=layout, data=commands))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -7,6 +7,19 @@ finger is at rest (joint velocities below ``REST_SPEED`` for ``REST_HOLD``) or t
 lost (contact at the fingertip, k2 >= l2, or no distal contact for ``LOSS_HOLD_S``, the rule of
 :mod:`grasp_state_monitor.conventions` that the monitor's analysis of a bag applies too).
 
+A closed-loop controller (``simulate(..., controller=f)``) answers each sample with the
+actuator torque, or with a :class:`Command`: a torque, a distal spring stiffness (applied at
+runtime: the joint's stiffness in the compiled model changes from that sample on), or an
+**open and regrasp**. A regrasp is represented so: from the sample it is asked on, the
+controller is no longer called and the actuator applies the opening torque ``-Ta`` (the
+scenario's torque, reversed) until the distal contact has been absent for ``LOSS_HOLD_S``:
+the object is then *released* (if it reaches the fingertip first, it is lost as in any run).
+The hand's regrasp sequence then places the object at the scenario's ``regrasp_start`` (a
+start deeper in the hand) and the finger grasps again from there in open loop; the judged
+outcome is that of the second grasp, with ``regrasp_time`` (the command) and
+``released_time`` in the ground truth. Without a ``regrasp_start`` the run ends released
+(outcome None, termination 'released').
+
 Ground truth is what MuJoCo did:
 
 * object reached the fingertip with theta2 increasing -> EJECTION_CLOSING, decreasing ->
@@ -48,6 +61,7 @@ import numpy as np
 __all__ = [
     'SAMPLE_FIELDS',
     'ClosingStart',
+    'Command',
     'Controller',
     'DistalStart',
     'GroundTruth',
@@ -78,10 +92,29 @@ FRICTION_CHECK_TIME = 0.3
 #: Fields of one sample, as a :data:`Controller` receives them (Samples attributes).
 SAMPLE_FIELDS = ('theta1', 'theta2', 'omega1', 'omega2', 'actuator_position',
                  'actuator_velocity', 'effort', 'k1', 'k2', 'f1', 'f2')
+
+
+@dataclass(frozen=True)
+class Command:
+    """What a closed-loop controller asks of the finger at one sample.
+
+    Attributes:
+        torque: Actuator torque Ta to apply from then on (config torque units); None keeps it.
+        stiffness: Distal spring stiffness to apply from then on (config torque units per
+            rad, >= 0); None keeps it.
+        regrasp: Open the finger and regrasp (module docstring); the other fields are then
+            ignored.
+    """
+
+    torque: float | None = None
+    stiffness: float | None = None
+    regrasp: bool = False
+
+
 #: A closed-loop controller: called at each sample with the simulated time (s) and the
 #: noise-free sample (SAMPLE_FIELDS, config units); returns the actuator torque Ta (config
-#: torque units) to apply from then on, or None to keep the current command.
-Controller = Callable[[float, Mapping[str, float]], float | None]
+#: torque units) to apply from then on, a :class:`Command`, or None to keep the commands.
+Controller = Callable[[float, Mapping[str, float]], 'float | Command | None']
 
 OUTCOMES = ('STABLE_TWO_CONTACT', 'STABLE_EQUILIBRIUM', 'STABLE_JOINT_LIMIT',
             'STABLE_FRICTION', 'EJECTION_CLOSING', 'EJECTION_OPENING',
@@ -149,6 +182,8 @@ class Scenario:
         torque_scale: N m per config torque unit (None -> length_scale, i.e. forces in N).
         duration: Maximum simulated time (s).
         theta1_range: Proximal joint range (rad).
+        regrasp_start: Where the hand's regrasp sequence places the object after a
+            controller's open-and-regrasp (module docstring); None: the run ends released.
     """
 
     name: str
@@ -161,14 +196,18 @@ class Scenario:
     torque_scale: float | None = None
     duration: float = 3.0
     theta1_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
+    regrasp_start: DistalStart | ClosingStart | None = None
 
     def to_mapping(self) -> dict[str, Any]:
         """Return a JSON-ready mapping of the definition."""
-        return {'name': self.name, 'description': self.description,
-                'expected': self.expected, 'model': _plain(self.model),
-                'contact': _plain(self.contact), 'start': self.start.to_mapping(),
-                'length_scale': self.length_scale, 'torque_scale': self.torque_scale,
-                'duration': self.duration, 'theta1_range': list(self.theta1_range)}
+        out = {'name': self.name, 'description': self.description,
+               'expected': self.expected, 'model': _plain(self.model),
+               'contact': _plain(self.contact), 'start': self.start.to_mapping(),
+               'length_scale': self.length_scale, 'torque_scale': self.torque_scale,
+               'duration': self.duration, 'theta1_range': list(self.theta1_range)}
+        if self.regrasp_start is not None:
+            out['regrasp_start'] = self.regrasp_start.to_mapping()
+        return out
 
 
 @dataclass
@@ -223,8 +262,10 @@ class GroundTruth:
 
     Attributes:
         scenario: The scenario definition (mapping).
-        outcome: One of OUTCOMES, or None if the run neither settled nor lost the object.
-        termination: 'rest', 'tip', 'separated' or 'timeout'.
+        outcome: One of OUTCOMES, or None if the run neither settled nor lost the object
+            (or released it for a regrasp without a regrasp start); after a regrasp, the
+            outcome of the second grasp.
+        termination: 'rest', 'tip', 'separated', 'timeout' or 'released'.
         final_k2: Distal contact location (config units) at rest or at the loss, or None.
         final_theta2: Distal angle (rad) at the event.
         final_theta1: Proximal angle (rad) at the event.
@@ -238,6 +279,9 @@ class GroundTruth:
         length_scale: Metres per config unit.
         torque_scale: N m per config torque unit.
         mujoco_version: Version string of the engine.
+        regrasp_time: Simulated time (s) a controller asked to open and regrasp, or None.
+        released_time: Simulated time (s) the opening finger released the object, or None;
+            times after it (time_lost, time_event) count from the start of the first grasp.
     """
 
     scenario: dict[str, Any]
@@ -254,6 +298,8 @@ class GroundTruth:
     length_scale: float
     torque_scale: float
     mujoco_version: str = field(default_factory=lambda: mujoco.__version__)
+    regrasp_time: float | None = None
+    released_time: float | None = None
 
     def to_mapping(self) -> dict[str, Any]:
         """Return a JSON-ready mapping (NaN replaced by None)."""
@@ -362,6 +408,7 @@ class _Engine:
         self.geom_obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, 'object_geom')
         self.body_prox = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, 'finger_proximal_link')
         self.body_dist = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, 'finger_distal_link')
+        self.joint_distal = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, 'finger_joint_2')
         self._force = np.zeros(6)
 
     def reset(self, qpos: np.ndarray) -> None:
@@ -461,10 +508,12 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
         dropout: Probability that each joint-state / contact message is dropped.
         seed: Seed of the noise and dropout generator.
         controller: Closes the loop: its torque replaces the scenario's (and its ramp) from
-            the sample it answers on; the judged outcome is that of the closed loop.
+            the sample it answers on, its stiffness the spring's, and a regrasp opens the
+            finger (module docstring); the judged outcome is that of the closed loop.
 
     Returns:
-        The samples, ground truth (independent of rate, noise and dropout) and timing.
+        The samples (of both grasps after a regrasp, the second one's times following the
+        release), ground truth (independent of rate, noise and dropout) and timing.
 
     Raises:
         SimConfigError: The scenario's mapping or start is invalid.
@@ -478,10 +527,91 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
         raise ValueError('noise_std/contact_noise_std: must be >= 0')
     finger, obj, pose, lscale, tscale, theta1_0, theta2_0 = _resolve(scenario)
     engine = _Engine(finger, obj, pose, lscale, tscale, scenario.theta1_range)
-    m, d = engine.model, engine.data
-    qpos0 = initial_qpos(finger, theta1_0, theta2_0)
-    engine.reset(qpos0)
+    engine.reset(initial_qpos(finger, theta1_0, theta2_0))
+    wall0 = time.perf_counter()
+    run = _run(scenario, engine, rate, controller)
+    wall = time.perf_counter() - wall0
+    if run.torque is not None:   # a frictionless restart applies the last commands
+        finger = replace(finger, torque=run.torque / tscale)
+    if run.stiffness is not None:
+        finger = replace(finger, spring_stiffness=run.stiffness / tscale)
+    truth = _judge(scenario, finger, obj, pose, lscale, tscale, run.termination, run.event,
+                   run.history)
+    rows = np.array(run.rows)
+    sim_time = run.sim_time
+    if run.regrasp_time is not None:
+        truth, rows, sim_time = _after_release(scenario, truth, rows, run, rate)
+    samples = _make_samples(rows, rate, lscale, tscale, finger.l1, noise_std,
+                            contact_noise_std, dropout, seed)
+    return SimResult(samples=samples, truth=truth, sim_time=sim_time, wall_time=wall)
 
+
+def _after_release(scenario: Scenario, truth: GroundTruth, rows: np.ndarray, run: _RunLog,
+                   rate: float) -> tuple[GroundTruth, np.ndarray, float]:
+    """Judge a run that opened for a regrasp; grasp again from the regrasp start if any.
+
+    Returns:
+        The ground truth (the second grasp's, its times shifted to follow the release), the
+        rows of both grasps and the simulated time of both.
+    """
+    if run.termination != 'released':   # lost (at the tip) while opening
+        return replace(truth, regrasp_time=run.regrasp_time), rows, run.sim_time
+    released = run.event['last_distal_time']
+    if scenario.regrasp_start is None:
+        return (replace(truth, outcome=None, time_lost=None, regrasp_time=run.regrasp_time,
+                        released_time=released), rows, run.sim_time)
+    again = simulate(replace(scenario, start=scenario.regrasp_start, regrasp_start=None),
+                     rate=rate)
+    shift = run.sim_time + 1.0 / rate
+    second = again.truth
+    lost = None if second.time_lost is None else second.time_lost + shift
+    truth = replace(second, scenario=scenario.to_mapping(), time_lost=lost,
+                    time_event=second.time_event + shift, regrasp_time=run.regrasp_time,
+                    released_time=released)
+    s = again.samples
+    more = np.column_stack([s.t + shift, s.theta1, s.theta2, s.omega1, s.omega2,
+                            s.actuator_position, s.actuator_velocity, s.effort, s.k1, s.k2,
+                            s.f1, s.f2])
+    return truth, np.vstack([rows, more]), shift + again.sim_time
+
+
+@dataclass
+class _RunLog:
+    """What the stepping loop of one grasp recorded (times in s, torques in N m)."""
+
+    rows: list[tuple[float, ...]]
+    termination: str
+    event: dict[str, Any]
+    history: list[tuple[float, float]]
+    sim_time: float
+    torque: float | None        # the controller's last torque, once given
+    stiffness: float | None     # the controller's last stiffness, once given
+    regrasp_time: float | None
+
+
+def _apply(engine: _Engine, command: float | Command | None, log: _RunLog, t: float) -> None:
+    """Apply a controller's answer (module docstring) from now on."""
+    if command is None:
+        return
+    if not isinstance(command, Command):
+        command = Command(torque=float(command))
+    if command.regrasp:
+        log.regrasp_time = t
+        log.torque = -engine.finger.torque * engine.torque_scale
+    if command.torque is not None and not command.regrasp:
+        log.torque = float(command.torque) * engine.torque_scale
+    if command.stiffness is not None and not command.regrasp:
+        log.stiffness = max(float(command.stiffness), 0.0) * engine.torque_scale
+        engine.model.jnt_stiffness[engine.joint_distal] = log.stiffness
+    if log.torque is not None:
+        engine.data.ctrl[0] = log.torque
+
+
+def _run(scenario: Scenario, engine: _Engine, rate: float,
+         controller: Controller | None) -> _RunLog:
+    """Step one grasp until it rests, loses the object, times out or releases it."""
+    m, d = engine.model, engine.data
+    finger, lscale, tscale = engine.finger, engine.scale, engine.torque_scale
     dt = m.opt.timestep
     check_steps = max(1, round(CHECK_PERIOD / dt))
     sample_period = 1.0 / rate
@@ -490,22 +620,14 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
     l2_m = finger.l2 * lscale
     ta_sim = finger.torque * tscale
     ramp = max(scenario.start.ramp_time, 0.0)
-    distal_start = isinstance(scenario.start, DistalStart)
-    commanded: float | None = None             # the controller's torque (N m), once given
-
-    rows: list[tuple[float, ...]] = []
-    step = 0
-    next_sample = 0
-    next_check = 0
+    log = _RunLog([], 'timeout', {}, [], 0.0, None, None, None)
+    rows, history = log.rows, log.history   # history: (t, theta2) at checks
+    step = next_sample = next_check = 0
     end_step: int | None = None
-    termination = 'timeout'
-    event: dict[str, Any] = {}
-    distal_seen = distal_start
+    distal_seen = isinstance(scenario.start, DistalStart)
     last_distal_time = 0.0
     last_distal_k2 = math.nan
     rest_since: float | None = None
-    history: list[tuple[float, float]] = []     # (t, theta2) at checks, for the direction
-    wall0 = time.perf_counter()
     while True:
         sample_step = round(next_sample * sample_period / dt)
         target = min(sample_step, next_check * check_steps)
@@ -513,18 +635,17 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
             mujoco.mj_step(m, d, target - step)
             step = target
         t = step * dt
-        d.ctrl[0] = (ta_sim * (min(1.0, t / ramp) if ramp > 0 else 1.0) if commanded is None
-                     else commanded)   # held until next
+        d.ctrl[0] = (ta_sim * (min(1.0, t / ramp) if ramp > 0 else 1.0) if log.torque is None
+                     else log.torque)   # held until next
         k1, k2, f1, f2 = engine.contacts()
         if step == sample_step:
             ap, av = engine.actuator_state()
             rows.append((t, d.qpos[0], d.qpos[1], d.qvel[0], d.qvel[1], ap, av,
                          d.ctrl[0] / tscale, k1 / lscale, k2 / lscale, f1, f2))
             next_sample += 1
-            if controller is not None and end_step is None:
-                torque = controller(t, dict(zip(SAMPLE_FIELDS, rows[-1][1:], strict=True)))
-                if torque is not None:
-                    commanded = d.ctrl[0] = float(torque) * tscale
+            if controller is not None and end_step is None and log.regrasp_time is None:
+                _apply(engine, controller(
+                    t, dict(zip(SAMPLE_FIELDS, rows[-1][1:], strict=True))), log, t)
         if step == next_check * check_steps:
             next_check += 1
             if end_step is None:
@@ -539,31 +660,25 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
                 else:
                     rest_since = None
                 if not math.isnan(k2) and k2 >= l2_m:
-                    termination = 'tip'
+                    log.termination = 'tip'
                 elif distal_seen and t - last_distal_time >= LOSS_HOLD_S:
-                    termination = 'separated'
+                    log.termination = ('separated' if log.regrasp_time is None
+                                       else 'released')
                 elif rest_since is not None and t - rest_since >= REST_HOLD:
-                    termination = 'rest'
+                    log.termination = 'rest'
                 elif step >= max_steps:
-                    termination = 'timeout'
+                    log.termination = 'timeout'
                 else:
                     continue
-                event = {'t': t, 'theta1': float(d.qpos[0]), 'theta2': float(d.qpos[1]),
-                         'k1': k1, 'k2': k2, 'qpos': d.qpos.copy(),
-                         'last_distal_time': last_distal_time,
-                         'last_distal_k2': last_distal_k2}
-                end_step = step + (tail_steps if termination != 'timeout' else 0)
+                log.event = {'t': t, 'theta1': float(d.qpos[0]), 'theta2': float(d.qpos[1]),
+                             'k1': k1, 'k2': k2, 'qpos': d.qpos.copy(),
+                             'last_distal_time': last_distal_time,
+                             'last_distal_k2': last_distal_k2}
+                end_step = step + (tail_steps if log.termination != 'timeout' else 0)
         if end_step is not None and step >= end_step:
             break
-    wall = time.perf_counter() - wall0
-    sim_time = step * dt
-
-    if commanded is not None:   # a frictionless restart applies the last command
-        finger = replace(finger, torque=commanded / tscale)
-    truth = _judge(scenario, finger, obj, pose, lscale, tscale, termination, event, history)
-    samples = _make_samples(np.array(rows), rate, lscale, tscale, finger.l1, noise_std,
-                            contact_noise_std, dropout, seed)
-    return SimResult(samples=samples, truth=truth, sim_time=sim_time, wall_time=wall)
+    log.sim_time = step * dt
+    return log
 
 
 def _theta2_trend(history: list[tuple[float, float]], t_event: float,

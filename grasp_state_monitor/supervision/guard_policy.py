@@ -1,8 +1,10 @@
 """The grasp guard's decisions and parameters (ROS-free): from the monitor's advice to torque.
 
 The guard (:mod:`grasp_state_monitor.ros.guard`) closes the loop on a hand controller: it
-follows what the monitor publishes for each finger (the outcome and the recommended actuator
-torque) and commands the actuator torque. Every decision is made here, by pure functions:
+follows what the monitor publishes for each finger (the outcome, the recommended actuator
+torque and spring stiffness) and commands the actuator torque, and the spring stiffness of a
+finger whose spring can change at runtime (:class:`StiffnessLimits`). Every decision is made
+here, by pure functions:
 :func:`decide` gives the next command of one finger from what the guard knows of the monitor
 (:class:`MonitorView`), the current command, the finger's limits (:class:`GuardLimits`) and
 the time step. The rules, in this order:
@@ -10,29 +12,37 @@ the time step. The rules, in this order:
 1. No output of the monitor yet: **wait** (no command).
 2. No outcome message for longer than ``monitor_timeout``, or outcome ``STALE``: **hold** the
    current command.
-3. A losing outcome (an ejection, ``DISTAL_CONTACT_LOST``, ``DEGENERATE``) with no
+3. The torque does not help (no recommended torque, NaN, or one outside ``[torque_min,
+   torque_max]``, or one the command already has) and the finger's spring is a lever (its
+   limits are given) with a recommended stiffness (N m/rad; for a losing outcome, within
+   ``[stiffness_min, stiffness_max]``): **ramp the stiffness** to it, clamped to the limits,
+   at most its ``rate_limit`` N m/rad/s, then hold (the torque holds throughout). The torque
+   comes first: each recommendation is for its lever changed alone.
+4. A losing outcome (an ejection, ``DISTAL_CONTACT_LOST``, ``DEGENERATE``) with no
    recommended torque (NaN: no torque within the monitor's limits saves the grasp), or with
-   one outside ``[torque_min, torque_max]``: **regrasp**. The guard announces it once
-   (``Decision.regrasp_started``) and ramps the command to ``open_torque``; the regrasp
-   lasts until the monitor recommends a torque for a grasp that is not losing.
-4. A recommended torque: **ramp** to it, clamped to ``[torque_min, torque_max]``, at most
+   one outside ``[torque_min, torque_max]``, and no stiffness to follow: **regrasp**. The
+   guard announces it once (``Decision.regrasp_started``) and ramps the command to
+   ``open_torque``; the regrasp lasts until the monitor recommends a torque for a grasp
+   that is not losing.
+5. A recommended torque: **ramp** to it, clamped to ``[torque_min, torque_max]``, at most
    ``rate_limit`` N m/s; **hold** once there. A recommendation within
    :data:`RELATIVE_DEADBAND` of the current command counts as reached: successive
    recommendations of one grasp differ by the advisor's search resolution, and the guard
    does not chase them.
-5. Anything else (``NO_CONTACT``, a stable grasp without a recommended torque): **hold**.
+6. Anything else (``NO_CONTACT``, a stable grasp without a recommended torque): **hold**.
 
 The parameters of the guard node are one table (:func:`parameter_table`) of
 :class:`~grasp_state_monitor.supervision.parameters.ParamSpec`, validated by
 :func:`config_from_overrides` with a reason naming the parameter and the rule.
 
-Units: torques in N m, rates in N m/s, times in s, control rate in Hz.
+Units: torques in N m, rates in N m/s, stiffnesses in N m/rad and their rates in N m/rad/s,
+times in s, control rate in Hz.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import difflib
 import enum
 import math
@@ -59,6 +69,7 @@ __all__ = [
     'GuardLimits',
     'GuardState',
     'MonitorView',
+    'StiffnessLimits',
     'config_from_overrides',
     'decide',
     'finger_specs',
@@ -89,9 +100,24 @@ class Action(enum.StrEnum):
     HOLD = 'hold'
     """Keep the current command."""
     RAMP = 'ramp'
-    """Move the command toward the recommended torque at the rate limit."""
+    """Move a command (torque, or stiffness) toward its recommendation at the rate limit."""
     REGRASP = 'regrasp'
     """No torque within the limits saves the grasp: move to the open torque and regrasp."""
+
+
+@dataclass(frozen=True)
+class StiffnessLimits:
+    """Limits of the spring stiffness command of a finger whose spring changes at runtime.
+
+    Attributes:
+        stiffness_min: Smallest stiffness command (N m/rad), >= 0.
+        stiffness_max: Largest stiffness command (N m/rad).
+        rate_limit: Largest change of the command (N m/rad/s), > 0.
+    """
+
+    stiffness_min: float
+    stiffness_max: float
+    rate_limit: float
 
 
 @dataclass(frozen=True)
@@ -104,12 +130,14 @@ class GuardLimits:
         rate_limit: Largest change of the command (N m/s), > 0.
         open_torque: Command that opens the finger for a regrasp (N m), at most torque_max;
             the only command allowed below torque_min.
+        stiffness: The spring's command limits, None if the guard does not command it.
     """
 
     torque_min: float
     torque_max: float
     rate_limit: float
     open_torque: float
+    stiffness: StiffnessLimits | None = None
 
 
 @dataclass(frozen=True)
@@ -121,11 +149,14 @@ class MonitorView:
         recommended_torque: Latest ``~/<finger>/recommended_actuator_torque`` (N m), NaN
             when none helps or before the first.
         age_s: Time since the latest outcome message (s), inf before the first.
+        recommended_stiffness: Latest ``~/<finger>/recommended_spring_stiffness``
+            (N m/rad), NaN when none helps or before the first.
     """
 
     outcome: str = ''
     recommended_torque: float = math.nan
     age_s: float = math.inf
+    recommended_stiffness: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -135,10 +166,12 @@ class GuardState:
     Attributes:
         command: Current torque command (N m).
         regrasping: Whether a regrasp is in progress.
+        stiffness: Current spring stiffness command (N m/rad), NaN without the lever.
     """
 
     command: float
     regrasping: bool = False
+    stiffness: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -151,6 +184,8 @@ class Decision:
         target: Where the command is heading (N m).
         reason: Why, in words, with the numbers.
         regrasp_started: Whether a regrasp starts with this decision (announce it).
+        stiffness: The next spring stiffness command (N m/rad), NaN without the lever.
+        stiffness_target: Where the stiffness command is heading (N m/rad).
     """
 
     action: Action
@@ -158,6 +193,8 @@ class Decision:
     target: float
     reason: str
     regrasp_started: bool = False
+    stiffness: float = math.nan
+    stiffness_target: float = math.nan
 
 
 def ramp(current: float, target: float, rate_limit: float, dt: float) -> float:
@@ -184,6 +221,46 @@ def _toward(action: Action, current: float, target: float, limits: GuardLimits, 
                     started)
 
 
+def _reached(target: float, current: float) -> bool:
+    """Whether a command counts as at its target (:data:`RELATIVE_DEADBAND`)."""
+    return abs(target - current) <= RELATIVE_DEADBAND * abs(target)
+
+
+def _stiffness_lever(view: MonitorView, state: GuardState, limits: GuardLimits) -> bool:
+    """Whether the spring stiffness is the lever to move (rule 3 of the module docstring)."""
+    rec, spring = view.recommended_torque, limits.stiffness
+    if spring is None or not math.isfinite(view.recommended_stiffness) or not math.isfinite(
+            state.stiffness):
+        return False
+    torque_helps = math.isfinite(rec) and limits.torque_min <= rec <= limits.torque_max and (
+        not _reached(rec, state.command))
+    inside = spring.stiffness_min <= view.recommended_stiffness <= spring.stiffness_max
+    return not torque_helps and (inside or view.outcome not in LOSING_OUTCOMES)
+
+
+def _follow_stiffness(view: MonitorView, state: GuardState, limits: GuardLimits,
+                      dt: float) -> Decision:
+    """Ramp the stiffness to the recommended one, clamped; hold the torque (rule 3)."""
+    spring = limits.stiffness
+    assert spring is not None
+    rec, current = view.recommended_stiffness, state.stiffness
+    target = min(max(rec, spring.stiffness_min), spring.stiffness_max)
+    clamp = '' if target == rec else (
+        f' (recommended {_fmt(rec)} N m/rad, clamped to [{_fmt(spring.stiffness_min)}, '
+        f'{_fmt(spring.stiffness_max)}] N m/rad)')
+    if _reached(target, current):
+        return Decision(Action.HOLD, state.command, state.command,
+                        f'{view.outcome}: at the recommended spring stiffness '
+                        f'{_fmt(target)} N m/rad{clamp}', False, current, target)
+    seconds = abs(target - current) / spring.rate_limit
+    verb = 'raise' if target > current else 'lower'
+    reason = (f'{view.outcome}: {verb} the spring stiffness from {_fmt(current)} to '
+              f'{_fmt(target)} N m/rad at {_fmt(spring.rate_limit)} N m/rad/s ({seconds:.3g} s)'
+              f'{clamp}; hold Ta {_fmt(state.command)} N m')
+    return Decision(Action.RAMP, state.command, state.command, reason, False,
+                    ramp(current, target, spring.rate_limit, dt), target)
+
+
 def _regrasp(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
              why: str) -> Decision:
     reason = (f'{view.outcome}: {why}: open (Ta -> {_fmt(limits.open_torque)} N m) and '
@@ -200,7 +277,7 @@ def _follow(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float
         f' (recommended {_fmt(rec)} N m, clamped to [{_fmt(limits.torque_min)}, '
         f'{_fmt(limits.torque_max)}] N m)')
     current = state.command
-    if abs(target - current) <= RELATIVE_DEADBAND * abs(target):
+    if _reached(target, current):
         return Decision(Action.HOLD, current, target,
                         f'{view.outcome}: at the recommended torque {_fmt(target)} N m{clamp}')
     seconds = abs(target - current) / limits.rate_limit
@@ -237,6 +314,8 @@ def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
                         f'STALE: the monitor lacks inputs: hold {_fmt(current)} N m')
     rec = view.recommended_torque
     losing = view.outcome in LOSING_OUTCOMES
+    if _stiffness_lever(view, state, limits):
+        return _follow_stiffness(view, state, limits, dt)
     if losing and not math.isfinite(rec):
         return _regrasp(view, state, limits, dt,
                         "no torque within the monitor's limits saves the grasp")
@@ -256,8 +335,15 @@ def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
 
 def step(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
          monitor_timeout: float = 0.0) -> tuple[GuardState, Decision]:
-    """Decide (:func:`decide`) and return the finger's next state with the decision."""
+    """Decide (:func:`decide`) and return the finger's next state with the decision.
+
+    A decision that does not move the stiffness keeps it (its ``stiffness`` is then the
+    state's).
+    """
     decision = decide(view, state, limits, dt, monitor_timeout)
+    if math.isnan(decision.stiffness):
+        decision = replace(decision, stiffness=state.stiffness,
+                           stiffness_target=state.stiffness)
     if decision.action is Action.REGRASP:
         regrasping = True
     elif decision.action in (Action.RAMP, Action.HOLD) and math.isfinite(
@@ -265,7 +351,7 @@ def step(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
         regrasping = False  # a grasp that is not losing, with advice: the regrasp is over
     else:
         regrasping = state.regrasping
-    return GuardState(decision.command, regrasping), decision
+    return GuardState(decision.command, regrasping, decision.stiffness), decision
 
 
 # -- parameters --------------------------------------------------------------------------------
@@ -310,6 +396,20 @@ def finger_specs(finger: str) -> list[ParamSpec]:
         ParamSpec(f'{p}open_torque', 'double', 0.0,
                   'Torque command that opens the finger for a regrasp (N m); may be below '
                   'torque_min', None, None),
+        ParamSpec(f'{p}stiffness_command_topic', 'string', '',
+                  'Topic of the std_msgs/Float64MultiArray spring stiffness command '
+                  "(N m/rad) of a spring that changes at runtime; '' = the guard does not "
+                  'command the spring', read_only=True),
+        ParamSpec(f'{p}stiffness_min', 'double', 0.0,
+                  'Smallest spring stiffness command (N m/rad)', 0.0, None),
+        ParamSpec(f'{p}stiffness_max', 'double', 1.0,
+                  'Largest spring stiffness command (N m/rad)', 0.0, None),
+        ParamSpec(f'{p}stiffness_rate_limit', 'double', 0.01,
+                  'Largest change of the spring stiffness command (N m/rad/s)', 0.0, None,
+                  exclusive_min=True),
+        ParamSpec(f'{p}initial_stiffness', 'double', 0.0,
+                  'Spring stiffness before the guard acts (N m/rad); ramps start there',
+                  0.0, None, default_from=f'{p}stiffness_min'),
     ]
 
 
@@ -335,12 +435,22 @@ class FingerGuard:
         command_topic: Topic of the effort command.
         limits: Command limits.
         initial_torque: Command in force before the guard acts (N m).
+        stiffness_topic: Topic of the stiffness command, '' if the guard does not command
+            the spring.
+        initial_stiffness: Stiffness in force before the guard acts (N m/rad), NaN without
+            a stiffness topic.
     """
 
     name: str
     command_topic: str
     limits: GuardLimits
     initial_torque: float
+    stiffness_topic: str = ''
+    initial_stiffness: float = math.nan
+
+    def initial_state(self) -> GuardState:
+        """Return the state before the guard acts: the initial torque and stiffness."""
+        return GuardState(self.initial_torque, False, self.initial_stiffness)
 
 
 @dataclass(frozen=True)
@@ -372,6 +482,14 @@ class GuardConfig:
         groups: dict[str, list[str]] = {}
         for fg in self.fingers:
             groups.setdefault(fg.command_topic, []).append(fg.name)
+        return groups
+
+    def stiffness_groups(self) -> dict[str, list[str]]:
+        """Return the fingers of each stiffness command topic, in the order of ``fingers``."""
+        groups: dict[str, list[str]] = {}
+        for fg in self.fingers:
+            if fg.stiffness_topic:
+                groups.setdefault(fg.stiffness_topic, []).append(fg.name)
         return groups
 
 
@@ -429,8 +547,28 @@ def _finger_guard(values: Mapping[str, Any], name: str) -> FingerGuard:
     topic = values[f'{p}command_topic']
     if not topic:
         raise ParameterError(f'{p}command_topic', 'must name a topic (got empty string)')
-    return FingerGuard(name, topic, GuardLimits(lo, hi, values[f'{p}rate_limit'], opened),
-                       initial)
+    spring, stiffness_topic = _stiffness_limits(values, p)
+    initial_stiffness = values[f'{p}initial_stiffness'] if spring else math.nan
+    return FingerGuard(name, topic, GuardLimits(lo, hi, values[f'{p}rate_limit'], opened,
+                                                spring), initial, stiffness_topic,
+                       initial_stiffness)
+
+
+def _stiffness_limits(values: Mapping[str, Any], p: str) -> tuple[StiffnessLimits | None, str]:
+    """Return the stiffness limits and topic of a finger (None, '' without the topic)."""
+    topic = values[f'{p}stiffness_command_topic']
+    if not topic:
+        return None, ''
+    lo, hi = values[f'{p}stiffness_min'], values[f'{p}stiffness_max']
+    if not lo < hi:
+        raise ParameterError(f'{p}stiffness_max',
+                             f'must be > stiffness_min ({hi:g} <= {lo:g})')
+    initial = values[f'{p}initial_stiffness']
+    if not lo <= initial <= hi:
+        raise ParameterError(f'{p}initial_stiffness',
+                             f'must lie in [stiffness_min, stiffness_max] = [{lo:g}, {hi:g}] '
+                             f'(got {initial:g})')
+    return StiffnessLimits(lo, hi, values[f'{p}stiffness_rate_limit']), topic
 
 
 def build_config(values: Mapping[str, Any]) -> GuardConfig:
