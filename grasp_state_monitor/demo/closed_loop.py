@@ -13,9 +13,10 @@ the actuator's effort, as with ``joints.actuator``), and a policy answers with t
   (:class:`~grasp_state_monitor.sim.simulate.Command`);
 * ``naive``: ramp the torque to ``torque_max`` on any warning (level WARN or ERROR).
 
-The monitor learns the live spring stiffness as it learns the live torque: its finger's
-stiffness is set to the commanded one at each change (the prediction and the advice use it;
-the plane, used for the frontier test and the image, stays the configured one). A regrasp
+The monitor learns the live spring stiffness as it learns the live torque: at each change
+of the command, its finger's stiffness is set to the commanded one, as a change of the
+parameter ``<finger>.model.spring.stiffness`` does on the node (here the plane is
+recomputed before the next sample; the node serves the old one meanwhile). A regrasp
 counts as handled when the object is released intact and the second grasp, from the
 scenario's regrasp start, holds (see :mod:`grasp_state_monitor.sim.simulate`).
 
@@ -54,8 +55,8 @@ from grasp_state_monitor.supervision.guard_policy import (
     StiffnessLimits,
 )
 from grasp_state_monitor.supervision.supervisor import (
+    build_model,
     ContactRecord,
-    FingerModel,
     FingerReport,
     FingerSettings,
     JointStateRecord,
@@ -227,11 +228,9 @@ class Loop:
         finger = Finger.from_mapping(finger_model(self.case.kind))
         shape = (ContactShape.circle(ROD_RADIUS) if self.shape == 'circle'
                  else ContactShape.point())
-        settings = FingerSettings('finger', finger, shape, *JOINTS)
-        self.sup = Supervisor(MonitorConfig((settings,), MonitorSettings(),
-                                            PlaneSettings(PLANE_STEPS, PLANE_STEPS,
-                                                          self.cache_dir)))
-        self._model = self.sup.fingers['finger'].model
+        self._settings = FingerSettings('finger', finger, shape, *JOINTS)
+        self._plane = PlaneSettings(PLANE_STEPS, PLANE_STEPS, self.cache_dir)
+        self.sup = Supervisor(MonitorConfig((self._settings,), MonitorSettings(), self._plane))
         self.state = self.case.initial_state()
         self._t = 0.0
 
@@ -263,9 +262,9 @@ class Loop:
         """Give the monitor the live stiffness (module docstring) when it changed."""
         k = self.state.stiffness
         if math.isfinite(k) and k != before:
-            model = self._model
-            self.sup.set_model('finger', FingerModel(model.finger.with_spring(stiffness=k),
-                                                     model.shape, model.plane, model.key))
+            settings = self._settings
+            settings = replace(settings, finger=settings.finger.with_spring(stiffness=k))
+            self.sup.set_model('finger', build_model(settings, self._plane))
 
 
 def _moved(before: GuardState, after: GuardState) -> bool:

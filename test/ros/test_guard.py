@@ -58,6 +58,9 @@ class Harness:
         self.torque = {f: io.create_publisher(
             Float64, f'/grasp_state_monitor/{f}/recommended_actuator_torque', LATCHED_QOS)
             for f in fingers}
+        self.stiffness = {f: io.create_publisher(
+            Float64, f'/grasp_state_monitor/{f}/recommended_spring_stiffness', LATCHED_QOS)
+            for f in fingers}
         self.commands: dict[str, list[tuple[float, list[float], str]]] = defaultdict(list)
         self.regrasps: dict[str, list[str]] = defaultdict(list)
         for topic in command_topics:
@@ -72,9 +75,11 @@ class Harness:
         self.executor.add_node(self.guard)
         self.executor.add_node(io)
 
-    def advise(self, outcome: str, torque: float, finger: str = 'finger') -> None:
-        """Publish the monitor's outcome and recommended torque (N m, NaN: none)."""
+    def advise(self, outcome: str, torque: float, finger: str = 'finger',
+               stiffness: float = math.nan) -> None:
+        """Publish the monitor's outcome, recommended torque (N m) and stiffness (N m/rad)."""
         self.torque[finger].publish(Float64(data=float(torque)))
+        self.stiffness[finger].publish(Float64(data=float(stiffness)))
         self.outcome[finger].publish(String(data=outcome))
 
     def spin_for(self, seconds: float) -> None:
@@ -194,6 +199,27 @@ def test_disabled_guard_sends_nothing_then_starts_from_the_initial_torque(
     assert result.successful
     assert h.spin_until(lambda: h.sent()[-1:] == [0.0113], timeout_s=5.0)
     _assert_ramp(h.sent(), 0.02, 0.0113)
+
+
+def test_spring_stiffness_is_ramped_on_its_own_topic_when_the_torque_does_not_help(
+        harness_factory) -> None:
+    stiffness = 'finger/stiffness_controller/commands'
+    h = harness_factory({**ACTUATOR, 'enabled': True,
+                         'finger.stiffness_command_topic': stiffness,
+                         'finger.stiffness_min': 0.0005, 'finger.stiffness_max': 0.01,
+                         'finger.stiffness_rate_limit': 0.02,
+                         'finger.initial_stiffness': 0.001},
+                        command_topics=('finger/effort_controller/commands', stiffness))
+    h.advise('EJECTION_CLOSING', math.nan, stiffness=0.0028)
+    assert h.spin_until(lambda: h.sent(stiffness)[-1:] == [0.0028], timeout_s=5.0)
+    values = h.sent(stiffness)
+    steps = [b - a for a, b in zip([0.001, *values], values, strict=False)]
+    assert all(0.0 < d <= 0.02 * 2.0 / 50.0 + 1e-12 for d in steps), steps
+    assert len(values) >= 4  # 0.0018 N m/rad at 0.02 N m/rad/s: 0.09 s
+    assert h.commands[stiffness][-1][2] == 'finger'
+    assert h.sent() == [] and h.regrasps['finger'] == []  # the torque holds: no regrasp
+    assert h.guard.stiffness_command('finger') == 0.0028
+    assert h.guard.command('finger') == 0.02
 
 
 def test_fingers_sharing_a_command_topic_get_one_array(harness_factory) -> None:

@@ -31,6 +31,7 @@ the slide (0.31-0.54 s), and the object is lost later (0.744 and 0.357 s instead
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 
 from core_fixtures import SPRING_SET2_L1, SPRING_SET2_MODEL
 from grasp_state_monitor.core.contact import ContactShape
@@ -161,3 +162,54 @@ def test_guard_holds_what_open_loop_and_naive_policy_lose(
     outcome, lost = run(start, rash)
     assert outcome == 'EJECTION_CLOSING' and lost == pytest.approx(naive_lost, abs=0.01)
     assert rash.first_action == rash.first_warning == pytest.approx(0.005)
+
+
+def test_controller_stiffness_replaces_the_spring_at_runtime() -> None:
+    """The spring is the lever: a stiffer spring from the first sample holds the grasp."""
+    from grasp_state_monitor.sim.simulate import Command
+
+    scenario = Scenario(name='stiff', model=MODEL, contact={'shape': 'point'},
+                        start=DistalStart(k2=0.93 * FINGER.l2, theta2=0.20), duration=6.0)
+    held = simulate(scenario, controller=lambda t, s: Command(stiffness=0.003)).truth
+    assert held.outcome == 'STABLE_EQUILIBRIUM' and held.time_lost is None
+    assert held.final_k2 is not None and held.final_k2 < 0.99 * FINGER.l2
+    # The same stiffness as the model's changes nothing.
+    same = simulate(scenario, controller=lambda t, s: Command(stiffness=0.001)).truth
+    assert same.outcome == 'EJECTION_CLOSING'
+    assert same.time_lost == pytest.approx(run((0.93, 0.20))[1])
+
+
+def test_regrasp_opens_releases_and_grasps_again_from_the_regrasp_start() -> None:
+    """A finger without a spring: open loop loses the object, a regrasp keeps it."""
+    from grasp_state_monitor.sim.simulate import Command
+
+    model = {**MODEL, 'spring': {'stiffness': 0.0, 'rest_angle': 0.0}}
+    start = DistalStart(k2=0.93 * FINGER.l2, theta2=0.20)
+    again = DistalStart(k2=0.3 * FINGER.l2, theta2=0.5236)
+    scenario = Scenario(name='regrasp', model=model, contact={'shape': 'point'}, start=start,
+                        duration=6.0, regrasp_start=again)
+    lost = simulate(scenario).truth
+    assert lost.outcome == 'EJECTION_CLOSING' and lost.regrasp_time is None
+    asked: list[float] = []
+
+    def regrasp_once(t: float, sample: Mapping[str, float]) -> Command | None:
+        asked.append(t)
+        return Command(regrasp=True) if t >= 0.05 else None
+
+    result = simulate(scenario, controller=regrasp_once)
+    truth = result.truth
+    assert asked[-1] == pytest.approx(0.05)  # not called after the regrasp
+    assert truth.regrasp_time == pytest.approx(0.05)
+    assert truth.released_time is not None and 0.05 <= truth.released_time < 0.1
+    assert truth.outcome == 'STABLE_EQUILIBRIUM' and truth.time_lost is None
+    assert truth.time_event > truth.released_time
+    assert truth.scenario['regrasp_start']['k2'] == pytest.approx(again.k2)
+    # The samples go on after the release: the opening (Ta = -0.02 N m), then the regrasp.
+    t = result.samples.t
+    assert (t[1:] > t[:-1]).all()
+    assert result.samples.effort[11] == pytest.approx(-0.02)
+    assert result.samples.k2[-1] == pytest.approx(truth.final_k2, abs=1e-4)
+    # Without a regrasp start the run ends with the object released, neither kept nor lost.
+    released = simulate(replace(scenario, regrasp_start=None), controller=regrasp_once).truth
+    assert (released.outcome, released.termination, released.time_lost) == (
+        None, 'released', None)

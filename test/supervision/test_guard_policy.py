@@ -210,3 +210,97 @@ def test_every_parameter_has_a_description_and_the_table_documents_it() -> None:
     assert rows['<finger>.rate_limit'][3] == '> 0'
     assert rows['enabled'][2] == 'False'
     assert rows['control_rate'][3] == '> 0 and <= 1000; read-only (set at start-up)'
+
+
+# -- the spring stiffness lever ---------------------------------------------------------------
+
+#: The stiffness finger of the closed-loop catalogue: K in [0.0005, 0.01] N m/rad at
+#: 0.02 N m/rad/s, the torque fixed (the monitor recommends no torque change).
+SPRING = guard_policy.StiffnessLimits(stiffness_min=0.0005, stiffness_max=0.01, rate_limit=0.02)
+STIFF = GuardLimits(0.002, 0.04, 0.05, 0.0, SPRING)
+
+
+def spring_view(outcome: str, torque: float, stiffness: float) -> MonitorView:
+    return MonitorView(outcome, torque, 0.1, stiffness)
+
+
+def test_losing_outcome_with_a_stiffness_ramps_the_spring_and_holds_the_torque() -> None:
+    state = GuardState(0.02, False, 0.001)
+    ks = []
+    for _ in range(12):
+        state, decision = step(spring_view('EJECTION_CLOSING', math.nan, 0.0028), state,
+                               STIFF, DT)
+        ks.append(state.stiffness)
+        assert state.command == 0.02 and not state.regrasping
+    # 0.0018 N m/rad at 0.02 N m/rad/s: 0.09 s, 4.5 steps of 0.02 s (0.0004 each).
+    assert ks[:4] == pytest.approx([0.001 + 0.0004 * (i + 1) for i in range(4)])
+    assert ks[4:] == pytest.approx([0.0028] * 8)
+    assert decision.action is Action.HOLD
+    assert decision.reason == ('EJECTION_CLOSING: at the recommended spring stiffness '
+                               '0.0028 N m/rad')
+    first = decide(spring_view('EJECTION_CLOSING', math.nan, 0.0028),
+                   GuardState(0.02, False, 0.001), STIFF, DT)
+    assert (first.action, first.command, first.target) == (Action.RAMP, 0.02, 0.02)
+    assert (first.stiffness, first.stiffness_target) == (pytest.approx(0.0014), 0.0028)
+    assert first.reason == ('EJECTION_CLOSING: raise the spring stiffness from 0.001 to '
+                            '0.0028 N m/rad at 0.02 N m/rad/s (0.09 s); hold Ta 0.02 N m')
+
+
+def test_the_torque_comes_first_and_the_stiffness_holds_meanwhile() -> None:
+    state, decision = step(spring_view('EJECTION_CLOSING', 0.0113, 0.0028),
+                           GuardState(0.02, False, 0.001), STIFF, DT)
+    assert decision.action is Action.RAMP and decision.target == 0.0113
+    assert (state.command, state.stiffness) == (pytest.approx(0.019), 0.001)
+    # A recommended torque equal to the command does not help: the spring moves.
+    _, spring = step(spring_view('EJECTION_CLOSING', 0.02, 0.0028),
+                     GuardState(0.02, False, 0.001), STIFF, DT)
+    assert spring.stiffness_target == 0.0028
+
+
+def test_stiffness_outside_the_limits_of_a_losing_grasp_is_a_regrasp_stable_is_clamped(
+) -> None:
+    lost = decide(spring_view('EJECTION_CLOSING', math.nan, 0.02),
+                  GuardState(0.02, False, 0.001), STIFF, DT)
+    assert lost.action is Action.REGRASP and lost.regrasp_started
+    stable = decide(spring_view('STABLE_EQUILIBRIUM', 0.02, 0.02),
+                    GuardState(0.02, False, 0.0099), STIFF, DT)
+    assert (stable.action, stable.stiffness_target, stable.stiffness) == (
+        Action.RAMP, 0.01, 0.01)
+    assert 'clamped to [0.0005, 0.01] N m/rad' in stable.reason
+
+
+def test_without_the_spring_lever_a_stiffness_is_ignored() -> None:
+    state, decision = step(spring_view('EJECTION_CLOSING', math.nan, 0.0028),
+                           GuardState(0.02), LIMITS, DT)
+    assert decision.action is Action.REGRASP
+    assert math.isnan(state.stiffness)
+
+
+def test_stiffness_parameters_build_the_lever_only_with_a_topic() -> None:
+    plain = config_from_overrides({}).fingers[0]
+    assert plain.limits.stiffness is None and plain.stiffness_topic == ''
+    assert math.isnan(plain.initial_state().stiffness)
+    config = config_from_overrides({
+        'fingers': ['left', 'right'], 'left.stiffness_command_topic': 'hand/stiffness',
+        'right.stiffness_command_topic': 'hand/stiffness', 'left.stiffness_min': 0.0005,
+        'left.stiffness_max': 0.01, 'left.stiffness_rate_limit': 0.02,
+        'left.initial_stiffness': 0.001})
+    left = config.fingers[0]
+    assert left.limits.stiffness == SPRING
+    assert left.initial_state() == GuardState(0.0, False, 0.001)
+    assert config.stiffness_groups() == {'hand/stiffness': ['left', 'right']}
+    assert config.fingers[1].initial_stiffness == 0.0  # = stiffness_min
+
+
+@pytest.mark.parametrize('overrides, message', [
+    ({'finger.stiffness_min': 0.01, 'finger.stiffness_max': 0.001},
+     r'finger.stiffness_max: must be > stiffness_min \(0.001 <= 0.01\)'),
+    ({'finger.initial_stiffness': 2.0},
+     r'finger.initial_stiffness: must lie in \[stiffness_min, stiffness_max\] = \[0, 1\] '
+     r'\(got 2\)'),
+    ({'finger.stiffness_rate_limit': 0.0}, 'finger.stiffness_rate_limit: must be > 0'),
+    ({'finger.stiffness_min': -1.0}, 'finger.stiffness_min: must be >= 0'),
+])
+def test_bad_stiffness_parameters_are_refused(overrides: dict, message: str) -> None:
+    with pytest.raises(ParameterError, match=message):
+        config_from_overrides({'finger.stiffness_command_topic': 'k', **overrides})
