@@ -6,6 +6,7 @@ Examples::
     grasp-state-demo --scenario set1_opening_ejection --rate 0.25 --out demo_output
     grasp-state-demo --list
     grasp-state-demo --scripted --duration 10
+    grasp-state-demo --closed-loop
 
 By default the demo confines DDS to 127.0.0.1 (a domain id of its own), simulates a scenario
 of the MuJoCo catalogue (Table 1 set 2, closing ejection, by default), writes its rosbag2 bag
@@ -21,6 +22,15 @@ outcome, its first warning, the loss of the object in MuJoCo and the lead time. 
 image the node publishes is saved as ``DIR/grasp_plane.png`` (and one snapshot per outcome,
 ``DIR/grasp_plane_<OUTCOME>.png``).
 
+``--closed-loop`` closes the loop over the same DDS: MuJoCo simulates a predicted ejection of
+a finger with a distal spring (``--case``, from the closed-loop catalogue
+:mod:`grasp_state_monitor.demo.closed_loop`) in real time (``--rate``, default 1) and
+publishes its sensors to the monitor node; the guard node follows the monitor and its effort
+command drives the simulated actuator. The case runs twice: with the guard disabled (it only
+logs what it would do), the object is lost; with the guard enabled, it is held. The terminal
+shows the monitor's changes and the guard's decisions, then a summary; ``DIR/closed_loop.png``
+plots both runs (see :mod:`grasp_state_monitor.demo.closed_loop_run`).
+
 ``--scripted`` runs the former demo, which needs no MuJoCo: a second node plays a scripted
 finger over the same DDS (joint states and the two contact topics at 50 Hz): (1) a stable
 two-contact grasp; (2) the proximal contact is lost at a state of the closing-ejection
@@ -29,8 +39,9 @@ the object is ejected; (3) the finger opens; (4) a regrasp with the distal conta
 slides to the equilibrium locus and rests there. Times are then wall-clock seconds.
 
 Exit status: 0 on success and when stopped by Ctrl-C or SIGTERM, 1 if MuJoCo is not
-available, a file cannot be written, the node refuses the parameter file or no report
-arrived, 2 for bad options or an unknown scenario.
+available, a file cannot be written, the node refuses the parameter file, no report
+arrived or (``--closed-loop``) the guard did not hold what the open loop lost, 2 for bad
+options or an unknown scenario or case.
 """
 
 from __future__ import annotations
@@ -57,6 +68,8 @@ __all__ = ['DEFAULT_SCENARIO', 'DemoError', 'build_parser', 'default_config', 'm
 DEFAULT_SCENARIO = 'set2_closing_ejection'
 #: Default playback speed factor of the scenario's bag (bag seconds per wall second).
 DEFAULT_RATE = 0.1
+#: Default speed of the closed loop (simulated seconds per wall second): real time.
+CLOSED_LOOP_RATE = 1.0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -71,14 +84,23 @@ def build_parser() -> argparse.ArgumentParser:
                              'see --list)')
     parser.add_argument('--list', action='store_true',
                         help='list the catalogue scenarios and exit')
-    parser.add_argument('--rate', type=float, default=DEFAULT_RATE, metavar='F',
+    parser.add_argument('--rate', type=float, default=None, metavar='F',
                         help='playback speed factor of the bag (default: '
-                             f'{DEFAULT_RATE:g}, i.e. ten times slower than real time)')
+                             f'{DEFAULT_RATE:g}, i.e. ten times slower than real time); '
+                             'with --closed-loop, of the simulation (default: '
+                             f'{CLOSED_LOOP_RATE:g}, real time)')
     parser.add_argument('--out', type=Path, default=Path('demo_output'),
                         help='directory for the bag, ground truth and grasp_plane.png '
                              '(default: ./demo_output)')
     parser.add_argument('--domain-id', type=int, default=90 + os.getpid() % 12,
                         help='ROS_DOMAIN_ID of the demo (default: 90..101, from the pid)')
+    loop = parser.add_argument_group('closed loop: MuJoCo, the monitor and the guard')
+    loop.add_argument('--closed-loop', action='store_true',
+                      help='run a predicted ejection twice over DDS, without and with the '
+                           'grasp guard')
+    loop.add_argument('--case', default=None, metavar='NAME',
+                      help='closed-loop case (default: spring_0.93_0.20; --list with '
+                           '--closed-loop shows them)')
     scripted = parser.add_argument_group('scripted finger (no MuJoCo needed)')
     scripted.add_argument('--scripted', action='store_true',
                           help='play the scripted finger instead of a MuJoCo scenario')
@@ -91,7 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _option_error(args: argparse.Namespace) -> str | None:
-    """Return what is wrong with the options (None if nothing); fills --duration's default."""
+    """Return what is wrong with the options (None if nothing); fills the defaults."""
+    if args.closed_loop and args.scripted:
+        return '--closed-loop and --scripted exclude each other'
+    if args.case is not None and not args.closed_loop:
+        return '--case applies to --closed-loop only'
+    if args.rate is None:
+        args.rate = CLOSED_LOOP_RATE if args.closed_loop else DEFAULT_RATE
     if args.scripted:
         if args.duration is None:
             args.duration = 10.0
@@ -126,6 +154,36 @@ def _scenario(args: argparse.Namespace) -> tuple[object | None, int | None]:
     return catalogue.get_scenario(args.scenario), None
 
 
+def _closed_loop(args: argparse.Namespace) -> int:
+    """Run ``--closed-loop`` (or list its cases); return the exit status.
+
+    Raises:
+        DemoError: MuJoCo cannot be imported, or a file cannot be written.
+    """
+    load_catalogue()  # a clear error without MuJoCo
+    from grasp_state_monitor.demo.closed_loop import CASES
+    from grasp_state_monitor.demo.closed_loop_run import DEFAULT_CASE
+
+    cases = {case.name: case for case in CASES}
+    if args.list:
+        for case in CASES:
+            print(f'{case.name:<22} {case.kind}')
+        return 0
+    name = args.case or DEFAULT_CASE
+    if name not in cases:
+        print(f'{PROG}: unknown case {name!r}; known cases:\n  ' + '\n  '.join(cases),
+              file=sys.stderr)
+        return 2
+    try:
+        confine_dds_to_loopback(args.domain_id)
+    except ValueError as exc:
+        print(f'{PROG}: --domain-id: {exc}', file=sys.stderr)
+        return 2
+    from grasp_state_monitor.demo.closed_loop_run import run_closed_loop
+
+    return run_closed_loop(cases[name], args.rate, args.out, args.domain_id)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the demo; return the exit status (0 ok, 1 failure, 2 usage)."""
     args = build_parser().parse_args(argv)
@@ -134,6 +192,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{PROG}: {problem}', file=sys.stderr)
         return 2
     try:
+        if args.closed_loop:
+            return _closed_loop(args)
         scenario = None
         if not args.scripted:
             scenario, status = _scenario(args)

@@ -284,7 +284,8 @@ def _open(loop: Loop, report: FingerReport, dt: float) -> Command:
 
 
 def _guard(loop: Loop, report: FingerReport, dt: float) -> Command:
-    view = MonitorView(report.outcome, report.recommended_actuator_torque, 0.0,
+    # The outcome and its recommendation come together here: no grace to wait for one.
+    view = MonitorView(report.outcome, report.recommended_actuator_torque, math.inf,
                        report.recommended_spring_stiffness)
     loop.state, decision = guard_policy.step(view, loop.state, loop.case.limits, dt)
     if not loop.decisions or loop.decisions[-1][2] != decision.reason:

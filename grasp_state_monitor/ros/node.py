@@ -436,14 +436,14 @@ class GraspStateMonitorNode(Node):
     def _note(self, name: str, report: FingerReport) -> bool:
         """Store a report, publish what changed; True if its level or outcome changed."""
         self._latest[name] = report
-        self._publish_outcome(name, report)
         advice = (repr(report.recommended_actuator_torque),
                   repr(report.recommended_spring_stiffness))
-        if self._advice_sent.get(name) != advice:
+        if self._advice_sent.get(name) != advice:  # before the outcome that it goes with
             self._advice_sent[name] = advice
             pubs = self._pubs[name]
             pubs['torque'].publish(Float64(data=report.recommended_actuator_torque))
             pubs['stiffness'].publish(Float64(data=report.recommended_spring_stiffness))
+        self._publish_outcome(name, report)
         shown = (int(report.level), report.outcome)
         previous = self._shown.get(name)
         if previous == shown:

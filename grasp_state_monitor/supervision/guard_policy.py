@@ -23,7 +23,9 @@ the time step. The rules, in this order:
    one outside ``[torque_min, torque_max]``, and no stiffness to follow: **regrasp**. The
    guard announces it once (``Decision.regrasp_started``) and ramps the command to
    ``open_torque``; the regrasp lasts until the monitor recommends a torque for a grasp
-   that is not losing.
+   that is not losing. The outcome and its recommendation come on two topics: a losing
+   outcome younger than :data:`ADVICE_GRACE_S` with no recommendation yet is held, not a
+   regrasp, so that a recommendation that arrives a moment after its outcome is followed.
 5. A recommended torque: **ramp** to it, clamped to ``[torque_min, torque_max]``, at most
    ``rate_limit`` N m/s; **hold** once there. A recommendation within
    :data:`RELATIVE_DEADBAND` of the current command counts as reached: successive
@@ -59,6 +61,7 @@ from grasp_state_monitor.supervision.parameters import (
 from grasp_state_monitor.supervision.supervisor import STALE
 
 __all__ = [
+    'ADVICE_GRACE_S',
     'LOSING_OUTCOMES',
     'NODE_NAME',
     'RELATIVE_DEADBAND',
@@ -87,6 +90,8 @@ NODE_NAME = 'grasp_state_guard'
 LOSING_OUTCOMES = frozenset(o.value for o in Outcome if not o.is_stable)
 #: A recommendation closer than this fraction of itself to the command counts as reached.
 RELATIVE_DEADBAND = 1e-3
+#: A losing outcome younger than this (s) without a recommendation waits for it (rule 4).
+ADVICE_GRACE_S = 0.03
 _FINGER_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _RESERVED = ('enabled', 'monitor', 'control_rate', 'monitor_timeout', 'use_sim_time')
 _IGNORED = ('use_sim_time', 'start_type_description_service')
@@ -316,6 +321,11 @@ def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
     losing = view.outcome in LOSING_OUTCOMES
     if _stiffness_lever(view, state, limits):
         return _follow_stiffness(view, state, limits, dt)
+    if losing and not math.isfinite(rec) and not state.regrasping and (
+            view.age_s < ADVICE_GRACE_S):
+        return Decision(Action.HOLD, current, current,
+                        f'{view.outcome}: waiting for the recommendation: hold '
+                        f'{_fmt(current)} N m')
     if losing and not math.isfinite(rec):
         return _regrasp(view, state, limits, dt,
                         "no torque within the monitor's limits saves the grasp")

@@ -84,7 +84,8 @@ def test_defaults_are_the_set2_closing_ejection_scenario_played_slowly() -> None
     args = build_parser().parse_args([])
     assert args.scenario == DEFAULT_SCENARIO == 'set2_closing_ejection'
     assert DEFAULT_SCENARIO in CATALOGUE
-    assert args.rate == 0.1 and not args.scripted and not args.list
+    assert args.rate is None and not args.scripted and not args.list  # 0.1 when played
+    assert not args.closed_loop and args.case is None
     assert args.out == Path('demo_output') and args.duration is None and args.config is None
     assert 90 <= args.domain_id <= 101
     path = default_config()
@@ -190,6 +191,10 @@ def test_unknown_scenario_is_a_usage_error_that_lists_the_names(tmp_path: Path) 
 
 @pytest.mark.parametrize('args, message', [
     (['--rate', '0'], '--rate must be > 0'),
+    (['--closed-loop', '--rate', '0'], '--rate must be > 0'),
+    (['--closed-loop', '--scripted'], '--closed-loop and --scripted exclude each other'),
+    (['--case', 'spring_0.93_0.20'], '--case applies to --closed-loop only'),
+    (['--closed-loop', '--case', 'no_such_case'], "unknown case 'no_such_case'"),
     (['--duration', '3'], '--duration apply to --scripted only'),
     (['--scripted', '--duration', '-1'], '--duration must be > 0'),
 ])
@@ -204,6 +209,8 @@ def test_bad_options_exit_2(tmp_path: Path, args: list[str], message: str) -> No
     ('mujoco', signal.SIGTERM, '  playing '),
     ('scripted', signal.SIGINT, ' script '),
     ('scripted', signal.SIGTERM, ' script '),
+    ('closed_loop', signal.SIGINT, 'run 1 of 2'),
+    ('closed_loop', signal.SIGTERM, 'run 1 of 2'),
 ])
 def test_interrupted_demo_exits_0_without_traceback(tmp_path: Path, mode: str, sig: int,
                                                     ready: str) -> None:
@@ -211,6 +218,8 @@ def test_interrupted_demo_exits_0_without_traceback(tmp_path: Path, mode: str, s
     args = ['--out', str(tmp_path / 'out')]
     if mode == 'scripted':
         args += ['--scripted', '--duration', '30']
+    elif mode == 'closed_loop':
+        args += ['--closed-loop', '--rate', '0.2']  # 5 s of wall time a run
     lines = []
     with running([sys.executable, '-m', 'grasp_state_monitor.cli.demo', *args],
                  env=_demo_env(tmp_path)) as proc:
@@ -227,7 +236,7 @@ def test_interrupted_demo_exits_0_without_traceback(tmp_path: Path, mode: str, s
     assert proc.returncode == 0, ''.join(lines) + out + err
     assert time.monotonic() - start < 10.0
     assert 'Traceback' not in err, err
-    assert 'verdict: ' not in out  # stopped before the end
+    assert 'verdict: ' not in out and 'summary:' not in out  # stopped before the end
 
 
 def test_scripted_demo_refuses_a_bad_parameter_file(tmp_path: Path) -> None:
@@ -240,3 +249,48 @@ def test_scripted_demo_refuses_a_bad_parameter_file(tmp_path: Path) -> None:
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert 'l2' in proc.stderr
     assert 'Traceback' not in proc.stderr
+
+
+def test_closed_loop_list_prints_the_cases(tmp_path: Path) -> None:
+    from grasp_state_monitor.demo.closed_loop import CASES
+
+    proc = run_demo(tmp_path, '--closed-loop', '--list')
+    assert proc.returncode == 0, proc.stderr
+    assert [line.split() for line in proc.stdout.splitlines()] == [
+        [case.name, case.kind] for case in CASES]
+
+
+@pytest.mark.ros
+def test_closed_loop_demo_loses_the_object_without_the_guard_and_holds_it_with(
+        tmp_path: Path) -> None:
+    """MuJoCo, the monitor and the guard over DDS: the README's closed-loop demo."""
+    out = tmp_path / 'out'
+    proc = run_demo(tmp_path, '--closed-loop', '--out', str(out))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert 'Traceback' not in proc.stderr
+    text = proc.stdout
+    first, _, second = text.partition('run 2 of 2: with the guard (guard enabled: True)')
+    assert 'run 1 of 2: without the guard (guard enabled: False)' in first and second
+    assert 'DDS on 127.0.0.1 domain' in first
+    # Run 1: the monitor warns, the disabled guard only says what it would do; lost.
+    assert ('ERROR', 'EJECTION_CLOSING') in [c[1:] for c in changes(first)]
+    assert re.search(r'guard +off +would ramp: \w+: lower Ta from 0.02 to 0.007\d* N m', first)
+    assert re.search(r'guard +(ramp|hold) ', first) is None
+    assert re.search(r'MuJoCo: EJECTION_CLOSING: the object is lost at t = 0\.5\d\d s', first)
+    # Run 2: the guard lowers Ta at its rate limit; held.
+    assert ('ERROR', 'EJECTION_CLOSING') in [c[1:] for c in changes(second)]
+    assert re.search(r'guard +ramp +EJECTION_CLOSING: lower Ta from 0.02 to 0.007\d* N m at '
+                     r'0.05 N m/s', second)
+    assert 'would ' not in second and 'regrasp' not in second
+    held = re.search(r'MuJoCo: STABLE_EQUILIBRIUM: the object is held \(Ta = (0.00\d+) N m\)',
+                     second)
+    assert held and 0.006 < float(held.group(1)) < 0.009
+    summary = text.partition('summary:')[2].splitlines()
+    assert summary[1].strip().startswith('without the guard:  EJECTION_CLOSING (lost at t = ')
+    assert summary[2].strip().startswith('with the guard:     STABLE_EQUILIBRIUM (held, Ta 0.02')
+    reaction = re.search(r'first command (\d+) ms after it', summary[2])
+    assert reaction and int(reaction.group(1)) < 200  # the loop closes over DDS in time
+    assert f'figure: {out / "closed_loop.png"}' in text
+    assert (out / 'closed_loop.png').read_bytes()[:8] == PNG_MAGIC
+    values = read_parameters_file(out / 'closed_loop.yaml')
+    assert values['finger.contact.shape'] == 'circle'

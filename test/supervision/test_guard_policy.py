@@ -304,3 +304,20 @@ def test_stiffness_parameters_build_the_lever_only_with_a_topic() -> None:
 def test_bad_stiffness_parameters_are_refused(overrides: dict, message: str) -> None:
     with pytest.raises(ParameterError, match=message):
         config_from_overrides({'finger.stiffness_command_topic': 'k', **overrides})
+
+
+def test_a_fresh_losing_outcome_waits_for_its_recommendation_before_a_regrasp() -> None:
+    """The monitor sends the outcome and its recommendation on two topics."""
+    young = view('EJECTION_CLOSING', age_s=guard_policy.ADVICE_GRACE_S / 2)
+    state, decision = step(young, GuardState(0.02), LIMITS, DT)
+    assert (decision.action, decision.command, state.regrasping) == (Action.HOLD, 0.02, False)
+    assert decision.reason == 'EJECTION_CLOSING: waiting for the recommendation: hold 0.02 N m'
+    # The recommendation arrives: followed, no regrasp.
+    _, follow = step(view('EJECTION_CLOSING', 0.0113, age_s=0.01), state, LIMITS, DT)
+    assert follow.action is Action.RAMP and not follow.regrasp_started
+    # None arrives: a regrasp once the grace is over; a regrasp in progress never waits.
+    state, late = step(view('EJECTION_CLOSING', age_s=guard_policy.ADVICE_GRACE_S), state,
+                       LIMITS, DT)
+    assert late.action is Action.REGRASP and late.regrasp_started
+    _, going = step(young, state, LIMITS, DT)
+    assert going.action is Action.REGRASP

@@ -1,0 +1,397 @@
+"""``grasp-state-demo --closed-loop``: one predicted ejection twice, without and with the guard.
+
+The monitor node and the guard node run in this process, over DDS that the caller has
+confined to loopback, within one :class:`~grasp_state_monitor.ros.run.RosRun`. MuJoCo
+simulates the case (:mod:`grasp_state_monitor.demo.closed_loop`, by default
+``spring_0.93_0.20``: Table 1 set 2 at l1 = 0.05 m with a distal spring, Ta = 0.02 N m) in
+real time (or slowed down by ``rate``) and at each 200 Hz sample publishes ``/clock``, the
+joint states (the actuator's effort is the live Ta) and the contacts to the monitor; the
+monitor's outcome and recommendation go to the guard, whose effort command
+(``finger/effort_controller/commands``) the simulator applies from the next sample on. So
+the loop is closed over DDS, with its latencies.
+
+Run 1 has the guard disabled (it logs what it would do, publishes nothing): the object is
+lost. Run 2 enables it (``enabled: true``, from the hand's Ta): it lowers Ta at its rate
+limit and the object is held. The terminal shows the monitor's changes and the guard's
+decisions (simulated time in s), then a summary; ``DIR/closed_loop.png`` plots the contact
+location k2/l2 and the torque of both runs. With ``rate`` below 1 the guard's rate limit
+(per wall-clock second) is scaled by ``rate``, so that it stays 0.05 N m per simulated s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+import sys
+import threading
+import time
+from typing import Any
+
+from grasp_state_monitor.demo.closed_loop import Case, ROD_RADIUS
+from grasp_state_monitor.demo.console import Console
+from grasp_state_monitor.demo.scenario import DemoError, PROG
+from grasp_state_monitor.errors import GraspStateError
+from grasp_state_monitor.ros.run import RosRun
+from grasp_state_monitor.supervision import guard_policy, parameters
+from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
+
+__all__ = ['COMMAND_TOPIC', 'DEFAULT_CASE', 'LoopRun', 'closed_loop_parameters',
+           'run_closed_loop']
+
+#: The case the demo shows.
+DEFAULT_CASE = 'spring_0.93_0.20'
+#: The guard's effort command topic, which the simulator follows.
+COMMAND_TOPIC = 'finger/effort_controller/commands'
+#: Decisions per second of the guard (Hz).
+CONTROL_RATE_HZ = 100.0
+#: Bag-like start of the stamps (s): the node clock never reads 0 during a run.
+STAMP_START_S = 100.0
+JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
+
+
+class _InterruptedError(GraspStateError):
+    """A signal shut the run's context down while MuJoCo was running."""
+
+
+def closed_loop_parameters(case: Case, rate: float) -> dict[str, Any]:
+    """Return the parameter file of both nodes for ``case`` (monitor and guard).
+
+    The monitor's finger is the case's, its object a circle of the simulator's rod radius,
+    the actuator joint's effort the live Ta. The guard follows it with the case's limits, its
+    rate limit scaled by ``rate`` (per wall-clock s), and starts disabled.
+    """
+    limits = case.limits
+    monitor = {
+        'fingers': ['finger'], 'plane': {'k2_steps': 100, 'theta2_steps': 100},
+        'image_rate': 0.0,
+        'finger': {'model': case.scenario().model,
+                   'contact': {'shape': 'circle', 'radius': ROD_RADIUS},
+                   'joints': {'actuator': JOINTS[2]}},
+    }
+    guard = {
+        'fingers': ['finger'], 'enabled': False, 'control_rate': CONTROL_RATE_HZ,
+        'monitor': f'/{parameters.NODE_NAME}', 'monitor_timeout': 0.0,
+        'finger': {'command_topic': COMMAND_TOPIC, 'torque_min': limits.torque_min,
+                   'torque_max': limits.torque_max,
+                   'rate_limit': limits.rate_limit * rate,
+                   'initial_torque': case.initial_state().command,
+                   'open_torque': limits.open_torque},
+    }
+    return {parameters.NODE_NAME: {'ros__parameters': monitor},
+            guard_policy.NODE_NAME: {'ros__parameters': guard}}
+
+
+@dataclass
+class LoopRun:
+    """What one run did (times in s of simulated time since its start).
+
+    Attributes:
+        title: 'without the guard' or 'with the guard'.
+        t, k2, effort: The samples: time, k2/l2 (NaN without distal contact), Ta (N m).
+        outcome: MuJoCo's outcome; time_lost: when the object was lost, or None.
+        first_warning: The monitor's first WARN or ERROR; first_command: the first effort
+            command the simulator received, or None.
+    """
+
+    title: str
+    t: list[float] = field(default_factory=list)
+    k2: list[float] = field(default_factory=list)
+    effort: list[float] = field(default_factory=list)
+    outcome: str | None = None
+    time_lost: float | None = None
+    first_warning: float | None = None
+    first_command: float | None = None
+    decisions: int = 0
+
+
+class _Loop:
+    """The simulator's controller: publish each sample over DDS, apply the guard's command."""
+
+    def __init__(self, ros: RosRun, driver: Any, guard: Any, run: LoopRun, offset: float,
+                 rate: float, l2: float) -> None:
+        from geometry_msgs.msg import PointStamped
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import JointState
+
+        self._types = (Clock, JointState, PointStamped)
+        self._pubs = (driver.create_publisher(Clock, '/clock', 10),
+                      driver.create_publisher(JointState, 'joint_states', 10),
+                      driver.create_publisher(PointStamped, 'finger/contact/proximal', 10),
+                      driver.create_publisher(PointStamped, 'finger/contact/distal', 10))
+        self.ros, self.guard, self.run, self.offset, self.rate, self.l2 = (
+            ros, guard, run, offset, rate, l2)
+        self.command: float | None = None
+        self.t = 0.0
+        self.last: dict[str, float] = {}
+        self._lock = threading.Lock()
+        self._shown: tuple[Any, ...] = ()
+        self._wall0: float | None = None
+
+    def on_command(self, msg: Any) -> None:
+        """Keep the guard's latest effort command (N m)."""
+        with self._lock:
+            self.command = float(msg.data[0])
+            if self.run.first_command is None:
+                self.run.first_command = self.t
+
+    def __call__(self, t: float, sample: Mapping[str, float]) -> float | None:
+        """Publish the sample at stamp offset + t, keep pace, return the latest command."""
+        if not self.ros.context.ok():
+            raise _InterruptedError('interrupted')
+        self.t = t
+        self.last = dict(sample)
+        self._publish(self.offset + t, sample)
+        run = self.run
+        run.t.append(t)
+        run.k2.append(sample['k2'] / self.l2)
+        run.effort.append(sample['effort'])
+        self._show_decision(t)
+        now = time.monotonic()
+        self._wall0 = now if self._wall0 is None else self._wall0
+        delay = self._wall0 + t / self.rate - now
+        if delay > 0.0:
+            time.sleep(delay)
+        with self._lock:
+            return self.command
+
+    def publish_gone(self, stamp_s: float) -> None:
+        """Publish the last joint sample at ``stamp_s`` (s) without contacts."""
+        if self.last:
+            self._publish(stamp_s, {**self.last, 'k1': math.nan, 'k2': math.nan})
+
+    def _publish(self, stamp_s: float, sample: Mapping[str, float]) -> None:
+        clock_t, joint_t, point_t = self._types
+        sec = int(stamp_s)
+        nsec = round((stamp_s - sec) * 1e9)
+        clock = clock_t()
+        clock.clock.sec, clock.clock.nanosec = sec, nsec
+        self._pubs[0].publish(clock)
+        for pub, which in ((self._pubs[2], 'k1'), (self._pubs[3], 'k2')):
+            point = point_t()
+            point.header.stamp = clock.clock
+            point.header.frame_id = f"finger_{'proximal' if which == 'k1' else 'distal'}_link"
+            point.point.x = float(sample[which])
+            pub.publish(point)
+        state = joint_t(name=list(JOINTS),
+                        position=[sample['theta1'], sample['theta2'], 0.0],
+                        velocity=[sample['omega1'], sample['omega2'], 0.0],
+                        effort=[0.0, 0.0, sample['effort']])
+        state.header.stamp = clock.clock
+        self._pubs[1].publish(state)
+
+    def _show_decision(self, t: float) -> None:
+        """Print the guard's decision when its action, target or outcome changed."""
+        decision = self.guard.decision('finger')
+        if decision is None or decision.action is guard_policy.Action.WAIT:
+            return
+        key = (decision.action, f'{decision.target:.3g}', decision.reason.partition(':')[0])
+        if key == self._shown:
+            return
+        self._shown = key
+        self.run.decisions += 1
+        if self.guard.config.enabled:
+            print(f'[{t:7.3f} s] guard    {decision.action.value:<7} {decision.reason}',
+                  flush=True)
+        else:
+            print(f'[{t:7.3f} s] guard    off     would {decision.action.value}: '
+                  f'{decision.reason}', flush=True)
+
+
+def _run_once(ros: RosRun, nodes: tuple[Any, Any, Any], case: Case, run: LoopRun,
+              offset: float, rate: float, console: Console, last: bool) -> float:
+    """Simulate the case once in closed loop over DDS; return its simulated duration (s).
+
+    ``console`` prints the monitor's changes of this run (a new one for each run); unless
+    ``last``, the object is then taken away (the monitor sees no contact).
+    """
+    from grasp_state_monitor.sim import simulate
+    from std_msgs.msg import Float64MultiArray
+
+    _monitor, guard, driver = nodes
+    scenario = case.scenario()
+    l2 = float(scenario.model['l2'])
+    loop = _Loop(ros, driver, guard, run, offset, rate, l2)
+    sub = driver.create_subscription(Float64MultiArray, COMMAND_TOPIC, loop.on_command, 10)
+    try:
+        result = simulate(scenario, controller=loop)
+        time.sleep(0.2)  # the last reports
+        # The hand takes the object away (or it is gone): the monitor sees no contact, so
+        # that the next run starts from NO_CONTACT, not from this run's last advice.
+        if not last:
+            loop.publish_gone(offset + result.sim_time + 0.5)
+            time.sleep(0.3)
+    finally:
+        driver.destroy_subscription(sub)
+    run.outcome, run.time_lost = result.truth.outcome, result.truth.time_lost
+    warnings = [c.t for c in console.changes if c.level in ('WARN', 'ERROR') and c.t is not None]
+    run.first_warning = min(warnings) if warnings else None
+    return result.sim_time
+
+
+def _print_result(run: LoopRun) -> None:
+    if run.time_lost is not None:
+        print(f'  MuJoCo: {run.outcome}: the object is lost at t = {run.time_lost:.3f} s',
+              flush=True)
+    else:
+        print(f'  MuJoCo: {run.outcome}: the object is held (Ta = {run.effort[-1]:.4g} N m)',
+              flush=True)
+
+
+def _summary(runs: list[LoopRun]) -> None:
+    print('summary:', flush=True)
+    for run in runs:
+        kept = (f'lost at t = {run.time_lost:.3f} s' if run.time_lost is not None
+                else f'held, Ta {run.effort[0]:.4g} -> {run.effort[-1]:.4g} N m')
+        warn = '-' if run.first_warning is None else f'{run.first_warning:.3f} s'
+        action = ('-' if run.first_command is None or run.first_warning is None
+                  else f'{(run.first_command - run.first_warning) * 1e3:.0f} ms after it')
+        print(f'  {run.title + ":":<19} {run.outcome} ({kept}); first warning {warn}, '
+              f'first command {action}', flush=True)
+
+
+def _figure(runs: list[LoopRun], path: Path, case: Case) -> None:
+    """Plot k2/l2 and Ta against time for both runs."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(7.0, 5.0))
+    for run, color in zip(runs, ('tab:red', 'tab:green'), strict=True):
+        label = f'{run.title}: {"lost" if run.time_lost is not None else "held"}'
+        ax1.plot(run.t, run.k2, color=color, label=label)
+        ax2.plot(run.t, run.effort, color=color, label=label)
+        if run.time_lost is not None:
+            ax1.axvline(run.time_lost, color=color, linestyle=':')
+    ax1.axhline(1.0, color='0.4', linewidth=0.8)
+    ax1.text(0.0, 0.999, 'fingertip', va='top', fontsize=8, color='0.3')
+    ax1.set_ylabel('contact k2 / l2')
+    ax1.set_title(f'{case.name}: closed loop over DDS (MuJoCo, monitor, guard)', fontsize=10)
+    ax1.legend(loc='lower right', fontsize=8)
+    ax2.set_ylabel('actuator torque Ta (N m)')
+    ax2.set_xlabel('simulated time (s)')
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def _write_parameters(case: Case, rate: float, out: Path) -> Path:
+    import yaml
+
+    path = out / 'closed_loop.yaml'
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        path.write_text(f'# Parameters of grasp-state-demo --closed-loop ({case.name}).\n'
+                        + yaml.safe_dump(closed_loop_parameters(case, rate), sort_keys=False),
+                        encoding='utf-8')
+    except OSError as exc:
+        raise DemoError(f'{path}: {exc}') from exc
+    return path
+
+
+def _start_nodes(ros: RosRun, consoles: list[Console]) -> tuple[Any, Any, Any]:
+    """Start the monitor, the guard and the demo's driver node; spin them in a thread."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from grasp_state_monitor.ros.guard import GraspStateGuardNode
+    from grasp_state_monitor.ros.node import GraspStateMonitorNode
+    import rclpy
+    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.logging import LoggingSeverity
+    from rclpy.parameter import Parameter
+
+    driver = ros.add(rclpy.create_node('grasp_state_demo', context=ros.context))
+    monitor = ros.add(GraspStateMonitorNode(
+        context=ros.context, parameter_overrides=[Parameter('use_sim_time', value=True)]))
+    monitor.get_logger().set_level(LoggingSeverity.WARN)
+    guard = ros.add(GraspStateGuardNode(context=ros.context))
+    guard.get_logger().set_level(LoggingSeverity.WARN)  # the demo prints the decisions
+    driver.create_subscription(DiagnosticArray, '/diagnostics',
+                               lambda msg: consoles[-1].on_diagnostics(msg), 50)
+    executor = MultiThreadedExecutor(num_threads=2, context=ros.context)
+    for node in (monitor, guard, driver):
+        executor.add_node(node)
+    ros.spin_in_thread(executor, 'demo_spin')
+    time.sleep(1.0)  # discovery on loopback
+    return monitor, guard, driver
+
+
+def _enable(guard: Any) -> None:
+    from rclpy.parameter import Parameter
+
+    result = guard.set_parameters([Parameter('enabled', value=True)])[0]
+    if not result.successful:
+        raise DemoError(f'the guard refused enabled = true: {result.reason}')
+
+
+def _clock(offsets: list[float]) -> Callable[[dict[str, str]], float | None]:
+    """Return the simulated time of a status (its stamp less the current run's offset)."""
+    def at(values: dict[str, str]) -> float | None:
+        try:
+            t = float(values.get(KEYS['stamp_s'], 'nan')) - offsets[-1]
+        except ValueError:
+            return None
+        return t if math.isfinite(t) and t >= -1e-9 else None
+
+    return at
+
+
+def run_closed_loop(case: Case, rate: float, out: Path, domain_id: int) -> int:
+    """Run the case twice over DDS, without and with the guard; print and plot both.
+
+    Args:
+        case: The closed-loop case.
+        rate: Simulated seconds per wall-clock second (1: real time).
+        out: Output directory (``closed_loop.yaml``, ``closed_loop.png``).
+        domain_id: The ROS_DOMAIN_ID the caller confined DDS to (printed).
+
+    Returns:
+        The exit status: 0, 1 if the guard did not hold what the open loop lost, or the
+        run's status when a signal stopped it.
+
+    Raises:
+        DemoError: a file cannot be written.
+    """
+    config = _write_parameters(case, rate, out)
+    limits = case.limits
+    start = case.scenario().start
+    print(f'{PROG} --closed-loop: case {case.name}: Table 1 set 2 at l1 = 0.05 m, '
+          f'{case.kind} finger, Ta = {case.initial_state().command:g} N m in '
+          f'[{limits.torque_min:g}, {limits.torque_max:g}] N m at {limits.rate_limit:g} N m/s; '
+          f'distal-only start k2/l2 = {case.start[0]:g}, theta2 = {start.theta2:g} rad',
+          flush=True)
+    print(f'  nodes: {parameters.NODE_NAME} (use_sim_time) and {guard_policy.NODE_NAME} in '
+          f'this process ({config}); MuJoCo at 200 Hz, rate {rate:g}; DDS on 127.0.0.1 '
+          f'domain {domain_id}', flush=True)
+    offsets = [STAMP_START_S]
+    consoles = [Console('finger', out, _clock(offsets), live_period_s=math.inf)]
+    runs = [LoopRun('without the guard'), LoopRun('with the guard')]
+    with RosRun(PROG, config) as ros:
+        nodes = _start_nodes(ros, consoles)
+        try:
+            for i, run in enumerate(runs):
+                print(f'run {i + 1} of 2: {run.title} (guard enabled: {i == 1})', flush=True)
+                if i == 1:
+                    _enable(nodes[1])
+                    consoles.append(Console('finger', out, _clock(offsets),
+                                            live_period_s=math.inf))
+                duration = _run_once(ros, nodes, case, run, offsets[-1], rate, consoles[-1],
+                                     i == len(runs) - 1)
+                _print_result(run)
+                offsets.append(offsets[-1] + duration + 1.0)
+        except _InterruptedError:
+            ros.stopped()
+            return ros.exit_status
+        ros.completed = True
+    if not ros.completed:
+        return ros.exit_status
+    _summary(runs)
+    png = out / 'closed_loop.png'
+    _figure(runs, png, case)
+    print(f'figure: {png}', flush=True)
+    if runs[0].time_lost is None or runs[1].time_lost is not None:
+        print(f'{PROG}: the guard did not hold what the open loop lost', file=sys.stderr)
+        return 1
+    return 0
