@@ -5,6 +5,7 @@ Usage, from the repository root (after ``bash scripts/setup.sh``)::
     .venv/bin/python scripts/closed_loop_catalogue.py            # the whole catalogue
     .venv/bin/python scripts/closed_loop_catalogue.py spring     # cases whose name has 'spring'
     .venv/bin/python scripts/closed_loop_catalogue.py --shape point --json out.json
+    .venv/bin/python scripts/closed_loop_catalogue.py thick --policies guard,once --shape point
 
 Each case (``grasp_state_monitor.demo.closed_loop.CASES``) is a start that the monitor
 predicts as an ejection, run in MuJoCo three ways. A cell says 'held', 'regrasped, held'
@@ -35,15 +36,21 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--shape', choices=('circle', 'point'), default='circle',
                         help="the monitor's object: a circle of the rod's radius (default) "
                              'or a point')
+    parser.add_argument('--policies', default='open,guard,naive',
+                        help='comma-separated, of open, guard, naive and once (the first '
+                             'advice only, never updated); default: open,guard,naive')
     parser.add_argument('--json', type=Path, help='also write the results as JSON')
     args = parser.parse_args(argv)
+    policies = tuple(p for p in args.policies.split(',') if p)
+    if not policies or not set(policies) <= {'open', 'guard', 'naive', 'once'}:
+        parser.error(f'--policies: unknown policy in {args.policies!r}')
     cases = tuple(c for c in CASES if not args.words or any(w in c.name for w in args.words))
     if not cases:
         print(f'no case matches {args.words}', file=sys.stderr)
         return 2
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as cache:
-        results = catalogue_table(cases, cache, args.shape)
+        results = catalogue_table(cases, cache, args.shape, policies)
     print(format_table(results))
     print(f'{len(results)} MuJoCo runs in {time.perf_counter() - start:.1f} s '
           f'(monitor object: {args.shape})')

@@ -11,7 +11,9 @@ the actuator's effort, as with ``joints.actuator``), and a policy answers with t
   outcome and recommendations, as the guard node decides: torque and stiffness ramped at
   their rate limits, "open and regrasp" passed to the simulator
   (:class:`~grasp_state_monitor.sim.simulate.Command`);
-* ``naive``: ramp the torque to ``torque_max`` on any warning (level WARN or ERROR).
+* ``naive``: ramp the torque to ``torque_max`` on any warning (level WARN or ERROR);
+* ``once`` (not in the table): the guard, but on the first warning's recommendation alone,
+  never updated (the advice applied open loop, as one would from a single prediction).
 
 The monitor learns the live spring stiffness as it learns the live torque: at each change
 of the command, its finger's stiffness is set to the commanded one, as a change of the
@@ -24,15 +26,17 @@ Three kinds of finger (Table 1 set 2 at l1 = 0.05 m, point object, Ta = 0.02 N m
 
 * ``spring``: distal spring K = 0.001 N m/rad, Ta in [0.002, 0.04] N m at 0.05 N m/s:
   the torque moves the equilibrium (``slow_*``: the same at 0.01 N m/s, where the change
-  takes longer than the slide);
+  takes longer than the slide; ``thick_*``: phalanges 5 mm thick, their contact surfaces
+  2.5 mm from the joint axes);
 * ``stiffness``: the same spring, changed at runtime in [0.0005, 0.01] N m/rad at
   0.02 N m/rad/s, the torque fixed (the monitor's torque limits are Ta itself);
 * ``no_spring``: no spring: the outcome does not depend on Ta, only a regrasp helps.
 
-The monitor describes the object as a circle of the radius of the simulator's rod
-(:data:`ROD_RADIUS`: the distance of the rod's centre from the phalanx surface, which
-passes through the joint axes in this simulator, i.e. a contact-surface offset of 0), or as
-a point (``shape='point'``); :func:`catalogue_table` runs either.
+The contact-surface offset (phalanx thickness) enters the trajectories: a rod of radius r on
+a surface at distance d from the joint axes moves, relative to the axis line, as a circle
+of radius r + d. The monitor describes the object so (:attr:`Case.circle_radius`: the
+simulator's rod, :data:`ROD_RADIUS`, plus the case's ``surface_offset``), or as a point
+(``shape='point'``, offset and rod ignored); :func:`catalogue_table` runs either.
 """
 
 from __future__ import annotations
@@ -111,6 +115,8 @@ class Case:
         start: Distal-only start (k2/l2, theta2 in rad).
         limits: The guard's limits (N m, N m/s; the spring's N m/rad, N m/rad/s).
         regrasp_start: Where a regrasp places the object (k2/l2, theta2 in rad).
+        surface_offset: Distance of the phalanges' contact surfaces from the joint axes (m):
+            half the thickness of a phalanx centred on its axis.
     """
 
     name: str
@@ -118,6 +124,12 @@ class Case:
     start: tuple[float, float]
     limits: GuardLimits
     regrasp_start: tuple[float, float] = (0.3, math.radians(30.0))
+    surface_offset: float = 0.0
+
+    @property
+    def circle_radius(self) -> float:
+        """Radius (m) of the circle that the rod is to the monitor: rod + surface offset."""
+        return ROD_RADIUS + self.surface_offset
 
     def scenario(self) -> Scenario:
         """Return the MuJoCo scenario of the case (6 s at most)."""
@@ -126,7 +138,8 @@ class Case:
                         contact={'shape': 'point'},
                         start=DistalStart(k2=self.start[0] * l2, theta2=self.start[1]),
                         duration=6.0, regrasp_start=DistalStart(
-                            k2=self.regrasp_start[0] * l2, theta2=self.regrasp_start[1]))
+                            k2=self.regrasp_start[0] * l2, theta2=self.regrasp_start[1]),
+                        surface_offset=self.surface_offset)
 
     def initial_state(self) -> GuardState:
         """Return the commands before any action: Ta, and K with the stiffness lever."""
@@ -146,6 +159,8 @@ def _cases() -> tuple[Case, ...]:
     out = [Case(f'spring_{k:.2f}_{t:.2f}', 'spring', (k, t), _TORQUE) for k, t in spring]
     out += [Case(f'slow_{k:.2f}_{t:.2f}', 'spring', (k, t), _SLOW)
             for k, t in ((0.90, 0.05), (0.93, 0.20), (0.96, 0.35))]
+    out += [Case(f'thick_{k:.2f}_{t:.2f}', 'spring', (k, t), _TORQUE, surface_offset=0.0025)
+            for k, t in ((0.88, 0.0), (0.90, 0.05), (0.93, 0.20), (0.96, 0.35))]
     out += [Case(f'stiffness_{k:.2f}_{t:.2f}', 'stiffness', (k, t), _STIFF)
             for k, t in ((0.90, 0.05), (0.93, 0.20), (0.96, 0.35))]
     out += [Case(f'no_spring_{k:.2f}_{t:.2f}', 'no_spring', (k, t), _TORQUE)
@@ -174,6 +189,8 @@ class Result:
         stiffness: The last stiffness command (N m/rad), NaN without the lever.
         reach_s: Time the first recommendation takes at the rate limit (s), NaN if none.
         event_s: The monitor's time to event at the first warning (s), NaN if none.
+        final_k2: Where the distal contact ends, k2/l2 (at rest or at the loss), NaN if
+            unknown.
     """
 
     case: str
@@ -188,6 +205,7 @@ class Result:
     stiffness: float
     reach_s: float = math.nan
     event_s: float = math.nan
+    final_k2: float = math.nan
 
     @property
     def reaction_s(self) -> float | None:
@@ -226,7 +244,7 @@ class Loop:
     def __post_init__(self) -> None:
         """Build the supervisor of the case's finger."""
         finger = Finger.from_mapping(finger_model(self.case.kind))
-        shape = (ContactShape.circle(ROD_RADIUS) if self.shape == 'circle'
+        shape = (ContactShape.circle(self.case.circle_radius) if self.shape == 'circle'
                  else ContactShape.point())
         self._settings = FingerSettings('finger', finger, shape, *JOINTS)
         self._plane = PlaneSettings(PLANE_STEPS, PLANE_STEPS, self.cache_dir)
@@ -296,6 +314,15 @@ def _guard(loop: Loop, report: FingerReport, dt: float) -> Command:
     return _commands(loop.state)
 
 
+def _once(loop: Loop, report: FingerReport, dt: float) -> Command:
+    """Follow the first recommended torque alone, as the guard would, never updated."""
+    if loop.first_report is not None and math.isfinite(
+            loop.first_report.recommended_actuator_torque):
+        first = replace(loop.first_report, outcome=report.outcome)
+        return _guard(loop, first, dt)
+    return _guard(loop, report, dt)
+
+
 def _naive(loop: Loop, report: FingerReport, dt: float) -> Command:
     limits = loop.case.limits
     if report.level in (Level.WARN, Level.ERROR) or loop.state.command != TA:
@@ -304,7 +331,8 @@ def _naive(loop: Loop, report: FingerReport, dt: float) -> Command:
     return _commands(loop.state)
 
 
-_POLICIES: dict[str, Policy] = {'open': _open, 'guard': _guard, 'naive': _naive}
+_POLICIES: dict[str, Policy] = {'open': _open, 'guard': _guard, 'naive': _naive,
+                                'once': _once}
 
 
 def _reach(case: Case, report: FingerReport | None) -> float:
@@ -340,13 +368,15 @@ def run_case(case: Case, policy: str, cache_dir: str = '', shape: str = 'circle'
     return Result(case.name, policy, truth.outcome, kept, truth.time_lost,
                   loop.first_warning, loop.first_action,
                   loop.regrasped and truth.released_time is not None,
-                  loop.state.command, loop.state.stiffness, _reach(case, first), event)
+                  loop.state.command, loop.state.stiffness, _reach(case, first), event,
+                  math.nan if truth.final_k2 is None else truth.final_k2 / (L1 * 2.0 / 3.0))
 
 
 def catalogue_table(cases: tuple[Case, ...] = CASES, cache_dir: str = '',
-                    shape: str = 'circle') -> list[Result]:
+                    shape: str = 'circle',
+                    policies: tuple[str, ...] = POLICIES) -> list[Result]:
     """Run every case with every policy (:data:`POLICIES`); return the results in order."""
-    return [run_case(case, policy, cache_dir, shape) for case in cases for policy in POLICIES]
+    return [run_case(case, policy, cache_dir, shape) for case in cases for policy in policies]
 
 
 def _cell(result: Result) -> str:
@@ -361,26 +391,31 @@ def _cell(result: Result) -> str:
     return what
 
 
+_TITLES = {'open': 'open loop', 'guard': 'guard', 'naive': 'naive (max Ta)',
+           'once': 'first advice only'}
+
+
 def format_table(results: list[Result]) -> str:
     """Return the saved/lost table: one row per case, one column per policy.
 
-    Each cell: 'held', 'regrasped, held' or 'lost <t> s'; with the time from the first
-    warning to the policy's first action in ms. The last columns: the time the first
-    recommendation takes at the rate limit and the monitor's time to event then (s).
+    Each cell: 'held', 'regrasped, held' or 'lost <t>' (s); after it, for a policy that
+    acts, the time from the first warning to its first action in ms. The last columns: the
+    time the first recommendation takes at the rate limit and the monitor's time to event
+    at the first warning (s; inf: no motion observed yet).
     """
     rows: dict[str, dict[str, Result]] = {}
     for r in results:
         rows.setdefault(r.case, {})[r.policy] = r
-    head = (f"{'case':<22} {'open loop':<20} {'guard':<24} {'naive (max Ta)':<20} "
-            f"{'reach (s)':>9} {'event (s)':>9}")
+    policies = list(dict.fromkeys(r.policy for r in results))
+    width = {p: max(20, len(_TITLES[p])) + (4 if p == 'guard' else 0) for p in policies}
+    head = f"{'case':<22} " + ' '.join(f'{_TITLES[p]:<{width[p]}}' for p in policies)
+    head += f" {'reach (s)':>9} {'event (s)':>9}"
     lines = [head, '-' * len(head)]
     for name, by in rows.items():
         g = by.get('guard') or next(iter(by.values()))
-        cells = [_cell(by[p]) if p in by else '-' for p in POLICIES]
-        lines.append(f'{name:<22} {cells[0]:<20} {cells[1]:<24} {cells[2]:<20} '
-                     f'{g.reach_s:>9.3f} {g.event_s:>9.3f}')
-    saved = sum(by['guard'].kept for by in rows.values() if 'guard' in by)
-    lines.append(f"guard: {saved} of {len(rows)} kept; open loop: "
-                 f"{sum(by['open'].kept for by in rows.values() if 'open' in by)}; naive: "
-                 f"{sum(by['naive'].kept for by in rows.values() if 'naive' in by)}")
+        cells = ' '.join(f"{_cell(by[p]) if p in by else '-':<{width[p]}}" for p in policies)
+        lines.append(f'{name:<22} {cells} {g.reach_s:>9.3f} {g.event_s:>9.3f}')
+    kept = [f"{p if p != 'open' else 'open loop'}: "
+            f"{sum(by[p].kept for by in rows.values() if p in by)}" for p in policies]
+    lines.append(f'kept of {len(rows)}: ' + '; '.join(kept))
     return '\n'.join(lines)

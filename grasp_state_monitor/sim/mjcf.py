@@ -335,7 +335,8 @@ def build_mjcf(finger: SimFinger, obj: SimObject, pose: ObjectPose, *,
                length_scale: float, torque_scale: float,
                theta1_range: tuple[float, float] = (-math.pi / 2, math.pi / 2),
                hold: bool = False,
-               joint_limits: bool = True) -> str:
+               joint_limits: bool = True,
+               surface_offset: float = 0.0) -> str:
     """Build the MJCF XML of the finger and the fixed object.
 
     Bodies: ``finger_proximal_link`` (hinge ``finger_joint_1`` at O) carrying
@@ -356,6 +357,9 @@ def build_mjcf(finger: SimFinger, obj: SimObject, pose: ObjectPose, *,
         hold: Add stiff position servos ``hold_1``, ``hold_2`` on the finger joints (their
             controls are the target angles in rad), used to measure static joint torques.
         joint_limits: Whether the distal joint range is enforced.
+        surface_offset: Distance of both phalanges' contact surfaces from the line through
+            the joint axes, on the object's side (config units, >= 0): a phalanx of
+            thickness 2 x offset around its axis has offset = half its thickness.
 
     Returns:
         The MJCF document as a string.
@@ -363,6 +367,9 @@ def build_mjcf(finger: SimFinger, obj: SimObject, pose: ObjectPose, *,
     s = length_scale
     l1, l2 = finger.l1 * s, finger.l2 * s
     rc = 0.02 * l1                       # phalanx capsule radius
+    if not surface_offset >= 0.0:
+        raise SimConfigError(f'surface_offset: must be >= 0 (got {surface_offset!r})')
+    sy = surface_offset * s - rc         # capsule axis: its surface at y = offset
     damping = JOINT_DAMPING * (l1 / SIM_L1) ** 2
     hz = 4.0 * rc                        # half height of the object along z
     if finger.mu_s > 0.0:
@@ -388,14 +395,14 @@ def build_mjcf(finger: SimFinger, obj: SimObject, pose: ObjectPose, *,
         f'      <joint name="finger_joint_1" type="hinge" axis="0 0 1" limited="true" '
         f'range="{_v(*theta1_range)}" damping="{_f(damping)}" armature="1e-7" {limit_soft}/>',
         f'      <geom name="proximal_geom" type="capsule" size="{_f(rc)}" '
-        f'fromto="{_v(0, -rc, 0, l1, -rc, 0)}" mass="{_f(PHALANX_MASS)}" {contact}/>',
+        f'fromto="{_v(0, sy, 0, l1, sy, 0)}" mass="{_f(PHALANX_MASS)}" {contact}/>',
         f'      <body name="finger_distal_link" pos="{_v(l1, 0, 0)}">',
         f'        <joint name="finger_joint_2" type="hinge" axis="0 0 1" limited="{lim2}" '
         f'range="{_v(finger.theta2_min, finger.theta2_max)}" damping="{_f(damping)}" '
         f'armature="1e-7" stiffness="{_f(stiffness)}" '
         f'springref="{_f(finger.spring_rest_angle)}" {limit_soft}/>',
         f'        <geom name="distal_geom" type="capsule" size="{_f(rc)}" '
-        f'fromto="{_v(0, -rc, 0, l2, -rc, 0)}" mass="{_f(PHALANX_MASS)}" {contact}/>',
+        f'fromto="{_v(0, sy, 0, l2, sy, 0)}" mass="{_f(PHALANX_MASS)}" {contact}/>',
         '      </body>',
         '    </body>',
     ]

@@ -184,6 +184,11 @@ class Scenario:
         theta1_range: Proximal joint range (rad).
         regrasp_start: Where the hand's regrasp sequence places the object after a
             controller's open-and-regrasp (module docstring); None: the run ends released.
+        surface_offset: Distance of the phalanges' contact surfaces from the line through
+            the joint axes, on the object's side (config units; half the thickness of a
+            phalanx centred on its axis). Contact locations are still measured along the
+            phalanx from its joint; for the monitor, a rod of radius r on such a surface
+            moves as a circle of radius r + offset on the axis line.
     """
 
     name: str
@@ -197,6 +202,7 @@ class Scenario:
     duration: float = 3.0
     theta1_range: tuple[float, float] = (-math.pi / 2, math.pi / 2)
     regrasp_start: DistalStart | ClosingStart | None = None
+    surface_offset: float = 0.0
 
     def to_mapping(self) -> dict[str, Any]:
         """Return a JSON-ready mapping of the definition."""
@@ -207,6 +213,8 @@ class Scenario:
                'duration': self.duration, 'theta1_range': list(self.theta1_range)}
         if self.regrasp_start is not None:
             out['regrasp_start'] = self.regrasp_start.to_mapping()
+        if self.surface_offset:
+            out['surface_offset'] = self.surface_offset
         return out
 
 
@@ -347,12 +355,14 @@ def _plain(value: Any) -> Any:
 
 
 def object_pose_for_distal_contact(finger: SimFinger, obj: SimObject, k2: float,
-                                   theta2: float, theta1: float = 0.0) -> ObjectPose:
+                                   theta2: float, theta1: float = 0.0,
+                                   surface_offset: float = 0.0) -> ObjectPose:
     """Place the object so that it touches the distal phalanx at k2.
 
-    The contact point is ``P = O1 + k2 (cos phi, sin phi)``, phi = theta1 + theta2, on the
-    inner side of the phalanx (normal n = (-sin phi, cos phi)); a point or circle has its
-    centre at P + radius n, a line has its face along the phalanx, centred on P.
+    The contact point is ``P = O1 + k2 (cos phi, sin phi) + offset n``, phi = theta1 +
+    theta2, on the inner side of the phalanx (normal n = (-sin phi, cos phi)) at the
+    surface ``surface_offset`` from its axis; a point or circle has its centre at
+    P + radius n, a line has its face along the phalanx, centred on P.
 
     Args:
         finger: The finger (config units).
@@ -360,13 +370,15 @@ def object_pose_for_distal_contact(finger: SimFinger, obj: SimObject, k2: float,
         k2: Contact location from O1 (config units).
         theta2: Distal angle (rad).
         theta1: Proximal angle (rad).
+        surface_offset: Distance of the contact surface from the phalanx axis (config
+            units).
 
     Returns:
         The object pose in the base frame (config units, rad).
     """
     phi = theta1 + theta2
-    px = finger.l1 * math.cos(theta1) + k2 * math.cos(phi)
-    py = finger.l1 * math.sin(theta1) + k2 * math.sin(phi)
+    px = finger.l1 * math.cos(theta1) + k2 * math.cos(phi) - surface_offset * math.sin(phi)
+    py = finger.l1 * math.sin(theta1) + k2 * math.sin(phi) + surface_offset * math.cos(phi)
     if obj.shape == 'line':
         return ObjectPose(px, py, phi)
     r = obj.body_radius(finger.l1)
@@ -394,12 +406,14 @@ class _Engine:
 
     def __init__(self, finger: SimFinger, obj: SimObject, pose: ObjectPose,
                  length_scale: float, torque_scale: float,
-                 theta1_range: tuple[float, float]) -> None:
+                 theta1_range: tuple[float, float], surface_offset: float = 0.0) -> None:
         self.finger = finger
         self.scale = length_scale
         self.torque_scale = torque_scale
+        self.surface_offset = surface_offset
         xml = build_mjcf(finger, obj, pose, length_scale=length_scale,
-                         torque_scale=torque_scale, theta1_range=theta1_range)
+                         torque_scale=torque_scale, theta1_range=theta1_range,
+                         surface_offset=surface_offset)
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -479,7 +493,7 @@ def _resolve(scenario: Scenario) -> tuple[SimFinger, SimObject, ObjectPose, floa
             raise SimConfigError(f'start.theta2: {start.theta2} outside the joint range '
                                  f'[{finger.theta2_min}, {finger.theta2_max}]')
         pose = object_pose_for_distal_contact(finger, obj, start.k2, start.theta2,
-                                              start.theta1)
+                                              start.theta1, scenario.surface_offset)
         theta1, theta2 = start.theta1, start.theta2
     elif isinstance(start, ClosingStart):
         pose = start.pose
@@ -526,7 +540,8 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
     if noise_std < 0 or (contact_noise_std is not None and contact_noise_std < 0):
         raise ValueError('noise_std/contact_noise_std: must be >= 0')
     finger, obj, pose, lscale, tscale, theta1_0, theta2_0 = _resolve(scenario)
-    engine = _Engine(finger, obj, pose, lscale, tscale, scenario.theta1_range)
+    engine = _Engine(finger, obj, pose, lscale, tscale, scenario.theta1_range,
+                     scenario.surface_offset)
     engine.reset(initial_qpos(finger, theta1_0, theta2_0))
     wall0 = time.perf_counter()
     run = _run(scenario, engine, rate, controller)
@@ -725,7 +740,8 @@ def _judge(scenario: Scenario, finger: SimFinger, obj: SimObject, pose: ObjectPo
         elif has_dist:
             if finger.mu_s > 0.0:
                 drift = _frictionless_drift(finger, obj, pose, lscale, tscale,
-                                            scenario.theta1_range, event['qpos'])
+                                            scenario.theta1_range, event['qpos'],
+                                            scenario.surface_offset)
                 outcome = 'STABLE_FRICTION' if drift > FRICTION_DRIFT else 'STABLE_EQUILIBRIUM'
             else:
                 outcome = 'STABLE_EQUILIBRIUM'
@@ -739,9 +755,10 @@ def _judge(scenario: Scenario, finger: SimFinger, obj: SimObject, pose: ObjectPo
 
 def _frictionless_drift(finger: SimFinger, obj: SimObject, pose: ObjectPose, lscale: float,
                         tscale: float, theta1_range: tuple[float, float],
-                        qpos: np.ndarray) -> float:
+                        qpos: np.ndarray, surface_offset: float = 0.0) -> float:
     """Restart the final state without friction; return the largest joint motion (rad)."""
-    engine = _Engine(finger.with_friction(0.0), obj, pose, lscale, tscale, theta1_range)
+    engine = _Engine(finger.with_friction(0.0), obj, pose, lscale, tscale, theta1_range,
+                     surface_offset)
     engine.reset(qpos)
     engine.data.ctrl[0] = finger.torque * tscale
     steps = round(FRICTION_CHECK_TIME / engine.model.opt.timestep)

@@ -31,7 +31,8 @@ def fast(cache_dir: str) -> dict[tuple[str, str], closed_loop.Result]:
 
 def test_catalogue_has_every_kind_and_enough_distal_spring_starts() -> None:
     kinds = [case.kind for case in CASES]
-    assert kinds.count('spring') >= 8 + 3 and 'stiffness' in kinds and 'no_spring' in kinds
+    assert kinds.count('spring') >= 8 + 3 + 4 and 'stiffness' in kinds and 'no_spring' in kinds
+    assert {case.surface_offset for case in CASES} == {0.0, 0.0025}
     assert len({case.name for case in CASES}) == len(CASES)
 
 
@@ -101,13 +102,30 @@ def test_table_has_one_row_per_case_and_the_totals(fast: dict) -> None:
     assert len(lines) == 2 + len(FAST) + 1
     row = next(line for line in lines if line.startswith('no_spring_0.93_0.20'))
     assert 'regrasped, held (+0 ms)' in row and 'lost 0.409' in row
-    assert lines[-1] == 'guard: 3 of 4 kept; open loop: 0; naive: 0'
+    assert lines[-1] == 'kept of 4: open loop: 0; guard: 3; naive: 0'
+
+
+def test_the_contact_surface_offset_matters_to_advice_applied_once(cache_dir: str) -> None:
+    """Phalanges 5 mm thick: the first advice, never updated, holds only with the offset.
+
+    Describing the rod as a point (ignoring its radius and the 2.5 mm from the surface to
+    the joint axes) advises too small a change; the circle of rod + offset does not. The
+    guard, which follows every new recommendation, holds with either.
+    """
+    case = BY_NAME['thick_0.90_0.05']
+    assert case.circle_radius == pytest.approx(0.003)
+    point = run_case(case, 'once', cache_dir, 'point')
+    assert not point.kept and point.outcome == 'EJECTION_CLOSING'
+    circle = run_case(case, 'once', cache_dir, 'circle')
+    assert circle.kept and circle.final_k2 < 0.995
+    assert circle.torque < point.torque  # a larger change, from the same first warning
+    assert run_case(case, 'guard', cache_dir, 'point').kept
 
 
 @pytest.mark.slow
-def test_whole_catalogue_guard_keeps_every_reachable_case(cache_dir: str) -> None:
-    results = catalogue_table(CASES, cache_dir)
-    by = {(r.case, r.policy): r for r in results}
+def test_whole_catalogue_guard_keeps_every_reachable_case(cache_dir: str, fast: dict) -> None:
+    rest = tuple(case for case in CASES if case.name not in FAST)
+    by = {(r.case, r.policy): r for r in catalogue_table(rest, cache_dir)} | fast
     for case in CASES:
         assert not by[(case.name, 'open')].kept, case.name
         assert not by[(case.name, 'naive')].kept, case.name
