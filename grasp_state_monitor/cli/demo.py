@@ -24,12 +24,13 @@ image the node publishes is saved as ``DIR/grasp_plane.png`` (and one snapshot p
 
 ``--closed-loop`` closes the loop over the same DDS: MuJoCo simulates a predicted ejection of
 a finger with a distal spring (``--case``, from the closed-loop catalogue
-:mod:`grasp_state_monitor.demo.closed_loop`) in real time (``--rate``, default 1) and
-publishes its sensors to the monitor node; the guard node follows the monitor and its effort
-command drives the simulated actuator. The case runs twice: with the guard disabled (it only
-logs what it would do), the object is lost; with the guard enabled, it is held. The terminal
-shows the monitor's changes and the guard's decisions, then a summary; ``DIR/closed_loop.png``
-plots both runs (see :mod:`grasp_state_monitor.demo.closed_loop_run`).
+:mod:`grasp_state_monitor.demo.closed_loop`) at half real time (``--rate``, default 0.5; 1
+is real time) and publishes its sensors to the monitor node; the guard node follows the
+monitor and its effort command drives the simulated actuator. The case runs twice: with the
+guard disabled (it only logs what it would do), the object is lost; with the guard enabled,
+it is held. The terminal shows the monitor's changes and the guard's decisions, then a
+summary; ``DIR/closed_loop.png`` plots both runs (see
+:mod:`grasp_state_monitor.demo.closed_loop_run`).
 
 ``--scripted`` runs the former demo, which needs no MuJoCo: a second node plays a scripted
 finger over the same DDS (joint states and the two contact topics at 50 Hz): (1) a stable
@@ -68,8 +69,8 @@ __all__ = ['DEFAULT_SCENARIO', 'DemoError', 'build_parser', 'default_config', 'm
 DEFAULT_SCENARIO = 'set2_closing_ejection'
 #: Default playback speed factor of the scenario's bag (bag seconds per wall second).
 DEFAULT_RATE = 0.1
-#: Default speed of the closed loop (simulated seconds per wall second): real time.
-CLOSED_LOOP_RATE = 1.0
+#: Default speed of the closed loop (simulated seconds per wall second): half real time.
+CLOSED_LOOP_RATE = 0.5
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -88,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help='playback speed factor of the bag (default: '
                              f'{DEFAULT_RATE:g}, i.e. ten times slower than real time); '
                              'with --closed-loop, of the simulation (default: '
-                             f'{CLOSED_LOOP_RATE:g}, real time)')
+                             f'{CLOSED_LOOP_RATE:g}, half real time)')
     parser.add_argument('--out', type=Path, default=Path('demo_output'),
                         help='directory for the bag, ground truth and grasp_plane.png '
                              '(default: ./demo_output)')

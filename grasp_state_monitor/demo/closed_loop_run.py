@@ -363,7 +363,8 @@ def run_closed_loop(case: Case, rate: float, out: Path, domain_id: int) -> int:
           f'distal-only start k2/l2 = {case.start[0]:g}, theta2 = {start.theta2:g} rad',
           flush=True)
     print(f'  nodes: {parameters.NODE_NAME} (use_sim_time) and {guard_policy.NODE_NAME} in '
-          f'this process ({config}); MuJoCo at 200 Hz, rate {rate:g}; DDS on 127.0.0.1 '
+          f'this process ({config}); MuJoCo at 200 Hz, rate {rate:g} (the guard ramps at '
+          f'{limits.rate_limit * rate:g} N m per wall-clock s); DDS on 127.0.0.1 '
           f'domain {domain_id}', flush=True)
     offsets = [STAMP_START_S]
     consoles = [Console('finger', out, _clock(offsets), live_period_s=math.inf)]
