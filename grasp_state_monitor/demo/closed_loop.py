@@ -415,7 +415,8 @@ def format_table(results: list[Result]) -> str:
         g = by.get('guard') or next(iter(by.values()))
         cells = ' '.join(f"{_cell(by[p]) if p in by else '-':<{width[p]}}" for p in policies)
         lines.append(f'{name:<22} {cells} {g.reach_s:>9.3f} {g.event_s:>9.3f}')
-    kept = [f"{p if p != 'open' else 'open loop'}: "
-            f"{sum(by[p].kept for by in rows.values() if p in by)}" for p in policies]
+    names = {p: 'open loop' if p == 'open' else p for p in policies}
+    kept = [f'{names[p]}: {sum(by[p].kept for by in rows.values() if p in by)}'
+            for p in policies]
     lines.append(f'kept of {len(rows)}: ' + '; '.join(kept))
     return '\n'.join(lines)
