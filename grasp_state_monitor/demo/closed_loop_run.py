@@ -12,10 +12,13 @@ the loop is closed over DDS, with its latencies.
 
 Run 1 has the guard disabled (it logs what it would do, publishes nothing): the object is
 lost. Run 2 enables it (``enabled: true``, from the hand's Ta): it lowers Ta at its rate
-limit and the object is held. The terminal shows the monitor's changes and the guard's
-decisions (simulated time in s), then a summary; ``DIR/closed_loop.png`` plots the contact
-location k2/l2 and the torque of both runs. With ``rate`` below 1 the guard's rate limit
-(per wall-clock second) is scaled by ``rate``, so that it stays 0.05 N m per simulated s.
+limit and the object is held. For a case without a spring the guard's open-and-regrasp
+(``~/finger/regrasp``) makes the simulator open the finger and grasp again from the case's
+regrasp start, which is simulated without DDS. The terminal shows the monitor's changes and
+the guard's decisions (simulated time in s), then a summary; ``DIR/closed_loop.png`` plots
+the contact location k2/l2 and the torque of both runs. With ``rate`` below 1 the guard's
+rate limit (per wall-clock second) is scaled by ``rate``, so that it stays 0.05 N m per
+simulated s.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ from grasp_state_monitor.demo.console import Console
 from grasp_state_monitor.demo.scenario import DemoError, PROG
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.ros.run import RosRun
+from grasp_state_monitor.sim.simulate import Command
 from grasp_state_monitor.supervision import guard_policy, parameters
 from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
 
@@ -92,7 +96,10 @@ class LoopRun:
         t, k2, effort: The samples: time, k2/l2 (NaN without distal contact), Ta (N m).
         outcome: MuJoCo's outcome; time_lost: when the object was lost, or None.
         first_warning: The monitor's first WARN or ERROR; first_command: the first effort
-            command the simulator received, or None.
+            command (or regrasp) the simulator received, or None.
+        regrasp_time, released_time: When the guard's regrasp reached the simulator and when
+            the opening finger released the object (the second grasp is simulated without
+            DDS), or None.
     """
 
     title: str
@@ -104,6 +111,8 @@ class LoopRun:
     first_warning: float | None = None
     first_command: float | None = None
     decisions: int = 0
+    regrasp_time: float | None = None
+    released_time: float | None = None
 
 
 class _Loop:
@@ -123,6 +132,7 @@ class _Loop:
         self.ros, self.guard, self.run, self.offset, self.rate, self.l2 = (
             ros, guard, run, offset, rate, l2)
         self.command: float | None = None
+        self.regrasp = False
         self.t = 0.0
         self.last: dict[str, float] = {}
         self._lock = threading.Lock()
@@ -136,7 +146,14 @@ class _Loop:
             if self.run.first_command is None:
                 self.run.first_command = self.t
 
-    def __call__(self, t: float, sample: Mapping[str, float]) -> float | None:
+    def on_regrasp(self, msg: Any) -> None:
+        """Note the guard's open-and-regrasp: the simulator opens the finger next."""
+        with self._lock:
+            self.regrasp = True
+            if self.run.first_command is None:
+                self.run.first_command = self.t
+
+    def __call__(self, t: float, sample: Mapping[str, float]) -> float | Command | None:
         """Publish the sample at stamp offset + t, keep pace, return the latest command."""
         if not self.ros.context.ok():
             raise _InterruptedError('interrupted')
@@ -154,7 +171,7 @@ class _Loop:
         if delay > 0.0:
             time.sleep(delay)
         with self._lock:
-            return self.command
+            return Command(regrasp=True) if self.regrasp else self.command
 
     def publish_gone(self, stamp_s: float) -> None:
         """Publish the last joint sample at ``stamp_s`` (s) without contacts."""
@@ -213,7 +230,11 @@ def _run_once(ros: RosRun, nodes: tuple[Any, Any, Any], case: Case, run: LoopRun
     scenario = case.scenario()
     l2 = float(scenario.model['l2'])
     loop = _Loop(ros, driver, guard, run, offset, rate, l2)
-    sub = driver.create_subscription(Float64MultiArray, COMMAND_TOPIC, loop.on_command, 10)
+    from std_msgs.msg import String
+
+    subs = [driver.create_subscription(Float64MultiArray, COMMAND_TOPIC, loop.on_command, 10),
+            driver.create_subscription(String, f'/{guard_policy.NODE_NAME}/finger/regrasp',
+                                       loop.on_regrasp, 10)]
     try:
         result = simulate(scenario, controller=loop)
         time.sleep(0.2)  # the last reports
@@ -223,14 +244,22 @@ def _run_once(ros: RosRun, nodes: tuple[Any, Any, Any], case: Case, run: LoopRun
             loop.publish_gone(offset + result.sim_time + 0.5)
             time.sleep(0.3)
     finally:
-        driver.destroy_subscription(sub)
-    run.outcome, run.time_lost = result.truth.outcome, result.truth.time_lost
+        for sub in subs:
+            driver.destroy_subscription(sub)
+    truth = result.truth
+    run.outcome, run.time_lost = truth.outcome, truth.time_lost
+    run.regrasp_time, run.released_time = truth.regrasp_time, truth.released_time
     warnings = [c.t for c in console.changes if c.level in ('WARN', 'ERROR') and c.t is not None]
     run.first_warning = min(warnings) if warnings else None
     return result.sim_time
 
 
 def _print_result(run: LoopRun) -> None:
+    if run.regrasp_time is not None:
+        released = ('not released' if run.released_time is None
+                    else f'released at t = {run.released_time:.3f} s')
+        print(f'  MuJoCo: open and regrasp at t = {run.regrasp_time:.3f} s, the object '
+              f'{released}; the second grasp, from deeper in the hand:', flush=True)
     if run.time_lost is not None:
         print(f'  MuJoCo: {run.outcome}: the object is lost at t = {run.time_lost:.3f} s',
               flush=True)
@@ -243,6 +272,7 @@ def _summary(runs: list[LoopRun]) -> None:
     print('summary:', flush=True)
     for run in runs:
         kept = (f'lost at t = {run.time_lost:.3f} s' if run.time_lost is not None
+                else 'regrasped, held' if run.regrasp_time is not None
                 else f'held, Ta {run.effort[0]:.4g} -> {run.effort[-1]:.4g} N m')
         warn = '-' if run.first_warning is None else f'{run.first_warning:.3f} s'
         action = ('-' if run.first_command is None or run.first_warning is None
@@ -307,7 +337,7 @@ def _start_nodes(ros: RosRun, consoles: list[Console]) -> tuple[Any, Any, Any]:
         context=ros.context, parameter_overrides=[Parameter('use_sim_time', value=True)]))
     monitor.get_logger().set_level(LoggingSeverity.WARN)
     guard = ros.add(GraspStateGuardNode(context=ros.context))
-    guard.get_logger().set_level(LoggingSeverity.WARN)  # the demo prints the decisions
+    guard.get_logger().set_level(LoggingSeverity.ERROR)  # the demo prints the decisions
     driver.create_subscription(DiagnosticArray, '/diagnostics',
                                lambda msg: consoles[-1].on_diagnostics(msg), 50)
     executor = MultiThreadedExecutor(num_threads=2, context=ros.context)

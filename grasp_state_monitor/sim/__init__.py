@@ -19,6 +19,7 @@ from grasp_state_monitor.sim.scenarios import (
 )
 from grasp_state_monitor.sim.simulate import (
     ClosingStart,
+    Command,
     Controller,
     DistalStart,
     GroundTruth,
@@ -35,6 +36,7 @@ __all__ = [
     'FINGERS',
     'OUTCOMES',
     'ClosingStart',
+    'Command',
     'Controller',
     'DistalStart',
     'GroundTruth',

@@ -274,15 +274,17 @@ def test_closed_loop_demo_loses_the_object_without_the_guard_and_holds_it_with(
     assert 'DDS on 127.0.0.1 domain' in first
     # Run 1: the monitor warns, the disabled guard only says what it would do; lost.
     assert ('ERROR', 'EJECTION_CLOSING') in [c[1:] for c in changes(first)]
-    assert re.search(r'guard +off +would ramp: \w+: lower Ta from 0.02 to 0.007\d* N m', first)
+    # (the reason printed is that of the guard's latest tick: its ramp may have begun)
+    assert re.search(r'guard +off +would ramp: \w+: lower Ta from 0.0[12]\d* to 0.007\d* N m',
+                     first)
     assert re.search(r'guard +(ramp|hold) ', first) is None
     assert re.search(r'MuJoCo: EJECTION_CLOSING: the object is lost at t = 0\.5\d\d s', first)
     # Run 2: the guard lowers Ta at its rate limit; held.
     assert ('ERROR', 'EJECTION_CLOSING') in [c[1:] for c in changes(second)]
     # At rate 0.5 (the default) the guard's 0.05 N m/s of simulated time are 0.025 of wall time.
     assert 'the guard ramps at 0.025 N m per wall-clock s' in first
-    assert re.search(r'guard +ramp +EJECTION_CLOSING: lower Ta from 0.02 to 0.007\d* N m at '
-                     r'0.025 N m/s', second)
+    assert re.search(r'guard +ramp +EJECTION_CLOSING: lower Ta from 0.0[12]\d* to 0.007\d* N m '
+                     r'at 0.025 N m/s', second)
     assert 'would ' not in second and 'regrasp' not in second
     held = re.search(r'MuJoCo: STABLE_EQUILIBRIUM: the object is held \(Ta = (0.00\d+) N m\)',
                      second)
