@@ -19,14 +19,53 @@ Events, each with a margin that is positive before it: the sliding events of
 ``f2 <= 0``, ``k2 <= 0``, a joint limit of theta1 or theta2, the equilibrium locus, the
 fingertip ``k2 = l2``) and two of the transmission: :data:`EVENT_STOP` (the coupler reaches
 its stop; the finger then rests there) and :data:`EVENT_INPUT_LIMIT` (the input reaches the
-end of its travel; from there it no longer drives the finger, which this march does not
-follow). This is a reference implementation (sampling, then bisection of every event
-crossed in the first interval that stops: 5-20 ms a state here), not the node's hot path.
+end of its travel, see below). This is a reference implementation (sampling, then bisection
+of every event crossed in the first interval that stops: 2-20 ms a state here);
+:mod:`~grasp_state_monitor.core.planar_kernel` gives the same answers fast.
+
+**The input at the end of its travel.** A stop of the input's travel acts on the input
+only, with a reaction torque lambda that can only push the input back: ``lambda <= 0`` at
+``input_max``, ``lambda >= 0`` at ``input_min``. The joint torques become
+``tau = (Ta + lambda) grad theta_a + [T1, T2]``: the input no longer drives the finger
+with Ta, but the springs still act. By virtual work along the slide's one degree of
+freedom w (above), the power is ``P(t) = t (grad theta_a . w) + T . w`` at the input torque
+``t = Ta + lambda``. A slide reaches the limit moving into it, ``theta_a`` growing towards
+``input_max`` (``grad theta_a . w > 0``) or falling towards ``input_min``; ``P(Ta) > 0``
+there, so the stop can cancel the power with a reaction of the admissible sign. With the
+input locked and the object fixed, the distal contact (one constraint) and the locked input
+(one more) leave the finger **no degree of freedom**: the slide cannot go on with the input
+locked, and going back (off the stop, lambda = 0) has the power ``-P(Ta) < 0``. Two cases
+remain, told apart by the static balance of the locked finger,
+``t grad theta_a + [T1, T2] = f2 (J21, J22)`` (mu = 0; J of
+:meth:`~grasp_state_monitor.core.planar.PlanarFinger.jacobian`), two equations for the two
+unknowns t and f2::
+
+    det = ga1 J22 - ga2 J21
+    f2  = (ga1 T2 - ga2 T1) / det
+    t   = (J21 T2 - J22 T1) / det
+
+* ``f2 >= 0`` (with lambda = t - Ta of the admissible sign): the finger **rests** on the
+  limit, :data:`EVENT_INPUT_LIMIT` (``STABLE_INPUT_LIMIT``);
+* ``f2 < 0``: no rest is possible. With the input locked the finger keeps one degree of
+  freedom without the object, along ``u`` with ``grad theta_a . u = 0``; the springs' power
+  along the direction of u that leaves the object is ``T . u = f2 (J21, J22) . u`` with
+  ``(J21, J22) . u < 0``, positive exactly when f2 < 0: **the springs drive the finger
+  further, off the object**: :data:`~grasp_state_monitor.core.sliding.EVENT_LOST`
+  (``DISTAL_CONTACT_LOST``). On the Robotiq 2F-85 this is the proximal spring's preload
+  closing the spring link once the driver is fully closed, which peels the pad off.
+
+With friction, the contact also carries a tangential force ``mu f2``, ``|mu| <= mu_s``
+(the balance takes J at mu): the finger rests if the balance holds with f2 >= 0 and lambda
+admissible for mu = 0, -mu_s or +mu_s. A state that starts on the limit and whose free
+motion (lambda = 0) leaves it slides on with the input free; one whose motion leads into it
+is resolved as above (:func:`input_limit_end`).
+
 Units: m, rad, N m.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -43,7 +82,7 @@ from grasp_state_monitor.core.sliding import (
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['EVENT_INPUT_LIMIT', 'EVENT_STOP', 'PlanarMarch', 'planar_march']
+__all__ = ['EVENT_INPUT_LIMIT', 'EVENT_STOP', 'PlanarMarch', 'input_limit_end', 'planar_march']
 
 FloatArray = NDArray[np.float64]
 
@@ -158,6 +197,57 @@ def _finish(path: _Path, event: int, beta: float, sb: float, theta1: float) -> P
     return PlanarMarch(event, th1, k2, th2, abs(th1 - theta1), int(-sb), direction)
 
 
+def input_limit_end(finger: PlanarFinger, ta: float, theta1: float, k2: float,
+                    theta2: float, transmission: tuple[float, float, float] | None = None
+                    ) -> int:
+    """End of a slide on the input's travel limit: rest or contact lost (module docstring).
+
+    Args:
+        finger: The planar finger.
+        ta: Actuation torque Ta on the input (N m).
+        theta1: Proximal joint angle on the limit (rad).
+        k2: Distal contact location (m).
+        theta2: Distal joint angle (rad).
+        transmission: ``(theta_a, ga1, ga2)`` at the state if known (rad, unitless).
+
+    Returns:
+        :data:`EVENT_INPUT_LIMIT` if the locked finger rests against the object,
+        :data:`~grasp_state_monitor.core.sliding.EVENT_LOST` if its springs pull it off.
+    """
+    if transmission is None:
+        theta_a = float(finger.theta_a(theta1, theta2))
+        ga1, ga2 = (float(v) for v in finger.gradient(theta1, theta2))
+    else:
+        theta_a, ga1, ga2 = transmission
+    s1, s2 = finger.proximal_spring, finger.distal_spring
+    t1 = -s1.stiffness * (theta1 - s1.rest_angle)
+    t2 = -s2.stiffness * (theta2 - s2.rest_angle)
+    tr = finger.transmission
+    upper = tr.input_max - theta_a <= theta_a - tr.input_min
+    surface = finger.distal_surface
+    phi = theta2 + surface.angle
+    mus = (0.0, -finger.friction, finger.friction) if finger.friction > 0.0 else (0.0,)
+    for mu in mus:
+        j22 = k2 - mu * surface.offset          # PlanarFinger.jacobian
+        j21 = j22 + finger.l1 * (math.cos(phi) + mu * math.sin(phi))
+        det = ga1 * j22 - ga2 * j21
+        if det == 0.0:
+            continue
+        f2 = (ga1 * t2 - ga2 * t1) / det
+        reaction = (j21 * t2 - j22 * t1) / det - ta
+        if f2 >= 0.0 and (reaction <= 0.0 if upper else reaction >= 0.0):
+            return EVENT_INPUT_LIMIT
+    return EVENT_LOST
+
+
+def _resolved(finger: PlanarFinger, ta: float, m: PlanarMarch) -> PlanarMarch:
+    """Resolve an end of the march on the input limit by :func:`input_limit_end`."""
+    if m.event != EVENT_INPUT_LIMIT:
+        return m
+    event = input_limit_end(finger, ta, m.final_theta1, m.final_k2, m.final_theta2)
+    return m if event == m.event else dataclasses.replace(m, event=event)
+
+
 def planar_march(finger: PlanarFinger, theta1: float, k2: float, theta2: float,
                  torque: float | None = None, radius: float = 0.0,
                  samples: int = 512) -> PlanarMarch:
@@ -173,6 +263,12 @@ def planar_march(finger: PlanarFinger, theta1: float, k2: float, theta2: float,
         samples: Samples of the trajectory to the fingertip before bisection.
     """
     ta = finger.actuator.torque if torque is None else float(torque)
+    return _resolved(finger, ta, _slide(finger, ta, theta1, k2, theta2, radius, samples))
+
+
+def _slide(finger: PlanarFinger, ta: float, theta1: float, k2: float, theta2: float,
+           radius: float, samples: int) -> PlanarMarch:
+    """Slide as :func:`planar_march` does, its end on the input limit not yet resolved."""
     path = _Path(finger, ta, radius, theta1, k2, theta2)
     _, _, g0, _ = path.terms(np.array(theta1), np.array(k2), np.array(theta2))
     sb = -1.0 if float(g0) > 0.0 else 1.0

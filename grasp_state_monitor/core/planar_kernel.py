@@ -1,0 +1,402 @@
+"""Fast exact march of a planar finger's distal-only state: the hot path of ``predict_planar``.
+
+:func:`fast_march` returns what the reference :func:`~grasp_state_monitor.core.planar_sliding.
+planar_march` returns, in about 1/100 of its time. It follows the same slide (the contact
+trajectory of the fixed object, theta1 and theta2 moving together, see
+:mod:`~grasp_state_monitor.core.planar_sliding`) and the same events with the same margins,
+and differs only in how they are located:
+
+* the finger's constants are prepared once (:func:`prepared`, kept on the finger object);
+* the loop closure of a crank is solved in closed form on complex numbers, for all samples
+  at once (``P1 - A = (C - A) (x0 + i y0) / |C - A|``, the gradient ``ga_i = (C - Q_i) x v /
+  ((P1 - A) x v)`` with ``v = C - P1``, the coupler angle ``arg(conj(P1 - A) v)``); a
+  gradient table is interpolated bilinearly from arrays;
+* the trajectory is sampled at :data:`SAMPLES` points (the reference: 512) and the events
+  crossed in the first interval that stops are located by the Illinois variant of regula
+  falsi on scalar evaluations (the reference: 48 bisections on arrays), to
+  :data:`BETA_TOLERANCE`.
+
+Where an event's margin dips below zero and back between two of the :data:`SAMPLES` samples
+the reference (with 512 samples) may see it and this march not; test/core/test_planar_kernel
+.py measures the agreement on dense random states of the Robotiq 2F-85 and of the other
+planar fingers of the tests.
+
+Units: m, rad, N m.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from grasp_state_monitor.core.planar import (
+    CrankTransmission,
+    GradientTableTransmission,
+    LIMIT_TOLERANCE,
+    PlanarFinger,
+)
+from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP
+from grasp_state_monitor.core.sliding import (
+    EVENT_BASE,
+    EVENT_DEGENERATE,
+    EVENT_EQUILIBRIUM,
+    EVENT_EXIT,
+    EVENT_FRICTION,
+    EVENT_LIMIT,
+    EVENT_LOST,
+)
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ['BETA_TOLERANCE', 'SAMPLES', 'PreparedPlanar', 'fast_march', 'prepared']
+
+FloatArray = NDArray[np.float64]
+#: A trajectory at one torque: (dc (m), family radius (m), phi (rad), Ta (N m)).
+Path = tuple[float, float, float, float]
+
+#: Samples of the trajectory from the state to the fingertip.
+SAMPLES = 64
+#: The Illinois iteration stops when a step moves beta by at most this much (rad).
+BETA_TOLERANCE = 1e-11
+#: Step (as a fraction of the span to the fingertip) of the reference march's first sample,
+#: which decides whether a state on a limit moves away from it.
+_FIRST_STEP = 1.0 / 511.0
+_ILLINOIS = 60
+
+
+#: Row of each event in the margin arrays, in the order of priority of the reference march.
+EVENTS = (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE, EVENT_FRICTION,
+          EVENT_STOP, EVENT_INPUT_LIMIT, EVENT_EQUILIBRIUM)
+_ROW = {e: i for i, e in enumerate(EVENTS)}
+_START_SLACK = tuple(LIMIT_TOLERANCE if e in (EVENT_STOP, EVENT_INPUT_LIMIT) else 0.0
+                     for e in EVENTS)
+
+
+class PreparedPlanar:
+    """The constants of one planar finger that every march uses (see the module docstring).
+
+    Build it with :func:`prepared`; it holds no state between calls.
+    """
+
+    def __init__(self, finger: PlanarFinger) -> None:
+        self.finger = finger
+        f = finger
+        self.l1, self.l2, self.mu = f.l1, f.l2, f.friction
+        self.off2, self.ang2 = f.distal_surface.offset, f.distal_surface.angle
+        self.k1s, self.r1s = f.proximal_spring.stiffness, f.proximal_spring.rest_angle
+        self.k2s, self.r2s = f.distal_spring.stiffness, f.distal_spring.rest_angle
+        self.t1min, self.t1max = f.theta1_min, f.theta1_max
+        self.t2min, self.t2max = f.theta2_min, f.theta2_max
+        tr = f.transmission
+        self.t2mid, self.t2half = _mid_half(f.theta2_min, f.theta2_max)
+        self.input_mid, self.input_half = _mid_half(tr.input_min, tr.input_max)
+        # theta2 = phi2 - angle2 needs wrapping only if it can leave (-pi, pi] near the range.
+        self.wrap = (f.theta2_min + self.ang2 < 1.0 - math.pi
+                     or f.theta2_max + self.ang2 > math.pi - 1.0)
+        self.crank = isinstance(tr, CrankTransmission)
+        if isinstance(tr, CrankTransmission):
+            self.ax, self.ay = tr.pivot_x, tr.pivot_y
+            self.a2, self.c = tr.a * tr.a, tr.c
+            self.ab = tr.a * tr.a - tr.b * tr.b
+            self.branch = tr.branch
+            self.psi_c = self.ang2 + tr.psi          # C - D is at theta1 + phi2 - psi_c
+            self.stop_mid, self.stop_half = _mid_half(tr.stop_min, tr.stop_max)
+        else:
+            self._prepare_table(tr)
+
+    def _prepare_table(self, tr: GradientTableTransmission) -> None:
+        x, y = np.asarray(tr.theta1_samples), np.asarray(tr.theta2_samples)
+        self.tx, self.ty = x, y
+        shape = (x.size, y.size)
+        self.tables = [np.asarray(v, dtype=float).reshape(shape)
+                       for v in (tr.theta_a_samples, tr.ga1_samples, tr.ga2_samples)]
+
+    # -- margins ---------------------------------------------------------------------------
+
+    def margins(self, beta: FloatArray, path: Path, sb: float) -> FloatArray:
+        """Margins of :data:`EVENTS` at the positions ``beta`` (rad), shape (n, 8).
+
+        ``path = (dc, family radius, phi, Ta)``. Where the chain does not assemble the
+        margins of the transmission are NaN: the march counts a margin that is not > 0 as
+        reached, as the reference does. A two-sided limit's margin is written
+        ``half - |x - mid|``, which is the reference's ``min(x - lo, hi - x)``.
+        """
+        dc, rad, phi, ta = path
+        l1 = self.l1
+        wx = dc * np.cos(beta) - l1
+        wy = dc * np.sin(beta)
+        out = np.empty((beta.size, len(EVENTS)))
+        w2 = wx * wx + wy * wy
+        if rad == 0.0:
+            k2 = np.sqrt(w2)
+            out[:, 1] = k2
+            ex, ey = wx, wy
+        else:
+            q = w2 - rad * rad
+            out[:, 1] = q               # of the sign of k2 (the march rescales it)
+            k2 = np.sqrt(np.maximum(q, 0.0))
+            ex, ey = wx * k2 + wy * rad, wy * k2 - wx * rad
+        phi2 = np.arctan2(ey, ex)
+        # |(ex, ey)| = |w|^2 on the phalanx (k2 >= 0): the cosine and sine of phi2.
+        inv = 1.0 / w2 if rad else 1.0 / k2
+        c2, s2 = ex * inv, ey * inv
+        th2 = phi2 - self.ang2
+        if self.wrap:
+            th2 = (th2 + math.pi) % (2.0 * math.pi) - math.pi
+        th1 = phi - beta
+        if self.crank:
+            theta_a, ga1, ga2, gamma = self._crank(th1, phi2, np)
+            out[:, 5] = self.stop_half - np.abs(gamma - self.stop_mid)
+        else:
+            theta_a, ga1, ga2 = self._table(th1, th2)
+            out[:, 5] = np.inf
+        tau1, tau2 = ta * ga1, ta * ga2
+        if self.k1s:
+            tau1 = tau1 + self.k1s * (self.r1s - th1)
+        if self.k2s:
+            tau2 = tau2 + self.k2s * (self.r2s - th2)
+        d = tau1 - tau2
+        g = k2 * d - l1 * c2 * tau2
+        # theta1 = phi - beta moves monotonically: its limits end the span (see march).
+        out[:, 0] = self.t2half - np.abs(th2 - self.t2mid)
+        out[:, 2] = tau2
+        out[:, 3] = d
+        if self.mu > 0.0:
+            out[:, 4] = np.abs(g) - self.mu * np.abs(self.off2 * d + l1 * s2 * tau2)
+        else:
+            out[:, 4] = 1.0
+        out[:, 6] = self.input_half - np.abs(theta_a - self.input_mid)
+        out[:, 7] = g if sb < 0.0 else -g
+        return out
+
+    def _crank(self, th1: Any, phi2: Any, xp: Any) -> tuple[Any, Any, Any, Any]:
+        """``(theta_a, ga1, ga2, gamma)`` of the crank, in closed form; NaN off assembly.
+
+        ``xp`` is numpy (arrays) or math (one state); ``phi2 = theta2 + angle2``. With
+        ``w = C - A``, ``P1 - A = X w + Y z x w`` where ``X = (a^2 - b^2 + |w|^2) / (2
+        |w|^2)`` and ``Y = branch sqrt(a^2 / |w|^2 - X^2)``; then ``(P1 - A) x (C - P1) =
+        -Y |w|^2`` and ``(P1 - A) . (C - P1) = X |w|^2 - a^2``.
+        """
+        u = th1 + phi2 - self.psi_c
+        cdx, cdy = self.c * xp.cos(u), self.c * xp.sin(u)           # C - D
+        cx, cy = self.l1 * xp.cos(th1) + cdx, self.l1 * xp.sin(th1) + cdy  # C - O
+        wx, wy = cx - self.ax, cy - self.ay                          # C - A
+        s2 = wx * wx + wy * wy
+        x = (self.ab + s2) / (2.0 * s2)
+        ysq = self.a2 / s2 - x * x
+        if xp is math:
+            if not ysq > 0.0:
+                return math.nan, math.nan, math.nan, math.nan
+            y = self.branch * math.sqrt(ysq)
+        else:
+            with np.errstate(invalid='ignore'):
+                y = self.branch * np.sqrt(ysq)    # NaN where it does not assemble
+        rx, ry = x * wx - y * wy, x * wy + y * wx                    # P1 - A
+        vx, vy = wx - rx, wy - ry                                    # C - P1
+        den = -y * s2
+        ga1 = (cx * vy - cy * vx) / den
+        ga2 = (cdx * vy - cdy * vx) / den
+        dot = x * s2 - self.a2
+        if xp is math:
+            return math.atan2(ry, rx), ga1, ga2, math.atan2(den, dot)
+        return np.arctan2(ry, rx), ga1, ga2, np.arctan2(den, dot)
+
+    def _table(self, th1: FloatArray, th2: FloatArray) -> list[FloatArray]:
+        """``[theta_a, ga1, ga2]`` of the gradient table, bilinearly (as the transmission)."""
+        x, y = self.tx, self.ty
+        i = np.clip(np.searchsorted(x, th1) - 1, 0, x.size - 2)
+        j = np.clip(np.searchsorted(y, th2) - 1, 0, y.size - 2)
+        u = np.clip((th1 - x[i]) / (x[i + 1] - x[i]), 0.0, 1.0)
+        v = np.clip((th2 - y[j]) / (y[j + 1] - y[j]), 0.0, 1.0)
+        return [(1 - u) * (1 - v) * g[i, j] + u * (1 - v) * g[i + 1, j]
+                + (1 - u) * v * g[i, j + 1] + u * v * g[i + 1, j + 1] for g in self.tables]
+
+    def state(self, beta: float, path: Path) -> tuple[float, float, float, float]:
+        """``(theta1, k2, theta2, phi2)`` at one position beta (rad) of the path."""
+        dc, rad, phi, _ = path
+        wx, wy = dc * math.cos(beta) - self.l1, dc * math.sin(beta)
+        if rad == 0.0:
+            k2, phi2 = math.hypot(wx, wy), math.atan2(wy, wx)
+        else:
+            q = wx * wx + wy * wy - rad * rad
+            k2 = math.copysign(math.sqrt(abs(q)), q)
+            phi2 = math.atan2(wy, wx) - math.atan2(rad, max(k2, 0.0))
+        th2 = phi2 - self.ang2
+        if self.wrap:
+            th2 = (th2 + math.pi) % (2.0 * math.pi) - math.pi
+        return phi - beta, k2, th2, phi2
+
+    def transmission_at(self, theta1: float, theta2: float) -> tuple[float, float, float]:
+        """``(theta_a, ga1, ga2)`` at one state (rad), in closed form or from the table."""
+        if self.crank:
+            theta_a, ga1, ga2, _ = self._crank(theta1, theta2 + self.ang2, math)
+            return theta_a, ga1, ga2
+        t = self._table(np.array([theta1]), np.array([theta2]))
+        return float(t[0][0]), float(t[1][0]), float(t[2][0])
+
+    def margin_at(self, beta: float, path: Path, sb: float, row: int) -> float:
+        """Margin of ``EVENTS[row]`` at one position beta (rad); NaN counts as 0."""
+        if row == 0:
+            th1, _, th2, _ = self.state(beta, path)
+            return min(th1 - self.t1min, self.t1max - th1, self.t2half - abs(th2 - self.t2mid))
+        if row == 1:
+            return self.state(beta, path)[1]
+        return self.margins_at(beta, path, sb)[row]
+
+    def margins_at(self, beta: float, path: Path, sb: float) -> list[float]:
+        """Margins of :data:`EVENTS` at one position beta (rad); NaN counts as 0."""
+        th1, k2, th2, phi2 = self.state(beta, path)
+        ta = path[3]
+        if self.crank:
+            theta_a, ga1, ga2, gamma = self._crank(th1, phi2, math)
+            stop = self.stop_half - abs(gamma - self.stop_mid)
+        else:
+            t = self._table(np.array([th1]), np.array([th2]))
+            theta_a, ga1, ga2 = (float(v[0]) for v in t)
+            stop = math.inf
+        tau1 = ta * ga1 + self.k1s * (self.r1s - th1)
+        tau2 = ta * ga2 + self.k2s * (self.r2s - th2)
+        d = tau1 - tau2
+        g = k2 * d - self.l1 * math.cos(phi2) * tau2
+        friction = (abs(g) - self.mu * abs(self.off2 * d + self.l1 * math.sin(phi2) * tau2)
+                    if self.mu > 0.0 else 1.0)
+        out = [min(th1 - self.t1min, self.t1max - th1, self.t2half - abs(th2 - self.t2mid)),
+               k2, tau2, d, friction, stop, self.input_half - abs(theta_a - self.input_mid),
+               -sb * g]
+        return [0.0 if m != m else m for m in out]
+
+    # -- the march -------------------------------------------------------------------------
+
+    def crossing(self, path: Path, sb: float, row: int, lo: float, hi: float, mlo: float,
+                 mhi: float) -> float:
+        """Return the beta in [lo, hi] where the margin of ``EVENTS[row]`` falls to 0 (Illinois).
+
+        ``mlo > 0 >= mhi`` are the margins at lo and hi (NaN counts as 0). The iteration
+        stops when a step moves beta by at most :data:`BETA_TOLERANCE`, or on a zero.
+        """
+        if mhi != mhi:
+            mhi = 0.0
+        side = 0
+        x = hi
+        for _ in range(_ILLINOIS):
+            if mlo == mhi:
+                break
+            new = hi - mhi * (hi - lo) / (mhi - mlo)
+            if not min(lo, hi) < new < max(lo, hi):
+                new = 0.5 * (lo + hi)
+            step, x = abs(new - x), new
+            m = self.margin_at(x, path, sb, row)
+            if m > 0.0:
+                lo, mlo = x, m
+                if side == -1:
+                    mhi *= 0.5
+                side = -1
+            else:
+                hi, mhi = x, m
+                if side == 1:
+                    mlo *= 0.5
+                side = 1
+            if step <= BETA_TOLERANCE or m == 0.0:
+                break
+        return x
+
+    def march(self, theta1: float, k2: float, theta2: float, ta: float,
+              radius: float) -> tuple[int, float, float, float, float, int, int]:
+        """See :func:`fast_march`."""
+        rad, l1 = self.off2 + radius, self.l1
+        # Trajectory parameters of the state (ContactFamily.to_param at theta2 + angle2).
+        phi2 = theta2 + self.ang2
+        cx = l1 + k2 * math.cos(phi2) - rad * math.sin(phi2)
+        cy = k2 * math.sin(phi2) + rad * math.cos(phi2)
+        dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
+        path = (dc, rad, theta1 + beta0, ta)
+        m0 = self.margins_at(beta0, path, 1.0)
+        g0 = -m0[7]
+        sb = -1.0 if g0 > 0.0 else 1.0
+        start = next((e for e, m, slack in zip(EVENTS[:-1], m0, _START_SLACK, strict=False)
+                      if m <= slack), 0)
+        if g0 == 0.0 or start not in (0, EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT):
+            return (start or EVENT_EQUILIBRIUM, theta1, k2, theta2, 0.0, 0, 0)
+        if dc <= 0.0:
+            end = 0.0
+        else:
+            cos_b = (dc * dc + l1 * l1 - self.l2 * self.l2 - rad * rad) / (2 * dc * l1)
+            end = sb * math.acos(min(max(cos_b, -1.0), 1.0))
+        # theta1 = phi - beta reaches its limit in the direction of motion at ``cut``: the
+        # slide ends there on EVENT_LIMIT unless an event comes first.
+        cut = path[2] - (self.t1min if sb > 0.0 else self.t1max)
+        last = EVENT_EXIT
+        if sb * (cut - beta0) > 0.0 and sb * (cut - end) < 0.0:
+            end, last = cut, EVENT_LIMIT
+        span = end - beta0
+        srow = _ROW.get(start, -1)
+        if start:
+            # On a limit or the stop: at rest there unless the motion leaves it.
+            first = self.margin_at(beta0 + span * _FIRST_STEP, path, sb, srow)
+            if first <= m0[srow]:
+                return (start, theta1, k2, theta2, 0.0, 0, 0)
+        betas = beta0 + span * _UNIT
+        m = self.margins(betas, path, sb)
+        if start:
+            m[0, srow] = math.inf
+        reached = ~(m[1:] > 0.0)
+        first_hit = int(reached.argmax())
+        if not reached.flat[first_hit]:
+            return self._finish(path, last, end, sb, theta1)
+        k = first_hit // len(EVENTS) + 1
+        lo, hi = float(betas[k - 1]), float(betas[k])
+        best_event, best = 0, math.inf
+        for row in np.flatnonzero(reached[k - 1]).tolist():
+            mlo, mhi = float(m[k - 1, row]), float(m[k, row])
+            if row == 1:   # the samples hold k2^2 - radius^2 signed: k2 itself
+                mlo, mhi = self.margin_at(lo, path, sb, 1), self.margin_at(hi, path, sb, 1)
+            beta = self.crossing(path, sb, row, lo, hi, mlo, mhi)
+            if sb * beta < best:
+                best_event, best = EVENTS[row], sb * beta
+        return self._finish(path, best_event, sb * best, sb, theta1)
+
+    def _finish(self, path: Path, event: int, beta: float, sb: float, theta1: float
+                ) -> tuple[int, float, float, float, float, int, int]:
+        th1, k2, th2, _ = self.state(beta, path)
+        th2b = self.state(beta - sb * 1e-7, path)[2]
+        direction = 1 if th2 - th2b > 0.0 else -1
+        return (event, th1, k2, th2, abs(th1 - theta1), int(-sb), direction)
+
+
+def _mid_half(lo: float, hi: float) -> tuple[float, float]:
+    """Middle and half-width of [lo, hi]; a one-sided or no limit keeps its bound.
+
+    ``half - |x - mid|`` is then ``min(x - lo, hi - x)`` (within rounding), ``x - lo`` or
+    ``hi - x`` for a one-sided limit (a bound 2000 rad away stands for the missing one), and
+    ``inf`` without limits.
+    """
+    if math.isinf(lo) and math.isinf(hi):
+        return 0.0, math.inf
+    lo = lo if math.isfinite(lo) else hi - 2e3
+    hi = hi if math.isfinite(hi) else lo + 2e3
+    return 0.5 * (lo + hi), 0.5 * (hi - lo)
+
+
+def prepared(finger: PlanarFinger) -> PreparedPlanar:
+    """Return the finger's :class:`PreparedPlanar`, built on first use and kept on it."""
+    cached = finger.__dict__.get('_prepared_planar')
+    if cached is None:
+        cached = PreparedPlanar(finger)
+        object.__setattr__(finger, '_prepared_planar', cached)
+    return cached
+
+
+def fast_march(finger: PlanarFinger, theta1: float, k2: float, theta2: float,
+               torque: float | None = None, radius: float = 0.0
+               ) -> tuple[int, float, float, float, float, int, int]:
+    """March one distal-only state; the fields of a ``PlanarMarch``, as a tuple.
+
+    Returns ``(event, final_theta1, final_k2, final_theta2, travel, theta1_direction,
+    theta2_direction)``: what the reference march's slide gives (arguments as
+    :func:`~grasp_state_monitor.core.planar_sliding.planar_march`: rad, m, N m).
+    """
+    ta = finger.actuator.torque if torque is None else float(torque)
+    return prepared(finger).march(float(theta1), float(k2), float(theta2), ta, float(radius))
+
+
+_UNIT = np.linspace(0.0, 1.0, SAMPLES)

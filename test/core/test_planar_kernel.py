@@ -1,0 +1,220 @@
+"""The fast planar march agrees with the reference march; the input at its travel limit."""
+
+import dataclasses
+import functools
+import math
+from pathlib import Path
+
+from core_fixtures import load_finger
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.planar_kernel import prepared
+from grasp_state_monitor.core.planar_prediction import planar_march_fast, predict_planar
+from grasp_state_monitor.core.planar_sliding import (
+    EVENT_INPUT_LIMIT,
+    input_limit_end,
+    planar_march,
+)
+from grasp_state_monitor.core.sliding import EVENT_LOST
+import numpy as np
+import pytest
+import yaml
+
+#: The one path of the 2F-85 finger file in these tests.
+ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'planar' / 'robotiq_2f85.yaml'
+
+#: The fast march ends where the reference does, to these (rad; m relative to l1): the
+#: reference bisects to rounding, the fast march stops its Illinois iteration at steps of
+#: 1e-11 rad of beta. Measured: 3e-11 at most.
+END_TOLERANCE = 1e-9
+
+
+def robotiq(friction: float | None = None) -> PlanarFinger:
+    document = yaml.safe_load(ROBOTIQ.read_text(encoding='utf-8'))
+    finger = PlanarFinger.from_mapping(
+        document['grasp_state_monitor']['ros__parameters']['right']['model'])
+    return finger if friction is None else dataclasses.replace(finger, friction=friction)
+
+
+def offset_crank() -> PlanarFinger:
+    """Return a non-coaxial crank: springs at both joints, offset pads, friction, no stop."""
+    return PlanarFinger.from_mapping({
+        'l1': 0.05, 'l2': 0.04,
+        'transmission': {'type': 'crank', 'pivot_x': 0.008, 'pivot_y': -0.012, 'a': 0.03,
+                         'b': 0.05, 'c': 0.018, 'psi': 1.2, 'branch': -1},
+        'springs': {'proximal': {'stiffness': 0.04, 'rest_angle': 2.0},
+                    'distal': {'stiffness': 0.02, 'rest_angle': -0.3}},
+        'surfaces': {'proximal': {'offset': 0.006, 'angle': 0.1},
+                     'distal': {'offset': 0.0075, 'angle': 0.7}},
+        'friction': 0.6, 'theta1_min': -0.2, 'theta1_max': 0.6,
+        'theta2_min': -0.4, 'theta2_max': 0.6,
+        'actuator': {'torque': 1.0, 'torque_min': 0.1, 'torque_max': 2.0},
+    })
+
+
+FINGERS = {
+    'robotiq_frictionless': lambda: robotiq(0.0),
+    'robotiq_friction': lambda: robotiq(),
+    'offset_crank': lambda: dataclasses.replace(offset_crank(), friction=0.0),
+    'set2_coaxial': lambda: PlanarFinger.from_finger(load_finger('set2'), -math.pi, math.pi),
+    'soft_gripper_table': lambda: PlanarFinger.from_finger(load_finger('soft_gripper'), -1.0,
+                                                           1.0),
+}
+STATES = {'robotiq_frictionless': 200, 'robotiq_friction': 120}
+
+
+def random_states(finger: PlanarFinger, count: int, seed: int):
+    """Reachable (theta1, k2, theta2, Ta, radius) over the whole reachable range."""
+    rng = np.random.default_rng(seed)
+    ta = finger.actuator.torque
+    out = []
+    while len(out) < count:
+        th1 = rng.uniform(finger.theta1_min, finger.theta1_max)
+        th2 = rng.uniform(finger.theta2_min, finger.theta2_max)
+        if not finger.reachable(th1, th2):
+            continue
+        radius = float(rng.choice([0.0, 0.05, 0.25])) * finger.l2
+        out.append((th1, float(rng.uniform(1e-3, 1.0)) * finger.l2, th2,
+                    float(rng.uniform(0.02, 2.0)) * ta, radius))
+    return out
+
+
+@pytest.mark.parametrize('name', list(FINGERS))
+def test_fast_march_agrees_with_the_reference(name):
+    finger = FINGERS[name]()
+    events = {}
+    for th1, k2, th2, ta, radius in random_states(finger, STATES.get(name, 60), seed=7):
+        want = planar_march(finger, th1, k2, th2, torque=ta, radius=radius)
+        got = planar_march_fast(finger, th1, k2, th2, torque=ta, radius=radius)
+        assert got.event == want.event, (th1, k2, th2, ta, radius)
+        assert got.theta1_direction == want.theta1_direction
+        assert got.final_theta1 == pytest.approx(want.final_theta1, abs=END_TOLERANCE)
+        assert got.final_theta2 == pytest.approx(want.final_theta2, abs=END_TOLERANCE)
+        assert got.final_k2 == pytest.approx(want.final_k2, abs=END_TOLERANCE * finger.l1)
+        assert got.travel == pytest.approx(want.travel, abs=END_TOLERANCE)
+        if want.travel > 0.0:
+            assert got.theta2_direction == want.theta2_direction
+        events[want.event] = events.get(want.event, 0) + 1
+    # The sets are not trivial: several kinds of ends on every finger.
+    assert len(events) >= 2, events
+
+
+def test_robotiq_sets_reach_every_end_of_its_transmission():
+    """The frictionless 2F-85 set ends on the locus, the stop, the input limit and off it."""
+    finger = robotiq(0.0)
+    outcomes = {predict_planar(finger, *s[:3], torque=s[3], radius=s[4]).outcome
+                for s in random_states(finger, 300, seed=7)}
+    assert {Outcome.STABLE_EQUILIBRIUM, Outcome.STABLE_TRANSMISSION_STOP,
+            Outcome.STABLE_INPUT_LIMIT, Outcome.DISTAL_CONTACT_LOST} <= outcomes
+
+
+def test_prepared_constants_are_kept_on_the_finger():
+    finger = robotiq()
+    assert prepared(finger) is prepared(finger)
+    assert prepared(dataclasses.replace(finger, friction=0.0)).mu == 0.0
+
+
+def test_scalar_transmission_is_the_fingers():
+    finger = robotiq()
+    kernel = prepared(finger)
+    for th1, th2 in ((0.0, 0.3), (0.4, -0.2), (0.7, -0.5)):
+        theta_a, ga1, ga2 = kernel.transmission_at(th1, th2)
+        assert theta_a == pytest.approx(float(finger.theta_a(th1, th2)), abs=1e-12)
+        want = finger.gradient(th1, th2)
+        assert (ga1, ga2) == pytest.approx((float(want[0]), float(want[1])), abs=1e-10)
+
+
+# -- the input at the end of its travel ------------------------------------------------------
+
+
+@functools.cache
+def _input_limit_ends(friction: float) -> tuple:
+    """Slides of the 2F-85 that the reference ends on the input's travel limit (any end).
+
+    The fast march screens 600 random states; the reference march of each is kept.
+    """
+    finger = robotiq(friction)
+    found = []
+    for th1, k2, th2, ta, radius in random_states(finger, 600, seed=11):
+        if planar_march_fast(finger, th1, k2, th2, torque=ta, radius=radius).event not in (
+                EVENT_INPUT_LIMIT, EVENT_LOST):
+            continue
+        m = planar_march(finger, th1, k2, th2, torque=ta, radius=radius)
+        if abs(float(finger.input_margin(m.final_theta1, m.final_theta2))) < 1e-9:
+            found.append((m, ta))
+        if len(found) >= 40:
+            break
+    return tuple(found)
+
+
+def ends_on_the_input_limit(finger: PlanarFinger, count: int):
+    """Return the first ``count`` of :func:`_input_limit_ends` for this friction."""
+    return _input_limit_ends(finger.friction)[:count]
+
+
+def balance(finger: PlanarFinger, m, ta):
+    """Solve the locked finger's balance t grad theta_a + T = f2 (J21, J22) (mu = 0)."""
+    th1, k2, th2 = m.final_theta1, m.final_k2, m.final_theta2
+    ga = np.array([float(v) for v in finger.gradient(th1, th2)])
+    springs = np.array([float(finger.proximal_spring.torque(th1)),
+                        float(finger.distal_spring.torque(th2))])
+    _, j21, j22 = (float(v) for v in finger.jacobian(0.0, k2, th2))
+    t, f2 = np.linalg.solve(np.array([[ga[0], -j21], [ga[1], -j22]]), -springs)
+    return t, f2, ga, springs, np.array([j21, j22])
+
+
+def test_locked_input_rests_where_the_balance_pushes_and_lets_go_where_it_pulls():
+    finger = robotiq(0.0)
+    found = ends_on_the_input_limit(finger, 40)
+    kinds = {EVENT_INPUT_LIMIT: 0, EVENT_LOST: 0}
+    for m, ta in found:
+        t, f2, ga, springs, jac = balance(finger, m, ta)
+        # The balance holds: the input torque t and f2 give the joint torques.
+        assert t * ga + springs == pytest.approx(f2 * jac, abs=1e-12)
+        theta_a = float(finger.theta_a(m.final_theta1, m.final_theta2))
+        upper = abs(theta_a - finger.transmission.input_max) < 1e-9
+        reaction = t - ta
+        # The stop pushes back only: lambda <= 0 at the upper end of the travel.
+        assert (reaction <= 0.0) if upper else (reaction >= 0.0)
+        assert m.event == (EVENT_INPUT_LIMIT if f2 >= 0.0 else EVENT_LOST)
+        kinds[m.event] += 1
+        if f2 < 0.0:
+            # The springs' power along the locked motion that leaves the object is > 0.
+            u = np.array([-ga[1], ga[0]])
+            u = u if float(jac @ u) < 0.0 else -u
+            assert float(springs @ u) > 0.0
+    assert kinds[EVENT_INPUT_LIMIT] >= 5 and kinds[EVENT_LOST] >= 5, kinds
+
+
+def test_a_state_on_the_limit_slides_off_it_or_is_resolved_there():
+    finger = robotiq(0.0)
+    left = resolved = 0
+    for m, ta in ends_on_the_input_limit(finger, 30):
+        state = (m.final_theta1, m.final_k2, m.final_theta2)
+        # The end state itself: it pushes into the limit, so it stays (travel 0) and is
+        # resolved as the slide was.
+        again = planar_march(finger, *state, torque=ta)
+        fast = planar_march_fast(finger, *state, torque=ta)
+        assert (again.event, again.travel) == (m.event, 0.0)
+        assert (fast.event, fast.travel) == (m.event, 0.0)
+        resolved += 1
+        # With a far smaller torque the springs move the finger the other way, off it.
+        weak = planar_march(finger, *state, torque=ta * 1e-3)
+        if weak.theta1_direction == -m.theta1_direction and weak.travel > 0.0:
+            assert planar_march_fast(finger, *state, torque=ta * 1e-3).event == weak.event
+            left += 1
+    assert resolved >= 10 and left >= 1
+
+
+def test_input_limit_end_with_friction_rests_more_often():
+    """Friction can only add rests: a tangential force widens the balance."""
+    frictionless = robotiq(0.0)
+    friction = robotiq(0.6)
+    more = 0
+    for m, ta in ends_on_the_input_limit(frictionless, 40):
+        state = (m.final_theta1, m.final_k2, m.final_theta2)
+        a = input_limit_end(frictionless, ta, *state)
+        b = input_limit_end(friction, ta, *state)
+        assert not (a == EVENT_INPUT_LIMIT and b == EVENT_LOST)
+        more += a != b
+    assert more >= 1
