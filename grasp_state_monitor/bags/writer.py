@@ -187,8 +187,10 @@ def samples_to_messages(samples: Any, *, finger: str = 'finger',
 
     Joint names are ``<finger>_joint_1``, ``<finger>_joint_2`` and, with
     ``include_actuator``, ``<finger>_actuator`` whose effort is Ta (the finger joints'
-    effort is NaN: not measured).  Dropped samples (``*_valid`` False) are skipped;
-    ``/clock`` is always written.
+    effort is NaN: not measured), unless the samples name them (``joint_names``, ``frames``
+    and ``finger`` of a gripper run, e.g. the Menagerie 2F-85's ``right_spring_link_joint``,
+    ``right_follower_joint``, ``right_driver_joint``, topics ``/right/contact/...``).
+    Dropped samples (``*_valid`` False) are skipped; ``/clock`` is always written.
 
     Args:
         samples: A ``grasp_state_monitor.sim.simulate.Samples``.
@@ -201,11 +203,14 @@ def samples_to_messages(samples: Any, *, finger: str = 'finger',
         (topic, msgtype, timestamp_ns, message).
     """
     ts = typestore or jazzy_typestore()
-    names = [f'{finger}_joint_1', f'{finger}_joint_2']
-    if include_actuator:
-        names.append(f'{finger}_actuator')
+    finger = getattr(samples, 'finger', None) or finger
+    names = list(getattr(samples, 'joint_names', None)
+                 or (f'{finger}_joint_1', f'{finger}_joint_2', f'{finger}_actuator'))
+    if not include_actuator:
+        names = names[:2]
     prox_topic, dist_topic = f'/{finger}/contact/proximal', f'/{finger}/contact/distal'
-    prox_frame, dist_frame = f'{finger}_proximal_link', f'{finger}_distal_link'
+    prox_frame, dist_frame = (getattr(samples, 'frames', None)
+                              or (f'{finger}_proximal_link', f'{finger}_distal_link'))
     nan = math.nan
     for i in range(len(samples.t)):
         t_ns = epoch_ns + round(float(samples.t[i]) * 1e9)

@@ -13,6 +13,7 @@ Each scenario NAME gives ``DIR/NAME/bag/`` (the rosbag2 bag) and
 from __future__ import annotations
 
 import argparse
+from typing import Any
 from pathlib import Path
 import sys
 
@@ -49,17 +50,18 @@ def main(args: list[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 1 failure, 2 usage)."""
     parser = build_parser()
     opts = parser.parse_args(args)
-    from grasp_state_monitor.sim.scenarios import CATALOGUE
+    from grasp_state_monitor.sim.scenarios import CATALOGUE, GRIPPER_CATALOGUE
 
+    known: dict[str, Any] = {**CATALOGUE, **GRIPPER_CATALOGUE}
     if opts.list:
-        width = max(len(n) for n in CATALOGUE)
-        for name, scenario in CATALOGUE.items():
-            print(f'{name:<{width}}  {scenario.expected or "-":<20}  {scenario.description}')
+        width = max(len(n) for n in known)
+        for name, scenario in known.items():
+            print(f'{name:<{width}}  {scenario.expected or "-":<26}  {scenario.description}')
         return 0
-    names = list(CATALOGUE) if opts.all else list(opts.scenarios)
+    names = list(known) if opts.all else list(opts.scenarios)
     if not names:
         parser.error('give SCENARIO names, --all or --list')
-    unknown = [n for n in names if n not in CATALOGUE]
+    unknown = [n for n in names if n not in known]
     if unknown:
         parser.error(f'unknown scenario(s): {", ".join(unknown)} (see --list)')
     if opts.out is None:
@@ -78,6 +80,9 @@ def main(args: list[str] | None = None) -> int:
     status = 0
     for name in names:
         target = opts.out / name
+        if name in GRIPPER_CATALOGUE:
+            status |= _run_gripper(name, opts, target)
+            continue
         try:
             result = simulate(CATALOGUE[name], rate=opts.rate, noise_std=opts.noise,
                               dropout=opts.dropout, seed=opts.seed)
@@ -93,6 +98,32 @@ def main(args: list[str] | None = None) -> int:
               f'{sum(counts.values())} messages, {result.sim_time:.2f} s simulated, '
               f'real-time factor {result.real_time_factor:.1f} -> {truth_path.parent}')
     return status
+
+
+def _run_gripper(name: str, opts: argparse.Namespace, target: Path) -> int:
+    """Run a real gripper's scenario and write its bag (its own joint names and finger)."""
+    from grasp_state_monitor.bags.writer import BagWriteError, write_bag, write_ground_truth
+    from grasp_state_monitor.sim.gripper_runs import run_gripper
+    from grasp_state_monitor.sim.scenarios import GRIPPER_CATALOGUE
+
+    scenario = GRIPPER_CATALOGUE[name]
+    if opts.noise or opts.dropout:
+        print(f'{name}: --noise and --dropout do not apply to a gripper run; ignored',
+              file=sys.stderr)
+    try:
+        run = run_gripper(scenario.start, rate=opts.rate)
+        counts = write_bag(run.samples, target / 'bag', storage=opts.storage)
+        truth = run.truth()
+        truth['scenario'].update(name=name, expected=scenario.expected,
+                                 description=scenario.description)
+        truth_path = write_ground_truth(truth, target / 'ground_truth.json')
+    except BagWriteError as exc:
+        print(f'{name}: error: {exc}', file=sys.stderr)
+        return 1
+    print(f'{name}: {run.outcome} (expected {scenario.expected}), '
+          f'{sum(counts.values())} messages, {run.time_event:.2f} s simulated '
+          f'-> {truth_path.parent}')
+    return 0
 
 
 if __name__ == '__main__':

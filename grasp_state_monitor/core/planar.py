@@ -141,10 +141,14 @@ class ContactSurface:
         offset: Signed distance from the joint axis to the surface (m), positive on the
             object side.
         angle: Inclination of the surface to the phalanx's x axis (rad).
+        start: Location k (m) where the surface begins, >= 0 (the Robotiq 2F-85's pad
+            begins 7.0 mm from the point nearest the distal joint); a distal contact that
+            slides below it leaves the surface (0: the surface reaches that point).
     """
 
     offset: float = 0.0
     angle: float = 0.0
+    start: float = 0.0
 
     def point(self, k: ArrayLike) -> tuple[FloatArray, FloatArray]:
         """Contact point ``(x, y)`` (m) at location ``k`` (m), in the phalanx frame."""
@@ -489,7 +493,10 @@ class PlanarFinger:
             return {'stiffness': s.stiffness, 'rest_angle': s.rest_angle}
 
         def surface(s: ContactSurface) -> dict[str, float]:
-            return {'offset': s.offset, 'angle': s.angle}
+            out = {'offset': s.offset, 'angle': s.angle}
+            if s.start:
+                out['start'] = s.start
+            return out
 
         def jmap(j: JointMap) -> dict[str, float]:
             return {'sign': int(j.sign), 'offset': j.offset}
@@ -772,8 +779,9 @@ def _surface(m: _Fields) -> ContactSurface:
         raise FingerConfigError(
             f"{m.name('angle')}: must lie within (-pi/2, pi/2) so that the surface faces "
             f'the object side (got {angle:.4g})')
+    start = m.number('start', default=0.0, ge=0.0)
     m.reject_unknown()
-    return ContactSurface(offset, angle)
+    return ContactSurface(offset, angle, start)
 
 
 def _joint_map(m: _Fields) -> JointMap:

@@ -46,9 +46,10 @@ from grasp_state_monitor.core.sliding import (
     EVENT_LOST,
 )
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['BETA_TOLERANCE', 'SAMPLES', 'PreparedPlanar', 'fast_march', 'prepared']
+__all__ = ['BETA_TOLERANCE', 'CHUNK', 'SAMPLES', 'PreparedPlanar', 'classify_many', 'fast_march',
+           'prepared']
 
 FloatArray = NDArray[np.float64]
 #: A trajectory at one torque: (dc (m), family radius (m), phi (rad), Ta (N m)).
@@ -83,6 +84,7 @@ class PreparedPlanar:
         f = finger
         self.l1, self.l2, self.mu = f.l1, f.l2, f.friction
         self.off2, self.ang2 = f.distal_surface.offset, f.distal_surface.angle
+        self.start = f.distal_surface.start
         self.k1s, self.r1s = f.proximal_spring.stiffness, f.proximal_spring.rest_angle
         self.k2s, self.r2s = f.distal_spring.stiffness, f.distal_spring.rest_angle
         self.t1min, self.t1max = f.theta1_min, f.theta1_max
@@ -113,10 +115,11 @@ class PreparedPlanar:
 
     # -- margins ---------------------------------------------------------------------------
 
-    def margins(self, beta: FloatArray, path: Path, sb: float) -> FloatArray:
-        """Margins of :data:`EVENTS` at the positions ``beta`` (rad), shape (n, 8).
+    def margins(self, beta: FloatArray, path: Any, sb: Any) -> FloatArray:
+        """Margins of :data:`EVENTS` at the positions ``beta`` (rad), ``(*beta.shape, 8)``.
 
-        ``path = (dc, family radius, phi, Ta)``. Where the chain does not assemble the
+        ``path = (dc, family radius, phi, Ta)``; dc, phi and sb (the sign of d beta/dt, a
+        float) may be arrays that broadcast with beta (:func:`classify_many`). Where the chain does not assemble the
         margins of the transmission are NaN: the march counts a margin that is not > 0 as
         reached, as the reference does. A two-sided limit's margin is written
         ``half - |x - mid|``, which is the reference's ``min(x - lo, hi - x)``.
@@ -125,16 +128,17 @@ class PreparedPlanar:
         l1 = self.l1
         wx = dc * np.cos(beta) - l1
         wy = dc * np.sin(beta)
-        out = np.empty((beta.size, len(EVENTS)))
+        out = np.empty((*beta.shape, len(EVENTS)))
         w2 = wx * wx + wy * wy
         if rad == 0.0:
             k2 = np.sqrt(w2)
-            out[:, 1] = k2
+            out[..., 1] = k2 - self.start if self.start else k2
             ex, ey = wx, wy
         else:
             q = w2 - rad * rad
-            out[:, 1] = q               # of the sign of k2 (the march rescales it)
             k2 = np.sqrt(np.maximum(q, 0.0))
+            # Of the sign of k2 - start (the march takes its values from margin_at).
+            out[..., 1] = k2 - self.start if self.start else q
             ex, ey = wx * k2 + wy * rad, wy * k2 - wx * rad
         phi2 = np.arctan2(ey, ex)
         # |(ex, ey)| = |w|^2 on the phalanx (k2 >= 0): the cosine and sine of phi2.
@@ -146,10 +150,10 @@ class PreparedPlanar:
         th1 = phi - beta
         if self.crank:
             theta_a, ga1, ga2, gamma = self._crank(th1, phi2, np)
-            out[:, 5] = self.stop_half - np.abs(gamma - self.stop_mid)
+            out[..., 5] = self.stop_half - np.abs(gamma - self.stop_mid)
         else:
             theta_a, ga1, ga2 = self._table(th1, th2)
-            out[:, 5] = np.inf
+            out[..., 5] = np.inf
         tau1, tau2 = ta * ga1, ta * ga2
         if self.k1s:
             tau1 = tau1 + self.k1s * (self.r1s - th1)
@@ -158,15 +162,18 @@ class PreparedPlanar:
         d = tau1 - tau2
         g = k2 * d - l1 * c2 * tau2
         # theta1 = phi - beta moves monotonically: its limits end the span (see march).
-        out[:, 0] = self.t2half - np.abs(th2 - self.t2mid)
-        out[:, 2] = tau2
-        out[:, 3] = d
+        out[..., 0] = self.t2half - np.abs(th2 - self.t2mid)
+        out[..., 2] = tau2
+        out[..., 3] = d
         if self.mu > 0.0:
-            out[:, 4] = np.abs(g) - self.mu * np.abs(self.off2 * d + l1 * s2 * tau2)
+            out[..., 4] = np.abs(g) - self.mu * np.abs(self.off2 * d + l1 * s2 * tau2)
         else:
-            out[:, 4] = 1.0
-        out[:, 6] = self.input_half - np.abs(theta_a - self.input_mid)
-        out[:, 7] = g if sb < 0.0 else -g
+            out[..., 4] = 1.0
+        out[..., 6] = self.input_half - np.abs(theta_a - self.input_mid)
+        if isinstance(sb, float):
+            out[..., 7] = g if sb < 0.0 else -g
+        else:
+            out[..., 7] = -sb * g
         return out
 
     def _crank(self, th1: Any, phi2: Any, xp: Any) -> tuple[Any, Any, Any, Any]:
@@ -240,7 +247,7 @@ class PreparedPlanar:
             th1, _, th2, _ = self.state(beta, path)
             return min(th1 - self.t1min, self.t1max - th1, self.t2half - abs(th2 - self.t2mid))
         if row == 1:
-            return self.state(beta, path)[1]
+            return self.state(beta, path)[1] - self.start
         return self.margins_at(beta, path, sb)[row]
 
     def margins_at(self, beta: float, path: Path, sb: float) -> list[float]:
@@ -261,7 +268,8 @@ class PreparedPlanar:
         friction = (abs(g) - self.mu * abs(self.off2 * d + self.l1 * math.sin(phi2) * tau2)
                     if self.mu > 0.0 else 1.0)
         out = [min(th1 - self.t1min, self.t1max - th1, self.t2half - abs(th2 - self.t2mid)),
-               k2, tau2, d, friction, stop, self.input_half - abs(theta_a - self.input_mid),
+               k2 - self.start, tau2, d, friction, stop,
+               self.input_half - abs(theta_a - self.input_mid),
                -sb * g]
         return [0.0 if m != m else m for m in out]
 
@@ -400,3 +408,115 @@ def fast_march(finger: PlanarFinger, theta1: float, k2: float, theta2: float,
 
 
 _UNIT = np.linspace(0.0, 1.0, SAMPLES)
+
+#: States classified together by :func:`classify_many` (bounds the memory: about 4 MB of
+#: margins per 1000 states).
+CHUNK = 2048
+_NO_START = len(EVENTS) - 1
+_SCALAR_STARTS = np.array([e in (EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT) for e in EVENTS])
+_EVENT_CODES = np.array((*EVENTS, 0))
+
+
+def classify_many(finger: PlanarFinger, theta1: ArrayLike, k2: ArrayLike, theta2: ArrayLike,
+                  torque: float | None = None, radius: float = 0.0
+                  ) -> tuple[NDArray[np.int64], NDArray[np.int8]]:
+    """Return the ends of many distal-only states at once, as :meth:`PreparedPlanar.march`.
+
+    The states are marched together on the same samples as one march each
+    (:data:`SAMPLES`, the theta1 limit ending the span); the ends that need the event's
+    exact place (two events crossed between the same samples, an end on the input's travel
+    limit, which :func:`~grasp_state_monitor.core.planar_sliding.input_limit_end` resolves)
+    and the states that start on a limit or the stop are marched one by one.
+
+    Args:
+        finger: The planar finger.
+        theta1: Proximal joint angles (rad), any shape.
+        k2: Distal contact locations (m), same shape.
+        theta2: Distal joint angles (rad), same shape.
+        torque: Actuation torque Ta (N m); the configured Ta if None.
+        radius: Radius of a circular object (m); 0 for a point.
+
+    Returns:
+        ``(event, theta2_direction)`` arrays of the states' shape: the EVENT_* code that
+        ends each slide (input limit resolved) and the sign of d theta2/dt at its end.
+    """
+    from grasp_state_monitor.core.planar_sliding import input_limit_end
+
+    ta = finger.actuator.torque if torque is None else float(torque)
+    p = prepared(finger)
+    t1, kk, t2 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (theta1, k2,
+                                                                           theta2)))
+    shape = t1.shape
+    t1, kk, t2 = t1.ravel(), kk.ravel(), t2.ravel()
+    event = np.zeros(t1.size, dtype=np.int64)
+    direction = np.zeros(t1.size, dtype=np.int8)
+    for lo in range(0, t1.size, CHUNK):
+        part = slice(lo, lo + CHUNK)
+        event[part], direction[part] = _classify_chunk(p, t1[part], kk[part], t2[part], ta,
+                                                       float(radius))
+    for i in np.flatnonzero(event == EVENT_INPUT_LIMIT).tolist():
+        m = p.march(float(t1[i]), float(kk[i]), float(t2[i]), ta, float(radius))
+        event[i] = input_limit_end(finger, ta, m[1], m[2], m[3], p.transmission_at(m[1], m[3]))
+    return event.reshape(shape), direction.reshape(shape)
+
+
+def _classify_chunk(p: PreparedPlanar, t1: FloatArray, k2: FloatArray, t2: FloatArray,
+                    ta: float, radius: float) -> tuple[NDArray[np.int64], NDArray[np.int8]]:
+    """:func:`classify_many` of one chunk (input limit not yet resolved)."""
+    rad, l1 = p.off2 + radius, p.l1
+    phi2 = t2 + p.ang2
+    cx = l1 + k2 * np.cos(phi2) - rad * np.sin(phi2)
+    cy = k2 * np.sin(phi2) + rad * np.cos(phi2)
+    dc, beta0 = np.hypot(cx, cy), np.arctan2(cy, cx)
+    phi = t1 + beta0
+    with np.errstate(invalid='ignore', divide='ignore'):
+        m0 = p.margins(beta0, (dc, rad, phi, ta), 1.0)
+    m0[..., 1] = k2 - p.start                         # as the scalar start test
+    g0 = -m0[:, 7]
+    sb = np.where(g0 > 0.0, -1.0, 1.0)
+    hit0 = ~(m0[:, :-1] > np.array(_START_SLACK[:-1]))
+    start = np.where(hit0.any(axis=1), hit0.argmax(axis=1), _NO_START)
+    event = np.where(start < _NO_START, _EVENT_CODES[start], EVENT_EQUILIBRIUM)
+    direction = np.zeros(t1.size, dtype=np.int8)
+    scalar = (g0 != 0.0) & _SCALAR_STARTS[np.minimum(start, _NO_START - 1)] & (start < _NO_START)
+    moving = (g0 != 0.0) & (start == _NO_START)
+    # The span to the fingertip, cut at the theta1 limit.
+    with np.errstate(invalid='ignore', divide='ignore'):
+        cos_b = (dc * dc + l1 * l1 - p.l2 * p.l2 - rad * rad) / (2 * dc * l1)
+    end = np.where(dc > 0.0, sb * np.arccos(np.clip(np.nan_to_num(cos_b, nan=1.0), -1, 1)), 0)
+    cut = phi - np.where(sb > 0.0, p.t1min, p.t1max)
+    cuts = (sb * (cut - beta0) > 0.0) & (sb * (cut - end) < 0.0)
+    end = np.where(cuts, cut, end)
+    idx = np.flatnonzero(moving)
+    if idx.size:
+        betas = beta0[idx, None] + (end - beta0)[idx, None] * _UNIT[None, :]
+        with np.errstate(invalid='ignore', divide='ignore'):
+            m = p.margins(betas, (dc[idx, None], rad, phi[idx, None], ta), sb[idx, None])
+        reached = np.asarray(~(m[:, 1:] > 0.0))           # (n, SAMPLES - 1, 8)
+        any_row = reached.any(axis=2)
+        k = any_row.argmax(axis=1)
+        stopped = any_row[np.arange(idx.size), k]
+        crossed = reached[np.arange(idx.size), k]         # (n, 8)
+        single = crossed.sum(axis=1) == 1
+        last = np.where(cuts[idx], EVENT_LIMIT, EVENT_EXIT)
+        event[idx] = np.where(stopped, _EVENT_CODES[crossed.argmax(axis=1)], last)
+        scalar[idx] |= stopped & ~single
+        direction[idx] = _end_direction(p, dc[idx], rad, end[idx], sb[idx])
+    for i in np.flatnonzero(scalar).tolist():
+        e, *_, d = p.march(float(t1[i]), float(k2[i]), float(t2[i]), ta, radius)
+        event[i], direction[i] = e, d
+    return event, direction
+
+
+def _end_direction(p: PreparedPlanar, dc: FloatArray, rad: float, end: FloatArray,
+                   sb: FloatArray) -> NDArray[np.int8]:
+    """Sign of d theta2/dt at the end of the span, as :meth:`PreparedPlanar._finish`."""
+    def theta2(beta: FloatArray) -> FloatArray:
+        wx, wy = dc * np.cos(beta) - p.l1, dc * np.sin(beta)
+        if rad == 0.0:
+            return np.arctan2(wy, wx)
+        q = wx * wx + wy * wy - rad * rad
+        k2 = np.sign(q) * np.sqrt(np.abs(q))
+        return np.arctan2(wy, wx) - np.arctan2(rad, np.maximum(k2, 0.0))
+
+    return np.where(theta2(end) - theta2(end - sb * 1e-7) > 0.0, 1, -1).astype(np.int8)

@@ -29,7 +29,7 @@ from grasp_state_monitor.core.planar_sliding import (
     PlanarMarch,
 )
 from grasp_state_monitor.core.prediction import Prediction
-from grasp_state_monitor.core.sliding import event_outcome
+from grasp_state_monitor.core.sliding import EVENT_BASE, event_outcome
 
 __all__ = ['planar_march_fast', 'planar_outcome', 'predict_planar']
 
@@ -39,10 +39,17 @@ _TRANSMISSION_OUTCOME = {
 }
 
 
-def planar_outcome(march: PlanarMarch) -> Outcome:
-    """Name the end of a planar slide (the events of the transmission included)."""
+def planar_outcome(march: PlanarMarch, finger: PlanarFinger | None = None) -> Outcome:
+    """Name the end of a planar slide (the events of the transmission included).
+
+    A contact that reaches the distal joint (k2 = 0) rests on both phalanges, as for the
+    paper's finger; one that slides below the start of a distal surface that begins further
+    out (``ContactSurface.start > 0``, the 2F-85's pad) leaves it: ``DISTAL_CONTACT_LOST``.
+    """
     if march.event in _TRANSMISSION_OUTCOME:
         return _TRANSMISSION_OUTCOME[march.event]
+    if march.event == EVENT_BASE and finger is not None and finger.distal_surface.start > 0:
+        return Outcome.DISTAL_CONTACT_LOST
     return event_outcome(march.event, march.theta2_direction)
 
 
@@ -68,7 +75,7 @@ def predict_planar(finger: PlanarFinger, theta1: float, k2: float, theta2: float
         raise ValueError(f'k2 = {values[1]:.6g} lies outside the distal phalanx '
                          f'(0, {finger.l2:g}]')
     m = planar_march_fast(finger, *values, torque=torque, radius=radius)
-    return Prediction(planar_outcome(m), m.final_k2, m.final_theta2, m.travel,
+    return Prediction(planar_outcome(m, finger), m.final_k2, m.final_theta2, m.travel,
                       m.theta1_direction, m.theta2_direction)
 
 

@@ -155,7 +155,8 @@ class _Path:
         limit = np.minimum(np.minimum(th1 - f.theta1_min, f.theta1_max - th1),
                            np.minimum(th2 - f.theta2_min, f.theta2_max - th2))
         out = {EVENT_FRICTION: np.abs(g) - band if f.friction > 0.0 else np.full_like(g, 1.0),
-               EVENT_DEGENERATE: d, EVENT_LOST: n, EVENT_BASE: k2, EVENT_LIMIT: limit,
+               EVENT_DEGENERATE: d, EVENT_LOST: n, EVENT_BASE: k2 - f.distal_surface.start,
+               EVENT_LIMIT: limit,
                EVENT_STOP: f.stop_margin(th1, th2), EVENT_INPUT_LIMIT: f.input_margin(th1, th2),
                EVENT_EQUILIBRIUM: -sb * g}
         return {e: np.nan_to_num(np.asarray(m, dtype=float), nan=0.0) for e, m in out.items()}

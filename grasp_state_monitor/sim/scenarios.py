@@ -17,15 +17,19 @@ m per unit, forces in N).  Each scenario names the outcome it is meant to show
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 import math
 from typing import Any
 
+from grasp_state_monitor.sim.gripper_runs import GripperStart
 from grasp_state_monitor.sim.mjcf import ObjectPose, SimConfigError
 from grasp_state_monitor.sim.simulate import ClosingStart, DistalStart, Scenario
 
 __all__ = [
     'CATALOGUE',
     'FINGERS',
+    'GRIPPER_CATALOGUE',
+    'GripperScenario',
     'circle_pose_for_two_contact',
     'finger_model',
     'get_scenario',
@@ -211,9 +215,51 @@ def _build() -> dict[str, Scenario]:
 CATALOGUE: dict[str, Scenario] = _build()
 
 
+@dataclass(frozen=True)
+class GripperScenario:
+    """A run of a real gripper's finger (:mod:`~grasp_state_monitor.sim.gripper_runs`).
+
+    Attributes:
+        name: Identifier (also the bag's directory name).
+        start: The start, torque and object.
+        expected: The outcome MuJoCo gives (and the monitor predicts).
+        description: One line on what it shows.
+    """
+
+    name: str
+    start: GripperStart
+    expected: str
+    description: str
+
+
+def _gripper_catalogue() -> dict[str, GripperScenario]:
+    """Return the Robotiq 2F-85 runs (right finger; bags with the Menagerie's joint names)."""
+    out = [
+        GripperScenario('robotiq_2f85_equilibrium',
+                        GripperStart(-0.070, 0.0203, 0.733, 1.0), 'STABLE_EQUILIBRIUM',
+                        '2F-85, 1 mm sphere, frictionless: slides to the equilibrium locus'),
+        GripperScenario('robotiq_2f85_transmission_stop',
+                        GripperStart(-0.096, 0.0356, 0.311, 0.5), 'STABLE_TRANSMISSION_STOP',
+                        '2F-85, frictionless: the coupler comes back onto its stop (pinch)'),
+        GripperScenario('robotiq_2f85_cylinder_equilibrium',
+                        GripperStart(0.097, 0.0200, 0.525, 0.5, 0.01, 'cylinder'),
+                        'STABLE_EQUILIBRIUM',
+                        '2F-85, 10 mm cylinder, frictionless: slides to the locus'),
+        GripperScenario('robotiq_2f85_friction',
+                        GripperStart(0.097, 0.0200, 0.525, 0.5, friction=0.6),
+                        'STABLE_FRICTION',
+                        "2F-85 with the pads' friction: held after a short slide"),
+    ]
+    return {g.name: g for g in out}
+
+
+#: The real grippers' runs, by name (``grasp-state-sim`` runs them with the others).
+GRIPPER_CATALOGUE: dict[str, GripperScenario] = _gripper_catalogue()
+
+
 def scenario_names() -> list[str]:
-    """Return the catalogue's scenario names in order."""
-    return list(CATALOGUE)
+    """Return the catalogue's scenario names in order (the grippers' last)."""
+    return [*CATALOGUE, *GRIPPER_CATALOGUE]
 
 
 def get_scenario(name: str) -> Scenario:

@@ -191,6 +191,11 @@ class Samples:
         rate: Sample rate (Hz).
         length_scale: Metres per config unit used by the simulation.
         torque_scale: N m per config torque unit used by the simulation.
+        joint_names: Names of the proximal, distal and actuator joints in the bag, or None
+            for ``<finger>_joint_1``, ``<finger>_joint_2``, ``<finger>_actuator``.
+        frames: frame_id of the proximal and distal contacts, or None for
+            ``<finger>_proximal_link``, ``<finger>_distal_link``.
+        finger: Finger name of the run (topic prefix), or None to take the writer's.
     """
 
     t: np.ndarray
@@ -211,6 +216,9 @@ class Samples:
     rate: float
     length_scale: float
     torque_scale: float
+    joint_names: tuple[str, ...] | None = None
+    frames: tuple[str, str] | None = None
+    finger: str | None = None
 
     def __len__(self) -> int:
         """Return the number of samples."""

@@ -6,8 +6,9 @@ The physics check of the planar finger (issue: real grippers): the model is load
 * the model's actuators and joint equalities (the 2F-85's servo and the coupling of its two
   drivers) are removed and a motor of gear 1 on the input joint applies the torque Ta;
 * gravity is off (the paper's statics has none), timestep 0.2 ms, implicitfast;
-* a sphere fixed in the world touches the distal pad; only the distal body's collision
-  boxes (the pads) collide with it, frictionless (condim 1) unless told otherwise;
+* a sphere (or a cylinder: a capsule along the joint axes) fixed in the world touches the
+  distal pad; only the distal body's collision boxes (the pads) collide with it,
+  frictionless (condim 1) unless told otherwise (then condim 3);
 * the finger's joint damping may be raised so that a frictionless slide settles where the
   statics put it (damping does not change where the finger rests).
 
@@ -30,7 +31,7 @@ OBJECT = 'grasp_object'
 
 def torque_model(path: str | Path, joints: tuple[str, str, str], centre: np.ndarray,
                  radius: float, *, damping: float | None = None,
-                 friction: float = 0.0) -> mujoco.MjModel:
+                 friction: float = 0.0, axis: np.ndarray | None = None) -> mujoco.MjModel:
     """Compile the model with a motor on the input and a fixed sphere (module docstring).
 
     Args:
@@ -40,6 +41,8 @@ def torque_model(path: str | Path, joints: tuple[str, str, str], centre: np.ndar
         radius: Sphere radius (m).
         damping: Damping of the chain's four joints (N m s/rad), if given.
         friction: Sliding friction of the pad-sphere contacts (0: frictionless, condim 1).
+        axis: World direction of a cylinder's axis (a capsule of that radius, 0.1 m long,
+            in place of the sphere), or None for the sphere.
     """
     spec = mujoco.MjSpec.from_file(str(path))
     for actuator in list(spec.actuators):
@@ -64,8 +67,15 @@ def torque_model(path: str | Path, joints: tuple[str, str, str], centre: np.ndar
             geom.contype, geom.conaffinity = geom.contype | 2, geom.conaffinity | 2
             geom.condim, geom.friction = condim, [friction, 0.0, 0.0]
     body = spec.worldbody.add_body(name=OBJECT, pos=[float(v) for v in centre])
-    body.add_geom(name=OBJECT, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[radius, 0.0, 0.0],
-                  contype=2, conaffinity=2, condim=condim, friction=[friction, 0.0, 0.0])
+    if axis is None:
+        body.add_geom(name=OBJECT, type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                      size=[radius, 0.0, 0.0], contype=2, conaffinity=2, condim=condim,
+                      friction=[friction, 0.0, 0.0])
+    else:
+        half = 0.05 * np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+        body.add_geom(name=OBJECT, type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                      size=[radius, 0.0, 0.0], fromto=[*(-half), *half], contype=2,
+                      conaffinity=2, condim=condim, friction=[friction, 0.0, 0.0])
     spec.add_actuator(name='input_torque', target=joints[2], trntype=mujoco.mjtTrn.mjTRN_JOINT,
                       gainprm=[1.0] + [0.0] * 9)
     return spec.compile()

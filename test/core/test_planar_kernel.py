@@ -55,6 +55,9 @@ def offset_crank() -> PlanarFinger:
 FINGERS = {
     'robotiq_frictionless': lambda: robotiq(0.0),
     'robotiq_friction': lambda: robotiq(),
+    'robotiq_pad_start': lambda: dataclasses.replace(
+        robotiq(0.0), distal_surface=dataclasses.replace(robotiq(0.0).distal_surface,
+                                                         start=0.00702)),
     'offset_crank': lambda: dataclasses.replace(offset_crank(), friction=0.0),
     'set2_coaxial': lambda: PlanarFinger.from_finger(load_finger('set2'), -math.pi, math.pi),
     'soft_gripper_table': lambda: PlanarFinger.from_finger(load_finger('soft_gripper'), -1.0,

@@ -32,6 +32,7 @@ FLOORS: dict[str, float] = {
     'sim': 3,
     'replay': 4,
     'ros': 4,
+    'validation': 4,
     'demo': 5,
     'cli': 6,
 }
