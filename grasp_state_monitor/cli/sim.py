@@ -13,9 +13,9 @@ Each scenario NAME gives ``DIR/NAME/bag/`` (the rosbag2 bag) and
 from __future__ import annotations
 
 import argparse
-from typing import Any
 from pathlib import Path
 import sys
+from typing import Any
 
 __all__ = ['build_parser', 'main']
 
