@@ -121,8 +121,8 @@ class PreparedPlanar:
         ``path = (dc, family radius, phi, Ta)``; dc, phi and sb (the sign of d beta/dt, a
         float) may be arrays that broadcast with beta (:func:`classify_many`). Where the
         chain does not assemble the margins of the transmission are NaN: the march counts
-        a margin that is not > 0 as reached, as the reference does. A two-sided limit's margin is written
-        ``half - |x - mid|``, which is the reference's ``min(x - lo, hi - x)``.
+        a margin that is not > 0 as reached, as the reference does. A two-sided limit's
+        margin is written ``half - |x - mid|``, the reference's ``min(x - lo, hi - x)``.
         """
         dc, rad, phi, ta = path
         l1 = self.l1
