@@ -493,7 +493,7 @@ def _classify_chunk(p: PreparedPlanar, t1: FloatArray, k2: FloatArray, t2: Float
         with np.errstate(invalid='ignore', divide='ignore'):
             m = p.margins(betas, (dc[idx, None], rad, phi[idx, None], ta), sb[idx, None])
         reached = np.asarray(~(m[:, 1:] > 0.0))           # (n, SAMPLES - 1, 8)
-        any_row = reached.any(axis=2)
+        any_row = np.asarray(reached.any(axis=2))
         k = any_row.argmax(axis=1)
         stopped = any_row[np.arange(idx.size), k]
         crossed = reached[np.arange(idx.size), k]         # (n, 8)

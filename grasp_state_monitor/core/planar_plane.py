@@ -132,7 +132,8 @@ def planar_plane(finger: PlanarFinger, theta1: float, radius: float = 0.0,
         raise PlanarPlaneError(f'torque: must be > 0 (got {ta!r})')
     u = (np.arange(k2_steps) + 0.5) / k2_steps
     span = finger.theta2_max - finger.theta2_min
-    th2 = finger.theta2_min + (np.arange(theta2_steps) + 0.5) * (span / theta2_steps)
+    th2 = np.asarray(finger.theta2_min + (np.arange(theta2_steps) + 0.5) * (span / theta2_steps),
+                     dtype=np.float64)
     kk, tt = np.meshgrid(u * finger.l2, th2)
     reachable = finger.reachable(np.full(tt.shape, float(theta1)), tt)
     outcome = np.full(tt.shape, UNREACHABLE, dtype=np.uint8)
