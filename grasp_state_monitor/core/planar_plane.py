@@ -14,7 +14,8 @@ API::
     plane = planar_plane(finger, theta1, radius=0.0, torque=None,
                          k2_steps=200, theta2_steps=200)
     plane.outcome      # (theta2_steps, k2_steps) Outcome codes, as GraspPlane.outcome
-    plane.reachable    # same shape: inside the joint ranges, the input travel, the stop
+    plane.reachable    # same shape: inside the joint ranges, the input travel, the stop,
+                       # and on the distal surface (k2 >= its start)
     plane.lookup(k2, theta2) -> Outcome
 
 The grid is GraspPlane's: cell-centred, ``k2/l2 = (i + 1/2) / N``, ``theta2 = theta2_min +
@@ -62,7 +63,8 @@ class PlanarPlane:
         theta2: Grid of theta2 (rad), shape (M,).
         outcome: Outcome codes (:attr:`Outcome.code`), :data:`UNREACHABLE` outside the
             reachable set, shape (M, N).
-        reachable: Whether each cell is reachable, shape (M, N).
+        reachable: Whether each cell is reachable (joint ranges, input travel, stop) and on
+            the distal surface (k2 >= its start), shape (M, N).
         equilibrium: Equilibrium locus e / l2 at this theta1 over ``theta2`` (mu = 0), NaN
             where undefined, shape (M,).
     """
@@ -135,7 +137,8 @@ def planar_plane(finger: PlanarFinger, theta1: float, radius: float = 0.0,
     th2 = np.asarray(finger.theta2_min + (np.arange(theta2_steps) + 0.5) * (span / theta2_steps),
                      dtype=np.float64)
     kk, tt = np.meshgrid(u * finger.l2, th2)
-    reachable = finger.reachable(np.full(tt.shape, float(theta1)), tt)
+    reachable = finger.reachable(np.full(tt.shape, float(theta1)), tt) & (
+        kk >= finger.distal_surface.start)
     outcome = np.full(tt.shape, UNREACHABLE, dtype=np.uint8)
     event, direction = classify_many(finger, float(theta1), kk[reachable], tt[reachable], ta,
                                      radius)

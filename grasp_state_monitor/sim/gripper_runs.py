@@ -66,10 +66,9 @@ DAMPING_PER_TORQUE = 0.1
 #: equilibrium locus slowly (at 1e-4 rad/s five of 80 starts were still creeping onto it
 #: after 3 s).
 REST_SPEED = 1e-3
-#: Rest speed (rad/s) of the runs with friction: MuJoCo's soft friction lets a contact
-#: that static friction holds creep at about 2e-3 rad/s (measured on the 2F-85's pad, also with
-#: noslip iterations); the frictionless restart then tells friction from equilibrium.
-FRICTION_REST_SPEED = 5e-3
+#: Rest speed (rad/s) of the runs with friction (the elliptic cone of torque_model keeps a
+#: held contact below it).
+FRICTION_REST_SPEED = 1e-3
 #: Drift (rad) of the frictionless restart beyond which friction was holding the finger.
 FRICTION_DRIFT = 0.01
 

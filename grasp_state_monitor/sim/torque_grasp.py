@@ -8,7 +8,8 @@ The physics check of the planar finger (issue: real grippers): the model is load
 * gravity is off (the paper's statics has none), timestep 0.2 ms, implicitfast;
 * a sphere (or a cylinder: a capsule along the joint axes) fixed in the world touches the
   distal pad; only the distal body's collision boxes (the pads) collide with it,
-  frictionless (condim 1) unless told otherwise (then condim 3);
+  frictionless (condim 1) unless told otherwise (then condim 3, an elliptic friction cone
+  and impratio 100, so that a contact that static friction holds does not creep);
 * the finger's joint damping may be raised so that a frictionless slide settles where the
   statics put it (damping does not change where the finger rests).
 
@@ -58,6 +59,12 @@ def torque_model(path: str | Path, joints: tuple[str, str, str], centre: np.ndar
              for j in (chain.proximal, chain.distal, chain.actuator, chain.coupler)}
     pads = _pad_names(chain)
     condim = 1 if friction == 0.0 else 3
+    if friction > 0.0:
+        # MuJoCo's default soft friction (pyramidal cone, impratio 1) lets a contact that
+        # static friction holds creep (0.01-0.04 rad/s on the 2F-85's pad, noslip
+        # iterations or not); an elliptic cone with impratio 100 holds it (< 1e-3 rad/s).
+        spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        spec.option.impratio = 100.0
     for joint in spec.joints:
         if damping is not None and joint.name in names:
             joint.damping = [damping, 0.0, 0.0]
