@@ -11,6 +11,11 @@ Rows (the ``run()`` contract of ``bench/run_all.py``):
   100 us. Baseline: the cost of one state in the vectorised plane classification.
 * ``plane_lookup``: :meth:`GraspPlane.lookup`, mean over 100 000 calls (fastest of 3
   sweeps). Target: below 10 us. Baseline: the exact prediction.
+* ``predict_planar``: :func:`~grasp_state_monitor.core.planar_prediction.predict_planar` of
+  one state of the Robotiq 2F-85 (``config/planar/robotiq_2f85.yaml``), median over 2000
+  random reachable states (theta1, k2 on the pad, theta2, Ta in 0.05-2.5 N m), frictionless
+  and with the file's mu_s = 0.6 (most states then rest in the friction band). Target: below
+  100 us. Baseline: the median of ``predict`` on set 2 (point) in the same run.
 
 Run: ``python bench/bench_plane.py`` (or ``python bench/run_all.py``).
 """
@@ -137,6 +142,53 @@ def bench_lookup(predict_us: float) -> dict[str, Any]:
     }
 
 
+def _median_us(calls: list[Any]) -> float:
+    """Median wall time (us) of the calls, each timed alone (fastest of REPEAT sweeps)."""
+    best = [float('inf')] * len(calls)
+    for _ in range(REPEAT):
+        for i, call in enumerate(calls):
+            start = time.perf_counter()
+            call()
+            best[i] = min(best[i], time.perf_counter() - start)
+    return float(np.median(best)) * 1e6
+
+
+def bench_predict_planar() -> list[dict[str, Any]]:
+    """Median time of predict_planar on the 2F-85 against predict on set 2, same run."""
+    import dataclasses
+
+    import yaml
+    from grasp_state_monitor.core.planar import PlanarFinger
+    from grasp_state_monitor.core.planar_prediction import predict_planar
+
+    document = yaml.safe_load((ROOT / 'config' / 'planar' / 'robotiq_2f85.yaml').read_text())
+    robotiq = PlanarFinger.from_mapping(
+        document['grasp_state_monitor']['ros__parameters']['right']['model'])
+    rng = np.random.default_rng(SEED)
+    states = []
+    while len(states) < 2000:
+        th1 = rng.uniform(robotiq.theta1_min, robotiq.theta1_max)
+        th2 = rng.uniform(robotiq.theta2_min, robotiq.theta2_max)
+        if robotiq.reachable(th1, th2):
+            states.append((th1, rng.uniform(0.00702, robotiq.l2), th2, rng.uniform(0.05, 2.5)))
+    paper = _finger('set2')
+    shape = ContactShape.point()
+    k2, th = _random_states(paper, 2000, np.random.default_rng(SEED))
+    baseline = _median_us([lambda a=a, b=b: predict(paper, shape, a, b)
+                           for a, b in zip(k2, th, strict=True)])
+    rows = []
+    for label, mu in (('frictionless', 0.0), ('mu_s 0.6', 0.6)):
+        finger = dataclasses.replace(robotiq, friction=mu)
+        predict_planar(finger, *states[0][:3], torque=states[0][3])   # prepares the finger
+        value = _median_us([lambda s=s, f=finger: predict_planar(f, s[0], s[1], s[2], s[3])
+                            for s in states])
+        rows.append({'name': f'predict_planar[robotiq_2f85, {label}]', 'value': value,
+                     'unit': 'us', 'baseline': 'median predict of one state (set 2, point)',
+                     'baseline_value': baseline, 'ratio': value / baseline,
+                     'target': '< 100'})
+    return rows
+
+
 def run() -> list[dict[str, Any]]:
     """Return the benchmark rows (see the module docstring)."""
     compute_row, per_state = bench_compute()
@@ -146,6 +198,7 @@ def run() -> list[dict[str, Any]]:
         row, predict_us[name] = bench_predict(name, per_state)
         rows.append(row)
     rows.append(bench_lookup(predict_us['set1']))
+    rows.extend(bench_predict_planar())
     return rows
 
 

@@ -30,8 +30,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('count', nargs='?', type=int, default=80)
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--set', choices=('both', 'frictionless', 'friction'), default='both')
     opts = parser.parse_args()
-    for label, mu in (('frictionless', 0.0), (f'friction (mu_s = {FRICTION})', FRICTION)):
+    sets = [(label, mu) for label, mu in (('frictionless', 0.0),
+                                          (f'friction (mu_s = {FRICTION})', FRICTION))
+            if opts.set in ('both', label.split()[0])]
+    for label, mu in sets:
         start = time.perf_counter()
         results = [compare(s) for s in catalogue(opts.count, mu, opts.seed)]
         ok, total, pairs = agreement(results)

@@ -102,6 +102,10 @@ class PreparedPlanar:
             self.ab = tr.a * tr.a - tr.b * tr.b
             self.branch = tr.branch
             self.psi_c = self.ang2 + tr.psi          # C - D is at theta1 + phi2 - psi_c
+            self.c_rot = tr.c * complex(math.cos(self.psi_c), -math.sin(self.psi_c))
+            self.pivot = complex(tr.pivot_x, tr.pivot_y)
+            self.half_ab = 0.5 * self.ab
+            self.neg_branch = -tr.branch
             self.stop_mid, self.stop_half = _mid_half(tr.stop_min, tr.stop_max)
         else:
             self._prepare_table(tr)
@@ -126,30 +130,34 @@ class PreparedPlanar:
         """
         dc, rad, phi, ta = path
         l1 = self.l1
-        wx = dc * np.cos(beta) - l1
-        wy = dc * np.sin(beta)
-        out = np.empty((*beta.shape, len(EVENTS)))
-        w2 = wx * wx + wy * wy
+        shape = np.shape(beta * dc)
+        out = np.empty((*shape, len(EVENTS)))
+        # Complex numbers for the planar points: w = C_object - O1 in the proximal frame.
+        w = np.empty(shape, dtype=complex)
+        np.cos(beta, out=w.real)
+        np.sin(beta, out=w.imag)
+        w *= dc
+        w -= l1
+        w2 = (w * w.conjugate()).real
         if rad == 0.0:
             k2 = np.sqrt(w2)
             out[..., 1] = k2 - self.start if self.start else k2
-            ex, ey = wx, wy
+            z = w
         else:
             q = w2 - rad * rad
             k2 = np.sqrt(np.maximum(q, 0.0))
             # Of the sign of k2 - start (the march takes its values from margin_at).
             out[..., 1] = k2 - self.start if self.start else q
-            ex, ey = wx * k2 + wy * rad, wy * k2 - wx * rad
-        phi2 = np.arctan2(ey, ex)
-        # |(ex, ey)| = |w|^2 on the phalanx (k2 >= 0): the cosine and sine of phi2.
-        inv = 1.0 / w2 if rad else 1.0 / k2
-        c2, s2 = ex * inv, ey * inv
+            z = w * (k2 - 1j * rad)
+        phi2 = np.arctan2(z.imag, z.real)
+        # |z| = |w|^2 on the phalanx (k2 >= 0): e2 = e^{i phi2}.
+        e2 = z / (w2 if rad else k2)
         th2 = phi2 - self.ang2
         if self.wrap:
             th2 = (th2 + math.pi) % (2.0 * math.pi) - math.pi
         th1 = phi - beta
         if self.crank:
-            theta_a, ga1, ga2, gamma = self._crank(th1, phi2, np)
+            theta_a, ga1, ga2, gamma = self._crank_complex(th1, e2)
             out[..., 5] = self.stop_half - np.abs(gamma - self.stop_mid)
         else:
             theta_a, ga1, ga2 = self._table(th1, th2)
@@ -160,13 +168,13 @@ class PreparedPlanar:
         if self.k2s:
             tau2 = tau2 + self.k2s * (self.r2s - th2)
         d = tau1 - tau2
-        g = k2 * d - l1 * c2 * tau2
+        g = k2 * d - l1 * e2.real * tau2
         # theta1 = phi - beta moves monotonically: its limits end the span (see march).
         out[..., 0] = self.t2half - np.abs(th2 - self.t2mid)
         out[..., 2] = tau2
         out[..., 3] = d
         if self.mu > 0.0:
-            out[..., 4] = np.abs(g) - self.mu * np.abs(self.off2 * d + l1 * s2 * tau2)
+            out[..., 4] = np.abs(g) - self.mu * np.abs(self.off2 * d + l1 * e2.imag * tau2)
         else:
             out[..., 4] = 1.0
         out[..., 6] = self.input_half - np.abs(theta_a - self.input_mid)
@@ -175,6 +183,29 @@ class PreparedPlanar:
         else:
             out[..., 7] = -sb * g
         return out
+
+    def _crank_complex(self, th1: FloatArray, e2: Any) -> tuple[Any, Any, Any, Any]:
+        """:meth:`_crank` on arrays, with the planar points as complex numbers.
+
+        ``e2 = e^{i phi2}``; the formulas are those of :meth:`_crank`.
+        """
+        e1 = np.empty(th1.shape, dtype=complex)
+        np.cos(th1, out=e1.real)
+        np.sin(th1, out=e1.imag)
+        cd = (self.c_rot * e1) * e2                 # C - D = c e^{i(theta1 + phi2 - psi_c)}
+        c = self.l1 * e1 + cd                       # C - O
+        wa = c - self.pivot                         # C - A
+        s2 = (wa * wa.conjugate()).real
+        x = self.half_ab / s2 + 0.5
+        with np.errstate(invalid='ignore'):
+            ny = self.neg_branch * np.sqrt(self.a2 / s2 - x * x)   # NaN off assembly
+        r = wa * (x - 1j * ny)                      # P1 - A
+        v = wa - r                                  # C - P1
+        den = ny * s2                               # (P1 - A) x (C - P1)
+        ga1 = (c.conjugate() * v).imag / den
+        ga2 = (cd.conjugate() * v).imag / den
+        return (np.arctan2(r.imag, r.real), ga1, ga2,
+                np.arctan2(den, x * s2 - self.a2))
 
     def _crank(self, th1: Any, phi2: Any, xp: Any) -> tuple[Any, Any, Any, Any]:
         """``(theta_a, ga1, ga2, gamma)`` of the crank, in closed form; NaN off assembly.

@@ -66,9 +66,10 @@ DAMPING_PER_TORQUE = 0.1
 #: equilibrium locus slowly (at 1e-4 rad/s five of 80 starts were still creeping onto it
 #: after 3 s).
 REST_SPEED = 1e-3
-#: Rest speed (rad/s) of the runs with friction (the elliptic cone of torque_model keeps a
-#: held contact below it).
-FRICTION_REST_SPEED = 1e-3
+#: Rest speed (rad/s) of the runs with friction: even with the elliptic cone of
+#: torque_model a contact that static friction holds creeps at up to about 5e-3 rad/s at the
+#: largest torques (measured); the frictionless restart then tells friction from equilibrium.
+FRICTION_REST_SPEED = 1e-2
 #: Drift (rad) of the frictionless restart beyond which friction was holding the finger.
 FRICTION_DRIFT = 0.01
 
