@@ -475,8 +475,8 @@ def classify_many(finger: PlanarFinger, theta1: ArrayLike, k2: ArrayLike, theta2
 
     ta = finger.actuator.torque if torque is None else float(torque)
     p = prepared(finger)
-    t1, kk, t2 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (theta1, k2,
-                                                                           theta2)))
+    states = (np.asarray(v, dtype=float) for v in (theta1, k2, theta2))
+    t1, kk, t2 = np.broadcast_arrays(*states)
     shape = t1.shape
     t1, kk, t2 = t1.ravel(), kk.ravel(), t2.ravel()
     event = np.zeros(t1.size, dtype=np.int64)
