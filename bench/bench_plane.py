@@ -157,9 +157,9 @@ def bench_predict_planar() -> list[dict[str, Any]]:
     """Median time of predict_planar on the 2F-85 against predict on set 2, same run."""
     import dataclasses
 
-    import yaml
     from grasp_state_monitor.core.planar import PlanarFinger
     from grasp_state_monitor.core.planar_prediction import predict_planar
+    import yaml
 
     document = yaml.safe_load((ROOT / 'config' / 'planar' / 'robotiq_2f85.yaml').read_text())
     robotiq = PlanarFinger.from_mapping(

@@ -39,15 +39,18 @@ def main() -> int:
         start = time.perf_counter()
         results = [compare(s) for s in catalogue(opts.count, mu, opts.seed)]
         ok, total, pairs = agreement(results)
-        print(f'== {label}: {ok}/{total} agree ({100.0 * ok / total:.1f} %), '
+        judged, _, _ = agreement(results, judged=True)
+        print(f'== {label}: {ok}/{total} agree ({100.0 * ok / total:.1f} %); in the '
+              f"judge's words {judged}/{total} ({100.0 * judged / total:.1f} %), "
               f'{time.perf_counter() - start:.0f} s')
         for (predicted, simulated), n in sorted(pairs.items()):
             mark = '' if predicted == simulated else '   <-- disagree'
             print(f'  {predicted:<26} MuJoCo {simulated:<26} {n:4d}{mark}')
         for c in results:
-            if not c.agrees:
+            if not c.agrees_as_judged or not c.agrees:
                 s, p, r = c.start, c.predicted, c.run
-                print(f'  disagree: start theta1={s.theta1:.4f} k2={s.k2:.4f} '
+                kind = 'disagree' if not c.agrees_as_judged else 'as judged'
+                print(f'  {kind}: start theta1={s.theta1:.4f} k2={s.k2:.4f} '
                       f'theta2={s.theta2:.4f} Ta={s.torque} {s.shape} r={s.radius}: '
                       f'predicted {p.outcome.value} (k2 {p.final_k2:.4f}, theta2 '
                       f'{p.final_theta2:.4f}, travel {p.travel:.4f}); MuJoCo {r.outcome} '

@@ -25,6 +25,7 @@ from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_prediction import predict_planar
 from grasp_state_monitor.core.prediction import Prediction
 from grasp_state_monitor.sim.gripper_runs import (
+    FRICTION_DRIFT,
     gripper_geometry,
     GripperRun,
     GripperStart,
@@ -91,32 +92,64 @@ class Comparison:
     Attributes:
         start: The start.
         predicted: :func:`predict_planar`'s answer.
+        frictionless: The prediction without friction (for a start with friction).
         run: MuJoCo's judged run.
     """
 
     start: GripperStart
     predicted: Prediction
+    frictionless: Prediction
     run: GripperRun
 
     @property
+    def judged(self) -> str:
+        """The predicted outcome in the words of MuJoCo's judge.
+
+        The judge calls a rest with friction ``STABLE_FRICTION`` only if the frictionless
+        model, restarted there, moves more than
+        :data:`~grasp_state_monitor.sim.gripper_runs.FRICTION_DRIFT`; a state held by
+        friction whose frictionless slide ends on the locus within that drift (both joints)
+        is ``STABLE_EQUILIBRIUM`` in its words.
+        """
+        p, q = self.predicted, self.frictionless
+        if (p.outcome is Outcome.STABLE_FRICTION and q.outcome is Outcome.STABLE_EQUILIBRIUM
+                and q.travel < FRICTION_DRIFT
+                and abs(q.final_theta2 - self.start.theta2) < FRICTION_DRIFT):
+            return Outcome.STABLE_EQUILIBRIUM.value
+        return p.outcome.value
+
+    @property
     def agrees(self) -> bool:
-        """Whether MuJoCo's outcome is the predicted one."""
+        """Whether MuJoCo's outcome is the predicted one (exactly, not as judged)."""
         return self.run.outcome == self.predicted.outcome.value
+
+    @property
+    def agrees_as_judged(self) -> bool:
+        """Whether MuJoCo's outcome is :attr:`judged`."""
+        return self.run.outcome == self.judged
 
 
 def compare(start: GripperStart) -> Comparison:
     """Predict a start and run it in MuJoCo."""
     mu = FRICTION if start.friction > 0.0 else 0.0
-    predicted = predict_planar(finger(mu), start.theta1, start.k2, start.theta2,
-                               torque=start.torque, radius=start.radius)
-    return Comparison(start, predicted, run_gripper(start))
+    state = (start.theta1, start.k2, start.theta2)
+    predicted = predict_planar(finger(mu), *state, torque=start.torque, radius=start.radius)
+    frictionless = predict_planar(finger(0.0), *state, torque=start.torque,
+                                  radius=start.radius)
+    return Comparison(start, predicted, frictionless, run_gripper(start))
 
 
-def agreement(results: Iterable[Comparison]) -> tuple[int, int, Counter[tuple[str, str]]]:
-    """Return (agreeing, total, counts of (predicted, MuJoCo) outcome pairs)."""
+def agreement(results: Iterable[Comparison], judged: bool = False
+              ) -> tuple[int, int, Counter[tuple[str, str]]]:
+    """Return (agreeing, total, counts of (predicted, MuJoCo) outcome pairs).
+
+    With ``judged``, the prediction is taken in the judge's words (:attr:`Comparison.judged`).
+    """
     items = list(results)
-    pairs = Counter((c.predicted.outcome.value, str(c.run.outcome)) for c in items)
-    return sum(c.agrees for c in items), len(items), pairs
+    pairs = Counter(((c.judged if judged else c.predicted.outcome.value), str(c.run.outcome))
+                    for c in items)
+    ok = sum((c.agrees_as_judged if judged else c.agrees) for c in items)
+    return ok, len(items), pairs
 
 
 def outcomes() -> tuple[str, ...]:
