@@ -47,16 +47,18 @@ def plot_planar_slices(planes: list[PlanarPlane], path: str | os.PathLike[str],
         _draw(ax, plane, palette)
         seen |= set(np.unique(plane.outcome).tolist()) - {UNREACHABLE}
     axes[0].set_ylabel('theta2 (rad)')
-    handles: list[Any] = [
-        Patch(color=tuple(c / 255.0 for c in OUTCOME_COLOURS[o]), label=OUTCOME_LABELS[o])
-        for o in Outcome if o.code in seen]
-    handles.append(Patch(color=tuple(c / 255.0 for c in _UNREACHABLE_RGB),
-                         label='not reachable at this theta1'))
+    handles: list[Any] = [Patch(color=_rgb(OUTCOME_COLOURS[o]), label=OUTCOME_LABELS[o])
+                          for o in Outcome if o.code in seen]
+    handles.append(Patch(color=_rgb(_UNREACHABLE_RGB), label='not reachable at this theta1'))
     fig.legend(handles=handles, loc='outside right center', fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.savefig(os.fspath(path), format='png')
     return Path(path)
+
+
+def _rgb(colour: tuple[int, int, int]) -> tuple[float, float, float]:
+    return colour[0] / 255.0, colour[1] / 255.0, colour[2] / 255.0
 
 
 def _draw(ax: Any, plane: PlanarPlane, palette: np.ndarray) -> None:
