@@ -330,8 +330,12 @@ def _judge(chain: PlanarChain, geometry: dict[str, Any], model_path: str,
 
 
 def _frictionless_drift(chain: PlanarChain, model_path: str, start: GripperStart,
-                        qpos: np.ndarray, seconds: float = 0.3) -> float:
-    """Restart the final state without friction; return the largest joint motion (rad)."""
+                        qpos: np.ndarray, seconds: float = 2.0) -> float:
+    """Restart the final state without friction; return the largest joint motion (rad).
+
+    The restart runs until the motion exceeds FRICTION_DRIFT, the chain is at rest again
+    (REST_SPEED) or ``seconds`` have passed: the damped slide can be slow.
+    """
     model = torque_model(model_path, JOINTS, object_centre(start), start.radius,
                          damping=_damping(start), friction=0.0,
                          axis=_axis(chain) if start.shape == 'cylinder' else None)
@@ -340,8 +344,15 @@ def _frictionless_drift(chain: PlanarChain, model_path: str, start: GripperStart
     data.ctrl[model.actuator('input_torque').id] = start.torque
     c2 = planar_chain(model, *JOINTS)
     adr = [c2.qpos_address(j) for j in (c2.proximal, c2.distal)]
-    mujoco.mj_step(model, data, round(seconds / model.opt.timestep))
-    return float(np.abs(data.qpos[adr] - qpos[adr]).max())
+    dofs = [int(model.jnt_dofadr[j]) for j in (c2.proximal, c2.distal, c2.actuator)]
+    chunk = round(0.05 / model.opt.timestep)
+    drift = 0.0
+    for _ in range(round(seconds / 0.05)):
+        mujoco.mj_step(model, data, chunk)
+        drift = float(np.abs(data.qpos[adr] - qpos[adr]).max())
+        if drift > FRICTION_DRIFT or np.abs(data.qvel[dofs]).max() < REST_SPEED:
+            break
+    return drift
 
 
 def _samples(rows: np.ndarray, rate: float) -> Samples:
