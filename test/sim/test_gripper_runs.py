@@ -79,3 +79,19 @@ def test_sim_writes_a_2f85_bag_with_the_menagerie_names(tmp_path):
     finite = [x for x in xs if math.isfinite(x)]
     assert min(finite) > 0.007 and max(finite) < 0.0445       # on the pad, in metres
     assert frames == {'right_follower'}
+
+
+@pytest.mark.parametrize('name', ['robotiq_2f85_input_limit', 'robotiq_2f85_input_limit_peeled'])
+def test_the_input_limit_ends_as_the_locked_finger_balance_says(name):
+    """Rest on the driver's limit, or the springs peel the pad off: MuJoCo and the core."""
+    from grasp_state_monitor.core.planar_prediction import predict_planar
+    from grasp_state_monitor.validation.robotiq import finger
+
+    scenario = GRIPPER_CATALOGUE[name]
+    s = scenario.start
+    predicted = predict_planar(finger(0.0), s.theta1, s.k2, s.theta2, torque=s.torque,
+                               radius=s.radius)
+    run = run_gripper(s)
+    assert predicted.outcome.value == run.outcome == scenario.expected
+    # MuJoCo's driver ends on its 0.8 rad limit in both cases.
+    assert run.q_input == pytest.approx(0.8, abs=2e-2)
