@@ -307,11 +307,13 @@ class PreparedPlanar:
     # -- the march -------------------------------------------------------------------------
 
     def crossing(self, path: Path, sb: float, row: int, lo: float, hi: float, mlo: float,
-                 mhi: float) -> float:
+                 mhi: float, guess: float | None = None) -> float:
         """Return the beta in [lo, hi] where the margin of ``EVENTS[row]`` falls to 0 (Illinois).
 
-        ``mlo > 0 >= mhi`` are the margins at lo and hi (NaN counts as 0). The iteration
-        stops when a step moves beta by at most :data:`BETA_TOLERANCE`, or on a zero.
+        ``mlo > 0 >= mhi`` are the margins at lo and hi (NaN counts as 0); ``guess``, a
+        first estimate inside the bracket (from three samples), replaces the first secant
+        step. The iteration stops when a step moves beta by at most
+        :data:`BETA_TOLERANCE`, or on a zero.
         """
         if mhi != mhi:
             mhi = 0.0
@@ -321,6 +323,8 @@ class PreparedPlanar:
             if mlo == mhi:
                 break
             new = hi - mhi * (hi - lo) / (mhi - mlo)
+            if guess is not None:
+                new, guess = guess, None
             if not min(lo, hi) < new < max(lo, hi):
                 new = 0.5 * (lo + hi)
             step, x = abs(new - x), new
@@ -387,9 +391,12 @@ class PreparedPlanar:
         best_event, best = 0, math.inf
         for row in np.flatnonzero(reached[k - 1]).tolist():
             mlo, mhi = float(m[k - 1, row]), float(m[k, row])
+            guess = None
             if row == 1:   # the samples hold k2^2 - radius^2 signed: k2 itself
                 mlo, mhi = self.margin_at(lo, path, sb, 1), self.margin_at(hi, path, sb, 1)
-            beta = self.crossing(path, sb, row, lo, hi, mlo, mhi)
+            elif k >= 2:
+                guess = _inverse_quadratic(betas, m[:, row], k)
+            beta = self.crossing(path, sb, row, lo, hi, mlo, mhi, guess)
             if sb * beta < best:
                 best_event, best = EVENTS[row], sb * beta
         return self._finish(path, best_event, sb * best, sb, theta1)
@@ -400,6 +407,21 @@ class PreparedPlanar:
         th2b = self.state(beta - sb * 1e-7, path)[2]
         direction = 1 if th2 - th2b > 0.0 else -1
         return (event, th1, k2, th2, abs(th1 - theta1), int(-sb), direction)
+
+
+def _inverse_quadratic(betas: FloatArray, margin: FloatArray, k: int) -> float | None:
+    """Root estimate of the margin between samples k - 1 and k, from samples k - 2..k.
+
+    Inverse quadratic interpolation (beta as a quadratic in the margin); None if the three
+    margins are not distinct and finite or the estimate leaves the interval.
+    """
+    x0, x1, x2 = float(betas[k - 2]), float(betas[k - 1]), float(betas[k])
+    f0, f1, f2 = float(margin[k - 2]), float(margin[k - 1]), float(margin[k])
+    if not (math.isfinite(f0) and math.isfinite(f2)) or f0 in (f1, f2) or f1 == f2:
+        return None
+    x = (x0 * f1 * f2 / ((f0 - f1) * (f0 - f2)) + x1 * f0 * f2 / ((f1 - f0) * (f1 - f2))
+         + x2 * f0 * f1 / ((f2 - f0) * (f2 - f1)))
+    return x if min(x1, x2) < x < max(x1, x2) else None
 
 
 def _mid_half(lo: float, hi: float) -> tuple[float, float]:

@@ -81,17 +81,18 @@ def test_sim_writes_a_2f85_bag_with_the_menagerie_names(tmp_path):
     assert frames == {'right_follower'}
 
 
-@pytest.mark.parametrize('name', ['robotiq_2f85_input_limit', 'robotiq_2f85_input_limit_peeled'])
-def test_the_input_limit_ends_as_the_locked_finger_balance_says(name):
-    """Rest on the driver's limit, or the springs peel the pad off: MuJoCo and the core."""
+@pytest.mark.parametrize('name', list(GRIPPER_CATALOGUE))
+def test_each_gripper_run_gives_its_outcome_and_the_cores(name):
+    """MuJoCo's outcome is the scenario's and predict_planar's (input limit: rest or peeled)."""
     from grasp_state_monitor.core.planar_prediction import predict_planar
     from grasp_state_monitor.validation.robotiq import finger
 
     scenario = GRIPPER_CATALOGUE[name]
     s = scenario.start
-    predicted = predict_planar(finger(0.0), s.theta1, s.k2, s.theta2, torque=s.torque,
+    predicted = predict_planar(finger(s.friction), s.theta1, s.k2, s.theta2, torque=s.torque,
                                radius=s.radius)
     run = run_gripper(s)
     assert predicted.outcome.value == run.outcome == scenario.expected
-    # MuJoCo's driver ends on its 0.8 rad limit in both cases.
-    assert run.q_input == pytest.approx(0.8, abs=2e-2)
+    if 'input_limit' in name:
+        # MuJoCo's driver ends on its 0.8 rad limit in both cases.
+        assert run.q_input == pytest.approx(0.8, abs=2e-2)
