@@ -266,8 +266,8 @@ GRIPPER_CATALOGUE: dict[str, GripperScenario] = _gripper_catalogue()
 
 
 def scenario_names() -> list[str]:
-    """Return the catalogue's scenario names in order (the grippers' last)."""
-    return [*CATALOGUE, *GRIPPER_CATALOGUE]
+    """Return the catalogue's scenario names in order (GRIPPER_CATALOGUE's are apart)."""
+    return list(CATALOGUE)
 
 
 def get_scenario(name: str) -> Scenario:

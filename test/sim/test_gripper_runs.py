@@ -19,7 +19,7 @@ from rosbags.highlevel import AnyReader
 
 
 def test_catalogue_lists_the_gripper_runs(capsys):
-    assert set(GRIPPER_CATALOGUE) <= set(scenario_names())
+    assert not set(GRIPPER_CATALOGUE) & set(scenario_names())   # the demo's are apart
     assert sim_main(['--list']) == 0
     listed = capsys.readouterr().out
     for name, scenario in GRIPPER_CATALOGUE.items():
@@ -83,7 +83,7 @@ def test_sim_writes_a_2f85_bag_with_the_menagerie_names(tmp_path):
 
 @pytest.mark.parametrize('name', list(GRIPPER_CATALOGUE))
 def test_each_gripper_run_gives_its_outcome_and_the_cores(name):
-    """MuJoCo's outcome is the scenario's and predict_planar's (input limit: rest or peeled)."""
+    """The outcome in MuJoCo is the scenario's and predict_planar's (input limit too)."""
     from grasp_state_monitor.core.planar_prediction import predict_planar
     from grasp_state_monitor.validation.robotiq import finger
 
