@@ -12,7 +12,7 @@ Rows (the ``run()`` contract of ``bench/run_all.py``):
 * ``plane_lookup``: :meth:`GraspPlane.lookup`, mean over 100 000 calls (fastest of 3
   sweeps). Target: below 10 us. Baseline: the exact prediction.
 * ``predict_planar``: :func:`~grasp_state_monitor.core.planar_prediction.predict_planar` of
-  one state of the Robotiq 2F-85 (``config/planar/robotiq_2f85.yaml``), median over 2000
+  one state of the Robotiq 2F-85 (``config/robotiq_2f85.yaml``), median over 2000
   random reachable states (theta1, k2 on the pad, theta2, Ta in 0.05-2.5 N m), frictionless
   and with the file's mu_s = 0.6 (most states then rest in the friction band). Target: below
   100 us. Baseline: the median of ``predict`` on set 2 (point) in the same run.
@@ -161,7 +161,7 @@ def bench_predict_planar() -> list[dict[str, Any]]:
     from grasp_state_monitor.core.planar_prediction import predict_planar
     import yaml
 
-    document = yaml.safe_load((ROOT / 'config' / 'planar' / 'robotiq_2f85.yaml').read_text())
+    document = yaml.safe_load((ROOT / 'config' / 'robotiq_2f85.yaml').read_text())
     robotiq = PlanarFinger.from_mapping(
         document['grasp_state_monitor']['ros__parameters']['right']['model'])
     rng = np.random.default_rng(SEED)

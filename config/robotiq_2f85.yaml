@@ -28,7 +28,8 @@
 #   Distal surface: the inner face of the pad boxes right_pad1/right_pad2 (box centres at
 #   y = -0.0215 on the follower, half-thickness 0.004): 7.5 mm from D on the object side,
 #   inclined 0.6992 rad (40.06 deg) to the palm x axis at theta2 = 0 (the pad is parallel to
-#   the base's z axis); it runs from k2 = 7.02 mm to its tip, k2 = l2 = 44.52 mm.
+#   the base's z axis); it runs from k2 = 7.02 mm (start: a contact sliding below it is
+#   lost) to its tip, k2 = l2 = 44.52 mm.
 #   Proximal surface: support line, parallel to E->D, of the spring link's collision mesh on
 #   the object side: 6.00 mm from E.
 #   Friction: the pads have 0.7 (right_pad1) and 0.6 (right_pad2); mu_s is the smaller.
@@ -66,7 +67,7 @@ grasp_state_monitor:
           distal: {stiffness: 0.0, rest_angle: 0.0}
         surfaces:
           proximal: {offset: 0.005999840518, angle: 0.0}
-          distal: {offset: 0.0075, angle: 0.6991925897}
+          distal: {offset: 0.0075, angle: 0.6991925897, start: 0.00702}
         friction: 0.6
         theta1_min: -0.2967059728
         theta1_max: 0.8

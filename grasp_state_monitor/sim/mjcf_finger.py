@@ -355,8 +355,10 @@ def _distal_surface(chain: PlanarChain, data: mujoco.MjData,
                     d: FloatArray) -> tuple[dict[str, float], float, float]:
     """Return the distal pad (the +y-most face of the distal collision boxes), l2 (m), mu_s.
 
-    mu_s is the smallest sliding friction of the boxes (the friction band is then
-    conservative where the pad's parts differ).
+    The pad's extent along its face gives ``start`` (its inner end, m from the point of the
+    face nearest the distal joint axis) and l2 (its tip). mu_s is the smallest sliding
+    friction of the boxes (the friction band is then conservative where the pad's parts
+    differ).
     """
     m = chain.model
     boxes = [g for g in _collision_geoms(m, _subtree(m, int(m.jnt_bodyid[chain.distal])))
@@ -375,8 +377,11 @@ def _distal_surface(chain: PlanarChain, data: mujoco.MjData,
     planar = np.array([chain.plane(q) for q in pts]) - d
     offset = float(np.max(planar @ n2))
     friction = float(min(m.geom_friction[g, 0] for g in boxes))
-    return ({'offset': offset, 'angle': _wrap(_angle(n2) - math.pi / 2)},
-            float(np.max(planar @ u2)), friction)
+    along = planar @ u2
+    surface = {'offset': offset, 'angle': _wrap(_angle(n2) - math.pi / 2)}
+    if float(np.min(along)) > 0.0:
+        surface['start'] = float(np.min(along))
+    return surface, float(np.max(along)), friction
 
 
 def _proximal_surface(chain: PlanarChain, data: mujoco.MjData) -> dict[str, float]:

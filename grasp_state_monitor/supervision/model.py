@@ -27,6 +27,7 @@ from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger, Spring
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.planar_plane import planar_plane, PlanarPlane
 from grasp_state_monitor.core.planar_prediction import predict_planar
 from grasp_state_monitor.core.plane import default_cache_dir, GraspPlane
 from grasp_state_monitor.core.transmission import TableTransmission
@@ -39,10 +40,10 @@ __all__ = ['SLICE_SUBGRID', 'SLICE_VERSION', 'FingerModel', 'build_model', 'cach
            'theta1_slices']
 
 _STABLE_BY_CODE = np.array([o.is_stable for o in Outcome])
-#: Cells per axis at whose centres :func:`slice_plane` predicts a slice's outcomes exactly.
+#: Points of the equilibrium locus at which :func:`_attractive` judges a slice's locus.
 SLICE_SUBGRID = 10
 #: Bump when :func:`slice_plane` changes: cached slices of another version are not used.
-SLICE_VERSION = 1
+SLICE_VERSION = 2
 
 _log = logging.getLogger(__name__)
 
@@ -117,38 +118,43 @@ def _limit_codes(finger: PlanarFinger, theta1: float, theta2: NDArray[np.float64
     return codes.astype(np.int64)
 
 
+def _held_codes(sliced: PlanarPlane, limits: NDArray[np.int64]) -> NDArray[np.uint8]:
+    """Outcome codes of a slice with its unreachable cells filled.
+
+    A theta2 row beyond the stop or the input's travel holds that limit's outcome
+    (``limits``, :func:`_limit_codes`); on a reachable row, the cells below the start of the
+    distal surface (no contact can be measured there) hold the row's first outcome on the
+    surface, so that they make no frontier of their own.
+    """
+    outcome = sliced.outcome.copy()
+    for row in range(outcome.shape[0]):
+        on = np.nonzero(sliced.reachable[row])[0]
+        if limits[row] >= 0 or on.size == 0:
+            code = limits[row] if limits[row] >= 0 else Outcome.STABLE_INPUT_LIMIT.code
+            outcome[row] = code
+        else:
+            outcome[row, :on[0]] = outcome[row, on[0]]
+    return outcome
+
+
 def slice_plane(finger: PlanarFinger, shape: ContactShape, theta1: float, k2_steps: int,
                 theta2_steps: int) -> GraspPlane:
     """Compute the grasp-state plane of a planar finger at a fixed theta1 (rad): a slice.
 
     Forces f1 (at k1 = l1/2), f2 and the equilibrium locus and friction band (mu = 0,
     +-mu_s) are evaluated on the whole grid at theta1 (the generalised eq. 1-2, 6).
-    Outcomes are predicted exactly (:func:`predict_planar`, which marches theta1 along the
-    slide) at the centres of a :data:`SLICE_SUBGRID` x :data:`SLICE_SUBGRID` sub-grid and
-    held over each block; unreachable states (beyond the stop or the input's travel) carry
-    the outcome of that limit. Computed for the configured actuator torque.
+    Outcomes are those of :func:`predict_planar` cell for cell
+    (:func:`~grasp_state_monitor.core.planar_plane.planar_plane`); unreachable states carry
+    a limit's outcome (:func:`_held_codes`). Computed for the configured actuator torque.
     """
     ref = slice_finger(finger, theta1)
     l1, l2, ta = finger.l1, finger.l2, finger.actuator.torque
-    u = (np.arange(k2_steps) + 0.5) / k2_steps
-    th = finger.theta2_min + (np.arange(theta2_steps) + 0.5) * (
-        finger.theta2_max - finger.theta2_min) / theta2_steps
+    radius = shape.radius if shape.kind == 'circle' else 0.0
+    sliced = planar_plane(finger, theta1, radius, ta, k2_steps, theta2_steps)
+    u, th = sliced.k2_over_l2, sliced.theta2
     k2g, thg = np.meshgrid(u * l2, th)
     f1, f2 = finger.contact_forces(0.5 * l1, k2g, theta1, thg)
-    radius = shape.radius if shape.kind == 'circle' else 0.0
-    sub_k = min(SLICE_SUBGRID, k2_steps)
-    sub_t = min(SLICE_SUBGRID, theta2_steps)
-    ki = ((np.arange(sub_k) + 0.5) * k2_steps / sub_k).astype(int)
-    ti = ((np.arange(sub_t) + 0.5) * theta2_steps / sub_t).astype(int)
-    limits = _limit_codes(finger, theta1, th[ti])
-    sub = np.empty((sub_t, sub_k), dtype=np.uint8)
-    for a, i in enumerate(ti):
-        for b, j in enumerate(ki):
-            sub[a, b] = limits[a] if limits[a] >= 0 else predict_planar(
-                finger, theta1, float(u[j] * l2), float(th[i]), ta, radius).outcome.code
-    rows = np.minimum((np.arange(theta2_steps) * sub_t) // theta2_steps, sub_t - 1)
-    cols = np.minimum((np.arange(k2_steps) * sub_k) // k2_steps, sub_k - 1)
-    outcome = sub[np.ix_(rows, cols)]
+    outcome = _held_codes(sliced, _limit_codes(finger, theta1, th))
     curve = np.linspace(finger.theta2_min, finger.theta2_max, 721)
     mu = finger.friction
 

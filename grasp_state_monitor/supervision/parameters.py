@@ -382,6 +382,9 @@ def _planar_specs(m: str) -> list[ParamSpec]:
             _double(f'{s}angle', 0.0, f'Planar finger: inclination of the {phalanx} contact '
                     "surface to the phalanx's x axis (rad), within (-pi/2, pi/2)",
                     -math.pi / 2, math.pi / 2),
+            _double(f'{s}start', 0.0, f'Planar finger: where the {phalanx} contact surface '
+                    'begins, along it from its point nearest the joint axis (m); a slide '
+                    'below it loses the contact', 0.0, LENGTH_MAX),
         ]
     effort = '; Ta = sign x the effort of joints.actuator'
     for joint, angle in (('proximal', 'theta1'), ('distal', 'theta2'), ('input', 'theta_a')):

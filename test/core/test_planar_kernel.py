@@ -21,7 +21,7 @@ import pytest
 import yaml
 
 #: The one path of the 2F-85 finger file in these tests.
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'planar' / 'robotiq_2f85.yaml'
+ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 #: The fast march ends where the reference does, to these (rad; m relative to l1): the
 #: reference bisects to rounding, the fast march stops its Illinois iteration at steps of

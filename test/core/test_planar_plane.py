@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'planar' / 'robotiq_2f85.yaml'
+ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 
 def robotiq(friction: float = 0.0) -> PlanarFinger:
@@ -29,7 +29,9 @@ def test_slice_cells_are_the_exact_predictions(theta1, friction, radius):
                          theta2_steps=40)
     assert plane.outcome.shape == (40, 40)
     reach = finger.reachable(np.full(40, theta1), plane.theta2)
-    assert (plane.reachable == reach[:, None]).all()
+    on_pad = plane.k2_over_l2 * finger.l2 >= finger.distal_surface.start
+    assert finger.distal_surface.start > 0.0 and not on_pad.all()
+    assert (plane.reachable == reach[:, None] & on_pad[None, :]).all()
     assert (plane.outcome[~plane.reachable] == UNREACHABLE).all()
     rng = np.random.default_rng(1)
     cells = np.argwhere(plane.reachable)

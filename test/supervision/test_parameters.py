@@ -75,6 +75,7 @@ def test_every_field_of_the_finger_mapping_is_a_parameter() -> None:
     # A planar finger's fields: a crank's and a gradient table's, springs, surfaces, joint map.
     planar = PlanarFinger.from_mapping(_robotiq_model())
     fields |= _flat_keys(planar.to_mapping()) - {'spring'}
+    fields |= {'surfaces.proximal.start'}   # written only where the surface does not start at 0
     fields |= {'transmission.' + k for k in ('theta1_samples', 'theta_a_samples',
                                              'ga1_samples', 'ga2_samples')}
     assert fields == model_names

@@ -8,7 +8,7 @@ from grasp_state_monitor.viz.planar_plot import plot_planar_slices
 from PIL import Image
 import yaml
 
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'planar' / 'robotiq_2f85.yaml'
+ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 
 def test_slices_are_drawn_side_by_side(tmp_path):
