@@ -72,7 +72,7 @@ from grasp_state_monitor.supervision.supervisor import (
 )
 
 __all__ = ['CASES', 'POLICIES', 'ROD_RADIUS', 'Case', 'Loop', 'Result', 'catalogue_table',
-           'finger_model', 'format_table', 'run_case']
+           'feed_sample', 'finger_model', 'format_table', 'run_case']
 
 L1 = 0.05
 TA = 0.02
@@ -219,6 +219,21 @@ class Result:
 Policy = Callable[['Loop', FingerReport, float], Command]
 
 
+def feed_sample(sup: Supervisor, t: float, sample: Mapping[str, float]) -> FingerReport | None:
+    """Feed one simulator sample at ``t`` (s) to a supervisor of the finger ``'finger'``.
+
+    ``sample`` holds the simulator's k1, k2 (m), theta1, theta2 (rad), omega1, omega2
+    (rad/s) and effort (N m), joined as one instant on the joints :data:`JOINTS`. Returns
+    the finger's report, None when the instant gives none.
+    """
+    sup.on_contact('finger', 'proximal', ContactRecord(t, sample['k1']), t)
+    sup.on_contact('finger', 'distal', ContactRecord(t, sample['k2']), t)
+    update = sup.on_joint_state(JointStateRecord(
+        JOINTS, [sample['theta1'], sample['theta2'], 0.0],
+        [sample['omega1'], sample['omega2'], 0.0], [0.0, 0.0, sample['effort']], t), t)
+    return update.reports.get('finger')
+
+
 @dataclass
 class Loop:
     """A simulator controller: the monitor's supervisor and a policy, with what happened.
@@ -254,13 +269,7 @@ class Loop:
 
     def __call__(self, t: float, sample: Mapping[str, float]) -> Command | None:
         """Feed one sample (s, m, rad) to the supervisor; return the commands."""
-        sup = self.sup
-        sup.on_contact('finger', 'proximal', ContactRecord(t, sample['k1']), t)
-        sup.on_contact('finger', 'distal', ContactRecord(t, sample['k2']), t)
-        update = sup.on_joint_state(JointStateRecord(
-            JOINTS, [sample['theta1'], sample['theta2'], 0.0],
-            [sample['omega1'], sample['omega2'], 0.0], [0.0, 0.0, sample['effort']], t), t)
-        report = update.reports.get('finger')
+        report = feed_sample(self.sup, t, sample)
         if report is None:
             return None
         dt, self._t = t - self._t, t

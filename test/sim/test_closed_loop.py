@@ -36,14 +36,13 @@ from dataclasses import replace
 from core_fixtures import SPRING_SET2_L1, SPRING_SET2_MODEL
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.demo.closed_loop import feed_sample, JOINTS
 from grasp_state_monitor.sim import DistalStart, Scenario, simulate
 from grasp_state_monitor.supervision import guard_policy
 from grasp_state_monitor.supervision.guard_policy import GuardLimits, GuardState, MonitorView
 from grasp_state_monitor.supervision.supervisor import (
-    ContactRecord,
     FingerReport,
     FingerSettings,
-    JointStateRecord,
     Level,
     MonitorConfig,
     MonitorSettings,
@@ -57,7 +56,6 @@ FINGER = Finger.from_mapping(MODEL)
 TA = 0.02
 RATE_LIMIT = 0.05
 LIMITS = GuardLimits(torque_min=0.002, torque_max=0.04, rate_limit=RATE_LIMIT, open_torque=0.0)
-JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
 
 #: policy(report, current command, dt) -> next command (N m); its state lives in the loop.
 Policy = Callable[['Loop', FingerReport, float], float]
@@ -79,13 +77,7 @@ class Loop:
 
     def __call__(self, t: float, sample: Mapping[str, float]) -> float | None:
         """Feed one sample (s, config units) to the supervisor; return the command (N m)."""
-        sup = self.sup
-        sup.on_contact('finger', 'proximal', ContactRecord(t, sample['k1']), t)
-        sup.on_contact('finger', 'distal', ContactRecord(t, sample['k2']), t)
-        update = sup.on_joint_state(JointStateRecord(
-            JOINTS, [sample['theta1'], sample['theta2'], 0.0],
-            [sample['omega1'], sample['omega2'], 0.0], [0.0, 0.0, sample['effort']], t), t)
-        report = update.reports.get('finger')
+        report = feed_sample(self.sup, t, sample)
         if report is None:
             return None
         dt, self._t = t - self._t, t
