@@ -190,17 +190,22 @@ class LivePredictor:
     Args:
         finger: The finger.
         shape: Local object shape at the distal contact.
+        cache: Keep every march (see :class:`~grasp_state_monitor.core.sliding.TrajectoryMemo`):
+            the same answers, value for value, with less work for states seen before.
     """
 
-    def __init__(self, finger: Finger, shape: ContactShape) -> None:
+    def __init__(self, finger: Finger, shape: ContactShape, cache: bool = False) -> None:
         self.finger = finger
         self.shape = shape
+        self.cache = cache
         self._memos: tuple[TrajectoryMemo, ...]
         if shape.kind == 'line':
             point = ContactFamily(finger.l1)
-            self._memos = (TrajectoryMemo(finger, point), TrajectoryMemo(finger, point))
+            self._memos = (TrajectoryMemo(finger, point, cache=cache),
+                           TrajectoryMemo(finger, point, cache=cache))
         else:
-            self._memos = (TrajectoryMemo(finger, ContactFamily(finger.l1, shape.radius)),)
+            self._memos = (TrajectoryMemo(finger, ContactFamily(finger.l1, shape.radius),
+                                          cache=cache),)
 
     @property
     def reused(self) -> int:

@@ -26,7 +26,7 @@ import bisect
 from dataclasses import dataclass
 import functools
 import math
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
@@ -407,12 +407,20 @@ class TrajectoryMemo:
         finger: The finger.
         family: Its contact trajectory family (point, circle, or a line's vertex as a point).
         samples: Samples of each march (see :func:`march_state`).
+        cache: Keep the start test and the march of every state seen (by torque and state),
+            for a finger that sees the same states again (a bag analysed as a whole): the
+            answers are those without the cache, value for value, since both are pure
+            functions of (torque, k2, theta2) (theta2 = 0, which may be signed, is not
+            kept); only the work is saved. Unbounded: for a
+            bounded run, not for a live node.
     """
 
-    __slots__ = ('_finger', '_memo', '_slide', '_tol', 'family', 'marched', 'reused',
-                 'samples')
+    __slots__ = ('_cache', '_finger', '_memo', '_slide', '_tol', 'family', 'marched',
+                 'reused', 'samples')
 
-    def __init__(self, finger: Finger, family: ContactFamily, samples: int = 256) -> None:
+    def __init__(self, finger: Finger, family: ContactFamily, samples: int = 256,
+                 cache: bool = False) -> None:
+        self._cache: dict[tuple[float, float, float], Any] | None = {} if cache else None
         self._finger = finger
         self.family = family
         self.samples = samples
@@ -436,7 +444,16 @@ class TrajectoryMemo:
             slide = self._slide = _Slide(self._finger, ta)
             self._memo = None
         family = self.family
-        begin = slide.start(family, k2, theta2)
+        # theta2 = -0.0 and 0.0 are one key of a dict but may march differently: not cached.
+        cache = self._cache if theta2 != 0.0 else None
+        if cache is None:
+            begin = slide.start(family, k2, theta2)
+        else:
+            state = (ta, k2, theta2)
+            seen = cache.get(state)
+            if seen is None:
+                seen = cache[state] = [slide.start(family, k2, theta2), None]
+            begin = seen[0]
         if isinstance(begin, March):
             return begin
         sb, dc, beta0, start = begin
@@ -450,7 +467,12 @@ class TrajectoryMemo:
             return March(m.event, m.final_k2, m.final_theta2, abs(memo[3] - beta0),
                          m.beta_direction, m.theta2_direction)
         self.marched += 1
-        m, beta_end = slide.march(family, k2, theta2, begin, self.samples)
+        if cache is None:
+            m, beta_end = slide.march(family, k2, theta2, begin, self.samples)
+        else:
+            if seen[1] is None:
+                seen[1] = slide.march(family, k2, theta2, begin, self.samples)
+            m, beta_end = seen[1]
         if start == EVENT_NONE and m.travel > 0.0:
             self._memo = (dc, sb, beta0, beta_end, m)
         return m

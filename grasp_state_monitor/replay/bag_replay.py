@@ -67,6 +67,7 @@ from grasp_state_monitor.supervision.supervisor import (
 
 __all__ = [
     'LOSS_HOLD_S',
+    'METHODS',
     'TIMELINE_COLUMNS',
     'BagReplay',
     'FingerSummary',
@@ -149,11 +150,14 @@ class BagReplay:
     Args:
         supervisor: The supervisor (fresh, or :meth:`~Supervisor.reset`).
         keep_rows: Keep the timeline rows (False: only the summary is built).
+        keep_reports: Keep the reports too, in row order (:attr:`reports`).
     """
 
-    def __init__(self, supervisor: Supervisor, keep_rows: bool = True) -> None:
+    def __init__(self, supervisor: Supervisor, keep_rows: bool = True,
+                 keep_reports: bool = False) -> None:
         self.supervisor = supervisor
         self.keep_rows = keep_rows
+        self.reports: list[FingerReport] | None = [] if keep_reports else None
         self.rows: list[tuple[Any, ...]] = []
         self.messages = 0
         self.first_s: float | None = None
@@ -199,7 +203,17 @@ class BagReplay:
 
     def _note(self, name: str, r: FingerReport) -> None:
         if self.keep_rows:
-            self.rows.append(timeline_row(r))
+            self.rows.append(self.row(r))
+        self.note_finger(name, r)
+
+    def row(self, r: FingerReport) -> tuple[Any, ...]:
+        """Return the timeline row of a report (and keep the report, if asked to)."""
+        if self.reports is not None:
+            self.reports.append(r)
+        return timeline_row(r)
+
+    def note_finger(self, name: str, r: FingerReport) -> None:
+        """Take a report of finger ``name`` into its summary (events, outcome watch)."""
         s = self.summaries[name]
         s.reports += 1
         key = (int(r.level), r.outcome)
@@ -274,6 +288,9 @@ class ReplayResult:
             finger got a joint state.
         wall_time_s: Time the analysis took (s).
         warnings: What is implausible in the inputs, naming the bag (the results stand).
+        method: How the bag was replayed: 'batch' (in columns) or 'messages'.
+        fallback: Why a batch replay was made message by message ('' if it was not).
+        reports: The supervisor's reports in row order, if kept (``keep_reports``).
     """
 
     bag: str
@@ -286,6 +303,9 @@ class ReplayResult:
     error: str | None = None
     wall_time_s: float = 0.0
     warnings: list[str] = field(default_factory=list)
+    method: str = 'messages'
+    fallback: str = ''
+    reports: list[FingerReport] | None = None
 
     @property
     def ok(self) -> bool:
@@ -305,10 +325,16 @@ class ReplayResult:
         })
 
 
+#: How :func:`replay_bag` replays a bag: in columns (falling back on the messages), or
+#: message by message as the node is fed.
+METHODS = ('batch', 'messages')
+
+
 def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap, *,
                supervisor: Supervisor | None = None, config_path: str = '',
                progress: Callable[[int], None] | None = None,
-               progress_every: int = 500) -> ReplayResult:
+               progress_every: int = 500, method: str = 'batch',
+               keep_reports: bool = False) -> ReplayResult:
     """Replay one bag through the supervisor and collect the timeline and summary.
 
     Errors of the bag (truncated, corrupt, unknown topic, unknown type) do not raise: the
@@ -323,15 +349,55 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
         progress: Called with the number of messages read so far, every ``progress_every``
             messages and at the end.
         progress_every: Messages between two progress calls.
+        method: 'batch': the bag as a whole, in columns
+            (:mod:`~grasp_state_monitor.replay.batch`; a bag it does not take is replayed
+            message by message); 'messages': message by message, as the node is fed. Both
+            give the same results.
+        keep_reports: Keep the supervisor's reports in :attr:`ReplayResult.reports`.
+
+    Raises:
+        ValueError: for an unknown ``method``.
     """
     import time
 
+    if method not in METHODS:
+        raise ValueError(f'method must be one of {", ".join(METHODS)} (got {method!r})')
     start = time.perf_counter()
     if supervisor is None:
         supervisor = build_supervisor(config, topics)
-    else:
+    replay, error, used, why = None, None, 'messages', ''
+    if method == 'batch':
+        from grasp_state_monitor.replay.batch import replay_columns
+
         supervisor.reset()
-    replay = BagReplay(supervisor)
+        for finger in supervisor.fingers.values():
+            finger.keep_marches(True)
+        replay = BagReplay(supervisor, keep_reports=keep_reports)
+        try:
+            why = replay_columns(Path(bag), topics, supervisor, replay, progress) or ''
+        finally:
+            for finger in supervisor.fingers.values():
+                finger.keep_marches(False)
+        used = 'batch' if not why else 'messages'
+    if used == 'messages':
+        supervisor.reset()
+        replay = BagReplay(supervisor, keep_reports=keep_reports)
+        error = _feed_messages(replay, bag, topics, progress, progress_every)
+    assert replay is not None
+    fingers = replay.finish()
+    name = os.fspath(bag)
+    problems = [error] if error else []
+    problems += [f'{name}: {p}' for p in replay.joint_problems()]
+    return ReplayResult(name, config_path, fingers, replay.rows, replay.messages,
+                        replay.first_s, replay.last_s, '; '.join(problems) or None,
+                        time.perf_counter() - start,
+                        [f'{name}: {w}' for w in replay.input_warnings()],
+                        method=used, fallback=why, reports=replay.reports)
+
+
+def _feed_messages(replay: BagReplay, bag: str | os.PathLike[str], topics: TopicMap,
+                   progress: Callable[[int], None] | None, progress_every: int) -> str | None:
+    """Feed every message of a bag to the replay; return the bag's error, None if none."""
     error: str | None = None
     feed = replay.feed
     count = 0
@@ -345,14 +411,7 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
         error = str(exc)
     if progress is not None:
         progress(count)
-    fingers = replay.finish()
-    name = os.fspath(bag)
-    problems = [error] if error else []
-    problems += [f'{name}: {p}' for p in replay.joint_problems()]
-    return ReplayResult(name, config_path, fingers, replay.rows, replay.messages,
-                        replay.first_s, replay.last_s, '; '.join(problems) or None,
-                        time.perf_counter() - start,
-                        [f'{name}: {w}' for w in replay.input_warnings()])
+    return error
 
 
 # -- output files ---------------------------------------------------------------------------

@@ -10,8 +10,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 __all__ = ['JOINT_RANGE_TOLERANCE', 'LENGTH_TOLERANCE', 'STAMP_LEAD_TOLERANCE_S', 'Problem',
-           'contact_problem', 'joint_problem', 'stamp_problem']
+           'contact_problem', 'contacts_accepted', 'frame_accepted', 'joint_problem',
+           'joints_accepted', 'stamp_problem', 'stamps_accepted']
 
 #: Relative tolerance on the phalanx length when checking a contact location.
 LENGTH_TOLERANCE = 1e-9
@@ -114,3 +117,50 @@ def stamp_problem(source: str, stamp_s: float, last_stamp_s: float | None,
         return ('non_monotonic', f'{source}: stamp {stamp_s:.6f} s is older than the last '
                                  f'accepted one ({last_stamp_s:.6f} s)')
     return None
+
+
+# -- the same checks over whole columns (the batch replay) -----------------------------------
+
+
+def joints_accepted(theta1: np.ndarray, theta2: np.ndarray,
+                    theta2_range: tuple[float, float]) -> np.ndarray:
+    """Return where :func:`joint_problem` finds no problem, for arrays of angles (rad).
+
+    >>> joints_accepted(np.array([0.1, 0.1, np.nan]), np.array([0.2, 9.0, 0.2]), (0.0, 1.5))
+    array([ True, False, False])
+    """
+    low, high = theta2_range
+    return (np.isfinite(theta1) & np.isfinite(theta2)
+            & (low - JOINT_RANGE_TOLERANCE <= theta2) & (theta2 <= high + JOINT_RANGE_TOLERANCE))
+
+
+def contacts_accepted(x: np.ndarray, frame_ok: np.ndarray, length: float) -> np.ndarray:
+    """Return where :func:`contact_problem` finds no problem, for an array of locations (m).
+
+    ``frame_ok`` says where the frame is accepted (the frame test of :func:`contact_problem`).
+
+    >>> contacts_accepted(np.array([0.5, np.nan, 1.5, np.inf]), np.ones(4, bool), 1.0)
+    array([ True,  True, False, False])
+    """
+    inside = (-LENGTH_TOLERANCE * length <= x) & (x <= length * (1.0 + LENGTH_TOLERANCE))
+    return frame_ok & ~np.isinf(x) & (np.isnan(x) | inside)
+
+
+def frame_accepted(frame_id: str, expected_frame: str) -> bool:
+    """Whether :func:`contact_problem` accepts the frame ``frame_id`` ('' is any)."""
+    return not (frame_id and expected_frame and frame_id != expected_frame)
+
+
+def stamps_accepted(stamps: np.ndarray, now: np.ndarray) -> np.ndarray:
+    """Return where :func:`stamp_problem` accepts a stream's stamps (s), at clock ``now`` (s).
+
+    Each stamp is checked against the one before it, as the last accepted one: the answer
+    is exact up to the first stamp refused.
+
+    >>> stamps_accepted(np.array([1.0, 2.0, 1.5, 9.0]), np.array([1.0, 2.0, 2.0, 2.0]))
+    array([ True,  True, False, False])
+    """
+    ahead = (now > 0.0) & (stamps - now > STAMP_LEAD_TOLERANCE_S)
+    ordered = np.ones(len(stamps), dtype=bool)
+    ordered[1:] = stamps[1:] >= stamps[:-1]
+    return ~ahead & ordered

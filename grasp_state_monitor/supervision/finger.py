@@ -39,6 +39,7 @@ from grasp_state_monitor.supervision.join import (
     HISTORY,
     history_span,
     join,
+    Joined,
     JointSample,
     stale_reason,
     trim,
@@ -94,6 +95,7 @@ class FingerSupervisor:
         self._model = model
         self._configured = configured_torque(model.finger)
         self._pending_model = False
+        self._cache_marches = False
         self._lock = threading.Lock()
         self._advice = AdviceMemo()
         self.reset()
@@ -283,24 +285,51 @@ class FingerSupervisor:
             return self._update(now_s, True)
 
     def _update(self, now_s: float, only_if_new: bool) -> FingerReport | None:
-        model = self._model
-        mon = self.monitor
         joints_buf = self._joints
         prox_buf, dist_buf = self._contacts['proximal'], self._contacts['distal']
-        reason = stale_reason(self.settings, mon, joints_buf, prox_buf, dist_buf, now_s)
+        reason = stale_reason(self.settings, self.monitor, joints_buf, prox_buf, dist_buf,
+                              now_s)
         if reason is not None:
-            self._advice.leave_grasp()
-            return stale_report(self.name, now_s, reason,
-                                joints_buf[-1] if joints_buf else None, self._context(model))
-        joined = join(joints_buf, prox_buf, dist_buf, mon.contact_timeout)
+            return self._stale(now_s, reason, joints_buf[-1] if joints_buf else None)
+        joined = join(joints_buf, prox_buf, dist_buf, self.monitor.contact_timeout)
         if joined is None:
             if only_if_new:
                 return None
-            self._advice.leave_grasp()
-            return stale_report(self.name, now_s, _NOT_JOINED, joints_buf[-1],
-                                self._context(model))
+            return self._stale(now_s, _NOT_JOINED, joints_buf[-1])
+        return self._joined(now_s, joined, self._effort, only_if_new)
+
+    def stale_instant(self, now_s: float, reason: str, newest: JointSample | None
+                      ) -> FingerReport:
+        """Report a STALE finger at clock time ``now_s`` (s), for ``reason``.
+
+        The step of an update whose inputs are stale (see
+        :func:`~grasp_state_monitor.supervision.join.stale_reason`); ``newest`` is the newest
+        joint sample, None if none. The batch replay calls it for the instants it found stale.
+        """
+        with self._lock:
+            return self._stale(now_s, reason, newest)
+
+    def joined_instant(self, now_s: float, joined: Joined,
+                       effort: tuple[float, float] | None) -> FingerReport | None:
+        """Report a joined instant at clock time ``now_s`` (s), None if it is the last one's.
+
+        The step of an update after the join (:func:`~grasp_state_monitor.supervision.join.join`):
+        live torque, memo of the joined samples, no-contact or grasp report. ``effort`` is
+        the latest actuator effort ``(stamp (s), effort (N m))``, None if none. The batch
+        replay calls it for the instants it joined over whole arrays.
+        """
+        with self._lock:
+            return self._joined(now_s, joined, effort, True)
+
+    def _stale(self, now_s: float, reason: str, newest: JointSample | None) -> FingerReport:
+        self._advice.leave_grasp()
+        return stale_report(self.name, now_s, reason, newest, self._context(self._model))
+
+    def _joined(self, now_s: float, joined: Joined, effort: tuple[float, float] | None,
+                only_if_new: bool) -> FingerReport | None:
+        model = self._model
+        mon = self.monitor
         t, joints, prox, dist = joined
-        effort = self._effort
         torque = self._configured if effort is None else actuator_torque(
             model.finger, effort, self.settings.actuator_joint, t, mon.joint_timeout)
         # The same joined samples (one message of each stream triggers an update) are not
@@ -349,9 +378,21 @@ class FingerSupervisor:
         """Return the predictor of the model's finger and shape (renewed with the model)."""
         predictor = self._predictor
         if predictor is None or predictor.finger is not model.finger or (
-                predictor.shape is not model.shape):
-            predictor = self._predictor = LivePredictor(model.finger, model.shape)
+                predictor.shape is not model.shape) or predictor.cache != self._cache_marches:
+            predictor = self._predictor = LivePredictor(model.finger, model.shape,
+                                                        self._cache_marches)
         return predictor
+
+    def keep_marches(self, keep: bool) -> None:
+        """Keep every march of the predictor (a bounded run that sees states again).
+
+        The answers stay the same, value for value (see
+        :class:`~grasp_state_monitor.core.prediction.LivePredictor`); the memory grows with
+        the states seen, so a live node does not keep them. The predictor starts afresh.
+        """
+        with self._lock:
+            self._cache_marches = keep
+            self._predictor = None
 
 
 def _far_ahead(sample: JointSample | ContactSample, now_s: float | None) -> bool:

@@ -18,13 +18,17 @@ contact locations in m (or the finger's length unit).
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 from typing import TypeVar
 
+import numpy as np
+
 from grasp_state_monitor.supervision.settings import FingerSettings, MonitorSettings
 
-__all__ = ['HISTORY', 'ContactSample', 'Joined', 'JointSample', 'at', 'history_span', 'join',
+__all__ = ['HISTORY', 'MISSING_SAMPLE', 'NO_SAMPLE', 'ContactSample', 'Joined', 'JointSample',
+           'at', 'history_span', 'join', 'join_columns', 'retained_start', 'stale_columns',
            'stale_reason', 'trim']
 
 #: Most samples kept per input stream (a bound on memory whatever the rates; at 1 kHz it
@@ -105,8 +109,8 @@ def at(samples: deque[_S], t: float) -> _S | None:
 
 
 def stale_reason(settings: FingerSettings, monitor: MonitorSettings,
-                 joints: deque[JointSample], proximal: deque[ContactSample],
-                 distal: deque[ContactSample], now_s: float) -> str | None:
+                 joints: Sequence[JointSample], proximal: Sequence[ContactSample],
+                 distal: Sequence[ContactSample], now_s: float) -> str | None:
     """Say why the finger is STALE at clock time ``now_s`` (s), or None if it is not.
 
     It is STALE without a joint state, when the newest one is more than ``joint_timeout``
@@ -161,3 +165,89 @@ def join(joints: deque[JointSample], proximal: deque[ContactSample],
     if dist is not None and dist.x != dist.x:
         dist = None
     return t, joint, prox, dist
+
+
+# -- the same join over whole columns (the batch replay) -------------------------------------
+
+#: Index of "no sample" in :func:`join_columns`: the stream is lost or its contact is NaN.
+NO_SAMPLE = -1
+#: Index of "no sample at or before the joined time" (the join gives None).
+MISSING_SAMPLE = -2
+
+
+def retained_start(stamps: np.ndarray, span_s: float) -> np.ndarray:
+    """Return, after each sample of a stream, the index of its oldest kept sample.
+
+    The stream keeps :data:`HISTORY` samples at most and :func:`trim` drops those stamped
+    more than ``span_s`` (s) before the newest; ``stamps`` (s) must not decrease.
+
+    >>> retained_start(np.array([0.0, 1.0, 2.0, 3.5]), 1.5).tolist()
+    [0, 0, 1, 2]
+    """
+    start = np.searchsorted(stamps, stamps - span_s, 'left')
+    return np.maximum(start, np.arange(len(stamps)) - (HISTORY - 1))
+
+
+def _at_columns(stamps: np.ndarray, start: np.ndarray, newest: np.ndarray,
+                t: np.ndarray) -> np.ndarray:
+    """Vector :func:`at`: the newest kept sample at or before ``t``, MISSING_SAMPLE if none."""
+    k = np.minimum(np.searchsorted(stamps, t, 'right') - 1, newest)
+    safe = np.maximum(newest, 0)
+    return np.where(k >= start[safe], k, MISSING_SAMPLE)
+
+
+def stale_columns(monitor: MonitorSettings, joint_stamps: np.ndarray, joints: np.ndarray,
+                  proximal: np.ndarray, distal: np.ndarray, now: np.ndarray) -> np.ndarray:
+    """Return where :func:`stale_reason` finds the finger STALE, at each clock time ``now``.
+
+    Args:
+        monitor: Timing (``joint_timeout``).
+        joint_stamps: Stamps (s) of the accepted joint samples, in order.
+        joints: Number of joint samples accepted at each instant.
+        proximal: Number of proximal contact samples accepted at each instant.
+        distal: The same for the distal contacts.
+        now: Clock time (s) of each instant.
+    """
+    newest = joint_stamps[np.maximum(joints - 1, 0)] if len(joint_stamps) else np.zeros(
+        len(now))
+    return (joints == 0) | (now - newest > monitor.joint_timeout) | (proximal == 0) | (
+        distal == 0)
+
+
+def join_columns(stamps: tuple[np.ndarray, np.ndarray, np.ndarray],
+                 counts: tuple[np.ndarray, np.ndarray, np.ndarray],
+                 contact_x: tuple[np.ndarray, np.ndarray], monitor: MonitorSettings
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`join` at many instants, each on the streams as they were then.
+
+    Args:
+        stamps: Stamps (s) of the accepted (joint, proximal, distal) samples, in order
+            (not decreasing).
+        counts: Number of samples of each stream accepted at each instant (>= 1).
+        contact_x: Contact locations (m) of the accepted (proximal, distal) samples.
+        monitor: Timing (``contact_timeout``; the history span).
+
+    Returns:
+        ``(t, joint, proximal, distal)`` per instant: the joined time (s) and the index of
+        each stream's sample (:data:`NO_SAMPLE`: None in :func:`join`;
+        :data:`MISSING_SAMPLE`: the join gives None).
+    """
+    span = history_span(monitor)
+    (tj, tp, td), (cj, cp, cd) = stamps, counts
+    nj, np_, nd = cj - 1, cp - 1, cd - 1
+    t_joint, t_prox, t_dist = tj[nj], tp[np_], td[nd]
+    t_newest = np.maximum(np.maximum(t_joint, t_prox), t_dist)
+    prox_live = t_newest - t_prox <= monitor.contact_timeout
+    dist_live = t_newest - t_dist <= monitor.contact_timeout
+    t = t_joint.copy()
+    t = np.where(prox_live & (t_prox < t), t_prox, t)
+    t = np.where(dist_live & (t_dist < t), t_dist, t)
+    joint = np.where(t_joint <= t, nj, _at_columns(tj, retained_start(tj, span), nj, t))
+    picked = []
+    for ts, newest, t_s, live, x in ((tp, np_, t_prox, prox_live, contact_x[0]),
+                                     (td, nd, t_dist, dist_live, contact_x[1])):
+        k = np.where(t_s <= t, newest, _at_columns(ts, retained_start(ts, span), newest, t))
+        k = np.where(live, k, NO_SAMPLE)
+        nan = (k >= 0) & np.isnan(x[np.maximum(k, 0)])
+        picked.append(np.where(nan, NO_SAMPLE, k))
+    return t, joint, picked[0], picked[1]

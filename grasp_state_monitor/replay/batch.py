@@ -1,0 +1,432 @@
+"""Replay a bag as a whole, in columns: the same reports as message by message, faster.
+
+The per-message replay (:class:`~grasp_state_monitor.replay.bag_replay.BagReplay`) gives
+every message of a bag to the supervisor as the node's callbacks do. This module reaches
+the same reports with the work spread differently:
+
+1. **Decode in columns.** rosbags reads the raw messages of the analysed topics (and
+   /clock, only counted); :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint
+   states and contacts straight into numpy arrays (about 10 times faster than rosbags'
+   deserialization of the same messages, which builds one Python object per message).
+2. **Check in columns.** The input checks of
+   :mod:`~grasp_state_monitor.supervision.checks` run over whole arrays
+   (``joints_accepted``, ``contacts_accepted``, ``stamps_accepted``). A bag with any
+   sample the checks refuse (NaN or out-of-range angles, a contact beyond its phalanx, a
+   wrong frame, a stamp older than its stream's last or ahead of the clock), a joint state
+   naming one joint of a finger but not the other, unequal arrays, a ROS 1 bag, or a bag
+   that rosbags or the integrity checks do not read cleanly is replayed message by message
+   instead: those paths are rare, and the per-message replay says exactly what was wrong.
+3. **Join in columns.** :func:`~grasp_state_monitor.supervision.join.stale_columns` and
+   :func:`~grasp_state_monitor.supervision.join.join_columns` give, for every message of a
+   finger, whether it is STALE and which sample of each stream the join picks, as the node's
+   buffers would hold them then (history span, :data:`HISTORY`, sample-and-hold, lost
+   streams).
+4. **Decide per instant, once.** Every instant whose joined samples differ from the last
+   one's is handed to the finger's own supervisor
+   (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.joined_instant`, or
+   :meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.stale_instant`): the
+   live torque, the memo of joined samples, the forces and exact prediction, level, time to
+   event, throttled recommendation and wording are the node's code, not a copy. The finger's
+   predictor keeps its marches (:meth:`FingerSupervisor.keep_marches`), so a state seen
+   before costs a dictionary look-up, with the same answer. A field added to the reports
+   reaches the batch timeline with no change here.
+
+Why this design (measured on the 100 k-message benchmark bag, ``bench/bench_replay.py``):
+message by message, rosbags' deserialization alone takes 60-90 % of its own read +
+deserialize baseline and the supervisor's cheapest path (join, report, row) 12-34 us per
+instant, so no per-message replay reaches 0.8 of the baseline. Here rosbags only reads the
+raw bytes (15-40 % of the baseline), the decode and the join cost a few ms, and Python work
+is left only for instants that change (about one message in three). A compiled kernel
+(numba) was not needed for that, and would have been a second implementation of the
+decisions to keep equal to the node's; the vectorised checks and join are written next to
+the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
+them to the per-message replay, report for report, on the catalogue and on randomized bags.
+
+Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from grasp_state_monitor.bags.cdr import decode_joint_states, decode_point_stamped
+from grasp_state_monitor.bags.integrity import message_count_problem, storage_crc_problems
+from grasp_state_monitor.bags.reader import TopicMap
+from grasp_state_monitor.supervision.assess import estimate_rate
+from grasp_state_monitor.supervision.checks import (
+    contacts_accepted,
+    frame_accepted,
+    joints_accepted,
+    stamps_accepted,
+)
+from grasp_state_monitor.supervision.finger import FingerSupervisor
+from grasp_state_monitor.supervision.join import (
+    ContactSample,
+    join_columns,
+    JointSample,
+    MISSING_SAMPLE,
+    stale_columns,
+    stale_reason,
+)
+from grasp_state_monitor.supervision.report import FingerReport
+from grasp_state_monitor.supervision.supervisor import Supervisor
+
+__all__ = ['Collector', 'RawBag', 'read_raw', 'replay_columns']
+
+#: Event kinds of a finger: a joint state naming both its joints, a proximal or distal contact.
+_JOINT, _PROXIMAL, _DISTAL = 0, 1, 2
+
+
+class Collector(Protocol):
+    """What the batch replay fills: the per-message replay's collector (``BagReplay``)."""
+
+    messages: int
+    first_s: float | None
+    last_s: float | None
+    rows: list[tuple[Any, ...]]
+    _joint_names: set[tuple[str, ...]]
+    _scale: dict[str, Any]
+    _watch: dict[str, Any]
+
+    def note_finger(self, name: str, report: FingerReport) -> None:
+        """Take a finger's report into its summary (not the rows)."""
+
+    def row(self, report: FingerReport) -> tuple[Any, ...]:
+        """Return the timeline row of a report."""
+
+
+@dataclass
+class RawBag:
+    """The raw messages of the analysed topics, in the bag's reading order.
+
+    Attributes:
+        receive: Bag time (s) of every message read (clock included).
+        topic: Topic index (into ``topics``) of every message.
+        topics: The topics read.
+        raws: The raw CDR of every joint-state and contact message (None for /clock).
+    """
+
+    receive: np.ndarray
+    topic: np.ndarray
+    topics: list[str]
+    raws: list[bytes | None]
+
+
+def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
+    """Read the raw messages of a rosbag2 bag's mapped topics with rosbags.
+
+    Returns:
+        The messages, or why the bag is left to the per-message replay (a ROS 1 bag, a
+        missing topic or another type, an error of rosbags or of the integrity checks).
+    """
+    from rosbags.highlevel import AnyReader
+
+    if not bag.is_dir() or not (bag / 'metadata.yaml').is_file():
+        return 'not a rosbag2 directory'
+    if storage_crc_problems(bag):
+        return 'an mcap CRC fails'
+    expected = topics.expected()
+    try:
+        with AnyReader([bag]) as reader:
+            if not reader.is2:
+                return 'not a rosbag2 bag'
+            present = {c.topic: c for c in reader.connections}
+            for topic, msgtype in expected.items():
+                conn = present.get(topic)
+                if conn is None and topic != topics.clock:
+                    return f'no topic {topic}'
+                if conn is not None and conn.msgtype != msgtype:
+                    return f'topic {topic} has type {conn.msgtype}'
+            wanted = [c for c in reader.connections if c.topic in expected]
+            names = sorted({c.topic for c in wanted})
+            code = {c.id: names.index(c.topic) for c in wanted}
+            clock = names.index(topics.clock) if topics.clock in names else -1
+            items = list(reader.messages(connections=wanted))
+    except Exception as exc:  # rosbags' and the storage plugins' own errors
+        return f'rosbags: {type(exc).__name__}'
+    if message_count_problem(bag) is not None:
+        return 'message counts differ from metadata.yaml'
+    receive = np.fromiter((t for _, t, _ in items), dtype=np.int64, count=len(items)) * 1e-9
+    topic = np.fromiter((code[c.id] for c, _, _ in items), dtype=np.int64, count=len(items))
+    raws: list[bytes | None] = [None if code[c.id] == clock else raw for c, _, raw in items]
+    return RawBag(receive, topic, names, raws)
+
+
+def _select(raw: RawBag, topic: str) -> np.ndarray:
+    """Message indices of ``topic``."""
+    if topic not in raw.topics:
+        return np.zeros(0, dtype=np.int64)
+    return np.flatnonzero(raw.topic == raw.topics.index(topic))
+
+
+@dataclass
+class _Stream:
+    """Every message of one input stream of a finger.
+
+    Attributes:
+        index: Message index (in the bag's reading order) of each.
+        stamp: Header stamps (s).
+        ok: Whether the checks of the values accept each (the stamps are checked among
+            these).
+        values: Joints: (theta1, theta2, measured rate, effort); contacts: (x,).
+        frames: The frame id of each contact ([] for joints).
+    """
+
+    index: np.ndarray
+    stamp: np.ndarray
+    ok: np.ndarray
+    values: tuple[np.ndarray, ...]
+    frames: list[str]
+
+
+def _stamped(stamp: np.ndarray, receive: np.ndarray) -> np.ndarray:
+    """Header stamps, the bag time where a stamp is 0 (as the bag reader does)."""
+    return np.where(stamp > 0.0, stamp, receive)
+
+
+def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collector: Collector,
+                   progress: Callable[[int], None] | None = None) -> str | None:
+    """Replay a bag in columns into a fresh ``collector`` (see the module docstring).
+
+    Args:
+        bag: A rosbag2 directory.
+        topics: The topics to read.
+        supervisor: The supervisor, reset.
+        collector: A fresh per-message collector, filled as feeding the messages would.
+        progress: Called with the number of messages once they are read.
+
+    Returns:
+        None when done; else why the bag must be replayed message by message (the
+        collector and the supervisor must then be renewed by the caller).
+    """
+    raw = read_raw(bag, topics)
+    if isinstance(raw, str):
+        return raw
+    n = len(raw.receive)
+    if progress is not None:
+        progress(n)
+    jsel = _select(raw, topics.joint_states)
+    try:
+        joints = decode_joint_states([raw.raws[i] for i in jsel])  # type: ignore[misc]
+        contacts = {t: decode_point_stamped([raw.raws[i] for i in _select(raw, t)])  # type: ignore[misc]
+                    for pair in topics.contacts.values() for t in pair}
+    except Exception as exc:  # a message rosbags would refuse too: its error is the reader's
+        return f'a message cannot be decoded ({type(exc).__name__})'
+    for names, npos, nvel, neff in joints.layouts:
+        if npos != len(names) or nvel not in (0, len(names)) or neff not in (0, len(names)):
+            return 'a joint state with unequal arrays'
+    now = raw.receive
+    parts = []
+    for position, (name, sup) in enumerate(supervisor.fingers.items()):
+        streams = _streams(raw, topics, name, sup, joints, jsel, contacts, now)
+        if isinstance(streams, str):
+            return streams
+        parts.append((_finger(name, sup, streams, now, collector), position))
+    collector.messages = n
+    if n:
+        collector.first_s, collector.last_s = float(now[0]), float(now[-1])
+    collector._joint_names.update(joints.layouts[i][0] for i in np.unique(joints.layout))
+    ordered = sorted((index, position, k) for (found, position) in parts
+                     for k, (index, _) in enumerate(found))
+    rows = {position: found for found, position in parts}
+    collector.rows = [collector.row(rows[position][k][1]) for _, position, k in ordered]
+    return None
+
+
+def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, joints: Any,
+             jsel: np.ndarray, contacts: dict[str, Any], now: np.ndarray
+             ) -> tuple[_Stream, _Stream, _Stream, _Stream] | str:
+    """Return the finger's joint, proximal, distal and effort streams, or a refusal."""
+    s = sup.settings
+    has1, has2 = joints.named(s.proximal_joint), joints.named(s.distal_joint)
+    if (has1 != has2).any():
+        return f'a joint state names one joint of finger {name}'
+    rows = np.flatnonzero(has1)
+    index = jsel[rows]
+    stamp = _stamped(joints.stamp[rows], now[index])
+    theta1 = joints.column(s.proximal_joint, joints.position)[rows]
+    theta2 = joints.column(s.distal_joint, joints.position)[rows]
+    rate = joints.column(s.proximal_joint, joints.velocity)[rows]
+    eff = (joints.column(s.actuator_joint, joints.effort) if s.actuator_joint
+           else np.full(len(jsel), np.nan))
+    ok = joints_accepted(theta1, theta2, sup.model.theta2_range)
+    if not stamps_accepted(stamp[ok], now[index[ok]]).all():
+        return f'a joint state of finger {name} has a stamp refused'
+    jstream = _Stream(index, stamp, ok, (theta1, theta2, rate, eff[rows]), [])
+    # Efforts arrive with accepted finger joints, or alone in a message without them.
+    accepted = np.zeros(len(jsel), dtype=bool)
+    accepted[rows] = ok
+    usable = np.isfinite(eff) & (~has1 | accepted)
+    if s.actuator_joint:
+        usable &= joints.named(s.actuator_joint)
+    erows = np.flatnonzero(usable)
+    efforts = _Stream(jsel[erows], _stamped(joints.stamp[erows], now[jsel[erows]]),
+                      np.ones(len(erows), bool), (eff[erows],), [])
+    out = [jstream]
+    finger = sup.model.finger
+    for topic, which in zip(topics.contacts[name], ('proximal', 'distal'), strict=True):
+        sel = _select(raw, topic)
+        cols = contacts[topic]
+        expected = s.frame(which)
+        frames = {f: frame_accepted(f, expected) for f in set(cols.frame_id)}
+        frame_ok = np.array([frames[f] for f in cols.frame_id], dtype=bool)
+        cstamp = _stamped(cols.stamp, now[sel])
+        length = finger.l1 if which == 'proximal' else finger.l2
+        cok = contacts_accepted(cols.x, frame_ok, length)
+        if not stamps_accepted(cstamp[cok], now[sel[cok]]).all():
+            return f'a contact on {topic} has a stamp refused'
+        out.append(_Stream(sel, cstamp, cok, (cols.x,), cols.frame_id))
+    return out[0], out[1], out[2], efforts
+
+
+def _joint_samples(sup: FingerSupervisor, jstream: _Stream) -> list[JointSample]:
+    """The accepted joint samples as the finger keeps them, each with its rate."""
+    ok = jstream.ok
+    stamp = jstream.stamp[ok].tolist()
+    theta1, theta2, measured = (v[ok].tolist() for v in jstream.values[:3])
+    timeout = sup.monitor.joint_timeout
+    out: list[JointSample] = []
+    last = None
+    for st, t1, t2, m in zip(stamp, theta1, theta2, measured, strict=True):
+        last = JointSample(st, t1, t2, estimate_rate(last, st, t1, m, timeout))
+        out.append(last)
+    return out
+
+
+def _finger(name: str, sup: FingerSupervisor,
+            streams: tuple[_Stream, _Stream, _Stream, _Stream], now: np.ndarray,
+            collector: Collector) -> list[tuple[int, FingerReport]]:
+    """Replay one finger; return its reports with their message index."""
+    jstream, prox, dist, efforts = streams
+    scale = collector._scale[name]
+    for stream, which in ((prox, 'proximal'), (dist, 'distal')):
+        for x in stream.values[0].tolist():
+            scale.feed(which, x)
+    # The finger's messages in reading order, each of one stream.
+    index = np.concatenate([st.index for st in (jstream, prox, dist)])
+    kind = np.concatenate([np.full(len(st.index), k)
+                           for k, st in ((_JOINT, jstream), (_PROXIMAL, prox), (_DISTAL, dist))])
+    ok = np.concatenate([st.ok for st in (jstream, prox, dist)])
+    order = np.argsort(index, kind='stable')
+    index, kind, ok = index[order], kind[order], ok[order]
+    counts = [np.cumsum((kind == k) & ok) for k in (_JOINT, _PROXIMAL, _DISTAL)]
+    t_now = now[index]
+    accepted = [st.stamp[st.ok] for st in (jstream, prox, dist)]
+    stale = ok & stale_columns(sup.monitor, accepted[0], *counts, t_now)
+    fresh = np.flatnonzero(ok & ~stale)
+    t, kj, kp, kd = join_columns(
+        (accepted[0], accepted[1], accepted[2]), (counts[0][fresh], counts[1][fresh],
+                                                  counts[2][fresh]),
+        (prox.values[0][prox.ok], dist.values[0][dist.ok]), sup.monitor)
+    ke = np.searchsorted(efforts.index, index[fresh], 'right') - 1
+    joined = (kj != MISSING_SAMPLE) & (kp != MISSING_SAMPLE) & (kd != MISSING_SAMPLE)
+    # An instant whose joined samples, effort and time are the last joined one's cannot be
+    # new; every other one goes to the finger's supervisor, whose memo decides.
+    keys = np.stack([kj, kp, kd, ke]).T[joined]
+    tj = t[joined]
+    same = np.zeros(len(keys), dtype=bool)
+    same[1:] = (keys[1:] == keys[:-1]).all(axis=1) & (tj[1:] == tj[:-1])
+    calls = np.zeros(len(index), dtype=np.int8)
+    calls[~ok] = _REFUSED
+    calls[stale] = _STALE
+    calls[fresh[np.flatnonzero(joined)[~same]]] = _JOINED
+    return _Decider(sup, streams, index, kind, order, t_now, counts,
+                    (t, kj, kp, kd, ke), fresh).run(calls, collector, name)
+
+
+#: What the finger's supervisor is asked at a message: nothing, a refused sample, a STALE
+#: report, a joined instant.
+_REFUSED, _STALE, _JOINED = 1, 2, 3
+
+
+class _Decider:
+    """Hand a finger's messages that may change its report to its supervisor, in order."""
+
+    def __init__(self, sup: FingerSupervisor,
+                 streams: tuple[_Stream, _Stream, _Stream, _Stream], index: np.ndarray,
+                 kind: np.ndarray, order: np.ndarray, t_now: np.ndarray,
+                 counts: list[np.ndarray], picks: tuple[np.ndarray, ...],
+                 fresh: np.ndarray) -> None:
+        jstream, prox, dist, efforts = streams
+        self.sup = sup
+        self.index, self.kind = index.tolist(), kind.tolist()
+        self.t_now = t_now.tolist()
+        # Position of each message in its own stream.
+        sizes = [len(st.index) for st in (jstream, prox, dist)]
+        within = np.concatenate([np.arange(k) for k in sizes])[order]
+        self.within = within.tolist()
+        self.streams = (jstream, prox, dist)
+        self.counts = [c.tolist() for c in counts]
+        self.jsamples = _joint_samples(sup, jstream)
+        self.px, self.dx = prox.values[0][prox.ok].tolist(), dist.values[0][dist.ok].tolist()
+        self.pstamp = prox.stamp[prox.ok].tolist()
+        self.dstamp = dist.stamp[dist.ok].tolist()
+        self.effort = list(zip(efforts.stamp.tolist(), efforts.values[0].tolist(), strict=True))
+        self.picks = [a.tolist() for a in picks]
+        position = np.full(len(index), -1, dtype=np.int64)
+        position[fresh] = np.arange(len(fresh))
+        self.position = position.tolist()
+        self.distal_x = dist.values[0].tolist()
+        self.distal_receive = t_now[kind == _DISTAL].tolist()
+        self.distal_upto = np.cumsum(kind == _DISTAL).tolist()
+
+    def run(self, calls: np.ndarray, collector: Collector, name: str
+            ) -> list[tuple[int, FingerReport]]:
+        """Return the reports with their message index; feed the loss watch on the way."""
+        out: list[tuple[int, FingerReport]] = []
+        watch = collector._watch[name]
+        fed = 0
+        what = calls.tolist()
+        for e in np.flatnonzero(calls).tolist():
+            # The loss watch sees every distal contact up to this message, as in the feed.
+            upto = self.distal_upto[e]
+            while fed < upto:
+                watch.feed(self.distal_receive[fed], self.distal_x[fed])
+                fed += 1
+            report = (self._refused(e) if what[e] == _REFUSED else
+                      self._stale(e) if what[e] == _STALE else self._joined(e))
+            if report is not None:
+                collector.note_finger(name, report)
+                out.append((self.index[e], report))
+        while fed < len(self.distal_x):
+            watch.feed(self.distal_receive[fed], self.distal_x[fed])
+            fed += 1
+        return out
+
+    def _refused(self, e: int) -> None:
+        """Give the finger a sample its checks refuse: it counts the problem."""
+        sup, k, st = self.sup, self.within[e], self.streams[self.kind[e]]
+        now_s = self.t_now[e]
+        if self.kind[e] == _JOINT:
+            t1, t2, rate, eff = (float(v[k]) for v in st.values)
+            problems = sup.on_joints(float(st.stamp[k]), t1, t2, rate, eff, now_s)
+        else:
+            which = 'proximal' if self.kind[e] == _PROXIMAL else 'distal'
+            problems = sup.on_contact(which, float(st.stamp[k]), float(st.values[0][k]),
+                                      st.frames[k], now_s)
+        assert problems, 'a sample the column checks refuse is accepted'
+
+    def _stale(self, e: int) -> FingerReport:
+        sup, now_s = self.sup, self.t_now[e]
+        cj = self.counts[0][e]
+        newest = [self.jsamples[cj - 1]] if cj else []
+        reason = stale_reason(sup.settings, sup.monitor, newest,
+                              [None] * (self.counts[1][e] > 0),  # type: ignore[list-item]
+                              [None] * (self.counts[2][e] > 0),  # type: ignore[list-item]
+                              now_s)
+        assert reason is not None, 'an instant the column join finds STALE is not'
+        return sup.stale_instant(now_s, reason, newest[0] if newest else None)
+
+    def _joined(self, e: int) -> FingerReport | None:
+        i = self.position[e]
+        t, kj, kp, kd, ke = (p[i] for p in self.picks)
+        return self.sup.joined_instant(
+            self.t_now[e], (t, self.jsamples[kj],
+                            ContactSample(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
+                            ContactSample(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
+            self.effort[ke] if ke >= 0 else None)
