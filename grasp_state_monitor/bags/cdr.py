@@ -73,8 +73,12 @@ class JointColumns:
     effort: np.ndarray
 
     def column(self, joint: str, values: np.ndarray) -> np.ndarray:
-        """Return the values (one of the three matrices) of ``joint``; NaN where it is absent."""
-        where = np.array([names.index(joint) if joint in names else -1
+        """Return the values (one of the three matrices) of ``joint``; NaN where it is absent.
+
+        A name given twice in a message counts by its last entry (as the supervisor routes
+        a JointState, by a mapping of the names).
+        """
+        where = np.array([{n: i for i, n in enumerate(names)}.get(joint, -1)
                           for names, *_ in self.layouts] or [-1], dtype=np.int64)
         index = where[self.layout] if len(self.layout) else np.zeros(0, np.int64)
         out = np.full(len(index), _NAN)
@@ -99,6 +103,7 @@ class _Cursor:
     __slots__ = ('data', 'end', 'pos')
 
     def __init__(self, data: bytes) -> None:
+        data = bytes(data)
         if len(data) < 4 or data[0] != 0 or data[1] not in (0, 1):
             raise BagError(f'not a CDR message (encapsulation header {data[:4].hex()})')
         self.data = data

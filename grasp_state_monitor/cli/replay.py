@@ -84,6 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('-p', '--param', action='append', default=[], metavar='NAME=VALUE',
                    help='override a node parameter, e.g. -p plane.k2_steps=100 (YAML value)')
     p.add_argument('--no-report', action='store_true', help='do not draw report.png')
+    p.add_argument('--per-message', action='store_true',
+                   help='feed the bag to the supervisor message by message, as the node is '
+                        'fed (the default analyses it in columns; both give the same files)')
     p.add_argument('--no-progress', action='store_true', help='never show a progress bar')
     return p
 
@@ -174,9 +177,9 @@ def _run(opts: argparse.Namespace, tasks: list[Task], done: Callable[[dict[str, 
     """Run the bag tasks in this process, in a local pool or on the Dask cluster."""
     if not opts.scheduler and (opts.jobs == 1 or len(tasks) == 1):
         bar = progress_bar(show and len(tasks) > 1, len(tasks), 'bags', 'bag')
-        for bag, out, config_path, params, topics, report in tasks:
+        for bag, out, config_path, params, topics, report, method in tasks:
             done(process_bag(bag, out, config_path, params, topics, report=report,
-                             progress=show and len(tasks) == 1))
+                             progress=show and len(tasks) == 1, method=method))
             if bar is not None:
                 bar.update(1)
         if bar is not None:
@@ -239,8 +242,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
     outs = [os.path.join(opts.out, n) for n in bag_output_names(opts.bags)]
-    tasks: list[Task] = [(bag, out, opts.config, params, topics_override, not opts.no_report)
-                         for bag, out in zip(opts.bags, outs, strict=True)]
+    method = 'messages' if opts.per_message else 'batch'
+    tasks: list[Task] = [(bag, out, opts.config, params, topics_override, not opts.no_report,
+                          method) for bag, out in zip(opts.bags, outs, strict=True)]
     results: dict[str, dict[str, Any]] = {}
 
     def done(result: dict[str, Any]) -> None:

@@ -146,7 +146,8 @@ def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
             names = sorted({c.topic for c in wanted})
             code = {c.id: names.index(c.topic) for c in wanted}
             clock = names.index(topics.clock) if topics.clock in names else -1
-            items = list(reader.messages(connections=wanted))
+            # One bag: the bag's own reader yields AnyReader's order, without its merge.
+            items = list(reader.readers[0].messages(connections=wanted))
     except Exception as exc:  # rosbags' and the storage plugins' own errors
         return f'rosbags: {type(exc).__name__}'
     if message_count_problem(bag) is not None:

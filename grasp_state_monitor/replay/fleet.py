@@ -51,8 +51,9 @@ FLEET_COLUMNS = ('bag', 'finger', 'predicted_outcome', 'first_warning_s', 'conta
                  'lead_time_s', *(f'{level.lower()}_reports' for level in LEVELS), 'messages',
                  'error')
 
-#: A bag task: ``(bag, out_dir, config_path, params, topics_override, report)``.
-Task = tuple[str, str, str, dict[str, Any], dict[str, Any], bool]
+#: A bag task: ``(bag, out_dir, config_path, params, topics_override, report, method)``
+#: (``method`` as :func:`~grasp_state_monitor.replay.bag_replay.replay_bag` takes it).
+Task = tuple[str, str, str, dict[str, Any], dict[str, Any], bool, str]
 
 
 def _message_total(bag: str) -> int | None:
@@ -81,7 +82,7 @@ def progress_bar(enabled: bool, total: int | None, desc: str, unit: str) -> Any:
 
 def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
                 topics_override: dict[str, Any], *, report: bool = True,
-                progress: bool = False) -> dict[str, Any]:
+                progress: bool = False, method: str = 'batch') -> dict[str, Any]:
     """Replay one bag and write its three files into ``out_dir``; return a short result.
 
     Runs in the task's process (a local worker with ``--jobs``, a Dask worker with
@@ -106,7 +107,7 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
                        os.path.basename(os.path.normpath(bag)), 'msg')
     try:
         result = replay_bag(bag, config, topics, supervisor=supervisor,
-                            config_path=config_path, progress=_ticker(bar))
+                            config_path=config_path, progress=_ticker(bar), method=method)
     finally:
         if bar is not None:
             bar.close()
@@ -165,8 +166,8 @@ def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dic
 
 
 def analyse_bag_files(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
-                      topics_override: dict[str, Any], report: bool = True
-                      ) -> tuple[dict[str, Any], dict[str, bytes]]:
+                      topics_override: dict[str, Any], report: bool = True,
+                      method: str = 'batch') -> tuple[dict[str, Any], dict[str, bytes]]:
     """Analyse one bag where the task runs; return its result and the bytes of its files.
 
     The files are drawn into a scratch directory and read back, so the task needs no
@@ -179,7 +180,7 @@ def analyse_bag_files(bag: str, out_dir: str, config_path: str, params: dict[str
     """
     with tempfile.TemporaryDirectory(prefix='grasp-state-replay-') as scratch:
         result = process_bag(bag, scratch, config_path, params, topics_override,
-                             report=report)
+                             report=report, method=method)
         files = {name: (Path(scratch) / name).read_bytes() for name in BAG_FILES
                  if (Path(scratch) / name).is_file()}
     result['out'] = out_dir
