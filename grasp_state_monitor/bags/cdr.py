@@ -27,9 +27,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 import struct
 
-import numpy as np
-
 from grasp_state_monitor.bags.reader import BagError
+import numpy as np
 
 __all__ = ['ContactColumns', 'JointColumns', 'decode_joint_states', 'decode_point_stamped']
 
@@ -189,7 +188,7 @@ def _groups(raws: Sequence[bytes]) -> list[tuple[np.ndarray, np.ndarray]]:
     out = []
     for length in np.unique(lengths):
         rows = np.flatnonzero(lengths == length)
-        buf = b''.join([raws[i] for i in rows])
+        buf = b''.join([raws[i] for i in rows.tolist()])
         out.append((rows, np.frombuffer(buf, dtype=np.uint8).reshape(len(rows), int(length))))
     return out
 
@@ -226,7 +225,7 @@ def decode_point_stamped(raws: Sequence[bytes]) -> ContactColumns:
     x = np.empty(n)
     frames: list[str] = [''] * n
     for rows, matrix in _groups(raws):
-        stamp0, _, frame0, offset = _point_one(bytes(matrix[0]))
+        _, _, frame0, offset = _point_one(bytes(matrix[0]))
         endian = '<' if matrix[0, 1] == 1 else '>'
         same = _same_layout(matrix, [(4, 12), (offset, offset + 24)])
         good = rows[same]

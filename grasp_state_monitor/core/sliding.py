@@ -446,6 +446,7 @@ class TrajectoryMemo:
         family = self.family
         # theta2 = -0.0 and 0.0 are one key of a dict but may march differently: not cached.
         cache = self._cache if theta2 != 0.0 else None
+        seen: list[Any] | None = None
         if cache is None:
             begin = slide.start(family, k2, theta2)
         else:
@@ -467,7 +468,7 @@ class TrajectoryMemo:
             return March(m.event, m.final_k2, m.final_theta2, abs(memo[3] - beta0),
                          m.beta_direction, m.theta2_direction)
         self.marched += 1
-        if cache is None:
+        if seen is None:
             m, beta_end = slide.march(family, k2, theta2, begin, self.samples)
         else:
             if seen[1] is None:

@@ -52,8 +52,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-import numpy as np
-
 from grasp_state_monitor.bags.cdr import decode_joint_states, decode_point_stamped
 from grasp_state_monitor.bags.integrity import message_count_problem, storage_crc_problems
 from grasp_state_monitor.bags.reader import TopicMap
@@ -75,6 +73,7 @@ from grasp_state_monitor.supervision.join import (
 )
 from grasp_state_monitor.supervision.report import FingerReport
 from grasp_state_monitor.supervision.supervisor import Supervisor
+import numpy as np
 
 __all__ = ['Collector', 'RawBag', 'read_raw', 'replay_columns']
 
@@ -153,13 +152,20 @@ def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
     if message_count_problem(bag) is not None:
         return 'message counts differ from metadata.yaml'
     receive = np.fromiter((t for _, t, _ in items), dtype=np.int64, count=len(items)) * 1e-9
-    topic = np.fromiter((code[c.id] for c, _, _ in items), dtype=np.int64, count=len(items))
+    topic_of = np.fromiter((code[c.id] for c, _, _ in items), dtype=np.int64,
+                           count=len(items))
     raws: list[bytes | None] = [None if code[c.id] == clock else raw for c, _, raw in items]
-    return RawBag(receive, topic, names, raws)
+    return RawBag(receive, topic_of, names, raws)
+
+
+def _raws(raw: RawBag, index: np.ndarray) -> list[bytes]:
+    """Return the raw CDR of the messages at ``index`` (none of them /clock)."""
+    out = [raw.raws[i] for i in index.tolist()]
+    return [b for b in out if b is not None]
 
 
 def _select(raw: RawBag, topic: str) -> np.ndarray:
-    """Message indices of ``topic``."""
+    """Return the message indices of ``topic``."""
     if topic not in raw.topics:
         return np.zeros(0, dtype=np.int64)
     return np.flatnonzero(raw.topic == raw.topics.index(topic))
@@ -213,8 +219,8 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
         progress(n)
     jsel = _select(raw, topics.joint_states)
     try:
-        joints = decode_joint_states([raw.raws[i] for i in jsel])  # type: ignore[misc]
-        contacts = {t: decode_point_stamped([raw.raws[i] for i in _select(raw, t)])  # type: ignore[misc]
+        joints = decode_joint_states(_raws(raw, jsel))
+        contacts = {t: decode_point_stamped(_raws(raw, _select(raw, t)))
                     for pair in topics.contacts.values() for t in pair}
     except Exception as exc:  # a message rosbags would refuse too: its error is the reader's
         return f'a message cannot be decoded ({type(exc).__name__})'
@@ -286,7 +292,7 @@ def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, jo
 
 
 def _joint_samples(sup: FingerSupervisor, jstream: _Stream) -> list[JointSample]:
-    """The accepted joint samples as the finger keeps them, each with its rate."""
+    """Return the accepted joint samples as the finger keeps them, each with its rate."""
     ok = jstream.ok
     stamp = jstream.stamp[ok].tolist()
     theta1, theta2, measured = (v[ok].tolist() for v in jstream.values[:3])
@@ -318,7 +324,7 @@ def _finger(name: str, sup: FingerSupervisor,
     counts = [np.cumsum((kind == k) & ok) for k in (_JOINT, _PROXIMAL, _DISTAL)]
     t_now = now[index]
     accepted = [st.stamp[st.ok] for st in (jstream, prox, dist)]
-    stale = ok & stale_columns(sup.monitor, accepted[0], *counts, t_now)
+    stale = ok & stale_columns(sup.monitor, accepted[0], counts[0], counts[1], counts[2], t_now)
     fresh = np.flatnonzero(ok & ~stale)
     t, kj, kp, kd = join_columns(
         (accepted[0], accepted[1], accepted[2]), (counts[0][fresh], counts[1][fresh],
@@ -389,8 +395,10 @@ class _Decider:
             while fed < upto:
                 watch.feed(self.distal_receive[fed], self.distal_x[fed])
                 fed += 1
-            report = (self._refused(e) if what[e] == _REFUSED else
-                      self._stale(e) if what[e] == _STALE else self._joined(e))
+            if what[e] == _REFUSED:
+                self._refused(e)
+                continue
+            report = self._stale(e) if what[e] == _STALE else self._joined(e)
             if report is not None:
                 collector.note_finger(name, report)
                 out.append((self.index[e], report))

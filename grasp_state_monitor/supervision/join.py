@@ -23,9 +23,8 @@ from dataclasses import dataclass
 import math
 from typing import TypeVar
 
-import numpy as np
-
 from grasp_state_monitor.supervision.settings import FingerSettings, MonitorSettings
+import numpy as np
 
 __all__ = ['HISTORY', 'MISSING_SAMPLE', 'NO_SAMPLE', 'ContactSample', 'Joined', 'JointSample',
            'at', 'history_span', 'join', 'join_columns', 'retained_start', 'stale_columns',

@@ -20,8 +20,13 @@ import shutil
 from grasp_state_monitor.bags import write_bag
 from grasp_state_monitor.bags.cdr import decode_joint_states, decode_point_stamped
 from grasp_state_monitor.bags.reader import JOINT_STATE, POINT_STAMPED
-from grasp_state_monitor.bags.writer import clock, jazzy_typestore, joint_state, point_stamped
-from grasp_state_monitor.bags.writer import write_messages
+from grasp_state_monitor.bags.writer import (
+    clock,
+    jazzy_typestore,
+    joint_state,
+    point_stamped,
+    write_messages,
+)
 from grasp_state_monitor.replay.bag_replay import load_config, replay_bag, topic_map
 from grasp_state_monitor.sim import CATALOGUE, simulate
 from grasp_state_monitor.supervision.checks import (
@@ -97,7 +102,7 @@ FINGERS = ('index', 'thumb')
 
 
 def random_config(path, cache, rng, two_fingers):
-    """A parameter file of one or two catalogue fingers, with an actuator joint."""
+    """Write a parameter file of one or two catalogue fingers, with an actuator joint."""
     scenarios = [CATALOGUE[s] for s in rng.sample(sorted(CATALOGUE), 2)]
     names = FINGERS if two_fingers else FINGERS[:1]
     ros = {'fingers': list(names), 'plane': {'k2_steps': 60, 'theta2_steps': 60,
@@ -297,8 +302,8 @@ def assert_decoded_like_rosbags(messages):
 
 
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
-def test_decoder_gives_rosbags_values_on_every_message_of_the_test_bags(tmp_path_factory,
-                                                                       tmp_path, storage):
+def test_decoder_gives_rosbags_values_on_every_message_of_the_test_bags(
+        tmp_path_factory, tmp_path, storage):
     total = [0, 0]
     for name, item in sorted(catalogue(tmp_path_factory).items())[::3]:
         bag = item['bag']
