@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 import math
+from typing import Any
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
@@ -198,6 +199,11 @@ class LivePredictor:
         self.finger = finger
         self.shape = shape
         self.cache = cache
+        # With the cache: (state, torque, kept marches before) -> (answer, kept marches after).
+        # An answer is a pure function of the state, the torque and the kept marches, so a
+        # state seen again with the same kept marches gets the same answer without work.
+        self._answers: dict[tuple[Any, ...], tuple[Prediction, tuple[Any, ...]]] | None = (
+            {} if cache else None)
         self._memos: tuple[TrajectoryMemo, ...]
         if shape.kind == 'line':
             point = ContactFamily(finger.l1)
@@ -244,6 +250,22 @@ class LivePredictor:
         Raises:
             ValueError: if there is no distal contact, or a value is out of range.
         """
+        answers = self._answers
+        if answers is None or theta2 == 0.0:   # 0.0 and -0.0: one key, maybe two answers
+            return self._predict_grasp(k1, k2, theta2, torque)
+        memos = self._memos
+        key = (k1, k2, theta2, torque, *(m.state_key() for m in memos))
+        known = answers.get(key)
+        if known is not None:
+            for m, state in zip(memos, known[1], strict=True):
+                m.restore(state)
+            return known[0]
+        out = self._predict_grasp(k1, k2, theta2, torque)
+        answers[key] = (out, tuple(m.state() for m in memos))
+        return out
+
+    def _predict_grasp(self, k1: float | None, k2: float | None, theta2: float,
+                       torque: float | None) -> Prediction:
         held = _two_contact(self.finger, k1, k2, theta2, torque)
         if held is not None:
             return held

@@ -436,6 +436,20 @@ class TrajectoryMemo:
         """Forget the last march."""
         self._memo = None
 
+    def state(self) -> tuple[Any, ...]:
+        """Return what the answers depend on besides the state asked: slide and kept march."""
+        return self._slide, self._memo
+
+    def state_key(self) -> tuple[Any, ...]:
+        """Return :meth:`state` as a key: equal keys, equal answers (the cache's marches)."""
+        slide, memo = self._slide, self._memo
+        return (None if slide is None else slide.ta,
+                None if memo is None else (*memo[:4], id(memo[4])))
+
+    def restore(self, state: tuple[Any, ...]) -> None:
+        """Return to a :meth:`state` (of this memo)."""
+        self._slide, self._memo = state
+
     def march(self, k2: float, theta2: float, torque: float | None = None) -> March:
         """Return what :func:`march_state` returns for this state (see the class docstring)."""
         ta = self._finger.actuator.torque if torque is None else float(torque)

@@ -62,6 +62,7 @@ from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
     FingerReport,
     JointStateRecord,
+    Level,
     Supervisor,
 )
 
@@ -86,6 +87,8 @@ __all__ = [
 ]
 
 
+#: Name of each level (a dictionary look-up costs less than an enum's ``name``, per report).
+_LEVEL_NAME = {level: level.name for level in Level}
 #: At most this many events per finger are kept in the summary (the count says how many).
 MAX_EVENTS = 2000
 
@@ -223,7 +226,7 @@ class BagReplay:
             if len(s.events) < MAX_EVENTS:
                 s.events.append({'stamp_s': r.now_s, 'level': r.level.name,
                                  'outcome': r.outcome, 'message': r.message})
-        self._outcomes[name].report(r.now_s, r.level.name, r.outcome, r.message,
+        self._outcomes[name].report(r.now_s, _LEVEL_NAME[r.level], r.outcome, r.message,
                                     self._watch[name].loss_s)
         self._last[name] = r
 

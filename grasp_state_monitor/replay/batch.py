@@ -291,6 +291,20 @@ def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, jo
     return out[0], out[1], out[2], efforts
 
 
+def _contact(stamp_s: float, x: float) -> ContactSample:
+    """Return ``ContactSample(stamp_s, x)``, without the frozen dataclass's __init__ (faster)."""
+    sample = object.__new__(ContactSample)
+    sample.__dict__.update(stamp_s=stamp_s, x=x)
+    return sample
+
+
+def _joint(stamp_s: float, theta1: float, theta2: float, rate: float | None) -> JointSample:
+    """Return ``JointSample(stamp_s, theta1, theta2, rate)``, as :func:`_contact` does."""
+    sample = object.__new__(JointSample)
+    sample.__dict__.update(stamp_s=stamp_s, theta1=theta1, theta2=theta2, rate=rate)
+    return sample
+
+
 def _joint_samples(sup: FingerSupervisor, jstream: _Stream) -> list[JointSample]:
     """Return the accepted joint samples as the finger keeps them, each with its rate."""
     ok = jstream.ok
@@ -300,7 +314,7 @@ def _joint_samples(sup: FingerSupervisor, jstream: _Stream) -> list[JointSample]
     out: list[JointSample] = []
     last = None
     for st, t1, t2, m in zip(stamp, theta1, theta2, measured, strict=True):
-        last = JointSample(st, t1, t2, estimate_rate(last, st, t1, m, timeout))
+        last = _joint(st, t1, t2, estimate_rate(last, st, t1, m, timeout))
         out.append(last)
     return out
 
@@ -436,6 +450,6 @@ class _Decider:
         t, kj, kp, kd, ke = (p[i] for p in self.picks)
         return self.sup.joined_instant(
             self.t_now[e], (t, self.jsamples[kj],
-                            ContactSample(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
-                            ContactSample(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
+                            _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
+                            _contact(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
             self.effort[ke] if ke >= 0 else None)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from operator import attrgetter
 from typing import Any
 
+from grasp_state_monitor.supervision.level import Level
 from grasp_state_monitor.supervision.report import FingerReport, Status
 
 __all__ = [
@@ -162,7 +163,7 @@ def _key_text(field: ReportField) -> Callable[[Any], str]:
 
 
 #: How each form reads a field of each kind from a report ``r`` (other kinds: ``r.<attr>``).
-_ROW_EXPR = {FLAG: 'int(r.{})', LEVEL: 'r.{}.name'}
+_ROW_EXPR = {FLAG: 'int(r.{})', LEVEL: '_LEVEL_NAME[r.{}]'}
 _STATE_EXPR = {FLAG: 'float(r.{})', CODE: 'float(r.{})'}
 
 
@@ -180,7 +181,7 @@ def _compile(name: str, doc: str, fields: Sequence[ReportField], exprs: Mapping[
             raise ValueError(f'report fields: {f.attr!r} is not an attribute name')
         parts.append(exprs.get(f.kind, 'r.{}').format(f.attr))
     source = f'def {name}(r):\n    return {brackets[0]}{", ".join(parts)},{brackets[1]}\n'
-    namespace: dict[str, Any] = {}
+    namespace: dict[str, Any] = {'_LEVEL_NAME': {level: level.name for level in Level}}
     exec(compile(source, f'<report fields: {name}>', 'exec'), namespace)
     function: Callable[[FingerReport], Any] = namespace[name]
     function.__doc__ = doc
