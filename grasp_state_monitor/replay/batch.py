@@ -205,7 +205,8 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
         topics: The topics to read.
         supervisor: The supervisor, reset.
         collector: A fresh per-message collector, filled as feeding the messages would.
-        progress: Called with the number of messages once they are read.
+        progress: Called with the number of messages analysed so far, now and then, and
+            with the total at the end.
 
     Returns:
         None when done; else why the bag must be replayed message by message (the
@@ -215,8 +216,6 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
     if isinstance(raw, str):
         return raw
     n = len(raw.receive)
-    if progress is not None:
-        progress(n)
     jsel = _select(raw, topics.joint_states)
     try:
         joints = decode_joint_states(_raws(raw, jsel))
@@ -229,11 +228,19 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
             return 'a joint state with unequal arrays'
     now = raw.receive
     parts = []
+    every = len(supervisor.fingers)
     for position, (name, sup) in enumerate(supervisor.fingers.items()):
         streams = _streams(raw, topics, name, sup, joints, jsel, contacts, now)
         if isinstance(streams, str):
             return streams
-        parts.append((_finger(name, sup, streams, now, collector), position))
+
+        def tick(index: int, position: int = position) -> None:
+            if progress is not None:   # messages analysed, counted over the fingers
+                progress((position * n + index) // every)
+
+        parts.append((_finger(name, sup, streams, now, collector, tick), position))
+    if progress is not None:
+        progress(n)
     collector.messages = n
     if n:
         collector.first_s, collector.last_s = float(now[0]), float(now[-1])
@@ -321,7 +328,8 @@ def _joint_samples(sup: FingerSupervisor, jstream: _Stream) -> list[JointSample]
 
 def _finger(name: str, sup: FingerSupervisor,
             streams: tuple[_Stream, _Stream, _Stream, _Stream], now: np.ndarray,
-            collector: Collector) -> list[tuple[int, FingerReport]]:
+            collector: Collector, tick: Callable[[int], None]
+            ) -> list[tuple[int, FingerReport]]:
     """Replay one finger; return its reports with their message index."""
     jstream, prox, dist, efforts = streams
     scale = collector._scale[name]
@@ -357,12 +365,14 @@ def _finger(name: str, sup: FingerSupervisor,
     calls[stale] = _STALE
     calls[fresh[np.flatnonzero(joined)[~same]]] = _JOINED
     return _Decider(sup, streams, index, kind, order, t_now, counts,
-                    (t, kj, kp, kd, ke), fresh).run(calls, collector, name)
+                    (t, kj, kp, kd, ke), fresh).run(calls, collector, name, tick)
 
 
 #: What the finger's supervisor is asked at a message: nothing, a refused sample, a STALE
 #: report, a joined instant.
 _REFUSED, _STALE, _JOINED = 1, 2, 3
+#: Instants between two progress calls.
+_TICK = 512
 
 
 class _Decider:
@@ -396,14 +406,19 @@ class _Decider:
         self.distal_receive = t_now[kind == _DISTAL].tolist()
         self.distal_upto = np.cumsum(kind == _DISTAL).tolist()
 
-    def run(self, calls: np.ndarray, collector: Collector, name: str
-            ) -> list[tuple[int, FingerReport]]:
-        """Return the reports with their message index; feed the loss watch on the way."""
+    def run(self, calls: np.ndarray, collector: Collector, name: str,
+            tick: Callable[[int], None]) -> list[tuple[int, FingerReport]]:
+        """Return the reports with their message index; feed the loss watch on the way.
+
+        ``tick`` is called with the message index reached, every :data:`_TICK` instants.
+        """
         out: list[tuple[int, FingerReport]] = []
         watch = collector._watch[name]
         fed = 0
         what = calls.tolist()
-        for e in np.flatnonzero(calls).tolist():
+        for count, e in enumerate(np.flatnonzero(calls).tolist()):
+            if count % _TICK == 0:
+                tick(self.index[e])
             # The loss watch sees every distal contact up to this message, as in the feed.
             upto = self.distal_upto[e]
             while fed < upto:
