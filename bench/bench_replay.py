@@ -80,10 +80,10 @@ def _distinct_states(samples: object) -> object:
         return a + rng.normal(0.0, scale, a.shape)
 
     l2 = 1.0   # set 1
-    return dataclasses.replace(
-        samples, theta1=noisy(samples.theta1, 1e-4), theta2=noisy(samples.theta2, 1e-4),
-        k1=np.clip(noisy(samples.k1, 1e-4), 0.0, l2), k2=np.clip(noisy(samples.k2, 1e-4),
-                                                                0.0, l2))
+    k1 = np.clip(noisy(samples.k1, 1e-4), 0.0, l2)
+    k2 = np.clip(noisy(samples.k2, 1e-4), 0.0, l2)
+    return dataclasses.replace(samples, theta1=noisy(samples.theta1, 1e-4),
+                               theta2=noisy(samples.theta2, 1e-4), k1=k1, k2=k2)
 
 
 def _rosbags_read(bag: Path, topics: set[str] | None = None) -> tuple[int, float]:

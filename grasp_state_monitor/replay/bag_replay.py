@@ -9,6 +9,12 @@ parameter file with :mod:`~grasp_state_monitor.supervision.parameters`, as the n
 There is no second implementation of the grasp analysis here: this module only collects what
 the supervisor reports.
 
+:func:`replay_bag` does this message by message with ``method='messages'``; by default
+(``method='batch'``) it has :mod:`~grasp_state_monitor.replay.batch` analyse the bag as a
+whole, in columns, which hands the same instants to the same finger supervisors and fills
+the same :class:`BagReplay` (same timeline, same summary), and falls back on the messages for
+a bag it does not take.
+
 Per bag it produces:
 
 * the timeline: one row per finger report (:data:`TIMELINE_COLUMNS`);
