@@ -202,7 +202,8 @@ class LivePredictor:
         # With the cache: (state, torque, kept marches before) -> (answer, kept marches after).
         # An answer is a pure function of the state, the torque and the kept marches, so a
         # state seen again with the same kept marches gets the same answer without work.
-        self._answers: dict[tuple[Any, ...], tuple[Prediction, tuple[Any, ...]]] | None = (
+        self._answers: dict[tuple[Any, ...],
+                            tuple[Prediction, tuple[Any, ...], tuple[Any, ...]]] | None = (
             {} if cache else None)
         self._memos: tuple[TrajectoryMemo, ...]
         if shape.kind == 'line':
@@ -254,14 +255,16 @@ class LivePredictor:
         if answers is None or theta2 == 0.0:   # 0.0 and -0.0: one key, maybe two answers
             return self._predict_grasp(k1, k2, theta2, torque)
         memos = self._memos
-        key = (k1, k2, theta2, torque, *(m.state_key() for m in memos))
+        key = (k1, k2, theta2, torque, memos[0].state_key(),
+               memos[1].state_key() if len(memos) > 1 else None)
         known = answers.get(key)
         if known is not None:
             for m, state in zip(memos, known[1], strict=True):
                 m.restore(state)
             return known[0]
+        before = tuple(m.state() for m in memos)   # kept: the key names it by identity
         out = self._predict_grasp(k1, k2, theta2, torque)
-        answers[key] = (out, tuple(m.state() for m in memos))
+        answers[key] = (out, tuple(m.state() for m in memos), before)
         return out
 
     def _predict_grasp(self, k1: float | None, k2: float | None, theta2: float,

@@ -441,10 +441,13 @@ class TrajectoryMemo:
         return self._slide, self._memo
 
     def state_key(self) -> tuple[Any, ...]:
-        """Return :meth:`state` as a key: equal keys, equal answers (the cache's marches)."""
-        slide, memo = self._slide, self._memo
-        return (None if slide is None else slide.ta,
-                None if memo is None else (*memo[:4], id(memo[4])))
+        """Return :meth:`state` as a key: equal keys, equal answers.
+
+        The kept march counts by identity: a cache of answers keeps every state it saw
+        alive, so an identity is never reused for another march while it is a key.
+        """
+        slide = self._slide
+        return None if slide is None else slide.ta, id(self._memo)
 
     def restore(self, state: tuple[Any, ...]) -> None:
         """Return to a :meth:`state` (of this memo)."""
