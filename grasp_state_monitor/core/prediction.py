@@ -33,7 +33,7 @@ from grasp_state_monitor.core.sliding import (
 from grasp_state_monitor.core.statics import contact_forces_at
 import numpy as np
 
-__all__ = ['LivePredictor', 'Prediction', 'event_outcome', 'predict', 'predict_grasp']
+__all__ = ['KEPT_STATES', 'LivePredictor', 'Prediction', 'event_outcome', 'predict', 'predict_grasp']
 
 
 @dataclass(frozen=True)
@@ -177,6 +177,11 @@ def predict_grasp(finger: Finger, shape: ContactShape, k1: float | None, k2: flo
     return predict(finger, shape, k2, theta2, torque)
 
 
+#: Most states whose answers a :class:`LivePredictor` with ``cache`` keeps (then it starts
+#: afresh): about 100 MB at most, whatever the length of the bag.
+KEPT_STATES = 1 << 18
+
+
 class LivePredictor:
     """:func:`predict_grasp` for the successive states of one live finger.
 
@@ -262,6 +267,8 @@ class LivePredictor:
             for m, state in zip(memos, known[1], strict=True):
                 m.restore(state)
             return known[0]
+        if len(answers) >= KEPT_STATES:   # bounded memory; dropping answers changes none
+            answers.clear()
         before = tuple(m.state() for m in memos)   # kept: the key names it by identity
         out = self._predict_grasp(k1, k2, theta2, torque)
         answers[key] = (out, tuple(m.state() for m in memos), before)

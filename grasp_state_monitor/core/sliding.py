@@ -42,6 +42,7 @@ __all__ = [
     'EVENT_FRICTION',
     'EVENT_LIMIT',
     'EVENT_LOST',
+    'KEPT_MARCHES',
     'ContactFamily',
     'March',
     'TrajectoryMemo',
@@ -382,6 +383,11 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
 DC_TOLERANCE = 1e-9
 
 
+#: Most states whose start test and march a :class:`TrajectoryMemo` with ``cache`` keeps
+#: (then it starts afresh).
+KEPT_MARCHES = 1 << 18
+
+
 class TrajectoryMemo:
     """:func:`march_state` for successive live states of one finger, reusing the last march.
 
@@ -411,8 +417,9 @@ class TrajectoryMemo:
             for a finger that sees the same states again (a bag analysed as a whole): the
             answers are those without the cache, value for value, since both are pure
             functions of (torque, k2, theta2) (theta2 = 0, which may be signed, is not
-            kept); only the work is saved. Unbounded: for a
-            bounded run, not for a live node.
+            kept); only the work is saved. At most :data:`KEPT_MARCHES` states are kept
+            (then the cache starts afresh): for a run such as a bag's analysis, not for a
+            live node.
     """
 
     __slots__ = ('_cache', '_finger', '_memo', '_slide', '_tol', 'family', 'marched',
@@ -470,6 +477,8 @@ class TrajectoryMemo:
             state = (ta, k2, theta2)
             seen = cache.get(state)
             if seen is None:
+                if len(cache) >= KEPT_MARCHES:   # bounded memory; the answers are the same
+                    cache.clear()
                 seen = cache[state] = [slide.start(family, k2, theta2), None]
             begin = seen[0]
         if isinstance(begin, March):

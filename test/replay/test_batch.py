@@ -336,3 +336,32 @@ def test_decoder_gives_rosbags_values_on_every_message_of_the_test_bags(
     assert assert_decoded_like_rosbags(random_messages_) == (300, 300)
     assert assert_decoded_like_rosbags(big) == (20, 20)
     assert total[0] > 500 and total[1] > 1000
+
+
+# -- the kept answers of the batch replay's predictor -----------------------------------------
+
+
+def test_a_predictor_that_keeps_its_answers_answers_the_same(monkeypatch):
+    """Slides replayed several times, with jumps: the same answers, value for value."""
+    from grasp_state_monitor.core import prediction, sliding
+    from grasp_state_monitor.core.contact import ContactShape
+    from grasp_state_monitor.core.prediction import LivePredictor
+
+    config = load_config(Path(__file__).resolve().parents[2] / 'config' / 'set2.yaml')
+    finger = config.monitor.fingers[0].finger
+    rng = np.random.default_rng(2)
+    run = [(rng.choice([None, 0.3 * finger.l1]), k, th, rng.choice([None, 0.5]))
+           for k, th in zip(np.linspace(0.2, 0.95, 40) * finger.l2,
+                            np.linspace(0.1, 1.2, 40), strict=True)]
+    run += [(None, 0.6 * finger.l2, 0.0, None), (None, 0.6 * finger.l2, -0.0, None)]
+    states = [run[i] for i in rng.integers(0, len(run), 300)] + run * 3
+    for shape in (ContactShape.point(), ContactShape.circle(0.2 * finger.l2),
+                  ContactShape.line(0.1 * finger.l2)):
+        for kept in (1 << 18, 7):
+            monkeypatch.setattr(prediction, 'KEPT_STATES', kept)
+            monkeypatch.setattr(sliding, 'KEPT_MARCHES', kept)
+            plain, keeping = LivePredictor(finger, shape), LivePredictor(finger, shape, True)
+            for k1, k2, th, ta in states:
+                assert keeping.predict_grasp(k1, k2, th, ta) == plain.predict_grasp(
+                    k1, k2, th, ta), (shape, k1, k2, th, ta)
+            assert plain.reused > 0
