@@ -33,7 +33,8 @@ from grasp_state_monitor.core.sliding import (
 from grasp_state_monitor.core.statics import contact_forces_at
 import numpy as np
 
-__all__ = ['KEPT_STATES', 'LivePredictor', 'Prediction', 'event_outcome', 'predict', 'predict_grasp']
+__all__ = ['KEPT_STATES', 'LivePredictor', 'Prediction', 'event_outcome', 'predict',
+           'predict_grasp']
 
 
 @dataclass(frozen=True)
