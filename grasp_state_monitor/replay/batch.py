@@ -27,16 +27,18 @@ the same reports with the work spread differently:
    :meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.stale_instant`): the
    live torque, the memo of joined samples, the forces and exact prediction, level, time to
    event, throttled recommendation and wording are the node's code, not a copy. The finger's
-   predictor keeps its marches (:meth:`FingerSupervisor.keep_marches`), so a state seen
-   before costs a dictionary look-up, with the same answer. A field added to the reports
-   reaches the batch timeline with no change here.
+   predictor keeps its marches and answers (:meth:`FingerSupervisor.keep_marches`), so a
+   state seen before with the same kept march costs a dictionary look-up, with the same
+   answer. A field added to the reports reaches the batch timeline with no change here.
 
 Why this design (measured on the 100 k-message benchmark bag, ``bench/bench_replay.py``):
 message by message, rosbags' deserialization alone takes 60-90 % of its own read +
 deserialize baseline and the supervisor's cheapest path (join, report, row) 12-34 us per
-instant, so no per-message replay reaches 0.8 of the baseline. Here rosbags only reads the
-raw bytes (15-40 % of the baseline), the decode and the join cost a few ms, and Python work
-is left only for instants that change (about one message in three). A compiled kernel
+instant, so no per-message replay reaches 0.8 of the baseline (0.11-0.22 measured). Here
+rosbags only reads the raw bytes (15-40 % of the baseline), the decode (17 times faster
+than rosbags') and the join cost tens of ms, and Python work is left only for the instants
+that change (about one message in four): 0.4-1.35 of the baseline on the loaded machine,
+about 0.2 when no state repeats (every distal-only state then needs its exact march). A compiled kernel
 (numba) was not needed for that, and would have been a second implementation of the
 decisions to keep equal to the node's; the vectorised checks and join are written next to
 the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
