@@ -38,11 +38,14 @@ instant, so no per-message replay reaches 0.8 of the baseline (0.11-0.22 measure
 rosbags only reads the raw bytes (15-40 % of the baseline), the decode (17 times faster
 than rosbags') and the join cost tens of ms, and Python work is left only for the instants
 that change (about one message in four): 0.4-1.35 of the baseline on the loaded machine,
-about 0.2 when no state repeats (every distal-only state then needs its exact march). A compiled kernel
-(numba) was not needed for that, and would have been a second implementation of the
-decisions to keep equal to the node's; the vectorised checks and join are written next to
-the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
-them to the per-message replay, report for report, on the catalogue and on randomized bags.
+about 0.2 when no state repeats (every distal-only state then needs its exact march). A
+compiled kernel (numba, on the package index) was not used: it would be a second
+implementation of the decisions to keep equal to the node's, or would put a compiler on the
+node's hot path. The vectorised checks and join are written next to the scalar ones they
+mirror, and the equality suite (``test/replay/test_batch.py``) holds them to the
+per-message replay, report for report, on the catalogue and on randomized bags. What is
+left to reach 0.8 everywhere: marching many distal-only states at once, one pass over the
+storage for the records and the integrity checks, fewer Python steps per report.
 
 Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 """
