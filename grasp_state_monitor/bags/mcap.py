@@ -195,24 +195,40 @@ def topic_counts(data: bytes | memoryview) -> dict[str, int]:
     """
     channels: dict[int, str] = {}
     counts: dict[str, int] = {}
-
-    def count(recs: Iterator[tuple[int, int, memoryview, bool]]) -> bool:
-        for _, op, rec, complete in recs:
-            if not complete:
-                return False
-            if op == OP_MESSAGE:
-                topic = channels.get(struct.unpack_from('<H', rec, 0)[0], '')
-                counts[topic] = counts.get(topic, 0) + 1
-            elif op == OP_CHANNEL:
-                channels[struct.unpack_from('<H', rec, 0)[0]] = read_string(rec, 4)[0]
-            elif op == OP_CHUNK:
-                chunk = read_chunk(rec)
-                inner = decompress(chunk.compression, chunk.body, chunk.size)
-                if inner is None or not count(records(inner)):
-                    return False
-        return True
-
     if bytes(data[:len(MAGIC)]) == MAGIC:
         with contextlib.suppress(struct.error, UnicodeDecodeError):
-            count(records(data, len(MAGIC)))
+            _count(memoryview(data), len(MAGIC), channels, counts)
     return counts
+
+
+def _count(view: memoryview, pos: int, channels: dict[int, str],
+           counts: dict[str, int]) -> bool:
+    """Count the message records by topic from ``pos`` on, as :func:`records` walks them.
+
+    A message counts under the topic its channel has at that point ('' before the channel).
+
+    Returns False at a record cut short or a chunk that cannot be decompressed (the walk
+    of :func:`topic_counts` stops there). A tight loop: one record costs two look-ups.
+    """
+    end = len(view)
+    unpack = struct.unpack_from
+    while pos + 9 <= end:
+        op = view[pos]
+        (length,) = unpack('<Q', view, pos + 1)
+        start, pos = pos + 9, pos + 9 + length
+        if pos > end:
+            return False
+        if op == OP_MESSAGE:
+            if length < 2:
+                raise struct.error('message record too short')
+            topic = channels.get(unpack('<H', view, start)[0], '')
+            counts[topic] = counts.get(topic, 0) + 1
+        elif op == OP_CHANNEL:
+            rec = view[start:pos]
+            channels[unpack('<H', rec, 0)[0]] = read_string(rec, 4)[0]
+        elif op == OP_CHUNK:
+            chunk = read_chunk(view[start:pos])
+            inner = decompress(chunk.compression, chunk.body, chunk.size)
+            if inner is None or not _count(memoryview(inner), 0, channels, counts):
+                return False
+    return True
