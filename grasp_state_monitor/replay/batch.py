@@ -37,8 +37,9 @@ deserialize baseline and the supervisor's cheapest path (join, report, row) 12-3
 instant, so no per-message replay reaches 0.8 of the baseline (0.11-0.22 measured). Here
 rosbags only reads the raw bytes (15-40 % of the baseline), the decode (17 times faster
 than rosbags') and the join cost tens of ms, and Python work is left only for the instants
-that change (about one message in four): 0.4-1.35 of the baseline on the loaded machine,
-about 0.2 when no state repeats (every distal-only state then needs its exact march). A
+that change (about one message in four): about 3 times the per-message replay, 0.39-0.44 of
+the baseline (0.8 is not reached: the supervisor's decisions cost about 40 us per changing
+instant), less when no state repeats (every distal-only state needs its exact march). A
 compiled kernel (numba, on the package index) was not used: it would be a second
 implementation of the decisions to keep equal to the node's, or would put a compiler on the
 node's hot path. The vectorised checks and join are written next to the scalar ones they
