@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 import math
+from typing import Any
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
@@ -32,7 +33,8 @@ from grasp_state_monitor.core.sliding import (
 from grasp_state_monitor.core.statics import contact_forces_at
 import numpy as np
 
-__all__ = ['LivePredictor', 'Prediction', 'event_outcome', 'predict', 'predict_grasp']
+__all__ = ['KEPT_STATES', 'LivePredictor', 'Prediction', 'event_outcome', 'predict',
+           'predict_grasp']
 
 
 @dataclass(frozen=True)
@@ -176,6 +178,11 @@ def predict_grasp(finger: Finger, shape: ContactShape, k1: float | None, k2: flo
     return predict(finger, shape, k2, theta2, torque)
 
 
+#: Most states whose answers a :class:`LivePredictor` with ``cache`` keeps (then it starts
+#: afresh): about 100 MB at most, whatever the length of the bag.
+KEPT_STATES = 1 << 18
+
+
 class LivePredictor:
     """:func:`predict_grasp` for the successive states of one live finger.
 
@@ -190,17 +197,28 @@ class LivePredictor:
     Args:
         finger: The finger.
         shape: Local object shape at the distal contact.
+        cache: Keep every march (see :class:`~grasp_state_monitor.core.sliding.TrajectoryMemo`):
+            the same answers, value for value, with less work for states seen before.
     """
 
-    def __init__(self, finger: Finger, shape: ContactShape) -> None:
+    def __init__(self, finger: Finger, shape: ContactShape, cache: bool = False) -> None:
         self.finger = finger
         self.shape = shape
+        self.cache = cache
+        # With the cache: (state, torque, kept marches before) -> (answer, kept marches after).
+        # An answer is a pure function of the state, the torque and the kept marches, so a
+        # state seen again with the same kept marches gets the same answer without work.
+        self._answers: dict[tuple[Any, ...],
+                            tuple[Prediction, tuple[Any, ...], tuple[Any, ...]]] | None = (
+            {} if cache else None)
         self._memos: tuple[TrajectoryMemo, ...]
         if shape.kind == 'line':
             point = ContactFamily(finger.l1)
-            self._memos = (TrajectoryMemo(finger, point), TrajectoryMemo(finger, point))
+            self._memos = (TrajectoryMemo(finger, point, cache=cache),
+                           TrajectoryMemo(finger, point, cache=cache))
         else:
-            self._memos = (TrajectoryMemo(finger, ContactFamily(finger.l1, shape.radius)),)
+            self._memos = (TrajectoryMemo(finger, ContactFamily(finger.l1, shape.radius),
+                                          cache=cache),)
 
     @property
     def reused(self) -> int:
@@ -239,6 +257,26 @@ class LivePredictor:
         Raises:
             ValueError: if there is no distal contact, or a value is out of range.
         """
+        answers = self._answers
+        if answers is None or theta2 == 0.0:   # 0.0 and -0.0: one key, maybe two answers
+            return self._predict_grasp(k1, k2, theta2, torque)
+        memos = self._memos
+        key = (k1, k2, theta2, torque, memos[0].state_key(),
+               memos[1].state_key() if len(memos) > 1 else None)
+        known = answers.get(key)
+        if known is not None:
+            for m, state in zip(memos, known[1], strict=True):
+                m.restore(state)
+            return known[0]
+        if len(answers) >= KEPT_STATES:   # bounded memory; dropping answers changes none
+            answers.clear()
+        before = tuple(m.state() for m in memos)   # kept: the key names it by identity
+        out = self._predict_grasp(k1, k2, theta2, torque)
+        answers[key] = (out, tuple(m.state() for m in memos), before)
+        return out
+
+    def _predict_grasp(self, k1: float | None, k2: float | None, theta2: float,
+                       torque: float | None) -> Prediction:
         held = _two_contact(self.finger, k1, k2, theta2, torque)
         if held is not None:
             return held

@@ -26,7 +26,7 @@ import bisect
 from dataclasses import dataclass
 import functools
 import math
-from typing import TypeVar
+from typing import Any, TypeVar
 
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
@@ -42,6 +42,7 @@ __all__ = [
     'EVENT_FRICTION',
     'EVENT_LIMIT',
     'EVENT_LOST',
+    'KEPT_MARCHES',
     'ContactFamily',
     'March',
     'TrajectoryMemo',
@@ -382,6 +383,11 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
 DC_TOLERANCE = 1e-9
 
 
+#: Most states whose start test and march a :class:`TrajectoryMemo` with ``cache`` keeps
+#: (then it starts afresh).
+KEPT_MARCHES = 1 << 18
+
+
 class TrajectoryMemo:
     """:func:`march_state` for successive live states of one finger, reusing the last march.
 
@@ -407,12 +413,21 @@ class TrajectoryMemo:
         finger: The finger.
         family: Its contact trajectory family (point, circle, or a line's vertex as a point).
         samples: Samples of each march (see :func:`march_state`).
+        cache: Keep the start test and the march of every state seen (by torque and state),
+            for a finger that sees the same states again (a bag analysed as a whole): the
+            answers are those without the cache, value for value, since both are pure
+            functions of (torque, k2, theta2) (theta2 = 0, which may be signed, is not
+            kept); only the work is saved. At most :data:`KEPT_MARCHES` states are kept
+            (then the cache starts afresh): for a run such as a bag's analysis, not for a
+            live node.
     """
 
-    __slots__ = ('_finger', '_memo', '_slide', '_tol', 'family', 'marched', 'reused',
-                 'samples')
+    __slots__ = ('_cache', '_finger', '_memo', '_slide', '_tol', 'family', 'marched',
+                 'reused', 'samples')
 
-    def __init__(self, finger: Finger, family: ContactFamily, samples: int = 256) -> None:
+    def __init__(self, finger: Finger, family: ContactFamily, samples: int = 256,
+                 cache: bool = False) -> None:
+        self._cache: dict[tuple[float, float, float], Any] | None = {} if cache else None
         self._finger = finger
         self.family = family
         self.samples = samples
@@ -428,6 +443,23 @@ class TrajectoryMemo:
         """Forget the last march."""
         self._memo = None
 
+    def state(self) -> tuple[Any, ...]:
+        """Return what the answers depend on besides the state asked: slide and kept march."""
+        return self._slide, self._memo
+
+    def state_key(self) -> tuple[Any, ...]:
+        """Return :meth:`state` as a key: equal keys, equal answers.
+
+        The kept march counts by identity: a cache of answers keeps every state it saw
+        alive, so an identity is never reused for another march while it is a key.
+        """
+        slide = self._slide
+        return None if slide is None else slide.ta, id(self._memo)
+
+    def restore(self, state: tuple[Any, ...]) -> None:
+        """Return to a :meth:`state` (of this memo)."""
+        self._slide, self._memo = state
+
     def march(self, k2: float, theta2: float, torque: float | None = None) -> March:
         """Return what :func:`march_state` returns for this state (see the class docstring)."""
         ta = self._finger.actuator.torque if torque is None else float(torque)
@@ -436,7 +468,19 @@ class TrajectoryMemo:
             slide = self._slide = _Slide(self._finger, ta)
             self._memo = None
         family = self.family
-        begin = slide.start(family, k2, theta2)
+        # theta2 = -0.0 and 0.0 are one key of a dict but may march differently: not cached.
+        cache = self._cache if theta2 != 0.0 else None
+        seen: list[Any] | None = None
+        if cache is None:
+            begin = slide.start(family, k2, theta2)
+        else:
+            state = (ta, k2, theta2)
+            seen = cache.get(state)
+            if seen is None:
+                if len(cache) >= KEPT_MARCHES:   # bounded memory; the answers are the same
+                    cache.clear()
+                seen = cache[state] = [slide.start(family, k2, theta2), None]
+            begin = seen[0]
         if isinstance(begin, March):
             return begin
         sb, dc, beta0, start = begin
@@ -450,7 +494,12 @@ class TrajectoryMemo:
             return March(m.event, m.final_k2, m.final_theta2, abs(memo[3] - beta0),
                          m.beta_direction, m.theta2_direction)
         self.marched += 1
-        m, beta_end = slide.march(family, k2, theta2, begin, self.samples)
+        if seen is None:
+            m, beta_end = slide.march(family, k2, theta2, begin, self.samples)
+        else:
+            if seen[1] is None:
+                seen[1] = slide.march(family, k2, theta2, begin, self.samples)
+            m, beta_end = seen[1]
         if start == EVENT_NONE and m.travel > 0.0:
             self._memo = (dc, sb, beta0, beta_end, m)
         return m
