@@ -235,11 +235,16 @@ def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 2
     rows: list[tuple[float, ...]] = []
     history: list[tuple[float, float]] = []
     last_touch, last_k2, still, termination = 0.0, math.nan, 0, 'timeout'
+    # After a separation the samples go on for a tail (LOSS_HOLD_S and two periods), so that
+    # the recording itself shows the contact absent for LOSS_HOLD_S, as the monitor judges.
+    tail_end: float | None = None
+    end: list[float] = []
+    t_event = 0.0
     wall0 = time.perf_counter()
     for step in range(int(seconds / dt) + 1):
         t = step * dt
         k2, fn = _contact_k2(chain, geometry, data, geom, data.qpos[adr[0]], data.qpos[adr[1]])
-        if not math.isnan(k2):
+        if not math.isnan(k2) and tail_end is None:
             last_touch, last_k2 = t, k2
         if step % every == 0:
             q, v = data.qpos[adr], data.qvel[dofs]
@@ -247,19 +252,24 @@ def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 2
                          0.0, fn))
             history.append((t, float(q[1])))
         still = still + 1 if np.abs(data.qvel[dofs]).max() < rest_speed else 0
-        if t - last_touch >= LOSS_HOLD_S:
+        if tail_end is None and t - last_touch >= LOSS_HOLD_S:
             termination = 'separated'
+            end, t_event = [float(data.qpos[a]) for a in adr], t
+            tail_end = t + LOSS_HOLD_S + 2.0 / rate
+        if tail_end is not None and t >= tail_end:
             break
-        if still * dt > 0.05 and not math.isnan(k2):
+        if tail_end is None and still * dt > 0.05 and not math.isnan(k2):
             termination = 'rest'
             break
         mujoco.mj_step(model, data)
     wall = time.perf_counter() - wall0
-    end = [float(data.qpos[a]) for a in adr]
+    if tail_end is None:
+        end, t_event = [float(data.qpos[a]) for a in adr], t
     outcome, drift = _judge(chain, geometry, model_path, start, termination, end, last_k2,
                             history, data.qpos.copy())
     samples = _samples(np.array(rows), rate)
-    return GripperRun(start, outcome, termination, end[0], end[1], end[2], end[3], last_k2, t,
+    return GripperRun(start, outcome, termination, end[0], end[1], end[2], end[3], last_k2,
+                      t_event,
                       last_touch if termination == 'separated' else None, drift, samples,
                       wall)
 
