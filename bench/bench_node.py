@@ -74,6 +74,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+import dataclasses
 from dataclasses import dataclass, field
 import json
 import math
@@ -92,6 +93,10 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from grasp_state_monitor.core.outcome import Outcome  # noqa: E402
+from grasp_state_monitor.core.planar_prediction import (  # noqa: E402
+    planar_march_fast,
+    planar_outcome,
+)
 from grasp_state_monitor.core.prediction import predict  # noqa: E402
 from grasp_state_monitor.core.sliding import ContactFamily  # noqa: E402
 from grasp_state_monitor.core.statics import contact_forces  # noqa: E402
@@ -186,6 +191,63 @@ class GraspStream:
         k2, th2 = self.family.state_at(self._dc, beta)
         rate = -(self._beta1 - self._beta0) / SLIDE_S if s < 1.0 else 0.0
         return Sample(0.6 + self._beta0 - beta, th2, rate, math.nan, k2)
+
+
+class PlanarStream:
+    """A realistic grasp of a planar finger (e.g. the 2F-85), cyclic: a distal-only slide.
+
+    The finger's springs act at the joints and its contacts are distal-only in encompassing
+    mode, so the cycle is a rest at the equilibrium where a slide ends (HOLD_S, the proximal
+    contact absent), a slide from a start that ends there (SLIDE_S, theta1, k2 and theta2
+    interpolated between the start and the predicted end), and the rest again. The start is
+    the state of a grid, with theta2 > 0 throughout, whose predicted slide to the equilibrium
+    locus is the longest under 0.4 rad of theta1, frictionless: with the pads' friction
+    (0.6 for the 2F-85) nearly every state is held where it is and its prediction ends at
+    once, so the benchmark runs the node frictionless (``-p NAME.model.friction:=0.0``) and
+    every instant of the slide marches to the locus, the hot path's worst case.
+
+    Args:
+        finger: The planar finger (m, rad, N m).
+        radius: Radius of the object at the distal contact (m), 0 for a point.
+    """
+
+    def __init__(self, finger: Any, radius: float = 0.0) -> None:
+        self.finger = finger = dataclasses.replace(finger, friction=0.0)
+        best: tuple[float, tuple[float, ...], tuple[float, ...]] | None = None
+        for th1 in np.linspace(finger.theta1_min + 0.05, finger.theta1_max - 0.05, 8):
+            for u in np.linspace(0.3, 0.9, 7):
+                for th2 in np.linspace(0.1, finger.theta2_max - 0.05, 8):
+                    state = (float(th1), float(u * finger.l2), float(th2))
+                    m = planar_march_fast(finger, *state, radius=radius)
+                    end = (m.final_theta1, m.final_k2, m.final_theta2)
+                    if (planar_outcome(m, finger) is Outcome.STABLE_EQUILIBRIUM
+                            and 0.05 < m.travel < 0.4 and end[2] > 0.05
+                            and (best is None or m.travel > best[0])):
+                        best = (m.travel, state, end)
+        if best is None:
+            raise RuntimeError('no distal-only state of this finger slides to equilibrium')
+        _, self._start, self._end = best
+        self.slide_outcome = Outcome.STABLE_EQUILIBRIUM
+
+    def sample(self, t: float) -> Sample:
+        """Return the grasp at time ``t`` (s) since the start of the stream.
+
+        ``Sample.theta1`` is theta1 here (not the paper's phi), ``x1`` is NaN.
+        """
+        u = t % CYCLE_S
+        s = min(max((u - HOLD_S) / SLIDE_S, 0.0), 1.0) if u >= HOLD_S else 1.0
+        th1, k2, th2 = (a + (b - a) * s for a, b in zip(self._start, self._end, strict=True))
+        rate = (self._end[0] - self._start[0]) / SLIDE_S if 0.0 < s < 1.0 else 0.0
+        return Sample(th1, th2, rate, math.nan, k2)
+
+    def proximal_joint(self, theta1: float) -> float:
+        """Return the proximal joint's coordinate (the robot's, rad) at theta1."""
+        return float(self.finger.proximal_map.joint(theta1))
+
+    def input_angle(self, theta1: float, theta2: float) -> float:
+        """Return the input joint's coordinate (the robot's, rad) at (theta1, theta2)."""
+        theta_a = float(self.finger.transmission.theta_a(theta1, theta2))
+        return float(self.finger.input_map.joint(theta_a))
 
 
 # -- the pass-through node (its own process) --------------------------------------------------
@@ -297,13 +359,18 @@ class Bench:
     """Start both nodes, stream the grasp to each in turn and collect what comes back."""
 
     def __init__(self, domain_id: int = DOMAIN_ID, node_cmd: list[str] | None = None,
-                 log: Callable[[str], None] | None = None) -> None:
+                 log: Callable[[str], None] | None = None, config_file: Path = CONFIG) -> None:
         self.domain_id = domain_id
         self.node_cmd = node_cmd or [sys.executable, '-m', 'grasp_state_monitor.ros.node']
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
-        config = parameters.config_from_files([CONFIG])
+        self.config_path = Path(config_file).resolve()
+        config = parameters.config_from_files([self.config_path])
         self.settings = config.monitor.fingers[0]
-        self.stream = GraspStream(self.settings.finger, self.settings.shape)
+        planar = self.settings.planar
+        shape = self.settings.shape
+        self.stream: GraspStream | PlanarStream = (
+            GraspStream(self.settings.finger, shape) if planar is None else
+            PlanarStream(planar, shape.radius if shape.kind == 'circle' else 0.0))
         self.joint_topic = '/' + config.joint_states_topic.lstrip('/')
         self.segments = _schedule()
 
@@ -312,10 +379,12 @@ class Bench:
         cache = tmp / 'plane_cache'
         cache.mkdir()
         name = self.settings.name
-        grasp_cmd = [*self.node_cmd, '--ros-args', '--params-file', str(CONFIG),
+        grasp_cmd = [*self.node_cmd, '--ros-args', '--params-file', str(self.config_path),
                      '-p', f'plane.k2_steps:={PLANE_STEPS}',
                      '-p', f'plane.theta2_steps:={PLANE_STEPS}',
                      '-p', f'plane.cache_dir:={cache}']
+        if isinstance(self.stream, PlanarStream):
+            grasp_cmd += ['-p', f'{name}.model.friction:=0.0']     # see PlanarStream
         pass_cmd = [sys.executable, str(Path(__file__).resolve()), '--pass-through',
                     '--domain-id', str(self.domain_id)]
         procs = {}
@@ -444,7 +513,14 @@ class Bench:
         from sensor_msgs.msg import JointState
 
         s = self.settings
-        joints = JointState(name=[s.proximal_joint, s.distal_joint])
+        planar = self.stream if isinstance(self.stream, PlanarStream) else None
+        # A planar finger's joint states carry its input joint first, with the effort that is
+        # the live Ta (the Menagerie 2F-85's order: driver, spring link, follower).
+        names = [s.proximal_joint, s.distal_joint]
+        if planar is not None and s.actuator_joint:
+            names = [s.actuator_joint, *names]
+        joints = JointState(name=names)
+        torque = s.planar.actuator.torque if s.planar is not None else 0.0
         contacts = {}
         for which in ('proximal', 'distal'):
             contacts[which] = PointStamped()
@@ -480,8 +556,15 @@ class Bench:
                     msg.header.stamp = stamp
                     msg.point.x = x
                     pubs[which].publish(msg)
-                joints.position = [sample.theta1, encode_tick(sample.theta2, tick)]
-                joints.velocity = [sample.theta1_rate, 0.0]
+                theta2 = encode_tick(sample.theta2, tick)
+                if len(names) == 3 and planar is not None:
+                    joints.position = [planar.input_angle(sample.theta1, sample.theta2),
+                                       planar.proximal_joint(sample.theta1), theta2]
+                    joints.velocity = [0.0, sample.theta1_rate, 0.0]
+                    joints.effort = [torque, math.nan, math.nan]
+                else:
+                    joints.position = [sample.theta1, theta2]
+                    joints.velocity = [sample.theta1_rate, 0.0]
                 pubs['joints'].publish(joints)
                 sends[tick] = (rt_ns, pc_ns)
             segment.end_tick = target.tick
@@ -659,14 +742,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--node-cmd', nargs='+', default=None,
                         help='command starting the monitor (default: python -m '
                              'grasp_state_monitor.ros.node); --ros-args ... is appended')
+    parser.add_argument('--config', type=Path, default=CONFIG, metavar='FILE',
+                        help='parameter file of the monitor (default: config/set2.yaml); its '
+                             'first finger gives the joint names and contact topics')
     args, _ = parser.parse_known_args(argv)
     if args.pass_through:
         return pass_through_main(args.domain_id, PASS_PREFIX)
     from run_all import format_table
 
-    bench = Bench(args.domain_id, args.node_cmd)
-    print(f'bench_node: set 2, slide outcome {bench.stream.slide_outcome}, DDS on 127.0.0.1 '
-          f'domain {args.domain_id}', file=sys.stderr, flush=True)
+    bench = Bench(args.domain_id, args.node_cmd, config_file=args.config)
+    print(f'bench_node: {args.config.name}, slide outcome {bench.stream.slide_outcome}, '
+          f'DDS on 127.0.0.1 domain {args.domain_id}', file=sys.stderr, flush=True)
     results = analyse(bench.run())
     rows = rows_from(results)
     print(format_table(rows))

@@ -278,6 +278,40 @@ class CrankTransmission:
         with np.errstate(divide='ignore', invalid='ignore'):
             return np.where(bad, np.nan, n1 / den), np.where(bad, np.nan, n2 / den)
 
+    def gradient_at(self, theta1: float, theta2: float) -> tuple[float, float]:
+        """:meth:`gradient` at one state, in scalar arithmetic (NaN off assembly).
+
+        The same construction as :meth:`points` and :meth:`gradient` (the cross-product
+        ratios of eq. 9 generalised), without numpy's per-call overhead.
+
+        >>> t = CrankTransmission(0.05, 0.0, 0.0, 0.02, 0.05, 0.02, 1.0)
+        >>> ga = t.gradient_at(0.3, 0.4)
+        >>> all(abs(u - float(v)) < 1e-12 for u, v in zip(ga, t.gradient(0.3, 0.4)))
+        True
+        """
+        dx, dy = self.l1 * math.cos(theta1), self.l1 * math.sin(theta1)
+        phi = theta1 + theta2 - self.psi
+        cx, cy = dx + self.c * math.cos(phi), dy + self.c * math.sin(phi)
+        wx, wy = cx - self.pivot_x, cy - self.pivot_y
+        s = math.hypot(wx, wy)
+        if s == 0.0:
+            return math.nan, math.nan
+        x0 = (self.a * self.a - self.b * self.b + s * s) / (2.0 * s)
+        y0sq = self.a * self.a - x0 * x0
+        if not y0sq > 0.0:
+            return math.nan, math.nan
+        ux, uy = wx / s, wy / s
+        y0 = self.branch * math.sqrt(y0sq)
+        p1x = self.pivot_x + x0 * ux - y0 * uy
+        p1y = self.pivot_y + x0 * uy + y0 * ux
+        vx, vy = cx - p1x, cy - p1y
+        den = (p1x - self.pivot_x) * vy - (p1y - self.pivot_y) * vx
+        n1 = cx * vy - cy * vx
+        n2 = (cx - dx) * vy - (cy - dy) * vx
+        if den == 0.0:
+            return math.copysign(math.inf, n1), math.copysign(math.inf, n2)
+        return n1 / den, n2 / den
+
     def coupler_angle(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
         """Coupler angle gamma (rad): direction of P1->C minus theta_a, in (-pi, pi].
 
@@ -597,6 +631,34 @@ class PlanarFinger:
         j11, j21, j22 = self.jacobian(k1, k2, theta2, mu, mu1)
         with np.errstate(divide='ignore', invalid='ignore'):
             return (tau1 * j22 - j21 * tau2) / (j11 * j22), tau2 / j22
+
+    def contact_forces_at(self, k1: float, k2: float, theta1: float, theta2: float,
+                          torque: float | None = None) -> tuple[float, float]:
+        """:meth:`contact_forces` of one frictionless state, as floats (N).
+
+        The live path's scalar fast path (a crank transmission in scalar arithmetic, no
+        numpy call): ``f2 = tau2 / J22``, ``f1 = (tau1 J22 - J21 tau2) / (J11 J22)`` with
+        ``tau = Ta grad theta_a + [T1, T2]`` (paper eq. 1-2, 9 generalised). Other
+        transmissions take the array path. NaN where the chain does not assemble; a zero
+        moment arm gives inf or NaN as the array path does. Units m, rad, N m.
+        """
+        t = self.transmission
+        if not isinstance(t, CrankTransmission):
+            f1, f2 = self.contact_forces(k1, k2, theta1, theta2, torque=torque)
+            return float(f1), float(f2)
+        ta = self.actuator.torque if torque is None else float(torque)
+        ga1, ga2 = t.gradient_at(theta1, theta2)
+        p, d = self.proximal_spring, self.distal_spring
+        tau1 = ta * ga1 - p.stiffness * (theta1 - p.rest_angle)
+        tau2 = ta * ga2 - d.stiffness * (theta2 - d.rest_angle)
+        j22 = float(k2)
+        j21 = j22 + self.l1 * math.cos(theta2 + self.distal_surface.angle)
+        j11 = float(k1)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            # numpy float64 division: inf / NaN at a zero arm, as the array path gives.
+            f2 = np.float64(tau2) / j22
+            f1 = np.float64(tau1 * j22 - j21 * tau2) / (j11 * j22)
+        return float(f1), float(f2)
 
     def equilibrium_locus(self, theta1: ArrayLike, theta2: ArrayLike, mu: ArrayLike = 0.0,
                           torque: float | None = None) -> FloatArray:

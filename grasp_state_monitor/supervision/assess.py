@@ -121,8 +121,8 @@ def planar_forces_and_prediction(finger: PlanarFinger, radius: float, k1: float 
     and theta2 together. A state where the chain does not assemble has NaN forces and loses
     the distal contact. Units: m, rad, N m, N.
     """
-    f1, f2 = (float(f) for f in finger.contact_forces(
-        k1 if k1 is not None else 0.5 * finger.l1, k2, theta1, theta2, torque=ta))
+    f1, f2 = finger.contact_forces_at(k1 if k1 is not None else 0.5 * finger.l1, k2,
+                                      theta1, theta2, torque=ta)
     if k1 is not None or not math.isfinite(f2):
         if not f2 >= 0.0:
             return f1, f2, Prediction(Outcome.DISTAL_CONTACT_LOST, k2, theta2, 0.0, 0)

@@ -344,6 +344,32 @@ def test_joint_map_converts_both_ways():
     assert float(jmap.torque(effort)) * d_theta == pytest.approx(effort * dq)
 
 
+SCALAR_FINGERS = {**FINGERS,
+                  'soft_gripper_table': lambda: PlanarFinger.from_finger(
+                      load_finger('soft_gripper'))}
+
+
+@pytest.mark.parametrize('name', list(SCALAR_FINGERS))
+def test_scalar_contact_forces_equal_the_array_path(name):
+    finger = SCALAR_FINGERS[name]()
+    t1, t2 = grid(finger, 13, reachable=False)        # off-assembly states give NaN
+    rng = np.random.default_rng(5)
+    k1 = rng.uniform(0.0, finger.l1, t1.size)
+    k2 = rng.uniform(0.0, finger.l2, t1.size)
+    k2[:3] = 0.0                                      # zero arm: inf or NaN, as the arrays
+    for torque in (None, 0.3, 2.0):
+        f1, f2 = finger.contact_forces(k1, k2, t1, t2, torque=torque)
+        got = np.array([finger.contact_forces_at(*v, torque=torque)
+                        for v in zip(k1, k2, t1, t2, strict=True)])
+        assert got.dtype == float
+        np.testing.assert_allclose(got[:, 0], f1, rtol=1e-10, atol=1e-9)
+        np.testing.assert_allclose(got[:, 1], f2, rtol=1e-10, atol=1e-9)
+    if name != 'soft_gripper_table':
+        ga = np.array([finger.transmission.gradient_at(a, b)
+                       for a, b in zip(t1, t2, strict=True)])
+        np.testing.assert_allclose(ga.T, finger.gradient(t1, t2), rtol=1e-12, atol=1e-12)
+
+
 def test_gradient_table_interpolates_bilinearly():
     finger = PlanarFinger.from_finger(load_finger('soft_gripper'))
     tr = finger.transmission
