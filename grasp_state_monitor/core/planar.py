@@ -644,8 +644,8 @@ class PlanarFinger:
         """
         t = self.transmission
         if not isinstance(t, CrankTransmission):
-            f1, f2 = self.contact_forces(k1, k2, theta1, theta2, torque=torque)
-            return float(f1), float(f2)
+            a1, a2 = self.contact_forces(k1, k2, theta1, theta2, torque=torque)
+            return float(a1), float(a2)
         ta = self.actuator.torque if torque is None else float(torque)
         ga1, ga2 = t.gradient_at(theta1, theta2)
         p, d = self.proximal_spring, self.distal_spring
