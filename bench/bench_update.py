@@ -22,9 +22,16 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_node import CONFIG, CYCLE_S, GraspStream, HOLD_S, PlanarStream, SLIDE_S
-from grasp_state_monitor.supervision import parameters
-from grasp_state_monitor.supervision.supervisor import (
+from bench_node import (  # noqa: E402, RUF100 (bench/ on the path first)
+    CONFIG,
+    CYCLE_S,
+    GraspStream,
+    HOLD_S,
+    PlanarStream,
+    SLIDE_S,
+)
+from grasp_state_monitor.supervision import parameters  # noqa: E402, RUF100
+from grasp_state_monitor.supervision.supervisor import (  # noqa: E402, RUF100
     ContactRecord,
     JointStateRecord,
     Supervisor,

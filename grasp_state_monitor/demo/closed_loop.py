@@ -382,6 +382,8 @@ def catalogue_table(cases: tuple[Case, ...] = CASES, cache_dir: str = '',
 def _cell(result: Result) -> str:
     if result.kept:
         what = 'regrasped, held' if result.regrasped else 'held'
+    elif result.regrasped and result.outcome == 'RELEASED':
+        what = 'released intact'      # a regrasp whose second grasp is not simulated
     else:
         lost = '-' if result.time_lost is None else f'{result.time_lost:.3f}'
         what = f'lost {lost}'
@@ -398,7 +400,8 @@ _TITLES = {'open': 'open loop', 'guard': 'guard', 'naive': 'naive (max Ta)',
 def format_table(results: list[Result]) -> str:
     """Return the saved/lost table: one row per case, one column per policy.
 
-    Each cell: 'held', 'regrasped, held' or 'lost <t>' (s); after it, for a policy that
+    Each cell: 'held', 'regrasped, held', 'released intact' (a regrasp whose second grasp
+    is not simulated: the 2F-85's) or 'lost <t>' (s); after it, for a policy that
     acts, the time from the first warning to its first action in ms. The last columns: the
     time the first recommendation takes at the rate limit and the monitor's time to event
     at the first warning (s; inf: no motion observed yet).

@@ -18,6 +18,14 @@ alone:
   else ``STABLE_EQUILIBRIUM``, or ``STABLE_FRICTION`` if the frictionless model, restarted
   from there, moves away.
 
+A closed-loop controller (``run_gripper(..., controller=f)``, the one of
+:func:`grasp_state_monitor.sim.simulate.simulate`) answers each sample with a torque or a
+:class:`~grasp_state_monitor.sim.simulate.Command`; its torque replaces the start's from
+then on (the samples' effort is the applied torque). A regrasp opens the finger (the
+driver's torque becomes ``-torque`` of the start) and the run ends ``released``: the outcome
+``RELEASED`` if the object still touched the pad when it was asked (released intact), else
+the loss. The stiffness of a Command is ignored (the 2F-85's spring is not commanded).
+
 Contact locations are measured along the pad from its point nearest the distal joint axis,
 towards the tip, in metres (what the finger file's ``right/contact/distal`` means). This
 module does not import the numerical core. Lengths m, angles rad, torques N m.
@@ -40,7 +48,7 @@ from grasp_state_monitor.sim.mjcf_finger import (
     PlanarChain,
     solve_loop,
 )
-from grasp_state_monitor.sim.simulate import Samples
+from grasp_state_monitor.sim.simulate import Command, Controller, SAMPLE_FIELDS, Samples
 from grasp_state_monitor.sim.torque_grasp import OBJECT, torque_model
 import mujoco
 import numpy as np
@@ -110,7 +118,7 @@ class GripperRun:
     Attributes:
         start: The start.
         outcome: The outcome name, or None when the run neither settled nor lost the object.
-        termination: 'rest', 'separated' or 'timeout'.
+        termination: 'rest', 'separated', 'released' or 'timeout'.
         theta1: Spring-link angle at the end (rad).
         theta2: Follower angle at the end (rad).
         q_input: Driver angle at the end (rad).
@@ -200,7 +208,8 @@ def _contact_k2(chain: PlanarChain, geometry: dict[str, Any], data: mujoco.MjDat
 
 
 def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 200.0,
-                seconds: float = 4.0, rest_speed: float | None = None) -> GripperRun:
+                seconds: float = 4.0, rest_speed: float | None = None,
+                controller: Controller | None = None) -> GripperRun:
     """Run one start in MuJoCo and judge it (module docstring).
 
     Args:
@@ -210,6 +219,7 @@ def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 2
         seconds: Longest simulated time (s).
         rest_speed: Joint speed (rad/s) below which the chain counts as at rest; None:
             :data:`REST_SPEED`, or :data:`FRICTION_REST_SPEED` with friction.
+        controller: Closes the loop (module docstring); None: the start's torque throughout.
     """
     if rest_speed is None:
         rest_speed = FRICTION_REST_SPEED if start.friction > 0.0 else REST_SPEED
@@ -228,9 +238,11 @@ def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 2
     for a, q in zip(adr, (start.theta1, start.theta2,
                           *solve_loop(chain, start.theta1, start.theta2)), strict=True):
         data.qpos[a] = q
-    data.ctrl[model.actuator('input_torque').id] = start.torque
+    motor = model.actuator('input_torque').id
+    data.ctrl[motor] = start.torque
     mujoco.mj_forward(model, data)
     geom, dt = model.geom(OBJECT).id, model.opt.timestep
+    released: float | None = None
     every = max(1, round(1.0 / (rate * dt)))
     rows: list[tuple[float, ...]] = []
     history: list[tuple[float, float]] = []
@@ -248,9 +260,17 @@ def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 2
             last_touch, last_k2 = t, k2
         if step % every == 0:
             q, v = data.qpos[adr], data.qvel[dofs]
-            rows.append((t, q[0], q[1], v[0], v[1], q[2], v[2], start.torque, math.nan, k2,
-                         0.0, fn))
+            rows.append((t, q[0], q[1], v[0], v[1], q[2], v[2], float(data.ctrl[motor]),
+                         math.nan, k2, 0.0, fn))
             history.append((t, float(q[1])))
+            if controller is not None and tail_end is None and released is None:
+                released = _apply(data, motor, controller(
+                    t, dict(zip(SAMPLE_FIELDS, rows[-1][1:], strict=True))), start, t)
+                if released is not None:
+                    # Released intact if the object touches the pad as the finger opens.
+                    termination = 'released' if not math.isnan(k2) else 'separated'
+                    end, t_event = [float(data.qpos[a]) for a in adr], t
+                    break
         still = still + 1 if np.abs(data.qvel[dofs]).max() < rest_speed else 0
         if tail_end is None and t - last_touch >= LOSS_HOLD_S:
             termination = 'separated'
@@ -263,7 +283,7 @@ def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 2
             break
         mujoco.mj_step(model, data)
     wall = time.perf_counter() - wall0
-    if tail_end is None:
+    if tail_end is None and released is None:
         end, t_event = [float(data.qpos[a]) for a in adr], t
     outcome, drift = _judge(chain, geometry, model_path, start, termination, end, last_k2,
                             history, data.qpos.copy())
@@ -272,6 +292,21 @@ def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 2
                       t_event,
                       last_touch if termination == 'separated' else None, drift, samples,
                       wall)
+
+
+def _apply(data: mujoco.MjData, motor: int, command: float | Command | None,
+           start: GripperStart, t: float) -> float | None:
+    """Apply a controller's answer; return ``t`` if it asked to regrasp, else None."""
+    if command is None:
+        return None
+    if not isinstance(command, Command):
+        command = Command(torque=float(command))
+    if command.regrasp:
+        data.ctrl[motor] = -abs(start.torque)
+        return t
+    if command.torque is not None:
+        data.ctrl[motor] = float(command.torque)
+    return None
 
 
 def _damping(start: GripperStart) -> float:
@@ -319,6 +354,8 @@ def _judge(chain: PlanarChain, geometry: dict[str, Any], model_path: str,
            start: GripperStart, termination: str, q: list[float], last_k2: float,
            history: list[tuple[float, float]], qpos: np.ndarray
            ) -> tuple[str | None, float | None]:
+    if termination == 'released':
+        return 'RELEASED', None
     if termination == 'separated':
         if last_k2 >= float(geometry['l2']) - TIP_MARGIN:
             ts, th = np.array(history).T
