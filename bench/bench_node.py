@@ -66,6 +66,12 @@ Design choices:
   rate are attributed to the node. (The ``in_lost`` column of the printed details still
   compares inputs with outputs, which only means "lost" for the pass-through.)
 
+Another finger: ``--config FILE`` (default ``config/set2.yaml``) runs the monitor on that
+parameter file; its first finger gives the joint names, the frames and the contact topics.
+A planar finger (``config/robotiq_2f85.yaml``) gets :class:`PlanarStream` and joint states
+in its own names with its input joint first (the Menagerie 2F-85's driver, spring link,
+follower), the driver's position from the loop closure and its effort the file's Ta.
+
 Run: ``python bench/bench_node.py`` (about 25 s; ``--json FILE`` writes the rows), or
 ``python bench/run_all.py node``.
 """
