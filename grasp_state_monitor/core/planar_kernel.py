@@ -346,6 +346,21 @@ class PreparedPlanar:
     def march(self, theta1: float, k2: float, theta2: float, ta: float,
               radius: float) -> tuple[int, float, float, float, float, int, int]:
         """See :func:`fast_march`."""
+        begin = self.begin(theta1, k2, theta2, ta, radius)
+        if len(begin) == 7:
+            return begin
+        return self.slide(theta1, k2, theta2, begin)
+
+    def begin(self, theta1: float, k2: float, theta2: float, ta: float, radius: float
+              ) -> tuple[Any, ...]:
+        """Run the march's start test (rad, m, N m, m).
+
+        Returns the march's result (7 fields, see :func:`fast_march`) for a state at rest,
+        else ``(path, beta0, sb, start, m0)``: the state's trajectory (:data:`Path`), its
+        position beta0 (rad) on it, the sign sb of d beta/dt, the event it starts on
+        (EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT; 0 for none) and its margins, for
+        :meth:`slide`.
+        """
         rad, l1 = self.off2 + radius, self.l1
         # Trajectory parameters of the state (ContactFamily.to_param at theta2 + angle2).
         phi2 = theta2 + self.ang2
@@ -360,6 +375,15 @@ class PreparedPlanar:
                       if m <= slack), 0)
         if g0 == 0.0 or start not in (0, EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT):
             return (start or EVENT_EQUILIBRIUM, theta1, k2, theta2, 0.0, 0, 0)
+        return path, beta0, sb, start, m0
+
+    def slide(self, theta1: float, k2: float, theta2: float,
+              begin: tuple[Path, float, float, int, list[float]]
+              ) -> tuple[int, float, float, float, float, int, int]:
+        """March a moving state from its :meth:`begin` to the end (see :func:`fast_march`)."""
+        path, beta0, sb, start, m0 = begin
+        dc, l1 = path[0], self.l1
+        rad = path[1]
         if dc <= 0.0:
             end = 0.0
         else:
