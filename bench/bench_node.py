@@ -204,8 +204,9 @@ class PlanarStream:
 
     The finger's springs act at the joints and its contacts are distal-only in encompassing
     mode, so the cycle is a rest at the equilibrium where a slide ends (HOLD_S, the proximal
-    contact absent), a slide from a start that ends there (SLIDE_S, theta1, k2 and theta2
-    interpolated between the start and the predicted end), and the rest again. The start is
+    contact absent), a slide from a start that ends there (SLIDE_S, along the start's contact
+    trajectory of the fixed object: dc and phi = theta1 + beta constant, beta interpolated
+    between the start and the predicted end, as in a real slide), and the rest again. The start is
     the state of a grid, with theta2 > 0 throughout, whose predicted slide to the equilibrium
     locus is the longest under 0.4 rad of theta1, frictionless: with the pads' friction
     (0.6 for the 2F-85) nearly every state is held where it is and its prediction ends at
@@ -233,6 +234,9 @@ class PlanarStream:
         if best is None:
             raise RuntimeError('no distal-only state of this finger slides to equilibrium')
         _, self._start, self._end = best
+        self.radius = radius
+        dc, beta = (float(v) for v in finger.trajectory(self._start[1], self._start[2], radius))
+        self._path = (dc, beta, self._start[0] + beta)   # dc (m), start beta, phi (rad)
         self.slide_outcome = Outcome.STABLE_EQUILIBRIUM
 
     def sample(self, t: float) -> Sample:
@@ -242,7 +246,10 @@ class PlanarStream:
         """
         u = t % CYCLE_S
         s = min(max((u - HOLD_S) / SLIDE_S, 0.0), 1.0) if u >= HOLD_S else 1.0
-        th1, k2, th2 = (a + (b - a) * s for a, b in zip(self._start, self._end, strict=True))
+        dc, beta0, phi = self._path
+        beta = beta0 + (phi - self._end[0] - beta0) * s
+        k2, th2 = (float(v) for v in self.finger.trajectory_state(dc, beta, self.radius))
+        th1 = phi - beta
         rate = (self._end[0] - self._start[0]) / SLIDE_S if 0.0 < s < 1.0 else 0.0
         return Sample(th1, th2, rate, math.nan, k2)
 
