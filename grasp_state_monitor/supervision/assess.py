@@ -13,7 +13,7 @@ from typing import NamedTuple
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.planar_prediction import predict_planar
+from grasp_state_monitor.core.planar_prediction import PlanarLivePredictor, predict_planar
 from grasp_state_monitor.core.prediction import LivePredictor, Prediction
 from grasp_state_monitor.core.statics import contact_forces_at
 from grasp_state_monitor.supervision.join import ContactSample, JointSample
@@ -109,7 +109,8 @@ def forces_and_prediction(finger: Finger, predictor: LivePredictor, k1: float | 
 
 
 def planar_forces_and_prediction(finger: PlanarFinger, radius: float, k1: float | None,
-                                 k2: float, theta1: float, theta2: float, ta: float
+                                 k2: float, theta1: float, theta2: float, ta: float,
+                                 predictor: PlanarLivePredictor | None = None
                                  ) -> tuple[float, float, Prediction]:
     """Return f1, f2 (N) and the exact prediction of a planar finger's grasp state.
 
@@ -118,8 +119,11 @@ def planar_forces_and_prediction(finger: PlanarFinger, radius: float, k1: float 
     missing k1 as for the paper's finger. With both contacts, f2 < 0 loses the distal contact
     and f1, f2 >= 0 holds the grasp (paper eq. 5); otherwise the distal contact slides:
     :func:`~grasp_state_monitor.core.planar_prediction.predict_planar`, which marches theta1
-    and theta2 together. A state where the chain does not assemble has NaN forces and loses
-    the distal contact. Units: m, rad, N m, N.
+    and theta2 together (through ``predictor``'s
+    :meth:`~grasp_state_monitor.core.planar_prediction.PlanarLivePredictor.predict`, the same
+    answers reusing a live slide's march, if given: of ``finger`` and ``radius``). A state
+    where the chain does not assemble has NaN forces and loses the distal contact. Units: m,
+    rad, N m, N.
     """
     f1, f2 = finger.contact_forces_at(k1 if k1 is not None else 0.5 * finger.l1, k2,
                                       theta1, theta2, torque=ta)
@@ -128,6 +132,8 @@ def planar_forces_and_prediction(finger: PlanarFinger, radius: float, k1: float 
             return f1, f2, Prediction(Outcome.DISTAL_CONTACT_LOST, k2, theta2, 0.0, 0)
         if f1 >= 0.0:
             return f1, f2, Prediction(Outcome.STABLE_TWO_CONTACT, k2, theta2, 0.0, 0)
+    if predictor is not None:
+        return f1, f2, predictor.predict(theta1, k2, theta2, ta)
     return f1, f2, predict_planar(finger, theta1, k2, theta2, ta, radius)
 
 

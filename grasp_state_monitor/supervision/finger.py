@@ -18,6 +18,7 @@ import threading
 from typing import Any
 
 from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.planar_prediction import PlanarLivePredictor
 from grasp_state_monitor.core.prediction import LivePredictor, Prediction
 from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
@@ -90,6 +91,7 @@ class FingerSupervisor:
     _effort: tuple[float, float] | None
     _memo: _Memo | None
     _predictor: LivePredictor | None
+    _planar_predictor: PlanarLivePredictor | None
 
     def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
                  model: FingerModel) -> None:
@@ -156,7 +158,7 @@ class FingerSupervisor:
             if final:
                 self._pending_model = False
             self._advice.drop()
-            self._predictor = None
+            self._predictor = self._planar_predictor = None
 
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
@@ -171,7 +173,7 @@ class FingerSupervisor:
         self._contacts = {w: deque(maxlen=HISTORY) for w in CONTACTS}
         self._effort = None
         self._memo = None
-        self._predictor = None
+        self._predictor = self._planar_predictor = None
         self._advice.forget()
 
     # -- inputs --------------------------------------------------------------------------------
@@ -388,10 +390,9 @@ class FingerSupervisor:
                 known = forces_and_prediction(finger, self._live_predictor(model), k1, k2,
                                               joints.theta2, torque[0])
             else:
-                shape = model.shape
-                radius = shape.radius if shape.kind == 'circle' else 0.0
-                known = planar_forces_and_prediction(planar, radius, k1, k2, joints.theta1,
-                                                     joints.theta2, torque[0])
+                live = self._planar_live(model, planar)
+                known = planar_forces_and_prediction(planar, live.radius, k1, k2, joints.theta1,
+                                                     joints.theta2, torque[0], live)
             self._memo = (key, known)
         a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate, joints.theta1)
         pred = a.prediction
@@ -421,6 +422,15 @@ class FingerSupervisor:
                 predictor.shape is not model.shape) or predictor.cache != self._cache_marches:
             predictor = self._predictor = LivePredictor(model.finger, model.shape,
                                                         self._cache_marches)
+        return predictor
+
+    def _planar_live(self, model: FingerModel, planar: PlanarFinger) -> PlanarLivePredictor:
+        """Return the predictor of the model's planar finger and shape (renewed with it)."""
+        shape = model.shape
+        radius = shape.radius if shape.kind == 'circle' else 0.0
+        predictor = self._planar_predictor
+        if predictor is None or predictor.finger is not planar or predictor.radius != radius:
+            predictor = self._planar_predictor = PlanarLivePredictor(planar, radius)
         return predictor
 
     def keep_marches(self, keep: bool) -> None:
