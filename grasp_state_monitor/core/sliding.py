@@ -450,11 +450,15 @@ class TrajectoryMemo:
     def state_key(self) -> tuple[Any, ...]:
         """Return :meth:`state` as a key: equal keys, equal answers.
 
-        The kept march counts by identity: a cache of answers keeps every state it saw
-        alive, so an identity is never reused for another march while it is a key.
+        The kept march is named by its values (trajectory, direction, start and event
+        beta), which are what the reuse test reads, and its :class:`March` by identity: a
+        cache of answers keeps every state it saw alive, so an identity is never reused for
+        another march while it is a key. A march answered again from the cache of marches
+        is the same object, so a state seen again on the same kept march is the same key.
         """
-        slide = self._slide
-        return None if slide is None else slide.ta, id(self._memo)
+        slide, memo = self._slide, self._memo
+        return (None if slide is None else slide.ta,
+                None if memo is None else (memo[0], memo[1], memo[2], memo[3], id(memo[4])))
 
     def restore(self, state: tuple[Any, ...]) -> None:
         """Return to a :meth:`state` (of this memo)."""
