@@ -55,6 +55,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+import gc
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -157,10 +158,15 @@ def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
         return f'rosbags: {type(exc).__name__}'
     if message_count_problem(bag) is not None:
         return 'message counts differ from metadata.yaml'
-    receive = np.fromiter((t for _, t, _ in items), dtype=np.int64, count=len(items)) * 1e-9
-    topic_of = np.fromiter((code[c.id] for c, _, _ in items), dtype=np.int64,
-                           count=len(items))
-    raws: list[bytes | None] = [None if code[c.id] == clock else raw for c, _, raw in items]
+    # One pass over the messages: their connections, times and raw bytes as columns.
+    columns = zip(*items, strict=True) if items else ((), (), ())
+    conns, times, raws = (list(col) for col in columns)
+    receive = np.array(times, dtype=np.int64) * 1e-9
+    by_conn = {key: code[c.id] for key, c in dict(zip(map(id, conns), conns, strict=True)).items()}
+    topic_of = np.array(list(map(by_conn.__getitem__, map(id, conns))), dtype=np.int64)
+    if clock >= 0:
+        for i in np.flatnonzero(topic_of == clock).tolist():
+            raws[i] = None
     return RawBag(receive, topic_of, names, raws)
 
 
@@ -218,6 +224,20 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
         None when done; else why the bag must be replayed message by message (the
         collector and the supervisor must then be renewed by the caller).
     """
+    # The reports, rows and kept answers are many small objects that live to the end: the
+    # cyclic collector would walk them again and again (a third of the time) and free none.
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _replay_columns(bag, topics, supervisor, collector, progress)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collector: Collector,
+                    progress: Callable[[int], None] | None) -> str | None:
+    """:func:`replay_columns`, with the cyclic garbage collector left to the caller."""
     raw = read_raw(bag, topics)
     if isinstance(raw, str):
         return raw
