@@ -424,7 +424,8 @@ class _Decider:
         self.pstamp = prox.stamp[prox.ok].tolist()
         self.dstamp = dist.stamp[dist.ok].tolist()
         self.effort = list(zip(efforts.stamp.tolist(), efforts.values[0].tolist(), strict=True))
-        self.picks = [a.tolist() for a in picks]
+        # (t, joint, proximal, distal, effort) picked at each fresh instant.
+        self.picks = list(zip(*(a.tolist() for a in picks), strict=True))
         position = np.full(len(index), -1, dtype=np.int64)
         position[fresh] = np.arange(len(fresh))
         self.position = position.tolist()
@@ -488,7 +489,7 @@ class _Decider:
 
     def _joined(self, e: int) -> FingerReport | None:
         i = self.position[e]
-        t, kj, kp, kd, ke = (p[i] for p in self.picks)
+        t, kj, kp, kd, ke = self.picks[i]
         return self.sup.joined_instant(
             self.t_now[e], (t, self.jsamples[kj],
                             _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,

@@ -8,13 +8,13 @@ Units: m (or the finger's length unit), rad, rad/s, N m, N, s.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_prediction import predict_planar
-from grasp_state_monitor.core.prediction import LivePredictor, Prediction
+from grasp_state_monitor.core.prediction import KEPT_STATES, LivePredictor, Prediction
 from grasp_state_monitor.core.statics import contact_forces_at
 from grasp_state_monitor.supervision.join import ContactSample, JointSample
 from grasp_state_monitor.supervision.model import FingerModel
@@ -95,17 +95,28 @@ def contact_locations(finger: Finger, proximal: ContactSample | None,
 
 
 def forces_and_prediction(finger: Finger, predictor: LivePredictor, k1: float | None,
-                          k2: float, theta2: float, ta: float
+                          k2: float, theta2: float, ta: float,
+                          kept: dict[tuple[Any, ...], tuple[float, float]] | None = None
                           ) -> tuple[float, float, Prediction]:
     """Return the contact forces f1, f2 (N, paper eq. 1-2) and the exact prediction.
 
     f1 needs k1: without a proximal contact l1/2 stands in (only the sign of f1 matters
     then, paper sect. 3.1). The prediction is the predictor's
-    :meth:`~grasp_state_monitor.core.prediction.LivePredictor.predict_grasp`.
+    :meth:`~grasp_state_monitor.core.prediction.LivePredictor.predict_grasp`. ``kept``, if
+    given, keeps the forces of every state of ``finger`` (a bounded run that sees states
+    again, as the predictor's kept marches): the same values, computed once per state
+    (theta2 = 0, which may be signed, is not kept).
     """
-    f1, f2 = contact_forces_at(finger, k1 if k1 is not None else 0.5 * finger.l1, k2, theta2,
-                               torque=ta)
-    return f1, f2, predictor.predict_grasp(k1, k2, theta2, ta)
+    key = (k1, k2, theta2, ta)
+    forces = kept.get(key) if kept is not None else None
+    if forces is None:
+        forces = contact_forces_at(finger, k1 if k1 is not None else 0.5 * finger.l1, k2,
+                                   theta2, torque=ta)
+        if kept is not None and theta2 != 0.0:
+            if len(kept) >= KEPT_STATES:   # bounded memory; the values are the same
+                kept.clear()
+            kept[key] = forces
+    return forces[0], forces[1], predictor.predict_grasp(k1, k2, theta2, ta)
 
 
 def planar_forces_and_prediction(finger: PlanarFinger, radius: float, k1: float | None,

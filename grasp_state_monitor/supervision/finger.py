@@ -90,6 +90,7 @@ class FingerSupervisor:
     _effort: tuple[float, float] | None
     _memo: _Memo | None
     _predictor: LivePredictor | None
+    _forces: dict[tuple[Any, ...], tuple[float, float]] | None
 
     def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
                  model: FingerModel) -> None:
@@ -172,6 +173,7 @@ class FingerSupervisor:
         self._effort = None
         self._memo = None
         self._predictor = None
+        self._forces = None
         self._advice.forget()
 
     # -- inputs --------------------------------------------------------------------------------
@@ -385,8 +387,9 @@ class FingerSupervisor:
         planar = model.planar
         if known is None:
             if planar is None:
-                known = forces_and_prediction(finger, self._live_predictor(model), k1, k2,
-                                              joints.theta2, torque[0])
+                predictor = self._live_predictor(model)   # renews the kept forces with it
+                known = forces_and_prediction(finger, predictor, k1, k2, joints.theta2,
+                                              torque[0], self._forces)
             else:
                 shape = model.shape
                 radius = shape.radius if shape.kind == 'circle' else 0.0
@@ -421,6 +424,8 @@ class FingerSupervisor:
                 predictor.shape is not model.shape) or predictor.cache != self._cache_marches:
             predictor = self._predictor = LivePredictor(model.finger, model.shape,
                                                         self._cache_marches)
+            # The forces of the states seen, kept with the marches (for this finger).
+            self._forces = {} if self._cache_marches else None
         return predictor
 
     def keep_marches(self, keep: bool) -> None:
