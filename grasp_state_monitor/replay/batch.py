@@ -32,21 +32,25 @@ the same reports with the work spread differently:
    answer. A field added to the reports reaches the batch timeline with no change here.
 
 Why this design (measured on the 100 k-message benchmark bag, ``bench/bench_replay.py``):
-message by message, rosbags' deserialization alone takes 60-90 % of its own read +
+message by message, rosbags' deserialization alone takes 75-90 % of its own read +
 deserialize baseline and the supervisor's cheapest path (join, report, row) 12-34 us per
-instant, so no per-message replay reaches 0.8 of the baseline (0.11-0.22 measured). Here
-rosbags only reads the raw bytes (15-40 % of the baseline), the decode (17 times faster
-than rosbags') and the join cost tens of ms, and Python work is left only for the instants
-that change (about one message in four): about 3 times the per-message replay, 0.39-0.44 of
-the baseline (0.8 is not reached: the supervisor's decisions cost about 40 us per changing
-instant), less when no state repeats (every distal-only state needs its exact march). A
-compiled kernel (numba, on the package index) was not used: it would be a second
-implementation of the decisions to keep equal to the node's, or would put a compiler on the
-node's hot path. The vectorised checks and join are written next to the scalar ones they
-mirror, and the equality suite (``test/replay/test_batch.py``) holds them to the
-per-message replay, report for report, on the catalogue and on randomized bags. What is
-left to reach 0.8 everywhere: marching many distal-only states at once, one pass over the
-storage for the records and the integrity checks, fewer Python steps per report.
+instant, so no per-message replay reaches 0.8 of the baseline (0.14-0.16 measured). Here
+rosbags only reads the raw bytes, which with the integrity checks costs 30-45 % of the
+baseline, the decode (16 times faster than rosbags') and the join cost tens of ms, and
+Python work is left only for the instants that change (about one message in four), about
+25 us each: 0.80 of the baseline for sqlite3, 0.70 for mcap (whose raw read and integrity
+walks cost more), less when no state repeats (every distal-only state needs its exact
+march: 0.20-0.27). The cyclic garbage collector is paused while a bag is replayed: the
+reports, rows and kept answers live to the end, and the collector would walk them again
+and again and free none. A compiled kernel (numba, on the package index) was not used: it
+would be a second implementation of the decisions to keep equal to the node's, or would
+put a compiler on the node's hot path. The vectorised checks and join are written next to
+the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
+them to the per-message replay, report for report, on the catalogue and on randomized
+bags. What is left to reach 0.8 everywhere: one walk of an mcap file that checks its CRCs,
+counts its messages and yields the raw bytes (now rosbags' reader and the two integrity
+walks read it three times), marching many distal-only states at once, fewer Python steps
+per report.
 
 Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 """
@@ -225,7 +229,8 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
         collector and the supervisor must then be renewed by the caller).
     """
     # The reports, rows and kept answers are many small objects that live to the end: the
-    # cyclic collector would walk them again and again (a third of the time) and free none.
+    # cyclic collector would walk them again and again (a tenth to a quarter of the time)
+    # and free none.
     collecting = gc.isenabled()
     gc.disable()
     try:
