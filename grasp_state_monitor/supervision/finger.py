@@ -158,6 +158,7 @@ class FingerSupervisor:
                 self._pending_model = False
             self._advice.drop()
             self._predictor = None
+            self._forces = None
 
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
@@ -438,6 +439,7 @@ class FingerSupervisor:
         with self._lock:
             self._cache_marches = keep
             self._predictor = None
+            self._forces = None
 
 
 def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None,
