@@ -32,21 +32,25 @@ the same reports with the work spread differently:
    answer. A field added to the reports reaches the batch timeline with no change here.
 
 Why this design (measured on the 100 k-message benchmark bag, ``bench/bench_replay.py``):
-message by message, rosbags' deserialization alone takes 60-90 % of its own read +
+message by message, rosbags' deserialization alone takes 75-90 % of its own read +
 deserialize baseline and the supervisor's cheapest path (join, report, row) 12-34 us per
-instant, so no per-message replay reaches 0.8 of the baseline (0.11-0.22 measured). Here
-rosbags only reads the raw bytes (15-40 % of the baseline), the decode (17 times faster
-than rosbags') and the join cost tens of ms, and Python work is left only for the instants
-that change (about one message in four): about 3 times the per-message replay, 0.39-0.44 of
-the baseline (0.8 is not reached: the supervisor's decisions cost about 40 us per changing
-instant), less when no state repeats (every distal-only state needs its exact march). A
-compiled kernel (numba, on the package index) was not used: it would be a second
-implementation of the decisions to keep equal to the node's, or would put a compiler on the
-node's hot path. The vectorised checks and join are written next to the scalar ones they
-mirror, and the equality suite (``test/replay/test_batch.py``) holds them to the
-per-message replay, report for report, on the catalogue and on randomized bags. What is
-left to reach 0.8 everywhere: marching many distal-only states at once, one pass over the
-storage for the records and the integrity checks, fewer Python steps per report.
+instant, so no per-message replay reaches 0.8 of the baseline (0.14-0.16 measured). Here
+rosbags only reads the raw bytes, which with the integrity checks costs 30-45 % of the
+baseline, the decode (16 times faster than rosbags') and the join cost tens of ms, and
+Python work is left only for the instants that change (about one message in four), about
+25 us each: 0.80 of the baseline for sqlite3, 0.70 for mcap (whose raw read and integrity
+walks cost more), less when no state repeats (every distal-only state needs its exact
+march: 0.20-0.27). The cyclic garbage collector is paused while a bag is replayed: the
+reports, rows and kept answers live to the end, and the collector would walk them again
+and again and free none. A compiled kernel (numba, on the package index) was not used: it
+would be a second implementation of the decisions to keep equal to the node's, or would
+put a compiler on the node's hot path. The vectorised checks and join are written next to
+the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
+them to the per-message replay, report for report, on the catalogue and on randomized
+bags. What is left to reach 0.8 everywhere: one walk of an mcap file that checks its CRCs,
+counts its messages and yields the raw bytes (now rosbags' reader and the two integrity
+walks read it three times), marching many distal-only states at once, fewer Python steps
+per report.
 
 Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 """
@@ -55,6 +59,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+import gc
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -157,10 +162,15 @@ def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
         return f'rosbags: {type(exc).__name__}'
     if message_count_problem(bag) is not None:
         return 'message counts differ from metadata.yaml'
-    receive = np.fromiter((t for _, t, _ in items), dtype=np.int64, count=len(items)) * 1e-9
-    topic_of = np.fromiter((code[c.id] for c, _, _ in items), dtype=np.int64,
-                           count=len(items))
-    raws: list[bytes | None] = [None if code[c.id] == clock else raw for c, _, raw in items]
+    # One pass over the messages: their connections, times and raw bytes as columns.
+    columns = zip(*items, strict=True) if items else ((), (), ())
+    conns, times, raws = (list(col) for col in columns)
+    receive = np.array(times, dtype=np.int64) * 1e-9
+    by_conn = {key: code[c.id] for key, c in dict(zip(map(id, conns), conns, strict=True)).items()}
+    topic_of = np.array(list(map(by_conn.__getitem__, map(id, conns))), dtype=np.int64)
+    if clock >= 0:
+        for i in np.flatnonzero(topic_of == clock).tolist():
+            raws[i] = None
     return RawBag(receive, topic_of, names, raws)
 
 
@@ -218,6 +228,21 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
         None when done; else why the bag must be replayed message by message (the
         collector and the supervisor must then be renewed by the caller).
     """
+    # The reports, rows and kept answers are many small objects that live to the end: the
+    # cyclic collector would walk them again and again (a tenth to a quarter of the time)
+    # and free none.
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _replay_columns(bag, topics, supervisor, collector, progress)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collector: Collector,
+                    progress: Callable[[int], None] | None) -> str | None:
+    """:func:`replay_columns`, with the cyclic garbage collector left to the caller."""
     raw = read_raw(bag, topics)
     if isinstance(raw, str):
         return raw
@@ -404,7 +429,8 @@ class _Decider:
         self.pstamp = prox.stamp[prox.ok].tolist()
         self.dstamp = dist.stamp[dist.ok].tolist()
         self.effort = list(zip(efforts.stamp.tolist(), efforts.values[0].tolist(), strict=True))
-        self.picks = [a.tolist() for a in picks]
+        # (t, joint, proximal, distal, effort) picked at each fresh instant.
+        self.picks = list(zip(*(a.tolist() for a in picks), strict=True))
         position = np.full(len(index), -1, dtype=np.int64)
         position[fresh] = np.arange(len(fresh))
         self.position = position.tolist()
@@ -468,7 +494,7 @@ class _Decider:
 
     def _joined(self, e: int) -> FingerReport | None:
         i = self.position[e]
-        t, kj, kp, kd, ke = (p[i] for p in self.picks)
+        t, kj, kp, kd, ke = self.picks[i]
         return self.sup.joined_instant(
             self.t_now[e], (t, self.jsamples[kj],
                             _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,

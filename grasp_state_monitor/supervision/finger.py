@@ -90,6 +90,7 @@ class FingerSupervisor:
     _effort: tuple[float, float] | None
     _memo: _Memo | None
     _predictor: LivePredictor | None
+    _forces: dict[tuple[Any, ...], tuple[float, float]] | None
 
     def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
                  model: FingerModel) -> None:
@@ -157,6 +158,7 @@ class FingerSupervisor:
                 self._pending_model = False
             self._advice.drop()
             self._predictor = None
+            self._forces = None
 
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
@@ -172,6 +174,7 @@ class FingerSupervisor:
         self._effort = None
         self._memo = None
         self._predictor = None
+        self._forces = None
         self._advice.forget()
 
     # -- inputs --------------------------------------------------------------------------------
@@ -385,8 +388,9 @@ class FingerSupervisor:
         planar = model.planar
         if known is None:
             if planar is None:
-                known = forces_and_prediction(finger, self._live_predictor(model), k1, k2,
-                                              joints.theta2, torque[0])
+                predictor = self._live_predictor(model)   # renews the kept forces with it
+                known = forces_and_prediction(finger, predictor, k1, k2, joints.theta2,
+                                              torque[0], self._forces)
             else:
                 shape = model.shape
                 radius = shape.radius if shape.kind == 'circle' else 0.0
@@ -421,6 +425,8 @@ class FingerSupervisor:
                 predictor.shape is not model.shape) or predictor.cache != self._cache_marches:
             predictor = self._predictor = LivePredictor(model.finger, model.shape,
                                                         self._cache_marches)
+            # The forces of the states seen, kept with the marches (for this finger).
+            self._forces = {} if self._cache_marches else None
         return predictor
 
     def keep_marches(self, keep: bool) -> None:
@@ -433,6 +439,7 @@ class FingerSupervisor:
         with self._lock:
             self._cache_marches = keep
             self._predictor = None
+            self._forces = None
 
 
 def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None,
