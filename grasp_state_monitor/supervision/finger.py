@@ -92,6 +92,7 @@ class FingerSupervisor:
     _memo: _Memo | None
     _predictor: LivePredictor | None
     _planar_predictor: PlanarLivePredictor | None
+    _forces: dict[tuple[Any, ...], tuple[float, float]] | None
 
     def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
                  model: FingerModel) -> None:
@@ -159,6 +160,7 @@ class FingerSupervisor:
                 self._pending_model = False
             self._advice.drop()
             self._predictor = self._planar_predictor = None
+            self._forces = None
 
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
@@ -174,6 +176,7 @@ class FingerSupervisor:
         self._effort = None
         self._memo = None
         self._predictor = self._planar_predictor = None
+        self._forces = None
         self._advice.forget()
 
     # -- inputs --------------------------------------------------------------------------------
@@ -387,8 +390,9 @@ class FingerSupervisor:
         planar = model.planar
         if known is None:
             if planar is None:
-                known = forces_and_prediction(finger, self._live_predictor(model), k1, k2,
-                                              joints.theta2, torque[0])
+                predictor = self._live_predictor(model)   # renews the kept forces with it
+                known = forces_and_prediction(finger, predictor, k1, k2, joints.theta2,
+                                              torque[0], self._forces)
             else:
                 live = self._planar_live(model, planar)
                 known = planar_forces_and_prediction(planar, live.radius, k1, k2, joints.theta1,
@@ -422,6 +426,8 @@ class FingerSupervisor:
                 predictor.shape is not model.shape) or predictor.cache != self._cache_marches:
             predictor = self._predictor = LivePredictor(model.finger, model.shape,
                                                         self._cache_marches)
+            # The forces of the states seen, kept with the marches (for this finger).
+            self._forces = {} if self._cache_marches else None
         return predictor
 
     def _planar_live(self, model: FingerModel, planar: PlanarFinger) -> PlanarLivePredictor:
@@ -443,6 +449,7 @@ class FingerSupervisor:
         with self._lock:
             self._cache_marches = keep
             self._predictor = None
+            self._forces = None
 
 
 def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None,
