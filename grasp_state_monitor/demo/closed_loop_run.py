@@ -52,11 +52,6 @@ COMMAND_TOPIC = 'finger/effort_controller/commands'
 CONTROL_RATE_HZ = 100.0
 #: Bag-like start of the stamps (s): the node clock never reads 0 during a run.
 STAMP_START_S = 100.0
-#: Stamp of the "object gone" sample after a run's last one (s): within the monitor's
-#: future_stamp tolerance of the run's last clock.
-GONE_AFTER_S = 0.1
-#: Longest wall-clock wait (s) for the monitor's NO_CONTACT between the two runs.
-GONE_WAIT_S = 5.0
 JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
 
 
@@ -221,16 +216,6 @@ class _Loop:
                   f'{decision.reason}', flush=True)
 
 
-def _wait_until(done: Callable[[], bool], timeout_s: float) -> bool:
-    """Poll ``done`` every 20 ms for at most ``timeout_s`` (s) of wall-clock time."""
-    deadline = time.monotonic() + timeout_s
-    while not done():
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.02)
-    return True
-
-
 def _run_once(ros: RosRun, nodes: tuple[Any, Any, Any], case: Case, run: LoopRun,
               offset: float, rate: float, console: Console, last: bool) -> float:
     """Simulate the case once in closed loop over DDS; return its simulated duration (s).
@@ -254,12 +239,9 @@ def _run_once(ros: RosRun, nodes: tuple[Any, Any, Any], case: Case, run: LoopRun
         result = simulate(scenario, controller=loop)
         time.sleep(0.2)  # the last reports
         # The hand takes the object away (or it is gone): the monitor sees no contact, so
-        # that the next run starts from NO_CONTACT, not from this run's last advice. The
-        # next run waits for that report (the wall-clock time it takes depends on the load).
+        # that the next run starts from NO_CONTACT, not from this run's last advice.
         if not last:
-            loop.publish_gone(offset + result.sim_time + GONE_AFTER_S)
-            _wait_until(lambda: bool(console.changes)
-                        and console.changes[-1].outcome == 'NO_CONTACT', GONE_WAIT_S)
+            loop.publish_gone(offset + result.sim_time + 0.5)
             time.sleep(0.3)
     finally:
         for sub in subs:
