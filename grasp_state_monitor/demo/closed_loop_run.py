@@ -8,7 +8,11 @@ real time (or slowed down by ``rate``) and at each 200 Hz sample publishes ``/cl
 joint states (the actuator's effort is the live Ta) and the contacts to the monitor; the
 monitor's outcome and recommendation go to the guard, whose effort command
 (``finger/effort_controller/commands``) the simulator applies from the next sample on. So
-the loop is closed over DDS, with its latencies.
+the loop is closed over DDS, with its latencies. Both nodes run on the simulated clock
+(``use_sim_time``): the guard's rate limit is per simulated second at every ``rate``. Each
+sample waits until the monitor has reported it and the guard has decided after it (at most
+``LOOP_TIMEOUT_S``), so a machine that falls behind slows the simulation down rather than
+letting MuJoCo run ahead of the loop; without load the waits take about a millisecond.
 
 Run 1 has the guard disabled (it logs what it would do, publishes nothing): the object is
 lost. Run 2 enables it (``enabled: true``, from the hand's Ta): it lowers Ta at its rate
@@ -16,9 +20,10 @@ limit and the object is held. For a case without a spring the guard's open-and-r
 (``~/finger/regrasp``) makes the simulator open the finger and grasp again from the case's
 regrasp start, which is simulated without DDS. The terminal shows the monitor's changes and
 the guard's decisions (simulated time in s), then a summary; ``DIR/closed_loop.png`` plots
-the contact location k2/l2 and the torque of both runs. With ``rate`` below 1 the guard's
-rate limit (per wall-clock second) is scaled by ``rate``, so that it stays 0.05 N m per
-simulated s.
+the contact location k2/l2 and the torque of both runs. Between the runs the object is taken
+away (a sample without contacts ``GONE_AFTER_S`` after the last), and run 2 starts once the
+monitor has reported NO_CONTACT and the guard has received it; enabling the guard then starts
+its commands from the hand's torque.
 """
 
 from __future__ import annotations
@@ -33,13 +38,14 @@ import time
 from typing import Any
 
 from grasp_state_monitor.demo.closed_loop import Case, ROD_RADIUS
-from grasp_state_monitor.demo.console import Console
+from grasp_state_monitor.demo.console import Console, print_line
 from grasp_state_monitor.demo.scenario import DemoError, PROG
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.ros.run import RosRun
 from grasp_state_monitor.sim.simulate import Command
 from grasp_state_monitor.supervision import guard_policy, parameters
 from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
+from grasp_state_monitor.supervision.report import NO_CONTACT
 
 __all__ = ['COMMAND_TOPIC', 'DEFAULT_CASE', 'LoopRun', 'closed_loop_parameters',
            'run_closed_loop']
@@ -53,6 +59,14 @@ CONTROL_RATE_HZ = 100.0
 #: Bag-like start of the stamps (s): the node clock never reads 0 during a run.
 STAMP_START_S = 100.0
 JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
+#: Wall-clock s that a sample waits at most for the monitor and the guard to catch up.
+LOOP_TIMEOUT_S = 2.0
+#: Wall-clock s to wait at most for discovery, and for NO_CONTACT between the runs.
+SETTLE_TIMEOUT_S = 10.0
+#: Polling period of those waits (wall-clock s).
+WAIT_STEP_S = 0.0005
+#: Simulated s after a run's last sample at which the object is taken away.
+GONE_AFTER_S = 0.1
 
 
 class _InterruptedError(GraspStateError):
@@ -63,23 +77,27 @@ def closed_loop_parameters(case: Case, rate: float) -> dict[str, Any]:
     """Return the parameter file of both nodes for ``case`` (monitor and guard).
 
     The monitor's finger is the case's, its object a circle of the simulator's rod radius,
-    the actuator joint's effort the live Ta. The guard follows it with the case's limits, its
-    rate limit scaled by ``rate`` (per wall-clock s), and starts disabled.
+    the actuator joint's effort the live Ta. The guard follows it with the case's limits and
+    starts disabled. Both nodes run on the simulated clock (``use_sim_time``), so the guard's
+    rate limit is per simulated s whatever ``rate`` is.
     """
+    del rate  # the simulated clock makes the parameters the same at every rate
     limits = case.limits
     monitor = {
-        'fingers': ['finger'], 'plane': {'k2_steps': 100, 'theta2_steps': 100},
+        'use_sim_time': True, 'fingers': ['finger'],
+        'plane': {'k2_steps': 100, 'theta2_steps': 100},
         'image_rate': 0.0,
         'finger': {'model': case.scenario().model,
                    'contact': {'shape': 'circle', 'radius': ROD_RADIUS},
                    'joints': {'actuator': JOINTS[2]}},
     }
     guard = {
-        'fingers': ['finger'], 'enabled': False, 'control_rate': CONTROL_RATE_HZ,
+        'use_sim_time': True, 'fingers': ['finger'], 'enabled': False,
+        'control_rate': CONTROL_RATE_HZ,
         'monitor': f'/{parameters.NODE_NAME}', 'monitor_timeout': 0.0,
         'finger': {'command_topic': COMMAND_TOPIC, 'torque_min': limits.torque_min,
                    'torque_max': limits.torque_max,
-                   'rate_limit': limits.rate_limit * rate,
+                   'rate_limit': limits.rate_limit,
                    'initial_torque': case.initial_state().command,
                    'open_torque': limits.open_torque},
     }
@@ -97,6 +115,9 @@ class LoopRun:
         outcome: MuJoCo's outcome; time_lost: when the object was lost, or None.
         first_warning: The monitor's first WARN or ERROR; first_command: the first effort
             command (or regrasp) the simulator received, or None.
+        decisions: How many decisions of the guard were shown.
+        lagged: Samples after which the monitor or the guard had not caught up within
+            ``LOOP_TIMEOUT_S``.
         regrasp_time, released_time: When the guard's regrasp reached the simulator and when
             the opening finger released the object (the second grasp is simulated without
             DDS), or None.
@@ -111,26 +132,113 @@ class LoopRun:
     first_warning: float | None = None
     first_command: float | None = None
     decisions: int = 0
+    lagged: int = 0
     regrasp_time: float | None = None
     released_time: float | None = None
 
 
-class _Loop:
-    """The simulator's controller: publish each sample over DDS, apply the guard's command."""
+class _Wiring:
+    """The demo's publishers and subscriptions, made once (never destroyed while spinning).
 
-    def __init__(self, ros: RosRun, driver: Any, guard: Any, run: LoopRun, offset: float,
-                 rate: float, l2: float) -> None:
+    The simulator publishes ``/clock``, the joint states and the contacts; the guard's effort
+    commands and regrasps go to the run in progress (:attr:`loop`).
+    """
+
+    def __init__(self, driver: Any) -> None:
         from geometry_msgs.msg import PointStamped
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64MultiArray, String
 
         self._types = (Clock, JointState, PointStamped)
-        self._pubs = (driver.create_publisher(Clock, '/clock', 10),
-                      driver.create_publisher(JointState, 'joint_states', 10),
-                      driver.create_publisher(PointStamped, 'finger/contact/proximal', 10),
-                      driver.create_publisher(PointStamped, 'finger/contact/distal', 10))
-        self.ros, self.guard, self.run, self.offset, self.rate, self.l2 = (
-            ros, guard, run, offset, rate, l2)
+        self.pubs = (driver.create_publisher(Clock, '/clock', 10),
+                     driver.create_publisher(JointState, 'joint_states', 10),
+                     driver.create_publisher(PointStamped, 'finger/contact/proximal', 10),
+                     driver.create_publisher(PointStamped, 'finger/contact/distal', 10))
+        self.subs = (
+            driver.create_subscription(Float64MultiArray, COMMAND_TOPIC, self._on_command, 10),
+            driver.create_subscription(String, f'/{guard_policy.NODE_NAME}/finger/regrasp',
+                                       self._on_regrasp, 10))
+        self.loop: _Loop | None = None
+
+    def matched(self) -> bool:
+        """Tell whether every publisher has a subscriber and every subscription a publisher."""
+        return (all(pub.get_subscription_count() > 0 for pub in self.pubs)
+                and all(sub.get_publisher_count() > 0 for sub in self.subs))
+
+    def _on_command(self, msg: Any) -> None:
+        if self.loop is not None:
+            self.loop.on_command(msg)
+
+    def _on_regrasp(self, msg: Any) -> None:
+        if self.loop is not None:
+            self.loop.on_regrasp(msg)
+
+    def publish(self, stamp_s: float, sample: Mapping[str, float]) -> None:
+        """Publish ``/clock``, the contacts and the joint states of ``sample`` at ``stamp_s``."""
+        clock_t, joint_t, point_t = self._types
+        sec = int(stamp_s)
+        nsec = round((stamp_s - sec) * 1e9)
+        clock = clock_t()
+        clock.clock.sec, clock.clock.nanosec = sec, nsec
+        self.pubs[0].publish(clock)
+        for pub, which in ((self.pubs[2], 'k1'), (self.pubs[3], 'k2')):
+            point = point_t()
+            point.header.stamp = clock.clock
+            point.header.frame_id = f"finger_{'proximal' if which == 'k1' else 'distal'}_link"
+            point.point.x = float(sample[which])
+            pub.publish(point)
+        state = joint_t(name=list(JOINTS),
+                        position=[sample['theta1'], sample['theta2'], 0.0],
+                        velocity=[sample['omega1'], sample['omega2'], 0.0],
+                        effort=[0.0, 0.0, sample['effort']])
+        state.header.stamp = clock.clock
+        self.pubs[1].publish(state)
+
+
+@dataclass(frozen=True)
+class _Nodes:
+    """The nodes of the demo, the spinning thread and the wiring of the simulator."""
+
+    monitor: Any
+    guard: Any
+    wiring: _Wiring
+    spin: threading.Thread
+
+    def caught_up(self, stamp_s: float) -> bool:
+        """Tell whether the monitor has reported ``stamp_s`` and the guard has ticked since."""
+        report = self.monitor.latest_report('finger')
+        return (report is not None and report.stamp_s >= stamp_s - 1e-9
+                and self.guard.last_tick_s >= stamp_s - 1.0 / CONTROL_RATE_HZ - 1e-9)
+
+    def wait(self, ready: Callable[[], bool], timeout_s: float) -> bool:
+        """Wait (wall clock) until ``ready()``; False on timeout.
+
+        Raises:
+            DemoError: the thread that spins the nodes has stopped.
+        """
+        deadline = time.monotonic() + timeout_s
+        while not ready():
+            if not self.spin.is_alive():
+                raise DemoError('the nodes stopped spinning (see the error above)')
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(WAIT_STEP_S)
+        return True
+
+
+class _Loop:
+    """The simulator's controller: publish each sample over DDS, apply the guard's command.
+
+    Each sample waits until the monitor and the guard have caught up with it (at most
+    ``LOOP_TIMEOUT_S``), then keeps pace with the wall clock at ``rate``: a loaded machine
+    slows the run down instead of letting MuJoCo run ahead of the loop.
+    """
+
+    def __init__(self, ros: RosRun, nodes: _Nodes, run: LoopRun, offset: float,
+                 rate: float, l2: float) -> None:
+        self.ros, self.nodes, self.run, self.offset, self.rate, self.l2 = (
+            ros, nodes, run, offset, rate, l2)
         self.command: float | None = None
         self.regrasp = False
         self.t = 0.0
@@ -159,48 +267,53 @@ class _Loop:
             raise _InterruptedError('interrupted')
         self.t = t
         self.last = dict(sample)
-        self._publish(self.offset + t, sample)
+        self.nodes.wiring.publish(self.offset + t, sample)
         run = self.run
         run.t.append(t)
         run.k2.append(sample['k2'] / self.l2)
         run.effort.append(sample['effort'])
+        if not self.nodes.wait(lambda: self.nodes.caught_up(self.offset + t), LOOP_TIMEOUT_S):
+            run.lagged += 1
         self._show_decision(t)
-        now = time.monotonic()
-        self._wall0 = now if self._wall0 is None else self._wall0
-        delay = self._wall0 + t / self.rate - now
-        if delay > 0.0:
-            time.sleep(delay)
+        self._keep_pace(t)
         with self._lock:
             return Command(regrasp=True) if self.regrasp else self.command
 
-    def publish_gone(self, stamp_s: float) -> None:
-        """Publish the last joint sample at ``stamp_s`` (s) without contacts."""
-        if self.last:
-            self._publish(stamp_s, {**self.last, 'k1': math.nan, 'k2': math.nan})
+    def _keep_pace(self, t: float) -> None:
+        """Sleep until ``t / rate`` wall-clock s after the start; behind, go on from now."""
+        now = time.monotonic()
+        if self._wall0 is None:
+            self._wall0 = now - t / self.rate
+        delay = self._wall0 + t / self.rate - now
+        if delay > 0.0:
+            time.sleep(delay)
+        else:
+            self._wall0 -= delay
 
-    def _publish(self, stamp_s: float, sample: Mapping[str, float]) -> None:
-        clock_t, joint_t, point_t = self._types
-        sec = int(stamp_s)
-        nsec = round((stamp_s - sec) * 1e9)
-        clock = clock_t()
-        clock.clock.sec, clock.clock.nanosec = sec, nsec
-        self._pubs[0].publish(clock)
-        for pub, which in ((self._pubs[2], 'k1'), (self._pubs[3], 'k2')):
-            point = point_t()
-            point.header.stamp = clock.clock
-            point.header.frame_id = f"finger_{'proximal' if which == 'k1' else 'distal'}_link"
-            point.point.x = float(sample[which])
-            pub.publish(point)
-        state = joint_t(name=list(JOINTS),
-                        position=[sample['theta1'], sample['theta2'], 0.0],
-                        velocity=[sample['omega1'], sample['omega2'], 0.0],
-                        effort=[0.0, 0.0, sample['effort']])
-        state.header.stamp = clock.clock
-        self._pubs[1].publish(state)
+    def take_away(self, console: Console) -> bool:
+        """Take the object away: the last joint sample, GONE_AFTER_S later, without contacts.
+
+        Returns True once the monitor reported NO_CONTACT and both the guard and ``console``
+        received it, so that the next run starts from there, not from this run's advice.
+        """
+        if not self.last:
+            return True
+        self.nodes.wiring.publish(self.offset + self.t + GONE_AFTER_S,
+                                  {**self.last, 'k1': math.nan, 'k2': math.nan})
+        monitor, guard = self.nodes.monitor, self.nodes.guard
+
+        def gone() -> bool:
+            report = monitor.latest_report('finger')
+            return (report is not None and report.outcome == NO_CONTACT
+                    and guard.monitor_outcome('finger') == NO_CONTACT
+                    and console.outcome == NO_CONTACT)
+
+        return self.nodes.wait(gone, SETTLE_TIMEOUT_S)
 
     def _show_decision(self, t: float) -> None:
         """Print the guard's decision when its action, target or outcome changed."""
-        decision = self.guard.decision('finger')
+        guard = self.nodes.guard
+        decision = guard.decision('finger')
         if decision is None or decision.action is guard_policy.Action.WAIT:
             return
         key = (decision.action, f'{decision.target:.3g}', decision.reason.partition(':')[0])
@@ -208,44 +321,35 @@ class _Loop:
             return
         self._shown = key
         self.run.decisions += 1
-        if self.guard.config.enabled:
-            print(f'[{t:7.3f} s] guard    {decision.action.value:<7} {decision.reason}',
-                  flush=True)
+        if guard.config.enabled:
+            print_line(f'[{t:7.3f} s] guard    {decision.action.value:<7} {decision.reason}')
         else:
-            print(f'[{t:7.3f} s] guard    off     would {decision.action.value}: '
-                  f'{decision.reason}', flush=True)
+            print_line(f'[{t:7.3f} s] guard    off     would {decision.action.value}: '
+                       f'{decision.reason}')
 
 
-def _run_once(ros: RosRun, nodes: tuple[Any, Any, Any], case: Case, run: LoopRun,
-              offset: float, rate: float, console: Console, last: bool) -> float:
+def _run_once(ros: RosRun, nodes: _Nodes, case: Case, run: LoopRun, offset: float,
+              rate: float, console: Console, last: bool) -> float:
     """Simulate the case once in closed loop over DDS; return its simulated duration (s).
 
     ``console`` prints the monitor's changes of this run (a new one for each run); unless
     ``last``, the object is then taken away (the monitor sees no contact).
+
+    Raises:
+        DemoError: the monitor did not report NO_CONTACT after the object was taken away.
     """
     from grasp_state_monitor.sim import simulate
-    from std_msgs.msg import Float64MultiArray
 
-    _monitor, guard, driver = nodes
     scenario = case.scenario()
-    l2 = float(scenario.model['l2'])
-    loop = _Loop(ros, driver, guard, run, offset, rate, l2)
-    from std_msgs.msg import String
-
-    subs = [driver.create_subscription(Float64MultiArray, COMMAND_TOPIC, loop.on_command, 10),
-            driver.create_subscription(String, f'/{guard_policy.NODE_NAME}/finger/regrasp',
-                                       loop.on_regrasp, 10)]
+    loop = _Loop(ros, nodes, run, offset, rate, float(scenario.model['l2']))
+    nodes.wiring.loop = loop
     try:
         result = simulate(scenario, controller=loop)
-        time.sleep(0.2)  # the last reports
-        # The hand takes the object away (or it is gone): the monitor sees no contact, so
-        # that the next run starts from NO_CONTACT, not from this run's last advice.
-        if not last:
-            loop.publish_gone(offset + result.sim_time + 0.5)
-            time.sleep(0.3)
+        if not last and not loop.take_away(console):
+            raise DemoError(f'the monitor did not report {NO_CONTACT} within '
+                            f'{SETTLE_TIMEOUT_S:g} s of the object being taken away')
     finally:
-        for sub in subs:
-            driver.destroy_subscription(sub)
+        nodes.wiring.loop = None
     truth = result.truth
     run.outcome, run.time_lost = truth.outcome, truth.time_lost
     run.regrasp_time, run.released_time = truth.regrasp_time, truth.released_time
@@ -255,21 +359,22 @@ def _run_once(ros: RosRun, nodes: tuple[Any, Any, Any], case: Case, run: LoopRun
 
 
 def _print_result(run: LoopRun) -> None:
+    if run.lagged:
+        print_line(f'  note: after {run.lagged} samples the monitor or the guard had not '
+                   f'caught up within {LOOP_TIMEOUT_S:g} s (wall clock)')
     if run.regrasp_time is not None:
         released = ('not released' if run.released_time is None
                     else f'released at t = {run.released_time:.3f} s')
-        print(f'  MuJoCo: open and regrasp at t = {run.regrasp_time:.3f} s, the object '
-              f'{released}; the second grasp, from deeper in the hand:', flush=True)
+        print_line(f'  MuJoCo: open and regrasp at t = {run.regrasp_time:.3f} s, the object '
+                   f'{released}; the second grasp, from deeper in the hand:')
     if run.time_lost is not None:
-        print(f'  MuJoCo: {run.outcome}: the object is lost at t = {run.time_lost:.3f} s',
-              flush=True)
+        print_line(f'  MuJoCo: {run.outcome}: the object is lost at t = {run.time_lost:.3f} s')
     else:
-        print(f'  MuJoCo: {run.outcome}: the object is held (Ta = {run.effort[-1]:.4g} N m)',
-              flush=True)
+        print_line(f'  MuJoCo: {run.outcome}: the object is held (Ta = {run.effort[-1]:.4g} N m)')
 
 
 def _summary(runs: list[LoopRun]) -> None:
-    print('summary:', flush=True)
+    print_line('summary:')
     for run in runs:
         kept = (f'lost at t = {run.time_lost:.3f} s' if run.time_lost is not None
                 else 'regrasped, held' if run.regrasp_time is not None
@@ -277,8 +382,8 @@ def _summary(runs: list[LoopRun]) -> None:
         warn = '-' if run.first_warning is None else f'{run.first_warning:.3f} s'
         action = ('-' if run.first_command is None or run.first_warning is None
                   else f'{(run.first_command - run.first_warning) * 1e3:.0f} ms after it')
-        print(f'  {run.title + ":":<19} {run.outcome} ({kept}); first warning {warn}, '
-              f'first command {action}', flush=True)
+        print_line(f'  {run.title + ":":<19} {run.outcome} ({kept}); first warning {warn}, '
+                   f'first command {action}')
 
 
 def _figure(runs: list[LoopRun], path: Path, case: Case) -> None:
@@ -322,30 +427,35 @@ def _write_parameters(case: Case, rate: float, out: Path) -> Path:
     return path
 
 
-def _start_nodes(ros: RosRun, consoles: list[Console]) -> tuple[Any, Any, Any]:
-    """Start the monitor, the guard and the demo's driver node; spin them in a thread."""
+def _start_nodes(ros: RosRun, consoles: list[Console]) -> _Nodes:
+    """Start the monitor, the guard and the demo's driver node; spin them in a thread.
+
+    Raises:
+        DemoError: the nodes did not discover each other within ``SETTLE_TIMEOUT_S``.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from grasp_state_monitor.ros.guard import GraspStateGuardNode
     from grasp_state_monitor.ros.node import GraspStateMonitorNode
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.logging import LoggingSeverity
-    from rclpy.parameter import Parameter
 
     driver = ros.add(rclpy.create_node('grasp_state_demo', context=ros.context))
-    monitor = ros.add(GraspStateMonitorNode(
-        context=ros.context, parameter_overrides=[Parameter('use_sim_time', value=True)]))
+    monitor = ros.add(GraspStateMonitorNode(context=ros.context))
     monitor.get_logger().set_level(LoggingSeverity.WARN)
     guard = ros.add(GraspStateGuardNode(context=ros.context))
     guard.get_logger().set_level(LoggingSeverity.ERROR)  # the demo prints the decisions
     driver.create_subscription(DiagnosticArray, '/diagnostics',
                                lambda msg: consoles[-1].on_diagnostics(msg), 50)
+    wiring = _Wiring(driver)
     executor = MultiThreadedExecutor(num_threads=2, context=ros.context)
     for node in (monitor, guard, driver):
         executor.add_node(node)
-    ros.spin_in_thread(executor, 'demo_spin')
-    time.sleep(1.0)  # discovery on loopback
-    return monitor, guard, driver
+    nodes = _Nodes(monitor, guard, wiring, ros.spin_in_thread(executor, 'demo_spin'))
+    if not nodes.wait(wiring.matched, SETTLE_TIMEOUT_S):
+        raise DemoError(f'the nodes did not discover each other on loopback within '
+                        f'{SETTLE_TIMEOUT_S:g} s')
+    return nodes
 
 
 def _enable(guard: Any) -> None:
@@ -387,15 +497,14 @@ def run_closed_loop(case: Case, rate: float, out: Path, domain_id: int) -> int:
     config = _write_parameters(case, rate, out)
     limits = case.limits
     start = case.scenario().start
-    print(f'{PROG} --closed-loop: case {case.name}: Table 1 set 2 at l1 = 0.05 m, '
-          f'{case.kind} finger, Ta = {case.initial_state().command:g} N m in '
-          f'[{limits.torque_min:g}, {limits.torque_max:g}] N m at {limits.rate_limit:g} N m/s; '
-          f'distal-only start k2/l2 = {case.start[0]:g}, theta2 = {start.theta2:g} rad',
-          flush=True)
-    print(f'  nodes: {parameters.NODE_NAME} (use_sim_time) and {guard_policy.NODE_NAME} in '
-          f'this process ({config}); MuJoCo at 200 Hz, rate {rate:g} (the guard ramps at '
-          f'{limits.rate_limit * rate:g} N m per wall-clock s); DDS on 127.0.0.1 '
-          f'domain {domain_id}', flush=True)
+    print_line(f'{PROG} --closed-loop: case {case.name}: Table 1 set 2 at l1 = 0.05 m, '
+               f'{case.kind} finger, Ta = {case.initial_state().command:g} N m in '
+               f'[{limits.torque_min:g}, {limits.torque_max:g}] N m at '
+               f'{limits.rate_limit:g} N m/s; '
+               f'distal-only start k2/l2 = {case.start[0]:g}, theta2 = {start.theta2:g} rad')
+    print_line(f'  nodes: {parameters.NODE_NAME} and {guard_policy.NODE_NAME} in this process '
+               f'({config}), both on the simulated clock; MuJoCo at 200 Hz, rate {rate:g}; DDS on '
+               f'127.0.0.1 domain {domain_id}')
     offsets = [STAMP_START_S]
     consoles = [Console('finger', out, _clock(offsets), live_period_s=math.inf)]
     runs = [LoopRun('without the guard'), LoopRun('with the guard')]
@@ -403,9 +512,9 @@ def run_closed_loop(case: Case, rate: float, out: Path, domain_id: int) -> int:
         nodes = _start_nodes(ros, consoles)
         try:
             for i, run in enumerate(runs):
-                print(f'run {i + 1} of 2: {run.title} (guard enabled: {i == 1})', flush=True)
+                print_line(f'run {i + 1} of 2: {run.title} (guard enabled: {i == 1})')
                 if i == 1:
-                    _enable(nodes[1])
+                    _enable(nodes.guard)
                     consoles.append(Console('finger', out, _clock(offsets),
                                             live_period_s=math.inf))
                 duration = _run_once(ros, nodes, case, run, offsets[-1], rate, consoles[-1],
@@ -421,7 +530,7 @@ def run_closed_loop(case: Case, rate: float, out: Path, domain_id: int) -> int:
     _summary(runs)
     png = out / 'closed_loop.png'
     _figure(runs, png, case)
-    print(f'figure: {png}', flush=True)
+    print_line(f'figure: {png}')
     if runs[0].time_lost is None or runs[1].time_lost is not None:
         print(f'{PROG}: the guard did not hold what the open loop lost', file=sys.stderr)
         return 1

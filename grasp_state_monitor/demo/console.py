@@ -23,7 +23,7 @@ from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
 from grasp_state_monitor.supervision.supervisor import Level
 import numpy as np
 
-__all__ = ['Change', 'Console', 'format_stamp', 'print_png', 'print_verdict']
+__all__ = ['Change', 'Console', 'format_stamp', 'print_line', 'print_png', 'print_verdict']
 
 _LEVELS = tuple(level.name for level in Level)
 _TERMINATIONS = {'tip': 'the object left at the fingertip',
@@ -56,6 +56,12 @@ def _save_png(msg: Any, path: Path) -> None:
     tmp = path.with_name(path.name + '.tmp.png')
     PilImage.fromarray(array, 'RGB').save(tmp)
     os.replace(tmp, path)
+
+
+def print_line(text: str) -> None:
+    """Print ``text`` and its newline in one write: lines of several threads never mix."""
+    sys.stdout.write(text + '\n')
+    sys.stdout.flush()
 
 
 def format_stamp(t: float | None) -> str:
@@ -99,19 +105,18 @@ class Console:
             t = self.clock(values)
             head = f'{format_stamp(t)} {self.finger:<8} {level:<5} {outcome:<20}'
             with self._lock:
-                self.outcome = outcome
                 wall = time.monotonic()
                 if self._shown != (code, outcome):
                     self._shown = (code, outcome)
                     self._next_live = wall + self.live_period_s
                     self.changes.append(Change(t, level, outcome, status.message))
-                    print(f'{head} {status.message}', flush=True)
+                    print_line(f'{head} {status.message}')
                 elif wall >= self._next_live:
                     self._next_live = wall + self.live_period_s
-                    print(f"{head}   live: k2/l2 = {values.get(KEYS['k2_over_l2'], '?')}, "
-                          f"theta2 = {values.get(KEYS['theta2'], '?')} rad, "
-                          f"time to event {values.get(KEYS['time_to_event'], '?')} s",
-                          flush=True)
+                    print_line(f"{head}   live: k2/l2 = {values.get(KEYS['k2_over_l2'], '?')}, "
+                               f"theta2 = {values.get(KEYS['theta2'], '?')} rad, "
+                               f"time to event {values.get(KEYS['time_to_event'], '?')} s")
+                self.outcome = outcome  # after its line: a reader sees it printed
 
     def on_image(self, msg: Any) -> None:
         """Save the plane image, and a snapshot for an outcome not seen in an image yet."""

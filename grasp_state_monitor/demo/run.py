@@ -23,7 +23,13 @@ import sys
 import time
 from typing import Any
 
-from grasp_state_monitor.demo.console import Console, format_stamp, print_png, print_verdict
+from grasp_state_monitor.demo.console import (
+    Console,
+    format_stamp,
+    print_line,
+    print_png,
+    print_verdict,
+)
 from grasp_state_monitor.demo.scenario import PROG, SIM_RATE_HZ, write_scenario_files
 from grasp_state_monitor.demo.scripted import FingerScript
 from grasp_state_monitor.ros.run import RosRun
@@ -72,7 +78,7 @@ def _scripted_stream(driver: Any, node_config: Any, settings: FingerSettings,
         index = max(i for i, (t0, _) in enumerate(script.phases) if t >= t0)
         if index != phase['index']:
             phase['index'] = index
-            print(f'{format_stamp(t)} script   {script.phases[index][1]}', flush=True)
+            print_line(f'{format_stamp(t)} script   {script.phases[index][1]}')
         s = script.sample(t)
         stamp = driver.get_clock().now().to_msg()
         for which, x in (('proximal', s.x1), ('distal', s.x2)):
@@ -136,8 +142,8 @@ def run_scripted(config: Path, duration_s: float, out: Path, domain_id: int) -> 
         executor.add_node(monitor)
         executor.add_node(driver)
         ros.on_exit(executor.shutdown)
-        print(f'{PROG} --scripted: {config.name}, finger {name!r} ({settings.shape}), '
-              f'{duration_s:g} s, DDS on 127.0.0.1 domain {domain_id}', flush=True)
+        print_line(f'{PROG} --scripted: {config.name}, finger {name!r} ({settings.shape}), '
+                   f'{duration_s:g} s, DDS on 127.0.0.1 domain {domain_id}')
         start[0] = time.monotonic()
         driver.create_timer(1.0 / STREAM_RATE_HZ, on_stream)
         while elapsed() < script.duration + 0.3:
@@ -211,9 +217,8 @@ def _play_into_node(ros: RosRun, bag: Path, rate: float, console: Console, finge
     executor.add_node(driver)
     ros.spin_in_thread(executor, 'demo_spin')
     _wait_for_matches(player, [diagnostics, images], 10.0)
-    print(f'  playing {duration_s:.3f} s of bag time at rate {rate:g} '
-          f'({duration_s / rate:.1f} s); bag time in s since the start of the run:',
-          flush=True)
+    print_line(f'  playing {duration_s:.3f} s of bag time at rate {rate:g} '
+               f'({duration_s / rate:.1f} s); bag time in s since the start of the run:')
     return player.play()
 
 
@@ -239,13 +244,12 @@ def run_scenario(scenario: Any, rate: float, out: Path, domain_id: int) -> int:
     _, settings = _read_config(config)
     console = Console(settings.name, out, _bag_clock(), live_period_s=0.5)
     duration = run.sim_time
-    print(f'{PROG}: scenario {scenario.name}: {scenario.description}', flush=True)
-    print(f'  MuJoCo: {duration:.3f} s simulated, {len(run.samples)} samples at '
-          f'{SIM_RATE_HZ:g} Hz -> {target / "bag"} (+ ground_truth.json)', flush=True)
-    print(f'  node: {parameters.NODE_NAME} in this process, '
-          f'{"bundled " if bundled else ""}{config}, finger {settings.name!r} '
-          f'({settings.shape}), use_sim_time, DDS on 127.0.0.1 domain {domain_id}',
-          flush=True)
+    print_line(f'{PROG}: scenario {scenario.name}: {scenario.description}')
+    print_line(f'  MuJoCo: {duration:.3f} s simulated, {len(run.samples)} samples at '
+               f'{SIM_RATE_HZ:g} Hz -> {target / "bag"} (+ ground_truth.json)')
+    print_line(f'  node: {parameters.NODE_NAME} in this process, '
+               f'{"bundled " if bundled else ""}{config}, finger {settings.name!r} '
+               f'({settings.shape}), use_sim_time, DDS on 127.0.0.1 domain {domain_id}')
     with RosRun(PROG, config) as ros:
         stats = _play_into_node(ros, target / 'bag', rate, console, settings.name, duration)
         if stats.stopped:  # a signal shut the run down
@@ -255,7 +259,7 @@ def run_scenario(scenario: Any, rate: float, out: Path, domain_id: int) -> int:
         ros.completed = True
     if not ros.completed:
         return ros.exit_status
-    print(f'  played {stats.total} messages in {stats.wall_duration_s:.2f} s', flush=True)
+    print_line(f'  played {stats.total} messages in {stats.wall_duration_s:.2f} s')
     if not console.changes:
         print(f'{PROG}: no report of the monitor was received', file=sys.stderr)
         return 1

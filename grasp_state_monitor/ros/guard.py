@@ -10,7 +10,9 @@ It is a thin rclpy adapter around
 ramp to the recommended torque within the limits and the rate limit, or open and regrasp).
 It declares the parameters of :func:`~.guard_policy.parameter_table` with descriptors,
 validates them (a bad file: ``fatal`` log and exit code 1; a bad runtime change: rejected with
-its reason), and decides at ``control_rate`` Hz on the steady clock. It is **off unless
+its reason), and decides at ``control_rate`` Hz on the steady clock, or on the ROS clock
+(``/clock``) when the node starts with ``use_sim_time`` true, so that its rate limit and
+``monitor_timeout`` are per simulated second next to a simulator. It is **off unless
 enabled**: with ``enabled`` false it makes the same decisions and logs them ("would ...")
 but publishes nothing; switching ``enabled`` on at runtime starts from ``initial_torque``
 (the hand's own setting). Every change of action, target or outcome is logged with its
@@ -48,7 +50,6 @@ from collections.abc import Sequence
 import functools
 import math
 import sys
-import time
 from typing import Any
 
 from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS, parameter_descriptor
@@ -85,7 +86,7 @@ MAX_TICK_PERIODS = 2.0
 
 
 class _Inputs:
-    """The latest monitor outputs of one finger, with the steady time of the outcome."""
+    """The latest monitor outputs of one finger, with the guard's clock time of the outcome."""
 
     def __init__(self) -> None:
         self.outcome = ''
@@ -148,9 +149,9 @@ class GraspStateGuardNode(Node):
         self._regrasp_pubs = {f.name: self.create_publisher(String, f'~/{f.name}/regrasp',
                                                             COMMAND_QOS)
                               for f in config.fingers}
-        self._last_tick = time.monotonic()
-        self.create_timer(1.0 / config.control_rate, self._on_tick,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._tick_clock = _decision_clock(self)
+        self._last_tick = self._now()
+        self.create_timer(1.0 / config.control_rate, self._on_tick, clock=self._tick_clock)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         groups = '; '.join(f"{t} <- [{', '.join(n)}]"
                            for t, n in (config.command_groups()
@@ -168,6 +169,15 @@ class GraspStateGuardNode(Node):
         """Return the latest decision for ``finger`` (None before the first tick)."""
         return self._decisions.get(finger)
 
+    @property
+    def last_tick_s(self) -> float:
+        """The guard's clock time of its latest decision (s; see :func:`_decision_clock`)."""
+        return self._last_tick
+
+    def monitor_outcome(self, finger: str) -> str:
+        """Return the latest outcome received from the monitor for ``finger`` ('' before one)."""
+        return self._inputs[finger].outcome
+
     def command(self, finger: str) -> float:
         """Return the current torque command of ``finger`` (N m), sent or (disabled) not."""
         return self._states[finger].command
@@ -181,7 +191,7 @@ class GraspStateGuardNode(Node):
     def _on_outcome(self, finger: str, msg: String) -> None:
         inputs = self._inputs[finger]
         inputs.outcome = msg.data
-        inputs.outcome_time = time.monotonic()
+        inputs.outcome_time = self._now()
 
     def _on_torque(self, finger: str, msg: Float64) -> None:
         self._inputs[finger].torque = float(msg.data)
@@ -222,8 +232,11 @@ class GraspStateGuardNode(Node):
 
     # -- decisions ------------------------------------------------------------------------------
 
+    def _now(self) -> float:
+        return self._tick_clock.now().nanoseconds * 1e-9
+
     def _on_tick(self) -> None:
-        now = time.monotonic()
+        now = self._now()
         config = self._config
         dt = min(now - self._last_tick, MAX_TICK_PERIODS / config.control_rate)
         self._last_tick = now
@@ -272,6 +285,17 @@ class GraspStateGuardNode(Node):
                 dim=[MultiArrayDimension(label=','.join(names), size=len(names), stride=1)],
                 data_offset=0)
             pubs[topic].publish(Float64MultiArray(layout=layout, data=commands))
+
+
+def _decision_clock(node: Node) -> Clock:
+    """Return the clock of the guard's decisions: the node's ROS clock with ``use_sim_time``.
+
+    Otherwise the steady clock, which no change of the system time moves. The choice is made
+    when the node starts.
+    """
+    if node.get_parameter('use_sim_time').value:
+        return node.get_clock()
+    return Clock(clock_type=ClockType.STEADY_TIME)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -340,6 +340,10 @@ class GraspStateMonitorNode(Node):
         """The supervisor this node drives."""
         return self._sup
 
+    def latest_report(self, finger: str) -> FingerReport | None:
+        """Return the latest report published for ``finger`` (None before the first)."""
+        return self._latest.get(finger)
+
     def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
         """Set parameters as rclpy does, first refusing unknown names and wrong types.
 

@@ -281,10 +281,14 @@ def test_closed_loop_demo_loses_the_object_without_the_guard_and_holds_it_with(
     assert re.search(r'MuJoCo: EJECTION_CLOSING: the object is lost at t = 0\.5\d\d s', first)
     # Run 2: the guard lowers Ta at its rate limit; held.
     assert ('ERROR', 'EJECTION_CLOSING') in [c[1:] for c in changes(second)]
-    # At rate 0.5 (the default) the guard's 0.05 N m/s of simulated time are 0.025 of wall time.
-    assert 'the guard ramps at 0.025 N m per wall-clock s' in first
+    # Both nodes on the simulated clock: the rate limit is 0.05 N m per simulated s.
+    assert 'both on the simulated clock' in first
     assert re.search(r'guard +ramp +EJECTION_CLOSING: lower Ta from 0.0[12]\d* to 0.007\d* N m '
-                     r'at 0.025 N m/s', second)
+                     r'at 0.05 N m/s', second)
+    # Run 2 starts from the monitor's NO_CONTACT (the object was taken away), not from run 1.
+    assert changes(first)[-1][1:] == ('OK', 'NO_CONTACT'), text
+    assert re.search(r'guard +hold +NO_CONTACT', second.partition('EJECTION_CLOSING')[0])
+    assert 'had not caught up' not in text
     assert 'would ' not in second and 'regrasp' not in second
     held = re.search(r'MuJoCo: STABLE_EQUILIBRIUM: the object is held \(Ta = (0.00\d+) N m\)',
                      second)

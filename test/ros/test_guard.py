@@ -152,6 +152,36 @@ def test_ejection_ramps_the_command_to_the_recommendation(harness_factory) -> No
     assert h.regrasps['finger'] == []
 
 
+def test_with_use_sim_time_the_guard_decides_and_ramps_on_the_simulated_clock(
+        harness_factory) -> None:
+    from rosgraph_msgs.msg import Clock
+
+    h = harness_factory({**ACTUATOR, 'enabled': True, 'use_sim_time': True})
+    clock = h.io.create_publisher(Clock, '/clock', 10)
+
+    def publish_clock(t: float) -> None:
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = int(t), round((t - int(t)) * 1e9)
+        clock.publish(msg)
+
+    assert h.spin_until(lambda: clock.get_subscription_count() > 0)
+    publish_clock(100.0)
+    assert h.spin_until(lambda: h.guard.last_tick_s >= 100.0 - 1e-9)
+    h.advise('EJECTION_CLOSING', 0.0113)
+    assert h.spin_until(lambda: h.guard.monitor_outcome('finger') == 'EJECTION_CLOSING')
+    # The simulated clock stands still: however long the wall clock runs, no tick, no ramp.
+    tick = h.guard.last_tick_s
+    h.spin_for(0.3)
+    assert h.guard.last_tick_s == tick and h.sent() == []
+    # 0.1 simulated s in steps of 5 ms: the ramp moves 0.05 N m/s x 0.1 s = 0.005 N m.
+    for i in range(1, 21):
+        publish_clock(100.0 + 0.005 * i)
+        assert h.spin_until(lambda i=i: h.guard.last_tick_s >= 100.0 + 0.005 * i - 0.02 - 1e-9)
+    h.spin_for(0.1)
+    assert h.guard.last_tick_s <= 100.1 + 1e-9
+    assert 0.02 - h.guard.command('finger') == pytest.approx(0.005, abs=2 * MAX_STEP)
+
+
 def test_recommendation_beyond_the_limits_is_clamped(harness_factory) -> None:
     h = harness_factory({**ACTUATOR, 'enabled': True, 'finger.initial_torque': 0.038})
     h.advise('STABLE_EQUILIBRIUM', 0.06)
@@ -365,6 +395,8 @@ def test_guard_follows_the_real_monitor_to_a_held_grasp(harness_factory, tmp_pat
             decision = h.guard.decision('finger')
             if h.sent() and decision is not None and decision.action is Action.HOLD:
                 break
+        # The decision is seen in process at once; its last command may still be in flight.
+        assert h.spin_until(lambda: h.sent()[-1:] == [h.guard.command('finger')])
         values = h.sent()
         assert values, 'the guard sent no command'
         # Ramp from 0.02 N m down to the advice with margin (0.0076 N m = frontier / 1.2),
