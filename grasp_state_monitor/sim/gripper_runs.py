@@ -381,10 +381,13 @@ def _frictionless_drift(chain: PlanarChain, model_path: str, start: GripperStart
     """Restart the final state without friction; return the largest joint motion (rad).
 
     The restart runs until the motion exceeds FRICTION_DRIFT, the chain is at rest again
-    (REST_SPEED) or ``seconds`` have passed: the damped slide can be slow.
+    (REST_SPEED, not tested on the first 0.05 s: it starts at rest) or ``seconds`` have
+    passed. Its damping is the floor DAMPING whatever the torque: the question is only
+    whether the finger moves without friction, and a run damped as hard as the main one
+    (0.1 Ta) can creep below REST_SPEED near the locus and be taken for one at rest.
     """
     model = torque_model(model_path, JOINTS, object_centre(start), start.radius,
-                         damping=_damping(start), friction=0.0,
+                         damping=DAMPING, friction=0.0,
                          axis=_axis(chain) if start.shape == 'cylinder' else None)
     data = mujoco.MjData(model)
     data.qpos[:] = qpos
@@ -394,10 +397,10 @@ def _frictionless_drift(chain: PlanarChain, model_path: str, start: GripperStart
     dofs = [int(model.jnt_dofadr[j]) for j in (c2.proximal, c2.distal, c2.actuator)]
     chunk = round(0.05 / model.opt.timestep)
     drift = 0.0
-    for _ in range(round(seconds / 0.05)):
+    for i in range(round(seconds / 0.05)):
         mujoco.mj_step(model, data, chunk)
         drift = float(np.abs(data.qpos[adr] - qpos[adr]).max())
-        if drift > FRICTION_DRIFT or np.abs(data.qvel[dofs]).max() < REST_SPEED:
+        if drift > FRICTION_DRIFT or (i > 0 and np.abs(data.qvel[dofs]).max() < REST_SPEED):
             break
     return drift
 

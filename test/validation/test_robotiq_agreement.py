@@ -1,7 +1,7 @@
 """predict_planar against the Menagerie 2F-85 in MuJoCo: a subset of the agreement catalogue.
 
 The full catalogue (80 starts per set) is ``python bench/robotiq_agreement.py``; measured
-there: 78/80 frictionless, 76/80 with friction in the judge's words (74/80 exactly), see
+there: 78/80 frictionless, 77/80 with friction in the judge's words (75/80 exactly), see
 docs/robotiq_2f85_agreement.md. Set GSM_ROBOTIQ_FULL=1 to run
 a larger set here (slow).
 """
