@@ -215,10 +215,13 @@ class _Nodes:
         """Wait (wall clock) until ``ready()``; False on timeout.
 
         Raises:
-            DemoError: the thread that spins the nodes has stopped.
+            _InterruptedError: a signal shut the context down meanwhile.
+            DemoError: the thread that spins the nodes has stopped otherwise.
         """
         deadline = time.monotonic() + timeout_s
         while not ready():
+            if not self.monitor.context.ok():
+                raise _InterruptedError('interrupted')
             if not self.spin.is_alive():
                 raise DemoError('the nodes stopped spinning (see the error above)')
             if time.monotonic() >= deadline:
@@ -509,8 +512,8 @@ def run_closed_loop(case: Case, rate: float, out: Path, domain_id: int) -> int:
     consoles = [Console('finger', out, _clock(offsets), live_period_s=math.inf)]
     runs = [LoopRun('without the guard'), LoopRun('with the guard')]
     with RosRun(PROG, config) as ros:
-        nodes = _start_nodes(ros, consoles)
         try:
+            nodes = _start_nodes(ros, consoles)
             for i, run in enumerate(runs):
                 print_line(f'run {i + 1} of 2: {run.title} (guard enabled: {i == 1})')
                 if i == 1:
