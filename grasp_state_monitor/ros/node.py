@@ -277,39 +277,13 @@ class GraspStateMonitorNode(Node):
         self._last_now_s = self._now_s()
 
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', STREAM_QOS)
-        self._pubs: dict[str, dict[str, Any]] = {}
-        for name in config.fingers:
-            self._pubs[name] = {
-                'outcome': self.create_publisher(String, f'~/{name}/outcome', LATCHED_QOS),
-                'torque': self.create_publisher(
-                    Float64, f'~/{name}/recommended_actuator_torque', LATCHED_QOS),
-                'stiffness': self.create_publisher(
-                    Float64, f'~/{name}/recommended_spring_stiffness', LATCHED_QOS),
-                'state': self.create_publisher(Float64MultiArray, f'~/{name}/grasp_state',
-                                               STREAM_QOS),
-                'image': self.create_publisher(Image, f'~/{name}/grasp_plane', STREAM_QOS),
-            }
+        self._pubs = {name: self._finger_publishers(name) for name in config.fingers}
         self._layout = MultiArrayLayout(
             dim=[MultiArrayDimension(label=GRASP_STATE_LABEL, size=GRASP_STATE_SIZE,
                                      stride=GRASP_STATE_SIZE)],
             data_offset=0)
-
-        self.create_subscription(JointState, config.joint_states_topic, self._on_joint_state,
-                                 INPUT_QOS)
-        for fs in config.monitor.fingers:
-            for which in ('proximal', 'distal'):
-                self.create_subscription(
-                    PointStamped, fs.topic(which),
-                    functools.partial(self._on_contact, fs.name, which),
-                    INPUT_QOS)
-
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0 / config.diagnostics_rate, self._on_diagnostics_timer,
-                          clock=steady)
-        if config.outcome_rate > 0.0:
-            self.create_timer(1.0 / config.outcome_rate, self._on_outcome_timer, clock=steady)
-        if config.image_rate > 0.0:
-            self.create_timer(1.0 / config.image_rate, self._on_image_timer, clock=steady)
+        self._subscribe(config)
+        self._start_timers(config)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         now = self._now_s()
@@ -320,6 +294,40 @@ class GraspStateMonitorNode(Node):
         self.get_logger().info(
             f"ready: fingers {', '.join(config.fingers)}; joint states on "
             f"'{config.joint_states_topic}'; planes ready in {plane_time:.2f} s")
+
+    def _finger_publishers(self, name: str) -> dict[str, Any]:
+        """Create the output topics of finger ``name`` (module docstring, topic table)."""
+        return {
+            'outcome': self.create_publisher(String, f'~/{name}/outcome', LATCHED_QOS),
+            'torque': self.create_publisher(
+                Float64, f'~/{name}/recommended_actuator_torque', LATCHED_QOS),
+            'stiffness': self.create_publisher(
+                Float64, f'~/{name}/recommended_spring_stiffness', LATCHED_QOS),
+            'state': self.create_publisher(Float64MultiArray, f'~/{name}/grasp_state',
+                                           STREAM_QOS),
+            'image': self.create_publisher(Image, f'~/{name}/grasp_plane', STREAM_QOS),
+        }
+
+    def _subscribe(self, config: NodeConfig) -> None:
+        """Subscribe to the joint states and to each finger's two contact topics."""
+        self.create_subscription(JointState, config.joint_states_topic, self._on_joint_state,
+                                 INPUT_QOS)
+        for fs in config.monitor.fingers:
+            for which in ('proximal', 'distal'):
+                self.create_subscription(
+                    PointStamped, fs.topic(which),
+                    functools.partial(self._on_contact, fs.name, which),
+                    INPUT_QOS)
+
+    def _start_timers(self, config: NodeConfig) -> None:
+        """Start the diagnostics, outcome and image timers (steady clock; rate 0: none)."""
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0 / config.diagnostics_rate, self._on_diagnostics_timer,
+                          clock=steady)
+        if config.outcome_rate > 0.0:
+            self.create_timer(1.0 / config.outcome_rate, self._on_outcome_timer, clock=steady)
+        if config.image_rate > 0.0:
+            self.create_timer(1.0 / config.image_rate, self._on_image_timer, clock=steady)
 
     # -- parameters --------------------------------------------------------------------------
 

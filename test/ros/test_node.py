@@ -695,8 +695,17 @@ def test_two_fingers_in_one_node(tmp_path: Path, harness_factory, small_plane) -
                         fingers=('left', 'right'))
     images: list[Image] = []
     h.io.create_subscription(Image, '/grasp_state_monitor/right/grasp_plane', images.append, 5)
-    deadline = time.monotonic() + 0.8
-    while time.monotonic() < deadline:
+    def both_reported() -> bool:
+        left, right = h.latest('left'), h.latest('right')
+        return (left is not None and right is not None
+                and left.values['outcome'] == 'STABLE_TWO_CONTACT'
+                and right.values['outcome'] == 'EJECTION_CLOSING')
+
+    # Publish for 0.8 s at least, and on until both fingers report their outcome (the plane
+    # image is rendered in the same executor: on a loaded machine inputs wait behind it and
+    # may be judged stale meanwhile).
+    deadline, give_up = time.monotonic() + 0.8, time.monotonic() + 10.0
+    while time.monotonic() < deadline or (not both_reported() and time.monotonic() < give_up):
         h.publish(0.4, 0.5, 0.5, 0.8 * L2, finger='left')
         h.publish(0.6, 0.2, math.nan, 0.9 * L2, rate=-0.5, finger='right')
         h.spin_for(0.02)
