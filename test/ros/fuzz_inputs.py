@@ -2,10 +2,10 @@
 
 Run by ``test_fuzz.py``::
 
-    python test/ros/fuzz_inputs.py --domain-id 57 --seed 1 --duration 3 --exclude huge_angle
+    python test/ros/fuzz_inputs.py --domain-id 57 --seed 1 --steps 1000 --exclude huge_angle
 
 It waits until the node's subscriptions are matched, sends valid instants for a short warm-up
-(so that every stream has an accepted sample), then for ``--duration`` seconds a seeded random
+(so that every stream has an accepted sample), then ``--steps`` steps of a seeded random
 mix of hostile messages and valid instants (the two contacts and the JointState of one stamp),
 in bursts, each followed by a valid instant whose answer it awaits, and prints one JSON line:
 how many messages of each class it sent, how many awaited instants were answered.
@@ -311,13 +311,15 @@ class _Acks:
         return True
 
 
-def publish(seed: int, duration_s: float, rate_hz: float, exclude: frozenset[str],
+def publish(seed: int, steps: int, rate_hz: float, exclude: frozenset[str],
             warmup_s: float = 0.5) -> dict[str, Any]:
     """Publish the warm-up and the hostile stream; return what was sent (see :func:`main`).
 
     Every :data:`BURST` steps, a valid instant is sent and its answer (a grasp_state carrying
     its theta2) awaited, for at most :data:`ACK_TIMEOUT_S`: the node's input queues then never
-    hold more than a burst, so that what the node counts is what it was sent.
+    hold more than a burst, so that what the node counts is what it was sent. The stream is
+    ``steps`` hostile steps, paced at ``rate_hz`` messages per second at most: the same
+    messages for a seed however fast the machine is.
     """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -343,7 +345,7 @@ def publish(seed: int, duration_s: float, rate_hz: float, exclude: frozenset[str
         period = 1.0 / rate_hz
         start = time.monotonic()
         n = 0
-        while (elapsed := time.monotonic() - start) < duration_s:
+        while n < steps:
             if n and n % BURST == 0:
                 sends = valid_instant(rng, time.time())
                 for send in sends:
@@ -356,7 +358,7 @@ def publish(seed: int, duration_s: float, rate_hz: float, exclude: frozenset[str
                 pubs[send.key].publish(_message(send))
             sent[cls] += len(sends) if cls == 'valid' else 1
             n += 1
-            ahead = sum(sent.values()) * period - elapsed
+            ahead = sum(sent.values()) * period - (time.monotonic() - start)
             if ahead > 0.0:
                 time.sleep(ahead)
     finally:
@@ -375,12 +377,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--domain-id', type=int, required=True)
     parser.add_argument('--seed', type=int, default=1)
-    parser.add_argument('--duration', type=float, default=3.0, help='seconds of hostile stream')
+    parser.add_argument('--steps', type=int, default=1000, help='hostile steps (messages)')
     parser.add_argument('--rate', type=float, default=1500.0, help='messages per second')
     parser.add_argument('--exclude', nargs='*', default=[], choices=sorted(CLASSES))
     args = parser.parse_args(argv)
     confine_dds_to_loopback(args.domain_id)
-    summary = publish(args.seed, args.duration, args.rate, frozenset(args.exclude))
+    summary = publish(args.seed, args.steps, args.rate, frozenset(args.exclude))
     print(json.dumps(summary), flush=True)
     return 0
 

@@ -47,8 +47,9 @@ REPO = Path(__file__).resolve().parents[2]
 CONFIG = REPO / 'config' / 'set2.yaml'
 FUZZER = Path(fuzz_inputs.__file__)
 SEED = int(os.environ.get('GSM_FUZZ_SEED', '1'))
-#: Seconds of hostile stream and its rate (messages per second).
-FUZZ_S = 3.0
+#: Hostile steps of the stream (one message of a random class each; the same for a seed on
+#: a loaded machine) and its rate at most (messages per second).
+FUZZ_STEPS = 1000
 FUZZ_RATE_HZ = 1500.0
 #: Share of the bad messages that must reach the node and be counted: its inputs are best
 #: effort (sensor data QoS), so a loaded machine may lose a few on the way.
@@ -239,7 +240,7 @@ def _probe(obs: Observer, node: NodeProcess) -> dict[str, str]:
 
 def _run_fuzzer(obs: Observer, node: NodeProcess, seed: int) -> dict[str, int]:
     cmd = [sys.executable, str(FUZZER), '--domain-id', os.environ['ROS_DOMAIN_ID'],
-           '--seed', str(seed), '--duration', str(FUZZ_S), '--rate', str(FUZZ_RATE_HZ),
+           '--seed', str(seed), '--steps', str(FUZZ_STEPS), '--rate', str(FUZZ_RATE_HZ),
            '--exclude', *sorted(KNOWN_OPEN)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=90.0)
     assert done.returncode == 0, done.stdout + done.stderr

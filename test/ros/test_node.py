@@ -695,6 +695,7 @@ def test_two_fingers_in_one_node(tmp_path: Path, harness_factory, small_plane) -
                         fingers=('left', 'right'))
     images: list[Image] = []
     h.io.create_subscription(Image, '/grasp_state_monitor/right/grasp_plane', images.append, 5)
+
     def both_reported() -> bool:
         left, right = h.latest('left'), h.latest('right')
         return (left is not None and right is not None
