@@ -6,6 +6,7 @@ import math
 from pathlib import Path
 
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.planar import PlanarFinger
 import numpy as np
 import yaml
 
@@ -101,3 +102,22 @@ SPRING_SET2_MODEL = {
     'theta2_min': 0.0, 'theta2_max': math.pi / 2,
     'actuator': {'torque': 0.02, 'torque_min': 0.002, 'torque_max': 0.04},
 }
+
+
+def offset_crank() -> PlanarFinger:
+    """Return a non-coaxial crank finger: springs at both joints, offset and inclined pads.
+
+    It has friction (0.6) and no stop; the planar tests take it as their general finger.
+    """
+    return PlanarFinger.from_mapping({
+        'l1': 0.05, 'l2': 0.04,
+        'transmission': {'type': 'crank', 'pivot_x': 0.008, 'pivot_y': -0.012, 'a': 0.03,
+                         'b': 0.05, 'c': 0.018, 'psi': 1.2, 'branch': -1},
+        'springs': {'proximal': {'stiffness': 0.04, 'rest_angle': 2.0},
+                    'distal': {'stiffness': 0.02, 'rest_angle': -0.3}},
+        'surfaces': {'proximal': {'offset': 0.006, 'angle': 0.1},
+                     'distal': {'offset': 0.0075, 'angle': 0.7}},
+        'friction': 0.6, 'theta1_min': -0.2, 'theta1_max': 0.6,
+        'theta2_min': -0.4, 'theta2_max': 0.6,
+        'actuator': {'torque': 1.0, 'torque_min': 0.1, 'torque_max': 2.0},
+    })

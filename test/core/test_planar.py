@@ -4,7 +4,7 @@ import copy
 import math
 from pathlib import Path
 
-from core_fixtures import load_finger, modified
+from core_fixtures import load_finger, modified, offset_crank
 from grasp_state_monitor.core.planar import (
     ContactSurface,
     CrankTransmission,
@@ -35,22 +35,6 @@ def robotiq_model() -> dict:
 
 def robotiq() -> PlanarFinger:
     return PlanarFinger.from_mapping(robotiq_model())
-
-
-def offset_crank() -> PlanarFinger:
-    """Return a non-coaxial crank finger: springs at both joints, offset and inclined pads."""
-    return PlanarFinger.from_mapping({
-        'l1': 0.05, 'l2': 0.04,
-        'transmission': {'type': 'crank', 'pivot_x': 0.008, 'pivot_y': -0.012, 'a': 0.03,
-                         'b': 0.05, 'c': 0.018, 'psi': 1.2, 'branch': -1},
-        'springs': {'proximal': {'stiffness': 0.04, 'rest_angle': 2.0},
-                    'distal': {'stiffness': 0.02, 'rest_angle': -0.3}},
-        'surfaces': {'proximal': {'offset': 0.006, 'angle': 0.1},
-                     'distal': {'offset': 0.0075, 'angle': 0.7}},
-        'friction': 0.6, 'theta1_min': -0.2, 'theta1_max': 0.6,
-        'theta2_min': -0.4, 'theta2_max': 0.6,
-        'actuator': {'torque': 1.0, 'torque_min': 0.1, 'torque_max': 2.0},
-    })
 
 
 def grid(finger: PlanarFinger, n: int = 25, reachable: bool = True):

@@ -5,7 +5,7 @@ import functools
 import math
 from pathlib import Path
 
-from core_fixtures import load_finger
+from core_fixtures import load_finger, offset_crank
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_kernel import prepared
@@ -34,22 +34,6 @@ def robotiq(friction: float | None = None) -> PlanarFinger:
     finger = PlanarFinger.from_mapping(
         document['grasp_state_monitor']['ros__parameters']['right']['model'])
     return finger if friction is None else dataclasses.replace(finger, friction=friction)
-
-
-def offset_crank() -> PlanarFinger:
-    """Return a non-coaxial crank: springs at both joints, offset pads, friction, no stop."""
-    return PlanarFinger.from_mapping({
-        'l1': 0.05, 'l2': 0.04,
-        'transmission': {'type': 'crank', 'pivot_x': 0.008, 'pivot_y': -0.012, 'a': 0.03,
-                         'b': 0.05, 'c': 0.018, 'psi': 1.2, 'branch': -1},
-        'springs': {'proximal': {'stiffness': 0.04, 'rest_angle': 2.0},
-                    'distal': {'stiffness': 0.02, 'rest_angle': -0.3}},
-        'surfaces': {'proximal': {'offset': 0.006, 'angle': 0.1},
-                     'distal': {'offset': 0.0075, 'angle': 0.7}},
-        'friction': 0.6, 'theta1_min': -0.2, 'theta1_max': 0.6,
-        'theta2_min': -0.4, 'theta2_max': 0.6,
-        'actuator': {'torque': 1.0, 'torque_min': 0.1, 'torque_max': 2.0},
-    })
 
 
 FINGERS = {
