@@ -22,20 +22,17 @@ from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.motion import Damping
 from grasp_state_monitor.core.prediction import LivePredictor
 from grasp_state_monitor.core.probability import SensorNoise
+from grasp_state_monitor.demo.closed_loop import finger_settings, finger_supervisor, JOINTS
 from grasp_state_monitor.sim.scenarios import get_scenario
 from grasp_state_monitor.sim.simulate import Samples, simulate
 from grasp_state_monitor.supervision.outlook import Outlook
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
-    FingerSettings,
     JointStateRecord,
-    MonitorConfig,
-    MonitorSettings,
     PlaneSettings,
     Supervisor,
 )
 
-JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
 PASSES = 15
 
 
@@ -92,7 +89,7 @@ def run() -> list[dict[str, Any]]:
     """Measure the four configurations on clean and on noisy samples."""
     scenario = get_scenario('set2_closing_ejection')
     finger = Finger.from_mapping(scenario.model)
-    base = FingerSettings('finger', finger, ContactShape.point(), *JOINTS, '', '', '', '')
+    base = finger_settings(finger, ContactShape.point())
     damping = Damping(0.04, 0.002)          # the MuJoCo finger's, in the finger's units
     noise = SensorNoise(0.002, 0.002)
     configs = {'defaults': base, 'damping': replace(base, damping=damping),
@@ -105,8 +102,7 @@ def run() -> list[dict[str, Any]]:
             best = {name: float('inf') for name in configs}
             for p in range(PASSES):
                 for name, settings in configs.items():
-                    sup = Supervisor(MonitorConfig((settings,), MonitorSettings(),
-                                                   PlaneSettings(200, 200, cache)))
+                    sup = finger_supervisor(settings, PlaneSettings(200, 200, cache))
                     _pass(sup, _records(samples, 0.0))   # warm: plane, loss map, memos
                     records = _records(samples, 100.0 * (p + 1))
                     best[name] = min(best[name], _pass(sup, records))
@@ -116,8 +112,7 @@ def run() -> list[dict[str, Any]]:
                              'baseline': f'{label}, defaults',
                              'baseline_value': best['defaults'] * 1e6,
                              'ratio': best[name] / best['defaults']})
-            sup = Supervisor(MonitorConfig((base,), MonitorSettings(),
-                                           PlaneSettings(200, 200, cache)))
+            sup = finger_supervisor(base, PlaneSettings(200, 200, cache))
             tte, loss = _steps(sup, samples, damping, noise)
             for step, value in (('time to event (motion model)', tte),
                                 ('loss_probability (loss map)', loss)):

@@ -26,20 +26,17 @@ import tempfile
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.probability import sampled_loss_probability, SensorNoise
+from grasp_state_monitor.demo.closed_loop import finger_settings, finger_supervisor, JOINTS
 from grasp_state_monitor.sim.scenarios import finger_model
 from grasp_state_monitor.sim.simulate import DistalStart, Scenario, simulate
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
-    FingerSettings,
     JointStateRecord,
-    MonitorConfig,
-    MonitorSettings,
     PlaneSettings,
     Supervisor,
 )
 import numpy as np
 
-JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
 MODEL = finger_model('set2')
 FINGER = Finger.from_mapping(MODEL)
 #: The box of starts: k2/l2 and theta2 (rad).
@@ -74,10 +71,8 @@ def starts(count: int, seed: int) -> list[tuple[float, float]]:
 
 def supervisor(cache_dir: str) -> Supervisor:
     """Return a supervisor of the finger with the runs' noise."""
-    settings = replace(FingerSettings('finger', FINGER, SHAPE, JOINTS[0],
-                                      JOINTS[1], JOINTS[2], '', '', '', ''), noise=NOISE)
-    return Supervisor(MonitorConfig((settings,), MonitorSettings(),
-                                    PlaneSettings(200, 200, cache_dir)))
+    settings = replace(finger_settings(FINGER, SHAPE), noise=NOISE)
+    return finger_supervisor(settings, PlaneSettings(200, 200, cache_dir))
 
 
 def run(sup: Supervisor, index: int, start: tuple[float, float], draws: int,

@@ -24,6 +24,7 @@ import sys
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.motion import Damping
+from grasp_state_monitor.demo.closed_loop import finger_settings, finger_supervisor, JOINTS
 from grasp_state_monitor.sim import mjcf
 from grasp_state_monitor.sim.scenarios import CATALOGUE
 from grasp_state_monitor.sim.simulate import Scenario, SimResult, simulate
@@ -32,13 +33,10 @@ from grasp_state_monitor.supervision.supervisor import (
     FingerSettings,
     JointStateRecord,
     Level,
-    MonitorConfig,
     MonitorSettings,
     PlaneSettings,
-    Supervisor,
 )
 
-JOINTS = ('finger_joint_1', 'finger_joint_2', 'finger_actuator')
 #: Outcomes whose slide ends at an event that MuJoCo times.
 LOSSES = ('EJECTION_CLOSING', 'EJECTION_OPENING', 'DISTAL_CONTACT_LOST')
 #: The worst error is taken over the reports at least this long (s) before the event.
@@ -79,8 +77,7 @@ class Row:
 def feed(scenario: Scenario, result: SimResult, settings: FingerSettings,
          cache_dir: str) -> list[tuple[float, Level, float]]:
     """Feed a run's samples to a supervisor; return (t, level, time to event) per report."""
-    sup = Supervisor(MonitorConfig((settings,), MonitorSettings(),
-                                   PlaneSettings(120, 120, cache_dir)))
+    sup = finger_supervisor(settings, PlaneSettings(120, 120, cache_dir))
     s = result.samples
     out = []
     for i in range(len(s)):
@@ -129,8 +126,7 @@ def evaluate(name: str, damping: bool, cache_dir: str, noise: float = 0.0,
     if t_end is None:
         return None
     finger = Finger.from_mapping(scenario.model)
-    settings = FingerSettings('finger', finger, shape_of(scenario), JOINTS[0], JOINTS[1],
-                              JOINTS[2], '', '', '', '')
+    settings = finger_settings(finger, shape_of(scenario))
     if damping:
         settings = replace(settings, damping=sim_damping(scenario, clean))
     reports = feed(scenario, result, settings, cache_dir)

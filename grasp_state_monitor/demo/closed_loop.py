@@ -71,8 +71,9 @@ from grasp_state_monitor.supervision.supervisor import (
     Supervisor,
 )
 
-__all__ = ['CASES', 'POLICIES', 'ROD_RADIUS', 'Case', 'Loop', 'Result', 'catalogue_table',
-           'feed_sample', 'finger_model', 'format_table', 'run_case']
+__all__ = ['CASES', 'JOINTS', 'POLICIES', 'ROD_RADIUS', 'Case', 'Loop', 'Result',
+           'catalogue_table', 'feed_sample', 'finger_model', 'finger_settings',
+           'finger_supervisor', 'format_table', 'run_case']
 
 L1 = 0.05
 TA = 0.02
@@ -219,6 +220,19 @@ class Result:
 Policy = Callable[['Loop', FingerReport, float], Command]
 
 
+def finger_settings(finger: Finger, shape: ContactShape) -> FingerSettings:
+    """Return the settings of the one finger ``'finger'`` on the joints :data:`JOINTS`.
+
+    No frames or topics: the samples come from the simulator, not from ROS.
+    """
+    return FingerSettings('finger', finger, shape, *JOINTS)
+
+
+def finger_supervisor(settings: FingerSettings, plane: PlaneSettings) -> Supervisor:
+    """Return a supervisor of the one finger ``settings`` with the default monitor settings."""
+    return Supervisor(MonitorConfig((settings,), MonitorSettings(), plane))
+
+
 def feed_sample(sup: Supervisor, t: float, sample: Mapping[str, float]) -> FingerReport | None:
     """Feed one simulator sample at ``t`` (s) to a supervisor of the finger ``'finger'``.
 
@@ -261,9 +275,9 @@ class Loop:
         finger = Finger.from_mapping(finger_model(self.case.kind))
         shape = (ContactShape.circle(self.case.circle_radius) if self.shape == 'circle'
                  else ContactShape.point())
-        self._settings = FingerSettings('finger', finger, shape, *JOINTS)
+        self._settings = finger_settings(finger, shape)
         self._plane = PlaneSettings(PLANE_STEPS, PLANE_STEPS, self.cache_dir)
-        self.sup = Supervisor(MonitorConfig((self._settings,), MonitorSettings(), self._plane))
+        self.sup = finger_supervisor(self._settings, self._plane)
         self.state = self.case.initial_state()
         self._t = 0.0
 
