@@ -39,6 +39,15 @@ def modified(finger: Finger, **fields) -> Finger:
     return Finger.from_mapping(mapping)
 
 
+def flat(mapping: dict, prefix: str = ''):
+    """Yield ``(dotted key, value)`` of every leaf of a nested mapping."""
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            yield from flat(value, f'{prefix}{key}.')
+        else:
+            yield f'{prefix}{key}', value
+
+
 def spring_torque(finger: Finger, theta2):
     """T2 = -K (theta2 - rest) (N m), written out here rather than taken from the package."""
     return -finger.spring.stiffness * (np.asarray(theta2, dtype=float) - finger.spring.rest_angle)

@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+from core_fixtures import flat
 from grasp_state_monitor.cli.finger import main
 from grasp_state_monitor.core.planar import PlanarFinger
 import pytest
@@ -13,14 +14,6 @@ RIGHT = ['--proximal', 'right_spring_link_joint', '--distal', 'right_follower_jo
          '--actuator', 'right_driver_joint']
 #: Both files hold 10 significant digits: they agree to rounding.
 RTOL = 1e-9
-
-
-def flat(mapping, prefix=''):
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            yield from flat(value, f'{prefix}{key}.')
-        else:
-            yield f'{prefix}{key}', value
 
 
 def params(path: Path) -> dict:

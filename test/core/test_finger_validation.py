@@ -4,7 +4,7 @@ import copy
 import math
 import re
 
-from core_fixtures import FINGER_FILES, load_finger, model_mapping
+from core_fixtures import FINGER_FILES, flat, load_finger, model_mapping
 from grasp_state_monitor.core.contact import ContactShape, MAX_SIZE_OVER_L2
 from grasp_state_monitor.core.finger import Finger, MIN_JOINT_RANGE
 from grasp_state_monitor.core.plane import GraspPlane
@@ -392,14 +392,6 @@ def test_to_mapping_of_shipped_files_round_trips():
         assert Finger.from_mapping(finger.to_mapping()) == finger
 
 
-def _leaves(mapping, prefix=''):
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            yield from _leaves(value, f'{prefix}{key}.')
-        else:
-            yield f'{prefix}{key}', value
-
-
 def _changed(value):
     if isinstance(value, bool):
         return not value
@@ -420,7 +412,7 @@ def test_digest_changes_with_every_field(base):
     finger = Finger.from_mapping(base())
     digests = {finger.digest()}
     count = 0
-    for path, value in _leaves(finger.to_mapping()):
+    for path, value in flat(finger.to_mapping()):
         new = _changed(value)
         if new is None:
             continue

@@ -6,6 +6,7 @@ differentiated by central differences) is the reference for the core's analytic 
 
 from pathlib import Path
 
+from core_fixtures import flat
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.sim.mjcf_finger import (
     finger_mapping,
@@ -29,15 +30,6 @@ RIGHT = ('right_spring_link_joint', 'right_follower_joint', 'right_driver_joint'
 GRADIENT_TOLERANCE = 1e-7
 #: The shipped file against the importer: 10 significant digits.
 FILE_RTOL = 1e-9
-
-
-def flat(mapping, prefix=''):
-    """Yield ``(dotted key, value)`` of a nested mapping."""
-    for key, value in mapping.items():
-        if isinstance(value, dict):
-            yield from flat(value, f'{prefix}{key}.')
-        else:
-            yield f'{prefix}{key}', value
 
 
 @pytest.fixture(scope='module')
