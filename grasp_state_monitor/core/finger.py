@@ -349,24 +349,25 @@ def _transmission(m: _Fields, l1: float) -> Transmission:
     return result
 
 
+def _check_within(m: _Fields, key: str, value: float, low: float, high: float) -> None:
+    """Raise unless ``low <= value <= high``: ``key`` outside ``[key_min, key_max]``."""
+    if not low <= value <= high:
+        raise FingerConfigError(
+            f'{m.name(key)}: must lie within [{key}_min, {key}_max] '
+            f'(got {value:.6g} outside [{low:.6g}, {high:.6g}])'
+        )
+
+
 def _spring(m: _Fields) -> Spring:
     k = m.number('stiffness', default=0.0, ge=0.0)
     rest = m.number('rest_angle', default=0.0)
     k_min = m.number('stiffness_min', default=k, ge=0.0)
     k_max = m.number('stiffness_max', default=k, ge=0.0)
-    if not k_min <= k <= k_max:
-        raise FingerConfigError(
-            f"{m.name('stiffness')}: must lie within [stiffness_min, stiffness_max] "
-            f'(got {k:.6g} outside [{k_min:.6g}, {k_max:.6g}])'
-        )
+    _check_within(m, 'stiffness', k, k_min, k_max)
     adjustable = m.flag('rest_angle_adjustable', False)
     r_min = m.number('rest_angle_min', default=rest)
     r_max = m.number('rest_angle_max', default=rest)
-    if not r_min <= rest <= r_max:
-        raise FingerConfigError(
-            f"{m.name('rest_angle')}: must lie within [rest_angle_min, rest_angle_max] "
-            f'(got {rest:.6g} outside [{r_min:.6g}, {r_max:.6g}])'
-        )
+    _check_within(m, 'rest_angle', rest, r_min, r_max)
     m.reject_unknown()
     return Spring(k, rest, k_min, k_max, adjustable, r_min, r_max)
 
@@ -375,10 +376,6 @@ def _actuator(m: _Fields) -> Actuator:
     ta = m.number('torque', default=1.0, gt=0.0)
     ta_min = m.number('torque_min', default=ta, gt=0.0)
     ta_max = m.number('torque_max', default=ta, gt=0.0)
-    if not ta_min <= ta <= ta_max:
-        raise FingerConfigError(
-            f"{m.name('torque')}: must lie within [torque_min, torque_max] "
-            f'(got {ta:.6g} outside [{ta_min:.6g}, {ta_max:.6g}])'
-        )
+    _check_within(m, 'torque', ta, ta_min, ta_max)
     m.reject_unknown()
     return Actuator(ta, ta_min, ta_max)
