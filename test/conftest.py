@@ -26,6 +26,12 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.executors import Executor  # noqa: E402
 
 
+@pytest.fixture(scope='module')
+def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """Return a plane cache directory shared by the tests of one module."""
+    return str(tmp_path_factory.mktemp('plane_cache'))
+
+
 @pytest.fixture
 def ros_context() -> Iterator[Context]:
     """Yield an initialised rclpy context of its own, shut down after the test.

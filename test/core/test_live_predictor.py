@@ -17,10 +17,9 @@ from grasp_state_monitor.supervision.supervisor import (
 )
 import numpy as np
 import pytest
+from supervision_fixtures import DIST, J1, J2, PROX
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
-J1, J2 = 'finger_joint_1', 'finger_joint_2'
-PROX, DIST = 'finger_proximal_link', 'finger_distal_link'
 
 #: Accuracy of march_state's end state and travel (rad, and k2 relative to l2): the largest
 #: difference to a 64x finer march measured on these cases was 1.1e-5 (a fresh march from a

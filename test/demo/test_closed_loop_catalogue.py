@@ -19,11 +19,6 @@ FAST = ('spring_0.93_0.20', 'stiffness_0.96_0.35', 'no_spring_0.93_0.20', 'slow_
 
 
 @pytest.fixture(scope='module')
-def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
-    return str(tmp_path_factory.mktemp('plane_cache'))
-
-
-@pytest.fixture(scope='module')
 def fast(cache_dir: str) -> dict[tuple[str, str], closed_loop.Result]:
     results = catalogue_table(tuple(BY_NAME[n] for n in FAST), cache_dir)
     return {(r.case, r.policy): r for r in results}

@@ -113,11 +113,6 @@ def run(start: tuple[float, float], controller: Loop | None = None,
     return truth.outcome, truth.time_lost
 
 
-@pytest.fixture(scope='module')
-def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
-    return str(tmp_path_factory.mktemp('plane_cache'))
-
-
 def test_controller_torque_replaces_the_scenario_torque() -> None:
     start = (0.93, 0.20)
     assert run(start)[0] == 'EJECTION_CLOSING'

@@ -7,9 +7,7 @@ freezes a finger.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.checks import STAMP_LEAD_TOLERANCE_S
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
@@ -19,21 +17,7 @@ from grasp_state_monitor.supervision.supervisor import (
     Supervisor,
 )
 import pytest
-
-CONFIG = Path(__file__).resolve().parents[2] / 'config'
-J1, J2 = 'finger_joint_1', 'finger_joint_2'
-PROX, DIST = 'finger_proximal_link', 'finger_distal_link'
-
-
-@pytest.fixture(scope='module')
-def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
-    return str(tmp_path_factory.mktemp('plane_cache'))
-
-
-def make_supervisor(name: str, cache_dir: str) -> Supervisor:
-    values = parameters.read_parameters_file(CONFIG / f'{name}.yaml')
-    values.update({'plane.k2_steps': 80, 'plane.theta2_steps': 80, 'plane.cache_dir': cache_dir})
-    return Supervisor(parameters.config_from_overrides(values).monitor)
+from supervision_fixtures import DIST, J1, J2, make_supervisor, PROX
 
 
 def joints(sup: Supervisor, t: float, theta1: float, theta2: float, now: float | None = None):

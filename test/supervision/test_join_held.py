@@ -10,9 +10,7 @@ however far a stream's history reaches.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
     JointStateRecord,
@@ -20,22 +18,14 @@ from grasp_state_monitor.supervision.supervisor import (
     Supervisor,
 )
 import pytest
+from supervision_fixtures import DIST, J1, J2, make_supervisor, PROX
 
-CONFIG = Path(__file__).resolve().parents[2] / 'config'
-J1, J2 = 'finger_joint_1', 'finger_joint_2'
-FRAMES = {'proximal': 'finger_proximal_link', 'distal': 'finger_distal_link'}
+FRAMES = {'proximal': PROX, 'distal': DIST}
 DT = 0.001  # 1 kHz
 
 
-@pytest.fixture(scope='module')
-def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
-    return str(tmp_path_factory.mktemp('plane_cache'))
-
-
 def _supervisor(cache_dir: str) -> Supervisor:
-    values = parameters.read_parameters_file(CONFIG / 'set2.yaml')
-    values.update({'plane.k2_steps': 80, 'plane.theta2_steps': 80, 'plane.cache_dir': cache_dir})
-    return Supervisor(parameters.config_from_overrides(values).monitor)
+    return make_supervisor('set2', cache_dir)
 
 
 def _contact(sup: Supervisor, which: str, t: float, x: float) -> dict:

@@ -27,14 +27,9 @@ from grasp_state_monitor.supervision.supervisor import (
     Supervisor,
 )
 import pytest
+from supervision_fixtures import J1, J2
 
 ROOT = Path(__file__).resolve().parents[2]
-J1, J2 = 'finger_joint_1', 'finger_joint_2'
-
-
-@pytest.fixture(scope='module')
-def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
-    return str(tmp_path_factory.mktemp('plane_cache'))
 
 
 def script(name: str) -> ModuleType:

@@ -21,7 +21,6 @@ from grasp_state_monitor.supervision.supervisor import (
     INPUT_PROBLEM_HOLD_S,
     JointStateRecord,
     Level,
-    MonitorConfig,
     MonitorSettings,
     NO_CONTACT,
     NO_CONTACT_CODE,
@@ -33,26 +32,9 @@ from grasp_state_monitor.supervision.supervisor import (
 )
 import numpy as np
 import pytest
+from supervision_fixtures import DIST, J1, J2, make_supervisor, PROX
 
 CONFIG = Path(__file__).resolve().parents[2] / 'config'
-J1, J2 = 'finger_joint_1', 'finger_joint_2'
-PROX, DIST = 'finger_proximal_link', 'finger_distal_link'
-
-
-@pytest.fixture(scope='module')
-def cache_dir(tmp_path_factory: pytest.TempPathFactory) -> str:
-    return str(tmp_path_factory.mktemp('plane_cache'))
-
-
-def make_config(name: str, cache_dir: str, **extra: object) -> MonitorConfig:
-    values = parameters.read_parameters_file(CONFIG / f'{name}.yaml')
-    values.update({'plane.k2_steps': 80, 'plane.theta2_steps': 80, 'plane.cache_dir': cache_dir})
-    values.update(extra)
-    return parameters.config_from_overrides(values).monitor
-
-
-def make_supervisor(name: str, cache_dir: str, **extra: object) -> Supervisor:
-    return Supervisor(make_config(name, cache_dir, **extra))
 
 
 def feed(sup: Supervisor, t: float, theta1: float, theta2: float, x1: float, x2: float,
