@@ -82,7 +82,6 @@ import argparse
 from collections.abc import Callable
 import dataclasses
 from dataclasses import dataclass, field
-import json
 import math
 import os
 from pathlib import Path
@@ -351,7 +350,7 @@ class Target:
     sub: Any = None
 
 
-def _cpu_s(pid: int) -> float:
+def process_cpu_s(pid: int) -> float:
     """User + system CPU time (s) of a process so far."""
     with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
         fields = fh.read().rsplit(')', 1)[1].split()
@@ -547,7 +546,7 @@ class Bench:
             count = lead + round(segment.duration_s * segment.rate_hz)
             segment.first_tick = target.tick
             segment.measured_tick = target.tick + lead
-            cpu0, wall0 = _cpu_s(target.pid), time.perf_counter_ns()
+            cpu0, wall0 = process_cpu_s(target.pid), time.perf_counter_ns()
             pubs, sends = target.pubs, target.sends
             next_ns = time.perf_counter_ns()
             for _ in range(count):
@@ -582,7 +581,7 @@ class Bench:
                 sends[tick] = (rt_ns, pc_ns)
             segment.end_tick = target.tick
             time.sleep(DRAIN_S)
-            segment.cpu_s = _cpu_s(target.pid) - cpu0
+            segment.cpu_s = process_cpu_s(target.pid) - cpu0
             segment.wall_s = (time.perf_counter_ns() - wall0) * 1e-9
             target.current = None
             self.log(f'  {segment.node:<20} {segment.rate_hz:6.0f} Hz  '
@@ -761,18 +760,13 @@ def main(argv: list[str] | None = None) -> int:
     args, _ = parser.parse_known_args(argv)
     if args.pass_through:
         return pass_through_main(args.domain_id, PASS_PREFIX)
-    from run_all import format_table
+    from run_all import print_report
 
     bench = Bench(args.domain_id, args.node_cmd, config_file=args.config)
     print(f'bench_node: {args.config.name}, slide outcome {bench.stream.slide_outcome}, '
           f'DDS on 127.0.0.1 domain {args.domain_id}', file=sys.stderr, flush=True)
     results = analyse(bench.run())
-    rows = rows_from(results)
-    print(format_table(rows))
-    print()
-    print(details(results))
-    if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=2, default=str) + '\n')
+    print_report(rows_from(results), details(results), args.json)
     return 0
 
 

@@ -50,7 +50,6 @@ import argparse
 from collections.abc import Callable
 import contextlib
 from dataclasses import dataclass, field
-import json
 import math
 import os
 from pathlib import Path
@@ -72,6 +71,7 @@ from bench_node import (  # noqa: E402
     encode_tick,
     GraspStream,
     KIND_JOINTS,
+    process_cpu_s,
 )
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback  # noqa: E402
 from grasp_state_monitor.supervision import parameters  # noqa: E402
@@ -183,13 +183,6 @@ def serve(mode: str, executor_kind: str, args: list[str]) -> int:
 
 
 # -- the probe (this process) ------------------------------------------------------------------
-
-
-def _cpu_s(pid: int) -> float:
-    """User + system CPU time (s) of a process so far."""
-    with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
-        fields = fh.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def _rss_mib(pid: int) -> float:
@@ -320,7 +313,7 @@ class Soak:
             msg.header.frame_id = s.frame(which)
         period_ns = int(1e9 / RATE_HZ)
         v.active = True
-        cpu0, wall0 = _cpu_s(v.proc.pid), time.perf_counter_ns()
+        cpu0, wall0 = process_cpu_s(v.proc.pid), time.perf_counter_ns()
         next_ns = time.perf_counter_ns()
         for _ in range(round(seconds * RATE_HZ)):
             now = time.perf_counter_ns()
@@ -350,7 +343,7 @@ class Soak:
         time.sleep(DRAIN_S)
         v.active = False
         if measured:
-            v.cpu_s += _cpu_s(v.proc.pid) - cpu0
+            v.cpu_s += process_cpu_s(v.proc.pid) - cpu0
             v.wall_s += (time.perf_counter_ns() - wall0) * 1e-9
 
     def _schedule(self) -> list[tuple[Variant, float, bool]]:
@@ -572,19 +565,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.serve:
         confine_dds_to_loopback(args.domain_id)
         return serve(args.serve, args.executor, rest)
-    from run_all import format_table
+    from run_all import print_report
 
     soak = Soak(tuple(args.variants), args.duration, args.segment, args.domain_id)
     print(f'bench_soak: {args.duration:g} s at {RATE_HZ:g} Hz per variant, segments of '
           f'{args.segment:g} s, DDS on 127.0.0.1 domain {args.domain_id}', file=sys.stderr,
           flush=True)
     results = analyse(soak.run())
-    rows = rows_from(results)
-    print(format_table(rows))
-    print()
-    print(details(results))
-    if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=2, default=str) + '\n')
+    print_report(rows_from(results), details(results), args.json)
     return 0
 
 

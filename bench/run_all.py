@@ -135,6 +135,15 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     return '\n'.join(out)
 
 
+def print_report(rows: list[dict[str, Any]], details: str, json_path: str | None) -> None:
+    """Print the rows as a table, then ``details``; write the rows to ``json_path`` if given."""
+    print(format_table(rows))
+    print()
+    print(details)
+    if json_path:
+        Path(json_path).write_text(json.dumps(rows, indent=2, default=str) + '\n')
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the benchmarks, print the table; return 0 (benchmarks never fail the run)."""
     parser = argparse.ArgumentParser(description='Run the bench/bench_*.py benchmarks.')
