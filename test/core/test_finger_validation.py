@@ -187,20 +187,16 @@ def test_negative_friction_and_stiffness(path):
     _expect(_set(_full(), path, -0.5), f'^{re.escape(path)}: must be >= 0 \\(got -0.5\\)$')
 
 
-@pytest.mark.parametrize('stiffness, low, high', [(0.2, 0.01, 0.1), (0.005, 0.01, 0.1)])
-def test_stiffness_outside_its_range(stiffness, low, high):
+@pytest.mark.parametrize('section, key, value, low, high', [
+    ('spring', 'stiffness', 0.2, 0.01, 0.1), ('spring', 'stiffness', 0.005, 0.01, 0.1),
+    ('spring', 'rest_angle', 0.5, -0.2, 0.3), ('spring', 'rest_angle', -0.3, -0.2, 0.3),
+    ('actuator', 'torque', 0.7, 0.05, 0.6), ('actuator', 'torque', 0.01, 0.05, 0.6),
+])
+def test_value_outside_its_range(section, key, value, low, high):
     mapping = _full()
-    mapping['spring'].update(stiffness=stiffness, stiffness_min=low, stiffness_max=high)
-    _expect(mapping, '^spring.stiffness: must lie within \\[stiffness_min, stiffness_max\\] '
-                     f'\\(got {stiffness:g} outside \\[{low:g}, {high:g}\\]\\)$')
-
-
-@pytest.mark.parametrize('rest, low, high', [(0.5, -0.2, 0.3), (-0.3, -0.2, 0.3)])
-def test_rest_angle_outside_its_range(rest, low, high):
-    mapping = _full()
-    mapping['spring'].update(rest_angle=rest, rest_angle_min=low, rest_angle_max=high)
-    _expect(mapping, '^spring.rest_angle: must lie within \\[rest_angle_min, rest_angle_max\\] '
-                     f'\\(got {rest:g} outside \\[{low:g}, {high:g}\\]\\)$')
+    mapping[section].update({key: value, f'{key}_min': low, f'{key}_max': high})
+    _expect(mapping, f'^{section}.{key}: must lie within \\[{key}_min, {key}_max\\] '
+                     f'\\(got {value:g} outside \\[{low:g}, {high:g}\\]\\)$')
 
 
 @pytest.mark.parametrize('flag', ['yes', 1, 0, None, 'true'])
@@ -216,14 +212,6 @@ def test_spring_range_defaults_to_the_value():
     assert (spring.rest_angle_min, spring.rest_angle_max, spring.rest_angle_adjustable) == (
         0.2, 0.2, False)
     assert float(spring.torque(0.7)) == pytest.approx(-0.4 * 0.5)
-
-
-@pytest.mark.parametrize('torque, low, high', [(0.7, 0.05, 0.6), (0.01, 0.05, 0.6)])
-def test_torque_outside_its_range(torque, low, high):
-    mapping = _full()
-    mapping['actuator'].update(torque=torque, torque_min=low, torque_max=high)
-    _expect(mapping, '^actuator.torque: must lie within \\[torque_min, torque_max\\] '
-                     f'\\(got {torque:g} outside \\[{low:g}, {high:g}\\]\\)$')
 
 
 @pytest.mark.parametrize('samples, values, message', [

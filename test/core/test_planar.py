@@ -46,6 +46,12 @@ def grid(finger: PlanarFinger, n: int = 25, reachable: bool = True):
     return t1.ravel(), t2.ravel()
 
 
+def central_differences(f, t1, t2, h: float = 1e-6):
+    """Return ``(df/d theta1, df/d theta2)`` of ``f(theta1, theta2)`` by central differences."""
+    return ((f(t1 + h, t2) - f(t1 - h, t2)) / (2 * h),
+            (f(t1, t2 + h) - f(t1, t2 - h)) / (2 * h))
+
+
 # -- (1) a coaxial crank is the paper's finger ----------------------------------------------
 
 PAPER_FINGERS = {
@@ -112,10 +118,8 @@ def test_gradient_equals_central_differences_of_the_loop_closure(name):
     finger = FINGERS[name]()
     t1, t2 = grid(finger)
     assert t1.size > 50
-    h = 1e-6
     ga1, ga2 = finger.gradient(t1, t2)
-    fd1 = (finger.theta_a(t1 + h, t2) - finger.theta_a(t1 - h, t2)) / (2 * h)
-    fd2 = (finger.theta_a(t1, t2 + h) - finger.theta_a(t1, t2 - h)) / (2 * h)
+    fd1, fd2 = central_differences(finger.theta_a, t1, t2)
     np.testing.assert_allclose(ga1, fd1, rtol=1e-7, atol=1e-8)
     np.testing.assert_allclose(ga2, fd2, rtol=1e-7, atol=1e-8)
 
@@ -140,10 +144,8 @@ def test_coupler_angle_gradient_equals_central_differences(name):
     finger = FINGERS[name]()
     tr = finger.transmission
     t1, t2 = grid(finger)
-    h = 1e-6
     g1, g2 = tr.coupler_angle_gradient(t1, t2)
-    fd1 = (tr.coupler_angle(t1 + h, t2) - tr.coupler_angle(t1 - h, t2)) / (2 * h)
-    fd2 = (tr.coupler_angle(t1, t2 + h) - tr.coupler_angle(t1, t2 - h)) / (2 * h)
+    fd1, fd2 = central_differences(tr.coupler_angle, t1, t2)
     np.testing.assert_allclose(g1, fd1, rtol=1e-7, atol=1e-8)
     np.testing.assert_allclose(g2, fd2, rtol=1e-7, atol=1e-8)
 
