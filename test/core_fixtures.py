@@ -1,6 +1,7 @@
 """Shared helpers of the numerical-core tests: shipped finger files and independent physics."""
 
 import copy
+import dataclasses
 import functools
 import math
 from pathlib import Path
@@ -12,6 +13,8 @@ import yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
 FINGER_FILES = ('set1', 'set2', 'soft_gripper', 'example_finger')
+#: The shipped Robotiq 2F-85 file: its right finger is the planar tests' real finger.
+ROBOTIQ_FILE = CONFIG_DIR / 'robotiq_2f85.yaml'
 
 
 @functools.cache
@@ -30,6 +33,18 @@ def model_mapping(name: str) -> dict:
 def load_finger(name: str) -> Finger:
     """Build the finger of ``config/<name>.yaml`` (set1, set2, soft_gripper, example_finger)."""
     return Finger.from_mapping(model_mapping(name))
+
+
+def robotiq_model() -> dict:
+    """Return the ``right.model`` mapping of the shipped 2F-85 file (read afresh)."""
+    document = yaml.safe_load(ROBOTIQ_FILE.read_text(encoding='utf-8'))
+    return document['grasp_state_monitor']['ros__parameters']['right']['model']
+
+
+def robotiq(friction: float | None = None) -> PlanarFinger:
+    """Return the 2F-85's right finger; with ``friction``, that friction instead of the file's."""
+    finger = PlanarFinger.from_mapping(robotiq_model())
+    return finger if friction is None else dataclasses.replace(finger, friction=friction)
 
 
 def modified(finger: Finger, **fields) -> Finger:

@@ -2,9 +2,8 @@
 
 import copy
 import math
-from pathlib import Path
 
-from core_fixtures import load_finger, modified, offset_crank
+from core_fixtures import load_finger, modified, offset_crank, robotiq, robotiq_model
 from grasp_state_monitor.core.planar import (
     ContactSurface,
     CrankTransmission,
@@ -19,22 +18,9 @@ from grasp_state_monitor.core.statics import contact_forces, equilibrium_locus
 from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
 import pytest
-import yaml
-
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 #: Coaxial reduction: the general formulas and the paper's agree to rounding (relative).
 REDUCTION_RTOL = 1e-12
-
-
-def robotiq_model() -> dict:
-    """Return the ``right.model`` section of the shipped 2F-85 file."""
-    document = yaml.safe_load(ROBOTIQ.read_text(encoding='utf-8'))
-    return document['grasp_state_monitor']['ros__parameters']['right']['model']
-
-
-def robotiq() -> PlanarFinger:
-    return PlanarFinger.from_mapping(robotiq_model())
 
 
 def grid(finger: PlanarFinger, n: int = 25, reachable: bool = True):

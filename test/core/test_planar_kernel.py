@@ -3,9 +3,8 @@
 import dataclasses
 import functools
 import math
-from pathlib import Path
 
-from core_fixtures import load_finger, offset_crank
+from core_fixtures import load_finger, offset_crank, robotiq
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_kernel import prepared
@@ -18,22 +17,11 @@ from grasp_state_monitor.core.planar_sliding import (
 from grasp_state_monitor.core.sliding import EVENT_LOST
 import numpy as np
 import pytest
-import yaml
-
-#: The one path of the 2F-85 finger file in these tests.
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 #: The fast march ends where the reference does, to these (rad; m relative to l1): the
 #: reference bisects to rounding, the fast march stops its Illinois iteration at steps of
 #: 1e-11 rad of beta. Measured: 3e-11 at most.
 END_TOLERANCE = 1e-9
-
-
-def robotiq(friction: float | None = None) -> PlanarFinger:
-    document = yaml.safe_load(ROBOTIQ.read_text(encoding='utf-8'))
-    finger = PlanarFinger.from_mapping(
-        document['grasp_state_monitor']['ros__parameters']['right']['model'])
-    return finger if friction is None else dataclasses.replace(finger, friction=friction)
 
 
 FINGERS = {

@@ -3,11 +3,11 @@
 import dataclasses
 import math
 
+from core_fixtures import robotiq
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_prediction import PlanarLivePredictor, predict_planar
 import numpy as np
 import pytest
-from test_planar_kernel import robotiq
 
 #: A reused end agrees with a fresh march from the same state to these (rad; m relative to
 #: l2): both locate the same event crossing of one trajectory, on different sample grids, to

@@ -1,24 +1,12 @@
 """The theta1 slices of a planar finger's plane: predict_planar cell for cell."""
 
-import dataclasses
-from pathlib import Path
 
+from core_fixtures import robotiq
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_plane import planar_plane, PlanarPlaneError, UNREACHABLE
 from grasp_state_monitor.core.planar_prediction import predict_planar
 import numpy as np
 import pytest
-import yaml
-
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
-
-
-def robotiq(friction: float = 0.0) -> PlanarFinger:
-    document = yaml.safe_load(ROBOTIQ.read_text(encoding='utf-8'))
-    finger = PlanarFinger.from_mapping(
-        document['grasp_state_monitor']['ros__parameters']['right']['model'])
-    return dataclasses.replace(finger, friction=friction)
 
 
 @pytest.mark.parametrize(('theta1', 'friction', 'radius'),
@@ -45,7 +33,7 @@ def test_slice_cells_are_the_exact_predictions(theta1, friction, radius):
 
 def test_slices_differ_with_theta1():
     """The 2F-85's plane depends on theta1: the stop and the input travel move."""
-    finger = robotiq()
+    finger = robotiq(0.0)
     low, high = (planar_plane(finger, t, torque=0.5, k2_steps=30, theta2_steps=30)
                  for t in (0.0, 0.6))
     assert low.reachable.sum() > high.reachable.sum()
@@ -56,7 +44,7 @@ def test_slices_differ_with_theta1():
 
 def test_no_slide_of_the_frictionless_2f85_reaches_the_fingertip():
     """No ejection at any slice and torque: the locus stays inside the pad (e < 0.79 l2)."""
-    finger = robotiq()
+    finger = robotiq(0.0)
     for ta in (0.05, 0.5, 2.5):
         for theta1 in (-0.25, 0.2, 0.7):
             plane = planar_plane(finger, theta1, torque=ta, k2_steps=30, theta2_steps=30)
@@ -74,4 +62,4 @@ def test_no_slide_of_the_frictionless_2f85_reaches_the_fingertip():
 def test_bad_arguments_are_named(kwargs, message):
     args = {'theta1': 0.2, **kwargs}
     with pytest.raises(PlanarPlaneError, match=message):
-        planar_plane(robotiq(), **args)
+        planar_plane(robotiq(0.0), **args)

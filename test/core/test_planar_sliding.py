@@ -2,9 +2,8 @@
 
 import dataclasses
 import math
-from pathlib import Path
 
-from core_fixtures import load_finger, modified
+from core_fixtures import load_finger, modified, robotiq
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP, planar_march
 from grasp_state_monitor.core.sliding import (
@@ -16,9 +15,6 @@ from grasp_state_monitor.core.sliding import (
 )
 import numpy as np
 import pytest
-import yaml
-
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 #: The two marches locate an event to these (rad, and relative to l1); the paper's march
 #: runs with 2048 samples here (at its default 256 it can be 1e-4 off near theta2 = 0, where
@@ -56,12 +52,6 @@ def test_coaxial_march_is_the_papers(name, radius):
                 assert got.theta2_direction == want.theta2_direction
             events.add(want.event)
     assert len(events) >= 2
-
-
-def robotiq() -> PlanarFinger:
-    document = yaml.safe_load(ROBOTIQ.read_text(encoding='utf-8'))
-    return PlanarFinger.from_mapping(
-        document['grasp_state_monitor']['ros__parameters']['right']['model'])
 
 
 def test_robotiq_slides_end_on_the_stop_the_input_travel_or_the_locus():

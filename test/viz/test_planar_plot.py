@@ -1,20 +1,14 @@
 """The figure of a planar finger's theta1 slices."""
 
-from pathlib import Path
 
-from grasp_state_monitor.core.planar import PlanarFinger
+from core_fixtures import robotiq
 from grasp_state_monitor.core.planar_plane import planar_plane
 from grasp_state_monitor.viz.planar_plot import plot_planar_slices
 from PIL import Image
-import yaml
-
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 
 def test_slices_are_drawn_side_by_side(tmp_path):
-    document = yaml.safe_load(ROBOTIQ.read_text(encoding='utf-8'))
-    finger = PlanarFinger.from_mapping(
-        document['grasp_state_monitor']['ros__parameters']['right']['model'])
+    finger = robotiq()
     planes = [planar_plane(finger, t, torque=0.5, k2_steps=20, theta2_steps=20)
               for t in (0.0, 0.5)]
     path = plot_planar_slices(planes, tmp_path / 'slices.png', title='2F-85')
