@@ -241,15 +241,26 @@ def _figure() -> Any:
 
 def _draw(ax: Axes, plane: GraspPlane, trajectories: int,
           live: tuple[float, float] | None) -> None:
-    from matplotlib.lines import Line2D
+    """Draw the plane on ``ax``, layer by layer, with its legend."""
+    u_max, y_lo, y_hi = _view(plane)
+    handles = _draw_regions(ax, plane, y_lo, y_hi)
+    handles += _draw_negative_f2(ax, plane)
+    th, att, rep = _curve_parts(plane)
+    handles += _draw_friction_band(ax, plane, th)
+    handles += _draw_trajectories(ax, plane, trajectories)
+    handles += _draw_equilibrium_curve(ax, th, att, rep, u_max)
+    _draw_paradox_points(ax, plane)
+    _draw_limits(ax, plane)
+    handles += _draw_live(ax, live)
+    _finish_axes(ax, plane, u_max, (y_lo, y_hi), handles)
+
+
+def _draw_regions(ax: Axes, plane: GraspPlane, y_lo: float, y_hi: float) -> list[Any]:
+    """Draw the outcome regions and grey out beyond the joint limits; return the legend."""
     from matplotlib.patches import Patch
 
-    finger = plane.finger
-    lo, hi = finger.theta2_min, finger.theta2_max
-    u_max, y_lo, y_hi = _view(plane)
+    lo, hi = plane.finger.theta2_min, plane.finger.theta2_max
     handles: list[Any] = []
-
-    # Outcome regions and their share of the plane.
     ax.imshow(_PALETTE[plane.outcome], origin='lower', extent=(0.0, 1.0, lo, hi),
               aspect='auto', interpolation='nearest', zorder=0)
     for outcome, share in plane.fractions().items():
@@ -260,61 +271,87 @@ def _draw(ax: Axes, plane: GraspPlane, trajectories: int,
                                  label=f'{OUTCOME_LABELS[o]} ({_share(share)})'))
     ax.axhspan(y_lo, lo, color='0.93', zorder=0)
     ax.axhspan(hi, y_hi, color='0.93', zorder=0)
+    return handles
 
-    # Two-contact states with f2 < 0 (paper Fig. 5): hatched.
+
+def _draw_negative_f2(ax: Axes, plane: GraspPlane) -> list[Any]:
+    """Hatch the two-contact states with f2 < 0 (paper Fig. 5); return the legend."""
+    from matplotlib.patches import Patch
+
     f2 = np.asarray(plane.f2, dtype=float)
-    if np.nanmin(f2, initial=np.inf) < 0.0:
-        cs = ax.contourf(plane.k2_over_l2, plane.theta2, f2,
-                         levels=[float(np.nanmin(f2)) - 1.0, 0.0], colors='none',
-                         hatches=['////'], zorder=1)
-        cs.set_edgecolor('0.2')
-        cs.set_linewidth(0.0)
-        handles.append(Patch(facecolor='none', edgecolor='0.2', hatch='////',
-                             label='f2 < 0: hyperflexion / hyperextension'))
+    if not np.nanmin(f2, initial=np.inf) < 0.0:
+        return []
+    cs = ax.contourf(plane.k2_over_l2, plane.theta2, f2,
+                     levels=[float(np.nanmin(f2)) - 1.0, 0.0], colors='none',
+                     hatches=['////'], zorder=1)
+    cs.set_edgecolor('0.2')
+    cs.set_linewidth(0.0)
+    return [Patch(facecolor='none', edgecolor='0.2', hatch='////',
+                  label='f2 < 0: hyperflexion / hyperextension')]
 
-    # Friction band (sect. 4.2.2).
-    th, att, rep = _curve_parts(plane)
-    if finger.friction > 0.0:
-        band = np.isfinite(plane.band_low) & np.isfinite(plane.band_high)
-        ax.fill_betweenx(th, plane.band_low, plane.band_high, where=band, color=_CURVE_HEX,
-                         alpha=0.18, lw=0, zorder=2)
-        handles.append(Patch(color=_CURVE_HEX, alpha=0.18,
-                             label=f'friction band (mu = +-{finger.friction:g})'))
 
-    # Contact trajectories with the direction of motion.
+def _draw_friction_band(ax: Axes, plane: GraspPlane, th: FloatArray) -> list[Any]:
+    """Shade the friction band (sect. 4.2.2) of a finger with friction; return the legend."""
+    from matplotlib.patches import Patch
+
+    friction = plane.finger.friction
+    if not friction > 0.0:
+        return []
+    band = np.isfinite(plane.band_low) & np.isfinite(plane.band_high)
+    ax.fill_betweenx(th, plane.band_low, plane.band_high, where=band, color=_CURVE_HEX,
+                     alpha=0.18, lw=0, zorder=2)
+    return [Patch(color=_CURVE_HEX, alpha=0.18, label=f'friction band (mu = +-{friction:g})')]
+
+
+def _draw_trajectories(ax: Axes, plane: GraspPlane, trajectories: int) -> list[Any]:
+    """Draw ``trajectories`` contact trajectories with the direction of motion."""
+    from matplotlib.lines import Line2D
+
+    lo, hi = plane.finger.theta2_min, plane.finger.theta2_max
     traj_style: dict[str, Any] = {'color': '0.15', 'lw': 0.9, 'ls': ':', 'zorder': 3}
     for k2, th0 in _trajectory_seeds(plane, trajectories):
         tu, tt, sign = plane.trajectory_through(k2, th0, samples=400)
         pu, pt = _break_wraps(tu, tt)
         ax.plot(pu, pt, **traj_style)
         _arrows(ax, tu, tt, sign, lo, hi)
-    if trajectories > 0:
-        handles.append(Line2D([], [], marker='>', markersize=5, **traj_style,
-                              label='contact trajectories (arrow: motion)'))
+    if not trajectories > 0:
+        return []
+    return [Line2D([], [], marker='>', markersize=5, **traj_style,
+                   label='contact trajectories (arrow: motion)')]
 
-    # Equilibrium curve (eq. 6): attractive solid, repulsive dashed.
-    if _visible(att, u_max):
-        ax.plot(att, th, color=_CURVE_HEX, lw=2.2, zorder=4)
-        handles.append(Line2D([], [], color=_CURVE_HEX, lw=2.2,
-                              label='equilibrium curve, attractive'))
-        _label_curve(ax, att, th, 'attractive', u_max)
-    if _visible(rep, u_max):
-        ax.plot(rep, th, color=_CURVE_HEX, lw=2.2, ls='--', zorder=4)
-        handles.append(Line2D([], [], color=_CURVE_HEX, lw=2.2, ls='--',
-                              label='equilibrium curve, repulsive'))
-        _label_curve(ax, rep, th, 'repulsive', u_max)
 
-    # Paradox points.
+def _draw_equilibrium_curve(ax: Axes, th: FloatArray, att: FloatArray, rep: FloatArray,
+                            u_max: float) -> list[Any]:
+    """Draw the equilibrium curve (eq. 6): attractive solid, repulsive dashed."""
+    from matplotlib.lines import Line2D
+
+    handles: list[Any] = []
+    for part, ls, text in ((att, '-', 'attractive'), (rep, '--', 'repulsive')):
+        if _visible(part, u_max):
+            ax.plot(part, th, color=_CURVE_HEX, lw=2.2, ls=ls, zorder=4)
+            handles.append(Line2D([], [], color=_CURVE_HEX, lw=2.2, ls=ls,
+                                  label=f'equilibrium curve, {text}'))
+            _label_curve(ax, part, th, text, u_max)
+    return handles
+
+
+def _draw_paradox_points(ax: Axes, plane: GraspPlane) -> None:
+    """Mark and label the paradox points."""
     paradox = np.asarray(plane.paradox, dtype=float).reshape(-1, 2)
-    if paradox.size:
-        ax.plot(paradox[:, 0], paradox[:, 1], ls='none', marker='*', ms=15,
-                mfc=np.array(_PARADOX_RGB) / 255.0, mec='k', zorder=6)
-        for pu, pt in paradox:
-            ax.annotate('paradox point', (pu, pt), xytext=(-70, 18), textcoords='offset points',
-                        fontsize=9, zorder=7, arrowprops={'arrowstyle': '->', 'lw': 0.8},
-                        bbox={'boxstyle': 'round', 'fc': 'white', 'alpha': 0.8, 'lw': 0})
+    if not paradox.size:
+        return
+    ax.plot(paradox[:, 0], paradox[:, 1], ls='none', marker='*', ms=15,
+            mfc=np.array(_PARADOX_RGB) / 255.0, mec='k', zorder=6)
+    for pu, pt in paradox:
+        ax.annotate('paradox point', (pu, pt), xytext=(-70, 18), textcoords='offset points',
+                    fontsize=9, zorder=7, arrowprops={'arrowstyle': '->', 'lw': 0.8},
+                    bbox={'boxstyle': 'round', 'fc': 'white', 'alpha': 0.8, 'lw': 0})
 
-    # Joint limits and the ejection limit.
+
+def _draw_limits(ax: Axes, plane: GraspPlane) -> None:
+    """Draw the joint limits, the spring degeneracies (eq. 15) and the ejection limit."""
+    finger = plane.finger
+    lo, hi = finger.theta2_min, finger.theta2_max
     for value, name, va in ((lo, 'min', 'top'), (hi, 'max', 'bottom')):
         ax.axhline(value, color='k', lw=1.6, zorder=5)
         ax.text(0.01, value, f' joint limit theta2,{name} = {value:.3g} rad '
@@ -329,19 +366,29 @@ def _draw(ax: Axes, plane: GraspPlane, trajectories: int,
     ax.text(1.0, lo + 0.8 * (hi - lo), 'ejection limit k2/l2 = 1 ', rotation=90, ha='right',
             va='center', fontsize=8, color=np.array(_EJECT_RGB) / 255.0, zorder=7)
 
-    if live is not None:
-        ax.plot([live[0]], [live[1]], ls='none', marker='o', ms=10, mfc='yellow', mec='k',
-                mew=1.5, zorder=8)
-        handles.append(Line2D([], [], ls='none', marker='o', ms=8, mfc='yellow', mec='k',
-                              label='live state'))
 
+def _draw_live(ax: Axes, live: tuple[float, float] | None) -> list[Any]:
+    """Mark the live state ``(k2/l2, theta2)``, if any; return the legend."""
+    from matplotlib.lines import Line2D
+
+    if live is None:
+        return []
+    ax.plot([live[0]], [live[1]], ls='none', marker='o', ms=10, mfc='yellow', mec='k',
+            mew=1.5, zorder=8)
+    return [Line2D([], [], ls='none', marker='o', ms=8, mfc='yellow', mec='k',
+                   label='live state')]
+
+
+def _finish_axes(ax: Axes, plane: GraspPlane, u_max: float, y_range: tuple[float, float],
+                 handles: list[Any]) -> None:
+    """Set the view, the axis labels (theta2 also in degrees), the title and the legend."""
     ax.set_xlim(0.0, u_max)
-    ax.set_ylim(y_lo, y_hi)
+    ax.set_ylim(*y_range)
     ax.set_xlabel('k2 / l2 (distal contact location)')
     ax.set_ylabel('theta2 (rad)')
     sec = ax.secondary_yaxis('right', functions=(np.degrees, np.radians))
     sec.set_ylabel('theta2 (deg)')
-    summary = finger_summary(finger, plane.shape).split(' | ')
+    summary = finger_summary(plane.finger, plane.shape).split(' | ')
     ax.set_title('Grasp-state plane: final outcome of a distal-only contact\n'
                  + ' | '.join(summary[:2]) + '\n' + ' | '.join(summary[2:]), fontsize=10)
     ax.legend(handles=handles, loc='upper left', bbox_to_anchor=(1.09, 1.0), fontsize=8,
