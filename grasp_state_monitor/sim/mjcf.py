@@ -365,21 +365,44 @@ def build_mjcf(finger: SimFinger, obj: SimObject, pose: ObjectPose, *,
         The MJCF document as a string.
     """
     s = length_scale
-    l1, l2 = finger.l1 * s, finger.l2 * s
-    rc = 0.02 * l1                       # phalanx capsule radius
+    rc = 0.02 * finger.l1 * s            # phalanx capsule radius
     if not surface_offset >= 0.0:
         raise SimConfigError(f'surface_offset: must be >= 0 (got {surface_offset!r})')
-    sy = surface_offset * s - rc         # capsule axis: its surface at y = offset
-    damping = JOINT_DAMPING * (l1 / SIM_L1) ** 2
-    hz = 4.0 * rc                        # half height of the object along z
-    if finger.mu_s > 0.0:
-        contact = f'condim="3" friction="{_f(finger.mu_s)} 0.005 0.0001"'
+    damping = JOINT_DAMPING * (finger.l1 * s / SIM_L1) ** 2
+    contact = _contact_attributes(finger.mu_s)
+    out = _header() + _phalanges(finger, s, surface_offset * s - rc, damping, contact,
+                                 finger.spring_stiffness * torque_scale, theta1_range,
+                                 joint_limits)
+    equality: list[str] = []
+    tendon: list[str] = []
+    if finger.transmission == 'linkage':
+        bodies, connect, motor = _linkage(finger, s, rc, damping)
+        out += bodies
+        equality.append(connect)
     else:
-        contact = 'condim="1" friction="0 0 0"'
-    stiffness = finger.spring_stiffness * torque_scale
-    lim2 = 'true' if joint_limits else 'false'
-    limit_soft = 'solreflimit="0.001 1" solimplimit="0.99 0.999 0.001"'
-    out: list[str] = [
+        fixed, motor = _tendon(finger, s)
+        tendon.append(fixed)
+    out.append(_object_geom(finger, obj, pose, s, 4.0 * rc, contact))
+    out.append('  </worldbody>')
+    if tendon:
+        out += ['  <tendon>', *tendon, '  </tendon>']
+    if equality:
+        out += ['  <equality>', *equality, '  </equality>']
+    out += ['  <actuator>', motor, *_hold_servos(hold, torque_scale)]
+    out += ['  </actuator>', '</mujoco>']
+    return '\n'.join(out) + '\n'
+
+
+def _contact_attributes(mu_s: float) -> str:
+    """Return the contact attributes of the phalanges and the object (friction mu_s)."""
+    if mu_s > 0.0:
+        return f'condim="3" friction="{_f(mu_s)} 0.005 0.0001"'
+    return 'condim="1" friction="0 0 0"'
+
+
+def _header() -> list[str]:
+    """Return the lines before the bodies: compiler, options, defaults, ``<worldbody>``."""
+    return [
         '<mujoco model="grasp_state_finger">',
         '  <compiler angle="radian" autolimits="true"/>',
         f'  <option timestep="{_f(TIMESTEP)}" integrator="implicitfast" gravity="0 0 0" '
@@ -391,6 +414,23 @@ def build_mjcf(finger: SimFinger, obj: SimObject, pose: ObjectPose, *,
         '    </default>',
         '  </default>',
         '  <worldbody>',
+    ]
+
+
+def _phalanges(finger: SimFinger, s: float, sy: float, damping: float, contact: str,
+               stiffness: float, theta1_range: tuple[float, float],
+               joint_limits: bool) -> list[str]:
+    """Return the proximal body carrying the distal one, with their hinges and capsules.
+
+    ``s``: metres per config unit; ``sy``: the capsules' axis offset (m); ``damping`` (N m
+    s/rad) and ``stiffness`` (N m/rad) of the joints; ``contact``: the capsules' contact
+    attributes.
+    """
+    l1, l2 = finger.l1 * s, finger.l2 * s
+    rc = 0.02 * l1
+    lim2 = 'true' if joint_limits else 'false'
+    limit_soft = 'solreflimit="0.001 1" solimplimit="0.99 0.999 0.001"'
+    return [
         '    <body name="finger_proximal_link" pos="0 0 0">',
         f'      <joint name="finger_joint_1" type="hinge" axis="0 0 1" limited="true" '
         f'range="{_v(*theta1_range)}" damping="{_f(damping)}" armature="1e-7" {limit_soft}/>',
@@ -406,64 +446,74 @@ def build_mjcf(finger: SimFinger, obj: SimObject, pose: ObjectPose, *,
         '      </body>',
         '    </body>',
     ]
-    equality: list[str] = []
-    tendon: list[str] = []
-    if finger.transmission == 'linkage':
-        (p1x, p1y), (p2x, p2y) = linkage_points(finger, 0.0)
-        p1x, p1y, p2x, p2y = p1x * s, p1y * s, p2x * s, p2y * s
-        lr = 0.5 * rc
-        out += [
-            '    <body name="finger_input_link" pos="0 0 0">',
-            '      <joint name="finger_input_joint" type="hinge" axis="0 0 1" '
-            f'damping="{_f(0.05 * damping)}" armature="1e-7"/>',
-            f'      <geom class="link" type="capsule" size="{_f(lr)}" '
-            f'fromto="{_v(0, 0, 0, p1x, p1y, 0)}" mass="{_f(LINK_MASS)}"/>',
-            f'      <body name="finger_coupler" pos="{_v(p1x, p1y, 0)}">',
-            '        <joint name="finger_coupler_joint" type="hinge" axis="0 0 1" '
-            'armature="1e-7"/>',
-            f'        <geom class="link" type="capsule" size="{_f(lr)}" '
-            f'fromto="{_v(0, 0, 0, p2x - p1x, p2y - p1y, 0)}" mass="{_f(LINK_MASS)}"/>',
-            '      </body>',
-            '    </body>',
-        ]
-        equality.append(
-            f'    <connect name="finger_loop" body1="finger_coupler" body2="finger_distal_link" '
-            f'anchor="{_v(p2x - p1x, p2y - p1y, 0)}" solref="0.001 1"/>')
-        motor = '    <motor name="finger_actuator" joint="finger_input_joint" gear="1"/>'
-    else:
-        tendon.append(
-            f'    <fixed name="finger_tendon"><joint joint="finger_joint_1" '
-            f'coef="{_f(finger.r1 * s)}"/><joint joint="finger_joint_2" '
-            f'coef="{_f(finger.r2 * s)}"/></fixed>')
-        motor = (f'    <motor name="finger_actuator" tendon="finger_tendon" '
-                 f'gear="{_f(1.0 / (finger.r1 * s))}"/>')
-    # the object, fixed in the world
+
+
+def _linkage(finger: SimFinger, s: float, rc: float,
+             damping: float) -> tuple[list[str], str, str]:
+    """Return a linkage's input link and coupler bodies, its loop ``connect`` and its motor.
+
+    ``s``: metres per config unit; ``rc``: the phalanx capsule radius (m); ``damping``: the
+    finger joints' damping (N m s/rad; the input joint has 5 % of it).
+    """
+    (p1x, p1y), (p2x, p2y) = linkage_points(finger, 0.0)
+    p1x, p1y, p2x, p2y = p1x * s, p1y * s, p2x * s, p2y * s
+    lr = 0.5 * rc
+    bodies = [
+        '    <body name="finger_input_link" pos="0 0 0">',
+        '      <joint name="finger_input_joint" type="hinge" axis="0 0 1" '
+        f'damping="{_f(0.05 * damping)}" armature="1e-7"/>',
+        f'      <geom class="link" type="capsule" size="{_f(lr)}" '
+        f'fromto="{_v(0, 0, 0, p1x, p1y, 0)}" mass="{_f(LINK_MASS)}"/>',
+        f'      <body name="finger_coupler" pos="{_v(p1x, p1y, 0)}">',
+        '        <joint name="finger_coupler_joint" type="hinge" axis="0 0 1" '
+        'armature="1e-7"/>',
+        f'        <geom class="link" type="capsule" size="{_f(lr)}" '
+        f'fromto="{_v(0, 0, 0, p2x - p1x, p2y - p1y, 0)}" mass="{_f(LINK_MASS)}"/>',
+        '      </body>',
+        '    </body>',
+    ]
+    connect = (f'    <connect name="finger_loop" body1="finger_coupler" '
+               f'body2="finger_distal_link" anchor="{_v(p2x - p1x, p2y - p1y, 0)}" '
+               'solref="0.001 1"/>')
+    motor = '    <motor name="finger_actuator" joint="finger_input_joint" gear="1"/>'
+    return bodies, connect, motor
+
+
+def _tendon(finger: SimFinger, s: float) -> tuple[str, str]:
+    """Return a tendon finger's fixed tendon (coefficients r1, r2 in m) and its motor."""
+    fixed = (f'    <fixed name="finger_tendon"><joint joint="finger_joint_1" '
+             f'coef="{_f(finger.r1 * s)}"/><joint joint="finger_joint_2" '
+             f'coef="{_f(finger.r2 * s)}"/></fixed>')
+    motor = (f'    <motor name="finger_actuator" tendon="finger_tendon" '
+             f'gear="{_f(1.0 / (finger.r1 * s))}"/>')
+    return fixed, motor
+
+
+def _object_geom(finger: SimFinger, obj: SimObject, pose: ObjectPose, s: float, hz: float,
+                 contact: str) -> str:
+    """Return the object's geom, fixed in the world: a capsule (point, circle) or a box.
+
+    ``s``: metres per config unit; ``hz``: the object's half height along z (m).
+    """
     ox, oy = pose.x * s, pose.y * s
     if obj.shape in ('point', 'circle'):
         radius = obj.body_radius(finger.l1) * s
-        out.append(
-            f'    <geom name="object_geom" type="capsule" size="{_f(radius)}" '
-            f'fromto="{_v(ox, oy, -hz, ox, oy, hz)}" {contact} rgba="0.9 0.5 0.2 1"/>')
-    else:
-        depth = obj.box_depth(finger.l1) * s
-        nx, ny = -math.sin(pose.angle), math.cos(pose.angle)
-        cx, cy = ox + nx * depth / 2, oy + ny * depth / 2
-        out.append(
-            f'    <geom name="object_geom" type="box" '
+        return (f'    <geom name="object_geom" type="capsule" size="{_f(radius)}" '
+                f'fromto="{_v(ox, oy, -hz, ox, oy, hz)}" {contact} rgba="0.9 0.5 0.2 1"/>')
+    depth = obj.box_depth(finger.l1) * s
+    nx, ny = -math.sin(pose.angle), math.cos(pose.angle)
+    cx, cy = ox + nx * depth / 2, oy + ny * depth / 2
+    return (f'    <geom name="object_geom" type="box" '
             f'size="{_v(obj.length * s / 2, depth / 2, hz)}" '
             f'pos="{_v(cx, cy, 0)}" euler="{_v(0, 0, pose.angle)}" {contact} '
             'rgba="0.9 0.5 0.2 1"/>')
-    out.append('  </worldbody>')
-    if tendon:
-        out += ['  <tendon>', *tendon, '  </tendon>']
-    if equality:
-        out += ['  <equality>', *equality, '  </equality>']
-    out += ['  <actuator>', motor]
-    if hold:
-        kp = 200.0 * torque_scale
-        kv = 2.0 * torque_scale
-        for i in (1, 2):
-            out.append(f'    <position name="hold_{i}" joint="finger_joint_{i}" kp="{_f(kp)}" '
-                       f'kv="{_f(kv)}" ctrlrange="-10 10"/>')
-    out += ['  </actuator>', '</mujoco>']
-    return '\n'.join(out) + '\n'
+
+
+def _hold_servos(hold: bool, torque_scale: float) -> list[str]:
+    """Return the stiff position servos ``hold_1``, ``hold_2`` if ``hold``, else none."""
+    if not hold:
+        return []
+    kp = 200.0 * torque_scale
+    kv = 2.0 * torque_scale
+    return [f'    <position name="hold_{i}" joint="finger_joint_{i}" kp="{_f(kp)}" '
+            f'kv="{_f(kv)}" ctrlrange="-10 10"/>' for i in (1, 2)]
