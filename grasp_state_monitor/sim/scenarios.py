@@ -124,90 +124,130 @@ def circle_pose_for_two_contact(model: dict[str, Any], radius: float, theta1: fl
     return ObjectPose(k1 * c - radius * s, k1 * s + radius * c)
 
 
+#: A point contact.
+_POINT = {'shape': 'point'}
+#: Overrides that open the distal joint range down to -pi/2.
+_WIDE = {'theta2_min': -_HALF_PI}
+
+
+def _scenario(name: str, finger: str, contact: dict[str, Any], start: Any, expected: str,
+              description: str, **overrides: Any) -> Scenario:
+    """Return one scenario of a Table 1 finger (``finger_model`` overrides)."""
+    return Scenario(name=name, model=finger_model(finger, **overrides), contact=contact,
+                    start=start, expected=expected, description=description)
+
+
+def _distal(finger: str, k2_ratio: float, theta2_deg: float) -> DistalStart:
+    """Return a distal-only start at k2 = ``k2_ratio`` l2 and theta2 in degrees."""
+    return DistalStart(k2=k2_ratio * FINGERS[finger]['l2'], theta2=math.radians(theta2_deg))
+
+
+def _wrap(finger: str, radius: float, theta2_deg: float, theta1: float = 0.3,
+          **overrides: Any) -> ClosingStart:
+    """Return a closing start onto a cylinder touching both phalanges at (theta1, theta2)."""
+    pose = circle_pose_for_two_contact(finger_model(finger, **overrides), radius, theta1,
+                                       math.radians(theta2_deg))
+    return ClosingStart(pose=pose)
+
+
+def _set1_scenarios() -> list[Scenario]:
+    """Return the scenarios of Table 1, set 1 (linkage)."""
+    return [
+        _scenario('set1_two_contact', 'set1', {'shape': 'circle', 'radius': 0.5},
+                  _wrap('set1', 0.5, 70.0), 'STABLE_TWO_CONTACT',
+                  'closes onto a cylinder and wraps it above the equilibrium curve'),
+        _scenario('set1_proximal_loss', 'set1', {'shape': 'circle', 'radius': 1.0},
+                  _wrap('set1', 1.0, 30.0), 'STABLE_EQUILIBRIUM',
+                  'closes onto a large cylinder below the curve, loses the proximal contact, '
+                  'slides to the equilibrium locus'),
+        _scenario('set1_equilibrium', 'set1', _POINT, _distal('set1', 0.3, 30.0),
+                  'STABLE_EQUILIBRIUM',
+                  'distal-only point contact that converges to the attractive locus'),
+        _scenario('set1_joint_limit', 'set1', _POINT, _distal('set1', 0.9, 20.0),
+                  'STABLE_JOINT_LIMIT',
+                  'distal-only point contact near the tip that opens onto theta2 = 0'),
+        _scenario('set1_opening_ejection', 'set1', _POINT, _distal('set1', 0.9, 10.0),
+                  'EJECTION_OPENING',
+                  'wide theta2 range: opens past 0 until the point leaves the tip', **_WIDE),
+        _scenario('set1_hyperextension', 'set1', _POINT, _distal('set1', 0.6, -50.0),
+                  'DISTAL_CONTACT_LOST',
+                  'hyperextended (f2 < 0): the distal phalanx leaves the point', **_WIDE),
+        _scenario('set1_friction', 'set1', _POINT, _distal('set1', 0.4, 30.0), 'STABLE_FRICTION',
+                  'mu_s = 0.5: slides a little and is held inside the friction band',
+                  friction=0.5),
+        _scenario('set1_line_equilibrium', 'set1', {'shape': 'line', 'length': 0.2 * 2.0 / 3.0},
+                  _distal('set1', 0.3, 40.0), 'STABLE_EQUILIBRIUM',
+                  'flat edge below the curve: pivots on a vertex and settles on the locus'),
+    ]
+
+
+def _set2_scenarios() -> list[Scenario]:
+    """Return the scenarios of Table 1, set 2 (linkage)."""
+    return [
+        _scenario('set2_closing_ejection', 'set2', _POINT, _distal('set2', 0.9, 20.0),
+                  'EJECTION_CLOSING', 'region 2 of Fig. 10: closes and the point leaves the tip'),
+        _scenario('set2_equilibrium', 'set2', _POINT, _distal('set2', 0.3, 30.0),
+                  'STABLE_EQUILIBRIUM', 'distal-only point contact that converges to the locus'),
+        _scenario('set2_two_contact', 'set2', {'shape': 'circle', 'radius': 0.5},
+                  _wrap('set2', 0.5, 70.0), 'STABLE_TWO_CONTACT', 'closes and wraps a cylinder'),
+        _scenario('set2_line_closing_ejection', 'set2',
+                  {'shape': 'line', 'length': 0.2 * 2.0 / 3.0}, _distal('set2', 0.85, 30.0),
+                  'EJECTION_CLOSING',
+                  'flat edge near the tip: the closing-ejection zone destabilises the line '
+                  'contact'),
+    ]
+
+
+def _soft_gripper_scenarios() -> list[Scenario]:
+    """Return the scenarios of the soft gripper of Table 1 (tendon)."""
+    return [
+        _scenario('soft_gripper_equilibrium', 'soft_gripper', _POINT,
+                  _distal('soft_gripper', 0.3, 30.0), 'STABLE_EQUILIBRIUM',
+                  'tendon finger converging to e = 0.5 l1 cos(theta2)'),
+        _scenario('soft_gripper_joint_limit', 'soft_gripper', _POINT,
+                  _distal('soft_gripper', 0.9, 20.0), 'STABLE_JOINT_LIMIT',
+                  'tendon finger near the tip opening onto theta2 = 0'),
+        _scenario('soft_gripper_opening_ejection', 'soft_gripper', _POINT,
+                  _distal('soft_gripper', 0.9, 10.0), 'EJECTION_OPENING',
+                  'wide theta2 range: opens until the point leaves the tip', **_WIDE),
+        _scenario('soft_gripper_circle_equilibrium', 'soft_gripper',
+                  {'shape': 'circle', 'radius': 0.2}, _distal('soft_gripper', 0.3, 30.0),
+                  'STABLE_EQUILIBRIUM', 'distal-only circular contact converging to the locus'),
+        _scenario('soft_gripper_proximal_loss', 'soft_gripper',
+                  {'shape': 'circle', 'radius': 1.0},
+                  _wrap('soft_gripper', 1.0, 30.0), 'STABLE_EQUILIBRIUM',
+                  'closes onto a large cylinder, loses the proximal contact, settles on the '
+                  'locus'),
+    ]
+
+
+def _example_scenarios() -> list[Scenario]:
+    """Return the scenarios of the example finger in metres (spring, mu_s = 0.5)."""
+    return [
+        _scenario('example_two_contact', 'example', {'shape': 'circle', 'radius': 0.025},
+                  _wrap('example', 0.025, 70.0), 'STABLE_TWO_CONTACT',
+                  'closes onto a 25 mm cylinder and wraps it'),
+        _scenario('example_proximal_loss', 'example', {'shape': 'circle', 'radius': 0.04},
+                  _wrap('example', 0.04, 25.0), 'STABLE_FRICTION',
+                  'closes onto a 40 mm cylinder; the proximal contact is lost, friction stops '
+                  'the slide'),
+        _scenario('example_proximal_loss_frictionless', 'example',
+                  {'shape': 'circle', 'radius': 0.04}, _wrap('example', 0.04, 25.0, friction=0.0),
+                  'STABLE_EQUILIBRIUM',
+                  'same without friction: slides to the (spring-shifted) locus', friction=0.0),
+        _scenario('example_friction', 'example', _POINT, _distal('example', 0.5, 45.0),
+                  'STABLE_FRICTION',
+                  'distal-only point contact held by friction after a short slide'),
+        _scenario('example_joint_limit', 'example', _POINT, _distal('example', 0.9, 20.0),
+                  'STABLE_JOINT_LIMIT',
+                  'distal-only point contact near the tip opening onto theta2 = 0'),
+    ]
+
+
 def _build() -> dict[str, Scenario]:
     """Build the catalogue."""
-    deg = math.radians
-    point = {'shape': 'point'}
-    wide = {'theta2_min': -_HALF_PI}
-    out: list[Scenario] = []
-
-    def add(name: str, finger: str, contact: dict[str, Any], start: Any, expected: str,
-            description: str, **overrides: Any) -> None:
-        out.append(Scenario(name=name, model=finger_model(finger, **overrides),
-                            contact=contact, start=start, expected=expected,
-                            description=description))
-
-    def distal(finger: str, k2_ratio: float, theta2_deg: float) -> DistalStart:
-        return DistalStart(k2=k2_ratio * FINGERS[finger]['l2'], theta2=deg(theta2_deg))
-
-    def wrap(finger: str, radius: float, theta2_deg: float, theta1: float = 0.3,
-             **overrides: Any) -> ClosingStart:
-        pose = circle_pose_for_two_contact(finger_model(finger, **overrides), radius, theta1,
-                                           deg(theta2_deg))
-        return ClosingStart(pose=pose)
-
-    # -- Table 1, set 1
-    add('set1_two_contact', 'set1', {'shape': 'circle', 'radius': 0.5},
-        wrap('set1', 0.5, 70.0), 'STABLE_TWO_CONTACT',
-        'closes onto a cylinder and wraps it above the equilibrium curve')
-    add('set1_proximal_loss', 'set1', {'shape': 'circle', 'radius': 1.0},
-        wrap('set1', 1.0, 30.0), 'STABLE_EQUILIBRIUM',
-        'closes onto a large cylinder below the curve, loses the proximal contact, '
-        'slides to the equilibrium locus')
-    add('set1_equilibrium', 'set1', point, distal('set1', 0.3, 30.0), 'STABLE_EQUILIBRIUM',
-        'distal-only point contact that converges to the attractive locus')
-    add('set1_joint_limit', 'set1', point, distal('set1', 0.9, 20.0), 'STABLE_JOINT_LIMIT',
-        'distal-only point contact near the tip that opens onto theta2 = 0')
-    add('set1_opening_ejection', 'set1', point, distal('set1', 0.9, 10.0),
-        'EJECTION_OPENING', 'wide theta2 range: opens past 0 until the point leaves the tip',
-        **wide)
-    add('set1_hyperextension', 'set1', point, distal('set1', 0.6, -50.0),
-        'DISTAL_CONTACT_LOST', 'hyperextended (f2 < 0): the distal phalanx leaves the point',
-        **wide)
-    add('set1_friction', 'set1', point, distal('set1', 0.4, 30.0), 'STABLE_FRICTION',
-        'mu_s = 0.5: slides a little and is held inside the friction band', friction=0.5)
-    add('set1_line_equilibrium', 'set1', {'shape': 'line', 'length': 0.2 * 2.0 / 3.0},
-        distal('set1', 0.3, 40.0), 'STABLE_EQUILIBRIUM',
-        'flat edge below the curve: pivots on a vertex and settles on the locus')
-    # -- Table 1, set 2
-    add('set2_closing_ejection', 'set2', point, distal('set2', 0.9, 20.0),
-        'EJECTION_CLOSING', 'region 2 of Fig. 10: closes and the point leaves the tip')
-    add('set2_equilibrium', 'set2', point, distal('set2', 0.3, 30.0), 'STABLE_EQUILIBRIUM',
-        'distal-only point contact that converges to the locus')
-    add('set2_two_contact', 'set2', {'shape': 'circle', 'radius': 0.5},
-        wrap('set2', 0.5, 70.0), 'STABLE_TWO_CONTACT', 'closes and wraps a cylinder')
-    add('set2_line_closing_ejection', 'set2', {'shape': 'line', 'length': 0.2 * 2.0 / 3.0},
-        distal('set2', 0.85, 30.0), 'EJECTION_CLOSING',
-        'flat edge near the tip: the closing-ejection zone destabilises the line contact')
-    # -- Table 1, soft gripper (tendon)
-    add('soft_gripper_equilibrium', 'soft_gripper', point, distal('soft_gripper', 0.3, 30.0),
-        'STABLE_EQUILIBRIUM', 'tendon finger converging to e = 0.5 l1 cos(theta2)')
-    add('soft_gripper_joint_limit', 'soft_gripper', point,
-        distal('soft_gripper', 0.9, 20.0), 'STABLE_JOINT_LIMIT',
-        'tendon finger near the tip opening onto theta2 = 0')
-    add('soft_gripper_opening_ejection', 'soft_gripper', point,
-        distal('soft_gripper', 0.9, 10.0), 'EJECTION_OPENING',
-        'wide theta2 range: opens until the point leaves the tip', **wide)
-    add('soft_gripper_circle_equilibrium', 'soft_gripper', {'shape': 'circle', 'radius': 0.2},
-        distal('soft_gripper', 0.3, 30.0), 'STABLE_EQUILIBRIUM',
-        'distal-only circular contact converging to the locus')
-    add('soft_gripper_proximal_loss', 'soft_gripper', {'shape': 'circle', 'radius': 1.0},
-        wrap('soft_gripper', 1.0, 30.0), 'STABLE_EQUILIBRIUM',
-        'closes onto a large cylinder, loses the proximal contact, settles on the locus')
-    # -- example finger in metres (spring, mu_s = 0.5)
-    add('example_two_contact', 'example', {'shape': 'circle', 'radius': 0.025},
-        wrap('example', 0.025, 70.0), 'STABLE_TWO_CONTACT',
-        'closes onto a 25 mm cylinder and wraps it')
-    add('example_proximal_loss', 'example', {'shape': 'circle', 'radius': 0.04},
-        wrap('example', 0.04, 25.0), 'STABLE_FRICTION',
-        'closes onto a 40 mm cylinder; the proximal contact is lost, friction stops the slide')
-    add('example_proximal_loss_frictionless', 'example', {'shape': 'circle', 'radius': 0.04},
-        wrap('example', 0.04, 25.0, friction=0.0), 'STABLE_EQUILIBRIUM',
-        'same without friction: slides to the (spring-shifted) locus', friction=0.0)
-    add('example_friction', 'example', point, distal('example', 0.5, 45.0),
-        'STABLE_FRICTION', 'distal-only point contact held by friction after a short slide')
-    add('example_joint_limit', 'example', point, distal('example', 0.9, 20.0),
-        'STABLE_JOINT_LIMIT', 'distal-only point contact near the tip opening onto theta2 = 0')
+    out = [*_set1_scenarios(), *_set2_scenarios(), *_soft_gripper_scenarios(),
+           *_example_scenarios()]
     return {s.name: s for s in out}
 
 
