@@ -249,69 +249,142 @@ def classify_states(finger: Finger, family: ContactFamily, k2: FloatArray, theta
     theta2 = np.asarray(theta2, dtype=float)
     start_code, g0 = _events(finger, k2, theta2, ta)
     dc, beta = family.to_param(k2, theta2)
+    table = _Table.of(finger, family, dc, ta, trajectories, samples)
+    j, i_lo, i_hi = table.index(dc, beta)
+    moving_plus = g0 < 0.0  # beta increases when f1 < 0
+    event, direction = table.first_events(j, i_lo, i_hi, moving_plus)
+    event = _resting_starts(event, start_code, g0)
+    if np.any(start_code == EVENT_LIMIT):
+        _limit_starts(finger, family, k2, theta2, ta, (dc, beta, moving_plus), start_code,
+                      (event, direction))
+    return event, direction
 
-    # Trajectory table.
-    lo, hi = float(dc.min()), float(dc.max())
-    span = max(hi - lo, 1e-12 * max(hi, 1.0))
-    dcs = np.linspace(lo, lo + span, trajectories)
-    bmax = family.beta_max(dcs, finger.l2)
-    u = np.linspace(-1.0, 1.0, samples)
-    betas = bmax[:, None] * u[None, :]
-    tk2, tth = family.to_state(dcs[:, None], betas)
-    code, g = _events(finger, tk2, tth, ta)
-    # A jump of theta2 across +-pi means the joint went round: treat as a joint limit.
-    jump = np.abs(np.diff(tth, axis=1)) > math.pi
-    code[:, 1:][jump] = EVENT_LIMIT
 
+@dataclass(frozen=True)
+class _Table:
+    """The trajectory table of :func:`classify_states`: event codes along trajectories.
+
+    Attributes:
+        lo: Smallest trajectory parameter dc of the states (m).
+        span: Range of dc covered (m, > 0).
+        bmax: Largest |beta| of each trajectory on the phalanx (rad).
+        code: EVENT_* code at each (trajectory, sample).
+        nxt: Index of the first stop at or after each sample (beta increasing; ``samples``:
+            none before the end).
+        prv: Index of the last stop at or before each sample (beta decreasing; -1: none).
+        end_plus: Sign of d theta2 at the + end of each trajectory.
+        end_minus: Sign of d theta2 at the - end of each trajectory.
+    """
+
+    lo: float
+    span: float
+    bmax: FloatArray
+    code: NDArray[np.int8]
+    nxt: IntArray
+    prv: IntArray
+    end_plus: FloatArray
+    end_minus: FloatArray
+
+    @classmethod
+    def of(cls, finger: Finger, family: ContactFamily, dc: FloatArray, ta: float,
+           trajectories: int, samples: int) -> _Table:
+        """Tabulate ``trajectories`` x ``samples`` states spanning the states' ``dc``."""
+        lo, hi = float(dc.min()), float(dc.max())
+        span = max(hi - lo, 1e-12 * max(hi, 1.0))
+        dcs = np.linspace(lo, lo + span, trajectories)
+        bmax = family.beta_max(dcs, finger.l2)
+        u = np.linspace(-1.0, 1.0, samples)
+        betas = bmax[:, None] * u[None, :]
+        tk2, tth = family.to_state(dcs[:, None], betas)
+        code, g = _events(finger, tk2, tth, ta)
+        # A jump of theta2 across +-pi means the joint went round: treat as a joint limit.
+        jump = np.abs(np.diff(tth, axis=1)) > math.pi
+        code[:, 1:][jump] = EVENT_LIMIT
+        nxt, prv = _stop_indices(code, g)
+        # theta2 direction at each end of each trajectory (for the ejection label).
+        end_plus = np.sign(_wrapped(tth[:, -1] - tth[:, -2]))
+        end_minus = np.sign(_wrapped(tth[:, 0] - tth[:, 1]))
+        return cls(lo, span, bmax, code, nxt, prv, end_plus, end_minus)
+
+    @property
+    def samples(self) -> int:
+        """Number of samples along each trajectory."""
+        return int(self.code.shape[1])
+
+    def index(self, dc: FloatArray, beta: FloatArray) -> tuple[IntArray, IntArray, IntArray]:
+        """Return the nearest trajectory of each state and the samples either side of it."""
+        trajectories, samples = self.code.shape
+        j = np.clip(np.rint((dc - self.lo) / self.span * (trajectories - 1)).astype(np.int64),
+                    0, trajectories - 1)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            pos = (np.nan_to_num(beta / self.bmax[j], nan=0.0) + 1.0) * 0.5 * (samples - 1)
+        pos = np.clip(pos, 0.0, samples - 1)
+        i_lo = np.floor(pos).astype(np.int64)
+        i_hi = np.minimum(i_lo + 1, samples - 1)
+        return j, i_lo, i_hi
+
+    def first_events(self, j: IntArray, i_lo: IntArray, i_hi: IntArray,
+                     moving_plus: NDArray[np.bool_]) -> tuple[IntArray, NDArray[np.int8]]:
+        """Return the first event in each state's direction of motion and d theta2's sign."""
+        samples = self.samples
+        k_plus = self.nxt[j, i_hi]
+        k_minus = self.prv[j, i_lo]
+        k = np.where(moving_plus, k_plus, k_minus)
+        exit_ = np.where(moving_plus, k_plus >= samples, k_minus < 0)
+        kk = np.clip(k, 0, samples - 1)
+        hit = self.code[j, kk]
+        event = np.where(hit != EVENT_NONE, hit, EVENT_EQUILIBRIUM).astype(np.int64)
+        event = np.where(exit_, EVENT_EXIT, event)
+        direction = np.where(moving_plus, self.end_plus[j],
+                             self.end_minus[j]).astype(np.int8)
+        return event, direction
+
+
+def _stop_indices(code: NDArray[np.int8], g: FloatArray) -> tuple[IntArray, IntArray]:
+    """Return the next stop at or after, and the last at or before, each table sample.
+
+    A sample stops a motion with beta increasing where it has an event or g >= 0, with beta
+    decreasing where it has an event or g <= 0. No stop: ``samples`` (after), -1 (before).
+    """
+    samples = code.shape[1]
     cols = np.arange(samples)
-    big = samples  # "no event before the + end"
     plus_stop = (code != EVENT_NONE) | (g >= 0.0)
     minus_stop = (code != EVENT_NONE) | (g <= 0.0)
-    nxt = np.where(plus_stop, cols, big)
+    nxt = np.where(plus_stop, cols, samples)
     nxt = np.minimum.accumulate(nxt[:, ::-1], axis=1)[:, ::-1]
     prv = np.where(minus_stop, cols, -1)
     prv = np.maximum.accumulate(prv, axis=1)
+    return nxt, prv
 
-    # theta2 direction at each end of each trajectory (for the ejection label).
-    end_dir_plus = np.sign(_wrapped(tth[:, -1] - tth[:, -2]))
-    end_dir_minus = np.sign(_wrapped(tth[:, 0] - tth[:, 1]))
 
-    # Map the states onto the table.
-    j = np.clip(np.rint((dc - lo) / span * (trajectories - 1)).astype(np.int64), 0,
-                trajectories - 1)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        pos = (np.nan_to_num(beta / bmax[j], nan=0.0) + 1.0) * 0.5 * (samples - 1)
-    pos = np.clip(pos, 0.0, samples - 1)
-    i_lo = np.floor(pos).astype(np.int64)
-    i_hi = np.minimum(i_lo + 1, samples - 1)
-    moving_plus = g0 < 0.0  # beta increases when f1 < 0
-
-    k_plus = nxt[j, i_hi]
-    k_minus = prv[j, i_lo]
-    k = np.where(moving_plus, k_plus, k_minus)
-    exit_ = np.where(moving_plus, k_plus >= big, k_minus < 0)
-    kk = np.clip(k, 0, samples - 1)
-    hit = code[j, kk]
-    event = np.where(hit != EVENT_NONE, hit, EVENT_EQUILIBRIUM).astype(np.int64)
-    event = np.where(exit_, EVENT_EXIT, event)
-    direction = np.where(moving_plus, end_dir_plus[j], end_dir_minus[j]).astype(np.int8)
-
-    # The start state itself may already be an end.
+def _resting_starts(event: IntArray, start_code: NDArray[np.int8],
+                    g0: FloatArray) -> IntArray:
+    """Return ``event`` with the states that are already an end given their own event."""
     at_rest = (start_code != EVENT_NONE) | (g0 == 0.0)
-    event = np.where(at_rest, np.where(start_code != EVENT_NONE, start_code,
-                                       EVENT_EQUILIBRIUM), event)
-    # A start on a joint limit only rests there if the motion pushes into the limit.
-    if np.any(start_code == EVENT_LIMIT):
-        sdir = _theta2_direction(family, dc, beta, np.where(moving_plus, 1.0, -1.0))
-        inward = ((theta2 <= finger.theta2_min) & (sdir > 0)) | (
-            (theta2 >= finger.theta2_max) & (sdir < 0))
-        redo = (start_code == EVENT_LIMIT) & inward
-        if np.any(redo):
-            for i in np.flatnonzero(redo):
-                m = march_state(finger, family, float(k2.flat[i]), float(theta2.flat[i]), ta)
-                event.flat[i] = m.event
-                direction.flat[i] = m.theta2_direction
-    return event, direction
+    return np.where(at_rest, np.where(start_code != EVENT_NONE, start_code,
+                                      EVENT_EQUILIBRIUM), event)
+
+
+def _limit_starts(finger: Finger, family: ContactFamily, k2: FloatArray, theta2: FloatArray,
+                  ta: float, motion: tuple[FloatArray, FloatArray, NDArray[np.bool_]],
+                  start_code: NDArray[np.int8],
+                  out: tuple[IntArray, NDArray[np.int8]]) -> None:
+    """March the starts on a joint limit whose motion leaves it; write them into ``out``.
+
+    A start on a joint limit only rests there if the motion pushes into the limit.
+    ``motion``: the states' (dc, beta, beta increasing); ``out``: (event, direction).
+    """
+    dc, beta, moving_plus = motion
+    event, direction = out
+    sdir = _theta2_direction(family, dc, beta, np.where(moving_plus, 1.0, -1.0))
+    inward = ((theta2 <= finger.theta2_min) & (sdir > 0)) | (
+        (theta2 >= finger.theta2_max) & (sdir < 0))
+    redo = (start_code == EVENT_LIMIT) & inward
+    if np.any(redo):
+        for i in np.flatnonzero(redo):
+            m = march_state(finger, family, float(k2.flat[i]), float(theta2.flat[i]), ta)
+            event.flat[i] = m.event
+            direction.flat[i] = m.theta2_direction
 
 
 def _theta2_direction(family: ContactFamily, dc: FloatArray, beta: FloatArray,
