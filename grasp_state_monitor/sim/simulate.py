@@ -634,23 +634,18 @@ def _run(scenario: Scenario, engine: _Engine, rate: float,
          controller: Controller | None) -> _RunLog:
     """Step one grasp until it rests, loses the object, times out or releases it."""
     m, d = engine.model, engine.data
-    finger, lscale, tscale = engine.finger, engine.scale, engine.torque_scale
     dt = m.opt.timestep
     check_steps = max(1, round(CHECK_PERIOD / dt))
     sample_period = 1.0 / rate
     max_steps = round(scenario.duration / dt)
     tail_steps = round(TAIL / dt)
-    l2_m = finger.l2 * lscale
-    ta_sim = finger.torque * tscale
+    l2_m = engine.finger.l2 * engine.scale
+    ta_sim = engine.finger.torque * engine.torque_scale
     ramp = max(scenario.start.ramp_time, 0.0)
     log = _RunLog([], 'timeout', {}, [], 0.0, None, None, None)
-    rows, history = log.rows, log.history   # history: (t, theta2) at checks
+    watch = _Watch(isinstance(scenario.start, DistalStart))
     step = next_sample = next_check = 0
     end_step: int | None = None
-    distal_seen = isinstance(scenario.start, DistalStart)
-    last_distal_time = 0.0
-    last_distal_k2 = math.nan
-    rest_since: float | None = None
     while True:
         sample_step = round(next_sample * sample_period / dt)
         target = min(sample_step, next_check * check_steps)
@@ -658,50 +653,94 @@ def _run(scenario: Scenario, engine: _Engine, rate: float,
             mujoco.mj_step(m, d, target - step)
             step = target
         t = step * dt
-        d.ctrl[0] = (ta_sim * (min(1.0, t / ramp) if ramp > 0 else 1.0) if log.torque is None
-                     else log.torque)   # held until next
+        d.ctrl[0] = _motor_torque(ta_sim, ramp, t, log.torque)   # held until next
         k1, k2, f1, f2 = engine.contacts()
         if step == sample_step:
-            ap, av = engine.actuator_state()
-            rows.append((t, d.qpos[0], d.qpos[1], d.qvel[0], d.qvel[1], ap, av,
-                         d.ctrl[0] / tscale, k1 / lscale, k2 / lscale, f1, f2))
+            log.rows.append(_sample_row(engine, t, (k1, k2, f1, f2)))
             next_sample += 1
             if controller is not None and end_step is None and log.regrasp_time is None:
                 _apply(engine, controller(
-                    t, dict(zip(SAMPLE_FIELDS, rows[-1][1:], strict=True))), log, t)
+                    t, dict(zip(SAMPLE_FIELDS, log.rows[-1][1:], strict=True))), log, t)
         if step == next_check * check_steps:
             next_check += 1
             if end_step is None:
-                history.append((t, float(d.qpos[1])))
-                if not math.isnan(k2):
-                    distal_seen = True
-                    last_distal_time = t
-                    last_distal_k2 = k2
-                speed = max(abs(d.qvel[0]), abs(d.qvel[1]))
-                if speed < REST_SPEED and t >= ramp:
-                    rest_since = t if rest_since is None else rest_since
-                else:
-                    rest_since = None
-                if not math.isnan(k2) and k2 >= l2_m:
-                    log.termination = 'tip'
-                elif distal_seen and t - last_distal_time >= LOSS_HOLD_S:
-                    log.termination = ('separated' if log.regrasp_time is None
-                                       else 'released')
-                elif rest_since is not None and t - rest_since >= REST_HOLD:
-                    log.termination = 'rest'
-                elif step >= max_steps:
-                    log.termination = 'timeout'
-                else:
+                log.history.append((t, float(d.qpos[1])))   # (t, theta2) at checks
+                watch.update(t, k2, max(abs(d.qvel[0]), abs(d.qvel[1])), ramp)
+                termination = _termination(watch, t, k2, l2_m, step >= max_steps,
+                                           log.regrasp_time is not None)
+                if termination is None:
                     continue
-                log.event = {'t': t, 'theta1': float(d.qpos[0]), 'theta2': float(d.qpos[1]),
-                             'k1': k1, 'k2': k2, 'qpos': d.qpos.copy(),
-                             'last_distal_time': last_distal_time,
-                             'last_distal_k2': last_distal_k2}
-                end_step = step + (tail_steps if log.termination != 'timeout' else 0)
+                log.termination = termination
+                log.event = _event(d, t, k1, k2, watch)
+                end_step = step + (tail_steps if termination != 'timeout' else 0)
         if end_step is not None and step >= end_step:
             break
     log.sim_time = step * dt
     return log
+
+
+def _motor_torque(ta_sim: float, ramp: float, t: float, commanded: float | None) -> float:
+    """Return the motor's control at ``t`` (s): Ta ramped over ``ramp`` s, or the command."""
+    if commanded is not None:
+        return commanded
+    return ta_sim * (min(1.0, t / ramp) if ramp > 0 else 1.0)
+
+
+def _sample_row(engine: _Engine, t: float,
+                contacts: tuple[float, float, float, float]) -> tuple[float, ...]:
+    """Return one sample in config units: t, joints, actuator, torque, k1, k2, f1, f2."""
+    d, lscale, tscale = engine.data, engine.scale, engine.torque_scale
+    k1, k2, f1, f2 = contacts
+    ap, av = engine.actuator_state()
+    return (t, d.qpos[0], d.qpos[1], d.qvel[0], d.qvel[1], ap, av,
+            d.ctrl[0] / tscale, k1 / lscale, k2 / lscale, f1, f2)
+
+
+@dataclass
+class _Watch:
+    """What the termination checks of one grasp remember (times in s, k2 in m)."""
+
+    distal_seen: bool
+    last_distal_time: float = 0.0
+    last_distal_k2: float = math.nan
+    rest_since: float | None = None
+
+    def update(self, t: float, k2: float, speed: float, ramp: float) -> None:
+        """Note a check at ``t``: the distal contact ``k2`` (NaN: none), the joint speed."""
+        if not math.isnan(k2):
+            self.distal_seen = True
+            self.last_distal_time = t
+            self.last_distal_k2 = k2
+        if speed < REST_SPEED and t >= ramp:
+            self.rest_since = t if self.rest_since is None else self.rest_since
+        else:
+            self.rest_since = None
+
+
+def _termination(watch: _Watch, t: float, k2: float, l2_m: float, timed_out: bool,
+                 releasing: bool) -> str | None:
+    """Return how the grasp ends at the check ``t``, None while it goes on.
+
+    'tip': the contact reached the fingertip; 'separated' ('released' while opening for a
+    regrasp): no distal contact for LOSS_HOLD_S; 'rest': at rest for REST_HOLD; 'timeout'.
+    """
+    if not math.isnan(k2) and k2 >= l2_m:
+        return 'tip'
+    if watch.distal_seen and t - watch.last_distal_time >= LOSS_HOLD_S:
+        return 'released' if releasing else 'separated'
+    if watch.rest_since is not None and t - watch.rest_since >= REST_HOLD:
+        return 'rest'
+    if timed_out:
+        return 'timeout'
+    return None
+
+
+def _event(d: mujoco.MjData, t: float, k1: float, k2: float, watch: _Watch) -> dict[str, Any]:
+    """Return the state at the end of a grasp (the run log's ``event``)."""
+    return {'t': t, 'theta1': float(d.qpos[0]), 'theta2': float(d.qpos[1]),
+            'k1': k1, 'k2': k2, 'qpos': d.qpos.copy(),
+            'last_distal_time': watch.last_distal_time,
+            'last_distal_k2': watch.last_distal_k2}
 
 
 def _theta2_trend(history: list[tuple[float, float]], t_event: float,
