@@ -33,7 +33,7 @@ module does not import the numerical core. Lengths m, angles rad, torques N m.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 import functools
 import math
 from pathlib import Path
@@ -46,10 +46,9 @@ from grasp_state_monitor.sim.mjcf_finger import (
     load_model,
     planar_chain,
     PlanarChain,
-    solve_loop,
 )
 from grasp_state_monitor.sim.simulate import Command, Controller, SAMPLE_FIELDS, Samples
-from grasp_state_monitor.sim.torque_grasp import OBJECT, torque_model
+from grasp_state_monitor.sim.torque_grasp import loop_joints, OBJECT, place, torque_model
 import mujoco
 import numpy as np
 
@@ -225,73 +224,118 @@ def run_gripper(start: GripperStart, *, path: str | None = None, rate: float = 2
         rest_speed = FRICTION_REST_SPEED if start.friction > 0.0 else REST_SPEED
     chain0, geometry = gripper_geometry(path)
     model_path = path or str(_default_model())
+    model = _gripper_model(start, path, model_path, chain0)
+    chain = planar_chain(model, *JOINTS)
+    data = place(model, chain, start.theta1, start.theta2, start.torque)
+    mujoco.mj_forward(model, data)
+    log = _GripperLog()
+    wall0 = time.perf_counter()
+    _step(model, data, chain, geometry, start, (rate, seconds, rest_speed), controller, log)
+    wall = time.perf_counter() - wall0
+    outcome, drift = _judge(chain, geometry, model_path, start, log.termination, log.end,
+                            log.last_k2, log.history, data.qpos.copy())
+    samples = _samples(np.array(log.rows), rate)
+    end = log.end
+    return GripperRun(start, outcome, log.termination, end[0], end[1], end[2], end[3],
+                      log.last_k2, log.t_event,
+                      log.last_touch if log.termination == 'separated' else None, drift,
+                      samples, wall)
+
+
+def _gripper_model(start: GripperStart, path: str | None, model_path: str,
+                   chain0: PlanarChain) -> mujoco.MjModel:
+    """Return the torque-driven model of a start: its object, damping and friction.
+
+    ``path``: the start's MJCF file (None: the default); ``model_path``: the file itself;
+    ``chain0``: the chain of the bare gripper (a cylinder's axis is normal to its plane).
+    """
     if start.shape not in ('sphere', 'cylinder'):
         raise ValueError(f"shape: must be 'sphere' or 'cylinder' (got {start.shape!r})")
-    model = torque_model(model_path, JOINTS, object_centre(start, path), start.radius,
-                         damping=_damping(start), friction=start.friction,
-                         axis=_axis(chain0) if start.shape == 'cylinder' else None)
-    chain = planar_chain(model, *JOINTS)
-    data = mujoco.MjData(model)
-    joints = (chain.proximal, chain.distal, chain.actuator, chain.coupler)
+    return torque_model(model_path, JOINTS, object_centre(start, path), start.radius,
+                        damping=_damping(start), friction=start.friction,
+                        axis=_axis(chain0) if start.shape == 'cylinder' else None)
+
+
+@dataclass
+class _GripperLog:
+    """What the stepping loop of one run recorded (times in s, angles in rad, k2 in m).
+
+    Attributes:
+        rows: The samples (the columns of :func:`_samples`).
+        history: ``(t, theta2)`` at each sample.
+        last_touch: Last time the object touched the pad.
+        last_k2: Contact location then (NaN: never).
+        termination: 'rest', 'separated', 'released' or 'timeout'.
+        end: Joint coordinates at the end (q1, q2, input, coupler).
+        t_event: Time of the end.
+    """
+
+    rows: list[tuple[float, ...]] = field(default_factory=list)
+    history: list[tuple[float, float]] = field(default_factory=list)
+    last_touch: float = 0.0
+    last_k2: float = math.nan
+    termination: str = 'timeout'
+    end: list[float] = field(default_factory=list)
+    t_event: float = 0.0
+
+
+def _step(model: mujoco.MjModel, data: mujoco.MjData, chain: PlanarChain,
+          geometry: dict[str, Any], start: GripperStart, timing: tuple[float, float, float],
+          controller: Controller | None, log: _GripperLog) -> None:
+    """Step a placed run until it rests, separates, releases or times out; fill ``log``.
+
+    ``timing``: the sample rate (Hz), the longest simulated time (s) and the rest speed
+    (rad/s). After a separation the samples go on for a tail (LOSS_HOLD_S and two periods),
+    so that the recording itself shows the contact absent for LOSS_HOLD_S, as the monitor
+    judges.
+    """
+    rate, seconds, rest_speed = timing
+    joints = loop_joints(chain)
     adr = [chain.qpos_address(j) for j in joints]
     dofs = [int(model.jnt_dofadr[j]) for j in joints]
-    for a, q in zip(adr, (start.theta1, start.theta2,
-                          *solve_loop(chain, start.theta1, start.theta2)), strict=True):
-        data.qpos[a] = q
     motor = model.actuator('input_torque').id
-    data.ctrl[motor] = start.torque
-    mujoco.mj_forward(model, data)
     geom, dt = model.geom(OBJECT).id, model.opt.timestep
-    released: float | None = None
     every = max(1, round(1.0 / (rate * dt)))
-    rows: list[tuple[float, ...]] = []
-    history: list[tuple[float, float]] = []
-    last_touch, last_k2, still, termination = 0.0, math.nan, 0, 'timeout'
-    # After a separation the samples go on for a tail (LOSS_HOLD_S and two periods), so that
-    # the recording itself shows the contact absent for LOSS_HOLD_S, as the monitor judges.
+    released: float | None = None
+    still = 0
     tail_end: float | None = None
-    end: list[float] = []
-    t_event = 0.0
-    wall0 = time.perf_counter()
     for step in range(int(seconds / dt) + 1):
         t = step * dt
         k2, fn = _contact_k2(chain, geometry, data, geom, data.qpos[adr[0]], data.qpos[adr[1]])
         if not math.isnan(k2) and tail_end is None:
-            last_touch, last_k2 = t, k2
+            log.last_touch, log.last_k2 = t, k2
         if step % every == 0:
-            q, v = data.qpos[adr], data.qvel[dofs]
-            rows.append((t, q[0], q[1], v[0], v[1], q[2], v[2], float(data.ctrl[motor]),
-                         math.nan, k2, 0.0, fn))
-            history.append((t, float(q[1])))
+            log.rows.append(_row(data, adr, dofs, motor, t, k2, fn))
+            log.history.append((t, float(log.rows[-1][2])))
             if controller is not None and tail_end is None and released is None:
                 released = _apply(data, motor, controller(
-                    t, dict(zip(SAMPLE_FIELDS, rows[-1][1:], strict=True))), start, t)
+                    t, dict(zip(SAMPLE_FIELDS, log.rows[-1][1:], strict=True))), start, t)
                 if released is not None:
                     # Released intact if the object touches the pad as the finger opens.
-                    termination = 'released' if not math.isnan(k2) else 'separated'
-                    end, t_event = [float(data.qpos[a]) for a in adr], t
-                    break
+                    log.termination = 'released' if not math.isnan(k2) else 'separated'
+                    log.end, log.t_event = [float(data.qpos[a]) for a in adr], t
+                    return
         still = still + 1 if np.abs(data.qvel[dofs]).max() < rest_speed else 0
-        if tail_end is None and t - last_touch >= LOSS_HOLD_S:
-            termination = 'separated'
-            end, t_event = [float(data.qpos[a]) for a in adr], t
+        if tail_end is None and t - log.last_touch >= LOSS_HOLD_S:
+            log.termination = 'separated'
+            log.end, log.t_event = [float(data.qpos[a]) for a in adr], t
             tail_end = t + LOSS_HOLD_S + 2.0 / rate
         if tail_end is not None and t >= tail_end:
-            break
+            return
         if tail_end is None and still * dt > 0.05 and not math.isnan(k2):
-            termination = 'rest'
+            log.termination = 'rest'
             break
         mujoco.mj_step(model, data)
-    wall = time.perf_counter() - wall0
-    if tail_end is None and released is None:
-        end, t_event = [float(data.qpos[a]) for a in adr], t
-    outcome, drift = _judge(chain, geometry, model_path, start, termination, end, last_k2,
-                            history, data.qpos.copy())
-    samples = _samples(np.array(rows), rate)
-    return GripperRun(start, outcome, termination, end[0], end[1], end[2], end[3], last_k2,
-                      t_event,
-                      last_touch if termination == 'separated' else None, drift, samples,
-                      wall)
+    if tail_end is None:
+        log.end, log.t_event = [float(data.qpos[a]) for a in adr], t
+
+
+def _row(data: mujoco.MjData, adr: list[int], dofs: list[int], motor: int, t: float,
+         k2: float, fn: float) -> tuple[float, ...]:
+    """Return one sample: t, the joints' angles and speeds, the driver's, Ta, k1..f2."""
+    q, v = data.qpos[adr], data.qvel[dofs]
+    return (t, q[0], q[1], v[0], v[1], q[2], v[2], float(data.ctrl[motor]),
+            math.nan, k2, 0.0, fn)
 
 
 def _apply(data: mujoco.MjData, motor: int, command: float | Command | None,

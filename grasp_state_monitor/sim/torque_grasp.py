@@ -25,7 +25,7 @@ from grasp_state_monitor.sim.mjcf_finger import planar_chain, PlanarChain, solve
 import mujoco
 import numpy as np
 
-__all__ = ['Settled', 'settle', 'torque_model']
+__all__ = ['Settled', 'loop_joints', 'place', 'settle', 'torque_model']
 
 OBJECT = 'grasp_object'
 
@@ -125,6 +125,26 @@ class Settled:
     speed: float
 
 
+def loop_joints(chain: PlanarChain) -> tuple[int, int, int, int]:
+    """Return the chain's joints in the order of :func:`place`: q1, q2, input, coupler."""
+    return (chain.proximal, chain.distal, chain.actuator, chain.coupler)
+
+
+def place(model: mujoco.MjModel, chain: PlanarChain, q1: float, q2: float,
+          torque: float) -> mujoco.MjData:
+    """Return a new state of ``model``: the chain at (q1, q2) (rad), its loop closed.
+
+    The input and coupler angles come from
+    :func:`~grasp_state_monitor.sim.mjcf_finger.solve_loop`; the motor ``input_torque``
+    applies ``torque`` (N m). Nothing is computed yet (no ``mj_forward``).
+    """
+    data = mujoco.MjData(model)
+    for joint, q in zip(loop_joints(chain), (q1, q2, *solve_loop(chain, q1, q2)), strict=True):
+        data.qpos[chain.qpos_address(joint)] = q
+    data.ctrl[model.actuator('input_torque').id] = torque
+    return data
+
+
 def settle(model: mujoco.MjModel, joints: tuple[str, str, str], q1: float, q2: float,
            torque: float, seconds: float = 3.0, rest_speed: float = 1e-4) -> Settled:
     """Start the finger at the joint coordinates (q1, q2), loop closed, and run it.
@@ -134,11 +154,8 @@ def settle(model: mujoco.MjModel, joints: tuple[str, str, str], q1: float, q2: f
     after the sphere lost its last contact.
     """
     chain = planar_chain(model, *joints)
-    data = mujoco.MjData(model)
-    chain_joints = (chain.proximal, chain.distal, chain.actuator, chain.coupler)
-    for joint, q in zip(chain_joints, (q1, q2, *solve_loop(chain, q1, q2)), strict=True):
-        data.qpos[chain.qpos_address(joint)] = q
-    data.ctrl[model.actuator('input_torque').id] = torque
+    data = place(model, chain, q1, q2, torque)
+    chain_joints = loop_joints(chain)
     geom, dt = model.geom(OBJECT).id, model.opt.timestep
     dofs = [model.jnt_dofadr[j] for j in chain_joints]
     free = still = 0
