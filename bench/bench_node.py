@@ -350,6 +350,17 @@ class Target:
     sub: Any = None
 
 
+def spin_until_shutdown(executor: Any, context: Any) -> None:
+    """Spin ``executor`` until its rclpy ``context`` shuts down (a spinner thread's body)."""
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        while context.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (ExternalShutdownException, RuntimeError):
+        pass
+
+
 def process_cpu_s(pid: int) -> float:
     """User + system CPU time (s) of a process so far."""
     with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
@@ -431,7 +442,8 @@ class Bench:
             executor = SingleThreadedExecutor(context=context)
             node = rclpy.create_node('bench_node_probe', context=context)
             executor.add_node(node)
-            spinner = threading.Thread(target=self._spin, args=(executor, context), daemon=True)
+            spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context),
+                                       daemon=True)
             try:
                 targets = self._targets(node, procs)
                 spinner.start()
@@ -453,16 +465,6 @@ class Bench:
                 rclpy.try_shutdown(context=context)
             logs = {key: (tmp / f'{key}.log').read_text(errors='replace') for key in procs}
         return {'segments': self.segments, 'targets': targets, 'logs': logs}
-
-    @staticmethod
-    def _spin(executor: Any, context: Any) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            while context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        except (ExternalShutdownException, RuntimeError):
-            pass
 
     def _targets(self, node: Any, procs: dict[str, Any]) -> dict[str, Target]:
         from geometry_msgs.msg import PointStamped

@@ -72,6 +72,7 @@ from bench_node import (  # noqa: E402
     GraspStream,
     KIND_JOINTS,
     process_cpu_s,
+    spin_until_shutdown,
 )
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback  # noqa: E402
 from grasp_state_monitor.supervision import parameters  # noqa: E402
@@ -370,7 +371,8 @@ class Soak:
             executor = SingleThreadedExecutor(context=context)
             node = rclpy.create_node('bench_soak_probe', context=context)
             executor.add_node(node)
-            spinner = threading.Thread(target=_spin, args=(executor, context), daemon=True)
+            spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context),
+                                       daemon=True)
             sampler = threading.Thread(target=self._sample_rss, args=(time.monotonic(),),
                                        daemon=True)
             try:
@@ -401,16 +403,6 @@ class Soak:
                 rclpy.try_shutdown(context=context)
         return {'variants': self.variants, 'l2': self.l2, 'warmup_s': WARMUP_S * len(
             self.variants)}
-
-
-def _spin(executor: Any, context: Any) -> None:
-    from rclpy.executors import ExternalShutdownException
-
-    try:
-        while context.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (ExternalShutdownException, RuntimeError):
-        pass
 
 
 # -- analysis -----------------------------------------------------------------------------------
