@@ -79,7 +79,8 @@ Run: ``python bench/bench_node.py`` (about 25 s; ``--json FILE`` writes the rows
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
+import contextlib
 import dataclasses
 from dataclasses import dataclass, field
 import math
@@ -350,6 +351,45 @@ class Target:
     sub: Any = None
 
 
+@contextlib.contextmanager
+def probe_node(name: str) -> Iterator[tuple[Any, threading.Thread]]:
+    """Yield a node ``name`` of an rclpy context of its own and its spinner thread.
+
+    The thread (:func:`spin_until_shutdown`, a daemon) is not started; on leaving, the
+    executor, the node and the context are shut down.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = Context()
+    rclpy.init(args=[], context=context)
+    executor = SingleThreadedExecutor(context=context)
+    node = rclpy.create_node(name, context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context),
+                               daemon=True)
+    try:
+        yield node, spinner
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def stop_processes(procs: Sequence[Any], timeout_s: float) -> None:
+    """Interrupt (SIGINT) the processes still running; kill those not ended in ``timeout_s``."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(2)
+    for proc in procs:
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
 def spin_until_shutdown(executor: Any, context: Any) -> None:
     """Spin ``executor`` until its rclpy ``context`` shuts down (a spinner thread's body)."""
     from rclpy.executors import ExternalShutdownException
@@ -430,39 +470,18 @@ class Bench:
     def run(self) -> dict[str, Any]:
         """Run the whole benchmark; return the raw results (see :func:`analyse`)."""
         confine_dds_to_loopback(self.domain_id)
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
         with tempfile.TemporaryDirectory(prefix='bench_node_') as tmp_name:
             tmp = Path(tmp_name)
             procs = self._start(tmp)
-            context = Context()
-            rclpy.init(args=[], context=context)
-            executor = SingleThreadedExecutor(context=context)
-            node = rclpy.create_node('bench_node_probe', context=context)
-            executor.add_node(node)
-            spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context),
-                                       daemon=True)
-            try:
-                targets = self._targets(node, procs)
-                spinner.start()
-                self._wait_ready(targets, procs, tmp)
-                self._stream(targets)
-                time.sleep(DRAIN_S)
-            finally:
-                for proc in procs.values():
-                    if proc.poll() is None:
-                        proc.send_signal(2)
-                for proc in procs.values():
-                    try:
-                        proc.wait(5.0)
-                    except subprocess.TimeoutExpired:
-                        proc.kill()
-                        proc.wait()
-                executor.shutdown(timeout_sec=1.0)
-                node.destroy_node()
-                rclpy.try_shutdown(context=context)
+            with probe_node('bench_node_probe') as (node, spinner):
+                try:
+                    targets = self._targets(node, procs)
+                    spinner.start()
+                    self._wait_ready(targets, procs, tmp)
+                    self._stream(targets)
+                    time.sleep(DRAIN_S)
+                finally:
+                    stop_processes(list(procs.values()), 5.0)
             logs = {key: (tmp / f'{key}.log').read_text(errors='replace') for key in procs}
         return {'segments': self.segments, 'targets': targets, 'logs': logs}
 

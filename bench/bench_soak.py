@@ -71,8 +71,9 @@ from bench_node import (  # noqa: E402
     encode_tick,
     GraspStream,
     KIND_JOINTS,
+    probe_node,
     process_cpu_s,
-    spin_until_shutdown,
+    stop_processes,
 )
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback  # noqa: E402
 from grasp_state_monitor.supervision import parameters  # noqa: E402
@@ -359,48 +360,28 @@ class Soak:
     def run(self) -> dict[str, Any]:
         """Run the soak; return the raw results (see :func:`analyse`)."""
         confine_dds_to_loopback(self.domain_id)
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
         with tempfile.TemporaryDirectory(prefix='bench_soak_') as tmp_name:
             tmp = Path(tmp_name)
             self._start(tmp)
-            context = Context()
-            rclpy.init(args=[], context=context)
-            executor = SingleThreadedExecutor(context=context)
-            node = rclpy.create_node('bench_soak_probe', context=context)
-            executor.add_node(node)
-            spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context),
-                                       daemon=True)
             sampler = threading.Thread(target=self._sample_rss, args=(time.monotonic(),),
                                        daemon=True)
-            try:
-                self._endpoints(node)
-                spinner.start()
-                self._wait_ready(tmp)
-                sampler.start()
-                t_start = time.perf_counter_ns()
-                for v, seconds, measured in self._schedule():
-                    self._segment(v, seconds, measured, t_start)
-                    if measured:
-                        self.log(f'  {v.name:<12} {v.tick:7d} instants  '
-                                 f'{len(v.outputs):7d} outputs  rss {v.rss[-1][1]:.1f} MiB')
-            finally:
-                self._stop.set()
-                for v in self.variants:
-                    if v.proc is not None and v.proc.poll() is None:
-                        v.proc.send_signal(2)
-                for v in self.variants:
-                    if v.proc is not None:
-                        try:
-                            v.proc.wait(10.0)
-                        except subprocess.TimeoutExpired:
-                            v.proc.kill()
-                            v.proc.wait()
-                executor.shutdown(timeout_sec=1.0)
-                node.destroy_node()
-                rclpy.try_shutdown(context=context)
+            with probe_node('bench_soak_probe') as (node, spinner):
+                try:
+                    self._endpoints(node)
+                    spinner.start()
+                    self._wait_ready(tmp)
+                    sampler.start()
+                    t_start = time.perf_counter_ns()
+                    for v, seconds, measured in self._schedule():
+                        self._segment(v, seconds, measured, t_start)
+                        if measured:
+                            self.log(f'  {v.name:<12} {v.tick:7d} instants  '
+                                     f'{len(v.outputs):7d} outputs  '
+                                     f'rss {v.rss[-1][1]:.1f} MiB')
+                finally:
+                    self._stop.set()
+                    stop_processes([v.proc for v in self.variants if v.proc is not None],
+                                   10.0)
         return {'variants': self.variants, 'l2': self.l2, 'warmup_s': WARMUP_S * len(
             self.variants)}
 
