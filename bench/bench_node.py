@@ -390,6 +390,16 @@ def stop_processes(procs: Sequence[Any], timeout_s: float) -> None:
             proc.wait()
 
 
+def publish_contacts(pubs: dict[str, Any], contacts: dict[str, Any], stamp: Any, x1: float,
+                     x2: float) -> None:
+    """Publish the proximal (``x1``) and distal (``x2``) contact messages stamped ``stamp``."""
+    for which, x in (('proximal', x1), ('distal', x2)):
+        msg = contacts[which]
+        msg.header.stamp = stamp
+        msg.point.x = x
+        pubs[which].publish(msg)
+
+
 def spin_until_shutdown(executor: Any, context: Any) -> None:
     """Spin ``executor`` until its rclpy ``context`` shuts down (a spinner thread's body)."""
     from rclpy.executors import ExternalShutdownException
@@ -584,11 +594,7 @@ class Bench:
                 rt_ns, pc_ns = time.time_ns(), time.perf_counter_ns()
                 stamp = joints.header.stamp
                 stamp.sec, stamp.nanosec = divmod(rt_ns, 1_000_000_000)
-                for which, x in (('proximal', sample.x1), ('distal', sample.x2)):
-                    msg = contacts[which]
-                    msg.header.stamp = stamp
-                    msg.point.x = x
-                    pubs[which].publish(msg)
+                publish_contacts(pubs, contacts, stamp, sample.x1, sample.x2)
                 theta2 = encode_tick(sample.theta2, tick)
                 if len(names) == 3 and planar is not None:
                     joints.position = [planar.input_angle(sample.theta1, sample.theta2),

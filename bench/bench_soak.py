@@ -73,6 +73,7 @@ from bench_node import (  # noqa: E402
     KIND_JOINTS,
     probe_node,
     process_cpu_s,
+    publish_contacts,
     stop_processes,
 )
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback  # noqa: E402
@@ -331,11 +332,7 @@ class Soak:
             rt_ns = time.time_ns()
             stamp = joints.header.stamp
             stamp.sec, stamp.nanosec = divmod(rt_ns, 1_000_000_000)
-            for which, x in (('proximal', sample.x1), ('distal', sample.x2)):
-                msg = contacts[which]
-                msg.header.stamp = stamp
-                msg.point.x = x
-                v.pubs[which].publish(msg)
+            publish_contacts(v.pubs, contacts, stamp, sample.x1, sample.x2)
             joints.position = [sample.theta1, encode_tick(sample.theta2, tick)]
             joints.velocity = [sample.theta1_rate, 0.0]
             v.pubs['joints'].publish(joints)
