@@ -79,10 +79,10 @@ Run: ``python bench/bench_node.py`` (about 25 s; ``--json FILE`` writes the rows
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
+import contextlib
 import dataclasses
 from dataclasses import dataclass, field
-import json
 import math
 import os
 from pathlib import Path
@@ -351,7 +351,67 @@ class Target:
     sub: Any = None
 
 
-def _cpu_s(pid: int) -> float:
+@contextlib.contextmanager
+def probe_node(name: str) -> Iterator[tuple[Any, threading.Thread]]:
+    """Yield a node ``name`` of an rclpy context of its own and its spinner thread.
+
+    The thread (:func:`spin_until_shutdown`, a daemon) is not started; on leaving, the
+    executor, the node and the context are shut down.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+
+    context = Context()
+    rclpy.init(args=[], context=context)
+    executor = SingleThreadedExecutor(context=context)
+    node = rclpy.create_node(name, context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=spin_until_shutdown, args=(executor, context),
+                               daemon=True)
+    try:
+        yield node, spinner
+    finally:
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def stop_processes(procs: Sequence[Any], timeout_s: float) -> None:
+    """Interrupt (SIGINT) the processes still running; kill those not ended in ``timeout_s``."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(2)
+    for proc in procs:
+        try:
+            proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def publish_contacts(pubs: dict[str, Any], contacts: dict[str, Any], stamp: Any, x1: float,
+                     x2: float) -> None:
+    """Publish the proximal (``x1``) and distal (``x2``) contact messages stamped ``stamp``."""
+    for which, x in (('proximal', x1), ('distal', x2)):
+        msg = contacts[which]
+        msg.header.stamp = stamp
+        msg.point.x = x
+        pubs[which].publish(msg)
+
+
+def spin_until_shutdown(executor: Any, context: Any) -> None:
+    """Spin ``executor`` until its rclpy ``context`` shuts down (a spinner thread's body)."""
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        while context.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (ExternalShutdownException, RuntimeError):
+        pass
+
+
+def process_cpu_s(pid: int) -> float:
     """User + system CPU time (s) of a process so far."""
     with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
         fields = fh.read().rsplit(')', 1)[1].split()
@@ -420,50 +480,20 @@ class Bench:
     def run(self) -> dict[str, Any]:
         """Run the whole benchmark; return the raw results (see :func:`analyse`)."""
         confine_dds_to_loopback(self.domain_id)
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
         with tempfile.TemporaryDirectory(prefix='bench_node_') as tmp_name:
             tmp = Path(tmp_name)
             procs = self._start(tmp)
-            context = Context()
-            rclpy.init(args=[], context=context)
-            executor = SingleThreadedExecutor(context=context)
-            node = rclpy.create_node('bench_node_probe', context=context)
-            executor.add_node(node)
-            spinner = threading.Thread(target=self._spin, args=(executor, context), daemon=True)
-            try:
-                targets = self._targets(node, procs)
-                spinner.start()
-                self._wait_ready(targets, procs, tmp)
-                self._stream(targets)
-                time.sleep(DRAIN_S)
-            finally:
-                for proc in procs.values():
-                    if proc.poll() is None:
-                        proc.send_signal(2)
-                for proc in procs.values():
-                    try:
-                        proc.wait(5.0)
-                    except subprocess.TimeoutExpired:
-                        proc.kill()
-                        proc.wait()
-                executor.shutdown(timeout_sec=1.0)
-                node.destroy_node()
-                rclpy.try_shutdown(context=context)
+            with probe_node('bench_node_probe') as (node, spinner):
+                try:
+                    targets = self._targets(node, procs)
+                    spinner.start()
+                    self._wait_ready(targets, procs, tmp)
+                    self._stream(targets)
+                    time.sleep(DRAIN_S)
+                finally:
+                    stop_processes(list(procs.values()), 5.0)
             logs = {key: (tmp / f'{key}.log').read_text(errors='replace') for key in procs}
         return {'segments': self.segments, 'targets': targets, 'logs': logs}
-
-    @staticmethod
-    def _spin(executor: Any, context: Any) -> None:
-        from rclpy.executors import ExternalShutdownException
-
-        try:
-            while context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        except (ExternalShutdownException, RuntimeError):
-            pass
 
     def _targets(self, node: Any, procs: dict[str, Any]) -> dict[str, Target]:
         from geometry_msgs.msg import PointStamped
@@ -547,7 +577,7 @@ class Bench:
             count = lead + round(segment.duration_s * segment.rate_hz)
             segment.first_tick = target.tick
             segment.measured_tick = target.tick + lead
-            cpu0, wall0 = _cpu_s(target.pid), time.perf_counter_ns()
+            cpu0, wall0 = process_cpu_s(target.pid), time.perf_counter_ns()
             pubs, sends = target.pubs, target.sends
             next_ns = time.perf_counter_ns()
             for _ in range(count):
@@ -564,11 +594,7 @@ class Bench:
                 rt_ns, pc_ns = time.time_ns(), time.perf_counter_ns()
                 stamp = joints.header.stamp
                 stamp.sec, stamp.nanosec = divmod(rt_ns, 1_000_000_000)
-                for which, x in (('proximal', sample.x1), ('distal', sample.x2)):
-                    msg = contacts[which]
-                    msg.header.stamp = stamp
-                    msg.point.x = x
-                    pubs[which].publish(msg)
+                publish_contacts(pubs, contacts, stamp, sample.x1, sample.x2)
                 theta2 = encode_tick(sample.theta2, tick)
                 if len(names) == 3 and planar is not None:
                     joints.position = [planar.input_angle(sample.theta1, sample.theta2),
@@ -582,7 +608,7 @@ class Bench:
                 sends[tick] = (rt_ns, pc_ns)
             segment.end_tick = target.tick
             time.sleep(DRAIN_S)
-            segment.cpu_s = _cpu_s(target.pid) - cpu0
+            segment.cpu_s = process_cpu_s(target.pid) - cpu0
             segment.wall_s = (time.perf_counter_ns() - wall0) * 1e-9
             target.current = None
             self.log(f'  {segment.node:<20} {segment.rate_hz:6.0f} Hz  '
@@ -761,18 +787,13 @@ def main(argv: list[str] | None = None) -> int:
     args, _ = parser.parse_known_args(argv)
     if args.pass_through:
         return pass_through_main(args.domain_id, PASS_PREFIX)
-    from run_all import format_table
+    from run_all import print_report
 
     bench = Bench(args.domain_id, args.node_cmd, config_file=args.config)
     print(f'bench_node: {args.config.name}, slide outcome {bench.stream.slide_outcome}, '
           f'DDS on 127.0.0.1 domain {args.domain_id}', file=sys.stderr, flush=True)
     results = analyse(bench.run())
-    rows = rows_from(results)
-    print(format_table(rows))
-    print()
-    print(details(results))
-    if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=2, default=str) + '\n')
+    print_report(rows_from(results), details(results), args.json)
     return 0
 
 

@@ -50,7 +50,6 @@ import argparse
 from collections.abc import Callable
 import contextlib
 from dataclasses import dataclass, field
-import json
 import math
 import os
 from pathlib import Path
@@ -72,6 +71,10 @@ from bench_node import (  # noqa: E402
     encode_tick,
     GraspStream,
     KIND_JOINTS,
+    probe_node,
+    process_cpu_s,
+    publish_contacts,
+    stop_processes,
 )
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback  # noqa: E402
 from grasp_state_monitor.supervision import parameters  # noqa: E402
@@ -183,13 +186,6 @@ def serve(mode: str, executor_kind: str, args: list[str]) -> int:
 
 
 # -- the probe (this process) ------------------------------------------------------------------
-
-
-def _cpu_s(pid: int) -> float:
-    """User + system CPU time (s) of a process so far."""
-    with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
-        fields = fh.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def _rss_mib(pid: int) -> float:
@@ -320,7 +316,7 @@ class Soak:
             msg.header.frame_id = s.frame(which)
         period_ns = int(1e9 / RATE_HZ)
         v.active = True
-        cpu0, wall0 = _cpu_s(v.proc.pid), time.perf_counter_ns()
+        cpu0, wall0 = process_cpu_s(v.proc.pid), time.perf_counter_ns()
         next_ns = time.perf_counter_ns()
         for _ in range(round(seconds * RATE_HZ)):
             now = time.perf_counter_ns()
@@ -336,11 +332,7 @@ class Soak:
             rt_ns = time.time_ns()
             stamp = joints.header.stamp
             stamp.sec, stamp.nanosec = divmod(rt_ns, 1_000_000_000)
-            for which, x in (('proximal', sample.x1), ('distal', sample.x2)):
-                msg = contacts[which]
-                msg.header.stamp = stamp
-                msg.point.x = x
-                v.pubs[which].publish(msg)
+            publish_contacts(v.pubs, contacts, stamp, sample.x1, sample.x2)
             joints.position = [sample.theta1, encode_tick(sample.theta2, tick)]
             joints.velocity = [sample.theta1_rate, 0.0]
             v.pubs['joints'].publish(joints)
@@ -350,7 +342,7 @@ class Soak:
         time.sleep(DRAIN_S)
         v.active = False
         if measured:
-            v.cpu_s += _cpu_s(v.proc.pid) - cpu0
+            v.cpu_s += process_cpu_s(v.proc.pid) - cpu0
             v.wall_s += (time.perf_counter_ns() - wall0) * 1e-9
 
     def _schedule(self) -> list[tuple[Variant, float, bool]]:
@@ -365,59 +357,30 @@ class Soak:
     def run(self) -> dict[str, Any]:
         """Run the soak; return the raw results (see :func:`analyse`)."""
         confine_dds_to_loopback(self.domain_id)
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
         with tempfile.TemporaryDirectory(prefix='bench_soak_') as tmp_name:
             tmp = Path(tmp_name)
             self._start(tmp)
-            context = Context()
-            rclpy.init(args=[], context=context)
-            executor = SingleThreadedExecutor(context=context)
-            node = rclpy.create_node('bench_soak_probe', context=context)
-            executor.add_node(node)
-            spinner = threading.Thread(target=_spin, args=(executor, context), daemon=True)
             sampler = threading.Thread(target=self._sample_rss, args=(time.monotonic(),),
                                        daemon=True)
-            try:
-                self._endpoints(node)
-                spinner.start()
-                self._wait_ready(tmp)
-                sampler.start()
-                t_start = time.perf_counter_ns()
-                for v, seconds, measured in self._schedule():
-                    self._segment(v, seconds, measured, t_start)
-                    if measured:
-                        self.log(f'  {v.name:<12} {v.tick:7d} instants  '
-                                 f'{len(v.outputs):7d} outputs  rss {v.rss[-1][1]:.1f} MiB')
-            finally:
-                self._stop.set()
-                for v in self.variants:
-                    if v.proc is not None and v.proc.poll() is None:
-                        v.proc.send_signal(2)
-                for v in self.variants:
-                    if v.proc is not None:
-                        try:
-                            v.proc.wait(10.0)
-                        except subprocess.TimeoutExpired:
-                            v.proc.kill()
-                            v.proc.wait()
-                executor.shutdown(timeout_sec=1.0)
-                node.destroy_node()
-                rclpy.try_shutdown(context=context)
+            with probe_node('bench_soak_probe') as (node, spinner):
+                try:
+                    self._endpoints(node)
+                    spinner.start()
+                    self._wait_ready(tmp)
+                    sampler.start()
+                    t_start = time.perf_counter_ns()
+                    for v, seconds, measured in self._schedule():
+                        self._segment(v, seconds, measured, t_start)
+                        if measured:
+                            self.log(f'  {v.name:<12} {v.tick:7d} instants  '
+                                     f'{len(v.outputs):7d} outputs  '
+                                     f'rss {v.rss[-1][1]:.1f} MiB')
+                finally:
+                    self._stop.set()
+                    stop_processes([v.proc for v in self.variants if v.proc is not None],
+                                   10.0)
         return {'variants': self.variants, 'l2': self.l2, 'warmup_s': WARMUP_S * len(
             self.variants)}
-
-
-def _spin(executor: Any, context: Any) -> None:
-    from rclpy.executors import ExternalShutdownException
-
-    try:
-        while context.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (ExternalShutdownException, RuntimeError):
-        pass
 
 
 # -- analysis -----------------------------------------------------------------------------------
@@ -572,19 +535,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.serve:
         confine_dds_to_loopback(args.domain_id)
         return serve(args.serve, args.executor, rest)
-    from run_all import format_table
+    from run_all import print_report
 
     soak = Soak(tuple(args.variants), args.duration, args.segment, args.domain_id)
     print(f'bench_soak: {args.duration:g} s at {RATE_HZ:g} Hz per variant, segments of '
           f'{args.segment:g} s, DDS on 127.0.0.1 domain {args.domain_id}', file=sys.stderr,
           flush=True)
     results = analyse(soak.run())
-    rows = rows_from(results)
-    print(format_table(rows))
-    print()
-    print(details(results))
-    if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=2, default=str) + '\n')
+    print_report(rows_from(results), details(results), args.json)
     return 0
 
 

@@ -1,16 +1,20 @@
 """Shared helpers of the numerical-core tests: shipped finger files and independent physics."""
 
 import copy
+import dataclasses
 import functools
 import math
 from pathlib import Path
 
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.planar import PlanarFinger
 import numpy as np
 import yaml
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / 'config'
 FINGER_FILES = ('set1', 'set2', 'soft_gripper', 'example_finger')
+#: The shipped Robotiq 2F-85 file: its right finger is the planar tests' real finger.
+ROBOTIQ_FILE = CONFIG_DIR / 'robotiq_2f85.yaml'
 
 
 @functools.cache
@@ -31,11 +35,32 @@ def load_finger(name: str) -> Finger:
     return Finger.from_mapping(model_mapping(name))
 
 
+def robotiq_model() -> dict:
+    """Return the ``right.model`` mapping of the shipped 2F-85 file (read afresh)."""
+    document = yaml.safe_load(ROBOTIQ_FILE.read_text(encoding='utf-8'))
+    return document['grasp_state_monitor']['ros__parameters']['right']['model']
+
+
+def robotiq(friction: float | None = None) -> PlanarFinger:
+    """Return the 2F-85's right finger; with ``friction``, that friction instead of the file's."""
+    finger = PlanarFinger.from_mapping(robotiq_model())
+    return finger if friction is None else dataclasses.replace(finger, friction=friction)
+
+
 def modified(finger: Finger, **fields) -> Finger:
     """Return a validated copy of ``finger`` with top-level fields of its mapping replaced."""
     mapping = finger.to_mapping()
     mapping.update(fields)
     return Finger.from_mapping(mapping)
+
+
+def flat(mapping: dict, prefix: str = ''):
+    """Yield ``(dotted key, value)`` of every leaf of a nested mapping."""
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            yield from flat(value, f'{prefix}{key}.')
+        else:
+            yield f'{prefix}{key}', value
 
 
 def spring_torque(finger: Finger, theta2):
@@ -101,3 +126,22 @@ SPRING_SET2_MODEL = {
     'theta2_min': 0.0, 'theta2_max': math.pi / 2,
     'actuator': {'torque': 0.02, 'torque_min': 0.002, 'torque_max': 0.04},
 }
+
+
+def offset_crank() -> PlanarFinger:
+    """Return a non-coaxial crank finger: springs at both joints, offset and inclined pads.
+
+    It has friction (0.6) and no stop; the planar tests take it as their general finger.
+    """
+    return PlanarFinger.from_mapping({
+        'l1': 0.05, 'l2': 0.04,
+        'transmission': {'type': 'crank', 'pivot_x': 0.008, 'pivot_y': -0.012, 'a': 0.03,
+                         'b': 0.05, 'c': 0.018, 'psi': 1.2, 'branch': -1},
+        'springs': {'proximal': {'stiffness': 0.04, 'rest_angle': 2.0},
+                    'distal': {'stiffness': 0.02, 'rest_angle': -0.3}},
+        'surfaces': {'proximal': {'offset': 0.006, 'angle': 0.1},
+                     'distal': {'offset': 0.0075, 'angle': 0.7}},
+        'friction': 0.6, 'theta1_min': -0.2, 'theta1_max': 0.6,
+        'theta2_min': -0.4, 'theta2_max': 0.6,
+        'actuator': {'torque': 1.0, 'torque_min': 0.1, 'torque_max': 2.0},
+    })

@@ -2,9 +2,8 @@
 
 import copy
 import math
-from pathlib import Path
 
-from core_fixtures import load_finger, modified
+from core_fixtures import load_finger, modified, offset_crank, robotiq, robotiq_model
 from grasp_state_monitor.core.planar import (
     ContactSurface,
     CrankTransmission,
@@ -19,38 +18,9 @@ from grasp_state_monitor.core.statics import contact_forces, equilibrium_locus
 from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
 import pytest
-import yaml
-
-ROBOTIQ = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'
 
 #: Coaxial reduction: the general formulas and the paper's agree to rounding (relative).
 REDUCTION_RTOL = 1e-12
-
-
-def robotiq_model() -> dict:
-    """Return the ``right.model`` section of the shipped 2F-85 file."""
-    document = yaml.safe_load(ROBOTIQ.read_text(encoding='utf-8'))
-    return document['grasp_state_monitor']['ros__parameters']['right']['model']
-
-
-def robotiq() -> PlanarFinger:
-    return PlanarFinger.from_mapping(robotiq_model())
-
-
-def offset_crank() -> PlanarFinger:
-    """Return a non-coaxial crank finger: springs at both joints, offset and inclined pads."""
-    return PlanarFinger.from_mapping({
-        'l1': 0.05, 'l2': 0.04,
-        'transmission': {'type': 'crank', 'pivot_x': 0.008, 'pivot_y': -0.012, 'a': 0.03,
-                         'b': 0.05, 'c': 0.018, 'psi': 1.2, 'branch': -1},
-        'springs': {'proximal': {'stiffness': 0.04, 'rest_angle': 2.0},
-                    'distal': {'stiffness': 0.02, 'rest_angle': -0.3}},
-        'surfaces': {'proximal': {'offset': 0.006, 'angle': 0.1},
-                     'distal': {'offset': 0.0075, 'angle': 0.7}},
-        'friction': 0.6, 'theta1_min': -0.2, 'theta1_max': 0.6,
-        'theta2_min': -0.4, 'theta2_max': 0.6,
-        'actuator': {'torque': 1.0, 'torque_min': 0.1, 'torque_max': 2.0},
-    })
 
 
 def grid(finger: PlanarFinger, n: int = 25, reachable: bool = True):
@@ -60,6 +30,12 @@ def grid(finger: PlanarFinger, n: int = 25, reachable: bool = True):
         keep = finger.reachable(t1, t2)
         return t1[keep], t2[keep]
     return t1.ravel(), t2.ravel()
+
+
+def central_differences(f, t1, t2, h: float = 1e-6):
+    """Return ``(df/d theta1, df/d theta2)`` of ``f(theta1, theta2)`` by central differences."""
+    return ((f(t1 + h, t2) - f(t1 - h, t2)) / (2 * h),
+            (f(t1, t2 + h) - f(t1, t2 - h)) / (2 * h))
 
 
 # -- (1) a coaxial crank is the paper's finger ----------------------------------------------
@@ -128,10 +104,8 @@ def test_gradient_equals_central_differences_of_the_loop_closure(name):
     finger = FINGERS[name]()
     t1, t2 = grid(finger)
     assert t1.size > 50
-    h = 1e-6
     ga1, ga2 = finger.gradient(t1, t2)
-    fd1 = (finger.theta_a(t1 + h, t2) - finger.theta_a(t1 - h, t2)) / (2 * h)
-    fd2 = (finger.theta_a(t1, t2 + h) - finger.theta_a(t1, t2 - h)) / (2 * h)
+    fd1, fd2 = central_differences(finger.theta_a, t1, t2)
     np.testing.assert_allclose(ga1, fd1, rtol=1e-7, atol=1e-8)
     np.testing.assert_allclose(ga2, fd2, rtol=1e-7, atol=1e-8)
 
@@ -156,10 +130,8 @@ def test_coupler_angle_gradient_equals_central_differences(name):
     finger = FINGERS[name]()
     tr = finger.transmission
     t1, t2 = grid(finger)
-    h = 1e-6
     g1, g2 = tr.coupler_angle_gradient(t1, t2)
-    fd1 = (tr.coupler_angle(t1 + h, t2) - tr.coupler_angle(t1 - h, t2)) / (2 * h)
-    fd2 = (tr.coupler_angle(t1, t2 + h) - tr.coupler_angle(t1, t2 - h)) / (2 * h)
+    fd1, fd2 = central_differences(tr.coupler_angle, t1, t2)
     np.testing.assert_allclose(g1, fd1, rtol=1e-7, atol=1e-8)
     np.testing.assert_allclose(g2, fd2, rtol=1e-7, atol=1e-8)
 
