@@ -15,7 +15,14 @@ from typing import Any
 
 from grasp_state_monitor.bags import mcap
 
-__all__ = ['message_count_problem', 'storage_crc_problems', 'storage_topic_counts']
+__all__ = [
+    'counts_problem',
+    'declared_counts',
+    'message_count_problem',
+    'storage_crc_problems',
+    'storage_files',
+    'storage_topic_counts',
+]
 
 
 def storage_crc_problems(bag: Path) -> list[str]:
@@ -43,6 +50,11 @@ def storage_topic_counts(file: Path) -> dict[str, int] | None:
     return {str(names.get(tid, '')): int(n) for tid, n in rows}
 
 
+def storage_files(bag: Path) -> list[Path]:
+    """Return the storage files (``.db3``, ``.mcap``) of a bag directory, sorted."""
+    return sorted(p for p in bag.iterdir() if p.suffix in ('.db3', '.mcap'))
+
+
 def _declared_counts(info: Any) -> dict[str, int]:
     """Return the message counts a metadata.yaml states: the total, per file, per topic."""
     out = {'messages': int(info['message_count'])}
@@ -57,7 +69,7 @@ def _declared_counts(info: Any) -> dict[str, int]:
 def _held_counts(bag: Path) -> dict[str, int] | None:
     """Return the message counts of a bag's storage, with the keys of :func:`_declared_counts`."""
     out = {'messages': 0}
-    for file in sorted(p for p in bag.iterdir() if p.suffix in ('.db3', '.mcap')):
+    for file in storage_files(bag):
         counts = storage_topic_counts(file)
         if counts is None:
             return None
@@ -68,25 +80,43 @@ def _held_counts(bag: Path) -> dict[str, int] | None:
     return out
 
 
-def message_count_problem(bag: Path) -> str | None:
-    """Return what is wrong when ``metadata.yaml`` and the storage disagree on the messages.
+def declared_counts(bag: Path) -> dict[str, int] | None:
+    """Return the message counts a bag's ``metadata.yaml`` states, None if unreadable.
 
-    The total, the count of each storage file and the count of each topic are compared.
-    None if they agree, or if either cannot be read (rosbags then says what is wrong).
+    Keys: ``'messages'`` (the total), ``'messages in <file>'``, ``'messages on <topic>'``.
     """
     import yaml
 
     try:
         info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
-        declared = _declared_counts(info['rosbag2_bagfile_information'])
+        return _declared_counts(info['rosbag2_bagfile_information'])
     except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError, ValueError):
         return None
-    held = _held_counts(bag)
-    if held is None:
-        return None
+
+
+def counts_problem(bag: Path, declared: dict[str, int], held: dict[str, int]) -> str | None:
+    """Return what is wrong when the declared and held message counts differ, None if not.
+
+    Both have the keys of :func:`declared_counts`; a count the storage lacks is 0.
+    """
     wrong = [f'{n} {what} (the storage holds {held.get(what, 0)})'
              for what, n in declared.items() if held.get(what, 0) != n]
     if not wrong:
         return None
     return (f'{bag}: metadata.yaml says {", ".join(wrong)}: the bag was changed after it was '
             'recorded (the results cover the messages it holds)')
+
+
+def message_count_problem(bag: Path) -> str | None:
+    """Return what is wrong when ``metadata.yaml`` and the storage disagree on the messages.
+
+    The total, the count of each storage file and the count of each topic are compared.
+    None if they agree, or if either cannot be read (rosbags then says what is wrong).
+    """
+    declared = declared_counts(bag)
+    if declared is None:
+        return None
+    held = _held_counts(bag)
+    if held is None:
+        return None
+    return counts_problem(bag, declared, held)

@@ -19,12 +19,14 @@ import zlib
 __all__ = [
     'MAGIC',
     'Chunk',
+    'Scan',
     'chunk_is_intact',
     'crc_problems',
     'decompress',
     'read_chunk',
     'read_string',
     'records',
+    'scan',
     'topic_counts',
     'write_crcs',
 ]
@@ -231,4 +233,109 @@ def _count(view: memoryview, pos: int, channels: dict[int, str],
             inner = decompress(chunk.compression, chunk.body, chunk.size)
             if inner is None or not _count(memoryview(inner), 0, channels, counts):
                 return False
+    return True
+
+
+@dataclass
+class Scan:
+    """What one walk of a clean mcap file found (see :func:`scan`).
+
+    Attributes:
+        counts: The number of message records per topic, as :func:`topic_counts` counts them.
+        chunks: Per chunk record (by its byte offset): its compression, compressed and
+            uncompressed sizes, and its messages in file order as
+            ``(channel id, log time (ns), raw data)``.
+    """
+
+    counts: dict[str, int]
+    chunks: dict[int, tuple[tuple[str, int, int], list[tuple[int, int, bytes]]]]
+
+
+def scan(data: bytes) -> Scan | None:
+    """Walk a whole mcap file once: CRCs, message counts and the messages of its chunks.
+
+    Returns None unless the file is clean: mcap, every record complete up to the closing
+    magic, every chunk
+    decompressed to its size and matching its CRC, the data section matching its CRC, no
+    chunk within a chunk. For a clean file :func:`crc_problems` finds nothing and
+    :func:`topic_counts` counts what :attr:`Scan.counts` holds.
+    """
+    if data[:len(MAGIC)] != MAGIC:
+        return None
+    found = Scan({}, {})
+    channels: dict[int, str] = {}
+    try:
+        if not _scan_records(memoryview(data), channels, found):
+            return None
+    except (struct.error, UnicodeDecodeError):
+        return None
+    return found
+
+
+def _scan_records(view: memoryview, channels: dict[int, str], found: Scan) -> bool:
+    """Walk the top-level records of a file for :func:`scan`; False if it is not clean."""
+    pos, end = len(MAGIC), len(view)
+    unpack = struct.unpack_from
+    data_end = False
+    while pos + 9 <= end:
+        op = view[pos]
+        (length,) = unpack('<Q', view, pos + 1)
+        start, pos = pos + 9, pos + 9 + length
+        if pos > end:
+            return False
+        if op == OP_MESSAGE:
+            _count_message(view, start, length, channels, found.counts)
+        elif op == OP_CHANNEL:
+            rec = view[start:pos]
+            channels[unpack('<H', rec, 0)[0]] = read_string(rec, 4)[0]
+        elif op == OP_CHUNK:
+            if not _scan_chunk(view[start:pos], start - 9, channels, found):
+                return False
+        elif op == OP_DATA_END and not data_end:
+            data_end = True
+            (crc,) = unpack('<I', view, start)
+            if crc and zlib.crc32(view[:start - 9]) != crc:
+                return False
+    return bytes(view[pos:]) == MAGIC
+
+
+def _count_message(view: memoryview, start: int, length: int, channels: dict[int, str],
+                   counts: dict[str, int]) -> None:
+    """Count a message record under its channel's topic ('' before the channel)."""
+    if length < 2:
+        raise struct.error('message record too short')
+    topic = channels.get(struct.unpack_from('<H', view, start)[0], '')
+    counts[topic] = counts.get(topic, 0) + 1
+
+
+def _scan_chunk(rec: memoryview, offset: int, channels: dict[int, str], found: Scan) -> bool:
+    """Check, count and collect the messages of the chunk record at ``offset``."""
+    chunk = read_chunk(rec)
+    inner = decompress(chunk.compression, chunk.body, chunk.size)
+    if inner is None or len(inner) != chunk.size or (
+            chunk.crc and zlib.crc32(inner) != chunk.crc):
+        return False
+    body = bytes(inner)
+    view = memoryview(body)
+    messages: list[tuple[int, int, bytes]] = []
+    unpack = struct.unpack_from
+    pos, end = 0, len(body)
+    while pos + 9 <= end:
+        op = body[pos]
+        (length,) = unpack('<Q', body, pos + 1)
+        start, pos = pos + 9, pos + 9 + length
+        if pos > end or op == OP_CHUNK:
+            return False
+        if op == OP_MESSAGE:
+            _count_message(view, start, length, channels, found.counts)
+            if length < 22:
+                return False
+            channel, _, log_time = unpack('<HIQ', body, start)
+            messages.append((channel, log_time, body[start + 22:pos]))
+        elif op == OP_CHANNEL:
+            sub = view[start:pos]
+            channels[unpack('<H', sub, 0)[0]] = read_string(sub, 4)[0]
+    if pos != end:
+        return False
+    found.chunks[offset] = ((chunk.compression, len(chunk.body), chunk.size), messages)
     return True

@@ -65,6 +65,7 @@ from typing import Any, Protocol
 
 from grasp_state_monitor.bags.cdr import decode_joint_states, decode_point_stamped
 from grasp_state_monitor.bags.integrity import message_count_problem, storage_crc_problems
+from grasp_state_monitor.bags.rawwalk import mcap_scan, mcap_walk, RawWalk, sqlite3_walk
 from grasp_state_monitor.bags.reader import TopicMap
 from grasp_state_monitor.supervision.assess import estimate_rate
 from grasp_state_monitor.supervision.checks import (
@@ -128,7 +129,11 @@ class RawBag:
 
 
 def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
-    """Read the raw messages of a rosbag2 bag's mapped topics with rosbags.
+    """Read the raw messages of a rosbag2 bag's mapped topics, in rosbags' order.
+
+    rosbags opens the bag (metadata, topics, types); a one-file sqlite3 or clean mcap bag
+    is then read in one walk (:mod:`~grasp_state_monitor.bags.rawwalk`), any other with
+    rosbags' messages and the separate integrity checks.
 
     Returns:
         The messages, or why the bag is left to the per-message replay (a ROS 1 bag, a
@@ -138,7 +143,8 @@ def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
 
     if not bag.is_dir() or not (bag / 'metadata.yaml').is_file():
         return 'not a rosbag2 directory'
-    if storage_crc_problems(bag):
+    scan = mcap_scan(bag)   # a clean mcap file has no CRC that fails
+    if scan is None and storage_crc_problems(bag):
         return 'an mcap CRC fails'
     expected = topics.expected()
     try:
@@ -156,22 +162,33 @@ def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
             names = sorted({c.topic for c in wanted})
             code = {c.id: names.index(c.topic) for c in wanted}
             clock = names.index(topics.clock) if topics.clock in names else -1
-            # One bag: the bag's own reader yields AnyReader's order, without its merge.
-            items = list(reader.readers[0].messages(connections=wanted))
+            one = reader.readers[0]
+            walk = (sqlite3_walk(bag, one, wanted)
+                    or (mcap_walk(bag, one, wanted, scan) if scan is not None else None)
+                    or _rosbags_walk(bag, one, wanted))
     except Exception as exc:  # rosbags' and the storage plugins' own errors
         return f'rosbags: {type(exc).__name__}'
-    if message_count_problem(bag) is not None:
+    if walk.counts_problem is not None:
         return 'message counts differ from metadata.yaml'
-    # One pass over the messages: their connections, times and raw bytes as columns.
-    columns = zip(*items, strict=True) if items else ((), (), ())
-    conns, times, raws = (list(col) for col in columns)
-    receive = np.array(times, dtype=np.int64) * 1e-9
-    by_conn = {key: code[c.id] for key, c in dict(zip(map(id, conns), conns, strict=True)).items()}
-    topic_of = np.array(list(map(by_conn.__getitem__, map(id, conns))), dtype=np.int64)
+    receive = np.array(walk.times, dtype=np.int64) * 1e-9
+    lookup = np.full(max(code) + 1 if code else 1, -1, dtype=np.int64)
+    for cid, k in code.items():
+        lookup[cid] = k
+    topic_of = lookup[np.array(walk.conn_ids, dtype=np.int64)]
+    raws: list[bytes | None] = list(walk.raws)
     if clock >= 0:
         for i in np.flatnonzero(topic_of == clock).tolist():
             raws[i] = None
     return RawBag(receive, topic_of, names, raws)
+
+
+def _rosbags_walk(bag: Path, reader: Any, wanted: list[Any]) -> RawWalk:
+    """Read the messages of ``wanted`` with rosbags' own reader, then check the counts."""
+    # One bag: the bag's own reader yields AnyReader's order, without its merge.
+    items = list(reader.messages(connections=wanted))
+    columns = zip(*items, strict=True) if items else ((), (), ())
+    conns, times, raws = (list(col) for col in columns)
+    return RawWalk([c.id for c in conns], times, raws, message_count_problem(bag))
 
 
 def _raws(raw: RawBag, index: np.ndarray) -> list[bytes]:
