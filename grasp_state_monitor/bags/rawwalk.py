@@ -99,14 +99,15 @@ def _one_storage(bag: Path, reader: Any, kind: type) -> Any:
 
     None for a bag of several files, with other storage files beside, or compressed.
     """
-    storage_reader = getattr(reader, 'storage', None)
-    storages = getattr(storage_reader, 'storages', None)
+    storage_reader: Any = getattr(reader, 'storage', None)
+    storages: Any = getattr(storage_reader, 'storages', None)
     if not storages or len(storages) != 1 or not isinstance(storages[0], kind):
         return None
+    storage: Any = storages[0]
     if getattr(storage_reader.metadata, 'compression_mode', None) or (
-            [f.name for f in storage_files(bag)] != [Path(storages[0].path).name]):
+            [f.name for f in storage_files(bag)] != [Path(storage.path).name]):
         return None
-    return storages[0]
+    return storage
 
 
 def sqlite3_walk(bag: Path, reader: Any, wanted: Collection[Any]) -> RawWalk | None:
