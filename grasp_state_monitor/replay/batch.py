@@ -4,8 +4,12 @@ The per-message replay (:class:`~grasp_state_monitor.replay.bag_replay.BagReplay
 every message of a bag to the supervisor as the node's callbacks do. This module reaches
 the same reports with the work spread differently:
 
-1. **Decode in columns.** rosbags reads the raw messages of the analysed topics (and
-   /clock, only counted); :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint
+1. **Decode in columns.** The raw messages of the analysed topics (and /clock, only
+   counted) are read in rosbags' order, in one walk of the storage that also makes the
+   integrity checks (:mod:`~grasp_state_monitor.bags.rawwalk`: for one sqlite3 file, rosbags'
+   own query in one call and the message counts its reader made on opening; for one clean
+   mcap file, one pass over the records for the CRCs, the counts and the raw bytes);
+   :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint
    states and contacts straight into numpy arrays (about 10 times faster than rosbags'
    deserialization of the same messages, which builds one Python object per message).
 2. **Check in columns.** The input checks of
@@ -34,23 +38,22 @@ the same reports with the work spread differently:
 Why this design (measured on the 100 k-message benchmark bag, ``bench/bench_replay.py``):
 message by message, rosbags' deserialization alone takes 75-90 % of its own read +
 deserialize baseline and the supervisor's cheapest path (join, report, row) 12-34 us per
-instant, so no per-message replay reaches 0.8 of the baseline (0.14-0.16 measured). Here
-rosbags only reads the raw bytes, which with the integrity checks costs 30-45 % of the
-baseline, the decode (16 times faster than rosbags') and the join cost tens of ms, and
+instant, so no per-message replay reaches 0.8 of the baseline (0.14-0.18 measured). Here
+the raw read with the integrity checks costs about a sixth of the baseline (it was 30-45 %
+while rosbags' message generators and two separate integrity walks read the storage two or
+three times), the decode (16 times faster than rosbags') and the join cost tens of ms, and
 Python work is left only for the instants that change (about one message in four), about
-25 us each: 0.80 of the baseline for sqlite3, 0.70 for mcap (whose raw read and integrity
-walks cost more), less when no state repeats (every distal-only state needs its exact
-march: 0.20-0.27). The cyclic garbage collector is paused while a bag is replayed: the
+25 us each. The cyclic garbage collector is paused while a bag is replayed: the
 reports, rows and kept answers live to the end, and the collector would walk them again
 and again and free none. A compiled kernel (numba, on the package index) was not used: it
 would be a second implementation of the decisions to keep equal to the node's, or would
 put a compiler on the node's hot path. The vectorised checks and join are written next to
 the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
 them to the per-message replay, report for report, on the catalogue and on randomized
-bags. What is left to reach 0.8 everywhere: one walk of an mcap file that checks its CRCs,
-counts its messages and yields the raw bytes (now rosbags' reader and the two integrity
-walks read it three times), marching many distal-only states at once, fewer Python steps
-per report.
+bags. What is left: the supervisor's instants are now most of the time (about four fifths);
+a bag where no state repeats needs an exact march for every distal-only state (0.25-0.45
+of the baseline); marching many such states at once and fewer Python steps per report
+would be next.
 
 Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 """
