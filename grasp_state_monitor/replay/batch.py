@@ -4,8 +4,12 @@ The per-message replay (:class:`~grasp_state_monitor.replay.bag_replay.BagReplay
 every message of a bag to the supervisor as the node's callbacks do. This module reaches
 the same reports with the work spread differently:
 
-1. **Decode in columns.** rosbags reads the raw messages of the analysed topics (and
-   /clock, only counted); :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint
+1. **Decode in columns.** The raw messages of the analysed topics (and /clock, only
+   counted) are read in rosbags' order, in one walk of the storage that also makes the
+   integrity checks (:mod:`~grasp_state_monitor.bags.rawwalk`: for one sqlite3 file, rosbags'
+   own query in one call and the message counts its reader made on opening; for one clean
+   mcap file, one pass over the records for the CRCs, the counts and the raw bytes);
+   :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint
    states and contacts straight into numpy arrays (about 10 times faster than rosbags'
    deserialization of the same messages, which builds one Python object per message).
 2. **Check in columns.** The input checks of
@@ -34,23 +38,22 @@ the same reports with the work spread differently:
 Why this design (measured on the 100 k-message benchmark bag, ``bench/bench_replay.py``):
 message by message, rosbags' deserialization alone takes 75-90 % of its own read +
 deserialize baseline and the supervisor's cheapest path (join, report, row) 12-34 us per
-instant, so no per-message replay reaches 0.8 of the baseline (0.14-0.16 measured). Here
-rosbags only reads the raw bytes, which with the integrity checks costs 30-45 % of the
-baseline, the decode (16 times faster than rosbags') and the join cost tens of ms, and
+instant, so no per-message replay reaches 0.8 of the baseline (0.14-0.18 measured). Here
+the raw read with the integrity checks costs about a sixth of the baseline (it was 30-45 %
+while rosbags' message generators and two separate integrity walks read the storage two or
+three times), the decode (16 times faster than rosbags') and the join cost tens of ms, and
 Python work is left only for the instants that change (about one message in four), about
-25 us each: 0.80 of the baseline for sqlite3, 0.70 for mcap (whose raw read and integrity
-walks cost more), less when no state repeats (every distal-only state needs its exact
-march: 0.20-0.27). The cyclic garbage collector is paused while a bag is replayed: the
+25 us each. The cyclic garbage collector is paused while a bag is replayed: the
 reports, rows and kept answers live to the end, and the collector would walk them again
 and again and free none. A compiled kernel (numba, on the package index) was not used: it
 would be a second implementation of the decisions to keep equal to the node's, or would
 put a compiler on the node's hot path. The vectorised checks and join are written next to
 the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
 them to the per-message replay, report for report, on the catalogue and on randomized
-bags. What is left to reach 0.8 everywhere: one walk of an mcap file that checks its CRCs,
-counts its messages and yields the raw bytes (now rosbags' reader and the two integrity
-walks read it three times), marching many distal-only states at once, fewer Python steps
-per report.
+bags. What is left: the supervisor's instants are now most of the time (about four fifths);
+a bag where no state repeats needs an exact march for every distal-only state (0.25-0.45
+of the baseline); marching many such states at once and fewer Python steps per report
+would be next.
 
 Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 """
@@ -65,6 +68,7 @@ from typing import Any, Protocol
 
 from grasp_state_monitor.bags.cdr import decode_joint_states, decode_point_stamped
 from grasp_state_monitor.bags.integrity import message_count_problem, storage_crc_problems
+from grasp_state_monitor.bags.rawwalk import mcap_scan, mcap_walk, RawWalk, sqlite3_walk
 from grasp_state_monitor.bags.reader import TopicMap
 from grasp_state_monitor.supervision.assess import estimate_rate
 from grasp_state_monitor.supervision.checks import (
@@ -128,7 +132,11 @@ class RawBag:
 
 
 def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
-    """Read the raw messages of a rosbag2 bag's mapped topics with rosbags.
+    """Read the raw messages of a rosbag2 bag's mapped topics, in rosbags' order.
+
+    rosbags opens the bag (metadata, topics, types); a one-file sqlite3 or clean mcap bag
+    is then read in one walk (:mod:`~grasp_state_monitor.bags.rawwalk`), any other with
+    rosbags' messages and the separate integrity checks.
 
     Returns:
         The messages, or why the bag is left to the per-message replay (a ROS 1 bag, a
@@ -138,7 +146,8 @@ def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
 
     if not bag.is_dir() or not (bag / 'metadata.yaml').is_file():
         return 'not a rosbag2 directory'
-    if storage_crc_problems(bag):
+    scan = mcap_scan(bag)   # a clean mcap file has no CRC that fails
+    if scan is None and storage_crc_problems(bag):
         return 'an mcap CRC fails'
     expected = topics.expected()
     try:
@@ -156,22 +165,33 @@ def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
             names = sorted({c.topic for c in wanted})
             code = {c.id: names.index(c.topic) for c in wanted}
             clock = names.index(topics.clock) if topics.clock in names else -1
-            # One bag: the bag's own reader yields AnyReader's order, without its merge.
-            items = list(reader.readers[0].messages(connections=wanted))
+            one = reader.readers[0]
+            walk = (sqlite3_walk(bag, one, wanted)
+                    or (mcap_walk(bag, one, wanted, scan) if scan is not None else None)
+                    or _rosbags_walk(bag, one, wanted))
     except Exception as exc:  # rosbags' and the storage plugins' own errors
         return f'rosbags: {type(exc).__name__}'
-    if message_count_problem(bag) is not None:
+    if walk.counts_problem is not None:
         return 'message counts differ from metadata.yaml'
-    # One pass over the messages: their connections, times and raw bytes as columns.
-    columns = zip(*items, strict=True) if items else ((), (), ())
-    conns, times, raws = (list(col) for col in columns)
-    receive = np.array(times, dtype=np.int64) * 1e-9
-    by_conn = {key: code[c.id] for key, c in dict(zip(map(id, conns), conns, strict=True)).items()}
-    topic_of = np.array(list(map(by_conn.__getitem__, map(id, conns))), dtype=np.int64)
+    receive = np.array(walk.times, dtype=np.int64) * 1e-9
+    lookup = np.full(max(code) + 1 if code else 1, -1, dtype=np.int64)
+    for cid, k in code.items():
+        lookup[cid] = k
+    topic_of = lookup[np.array(walk.conn_ids, dtype=np.int64)]
+    raws: list[bytes | None] = list(walk.raws)
     if clock >= 0:
         for i in np.flatnonzero(topic_of == clock).tolist():
             raws[i] = None
     return RawBag(receive, topic_of, names, raws)
+
+
+def _rosbags_walk(bag: Path, reader: Any, wanted: list[Any]) -> RawWalk:
+    """Read the messages of ``wanted`` with rosbags' own reader, then check the counts."""
+    # One bag: the bag's own reader yields AnyReader's order, without its merge.
+    items = list(reader.messages(connections=wanted))
+    columns = zip(*items, strict=True) if items else ((), (), ())
+    conns, times, raws = (list(col) for col in columns)
+    return RawWalk([c.id for c in conns], times, raws, message_count_problem(bag))
 
 
 def _raws(raw: RawBag, index: np.ndarray) -> list[bytes]:
