@@ -27,7 +27,7 @@ Units: m, rad, N m.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 from grasp_state_monitor.core.planar import (
     CrankTransmission,
@@ -35,6 +35,7 @@ from grasp_state_monitor.core.planar import (
     LIMIT_TOLERANCE,
     PlanarFinger,
 )
+from grasp_state_monitor.core.planar_scan import Hit, point_margins, sampler, scan
 from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP
 from grasp_state_monitor.core.sliding import (
     EVENT_BASE,
@@ -71,6 +72,8 @@ EVENTS = (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE, EVENT_FRICTION,
 _ROW = {e: i for i, e in enumerate(EVENTS)}
 _START_SLACK = tuple(LIMIT_TOLERANCE if e in (EVENT_STOP, EVENT_INPUT_LIMIT) else 0.0
                      for e in EVENTS)
+#: (event, row, slack) of the start test, in the order of priority.
+_START_TESTS = tuple((e, row, _START_SLACK[row]) for row, e in enumerate(EVENTS[:-1]))
 
 
 class PreparedPlanar:
@@ -107,7 +110,10 @@ class PreparedPlanar:
             self.half_ab = 0.5 * self.ab
             self.neg_branch = -tr.branch
             self.stop_mid, self.stop_half = _mid_half(tr.stop_min, tr.stop_max)
+            self.sample = sampler(self)
+            self.point_margins, self.row_margin = point_margins(self)
         else:
+            self.point_margins, self.row_margin = self.margins_at, self.margin_at
             self._prepare_table(tr)
 
     def _prepare_table(self, tr: GradientTableTransmission) -> None:
@@ -319,6 +325,7 @@ class PreparedPlanar:
             mhi = 0.0
         side = 0
         x = hi
+        margin_at = self.row_margin
         for _ in range(_ILLINOIS):
             if mlo == mhi:
                 break
@@ -328,7 +335,7 @@ class PreparedPlanar:
             if not min(lo, hi) < new < max(lo, hi):
                 new = 0.5 * (lo + hi)
             step, x = abs(new - x), new
-            m = self.margin_at(x, path, sb, row)
+            m = margin_at(x, path, sb, row)
             if m > 0.0:
                 lo, mlo = x, m
                 if side == -1:
@@ -368,11 +375,10 @@ class PreparedPlanar:
         cy = k2 * math.sin(phi2) + rad * math.cos(phi2)
         dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
         path = (dc, rad, theta1 + beta0, ta)
-        m0 = self.margins_at(beta0, path, 1.0)
+        m0 = self.point_margins(beta0, path, 1.0)
         g0 = -m0[7]
         sb = -1.0 if g0 > 0.0 else 1.0
-        start = next((e for e, m, slack in zip(EVENTS[:-1], m0, _START_SLACK, strict=False)
-                      if m <= slack), 0)
+        start = _start_event(m0)
         if g0 == 0.0 or start not in (0, EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT):
             return (start or EVENT_EQUILIBRIUM, theta1, k2, theta2, 0.0, 0, 0)
         return path, beta0, sb, start, m0
@@ -380,21 +386,14 @@ class PreparedPlanar:
     def slide(self, theta1: float, k2: float, theta2: float,
               begin: tuple[Path, float, float, int, list[float]]
               ) -> tuple[int, float, float, float, float, int, int]:
-        """March a moving state from its :meth:`begin` to the end (see :func:`fast_march`)."""
+        """March a moving state from its :meth:`begin` to the end (see :func:`fast_march`).
+
+        The samples are walked one by one (:func:`~grasp_state_monitor.core.planar_scan.
+        scan`, a crank) or evaluated as arrays (:meth:`margins`); the events reached in the
+        first interval that stops are located by :meth:`crossing`.
+        """
         path, beta0, sb, start, m0 = begin
-        dc, l1 = path[0], self.l1
-        rad = path[1]
-        if dc <= 0.0:
-            end = 0.0
-        else:
-            cos_b = (dc * dc + l1 * l1 - self.l2 * self.l2 - rad * rad) / (2 * dc * l1)
-            end = sb * math.acos(min(max(cos_b, -1.0), 1.0))
-        # theta1 = phi - beta reaches its limit in the direction of motion at ``cut``: the
-        # slide ends there on EVENT_LIMIT unless an event comes first.
-        cut = path[2] - (self.t1min if sb > 0.0 else self.t1max)
-        last = EVENT_EXIT
-        if sb * (cut - beta0) > 0.0 and sb * (cut - end) < 0.0:
-            end, last = cut, EVENT_LIMIT
+        end, last = self._span_end(path, beta0, sb)
         span = end - beta0
         srow = _ROW.get(start, -1)
         if start:
@@ -402,28 +401,76 @@ class PreparedPlanar:
             first = self.margin_at(beta0 + span * _FIRST_STEP, path, sb, srow)
             if first <= m0[srow]:
                 return (start, theta1, k2, theta2, 0.0, 0, 0)
+        hit = scan(self, path, sb, beta0, span, _UNIT_LIST, srow) if self.crank else None
+        if hit is None:
+            hit = self._array_hit(path, sb, beta0, span, srow)
+        if hit is False:
+            return self._finish(path, last, end, sb, theta1)
+        event, beta = self._first_event(path, sb, *hit)
+        return self._finish(path, event, beta, sb, theta1)
+
+    def _span_end(self, path: Path, beta0: float, sb: float) -> tuple[float, int]:
+        """Return the beta (rad) where the slide leaves the span, and the event it ends on.
+
+        The fingertip (k2 = l2, law of cosines in the triangle of O1, the distal joint and
+        the object's centre: EVENT_EXIT), or where theta1 = phi - beta reaches its limit in
+        the direction of motion, if that comes first (EVENT_LIMIT).
+        """
+        dc, rad, phi, _ = path
+        l1 = self.l1
+        if dc <= 0.0:
+            end = 0.0
+        else:
+            cos_b = (dc * dc + l1 * l1 - self.l2 * self.l2 - rad * rad) / (2 * dc * l1)
+            end = sb * math.acos(min(max(cos_b, -1.0), 1.0))
+        cut = phi - (self.t1min if sb > 0.0 else self.t1max)
+        if sb * (cut - beta0) > 0.0 and sb * (cut - end) < 0.0:
+            return cut, EVENT_LIMIT
+        return end, EVENT_EXIT
+
+    def _array_hit(self, path: Path, sb: float, beta0: float, span: float, srow: int
+                   ) -> Hit | Literal[False]:
+        """:func:`~grasp_state_monitor.core.planar_scan.scan` on the arrays of :meth:`margins`.
+
+        Returns the first interval that stops as a :data:`~grasp_state_monitor.core.
+        planar_scan.Hit`, or False if the slide crosses no event on the span.
+        """
         betas = beta0 + span * _UNIT
         m = self.margins(betas, path, sb)
-        if start:
+        if srow >= 0:
             m[0, srow] = math.inf
         reached = ~(m[1:] > 0.0)
         first_hit = int(reached.argmax())
         if not reached.flat[first_hit]:
-            return self._finish(path, last, end, sb, theta1)
+            return False
         k = first_hit // len(EVENTS) + 1
-        lo, hi = float(betas[k - 1]), float(betas[k])
+        lo = max(k - 2, 0)
+        return k, betas[lo:k + 1].tolist(), m[lo:k + 1].tolist()
+
+    def _first_event(self, path: Path, sb: float, k: int, betas: list[float],
+                     margins: list[list[float]]) -> tuple[int, float]:
+        """Return the first event crossed in the interval of a :data:`Hit`, and its beta.
+
+        Each event reached at sample k is located in (beta_{k-1}, beta_k] by
+        :meth:`crossing`, started from the inverse quadratic through the last three samples
+        (k >= 2); the one met first in the direction of motion wins, the first in
+        :data:`EVENTS` on a tie.
+        """
+        lo, hi = betas[-2], betas[-1]
         best_event, best = 0, math.inf
-        for row in np.flatnonzero(reached[k - 1]).tolist():
-            mlo, mhi = float(m[k - 1, row]), float(m[k, row])
+        for row, mhi in enumerate(margins[-1]):
+            if mhi > 0.0:
+                continue
+            mlo = margins[-2][row]
             guess = None
             if row == 1:   # the samples hold k2^2 - radius^2 signed: k2 itself
                 mlo, mhi = self.margin_at(lo, path, sb, 1), self.margin_at(hi, path, sb, 1)
             elif k >= 2:
-                guess = _inverse_quadratic(betas, m[:, row], k)
+                guess = _inverse_quadratic(betas, [m[row] for m in margins])
             beta = self.crossing(path, sb, row, lo, hi, mlo, mhi, guess)
             if sb * beta < best:
                 best_event, best = EVENTS[row], sb * beta
-        return self._finish(path, best_event, sb * best, sb, theta1)
+        return best_event, sb * best
 
     def _finish(self, path: Path, event: int, beta: float, sb: float, theta1: float
                 ) -> tuple[int, float, float, float, float, int, int]:
@@ -433,14 +480,22 @@ class PreparedPlanar:
         return (event, th1, k2, th2, abs(th1 - theta1), int(-sb), direction)
 
 
-def _inverse_quadratic(betas: FloatArray, margin: FloatArray, k: int) -> float | None:
-    """Root estimate of the margin between samples k - 1 and k, from samples k - 2..k.
+def _start_event(m0: list[float]) -> int:
+    """Return the first event of :data:`EVENTS` (equilibrium aside) a state starts on, or 0."""
+    for e, m, slack in _START_TESTS:
+        if m0[m] <= slack:
+            return e
+    return 0
+
+
+def _inverse_quadratic(betas: list[float], margin: list[float]) -> float | None:
+    """Root estimate of the margin between the last two of three samples (beta, margin).
 
     Inverse quadratic interpolation (beta as a quadratic in the margin); None if the three
     margins are not distinct and finite or the estimate leaves the interval.
     """
-    x0, x1, x2 = float(betas[k - 2]), float(betas[k - 1]), float(betas[k])
-    f0, f1, f2 = float(margin[k - 2]), float(margin[k - 1]), float(margin[k])
+    x0, x1, x2 = betas
+    f0, f1, f2 = margin
     if not (math.isfinite(f0) and math.isfinite(f2)) or f0 in (f1, f2) or f1 == f2:
         return None
     x = (x0 * f1 * f2 / ((f0 - f1) * (f0 - f2)) + x1 * f0 * f2 / ((f1 - f0) * (f1 - f2))
@@ -485,6 +540,7 @@ def fast_march(finger: PlanarFinger, theta1: float, k2: float, theta2: float,
 
 
 _UNIT = np.linspace(0.0, 1.0, SAMPLES)
+_UNIT_LIST: list[float] = _UNIT.tolist()
 
 #: States classified together by :func:`classify_many` (bounds the memory: about 4 MB of
 #: margins per 1000 states).
