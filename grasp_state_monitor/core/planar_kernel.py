@@ -35,7 +35,7 @@ from grasp_state_monitor.core.planar import (
     LIMIT_TOLERANCE,
     PlanarFinger,
 )
-from grasp_state_monitor.core.planar_scan import Hit, point_margins, sampler, scan
+from grasp_state_monitor.core.planar_scan import crank_point, Hit, point_margins, sampler, scan
 from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP
 from grasp_state_monitor.core.sliding import (
     EVENT_BASE,
@@ -110,6 +110,7 @@ class PreparedPlanar:
             self.half_ab = 0.5 * self.ab
             self.neg_branch = -tr.branch
             self.stop_mid, self.stop_half = _mid_half(tr.stop_min, tr.stop_max)
+            self.crank_at = crank_point(self)
             self.sample = sampler(self)
             self.point_margins, self.row_margin = point_margins(self)
         else:
@@ -191,9 +192,10 @@ class PreparedPlanar:
         return out
 
     def _crank_complex(self, th1: FloatArray, e2: Any) -> tuple[Any, Any, Any, Any]:
-        """:meth:`_crank` on arrays, with the planar points as complex numbers.
+        """Return the crank's closed form on arrays, the planar points as complex numbers.
 
-        ``e2 = e^{i phi2}``; the formulas are those of :meth:`_crank`.
+        ``e2 = e^{i phi2}``; the formulas are those of
+        :func:`~grasp_state_monitor.core.planar_scan.crank_point`.
         """
         e1 = np.empty(th1.shape, dtype=complex)
         np.cos(th1, out=e1.real)
@@ -212,38 +214,6 @@ class PreparedPlanar:
         ga2 = (cd.conjugate() * v).imag / den
         return (np.arctan2(r.imag, r.real), ga1, ga2,
                 np.arctan2(den, x * s2 - self.a2))
-
-    def _crank(self, th1: Any, phi2: Any, xp: Any) -> tuple[Any, Any, Any, Any]:
-        """``(theta_a, ga1, ga2, gamma)`` of the crank, in closed form; NaN off assembly.
-
-        ``xp`` is numpy (arrays) or math (one state); ``phi2 = theta2 + angle2``. With
-        ``w = C - A``, ``P1 - A = X w + Y z x w`` where ``X = (a^2 - b^2 + |w|^2) / (2
-        |w|^2)`` and ``Y = branch sqrt(a^2 / |w|^2 - X^2)``; then ``(P1 - A) x (C - P1) =
-        -Y |w|^2`` and ``(P1 - A) . (C - P1) = X |w|^2 - a^2``.
-        """
-        u = th1 + phi2 - self.psi_c
-        cdx, cdy = self.c * xp.cos(u), self.c * xp.sin(u)           # C - D
-        cx, cy = self.l1 * xp.cos(th1) + cdx, self.l1 * xp.sin(th1) + cdy  # C - O
-        wx, wy = cx - self.ax, cy - self.ay                          # C - A
-        s2 = wx * wx + wy * wy
-        x = (self.ab + s2) / (2.0 * s2)
-        ysq = self.a2 / s2 - x * x
-        if xp is math:
-            if not ysq > 0.0:
-                return math.nan, math.nan, math.nan, math.nan
-            y = self.branch * math.sqrt(ysq)
-        else:
-            with np.errstate(invalid='ignore'):
-                y = self.branch * np.sqrt(ysq)    # NaN where it does not assemble
-        rx, ry = x * wx - y * wy, x * wy + y * wx                    # P1 - A
-        vx, vy = wx - rx, wy - ry                                    # C - P1
-        den = -y * s2
-        ga1 = (cx * vy - cy * vx) / den
-        ga2 = (cdx * vy - cdy * vx) / den
-        dot = x * s2 - self.a2
-        if xp is math:
-            return math.atan2(ry, rx), ga1, ga2, math.atan2(den, dot)
-        return np.arctan2(ry, rx), ga1, ga2, np.arctan2(den, dot)
 
     def _table(self, th1: FloatArray, th2: FloatArray) -> list[FloatArray]:
         """``[theta_a, ga1, ga2]`` of the gradient table, bilinearly (as the transmission)."""
@@ -273,7 +243,7 @@ class PreparedPlanar:
     def transmission_at(self, theta1: float, theta2: float) -> tuple[float, float, float]:
         """``(theta_a, ga1, ga2)`` at one state (rad), in closed form or from the table."""
         if self.crank:
-            theta_a, ga1, ga2, _ = self._crank(theta1, theta2 + self.ang2, math)
+            theta_a, ga1, ga2, _ = self.crank_at(theta1, theta2 + self.ang2)
             return theta_a, ga1, ga2
         t = self._table(np.array([theta1]), np.array([theta2]))
         return float(t[0][0]), float(t[1][0]), float(t[2][0])
@@ -292,7 +262,7 @@ class PreparedPlanar:
         th1, k2, th2, phi2 = self.state(beta, path)
         ta = path[3]
         if self.crank:
-            theta_a, ga1, ga2, gamma = self._crank(th1, phi2, math)
+            theta_a, ga1, ga2, gamma = self.crank_at(th1, phi2)
             stop = self.stop_half - abs(gamma - self.stop_mid)
         else:
             t = self._table(np.array([th1]), np.array([th2]))

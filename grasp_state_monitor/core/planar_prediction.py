@@ -47,11 +47,16 @@ def planar_outcome(march: PlanarMarch, finger: PlanarFinger | None = None) -> Ou
     paper's finger; one that slides below the start of a distal surface that begins further
     out (``ContactSurface.start > 0``, the 2F-85's pad) leaves it: ``DISTAL_CONTACT_LOST``.
     """
-    if march.event in _TRANSMISSION_OUTCOME:
-        return _TRANSMISSION_OUTCOME[march.event]
-    if march.event == EVENT_BASE and finger is not None and finger.distal_surface.start > 0:
+    return _outcome(march.event, march.theta2_direction, finger)
+
+
+def _outcome(event: int, theta2_direction: int, finger: PlanarFinger | None) -> Outcome:
+    """:func:`planar_outcome` of an event code and the sign of d theta2/dt at the end."""
+    if event in _TRANSMISSION_OUTCOME:
+        return _TRANSMISSION_OUTCOME[event]
+    if event == EVENT_BASE and finger is not None and finger.distal_surface.start > 0:
         return Outcome.DISTAL_CONTACT_LOST
-    return event_outcome(march.event, march.theta2_direction)
+    return event_outcome(event, theta2_direction)
 
 
 def predict_planar(finger: PlanarFinger, theta1: float, k2: float, theta2: float,
@@ -69,14 +74,19 @@ def predict_planar(finger: PlanarFinger, theta1: float, k2: float, theta2: float
     Raises:
         ValueError: if a value is not finite or k2 is outside (0, l2].
     """
-    values = _checked_state(finger, theta1, k2, theta2)
-    return _prediction(finger, planar_march_fast(finger, *values, torque=torque, radius=radius))
+    th1, k, th2 = _checked_state(finger, theta1, k2, theta2)
+    ta = finger.actuator.torque if torque is None else float(torque)
+    kernel = prepared(finger)
+    fields = kernel.march(th1, k, th2, ta, float(radius))
+    event = _resolved_event(finger, kernel, ta, fields)
+    return Prediction(_outcome(event, fields[6], finger), *fields[2:])
 
 
 def _checked_state(finger: PlanarFinger, theta1: float, k2: float,
                    theta2: float) -> tuple[float, float, float]:
     values = (float(theta1), float(k2), float(theta2))
-    if not all(math.isfinite(v) for v in values):
+    if not (math.isfinite(values[0]) and math.isfinite(values[1])
+            and math.isfinite(values[2])):
         raise ValueError(f'grasp state must be finite (got theta1, k2, theta2 = {values})')
     if not 0.0 < values[1] <= finger.l2 * (1 + 1e-9):
         raise ValueError(f'k2 = {values[1]:.6g} lies outside the distal phalanx '
@@ -107,12 +117,17 @@ def _resolved(finger: PlanarFinger, kernel: PreparedPlanar, ta: float,
               fields: tuple[int, float, float, float, float, int, int]) -> PlanarMarch:
     """Return the kernel's march (``fields``) with its end on the input limit resolved."""
     m = PlanarMarch(*fields)
-    if m.event != EVENT_INPUT_LIMIT:
-        return m
-    state = (m.final_theta1, m.final_k2, m.final_theta2)
-    event = input_limit_end(finger, ta, *state,
-                            transmission=kernel.transmission_at(state[0], state[2]))
+    event = _resolved_event(finger, kernel, ta, fields)
     return m if event == m.event else dataclasses.replace(m, event=event)
+
+
+def _resolved_event(finger: PlanarFinger, kernel: PreparedPlanar, ta: float,
+                    fields: tuple[int, float, float, float, float, int, int]) -> int:
+    """Return the event of the kernel's march, an end on the input limit resolved."""
+    if fields[0] != EVENT_INPUT_LIMIT:
+        return fields[0]
+    return input_limit_end(finger, ta, *fields[1:4],
+                           transmission=kernel.transmission_at(fields[1], fields[3]))
 
 
 #: Largest change (rad) of a state's phi = theta1 + beta that :class:`PlanarLivePredictor`

@@ -29,8 +29,8 @@ from typing import Literal, TYPE_CHECKING
 if TYPE_CHECKING:
     from grasp_state_monitor.core.planar_kernel import Path, PreparedPlanar
 
-__all__ = ['SCAN_SAMPLES', 'Hit', 'PointMargins', 'RowMargin', 'Sampler', 'point_margins',
-           'sampler', 'scan']
+__all__ = ['SCAN_SAMPLES', 'CrankPoint', 'Hit', 'PointMargins', 'RowMargin', 'Sampler',
+           'crank_point', 'point_margins', 'sampler', 'scan']
 
 #: Samples (the first is the state) that :func:`scan` evaluates before it leaves the rest to
 #: the array evaluation.
@@ -93,13 +93,13 @@ def sampler(p: PreparedPlanar) -> Sampler:
     ``PreparedPlanar.margins`` in floats and ``reached`` whether one of them is not > 0:
     the contact of the object's family on the distal surface, ``w = dc e^{i beta} - l1``,
     ``k2 = sqrt(|w|^2 - rad^2)``, ``e^{i phi2} = w (k2 - i rad) / |w|^2`` (``w / k2`` for a
-    point); the crank's closed-form loop closure (:func:`_crank`); the equilibrium of the
+    point); the crank's closed-form loop closure (:func:`_crank_parts`); the equilibrium of the
     distal joint (paper eq. 6: ``g = k2 (tau1 - tau2) - l1 cos(phi2) tau2``) and the
     friction band (paper eq. 11). None where a step divides by zero. The finger's constants
     are bound once, as locals of the closure.
     """
     l1, start, ang2, wrap = p.l1, p.start, p.ang2, p.wrap
-    crank = _crank(p)
+    crank = _crank_parts(p)
     k1s, r1s, k2s, r2s, mu, off2 = p.k1s, p.r1s, p.k2s, p.r2s, p.mu, p.off2
     t2half, t2mid, input_half, input_mid = p.t2half, p.t2mid, p.input_half, p.input_mid
     stop_half, stop_mid = p.stop_half, p.stop_mid
@@ -149,8 +149,8 @@ def sampler(p: PreparedPlanar) -> Sampler:
     return sample
 
 
-def _crank(p: PreparedPlanar) -> Callable[[float, float, float],
-                                          tuple[float, float, float, float] | None]:
+def _crank_parts(p: PreparedPlanar) -> Callable[[float, float, float],
+                                                tuple[float, float, float, float] | None]:
     """Return ``(theta_a, ga1, ga2, gamma)`` of the crank at one state, as ``_crank_complex``.
 
     ``crank(theta1, cos phi2, sin phi2)``. With ``w = C - A``: ``P1 - A = w (x - i ny)``,
@@ -185,6 +185,42 @@ def _crank(p: PreparedPlanar) -> Callable[[float, float, float],
     return crank
 
 
+#: ``crank(theta1, phi2)``: ``(theta_a, ga1, ga2, gamma)`` of a crank at one state (rad).
+CrankPoint = Callable[[float, float], tuple[float, float, float, float]]
+
+
+def crank_point(p: PreparedPlanar) -> CrankPoint:
+    """Return ``(theta_a, ga1, ga2, gamma)`` of the crank, in closed form; NaN off assembly.
+
+    ``crank(theta1, phi2)`` with ``phi2 = theta2 + angle2``. With ``w = C - A``, ``P1 - A =
+    X w + Y z x w`` where ``X = (a^2 - b^2 + |w|^2) / (2 |w|^2)`` and ``Y = branch sqrt(a^2 /
+    |w|^2 - X^2)``; then ``(P1 - A) x (C - P1) = -Y |w|^2`` and ``(P1 - A) . (C - P1) = X
+    |w|^2 - a^2``, the gradients ``ga_i = (C - Q_i) x (C - P1) / ((P1 - A) x (C - P1))``.
+    """
+    c, psi_c, l1, ax, ay, ab, a2, branch = (p.c, p.psi_c, p.l1, p.ax, p.ay, p.ab, p.a2,
+                                            p.branch)
+    cos, sin, atan2, sqrt, nan = math.cos, math.sin, math.atan2, math.sqrt, math.nan
+
+    def crank(th1: float, phi2: float) -> tuple[float, float, float, float]:
+        u = th1 + phi2 - psi_c
+        cdx, cdy = c * cos(u), c * sin(u)                          # C - D
+        cx, cy = l1 * cos(th1) + cdx, l1 * sin(th1) + cdy          # C - O
+        wx, wy = cx - ax, cy - ay                                  # C - A
+        s2 = wx * wx + wy * wy
+        x = (ab + s2) / (2.0 * s2)
+        ysq = a2 / s2 - x * x
+        if not ysq > 0.0:
+            return nan, nan, nan, nan
+        y = branch * sqrt(ysq)
+        rx, ry = x * wx - y * wy, x * wy + y * wx                  # P1 - A
+        vx, vy = wx - rx, wy - ry                                  # C - P1
+        den = -y * s2
+        return (atan2(ry, rx), (cx * vy - cy * vx) / den, (cdx * vy - cdy * vx) / den,
+                atan2(den, x * s2 - a2))
+
+    return crank
+
+
 #: ``margin(beta, path, sb, row)``: the margin of ``EVENTS[row]`` at one beta, NaN as 0.
 RowMargin = Callable[[float, 'Path', float, int], float]
 #: ``margins(beta, path, sb)``: the margins of the 8 events at one beta, NaN as 0.
@@ -195,13 +231,13 @@ def point_margins(p: PreparedPlanar) -> tuple[PointMargins, RowMargin]:
     """Return ``PreparedPlanar.margins_at`` and ``margin_at`` of a crank finger.
 
     The operations of :meth:`~grasp_state_monitor.core.planar_kernel.PreparedPlanar.state`
-    and ``margins_at`` (math functions, ``_crank`` in closed form), so the same values, with
+    and ``margins_at`` (math functions, :func:`crank_point`), so the same values, with
     the finger's constants bound once; ``margin`` evaluates its row only: the theta limits
     (row 0) and the pad (1) from the state, the transmission stop (5) and input limit (6)
     from the loop closure, the joint torques (2, 3), the friction band (4, paper eq. 11)
     and the equilibrium (7, paper eq. 6) from the balance.
     """
-    state, crank, cos, sin = p.state, p._crank, math.cos, math.sin
+    state, crank, cos, sin = p.state, p.crank_at, math.cos, math.sin
     t1min, t1max, t2half, t2mid, start = p.t1min, p.t1max, p.t2half, p.t2mid, p.start
     k1s, r1s, k2s, r2s, mu, off2, l1 = p.k1s, p.r1s, p.k2s, p.r2s, p.mu, p.off2, p.l1
     stop_half, stop_mid, input_half, input_mid = (p.stop_half, p.stop_mid, p.input_half,
@@ -218,7 +254,7 @@ def point_margins(p: PreparedPlanar) -> tuple[PointMargins, RowMargin]:
 
     def margins(beta: float, path: Path, sb: float) -> list[float]:
         th1, k2, th2, phi2 = state(beta, path)
-        theta_a, ga1, ga2, gamma = crank(th1, phi2, math)
+        theta_a, ga1, ga2, gamma = crank(th1, phi2)
         tau2, d, g, friction = balance(path[3], th1, k2, th2, phi2, ga1, ga2)
         out = [min(th1 - t1min, t1max - th1, t2half - abs(th2 - t2mid)), k2 - start, tau2, d,
                friction, stop_half - abs(gamma - stop_mid),
@@ -231,7 +267,7 @@ def point_margins(p: PreparedPlanar) -> tuple[PointMargins, RowMargin]:
             return min(th1 - t1min, t1max - th1, t2half - abs(th2 - t2mid))
         if row == 1:
             return k2 - start
-        theta_a, ga1, ga2, gamma = crank(th1, phi2, math)
+        theta_a, ga1, ga2, gamma = crank(th1, phi2)
         if row == 5:
             value = stop_half - abs(gamma - stop_mid)
         elif row == 6:
