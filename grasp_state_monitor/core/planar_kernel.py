@@ -112,10 +112,12 @@ class PreparedPlanar:
             self.stop_mid, self.stop_half = _mid_half(tr.stop_min, tr.stop_max)
             self.crank_at = crank_point(self)
             self.sample = sampler(self)
-            self.point_margins, self.row_margin = point_margins(self)
         else:
-            self.point_margins, self.row_margin = self.margins_at, self.margin_at
             self._prepare_table(tr)
+        #: ``margins_at(beta, path, sb)``, ``margin_at(beta, path, sb, row)``: the margins of
+        #: :data:`EVENTS` at one position beta (rad), NaN as 0 (:func:`~grasp_state_monitor.
+        #: core.planar_scan.point_margins`).
+        self.margins_at, self.margin_at = point_margins(self)
 
     def _prepare_table(self, tr: GradientTableTransmission) -> None:
         x, y = np.asarray(tr.theta1_samples), np.asarray(tr.theta2_samples)
@@ -248,38 +250,6 @@ class PreparedPlanar:
         t = self._table(np.array([theta1]), np.array([theta2]))
         return float(t[0][0]), float(t[1][0]), float(t[2][0])
 
-    def margin_at(self, beta: float, path: Path, sb: float, row: int) -> float:
-        """Margin of ``EVENTS[row]`` at one position beta (rad); NaN counts as 0."""
-        if row == 0:
-            th1, _, th2, _ = self.state(beta, path)
-            return min(th1 - self.t1min, self.t1max - th1, self.t2half - abs(th2 - self.t2mid))
-        if row == 1:
-            return self.state(beta, path)[1] - self.start
-        return self.margins_at(beta, path, sb)[row]
-
-    def margins_at(self, beta: float, path: Path, sb: float) -> list[float]:
-        """Margins of :data:`EVENTS` at one position beta (rad); NaN counts as 0."""
-        th1, k2, th2, phi2 = self.state(beta, path)
-        ta = path[3]
-        if self.crank:
-            theta_a, ga1, ga2, gamma = self.crank_at(th1, phi2)
-            stop = self.stop_half - abs(gamma - self.stop_mid)
-        else:
-            t = self._table(np.array([th1]), np.array([th2]))
-            theta_a, ga1, ga2 = (float(v[0]) for v in t)
-            stop = math.inf
-        tau1 = ta * ga1 + self.k1s * (self.r1s - th1)
-        tau2 = ta * ga2 + self.k2s * (self.r2s - th2)
-        d = tau1 - tau2
-        g = k2 * d - self.l1 * math.cos(phi2) * tau2
-        friction = (abs(g) - self.mu * abs(self.off2 * d + self.l1 * math.sin(phi2) * tau2)
-                    if self.mu > 0.0 else 1.0)
-        out = [min(th1 - self.t1min, self.t1max - th1, self.t2half - abs(th2 - self.t2mid)),
-               k2 - self.start, tau2, d, friction, stop,
-               self.input_half - abs(theta_a - self.input_mid),
-               -sb * g]
-        return [0.0 if m != m else m for m in out]
-
     # -- the march -------------------------------------------------------------------------
 
     def crossing(self, path: Path, sb: float, row: int, lo: float, hi: float, mlo: float,
@@ -295,7 +265,7 @@ class PreparedPlanar:
             mhi = 0.0
         side = 0
         x = hi
-        margin_at = self.row_margin
+        margin_at = self.margin_at
         for _ in range(_ILLINOIS):
             if mlo == mhi:
                 break
@@ -345,7 +315,7 @@ class PreparedPlanar:
         cy = k2 * math.sin(phi2) + rad * math.cos(phi2)
         dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
         path = (dc, rad, theta1 + beta0, ta)
-        m0 = self.point_margins(beta0, path, 1.0)
+        m0 = self.margins_at(beta0, path, 1.0)
         g0 = -m0[7]
         sb = -1.0 if g0 > 0.0 else 1.0
         start = _start_event(m0)

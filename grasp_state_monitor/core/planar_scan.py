@@ -26,6 +26,8 @@ from collections.abc import Callable
 import math
 from typing import Literal, TYPE_CHECKING
 
+import numpy as np
+
 if TYPE_CHECKING:
     from grasp_state_monitor.core.planar_kernel import Path, PreparedPlanar
 
@@ -34,7 +36,7 @@ __all__ = ['SCAN_SAMPLES', 'CrankPoint', 'Hit', 'PointMargins', 'RowMargin', 'Sa
 
 #: Samples (the first is the state) that :func:`scan` evaluates before it leaves the rest to
 #: the array evaluation.
-SCAN_SAMPLES = 24
+SCAN_SAMPLES = 64
 #: ``(k, betas, margins)``: the first interval (samples k - 1, k) where a margin is reached,
 #: with the positions (rad) and margins of samples ``max(k - 2, 0)..k``.
 Hit = tuple[int, list[float], list[list[float]]]
@@ -228,20 +230,21 @@ PointMargins = Callable[[float, 'Path', float], list[float]]
 
 
 def point_margins(p: PreparedPlanar) -> tuple[PointMargins, RowMargin]:
-    """Return ``PreparedPlanar.margins_at`` and ``margin_at`` of a crank finger.
+    """Return ``(margins_at, margin_at)``: the margins of the 8 events at one beta of a path.
 
-    The operations of :meth:`~grasp_state_monitor.core.planar_kernel.PreparedPlanar.state`
-    and ``margins_at`` (math functions, :func:`crank_point`), so the same values, with
-    the finger's constants bound once; ``margin`` evaluates its row only: the theta limits
-    (row 0) and the pad (1) from the state, the transmission stop (5) and input limit (6)
-    from the loop closure, the joint torques (2, 3), the friction band (4, paper eq. 11)
-    and the equilibrium (7, paper eq. 6) from the balance.
+    ``margins_at(beta, path, sb)`` is the list of :data:`~grasp_state_monitor.core.
+    planar_kernel.EVENTS`' margins, ``margin_at(beta, path, sb, row)`` the one of a row,
+    evaluated alone; NaN counts as 0 (the theta limits and the pad excepted, which are
+    finite). Math functions on :meth:`~grasp_state_monitor.core.planar_kernel.PreparedPlanar.
+    state` and the transmission at the point (:func:`_point_chain`), with the finger's
+    constants bound once: the theta limits (row 0) and the pad (1) from the state, the
+    transmission stop (5) and input limit (6) from the transmission, the joint torques (2, 3),
+    the friction band (4, paper eq. 11) and the equilibrium (7, paper eq. 6) from the balance.
     """
-    state, crank, cos, sin = p.state, p.crank_at, math.cos, math.sin
+    state, chain, cos, sin = p.state, _point_chain(p), math.cos, math.sin
     t1min, t1max, t2half, t2mid, start = p.t1min, p.t1max, p.t2half, p.t2mid, p.start
     k1s, r1s, k2s, r2s, mu, off2, l1 = p.k1s, p.r1s, p.k2s, p.r2s, p.mu, p.off2, p.l1
-    stop_half, stop_mid, input_half, input_mid = (p.stop_half, p.stop_mid, p.input_half,
-                                                  p.input_mid)
+    input_half, input_mid = p.input_half, p.input_mid
 
     def balance(ta: float, th1: float, k2: float, th2: float, phi2: float, ga1: float,
                 ga2: float) -> tuple[float, float, float, float]:
@@ -252,24 +255,23 @@ def point_margins(p: PreparedPlanar) -> tuple[PointMargins, RowMargin]:
         return tau2, d, g, (abs(g) - mu * abs(off2 * d + l1 * sin(phi2) * tau2)
                             if mu > 0.0 else 1.0)
 
-    def margins(beta: float, path: Path, sb: float) -> list[float]:
+    def margins_at(beta: float, path: Path, sb: float) -> list[float]:
         th1, k2, th2, phi2 = state(beta, path)
-        theta_a, ga1, ga2, gamma = crank(th1, phi2)
+        theta_a, ga1, ga2, stop = chain(th1, th2, phi2)
         tau2, d, g, friction = balance(path[3], th1, k2, th2, phi2, ga1, ga2)
         out = [min(th1 - t1min, t1max - th1, t2half - abs(th2 - t2mid)), k2 - start, tau2, d,
-               friction, stop_half - abs(gamma - stop_mid),
-               input_half - abs(theta_a - input_mid), -sb * g]
+               friction, stop, input_half - abs(theta_a - input_mid), -sb * g]
         return [0.0 if m != m else m for m in out]
 
-    def margin(beta: float, path: Path, sb: float, row: int) -> float:
+    def margin_at(beta: float, path: Path, sb: float, row: int) -> float:
         th1, k2, th2, phi2 = state(beta, path)
         if row == 0:
             return min(th1 - t1min, t1max - th1, t2half - abs(th2 - t2mid))
         if row == 1:
             return k2 - start
-        theta_a, ga1, ga2, gamma = crank(th1, phi2)
+        theta_a, ga1, ga2, stop = chain(th1, th2, phi2)
         if row == 5:
-            value = stop_half - abs(gamma - stop_mid)
+            value = stop
         elif row == 6:
             value = input_half - abs(theta_a - input_mid)
         else:
@@ -277,4 +279,29 @@ def point_margins(p: PreparedPlanar) -> tuple[PointMargins, RowMargin]:
             value = (tau2, d, friction)[row - 2] if row < 7 else -sb * g
         return 0.0 if value != value else value
 
-    return margins, margin
+    return margins_at, margin_at
+
+
+def _point_chain(p: PreparedPlanar) -> Callable[[float, float, float],
+                                                tuple[float, float, float, float]]:
+    """Return ``chain(theta1, theta2, phi2)``: ``(theta_a, ga1, ga2, stop margin)`` at a state.
+
+    A crank's closed form (:func:`crank_point`, the stop's margin ``half - |gamma - mid|``),
+    or the gradient table's bilinear interpolation (no stop: ``inf``).
+    """
+    if not p.crank:
+        table = p._table
+
+        def interpolated(th1: float, th2: float, phi2: float
+                         ) -> tuple[float, float, float, float]:
+            t = table(np.array([th1]), np.array([th2]))
+            return float(t[0][0]), float(t[1][0]), float(t[2][0]), math.inf
+
+        return interpolated
+    crank, stop_half, stop_mid = p.crank_at, p.stop_half, p.stop_mid
+
+    def closed(th1: float, th2: float, phi2: float) -> tuple[float, float, float, float]:
+        theta_a, ga1, ga2, gamma = crank(th1, phi2)
+        return theta_a, ga1, ga2, stop_half - abs(gamma - stop_mid)
+
+    return closed
