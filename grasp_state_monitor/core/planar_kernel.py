@@ -1,19 +1,22 @@
 """Fast exact march of a planar finger's distal-only state: the hot path of ``predict_planar``.
 
 :func:`fast_march` returns what the reference :func:`~grasp_state_monitor.core.planar_sliding.
-planar_march` returns, in about 1/100 of its time. It follows the same slide (the contact
-trajectory of the fixed object, theta1 and theta2 moving together, see
-:mod:`~grasp_state_monitor.core.planar_sliding`) and the same events with the same margins,
-and differs only in how they are located:
+planar_march` returns, in about 1/300 of its time (the 2F-85, frictionless). It follows the
+same slide (the contact trajectory of the fixed object, theta1 and theta2 moving together,
+see :mod:`~grasp_state_monitor.core.planar_sliding`) and the same events with the same
+margins, and differs only in how they are located:
 
 * the finger's constants are prepared once (:func:`prepared`, kept on the finger object);
-* the loop closure of a crank is solved in closed form on complex numbers, for all samples
-  at once (``P1 - A = (C - A) (x0 + i y0) / |C - A|``, the gradient ``ga_i = (C - Q_i) x v /
-  ((P1 - A) x v)`` with ``v = C - P1``, the coupler angle ``arg(conj(P1 - A) v)``); a
-  gradient table is interpolated bilinearly from arrays;
-* the trajectory is sampled at :data:`SAMPLES` points (the reference: 512) and the events
-  crossed in the first interval that stops are located by the Illinois variant of regula
-  falsi on scalar evaluations (the reference: 48 bisections on arrays), to
+* the loop closure of a crank is solved in closed form on complex numbers (``P1 - A = (C -
+  A) (x0 + i y0) / |C - A|``, the gradient ``ga_i = (C - Q_i) x v / ((P1 - A) x v)`` with
+  ``v = C - P1``, the coupler angle ``arg(conj(P1 - A) v)``); a gradient table is
+  interpolated bilinearly from arrays;
+* the trajectory is sampled at :data:`SAMPLES` points (the reference: 512), a crank's one
+  by one in floats up to the first that stops (:mod:`~grasp_state_monitor.core.
+  planar_scan`; the 2F-85's slides stop after 10 samples on average), a table's as arrays
+  (:meth:`PreparedPlanar.margins`, also :func:`classify_many`'s evaluation of many states);
+* the events crossed in the first interval that stops are located by the Illinois variant
+  of regula falsi on scalar evaluations (the reference: 48 bisections on arrays), to
   :data:`BETA_TOLERANCE`.
 
 Where an event's margin dips below zero and back between two of the :data:`SAMPLES` samples

@@ -8,7 +8,7 @@ of the transmission: ``STABLE_TRANSMISSION_STOP`` and ``STABLE_INPUT_LIMIT``. A 
 reaches the input's travel limit rests there (``STABLE_INPUT_LIMIT``) or, where the locked
 finger's springs pull it off the object, ends ``DISTAL_CONTACT_LOST`` (derivation in
 :mod:`~grasp_state_monitor.core.planar_sliding`). The march is the fast one of
-:mod:`~grasp_state_monitor.core.planar_kernel` (about 1/100 of the reference's time, the
+:mod:`~grasp_state_monitor.core.planar_kernel` (about 1/300 of the reference's time, the
 same answers; test/core/test_planar_kernel.py).
 
 Units: m, rad, N m.
