@@ -38,7 +38,14 @@ from grasp_state_monitor.core.planar import (
     LIMIT_TOLERANCE,
     PlanarFinger,
 )
-from grasp_state_monitor.core.planar_scan import crank_point, Hit, point_margins, sampler, scan
+from grasp_state_monitor.core.planar_scan import (
+    crank_point,
+    Hit,
+    Path,
+    point_margins,
+    sampler,
+    scan,
+)
 from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP
 from grasp_state_monitor.core.sliding import (
     EVENT_BASE,
@@ -56,8 +63,6 @@ __all__ = ['BETA_TOLERANCE', 'CHUNK', 'SAMPLES', 'PreparedPlanar', 'classify_man
            'prepared']
 
 FloatArray = NDArray[np.float64]
-#: A trajectory at one torque: (dc (m), family radius (m), phi (rad), Ta (N m)).
-Path = tuple[float, float, float, float]
 
 #: Samples of the trajectory from the state to the fingertip.
 SAMPLES = 64

@@ -24,15 +24,67 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import math
-from typing import Literal, TYPE_CHECKING
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from grasp_state_monitor.core.planar_kernel import Path, PreparedPlanar
+__all__ = ['SCAN_SAMPLES', 'CrankPoint', 'Hit', 'Path', 'PointMargins', 'Prepared', 'RowMargin',
+           'Sampler', 'crank_point', 'point_margins', 'sampler', 'scan']
 
-__all__ = ['SCAN_SAMPLES', 'CrankPoint', 'Hit', 'PointMargins', 'RowMargin', 'Sampler',
-           'crank_point', 'point_margins', 'sampler', 'scan']
+#: A trajectory at one torque: (dc (m), family radius (m), phi (rad), Ta (N m)).
+Path = tuple[float, float, float, float]
+
+#: ``crank(theta1, phi2)``: ``(theta_a, ga1, ga2, gamma)`` of a crank at one state (rad).
+CrankPoint = Callable[[float, float], tuple[float, float, float, float]]
+#: ``sample(beta, path, sb)``: ``(reached, margins)`` at one beta (see :func:`sampler`), or
+#: None where a step divides by zero.
+Sampler = Callable[[float, Path, float], tuple[bool, list[float]] | None]
+
+
+class Prepared(Protocol):
+    """The constants of a finger these functions read: a ``PreparedPlanar`` (m, rad, N m).
+
+    The crank's (from ``c_rot`` on) exist only for a crank transmission.
+    """
+
+    l1: float
+    start: float
+    ang2: float
+    wrap: bool
+    crank: bool
+    k1s: float
+    r1s: float
+    k2s: float
+    r2s: float
+    mu: float
+    off2: float
+    t1min: float
+    t1max: float
+    t2half: float
+    t2mid: float
+    input_half: float
+    input_mid: float
+    c_rot: complex
+    c: float
+    psi_c: float
+    ax: float
+    ay: float
+    a2: float
+    ab: float
+    half_ab: float
+    branch: float
+    neg_branch: float
+    stop_half: float
+    stop_mid: float
+    crank_at: CrankPoint
+    sample: Sampler
+
+    def state(self, beta: float, path: Path) -> tuple[float, float, float, float]:
+        """``(theta1, k2, theta2, phi2)`` at one position beta (rad) of the path."""
+
+    def _table(self, th1: Any, th2: Any) -> list[Any]:
+        """``[theta_a, ga1, ga2]`` of the gradient table, bilinearly."""
+
 
 #: Samples (the first is the state) that :func:`scan` evaluates before it leaves the rest to
 #: the array evaluation.
@@ -40,12 +92,9 @@ SCAN_SAMPLES = 64
 #: ``(k, betas, margins)``: the first interval (samples k - 1, k) where a margin is reached,
 #: with the positions (rad) and margins of samples ``max(k - 2, 0)..k``.
 Hit = tuple[int, list[float], list[list[float]]]
-#: ``sample(beta, path, sb)``: ``(reached, margins)`` at one beta (see :func:`sampler`), or
-#: None where a step divides by zero.
-Sampler = Callable[[float, 'Path', float], 'tuple[bool, list[float]] | None']
 
 
-def scan(p: PreparedPlanar, path: Path, sb: float, beta0: float, span: float,
+def scan(p: Prepared, path: Path, sb: float, beta0: float, span: float,
          unit: list[float], srow: int) -> Hit | Literal[False] | None:
     """Find the first interval of the samples ``beta0 + span unit[i]`` where a margin is reached.
 
@@ -88,7 +137,7 @@ def _with_state(sample: Sampler, k: int, betas: list[float], window: list[list[f
     return k, betas, window  # type: ignore[return-value]
 
 
-def sampler(p: PreparedPlanar) -> Sampler:
+def sampler(p: Prepared) -> Sampler:
     """Return the margins of the 8 events at one beta (rad) of a crank finger's path.
 
     ``sample(beta, path, sb)`` is ``(reached, margins)``, ``margins`` one element of
@@ -151,7 +200,7 @@ def sampler(p: PreparedPlanar) -> Sampler:
     return sample
 
 
-def _crank_parts(p: PreparedPlanar) -> Callable[[float, float, float],
+def _crank_parts(p: Prepared) -> Callable[[float, float, float],
                                                 tuple[float, float, float, float] | None]:
     """Return ``(theta_a, ga1, ga2, gamma)`` of the crank at one state, as ``_crank_complex``.
 
@@ -187,11 +236,7 @@ def _crank_parts(p: PreparedPlanar) -> Callable[[float, float, float],
     return crank
 
 
-#: ``crank(theta1, phi2)``: ``(theta_a, ga1, ga2, gamma)`` of a crank at one state (rad).
-CrankPoint = Callable[[float, float], tuple[float, float, float, float]]
-
-
-def crank_point(p: PreparedPlanar) -> CrankPoint:
+def crank_point(p: Prepared) -> CrankPoint:
     """Return ``(theta_a, ga1, ga2, gamma)`` of the crank, in closed form; NaN off assembly.
 
     ``crank(theta1, phi2)`` with ``phi2 = theta2 + angle2``. With ``w = C - A``, ``P1 - A =
@@ -229,7 +274,7 @@ RowMargin = Callable[[float, 'Path', float, int], float]
 PointMargins = Callable[[float, 'Path', float], list[float]]
 
 
-def point_margins(p: PreparedPlanar) -> tuple[PointMargins, RowMargin]:
+def point_margins(p: Prepared) -> tuple[PointMargins, RowMargin]:
     """Return ``(margins_at, margin_at)``: the margins of the 8 events at one beta of a path.
 
     ``margins_at(beta, path, sb)`` is the list of :data:`~grasp_state_monitor.core.
@@ -282,7 +327,7 @@ def point_margins(p: PreparedPlanar) -> tuple[PointMargins, RowMargin]:
     return margins_at, margin_at
 
 
-def _point_chain(p: PreparedPlanar) -> Callable[[float, float, float],
+def _point_chain(p: Prepared) -> Callable[[float, float, float],
                                                 tuple[float, float, float, float]]:
     """Return ``chain(theta1, theta2, phi2)``: ``(theta_a, ga1, ga2, stop margin)`` at a state.
 
