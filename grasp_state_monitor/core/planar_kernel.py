@@ -430,9 +430,9 @@ class PreparedPlanar:
 
 def _start_event(m0: list[float]) -> int:
     """Return the first event of :data:`EVENTS` (equilibrium aside) a state starts on, or 0."""
-    for e, m, slack in _START_TESTS:
-        if m0[m] <= slack:
-            return e
+    for event, row, slack in _START_TESTS:
+        if m0[row] <= slack:
+            return event
     return 0
 
 

@@ -106,18 +106,16 @@ def scan(p: Prepared, path: Path, sb: float, beta0: float, span: float,
     :data:`SCAN_SAMPLES`).
     """
     sample = p.sample
-    before: list[float] | None = None     # the margins of the sample before the last
-    last: list[float] | None = None       # None for the state's own: evaluated if needed
+    # The margins of the last three samples; the state's (None) is evaluated if needed.
+    window: list[list[float] | None] = [None]
     for k in range(1, min(len(unit), SCAN_SAMPLES)):
         out = sample(beta0 + span * unit[k], path, sb)
         if out is None:
             return None
+        window = [*window[-2:], out[1]]
         if out[0]:
-            window = [before, last, out[1]] if k > 2 else [None, *([last] if k == 2 else []),
-                                                           out[1]]
             betas = [beta0 + span * u for u in unit[max(k - 2, 0):k + 1]]
             return _with_state(sample, k, betas, window, path, sb, srow)
-        before, last = last, out[1]
     return False if len(unit) <= SCAN_SAMPLES else None
 
 
@@ -138,9 +136,9 @@ def _with_state(sample: Sampler, k: int, betas: list[float], window: list[list[f
 
 
 def sampler(p: Prepared) -> Sampler:
-    """Return the margins of the 8 events at one beta (rad) of a crank finger's path.
+    """Return ``sample(beta, path, sb)``: the margins of the 8 events at one beta (rad).
 
-    ``sample(beta, path, sb)`` is ``(reached, margins)``, ``margins`` one element of
+    For a crank finger; ``sample`` returns ``(reached, margins)``, ``margins`` one element of
     ``PreparedPlanar.margins`` in floats and ``reached`` whether one of them is not > 0:
     the contact of the object's family on the distal surface, ``w = dc e^{i beta} - l1``,
     ``k2 = sqrt(|w|^2 - rad^2)``, ``e^{i phi2} = w (k2 - i rad) / |w|^2`` (``w / k2`` for a
@@ -166,7 +164,7 @@ def sampler(p: Prepared) -> Sampler:
             zr, zi, den = wr, wi, k2
         else:
             q = w2 - rad * rad
-            k2 = sqrt(q) if q > 0.0 else (0.0 if q <= 0.0 else q)
+            k2 = sqrt(q) if q > 0.0 else (q if q != q else 0.0)    # sqrt(max(q, 0))
             base = k2 - start if start else q
             zr, zi, den = wr * k2 + wi * rad, wi * k2 - wr * rad, w2
         if den == 0.0:
