@@ -39,6 +39,8 @@ CrankPoint = Callable[[float, float], tuple[float, float, float, float]]
 #: ``sample(beta, path, sb)``: ``(reached, margins)`` at one beta (see :func:`sampler`), or
 #: None where a step divides by zero.
 Sampler = Callable[[float, Path, float], tuple[bool, list[float]] | None]
+#: ``(theta_a, ga1, ga2, gamma or the stop's margin)`` of the transmission at one state.
+_Chain = tuple[float, float, float, float]
 
 
 class Prepared(Protocol):
@@ -198,8 +200,7 @@ def sampler(p: Prepared) -> Sampler:
     return sample
 
 
-def _crank_parts(p: Prepared) -> Callable[[float, float, float],
-                                                tuple[float, float, float, float] | None]:
+def _crank_parts(p: Prepared) -> Callable[[float, float, float], _Chain | None]:
     """Return ``(theta_a, ga1, ga2, gamma)`` of the crank at one state, as ``_crank_complex``.
 
     ``crank(theta1, cos phi2, sin phi2)``. With ``w = C - A``: ``P1 - A = w (x - i ny)``,
@@ -325,8 +326,7 @@ def point_margins(p: Prepared) -> tuple[PointMargins, RowMargin]:
     return margins_at, margin_at
 
 
-def _point_chain(p: Prepared) -> Callable[[float, float, float],
-                                                tuple[float, float, float, float]]:
+def _point_chain(p: Prepared) -> Callable[[float, float, float], _Chain]:
     """Return ``chain(theta1, theta2, phi2)``: ``(theta_a, ga1, ga2, stop margin)`` at a state.
 
     A crank's closed form (:func:`crank_point`, the stop's margin ``half - |gamma - mid|``),
