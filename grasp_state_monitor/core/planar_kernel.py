@@ -13,7 +13,7 @@ margins, and differs only in how they are located:
   interpolated bilinearly from arrays;
 * the trajectory is sampled at :data:`SAMPLES` points (the reference: 512), a crank's one
   by one in floats up to the first that stops (:mod:`~grasp_state_monitor.core.
-  planar_scan`; the 2F-85's slides stop after 10 samples on average), a table's as arrays
+  planar_scan`; half the 2F-85's slides stop within 11 samples), a table's as arrays
   (:meth:`PreparedPlanar.margins`, also :func:`classify_many`'s evaluation of many states);
 * the events crossed in the first interval that stops are located by the Illinois variant
   of regula falsi on scalar evaluations (the reference: 48 bisections on arrays), to
