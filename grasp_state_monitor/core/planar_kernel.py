@@ -1,19 +1,22 @@
 """Fast exact march of a planar finger's distal-only state: the hot path of ``predict_planar``.
 
 :func:`fast_march` returns what the reference :func:`~grasp_state_monitor.core.planar_sliding.
-planar_march` returns, in about 1/100 of its time. It follows the same slide (the contact
-trajectory of the fixed object, theta1 and theta2 moving together, see
-:mod:`~grasp_state_monitor.core.planar_sliding`) and the same events with the same margins,
-and differs only in how they are located:
+planar_march` returns, in about 1/300 of its time (the 2F-85, frictionless). It follows the
+same slide (the contact trajectory of the fixed object, theta1 and theta2 moving together,
+see :mod:`~grasp_state_monitor.core.planar_sliding`) and the same events with the same
+margins, and differs only in how they are located:
 
 * the finger's constants are prepared once (:func:`prepared`, kept on the finger object);
-* the loop closure of a crank is solved in closed form on complex numbers, for all samples
-  at once (``P1 - A = (C - A) (x0 + i y0) / |C - A|``, the gradient ``ga_i = (C - Q_i) x v /
-  ((P1 - A) x v)`` with ``v = C - P1``, the coupler angle ``arg(conj(P1 - A) v)``); a
-  gradient table is interpolated bilinearly from arrays;
-* the trajectory is sampled at :data:`SAMPLES` points (the reference: 512) and the events
-  crossed in the first interval that stops are located by the Illinois variant of regula
-  falsi on scalar evaluations (the reference: 48 bisections on arrays), to
+* the loop closure of a crank is solved in closed form on complex numbers (``P1 - A = (C -
+  A) (x0 + i y0) / |C - A|``, the gradient ``ga_i = (C - Q_i) x v / ((P1 - A) x v)`` with
+  ``v = C - P1``, the coupler angle ``arg(conj(P1 - A) v)``); a gradient table is
+  interpolated bilinearly from arrays;
+* the trajectory is sampled at :data:`SAMPLES` points (the reference: 512), a crank's one
+  by one in floats up to the first that stops (:mod:`~grasp_state_monitor.core.
+  planar_scan`; half the 2F-85's slides stop within 11 samples), a table's as arrays
+  (:meth:`PreparedPlanar.margins`, also :func:`classify_many`'s evaluation of many states);
+* the events crossed in the first interval that stops are located by the Illinois variant
+  of regula falsi on scalar evaluations (the reference: 48 bisections on arrays), to
   :data:`BETA_TOLERANCE`.
 
 Where an event's margin dips below zero and back between two of the :data:`SAMPLES` samples
@@ -27,13 +30,21 @@ Units: m, rad, N m.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Literal
 
 from grasp_state_monitor.core.planar import (
     CrankTransmission,
     GradientTableTransmission,
     LIMIT_TOLERANCE,
     PlanarFinger,
+)
+from grasp_state_monitor.core.planar_scan import (
+    crank_point,
+    Hit,
+    Path,
+    point_margins,
+    sampler,
+    scan,
 )
 from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP
 from grasp_state_monitor.core.sliding import (
@@ -52,8 +63,6 @@ __all__ = ['BETA_TOLERANCE', 'CHUNK', 'SAMPLES', 'PreparedPlanar', 'classify_man
            'prepared']
 
 FloatArray = NDArray[np.float64]
-#: A trajectory at one torque: (dc (m), family radius (m), phi (rad), Ta (N m)).
-Path = tuple[float, float, float, float]
 
 #: Samples of the trajectory from the state to the fingertip.
 SAMPLES = 64
@@ -71,6 +80,8 @@ EVENTS = (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE, EVENT_FRICTION,
 _ROW = {e: i for i, e in enumerate(EVENTS)}
 _START_SLACK = tuple(LIMIT_TOLERANCE if e in (EVENT_STOP, EVENT_INPUT_LIMIT) else 0.0
                      for e in EVENTS)
+#: (event, row, slack) of the start test, in the order of priority.
+_START_TESTS = tuple((e, row, _START_SLACK[row]) for row, e in enumerate(EVENTS[:-1]))
 
 
 class PreparedPlanar:
@@ -107,8 +118,14 @@ class PreparedPlanar:
             self.half_ab = 0.5 * self.ab
             self.neg_branch = -tr.branch
             self.stop_mid, self.stop_half = _mid_half(tr.stop_min, tr.stop_max)
+            self.crank_at = crank_point(self)
+            self.sample = sampler(self)
         else:
             self._prepare_table(tr)
+        #: ``margins_at(beta, path, sb)``, ``margin_at(beta, path, sb, row)``: the margins of
+        #: :data:`EVENTS` at one position beta (rad), NaN as 0 (:func:`~grasp_state_monitor.
+        #: core.planar_scan.point_margins`).
+        self.margins_at, self.margin_at = point_margins(self)
 
     def _prepare_table(self, tr: GradientTableTransmission) -> None:
         x, y = np.asarray(tr.theta1_samples), np.asarray(tr.theta2_samples)
@@ -185,9 +202,10 @@ class PreparedPlanar:
         return out
 
     def _crank_complex(self, th1: FloatArray, e2: Any) -> tuple[Any, Any, Any, Any]:
-        """:meth:`_crank` on arrays, with the planar points as complex numbers.
+        """Return the crank's closed form on arrays, the planar points as complex numbers.
 
-        ``e2 = e^{i phi2}``; the formulas are those of :meth:`_crank`.
+        ``e2 = e^{i phi2}``; the formulas are those of
+        :func:`~grasp_state_monitor.core.planar_scan.crank_point`.
         """
         e1 = np.empty(th1.shape, dtype=complex)
         np.cos(th1, out=e1.real)
@@ -206,38 +224,6 @@ class PreparedPlanar:
         ga2 = (cd.conjugate() * v).imag / den
         return (np.arctan2(r.imag, r.real), ga1, ga2,
                 np.arctan2(den, x * s2 - self.a2))
-
-    def _crank(self, th1: Any, phi2: Any, xp: Any) -> tuple[Any, Any, Any, Any]:
-        """``(theta_a, ga1, ga2, gamma)`` of the crank, in closed form; NaN off assembly.
-
-        ``xp`` is numpy (arrays) or math (one state); ``phi2 = theta2 + angle2``. With
-        ``w = C - A``, ``P1 - A = X w + Y z x w`` where ``X = (a^2 - b^2 + |w|^2) / (2
-        |w|^2)`` and ``Y = branch sqrt(a^2 / |w|^2 - X^2)``; then ``(P1 - A) x (C - P1) =
-        -Y |w|^2`` and ``(P1 - A) . (C - P1) = X |w|^2 - a^2``.
-        """
-        u = th1 + phi2 - self.psi_c
-        cdx, cdy = self.c * xp.cos(u), self.c * xp.sin(u)           # C - D
-        cx, cy = self.l1 * xp.cos(th1) + cdx, self.l1 * xp.sin(th1) + cdy  # C - O
-        wx, wy = cx - self.ax, cy - self.ay                          # C - A
-        s2 = wx * wx + wy * wy
-        x = (self.ab + s2) / (2.0 * s2)
-        ysq = self.a2 / s2 - x * x
-        if xp is math:
-            if not ysq > 0.0:
-                return math.nan, math.nan, math.nan, math.nan
-            y = self.branch * math.sqrt(ysq)
-        else:
-            with np.errstate(invalid='ignore'):
-                y = self.branch * np.sqrt(ysq)    # NaN where it does not assemble
-        rx, ry = x * wx - y * wy, x * wy + y * wx                    # P1 - A
-        vx, vy = wx - rx, wy - ry                                    # C - P1
-        den = -y * s2
-        ga1 = (cx * vy - cy * vx) / den
-        ga2 = (cdx * vy - cdy * vx) / den
-        dot = x * s2 - self.a2
-        if xp is math:
-            return math.atan2(ry, rx), ga1, ga2, math.atan2(den, dot)
-        return np.arctan2(ry, rx), ga1, ga2, np.arctan2(den, dot)
 
     def _table(self, th1: FloatArray, th2: FloatArray) -> list[FloatArray]:
         """``[theta_a, ga1, ga2]`` of the gradient table, bilinearly (as the transmission)."""
@@ -267,42 +253,10 @@ class PreparedPlanar:
     def transmission_at(self, theta1: float, theta2: float) -> tuple[float, float, float]:
         """``(theta_a, ga1, ga2)`` at one state (rad), in closed form or from the table."""
         if self.crank:
-            theta_a, ga1, ga2, _ = self._crank(theta1, theta2 + self.ang2, math)
+            theta_a, ga1, ga2, _ = self.crank_at(theta1, theta2 + self.ang2)
             return theta_a, ga1, ga2
         t = self._table(np.array([theta1]), np.array([theta2]))
         return float(t[0][0]), float(t[1][0]), float(t[2][0])
-
-    def margin_at(self, beta: float, path: Path, sb: float, row: int) -> float:
-        """Margin of ``EVENTS[row]`` at one position beta (rad); NaN counts as 0."""
-        if row == 0:
-            th1, _, th2, _ = self.state(beta, path)
-            return min(th1 - self.t1min, self.t1max - th1, self.t2half - abs(th2 - self.t2mid))
-        if row == 1:
-            return self.state(beta, path)[1] - self.start
-        return self.margins_at(beta, path, sb)[row]
-
-    def margins_at(self, beta: float, path: Path, sb: float) -> list[float]:
-        """Margins of :data:`EVENTS` at one position beta (rad); NaN counts as 0."""
-        th1, k2, th2, phi2 = self.state(beta, path)
-        ta = path[3]
-        if self.crank:
-            theta_a, ga1, ga2, gamma = self._crank(th1, phi2, math)
-            stop = self.stop_half - abs(gamma - self.stop_mid)
-        else:
-            t = self._table(np.array([th1]), np.array([th2]))
-            theta_a, ga1, ga2 = (float(v[0]) for v in t)
-            stop = math.inf
-        tau1 = ta * ga1 + self.k1s * (self.r1s - th1)
-        tau2 = ta * ga2 + self.k2s * (self.r2s - th2)
-        d = tau1 - tau2
-        g = k2 * d - self.l1 * math.cos(phi2) * tau2
-        friction = (abs(g) - self.mu * abs(self.off2 * d + self.l1 * math.sin(phi2) * tau2)
-                    if self.mu > 0.0 else 1.0)
-        out = [min(th1 - self.t1min, self.t1max - th1, self.t2half - abs(th2 - self.t2mid)),
-               k2 - self.start, tau2, d, friction, stop,
-               self.input_half - abs(theta_a - self.input_mid),
-               -sb * g]
-        return [0.0 if m != m else m for m in out]
 
     # -- the march -------------------------------------------------------------------------
 
@@ -319,6 +273,7 @@ class PreparedPlanar:
             mhi = 0.0
         side = 0
         x = hi
+        margin_at = self.margin_at
         for _ in range(_ILLINOIS):
             if mlo == mhi:
                 break
@@ -328,7 +283,7 @@ class PreparedPlanar:
             if not min(lo, hi) < new < max(lo, hi):
                 new = 0.5 * (lo + hi)
             step, x = abs(new - x), new
-            m = self.margin_at(x, path, sb, row)
+            m = margin_at(x, path, sb, row)
             if m > 0.0:
                 lo, mlo = x, m
                 if side == -1:
@@ -371,8 +326,7 @@ class PreparedPlanar:
         m0 = self.margins_at(beta0, path, 1.0)
         g0 = -m0[7]
         sb = -1.0 if g0 > 0.0 else 1.0
-        start = next((e for e, m, slack in zip(EVENTS[:-1], m0, _START_SLACK, strict=False)
-                      if m <= slack), 0)
+        start = _start_event(m0)
         if g0 == 0.0 or start not in (0, EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT):
             return (start or EVENT_EQUILIBRIUM, theta1, k2, theta2, 0.0, 0, 0)
         return path, beta0, sb, start, m0
@@ -380,21 +334,14 @@ class PreparedPlanar:
     def slide(self, theta1: float, k2: float, theta2: float,
               begin: tuple[Path, float, float, int, list[float]]
               ) -> tuple[int, float, float, float, float, int, int]:
-        """March a moving state from its :meth:`begin` to the end (see :func:`fast_march`)."""
+        """March a moving state from its :meth:`begin` to the end (see :func:`fast_march`).
+
+        The samples are walked one by one (:func:`~grasp_state_monitor.core.planar_scan.
+        scan`, a crank) or evaluated as arrays (:meth:`margins`); the events reached in the
+        first interval that stops are located by :meth:`crossing`.
+        """
         path, beta0, sb, start, m0 = begin
-        dc, l1 = path[0], self.l1
-        rad = path[1]
-        if dc <= 0.0:
-            end = 0.0
-        else:
-            cos_b = (dc * dc + l1 * l1 - self.l2 * self.l2 - rad * rad) / (2 * dc * l1)
-            end = sb * math.acos(min(max(cos_b, -1.0), 1.0))
-        # theta1 = phi - beta reaches its limit in the direction of motion at ``cut``: the
-        # slide ends there on EVENT_LIMIT unless an event comes first.
-        cut = path[2] - (self.t1min if sb > 0.0 else self.t1max)
-        last = EVENT_EXIT
-        if sb * (cut - beta0) > 0.0 and sb * (cut - end) < 0.0:
-            end, last = cut, EVENT_LIMIT
+        end, last = self._span_end(path, beta0, sb)
         span = end - beta0
         srow = _ROW.get(start, -1)
         if start:
@@ -402,28 +349,76 @@ class PreparedPlanar:
             first = self.margin_at(beta0 + span * _FIRST_STEP, path, sb, srow)
             if first <= m0[srow]:
                 return (start, theta1, k2, theta2, 0.0, 0, 0)
+        hit = scan(self, path, sb, beta0, span, _UNIT_LIST, srow) if self.crank else None
+        if hit is None:
+            hit = self._array_hit(path, sb, beta0, span, srow)
+        if hit is False:
+            return self._finish(path, last, end, sb, theta1)
+        event, beta = self._first_event(path, sb, *hit)
+        return self._finish(path, event, beta, sb, theta1)
+
+    def _span_end(self, path: Path, beta0: float, sb: float) -> tuple[float, int]:
+        """Return the beta (rad) where the slide leaves the span, and the event it ends on.
+
+        The fingertip (k2 = l2, law of cosines in the triangle of O1, the distal joint and
+        the object's centre: EVENT_EXIT), or where theta1 = phi - beta reaches its limit in
+        the direction of motion, if that comes first (EVENT_LIMIT).
+        """
+        dc, rad, phi, _ = path
+        l1 = self.l1
+        if dc <= 0.0:
+            end = 0.0
+        else:
+            cos_b = (dc * dc + l1 * l1 - self.l2 * self.l2 - rad * rad) / (2 * dc * l1)
+            end = sb * math.acos(min(max(cos_b, -1.0), 1.0))
+        cut = phi - (self.t1min if sb > 0.0 else self.t1max)
+        if sb * (cut - beta0) > 0.0 and sb * (cut - end) < 0.0:
+            return cut, EVENT_LIMIT
+        return end, EVENT_EXIT
+
+    def _array_hit(self, path: Path, sb: float, beta0: float, span: float, srow: int
+                   ) -> Hit | Literal[False]:
+        """:func:`~grasp_state_monitor.core.planar_scan.scan` on the arrays of :meth:`margins`.
+
+        Returns the first interval that stops as a :data:`~grasp_state_monitor.core.
+        planar_scan.Hit`, or False if the slide crosses no event on the span.
+        """
         betas = beta0 + span * _UNIT
         m = self.margins(betas, path, sb)
-        if start:
+        if srow >= 0:
             m[0, srow] = math.inf
         reached = ~(m[1:] > 0.0)
         first_hit = int(reached.argmax())
         if not reached.flat[first_hit]:
-            return self._finish(path, last, end, sb, theta1)
+            return False
         k = first_hit // len(EVENTS) + 1
-        lo, hi = float(betas[k - 1]), float(betas[k])
+        lo = max(k - 2, 0)
+        return k, betas[lo:k + 1].tolist(), m[lo:k + 1].tolist()
+
+    def _first_event(self, path: Path, sb: float, k: int, betas: list[float],
+                     margins: list[list[float]]) -> tuple[int, float]:
+        """Return the first event crossed in the interval of a :data:`Hit`, and its beta.
+
+        Each event reached at sample k is located in (beta_{k-1}, beta_k] by
+        :meth:`crossing`, started from the inverse quadratic through the last three samples
+        (k >= 2); the one met first in the direction of motion wins, the first in
+        :data:`EVENTS` on a tie.
+        """
+        lo, hi = betas[-2], betas[-1]
         best_event, best = 0, math.inf
-        for row in np.flatnonzero(reached[k - 1]).tolist():
-            mlo, mhi = float(m[k - 1, row]), float(m[k, row])
+        for row, mhi in enumerate(margins[-1]):
+            if mhi > 0.0:
+                continue
+            mlo = margins[-2][row]
             guess = None
             if row == 1:   # the samples hold k2^2 - radius^2 signed: k2 itself
                 mlo, mhi = self.margin_at(lo, path, sb, 1), self.margin_at(hi, path, sb, 1)
             elif k >= 2:
-                guess = _inverse_quadratic(betas, m[:, row], k)
+                guess = _inverse_quadratic(betas, [m[row] for m in margins])
             beta = self.crossing(path, sb, row, lo, hi, mlo, mhi, guess)
             if sb * beta < best:
                 best_event, best = EVENTS[row], sb * beta
-        return self._finish(path, best_event, sb * best, sb, theta1)
+        return best_event, sb * best
 
     def _finish(self, path: Path, event: int, beta: float, sb: float, theta1: float
                 ) -> tuple[int, float, float, float, float, int, int]:
@@ -433,14 +428,22 @@ class PreparedPlanar:
         return (event, th1, k2, th2, abs(th1 - theta1), int(-sb), direction)
 
 
-def _inverse_quadratic(betas: FloatArray, margin: FloatArray, k: int) -> float | None:
-    """Root estimate of the margin between samples k - 1 and k, from samples k - 2..k.
+def _start_event(m0: list[float]) -> int:
+    """Return the first event of :data:`EVENTS` (equilibrium aside) a state starts on, or 0."""
+    for event, row, slack in _START_TESTS:
+        if m0[row] <= slack:
+            return event
+    return 0
+
+
+def _inverse_quadratic(betas: list[float], margin: list[float]) -> float | None:
+    """Root estimate of the margin between the last two of three samples (beta, margin).
 
     Inverse quadratic interpolation (beta as a quadratic in the margin); None if the three
     margins are not distinct and finite or the estimate leaves the interval.
     """
-    x0, x1, x2 = float(betas[k - 2]), float(betas[k - 1]), float(betas[k])
-    f0, f1, f2 = float(margin[k - 2]), float(margin[k - 1]), float(margin[k])
+    x0, x1, x2 = betas
+    f0, f1, f2 = margin
     if not (math.isfinite(f0) and math.isfinite(f2)) or f0 in (f1, f2) or f1 == f2:
         return None
     x = (x0 * f1 * f2 / ((f0 - f1) * (f0 - f2)) + x1 * f0 * f2 / ((f1 - f0) * (f1 - f2))
@@ -485,6 +488,7 @@ def fast_march(finger: PlanarFinger, theta1: float, k2: float, theta2: float,
 
 
 _UNIT = np.linspace(0.0, 1.0, SAMPLES)
+_UNIT_LIST: list[float] = _UNIT.tolist()
 
 #: States classified together by :func:`classify_many` (bounds the memory: about 4 MB of
 #: margins per 1000 states).
