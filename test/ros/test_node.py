@@ -155,6 +155,17 @@ class Harness:
             self.publish(**state)
             self.spin_for(period)
 
+    def hold_until(self, predicate: Callable[[], bool], seconds: float, timeout_s: float,
+                   **state: Any) -> bool:
+        """Hold ``state`` for ``seconds`` s, then on until ``predicate()`` (False: timeout)."""
+        self.hold(seconds, **state)
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.hold(0.1, **state)
+        return True
+
     def close(self) -> None:
         """Destroy the nodes and shut the context down."""
         self.executor.shutdown()
@@ -553,7 +564,14 @@ def test_runtime_parameter_changes(harness_factory, small_plane) -> None:
     answered = time.monotonic()
     assert all(r.successful for r in results), [r.reason for r in results]
     assert h.node.supervisor.fingers['finger'].model_pending  # answered before the plane
-    h.hold(4.0, **ejecting)
+
+    # The 500 x 500 plane takes seconds, more on a loaded machine: hold 4 s, then until it is in.
+    def swapped_in() -> bool:
+        latest = h.latest()
+        return latest is not None and latest.values['outcome'] == 'STABLE_EQUILIBRIUM'
+
+    assert h.hold_until(swapped_in, 4.0, 30.0, **ejecting)
+    h.hold(0.2, **ejecting)
     old_code = float(Outcome.EJECTION_CLOSING.code)
     during = [s for s in h.states['finger'] if s[0] >= answered and s[1][9] == old_code]
     assert len(during) >= 3, 'callbacks were blocked during the recompute'
