@@ -205,13 +205,19 @@ class Decision:
 def ramp(current: float, target: float, rate_limit: float, dt: float) -> float:
     """Move ``current`` toward ``target`` by at most ``rate_limit * dt`` (N m, N m/s, s).
 
+    A step that would stop within :data:`RELATIVE_DEADBAND` of the target (where the next
+    decision counts it as reached and holds) goes to the target itself: the ramp ends on it,
+    not short of it, and its last step exceeds the rate limit by at most that deadband.
+
     >>> ramp(0.02, 0.01, 0.05, 0.02)
     0.019
     >>> ramp(0.02, 0.0199, 0.05, 0.02)
     0.0199
+    >>> ramp(0.039, 0.04, 0.05, 0.0199)  # 0.000995 of step would stop 5e-6 short
+    0.04
     """
     step_max = rate_limit * max(dt, 0.0)
-    return target if abs(target - current) <= step_max else (
+    return target if abs(target - current) <= step_max + RELATIVE_DEADBAND * abs(target) else (
         current + math.copysign(step_max, target - current))
 
 
