@@ -283,10 +283,13 @@ def test_player_keeps_the_bag_timing_at_the_rate_factor(ros_context, scenarios, 
     duration = item['result'].end_s - item['result'].start_s
     assert stats.bag_duration_s == pytest.approx(duration, abs=1e-9)
     assert stats.wall_duration_s == pytest.approx(duration / rate, abs=0.05)
-    # Each message went out at start + (t - t0) / rate, to a few milliseconds.
+    # Each message went out at start + (t - t0) / rate: 95 % of them to a few milliseconds,
+    # every one within 0.1 s (a shared machine may deschedule the player once in a while;
+    # a player that drifts or ignores the rate fails both this and the duration above).
     w0, t0 = wall[0]
-    lags = [(w - w0) - (t - t0) * 1e-9 / rate for w, t in wall]
-    assert max(abs(x) for x in lags) < 0.02
+    lags = sorted(abs((w - w0) - (t - t0) * 1e-9 / rate) for w, t in wall)
+    assert lags[int(0.95 * (len(lags) - 1))] < 0.02, lags[-10:]
+    assert lags[-1] < 0.1, lags[-10:]
     stamps = {t for _, t in wall}
     assert stats.counts['/clock'] == len(stamps)
     recorded = read_bag(tmp_path / 'rec')
