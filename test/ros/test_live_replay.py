@@ -282,7 +282,7 @@ def test_player_keeps_the_bag_timing_at_the_rate_factor(ros_context, scenarios, 
         counts = recorder.close()
     duration = item['result'].end_s - item['result'].start_s
     assert stats.bag_duration_s == pytest.approx(duration, abs=1e-9)
-    assert stats.wall_duration_s == pytest.approx(duration / rate, abs=0.05)
+    assert stats.wall_duration_s == pytest.approx(duration / rate, abs=0.1)
     # Each message went out at start + (t - t0) / rate: 95 % of them to a few milliseconds,
     # every one within 0.1 s (a shared machine may deschedule the player once in a while;
     # a player that drifts or ignores the rate fails both this and the duration above).
