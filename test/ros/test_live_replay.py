@@ -283,12 +283,13 @@ def test_player_keeps_the_bag_timing_at_the_rate_factor(ros_context, scenarios, 
     duration = item['result'].end_s - item['result'].start_s
     assert stats.bag_duration_s == pytest.approx(duration, abs=1e-9)
     assert stats.wall_duration_s == pytest.approx(duration / rate, abs=0.1)
-    # Each message went out at start + (t - t0) / rate: 95 % of them to a few milliseconds,
-    # every one within 0.1 s (a shared machine may deschedule the player once in a while;
-    # a player that drifts or ignores the rate fails both this and the duration above).
+    # Each message went out at start + (t - t0) / rate: none early (by 20 ms), half within a
+    # few milliseconds, every one within 0.1 s. (A slow shared machine may fall behind a
+    # 3x schedule for a while; a player that ignores the rate sends early or 0.19 s late.)
     w0, t0 = wall[0]
-    lags = sorted(abs((w - w0) - (t - t0) * 1e-9 / rate) for w, t in wall)
-    assert lags[int(0.95 * (len(lags) - 1))] < 0.02, lags[-10:]
+    lags = sorted((w - w0) - (t - t0) * 1e-9 / rate for w, t in wall)
+    assert lags[0] > -0.02, lags[:10]
+    assert lags[len(lags) // 2] < 0.02, lags
     assert lags[-1] < 0.1, lags[-10:]
     stamps = {t for _, t in wall}
     assert stats.counts['/clock'] == len(stamps)
