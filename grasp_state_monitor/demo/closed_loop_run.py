@@ -73,15 +73,14 @@ class _InterruptedError(GraspStateError):
     """A signal shut the run's context down while MuJoCo was running."""
 
 
-def closed_loop_parameters(case: Case, rate: float) -> dict[str, Any]:
+def closed_loop_parameters(case: Case) -> dict[str, Any]:
     """Return the parameter file of both nodes for ``case`` (monitor and guard).
 
     The monitor's finger is the case's, its object a circle of the simulator's rod radius,
     the actuator joint's effort the live Ta. The guard follows it with the case's limits and
     starts disabled. Both nodes run on the simulated clock (``use_sim_time``), so the guard's
-    rate limit is per simulated s whatever ``rate`` is.
+    rate limit is per simulated s at every simulation rate.
     """
-    del rate  # the simulated clock makes the parameters the same at every rate
     limits = case.limits
     monitor = {
         'use_sim_time': True, 'fingers': ['finger'],
@@ -416,14 +415,14 @@ def _figure(runs: list[LoopRun], path: Path, case: Case) -> None:
     plt.close(fig)
 
 
-def _write_parameters(case: Case, rate: float, out: Path) -> Path:
+def _write_parameters(case: Case, out: Path) -> Path:
     import yaml
 
     path = out / 'closed_loop.yaml'
     try:
         out.mkdir(parents=True, exist_ok=True)
         path.write_text(f'# Parameters of grasp-state-demo --closed-loop ({case.name}).\n'
-                        + yaml.safe_dump(closed_loop_parameters(case, rate), sort_keys=False),
+                        + yaml.safe_dump(closed_loop_parameters(case), sort_keys=False),
                         encoding='utf-8')
     except OSError as exc:
         raise DemoError(f'{path}: {exc}') from exc
@@ -497,7 +496,7 @@ def run_closed_loop(case: Case, rate: float, out: Path, domain_id: int) -> int:
     Raises:
         DemoError: a file cannot be written.
     """
-    config = _write_parameters(case, rate, out)
+    config = _write_parameters(case, out)
     limits = case.limits
     start = case.scenario().start
     print_line(f'{PROG} --closed-loop: case {case.name}: Table 1 set 2 at l1 = 0.05 m, '
