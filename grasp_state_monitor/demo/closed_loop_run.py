@@ -28,6 +28,7 @@ its commands from the hand's torque.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 import math
@@ -115,8 +116,8 @@ class LoopRun:
         first_warning: The monitor's first WARN or ERROR; first_command: the first effort
             command (or regrasp) the simulator received, or None.
         decisions: How many decisions of the guard were shown.
-        lagged: Samples after which the monitor or the guard had not caught up within
-            ``LOOP_TIMEOUT_S``.
+        lagged: For each sample after which the monitor or the guard had not caught up
+            within ``LOOP_TIMEOUT_S`` (the simulation paused meanwhile), which of the two.
         regrasp_time, released_time: When the guard's regrasp reached the simulator and when
             the opening finger released the object (the second grasp is simulated without
             DDS), or None.
@@ -131,7 +132,7 @@ class LoopRun:
     first_warning: float | None = None
     first_command: float | None = None
     decisions: int = 0
-    lagged: int = 0
+    lagged: list[str] = field(default_factory=list)
     regrasp_time: float | None = None
     released_time: float | None = None
 
@@ -204,11 +205,18 @@ class _Nodes:
     wiring: _Wiring
     spin: threading.Thread
 
-    def caught_up(self, stamp_s: float) -> bool:
-        """Tell whether the monitor has reported ``stamp_s`` and the guard has ticked since."""
+    def behind(self, stamp_s: float) -> str:
+        """Name the node that has not caught up with ``stamp_s`` ('' when both have).
+
+        The monitor has caught up once it reported ``stamp_s``; the guard, once it ticked
+        within one control period of it.
+        """
         report = self.monitor.latest_report('finger')
-        return (report is not None and report.stamp_s >= stamp_s - 1e-9
-                and self.guard.last_tick_s >= stamp_s - 1.0 / CONTROL_RATE_HZ - 1e-9)
+        if report is None or report.stamp_s < stamp_s - 1e-9:
+            return 'monitor'
+        if self.guard.last_tick_s < stamp_s - 1.0 / CONTROL_RATE_HZ - 1e-9:
+            return 'guard'
+        return ''
 
     def wait(self, ready: Callable[[], bool], timeout_s: float) -> bool:
         """Wait (wall clock) until ``ready()``; False on timeout.
@@ -274,8 +282,9 @@ class _Loop:
         run.t.append(t)
         run.k2.append(sample['k2'] / self.l2)
         run.effort.append(sample['effort'])
-        if not self.nodes.wait(lambda: self.nodes.caught_up(self.offset + t), LOOP_TIMEOUT_S):
-            run.lagged += 1
+        stamp = self.offset + t
+        if not self.nodes.wait(lambda: not self.nodes.behind(stamp), LOOP_TIMEOUT_S):
+            run.lagged.append(self.nodes.behind(stamp) or 'monitor and guard')
         self._show_decision(t)
         self._keep_pace(t)
         with self._lock:
@@ -362,8 +371,9 @@ def _run_once(ros: RosRun, nodes: _Nodes, case: Case, run: LoopRun, offset: floa
 
 def _print_result(run: LoopRun) -> None:
     if run.lagged:
-        print_line(f'  note: after {run.lagged} samples the monitor or the guard had not '
-                   f'caught up within {LOOP_TIMEOUT_S:g} s (wall clock)')
+        waits = ', '.join(f'{n} for the {who}' for who, n in Counter(run.lagged).items())
+        print_line(f'  note: of {len(run.t)} samples, {len(run.lagged)} waited the full '
+                   f'{LOOP_TIMEOUT_S:g} s (wall clock; the simulation paused): {waits}')
     if run.regrasp_time is not None:
         released = ('not released' if run.released_time is None
                     else f'released at t = {run.released_time:.3f} s')

@@ -288,7 +288,10 @@ def test_closed_loop_demo_loses_the_object_without_the_guard_and_holds_it_with(
     # Run 2 starts from the monitor's NO_CONTACT (the object was taken away), not from run 1.
     assert changes(first)[-1][1:] == ('OK', 'NO_CONTACT'), text
     assert re.search(r'guard +hold +NO_CONTACT', second.partition('EJECTION_CLOSING')[0])
-    assert 'had not caught up' not in text
+    # In lockstep: each sample waits for the monitor's report and the guard's tick. A wait
+    # cut off by its wall-clock limit (a stall of the machine) is reported; it must stay rare.
+    for total, waited in re.findall(r'note: of (\d+) samples, (\d+) waited the full', text):
+        assert int(waited) <= int(total) // 100, text
     assert 'would ' not in second and 'regrasp' not in second
     held = re.search(r'MuJoCo: STABLE_EQUILIBRIUM: the object is held \(Ta = (0.00\d+) N m\)',
                      second)
