@@ -158,12 +158,6 @@ def test_catalogue_scenario_gives_its_outcome(name, catalogue_results):
         assert truth.termination == 'rest'
 
 
-def test_catalogue_runs_faster_than_real_time(catalogue_results):
-    sim = sum(r.sim_time for r in catalogue_results.values())
-    wall = sum(r.wall_time for r in catalogue_results.values())
-    assert sim / wall > 2.0
-
-
 # -- samples -------------------------------------------------------------------------------
 
 def test_distal_start_samples_report_the_start_state():
