@@ -45,6 +45,7 @@ from grasp_state_monitor.core.planar_scan import (
     point_margins,
     sampler,
     scan,
+    walker,
 )
 from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP
 from grasp_state_monitor.core.sliding import (
@@ -120,6 +121,7 @@ class PreparedPlanar:
             self.stop_mid, self.stop_half = _mid_half(tr.stop_min, tr.stop_max)
             self.crank_at = crank_point(self)
             self.sample = sampler(self)
+            self.walker = walker(self)
         else:
             self._prepare_table(tr)
         #: ``margins_at(beta, path, sb)``, ``margin_at(beta, path, sb, row)``: the margins of
@@ -349,7 +351,7 @@ class PreparedPlanar:
             first = self.margin_at(beta0 + span * _FIRST_STEP, path, sb, srow)
             if first <= m0[srow]:
                 return (start, theta1, k2, theta2, 0.0, 0, 0)
-        hit = scan(self, path, sb, beta0, span, _UNIT_LIST, srow) if self.crank else None
+        hit = scan(self, path, sb, beta0, span, _UNIT, srow) if self.crank else None
         if hit is None:
             hit = self._array_hit(path, sb, beta0, span, srow)
         if hit is False:
@@ -488,7 +490,6 @@ def fast_march(finger: PlanarFinger, theta1: float, k2: float, theta2: float,
 
 
 _UNIT = np.linspace(0.0, 1.0, SAMPLES)
-_UNIT_LIST: list[float] = _UNIT.tolist()
 
 #: States classified together by :func:`classify_many` (bounds the memory: about 4 MB of
 #: margins per 1000 states).

@@ -5,14 +5,15 @@ trajectory at :data:`~grasp_state_monitor.core.planar_kernel.SAMPLES` points and
 the first interval where a margin is reached. Most slides of a crank finger stop within the
 first few samples (the 2F-85: half of them within 11 of 64), where one array evaluation of
 all samples (about 90 numpy calls on 64 values) costs more than evaluating the first ones
-one by one. :func:`scan` walks the samples in order with the closure of :func:`sampler`:
-one element of :meth:`~grasp_state_monitor.core.planar_kernel.PreparedPlanar.margins` in
-Python floats, the same formulas in the same order, numpy's complex products and quotients
-written out on their parts. numpy's vector loops fuse some of those products (FMA), so a
-margin may differ from the array's in its last bits; the events, and the ends to the
-Illinois iteration's tolerance, are the same (test/core/test_planar_scan.py). A sample that
-would divide by zero, and a slide that does not stop within :data:`SCAN_SAMPLES` samples,
-are left to the array evaluation.
+one by one. :func:`scan` walks the samples in order, compiled
+(:func:`~grasp_state_monitor.core.planar_walk.walk`; :func:`sampler` gives one sample): one
+element of :meth:`~grasp_state_monitor.core.planar_kernel.PreparedPlanar.margins` in floats,
+the same formulas in the same order, numpy's complex products and quotients written out on
+their parts. numpy's vector loops fuse some of those products (FMA), so a margin may differ
+from the array's in its last bits; the events, and the ends to the Illinois iteration's
+tolerance, are the same (test/core/test_planar_scan.py). A sample that would divide by zero,
+and a slide that does not stop within :data:`SCAN_SAMPLES` samples, are left to the array
+evaluation.
 
 :func:`point_margins` gives the margins that locate the event (``margins_at``,
 ``margin_at``) with the finger's constants bound once: the same operations, the same values.
@@ -27,9 +28,10 @@ import math
 from typing import Any, Literal, Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 
 __all__ = ['SCAN_SAMPLES', 'CrankPoint', 'Hit', 'Path', 'PointMargins', 'Prepared', 'RowMargin',
-           'Sampler', 'crank_point', 'point_margins', 'sampler', 'scan']
+           'Sampler', 'Walker', 'crank_point', 'point_margins', 'sampler', 'scan', 'walker']
 
 #: A trajectory at one torque: (dc (m), family radius (m), phi (rad), Ta (N m)).
 Path = tuple[float, float, float, float]
@@ -39,6 +41,9 @@ CrankPoint = Callable[[float, float], tuple[float, float, float, float]]
 #: ``sample(beta, path, sb)``: ``(reached, margins)`` at one beta (see :func:`sampler`), or
 #: None where a step divides by zero.
 Sampler = Callable[[float, Path, float], tuple[bool, list[float]] | None]
+#: ``walk(path, sb, beta0, span, unit, count, window)``: see :func:`walker`.
+Walker = Callable[[Path, float, float, float, NDArray[np.float64], int, NDArray[np.float64]],
+                  int]
 #: ``(theta_a, ga1, ga2, gamma or the stop's margin)`` of the transmission at one state.
 _Chain = tuple[float, float, float, float]
 
@@ -80,6 +85,7 @@ class Prepared(Protocol):
     stop_mid: float
     crank_at: CrankPoint
     sample: Sampler
+    walker: Walker
 
     def state(self, beta: float, path: Path) -> tuple[float, float, float, float]:
         """``(theta1, k2, theta2, phi2)`` at one position beta (rad) of the path."""
@@ -97,7 +103,7 @@ Hit = tuple[int, list[float], list[list[float]]]
 
 
 def scan(p: Prepared, path: Path, sb: float, beta0: float, span: float,
-         unit: list[float], srow: int) -> Hit | Literal[False] | None:
+         unit: NDArray[np.float64], srow: int) -> Hit | Literal[False] | None:
     """Find the first interval of the samples ``beta0 + span unit[i]`` where a margin is reached.
 
     A margin is reached where it is not > 0 (NaN, where the chain does not assemble,
@@ -105,20 +111,21 @@ def scan(p: Prepared, path: Path, sb: float, beta0: float, span: float,
     as not reached at the state. Returns the :data:`Hit`, False if no margin is reached on
     the first :data:`SCAN_SAMPLES` samples and they are all the samples, or None if the
     array evaluation has to decide (a sample divides by zero, or the slide goes on past
-    :data:`SCAN_SAMPLES`).
+    :data:`SCAN_SAMPLES`). The samples are walked by the compiled
+    :func:`~grasp_state_monitor.core.planar_walk.walk`.
     """
-    sample = p.sample
-    # The margins of the last three samples; the state's (None) is evaluated if needed.
-    window: list[list[float] | None] = [None]
-    for k in range(1, min(len(unit), SCAN_SAMPLES)):
-        out = sample(beta0 + span * unit[k], path, sb)
-        if out is None:
-            return None
-        window = [*window[-2:], out[1]]
-        if out[0]:
-            betas = [beta0 + span * u for u in unit[max(k - 2, 0):k + 1]]
-            return _with_state(sample, k, betas, window, path, sb, srow)
-    return False if len(unit) <= SCAN_SAMPLES else None
+    window = np.empty((3, 8))
+    k = p.walker(path, sb, beta0, span, unit, min(len(unit), SCAN_SAMPLES), window)
+    if k < 0:
+        return None
+    if k == 0:
+        return False if len(unit) <= SCAN_SAMPLES else None
+    lo = max(k - 2, 0)
+    betas: list[float] = (beta0 + span * unit[lo:k + 1]).tolist()
+    rows: list[list[float] | None] = [window[j % 3].tolist() for j in range(max(lo, 1), k + 1)]
+    if lo == 0:
+        rows.insert(0, None)
+    return _with_state(p.sample, k, betas, rows, path, sb, srow)
 
 
 def _with_state(sample: Sampler, k: int, betas: list[float], window: list[list[float] | None],
@@ -141,98 +148,46 @@ def sampler(p: Prepared) -> Sampler:
     """Return ``sample(beta, path, sb)``: the margins of the 8 events at one beta (rad).
 
     For a crank finger; ``sample`` returns ``(reached, margins)``, ``margins`` one element of
-    ``PreparedPlanar.margins`` in floats and ``reached`` whether one of them is not > 0:
-    the contact of the object's family on the distal surface, ``w = dc e^{i beta} - l1``,
-    ``k2 = sqrt(|w|^2 - rad^2)``, ``e^{i phi2} = w (k2 - i rad) / |w|^2`` (``w / k2`` for a
-    point); the crank's closed-form loop closure (:func:`_crank_parts`); the equilibrium of the
-    distal joint (paper eq. 6: ``g = k2 (tau1 - tau2) - l1 cos(phi2) tau2``) and the
-    friction band (paper eq. 11). None where a step divides by zero. The finger's constants
-    are bound once, as locals of the closure.
+    ``PreparedPlanar.margins`` in floats and ``reached`` whether one of them is not > 0, or
+    None where a step divides by zero: :func:`~grasp_state_monitor.core.planar_walk.
+    margins_into` (the formulas are there), for one sample. It is compiled (or loaded from
+    numba's cache) here, when the finger is prepared, not in its first prediction.
     """
-    l1, start, ang2, wrap = p.l1, p.start, p.ang2, p.wrap
-    crank = _crank_parts(p)
-    k1s, r1s, k2s, r2s, mu, off2 = p.k1s, p.r1s, p.k2s, p.r2s, p.mu, p.off2
-    t2half, t2mid, input_half, input_mid = p.t2half, p.t2mid, p.input_half, p.input_mid
-    stop_half, stop_mid = p.stop_half, p.stop_mid
-    cos, sin, atan2, sqrt, pi = math.cos, math.sin, math.atan2, math.sqrt, math.pi
+    from grasp_state_monitor.core import planar_walk
+
+    margins_into, constants = planar_walk.margins_into, planar_walk.constants(p)
+    reached, divides = planar_walk.REACHED, planar_walk.DIVIDES_BY_ZERO
+    margins_into(constants, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, np.empty(8))   # compiled now
 
     def sample(beta: float, path: Path, sb: float) -> tuple[bool, list[float]] | None:
-        dc, rad, phi, ta = path
-        wr, wi = cos(beta) * dc - l1, sin(beta) * dc
-        w2 = wr * wr + wi * wi
-        if rad == 0.0:
-            k2 = sqrt(w2)
-            base = k2 - start if start else k2
-            zr, zi, den = wr, wi, k2
-        else:
-            q = w2 - rad * rad
-            k2 = sqrt(q) if q > 0.0 else (q if q != q else 0.0)    # sqrt(max(q, 0))
-            base = k2 - start if start else q
-            zr, zi, den = wr * k2 + wi * rad, wi * k2 - wr * rad, w2
-        if den == 0.0:
+        out = np.empty(8)
+        status = margins_into(constants, beta, *path, sb, out)
+        if status == divides:
             return None
-        th2 = atan2(zi, zr) - ang2
-        if wrap:
-            th2 = (th2 + pi) % (2.0 * pi) - pi
-        inv = 1.0 / den
-        e2r, e2i = zr * inv, zi * inv
-        th1 = phi - beta
-        chain = crank(th1, e2r, e2i)
-        if chain is None:
-            return None
-        theta_a, ga1, ga2, gamma = chain
-        tau1, tau2 = ta * ga1, ta * ga2
-        if k1s:
-            tau1 = tau1 + k1s * (r1s - th1)
-        if k2s:
-            tau2 = tau2 + k2s * (r2s - th2)
-        d = tau1 - tau2
-        g = k2 * d - l1 * e2r * tau2
-        limit, stop, travel = (t2half - abs(th2 - t2mid), stop_half - abs(gamma - stop_mid),
-                               input_half - abs(theta_a - input_mid))
-        friction = abs(g) - mu * abs(off2 * d + l1 * e2i * tau2) if mu > 0.0 else 1.0
-        if sb >= 0.0:
-            g = -g
-        return (not (limit > 0.0 and base > 0.0 and tau2 > 0.0 and d > 0.0 and friction > 0.0
-                     and stop > 0.0 and travel > 0.0 and g > 0.0),
-                [limit, base, tau2, d, friction, stop, travel, g])
+        return status == reached, out.tolist()
 
     return sample
 
 
-def _crank_parts(p: Prepared) -> Callable[[float, float, float], _Chain | None]:
-    """Return ``(theta_a, ga1, ga2, gamma)`` of the crank at one state, as ``_crank_complex``.
+def walker(p: Prepared) -> Walker:
+    """Return ``walk(path, sb, beta0, span, unit, count, window)`` of a crank finger.
 
-    ``crank(theta1, cos phi2, sin phi2)``. With ``w = C - A``: ``P1 - A = w (x - i ny)``,
-    ``x = (a^2 - b^2) / (2 |w|^2) + 1/2``, ``ny = -branch sqrt(a^2 / |w|^2 - x^2)`` (NaN
-    where the chain does not assemble); the gradients ``ga_i = (C - Q_i) x v / (ny |w|^2)``
-    with ``v = C - P1`` (Q_1 = O, Q_2 = D). None where ``|w|`` or ``ny`` is 0.
+    :func:`~grasp_state_monitor.core.planar_walk.walk` with the finger's constants bound:
+    the index of the first of samples 1..count-1 (at ``beta0 + span unit[k]``) that
+    reaches a margin, 0 for none, -1 where one divides by zero; the margins of sample k in
+    ``window[k % 3]``.
     """
-    l1, ax, ay, a2, half_ab, neg_branch = p.l1, p.ax, p.ay, p.a2, p.half_ab, p.neg_branch
-    cr, ci = p.c_rot.real, p.c_rot.imag
-    cos, sin, atan2, sqrt, nan = math.cos, math.sin, math.atan2, math.sqrt, math.nan
+    from grasp_state_monitor.core import planar_walk
 
-    def crank(th1: float, e2r: float, e2i: float) -> tuple[float, float, float, float] | None:
-        c1, s1 = cos(th1), sin(th1)
-        tr, ti = cr * c1 - ci * s1, cr * s1 + ci * c1          # c_rot e^{i theta1}
-        cdr, cdi = tr * e2r - ti * e2i, tr * e2i + ti * e2r     # C - D
-        cx, cy = l1 * c1 + cdr, l1 * s1 + cdi                  # C - O
-        war, wai = cx - ax, cy - ay                             # C - A
-        s2 = war * war + wai * wai
-        if s2 == 0.0:
-            return None
-        x = half_ab / s2 + 0.5
-        ysq = a2 / s2 - x * x
-        if not ysq > 0.0:
-            return None if ysq == 0.0 else (nan, nan, nan, nan)
-        ny = neg_branch * sqrt(ysq)
-        rr, ri = war * x + wai * ny, wai * x - war * ny         # P1 - A
-        vr, vi = war - rr, wai - ri                             # C - P1
-        den = ny * s2
-        return (atan2(ri, rr), (cx * vi - cy * vr) / den, (cdr * vi - cdi * vr) / den,
-                atan2(den, x * s2 - a2))
+    walk, constants = planar_walk.walk, planar_walk.constants(p)
+    walk(constants, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, np.zeros(2), 1, np.empty((3, 8)))
 
-    return crank
+    def run(path: Path, sb: float, beta0: float, span: float, unit: NDArray[np.float64],
+            count: int, window: NDArray[np.float64]) -> int:
+        dc, rad, phi, ta = path
+        return int(walk(constants, dc, rad, phi, ta, sb, beta0, span, unit, count, window))
+
+    return run
 
 
 def crank_point(p: Prepared) -> CrankPoint:

@@ -2,7 +2,7 @@
 
 import math
 
-from grasp_state_monitor.core.planar_kernel import _ROW, _UNIT, _UNIT_LIST, EVENTS, prepared
+from grasp_state_monitor.core.planar_kernel import _ROW, _UNIT, EVENTS, prepared
 from grasp_state_monitor.core.planar_scan import scan
 import numpy as np
 import pytest
@@ -50,7 +50,7 @@ def test_samples_are_the_array_margins_to_rounding(name):
 def test_scan_stops_in_the_interval_of_the_arrays(name):
     stops = 0
     for p, path, beta0, sb, span, srow in _moving(name, 150, seed=4):
-        got = scan(p, path, sb, beta0, span, _UNIT_LIST, srow)
+        got = scan(p, path, sb, beta0, span, _UNIT, srow)
         want = p._array_hit(path, sb, beta0, span, srow)
         if got is None:
             continue
@@ -74,3 +74,30 @@ def test_one_margin_is_its_row_of_the_margins(name):
             rows = [p.margin_at(beta, path, sb, row) for row in range(len(EVENTS))]
             assert rows == margins
             assert not any(math.isnan(m) for m in margins)    # NaN counts as 0
+
+
+@pytest.mark.parametrize('name', CRANKS)
+def test_the_walk_keeps_the_margins_of_its_last_three_samples(name):
+    """The compiled walk's window holds samples k-2..k, as one sample at a time gives them."""
+    walked = 0
+    for p, path, beta0, sb, span, _ in _moving(name, 60, seed=6):
+        window = np.full((3, 8), np.nan)
+        k = p.walker(path, sb, beta0, span, _UNIT, len(_UNIT), window)
+        if k <= 0:
+            continue
+        for j in range(max(k - 2, 1), k + 1):
+            reached, margins = p.sample(float(beta0 + span * _UNIT[j]), path, sb)
+            assert window[j % 3].tolist() == margins
+            assert reached == (j == k)
+        walked += 1
+    assert walked >= 20
+
+
+def test_a_sample_that_divides_by_zero_is_left_to_the_arrays():
+    """The contact on the distal joint axis (w = 0) has no direction: no sample, no walk."""
+    p = prepared(FINGERS['robotiq_frictionless']())
+    path = (p.l1, 0.0, 0.3, 1.0)     # a point whose trajectory passes through the joint
+    assert p.sample(0.0, path, 1.0) is None
+    unit = np.array([0.0, 1.0])      # the first sample after the state: beta = 0
+    assert p.walker(path, 1.0, -0.5, 0.5, unit, 2, np.empty((3, 8))) == -1
+    assert scan(p, path, 1.0, -0.5, 0.5, unit, -1) is None
