@@ -7,17 +7,34 @@ inherit it, so nodes started as separate processes are confined too.
 """
 
 from collections.abc import Callable, Iterator
+import hashlib
 import os
 import time
 
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
 import pytest
 
-#: ROS_DOMAIN_ID of this pytest process, in 40..89. It is derived from the process id so
-#: that two test runs on one machine (or a test run and nodes on the default domain 0) do
-#: not discover each other. Domains up to 101 keep every Fast DDS port below the Linux
-#: ephemeral port range (32768 and up).
-TEST_DOMAIN_ID = 40 + os.getpid() % 50
+
+def _test_domain_id() -> int:
+    """Return the ROS_DOMAIN_ID of this pytest process, in 40..89.
+
+    It is derived from the process id so that two test runs on one machine (or a test run
+    and nodes on the default domain 0) do not discover each other; under pytest-xdist, from
+    the run's id and the worker's number, so that the workers of one run never share one.
+    Domains up to 101 keep every Fast DDS port below the Linux ephemeral port range (32768
+    and up).
+    """
+    worker = os.environ.get('PYTEST_XDIST_WORKER', '')
+    if not worker.startswith('gw'):
+        return 40 + os.getpid() % 50
+    count = max(int(os.environ.get('PYTEST_XDIST_WORKER_COUNT', '1')), 1)
+    run = int(hashlib.sha256(os.environ.get('PYTEST_XDIST_TESTRUNUID', '').encode())
+              .hexdigest(), 16)
+    return 40 + (run % max(50 // count, 1)) * count + int(worker[2:]) % 50
+
+
+#: ROS_DOMAIN_ID of this pytest process (see :func:`_test_domain_id`).
+TEST_DOMAIN_ID = _test_domain_id()
 
 confine_dds_to_loopback(TEST_DOMAIN_ID)
 
