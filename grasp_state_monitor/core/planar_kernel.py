@@ -39,13 +39,12 @@ from grasp_state_monitor.core.planar import (
     PlanarFinger,
 )
 from grasp_state_monitor.core.planar_scan import (
+    compiled,
     crank_point,
     Hit,
     Path,
     point_margins,
-    sampler,
     scan,
-    walker,
 )
 from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP
 from grasp_state_monitor.core.sliding import (
@@ -120,8 +119,7 @@ class PreparedPlanar:
             self.neg_branch = -tr.branch
             self.stop_mid, self.stop_half = _mid_half(tr.stop_min, tr.stop_max)
             self.crank_at = crank_point(self)
-            self.sample = sampler(self)
-            self.walker = walker(self)
+            self.sample, self.walker = compiled(self)
         else:
             self._prepare_table(tr)
         #: ``margins_at(beta, path, sb)``, ``margin_at(beta, path, sb, row)``: the margins of

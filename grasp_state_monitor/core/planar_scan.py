@@ -6,7 +6,7 @@ the first interval where a margin is reached. Most slides of a crank finger stop
 first few samples (the 2F-85: half of them within 11 of 64), where one array evaluation of
 all samples (about 90 numpy calls on 64 values) costs more than evaluating the first ones
 one by one. :func:`scan` walks the samples in order, compiled
-(:func:`~grasp_state_monitor.core.planar_walk.walk`; :func:`sampler` gives one sample): one
+(:func:`~grasp_state_monitor.core.planar_walk.walk`; :func:`compiled` binds it): one
 element of :meth:`~grasp_state_monitor.core.planar_kernel.PreparedPlanar.margins` in floats,
 the same formulas in the same order, numpy's complex products and quotients written out on
 their parts. numpy's vector loops fuse some of those products (FMA), so a margin may differ
@@ -31,17 +31,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ['SCAN_SAMPLES', 'CrankPoint', 'Hit', 'Path', 'PointMargins', 'Prepared', 'RowMargin',
-           'Sampler', 'Walker', 'crank_point', 'point_margins', 'sampler', 'scan', 'walker']
+           'Sampler', 'Walker', 'compiled', 'crank_point', 'point_margins', 'scan']
 
 #: A trajectory at one torque: (dc (m), family radius (m), phi (rad), Ta (N m)).
 Path = tuple[float, float, float, float]
 
 #: ``crank(theta1, phi2)``: ``(theta_a, ga1, ga2, gamma)`` of a crank at one state (rad).
 CrankPoint = Callable[[float, float], tuple[float, float, float, float]]
-#: ``sample(beta, path, sb)``: ``(reached, margins)`` at one beta (see :func:`sampler`), or
+#: ``sample(beta, path, sb)``: ``(reached, margins)`` at one beta (see :func:`compiled`), or
 #: None where a step divides by zero.
 Sampler = Callable[[float, Path, float], tuple[bool, list[float]] | None]
-#: ``walk(path, sb, beta0, span, unit, count, window)``: see :func:`walker`.
+#: ``walk(path, sb, beta0, span, unit, count, window)``: see :func:`compiled`.
 Walker = Callable[[Path, float, float, float, NDArray[np.float64], int, NDArray[np.float64]],
                   int]
 #: ``(theta_a, ga1, ga2, gamma or the stop's margin)`` of the transmission at one state.
@@ -122,42 +122,37 @@ def scan(p: Prepared, path: Path, sb: float, beta0: float, span: float,
         return False if len(unit) <= SCAN_SAMPLES else None
     lo = max(k - 2, 0)
     betas: list[float] = (beta0 + span * unit[lo:k + 1]).tolist()
-    rows: list[list[float] | None] = [window[j % 3].tolist() for j in range(max(lo, 1), k + 1)]
-    if lo == 0:
-        rows.insert(0, None)
-    return _with_state(p.sample, k, betas, rows, path, sb, srow)
-
-
-def _with_state(sample: Sampler, k: int, betas: list[float], window: list[list[float] | None],
-                path: Path, sb: float, srow: int) -> Hit | None:
-    """Return the :data:`Hit` at sample k (``betas`` from sample ``max(k - 2, 0)``).
-
-    The state's margins (k <= 2) are evaluated here.
-    """
-    if window[0] is None:
-        first = sample(betas[0], path, sb)
+    rows = [window[j % 3].tolist() for j in range(max(lo, 1), k + 1)]
+    if lo == 0:   # the state's margins, which the walk does not evaluate
+        first = p.sample(betas[0], path, sb)
         if first is None:
             return None
-        window[0] = first[1]
         if srow >= 0:
             first[1][srow] = math.inf
-    return k, betas, window  # type: ignore[return-value]
+        rows.insert(0, first[1])
+    return k, betas, rows
 
 
-def sampler(p: Prepared) -> Sampler:
-    """Return ``sample(beta, path, sb)``: the margins of the 8 events at one beta (rad).
+def compiled(p: Prepared) -> tuple[Sampler, Walker]:
+    """Return ``(sample, walk)`` of a crank finger, compiled, with its constants bound once.
 
-    For a crank finger; ``sample`` returns ``(reached, margins)``, ``margins`` one element of
+    ``sample(beta, path, sb)`` returns ``(reached, margins)``, ``margins`` one element of
     ``PreparedPlanar.margins`` in floats and ``reached`` whether one of them is not > 0, or
-    None where a step divides by zero: :func:`~grasp_state_monitor.core.planar_walk.
-    margins_into` (the formulas are there), for one sample. It is compiled (or loaded from
-    numba's cache) here, when the finger is prepared, not in its first prediction.
+    None where a step divides by zero (:func:`~grasp_state_monitor.core.planar_walk.
+    margins_into`: the formulas are there). ``walk(path, sb, beta0, span, unit, count,
+    window)`` returns the index of the first of samples 1..count-1 (at ``beta0 + span
+    unit[k]``) that reaches a margin, 0 for none, -1 where one divides by zero, with the
+    margins of sample k in ``window[k % 3]`` (:func:`~grasp_state_monitor.core.planar_walk.
+    walk`). Both are compiled (or loaded from numba's cache) here, when the finger is
+    prepared, not in its first prediction.
     """
     from grasp_state_monitor.core import planar_walk
 
-    margins_into, constants = planar_walk.margins_into, planar_walk.constants(p)
+    margins_into, walk = planar_walk.margins_into, planar_walk.walk
+    constants = planar_walk.constants(p)
     reached, divides = planar_walk.REACHED, planar_walk.DIVIDES_BY_ZERO
-    margins_into(constants, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, np.empty(8))   # compiled now
+    margins_into(constants, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, np.empty(8))
+    walk(constants, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, np.zeros(2), 1, np.empty((3, 8)))
 
     def sample(beta: float, path: Path, sb: float) -> tuple[bool, list[float]] | None:
         out = np.empty(8)
@@ -166,28 +161,12 @@ def sampler(p: Prepared) -> Sampler:
             return None
         return status == reached, out.tolist()
 
-    return sample
-
-
-def walker(p: Prepared) -> Walker:
-    """Return ``walk(path, sb, beta0, span, unit, count, window)`` of a crank finger.
-
-    :func:`~grasp_state_monitor.core.planar_walk.walk` with the finger's constants bound:
-    the index of the first of samples 1..count-1 (at ``beta0 + span unit[k]``) that
-    reaches a margin, 0 for none, -1 where one divides by zero; the margins of sample k in
-    ``window[k % 3]``.
-    """
-    from grasp_state_monitor.core import planar_walk
-
-    walk, constants = planar_walk.walk, planar_walk.constants(p)
-    walk(constants, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, np.zeros(2), 1, np.empty((3, 8)))
-
     def run(path: Path, sb: float, beta0: float, span: float, unit: NDArray[np.float64],
             count: int, window: NDArray[np.float64]) -> int:
         dc, rad, phi, ta = path
         return int(walk(constants, dc, rad, phi, ta, sb, beta0, span, unit, count, window))
 
-    return run
+    return sample, run
 
 
 def crank_point(p: Prepared) -> CrankPoint:
