@@ -283,8 +283,9 @@ class _Loop:
         run.k2.append(sample['k2'] / self.l2)
         run.effort.append(sample['effort'])
         stamp = self.offset + t
-        if not self.nodes.wait(lambda: not self.nodes.behind(stamp), LOOP_TIMEOUT_S):
-            run.lagged.append(self.nodes.behind(stamp) or 'monitor and guard')
+        if (not self.nodes.wait(lambda: not self.nodes.behind(stamp), LOOP_TIMEOUT_S)
+                and (late := self.nodes.behind(stamp))):
+            run.lagged.append(late)
         self._show_decision(t)
         self._keep_pace(t)
         with self._lock:
