@@ -68,15 +68,34 @@ def _message_total(bag: str) -> int | None:
         return None
 
 
+#: Seconds a run lasts before its progress bar appears (a short run shows none), unless the
+#: environment variable ``GRASP_STATE_PROGRESS_DELAY`` gives another number of seconds.
+PROGRESS_DELAY_S = 0.5
+
+
+def progress_delay_s() -> float:
+    """Return the progress bar's delay (s): ``$GRASP_STATE_PROGRESS_DELAY``, else 0.5.
+
+    >>> progress_delay_s() >= 0.0
+    True
+    """
+    text = os.environ.get('GRASP_STATE_PROGRESS_DELAY', '')
+    try:
+        value = float(text) if text else PROGRESS_DELAY_S
+    except ValueError:
+        return PROGRESS_DELAY_S
+    return value if math.isfinite(value) and value >= 0.0 else PROGRESS_DELAY_S
+
+
 def progress_bar(enabled: bool, total: int | None, desc: str, unit: str) -> Any:
-    """Return a tqdm bar on stderr (shown after 0.5 s), or None if disabled or unavailable."""
+    """Return a tqdm bar on stderr (after :func:`progress_delay_s`), None if disabled."""
     if not enabled:
         return None
     try:
         from tqdm import tqdm
     except ImportError:
         return None
-    return tqdm(total=total, desc=desc, unit=unit, delay=0.5, file=sys.stderr,
+    return tqdm(total=total, desc=desc, unit=unit, delay=progress_delay_s(), file=sys.stderr,
                 dynamic_ncols=True, leave=False)
 
 

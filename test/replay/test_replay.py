@@ -6,7 +6,6 @@ command-line tool is run in-process on real bags: timelines, summaries, figures,
 unknown topics and types, several formats and parallel jobs.
 """
 
-import dataclasses
 import fcntl
 import json
 import math
@@ -35,7 +34,6 @@ from grasp_state_monitor.replay.bag_replay import (
 )
 from grasp_state_monitor.sim import CATALOGUE, simulate
 from grasp_state_monitor.supervision.supervisor import ContactRecord, JointStateRecord, Supervisor
-import numpy as np
 import pytest
 import yaml
 
@@ -551,20 +549,15 @@ def test_contacts_implausible_for_the_finger_size_are_warned(scenarios, tmp_path
 
 def test_progress_bar_shows_on_a_terminal_and_not_otherwise(scenarios, tmp_path):
     pytest.importorskip('tqdm')
-    # About 75 000 messages (the run five times back to back): a second or more of analysis
-    # (the bar waits 0.5 s to appear).
     run = simulate(CATALOGUE['set1_equilibrium'], rate=5000.0).samples
-    span = float(run.t[-1]) + 0.1
-    repeats = 5
-    tiled = {f.name: (np.concatenate([run.t + i * span for i in range(repeats)])
-                      if f.name == 't' else np.tile(getattr(run, f.name), repeats))
-             for f in dataclasses.fields(run) if isinstance(getattr(run, f.name), np.ndarray)}
     bag = tmp_path / 'long'
-    write_bag(dataclasses.replace(run, **tiled), bag)
+    write_bag(run, bag)
     config = scenarios['set1_equilibrium']['config']
     args = [sys.executable, '-m', 'grasp_state_monitor.cli.replay', str(bag), '--config',
             str(config), '--no-report']
-    env = dict(os.environ)
+    # No delay before the bar: on a fast machine the whole replay takes less than the
+    # default 0.5 s.
+    env = {**os.environ, 'GRASP_STATE_PROGRESS_DELAY': '0'}
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack('HHHH', 24, 100, 0, 0))
     with subprocess.Popen([*args, '--out', str(tmp_path / 'tty')], stdout=subprocess.PIPE,
