@@ -379,14 +379,8 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
         from grasp_state_monitor.replay.batch import replay_columns
 
         supervisor.reset()
-        for finger in supervisor.fingers.values():
-            finger.keep_marches(True)
         replay = BagReplay(supervisor, keep_reports=keep_reports)
-        try:
-            why = replay_columns(Path(bag), topics, supervisor, replay, progress) or ''
-        finally:
-            for finger in supervisor.fingers.values():
-                finger.keep_marches(False)
+        why = replay_columns(Path(bag), topics, supervisor, replay, progress) or ''
         used = 'batch' if not why else 'messages'
     if used == 'messages':
         supervisor.reset()
