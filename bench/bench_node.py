@@ -35,16 +35,16 @@ Design choices:
   that both see the same machine load on average and never compete for the 2 cores. Each
   node gets a 1 s warm-up segment first; each segment starts with a 0.25 s lead-in (not
   measured) and ends with a 0.3 s drain.
-* The stream. Table 1 set 2, point contact, a 2 s cycle: 0.8 s of a held two-contact grasp
-  (the state of largest min(f1, f2)), then the proximal contact is lost (x = NaN) and the
-  distal contact slides for 0.9 s along its contact trajectory (dc constant,
-  :class:`~grasp_state_monitor.core.sliding.ContactFamily`, theta1 = phi - beta) from a state that
-  slides to the equilibrium locus, and rests there for 0.3 s. The velocity of theta1 is in
-  the JointState. Per instant the two contacts are published first, then the JointState,
-  all with the same header stamp (the send time, CLOCK_REALTIME). Pacing sleeps until the
-  next deadline of a fixed grid (perf_counter_ns); a tick later than one period is sent at
-  once and the grid restarts from it (no burst of catch-up ticks, as a sensor driver would
-  behave), so the achieved rate can be slightly below the nominal one; none is skipped.
+* The stream. Table 1 set 2, point contact, a 2 s cycle: 0.8 s of a held two-contact grasp (the
+  state of largest min(f1, f2)), then the proximal contact is lost (x = NaN) and the distal
+  contact slides for 0.9 s along its contact trajectory (dc constant,
+  :class:`~grasp_state_monitor.core.model.trajectory.ContactFamily`, theta1 = phi - beta) from a
+  state that slides to the equilibrium locus, and rests there for 0.3 s. The velocity of theta1
+  is in the JointState. Per instant the two contacts are published first, then the JointState,
+  all with the same header stamp (the send time, CLOCK_REALTIME). Pacing sleeps until the next
+  deadline of a fixed grid (perf_counter_ns); a tick later than one period is sent at once and
+  the grid restarts from it (no burst of catch-up ticks, as a sensor driver would behave), so the
+  achieved rate can be slightly below the nominal one; none is skipped.
 * Correlation. grasp_state has no header, but it carries theta2 of the joined joint sample
   bit for bit (float64 all the way). The low 20 bits of the mantissa of theta2 carry the tick
   number (a change below 3e-10 rad). The monitor joins samples by stamp, so the first
@@ -98,14 +98,14 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from grasp_state_monitor.core.outcome import Outcome  # noqa: E402
-from grasp_state_monitor.core.planar_prediction import (  # noqa: E402
-    planar_march_fast,
-    planar_outcome,
+from grasp_state_monitor.core.march.prediction import (  # noqa: E402
+    event_outcome,
+    march_state,
+    predict,
 )
-from grasp_state_monitor.core.prediction import predict  # noqa: E402
-from grasp_state_monitor.core.sliding import ContactFamily  # noqa: E402
-from grasp_state_monitor.core.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.core.model.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.core.model.trajectory import ContactFamily  # noqa: E402
+from grasp_state_monitor.core.outcome import Outcome  # noqa: E402
 from grasp_state_monitor.demo.scripted import Sample  # noqa: E402
 from grasp_state_monitor.ros.loopback import confine_dds_to_loopback  # noqa: E402
 from grasp_state_monitor.supervision import parameters  # noqa: E402
@@ -225,9 +225,9 @@ class PlanarStream:
             for u in np.linspace(0.3, 0.9, 7):
                 for th2 in np.linspace(0.1, finger.theta2_max - 0.05, 8):
                     state = (float(th1), float(u * finger.l2), float(th2))
-                    m = planar_march_fast(finger, *state, radius=radius)
+                    m = march_state(finger, state[1], state[2], theta1=state[0], radius=radius)
                     end = (m.final_theta1, m.final_k2, m.final_theta2)
-                    if (planar_outcome(m, finger) is Outcome.STABLE_EQUILIBRIUM
+                    if (event_outcome(m.event, m.theta2_direction) is Outcome.STABLE_EQUILIBRIUM
                             and 0.05 < m.travel < 0.4 and end[2] > 0.05
                             and (best is None or m.travel > best[0])):
                         best = (m.travel, state, end)

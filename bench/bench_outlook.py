@@ -17,11 +17,11 @@ import tempfile
 import time
 from typing import Any
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.motion import Damping
-from grasp_state_monitor.core.prediction import LivePredictor
-from grasp_state_monitor.core.probability import SensorNoise
+from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.advice.probability import SensorNoise
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.demo.closed_loop import finger_settings, finger_supervisor, JOINTS
 from grasp_state_monitor.sim.scenarios import get_scenario
 from grasp_state_monitor.sim.simulate import Samples, simulate
@@ -62,12 +62,11 @@ def _steps(sup: Supervisor, samples: Samples, damping: Damping, noise: SensorNoi
            ) -> tuple[float, float]:
     """Return the best time (s) per update of the two outlook steps alone on a run's states."""
     model = sup.fingers['finger'].model
-    predictor = LivePredictor(model.finger, model.shape)
     states = []
     for i in range(len(samples)):
         k2, theta2 = float(samples.k2[i]), float(samples.theta2[i])
         if 0.0 < k2 <= model.finger.l2:
-            pred = predictor.predict(k2, theta2, 1.0)
+            pred = predict(model.finger, model.shape, k2, theta2, 1.0)
             states.append((float(samples.t[i]), k2, theta2, pred))
     best_time = best_loss = float('inf')
     for _ in range(PASSES):

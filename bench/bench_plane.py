@@ -4,14 +4,14 @@ Rows (the ``run()`` contract of ``bench/run_all.py``):
 
 * ``plane_compute``: :meth:`GraspPlane.compute` of a 400 x 400 plane (set 1, point contact),
   best of 3 after a warm-up, against one vectorised evaluation of f1 and f2
-  (:func:`~grasp_state_monitor.core.statics.contact_forces`) over the same grid, best of 5, in the
-  same run. Target: at most 20 times the force evaluation.
-* ``predict``: :func:`~grasp_state_monitor.core.prediction.predict` of one live state, mean over
-  3000 random states of the set 1 and set 2 planes (fastest of 3 sweeps). Target: below
+  (:func:`~grasp_state_monitor.core.model.statics.contact_forces`) over the same grid, best
+  of 5, in the same run. Target: at most 20 times the force evaluation.
+* ``predict``: :func:`~grasp_state_monitor.core.march.prediction.predict` of one live state,
+  mean over 3000 random states of the set 1 and set 2 planes (fastest of 3 sweeps). Target: below
   100 us. Baseline: the cost of one state in the vectorised plane classification.
 * ``plane_lookup``: :meth:`GraspPlane.lookup`, mean over 100 000 calls (fastest of 3
   sweeps). Target: below 10 us. Baseline: the exact prediction.
-* ``predict_planar``: :func:`~grasp_state_monitor.core.planar_prediction.predict_planar` of
+* ``predict_planar``: :func:`~grasp_state_monitor.core.march.prediction.predict_planar` of
   one state of the Robotiq 2F-85 (``config/robotiq_2f85.yaml``), median over 2000
   random reachable states (theta1, k2 on the pad, theta2, Ta in 0.05-2.5 N m), frictionless
   and with the file's mu_s = 0.6 (most states then rest in the friction band). Target: below
@@ -31,11 +31,11 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from grasp_state_monitor.core.contact import ContactShape  # noqa: E402
-from grasp_state_monitor.core.finger import Finger  # noqa: E402
-from grasp_state_monitor.core.plane import GraspPlane  # noqa: E402
-from grasp_state_monitor.core.prediction import predict  # noqa: E402
-from grasp_state_monitor.core.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.core.march.prediction import predict  # noqa: E402
+from grasp_state_monitor.core.model.contact import ContactShape  # noqa: E402
+from grasp_state_monitor.core.model.finger import Finger  # noqa: E402
+from grasp_state_monitor.core.model.statics import contact_forces  # noqa: E402
+from grasp_state_monitor.core.plane.plane import GraspPlane  # noqa: E402
 from grasp_state_monitor.supervision.parameters import config_from_files  # noqa: E402
 import numpy as np  # noqa: E402
 
@@ -157,8 +157,8 @@ def bench_predict_planar() -> list[dict[str, Any]]:
     """Median time of predict_planar on the 2F-85 against predict on set 2, same run."""
     import dataclasses
 
-    from grasp_state_monitor.core.planar import PlanarFinger
-    from grasp_state_monitor.core.planar_prediction import predict_planar
+    from grasp_state_monitor.core.march.prediction import predict_planar
+    from grasp_state_monitor.core.model.planar import PlanarFinger
     import yaml
 
     document = yaml.safe_load((ROOT / 'config' / 'robotiq_2f85.yaml').read_text())

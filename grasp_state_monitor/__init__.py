@@ -32,11 +32,11 @@ from typing import Any, TYPE_CHECKING
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 
 if TYPE_CHECKING:
-    from grasp_state_monitor.core.contact import ContactShape
-    from grasp_state_monitor.core.finger import Finger
+    from grasp_state_monitor.core.march.prediction import predict, predict_grasp, Prediction
+    from grasp_state_monitor.core.model.contact import ContactShape
+    from grasp_state_monitor.core.model.finger import Finger
     from grasp_state_monitor.core.outcome import Outcome
-    from grasp_state_monitor.core.plane import GraspPlane
-    from grasp_state_monitor.core.prediction import predict, predict_grasp, Prediction
+    from grasp_state_monitor.core.plane.plane import GraspPlane
 
 __all__ = [
     'ContactShape',
@@ -54,13 +54,13 @@ __version__ = '0.1.0'
 
 #: The module of each name re-exported from the core, imported when the name is first used.
 _CORE_EXPORTS = {
-    'ContactShape': 'grasp_state_monitor.core.contact',
-    'Finger': 'grasp_state_monitor.core.finger',
-    'GraspPlane': 'grasp_state_monitor.core.plane',
+    'ContactShape': 'grasp_state_monitor.core.model.contact',
+    'Finger': 'grasp_state_monitor.core.model.finger',
+    'GraspPlane': 'grasp_state_monitor.core.plane.plane',
     'Outcome': 'grasp_state_monitor.core.outcome',
-    'Prediction': 'grasp_state_monitor.core.prediction',
-    'predict': 'grasp_state_monitor.core.prediction',
-    'predict_grasp': 'grasp_state_monitor.core.prediction',
+    'Prediction': 'grasp_state_monitor.core.march.prediction',
+    'predict': 'grasp_state_monitor.core.march.prediction',
+    'predict_grasp': 'grasp_state_monitor.core.march.prediction',
 }
 
 

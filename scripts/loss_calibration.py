@@ -23,9 +23,9 @@ import math
 import sys
 import tempfile
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.probability import sampled_loss_probability, SensorNoise
+from grasp_state_monitor.core.advice.probability import sampled_loss_probability, SensorNoise
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.demo.closed_loop import finger_settings, finger_supervisor, JOINTS
 from grasp_state_monitor.sim.scenarios import finger_model
 from grasp_state_monitor.sim.simulate import DistalStart, Scenario, simulate

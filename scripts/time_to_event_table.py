@@ -21,9 +21,9 @@ from dataclasses import dataclass, replace
 import math
 import sys
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.motion import Damping
+from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.demo.closed_loop import finger_settings, finger_supervisor, JOINTS
 from grasp_state_monitor.sim import mjcf
 from grasp_state_monitor.sim.scenarios import CATALOGUE

@@ -6,8 +6,8 @@ import functools
 import math
 from pathlib import Path
 
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.planar import PlanarFinger
 import numpy as np
 import yaml
 

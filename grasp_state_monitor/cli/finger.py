@@ -11,7 +11,7 @@ input that drives the distal phalanx through a coupler closed by an ``<equality 
 positive angles of the proximal joint must close the finger. The geometry, springs, limits,
 pads and actuator range are derived at the model's qpos0 as
 :mod:`grasp_state_monitor.sim.mjcf_finger` documents; the file's ``model`` section is the
-planar finger mapping of :class:`grasp_state_monitor.core.planar.PlanarFinger`, validated
+planar finger mapping of :class:`grasp_state_monitor.core.model.planar.PlanarFinger`, validated
 before it is written.
 """
 
@@ -65,7 +65,7 @@ def parameter_document(model_path: Path, proximal: str, distal: str, actuator: s
         ModelFingerError: if the model holds no such finger (the message says why).
         FingerConfigError: if the derived description breaks a rule of the planar finger.
     """
-    from grasp_state_monitor.core.planar import PlanarFinger
+    from grasp_state_monitor.core.model.planar import PlanarFinger
     from grasp_state_monitor.sim.mjcf_finger import finger_mapping, load_model, planar_chain
     import mujoco
 

@@ -14,8 +14,8 @@ output option it prints a short table::
 
 A planar finger's plane depends on theta1: the command computes the slice at ``--theta1``
 (rad), by default the middle of the proximal joint range
-(:func:`~grasp_state_monitor.supervision.model.reference_theta1`), with
-:func:`~grasp_state_monitor.supervision.model.slice_plane` (not cached).
+(:func:`~grasp_state_monitor.core.plane.slices.reference_theta1`), with
+:func:`~grasp_state_monitor.core.plane.slices.slice_plane` (not cached).
 
 Units: lengths in the finger's unit (m for a real finger), angles in radians, torques in
 N m, forces in N. Bad input is reported on stderr with exit code 2, naming the option (or
@@ -34,14 +34,14 @@ import sys
 import time
 from typing import Any
 
-from grasp_state_monitor.core import statics
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.core.model import statics
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.core.plane.plane import GraspPlane
+from grasp_state_monitor.core.plane.slices import reference_theta1, slice_plane
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 from grasp_state_monitor.supervision import parameters
-from grasp_state_monitor.supervision.model import reference_theta1, slice_plane
 from grasp_state_monitor.supervision.supervisor import FingerSettings
 import numpy as np
 from numpy.typing import NDArray

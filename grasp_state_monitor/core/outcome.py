@@ -16,7 +16,7 @@ class Outcome(enum.StrEnum):
     A state with both contacts and f1, f2 >= 0 is ``STABLE_TWO_CONTACT``. A state with the
     distal contact only slides along its contact trajectory until one of the other outcomes.
     The last two occur only for planar fingers with a transmission stop or an input travel
-    (:mod:`~grasp_state_monitor.core.planar`); they come last so that the raster codes of the
+    (:mod:`~grasp_state_monitor.core.model.planar`); they come last so that the raster codes of the
     paper's outcomes are unchanged.
     """
 

@@ -46,8 +46,8 @@ from dataclasses import dataclass, field, replace
 import math
 from typing import Any
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.sim import DistalStart, Scenario, simulate
 from grasp_state_monitor.sim.simulate import Command
 from grasp_state_monitor.supervision import guard_policy

@@ -3,7 +3,7 @@
 ROS-free: states are chosen with the core (a stable two-contact grasp, a state of the
 closing-ejection region, a regrasp that slides to the equilibrium locus) and the finger moves
 along the contact trajectories of the paper (eq. 14, with
-:class:`~grasp_state_monitor.core.sliding.ContactFamily`).
+:class:`~grasp_state_monitor.core.model.trajectory.ContactFamily`).
 Angles in rad, rates in rad/s, contact locations in the finger's length unit (m), times in s.
 """
 
@@ -12,10 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.statics import contact_forces
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict
-from grasp_state_monitor.core.sliding import ContactFamily
-from grasp_state_monitor.core.statics import contact_forces
 from grasp_state_monitor.supervision.supervisor import FingerModel
 import numpy as np
 

@@ -1,29 +1,26 @@
 """Assess a joined grasp state: live torque, forces, prediction, time to event, frontier test.
 
 Pure functions of a joined instant (:mod:`grasp_state_monitor.supervision.join`) and the
-finger model; the finger supervisor memoizes :func:`forces_and_prediction`, the costly step.
+finger model; the forces and the exact prediction are the core's
+(:func:`~grasp_state_monitor.core.march.prediction.forces_and_prediction`, one compiled call
+for any finger), which the finger supervisor memoizes per joined instant.
 Units: m (or the finger's length unit), rad, rad/s, N m, N, s.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.march.prediction import Prediction
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.planar_prediction import PlanarLivePredictor, predict_planar
-from grasp_state_monitor.core.prediction import KEPT_STATES, LivePredictor, Prediction
-from grasp_state_monitor.core.statics import contact_forces_at
 from grasp_state_monitor.supervision.join import ContactSample, JointSample
 from grasp_state_monitor.supervision.model import FingerModel
 from grasp_state_monitor.supervision.settings import MonitorSettings
 
 __all__ = ['RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess', 'configured_torque',
-           'contact_locations',
-           'estimate_rate', 'forces_and_prediction', 'near_frontier',
-           'planar_forces_and_prediction', 'time_to_event']
+           'contact_locations', 'estimate_rate', 'near_frontier', 'time_to_event']
 
 #: Smoothing factor of the finite-difference rate (weight of the newest difference).
 RATE_SMOOTHING = 0.5
@@ -92,60 +89,6 @@ def contact_locations(finger: Finger, proximal: ContactSample | None,
     k2 = min(max(distal.x, 1e-9 * l2), l2)
     k1 = min(max(proximal.x, 1e-9 * l1), l1) if proximal is not None else None
     return k1, k2
-
-
-def forces_and_prediction(finger: Finger, predictor: LivePredictor, k1: float | None,
-                          k2: float, theta2: float, ta: float,
-                          kept: dict[tuple[Any, ...], tuple[float, float]] | None = None
-                          ) -> tuple[float, float, Prediction]:
-    """Return the contact forces f1, f2 (N, paper eq. 1-2) and the exact prediction.
-
-    f1 needs k1: without a proximal contact l1/2 stands in (only the sign of f1 matters
-    then, paper sect. 3.1). The prediction is the predictor's
-    :meth:`~grasp_state_monitor.core.prediction.LivePredictor.predict_grasp`. ``kept``, if
-    given, keeps the forces of every state of ``finger`` (a bounded run that sees states
-    again, as the predictor's kept marches): the same values, computed once per state
-    (theta2 = 0, which may be signed, is not kept).
-    """
-    key = (k1, k2, theta2, ta)
-    forces = kept.get(key) if kept is not None else None
-    if forces is None:
-        forces = contact_forces_at(finger, k1 if k1 is not None else 0.5 * finger.l1, k2,
-                                   theta2, torque=ta)
-        if kept is not None and theta2 != 0.0:
-            if len(kept) >= KEPT_STATES:   # bounded memory; the values are the same
-                kept.clear()
-            kept[key] = forces
-    return forces[0], forces[1], predictor.predict_grasp(k1, k2, theta2, ta)
-
-
-def planar_forces_and_prediction(finger: PlanarFinger, radius: float, k1: float | None,
-                                 k2: float, theta1: float, theta2: float, ta: float,
-                                 predictor: PlanarLivePredictor | None = None
-                                 ) -> tuple[float, float, Prediction]:
-    """Return f1, f2 (N) and the exact prediction of a planar finger's grasp state.
-
-    The forces are :meth:`PlanarFinger.contact_forces` at the live (theta1, theta2) and Ta
-    (the generalised paper eq. 1-2, frictionless normal forces), with l1/2 standing in for a
-    missing k1 as for the paper's finger. With both contacts, f2 < 0 loses the distal contact
-    and f1, f2 >= 0 holds the grasp (paper eq. 5); otherwise the distal contact slides:
-    :func:`~grasp_state_monitor.core.planar_prediction.predict_planar`, which marches theta1
-    and theta2 together (through ``predictor``'s
-    :meth:`~grasp_state_monitor.core.planar_prediction.PlanarLivePredictor.predict`, the same
-    answers reusing a live slide's march, if given: of ``finger`` and ``radius``). A state
-    where the chain does not assemble has NaN forces and loses the distal contact. Units: m,
-    rad, N m, N.
-    """
-    f1, f2 = finger.contact_forces_at(k1 if k1 is not None else 0.5 * finger.l1, k2,
-                                      theta1, theta2, torque=ta)
-    if k1 is not None or not math.isfinite(f2):
-        if not f2 >= 0.0:
-            return f1, f2, Prediction(Outcome.DISTAL_CONTACT_LOST, k2, theta2, 0.0, 0)
-        if f1 >= 0.0:
-            return f1, f2, Prediction(Outcome.STABLE_TWO_CONTACT, k2, theta2, 0.0, 0)
-    if predictor is not None:
-        return f1, f2, predictor.predict(theta1, k2, theta2, ta)
-    return f1, f2, predict_planar(finger, theta1, k2, theta2, ta, radius)
 
 
 def time_to_event(prediction: Prediction, rate: float | None, rest_travel: float) -> float:

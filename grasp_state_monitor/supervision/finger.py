@@ -17,9 +17,12 @@ import math
 import threading
 from typing import Any
 
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.planar_prediction import PlanarLivePredictor
-from grasp_state_monitor.core.prediction import LivePredictor, Prediction
+from grasp_state_monitor.core.march.prediction import (
+    forces_and_prediction,
+    predict_many,
+    Prediction,
+)
+from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
     actuator_torque,
@@ -27,8 +30,6 @@ from grasp_state_monitor.supervision.assess import (
     configured_torque,
     contact_locations,
     estimate_rate,
-    forces_and_prediction,
-    planar_forces_and_prediction,
 )
 from grasp_state_monitor.supervision.checks import (
     contact_problem,
@@ -60,6 +61,7 @@ from grasp_state_monitor.supervision.report import (
 )
 from grasp_state_monitor.supervision.settings import CONTACTS, FingerSettings, MonitorSettings
 from grasp_state_monitor.supervision.wording import describe, no_contact_text
+import numpy as np
 
 __all__ = ['FingerSupervisor']
 
@@ -90,9 +92,8 @@ class FingerSupervisor:
     _contacts: dict[str, deque[ContactSample]]
     _effort: tuple[float, float] | None
     _memo: _Memo | None
-    _predictor: LivePredictor | None
-    _planar_predictor: PlanarLivePredictor | None
-    _forces: dict[tuple[Any, ...], tuple[float, float]] | None
+    _ahead: dict[tuple[float | None, float, float, float, float],
+                 tuple[float, float, Prediction]]
 
     def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
                  model: FingerModel) -> None:
@@ -101,7 +102,6 @@ class FingerSupervisor:
         self._model = model
         self._configured = configured_torque(model.finger)
         self._pending_model = False
-        self._cache_marches = False
         self._lock = threading.Lock()
         self._advice = AdviceMemo()
         self.reset()
@@ -129,11 +129,6 @@ class FingerSupervisor:
         return joints[-1].theta1 if joints else math.nan
 
     @property
-    def predictor(self) -> LivePredictor | None:
-        """The exact predictor of the current model's slides (None before the first one)."""
-        return self._predictor
-
-    @property
     def model_pending(self) -> bool:
         """Whether a new model is being computed (the old one serves meanwhile)."""
         return self._pending_model
@@ -159,8 +154,7 @@ class FingerSupervisor:
             if final:
                 self._pending_model = False
             self._advice.drop()
-            self._predictor = self._planar_predictor = None
-            self._forces = None
+            self._ahead = {}
 
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
@@ -175,8 +169,7 @@ class FingerSupervisor:
         self._contacts = {w: deque(maxlen=HISTORY) for w in CONTACTS}
         self._effort = None
         self._memo = None
-        self._predictor = self._planar_predictor = None
-        self._forces = None
+        self._ahead = {}
         self._advice.forget()
 
     # -- inputs --------------------------------------------------------------------------------
@@ -235,7 +228,7 @@ class FingerSupervisor:
         """Accept an actuator effort sample (N m), e.g. from a message without finger joints.
 
         A planar finger's effort is that of its input joint: Ta = sign x effort
-        (:meth:`~grasp_state_monitor.core.planar.JointMap.torque`).
+        (:meth:`~grasp_state_monitor.core.model.planar.JointMap.torque`).
         """
         planar = self._model.planar
         if planar is not None:
@@ -387,30 +380,27 @@ class FingerSupervisor:
         mon = self.monitor
         finger = model.finger
         k1, k2 = contact_locations(finger, prox, dist)
-        planar = model.planar
         if known is None:
-            if planar is None:
-                predictor = self._live_predictor(model)   # renews the kept forces with it
-                known = forces_and_prediction(finger, predictor, k1, k2, joints.theta2,
-                                              torque[0], self._forces)
-            else:
-                live = self._planar_live(model, planar)
-                known = planar_forces_and_prediction(planar, live.radius, k1, k2, joints.theta1,
-                                                     joints.theta2, torque[0], live)
+            state = (k1, k2, joints.theta1, joints.theta2, torque[0])
+            known = self._ahead.get(state)
+            if known is None:
+                known = forces_and_prediction(model.model, model.shape, *state)
             self._memo = (key, known)
         a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate, joints.theta1)
         pred = a.prediction
         outlook = self._outlook
         if outlook.damping.known:
             a = a._replace(time_to_event=outlook.time_to_event(
-                model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event))
-        loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0])
+                model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event,
+                joints.theta1))
+        loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0],
+                                        joints.theta1)
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)
         raised = probability_level(level, pred.outcome, loss, mon.loss_warn_probability)
         memo = self._advice
-        rec = memo.get(now_s, mon.recommendation_period, str(pred.outcome), finger,
-                       model.shape, k2, joints.theta2, torque[0], k1, planar, joints.theta1)
+        rec = memo.get(now_s, mon.recommendation_period, str(pred.outcome), model.model,
+                       model.shape, k2, joints.theta2, torque[0], k1, joints.theta1)
         message = describe(a, finger.l2, mon.frontier_margin, memo.advice)
         if raised is not level:
             message += probability_text(loss)
@@ -419,44 +409,43 @@ class FingerSupervisor:
                             (rec, memo.advice, memo.time_s), message, self._context(model),
                             ages, loss)
 
-    def _live_predictor(self, model: FingerModel) -> LivePredictor:
-        """Return the predictor of the model's finger and shape (renewed with the model)."""
-        predictor = self._predictor
-        if predictor is None or predictor.finger is not model.finger or (
-                predictor.shape is not model.shape) or predictor.cache != self._cache_marches:
-            predictor = self._predictor = LivePredictor(model.finger, model.shape,
-                                                        self._cache_marches)
-            # The forces of the states seen, kept with the marches (for this finger).
-            self._forces = {} if self._cache_marches else None
-        return predictor
+    def predict_ahead(self, instants: list[tuple[Joined, tuple[float, float] | None]]) -> int:
+        """Make the forces and predictions of many joined instants now, in one compiled call.
 
-    def _planar_live(self, model: FingerModel, planar: PlanarFinger) -> PlanarLivePredictor:
-        """Return the predictor of the model's planar finger and shape (renewed with it)."""
-        shape = model.shape
-        radius = shape.radius if shape.kind == 'circle' else 0.0
-        predictor = self._planar_predictor
-        if predictor is None or predictor.finger is not planar or predictor.radius != radius:
-            predictor = self._planar_predictor = PlanarLivePredictor(planar, radius)
-        return predictor
-
-    def keep_marches(self, keep: bool) -> None:
-        """Keep every march of the predictor (a bounded run that sees states again).
-
-        The answers stay the same, value for value (see
-        :class:`~grasp_state_monitor.core.prediction.LivePredictor`); the memory grows with
-        the states seen, so a live node does not keep them. The predictor starts afresh.
+        ``instants`` are ``(joined samples, effort)`` as :meth:`joined_instant` will get them
+        (the batch replay knows them in advance). Each distal-contact state is predicted with
+        :func:`~grasp_state_monitor.core.march.prediction.predict_many`, which gives what the
+        instant would compute itself, value for value; the answers are kept until the next
+        call (or the next model or reset), and :meth:`joined_instant` takes its own from
+        them. Returns the number of states predicted.
         """
         with self._lock:
-            self._cache_marches = keep
-            self._predictor = None
-            self._forces = None
+            model, mon = self._model, self.monitor
+            states: dict[tuple[float | None, float, float, float, float], None] = {}
+            for (t, joints, prox, dist), effort in instants:
+                if dist is None:
+                    continue
+                torque = self._configured if effort is None else actuator_torque(
+                    model.finger, effort, self.settings.actuator_joint, t, mon.joint_timeout)
+                k1, k2 = contact_locations(model.finger, prox, dist)
+                states[(k1, k2, joints.theta1, joints.theta2, torque[0])] = None
+            self._ahead = {}
+            if not states:
+                return 0
+            keys = list(states)
+            columns = [np.array([math.nan if v is None else v for v in col], dtype=float)
+                       for col in zip(*keys, strict=True)]
+            found = predict_many(model.model, model.shape, *columns)
+            self._ahead = {key: (float(found.f1[i]), float(found.f2[i]), found.at(i))
+                           for i, key in enumerate(keys)}
+            return len(keys)
 
 
 def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None,
                   effort: float | None) -> tuple[float, float, float | None, float | None]:
     """Map robot joint coordinates (rad, rad/s, N m) to theta1, theta2, d theta1/dt, Ta.
 
-    :meth:`~grasp_state_monitor.core.planar.JointMap.angle` and ``torque`` for scalars.
+    :meth:`~grasp_state_monitor.core.model.planar.JointMap.angle` and ``torque`` for scalars.
     """
     m1, m2 = planar.proximal_map, planar.distal_map
     return (m1.sign * q1 + m1.offset, m2.sign * q2 + m2.offset,

@@ -4,14 +4,14 @@ Two steps after :func:`~grasp_state_monitor.supervision.assess.assess`, each kep
 finger with its memo (:class:`Outlook`):
 
 * the time to event from the damped quasi-static motion along the contact trajectory
-  (:mod:`~grasp_state_monitor.core.motion`), when the finger's damping is given
+  (:mod:`~grasp_state_monitor.core.advice.motion`), when the finger's damping is given
   (``<finger>.motion.*``); without it, the assessment's ``travel / |d theta1/dt|`` stays;
 * the probability of losing the object under the sensor noise (``<finger>.noise.*``,
-  :mod:`~grasp_state_monitor.core.probability`): 0 or 1 from the exact outcome without
+  :mod:`~grasp_state_monitor.core.advice.probability`): 0 or 1 from the exact outcome without
   noise, else the plane's loss map at the state.
 
-Both are built for the paper's fingers; a planar finger keeps the observed
-``travel / |d theta1/dt|`` and the exact 0 or 1.
+Both serve every finger: a finger whose answers depend on theta1 has its slide timed at the
+live theta1 and its loss map on the plane slice nearest it.
 
 :func:`probability_level` raises an OK level to WARN when the loss probability reaches
 ``loss_warn_probability`` while the predicted outcome is stable. Units: m, rad, N m, s.
@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import math
 
-from grasp_state_monitor.core.motion import Damping, SlideClock
+from grasp_state_monitor.core.advice.motion import Damping, SlideClock
+from grasp_state_monitor.core.advice.probability import LossMap, SensorNoise
+from grasp_state_monitor.core.march.prediction import Prediction
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import Prediction
-from grasp_state_monitor.core.probability import LossMap, SensorNoise
 from grasp_state_monitor.supervision.level import Level
 from grasp_state_monitor.supervision.model import FingerModel
 
@@ -56,25 +56,27 @@ class Outlook:
         self.damping = damping
         self.noise = noise
         self._clock: SlideClock | None = None
-        self._map: tuple[FingerModel, LossMap] | None = None
+        # The model and the loss map of each of its plane slices used so far.
+        self._maps: tuple[FingerModel, dict[int, LossMap]] | None = None
         # (stamp (s), filtered time to event (s), outcome) of the last update.
         self._last: tuple[float, float, Outcome] | None = None
 
     def time_to_event(self, model: FingerModel, t: float, k2: float, theta2: float,
                       torque: float, prediction: Prediction, rest_travel: float,
-                      observed: float) -> float:
+                      observed: float, theta1: float = 0.0) -> float:
         """Time (s) to the predicted end from the motion model; ``observed`` without damping.
 
         ``t`` is the joined instant's stamp (s), ``observed`` the assessment's time to event
-        (travel over the observed rate). The model's time of each state is filtered over
-        the updates of one predicted outcome (see :data:`TIME_GAIN`).
+        (travel over the observed rate), ``theta1`` the state's proximal angle (rad). The
+        model's time of each state is filtered over the updates of one predicted outcome
+        (see :data:`TIME_GAIN`).
         """
-        if not self.damping.known or model.planar is not None:
+        if not self.damping.known:
             return observed
         clock = self._clock
-        if clock is None or clock.finger is not model.finger or clock.shape is not model.shape:
-            clock = self._clock = SlideClock(model.finger, model.shape, self.damping)
-        raw = clock.time_to_event(k2, theta2, torque, prediction, rest_travel)
+        if clock is None or clock.finger is not model.model or clock.shape is not model.shape:
+            clock = self._clock = SlideClock(model.model, model.shape, self.damping)
+        raw = clock.time_to_event(k2, theta2, torque, prediction, rest_travel, theta1)
         last = self._last
         outcome = prediction.outcome
         estimate = raw
@@ -89,23 +91,29 @@ class Outlook:
         return estimate
 
     def loss_probability(self, model: FingerModel, prediction: Prediction, held: bool,
-                         k2: float, theta2: float, torque: float) -> float:
+                         k2: float, theta2: float, torque: float,
+                         theta1: float = math.nan) -> float:
         """Probability in [0, 1] that the grasp ends in an outcome that loses the object.
 
         Without noise, for a held two-contact grasp and when the live torque differs from
         the plane's (see :data:`TORQUE_TOLERANCE`): 0 for a stable outcome, 1 otherwise.
-        Else the loss map of the model's plane at (k2 (m), theta2 (rad)).
+        Else the loss map of the model's plane at (k2 (m), theta2 (rad)), on the slice
+        nearest ``theta1`` (rad) for a finger whose plane has theta1 slices.
         """
         exact = 0.0 if prediction.outcome.is_stable else 1.0
-        if held or not self.noise.given or model.planar is not None:
+        if held or not self.noise.given:
             return exact
-        plane = model.plane
+        index = model.slice_index(theta1)
+        plane = model.plane_at(theta1)
         if abs(torque - plane.torque) > TORQUE_TOLERANCE * max(abs(plane.torque), 1e-300):
             return exact
-        kept = self._map
-        if kept is None or kept[0] is not model:
-            kept = self._map = (model, LossMap(plane, self.noise))
-        return kept[1].probability(k2, theta2)
+        maps = self._maps
+        if maps is None or maps[0] is not model:
+            maps = self._maps = (model, {})
+        found = maps[1].get(index)
+        if found is None:
+            found = maps[1][index] = LossMap(plane, self.noise)
+        return found.probability(k2, theta2)
 
 
 def probability_level(level: Level, outcome: Outcome, loss_probability: float,

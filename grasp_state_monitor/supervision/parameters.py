@@ -36,13 +36,13 @@ import os
 import re
 from typing import Any
 
-from grasp_state_monitor.core.contact import ContactShape, MAX_SIZE_OVER_L2
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.motion import Damping
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.probability import SensorNoise
+from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.advice.probability import SensorNoise
+from grasp_state_monitor.core.model.contact import ContactShape, MAX_SIZE_OVER_L2
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.core.plane.slices import reference_theta1, slice_finger
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
-from grasp_state_monitor.supervision.model import reference_theta1, slice_finger
 from grasp_state_monitor.supervision.supervisor import (
     FingerSettings,
     MonitorConfig,
@@ -298,7 +298,7 @@ def _transmission_specs(m: str) -> list[ParamSpec]:
     """Return the specs of the phalanx lengths and the transmission (model prefix ``m``).
 
     The types ``crank`` and ``gradient_table`` describe a planar finger
-    (:class:`~grasp_state_monitor.core.planar.PlanarFinger`); a crank shares the linkage's
+    (:class:`~grasp_state_monitor.core.model.planar.PlanarFinger`); a crank shares the linkage's
     ``a``, ``b``, ``c``, ``psi``, a gradient table the R table's ``theta2_samples``.
     """
     t = f'{m}transmission.'

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-from grasp_state_monitor.core.sliding import ContactFamily
 from grasp_state_monitor.supervision.model import FingerModel
 from grasp_state_monitor.supervision.report import FingerReport
 import numpy as np
@@ -32,15 +31,10 @@ def predicted_path(model: FingerModel, report: FingerReport,
     radius = model.shape.radius if model.shape.kind == 'circle' else 0.0
     k2 = np.array([report.k2_over_l2, report.final_k2_over_l2]) * finger.l2
     th = np.array([report.theta2, report.final_theta2])
-    planar = model.planar
-    if planar is not None:
-        # The offset, inclined pad's trajectory (PlanarFinger.contact_family).
-        dc, beta = planar.trajectory(k2, th, radius)
-        betas = np.linspace(beta[0], beta[1], samples)
-        pk2, pth = planar.trajectory_state(np.full(samples, dc[0]), betas, radius)
-        return np.clip(pk2 / finger.l2, 0.0, 1.0), pth
-    fam = ContactFamily(finger.l1, radius)
-    dc, beta = fam.to_param(k2, th)
+    # The state's trajectory family (a planar finger's offset, inclined pad as a circle:
+    # PlanarFinger.contact_family).
+    shape = model.model
+    dc, beta = shape.trajectory(k2, th, radius)
     betas = np.linspace(beta[0], beta[1], samples)
-    pk2, pth = fam.to_state(np.full(samples, dc[0]), betas)
+    pk2, pth = shape.trajectory_state(np.full(samples, dc[0]), betas, radius)
     return np.clip(pk2 / finger.l2, 0.0, 1.0), pth

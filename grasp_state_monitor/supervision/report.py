@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import math
 from typing import Any
 
-from grasp_state_monitor.core.advisor import Recommendation
+from grasp_state_monitor.core.advice.advisor import Recommendation
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.assess import Assessment
 from grasp_state_monitor.supervision.join import ContactSample, JointSample

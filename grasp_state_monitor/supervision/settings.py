@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.motion import Damping
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.probability import SensorNoise
+from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.advice.probability import SensorNoise
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.planar import PlanarFinger
 
 __all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PlaneSettings']
 
@@ -29,7 +29,7 @@ class FingerSettings:
         name: Finger name (status name, topic and joint prefix).
         finger: The validated finger model (m, rad, N m); for a planar finger, the paper's
             finger equivalent at its reference theta1
-            (:func:`~grasp_state_monitor.supervision.model.slice_finger`): its lengths,
+            (:func:`~grasp_state_monitor.core.plane.slices.slice_finger`): its lengths,
             distal joint range, friction and actuator.
         shape: Local object shape at the distal contact.
         proximal_joint: Name of the proximal joint (theta1) in the joint states.

@@ -24,9 +24,8 @@ What a report says (all decided here, nowhere else):
 * Fresh inputs without a distal contact: no grasp state; **OK**, outcome ``NO_CONTACT``,
   message "no object in contact".
 * Otherwise the grasp state (k2/l2, theta2, f1, f2) and the exact prediction of
-  :func:`~grasp_state_monitor.core.prediction.predict_grasp`, made by one
-  :class:`~grasp_state_monitor.core.prediction.LivePredictor` per finger (renewed with the model),
-  which reuses the march of a slide while the states stay on its trajectory. f1 needs k1:
+  :func:`~grasp_state_monitor.core.march.prediction.predict_grasp` (one compiled call, a
+  pure function of the state and the torque; the same for every finger). f1 needs k1:
   the proximal contact location when that contact is present, else l1/2 (only its sign
   matters then, paper sect. 3.1). The level is **OK** for a two-contact grasp held with
   f1, f2 >= 0 and for a distal-only grasp at rest on a stable end (travel <= ``rest_travel``
@@ -39,17 +38,18 @@ What a report says (all decided here, nowhere else):
   before that time (so a contact message arriving before the joint message of the same
   instant does not pair with the previous joint angles). A contact stream whose newest sample
   is more than ``contact_timeout`` older than the finger's newest sample counts as lost.
-* A planar finger (:class:`~grasp_state_monitor.core.planar.PlanarFinger`, crank or gradient
-  table transmission) gets its forces and
-  :func:`~grasp_state_monitor.core.planar_prediction.predict_planar` at the live (theta1, k2,
-  theta2) instead, its joint map turning the robot's joint coordinates and the input's effort
-  into theta1, theta2 and Ta; its frontier test uses the plane's theta1 slice nearest the
-  live theta1, and its advice is the torque only
-  (:func:`~grasp_state_monitor.supervision.advice.recommend_planar_torque`).
+* A planar finger (:class:`~grasp_state_monitor.core.model.planar.PlanarFinger`, crank or
+  gradient table transmission) is predicted at the live (theta1, k2, theta2), its joint map
+  turning the robot's joint coordinates and the input's effort into theta1, theta2 and Ta;
+  its frontier test and loss map use the plane's theta1 slice nearest the live theta1, and
+  its advice is the torque only (its springs are fixed).
 * The time to the event is ``Prediction.travel / |d theta1/dt|`` with the rate from the
-  joint velocity when given, else a lightly smoothed finite difference of theta1.
-* The recommendation (:func:`~grasp_state_monitor.core.advisor.recommend`) is recomputed at most
-  every ``recommendation_period`` s, and whenever the outcome or the model changes.
+  joint velocity when given, else a lightly smoothed finite difference of theta1; with the
+  finger's damping given, the damped slide's own time
+  (:mod:`~grasp_state_monitor.core.advice.motion`).
+* The recommendation (:func:`~grasp_state_monitor.core.advice.advisor.recommend`) is
+  recomputed at most every ``recommendation_period`` s, and whenever the outcome or the
+  model changes.
 
 Units: lengths in m (or the finger's unit), angles in rad, torques in N m, forces in N,
 times in s.

@@ -8,7 +8,7 @@ the whole reachable joint range and the whole pad (k2 from :data:`PAD_START` to
 actuator's full 2.5 N m. Each start is run in MuJoCo on the unmodified Menagerie model
 (:mod:`~grasp_state_monitor.sim.gripper_runs`) frictionless and with the pads' friction
 (0.7 and 0.6; mu_s = 0.6, the smaller, in the prediction), and predicted by
-:func:`~grasp_state_monitor.core.planar_prediction.predict_planar` on the finger that the
+:func:`~grasp_state_monitor.core.march.prediction.predict_planar` on the finger that the
 importer reads from the same model. ``bench/robotiq_agreement.py`` prints the table;
 test/validation/test_robotiq_agreement.py runs a subset. Units: m, rad, N m.
 """
@@ -20,10 +20,9 @@ from collections.abc import Iterable
 from dataclasses import dataclass, replace
 import functools
 
+from grasp_state_monitor.core.march.prediction import predict_planar, Prediction
+from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.planar_prediction import predict_planar
-from grasp_state_monitor.core.prediction import Prediction
 from grasp_state_monitor.sim.gripper_runs import (
     FRICTION_DRIFT,
     gripper_geometry,

@@ -1,6 +1,6 @@
 """Figure of a planar finger's grasp-state plane at a few theta1 slices.
 
-:func:`plot_planar_slices` draws each :class:`~grasp_state_monitor.core.planar_plane.
+:func:`plot_planar_slices` draws each :class:`~grasp_state_monitor.core.plane.slices.
 PlanarPlane` side by side: the outcome regions in the colours of
 :data:`~grasp_state_monitor.viz.plotting.OUTCOME_COLOURS`, the states that the slice cannot
 reach (beyond the input's travel or the coupler's stop) in light grey, the equilibrium locus
@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.planar_plane import PlanarPlane, UNREACHABLE
+from grasp_state_monitor.core.plane.slices import PlanarPlane, UNREACHABLE
 from grasp_state_monitor.viz.plotting import OUTCOME_COLOURS, OUTCOME_LABELS
 import numpy as np
 

@@ -24,12 +24,12 @@ from pathlib import Path
 from typing import Any, TYPE_CHECKING
 import weakref
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.statics import degeneracy_angles
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.sliding import ContactFamily
-from grasp_state_monitor.core.statics import degeneracy_angles
+from grasp_state_monitor.core.plane.plane import GraspPlane
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -104,7 +104,7 @@ def finger_summary(finger: Finger, shape: ContactShape) -> str:
 
     Lengths are in the finger's unit (m for a real finger), angles in degrees, Ta in N m.
 
-    >>> from grasp_state_monitor.core.finger import Finger
+    >>> from grasp_state_monitor.core.model.finger import Finger
     >>> f = Finger.from_mapping({'l1': 1, 'l2': 1,
     ...                          'transmission': {'type': 'tendon', 'r1': 1, 'r2': 0.5}})
     >>> finger_summary(f, ContactShape.point())  # doctest: +NORMALIZE_WHITESPACE

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.core.plane.plane import GraspPlane
 from grasp_state_monitor.supervision.fields import timeline_value
 from grasp_state_monitor.viz.plotting import OUTCOME_COLOURS, OUTCOME_LABELS, plot_plane
 import numpy as np

@@ -8,9 +8,9 @@ import subprocess
 import sys
 
 from grasp_state_monitor.cli.plane import CSV_HEADER, main, PROG
+from grasp_state_monitor.core.model.statics import contact_forces
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.statics import contact_forces
+from grasp_state_monitor.core.plane.plane import GraspPlane
 from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.supervisor import FingerSettings
 from grasp_state_monitor.viz.plotting import (
@@ -425,7 +425,7 @@ def test_raster_path_does_not_import_matplotlib():
         'import sys\n'
         'from grasp_state_monitor.cli import plane as cli\n'
         'from grasp_state_monitor.supervision.parameters import config_from_files\n'
-        'from grasp_state_monitor.core.plane import GraspPlane\n'
+        'from grasp_state_monitor.core.plane.plane import GraspPlane\n'
         'from grasp_state_monitor.viz.plotting import overlay_state, render_plane_rgb\n'
         "c = config_from_files(['config/set1.yaml']).monitor.fingers[0]\n"
         'p = GraspPlane.compute(c.finger, c.shape, 20, 20)\n'
@@ -442,7 +442,7 @@ SMALL = ('--k2-steps', '20', '--theta2-steps', '20')
 
 
 def test_planar_finger_slice_at_the_named_theta1(capsys, tmp_path: Path):
-    from grasp_state_monitor.supervision.model import slice_plane
+    from grasp_state_monitor.core.plane.slices import slice_plane
 
     csv_path = tmp_path / 'slice.csv'
     code, out, _ = run(capsys, '--config', str(ROBOTIQ), *SMALL, '--theta1', '0.3',

@@ -5,11 +5,11 @@ frontier itself (a little less ejects again); test_advisor_margin.py checks the 
 """
 
 from core_fixtures import load_finger, modified
-from grasp_state_monitor.core.advisor import NO_MARGIN, recommend
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.advice.advisor import NO_MARGIN, recommend
+from grasp_state_monitor.core.march.prediction import predict_grasp
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict_grasp
 import pytest
 
 POINT = ContactShape.point()

@@ -36,17 +36,17 @@ from __future__ import annotations
 import math
 
 from core_fixtures import load_finger, modified, SPRING_SET2_L1, SPRING_SET2_MODEL
-from grasp_state_monitor.core.advisor import (
+from grasp_state_monitor.core.advice.advisor import (
     DEFAULT_MARGIN,
     Margin,
     meets_margin,
     NO_MARGIN,
     recommend,
 )
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict
 import pytest
 
 L1, MODEL = SPRING_SET2_L1, SPRING_SET2_MODEL

@@ -5,9 +5,9 @@ import math
 import re
 
 from core_fixtures import FINGER_FILES, flat, load_finger, model_mapping
-from grasp_state_monitor.core.contact import ContactShape, MAX_SIZE_OVER_L2
-from grasp_state_monitor.core.finger import Finger, MIN_JOINT_RANGE
-from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.core.model.contact import ContactShape, MAX_SIZE_OVER_L2
+from grasp_state_monitor.core.model.finger import Finger, MIN_JOINT_RANGE
+from grasp_state_monitor.core.plane.plane import GraspPlane
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 import numpy as np
 import pytest

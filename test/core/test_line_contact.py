@@ -4,11 +4,17 @@ import functools
 import math
 
 from core_fixtures import load_finger, locus, start_theta2_direction
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.line_contact import HELD, line_decision, LineRule, VERTEX1, VERTEX2
+from grasp_state_monitor.core.march.line_contact import (
+    HELD,
+    line_decision,
+    LineRule,
+    VERTEX1,
+    VERTEX2,
+)
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.prediction import predict
+from grasp_state_monitor.core.plane.plane import GraspPlane
 import numpy as np
 import pytest
 

@@ -5,11 +5,11 @@ from __future__ import annotations
 import math
 
 from core_fixtures import load_finger, modified
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.motion import beta_rate, Damping, slide_time, SlideClock
+from grasp_state_monitor.core.advice.motion import beta_rate, Damping, slide_time, SlideClock
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict
-from grasp_state_monitor.core.sliding import ContactFamily
 from grasp_state_monitor.sim.scenarios import get_scenario
 from grasp_state_monitor.sim.simulate import simulate
 import numpy as np

@@ -4,7 +4,9 @@ import copy
 import math
 
 from core_fixtures import load_finger, modified, offset_crank, robotiq, robotiq_model
-from grasp_state_monitor.core.planar import (
+from grasp_state_monitor.core.model.planar import (
+    as_planar,
+    CoaxialTransmission,
     ContactSurface,
     CrankTransmission,
     GradientTableTransmission,
@@ -13,8 +15,8 @@ from grasp_state_monitor.core.planar import (
     LIMIT_TOLERANCE,
     PlanarFinger,
 )
-from grasp_state_monitor.core.sliding import ContactFamily
-from grasp_state_monitor.core.statics import contact_forces, equilibrium_locus
+from grasp_state_monitor.core.model.statics import contact_forces, equilibrium_locus
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
 import pytest
@@ -85,18 +87,44 @@ def test_coaxial_crank_has_the_papers_contact_forces_and_locus(name):
                                    atol=REDUCTION_RTOL * finger.l1)
 
 
-def test_coaxial_crank_is_the_papers_linkage_geometry():
-    planar = PlanarFinger.from_finger(load_finger('set1'))
+@pytest.mark.parametrize('name', list(PAPER_FINGERS))
+def test_the_papers_finger_is_a_planar_finger_of_its_own_exact_transmission(name):
+    """Hold the paper's finger to its own R: no table in between.
+
+    The coaxial transmission's ga2 is the paper's -R, bit for bit, whatever theta1, and the
+    finger has no theta1 limit and no proximal spring.
+    """
+    finger = PAPER_FINGERS[name]()
+    planar = as_planar(finger)
+    assert as_planar(finger) is planar and as_planar(planar) is planar
     tr = planar.transmission
-    assert isinstance(tr, CrankTransmission)
-    assert (tr.pivot_x, tr.pivot_y, tr.a, tr.b, tr.branch) == (0.0, 0.0, 1.0, 1.0, -1.0)
-    assert PlanarFinger.from_mapping(planar.to_mapping()) == planar
+    assert isinstance(tr, CoaxialTransmission) and tr.factor is finger.transmission
+    assert planar.theta1_free and planar.distal_spring is finger.spring
+    th2 = np.linspace(finger.theta2_min, finger.theta2_max, 101)
+    for th1 in (-3.0, 0.0, 0.4, 7.0):
+        ga1, ga2 = planar.gradient(th1, th2)
+        assert np.array_equal(ga1, np.ones_like(th2))
+        assert np.array_equal(ga2, -finger.R(th2))
+        assert [tr.gradient_at(th1, float(t))[1] for t in th2] == (-finger.R(th2)).tolist()
+
+
+def test_a_crank_on_the_proximal_axis_is_the_papers_linkage_to_rounding():
+    """The paper's four-bar as a crank pivoting at O: the same R (paper eq. 3) to 1e-12."""
+    finger = load_finger('set1')
+    tr = finger.transmission
+    crank = PlanarFinger(finger.l1, finger.l2, CrankTransmission(
+        finger.l1, 0.0, 0.0, tr.a, tr.b, tr.c, tr.psi, -1.0))
+    th2 = np.linspace(finger.theta2_min, finger.theta2_max, 101)
+    for th1 in (0.0, 0.3, 1.2):
+        np.testing.assert_allclose(crank.transmission_factor(th1, th2), finger.R(th2),
+                                   rtol=REDUCTION_RTOL, atol=1e-14)
 
 
 # -- (2) virtual work: tau equals finite differences of the loop closure --------------------
 
 FINGERS = {'offset_crank': offset_crank, 'robotiq_2f85': robotiq,
-           'set2_coaxial': lambda: PlanarFinger.from_finger(load_finger('set2'))}
+           'set2_coaxial': lambda: PlanarFinger.from_finger(load_finger('set2'), 0.0,
+                                                            math.pi / 2)}
 
 
 @pytest.mark.parametrize('name', list(FINGERS))
@@ -317,8 +345,8 @@ def test_joint_map_converts_both_ways():
 
 
 SCALAR_FINGERS = {**FINGERS,
-                  'soft_gripper_table': lambda: PlanarFinger.from_finger(
-                      load_finger('soft_gripper'))}
+                  'soft_gripper_table': lambda: PlanarFinger.from_mapping(
+                      tendon_table_mapping())}
 
 
 @pytest.mark.parametrize('name', list(SCALAR_FINGERS))
@@ -342,8 +370,21 @@ def test_scalar_contact_forces_equal_the_array_path(name):
         np.testing.assert_allclose(ga.T, finger.gradient(t1, t2), rtol=1e-12, atol=1e-12)
 
 
+def tendon_table_mapping() -> dict:
+    """Return the soft gripper (tendon, R = -1/3) as a gradient table over theta1 0..1."""
+    finger = load_finger('soft_gripper')
+    th2 = [finger.theta2_min, finger.theta2_max]
+    return {'l1': finger.l1, 'l2': finger.l2, 'theta1_min': 0.0, 'theta1_max': 1.0,
+            'theta2_min': th2[0], 'theta2_max': th2[1],
+            'transmission': {'type': 'gradient_table', 'theta1_samples': [0.0, 1.0],
+                             'theta2_samples': th2,
+                             'theta_a_samples': [t1 + t2 / 3.0 for t1 in (0.0, 1.0)
+                                                 for t2 in th2],
+                             'ga1_samples': [1.0] * 4, 'ga2_samples': [1.0 / 3.0] * 4}}
+
+
 def test_gradient_table_interpolates_bilinearly():
-    finger = PlanarFinger.from_finger(load_finger('soft_gripper'))
+    finger = PlanarFinger.from_mapping(tendon_table_mapping())
     tr = finger.transmission
     assert isinstance(tr, GradientTableTransmission)
     ga1, ga2 = finger.gradient(0.4, np.linspace(0.0, 1.5, 7))
@@ -403,7 +444,7 @@ def test_unlimited_crank_must_assemble_over_the_joint_box():
 
 
 def test_gradient_table_validation():
-    table = PlanarFinger.from_finger(load_finger('soft_gripper')).to_mapping()
+    table = PlanarFinger.from_mapping(tendon_table_mapping()).to_mapping()
     short = _set(table, 'transmission.ga2_samples', [0.3])
     with pytest.raises(FingerConfigError, match=r'^transmission.ga2_samples: needs '
                                                 r'len\(theta1_samples\) x len\(theta2_samples\)'):

@@ -2,9 +2,9 @@
 
 
 from core_fixtures import robotiq
+from grasp_state_monitor.core.march.prediction import predict_planar
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.planar_plane import planar_plane, PlanarPlaneError, UNREACHABLE
-from grasp_state_monitor.core.planar_prediction import predict_planar
+from grasp_state_monitor.core.plane.slices import planar_plane, PlanarPlaneError, UNREACHABLE
 import numpy as np
 import pytest
 

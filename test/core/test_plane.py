@@ -5,11 +5,11 @@ import os
 import shutil
 
 from core_fixtures import closed_form, load_finger, locus, modified
-from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.statics import equilibrium_locus
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane, PlaneError
-from grasp_state_monitor.core.prediction import predict
-from grasp_state_monitor.core.statics import equilibrium_locus
+from grasp_state_monitor.core.plane.plane import GraspPlane, PlaneError
 from grasp_state_monitor.errors import GraspStateError
 import numpy as np
 import pytest

@@ -4,10 +4,10 @@ import math
 import zlib
 
 from core_fixtures import closed_form, load_finger, modified
-from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.prediction import predict
+from grasp_state_monitor.core.plane.plane import GraspPlane
 import numpy as np
 import pytest
 

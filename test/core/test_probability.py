@@ -5,15 +5,15 @@ from __future__ import annotations
 import math
 
 from core_fixtures import load_finger
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.prediction import predict
-from grasp_state_monitor.core.probability import (
+from grasp_state_monitor.core.advice.probability import (
     blur,
     LossMap,
     sampled_loss_probability,
     SensorNoise,
 )
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.plane.plane import GraspPlane
 import numpy as np
 import pytest
 

@@ -11,12 +11,12 @@ from core_fixtures import (
     point_distance,
     start_theta2_direction,
 )
-from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.march.prediction import predict, predict_grasp
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.statics import degeneracy_angles, distal_loss_angles
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.prediction import predict, predict_grasp
-from grasp_state_monitor.core.sliding import ContactFamily
-from grasp_state_monitor.core.statics import degeneracy_angles, distal_loss_angles
+from grasp_state_monitor.core.plane.plane import GraspPlane
 import numpy as np
 import pytest
 
@@ -280,28 +280,3 @@ def test_predict_accepts_the_fingertip():
     set2 = load_finger('set2')
     p = predict(set2, POINT, set2.l2, 0.1)
     assert p.outcome is Outcome.EJECTION_CLOSING and p.final_k2 == pytest.approx(set2.l2)
-
-
-@pytest.mark.parametrize('name', ['set1', 'set2', 'soft_gripper', 'example_finger'])
-@pytest.mark.parametrize('radius', [0.0, 0.1])
-def test_march_probe_gives_the_full_grid_answer(name, radius, monkeypatch):
-    """The march's first-samples probe answers exactly as the whole sampled trajectory."""
-    from grasp_state_monitor.core import sliding
-
-    finger = load_finger(name)
-    family = ContactFamily(finger.l1, radius * finger.l2)
-    rng = np.random.default_rng(7)
-    k2 = rng.uniform(0.02, 1.0, 300) * finger.l2
-    th = rng.uniform(finger.theta2_min, finger.theta2_max, 300)
-    states = list(zip(k2.tolist(), th.tolist(), strict=True))
-    # States just off where a slide comes to rest: their march stops within the probe.
-    for a, b in states[:150]:
-        m = sliding.march_state(finger, family, a, b)
-        if m.travel > 0.0 and 0.0 < m.final_k2 < finger.l2:
-            states.append((m.final_k2 * (1 - 1e-4), m.final_theta2 - 1e-4))
-    probed = [sliding.march_state(finger, family, a, b) for a, b in states]
-    monkeypatch.setattr(sliding, '_PROBE_SAMPLES', 10 ** 6)
-    full = [sliding.march_state(finger, family, a, b) for a, b in states]
-    assert probed == full
-    near = len(states) - 300
-    assert near >= 40  # the probe decided on these

@@ -3,11 +3,9 @@
 import math
 
 from core_fixtures import closed_form, load_finger, locus, model_mapping, modified
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.statics import (
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.statics import (
     contact_forces,
     degeneracy_angles,
     distal_force_numerator,
@@ -16,7 +14,9 @@ from grasp_state_monitor.core.statics import (
     joint_torques,
     proximal_force_numerator,
 )
-from grasp_state_monitor.core.transmission import LinkageTransmission
+from grasp_state_monitor.core.model.transmission import LinkageTransmission
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.plane.plane import GraspPlane
 import numpy as np
 import pytest
 

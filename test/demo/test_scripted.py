@@ -6,8 +6,8 @@ from pathlib import Path
 import subprocess
 import sys
 
+from grasp_state_monitor.core.march.prediction import predict, predict_grasp
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict, predict_grasp
 from grasp_state_monitor.demo.scenario import default_config
 from grasp_state_monitor.demo.scripted import FingerScript
 from grasp_state_monitor.supervision.parameters import config_from_overrides, read_parameters_file

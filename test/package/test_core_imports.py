@@ -19,7 +19,7 @@ class Block(importlib.abc.MetaPathFinder):
 
 sys.meta_path.insert(0, Block())
 import grasp_state_monitor as g
-from grasp_state_monitor.core import advisor  # noqa: F401
+from grasp_state_monitor.core.advice import advisor  # noqa: F401
 from grasp_state_monitor.supervision import supervisor  # noqa: F401
 
 f = g.Finger.from_mapping({'l1': 1, 'l2': 2 / 3, 'transmission': {
@@ -55,6 +55,6 @@ def test_the_package_imports_the_core_names_on_first_use():
                          check=True, timeout=120)
     assert out.stdout.splitlines() == [
         "module 'grasp_state_monitor' has no attribute 'no_such_name'",
-        "['grasp_state_monitor', 'grasp_state_monitor.errors'] grasp_state_monitor.core.finger "
-        'grasp_state_monitor.core.prediction True',
+        "['grasp_state_monitor', 'grasp_state_monitor.errors'] "
+        'grasp_state_monitor.core.model.finger grasp_state_monitor.core.march.prediction True',
     ]

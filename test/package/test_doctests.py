@@ -11,5 +11,5 @@ def test_pytest_collects_the_doctests_of_the_package():
     assert out.returncode == 0, out.stdout + out.stderr
     items = [line for line in out.stdout.splitlines() if '::' in line]
     assert len(items) >= 11
-    assert 'grasp_state_monitor/core/statics.py::grasp_state_monitor.core.statics.contact_forces' \
-        in items
+    assert ('grasp_state_monitor/core/model/statics.py::'
+            'grasp_state_monitor.core.model.statics.contact_forces') in items

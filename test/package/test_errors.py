@@ -5,7 +5,7 @@ import inspect
 
 from grasp_state_monitor.bags import BagError, BagWriteError
 from grasp_state_monitor.cli.demo import DemoError
-from grasp_state_monitor.core.plane import PlaneError
+from grasp_state_monitor.core.plane.plane import PlaneError
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.ros.node import ConfigurationError
 from grasp_state_monitor.sim import SimConfigError

@@ -23,7 +23,7 @@ from grasp_state_monitor.bags.writer import (
     point_stamped,
     write_messages,
 )
-from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.sim.mjcf_finger import (
     finger_mapping,
     load_model,

@@ -338,30 +338,30 @@ def test_decoder_gives_rosbags_values_on_every_message_of_the_test_bags(
     assert total[0] > 500 and total[1] > 1000
 
 
-# -- the kept answers of the batch replay's predictor -----------------------------------------
+# -- the batch replay's predictions, many states in one call -----------------------------------
 
 
-def test_a_predictor_that_keeps_its_answers_answers_the_same(monkeypatch):
-    """Slides replayed several times, with jumps: the same answers, value for value."""
-    from grasp_state_monitor.core import prediction, sliding
-    from grasp_state_monitor.core.contact import ContactShape
-    from grasp_state_monitor.core.prediction import LivePredictor
+def test_many_states_predicted_at_once_are_predicted_as_one_by_one():
+    """The batch's call (predict_many) gives forces_and_prediction's answers, value for value.
+
+    Slides with jumps, two-contact states and a signed zero theta2, for every shape.
+    """
+    from grasp_state_monitor.core.march.prediction import forces_and_prediction, predict_many
+    from grasp_state_monitor.core.model.contact import ContactShape
 
     config = load_config(Path(__file__).resolve().parents[2] / 'config' / 'set2.yaml')
     finger = config.monitor.fingers[0].finger
     rng = np.random.default_rng(2)
-    run = [(rng.choice([None, 0.3 * finger.l1]), k, th, rng.choice([None, 0.5]))
+    run = [(rng.choice([None, 0.3 * finger.l1]), k, th, float(rng.choice([0.6, 1.0])))
            for k, th in zip(np.linspace(0.2, 0.95, 40) * finger.l2,
                             np.linspace(0.1, 1.2, 40), strict=True)]
-    run += [(None, 0.6 * finger.l2, 0.0, None), (None, 0.6 * finger.l2, -0.0, None)]
-    states = [run[i] for i in rng.integers(0, len(run), 300)] + run * 3
+    run += [(None, 0.6 * finger.l2, 0.0, 1.0), (None, 0.6 * finger.l2, -0.0, 1.0)]
+    states = [run[i] for i in rng.integers(0, len(run), 300)] + run
+    k1, k2, th, ta = (np.array([math.nan if v is None else v for v in col], dtype=float)
+                      for col in zip(*states, strict=True))
     for shape in (ContactShape.point(), ContactShape.circle(0.2 * finger.l2),
                   ContactShape.line(0.1 * finger.l2)):
-        for kept in (1 << 18, 7):
-            monkeypatch.setattr(prediction, 'KEPT_STATES', kept)
-            monkeypatch.setattr(sliding, 'KEPT_MARCHES', kept)
-            plain, keeping = LivePredictor(finger, shape), LivePredictor(finger, shape, True)
-            for k1, k2, th, ta in states:
-                assert keeping.predict_grasp(k1, k2, th, ta) == plain.predict_grasp(
-                    k1, k2, th, ta), (shape, k1, k2, th, ta)
-            assert plain.reused > 0
+        many = predict_many(finger, shape, k1, k2, 0.0, th, ta)
+        for i, (a, b, c, d) in enumerate(states):
+            f1, f2, one = forces_and_prediction(finger, shape, a, b, 0.0, c, d)
+            assert (many.f1[i], many.f2[i], many.at(i)) == (f1, f2, one), (shape, i)

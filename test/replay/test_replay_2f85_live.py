@@ -1,14 +1,10 @@
-"""The live planar predictor on a MuJoCo 2F-85 run's recorded states: predict_planar's answers.
+"""A MuJoCo 2F-85 run's recorded states predicted in one call: predict_planar's answers.
 
 The states are what the monitor sees from the bag of ``mujoco_2f85.record`` (the Menagerie
 model, a sphere fixed against the pad, frictionless): the joint coordinates mapped to theta1
-and theta2 by config/robotiq_2f85.yaml's joint maps, k2 from the distal contact point. Each
-is answered by one :class:`PlanarLivePredictor`, in the run's order, and by a fresh
-``predict_planar``: the outcomes are the same and the ends agree to 1e-9 (rad; m relative to
-l2). The contact's compliance moves these states off one trajectory (over the first 10
-instants dc spans about 1e-5 m and phi about 3e-4 rad), beyond the predictor's tolerances, so
-here it marches every state afresh: the states of an exactly fixed object are those of
-test/core/test_planar_live.py.
+and theta2 by config/robotiq_2f85.yaml's joint maps, k2 from the distal contact point. All
+are answered by one :func:`predict_many` (what the batch replay calls) and each by
+``predict_planar``: the same answers, value for value (one compiled function).
 """
 
 from __future__ import annotations
@@ -17,9 +13,11 @@ import dataclasses
 import math
 from pathlib import Path
 
-from grasp_state_monitor.core.planar_prediction import PlanarLivePredictor, predict_planar
+from grasp_state_monitor.core.march.prediction import predict_many, predict_planar
+from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.supervision.parameters import config_from_files
 from mujoco_2f85 import NAMES, RADIUS, record
+import numpy as np
 import pytest
 from rosbags.highlevel import AnyReader
 from test_replay_2f85 import CONFIG, OVERRIDES, STARTS
@@ -43,19 +41,14 @@ def _states(bag: Path, finger) -> list[tuple[float, float, float]]:
 
 
 @pytest.mark.parametrize('name', sorted(STARTS))
-def test_live_predictor_on_a_mujoco_run(tmp_path: Path, name: str) -> None:
+def test_many_states_at_once_on_a_mujoco_run(tmp_path: Path, name: str) -> None:
     start = STARTS[name]
     run = record(tmp_path / 'bag', start, seconds=0.3, period=0.01)
     config = config_from_files([CONFIG], {**OVERRIDES, 'plane.cache_dir': str(tmp_path)})
     finger = dataclasses.replace(config.monitor.fingers[0].planar, friction=0.0)
     states = _states(run.bag, finger)
     assert len(states) >= 20
-    live = PlanarLivePredictor(finger, RADIUS)
-    for state in states:
-        a = live.predict(*state, torque=start[3])
-        b = predict_planar(finger, *state, torque=start[3], radius=RADIUS)
-        assert a.outcome is b.outcome
-        assert a.final_theta2 == pytest.approx(b.final_theta2, abs=1e-9)
-        assert a.final_k2 == pytest.approx(b.final_k2, abs=1e-9 * finger.l2)
-        assert a.travel == pytest.approx(b.travel, abs=1e-9)
-    assert live.reused + live.marched <= len(states)
+    th1, k2, th2 = (np.array(v) for v in zip(*states, strict=True))
+    many = predict_many(finger, ContactShape.circle(RADIUS), np.nan, k2, th1, th2, start[3])
+    for i, state in enumerate(states):
+        assert many.at(i) == predict_planar(finger, *state, torque=start[3], radius=RADIUS)

@@ -21,10 +21,10 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
-from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict
-from grasp_state_monitor.core.sliding import ContactFamily
 from grasp_state_monitor.ros.node import (
     check_params_files,
     ConfigurationError,

@@ -14,8 +14,8 @@ import time
 from typing import Any
 
 from geometry_msgs.msg import PointStamped
+from grasp_state_monitor.core.march.prediction import predict_planar
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.planar_prediction import predict_planar
 from grasp_state_monitor.supervision.supervisor import GRASP_STATE_LABEL
 import pytest
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy

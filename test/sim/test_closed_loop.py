@@ -34,8 +34,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import replace
 
 from core_fixtures import SPRING_SET2_L1, SPRING_SET2_MODEL
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.demo.closed_loop import feed_sample, JOINTS
 from grasp_state_monitor.sim import DistalStart, Scenario, simulate
 from grasp_state_monitor.supervision import guard_policy

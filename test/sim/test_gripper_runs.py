@@ -84,7 +84,7 @@ def test_sim_writes_a_2f85_bag_with_the_menagerie_names(tmp_path):
 @pytest.mark.parametrize('name', list(GRIPPER_CATALOGUE))
 def test_each_gripper_run_gives_its_outcome_and_the_cores(name):
     """The outcome in MuJoCo is the scenario's and predict_planar's (input limit too)."""
-    from grasp_state_monitor.core.planar_prediction import predict_planar
+    from grasp_state_monitor.core.march.prediction import predict_planar
     from grasp_state_monitor.validation.robotiq import finger
 
     scenario = GRIPPER_CATALOGUE[name]

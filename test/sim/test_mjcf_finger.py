@@ -6,7 +6,7 @@ differentiated by central differences) is the reference for the core's analytic 
 
 
 from core_fixtures import flat, ROBOTIQ_FILE
-from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.sim.mjcf_finger import (
     finger_mapping,
     input_gradient,

@@ -17,11 +17,11 @@ import math
 import os
 import time
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.prediction import predict
+from grasp_state_monitor.core.plane.plane import GraspPlane
 from grasp_state_monitor.sim import DistalStart, finger_model, Scenario, simulate
 import numpy as np
 import pytest

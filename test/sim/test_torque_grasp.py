@@ -3,16 +3,16 @@
 Distal-only starts in encompassing mode (the coupler off its stop), frictionless. MuJoCo runs
 the unmodified Menagerie model (servo replaced by a torque on the right driver, gravity off,
 joint damping raised so that the slide settles); the prediction is
-:func:`~grasp_state_monitor.core.planar_sliding.planar_march` on the finger read from the
+:func:`~grasp_state_monitor.core.march.prediction.march_state` on the finger read from the
 same model.
 """
 
 import dataclasses
 import math
 
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.planar_sliding import EVENT_STOP, planar_march
-from grasp_state_monitor.core.sliding import EVENT_EQUILIBRIUM
+from grasp_state_monitor.core.march.kernel import EVENT_EQUILIBRIUM, EVENT_STOP
+from grasp_state_monitor.core.march.prediction import march_state
+from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.sim.mjcf_finger import finger_mapping, load_model, planar_chain
 from grasp_state_monitor.sim.torque_grasp import settle, torque_model
 import numpy as np
@@ -49,7 +49,7 @@ def test_menagerie_2f85_ends_where_the_planar_march_predicts(setup, start, event
     path, chain, finger = setup
     th1, k2, th2, ta = start
     assert finger.reachable(th1, th2) and float(finger.stop_margin(th1, th2)) > 0.05
-    predicted = planar_march(finger, th1, k2, th2, torque=ta, radius=RADIUS)
+    predicted = march_state(finger, k2, th2, ta, th1, RADIUS)
     assert predicted.event == event
     # The sphere's centre: RADIUS out of the pad at the contact point (palm frame).
     px, py = (float(v) for v in finger.contact_point(2, k2, th1, th2))

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 from core_fixtures import load_finger
-from grasp_state_monitor.core.advisor import recommend
-from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.advice.advisor import recommend
+from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.supervision.advice import advice_text, AdviceMemo
 
 FINGER = load_finger('set1')

@@ -5,16 +5,19 @@ from __future__ import annotations
 import math
 
 from core_fixtures import load_finger
-from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.march.prediction import (
+    forces_and_prediction,
+    predict_grasp,
+    Prediction,
+)
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.statics import contact_forces
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import LivePredictor, predict_grasp, Prediction
-from grasp_state_monitor.core.statics import contact_forces
 from grasp_state_monitor.supervision.assess import (
     actuator_torque,
     assess,
     contact_locations,
     estimate_rate,
-    forces_and_prediction,
     near_frontier,
     RATE_SMOOTHING,
     time_to_event,
@@ -64,8 +67,8 @@ def test_contact_locations_are_clamped_onto_the_phalanges() -> None:
 def test_forces_and_prediction_are_those_of_the_core() -> None:
     k2, theta2 = 0.6 * FINGER.l2, 0.5
     shape = ContactShape.point()
-    f1, f2, pred = forces_and_prediction(FINGER, LivePredictor(FINGER, shape), None, k2,
-                                         theta2, FINGER.actuator.torque)
+    f1, f2, pred = forces_and_prediction(FINGER, shape, None, k2, 0.3, theta2,
+                                         FINGER.actuator.torque)
     e1, e2 = (float(x) for x in contact_forces(FINGER, 0.5 * FINGER.l1, k2, theta2))
     assert (f1, f2) == (pytest.approx(e1), pytest.approx(e2))
     assert pred == predict_grasp(FINGER, shape, None, k2, theta2, FINGER.actuator.torque)

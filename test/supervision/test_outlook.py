@@ -12,10 +12,14 @@ from pathlib import Path
 import sys
 from types import ModuleType
 
-from grasp_state_monitor.core.motion import Damping
-from grasp_state_monitor.core.prediction import predict
-from grasp_state_monitor.core.probability import LossMap, SensorNoise
-from grasp_state_monitor.core.statics import equilibrium_locus
+from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.advice.probability import (
+    LossMap,
+    sampled_loss_probability,
+    SensorNoise,
+)
+from grasp_state_monitor.core.march.prediction import predict
+from grasp_state_monitor.core.model.statics import equilibrium_locus
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.fields import timeline_row, timeline_value
 from grasp_state_monitor.supervision.outlook import Outlook, TIME_GAIN
@@ -124,7 +128,11 @@ def test_loss_probability_and_the_level_it_raises(cache_dir: str) -> None:
     report = feed(noisy, 1.0, theta2, k2)
     expected = LossMap(model.plane, SensorNoise(0.02 * 2 / 3, 0.02)).probability(k2, theta2)
     assert report.loss_probability == pytest.approx(expected, abs=1e-12)
-    assert report.loss_probability == pytest.approx(0.134, abs=0.005)
+    # The map blurs a 200 x 200 raster; the exact predictions of 20 000 true states drawn
+    # about the measurement give 0.115 (0.122 measured from the map).
+    reference = sampled_loss_probability(finger, model.shape, k2, theta2,
+                                         SensorNoise(0.02 * 2 / 3, 0.02), 20000, seed=1)
+    assert report.loss_probability == pytest.approx(reference, abs=0.01)
     assert report.level == Level.WARN
     assert report.message.endswith(
         f'; loss probability {report.loss_probability:.2f} under the sensor noise')

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.parameters import (
     check_value,

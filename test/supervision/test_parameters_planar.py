@@ -10,7 +10,7 @@ import copy
 import math
 from pathlib import Path
 
-from grasp_state_monitor.core.planar import GradientTableTransmission, PlanarFinger
+from grasp_state_monitor.core.model.planar import GradientTableTransmission, PlanarFinger
 from grasp_state_monitor.supervision.parameters import (
     config_from_files,
     config_from_overrides,

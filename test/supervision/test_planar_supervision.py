@@ -6,17 +6,16 @@ import dataclasses
 import math
 from pathlib import Path
 
-from grasp_state_monitor.core.advisor import Margin
+from grasp_state_monitor.core.advice.advisor import Margin, recommend
+from grasp_state_monitor.core.march.prediction import forces_and_prediction, predict_planar
+from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.planar_prediction import predict_planar
-from grasp_state_monitor.supervision.advice import recommend_planar_torque
-from grasp_state_monitor.supervision.assess import planar_forces_and_prediction
-from grasp_state_monitor.supervision.model import (
-    build_model,
+from grasp_state_monitor.core.plane.slices import (
     cached_slice_plane,
     reference_theta1,
     theta1_slices,
 )
+from grasp_state_monitor.supervision.model import build_model
 from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.path import predicted_path
 from grasp_state_monitor.supervision.settings import PlaneSettings
@@ -106,16 +105,17 @@ def test_two_contacts_hold_or_lose_the_distal_contact() -> None:
     config = config_from_files([CONFIG], COARSE)
     planar = config.monitor.fingers[0].planar
     th1, k2, th2, ta = START
-    f1, f2, held = planar_forces_and_prediction(planar, 0.0, 0.03, k2, th1, th2, ta)
+    point = ContactShape.point()
+    f1, f2, held = forces_and_prediction(planar, point, 0.03, k2, th1, th2, ta)
     assert f1 >= 0.0 and f2 >= 0.0 and held.outcome is Outcome.STABLE_TWO_CONTACT
     assert held.travel == 0.0
     # Against a large opening spring preload the distal force turns negative.
     pulled = dataclasses.replace(planar, distal_spring=dataclasses.replace(
         planar.distal_spring, stiffness=5.0, rest_angle=-1.0))
-    f1, f2, lost = planar_forces_and_prediction(pulled, 0.0, 0.03, k2, th1, th2, ta)
+    f1, f2, lost = forces_and_prediction(pulled, point, 0.03, k2, th1, th2, ta)
     assert f2 < 0.0 and lost.outcome is Outcome.DISTAL_CONTACT_LOST
     # Distal only: the prediction marches the slide.
-    _, _, slide = planar_forces_and_prediction(planar, 0.0, None, k2, th1, th2, ta)
+    _, _, slide = forces_and_prediction(planar, point, None, k2, th1, th2, ta)
     assert slide == predict_planar(planar, th1, k2, th2, ta)
 
 
@@ -139,12 +139,12 @@ def test_planar_advice_is_the_torque_only() -> None:
     settings = config.monitor.fingers[0]
     planar = settings.planar
     th1, k2, th2, ta = START
-    rec = recommend_planar_torque(planar, settings.shape, None, k2, th1, th2, ta)
+    rec = recommend(planar, settings.shape, k2, th2, ta, None, theta1=th1)
     assert rec.outcome.is_stable and rec.torque == ta and rec.stiffness is None
     assert rec.message == f'{rec.outcome.value}: no change needed (Ta = 0.5 N m)'
     # A margin no torque meets (the end within 0.1 l2 of the distal joint): keep Ta.
-    rec = recommend_planar_torque(planar, settings.shape, None, k2, th1, th2, ta, steps=3,
-                                  margin=Margin(end=0.9, torque=0.2))
+    rec = recommend(planar, settings.shape, k2, th2, ta, None, steps=3,
+                    margin=Margin(end=0.9, torque=0.2), theta1=th1)
     assert rec.outcome.is_stable and rec.torque == ta and rec.torque_outcome is rec.outcome
     assert rec.message == (f'{rec.outcome.value}: stable, within the margin of a frontier: '
                            'no Ta in [0.025, 2.5] N m helps; keep the settings')

@@ -6,11 +6,11 @@ import dataclasses
 import math
 from pathlib import Path
 
-from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.march.prediction import predict, predict_grasp
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.statics import contact_forces, equilibrium_locus
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict, predict_grasp
-from grasp_state_monitor.core.sliding import ContactFamily
-from grasp_state_monitor.core.statics import contact_forces, equilibrium_locus
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.supervisor import (
     build_model,

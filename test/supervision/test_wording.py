@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
+from grasp_state_monitor.core.march.prediction import Prediction
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import Prediction
 from grasp_state_monitor.supervision.assess import Assessment
 from grasp_state_monitor.supervision.wording import describe, no_contact_text, when
 

@@ -2,7 +2,7 @@
 
 
 from core_fixtures import robotiq
-from grasp_state_monitor.core.planar_plane import planar_plane
+from grasp_state_monitor.core.plane.slices import planar_plane
 from grasp_state_monitor.viz.planar_plot import plot_planar_slices
 from PIL import Image
 

@@ -4,7 +4,7 @@ import struct
 
 from core_fixtures import load_finger
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.core.plane.plane import GraspPlane
 from grasp_state_monitor.viz.plotting import (
     OUTCOME_COLOURS,
     overlay_state,

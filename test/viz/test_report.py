@@ -4,7 +4,7 @@ import math
 import struct
 
 from core_fixtures import load_finger
-from grasp_state_monitor.core.plane import GraspPlane
+from grasp_state_monitor.core.plane.plane import GraspPlane
 from grasp_state_monitor.replay.bag_replay import TIMELINE_COLUMNS
 from grasp_state_monitor.viz.report import write_report
 from matplotlib.image import imread

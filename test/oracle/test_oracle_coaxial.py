@@ -1,25 +1,39 @@
-"""Reference march of planar fingers: the paper's march for a coaxial crank, the 2F-85's stop."""
+"""The compiled march of a coaxial finger is the paper's; the 2F-85's stop and input limit.
+
+The paper's oracle march (:mod:`oracle.paper_march`, 2048 samples here) and the compiled
+march of the same finger as a planar finger with theta1 limits end alike, theta1 moving with
+the sign of f1; the compiled march of the 2F-85 ends on its stop, its input's travel or its
+locus as the statics say.
+"""
 
 import dataclasses
 import math
 
 from core_fixtures import load_finger, modified, robotiq
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.planar_sliding import EVENT_INPUT_LIMIT, EVENT_STOP, planar_march
-from grasp_state_monitor.core.sliding import (
-    ContactFamily,
+from grasp_state_monitor.core.march.kernel import (
     EVENT_EQUILIBRIUM,
     EVENT_EXIT,
+    EVENT_INPUT_LIMIT,
     EVENT_LIMIT,
-    march_state,
+    EVENT_STOP,
 )
+from grasp_state_monitor.core.march.prediction import march_state as compiled_march
+from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 import numpy as np
+from oracle.paper_march import march_state
 import pytest
 
 #: The two marches locate an event to these (rad, and relative to l1); the paper's march
 #: runs with 2048 samples here (at its default 256 it can be 1e-4 off near theta2 = 0, where
 #: the friction band |sin theta2| has a kink).
 END_TOLERANCE = 1e-6
+
+
+def planar_march(finger, theta1, k2, theta2, torque=None, radius=0.0, samples=None):
+    """March with the compiled march, in the planar oracle's argument order."""
+    return compiled_march(finger, k2, theta2, torque, theta1, radius)
+
 
 PAPER = {
     'set1': lambda: load_finger('set1'),

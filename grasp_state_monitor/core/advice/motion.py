@@ -1,6 +1,6 @@
 """How fast a slide goes: the damped quasi-static motion along a contact trajectory.
 
-The prediction (:mod:`~grasp_state_monitor.core.prediction`) says where a slide ends; this
+The prediction (:mod:`~grasp_state_monitor.core.march.prediction`) says where a slide ends; this
 module says when. With the distal contact only, the finger keeps one degree of freedom: the
 configuration moves along its contact trajectory, parametrised by beta (theta1 = phi - beta,
 theta2 = theta2(beta), paper eq. 14, 16-17). The model assumes:
@@ -11,16 +11,20 @@ theta2 = theta2(beta), paper eq. 14, 16-17). The model assumes:
   against a slide of 0.1-1 s);
 * the damping is viscous, ``joint`` (N m s/rad) at each of the two finger joints and
   ``actuator`` (N m s/rad) at the actuator input theta_a;
-* the actuator applies the torque Ta, the distal spring T2 = -K (theta2 - rest_angle), the
-  object is fixed and the contact normal does no work; with friction, the driving force is
-  reduced by the friction band of paper sect. 4.2.2 in the proportion ``(|g| - band)/|g|``.
+* the actuator applies the torque Ta, the springs T1 = -K1 (theta1 - rest1) and T2 = -K2
+  (theta2 - rest2), the object is fixed and the contact normal does no work; with friction,
+  the driving force is reduced by the friction band of paper sect. 4.2.2 in the proportion
+  ``(|g| - band)/|g|``.
 
 With q = (theta1, theta2) and q' = dq/dbeta = (-1, theta2'), the input angle's derivative is
-``theta_a' = -1 - R theta2'`` (the coaxial transmission, paper eq. 9: d theta_a = d theta1 -
-R d theta2), the generalised force ``Q = Ta theta_a' + T2 theta2'`` and the damping
-``M = c (1 + theta2'^2) + c_a theta_a'^2``, so ``d beta/dt = Q / M`` and the time to the end
-is ``integral of d beta / |d beta/dt|`` along the predicted path. Units: m, rad, N m,
-N m s/rad, s.
+``theta_a' = -ga1 + ga2 theta2'`` (virtual work, the generalised paper eq. 9; for the paper's
+coaxial transmission ``ga1 = 1``, ``ga2 = -R``: ``theta_a' = -1 - R theta2'``), the
+generalised force ``Q = Ta theta_a' - T1 + T2 theta2'`` and the damping ``M = c (1 +
+theta2'^2) + c_a theta_a'^2``, so ``d beta/dt = Q / M`` and the time to the end is ``integral
+of d beta / |d beta/dt|`` along the predicted path. Every finger of the model is served: the
+paper's and the planar ones (their offset pads through the trajectory family of
+:meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.contact_family`). Units: m, rad,
+N m, N m s/rad, s.
 """
 
 from __future__ import annotations
@@ -29,10 +33,10 @@ from dataclasses import dataclass
 import functools
 import math
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
-from grasp_state_monitor.core.prediction import Prediction
-from grasp_state_monitor.core.sliding import _r_table, ContactFamily
+from grasp_state_monitor.core.march.prediction import AnyFinger, Prediction
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.planar import as_planar
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 import numpy as np
 from numpy.typing import NDArray
 
@@ -63,8 +67,8 @@ class Damping:
         return self.joint > 0.0 or self.actuator > 0.0
 
 
-def beta_rate(finger: Finger, family: ContactFamily, dc: float, betas: FloatArray,
-              torque: float, damping: Damping) -> FloatArray:
+def beta_rate(finger: AnyFinger, family: ContactFamily, dc: float, betas: FloatArray,
+              torque: float, damping: Damping, phi: float = 0.0) -> FloatArray:
     """Return d beta/dt (rad/s) of the damped quasi-static slide at samples of a trajectory.
 
     d theta1/dt is its opposite. See the module docstring for the model (paper eq. 9 for
@@ -73,23 +77,30 @@ def beta_rate(finger: Finger, family: ContactFamily, dc: float, betas: FloatArra
 
     Args:
         finger: The finger.
-        family: Its contact trajectory family.
+        family: Its contact trajectory family (a planar finger's: :meth:`~grasp_state_monitor.
+            core.model.planar.PlanarFinger.contact_family`).
         dc: The trajectory (m).
         betas: Trajectory parameters (rad).
         torque: Actuation torque Ta (N m).
         damping: The finger's damping.
+        phi: theta1 + beta along the trajectory (rad); theta1 = phi - beta.
     """
-    k2s, ths, dth2 = _path(family, dc, betas)
-    th_tab, r_tab = _r_table(finger)
-    r = np.interp(ths, th_tab, r_tab)
-    spring = finger.spring
-    t2 = -spring.stiffness * (ths - spring.rest_angle)
-    da = -1.0 - r * dth2
-    q = torque * da + t2 * dth2
-    if finger.friction > 0.0:
-        n = t2 - r * torque
-        g = k2s * (torque * (1.0 + r) - t2) - finger.l1 * np.cos(ths) * n
-        band = finger.l1 * finger.friction * np.abs(np.sin(ths)) * np.maximum(n, 0.0)
+    model = as_planar(finger)
+    surface = model.distal_surface
+    k2s, phi2, dth2 = _path(family, dc, betas)
+    ths = phi2 - surface.angle
+    th1 = phi - betas
+    ga1, ga2 = model.gradient(th1, ths)
+    t1 = model.proximal_spring.torque(th1)
+    t2 = model.distal_spring.torque(ths)
+    da = -ga1 + ga2 * dth2
+    q = torque * da - t1 + t2 * dth2
+    if model.friction > 0.0:
+        tau1, tau2 = torque * ga1 + t1, torque * ga2 + t2
+        d = tau1 - tau2
+        g = k2s * d - model.l1 * np.cos(phi2) * tau2
+        band = model.friction * np.abs(surface.offset * d
+                                       + model.l1 * np.sin(phi2) * np.maximum(tau2, 0.0))
         ga = np.abs(g)
         q = q * (np.maximum(ga - band, 0.0) / np.maximum(ga, 1e-300))
     m = damping.joint * (1.0 + dth2 * dth2) + damping.actuator * da * da
@@ -104,7 +115,7 @@ def _path(family: ContactFamily, dc: float, betas: FloatArray
     The contact centre seen from the distal joint is ``w = dc (cos beta, sin beta) - (l1,
     0)``; for a point theta2 is its polar angle, for a circle of radius Rc the polar angle
     less ``atan2(Rc, k2)`` with ``k2 = sqrt(|w|^2 - Rc^2)`` (as
-    :meth:`~grasp_state_monitor.core.sliding.ContactFamily.to_state`).
+    :meth:`~grasp_state_monitor.core.model.trajectory.ContactFamily.to_state`).
     """
     c, s = np.cos(betas), np.sin(betas)
     wx, wy = dc * c - family.l1, dc * s
@@ -140,19 +151,20 @@ def _unit(samples: int) -> FloatArray:
     return np.linspace(0.0, 1.0, samples)
 
 
-def slide_time(finger: Finger, family: ContactFamily, dc: float, beta0: float,
+def slide_time(finger: AnyFinger, family: ContactFamily, dc: float, beta0: float,
                direction: int, travel: float, stop_before: float, torque: float,
-               damping: Damping, samples: int = PATH_SAMPLES) -> tuple[FloatArray, FloatArray]:
+               damping: Damping, samples: int = PATH_SAMPLES,
+               phi: float = 0.0) -> tuple[FloatArray, FloatArray]:
     """Time along a slide, sampled: ``(distances from beta0 (rad), time to reach them (s))``.
 
     The path runs from ``beta0`` for ``travel - stop_before`` rad in the direction
     ``direction`` (sign of d beta/dt); the time is the trapezoidal integral of
-    ``1 / |d beta/dt|`` (:func:`beta_rate`). Where the model's rate vanishes or points the
-    other way the time is infinite from there on.
+    ``1 / |d beta/dt|`` (:func:`beta_rate`, on the trajectory ``(dc, phi)``). Where the
+    model's rate vanishes or points the other way the time is infinite from there on.
     """
     dist = _progress(travel, stop_before, samples)
     rate = direction * beta_rate(finger, family, dc, beta0 + direction * dist, torque,
-                                 damping)
+                                 damping, phi)
     moving = rate > 0.0
     if moving.all():
         inv = 1.0 / rate
@@ -176,50 +188,51 @@ class SlideClock:
 
     The time left is sampled along the slide (:func:`slide_time`) as a function of the
     travel left, and the table is kept: a later state of the same slide, or of a slide on a
-    neighbouring trajectory (within :data:`CLOCK_DC_TOLERANCE`) in the same direction at the
-    same torque with the same kind of end, is answered by one interpolation at its own
-    travel left.
+    neighbouring trajectory (within :data:`CLOCK_DC_TOLERANCE`, in dc and in phi = theta1 +
+    beta) in the same direction at the same torque with the same kind of end, is answered by
+    one interpolation at its own travel left.
 
     Args:
-        finger: The finger.
+        finger: The finger (the paper's or a planar one).
         shape: Local object shape at the distal contact.
         damping: The finger's damping (see :class:`Damping`).
     """
 
-    def __init__(self, finger: Finger, shape: ContactShape, damping: Damping) -> None:
+    def __init__(self, finger: AnyFinger, shape: ContactShape, damping: Damping) -> None:
         self.finger = finger
         self.shape = shape
         self.damping = damping
-        self._family = ContactFamily(finger.l1,
-                                     shape.radius if shape.kind == 'circle' else 0.0)
-        self._point = ContactFamily(finger.l1)
-        # (torque, direction, stop, dc, travel left (ascending), time left) of the kept slide.
-        self._kept: tuple[float, int, float, float, list[float], list[float]] | None = None
+        self._model = as_planar(finger)
+        self._radius = shape.radius if shape.kind == 'circle' else 0.0
+        # (torque, direction, stop, dc, travel left (ascending), time left, phi) of the kept
+        # slide.
+        self._kept: tuple[float, int, float, float, list[float], list[float],
+                          float] | None = None
         #: Number of slides sampled.
         self.sampled = 0
 
     def _start(self, k2: float, theta2: float, prediction: Prediction
                ) -> tuple[ContactFamily, float, float]:
         """Return the family, dc and beta of the contact whose slide was predicted."""
+        model = self._model
         if self.shape.kind != 'line':
-            fam = self._family
-            dc, beta = fam.to_param(np.array(k2), np.array(theta2))
-            return fam, float(dc), float(beta)
+            dc, beta = model.trajectory(k2, theta2, self._radius)
+            return model.contact_family(self._radius), float(dc), float(beta)
         # A line slides on one of its vertices: the one on the end state's trajectory.
-        fam = self._point
-        ends = fam.to_param(np.array(prediction.final_k2), np.array(prediction.final_theta2))
-        k2b = min(k2 + self.shape.length, self.finger.l2)
-        dcs, betas = fam.to_param(np.array([k2, k2b]), np.array([theta2, theta2]))
+        ends = model.trajectory(prediction.final_k2, prediction.final_theta2)
+        k2b = min(k2 + self.shape.length, model.l2)
+        dcs, betas = model.trajectory(np.array([k2, k2b]), np.array([theta2, theta2]))
         i = int(np.argmin(np.abs(dcs - float(ends[0]))))
-        return fam, float(dcs[i]), float(betas[i])
+        return model.contact_family(), float(dcs[i]), float(betas[i])
 
     def time_to_event(self, k2: float, theta2: float, torque: float, prediction: Prediction,
-                      rest_travel: float) -> float:
+                      rest_travel: float, theta1: float = 0.0) -> float:
         """Time (s) until the predicted end of the slide of (k2 (m), theta2 (rad)) at Ta.
 
         A stable end counts as reached ``rest_travel`` rad of theta1 before it (where the
         level says "at rest"); an ejection, a contact loss or a degeneracy at the event. 0
         when there is no travel left by that rule, inf when the model has the finger stuck.
+        ``theta1`` (rad) is the state's proximal angle (no effect on the paper's finger).
         """
         travel = prediction.travel
         stop = rest_travel if prediction.outcome.is_stable else 0.0
@@ -227,15 +240,17 @@ class SlideClock:
             return 0.0
         direction = -prediction.theta1_direction
         fam, dc, beta0 = self._start(k2, theta2, prediction)
+        phi = theta1 + beta0
         left = travel - stop
         kept = self._kept
         if (kept is not None and kept[0] == torque and kept[1] == direction
                 and kept[2] == stop and left <= kept[4][-1]
-                and abs(kept[3] - dc) <= CLOCK_DC_TOLERANCE * (self.finger.l1 + dc)):
+                and abs(kept[3] - dc) <= CLOCK_DC_TOLERANCE * (self._model.l1 + dc)
+                and (self._model.theta1_free or abs(kept[6] - phi) <= CLOCK_DC_TOLERANCE)):
             return float(np.interp(left, kept[4], kept[5]))
-        dist, times = slide_time(self.finger, fam, dc, beta0, direction, travel, stop, torque,
-                                 self.damping)
+        dist, times = slide_time(self._model, fam, dc, beta0, direction, travel, stop, torque,
+                                 self.damping, phi=phi)
         self.sampled += 1
         self._kept = (torque, direction, stop, dc, (dist[-1] - dist)[::-1].tolist(),
-                      (times[-1] - times)[::-1].tolist())
+                      (times[-1] - times)[::-1].tolist(), phi)
         return float(times[-1])

@@ -1,13 +1,16 @@
 """Recommendations that make a predicted grasp stable: actuator torque, spring stiffness, rest.
 
 Without a spring the contact forces scale with Ta (paper eq. 10), so the equilibrium locus
-and every outcome are independent of Ta: only the spring (eq. 15 and sect. 4.2.1) makes the
-actuator torque a lever. The advisor therefore searches, within the limits of the finger
-description:
+and every outcome are independent of Ta: only a spring (eq. 15 and sect. 4.2.1; a planar
+finger's at either joint) makes the actuator torque a lever. The advisor therefore searches,
+within the limits of the finger description, for any finger of the model:
 
 * the actuator torque Ta in ``[torque_min, torque_max]`` closest to the current one;
-* the spring stiffness in ``[stiffness_min, stiffness_max]`` closest to the current one;
-* the spring rest angle in ``[rest_angle_min, rest_angle_max]``, if it is adjustable;
+* the distal spring's stiffness in ``[stiffness_min, stiffness_max]`` closest to the current
+  one, and its rest angle in ``[rest_angle_min, rest_angle_max]`` if it is adjustable, for a
+  finger whose description gives those ranges (the paper's: a
+  :class:`~grasp_state_monitor.core.model.finger.Spring`; a planar finger's springs are
+  fixed, its advice is the torque alone);
 
 for which the predicted outcome from the current state becomes stable *with a margin*, each
 changed alone. The search samples the range, then bisects the bracket nearest to the current
@@ -39,13 +42,15 @@ stable without it gets the nearest setting that meets it, or keeps its settings 
 from __future__ import annotations
 
 from collections.abc import Callable
+import dataclasses
 from dataclasses import dataclass
 import math
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.march.prediction import AnyFinger, predict_grasp, Prediction
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Spring
+from grasp_state_monitor.core.model.planar import as_planar, PlanarFinger
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.prediction import predict_grasp, Prediction
 import numpy as np
 
 __all__ = [
@@ -53,6 +58,7 @@ __all__ = [
     'NO_MARGIN',
     'Margin',
     'Recommendation',
+    'has_spring',
     'meets_margin',
     'recommend',
 ]
@@ -117,9 +123,19 @@ class Recommendation:
     message: str
 
 
-def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: float,
+def has_spring(finger: AnyFinger) -> bool:
+    """Whether a spring acts at a joint of the finger: else no outcome depends on Ta.
+
+    Without springs the joint torques, and so every contact force, scale with Ta (paper
+    eq. 10; :meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.joint_torques`).
+    """
+    model = as_planar(finger)
+    return model.proximal_spring.stiffness > 0.0 or model.distal_spring.stiffness > 0.0
+
+
+def meets_margin(finger: AnyFinger, shape: ContactShape, k1: float | None, k2: float,
                  theta2: float, torque: float, margin: Margin = DEFAULT_MARGIN,
-                 prediction: Prediction | None = None) -> bool:
+                 prediction: Prediction | None = None, theta1: float = 0.0) -> bool:
     """Whether a setting ends stable with the margin, from the given state.
 
     Args:
@@ -131,15 +147,17 @@ def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: floa
         torque: Actuator torque Ta (N m).
         margin: The margin to meet.
         prediction: The prediction at ``torque`` if already made (saves one).
+        theta1: Proximal joint angle (rad).
     """
-    pred = prediction or predict_grasp(finger, shape, k1, k2, theta2, torque)
+    pred = prediction or predict_grasp(finger, shape, k1, k2, theta2, torque, theta1)
     if not pred.outcome.is_stable:
         return False
     if margin.end > 0.0 and pred.final_k2 > (1.0 - margin.end) * finger.l2:
         return False
-    if margin.torque == 0.0 or finger.spring.stiffness == 0.0:
+    if margin.torque == 0.0 or not has_spring(finger):
         return True  # without a spring the outcome does not depend on Ta (paper eq. 10)
-    return all(predict_grasp(finger, shape, k1, k2, theta2, torque * factor).outcome.is_stable
+    return all(predict_grasp(finger, shape, k1, k2, theta2, torque * factor,
+                             theta1).outcome.is_stable
                for factor in (1.0 + margin.torque, 1.0 - margin.torque))
 
 
@@ -171,7 +189,7 @@ def _nearest_stable(accept: Callable[[float], bool], current: float, lo: float, 
 
 
 #: A lever: maps its value to the finger and actuator torque (N m) that it sets.
-_Lever = Callable[[float], tuple[Finger, float]]
+_Lever = Callable[[float], tuple[PlanarFinger, float]]
 
 
 @dataclass(frozen=True)
@@ -182,12 +200,15 @@ class _State:
     k1: float | None
     k2: float
     theta2: float
+    theta1: float
 
-    def predict(self, finger: Finger, torque: float) -> Prediction:
-        return predict_grasp(finger, self.shape, self.k1, self.k2, self.theta2, torque)
+    def predict(self, finger: PlanarFinger, torque: float) -> Prediction:
+        return predict_grasp(finger, self.shape, self.k1, self.k2, self.theta2, torque,
+                             self.theta1)
 
-    def meets(self, finger: Finger, torque: float, margin: Margin) -> bool:
-        return meets_margin(finger, self.shape, self.k1, self.k2, self.theta2, torque, margin)
+    def meets(self, finger: PlanarFinger, torque: float, margin: Margin) -> bool:
+        return meets_margin(finger, self.shape, self.k1, self.k2, self.theta2, torque, margin,
+                            theta1=self.theta1)
 
 
 def _lever_search(state: _State, make: _Lever, current: float, lo: float, hi: float,
@@ -208,32 +229,42 @@ class _Found:
     rest_angle: tuple[float, Outcome] | None
 
 
-def _search(finger: Finger, state: _State, ta: float, steps: int, margin: Margin) -> _Found:
+def _with_spring(model: PlanarFinger, spring: Spring, stiffness: float | None = None,
+                 rest_angle: float | None = None) -> PlanarFinger:
+    """Return the model with its distal spring's stiffness (N m/rad) or rest angle (rad) set."""
+    changed = dataclasses.replace(
+        spring, stiffness=spring.stiffness if stiffness is None else stiffness,
+        rest_angle=spring.rest_angle if rest_angle is None else rest_angle)
+    return dataclasses.replace(model, distal_spring=changed)
+
+
+def _search(model: PlanarFinger, state: _State, ta: float, steps: int, margin: Margin) -> _Found:
     """Search each lever alone for the setting nearest to the current one with the margin."""
-    spring, act = finger.spring, finger.actuator
-    by_torque = by_rest = None
-    if spring.stiffness > 0.0:
-        by_torque = _lever_search(state, lambda x: (finger, x), ta, act.torque_min,
+    spring, act = model.distal_spring, model.actuator
+    by_torque = by_stiffness = by_rest = None
+    if has_spring(model):
+        by_torque = _lever_search(state, lambda x: (model, x), ta, act.torque_min,
                                   act.torque_max, steps, margin)
-    by_stiffness = _lever_search(state, lambda x: (finger.with_spring(stiffness=x), ta),
-                                 spring.stiffness, spring.stiffness_min, spring.stiffness_max,
-                                 steps, margin)
-    if spring.rest_angle_adjustable and spring.stiffness > 0.0:
-        by_rest = _lever_search(state, lambda x: (finger.with_spring(rest_angle=x), ta),
-                                spring.rest_angle, spring.rest_angle_min, spring.rest_angle_max,
-                                steps, margin)
+    if isinstance(spring, Spring):
+        by_stiffness = _lever_search(
+            state, lambda x: (_with_spring(model, spring, stiffness=x), ta), spring.stiffness,
+            spring.stiffness_min, spring.stiffness_max, steps, margin)
+        if spring.rest_angle_adjustable and spring.stiffness > 0.0:
+            by_rest = _lever_search(
+                state, lambda x: (_with_spring(model, spring, rest_angle=x), ta),
+                spring.rest_angle, spring.rest_angle_min, spring.rest_angle_max, steps, margin)
     return _Found(by_torque, by_stiffness, by_rest)
 
 
-def _advice(finger: Finger, ta: float, found: _Found, stable_now: bool) -> list[str]:
+def _advice(model: PlanarFinger, ta: float, found: _Found, stable_now: bool) -> list[str]:
     """Return the parts of the message: one per lever that helps, or why none does."""
-    spring, act = finger.spring, finger.actuator
+    act = model.actuator
     parts = []
     if found.torque is not None:
         verb = 'raise' if found.torque[0] > ta else 'lower'
         parts.append(f'{verb} Ta from {ta:.3g} to {found.torque[0]:.3g} N m '
                      f'({found.torque[1].value})')
-    elif spring.stiffness == 0.0:
+    elif not has_spring(model):
         parts.append('no spring: the equilibrium does not depend on Ta')
     else:
         parts.append(f'no Ta in [{act.torque_min:.3g}, {act.torque_max:.3g}] N m helps')
@@ -248,13 +279,15 @@ def _advice(finger: Finger, ta: float, found: _Found, stable_now: bool) -> list[
     return parts
 
 
-def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
+def recommend(finger: AnyFinger, shape: ContactShape, k2: float, theta2: float,
               torque: float | None = None, k1: float | None = None,
-              steps: int = 17, *, margin: Margin = DEFAULT_MARGIN) -> Recommendation:
+              steps: int = 17, *, margin: Margin = DEFAULT_MARGIN,
+              theta1: float = 0.0) -> Recommendation:
     """Recommend a torque or spring change that makes the predicted outcome stable.
 
     Args:
-        finger: The finger, with its actuator and spring limits.
+        finger: The finger (the paper's or a planar one), with its actuator and spring
+            limits.
         shape: Local object shape at the distal contact.
         k2: Distal contact location (m).
         theta2: Distal joint angle (rad).
@@ -263,20 +296,23 @@ def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
         steps: Samples per searched range before bisection.
         margin: The margin every recommended setting meets (module doc);
             :data:`DEFAULT_MARGIN` unless given, :data:`NO_MARGIN` for the frontier itself.
+        theta1: Proximal joint angle (rad); the paper's finger does not depend on it.
     """
-    ta = finger.actuator.torque if torque is None else float(torque)
-    state = _State(shape, k1, k2, theta2)
-    now = state.predict(finger, ta)
-    spring = finger.spring
+    model = as_planar(finger)
+    ta = model.actuator.torque if torque is None else float(torque)
+    state = _State(shape, k1, k2, theta2, theta1)
+    now = state.predict(model, ta)
+    spring = model.distal_spring
+    current = spring.stiffness if isinstance(spring, Spring) else None
     stable = now.outcome.is_stable
-    if stable and meets_margin(finger, shape, k1, k2, theta2, ta, margin, now):
-        return Recommendation(now.outcome, ta, now.outcome, spring.stiffness, None,
+    if stable and meets_margin(model, shape, k1, k2, theta2, ta, margin, now, theta1):
+        return Recommendation(now.outcome, ta, now.outcome, current, None,
                               f'{now.outcome.value}: no change needed (Ta = {ta:.3g} N m)')
-    found = _search(finger, state, ta, steps, margin)
+    found = _search(model, state, ta, steps, margin)
     head = f'{now.outcome.value}: '
     if stable:
         head += 'stable, within the margin of a frontier: '
-    message = head + '; '.join(_advice(finger, ta, found, stable))
+    message = head + '; '.join(_advice(model, ta, found, stable))
     if found.torque is not None:
         by_torque: tuple[float | None, Outcome | None] = found.torque
     else:
@@ -284,6 +320,6 @@ def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
     if found.stiffness is not None:
         by_stiffness: float | None = found.stiffness[0]
     else:
-        by_stiffness = spring.stiffness if stable else None
+        by_stiffness = current if stable else None
     return Recommendation(now.outcome, by_torque[0], by_torque[1], by_stiffness,
                           None if found.rest_angle is None else found.rest_angle[0], message)

@@ -16,21 +16,23 @@ paper's rules, as implemented here:
 * ``BEYOND_TIP`` (case d): vertex 2 lies beyond the fingertip, so only vertex 1 and the tip
   touch the line: the line is held if vertex 1 is stable, else vertex 1's outcome holds.
 
-The rules work on numpy arrays so that the precomputed plane and the exact prediction share
-them.
+The rules are the compiled march's (:func:`~grasp_state_monitor.core.march.kernel.
+line_rule`), which the exact prediction and the precomputed plane apply; :func:`line_decision`
+applies them to arrays.
 """
 
 from __future__ import annotations
 
 import enum
 
+from grasp_state_monitor.core.march import kernel
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ['HELD', 'VERTEX1', 'VERTEX2', 'LineRule', 'line_decision']
 
 #: Which contact decides the outcome.
-HELD, VERTEX1, VERTEX2 = 0, 1, 2
+HELD, VERTEX1, VERTEX2 = kernel.HELD, kernel.VERTEX1, kernel.VERTEX2
 
 
 class LineRule(enum.StrEnum):
@@ -65,21 +67,14 @@ def line_decision(v1_stable: ArrayLike, v1_direction: ArrayLike, v2_on_phalanx: 
     >>> int(d), list(LineRule)[int(r)]
     (2, <LineRule.SAME_DIRECTION: 'SAME_DIRECTION'>)
     """
-    s1 = np.asarray(v1_stable, dtype=bool)
-    on = np.asarray(v2_on_phalanx, dtype=bool)
-    s2 = np.asarray(v2_stable, dtype=bool) & on
-    opposite = np.asarray(v1_direction) * np.asarray(v2_direction) <= 0
-    beyond = ~on
-    both_unstable = on & ~s1 & ~s2
-    rule = np.select(
-        [beyond, both_unstable, opposite],
-        [_RULES.index(LineRule.BEYOND_TIP), _RULES.index(LineRule.BOTH_UNSTABLE),
-         _RULES.index(LineRule.OPPOSITE)],
-        default=_RULES.index(LineRule.SAME_DIRECTION),
-    )
-    decider = np.select(
-        [beyond & s1, beyond, both_unstable, opposite],
-        [HELD, VERTEX1, VERTEX2, HELD],
-        default=VERTEX2,
-    )
-    return decider.astype(np.int64), rule.astype(np.int64)
+    arrays = np.broadcast_arrays(np.asarray(v1_stable, dtype=bool),
+                                 np.asarray(v1_direction, dtype=np.int64),
+                                 np.asarray(v2_on_phalanx, dtype=bool),
+                                 np.asarray(v2_stable, dtype=bool),
+                                 np.asarray(v2_direction, dtype=np.int64))
+    shape = arrays[0].shape
+    flat = [np.ascontiguousarray(a.ravel()) for a in arrays]
+    rule = np.empty(flat[0].size, dtype=np.int64)
+    decider = np.empty(flat[0].size, dtype=np.int64)
+    kernel.line_rules(flat[0], flat[1], flat[2], flat[3], flat[4], rule, decider)
+    return decider.reshape(shape), rule.reshape(shape)

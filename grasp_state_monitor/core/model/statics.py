@@ -1,14 +1,21 @@
 """Contact forces and equilibrium locus of a two-phalanx underactuated finger.
 
-Implements paper eq. 1-2 in closed form, with spring and friction (shared/DESIGN.md sect. 1)::
+Implements paper eq. 1-2 in closed form, with springs and friction (shared/DESIGN.md sect. 1)::
 
-    f = J^-T T^-T t,   t = [Ta, T2],   T = [[1, R], [0, 1]],
+    f = J^-T tau,   tau = Ta grad theta_a + [T1, T2],
     J = [[k1, 0], [m, k2]],   m = k2 + l1 (cos theta2 + mu sin theta2)
     f2 = (T2 - R Ta) / k2,    f1 = (k2 Ta - m (T2 - R Ta)) / (k1 k2)
 
+for the paper's finger (``grad theta_a = (1, -R)``, paper eq. 9: ``tau = [Ta, T2 - R Ta]``),
 and the equilibrium locus ``e(theta2)`` (f1 = 0 with the distal contact only, eq. 6-8
 generalised for the spring and friction), the spring-degeneracy angles (eq. 15) and the
 hyperflexion/hyperextension angles (f2 = 0).
+
+Every function takes the paper's :class:`~grasp_state_monitor.core.model.finger.Finger` or
+a :class:`~grasp_state_monitor.core.model.planar.PlanarFinger` and evaluates the one model's
+statics (:meth:`PlanarFinger.joint_torques`, :meth:`PlanarFinger.contact_forces`,
+:meth:`PlanarFinger.equilibrium_locus`) at ``theta1`` (0 by default: the paper's finger does
+not depend on it).
 
 Units: lengths in metres (or the finger's unit), angles in radians, torques in N m, forces in
 N (torque unit / length unit). All functions broadcast over numpy arrays.
@@ -19,7 +26,8 @@ from __future__ import annotations
 from collections.abc import Callable
 import math
 
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.planar import as_planar, PlanarFinger
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -37,62 +45,64 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+#: A finger of either description.
+AnyFinger = Finger | PlanarFinger
 
 
-def _torque(finger: Finger, torque: float | None) -> float:
-    return finger.actuator.torque if torque is None else float(torque)
-
-
-def joint_torques(finger: Finger, theta2: ArrayLike,
-                  torque: float | None = None) -> tuple[FloatArray, FloatArray]:
+def joint_torques(finger: AnyFinger, theta2: ArrayLike, torque: float | None = None,
+                  theta1: ArrayLike = 0.0) -> tuple[FloatArray, FloatArray]:
     """Joint torques ``tau = T^-T t = [Ta, T2 - R Ta]`` (N m) (paper eq. 1, 9).
+
+    The generalisation by virtual work, ``tau = Ta grad theta_a + [T1, T2]``, for a planar
+    finger (:meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.joint_torques`).
 
     Args:
         finger: The finger.
         theta2: Distal joint angle (rad).
         torque: Actuation torque Ta (N m); the finger's configured Ta if None.
+        theta1: Proximal joint angle (rad).
     """
-    ta = _torque(finger, torque)
-    th = np.asarray(theta2, dtype=float)
-    return np.full(th.shape, ta), distal_force_numerator(finger, th, ta)
+    tau1, tau2 = as_planar(finger).joint_torques(theta1, theta2, torque)
+    return np.asarray(tau1, dtype=float), np.asarray(tau2, dtype=float)
 
 
-def distal_force_numerator(finger: Finger, theta2: ArrayLike,
-                           torque: float | None = None) -> FloatArray:
-    """``N = T2 - R Ta = k2 f2`` (N m): the sign of the distal force f2 (paper eq. 10)."""
-    ta = _torque(finger, torque)
-    th = np.asarray(theta2, dtype=float)
-    return finger.spring.torque(th) - finger.R(th) * ta
+def distal_force_numerator(finger: AnyFinger, theta2: ArrayLike, torque: float | None = None,
+                           theta1: ArrayLike = 0.0) -> FloatArray:
+    """``N = tau2 = T2 - R Ta = k2 f2`` (N m): the sign of the distal force f2 (paper eq. 10)."""
+    return joint_torques(finger, theta2, torque, theta1)[1]
 
 
-def equilibrium_denominator(finger: Finger, theta2: ArrayLike,
-                            torque: float | None = None) -> FloatArray:
-    """``D = Ta (1 + R) - T2`` (N m); ``D = 0`` is the spring degeneracy of paper eq. 15."""
-    ta = _torque(finger, torque)
-    th = np.asarray(theta2, dtype=float)
-    return ta * (1.0 + finger.R(th)) - finger.spring.torque(th)
+def equilibrium_denominator(finger: AnyFinger, theta2: ArrayLike,
+                            torque: float | None = None,
+                            theta1: ArrayLike = 0.0) -> FloatArray:
+    """``D = tau1 - tau2 = Ta (1 + R) - T2`` (N m), zero at a spring degeneracy (eq. 15)."""
+    tau1, tau2 = joint_torques(finger, theta2, torque, theta1)
+    return tau1 - tau2
 
 
-def proximal_force_numerator(finger: Finger, k2: ArrayLike, theta2: ArrayLike,
-                             mu: ArrayLike = 0.0, torque: float | None = None) -> FloatArray:
+def proximal_force_numerator(finger: AnyFinger, k2: ArrayLike, theta2: ArrayLike,
+                             mu: ArrayLike = 0.0, torque: float | None = None,
+                             theta1: ArrayLike = 0.0) -> FloatArray:
     """``g = k1 k2 f1 = k2 D - l1 (cos theta2 + mu sin theta2) N`` (N m^2).
 
     Has the sign of f1 for any k1 > 0, k2 > 0, so the grasp-state plane does not depend on k1
-    (paper sect. 3.1).
+    (paper sect. 3.1). On an offset, inclined pad ``g = J22 D - l1 (cos phi2 + mu sin phi2)
+    N`` with ``J22 = k2 - mu offset2`` and ``phi2 = theta2 + angle2``
+    (:meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.jacobian`).
     """
-    th = np.asarray(theta2, dtype=float)
-    ta = _torque(finger, torque)
-    r = finger.R(th)
-    t2 = finger.spring.torque(th)
-    n = t2 - r * ta
-    d = ta * (1.0 + r) - t2
-    g: FloatArray = np.asarray(k2) * d - finger.l1 * (np.cos(th) + np.asarray(mu) * np.sin(th)) * n
+    model = as_planar(finger)
+    tau1, tau2 = model.joint_torques(theta1, theta2, torque)
+    surface = model.distal_surface
+    phi = np.asarray(theta2, dtype=float) + surface.angle
+    mu = np.asarray(mu, dtype=float)
+    g: FloatArray = ((np.asarray(k2) - mu * surface.offset) * (tau1 - tau2)
+                     - model.l1 * (np.cos(phi) + mu * np.sin(phi)) * tau2)
     return g
 
 
-def contact_forces(finger: Finger, k1: ArrayLike, k2: ArrayLike, theta2: ArrayLike,
-                   mu: ArrayLike = 0.0,
-                   torque: float | None = None) -> tuple[FloatArray, FloatArray]:
+def contact_forces(finger: AnyFinger, k1: ArrayLike, k2: ArrayLike, theta2: ArrayLike,
+                   mu: ArrayLike = 0.0, torque: float | None = None,
+                   theta1: ArrayLike = 0.0) -> tuple[FloatArray, FloatArray]:
     """Phalanx contact forces ``(f1, f2)`` (paper eq. 1-2; eq. 10 without spring/friction).
 
     Args:
@@ -102,6 +112,7 @@ def contact_forces(finger: Finger, k1: ArrayLike, k2: ArrayLike, theta2: ArrayLi
         theta2: Distal joint angle (rad).
         mu: Signed friction ratio ft2 / f2 at the distal contact, |mu| <= mu_s.
         torque: Actuation torque Ta (N m); the finger's configured Ta if None.
+        theta1: Proximal joint angle (rad).
 
     Returns:
         Normal forces on the proximal and distal phalanges (N), broadcast together.
@@ -111,21 +122,14 @@ def contact_forces(finger: Finger, k1: ArrayLike, k2: ArrayLike, theta2: ArrayLi
     >>> [round(float(x), 6) for x in contact_forces(f, 0.5, 0.5, 0.0)]
     [-1.0, 1.0]
     """
-    th = np.asarray(theta2, dtype=float)
-    k1a = np.asarray(k1, dtype=float)
-    k2a = np.asarray(k2, dtype=float)
-    ta = _torque(finger, torque)
-    n = distal_force_numerator(finger, th, ta)
-    m = k2a + finger.l1 * (np.cos(th) + np.asarray(mu) * np.sin(th))
-    with np.errstate(divide='ignore', invalid='ignore'):
-        f2 = n / k2a
-        f1 = (k2a * ta - m * n) / (k1a * k2a)
-    return f1, f2
+    f1, f2 = as_planar(finger).contact_forces(k1, k2, theta1, theta2, mu, torque)
+    return np.asarray(f1, dtype=float), np.asarray(f2, dtype=float)
 
 
-def contact_forces_at(finger: Finger, k1: float, k2: float, theta2: float, mu: float = 0.0,
-                      torque: float | None = None) -> tuple[float, float]:
-    """Scalar :func:`contact_forces` with ``math`` for one live state (paper eq. 1-2).
+def contact_forces_at(finger: AnyFinger, k1: float, k2: float, theta2: float,
+                      mu: float = 0.0, torque: float | None = None,
+                      theta1: float = 0.0) -> tuple[float, float]:
+    """Scalar :func:`contact_forces` for one live state (paper eq. 1-2), as floats.
 
     Same arguments and units as :func:`contact_forces`; k1 and k2 must be > 0.
 
@@ -134,28 +138,25 @@ def contact_forces_at(finger: Finger, k1: float, k2: float, theta2: float, mu: f
     >>> contact_forces_at(f, 0.5, 0.5, 0.0)
     (-1.0, 1.0)
     """
-    ta = _torque(finger, torque)
-    n = finger.spring.stiffness * (finger.spring.rest_angle - theta2) - finger.R_at(theta2) * ta
-    m = k2 + finger.l1 * (math.cos(theta2) + mu * math.sin(theta2))
-    return (k2 * ta - m * n) / (k1 * k2), n / k2
+    model = as_planar(finger)
+    if mu == 0.0:
+        return model.contact_forces_at(k1, k2, theta1, theta2, torque)
+    f1, f2 = model.contact_forces(k1, k2, theta1, theta2, mu, torque)
+    return float(f1), float(f2)
 
 
-def equilibrium_locus(finger: Finger, theta2: ArrayLike, mu: ArrayLike = 0.0,
-                      torque: float | None = None) -> FloatArray:
+def equilibrium_locus(finger: AnyFinger, theta2: ArrayLike, mu: ArrayLike = 0.0,
+                      torque: float | None = None, theta1: ArrayLike = 0.0) -> FloatArray:
     """Equilibrium contact location ``e(theta2)`` (m) with the distal contact only.
 
     ``e = l1 (cos theta2 + mu sin theta2) (T2 - R Ta) / (Ta (1 + R) - T2)``, the solution of
     f1 = 0; it reduces to paper eq. 6 without spring, to eq. 7 for linkages and eq. 8 for
-    tendons. Where the denominator vanishes (spring degeneracy, eq. 15) the value is ``inf``.
-    Values outside ``(0, l2]`` are not on the phalanx.
+    tendons (:meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.equilibrium_locus`
+    for offset pads). Where the denominator vanishes (spring degeneracy, eq. 15) the value
+    is ``inf``. Values outside ``(0, l2]`` are not on the phalanx.
     """
-    th = np.asarray(theta2, dtype=float)
-    ta = _torque(finger, torque)
-    n = distal_force_numerator(finger, th, ta)
-    d = equilibrium_denominator(finger, th, ta)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        e = finger.l1 * (np.cos(th) + np.asarray(mu) * np.sin(th)) * n / d
-    return np.where(d == 0.0, np.inf, e)
+    return np.asarray(as_planar(finger).equilibrium_locus(theta1, theta2, mu, torque),
+                      dtype=float)
 
 
 def find_roots(values: FloatArray, grid: FloatArray) -> FloatArray:
@@ -193,7 +194,7 @@ def _refined_roots(fn: Callable[[FloatArray], FloatArray], lo: float, hi: float,
     return 0.5 * (a + b)
 
 
-def degeneracy_angles(finger: Finger, torque: float | None = None,
+def degeneracy_angles(finger: AnyFinger, torque: float | None = None,
                       theta2_range: tuple[float, float] | None = None) -> FloatArray:
     """Angles (rad) where the spring degenerates the grasp: ``T2 / Ta = 1 + R`` (eq. 15).
 
@@ -204,7 +205,7 @@ def degeneracy_angles(finger: Finger, torque: float | None = None,
     return _refined_roots(lambda th: equilibrium_denominator(finger, th, torque), lo, hi)
 
 
-def distal_loss_angles(finger: Finger, torque: float | None = None,
+def distal_loss_angles(finger: AnyFinger, torque: float | None = None,
                        theta2_range: tuple[float, float] = (-math.pi, math.pi)) -> FloatArray:
     """Angles (rad) where f2 changes sign: the hyperflexion/hyperextension limits.
 

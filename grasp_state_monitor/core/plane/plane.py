@@ -8,9 +8,10 @@ A :class:`GraspPlane` holds, on a grid over (k2/l2, theta2):
 
 and, over theta2, the equilibrium curve (eq. 6), the friction band (sect. 4.2.2), which parts
 of the locus attract or repel the sliding state and the paradox points where trajectories
-touch it. A live state is looked up in O(1); :func:`~grasp_state_monitor.core.prediction.predict`
-gives the exact answer for one state. Planes are cached on disk (npz) under a hash of the
-finger description, the shape and the grid, so that a restart does not recompute.
+touch it. A live state is looked up in O(1);
+:func:`~grasp_state_monitor.core.march.prediction.predict` gives the exact answer for one
+state. Planes are cached on disk (npz) under a hash of the finger description, the shape and
+the grid, so that a restart does not recompute.
 
 The grid is cell-centred: ``k2/l2 = (i + 1/2) / N`` and
 ``theta2 = theta2_min + (j + 1/2) (theta2_max - theta2_min) / M``. Arrays are indexed
@@ -30,21 +31,16 @@ from pathlib import Path
 import zipfile
 import zlib
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import ANALYSIS_VERSION, Finger
-from grasp_state_monitor.core.line_contact import HELD, line_decision, VERTEX1
-from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.sliding import (
-    classify_states,
-    ContactFamily,
-    event_outcome_codes,
-    theta2_direction,
-)
-from grasp_state_monitor.core.statics import (
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import ANALYSIS_VERSION, Finger
+from grasp_state_monitor.core.model.statics import (
     contact_forces,
     equilibrium_locus,
     proximal_force_numerator,
 )
+from grasp_state_monitor.core.model.trajectory import ContactFamily
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.plane.classify import classify
 from grasp_state_monitor.errors import GraspStateError
 import numpy as np
 from numpy.typing import NDArray
@@ -54,8 +50,6 @@ __all__ = ['GraspPlane', 'PlaneError', 'default_cache_dir']
 _log = logging.getLogger(__name__)
 FloatArray = NDArray[np.float64]
 CodeArray = NDArray[np.uint8]
-
-_STABLE_CODES = np.array([o.is_stable for o in Outcome])
 
 
 class PlaneError(GraspStateError, ValueError):
@@ -120,7 +114,7 @@ class GraspPlane:
     def compute(cls, finger: Finger, shape: ContactShape | None = None, k2_steps: int = 400,
                 theta2_steps: int = 400, k1: float | None = None,
                 torque: float | None = None) -> GraspPlane:
-        """Compute the plane (see :func:`~grasp_state_monitor.core.sliding.classify_states`).
+        """Compute the plane (see :func:`~grasp_state_monitor.core.plane.classify.classify`).
 
         Args:
             finger: The finger; its joint limits give the theta2 range.
@@ -146,7 +140,7 @@ class GraspPlane:
         k2g = u[None, :] * finger.l2 * np.ones((theta2_steps, 1))
         thg = th[:, None] * np.ones((1, k2_steps))
         f1, f2 = contact_forces(finger, k1, k2g, thg, torque=ta)
-        outcome = _classify(finger, shape, k2g, thg, ta, max(2 * k2_steps, 2 * theta2_steps))
+        outcome = classify(finger, shape, k2g, thg, ta, resolution=max(k2_steps, theta2_steps))
         curves = _curves(finger, ta)
         return cls(finger, shape, k1, ta, u, th, f1, f2, outcome, *curves)
 
@@ -312,31 +306,6 @@ def _short(item: object, limit: int = 200) -> str:
     if len(text) <= limit:
         return text
     return f'{text[:limit // 2]}...{text[-limit // 2:]} ({len(text)} characters)'
-
-
-def _classify(finger: Finger, shape: ContactShape, k2: FloatArray, theta2: FloatArray,
-              torque: float, trajectories: int) -> CodeArray:
-    samples = max(1024, trajectories)
-    if shape.kind != 'line':
-        fam = ContactFamily(finger.l1, shape.radius)
-        ev, dr = classify_states(finger, fam, k2, theta2, torque, trajectories, samples)
-        return event_outcome_codes(ev, dr)
-    fam = ContactFamily(finger.l1)
-    k2b = k2 + shape.length
-    on = k2b <= finger.l2
-    k2b = np.minimum(k2b, finger.l2)
-    both_k2 = np.concatenate([k2.ravel(), k2b.ravel()])
-    both_th = np.concatenate([theta2.ravel(), theta2.ravel()])
-    ev, dr = classify_states(finger, fam, both_k2, both_th, torque, trajectories, samples)
-    codes = event_outcome_codes(ev, dr)
-    start_dir = theta2_direction(finger, fam, both_k2, both_th, torque)
-    n = k2.size
-    c1, c2 = codes[:n], codes[n:]
-    decider, _ = line_decision(_STABLE_CODES[c1], start_dir[:n], on.ravel(),
-                               _STABLE_CODES[c2], start_dir[n:])
-    out = np.where(decider == VERTEX1, c1, c2)
-    out = np.where(decider == HELD, Outcome.STABLE_EQUILIBRIUM.code, out)
-    return out.reshape(k2.shape).astype(np.uint8)
 
 
 def _curves(finger: Finger, torque: float, samples: int = 721) -> tuple[

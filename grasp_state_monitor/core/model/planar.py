@@ -1,6 +1,6 @@
 """General planar two-phalanx finger: any actuated crank, springs at both joints, offset pads.
 
-The paper's finger (:class:`~grasp_state_monitor.core.finger.Finger`) has its actuated link
+The paper's finger (:class:`~grasp_state_monitor.core.model.finger.Finger`) has its actuated link
 pivoting on the proximal joint axis, so that its transmission matrix (paper eq. 9) is
 ``T = [[1, R(theta2)], [0, 1]]`` and the joint torques are ``tau = T^-T t = [Ta, T2 - R Ta]``.
 A :class:`PlanarFinger` drops that assumption.
@@ -72,21 +72,27 @@ import itertools
 import math
 from typing import Any
 
-from grasp_state_monitor.core.finger import _actuator, _Fields, Actuator, Finger
-from grasp_state_monitor.core.sliding import ContactFamily
-from grasp_state_monitor.core.transmission import LinkageTransmission
+from grasp_state_monitor.core.model.finger import _actuator, _Fields, Actuator, Finger, Spring
+from grasp_state_monitor.core.model.trajectory import ContactFamily
+from grasp_state_monitor.core.model.transmission import (
+    LinkageTransmission,
+    TableTransmission,
+    Transmission,
+)
 from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     'LIMIT_TOLERANCE',
+    'CoaxialTransmission',
     'ContactSurface',
     'CrankTransmission',
     'GradientTableTransmission',
     'JointMap',
     'JointSpring',
     'PlanarFinger',
+    'as_planar',
     'cross2',
 ]
 
@@ -199,7 +205,7 @@ class CrankTransmission:
     Loop closure: ``|C(theta1, theta2) - P1(theta_a)| = b`` with ``P1 = A + a e(theta_a)``.
     P1 lies on the side of the line A->C obtained by rotating A->C by ``branch`` x 90 degrees
     (-1 is the paper's convention, shared/DESIGN.md sect. 1). With the pivot at O this is
-    :class:`~grasp_state_monitor.core.transmission.LinkageTransmission`.
+    :class:`~grasp_state_monitor.core.model.transmission.LinkageTransmission`.
 
     Attributes:
         l1: Proximal phalanx length |O O1| (m).
@@ -418,7 +424,86 @@ class GradientTableTransmission:
         return out
 
 
-PlanarTransmission = CrankTransmission | GradientTableTransmission
+@dataclass(frozen=True)
+class CoaxialTransmission:
+    """The paper's transmission as a planar one: the input pivots on the proximal axis.
+
+    The paper's fingers (Table 1: a four-bar linkage, a tendon, any R(theta2) table) have an
+    input coaxial with the proximal joint, so that ``theta_a = theta1 + alpha(theta2)`` with
+    ``d alpha / d theta2 = -R(theta2)``: ``ga1 = 1`` and ``ga2 = -R`` (paper eq. 3, 4, 9),
+    whatever theta1. R is the paper transmission's own (``factor``), exact at every theta2:
+    no table is interpolated in between. There is no input travel limit and no stop.
+
+    Attributes:
+        factor: The paper's transmission, R(theta2) (paper eq. 3 or 4, or a table).
+        input_min: Lower travel limit of theta_a (rad): none.
+        input_max: Upper travel limit of theta_a (rad): none.
+    """
+
+    factor: Transmission
+    input_min: float = -math.inf
+    input_max: float = math.inf
+    kind: str = 'coaxial'
+
+    def alpha(self, theta2: ArrayLike) -> FloatArray:
+        """Return ``theta_a - theta1`` (rad), the integral of -R from theta2 = 0.
+
+        For a linkage the angle of the input link O P1 in the proximal frame (paper Fig. 4);
+        for a tendon ``(r2 / r1) theta2``; for a table the integral of its linear
+        interpolation (R held beyond its ends).
+        """
+        tr = self.factor
+        th = np.asarray(theta2, dtype=float)
+        if isinstance(tr, LinkageTransmission):
+            p1 = tr.joints(th)[0]
+            return np.arctan2(p1[..., 1], p1[..., 0])
+        if isinstance(tr, TableTransmission):
+            return -_table_integral(tr, th)
+        return -tr.R(th) * th
+
+    def theta_a(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
+        """Return the input angle ``theta1 + alpha(theta2)`` (rad)."""
+        return np.asarray(theta1, dtype=float) + self.alpha(theta2)
+
+    def gradient(self, theta1: ArrayLike, theta2: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """``(d theta_a/d theta1, d theta_a/d theta2) = (1, -R(theta2))`` (paper eq. 9)."""
+        t1, t2 = np.broadcast_arrays(np.asarray(theta1, float), np.asarray(theta2, float))
+        return np.ones(t1.shape), -self.factor.R(t2)
+
+    def gradient_at(self, theta1: float, theta2: float) -> tuple[float, float]:
+        """:meth:`gradient` at one state, as floats: ``(1, -R(theta2))``.
+
+        >>> from grasp_state_monitor.core.model.transmission import TendonTransmission
+        >>> CoaxialTransmission(TendonTransmission(1.0, 0.5)).gradient_at(0.3, 0.2)
+        (1.0, 0.5)
+        """
+        return 1.0, -self.factor.R_at(theta2)
+
+    def to_mapping(self) -> dict[str, Any]:
+        """Return the paper transmission's mapping under ``type: coaxial`` (for digests)."""
+        return {'type': 'coaxial', 'factor': self.factor.to_mapping()}
+
+
+def _table_integral(tr: TableTransmission, theta2: FloatArray) -> FloatArray:
+    """Integral (rad) from 0 to theta2 of R interpolated linearly (held beyond the ends)."""
+    x = np.asarray(tr.theta2_samples, dtype=float)
+    r = np.asarray(tr.R_samples, dtype=float)
+    # Extend the table far beyond its ends with R held, then integrate the interpolant.
+    x = np.concatenate([[min(x[0], 0.0) - 10.0], x, [max(x[-1], 0.0) + 10.0]])
+    r = np.concatenate([r[:1], r, r[-1:]])
+    nodes = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(x))])
+
+    def primitive(t: FloatArray) -> FloatArray:
+        j = np.clip(np.searchsorted(x, t, side='right') - 1, 0, x.size - 2)
+        h = t - x[j]
+        slope = (r[j + 1] - r[j]) / (x[j + 1] - x[j])
+        out: FloatArray = nodes[j] + h * (r[j] + 0.5 * slope * h)
+        return out
+
+    return primitive(theta2) - primitive(np.zeros(()))
+
+
+PlanarTransmission = CrankTransmission | GradientTableTransmission | CoaxialTransmission
 
 
 def _wrap(angle: FloatArray) -> FloatArray:
@@ -440,7 +525,9 @@ class PlanarFinger:
         l2: End of the distal contact surface, as a contact location k2 (m).
         transmission: theta_a(theta1, theta2) and its gradient.
         proximal_spring: Spring at the proximal joint (T1).
-        distal_spring: Spring at the distal joint (T2).
+        distal_spring: Spring at the distal joint (T2); a
+            :class:`~grasp_state_monitor.core.model.finger.Spring` (the paper's, with the ranges
+            the advisor may recommend within) for the paper's finger.
         proximal_surface: Contact surface of the proximal phalanx.
         distal_surface: Contact surface of the distal phalanx.
         friction: Static friction coefficient mu_s at the distal contact, >= 0.
@@ -458,7 +545,7 @@ class PlanarFinger:
     l2: float
     transmission: PlanarTransmission
     proximal_spring: JointSpring = JointSpring()
-    distal_spring: JointSpring = JointSpring()
+    distal_spring: JointSpring | Spring = JointSpring()
     proximal_surface: ContactSurface = ContactSurface()
     distal_surface: ContactSurface = ContactSurface()
     friction: float = 0.0
@@ -501,29 +588,31 @@ class PlanarFinger:
         return finger
 
     @classmethod
-    def from_finger(cls, finger: Finger, theta1_min: float = 0.0,
-                    theta1_max: float = math.pi / 2) -> PlanarFinger:
-        """Describe the paper's finger as a planar finger: a coaxial crank (pivot at O).
+    def from_finger(cls, finger: Finger, theta1_min: float = -math.inf,
+                    theta1_max: float = math.inf) -> PlanarFinger:
+        """Describe the paper's finger as a planar finger, exactly.
 
-        A linkage becomes a :class:`CrankTransmission` with the same a, b, c, psi; a tendon
-        or an R table becomes a :class:`GradientTableTransmission` with ``ga1 = 1`` and
-        ``ga2 = -R`` on the finger's theta2 samples. The spring goes to the distal joint.
+        Its transmission is the paper's R(theta2) on an input coaxial with the proximal
+        joint (:class:`CoaxialTransmission`: ``ga1 = 1``, ``ga2 = -R``, paper eq. 9), its
+        spring (with the advisor's ranges) is at the distal joint, and theta1 has no limits
+        unless given: the paper's analysis does not depend on theta1 (paper sect. 3.1).
         """
-        tr = finger.transmission
-        if isinstance(tr, LinkageTransmission):
-            transmission: PlanarTransmission = CrankTransmission(
-                finger.l1, 0.0, 0.0, tr.a, tr.b, tr.c, tr.psi, -1.0)
-        else:
-            transmission = _coaxial_table(finger, theta1_min, theta1_max)
-        spring = JointSpring(finger.spring.stiffness, finger.spring.rest_angle)
-        return cls(finger.l1, finger.l2, transmission, JointSpring(), spring,
+        return cls(finger.l1, finger.l2, CoaxialTransmission(finger.transmission),
+                   JointSpring(), finger.spring,
                    friction=finger.friction, theta1_min=theta1_min, theta1_max=theta1_max,
                    theta2_min=finger.theta2_min, theta2_max=finger.theta2_max,
                    actuator=finger.actuator)
 
+    @property
+    def theta1_free(self) -> bool:
+        """Whether no answer depends on theta1: a coaxial input, no proximal spring or limit."""
+        return (isinstance(self.transmission, CoaxialTransmission)
+                and self.proximal_spring.stiffness == 0.0
+                and self.theta1_min == -math.inf and self.theta1_max == math.inf)
+
     def to_mapping(self) -> dict[str, Any]:
         """Return the plain mapping that :meth:`from_mapping` rebuilds this finger from."""
-        def spring(s: JointSpring) -> dict[str, float]:
+        def spring(s: JointSpring | Spring) -> dict[str, float]:
             return {'stiffness': s.stiffness, 'rest_angle': s.rest_angle}
 
         def surface(s: ContactSurface) -> dict[str, float]:
@@ -636,14 +725,15 @@ class PlanarFinger:
                           torque: float | None = None) -> tuple[float, float]:
         """:meth:`contact_forces` of one frictionless state, as floats (N).
 
-        The live path's scalar fast path (a crank transmission in scalar arithmetic, no
-        numpy call): ``f2 = tau2 / J22``, ``f1 = (tau1 J22 - J21 tau2) / (J11 J22)`` with
+        The live path's scalar fast path (a crank or coaxial transmission in scalar
+        arithmetic, no numpy call): ``f2 = tau2 / J22``,
+        ``f1 = (tau1 J22 - J21 tau2) / (J11 J22)`` with
         ``tau = Ta grad theta_a + [T1, T2]`` (paper eq. 1-2, 9 generalised). Other
         transmissions take the array path. NaN where the chain does not assemble; a zero
         moment arm gives inf or NaN as the array path does. Units m, rad, N m.
         """
         t = self.transmission
-        if not isinstance(t, CrankTransmission):
+        if isinstance(t, GradientTableTransmission):
             a1, a2 = self.contact_forces(k1, k2, theta1, theta2, torque=torque)
             return float(a1), float(a2)
         ta = self.actuator.torque if torque is None else float(torque)
@@ -865,7 +955,7 @@ def _check_transmission(finger: PlanarFinger) -> None:
                          indexing='ij')
     if isinstance(tr, CrankTransmission):
         _check_assembly(tr, t1, t2)
-    else:
+    elif isinstance(tr, GradientTableTransmission):
         _check_table_covers(finger, tr)
     reachable = finger.reachable(t1, t2)
     if not reachable.any():
@@ -903,18 +993,21 @@ def _check_table_covers(finger: PlanarFinger, tr: GradientTableTransmission) -> 
                 f'{hi:.4g}] rad (table spans [{samples[0]:.4g}, {samples[-1]:.4g}])')
 
 
-def _coaxial_table(finger: Finger, theta1_min: float,
-                   theta1_max: float) -> GradientTableTransmission:
-    """Tendon or R-table finger as a gradient table: ga1 = 1, ga2 = -R (paper eq. 4, 9)."""
-    tr = finger.transmission
-    th2 = np.asarray(getattr(tr, 'theta2_samples', (finger.theta2_min, finger.theta2_max)))
-    th1 = np.array([theta1_min, theta1_max])
-    ga2 = -finger.R(th2)
-    # theta_a = theta1 + integral of -R d theta2 (trapezoid: exact at the samples).
-    alpha = np.concatenate([[0.0], np.cumsum(0.5 * (ga2[1:] + ga2[:-1]) * np.diff(th2))])
-    theta_a = th1[:, None] + alpha[None, :]
-    ones = np.ones_like(theta_a)
-    return GradientTableTransmission(
-        tuple(th1.tolist()), tuple(th2.tolist()), tuple(theta_a.ravel().tolist()),
-        tuple(ones.ravel().tolist()), tuple(np.broadcast_to(ga2, theta_a.shape).ravel()
-                                            .tolist()))
+def as_planar(finger: Finger | PlanarFinger) -> PlanarFinger:
+    """Return the one model of a finger: a planar finger, or the paper's as a planar one.
+
+    The paper's finger's model is its exact :meth:`PlanarFinger.from_finger`, built once
+    and kept on the finger object.
+
+    >>> f = Finger.from_mapping({'l1': 1, 'l2': 1,
+    ...                          'transmission': {'type': 'tendon', 'r1': 1, 'r2': 0.5}})
+    >>> as_planar(f) is as_planar(f), as_planar(f).theta1_free
+    (True, True)
+    """
+    if isinstance(finger, PlanarFinger):
+        return finger
+    kept: PlanarFinger | None = finger.__dict__.get('_planar_model')
+    if kept is None:
+        kept = PlanarFinger.from_finger(finger)
+        object.__setattr__(finger, '_planar_model', kept)
+    return kept

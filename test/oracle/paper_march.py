@@ -1,23 +1,19 @@
-"""Sliding of the finger on a fixed object with the distal contact only (paper sect. 4.1).
+"""Reference oracle: the paper's finger's sliding march in Python, as the package had it.
 
-When the proximal contact is lost the finger keeps one degree of freedom: it slides along a
-*contact trajectory* of the grasp-state plane (paper eq. 14 for a point, eq. 16-17 for a
-circle of radius Rc). The object is fixed in space, so the contact centre C (the contact
-point itself, or the circle's centre) is fixed in the ground frame. In the frame of the
-proximal phalanx, ``C = dc (cos beta, sin beta)`` and ``theta1 = phi - beta`` with phi
-constant, so every trajectory is ``dc = const`` and beta is a parameter without turning points
-(shared/DESIGN.md sect. 1).
+This is the march that predicted the paper's fingers before the compiled march
+(``grasp_state_monitor/core/march/kernel.py``) replaced it: the trajectory sampled at 256
+points from the state to the fingertip (sub-sampled where theta2 moves fast), the first
+event by linear interpolation of every margin, polished by two regula falsi steps, with R
+read from an 8193-sample table; and the plane's classification through a table of
+trajectories. The tests hold the compiled march and the compiled plane to it, outcome for
+outcome, with the stated float tolerances (test/oracle/test_oracle_paper.py). It is kept
+unchanged but for what the package no longer provides (the trajectory family is the
+package's; the kept-march memo is gone).
 
-Direction of motion (DESIGN.md sect. 1): the admissible joint velocity is ``w ~ (k2, -m)``
-and the actuation power along it is ``k1 k2 f1``, so theta1 has the sign of f1 and beta moves
-against it. The state comes to rest where f1 changes sign (the attractive equilibrium
-locus), inside the friction band, or on a joint limit; it is lost when k2 reaches l2
-(ejection), when f2 < 0 (hyperflexion/hyperextension) or at a spring degeneracy (eq. 15).
-
-This module holds the numerical machinery: the trajectory family, the event test at sampled
-states, the vectorised classification of many states at once through a table of
-trajectories, and the exact march of one state. Units: metres (or the finger's unit),
-radians, N m.
+Sliding of the finger on a fixed object with the distal contact only (paper sect. 4.1):
+every trajectory is ``dc = const`` with beta a parameter without turning points
+(shared/DESIGN.md sect. 1); theta1 has the sign of f1 and beta moves against it. Units:
+metres (or the finger's unit), radians, N m.
 """
 
 from __future__ import annotations
@@ -26,32 +22,17 @@ import bisect
 from dataclasses import dataclass
 import functools
 import math
-from typing import Any, TypeVar
+from typing import TypeVar
 
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.trajectory import ContactFamily
 from grasp_state_monitor.core.outcome import Outcome
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = [
-    'DC_TOLERANCE',
-    'EVENT_BASE',
-    'EVENT_DEGENERATE',
-    'EVENT_EQUILIBRIUM',
-    'EVENT_EXIT',
-    'EVENT_FRICTION',
-    'EVENT_LIMIT',
-    'EVENT_LOST',
-    'KEPT_MARCHES',
-    'ContactFamily',
-    'March',
-    'TrajectoryMemo',
-    'classify_states',
-    'event_outcome',
-    'event_outcome_codes',
-    'march_state',
-    'theta2_direction',
-]
+__all__ = ['EVENT_BASE', 'EVENT_DEGENERATE', 'EVENT_EQUILIBRIUM', 'EVENT_EXIT', 'EVENT_FRICTION',
+           'EVENT_LIMIT', 'EVENT_LOST', 'EVENT_NONE', 'ContactFamily', 'March', 'classify_states',
+           'event_outcome', 'event_outcome_codes', 'march_state', 'theta2_direction']
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -103,70 +84,6 @@ def event_outcome_codes(event: IntArray, theta2_direction: NDArray[np.int8]
     codes = _OUTCOME_TABLE[event]
     codes[(event == EVENT_EXIT) & (theta2_direction > 0)] = Outcome.EJECTION_CLOSING.code
     return codes
-
-
-@dataclass(frozen=True)
-class ContactFamily:
-    """Contact trajectories of a point (``radius = 0``) or a circle of radius Rc.
-
-    Attributes:
-        l1: Proximal phalanx length (m).
-        radius: Circle radius Rc (m), 0 for a point.
-    """
-
-    l1: float
-    radius: float = 0.0
-
-    def to_param(self, k2: FloatArray, theta2: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Return ``(dc, beta)`` of the states ``(k2, theta2)`` (m, rad).
-
-        ``dc`` is constant along a trajectory: for a point it is the distance d of eq. 14,
-        ``dc^2 = l1^2 + k2^2 + 2 l1 k2 cos theta2``; for a circle it is the distance from O
-        to the centre, eq. 16.
-        """
-        c, s = np.cos(theta2), np.sin(theta2)
-        cx = self.l1 + k2 * c - self.radius * s
-        cy = k2 * s + self.radius * c
-        return np.hypot(cx, cy), np.arctan2(cy, cx)
-
-    def to_state(self, dc: FloatArray | float, beta: FloatArray
-                 ) -> tuple[FloatArray, FloatArray]:
-        """Return ``(k2, theta2)`` on trajectory ``dc`` at parameter ``beta`` (m, rad).
-
-        ``k2`` is negative where the contact would lie behind the distal joint.
-        """
-        wx = dc * np.cos(beta) - self.l1
-        wy = dc * np.sin(beta)
-        if self.radius == 0.0:
-            return np.hypot(wx, wy), np.arctan2(wy, wx)
-        w2 = wx * wx + wy * wy - self.radius * self.radius
-        k2 = np.sign(w2) * np.sqrt(np.abs(w2))
-        theta2 = np.arctan2(wy, wx) - np.arctan2(self.radius, np.maximum(k2, 0.0))
-        return k2, (theta2 + math.pi) % (2 * math.pi) - math.pi
-
-    def state_at(self, dc: float, beta: float) -> tuple[float, float]:
-        """Scalar :meth:`to_state` with ``math``, for the hot path of one live state."""
-        wx = dc * math.cos(beta) - self.l1
-        wy = dc * math.sin(beta)
-        if self.radius == 0.0:
-            return math.hypot(wx, wy), math.atan2(wy, wx)
-        w2 = wx * wx + wy * wy - self.radius * self.radius
-        k2 = math.copysign(math.sqrt(abs(w2)), w2)
-        theta2 = math.atan2(wy, wx) - math.atan2(self.radius, max(k2, 0.0))
-        return k2, (theta2 + math.pi) % (2 * math.pi) - math.pi
-
-    def beta_limit(self, dc: float, l2: float) -> float:
-        """Scalar :meth:`beta_max` with ``math``."""
-        if dc <= 0.0:
-            return 0.0
-        cos_b = (dc * dc + self.l1 ** 2 - l2 * l2 - self.radius ** 2) / (2 * dc * self.l1)
-        return math.acos(min(max(cos_b, -1.0), 1.0))
-
-    def beta_max(self, dc: FloatArray, l2: float) -> FloatArray:
-        """Largest |beta| (rad) for which trajectory ``dc`` stays on the phalanx, k2 <= l2."""
-        with np.errstate(divide='ignore', invalid='ignore'):
-            cos_b = (dc * dc + self.l1 ** 2 - l2 * l2 - self.radius ** 2) / (2 * dc * self.l1)
-        return np.arccos(np.clip(np.nan_to_num(cos_b, nan=1.0), -1.0, 1.0))
 
 
 @functools.lru_cache(maxsize=64)
@@ -445,141 +362,6 @@ def march_state(finger: Finger, family: ContactFamily, k2: float, theta2: float,
     if isinstance(begin, March):
         return begin
     return slide.march(family, k2, theta2, begin, samples)[0]
-
-
-#: Relative tolerance on the trajectory parameter dc (with l1 + dc as the scale) within which
-#: :class:`TrajectoryMemo` treats two states as lying on the same contact trajectory. Rounding
-#: leaves about 1e-16 of a fixed object's dc. A change of dc by the tolerance moves the end of
-#: a slide by about 4e-9 (at most 6e-8 measured, rad and relative k2): what a change of the
-#: measured state itself by 1e-9 does, and far below the march's own worst case (about 1e-5,
-#: see :class:`TrajectoryMemo`).
-DC_TOLERANCE = 1e-9
-
-
-#: Most states whose start test and march a :class:`TrajectoryMemo` with ``cache`` keeps
-#: (then it starts afresh).
-KEPT_MARCHES = 1 << 18
-
-
-class TrajectoryMemo:
-    """:func:`march_state` for successive live states of one finger, reusing the last march.
-
-    While the object is fixed, the successive states of a slide lie on one contact
-    trajectory (same dc of the :class:`ContactFamily`) and end at the same event. The memo
-    keeps the last march (dc, direction of motion, start, the event's beta and its
-    :class:`March`). A new state is answered from it without marching when the torque is
-    the same, ``|dc - dc_last| <= DC_TOLERANCE (l1 + dc_last)``, it moves in the same
-    direction (same sign of f1), is not at rest or on a joint limit, and its beta lies
-    between the last start (inclusive) and the event (exclusive) in the direction of motion:
-    the answer is the same event and end state, with ``travel = |beta_event - beta|``.
-    Every other state is marched (and remembered if it slides). The start test is the
-    march's own, so rest states are answered exactly as :func:`march_state` answers them.
-
-    Accuracy: a fresh march from a later state of the slide samples the rest of the same
-    trajectory on another grid and locates the same event crossing; the two agree to the
-    march's accuracy (against a 64x finer march, in rad and relative k2: typically 1e-12;
-    at worst about 1e-5 for a fresh march from a late state of a circle slide, while the kept
-    end was within 2e-7). Within :data:`DC_TOLERANCE` the change of dc adds at most about
-    6e-8.
-
-    Args:
-        finger: The finger.
-        family: Its contact trajectory family (point, circle, or a line's vertex as a point).
-        samples: Samples of each march (see :func:`march_state`).
-        cache: Keep the start test and the march of every state seen (by torque and state),
-            for a finger that sees the same states again (a bag analysed as a whole): the
-            answers are those without the cache, value for value, since both are pure
-            functions of (torque, k2, theta2) (theta2 = 0, which may be signed, is not
-            kept); only the work is saved. At most :data:`KEPT_MARCHES` states are kept
-            (then the cache starts afresh): for a run such as a bag's analysis, not for a
-            live node.
-    """
-
-    __slots__ = ('_cache', '_finger', '_memo', '_slide', '_tol', 'family', 'marched',
-                 'reused', 'samples')
-
-    def __init__(self, finger: Finger, family: ContactFamily, samples: int = 256,
-                 cache: bool = False) -> None:
-        self._cache: dict[tuple[float, float, float], Any] | None = {} if cache else None
-        self._finger = finger
-        self.family = family
-        self.samples = samples
-        self._slide: _Slide | None = None
-        # (dc, beta direction, start beta, event beta, March) of the last slide marched.
-        self._memo: tuple[float, float, float, float, March] | None = None
-        self._tol = DC_TOLERANCE
-        #: Number of states answered from the memo, and number of marches run.
-        self.reused = 0
-        self.marched = 0
-
-    def reset(self) -> None:
-        """Forget the last march."""
-        self._memo = None
-
-    def state(self) -> tuple[Any, ...]:
-        """Return what the answers depend on besides the state asked: slide and kept march."""
-        return self._slide, self._memo
-
-    def state_key(self) -> tuple[Any, ...]:
-        """Return :meth:`state` as a key: equal keys, equal answers.
-
-        The kept march is named by its values (trajectory, direction, start and event
-        beta), which are what the reuse test reads, and its :class:`March` by identity: a
-        cache of answers keeps every state it saw alive, so an identity is never reused for
-        another march while it is a key. A march answered again from the cache of marches
-        is the same object, so a state seen again on the same kept march is the same key.
-        """
-        slide, memo = self._slide, self._memo
-        return (None if slide is None else slide.ta,
-                None if memo is None else (memo[0], memo[1], memo[2], memo[3], id(memo[4])))
-
-    def restore(self, state: tuple[Any, ...]) -> None:
-        """Return to a :meth:`state` (of this memo)."""
-        self._slide, self._memo = state
-
-    def march(self, k2: float, theta2: float, torque: float | None = None) -> March:
-        """Return what :func:`march_state` returns for this state (see the class docstring)."""
-        ta = self._finger.actuator.torque if torque is None else float(torque)
-        slide = self._slide
-        if slide is None or slide.ta != ta:
-            slide = self._slide = _Slide(self._finger, ta)
-            self._memo = None
-        family = self.family
-        # theta2 = -0.0 and 0.0 are one key of a dict but may march differently: not cached.
-        cache = self._cache if theta2 != 0.0 else None
-        seen: list[Any] | None = None
-        if cache is None:
-            begin = slide.start(family, k2, theta2)
-        else:
-            state = (ta, k2, theta2)
-            seen = cache.get(state)
-            if seen is None:
-                if len(cache) >= KEPT_MARCHES:   # bounded memory; the answers are the same
-                    cache.clear()
-                seen = cache[state] = [slide.start(family, k2, theta2), None]
-            begin = seen[0]
-        if isinstance(begin, March):
-            return begin
-        sb, dc, beta0, start = begin
-        memo = self._memo
-        if (memo is not None and start == EVENT_NONE and sb == memo[1]
-                and abs(dc - memo[0]) <= self._tol * (slide.l1 + memo[0])
-                and sb * (beta0 - memo[2]) >= 0.0 and sb * (memo[3] - beta0) > 0.0):
-            # On the kept trajectory, between its start and its event: the same end.
-            self.reused += 1
-            m = memo[4]
-            return March(m.event, m.final_k2, m.final_theta2, abs(memo[3] - beta0),
-                         m.beta_direction, m.theta2_direction)
-        self.marched += 1
-        if seen is None:
-            m, beta_end = slide.march(family, k2, theta2, begin, self.samples)
-        else:
-            if seen[1] is None:
-                seen[1] = slide.march(family, k2, theta2, begin, self.samples)
-            m, beta_end = seen[1]
-        if start == EVENT_NONE and m.travel > 0.0:
-            self._memo = (dc, sb, beta0, beta_end, m)
-        return m
 
 
 try:  # the compiled kernel of np.interp, without its wrapper's checks (same values)

@@ -31,7 +31,7 @@ import json
 import math
 from typing import Any
 
-from grasp_state_monitor.core.transmission import (
+from grasp_state_monitor.core.model.transmission import (
     LinkageTransmission,
     TableTransmission,
     TendonTransmission,

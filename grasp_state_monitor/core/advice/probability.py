@@ -14,7 +14,9 @@ Two ways to compute the probability of losing the object (an outcome that is not
   (a normalised convolution, so the states off the phalanx or outside the joint range
   carry no weight) and answers a live state by bilinear interpolation, O(1). Its answer is
   the Gaussian weight of the states across the plane's frontiers: the Gaussian of the
-  signed distance to a frontier where only one is near, their sum where several are.
+  signed distance to a frontier where only one is near, their sum where several are. A
+  finger whose answers depend on theta1 has a loss map per plane slice (the node picks the
+  slice nearest the live theta1).
 
 Units: m (or the finger's length unit), rad, N m.
 """
@@ -24,11 +26,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
-from grasp_state_monitor.core.contact import ContactShape
-from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.march.prediction import AnyFinger, predict_many
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.planar import as_planar
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.core.prediction import LivePredictor
+from grasp_state_monitor.core.plane.plane import GraspPlane
 import numpy as np
 from numpy.typing import NDArray
 
@@ -131,19 +133,23 @@ def _truncated(rng: np.random.Generator, mean: float, sigma: float, lo: float, h
     return result
 
 
-def sampled_loss_probability(finger: Finger, shape: ContactShape, k2: float, theta2: float,
+def sampled_loss_probability(finger: AnyFinger, shape: ContactShape, k2: float, theta2: float,
                              noise: SensorNoise, draws: int, seed: int = 0,
-                             torque: float | None = None) -> float:
+                             torque: float | None = None, theta1: float = 0.0) -> float:
     """Loss probability of a measured distal-only state, by exact prediction of random draws.
 
     The true states are drawn about (k2 (m), theta2 (rad)) with the noise's deviations,
-    restricted to (0, l2] and the joint range; each is predicted at Ta = ``torque`` (N m;
-    the configured one if None).
+    restricted to (0, l2] and the joint range (theta1 (rad) with the joint noise too, for a
+    finger whose answers depend on it); each is predicted at Ta = ``torque`` (N m; the
+    configured one if None), all in one compiled call
+    (:func:`~grasp_state_monitor.core.march.prediction.predict_many`).
     """
+    model = as_planar(finger)
     rng = np.random.default_rng(seed)
-    k2s = _truncated(rng, k2, noise.contact, 1e-9 * finger.l2, finger.l2, draws)
-    ths = _truncated(rng, theta2, noise.joint, finger.theta2_min, finger.theta2_max, draws)
-    predictor = LivePredictor(finger, shape)
-    lost = sum(not predictor.predict(float(k), float(t), torque).outcome.is_stable
-               for k, t in zip(k2s.tolist(), ths.tolist(), strict=True))
-    return lost / draws
+    k2s = _truncated(rng, k2, noise.contact, 1e-9 * model.l2, model.l2, draws)
+    ths = _truncated(rng, theta2, noise.joint, model.theta2_min, model.theta2_max, draws)
+    th1s = (np.full(draws, float(theta1)) if model.theta1_free else _truncated(
+        rng, theta1, noise.joint, model.theta1_min, model.theta1_max, draws))
+    ta = model.actuator.torque if torque is None else float(torque)
+    codes = predict_many(model, shape, np.nan, k2s, th1s, ths, ta).outcome
+    return float(np.count_nonzero(~_STABLE_BY_CODE[codes])) / draws

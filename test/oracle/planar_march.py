@@ -1,7 +1,14 @@
-"""Reference march of a distal-only state of a planar finger along its contact trajectory.
+"""Reference oracle: the planar finger's march in Python, as the package had it.
+
+This was the package's reference march of planar fingers (512 samples of the trajectory,
+then 48 bisections of every event crossed in the first interval that stops), against which
+its fast march was tested; the compiled march (``grasp_state_monitor/core/march/kernel.py``)
+is now held to it (test/oracle/test_oracle_planar.py). Kept unchanged but for its imports.
+
+Reference march of a distal-only state of a planar finger along its contact trajectory.
 
 The generalisation of :func:`~grasp_state_monitor.core.sliding.march_state` to a
-:class:`~grasp_state_monitor.core.planar.PlanarFinger`, where the transmission depends on
+:class:`~grasp_state_monitor.core.model.planar.PlanarFinger`, where the transmission depends on
 theta1 as well: the state marches (theta1, theta2) together. The object is fixed, so the
 state stays on one trajectory of :meth:`PlanarFinger.contact_family` (dc fixed) and
 ``theta1 = phi - beta`` with phi fixed (shared/DESIGN.md sect. 1).
@@ -37,7 +44,7 @@ input locked and the object fixed, the distal contact (one constraint) and the l
 locked, and going back (off the stop, lambda = 0) has the power ``-P(Ta) < 0``. Two cases
 remain, told apart by the static balance of the locked finger,
 ``t grad theta_a + [T1, T2] = f2 (J21, J22)`` (mu = 0; J of
-:meth:`~grasp_state_monitor.core.planar.PlanarFinger.jacobian`), two equations for the two
+:meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.jacobian`), two equations for the two
 unknowns t and f2::
 
     det = ga1 J22 - ga2 J21
@@ -69,8 +76,10 @@ import dataclasses
 from dataclasses import dataclass
 import math
 
-from grasp_state_monitor.core.planar import LIMIT_TOLERANCE, PlanarFinger
-from grasp_state_monitor.core.sliding import (
+from grasp_state_monitor.core.model.planar import LIMIT_TOLERANCE, PlanarFinger
+import numpy as np
+from numpy.typing import NDArray
+from oracle.paper_march import (
     EVENT_BASE,
     EVENT_DEGENERATE,
     EVENT_EQUILIBRIUM,
@@ -79,8 +88,6 @@ from grasp_state_monitor.core.sliding import (
     EVENT_LIMIT,
     EVENT_LOST,
 )
-import numpy as np
-from numpy.typing import NDArray
 
 __all__ = ['EVENT_INPUT_LIMIT', 'EVENT_STOP', 'PlanarMarch', 'input_limit_end', 'planar_march']
 
@@ -165,7 +172,7 @@ class _Path:
 def _start_event(margins: dict[int, FloatArray]) -> int:
     """Event the start state already satisfies (the equilibrium excepted), else 0.
 
-    The transmission's limits count within :data:`~grasp_state_monitor.core.planar.
+    The transmission's limits count within :data:`~grasp_state_monitor.core.model.planar.
     LIMIT_TOLERANCE` (a state resting on the stop computes its margin to rounding).
     """
     def reached(event: int) -> bool:

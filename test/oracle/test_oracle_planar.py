@@ -1,27 +1,61 @@
-"""The fast planar march agrees with the reference march; the input at its travel limit."""
+"""The compiled march holds to the planar finger's former reference march (the oracle).
+
+On random reachable states of the Robotiq 2F-85 (``config/robotiq_2f85.yaml``; with and
+without friction, its pad starting where the file's does), of a crank off the proximal axis,
+of random cranks and of the paper's fingers with theta1 limits, the compiled march ends
+where the oracle does, event for event; and the 2F-85's input at its travel limit rests or
+lets go as the locked finger's balance says.
+"""
 
 import dataclasses
 import functools
 import math
 
 from core_fixtures import load_finger, offset_crank, robotiq
+from grasp_state_monitor.core.march.kernel import EVENT_INPUT_LIMIT, EVENT_LOST
+from grasp_state_monitor.core.march.prediction import march_state, predict_planar
+from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.core.planar_kernel import prepared
-from grasp_state_monitor.core.planar_prediction import planar_march_fast, predict_planar
-from grasp_state_monitor.core.planar_sliding import (
-    EVENT_INPUT_LIMIT,
-    input_limit_end,
-    planar_march,
-)
-from grasp_state_monitor.core.sliding import EVENT_LOST
+from grasp_state_monitor.errors import FingerConfigError
 import numpy as np
+from oracle.planar_march import input_limit_end, planar_march
 import pytest
 
-#: The fast march ends where the reference does, to these (rad; m relative to l1): the
-#: reference bisects to rounding, the fast march stops its Illinois iteration at steps of
-#: 1e-11 rad of beta. Measured: 3e-11 at most.
+#: The compiled march ends where the oracle does, to these (rad; m relative to l1): the
+#: oracle bisects to rounding, the compiled march stops its Illinois iteration at steps of
+#: 1e-11 rad of beta. Measured: 5e-11 at most.
 END_TOLERANCE = 1e-9
+
+
+def planar_march_fast(finger, theta1, k2, theta2, torque=None, radius=0.0):
+    """March a state with the compiled march, in the oracle's argument order."""
+    return march_state(finger, k2, theta2, torque, theta1, radius)
+
+
+def random_crank(seed: int) -> PlanarFinger:
+    """Return a random crank finger that assembles over its joint box (offset pads, springs)."""
+    rng = np.random.default_rng(seed)
+    while True:
+        l1 = rng.uniform(0.03, 0.08)
+        mapping = {
+            'l1': l1, 'l2': l1 * rng.uniform(0.5, 1.0),
+            'transmission': {'type': 'crank', 'pivot_x': l1 * rng.uniform(-0.3, 0.3),
+                             'pivot_y': l1 * rng.uniform(-0.3, 0.1),
+                             'a': l1 * rng.uniform(0.3, 1.0), 'b': l1 * rng.uniform(0.8, 1.5),
+                             'c': l1 * rng.uniform(0.2, 0.5), 'psi': rng.uniform(0.8, 2.0),
+                             'branch': -1},
+            'springs': {'proximal': {'stiffness': rng.uniform(0.0, 0.05), 'rest_angle': 1.0},
+                        'distal': {'stiffness': rng.uniform(0.0, 0.02), 'rest_angle': 0.0}},
+            'surfaces': {'distal': {'offset': l1 * rng.uniform(0.0, 0.15),
+                                    'angle': rng.uniform(-0.3, 0.3)}},
+            'friction': float(rng.choice([0.0, 0.4])),
+            'theta1_min': 0.0, 'theta1_max': rng.uniform(0.4, 1.2),
+            'theta2_min': rng.uniform(-0.5, 0.0), 'theta2_max': rng.uniform(0.6, 1.5),
+        }
+        try:
+            return PlanarFinger.from_mapping(mapping)
+        except FingerConfigError:
+            continue
 
 
 FINGERS = {
@@ -32,8 +66,11 @@ FINGERS = {
                                                          start=0.00702)),
     'offset_crank': lambda: dataclasses.replace(offset_crank(), friction=0.0),
     'set2_coaxial': lambda: PlanarFinger.from_finger(load_finger('set2'), -math.pi, math.pi),
-    'soft_gripper_table': lambda: PlanarFinger.from_finger(load_finger('soft_gripper'), -1.0,
-                                                           1.0),
+    'soft_gripper_coaxial': lambda: PlanarFinger.from_finger(load_finger('soft_gripper'),
+                                                             -1.0, 1.0),
+    'random_crank_1': lambda: random_crank(1),
+    'random_crank_2': lambda: random_crank(2),
+    'random_crank_3': lambda: random_crank(3),
 }
 STATES = {'robotiq_frictionless': 200, 'robotiq_friction': 120}
 
@@ -55,7 +92,7 @@ def random_states(finger: PlanarFinger, count: int, seed: int):
 
 
 @pytest.mark.parametrize('name', list(FINGERS))
-def test_fast_march_agrees_with_the_reference(name):
+def test_compiled_march_is_the_oracles(name):
     finger = FINGERS[name]()
     events = {}
     for th1, k2, th2, ta, radius in random_states(finger, STATES.get(name, 60), seed=7):
@@ -83,20 +120,12 @@ def test_robotiq_sets_reach_every_end_of_its_transmission():
             Outcome.STABLE_INPUT_LIMIT, Outcome.DISTAL_CONTACT_LOST} <= outcomes
 
 
-def test_prepared_constants_are_kept_on_the_finger():
-    finger = robotiq()
-    assert prepared(finger) is prepared(finger)
-    assert prepared(dataclasses.replace(finger, friction=0.0)).mu == 0.0
+def test_the_finger_vector_is_kept_on_the_finger():
+    from grasp_state_monitor.core.march.layout import vector
 
-
-def test_scalar_transmission_is_the_fingers():
     finger = robotiq()
-    kernel = prepared(finger)
-    for th1, th2 in ((0.0, 0.3), (0.4, -0.2), (0.7, -0.5)):
-        theta_a, ga1, ga2 = kernel.transmission_at(th1, th2)
-        assert theta_a == pytest.approx(float(finger.theta_a(th1, th2)), abs=1e-12)
-        want = finger.gradient(th1, th2)
-        assert (ga1, ga2) == pytest.approx((float(want[0]), float(want[1])), abs=1e-10)
+    assert vector(finger) is vector(finger)
+    assert vector(dataclasses.replace(finger, friction=0.0)) is not vector(finger)
 
 
 # -- the input at the end of its travel ------------------------------------------------------

@@ -1,0 +1,1098 @@
+"""The compiled march: every finger's slide, its stops and every contact shape, in numba.
+
+One distal-only state slides along its contact trajectory until an event stops it
+(shared/DESIGN.md sect. 1, paper sect. 4.1). This module holds the one implementation of that
+march, compiled with numba (``njit``, ``cache=True``, IEEE arithmetic: no fast-math, so no
+operation is reordered or fused; ``error_model='numpy'``: a division by zero gives inf or NaN
+as numpy does, never an exception):
+
+* :func:`margins_into`: the margins of the eight events at one point of a trajectory (paper
+  eq. 1-2 and 9 generalised by virtual work, the equilibrium of eq. 6, the friction band of
+  eq. 11, the joint limits, the transmission's stop and the input's travel);
+* :func:`march`: the slide of one state: the start test, the samples of the trajectory to
+  the fingertip (:data:`SAMPLES`, sub-sampled where theta2 moves fast), the Illinois
+  crossing of every event reached in the first interval that stops, the end on the input's
+  travel limit resolved by its static balance;
+* :func:`grasp`: the prediction of an observed grasp state, two contacts (paper eq. 5) or
+  one of any shape (point, circle, line by its two vertices, paper sect. 4.3.1);
+* :func:`grasp_many`: :func:`grasp` of many states in one call (the replay, the planes of
+  fingers whose answers depend on theta1);
+* :func:`classify_table`: the plane of a finger whose answers do not depend on theta1, from
+  a table of its trajectories (O(trajectories x samples + states)).
+
+A finger is one float vector (:mod:`~grasp_state_monitor.core.march.layout` builds it):
+the constants at the positions named below, then the transmission's tables. The
+transmission is a planar crank (:data:`KIND_CRANK`), a gradient table sampled over
+(theta1, theta2) (:data:`KIND_TABLE`), or one of the paper's coaxial transmissions, exact at
+every theta2: the four-bar linkage of paper eq. 3 (:data:`KIND_LINKAGE`), the tendon of eq.
+4 (:data:`KIND_TENDON`) or an R(theta2) table (:data:`KIND_RTABLE`).
+
+**The direction of motion.** With the distal contact only, the admissible joint velocity
+keeps the contact, ``J21 w1 + J22 w2 = 0``, so ``w ~ (J22, -J21)`` and the actuation power
+along it is ``tau . w = J11 J22 f1``: theta1 has the sign of f1 and beta moves against it
+(shared/DESIGN.md sect. 1). The state rests where f1 changes sign (the equilibrium locus).
+
+**The input at the end of its travel.** A stop of the input's travel acts on the input
+only, with a reaction torque lambda that can only push the input back: ``lambda <= 0`` at
+``input_max``, ``lambda >= 0`` at ``input_min``. The joint torques become
+``tau = (Ta + lambda) grad theta_a + [T1, T2]``: the input no longer drives the finger
+with Ta, but the springs still act. By virtual work along the slide's one degree of
+freedom w (above), the power is ``P(t) = t (grad theta_a . w) + T . w`` at the input torque
+``t = Ta + lambda``. A slide reaches the limit moving into it, ``theta_a`` growing towards
+``input_max`` (``grad theta_a . w > 0``) or falling towards ``input_min``; ``P(Ta) > 0``
+there, so the stop can cancel the power with a reaction of the admissible sign. With the
+input locked and the object fixed, the distal contact (one constraint) and the locked input
+(one more) leave the finger **no degree of freedom**: the slide cannot go on with the input
+locked, and going back (off the stop, lambda = 0) has the power ``-P(Ta) < 0``. Two cases
+remain, told apart by the static balance of the locked finger,
+``t grad theta_a + [T1, T2] = f2 (J21, J22)`` (mu = 0; J of
+:meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.jacobian`), two equations for the two
+unknowns t and f2::
+
+    det = ga1 J22 - ga2 J21
+    f2  = (ga1 T2 - ga2 T1) / det
+    t   = (J21 T2 - J22 T1) / det
+
+* ``f2 >= 0`` (with lambda = t - Ta of the admissible sign): the finger **rests** on the
+  limit, :data:`EVENT_INPUT_LIMIT` (``STABLE_INPUT_LIMIT``);
+* ``f2 < 0``: no rest is possible. With the input locked the finger keeps one degree of
+  freedom without the object, along ``u`` with ``grad theta_a . u = 0``; the springs' power
+  along the direction of u that leaves the object is ``T . u = f2 (J21, J22) . u`` with
+  ``(J21, J22) . u < 0``, positive exactly when f2 < 0: **the springs drive the finger
+  further, off the object**: :data:`EVENT_LOST`
+  (``DISTAL_CONTACT_LOST``). On the Robotiq 2F-85 this is the proximal spring's preload
+  closing the spring link once the driver is fully closed, which peels the pad off.
+
+With friction, the contact also carries a tangential force ``mu f2``, ``|mu| <= mu_s``
+(the balance takes J at mu): the finger rests if the balance holds with f2 >= 0 and lambda
+admissible for mu = 0, -mu_s or +mu_s. A state that starts on the limit and whose free
+motion (lambda = 0) leaves it slides on with the input free; one whose motion leads into it
+is resolved as above (:func:`input_limit_end`).
+
+Every njit function lives in this one file: numba's cache is keyed by the file that holds a
+function, so a change to any of them recompiles all of them, never a stale callee.
+
+Units: m, rad, N m.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from grasp_state_monitor.core.march import cache
+from numba import njit
+import numpy as np
+
+cache.configure()
+
+__all__ = ['EVENTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table', 'forces',
+           'grasp', 'grasp_many', 'line_rule', 'march', 'margins_into']
+
+#: Positions of the finger's constants in its vector (numba reads module integers as
+#: compile-time constants).
+(L1, L2, START, ANG2, OFF2, WRAP, MU, K1S, R1S, K2S, R2S, T1MIN, T1MAX, T2MIN, T2MAX,
+ INPUT_MIN, INPUT_MAX, STOP_MIN, STOP_MAX, KIND, AX, AY, A2, HALF_AB, NEG_BRANCH, CR, CI,
+ LA, LB, LC, LPSI, RCONST, N1, N2, HAS_STOP, HAS_INPUT, LIMIT_TOL) = range(37)
+#: Length of the constants; the transmission's tables follow: theta1 samples (N1), theta2
+#: samples (N2), then theta_a, ga1, ga2 (N1 x N2 each, row-major by theta1). An R table has
+#: N1 = 1 and its R samples in place of theta_a.
+HEADER = 40
+#: Kinds of transmission.
+KIND_CRANK, KIND_TABLE, KIND_LINKAGE, KIND_TENDON, KIND_RTABLE = range(5)
+
+#: Event codes (those of the paper's finger, then the transmission's).
+EVENT_NONE, EVENT_FRICTION, EVENT_DEGENERATE, EVENT_LOST, EVENT_BASE = 0, 1, 2, 3, 4
+EVENT_LIMIT, EVENT_EQUILIBRIUM, EVENT_EXIT, EVENT_STOP, EVENT_INPUT_LIMIT = 5, 6, 7, 8, 9
+#: The event of each margin row, in the order of priority when several hold at once.
+EVENTS = (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE, EVENT_FRICTION, EVENT_STOP,
+          EVENT_INPUT_LIMIT, EVENT_EQUILIBRIUM)
+ROW_LIMIT, ROW_BASE, ROW_LOST, ROW_DEGENERATE, ROW_FRICTION = 0, 1, 2, 3, 4
+ROW_STOP, ROW_INPUT, ROW_EQUILIBRIUM = 5, 6, 7
+ROWS = 8
+#: Beside the margins, :func:`margins_into` writes theta2 and k2 of the point.
+AT_THETA2, AT_K2 = 8, 9
+WIDTH = 10
+
+#: Samples of a trajectory from the state to the fingertip.
+SAMPLES = 128
+#: theta2 change (rad) between two samples beyond which an interval that stops is
+#: sub-sampled (near the distal joint theta2 moves fast along a trajectory).
+FAST_THETA2 = 0.02
+#: Sub-samples of such an interval.
+SUB_SAMPLES = 64
+#: The Illinois iteration stops when a step moves beta by at most this much (rad).
+BETA_TOLERANCE = 1e-11
+ILLINOIS_STEPS = 60
+#: Step (rad of beta) over which the direction of theta2 is differenced, and that tells
+#: whether a state on a limit moves off it (its margin grows along the motion).
+DIRECTION_STEP = 1e-7
+
+#: Table steps that :func:`local_stop` walks on a state's own trajectory.
+LOCAL_STEPS = 3
+
+#: Line contact rules (paper sect. 4.3.1; :class:`~grasp_state_monitor.core.march.line_contact.
+#: LineRule` in order) and which contact decides.
+RULE_BOTH_UNSTABLE, RULE_OPPOSITE, RULE_SAME_DIRECTION, RULE_BEYOND_TIP = 0, 1, 2, 3
+HELD, VERTEX1, VERTEX2 = 0, 1, 2
+#: Contact shapes.
+SHAPE_POINT, SHAPE_CIRCLE, SHAPE_LINE = 0, 1, 2
+
+# -- the transmission ------------------------------------------------------------------------
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def interp(c: Any, xs: int, ys: int, n: int, x: float) -> float:  # pragma: no cover
+    """Interpolate the table at c[xs:xs+n], c[ys:ys+n] linearly at x, held at its ends.
+
+    The value of numpy's ``interp`` on those samples.
+    """
+    if x != x:
+        return x
+    if x <= c[xs]:
+        return c[ys]
+    if x >= c[xs + n - 1]:
+        return c[ys + n - 1]
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if c[xs + mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    x0, x1 = c[xs + lo], c[xs + lo + 1]
+    return (c[ys + lo + 1] - c[ys + lo]) / (x1 - x0) * (x - x0) + c[ys + lo]
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def linkage_r(c: Any, th2: float) -> float:  # pragma: no cover
+    """R of the four-bar linkage, ``R = -h / (h + l1)`` (paper eq. 3); NaN off assembly.
+
+    ``R = l1 (P2y - P1y) / (P1 x P2) - 1`` in the proximal frame (shared/DESIGN.md sect. 1),
+    as :meth:`~grasp_state_monitor.core.model.transmission.LinkageTransmission.R_at`.
+    """
+    phi = th2 - c[LPSI]
+    p2x = c[L1] + c[LC] * math.cos(phi)
+    p2y = c[LC] * math.sin(phi)
+    s2 = p2x * p2x + p2y * p2y
+    a2 = c[LA] * c[LA]
+    x0 = (a2 - c[LB] * c[LB] + s2) / 2.0
+    y0sq = a2 * s2 - x0 * x0
+    if not y0sq > 0.0:
+        return math.nan
+    y0s = math.sqrt(y0sq)
+    p1y = (x0 * p2y - y0s * p2x) / s2
+    return c[L1] * (p2y - p1y) / y0s - 1.0
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def crank(c: Any, th1: float, e2r: float, e2i: float
+          ) -> tuple[float, float, float, float]:  # pragma: no cover
+    """``(theta_a, ga1, ga2, gamma)`` of a planar crank at theta1 and ``e^{i phi2}`` (rad).
+
+    With ``C - D = c_rot e^{i (theta1 + phi2)}`` and ``w = C - A``: ``P1 - A = w (x - i
+    ny)``, ``x = (a^2 - b^2) / (2 |w|^2) + 1/2``, ``ny = -branch sqrt(a^2 / |w|^2 - x^2)``
+    (NaN where the chain does not assemble); the gradients by virtual work ``ga_i = (C - Q_i)
+    x v / (ny |w|^2)`` with ``v = C - P1`` (Q_1 = O, Q_2 = D), paper eq. 9 generalised, and
+    the coupler angle ``gamma = arg(conj(P1 - A) v)``.
+    """
+    l1 = c[L1]
+    c1, s1 = math.cos(th1), math.sin(th1)
+    tr, ti = c[CR] * c1 - c[CI] * s1, c[CR] * s1 + c[CI] * c1
+    cdr, cdi = tr * e2r - ti * e2i, tr * e2i + ti * e2r     # C - D
+    cx, cy = l1 * c1 + cdr, l1 * s1 + cdi                  # C - O
+    war, wai = cx - c[AX], cy - c[AY]                       # C - A
+    s2 = war * war + wai * wai
+    x = c[HALF_AB] / s2 + 0.5
+    ysq = c[A2] / s2 - x * x
+    ny = c[NEG_BRANCH] * math.sqrt(ysq) if ysq >= 0.0 else math.nan
+    rr, ri = war * x + wai * ny, wai * x - war * ny         # P1 - A
+    vr, vi = war - rr, wai - ri                             # C - P1
+    dd = ny * s2
+    return (math.atan2(ri, rr), (cx * vi - cy * vr) / dd, (cdr * vi - cdi * vr) / dd,
+            math.atan2(dd, x * s2 - c[A2]))
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def bilinear(c: Any, table: int, th1: float, th2: float) -> float:  # pragma: no cover
+    """Value of a gradient table (0: theta_a, 1: ga1, 2: ga2) at (theta1, theta2), bilinearly.
+
+    Clamped at the table's edges, as :class:`~grasp_state_monitor.core.model.planar.
+    GradientTableTransmission`.
+    """
+    n1, n2 = int(c[N1]), int(c[N2])
+    x1, x2 = HEADER, HEADER + n1
+    z = HEADER + n1 + n2 + table * n1 * n2
+    i = 0
+    while i < n1 - 2 and c[x1 + i + 1] < th1:
+        i += 1
+    j = 0
+    while j < n2 - 2 and c[x2 + j + 1] < th2:
+        j += 1
+    u = min(max((th1 - c[x1 + i]) / (c[x1 + i + 1] - c[x1 + i]), 0.0), 1.0)
+    v = min(max((th2 - c[x2 + j]) / (c[x2 + j + 1] - c[x2 + j]), 0.0), 1.0)
+    g00, g01 = c[z + i * n2 + j], c[z + i * n2 + j + 1]
+    g10, g11 = c[z + (i + 1) * n2 + j], c[z + (i + 1) * n2 + j + 1]
+    return ((1 - u) * (1 - v) * g00 + u * (1 - v) * g10 + (1 - u) * v * g01
+            + u * v * g11)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def transmission(c: Any, th1: float, th2: float, e2r: float, e2i: float
+                 ) -> tuple[float, float, float, float]:  # pragma: no cover
+    """``(theta_a, ga1, ga2, gamma)`` of the finger's transmission at one state (rad).
+
+    The coaxial kinds have ``ga1 = 1``, ``ga2 = -R(theta2)`` and neither travel nor stop
+    (theta_a and gamma 0, unused).
+    """
+    kind = int(c[KIND])
+    if kind == KIND_CRANK:
+        return crank(c, th1, e2r, e2i)
+    if kind == KIND_TABLE:
+        return (bilinear(c, 0, th1, th2), bilinear(c, 1, th1, th2), bilinear(c, 2, th1, th2),
+                0.0)
+    if kind == KIND_LINKAGE:
+        return 0.0, 1.0, -linkage_r(c, th2), 0.0
+    if kind == KIND_TENDON:
+        return 0.0, 1.0, -c[RCONST], 0.0
+    n2 = int(c[N2])
+    return 0.0, 1.0, -interp(c, HEADER + 1, HEADER + 1 + n2, n2, th2), 0.0
+
+
+# -- one point of a trajectory ---------------------------------------------------------------
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def contact(c: Any, beta: float, dc: float, rad: float
+            ) -> tuple[float, float, float, float, float]:  # pragma: no cover
+    """``(k2, base margin, theta2, cos phi2, sin phi2)`` at position beta of trajectory dc.
+
+    The object's centre seen from the distal joint is ``w = dc e^{i beta} - l1`` in the
+    proximal frame (paper eq. 14 for a point, 16-17 for a circle of radius ``rad``; an
+    offset pad adds its offset to the radius): ``k2 = sqrt(|w|^2 - rad^2)`` and ``e^{i
+    phi2} = w (k2 - i rad) / |w|^2``, ``theta2 = phi2 - angle2``. The base margin is ``k2 -
+    start`` on a pad that starts further out, else ``k2`` (``k2^2 - rad^2`` signed, for a
+    circle).
+    """
+    wr, wi = math.cos(beta) * dc - c[L1], math.sin(beta) * dc
+    w2 = wr * wr + wi * wi
+    start = c[START]
+    if rad == 0.0:
+        k2 = math.sqrt(w2)
+        base = k2 - start if start != 0.0 else k2
+        zr, zi, den = wr, wi, k2
+    else:
+        q = w2 - rad * rad
+        k2 = math.sqrt(q) if q > 0.0 else (q if q != q else 0.0)
+        base = k2 - start if start != 0.0 else q
+        zr, zi, den = wr * k2 + wi * rad, wi * k2 - wr * rad, w2
+    th2 = math.atan2(zi, zr) - c[ANG2]
+    if c[WRAP] != 0.0:
+        th2 = (th2 + math.pi) % (2.0 * math.pi) - math.pi
+    return k2, base, th2, zr / den, zi / den
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def two_sided(x: float, lo: float, hi: float) -> float:  # pragma: no cover
+    """Margin of x within [lo, hi]: ``min(x - lo, hi - x)`` (0 on a limit, exactly)."""
+    return min(x - lo, hi - x)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def margins_into(c: Any, beta: float, dc: float, rad: float, phi: float, ta: float,
+                 sb: float, out: Any) -> bool:  # pragma: no cover
+    """Write the margins of the :data:`EVENTS` at one beta (rad) into ``out``.
+
+    ``(dc, rad, phi, ta)`` is the trajectory (m, m, rad) at the torque Ta (N m), theta1 =
+    phi - beta; ``sb`` is the sign of d beta/dt. The joint torques ``tau = Ta grad theta_a +
+    [T1, T2]`` (paper eq. 9 by virtual work), ``D = tau1 - tau2`` (zero at a spring
+    degeneracy, eq. 15), ``N = tau2`` (k2 f2, f2 = 0 at hyperflexion), ``g = k2 D - l1 cos(phi2)
+    N`` (the sign of f1, zero on the equilibrium locus of eq. 6; the motion's d beta/dt has
+    the sign of -g) and the friction band ``|g| <= mu_s |offset2 D + l1 sin(phi2) N|``
+    (sect. 4.2.2). Each margin is > 0 before its event; ``out[AT_THETA2]`` and
+    ``out[AT_K2]`` receive the point's theta2 and k2. Returns whether a margin is reached
+    (not > 0: NaN, where the chain does not assemble, counts as reached).
+    """
+    k2, base, th2, e2r, e2i = contact(c, beta, dc, rad)
+    th1 = phi - beta
+    theta_a, ga1, ga2, gamma = transmission(c, th1, th2, e2r, e2i)
+    tau1, tau2 = ta * ga1, ta * ga2
+    if c[K1S] != 0.0:
+        tau1 = tau1 + c[K1S] * (c[R1S] - th1)
+    if c[K2S] != 0.0:
+        tau2 = tau2 + c[K2S] * (c[R2S] - th2)
+    d = tau1 - tau2
+    g = k2 * d - c[L1] * e2r * tau2
+    mu = c[MU]
+    limit = min(two_sided(th1, c[T1MIN], c[T1MAX]), two_sided(th2, c[T2MIN], c[T2MAX]))
+    friction = abs(g) - mu * abs(c[OFF2] * d + c[L1] * e2i * tau2) if mu > 0.0 else math.inf
+    stop = two_sided(gamma, c[STOP_MIN], c[STOP_MAX]) if c[HAS_STOP] != 0.0 else math.inf
+    travel = (two_sided(theta_a, c[INPUT_MIN], c[INPUT_MAX]) if c[HAS_INPUT] != 0.0
+              else math.inf)
+    equilibrium = -sb * g
+    out[ROW_LIMIT], out[ROW_BASE], out[ROW_LOST], out[ROW_DEGENERATE] = limit, base, tau2, d
+    out[ROW_FRICTION], out[ROW_STOP], out[ROW_INPUT] = friction, stop, travel
+    out[ROW_EQUILIBRIUM], out[AT_THETA2], out[AT_K2] = equilibrium, th2, k2
+    return not (limit > 0.0 and base > 0.0 and tau2 > 0.0 and d > 0.0 and friction > 0.0
+                and stop > 0.0 and travel > 0.0 and equilibrium > 0.0)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def margin(c: Any, beta: float, dc: float, rad: float, phi: float, ta: float, sb: float,
+           row: int, scratch: Any) -> float:  # pragma: no cover
+    """Return the margin of one row at beta (see :func:`margins_into`), NaN as 0."""
+    margins_into(c, beta, dc, rad, phi, ta, sb, scratch)
+    value = scratch[row]
+    return 0.0 if value != value else value
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def theta2_at(c: Any, beta: float, dc: float, rad: float) -> float:  # pragma: no cover
+    """theta2 (rad) at position beta of trajectory dc."""
+    return contact(c, beta, dc, rad)[2]
+
+
+# -- the slide -------------------------------------------------------------------------------
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def crossing(c: Any, path: Any, sb: float, row: int, lo: float, hi: float, mlo: float,
+             mhi: float, scratch: Any) -> float:  # pragma: no cover
+    """Return the beta in [lo, hi] where the margin of ``row`` falls to 0 (Illinois).
+
+    ``mlo > 0 >= mhi`` are the margins at lo and hi (NaN counts as 0). The iteration stops
+    when a step moves beta by at most :data:`BETA_TOLERANCE`, or on a zero.
+    """
+    dc, rad, phi, ta = path[0], path[1], path[2], path[3]
+    if mhi != mhi:
+        mhi = 0.0
+    side = 0
+    x = hi
+    for _ in range(ILLINOIS_STEPS):
+        if mlo == mhi:
+            break
+        new = hi - mhi * (hi - lo) / (mhi - mlo)
+        if not min(lo, hi) < new < max(lo, hi):
+            new = 0.5 * (lo + hi)
+        step = abs(new - x)
+        x = new
+        m = margin(c, x, dc, rad, phi, ta, sb, row, scratch)
+        if m > 0.0:
+            lo, mlo = x, m
+            if side == -1:
+                mhi *= 0.5
+            side = -1
+        else:
+            hi, mhi = x, m
+            if side == 1:
+                mlo *= 0.5
+            side = 1
+        if step <= BETA_TOLERANCE or m == 0.0:
+            break
+    return x
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def span_end(c: Any, path: Any, beta0: float, sb: float) -> tuple[float, int]:  # pragma: no cover
+    """Return the beta (rad) where the slide leaves its span, and the event it ends on.
+
+    The fingertip, k2 = l2 (law of cosines in the triangle of O, the distal joint and the
+    object's centre: :data:`EVENT_EXIT`), or where theta1 = phi - beta reaches its limit in
+    the direction of motion, if that comes first (:data:`EVENT_LIMIT`).
+    """
+    dc, rad, phi = path[0], path[1], path[2]
+    l1 = c[L1]
+    if dc <= 0.0:
+        end = 0.0
+    else:
+        cos_b = (dc * dc + l1 * l1 - c[L2] * c[L2] - rad * rad) / (2.0 * dc * l1)
+        end = sb * math.acos(min(max(cos_b, -1.0), 1.0))
+    cut = phi - (c[T1MIN] if sb > 0.0 else c[T1MAX])
+    if sb * (cut - beta0) > 0.0 and sb * (cut - end) < 0.0:
+        return cut, EVENT_LIMIT
+    return end, EVENT_EXIT
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def sub_walk(c: Any, path: Any, sb: float, lo: float, hi: float, th_lo: float,
+             scratch: Any) -> tuple[int, float, float, float]:  # pragma: no cover
+    """Walk :data:`SUB_SAMPLES` sub-samples of (lo, hi], where theta2 moves fast.
+
+    Returns ``(kind, lo, hi, theta2 at lo)`` of the first sub-interval that stops: kind 1
+    where a margin is reached at its end, 2 where theta2 went round +-pi in it (the joint's
+    limit there), 0 if none does.
+    """
+    dc, rad, phi, ta = path[0], path[1], path[2], path[3]
+    prev, prev_th2 = lo, th_lo
+    for q in range(1, SUB_SAMPLES):
+        beta = lo + (hi - lo) * (q / (SUB_SAMPLES - 1))
+        reached = margins_into(c, beta, dc, rad, phi, ta, sb, scratch)
+        th2 = scratch[AT_THETA2]
+        if abs(th2 - prev_th2) > math.pi:
+            return 2, prev, beta, prev_th2
+        if reached:
+            return 1, prev, beta, prev_th2
+        prev, prev_th2 = beta, th2
+    return 0, prev, hi, prev_th2
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def stopping_interval(c: Any, path: Any, sb: float, beta0: float, span: float, count: int,
+                      scratch: Any) -> tuple[int, float, float, float]:  # pragma: no cover
+    """Walk samples 1..count-1 of ``beta0 + span k / (count - 1)``; find the first that stops.
+
+    An interval where a margin is reached at its end, or where theta2 jumps by more than pi
+    (it went round +-pi, or swung fast near the distal joint), is sub-sampled if theta2
+    moves more than :data:`FAST_THETA2` in it (:func:`sub_walk`). Returns ``(kind, lo, hi,
+    theta2 at lo)``: kind 1 where a margin is reached at hi, 2 where theta2 went round +-pi
+    between lo and hi (a joint at +-pi: its limit), 0 if the slide stops nowhere.
+    """
+    dc, rad, phi, ta = path[0], path[1], path[2], path[3]
+    prev_beta, prev_th2 = beta0, theta2_at(c, beta0, dc, rad)
+    for k in range(1, count):
+        beta = beta0 + span * (k / (count - 1))
+        reached = margins_into(c, beta, dc, rad, phi, ta, sb, scratch)
+        th2 = scratch[AT_THETA2]
+        move = abs(th2 - prev_th2)
+        if reached or move > math.pi:
+            if move <= FAST_THETA2:
+                return 1, prev_beta, beta, prev_th2
+            kind, lo, hi, th_lo = sub_walk(c, path, sb, prev_beta, beta, prev_th2, scratch)
+            if kind != 0:
+                return kind, lo, hi, th_lo
+            margins_into(c, beta, dc, rad, phi, ta, sb, scratch)   # the sample's own
+        prev_beta, prev_th2 = beta, th2
+    return 0, prev_beta, prev_beta, prev_th2
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def first_event(c: Any, path: Any, sb: float, lo: float, hi: float, m_lo: Any, m_hi: Any,
+                scratch: Any) -> tuple[int, float]:  # pragma: no cover
+    """Return the first event crossed in (lo, hi] and its beta.
+
+    Every event whose margin is reached at hi is located by :func:`crossing`; the one met
+    first in the direction of motion wins, the first in :data:`EVENTS` on a tie. With
+    friction the band ``|g| <= band`` (band >= 0) holds wherever g = 0, so a slide that
+    reaches the locus has entered the band before it, even where the band is too thin to
+    hold a sample: its entry is located between lo and the locus.
+    """
+    best_event, best = EVENT_NONE, math.inf
+    for row in range(ROWS):
+        if m_hi[row] > 0.0:
+            continue
+        beta = crossing(c, path, sb, row, lo, hi, m_lo[row], m_hi[row], scratch)
+        if sb * beta < best:
+            best_event, best = EVENTS[row], sb * beta
+    if best_event == EVENT_EQUILIBRIUM and c[MU] > 0.0:
+        at = sb * best
+        band = margin(c, at, path[0], path[1], path[2], path[3], sb, ROW_FRICTION, scratch)
+        if band <= 0.0 and at != lo:
+            at = crossing(c, path, sb, ROW_FRICTION, lo, at, m_lo[ROW_FRICTION], band, scratch)
+        return EVENT_FRICTION, at
+    return best_event, sb * best
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def start_event(c: Any, theta1: float, k2: float, theta2: float,
+                m0: Any) -> int:  # pragma: no cover
+    """Return the first event of :data:`EVENTS` (equilibrium aside) a state starts on, or 0.
+
+    The joint limits and the base are judged on the state's own theta1, k2 and theta2 (a
+    state on a limit is on it exactly, not to the rounding of its trajectory's parameters);
+    the transmission's limits within their tolerance (a state resting on the stop computes
+    its margin to rounding).
+    """
+    for row in range(ROWS - 1):
+        if row == ROW_LIMIT:
+            value = min(two_sided(theta1, c[T1MIN], c[T1MAX]),
+                        two_sided(theta2, c[T2MIN], c[T2MAX]))
+        elif row == ROW_BASE:
+            value = k2 - c[START]
+        else:
+            value = m0[row]
+        slack = c[LIMIT_TOL] if row in (ROW_STOP, ROW_INPUT) else 0.0
+        if not value > slack:
+            return EVENTS[row]
+    return EVENT_NONE
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def input_limit_end(c: Any, ta: float, th1: float, k2: float,
+                    th2: float) -> int:  # pragma: no cover
+    """End of a slide on the input's travel limit: rest or contact lost.
+
+    The locked finger's static balance ``t grad theta_a + [T1, T2] = f2 (J21, J22)`` for the
+    input torque t and f2 (derived in the module docstring):
+    it rests (:data:`EVENT_INPUT_LIMIT`) if f2 >= 0 with the stop's reaction ``t - Ta`` of
+    the admissible sign, for mu = 0, -mu_s or +mu_s; else its springs pull it off the object
+    (:data:`EVENT_LOST`).
+    """
+    phi2 = th2 + c[ANG2]
+    e2r, e2i = math.cos(phi2), math.sin(phi2)
+    theta_a, ga1, ga2, _ = transmission(c, th1, th2, e2r, e2i)
+    t1 = -c[K1S] * (th1 - c[R1S])
+    t2 = -c[K2S] * (th2 - c[R2S])
+    upper = c[INPUT_MAX] - theta_a <= theta_a - c[INPUT_MIN]
+    count = 3 if c[MU] > 0.0 else 1
+    for i in range(count):
+        mu = 0.0 if i == 0 else (-c[MU] if i == 1 else c[MU])
+        j22 = k2 - mu * c[OFF2]
+        j21 = j22 + c[L1] * (e2r + mu * e2i)
+        det = ga1 * j22 - ga2 * j21
+        if det == 0.0:
+            continue
+        f2 = (ga1 * t2 - ga2 * t1) / det
+        reaction = (j21 * t2 - j22 * t1) / det - ta
+        if f2 >= 0.0 and ((reaction <= 0.0) if upper else (reaction >= 0.0)):
+            return EVENT_INPUT_LIMIT
+    return EVENT_LOST
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def finish(c: Any, path: Any, event: int, beta: float, beta0: float, sb: float,
+           theta1: float) -> tuple[int, float, float, float, float, int, int]:  # pragma: no cover
+    """Return the march's result at its end beta (see :func:`march`)."""
+    dc, rad, phi, ta = path[0], path[1], path[2], path[3]
+    k2, _, th2, _, _ = contact(c, beta, dc, rad)
+    th2b = theta2_at(c, beta - sb * DIRECTION_STEP, dc, rad)
+    direction = 1 if th2 - th2b > 0.0 else -1
+    th1 = theta1 - (beta - beta0)
+    if event == EVENT_EXIT:
+        k2 = c[L2]
+    elif event == EVENT_LIMIT and two_sided(th2, c[T2MIN], c[T2MAX]) <= two_sided(
+            phi - beta, c[T1MIN], c[T1MAX]):
+        th2 = c[T2MIN] if abs(th2 - c[T2MIN]) <= abs(th2 - c[T2MAX]) else c[T2MAX]
+    elif event == EVENT_INPUT_LIMIT:
+        event = input_limit_end(c, ta, phi - beta, k2, th2)
+    return event, th1, k2, th2, abs(beta - beta0), int(-sb), direction
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def at_rest(event: int, theta1: float, k2: float, theta2: float
+            ) -> tuple[int, float, float, float, float, int, int]:  # pragma: no cover
+    """Return the march's result for a state that does not move."""
+    return event, theta1, k2, theta2, 0.0, 0, 0
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def march(c: Any, theta1: float, k2: float, theta2: float, ta: float,
+          rad: float) -> tuple[int, float, float, float, float, int, int]:  # pragma: no cover
+    """March one distal-only state along its contact trajectory to the end of its slide.
+
+    Args:
+        c: The finger's vector (:mod:`~grasp_state_monitor.core.march.layout`).
+        theta1: Proximal joint angle (rad); no answer but the final theta1 depends on it for
+            a finger whose transmission does not.
+        k2: Distal contact location (m), along the distal surface.
+        theta2: Distal joint angle (rad).
+        ta: Actuation torque Ta on the input (N m).
+        rad: Radius of the object's trajectory family: the distal surface's offset plus the
+            object's radius (m; 0 for a point on the paper's phalanx).
+
+    Returns:
+        ``(event, final theta1, final k2, final theta2, travel, theta1 direction, theta2
+        direction)``: the EVENT_* code that ends the slide (an end on the input's travel
+        resolved), the end state (rad, m, rad), |delta theta1| (rad), the sign of f1 (0 at
+        rest) and of d theta2/dt at the end.
+    """
+    m0 = np.empty(WIDTH)
+    m1 = np.empty(WIDTH)
+    scratch = np.empty(WIDTH)
+    # The state's trajectory: the object's centre C = dc e^{i beta} in the proximal frame.
+    phi2 = theta2 + c[ANG2]
+    cx = c[L1] + k2 * math.cos(phi2) - rad * math.sin(phi2)
+    cy = k2 * math.sin(phi2) + rad * math.cos(phi2)
+    dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
+    path = (dc, rad, theta1 + beta0, ta)
+    margins_into(c, beta0, dc, rad, path[2], ta, 1.0, m0)
+    g0 = -m0[ROW_EQUILIBRIUM]
+    sb = -1.0 if g0 > 0.0 else 1.0
+    start = start_event(c, theta1, k2, theta2, m0)
+    limit = start in (EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT)
+    if g0 == 0.0 or not (start == EVENT_NONE or limit):
+        return at_rest(EVENT_EQUILIBRIUM if start == EVENT_NONE else start, theta1, k2, theta2)
+    end, last = span_end(c, path, beta0, sb)
+    span = end - beta0
+    if limit:
+        # On a limit or the stop: at rest there unless the motion leaves it.
+        row = 0
+        while EVENTS[row] != start:
+            row += 1
+        here = (min(two_sided(theta1, c[T1MIN], c[T1MAX]), two_sided(theta2, c[T2MIN], c[T2MAX]))
+                if row == ROW_LIMIT else m0[row])
+        first = margin(c, beta0 + sb * DIRECTION_STEP, dc, rad, path[2], ta, sb, row, scratch)
+        if not first > (0.0 if here != here else here):
+            if start == EVENT_INPUT_LIMIT:
+                return at_rest(input_limit_end(c, ta, theta1, k2, theta2), theta1, k2, theta2)
+            return at_rest(start, theta1, k2, theta2)
+    kind, lo, hi, th_lo = stopping_interval(c, path, sb, beta0, span, SAMPLES, scratch)
+    if kind == 0:
+        return finish(c, path, last, end, beta0, sb, theta1)
+    if kind == 2:   # went round +-pi: the joint's limit there
+        result = finish(c, path, EVENT_LIMIT, hi, beta0, sb, theta1)
+        return (result[0], result[1], result[2], math.copysign(math.pi, th_lo), result[4],
+                result[5], result[6])
+    margins_into(c, lo, dc, rad, path[2], ta, sb, m0)
+    margins_into(c, hi, dc, rad, path[2], ta, sb, m1)
+    if start != EVENT_NONE and lo == beta0:
+        for row in range(ROWS):   # the limit the state starts on does not stop it
+            if EVENTS[row] == start:
+                m0[row] = math.inf
+    event, beta = first_event(c, path, sb, lo, hi, m0, m1, scratch)
+    return finish(c, path, event, beta, beta0, sb, theta1)
+
+
+# -- shapes and grasps -----------------------------------------------------------------------
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def start_direction(c: Any, k2: float, theta2: float, ta: float,
+                    rad: float) -> int:  # pragma: no cover
+    """Sign of d theta2/dt when the state starts to slide (+1 flexing, 0 at rest).
+
+    d beta/dt has the sign of -g (:func:`margins_into`); theta2 along the trajectory is
+    differenced over :data:`DIRECTION_STEP` either side.
+    """
+    scratch = np.empty(WIDTH)
+    phi2 = theta2 + c[ANG2]
+    cx = c[L1] + k2 * math.cos(phi2) - rad * math.sin(phi2)
+    cy = k2 * math.sin(phi2) + rad * math.cos(phi2)
+    dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
+    margins_into(c, beta0, dc, rad, beta0, ta, 1.0, scratch)
+    g = -scratch[ROW_EQUILIBRIUM]
+    if g == 0.0 or g != g:
+        return 0
+    dth = theta2_at(c, beta0 + DIRECTION_STEP, dc, rad) - theta2_at(
+        c, beta0 - DIRECTION_STEP, dc, rad)
+    dth = (dth + math.pi) % (2.0 * math.pi) - math.pi
+    if dth == 0.0:
+        return 0
+    return (1 if dth > 0.0 else -1) * (-1 if g > 0.0 else 1)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def stable(c: Any, event: int) -> bool:  # pragma: no cover
+    """Whether a slide ending on ``event`` keeps the object (the outcome's ``is_stable``)."""
+    if event == EVENT_BASE:
+        return c[START] == 0.0
+    return event in (EVENT_FRICTION, EVENT_LIMIT, EVENT_EQUILIBRIUM, EVENT_STOP,
+                     EVENT_INPUT_LIMIT)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def line_rule(s1: bool, d1: int, on: bool, s2: bool,
+              d2: int) -> tuple[int, int]:  # pragma: no cover
+    """``(rule, decider)`` of a line contact from its vertices (paper sect. 4.3.1).
+
+    ``s1``, ``s2``: whether vertex 1 and vertex 2, as point contacts, end stable; ``d1``,
+    ``d2``: the signs of d theta2/dt as they start; ``on``: whether vertex 2 lies on the
+    phalanx. :mod:`~grasp_state_monitor.core.march.line_contact` states the rules.
+    """
+    s2 = s2 and on
+    if not on:
+        return RULE_BEYOND_TIP, (HELD if s1 else VERTEX1)
+    if not s1 and not s2:
+        return RULE_BOTH_UNSTABLE, VERTEX2
+    if d1 * d2 <= 0:
+        return RULE_OPPOSITE, HELD
+    return RULE_SAME_DIRECTION, VERTEX2
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def line(c: Any, theta1: float, k2: float, theta2: float, ta: float, length: float
+         ) -> tuple[int, int, float, float, float, float, int, int]:  # pragma: no cover
+    """March a line contact from its two vertices, each a point (paper sect. 4.3.1).
+
+    Vertex 1 at k2, vertex 2 at k2 + L (:mod:`~grasp_state_monitor.core.march.line_contact` gives
+    the rules). Returns ``(rule, event, final theta1, final k2, final theta2, travel,
+    theta1 direction, theta2 direction)``; a held line is :data:`EVENT_EQUILIBRIUM` at rest.
+    """
+    rad = c[OFF2]
+    k2b = k2 + length
+    on = k2b <= c[L2]
+    v1 = march(c, theta1, k2, theta2, ta, rad)
+    v2 = march(c, theta1, k2b, theta2, ta, rad) if on else v1
+    d1 = start_direction(c, k2, theta2, ta, rad)
+    d2 = start_direction(c, min(k2b, c[L2]), theta2, ta, rad)
+    rule, decider = line_rule(stable(c, v1[0]), d1, on, stable(c, v2[0]), d2)
+    if decider == HELD:
+        return rule, EVENT_EQUILIBRIUM, theta1, k2, theta2, 0.0, 0, 0
+    v = v1 if decider == VERTEX1 else v2
+    return rule, v[0], v[1], v[2], v[3], v[4], v[5], v[6]
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def forces(c: Any, k1: float, k2: float, theta1: float, theta2: float,
+           ta: float) -> tuple[float, float]:  # pragma: no cover
+    """Return the normal contact forces ``(f1, f2)`` (N), frictionless, at k1, k2 (m), Ta.
+
+    ``f2 = tau2 / J22``, ``f1 = (tau1 J22 - J21 tau2) / (J11 J22)`` with ``J11 = k1``, ``J22
+    = k2``, ``J21 = k2 + l1 cos(theta2 + angle2)`` (paper eq. 1-2 with offset pads) and
+    ``tau = Ta grad theta_a + [T1, T2]`` (eq. 9 by virtual work).
+    """
+    phi2 = theta2 + c[ANG2]
+    e2r, e2i = math.cos(phi2), math.sin(phi2)
+    _, ga1, ga2, _ = transmission(c, theta1, theta2, e2r, e2i)
+    tau1 = ta * ga1 - c[K1S] * (theta1 - c[R1S])
+    tau2 = ta * ga2 - c[K2S] * (theta2 - c[R2S])
+    j21 = k2 + c[L1] * e2r
+    return (tau1 * k2 - j21 * tau2) / (k1 * k2), tau2 / k2
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def grasp(c: Any, k1: float, k2: float, theta1: float, theta2: float, ta: float, shape: int,
+          size: float) -> tuple[int, int, float, float, float, float, float, float, int,
+                                int]:  # pragma: no cover
+    """Predict an observed grasp state: two contacts (paper eq. 5) or a slide of any shape.
+
+    Args:
+        c: The finger's vector.
+        k1: Proximal contact location (m), NaN without a proximal contact.
+        k2: Distal contact location (m), > 0.
+        theta1: Proximal joint angle (rad).
+        theta2: Distal joint angle (rad).
+        ta: Actuation torque Ta (N m).
+        shape: :data:`SHAPE_POINT`, :data:`SHAPE_CIRCLE` or :data:`SHAPE_LINE`.
+        size: The circle's radius or the line's length (m).
+
+    Returns:
+        ``(event, rule, f1, f2, final theta1, final k2, final theta2, travel, theta1
+        direction, theta2 direction)``: the EVENT_* code (:data:`EVENT_NONE` for a two-contact
+        grasp held with f1, f2 >= 0; ``EVENT_LOST`` at rest for f2 < 0), the line rule (-1
+        for the other shapes), the forces (N; l1/2 stands in for a missing k1, only the sign
+        of f1 matters then) and the end of the slide as :func:`march` gives it.
+    """
+    two = k1 == k1
+    f1, f2 = forces(c, k1 if two else 0.5 * c[L1], k2, theta1, theta2, ta)
+    if two or not (f2 == f2 and abs(f2) != math.inf):
+        if not f2 >= 0.0:
+            return EVENT_LOST, -1, f1, f2, theta1, k2, theta2, 0.0, 0, 0
+        if f1 >= 0.0:
+            return EVENT_NONE, -1, f1, f2, theta1, k2, theta2, 0.0, 0, 0
+    if shape == SHAPE_LINE:
+        r = line(c, theta1, k2, theta2, ta, size)
+        return r[1], r[0], f1, f2, r[2], r[3], r[4], r[5], r[6], r[7]
+    m = march(c, theta1, k2, theta2, ta, c[OFF2] + (size if shape == SHAPE_CIRCLE else 0.0))
+    return m[0], -1, f1, f2, m[1], m[2], m[3], m[4], m[5], m[6]
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def grasp_many(c: Any, k1: Any, k2: Any, theta1: Any, theta2: Any, ta: Any, shape: int,
+               size: float, ints: Any, floats: Any) -> None:  # pragma: no cover
+    """:func:`grasp` of many states; writes the results into two arrays.
+
+    ``k1 ... ta`` are float arrays of one length n (NaN in k1: no proximal contact);
+    ``ints`` (n, 4) receives event, rule, theta1 direction, theta2 direction and
+    ``floats`` (n, 6) f1, f2, final theta1, final k2, final theta2, travel.
+    """
+    for i in range(k2.shape[0]):
+        r = grasp(c, k1[i], k2[i], theta1[i], theta2[i], ta[i], shape, size)
+        ints[i, 0], ints[i, 1], ints[i, 2], ints[i, 3] = r[0], r[1], r[8], r[9]
+        floats[i, 0], floats[i, 1], floats[i, 2] = r[2], r[3], r[4]
+        floats[i, 3], floats[i, 4], floats[i, 5] = r[5], r[6], r[7]
+
+
+# -- the plane of a finger whose answers do not depend on theta1 ---------------------------
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def beta_limit(c: Any, dc: float, rad: float) -> float:  # pragma: no cover
+    """Largest |beta| (rad) for which trajectory dc stays on the phalanx, k2 <= l2."""
+    if dc <= 0.0:
+        return 0.0
+    l1 = c[L1]
+    cos_b = (dc * dc + l1 * l1 - c[L2] * c[L2] - rad * rad) / (2.0 * dc * l1)
+    return math.acos(min(max(cos_b, -1.0), 1.0))
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def beta_base(c: Any, dc: float, rad: float) -> float:  # pragma: no cover
+    """Smallest |beta| (rad) at which trajectory dc is on the phalanx, k2 >= 0.
+
+    0 for a point. A circle of radius Rc reaches k2 = 0 where ``|w| = Rc``; nearer beta = 0
+    it would lie behind the distal joint (the two arcs of the trajectory on the phalanx are
+    ``beta_base <= |beta| <= beta_limit``).
+    """
+    if dc <= 0.0 or rad == 0.0:
+        return 0.0
+    l1 = c[L1]
+    cos_b = (dc * dc + l1 * l1 - rad * rad) / (2.0 * dc * l1)
+    return math.acos(min(max(cos_b, -1.0), 1.0))
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def table_beta(u: float, base: float, top: float) -> float:  # pragma: no cover
+    """Beta (rad) of the table coordinate u in [-1, 1]: ``sign(u) (base + |u| (top - base))``.
+
+    The table samples the arcs of a trajectory on the phalanx, base <= |beta| <= top, not the
+    gap between them.
+    """
+    b = base + abs(u) * (top - base)
+    return b if u >= 0.0 else -b
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def table_u(beta: float, base: float, top: float) -> float:  # pragma: no cover
+    """Return the table coordinate of beta (rad): :func:`table_beta` inverted, clamped."""
+    if not top > base:
+        return 0.0
+    u = (abs(beta) - base) / (top - base)
+    u = min(max(u, 0.0), 1.0)
+    return u if beta >= 0.0 else -u
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def sample_code(c: Any, beta: float, dc: float, rad: float, ta: float,
+                scratch: Any) -> tuple[int, float]:  # pragma: no cover
+    """Return ``(event, g)`` at one sample of a table.
+
+    The event is the first of :data:`EVENTS` reached (the equilibrium aside: it depends on
+    the direction); g has the sign of -d beta/dt.
+    """
+    margins_into(c, beta, dc, rad, 0.0, ta, 1.0, scratch)
+    for row in range(ROWS - 1):
+        if not scratch[row] > 0.0:
+            return EVENTS[row], -scratch[ROW_EQUILIBRIUM]
+    return EVENT_NONE, -scratch[ROW_EQUILIBRIUM]
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def goes_round(c: Any, lo: float, hi: float, th_lo: float, dc: float,
+               rad: float) -> bool:  # pragma: no cover
+    """Whether theta2 goes round +-pi between lo and hi, rather than swinging fast.
+
+    Near the distal joint theta2 swings fast along a trajectory: a jump of more than pi
+    between two samples is a wrap only if it stays one between :data:`SUB_SAMPLES`
+    sub-samples.
+    """
+    prev = th_lo
+    for q in range(1, SUB_SAMPLES):
+        th2 = theta2_at(c, lo + (hi - lo) * (q / (SUB_SAMPLES - 1)), dc, rad)
+        if abs(th2 - prev) > math.pi:
+            return True
+        prev = th2
+    return False
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def first_crossed(c: Any, dc: float, rad: float, ta: float, a: float, b: float,
+                  scratch: Any) -> int:  # pragma: no cover
+    """Return the event first crossed from beta = a (none reached) to b (several), or 0."""
+    m_b = np.empty(WIDTH)
+    margins_into(c, a, dc, rad, 0.0, ta, 1.0, scratch)
+    margins_into(c, b, dc, rad, 0.0, ta, 1.0, m_b)
+    path = (dc, rad, 0.0, ta)
+    reached, best_event, best = 0, EVENT_NONE, math.inf
+    for row in range(ROWS - 1):
+        if m_b[row] > 0.0:
+            continue
+        reached += 1
+        mlo = scratch[row]
+        beta = crossing(c, path, 1.0, row, a, b, mlo, m_b[row], np.empty(WIDTH))
+        if abs(beta - a) < best:
+            best_event, best = EVENTS[row], abs(beta - a)
+    return best_event if reached > 1 else EVENT_NONE
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def local_stop(c: Any, dc: float, rad: float, beta0: float, sb: float, step: float,
+               ta: float) -> int:  # pragma: no cover
+    """Return the event a state meets within :data:`LOCAL_STEPS` table steps ahead, or 0.
+
+    The state's own trajectory is walked a table step at a time; the first event crossed in
+    the first step that reaches one is found as by the march (:func:`first_event`).
+    """
+    m0 = np.empty(WIDTH)
+    m1 = np.empty(WIDTH)
+    scratch = np.empty(WIDTH)
+    path = (dc, rad, beta0, ta)
+    margins_into(c, beta0, dc, rad, beta0, ta, sb, m0)
+    lo = beta0
+    for q in range(1, LOCAL_STEPS + 1):
+        hi = beta0 + sb * step * q
+        if margins_into(c, hi, dc, rad, beta0, ta, sb, m1):
+            return first_event(c, path, sb, lo, hi, m0, m1, scratch)[0]
+        lo = hi
+        m0[:] = m1
+    return EVENT_NONE
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def fill_table(c: Any, lo: float, span: float, rad: float, ta: float, code: Any, nxt: Any,
+               prv: Any, ends: Any) -> None:  # pragma: no cover
+    """Tabulate trajectories and their stops (see :func:`classify_table`).
+
+    ``code[j, i, 0]`` is the event that stops a motion with beta increasing at sample i of
+    trajectory j, ``code[j, i, 1]`` one with beta decreasing: the same but where several
+    events are reached at a sample next to one that reaches none, where each is the event
+    crossed first coming from that side (:func:`first_crossed`).
+    """
+    trajectories, samples = nxt.shape
+    scratch = np.empty(WIDTH)
+    for j in range(trajectories):
+        dc = lo + span * (j / (trajectories - 1))
+        top, base = beta_limit(c, dc, rad), beta_base(c, dc, rad)
+        prev_th2 = prev_beta = 0.0
+        th2_0 = th2_1 = 0.0
+        for i in range(samples):
+            beta = table_beta(2.0 * i / (samples - 1) - 1.0, base, top)
+            event, g = sample_code(c, beta, dc, rad, ta, scratch)
+            th2 = scratch[AT_THETA2]
+            if i > 0 and abs(th2 - prev_th2) > math.pi and goes_round(
+                    c, prev_beta, beta, prev_th2, dc, rad):
+                event = EVENT_LIMIT   # the joint went round: its limit
+            if i == 0:
+                th2_0 = th2
+            elif i == 1:
+                th2_1 = th2
+            code[j, i, 0] = code[j, i, 1] = event
+            nxt[j, i] = i if (event != EVENT_NONE or g >= 0.0) else samples
+            prv[j, i] = i if (event != EVENT_NONE or g <= 0.0) else -1
+            if i == samples - 1:
+                d = (th2 - prev_th2 + math.pi) % (2.0 * math.pi) - math.pi
+                ends[j, 0] = 1 if d > 0.0 else (-1 if d < 0.0 else 0)
+            prev_th2, prev_beta = th2, beta
+        d = (th2_0 - th2_1 + math.pi) % (2.0 * math.pi) - math.pi
+        ends[j, 1] = 1 if d > 0.0 else (-1 if d < 0.0 else 0)
+        for i in range(samples):
+            if code[j, i, 0] == EVENT_NONE:
+                continue
+            beta = table_beta(2.0 * i / (samples - 1) - 1.0, base, top)
+            if i > 0 and code[j, i - 1, 0] == EVENT_NONE:
+                before = table_beta(2.0 * (i - 1) / (samples - 1) - 1.0, base, top)
+                first = first_crossed(c, dc, rad, ta, before, beta, scratch)
+                if first != EVENT_NONE:
+                    code[j, i, 0] = first
+            if i < samples - 1 and code[j, i + 1, 1] == EVENT_NONE:
+                after = table_beta(2.0 * (i + 1) / (samples - 1) - 1.0, base, top)
+                first = first_crossed(c, dc, rad, ta, after, beta, scratch)
+                if first != EVENT_NONE:
+                    code[j, i, 1] = first
+        for i in range(samples - 2, -1, -1):
+            nxt[j, i] = min(nxt[j, i], nxt[j, i + 1])
+        for i in range(1, samples):
+            prv[j, i] = max(prv[j, i], prv[j, i - 1])
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def classify_table(c: Any, k2: Any, theta2: Any, ta: float, rad: float, trajectories: int,
+                   samples: int, event: Any, direction: Any) -> None:  # pragma: no cover
+    """Classify many distal-only states of a finger whose answers do not depend on theta1.
+
+    Every state lies on one trajectory (dc) of the object's family. The events are
+    computed once on ``trajectories`` x ``samples`` states spanning the states' dc
+    (:func:`fill_table`); each state is mapped to its nearest trajectory and position, and
+    the first stop in its direction of motion is read from cumulative index tables. A
+    state that starts on an event is that event; one on a joint limit whose motion leaves
+    it is marched (:func:`march`). Near a frontier the answer may differ from the exact
+    march by about one table step.
+
+    Writes the EVENT_* code ending each state's slide into ``event`` and the sign of d
+    theta2/dt at its end into ``direction`` (for an exit: +1 closing, -1 opening).
+    """
+    n = k2.shape[0]
+    dcs = np.empty(n)
+    betas = np.empty(n)
+    for s in range(n):
+        phi2 = theta2[s] + c[ANG2]
+        cx = c[L1] + k2[s] * math.cos(phi2) - rad * math.sin(phi2)
+        cy = k2[s] * math.sin(phi2) + rad * math.cos(phi2)
+        dcs[s], betas[s] = math.hypot(cx, cy), math.atan2(cy, cx)
+    lo, hi = dcs.min(), dcs.max()
+    span = max(hi - lo, 1e-12 * max(hi, 1.0))
+    code = np.empty((trajectories, samples, 2), dtype=np.int8)
+    nxt = np.empty((trajectories, samples), dtype=np.int32)
+    prv = np.empty((trajectories, samples), dtype=np.int32)
+    ends = np.empty((trajectories, 2), dtype=np.int8)
+    fill_table(c, lo, span, rad, ta, code, nxt, prv, ends)
+    scratch = np.empty(WIDTH)
+    for s in range(n):
+        margins_into(c, betas[s], dcs[s], rad, betas[s], ta, 1.0, scratch)
+        g0 = -scratch[ROW_EQUILIBRIUM]
+        start = start_event(c, 0.0, k2[s], theta2[s], scratch)
+        direction[s] = 0
+        if start in (EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT):
+            m = march(c, 0.0, k2[s], theta2[s], ta, rad)
+            event[s], direction[s] = m[0], m[6]
+            continue
+        if start != EVENT_NONE or g0 == 0.0:
+            event[s] = EVENT_EQUILIBRIUM if start == EVENT_NONE else start
+            continue
+        j = round((dcs[s] - lo) / span * (trajectories - 1))
+        j = min(max(j, 0), trajectories - 1)
+        # The state's place along its own arc on the phalanx (beta_base to beta_limit), on
+        # the nearest trajectory of the table.
+        top, base = beta_limit(c, dcs[s], rad), beta_base(c, dcs[s], rad)
+        pos = (table_u(betas[s], base, top) + 1.0) * 0.5 * (samples - 1)
+        pos = min(max(pos, 0.0), samples - 1.0)
+        i_lo = math.floor(pos)
+        i_hi = min(i_lo + 1, samples - 1)
+        side = 0 if g0 < 0.0 else 1   # beta increasing, decreasing
+        if side == 0:
+            k = nxt[j, i_hi]
+            gone = k >= samples
+        else:
+            k = prv[j, i_lo]
+            gone = k < 0
+        direction[s] = ends[j, side]
+        # Samples from the state to the table's stop (or to the end of the trajectory).
+        ahead = ((samples if gone else k) - i_hi) if side == 0 else (i_lo - (-1 if gone else k))
+        if ahead <= LOCAL_STEPS:
+            # The table's stop is within a few samples: on the state's own trajectory (a
+            # neighbour's stop may lie on either side of the state) the event the state
+            # meets first within those samples, if any, is its end.
+            sb = 1.0 if side == 0 else -1.0
+            near = local_stop(c, dcs[s], rad, betas[s], sb, 2.0 * (top - base) / (samples - 1),
+                              ta)
+            if near != EVENT_NONE:
+                event[s] = near
+                continue
+        if gone:
+            event[s] = EVENT_EXIT
+        else:
+            hit = code[j, k, side]
+            # A stop where only g changes sign is the locus; with friction the band (|g| <=
+            # band, band >= 0) is always entered first, even where it is thinner than a step.
+            event[s] = hit if hit != EVENT_NONE else (
+                EVENT_FRICTION if c[MU] > 0.0 else EVENT_EQUILIBRIUM)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def classify_line_table(c: Any, k2: Any, theta2: Any, ta: float, length: float,
+                        trajectories: int, samples: int, event: Any, direction: Any,
+                        rule: Any) -> None:  # pragma: no cover
+    """Classify line contacts as :func:`classify_table` does points, vertex by vertex.
+
+    Both vertices are classified on one table, then the rules of :func:`line_rule` decide
+    (a held line: :data:`EVENT_EQUILIBRIUM`, direction 0).
+    """
+    n = k2.shape[0]
+    rad = c[OFF2]
+    both_k2 = np.empty(2 * n)
+    both_th2 = np.empty(2 * n)
+    for s in range(n):
+        both_k2[s], both_k2[n + s] = k2[s], min(k2[s] + length, c[L2])
+        both_th2[s] = both_th2[n + s] = theta2[s]
+    ev = np.empty(2 * n, dtype=np.int64)
+    dr = np.empty(2 * n, dtype=np.int64)
+    classify_table(c, both_k2, both_th2, ta, rad, trajectories, samples, ev, dr)
+    for s in range(n):
+        d1 = start_direction(c, both_k2[s], theta2[s], ta, rad)
+        d2 = start_direction(c, both_k2[n + s], theta2[s], ta, rad)
+        on = k2[s] + length <= c[L2]
+        r, decider = line_rule(stable(c, ev[s]), d1, on, stable(c, ev[n + s]), d2)
+        rule[s] = r
+        if decider == HELD:
+            event[s], direction[s] = EVENT_EQUILIBRIUM, 0
+        elif decider == VERTEX1:
+            event[s], direction[s] = ev[s], dr[s]
+        else:
+            event[s], direction[s] = ev[n + s], dr[n + s]
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def line_rules(s1: Any, d1: Any, on: Any, s2: Any, d2: Any, rule: Any,
+               decider: Any) -> None:  # pragma: no cover
+    """Apply :func:`line_rule` to many vertex pairs (1-d arrays of one length)."""
+    for i in range(s1.shape[0]):
+        rule[i], decider[i] = line_rule(s1[i], d1[i], on[i], s2[i], d2[i])
