@@ -30,10 +30,11 @@ the same reports with the work spread differently:
    (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.joined_instant`, or
    :meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.stale_instant`): the
    live torque, the memo of joined samples, the forces and exact prediction, level, time to
-   event, throttled recommendation and wording are the node's code, not a copy. The finger's
-   predictor keeps its marches and answers (:meth:`FingerSupervisor.keep_marches`), so a
-   state seen before with the same kept march costs a dictionary look-up, with the same
-   answer. A field added to the reports reaches the batch timeline with no change here.
+   event, throttled recommendation and wording are the node's code, not a copy. The forces
+   and predictions of all a finger's joined instants are made first, in one compiled call
+   (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.predict_ahead`, the
+   same values as one by one). A field added to the reports reaches the batch timeline with
+   no change here.
 
 Why this design (measured on the 100 k-message benchmark bag, ``bench/bench_replay.py``):
 message by message, rosbags' deserialization alone takes 75-90 % of its own read +
@@ -45,15 +46,12 @@ three times), the decode (16 times faster than rosbags') and the join cost tens 
 Python work is left only for the instants that change (about one message in four), about
 25 us each. The cyclic garbage collector is paused while a bag is replayed: the
 reports, rows and kept answers live to the end, and the collector would walk them again
-and again and free none. A compiled kernel (numba, on the package index) was not used: it
-would be a second implementation of the decisions to keep equal to the node's, or would
-put a compiler on the node's hot path. The vectorised checks and join are written next to
+and again and free none. The decisions are not compiled: they are the node's own code;
+only the march, the node's too, is. The vectorised checks and join are written next to
 the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
 them to the per-message replay, report for report, on the catalogue and on randomized
-bags. What is left: the supervisor's instants are now most of the time (about four fifths);
-a bag where no state repeats needs an exact march for every distal-only state (0.25-0.45
-of the baseline); marching many such states at once and fewer Python steps per report
-would be next.
+bags. What is left: the supervisor's instants are now most of the time; fewer Python steps
+per report would be next.
 
 Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 """
@@ -81,6 +79,7 @@ from grasp_state_monitor.supervision.finger import FingerSupervisor
 from grasp_state_monitor.supervision.join import (
     ContactSample,
     join_columns,
+    Joined,
     JointSample,
     MISSING_SAMPLE,
     stale_columns,
@@ -468,6 +467,9 @@ class _Decider:
         watch = collector._watch[name]
         fed = 0
         what = calls.tolist()
+        # Every joined instant's forces and prediction at once, in one compiled call.
+        self.sup.predict_ahead([self._instant(e) for e in np.flatnonzero(calls == _JOINED)
+                                .tolist()])
         for count, e in enumerate(np.flatnonzero(calls).tolist()):
             if count % _TICK == 0:
                 tick(self.index[e])
@@ -512,11 +514,13 @@ class _Decider:
         assert reason is not None, 'an instant the column join finds STALE is not'
         return sup.stale_instant(now_s, reason, newest[0] if newest else None)
 
+    def _instant(self, e: int) -> tuple[Joined, tuple[float, float] | None]:
+        """Return the joined samples and the effort the finger gets at message ``e``."""
+        t, kj, kp, kd, ke = self.picks[self.position[e]]
+        return ((t, self.jsamples[kj],
+                 _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
+                 _contact(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
+                self.effort[ke] if ke >= 0 else None)
+
     def _joined(self, e: int) -> FingerReport | None:
-        i = self.position[e]
-        t, kj, kp, kd, ke = self.picks[i]
-        return self.sup.joined_instant(
-            self.t_now[e], (t, self.jsamples[kj],
-                            _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
-                            _contact(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
-            self.effort[ke] if ke >= 0 else None)
+        return self.sup.joined_instant(self.t_now[e], *self._instant(e))
