@@ -45,8 +45,9 @@ __all__ = ['MIN_JOINT_RANGE', 'Actuator', 'Finger', 'Spring']
 
 FloatArray = NDArray[np.float64]
 
-#: Bump when a change of the analysis invalidates cached planes.
-ANALYSIS_VERSION = 1
+#: Bump when a change of the analysis invalidates cached planes (2: the compiled march and
+#: its plane classification).
+ANALYSIS_VERSION = 2
 #: Smallest distal joint range theta2_max - theta2_min (rad, 0.06 deg): below it a plane's
 #: cells are thinner than any joint encoder resolves.
 MIN_JOINT_RANGE = 1e-3
