@@ -24,8 +24,14 @@ import pytest
 FLOORS: dict[str, float] = {
     'errors': 0,
     'conventions': 0,
-    '': 1,
+    # The core in steps: its vocabulary (core/outcome.py), the model, the march, the plane,
+    # what to do (advisor, motion, probability).
     'core': 1,
+    'core.model': 1.1,
+    'core.march': 1.2,
+    'core.plane': 1.3,
+    'core.advice': 1.4,
+    '': 1.5,
     'supervision': 2,
     'bags': 3,
     'viz': 3,
@@ -57,9 +63,20 @@ print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] == sys.argv[2]
 """
 
 
+#: Parts whose subpackages are parts of their own (a step of the part's floor).
+STEPPED = frozenset({'core'})
+
+
 def part(module: str) -> str:
-    """Return the part of the package a module belongs to: 'core' for ...core.plane."""
+    """Return the part of the package a module belongs to.
+
+    'supervision' for ...supervision.model; a stepped part's subpackage is a part of its
+    own: 'core.plane' for ...core.plane.classify, 'core' for ...core.outcome.
+    """
     names = module.split('.')
+    if len(names) > 2 and names[1] in STEPPED:
+        sub = f'{names[1]}.{names[2]}'
+        return sub if sub in FLOORS else names[1]
     return names[1] if len(names) > 1 else ''
 
 
@@ -193,6 +210,11 @@ def test_no_import_cycles_between_modules_or_parts():
 
 
 def test_the_floor_rules():
+    assert part('grasp_state_monitor.core.plane.classify') == 'core.plane'
+    assert part('grasp_state_monitor.core.outcome') == 'core'
+    assert allowed('core.plane', 'core.march') and not allowed('core.march', 'core.plane')
+    assert allowed('core.model', 'core') and not allowed('core.model', 'core.advice')
+    assert allowed('supervision', 'core.advice') and not allowed('core.advice', 'supervision')
     assert allowed('cli', 'errors') and allowed('ros', 'replay') and allowed('viz', 'core')
     assert not allowed('core', 'supervision') and not allowed('errors', 'core')
     assert not allowed('sim', 'core') and not allowed('sim', 'supervision')
