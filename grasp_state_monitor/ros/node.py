@@ -57,6 +57,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
+from grasp_state_monitor.core.march import cache as march_cache
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
@@ -293,7 +294,8 @@ class GraspStateMonitorNode(Node):
         self._publish_diagnostics(now)
         self.get_logger().info(
             f"ready: fingers {', '.join(config.fingers)}; joint states on "
-            f"'{config.joint_states_topic}'; planes ready in {plane_time:.2f} s")
+            f"'{config.joint_states_topic}'; planes and compiled march ready in "
+            f"{plane_time:.2f} s (numba cache: {march_cache.location()})")
 
     def _finger_publishers(self, name: str) -> dict[str, Any]:
         """Create the output topics of finger ``name`` (module docstring, topic table)."""
