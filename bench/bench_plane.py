@@ -1,21 +1,28 @@
-"""Speed of the grasp-state plane: classification, exact prediction of one state, lookup.
+"""Speed of the grasp-state plane and of the compiled march: plane, one prediction, lookup.
 
 Rows (the ``run()`` contract of ``bench/run_all.py``):
 
 * ``plane_compute``: :meth:`GraspPlane.compute` of a 400 x 400 plane (set 1, point contact),
-  best of 3 after a warm-up, against one vectorised evaluation of f1 and f2
+  best of 3 after a warm-up, with an empty cache (no plane file is read), against one
+  vectorised evaluation of f1 and f2
   (:func:`~grasp_state_monitor.core.model.statics.contact_forces`) over the same grid, best
-  of 5, in the same run. Target: at most 20 times the force evaluation.
-* ``predict``: :func:`~grasp_state_monitor.core.march.prediction.predict` of one live state,
-  mean over 3000 random states of the set 1 and set 2 planes (fastest of 3 sweeps). Target: below
-  100 us. Baseline: the cost of one state in the vectorised plane classification.
+  of 5, in the same run. Target: at most 10 times the force evaluation.
+* ``predict``: :func:`~grasp_state_monitor.core.march.prediction.predict` of one live state
+  (the compiled march), median over 3000 random states of set 1 and of set 2, each timed
+  alone (fastest of 3 sweeps), warm. Target: below 20 us. Baseline: the median of the
+  package's former Python march on 1000 of the same states, in the same run (the reference
+  oracle, ``test/oracle/paper_prediction.py``).
 * ``plane_lookup``: :meth:`GraspPlane.lookup`, mean over 100 000 calls (fastest of 3
   sweeps). Target: below 10 us. Baseline: the exact prediction.
 * ``predict_planar``: :func:`~grasp_state_monitor.core.march.prediction.predict_planar` of
   one state of the Robotiq 2F-85 (``config/robotiq_2f85.yaml``), median over 2000
   random reachable states (theta1, k2 on the pad, theta2, Ta in 0.05-2.5 N m), frictionless
   and with the file's mu_s = 0.6 (most states then rest in the friction band). Target: below
-  100 us. Baseline: the median of ``predict`` on set 2 (point) in the same run.
+  20 us. Baseline: the median of the former Python reference march of planar fingers on 100
+  of the same states (``test/oracle/planar_march.py``; its fast march, 94 us on a slow host,
+  is gone with the rest of the planar_* modules).
+
+No state repeats: each is drawn afresh (a bag's states never repeat to the last bit).
 
 Run: ``python bench/bench_plane.py`` (or ``python bench/run_all.py``).
 """
@@ -28,8 +35,9 @@ import time
 from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+for _path in (ROOT, ROOT / 'test'):   # the package, and the tests' reference oracles
+    if str(_path) not in sys.path:
+        sys.path.insert(0, str(_path))
 
 from grasp_state_monitor.core.march.prediction import predict  # noqa: E402
 from grasp_state_monitor.core.model.contact import ContactShape  # noqa: E402
@@ -41,6 +49,10 @@ import numpy as np  # noqa: E402
 
 GRID = 400
 PREDICT_STATES = 3000
+#: States of the oracles' rows (the paper's former march: about 50 us a state; the planar
+#: reference: milliseconds).
+ORACLE_STATES = 1000
+PLANAR_ORACLE_STATES = 100
 LOOKUPS = 100_000
 SEED = 0
 #: Sweeps of the random states; the fastest sweep's mean is reported (less load noise).
@@ -89,34 +101,34 @@ def bench_compute() -> tuple[dict[str, Any], float]:
         'baseline': f'contact_forces (f1, f2) on the same {GRID}x{GRID} grid',
         'baseline_value': forces,
         'ratio': compute / forces,
-        'target': 'ratio <= 20',
+        'target': 'ratio <= 10',
     }
     return row, compute / (GRID * GRID)
 
 
-def bench_predict(name: str, per_state_s: float) -> tuple[dict[str, Any], float]:
-    """Mean time of one exact prediction on random states of a Table 1 finger (point)."""
+def bench_predict(name: str) -> tuple[dict[str, Any], float]:
+    """Median time of one prediction on random states of a Table 1 finger, and the oracle's."""
+    from oracle import paper_prediction
+
     finger = _finger(name)
     shape = ContactShape.point()
     k2, th = _random_states(finger, PREDICT_STATES, np.random.default_rng(SEED))
     for i in range(50):  # warm-up
         predict(finger, shape, k2[i], th[i])
-
-    def sweep() -> None:
-        for a, b in zip(k2, th, strict=True):
-            predict(finger, shape, a, b)
-
-    mean_us = _best(sweep, REPEAT) / PREDICT_STATES * 1e6
-    baseline_us = per_state_s * 1e6
+    value = _median_us([lambda a=a, b=b: predict(finger, shape, a, b)
+                        for a, b in zip(k2, th, strict=True)])
+    oracle = _median_us([lambda a=a, b=b: paper_prediction.predict(finger, shape, a, b)
+                         for a, b in zip(k2[:ORACLE_STATES], th[:ORACLE_STATES],
+                                         strict=True)], repeat=1)
     return {
         'name': f'predict[{name}, point]',
-        'value': mean_us,
+        'value': value,
         'unit': 'us',
-        'baseline': f'one state of the vectorised {GRID}x{GRID} classification',
-        'baseline_value': baseline_us,
-        'ratio': mean_us / baseline_us,
-        'target': '< 100',
-    }, mean_us
+        'baseline': 'median of the former Python march (test/oracle), same states',
+        'baseline_value': oracle,
+        'ratio': value / oracle,
+        'target': '< 20',
+    }, value
 
 
 def bench_lookup(predict_us: float) -> dict[str, Any]:
@@ -142,10 +154,10 @@ def bench_lookup(predict_us: float) -> dict[str, Any]:
     }
 
 
-def _median_us(calls: list[Any]) -> float:
-    """Median wall time (us) of the calls, each timed alone (fastest of REPEAT sweeps)."""
+def _median_us(calls: list[Any], repeat: int = REPEAT) -> float:
+    """Median wall time (us) of the calls, each timed alone (fastest of ``repeat`` sweeps)."""
     best = [float('inf')] * len(calls)
-    for _ in range(REPEAT):
+    for _ in range(repeat):
         for i, call in enumerate(calls):
             start = time.perf_counter()
             call()
@@ -154,11 +166,12 @@ def _median_us(calls: list[Any]) -> float:
 
 
 def bench_predict_planar() -> list[dict[str, Any]]:
-    """Median time of predict_planar on the 2F-85 against predict on set 2, same run."""
+    """Median time of predict_planar on the 2F-85 against the former reference march."""
     import dataclasses
 
     from grasp_state_monitor.core.march.prediction import predict_planar
     from grasp_state_monitor.core.model.planar import PlanarFinger
+    from oracle.planar_march import planar_march
     import yaml
 
     document = yaml.safe_load((ROOT / 'config' / 'robotiq_2f85.yaml').read_text())
@@ -171,31 +184,28 @@ def bench_predict_planar() -> list[dict[str, Any]]:
         th2 = rng.uniform(robotiq.theta2_min, robotiq.theta2_max)
         if robotiq.reachable(th1, th2):
             states.append((th1, rng.uniform(0.00702, robotiq.l2), th2, rng.uniform(0.05, 2.5)))
-    paper = _finger('set2')
-    shape = ContactShape.point()
-    k2, th = _random_states(paper, 2000, np.random.default_rng(SEED))
-    baseline = _median_us([lambda a=a, b=b: predict(paper, shape, a, b)
-                           for a, b in zip(k2, th, strict=True)])
     rows = []
     for label, mu in (('frictionless', 0.0), ('mu_s 0.6', 0.6)):
         finger = dataclasses.replace(robotiq, friction=mu)
-        predict_planar(finger, *states[0][:3], torque=states[0][3])   # prepares the finger
+        predict_planar(finger, *states[0][:3], torque=states[0][3])   # lays the finger out
         value = _median_us([lambda s=s, f=finger: predict_planar(f, s[0], s[1], s[2], s[3])
                             for s in states])
+        oracle = _median_us([lambda s=s, f=finger: planar_march(f, s[0], s[1], s[2], s[3])
+                             for s in states[:PLANAR_ORACLE_STATES]], repeat=1)
         rows.append({'name': f'predict_planar[robotiq_2f85, {label}]', 'value': value,
-                     'unit': 'us', 'baseline': 'median predict of one state (set 2, point)',
-                     'baseline_value': baseline, 'ratio': value / baseline,
-                     'target': '< 100'})
+                     'unit': 'us',
+                     'baseline': 'median of the former Python reference march (test/oracle)',
+                     'baseline_value': oracle, 'ratio': value / oracle, 'target': '< 20'})
     return rows
 
 
 def run() -> list[dict[str, Any]]:
     """Return the benchmark rows (see the module docstring)."""
-    compute_row, per_state = bench_compute()
+    compute_row, _ = bench_compute()
     rows = [compute_row]
     predict_us = {}
     for name in ('set1', 'set2'):
-        row, predict_us[name] = bench_predict(name, per_state)
+        row, predict_us[name] = bench_predict(name)
         rows.append(row)
     rows.append(bench_lookup(predict_us['set1']))
     rows.extend(bench_predict_planar())
