@@ -66,6 +66,15 @@ Design choices:
   rate are attributed to the node. (The ``in_lost`` column of the printed details still
   compares inputs with outputs, which only means "lost" for the pass-through.)
 
+Several fingers: ``--fingers N`` runs the monitor on N copies of the file's first finger
+(named ``finger``, ``finger_2``, ...; each copy's joints, frames and topics are the parameter
+table's defaults of its name), one JointState naming all their joints, each finger's two
+contacts, the fingers a part of the 2 s cycle apart; an instant is answered by the monitor
+when every finger has published an output reflecting it, by the pass-through (which then
+subscribes every finger's contacts) when it has echoed all 1 + 2 N inputs. The rows' names
+end in ``N fingers``. ``node_latency_p99[..., 1000 Hz]`` gives the tail at 1 kHz (target
+ratio <= 1.0).
+
 Another finger: ``--config FILE`` (default ``config/set2.yaml``) runs the monitor on that
 parameter file; its first finger gives the joint names, the frames and the contact topics.
 A planar finger (``config/robotiq_2f85.yaml``) gets :class:`PlanarStream` and joint states
@@ -125,6 +134,8 @@ HIGH_S = 3.0
 LEAD_IN_S = 0.25
 DRAIN_S = 0.3
 P99_RATIO_TARGET = 1.5
+#: Target of the p99 ratio at 1 kHz (issue 18: three fingers at 1 kHz, <= 1.0).
+P99_RATIO_TARGET_HIGH = 1.0
 #: Low mantissa bits of theta2 that carry the tick number.
 SEQ_BITS = 20
 SEQ_MASK = (1 << SEQ_BITS) - 1
@@ -137,6 +148,11 @@ GRASP = 'grasp_state_monitor'
 PASS = 'pass_through'
 PASS_PREFIX = '/bench_pass_through'
 KIND_PROXIMAL, KIND_DISTAL, KIND_JOINTS = 0.0, 1.0, 2.0
+
+
+def pass_finger(i: int) -> str:
+    """Name of the pass-through's i-th finger (0: 'finger')."""
+    return 'finger' if i == 0 else f'finger_{i + 1}'
 
 
 # -- the stream (ROS-free) --------------------------------------------------------------------
@@ -266,8 +282,8 @@ class PlanarStream:
 # -- the pass-through node (its own process) --------------------------------------------------
 
 
-def pass_through_main(domain_id: int, prefix: str) -> int:
-    """Run the pass-through node until SIGINT/SIGTERM (see the module docstring)."""
+def pass_through_main(domain_id: int, prefix: str, fingers: int = 1) -> int:
+    """Run the pass-through node of ``fingers`` fingers until SIGINT/SIGTERM (module doc)."""
     confine_dds_to_loopback(domain_id)
     from geometry_msgs.msg import PointStamped
     from grasp_state_monitor.ros.node import INPUT_QOS, STREAM_QOS
@@ -289,11 +305,12 @@ def pass_through_main(domain_id: int, prefix: str) -> int:
                                          stride=10)], data_offset=0)
             self.create_subscription(JointState, f'{prefix}/joint_states', self._on_joints,
                                      INPUT_QOS)
-            for kind, which in ((KIND_PROXIMAL, 'proximal'), (KIND_DISTAL, 'distal')):
-                self.create_subscription(
-                    PointStamped, f'{prefix}/finger/contact/{which}',
-                    lambda msg, k=kind: self._echo(k, msg.header.stamp, msg.point.x),
-                    INPUT_QOS)
+            for i in range(fingers):
+                for kind, which in ((KIND_PROXIMAL, 'proximal'), (KIND_DISTAL, 'distal')):
+                    self.create_subscription(
+                        PointStamped, f'{prefix}/{pass_finger(i)}/contact/{which}',
+                        lambda msg, k=kind: self._echo(k, msg.header.stamp, msg.point.x),
+                        INPUT_QOS)
 
         def _on_joints(self, msg: JointState) -> None:
             self._echo(KIND_JOINTS, msg.header.stamp, msg.position[1])
@@ -335,7 +352,8 @@ class Segment:
     cpu_s: float = math.nan
     wall_s: float = math.nan
     late_ticks: int = 0
-    records: list[tuple[int, int, int, int, float, float, float]] = field(default_factory=list)
+    records: list[tuple[int, int, int, int, float, float, float, int]] = field(
+        default_factory=list)
 
 
 @dataclass
@@ -348,7 +366,7 @@ class Target:
     sends: dict[int, tuple[int, int]] = field(default_factory=dict)  # tick -> (rt ns, pc ns)
     tick: int = 0
     current: Segment | None = None
-    sub: Any = None
+    subs: list[Any] = field(default_factory=list)
 
 
 @contextlib.contextmanager
@@ -432,13 +450,19 @@ class Bench:
     """Start both nodes, stream the grasp to each in turn and collect what comes back."""
 
     def __init__(self, domain_id: int = DOMAIN_ID, node_cmd: list[str] | None = None,
-                 log: Callable[[str], None] | None = None, config_file: Path = CONFIG) -> None:
+                 log: Callable[[str], None] | None = None, config_file: Path = CONFIG,
+                 fingers: int = 1) -> None:
         self.domain_id = domain_id
+        self.fingers = fingers
         self.node_cmd = node_cmd or [sys.executable, '-m', 'grasp_state_monitor.ros.node']
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
         self.config_path = Path(config_file).resolve()
         config = parameters.config_from_files([self.config_path])
         self.settings = config.monitor.fingers[0]
+        name = self.settings.name
+        #: The monitor's fingers: the file's first, and copies of it (its joints and topics
+        #: named after each copy, the parameter table's defaults).
+        self.names = [name] + [f'{name}_{i + 1}' for i in range(1, fingers)]
         planar = self.settings.planar
         shape = self.settings.shape
         self.stream: GraspStream | PlanarStream = (
@@ -448,33 +472,53 @@ class Bench:
         self.segments = _schedule()
 
     # processes
+    def _params_file(self, tmp: Path) -> Path:
+        """Return the monitor's parameter file: the configured one, its finger copied."""
+        if self.fingers == 1:
+            return self.config_path
+        import copy
+
+        import yaml
+
+        document = yaml.safe_load(self.config_path.read_text())
+        values = next(iter(document.values()))['ros__parameters']
+        first = values[self.names[0]]
+        values['fingers'] = list(self.names)
+        for name in self.names[1:]:
+            values[name] = copy.deepcopy(first)
+        path = tmp / 'fingers.yaml'
+        path.write_text(yaml.safe_dump(document))
+        return path
+
     def _start(self, tmp: Path) -> dict[str, subprocess.Popen[bytes]]:
         cache = tmp / 'plane_cache'
         cache.mkdir()
         name = self.settings.name
-        grasp_cmd = [*self.node_cmd, '--ros-args', '--params-file', str(self.config_path),
+        grasp_cmd = [*self.node_cmd, '--ros-args', '--params-file', str(self._params_file(tmp)),
                      '-p', f'plane.k2_steps:={PLANE_STEPS}',
                      '-p', f'plane.theta2_steps:={PLANE_STEPS}',
                      '-p', f'plane.cache_dir:={cache}']
         if isinstance(self.stream, PlanarStream):
             grasp_cmd += ['-p', f'{name}.model.friction:=0.0']     # see PlanarStream
         pass_cmd = [sys.executable, str(Path(__file__).resolve()), '--pass-through',
-                    '--domain-id', str(self.domain_id)]
+                    '--domain-id', str(self.domain_id), '--fingers', str(self.fingers)]
         procs = {}
         for key, cmd in ((GRASP, grasp_cmd), (PASS, pass_cmd)):
             out = open(tmp / f'{key}.log', 'wb')  # noqa: SIM115 (closed with the process)
             procs[key] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
                                           cwd=str(ROOT), env=os.environ.copy())
             out.close()
-        self.topics = {
-            GRASP: {'joints': self.joint_topic,
-                    'proximal': '/' + self.settings.topic('proximal').lstrip('/'),
-                    'distal': '/' + self.settings.topic('distal').lstrip('/'),
-                    'out': f'/{parameters.NODE_NAME}/{name}/grasp_state'},
-            PASS: {'joints': f'{PASS_PREFIX}/joint_states',
-                   'proximal': f'{PASS_PREFIX}/finger/contact/proximal',
-                   'distal': f'{PASS_PREFIX}/finger/contact/distal',
-                   'out': f'{PASS_PREFIX}/finger/grasp_state'}}
+        first = self.settings
+        grasp = {'joints': self.joint_topic, 'out': [
+            f'/{parameters.NODE_NAME}/{n}/grasp_state' for n in self.names]}
+        passing = {'joints': f'{PASS_PREFIX}/joint_states',
+                   'out': [f'{PASS_PREFIX}/finger/grasp_state']}
+        for i, n in enumerate(self.names):
+            for which in ('proximal', 'distal'):
+                topic = first.topic(which) if i == 0 else f'{n}/contact/{which}'
+                grasp[(which, i)] = '/' + topic.lstrip('/')
+                passing[(which, i)] = f'{PASS_PREFIX}/{pass_finger(i)}/contact/{which}'
+        self.topics = {GRASP: grasp, PASS: passing}
         return procs
 
     def run(self) -> dict[str, Any]:
@@ -493,7 +537,8 @@ class Bench:
                 finally:
                     stop_processes(list(procs.values()), 5.0)
             logs = {key: (tmp / f'{key}.log').read_text(errors='replace') for key in procs}
-        return {'segments': self.segments, 'targets': targets, 'logs': logs}
+        return {'segments': self.segments, 'targets': targets, 'logs': logs,
+                'fingers': self.fingers}
 
     def _targets(self, node: Any, procs: dict[str, Any]) -> dict[str, Target]:
         from geometry_msgs.msg import PointStamped
@@ -511,24 +556,29 @@ class Bench:
         targets = {}
         for key in (GRASP, PASS):
             topics = self.topics[key]
-            pubs = {'joints': node.create_publisher(JointState, topics['joints'],
-                                                    qos_profile_sensor_data)}
-            for which in ('proximal', 'distal'):
-                pubs[which] = node.create_publisher(PointStamped, topics[which],
-                                                    qos_profile_sensor_data)
+            pubs: dict[Any, Any] = {'joints': node.create_publisher(
+                JointState, topics['joints'], qos_profile_sensor_data)}
+            for i in range(self.fingers):
+                for which in ('proximal', 'distal'):
+                    pubs[(which, i)] = node.create_publisher(PointStamped, topics[(which, i)],
+                                                             qos_profile_sensor_data)
             target = Target(key, procs[key].pid, pubs)
 
-            def on_output(msg: Any, info: dict[str, Any], t: Target = target) -> None:
+            def on_output(msg: Any, info: dict[str, Any], t: Target = target,
+                          finger: int = 0) -> None:
                 now = time.perf_counter_ns()
                 segment = t.current
                 if segment is not None:
                     data = msg.data
                     segment.records.append(
                         (now, info['source_timestamp'], info['received_timestamp'],
-                         info['publication_sequence_number'], data[0], data[1], data[2]))
+                         info['publication_sequence_number'], data[0], data[1], data[2],
+                         finger))
 
-            target.sub = node.create_subscription(Float64MultiArray, topics['out'], on_output,
-                                                  probe_qos)
+            target.subs = [node.create_subscription(
+                Float64MultiArray, topic,
+                lambda m, i, f=f, record=on_output: record(m, i, finger=f), probe_qos)
+                for f, topic in enumerate(topics['out'])]
             targets[key] = target
         return targets
 
@@ -538,7 +588,8 @@ class Bench:
         while True:
             ready = all(p.get_subscription_count() >= 1 for t in targets.values()
                         for p in t.pubs.values())
-            ready = ready and all(t.sub.get_publisher_count() >= 1 for t in targets.values())
+            ready = ready and all(sub.get_publisher_count() >= 1 for t in targets.values()
+                                  for sub in t.subs)
             if ready:
                 break
             for key, proc in procs.items():
@@ -562,12 +613,21 @@ class Bench:
         names = [s.proximal_joint, s.distal_joint]
         if planar is not None and s.actuator_joint:
             names = [s.actuator_joint, *names]
+        if planar is not None and self.fingers > 1:
+            raise ValueError('several fingers: paper fingers only (a planar stream has one)')
+        # The copies' joints and frames: the parameter table's defaults of their names.
+        for n in self.names[1:]:
+            names += [f'{n}_joint_1', f'{n}_joint_2']
         joints = JointState(name=names)
         torque = s.planar.actuator.torque if s.planar is not None else 0.0
-        contacts = {}
-        for which in ('proximal', 'distal'):
-            contacts[which] = PointStamped()
-            contacts[which].header.frame_id = s.frame(which)
+        contacts = []
+        for i, n in enumerate(self.names):
+            found = {}
+            for which in ('proximal', 'distal'):
+                found[which] = PointStamped()
+                found[which].header.frame_id = (s.frame(which) if i == 0
+                                                else f'{n}_{which}_link')
+            contacts.append(found)
         t_start = time.perf_counter_ns()
         for segment in self.segments:
             target = targets[segment.node]
@@ -590,13 +650,23 @@ class Bench:
                 next_ns += period_ns
                 tick = target.tick
                 target.tick += 1
-                sample = self.stream.sample((time.perf_counter_ns() - t_start) * 1e-9)
+                elapsed = (time.perf_counter_ns() - t_start) * 1e-9
+                # The fingers a part of the cycle apart: not all in the same phase at once.
+                samples = [self.stream.sample(elapsed + i * CYCLE_S / self.fingers)
+                           for i in range(self.fingers)]
+                sample = samples[0]
                 rt_ns, pc_ns = time.time_ns(), time.perf_counter_ns()
                 stamp = joints.header.stamp
                 stamp.sec, stamp.nanosec = divmod(rt_ns, 1_000_000_000)
-                publish_contacts(pubs, contacts, stamp, sample.x1, sample.x2)
+                for i, one in enumerate(samples):
+                    publish_contacts({w: pubs[(w, i)] for w in ('proximal', 'distal')},
+                                     contacts[i], stamp, one.x1, one.x2)
                 theta2 = encode_tick(sample.theta2, tick)
-                if len(names) == 3 and planar is not None:
+                if self.fingers > 1:
+                    joints.position = [v for one in samples
+                                       for v in (one.theta1, encode_tick(one.theta2, tick))]
+                    joints.velocity = [v for one in samples for v in (one.theta1_rate, 0.0)]
+                elif len(names) == 3 and planar is not None:
                     joints.position = [planar.input_angle(sample.theta1, sample.theta2),
                                        planar.proximal_joint(sample.theta1), theta2]
                     joints.velocity = [0.0, sample.theta1_rate, 0.0]
@@ -645,19 +715,30 @@ class Result:
         return self.published - self.received
 
 
-def _completions(node: str, segment: Segment) -> dict[int, tuple[int, int, int]]:
-    """Tick -> (probe ns, source ns, reception ns) of the output completing that tick."""
+def _completions(node: str, segment: Segment,
+                 fingers: int = 1) -> dict[int, tuple[int, int, int]]:
+    """Tick -> (probe ns, source ns, reception ns) of the output completing that tick.
+
+    The monitor completes a tick with the first output reflecting it of its last finger;
+    the pass-through with the last of its echoes (a JointState and two contacts a finger).
+    """
     done: dict[int, tuple[int, int, int]] = {}
     if node == GRASP:
-        for now, src, rcv, _, _, theta2, _ in segment.records:
+        answered: dict[int, set[int]] = {}
+        for now, src, rcv, _, _, theta2, _, finger in segment.records:
             if theta2 > 0.0 and math.isfinite(theta2):
-                done.setdefault(decode_tick(theta2), (now, src, rcv))
+                tick = decode_tick(theta2)
+                got = answered.setdefault(tick, set())
+                if finger not in got:
+                    got.add(finger)
+                    if len(got) == fingers:
+                        done[tick] = (now, src, rcv)
         return done
     seen: dict[int, int] = {}
-    for now, src, rcv, _, _, sec, nsec in segment.records:
+    for now, src, rcv, _, _, sec, nsec, _ in segment.records:
         key = int(sec) * 1_000_000_000 + int(nsec)
         seen[key] = seen.get(key, 0) + 1
-        if seen[key] == 3:
+        if seen[key] == 1 + 2 * fingers:
             done[key] = (now, src, rcv)
     return done
 
@@ -665,21 +746,25 @@ def _completions(node: str, segment: Segment) -> dict[int, tuple[int, int, int]]
 def analyse(raw: dict[str, Any]) -> dict[tuple[str, float], Result]:
     """Latencies and counts of each node at each rate."""
     targets: dict[str, Target] = raw['targets']
+    fingers = raw.get('fingers', 1)
     results: dict[tuple[str, float], Result] = {}
-    last_seq = {GRASP: 0, PASS: 0}
+    last_seq: dict[tuple[str, int], int] = {}
     for segment in raw['segments']:
         target = targets[segment.node]
-        seqs = [r[3] for r in segment.records]
-        top = max(seqs, default=last_seq[segment.node])
-        published = top - last_seq[segment.node]
-        last_seq[segment.node] = top
+        published = 0
+        for finger in range(len(target.subs) or 1):    # one writer per output topic
+            seqs = [r[3] for r in segment.records if r[7] == finger]
+            before = last_seq.get((segment.node, finger), 0)
+            top = max(seqs, default=before)
+            published += top - before
+            last_seq[(segment.node, finger)] = top
         if not segment.measured:
             continue
         res = results.setdefault((segment.node, segment.rate_hz), Result())
-        done = _completions(segment.node, segment)
+        done = _completions(segment.node, segment, fingers)
         ticks = range(segment.first_tick, segment.end_tick)
         res.ticks += len(ticks)
-        res.inputs += 3 * len(ticks)
+        res.inputs += (1 + 2 * fingers) * len(ticks)
         res.published += published
         res.received += len(segment.records)
         res.cpu_s += segment.cpu_s
@@ -703,8 +788,17 @@ def _pct(values: list[float], q: float) -> float:
     return float(np.percentile(values, q)) if values else math.nan
 
 
-def rows_from(results: dict[tuple[str, float], Result]) -> list[dict[str, Any]]:
-    """Return the benchmark rows (see the module docstring)."""
+def rows_from(results: dict[tuple[str, float], Result],
+              fingers: int = 1) -> list[dict[str, Any]]:
+    """Return the benchmark rows (see the module docstring); names tell several fingers."""
+    rows = _rows(results)
+    if fingers > 1:
+        for row in rows:
+            row['name'] = row['name'].replace(' Hz]', f' Hz, {fingers} fingers]')
+    return rows
+
+
+def _rows(results: dict[tuple[str, float], Result]) -> list[dict[str, Any]]:
     lo, hi = RATE_LOW_HZ, RATE_HIGH_HZ
     g, p = results[(GRASP, lo)], results[(PASS, lo)]
     rows: list[dict[str, Any]] = []
@@ -730,6 +824,13 @@ def rows_from(results: dict[tuple[str, float], Result]) -> list[dict[str, Any]]:
          'baseline': f'{PASS} CPU per tick', 'baseline_value': cpu_p, 'ratio': cpu_g / cpu_p},
     ]
     gh, ph = results[(GRASP, hi)], results[(PASS, hi)]
+    p99_g, p99_p = _pct(gh.latency_us, 99), _pct(ph.latency_us, 99)
+    rows += [
+        {'name': f'node_latency_p99[{PASS}, {hi:g} Hz]', 'value': p99_p, 'unit': 'us'},
+        {'name': f'node_latency_p99[{GRASP}, {hi:g} Hz]', 'value': p99_g, 'unit': 'us',
+         'baseline': f'{PASS} p99', 'baseline_value': p99_p, 'ratio': p99_g / p99_p,
+         'target': f'ratio <= {P99_RATIO_TARGET_HIGH:g}'},
+    ]
     for name, res in ((PASS, ph), (GRASP, gh)):
         row = {'name': f'joint_states_answered[{name}, {hi:g} Hz]', 'value': res.answered,
                'unit': 'msgs', 'baseline': 'JointStates sent', 'baseline_value': res.ticks,
@@ -766,9 +867,9 @@ def details(results: dict[tuple[str, float], Result]) -> str:
     return '\n'.join(lines)
 
 
-def run(domain_id: int = DOMAIN_ID) -> list[dict[str, Any]]:
+def run(domain_id: int = DOMAIN_ID, fingers: int = 1) -> list[dict[str, Any]]:
     """Return the benchmark rows (see the module docstring)."""
-    return rows_from(analyse(Bench(domain_id).run()))
+    return rows_from(analyse(Bench(domain_id, fingers=fingers).run()), fingers)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -781,19 +882,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--node-cmd', nargs='+', default=None,
                         help='command starting the monitor (default: python -m '
                              'grasp_state_monitor.ros.node); --ros-args ... is appended')
+    parser.add_argument('--fingers', type=int, default=1, metavar='N',
+                        help="fingers of the monitor (copies of the file's first; 1 kHz of "
+                             'each, one JointState naming them all) and of the pass-through')
     parser.add_argument('--config', type=Path, default=CONFIG, metavar='FILE',
                         help='parameter file of the monitor (default: config/set2.yaml); its '
                              'first finger gives the joint names and contact topics')
     args, _ = parser.parse_known_args(argv)
     if args.pass_through:
-        return pass_through_main(args.domain_id, PASS_PREFIX)
+        return pass_through_main(args.domain_id, PASS_PREFIX, args.fingers)
     from run_all import print_report
 
-    bench = Bench(args.domain_id, args.node_cmd, config_file=args.config)
+    bench = Bench(args.domain_id, args.node_cmd, config_file=args.config, fingers=args.fingers)
     print(f'bench_node: {args.config.name}, slide outcome {bench.stream.slide_outcome}, '
           f'DDS on 127.0.0.1 domain {args.domain_id}', file=sys.stderr, flush=True)
     results = analyse(bench.run())
-    print_report(rows_from(results), details(results), args.json)
+    print_report(rows_from(results, args.fingers), details(results), args.json)
     return 0
 
 
