@@ -30,42 +30,9 @@ end of its travel, see below). This is a reference implementation (sampling, the
 of every event crossed in the first interval that stops: 2-20 ms a state here);
 :mod:`~grasp_state_monitor.core.planar_kernel` gives the same answers fast.
 
-**The input at the end of its travel.** A stop of the input's travel acts on the input
-only, with a reaction torque lambda that can only push the input back: ``lambda <= 0`` at
-``input_max``, ``lambda >= 0`` at ``input_min``. The joint torques become
-``tau = (Ta + lambda) grad theta_a + [T1, T2]``: the input no longer drives the finger
-with Ta, but the springs still act. By virtual work along the slide's one degree of
-freedom w (above), the power is ``P(t) = t (grad theta_a . w) + T . w`` at the input torque
-``t = Ta + lambda``. A slide reaches the limit moving into it, ``theta_a`` growing towards
-``input_max`` (``grad theta_a . w > 0``) or falling towards ``input_min``; ``P(Ta) > 0``
-there, so the stop can cancel the power with a reaction of the admissible sign. With the
-input locked and the object fixed, the distal contact (one constraint) and the locked input
-(one more) leave the finger **no degree of freedom**: the slide cannot go on with the input
-locked, and going back (off the stop, lambda = 0) has the power ``-P(Ta) < 0``. Two cases
-remain, told apart by the static balance of the locked finger,
-``t grad theta_a + [T1, T2] = f2 (J21, J22)`` (mu = 0; J of
-:meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.jacobian`), two equations for the two
-unknowns t and f2::
-
-    det = ga1 J22 - ga2 J21
-    f2  = (ga1 T2 - ga2 T1) / det
-    t   = (J21 T2 - J22 T1) / det
-
-* ``f2 >= 0`` (with lambda = t - Ta of the admissible sign): the finger **rests** on the
-  limit, :data:`EVENT_INPUT_LIMIT` (``STABLE_INPUT_LIMIT``);
-* ``f2 < 0``: no rest is possible. With the input locked the finger keeps one degree of
-  freedom without the object, along ``u`` with ``grad theta_a . u = 0``; the springs' power
-  along the direction of u that leaves the object is ``T . u = f2 (J21, J22) . u`` with
-  ``(J21, J22) . u < 0``, positive exactly when f2 < 0: **the springs drive the finger
-  further, off the object**: :data:`~grasp_state_monitor.core.sliding.EVENT_LOST`
-  (``DISTAL_CONTACT_LOST``). On the Robotiq 2F-85 this is the proximal spring's preload
-  closing the spring link once the driver is fully closed, which peels the pad off.
-
-With friction, the contact also carries a tangential force ``mu f2``, ``|mu| <= mu_s``
-(the balance takes J at mu): the finger rests if the balance holds with f2 >= 0 and lambda
-admissible for mu = 0, -mu_s or +mu_s. A state that starts on the limit and whose free
-motion (lambda = 0) leaves it slides on with the input free; one whose motion leads into it
-is resolved as above (:func:`input_limit_end`).
+**The input at the end of its travel.** A slide that reaches the input's travel limit rests
+there or lets go, by the locked finger's static balance (:func:`input_limit_end`; the
+derivation is the package's, in ``grasp_state_monitor/core/march/kernel.py``).
 
 Units: m, rad, N m.
 """
@@ -73,9 +40,9 @@ Units: m, rad, N m.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 import math
 
+from grasp_state_monitor.core.march.prediction import March
 from grasp_state_monitor.core.model.planar import LIMIT_TOLERANCE, PlanarFinger
 import numpy as np
 from numpy.typing import NDArray
@@ -103,28 +70,8 @@ _EVENTS = (EVENT_LIMIT, EVENT_BASE, EVENT_LOST, EVENT_DEGENERATE, EVENT_FRICTION
 _BISECTIONS = 48
 
 
-@dataclass(frozen=True)
-class PlanarMarch:
-    """End of one slide of a planar finger.
-
-    Attributes:
-        event: EVENT_* code that ends the motion (of :mod:`~grasp_state_monitor.core.sliding`,
-            or :data:`EVENT_STOP`, :data:`EVENT_INPUT_LIMIT`).
-        final_theta1: Proximal joint angle at the end (rad).
-        final_k2: Contact location at the end (m).
-        final_theta2: Distal joint angle at the end (rad).
-        travel: |change of theta1| until the end (rad).
-        theta1_direction: Sign of d theta1/dt (the sign of f1); 0 at rest.
-        theta2_direction: Sign of d theta2/dt at the end (+1 closing); 0 at rest.
-    """
-
-    event: int
-    final_theta1: float
-    final_k2: float
-    final_theta2: float
-    travel: float
-    theta1_direction: int
-    theta2_direction: int
+#: The end of a slide: the package's result type (the same fields as the oracle had).
+PlanarMarch = March
 
 
 class _Path:
