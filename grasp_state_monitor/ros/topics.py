@@ -1,0 +1,146 @@
+"""The topics of the monitor node and of the guard node: one table each, for the docs.
+
+Each :class:`Topic` names a topic as a user writes it (``~/<finger>/outcome``), its message
+type (the rclpy class itself), its QoS (the very profile the node uses, from
+:mod:`~grasp_state_monitor.ros.node` and :mod:`~grasp_state_monitor.ros.guard`), its direction
+and what it carries. A topic whose name is a parameter names that parameter, and its default
+name is the parameter's default. The documentation's topic tables are generated from
+:data:`MONITOR_TOPICS` and :data:`GUARD_TOPICS`; ``test/ros/test_topics.py`` starts both
+nodes and checks that they create exactly these topics, with these types and QoS.
+
+>>> [t.name for t in MONITOR_TOPICS][:2]
+['joint_states', '<finger>/contact/proximal']
+>>> MONITOR_TOPICS[4].type_name, MONITOR_TOPICS[4].qos_text
+('std_msgs/String', 'reliable, transient local, depth 1')
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from grasp_state_monitor.ros.guard import COMMAND_QOS
+from grasp_state_monitor.ros.node import INPUT_QOS, LATCHED_QOS, STREAM_QOS
+from grasp_state_monitor.supervision import guard_policy, parameters
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import Float64, Float64MultiArray, String
+
+__all__ = ['GUARD_TOPICS', 'MONITOR_TOPICS', 'Topic', 'qos_text', 'type_name']
+
+
+@dataclass(frozen=True)
+class Topic:
+    """One topic of a node.
+
+    Attributes:
+        name: The name as documented: ``~`` is the node's name, ``<finger>`` a finger's,
+            ``<monitor>`` the guard's ``monitor`` parameter; for a topic set by a parameter,
+            that parameter's default.
+        msg_type: The message class.
+        qos: The QoS profile the node creates the topic with.
+        direction: ``'in'`` (subscribed) or ``'out'`` (published).
+        meaning: What the topic carries, units included.
+        parameter: The parameter that sets the name, '' if none.
+    """
+
+    name: str
+    msg_type: Any
+    qos: QoSProfile
+    direction: str
+    meaning: str
+    parameter: str = ''
+
+    @property
+    def type_name(self) -> str:
+        """Return the message type as ROS writes it, e.g. ``'std_msgs/String'``."""
+        return type_name(self.msg_type)
+
+    @property
+    def qos_text(self) -> str:
+        """Return the QoS in words: reliability, durability and depth."""
+        return qos_text(self.qos)
+
+
+def type_name(msg_type: Any) -> str:
+    """Return the name of a message class as ROS writes it.
+
+    >>> type_name(String)
+    'std_msgs/String'
+    """
+    return f"{msg_type.__module__.split('.')[0]}/{msg_type.__name__}"
+
+
+def qos_text(qos: QoSProfile) -> str:
+    """Return a QoS profile in words: reliability, durability and depth.
+
+    >>> qos_text(LATCHED_QOS)
+    'reliable, transient local, depth 1'
+    """
+    words = [qos.reliability.name.lower().replace('_', ' '),
+             qos.durability.name.lower().replace('_', ' ')]
+    return f"{', '.join(words)}, depth {qos.depth}"
+
+
+_MONITOR_DEFAULTS = {name: default for name, _kind, default, *_ in parameters.table_rows()}
+_GUARD_DEFAULTS = {name: default for name, _kind, default, *_ in guard_policy.table_rows()}
+
+
+def _named_by(defaults: dict[str, str], parameter: str) -> str:
+    """Return the default name of a topic set by ``parameter`` (its quotes removed)."""
+    return defaults[parameter].strip("'")
+
+
+#: The monitor's topics (``grasp_state_monitor``, :mod:`~grasp_state_monitor.ros.node`).
+MONITOR_TOPICS: tuple[Topic, ...] = (
+    Topic(_named_by(_MONITOR_DEFAULTS, 'joint_states_topic'), JointState, INPUT_QOS, 'in',
+          'theta1, theta2 (rad) of each finger by joint name; velocity (rad/s) optional; the '
+          "optional actuator joint's effort is the live Ta (N m)",
+          'joint_states_topic'),
+    Topic(_named_by(_MONITOR_DEFAULTS, '<finger>.topics.proximal'), PointStamped, INPUT_QOS,
+          'in', '`point.x` = contact location along the proximal phalanx from its joint (m); '
+          'NaN = no contact; `frame_id` checked against `<finger>.frames.proximal` '
+          "('' accepted)", '<finger>.topics.proximal'),
+    Topic(_named_by(_MONITOR_DEFAULTS, '<finger>.topics.distal'), PointStamped, INPUT_QOS,
+          'in', '`point.x` = contact location along the distal phalanx from its joint (m); '
+          'NaN = no contact; `frame_id` checked against `<finger>.frames.distal` '
+          "('' accepted)", '<finger>.topics.distal'),
+    Topic('/diagnostics', DiagnosticArray, STREAM_QOS, 'out',
+          'one status per finger, `grasp_state_monitor: <finger>` (hardware_id = finger), and '
+          '`grasp_state_monitor: inputs`; at `diagnostics_rate` and on each change'),
+    Topic('~/<finger>/outcome', String, LATCHED_QOS, 'out',
+          'outcome name, on change and at `outcome_rate`'),
+    Topic('~/<finger>/recommended_actuator_torque', Float64, LATCHED_QOS, 'out',
+          'recommended Ta (N m); NaN when no torque within limits helps'),
+    Topic('~/<finger>/recommended_spring_stiffness', Float64, LATCHED_QOS, 'out',
+          'recommended K (N m/rad); NaN when none'),
+    Topic('~/<finger>/grasp_state', Float64MultiArray, STREAM_QOS, 'out',
+          'on every update: the fields of the `grasp_state` array (the label of '
+          '`layout.dim[0]`); outcome_code = `Outcome.code`, -1 NO_CONTACT, -2 STALE'),
+    Topic('~/<finger>/grasp_plane', Image, STREAM_QOS, 'out',
+          'rgb8 image of the precomputed plane with the live state, its predicted path and '
+          'end point, at `image_rate` (rendered from a cached raster, no matplotlib in the '
+          'loop)'),
+)
+
+#: The guard's topics (``grasp_state_guard``, :mod:`~grasp_state_monitor.ros.guard`).
+GUARD_TOPICS: tuple[Topic, ...] = (
+    Topic('<monitor>/<finger>/outcome', String, LATCHED_QOS, 'in', "the monitor's outcome"),
+    Topic('<monitor>/<finger>/recommended_actuator_torque', Float64, LATCHED_QOS, 'in',
+          "the monitor's recommended Ta (N m), NaN = none"),
+    Topic('<monitor>/<finger>/recommended_spring_stiffness', Float64, LATCHED_QOS, 'in',
+          "the monitor's recommended stiffness (N m/rad), NaN = none; subscribed only with a "
+          'stiffness command topic'),
+    Topic(_named_by(_GUARD_DEFAULTS, '<finger>.command_topic'), Float64MultiArray,
+          COMMAND_QOS, 'out',
+          '`data` = one torque (N m) per finger on that topic, in the order of `fingers`; '
+          '`layout.dim[0].label` = the finger names joined by commas; sent on each change of '
+          'a command only', '<finger>.command_topic'),
+    Topic('<finger>.stiffness_command_topic', Float64MultiArray, COMMAND_QOS, 'out',
+          'the same for the spring stiffness (N m/rad) of the fingers with that topic; none '
+          'by default', '<finger>.stiffness_command_topic'),
+    Topic('~/<finger>/regrasp', String, COMMAND_QOS, 'out',
+          'the reason, once when a regrasp starts'),
+)
