@@ -23,23 +23,10 @@ What it does (the decisions themselves are made by :class:`~.supervisor.Supervis
 * converts messages to the supervisor's plain records (an unset, zero header stamp is
   replaced by the node clock time) and publishes what the supervisor reports.
 
-Topics (``~`` is the node's name, /grasp_state_monitor by default):
+Topics (``~`` is the node's name, /grasp_state_monitor by default): the table
+:data:`~grasp_state_monitor.ros.topics.MONITOR_TOPICS` gives each with its type, QoS (the
+profiles below) and meaning; the documentation's topic table is generated from it.
 
-=========================================  ==================================  ===============
-topic                                      type                                QoS
-=========================================  ==================================  ===============
-``joint_states`` (parameter)               sensor_msgs/JointState (in)         sensor data
-``<finger>/contact/proximal|distal``       geometry_msgs/PointStamped (in)     sensor data
-``/diagnostics``                           diagnostic_msgs/DiagnosticArray     reliable, 10
-``~/<finger>/outcome``                     std_msgs/String                     latched (1)
-``~/<finger>/recommended_actuator_torque``  std_msgs/Float64 (N m)             latched (1)
-``~/<finger>/recommended_spring_stiffness`` std_msgs/Float64 (N m/rad)         latched (1)
-``~/<finger>/grasp_state``                 std_msgs/Float64MultiArray          reliable, 10
-``~/<finger>/grasp_plane``                 sensor_msgs/Image (rgb8)            reliable, 10
-=========================================  ==================================  ===============
-
-Sensor data = best effort, depth 5, so reliable and best-effort publishers both connect;
-latched = reliable, transient local, depth 1, so late joiners get the latest value.
 Timers run on the steady clock, so that /diagnostics keeps flowing while a simulated /clock
 is paused; staleness is judged with the node clock (``use_sim_time`` follows /clock).
 """
