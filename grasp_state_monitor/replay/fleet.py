@@ -108,9 +108,10 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     ``--scheduler``); the configuration is read again here.
 
     Returns:
-        The result as a dict with the keys ``{'bag', 'out', 'error', 'fingers': {finger:
-        {predicted_outcome, first_warning_s, contact_loss_s, lead_time_s, level_counts}},
-        'messages', 'updates', 'wall_time_s', 'warnings'}``.
+        The result as a dict with the keys ``'bag'``, ``'out'``, ``'error'``,
+        ``'messages'``, ``'updates'``, ``'wall_time_s'``, ``'warnings'`` and ``'fingers'``,
+        which maps each finger to its ``predicted_outcome``, ``first_warning_s``,
+        ``contact_loss_s``, ``lead_time_s`` and ``level_counts``.
     """
     from grasp_state_monitor.replay.bag_replay import (
         build_supervisor,
