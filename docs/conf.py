@@ -36,6 +36,8 @@ source_suffix = {'.md': 'markdown', '.rst': 'restructuredtext'}
 root_doc = 'index'
 # Output shown as it is; a block names its language (bash, yaml) to be highlighted.
 highlight_language = 'none'
+# Quotes and dots as written: the tables quote the code ("'' = none", "'<monitor>/...'").
+smartquotes = False
 exclude_patterns = ['_build']
 # Pages link to each other's sections by their headings ([text](replay.md#the-batch-replay)).
 myst_heading_anchors = 3
