@@ -48,7 +48,7 @@ myst_enable_extensions = ['dollarmath']
 autodoc_member_order = 'bysource'
 autodoc_typehints = 'signature'
 # Each object where it is defined: a module's __all__ may re-export (supervision.supervisor).
-autodoc_default_options = {'show-inheritance': True, 'ignore-module-all': True}
+autodoc_default_options = {'ignore-module-all': True}
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 napoleon_use_ivar = True
