@@ -19,6 +19,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / 'docs'
+#: myst-parser 5.2 reads an attribute that Sphinx 9 deprecates (its own warning, not ours).
+pytestmark = pytest.mark.filterwarnings(
+    "ignore:'myst_parser.sphinx_ext.myst_refs.MystReferenceResolver.app' is deprecated")
 #: The pages that are read as Markdown: the README and every page of the site.
 PAGES = [ROOT / 'README.md', *sorted(DOCS.glob('*.md'))]
 
@@ -46,15 +49,17 @@ class Site:
 def site(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Site]:
     """Read every page of docs/ but the API reference (a dummy build, no output files)."""
     from sphinx.application import Sphinx
+    from sphinx.util.docutils import docutils_namespace, patch_docutils
 
     out = tmp_path_factory.mktemp('docs')
     warnings = io.StringIO()
     saved_path = list(sys.path)
-    try:
-        app = Sphinx(str(DOCS), str(DOCS), str(out / 'dummy'), str(out / 'doctrees'),
-                     'dummy', status=None, warning=warnings, freshenv=True,
-                     confoverrides={'exclude_patterns': ['_build', 'api']})
-        app.build()
+    try:  # as sphinx-build does: the roles and directives registered stay in the build
+        with patch_docutils(str(DOCS)), docutils_namespace():
+            app = Sphinx(str(DOCS), str(DOCS), str(out / 'dummy'), str(out / 'doctrees'),
+                         'dummy', status=None, warning=warnings, freshenv=True,
+                         confoverrides={'exclude_patterns': ['_build', 'api']})
+            app.build()
         yield Site(app, warnings.getvalue())
     finally:
         sys.path[:] = saved_path
