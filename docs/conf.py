@@ -56,6 +56,6 @@ napoleon_use_ivar = True
 html_theme = 'furo'
 html_title = f'grasp_state_monitor {release}'
 html_static_path: list[str] = []
-# No search index of the API pages' every word, no copies of the sources: a lean site.
+# No copies of the page sources in the output, no links to them: a lean site.
 html_copy_source = False
 html_show_sourcelink = False
