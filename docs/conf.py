@@ -42,6 +42,9 @@ exclude_patterns = ['_build']
 # Pages link to each other's sections by their headings ([text](replay.md#the-batch-replay)).
 myst_heading_anchors = 3
 myst_enable_extensions = ['dollarmath']
+# A page may start at '##' (a page's first heading is its title whatever its level): that is
+# style, not a broken reference, and is not worth failing a build for.
+suppress_warnings = ['myst.header']
 
 # The API reference: Google-style docstrings; attributes documented in a class docstring
 # become fields of the class (no second description of the same dataclass field).
