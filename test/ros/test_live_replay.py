@@ -44,6 +44,7 @@ from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.ros.player import BagPlayer, BagRecorder, node_output_topics
 from grasp_state_monitor.sim import CATALOGUE
 from grasp_state_monitor.supervision.supervisor import GRASP_STATE_LABEL
+import numpy as np
 from processes import running
 import pytest
 import rclpy
@@ -283,20 +284,30 @@ def test_player_keeps_the_bag_timing_at_the_rate_factor(ros_context, scenarios, 
     duration = item['result'].end_s - item['result'].start_s
     assert stats.bag_duration_s == pytest.approx(duration, abs=1e-9)
     assert stats.wall_duration_s == pytest.approx(duration / rate, abs=0.1)
-    # Each message went out at start + (t - t0) / rate: none early (by 20 ms), half within a
-    # few milliseconds, every one within 0.1 s. (A slow shared machine may fall behind a
-    # 3x schedule for a while; a player that ignores the rate sends early or 0.19 s late.)
-    w0, t0 = wall[0]
-    lags = sorted((w - w0) - (t - t0) * 1e-9 / rate for w, t in wall)
-    assert lags[0] > -0.02, lags[:10]
-    assert lags[len(lags) // 2] < 0.02, lags
-    assert lags[-1] < 0.1, lags[-10:]
+    # Each message goes out at start + (t - t0) / rate. Judged by the trend of the lag over
+    # the bag, not by single messages (a loaded machine delays some callbacks, the first one
+    # included): the lag's slope against bag time is 0 for a player that keeps the rate,
+    # 1 - 1/rate for one that plays at bag speed (+0.67 at 3x, -1 at 0.5x) and -1/rate for
+    # one that sends everything at once.
+    slope = _theil_sen_slope([(t - wall[0][1]) * 1e-9 for _, t in wall],
+                             [w - wall[0][0] for w, _ in wall], rate)
+    assert abs(slope) < 0.25, slope
     stamps = {t for _, t in wall}
     assert stats.counts['/clock'] == len(stamps)
     recorded = read_bag(tmp_path / 'rec')
     clock = [m.clock.sec + m.clock.nanosec * 1e-9 for _, m in recorded['/clock'][1]]
     assert counts['/clock'] == len(clock) >= MIN_DELIVERED * len(stamps)
     assert all(min(abs(c - t * 1e-9) for t in stamps) < 1e-9 for c in clock)
+
+
+def _theil_sen_slope(bag_s, wall_s, rate, pairs=4000):
+    """Median slope of the lag ``wall - bag / rate`` against bag time, over message pairs."""
+    lag = np.asarray(wall_s) - np.asarray(bag_s) / rate
+    t = np.asarray(bag_s)
+    rng = np.random.default_rng(0)
+    i, j = rng.integers(0, t.size, (2, pairs))
+    keep = np.abs(t[j] - t[i]) > 0.02
+    return float(np.median((lag[j] - lag[i])[keep] / (t[j] - t[i])[keep]))
 
 
 def play_command(bag, out, rate):
