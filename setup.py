@@ -33,6 +33,7 @@ setup(
             'grasp-state-sim = grasp_state_monitor.cli.sim:main',
             'grasp-state-play = grasp_state_monitor.cli.play:main',
             'grasp-state-finger = grasp_state_monitor.cli.finger:main',
+            'grasp-state-design = grasp_state_monitor.cli.design:main',
         ],
     },
 )
