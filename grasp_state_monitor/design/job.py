@@ -19,7 +19,6 @@ import os
 from pathlib import Path
 from typing import Any
 
-from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.design import outputs
 from grasp_state_monitor.design.evaluate import (
     DesignProblem,
@@ -27,6 +26,7 @@ from grasp_state_monitor.design.evaluate import (
     finger_settings,
     measure,
 )
+from grasp_state_monitor.design.planes import outcome_fractions, PlaneSample
 from grasp_state_monitor.design.search import SearchResult
 from grasp_state_monitor.design.space import (
     contacts_spec,
@@ -155,16 +155,14 @@ def prepare(opts: Any) -> DesignJob:
                      baseline)
 
 
-def _planes(problem: DesignProblem, values: Sequence[float]) -> list[Any]:
+def _samples(problem: DesignProblem, values: Sequence[float]) -> list[PlaneSample]:
     settings = finger_settings(problem.overrides(values), problem.finger)
-    return [s.plane for s in measure(settings, problem)[1]]
+    return measure(settings, problem)[1]
 
 
 def fractions(problem: DesignProblem, values: Sequence[float]) -> dict[str, float]:
-    """Share of the plane's cells in each outcome (mean over a planar finger's slices)."""
-    planes = _planes(problem, values)
-    return {o.value: sum(p.fractions()[o.value] for p in planes) / len(planes)
-            for o in Outcome}
+    """Return the share of the plane's cells in each outcome (mean over theta1 slices)."""
+    return outcome_fractions(_samples(problem, values))
 
 
 def explanation(baseline: dict[str, float], best: dict[str, float]) -> list[str]:
@@ -235,10 +233,10 @@ def write_outputs(job: DesignJob, result: SearchResult, out_dir: str | os.PathLi
     data = _summary(job, result, best, out)
     (out / 'summary.json').write_text(json.dumps(data, indent=2, allow_nan=False) + '\n',
                                       encoding='utf-8')
-    planes = _planes(job.problem, job.start)
-    best_planes = None if best_values is None else _planes(job.problem, best_values)
-    write_design_figure(planes[len(planes) // 2],
-                        None if best_planes is None else best_planes[len(best_planes) // 2],
+    planes = _samples(job.problem, job.start)
+    best_planes = None if best_values is None else _samples(job.problem, best_values)
+    write_design_figure(planes[len(planes) // 2].plane,
+                        None if best_planes is None else best_planes[len(best_planes) // 2].plane,
                         out / 'design.png', _titles(job, best), job.problem.region,
                         _front_points(job, result), job.objectives[:2])
     return data

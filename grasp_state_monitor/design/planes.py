@@ -3,10 +3,12 @@
 Everything the design tool needs from the plane code goes through this module, so that a
 change of the core's module names is a change here only. It calls the public API:
 
-* :meth:`GraspPlane.compute <grasp_state_monitor.core.plane.GraspPlane.compute>` (the
-  paper's finger) and :func:`~grasp_state_monitor.supervision.model.slice_plane` with
+* :meth:`~grasp_state_monitor.core.plane.GraspPlane.compute` and
+  :meth:`~grasp_state_monitor.core.plane.GraspPlane.lookup` (the paper's finger),
+  :func:`~grasp_state_monitor.supervision.model.slice_plane` with
   :func:`~grasp_state_monitor.supervision.model.reference_theta1` (a planar finger's theta1
-  slices); of a plane it reads ``outcome``, ``f2``, ``k2_over_l2`` and ``theta2``;
+  slices); of a plane it reads ``outcome``, ``f2``, ``k2_over_l2``, ``theta2``, ``torque``
+  and ``fractions()``;
 * :func:`~grasp_state_monitor.core.statics.contact_forces` and
   :meth:`~grasp_state_monitor.core.planar.PlanarFinger.contact_forces` (the two-contact
   forces over k1);
@@ -22,9 +24,11 @@ arrays the objectives of :mod:`grasp_state_monitor.core.design` take. Units: m, 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
 
+from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.planar import CrankTransmission
 from grasp_state_monitor.core.plane import GraspPlane
 from grasp_state_monitor.core.statics import contact_forces
@@ -34,7 +38,9 @@ from grasp_state_monitor.supervision.supervisor import FingerSettings
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['PlaneSample', 'finger_planes', 'linkage_joints', 'transmission_factor']
+__all__ = ['PlaneSample', 'finger_planes', 'linkage_joints', 'outcome_fractions',
+           'predicted_outcomes',
+           'slice_angles', 'transmission_factor']
 
 FloatArray = NDArray[np.float64]
 #: theta2 samples (over the joint range) of the transmission factor and the linkage angle.
@@ -147,3 +153,19 @@ def linkage_joints(settings: FingerSettings,
     p1, p2, _ = transmission.joints(th)
     o1 = np.broadcast_to(np.array([settings.finger.l1, 0.0]), p1.shape)
     return o1, p2, p1
+
+
+def predicted_outcomes(settings: FingerSettings, starts: Sequence[tuple[float, float]],
+                       steps: int = 200) -> list[Outcome]:
+    """Return the plane's outcome (``steps`` x ``steps``) of each start (k2/l2, theta2 rad).
+
+    A planar finger's starts are looked up on its reference slice.
+    """
+    plane = finger_planes(settings, steps, slices=1, k1_steps=1)[0].plane
+    return [plane.lookup(u * settings.finger.l2, th) for u, th in starts]
+
+
+def outcome_fractions(samples: Sequence[PlaneSample]) -> dict[str, float]:
+    """Return the share of the planes' cells in each outcome (mean over the planes)."""
+    shares = [s.plane.fractions() for s in samples]
+    return {o.value: sum(f[o.value] for f in shares) / len(shares) for o in Outcome}

@@ -21,7 +21,7 @@ from grasp_state_monitor.core.plane import GraspPlane
 from grasp_state_monitor.viz.plotting import plot_plane
 import numpy as np
 
-__all__ = ['write_design_figure']
+__all__ = ['write_design_figure', 'write_proof_figure']
 
 
 def _outline_losses(ax: Any, plane: GraspPlane) -> None:
@@ -95,5 +95,43 @@ def write_design_figure(baseline: GraspPlane, best: GraspPlane | None,
         axes[1].sharey(axes[0])
     if front is not None:
         _front_panel(axes[-1], front, labels)
+    fig.savefig(os.fspath(path), format='png')
+    return Path(path)
+
+
+def write_proof_figure(panels: Sequence[tuple[str, Sequence[tuple[float, float, str, Any]]]],
+                       path: str | os.PathLike[str]) -> Path:
+    """Write the MuJoCo proof's figure: each design's starts, marked by both outcomes.
+
+    Args:
+        panels: ``(title, [(k2/l2, theta2 rad, predicted outcome, MuJoCo outcome or None),
+            ...])`` per design; a start is a circle where the plane predicts a stable end,
+            a cross where it predicts a loss, green where MuJoCo kept the object, red
+            where it lost it, grey where it did not decide.
+        path: The PNG file.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    columns = 2
+    rows = (len(panels) + 1) // columns
+    fig = Figure(figsize=(6.0 * columns, 4.6 * rows), dpi=90, layout='constrained')
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(rows, columns, squeeze=False).ravel()
+    for ax, (title, starts) in zip(axes, panels, strict=False):
+        for u, th, predicted, simulated in starts:
+            colour = ('0.6' if simulated is None else
+                      'tab:green' if str(simulated).startswith('STABLE') else 'tab:red')
+            marker = 'o' if str(predicted).startswith('STABLE') else 'x'
+            ax.scatter([u], [th], marker=marker, color=colour, s=22,
+                       facecolors='none' if marker == 'o' else colour)
+        ax.set_title(title)
+        ax.set_xlim(0.0, 1.0)
+        ax.set_xlabel('k2 / l2')
+        ax.set_ylabel('theta2 (rad)')
+    for ax in axes[len(panels):]:
+        ax.set_visible(False)
+    fig.suptitle('random distal-only starts: o plane stable, x plane loss; '
+                 'green MuJoCo kept, red MuJoCo lost')
     fig.savefig(os.fspath(path), format='png')
     return Path(path)

@@ -31,6 +31,7 @@ FLOORS: dict[str, float] = {
     'viz': 3,
     'sim': 3,
     'replay': 4,
+    'design': 4,
     'ros': 4,
     'validation': 4,
     'demo': 5,
