@@ -30,7 +30,10 @@ def forces_over_k1(finger, plane, k1_steps=8):
                           plane.theta2[None, :, None])
 
 
-def paper_finger(transmission, spring=Spring()):
+NO_SPRING = Spring()
+
+
+def paper_finger(transmission, spring=NO_SPRING):
     return Finger(1.0, 1.0, transmission, spring, 0.0, 0.0, HALF_PI, Actuator())
 
 
