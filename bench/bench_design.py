@@ -118,13 +118,24 @@ def bench_objectives(designs: list[Any]) -> tuple[list[dict[str, Any]], float]:
     return rows, plane
 
 
-def bench_evaluate(problem: DesignProblem, designs: list[Any], plane: float) -> dict[str, Any]:
-    """Return the median time of a whole design evaluation, as a search worker runs it."""
+def bench_evaluate(problem: DesignProblem, designs: list[Any]) -> dict[str, Any]:
+    """Return the median time of a whole design evaluation, as a search worker runs it.
+
+    Each design's plane is timed right before its evaluation, so that both meet the same
+    load of the shared machine; the row gives the medians and the median of the ratios.
+    """
     evaluate(problem, designs[0][0])  # warm-up
-    value = statistics.median(_timed(lambda x=x: evaluate(problem, x)) for x, _ in designs)
+    planes, whole, ratios = [], [], []
+    for x, settings in designs:
+        planes.append(_timed(lambda s=settings: GraspPlane.compute(s.finger, s.shape, GRID,
+                                                                   GRID)))
+        whole.append(_timed(lambda x=x: evaluate(problem, x)))
+        ratios.append(whole[-1] / planes[-1])
     return {'name': f'design_evaluate[set2 designs, {GRID}x{GRID}, every measure]',
-            'value': value, 'unit': 's', 'baseline': 'the plane alone (median)',
-            'baseline_value': plane, 'ratio': value / plane, 'target': '<= 0.1'}
+            'value': statistics.median(whole), 'unit': 's',
+            'baseline': 'the plane alone, timed before each evaluation (median)',
+            'baseline_value': statistics.median(planes), 'ratio': statistics.median(ratios),
+            'target': '<= 0.1'}
 
 
 def bench_search(plane: float) -> dict[str, Any]:
@@ -153,7 +164,7 @@ def run() -> list[dict[str, Any]]:
     problem = _problem()
     designs = _designs(problem, DESIGNS)
     rows, plane = bench_objectives(designs)
-    rows.append(bench_evaluate(problem, designs, plane))
+    rows.append(bench_evaluate(problem, designs))
     rows.append(bench_search(plane))
     return rows
 
