@@ -74,7 +74,7 @@ def _finger_name(config: parameters.NodeConfig, finger: str | None) -> str:
                               '; name the one to design')
         return names[0]
     if finger not in names:
-        raise DesignError(f"--finger: unknown finger {finger!r} (the file declares: "
+        raise DesignError(f'--finger: unknown finger {finger!r} (the file declares: '
                           f"{', '.join(names)})")
     return finger
 
@@ -118,7 +118,7 @@ def _check_defined(baseline: dict[str, Any], objectives: Sequence[str],
         raise DesignError('--objective weighted: needs --contacts (a region or a table)')
     measures = baseline['measures']
     if all(value is None for value in measures.values()):
-        raise DesignError(f"--contacts/--region: the base design cannot be measured: "
+        raise DesignError(f'--contacts/--region: the base design cannot be measured: '
                           f"{baseline['reason']}")
     for key in objectives:
         if measures[key] is None:
@@ -168,11 +168,13 @@ def fractions(problem: DesignProblem, values: Sequence[float]) -> dict[str, floa
 def explanation(baseline: dict[str, float], best: dict[str, float]) -> list[str]:
     """Return sentences saying how the outcome shares of the plane changed, largest change first.
 
-    >>> explanation({'EJECTION_CLOSING': 0.05, 'STABLE_EQUILIBRIUM': 0.95},
-    ...             {'EJECTION_CLOSING': 0.0, 'STABLE_EQUILIBRIUM': 1.0})
+    >>> explanation({'EJECTION_CLOSING': 0.05, 'STABLE_EQUILIBRIUM': 0.9,
+    ...              'STABLE_JOINT_LIMIT': 0.05}, {'STABLE_EQUILIBRIUM': 0.97,
+    ...                                            'STABLE_JOINT_LIMIT': 0.03})
     ... # doctest: +NORMALIZE_WHITESPACE
-    ['EJECTION_CLOSING: 5.00 % of the plane -> 0.00 %',
-     'STABLE_EQUILIBRIUM: 95.00 % of the plane -> 100.00 %']
+    ['STABLE_EQUILIBRIUM: 90.00 % of the plane -> 97.00 %',
+     'EJECTION_CLOSING: 5.00 % of the plane -> 0.00 %',
+     'STABLE_JOINT_LIMIT: 5.00 % of the plane -> 3.00 %']
     """
     keys = sorted(baseline, key=lambda k: -abs(best.get(k, 0.0) - baseline[k]))
     return [f'{k}: {100 * baseline[k]:.2f} % of the plane -> {100 * best.get(k, 0.0):.2f} %'

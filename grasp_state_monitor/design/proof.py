@@ -114,7 +114,7 @@ def _simulate_one(model: Mapping[str, Any], contact: Mapping[str, Any], k2: floa
 
 def simulate_starts(model: Mapping[str, Any], contact: Mapping[str, Any],
                     starts: Sequence[tuple[float, float]], jobs: int = 1) -> list[str | None]:
-    """MuJoCo outcome of each start (k2/l2, theta2 rad) of the finger ``model`` mapping."""
+    """Return the MuJoCo outcome of each start (k2/l2, theta2 rad) of a finger mapping."""
     l2 = float(model['l2'])
     args = [(model, contact, u * l2, th) for u, th in starts]
     if jobs <= 1:

@@ -271,3 +271,18 @@ def test_weighted_stable_share_from_a_contact_table(tmp_path):
     summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
     assert summary['baseline']['weighted_stable_share'] == pytest.approx(0.5)
     assert summary['best']['weighted_stable_share'] == 1.0
+
+
+def test_a_planar_finger_is_searched_by_its_crank_pivot(tmp_path):
+    config = ROOT / 'config' / 'robotiq_2f85.yaml'
+    vary = ['model.transmission.pivot_x=0.004:0.009', 'model.transmission.c=0.016:0.022']
+    assert design(tmp_path, '--budget', '6', '--grid', '30', '--theta1-slices', '1',
+                  '--objective', 'stable', '--objective', 'transmission_angle',
+                  config=config, vary=vary) == 0
+    summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    assert summary['finger'] == 'right'
+    assert 0.0 < summary['baseline']['transmission_angle'] < math.pi / 2
+    best = parameters.config_from_files([tmp_path / 'out' / 'best.yaml']).monitor.fingers[0]
+    pivot = summary['best']['parameters']['model.transmission.pivot_x']
+    assert best.planar is not None
+    assert best.planar.transmission.pivot_x == pytest.approx(pivot)
