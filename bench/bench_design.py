@@ -170,7 +170,7 @@ def run() -> list[dict[str, Any]]:
 
 
 if __name__ == '__main__':
-    for row in run():
-        print(f"{row['name']:<72} {row['value']:.4g} {row['unit']}  baseline "
-              f"{row['baseline_value']:.4g} ({row['baseline']}), ratio {row['ratio']:.3g}, "
-              f"target {row['target']}")
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from run_all import format_table
+
+    print(format_table(run()))

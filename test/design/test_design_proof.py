@@ -30,8 +30,8 @@ def test_random_starts_are_seeded_and_inside_the_plane():
     starts = random_starts(200, 5, (0.0, math.pi / 2))
     assert starts == random_starts(200, 5, (0.0, math.pi / 2))
     u, th = np.array(starts).T
-    assert 0.05 <= u.min() and u.max() <= 0.98
-    assert 0.0 <= th.min() and th.max() <= math.pi / 2
+    assert u.min() >= 0.05 and u.max() <= 0.98
+    assert th.min() >= 0.0 and th.max() <= math.pi / 2
 
 
 def test_loss_rates_leave_undecided_runs_out():
