@@ -9,7 +9,7 @@ from grasp_state_monitor.cli.design import main, PROG
 from grasp_state_monitor.design import DesignError
 from grasp_state_monitor.design.engines import engine
 from grasp_state_monitor.design.evaluate import DesignProblem, evaluate
-from grasp_state_monitor.design.outputs import design_columns
+from grasp_state_monitor.design.outputs import best_document, design_columns
 from grasp_state_monitor.design.search import run_search
 from grasp_state_monitor.design.space import (
     MEASURES,
@@ -20,6 +20,7 @@ from grasp_state_monitor.design.space import (
 from grasp_state_monitor.replay.bag_replay import load_config
 from grasp_state_monitor.supervision import parameters
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 SET2 = ROOT / 'config' / 'set2.yaml'
@@ -286,3 +287,23 @@ def test_a_planar_finger_is_searched_by_its_crank_pivot(tmp_path):
     pivot = summary['best']['parameters']['model.transmission.pivot_x']
     assert best.planar is not None
     assert best.planar.transmission.pivot_x == pytest.approx(pivot)
+
+
+def test_best_document_writes_into_dotted_keys_and_the_last_section(tmp_path):
+    base = tmp_path / 'base.yaml'
+    base.write_text(SET2.read_text() + '/**:\n  ros__parameters:\n'
+                    '    finger.model.transmission.a: 0.7\n    finger.model:\n'
+                    '      transmission.b: 1.1\n')
+    path = tmp_path / 'best.yaml'
+    document = best_document(base, {'finger.model.transmission.a': 0.9,
+                                    'finger.model.transmission.b': 1.2,
+                                    'finger.model.spring.stiffness': 0.01})
+    params = document['/**']['ros__parameters']
+    assert params['finger.model.transmission.a'] == 0.9
+    assert params['finger.model']['transmission.b'] == 1.2
+    assert params['finger.model']['spring']['stiffness'] == 0.01
+    path.write_text(yaml.safe_dump(document, sort_keys=False))  # as write_best_yaml
+    values = parameters.config_from_files([path]).values
+    assert values['finger.model.transmission.a'] == 0.9
+    assert values['finger.model.transmission.b'] == 1.2
+    assert values['finger.model.spring.stiffness'] == 0.01
