@@ -24,10 +24,12 @@ def test_parameter_rows_in_the_table_match_the_code():
 
 
 def test_every_console_script_is_documented():
+    """In the README or in a page of the documentation under docs/."""
     setup = (ROOT / 'setup.py').read_text()
     scripts = re.findall(r"'([\w-]+) = grasp_state_monitor\.", setup)
     assert 'grasp_state_monitor' in scripts and 'grasp-state-plane' in scripts
-    assert [s for s in scripts if s not in README] == []
+    pages = README + ''.join(p.read_text() for p in sorted((ROOT / 'docs').glob('*.md')))
+    assert [s for s in scripts if s not in pages] == []
 
 
 def test_ci_runs_the_readme_test_command():
