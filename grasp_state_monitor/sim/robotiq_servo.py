@@ -481,6 +481,7 @@ class RobotiqServo:
                 self._target = goal
             elif not self._moving or goal != self._goal:
                 self._target = self._driver()
+                self._rest_steps = 0  # a new motion: gOBJ 0 until the driver rests again
             self._goal = goal
         elif self._moving:
             self._goal = self._target = self._driver()
