@@ -5,9 +5,12 @@ Examples::
     grasp-state-sim --list
     grasp-state-sim set2_closing_ejection set1_equilibrium --out bags/ --storage mcap
     grasp-state-sim --all --out bags/ --rate 100 --noise 0.002 --dropout 0.05 --seed 3
+    grasp-state-sim --robotiq-device --port 15020   # a simulated 2F-85 on Modbus, alone
 
 Each scenario NAME gives ``DIR/NAME/bag/`` (the rosbag2 bag) and
-``DIR/NAME/ground_truth.json`` next to it.
+``DIR/NAME/ground_truth.json`` next to it. ``--robotiq-device`` runs a simulated Robotiq
+2F-85 (:mod:`grasp_state_monitor.sim.robotiq_device`) on Modbus RTU over TCP at
+127.0.0.1:PORT until Ctrl-C, for a bridge to talk to without hardware.
 """
 
 from __future__ import annotations
@@ -43,6 +46,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument('--seed', type=int, default=0, help='noise/dropout seed')
     parser.add_argument('--finger', default='finger',
                         help='finger name: topic, joint and frame prefix (default: finger)')
+    parser.add_argument('--robotiq-device', action='store_true',
+                        help='run a simulated Robotiq 2F-85 on Modbus RTU over TCP at '
+                             '127.0.0.1:--port until Ctrl-C')
+    parser.add_argument('--port', type=int, default=15020,
+                        help='TCP port of --robotiq-device (default: 15020)')
+    parser.add_argument('--device-id', type=int, default=9,
+                        help='Modbus device id of --robotiq-device (default: 9)')
     return parser
 
 
@@ -53,6 +63,12 @@ def main(args: list[str] | None = None) -> int:
     from grasp_state_monitor.sim.scenarios import CATALOGUE, GRIPPER_CATALOGUE
 
     known: dict[str, Any] = {**CATALOGUE, **GRIPPER_CATALOGUE}
+    if opts.robotiq_device:
+        if not 0 < opts.port < 65536 or not 0 < opts.device_id < 248:
+            parser.error('--port must be in 1..65535 and --device-id in 1..247')
+        from grasp_state_monitor.sim.robotiq_device import serve
+
+        return serve(opts.port, opts.device_id)
     if opts.list:
         width = max(len(n) for n in known)
         for name, scenario in known.items():
