@@ -1,0 +1,83 @@
+"""The bridge's health as a diagnostic status (ROS-free): level, message and values.
+
+:func:`assess` gives, from what the bridge knows of its link (:class:`LinkHealth`), the
+level of its ``/diagnostics`` status, in this order:
+
+* STALE: no connection (the reason and the next attempt's delay);
+* ERROR: gFLT set (its code and the Robotiq manual's text), another master writing, or the
+  gripper not activated while the bridge does not activate it;
+* WARN: an activation in progress, or a refused or unanswered request in the last
+  :data:`RECENT_S` s (what and how many);
+* OK: activated, with gOBJ in words.
+
+Times s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+
+from grasp_state_monitor.robotiq.link import ACTIVATED, fault_name, GripperStatus
+
+__all__ = ['OBJECT_WORDS', 'RECENT_S', 'LinkHealth', 'assess']
+
+#: A refused or unanswered request this recent (s) keeps the status at WARN.
+RECENT_S = 1.0
+#: gOBJ in words.
+OBJECT_WORDS = ('moving', 'stopped on an object while opening',
+                'stopped on an object while closing', 'at the requested position')
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+
+
+@dataclass
+class LinkHealth:
+    """What the bridge knows of its link.
+
+    Attributes:
+        link: Where the gripper is (for the messages).
+        status: The latest status read, None before one (or after losing the link).
+        connected: Whether a connection is open.
+        lost_reason: Why the link is down ('' if it is up).
+        retry_in: Time to the next connection attempt (s).
+        activating: Whether the bridge activates the gripper when it is not active.
+        foreign: Another master's trace ('' if none).
+        errors: Counts of the failures, by kind ('refused', 'malformed', 'lost').
+        last_error: The latest failure in words, and its time (s).
+    """
+
+    link: str
+    status: GripperStatus | None = None
+    connected: bool = False
+    lost_reason: str = 'not connected yet'
+    retry_in: float = 0.0
+    activating: bool = True
+    foreign: str = ''
+    errors: dict[str, int] = field(default_factory=dict)
+    last_error: tuple[str, float] = ('', -math.inf)
+
+    def failed(self, kind: str, words: str, now: float) -> None:
+        """Count a failure of a kind ('refused', 'malformed', 'lost') at time ``now``."""
+        self.errors[kind] = self.errors.get(kind, 0) + 1
+        self.last_error = (words, now)
+
+
+def assess(health: LinkHealth, now: float) -> tuple[int, str]:
+    """Return the level (0 OK, 1 WARN, 2 ERROR, 3 STALE) and the message (module doc)."""
+    status = health.status
+    if not health.connected or status is None:
+        return STALE, (f'no link to the gripper at {health.link}: {health.lost_reason}; '
+                       f'next attempt in {health.retry_in:.2g} s')
+    if status.fault:
+        return ERROR, f'gFLT {status.fault}: {fault_name(status.fault)}'
+    if health.foreign:
+        return ERROR, health.foreign
+    if status.activation != ACTIVATED:
+        if not health.activating:
+            return ERROR, f'not activated (gSTA {status.activation}) and activate is false'
+        return WARN, f'activating (gSTA {status.activation})'
+    words, when = health.last_error
+    if now - when < RECENT_S:
+        counts = ', '.join(f'{k} {v}' for k, v in sorted(health.errors.items()))
+        return WARN, f'{words} ({counts} so far)'
+    return OK, f'activated; {OBJECT_WORDS[status.object_status]}; gPO {status.position}'

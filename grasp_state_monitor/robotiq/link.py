@@ -1,0 +1,287 @@
+"""The bridge's link to a 2F-85: ``pyrobotiqgripper`` over serial or RTU-over-TCP, with errors.
+
+:class:`GripperLink` owns one :class:`pyrobotiqgripper.RobotiqGripper` (its Modbus client
+made with the bridge's reply timeout and no retries of its own: the bridge decides what to
+do after a failure) and turns what can go wrong into :class:`LinkError` kinds the bridge
+acts on:
+
+* :class:`LinkLostError`: no connection (refused, dropped, the device gone);
+* :class:`LinkRefusedError`: the device answered a request with a Modbus exception (it did not
+  apply it);
+* :class:`LinkMalformedError`: no valid reply within the timeout (a corrupt frame is dropped by
+  the client's CRC check, so a malformed reply and a missing one look alike);
+* :class:`LinkBusyError`: another bridge holds this gripper (:class:`DeviceLock`).
+
+Every request writes the three command registers at once with rACT and rGTO set (function
+code 23, which also reads the status back), so a write never depends on what the gripper
+held before. Times are ``time.monotonic()`` s.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+import fcntl
+import os
+from pathlib import Path
+import re
+import tempfile
+import time
+from typing import Any, IO
+import warnings
+
+from grasp_state_monitor.errors import GraspStateError
+from pymodbus.client import ModbusSerialClient, ModbusTcpClient
+from pymodbus.exceptions import ConnectionException, ModbusException, ModbusIOException
+from pymodbus.framer import FramerType
+import pyrobotiqgripper as rq  # type: ignore[import-untyped]
+
+__all__ = ['DeviceLock', 'GripperLink', 'GripperStatus', 'LinkBusyError', 'LinkError',
+           'LinkLostError', 'LinkMalformedError', 'LinkRefusedError', 'Request', 'fault_name']
+
+#: gOBJ values (the Robotiq manual).
+MOVING, STOPPED_OPENING, STOPPED_CLOSING, AT_POSITION = 0, 1, 2, 3
+#: gSTA of a completed activation.
+ACTIVATED = 3
+
+
+class LinkError(GraspStateError):
+    """The link to the gripper failed; the kind says how (module docstring)."""
+
+
+class LinkLostError(LinkError):
+    """No connection to the gripper."""
+
+
+class LinkRefusedError(LinkError):
+    """The gripper answered a request with a Modbus exception and did not apply it."""
+
+
+class LinkMalformedError(LinkError):
+    """No valid reply within the reply timeout (a malformed or a missing reply)."""
+
+
+class LinkBusyError(LinkError):
+    """Another bridge holds the gripper."""
+
+
+def fault_name(code: int) -> str:
+    """Return the Robotiq manual's text of a gFLT code (``pyrobotiqgripper``'s table).
+
+    >>> fault_name(14)[-21:]
+    'Overcurrent triggered.'
+    """
+    text = rq.REGISTER_DIC['gFLT'].get(code, code)
+    return text if isinstance(text, str) else f'fault code {code}'
+
+
+@dataclass(frozen=True)
+class Request:
+    """The request registers the bridge writes (register values, 0-255).
+
+    Attributes:
+        position: rPR.
+        speed: rSP.
+        force: rFR.
+    """
+
+    position: int
+    speed: int
+    force: int
+
+
+@dataclass(frozen=True)
+class GripperStatus:
+    """One status read (the Robotiq manual's names in brackets).
+
+    Attributes:
+        t: ``time.monotonic()`` of the reply (s).
+        activated: gACT.
+        going: gGTO.
+        activation: gSTA (3: activated).
+        object_status: gOBJ (0 moving, 1/2 stopped on an object opening/closing, 3 at the
+            request).
+        fault: gFLT.
+        request_echo: gPR.
+        position: gPO.
+        current: gCU.
+    """
+
+    t: float
+    activated: bool
+    going: bool
+    activation: int
+    object_status: int
+    fault: int
+    request_echo: int
+    position: int
+    current: int
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the gripper reports its motion ended (on an object or at the request)."""
+        return self.going and self.object_status != MOVING
+
+
+class _Gripper(rq.RobotiqGripper):  # type: ignore[misc]
+    """``RobotiqGripper`` whose Modbus client has the bridge's timeout and no retries."""
+
+    def __init__(self, reply_timeout: float, **kwargs: Any) -> None:
+        self._reply_timeout = reply_timeout
+        super().__init__(**kwargs)
+
+    def _create_modbus_client(self) -> ModbusTcpClient | ModbusSerialClient:
+        if self.connection_type == rq.GRIPPER_MODE_RTU_VIA_TCP:
+            return ModbusTcpClient(self.tcp_host, port=self.tcp_port, framer=FramerType.RTU,
+                                   timeout=self._reply_timeout, retries=0)
+        return ModbusSerialClient(self.com_port, baudrate=self.baudrate, parity='N',
+                                  stopbits=1, bytesize=8, timeout=self._reply_timeout,
+                                  retries=0)
+
+
+class DeviceLock:
+    """An exclusive lock file per gripper: a second bridge on this machine is refused.
+
+    Args:
+        key: The gripper's identity (link and device id).
+        directory: Where the lock files are ('' = $XDG_RUNTIME_DIR or the temp directory).
+    """
+
+    def __init__(self, key: str, directory: str = '') -> None:
+        base = directory or os.environ.get('XDG_RUNTIME_DIR') or tempfile.gettempdir()
+        self.path = Path(base) / f"grasp_state_robotiq-{re.sub(r'[^A-Za-z0-9]+', '_', key)}.lock"
+        self.key = key
+        self._file: IO[str] | None = None
+
+    def acquire(self) -> None:
+        """Take the lock.
+
+        Raises:
+            LinkBusyError: naming the process that holds it.
+        """
+        handle = self.path.open('a+', encoding='utf-8')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.seek(0)
+            holder = handle.read().strip() or 'another process'
+            handle.close()
+            raise LinkBusyError(f'{self.key}: another bridge holds this gripper ({holder}; '
+                                f'lock {self.path})') from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f'pid {os.getpid()}')
+        handle.flush()
+        self._file = handle
+
+    def release(self) -> None:
+        """Give the lock back."""
+        if self._file is not None:
+            fcntl.flock(self._file, fcntl.LOCK_UN)
+            self._file.close()
+            self._file = None
+
+
+class GripperLink:
+    """One connection to the gripper (module docstring).
+
+    Args:
+        port: Serial device, or '' for RTU framing over TCP.
+        tcp_host: Host of the TCP link.
+        tcp_port: Port of the TCP link.
+        device_id: Modbus device id.
+        baudrate: Serial baud rate.
+        reply_timeout: Longest wait for a reply (s).
+    """
+
+    def __init__(self, port: str, tcp_host: str, tcp_port: int, device_id: int,
+                 baudrate: int = 115200, reply_timeout: float = 0.1) -> None:
+        self._kwargs: dict[str, Any] = {
+            'com_port': port or rq.AUTO_DETECTION, 'device_id': device_id,
+            'tcp_host': tcp_host, 'tcp_port': tcp_port, 'baudrate': baudrate,
+            'connection_type': rq.GRIPPER_MODE_RTU if port else rq.GRIPPER_MODE_RTU_VIA_TCP}
+        self._timeout = reply_timeout
+        self._gripper: _Gripper | None = None
+
+    @property
+    def connected(self) -> bool:
+        """Whether a connection is open."""
+        return self._gripper is not None
+
+    def connect(self) -> GripperStatus:
+        """Open the connection and read the status.
+
+        Raises:
+            LinkLostError: if the gripper cannot be reached.
+        """
+        self.close()
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter('ignore', UserWarning)  # its empty history at start
+                self._gripper = _Gripper(self._timeout, **self._kwargs)
+        except (rq.RobotiqGripperError, ModbusException, OSError) as exc:
+            raise LinkLostError(f'cannot connect: {exc}') from None
+        return self.read()
+
+    def close(self) -> None:
+        """Close the connection (nothing if none is open)."""
+        if self._gripper is not None:
+            with contextlib.suppress(ModbusException, OSError):
+                self._gripper.disconnect()
+            self._gripper = None
+
+    def _call(self, fn: str, *args: Any, **kwargs: Any) -> None:
+        gripper = self._gripper
+        if gripper is None:
+            raise LinkLostError('not connected')
+        try:
+            getattr(gripper, fn)(*args, **kwargs)
+        except rq.GripperCommunicationError as exc:
+            raise LinkRefusedError(f'the gripper refused the request ({exc})') from None
+        except ModbusIOException as exc:
+            raise LinkMalformedError(
+                f'no valid reply within {self._timeout:g} s ({exc})') from None
+        except (ConnectionException, rq.GripperConnectionError, OSError) as exc:
+            raise LinkLostError(f'connection lost: {exc}') from None
+        except ModbusException as exc:
+            raise LinkMalformedError(f'unusable reply: {exc}') from None
+        except (AttributeError, IndexError, TypeError) as exc:
+            # pyrobotiqgripper reads `.registers` of a reply that has none
+            raise LinkMalformedError(f'unusable reply: {exc}') from None
+        except rq.RobotiqGripperError as exc:  # not activated, a fault, an activation time-out
+            raise LinkRefusedError(f'{type(exc).__name__}: {exc}') from None
+
+    def _status(self) -> GripperStatus:
+        assert self._gripper is not None
+        s = self._gripper.status(refreshStatus=False)
+        return GripperStatus(time.monotonic(), bool(s['gACT']), bool(s['gGTO']),
+                             int(s['gSTA']), int(s['gOBJ']), int(s['gFLT']), int(s['gPR']),
+                             int(s['gPO']), int(s['gCU']))
+
+    def read(self) -> GripperStatus:
+        """Read the status registers.
+
+        Raises:
+            LinkError: of the kind of the failure.
+        """
+        self._call('readStatus', raiseOnFault=False)
+        return self._status()
+
+    def activate(self) -> GripperStatus:
+        """Activate the gripper unless it is (rACT rising edge; waits up to 5 s for gSTA 3).
+
+        Raises:
+            LinkError: of the kind of the failure, LinkRefusedError on a fault or a time-out.
+        """
+        self._call('activate', reset=False, start=True)
+        return self.read()
+
+    def write(self, request: Request) -> GripperStatus:
+        """Write the three command registers with rACT and rGTO set; return the status.
+
+        Raises:
+            LinkError: of the kind of the failure (LinkRefusedError: not applied).
+        """
+        self._call('move', request.position, request.speed, request.force, wait=False,
+                   readStatus=True, start=True)
+        return self._status()
