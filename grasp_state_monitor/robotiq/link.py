@@ -68,8 +68,8 @@ class LinkBusyError(LinkError):
 def fault_name(code: int) -> str:
     """Return the Robotiq manual's text of a gFLT code (``pyrobotiqgripper``'s table).
 
-    >>> fault_name(14)[-21:]
-    'Overcurrent triggered.'
+    >>> fault_name(14).endswith('Overcurrent triggered.')
+    True
     """
     text = rq.REGISTER_DIC['gFLT'].get(code, code)
     return text if isinstance(text, str) else f'fault code {code}'

@@ -44,8 +44,8 @@ class TableMap:
     def of(cls, counts: Sequence[float], values: Sequence[float]) -> TableMap:
         """Return the map of two equally long tables, checked.
 
-        >>> TableMap.of([0, 255], [0.0, 0.8]).value(128)
-        0.4015686274509804
+        >>> round(TableMap.of([0, 255], [0.0, 0.8]).value(128), 6)
+        0.401569
 
         Raises:
             MapError: for tables of unequal length, fewer than two points, counts outside
