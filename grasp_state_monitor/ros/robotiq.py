@@ -159,15 +159,18 @@ class GraspStateRobotiqNode(Node):
         """Start the link's thread."""
         self._thread.start()
 
+    def stop(self) -> None:
+        """Stop the link's thread and close the link (the gripper keeps its last request)."""
+        self._stop.set()
+        self._wake.set()
+        if self._thread.is_alive():
+            self._thread.join(5.0)
+        self._link.close()
+
     def destroy_node(self) -> None:
-        """Stop the link's thread, close the link and give the gripper's lock back."""
-        stop = getattr(self, '_stop', None)
-        if stop is not None:
-            stop.set()
-            self._wake.set()
-            if self._thread.is_alive():
-                self._thread.join(5.0)
-            self._link.close()
+        """Stop the link (:meth:`stop`), give the gripper's lock back, destroy the node."""
+        if hasattr(self, '_stop'):
+            self.stop()
             self._lock.release()
         super().destroy_node()
 
@@ -257,8 +260,10 @@ class GraspStateRobotiqNode(Node):
         else:
             self._malformed = 0
             if request is not None:
+                # The slot counts from the reply: the next request reaches the gripper at
+                # least 1 / max_write_rate after this one did, however late this one was.
                 with self._guard:
-                    self.commander.written(request, now)
+                    self.commander.written(request, time.monotonic())
                 self.writes.append((now, request))
             self._on_status(status)
         self._pause(now)
@@ -280,7 +285,7 @@ class GraspStateRobotiqNode(Node):
         kind = 'refused' if isinstance(exc, LinkRefusedError) else 'malformed'
         with self._guard:
             if request is not None:
-                self.commander.failed(now)
+                self.commander.failed(time.monotonic())
             self.health.failed(kind, f'{what} {kind}: {exc}', now)
         self.get_logger().warning(f'{what} {kind}: {exc}; '
                                   f"{'written again at the next slot' if request else 'skipped'}")
@@ -321,7 +326,7 @@ class GraspStateRobotiqNode(Node):
                          velocity=[sample.velocity],
                          effort=[] if sample.effort is None else [sample.effort])
         msg.header.stamp = self.get_clock().now().to_msg()
-        self._joint_pub.publish(msg)
+        self._publish(self._joint_pub, msg)
 
     def status_rate(self, now: float | None = None) -> float:
         """Return the status reads per second over the last second (Hz)."""
@@ -361,10 +366,14 @@ class GraspStateRobotiqNode(Node):
                                   values=[KeyValue(key=k, value=v) for k, v in values])
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
+        self._publish(self._diag_pub, msg)
+
+    def _publish(self, publisher: Any, msg: Any) -> None:
+        """Publish from either thread; a publish racing the context's shutdown is dropped."""
         try:
-            self._diag_pub.publish(msg)
-        except Exception:  # a publish racing the context's shutdown
-            if rclpy.ok(context=self.context):
+            publisher.publish(msg)
+        except Exception:
+            if self.context.ok():
                 raise
 
 
