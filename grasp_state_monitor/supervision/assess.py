@@ -20,7 +20,8 @@ from grasp_state_monitor.supervision.join import ContactSample, JointSample
 from grasp_state_monitor.supervision.model import FingerModel
 from grasp_state_monitor.supervision.settings import MonitorSettings
 
-__all__ = ['RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess', 'configured_torque',
+__all__ = ['RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess', 'closes',
+           'configured_torque',
            'contact_locations',
            'estimate_rate', 'forces_and_prediction', 'near_frontier',
            'planar_forces_and_prediction', 'time_to_event']
@@ -70,14 +71,27 @@ def actuator_torque(finger: Finger, effort: tuple[float, float] | None, actuator
         joint_timeout: The effort is used within this many seconds of ``t``.
 
     Returns:
-        ``(Ta, 'live')`` for a positive effort stamped near ``t``, else
-        ``(configured torque, 'configured')``.
+        ``(Ta, 'live')`` for a finite effort stamped near ``t``, whatever its sign (an
+        effort <= 0 is an actuator that does not close the finger, a state of its own:
+        see :func:`closes`), else ``(configured torque, 'configured')``.
     """
     if effort is not None and actuator_joint:
         e_stamp, e_value = effort
-        if e_value > 0.0 and abs(t - e_stamp) <= joint_timeout:
+        if math.isfinite(e_value) and abs(t - e_stamp) <= joint_timeout:
             return e_value, 'live'
     return configured_torque(finger)
+
+
+def closes(torque: tuple[float, str]) -> bool:
+    """Whether the actuator torque ``(Ta (N m), source)`` closes the finger: Ta > 0.
+
+    The grasp-state plane is drawn for a closing actuator: a live Ta <= 0 (the hand opening
+    the finger, or letting it go) is not predicted as if it closed.
+
+    >>> closes((0.02, 'live')), closes((0.0, 'live')), closes((-0.01, 'live'))
+    (True, False, False)
+    """
+    return torque[0] > 0.0
 
 
 def configured_torque(finger: Finger) -> tuple[float, str]:

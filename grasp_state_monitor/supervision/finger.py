@@ -24,6 +24,7 @@ from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
     actuator_torque,
     assess,
+    closes,
     configured_torque,
     contact_locations,
     estimate_rate,
@@ -55,11 +56,12 @@ from grasp_state_monitor.supervision.report import (
     FingerReport,
     grasp_report,
     no_contact_report,
+    not_closing_report,
     stale_report,
     Texts,
 )
 from grasp_state_monitor.supervision.settings import CONTACTS, FingerSettings, MonitorSettings
-from grasp_state_monitor.supervision.wording import describe, no_contact_text
+from grasp_state_monitor.supervision.wording import describe, no_contact_text, not_closing_text
 
 __all__ = ['FingerSupervisor']
 
@@ -376,6 +378,11 @@ class FingerSupervisor:
             self._advice.leave_grasp()
             return no_contact_report(self.name, now_s, t, joints, prox, torque,
                                      _NO_CONTACT_TEXT[prox is not None], self._context(model))
+        if not closes(torque):
+            self._memo = (key, None)
+            self._advice.leave_grasp()
+            return not_closing_report(self.name, now_s, t, joints, prox, dist, torque,
+                                      not_closing_text(torque[0]), self._context(model))
         return self._grasp(now_s, t, joints, prox, dist, torque, key, known)
 
     def _grasp(self, now_s: float, t: float, joints: JointSample,

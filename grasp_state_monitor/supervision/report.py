@@ -21,8 +21,9 @@ from grasp_state_monitor.supervision.join import ContactSample, JointSample
 from grasp_state_monitor.supervision.level import Level
 from grasp_state_monitor.supervision.settings import CONTACTS
 
-__all__ = ['NO_CONTACT', 'NO_CONTACT_CODE', 'STALE', 'STALE_CODE', 'FingerReport', 'Status',
-           'Texts', 'grasp_report', 'make_report', 'no_contact_report', 'stale_report']
+__all__ = ['NOT_CLOSING', 'NOT_CLOSING_CODE', 'NO_CONTACT', 'NO_CONTACT_CODE', 'STALE',
+           'STALE_CODE', 'FingerReport', 'Status', 'Texts', 'grasp_report', 'make_report',
+           'no_contact_report', 'not_closing_report', 'stale_report']
 
 #: Outcome string of a finger with fresh inputs but no distal contact (no grasp state).
 NO_CONTACT = 'NO_CONTACT'
@@ -32,6 +33,11 @@ STALE = 'STALE'
 NO_CONTACT_CODE = -1
 #: ``outcome_code`` of :data:`STALE` in the grasp_state array.
 STALE_CODE = -2
+#: Outcome string of a grasp whose actuator does not close the finger (live Ta <= 0): no
+#: prediction (the plane holds for a closing actuator); WARN.
+NOT_CLOSING = 'NOT_CLOSING'
+#: ``outcome_code`` of :data:`NOT_CLOSING` in the grasp_state array.
+NOT_CLOSING_CODE = -3
 
 _NAN = math.nan
 #: Outcome code by member, for the per-report hot path (``str(outcome)`` is its value).
@@ -216,6 +222,21 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
         proximal_contact_age=t - proximal.stamp_s if proximal is not None else _NAN,
         actuator_torque=torque[0], actuator_torque_source=torque[1], contact_shape=shape,
         plane=plane, input_problems=problems)
+    return report
+
+
+def not_closing_report(finger: str, now_s: float, t: float, joints: JointSample,
+                       proximal: ContactSample | None, distal: ContactSample,
+                       torque: tuple[float, str], message: str, texts: Texts) -> FingerReport:
+    """Report of a grasp whose actuator does not close the finger (WARN, NOT_CLOSING).
+
+    The contacts and the torque are reported; nothing is predicted or recommended (the
+    arguments as :func:`no_contact_report`'s, with the distal contact ``distal``).
+    """
+    report = no_contact_report(finger, now_s, t, joints, proximal, torque, message, texts)
+    report.__dict__.update(level=Level.WARN, outcome=NOT_CLOSING,
+                           outcome_code=NOT_CLOSING_CODE, distal_contact=True,
+                           distal_contact_age=t - distal.stamp_s)
     return report
 
 

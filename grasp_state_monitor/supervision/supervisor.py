@@ -23,6 +23,9 @@ What a report says (all decided here, nowhere else):
   replay), or no message yet on one of the two contact streams. A finger starts STALE.
 * Fresh inputs without a distal contact: no grasp state; **OK**, outcome ``NO_CONTACT``,
   message "no object in contact".
+* A distal contact with a live actuator effort <= 0 (the hand opening the finger or letting
+  it go): the plane holds for a closing actuator, so nothing is predicted or recommended;
+  **WARN**, outcome ``NOT_CLOSING``, message "the actuator does not close the finger".
 * Otherwise the grasp state (k2/l2, theta2, f1, f2) and the exact prediction of
   :func:`~grasp_state_monitor.core.prediction.predict_grasp`, made by one
   :class:`~grasp_state_monitor.core.prediction.LivePredictor` per finger (renewed with the model),
@@ -99,6 +102,8 @@ from grasp_state_monitor.supervision.report import (
     FingerReport,
     NO_CONTACT,
     NO_CONTACT_CODE,
+    NOT_CLOSING,
+    NOT_CLOSING_CODE,
     STALE,
     STALE_CODE,
     Status,
@@ -113,6 +118,8 @@ from grasp_state_monitor.supervision.settings import (
 __all__ = [
     'GRASP_STATE_LABEL',
     'INPUT_PROBLEM_HOLD_S',
+    'NOT_CLOSING',
+    'NOT_CLOSING_CODE',
     'NO_CONTACT',
     'NO_CONTACT_CODE',
     'PROBLEM_KINDS',

@@ -12,7 +12,7 @@ import math
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.assess import Assessment
 
-__all__ = ['describe', 'no_contact_text', 'when']
+__all__ = ['describe', 'no_contact_text', 'not_closing_text', 'when']
 
 _STABLE = frozenset(o for o in Outcome if o.is_stable)
 
@@ -54,6 +54,16 @@ def no_contact_text(proximal_contact: bool) -> str:
     if proximal_contact:
         text += ' at the distal phalanx (proximal contact only)'
     return text
+
+
+def not_closing_text(torque: float) -> str:
+    """Return the message of a grasp whose actuator does not close the finger (Ta <= 0 N m).
+
+    >>> not_closing_text(-0.5)[:64]
+    'the actuator does not close the finger (live Ta = -0.5 N m <= 0)'
+    """
+    return (f'the actuator does not close the finger (live Ta = {torque:.4g} N m <= 0): no '
+            'prediction, the plane holds for a closing actuator')
 
 
 def describe(a: Assessment, l2: float, margin: int, advice: str) -> str:

@@ -45,11 +45,14 @@ def test_rate_is_measured_else_a_smoothed_difference() -> None:
     assert estimate_rate(second, 2.0, 0.5, None, 0.5) is None        # gap over joint_timeout
 
 
-def test_live_torque_needs_an_actuator_joint_a_positive_effort_and_a_near_stamp() -> None:
+def test_live_torque_needs_an_actuator_joint_a_finite_effort_and_a_near_stamp() -> None:
     configured = (FINGER.actuator.torque, 'configured')
     assert actuator_torque(FINGER, (1.0, 0.3), 'act', 1.2, 0.5) == (0.3, 'live')
     assert actuator_torque(FINGER, (1.0, 0.3), '', 1.2, 0.5) == configured
-    assert actuator_torque(FINGER, (1.0, -0.3), 'act', 1.2, 0.5) == configured
+    # An effort <= 0 is live too: an actuator that does not close, not "no effort".
+    assert actuator_torque(FINGER, (1.0, -0.3), 'act', 1.2, 0.5) == (-0.3, 'live')
+    assert actuator_torque(FINGER, (1.0, 0.0), 'act', 1.2, 0.5) == (0.0, 'live')
+    assert actuator_torque(FINGER, (1.0, math.nan), 'act', 1.2, 0.5) == configured
     assert actuator_torque(FINGER, (1.0, 0.3), 'act', 1.6, 0.5) == configured
     assert actuator_torque(FINGER, None, 'act', 1.0, 0.5) == configured
 

@@ -97,9 +97,10 @@ def test_distal_only_state_is_the_planar_prediction_at_the_live_torque(frictionl
     assert path[0][0] == pytest.approx(k2 / planar.l2)
     assert path[1][0] == pytest.approx(th2) and path[1][-1] == pytest.approx(
         expected.final_theta2)
-    # Without a live effort (or a non-positive one) the configured torque applies.
+    # A non-positive live effort is an actuator that does not close: no prediction.
     report = feed(sup, 1.1, (th1, th2), -1.0, math.nan, k2)
-    assert (report.actuator_torque, report.actuator_torque_source) == (1.25, 'configured')
+    assert (report.actuator_torque, report.actuator_torque_source) == (-1.0, 'live')
+    assert report.outcome == 'NOT_CLOSING' and report.level.name == 'WARN'
 
 
 def test_two_contacts_hold_or_lose_the_distal_contact() -> None:

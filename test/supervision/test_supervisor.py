@@ -238,6 +238,27 @@ def test_live_actuator_effort_is_used(cache_dir: str) -> None:
     assert report.actuator_torque_source == 'configured'
 
 
+@pytest.mark.parametrize('effort', [0.0, -0.02])
+def test_an_actuator_that_does_not_close_is_not_predicted(cache_dir: str, effort: float) -> None:
+    """A live effort <= 0 (the hand opening the finger) is a state of its own: NOT_CLOSING."""
+    sup = make_supervisor('set2', cache_dir, **{'finger.joints.actuator': 'motor'})
+    t = 1.0
+    sup.on_contact('finger', 'proximal', ContactRecord(t, math.nan, PROX), t)
+    sup.on_contact('finger', 'distal', ContactRecord(t, 0.045, DIST), t)
+    report = sup.on_joint_state(JointStateRecord([J1, J2, 'motor'], [0.5, 0.1, 0.0], [],
+                                                 [0.0, 0.0, effort], t), t).reports['finger']
+    assert (report.outcome, report.level) == ('NOT_CLOSING', Level.WARN)
+    assert (report.actuator_torque, report.actuator_torque_source) == (effort, 'live')
+    assert math.isnan(report.recommended_actuator_torque)
+    assert report.distal_contact and 'does not close the finger' in report.message
+    # The same state closing again is predicted again.
+    t = 1.1
+    sup.on_contact('finger', 'distal', ContactRecord(t, 0.045, DIST), t)
+    report = sup.on_joint_state(JointStateRecord([J1, J2, 'motor'], [0.5, 0.1, 0.0], [],
+                                                 [0.0, 0.0, 0.02], t), t).reports['finger']
+    assert report.outcome not in ('NOT_CLOSING', 'NO_CONTACT')
+
+
 # -- recommendation --------------------------------------------------------------------------
 
 
