@@ -24,15 +24,20 @@ way ejects. A setting meets the margin when, from the current state,
   spring: the outcome then does not depend on Ta).
 
 The end margin applies to the final contact location whatever the outcome (a two-contact
-grasp ends where it is). The default, :data:`DEFAULT_MARGIN` (end 0.005, torque 0.2), was
-chosen from MuJoCo runs (``test/core/test_advisor_margin.py``): for Table 1 set 2 at
-l1 = 0.05 m with a distal spring, point contact, MuJoCo holds up to 0.93-1.02 times the
-frontier torque (an independent simulation in issue 11: 0.88-1.14). Without margin it loses
-45 of 96 starts at the advice; the end margin alone, or a torque margin of 0.15 or more alone,
-loses none. 0.2 keeps the advice at most 1 / 1.2 = 0.83 times the frontier, below 0.88; 0.005
-l2 is the contact-location noise near a frontier measured in issue 11. A grasp already stable
-with the margin needs no change; one
-stable without it gets the nearest setting that meets it, or keeps its settings if none does.
+grasp ends where it is), and to the current one: a state within ``end`` l2 of the fingertip
+(a pad sensor reports a contact beyond it clamped to k2 = l2) is on the frontier by
+definition, so no setting meets the margin there and nothing is recommended, not even the
+current settings (:func:`at_fingertip`).
+
+The default, :data:`DEFAULT_MARGIN` (end 0.005, torque 0.2), was chosen from MuJoCo runs
+(``test/core/test_advisor_margin.py``): for Table 1 set 2 at l1 = 0.05 m with a distal
+spring, point contact, MuJoCo holds up to 0.93-1.02 times the frontier torque (an
+independent simulation in issue 11: 0.88-1.14). Without margin it loses 45 of 96 starts at
+the advice; the end margin alone, or a torque margin of 0.15 or more alone, loses none. 0.2
+keeps the advice at most 1 / 1.2 = 0.83 times the frontier, below 0.88; 0.005 l2 is the
+contact-location noise near a frontier measured in issue 11. A grasp already stable with
+the margin needs no change; one stable without it gets the nearest setting that meets it,
+or keeps its settings if none does.
 :data:`NO_MARGIN` gives the frontier settings themselves.
 """
 
@@ -53,6 +58,8 @@ __all__ = [
     'NO_MARGIN',
     'Margin',
     'Recommendation',
+    'at_fingertip',
+    'fingertip_text',
     'meets_margin',
     'recommend',
 ]
@@ -117,6 +124,17 @@ class Recommendation:
     message: str
 
 
+def at_fingertip(l2: float, k2: float, margin: Margin = DEFAULT_MARGIN) -> bool:
+    """Whether a contact at k2 lies within the end margin of the fingertip: k2 > (1 - end) l2.
+
+    Such a state is on the frontier: no setting meets the margin there (module doc).
+
+    >>> at_fingertip(0.05, 0.05), at_fingertip(0.05, 0.049), at_fingertip(0.05, 0.05, NO_MARGIN)
+    (True, False, False)
+    """
+    return margin.end > 0.0 and k2 > (1.0 - margin.end) * l2
+
+
 def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: float,
                  theta2: float, torque: float, margin: Margin = DEFAULT_MARGIN,
                  prediction: Prediction | None = None) -> bool:
@@ -132,6 +150,8 @@ def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: floa
         margin: The margin to meet.
         prediction: The prediction at ``torque`` if already made (saves one).
     """
+    if at_fingertip(finger.l2, k2, margin):
+        return False
     pred = prediction or predict_grasp(finger, shape, k1, k2, theta2, torque)
     if not pred.outcome.is_stable:
         return False
@@ -141,6 +161,16 @@ def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: floa
         return True  # without a spring the outcome does not depend on Ta (paper eq. 10)
     return all(predict_grasp(finger, shape, k1, k2, theta2, torque * factor).outcome.is_stable
                for factor in (1.0 + margin.torque, 1.0 - margin.torque))
+
+
+def fingertip_text(k2_over_l2: float) -> str:
+    """Return the advice at a state within the end margin of the fingertip (none).
+
+    >>> fingertip_text(1.0)
+    'at the fingertip (k2/l2 = 1), on the frontier: no setting meets the margin there'
+    """
+    return (f'at the fingertip (k2/l2 = {k2_over_l2:.4g}), on the frontier: no setting meets '
+            'the margin there')
 
 
 def _nearest_stable(accept: Callable[[float], bool], current: float, lo: float, hi: float,
@@ -272,6 +302,9 @@ def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
     if stable and meets_margin(finger, shape, k1, k2, theta2, ta, margin, now):
         return Recommendation(now.outcome, ta, now.outcome, spring.stiffness, None,
                               f'{now.outcome.value}: no change needed (Ta = {ta:.3g} N m)')
+    if at_fingertip(finger.l2, k2, margin):
+        return Recommendation(now.outcome, None, None, None, None,
+                              f'{now.outcome.value}: {fingertip_text(k2 / finger.l2)}')
     found = _search(finger, state, ta, steps, margin)
     head = f'{now.outcome.value}: '
     if stable:

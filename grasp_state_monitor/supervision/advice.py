@@ -8,8 +8,9 @@ changes (:class:`AdviceMemo`).
 A planar finger's advice is the actuator torque only (:func:`recommend_planar_torque`): the
 same search (samples of ``[torque_min, torque_max]``, then bisection toward the current Ta)
 and the same margin (:data:`~grasp_state_monitor.core.advisor.DEFAULT_MARGIN`: the end at
-least 0.5 % of l2 inside the pad, stable at Ta x 0.8 and Ta x 1.2), on the planar
-prediction. Its springs are not recommended (the recommended stiffness is None).
+least 0.5 % of l2 inside the pad, stable at Ta x 0.8 and Ta x 1.2, and no advice at a state
+within that 0.5 % of the tip), on the planar prediction. Its springs are not recommended
+(the recommended stiffness is None).
 """
 
 from __future__ import annotations
@@ -18,7 +19,9 @@ import math
 
 from grasp_state_monitor.core.advisor import (
     _nearest_stable,
+    at_fingertip,
     DEFAULT_MARGIN,
+    fingertip_text,
     Margin,
     recommend,
     Recommendation,
@@ -54,6 +57,8 @@ def recommend_planar_torque(finger: PlanarFinger, shape: ContactShape, k1: float
                                             torque)[2]
 
     def meets(torque: float, pred: Prediction | None = None) -> bool:
+        if at_fingertip(finger.l2, k2, margin):
+            return False
         pred = pred or predict(torque)
         if not pred.outcome.is_stable or pred.final_k2 > (1.0 - margin.end) * finger.l2:
             return False
@@ -66,6 +71,9 @@ def recommend_planar_torque(finger: PlanarFinger, shape: ContactShape, k1: float
     if meets(ta, now):
         return Recommendation(now.outcome, ta, now.outcome, None, None,
                               f'{head}no change needed (Ta = {ta:.3g} N m)')
+    if at_fingertip(finger.l2, k2, margin):
+        return Recommendation(now.outcome, None, None, None, None,
+                              head + fingertip_text(k2 / finger.l2))
     act = finger.actuator
     best = _nearest_stable(meets, ta, act.torque_min, act.torque_max, steps)
     stable = now.outcome.is_stable

@@ -106,3 +106,23 @@ def test_an_adjustable_rest_angle_is_recommended_when_nothing_else_helps():
         Outcome.EJECTION_CLOSING)
     assert rec.message == ('EJECTION_CLOSING: no Ta in [0.9, 2] N m helps; set the spring '
                            'rest angle to -0.255 rad (STABLE_EQUILIBRIUM)')
+
+
+def test_no_advice_at_the_fingertip() -> None:
+    """A state at k2 = l2 (a pad sensor's clamp) is on the frontier: no advice meets the margin.
+
+    Issue 17: advised there without the margin, a regrasp ended and the object was lost.
+    """
+    finger = sprung(0.04)
+    losing = recommend(finger, POINT, finger.l2, 0.6, torque=1.0)
+    assert losing.outcome is Outcome.EJECTION_CLOSING and losing.torque is None
+    assert losing.stiffness is None and 'at the fingertip (k2/l2 = 1)' in losing.message
+    # Without the margin the frontier torque itself is found; just inside, the margin's.
+    assert recommend(finger, POINT, finger.l2, 0.6, torque=1.0, margin=NO_MARGIN).torque == (
+        pytest.approx(0.6325, abs=1e-3))
+    assert recommend(finger, POINT, 0.99 * finger.l2, 0.6, torque=1.0).torque == (
+        pytest.approx(0.6834, abs=1e-3))
+    # Stable at the tip: not even the current settings are advised.
+    stable = recommend(finger, POINT, finger.l2, 0.7, torque=0.5)
+    assert stable.outcome is Outcome.STABLE_EQUILIBRIUM
+    assert (stable.torque, stable.torque_outcome, stable.stiffness) == (None, None, None)

@@ -143,12 +143,13 @@ def test_planar_advice_is_the_torque_only() -> None:
     rec = recommend_planar_torque(planar, settings.shape, None, k2, th1, th2, ta)
     assert rec.outcome.is_stable and rec.torque == ta and rec.stiffness is None
     assert rec.message == f'{rec.outcome.value}: no change needed (Ta = 0.5 N m)'
-    # A margin no torque meets (the end within 0.1 l2 of the distal joint): keep Ta.
+    # An end margin of 0.9 l2: the state itself (k2 = 0.45 l2) lies within it of the tip,
+    # on the frontier as that margin draws it: no advice at all, not even the current Ta.
     rec = recommend_planar_torque(planar, settings.shape, None, k2, th1, th2, ta, steps=3,
                                   margin=Margin(end=0.9, torque=0.2))
-    assert rec.outcome.is_stable and rec.torque == ta and rec.torque_outcome is rec.outcome
-    assert rec.message == (f'{rec.outcome.value}: stable, within the margin of a frontier: '
-                           'no Ta in [0.025, 2.5] N m helps; keep the settings')
+    assert rec.outcome.is_stable and rec.torque is None and rec.torque_outcome is None
+    assert rec.message == (f'{rec.outcome.value}: at the fingertip (k2/l2 = 0.4492), on the '
+                           'frontier: no setting meets the margin there')
 
 
 def test_a_planar_model_is_rebuilt_when_its_slices_change(tmp_path: Path) -> None:
