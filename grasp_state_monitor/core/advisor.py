@@ -37,7 +37,10 @@ the advice; the end margin alone, or a torque margin of 0.15 or more alone, lose
 keeps the advice at most 1 / 1.2 = 0.83 times the frontier, below 0.88; 0.005 l2 is the
 contact-location noise near a frontier measured in issue 11. A grasp already stable with
 the margin needs no change; one stable without it gets the nearest setting that meets it,
-or keeps its settings if none does.
+or keeps its settings if none does. A losing grasp that no setting saves with the margin
+gets "open and regrasp", and with it, flagged as low-margin, the torque within the limits
+that is predicted to hold with the largest margin, if one is (:func:`low_margin_torque`;
+not at the fingertip): the hand decides between the two.
 :data:`NO_MARGIN` gives the frontier settings themselves.
 """
 
@@ -60,6 +63,8 @@ __all__ = [
     'Recommendation',
     'at_fingertip',
     'fingertip_text',
+    'low_margin_text',
+    'low_margin_torque',
     'meets_margin',
     'recommend',
 ]
@@ -114,6 +119,9 @@ class Recommendation:
             not adjustable; the current one if already stable.
         rest_angle: Recommended spring rest angle (rad), None unless adjustable and helpful.
         message: What to do, in words.
+        low_margin_torque: For a losing grasp that no setting saves with the margin: the
+            torque within the limits predicted to hold with the largest margin
+            (:func:`low_margin_torque`), flagged so (N m); None otherwise.
     """
 
     outcome: Outcome
@@ -122,6 +130,7 @@ class Recommendation:
     stiffness: float | None
     rest_angle: float | None
     message: str
+    low_margin_torque: float | None = None
 
 
 def at_fingertip(l2: float, k2: float, margin: Margin = DEFAULT_MARGIN) -> bool:
@@ -171,6 +180,54 @@ def fingertip_text(k2_over_l2: float) -> str:
     """
     return (f'at the fingertip (k2/l2 = {k2_over_l2:.4g}), on the frontier: no setting meets '
             'the margin there')
+
+
+def low_margin_torque(predict: Callable[[float], Prediction], l2: float, lo: float,
+                      hi: float, steps: int, margin: Margin = DEFAULT_MARGIN
+                      ) -> tuple[float, Outcome] | None:
+    """Return the torque in [lo, hi] (N m) predicted to hold with the largest margin, if any.
+
+    The fallback when no torque meets the margin: of ``steps`` samples of the range, those
+    predicted stable, the one farthest, in relative torque (|ln(T / T')|), from the nearest
+    torque predicted to lose (the samples, and T lo / (1 + torque margin) and T hi (1 +
+    torque margin) beyond the limits); ties go to the end farther from the tip. None when no
+    sample holds. ``predict`` maps a torque to the prediction from the state.
+    """
+    if not hi > lo > 0.0:
+        return None
+
+    def holds(pred: Prediction) -> bool:
+        return pred.outcome.is_stable and pred.final_k2 < l2
+
+    lost = [t for t in (lo / (1.0 + margin.torque), hi * (1.0 + margin.torque))
+            if not holds(predict(t))]
+    held = []
+    for torque in (float(x) for x in np.linspace(lo, hi, steps)):
+        pred = predict(torque)
+        if holds(pred):
+            held.append((torque, pred))
+        else:
+            lost.append(torque)
+    if not held:
+        return None
+
+    def score(item: tuple[float, Prediction]) -> tuple[float, float]:
+        torque, pred = item
+        gap = min((abs(math.log(torque / u)) for u in lost), default=math.inf)
+        return gap, -pred.final_k2
+
+    torque, pred = max(held, key=score)
+    return float(torque), pred.outcome
+
+
+def low_margin_text(torque: float, outcome: Outcome) -> str:
+    """Return the words of a low-margin advice.
+
+    >>> low_margin_text(2.5, Outcome.STABLE_EQUILIBRIUM)
+    'low margin: Ta = 2.5 N m holds (STABLE_EQUILIBRIUM) without the margin, else open and regrasp'
+    """
+    return (f'low margin: Ta = {torque:.3g} N m holds ({outcome.value}) without the margin, '
+            'else open and regrasp')
 
 
 def _nearest_stable(accept: Callable[[float], bool], current: float, lo: float, hi: float,
@@ -309,7 +366,15 @@ def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
     head = f'{now.outcome.value}: '
     if stable:
         head += 'stable, within the margin of a frontier: '
-    message = head + '; '.join(_advice(finger, ta, found, stable))
+    low = None
+    if not stable and found == _Found(None, None, None) and spring.stiffness > 0.0:
+        act = finger.actuator
+        low = low_margin_torque(lambda x: state.predict(finger, x), finger.l2,
+                                act.torque_min, act.torque_max, steps, margin)
+    parts = _advice(finger, ta, found, stable)
+    if low is not None:
+        parts[-1] = low_margin_text(*low)
+    message = head + '; '.join(parts)
     if found.torque is not None:
         by_torque: tuple[float | None, Outcome | None] = found.torque
     else:
@@ -319,4 +384,5 @@ def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
     else:
         by_stiffness = spring.stiffness if stable else None
     return Recommendation(now.outcome, by_torque[0], by_torque[1], by_stiffness,
-                          None if found.rest_angle is None else found.rest_angle[0], message)
+                          None if found.rest_angle is None else found.rest_angle[0], message,
+                          None if low is None else low[0])

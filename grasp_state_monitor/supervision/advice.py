@@ -9,8 +9,9 @@ A planar finger's advice is the actuator torque only (:func:`recommend_planar_to
 same search (samples of ``[torque_min, torque_max]``, then bisection toward the current Ta)
 and the same margin (:data:`~grasp_state_monitor.core.advisor.DEFAULT_MARGIN`: the end at
 least 0.5 % of l2 inside the pad, stable at Ta x 0.8 and Ta x 1.2, and no advice at a state
-within that 0.5 % of the tip), on the planar prediction. Its springs are not recommended
-(the recommended stiffness is None).
+within that 0.5 % of the tip), on the planar prediction, and the same low-margin fallback
+for a losing grasp (:func:`~grasp_state_monitor.core.advisor.low_margin_torque`). Its
+springs are not recommended (the recommended stiffness is None).
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from grasp_state_monitor.core.advisor import (
     at_fingertip,
     DEFAULT_MARGIN,
     fingertip_text,
+    low_margin_text,
+    low_margin_torque,
     Margin,
     recommend,
     Recommendation,
@@ -80,10 +83,14 @@ def recommend_planar_torque(finger: PlanarFinger, shape: ContactShape, k1: float
     if stable:
         head += 'stable, within the margin of a frontier: '
     if best is None:
-        advice = (f'no Ta in [{act.torque_min:.3g}, {act.torque_max:.3g}] N m helps; '
-                  + ('keep the settings' if stable else 'open and regrasp'))
+        low = None if stable else low_margin_torque(predict, finger.l2, act.torque_min,
+                                                    act.torque_max, steps, margin)
+        last = 'keep the settings' if stable else (
+            'open and regrasp' if low is None else low_margin_text(*low))
+        advice = f'no Ta in [{act.torque_min:.3g}, {act.torque_max:.3g}] N m helps; {last}'
         return Recommendation(now.outcome, ta if stable else None,
-                              now.outcome if stable else None, None, None, head + advice)
+                              now.outcome if stable else None, None, None, head + advice,
+                              None if low is None else low[0])
     outcome = predict(best).outcome
     verb = 'raise' if best > ta else 'lower'
     return Recommendation(now.outcome, best, outcome, None, None,

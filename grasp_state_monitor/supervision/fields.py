@@ -116,6 +116,7 @@ REPORT_FIELDS: tuple[ReportField, ...] = (
     _F('plane', TEXT, 'plane'),
     _F('input_problems', TEXT, 'input_problems'),
     _F('stamp_s', NUMBER, 'stamp (s)', fmt='.3f'),
+    _F('low_margin_actuator_torque', NUMBER, 'low_margin_actuator_torque (N m)'),
     _F('message', TEXT, column='message', column_index=15),
 )
 

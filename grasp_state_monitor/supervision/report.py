@@ -79,6 +79,9 @@ class FingerReport:
         actuator_torque: Ta used for the prediction (N m).
         actuator_torque_source: 'live' (actuator joint effort) or 'configured'.
         recommended_actuator_torque: Recommended Ta (N m); NaN when none helps.
+        low_margin_actuator_torque: For a losing grasp that no torque saves with the
+            advisor's margin, the torque predicted to hold with the largest margin (N m),
+            flagged low-margin; NaN otherwise.
         recommended_spring_stiffness: Recommended spring stiffness (N m/rad); NaN when none.
         recommendation: The advisor's advice in words ('' without grasp state).
         recommendation_time_s: Clock time (s) the recommendation was computed, NaN if none.
@@ -114,6 +117,7 @@ class FingerReport:
     actuator_torque: float = _NAN
     actuator_torque_source: str = 'configured'
     recommended_actuator_torque: float = _NAN
+    low_margin_actuator_torque: float = _NAN
     recommended_spring_stiffness: float = _NAN
     recommendation: str = ''
     recommendation_time_s: float = _NAN
@@ -280,6 +284,7 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         proximal_contact_age=ages[0], distal_contact_age=ages[1],
         actuator_torque=torque[0], actuator_torque_source=torque[1],
         recommended_actuator_torque=_or_nan(rec.torque),
+        low_margin_actuator_torque=_or_nan(rec.low_margin_torque),
         recommended_spring_stiffness=_or_nan(rec.stiffness), recommendation=words,
         recommendation_time_s=rec_time, near_frontier=a.near_frontier, contact_shape=shape,
         plane=plane, input_problems=problems, loss_probability=loss_probability)

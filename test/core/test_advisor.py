@@ -126,3 +126,19 @@ def test_no_advice_at_the_fingertip() -> None:
     stable = recommend(finger, POINT, finger.l2, 0.7, torque=0.5)
     assert stable.outcome is Outcome.STABLE_EQUILIBRIUM
     assert (stable.torque, stable.torque_outcome, stable.stiffness) == (None, None, None)
+
+
+def test_low_margin_torque_when_none_meets_the_margin() -> None:
+    """Issue 17: a torque within the limits holds, but none with the margin: say so."""
+    finger = sprung(0.04, 0.04, 0.04, torque_min=0.7, torque_max=2.0)  # the spring fixed
+    rec = recommend(finger, POINT, 0.99 * finger.l2, 0.6, torque=1.0)
+    assert rec.outcome is Outcome.EJECTION_CLOSING and rec.torque is None
+    assert rec.low_margin_torque == pytest.approx(0.7)  # farthest from the frontier, 0.82
+    assert rec.message.endswith('low margin: Ta = 0.7 N m holds (STABLE_EQUILIBRIUM) without '
+                                'the margin, else open and regrasp')
+    held = predict_grasp(finger, POINT, None, 0.99 * finger.l2, 0.6, rec.low_margin_torque)
+    assert held.outcome.is_stable
+    # Where a torque meets the margin, or at the fingertip, there is no low-margin torque.
+    assert recommend(sprung(0.04), POINT, 0.99 * finger.l2, 0.6, torque=1.0).low_margin_torque is (
+        None)
+    assert recommend(finger, POINT, finger.l2, 0.6, torque=1.0).low_margin_torque is None

@@ -49,7 +49,7 @@ def test_published_names_and_orders_stay_as_documented() -> None:
         'actuator_torque (N m)', 'actuator_torque_source',
         'recommended_actuator_torque (N m)', 'recommended_spring_stiffness (N m/rad)',
         'recommendation', 'near_frontier', 'loss_probability', 'contact_shape', 'plane',
-        'input_problems', 'stamp (s)']
+        'input_problems', 'stamp (s)', 'low_margin_actuator_torque (N m)']
 
 
 def test_every_form_comes_from_the_table() -> None:
