@@ -26,6 +26,7 @@ topic                                                type                       
 ``<monitor>/<finger>/outcome``                       std_msgs/String (in)        latched (1)
 ``<monitor>/<finger>/recommended_actuator_torque``   std_msgs/Float64 (in, N m)  latched (1)
 ``<monitor>/<finger>/recommended_spring_stiffness``  std_msgs/Float64 (in)       latched (1)
+``<monitor>/<finger>/low_margin_actuator_torque``    std_msgs/Float64 (in, N m)  latched (1)
 ``<finger>.command_topic`` (parameter)               std_msgs/Float64MultiArray  reliable, 10
 ``<finger>.stiffness_command_topic`` (parameter)     std_msgs/Float64MultiArray  reliable, 10
 ``~/<finger>/regrasp``                               std_msgs/String (out)       reliable, 10
@@ -92,10 +93,12 @@ class _Inputs:
         self.outcome = ''
         self.torque = math.nan
         self.stiffness = math.nan
+        self.low_margin = math.nan
         self.outcome_time = -math.inf
 
     def view(self, now: float) -> MonitorView:
-        return MonitorView(self.outcome, self.torque, now - self.outcome_time, self.stiffness)
+        return MonitorView(self.outcome, self.torque, now - self.outcome_time, self.stiffness,
+                           self.low_margin)
 
 
 class GraspStateGuardNode(Node):
@@ -136,6 +139,9 @@ class GraspStateGuardNode(Node):
             self.create_subscription(
                 Float64, config.topic(fg.name, 'recommended_actuator_torque'),
                 functools.partial(self._on_torque, fg.name), LATCHED_QOS)
+            self.create_subscription(
+                Float64, config.topic(fg.name, 'low_margin_actuator_torque'),
+                functools.partial(self._on_low_margin, fg.name), LATCHED_QOS)
             if fg.stiffness_topic:
                 self.create_subscription(
                     Float64, config.topic(fg.name, 'recommended_spring_stiffness'),
@@ -195,6 +201,9 @@ class GraspStateGuardNode(Node):
 
     def _on_torque(self, finger: str, msg: Float64) -> None:
         self._inputs[finger].torque = float(msg.data)
+
+    def _on_low_margin(self, finger: str, msg: Float64) -> None:
+        self._inputs[finger].low_margin = float(msg.data)
 
     def _on_stiffness(self, finger: str, msg: Float64) -> None:
         self._inputs[finger].stiffness = float(msg.data)

@@ -34,6 +34,7 @@ topic                                      type                                Q
 ``~/<finger>/outcome``                     std_msgs/String                     latched (1)
 ``~/<finger>/recommended_actuator_torque``  std_msgs/Float64 (N m)             latched (1)
 ``~/<finger>/recommended_spring_stiffness`` std_msgs/Float64 (N m/rad)         latched (1)
+``~/<finger>/low_margin_actuator_torque``   std_msgs/Float64 (N m)             latched (1)
 ``~/<finger>/grasp_state``                 std_msgs/Float64MultiArray          reliable, 10
 ``~/<finger>/grasp_plane``                 sensor_msgs/Image (rgb8)            reliable, 10
 =========================================  ==================================  ===============
@@ -272,7 +273,7 @@ class GraspStateMonitorNode(Node):
         self._latest: dict[str, FingerReport] = {}
         self._shown: dict[str, tuple[int, str]] = {}
         self._outcome_sent: dict[str, str] = {}
-        self._advice_sent: dict[str, tuple[str, str]] = {}
+        self._advice_sent: dict[str, tuple[str, str, str]] = {}
         self._inputs_level = -1
         self._last_now_s = self._now_s()
 
@@ -303,6 +304,8 @@ class GraspStateMonitorNode(Node):
                 Float64, f'~/{name}/recommended_actuator_torque', LATCHED_QOS),
             'stiffness': self.create_publisher(
                 Float64, f'~/{name}/recommended_spring_stiffness', LATCHED_QOS),
+            'low_margin': self.create_publisher(
+                Float64, f'~/{name}/low_margin_actuator_torque', LATCHED_QOS),
             'state': self.create_publisher(Float64MultiArray, f'~/{name}/grasp_state',
                                            STREAM_QOS),
             'image': self.create_publisher(Image, f'~/{name}/grasp_plane', STREAM_QOS),
@@ -449,10 +452,12 @@ class GraspStateMonitorNode(Node):
         """Store a report, publish what changed; True if its level or outcome changed."""
         self._latest[name] = report
         advice = (repr(report.recommended_actuator_torque),
-                  repr(report.recommended_spring_stiffness))
+                  repr(report.recommended_spring_stiffness),
+                  repr(report.low_margin_actuator_torque))
         if self._advice_sent.get(name) != advice:  # before the outcome that it goes with
             self._advice_sent[name] = advice
             pubs = self._pubs[name]
+            pubs['low_margin'].publish(Float64(data=report.low_margin_actuator_torque))
             pubs['torque'].publish(Float64(data=report.recommended_actuator_torque))
             pubs['stiffness'].publish(Float64(data=report.recommended_spring_stiffness))
         self._publish_outcome(name, report)

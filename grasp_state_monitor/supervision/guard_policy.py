@@ -18,7 +18,12 @@ the time step. The rules, in this order:
    ``[stiffness_min, stiffness_max]``): **ramp the stiffness** to it, clamped to the limits,
    at most its ``rate_limit`` N m/rad/s, then hold (the torque holds throughout). The torque
    comes first: each recommendation is for its lever changed alone.
-4. A losing outcome (an ejection, ``DISTAL_CONTACT_LOST``, ``DEGENERATE``) with no
+4. A losing outcome with no recommended torque but a low-margin one (the torque predicted
+   to hold with the largest margin when none meets the advisor's margin, on
+   ``~/<finger>/low_margin_actuator_torque``) within ``[torque_min, torque_max]``, and no
+   regrasp under way: **ramp** to it as to a recommendation if the finger's ``low_margin``
+   is ``follow`` (the reason says "low-margin advice"); with ``regrasp``, rule 5 applies.
+5. A losing outcome (an ejection, ``DISTAL_CONTACT_LOST``, ``DEGENERATE``) with no
    recommended torque (NaN: no torque within the monitor's limits saves the grasp), or with
    one outside ``[torque_min, torque_max]``, and no stiffness to follow: **regrasp**. The
    guard announces it once (``Decision.regrasp_started``) and ramps the command to
@@ -26,12 +31,13 @@ the time step. The rules, in this order:
    that is not losing. The outcome and its recommendation come on two topics: a losing
    outcome younger than :data:`ADVICE_GRACE_S` with no recommendation yet is held, not a
    regrasp, so that a recommendation that arrives a moment after its outcome is followed.
-5. A recommended torque: **ramp** to it, clamped to ``[torque_min, torque_max]``, at most
+6. A recommended torque: **ramp** to it, clamped to ``[torque_min, torque_max]``, at most
    ``rate_limit`` N m/s; **hold** once there. A recommendation within
    :data:`RELATIVE_DEADBAND` of the current command counts as reached: successive
    recommendations of one grasp differ by the advisor's search resolution, and the guard
    does not chase them.
-6. Anything else (``NO_CONTACT``, a stable grasp without a recommended torque): **hold**.
+7. Anything else (``NO_CONTACT``, ``NOT_CLOSING``, a stable grasp without a recommended
+   torque): **hold** (or go on with a regrasp under way).
 
 The parameters of the guard node are one table (:func:`parameter_table`) of
 :class:`~grasp_state_monitor.supervision.parameters.ParamSpec`, validated by
@@ -136,6 +142,8 @@ class GuardLimits:
         open_torque: Command that opens the finger for a regrasp (N m), at most torque_max;
             the only command allowed below torque_min.
         stiffness: The spring's command limits, None if the guard does not command it.
+        follow_low_margin: Whether a losing grasp's low-margin torque is followed (rule 4)
+            rather than regrasped.
     """
 
     torque_min: float
@@ -143,6 +151,7 @@ class GuardLimits:
     rate_limit: float
     open_torque: float
     stiffness: StiffnessLimits | None = None
+    follow_low_margin: bool = True
 
 
 @dataclass(frozen=True)
@@ -156,12 +165,15 @@ class MonitorView:
         age_s: Time since the latest outcome message (s), inf before the first.
         recommended_stiffness: Latest ``~/<finger>/recommended_spring_stiffness``
             (N m/rad), NaN when none helps or before the first.
+        low_margin_torque: Latest ``~/<finger>/low_margin_actuator_torque`` (N m), NaN
+            when there is none or before the first.
     """
 
     outcome: str = ''
     recommended_torque: float = math.nan
     age_s: float = math.inf
     recommended_stiffness: float = math.nan
+    low_margin_torque: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -327,6 +339,11 @@ def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
     losing = view.outcome in LOSING_OUTCOMES
     if _stiffness_lever(view, state, limits):
         return _follow_stiffness(view, state, limits, dt)
+    low = view.low_margin_torque
+    if losing and not math.isfinite(rec) and not state.regrasping and (
+            limits.follow_low_margin and limits.torque_min <= low <= limits.torque_max):
+        decision = _follow(replace(view, recommended_torque=low), state, limits, dt)
+        return replace(decision, reason=f'low-margin advice: {decision.reason}')
     if losing and not math.isfinite(rec) and not state.regrasping and (
             view.age_s < ADVICE_GRACE_S):
         return Decision(Action.HOLD, current, current,
@@ -412,6 +429,10 @@ def finger_specs(finger: str) -> list[ParamSpec]:
         ParamSpec(f'{p}open_torque', 'double', 0.0,
                   'Torque command that opens the finger for a regrasp (N m); may be below '
                   'torque_min', None, None),
+        ParamSpec(f'{p}low_margin', 'string', 'follow',
+                  "A losing grasp that no torque saves with the monitor's margin, but one "
+                  'holds with a low margin: follow that torque, or regrasp',
+                  choices=('follow', 'regrasp')),
         ParamSpec(f'{p}stiffness_command_topic', 'string', '',
                   'Topic of the std_msgs/Float64MultiArray spring stiffness command '
                   "(N m/rad) of a spring that changes at runtime; '' = the guard does not "
@@ -565,9 +586,9 @@ def _finger_guard(values: Mapping[str, Any], name: str) -> FingerGuard:
         raise ParameterError(f'{p}command_topic', 'must name a topic (got empty string)')
     spring, stiffness_topic = _stiffness_limits(values, p)
     initial_stiffness = values[f'{p}initial_stiffness'] if spring else math.nan
-    return FingerGuard(name, topic, GuardLimits(lo, hi, values[f'{p}rate_limit'], opened,
-                                                spring), initial, stiffness_topic,
-                       initial_stiffness)
+    limits = GuardLimits(lo, hi, values[f'{p}rate_limit'], opened, spring,
+                         values[f'{p}low_margin'] == 'follow')
+    return FingerGuard(name, topic, limits, initial, stiffness_topic, initial_stiffness)
 
 
 def _stiffness_limits(values: Mapping[str, Any], p: str) -> tuple[StiffnessLimits | None, str]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from grasp_state_monitor.supervision import guard_policy
@@ -321,3 +322,39 @@ def test_a_fresh_losing_outcome_waits_for_its_recommendation_before_a_regrasp() 
     assert late.action is Action.REGRASP and late.regrasp_started
     _, going = step(young, state, LIMITS, DT)
     assert going.action is Action.REGRASP
+
+
+# -- low-margin advice (issue 17) ----------------------------------------------------------
+
+
+def low_margin_view(low: float) -> MonitorView:
+    """Return a losing grasp that only ``low`` (N m) holds, with a low margin."""
+    return MonitorView('EJECTION_CLOSING', math.nan, 0.1, math.nan, low)
+
+
+def test_low_margin_advice_is_followed_by_default() -> None:
+    state = GuardState(0.02)
+    new, decision = guard_policy.step(low_margin_view(0.03), state, LIMITS, 0.02)
+    assert decision.action is Action.RAMP and decision.target == 0.03
+    assert decision.reason.startswith('low-margin advice: EJECTION_CLOSING: raise Ta')
+    assert not decision.regrasp_started and not new.regrasping
+    assert guard_policy.config_from_overrides({}).fingers[0].limits.follow_low_margin
+
+
+def test_low_margin_advice_regrasps_when_the_guard_says_so() -> None:
+    limits = dataclasses.replace(LIMITS, follow_low_margin=False)
+    _, decision = guard_policy.step(low_margin_view(0.03), GuardState(0.02), limits, 0.02)
+    assert decision.action is Action.REGRASP and decision.regrasp_started
+    config = guard_policy.config_from_overrides({'finger.low_margin': 'regrasp'})
+    assert not config.fingers[0].limits.follow_low_margin
+    with pytest.raises(ParameterError, match=r'finger\.low_margin: must be one of follow, '
+                                             r'regrasp'):
+        guard_policy.config_from_overrides({'finger.low_margin': 'hope'})
+
+
+def test_low_margin_advice_outside_the_limits_or_during_a_regrasp_is_not_followed() -> None:
+    _, decision = guard_policy.step(low_margin_view(0.05), GuardState(0.02), LIMITS, 0.02)
+    assert decision.action is Action.REGRASP  # 0.05 N m is above torque_max
+    _, decision = guard_policy.step(low_margin_view(0.03), GuardState(0.01, True), LIMITS,
+                                    0.02)
+    assert decision.action is Action.REGRASP and not decision.regrasp_started
