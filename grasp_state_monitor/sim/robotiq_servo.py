@@ -24,7 +24,9 @@ actuator torque. MuJoCo computes it (a ``general`` actuator with gain ``SERVO_KP
 ``docs/robotiq_bridge.md``):
 
 * rPR, gPR, gPO: 0-255 over the driver's range 0-0.8 rad (:func:`driver_angle`,
-  :func:`position_count`; gPO rounds to the nearest of the 256 steps);
+  :func:`position_count`; gPO rounds to the nearest of the 256 steps); the servo aims rPR
+  0 and 255 :data:`END_PUSH` beyond the range, so that a closed (or open) gripper pushes
+  on its stop at the force limit, as a real one whose 255 lies past its stroke's end;
 * rSP: 0-255 -> 20-150 mm/s of the 2F-85's 85 mm stroke, the stroke taken linear in the
   driver angle (:func:`driver_speed`: 0.188-1.412 rad/s);
 * rFR: 0-255 -> the driver's torque limit, linear over the datasheet's grip force
@@ -114,6 +116,10 @@ REST_SPEED = 0.02
 #: least this fraction of the limit (2 or 1).
 AT_POSITION_COUNTS = 2
 SATURATED = 0.95
+#: rPR 0 and 255 aim this far (rad) beyond the driver's range, so that a request at either
+#: end pushes against the stop at the force limit (a real gripper's 255 lies past its
+#: stroke's end too); gPO and gOBJ compare counts, unchanged.
+END_PUSH = 0.05
 #: Simulated time (s) of an activation (gSTA 1), the fault codes the servo sets itself and
 #: the smallest major fault (the motor off until a rising edge of rACT).
 ACTIVATION_S = 1.0
@@ -476,7 +482,8 @@ class RobotiqServo:
         cmd = self._command
         moving = cmd.go and self._activated() and self._fault < MAJOR_FAULT
         if moving:
-            goal = driver_angle(cmd.position)
+            goal = driver_angle(cmd.position) + (
+                END_PUSH if cmd.position == 255 else -END_PUSH if cmd.position == 0 else 0.0)
             if ramped:
                 self._target = goal
             elif not self._moving or goal != self._goal:

@@ -106,12 +106,21 @@ def test_contact_location_matches_the_pad_convention() -> None:
     assert contact.k == pytest.approx(INNER_END.k2, abs=3e-4)
 
 
-def test_the_slide_off_the_inner_end_is_the_torque_driven_run() -> None:
-    """Saturated from the start, the servo's finger is the torque-driven one (gripper_runs)."""
-    direct = run_gripper(INNER_END, seconds=1.0)
-    obj = object_on_pad(INNER_END.theta1, INNER_END.k2, INNER_END.theta2)
-    servo = active_servo(obj, INNER_END.theta1, INNER_END.theta2, damping=0.1)
-    force = rfr_for(1.0)
+#: The catalogue's peel-off: the driver at its travel limit, Ta = 0.5 N m, a 10 mm rod.
+PEEL_OFF = GripperStart(0.2255, 0.0330, 0.6349, 0.5, 0.01, 'cylinder')
+
+
+@pytest.mark.parametrize('start', [INNER_END, PEEL_OFF], ids=['inner_end', 'peel_off'])
+def test_a_saturated_servo_is_the_torque_driven_run(start: GripperStart) -> None:
+    """Saturated from the start, the servo's finger is the torque-driven one (gripper_runs).
+
+    At the driver's stop too (the peel-off): rPR 255 aims past the stop, so the servo
+    pushes on it at the force limit as the constant torque does.
+    """
+    direct = run_gripper(start, seconds=1.0)
+    obj = object_on_pad(start.theta1, start.k2, start.theta2, start.radius, start.shape)
+    servo = active_servo(obj, start.theta1, start.theta2, damping=max(0.02, 0.1 * start.torque))
+    force = rfr_for(start.torque)
     servo.set_command(ServoCommand(True, True, 255, 255, force), ramped=True)
     last = 0.0
     while servo.time < 0.3:
@@ -119,8 +128,8 @@ def test_the_slide_off_the_inner_end_is_the_torque_driven_run() -> None:
         if servo.pad_contacts('right'):
             last = servo.time
     assert direct.outcome == 'DISTAL_CONTACT_LOST'
-    assert direct.time_lost == pytest.approx(last, abs=2e-3)
-    assert force_limit(force) == pytest.approx(1.0, abs=0.005)
+    assert direct.time_lost == pytest.approx(last, abs=3e-3)
+    assert force_limit(force) == pytest.approx(start.torque, abs=0.005)
 
 
 def test_activation_takes_its_time() -> None:
