@@ -10,10 +10,11 @@ clock (``now`` in s), when to write it:
   clamp); a command that is not finite is refused and logged;
 * the guard's regrasp: open to ``regrasp_position`` with the force in force, wait until the
   gripper reports its motion ended (gOBJ not 0, gPR the opening), then close again with the
-  force in force (the one before the guard's opening command, or a positive command that
-  came since). A command at or below 0 N m (the guard's opening torque) changes nothing:
-  the gripper opens by position, in the regrasp sequence, not by a negative torque. A
-  regrasp asked while one runs is ignored (logged), never started twice;
+  force in force when it began. Commands that come during the sequence (the guard ramping
+  its torque towards its opening torque) do not change rFR: the sequence opens by position
+  and closes with the force it began with. A command at or below 0 N m changes nothing
+  either: the gripper opens by position, not by a negative torque. A regrasp asked while
+  one runs is ignored (logged), never started twice;
 * nothing is written before the guard's first command (the gripper keeps what it has); when
   the guard goes silent the last request stays (the gripper holds it); after a reconnection
   the request in force is written once more, the device may have lost it;
@@ -87,6 +88,8 @@ class Commander:
         """Take the guard's effort command (N m); return a log line ('' if none)."""
         if not math.isfinite(torque):
             return f'effort command {torque!r}: not a finite torque, ignored'
+        if self.phase is not Phase.IDLE:
+            return ''  # the regrasp closes with the force it began with (module docstring)
         if torque <= 0.0:
             self.clamps['open'] = self.clamps.get('open', 0) + 1
             return '' if self.clamps['open'] > 1 else (

@@ -126,6 +126,7 @@ class GraspStateRobotiqNode(Node):
         self.writes: deque[tuple[float, Request]] = deque(maxlen=LOG_LENGTH)
         self.samples: deque[DriverSample] = deque(maxlen=LOG_LENGTH)
         self.commands: deque[tuple[float, float]] = deque(maxlen=LOG_LENGTH)
+        self.regrasps: deque[tuple[float, str]] = deque(maxlen=LOG_LENGTH)
         self._reads: deque[float] = deque(maxlen=LOG_LENGTH)
         self._sent_diag: tuple[int, str] | None = None
         self._malformed = 0
@@ -203,6 +204,7 @@ class GraspStateRobotiqNode(Node):
     def _on_regrasp(self, msg: String) -> None:
         with self._guard:
             note = self.commander.on_regrasp(msg.data)
+            self.regrasps.append((time.monotonic(), msg.data))
         self.get_logger().warning(note)
         self._wake.set()
 

@@ -92,7 +92,9 @@ def test_the_regrasp_opens_waits_and_closes_with_the_force() -> None:
     assert 'regrasp: open to 0.1 rad' in c.on_regrasp('EJECTION_CLOSING')
     opening = write(c, 0.02)
     assert opening == Request(POSITION.count(0.1), 200, FORCE.count(1.5))
-    c.on_effort(-1.25)  # the guard's opening torque: the force stays
+    c.on_effort(0.9)  # the guard ramping towards its opening torque: the force stays
+    c.on_effort(-1.25)
+    assert c.due(1.0) is None
     assert 'during a regrasp' in c.on_regrasp('again')  # never started twice
     assert c.on_status(status(opening.position, 60, 0)) == ''  # still moving
     assert c.phase is Phase.OPENING
