@@ -18,7 +18,8 @@ Robotiq manual:
 
 A write takes effect at once (the servo's :meth:`~RobotiqServo.set_command`); the status is
 the servo's at the moment of the read. The simulation runs on its own thread at the wall
-clock's pace (:attr:`RobotiqDevice.realtime_factor` says how far a loaded machine lags),
+clock's pace, or at a fraction ``rate`` of it (:attr:`RobotiqDevice.realtime_factor` says
+how far a loaded machine lags),
 and can start paused (a grasp set up, waiting for the loop to be ready).
 
 What a test can do to it (each recorded): set gFLT (:meth:`RobotiqDevice.set_fault`), refuse
@@ -117,11 +118,17 @@ class RobotiqDevice:
         device_id: Modbus device id.
         paused: Start with the simulation paused (:meth:`resume` starts it).
         on_step: Called on the device's thread after each MuJoCo step, with the servo.
+        rate: Simulated s per wall-clock s (1: real time; below 1 a slowed-down gripper,
+            whose every latency counts that much less in simulated time).
     """
 
     def __init__(self, servo: RobotiqServo, port: int, device_id: int = 9,
                  paused: bool = False,
-                 on_step: Callable[[RobotiqServo], None] | None = None) -> None:
+                 on_step: Callable[[RobotiqServo], None] | None = None,
+                 rate: float = 1.0) -> None:
+        if not rate > 0.0:
+            raise ValueError(f'rate: must be > 0 (got {rate!r})')
+        self.rate = rate
         self.servo = servo
         self.port = port
         self.device_id = device_id
@@ -227,7 +234,7 @@ class RobotiqDevice:
             if self._paused:
                 continue
             self._wall_run += wall
-            due = self._sim0 + self._wall_run
+            due = self._sim0 + self._wall_run * self.rate
             end = min(due, self.servo.time + MAX_CHUNK_S)
             while self.servo.time + 0.5 * self.servo.dt < end:
                 self.servo.step()
