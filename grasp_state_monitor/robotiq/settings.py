@@ -102,7 +102,7 @@ def parameter_table() -> list[ParamSpec]:
                   'active (an activation opens and closes the fingers fully)',
                   read_only=True),
         ParamSpec('speed', 'integer', 255, 'rSP of every request (0-255: 20-150 mm/s)',
-                  0, 255),
+                  0, 255, read_only=True),
         _d('close_position', 0.8, 'Driver angle (rad) a torque command closes towards '
            '(through the position map; 0.8 = closed)', 0.0, 3.2),
         _d('regrasp_position', 0.0, 'Driver angle (rad) a regrasp opens to before it closes '
