@@ -173,8 +173,12 @@ def _status_rate(device: Any) -> float:
 
 def _command_latencies(probe: _Probe, device: Any, rng: random.Random) -> list[float]:
     out = []
+    last = -1
     for _ in range(COMMANDS):
         torque = rng.uniform(0.3, 2.4)
+        while round((torque - 0.2128) / (2.5 - 0.2128) * 255) in (last - 1, last, last + 1):
+            torque = rng.uniform(0.3, 2.4)  # a new rFR each time: every command is written
+        last = round((torque - 0.2128) / (2.5 - 0.2128) * 255)
         writes = len(device.writes)
         sent = probe.command(torque)
         deadline = sent + 2.0
@@ -255,10 +259,15 @@ def run() -> list[dict[str, Any]]:
     rng = random.Random(17)
     probe = _Probe()
     rows = []
-    with tempfile.TemporaryDirectory() as lock_dir:
-        base = _measure('pass_through', probe, lock_dir, 0.0, rng)
-        bridge = _measure('bridge', probe, lock_dir, 0.0, rng)
-        default = _measure('bridge', probe, lock_dir, 200.0, rng)
+    import rclpy
+
+    try:
+        with tempfile.TemporaryDirectory() as lock_dir:
+            base = _measure('pass_through', probe, lock_dir, 0.0, rng)
+            bridge = _measure('bridge', probe, lock_dir, 0.0, rng)
+            default = _measure('bridge', probe, lock_dir, 200.0, rng)
+    finally:
+        rclpy.try_shutdown()
     rows.append(_row('robotiq_status_rate[pass-through, poll_rate=0]', base['rate'], 'Hz'))
     rows.append(_row('robotiq_status_rate[bridge, poll_rate=0]', bridge['rate'], 'Hz',
                      base['rate']))

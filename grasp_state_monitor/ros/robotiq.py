@@ -130,6 +130,7 @@ class GraspStateRobotiqNode(Node):
         self._reads: deque[float] = deque(maxlen=LOG_LENGTH)
         self._sent_diag: tuple[int, str] | None = None
         self._malformed = 0
+        self._next_poll = 0.0
         self._joint_pub = self.create_publisher(JointState, config['joint_states_topic'],
                                                 STREAM_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', STREAM_QOS)
@@ -307,9 +308,15 @@ class GraspStateRobotiqNode(Node):
         self._publish_diagnostics(only_on_change=True)
 
     def _pause(self, since: float) -> None:
-        """Wait for the next poll, a new command or the next write slot, whichever is first."""
+        """Wait for the next poll, a new command or the next write slot, whichever is first.
+
+        The polls keep a fixed grid of ``1 / poll_rate`` (a late one does not shift the
+        next ones, nor are missed ones made up in a burst).
+        """
         rate = self.config['poll_rate']
-        until = since + (1.0 / rate if rate > 0.0 else 0.0)
+        period = 1.0 / rate if rate > 0.0 else 0.0
+        self._next_poll = max(self._next_poll + period, since)
+        until = self._next_poll
         with self._guard:
             if self.commander.wanted is not None and (
                     self.commander.wanted != self.commander.acknowledged):
