@@ -34,7 +34,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-import difflib
 import re
 from typing import Any
 
@@ -45,6 +44,7 @@ from grasp_state_monitor.supervision.parameters import (
     ParameterError,
     ParamSpec,
     spec_rows,
+    unknown_parameter,
 )
 
 __all__ = ['IGNORED', 'MAY_BE_EMPTY', 'NODE_NAME', 'BridgeConfig', 'config_from_overrides',
@@ -176,9 +176,7 @@ def resolve_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
     known = {s.name for s in table}
     for name in overrides:
         if name not in known and name not in IGNORED and not name.startswith('qos_overrides.'):
-            close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.75)
-            hint = f' (did you mean {close[0]}?)' if close else ''
-            raise ParameterError(name, f'unknown parameter{hint}')
+            raise unknown_parameter(name, known)
     values = {}
     for spec in table:
         raw = overrides.get(spec.name, spec.default)

@@ -72,6 +72,7 @@ from typing import Any
 
 from grasp_state_monitor.sim.gripper_runs import gripper_geometry, GripperStart, object_centre
 from grasp_state_monitor.sim.mjcf_finger import (
+    _subtree,
     finger_mapping,
     planar_chain,
     PlanarChain,
@@ -266,14 +267,6 @@ class PadContact:
     k: float
     normal_force: float
     point: tuple[float, float, float]
-
-
-def _subtree(model: mujoco.MjModel, root: int) -> set[int]:
-    out = {root}
-    for b in range(root + 1, model.nbody):
-        if model.body_parentid[b] in out:
-            out.add(b)
-    return out
 
 
 def _servo_spec(path: str, obj: GripperObject, damping: float | None) -> mujoco.MjSpec:

@@ -51,3 +51,12 @@ def test_a_current_map() -> None:
 def test_bad_values_are_named(overrides: dict[str, object], match: str) -> None:
     with pytest.raises(ParameterError, match=match):
         config_from_overrides(overrides)
+
+
+def test_the_documentation_lists_every_parameter() -> None:
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[2] / 'docs' / 'robotiq_bridge.md').read_text()
+    rows = {line.split('|')[1].strip() for line in page.splitlines()
+            if line.startswith('| ') and line.count('|') >= 6}
+    assert {spec.name for spec in parameter_table()} <= rows
