@@ -19,12 +19,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 import itertools
 
+from grasp_state_monitor.errors import GraspStateError
 import numpy as np
 
 __all__ = ['MapError', 'TableMap']
 
 
-class MapError(ValueError):
+class MapError(GraspStateError, ValueError):
     """A map's table breaks a rule; the message says which."""
 
 
