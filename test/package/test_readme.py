@@ -7,6 +7,8 @@ from grasp_state_monitor.supervision import parameters
 
 ROOT = Path(__file__).resolve().parents[2]
 README = (ROOT / 'README.md').read_text()
+#: The README and the documentation pages under docs/ (where new pages go).
+DOCS = '\n'.join([README, *(p.read_text() for p in sorted((ROOT / 'docs').glob('*.md')))])
 
 
 def test_every_parameter_is_in_the_parameter_table():
@@ -27,7 +29,7 @@ def test_every_console_script_is_documented():
     setup = (ROOT / 'setup.py').read_text()
     scripts = re.findall(r"'([\w-]+) = grasp_state_monitor\.", setup)
     assert 'grasp_state_monitor' in scripts and 'grasp-state-plane' in scripts
-    assert [s for s in scripts if s not in README] == []
+    assert [s for s in scripts if s not in DOCS] == []
 
 
 def test_ci_runs_the_readme_test_command():
@@ -42,7 +44,7 @@ def test_output_topics_are_documented():
     node = (ROOT / 'grasp_state_monitor' / 'ros' / 'node.py').read_text()
     topics = set(re.findall(r"f'~/\{name\}/(\w+)'", node))
     assert {'outcome', 'grasp_state', 'grasp_plane'} <= topics
-    assert [t for t in topics if f'~/<finger>/{t}' not in README] == []
+    assert [t for t in topics if f'~/<finger>/{t}' not in DOCS] == []
 
 
 def test_the_paper_is_cited():
@@ -76,6 +78,9 @@ def test_every_guard_parameter_is_in_the_grasp_guard_section():
 
     section = README.partition('### Grasp guard')[2].partition('\n## ')[0]
     assert section, 'README has no "### Grasp guard" section'
+    # ... and the guard's rows that a documentation page under docs/ adds.
+    section += ''.join(page.partition('### Grasp guard')[2].partition('\n## ')[0]
+                       for page in DOCS.split('\n# ')[1:])
     missing = [f'`{name}`' for name, kind, default, *_ in guard_policy.table_rows()
                if f'| `{name}` | {kind} | `{default}` |' not in section]
     assert missing == []
