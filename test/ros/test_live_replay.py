@@ -233,6 +233,7 @@ def test_recorded_bag_reads_back_with_topics_types_and_counts(ros_context, scena
         f'{prefix}/grasp_state': 'std_msgs/msg/Float64MultiArray',
         f'{prefix}/recommended_actuator_torque': 'std_msgs/msg/Float64',
         f'{prefix}/recommended_spring_stiffness': 'std_msgs/msg/Float64',
+        f'{prefix}/low_margin_actuator_torque': 'std_msgs/msg/Float64',
         f'{prefix}/grasp_plane': 'sensor_msgs/msg/Image',
     }
     assert {t: len(m) for t, (_, m) in recorded.items()} == counts
