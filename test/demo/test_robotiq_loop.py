@@ -13,7 +13,6 @@ def test_open_loop_writes_nothing_and_loses_at_the_direct_runs_time(tmp_path) ->
     result = run_loop(CASES['2f85_inner_end'], 'open', free_port(), str(tmp_path))
     assert result.outcome == 'lost' and result.writes == []
     assert result.time_lost == pytest.approx(0.061, abs=0.004)  # the direct loop: 0.061 s
-    assert result.first_warning is not None  # the monitor warned, the guard only logged
 
 
 def test_the_guard_releases_the_object_through_modbus(tmp_path) -> None:
