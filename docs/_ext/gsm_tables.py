@@ -90,7 +90,10 @@ def _row(cells: Sequence[Cell]) -> nodes.row:
 
 
 def parameter_rows(node: str) -> list[tuple[str, str, str, str, str]]:
-    """Return the parameter table of ``node`` ('monitor' or 'guard') as the code gives it."""
+    """Return the parameter table of ``node`` (monitor, guard, bridge) as the code gives it."""
+    if node == 'bridge':
+        from grasp_state_monitor.robotiq import settings
+        return settings.table_rows()
     if node == 'guard':
         from grasp_state_monitor.supervision import guard_policy
         return guard_policy.table_rows()
@@ -103,7 +106,7 @@ def _patterns(text: str | None) -> list[str]:
 
 
 def _node_option(text: str | None) -> str:
-    return directives.choice(text or 'monitor', ('monitor', 'guard'))
+    return directives.choice(text or 'monitor', ('monitor', 'guard', 'bridge'))
 
 
 class ParameterTable(SphinxDirective):
@@ -150,7 +153,7 @@ def _merge(app: Sphinx, env: BuildEnvironment, docnames: Any,
 def missing_parameters(shown: Iterable[tuple[str, str]]) -> list[str]:
     """Return ``'node: name'`` of every parameter that is not in ``shown``."""
     seen = set(shown)
-    return [f'{node}: {name}' for node in ('monitor', 'guard')
+    return [f'{node}: {name}' for node in ('monitor', 'guard', 'bridge')
             for name, *_ in parameter_rows(node) if (node, name) not in seen]
 
 
@@ -175,7 +178,9 @@ class TopicTable(SphinxDirective):
         from grasp_state_monitor.ros import topics
         node = self.options.get('node', 'monitor')
         rows = []
-        for t in topics.GUARD_TOPICS if node == 'guard' else topics.MONITOR_TOPICS:
+        table_of = {'monitor': topics.MONITOR_TOPICS, 'guard': topics.GUARD_TOPICS,
+                    'bridge': topics.BRIDGE_TOPICS}
+        for t in table_of[node]:
             meaning = t.meaning + (f'; the name is the parameter `{t.parameter}`'
                                    if t.parameter else '')
             rows.append((code(t.name), t.direction, t.type_name, t.qos_text, meaning))

@@ -24,15 +24,23 @@ way ejects. A setting meets the margin when, from the current state,
   spring: the outcome then does not depend on Ta).
 
 The end margin applies to the final contact location whatever the outcome (a two-contact
-grasp ends where it is). The default, :data:`DEFAULT_MARGIN` (end 0.005, torque 0.2), was
-chosen from MuJoCo runs (``test/core/test_advisor_margin.py``): for Table 1 set 2 at
-l1 = 0.05 m with a distal spring, point contact, MuJoCo holds up to 0.93-1.02 times the
-frontier torque (an independent simulation in issue 11: 0.88-1.14). Without margin it loses
-45 of 96 starts at the advice; the end margin alone, or a torque margin of 0.15 or more alone,
-loses none. 0.2 keeps the advice at most 1 / 1.2 = 0.83 times the frontier, below 0.88; 0.005
-l2 is the contact-location noise near a frontier measured in issue 11. A grasp already stable
-with the margin needs no change; one
-stable without it gets the nearest setting that meets it, or keeps its settings if none does.
+grasp ends where it is), and to the current one: a state within ``end`` l2 of the fingertip
+(a pad sensor reports a contact beyond it clamped to k2 = l2) is on the frontier by
+definition, so no setting meets the margin there and nothing is recommended, not even the
+current settings (:func:`at_fingertip`).
+
+The default, :data:`DEFAULT_MARGIN` (end 0.005, torque 0.2), was chosen from MuJoCo runs
+(``test/core/test_advisor_margin.py``): for Table 1 set 2 at l1 = 0.05 m with a distal
+spring, point contact, MuJoCo holds up to 0.93-1.02 times the frontier torque (an
+independent simulation in issue 11: 0.88-1.14). Without margin it loses 45 of 96 starts at
+the advice; the end margin alone, or a torque margin of 0.15 or more alone, loses none. 0.2
+keeps the advice at most 1 / 1.2 = 0.83 times the frontier, below 0.88; 0.005 l2 is the
+contact-location noise near a frontier measured in issue 11. A grasp already stable with
+the margin needs no change; one stable without it gets the nearest setting that meets it,
+or keeps its settings if none does. A losing grasp that no setting saves with the margin
+gets "open and regrasp", and with it, flagged as low-margin, the torque within the limits
+that is predicted to hold with the largest margin, if one is (:func:`low_margin_torque`;
+not at the fingertip): the hand decides between the two.
 :data:`NO_MARGIN` gives the frontier settings themselves.
 """
 
@@ -53,6 +61,10 @@ __all__ = [
     'NO_MARGIN',
     'Margin',
     'Recommendation',
+    'at_fingertip',
+    'fingertip_text',
+    'low_margin_text',
+    'low_margin_torque',
     'meets_margin',
     'recommend',
 ]
@@ -107,6 +119,9 @@ class Recommendation:
             not adjustable; the current one if already stable.
         rest_angle: Recommended spring rest angle (rad), None unless adjustable and helpful.
         message: What to do, in words.
+        low_margin_torque: For a losing grasp that no setting saves with the margin: the
+            torque within the limits predicted to hold with the largest margin
+            (:func:`low_margin_torque`), flagged so (N m); None otherwise.
     """
 
     outcome: Outcome
@@ -115,6 +130,18 @@ class Recommendation:
     stiffness: float | None
     rest_angle: float | None
     message: str
+    low_margin_torque: float | None = None
+
+
+def at_fingertip(l2: float, k2: float, margin: Margin = DEFAULT_MARGIN) -> bool:
+    """Whether a contact at k2 lies within the end margin of the fingertip: k2 > (1 - end) l2.
+
+    Such a state is on the frontier: no setting meets the margin there (module doc).
+
+    >>> at_fingertip(0.05, 0.05), at_fingertip(0.05, 0.049), at_fingertip(0.05, 0.05, NO_MARGIN)
+    (True, False, False)
+    """
+    return margin.end > 0.0 and k2 > (1.0 - margin.end) * l2
 
 
 def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: float,
@@ -132,6 +159,8 @@ def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: floa
         margin: The margin to meet.
         prediction: The prediction at ``torque`` if already made (saves one).
     """
+    if at_fingertip(finger.l2, k2, margin):
+        return False
     pred = prediction or predict_grasp(finger, shape, k1, k2, theta2, torque)
     if not pred.outcome.is_stable:
         return False
@@ -141,6 +170,64 @@ def meets_margin(finger: Finger, shape: ContactShape, k1: float | None, k2: floa
         return True  # without a spring the outcome does not depend on Ta (paper eq. 10)
     return all(predict_grasp(finger, shape, k1, k2, theta2, torque * factor).outcome.is_stable
                for factor in (1.0 + margin.torque, 1.0 - margin.torque))
+
+
+def fingertip_text(k2_over_l2: float) -> str:
+    """Return the advice at a state within the end margin of the fingertip (none).
+
+    >>> fingertip_text(1.0)
+    'at the fingertip (k2/l2 = 1), on the frontier: no setting meets the margin there'
+    """
+    return (f'at the fingertip (k2/l2 = {k2_over_l2:.4g}), on the frontier: no setting meets '
+            'the margin there')
+
+
+def low_margin_torque(predict: Callable[[float], Prediction], l2: float, lo: float,
+                      hi: float, steps: int, margin: Margin = DEFAULT_MARGIN
+                      ) -> tuple[float, Outcome] | None:
+    """Return the torque in [lo, hi] (N m) predicted to hold with the largest margin, if any.
+
+    The fallback when no torque meets the margin: of ``steps`` samples of the range, those
+    predicted stable, the one farthest, in relative torque (|ln(T / T')|), from the nearest
+    torque predicted to lose (the samples, and T lo / (1 + torque margin) and T hi (1 +
+    torque margin) beyond the limits); ties go to the end farther from the tip. None when no
+    sample holds. ``predict`` maps a torque to the prediction from the state.
+    """
+    if not hi > lo > 0.0:
+        return None
+
+    def holds(pred: Prediction) -> bool:
+        return pred.outcome.is_stable and pred.final_k2 < l2
+
+    lost = [t for t in (lo / (1.0 + margin.torque), hi * (1.0 + margin.torque))
+            if not holds(predict(t))]
+    held = []
+    for torque in (float(x) for x in np.linspace(lo, hi, steps)):
+        pred = predict(torque)
+        if holds(pred):
+            held.append((torque, pred))
+        else:
+            lost.append(torque)
+    if not held:
+        return None
+
+    def score(item: tuple[float, Prediction]) -> tuple[float, float]:
+        torque, pred = item
+        gap = min((abs(math.log(torque / u)) for u in lost), default=math.inf)
+        return gap, -pred.final_k2
+
+    torque, pred = max(held, key=score)
+    return float(torque), pred.outcome
+
+
+def low_margin_text(torque: float, outcome: Outcome) -> str:
+    """Return the words of a low-margin advice.
+
+    >>> low_margin_text(2.5, Outcome.STABLE_EQUILIBRIUM)
+    'low margin: Ta = 2.5 N m holds (STABLE_EQUILIBRIUM) without the margin, else open and regrasp'
+    """
+    return (f'low margin: Ta = {torque:.3g} N m holds ({outcome.value}) without the margin, '
+            'else open and regrasp')
 
 
 def _nearest_stable(accept: Callable[[float], bool], current: float, lo: float, hi: float,
@@ -272,11 +359,22 @@ def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
     if stable and meets_margin(finger, shape, k1, k2, theta2, ta, margin, now):
         return Recommendation(now.outcome, ta, now.outcome, spring.stiffness, None,
                               f'{now.outcome.value}: no change needed (Ta = {ta:.3g} N m)')
+    if at_fingertip(finger.l2, k2, margin):
+        return Recommendation(now.outcome, None, None, None, None,
+                              f'{now.outcome.value}: {fingertip_text(k2 / finger.l2)}')
     found = _search(finger, state, ta, steps, margin)
     head = f'{now.outcome.value}: '
     if stable:
         head += 'stable, within the margin of a frontier: '
-    message = head + '; '.join(_advice(finger, ta, found, stable))
+    low = None
+    if not stable and found == _Found(None, None, None) and spring.stiffness > 0.0:
+        act = finger.actuator
+        low = low_margin_torque(lambda x: state.predict(finger, x), finger.l2,
+                                act.torque_min, act.torque_max, steps, margin)
+    parts = _advice(finger, ta, found, stable)
+    if low is not None:
+        parts[-1] = low_margin_text(*low)
+    message = head + '; '.join(parts)
     if found.torque is not None:
         by_torque: tuple[float | None, Outcome | None] = found.torque
     else:
@@ -286,4 +384,5 @@ def recommend(finger: Finger, shape: ContactShape, k2: float, theta2: float,
     else:
         by_stiffness = spring.stiffness if stable else None
     return Recommendation(now.outcome, by_torque[0], by_torque[1], by_stiffness,
-                          None if found.rest_angle is None else found.rest_angle[0], message)
+                          None if found.rest_angle is None else found.rest_angle[0], message,
+                          None if low is None else low[0])

@@ -116,6 +116,9 @@ MONITOR_TOPICS: tuple[Topic, ...] = (
           'recommended Ta (N m); NaN when no torque within limits helps'),
     Topic('~/<finger>/recommended_spring_stiffness', Float64, LATCHED_QOS, 'out',
           'recommended K (N m/rad); NaN when none'),
+    Topic('~/<finger>/low_margin_actuator_torque', Float64, LATCHED_QOS, 'out',
+          'when no setting meets the margin: the torque within limits predicted to hold '
+          'with the largest margin (N m), flagged low-margin; NaN otherwise'),
     Topic('~/<finger>/grasp_state', Float64MultiArray, STREAM_QOS, 'out',
           'on every update: the fields of the `grasp_state` array (the label of '
           '`layout.dim[0]`); outcome_code = `Outcome.code`, -1 NO_CONTACT, -2 STALE'),
@@ -133,6 +136,9 @@ GUARD_TOPICS: tuple[Topic, ...] = (
     Topic('<monitor>/<finger>/recommended_spring_stiffness', Float64, LATCHED_QOS, 'in',
           "the monitor's recommended stiffness (N m/rad), NaN = none; subscribed only with a "
           'stiffness command topic'),
+    Topic('<monitor>/<finger>/low_margin_actuator_torque', Float64, LATCHED_QOS, 'in',
+          "the monitor's low-margin torque (N m), NaN = none; followed or answered with a "
+          'regrasp by `<finger>.low_margin`'),
     Topic(_named_by(_GUARD_DEFAULTS, '<finger>.command_topic'), Float64MultiArray,
           COMMAND_QOS, 'out',
           '`data` = one torque (N m) per finger on that topic, in the order of `fingers`; '
@@ -143,4 +149,23 @@ GUARD_TOPICS: tuple[Topic, ...] = (
           'by default', '<finger>.stiffness_command_topic'),
     Topic('~/<finger>/regrasp', String, COMMAND_QOS, 'out',
           'the reason, once when a regrasp starts'),
+)
+
+#: The Robotiq bridge's topics (``grasp_state_robotiq``, :mod:`~grasp_state_monitor.ros.robotiq`).
+BRIDGE_TOPICS: tuple[Topic, ...] = (
+    Topic('joint_states', JointState, STREAM_QOS, 'out',
+          'the driver joint alone (`joint`, rad) from gPO through the position map, its '
+          'velocity (rad/s) over `velocity_window`, its effort (N m) from gCU through the '
+          'current map (empty without one); no mimic joints', 'joint_states_topic'),
+    Topic('/diagnostics', DiagnosticArray, STREAM_QOS, 'out',
+          'the link and the gripper: STALE while disconnected, ERROR on gFLT (named) or '
+          'another master, WARN while activating or after a refused or malformed reply; at '
+          '`diagnostics_rate` and on each change'),
+    Topic(_named_by(_GUARD_DEFAULTS, '<finger>.command_topic'), Float64MultiArray,
+          COMMAND_QOS, 'in',
+          "the guard's effort command; the finger's value (by the layout's label) becomes "
+          'rFR through the inverse force map, clamped to it', 'command_topic'),
+    Topic('<guard>/<finger>/regrasp', String, COMMAND_QOS, 'in',
+          "the guard's regrasp: open to `regrasp_position`, wait until stopped, close again "
+          'with the force in use'),
 )

@@ -21,8 +21,9 @@ from grasp_state_monitor.supervision.join import ContactSample, JointSample
 from grasp_state_monitor.supervision.level import Level
 from grasp_state_monitor.supervision.settings import CONTACTS
 
-__all__ = ['NO_CONTACT', 'NO_CONTACT_CODE', 'STALE', 'STALE_CODE', 'FingerReport', 'Status',
-           'Texts', 'grasp_report', 'make_report', 'no_contact_report', 'stale_report']
+__all__ = ['NOT_CLOSING', 'NOT_CLOSING_CODE', 'NO_CONTACT', 'NO_CONTACT_CODE', 'STALE',
+           'STALE_CODE', 'FingerReport', 'Status', 'Texts', 'grasp_report', 'make_report',
+           'no_contact_report', 'not_closing_report', 'stale_report']
 
 #: Outcome string of a finger with fresh inputs but no distal contact (no grasp state).
 NO_CONTACT = 'NO_CONTACT'
@@ -32,6 +33,11 @@ STALE = 'STALE'
 NO_CONTACT_CODE = -1
 #: ``outcome_code`` of :data:`STALE` in the grasp_state array.
 STALE_CODE = -2
+#: Outcome string of a grasp whose actuator does not close the finger (live Ta <= 0): no
+#: prediction (the plane holds for a closing actuator); WARN.
+NOT_CLOSING = 'NOT_CLOSING'
+#: ``outcome_code`` of :data:`NOT_CLOSING` in the grasp_state array.
+NOT_CLOSING_CODE = -3
 
 _NAN = math.nan
 #: Outcome code by member, for the per-report hot path (``str(outcome)`` is its value).
@@ -73,6 +79,9 @@ class FingerReport:
         actuator_torque: Ta used for the prediction (N m).
         actuator_torque_source: 'live' (actuator joint effort) or 'configured'.
         recommended_actuator_torque: Recommended Ta (N m); NaN when none helps.
+        low_margin_actuator_torque: For a losing grasp that no torque saves with the
+            advisor's margin, the torque predicted to hold with the largest margin (N m),
+            flagged low-margin; NaN otherwise.
         recommended_spring_stiffness: Recommended spring stiffness (N m/rad); NaN when none.
         recommendation: The advisor's advice in words ('' without grasp state).
         recommendation_time_s: Clock time (s) the recommendation was computed, NaN if none.
@@ -108,6 +117,7 @@ class FingerReport:
     actuator_torque: float = _NAN
     actuator_torque_source: str = 'configured'
     recommended_actuator_torque: float = _NAN
+    low_margin_actuator_torque: float = _NAN
     recommended_spring_stiffness: float = _NAN
     recommendation: str = ''
     recommendation_time_s: float = _NAN
@@ -219,6 +229,21 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
     return report
 
 
+def not_closing_report(finger: str, now_s: float, t: float, joints: JointSample,
+                       proximal: ContactSample | None, distal: ContactSample,
+                       torque: tuple[float, str], message: str, texts: Texts) -> FingerReport:
+    """Report of a grasp whose actuator does not close the finger (WARN, NOT_CLOSING).
+
+    The contacts and the torque are reported; nothing is predicted or recommended (the
+    arguments as :func:`no_contact_report`'s, with the distal contact ``distal``).
+    """
+    report = no_contact_report(finger, now_s, t, joints, proximal, torque, message, texts)
+    report.__dict__.update(level=Level.WARN, outcome=NOT_CLOSING,
+                           outcome_code=NOT_CLOSING_CODE, distal_contact=True,
+                           distal_contact_age=t - distal.stamp_s)
+    return report
+
+
 def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: Assessment,
                  level: Level, l2: float, torque: tuple[float, str],
                  advice: tuple[Recommendation, str, float], message: str,
@@ -259,6 +284,7 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         proximal_contact_age=ages[0], distal_contact_age=ages[1],
         actuator_torque=torque[0], actuator_torque_source=torque[1],
         recommended_actuator_torque=_or_nan(rec.torque),
+        low_margin_actuator_torque=_or_nan(rec.low_margin_torque),
         recommended_spring_stiffness=_or_nan(rec.stiffness), recommendation=words,
         recommendation_time_s=rec_time, near_frontier=a.near_frontier, contact_shape=shape,
         plane=plane, input_problems=problems, loss_probability=loss_probability)

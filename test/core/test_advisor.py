@@ -106,3 +106,39 @@ def test_an_adjustable_rest_angle_is_recommended_when_nothing_else_helps():
         Outcome.EJECTION_CLOSING)
     assert rec.message == ('EJECTION_CLOSING: no Ta in [0.9, 2] N m helps; set the spring '
                            'rest angle to -0.255 rad (STABLE_EQUILIBRIUM)')
+
+
+def test_no_advice_at_the_fingertip() -> None:
+    """A state at k2 = l2 (a pad sensor's clamp) is on the frontier: no advice meets the margin.
+
+    Issue 17: advised there without the margin, a regrasp ended and the object was lost.
+    """
+    finger = sprung(0.04)
+    losing = recommend(finger, POINT, finger.l2, 0.6, torque=1.0)
+    assert losing.outcome is Outcome.EJECTION_CLOSING and losing.torque is None
+    assert losing.stiffness is None and 'at the fingertip (k2/l2 = 1)' in losing.message
+    # Without the margin the frontier torque itself is found; just inside, the margin's.
+    assert recommend(finger, POINT, finger.l2, 0.6, torque=1.0, margin=NO_MARGIN).torque == (
+        pytest.approx(0.6325, abs=1e-3))
+    assert recommend(finger, POINT, 0.99 * finger.l2, 0.6, torque=1.0).torque == (
+        pytest.approx(0.6834, abs=1e-3))
+    # Stable at the tip: not even the current settings are advised.
+    stable = recommend(finger, POINT, finger.l2, 0.7, torque=0.5)
+    assert stable.outcome is Outcome.STABLE_EQUILIBRIUM
+    assert (stable.torque, stable.torque_outcome, stable.stiffness) == (None, None, None)
+
+
+def test_low_margin_torque_when_none_meets_the_margin() -> None:
+    """Issue 17: a torque within the limits holds, but none with the margin: say so."""
+    finger = sprung(0.04, 0.04, 0.04, torque_min=0.7, torque_max=2.0)  # the spring fixed
+    rec = recommend(finger, POINT, 0.99 * finger.l2, 0.6, torque=1.0)
+    assert rec.outcome is Outcome.EJECTION_CLOSING and rec.torque is None
+    assert rec.low_margin_torque == pytest.approx(0.7)  # farthest from the frontier, 0.82
+    assert rec.message.endswith('low margin: Ta = 0.7 N m holds (STABLE_EQUILIBRIUM) without '
+                                'the margin, else open and regrasp')
+    held = predict_grasp(finger, POINT, None, 0.99 * finger.l2, 0.6, rec.low_margin_torque)
+    assert held.outcome.is_stable
+    # Where a torque meets the margin, or at the fingertip, there is no low-margin torque.
+    assert recommend(sprung(0.04), POINT, 0.99 * finger.l2, 0.6, torque=1.0).low_margin_torque is (
+        None)
+    assert recommend(finger, POINT, finger.l2, 0.6, torque=1.0).low_margin_torque is None
