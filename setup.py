@@ -27,12 +27,14 @@ setup(
         'console_scripts': [
             'grasp_state_monitor = grasp_state_monitor.ros.node:main',
             'grasp_state_guard = grasp_state_monitor.ros.guard:main',
+            'grasp_state_robotiq = grasp_state_monitor.ros.robotiq:main',
             'grasp-state-plane = grasp_state_monitor.cli.plane:main',
             'grasp-state-demo = grasp_state_monitor.cli.demo:main',
             'grasp-state-replay = grasp_state_monitor.cli.replay:main',
             'grasp-state-sim = grasp_state_monitor.cli.sim:main',
             'grasp-state-play = grasp_state_monitor.cli.play:main',
             'grasp-state-finger = grasp_state_monitor.cli.finger:main',
+            'grasp-state-design = grasp_state_monitor.cli.design:main',
         ],
     },
 )

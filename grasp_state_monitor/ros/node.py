@@ -23,23 +23,10 @@ What it does (the decisions themselves are made by :class:`~.supervisor.Supervis
 * converts messages to the supervisor's plain records (an unset, zero header stamp is
   replaced by the node clock time) and publishes what the supervisor reports.
 
-Topics (``~`` is the node's name, /grasp_state_monitor by default):
+Topics (``~`` is the node's name, /grasp_state_monitor by default): the table
+:data:`~grasp_state_monitor.ros.topics.MONITOR_TOPICS` gives each with its type, QoS (the
+profiles below) and meaning; the documentation's topic table is generated from it.
 
-=========================================  ==================================  ===============
-topic                                      type                                QoS
-=========================================  ==================================  ===============
-``joint_states`` (parameter)               sensor_msgs/JointState (in)         sensor data
-``<finger>/contact/proximal|distal``       geometry_msgs/PointStamped (in)     sensor data
-``/diagnostics``                           diagnostic_msgs/DiagnosticArray     reliable, 10
-``~/<finger>/outcome``                     std_msgs/String                     latched (1)
-``~/<finger>/recommended_actuator_torque``  std_msgs/Float64 (N m)             latched (1)
-``~/<finger>/recommended_spring_stiffness`` std_msgs/Float64 (N m/rad)         latched (1)
-``~/<finger>/grasp_state``                 std_msgs/Float64MultiArray          reliable, 10
-``~/<finger>/grasp_plane``                 sensor_msgs/Image (rgb8)            reliable, 10
-=========================================  ==================================  ===============
-
-Sensor data = best effort, depth 5, so reliable and best-effort publishers both connect;
-latched = reliable, transient local, depth 1, so late joiners get the latest value.
 Timers run on the steady clock, so that /diagnostics keeps flowing while a simulated /clock
 is paused; staleness is judged with the node clock (``use_sim_time`` follows /clock).
 """
@@ -273,7 +260,7 @@ class GraspStateMonitorNode(Node):
         self._latest: dict[str, FingerReport] = {}
         self._shown: dict[str, tuple[int, str]] = {}
         self._outcome_sent: dict[str, str] = {}
-        self._advice_sent: dict[str, tuple[str, str]] = {}
+        self._advice_sent: dict[str, tuple[str, str, str]] = {}
         self._inputs_level = -1
         self._last_now_s = self._now_s()
 
@@ -295,7 +282,7 @@ class GraspStateMonitorNode(Node):
         self.get_logger().info(
             f"ready: fingers {', '.join(config.fingers)}; joint states on "
             f"'{config.joint_states_topic}'; planes and compiled march ready in "
-            f"{plane_time:.2f} s (numba cache: {march_cache.location()})")
+            f'{plane_time:.2f} s (numba cache: {march_cache.location()})')
 
     def _finger_publishers(self, name: str) -> dict[str, Any]:
         """Create the output topics of finger ``name`` (module docstring, topic table)."""
@@ -305,6 +292,8 @@ class GraspStateMonitorNode(Node):
                 Float64, f'~/{name}/recommended_actuator_torque', LATCHED_QOS),
             'stiffness': self.create_publisher(
                 Float64, f'~/{name}/recommended_spring_stiffness', LATCHED_QOS),
+            'low_margin': self.create_publisher(
+                Float64, f'~/{name}/low_margin_actuator_torque', LATCHED_QOS),
             'state': self.create_publisher(Float64MultiArray, f'~/{name}/grasp_state',
                                            STREAM_QOS),
             'image': self.create_publisher(Image, f'~/{name}/grasp_plane', STREAM_QOS),
@@ -451,10 +440,12 @@ class GraspStateMonitorNode(Node):
         """Store a report, publish what changed; True if its level or outcome changed."""
         self._latest[name] = report
         advice = (repr(report.recommended_actuator_torque),
-                  repr(report.recommended_spring_stiffness))
+                  repr(report.recommended_spring_stiffness),
+                  repr(report.low_margin_actuator_torque))
         if self._advice_sent.get(name) != advice:  # before the outcome that it goes with
             self._advice_sent[name] = advice
             pubs = self._pubs[name]
+            pubs['low_margin'].publish(Float64(data=report.low_margin_actuator_torque))
             pubs['torque'].publish(Float64(data=report.recommended_actuator_torque))
             pubs['stiffness'].publish(Float64(data=report.recommended_spring_stiffness))
         self._publish_outcome(name, report)

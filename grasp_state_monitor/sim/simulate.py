@@ -233,7 +233,8 @@ class Samples:
             input link angle for a linkage, tendon excursion / r1 for a tendon.
         effort: Actuator torque Ta (config torque units).
         k1, k2: Proximal / distal contact locations (config units, NaN: no contact).
-        f1, f2: Proximal / distal normal contact forces (N, simulation units).
+        f1: Proximal normal contact force (N, simulation units).
+        f2: Distal normal contact force (N, simulation units).
         joint_valid, proximal_valid, distal_valid: Dropout masks.
         rate: Sample rate (Hz).
         length_scale: Metres per config unit used by the simulation.

@@ -4,7 +4,9 @@
 and a spring stiffness that keep the grasp, for any finger of the model (a planar finger's
 springs are fixed: its advice is the torque alone); it is too slow for every joined instant,
 so a finger keeps the latest one for ``recommendation_period`` s, or until the outcome or
-the model changes (:class:`AdviceMemo`).
+the model changes (:class:`AdviceMemo`). At a state within the end margin of the fingertip
+nothing is recommended; a losing grasp that no setting saves gets the low-margin fallback
+(:func:`~grasp_state_monitor.core.advice.advisor.low_margin_torque`).
 """
 
 from __future__ import annotations

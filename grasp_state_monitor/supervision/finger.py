@@ -27,6 +27,7 @@ from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
     actuator_torque,
     assess,
+    closes,
     configured_torque,
     contact_locations,
     estimate_rate,
@@ -56,11 +57,12 @@ from grasp_state_monitor.supervision.report import (
     FingerReport,
     grasp_report,
     no_contact_report,
+    not_closing_report,
     stale_report,
     Texts,
 )
 from grasp_state_monitor.supervision.settings import CONTACTS, FingerSettings, MonitorSettings
-from grasp_state_monitor.supervision.wording import describe, no_contact_text
+from grasp_state_monitor.supervision.wording import describe, no_contact_text, not_closing_text
 import numpy as np
 
 __all__ = ['FingerSupervisor']
@@ -369,6 +371,11 @@ class FingerSupervisor:
             self._advice.leave_grasp()
             return no_contact_report(self.name, now_s, t, joints, prox, torque,
                                      _NO_CONTACT_TEXT[prox is not None], self._context(model))
+        if not closes(torque):
+            self._memo = (key, None)
+            self._advice.leave_grasp()
+            return not_closing_report(self.name, now_s, t, joints, prox, dist, torque,
+                                      not_closing_text(torque[0]), self._context(model))
         return self._grasp(now_s, t, joints, prox, dist, torque, key, known)
 
     def _grasp(self, now_s: float, t: float, joints: JointSample,
@@ -427,6 +434,8 @@ class FingerSupervisor:
                     continue
                 torque = self._configured if effort is None else actuator_torque(
                     model.finger, effort, self.settings.actuator_joint, t, mon.joint_timeout)
+                if not closes(torque):   # not predicted: the finger is not closing
+                    continue
                 k1, k2 = contact_locations(model.finger, prox, dist)
                 states[(k1, k2, joints.theta1, joints.theta2, torque[0])] = None
             self._ahead = {}

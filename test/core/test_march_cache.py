@@ -47,7 +47,7 @@ def run(copy: Path, env: dict[str, str]) -> dict:
 
 @pytest.fixture
 def read_only_copy(tmp_path: Path) -> Path:
-    """A copy of the package whose march folder cannot hold a ``__pycache__``."""
+    """Return a copy of the package whose march folder cannot hold a ``__pycache__``."""
     copy = tmp_path / 'site'
     shutil.copytree(PACKAGE, copy / 'grasp_state_monitor',
                     ignore=shutil.ignore_patterns('__pycache__'))
