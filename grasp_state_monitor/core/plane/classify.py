@@ -8,8 +8,10 @@ contact of any shape, by the compiled march's margins
   theta1_free`) has one trajectory per value of dc, whatever theta1: the events are computed
   once on a table of trajectories x samples and each state reads its end from the table
   (:func:`~grasp_state_monitor.core.march.kernel.classify_table`, O(trajectories x samples +
-  states)). Near a frontier a cell may differ from the exact march of its centre by about
-  one table step (0.2-0.3 % of the cells of a 400 x 400 plane of Table 1's fingers);
+  states); a state whose table stop is within a few samples is walked those samples on its
+  own trajectory. Near a frontier a cell may differ from the exact march of its centre by
+  about one table step (0.02-0.04 % of the cells of a 400 x 400 plane of Table 1's
+  fingers);
 * any other finger's states each lie on a trajectory of their own (dc and phi = theta1 +
   beta): each is marched (:func:`~grasp_state_monitor.core.march.prediction.predict_many`,
   exact).
@@ -48,8 +50,9 @@ def classify(finger: AnyFinger, shape: ContactShape, k2: ArrayLike, theta2: Arra
         torque: Actuation torque Ta (N m); the configured Ta if None.
         theta1: Proximal joint angle (rad) of every state (no effect on a finger whose
             answers do not depend on it).
-        resolution: Trajectories of a table (module docstring), at least
-            :data:`TABLE_TRAJECTORIES`; its samples at least :data:`TABLE_SAMPLES`.
+        resolution: The grid's larger side (cells): a table has twice as many trajectories
+            (at least :data:`TABLE_TRAJECTORIES`) and as many samples (at least
+            :data:`TABLE_SAMPLES`) (module docstring).
     """
     model = as_planar(finger)
     ta = model.actuator.torque if torque is None else float(torque)
@@ -60,8 +63,11 @@ def classify(finger: AnyFinger, shape: ContactShape, k2: ArrayLike, theta2: Arra
         return predict_many(model, shape, np.nan, k2f, theta1, th2f, ta).outcome.reshape(
             out_shape)
     c = vector(model)
-    trajectories = max(int(resolution), TABLE_TRAJECTORIES)
-    samples = max(trajectories, TABLE_SAMPLES)
+    # Twice the grid's trajectories: a cell takes the answer of the nearest one, and the
+    # frontiers' cells are those it tips (400 x 400 plane of set 2: 28 cells of 160 000
+    # wrong against the exact march, 133 with as many trajectories as cells).
+    trajectories = max(2 * int(resolution), TABLE_TRAJECTORIES)
+    samples = max(int(resolution), TABLE_SAMPLES)
     event = np.empty(k2f.size, dtype=np.int64)
     direction = np.empty(k2f.size, dtype=np.int64)
     if shape.kind == 'line':
