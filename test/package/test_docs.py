@@ -96,16 +96,17 @@ def test_the_completeness_check_names_a_parameter_left_out() -> None:
         from gsm_tables import missing_parameters, parameter_rows
     finally:
         sys.path.remove(str(DOCS / '_ext'))
-    every = {(node, name) for node in ('monitor', 'guard')
+    every = {(node, name) for node in ('monitor', 'guard', 'bridge')
              for name, *_ in parameter_rows(node)}
     assert missing_parameters(every) == []
     assert missing_parameters(every - {('guard', 'enabled')}) == ['guard: enabled']
 
 
 def test_the_topic_tables_are_the_nodes_topic_tables(site: Site) -> None:
-    from grasp_state_monitor.ros.topics import GUARD_TOPICS, MONITOR_TOPICS
+    from grasp_state_monitor.ros.topics import BRIDGE_TOPICS, GUARD_TOPICS, MONITOR_TOPICS
 
-    for page, table in (('node', MONITOR_TOPICS), ('guard', GUARD_TOPICS)):
+    for page, table in (('node', MONITOR_TOPICS), ('guard', GUARD_TOPICS),
+                        ('robotiq_bridge', BRIDGE_TOPICS)):
         shown = site.rows(page, TOPIC_HEADER)
         assert [(name, way, kind, qos) for name, way, kind, qos, _ in shown] == [
             (t.name, t.direction, t.type_name, t.qos_text) for t in table]

@@ -53,10 +53,13 @@ def test_bad_values_are_named(overrides: dict[str, object], match: str) -> None:
         config_from_overrides(overrides)
 
 
-def test_the_documentation_lists_every_parameter() -> None:
+def test_the_documentation_generates_the_parameter_table() -> None:
+    """The bridge page shows the table generated from :func:`parameter_table` (docs/_ext).
+
+    test/package/test_docs.py checks the generated rows and that every parameter is shown.
+    """
     from pathlib import Path
 
     page = (Path(__file__).resolve().parents[2] / 'docs' / 'robotiq_bridge.md').read_text()
-    rows = {line.split('|')[1].strip() for line in page.splitlines()
-            if line.startswith('| ') and line.count('|') >= 6}
-    assert {spec.name for spec in parameter_table()} <= rows
+    assert '```{parameter-table}\n:node: bridge\n```' in page
+    assert '| port |' not in page     # not written by hand

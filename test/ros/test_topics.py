@@ -6,6 +6,8 @@ node without a row there, or a QoS changed in the node alone, fails here.
 
 from __future__ import annotations
 
+from typing import Any
+
 from grasp_state_monitor.ros.guard import GraspStateGuardNode
 from grasp_state_monitor.ros.node import GraspStateMonitorNode
 from grasp_state_monitor.ros.topics import (
@@ -81,3 +83,23 @@ def test_a_topic_named_by_a_parameter_shows_its_default() -> None:
     assert [t.parameter for t in named] == ['joint_states_topic', '<finger>.topics.proximal',
                                             '<finger>.topics.distal']
     assert all(defaults[t.parameter] == repr(t.name) for t in named)
+
+
+def test_the_robotiq_bridge_creates_the_topics_of_its_table(ros_context: Context,
+                                                            tmp_path: Any) -> None:
+    from grasp_state_monitor.ros.robotiq import GraspStateRobotiqNode
+    from grasp_state_monitor.ros.topics import BRIDGE_TOPICS
+
+    # start=False: the node's topics without a link to a gripper.
+    node = GraspStateRobotiqNode(start=False, context=ros_context, parameter_overrides=[
+        Parameter('lock_dir', value=str(tmp_path))])
+    values = {'joint_states_topic': 'joint_states', 'command_topic':
+              'right/effort_controller/commands'}
+    try:
+        expected = _expected(BRIDGE_TOPICS, node.get_name(), values)
+        expected = {(way, name.replace('/finger/', '/right/').replace('/<guard>',
+                                                                     '/grasp_state_guard')):
+                    kind for (way, name), kind in expected.items()}
+        assert _created(node) == expected
+    finally:
+        node.destroy_node()
