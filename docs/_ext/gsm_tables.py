@@ -272,7 +272,7 @@ def _modules_of(name: str, parts: Iterable[str] = ()) -> str:
     module = importlib.import_module(name)
     if not hasattr(module, '__path__') or name == PACKAGE:
         return ''
-    own = [f'{PACKAGE}.{p}' for p in parts if p and f'{PACKAGE}.{p}' != name]
+    own = [f'{PACKAGE}.{p}' for p in parts if p and f'{PACKAGE}.{p}'.startswith(name + '.')]
     walk = pkgutil.walk_packages(module.__path__, prefix=f'{name}.')
     return ', '.join(sorted(i.name[len(name) + 1:] for i in walk
                             if not any(i.name == o or i.name.startswith(o + '.')
