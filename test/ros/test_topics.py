@@ -97,9 +97,9 @@ def test_the_robotiq_bridge_creates_the_topics_of_its_table(ros_context: Context
               'right/effort_controller/commands'}
     try:
         expected = _expected(BRIDGE_TOPICS, node.get_name(), values)
-        expected = {(way, name.replace('/finger/', '/right/').replace('/<guard>',
-                                                                     '/grasp_state_guard')):
-                    kind for (way, name), kind in expected.items()}
+        expected = {(way, name.replace('/finger/', '/right/')
+                     .replace('/<guard>', '/grasp_state_guard')): kind
+                    for (way, name), kind in expected.items()}
         assert _created(node) == expected
     finally:
         node.destroy_node()
