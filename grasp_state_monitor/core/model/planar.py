@@ -673,8 +673,12 @@ class PlanarFinger:
         """
         ta = self.actuator.torque if torque is None else float(torque)
         ga1, ga2 = self.gradient(theta1, theta2)
-        return (ta * ga1 + self.proximal_spring.torque(theta1),
-                ta * ga2 + self.distal_spring.torque(theta2))
+        tau1, tau2 = ta * ga1, ta * ga2
+        if self.proximal_spring.stiffness != 0.0:
+            tau1 = tau1 + self.proximal_spring.torque(theta1)
+        if self.distal_spring.stiffness != 0.0:
+            tau2 = tau2 + self.distal_spring.torque(theta2)
+        return tau1, tau2
 
     # -- statics ---------------------------------------------------------------------------
 
@@ -701,11 +705,19 @@ class PlanarFinger:
             mu1: Signed friction ratio ft1 / f1 at the proximal contact.
         """
         s1, s2 = self.proximal_surface, self.distal_surface
-        phi = np.asarray(theta2, dtype=float) + s2.angle
-        mu = np.asarray(mu, dtype=float)
-        j22 = np.asarray(k2, dtype=float) - mu * s2.offset
-        j21 = j22 + self.l1 * (np.cos(phi) + mu * np.sin(phi))
-        return np.asarray(k1, dtype=float) - np.asarray(mu1) * s1.offset, j21, j22
+        phi = np.asarray(theta2, dtype=float)
+        if s2.angle != 0.0:
+            phi = phi + s2.angle
+        k1a, k2a = np.asarray(k1, dtype=float), np.asarray(k2, dtype=float)
+        if np.ndim(mu) == 0 and mu == 0.0:   # frictionless: the offset does not enter
+            j22 = k2a
+            j21 = j22 + self.l1 * np.cos(phi)
+        else:
+            mu = np.asarray(mu, dtype=float)
+            j22 = k2a - mu * s2.offset
+            j21 = j22 + self.l1 * (np.cos(phi) + mu * np.sin(phi))
+        j11 = k1a if np.ndim(mu1) == 0 and mu1 == 0.0 else k1a - np.asarray(mu1) * s1.offset
+        return j11, j21, j22
 
     def contact_forces(self, k1: ArrayLike, k2: ArrayLike, theta1: ArrayLike,
                        theta2: ArrayLike, mu: ArrayLike = 0.0, torque: float | None = None,
