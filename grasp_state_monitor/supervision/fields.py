@@ -117,6 +117,8 @@ REPORT_FIELDS: tuple[ReportField, ...] = (
     _F('input_problems', TEXT, 'input_problems'),
     _F('stamp_s', NUMBER, 'stamp (s)', fmt='.3f'),
     _F('message', TEXT, column='message', column_index=15),
+    _F('theta1', NUMBER, column='theta1_rad', column_index=19),
+    _F('actuator_effort', NUMBER, column='actuator_effort_Nm', column_index=20),
 )
 
 

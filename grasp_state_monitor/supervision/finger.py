@@ -362,9 +362,11 @@ class FingerSupervisor:
         t, joints, prox, dist = joined
         torque = self._configured if effort is None else actuator_torque(
             model.finger, effort, self.settings.actuator_joint, t, mon.joint_timeout)
+        recorded = _recorded_effort(effort, t, mon.joint_timeout)
         # The same joined samples (one message of each stream triggers an update) are not
         # predicted twice, and with only_if_new they are not reported twice either.
-        key = (id(model), joints, prox, dist, torque[0])
+        key = (id(model), joints, prox, dist, torque[0],
+               recorded if recorded == recorded else None)
         memo = self._memo
         known = None
         if memo is not None and memo[0] == key:
@@ -375,14 +377,19 @@ class FingerSupervisor:
             self._memo = (key, None)
             self._advice.leave_grasp()
             return no_contact_report(self.name, now_s, t, joints, prox, torque,
-                                     _NO_CONTACT_TEXT[prox is not None], self._context(model))
-        return self._grasp(now_s, t, joints, prox, dist, torque, key, known)
+                                     _NO_CONTACT_TEXT[prox is not None], self._context(model),
+                                     recorded)
+        return self._grasp(now_s, t, joints, prox, dist, (torque, recorded), key, known)
 
     def _grasp(self, now_s: float, t: float, joints: JointSample,
-               prox: ContactSample | None, dist: ContactSample, torque: tuple[float, str],
-               key: tuple[Any, ...], known: tuple[float, float, Prediction] | None
-               ) -> FingerReport:
-        """Assess, level and word a joined grasp state (``known``: its memoized physics)."""
+               prox: ContactSample | None, dist: ContactSample,
+               torques: tuple[tuple[float, str], float], key: tuple[Any, ...],
+               known: tuple[float, float, Prediction] | None) -> FingerReport:
+        """Assess, level and word a joined grasp state (``known``: its memoized physics).
+
+        ``torques`` is ``((Ta (N m), its source), the recorded effort (N m, NaN if none))``.
+        """
+        torque, recorded = torques
         model = self._model
         mon = self.monitor
         finger = model.finger
@@ -417,7 +424,7 @@ class FingerSupervisor:
         ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)
         return grasp_report(self.name, now_s, t, joints, a, raised, finger.l2, torque,
                             (rec, memo.advice, memo.time_s), message, self._context(model),
-                            ages, loss)
+                            ages, loss, recorded)
 
     def _live_predictor(self, model: FingerModel) -> LivePredictor:
         """Return the predictor of the model's finger and shape (renewed with the model)."""
@@ -462,6 +469,13 @@ def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None
     return (m1.sign * q1 + m1.offset, m2.sign * q2 + m2.offset,
             None if rate is None else m1.sign * rate,
             None if effort is None else planar.input_map.sign * effort)
+
+
+def _recorded_effort(effort: tuple[float, float] | None, t: float, timeout: float) -> float:
+    """Return the recorded effort (N m) stamped within ``timeout`` (s) of ``t``, else NaN."""
+    if effort is None or abs(t - effort[0]) > timeout:
+        return math.nan
+    return effort[1]
 
 
 def _far_ahead(sample: JointSample | ContactSample, now_s: float | None) -> bool:

@@ -82,6 +82,11 @@ class FingerReport:
         input_problems: Rejected samples of this finger: count and latest, or 'none'.
         loss_probability: Probability in [0, 1] that the grasp ends in an outcome that loses
             the object, under the configured sensor noise; NaN without grasp state.
+        theta1: Proximal joint angle (rad) of the joint sample used, NaN without one.
+        actuator_effort: The actuator's recorded effort as a torque on the input (N m,
+            signed: negative opens), stamped within ``joint_timeout`` of the joined
+            instant; NaN without one. Unlike :attr:`actuator_torque` it is not replaced by
+            the configured Ta, so an opening hand shows as an effort that drops.
     """
 
     finger: str
@@ -116,6 +121,8 @@ class FingerReport:
     plane: str = ''
     input_problems: str = 'none'
     loss_probability: float = _NAN
+    theta1: float = _NAN
+    actuator_effort: float = _NAN
 
     @property
     def contacts(self) -> str:
@@ -184,13 +191,13 @@ def stale_report(finger: str, now_s: float, message: str, joints: JointSample | 
         finger=finger, level=Level.STALE, outcome=STALE, outcome_code=STALE_CODE,
         message=message, now_s=now_s, stamp_s=joints.stamp_s if joints else _NAN,
         theta2=joints.theta2 if joints else _NAN, contact_shape=shape, plane=plane,
-        input_problems=problems)
+        input_problems=problems, theta1=joints.theta1 if joints else _NAN)
     return report
 
 
 def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
                       proximal: ContactSample | None, torque: tuple[float, str],
-                      message: str, texts: Texts) -> FingerReport:
+                      message: str, texts: Texts, effort: float = _NAN) -> FingerReport:
     """Report of a finger with fresh inputs but no distal contact (OK, NO_CONTACT).
 
     Args:
@@ -202,6 +209,7 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
         torque: ``(Ta (N m), source)``.
         message: The message.
         texts: Shape, plane and input problem texts.
+        effort: The recorded actuator effort (N m), see :class:`FingerReport`.
     """
     shape, plane, problems = texts
     rate = joints.rate
@@ -209,6 +217,7 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
     attrs = report.__dict__
     attrs.update(_REPORT_DEFAULTS)
     attrs.update(
+        theta1=joints.theta1, actuator_effort=effort,
         finger=finger, level=Level.OK, outcome=NO_CONTACT, outcome_code=NO_CONTACT_CODE,
         message=message, now_s=now_s, stamp_s=t, theta2=joints.theta2,
         theta1_rate=rate if rate is not None else _NAN, proximal_contact=proximal is not None,
@@ -223,7 +232,7 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
                  level: Level, l2: float, torque: tuple[float, str],
                  advice: tuple[Recommendation, str, float], message: str,
                  texts: Texts, ages: tuple[float, float],
-                 loss_probability: float = _NAN) -> FingerReport:
+                 loss_probability: float = _NAN, effort: float = _NAN) -> FingerReport:
     """Report of a finger with a grasp state (a distal contact).
 
     Args:
@@ -240,6 +249,7 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         texts: Shape, plane and input problem texts.
         ages: Ages (s) of the proximal and distal contacts used (see :class:`FingerReport`).
         loss_probability: Probability of losing the object (see :class:`FingerReport`).
+        effort: The recorded actuator effort (N m), see :class:`FingerReport`.
     """
     shape, plane, problems = texts
     pred = a.prediction
@@ -261,5 +271,6 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         recommended_actuator_torque=_or_nan(rec.torque),
         recommended_spring_stiffness=_or_nan(rec.stiffness), recommendation=words,
         recommendation_time_s=rec_time, near_frontier=a.near_frontier, contact_shape=shape,
-        plane=plane, input_problems=problems, loss_probability=loss_probability)
+        plane=plane, input_problems=problems, loss_probability=loss_probability,
+        theta1=joints.theta1, actuator_effort=effort)
     return report

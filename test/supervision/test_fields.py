@@ -41,7 +41,7 @@ def test_published_names_and_orders_stay_as_documented() -> None:
         'proximal_contact', 'distal_contact', 'final_k2_over_l2', 'final_theta2_rad',
         'time_to_event_s', 'recommended_actuator_torque_Nm',
         'recommended_spring_stiffness_Nm_per_rad', 'message', 'proximal_contact_age_s',
-        'distal_contact_age_s', 'loss_probability')
+        'distal_contact_age_s', 'loss_probability', 'theta1_rad', 'actuator_effort_Nm')
     assert [k for k, _ in report_key_values(sample_report())] == [
         'outcome', 'k2_over_l2', 'theta2 (rad)', 'f1 (N)', 'f2 (N)', 'time_to_event (s)',
         'final_k2_over_l2', 'final_theta2 (rad)', 'travel (rad)', 'theta1_rate (rad/s)',
