@@ -17,8 +17,11 @@ topics for bags recorded with other names::
       finger: {proximal: /tactile/proximal, distal: /tactile/distal}
 
 For each bag it writes ``OUT/<bag name>/timeline.csv`` (one row per update of a finger),
-``summary.json`` (events, predicted outcome, first warning, observed contact loss and lead
-time per finger) and ``report.png``. A bag that cannot be read to its end (truncated,
+``summary.json`` (events, predicted outcome, first warning, the first lost grasp and its lead
+time, and the counts of the grasps per finger; the grasps), ``grasps.csv`` (one row per
+grasp: its span, how it ended, its first warning and lead time) and ``report.png``; it
+prints one line per bag that counts its grasps, e.g. ``9 grasps: 3 lost at the tip, 3
+warned, leads 0.77-0.90 s; 0 false alarms``. A bag that cannot be read to its end (truncated,
 corrupt, a missing topic or message type) is reported with its name and the problem; the
 files are still written for the part that was read, the summary says ``"error"``, the other
 bags are processed and the exit status is 1. Bad options or configuration exit with 2.
@@ -127,16 +130,14 @@ def _read_topics(path: str | None) -> dict[str, Any]:
 
 
 def _line(result: dict[str, Any]) -> str:
+    """Return the terminal line of a replayed bag: its grasps per finger (module docstring)."""
+    fingers = result['fingers']
     parts = []
-    for name, f in result['fingers'].items():
-        text = f"{name}: {f['predicted_outcome'] or 'no grasp state'}"
-        if f['lead_time_s'] is not None:
-            text += f", warned {f['lead_time_s']:.3f} s before the contact loss"
-        elif f['contact_loss_s'] is not None:
-            text += ', contact lost without a warning'
-        parts.append(text)
-    return (f"{result['bag']}: {'; '.join(parts)} ({result['messages']} messages, "
-            f"{result['wall_time_s']:.2f} s) -> {result['out']}")
+    for name, f in fingers.items():
+        text = f.get('grasps_text') or 'no grasps'
+        parts.append(f'{name}: {text}' if len(fingers) > 1 else text)
+    return (f"{result['bag']}: {'; '.join(parts) or 'no fingers'} ({result['messages']} "
+            f"messages, {result['wall_time_s']:.2f} s) -> {result['out']}")
 
 
 def _executor(opts: argparse.Namespace, tasks: int) -> contextlib.AbstractContextManager[Any]:

@@ -18,9 +18,11 @@ a bag it does not take.
 Per bag it produces:
 
 * the timeline: one row per finger report (:data:`TIMELINE_COLUMNS`);
+* its grasps, one per contact onset of a finger, each with its end, first warning and lead
+  time (:mod:`~grasp_state_monitor.supervision.grasps`, fed with the timeline's columns);
 * per finger: the events (level or outcome changes), the final predicted outcome, the first
-  warning that predicted a loss of the object, the contact loss observed in the bag data and
-  the lead time between the two (:class:`FingerSummary`);
+  warning that predicted a loss of the object, the first grasp that lost it and that
+  grasp's lead time, and the counts of its grasps (:class:`FingerSummary`);
 * an error, if the bag could only be read in part (the results cover the readable part).
 
 The modules it orchestrates: :mod:`~grasp_state_monitor.replay.config` (the parameter file
@@ -46,6 +48,7 @@ from typing import Any
 
 from grasp_state_monitor.bags.reader import BagError, ContactSample, JointSample, Sample, TopicMap
 from grasp_state_monitor.bags.salvage import iter_bag_samples, salvage_messages
+from grasp_state_monitor.conventions import LOST_TIP
 from grasp_state_monitor.replay.config import (
     build_supervisor,
     load_config,
@@ -61,7 +64,16 @@ from grasp_state_monitor.supervision.analysis import (
 from grasp_state_monitor.supervision.fields import (
     parse_timeline_cell,
     TIMELINE_COLUMNS,
+    timeline_columns,
     timeline_row,
+)
+from grasp_state_monitor.supervision.grasps import (
+    Grasp,
+    GRASP_COLUMNS,
+    grasp_tally,
+    GraspSegmenter,
+    INPUT_COLUMNS,
+    tally_text,
 )
 from grasp_state_monitor.supervision.parameters import NodeConfig
 from grasp_state_monitor.supervision.supervisor import (
@@ -82,12 +94,14 @@ __all__ = [
     'ReplayResult',
     'bag_output_names',
     'build_supervisor',
+    'grasp_rows',
     'iter_bag_samples',
     'load_config',
     'read_timeline',
     'replay_bag',
     'salvage_messages',
     'topic_map',
+    'write_grasps',
     'write_summary',
     'write_timeline',
 ]
@@ -106,12 +120,16 @@ MAX_EVENTS = 2000
 class FingerSummary:
     """What a replay found for one finger (bag seconds throughout).
 
+    The loss fields are those of the finger's first grasp that lost the object (its end
+    ``lost_tip`` or ``lost_separated``, :mod:`~grasp_state_monitor.supervision.grasps`): a
+    release is not a loss.
+
     Attributes:
         finger: Finger name.
         predicted_outcome: The final predicted outcome: the last outcome (an
             :class:`~grasp_state_monitor.core.outcome.Outcome` value) predicted for a grasp state
-            before the observed contact loss, or before the end of the bag if the contact
-            was not lost; None if there never was a grasp state. (After a loss, what is left
+            up to the end of the first lost grasp, or to the end of the bag if no grasp was
+            lost; None if there never was a grasp state. (After a loss, what is left
             of the contact, e.g. on the rounded fingertip, says nothing about the grasp.)
         predicted_outcome_s: Bag time of that prediction (s).
         initial_predicted_outcome: The first outcome predicted for a grasp state.
@@ -121,17 +139,20 @@ class FingerSummary:
             the object (a non-stable outcome), None if none did.
         first_warning_outcome: The outcome that report predicted.
         first_warning_message: Its message.
-        contact_loss_s: Bag time the distal contact was observed lost in the bag data
-            (reached the fingertip, or absent for :data:`LOSS_HOLD_S` after being present),
-            None if it never was.
-        contact_loss_kind: 'tip' (contact location reached l2) or 'separated'.
-        lead_time_s: ``contact_loss_s - first_warning_s`` (s), None unless both exist;
-            negative if the warning came after the loss.
+        contact_loss_s: Bag time of the end of the first grasp that lost the object (its
+            last report at the fingertip, or its first report without contact), None if
+            no grasp lost it.
+        contact_loss_kind: 'tip' (lost at the fingertip) or 'separated'.
+        lead_time_s: That grasp's lead time: its end minus its first loss warning (s),
+            None if it was not warned.
         reports: Number of reports (timeline rows) of the finger.
         level_counts: Reports per level.
         input_problems: Rejected samples of the finger, as the last report states them.
         events: Level or outcome changes: ``{'stamp_s', 'level', 'outcome', 'message'}``.
         event_count: Number of changes (events beyond :data:`MAX_EVENTS` are not listed).
+        grasp_tally: The counts of the finger's grasps
+            (:func:`~grasp_state_monitor.supervision.grasps.grasp_tally`).
+        grasps_text: The same in one line (e.g. '9 grasps: 3 lost at the tip, ...').
     """
 
     finger: str
@@ -151,6 +172,8 @@ class FingerSummary:
     input_problems: str = 'none'
     events: list[dict[str, Any]] = field(default_factory=list)
     event_count: int = 0
+    grasp_tally: dict[str, Any] = field(default_factory=dict)
+    grasps_text: str = ''
 
 
 class BagReplay:
@@ -173,6 +196,8 @@ class BagReplay:
         self.last_s: float | None = None
         names = list(supervisor.fingers)
         self.summaries = {n: FingerSummary(n) for n in names}
+        # The distal contacts' own loss watch (the batch replay feeds it too); the summary
+        # takes its losses from the grasps, which this watch's rule cannot tell from a release.
         self._watch = {n: LossWatch(supervisor.fingers[n].model.finger.l2) for n in names}
         self._outcomes = {n: OutcomeWatch() for n in names}
         self._scale = {n: ContactScaleWatch(supervisor.fingers[n].model.finger.l1,
@@ -181,6 +206,8 @@ class BagReplay:
         self._joint_names: set[tuple[str, ...]] = set()
         self._last_key: dict[str, tuple[int, str]] = {}
         self._last: dict[str, FingerReport] = {}
+        #: The grasps found by :meth:`finish` (from the timeline rows), in the order they end.
+        self.grasps: list[Grasp] = []
 
     def feed(self, sample: Sample) -> None:
         """Feed one sample (a message of the bag) to the supervisor."""
@@ -237,16 +264,26 @@ class BagReplay:
         self._last[name] = r
 
     def finish(self) -> dict[str, FingerSummary]:
-        """Complete the per-finger summaries (loss, lead time, final level) and return them."""
+        """Complete the per-finger summaries (grasps, loss, lead time, final level); return them.
+
+        The grasps are cut from the timeline rows (:meth:`segment`); without kept rows
+        (``keep_rows=False``) there are none and no loss is found.
+        """
+        segmenter = self.segment()
         for name, s in self.summaries.items():
-            watch = self._watch[name]
-            v = self._outcomes[name].verdict(watch.loss_s)
-            s.predicted_outcome, s.predicted_outcome_s = v.predicted_outcome, v.predicted_outcome_s
+            v = self._outcomes[name].verdict(None)
+            predicted = segmenter.predicted(name)
+            s.predicted_outcome, s.predicted_outcome_s = predicted or (None, None)
             s.initial_predicted_outcome = v.initial_predicted_outcome
             s.first_warning_s, s.first_warning_outcome = v.first_warning_s, v.first_warning_outcome
             s.first_warning_message = v.first_warning_message
-            s.contact_loss_s, s.contact_loss_kind = watch.loss_s, watch.kind
-            s.lead_time_s = v.lead_time_s
+            mine = [g for g in self.grasps if g.finger == name]
+            lost = min((g for g in mine if g.lost), key=lambda g: g.end_s, default=None)
+            if lost is not None:
+                s.contact_loss_s, s.lead_time_s = lost.end_s, lost.lead_time_s
+                s.contact_loss_kind = 'tip' if lost.end == LOST_TIP else 'separated'
+            s.grasp_tally = grasp_tally(mine)
+            s.grasps_text = tally_text(s.grasp_tally)
             last = self._last.get(name)
             if last is not None:
                 s.final_level = last.level.name
@@ -260,6 +297,16 @@ class BagReplay:
             for name, c in counts.items():
                 self.summaries[name].level_counts = c
         return self.summaries
+
+    def segment(self) -> GraspSegmenter:
+        """Cut the timeline rows into grasps (:attr:`grasps`); return the segmenter."""
+        segmenter = GraspSegmenter(list(self.summaries),
+                                   self.supervisor.config.monitor.contact_timeout)
+        if self.rows:
+            segmenter.feed(timeline_columns(self.rows, INPUT_COLUMNS))
+        segmenter.finish(self.last_s)
+        self.grasps = sorted(segmenter.grasps, key=lambda g: (g.start_s, g.finger))
+        return segmenter
 
     def joint_problems(self) -> list[str]:
         """Return the fingers that never got a joint state, with the joints the bag has."""
@@ -300,6 +347,8 @@ class ReplayResult:
         method: How the bag was replayed: 'batch' (in columns) or 'messages'.
         fallback: Why a batch replay was made message by message ('' if it was not).
         reports: The supervisor's reports in row order, if kept (``keep_reports``).
+        grasps: The grasps of every finger, by start time
+            (:mod:`~grasp_state_monitor.supervision.grasps`).
     """
 
     bag: str
@@ -315,6 +364,7 @@ class ReplayResult:
     method: str = 'messages'
     fallback: str = ''
     reports: list[FingerReport] | None = None
+    grasps: list[Grasp] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -331,6 +381,7 @@ class ReplayResult:
             'start_s': self.start_s, 'end_s': self.end_s, 'duration_s': duration,
             'wall_time_s': self.wall_time_s, 'warnings': list(self.warnings),
             'fingers': {n: asdict(s) for n, s in self.fingers.items()},
+            'grasps': grasp_rows(self.grasps),
         })
 
 
@@ -401,7 +452,8 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
                         replay.first_s, replay.last_s, '; '.join(problems) or None,
                         time.perf_counter() - start,
                         [f'{name}: {w}' for w in replay.input_warnings()],
-                        method=used, fallback=why, reports=replay.reports)
+                        method=used, fallback=why, reports=replay.reports,
+                        grasps=replay.grasps)
 
 
 def _feed_messages(replay: BagReplay, bag: str | os.PathLike[str], topics: TopicMap,
@@ -455,6 +507,27 @@ def write_timeline(rows: Sequence[tuple[Any, ...]], path: str | os.PathLike[str]
     writer = csv.writer(buf, lineterminator='\n')
     writer.writerow(TIMELINE_COLUMNS)
     writer.writerows([_cell(v) for v in row] for row in rows)
+    path.write_text(buf.getvalue(), encoding='utf-8')
+    return path
+
+
+def grasp_rows(grasps: Sequence[Grasp]) -> list[dict[str, Any]]:
+    """Return grasps as mappings of their columns (:data:`GRASP_COLUMNS`)."""
+    return [dict(zip(GRASP_COLUMNS, g.row(), strict=True)) for g in grasps]
+
+
+def write_grasps(grasps: Sequence[Grasp], path: str | os.PathLike[str]) -> Path:
+    """Write ``grasps.csv``: one row per grasp, :data:`GRASP_COLUMNS` (empty: no value).
+
+    Floats are written in full precision; ``warned`` as 1 or 0.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator='\n')
+    writer.writerow(GRASP_COLUMNS)
+    writer.writerows(['' if v is None else int(v) if isinstance(v, bool) else _cell(v)
+                      for v in g.row()] for g in grasps)
     path.write_text(buf.getvalue(), encoding='utf-8')
     return path
 

@@ -9,9 +9,12 @@ in a local process pool (``--jobs``) and on a ``dask.distributed`` cluster
 
 The fleet files sum the results up, one row per bag and finger (:data:`FLEET_COLUMNS`):
 ``fleet.csv`` (:func:`write_fleet_csv`) and ``fleet.png``
-(:func:`grasp_state_monitor.viz.fleet.write_fleet_figure`).
+(:func:`grasp_state_monitor.viz.fleet.write_fleet_figure`). Beside the finger's first lost
+grasp (``contact_loss_s``, its ``lead_time_s``), a row counts the finger's grasps
+(:data:`~grasp_state_monitor.supervision.grasps.TALLY_FIELDS`): losses by kind, warned and
+missed losses, false alarms and the lead times of the warned losses.
 
-Times are bag seconds; lead times are ``contact_loss_s - first_warning_s`` (s).
+Times are bag seconds; a lead time is a lost grasp's end minus its first loss warning (s).
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ from pathlib import Path
 import sys
 import tempfile
 from typing import Any
+
+from grasp_state_monitor.supervision.grasps import TALLY_FIELDS
 
 __all__ = [
     'BAG_FILES',
@@ -42,14 +47,14 @@ __all__ = [
 ]
 
 #: Files of one bag's analysis, in the order they are written.
-BAG_FILES = ('timeline.csv', 'summary.json', 'report.png')
+BAG_FILES = ('timeline.csv', 'summary.json', 'grasps.csv', 'report.png')
 #: Diagnostic levels counted per finger in the fleet table.
 LEVELS = ('OK', 'WARN', 'ERROR', 'STALE')
 #: Columns of ``fleet.csv``: one row per bag and finger (a bag without any finger result,
 #: e.g. unreadable, has one row with an empty finger and its error).
 FLEET_COLUMNS = ('bag', 'finger', 'predicted_outcome', 'first_warning_s', 'contact_loss_s',
                  'lead_time_s', *(f'{level.lower()}_reports' for level in LEVELS), 'messages',
-                 'error')
+                 'error', *TALLY_FIELDS)
 
 #: A bag task: ``(bag, out_dir, config_path, params, topics_override, report, method)``
 #: (``method`` as :func:`~grasp_state_monitor.replay.bag_replay.replay_bag` takes it).
@@ -109,8 +114,8 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
 
     Returns:
         ``{'bag', 'out', 'error', 'fingers': {finger: {predicted_outcome, first_warning_s,
-        contact_loss_s, lead_time_s, level_counts}}, 'messages', 'updates', 'wall_time_s',
-        'warnings'}``.
+        contact_loss_s, lead_time_s, level_counts, grasp_tally, grasps_text}}, 'messages',
+        'updates', 'wall_time_s', 'warnings'}``.
     """
     from grasp_state_monitor.replay.bag_replay import (
         build_supervisor,
@@ -150,12 +155,13 @@ def _ticker(bar: Any) -> Callable[[int], None] | None:
 
 def _write_files(result: Any, supervisor: Any, out: Path, report: bool) -> list[str]:
     """Write ``timeline.csv``, ``summary.json`` and ``report.png``; return the problems."""
-    from grasp_state_monitor.replay.bag_replay import write_summary, write_timeline
+    from grasp_state_monitor.replay.bag_replay import write_grasps, write_summary, write_timeline
 
     errors = []
     try:
         write_timeline(result.rows, out / 'timeline.csv')
         write_summary(result, out / 'summary.json')
+        write_grasps(result.grasps, out / 'grasps.csv')
     except OSError as exc:
         errors.append(f'{out}: cannot write the results: {exc}')
     if report:
@@ -179,7 +185,8 @@ def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dic
         'fingers': {n: {'predicted_outcome': s.predicted_outcome,
                         'first_warning_s': s.first_warning_s,
                         'contact_loss_s': s.contact_loss_s, 'lead_time_s': s.lead_time_s,
-                        'level_counts': dict(s.level_counts)}
+                        'level_counts': dict(s.level_counts),
+                        'grasp_tally': dict(s.grasp_tally), 'grasps_text': s.grasps_text}
                     for n, s in result.fingers.items()},
     }
 
@@ -277,6 +284,8 @@ def fleet_rows(results: Iterable[Mapping[str, Any]]) -> Iterator[dict[str, str]]
                 'messages': str(result.get('messages', 0)),
                 'error': result.get('error') or '',
             }
+            tally = finger.get('grasp_tally') or {}
+            row.update({key: _number(tally.get(key)) if name else '' for key in TALLY_FIELDS})
             yield row
 
 
@@ -292,10 +301,11 @@ def write_fleet_csv(rows: Iterable[Mapping[str, str]], path: str | os.PathLike[s
 
 
 def late_or_missing(row: Mapping[str, str]) -> str | None:
-    """Why a fleet row's warning was late or missing, or None if it was in time (or moot).
+    """Why a fleet row's first lost grasp was not warned in time, or None if it was (or moot).
 
-    A warning is *missing* when the contact was lost and no report predicted a loss before
-    the end of the bag, and *late* when it came after the loss (negative lead time).
+    A warning is *missing* when a grasp lost the object and no report of that grasp
+    predicted a loss before its end, and *late* when the lead time is negative (a row
+    written before the grasps were counted, whose warning came after the loss).
 
     >>> late_or_missing({'contact_loss_s': '1.5', 'first_warning_s': '', 'lead_time_s': ''})
     'missing'
@@ -305,7 +315,7 @@ def late_or_missing(row: Mapping[str, str]) -> str | None:
     """
     if not row.get('contact_loss_s'):
         return None
-    if not row.get('first_warning_s'):
-        return 'missing'
     lead = row.get('lead_time_s')
-    return 'late' if lead and float(lead) < 0.0 else None
+    if not lead:
+        return 'missing'
+    return 'late' if float(lead) < 0.0 else None

@@ -43,6 +43,7 @@ __all__ = [
     'grasp_state_vector',
     'parse_timeline_cell',
     'report_key_values',
+    'timeline_columns',
     'timeline_row',
     'timeline_value',
 ]
@@ -236,6 +237,16 @@ def timeline_value(row: Sequence[Any] | Mapping[str, Any], column: str) -> Any:
     if isinstance(row, Mapping):
         return row[column]
     return row[TIMELINE_INDEX[column]]
+
+
+def timeline_columns(rows: Sequence[Sequence[Any]], names: Sequence[str]
+                     ) -> dict[str, list[Any]]:
+    """Return the columns ``names`` of timeline rows (:func:`timeline_row` tuples), as lists.
+
+    >>> timeline_columns([(1.0, 'f'), (2.0, 'f')], ['stamp_s'])
+    {'stamp_s': [1.0, 2.0]}
+    """
+    return {name: [row[TIMELINE_INDEX[name]] for row in rows] for name in names}
 
 
 def parse_timeline_cell(column: str, text: str) -> Any:

@@ -29,11 +29,13 @@ The rules (times are the reports' ``stamp_s``, s; contact locations as ``k2_over
      grasp's contacts. The end is the first report without contact.
   3. ``lost_separated``: the contact disappeared while the finger kept closing (or held
      still): any other end after a report without contact. The end is that report.
-  4. ``bag_end``: the recording of the grasp ends before the grasp does: the bag ends, or
-     the finger's reports pause for longer than ``contact_timeout``, with the contact still
-     present or gone for less than :data:`~grasp_state_monitor.conventions.LOSS_HOLD_S`
-     since the last report with it (the hold after which the object counts as lost). The
-     end is the grasp's last report.
+  4. ``bag_end``: the recording of the grasp ends before the grasp does: at the end of
+     the recording (its last message) the contact was seen less than
+     :data:`~grasp_state_monitor.conventions.LOSS_HOLD_S` before (the hold after which the
+     object counts as lost), or the finger's reports paused for longer than
+     ``contact_timeout`` with no report without contact before the pause (and the last
+     distal contact not at the tip). The end is the last report with a contact, or the
+     recording's end.
 
 Per grasp (:class:`Grasp`, :data:`GRASP_COLUMNS`): ``predicted_outcome`` is the outcome of
 its first distal-only report (STABLE_TWO_CONTACT for a grasp with a distal contact that
@@ -248,18 +250,24 @@ class GraspSegmenter:
         """
         return self._fingers[finger].predicted
 
-    def finish(self) -> list[Grasp]:
-        """End the recording: classify every grasp still open; return them."""
+    def finish(self, end_s: float | None = None) -> list[Grasp]:
+        """End the recording: classify every grasp still open; return them.
+
+        Args:
+            end_s: Time the recording ends (s), e.g. its last message; None: each
+                finger's last report. A grasp whose contact has not been seen for
+                :data:`~grasp_state_monitor.conventions.LOSS_HOLD_S` by then is classified;
+                any other is ``bag_end``.
+        """
         done = []
         for state in self._fingers.values():
-            g = state.open
-            if g is None:
+            if state.open is None:
                 continue
-            gone = state.last_s - state.last_contact_s
-            if g.absent_s is not None and gone >= LOSS_HOLD_S:
+            last = max(state.last_s, end_s) if end_s is not None else state.last_s
+            if last - state.last_contact_s >= LOSS_HOLD_S:
                 done.append(self._close(state))
             else:
-                done.append(self._close(state, BAG_END, state.last_s))
+                done.append(self._close(state, BAG_END, last))
         self.grasps += done
         return done
 

@@ -272,13 +272,17 @@ def test_summary_follows_from_the_timeline_and_the_bag(scenarios, tmp_path):
                  and r['outcome'] in LOSSES)
     assert finger['first_warning_s'] == first['stamp_s']
     assert finger['first_warning_outcome'] == first['outcome'] == 'EJECTION_CLOSING'
-    # Observed loss: the first distal contact sample at the fingertip (k2 >= l2).
+    # Observed loss: the end of the lost grasp, its last report with the distal contact (at
+    # the fingertip within 1 % of l2), just before the first sample beyond the tip.
     s = item['run'].samples
     l2 = item['scenario'].model['l2']
+    last = [r for r in rows if r['distal_contact']][-1]
+    assert last['k2_over_l2'] >= 0.99
+    assert finger['contact_loss_s'] == last['stamp_s'] and finger['contact_loss_kind'] == 'tip'
     tip = next(i for i in range(len(s)) if s.distal_valid[i] and s.k2[i] >= l2)
-    assert finger['contact_loss_s'] == pytest.approx(s.t[tip] + 1.0, abs=1e-9)
+    assert s.t[tip] + 1.0 - finger['contact_loss_s'] == pytest.approx(1.0 / RATE_HZ)
     # Final prediction: the last outcome predicted before the loss.
-    before = [r for r in rows if r['stamp_s'] < finger['contact_loss_s']
+    before = [r for r in rows if r['stamp_s'] <= finger['contact_loss_s']
               and r['outcome'] in {o.value for o in Outcome}]
     assert finger['predicted_outcome'] == before[-1]['outcome']
     assert finger['level_counts'] == {lv: sum(r['level'] == lv for r in rows)
@@ -580,4 +584,4 @@ def test_progress_bar_shows_on_a_terminal_and_not_otherwise(scenarios, tmp_path)
     quiet = subprocess.run([*args, '--out', str(tmp_path / 'pipe')], capture_output=True,
                            text=True, env=env, timeout=60, check=True)
     assert quiet.stderr == ''
-    assert 'STABLE_EQUILIBRIUM' in quiet.stdout
+    assert 'grasp: none lost; 0 false alarms' in quiet.stdout
