@@ -19,7 +19,9 @@ topics for bags recorded with other names::
 For each bag it writes ``OUT/<bag name>/timeline.csv`` (one row per update of a finger),
 ``summary.json`` (events, predicted outcome, first warning, the first lost grasp and its lead
 time, and the counts of the grasps per finger; the grasps), ``grasps.csv`` (one row per
-grasp: its span, how it ended, its first warning and lead time) and ``report.png``; it
+grasp: its span, how it ended, its first warning and lead time) and ``report.png`` (for a
+single bag always; of several bags, by default only for those with a grasp lost or warned
+of a loss, or an error: ``--report all`` draws every one, ``--no-report`` none); it
 prints one line per bag that counts its grasps, e.g. ``9 grasps: 3 lost at the tip, 3
 warned, leads 0.77-0.90 s; 0 false alarms``. A bag that cannot be read to its end (truncated,
 corrupt, a missing topic or message type) is reported with its name and the problem; the
@@ -46,6 +48,7 @@ import sys
 from typing import Any
 
 from grasp_state_monitor.replay.fleet import (
+    fleet_grasps,
     fleet_rows,
     late_or_missing,
     process_bag,
@@ -87,6 +90,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('-p', '--param', action='append', default=[], metavar='NAME=VALUE',
                    help='override a node parameter, e.g. -p plane.k2_steps=100 (YAML value)')
     p.add_argument('--no-report', action='store_true', help='do not draw report.png')
+    p.add_argument('--report', choices=('all', 'flagged'), default=None,
+                   help="which bags get a report.png: 'all', or 'flagged' (a grasp lost or "
+                        "warned of a loss, or an error); default: 'all' for one bag, "
+                        "'flagged' for several")
     p.add_argument('--per-message', action='store_true',
                    help='feed the bag to the supervisor message by message, as the node is '
                         'fed (the default analyses it in columns; both give the same files)')
@@ -212,7 +219,8 @@ def _write_fleet(out_dir: str, results: list[dict[str, Any]], figure: bool) -> l
         try:
             from grasp_state_monitor.viz.fleet import write_fleet_figure
 
-            write_fleet_figure(rows, Path(out_dir) / 'fleet.png', late_or_missing)
+            write_fleet_figure(rows, Path(out_dir) / 'fleet.png', late_or_missing,
+                               fleet_grasps(results))
         except Exception as exc:  # a figure problem must not lose the table
             return [f'{out_dir}: cannot draw fleet.png: {type(exc).__name__}: {exc}']
     return []
@@ -244,8 +252,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     outs = [os.path.join(opts.out, n) for n in bag_output_names(opts.bags)]
     method = 'messages' if opts.per_message else 'batch'
-    tasks: list[Task] = [(bag, out, opts.config, params, topics_override, not opts.no_report,
-                          method) for bag, out in zip(opts.bags, outs, strict=True)]
+    report = 'none' if opts.no_report else (
+        opts.report or ('all' if len(opts.bags) == 1 else 'flagged'))
+    tasks: list[Task] = [(bag, out, opts.config, params, topics_override, report, method)
+                         for bag, out in zip(opts.bags, outs, strict=True)]
     results: dict[str, dict[str, Any]] = {}
 
     def done(result: dict[str, Any]) -> None:
@@ -262,7 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
     ordered = [results[out] for out in outs if out in results]
-    problems = _write_fleet(opts.out, ordered, not opts.no_report)
+    problems = _write_fleet(opts.out, ordered, report != 'none')
     for problem in problems:
         print(f'{PROG}: error: {problem}', file=sys.stderr)
     return 1 if problems or any(r['error'] for r in ordered) else 0

@@ -14,6 +14,7 @@ from typing import Any
 
 from grasp_state_monitor.bags.reader import BagError, TopicMap
 from grasp_state_monitor.errors import GraspStateError
+from grasp_state_monitor.supervision.model import FingerModel
 from grasp_state_monitor.supervision.parameters import (
     config_from_files,
     NodeConfig,
@@ -48,15 +49,18 @@ def load_config(path: str | os.PathLike[str],
         raise ReplayError(text if text.startswith(name) else f'{name}: {text}') from None
 
 
-def build_supervisor(config: NodeConfig, topics: TopicMap | None = None) -> Supervisor:
+def build_supervisor(config: NodeConfig, topics: TopicMap | None = None,
+                     models: Mapping[str, FingerModel] | None = None) -> Supervisor:
     """Build the supervisor of a node configuration (planes loaded from the cache or computed).
 
     With ``topics``, the supervisor's messages name the bag's topics
-    (:func:`config_for_topics`).
+    (:func:`config_for_topics`). ``models`` are finger models already built for this
+    configuration (a fresh supervisor on them costs no plane: a fleet of bags builds the
+    models once per process).
     """
     if topics is not None:
         config = config_for_topics(config, topics)
-    return Supervisor(config.monitor)
+    return Supervisor(config.monitor, models)
 
 
 def config_for_topics(config: NodeConfig, topics: TopicMap) -> NodeConfig:

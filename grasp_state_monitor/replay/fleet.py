@@ -35,8 +35,11 @@ __all__ = [
     'BAG_FILES',
     'FLEET_COLUMNS',
     'LEVELS',
+    'REPORTS',
     'analyse_bag_files',
+    'configured',
     'failed_result',
+    'fleet_grasps',
     'fleet_rows',
     'late_or_missing',
     'process_bag',
@@ -57,8 +60,9 @@ FLEET_COLUMNS = ('bag', 'finger', 'predicted_outcome', 'first_warning_s', 'conta
                  'error', *TALLY_FIELDS)
 
 #: A bag task: ``(bag, out_dir, config_path, params, topics_override, report, method)``
-#: (``method`` as :func:`~grasp_state_monitor.replay.bag_replay.replay_bag` takes it).
-Task = tuple[str, str, str, dict[str, Any], dict[str, Any], bool, str]
+#: (``report`` as :func:`process_bag` takes it, ``method`` as
+#: :func:`~grasp_state_monitor.replay.bag_replay.replay_bag` does).
+Task = tuple[str, str, str, dict[str, Any], dict[str, Any], 'bool | str', str]
 
 
 def _message_total(bag: str) -> int | None:
@@ -104,29 +108,43 @@ def progress_bar(enabled: bool, total: int | None, desc: str, unit: str) -> Any:
                 dynamic_ncols=True, leave=False)
 
 
+#: What :func:`process_bag` draws: every bag's ``report.png``, only the flagged bags' (a
+#: grasp lost or warned of a loss, or an error), or none.
+REPORTS = ('all', 'flagged', 'none')
+
+
 def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
-                topics_override: dict[str, Any], *, report: bool = True,
+                topics_override: dict[str, Any], *, report: bool | str = True,
                 progress: bool = False, method: str = 'batch') -> dict[str, Any]:
-    """Replay one bag and write its three files into ``out_dir``; return a short result.
+    """Replay one bag and write its files into ``out_dir``; return a short result.
 
     Runs in the task's process (a local worker with ``--jobs``, a Dask worker with
-    ``--scheduler``); the configuration is read again here.
+    ``--scheduler``). The configuration is read and its finger models are built once per
+    process (:func:`configured`); each bag gets a fresh supervisor on them.
+
+    Args:
+        bag: The bag (a rosbag2 directory or a ROS 1 file).
+        out_dir: Where its files go.
+        config_path: The node's parameter file.
+        params: Parameter overrides (``-p``).
+        topics_override: The ``--topics-from`` mapping.
+        report: Which bags get a ``report.png`` (:data:`REPORTS`; True is 'all', False
+            'none'): 'flagged' draws it for a bag with a lost grasp, a loss warning or an
+            error only.
+        progress: Show a progress bar of the bag's messages.
+        method: 'batch' or 'messages' (:func:`~grasp_state_monitor.replay.bag_replay.replay_bag`).
 
     Returns:
         ``{'bag', 'out', 'error', 'fingers': {finger: {predicted_outcome, first_warning_s,
-        contact_loss_s, lead_time_s, level_counts, grasp_tally, grasps_text}}, 'messages',
-        'updates', 'wall_time_s', 'warnings'}``.
+        contact_loss_s, lead_time_s, level_counts, grasp_tally, grasps_text, grasps}},
+        'messages', 'updates', 'wall_time_s', 'warnings', 'report'}``, where ``grasps``
+        lists each grasp's ``[end, warned, lead_time_s]`` and ``report`` says whether
+        report.png was drawn.
     """
-    from grasp_state_monitor.replay.bag_replay import (
-        build_supervisor,
-        load_config,
-        replay_bag,
-        topic_map,
-    )
+    from grasp_state_monitor.replay.bag_replay import build_supervisor, replay_bag
 
-    config = load_config(config_path, params)
-    topics = topic_map(config, topics_override)
-    supervisor = build_supervisor(config, topics)
+    config, topics, models = configured(config_path, params, topics_override)
+    supervisor = build_supervisor(config, topics, models)
     bar = progress_bar(progress, _message_total(bag) if progress else None,
                        os.path.basename(os.path.normpath(bag)), 'msg')
     try:
@@ -136,8 +154,55 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
         if bar is not None:
             bar.close()
     errors = [result.error] if result.error else []
-    errors += _write_files(result, supervisor, Path(out_dir), report)
-    return _short_result(bag, out_dir, result, errors)
+    draw = _draws(report, result)
+    errors += _write_files(result, supervisor, Path(out_dir), draw)
+    short = _short_result(bag, out_dir, result, errors)
+    short['report'] = draw
+    return short
+
+
+def _draws(report: bool | str, result: Any) -> bool:
+    """Whether a bag's report.png is drawn under the ``report`` rule (:data:`REPORTS`)."""
+    which = {True: 'all', False: 'none'}.get(report, report) if isinstance(report, bool) \
+        else report
+    if which not in REPORTS:
+        raise ValueError(f'report must be one of {", ".join(REPORTS)} (got {report!r})')
+    if which != 'flagged':
+        return which == 'all'
+    return bool(result.error) or any(g.lost or g.warned for g in result.grasps)
+
+
+#: The configurations read in this process: key -> (configuration, topics, finger models).
+_CONFIGURED: dict[tuple[Any, ...], tuple[Any, Any, dict[str, Any]]] = {}
+#: Configurations kept (a fleet uses one; a long-lived Dask worker may see a few).
+_KEPT_CONFIGURATIONS = 4
+
+
+def configured(config_path: str, params: dict[str, Any], topics_override: dict[str, Any]
+               ) -> tuple[Any, Any, dict[str, Any]]:
+    """Return the node configuration, topics and finger models of a parameter file.
+
+    Read and built once per process and file (its path, size and modification time),
+    parameters and topic map: the planes are loaded once, not once per bag.
+    """
+    from grasp_state_monitor.replay.bag_replay import build_supervisor, load_config, topic_map
+
+    try:
+        info = os.stat(config_path)
+        stamp: tuple[Any, ...] = (info.st_mtime_ns, info.st_size)
+    except OSError:
+        stamp = ()
+    key = (os.path.abspath(config_path), stamp, repr(sorted(params.items())),
+           repr(topics_override))
+    kept = _CONFIGURED.get(key)
+    if kept is None:
+        config = load_config(config_path, params)
+        topics = topic_map(config, topics_override)
+        models = {n: f.model for n, f in build_supervisor(config, topics).fingers.items()}
+        if len(_CONFIGURED) >= _KEPT_CONFIGURATIONS:
+            _CONFIGURED.clear()
+        kept = _CONFIGURED[key] = (config, topics, models)
+    return kept
 
 
 def _ticker(bar: Any) -> Callable[[int], None] | None:
@@ -186,13 +251,15 @@ def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dic
                         'first_warning_s': s.first_warning_s,
                         'contact_loss_s': s.contact_loss_s, 'lead_time_s': s.lead_time_s,
                         'level_counts': dict(s.level_counts),
-                        'grasp_tally': dict(s.grasp_tally), 'grasps_text': s.grasps_text}
+                        'grasp_tally': dict(s.grasp_tally), 'grasps_text': s.grasps_text,
+                        'grasps': [[g.end, g.warned, g.lead_time_s] for g in result.grasps
+                                   if g.finger == n]}
                     for n, s in result.fingers.items()},
     }
 
 
 def analyse_bag_files(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
-                      topics_override: dict[str, Any], report: bool = True,
+                      topics_override: dict[str, Any], report: bool | str = True,
                       method: str = 'batch') -> tuple[dict[str, Any], dict[str, bytes]]:
     """Analyse one bag where the task runs; return its result and the bytes of its files.
 
@@ -287,6 +354,13 @@ def fleet_rows(results: Iterable[Mapping[str, Any]]) -> Iterator[dict[str, str]]
             tally = finger.get('grasp_tally') or {}
             row.update({key: _number(tally.get(key)) if name else '' for key in TALLY_FIELDS})
             yield row
+
+
+def fleet_grasps(results: Iterable[Mapping[str, Any]]) -> list[tuple[str, bool, float | None]]:
+    """Return every grasp of the results' fingers as ``(end, warned, lead_time_s)``."""
+    return [(str(end), bool(warned), lead) for result in results
+            for finger in (result.get('fingers') or {}).values()
+            for end, warned, lead in finger.get('grasps') or []]
 
 
 def write_fleet_csv(rows: Iterable[Mapping[str, str]], path: str | os.PathLike[str]) -> Path:

@@ -223,7 +223,7 @@ class GraspSegmenter:
         self.timeout = float(contact_timeout)
         self.tip = 1.0 - tip_tolerance
         self._fingers = {name: _Finger(name) for name in fingers}
-        #: Every grasp ended so far, in the order they ended.
+        #: Every grasp ended so far: piece by piece, finger by finger in a piece.
         self.grasps: list[Grasp] = []
 
     def feed(self, columns: Mapping[str, Sequence[Any]]) -> list[Grasp]:

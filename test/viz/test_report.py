@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 DPI = 60
-MAGENTA = (255, 0, 255)   # the last predicted end
-YELLOW = (255, 255, 0)    # the last grasp state
+MAGENTA = (255, 0, 255)   # a grasp's last predicted end
+TIP = (17, 17, 17)        # a grasp lost at the tip (#111111)
+RELEASED = (31, 78, 156)  # a released grasp (#1f4e9c)
 
 
 @pytest.fixture(scope='module')
@@ -40,15 +41,26 @@ def slide(finger: str = 'finger', n: int = 40, end: bool = True) -> list[list]:
     return rows
 
 
+def grasp(start_s: float, end_s: float, end: str = 'lost_tip', finger: str = 'finger') -> dict:
+    """Return a grasp of the summary's list (the columns the figure reads)."""
+    return {'finger': finger, 'grasp': 1, 'start_s': start_s, 'end_s': end_s, 'end': end,
+            'first_warning_s': start_s + 0.01 if end == 'lost_tip' else None}
+
+
 def summary(**extra) -> dict:
     info = {'predicted_outcome': 'EJECTION_CLOSING', 'first_warning_s': 100.01,
-            'contact_loss_s': 100.3, 'lead_time_s': 0.29}
+            'contact_loss_s': 100.39, 'lead_time_s': 0.38,
+            'grasps_text': '1 grasp: 1 lost at the tip, 1 warned, leads 0.38 s; 0 false alarms'}
     return {'bag': 'demo_bag', 'start_s': 100.0, 'end_s': 100.5, 'error': None,
-            'fingers': {'finger': info}, **extra}
+            'fingers': {'finger': info}, 'grasps': [grasp(100.0, 100.39)], **extra}
 
 
 def pixels(path, colour) -> int:
+    """Pixels of ``colour`` inside the first finger's plane axes (not its legend)."""
     rgb = np.round(imread(path)[..., :3] * 255).astype(int)
+    _height, width = rgb.shape[:2]
+    top = round(0.4 * DPI + (1.0 - 0.86) * 6.8 * DPI)
+    rgb = rgb[top:top + round(0.66 * 6.8 * DPI), round(0.04 * width):round(0.34 * width)]
     return int(np.all(rgb == colour, axis=-1).sum())
 
 
@@ -70,7 +82,7 @@ def test_report_of_one_finger(plane, tmp_path):
     assert path == tmp_path / 'out' / 'report.png' and path.is_file()
     assert png_size(path) == (16 * DPI, round(7.2 * DPI))    # 16 x (6.8 + 0.4) inches
     assert pixels(path, MAGENTA) > 10
-    assert pixels(path, YELLOW) > 10
+    assert pixels(path, TIP) > 10
     assert red_title_pixels(path) == 0
 
 
@@ -78,7 +90,7 @@ def test_report_without_a_predicted_end_has_no_end_marker(plane, tmp_path):
     path = write_report(slide(end=False), summary(), {'finger': plane}, tmp_path / 'r.png',
                         dpi=DPI, trajectories=0)
     assert pixels(path, MAGENTA) == 0
-    assert pixels(path, YELLOW) > 10
+    assert pixels(path, TIP) > 10
 
 
 def test_report_of_two_fingers_one_without_rows(plane, tmp_path):
@@ -97,4 +109,31 @@ def test_report_with_no_rows_at_all(plane, tmp_path):
     path = write_report([], {'bag': 'empty'}, {'finger': plane}, tmp_path / 'empty.png',
                         dpi=DPI, trajectories=0)
     assert png_size(path) == (16 * DPI, round(7.2 * DPI))
-    assert pixels(path, YELLOW) == 0
+    assert pixels(path, TIP) == 0
+
+
+def test_each_grasp_is_drawn_apart_in_the_colour_of_its_end(plane, tmp_path):
+    """Two grasps far apart on the plane: no segment joins them, each in its end's colour."""
+    from grasp_state_monitor.viz.report import plane_image
+
+    near = slide(n=20)[:10]
+    for r in near:
+        r[TIMELINE_COLUMNS.index('k2_over_l2')] -= 0.4      # k2/l2 from 0.10 to 0.19
+    far = slide(n=20)[10:]                                   # from 0.71 to 0.95
+    rows = near + far
+    grasps = [grasp(100.0, 100.09, 'released'), grasp(100.1, 100.19, 'lost_tip')]
+    path = write_report(rows, summary(grasps=grasps), {'finger': plane}, tmp_path / 'g.png',
+                        dpi=DPI, trajectories=0)
+    assert pixels(path, RELEASED) > 10 and pixels(path, TIP) > 10
+    # The pixels of the plane between the two paths, along theta2 = 0.3 rad.
+    (x0, x1), (y0, y1) = plane_image(plane, 'finger', 0, DPI)[1]
+    rgb = np.round(imread(path)[..., :3] * 255).astype(int)
+    height, width = rgb.shape[:2]
+    left, bottom, w, h = 0.04 * width, 0.2 * 6.8 * DPI, 0.30 * width, 0.66 * 6.8 * DPI
+    row = round(height - (bottom + (0.3 - y0) / (y1 - y0) * h))
+    cols = [round(left + (u - x0) / (x1 - x0) * w) for u in (0.4, 0.65)]
+    between = rgb[row - 3:row + 4, cols[0]:cols[1]]
+    for colour in (RELEASED, TIP):
+        assert not np.all(between == colour, axis=-1).any()
+    assert np.all(rgb[row - 3:row + 4, round(left + (0.85 - x0) / (x1 - x0) * w) - 40:
+                      round(left + (0.85 - x0) / (x1 - x0) * w) + 40] == TIP, axis=-1).any()
