@@ -506,7 +506,9 @@ def write_timeline(rows: Sequence[tuple[Any, ...]], path: str | os.PathLike[str]
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator='\n')
     writer.writerow(TIMELINE_COLUMNS)
-    writer.writerows([_cell(v) for v in row] for row in rows)
+    # The csv module writes a float as str(), which is _cell's full-precision repr (and
+    # 'nan', 'inf', '-inf'): the rows as they are, without a Python call per value.
+    writer.writerows(rows)
     path.write_text(buf.getvalue(), encoding='utf-8')
     return path
 

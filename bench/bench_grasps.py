@@ -1,0 +1,218 @@
+"""Bags of real work: the grasp segmentation's cost, and fleets of short bags as processes.
+
+The bags are shifts of MuJoCo grasps (:mod:`grasp_state_monitor.sim.shift`) with sensor
+noise on every value, so that no state repeats:
+
+* ``segmentation_share[set2 shift, 100k messages]``: the set-2 finger
+  (``config/set2.yaml``) at 1 kHz, noise 0.002 rad (contacts 0.002 l1), holds released by
+  the hand, slides to the locus released, closing ejections, back to back until about
+  100 000 messages. The value is the time of the segmentation of the replay's timeline
+  (:meth:`~grasp_state_monitor.replay.bag_replay.BagReplay.segment`: the columns and the
+  segmenter) over the time of the whole replay (:func:`replay_bag`, which includes it).
+  Target < 5 %.
+* ``fleet_no_report[...]`` and ``fleet_reports[...]``: ``grasp-state-replay BAG... --jobs 1``
+  run as a whole process (``python -m grasp_state_monitor.cli.replay``), without and with
+  its default per-bag reports, beside a whole process that reads and deserializes the same
+  bags with rosbags (``AnyReader.messages`` + ``deserialize``), in the same run:
+
+  - 60 set-2 bags of about 4 000 messages (two grasps each, 1 kHz);
+  - 20 bags of the Robotiq 2F-85 (``config/robotiq_2f85.yaml``, the Menagerie model's runs
+    of the catalogue, 200 Hz, two to eight grasps each, 600-3 400 messages, noise 1e-4 rad
+    and 1e-5 m).
+
+  The ``no_report`` ratio is rosbags' time over the replay's (target >= 0.8); the
+  ``reports`` rows give the seconds per bag of the whole command with its default reports
+  (target <= 0.3 s a bag) and of the reports alone (the difference from ``--no-report``).
+
+Best of ``REPEAT``. Run: ``python bench/bench_grasps.py``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+REPEAT = 2
+ROOT = Path(__file__).resolve().parent.parent
+SET2 = ROOT / 'config' / 'set2.yaml'
+F2F85 = ROOT / 'config' / 'robotiq_2f85.yaml'
+TARGET_MESSAGES = 100_000
+SET2_BAGS, GRIPPER_BAGS = 60, 20
+
+ROSBAGS_READ = r"""
+import sys
+from pathlib import Path
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+store = get_typestore(Stores.ROS2_JAZZY)
+for bag in sys.argv[1:]:
+    with AnyReader([Path(bag)], default_typestore=store) as reader:
+        for conn, _, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+"""
+
+
+def _set2_runs(rate: float, seed: int) -> list:
+    from grasp_state_monitor.sim import CATALOGUE
+    from grasp_state_monitor.sim.shift import simulate_grasp
+
+    noise = {'noise_std': 0.002, 'seed': seed}
+    return [simulate_grasp(CATALOGUE['set2_two_contact'], release=True, rate=rate, **noise),
+            simulate_grasp(CATALOGUE['set2_equilibrium'], release=True, rate=rate,
+                           **{**noise, 'seed': seed + 1}),
+            simulate_grasp(CATALOGUE['set2_closing_ejection'], rate=rate,
+                           **{**noise, 'seed': seed + 2})]
+
+
+def long_shift(root: Path) -> Path:
+    """Write the 100k-message set-2 shift; return the bag."""
+    from grasp_state_monitor.bags import write_bag
+    from grasp_state_monitor.sim.shift import record_shift
+
+    runs: list = []
+    seed = 0
+    while sum(len(r.samples) for r in runs) * 4 + len(runs) * 2000 < TARGET_MESSAGES:
+        runs += _set2_runs(1000.0, seed)
+        seed += 3
+    samples, _ = record_shift(runs, 0.5, noise_std=0.002, seed=1)
+    write_bag(samples, root / 'long')
+    return root / 'long'
+
+
+def set2_bags(root: Path) -> list[str]:
+    """Write the 60 short set-2 bags (two grasps each); return them."""
+    from grasp_state_monitor.bags import write_bag
+    from grasp_state_monitor.sim.shift import record_shift
+
+    out = []
+    for i in range(SET2_BAGS):
+        runs = _set2_runs(1000.0, 10 * i)
+        pick = [runs[i % 3], runs[(i + 1) % 3]]
+        samples, _ = record_shift(pick, 0.15, noise_std=0.002, seed=i)
+        write_bag(samples, root / f'set2_{i:02d}')
+        out.append(str(root / f'set2_{i:02d}'))
+    return out
+
+
+def _noisy(samples: object, rng: np.random.Generator) -> object:
+    """Return gripper samples with noise on the angles (1e-4 rad) and contacts (1e-5 m)."""
+    scale = {'theta1': 1e-4, 'theta2': 1e-4, 'actuator_position': 1e-4, 'k2': 1e-5}
+    return dataclasses.replace(samples, **{  # type: ignore[type-var]
+        k: getattr(samples, k) + rng.normal(0.0, s, len(getattr(samples, k)))
+        for k, s in scale.items()})
+
+
+def gripper_bags(root: Path) -> list[str]:
+    """Write the 20 short 2F-85 bags (two to eight catalogue runs each); return them."""
+    from grasp_state_monitor.bags import write_bag
+    from grasp_state_monitor.sim.scenarios import GRIPPER_CATALOGUE
+    from grasp_state_monitor.sim.shift import gripper_grasp, record_shift
+
+    runs = [gripper_grasp(g.start, release=k % 2 == 0)
+            for k, g in enumerate(GRIPPER_CATALOGUE.values())]
+    rng = np.random.default_rng(4)
+    out = []
+    for i in range(GRIPPER_BAGS):
+        pick = [runs[j % len(runs)] for j in range(i, i + 2 + i % 7)]
+        samples, _ = record_shift(pick, 0.3)
+        write_bag(_noisy(samples, rng), root / f'f2f85_{i:02d}')
+        out.append(str(root / f'f2f85_{i:02d}'))
+    return out
+
+
+def _process(args: list[str]) -> float:
+    """Run a whole process; return its wall time (s)."""
+    start = time.perf_counter()
+    subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    return time.perf_counter() - start
+
+
+def _replay(bags: list[str], config: Path, out: Path, *extra: str) -> float:
+    return _process([sys.executable, '-m', 'grasp_state_monitor.cli.replay', *bags,
+                     '--config', str(config), '--out', str(out), '--no-progress', '--jobs',
+                     '1', *extra])
+
+
+def _messages(bags: list[str]) -> list[int]:
+    from rosbags.highlevel import AnyReader
+
+    counts = []
+    for bag in bags:
+        with AnyReader([Path(bag)]) as reader:
+            counts.append(int(reader.message_count))
+    return counts
+
+
+def fleet_rows(label: str, bags: list[str], config: Path, out: Path) -> list[dict]:
+    """Return the rows of one fleet: --no-report and default reports against rosbags."""
+    _replay(bags[:1], config, out / 'warm')     # the plane cache, as a user's second run
+    read = min(_process([sys.executable, '-c', ROSBAGS_READ, *bags]) for _ in range(REPEAT))
+    bare = min(_replay(bags, config, out / f'bare{i}', '--no-report') for i in range(REPEAT))
+    full = min(_replay(bags, config, out / f'full{i}') for i in range(REPEAT))
+    drawn = len(list((out / 'full0').glob('*/report.png')))
+    n = len(bags)
+    counts = _messages(bags)
+    name = f'{label}, {n} bags of {min(counts)}-{max(counts)} messages'
+    return [
+        {'name': f'fleet_no_report[{name}]', 'value': round(bare, 2), 'unit': 's',
+         'baseline': 'rosbags read + deserialize (process)', 'baseline_value': round(read, 2),
+         'ratio': round(read / bare, 3)},
+        {'name': f'fleet_reports_per_bag[{name}, {drawn} reports drawn]',
+         'value': round(full / n, 3), 'unit': 's/bag', 'baseline': '--no-report per bag',
+         'baseline_value': round(bare / n, 3), 'ratio': round(full / bare, 3)},
+        {'name': f'fleet_reports_alone_per_bag[{name}]', 'value': round((full - bare) / n, 3),
+         'unit': 's/bag', 'baseline': 'target', 'baseline_value': 0.3,
+         'ratio': round((full - bare) / n / 0.3, 3)},
+    ]
+
+
+def segmentation_row(bag: Path) -> dict:
+    """Return the share of the segmentation in the replay of the long shift."""
+    from grasp_state_monitor.replay.bag_replay import (
+        BagReplay,
+        build_supervisor,
+        load_config,
+        replay_bag,
+        topic_map,
+    )
+
+    config = load_config(SET2)
+    topics = topic_map(config)
+    sup = build_supervisor(config, topics)
+    replays, segments = [], []
+    for _ in range(REPEAT):
+        result = replay_bag(bag, config, topics, supervisor=sup)
+        replays.append(result.wall_time_s)
+        again = BagReplay(sup)
+        again.rows, again.last_s = result.rows, result.end_s
+        start = time.perf_counter()
+        again.segment()
+        segments.append(time.perf_counter() - start)
+    replay, segment = min(replays), min(segments)
+    return {'name': f'segmentation_share[set2 shift, {result.messages} messages, '
+                    f'{len(result.grasps)} grasps]',
+            'value': round(100 * segment / replay, 2), 'unit': '% of the replay',
+            'baseline': 'replay_bag (s)', 'baseline_value': round(replay, 3),
+            'ratio': round(segment / replay, 4)}
+
+
+def run() -> list[dict]:
+    """Return every row (module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        rows = [segmentation_row(long_shift(root))]
+        rows += fleet_rows('set2', set2_bags(root / 'set2'), SET2, root / 'out_set2')
+        rows += fleet_rows('2F-85', gripper_bags(root / 'f2f85'), F2F85, root / 'out_2f85')
+    return rows
+
+
+if __name__ == '__main__':
+    for row in run():
+        print(f"{row['name']:<78} {row['value']:>8} {row['unit']}  "
+              f"(baseline {row.get('baseline_value', '-')}, ratio {row.get('ratio', '-')})")
