@@ -30,6 +30,7 @@ setup(
             'grasp-state-plane = grasp_state_monitor.cli.plane:main',
             'grasp-state-demo = grasp_state_monitor.cli.demo:main',
             'grasp-state-replay = grasp_state_monitor.cli.replay:main',
+            'grasp-state-calibrate = grasp_state_monitor.cli.calibrate:main',
             'grasp-state-sim = grasp_state_monitor.cli.sim:main',
             'grasp-state-play = grasp_state_monitor.cli.play:main',
             'grasp-state-finger = grasp_state_monitor.cli.finger:main',

@@ -11,7 +11,9 @@ says "at rest"). The error is ``estimate / observed - 1``.
 
     .venv/bin/python scripts/time_to_event_table.py [--noise 0.002] [--rate 200]
 
-prints the table with the motion model and with the observed rate (travel / |d theta1/dt|).
+prints the table with the motion model and without damping: the uncalibrated monitor, whose
+time is unknown ('unknown') until the slide it observes fixes the model's scale
+(:mod:`grasp_state_monitor.supervision.outlook`).
 """
 
 from __future__ import annotations
@@ -140,7 +142,7 @@ def evaluate(name: str, damping: bool, cache_dir: str, noise: float = 0.0,
     errors = [(t, tte / (t_end - t) - 1.0) for t, tte in warned]
     mid_t = 0.5 * (t0 + t_end)
     mid = min(errors, key=lambda e: abs(e[0] - mid_t))[1]
-    timed = [abs(e) for t, e in errors if t_end - t >= WORST_FROM_S]
+    timed = [abs(e) for t, e in errors if t_end - t >= WORST_FROM_S and e == e]
     return Row(name, str(result.truth.outcome), t_end - t0, errors[0][1], mid,
                max(timed, default=math.nan))
 
@@ -156,6 +158,8 @@ def table(rows: list[Row], title: str) -> str:
 
 
 def _pct(x: float) -> str:
+    if math.isnan(x):
+        return ' unknown'
     return f'{100 * x:+7.1f}%' if math.isfinite(x) else '     inf'
 
 
@@ -169,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as cache:
         for damping, title in ((True, 'motion model (damping of the MuJoCo finger)'),
-                               (False, 'observed rate (travel / |d theta1/dt|)')):
+                               (False, 'uncalibrated (the slide observed scales the model)')):
             rows = [r for n in CATALOGUE
                     if (r := evaluate(n, damping, cache, args.noise, args.rate)) is not None]
             print(table(rows, f'{title}, noise {args.noise:g}, {args.rate:g} Hz'))

@@ -19,8 +19,12 @@ With q = (theta1, theta2) and q' = dq/dbeta = (-1, theta2'), the input angle's d
 ``theta_a' = -1 - R theta2'`` (the coaxial transmission, paper eq. 9: d theta_a = d theta1 -
 R d theta2), the generalised force ``Q = Ta theta_a' + T2 theta2'`` and the damping
 ``M = c (1 + theta2'^2) + c_a theta_a'^2``, so ``d beta/dt = Q / M`` and the time to the end
-is ``integral of d beta / |d beta/dt|`` along the predicted path. Units: m, rad, N m,
-N m s/rad, s.
+is ``integral of d beta / |d beta/dt|`` along the predicted path.
+
+A planar finger (:class:`~grasp_state_monitor.core.planar.PlanarFinger`) moves the same way
+with the generalised eq. 9: ``theta_a' = ga1 theta1' + ga2 theta2'`` (the loop closure's
+gradient), springs at both joints and ``theta1 = phi - beta`` along the trajectory of its
+offset pad (:func:`planar_beta_rate`; frictionless). Units: m, rad, N m, N m s/rad, s.
 """
 
 from __future__ import annotations
@@ -31,12 +35,14 @@ import math
 
 from grasp_state_monitor.core.contact import ContactShape
 from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.prediction import Prediction
 from grasp_state_monitor.core.sliding import _r_table, ContactFamily
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['CLOCK_DC_TOLERANCE', 'Damping', 'SlideClock', 'beta_rate', 'slide_time']
+__all__ = ['CLOCK_DC_TOLERANCE', 'Damping', 'SlideClock', 'beta_rate', 'planar_beta_rate',
+           'slide_time']
 
 FloatArray = NDArray[np.float64]
 
@@ -97,6 +103,39 @@ def beta_rate(finger: Finger, family: ContactFamily, dc: float, betas: FloatArra
     return rate
 
 
+def planar_beta_rate(finger: PlanarFinger, family: ContactFamily, dc: float, phi: float,
+                     betas: FloatArray, torque: float, damping: Damping) -> FloatArray:
+    """Return d beta/dt (rad/s) of a planar finger's damped slide at samples of a trajectory.
+
+    The model of :func:`beta_rate` with the generalised eq. 9: per unit beta, theta1' = -1,
+    theta2' from the trajectory (``family`` is the finger's
+    :meth:`~grasp_state_monitor.core.planar.PlanarFinger.contact_family`, whose angle is
+    theta2 + the pad's angle), ``theta_a' = -ga1 + ga2 theta2'``, the generalised force
+    ``Q = tau . q'`` with the joint torques of
+    :meth:`~grasp_state_monitor.core.planar.PlanarFinger.joint_torques` (Ta and both
+    springs) and the damping ``c (1 + theta2'^2) + c_a theta_a'^2``. Frictionless.
+
+    Args:
+        finger: The planar finger.
+        family: Its contact trajectory family (of the object's radius).
+        dc: The trajectory (m).
+        phi: ``theta1 + beta`` along it (rad).
+        betas: Trajectory parameters (rad).
+        torque: Actuation torque Ta (N m).
+        damping: The finger's damping.
+    """
+    _, angles, dth2 = _path(family, dc, betas)
+    th1 = phi - betas
+    ths = angles - finger.distal_surface.angle
+    ga1, ga2 = finger.gradient(th1, ths)
+    tau1, tau2 = finger.joint_torques(th1, ths, torque)
+    da = -ga1 + ga2 * dth2
+    m = damping.joint * (1.0 + dth2 * dth2) + damping.actuator * da * da
+    with np.errstate(divide='ignore', invalid='ignore'):
+        rate: FloatArray = (-tau1 + tau2 * dth2) / m
+    return rate
+
+
 def _path(family: ContactFamily, dc: float, betas: FloatArray
           ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Return k2 (m), theta2 (rad) and d theta2/d beta along trajectory ``dc`` (eq. 14-17).
@@ -140,19 +179,24 @@ def _unit(samples: int) -> FloatArray:
     return np.linspace(0.0, 1.0, samples)
 
 
-def slide_time(finger: Finger, family: ContactFamily, dc: float, beta0: float,
+def slide_time(finger: Finger | PlanarFinger, family: ContactFamily, dc: float, beta0: float,
                direction: int, travel: float, stop_before: float, torque: float,
-               damping: Damping, samples: int = PATH_SAMPLES) -> tuple[FloatArray, FloatArray]:
+               damping: Damping, samples: int = PATH_SAMPLES, phi: float = math.nan
+               ) -> tuple[FloatArray, FloatArray]:
     """Time along a slide, sampled: ``(distances from beta0 (rad), time to reach them (s))``.
 
     The path runs from ``beta0`` for ``travel - stop_before`` rad in the direction
     ``direction`` (sign of d beta/dt); the time is the trapezoidal integral of
-    ``1 / |d beta/dt|`` (:func:`beta_rate`). Where the model's rate vanishes or points the
-    other way the time is infinite from there on.
+    ``1 / |d beta/dt|`` (:func:`beta_rate`, or :func:`planar_beta_rate` for a planar finger,
+    whose ``phi = theta1 + beta`` (rad) it needs). Where the model's rate vanishes or points
+    the other way the time is infinite from there on.
     """
     dist = _progress(travel, stop_before, samples)
-    rate = direction * beta_rate(finger, family, dc, beta0 + direction * dist, torque,
-                                 damping)
+    betas = beta0 + direction * dist
+    if isinstance(finger, PlanarFinger):
+        rate = direction * planar_beta_rate(finger, family, dc, phi, betas, torque, damping)
+    else:
+        rate = direction * beta_rate(finger, family, dc, betas, torque, damping)
     moving = rate > 0.0
     if moving.all():
         inv = 1.0 / rate
@@ -180,30 +224,41 @@ class SlideClock:
     same torque with the same kind of end, is answered by one interpolation at its own
     travel left.
 
+    A planar finger's slides (:func:`planar_beta_rate`) take a point or a circle (a line is
+    timed as a point); their state needs theta1 too.
+
     Args:
-        finger: The finger.
+        finger: The finger, the paper's or a planar one.
         shape: Local object shape at the distal contact.
         damping: The finger's damping (see :class:`Damping`).
     """
 
-    def __init__(self, finger: Finger, shape: ContactShape, damping: Damping) -> None:
+    def __init__(self, finger: Finger | PlanarFinger, shape: ContactShape,
+                 damping: Damping) -> None:
         self.finger = finger
         self.shape = shape
         self.damping = damping
-        self._family = ContactFamily(finger.l1,
-                                     shape.radius if shape.kind == 'circle' else 0.0)
+        radius = shape.radius if shape.kind == 'circle' else 0.0
+        self._family = ContactFamily(finger.l1, radius)
+        #: The pad's angle that the family's angles include (planar fingers), else None.
+        self._angle: float | None = None
+        if isinstance(finger, PlanarFinger):
+            self._family = finger.contact_family(radius)
+            self._angle = finger.distal_surface.angle
         self._point = ContactFamily(finger.l1)
-        # (torque, direction, stop, dc, travel left (ascending), time left) of the kept slide.
-        self._kept: tuple[float, int, float, float, list[float], list[float]] | None = None
+        # (torque, direction, stop, dc, phi, travel left (ascending), time left) of the kept
+        # slide (phi: theta1 + beta of a planar finger's slide, NaN otherwise).
+        self._kept: tuple[float, int, float, float, float, list[float], list[float]] | None = (
+            None)
         #: Number of slides sampled.
         self.sampled = 0
 
     def _start(self, k2: float, theta2: float, prediction: Prediction
                ) -> tuple[ContactFamily, float, float]:
         """Return the family, dc and beta of the contact whose slide was predicted."""
-        if self.shape.kind != 'line':
+        if self._angle is not None or self.shape.kind != 'line':
             fam = self._family
-            dc, beta = fam.to_param(np.array(k2), np.array(theta2))
+            dc, beta = fam.to_param(np.array(k2), np.array(theta2 + (self._angle or 0.0)))
             return fam, float(dc), float(beta)
         # A line slides on one of its vertices: the one on the end state's trajectory.
         fam = self._point
@@ -214,12 +269,13 @@ class SlideClock:
         return fam, float(dcs[i]), float(betas[i])
 
     def time_to_event(self, k2: float, theta2: float, torque: float, prediction: Prediction,
-                      rest_travel: float) -> float:
+                      rest_travel: float, theta1: float = math.nan) -> float:
         """Time (s) until the predicted end of the slide of (k2 (m), theta2 (rad)) at Ta.
 
         A stable end counts as reached ``rest_travel`` rad of theta1 before it (where the
         level says "at rest"); an ejection, a contact loss or a degeneracy at the event. 0
         when there is no travel left by that rule, inf when the model has the finger stuck.
+        A planar finger's state needs ``theta1`` (rad).
         """
         travel = prediction.travel
         stop = rest_travel if prediction.outcome.is_stable else 0.0
@@ -227,15 +283,17 @@ class SlideClock:
             return 0.0
         direction = -prediction.theta1_direction
         fam, dc, beta0 = self._start(k2, theta2, prediction)
+        phi = theta1 + beta0 if self._angle is not None else math.nan
         left = travel - stop
         kept = self._kept
         if (kept is not None and kept[0] == torque and kept[1] == direction
-                and kept[2] == stop and left <= kept[4][-1]
-                and abs(kept[3] - dc) <= CLOCK_DC_TOLERANCE * (self.finger.l1 + dc)):
-            return float(np.interp(left, kept[4], kept[5]))
+                and kept[2] == stop and left <= kept[5][-1]
+                and abs(kept[3] - dc) <= CLOCK_DC_TOLERANCE * (self.finger.l1 + dc)
+                and not abs(kept[4] - phi) > CLOCK_DC_TOLERANCE):
+            return float(np.interp(left, kept[5], kept[6]))
         dist, times = slide_time(self.finger, fam, dc, beta0, direction, travel, stop, torque,
-                                 self.damping)
+                                 self.damping, phi=phi)
         self.sampled += 1
-        self._kept = (torque, direction, stop, dc, (dist[-1] - dist)[::-1].tolist(),
+        self._kept = (torque, direction, stop, dc, phi, (dist[-1] - dist)[::-1].tolist(),
                       (times[-1] - times)[::-1].tolist())
         return float(times[-1])

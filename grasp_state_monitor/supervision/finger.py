@@ -408,9 +408,9 @@ class FingerSupervisor:
         a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate, joints.theta1)
         pred = a.prediction
         outlook = self._outlook
-        if outlook.damping.known:
-            a = a._replace(time_to_event=outlook.time_to_event(
-                model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event))
+        a = a._replace(time_to_event=outlook.time_to_event(
+            model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event,
+            joints.theta1))
         loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0])
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)

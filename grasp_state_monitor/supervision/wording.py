@@ -11,20 +11,29 @@ import math
 
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.assess import Assessment
+from grasp_state_monitor.supervision.outlook import MIN_OBSERVED_TRAVEL
 
-__all__ = ['describe', 'no_contact_text', 'when']
+__all__ = ['UNKNOWN_TIME', 'describe', 'no_contact_text', 'when']
+
+#: When an event comes that an uncalibrated finger's slide cannot time yet (a NaN time).
+UNKNOWN_TIME = (f'at a time not known yet (no calibrated damping: the slide is timed once '
+                f'theta1 has moved {MIN_OBSERVED_TRAVEL:g} rad)')
 
 _STABLE = frozenset(o for o in Outcome if o.is_stable)
 
 
 def when(tte: float) -> str:
-    """Say when an event comes, from its time to event (s): 'now', 'in 1.50 s' or never.
+    """Say when an event comes, from its time to event (s): 'now', 'in 1.50 s', not yet known.
 
     >>> when(0.0), when(1.5)
     ('now', 'in 1.50 s')
+    >>> when(float('nan')) == UNKNOWN_TIME
+    True
     """
     if tte == 0.0:
         return 'now'
+    if tte != tte:
+        return UNKNOWN_TIME
     if math.isinf(tte):
         return 'once the finger moves (no motion observed)'
     return f'in {tte:.2f} s'

@@ -81,15 +81,14 @@ def test_motion_model_times_the_slide_from_its_first_sample(cache_dir: str) -> N
                                      'finger.motion.actuator_damping': 0.002})
     l2 = plain.fingers['finger'].model.finger.l2
     first = feed(plain, 1.0, 0.349, 0.9 * l2)
-    assert first.outcome == 'EJECTION_CLOSING' and first.time_to_event == math.inf
+    assert first.outcome == 'EJECTION_CLOSING' and math.isnan(first.time_to_event)
     report = feed(timed, 1.0, 0.349, 0.9 * l2)
     # MuJoCo loses the object 0.258 s after this start (scripts/time_to_event_table.py).
     assert report.time_to_event == pytest.approx(0.258, rel=0.08)
     assert dict(report_key_values(report))['time_to_event (s)'] == f'{report.time_to_event:.4g}'
     assert 'in 0.2' in report.message
-    # Without damping the observed rate still rules.
-    assert feed(plain, 1.005, 0.349, 0.9 * l2, rate=-0.5).time_to_event == pytest.approx(
-        first.travel / 0.5)
+    # Without damping a measured rate is no time either until the slide has been seen.
+    assert math.isnan(feed(plain, 1.005, 0.349, 0.9 * l2, rate=-0.5).time_to_event)
 
 
 def test_time_filter_predicts_the_elapsed_time(cache_dir: str) -> None:
@@ -105,9 +104,9 @@ def test_time_filter_predicts_the_elapsed_time(cache_dir: str) -> None:
     assert outlook.time_to_event(model, 1.01, k2, theta2, 1.0, pred, 0.02, 0.0) == later
     # Over a gap longer than the filter's span the model's time is taken as it is.
     assert outlook.time_to_event(model, 2.0, k2, theta2, 1.0, pred, 0.02, 0.0) == raw
-    # Without damping: the observed time.
-    assert Outlook(Damping(), SensorNoise()).time_to_event(
-        model, 1.0, k2, theta2, 1.0, pred, 0.02, 0.7) == 0.7
+    # Without damping: not known at a slide's first state.
+    assert math.isnan(Outlook(Damping(), SensorNoise()).time_to_event(
+        model, 1.0, k2, theta2, 1.0, pred, 0.02, 0.7))
 
 
 def test_loss_probability_and_the_level_it_raises(cache_dir: str) -> None:
@@ -140,14 +139,18 @@ def test_loss_probability_and_the_level_it_raises(cache_dir: str) -> None:
 
 
 def test_time_to_event_against_mujoco_subset(cache_dir: str) -> None:
-    """Three catalogue slides: within 25 % of MuJoCo's remaining time, first and mid."""
+    """Three catalogue slides: within 25 % of MuJoCo's remaining time, first and mid.
+
+    Without damping the time is unknown at the first warning, and the slide observed
+    since then times it at mid-slide within 25 %.
+    """
     table = script('time_to_event_table')
     for name in ('set2_closing_ejection', 'soft_gripper_opening_ejection',
                  'set1_joint_limit'):
         row = table.evaluate(name, True, cache_dir)
         assert abs(row.first) < 0.1 and abs(row.mid) < 0.1 and row.worst < 0.25, row
         plain = table.evaluate(name, False, cache_dir)
-        assert not abs(plain.first) < 0.25 or not abs(plain.mid) < 0.25, plain
+        assert math.isnan(plain.first) and abs(plain.mid) < 0.25, plain
 
 
 def test_loss_calibration_subset() -> None:

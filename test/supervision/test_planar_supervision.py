@@ -90,7 +90,7 @@ def test_distal_only_state_is_the_planar_prediction_at_the_live_torque(frictionl
     assert (report.f1, report.f2) == pytest.approx((float(f1), float(f2)))
     assert report.final_theta2 == pytest.approx(expected.final_theta2)
     assert report.travel == pytest.approx(expected.travel)
-    assert report.time_to_event == pytest.approx(expected.travel / 0.5)
+    assert math.isnan(report.time_to_event)        # uncalibrated: not timed at once
     assert report.level.name == 'WARN'                # a slide before it rests
     path = predicted_path(sup.fingers['right'].model, report)
     assert path is not None

@@ -30,6 +30,7 @@ from grasp_state_monitor.supervision.supervisor import (
     STALE_CODE,
     Supervisor,
 )
+from grasp_state_monitor.supervision.wording import UNKNOWN_TIME
 import numpy as np
 import pytest
 from supervision_fixtures import DIST, J1, J2, make_supervisor, PROX
@@ -114,7 +115,8 @@ def test_two_contact_grasp_is_ok_with_forces(cache_dir: str) -> None:
     assert report.message.startswith('stable two-contact grasp')
 
 
-def test_closing_ejection_is_error_with_time_to_event(cache_dir: str) -> None:
+def test_closing_ejection_is_error_with_its_time_unknown_until_the_slide_is_seen(
+        cache_dir: str) -> None:
     sup = make_supervisor('set2', cache_dir)
     finger = sup.fingers['finger'].model.finger
     k2, theta2, rate = 0.9 * finger.l2, 0.2, -0.5
@@ -123,10 +125,12 @@ def test_closing_ejection_is_error_with_time_to_event(cache_dir: str) -> None:
     assert expected.outcome is Outcome.EJECTION_CLOSING
     assert report.level == Level.ERROR
     assert report.outcome == 'EJECTION_CLOSING'
-    assert report.time_to_event == pytest.approx(expected.travel / 0.5)
+    # No damping calibrated and one state seen: the travel over the observed rate is no
+    # time (at a slide's first samples it is off by orders of magnitude).
+    assert math.isnan(report.time_to_event)
     assert report.final_k2_over_l2 == pytest.approx(1.0)
     assert report.message.startswith(
-        f'object will be ejected while closing in {expected.travel / 0.5:.2f} s at k2/l2 = 1.00')
+        f'object will be ejected while closing {UNKNOWN_TIME} at k2/l2 = 1.00')
     assert 'open and regrasp' in report.message
     # f1 uses k1 = l1/2 without a proximal contact.
     f1, _ = contact_forces(finger, 0.5 * finger.l1, k2, theta2)
@@ -139,13 +143,12 @@ def test_rate_from_finite_difference_when_no_velocity(cache_dir: str) -> None:
     finger = sup.fingers['finger'].model.finger
     k2, theta2 = 0.9 * finger.l2, 0.2
     first = feed(sup, 1.0, 0.6, theta2, math.nan, k2).reports['finger']
-    assert math.isinf(first.time_to_event)  # one sample: no rate yet
-    assert 'once the finger moves' in first.message
+    assert math.isnan(first.theta1_rate)  # one sample: no rate yet
     for i in range(1, 6):
         report = feed(sup, 1.0 + 0.01 * i, 0.6 - 0.004 * i, theta2, math.nan, k2).reports['finger']
     assert report.theta1_rate == pytest.approx(-0.4)
-    expected = predict(finger, ContactShape.point(), k2, theta2)
-    assert report.time_to_event == pytest.approx(expected.travel / 0.4)
+    # The state never moved along its trajectory (k2, theta2 fixed): nothing to time.
+    assert math.isnan(report.time_to_event) and UNKNOWN_TIME in report.message
 
 
 def test_converging_slide_warns_then_rests_ok(cache_dir: str) -> None:
@@ -156,7 +159,7 @@ def test_converging_slide_warns_then_rests_ok(cache_dir: str) -> None:
     report = feed(sup, 1.0, 0.5, 0.3, math.nan, 0.3 * finger.l2, rate=-0.3).reports['finger']
     assert report.level == Level.WARN
     assert report.message.startswith('object slides (opening) and comes to rest on the '
-                                     'equilibrium locus in')
+                                     f'equilibrium locus {UNKNOWN_TIME}')
     report = feed(sup, 2.0, 0.35, start.final_theta2, math.nan, start.final_k2,
                   rate=0.0).reports['finger']
     assert report.level == Level.OK

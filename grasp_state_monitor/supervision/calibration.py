@@ -1,0 +1,321 @@
+"""Calibrate a finger's motion model: its damping, fitted to the slides it made in bags.
+
+The time a distal-only slide takes (:mod:`~grasp_state_monitor.core.motion`) is, along its
+path, ``t = c_j A + c_a B``: linear in the damping at the joints ``c_j`` and at the input
+``c_a`` (N m s/rad), with ``A`` and ``B`` the times of the same path at unit damping at the
+joints only and at the input only (:func:`~grasp_state_monitor.core.motion.slide_time`
+with ``Damping(1, 0)`` and ``Damping(0, 1)``). So the damping follows from recorded slides
+by non-negative least squares:
+
+1. :func:`observed_slides` takes the slides out of a replay's reports: runs of distal-only
+   reports predicting one outcome with a travel beyond ``rest_travel`` (the finger moves),
+   each with its observed end: the end of its grasp for a lost grasp
+   (:mod:`~grasp_state_monitor.supervision.grasps`), or the time theta1 came within
+   ``rest_travel`` of where it rested for a stable end;
+2. :func:`fit_damping` fits ``(c_j, c_a)`` to the time elapsed from each slide's first
+   report to every later one (the residual is in seconds);
+3. :func:`calibrate` also fits with each slide held out and times that slide from its first
+   report, against its observed end: the time-to-event error the node would make from its
+   first warning on a slide it did not learn from.
+
+The actuator torque is the reports' (the recorded effort as the monitor reads it). Without
+a spring the slide's time depends on the damping over the torque only, so a torque scale
+(current or effort to torque) cannot be told from the damping by timing; with a spring it
+can in principle (:func:`torque_scale`, which says whether the data fix it).
+
+Units: m, rad, N m, N m s/rad, s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+import math
+from typing import Any
+
+from grasp_state_monitor.conventions import LOSS_ENDS
+from grasp_state_monitor.core.contact import ContactShape
+from grasp_state_monitor.core.finger import Finger
+from grasp_state_monitor.core.motion import Damping, slide_time, SlideClock
+from grasp_state_monitor.core.outcome import Outcome
+from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.core.prediction import Prediction
+from grasp_state_monitor.core.sliding import ContactFamily
+from grasp_state_monitor.supervision.analysis import GRASP_OUTCOMES
+from grasp_state_monitor.supervision.grasps import Grasp
+from grasp_state_monitor.supervision.outlook import MIN_OBSERVED_TRAVEL, SLIDE_GAP_S
+from grasp_state_monitor.supervision.report import FingerReport
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ['MIN_REPORTS', 'Calibration', 'ObservedSlide', 'calibrate', 'fit_damping',
+           'observed_slides', 'slide_basis', 'torque_scale']
+
+FloatArray = NDArray[np.float64]
+#: A slide is used with at least this many reports.
+MIN_REPORTS = 5
+#: Time (s) a stable slide's finger must stay at rest after it, for its end to be timed.
+REST_SEEN_S = 0.05
+
+
+@dataclass(frozen=True)
+class ObservedSlide:
+    """One slide of a finger in a recording (module docstring).
+
+    Attributes:
+        finger: Finger name.
+        t: Stamps of its reports (s).
+        theta1: Proximal angle (rad) at each.
+        k2: Distal contact location (m) at each.
+        theta2: Distal angle (rad) at each.
+        torque: The actuator torque (N m), the median of its reports'.
+        outcome: The outcome predicted at its first report.
+        travel: The predicted travel at its first report (rad of theta1).
+        final: ``(final k2 (m), final theta2 (rad))`` predicted at its first report.
+        end_s: Its observed end (s): the lost grasp's end, or when theta1 came within
+            ``rest_travel`` of its rest; None if not observed.
+        source: Where it came from (the bag), for the report.
+    """
+
+    finger: str
+    t: FloatArray
+    theta1: FloatArray
+    k2: FloatArray
+    theta2: FloatArray
+    torque: float
+    outcome: str
+    travel: float
+    final: tuple[float, float]
+    end_s: float | None
+    source: str = ''
+
+    @property
+    def direction(self) -> int:
+        """The sign of the observed change of theta1 (+1 closing)."""
+        return 1 if self.theta1[-1] >= self.theta1[0] else -1
+
+    def prediction(self) -> Prediction:
+        """Return the prediction of its first report."""
+        return Prediction(Outcome(self.outcome), self.final[0], self.final[1], self.travel,
+                          self.direction)
+
+
+def _moving(r: FingerReport, rest_travel: float) -> bool:
+    """Whether a report is a distal-only state predicted to slide beyond ``rest_travel``."""
+    return (r.distal_contact and not r.proximal_contact and r.outcome in GRASP_OUTCOMES
+            and r.travel > rest_travel)
+
+
+def observed_slides(reports: Sequence[FingerReport], grasps: Sequence[Grasp], l2: float,
+                    rest_travel: float, source: str = '') -> list[ObservedSlide]:
+    """Return the slides of one finger's reports (in time order) and grasps.
+
+    Args:
+        reports: The finger's reports (:attr:`ReplayResult.reports` of one finger).
+        grasps: The finger's grasps.
+        l2: Its distal phalanx length (m), for the reports' k2/l2.
+        rest_travel: The monitor's ``rest_travel`` (rad).
+        source: Named in each slide.
+    """
+    out = []
+    run: list[FingerReport] = []
+    for r in [*reports, None]:
+        if (r is not None and _moving(r, rest_travel) and run and r.outcome == run[0].outcome
+                and 0.0 <= r.now_s - run[-1].now_s <= SLIDE_GAP_S):
+            run.append(r)
+            continue
+        if len(run) >= MIN_REPORTS and abs(run[-1].theta1 - run[0].theta1) >= MIN_OBSERVED_TRAVEL:
+            out.append(_slide(run, reports, grasps, l2, rest_travel, source))
+        run = [r] if r is not None and _moving(r, rest_travel) else []
+    return out
+
+
+def _slide(run: list[FingerReport], reports: Sequence[FingerReport], grasps: Sequence[Grasp],
+           l2: float, rest_travel: float, source: str) -> ObservedSlide:
+    first = run[0]
+    t = np.array([r.now_s for r in run])
+    grasp = next((g for g in grasps if g.start_s <= first.now_s <= g.end_s), None)
+    if Outcome(first.outcome).is_stable:
+        end = _rest_time(first.now_s, reports, grasp, rest_travel)
+    else:
+        end = grasp.end_s if grasp is not None and grasp.end in LOSS_ENDS else None
+    return ObservedSlide(
+        first.finger, t, np.array([r.theta1 for r in run]),
+        np.array([r.k2_over_l2 * l2 for r in run]), np.array([r.theta2 for r in run]),
+        float(np.median([r.actuator_torque for r in run])), first.outcome, first.travel,
+        (first.final_k2_over_l2 * l2, first.final_theta2), end, source)
+
+
+def _rest_time(t0: float, reports: Sequence[FingerReport], grasp: Grasp | None,
+               rest_travel: float) -> float | None:
+    """When theta1 came within ``rest_travel`` of where the grasp's distal state rested."""
+    if grasp is None:
+        return None
+    after = [r for r in reports if t0 <= r.now_s <= grasp.end_s and r.distal_contact
+             and not r.proximal_contact and r.outcome in GRASP_OUTCOMES]
+    if len(after) < 2 or after[-1].now_s - after[0].now_s < REST_SEEN_S:
+        return None
+    t = np.array([r.now_s for r in after])
+    gap = np.abs(np.array([r.theta1 for r in after]) - after[-1].theta1)
+    far = np.flatnonzero(gap > rest_travel)
+    if not len(far) or far[-1] + 1 >= len(t) or t[-1] - t[far[-1] + 1] < REST_SEEN_S:
+        return None
+    i = int(far[-1])
+    u = (gap[i] - rest_travel) / (gap[i] - gap[i + 1])
+    return float(t[i] + u * (t[i + 1] - t[i]))
+
+
+def _family(finger: Finger | PlanarFinger, shape: ContactShape) -> tuple[ContactFamily, float]:
+    """Return a finger's contact family of ``shape`` and the angle its states add (rad)."""
+    radius = shape.radius if shape.kind == 'circle' else 0.0
+    if isinstance(finger, PlanarFinger):
+        return finger.contact_family(radius), finger.distal_surface.angle
+    return ContactFamily(finger.l1, radius), 0.0
+
+
+def slide_basis(finger: Finger | PlanarFinger, shape: ContactShape, slide: ObservedSlide
+                ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Return ``(A, B, elapsed)``: the unit-damping times and the observed time, per report.
+
+    ``A`` and ``B`` (s per N m s/rad) are the times from the slide's first state to each
+    report's state at unit damping on the joints only and on the input only, along the
+    first state's trajectory; ``elapsed`` the observed times (s). A line contact is timed
+    as a point (its vertex).
+    """
+    family, angle = _family(finger, shape)
+    dc, beta = family.to_param(slide.k2, slide.theta2 + angle)
+    direction = 1 if beta[-1] >= beta[0] else -1
+    along = np.maximum(direction * (beta - beta[0]), 0.0)
+    travel = float(along.max())
+    phi = float(slide.theta1[0] + beta[0])
+    out = []
+    for damping in (Damping(1.0, 0.0), Damping(0.0, 1.0)):
+        with np.errstate(divide='ignore', invalid='ignore'):
+            dist, times = slide_time(finger, family, float(np.median(dc)), float(beta[0]),
+                                     direction, travel, 0.0, slide.torque, damping, phi=phi)
+        out.append(np.interp(along, dist, times))
+    return out[0], out[1], slide.t - slide.t[0]
+
+
+def fit_damping(bases: Iterable[tuple[FloatArray, FloatArray, FloatArray]]
+                ) -> tuple[Damping, float]:
+    """Fit ``elapsed = c_j A + c_a B`` with c_j, c_a >= 0; return the damping, RMS residual (s).
+
+    >>> a = np.array([0.0, 1.0, 2.0]); b = np.array([0.0, 0.5, 1.5])
+    >>> d, rms = fit_damping([(a, b, 0.02 * a + 0.004 * b)])
+    >>> round(d.joint, 6), round(d.actuator, 6), rms < 1e-12
+    (0.02, 0.004, True)
+    """
+    rows = [(a, b, e) for a, b, e in bases]
+    good = [np.isfinite(a) & np.isfinite(b) for a, b, _ in rows]
+    a = np.concatenate([r[0][g] for r, g in zip(rows, good, strict=True)])
+    b = np.concatenate([r[1][g] for r, g in zip(rows, good, strict=True)])
+    e = np.concatenate([r[2][g] for r, g in zip(rows, good, strict=True)])
+    candidates = []
+    both = np.linalg.lstsq(np.column_stack([a, b]), e, rcond=None)[0]
+    if (both >= 0.0).all():
+        candidates.append((float(both[0]), float(both[1])))
+    for col, pick in ((a, 0), (b, 1)):
+        c = max(float(col @ e) / float(col @ col), 0.0) if col @ col > 0.0 else 0.0
+        candidates.append((c, 0.0) if pick == 0 else (0.0, c))
+    best = min(candidates, key=lambda c: float(np.sum((e - c[0] * a - c[1] * b) ** 2)))
+    rms = math.sqrt(float(np.mean((e - best[0] * a - best[1] * b) ** 2))) if len(e) else math.nan
+    return Damping(*best), rms
+
+
+@dataclass
+class Calibration:
+    """The result of :func:`calibrate` for one finger.
+
+    Attributes:
+        finger: Finger name.
+        damping: The fitted damping (N m s/rad).
+        residual_s: RMS of the fit's time residual over every report of every slide (s).
+        slides: The slides fitted.
+        held_out: Per slide with an observed end, fitted without it: ``(source, outcome,
+            predicted time to its end at its first report (s), observed (s))``.
+        torque_scale: The fitted effort-to-torque scale and whether the data fix it, or
+            None when it was not fitted (no spring).
+    """
+
+    finger: str
+    damping: Damping
+    residual_s: float
+    slides: list[ObservedSlide]
+    held_out: list[tuple[str, str, float, float]] = field(default_factory=list)
+    torque_scale: tuple[float, bool] | None = None
+
+    def errors(self) -> FloatArray:
+        """Return the held-out relative errors ``predicted / observed - 1``."""
+        return np.array([p / o - 1.0 for _, _, p, o in self.held_out])
+
+    def summary(self) -> dict[str, Any]:
+        """Return the numbers of the calibration (JSON-ready)."""
+        err = self.errors()
+        return {'finger': self.finger, 'joint_damping': self.damping.joint,
+                'actuator_damping': self.damping.actuator, 'residual_s': self.residual_s,
+                'slides': len(self.slides), 'held_out': len(self.held_out),
+                'median_error': float(np.median(err)) if len(err) else None,
+                'worst_error': float(err[np.argmax(np.abs(err))]) if len(err) else None,
+                'torque_scale': self.torque_scale}
+
+
+def _time_to_end(finger: Finger | PlanarFinger, shape: ContactShape, slide: ObservedSlide,
+                 damping: Damping, rest_travel: float) -> float:
+    """Return the model's time (s) from a slide's first report to its predicted end."""
+    clock = SlideClock(finger, shape, damping)
+    return clock.time_to_event(float(slide.k2[0]), float(slide.theta2[0]), slide.torque,
+                               slide.prediction(), rest_travel, float(slide.theta1[0]))
+
+
+def calibrate(name: str, finger: Finger | PlanarFinger, shape: ContactShape,
+              slides: Sequence[ObservedSlide], rest_travel: float) -> Calibration:
+    """Fit a finger's damping to its slides, and time each slide held out (module docstring).
+
+    Raises:
+        ValueError: without slides.
+    """
+    if not slides:
+        raise ValueError(f'finger {name!r}: no slide to fit (distal-only slides of at least '
+                         f'{MIN_REPORTS} reports and {MIN_OBSERVED_TRAVEL:g} rad)')
+    bases = [slide_basis(finger, shape, s) for s in slides]
+    damping, rms = fit_damping(bases)
+    result = Calibration(name, damping, rms, list(slides))
+    for k, s in enumerate(slides):
+        if s.end_s is None or len(slides) < 2:
+            continue
+        others, _ = fit_damping(b for j, b in enumerate(bases) if j != k)
+        predicted = _time_to_end(finger, shape, s, others, rest_travel)
+        result.held_out.append((s.source, s.outcome, predicted, s.end_s - float(s.t[0])))
+    if _has_spring(finger):
+        result.torque_scale = torque_scale(finger, shape, slides)
+    return result
+
+
+def _has_spring(finger: Finger | PlanarFinger) -> bool:
+    if isinstance(finger, PlanarFinger):
+        return finger.proximal_spring.stiffness > 0.0 or finger.distal_spring.stiffness > 0.0
+    return finger.spring.stiffness > 0.0
+
+
+#: Effort-to-torque scales tried by :func:`torque_scale` (a factor of two either way).
+SCALES = tuple(float(x) for x in np.geomspace(0.5, 2.0, 13))
+
+
+def torque_scale(finger: Finger | PlanarFinger, shape: ContactShape,
+                 slides: Sequence[ObservedSlide]) -> tuple[float, bool]:
+    """Return the effort-to-torque scale that fits the slides best, and whether it is fixed.
+
+    The damping is fitted at each scale of :data:`SCALES` (the slides' torques times it);
+    the scale is fixed by the data when the best residual is below 0.8 of the residual at
+    both ends of the range.
+    """
+    residual = []
+    for scale in SCALES:
+        scaled = [ObservedSlide(s.finger, s.t, s.theta1, s.k2, s.theta2, s.torque * scale,
+                                s.outcome, s.travel, s.final, s.end_s, s.source)
+                  for s in slides]
+        residual.append(fit_damping(slide_basis(finger, shape, s) for s in scaled)[1])
+    best = int(np.argmin(residual))
+    fixed = residual[best] < 0.8 * min(residual[0], residual[-1])
+    return SCALES[best], bool(fixed)
