@@ -231,13 +231,16 @@ class SlideClock:
         finger: The finger, the paper's or a planar one.
         shape: Local object shape at the distal contact.
         damping: The finger's damping (see :class:`Damping`).
+        tolerance: The relative tolerance on dc of a kept table (default
+            :data:`CLOCK_DC_TOLERANCE`).
     """
 
     def __init__(self, finger: Finger | PlanarFinger, shape: ContactShape,
-                 damping: Damping) -> None:
+                 damping: Damping, tolerance: float = CLOCK_DC_TOLERANCE) -> None:
         self.finger = finger
         self.shape = shape
         self.damping = damping
+        self.tolerance = tolerance
         radius = shape.radius if shape.kind == 'circle' else 0.0
         self._family = ContactFamily(finger.l1, radius)
         #: The pad's angle that the family's angles include (planar fingers), else None.
@@ -288,8 +291,8 @@ class SlideClock:
         kept = self._kept
         if (kept is not None and kept[0] == torque and kept[1] == direction
                 and kept[2] == stop and left <= kept[5][-1]
-                and abs(kept[3] - dc) <= CLOCK_DC_TOLERANCE * (self.finger.l1 + dc)
-                and not abs(kept[4] - phi) > CLOCK_DC_TOLERANCE):
+                and abs(kept[3] - dc) <= self.tolerance * (self.finger.l1 + dc)
+                and not abs(kept[4] - phi) > self.tolerance):
             return float(np.interp(left, kept[5], kept[6]))
         dist, times = slide_time(self.finger, fam, dc, beta0, direction, travel, stop, torque,
                                  self.damping, phi=phi)

@@ -37,7 +37,8 @@ from grasp_state_monitor.supervision.level import Level
 from grasp_state_monitor.supervision.model import FingerModel
 
 __all__ = ['MIN_OBSERVED_TRAVEL', 'SCALE_ERROR', 'SLIDE_GAP_S', 'TIME_GAIN', 'TORQUE_TOLERANCE',
-           'UNIT_DAMPING', 'Outlook', 'probability_level', 'probability_text']
+           'UNIT_DAMPING', 'UNIT_TOLERANCE', 'Outlook', 'probability_level',
+           'probability_text']
 
 #: Weight of the motion model's new time in the filtered time to event: each update
 #: predicts the last estimate minus the time elapsed, and moves it this far towards the
@@ -63,6 +64,11 @@ UNIT_DAMPING = Damping(1.0, 1.0)
 #: An uncalibrated slide is timed once the standard error of its fitted damping scale is
 #: below this fraction of the scale.
 SCALE_ERROR = 0.2
+#: Relative tolerance on the trajectory of the uncalibrated clock's kept table
+#: (:class:`~grasp_state_monitor.core.motion.SlideClock`): the sensor noise of a slide's
+#: states (about 1e-3) stays on one table, which moves the unit times by about 3 % where
+#: the scale is known to :data:`SCALE_ERROR` at best.
+UNIT_TOLERANCE = 3e-3
 
 
 class _Slide:
@@ -138,8 +144,10 @@ class Outlook:
         clock = self._clock
         finger = model.planar or model.finger
         if clock is None or clock.finger is not finger or clock.shape is not model.shape:
-            clock = self._clock = SlideClock(finger, model.shape, self.damping
-                                             if self.damping.known else UNIT_DAMPING)
+            clock = self._clock = (SlideClock(finger, model.shape, self.damping)
+                                   if self.damping.known else
+                                   SlideClock(finger, model.shape, UNIT_DAMPING,
+                                              UNIT_TOLERANCE))
         raw = clock.time_to_event(k2, theta2, torque, prediction, rest_travel, theta1)
         if not self.damping.known and raw != 0.0:   # 0: at rest, whatever the damping
             raw = self._scaled(t, theta1, torque, prediction, raw)

@@ -230,7 +230,7 @@ def _probe(obs: Observer, node: NodeProcess) -> dict[str, str]:
     assert obs.wait_for(answered, 5.0), (obs.latest('finger'), node.output[-3000:])
     level, message, values = obs.latest('finger')
     assert level == ERROR, message
-    assert message.startswith('object will be ejected while closing in'), message
+    assert message.startswith('object will be ejected while closing'), message
     assert values['contacts'] == 'distal'
     return values
 

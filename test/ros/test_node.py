@@ -34,6 +34,7 @@ from grasp_state_monitor.ros.node import (
 )
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.supervisor import GRASP_STATE_LABEL
+from grasp_state_monitor.supervision.wording import UNKNOWN_TIME
 import numpy as np
 import pytest
 import rclpy
@@ -396,7 +397,6 @@ def test_lost_proximal_contact_gives_closing_ejection_before_the_tip(
     assert samples[-1]['k2'] == pytest.approx(finger.l2)
     h.hold(0.2, theta1=0.6, theta2=0.2, x1=0.5, x2=0.9 * L2)  # both contacts, f1 < 0
     h.diag.clear()
-    start = h.now_s()
     streamed_k2_at_error = None
     for sample in samples:
         h.publish(sample['theta1'], sample['theta2'], math.nan, sample['k2'], sample['rate'])
@@ -408,11 +408,18 @@ def test_lost_proximal_contact_gives_closing_ejection_before_the_tip(
     assert streamed_k2_at_error is not None
     assert streamed_k2_at_error < finger.l2
     assert error.values['outcome'] == 'EJECTION_CLOSING'
-    assert error.message.startswith('object will be ejected while closing in')
     assert error.values['contacts'] == 'distal'
-    # The time to the event is the remaining travel over the observed rate.
-    end = float(error.values['stamp (s)']) + float(error.values['time_to_event (s)'])
-    assert end == pytest.approx(start + 1.0, abs=0.15)
+    # No damping is configured: at the first warning the time is unknown, and said so; the
+    # node then times the slide it observes (this synthetic slide at a constant rate is not
+    # the damped motion whose shape it scales: its end is only checked to come after now).
+    assert error.values['time_to_event (s)'] == 'nan'
+    assert error.message.startswith(f'object will be ejected while closing {UNKNOWN_TIME}')
+    timed = [d for d in h.diag['grasp_state_monitor: finger'] if d.level == ERROR
+             and d.values['time_to_event (s)'] != 'nan']
+    assert timed, 'the slide was never timed'
+    first = timed[0]
+    assert float(first.values['time_to_event (s)']) > 0.0
+    assert first.message.startswith('object will be ejected while closing in')
 
 
 def test_converging_slide_warns_then_rests_ok(harness_factory, small_plane) -> None:
