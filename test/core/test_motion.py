@@ -141,3 +141,31 @@ def test_clock_reuses_the_slide_and_agrees_with_a_fresh_one() -> None:
 def test_damping_known() -> None:
     assert not Damping().known
     assert Damping(0.0, 1e-4).known and Damping(1e-3).known
+
+
+@pytest.mark.parametrize('name, k2_ratio, theta2', [
+    ('set2', 0.9, 0.35), ('set1', 0.3, 0.5), ('soft_gripper', 0.9, 0.2)])
+def test_a_coaxial_planar_finger_slides_as_the_paper_finger(name: str, k2_ratio: float,
+                                                            theta2: float) -> None:
+    """The planar rate (generalised eq. 9) of the paper's finger as a crank is the paper's."""
+    from grasp_state_monitor.core.motion import planar_beta_rate
+    from grasp_state_monitor.core.planar import PlanarFinger
+
+    finger = modified(load_finger(name), friction=0.0)
+    planar = PlanarFinger.from_finger(finger, -math.pi / 2, math.pi / 2)
+    family = ContactFamily(finger.l1)
+    k2 = k2_ratio * finger.l2
+    dc, beta = (float(v) for v in family.to_param(np.array(k2), np.array(theta2)))
+    betas = beta + np.linspace(-0.05, 0.05, 5)
+    theta1 = 0.2
+    damping = Damping(JOINT, INPUT)
+    paper = beta_rate(finger, family, dc, betas, 1.0, damping)
+    plane = planar_beta_rate(planar, planar.contact_family(0.0), dc, theta1 + beta, betas, 1.0,
+                             damping)
+    assert plane == pytest.approx(paper, rel=1e-6)
+    clock = SlideClock(planar, ContactShape.point(), damping)
+    pred = predict(finger, ContactShape.point(), k2, theta2)
+    expected = SlideClock(finger, ContactShape.point(), damping).time_to_event(
+        k2, theta2, 1.0, pred, 0.02)
+    assert clock.time_to_event(k2, theta2, 1.0, pred, 0.02, theta1) == pytest.approx(
+        expected, rel=1e-6)

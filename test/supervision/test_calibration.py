@@ -1,0 +1,179 @@
+"""The motion model a user can have: damping fitted to recorded slides, and the online clock.
+
+The slides are MuJoCo runs of the set-2 finger (catalogue units: the MuJoCo finger's damping
+is 0.04 at the joints and 0.002 at the input link, in the finger's torque unit times s/rad),
+recorded as bags and replayed; the calibration must find that damping from them, time the
+slides it did not learn from, and write a parameter file the replay starts on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+import math
+from pathlib import Path
+
+from grasp_state_monitor.bags import write_bag
+from grasp_state_monitor.bags.writer import EPOCH_NS
+from grasp_state_monitor.cli.calibrate import main as calibrate_main
+from grasp_state_monitor.replay.bag_replay import (
+    build_supervisor,
+    load_config,
+    replay_bag,
+    topic_map,
+)
+from grasp_state_monitor.sim import CATALOGUE, simulate
+from grasp_state_monitor.sim.simulate import DistalStart
+from grasp_state_monitor.supervision.calibration import (
+    calibrate,
+    fit_damping,
+    observed_slides,
+)
+from grasp_state_monitor.supervision.wording import UNKNOWN_TIME
+import numpy as np
+import pytest
+from test_replay import write_scenario_config
+
+BASE = CATALOGUE['set2_closing_ejection']
+L2 = BASE.model['l2']
+#: Distal starts (k2/l2, theta2 deg): slides to the locus and closing ejections.
+STARTS = ((0.8, 10), (0.9, 20), (0.95, 10), (0.7, 30), (0.85, 20), (0.9, 10))
+#: The MuJoCo finger's damping in the catalogue's units (scripts/time_to_event_table.py).
+JOINT, INPUT = 0.04, 0.002
+
+
+@pytest.fixture(scope='module')
+def bags(tmp_path_factory):
+    root = tmp_path_factory.mktemp('calibration')
+    config = write_scenario_config(BASE, root / 'config.yaml', root / 'cache')
+    out = []
+    for k2, deg in STARTS:
+        scenario = replace(BASE, start=DistalStart(k2=k2 * L2, theta2=math.radians(deg)))
+        run = simulate(scenario, rate=200.0)
+        write_bag(run.samples, root / f'bag_{k2}_{deg}')
+        out.append((root / f'bag_{k2}_{deg}', run))
+    return config, out
+
+
+def test_non_negative_fit():
+    a = np.array([0.0, 1.0, 2.0, 3.0])
+    b = np.array([0.0, 1.0, 1.0, 0.5])
+    damping, rms = fit_damping([(a, b, 0.03 * a - 0.01 * b)])   # no positive split
+    assert damping.actuator == 0.0 and damping.joint > 0.0 and rms > 0.0
+
+
+def test_the_damping_of_the_mujoco_finger_is_found_and_times_held_out_slides(bags):
+    config_path, runs = bags
+    config = load_config(config_path)
+    topics = topic_map(config)
+    sup = build_supervisor(config, topics)
+    model = sup.fingers['finger'].model
+    slides = []
+    for bag, _ in runs:
+        result = replay_bag(bag, config, topics, supervisor=sup, keep_reports=True)
+        slides += observed_slides(result.reports, result.grasps, L2, 0.02, bag.name)
+    assert len(slides) == len(runs)
+    assert all(s.end_s is not None for s in slides)
+    cal = calibrate('finger', model.finger, model.shape, slides, 0.02)
+    print(f'\n{cal.summary()}')
+    # The joint damping carries the slides' time; the input link's share is small.
+    assert cal.damping.joint == pytest.approx(JOINT, rel=0.05)
+    assert cal.damping.actuator < 5 * INPUT
+    assert cal.residual_s < 2e-3
+    errors = cal.errors()
+    assert len(errors) == len(runs) and np.abs(errors).max() < 0.15
+    assert cal.torque_scale is None          # no spring: not fixed by the timing
+
+
+def test_the_written_file_is_what_the_replay_starts_on(bags, tmp_path, capsys):
+    config_path, runs = bags
+    out = tmp_path / 'calibrated.yaml'
+    assert calibrate_main([*(str(b) for b, _ in runs), '--config', str(config_path),
+                           '--out', str(out)]) == 0
+    text = capsys.readouterr().out
+    assert 'finger finger: joint_damping' in text and 'held out (6 slides)' in text
+    config = load_config(out)
+    damping = config.monitor.fingers[0].damping
+    assert damping.joint == pytest.approx(JOINT, rel=0.05)
+    assert out.read_text().startswith('# Written by grasp-state-calibrate')
+    assert config.monitor.fingers[0].finger == load_config(config_path).monitor.fingers[0].finger
+    # The calibrated replay times an ejection from its first warning; the plain one cannot.
+    bag, run = runs[1]
+    assert run.truth.outcome == 'EJECTION_CLOSING'
+    end = run.truth.time_lost + EPOCH_NS * 1e-9
+    timed = replay_bag(bag, config, topic_map(config), keep_reports=True)
+    plain = replay_bag(bag, load_config(config_path), topic_map(config), keep_reports=True)
+    first = next(r for r in timed.reports if r.level.name == 'ERROR')
+    assert first.time_to_event == pytest.approx(end - first.now_s, rel=0.15)
+    bare = next(r for r in plain.reports if r.level.name == 'ERROR')
+    assert math.isnan(bare.time_to_event) and UNKNOWN_TIME in bare.message
+
+
+def test_a_bag_that_fails_or_gives_no_slide_is_reported(bags, tmp_path, capsys):
+    config_path, runs = bags
+    assert calibrate_main([str(tmp_path / 'missing'), '--config', str(config_path),
+                           '--out', str(tmp_path / 'x.yaml')]) == 1
+    assert 'no slide to fit' in capsys.readouterr().err
+    assert not (tmp_path / 'x.yaml').exists()
+    assert calibrate_main([str(runs[0][0]), '--config', str(tmp_path / 'nope.yaml'),
+                           '--out', str(tmp_path / 'x.yaml')]) == 2
+
+
+def test_the_uncalibrated_clock_is_never_an_order_of_magnitude_off(bags):
+    """Every report of every slide: unknown, or within a factor of ten of MuJoCo's time."""
+    config_path, runs = bags
+    config = load_config(config_path)
+    topics = topic_map(config)
+    known = 0
+    for bag, run in runs:
+        result = replay_bag(bag, config, topics, keep_reports=True)
+        s = run.samples
+        if run.truth.outcome == 'EJECTION_CLOSING':
+            end = run.truth.time_lost
+        else:   # theta1 within rest_travel of its rest
+            far = np.flatnonzero(np.abs(s.theta1 - s.theta1[-1]) > 0.02)
+            end = float(s.t[far[-1] + 1])
+        end += EPOCH_NS * 1e-9
+        moving = [r for r in result.reports if r.distal_contact and r.level.name != 'OK'
+                  and end - r.now_s > 0.02]
+        assert math.isnan(moving[0].time_to_event)           # the first warning
+        for r in moving:
+            if math.isfinite(r.time_to_event):
+                known += 1
+                assert 0.1 < r.time_to_event / (end - r.now_s) < 10.0, (bag.name, r.now_s)
+    assert known > 50
+
+
+def test_the_2f85_is_calibrated_from_its_slides_in_the_menagerie_model(tmp_path):
+    """The 2F-85's damping is fitted to four slides of the Menagerie model, each timed held out.
+
+    Frictionless cylinder slides at Ta = 0.5 N m; MuJoCo's damping is 0.05 N m s/rad on each
+    of the chain's four joints.
+    """
+    from grasp_state_monitor.sim.gripper_runs import run_gripper
+    from grasp_state_monitor.sim.scenarios import GRIPPER_CATALOGUE
+    from grasp_state_monitor.supervision.parameters import config_from_files
+
+    start = GRIPPER_CATALOGUE['robotiq_2f85_cylinder_equilibrium'].start
+    config = config_from_files(
+        [Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'],
+        {'plane.k2_steps': 40, 'plane.theta2_steps': 40, 'plane.theta1_step': 0.3,
+         'plane.cache_dir': str(tmp_path / 'cache'), 'right.model.friction': 0.0,
+         'right.contact.shape': 'circle', 'right.contact.radius': start.radius})
+    topics = topic_map(config)
+    sup = build_supervisor(config, topics)
+    model = sup.fingers['right'].model
+    slides = []
+    for k, dk in enumerate((-0.002, 0.0, 0.002, 0.001)):
+        run = run_gripper(replace(start, k2=start.k2 + dk), rate=200.0)
+        assert run.outcome == 'STABLE_EQUILIBRIUM'
+        write_bag(run.samples, tmp_path / f'bag{k}')
+        result = replay_bag(tmp_path / f'bag{k}', config, topics, supervisor=sup,
+                            keep_reports=True)
+        slides += observed_slides(result.reports, result.grasps, model.finger.l2, 0.02,
+                                  f'bag{k}')
+    assert len(slides) == 4 and all(s.end_s is not None for s in slides)
+    cal = calibrate('right', model.planar, model.shape, slides, 0.02)
+    print(f'\n{cal.summary()}')
+    assert cal.damping.joint + cal.damping.actuator > 0.0
+    assert np.abs(cal.errors()).max() < 0.25
+    assert cal.torque_scale is not None      # a spring: the scale was tried
