@@ -282,8 +282,8 @@ def _outlook_specs(finger: str) -> list[ParamSpec]:
     return [
         _double(f'{p}motion.joint_damping', 0.0,
                 'Viscous damping at each finger joint (N m s/rad) of the motion model of '
-                'the time to event; 0 with actuator_damping 0, or a planar finger: travel / '
-                'observed rate'),
+                'the time to event (grasp-state-calibrate fits it); 0 with actuator_damping '
+                '0: sized online by each slide, unknown until the slide fixes it'),
         _double(f'{p}motion.actuator_damping', 0.0,
                 'Viscous damping at the actuator input (N m s/rad)'),
         _double(f'{p}noise.contact', 0.0,
