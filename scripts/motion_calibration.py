@@ -106,6 +106,11 @@ def _event_time(outcome: str | None, time_lost: float | None, theta1: np.ndarray
 
 def _config(finger: str, root: Path) -> Path:
     """Write the node's parameter file of a finger; return it."""
+    from grasp_state_monitor.supervision.parameters import (
+        flatten_parameters,
+        nest_parameters,
+        read_parameters_file,
+    )
     import yaml
 
     if finger == '2f85':
@@ -113,8 +118,6 @@ def _config(finger: str, root: Path) -> Path:
                   'right.model.friction': 0.0,
                   'plane.k2_steps': 40, 'plane.theta2_steps': 40, 'plane.theta1_step': 0.3,
                   'plane.cache_dir': str(root / 'cache')}
-        from grasp_state_monitor.supervision.parameters import read_parameters_file
-
         base = read_parameters_file(ROOT / 'config' / 'robotiq_2f85.yaml')
         values = {**base, **values}
     else:
@@ -124,27 +127,12 @@ def _config(finger: str, root: Path) -> Path:
         values = {'fingers': ['finger'], 'plane.k2_steps': 80, 'plane.theta2_steps': 80,
                   'plane.cache_dir': str(root / 'cache'), 'image_rate': 0.0,
                   'finger.joints.actuator': 'finger_actuator', 'finger.contact.shape': 'point'}
-        values.update({f'finger.model.{k}': v for k, v in _flat(scenario.model).items()})
-    nested: dict[str, Any] = {}
-    for key, value in values.items():
-        *parents, leaf = key.split('.')
-        node = nested
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = value
+        values.update({f'finger.model.{k}': v for k, v in
+                       flatten_parameters(scenario.model).items()})
     path = root / f'{finger}.yaml'
-    path.write_text(yaml.safe_dump({'grasp_state_monitor': {'ros__parameters': nested}}))
+    path.write_text(yaml.safe_dump({'grasp_state_monitor': {
+        'ros__parameters': nest_parameters(values)}}))
     return path
-
-
-def _flat(mapping: dict[str, Any], prefix: str = '') -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in mapping.items():
-        if isinstance(v, dict):
-            out.update(_flat(v, f'{prefix}{k}.'))
-        else:
-            out[f'{prefix}{k}'] = v
-    return out
 
 
 def _gripper_runs(noise: float) -> list[tuple[str, Any, Any]]:

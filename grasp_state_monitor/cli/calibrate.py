@@ -82,7 +82,11 @@ def _slides(opts: argparse.Namespace, params: dict[str, Any],
 
 def _write(opts: argparse.Namespace, params: dict[str, Any], fitted: dict[str, Any]) -> Path:
     """Write the parameter file of ``--config`` and ``-p`` with the fitted damping."""
-    from grasp_state_monitor.supervision.parameters import NODE_NAME, read_parameters_file
+    from grasp_state_monitor.supervision.parameters import (
+        nest_parameters,
+        NODE_NAME,
+        read_parameters_file,
+    )
     import yaml
 
     values = {**read_parameters_file(opts.config), **params}
@@ -91,16 +95,10 @@ def _write(opts: argparse.Namespace, params: dict[str, Any], fitted: dict[str, A
         values[f'{name}.motion.joint_damping'] = float(cal.damping.joint)
         values[f'{name}.motion.actuator_damping'] = float(cal.damping.actuator)
         lines.append(f'# {_text(cal)}')
-    nested: dict[str, Any] = {}
-    for key, value in values.items():
-        *parents, leaf = key.split('.')
-        node = nested
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = value
     out = Path(opts.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    body = yaml.safe_dump({NODE_NAME: {'ros__parameters': nested}}, sort_keys=False)
+    body = yaml.safe_dump({NODE_NAME: {'ros__parameters': nest_parameters(values)}},
+                          sort_keys=False)
     out.write_text('\n'.join(lines) + '\n' + body, encoding='utf-8')
     return out
 

@@ -833,6 +833,22 @@ def flatten_parameters(mapping: Mapping[str, Any], prefix: str = '') -> dict[str
     return out
 
 
+def nest_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Nest dotted parameter names into a ``ros__parameters`` mapping (undo flatten_parameters).
+
+    >>> nest_parameters({'finger.model.l1': 0.05, 'fingers': ['finger']})
+    {'finger': {'model': {'l1': 0.05}}, 'fingers': ['finger']}
+    """
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        *parents, leaf = key.split('.')
+        node = out
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return out
+
+
 class _Loader(yaml.SafeLoader):
     """Safe YAML loader reading ``1e-3`` as a float, like the ROS 2 parameter parser."""
 
