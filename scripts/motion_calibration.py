@@ -90,7 +90,7 @@ def _paper_runs(finger: str, noise: float) -> list[tuple[str, Any, Any]]:
 
 def _event_time(outcome: str | None, time_lost: float | None, theta1: np.ndarray,
                 t: np.ndarray, rest_travel: float) -> float | None:
-    """MuJoCo's time of the end: the loss, or theta1 within rest_travel of its end."""
+    """Return MuJoCo's time of the end: the loss, or theta1 within rest_travel of its end."""
     if outcome is None:
         return None
     if outcome in ('EJECTION_CLOSING', 'EJECTION_OPENING', 'DISTAL_CONTACT_LOST'):
@@ -246,8 +246,9 @@ def _timed(name: str, outcome: str, t_end: float, timed: list[Any], plain: list[
 
 
 def _pct(x: float) -> str:
-    return f'{100 * x:+8.1f}%' if math.isfinite(x) else ('     inf' if x == math.inf
-                                                          else '   never')
+    if math.isfinite(x):
+        return f'{100 * x:+8.1f}%'
+    return '     inf' if x == math.inf else '   never'
 
 
 def table(finger: str, cal: Any, rows: list[Timed]) -> str:

@@ -23,7 +23,8 @@ grasp: its span, how it ended, its first warning and lead time) and ``report.png
 single bag always; of several bags, by default only for those with a grasp lost or warned
 of a loss, or an error: ``--report all`` draws every one, ``--no-report`` none); it
 prints one line per bag that counts its grasps, e.g. ``9 grasps: 3 lost at the tip, 3
-warned, leads 0.77-0.90 s; 0 false alarms``. A bag that cannot be read to its end (truncated,
+warned, leads 0.77-0.90 s; 0 false alarms``, and of several bags one more line that counts
+them all (``60 bags, 120 grasps: ...``). A bag that cannot be read to its end (truncated,
 corrupt, a missing topic or message type) is reported with its name and the problem; the
 files are still written for the part that was read, the summary says ``"error"``, the other
 bags are processed and the exit status is 1. Bad options or configuration exit with 2.
@@ -50,6 +51,7 @@ from typing import Any
 from grasp_state_monitor.replay.fleet import (
     fleet_grasps,
     fleet_rows,
+    fleet_text,
     late_or_missing,
     process_bag,
     progress_bar,
@@ -272,6 +274,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
     ordered = [results[out] for out in outs if out in results]
+    if len(ordered) > 1:
+        print(fleet_text(ordered), flush=True)
     problems = _write_fleet(opts.out, ordered, report != 'none')
     for problem in problems:
         print(f'{PROG}: error: {problem}', file=sys.stderr)

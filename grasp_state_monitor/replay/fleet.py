@@ -29,7 +29,7 @@ import sys
 import tempfile
 from typing import Any
 
-from grasp_state_monitor.supervision.grasps import TALLY_FIELDS
+from grasp_state_monitor.supervision.grasps import Grasp, grasp_tally, TALLY_FIELDS, tally_text
 
 __all__ = [
     'BAG_FILES',
@@ -41,6 +41,7 @@ __all__ = [
     'failed_result',
     'fleet_grasps',
     'fleet_rows',
+    'fleet_text',
     'late_or_missing',
     'process_bag',
     'progress_bar',
@@ -361,6 +362,13 @@ def fleet_grasps(results: Iterable[Mapping[str, Any]]) -> list[tuple[str, bool, 
     return [(str(end), bool(warned), lead) for result in results
             for finger in (result.get('fingers') or {}).values()
             for end, warned, lead in finger.get('grasps') or []]
+
+
+def fleet_text(results: Sequence[Mapping[str, Any]]) -> str:
+    """Say the grasps of every bag and finger in one line, e.g. '60 bags, 120 grasps: ...'."""
+    grasps = [Grasp('', 0, 0.0, 0.0, end, '', None, '', lead, warned, '', 0.0)
+              for end, warned, lead in fleet_grasps(results)]
+    return f'{len(results)} bags, {tally_text(grasp_tally(grasps))}'
 
 
 def write_fleet_csv(rows: Iterable[Mapping[str, str]], path: str | os.PathLike[str]) -> Path:

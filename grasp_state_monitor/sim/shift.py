@@ -147,8 +147,8 @@ def gripper_grasp(start: GripperStart, *, release: bool = False, rate: float = 2
 #: The array fields of :class:`~grasp_state_monitor.sim.simulate.Samples`.
 _ARRAYS = tuple(f.name for f in fields(Samples) if f.type in ('np.ndarray', np.ndarray))
 #: The joint fields interpolated across a gap (velocities follow from them).
-_MOVED = (('theta1', 'omega1'), ('theta2', 'omega2'), ('actuator_position',
-                                                      'actuator_velocity'))
+_MOVED = (('theta1', 'omega1'), ('theta2', 'omega2'),
+          ('actuator_position', 'actuator_velocity'))
 
 
 def _gap(a: Samples, b: Samples, gap_s: float) -> dict[str, np.ndarray]:

@@ -167,7 +167,7 @@ class _Finger:
 
     name: str
     grasps: int = 0
-    open: _Open | None = None
+    current: _Open | None = None
     last_contact_s: float = -math.inf
     last_s: float = -math.inf
     pending: tuple[float, bool] | None = None     # (t, distal-only) of the last row fed
@@ -261,7 +261,7 @@ class GraspSegmenter:
         """
         done = []
         for state in self._fingers.values():
-            if state.open is None:
+            if state.current is None:
                 continue
             last = max(state.last_s, end_s) if end_s is not None else state.last_s
             if last - state.last_contact_s >= LOSS_HOLD_S:
@@ -280,13 +280,13 @@ class GraspSegmenter:
         expired = since >= self.timeout
         for a, b in _segments(p, expired):
             if p.contact[a]:
-                if state.open is not None and expired[a]:
+                if state.current is not None and expired[a]:
                     done.append(self._close(state))
-                if state.open is None:
-                    state.open = _Open(float(p.t[a]))
+                if state.current is None:
+                    state.current = _Open(float(p.t[a]))
                     state.grasps += 1
                 self._contacts(state, p, a, b)
-            elif state.open is not None:
+            elif state.current is not None:
                 if expired[a]:
                     done.append(self._close(state))
                 else:
@@ -296,20 +296,20 @@ class GraspSegmenter:
 
     def _settle_pending(self, state: _Finger, p: _Piece) -> None:
         """Give the last row of the previous piece its duration, to this piece's first row."""
-        if state.pending is not None and state.open is not None:
+        if state.pending is not None and state.current is not None:
             t, alone = state.pending
             if alone:
                 share = float(p.t[0]) - t
-                state.open.distal_only_s += share
-                if state.open.last_distal[0] == t:
-                    state.open.last_distal_share = share
+                state.current.distal_only_s += share
+                if state.current.last_distal[0] == t:
+                    state.current.last_distal_share = share
         last = len(p.t) - 1
         state.pending = (float(p.t[last]), bool(p.alone[last]))
         state.last_s = float(p.t[last])
 
     def _contacts(self, state: _Finger, p: _Piece, a: int, b: int) -> None:
         """Take the rows [a, b) with a contact into the open grasp."""
-        g = state.open
+        g = state.current
         assert g is not None
         g.absent_s, g.after = None, [0.0, 0, 0.0, 0]
         if not state.lost or state.predicted is None:
@@ -338,7 +338,7 @@ class GraspSegmenter:
 
     def _absence(self, state: _Finger, p: _Piece, a: int, b: int) -> None:
         """Take the rows [a, b) without contact (the grasp still open) into the grasp."""
-        g = state.open
+        g = state.current
         assert g is not None
         if g.absent_s is None:
             g.absent_s = float(p.t[a])
@@ -354,9 +354,9 @@ class GraspSegmenter:
     def _close(self, state: _Finger, end: str | None = None,
                end_s: float = math.nan) -> Grasp:
         """End the open grasp: classify it (unless ``end`` is given) and return it."""
-        g = state.open
+        g = state.current
         assert g is not None
-        state.open = None
+        state.current = None
         only = g.distal_only_s
         if end is None:
             end, end_s = self._classify(g, state.last_contact_s)

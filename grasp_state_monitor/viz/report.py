@@ -198,8 +198,8 @@ def _draw_finger(fig: Any, box: tuple[float, float], name: str, mine: Sequence[A
     end = max(t_end - t0, float(full_t[-1]) if len(full_t) else 0.0)
     _draw_bands(ax_o, mine, full_t, end, grasps, t0)
     _mark_grasps((ax_ang, ax_f, ax_o), grasps, t0)
-    ax_ang.set_title(info.get('grasps_text') or f"predicted outcome: "
-                     f"{info.get('predicted_outcome')}", fontsize=9)
+    predicted = info.get('predicted_outcome')
+    ax_ang.set_title(info.get('grasps_text') or f'predicted outcome: {predicted}', fontsize=9)
     if not math.isfinite(end) or end <= 0.0:
         end = 1.0
     ax_ang.set_xlim(0.0, end)

@@ -167,13 +167,17 @@ def test_the_files_say_the_grasps(shifts, tmp_path, capsys):
     assert (tmp_path / 'bag' / 'report.png').is_file() and (tmp_path / 'fleet.png').is_file()
 
 
-def test_of_several_bags_only_the_flagged_get_a_report_unless_all_are_asked(shifts, tmp_path):
+def test_of_several_bags_only_the_flagged_get_a_report_unless_all_are_asked(shifts, tmp_path,
+                                                                            capsys):
     lossy = shifts['set2', 'clean'][0]
     node = shifts['set2', 'clean'][1]
     quiet = tmp_path / 'quiet' / 'bag'
     runs = [simulate_grasp(CATALOGUE['set2_two_contact'], release=True, rate=RATE_HZ)]
     write_bag(record_shift(runs)[0], quiet)
     assert cli(lossy, quiet, '--config', node, '--out', tmp_path / 'flagged') == 0
+    last = capsys.readouterr().out.splitlines()[-1]    # the fleet's line, after the bags'
+    assert last.startswith('2 bags, 4 grasps: 1 lost at the tip, 1 warned, leads ')
+    assert last.endswith('; 0 false alarms')
     outs = {p.parent.name: p for p in (tmp_path / 'flagged').glob('*/summary.json')}
     assert len(outs) == 2
     drawn = {name for name in outs if (outs[name].parent / 'report.png').is_file()}

@@ -11,6 +11,7 @@ stable in MuJoCo and in the prediction, so there is no ejection whose lead time 
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from grasp_state_monitor.core.outcome import Outcome
@@ -55,7 +56,10 @@ def test_replayed_2f85_bag_gives_mujocos_outcome(tmp_path: Path, name: str) -> N
     col = {c: i for i, c in enumerate(TIMELINE_COLUMNS)}
     grasp = [r for r in result.rows if r[col['outcome']] == truth.value]
     first, last = grasp[0], grasp[-1]
-    assert first[col['time_to_event_s']] > 0.0 and last[col['time_to_event_s']] == 0.0
+    # Uncalibrated: the slide's time is unknown at first, then timed from the slide seen.
+    times = [r[col['time_to_event_s']] for r in grasp]
+    assert math.isnan(times[0]) and last[col['time_to_event_s']] == 0.0
+    assert any(t > 0.0 for t in times)
     assert first[col['final_theta2_rad']] == pytest.approx(run.theta2, abs=0.01)
     assert last[col['theta2_rad']] == pytest.approx(run.theta2, abs=1e-6)
     assert first[col['final_k2_over_l2']] * 0.04452 == pytest.approx(run.k2, abs=1e-3)

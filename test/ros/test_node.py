@@ -409,13 +409,15 @@ def test_lost_proximal_contact_gives_closing_ejection_before_the_tip(
     assert streamed_k2_at_error < finger.l2
     assert error.values['outcome'] == 'EJECTION_CLOSING'
     assert error.values['contacts'] == 'distal'
-    # No damping is configured: at the first warning the time is unknown, and said so; the
-    # node then times the slide it observes (this synthetic slide at a constant rate is not
-    # the damped motion whose shape it scales: its end is only checked to come after now).
-    assert error.values['time_to_event (s)'] == 'nan'
-    assert error.message.startswith(f'object will be ejected while closing {UNKNOWN_TIME}')
-    timed = [d for d in h.diag['grasp_state_monitor: finger'] if d.level == ERROR
-             and d.values['time_to_event (s)'] != 'nan']
+    # No damping is configured: the time is unknown until the slide has been seen (said so),
+    # then the node times the slide it observes (this synthetic slide at a constant rate is
+    # not the damped motion whose shape it scales: its end is only checked to come later).
+    errors = [d for d in h.diag['grasp_state_monitor: finger'] if d.level == ERROR]
+    for d in errors:
+        unknown = d.values['time_to_event (s)'] == 'nan'
+        assert unknown == d.message.startswith(
+            f'object will be ejected while closing {UNKNOWN_TIME}'), d.message
+    timed = [d for d in errors if d.values['time_to_event (s)'] != 'nan']
     assert timed, 'the slide was never timed'
     first = timed[0]
     assert float(first.values['time_to_event (s)']) > 0.0
