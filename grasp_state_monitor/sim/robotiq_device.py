@@ -319,12 +319,14 @@ def serve(port: int, device_id: int = 9, theta1: float = 0.0, theta2: float = 0.
 
     servo = RobotiqServo(GripperObject((1.0, 1.0, 1.0)))
     servo.place(theta1, theta2)
-    with RobotiqDevice(servo, port, device_id):
-        print(f'simulated Robotiq 2F-85: Modbus RTU over TCP on 127.0.0.1:{port}, '
-              f'device id {device_id}; Ctrl-C stops it', flush=True)
-        try:
+    # Ctrl-C may come at any point once the line is printed (a loaded machine may not have
+    # reached the loop yet): the whole run is inside the handler.
+    try:
+        with RobotiqDevice(servo, port, device_id):
+            print(f'simulated Robotiq 2F-85: Modbus RTU over TCP on 127.0.0.1:{port}, '
+                  f'device id {device_id}; Ctrl-C stops it', flush=True)
             while True:
                 time.sleep(1.0)
-        except KeyboardInterrupt:
-            pass
+    except KeyboardInterrupt:
+        pass
     return 0

@@ -43,6 +43,7 @@ __all__ = [
     'grasp_state_vector',
     'parse_timeline_cell',
     'report_key_values',
+    'timeline_columns',
     'timeline_row',
     'timeline_value',
 ]
@@ -118,6 +119,8 @@ REPORT_FIELDS: tuple[ReportField, ...] = (
     _F('stamp_s', NUMBER, 'stamp (s)', fmt='.3f'),
     _F('low_margin_actuator_torque', NUMBER, 'low_margin_actuator_torque (N m)'),
     _F('message', TEXT, column='message', column_index=15),
+    _F('theta1', NUMBER, column='theta1_rad', column_index=19),
+    _F('actuator_effort', NUMBER, column='actuator_effort_Nm', column_index=20),
 )
 
 
@@ -235,6 +238,16 @@ def timeline_value(row: Sequence[Any] | Mapping[str, Any], column: str) -> Any:
     if isinstance(row, Mapping):
         return row[column]
     return row[TIMELINE_INDEX[column]]
+
+
+def timeline_columns(rows: Sequence[Sequence[Any]], names: Sequence[str]
+                     ) -> dict[str, list[Any]]:
+    """Return the columns ``names`` of timeline rows (:func:`timeline_row` tuples), as lists.
+
+    >>> timeline_columns([(1.0, 'f'), (2.0, 'f')], ['stamp_s'])
+    {'stamp_s': [1.0, 2.0]}
+    """
+    return {name: [row[TIMELINE_INDEX[name]] for row in rows] for name in names}
 
 
 def parse_timeline_cell(column: str, text: str) -> Any:

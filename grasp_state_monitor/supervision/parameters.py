@@ -282,8 +282,8 @@ def _outlook_specs(finger: str) -> list[ParamSpec]:
     return [
         _double(f'{p}motion.joint_damping', 0.0,
                 'Viscous damping at each finger joint (N m s/rad) of the motion model of '
-                'the time to event; 0 with actuator_damping 0, or a planar finger: travel / '
-                'observed rate'),
+                'the time to event (grasp-state-calibrate fits it); 0 with actuator_damping '
+                '0: sized online by each slide, unknown until the slide fixes it'),
         _double(f'{p}motion.actuator_damping', 0.0,
                 'Viscous damping at the actuator input (N m s/rad)'),
         _double(f'{p}noise.contact', 0.0,
@@ -830,6 +830,22 @@ def flatten_parameters(mapping: Mapping[str, Any], prefix: str = '') -> dict[str
             out.update(flatten_parameters(value, f'{name}.'))
         else:
             out[name] = list(value) if isinstance(value, tuple) else value
+    return out
+
+
+def nest_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
+    """Nest dotted parameter names into a ``ros__parameters`` mapping (undo flatten_parameters).
+
+    >>> nest_parameters({'finger.model.l1': 0.05, 'fingers': ['finger']})
+    {'finger': {'model': {'l1': 0.05}}, 'fingers': ['finger']}
+    """
+    out: dict[str, Any] = {}
+    for key, value in values.items():
+        *parents, leaf = key.split('.')
+        node = out
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
     return out
 
 

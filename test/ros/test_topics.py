@@ -97,9 +97,10 @@ def test_the_robotiq_bridge_creates_the_topics_of_its_table(ros_context: Context
               'right/effort_controller/commands'}
     try:
         expected = _expected(BRIDGE_TOPICS, node.get_name(), values)
-        expected = {(way, name.replace('/finger/', '/right/').replace('/<guard>',
-                                                                     '/grasp_state_guard')):
-                    kind for (way, name), kind in expected.items()}
+        named = {'/finger/': '/right/', '/<guard>': '/grasp_state_guard'}
+        for old, new in named.items():
+            expected = {(way, name.replace(old, new)): kind
+                        for (way, name), kind in expected.items()}
         assert _created(node) == expected
     finally:
         node.destroy_node()
