@@ -211,7 +211,7 @@ def attribute_docs(module: str) -> dict[tuple[str, str], str]:
 
 
 def outcome_rows() -> list[tuple[str, str, str, str]]:
-    """Return ``(outcome, code, stable, meaning)`` of every outcome, the node's two last."""
+    """Return ``(outcome, code, stable, meaning)`` of every outcome, the node's three last."""
     from grasp_state_monitor.core.outcome import Outcome
     from grasp_state_monitor.supervision import report
 
@@ -220,12 +220,12 @@ def outcome_rows() -> list[tuple[str, str, str, str]]:
             for o in Outcome]
     node = attribute_docs('grasp_state_monitor.supervision.report')
     rows += [(name, str(getattr(report, f'{name}_CODE')), '-', node[('', name)])
-             for name in (report.NO_CONTACT, report.STALE)]
+             for name in (report.NO_CONTACT, report.STALE, report.NOT_CLOSING)]
     return rows
 
 
 class OutcomeTable(SphinxDirective):
-    """The outcome vocabulary: the core's outcomes, then the node's NO_CONTACT and STALE."""
+    """The outcome vocabulary: the core's outcomes, then the node's three."""
 
     def run(self) -> list[nodes.Node]:
         """Return the table of outcomes with the code's descriptions."""

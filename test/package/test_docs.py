@@ -124,7 +124,8 @@ def test_every_report_field_and_outcome_is_in_a_table(site: Site) -> None:
     assert [row[0] for row in fields] == [f.attr for f in REPORT_FIELDS]
     assert {row[1] for row in fields} - {''} == set(DIAGNOSTIC_KEYS.values())
     outcomes = site.rows('paper', ('outcome', 'code', 'stable', 'meaning'))
-    assert [row[0] for row in outcomes] == [o.value for o in Outcome] + ['NO_CONTACT', 'STALE']
+    assert [row[0] for row in outcomes] == [o.value for o in Outcome] + ['NO_CONTACT', 'STALE',
+                                                                         'NOT_CLOSING']
     assert all(row[3] for row in outcomes)  # each with the code's description
 
 
