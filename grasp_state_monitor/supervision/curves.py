@@ -1,0 +1,269 @@
+"""The one-parameter curves on which an under-sensed finger moves, as look-up tables.
+
+A finger whose actuator angle theta_a alone is measured has two joints: one more equation
+fixes them, and each mode of the finger gives one. Along each, the state is a function of
+theta_a, tabulated once and then read in scalar arithmetic (a few microseconds):
+
+* :func:`precontact_curve`, before contact: the mode that holds the finger rigid while it
+  closes in free space, a transmission stop (the 2F-85's coupler on its stop: the spring
+  keeps it there), or a joint limit that a spring's preload holds (a tendon finger's distal
+  joint on its extension limit). theta1 and theta2 are then functions of theta_a.
+* :func:`contact_curve`, after the first contact: the object is fixed (the paper's sliding
+  analysis), so the pad point under the contact (for a cylinder, the object's centre at its
+  radius) stays fixed in the palm and the finger moves along the contact trajectory through
+  it (paper eq. 14 for a point, eq. 16-17 for a circle; :meth:`PlanarFinger.trajectory`),
+  on which theta_a fixes the place: theta1, theta2 and the contact location k2 follow.
+
+:class:`Curve` holds a table ``theta_a -> (theta1, theta2, k2)`` over a contiguous stretch
+of reachable states and reads it near the last place read (so that a curve on which
+theta_a turns back is followed continuously). PlanarFinger names used: ``theta_a``,
+``reachable``, ``trajectory``, ``trajectory_state``, ``transmission`` (its coupler angle
+and stop), the joint ranges. Units: rad, m.
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_right
+import math
+from typing import Any, NamedTuple
+
+from grasp_state_monitor.core.planar import CrankTransmission, PlanarFinger
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ['PRECONTACT_MODES', 'SAMPLES', 'Curve', 'Fit', 'contact_curve', 'precontact_curve',
+           'precontact_theta2']
+
+FloatArray = NDArray[np.float64]
+
+#: How a finger is held rigid before contact: its coupler on the transmission's upper stop,
+#: or its distal joint on its lower or upper limit.
+PRECONTACT_MODES = ('coupler_stop', 'theta2_min', 'theta2_max')
+#: Samples of a curve's table over the proximal joint range.
+SAMPLES = 1201
+#: Bisection steps of the pre-contact theta2 (the joint range over 2^48: far below 1e-9 rad).
+_BISECTIONS = 48
+#: theta2 samples on which the pre-contact mode's crossing is bracketed first.
+_SCAN = 65
+
+
+def precontact_theta2(finger: PlanarFinger, precontact: str,
+                      theta1: FloatArray) -> FloatArray:
+    """theta2 (rad) of the pre-contact mode at each theta1 (rad); NaN where it cannot hold.
+
+    ``coupler_stop``: the coupler angle at the transmission's ``stop_max``, solved by
+    bisection over the distal joint range (NaN where the stop is not met inside it).
+
+    Raises:
+        ValueError: for an unknown mode, or a coupler stop on a finger without one.
+    """
+    if precontact == 'theta2_min':
+        return np.full_like(theta1, finger.theta2_min)
+    if precontact == 'theta2_max':
+        return np.full_like(theta1, finger.theta2_max)
+    tr = finger.transmission
+    if precontact != 'coupler_stop':
+        raise ValueError(f"precontact: must be one of {', '.join(PRECONTACT_MODES)} "
+                         f'(got {precontact!r})')
+    if not isinstance(tr, CrankTransmission) or not math.isfinite(tr.stop_max):
+        raise ValueError('precontact: coupler_stop needs a crank transmission with stop_max')
+
+    def gap(t2: FloatArray) -> FloatArray:
+        return np.asarray(tr.coupler_angle(theta1, t2), dtype=float) - tr.stop_max
+
+    lo, hi, ok = _bracket(gap, theta1, finger.theta2_min, finger.theta2_max)
+    glo = gap(lo)
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        gm = gap(mid)
+        same = np.sign(gm) == np.sign(glo)
+        lo, glo = np.where(same, mid, lo), np.where(same, gm, glo)
+        hi = np.where(same, hi, mid)
+    return np.where(ok, 0.5 * (lo + hi), np.nan)
+
+
+def _bracket(gap: Any, theta1: FloatArray, low: float, high: float
+             ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Bracket the first sign change of ``gap(theta2)`` over [low, high] at each theta1.
+
+    Scanned on :data:`_SCAN` theta2 samples (the chain may not assemble at either end).
+    Returns ``(lo, hi, found)``.
+    """
+    grid = np.linspace(low, high, _SCAN)
+    values = np.stack([gap(np.full_like(theta1, g)) for g in grid], axis=1)
+    with np.errstate(invalid='ignore'):
+        change = (np.isfinite(values[:, :-1]) & np.isfinite(values[:, 1:])
+                  & (np.sign(values[:, :-1]) != np.sign(values[:, 1:])))
+    found = change.any(axis=1)
+    first = np.argmax(change, axis=1)
+    return grid[first], grid[first + 1], found
+
+
+class Fit(NamedTuple):
+    """The state on a curve that best fits the measurements (:meth:`Curve.fit`).
+
+    Attributes:
+        theta1: Proximal angle (rad).
+        theta2: Distal angle (rad).
+        k2: Contact location (m).
+        misfit: Squared normalised misfit of the measurements at the fit (chi-square, one
+            degree of freedom with both measurements).
+        sigma: One-sigma deviations of (theta1, theta2, k2) along the curve (rad, rad, m).
+        edge: Whether the fit lies at an end of the curve's stretch (a limit, or the pad's
+            end).
+    """
+
+    theta1: float
+    theta2: float
+    k2: float
+    misfit: float
+    sigma: tuple[float, float, float]
+    edge: bool
+
+
+class Curve:
+    """A table ``theta_a -> (theta1, theta2, k2)`` along one mode's curve, read locally.
+
+    Args:
+        theta_a: Input angle at each sample (rad), NaN where the chain does not assemble.
+        theta1: Proximal angle at each sample (rad).
+        theta2: Distal angle at each sample (rad).
+        k2: Contact location at each sample (m); NaN before contact.
+        start: Index of the sample to read first (the curve's stretch is the run of finite,
+            reachable samples around it).
+        usable: Which samples are reachable.
+    """
+
+    def __init__(self, theta_a: FloatArray, theta1: FloatArray, theta2: FloatArray,
+                 k2: FloatArray, start: int, usable: NDArray[np.bool_]) -> None:
+        good = usable & np.isfinite(theta_a)
+        if not good[start]:
+            near = np.nonzero(good)[0]
+            if near.size == 0:
+                raise ValueError('no reachable state on the curve')
+            start = int(near[np.argmin(np.abs(near - start))])
+        lo, hi = start, start
+        while lo > 0 and good[lo - 1]:
+            lo -= 1
+        while hi < good.size - 1 and good[hi + 1]:
+            hi += 1
+        self._ta = theta_a[lo:hi + 1].tolist()
+        self._t1 = theta1[lo:hi + 1].tolist()
+        self._t2 = theta2[lo:hi + 1].tolist()
+        self._k2 = k2[lo:hi + 1].tolist()
+        self._i = start - lo
+        self.size = len(self._ta)
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """Smallest and largest theta_a (rad) on the curve's stretch."""
+        return min(self._ta), max(self._ta)
+
+    def read(self, theta_a: float) -> tuple[float, float, float]:
+        """Interpolated state ``(theta1, theta2, excess)`` at ``theta_a`` (rad).
+
+        For a curve whose theta_a rises with the samples (a pre-contact mode). ``excess``
+        is how far (rad) theta_a lies beyond the curve's ends (0 inside; the state is then
+        held at the end).
+        """
+        ta = self._ta
+        n = self.size
+        if n == 1 or theta_a <= ta[0]:
+            return self._t1[0], self._t2[0], theta_a - ta[0] if n > 1 else 0.0
+        if theta_a >= ta[-1]:
+            return self._t1[-1], self._t2[-1], theta_a - ta[-1]
+        i = bisect_right(ta, theta_a) - 1
+        a, b = ta[i], ta[i + 1]
+        u = (theta_a - a) / (b - a) if b > a else 0.0
+        return (self._t1[i] + u * (self._t1[i + 1] - self._t1[i]),
+                self._t2[i] + u * (self._t2[i + 1] - self._t2[i]), 0.0)
+
+    def _cost(self, j: int, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> float:
+        """Squared normalised misfit of sample j to theta_a (rad) and the pad's x (m)."""
+        da = (self._ta[j] - theta_a) / sigma_a
+        if x != x:
+            return da * da
+        dx = (self._k2[j] - x) / sigma_x
+        return da * da + dx * dx
+
+    def fit(self, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> Fit:
+        """Return the state on the curve that best fits theta_a (rad) and the pad's x (m).
+
+        Least squares of the two measurements, with deviations ``sigma_a`` (rad) and
+        ``sigma_x`` (m) (x NaN: theta_a alone), over the curve's one parameter: found by
+        walking downhill from the last place fitted (so that the fit follows the curve
+        continuously), refined by a parabola through the three samples around the least
+        misfit, whose curvature gives the fit's deviation along the curve.
+        """
+        n = self.size
+        i = self._i
+        cost = self._cost
+        here = cost(i, theta_a, sigma_a, x, sigma_x)
+        while i > 0 and (c := cost(i - 1, theta_a, sigma_a, x, sigma_x)) < here:
+            i, here = i - 1, c
+        while i < n - 1 and (c := cost(i + 1, theta_a, sigma_a, x, sigma_x)) < here:
+            i, here = i + 1, c
+        self._i = i
+        if n < 3:
+            return Fit(self._t1[i], self._t2[i], self._k2[i], here, (0.0, 0.0, 0.0), True)
+        j = min(max(i, 1), n - 2)
+        c0 = cost(j - 1, theta_a, sigma_a, x, sigma_x)
+        c1 = cost(j, theta_a, sigma_a, x, sigma_x)
+        c2 = cost(j + 1, theta_a, sigma_a, x, sigma_x)
+        curvature = c0 - 2.0 * c1 + c2
+        u = min(max(0.5 * (c0 - c2) / curvature, -1.0), 1.0) if curvature > 0.0 else 0.0
+        spread = math.sqrt(2.0 / curvature) if curvature > 0.0 else float(n)
+        states = (self._t1, self._t2, self._k2)
+        lo, hi = (j - 1, j) if u < 0.0 else (j, j + 1)
+        w = u + 1.0 if u < 0.0 else u
+        value = [s[lo] + w * (s[hi] - s[lo]) for s in states]
+        sigma = tuple(0.5 * abs(s[j + 1] - s[j - 1]) * spread for s in states)
+        misfit = c1 - 0.25 * (c0 - c2) * u if curvature > 0.0 else here
+        edge = i in (0, n - 1)
+        return Fit(value[0], value[1], value[2], max(misfit, 0.0),
+                   (sigma[0], sigma[1], sigma[2]), edge)
+
+
+def precontact_curve(finger: PlanarFinger, precontact: str, samples: int = SAMPLES) -> Curve:
+    """Return the pre-contact mode's curve over the proximal joint range (see the module).
+
+    Its k2 is NaN (no contact). Read from the middle of the range first.
+    """
+    t1 = np.linspace(finger.theta1_min, finger.theta1_max, samples)
+    t2 = precontact_theta2(finger, precontact, t1)
+    with np.errstate(invalid='ignore'):
+        ta = np.asarray(finger.theta_a(t1, t2), dtype=float)
+        usable = np.isfinite(t2) & np.isfinite(ta)
+    return _sorted_curve(ta, t1, t2, usable)
+
+
+def _sorted_curve(ta: FloatArray, t1: FloatArray, t2: FloatArray,
+                  usable: NDArray[np.bool_]) -> Curve:
+    """Return a curve whose theta_a rises with the samples (a pre-contact mode)."""
+    order = np.argsort(np.where(usable, ta, np.inf), kind='stable')
+    keep = order[usable[order]]
+    ta, t1, t2 = ta[keep], t1[keep], t2[keep]
+    return Curve(ta, t1, t2, np.full_like(ta, np.nan), ta.size // 2, np.ones(ta.size, bool))
+
+
+def contact_curve(finger: PlanarFinger, radius: float, theta1: float, k2: float,
+                  theta2: float, samples: int = SAMPLES) -> Curve:
+    """Return the contact trajectory through a state (theta1, k2, theta2) (rad, m, rad).
+
+    The object (a point, or a circle of ``radius`` m) is fixed where the state puts it; the
+    trajectory is sampled over the proximal joint range (``theta1 = phi - beta``, phi
+    fixed) and kept where the state is reachable and the contact lies on the pad (from
+    the distal surface's start to l2). Read from the given state first.
+    """
+    dc, beta0 = finger.trajectory(k2, theta2, radius)
+    phi = theta1 + float(beta0)
+    t1 = np.linspace(finger.theta1_min, finger.theta1_max, samples)
+    beta = phi - t1
+    k2s, t2s = finger.trajectory_state(dc, beta, radius)
+    k2s, t2s = np.asarray(k2s, dtype=float), np.asarray(t2s, dtype=float)
+    with np.errstate(invalid='ignore'):
+        ta = np.asarray(finger.theta_a(t1, t2s), dtype=float)
+        usable = (np.asarray(finger.reachable(t1, t2s)) & np.isfinite(k2s)
+                  & (k2s >= 0.0) & (k2s <= finger.l2))
+    start = int(np.argmin(np.abs(t1 - theta1)))
+    return Curve(ta, t1, t2s, k2s, start, usable)

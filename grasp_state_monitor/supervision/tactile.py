@@ -1,0 +1,220 @@
+"""A tactile pad: from a frame of taxel forces to one contact (presence, location, force).
+
+The conventions of a pad's pressure frame (a ``sensor_msgs/Image`` on
+``<finger>/tactile/pressure``; a bag or a client that follows them works as is):
+
+* encoding ``mono16``, height = the pad's rows (7 on the Robotiq TSF-85), width = its columns
+  (4), row-major, one ``uint16`` per taxel (``is_bigendian`` as the message says);
+* each taxel holds the normal force on it, in millinewtons (a calibrated map; 0 = nothing);
+* row 0 lies at the pad's inner end, nearest the distal joint, the last row at its tip;
+* ``header.stamp`` is the sample's time.
+
+:class:`PadGeometry` gives the row centres along the pad, in the contact-location convention
+of the finger's file (m along the distal contact surface from its point nearest the distal
+joint axis). :func:`pad_contact` turns one frame into a :class:`PadContact`:
+
+* total normal force: the sum of the taxels (N);
+* presence: the force above ``threshold_on`` turns it on, below ``threshold_off`` off
+  (hysteresis, from the previous frame's presence);
+* location: the row profile (the sum of each row's taxels) is interpolated between rows, with
+  sub-taxel resolution: an elastomer spreads a contact over neighbouring rows about like a
+  Gaussian, so the peak row and its two neighbours give the location exactly for a Gaussian
+  spread (the three-point Gaussian interpolation); at the pad's ends, or with one row lit,
+  the centroid of the lit rows;
+* problems, each a frame the pad drops: a wrong size or encoding, a saturated taxel, two
+  separated blobs of pressure (two contacts on one pad: the location of neither is their
+  mean, so no location is given).
+
+Units: m, N (a taxel count is ``force_scale`` N, 1e-3 by the convention).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ['ENCODING', 'TSF85_COLUMNS', 'TSF85_ROWS', 'PadContact', 'PadGeometry',
+           'decode_frame', 'frame_problem', 'pad_contact', 'row_profile', 'tsf85_rows']
+
+#: The frame's encoding: one unsigned 16-bit value per taxel.
+ENCODING = 'mono16'
+#: Taxel rows (along the pad) and columns (across it) of a Robotiq TSF-85 fingertip.
+TSF85_ROWS = 7
+TSF85_COLUMNS = 4
+#: The 2F-85 pad's face along the distal surface (m): where its boxes begin and its tip.
+PAD_FACE = (0.00702, 0.04452)
+
+#: A problem of a frame: ``(kind, message)``.
+FrameProblem = tuple[str, str]
+
+
+def tsf85_rows(start: float = PAD_FACE[0], end: float = PAD_FACE[1],
+               rows: int = TSF85_ROWS) -> tuple[float, ...]:
+    """Row centres (m): ``rows`` equal rows over the face from ``start`` to ``end`` (m).
+
+    The stated geometry of the TSF-85 on the 2F-85's pad: 7.02 + (i + 1/2) 5.357 mm.
+
+    >>> [round(x * 1e3, 3) for x in tsf85_rows()][:2]
+    [9.699, 15.056]
+    """
+    pitch = (end - start) / rows
+    return tuple(start + (i + 0.5) * pitch for i in range(rows))
+
+
+@dataclass(frozen=True)
+class PadGeometry:
+    """Where a pad's taxels are and how its frames are read.
+
+    Attributes:
+        rows: Row centres along the pad (m), row 0 first (the inner end), increasing.
+        columns: Taxels per row.
+        force_scale: Newtons per taxel count (1e-3: the frame holds mN).
+        threshold_on: Total force (N) at or above which a contact appears.
+        threshold_off: Total force (N) below which it disappears (<= threshold_on).
+        saturation: Taxel count that means saturated (the sensor's full scale).
+        blob_floor: Share of the peak row's force above which a row counts as lit, for the
+            location and the test of two blobs.
+        interpolation_sigma: Standard deviation (m) of an interpolated location (two or more
+            rows lit); one lit row gives ``pitch / sqrt(12)``.
+    """
+
+    rows: tuple[float, ...] = tsf85_rows()
+    columns: int = TSF85_COLUMNS
+    force_scale: float = 1e-3
+    threshold_on: float = 0.2
+    threshold_off: float = 0.1
+    saturation: int = 65535
+    blob_floor: float = 0.05
+    interpolation_sigma: float = 3e-4
+
+    @property
+    def pitch(self) -> float:
+        """Mean distance between row centres (m)."""
+        r = self.rows
+        return (r[-1] - r[0]) / (len(r) - 1) if len(r) > 1 else 0.0
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(height, width)`` of a frame: rows, columns."""
+        return len(self.rows), self.columns
+
+
+@dataclass(frozen=True)
+class PadContact:
+    """What one frame says about the contact on the pad.
+
+    Attributes:
+        present: Whether a contact is present (after the hysteresis).
+        x: Its location along the pad (m), NaN when none.
+        force: Total normal force on the pad (N).
+        sigma: Standard deviation of ``x`` (m), NaN when none.
+    """
+
+    present: bool
+    x: float
+    force: float
+    sigma: float
+
+
+def frame_problem(geometry: PadGeometry, height: int, width: int, encoding: str,
+                  step: int, size: int) -> FrameProblem | None:
+    """Check a frame's layout against the pad; the ``bad_frame`` problem, or None.
+
+    ``size`` is the length of the data (bytes), ``step`` the bytes per image row.
+
+    >>> frame_problem(PadGeometry(), 7, 4, 'mono16', 8, 56) is None
+    True
+    >>> frame_problem(PadGeometry(), 4, 7, 'mono16', 14, 56)[0]
+    'bad_frame'
+    """
+    rows, cols = geometry.shape
+    if encoding != ENCODING:
+        return 'bad_frame', f"encoding '{encoding}' is not '{ENCODING}'"
+    if (height, width) != (rows, cols):
+        return ('bad_frame', f'frame is {height} x {width} taxels, the pad has {rows} x '
+                             f'{cols} (rows x columns)')
+    if step != 2 * width or size != 2 * width * height:
+        return ('bad_frame', f'frame holds {size} bytes in rows of {step}, expected '
+                             f'{2 * width * height} in rows of {2 * width}')
+    return None
+
+
+def decode_frame(data: bytes, geometry: PadGeometry, big_endian: bool = False
+                 ) -> NDArray[np.uint16]:
+    """Return the taxel counts of a checked frame as a ``(rows, columns)`` array."""
+    dtype = '>u2' if big_endian else '<u2'
+    return np.frombuffer(data, dtype=dtype).reshape(geometry.shape).astype(np.uint16)
+
+
+def row_profile(counts: NDArray[np.uint16], geometry: PadGeometry) -> NDArray[np.float64]:
+    """Return the normal force on each row (N): the sum of its taxels."""
+    return counts.sum(axis=1, dtype=np.float64) * geometry.force_scale
+
+
+def _blobs(lit: NDArray[np.bool_]) -> int:
+    """Return the number of runs of lit rows separated by at least one unlit row."""
+    flags = lit.astype(np.int8)
+    return int(np.count_nonzero(np.diff(np.concatenate([[0], flags])) == 1))
+
+
+def _location(profile: NDArray[np.float64], lit: NDArray[np.bool_],
+              geometry: PadGeometry) -> tuple[float, float]:
+    """Location (m) and its standard deviation (m) of one blob of the row profile."""
+    rows = np.asarray(geometry.rows)
+    peak = int(np.argmax(profile))
+    count = int(np.count_nonzero(lit))
+    if count == 1:
+        return float(rows[peak]), geometry.pitch / math.sqrt(12.0)
+    if 0 < peak < len(rows) - 1 and lit[peak - 1] and lit[peak + 1]:
+        lo, mid, hi = (math.log(profile[peak + d]) for d in (-1, 0, 1))
+        curvature = lo - 2.0 * mid + hi
+        if curvature < 0.0:
+            # Three-point Gaussian interpolation: exact for a Gaussian spread over the rows.
+            shift = min(max(0.5 * (lo - hi) / curvature, -0.5), 0.5)
+            if shift >= 0.0:
+                x = rows[peak] + shift * (rows[peak + 1] - rows[peak])
+            else:
+                x = rows[peak] + shift * (rows[peak] - rows[peak - 1])
+            return float(x), geometry.interpolation_sigma
+    weights = np.where(lit, profile, 0.0)
+    return float(weights @ rows / weights.sum()), geometry.interpolation_sigma
+
+
+def pad_contact(counts: NDArray[np.uint16], geometry: PadGeometry,
+                was_present: bool) -> PadContact | FrameProblem:
+    """Estimate the contact of one frame of taxel counts ``(rows, columns)``.
+
+    Args:
+        counts: The frame's taxel counts (:func:`decode_frame`).
+        geometry: The pad.
+        was_present: Whether the previous frame had a contact (the hysteresis).
+
+    Returns:
+        The contact, or the problem of a frame the pad drops: ``saturated`` (a taxel at
+        full scale: the force is not known) or ``two_contacts`` (two separated blobs).
+
+    >>> g = PadGeometry()
+    >>> frame = np.zeros((7, 4), np.uint16); frame[2:5] = [[100], [400], [200]]
+    >>> c = pad_contact(frame, g, False)
+    >>> c.present, round(c.x * 1e3, 3), round(c.force, 3)
+    (True, 26.663, 2.8)
+    """
+    if int(counts.max(initial=0)) >= geometry.saturation:
+        row, col = np.unravel_index(int(np.argmax(counts)), counts.shape)
+        return ('saturated', f'taxel (row {row}, column {col}) is saturated '
+                             f'({geometry.saturation} counts): the force is not known')
+    profile = row_profile(counts, geometry)
+    force = float(profile.sum())
+    threshold = geometry.threshold_off if was_present else geometry.threshold_on
+    if not force >= threshold:
+        return PadContact(False, math.nan, force, math.nan)
+    lit = profile > geometry.blob_floor * float(profile.max())
+    if _blobs(lit) > 1:
+        where = ', '.join(str(i) for i in np.nonzero(lit)[0])
+        return ('two_contacts', f'two separated pressure blobs (rows {where} lit): two '
+                                'contacts on one pad, not averaged')
+    x, sigma = _location(profile, lit, geometry)
+    return PadContact(True, x, force, sigma)
