@@ -29,6 +29,7 @@ __all__ = [
     'ClockSample',
     'ContactSample',
     'JointSample',
+    'TactileSample',
     'TopicMap',
     'read_samples',
     'samples_from_cdr',
@@ -37,11 +38,13 @@ __all__ = [
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 CLOCK = 'rosgraph_msgs/msg/Clock'
+IMAGE = 'sensor_msgs/msg/Image'
 # ROS 1 names of the same types, as AnyReader reports them for ROS 1 bags.
 _ALIASES = {
     'sensor_msgs/msg/JointState': JOINT_STATE,
     'geometry_msgs/msg/PointStamped': POINT_STAMPED,
     'rosgraph_msgs/msg/Clock': CLOCK,
+    'sensor_msgs/msg/Image': IMAGE,
 }
 
 
@@ -57,6 +60,8 @@ class TopicMap:
         joint_states: Topic of sensor_msgs/JointState.
         contacts: Per finger, the (proximal, distal) geometry_msgs/PointStamped topics.
         clock: Topic of rosgraph_msgs/Clock ('' to ignore it).
+        tactile: Per finger read from its actuator and a tactile pad, the topic of its
+            sensor_msgs/Image pressure frames (such a finger has no contact topics).
     """
 
     joint_states: str = '/joint_states'
@@ -64,10 +69,11 @@ class TopicMap:
         default_factory=lambda: {'finger': ('/finger/contact/proximal',
                                             '/finger/contact/distal')})
     clock: str = '/clock'
+    tactile: Mapping[str, str] = field(default_factory=dict)
 
     @classmethod
-    def for_fingers(cls, fingers: Sequence[str], overrides: Mapping[str, Any] | None = None
-                    ) -> TopicMap:
+    def for_fingers(cls, fingers: Sequence[str], overrides: Mapping[str, Any] | None = None,
+                    tactile: Mapping[str, str] | None = None) -> TopicMap:
         """Return the default topics of the named fingers, with optional overrides.
 
         ``overrides`` is the mapping of a ``--topics-from`` YAML file::
@@ -77,10 +83,13 @@ class TopicMap:
             fingers:
               finger: {proximal: /tactile/prox, distal: /tactile/dist}
 
+        ``tactile`` maps the fingers read from a tactile pad to its topic.
+
         Raises:
             BagError: if the overrides name an unknown key or finger.
         """
         o = dict(overrides or {})
+        pads = {name: _topic(topic) for name, topic in (tactile or {}).items()}
         unknown = sorted(set(o) - {'joint_states', 'clock', 'fingers'})
         if unknown:
             raise BagError(f'topic map: unknown key {unknown[0]!r} '
@@ -94,11 +103,13 @@ class TopicMap:
                            f'(fingers: {", ".join(fingers)})')
         contacts = {}
         for name in fingers:
+            if name in pads:
+                continue
             t = per.get(name) or {}
             contacts[name] = (_topic(t.get('proximal', f'/{name}/contact/proximal')),
                               _topic(t.get('distal', f'/{name}/contact/distal')))
         return cls(_topic(o.get('joint_states', '/joint_states')), contacts,
-                   _topic(o.get('clock', '/clock'), allow_empty=True))
+                   _topic(o.get('clock', '/clock'), allow_empty=True), pads)
 
     def expected(self) -> dict[str, str]:
         """Topic -> expected message type."""
@@ -106,6 +117,8 @@ class TopicMap:
         for prox, dist in self.contacts.values():
             out[prox] = POINT_STAMPED
             out[dist] = POINT_STAMPED
+        for topic in self.tactile.values():
+            out[topic] = IMAGE
         if self.clock:
             out[self.clock] = CLOCK
         return out
@@ -142,6 +155,22 @@ class ContactSample:
 
 
 @dataclass(frozen=True, slots=True)
+class TactileSample:
+    """One tactile pad frame (sensor_msgs/Image): its layout and raw taxel bytes."""
+
+    stamp: float
+    finger: str
+    height: int
+    width: int
+    encoding: str
+    is_bigendian: bool
+    step: int
+    data: bytes
+    frame_id: str
+    receive: float
+
+
+@dataclass(frozen=True, slots=True)
 class ClockSample:
     """One /clock message (s)."""
 
@@ -149,7 +178,7 @@ class ClockSample:
     receive: float
 
 
-Sample = JointSample | ContactSample | ClockSample
+Sample = JointSample | ContactSample | TactileSample | ClockSample
 
 
 def _stamp(header: Any, fallback: float) -> float:
@@ -166,6 +195,7 @@ class _Samples:
         for finger, (prox, dist) in topics.contacts.items():
             self.contact_of[prox] = (finger, 'proximal')
             self.contact_of[dist] = (finger, 'distal')
+        self.tactile_of = {topic: finger for finger, topic in topics.tactile.items()}
 
     def __call__(self, topic: str, msg: Any, receive: float) -> Sample:
         if topic == self.topics.joint_states:
@@ -177,6 +207,12 @@ class _Samples:
         if where is not None:
             return ContactSample(_stamp(msg.header, receive), where[0], where[1],
                                  float(msg.point.x), str(msg.header.frame_id), receive)
+        pad = self.tactile_of.get(topic)
+        if pad is not None:
+            return TactileSample(_stamp(msg.header, receive), pad, int(msg.height),
+                                 int(msg.width), str(msg.encoding), bool(msg.is_bigendian),
+                                 int(msg.step), bytes(msg.data), str(msg.header.frame_id),
+                                 receive)
         return ClockSample(msg.clock.sec + msg.clock.nanosec * 1e-9, receive)
 
 

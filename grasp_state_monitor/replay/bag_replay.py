@@ -44,7 +44,14 @@ import os
 from pathlib import Path
 from typing import Any
 
-from grasp_state_monitor.bags.reader import BagError, ContactSample, JointSample, Sample, TopicMap
+from grasp_state_monitor.bags.reader import (
+    BagError,
+    ContactSample,
+    JointSample,
+    Sample,
+    TactileSample,
+    TopicMap,
+)
 from grasp_state_monitor.bags.salvage import iter_bag_samples, salvage_messages
 from grasp_state_monitor.replay.config import (
     build_supervisor,
@@ -64,6 +71,7 @@ from grasp_state_monitor.supervision.fields import (
     timeline_row,
 )
 from grasp_state_monitor.supervision.parameters import NodeConfig
+from grasp_state_monitor.supervision.records import TactileRecord
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
     FingerReport,
@@ -204,11 +212,29 @@ class BagReplay:
             update = self.supervisor.on_contact(
                 finger, sample.which, ContactRecord(sample.stamp, sample.x, sample.frame_id),
                 now)
+        elif type(sample) is TactileSample:
+            update = self._tactile(sample, now)
+            if update is None:
+                return
         else:
             return
         if update.reports:
             for name, report in update.reports.items():
                 self._note(name, report)
+
+    def _tactile(self, sample: TactileSample, now: float) -> Any:
+        """Feed a pad frame; watch the pad's contact for the loss (None: not a finger's)."""
+        finger = sample.finger
+        sup = self.supervisor.fingers.get(finger)
+        if sup is None or sup.estimator is None:
+            return None
+        update = self.supervisor.on_tactile(finger, TactileRecord(
+            sample.stamp, sample.height, sample.width, sample.encoding, sample.is_bigendian,
+            sample.step, sample.data, sample.frame_id), now)
+        contact = sup.estimator.contact
+        if not update.problems and contact is not None:
+            self._watch[finger].feed(now, contact.x)
+        return update
 
     def _note(self, name: str, r: FingerReport) -> None:
         if self.keep_rows:
@@ -267,6 +293,14 @@ class BagReplay:
         out = []
         for name, finger in self.supervisor.fingers.items():
             wanted = (finger.settings.proximal_joint, finger.settings.distal_joint)
+            if finger.estimator is not None:
+                driver = finger.settings.actuator_joint
+                if not any(driver in names for names in self._joint_names):
+                    out.append(f'finger {name!r} never got a joint state: no JointState of '
+                               f"the bag carries its actuator joint {driver!r} (the bag's "
+                               f'JointState carries: {", ".join(carried) or "none"}); set '
+                               f'{name}.joints.actuator')
+                continue
             if not any(set(wanted) <= set(names) for names in self._joint_names):
                 out.append(f'finger {name!r} never got a joint state: no JointState of the '
                            f'bag carries both its joints {wanted[0]!r} and {wanted[1]!r} '
@@ -375,7 +409,10 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
     if supervisor is None:
         supervisor = build_supervisor(config, topics)
     replay, error, used, why = None, None, 'messages', ''
-    if method == 'batch':
+    if method == 'batch' and topics.tactile:
+        why = ('tactile pad frames are replayed message by message (the estimator follows '
+               'the stream)')
+    elif method == 'batch':
         from grasp_state_monitor.replay.batch import replay_columns
 
         supervisor.reset()

@@ -68,6 +68,9 @@ def config_for_topics(config: NodeConfig, topics: TopicMap) -> NodeConfig:
     """
     fingers = []
     for f in config.monitor.fingers:
+        if f.tactile is not None:
+            fingers.append(f)
+            continue
         prox, dist = topics.contacts.get(f.name, (_absolute(f.proximal_topic),
                                                   _absolute(f.distal_topic)))
         fingers.append(dataclasses.replace(
@@ -95,11 +98,13 @@ def topic_map(config: NodeConfig, overrides: Mapping[str, Any] | None = None) ->
     Raises:
         BagError: if the overrides name an unknown key or finger.
     """
+    tactile = {f.name: _absolute(f.tactile.topic) for f in config.monitor.fingers
+               if f.tactile is not None}
     base: dict[str, Any] = {
         'joint_states': _absolute(config.joint_states_topic),
         'fingers': {f.name: {'proximal': _absolute(f.proximal_topic),
                              'distal': _absolute(f.distal_topic)}
-                    for f in config.monitor.fingers},
+                    for f in config.monitor.fingers if f.name not in tactile},
     }
     o = dict(overrides or {})
     per = o.get('fingers')
@@ -113,4 +118,4 @@ def topic_map(config: NodeConfig, overrides: Mapping[str, Any] | None = None) ->
     for key, value in o.items():
         if key != 'fingers':
             base[key] = value
-    return TopicMap.for_fingers(config.fingers, base)
+    return TopicMap.for_fingers(config.fingers, base, tactile)

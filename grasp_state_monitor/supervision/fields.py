@@ -117,6 +117,13 @@ REPORT_FIELDS: tuple[ReportField, ...] = (
     _F('input_problems', TEXT, 'input_problems'),
     _F('stamp_s', NUMBER, 'stamp (s)', fmt='.3f'),
     _F('message', TEXT, column='message', column_index=15),
+    _F('theta1', NUMBER, 'theta1 (rad)', 'theta1_rad', 19),
+    _F('theta1_sigma', NUMBER, 'theta1_sigma (rad)', 'theta1_sigma_rad', 20),
+    _F('theta2_sigma', NUMBER, 'theta2_sigma (rad)', 'theta2_sigma_rad', 21),
+    _F('k2_sigma', NUMBER, 'k2_sigma (m)', 'k2_sigma_m', 22),
+    _F('observer_residual', NUMBER, 'observer_residual', 'observer_residual', 23),
+    _F('estimate_mode', TEXT, 'estimate_mode', 'estimate_mode', 24),
+    _F('proximal_contact_source', TEXT, 'proximal_contact_source'),
 )
 
 

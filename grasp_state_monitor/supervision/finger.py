@@ -37,6 +37,7 @@ from grasp_state_monitor.supervision.checks import (
     STAMP_LEAD_TOLERANCE_S,
     stamp_problem,
 )
+from grasp_state_monitor.supervision.estimator import FingerEstimator
 from grasp_state_monitor.supervision.join import (
     ContactSample,
     HISTORY,
@@ -49,8 +50,9 @@ from grasp_state_monitor.supervision.join import (
 )
 from grasp_state_monitor.supervision.level import grasp_level
 from grasp_state_monitor.supervision.model import FingerModel
+from grasp_state_monitor.supervision.observer import Estimate
 from grasp_state_monitor.supervision.outlook import Outlook, probability_level, probability_text
-from grasp_state_monitor.supervision.records import InputProblem
+from grasp_state_monitor.supervision.records import InputProblem, TactileRecord
 from grasp_state_monitor.supervision.report import (
     FingerReport,
     grasp_report,
@@ -100,6 +102,8 @@ class FingerSupervisor:
         self.monitor = monitor
         self._model = model
         self._configured = configured_torque(model.finger)
+        self.estimator: FingerEstimator | None = None
+        self._renew_estimator()
         self._pending_model = False
         self._cache_marches = False
         self._lock = threading.Lock()
@@ -161,6 +165,19 @@ class FingerSupervisor:
             self._advice.drop()
             self._predictor = self._planar_predictor = None
             self._forces = None
+            self._renew_estimator()
+
+    def _renew_estimator(self) -> None:
+        """Build the estimator of a finger read from its actuator and pad (None otherwise).
+
+        Kept while the planar finger and the tactile settings stay the same.
+        """
+        tactile, planar = self.settings.tactile, self._model.planar
+        est = self.estimator
+        if tactile is None or planar is None:
+            self.estimator = None
+        elif est is None or est.finger != planar or est.settings != tactile:
+            self.estimator = FingerEstimator(planar, tactile)
 
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
@@ -168,6 +185,7 @@ class FingerSupervisor:
             self._set_settings(settings)
             self.monitor = monitor
             self._advice.drop()
+            self._renew_estimator()
 
     def reset(self) -> None:
         """Forget every sample (e.g. after the clock jumped back); the finger becomes STALE."""
@@ -178,6 +196,9 @@ class FingerSupervisor:
         self._predictor = self._planar_predictor = None
         self._forces = None
         self._advice.forget()
+        if getattr(self, 'estimator', None) is not None:
+            assert self.estimator is not None
+            self.estimator.reset()
 
     # -- inputs --------------------------------------------------------------------------------
 
@@ -194,7 +215,8 @@ class FingerSupervisor:
 
     def on_joints(self, stamp_s: float, theta1: float, theta2: float,
                   theta1_rate: float | None = None, effort: float | None = None,
-                  now_s: float | None = None) -> list[InputProblem]:
+                  now_s: float | None = None, estimate: Estimate | None = None
+                  ) -> list[InputProblem]:
         """Accept a joint sample: theta1, theta2 (rad), d theta1/dt (rad/s), effort (N m).
 
         For a planar finger these are the robot's joint coordinates, position and velocity of
@@ -208,7 +230,8 @@ class FingerSupervisor:
         :data:`~grasp_state_monitor.supervision.checks.JOINT_RANGE_TOLERANCE`), the stamp is
         more than :data:`~grasp_state_monitor.supervision.checks.STAMP_LEAD_TOLERANCE_S`
         ahead of the clock ``now_s`` (s; None skips that check) or older than the last
-        accepted one.
+        accepted one. ``estimate``: the observer's estimate the angles come from
+        (:meth:`on_driver`), carried to the reports.
         """
         planar = self._model.planar
         if planar is not None:
@@ -225,11 +248,67 @@ class FingerSupervisor:
         if problem is not None:
             return self._problem('joint_states', problem)
         rate = estimate_rate(last, stamp_s, theta1, theta1_rate, self.monitor.joint_timeout)
-        self._joints.append(JointSample(stamp_s, theta1, theta2, rate))
+        self._joints.append(JointSample(stamp_s, theta1, theta2, rate, estimate))
         trim(self._joints, history_span(self.monitor))
         if effort is not None and math.isfinite(effort):
             self._effort = (stamp_s, effort)
         return []
+
+    def on_driver(self, stamp_s: float, q: float, effort: float | None = None,
+                  now_s: float | None = None) -> list[InputProblem]:
+        """Accept the actuator joint's sample of a finger read from its actuator and pad.
+
+        ``q`` is the actuator joint's position (rad), ``effort`` its effort (Ta through
+        ``effort_to_torque``; None or <= 0: the configured Ta). The observer
+        (:class:`~grasp_state_monitor.supervision.estimator.FingerEstimator`) estimates
+        theta1 and theta2, which are then accepted as :meth:`on_joints` accepts measured
+        ones (the same checks), with the estimate. Not observable: no joint sample (the
+        reports are STALE with the reason). A finger without an estimator raises.
+        """
+        est = self.estimator
+        if est is None:
+            raise ValueError(f'finger {self.name}: on_driver needs inputs driver_tactile')
+        if not math.isfinite(q):
+            return self._problem('joint_states', ('non_finite', f'joint_states: finger '
+                                                  f'{self.name}: non-finite actuator position '
+                                                  f'({q} rad)'))
+        torque = est.torque(effort, self._configured[0])
+        estimate = est.on_input(stamp_s, q, torque)
+        if estimate.mode == 'not_observable':
+            return []
+        q1, q2 = est.joints(estimate)
+        live = None if effort is None or not effort > 0.0 else torque / self._input_sign()
+        return self.on_joints(stamp_s, q1, q2, None, live, now_s, estimate)
+
+    def _input_sign(self) -> float:
+        planar = self._model.planar
+        return planar.input_map.sign if planar is not None else 1.0
+
+    def on_tactile(self, record: TactileRecord, now_s: float | None = None
+                   ) -> list[InputProblem]:
+        """Accept a pad's pressure frame (:class:`TactileRecord`) of an estimated finger.
+
+        The frame gives the distal contact (and the proximal one the observer infers) at its
+        stamp, accepted as :meth:`on_contact` accepts measured ones; a bad frame (size,
+        encoding, saturated taxel, two blobs) or a stamp older than the last frame's is
+        dropped with a problem. A finger without an estimator raises.
+        """
+        est = self.estimator
+        if est is None:
+            raise ValueError(f'finger {self.name}: on_tactile needs inputs driver_tactile')
+        source = est.settings.topic
+        last = self._contacts['distal'][-1] if self._contacts['distal'] else None
+        late = stamp_problem(source, record.stamp_s, last.stamp_s if last else None, now_s)
+        if late is not None:
+            return self._problem(source, late)
+        found = est.on_frame(record.stamp_s, record)
+        if isinstance(found[0], str):
+            kind, message = found
+            return self._problem(source, (str(kind), f'{source}: {message}'))
+        proximal, distal = found
+        problems = self.on_contact('proximal', record.stamp_s, float(proximal), '', now_s)
+        problems += self.on_contact('distal', record.stamp_s, float(distal), '', now_s)
+        return problems
 
     def on_effort(self, stamp_s: float, effort: float) -> None:
         """Accept an actuator effort sample (N m), e.g. from a message without finger joints.
@@ -319,6 +398,11 @@ class FingerSupervisor:
         prox_buf, dist_buf = self._contacts['proximal'], self._contacts['distal']
         reason = stale_reason(self.settings, self.monitor, joints_buf, prox_buf, dist_buf,
                               now_s)
+        est = self.estimator
+        if est is not None:
+            latest = est.observer.estimate
+            if latest is not None and latest.mode == 'not_observable':
+                return self._stale(now_s, latest.reason, None, latest.mode)
         if reason is not None:
             return self._stale(now_s, reason, joints_buf[-1] if joints_buf else None)
         joined = join(joints_buf, prox_buf, dist_buf, self.monitor.contact_timeout)
@@ -351,9 +435,10 @@ class FingerSupervisor:
         with self._lock:
             return self._joined(now_s, joined, effort, True)
 
-    def _stale(self, now_s: float, reason: str, newest: JointSample | None) -> FingerReport:
+    def _stale(self, now_s: float, reason: str, newest: JointSample | None,
+               mode: str = '') -> FingerReport:
         self._advice.leave_grasp()
-        return stale_report(self.name, now_s, reason, newest, self._context(self._model))
+        return stale_report(self.name, now_s, reason, newest, self._context(self._model), mode)
 
     def _joined(self, now_s: float, joined: Joined, effort: tuple[float, float] | None,
                 only_if_new: bool) -> FingerReport | None:

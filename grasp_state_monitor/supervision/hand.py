@@ -23,6 +23,7 @@ from grasp_state_monitor.supervision.records import (
     InputProblem,
     JointStateRecord,
     PROBLEM_KINDS,
+    TactileRecord,
 )
 from grasp_state_monitor.supervision.report import FingerReport, Status
 from grasp_state_monitor.supervision.settings import CONTACTS, MonitorConfig
@@ -64,6 +65,7 @@ class Supervisor:
             model = models.get(settings.name) or build_model(settings, config.plane)
             self.fingers[settings.name] = FingerSupervisor(settings, config.monitor, model)
         self._routes = self._build_routes(config)
+        self._tactile = self._tactile_routes(config)
         self._indices: tuple[tuple[str, ...], list[Any], list[Any]] | None = None
         self._counts = dict.fromkeys(PROBLEM_KINDS, 0)
         self._latest_problem: InputProblem | None = None
@@ -73,9 +75,16 @@ class Supervisor:
     def _build_routes(config: MonitorConfig) -> dict[str, tuple[str, str]]:
         routes = {}
         for settings in config.fingers:
+            if settings.tactile is not None:   # its contacts come from its pad
+                continue
             for which in CONTACTS:
                 routes[settings.topic(which).lstrip('/')] = (settings.name, which)
         return routes
+
+    @staticmethod
+    def _tactile_routes(config: MonitorConfig) -> dict[str, str]:
+        return {s.tactile.topic.lstrip('/'): s.name for s in config.fingers
+                if s.tactile is not None}
 
     # -- configuration ----------------------------------------------------------------------
 
@@ -103,6 +112,7 @@ class Supervisor:
                 changed.append(settings.name)
         self.config = config
         self._routes = self._build_routes(config)
+        self._tactile = self._tactile_routes(config)
         self._indices = None
         return changed
 
@@ -155,6 +165,11 @@ class Supervisor:
         """
         eff = record.efforts
         effort = float(eff[ia]) if ia is not None and eff else None
+        if sup.estimator is not None:
+            if ia is not None:
+                Supervisor._report(update, name, sup, now_s, sup.on_driver(
+                    record.stamp_s, float(record.positions[ia]), effort, now_s))
+            return
         if i1 is None and i2 is None:
             if effort is not None:
                 sup.on_effort(record.stamp_s, effort)
@@ -165,9 +180,14 @@ class Supervisor:
             update.problems.append(problem)
             return
         vel = record.velocities
-        problems = sup.on_joints(record.stamp_s, float(record.positions[i1]),
-                                 float(record.positions[i2]),
-                                 float(vel[i1]) if vel else None, effort, now_s)
+        Supervisor._report(update, name, sup, now_s, sup.on_joints(
+            record.stamp_s, float(record.positions[i1]), float(record.positions[i2]),
+            float(vel[i1]) if vel else None, effort, now_s))
+
+    @staticmethod
+    def _report(update: Update, name: str, sup: FingerSupervisor, now_s: float,
+                problems: list[InputProblem]) -> None:
+        """Add a finger's problems to ``update``, or its new report if it has none."""
         if problems:
             update.problems.extend(problems)
         elif (report := sup.update_if_new(now_s)) is not None:
@@ -205,6 +225,19 @@ class Supervisor:
         elif (report := sup.update_if_new(now_s)) is not None:
             update.reports[finger] = report
         return update
+
+    def on_tactile(self, finger: str, record: TactileRecord, now_s: float) -> Update:
+        """Accept a pressure frame of ``finger``'s pad and update (inputs driver_tactile)."""
+        update = Update()
+        self._report(update, finger, self.fingers[finger], now_s,
+                     self.fingers[finger].on_tactile(record, now_s))
+        if update.problems:
+            self._record(update.problems, now_s)
+        return update
+
+    def tactile_route(self, topic: str) -> str | None:
+        """Return the finger whose pad publishes on ``topic`` (leading '/' ignored), or None."""
+        return self._tactile.get(topic.lstrip('/'))
 
     def contact_route(self, topic: str) -> tuple[str, str] | None:
         """``(finger, which)`` of a contact topic (leading '/' ignored), None if unknown."""

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import math
 from typing import TypeVar
 
+from grasp_state_monitor.supervision.observer import Estimate
 from grasp_state_monitor.supervision.settings import FingerSettings, MonitorSettings
 import numpy as np
 
@@ -44,12 +45,15 @@ class JointSample:
         theta1: Proximal joint angle (rad).
         theta2: Distal joint angle (rad).
         rate: Measured or estimated d theta1/dt at this sample (rad/s); None if unknown.
+        estimate: The observer's estimate these angles come from (a finger read from its
+            actuator and a tactile pad), None for measured joints.
     """
 
     stamp_s: float
     theta1: float
     theta2: float
     rate: float | None
+    estimate: Estimate | None = None
 
 
 @dataclass(frozen=True)
@@ -115,15 +119,18 @@ def stale_reason(settings: FingerSettings, monitor: MonitorSettings,
     It is STALE without a joint state, when the newest one is more than ``joint_timeout``
     older than ``now_s``, and before the first message on each contact stream.
     """
+    tactile = settings.tactile
     if not joints:
-        return (f'no input yet: no joint state for {settings.proximal_joint}, '
-                f'{settings.distal_joint}')
+        names = (settings.actuator_joint if tactile is not None else
+                 f'{settings.proximal_joint}, {settings.distal_joint}')
+        return f'no input yet: no joint state for {names}'
     age = now_s - joints[-1].stamp_s
     if age > monitor.joint_timeout:
         return f'joint state is {age:.2f} s old (joint_timeout {monitor.joint_timeout:g} s)'
     if not proximal or not distal:
-        missing = [settings.topic(w) or w for w, buf in (('proximal', proximal),
-                                                         ('distal', distal)) if not buf]
+        missing = [tactile.topic] if tactile is not None else [
+            settings.topic(w) or w for w, buf in (('proximal', proximal), ('distal', distal))
+            if not buf]
         return f"no input yet: no contact message on {', '.join(missing)}"
     return None
 

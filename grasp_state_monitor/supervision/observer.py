@@ -286,6 +286,8 @@ class JointObserver:
             return
         if not self._free_seen or math.isnan(self._theta_a):
             self._unobservable = True
+            self._estimate = Estimate(_NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
+                                      'not_observable', NOT_OBSERVABLE)
             return
         self._anchor = self._resumed(x, sigma) or self._onset(x, sigma)
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 import difflib
+import itertools
 import math
 import os
 import re
@@ -42,13 +43,18 @@ from grasp_state_monitor.core.motion import Damping
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.probability import SensorNoise
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
+from grasp_state_monitor.supervision.curves import PRECONTACT_MODES, precontact_theta2
+from grasp_state_monitor.supervision.estimator import INPUTS, TactileSettings
 from grasp_state_monitor.supervision.model import reference_theta1, slice_finger
+from grasp_state_monitor.supervision.observer import ObserverSettings, PROXIMAL_CONTACT
 from grasp_state_monitor.supervision.supervisor import (
     FingerSettings,
     MonitorConfig,
     MonitorSettings,
     PlaneSettings,
 )
+from grasp_state_monitor.supervision.tactile import PadGeometry
+import numpy as np
 import yaml
 
 __all__ = [
@@ -273,7 +279,100 @@ def finger_specs(finger: str) -> list[ParamSpec]:
     """Specs of the parameters of the finger called ``finger``, in declaration order."""
     m = f'{finger}.model.'
     return [*_transmission_specs(m), *_spring_specs(f'{m}spring.'), *_limit_specs(m),
-            *_planar_specs(m), *_io_specs(finger), *_outlook_specs(finger)]
+            *_planar_specs(m), *_io_specs(finger), *_outlook_specs(finger),
+            *_tactile_specs(finger)]
+
+
+def _tactile_specs(finger: str) -> list[ParamSpec]:
+    """Return the specs of a finger read from its actuator angle and a tactile pad.
+
+    The defaults are those of :class:`~grasp_state_monitor.supervision.tactile.PadGeometry`
+    and :class:`~grasp_state_monitor.supervision.observer.ObserverSettings`.
+    """
+    p, t, e = f'{finger}.', f'{finger}.tactile.', f'{finger}.estimator.'
+    pad, obs = PadGeometry(), ObserverSettings()
+    return [
+        _str(f'{p}inputs', INPUTS[0], "What the finger reports: 'joints' (its joints and "
+             "contacts) or 'driver_tactile' (its actuator joint alone and a tactile pad's "
+             'pressure frames; a planar finger)', choices=INPUTS, read_only=True),
+        _str(f'{p}topics.tactile', f'{finger}/tactile/pressure', 'driver_tactile: topic of '
+             "the pad's pressure frames (sensor_msgs/Image, mono16, mN per taxel, row 0 at "
+             'the inner end)', read_only=True),
+        ParamSpec(f'{t}rows', 'double_array', list(pad.rows), 'driver_tactile: the taxel '
+                  "rows' centres along the pad (m, as the distal contact location), row 0 "
+                  'first; the default is a stated geometry (7 rows over 7.02-44.52 mm)'),
+        _int(f'{t}columns', pad.columns, 'driver_tactile: taxels per row', 1, 64),
+        _double(f'{t}force_scale', pad.force_scale, 'driver_tactile: newtons per taxel '
+                'count (1e-3: mN)', gt=True),
+        _double(f'{t}threshold_on', pad.threshold_on, 'driver_tactile: total pad force (N) '
+                'at which a contact appears', gt=True),
+        _double(f'{t}threshold_off', pad.threshold_off, 'driver_tactile: total pad force (N) '
+                'below which it disappears (<= threshold_on: the hysteresis)', gt=True),
+        _int(f'{t}saturation', pad.saturation, 'driver_tactile: taxel count of a saturated '
+             'taxel (the frame is refused)', 1, 65535),
+        _double(f'{t}interpolation_sigma', pad.interpolation_sigma, 'driver_tactile: '
+                'deviation (m) of a location interpolated between rows'),
+        _str(f'{e}precontact', obs.precontact, 'driver_tactile: the mode holding the finger '
+             "rigid before contact: the coupler on the transmission's stop_max, or the "
+             'distal joint on a limit', choices=PRECONTACT_MODES),
+        _double(f'{e}input_step', obs.input_step, 'driver_tactile: quantisation step of the '
+                'actuator angle (rad; the 2F-85: 0.8 rad over 255 steps)'),
+        _double(f'{e}rigid_rate_max', obs.rigid_rate_max, 'driver_tactile: actuator speed '
+                '(rad/s) above which a free closing may flex the finger', gt=True),
+        _double(f'{e}flex_per_rate', obs.flex_per_rate, 'driver_tactile: deviation of theta1 '
+                '(rad) per rad/s of actuator speed above rigid_rate_max'),
+        _double(f'{e}model_sigma', obs.model_sigma, 'driver_tactile: deviation (rad) of the '
+                "model's joint angles"),
+        _double(f'{e}residual_gate', obs.residual_gate, 'driver_tactile: normalised '
+                'disagreement of the pad and the trajectory beyond which the object moves',
+                gt=True),
+        _str(f'{e}proximal_contact', obs.proximal_contact, 'driver_tactile: infer a '
+             'proximal contact where the physics shows it, or assume it absent',
+             choices=PROXIMAL_CONTACT),
+        _double(f'{e}stall_time', obs.stall_time, 'driver_tactile: time (s) the actuator '
+                'stands still before a proximal contact is inferred', gt=True),
+        _double(f'{e}lost_hold', obs.lost_hold, 'driver_tactile: time (s) after a lost '
+                'contact before the pre-contact mode is trusted again'),
+        _double(f'{e}effort_to_torque', 1.0, 'driver_tactile: Ta (N m) per unit of the '
+                "actuator joint's effort (1: the effort is Ta; a calibrated current map)",
+                gt=True),
+    ]
+
+
+def _tactile_settings(values: Mapping[str, Any], name: str, planar: PlanarFinger | None,
+                      radius: float) -> TactileSettings | None:
+    """Return the tactile settings of a ``driver_tactile`` finger (None for 'joints')."""
+    p, t, e = f'{name}.', f'{name}.tactile.', f'{name}.estimator.'
+    if values[f'{p}inputs'] != 'driver_tactile':
+        return None
+    if planar is None:
+        raise ParameterError(f'{p}inputs', 'driver_tactile needs a planar finger (transmission '
+                                           'crank or gradient_table)')
+    if not values[f'{p}joints.actuator']:
+        raise ParameterError(f'{p}joints.actuator', 'driver_tactile needs the actuator joint '
+                                                    '(its position is the measured angle)')
+    rows = values[f'{t}rows']
+    if any(b <= a for a, b in itertools.pairwise(rows)):
+        raise ParameterError(f'{t}rows', f'must be strictly increasing (got {_got(rows)[4:]})')
+    if values[f'{t}threshold_off'] > values[f'{t}threshold_on']:
+        raise ParameterError(f'{t}threshold_off', 'must be <= threshold_on (got '
+                                                  f"{values[f'{t}threshold_off']:g})")
+    pad = PadGeometry(tuple(rows), values[f'{t}columns'], values[f'{t}force_scale'],
+                      values[f'{t}threshold_on'], values[f'{t}threshold_off'],
+                      values[f'{t}saturation'], interpolation_sigma=values[
+                          f'{t}interpolation_sigma'])
+    obs = ObserverSettings(
+        values[f'{e}precontact'], radius, values[f'{e}input_step'],
+        values[f'{e}rigid_rate_max'], values[f'{e}flex_per_rate'],
+        model_sigma=values[f'{e}model_sigma'], residual_gate=values[f'{e}residual_gate'],
+        proximal_contact=values[f'{e}proximal_contact'], stall_time=values[f'{e}stall_time'],
+        lost_hold=values[f'{e}lost_hold'])
+    try:
+        precontact_theta2(planar, obs.precontact, np.array([reference_theta1(planar)]))
+    except ValueError as exc:
+        raise ParameterError(f'{e}precontact', str(exc).split(': ', 1)[-1]) from None
+    return TactileSettings(values[f'{p}topics.tactile'], pad, obs,
+                           values[f'{e}effort_to_torque'])
 
 
 def _outlook_specs(finger: str) -> list[ParamSpec]:
@@ -761,12 +860,14 @@ def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
     for which, topic in topics.items():
         if not topic:
             raise ParameterError(f'{p}topics.{which}', 'must name a topic (got empty string)')
+    radius = shape.radius if shape.kind == 'circle' else 0.0
     return FingerSettings(
         name, finger, shape, joints['proximal'], joints['distal'], joints['actuator'],
         values[f'{p}frames.proximal'], values[f'{p}frames.distal'],
         topics['proximal'], topics['distal'], planar,
         Damping(values[f'{p}motion.joint_damping'], values[f'{p}motion.actuator_damping']),
-        SensorNoise(values[f'{p}noise.contact'], values[f'{p}noise.joint']))
+        SensorNoise(values[f'{p}noise.contact'], values[f'{p}noise.joint']),
+        _tactile_settings(values, name, planar, radius))
 
 
 def build_config(values: Mapping[str, Any]) -> NodeConfig:

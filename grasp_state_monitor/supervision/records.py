@@ -9,11 +9,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ['PROBLEM_KINDS', 'ContactRecord', 'InputProblem', 'JointStateRecord']
+__all__ = ['PROBLEM_KINDS', 'ContactRecord', 'InputProblem', 'JointStateRecord', 'TactileRecord']
 
 #: Kinds of input problem, as counted in the ``inputs`` status.
 PROBLEM_KINDS = ('non_finite', 'missing_joint', 'unequal_arrays', 'contact_out_of_range',
-                 'frame_mismatch', 'non_monotonic', 'joint_out_of_range', 'future_stamp')
+                 'frame_mismatch', 'non_monotonic', 'joint_out_of_range', 'future_stamp',
+                 'bad_frame', 'saturated', 'two_contacts')
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,31 @@ class ContactRecord:
 
     stamp_s: float
     x: float
+    frame_id: str = ''
+
+
+@dataclass(frozen=True)
+class TactileRecord:
+    """A tactile pad's sensor_msgs/Image pressure frame as plain data.
+
+    Attributes:
+        stamp_s: Header stamp (s).
+        height: Image rows (taxel rows along the pad).
+        width: Image columns (taxels across the pad).
+        encoding: Image encoding ('mono16').
+        is_bigendian: Whether the 16-bit values are big-endian.
+        step: Bytes per image row.
+        data: The taxel values, row-major (mN each, by the convention).
+        frame_id: Header frame id.
+    """
+
+    stamp_s: float
+    height: int
+    width: int
+    encoding: str
+    is_bigendian: bool
+    step: int
+    data: bytes
     frame_id: str = ''
 
 

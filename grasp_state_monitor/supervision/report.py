@@ -22,7 +22,8 @@ from grasp_state_monitor.supervision.level import Level
 from grasp_state_monitor.supervision.settings import CONTACTS
 
 __all__ = ['NO_CONTACT', 'NO_CONTACT_CODE', 'STALE', 'STALE_CODE', 'FingerReport', 'Status',
-           'Texts', 'grasp_report', 'make_report', 'no_contact_report', 'stale_report']
+           'Texts', 'estimate_fields', 'grasp_report', 'make_report', 'no_contact_report',
+           'stale_report']
 
 #: Outcome string of a finger with fresh inputs but no distal contact (no grasp state).
 NO_CONTACT = 'NO_CONTACT'
@@ -81,7 +82,18 @@ class FingerReport:
         plane: The plane in use, in words (', recomputing' while a new one is computed).
         input_problems: Rejected samples of this finger: count and latest, or 'none'.
         loss_probability: Probability in [0, 1] that the grasp ends in an outcome that loses
-            the object, under the configured sensor noise; NaN without grasp state.
+            the object, under the configured sensor noise (an estimated finger: under its
+            estimate's own deviations); NaN without grasp state.
+        theta1: Proximal joint angle (rad), NaN without joint state.
+        theta1_sigma: Deviation of an estimated theta1 (rad); NaN for measured joints.
+        theta2_sigma: Deviation of an estimated theta2 (rad); NaN for measured joints.
+        k2_sigma: Deviation of an estimated distal contact location (m); NaN without one.
+        observer_residual: Disagreement of the pad and the observer's trajectory, over their
+            deviation (unitless); NaN without an estimated contact.
+        estimate_mode: 'measured' (joints and contacts measured), or the observer's mode
+            (:data:`~grasp_state_monitor.supervision.observer.MODES`).
+        proximal_contact_source: 'measured', or for an estimated finger whether its
+            proximal contact is 'inferred', 'not inferred' or 'assumed absent'.
     """
 
     finger: str
@@ -116,6 +128,13 @@ class FingerReport:
     plane: str = ''
     input_problems: str = 'none'
     loss_probability: float = _NAN
+    theta1: float = _NAN
+    theta1_sigma: float = _NAN
+    theta2_sigma: float = _NAN
+    k2_sigma: float = _NAN
+    observer_residual: float = _NAN
+    estimate_mode: str = 'measured'
+    proximal_contact_source: str = 'measured'
 
     @property
     def contacts(self) -> str:
@@ -165,8 +184,21 @@ def _or_nan(x: float | None) -> float:
     return _NAN if x is None else float(x)
 
 
+def estimate_fields(joints: JointSample | None) -> dict[str, Any]:
+    """Return the report fields of a joint sample's angle and estimate (none: measured)."""
+    if joints is None:
+        return {}
+    est = joints.estimate
+    if est is None:
+        return {'theta1': joints.theta1}
+    return {'theta1': joints.theta1, 'theta1_sigma': est.sigma_theta1,
+            'theta2_sigma': est.sigma_theta2, 'k2_sigma': est.sigma_k2,
+            'observer_residual': est.residual, 'estimate_mode': est.mode,
+            'proximal_contact_source': est.proximal_source}
+
+
 def stale_report(finger: str, now_s: float, message: str, joints: JointSample | None,
-                 texts: Texts) -> FingerReport:
+                 texts: Texts, mode: str = '') -> FingerReport:
     """Report of a finger whose inputs are missing or too old (level STALE).
 
     Args:
@@ -175,6 +207,7 @@ def stale_report(finger: str, now_s: float, message: str, joints: JointSample | 
         message: Why it is STALE.
         joints: Its newest joint sample, None if none (stamp and theta2 are reported).
         texts: Shape, plane and input problem texts.
+        mode: The estimate's mode ('' : that of ``joints``).
     """
     shape, plane, problems = texts
     report = object.__new__(FingerReport)
@@ -185,6 +218,9 @@ def stale_report(finger: str, now_s: float, message: str, joints: JointSample | 
         message=message, now_s=now_s, stamp_s=joints.stamp_s if joints else _NAN,
         theta2=joints.theta2 if joints else _NAN, contact_shape=shape, plane=plane,
         input_problems=problems)
+    attrs.update(estimate_fields(joints))
+    if mode:
+        attrs['estimate_mode'] = mode
     return report
 
 
@@ -216,6 +252,7 @@ def no_contact_report(finger: str, now_s: float, t: float, joints: JointSample,
         proximal_contact_age=t - proximal.stamp_s if proximal is not None else _NAN,
         actuator_torque=torque[0], actuator_torque_source=torque[1], contact_shape=shape,
         plane=plane, input_problems=problems)
+    attrs.update(estimate_fields(joints))
     return report
 
 
@@ -262,4 +299,5 @@ def grasp_report(finger: str, now_s: float, t: float, joints: JointSample, a: As
         recommended_spring_stiffness=_or_nan(rec.stiffness), recommendation=words,
         recommendation_time_s=rec_time, near_frontier=a.near_frontier, contact_shape=shape,
         plane=plane, input_problems=problems, loss_probability=loss_probability)
+    attrs.update(estimate_fields(joints))
     return report

@@ -14,6 +14,7 @@ from grasp_state_monitor.core.finger import Finger
 from grasp_state_monitor.core.motion import Damping
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.probability import SensorNoise
+from grasp_state_monitor.supervision.estimator import TactileSettings
 
 __all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PlaneSettings']
 
@@ -47,6 +48,10 @@ class FingerSettings:
             event's motion model; zero: the observed rate of theta1 is used.
         noise: Standard deviations of the contact location (m) and joint angle (rad)
             noise for the loss probability; zero: exact measurements.
+        tactile: For a finger whose inputs are its actuator angle and a tactile pad
+            (``inputs: driver_tactile``), how they are read
+            (:mod:`~grasp_state_monitor.supervision.estimator`); None: measured joints and
+            contacts.
     """
 
     name: str
@@ -62,6 +67,7 @@ class FingerSettings:
     planar: PlanarFinger | None = None
     damping: Damping = field(default_factory=Damping)
     noise: SensorNoise = field(default_factory=SensorNoise)
+    tactile: TactileSettings | None = None
 
     @classmethod
     def default(cls, name: str, finger: Finger,

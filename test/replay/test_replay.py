@@ -217,7 +217,8 @@ def drive_supervisor_from_arrays(config_path, samples):
                          r.final_k2_over_l2, r.final_theta2, r.time_to_event,
                          r.recommended_actuator_torque, r.recommended_spring_stiffness,
                          r.message, r.proximal_contact_age, r.distal_contact_age,
-                         r.loss_probability))
+                         r.loss_probability, r.theta1, r.theta1_sigma, r.theta2_sigma,
+                         r.k2_sigma, r.observer_residual, r.estimate_mode))
 
     s = samples
     nan = math.nan

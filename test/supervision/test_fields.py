@@ -41,7 +41,8 @@ def test_published_names_and_orders_stay_as_documented() -> None:
         'proximal_contact', 'distal_contact', 'final_k2_over_l2', 'final_theta2_rad',
         'time_to_event_s', 'recommended_actuator_torque_Nm',
         'recommended_spring_stiffness_Nm_per_rad', 'message', 'proximal_contact_age_s',
-        'distal_contact_age_s', 'loss_probability')
+        'distal_contact_age_s', 'loss_probability', 'theta1_rad', 'theta1_sigma_rad',
+        'theta2_sigma_rad', 'k2_sigma_m', 'observer_residual', 'estimate_mode')
     assert [k for k, _ in report_key_values(sample_report())] == [
         'outcome', 'k2_over_l2', 'theta2 (rad)', 'f1 (N)', 'f2 (N)', 'time_to_event (s)',
         'final_k2_over_l2', 'final_theta2 (rad)', 'travel (rad)', 'theta1_rate (rad/s)',
@@ -49,7 +50,9 @@ def test_published_names_and_orders_stay_as_documented() -> None:
         'actuator_torque (N m)', 'actuator_torque_source',
         'recommended_actuator_torque (N m)', 'recommended_spring_stiffness (N m/rad)',
         'recommendation', 'near_frontier', 'loss_probability', 'contact_shape', 'plane',
-        'input_problems', 'stamp (s)']
+        'input_problems', 'stamp (s)', 'theta1 (rad)', 'theta1_sigma (rad)',
+        'theta2_sigma (rad)', 'k2_sigma (m)', 'observer_residual', 'estimate_mode',
+        'proximal_contact_source']
 
 
 def test_every_form_comes_from_the_table() -> None:

@@ -1,0 +1,129 @@
+"""The estimated inputs of a finger that reports its actuator angle and a tactile pad.
+
+A finger whose ``inputs`` are ``driver_tactile`` (``config/robotiq_2f85_tsf85.yaml``: a
+Robotiq 2F-85 with TSF-85 pads, as sold) publishes a JointState with its actuator joint alone
+(the driver; position only, the effort empty or a calibrated current) and a pressure frame
+per pad (``<finger>/tactile/pressure``, :mod:`~grasp_state_monitor.supervision.tactile`).
+:class:`FingerEstimator` turns them into what the finger's supervisor reads from a finger
+with measured joints and contacts, through one :class:`~grasp_state_monitor.supervision.
+observer.JointObserver`:
+
+* each actuator sample: theta1, theta2 (:meth:`on_input`) with the
+  :class:`~grasp_state_monitor.supervision.observer.Estimate` (its deviations, residual and
+  mode) that the reports carry;
+* each frame: the pad's contact (:meth:`on_frame`): the distal contact location fused from
+  the pad and the trajectory (inverse-variance mean), NaN without a contact, and the proximal
+  contact (NaN: absent; half the proximal phalanx, whose location no sensor gives, when the
+  observer infers one). A bad frame (size, encoding, saturation, two blobs) is a problem.
+
+The live node and the replay both feed the supervisor, which feeds this: one code path.
+Units: rad, m, N m, N, s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+
+from grasp_state_monitor.core.planar import PlanarFinger
+from grasp_state_monitor.supervision.observer import Estimate, JointObserver, ObserverSettings
+from grasp_state_monitor.supervision.records import TactileRecord
+from grasp_state_monitor.supervision.tactile import (
+    decode_frame,
+    frame_problem,
+    FrameProblem,
+    pad_contact,
+    PadContact,
+    PadGeometry,
+)
+
+__all__ = ['INPUTS', 'FingerEstimator', 'TactileSettings']
+
+#: What a finger reports: its joints and contacts, or its actuator and a tactile pad.
+INPUTS = ('joints', 'driver_tactile')
+
+
+@dataclass(frozen=True)
+class TactileSettings:
+    """How a finger with an actuator angle and a tactile pad is read.
+
+    Attributes:
+        topic: Topic of the pad's pressure frames (sensor_msgs/Image, mono16).
+        pad: The pad's taxel geometry and thresholds.
+        observer: The observer's settings.
+        effort_to_torque: Ta (N m) per unit of the actuator joint's effort (1: the effort is
+            the torque; a calibrated current map otherwise).
+    """
+
+    topic: str
+    pad: PadGeometry = field(default_factory=PadGeometry)
+    observer: ObserverSettings = field(default_factory=ObserverSettings)
+    effort_to_torque: float = 1.0
+
+
+class FingerEstimator:
+    """The pad and the observer of one finger (module docstring).
+
+    Args:
+        finger: The planar finger.
+        settings: Its tactile settings.
+    """
+
+    def __init__(self, finger: PlanarFinger, settings: TactileSettings) -> None:
+        self.finger = finger
+        self.settings = settings
+        self.observer = JointObserver(finger, settings.observer)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every sample (the observer's anchor and the pad's presence)."""
+        self.observer.reset()
+        self._present = False
+        self.contact: PadContact | None = None
+
+    def torque(self, effort: float | None, configured: float) -> float:
+        """Ta (N m): the effort through ``effort_to_torque`` while positive, else configured."""
+        if effort is not None and effort == effort and effort > 0.0:
+            return effort * self.settings.effort_to_torque
+        return configured
+
+    def on_input(self, stamp_s: float, q: float, torque: float) -> Estimate:
+        """Take an actuator joint sample q (rad) at ``stamp_s`` (s) with Ta (N m)."""
+        return self.observer.on_input(stamp_s, float(self.finger.input_map.angle(q)), torque)
+
+    def joints(self, estimate: Estimate) -> tuple[float, float]:
+        """Return the robot joint coordinates (rad) of an estimate's theta1, theta2."""
+        f = self.finger
+        return float(f.proximal_map.joint(estimate.theta1)), float(
+            f.distal_map.joint(estimate.theta2))
+
+    def on_frame(self, stamp_s: float, record: TactileRecord
+                 ) -> tuple[float, float] | FrameProblem:
+        """Take a pad frame; return the (proximal, distal) contact locations (m), or a problem.
+
+        NaN is no contact.
+        """
+        pad = self.settings.pad
+        problem = frame_problem(pad, record.height, record.width, record.encoding,
+                                record.step, len(record.data))
+        if problem is not None:
+            return problem
+        found = pad_contact(decode_frame(record.data, pad, record.is_bigendian), pad,
+                            self._present)
+        if not isinstance(found, PadContact):
+            return found
+        self._present = found.present
+        self.contact = found
+        obs = self.observer
+        obs.on_pad(stamp_s, found.present, found.x, found.sigma)
+        est = obs.estimate
+        if not found.present:
+            return math.nan, math.nan
+        if est is None or est.mode in ('not_observable', 'rigid', 'flexed', 'lost') or not (
+                est.sigma_k2 > 0.0):
+            distal = found.x
+        else:
+            w_pad, w_geo = 1.0 / found.sigma ** 2, 1.0 / est.sigma_k2 ** 2
+            distal = (w_pad * found.x + w_geo * est.k2) / (w_pad + w_geo)
+        proximal = 0.5 * self.finger.l1 if est is not None and est.proximal else math.nan
+        return proximal, min(max(distal, 0.0), self.finger.l2)

@@ -1,0 +1,203 @@
+"""The 2F-85 with TSF-85 pads: the monitor fed what the gripper reports against the truth.
+
+Each grasp of the catalogue (:func:`catalogue`) starts open and closes under the position
+servo onto a fixed object (:func:`~grasp_state_monitor.sim.sensed_grasp.run_sensed_grasp`:
+the unmodified Menagerie 2F-85, a simulated TSF-85 and gPO). The same supervisor the node
+and the replay run is fed twice (:func:`compare`), through the replay's
+:class:`~grasp_state_monitor.replay.bag_replay.BagReplay`:
+
+* **true**: ``config/robotiq_2f85.yaml``, the three joint angles and the distal contact
+  location as MuJoCo knows them;
+* **estimated**: ``config/robotiq_2f85_tsf85.yaml``, the driver joint alone at gPO's
+  resolution and the pad's pressure frames, through the observer.
+
+Both take Ta from gCU (0.0125 N m a count: the simulated motor's current map; the estimated
+side through ``estimator.effort_to_torque``), and both use the object's shape and the pads'
+friction. Compared: the final predicted outcomes, the first warning of a loss against
+MuJoCo's loss (the last touch of a contact that never came back), the lead time, and the
+estimate's error of theta1, theta2 and k2 in the encompassing phases (the coupler more than
+:data:`ENCOMPASSING_MARGIN` off its stop, the pad in contact). Units: m, rad, N m, s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+import functools
+import math
+from typing import Any
+
+from grasp_state_monitor.bags.reader import ContactSample, JointSample, Sample, TactileSample
+from grasp_state_monitor.replay.bag_replay import BagReplay, FingerSummary
+from grasp_state_monitor.sim.robotiq_servo import CURRENT_COUNTS_PER_NM
+from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedRun, SensedStart
+from grasp_state_monitor.supervision.parameters import config_from_files
+from grasp_state_monitor.supervision.supervisor import FingerReport, Supervisor
+import numpy as np
+
+__all__ = ['ENCOMPASSING_MARGIN', 'EPOCH_S', 'Comparison', 'catalogue', 'compare',
+           'estimated_samples', 'summarise', 'true_samples']
+
+#: Offset (s) of the stamps from the simulation's clock, so that no stamp is 0.
+EPOCH_S = 1.0
+#: Coupler angle (rad) off its stop beyond which the finger is in an encompassing phase.
+ENCOMPASSING_MARGIN = 0.01
+#: Joints of the true side: the spring link, the follower and the driver.
+JOINTS = ('right_spring_link_joint', 'right_follower_joint', 'right_driver_joint')
+#: N m of driver torque per gCU count.
+TORQUE_PER_COUNT = 1.0 / CURRENT_COUNTS_PER_NM
+FINGER = 'right'
+
+
+def catalogue(count: int = 80, seed: int = 7) -> list[SensedStart]:
+    """Return ``count`` seeded grasps from open (see the module docstring).
+
+    Over the whole pad (k2 from 0.2 to 0.95 l2 at first contact), first contacts at driver
+    angles 0.05-0.75 rad, a 1 mm sphere or a 10 mm cylinder in turn, frictionless and with
+    the pads' 0.6 in turn, force limits over rFR 0-255 (0.21-2.5 N m), the servo's speeds;
+    every fifth grasp a fast closing (the target at the goal at once).
+    """
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(count):
+        cylinder = i % 2 == 1
+        out.append(SensedStart(
+            k2=float(rng.uniform(0.2, 0.95) * 0.04452),
+            contact_driver=float(rng.uniform(0.05, 0.75)),
+            force=int(rng.integers(0, 256)), speed=int(rng.integers(0, 256)),
+            fast=i % 5 == 4, radius=0.01 if cylinder else 0.001,
+            shape='cylinder' if cylinder else 'sphere',
+            friction=0.6 if (i // 2) % 2 == 1 else 0.0))
+    return out
+
+
+def true_samples(run: SensedRun) -> Iterator[Sample]:
+    """What MuJoCo knows, as bag samples: the three joints (Ta from gCU) and the contacts."""
+    for i, t in enumerate(run.t.tolist()):
+        s = t + EPOCH_S
+        q1, q2, qd, _ = run.joints[i].tolist()
+        yield JointSample(s, JOINTS, (q1, q2, qd), (), (0.0, 0.0, float(
+            run.current[i]) * TORQUE_PER_COUNT), s)
+        yield ContactSample(s, FINGER, 'proximal', math.nan, '', s)
+        yield ContactSample(s, FINGER, 'distal', float(run.k2[i]), '', s)
+
+
+def estimated_samples(run: SensedRun) -> Iterator[Sample]:
+    """What the gripper and its pad report: the driver at gPO, gCU, the pad's frames."""
+    for i, t in enumerate(run.t.tolist()):
+        s = t + EPOCH_S
+        yield JointSample(s, (JOINTS[2],), (float(run.gpo[i]),), (),
+                          (float(run.current[i]),), s)
+        frame = run.frames[i]
+        yield TactileSample(s, FINGER, frame.shape[0], frame.shape[1], 'mono16', False,
+                            2 * frame.shape[1], frame.astype('<u2').tobytes(), '', s)
+
+
+@functools.lru_cache(maxsize=8)
+def _supervisor(path: str, radius: float, friction: float) -> Supervisor:
+    overrides: dict[str, Any] = {f'{FINGER}.contact.shape': 'circle',
+                                 f'{FINGER}.contact.radius': radius,
+                                 f'{FINGER}.model.friction': friction}
+    if 'tsf85' in path:
+        overrides[f'{FINGER}.estimator.effort_to_torque'] = TORQUE_PER_COUNT
+    return Supervisor(config_from_files([path], overrides).monitor)
+
+
+def _replay(path: str, start: SensedStart, samples: Iterable[Sample]
+            ) -> tuple[FingerSummary, list[FingerReport]]:
+    sup = _supervisor(path, start.radius, start.friction)
+    sup.reset()
+    replay = BagReplay(sup, keep_reports=True)
+    for sample in samples:
+        replay.feed(sample)
+    summary = replay.finish()[FINGER]
+    return summary, list(replay.reports or [])
+
+
+@dataclass
+class Comparison:
+    """One grasp: the truth and the two monitors (see the module docstring).
+
+    Attributes:
+        run: The simulated grasp.
+        true: The summary of the monitor fed the true inputs.
+        estimated: The summary of the monitor fed the gripper's and the pad's reports.
+        errors: Per encompassing-phase sample, the estimate's (theta1, theta2, k2) error.
+        modes: Reports of the estimated side per estimate mode.
+    """
+
+    run: SensedRun
+    true: FingerSummary
+    estimated: FingerSummary
+    errors: np.ndarray
+    modes: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def agree(self) -> bool:
+        """Whether the two final predicted outcomes are the same."""
+        return self.true.predicted_outcome == self.estimated.predicted_outcome
+
+    @property
+    def loss_s(self) -> float | None:
+        """MuJoCo's loss on the stamps' clock (s), None if the object was held."""
+        return None if self.run.loss_s is None else self.run.loss_s + EPOCH_S
+
+    def warned(self, side: FingerSummary) -> bool:
+        """Whether ``side`` warned of the loss before MuJoCo's loss (False: no loss)."""
+        loss = self.loss_s
+        return (loss is not None and side.first_warning_s is not None
+                and side.first_warning_s <= loss)
+
+    @property
+    def lead_lost_s(self) -> float | None:
+        """Lead time lost by the estimate: its first warning minus the true side's (s)."""
+        a, b = self.true.first_warning_s, self.estimated.first_warning_s
+        if self.loss_s is None or a is None or b is None:
+            return None
+        return b - a
+
+
+def _errors(run: SensedRun, reports: list[FingerReport]) -> np.ndarray:
+    """(theta1, theta2, k2) errors of the estimated reports in encompassing phases."""
+    index = {round(t + EPOCH_S, 9): i for i, t in enumerate(run.t.tolist())}
+    rows = []
+    for r in reports:
+        i = index.get(round(r.stamp_s, 9))
+        if i is None or not r.distal_contact or math.isnan(run.k2[i]):
+            continue
+        q1, q2, _, qc = run.joints[i].tolist()
+        if qc > -ENCOMPASSING_MARGIN:
+            continue
+        rows.append((r.theta1 - q1, r.theta2 - q2, r.k2_over_l2 * 0.04452 - run.k2[i]))
+    return np.array(rows).reshape(-1, 3)
+
+
+def compare(start: SensedStart, seed: int = 0) -> Comparison:
+    """Simulate one grasp and feed both monitors (module docstring)."""
+    run = run_sensed_grasp(start, seed=seed)
+    true, _ = _replay('config/robotiq_2f85.yaml', start, true_samples(run))
+    est, reports = _replay('config/robotiq_2f85_tsf85.yaml', start, estimated_samples(run))
+    modes: dict[str, int] = {}
+    for r in reports:
+        modes[r.estimate_mode] = modes.get(r.estimate_mode, 0) + 1
+    return Comparison(run, true, est, _errors(run, reports), modes)
+
+
+def summarise(comparisons: list[Comparison]) -> dict[str, Any]:
+    """The catalogue's numbers: agreement, losses warned, lead time lost, RMS errors."""
+    n = len(comparisons)
+    losses = [c for c in comparisons if c.loss_s is not None]
+    lost = [c.lead_lost_s for c in losses if c.lead_lost_s is not None]
+    errors = np.concatenate([c.errors for c in comparisons]) if comparisons else np.zeros(
+        (0, 3))
+    rms = np.sqrt(np.mean(errors ** 2, axis=0)) if errors.size else np.full(3, np.nan)
+    return {
+        'grasps': n, 'agree': sum(c.agree for c in comparisons),
+        'losses': len(losses), 'warned_true': sum(c.warned(c.true) for c in losses),
+        'warned_estimated': sum(c.warned(c.estimated) for c in losses),
+        'lead_lost_median_s': float(np.median(lost)) if lost else math.nan,
+        'lead_lost_worst_s': float(np.max(lost)) if lost else math.nan,
+        'rms_theta1': float(rms[0]), 'rms_theta2': float(rms[1]), 'rms_k2': float(rms[2]),
+        'encompassing_samples': int(errors.shape[0]),
+        'returns': sum(bool(c.run.returns) for c in comparisons),
+    }
