@@ -38,6 +38,7 @@ __all__ = [
     'jazzy_typestore',
     'joint_state',
     'point_stamped',
+    'pressure_image',
     'samples_to_messages',
     'stamp',
     'write_bag',
@@ -54,6 +55,7 @@ STORAGES = {'sqlite3': StoragePlugin.SQLITE3, 'mcap': StoragePlugin.MCAP}
 JOINT_STATE = 'sensor_msgs/msg/JointState'
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 CLOCK = 'rosgraph_msgs/msg/Clock'
+IMAGE = 'sensor_msgs/msg/Image'
 
 _TYPESTORE: Typestore | None = None
 
@@ -91,8 +93,8 @@ def joint_state(timestamp_ns: int, names: Sequence[str], position: Sequence[floa
         timestamp_ns: Header stamp (ns).
         names: Joint names.
         position: Positions (rad), one per name.
-        velocity: Velocities (rad/s), one per name.
-        effort: Efforts (N m), one per name (NaN: not measured).
+        velocity: Velocities (rad/s), one per name, or none (a driver that reports none).
+        effort: Efforts (N m), one per name (NaN: not measured), or none.
         frame_id: Header frame.
         typestore: Typestore (default: ROS 2 Jazzy).
 
@@ -101,9 +103,10 @@ def joint_state(timestamp_ns: int, names: Sequence[str], position: Sequence[floa
     """
     ts = typestore or jazzy_typestore()
     arrays = [np.asarray(a, dtype=np.float64) for a in (position, velocity, effort)]
-    if any(a.shape != (len(names),) for a in arrays):
-        raise BagWriteError('joint_state: position, velocity and effort must have one '
-                            f'entry per name ({len(names)})')
+    if arrays[0].shape != (len(names),) or any(
+            a.shape not in ((len(names),), (0,)) for a in arrays[1:]):
+        raise BagWriteError('joint_state: position must have one entry per name '
+                            f'({len(names)}), velocity and effort one each or none')
     return ts.types[JOINT_STATE](header=_header(timestamp_ns, frame_id, ts), name=list(names),
                                  position=arrays[0], velocity=arrays[1], effort=arrays[2])
 
@@ -114,6 +117,20 @@ def point_stamped(timestamp_ns: int, frame_id: str, x: float, y: float = 0.0, z:
     ts = typestore or jazzy_typestore()
     point = ts.types['geometry_msgs/msg/Point'](x=float(x), y=float(y), z=float(z))
     return ts.types[POINT_STAMPED](header=_header(timestamp_ns, frame_id, ts), point=point)
+
+
+def pressure_image(timestamp_ns: int, frame: Any, frame_id: str = '',
+                   typestore: Typestore | None = None) -> Any:
+    """Build a tactile pad's sensor_msgs/msg/Image: ``mono16``, little-endian, mN per taxel.
+
+    ``frame`` is the ``(rows, columns)`` array of taxel counts (row 0 at the pad's inner end).
+    """
+    ts = typestore or jazzy_typestore()
+    counts = np.asarray(frame).astype('<u2')
+    rows, cols = counts.shape
+    return ts.types[IMAGE](header=_header(timestamp_ns, frame_id, ts), height=rows,
+                           width=cols, encoding='mono16', is_bigendian=0, step=2 * cols,
+                           data=np.frombuffer(counts.tobytes(), dtype=np.uint8))
 
 
 def clock(timestamp_ns: int, typestore: Typestore | None = None) -> Any:

@@ -30,6 +30,7 @@ topic                                      type                                Q
 =========================================  ==================================  ===============
 ``joint_states`` (parameter)               sensor_msgs/JointState (in)         sensor data
 ``<finger>/contact/proximal|distal``       geometry_msgs/PointStamped (in)     sensor data
+``<finger>/tactile/pressure`` (parameter)  sensor_msgs/Image mono16 (in) [#]_  sensor data
 ``/diagnostics``                           diagnostic_msgs/DiagnosticArray     reliable, 10
 ``~/<finger>/outcome``                     std_msgs/String                     latched (1)
 ``~/<finger>/recommended_actuator_torque``  std_msgs/Float64 (N m)             latched (1)
@@ -37,6 +38,12 @@ topic                                      type                                Q
 ``~/<finger>/grasp_state``                 std_msgs/Float64MultiArray          reliable, 10
 ``~/<finger>/grasp_plane``                 sensor_msgs/Image (rgb8)            reliable, 10
 =========================================  ==================================  ===============
+
+.. [#] A finger with ``inputs: driver_tactile`` (its actuator joint and a tactile pad, e.g.
+   ``config/robotiq_2f85_tsf85.yaml``) subscribes to its pad's frames instead of the contact
+   topics; its diagnostics add the estimate (``theta1 (rad)``, ``theta1_sigma (rad)``,
+   ``observer_residual``, ``estimate_mode``: rigid, flexed, contact, moving, lost,
+   not_observable).
 
 Sensor data = best effort, depth 5, so reliable and best-effort publishers both connect;
 latched = reliable, transient local, depth 1, so late joiners get the latest value.
@@ -61,6 +68,7 @@ from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
 from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
+from grasp_state_monitor.supervision.records import TactileRecord
 from grasp_state_monitor.supervision.supervisor import (
     build_model,
     ContactRecord,
@@ -313,6 +321,11 @@ class GraspStateMonitorNode(Node):
         self.create_subscription(JointState, config.joint_states_topic, self._on_joint_state,
                                  INPUT_QOS)
         for fs in config.monitor.fingers:
+            if fs.tactile is not None:
+                self.create_subscription(Image, fs.tactile.topic,
+                                         functools.partial(self._on_tactile, fs.name),
+                                         INPUT_QOS)
+                continue
             for which in ('proximal', 'distal'):
                 self.create_subscription(
                     PointStamped, fs.topic(which),
@@ -428,6 +441,13 @@ class GraspStateMonitorNode(Node):
         now = self._now_s()
         record = ContactRecord(_stamp_s(msg, now), msg.point.x, msg.header.frame_id)
         self._handle(self._sup.on_contact(finger, which, record, now), now)
+
+    def _on_tactile(self, finger: str, msg: Image) -> None:
+        now = self._now_s()
+        record = TactileRecord(_stamp_s(msg, now), msg.height, msg.width, msg.encoding,
+                               bool(msg.is_bigendian), msg.step, bytes(msg.data),
+                               msg.header.frame_id)
+        self._handle(self._sup.on_tactile(finger, record, now), now)
 
     def _handle(self, update: Update, now: float) -> None:
         changed = False

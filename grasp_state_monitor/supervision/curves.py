@@ -31,8 +31,8 @@ from grasp_state_monitor.core.planar import CrankTransmission, PlanarFinger
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['PRECONTACT_MODES', 'SAMPLES', 'Curve', 'Fit', 'contact_curve', 'precontact_curve',
-           'precontact_theta2']
+__all__ = ['PRECONTACT_MODES', 'SAMPLES', 'Curve', 'Fit', 'contact_curve', 'level_theta2',
+           'precontact_curve', 'precontact_theta2', 'solve_theta2']
 
 FloatArray = NDArray[np.float64]
 
@@ -71,6 +71,25 @@ def precontact_theta2(finger: PlanarFinger, precontact: str,
     def gap(t2: FloatArray) -> FloatArray:
         return np.asarray(tr.coupler_angle(theta1, t2), dtype=float) - tr.stop_max
 
+    return solve_theta2(finger, theta1, gap)
+
+
+def level_theta2(finger: PlanarFinger, theta1: FloatArray, theta_a: float) -> FloatArray:
+    """theta2 (rad) at each theta1 (rad) where the input angle is ``theta_a`` (rad), or NaN.
+
+    The level set of the measured actuator angle: the states a flexed finger may be in.
+    """
+    def gap(t2: FloatArray) -> FloatArray:
+        return np.asarray(finger.theta_a(theta1, t2), dtype=float) - theta_a
+
+    return solve_theta2(finger, theta1, gap)
+
+
+def solve_theta2(finger: PlanarFinger, theta1: FloatArray, gap: Any) -> FloatArray:
+    """theta2 (rad) of the first root of ``gap(theta2)`` over the distal range, per theta1.
+
+    Bracketed on a scan (:func:`_bracket`), then bisected; NaN where there is no root.
+    """
     lo, hi, ok = _bracket(gap, theta1, finger.theta2_min, finger.theta2_max)
     glo = gap(lo)
     for _ in range(_BISECTIONS):

@@ -47,7 +47,15 @@ from dataclasses import dataclass
 import math
 
 from grasp_state_monitor.core.planar import PlanarFinger
-from grasp_state_monitor.supervision.curves import contact_curve, Curve, Fit, precontact_curve
+from grasp_state_monitor.supervision.curves import (
+    contact_curve,
+    Curve,
+    Fit,
+    level_theta2,
+    precontact_curve,
+    SAMPLES,
+)
+import numpy as np
 
 __all__ = ['MODES', 'PROXIMAL_CONTACT', 'Estimate', 'JointObserver', 'ObserverSettings']
 
@@ -60,6 +68,10 @@ NOT_OBSERVABLE = ('not observable: the pad was in contact when the stream began 
                   'onset seen, no IMU), so the object is not located; the estimate resumes '
                   'once the pad is free')
 _NAN = math.nan
+#: A proximal contact is inferred only from an estimate whose theta1 is this sure (rad) ...
+PROXIMAL_SIGMA_MAX = 0.02
+#: ... at least this far (rad) off the transmission's stop and the input's travel limits.
+LIMIT_MARGIN = 1e-3
 
 
 @dataclass(frozen=True)
@@ -136,10 +148,12 @@ class Estimate:
 class _Anchor:
     """The fixed object of a contact: its trajectory and the perturbed ones (for sigmas)."""
 
-    def __init__(self, nominal: Curve, perturbed: list[Curve], pad_sigma: float) -> None:
+    def __init__(self, nominal: Curve, perturbed: list[Curve], pad_sigma: float,
+                 flexed: bool = False) -> None:
         self.nominal = nominal
         self.perturbed = perturbed
         self.pad_sigma = pad_sigma
+        self.flexed = flexed
 
 
 class JointObserver:
@@ -230,6 +244,12 @@ class JointObserver:
         anchor = self._anchor
         assert anchor is not None
         pad_x, pad_sigma = self._pad
+        if anchor.flexed and stamp_s - self._moved_s >= s.stall_time and pad_x == pad_x:
+            rest = self._rest_state(theta_a, pad_x, torque)
+            anchor.flexed = False
+            if rest is not None and self.anchor_at(rest[0], rest[1], pad_x, pad_sigma):
+                anchor = self._anchor
+                assert anchor is not None
         sigma_a = math.hypot(s.input_sigma, s.model_sigma)
         fit = anchor.nominal.fit(theta_a, sigma_a, pad_x, pad_sigma)
         var = [d * d for d in fit.sigma]
@@ -249,22 +269,60 @@ class JointObserver:
             mode = 'moving'
             reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - fit.k2):+.2f} '
                       'mm from the trajectory of the first contact')
-        proximal, source = self._proximal(stamp_s, fit, torque)
+        proximal, source = self._proximal(stamp_s, fit, torque, math.sqrt(var[0]))
         return Estimate(fit.theta1, fit.theta2, fit.k2, math.sqrt(var[0]), math.sqrt(var[1]),
                         math.sqrt(var[2]), residual, mode, reason, proximal, source)
 
-    def _proximal(self, stamp_s: float, fit: Fit, torque: float) -> tuple[bool, str]:
-        """Whether a proximal contact is inferred, and the source's word (docstring)."""
+    def _proximal(self, stamp_s: float, fit: Fit, torque: float,
+                  sigma_theta1: float) -> tuple[bool, str]:
+        """Whether a proximal contact is inferred, and the source's word (docstring).
+
+        Only from a confident estimate (theta1's deviation within
+        :data:`PROXIMAL_SIGMA_MAX`) off the trajectory's ends and the limits.
+        """
         s = self.settings
         if s.proximal_contact != 'infer':
             return False, 'assumed absent'
-        if fit.edge or not stamp_s - self._moved_s >= s.stall_time:
+        if (fit.edge or sigma_theta1 > PROXIMAL_SIGMA_MAX
+                or not stamp_s - self._moved_s >= s.stall_time):
             return False, 'not inferred'
         f = self.finger
+        if not (float(f.stop_margin(fit.theta1, fit.theta2)) > LIMIT_MARGIN
+                and float(f.input_margin(fit.theta1, fit.theta2)) > LIMIT_MARGIN):
+            return False, 'not inferred'
         f1, f2 = f.contact_forces_at(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, torque)
         if f2 > 0.0 and f1 > s.proximal_force_ratio * f2:
             return True, 'inferred'
         return False, 'not inferred'
+
+    def _rest_state(self, theta_a: float, x: float, torque: float
+                    ) -> tuple[float, float] | None:
+        """Return the rest state (theta1, theta2) (rad) that a flexed onset left unknown.
+
+        At rest on the fixed object, with theta_a (rad) and the pad's x (m) measured, the
+        finger lies on the level set of theta_a, on the frictionless equilibrium locus
+        (f1 = 0, paper eq. 6 generalised) or on the transmission's stop: the one nearest
+        the flexed estimate. None if the level set holds neither.
+        """
+        f = self.finger
+        t1 = np.linspace(f.theta1_min, f.theta1_max, SAMPLES)
+        t2 = level_theta2(f, t1, theta_a)
+        with np.errstate(invalid='ignore'):
+            f1, _ = f.contact_forces(0.5 * f.l1, x, t1, t2, torque=torque)
+            ok = np.isfinite(t2) & np.asarray(f.reachable(t1, t2))
+            stop = np.asarray(f.stop_margin(t1, t2), dtype=float)
+        sign = np.sign(np.asarray(f1, dtype=float))
+        roots = [int(i) for i in np.nonzero(ok[:-1] & ok[1:] & (sign[:-1] * sign[1:] < 0))[0]]
+        finite = ok & np.isfinite(stop)
+        if finite.any():
+            index = np.nonzero(finite)[0]
+            roots.append(int(index[np.argmin(np.abs(stop[index]))]))
+        if not roots:
+            return None
+        last = self._estimate
+        near = last.theta1 if last is not None and last.theta1 == last.theta1 else 0.0
+        i = min(roots, key=lambda j: abs(t1[j] - near))
+        return float(t1[i]), float(t2[i])
 
     # -- the pad ----------------------------------------------------------------------------
 
@@ -337,7 +395,7 @@ class JointObserver:
                 perturbed.append(contact_curve(f, s.radius, theta1 + d1, x + dx, theta2 + d2))
             except ValueError:
                 continue
-        anchor = _Anchor(nominal, perturbed, sigma)
+        anchor = _Anchor(nominal, perturbed, sigma, flex > 1e-6)
         self._anchor = anchor
         self._pad = (x, sigma)
         return anchor

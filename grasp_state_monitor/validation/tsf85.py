@@ -72,7 +72,7 @@ def catalogue(count: int = 80, seed: int = 7) -> list[SensedStart]:
 
 
 def true_samples(run: SensedRun) -> Iterator[Sample]:
-    """What MuJoCo knows, as bag samples: the three joints (Ta from gCU) and the contacts."""
+    """Yield what MuJoCo knows, as bag samples: the three joints (Ta from gCU) and the contacts."""
     for i, t in enumerate(run.t.tolist()):
         s = t + EPOCH_S
         q1, q2, qd, _ = run.joints[i].tolist()
@@ -83,7 +83,7 @@ def true_samples(run: SensedRun) -> Iterator[Sample]:
 
 
 def estimated_samples(run: SensedRun) -> Iterator[Sample]:
-    """What the gripper and its pad report: the driver at gPO, gCU, the pad's frames."""
+    """Yield what the gripper and its pad report: the driver at gPO, gCU, the pad's frames."""
     for i, t in enumerate(run.t.tolist()):
         s = t + EPOCH_S
         yield JointSample(s, (JOINTS[2],), (float(run.gpo[i]),), (),
@@ -184,7 +184,7 @@ def compare(start: SensedStart, seed: int = 0) -> Comparison:
 
 
 def summarise(comparisons: list[Comparison]) -> dict[str, Any]:
-    """The catalogue's numbers: agreement, losses warned, lead time lost, RMS errors."""
+    """Return the catalogue's numbers: agreement, losses warned, lead time lost, RMS errors."""
     n = len(comparisons)
     losses = [c for c in comparisons if c.loss_s is not None]
     lost = [c.lead_lost_s for c in losses if c.lead_lost_s is not None]

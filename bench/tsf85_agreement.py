@@ -1,0 +1,51 @@
+"""The 2F-85 with TSF-85 pads: the monitor on estimated inputs against true inputs.
+
+``python bench/tsf85_agreement.py [COUNT] [--json FILE]``: simulates COUNT (default 80)
+grasps of :func:`grasp_state_monitor.validation.tsf85.catalogue` from open under the
+position servo, feeds the monitor the true joints and contacts and, separately, the
+simulated gPO and TSF-85 frames through the observer, and prints one line per grasp and the
+catalogue's numbers (docs/robotiq_2f85_tsf85_agreement.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+from grasp_state_monitor.validation.tsf85 import catalogue, compare, summarise
+import numpy as np
+
+
+def main() -> None:
+    """Run the catalogue and print its table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('count', nargs='?', type=int, default=80)
+    parser.add_argument('--json', default='')
+    args = parser.parse_args()
+    rows, comparisons = [], []
+    start = time.perf_counter()
+    for i, st in enumerate(catalogue(args.count)):
+        c = compare(st, seed=i)
+        comparisons.append(c)
+        err = np.abs(c.errors).max(axis=0).tolist() if len(c.errors) else [None] * 3
+        row = {'i': i, 'k2_mm': round(st.k2 * 1e3, 2), 'contact_driver': round(
+            st.contact_driver, 3), 'torque': round(st.torque, 3), 'speed': st.speed,
+            'fast': st.fast, 'shape': st.shape, 'friction': st.friction,
+            'mujoco': c.run.outcome, 'loss_s': c.loss_s, 'returns': c.run.returns,
+            'true': c.true.predicted_outcome, 'estimated': c.estimated.predicted_outcome,
+            'true_warning_s': c.true.first_warning_s,
+            'estimated_warning_s': c.estimated.first_warning_s,
+            'max_error': err, 'modes': c.modes}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    summary = summarise(comparisons)
+    summary['wall_s'] = time.perf_counter() - start
+    print(json.dumps(summary, indent=1))
+    if args.json:
+        with open(args.json, 'w', encoding='utf-8') as fh:
+            json.dump({'rows': rows, 'summary': summary}, fh, indent=1)
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,76 @@
+"""The tactile pad: presence with hysteresis, sub-taxel location, force, bad frames."""
+
+import math
+
+from grasp_state_monitor.supervision.tactile import (
+    decode_frame,
+    frame_problem,
+    pad_contact,
+    PadGeometry,
+    tsf85_rows,
+)
+import numpy as np
+import pytest
+
+PAD = PadGeometry()
+
+
+def gaussian_frame(x: float, force_n: float, sigma: float = 0.002) -> np.ndarray:
+    """Return a frame of a contact at x (m) spread by a Gaussian over the rows (mN)."""
+    edges = np.linspace(0.00702, 0.04452, 8)
+    cdf = np.array([0.5 * (1 + math.erf((e - x) / (sigma * math.sqrt(2)))) for e in edges])
+    rows = np.diff(cdf) * force_n * 1e3
+    return np.rint(np.repeat(rows[:, None] / 4, 4, axis=1)).astype(np.uint16)
+
+
+def test_the_stated_geometry_is_seven_equal_rows_over_the_pad_face() -> None:
+    rows = tsf85_rows()
+    assert len(rows) == 7
+    assert rows[0] == pytest.approx(0.00702 + 0.5 * 0.0053571, abs=1e-7)
+    assert np.diff(rows) == pytest.approx(np.full(6, 0.0375 / 7))
+
+
+@pytest.mark.parametrize('x', [0.012, 0.0181, 0.0253, 0.0307, 0.0366])
+def test_location_between_rows_is_sub_taxel(x) -> None:
+    contact = pad_contact(gaussian_frame(x, 5.0), PAD, False)
+    assert contact.present
+    # The pitch is 5.36 mm; a Gaussian spread is located to a few hundredths of a mm.
+    assert contact.x == pytest.approx(x, abs=1e-4)
+    assert contact.force == pytest.approx(5.0, rel=0.01)
+
+
+def test_presence_has_hysteresis() -> None:
+    weak = gaussian_frame(0.02, 0.15)
+    assert not pad_contact(weak, PAD, False).present       # below threshold_on 0.2 N
+    assert pad_contact(weak, PAD, True).present            # above threshold_off 0.1 N
+    none = pad_contact(gaussian_frame(0.02, 0.05), PAD, True)
+    assert not none.present and math.isnan(none.x)
+
+
+def test_two_separated_blobs_are_two_contacts_not_their_mean() -> None:
+    frame = gaussian_frame(0.011, 3.0) + gaussian_frame(0.038, 3.0)
+    kind, message = pad_contact(frame, PAD, False)
+    assert kind == 'two_contacts' and 'not averaged' in message
+
+
+def test_a_saturated_taxel_is_refused() -> None:
+    frame = gaussian_frame(0.02, 3.0)
+    frame[2, 1] = 65535
+    assert pad_contact(frame, PAD, False)[0] == 'saturated'
+
+
+@pytest.mark.parametrize('layout, words', [
+    ((7, 4, 'rgb8', 12, 84), "encoding 'rgb8'"),
+    ((4, 7, 'mono16', 14, 56), '4 x 7 taxels'),
+    ((7, 4, 'mono16', 8, 50), 'holds 50 bytes'),
+])
+def test_a_wrong_size_or_encoding_is_a_bad_frame(layout, words) -> None:
+    kind, message = frame_problem(PAD, *layout)
+    assert kind == 'bad_frame' and words in message
+
+
+def test_both_byte_orders_decode_alike() -> None:
+    frame = gaussian_frame(0.02, 4.0)
+    little = decode_frame(frame.astype('<u2').tobytes(), PAD, False)
+    big = decode_frame(frame.astype('>u2').tobytes(), PAD, True)
+    assert (little == frame).all() and (big == frame).all()
