@@ -21,8 +21,8 @@ from grasp_state_monitor.validation.tsf85 import estimated_samples, true_samples
 
 
 def _time(path: str, samples: list, repeats: int = 5) -> float:
-    sup = Supervisor(config_from_files([path], {'right.contact.shape': 'circle',
-                                               'right.contact.radius': 0.01}).monitor)
+    shape = {'right.contact.shape': 'circle', 'right.contact.radius': 0.01}
+    sup = Supervisor(config_from_files([path], shape).monitor)
     best = float('inf')
     for _ in range(repeats):
         sup.reset()

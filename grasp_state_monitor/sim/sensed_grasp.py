@@ -169,8 +169,8 @@ def run_sensed_grasp(start: SensedStart, rate: float = 100.0, seconds: float = 5
     log = _Log()
     every = max(1, round(1.0 / (rate * servo.dt)))
     chain = servo.chains['right']
-    dofs = [int(servo.model.jnt_dofadr[j]) for j in (chain.proximal, chain.distal,
-                                                    chain.actuator, chain.coupler)]
+    joints = (chain.proximal, chain.distal, chain.actuator, chain.coupler)
+    dofs = [int(servo.model.jnt_dofadr[j]) for j in joints]
     damped = False
     for step in range(int(seconds / servo.dt) + 1):
         contacts = servo.pad_contacts('right')

@@ -186,7 +186,7 @@ class JointObserver:
 
     @property
     def estimate(self) -> Estimate | None:
-        """The latest estimate (None before the first actuator sample)."""
+        """Return the latest estimate (None before the first actuator sample)."""
         return self._estimate
 
     # -- the actuator -----------------------------------------------------------------------

@@ -139,7 +139,7 @@ class Comparison:
 
     @property
     def loss_s(self) -> float | None:
-        """MuJoCo's loss on the stamps' clock (s), None if the object was held."""
+        """Return MuJoCo's loss on the stamps' clock (s), None if the object was held."""
         return None if self.run.loss_s is None else self.run.loss_s + EPOCH_S
 
     def warned(self, side: FingerSummary) -> bool:
