@@ -186,7 +186,7 @@ class JointObserver:
 
     @property
     def estimate(self) -> Estimate | None:
-        """Return the latest estimate (None before the first actuator sample)."""
+        """Return the observer's latest estimate, or None before the first actuator sample."""
         return self._estimate
 
     # -- the actuator -----------------------------------------------------------------------
