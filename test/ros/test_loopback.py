@@ -216,6 +216,12 @@ finally:
 """
 
 
+#: A guard against a hang, not a speed bound: on a loaded machine a Python process takes tens
+#: of seconds to start, or to tear down its DDS participant after SIGINT (20 s was exceeded
+#: in a full suite run on two shared cores; alone the test takes under a second).
+PROCESS_GUARD_S = 180.0
+
+
 @pytest.mark.ros
 def test_pub_sub_across_processes_over_loopback(
     ros_context: Context,
@@ -231,15 +237,16 @@ def test_pub_sub_across_processes_over_loopback(
         [sys.executable, '-c', PUBLISHER_PROCESS],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        arrived = spin_until(executor, lambda: bool(received) or child.poll() is not None, 20.0)
+        arrived = spin_until(executor, lambda: bool(received) or child.poll() is not None,
+                             PROCESS_GUARD_S)
         assert child.poll() is None, child.communicate()[1]
-        assert arrived, 'no JointState from the publisher process within 20 s'
+        assert arrived, f'no JointState from the publisher process within {PROCESS_GUARD_S} s'
         assert list(received[0].name) == ['finger_joint_1', 'finger_joint_2']
         assert list(received[0].position) == [0.125, 1.5]
         assert_confined_to_loopback(udp_sockets(child.pid), TEST_DOMAIN_ID)
         assert_confined_to_loopback(udp_sockets(os.getpid()), TEST_DOMAIN_ID)
         child.send_signal(signal.SIGINT)
-        _, stderr = child.communicate(timeout=20)
+        _, stderr = child.communicate(timeout=PROCESS_GUARD_S)
     finally:
         if child.poll() is None:
             child.kill()
