@@ -1,17 +1,27 @@
 """Cost of the estimator: a supervisor instant fed the 2F-85's driver and TSF-85 frames.
 
-``python bench/bench_tsf85.py``: one simulated servo grasp (a 10 mm cylinder, noise on
-every taxel, gPO quantised) is fed, message by message, to the supervisor of
-``config/robotiq_2f85.yaml`` (the true joints and contacts: the instant without the
-estimator) and to that of ``config/robotiq_2f85_tsf85.yaml`` (the driver and the frames
-through the observer), in the same run, alternately, best of 5. Prints microseconds per
-instant (a joint message and a frame, or a joint message and two contacts) and the
-difference.
+``python bench/bench_tsf85.py [REPEATS]``: one simulated servo grasp from open (a 10 mm
+cylinder, noise on every taxel and gyroscope axis, gPO quantised; 2 s at 100 Hz) is fed,
+message by message, to the supervisor of ``config/robotiq_2f85.yaml`` (the true joints and
+contacts: the instant without the estimator) and to that of
+``config/robotiq_2f85_tsf85.yaml`` (the driver, the frames and the gyroscope through the
+observer), in the same run, the two replays alternating, REPEATS times (default 15). Each
+replay starts from a reset supervisor, so the estimator's contact onset (its trajectories'
+tables) is in every replay.
+
+Printed, per instant (a joint message and a frame, or a joint message and two contacts):
+
+* ``best replay``: the fastest whole replay over the instants;
+* ``per message``: each message's fastest time over the repeats, summed, over the instants
+  (what a replay costs without the other processes' preemptions, which on a shared machine
+  add 4-8 ms to a message now and then, i.e. 20-40 us to an instant of a 2 s replay).
 """
 
 from __future__ import annotations
 
+import sys
 import time
+from typing import Any
 
 from grasp_state_monitor.replay.bag_replay import BagReplay
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedStart
@@ -19,38 +29,47 @@ from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.supervisor import Supervisor
 from grasp_state_monitor.validation.tsf85 import estimated_samples, true_samples
 
+SHAPE = {'right.contact.shape': 'circle', 'right.contact.radius': 0.01}
 
-def _time(path: str, samples: list, repeats: int = 5) -> float:
-    shape = {'right.contact.shape': 'circle', 'right.contact.radius': 0.01}
-    sup = Supervisor(config_from_files([path], shape).monitor)
-    best = float('inf')
-    for _ in range(repeats):
-        sup.reset()
-        replay = BagReplay(sup, keep_rows=False)
-        start = time.perf_counter()
-        for s in samples:
-            replay.feed(s)
-        best = min(best, time.perf_counter() - start)
-    return best
+
+def _replay(sup: Supervisor, samples: list[Any]) -> list[float]:
+    """Replay the samples from a reset supervisor; return each message's time (s)."""
+    sup.reset()
+    replay = BagReplay(sup, keep_rows=False)
+    out = []
+    clock = time.perf_counter
+    for s in samples:
+        start = clock()
+        replay.feed(s)
+        out.append(clock() - start)
+    return out
 
 
 def main() -> None:
     """Print the cost per instant with and without the estimator."""
+    repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 15
     run = run_sensed_grasp(SensedStart(0.02, 0.3, force=150, speed=100, radius=0.01,
                                        shape='cylinder'))
     n = len(run.t)
-    true, est = list(true_samples(run)), list(estimated_samples(run))
-    rows = []
-    for _ in range(3):
-        a = _time('config/robotiq_2f85.yaml', true) / n * 1e6
-        b = _time('config/robotiq_2f85_tsf85.yaml', est) / n * 1e6
-        rows.append((a, b))
-    a, b = min(r[0] for r in rows), min(r[1] for r in rows)
-    print(f'instants: {n} (noise on every taxel; gPO quantised)')
-    print(f'true joints and contacts (no estimator): {a:8.1f} us/instant')
-    print(f'driver + TSF-85 frames (estimator):      {b:8.1f} us/instant')
-    print(f'added by the estimator:                  {b - a:8.1f} us/instant '
-          f'(ratio {b / a:.2f})')
+    sides = {'true': ('config/robotiq_2f85.yaml', list(true_samples(run))),
+             'estimated': ('config/robotiq_2f85_tsf85.yaml', list(estimated_samples(run)))}
+    sups = {k: Supervisor(config_from_files([p], SHAPE).monitor) for k, (p, _) in sides.items()}
+    times: dict[str, list[list[float]]] = {k: [] for k in sides}
+    for _ in range(repeats):
+        for k, (_, samples) in sides.items():
+            times[k].append(_replay(sups[k], samples))
+    best = {k: min(sum(t) for t in v) / n * 1e6 for k, v in times.items()}
+    each = {k: sum(min(col) for col in zip(*v, strict=True)) / n * 1e6
+            for k, v in times.items()}
+    print(f'instants: {n} (noise on every taxel and gyroscope axis; gPO quantised), '
+          f'{repeats} replays a side')
+    print(f"{'us/instant':<44}{'best replay':>12}{'per message':>13}")
+    print(f"{'true joints and contacts (no estimator)':<44}{best['true']:12.1f}"
+          f"{each['true']:13.1f}")
+    print(f"{'driver + TSF-85 frames (estimator)':<44}{best['estimated']:12.1f}"
+          f"{each['estimated']:13.1f}")
+    print(f"{'added by the estimator':<44}{best['estimated'] - best['true']:12.1f}"
+          f"{each['estimated'] - each['true']:13.1f}")
 
 
 if __name__ == '__main__':

@@ -17,13 +17,14 @@ theta_a, tabulated once and then read in scalar arithmetic (a few microseconds):
 :class:`Curve` holds a table ``theta_a -> (theta1, theta2, k2)`` over a contiguous stretch
 of reachable states and reads it near the last place read (so that a curve on which
 theta_a turns back is followed continuously). PlanarFinger names used: ``theta_a``,
-``reachable``, ``trajectory``, ``trajectory_state``, ``transmission`` (its coupler angle
-and stop), the joint ranges. Units: rad, m.
+``reachable``, ``trajectory``, ``trajectory_state``, ``stop_margin``, ``input_margin``,
+``transmission`` (its coupler angle and stop), the joint ranges. Units: rad, m.
 """
 
 from __future__ import annotations
 
 from bisect import bisect_right
+from collections.abc import Callable
 import math
 from typing import Any, NamedTuple
 
@@ -130,6 +131,8 @@ class Fit(NamedTuple):
         sigma: One-sigma deviations of (theta1, theta2, k2) along the curve (rad, rad, m).
         edge: Whether the fit lies at an end of the curve's stretch (a limit, or the pad's
             end).
+        margin: Distance (rad) of the fit to the nearer of the transmission's stops and the
+            input's travel limits (``inf`` on a curve built without them).
     """
 
     theta1: float
@@ -138,6 +141,7 @@ class Fit(NamedTuple):
     misfit: float
     sigma: tuple[float, float, float]
     edge: bool
+    margin: float = math.inf
 
 
 class Curve:
@@ -151,10 +155,13 @@ class Curve:
         start: Index of the sample to read first (the curve's stretch is the run of finite,
             reachable samples around it).
         usable: Which samples are reachable.
+        margin: Distance (rad) of each sample to the nearer stop or travel limit (None:
+            ``inf``), tabulated so that a fit reads it without a call into the model.
     """
 
     def __init__(self, theta_a: FloatArray, theta1: FloatArray, theta2: FloatArray,
-                 k2: FloatArray, start: int, usable: NDArray[np.bool_]) -> None:
+                 k2: FloatArray, start: int, usable: NDArray[np.bool_],
+                 margin: FloatArray | None = None) -> None:
         good = usable & np.isfinite(theta_a)
         if not good[start]:
             near = np.nonzero(good)[0]
@@ -170,6 +177,8 @@ class Curve:
         self._t1 = theta1[lo:hi + 1].tolist()
         self._t2 = theta2[lo:hi + 1].tolist()
         self._k2 = k2[lo:hi + 1].tolist()
+        self._margin = (margin[lo:hi + 1].tolist() if margin is not None
+                        else [math.inf] * (hi + 1 - lo))
         self._i = start - lo
         self.size = len(self._ta)
 
@@ -197,13 +206,22 @@ class Curve:
         return (self._t1[i] + u * (self._t1[i + 1] - self._t1[i]),
                 self._t2[i] + u * (self._t2[i + 1] - self._t2[i]), 0.0)
 
-    def _cost(self, j: int, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> float:
-        """Squared normalised misfit of sample j to theta_a (rad) and the pad's x (m)."""
-        da = (self._ta[j] - theta_a) / sigma_a
+    def _costs(self, theta_a: float, sigma_a: float, x: float, sigma_x: float
+               ) -> Callable[[int], float]:
+        """Return the squared normalised misfit of a sample to theta_a (rad) and x (m)."""
+        ta, k2 = self._ta, self._k2
+        wa = 1.0 / sigma_a
         if x != x:
-            return da * da
-        dx = (self._k2[j] - x) / sigma_x
-        return da * da + dx * dx
+            def cost_a(j: int) -> float:
+                da = (ta[j] - theta_a) * wa
+                return da * da
+            return cost_a
+        wx = 1.0 / sigma_x
+
+        def cost(j: int) -> float:
+            da, dx = (ta[j] - theta_a) * wa, (k2[j] - x) * wx
+            return da * da + dx * dx
+        return cost
 
     def fit(self, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> Fit:
         """Return the state on the curve that best fits theta_a (rad) and the pad's x (m).
@@ -216,31 +234,37 @@ class Curve:
         """
         n = self.size
         i = self._i
-        cost = self._cost
-        here = cost(i, theta_a, sigma_a, x, sigma_x)
-        while i > 0 and (c := cost(i - 1, theta_a, sigma_a, x, sigma_x)) < here:
+        cost = self._costs(theta_a, sigma_a, x, sigma_x)
+        here = cost(i)
+        while i > 0 and (c := cost(i - 1)) < here:
             i, here = i - 1, c
-        while i < n - 1 and (c := cost(i + 1, theta_a, sigma_a, x, sigma_x)) < here:
+        while i < n - 1 and (c := cost(i + 1)) < here:
             i, here = i + 1, c
         self._i = i
         if n < 3:
-            return Fit(self._t1[i], self._t2[i], self._k2[i], here, (0.0, 0.0, 0.0), True)
+            return Fit(self._t1[i], self._t2[i], self._k2[i], here, (0.0, 0.0, 0.0), True,
+                       self._margin[i])
         j = min(max(i, 1), n - 2)
-        c0 = cost(j - 1, theta_a, sigma_a, x, sigma_x)
-        c1 = cost(j, theta_a, sigma_a, x, sigma_x)
-        c2 = cost(j + 1, theta_a, sigma_a, x, sigma_x)
+        c0, c1, c2 = cost(j - 1), (here if j == i else cost(j)), cost(j + 1)
+        return self._refined(i, j, (c0, c1, c2), here)
+
+    def _refined(self, i: int, j: int, costs: tuple[float, float, float], here: float) -> Fit:
+        """Return the fit at the vertex of the parabola through samples j - 1, j, j + 1's costs."""
+        c0, c1, c2 = costs
+        n = self.size
         curvature = c0 - 2.0 * c1 + c2
         u = min(max(0.5 * (c0 - c2) / curvature, -1.0), 1.0) if curvature > 0.0 else 0.0
         spread = math.sqrt(2.0 / curvature) if curvature > 0.0 else float(n)
-        states = (self._t1, self._t2, self._k2)
         lo, hi = (j - 1, j) if u < 0.0 else (j, j + 1)
         w = u + 1.0 if u < 0.0 else u
-        value = [s[lo] + w * (s[hi] - s[lo]) for s in states]
-        sigma = tuple(0.5 * abs(s[j + 1] - s[j - 1]) * spread for s in states)
+        t1, t2, k2, margin = self._t1, self._t2, self._k2, self._margin
         misfit = c1 - 0.25 * (c0 - c2) * u if curvature > 0.0 else here
-        edge = i in (0, n - 1)
-        return Fit(value[0], value[1], value[2], max(misfit, 0.0),
-                   (sigma[0], sigma[1], sigma[2]), edge)
+        return Fit(t1[lo] + w * (t1[hi] - t1[lo]), t2[lo] + w * (t2[hi] - t2[lo]),
+                   k2[lo] + w * (k2[hi] - k2[lo]), max(misfit, 0.0),
+                   (0.5 * abs(t1[j + 1] - t1[j - 1]) * spread,
+                    0.5 * abs(t2[j + 1] - t2[j - 1]) * spread,
+                    0.5 * abs(k2[j + 1] - k2[j - 1]) * spread),
+                   i in (0, n - 1), margin[lo] + w * (margin[hi] - margin[lo]))
 
 
 def precontact_curve(finger: PlanarFinger, precontact: str, samples: int = SAMPLES) -> Curve:
@@ -284,5 +308,7 @@ def contact_curve(finger: PlanarFinger, radius: float, theta1: float, k2: float,
         ta = np.asarray(finger.theta_a(t1, t2s), dtype=float)
         usable = (np.asarray(finger.reachable(t1, t2s)) & np.isfinite(k2s)
                   & (k2s >= 0.0) & (k2s <= finger.l2))
+        margin = np.minimum(np.asarray(finger.stop_margin(t1, t2s), dtype=float),
+                            np.asarray(finger.input_margin(t1, t2s), dtype=float))
     start = int(np.argmin(np.abs(t1 - theta1)))
-    return Curve(ta, t1, t2s, k2s, start, usable)
+    return Curve(ta, t1, t2s, k2s, start, usable, margin)

@@ -29,7 +29,7 @@ from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.supervision.observer import Estimate, JointObserver, ObserverSettings
 from grasp_state_monitor.supervision.records import TactileRecord
 from grasp_state_monitor.supervision.tactile import (
-    decode_frame,
+    decode_taxels,
     frame_problem,
     FrameProblem,
     pad_contact,
@@ -89,13 +89,16 @@ class FingerEstimator:
 
     def on_input(self, stamp_s: float, q: float, torque: float) -> Estimate:
         """Take an actuator joint sample q (rad) at ``stamp_s`` (s) with Ta (N m)."""
-        return self.observer.on_input(stamp_s, float(self.finger.input_map.angle(q)), torque)
+        m = self.finger.input_map
+        return self.observer.on_input(stamp_s, m.sign * q + m.offset, torque)
 
     def joints(self, estimate: Estimate) -> tuple[float, float]:
-        """Return the robot joint coordinates (rad) of an estimate's theta1, theta2."""
-        f = self.finger
-        return float(f.proximal_map.joint(estimate.theta1)), float(
-            f.distal_map.joint(estimate.theta2))
+        """Return the robot joint coordinates (rad) of an estimate's theta1, theta2.
+
+        The joint maps' ``theta = sign q + offset`` inverted in scalar arithmetic.
+        """
+        p, d = self.finger.proximal_map, self.finger.distal_map
+        return (p.sign * (estimate.theta1 - p.offset), d.sign * (estimate.theta2 - d.offset))
 
     def on_frame(self, stamp_s: float, record: TactileRecord
                  ) -> tuple[float, float] | FrameProblem:
@@ -108,7 +111,7 @@ class FingerEstimator:
                                 record.step, len(record.data))
         if problem is not None:
             return problem
-        found = pad_contact(decode_frame(record.data, pad, record.is_bigendian), pad,
+        found = pad_contact(decode_taxels(record.data, record.is_bigendian), pad,
                             self._present)
         if not isinstance(found, PadContact):
             return found

@@ -272,6 +272,12 @@ class FingerSupervisor:
             return self._problem('joint_states', ('non_finite', f'joint_states: finger '
                                                   f'{self.name}: non-finite actuator position '
                                                   f'({q} rad)'))
+        stream = self._joints
+        last = stream[-1] if stream else None
+        if last is not None and not (stamp_s < last.stamp_s and _far_ahead(last, now_s)):
+            late = stamp_problem(self._joint_source, stamp_s, last.stamp_s, now_s)
+            if late is not None:      # before the observer: a late sample must not move it
+                return self._problem('joint_states', late)
         torque = est.torque(effort, self._configured[0])
         estimate = est.on_input(stamp_s, q, torque)
         if estimate.mode == 'not_observable':

@@ -14,7 +14,14 @@ paper's fingers too, through :meth:`PlanarFinger.from_finger`). Its physics:
   a fast closing flexes the finger in free space (the 2F-85's coupler leaves its stop by
   0.10-0.36 rad under a constant 0.5-2.5 N m from rest). The observer detects it from the
   driver's own motion: above ``rigid_rate_max`` (rad/s of theta_a) the mode is **flexed**
-  and theta1's deviation grows by ``flex_per_rate`` per rad/s;
+  and theta1's deviation grows by ``flex_per_rate`` per rad/s. With the pad's gyroscope
+  (:meth:`JointObserver.on_gyro`: the distal phalanx's rate about the joint axes,
+  d(theta1 + theta2)/dt) the flex is measured instead: while the driver is slow
+  (``|d theta_a/dt| <= rigid_rate_max / 2``) the absolute angle phi = theta1 + theta2 of the
+  distal phalanx is that of the pre-contact mode; above, the gyroscope's rate is integrated
+  from there, and the state is where the level set of theta_a meets phi (a Newton step
+  along it). Its deviations come from the gyroscope's noise and bias (``gyro_sigma``,
+  ``gyro_bias``) and the quantisation of theta_a;
 * **contact**: at the first contact the rigid state and the pad's location fix the object
   (a point, or a circle of the configured radius) in the palm; the paper's sliding analysis
   keeps it fixed, so the finger moves along the contact trajectory through it
@@ -45,6 +52,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.supervision.curves import (
@@ -72,6 +80,9 @@ _NAN = math.nan
 PROXIMAL_SIGMA_MAX = 0.02
 #: ... at least this far (rad) off the transmission's stop and the input's travel limits.
 LIMIT_MARGIN = 1e-3
+#: Distance (rad of theta1) along a contact trajectory after which the deviations of the
+#: perturbed trajectories are propagated anew (about two samples of its table).
+REPROPAGATE = 2e-3
 
 
 @dataclass(frozen=True)
@@ -92,6 +103,8 @@ class ObserverSettings:
         stall_time: Time (s) the actuator must stand still to infer a proximal contact.
         proximal_force_ratio: f1 / f2 above which a stalled distal-only state needs one.
         lost_hold: Time (s) after a loss of the distal contact spent in mode 'lost'.
+        gyro_sigma: White noise of the gyroscope's rate about the joint axes (rad/s).
+        gyro_bias: Bias (rad/s) of that rate, integrated into phi's deviation.
     """
 
     precontact: str = 'coupler_stop'
@@ -106,6 +119,8 @@ class ObserverSettings:
     stall_time: float = 0.1
     proximal_force_ratio: float = 0.2
     lost_hold: float = 0.3
+    gyro_sigma: float = 0.005
+    gyro_bias: float = 0.002
 
     @property
     def input_sigma(self) -> float:
@@ -113,9 +128,8 @@ class ObserverSettings:
         return self.input_step / math.sqrt(12.0)
 
 
-@dataclass(frozen=True)
-class Estimate:
-    """The observer's estimate at one actuator sample.
+class Estimate(NamedTuple):
+    """The observer's estimate at one actuator sample (a named tuple: made per sample).
 
     Attributes:
         theta1: Proximal joint angle (rad), NaN when not observable.
@@ -145,8 +159,27 @@ class Estimate:
     proximal_source: str = 'assumed absent'
 
 
+class _Free(NamedTuple):
+    """The state without a contact: ``(theta1, theta2)`` (rad), deviations, flex (rad).
+
+    ``gyro``: measured through the gyroscope (else the pre-contact mode's reading).
+    """
+
+    theta1: float
+    theta2: float
+    sigma1: float
+    sigma2: float
+    flex: float
+    gyro: bool
+
+
 class _Anchor:
-    """The fixed object of a contact: its trajectory and the perturbed ones (for sigmas)."""
+    """The fixed object of a contact: its trajectory and the perturbed ones (for sigmas).
+
+    ``spread`` holds the variances (rad^2, rad^2, m^2) the perturbed trajectories add,
+    propagated at ``spread_at`` (theta1, rad) and kept until the fit moves
+    :data:`REPROPAGATE` along the trajectory (they vary with the place on it, slowly).
+    """
 
     def __init__(self, nominal: Curve, perturbed: list[Curve], pad_sigma: float,
                  flexed: bool = False) -> None:
@@ -154,6 +187,22 @@ class _Anchor:
         self.perturbed = perturbed
         self.pad_sigma = pad_sigma
         self.flexed = flexed
+        self.spread = (0.0, 0.0, 0.0)
+        self.spread_at = _NAN
+
+    def variances(self, fit: Fit, theta_a: float, sigma_a: float, x: float,
+                  sigma_x: float) -> tuple[float, float, float]:
+        """Return the perturbed trajectories' variances at ``fit`` (see the class)."""
+        if abs(fit.theta1 - self.spread_at) < REPROPAGATE:
+            return self.spread
+        var = [0.0, 0.0, 0.0]
+        for curve in self.perturbed:
+            other = curve.fit(theta_a, sigma_a, x, sigma_x)
+            for i, d in enumerate((other.theta1 - fit.theta1, other.theta2 - fit.theta2,
+                                   other.k2 - fit.k2)):
+                var[i] += d * d
+        self.spread, self.spread_at = (var[0], var[1], var[2]), fit.theta1
+        return self.spread
 
 
 class JointObserver:
@@ -183,6 +232,13 @@ class JointObserver:
         self._lost_s = _NAN
         self._lost_gap = 0.0
         self._estimate: Estimate | None = None
+        self._input_s = _NAN
+        self._stall = (_NAN, _NAN, _NAN, False)   # the last forces' (theta1, k2, Ta, verdict)
+        self._gyro = False       # a gyroscope feeds phi = theta1 + theta2
+        self._phi = _NAN         # phi (rad), its stamp (s), noise variance and bias (rad)
+        self._phi_s = _NAN
+        self._phi_var = 0.0
+        self._phi_drift = 0.0
 
     @property
     def estimate(self) -> Estimate | None:
@@ -207,6 +263,7 @@ class JointObserver:
         if not abs(theta_a - self._theta_a) < 0.5 * self.settings.input_step:
             self._moved_s = stamp_s
         self._theta_a = theta_a
+        self._input_s = stamp_s
         if self._unobservable:
             est = Estimate(_NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN, 'not_observable',
                            NOT_OBSERVABLE)
@@ -220,23 +277,98 @@ class JointObserver:
     def _free(self, stamp_s: float, theta_a: float) -> Estimate:
         """Estimate without a contact: the pre-contact mode, flexed or lost (docstring)."""
         s = self.settings
-        t1, t2, _ = self._rigid.read(theta_a)
-        u1, u2, _ = self._rigid.read(theta_a + s.input_sigma)
-        rate = abs(self.rate())
-        flex = s.flex_per_rate * max(rate - s.rigid_rate_max, 0.0)
-        sig1 = math.hypot(u1 - t1, s.model_sigma, flex)
-        sig2 = math.hypot(u2 - t2, s.model_sigma, flex)
-        if stamp_s - self._lost_s <= s.lost_hold:
-            gap = self._lost_gap
+        st = self._free_state(stamp_s, theta_a)
+        t1, t2, sig1, sig2 = st.theta1, st.theta2, st.sigma1, st.sigma2
+        if self._holding(stamp_s):
+            gap = 0.0 if st.gyro else self._lost_gap
             return Estimate(t1, t2, _NAN, math.hypot(sig1, gap), math.hypot(sig2, gap), _NAN,
                             _NAN, 'lost', f'distal contact lost {stamp_s - self._lost_s:.3f} s '
                             'ago: the finger returns to its pre-contact mode')
-        if flex > 0.0:
+        if st.gyro and st.flex > 3.0 * sig1:
             return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'flexed',
-                            f'closing at {rate:.2f} rad/s (rigid up to '
+                            f'flexed in free space by {st.flex:.3f} rad of theta1, measured '
+                            "by the pad's gyroscope")
+        if not st.gyro and st.flex > 0.0:
+            return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'flexed',
+                            f'closing at {abs(self.rate()):.2f} rad/s (rigid up to '
                             f'{s.rigid_rate_max:g}): the finger may flex in free space')
         return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'rigid',
                         f'free closing in the pre-contact mode ({s.precontact})')
+
+    def _holding(self, stamp_s: float) -> bool:
+        """Whether ``stamp_s`` (s) lies within ``lost_hold`` of the last loss of contact."""
+        return stamp_s - self._lost_s <= self.settings.lost_hold
+
+    def _free_state(self, stamp_s: float, theta_a: float) -> _Free:
+        """Return the state without a contact: the pre-contact mode's or the gyroscope's.
+
+        While the driver is slow and no loss is being held, phi is set to the pre-contact
+        mode's (the gyroscope's integral starts there).
+        """
+        s = self.settings
+        t1, t2, _ = self._rigid.read(theta_a)
+        u1, u2, _ = self._rigid.read(theta_a + s.input_sigma)
+        rate = abs(self.rate())
+        if self._gyro:
+            if rate <= 0.5 * s.rigid_rate_max and not self._holding(stamp_s):
+                self._set_phi(stamp_s, t1 + t2, 0.0)
+            elif self._phi == self._phi:
+                level = self._level_state(theta_a, t1, t2)
+                if level is not None:
+                    return level
+            return _Free(t1, t2, math.hypot(u1 - t1, s.model_sigma),
+                         math.hypot(u2 - t2, s.model_sigma), 0.0, True)
+        flex = s.flex_per_rate * max(rate - s.rigid_rate_max, 0.0)
+        return _Free(t1, t2, math.hypot(u1 - t1, s.model_sigma, flex),
+                     math.hypot(u2 - t2, s.model_sigma, flex), flex, False)
+
+    def _level_state(self, theta_a: float, rigid1: float, rigid2: float) -> _Free | None:
+        """Return the state where the level set of theta_a (rad) meets phi, or None.
+
+        Newton's method on theta1 with theta2 = phi - theta1, from the last estimate; a
+        state beyond the transmission's stop is the stop's (the pre-contact mode's).
+        Deviations from ``[[ga1, ga2], [1, 1]] d(theta1, theta2) = d(theta_a, phi)``.
+        """
+        f, s, phi = self.finger, self.settings, self._phi
+        last = self._estimate
+        x = last.theta1 if last is not None and last.theta1 == last.theta1 else rigid1
+        ga1 = ga2 = _NAN
+        for _ in range(6):
+            ga1, ga2 = (float(g) for g in f.gradient(x, phi - x))
+            step = (float(f.theta_a(x, phi - x)) - theta_a) / (ga1 - ga2)
+            if not math.isfinite(step):
+                return None
+            x -= step
+            if abs(step) < 1e-9:
+                break
+        if not float(f.stop_margin(x, phi - x)) >= 0.0:
+            x, phi = rigid1, rigid1 + rigid2
+        det = abs(ga1 - ga2)
+        sigma_a = math.hypot(s.input_sigma, s.model_sigma)
+        sigma_phi = math.hypot(math.sqrt(self._phi_var), self._phi_drift, s.model_sigma)
+        return _Free(x, phi - x, math.hypot(sigma_a, ga2 * sigma_phi) / det,
+                     math.hypot(sigma_a, ga1 * sigma_phi) / det, abs(x - rigid1), True)
+
+    # -- the gyroscope ----------------------------------------------------------------------
+
+    def on_gyro(self, stamp_s: float, rate: float) -> None:
+        """Take a gyroscope sample: d(theta1 + theta2)/dt (rad/s) about the joint axes.
+
+        The distal phalanx's mean rate over the interval that ends at ``stamp_s`` (s).
+        """
+        s = self.settings
+        self._gyro = True
+        if self._phi == self._phi and stamp_s > self._phi_s and math.isfinite(rate):
+            dt = stamp_s - self._phi_s
+            self._phi += rate * dt
+            self._phi_var += (s.gyro_sigma * dt) ** 2
+            self._phi_drift += s.gyro_bias * dt
+        if stamp_s > self._phi_s or self._phi_s != self._phi_s:
+            self._phi_s = stamp_s
+
+    def _set_phi(self, stamp_s: float, phi: float, variance: float) -> None:
+        """Set phi (rad) at ``stamp_s`` (s) with its variance (rad^2); the bias starts anew."""
+        self._phi, self._phi_s, self._phi_var, self._phi_drift = phi, stamp_s, variance, 0.0
 
     def _in_contact(self, stamp_s: float, theta_a: float, torque: float) -> Estimate:
         """Estimate on the anchored trajectory, with its deviations and the residual."""
@@ -252,14 +384,10 @@ class JointObserver:
                 assert anchor is not None
         sigma_a = math.hypot(s.input_sigma, s.model_sigma)
         fit = anchor.nominal.fit(theta_a, sigma_a, pad_x, pad_sigma)
-        var = [d * d for d in fit.sigma]
-        var[0] += s.model_sigma ** 2
-        var[1] += s.model_sigma ** 2
-        for curve in anchor.perturbed:
-            other = curve.fit(theta_a, sigma_a, pad_x, pad_sigma)
-            for i, d in enumerate((other.theta1 - fit.theta1, other.theta2 - fit.theta2,
-                                   other.k2 - fit.k2)):
-                var[i] += d * d
+        spread = anchor.variances(fit, theta_a, sigma_a, pad_x, pad_sigma)
+        model = s.model_sigma ** 2
+        var = [fit.sigma[0] ** 2 + model + spread[0], fit.sigma[1] ** 2 + model + spread[1],
+               fit.sigma[2] ** 2 + spread[2]]
         residual = math.sqrt(fit.misfit)
         mode, reason = 'contact', 'object fixed at the first contact'
         if residual > s.residual_gate:
@@ -270,6 +398,8 @@ class JointObserver:
             reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - fit.k2):+.2f} '
                       'mm from the trajectory of the first contact')
         proximal, source = self._proximal(stamp_s, fit, torque, math.sqrt(var[0]))
+        if self._gyro:
+            self._set_phi(stamp_s, fit.theta1 + fit.theta2, var[0] + var[1])
         return Estimate(fit.theta1, fit.theta2, fit.k2, math.sqrt(var[0]), math.sqrt(var[1]),
                         math.sqrt(var[2]), residual, mode, reason, proximal, source)
 
@@ -278,7 +408,9 @@ class JointObserver:
         """Whether a proximal contact is inferred, and the source's word (docstring).
 
         Only from a confident estimate (theta1's deviation within
-        :data:`PROXIMAL_SIGMA_MAX`) off the trajectory's ends and the limits.
+        :data:`PROXIMAL_SIGMA_MAX`) off the trajectory's ends and the limits. The forces'
+        verdict is kept while the fit stays within :data:`REPROPAGATE` (rad of theta1, and
+        as much of l2 in k2) at the same Ta: a stalled finger is not re-solved per sample.
         """
         s = self.settings
         if s.proximal_contact != 'infer':
@@ -286,14 +418,17 @@ class JointObserver:
         if (fit.edge or sigma_theta1 > PROXIMAL_SIGMA_MAX
                 or not stamp_s - self._moved_s >= s.stall_time):
             return False, 'not inferred'
-        f = self.finger
-        if not (float(f.stop_margin(fit.theta1, fit.theta2)) > LIMIT_MARGIN
-                and float(f.input_margin(fit.theta1, fit.theta2)) > LIMIT_MARGIN):
+        if not fit.margin > LIMIT_MARGIN:
             return False, 'not inferred'
+        kept = self._stall
+        if (abs(fit.theta1 - kept[0]) < REPROPAGATE and abs(fit.k2 - kept[1]) < REPROPAGATE
+                * self.finger.l2 and torque == kept[2]):
+            return kept[3], ('inferred' if kept[3] else 'not inferred')
+        f = self.finger
         f1, f2 = f.contact_forces_at(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, torque)
-        if f2 > 0.0 and f1 > s.proximal_force_ratio * f2:
-            return True, 'inferred'
-        return False, 'not inferred'
+        inferred = bool(f2 > 0.0 and f1 > s.proximal_force_ratio * f2)
+        self._stall = (fit.theta1, fit.k2, torque, inferred)
+        return inferred, ('inferred' if inferred else 'not inferred')
 
     def _rest_state(self, theta_a: float, x: float, torque: float
                     ) -> tuple[float, float] | None:
@@ -363,22 +498,28 @@ class JointObserver:
         return None
 
     def _onset(self, x: float, sigma: float) -> _Anchor | None:
-        """Anchor the object at the first contact: the rigid state and the pad's x (m)."""
+        """Anchor the object at the first contact: the free state and the pad's x (m).
+
+        The free state's flex (without a gyroscope: assumed from the driver's speed, and
+        re-examined at rest) or its measured deviation (with one) perturbs the trajectory.
+        """
         s = self.settings
-        ta = self._theta_a
-        base = self._free(-math.inf, ta)
-        v1 = self._rigid.read(ta + s.input_sigma)[0]
-        flex = math.sqrt(max(base.sigma_theta1 ** 2 - (v1 - base.theta1) ** 2
-                             - s.model_sigma ** 2, 0.0))
-        return self.anchor_at(base.theta1, base.theta2, x, sigma, flex)
+        st = self._free_state(self._input_s, self._theta_a)
+        if st.gyro:
+            quantisation = abs(self._rigid.read(self._theta_a + s.input_sigma)[0] - st.theta1)
+            spread = math.sqrt(max(st.sigma1 ** 2 - quantisation ** 2 - s.model_sigma ** 2,
+                                   0.0))
+            return self.anchor_at(st.theta1, st.theta2, x, sigma, spread, flexed=False)
+        return self.anchor_at(st.theta1, st.theta2, x, sigma, st.flex)
 
     def anchor_at(self, theta1: float, theta2: float, x: float, sigma: float,
-                  flex: float = 0.0) -> _Anchor | None:
+                  flex: float = 0.0, flexed: bool | None = None) -> _Anchor | None:
         """Fix the object where the state (theta1, x, theta2) (rad, m, rad) puts it.
 
         The contact trajectory through it and those perturbed by the pad's ``sigma`` (m),
         the quantisation of theta_a and a ``flex`` (rad of theta1) give the deviations.
-        None (and no anchor) if no reachable state lies on its trajectory.
+        ``flexed``: whether the state is only assumed (its rest is re-examined; None: any
+        flex). None (and no anchor) if no reachable state lies on its trajectory.
         """
         s, f = self.settings, self.finger
         try:
@@ -395,7 +536,7 @@ class JointObserver:
                 perturbed.append(contact_curve(f, s.radius, theta1 + d1, x + dx, theta2 + d2))
             except ValueError:
                 continue
-        anchor = _Anchor(nominal, perturbed, sigma, flex > 1e-6)
+        anchor = _Anchor(nominal, perturbed, sigma, flex > 1e-6 if flexed is None else flexed)
         self._anchor = anchor
         self._pad = (x, sigma)
         return anchor

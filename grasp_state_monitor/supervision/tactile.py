@@ -30,14 +30,18 @@ Units: m, N (a taxel count is ``force_scale`` N, 1e-3 by the convention).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 import math
+import struct
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ['ENCODING', 'TSF85_COLUMNS', 'TSF85_ROWS', 'PadContact', 'PadGeometry',
-           'decode_frame', 'frame_problem', 'pad_contact', 'row_profile', 'tsf85_rows']
+           'decode_frame', 'decode_taxels', 'frame_problem', 'pad_contact', 'row_profile',
+           'tsf85_rows']
 
 #: The frame's encoding: one unsigned 16-bit value per taxel.
 ENCODING = 'mono16'
@@ -102,9 +106,8 @@ class PadGeometry:
         return len(self.rows), self.columns
 
 
-@dataclass(frozen=True)
-class PadContact:
-    """What one frame says about the contact on the pad.
+class PadContact(NamedTuple):
+    """What one frame says about the contact on the pad (a named tuple: made per frame).
 
     Attributes:
         present: Whether a contact is present (after the hysteresis).
@@ -142,34 +145,45 @@ def frame_problem(geometry: PadGeometry, height: int, width: int, encoding: str,
     return None
 
 
+def decode_taxels(data: bytes, big_endian: bool = False) -> tuple[int, ...]:
+    """Return the taxel counts of a checked frame's data, row-major (no numpy call).
+
+    >>> decode_taxels(bytes([1, 0, 0, 2]))
+    (1, 512)
+    """
+    return struct.unpack(f"{'>' if big_endian else '<'}{len(data) // 2}H", data)
+
+
 def decode_frame(data: bytes, geometry: PadGeometry, big_endian: bool = False
                  ) -> NDArray[np.uint16]:
     """Return the taxel counts of a checked frame as a ``(rows, columns)`` array."""
-    dtype = '>u2' if big_endian else '<u2'
-    return np.frombuffer(data, dtype=dtype).reshape(geometry.shape).astype(np.uint16)
+    return np.array(decode_taxels(data, big_endian), dtype=np.uint16).reshape(geometry.shape)
 
 
-def row_profile(counts: NDArray[np.uint16], geometry: PadGeometry) -> NDArray[np.float64]:
-    """Return the normal force on each row (N): the sum of its taxels."""
-    return counts.sum(axis=1, dtype=np.float64) * geometry.force_scale
+def row_profile(counts: Sequence[int], geometry: PadGeometry) -> list[float]:
+    """Return the normal force on each row (N) of row-major counts, row 0 first."""
+    scale, width = geometry.force_scale, geometry.columns
+    return [scale * sum(counts[i:i + width]) for i in range(0, len(counts), width)]
 
 
-def _blobs(lit: NDArray[np.bool_]) -> int:
+def _blobs(lit: list[bool]) -> int:
     """Return the number of runs of lit rows separated by at least one unlit row."""
-    flags = lit.astype(np.int8)
-    return int(np.count_nonzero(np.diff(np.concatenate([[0], flags])) == 1))
+    return sum(1 for i, on in enumerate(lit) if on and (i == 0 or not lit[i - 1]))
 
 
-def _location(profile: NDArray[np.float64], lit: NDArray[np.bool_],
+def _location(profile: list[float], lit: list[bool], peak: int,
               geometry: PadGeometry) -> tuple[float, float]:
-    """Location (m) and its standard deviation (m) of one blob of the row profile."""
-    rows = np.asarray(geometry.rows)
-    peak = int(np.argmax(profile))
-    count = int(np.count_nonzero(lit))
-    if count == 1:
-        return float(rows[peak]), geometry.pitch / math.sqrt(12.0)
+    """Location (m) and its standard deviation (m) of one blob of the row profile (N).
+
+    ``peak`` is the row of the largest force. Scalar arithmetic over the rows (a frame is a
+    few dozen taxels: no numpy call).
+    """
+    rows = geometry.rows
+    if lit.count(True) == 1:
+        return rows[peak], geometry.pitch / math.sqrt(12.0)
     if 0 < peak < len(rows) - 1 and lit[peak - 1] and lit[peak + 1]:
-        lo, mid, hi = (math.log(profile[peak + d]) for d in (-1, 0, 1))
+        lo, mid, hi = (math.log(profile[peak - 1]), math.log(profile[peak]),
+                       math.log(profile[peak + 1]))
         curvature = lo - 2.0 * mid + hi
         if curvature < 0.0:
             # Three-point Gaussian interpolation: exact for a Gaussian spread over the rows.
@@ -178,17 +192,19 @@ def _location(profile: NDArray[np.float64], lit: NDArray[np.bool_],
                 x = rows[peak] + shift * (rows[peak + 1] - rows[peak])
             else:
                 x = rows[peak] + shift * (rows[peak] - rows[peak - 1])
-            return float(x), geometry.interpolation_sigma
-    weights = np.where(lit, profile, 0.0)
-    return float(weights @ rows / weights.sum()), geometry.interpolation_sigma
+            return x, geometry.interpolation_sigma
+    weights = [p if on else 0.0 for p, on in zip(profile, lit, strict=True)]
+    x = sum(w * r for w, r in zip(weights, rows, strict=True)) / sum(weights)
+    return x, geometry.interpolation_sigma
 
 
-def pad_contact(counts: NDArray[np.uint16], geometry: PadGeometry,
+def pad_contact(counts: NDArray[np.uint16] | Sequence[int], geometry: PadGeometry,
                 was_present: bool) -> PadContact | FrameProblem:
-    """Estimate the contact of one frame of taxel counts ``(rows, columns)``.
+    """Estimate the contact of one frame of taxel counts.
 
     Args:
-        counts: The frame's taxel counts (:func:`decode_frame`).
+        counts: The frame's taxel counts: a ``(rows, columns)`` array
+            (:func:`decode_frame`) or row-major (:func:`decode_taxels`; scalar arithmetic).
         geometry: The pad.
         was_present: Whether the previous frame had a contact (the hysteresis).
 
@@ -202,19 +218,22 @@ def pad_contact(counts: NDArray[np.uint16], geometry: PadGeometry,
     >>> c.present, round(c.x * 1e3, 3), round(c.force, 3)
     (True, 26.663, 2.8)
     """
-    if int(counts.max(initial=0)) >= geometry.saturation:
-        row, col = np.unravel_index(int(np.argmax(counts)), counts.shape)
+    flat = counts.ravel().tolist() if isinstance(counts, np.ndarray) else counts
+    if max(flat, default=0) >= geometry.saturation:
+        row, col = divmod(flat.index(max(flat)), geometry.columns)
         return ('saturated', f'taxel (row {row}, column {col}) is saturated '
                              f'({geometry.saturation} counts): the force is not known')
-    profile = row_profile(counts, geometry)
-    force = float(profile.sum())
+    profile = row_profile(flat, geometry)
+    force = sum(profile)
     threshold = geometry.threshold_off if was_present else geometry.threshold_on
     if not force >= threshold:
         return PadContact(False, math.nan, force, math.nan)
-    lit = profile > geometry.blob_floor * float(profile.max())
+    top = max(profile)
+    floor = geometry.blob_floor * top
+    lit = [p > floor for p in profile]
     if _blobs(lit) > 1:
-        where = ', '.join(str(i) for i in np.nonzero(lit)[0])
+        where = ', '.join(str(i) for i, on in enumerate(lit) if on)
         return ('two_contacts', f'two separated pressure blobs (rows {where} lit): two '
                                 'contacts on one pad, not averaged')
-    x, sigma = _location(profile, lit, geometry)
+    x, sigma = _location(profile, lit, profile.index(top), geometry)
     return PadContact(True, x, force, sigma)
