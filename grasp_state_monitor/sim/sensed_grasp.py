@@ -34,7 +34,7 @@ from grasp_state_monitor.sim.robotiq_servo import (
     RobotiqServo,
     ServoCommand,
 )
-from grasp_state_monitor.sim.tsf85 import gpo_angle, SimulatedPad
+from grasp_state_monitor.sim.tsf85 import gpo_angle, SimulatedImu, SimulatedPad
 import numpy as np
 
 __all__ = ['RETURN_WINDOW', 'SensedRun', 'SensedStart', 'judge', 'rigid_state',
@@ -103,6 +103,9 @@ class SensedRun:
         force: True normal force on the pad (N).
         frames: TSF-85 frames, uint16 mN, ``(samples, 7, 4)``.
         rate: Sample rate (Hz).
+        gyro: The pad IMU's gyroscope, int16 counts in the follower's frame, ``(samples, 3)``
+            (:class:`~grasp_state_monitor.sim.tsf85.SimulatedImu`).
+        accel: Its accelerometer, int16 counts, ``(samples, 3)``.
     """
 
     start: SensedStart
@@ -118,6 +121,8 @@ class SensedRun:
     frames: np.ndarray
     rate: float
     termination: str = field(default='')
+    gyro: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
+    accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
 
 
 @functools.lru_cache(maxsize=1)
@@ -166,7 +171,8 @@ def run_sensed_grasp(start: SensedStart, rate: float = 100.0, seconds: float = 5
                       ramped=start.fast)
     pad = SimulatedPad.on_2f85(line=start.shape == 'cylinder')
     rng = np.random.default_rng(seed)
-    log = _Log()
+    imu = np.random.default_rng((seed, 1))     # its own stream: the pad's frames unchanged
+    log = _Log(imu_bias=SimulatedImu().bias(imu), imu_rng=imu)
     every = max(1, round(1.0 / (rate * servo.dt)))
     chain = servo.chains['right']
     joints = (chain.proximal, chain.distal, chain.actuator, chain.coupler)
@@ -190,8 +196,12 @@ def run_sensed_grasp(start: SensedStart, rate: float = 100.0, seconds: float = 5
 class _Log:
     """The samples and the contact's history of one run."""
 
+    imu_bias: np.ndarray
+    imu_rng: np.random.Generator
     rows: list[tuple[float, ...]] = field(default_factory=list)
     frames: list[np.ndarray] = field(default_factory=list)
+    imu: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    orientation: np.ndarray | None = None
     touched: bool = False
     last_touch: float = -math.inf
     absent_since: float | None = None
@@ -208,6 +218,12 @@ class _Log:
         self.rows.append((servo.time, gpo_angle(qd), servo.status().current, q1, q2, qd, qc,
                           k2, total))
         self.frames.append(pad.frame(contacts, rng))
+        now = SimulatedImu.orientation(servo, 'right')
+        previous = self.orientation if self.orientation is not None else now
+        period = servo.time - self.rows[-2][0] if len(self.rows) > 1 else 1.0
+        self.imu.append(SimulatedImu().read(servo, 'right', previous, period, self.imu_bias,
+                                            self.imu_rng))
+        self.orientation = now
 
     def done(self, t: float, speed: float, touching: bool, dt: float) -> bool:
         """Track the contact; whether the run ends now (rest on the object, or lost)."""
@@ -232,7 +248,8 @@ class _Log:
         loss = self.last_touch if outcome == 'LOST' else None
         return SensedRun(start, outcome, loss, self.returns, data[:, 0], data[:, 1],
                          data[:, 2], data[:, 3:7], data[:, 7], data[:, 8],
-                         np.array(self.frames), rate, self.termination)
+                         np.array(self.frames), rate, self.termination,
+                         np.array([g for g, _ in self.imu]), np.array([a for _, a in self.imu]))
 
 
 def _at_limit(servo: RobotiqServo, joint: int, q: float) -> bool:

@@ -17,8 +17,22 @@ pad_contacts`):
 * each taxel gets Gaussian noise of :data:`NOISE_MN` mN, is rounded and clipped to
   0..65535 (a saturated taxel reads 65535).
 
+:class:`SimulatedImu` is the pad's IMU, computed from MuJoCo's own body kinematics of the
+follower (the distal phalanx that carries the pad; the model itself is not changed): the
+gyroscope gives the body's angular velocity in its own frame averaged over each output
+period, as a MEMS gyroscope's decimation filter does (the rotation between two samples over
+their interval: so that integrating the samples gives the rotation, as on the real sensor),
+the accelerometer the body's linear acceleration less gravity (the model has none), as
+MuJoCo's ``accelerometer`` sensor computes it at a site on that body. Each gyroscope axis
+gets a bias drawn once per run, every axis white noise; then each is quantised to the stated
+full scale (int16 counts, as the TSF-85's packets carry them;
+:data:`GYRO_COUNTS_PER_RAD_S`, :data:`ACCEL_COUNTS_PER_M_S2`).
+In the follower's frame the joint axes are its x axis (:data:`GYRO_AXIS`), so the gyroscope's
+x is d(theta1 + theta2)/dt.
+
 :func:`gpo_angle` quantises the driver angle as gPO does (256 steps over 0-0.8 rad).
-This module does not import the numerical core. Lengths m, forces N (taxels mN).
+This module does not import the numerical core. Lengths m, forces N (taxels mN), rates
+rad/s, accelerations m/s^2.
 """
 
 from __future__ import annotations
@@ -28,11 +42,18 @@ from dataclasses import dataclass
 import math
 
 from grasp_state_monitor.sim.gripper_runs import gripper_geometry, pad_start
-from grasp_state_monitor.sim.robotiq_servo import driver_angle, PadContact, position_count
+from grasp_state_monitor.sim.robotiq_servo import (
+    driver_angle,
+    PadContact,
+    position_count,
+    RobotiqServo,
+)
+import mujoco
 import numpy as np
 
-__all__ = ['COLUMNS', 'COLUMN_PITCH', 'KERNEL_SIGMA', 'NOISE_MN', 'ROWS', 'SimulatedPad',
-           'gpo_angle']
+__all__ = ['ACCEL_COUNTS_PER_M_S2', 'COLUMNS', 'COLUMN_PITCH', 'GYRO_AXIS',
+           'GYRO_COUNTS_PER_RAD_S', 'KERNEL_SIGMA', 'NOISE_MN', 'ROWS', 'SimulatedImu',
+           'SimulatedPad', 'gpo_angle']
 
 #: Taxel rows along the pad and columns across it.
 ROWS, COLUMNS = 7, 4
@@ -44,6 +65,12 @@ KERNEL_SIGMA = 0.002
 NOISE_MN = 5.0
 #: A taxel's full scale (counts, mN).
 FULL_SCALE = 65535
+#: Gyroscope counts per rad/s: int16 over +-2000 deg/s (a stated MEMS full scale).
+GYRO_COUNTS_PER_RAD_S = 32768.0 / math.radians(2000.0)
+#: Accelerometer counts per m/s^2: int16 over +-16 g.
+ACCEL_COUNTS_PER_M_S2 = 32768.0 / (16.0 * 9.80665)
+#: The joint axes in the follower's frame (the IMU's, here): the flexing rate's direction.
+GYRO_AXIS = (1.0, 0.0, 0.0)
 
 
 def gpo_angle(driver: float) -> float:
@@ -115,3 +142,50 @@ class SimulatedPad:
         """One pressure frame: uint16 mN per taxel, ``(rows, columns)``, with noise."""
         mn = 1e3 * self.forces(contacts) + rng.normal(0.0, self.noise_mn, (ROWS, COLUMNS))
         return np.clip(np.rint(mn), 0, FULL_SCALE).astype(np.uint16)
+
+
+@dataclass(frozen=True)
+class SimulatedImu:
+    """The TSF-85's IMU on the follower of one finger (module docstring).
+
+    Attributes:
+        gyro_noise: White noise of each gyroscope axis (rad/s, one sigma per sample).
+        gyro_bias: Standard deviation of each axis's bias, drawn once per run (rad/s).
+        accel_noise: White noise of each accelerometer axis (m/s^2).
+    """
+
+    gyro_noise: float = 0.005
+    gyro_bias: float = 0.002
+    accel_noise: float = 0.05
+
+    def bias(self, rng: np.random.Generator) -> np.ndarray:
+        """Return a run's gyroscope bias (rad/s, 3 axes), drawn from ``rng``."""
+        return rng.normal(0.0, self.gyro_bias, 3)
+
+    @staticmethod
+    def orientation(servo: RobotiqServo, side: str) -> np.ndarray:
+        """Return the follower's orientation now (a unit quaternion, MuJoCo's order)."""
+        return np.array(servo.data.xquat[servo.pads[side].body], dtype=float)
+
+    def read(self, servo: RobotiqServo, side: str, previous: np.ndarray, period: float,
+             bias: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(gyro, accel)`` as int16 counts (3 each) in the follower's frame, now.
+
+        ``previous`` is the follower's orientation (:meth:`orientation`) one output
+        ``period`` (s) ago: the gyroscope's mean rate is the rotation since then over it.
+        """
+        model, data = servo.model, servo.data
+        body = servo.pads[side].body
+        rotation = np.zeros(3)
+        mujoco.mju_subQuat(rotation, self.orientation(servo, side), previous)
+        gyro = rotation / period + bias + rng.normal(0.0, self.gyro_noise, 3)
+        res = np.zeros(6)
+        mujoco.mj_rnePostConstraint(model, data)
+        mujoco.mj_objectAcceleration(model, data, mujoco.mjtObj.mjOBJ_BODY, body, res, 1)
+        accel = res[3:] - data.xmat[body].reshape(3, 3).T @ model.opt.gravity
+        accel = accel + rng.normal(0.0, self.accel_noise, 3)
+        return (_int16(gyro * GYRO_COUNTS_PER_RAD_S), _int16(accel * ACCEL_COUNTS_PER_M_S2))
+
+
+def _int16(values: np.ndarray) -> np.ndarray:
+    return np.clip(np.rint(values), -32768, 32767).astype(np.int16)
