@@ -54,6 +54,7 @@ grasp_state_monitor:
       inputs: driver_tactile
       topics:
         tactile: right/tactile/pressure
+        imu: right/tactile/imu   # the pad's IMU (sensor_msgs/Imu, rad/s): '' without one
       # The TSF-85's taxel rows along the pad, m in the contact-location convention above.
       # A STATED geometry: 7 equal rows over the pad's face from 7.02 mm to 44.52 mm, i.e.
       # centres at 7.02 + (i + 1/2) 5.357 mm. A user with the sensor's drawing replaces it.
@@ -65,6 +66,11 @@ grasp_state_monitor:
         threshold_off: 0.1       # ... and disappears below this (hysteresis)
         saturation: 65535
         interpolation_sigma: 0.0003
+        # The joint axes in the IMU's frame, positive where the fingertip flexes: the
+        # simulated pad's (its frame is the follower's). A STATED axis: take the IMU's
+        # orientation in the fingertip from the sensor's drawing, or calibrate it (the
+        # gyroscope during a slow free closing is gyro_axis x d(theta1 + theta2)/dt).
+        gyro_axis: [1.0, 0.0, 0.0]
       estimator:
         precontact: coupler_stop # free closing: the spring holds the coupler on its stop
         input_step: 0.003137254902  # gPO: 256 steps over the driver's 0..0.8 rad
@@ -75,4 +81,6 @@ grasp_state_monitor:
         proximal_contact: infer
         stall_time: 0.1
         lost_hold: 0.3
+        gyro_sigma: 0.005        # rad/s: the gyroscope's white noise about the joint axes
+        gyro_bias: 0.002         # rad/s: its bias, integrated into a flexed state's sigma
         effort_to_torque: 1.0    # the effort, when given, is Ta in N m (or map a current)

@@ -28,6 +28,7 @@ __all__ = [
     'BagError',
     'ClockSample',
     'ContactSample',
+    'ImuSample',
     'JointSample',
     'TactileSample',
     'TopicMap',
@@ -39,12 +40,14 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 IMAGE = 'sensor_msgs/msg/Image'
+IMU = 'sensor_msgs/msg/Imu'
 # ROS 1 names of the same types, as AnyReader reports them for ROS 1 bags.
 _ALIASES = {
     'sensor_msgs/msg/JointState': JOINT_STATE,
     'geometry_msgs/msg/PointStamped': POINT_STAMPED,
     'rosgraph_msgs/msg/Clock': CLOCK,
     'sensor_msgs/msg/Image': IMAGE,
+    'sensor_msgs/msg/Imu': IMU,
 }
 
 
@@ -62,6 +65,8 @@ class TopicMap:
         clock: Topic of rosgraph_msgs/Clock ('' to ignore it).
         tactile: Per finger read from its actuator and a tactile pad, the topic of its
             sensor_msgs/Image pressure frames (such a finger has no contact topics).
+        imu: Per such finger whose pad has an IMU, the topic of its sensor_msgs/Imu
+            (optional in a bag, as the clock is).
     """
 
     joint_states: str = '/joint_states'
@@ -70,10 +75,12 @@ class TopicMap:
                                             '/finger/contact/distal')})
     clock: str = '/clock'
     tactile: Mapping[str, str] = field(default_factory=dict)
+    imu: Mapping[str, str] = field(default_factory=dict)
 
     @classmethod
     def for_fingers(cls, fingers: Sequence[str], overrides: Mapping[str, Any] | None = None,
-                    tactile: Mapping[str, str] | None = None) -> TopicMap:
+                    tactile: Mapping[str, str] | None = None,
+                    imu: Mapping[str, str] | None = None) -> TopicMap:
         """Return the default topics of the named fingers, with optional overrides.
 
         ``overrides`` is the mapping of a ``--topics-from`` YAML file::
@@ -83,7 +90,8 @@ class TopicMap:
             fingers:
               finger: {proximal: /tactile/prox, distal: /tactile/dist}
 
-        ``tactile`` maps the fingers read from a tactile pad to its topic.
+        ``tactile`` maps the fingers read from a tactile pad to its topic, ``imu`` those
+        whose pad has an IMU to its topic.
 
         Raises:
             BagError: if the overrides name an unknown key or finger.
@@ -109,7 +117,8 @@ class TopicMap:
             contacts[name] = (_topic(t.get('proximal', f'/{name}/contact/proximal')),
                               _topic(t.get('distal', f'/{name}/contact/distal')))
         return cls(_topic(o.get('joint_states', '/joint_states')), contacts,
-                   _topic(o.get('clock', '/clock'), allow_empty=True), pads)
+                   _topic(o.get('clock', '/clock'), allow_empty=True), pads,
+                   {name: _topic(topic) for name, topic in (imu or {}).items()})
 
     def expected(self) -> dict[str, str]:
         """Topic -> expected message type."""
@@ -119,6 +128,8 @@ class TopicMap:
             out[dist] = POINT_STAMPED
         for topic in self.tactile.values():
             out[topic] = IMAGE
+        for topic in self.imu.values():
+            out[topic] = IMU
         if self.clock:
             out[self.clock] = CLOCK
         return out
@@ -171,6 +182,18 @@ class TactileSample:
 
 
 @dataclass(frozen=True, slots=True)
+class ImuSample:
+    """One tactile pad IMU sample (sensor_msgs/Imu): gyroscope (rad/s), accelerometer (m/s^2)."""
+
+    stamp: float
+    finger: str
+    angular_velocity: tuple[float, float, float]
+    linear_acceleration: tuple[float, float, float]
+    frame_id: str
+    receive: float
+
+
+@dataclass(frozen=True, slots=True)
 class ClockSample:
     """One /clock message (s)."""
 
@@ -178,7 +201,7 @@ class ClockSample:
     receive: float
 
 
-Sample = JointSample | ContactSample | TactileSample | ClockSample
+Sample = JointSample | ContactSample | TactileSample | ImuSample | ClockSample
 
 
 def _stamp(header: Any, fallback: float) -> float:
@@ -196,6 +219,7 @@ class _Samples:
             self.contact_of[prox] = (finger, 'proximal')
             self.contact_of[dist] = (finger, 'distal')
         self.tactile_of = {topic: finger for finger, topic in topics.tactile.items()}
+        self.imu_of = {topic: finger for finger, topic in topics.imu.items()}
 
     def __call__(self, topic: str, msg: Any, receive: float) -> Sample:
         if topic == self.topics.joint_states:
@@ -213,6 +237,13 @@ class _Samples:
                                  int(msg.width), str(msg.encoding), bool(msg.is_bigendian),
                                  int(msg.step), bytes(msg.data), str(msg.header.frame_id),
                                  receive)
+        imu = self.imu_of.get(topic)
+        if imu is not None:
+            w, a = msg.angular_velocity, msg.linear_acceleration
+            return ImuSample(_stamp(msg.header, receive), imu,
+                             (float(w.x), float(w.y), float(w.z)),
+                             (float(a.x), float(a.y), float(a.z)), str(msg.header.frame_id),
+                             receive)
         return ClockSample(msg.clock.sec + msg.clock.nanosec * 1e-9, receive)
 
 
@@ -310,7 +341,7 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
         for topic, msgtype in expected.items():
             conn = present.get(topic)
             if conn is None:
-                if topic == topics.clock or not require_all:
+                if topic == topics.clock or topic in topics.imu.values() or not require_all:
                     continue
                 raise BagError(f'{name}: no topic {topic} (the bag has: '
                                f'{", ".join(sorted(present)) or "no topics"})')

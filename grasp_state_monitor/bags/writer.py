@@ -35,6 +35,7 @@ __all__ = [
     'STORAGES',
     'BagWriteError',
     'clock',
+    'imu_message',
     'jazzy_typestore',
     'joint_state',
     'point_stamped',
@@ -56,6 +57,7 @@ JOINT_STATE = 'sensor_msgs/msg/JointState'
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 IMAGE = 'sensor_msgs/msg/Image'
+IMU = 'sensor_msgs/msg/Imu'
 
 _TYPESTORE: Typestore | None = None
 
@@ -131,6 +133,29 @@ def pressure_image(timestamp_ns: int, frame: Any, frame_id: str = '',
     return ts.types[IMAGE](header=_header(timestamp_ns, frame_id, ts), height=rows,
                            width=cols, encoding='mono16', is_bigendian=0, step=2 * cols,
                            data=np.frombuffer(counts.tobytes(), dtype=np.uint8))
+
+
+def imu_message(timestamp_ns: int, angular_velocity: Sequence[float],
+                linear_acceleration: Sequence[float], frame_id: str = '',
+                typestore: Typestore | None = None) -> Any:
+    """Build a tactile pad IMU's sensor_msgs/msg/Imu: rad/s and m/s^2, no orientation.
+
+    The orientation is not estimated (its covariance's first element is -1, as REP 145
+    says for an IMU without one); the other covariances are unknown (zeros).
+    """
+    ts = typestore or jazzy_typestore()
+    vector = ts.types['geometry_msgs/msg/Vector3']
+    w = [float(v) for v in angular_velocity]
+    a = [float(v) for v in linear_acceleration]
+    orientation_covariance = np.zeros(9)
+    orientation_covariance[0] = -1.0
+    return ts.types[IMU](
+        header=_header(timestamp_ns, frame_id, ts),
+        orientation=ts.types['geometry_msgs/msg/Quaternion'](x=0.0, y=0.0, z=0.0, w=1.0),
+        orientation_covariance=orientation_covariance,
+        angular_velocity=vector(x=w[0], y=w[1], z=w[2]), angular_velocity_covariance=np.zeros(9),
+        linear_acceleration=vector(x=a[0], y=a[1], z=a[2]),
+        linear_acceleration_covariance=np.zeros(9))
 
 
 def clock(timestamp_ns: int, typestore: Typestore | None = None) -> Any:

@@ -47,6 +47,7 @@ from typing import Any
 from grasp_state_monitor.bags.reader import (
     BagError,
     ContactSample,
+    ImuSample,
     JointSample,
     Sample,
     TactileSample,
@@ -71,7 +72,7 @@ from grasp_state_monitor.supervision.fields import (
     timeline_row,
 )
 from grasp_state_monitor.supervision.parameters import NodeConfig
-from grasp_state_monitor.supervision.records import TactileRecord
+from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.supervisor import (
     ContactRecord,
     FingerReport,
@@ -216,6 +217,12 @@ class BagReplay:
             update = self._tactile(sample, now)
             if update is None:
                 return
+        elif type(sample) is ImuSample:
+            if sample.finger in self.supervisor.fingers:
+                self.supervisor.on_imu(sample.finger, ImuRecord(
+                    sample.stamp, sample.angular_velocity, sample.linear_acceleration,
+                    sample.frame_id), now)
+            return
         else:
             return
         if update.reports:

@@ -100,6 +100,8 @@ def topic_map(config: NodeConfig, overrides: Mapping[str, Any] | None = None) ->
     """
     tactile = {f.name: _absolute(f.tactile.topic) for f in config.monitor.fingers
                if f.tactile is not None}
+    imu = {f.name: _absolute(f.tactile.imu_topic) for f in config.monitor.fingers
+           if f.tactile is not None and f.tactile.imu_topic}
     base: dict[str, Any] = {
         'joint_states': _absolute(config.joint_states_topic),
         'fingers': {f.name: {'proximal': _absolute(f.proximal_topic),
@@ -118,4 +120,4 @@ def topic_map(config: NodeConfig, overrides: Mapping[str, Any] | None = None) ->
     for key, value in o.items():
         if key != 'fingers':
             base[key] = value
-    return TopicMap.for_fingers(config.fingers, base, tactile)
+    return TopicMap.for_fingers(config.fingers, base, tactile, imu)

@@ -31,6 +31,7 @@ topic                                      type                                Q
 ``joint_states`` (parameter)               sensor_msgs/JointState (in)         sensor data
 ``<finger>/contact/proximal|distal``       geometry_msgs/PointStamped (in)     sensor data
 ``<finger>/tactile/pressure`` (parameter)  sensor_msgs/Image mono16 (in) [#]_  sensor data
+``<finger>.topics.imu`` (parameter)        sensor_msgs/Imu (in) [#]_           sensor data
 ``/diagnostics``                           diagnostic_msgs/DiagnosticArray     reliable, 10
 ``~/<finger>/outcome``                     std_msgs/String                     latched (1)
 ``~/<finger>/recommended_actuator_torque``  std_msgs/Float64 (N m)             latched (1)
@@ -44,6 +45,9 @@ topic                                      type                                Q
    topics; its diagnostics add the estimate (``theta1 (rad)``, ``theta1_sigma (rad)``,
    ``observer_residual``, ``estimate_mode``: rigid, flexed, contact, moving, lost,
    not_observable).
+.. [#] The pad's IMU, where it has one (``config/robotiq_2f85_tsf85.yaml``:
+   ``right/tactile/imu``): its gyroscope along ``<finger>.tactile.gyro_axis`` measures a
+   fast free closing's flex.
 
 Sensor data = best effort, depth 5, so reliable and best-effort publishers both connect;
 latched = reliable, transient local, depth 1, so late joiners get the latest value.
@@ -68,7 +72,7 @@ from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
 from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
-from grasp_state_monitor.supervision.records import TactileRecord
+from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.supervisor import (
     build_model,
     ContactRecord,
@@ -104,7 +108,7 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
-from sensor_msgs.msg import Image, JointState
+from sensor_msgs.msg import Image, Imu, JointState
 from std_msgs.msg import (
     Float64,
     Float64MultiArray,
@@ -325,6 +329,10 @@ class GraspStateMonitorNode(Node):
                 self.create_subscription(Image, fs.tactile.topic,
                                          functools.partial(self._on_tactile, fs.name),
                                          INPUT_QOS)
+                if fs.tactile.imu_topic:
+                    self.create_subscription(Imu, fs.tactile.imu_topic,
+                                             functools.partial(self._on_imu, fs.name),
+                                             INPUT_QOS)
                 continue
             for which in ('proximal', 'distal'):
                 self.create_subscription(
@@ -448,6 +456,13 @@ class GraspStateMonitorNode(Node):
                                bool(msg.is_bigendian), msg.step, bytes(msg.data),
                                msg.header.frame_id)
         self._handle(self._sup.on_tactile(finger, record, now), now)
+
+    def _on_imu(self, finger: str, msg: Imu) -> None:
+        now = self._now_s()
+        w, a = msg.angular_velocity, msg.linear_acceleration
+        record = ImuRecord(_stamp_s(msg, now), (w.x, w.y, w.z), (a.x, a.y, a.z),
+                           msg.header.frame_id)
+        self._handle(self._sup.on_imu(finger, record, now), now)
 
     def _handle(self, update: Update, now: float) -> None:
         changed = False

@@ -1,7 +1,9 @@
 """A 2F-85 grasp from open, as the gripper and its TSF-85 pads report it, with MuJoCo's truth.
 
 The Menagerie 2F-85 under its position servo (:class:`~grasp_state_monitor.sim.
-robotiq_servo.RobotiqServo`) starts open, at rest on its coupler stop, and closes towards
+robotiq_servo.RobotiqServo`) starts open, at rest on its coupler stop (recorded for
+:data:`PRE_ROLL_S` before the command, as a recording started before the grasp is), and
+closes towards
 rPR = 255 at the requested speed (rSP) under the force limit (rFR); a fast closing jumps the
 servo's target to the goal at once, so that the driver takes the force limit from rest (a
 constant Ta). The fixed object is placed where the rigidly closing finger meets it at the
@@ -42,6 +44,8 @@ __all__ = ['RETURN_WINDOW', 'SensedRun', 'SensedStart', 'judge', 'rigid_state',
 
 #: A contact absent this long (s) is lost for good (a returning one comes back within it).
 RETURN_WINDOW = 1.0
+#: Time (s) recorded at rest, open, before the closing's command is written.
+PRE_ROLL_S = 0.2
 #: Rest: every joint of the right chain slower than this (rad/s) for REST_TIME s.
 REST_SPEED, REST_TIME = 2e-3, 0.1
 #: Distance (rad) to a joint's range that counts as resting on it.
@@ -167,8 +171,6 @@ def run_sensed_grasp(start: SensedStart, rate: float = 100.0, seconds: float = 5
     servo = RobotiqServo(obj)
     servo.place(0.0, 0.0)
     servo.activate(instantly=True)
-    servo.set_command(ServoCommand(True, True, 255, start.speed, start.force),
-                      ramped=start.fast)
     pad = SimulatedPad.on_2f85(line=start.shape == 'cylinder')
     rng = np.random.default_rng(seed)
     imu = np.random.default_rng((seed, 1))     # its own stream: the pad's frames unchanged
@@ -178,7 +180,11 @@ def run_sensed_grasp(start: SensedStart, rate: float = 100.0, seconds: float = 5
     joints = (chain.proximal, chain.distal, chain.actuator, chain.coupler)
     dofs = [int(servo.model.jnt_dofadr[j]) for j in joints]
     damped = False
-    for step in range(int(seconds / servo.dt) + 1):
+    command = round(PRE_ROLL_S / servo.dt)
+    for step in range(command + int(seconds / servo.dt) + 1):
+        if step == command:
+            servo.set_command(ServoCommand(True, True, 255, start.speed, start.force),
+                              ramped=start.fast)
         contacts = servo.pad_contacts('right')
         if contacts and not damped:
             _raise_damping(servo, _damping(start))

@@ -11,6 +11,9 @@ observer.JointObserver`:
 * each actuator sample: theta1, theta2 (:meth:`on_input`) with the
   :class:`~grasp_state_monitor.supervision.observer.Estimate` (its deviations, residual and
   mode) that the reports carry;
+* each IMU sample (:meth:`on_imu`, where the pad has one): the gyroscope's rate about the
+  joint axes (its angular velocity along ``gyro_axis``) to the observer, which measures a
+  free closing's flex with it;
 * each frame: the pad's contact (:meth:`on_frame`): the distal contact location fused from
   the pad and the trajectory (inverse-variance mean), NaN without a contact, and the proximal
   contact (NaN: absent; half the proximal phalanx, whose location no sensor gives, when the
@@ -27,7 +30,7 @@ import math
 
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.supervision.observer import Estimate, JointObserver, ObserverSettings
-from grasp_state_monitor.supervision.records import TactileRecord
+from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.tactile import (
     decode_taxels,
     frame_problem,
@@ -53,12 +56,17 @@ class TactileSettings:
         observer: The observer's settings.
         effort_to_torque: Ta (N m) per unit of the actuator joint's effort (1: the effort is
             the torque; a calibrated current map otherwise).
+        imu_topic: Topic of the pad's IMU (sensor_msgs/Imu), '' for a pad without one.
+        gyro_axis: The joint axes in the IMU's frame (a unit vector): positive along it is
+            the distal phalanx flexing (theta1 + theta2 increasing).
     """
 
     topic: str
     pad: PadGeometry = field(default_factory=PadGeometry)
     observer: ObserverSettings = field(default_factory=ObserverSettings)
     effort_to_torque: float = 1.0
+    imu_topic: str = ''
+    gyro_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
 
 
 class FingerEstimator:
@@ -91,6 +99,18 @@ class FingerEstimator:
         """Take an actuator joint sample q (rad) at ``stamp_s`` (s) with Ta (N m)."""
         m = self.finger.input_map
         return self.observer.on_input(stamp_s, m.sign * q + m.offset, torque)
+
+    def on_imu(self, record: ImuRecord) -> FrameProblem | None:
+        """Take an IMU sample: its gyroscope along ``gyro_axis`` to the observer (rad/s).
+
+        Returns the ``non_finite`` problem of a sample whose angular velocity is not finite.
+        """
+        w, a = record.angular_velocity, self.settings.gyro_axis
+        rate = w[0] * a[0] + w[1] * a[1] + w[2] * a[2]
+        if not math.isfinite(rate):
+            return 'non_finite', f'angular velocity {tuple(w)} rad/s is not finite'
+        self.observer.on_gyro(record.stamp_s, rate)
+        return None
 
     def joints(self, estimate: Estimate) -> tuple[float, float]:
         """Return the robot joint coordinates (rad) of an estimate's theta1, theta2.

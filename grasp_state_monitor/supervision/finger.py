@@ -52,7 +52,7 @@ from grasp_state_monitor.supervision.level import grasp_level
 from grasp_state_monitor.supervision.model import FingerModel
 from grasp_state_monitor.supervision.observer import Estimate
 from grasp_state_monitor.supervision.outlook import Outlook, probability_level, probability_text
-from grasp_state_monitor.supervision.records import InputProblem, TactileRecord
+from grasp_state_monitor.supervision.records import ImuRecord, InputProblem, TactileRecord
 from grasp_state_monitor.supervision.report import (
     FingerReport,
     grasp_report,
@@ -192,6 +192,7 @@ class FingerSupervisor:
         self._joints = deque(maxlen=HISTORY)
         self._contacts = {w: deque(maxlen=HISTORY) for w in CONTACTS}
         self._effort = None
+        self._imu_s: float | None = None
         self._memo = None
         self._predictor = self._planar_predictor = None
         self._forces = None
@@ -315,6 +316,26 @@ class FingerSupervisor:
         problems = self.on_contact('proximal', record.stamp_s, float(proximal), '', now_s)
         problems += self.on_contact('distal', record.stamp_s, float(distal), '', now_s)
         return problems
+
+    def on_imu(self, record: ImuRecord, now_s: float | None = None) -> list[InputProblem]:
+        """Accept a sample of the pad's IMU (:class:`ImuRecord`) of an estimated finger.
+
+        Its gyroscope feeds the observer (no report of its own: the next driver sample
+        reports). A non-finite rate, or a stamp too far ahead of the clock or older than
+        the last IMU sample, is dropped with a problem. A finger without an estimator raises.
+        """
+        est = self.estimator
+        if est is None:
+            raise ValueError(f'finger {self.name}: on_imu needs inputs driver_tactile')
+        source = est.settings.imu_topic
+        late = stamp_problem(source, record.stamp_s, self._imu_s, now_s)
+        if late is not None:
+            return self._problem(source, late)
+        bad = est.on_imu(record)
+        if bad is not None:
+            return self._problem(source, (bad[0], f'{source}: {bad[1]}'))
+        self._imu_s = record.stamp_s
+        return []
 
     def on_effort(self, stamp_s: float, effort: float) -> None:
         """Accept an actuator effort sample (N m), e.g. from a message without finger joints.

@@ -20,6 +20,7 @@ from grasp_state_monitor.supervision.level import Level
 from grasp_state_monitor.supervision.model import build_model, FingerModel, model_key
 from grasp_state_monitor.supervision.records import (
     ContactRecord,
+    ImuRecord,
     InputProblem,
     JointStateRecord,
     PROBLEM_KINDS,
@@ -83,8 +84,14 @@ class Supervisor:
 
     @staticmethod
     def _tactile_routes(config: MonitorConfig) -> dict[str, str]:
-        return {s.tactile.topic.lstrip('/'): s.name for s in config.fingers
-                if s.tactile is not None}
+        """Pad frame and pad IMU topics (leading '/' stripped) -> finger."""
+        routes = {}
+        for s in config.fingers:
+            if s.tactile is not None:
+                routes[s.tactile.topic.lstrip('/')] = s.name
+                if s.tactile.imu_topic:
+                    routes[s.tactile.imu_topic.lstrip('/')] = s.name
+        return routes
 
     # -- configuration ----------------------------------------------------------------------
 
@@ -235,8 +242,19 @@ class Supervisor:
             self._record(update.problems, now_s)
         return update
 
+    def on_imu(self, finger: str, record: ImuRecord, now_s: float) -> Update:
+        """Accept a sample of ``finger``'s pad IMU (inputs driver_tactile): problems only."""
+        update = Update()
+        update.problems.extend(self.fingers[finger].on_imu(record, now_s))
+        if update.problems:
+            self._record(update.problems, now_s)
+        return update
+
     def tactile_route(self, topic: str) -> str | None:
-        """Return the finger whose pad publishes on ``topic`` (leading '/' ignored), or None."""
+        """Return the finger whose pad (frames or IMU) publishes on ``topic``, or None.
+
+        A leading '/' is ignored.
+        """
         return self._tactile.get(topic.lstrip('/'))
 
     def contact_route(self, topic: str) -> tuple[str, str] | None:

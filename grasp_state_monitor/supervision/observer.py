@@ -16,12 +16,16 @@ paper's fingers too, through :meth:`PlanarFinger.from_finger`). Its physics:
   driver's own motion: above ``rigid_rate_max`` (rad/s of theta_a) the mode is **flexed**
   and theta1's deviation grows by ``flex_per_rate`` per rad/s. With the pad's gyroscope
   (:meth:`JointObserver.on_gyro`: the distal phalanx's rate about the joint axes,
-  d(theta1 + theta2)/dt) the flex is measured instead: while the driver is slow
-  (``|d theta_a/dt| <= rigid_rate_max / 2``) the absolute angle phi = theta1 + theta2 of the
-  distal phalanx is that of the pre-contact mode; above, the gyroscope's rate is integrated
-  from there, and the state is where the level set of theta_a meets phi (a Newton step
-  along it). Its deviations come from the gyroscope's noise and bias (``gyro_sigma``,
-  ``gyro_bias``) and the quantisation of theta_a;
+  d(theta1 + theta2)/dt) the flex is measured instead: the absolute angle
+  phi = theta1 + theta2 of the distal phalanx starts as the pre-contact mode's once the
+  driver has stood still for ``stall_time``, then the gyroscope's rate is integrated
+  (through contacts too; extrapolated at its last rate to a newer driver sample); a
+  gyroscope sample of the driver's instant that puts phi within three deviations of the
+  pre-contact mode's confirms that mode and resets phi to it (its drift goes). Free, the
+  state is where the level set of theta_a meets phi (Newton's method along it). Its
+  deviations come from the gyroscope's noise and bias (``gyro_sigma``, ``gyro_bias``) and
+  the quantisation of theta_a. A contact met so (or assumed flexed) is anchored again at
+  its first rest, where theta_a is free of the impact's compliance;
 * **contact**: at the first contact the rigid state and the pad's location fix the object
   (a point, or a circle of the configured radius) in the palm; the paper's sliding analysis
   keeps it fixed, so the finger moves along the contact trajectory through it
@@ -80,6 +84,8 @@ _NAN = math.nan
 PROXIMAL_SIGMA_MAX = 0.02
 #: ... at least this far (rad) off the transmission's stop and the input's travel limits.
 LIMIT_MARGIN = 1e-3
+#: Stamps (s) of a gyroscope sample and a driver sample this close are of one instant.
+SAME_INSTANT_S = 1e-3
 #: Distance (rad of theta1) along a contact trajectory after which the deviations of the
 #: perturbed trajectories are propagated anew (about two samples of its table).
 REPROPAGATE = 2e-3
@@ -162,7 +168,10 @@ class Estimate(NamedTuple):
 class _Free(NamedTuple):
     """The state without a contact: ``(theta1, theta2)`` (rad), deviations, flex (rad).
 
-    ``gyro``: measured through the gyroscope (else the pre-contact mode's reading).
+    ``gyro``: measured through the gyroscope (else the pre-contact mode's reading);
+    ``spread``: the part of theta1's deviation (rad) that the flex brings (assumed from the
+    driver's speed, or measured: the gyroscope's); ``provisional``: phi extrapolated past
+    the last gyroscope sample.
     """
 
     theta1: float
@@ -171,6 +180,8 @@ class _Free(NamedTuple):
     sigma2: float
     flex: float
     gyro: bool
+    spread: float = 0.0
+    provisional: bool = False
 
 
 class _Anchor:
@@ -189,6 +200,7 @@ class _Anchor:
         self.flexed = flexed
         self.spread = (0.0, 0.0, 0.0)
         self.spread_at = _NAN
+        self.provisional = _NAN   # the onset's stamp (s) while its phi was extrapolated
 
     def variances(self, fit: Fit, theta_a: float, sigma_a: float, x: float,
                   sigma_x: float) -> tuple[float, float, float]:
@@ -239,6 +251,7 @@ class JointObserver:
         self._phi_s = _NAN
         self._phi_var = 0.0
         self._phi_drift = 0.0
+        self._phi_rate = 0.0     # the latest gyroscope rate (rad/s)
 
     @property
     def estimate(self) -> Estimate | None:
@@ -295,9 +308,18 @@ class JointObserver:
         return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'rigid',
                         f'free closing in the pre-contact mode ({s.precontact})')
 
+    def _stalled(self, stamp_s: float) -> bool:
+        """Whether the actuator has stood still for ``stall_time`` at ``stamp_s`` (s).
+
+        Within :data:`SAME_INSTANT_S`: stamps of a 100 Hz stream read from nanoseconds and
+        from floats differ in their last bits, and ``stall_time`` is often a whole number
+        of sample periods.
+        """
+        return stamp_s - self._moved_s >= self.settings.stall_time - SAME_INSTANT_S
+
     def _holding(self, stamp_s: float) -> bool:
         """Whether ``stamp_s`` (s) lies within ``lost_hold`` of the last loss of contact."""
-        return stamp_s - self._lost_s <= self.settings.lost_hold
+        return stamp_s - self._lost_s <= self.settings.lost_hold + SAME_INSTANT_S
 
     def _free_state(self, stamp_s: float, theta_a: float) -> _Free:
         """Return the state without a contact: the pre-contact mode's or the gyroscope's.
@@ -309,27 +331,31 @@ class JointObserver:
         t1, t2, _ = self._rigid.read(theta_a)
         u1, u2, _ = self._rigid.read(theta_a + s.input_sigma)
         rate = abs(self.rate())
+        if (self._phi != self._phi and self._stalled(stamp_s)
+                and not self._holding(stamp_s)):
+            self._set_phi(stamp_s, t1 + t2, 0.0)
+        elif self._gyro and self._phi == self._phi:
+            level = self._level_state(stamp_s, theta_a, t1, t2)
+            if level is not None:
+                return level
         if self._gyro:
-            if rate <= 0.5 * s.rigid_rate_max and not self._holding(stamp_s):
-                self._set_phi(stamp_s, t1 + t2, 0.0)
-            elif self._phi == self._phi:
-                level = self._level_state(theta_a, t1, t2)
-                if level is not None:
-                    return level
             return _Free(t1, t2, math.hypot(u1 - t1, s.model_sigma),
                          math.hypot(u2 - t2, s.model_sigma), 0.0, True)
         flex = s.flex_per_rate * max(rate - s.rigid_rate_max, 0.0)
         return _Free(t1, t2, math.hypot(u1 - t1, s.model_sigma, flex),
-                     math.hypot(u2 - t2, s.model_sigma, flex), flex, False)
+                     math.hypot(u2 - t2, s.model_sigma, flex), flex, False, flex)
 
-    def _level_state(self, theta_a: float, rigid1: float, rigid2: float) -> _Free | None:
+    def _level_state(self, stamp_s: float, theta_a: float, rigid1: float, rigid2: float
+                     ) -> _Free | None:
         """Return the state where the level set of theta_a (rad) meets phi, or None.
 
         Newton's method on theta1 with theta2 = phi - theta1, from the last estimate; a
         state beyond the transmission's stop is the stop's (the pre-contact mode's).
         Deviations from ``[[ga1, ga2], [1, 1]] d(theta1, theta2) = d(theta_a, phi)``.
         """
-        f, s, phi = self.finger, self.settings, self._phi
+        f, s = self.finger, self.settings
+        ahead = max(stamp_s - self._phi_s, 0.0)
+        phi = self._phi + self._phi_rate * ahead
         last = self._estimate
         x = last.theta1 if last is not None and last.theta1 == last.theta1 else rigid1
         ga1 = ga2 = _NAN
@@ -347,7 +373,8 @@ class JointObserver:
         sigma_a = math.hypot(s.input_sigma, s.model_sigma)
         sigma_phi = math.hypot(math.sqrt(self._phi_var), self._phi_drift, s.model_sigma)
         return _Free(x, phi - x, math.hypot(sigma_a, ga2 * sigma_phi) / det,
-                     math.hypot(sigma_a, ga1 * sigma_phi) / det, abs(x - rigid1), True)
+                     math.hypot(sigma_a, ga1 * sigma_phi) / det, abs(x - rigid1), True,
+                     abs(ga2) * sigma_phi / det, ahead > SAME_INSTANT_S)
 
     # -- the gyroscope ----------------------------------------------------------------------
 
@@ -363,8 +390,46 @@ class JointObserver:
             self._phi += rate * dt
             self._phi_var += (s.gyro_sigma * dt) ** 2
             self._phi_drift += s.gyro_bias * dt
+        if math.isfinite(rate):
+            self._phi_rate = rate
         if stamp_s > self._phi_s or self._phi_s != self._phi_s:
             self._phi_s = stamp_s
+        self._confirm_rigid(stamp_s)
+        self._confirm_onset(stamp_s)
+
+    def _confirm_onset(self, stamp_s: float) -> None:
+        """Anchor the contact again from phi integrated to its onset's instant.
+
+        An onset anchored on phi extrapolated past the last gyroscope sample (the impact's
+        deceleration is in the sample of its instant) is anchored again once that sample
+        is in, if the driver sample is still the onset's.
+        """
+        anchor = self._anchor
+        if (anchor is None or not abs(stamp_s - anchor.provisional) <= SAME_INSTANT_S
+                or self._input_s != anchor.provisional):
+            return
+        anchor.provisional = _NAN
+        t1, t2, _ = self._rigid.read(self._theta_a)
+        st = self._level_state(stamp_s, self._theta_a, t1, t2)
+        x, sigma = self._pad
+        if st is not None and x == x:
+            self.anchor_at(st.theta1, st.theta2, x, sigma, st.spread, flexed=st.flex > 1e-6)
+
+    def _confirm_rigid(self, stamp_s: float) -> None:
+        """Reset phi to the pre-contact mode's where a free finger's gyroscope agrees.
+
+        Only for a gyroscope sample of the last driver sample's instant (within
+        :data:`SAME_INSTANT_S`), without a contact or a loss being held.
+        """
+        s = self.settings
+        if (self._anchor is not None or self._phi != self._phi or self._holding(stamp_s)
+                or not abs(stamp_s - self._input_s) <= SAME_INSTANT_S):
+            return
+        t1, t2, _ = self._rigid.read(self._theta_a)
+        sigma = math.hypot(math.sqrt(self._phi_var), self._phi_drift, s.model_sigma,
+                           s.input_sigma)
+        if abs(self._phi - (t1 + t2)) <= 3.0 * sigma:
+            self._set_phi(stamp_s, t1 + t2, 0.0)
 
     def _set_phi(self, stamp_s: float, phi: float, variance: float) -> None:
         """Set phi (rad) at ``stamp_s`` (s) with its variance (rad^2); the bias starts anew."""
@@ -376,12 +441,8 @@ class JointObserver:
         anchor = self._anchor
         assert anchor is not None
         pad_x, pad_sigma = self._pad
-        if anchor.flexed and stamp_s - self._moved_s >= s.stall_time and pad_x == pad_x:
-            rest = self._rest_state(theta_a, pad_x, torque)
-            anchor.flexed = False
-            if rest is not None and self.anchor_at(rest[0], rest[1], pad_x, pad_sigma):
-                anchor = self._anchor
-                assert anchor is not None
+        if anchor.flexed and self._stalled(stamp_s) and pad_x == pad_x:
+            anchor = self._at_rest(anchor, stamp_s, theta_a, torque)
         sigma_a = math.hypot(s.input_sigma, s.model_sigma)
         fit = anchor.nominal.fit(theta_a, sigma_a, pad_x, pad_sigma)
         spread = anchor.variances(fit, theta_a, sigma_a, pad_x, pad_sigma)
@@ -398,10 +459,31 @@ class JointObserver:
             reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - fit.k2):+.2f} '
                       'mm from the trajectory of the first contact')
         proximal, source = self._proximal(stamp_s, fit, torque, math.sqrt(var[0]))
-        if self._gyro:
-            self._set_phi(stamp_s, fit.theta1 + fit.theta2, var[0] + var[1])
         return Estimate(fit.theta1, fit.theta2, fit.k2, math.sqrt(var[0]), math.sqrt(var[1]),
                         math.sqrt(var[2]), residual, mode, reason, proximal, source)
+
+    def _at_rest(self, anchor: _Anchor, stamp_s: float, theta_a: float, torque: float
+                 ) -> _Anchor:
+        """Anchor a contact whose onset was uncertain again, at the first rest on it.
+
+        With a gyroscope, the level set of theta_a (rad) meets phi there (the driver's
+        angle is then free of the impact's compliance); without one, the rest lies on the
+        level set at the frictionless equilibrium locus or the stop (:meth:`_rest_state`).
+        """
+        anchor.flexed = False
+        x, sigma = self._pad
+        if self._gyro and self._phi == self._phi:
+            t1, t2, _ = self._rigid.read(theta_a)
+            st = self._level_state(stamp_s, theta_a, t1, t2)
+            rest = None if st is None else (st.theta1, st.theta2)
+            spread = 0.0 if st is None else st.spread
+        else:
+            rest, spread = self._rest_state(theta_a, x, torque), 0.0
+        if rest is not None and self.anchor_at(rest[0], rest[1], x, sigma, spread,
+                                               flexed=False):
+            assert self._anchor is not None
+            return self._anchor
+        return anchor
 
     def _proximal(self, stamp_s: float, fit: Fit, torque: float,
                   sigma_theta1: float) -> tuple[bool, str]:
@@ -416,7 +498,7 @@ class JointObserver:
         if s.proximal_contact != 'infer':
             return False, 'assumed absent'
         if (fit.edge or sigma_theta1 > PROXIMAL_SIGMA_MAX
-                or not stamp_s - self._moved_s >= s.stall_time):
+                or not self._stalled(stamp_s)):
             return False, 'not inferred'
         if not fit.margin > LIMIT_MARGIN:
             return False, 'not inferred'
@@ -424,11 +506,27 @@ class JointObserver:
         if (abs(fit.theta1 - kept[0]) < REPROPAGATE and abs(fit.k2 - kept[1]) < REPROPAGATE
                 * self.finger.l2 and torque == kept[2]):
             return kept[3], ('inferred' if kept[3] else 'not inferred')
-        f = self.finger
-        f1, f2 = f.contact_forces_at(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, torque)
-        inferred = bool(f2 > 0.0 and f1 > s.proximal_force_ratio * f2)
+        inferred = self._needs_proximal(fit, torque)
         self._stall = (fit.theta1, fit.k2, torque, inferred)
         return inferred, ('inferred' if inferred else 'not inferred')
+
+    def _needs_proximal(self, fit: Fit, torque: float) -> bool:
+        """Whether the distal contact alone cannot hold the stalled state (paper eq. 1-2).
+
+        f1 > ``proximal_force_ratio`` f2 with f2 > 0 (the distal contact alone would close
+        the proximal phalanx), for every friction ratio in the pad's cone
+        (``|mu| <= friction``): a state the friction band holds needs no proximal contact.
+        """
+        f, ratio = self.finger, self.settings.proximal_force_ratio
+        f1, f2 = f.contact_forces_at(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, torque)
+        if not (f2 > 0.0 and f1 > ratio * f2):
+            return False
+        if f.friction <= 0.0:
+            return True
+        mu = np.array([-f.friction, f.friction])
+        g1, g2 = f.contact_forces(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, mu,
+                                  torque=torque)
+        return bool(np.all((np.asarray(g2) > 0.0) & (np.asarray(g1) > ratio * np.asarray(g2))))
 
     def _rest_state(self, theta_a: float, x: float, torque: float
                     ) -> tuple[float, float] | None:
@@ -503,14 +601,12 @@ class JointObserver:
         The free state's flex (without a gyroscope: assumed from the driver's speed, and
         re-examined at rest) or its measured deviation (with one) perturbs the trajectory.
         """
-        s = self.settings
         st = self._free_state(self._input_s, self._theta_a)
-        if st.gyro:
-            quantisation = abs(self._rigid.read(self._theta_a + s.input_sigma)[0] - st.theta1)
-            spread = math.sqrt(max(st.sigma1 ** 2 - quantisation ** 2 - s.model_sigma ** 2,
-                                   0.0))
-            return self.anchor_at(st.theta1, st.theta2, x, sigma, spread, flexed=False)
-        return self.anchor_at(st.theta1, st.theta2, x, sigma, st.flex)
+        anchor = self.anchor_at(st.theta1, st.theta2, x, sigma, st.spread,
+                                flexed=st.flex > 1e-6)
+        if anchor is not None and st.provisional:
+            anchor.provisional = self._input_s
+        return anchor
 
     def anchor_at(self, theta1: float, theta2: float, x: float, sigma: float,
                   flex: float = 0.0, flexed: bool | None = None) -> _Anchor | None:

@@ -298,6 +298,12 @@ def _tactile_specs(finger: str) -> list[ParamSpec]:
         _str(f'{p}topics.tactile', f'{finger}/tactile/pressure', 'driver_tactile: topic of '
              "the pad's pressure frames (sensor_msgs/Image, mono16, mN per taxel, row 0 at "
              'the inner end)', read_only=True),
+        _str(f'{p}topics.imu', '', "driver_tactile: topic of the pad's IMU (sensor_msgs/Imu: "
+             "the gyroscope measures a fast free closing's flex); '' for a pad without one",
+             read_only=True),
+        ParamSpec(f'{t}gyro_axis', 'double_array', list(TactileSettings('').gyro_axis),
+                  "driver_tactile: the joint axes in the IMU's frame (a vector, normalised), "
+                  'positive where the distal phalanx flexes (theta1 + theta2 increasing)'),
         ParamSpec(f'{t}rows', 'double_array', list(pad.rows), 'driver_tactile: the taxel '
                   "rows' centres along the pad (m, as the distal contact location), row 0 "
                   'first; the default is a stated geometry (7 rows over 7.02-44.52 mm)'),
@@ -333,6 +339,10 @@ def _tactile_specs(finger: str) -> list[ParamSpec]:
                 'stands still before a proximal contact is inferred', gt=True),
         _double(f'{e}lost_hold', obs.lost_hold, 'driver_tactile: time (s) after a lost '
                 'contact before the pre-contact mode is trusted again'),
+        _double(f'{e}gyro_sigma', obs.gyro_sigma, "driver_tactile: white noise (rad/s) of "
+                "the gyroscope's rate about the joint axes"),
+        _double(f'{e}gyro_bias', obs.gyro_bias, "driver_tactile: bias (rad/s) of the "
+                "gyroscope's rate, integrated into the deviation of a flexed state"),
         _double(f'{e}effort_to_torque', 1.0, 'driver_tactile: Ta (N m) per unit of the '
                 "actuator joint's effort (1: the effort is Ta; a calibrated current map)",
                 gt=True),
@@ -366,13 +376,23 @@ def _tactile_settings(values: Mapping[str, Any], name: str, planar: PlanarFinger
         values[f'{e}rigid_rate_max'], values[f'{e}flex_per_rate'],
         model_sigma=values[f'{e}model_sigma'], residual_gate=values[f'{e}residual_gate'],
         proximal_contact=values[f'{e}proximal_contact'], stall_time=values[f'{e}stall_time'],
-        lost_hold=values[f'{e}lost_hold'])
+        lost_hold=values[f'{e}lost_hold'], gyro_sigma=values[f'{e}gyro_sigma'],
+        gyro_bias=values[f'{e}gyro_bias'])
     try:
         precontact_theta2(planar, obs.precontact, np.array([reference_theta1(planar)]))
     except ValueError as exc:
         raise ParameterError(f'{e}precontact', str(exc).split(': ', 1)[-1]) from None
     return TactileSettings(values[f'{p}topics.tactile'], pad, obs,
-                           values[f'{e}effort_to_torque'])
+                           values[f'{e}effort_to_torque'], values[f'{p}topics.imu'],
+                           _unit_axis(values[f'{t}gyro_axis'], f'{t}gyro_axis'))
+
+
+def _unit_axis(values: Sequence[float], name: str) -> tuple[float, float, float]:
+    """Return a 3-vector normalised; ParameterError for another length or a zero vector."""
+    norm = math.sqrt(sum(v * v for v in values)) if len(values) == 3 else 0.0
+    if not norm > 0.0 or not math.isfinite(norm):
+        raise ParameterError(name, f'must be a non-zero vector of 3 (got {list(values)})')
+    return (values[0] / norm, values[1] / norm, values[2] / norm)
 
 
 def _outlook_specs(finger: str) -> list[ParamSpec]:

@@ -9,7 +9,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ['PROBLEM_KINDS', 'ContactRecord', 'InputProblem', 'JointStateRecord', 'TactileRecord']
+__all__ = ['PROBLEM_KINDS', 'ContactRecord', 'ImuRecord', 'InputProblem', 'JointStateRecord',
+           'TactileRecord']
 
 #: Kinds of input problem, as counted in the ``inputs`` status.
 PROBLEM_KINDS = ('non_finite', 'missing_joint', 'unequal_arrays', 'contact_out_of_range',
@@ -73,6 +74,23 @@ class TactileRecord:
     is_bigendian: bool
     step: int
     data: bytes
+    frame_id: str = ''
+
+
+@dataclass(frozen=True)
+class ImuRecord:
+    """A tactile pad's sensor_msgs/Imu sample as plain data.
+
+    Attributes:
+        stamp_s: Header stamp (s).
+        angular_velocity: The gyroscope's (x, y, z) in the IMU's frame (rad/s).
+        linear_acceleration: The accelerometer's (x, y, z) (m/s^2).
+        frame_id: Header frame id.
+    """
+
+    stamp_s: float
+    angular_velocity: tuple[float, float, float]
+    linear_acceleration: tuple[float, float, float]
     frame_id: str = ''
 
 

@@ -27,10 +27,17 @@ import functools
 import math
 from typing import Any
 
-from grasp_state_monitor.bags.reader import ContactSample, JointSample, Sample, TactileSample
+from grasp_state_monitor.bags.reader import (
+    ContactSample,
+    ImuSample,
+    JointSample,
+    Sample,
+    TactileSample,
+)
 from grasp_state_monitor.replay.bag_replay import BagReplay, FingerSummary
 from grasp_state_monitor.sim.robotiq_servo import CURRENT_COUNTS_PER_NM
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedRun, SensedStart
+from grasp_state_monitor.sim.tsf85 import ACCEL_COUNTS_PER_M_S2, GYRO_COUNTS_PER_RAD_S
 from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.supervisor import FingerReport, Supervisor
 import numpy as np
@@ -82,8 +89,12 @@ def true_samples(run: SensedRun) -> Iterator[Sample]:
         yield ContactSample(s, FINGER, 'distal', float(run.k2[i]), '', s)
 
 
-def estimated_samples(run: SensedRun) -> Iterator[Sample]:
-    """Yield what the gripper and its pad report: the driver at gPO, gCU, the pad's frames."""
+def estimated_samples(run: SensedRun, imu: bool = True) -> Iterator[Sample]:
+    """Yield what the gripper and its pad report: the driver at gPO, gCU, the pad's frames.
+
+    With ``imu``, the pad's IMU too (its counts in rad/s and m/s^2, as a TSF-85 driver
+    publishes them), after the frame of the same instant.
+    """
     for i, t in enumerate(run.t.tolist()):
         s = t + EPOCH_S
         yield JointSample(s, (JOINTS[2],), (float(run.gpo[i]),), (),
@@ -91,6 +102,10 @@ def estimated_samples(run: SensedRun) -> Iterator[Sample]:
         frame = run.frames[i]
         yield TactileSample(s, FINGER, frame.shape[0], frame.shape[1], 'mono16', False,
                             2 * frame.shape[1], frame.astype('<u2').tobytes(), '', s)
+        if imu and len(run.gyro):
+            w = run.gyro[i].astype(float) / GYRO_COUNTS_PER_RAD_S
+            a = run.accel[i].astype(float) / ACCEL_COUNTS_PER_M_S2
+            yield ImuSample(s, FINGER, (w[0], w[1], w[2]), (a[0], a[1], a[2]), '', s)
 
 
 @functools.lru_cache(maxsize=8)

@@ -1,8 +1,15 @@
 """A bag of a 2F-85 with TSF-85 pads as sold: the driver joint and the pad's frames."""
 
+import dataclasses
 import math
 
-from grasp_state_monitor.bags.writer import clock, joint_state, pressure_image, write_messages
+from grasp_state_monitor.bags.writer import (
+    clock,
+    imu_message,
+    joint_state,
+    pressure_image,
+    write_messages,
+)
 from grasp_state_monitor.replay.bag_replay import (
     BagReplay,
     read_timeline,
@@ -12,6 +19,7 @@ from grasp_state_monitor.replay.bag_replay import (
 )
 from grasp_state_monitor.replay.config import load_config, topic_map
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedStart
+from grasp_state_monitor.sim.tsf85 import ACCEL_COUNTS_PER_M_S2, GYRO_COUNTS_PER_RAD_S
 from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.supervisor import Supervisor
 from grasp_state_monitor.validation.tsf85 import EPOCH_S, estimated_samples
@@ -27,16 +35,22 @@ def grasp():
                                         shape='cylinder'))
 
 
-def write_grasp_bag(run, path, frames=None):
+def write_grasp_bag(run, path, frames=None, imu=True):
+    """Write what a 2F-85 with TSF-85 pads publishes: the driver, the frames (the IMU)."""
     messages = []
     frames = run.frames if frames is None else frames
     for i, t in enumerate(run.t.tolist()):
         ns = round((t + EPOCH_S) * 1e9)
+        messages.append(('/clock', 'rosgraph_msgs/msg/Clock', ns, clock(ns)))
         messages.append(('/joint_states', 'sensor_msgs/msg/JointState', ns,
                          joint_state(ns, ['right_driver_joint'], [float(run.gpo[i])], [], [])))
-        messages.append(('/right/tactile/pressure', 'sensor_msgs/msg/Image', ns,
+        # Received in this order, 1 us apart (the header stamps are the sample's time).
+        messages.append(('/right/tactile/pressure', 'sensor_msgs/msg/Image', ns + 1000,
                          pressure_image(ns, frames[i])))
-        messages.append(('/clock', 'rosgraph_msgs/msg/Clock', ns, clock(ns)))
+        if imu:
+            messages.append(('/right/tactile/imu', 'sensor_msgs/msg/Imu', ns + 2000, imu_message(
+                ns, run.gyro[i] / GYRO_COUNTS_PER_RAD_S, run.accel[i] / ACCEL_COUNTS_PER_M_S2)))
+
     write_messages(path, messages)
     return path
 
@@ -64,10 +78,13 @@ def test_the_replay_is_the_supervisor_fed_message_by_message(grasp, tmp_path) ->
     result = replay_bag(bag, config, topic_map(config))
     sup = Supervisor(config_from_files([CONFIG]).monitor)
     direct = BagReplay(sup)
+    received = {'TactileSample': 1e-6, 'ImuSample': 2e-6}     # as write_grasp_bag
     for sample in estimated_samples(grasp):
         if type(sample).__name__ == 'JointSample':
             sample = type(sample)(sample.stamp, sample.names, sample.positions, (), (),
                                   sample.receive)
+        sample = dataclasses.replace(sample, receive=sample.receive + received.get(
+            type(sample).__name__, 0.0))
         direct.feed(sample)
     assert len(result.rows) == len(direct.rows) > 50
     for a, b in zip(result.rows, direct.rows, strict=True):

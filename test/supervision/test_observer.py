@@ -8,6 +8,7 @@ from grasp_state_monitor.sim.gripper_runs import GripperStart, run_gripper
 from grasp_state_monitor.sim.scenarios import finger_model
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedStart
 from grasp_state_monitor.sim.simulate import DistalStart, Scenario, simulate
+from grasp_state_monitor.sim.tsf85 import GYRO_COUNTS_PER_RAD_S
 from grasp_state_monitor.supervision.curves import precontact_curve
 from grasp_state_monitor.supervision.observer import JointObserver, ObserverSettings
 from grasp_state_monitor.supervision.parameters import config_from_files
@@ -134,3 +135,37 @@ def test_a_tendon_finger_slide_in_the_package_mujoco_is_followed() -> None:
     e1 = np.array([e.theta1 for e in est]) - s.theta1
     assert np.ptp(s.theta1) > 0.01                    # the finger slides
     assert np.sqrt(np.mean(e1 ** 2)) < 0.01
+
+
+def gyro_track(f2f85, run, gyro: bool):
+    """Feed an observer a servo grasp as the pad reports it; return (estimates, truth)."""
+    ta = f2f85.input_map.angle(run.gpo)
+    rate = run.gyro[:, 0] / GYRO_COUNTS_PER_RAD_S
+    obs = JointObserver(f2f85, ObserverSettings(radius=run.start.radius))
+    out = []
+    for i, t in enumerate(run.t.tolist()):
+        out.append(obs.on_input(t, float(ta[i]), run.start.torque))
+        present = run.force[i] > 0.2
+        obs.on_pad(t, bool(present), float(run.k2[i]) if present else math.nan, 3e-4)
+        if gyro:
+            obs.on_gyro(t, float(rate[i]))
+    return out
+
+
+def test_a_fast_closing_is_measured_by_the_pad_gyroscope(f2f85) -> None:
+    """The free flex (0.1-0.2 rad of theta1 off the rigid reading) comes from the gyroscope."""
+    run = run_sensed_grasp(SensedStart(0.02, 0.45, force=200, fast=True))
+    first = int(np.argmax(run.force > 0.2))
+    free = slice(0, first)
+    errors = {}
+    for gyro in (False, True):
+        est = gyro_track(f2f85, run, gyro)
+        errors[gyro] = np.array([e.theta1 for e in est]) - run.joints[:, 0]
+        if gyro:
+            assert 'flexed' in {e.mode for e in est[free]}
+            rest = est[-1]
+            assert rest.mode == 'contact' and abs(errors[gyro][-1]) < 0.01
+            assert abs(rest.k2 - run.k2[-1]) < 5e-4
+    assert np.max(np.abs(errors[False][free])) > 0.1       # the rigid reading
+    assert np.max(np.abs(errors[True][free])) < 0.02       # the gyroscope's
+    assert abs(errors[False][-1]) > 5 * abs(errors[True][-1])
