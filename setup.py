@@ -27,6 +27,7 @@ setup(
         'console_scripts': [
             'grasp_state_monitor = grasp_state_monitor.ros.node:main',
             'grasp_state_guard = grasp_state_monitor.ros.guard:main',
+            'grasp_state_tsf85 = grasp_state_monitor.ros.tsf85:main',
             'grasp-state-plane = grasp_state_monitor.cli.plane:main',
             'grasp-state-demo = grasp_state_monitor.cli.demo:main',
             'grasp-state-replay = grasp_state_monitor.cli.replay:main',

@@ -23,7 +23,7 @@ REPO = Path(__file__).resolve().parents[2]
 PACKAGE = 'grasp_state_monitor'
 EXECUTABLES = [
     'grasp_state_monitor', 'grasp-state-plane', 'grasp-state-demo', 'grasp-state-replay',
-    'grasp-state-sim', 'grasp_state_guard',
+    'grasp-state-sim', 'grasp_state_guard', 'grasp_state_tsf85',
 ]
 SITE_PACKAGES = f'lib/python{sys.version_info.major}.{sys.version_info.minor}/site-packages'
 

@@ -30,6 +30,7 @@ FLOORS: dict[str, float] = {
     'bags': 3,
     'viz': 3,
     'sim': 3,
+    'tsf85': 3,
     'replay': 4,
     'ros': 4,
     'validation': 4,
