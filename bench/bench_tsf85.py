@@ -27,9 +27,15 @@ from grasp_state_monitor.replay.bag_replay import BagReplay
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedStart
 from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.supervisor import Supervisor
-from grasp_state_monitor.validation.tsf85 import estimated_samples, true_samples
+from grasp_state_monitor.validation.tsf85 import (
+    estimated_samples,
+    TORQUE_PER_COUNT,
+    true_samples,
+)
 
 SHAPE = {'right.contact.shape': 'circle', 'right.contact.radius': 0.01}
+#: The estimated side's Ta from gCU, as the validation takes it (0.0125 N m a count).
+CURRENT = {'right.estimator.effort_to_torque': TORQUE_PER_COUNT}
 
 
 def _replay(sup: Supervisor, samples: list[Any]) -> list[float]:
@@ -53,7 +59,8 @@ def main() -> None:
     n = len(run.t)
     sides = {'true': ('config/robotiq_2f85.yaml', list(true_samples(run))),
              'estimated': ('config/robotiq_2f85_tsf85.yaml', list(estimated_samples(run)))}
-    sups = {k: Supervisor(config_from_files([p], SHAPE).monitor) for k, (p, _) in sides.items()}
+    sups = {k: Supervisor(config_from_files([p], {**SHAPE, **(CURRENT if 'tsf85' in p else {})}
+                                            ).monitor) for k, (p, _) in sides.items()}
     times: dict[str, list[list[float]]] = {k: [] for k in sides}
     for _ in range(repeats):
         for k, (_, samples) in sides.items():

@@ -1,10 +1,11 @@
 """The 2F-85 with TSF-85 pads: the monitor on estimated inputs against true inputs.
 
-``python bench/tsf85_agreement.py [COUNT] [--json FILE]``: simulates COUNT (default 80)
-grasps of :func:`grasp_state_monitor.validation.tsf85.catalogue` from open under the
-position servo, feeds the monitor the true joints and contacts and, separately, the
-simulated gPO and TSF-85 frames through the observer, and prints one line per grasp and the
-catalogue's numbers (docs/robotiq_2f85_tsf85_agreement.md).
+``python bench/tsf85_agreement.py [COUNT] [--near-closure N] [--json FILE]``: simulates
+COUNT (default 80) grasps of :func:`grasp_state_monitor.validation.tsf85.catalogue` from
+open under the position servo and N (default 16) met near full closure, feeds the monitor
+the true joints and contacts and, separately, the simulated gPO, TSF-85 frames and pad IMU
+through the observer, and prints one line per grasp and the catalogue's numbers
+(docs/robotiq_2f85_tsf85_agreement.md).
 """
 
 from __future__ import annotations
@@ -21,11 +22,12 @@ def main() -> None:
     """Run the catalogue and print its table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('count', nargs='?', type=int, default=80)
+    parser.add_argument('--near-closure', type=int, default=16)
     parser.add_argument('--json', default='')
     args = parser.parse_args()
     rows, comparisons = [], []
     start = time.perf_counter()
-    for i, st in enumerate(catalogue(args.count)):
+    for i, st in enumerate(catalogue(args.count, near_closure=args.near_closure)):
         c = compare(st, seed=i)
         comparisons.append(c)
         err = np.abs(c.errors).max(axis=0).tolist() if len(c.errors) else [None] * 3
@@ -36,7 +38,8 @@ def main() -> None:
             'true': c.true.predicted_outcome, 'estimated': c.estimated.predicted_outcome,
             'true_warning_s': c.true.first_warning_s,
             'estimated_warning_s': c.estimated.first_warning_s,
-            'max_error': err, 'modes': c.modes}
+            'max_error': err, 'modes': c.modes, 'held_at_end': c.held_at_end,
+            'true_loss_s': c.true.contact_loss_s, 'estimated_loss_s': c.estimated.contact_loss_s}
         rows.append(row)
         print(json.dumps(row), flush=True)
     summary = summarise(comparisons)

@@ -13,10 +13,12 @@ event, frontier test) -> :func:`~grasp_state_monitor.supervision.level.grasp_lev
 from __future__ import annotations
 
 from collections import deque
+import functools
 import math
 import threading
 from typing import Any
 
+from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.planar import PlanarFinger
 from grasp_state_monitor.core.planar_prediction import PlanarLivePredictor
 from grasp_state_monitor.core.prediction import LivePredictor, Prediction
@@ -37,6 +39,7 @@ from grasp_state_monitor.supervision.checks import (
     STAMP_LEAD_TOLERANCE_S,
     stamp_problem,
 )
+from grasp_state_monitor.supervision.estimated_loss import EstimatedLoss
 from grasp_state_monitor.supervision.estimator import FingerEstimator
 from grasp_state_monitor.supervision.join import (
     ContactSample,
@@ -381,6 +384,8 @@ class FingerSupervisor:
     def _set_settings(self, settings: FingerSettings) -> None:
         self.settings = settings
         self._outlook = Outlook(settings.damping, settings.noise)
+        self._estimated_loss = EstimatedLoss()
+        self._sigma_predictors: list[PlanarLivePredictor] = []
         self._joint_source = f'joint_states: finger {settings.name}'
         # (source named in problems, expected frame) of each contact stream.
         self._ends = {w: (settings.topic(w) or f'{settings.name}/contact/{w}',
@@ -516,7 +521,13 @@ class FingerSupervisor:
         if outlook.damping.known:
             a = a._replace(time_to_event=outlook.time_to_event(
                 model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event))
-        loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0])
+        if joints.estimate is not None and planar is not None:
+            radius = self._planar_live(model, planar).radius
+            loss = self._estimated_loss.probability(
+                joints.estimate, (joints.theta1, joints.theta2, k2), torque[0], pred.outcome,
+                functools.partial(self._sigma_outcome, planar, radius, k1, torque[0]))
+        else:
+            loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0])
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)
         raised = probability_level(level, pred.outcome, loss, mon.loss_warn_probability)
@@ -541,6 +552,21 @@ class FingerSupervisor:
             # The forces of the states seen, kept with the marches (for this finger).
             self._forces = {} if self._cache_marches else None
         return predictor
+
+    def _sigma_outcome(self, planar: PlanarFinger, radius: float, k1: float | None,
+                       torque: float, index: int, theta1: float, theta2: float,
+                       k2: float) -> Outcome:
+        """Return the outcome of sigma point ``index``'s state (rad, rad, m) at Ta (N m).
+
+        Each point has a live predictor of its own (kept with the planar finger and the
+        radius), so that the slide of the point reuses its march as the live slide does.
+        """
+        kept = self._sigma_predictors
+        if not kept or kept[0].finger is not planar or kept[0].radius != radius:
+            kept = self._sigma_predictors = [PlanarLivePredictor(planar, radius)
+                                             for _ in range(6)]
+        return planar_forces_and_prediction(planar, radius, k1, k2, theta1, theta2, torque,
+                                            kept[index])[2].outcome
 
     def _planar_live(self, model: FingerModel, planar: PlanarFinger) -> PlanarLivePredictor:
         """Return the predictor of the model's planar finger and shape (renewed with it)."""

@@ -84,6 +84,9 @@ _NAN = math.nan
 PROXIMAL_SIGMA_MAX = 0.02
 #: ... at least this far (rad) off the transmission's stop and the input's travel limits.
 LIMIT_MARGIN = 1e-3
+#: Samples of a perturbed trajectory's table (it gives deviations only: a quarter of the
+#: nominal's, whose fit's parabola refines it).
+PERTURBED_SAMPLES = SAMPLES // 4 + 1
 #: Stamps (s) of a gyroscope sample and a driver sample this close are of one instant.
 SAME_INSTANT_S = 1e-3
 #: Distance (rad of theta1) along a contact trajectory after which the deviations of the
@@ -334,7 +337,7 @@ class JointObserver:
         if (self._phi != self._phi and self._stalled(stamp_s)
                 and not self._holding(stamp_s)):
             self._set_phi(stamp_s, t1 + t2, 0.0)
-        elif self._gyro and self._phi == self._phi:
+        elif self._gyro and self._phi == self._phi and not self._phi_agrees(stamp_s, t1 + t2):
             level = self._level_state(stamp_s, theta_a, t1, t2)
             if level is not None:
                 return level
@@ -421,15 +424,23 @@ class JointObserver:
         Only for a gyroscope sample of the last driver sample's instant (within
         :data:`SAME_INSTANT_S`), without a contact or a loss being held.
         """
-        s = self.settings
         if (self._anchor is not None or self._phi != self._phi or self._holding(stamp_s)
                 or not abs(stamp_s - self._input_s) <= SAME_INSTANT_S):
             return
         t1, t2, _ = self._rigid.read(self._theta_a)
+        if self._phi_agrees(stamp_s, t1 + t2):
+            self._set_phi(stamp_s, t1 + t2, 0.0)
+
+    def _phi_agrees(self, stamp_s: float, rigid: float) -> bool:
+        """Whether phi, at ``stamp_s`` (s), lies within 3 deviations of ``rigid`` (rad).
+
+        The deviation: phi's (noise and bias), the model's and the actuator's quantisation.
+        """
+        s = self.settings
+        phi = self._phi + self._phi_rate * max(stamp_s - self._phi_s, 0.0)
         sigma = math.hypot(math.sqrt(self._phi_var), self._phi_drift, s.model_sigma,
                            s.input_sigma)
-        if abs(self._phi - (t1 + t2)) <= 3.0 * sigma:
-            self._set_phi(stamp_s, t1 + t2, 0.0)
+        return abs(phi - rigid) <= 3.0 * sigma
 
     def _set_phi(self, stamp_s: float, phi: float, variance: float) -> None:
         """Set phi (rad) at ``stamp_s`` (s) with its variance (rad^2); the bias starts anew."""
@@ -490,7 +501,9 @@ class JointObserver:
         """Whether a proximal contact is inferred, and the source's word (docstring).
 
         Only from a confident estimate (theta1's deviation within
-        :data:`PROXIMAL_SIGMA_MAX`) off the trajectory's ends and the limits. The forces'
+        :data:`PROXIMAL_SIGMA_MAX`) off the trajectory's ends and the limits (by
+        :data:`LIMIT_MARGIN` and three of theta1's deviations: a state that may lie on a stop
+        rests there). The forces'
         verdict is kept while the fit stays within :data:`REPROPAGATE` (rad of theta1, and
         as much of l2 in k2) at the same Ta: a stalled finger is not re-solved per sample.
         """
@@ -500,7 +513,7 @@ class JointObserver:
         if (fit.edge or sigma_theta1 > PROXIMAL_SIGMA_MAX
                 or not self._stalled(stamp_s)):
             return False, 'not inferred'
-        if not fit.margin > LIMIT_MARGIN:
+        if not fit.margin > max(LIMIT_MARGIN, 3.0 * sigma_theta1):
             return False, 'not inferred'
         kept = self._stall
         if (abs(fit.theta1 - kept[0]) < REPROPAGATE and abs(fit.k2 - kept[1]) < REPROPAGATE
@@ -629,7 +642,8 @@ class JointObserver:
         perturbed = []
         for d1, d2, dx in shifts:
             try:
-                perturbed.append(contact_curve(f, s.radius, theta1 + d1, x + dx, theta2 + d2))
+                perturbed.append(contact_curve(f, s.radius, theta1 + d1, x + dx, theta2 + d2,
+                                               PERTURBED_SAMPLES))
             except ValueError:
                 continue
         anchor = _Anchor(nominal, perturbed, sigma, flex > 1e-6 if flexed is None else flexed)

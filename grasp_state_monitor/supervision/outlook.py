@@ -11,7 +11,9 @@ finger with its memo (:class:`Outlook`):
   noise, else the plane's loss map at the state.
 
 Both are built for the paper's fingers; a planar finger keeps the observed
-``travel / |d theta1/dt|`` and the exact 0 or 1.
+``travel / |d theta1/dt|`` and the exact 0 or 1, unless its state is estimated (a finger read
+from its actuator and a tactile pad): then the probability propagates the estimate's own
+deviations (:mod:`~grasp_state_monitor.supervision.estimated_loss`).
 
 :func:`probability_level` raises an OK level to WARN when the loss probability reaches
 ``loss_warn_probability`` while the predicted outcome is stable. Units: m, rad, N m, s.

@@ -42,8 +42,17 @@ from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.supervisor import FingerReport, Supervisor
 import numpy as np
 
-__all__ = ['ENCOMPASSING_MARGIN', 'EPOCH_S', 'Comparison', 'catalogue', 'compare',
-           'estimated_samples', 'summarise', 'true_samples']
+__all__ = [
+    'ENCOMPASSING_MARGIN',
+    'EPOCH_S',
+    'Comparison',
+    'catalogue',
+    'compare',
+    'estimated_samples',
+    'near_closure_catalogue',
+    'summarise',
+    'true_samples',
+]
 
 #: Offset (s) of the stamps from the simulation's clock, so that no stamp is 0.
 EPOCH_S = 1.0
@@ -56,14 +65,44 @@ TORQUE_PER_COUNT = 1.0 / CURRENT_COUNTS_PER_NM
 FINGER = 'right'
 
 
-def catalogue(count: int = 80, seed: int = 7) -> list[SensedStart]:
-    """Return ``count`` seeded grasps from open (see the module docstring).
+def catalogue(count: int = 80, seed: int = 7, near_closure: int = 0) -> list[SensedStart]:
+    """Return ``count`` seeded grasps from open, then ``near_closure`` more (module docstring).
 
     Over the whole pad (k2 from 0.2 to 0.95 l2 at first contact), first contacts at driver
     angles 0.05-0.75 rad, a 1 mm sphere or a 10 mm cylinder in turn, frictionless and with
     the pads' 0.6 in turn, force limits over rFR 0-255 (0.21-2.5 N m), the servo's speeds;
-    every fifth grasp a fast closing (the target at the goal at once).
+    every fifth grasp a fast closing (the target at the goal at once). Then
+    (:func:`near_closure_catalogue`) the first contacts near full closure where the
+    Menagerie model loses objects or lets a contact go and come back.
     """
+    return _spread(count, seed) + near_closure_catalogue(near_closure, seed + 1)
+
+
+def near_closure_catalogue(count: int, seed: int = 8) -> list[SensedStart]:
+    """Return ``count`` grasps met near full closure (driver 0.70-0.78 rad at the contact).
+
+    In turn: a fast closing over the pad (k2 0.3-0.95 l2; a sphere or a cylinder, force
+    limits rFR 100-255), where the model loses the object for good (measured: an impact at
+    the input's travel end that separates the pad and never closes again), and a servo
+    closing at the pad's inner end (k2 0.16-0.35 l2), where the contact separates for tenths
+    of a second and comes back with the finger at its input limit.
+    """
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(count):
+        fast = i % 2 == 0
+        cylinder = (i // 2) % 2 == 1
+        out.append(SensedStart(
+            k2=float(rng.uniform(0.3, 0.95) if fast else rng.uniform(0.16, 0.35)) * 0.04452,
+            contact_driver=float(rng.uniform(0.70, 0.78)),
+            force=int(rng.integers(100, 256)), speed=int(rng.integers(0, 256)), fast=fast,
+            radius=0.01 if cylinder else 0.001, shape='cylinder' if cylinder else 'sphere',
+            friction=0.6 if (i // 4) % 2 == 1 else 0.0))
+    return out
+
+
+def _spread(count: int, seed: int) -> list[SensedStart]:
+    """Return the grasps over the workspace (:func:`catalogue`'s first ``count``)."""
     rng = np.random.default_rng(seed)
     out = []
     for i in range(count):
@@ -139,6 +178,8 @@ class Comparison:
         estimated: The summary of the monitor fed the gripper's and the pad's reports.
         errors: Per encompassing-phase sample, the estimate's (theta1, theta2, k2) error.
         modes: Reports of the estimated side per estimate mode.
+        held_at_end: Whether the estimated side's last report has a distal contact (the
+            pad's): a contact that came back is held, a lost object is not.
     """
 
     run: SensedRun
@@ -146,6 +187,12 @@ class Comparison:
     estimated: FingerSummary
     errors: np.ndarray
     modes: dict[str, int] = field(default_factory=dict)
+    held_at_end: bool = True
+
+    @property
+    def told(self) -> bool:
+        """Whether the estimated side tells MuJoCo's loss from a contact that came back."""
+        return self.held_at_end == (self.run.outcome != 'LOST')
 
     @property
     def agree(self) -> bool:
@@ -195,7 +242,8 @@ def compare(start: SensedStart, seed: int = 0) -> Comparison:
     modes: dict[str, int] = {}
     for r in reports:
         modes[r.estimate_mode] = modes.get(r.estimate_mode, 0) + 1
-    return Comparison(run, true, est, _errors(run, reports), modes)
+    held = bool(reports) and bool(reports[-1].distal_contact)
+    return Comparison(run, true, est, _errors(run, reports), modes, held)
 
 
 def summarise(comparisons: list[Comparison]) -> dict[str, Any]:
@@ -215,4 +263,7 @@ def summarise(comparisons: list[Comparison]) -> dict[str, Any]:
         'rms_theta1': float(rms[0]), 'rms_theta2': float(rms[1]), 'rms_k2': float(rms[2]),
         'encompassing_samples': int(errors.shape[0]),
         'returns': sum(bool(c.run.returns) for c in comparisons),
+        'told': sum(c.told for c in comparisons if c.loss_s is not None or c.run.returns),
+        'fast': sum(c.run.start.fast for c in comparisons),
+        'fast_agree': sum(c.agree for c in comparisons if c.run.start.fast),
     }
