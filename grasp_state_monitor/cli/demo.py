@@ -7,6 +7,7 @@ Examples::
     grasp-state-demo --list
     grasp-state-demo --scripted --duration 10
     grasp-state-demo --closed-loop
+    grasp-state-demo --gripper 2f85-tsf85
 
 By default the demo confines DDS to 127.0.0.1 (a domain id of its own), simulates a scenario
 of the MuJoCo catalogue (Table 1 set 2, closing ejection, by default), writes its rosbag2 bag
@@ -31,6 +32,11 @@ guard disabled (it only logs what it would do), the object is lost; with the gua
 it is held. The terminal shows the monitor's changes and the guard's decisions, then a
 summary; ``DIR/closed_loop.png`` plots both runs (see
 :mod:`grasp_state_monitor.demo.closed_loop_run`).
+
+``--gripper 2f85-tsf85`` runs one grasp of a Robotiq 2F-85 with TSF-85 pads as sold
+(:mod:`grasp_state_monitor.demo.tsf85`): the node is fed only what the real gripper and its
+pads publish (the driver joint, the pad's frames and IMU) and estimates the rest; the
+terminal shows the estimated and the true state side by side (``--rate``, default 0.25).
 
 ``--scripted`` runs the former demo, which needs no MuJoCo: a second node plays a scripted
 finger over the same DDS (joint states and the two contact topics at 50 Hz): (1) a stable
@@ -71,6 +77,9 @@ DEFAULT_SCENARIO = 'set2_closing_ejection'
 DEFAULT_RATE = 0.1
 #: Default speed of the closed loop (simulated seconds per wall second): half real time.
 CLOSED_LOOP_RATE = 0.5
+#: Grippers of ``--gripper``, and their default playback rate.
+GRIPPERS = ('2f85-tsf85',)
+GRIPPER_RATE = 0.25
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -102,6 +111,10 @@ def build_parser() -> argparse.ArgumentParser:
     loop.add_argument('--case', default=None, metavar='NAME',
                       help='closed-loop case (default: spring_0.93_0.20; --list with '
                            '--closed-loop shows them)')
+    parser.add_argument('--gripper', choices=GRIPPERS, default=None,
+                        help='2f85-tsf85: one grasp of a 2F-85 with TSF-85 pads as sold, the '
+                             'monitor fed only what they publish (default rate '
+                             f'{GRIPPER_RATE:g})')
     scripted = parser.add_argument_group('scripted finger (no MuJoCo needed)')
     scripted.add_argument('--scripted', action='store_true',
                           help='play the scripted finger instead of a MuJoCo scenario')
@@ -117,6 +130,10 @@ def _option_error(args: argparse.Namespace) -> str | None:
     """Return what is wrong with the options (None if nothing); fills the defaults."""
     if args.closed_loop and args.scripted:
         return '--closed-loop and --scripted exclude each other'
+    if args.gripper is not None and (args.closed_loop or args.scripted):
+        return '--gripper excludes --closed-loop and --scripted'
+    if args.gripper is not None and args.rate is None:
+        args.rate = GRIPPER_RATE
     if args.case is not None and not args.closed_loop:
         return '--case applies to --closed-loop only'
     if args.rate is None:
@@ -185,6 +202,22 @@ def _closed_loop(args: argparse.Namespace) -> int:
     return run_closed_loop(cases[name], args.rate, args.out, args.domain_id)
 
 
+def _gripper(args: argparse.Namespace) -> int:
+    """Run ``--gripper 2f85-tsf85``; return the exit status."""
+    if not args.rate > 0.0:
+        print(f'{PROG}: --rate must be > 0', file=sys.stderr)
+        return 2
+    load_catalogue()  # a clear error without MuJoCo
+    try:
+        confine_dds_to_loopback(args.domain_id)
+    except ValueError as exc:
+        print(f'{PROG}: --domain-id: {exc}', file=sys.stderr)
+        return 2
+    from grasp_state_monitor.demo.tsf85 import run_tsf85
+
+    return run_tsf85(args.rate, args.out, args.domain_id)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the demo; return the exit status (0 ok, 1 failure, 2 usage)."""
     args = build_parser().parse_args(argv)
@@ -195,6 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.closed_loop:
             return _closed_loop(args)
+        if args.gripper is not None:
+            return _gripper(args)
         scenario = None
         if not args.scripted:
             scenario, status = _scenario(args)

@@ -46,6 +46,7 @@ __all__ = [
     'ENCOMPASSING_MARGIN',
     'EPOCH_S',
     'Comparison',
+    'bag_messages',
     'catalogue',
     'compare',
     'estimated_samples',
@@ -145,6 +146,31 @@ def estimated_samples(run: SensedRun, imu: bool = True) -> Iterator[Sample]:
             w = run.gyro[i].astype(float) / GYRO_COUNTS_PER_RAD_S
             a = run.accel[i].astype(float) / ACCEL_COUNTS_PER_M_S2
             yield ImuSample(s, FINGER, (w[0], w[1], w[2]), (a[0], a[1], a[2]), '', s)
+
+
+def bag_messages(run: SensedRun, frames: np.ndarray | None = None, imu: bool = True,
+                 effort: bool = False) -> Iterator[tuple[str, str, int, Any]]:
+    """Yield a bag's messages of what a 2F-85 with TSF-85 pads publishes (the demo's).
+
+    Per sample: /clock, /joint_states with ``right_driver_joint`` alone (gPO as an angle; its
+    effort Ta in N m from gCU if ``effort``, else none), then 1 us later the pad's frame on
+    /right/tactile/pressure (``frames`` replaces the run's) and 2 us later, with ``imu``,
+    its IMU on /right/tactile/imu; header stamps at the sample's time.
+    """
+    from grasp_state_monitor.bags.writer import clock, imu_message, joint_state, pressure_image
+
+    frames = run.frames if frames is None else frames
+    for i, t in enumerate(run.t.tolist()):
+        ns = round((t + EPOCH_S) * 1e9)
+        torque = [float(run.current[i]) * TORQUE_PER_COUNT] if effort else []
+        yield '/clock', 'rosgraph_msgs/msg/Clock', ns, clock(ns)
+        yield '/joint_states', 'sensor_msgs/msg/JointState', ns, joint_state(
+            ns, [JOINTS[2]], [float(run.gpo[i])], [], torque)
+        yield '/right/tactile/pressure', 'sensor_msgs/msg/Image', ns + 1000, pressure_image(
+            ns, frames[i])
+        if imu and len(run.gyro):
+            yield '/right/tactile/imu', 'sensor_msgs/msg/Imu', ns + 2000, imu_message(
+                ns, run.gyro[i] / GYRO_COUNTS_PER_RAD_S, run.accel[i] / ACCEL_COUNTS_PER_M_S2)
 
 
 @functools.lru_cache(maxsize=8)

@@ -3,13 +3,7 @@
 import dataclasses
 import math
 
-from grasp_state_monitor.bags.writer import (
-    clock,
-    imu_message,
-    joint_state,
-    pressure_image,
-    write_messages,
-)
+from grasp_state_monitor.bags.writer import joint_state, pressure_image, write_messages
 from grasp_state_monitor.replay.bag_replay import (
     BagReplay,
     read_timeline,
@@ -19,10 +13,9 @@ from grasp_state_monitor.replay.bag_replay import (
 )
 from grasp_state_monitor.replay.config import load_config, topic_map
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedStart
-from grasp_state_monitor.sim.tsf85 import ACCEL_COUNTS_PER_M_S2, GYRO_COUNTS_PER_RAD_S
 from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.supervisor import Supervisor
-from grasp_state_monitor.validation.tsf85 import EPOCH_S, estimated_samples
+from grasp_state_monitor.validation.tsf85 import bag_messages, EPOCH_S, estimated_samples
 import numpy as np
 import pytest
 
@@ -37,21 +30,7 @@ def grasp():
 
 def write_grasp_bag(run, path, frames=None, imu=True):
     """Write what a 2F-85 with TSF-85 pads publishes: the driver, the frames (the IMU)."""
-    messages = []
-    frames = run.frames if frames is None else frames
-    for i, t in enumerate(run.t.tolist()):
-        ns = round((t + EPOCH_S) * 1e9)
-        messages.append(('/clock', 'rosgraph_msgs/msg/Clock', ns, clock(ns)))
-        messages.append(('/joint_states', 'sensor_msgs/msg/JointState', ns,
-                         joint_state(ns, ['right_driver_joint'], [float(run.gpo[i])], [], [])))
-        # Received in this order, 1 us apart (the header stamps are the sample's time).
-        messages.append(('/right/tactile/pressure', 'sensor_msgs/msg/Image', ns + 1000,
-                         pressure_image(ns, frames[i])))
-        if imu:
-            messages.append(('/right/tactile/imu', 'sensor_msgs/msg/Imu', ns + 2000, imu_message(
-                ns, run.gyro[i] / GYRO_COUNTS_PER_RAD_S, run.accel[i] / ACCEL_COUNTS_PER_M_S2)))
-
-    write_messages(path, messages)
+    write_messages(path, bag_messages(run, frames, imu))
     return path
 
 
