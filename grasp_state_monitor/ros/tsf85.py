@@ -84,7 +84,7 @@ class Tsf85Node(Node):
         if self.link is None:
             link = TactileLink(self.settings)
             try:
-                link.open()
+                link.connect()
                 self.link, self.problem = link, ''
             except TactileLinkError as exc:
                 self._fail(str(exc))

@@ -159,7 +159,7 @@ class SimulatedImu:
     accel_noise: float = 0.05
 
     def bias(self, rng: np.random.Generator) -> np.ndarray:
-        """Return a run's gyroscope bias (rad/s, 3 axes), drawn from ``rng``."""
+        """Return a run's gyroscope offsets, one per axis (rad/s), drawn from ``rng``."""
         return rng.normal(0.0, self.gyro_bias, 3)
 
     @staticmethod

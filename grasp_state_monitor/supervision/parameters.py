@@ -339,9 +339,9 @@ def _tactile_specs(finger: str) -> list[ParamSpec]:
                 'stands still before a proximal contact is inferred', gt=True),
         _double(f'{e}lost_hold', obs.lost_hold, 'driver_tactile: time (s) after a lost '
                 'contact before the pre-contact mode is trusted again'),
-        _double(f'{e}gyro_sigma', obs.gyro_sigma, "driver_tactile: white noise (rad/s) of "
+        _double(f'{e}gyro_sigma', obs.gyro_sigma, 'driver_tactile: white noise (rad/s) of '
                 "the gyroscope's rate about the joint axes"),
-        _double(f'{e}gyro_bias', obs.gyro_bias, "driver_tactile: bias (rad/s) of the "
+        _double(f'{e}gyro_bias', obs.gyro_bias, 'driver_tactile: bias (rad/s) of the '
                 "gyroscope's rate, integrated into the deviation of a flexed state"),
         _double(f'{e}effort_to_torque', 1.0, 'driver_tactile: Ta (N m) per unit of the '
                 "actuator joint's effort (1: the effort is Ta; a calibrated current map)",

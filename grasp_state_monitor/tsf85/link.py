@@ -112,13 +112,13 @@ class TactileLink:
         self._seen: list[tuple[Any, Any, Any, int]] = []
 
     def __enter__(self) -> TactileLink:
-        self.open()
+        self.connect()
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def open(self) -> None:
+    def connect(self) -> None:
         """Open the port and start the sensor's stream (the autosend command)."""
         s = self.settings
         sensor = RobotiqTactileSensor(port=s.port, timeout=s.timeout, num_fingers=s.fingers)

@@ -1,17 +1,14 @@
-"""``grasp-state-demo --gripper 2f85-tsf85``: the node fed only what a 2F-85 with TSF-85 pads publishes."""
+"""``grasp-state-demo --gripper 2f85-tsf85``: the node fed what a 2F-85 with TSF-85 pads sends."""
 
 from __future__ import annotations
 
 from pathlib import Path
 import re
-import sys
 
 from grasp_state_monitor.bags.reader import read_samples, TopicMap
 from grasp_state_monitor.bags.salvage import iter_bag_samples
 import pytest
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_demo import run_demo  # noqa: E402  (the demo process of the other demo tests)
+from test_demo import run_demo  # the demo process of the other demo tests
 
 #: A side-by-side row: [t s] mode theta1+-sigma theta2 k2 | theta1 theta2 k2  outcome.
 ROW = re.compile(r'\[ *(\d+\.\d+) s\] (\w+) +(-?\d\.\d+)\+-(\d\.\d+) +(-?\d\.\d+) +(\S+) \| '

@@ -85,10 +85,10 @@ def test_a_device_that_disappears_is_a_named_error_after_its_samples(grasp) -> N
     samples = device_samples(grasp)
     with SimulatedTsf85(samples, vanish_after=10) as device:
         link = TactileLink(LinkSettings(device.port, period_ms=1))
-        link.open()
+        link.connect()
         got = []
-        with pytest.raises(TactileLinkError, match=f'TSF-85 on {device.port}: the device '
-                                                    'disappeared'):
+        gone = f'TSF-85 on {device.port}: the device disappeared'
+        with pytest.raises(TactileLinkError, match=gone):
             start = time.monotonic()
             while time.monotonic() - start < GUARD_S:
                 got += link.read()
@@ -101,4 +101,4 @@ def test_a_port_that_cannot_be_opened_is_a_named_error(tmp_path) -> None:
     port = str(tmp_path / 'ttyUSB9')
     with pytest.raises(TactileLinkError, match=f'TSF-85 on {port}: cannot open the serial '
                                                'link'):
-        TactileLink(LinkSettings(port)).open()
+        TactileLink(LinkSettings(port)).connect()
