@@ -559,8 +559,14 @@ class FingerSupervisor:
         """Return the outcome of sigma point ``index``'s state (rad, rad, m) at Ta (N m).
 
         Each point has a live predictor of its own (kept with the planar finger and the
-        radius), so that the slide of the point reuses its march as the live slide does.
+        radius), so that the slide of the point reuses its march as the live slide does. A
+        point with its contact off the pad (k2 outside (0, l2]) has lost it
+        (DISTAL_CONTACT_LOST); its angles are taken within the joint ranges.
         """
+        if not 0.0 < k2 <= planar.l2:
+            return Outcome.DISTAL_CONTACT_LOST
+        theta1 = min(max(theta1, planar.theta1_min), planar.theta1_max)
+        theta2 = min(max(theta2, planar.theta2_min), planar.theta2_max)
         kept = self._sigma_predictors
         if not kept or kept[0].finger is not planar or kept[0].radius != radius:
             kept = self._sigma_predictors = [PlanarLivePredictor(planar, radius)
