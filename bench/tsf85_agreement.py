@@ -23,12 +23,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('count', nargs='?', type=int, default=80)
     parser.add_argument('--near-closure', type=int, default=16)
+    parser.add_argument('--no-imu', action='store_true',
+                        help="the estimated side without the pad's IMU (the baseline)")
     parser.add_argument('--json', default='')
     args = parser.parse_args()
     rows, comparisons = [], []
     start = time.perf_counter()
     for i, st in enumerate(catalogue(args.count, near_closure=args.near_closure)):
-        c = compare(st, seed=i)
+        c = compare(st, seed=i, imu=not args.no_imu)
         comparisons.append(c)
         err = np.abs(c.errors).max(axis=0).tolist() if len(c.errors) else [None] * 3
         row = {'i': i, 'k2_mm': round(st.k2 * 1e3, 2), 'contact_driver': round(

@@ -260,11 +260,12 @@ def _errors(run: SensedRun, reports: list[FingerReport]) -> np.ndarray:
     return np.array(rows).reshape(-1, 3)
 
 
-def compare(start: SensedStart, seed: int = 0) -> Comparison:
-    """Simulate one grasp and feed both monitors (module docstring)."""
+def compare(start: SensedStart, seed: int = 0, imu: bool = True) -> Comparison:
+    """Simulate one grasp and feed both monitors (module docstring); ``imu``: the pad's too."""
     run = run_sensed_grasp(start, seed=seed)
     true, _ = _replay('config/robotiq_2f85.yaml', start, true_samples(run))
-    est, reports = _replay('config/robotiq_2f85_tsf85.yaml', start, estimated_samples(run))
+    est, reports = _replay('config/robotiq_2f85_tsf85.yaml', start,
+                           estimated_samples(run, imu))
     modes: dict[str, int] = {}
     for r in reports:
         modes[r.estimate_mode] = modes.get(r.estimate_mode, 0) + 1
