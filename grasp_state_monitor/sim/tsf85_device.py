@@ -11,8 +11,9 @@ x 3, the sensor's timestamp as uint64), so the library's parser is what reads th
 device answers the autosend command (0x58 / 0x59, its period in ms) by streaming one packet
 per period with every fingertip's next sample, and the version request (0xE3).
 
-For tests: ``garbage`` bytes between packets (no start byte: the parser skips them), and
-``vanish_after`` packets after which the device closes its side (a pulled USB cable). The
+For tests: ``garbage`` bytes between packets (no start byte: the parser skips them),
+``vanish_after`` packets after which the device closes its side (a pulled USB cable), and a
+``gate`` event the stream waits for (so that subscribers over DDS can match first). The
 samples are given as counts: per instant, per fingertip ``(pressure (7, 4) uint16, gyro
 int16 x 3, accel int16 x 3)``. This module does not import the numerical core.
 """
@@ -21,8 +22,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 import contextlib
+import fcntl
 import os
 import select
+import struct
+import termios
 import threading
 import time
 import tty
@@ -77,15 +81,17 @@ class SimulatedTsf85:
         samples: Per instant, per fingertip, the counts to send.
         garbage: Bytes written before every packet (must not hold 0x9A).
         vanish_after: Packets after which the device closes its side (None: never).
+        gate: The stream starts once this event is set (None: at the autosend command).
     """
 
     def __init__(self, samples: Sequence[Sequence[FingerCounts]], garbage: bytes = b'',
-                 vanish_after: int | None = None) -> None:
+                 vanish_after: int | None = None, gate: threading.Event | None = None) -> None:
         if 0x9A in garbage:
             raise ValueError('garbage: must not hold the start byte 0x9A')
         self.samples = list(samples)
         self.garbage = garbage
         self.vanish_after = vanish_after
+        self.gate = gate
         self.sent = 0
         self.commands: list[int] = []
         self.done = threading.Event()
@@ -118,12 +124,16 @@ class SimulatedTsf85:
         parser = PacketParser()
         period, next_at = None, 0.0
         while not self._stop.is_set() and self._master >= 0:
-            wait = 0.01 if period is None else max(0.0, next_at - time.monotonic())
+            gated = self.gate is not None and not self.gate.is_set()
+            wait = 0.01 if period is None or gated else max(0.0, next_at - time.monotonic())
             ready, _, _ = select.select([self._master], [], [], wait)
             if ready:
                 for packet in parser.feed(os.read(self._master, 256)):
                     period = self._command(packet, period)
                     next_at = time.monotonic()
+            if gated:
+                next_at = time.monotonic()      # the stream is paced from the gate on
+                continue
             if period is not None and time.monotonic() >= next_at:
                 next_at += period
                 if not self._send_next():
@@ -139,9 +149,25 @@ class SimulatedTsf85:
             os.write(self._master, PacketParser.build_command(COMMAND_GET_VERSION, VERSION))
         return period
 
+    def _drained(self, longest_s: float = 5.0) -> None:
+        """Wait (at most ``longest_s``) until the client has read every byte sent.
+
+        A pseudo-terminal drops what its client has not read when the device side closes;
+        the test of a vanishing device wants the samples sent before it (a real cable pull
+        may lose some).
+        """
+        deadline = time.monotonic() + longest_s
+        while time.monotonic() < deadline:
+            waiting = struct.unpack('i', fcntl.ioctl(self._slave, termios.FIONREAD,
+                                                     b'\0\0\0\0'))[0]
+            if waiting == 0:
+                return
+            time.sleep(0.005)
+
     def _send_next(self) -> bool:
         """Send the next sample's packet; False once every sample is sent or it vanished."""
         if self.vanish_after is not None and self.sent >= self.vanish_after:
+            self._drained()
             os.close(self._master)
             self._master = -1
             self.done.set()
