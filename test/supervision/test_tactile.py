@@ -1,7 +1,10 @@
-"""The tactile pad: presence with hysteresis, sub-taxel location, force, bad frames."""
+"""The tactile pad: presence with hysteresis, sub-taxel location, force, bad frames, its IMU."""
 
 import math
 
+from grasp_state_monitor.supervision.parameters import config_from_files
+from grasp_state_monitor.supervision.records import ImuRecord
+from grasp_state_monitor.supervision.supervisor import Supervisor
 from grasp_state_monitor.supervision.tactile import (
     decode_frame,
     frame_problem,
@@ -74,3 +77,18 @@ def test_both_byte_orders_decode_alike() -> None:
     little = decode_frame(frame.astype('<u2').tobytes(), PAD, False)
     big = decode_frame(frame.astype('>u2').tobytes(), PAD, True)
     assert (little == frame).all() and (big == frame).all()
+
+
+def test_bad_imu_samples_are_named_problems_and_good_ones_feed_the_observer() -> None:
+    sup = Supervisor(config_from_files(['config/robotiq_2f85_tsf85.yaml']).monitor)
+    assert sup.tactile_route('/right/tactile/imu') == 'right'
+    ok = sup.on_imu('right', ImuRecord(1.0, (0.5, 0.0, 0.0), (0.0, 0.0, 0.0)), 1.0)
+    assert ok.problems == [] and ok.reports == {}
+    observer = sup.fingers['right'].estimator.observer
+    assert observer._gyro and observer._phi_rate == 0.5          # along gyro_axis x
+    nan = sup.on_imu('right', ImuRecord(1.01, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0)), 1.01)
+    assert [p.kind for p in nan.problems] == ['non_finite']
+    assert 'right/tactile/imu' in nan.problems[0].message
+    old = sup.on_imu('right', ImuRecord(0.5, (0.1, 0.0, 0.0), (0.0, 0.0, 0.0)), 1.02)
+    assert [p.kind for p in old.problems] == ['non_monotonic']
+    assert observer._phi_rate == 0.5                               # neither reached it
