@@ -286,9 +286,12 @@ def test_player_keeps_the_bag_timing_at_the_rate_factor(ros_context, scenarios, 
     # Each message went out at start + (t - t0) / rate: none early (by 20 ms), half within a
     # few milliseconds, every one within 0.1 s. (A slow shared machine may fall behind a
     # 3x schedule for a while; a player that ignores the rate sends early or 0.19 s late.)
+    # The first message is the reference; on a loaded machine it can itself leave late (it
+    # left 21 ms late once, so that every other one looked 21 ms early): "early" is judged
+    # against the median message.
     w0, t0 = wall[0]
     lags = sorted((w - w0) - (t - t0) * 1e-9 / rate for w, t in wall)
-    assert lags[0] > -0.02, lags[:10]
+    assert lags[0] - min(lags[len(lags) // 2], 0.0) > -0.02, lags[:10]
     assert lags[len(lags) // 2] < 0.02, lags
     assert lags[-1] < 0.1, lags[-10:]
     stamps = {t for _, t in wall}
