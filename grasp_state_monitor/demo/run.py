@@ -41,7 +41,8 @@ from grasp_state_monitor.supervision.supervisor import (
     PlaneSettings,
 )
 
-__all__ = ['IMAGE_RATE_HZ', 'STREAM_RATE_HZ', 'run_scenario', 'run_scripted']
+__all__ = ['IMAGE_RATE_HZ', 'STREAM_RATE_HZ', 'run_scenario', 'run_scripted', 'start_playback',
+           'wait_for_matches']
 
 #: Plane images per second asked of the node (Hz).
 IMAGE_RATE_HZ = 5.0
@@ -174,7 +175,7 @@ def _bag_clock() -> Callable[[dict[str, str]], float | None]:
     return bag_time
 
 
-def _wait_for_matches(player: Any, subscriptions: list[Any], timeout_s: float) -> None:
+def wait_for_matches(player: Any, subscriptions: list[Any], timeout_s: float) -> None:
     """Wait until the node reads the bag's topics and publishes what the console reads."""
     matched = player.wait_for_subscribers(timeout_s)
     deadline = time.monotonic() + timeout_s
@@ -187,9 +188,15 @@ def _wait_for_matches(player: Any, subscriptions: list[Any], timeout_s: float) -
     time.sleep(0.3)
 
 
-def _play_into_node(ros: RosRun, bag: Path, rate: float, console: Console, finger: str,
-                    duration_s: float) -> Any:
-    """Start the node and play the bag into it; return the player's statistics."""
+def start_playback(ros: RosRun, bag: Path, rate: float,
+                   on_diagnostics: Callable[[Any], None], overrides: dict[str, Any]
+                   ) -> tuple[Any, Any, Any, Any]:
+    """Start the monitor node (``use_sim_time`` and ``overrides``) and a player of ``bag``.
+
+    The player's publishers exist before the node, so that the node's best-effort readers
+    match them during its start-up; both nodes spin in a thread of ``ros``. Returns
+    ``(player, driver node, monitor node, /diagnostics subscription)``.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from grasp_state_monitor.ros.node import GraspStateMonitorNode
     from grasp_state_monitor.ros.player import BagPlayer
@@ -197,26 +204,32 @@ def _play_into_node(ros: RosRun, bag: Path, rate: float, console: Console, finge
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.logging import LoggingSeverity
     from rclpy.parameter import Parameter
-    from sensor_msgs.msg import Image
 
-    # The player's publishers exist before the node, so that the node's best-effort
-    # readers match them during its start-up.
     driver = ros.add(rclpy.create_node('grasp_state_demo', context=ros.context))
     player = BagPlayer(driver, bag, rate=rate)
     diagnostics = driver.create_subscription(DiagnosticArray, '/diagnostics',
-                                             console.on_diagnostics, 50)
+                                             on_diagnostics, 50)
     monitor = ros.add(GraspStateMonitorNode(
-        context=ros.context, parameter_overrides=[Parameter('use_sim_time', value=True),
-                                                  Parameter('image_rate',
-                                                            value=IMAGE_RATE_HZ)]))
+        context=ros.context, parameter_overrides=[Parameter('use_sim_time', value=True)] + [
+            Parameter(name, value=value) for name, value in overrides.items()]))
     monitor.get_logger().set_level(LoggingSeverity.WARN)  # the demo prints the changes
-    images = driver.create_subscription(
-        Image, f'/{monitor.get_name()}/{finger}/grasp_plane', console.on_image, 5)
     executor = SingleThreadedExecutor(context=ros.context)
     executor.add_node(monitor)
     executor.add_node(driver)
     ros.spin_in_thread(executor, 'demo_spin')
-    _wait_for_matches(player, [diagnostics, images], 10.0)
+    return player, driver, monitor, diagnostics
+
+
+def _play_into_node(ros: RosRun, bag: Path, rate: float, console: Console, finger: str,
+                    duration_s: float) -> Any:
+    """Start the node and play the bag into it; return the player's statistics."""
+    from sensor_msgs.msg import Image
+
+    player, driver, monitor, diagnostics = start_playback(
+        ros, bag, rate, console.on_diagnostics, {'image_rate': IMAGE_RATE_HZ})
+    images = driver.create_subscription(
+        Image, f'/{monitor.get_name()}/{finger}/grasp_plane', console.on_image, 5)
+    wait_for_matches(player, [diagnostics, images], 10.0)
     print_line(f'  playing {duration_s:.3f} s of bag time at rate {rate:g} '
                f'({duration_s / rate:.1f} s); bag time in s since the start of the run:')
     return player.play()

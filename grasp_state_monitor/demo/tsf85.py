@@ -28,6 +28,7 @@ import time
 from typing import Any
 
 from grasp_state_monitor.demo.console import format_stamp, print_line
+from grasp_state_monitor.demo.run import start_playback, wait_for_matches
 from grasp_state_monitor.demo.scenario import PROG
 from grasp_state_monitor.ros.run import RosRun
 from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
@@ -114,31 +115,9 @@ def format_row(row: tuple[float, str, str, tuple[float, float, float], float,
 
 def _play(ros: RosRun, bag: Path, rate: float, view: SideBySide) -> Any:
     """Start the node (the TSF-85 config, use_sim_time) and play the bag into it."""
-    from diagnostic_msgs.msg import DiagnosticArray
-    from grasp_state_monitor.ros.node import GraspStateMonitorNode
-    from grasp_state_monitor.ros.player import BagPlayer
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.logging import LoggingSeverity
-    from rclpy.parameter import Parameter
-
-    driver = ros.add(rclpy.create_node('grasp_state_demo', context=ros.context))
-    player = BagPlayer(driver, bag, rate=rate)
-    diagnostics = driver.create_subscription(DiagnosticArray, '/diagnostics',
-                                             view.on_diagnostics, 50)
-    monitor = ros.add(GraspStateMonitorNode(
-        context=ros.context, parameter_overrides=[Parameter('use_sim_time', value=True),
-                                                  Parameter('diagnostics_rate', value=50.0)]))
-    monitor.get_logger().set_level(LoggingSeverity.WARN)
-    executor = SingleThreadedExecutor(context=ros.context)
-    executor.add_node(monitor)
-    executor.add_node(driver)
-    ros.spin_in_thread(executor, 'demo_spin')
-    player.wait_for_subscribers(10.0)
-    deadline = time.monotonic() + 10.0
-    while diagnostics.get_publisher_count() == 0 and time.monotonic() < deadline:
-        time.sleep(0.02)
-    time.sleep(0.3)
+    player, _, _, diagnostics = start_playback(ros, bag, rate, view.on_diagnostics,
+                                               {'diagnostics_rate': 50.0})
+    wait_for_matches(player, [diagnostics], 10.0)
     return player.play()
 
 
