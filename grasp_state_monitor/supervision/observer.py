@@ -63,11 +63,13 @@ from grasp_state_monitor.supervision.curves import (
     contact_curve,
     Curve,
     Fit,
+    FloatArray,
     level_theta2,
     precontact_curve,
     SAMPLES,
 )
 import numpy as np
+from numpy.typing import NDArray
 
 __all__ = ['MODES', 'PROXIMAL_CONTACT', 'Estimate', 'JointObserver', 'ObserverSettings']
 
@@ -546,29 +548,50 @@ class JointObserver:
         """Return the rest state (theta1, theta2) (rad) that a flexed onset left unknown.
 
         At rest on the fixed object, with theta_a (rad) and the pad's x (m) measured, the
-        finger lies on the level set of theta_a, on the frictionless equilibrium locus
-        (f1 = 0, paper eq. 6 generalised) or on the transmission's stop: the one nearest
-        the flexed estimate. None if the level set holds neither.
+        finger lies on the level set of theta_a, where the distal contact alone holds it or
+        on the transmission's stop. Frictionless, it is held on the equilibrium locus
+        (f1 = 0, paper eq. 6 generalised); with the pad's friction anywhere in the friction
+        band (f1 = 0 for some ratio |mu| <= friction, sect. 4.2.2): the flexed estimate
+        itself where it lies in the band, else the band's or the stop's state nearest it.
+        None if the level set holds none.
         """
         f = self.finger
         t1 = np.linspace(f.theta1_min, f.theta1_max, SAMPLES)
         t2 = level_theta2(f, t1, theta_a)
         with np.errstate(invalid='ignore'):
-            f1, _ = f.contact_forces(0.5 * f.l1, x, t1, t2, torque=torque)
             ok = np.isfinite(t2) & np.asarray(f.reachable(t1, t2))
             stop = np.asarray(f.stop_margin(t1, t2), dtype=float)
-        sign = np.sign(np.asarray(f1, dtype=float))
-        roots = [int(i) for i in np.nonzero(ok[:-1] & ok[1:] & (sign[:-1] * sign[1:] < 0))[0]]
+            held = self._held(t1, t2, x, torque) & ok
+        candidates = [int(i) for i in np.nonzero(held)[0]]
         finite = ok & np.isfinite(stop)
         if finite.any():
             index = np.nonzero(finite)[0]
-            roots.append(int(index[np.argmin(np.abs(stop[index]))]))
-        if not roots:
+            candidates.append(int(index[np.argmin(np.abs(stop[index]))]))
+        if not candidates:
             return None
         last = self._estimate
         near = last.theta1 if last is not None and last.theta1 == last.theta1 else 0.0
-        i = min(roots, key=lambda j: abs(t1[j] - near))
+        i = min(candidates, key=lambda j: abs(t1[j] - near))
         return float(t1[i]), float(t2[i])
+
+    def _held(self, t1: FloatArray, t2: FloatArray, x: float, torque: float
+              ) -> NDArray[np.bool_]:
+        """Which samples (rad) the distal contact at x (m) alone holds at rest (see above).
+
+        Frictionless: the samples next to a sign change of f1 (the locus between them);
+        with friction: those where f1 at mu = -friction and at +friction differ in sign.
+        """
+        f = self.finger
+        k1 = 0.5 * f.l1
+        if f.friction <= 0.0:
+            f1 = np.asarray(f.contact_forces(k1, x, t1, t2, torque=torque)[0], dtype=float)
+            change = np.sign(f1[:-1]) * np.sign(f1[1:]) < 0
+            return np.concatenate([change, [False]])
+        lo = np.asarray(f.contact_forces(k1, x, t1, t2, -f.friction, torque=torque)[0],
+                        dtype=float)
+        hi = np.asarray(f.contact_forces(k1, x, t1, t2, f.friction, torque=torque)[0],
+                        dtype=float)
+        return np.sign(lo) * np.sign(hi) <= 0
 
     # -- the pad ----------------------------------------------------------------------------
 
