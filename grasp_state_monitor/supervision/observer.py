@@ -86,9 +86,13 @@ _NAN = math.nan
 PROXIMAL_SIGMA_MAX = 0.02
 #: ... at least this far (rad) off the transmission's stop and the input's travel limits.
 LIMIT_MARGIN = 1e-3
+#: Samples of a contact trajectory's table over the proximal joint range (1.8 mrad of the
+#: 2F-85's theta1 apart; each fit's parabola refines it: the catalogue's RMS errors are those
+#: of 1201 samples to 0.1 mrad and 0.01 mm, and its onset costs half).
+NOMINAL_SAMPLES = SAMPLES // 2 + 1
 #: Samples of a perturbed trajectory's table (it gives deviations only: a quarter of the
-#: nominal's, whose fit's parabola refines it).
-PERTURBED_SAMPLES = SAMPLES // 4 + 1
+#: nominal's).
+PERTURBED_SAMPLES = SAMPLES // 8 + 1
 #: Stamps (s) of a gyroscope sample and a driver sample this close are of one instant.
 SAME_INSTANT_S = 1e-3
 #: Distance (rad of theta1) along a contact trajectory after which the deviations of the
@@ -655,7 +659,7 @@ class JointObserver:
         """
         s, f = self.settings, self.finger
         try:
-            nominal = contact_curve(f, s.radius, theta1, x, theta2)
+            nominal = contact_curve(f, s.radius, theta1, x, theta2, NOMINAL_SAMPLES)
         except ValueError:
             return None
         ga1 = float(f.gradient(theta1, theta2)[0])
