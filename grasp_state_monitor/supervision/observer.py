@@ -42,8 +42,9 @@ paper's fingers too, through :meth:`PlanarFinger.from_finger`). Its physics:
 The proximal phalanx has no sensor. With ``proximal_contact = 'infer'`` a proximal contact
 is inferred where the physics shows it: the driver stands still for ``stall_time`` s while
 the distal contact alone would close the proximal phalanx (f1 > ``proximal_force_ratio``
-f2 at the estimate, paper eq. 1-2) off every limit; otherwise it is assumed absent, and
-each estimate says which (``proximal_source``).
+f2 at the estimate, paper eq. 1-2, for every friction ratio of the pad's cone) off every
+limit by three of theta1's deviations; otherwise it is assumed absent, and each estimate
+says which (``proximal_source``).
 
 Deviations (one sigma) come from a first-order propagation: the quantisation of theta_a
 (``input_step / sqrt(12)``), the model (``model_sigma``), the pad's location at the onset
