@@ -96,7 +96,13 @@ def test_the_live_node_estimates_what_the_replay_estimates(ros_context, tmp_path
             assert player.wait_for_subscribers(GUARD_S)
             time.sleep(0.5)
             stats = player.play()
-            time.sleep(1.0)
+            # Until the node has reported the bag's last instant (a loaded machine delays
+            # a node process by seconds); a guard, not a speed bound.
+            last = format(result.rows[-1][stamp], '.3f')
+            start = time.monotonic()
+            while time.monotonic() - start < GUARD_S and not any(
+                    s.get(DIAGNOSTIC_KEYS['stamp_s']) == last for s in list(statuses)):
+                time.sleep(0.05)
     finally:
         executor.shutdown()
         node.destroy_node()
