@@ -44,7 +44,9 @@ myst_heading_anchors = 3
 myst_enable_extensions = ['dollarmath']
 # A page may start at '##' (a page's first heading is its title whatever its level): that is
 # style, not a broken reference, and is not worth failing a build for.
-suppress_warnings = ['myst.header']
+# ref.python: an attribute's name (theta1) that several classes' attributes share is
+# ambiguous to the Python domain's resolver; without nitpicky mode it is its only warning.
+suppress_warnings = ['myst.header', 'ref.python']
 
 # The API reference: Google-style docstrings; attributes documented in a class docstring
 # become fields of the class (no second description of the same dataclass field).

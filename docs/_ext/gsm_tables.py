@@ -168,10 +168,15 @@ def _check_every_parameter_shown(app: Sphinx, env: BuildEnvironment) -> None:
 # -- topics, report fields, outcomes ---------------------------------------------------------
 
 
-class TopicTable(SphinxDirective):
-    """The topics of the monitor (default) or of the guard (``:node: guard``)."""
+def _topic_node_option(text: str | None) -> str:
+    return directives.choice(text or 'monitor', ('monitor', 'guard', 'bridge', 'tactile'))
 
-    option_spec: ClassVar[dict[str, Callable[[str | None], Any]]] = {'node': _node_option}
+
+class TopicTable(SphinxDirective):
+    """The topics of the monitor (default), guard, bridge, or a tactile finger's inputs."""
+
+    option_spec: ClassVar[dict[str, Callable[[str | None], Any]]] = {
+        'node': _topic_node_option}
 
     def run(self) -> list[nodes.Node]:
         """Return the table of the node's topics."""
@@ -179,7 +184,7 @@ class TopicTable(SphinxDirective):
         node = self.options.get('node', 'monitor')
         rows = []
         table_of = {'monitor': topics.MONITOR_TOPICS, 'guard': topics.GUARD_TOPICS,
-                    'bridge': topics.BRIDGE_TOPICS}
+                    'bridge': topics.BRIDGE_TOPICS, 'tactile': topics.TACTILE_TOPICS}
         for t in table_of[node]:
             meaning = t.meaning + (f'; the name is the parameter `{t.parameter}`'
                                    if t.parameter else '')

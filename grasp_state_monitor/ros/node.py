@@ -48,6 +48,7 @@ from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
 from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
+from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.supervisor import (
     build_model,
     ContactRecord,
@@ -83,7 +84,7 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
-from sensor_msgs.msg import Image, JointState
+from sensor_msgs.msg import Image, Imu, JointState
 from std_msgs.msg import (
     Float64,
     Float64MultiArray,
@@ -302,6 +303,15 @@ class GraspStateMonitorNode(Node):
         self.create_subscription(JointState, config.joint_states_topic, self._on_joint_state,
                                  INPUT_QOS)
         for fs in config.monitor.fingers:
+            if fs.tactile is not None:
+                self.create_subscription(Image, fs.tactile.topic,
+                                         functools.partial(self._on_tactile, fs.name),
+                                         INPUT_QOS)
+                if fs.tactile.imu_topic:
+                    self.create_subscription(Imu, fs.tactile.imu_topic,
+                                             functools.partial(self._on_imu, fs.name),
+                                             INPUT_QOS)
+                continue
             for which in ('proximal', 'distal'):
                 self.create_subscription(
                     PointStamped, fs.topic(which),
@@ -417,6 +427,20 @@ class GraspStateMonitorNode(Node):
         now = self._now_s()
         record = ContactRecord(_stamp_s(msg, now), msg.point.x, msg.header.frame_id)
         self._handle(self._sup.on_contact(finger, which, record, now), now)
+
+    def _on_tactile(self, finger: str, msg: Image) -> None:
+        now = self._now_s()
+        record = TactileRecord(_stamp_s(msg, now), msg.height, msg.width, msg.encoding,
+                               bool(msg.is_bigendian), msg.step, bytes(msg.data),
+                               msg.header.frame_id)
+        self._handle(self._sup.on_tactile(finger, record, now), now)
+
+    def _on_imu(self, finger: str, msg: Imu) -> None:
+        now = self._now_s()
+        w, a = msg.angular_velocity, msg.linear_acceleration
+        record = ImuRecord(_stamp_s(msg, now), (w.x, w.y, w.z), (a.x, a.y, a.z),
+                           msg.header.frame_id)
+        self._handle(self._sup.on_imu(finger, record, now), now)
 
     def _handle(self, update: Update, now: float) -> None:
         changed = False

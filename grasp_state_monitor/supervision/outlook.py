@@ -19,7 +19,9 @@ finger with its memo (:class:`Outlook`):
 * the probability of losing the object under the sensor noise (``<finger>.noise.*``,
   :mod:`~grasp_state_monitor.core.probability`): 0 or 1 from the exact outcome without
   noise, else the plane's loss map at the state (the paper's fingers; a planar finger keeps
-  the exact 0 or 1).
+  the exact 0 or 1, unless its state is estimated, a finger read from its actuator and a
+  tactile pad: then the probability propagates the estimate's own deviations,
+  :mod:`~grasp_state_monitor.supervision.estimated_loss`).
 
 :func:`probability_level` raises an OK level to WARN when the loss probability reaches
 ``loss_warn_probability`` while the predicted outcome is stable. Units: m, rad, N m, s.

@@ -103,9 +103,14 @@ def test_the_completeness_check_names_a_parameter_left_out() -> None:
 
 
 def test_the_topic_tables_are_the_nodes_topic_tables(site: Site) -> None:
-    from grasp_state_monitor.ros.topics import BRIDGE_TOPICS, GUARD_TOPICS, MONITOR_TOPICS
+    from grasp_state_monitor.ros.topics import (
+        BRIDGE_TOPICS,
+        GUARD_TOPICS,
+        MONITOR_TOPICS,
+        TACTILE_TOPICS,
+    )
 
-    for page, table in (('node', MONITOR_TOPICS), ('guard', GUARD_TOPICS),
+    for page, table in (('node', MONITOR_TOPICS + TACTILE_TOPICS), ('guard', GUARD_TOPICS),
                         ('robotiq_bridge', BRIDGE_TOPICS)):
         shown = site.rows(page, TOPIC_HEADER)
         assert [(name, way, kind, qos) for name, way, kind, qos, _ in shown] == [
