@@ -14,6 +14,7 @@ from typing import Any
 
 from grasp_state_monitor.bags.reader import BagError, TopicMap
 from grasp_state_monitor.errors import GraspStateError
+from grasp_state_monitor.supervision.model import FingerModel
 from grasp_state_monitor.supervision.parameters import (
     config_from_files,
     NodeConfig,
@@ -48,15 +49,18 @@ def load_config(path: str | os.PathLike[str],
         raise ReplayError(text if text.startswith(name) else f'{name}: {text}') from None
 
 
-def build_supervisor(config: NodeConfig, topics: TopicMap | None = None) -> Supervisor:
+def build_supervisor(config: NodeConfig, topics: TopicMap | None = None,
+                     models: Mapping[str, FingerModel] | None = None) -> Supervisor:
     """Build the supervisor of a node configuration (planes loaded from the cache or computed).
 
     With ``topics``, the supervisor's messages name the bag's topics
-    (:func:`config_for_topics`).
+    (:func:`config_for_topics`). ``models`` are finger models already built for this
+    configuration (a fresh supervisor on them costs no plane: a fleet of bags builds the
+    models once per process).
     """
     if topics is not None:
         config = config_for_topics(config, topics)
-    return Supervisor(config.monitor)
+    return Supervisor(config.monitor, models)
 
 
 def config_for_topics(config: NodeConfig, topics: TopicMap) -> NodeConfig:
@@ -68,6 +72,9 @@ def config_for_topics(config: NodeConfig, topics: TopicMap) -> NodeConfig:
     """
     fingers = []
     for f in config.monitor.fingers:
+        if f.tactile is not None:
+            fingers.append(f)
+            continue
         prox, dist = topics.contacts.get(f.name, (_absolute(f.proximal_topic),
                                                   _absolute(f.distal_topic)))
         fingers.append(dataclasses.replace(
@@ -95,11 +102,15 @@ def topic_map(config: NodeConfig, overrides: Mapping[str, Any] | None = None) ->
     Raises:
         BagError: if the overrides name an unknown key or finger.
     """
+    tactile = {f.name: _absolute(f.tactile.topic) for f in config.monitor.fingers
+               if f.tactile is not None}
+    imu = {f.name: _absolute(f.tactile.imu_topic) for f in config.monitor.fingers
+           if f.tactile is not None and f.tactile.imu_topic}
     base: dict[str, Any] = {
         'joint_states': _absolute(config.joint_states_topic),
         'fingers': {f.name: {'proximal': _absolute(f.proximal_topic),
                              'distal': _absolute(f.distal_topic)}
-                    for f in config.monitor.fingers},
+                    for f in config.monitor.fingers if f.name not in tactile},
     }
     o = dict(overrides or {})
     per = o.get('fingers')
@@ -113,4 +124,4 @@ def topic_map(config: NodeConfig, overrides: Mapping[str, Any] | None = None) ->
     for key, value in o.items():
         if key != 'fingers':
             base[key] = value
-    return TopicMap.for_fingers(config.fingers, base)
+    return TopicMap.for_fingers(config.fingers, base, tactile, imu)

@@ -25,7 +25,7 @@ from grasp_state_monitor.ros.guard import COMMAND_QOS
 from grasp_state_monitor.ros.node import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from grasp_state_monitor.supervision import guard_policy, parameters
 from rclpy.qos import QoSProfile
-from sensor_msgs.msg import Image, JointState
+from sensor_msgs.msg import Image, Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 __all__ = ['GUARD_TOPICS', 'MONITOR_TOPICS', 'Topic', 'qos_text', 'type_name']
@@ -126,6 +126,19 @@ MONITOR_TOPICS: tuple[Topic, ...] = (
           'rgb8 image of the precomputed plane with the live state, its predicted path and '
           'end point, at `image_rate` (rendered from a cached raster, no matplotlib in the '
           'loop)'),
+)
+
+#: The monitor's inputs of a finger read from its actuator and a tactile pad
+#: (``<finger>.inputs: driver_tactile``, ``config/robotiq_2f85_tsf85.yaml``), instead of its
+#: two contact topics (its joint state then carries the actuator joint alone).
+TACTILE_TOPICS: tuple[Topic, ...] = (
+    Topic(_named_by(_MONITOR_DEFAULTS, '<finger>.topics.tactile'), Image, INPUT_QOS, 'in',
+          "the pad's pressure frames: mono16, height 7, width 4, row-major, one uint16 per "
+          'taxel holding its normal force (mN), row 0 at the inner end; turned into the '
+          "distal contact's location and force", '<finger>.topics.tactile'),
+    Topic('<finger>.topics.imu', Imu, INPUT_QOS, 'in',
+          "the pad's IMU, where it has one: its gyroscope about `<finger>.tactile.gyro_axis` "
+          "measures a fast free closing's flex (none by default)", '<finger>.topics.imu'),
 )
 
 #: The guard's topics (``grasp_state_guard``, :mod:`~grasp_state_monitor.ros.guard`).

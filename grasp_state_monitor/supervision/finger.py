@@ -13,6 +13,7 @@ event, frontier test) -> :func:`~grasp_state_monitor.supervision.level.grasp_lev
 from __future__ import annotations
 
 from collections import deque
+import functools
 import math
 import threading
 from typing import Any
@@ -22,7 +23,9 @@ from grasp_state_monitor.core.march.prediction import (
     predict_many,
     Prediction,
 )
+from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
     actuator_torque,
@@ -39,6 +42,8 @@ from grasp_state_monitor.supervision.checks import (
     STAMP_LEAD_TOLERANCE_S,
     stamp_problem,
 )
+from grasp_state_monitor.supervision.estimated_loss import EstimatedLoss
+from grasp_state_monitor.supervision.estimator import FingerEstimator
 from grasp_state_monitor.supervision.join import (
     ContactSample,
     HISTORY,
@@ -51,8 +56,9 @@ from grasp_state_monitor.supervision.join import (
 )
 from grasp_state_monitor.supervision.level import grasp_level
 from grasp_state_monitor.supervision.model import FingerModel
+from grasp_state_monitor.supervision.observer import Estimate
 from grasp_state_monitor.supervision.outlook import Outlook, probability_level, probability_text
-from grasp_state_monitor.supervision.records import InputProblem
+from grasp_state_monitor.supervision.records import ImuRecord, InputProblem, TactileRecord
 from grasp_state_monitor.supervision.report import (
     FingerReport,
     grasp_report,
@@ -103,6 +109,8 @@ class FingerSupervisor:
         self.monitor = monitor
         self._model = model
         self._configured = configured_torque(model.finger)
+        self.estimator: FingerEstimator | None = None
+        self._renew_estimator()
         self._pending_model = False
         self._lock = threading.Lock()
         self._advice = AdviceMemo()
@@ -157,6 +165,19 @@ class FingerSupervisor:
                 self._pending_model = False
             self._advice.drop()
             self._ahead = {}
+            self._renew_estimator()
+
+    def _renew_estimator(self) -> None:
+        """Build the estimator of a finger read from its actuator and pad (None otherwise).
+
+        Kept while the planar finger and the tactile settings stay the same.
+        """
+        tactile, planar = self.settings.tactile, self._model.planar
+        est = self.estimator
+        if tactile is None or planar is None:
+            self.estimator = None
+        elif est is None or est.finger != planar or est.settings != tactile:
+            self.estimator = FingerEstimator(planar, tactile)
 
     def configure(self, settings: FingerSettings, monitor: MonitorSettings) -> None:
         """Apply new joint, frame and timing settings now (the model is swapped separately)."""
@@ -164,15 +185,20 @@ class FingerSupervisor:
             self._set_settings(settings)
             self.monitor = monitor
             self._advice.drop()
+            self._renew_estimator()
 
     def reset(self) -> None:
         """Forget every sample (e.g. after the clock jumped back); the finger becomes STALE."""
         self._joints = deque(maxlen=HISTORY)
         self._contacts = {w: deque(maxlen=HISTORY) for w in CONTACTS}
         self._effort = None
+        self._imu_s: float | None = None
         self._memo = None
         self._ahead = {}
         self._advice.forget()
+        if getattr(self, 'estimator', None) is not None:
+            assert self.estimator is not None
+            self.estimator.reset()
 
     # -- inputs --------------------------------------------------------------------------------
 
@@ -189,7 +215,8 @@ class FingerSupervisor:
 
     def on_joints(self, stamp_s: float, theta1: float, theta2: float,
                   theta1_rate: float | None = None, effort: float | None = None,
-                  now_s: float | None = None) -> list[InputProblem]:
+                  now_s: float | None = None, estimate: Estimate | None = None
+                  ) -> list[InputProblem]:
         """Accept a joint sample: theta1, theta2 (rad), d theta1/dt (rad/s), effort (N m).
 
         For a planar finger these are the robot's joint coordinates, position and velocity of
@@ -203,7 +230,8 @@ class FingerSupervisor:
         :data:`~grasp_state_monitor.supervision.checks.JOINT_RANGE_TOLERANCE`), the stamp is
         more than :data:`~grasp_state_monitor.supervision.checks.STAMP_LEAD_TOLERANCE_S`
         ahead of the clock ``now_s`` (s; None skips that check) or older than the last
-        accepted one.
+        accepted one. ``estimate``: the observer's estimate the angles come from
+        (:meth:`on_driver`), carried to the reports.
         """
         planar = self._model.planar
         if planar is not None:
@@ -220,10 +248,92 @@ class FingerSupervisor:
         if problem is not None:
             return self._problem('joint_states', problem)
         rate = estimate_rate(last, stamp_s, theta1, theta1_rate, self.monitor.joint_timeout)
-        self._joints.append(JointSample(stamp_s, theta1, theta2, rate))
+        self._joints.append(JointSample(stamp_s, theta1, theta2, rate, estimate))
         trim(self._joints, history_span(self.monitor))
         if effort is not None and math.isfinite(effort):
             self._effort = (stamp_s, effort)
+        return []
+
+    def on_driver(self, stamp_s: float, q: float, effort: float | None = None,
+                  now_s: float | None = None) -> list[InputProblem]:
+        """Accept the actuator joint's sample of a finger read from its actuator and pad.
+
+        ``q`` is the actuator joint's position (rad), ``effort`` its effort (Ta through
+        ``effort_to_torque``; None or <= 0: the configured Ta). The observer
+        (:class:`~grasp_state_monitor.supervision.estimator.FingerEstimator`) estimates
+        theta1 and theta2, which are then accepted as :meth:`on_joints` accepts measured
+        ones (the same checks), with the estimate. Not observable: no joint sample (the
+        reports are STALE with the reason). A finger without an estimator raises.
+        """
+        est = self.estimator
+        if est is None:
+            raise ValueError(f'finger {self.name}: on_driver needs inputs driver_tactile')
+        if not math.isfinite(q):
+            return self._problem('joint_states', ('non_finite', f'joint_states: finger '
+                                                  f'{self.name}: non-finite actuator position '
+                                                  f'({q} rad)'))
+        stream = self._joints
+        last = stream[-1] if stream else None
+        if last is not None and not (stamp_s < last.stamp_s and _far_ahead(last, now_s)):
+            late = stamp_problem(self._joint_source, stamp_s, last.stamp_s, now_s)
+            if late is not None:      # before the observer: a late sample must not move it
+                return self._problem('joint_states', late)
+        torque = est.torque(effort, self._configured[0])
+        estimate = est.on_input(stamp_s, q, torque)
+        if estimate.mode == 'not_observable':
+            return []
+        q1, q2 = est.joints(estimate)
+        live = None if effort is None or not effort > 0.0 else torque / self._input_sign()
+        return self.on_joints(stamp_s, q1, q2, None, live, now_s, estimate)
+
+    def _input_sign(self) -> float:
+        planar = self._model.planar
+        return planar.input_map.sign if planar is not None else 1.0
+
+    def on_tactile(self, record: TactileRecord, now_s: float | None = None
+                   ) -> list[InputProblem]:
+        """Accept a pad's pressure frame (:class:`TactileRecord`) of an estimated finger.
+
+        The frame gives the distal contact (and the proximal one the observer infers) at its
+        stamp, accepted as :meth:`on_contact` accepts measured ones; a bad frame (size,
+        encoding, saturated taxel, two blobs) or a stamp older than the last frame's is
+        dropped with a problem. A finger without an estimator raises.
+        """
+        est = self.estimator
+        if est is None:
+            raise ValueError(f'finger {self.name}: on_tactile needs inputs driver_tactile')
+        source = est.settings.topic
+        last = self._contacts['distal'][-1] if self._contacts['distal'] else None
+        late = stamp_problem(source, record.stamp_s, last.stamp_s if last else None, now_s)
+        if late is not None:
+            return self._problem(source, late)
+        found = est.on_frame(record.stamp_s, record)
+        if isinstance(found[0], str):
+            kind, message = found
+            return self._problem(source, (str(kind), f'{source}: {message}'))
+        proximal, distal = found
+        problems = self.on_contact('proximal', record.stamp_s, float(proximal), '', now_s)
+        problems += self.on_contact('distal', record.stamp_s, float(distal), '', now_s)
+        return problems
+
+    def on_imu(self, record: ImuRecord, now_s: float | None = None) -> list[InputProblem]:
+        """Accept a sample of the pad's IMU (:class:`ImuRecord`) of an estimated finger.
+
+        Its gyroscope feeds the observer (no report of its own: the next driver sample
+        reports). A non-finite rate, or a stamp too far ahead of the clock or older than
+        the last IMU sample, is dropped with a problem. A finger without an estimator raises.
+        """
+        est = self.estimator
+        if est is None:
+            raise ValueError(f'finger {self.name}: on_imu needs inputs driver_tactile')
+        source = est.settings.imu_topic
+        late = stamp_problem(source, record.stamp_s, self._imu_s, now_s)
+        if late is not None:
+            return self._problem(source, late)
+        bad = est.on_imu(record)
+        if bad is not None:
+            return self._problem(source, (bad[0], f'{source}: {bad[1]}'))
+        self._imu_s = record.stamp_s
         return []
 
     def on_effort(self, stamp_s: float, effort: float) -> None:
@@ -270,6 +380,7 @@ class FingerSupervisor:
     def _set_settings(self, settings: FingerSettings) -> None:
         self.settings = settings
         self._outlook = Outlook(settings.damping, settings.noise)
+        self._estimated_loss = EstimatedLoss()
         self._joint_source = f'joint_states: finger {settings.name}'
         # (source named in problems, expected frame) of each contact stream.
         self._ends = {w: (settings.topic(w) or f'{settings.name}/contact/{w}',
@@ -314,6 +425,11 @@ class FingerSupervisor:
         prox_buf, dist_buf = self._contacts['proximal'], self._contacts['distal']
         reason = stale_reason(self.settings, self.monitor, joints_buf, prox_buf, dist_buf,
                               now_s)
+        est = self.estimator
+        if est is not None:
+            latest = est.observer.estimate
+            if latest is not None and latest.mode == 'not_observable':
+                return self._stale(now_s, latest.reason, None, latest.mode)
         if reason is not None:
             return self._stale(now_s, reason, joints_buf[-1] if joints_buf else None)
         joined = join(joints_buf, prox_buf, dist_buf, self.monitor.contact_timeout)
@@ -346,9 +462,10 @@ class FingerSupervisor:
         with self._lock:
             return self._joined(now_s, joined, effort, True)
 
-    def _stale(self, now_s: float, reason: str, newest: JointSample | None) -> FingerReport:
+    def _stale(self, now_s: float, reason: str, newest: JointSample | None,
+               mode: str = '') -> FingerReport:
         self._advice.leave_grasp()
-        return stale_report(self.name, now_s, reason, newest, self._context(self._model))
+        return stale_report(self.name, now_s, reason, newest, self._context(self._model), mode)
 
     def _joined(self, now_s: float, joined: Joined, effort: tuple[float, float] | None,
                 only_if_new: bool) -> FingerReport | None:
@@ -357,9 +474,11 @@ class FingerSupervisor:
         t, joints, prox, dist = joined
         torque = self._configured if effort is None else actuator_torque(
             model.finger, effort, self.settings.actuator_joint, t, mon.joint_timeout)
+        recorded = _recorded_effort(effort, t, mon.joint_timeout)
         # The same joined samples (one message of each stream triggers an update) are not
         # predicted twice, and with only_if_new they are not reported twice either.
-        key = (id(model), joints, prox, dist, torque[0])
+        key = (id(model), joints, prox, dist, torque[0],
+               recorded if recorded == recorded else None)
         memo = self._memo
         known = None
         if memo is not None and memo[0] == key:
@@ -370,19 +489,25 @@ class FingerSupervisor:
             self._memo = (key, None)
             self._advice.leave_grasp()
             return no_contact_report(self.name, now_s, t, joints, prox, torque,
-                                     _NO_CONTACT_TEXT[prox is not None], self._context(model))
+                                     _NO_CONTACT_TEXT[prox is not None], self._context(model),
+                                     recorded)
         if not closes(torque):
             self._memo = (key, None)
             self._advice.leave_grasp()
             return not_closing_report(self.name, now_s, t, joints, prox, dist, torque,
-                                      not_closing_text(torque[0]), self._context(model))
-        return self._grasp(now_s, t, joints, prox, dist, torque, key, known)
+                                      not_closing_text(torque[0]), self._context(model),
+                                      recorded)
+        return self._grasp(now_s, t, joints, prox, dist, (torque, recorded), key, known)
 
     def _grasp(self, now_s: float, t: float, joints: JointSample,
-               prox: ContactSample | None, dist: ContactSample, torque: tuple[float, str],
-               key: tuple[Any, ...], known: tuple[float, float, Prediction] | None
-               ) -> FingerReport:
-        """Assess, level and word a joined grasp state (``known``: its memoized physics)."""
+               prox: ContactSample | None, dist: ContactSample,
+               torques: tuple[tuple[float, str], float], key: tuple[Any, ...],
+               known: tuple[float, float, Prediction] | None) -> FingerReport:
+        """Assess, level and word a joined grasp state (``known``: its memoized physics).
+
+        ``torques`` is ``((Ta (N m), its source), the recorded effort (N m, NaN if none))``.
+        """
+        torque, recorded = torques
         model = self._model
         mon = self.monitor
         finger = model.finger
@@ -396,12 +521,17 @@ class FingerSupervisor:
         a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate, joints.theta1)
         pred = a.prediction
         outlook = self._outlook
-        if outlook.damping.known:
-            a = a._replace(time_to_event=outlook.time_to_event(
-                model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event,
-                joints.theta1))
-        loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0],
-                                        joints.theta1)
+        a = a._replace(time_to_event=outlook.time_to_event(
+            model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event,
+            joints.theta1))
+        planar = model.planar
+        if joints.estimate is not None and planar is not None:
+            loss = self._estimated_loss.probability(
+                joints.estimate, (joints.theta1, joints.theta2, k2), torque[0], pred.outcome,
+                functools.partial(self._sigma_outcome, planar, model.shape, k1, torque[0]))
+        else:
+            loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0],
+                                            joints.theta1)
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)
         raised = probability_level(level, pred.outcome, loss, mon.loss_warn_probability)
@@ -414,7 +544,24 @@ class FingerSupervisor:
         ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)
         return grasp_report(self.name, now_s, t, joints, a, raised, finger.l2, torque,
                             (rec, memo.advice, memo.time_s), message, self._context(model),
-                            ages, loss)
+                            ages, loss, recorded)
+
+    def _sigma_outcome(self, planar: PlanarFinger, shape: ContactShape, k1: float | None,
+                       torque: float, index: int, theta1: float, theta2: float,
+                       k2: float) -> Outcome:
+        """Return the outcome of sigma point ``index``'s state (rad, rad, m) at Ta (N m).
+
+        The point's state is predicted as the live state is (the compiled march, on the
+        model's contact shape; ``index`` is not needed for that). A point with its contact
+        off the pad (k2 outside (0, l2]) has lost it (DISTAL_CONTACT_LOST); its angles are
+        taken within the joint ranges.
+        """
+        if not 0.0 < k2 <= planar.l2:
+            return Outcome.DISTAL_CONTACT_LOST
+        theta1 = min(max(theta1, planar.theta1_min), planar.theta1_max)
+        theta2 = min(max(theta2, planar.theta2_min), planar.theta2_max)
+        return forces_and_prediction(planar, shape, k1, k2, theta1, theta2,
+                                     torque)[2].outcome
 
     def predict_ahead(self, instants: list[tuple[Joined, tuple[float, float] | None]]) -> int:
         """Make the forces and predictions of many joined instants now, in one compiled call.
@@ -460,6 +607,13 @@ def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None
     return (m1.sign * q1 + m1.offset, m2.sign * q2 + m2.offset,
             None if rate is None else m1.sign * rate,
             None if effort is None else planar.input_map.sign * effort)
+
+
+def _recorded_effort(effort: tuple[float, float] | None, t: float, timeout: float) -> float:
+    """Return the recorded effort (N m) stamped within ``timeout`` (s) of ``t``, else NaN."""
+    if effort is None or abs(t - effort[0]) > timeout:
+        return math.nan
+    return effort[1]
 
 
 def _far_ahead(sample: JointSample | ContactSample, now_s: float | None) -> bool:

@@ -14,6 +14,7 @@ from grasp_state_monitor.core.advice.probability import SensorNoise
 from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.supervision.estimator import TactileSettings
 
 __all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PlaneSettings']
 
@@ -47,6 +48,10 @@ class FingerSettings:
             event's motion model; zero: the observed rate of theta1 is used.
         noise: Standard deviations of the contact location (m) and joint angle (rad)
             noise for the loss probability; zero: exact measurements.
+        tactile: For a finger whose inputs are its actuator angle and a tactile pad
+            (``inputs: driver_tactile``), how they are read
+            (:mod:`~grasp_state_monitor.supervision.estimator`); None: measured joints and
+            contacts.
     """
 
     name: str
@@ -62,6 +67,7 @@ class FingerSettings:
     planar: PlanarFinger | None = None
     damping: Damping = field(default_factory=Damping)
     noise: SensorNoise = field(default_factory=SensorNoise)
+    tactile: TactileSettings | None = None
 
     @classmethod
     def default(cls, name: str, finger: Finger,
@@ -111,7 +117,7 @@ class PlaneSettings:
         k2_steps: Grid cells along k2/l2.
         theta2_steps: Grid cells along theta2.
         cache_dir: Plane cache directory; '' for the default one
-            (:func:`~grasp_state_monitor.core.plane.default_cache_dir`).
+            (:func:`~grasp_state_monitor.core.plane.plane.default_cache_dir`).
         theta1_step: Largest theta1 step (rad) between the precomputed slices of a planar
             finger's plane.
     """

@@ -103,9 +103,14 @@ def test_the_completeness_check_names_a_parameter_left_out() -> None:
 
 
 def test_the_topic_tables_are_the_nodes_topic_tables(site: Site) -> None:
-    from grasp_state_monitor.ros.topics import BRIDGE_TOPICS, GUARD_TOPICS, MONITOR_TOPICS
+    from grasp_state_monitor.ros.topics import (
+        BRIDGE_TOPICS,
+        GUARD_TOPICS,
+        MONITOR_TOPICS,
+        TACTILE_TOPICS,
+    )
 
-    for page, table in (('node', MONITOR_TOPICS), ('guard', GUARD_TOPICS),
+    for page, table in (('node', MONITOR_TOPICS + TACTILE_TOPICS), ('guard', GUARD_TOPICS),
                         ('robotiq_bridge', BRIDGE_TOPICS)):
         shown = site.rows(page, TOPIC_HEADER)
         assert [(name, way, kind, qos) for name, way, kind, qos, _ in shown] == [
@@ -124,7 +129,8 @@ def test_every_report_field_and_outcome_is_in_a_table(site: Site) -> None:
     assert [row[0] for row in fields] == [f.attr for f in REPORT_FIELDS]
     assert {row[1] for row in fields} - {''} == set(DIAGNOSTIC_KEYS.values())
     outcomes = site.rows('paper', ('outcome', 'code', 'stable', 'meaning'))
-    assert [row[0] for row in outcomes] == [o.value for o in Outcome] + ['NO_CONTACT', 'STALE']
+    assert [row[0] for row in outcomes] == [o.value for o in Outcome] + ['NO_CONTACT', 'STALE',
+                                                                         'NOT_CLOSING']
     assert all(row[3] for row in outcomes)  # each with the code's description
 
 

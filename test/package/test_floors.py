@@ -37,6 +37,7 @@ FLOORS: dict[str, float] = {
     'viz': 3,
     'sim': 3,
     'robotiq': 3,
+    'tsf85': 3,
     'replay': 4,
     'design': 4,
     'ros': 4,

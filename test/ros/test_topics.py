@@ -97,9 +97,39 @@ def test_the_robotiq_bridge_creates_the_topics_of_its_table(ros_context: Context
               'right/effort_controller/commands'}
     try:
         expected = _expected(BRIDGE_TOPICS, node.get_name(), values)
-        expected = {(way, name.replace('/finger/', '/right/')
-                     .replace('/<guard>', '/grasp_state_guard')): kind
-                    for (way, name), kind in expected.items()}
+        named = {'/finger/': '/right/', '/<guard>': '/grasp_state_guard'}
+        for old, new in named.items():
+            expected = {(way, name.replace(old, new)): kind
+                        for (way, name), kind in expected.items()}
         assert _created(node) == expected
     finally:
         node.destroy_node()
+
+
+def test_a_tactile_finger_subscribes_to_its_pad_instead_of_its_contacts(
+        cache_dir: str) -> None:
+    """config/robotiq_2f85_tsf85.yaml: finger 'right', read from its driver and its pad."""
+    from pathlib import Path
+
+    from grasp_state_monitor.ros.topics import TACTILE_TOPICS
+    import rclpy
+
+    config = Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85_tsf85.yaml'
+    context = Context()
+    rclpy.init(args=['--ros-args', '--params-file', str(config)], context=context)
+    try:
+        overrides = {**SMALL_PLANE, 'plane.cache_dir': cache_dir, 'plane.theta1_step': 1.0}
+        node = GraspStateMonitorNode(context=context, parameter_overrides=[
+            Parameter(k, value=v) for k, v in overrides.items()])
+        try:
+            contacts = {'<finger>.topics.proximal', '<finger>.topics.distal'}
+            table = tuple(t for t in MONITOR_TOPICS if t.parameter not in contacts)
+            values = {'<finger>.topics.imu': 'right/tactile/imu',
+                      '<finger>.topics.tactile': 'right/tactile/pressure'}
+            expected = {(way, name.replace('/finger/', '/right/')): kind for (way, name), kind
+                        in _expected(table + TACTILE_TOPICS, node.get_name(), values).items()}
+            assert _created(node) == expected
+        finally:
+            node.destroy_node()
+    finally:
+        context.try_shutdown()

@@ -188,7 +188,7 @@ class SlideClock:
 
     The time left is sampled along the slide (:func:`slide_time`) as a function of the
     travel left, and the table is kept: a later state of the same slide, or of a slide on a
-    neighbouring trajectory (within :data:`CLOCK_DC_TOLERANCE`, in dc and in phi = theta1 +
+    neighbouring trajectory (within its ``tolerance``, in dc and in phi = theta1 +
     beta) in the same direction at the same torque with the same kind of end, is answered by
     one interpolation at its own travel left.
 
@@ -196,12 +196,16 @@ class SlideClock:
         finger: The finger (the paper's or a planar one).
         shape: Local object shape at the distal contact.
         damping: The finger's damping (see :class:`Damping`).
+        tolerance: The relative tolerance on dc (and the tolerance on phi, rad) of a kept
+            table (default :data:`CLOCK_DC_TOLERANCE`).
     """
 
-    def __init__(self, finger: AnyFinger, shape: ContactShape, damping: Damping) -> None:
+    def __init__(self, finger: AnyFinger, shape: ContactShape, damping: Damping,
+                 tolerance: float = CLOCK_DC_TOLERANCE) -> None:
         self.finger = finger
         self.shape = shape
         self.damping = damping
+        self.tolerance = tolerance
         self._model = as_planar(finger)
         self._radius = shape.radius if shape.kind == 'circle' else 0.0
         # (torque, direction, stop, dc, travel left (ascending), time left, phi) of the kept
@@ -226,13 +230,14 @@ class SlideClock:
         return model.contact_family(), float(dcs[i]), float(betas[i])
 
     def time_to_event(self, k2: float, theta2: float, torque: float, prediction: Prediction,
-                      rest_travel: float, theta1: float = 0.0) -> float:
+                      rest_travel: float, theta1: float = math.nan) -> float:
         """Time (s) until the predicted end of the slide of (k2 (m), theta2 (rad)) at Ta.
 
         A stable end counts as reached ``rest_travel`` rad of theta1 before it (where the
         level says "at rest"); an ejection, a contact loss or a degeneracy at the event. 0
         when there is no travel left by that rule, inf when the model has the finger stuck.
-        ``theta1`` (rad) is the state's proximal angle (no effect on the paper's finger).
+        ``theta1`` (rad) is the state's proximal angle, needed by a finger whose answers
+        depend on it (not read for the paper's finger).
         """
         travel = prediction.travel
         stop = rest_travel if prediction.outcome.is_stable else 0.0
@@ -240,13 +245,13 @@ class SlideClock:
             return 0.0
         direction = -prediction.theta1_direction
         fam, dc, beta0 = self._start(k2, theta2, prediction)
-        phi = theta1 + beta0
+        phi = 0.0 if self._model.theta1_free else theta1 + beta0
         left = travel - stop
         kept = self._kept
         if (kept is not None and kept[0] == torque and kept[1] == direction
                 and kept[2] == stop and left <= kept[4][-1]
-                and abs(kept[3] - dc) <= CLOCK_DC_TOLERANCE * (self._model.l1 + dc)
-                and (self._model.theta1_free or abs(kept[6] - phi) <= CLOCK_DC_TOLERANCE)):
+                and abs(kept[3] - dc) <= self.tolerance * (self._model.l1 + dc)
+                and abs(kept[6] - phi) <= self.tolerance):
             return float(np.interp(left, kept[4], kept[5]))
         dist, times = slide_time(self._model, fam, dc, beta0, direction, travel, stop, torque,
                                  self.damping, phi=phi)
