@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import functools
 import math
 
+from grasp_state_monitor.core.march import kernel
+from grasp_state_monitor.core.march.layout import vector
 from grasp_state_monitor.core.march.prediction import AnyFinger, Prediction
 from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.planar import as_planar
@@ -85,52 +87,11 @@ def beta_rate(finger: AnyFinger, family: ContactFamily, dc: float, betas: FloatA
         damping: The finger's damping.
         phi: theta1 + beta along the trajectory (rad); theta1 = phi - beta.
     """
-    model = as_planar(finger)
-    surface = model.distal_surface
-    k2s, phi2, dth2 = _path(family, dc, betas)
-    ths = phi2 - surface.angle
-    th1 = phi - betas
-    ga1, ga2 = model.gradient(th1, ths)
-    t1 = model.proximal_spring.torque(th1)
-    t2 = model.distal_spring.torque(ths)
-    da = -ga1 + ga2 * dth2
-    q = torque * da - t1 + t2 * dth2
-    if model.friction > 0.0:
-        tau1, tau2 = torque * ga1 + t1, torque * ga2 + t2
-        d = tau1 - tau2
-        g = k2s * d - model.l1 * np.cos(phi2) * tau2
-        band = model.friction * np.abs(surface.offset * d
-                                       + model.l1 * np.sin(phi2) * np.maximum(tau2, 0.0))
-        ga = np.abs(g)
-        q = q * (np.maximum(ga - band, 0.0) / np.maximum(ga, 1e-300))
-    m = damping.joint * (1.0 + dth2 * dth2) + damping.actuator * da * da
-    rate: FloatArray = q / m
-    return rate
-
-
-def _path(family: ContactFamily, dc: float, betas: FloatArray
-          ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Return k2 (m), theta2 (rad) and d theta2/d beta along trajectory ``dc`` (eq. 14-17).
-
-    The contact centre seen from the distal joint is ``w = dc (cos beta, sin beta) - (l1,
-    0)``; for a point theta2 is its polar angle, for a circle of radius Rc the polar angle
-    less ``atan2(Rc, k2)`` with ``k2 = sqrt(|w|^2 - Rc^2)`` (as
-    :meth:`~grasp_state_monitor.core.model.trajectory.ContactFamily.to_state`).
-    """
-    c, s = np.cos(betas), np.sin(betas)
-    wx, wy = dc * c - family.l1, dc * s
-    w2 = wx * wx + wy * wy
-    # dw/dbeta = dc (-sin beta, cos beta) = (-wy, wx + l1)
-    dphi = (wx * (wx + family.l1) + wy * wy) / w2
-    polar = np.arctan2(wy, wx)
-    rc = family.radius
-    if rc == 0.0:
-        return np.sqrt(w2), polar, dphi
-    kk = w2 - rc * rc
-    k2s = np.sign(kk) * np.sqrt(np.abs(kk))
-    dk = (-wx * wy + wy * (wx + family.l1)) / np.where(k2s != 0.0, k2s, np.inf)
-    ths = polar - np.arctan2(rc, np.maximum(k2s, 0.0))
-    return k2s, (ths + math.pi) % (2 * math.pi) - math.pi, dphi + rc * dk / (rc * rc + k2s * k2s)
+    flat = np.ascontiguousarray(betas, dtype=float).reshape(-1)
+    rate: FloatArray = np.empty_like(flat)
+    kernel.slide_rates(vector(as_planar(finger)), float(dc), float(family.radius), float(phi),
+                       float(torque), flat, float(damping.joint), float(damping.actuator), rate)
+    return rate.reshape(np.shape(betas))
 
 
 def _progress(travel: float, stop_before: float, samples: int) -> FloatArray:

@@ -18,7 +18,9 @@ as numpy does, never an exception):
 * :func:`grasp_many`: :func:`grasp` of many states in one call (the replay, the planes of
   fingers whose answers depend on theta1);
 * :func:`classify_table`: the plane of a finger whose answers do not depend on theta1, from
-  a table of its trajectories (O(trajectories x samples + states)).
+  a table of its trajectories (O(trajectories x samples + states));
+* :func:`slide_rates`: the speed of a damped slide along its trajectory (the time to event
+  of :mod:`~grasp_state_monitor.core.advice.motion`).
 
 A finger is one float vector (:mod:`~grasp_state_monitor.core.march.layout` builds it):
 the constants at the positions named below, then the transmission's tables. The
@@ -790,6 +792,47 @@ def grasp_many(c: Any, k1: Any, k2: Any, theta1: Any, theta2: Any, ta: Any, shap
         ints[i, 0], ints[i, 1], ints[i, 2], ints[i, 3] = r[0], r[1], r[8], r[9]
         floats[i, 0], floats[i, 1], floats[i, 2] = r[2], r[3], r[4]
         floats[i, 3], floats[i, 4], floats[i, 5] = r[5], r[6], r[7]
+
+
+# -- the damped slide's rate (the time to event) ----------------------------------------------
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def slide_rates(c: Any, dc: float, rad: float, phi: float, ta: float, betas: Any,
+                joint: float, actuator: float, out: Any) -> None:  # pragma: no cover
+    """Write d beta/dt (rad/s) of the damped quasi-static slide at each of ``betas`` to ``out``.
+
+    The model of :mod:`~grasp_state_monitor.core.advice.motion`: on trajectory ``(dc, rad,
+    phi)`` (m, m, rad; theta1 = phi - beta) at the torque Ta (N m), ``q' = (-1, theta2')``
+    with theta2' = d phi2/d beta of the trajectory (paper eq. 14, 16-17), ``theta_a' = -ga1
+    + ga2 theta2'`` (eq. 9 generalised), the generalised force ``Q = tau . q' = -tau1 + tau2
+    theta2'`` (the joint torques of :func:`margins_into`), reduced with friction by the band
+    of sect. 4.2.2 in the proportion ``(|g| - band)/|g|``, and the damping ``M = joint (1 +
+    theta2'^2) + actuator theta_a'^2`` (N m s/rad): ``d beta/dt = Q / M``.
+    """
+    l1, mu = c[L1], c[MU]
+    for i in range(betas.shape[0]):
+        beta = betas[i]
+        k2, _, th2, e2r, e2i = contact(c, beta, dc, rad)
+        th1 = phi - beta
+        _, ga1, ga2, _ = transmission(c, th1, th2, e2r, e2i)
+        tau1, tau2 = ta * ga1, ta * ga2
+        if c[K1S] != 0.0:
+            tau1 = tau1 + c[K1S] * (c[R1S] - th1)
+        if c[K2S] != 0.0:
+            tau2 = tau2 + c[K2S] * (c[R2S] - th2)
+        wr, wi = math.cos(beta) * dc - l1, math.sin(beta) * dc
+        dth2 = (wr * (wr + l1) + wi * wi) / (wr * wr + wi * wi)
+        if rad != 0.0 and k2 != 0.0:   # the circle's tangent turns with k2 (eq. 16-17)
+            dth2 += rad * (wi * l1 / k2) / (rad * rad + k2 * k2)
+        q = -tau1 + tau2 * dth2
+        if mu > 0.0:
+            d = tau1 - tau2
+            g = abs(k2 * d - l1 * e2r * tau2)
+            band = mu * abs(c[OFF2] * d + l1 * e2i * max(tau2, 0.0))
+            q = q * (max(g - band, 0.0) / max(g, 1e-300))
+        da = -ga1 + ga2 * dth2
+        out[i] = q / (joint * (1.0 + dth2 * dth2) + actuator * da * da)
 
 
 # -- the plane of a finger whose answers do not depend on theta1 ---------------------------

@@ -327,7 +327,8 @@ def warm_up() -> None:
     """Load (or compile) the march before the first live instant.
 
     Predicts a state of a paper finger and of a planar crank, of every shape, one state and
-    many: about 5 ms from numba's cache; the first process after an install compiles (see
+    many, and times a slide (:func:`~grasp_state_monitor.core.march.kernel.slide_rates`):
+    about 5 ms from numba's cache; the first process after an install compiles (see
     :mod:`~grasp_state_monitor.core.march.cache`).
     """
     from grasp_state_monitor.core.model.planar import CrankTransmission
@@ -339,6 +340,8 @@ def warm_up() -> None:
         for shape in (ContactShape.point(), ContactShape.circle(0.01), ContactShape.line(0.01)):
             forces_and_prediction(finger, shape, None, 0.02, 0.1, 0.2, 1.0)
             predict_many(finger, shape, math.nan, 0.02, 0.1, 0.2, 1.0)
+    kernel.slide_rates(vector(crank), 0.06, 0.0, 0.5, 1.0, np.zeros(1), 0.01, 0.001,
+                       np.zeros(1))
 
 
 @dataclass(frozen=True)
