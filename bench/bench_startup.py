@@ -145,9 +145,9 @@ def run(domain_id: int = DOMAIN_ID) -> list[dict[str, Any]]:
         answers = sorted(a for a, _ in found)
         answer = answers[len(answers) // 2]
         ready = sorted(r for _, r in found)[len(found) // 2]
-        listed = ', '.join(f'{a:.2f}' for a in answers)
+        listed = ', '.join(f'{a:.2f} (ready {r:.2f})' for a, r in sorted(found))
         row = {'name': f'first_answer[{label}]', 'value': answer, 'unit': 's',
-               'baseline': f'node ready log line (median; answers {listed} s)',
+               'baseline': f'node ready log line (median; each start: answer {listed} s)',
                'baseline_value': ready, 'ratio': answer / ready if ready > 0 else math.nan}
         if label == 'warm':
             row['target'] = f'< {WARM_TARGET_S:g}'
