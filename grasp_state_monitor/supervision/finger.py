@@ -179,6 +179,14 @@ class FingerSupervisor:
         self._forces = None
         self._advice.forget()
 
+    def restart(self) -> None:
+        """Start afresh, as a new supervisor: forget every sample and every problem counted."""
+        with self._lock:
+            self.reset()
+            self._problem_count = 0
+            self._last_problem = ''
+            self._texts = None
+
     # -- inputs --------------------------------------------------------------------------------
 
     def _problem(self, source: str, problem: Problem) -> list[InputProblem]:

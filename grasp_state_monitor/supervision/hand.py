@@ -116,6 +116,18 @@ class Supervisor:
             with sup._lock:
                 sup.reset()
 
+    def restart(self) -> None:
+        """Start afresh, as a new supervisor: forget every sample and every problem counted.
+
+        What a replay does before each bag (or before it replays a bag again another way),
+        so that nothing of one run reaches the next.
+        """
+        for sup in self.fingers.values():
+            sup.restart()
+        self._counts = dict.fromkeys(PROBLEM_KINDS, 0)
+        self._latest_problem = None
+        self._latest_problem_s = -math.inf
+
     # -- inputs ------------------------------------------------------------------------------
 
     def _record(self, problems: list[InputProblem], now_s: float) -> None:
