@@ -8,7 +8,8 @@ A :class:`~grasp_state_monitor.supervision.report.FingerReport` is written out a
   :data:`GRASP_STATE_LABEL`);
 * a row of the replay's ``timeline.csv`` (:func:`timeline_row`, columns
   :data:`TIMELINE_COLUMNS`, units as suffixes: ``theta2_rad``), read back by column name
-  (:func:`timeline_value`, :func:`parse_timeline_cell`).
+  (:func:`timeline_value`, :func:`parse_timeline_cell`); many rows at once as columns
+  (:func:`timeline_columns`, the pieces of a streamed replay).
 
 All three come from :data:`REPORT_FIELDS`: adding a field to a form is one row (or one
 argument of a row) there. The key-values follow the table's order; the ``grasp_state`` array
@@ -25,6 +26,7 @@ from typing import Any
 
 from grasp_state_monitor.supervision.level import Level
 from grasp_state_monitor.supervision.report import FingerReport, Status
+import numpy as np
 
 __all__ = [
     'CODE',
@@ -43,6 +45,9 @@ __all__ = [
     'grasp_state_vector',
     'parse_timeline_cell',
     'report_key_values',
+    'row_columns',
+    'timeline_columns',
+    'timeline_kind',
     'timeline_row',
     'timeline_value',
 ]
@@ -218,6 +223,56 @@ timeline_row: Callable[[FingerReport], tuple[Any, ...]] = _compile(
     'Return the timeline row of a report, in :data:`TIMELINE_COLUMNS` order.\n\n'
     'Numbers stay floats (NaN and inf included), flags become 1 or 0 and the level its name.',
     _COLUMNS, _ROW_EXPR, '()')
+
+
+#: The numpy type of a column of each kind in :func:`timeline_columns`.
+_COLUMN_DTYPE = {NUMBER: np.float64, FLAG: np.bool_, LEVEL: object, TEXT: object}
+_LEVEL_NAMES = {level: level.name for level in Level}
+
+
+def timeline_kind(column: str) -> str:
+    """Return the kind of a timeline column (:data:`NUMBER`, :data:`TEXT`, :data:`FLAG`, ...).
+
+    >>> timeline_kind('theta2_rad'), timeline_kind('level'), timeline_kind('distal_contact')
+    ('number', 'level', 'flag')
+
+    Raises:
+        KeyError: if ``column`` is not a timeline column.
+    """
+    return _COLUMN_KIND[column]
+
+
+def timeline_columns(reports: Sequence[FingerReport]) -> dict[str, np.ndarray]:
+    """Return the timeline rows of ``reports`` as columns, by :data:`TIMELINE_COLUMNS` name.
+
+    The columnar form of :func:`timeline_row`, one entry per report in order: a number
+    column is float64 (NaN and inf included), a flag column bool, the level and the texts
+    object arrays of ``str`` (the level by its name).
+    """
+    out: dict[str, np.ndarray] = {}
+    for f in _COLUMNS:
+        values = list(map(attrgetter(f.attr), reports))
+        if f.kind == LEVEL:
+            values = list(map(_LEVEL_NAMES.__getitem__, values))
+        column: np.ndarray = np.empty(len(values), dtype=_COLUMN_DTYPE[f.kind])
+        column[:] = values
+        out[f.column] = column
+    return out
+
+
+def row_columns(rows: Sequence[Sequence[Any] | Mapping[str, Any]]) -> dict[str, np.ndarray]:
+    """Return timeline rows as columns, of the types :func:`timeline_columns` gives.
+
+    Args:
+        rows: Rows of :func:`timeline_row` (tuples in :data:`TIMELINE_COLUMNS` order) or
+            mappings of column names to values (rows read back from ``timeline.csv``).
+    """
+    out: dict[str, np.ndarray] = {}
+    for c in TIMELINE_COLUMNS:
+        column: np.ndarray = np.empty(len(rows), dtype=_COLUMN_DTYPE[_COLUMN_KIND[c]])
+        column[:] = [timeline_value(row, c) for row in rows]
+        out[c] = column
+    return out
 
 
 def timeline_value(row: Sequence[Any] | Mapping[str, Any], column: str) -> Any:
