@@ -5,6 +5,8 @@
 * :func:`message_count_problem`: the message counts that ``metadata.yaml`` states (total,
   per storage file, per topic) against the messages the storage files hold.
 
+Both read an mcap file one record at a time (the memory is set by its largest chunk).
+
 Floor 3 of the package (the storage formats; PyYAML for metadata.yaml).
 """
 
@@ -28,7 +30,7 @@ __all__ = [
 def storage_crc_problems(bag: Path) -> list[str]:
     """Return the CRC failures of a rosbag2 bag's mcap files, each named by its file."""
     return [f'{file.name}: {problem}' for file in sorted(bag.glob('*.mcap'))
-            for problem in mcap.crc_problems(file.read_bytes())]
+            for problem in mcap.crc_problems(file)]
 
 
 def storage_topic_counts(file: Path) -> dict[str, int] | None:
@@ -36,7 +38,7 @@ def storage_topic_counts(file: Path) -> dict[str, int] | None:
     import sqlite3
 
     if file.suffix == '.mcap':
-        return mcap.topic_counts(file.read_bytes())
+        return mcap.topic_counts(file)
     try:
         conn = sqlite3.connect(f'file:{file}?immutable=1', uri=True)
         try:

@@ -1,49 +1,74 @@
-"""The raw messages of a rosbag2 bag in rosbags' order, with its counts checked, in one walk.
+"""The raw messages of a rosbag2 bag in rosbags' order, piece by piece, with the checks made.
 
 rosbags' :class:`~rosbags.rosbag2.Reader` yields ``(connection, time, raw)`` one message at
 a time through two generators; the integrity checks
-(:func:`~grasp_state_monitor.bags.integrity.message_count_problem`) then count the messages
-of the storage again. For the common bag (one sqlite3 file, no per-message compression)
-:func:`sqlite3_walk` reads the same rows with the very query rosbags' storage reader runs
-(so in the same order, ties included) in one call, and takes the storage's message counts
-from the counting rosbags' reader did when it opened the file. For one mcap file,
-:func:`mcap_scan` walks the file once (:func:`~grasp_state_monitor.bags.mcap.scan`: CRCs,
-counts and the messages of the chunks) and :func:`mcap_walk` puts the messages in the order
-of rosbags' indexed reader. Any other bag gives None: the caller then reads it with rosbags'
-messages and the separate checks.
+(:mod:`~grasp_state_monitor.bags.integrity`: mcap CRCs, message counts) then read the
+storage again. A walk here reads the same messages in the same order, in pieces of a given
+number of messages, so that a replay's memory is set by the piece, not by the bag:
+
+* one sqlite3 file (:func:`sqlite3_pieces`): the very query rosbags' storage reader runs (so
+  the same order, ties included), fetched a piece at a time; the storage's message counts
+  come from the counting rosbags' reader made when it opened the file;
+* one mcap file with a chunk index (:func:`mcap_pieces`): one pass over the file, record by
+  record (:class:`~grasp_state_monitor.bags.mcap.ChunkWalk`: CRCs, counts, the messages of
+  the chunks), the messages put in the order of rosbags' indexed reader; only chunks whose
+  log times overlap are held together;
+* any other bag (:func:`rosbags_pieces`): rosbags' own messages, then the separate checks.
+
+A walk yields :class:`RawPiece` objects and, when it finds that the bag is not read this
+way (a CRC that fails, counts that differ from ``metadata.yaml``, an error of rosbags), one
+string saying why, then nothing more: the pieces yielded before may then be wrong, and the
+caller reads the bag otherwise.
 
 Floor 3 of the package (the storage formats; rosbags' readers).
 """
 
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Collection, Iterator
 from dataclasses import dataclass
+from itertools import islice
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 
 from grasp_state_monitor.bags import mcap
-from grasp_state_monitor.bags.integrity import counts_problem, declared_counts, storage_files
+from grasp_state_monitor.bags.integrity import (
+    counts_problem,
+    declared_counts,
+    message_count_problem,
+    storage_crc_problems,
+    storage_files,
+)
 
-__all__ = ['RawWalk', 'mcap_scan', 'mcap_walk', 'sqlite3_walk']
+__all__ = ['COUNTS_DIFFER', 'Pieces', 'RawPiece', 'mcap_pieces', 'rosbags_pieces',
+           'sqlite3_pieces']
+
+#: Why a walk stops when the storage holds other message counts than ``metadata.yaml`` says.
+COUNTS_DIFFER = 'message counts differ from metadata.yaml'
 
 
 @dataclass
-class RawWalk:
-    """The raw messages of a bag's wanted connections, in rosbags' reading order.
+class RawPiece:
+    """Consecutive raw messages of a bag's wanted connections, in rosbags' reading order.
 
     Attributes:
         conn_ids: The id of each message's connection (rosbags' bag-level connection).
         times: Bag time of each message (ns).
         raws: The raw CDR of each message.
-        counts_problem: What :func:`~grasp_state_monitor.bags.integrity.message_count_problem`
-            says of the bag (None: the counts agree).
     """
 
     conn_ids: list[int]
     times: list[int]
     raws: list[bytes]
-    counts_problem: str | None
+
+    def __len__(self) -> int:
+        """Return the number of messages."""
+        return len(self.times)
+
+
+#: A walk: pieces of messages; a string (the last item) says why the walk stopped short.
+Pieces = Iterator[RawPiece | str]
 
 
 def _connmap(storage: Any, wanted: Collection[Any]) -> dict[int, Any]:
@@ -60,6 +85,25 @@ def _connmap(storage: Any, wanted: Collection[Any]) -> dict[int, Any]:
         if conn is not None:
             out[x.id] = conn
     return out
+
+
+def _one_storage(bag: Path, reader: Any, kind: type) -> Any:
+    """Return the one storage reader of an open bag if it is a ``kind``, its bag's only file.
+
+    None for a bag of several files, with other storage files beside, or compressed.
+    """
+    storage_reader: Any = getattr(reader, 'storage', None)
+    storages: Any = getattr(storage_reader, 'storages', None)
+    if not storages or len(storages) != 1 or not isinstance(storages[0], kind):
+        return None
+    storage: Any = storages[0]
+    if getattr(storage_reader.metadata, 'compression_mode', None) or (
+            [f.name for f in storage_files(bag)] != [Path(storage.path).name]):
+        return None
+    return storage
+
+
+# -- sqlite3 -----------------------------------------------------------------------------------
 
 
 def _sqlite3_held(storage: Any, name: str) -> dict[str, int]:
@@ -80,43 +124,26 @@ def _sqlite3_held(storage: Any, name: str) -> dict[str, int]:
     return out
 
 
-def _sqlite3_rows(storage: Any, ids: Collection[int]) -> list[tuple[int, int, bytes]]:
-    """Return ``(topic id, time (ns), raw)`` of the messages of ``ids``, as rosbags reads them.
+def _sqlite3_query(ids: Collection[int]) -> str:
+    """Return the query of rosbags' ``Sqlite3Reader.messages`` (no time bounds), word for word.
 
-    The query of rosbags' ``Sqlite3Reader.messages`` with no time bounds, word for word, so
-    that sqlite orders the messages (ties included) as for rosbags.
+    So that sqlite orders the messages (ties included) as for rosbags.
     """
-    query = ['SELECT topics.id,messages.timestamp,messages.data',
-             'FROM messages JOIN topics ON messages.topic_id=topics.id']
-    ids = tuple(set(ids))
-    query.append(f'WHERE topics.id IN ({",".join("?" for _ in ids)})')
-    query.append('ORDER BY timestamp')
-    return list(storage.dbconn.execute(' '.join(query), ids))
+    return ' '.join(['SELECT topics.id,messages.timestamp,messages.data',
+                     'FROM messages JOIN topics ON messages.topic_id=topics.id',
+                     f'WHERE topics.id IN ({",".join("?" for _ in ids)})',
+                     'ORDER BY timestamp'])
 
 
-def _one_storage(bag: Path, reader: Any, kind: type) -> Any:
-    """Return the one storage reader of an open bag if it is a ``kind``, its bag's only file.
-
-    None for a bag of several files, with other storage files beside, or compressed.
-    """
-    storage_reader: Any = getattr(reader, 'storage', None)
-    storages: Any = getattr(storage_reader, 'storages', None)
-    if not storages or len(storages) != 1 or not isinstance(storages[0], kind):
-        return None
-    storage: Any = storages[0]
-    if getattr(storage_reader.metadata, 'compression_mode', None) or (
-            [f.name for f in storage_files(bag)] != [Path(storage.path).name]):
-        return None
-    return storage
-
-
-def sqlite3_walk(bag: Path, reader: Any, wanted: Collection[Any]) -> RawWalk | None:
-    """Return the messages of ``wanted`` of an open one-file sqlite3 bag, None for another bag.
+def sqlite3_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int
+                   ) -> Pieces | None:
+    """Return the walk of an open one-file sqlite3 bag, None for another bag.
 
     Args:
         bag: The rosbag2 directory.
         reader: rosbags' open ``rosbags.rosbag2.Reader`` of it.
         wanted: The bag-level connections to read.
+        size: Messages per piece.
     """
     from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 
@@ -124,63 +151,93 @@ def sqlite3_walk(bag: Path, reader: Any, wanted: Collection[Any]) -> RawWalk | N
     if storage is None or storage.dbconn is None:
         return None
     connmap = _connmap(storage, wanted)
-    rows = _sqlite3_rows(storage, [x.id for x in storage.connections if x.id in connmap]
-                         ) if connmap else []
-    columns = zip(*rows, strict=True) if rows else ((), (), ())
-    cids, times, raws = (list(col) for col in columns)
-    ids = {cid: conn.id for cid, conn in connmap.items()}
     declared = declared_counts(bag)
     problem = None if declared is None else counts_problem(
         bag, declared, _sqlite3_held(storage, Path(storage.path).name))
-    return RawWalk(list(map(ids.__getitem__, cids)), times, raws, problem)
+    return _sqlite3_walk(storage, {cid: conn.id for cid, conn in connmap.items()},
+                         problem, size)
 
 
-def mcap_scan(bag: Path) -> mcap.Scan | None:
-    """Return the walk of a bag's one storage file if it is a clean mcap file, else None."""
-    files = storage_files(bag)
-    if len(files) != 1 or files[0].suffix != '.mcap':
-        return None
-    return mcap.scan(files[0].read_bytes())
+def _sqlite3_walk(storage: Any, ids: dict[int, int], problem: str | None, size: int
+                  ) -> Pieces:
+    """Fetch the rows of the storage's connections ``ids`` (storage id -> bag-level id)."""
+    if problem is not None:
+        yield COUNTS_DIFFER
+        return
+    if not ids:
+        return
+    import apsw  # rosbags' sqlite3 binding
+
+    topic_ids = tuple(set(ids))
+    try:
+        cursor = storage.dbconn.execute(_sqlite3_query(topic_ids), topic_ids)
+        while rows := list(islice(cursor, size)):
+            cids, times, raws = (list(col) for col in zip(*rows, strict=True))
+            yield RawPiece(list(map(ids.__getitem__, cids)), times, raws)
+    except apsw.Error as exc:   # a damaged file: rosbags' reader raises the same
+        yield f'rosbags: {type(exc).__name__}'
 
 
-def _mcap_order(chunks: list[Any], channels: Collection[int], found: mcap.Scan
-                ) -> list[tuple[int, int, bytes]] | None:
-    """Return the messages of ``channels`` as rosbags' indexed mcap reader yields them.
+# -- mcap --------------------------------------------------------------------------------------
+
+
+def _clusters(chunks: list[Any]) -> list[list[int]]:
+    """Group index chunks whose log times overlap; return their offsets, in reading order.
+
+    rosbags merges the chunks by (log time, chunk offset): a chunk that starts after every
+    earlier chunk ended (in the order of their start) begins a new group, whose messages
+    all come after the group before.
+    """
+    groups: list[list[int]] = []
+    reach = None
+    for info in sorted(chunks, key=lambda c: (c.message_start_time, c.chunk_start_offset)):
+        if reach is None or info.message_start_time > reach:
+            groups.append([])
+            reach = info.message_end_time
+        groups[-1].append(info.chunk_start_offset)
+        reach = max(reach, info.message_end_time)
+    return groups
+
+
+class _Pieces:
+    """Gather messages ``(channel, time, raw)`` into pieces of ``size``."""
+
+    def __init__(self, ids: dict[int, int], size: int) -> None:
+        self.ids, self.size = ids, size
+        self.held: list[tuple[int, int, bytes]] = []
+
+    def add(self, messages: list[tuple[int, int, bytes]]) -> Iterator[RawPiece]:
+        """Take messages; yield the pieces that are full."""
+        self.held.extend(messages)
+        while len(self.held) >= self.size:
+            piece, self.held = self.held[:self.size], self.held[self.size:]
+            yield self._piece(piece)
+
+    def rest(self) -> Iterator[RawPiece]:
+        """Yield what is left, as the last piece."""
+        if self.held:
+            yield self._piece(self.held)
+            self.held = []
+
+    def _piece(self, messages: list[tuple[int, int, bytes]]) -> RawPiece:
+        ids = self.ids
+        return RawPiece([ids[m[0]] for m in messages], [m[1] for m in messages],
+                        [m[2] for m in messages])
+
+
+def mcap_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int) -> Pieces | None:
+    """Return the walk of an open one-file mcap bag with a chunk index, None for another bag.
 
     rosbags reads the chunks of the summary's chunk index that hold a wanted channel (by
     the index's message counts), keeps their messages within the index's log times, sorts
-    each chunk's by log time (stably) and merges the chunks by (log time, chunk offset).
-    None if a chunk of the index is not one of the walk's chunk records, or is twice in it.
-    """
-    if len({info.chunk_start_offset for info in chunks}) != len(chunks):
-        return None
-    keyed = []
-    seq = 0
-    for info in chunks:
-        if not any(info.channel_count.get(cid, 0) for cid in channels):
-            continue
-        entry = found.chunks.get(info.chunk_start_offset)
-        if entry is None or entry[0] != (info.compression, info.compressed_size,
-                                         info.uncompressed_size):
-            return None
-        start, stop = info.message_start_time, info.message_end_time + 1
-        for message in entry[1]:
-            if message[0] in channels and start <= message[1] < stop:
-                keyed.append((message[1], info.chunk_start_offset, seq, message))
-            seq += 1
-    keyed.sort(key=lambda k: k[:3])
-    return [k[3] for k in keyed]
-
-
-def mcap_walk(bag: Path, reader: Any, wanted: Collection[Any], found: mcap.Scan
-              ) -> RawWalk | None:
-    """Return the messages of ``wanted`` of an open one-file mcap bag, None for another bag.
+    each chunk's by log time (stably) and merges the chunks by (log time, chunk offset):
+    the walk gives that order, a group of overlapping chunks (:func:`_clusters`) at a time.
 
     Args:
         bag: The rosbag2 directory.
         reader: rosbags' open ``rosbags.rosbag2.Reader`` of it.
         wanted: The bag-level connections to read.
-        found: :func:`mcap_scan` of the bag.
+        size: Messages per piece.
     """
     from rosbags.rosbag2.storage_mcap import McapReader
 
@@ -189,14 +246,98 @@ def mcap_walk(bag: Path, reader: Any, wanted: Collection[Any], found: mcap.Scan
         return None
     connmap = _connmap(storage, wanted)
     ids = {x.id: connmap[x.id].id for x in storage.connections if x.id in connmap}
-    ordered = _mcap_order(storage.chunks, ids, found) if ids else []
-    if ordered is None:
-        return None
-    name = Path(storage.path).name
-    held = {'messages': sum(found.counts.values()),
-            f'messages in {name}': sum(found.counts.values())}
-    held.update({f'messages on {topic}': n for topic, n in found.counts.items()})
+    return _mcap_walk(bag, Path(storage.path), list(storage.chunks), ids, size)
+
+
+def _mcap_walk(bag: Path, file: Path, chunks: list[Any], ids: dict[int, int], size: int
+               ) -> Pieces:
+    """Walk an mcap file (see :func:`mcap_pieces`); ``ids``: channel id -> bag-level id."""
+    index = {info.chunk_start_offset: info for info in chunks}
+    if len(index) != len(chunks):
+        yield 'the mcap chunk index lists a chunk twice'
+        return
+    read = [info for info in chunks if any(info.channel_count.get(c, 0) for c in ids)]
+    groups = _clusters(read)
+    group_of = {offset: g for g, offsets in enumerate(groups) for offset in offsets}
+    left = [len(offsets) for offsets in groups]
+    held: dict[int, list[tuple[int, list[mcap.Message]]]] = {}
+    done = 0
+    out = _Pieces(ids, size)
+    walk = mcap.ChunkWalk(file, ids)
+    for offset, sizes, messages in walk:
+        info = index.get(offset)
+        g = group_of.get(offset)
+        if info is None or g is None:
+            continue                        # a chunk rosbags does not read
+        if sizes != (info.compression, info.compressed_size, info.uncompressed_size):
+            yield 'the mcap chunk index does not match the chunks'
+            return
+        start, stop = info.message_start_time, info.message_end_time + 1
+        held.setdefault(g, []).append((offset, [m for m in messages
+                                                if start <= m[1] < stop]))
+        left[g] -= 1
+        while done < len(groups) and left[done] == 0:
+            yield from out.add(_merged(held.pop(done, [])))
+            done += 1
+    if walk.problem is not None:
+        yield 'an mcap CRC fails' if walk.crc_failed else f'mcap: {walk.problem}'
+        return
+    if done < len(groups):
+        yield 'a chunk of the mcap index is not in the file'
+        return
+    yield from out.rest()
+    yield from _mcap_counts(bag, file.name, walk.counts)
+
+
+def _merged(chunks: list[tuple[int, list[mcap.Message]]]) -> list[mcap.Message]:
+    """Return the messages of chunks ``(offset, messages)`` by (log time, offset), stably."""
+    if len(chunks) == 1:
+        return sorted(chunks[0][1], key=itemgetter(1))
+    keyed = [(m[1], offset, k, m) for offset, messages in chunks
+             for k, m in enumerate(messages)]
+    keyed.sort(key=itemgetter(0, 1, 2))
+    return [k[3] for k in keyed]
+
+
+def _mcap_counts(bag: Path, name: str, counts: dict[str, int]) -> Iterator[str]:
+    """Yield :data:`COUNTS_DIFFER` if the file's counts are not those of ``metadata.yaml``."""
+    total = sum(counts.values())
+    held = {'messages': total, f'messages in {name}': total}
+    held.update({f'messages on {topic}': n for topic, n in counts.items()})
     declared = declared_counts(bag)
-    problem = None if declared is None else counts_problem(bag, declared, held)
-    return RawWalk([ids[m[0]] for m in ordered], [m[1] for m in ordered],
-                   [m[2] for m in ordered], problem)
+    if declared is not None and counts_problem(bag, declared, held) is not None:
+        yield COUNTS_DIFFER
+
+
+# -- any other bag -------------------------------------------------------------------------------
+
+
+def rosbags_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int) -> Pieces:
+    """Walk a bag with rosbags' own reader of it, then make the integrity checks.
+
+    Args:
+        bag: The rosbag2 directory.
+        reader: rosbags' open ``rosbags.rosbag2.Reader`` of it (one bag: it yields
+            AnyReader's order, without its merge).
+        wanted: The bag-level connections to read.
+        size: Messages per piece.
+    """
+    if storage_crc_problems(bag):
+        yield 'an mcap CRC fails'
+        return
+    piece = RawPiece([], [], [])
+    try:
+        for conn, t_ns, raw in reader.messages(connections=wanted):
+            piece.conn_ids.append(conn.id)
+            piece.times.append(t_ns)
+            piece.raws.append(raw)
+            if len(piece) >= size:
+                yield piece
+                piece = RawPiece([], [], [])
+    except Exception as exc:  # rosbags' and the storage plugins' own errors
+        yield f'rosbags: {type(exc).__name__}'
+        return
+    if len(piece):
+        yield piece
+    if message_count_problem(bag) is not None:
+        yield COUNTS_DIFFER

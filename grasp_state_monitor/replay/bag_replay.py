@@ -35,9 +35,7 @@ rad, forces in N, torques in N m.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-import csv
 from dataclasses import asdict, dataclass, field
-import io
 import json
 import math
 import os
@@ -52,6 +50,11 @@ from grasp_state_monitor.replay.config import (
     ReplayError,
     topic_map,
 )
+from grasp_state_monitor.replay.timeline import (
+    read_timeline,
+    TimelineConsumer,
+    write_timeline,
+)
 from grasp_state_monitor.supervision.analysis import (
     ContactScaleWatch,
     LOSS_HOLD_S,
@@ -59,8 +62,8 @@ from grasp_state_monitor.supervision.analysis import (
     OutcomeWatch,
 )
 from grasp_state_monitor.supervision.fields import (
-    parse_timeline_cell,
     TIMELINE_COLUMNS,
+    timeline_columns,
     timeline_row,
 )
 from grasp_state_monitor.supervision.parameters import NodeConfig
@@ -153,21 +156,32 @@ class FingerSummary:
     event_count: int = 0
 
 
+#: Reports gathered before they are handed on to the timeline's consumers as one piece.
+PIECE_REPORTS = 8192
+
+
 class BagReplay:
-    """Feed samples to a supervisor as the node does and collect rows and events.
+    """Feed samples to a supervisor as the node does; collect the summary and the timeline.
+
+    The timeline goes to ``consumers`` (:class:`~grasp_state_monitor.replay.timeline.
+    TimelineConsumer`) in pieces of columns, as it grows; it is also kept as rows
+    (:attr:`rows`) unless ``keep_rows`` is False.
 
     Args:
         supervisor: The supervisor (fresh, or :meth:`~Supervisor.reset`).
-        keep_rows: Keep the timeline rows (False: only the summary is built).
+        keep_rows: Keep the timeline rows (False: the memory does not grow with the bag).
         keep_reports: Keep the reports too, in row order (:attr:`reports`).
+        consumers: What takes the timeline piece by piece.
     """
 
     def __init__(self, supervisor: Supervisor, keep_rows: bool = True,
-                 keep_reports: bool = False) -> None:
+                 keep_reports: bool = False,
+                 consumers: Sequence[TimelineConsumer] = ()) -> None:
         self.supervisor = supervisor
         self.keep_rows = keep_rows
         self.reports: list[FingerReport] | None = [] if keep_reports else None
         self.rows: list[tuple[Any, ...]] = []
+        self.consumers = list(consumers)
         self.messages = 0
         self.first_s: float | None = None
         self.last_s: float | None = None
@@ -181,6 +195,12 @@ class BagReplay:
         self._joint_names: set[tuple[str, ...]] = set()
         self._last_key: dict[str, tuple[int, str]] = {}
         self._last: dict[str, FingerReport] = {}
+        self._piece: list[FingerReport] = []
+
+    @property
+    def updates(self) -> int:
+        """Reports (timeline rows) so far, all fingers."""
+        return sum(s.reports for s in self.summaries.values())
 
     def feed(self, sample: Sample) -> None:
         """Feed one sample (a message of the bag) to the supervisor."""
@@ -208,36 +228,56 @@ class BagReplay:
             return
         if update.reports:
             for name, report in update.reports.items():
-                self._note(name, report)
+                self.note_finger(name, report)
+                self.timeline([report])
 
-    def _note(self, name: str, r: FingerReport) -> None:
+    def timeline(self, reports: Sequence[FingerReport]) -> None:
+        """Take the next reports of the timeline, in row order (all fingers mixed).
+
+        Their summaries are taken separately (:meth:`note_finger`).
+        """
         if self.keep_rows:
-            self.rows.append(self.row(r))
-        self.note_finger(name, r)
-
-    def row(self, r: FingerReport) -> tuple[Any, ...]:
-        """Return the timeline row of a report (and keep the report, if asked to)."""
+            self.rows.extend(map(timeline_row, reports))
         if self.reports is not None:
-            self.reports.append(r)
-        return timeline_row(r)
+            self.reports.extend(reports)
+        if self.consumers:
+            self._piece.extend(reports)
+            if len(self._piece) >= PIECE_REPORTS:
+                self._hand_on()
+
+    def _hand_on(self) -> None:
+        """Give the reports gathered to the consumers, as one piece of columns."""
+        columns = timeline_columns(self._piece)
+        self._piece = []
+        for consumer in self.consumers:
+            consumer.feed(columns)
 
     def note_finger(self, name: str, r: FingerReport) -> None:
-        """Take a report of finger ``name`` into its summary (events, outcome watch)."""
+        """Take a report of finger ``name`` into its summary (events, counts, outcome watch)."""
         s = self.summaries[name]
         s.reports += 1
+        level = _LEVEL_NAME[r.level]
+        s.level_counts[level] = s.level_counts.get(level, 0) + 1
         key = (int(r.level), r.outcome)
         if self._last_key.get(name) != key:
             self._last_key[name] = key
             s.event_count += 1
             if len(s.events) < MAX_EVENTS:
-                s.events.append({'stamp_s': r.now_s, 'level': r.level.name,
+                s.events.append({'stamp_s': r.now_s, 'level': level,
                                  'outcome': r.outcome, 'message': r.message})
-        self._outcomes[name].report(r.now_s, _LEVEL_NAME[r.level], r.outcome, r.message,
+        self._outcomes[name].report(r.now_s, level, r.outcome, r.message,
                                     self._watch[name].loss_s)
         self._last[name] = r
 
     def finish(self) -> dict[str, FingerSummary]:
-        """Complete the per-finger summaries (loss, lead time, final level) and return them."""
+        """Complete the timeline's consumers and the per-finger summaries; return these.
+
+        The summaries get the loss, the lead time and the final level.
+        """
+        if self.consumers:
+            self._hand_on()
+            for consumer in self.consumers:
+                consumer.finish()
         for name, s in self.summaries.items():
             watch = self._watch[name]
             v = self._outcomes[name].verdict(watch.loss_s)
@@ -252,13 +292,6 @@ class BagReplay:
                 s.final_level = last.level.name
                 s.final_outcome = last.outcome
                 s.input_problems = last.input_problems
-        if self.keep_rows:
-            counts: dict[str, dict[str, int]] = {n: {} for n in self.summaries}
-            for row in self.rows:
-                c = counts[row[1]]
-                c[row[2]] = c.get(row[2], 0) + 1
-            for name, c in counts.items():
-                self.summaries[name].level_counts = c
         return self.summaries
 
     def joint_problems(self) -> list[str]:
@@ -300,6 +333,9 @@ class ReplayResult:
         method: How the bag was replayed: 'batch' (in columns) or 'messages'.
         fallback: Why a batch replay was made message by message ('' if it was not).
         reports: The supervisor's reports in row order, if kept (``keep_reports``).
+        updates: Reports (timeline rows) of all fingers; None: ``len(rows)``.
+        consumers: The timeline's consumers that took the whole timeline (those of the
+            way the bag was replayed: after a fallback, the second set).
     """
 
     bag: str
@@ -315,6 +351,8 @@ class ReplayResult:
     method: str = 'messages'
     fallback: str = ''
     reports: list[FingerReport] | None = None
+    updates: int | None = None
+    consumers: list[TimelineConsumer] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
@@ -327,7 +365,8 @@ class ReplayResult:
                     and self.end_s is not None else None)
         return _finite({
             'bag': self.bag, 'config': self.config, 'error': self.error,
-            'messages': self.messages, 'updates': len(self.rows),
+            'messages': self.messages,
+            'updates': len(self.rows) if self.updates is None else self.updates,
             'start_s': self.start_s, 'end_s': self.end_s, 'duration_s': duration,
             'wall_time_s': self.wall_time_s, 'warnings': list(self.warnings),
             'fingers': {n: asdict(s) for n, s in self.fingers.items()},
@@ -343,7 +382,9 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
                supervisor: Supervisor | None = None, config_path: str = '',
                progress: Callable[[int], None] | None = None,
                progress_every: int = 500, method: str = 'batch',
-               keep_reports: bool = False) -> ReplayResult:
+               keep_reports: bool = False, keep_rows: bool = True,
+               consumers: Callable[[], Sequence[TimelineConsumer]] | None = None
+               ) -> ReplayResult:
     """Replay one bag through the supervisor and collect the timeline and summary.
 
     Errors of the bag (truncated, corrupt, unknown topic, unknown type) do not raise: the
@@ -353,16 +394,25 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
         bag: A rosbag2 directory (sqlite3 or mcap) or a ROS 1 ``.bag`` file.
         config: The node configuration (:func:`load_config`).
         topics: The topics to read (:func:`topic_map`).
-        supervisor: A supervisor to reuse (it is reset first); built from ``config`` if None.
+        supervisor: A supervisor to reuse (it is restarted first: nothing of a run before
+            reaches this one); built from ``config`` if None.
         config_path: The parameter file's path, recorded in the summary.
         progress: Called with the number of messages read so far, every ``progress_every``
             messages and at the end.
         progress_every: Messages between two progress calls.
-        method: 'batch': the bag as a whole, in columns
+        method: 'batch': the bag in columns, piece by piece
             (:mod:`~grasp_state_monitor.replay.batch`; a bag it does not take is replayed
             message by message); 'messages': message by message, as the node is fed. Both
             give the same results.
         keep_reports: Keep the supervisor's reports in :attr:`ReplayResult.reports`.
+        keep_rows: Keep the timeline rows in :attr:`ReplayResult.rows` (False: the
+            replay's memory does not grow with the bag; the consumers take the timeline).
+        consumers: Makes the timeline's consumers
+            (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`), which take
+            the timeline piece by piece. It is called again, for a fresh set, when the
+            batch replay falls back on the messages (the first set is then dropped, never
+            finished); the set that took the whole timeline is
+            :attr:`ReplayResult.consumers`.
 
     Raises:
         ValueError: for an unknown ``method``.
@@ -374,23 +424,21 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
     start = time.perf_counter()
     if supervisor is None:
         supervisor = build_supervisor(config, topics)
+
+    def fresh() -> BagReplay:
+        supervisor.restart()
+        return BagReplay(supervisor, keep_rows=keep_rows, keep_reports=keep_reports,
+                         consumers=consumers() if consumers is not None else ())
+
     replay, error, used, why = None, None, 'messages', ''
     if method == 'batch':
         from grasp_state_monitor.replay.batch import replay_columns
 
-        supervisor.reset()
-        for finger in supervisor.fingers.values():
-            finger.keep_marches(True)
-        replay = BagReplay(supervisor, keep_reports=keep_reports)
-        try:
-            why = replay_columns(Path(bag), topics, supervisor, replay, progress) or ''
-        finally:
-            for finger in supervisor.fingers.values():
-                finger.keep_marches(False)
+        replay = fresh()
+        why = replay_columns(Path(bag), topics, supervisor, replay, progress) or ''
         used = 'batch' if not why else 'messages'
     if used == 'messages':
-        supervisor.reset()
-        replay = BagReplay(supervisor, keep_reports=keep_reports)
+        replay = fresh()
         error = _feed_messages(replay, bag, topics, progress, progress_every)
     assert replay is not None
     fingers = replay.finish()
@@ -401,7 +449,8 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
                         replay.first_s, replay.last_s, '; '.join(problems) or None,
                         time.perf_counter() - start,
                         [f'{name}: {w}' for w in replay.input_warnings()],
-                        method=used, fallback=why, reports=replay.reports)
+                        method=used, fallback=why, reports=replay.reports,
+                        updates=replay.updates, consumers=replay.consumers)
 
 
 def _feed_messages(replay: BagReplay, bag: str | os.PathLike[str], topics: TopicMap,
@@ -435,38 +484,6 @@ def _finite(value: Any) -> Any:
     if isinstance(value, float) and not math.isfinite(value):
         return None
     return value
-
-
-def _cell(value: Any) -> str:
-    if isinstance(value, float):
-        return repr(value) if value == value and value not in (math.inf, -math.inf) else (
-            'nan' if value != value else ('inf' if value > 0 else '-inf'))
-    return str(value)
-
-
-def write_timeline(rows: Sequence[tuple[Any, ...]], path: str | os.PathLike[str]) -> Path:
-    """Write timeline rows as CSV with the :data:`TIMELINE_COLUMNS` header.
-
-    Floats are written in full precision (``nan``, ``inf`` for missing and unbounded).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator='\n')
-    writer.writerow(TIMELINE_COLUMNS)
-    writer.writerows([_cell(v) for v in row] for row in rows)
-    path.write_text(buf.getvalue(), encoding='utf-8')
-    return path
-
-
-def read_timeline(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Read a ``timeline.csv`` back by column name: numbers as floats, flags as bools, text.
-
-    See :func:`~grasp_state_monitor.supervision.fields.parse_timeline_cell`.
-    """
-    with open(path, encoding='utf-8', newline='') as fh:
-        return [{key: parse_timeline_cell(key, value) for key, value in row.items()}
-                for row in csv.DictReader(fh)]
 
 
 def write_summary(result: ReplayResult, path: str | os.PathLike[str]) -> Path:

@@ -60,15 +60,19 @@ Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
 import gc
 from pathlib import Path
 from typing import Any, Protocol
 
 from grasp_state_monitor.bags.cdr import decode_joint_states, decode_point_stamped
-from grasp_state_monitor.bags.integrity import message_count_problem, storage_crc_problems
-from grasp_state_monitor.bags.rawwalk import mcap_scan, mcap_walk, RawWalk, sqlite3_walk
+from grasp_state_monitor.bags.rawwalk import (
+    mcap_pieces,
+    RawPiece,
+    rosbags_pieces,
+    sqlite3_pieces,
+)
 from grasp_state_monitor.bags.reader import TopicMap
 from grasp_state_monitor.supervision.assess import estimate_rate
 from grasp_state_monitor.supervision.checks import (
@@ -80,6 +84,7 @@ from grasp_state_monitor.supervision.checks import (
 from grasp_state_monitor.supervision.finger import FingerSupervisor
 from grasp_state_monitor.supervision.join import (
     ContactSample,
+    HISTORY,
     join_columns,
     JointSample,
     MISSING_SAMPLE,
@@ -90,10 +95,14 @@ from grasp_state_monitor.supervision.report import FingerReport
 from grasp_state_monitor.supervision.supervisor import Supervisor
 import numpy as np
 
-__all__ = ['Collector', 'RawBag', 'read_raw', 'replay_columns']
+__all__ = ['PIECE_MESSAGES', 'Collector', 'RawBag', 'raw_pieces', 'replay_columns']
 
 #: Event kinds of a finger: a joint state naming both its joints, a proximal or distal contact.
 _JOINT, _PROXIMAL, _DISTAL = 0, 1, 2
+#: Messages of the bag analysed at a time (a piece): the memory of a replay is set by it.
+PIECE_MESSAGES = 1 << 16
+#: Messages between two runs of the cyclic garbage collector, paused during a replay.
+_COLLECT_EVERY = 1 << 16
 
 
 class Collector(Protocol):
@@ -102,102 +111,105 @@ class Collector(Protocol):
     messages: int
     first_s: float | None
     last_s: float | None
-    rows: list[tuple[Any, ...]]
     _joint_names: set[tuple[str, ...]]
     _scale: dict[str, Any]
     _watch: dict[str, Any]
 
     def note_finger(self, name: str, report: FingerReport) -> None:
-        """Take a finger's report into its summary (not the rows)."""
+        """Take a finger's report into its summary (not the timeline)."""
 
-    def row(self, report: FingerReport) -> tuple[Any, ...]:
-        """Return the timeline row of a report."""
+    def timeline(self, reports: Sequence[FingerReport]) -> None:
+        """Take the next reports of the timeline, in row order (all fingers mixed)."""
 
 
 @dataclass
 class RawBag:
-    """The raw messages of the analysed topics, in the bag's reading order.
+    """Consecutive raw messages of the analysed topics (a piece), in the bag's reading order.
 
     Attributes:
         receive: Bag time (s) of every message read (clock included).
         topic: Topic index (into ``topics``) of every message.
         topics: The topics read.
-        raws: The raw CDR of every joint-state and contact message (None for /clock).
+        raws: The raw CDR of every message.
     """
 
     receive: np.ndarray
     topic: np.ndarray
     topics: list[str]
-    raws: list[bytes | None]
+    raws: list[bytes]
 
 
-def read_raw(bag: Path, topics: TopicMap) -> RawBag | str:
-    """Read the raw messages of a rosbag2 bag's mapped topics, in rosbags' order.
+def raw_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES
+               ) -> Iterator[RawBag | str]:
+    """Read the raw messages of a rosbag2 bag's mapped topics in rosbags' order, in pieces.
 
-    rosbags opens the bag (metadata, topics, types); a one-file sqlite3 or clean mcap bag
-    is then read in one walk (:mod:`~grasp_state_monitor.bags.rawwalk`), any other with
-    rosbags' messages and the separate integrity checks.
+    rosbags opens the bag (metadata, topics, types); a one-file sqlite3 or mcap bag is then
+    read with its checks in one walk (:mod:`~grasp_state_monitor.bags.rawwalk`), any other
+    with rosbags' messages and the separate integrity checks.
 
-    Returns:
-        The messages, or why the bag is left to the per-message replay (a ROS 1 bag, a
-        missing topic or another type, an error of rosbags or of the integrity checks).
+    Yields:
+        Pieces of ``size`` messages (the last one shorter), or, as the last item, why the
+        bag is left to the per-message replay (a ROS 1 bag, a missing topic or another
+        type, an error of rosbags or of the integrity checks).
     """
     from rosbags.highlevel import AnyReader
 
     if not bag.is_dir() or not (bag / 'metadata.yaml').is_file():
-        return 'not a rosbag2 directory'
-    scan = mcap_scan(bag)   # a clean mcap file has no CRC that fails
-    if scan is None and storage_crc_problems(bag):
-        return 'an mcap CRC fails'
-    expected = topics.expected()
+        yield 'not a rosbag2 directory'
+        return
+    reader = AnyReader([bag])
     try:
-        with AnyReader([bag]) as reader:
-            if not reader.is2:
-                return 'not a rosbag2 bag'
-            present = {c.topic: c for c in reader.connections}
-            for topic, msgtype in expected.items():
-                conn = present.get(topic)
-                if conn is None and topic != topics.clock:
-                    return f'no topic {topic}'
-                if conn is not None and conn.msgtype != msgtype:
-                    return f'topic {topic} has type {conn.msgtype}'
-            wanted = [c for c in reader.connections if c.topic in expected]
-            names = sorted({c.topic for c in wanted})
-            code = {c.id: names.index(c.topic) for c in wanted}
-            clock = names.index(topics.clock) if topics.clock in names else -1
-            one = reader.readers[0]
-            walk = (sqlite3_walk(bag, one, wanted)
-                    or (mcap_walk(bag, one, wanted, scan) if scan is not None else None)
-                    or _rosbags_walk(bag, one, wanted))
+        reader.open()
     except Exception as exc:  # rosbags' and the storage plugins' own errors
-        return f'rosbags: {type(exc).__name__}'
-    if walk.counts_problem is not None:
-        return 'message counts differ from metadata.yaml'
-    receive = np.array(walk.times, dtype=np.int64) * 1e-9
-    lookup = np.full(max(code) + 1 if code else 1, -1, dtype=np.int64)
-    for cid, k in code.items():
-        lookup[cid] = k
-    topic_of = lookup[np.array(walk.conn_ids, dtype=np.int64)]
-    raws: list[bytes | None] = list(walk.raws)
-    if clock >= 0:
-        for i in np.flatnonzero(topic_of == clock).tolist():
-            raws[i] = None
-    return RawBag(receive, topic_of, names, raws)
+        yield f'rosbags: {type(exc).__name__}'
+        return
+    try:
+        yield from _walk(bag, topics, reader, size)
+    finally:
+        reader.close()
 
 
-def _rosbags_walk(bag: Path, reader: Any, wanted: list[Any]) -> RawWalk:
-    """Read the messages of ``wanted`` with rosbags' own reader, then check the counts."""
-    # One bag: the bag's own reader yields AnyReader's order, without its merge.
-    items = list(reader.messages(connections=wanted))
-    columns = zip(*items, strict=True) if items else ((), (), ())
-    conns, times, raws = (list(col) for col in columns)
-    return RawWalk([c.id for c in conns], times, raws, message_count_problem(bag))
+def _walk(bag: Path, topics: TopicMap, reader: Any, size: int) -> Iterator[RawBag | str]:
+    """Yield the pieces of a bag open in rosbags' ``reader`` (see :func:`raw_pieces`)."""
+    if not reader.is2:
+        yield 'not a rosbag2 bag'
+        return
+    expected = topics.expected()
+    present = {c.topic: c for c in reader.connections}
+    for topic, msgtype in expected.items():
+        conn = present.get(topic)
+        if conn is None and topic != topics.clock:
+            yield f'no topic {topic}'
+            return
+        if conn is not None and conn.msgtype != msgtype:
+            yield f'topic {topic} has type {conn.msgtype}'
+            return
+    wanted = [c for c in reader.connections if c.topic in expected]
+    names = sorted({c.topic for c in wanted})
+    lookup = np.full(max((c.id for c in wanted), default=0) + 1, -1, dtype=np.int64)
+    for c in wanted:
+        lookup[c.id] = names.index(c.topic)
+    one = reader.readers[0]
+    walk = (sqlite3_pieces(bag, one, wanted, size) or mcap_pieces(bag, one, wanted, size)
+            or rosbags_pieces(bag, one, wanted, size))
+    for piece in walk:
+        if isinstance(piece, str):
+            yield piece
+            return
+        yield _raw_bag(piece, lookup, names)
+
+
+def _raw_bag(piece: RawPiece, lookup: np.ndarray, names: list[str]) -> RawBag:
+    """Return a walk's piece with its times in s and its topics by index into ``names``."""
+    receive = np.array(piece.times, dtype=np.int64) * 1e-9
+    return RawBag(receive, lookup[np.array(piece.conn_ids, dtype=np.int64)], names,
+                  piece.raws)
 
 
 def _raws(raw: RawBag, index: np.ndarray) -> list[bytes]:
-    """Return the raw CDR of the messages at ``index`` (none of them /clock)."""
-    out = [raw.raws[i] for i in index.tolist()]
-    return [b for b in out if b is not None]
+    """Return the raw CDR of the messages at ``index``."""
+    raws = raw.raws
+    return [raws[i] for i in index.tolist()]
 
 
 def _select(raw: RawBag, topic: str) -> np.ndarray:
@@ -209,10 +221,10 @@ def _select(raw: RawBag, topic: str) -> np.ndarray:
 
 @dataclass
 class _Stream:
-    """Every message of one input stream of a finger.
+    """Every message of one input stream of a finger in a piece.
 
     Attributes:
-        index: Message index (in the bag's reading order) of each.
+        index: Message index (in the piece's reading order) of each.
         stamp: Header stamps (s).
         ok: Whether the checks of the values accept each (the stamps are checked among
             these).
@@ -227,14 +239,49 @@ class _Stream:
     frames: list[str]
 
 
+def _empty() -> np.ndarray:
+    return np.zeros(0)
+
+
+@dataclass
+class _Carry:
+    """What the replay of a finger carries from one piece into the next.
+
+    The newest accepted samples of each stream, as many as the finger's buffers can hold
+    (:data:`~grasp_state_monitor.supervision.join.HISTORY`): every sample that the join can
+    pick later is among them.
+
+    Attributes:
+        stamps: Stamps (s) of the (joint, proximal, distal) samples carried.
+        joints: The joint samples carried (each with its rate).
+        contact_x: Locations (m) of the (proximal, distal) samples carried.
+        effort: The newest actuator effort ``(stamp (s), effort (N m))``, None if none yet.
+    """
+
+    stamps: tuple[np.ndarray, np.ndarray, np.ndarray] = field(
+        default_factory=lambda: (_empty(), _empty(), _empty()))
+    joints: list[JointSample] = field(default_factory=list)
+    contact_x: tuple[np.ndarray, np.ndarray] = field(default_factory=lambda: (_empty(),
+                                                                              _empty()))
+    effort: tuple[float, float] | None = None
+
+
 def _stamped(stamp: np.ndarray, receive: np.ndarray) -> np.ndarray:
     """Header stamps, the bag time where a stamp is 0 (as the bag reader does)."""
     return np.where(stamp > 0.0, stamp, receive)
 
 
+def _stamps_ok(stamp: np.ndarray, now: np.ndarray, carried: np.ndarray) -> bool:
+    """Whether the checks accept every stamp of a stream's piece, after those carried."""
+    if len(stamp) and len(carried) and stamp[0] < carried[-1]:
+        return False
+    return bool(stamps_accepted(stamp, now).all())
+
+
 def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collector: Collector,
-                   progress: Callable[[int], None] | None = None) -> str | None:
-    """Replay a bag in columns into a fresh ``collector`` (see the module docstring).
+                   progress: Callable[[int], None] | None = None,
+                   piece: int | None = None) -> str | None:
+    """Replay a bag in columns, piece by piece, into a fresh ``collector`` (module docstring).
 
     Args:
         bag: A rosbag2 directory.
@@ -243,29 +290,49 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
         collector: A fresh per-message collector, filled as feeding the messages would.
         progress: Called with the number of messages analysed so far, now and then, and
             with the total at the end.
+        piece: Messages analysed at a time (any number gives the same results; None:
+            :data:`PIECE_MESSAGES`).
 
     Returns:
         None when done; else why the bag must be replayed message by message (the
         collector and the supervisor must then be renewed by the caller).
     """
-    # The reports, rows and kept answers are many small objects that live to the end: the
-    # cyclic collector would walk them again and again (a tenth to a quarter of the time)
-    # and free none.
+    # The cyclic collector would walk the kept objects again and again for nothing (a
+    # tenth of the time); a collection after each piece frees any cycle all the same.
     collecting = gc.isenabled()
     gc.disable()
     try:
-        return _replay_columns(bag, topics, supervisor, collector, progress)
+        return _replay_columns(bag, topics, supervisor, collector, progress,
+                               piece or PIECE_MESSAGES)
     finally:
         if collecting:
             gc.enable()
 
 
 def _replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collector: Collector,
-                    progress: Callable[[int], None] | None) -> str | None:
+                    progress: Callable[[int], None] | None, piece: int) -> str | None:
     """:func:`replay_columns`, with the cyclic garbage collector left to the caller."""
-    raw = read_raw(bag, topics)
-    if isinstance(raw, str):
-        return raw
+    fingers = [(name, sup, _Carry()) for name, sup in supervisor.fingers.items()]
+    done = collected = 0
+    for raw in raw_pieces(bag, topics, piece):
+        if isinstance(raw, str):
+            return raw
+        why = _piece(raw, done, topics, fingers, collector, progress)
+        if why is not None:
+            return why
+        done += len(raw.receive)
+        if done - collected >= _COLLECT_EVERY:
+            gc.collect()
+            collected = done
+    if progress is not None:
+        progress(done)
+    return None
+
+
+def _piece(raw: RawBag, done: int, topics: TopicMap,
+           fingers: list[tuple[str, FingerSupervisor, _Carry]], collector: Collector,
+           progress: Callable[[int], None] | None) -> str | None:
+    """Replay one piece of the bag (``done`` messages came before); None, or a refusal."""
     n = len(raw.receive)
     jsel = _select(raw, topics.joint_states)
     try:
@@ -279,35 +346,35 @@ def _replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collect
             return 'a joint state with unequal arrays'
     now = raw.receive
     parts = []
-    every = len(supervisor.fingers)
-    for position, (name, sup) in enumerate(supervisor.fingers.items()):
-        streams = _streams(raw, topics, name, sup, joints, jsel, contacts, now)
+    every = len(fingers)
+    for position, (name, sup, carry) in enumerate(fingers):
+        streams = _streams(raw, topics, name, sup, joints, jsel, contacts, carry)
         if isinstance(streams, str):
             return streams
 
         def tick(index: int, position: int = position) -> None:
             if progress is not None:   # messages analysed, counted over the fingers
-                progress((position * n + index) // every)
+                progress(done + (position * n + index) // every)
 
-        parts.append((_finger(name, sup, streams, now, collector, tick), position))
-    if progress is not None:
-        progress(n)
-    collector.messages = n
-    if n:
-        collector.first_s, collector.last_s = float(now[0]), float(now[-1])
+        parts.append((_finger(name, sup, streams, now, collector, tick, carry), position))
+    collector.messages += n
+    if collector.first_s is None:
+        collector.first_s = float(now[0])
+    collector.last_s = float(now[-1])
     collector._joint_names.update(joints.layouts[i][0] for i in np.unique(joints.layout))
     ordered = sorted((index, position, k) for (found, position) in parts
                      for k, (index, _) in enumerate(found))
-    rows = {position: found for found, position in parts}
-    collector.rows = [collector.row(rows[position][k][1]) for _, position, k in ordered]
+    reports = {position: found for found, position in parts}
+    collector.timeline([reports[position][k][1] for _, position, k in ordered])
     return None
 
 
 def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, joints: Any,
-             jsel: np.ndarray, contacts: dict[str, Any], now: np.ndarray
+             jsel: np.ndarray, contacts: dict[str, Any], carry: _Carry
              ) -> tuple[_Stream, _Stream, _Stream, _Stream] | str:
     """Return the finger's joint, proximal, distal and effort streams, or a refusal."""
     s = sup.settings
+    now = raw.receive
     has1, has2 = joints.named(s.proximal_joint), joints.named(s.distal_joint)
     if (has1 != has2).any():
         return f'a joint state names one joint of finger {name}'
@@ -320,7 +387,7 @@ def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, jo
     eff = (joints.column(s.actuator_joint, joints.effort) if s.actuator_joint
            else np.full(len(jsel), np.nan))
     ok = joints_accepted(theta1, theta2, sup.model.theta2_range)
-    if not stamps_accepted(stamp[ok], now[index[ok]]).all():
+    if not _stamps_ok(stamp[ok], now[index[ok]], carry.stamps[0]):
         return f'a joint state of finger {name} has a stamp refused'
     jstream = _Stream(index, stamp, ok, (theta1, theta2, rate, eff[rows]), [])
     # Efforts arrive with accepted finger joints, or alone in a message without them.
@@ -334,7 +401,8 @@ def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, jo
                       np.ones(len(erows), bool), (eff[erows],), [])
     out = [jstream]
     finger = sup.model.finger
-    for topic, which in zip(topics.contacts[name], ('proximal', 'distal'), strict=True):
+    for k, (topic, which) in enumerate(zip(topics.contacts[name], ('proximal', 'distal'),
+                                           strict=True)):
         sel = _select(raw, topic)
         cols = contacts[topic]
         expected = s.frame(which)
@@ -343,7 +411,7 @@ def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, jo
         cstamp = _stamped(cols.stamp, now[sel])
         length = finger.l1 if which == 'proximal' else finger.l2
         cok = contacts_accepted(cols.x, frame_ok, length)
-        if not stamps_accepted(cstamp[cok], now[sel[cok]]).all():
+        if not _stamps_ok(cstamp[cok], now[sel[cok]], carry.stamps[k + 1]):
             return f'a contact on {topic} has a stamp refused'
         out.append(_Stream(sel, cstamp, cok, (cols.x,), cols.frame_id))
     return out[0], out[1], out[2], efforts
@@ -363,14 +431,17 @@ def _joint(stamp_s: float, theta1: float, theta2: float, rate: float | None) -> 
     return sample
 
 
-def _joint_samples(sup: FingerSupervisor, jstream: _Stream) -> list[JointSample]:
-    """Return the accepted joint samples as the finger keeps them, each with its rate."""
+def _joint_samples(sup: FingerSupervisor, jstream: _Stream, last: JointSample | None
+                   ) -> list[JointSample]:
+    """Return the accepted joint samples as the finger keeps them, each with its rate.
+
+    ``last`` is the sample before them (carried from the piece before), None if none.
+    """
     ok = jstream.ok
     stamp = jstream.stamp[ok].tolist()
     theta1, theta2, measured = (v[ok].tolist() for v in jstream.values[:3])
     timeout = sup.monitor.joint_timeout
     out: list[JointSample] = []
-    last = None
     for st, t1, t2, m in zip(stamp, theta1, theta2, measured, strict=True):
         last = _joint(st, t1, t2, estimate_rate(last, st, t1, m, timeout))
         out.append(last)
@@ -379,9 +450,14 @@ def _joint_samples(sup: FingerSupervisor, jstream: _Stream) -> list[JointSample]
 
 def _finger(name: str, sup: FingerSupervisor,
             streams: tuple[_Stream, _Stream, _Stream, _Stream], now: np.ndarray,
-            collector: Collector, tick: Callable[[int], None]
+            collector: Collector, tick: Callable[[int], None], carry: _Carry
             ) -> list[tuple[int, FingerReport]]:
-    """Replay one finger; return its reports with their message index."""
+    """Replay one finger's piece; return its reports with their message index.
+
+    The samples carried from the pieces before come first in each stream, so that the
+    join, the STALE test and the joint rates see the streams as the node's buffers hold
+    them; ``carry`` then takes the newest samples for the next piece.
+    """
     jstream, prox, dist, efforts = streams
     scale = collector._scale[name]
     for stream, which in ((prox, 'proximal'), (dist, 'distal')):
@@ -394,15 +470,20 @@ def _finger(name: str, sup: FingerSupervisor,
     ok = np.concatenate([st.ok for st in (jstream, prox, dist)])
     order = np.argsort(index, kind='stable')
     index, kind, ok = index[order], kind[order], ok[order]
-    counts = [np.cumsum((kind == k) & ok) for k in (_JOINT, _PROXIMAL, _DISTAL)]
+    counts = [len(carry.stamps[k]) + np.cumsum((kind == k) & ok)
+              for k in (_JOINT, _PROXIMAL, _DISTAL)]
     t_now = now[index]
-    accepted = [st.stamp[st.ok] for st in (jstream, prox, dist)]
+    accepted = tuple(np.concatenate([carry.stamps[k], st.stamp[st.ok]])
+                     for k, st in enumerate((jstream, prox, dist)))
+    contact_x = tuple(np.concatenate([carry.contact_x[k], st.values[0][st.ok]])
+                      for k, st in enumerate((prox, dist)))
     stale = ok & stale_columns(sup.monitor, accepted[0], counts[0], counts[1], counts[2], t_now)
     fresh = np.flatnonzero(ok & ~stale)
     t, kj, kp, kd = join_columns(
         (accepted[0], accepted[1], accepted[2]), (counts[0][fresh], counts[1][fresh],
                                                   counts[2][fresh]),
-        (prox.values[0][prox.ok], dist.values[0][dist.ok]), sup.monitor)
+        (contact_x[0], contact_x[1]), sup.monitor)
+    # -1: the effort carried from the pieces before (or none yet).
     ke = np.searchsorted(efforts.index, index[fresh], 'right') - 1
     joined = (kj != MISSING_SAMPLE) & (kp != MISSING_SAMPLE) & (kd != MISSING_SAMPLE)
     # An instant whose joined samples, effort and time are the last joined one's cannot be
@@ -415,8 +496,11 @@ def _finger(name: str, sup: FingerSupervisor,
     calls[~ok] = _REFUSED
     calls[stale] = _STALE
     calls[fresh[np.flatnonzero(joined)[~same]]] = _JOINED
-    return _Decider(sup, streams, index, kind, order, t_now, counts,
-                    (t, kj, kp, kd, ke), fresh).run(calls, collector, name, tick)
+    decider = _Decider(sup, streams, (index, kind, order, t_now), counts,
+                       (t, kj, kp, kd, ke + 1), fresh, carry, (accepted, contact_x))
+    out = decider.run(calls, collector, name, tick)
+    decider.carry_on(carry)
+    return out
 
 
 #: What the finger's supervisor is asked at a message: nothing, a refused sample, a STALE
@@ -427,28 +511,34 @@ _TICK = 512
 
 
 class _Decider:
-    """Hand a finger's messages that may change its report to its supervisor, in order."""
+    """Hand a finger's messages of a piece that may change its report to its supervisor."""
 
     def __init__(self, sup: FingerSupervisor,
-                 streams: tuple[_Stream, _Stream, _Stream, _Stream], index: np.ndarray,
-                 kind: np.ndarray, order: np.ndarray, t_now: np.ndarray,
+                 streams: tuple[_Stream, _Stream, _Stream, _Stream],
+                 messages: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
                  counts: list[np.ndarray], picks: tuple[np.ndarray, ...],
-                 fresh: np.ndarray) -> None:
+                 fresh: np.ndarray, carry: _Carry,
+                 samples: tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]) -> None:
         jstream, prox, dist, efforts = streams
+        index, kind, order, t_now = messages
         self.sup = sup
         self.index, self.kind = index.tolist(), kind.tolist()
         self.t_now = t_now.tolist()
-        # Position of each message in its own stream.
+        # Position of each message in its own stream (within the piece).
         sizes = [len(st.index) for st in (jstream, prox, dist)]
         within = np.concatenate([np.arange(k) for k in sizes])[order]
         self.within = within.tolist()
         self.streams = (jstream, prox, dist)
         self.counts = [c.tolist() for c in counts]
-        self.jsamples = _joint_samples(sup, jstream)
-        self.px, self.dx = prox.values[0][prox.ok].tolist(), dist.values[0][dist.ok].tolist()
-        self.pstamp = prox.stamp[prox.ok].tolist()
-        self.dstamp = dist.stamp[dist.ok].tolist()
-        self.effort = list(zip(efforts.stamp.tolist(), efforts.values[0].tolist(), strict=True))
+        # The samples the join picks from: those carried, then the piece's accepted ones.
+        self.stamps, contact_x = samples
+        self.contact_x = contact_x
+        self.jsamples = carry.joints + _joint_samples(
+            sup, jstream, carry.joints[-1] if carry.joints else None)
+        self.px, self.dx = contact_x[0].tolist(), contact_x[1].tolist()
+        self.pstamp, self.dstamp = self.stamps[1].tolist(), self.stamps[2].tolist()
+        self.effort = [carry.effort, *zip(efforts.stamp.tolist(), efforts.values[0].tolist(),
+                                          strict=True)]
         # (t, joint, proximal, distal, effort) picked at each fresh instant.
         self.picks = list(zip(*(a.tolist() for a in picks), strict=True))
         position = np.full(len(index), -1, dtype=np.int64)
@@ -457,6 +547,14 @@ class _Decider:
         self.distal_x = dist.values[0].tolist()
         self.distal_receive = t_now[kind == _DISTAL].tolist()
         self.distal_upto = np.cumsum(kind == _DISTAL).tolist()
+
+    def carry_on(self, carry: _Carry) -> None:
+        """Give ``carry`` the newest samples and effort, for the next piece."""
+        carry.stamps = (self.stamps[0][-HISTORY:], self.stamps[1][-HISTORY:],
+                        self.stamps[2][-HISTORY:])
+        carry.joints = self.jsamples[-HISTORY:]
+        carry.contact_x = (self.contact_x[0][-HISTORY:], self.contact_x[1][-HISTORY:])
+        carry.effort = self.effort[-1]
 
     def run(self, calls: np.ndarray, collector: Collector, name: str,
             tick: Callable[[int], None]) -> list[tuple[int, FingerReport]]:
@@ -519,4 +617,4 @@ class _Decider:
             self.t_now[e], (t, self.jsamples[kj],
                             _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
                             _contact(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
-            self.effort[ke] if ke >= 0 else None)
+            self.effort[ke])

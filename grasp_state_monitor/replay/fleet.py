@@ -37,6 +37,7 @@ __all__ = [
     'process_bag',
     'progress_bar',
     'run_tasks',
+    'timeline_consumers',
     'write_bag_files',
     'write_fleet_csv',
 ]
@@ -105,7 +106,9 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     """Replay one bag and write its three files into ``out_dir``; return a short result.
 
     Runs in the task's process (a local worker with ``--jobs``, a Dask worker with
-    ``--scheduler``); the configuration is read again here.
+    ``--scheduler``); the configuration is read again here. The timeline is written as the
+    replay makes it and the figure is drawn from a bounded part of it
+    (:func:`timeline_consumers`), so the memory is set by the replay's piece, not by the bag.
 
     Returns:
         ``{'bag', 'out', 'error', 'fingers': {finger: {predicted_outcome, first_warning_s,
@@ -122,17 +125,38 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     config = load_config(config_path, params)
     topics = topic_map(config, topics_override)
     supervisor = build_supervisor(config, topics)
+    out = Path(out_dir)
     bar = progress_bar(progress, _message_total(bag) if progress else None,
                        os.path.basename(os.path.normpath(bag)), 'msg')
     try:
         result = replay_bag(bag, config, topics, supervisor=supervisor,
-                            config_path=config_path, progress=_ticker(bar), method=method)
+                            config_path=config_path, progress=_ticker(bar), method=method,
+                            keep_rows=False,
+                            consumers=lambda: timeline_consumers(out, supervisor, report))
     finally:
         if bar is not None:
             bar.close()
     errors = [result.error] if result.error else []
-    errors += _write_files(result, supervisor, Path(out_dir), report)
+    errors += _write_files(result, supervisor, out, report)
     return _short_result(bag, out_dir, result, errors)
+
+
+def timeline_consumers(out: Path, supervisor: Any, report: bool) -> list[Any]:
+    """Return what takes a bag's timeline as the replay makes it, in ``out``.
+
+    ``timeline.csv`` (:class:`~grasp_state_monitor.replay.timeline.TimelineWriter`), first,
+    and with ``report`` the part of the timeline ``report.png`` is drawn from
+    (:class:`~grasp_state_monitor.viz.report.ReportTimeline`). A further consumer of the
+    timeline's columns (``feed(columns)``, ``finish()``) is one more item here.
+    """
+    from grasp_state_monitor.replay.timeline import TimelineWriter
+
+    consumers: list[Any] = [TimelineWriter(out / 'timeline.csv')]
+    if report:
+        from grasp_state_monitor.viz.report import ReportTimeline
+
+        consumers.append(ReportTimeline(list(supervisor.fingers)))
+    return consumers
 
 
 def _ticker(bar: Any) -> Callable[[int], None] | None:
@@ -149,12 +173,14 @@ def _ticker(bar: Any) -> Callable[[int], None] | None:
 
 
 def _write_files(result: Any, supervisor: Any, out: Path, report: bool) -> list[str]:
-    """Write ``timeline.csv``, ``summary.json`` and ``report.png``; return the problems."""
-    from grasp_state_monitor.replay.bag_replay import write_summary, write_timeline
+    """Write ``summary.json`` and ``report.png`` (the timeline was written); the problems."""
+    from grasp_state_monitor.replay.bag_replay import write_summary
 
     errors = []
+    written = result.consumers[0].error
     try:
-        write_timeline(result.rows, out / 'timeline.csv')
+        if written is not None:
+            raise written
         write_summary(result, out / 'summary.json')
     except OSError as exc:
         errors.append(f'{out}: cannot write the results: {exc}')
@@ -163,7 +189,7 @@ def _write_files(result: Any, supervisor: Any, out: Path, report: bool) -> list[
             from grasp_state_monitor.viz.report import write_report
 
             planes = {name: sup.model.plane for name, sup in supervisor.fingers.items()}
-            write_report(result.rows, result.summary(), planes, out / 'report.png')
+            write_report(result.consumers[1], result.summary(), planes, out / 'report.png')
         except Exception as exc:  # a figure problem must not lose the other results
             errors.append(f'{out / "report.png"}: cannot draw the report: '
                           f'{type(exc).__name__}: {exc}')

@@ -9,10 +9,17 @@ One row of panels per finger:
   the contact forces f1 and f2 (N); the predicted outcome and the level as coloured bands,
   with the first loss warning and the observed contact loss marked.
 
-matplotlib is imported only here (Agg canvas, no pyplot state). Input: the rows of
-:data:`~grasp_state_monitor.supervision.fields.TIMELINE_COLUMNS`, read by column name, and
+matplotlib is imported only here (Agg canvas, no pyplot state). Input: the timeline, and
 the summary mapping of
-:meth:`~grasp_state_monitor.replay.bag_replay.ReplayResult.summary`.
+:meth:`~grasp_state_monitor.replay.bag_replay.ReplayResult.summary`. The timeline is read
+by column name, as rows of :data:`~grasp_state_monitor.supervision.fields.TIMELINE_COLUMNS`
+or, in bounded memory, piece by piece as a replay makes it (:class:`ReportTimeline`, a
+consumer of the replay's timeline columns): the figure keeps, per finger, at most
+:data:`MAX_POINTS` rows of the path and time series (every ``stride``-th row, the stride a
+power of two, and the last row: a long timeline is drawn from a decimated path) and every
+change of outcome and level for the bands (at most :data:`MAX_CHANGES`; beyond, every
+second change is dropped and the figure says the bands are thinned). The figure does not
+depend on where the timeline was cut into pieces.
 """
 
 from __future__ import annotations
@@ -25,14 +32,19 @@ from typing import Any
 
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.supervision.fields import timeline_value
+from grasp_state_monitor.supervision.fields import row_columns
 from grasp_state_monitor.viz.plotting import OUTCOME_COLOURS, OUTCOME_LABELS, plot_plane
 import numpy as np
 
-__all__ = ['MAX_POINTS', 'write_report']
+__all__ = ['MAX_CHANGES', 'MAX_POINTS', 'ReportTimeline', 'write_report']
 
-#: Largest number of timeline points drawn per finger (longer timelines are thinned evenly).
+#: Largest number of timeline points drawn per finger (longer timelines are decimated).
 MAX_POINTS = 4000
+#: Largest number of changes of outcome (and of level) kept per finger for the bands.
+MAX_CHANGES = 20000
+#: The columns of the path and time series.
+_SERIES = ('stamp_s', 'k2_over_l2', 'theta2_rad', 'f1_N', 'f2_N', 'final_k2_over_l2',
+           'final_theta2_rad')
 
 _LEVEL_COLOURS = {'OK': '#31a354', 'WARN': '#fdae6b', 'ERROR': '#de2d26', 'STALE': '#bdbdbd'}
 _EXTRA_COLOURS = {'NO_CONTACT': '#f0f0f0', 'STALE': '#d9d9d9'}
@@ -57,40 +69,122 @@ def _outcome_label(outcome: str) -> str:
         return outcome
 
 
-def _runs(t: np.ndarray, labels: Sequence[str], t_end: float) -> list[tuple[str, float, float]]:
-    """``(label, start, width)`` of the runs of equal consecutive labels (each to the next)."""
-    out: list[tuple[str, float, float]] = []
-    if not len(labels):
-        return out
-    start, current = float(t[0]), labels[0]
-    for i in range(1, len(labels)):
-        if labels[i] != current:
-            out.append((current, start, float(t[i]) - start))
-            start, current = float(t[i]), labels[i]
-    out.append((current, start, max(t_end - start, 0.0)))
+def _runs(changes: Sequence[tuple[str, float]], t_end: float
+          ) -> list[tuple[str, float, float]]:
+    """``(label, start, width)`` of the runs that begin at ``changes`` (each to the next)."""
+    out = [(label, start, changes[i + 1][1] - start)
+           for i, (label, start) in enumerate(changes[:-1])]
+    if changes:
+        label, start = changes[-1]
+        out.append((label, start, max(t_end - start, 0.0)))
     return out
 
 
-def _thin(n: int) -> np.ndarray:
-    """Return the indices of at most MAX_POINTS evenly spread rows (first and last kept)."""
-    if n <= MAX_POINTS:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, MAX_POINTS).round().astype(int))
+class _Changes:
+    """The changes ``(label, time (s))`` of a label along a finger's timeline, bounded."""
+
+    def __init__(self) -> None:
+        self.changes: list[tuple[str, float]] = []
+        self.last: str | None = None
+        self.thinned = False
+
+    def feed(self, labels: list[str], t: np.ndarray) -> None:
+        """Take the labels of the next rows and their times (s)."""
+        if not labels:
+            return
+        first = np.array([labels[0] != self.last] if self.last is not None else [True])
+        marks = np.concatenate([first, np.array(labels[1:], dtype=object)
+                                != np.array(labels[:-1], dtype=object)])
+        for i in np.flatnonzero(marks).tolist():
+            self.changes.append((labels[i], float(t[i])))
+            if len(self.changes) > MAX_CHANGES:
+                self.changes = self.changes[::2]
+                self.thinned = True
+        self.last = labels[-1]
 
 
-def _columns(rows: Sequence[Any], names: Sequence[str]) -> dict[str, np.ndarray]:
-    """Return the timeline columns ``names`` of ``rows`` as float arrays, by column name."""
-    return {c: np.array([float(timeline_value(r, c)) for r in rows]) for c in names}
+class _FingerTimeline:
+    """What ``report.png`` draws of one finger's timeline (see :class:`ReportTimeline`)."""
+
+    def __init__(self) -> None:
+        self.rows = 0
+        self.stride = 1
+        self.kept: dict[str, list[np.ndarray]] = {c: [] for c in _SERIES}
+        self.last: dict[str, np.ndarray] = {}
+        self.outcomes, self.levels = _Changes(), _Changes()
+        self.level_names: set[str] = set()
+
+    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Take the finger's rows of a piece (all of the same finger)."""
+        n = len(columns['stamp_s'])
+        if not n:
+            return
+        j = self.rows + np.arange(n)
+        keep = j % self.stride == 0
+        for c in _SERIES:
+            self.kept[c].append(np.asarray(columns[c], dtype=np.float64)[keep])
+            self.last[c] = np.asarray(columns[c][-1:], dtype=np.float64)
+        self.rows += n
+        while sum(len(a) for a in self.kept['stamp_s']) > MAX_POINTS:
+            self.stride *= 2
+            for c in _SERIES:
+                whole = np.concatenate(self.kept[c])
+                self.kept[c] = [whole[::2]]
+        t = np.asarray(columns['stamp_s'], dtype=np.float64)
+        levels = list(columns['level'])
+        self.outcomes.feed(list(columns['outcome']), t)
+        self.levels.feed(levels, t)
+        self.level_names.update(levels)
+
+    def series(self) -> dict[str, np.ndarray]:
+        """Return the rows kept, with the last row (always drawn), by column."""
+        out = {c: np.concatenate(self.kept[c]) if self.kept[c] else np.zeros(0)
+               for c in _SERIES}
+        if self.rows and (self.rows - 1) % self.stride:
+            out = {c: np.concatenate([out[c], self.last[c]]) for c in _SERIES}
+        return out
 
 
-def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]], summary: Mapping[str, Any],
-                 planes: Mapping[str, GraspPlane], path: str | os.PathLike[str], *,
-                 dpi: int = 80, trajectories: int = 5) -> Path:
+class ReportTimeline:
+    """The part of a replay's timeline that ``report.png`` draws, in bounded memory.
+
+    A consumer of the replay's timeline columns
+    (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`): per finger, at most
+    :data:`MAX_POINTS` rows of the path and time series and :data:`MAX_CHANGES` changes of
+    outcome and level (see the module docstring).
+
+    Args:
+        fingers: The fingers drawn (rows of other fingers are not kept).
+    """
+
+    def __init__(self, fingers: Sequence[str]) -> None:
+        self.fingers = {name: _FingerTimeline() for name in fingers}
+        self.first_s: float | None = None
+
+    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Take the next piece of the timeline (all fingers mixed)."""
+        finger = np.asarray(columns['finger'], dtype=object)
+        if self.first_s is None and len(finger):
+            self.first_s = float(columns['stamp_s'][0])
+        for name, kept in self.fingers.items():
+            mine = np.flatnonzero(finger == name)
+            if len(mine):
+                kept.feed({c: columns[c][mine] for c in (*_SERIES, 'outcome', 'level')})
+
+    def finish(self) -> None:
+        """Nothing to complete: the figure is drawn by :func:`write_report`."""
+
+
+def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]] | ReportTimeline,
+                 summary: Mapping[str, Any], planes: Mapping[str, GraspPlane],
+                 path: str | os.PathLike[str], *, dpi: int = 80,
+                 trajectories: int = 5) -> Path:
     """Draw ``report.png`` for a replayed bag.
 
     Args:
-        rows: Timeline rows, all fingers mixed: tuples in ``TIMELINE_COLUMNS`` order or
-            mappings of column names (as read back from ``timeline.csv``).
+        rows: The timeline, all fingers mixed: rows (tuples in ``TIMELINE_COLUMNS`` order
+            or mappings of column names, as read back from ``timeline.csv``), or what a
+            :class:`ReportTimeline` kept of it.
         summary: The summary mapping (bag, start_s, error, fingers with their events).
         planes: Grasp-state plane of each finger to draw.
         path: PNG file to write.
@@ -104,12 +198,16 @@ def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]], summary: Map
     from matplotlib.figure import Figure
 
     fingers = list(planes)
+    timeline = rows
+    if not isinstance(timeline, ReportTimeline):
+        timeline = ReportTimeline(fingers)
+        timeline.feed(row_columns(rows))   # type: ignore[arg-type]
     fig = Figure(figsize=(16.0, 6.8 * max(len(fingers), 1) + 0.4), dpi=dpi,
                  layout='constrained')
     FigureCanvasAgg(fig)
     t0 = summary.get('start_s')
     t0 = float(t0) if t0 is not None else (
-        float(timeline_value(rows[0], 'stamp_s')) if rows else 0.0)
+        timeline.first_s if timeline.first_s is not None else 0.0)
     t_end = summary.get('end_s')
     t_end = float(t_end) if t_end is not None else t0
     title = f"grasp-state replay of {summary.get('bag', '')}  (t = 0 at bag time {t0:.3f} s)"
@@ -119,7 +217,7 @@ def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]], summary: Map
     outer = fig.add_gridspec(len(fingers) or 1, 1)
     finger_info = summary.get('fingers', {})
     for fi, name in enumerate(fingers):
-        mine = [r for r in rows if timeline_value(r, 'finger') == name]
+        mine = timeline.fingers.get(name) or _FingerTimeline()
         _draw_finger(fig, outer[fi], name, mine, planes[name], finger_info.get(name, {}),
                      (t0, t_end), trajectories)
     path = Path(path)
@@ -128,7 +226,7 @@ def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]], summary: Map
     return path
 
 
-def _draw_finger(fig: Any, cell: Any, name: str, mine: Sequence[Any], plane: GraspPlane,
+def _draw_finger(fig: Any, cell: Any, name: str, mine: _FingerTimeline, plane: GraspPlane,
                  info: Mapping[str, Any], span: tuple[float, float], trajectories: int) -> None:
     """Draw the panel row of one finger: its plane and path, and its time series."""
     t0, t_end = span
@@ -137,17 +235,14 @@ def _draw_finger(fig: Any, cell: Any, name: str, mine: Sequence[Any], plane: Gra
     ax_ang = fig.add_subplot(grid[0, 1])
     ax_f = fig.add_subplot(grid[1, 1], sharex=ax_ang)
     ax_o = fig.add_subplot(grid[2, 1], sharex=ax_ang)
-    sel = [mine[i] for i in _thin(len(mine))]
-    col = _columns(sel, ('stamp_s', 'k2_over_l2', 'theta2_rad', 'f1_N', 'f2_N',
-                         'final_k2_over_l2', 'final_theta2_rad'))
+    col = mine.series()
     t = col['stamp_s'] - t0
     plot_plane(plane, ax_plane, trajectories=trajectories)
     _draw_path(fig, ax_plane, col, t)
     ax_plane.set_title(f'finger {name}: ' + ax_plane.get_title(), fontsize=9)
     _draw_series(ax_ang, ax_f, col, t)
-    full_t = _columns(mine, ('stamp_s',))['stamp_s'] - t0
-    end = max(t_end - t0, float(full_t[-1]) if len(full_t) else 0.0)
-    _draw_bands(ax_o, (ax_ang, ax_f, ax_o), mine, full_t, end, info, t0)
+    end = max(t_end - t0, float(t[-1]) if len(t) else 0.0)
+    _draw_bands(ax_o, (ax_ang, ax_f, ax_o), mine, end, info, t0)
     if not math.isfinite(end) or end <= 0.0:
         end = 1.0
     ax_ang.set_xlim(0.0, end)
@@ -204,20 +299,18 @@ def _draw_series(ax_ang: Any, ax_f: Any, col: Mapping[str, np.ndarray], t: np.nd
     ax_f.grid(alpha=0.3)
 
 
-def _draw_bands(ax_o: Any, axes: Sequence[Any], mine: Sequence[Any], full_t: np.ndarray,
-                end: float, info: Mapping[str, Any], t0: float) -> None:
+def _draw_bands(ax_o: Any, axes: Sequence[Any], mine: _FingerTimeline, end: float,
+                info: Mapping[str, Any], t0: float) -> None:
     """Draw the outcome and level bands, and mark the first warning and the contact loss."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     seen: dict[str, Any] = {}
-    outcomes = [timeline_value(r, 'outcome') for r in mine]
-    levels = [timeline_value(r, 'level') for r in mine]
-    for label, start, width in _runs(full_t, outcomes, end):
+    for label, start, width in _runs([(o, t - t0) for o, t in mine.outcomes.changes], end):
         c = _outcome_colour(label)
         ax_o.broken_barh([(start, width)], (1.1, 0.8), facecolors=c, edgecolors='none')
         seen.setdefault(label, c)
-    for label, start, width in _runs(full_t, levels, end):
+    for label, start, width in _runs([(lv, t - t0) for lv, t in mine.levels.changes], end):
         ax_o.broken_barh([(start, width)], (0.1, 0.8),
                          facecolors=_LEVEL_COLOURS.get(label, '#ffffff'), edgecolors='none')
     marks = []
@@ -229,12 +322,14 @@ def _draw_bands(ax_o: Any, axes: Sequence[Any], mine: Sequence[Any], full_t: np.
             marks.append(Line2D([], [], color=colour, ls='--', label=text))
     ax_o.set_yticks([0.5, 1.5], ['level', 'outcome'])
     ax_o.set_ylim(0.0, 2.0)
-    ax_o.set_xlabel('time since bag start (s)')
+    thinned = mine.outcomes.thinned or mine.levels.thinned
+    ax_o.set_xlabel('time since bag start (s)' + ('  (bands thinned: too many changes to '
+                                                  'draw each)' if thinned else ''))
     lead = info.get('lead_time_s')
     ax_o.set_title(f"predicted outcome: {info.get('predicted_outcome')}"
                    + (f';  lead time {lead:.3f} s' if lead is not None else ''), fontsize=9)
     handles = [Patch(color=c, label=_outcome_label(o)) for o, c in seen.items()]
     handles += [Patch(color=_LEVEL_COLOURS[lv], label=f'level {lv}')
-                for lv in _LEVEL_COLOURS if lv in levels]
+                for lv in _LEVEL_COLOURS if lv in mine.level_names]
     ax_o.legend(handles=handles + marks, loc='upper center', bbox_to_anchor=(0.5, -0.55),
                 ncol=4, fontsize=7, framealpha=0.95)

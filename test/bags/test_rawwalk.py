@@ -1,8 +1,9 @@
-"""One walk of a bag's storage: the raw messages in rosbags' order and its counts checked.
+"""One walk of a bag's storage, piece by piece: the raw messages in rosbags' order, checked.
 
-Bags are written with the package's writer (real rosbags bags); what the one walk reads is
-compared, message for message and in order, with what rosbags' own reader yields, and its
-count check with :func:`~grasp_state_monitor.bags.integrity.message_count_problem`.
+Bags are written with the package's writer (real rosbags bags); what the walk reads, in
+pieces of any size, is compared, message for message and in order, with what rosbags' own
+reader yields, and its count check with
+:func:`~grasp_state_monitor.bags.integrity.message_count_problem`.
 """
 
 from pathlib import Path
@@ -11,7 +12,13 @@ import struct
 
 from grasp_state_monitor.bags import mcap
 from grasp_state_monitor.bags.integrity import message_count_problem
-from grasp_state_monitor.bags.rawwalk import mcap_scan, mcap_walk, sqlite3_walk
+from grasp_state_monitor.bags.rawwalk import (
+    COUNTS_DIFFER,
+    mcap_pieces,
+    RawPiece,
+    rosbags_pieces,
+    sqlite3_pieces,
+)
 from grasp_state_monitor.bags.writer import EPOCH_NS, joint_state, point_stamped, write_messages
 import pytest
 from rosbags.highlevel import AnyReader
@@ -45,21 +52,35 @@ def write_shuffled(path: Path, storage: str) -> Path:
     return path
 
 
-def walk(bag: Path):
-    """Return the one walk of a bag and rosbags' own reading of it, as (topic, time, raw)."""
-    scan = mcap_scan(bag)
+def walk(bag: Path, size: int = 5000, kind=None):
+    """Return the walk of a bag and rosbags' own reading of it, as (topic, time, raw).
+
+    The walk is ``(messages, refusal or None, piece sizes)``, None if the bag is not one it
+    takes; ``kind`` forces rosbags' own walk.
+    """
     with AnyReader([bag]) as reader:
         one = reader.readers[0]
         wanted = list(reader.connections)
-        walked = (sqlite3_walk(bag, one, wanted)
-                  or (mcap_walk(bag, one, wanted, scan) if scan is not None else None))
+        if kind is None:
+            pieces = (sqlite3_pieces(bag, one, wanted, size)
+                      or mcap_pieces(bag, one, wanted, size))
+        else:
+            pieces = rosbags_pieces(bag, one, wanted, size)
         topic = {c.id: c.topic for c in wanted}
+        ours, refusal, sizes = [], None, []
+        for piece in pieces or ():
+            assert refusal is None, 'a piece after the refusal'
+            if isinstance(piece, str):
+                refusal = piece
+                continue
+            assert isinstance(piece, RawPiece)
+            sizes.append(len(piece))
+            ours += [(topic[c], t, bytes(raw))
+                     for c, t, raw in zip(piece.conn_ids, piece.times, piece.raws, strict=True)]
         theirs = [(c.topic, t, bytes(raw)) for c, t, raw in one.messages(connections=wanted)]
-    if walked is None:
+    if pieces is None:
         return None, theirs
-    ours = [(topic[c], t, bytes(raw))
-            for c, t, raw in zip(walked.conn_ids, walked.times, walked.raws, strict=True)]
-    return (ours, walked.counts_problem), theirs
+    return (ours, refusal, sizes), theirs
 
 
 @pytest.fixture(scope='module', params=['sqlite3', 'mcap'])
@@ -67,23 +88,33 @@ def shuffled(request, tmp_path_factory):
     return write_shuffled(tmp_path_factory.mktemp(request.param) / 'bag', request.param)
 
 
-def test_one_walk_reads_what_rosbags_reads_in_its_order(shuffled):
-    walked, theirs = walk(shuffled)
+@pytest.mark.parametrize('size', [1, 997, 5000, COUNT + 1])
+def test_one_walk_reads_what_rosbags_reads_in_its_order(shuffled, size):
+    walked, theirs = walk(shuffled, size)
     assert walked is not None
-    ours, problem = walked
+    ours, refusal, sizes = walked
     assert len(theirs) == COUNT and ours == theirs
     assert [t for _, t, _ in ours] == sorted(t for _, t, _ in ours)
-    assert problem is None
+    assert refusal is None
+    assert sizes[:-1] == [size] * (len(sizes) - 1) and 0 < sizes[-1] <= size
+
+
+def test_rosbags_own_walk_reads_the_same_in_pieces(shuffled):
+    walked, theirs = walk(shuffled, 4096, kind='rosbags')
+    assert walked is not None and walked[0] == theirs and walked[1] is None
+    assert walked[2] == [4096] * (COUNT // 4096) + [COUNT % 4096]
 
 
 def test_the_mcap_bag_has_chunks_that_overlap_in_time(tmp_path_factory):
     bag = write_shuffled(tmp_path_factory.mktemp('chunks') / 'bag', 'mcap')
-    found = mcap_scan(bag)
-    assert found is not None and len(found.chunks) >= 2
-    spans = [(min(m[1] for m in ms), max(m[1] for m in ms)) for _, ms in found.chunks.values()]
+    file = next(bag.glob('*.mcap'))
+    found = mcap.ChunkWalk(file, range(1 << 16))
+    chunks = list(found)
+    assert found.problem is None and len(chunks) >= 2
+    spans = [(min(m[1] for m in ms), max(m[1] for m in ms)) for _, _, ms in chunks]
     assert spans[1][0] < spans[0][1]
-    data = next(bag.glob('*.mcap')).read_bytes()
-    assert found.counts == mcap.topic_counts(data)
+    assert found.counts == mcap.topic_counts(file.read_bytes()) == mcap.topic_counts(file)
+    assert sum(found.counts.values()) == COUNT
 
 
 @pytest.mark.parametrize('field', ['total', 'file', 'topic'])
@@ -97,22 +128,40 @@ def test_one_walk_finds_the_count_problem_of_the_checks(shuffled, tmp_path, fiel
               'topic': info['topics_with_message_count'][0]}[field]
     target['message_count'] += 2
     meta.write_text(yaml.safe_dump(doc))
-    walked, _ = walk(bag)
-    assert walked is not None
-    assert walked[1] is not None and walked[1] == message_count_problem(bag)
+    assert message_count_problem(bag) is not None
+    for kind in (None, 'rosbags'):
+        walked, _ = walk(bag, kind=kind)
+        assert walked is not None and walked[1] == COUNTS_DIFFER
 
 
-def test_a_damaged_or_cut_mcap_file_is_left_to_rosbags_and_the_checks(tmp_path):
+def test_a_damaged_or_cut_mcap_file_is_refused_by_the_walk(tmp_path):
     bag = write_shuffled(tmp_path / 'bag', 'mcap')
     file = next(bag.glob('*.mcap'))
     data = file.read_bytes()
-    assert mcap.scan(data) is not None
     at = data.index(struct.pack('<d', 500 * 1e-6)) + 3       # the x of message 500
     changed = data[:at] + bytes([data[at] ^ 1]) + data[at + 1:]
-    assert mcap.crc_problems(changed) and mcap.scan(changed) is None
-    assert mcap.scan(data[:len(data) // 2]) is None
-    assert mcap.scan(data[:-1]) is None
-    assert mcap.scan(b'not mcap') is None
+    assert mcap.crc_problems(changed) and mcap.crc_problems(data) == []
+    assert mcap.crc_problems(changed) == mcap.crc_problems(_written(tmp_path / 'c', changed))
+    walks = {}
+    for name, content in (('changed', changed), ('half', data[:len(data) // 2]),
+                          ('cut', data[:-1]), ('not', b'not mcap'), ('intact', data)):
+        found = mcap.ChunkWalk(_written(tmp_path / name, content), {1, 2, 3})
+        list(found)
+        walks[name] = found
+    assert walks['intact'].problem is None
+    assert walks['changed'].crc_failed and 'fails its CRC' in walks['changed'].problem
+    assert 'beyond the end' in walks['half'].problem
+    assert 'mcap magic' in walks['cut'].problem and 'mcap magic' in walks['not'].problem
+    file.write_bytes(changed)
+    with AnyReader([bag]) as reader:
+        items = list(mcap_pieces(bag, reader.readers[0], reader.connections, 5000))
+    assert items[-1] == 'an mcap CRC fails'
+    assert all(isinstance(item, RawPiece) for item in items[:-1])
+
+
+def _written(path: Path, content: bytes) -> Path:
+    path.write_bytes(content)
+    return path
 
 
 def test_a_bag_of_two_storage_files_is_left_to_rosbags(shuffled, tmp_path):

@@ -1,5 +1,10 @@
 """The batch replay gives the live supervisor's reports, value for value; the CDR decoder.
 
+The batch replay reads a bag in pieces (:data:`~grasp_state_monitor.replay.batch.
+PIECE_MESSAGES` messages at a time, carrying the join's, the supervisor's and the analysis'
+state across); the same suite runs with pieces of 1, 2, 3, 7, ... messages, so that a piece
+boundary falls on every message of a short bag, and on bags cut at chosen awkward places.
+
 The equality suite: every catalogue bag (MuJoCo, clean and with noise and dropouts, sqlite3
 and mcap) and randomized bags (gaps, stale streams, NaN contacts and angles, contacts beyond
 the fingertip, wrong frames, reordered messages, stamps older than their stream's last, two
@@ -27,6 +32,7 @@ from grasp_state_monitor.bags.writer import (
     point_stamped,
     write_messages,
 )
+from grasp_state_monitor.replay import batch as batch_module
 from grasp_state_monitor.replay.bag_replay import load_config, replay_bag, topic_map
 from grasp_state_monitor.sim import CATALOGUE, simulate
 from grasp_state_monitor.supervision.checks import (
@@ -49,11 +55,21 @@ def same(a, b):
     return type(a) is type(b) and a == b
 
 
-def assert_same_replay(bag, config, method_expected='batch'):
-    """Replay ``bag`` both ways; assert every report field, row and summary value equal."""
+def assert_same_replay(bag, config, method_expected='batch', piece=None, live=None):
+    """Replay ``bag`` both ways; assert every report field, row and summary value equal.
+
+    ``piece``: the batch replay's piece (messages), None for its default; ``live``: the
+    per-message replay already made.
+    """
     topics = topic_map(config)
-    live = replay_bag(bag, config, topics, method='messages', keep_reports=True)
-    batch = replay_bag(bag, config, topics, method='batch', keep_reports=True)
+    if live is None:
+        live = replay_bag(bag, config, topics, method='messages', keep_reports=True)
+    saved = batch_module.PIECE_MESSAGES
+    batch_module.PIECE_MESSAGES = piece or saved
+    try:
+        batch = replay_bag(bag, config, topics, method='batch', keep_reports=True)
+    finally:
+        batch_module.PIECE_MESSAGES = saved
     assert batch.method == method_expected, batch.fallback
     assert len(batch.reports) == len(live.reports) == len(live.rows) == len(batch.rows)
     for i, (r, s) in enumerate(zip(live.reports, batch.reports, strict=True)):
@@ -84,16 +100,25 @@ NOISY = ('set1_proximal_loss', 'set2_closing_ejection', 'set1_line_equilibrium',
          'soft_gripper_circle_equilibrium', 'example_friction', 'set1_hyperextension')
 
 
-@pytest.mark.parametrize('name', NOISY)
-def test_batch_replay_of_noisy_mcap_bags_is_the_live_supervisors(tmp_path_factory, name):
-    """Noise, 5 % dropouts (gaps, sample-and-hold), mcap storage."""
+def noisy_bag(tmp_path_factory, name):
+    """Write a noisy mcap bag of a catalogue scenario; return it and its configuration."""
     root = tmp_path_factory.mktemp(f'noisy_{name}')
     scenario = CATALOGUE[name]
     run = simulate(scenario, rate=200.0, noise_std=0.002, dropout=0.05, seed=3)
     write_bag(run.samples, root / 'bag', storage='mcap')
     config = write_scenario_config(scenario, root / 'config.yaml',
                                    tmp_path_factory.getbasetemp() / 'plane_cache')
-    assert_same_replay(root / 'bag', load_config(config))
+    return root / 'bag', load_config(config)
+
+
+@pytest.mark.parametrize('name', NOISY)
+def test_batch_replay_of_noisy_mcap_bags_is_the_live_supervisors(tmp_path_factory, name):
+    """Noise, 5 % dropouts (gaps, sample-and-hold), mcap storage; pieces of 1 and 7."""
+    bag, config = noisy_bag(tmp_path_factory, name)
+    live = assert_same_replay(bag, config)
+    for piece in (1, 7):
+        assert_same_replay(bag, config, piece=piece)
+    assert live.messages > 100
 
 
 # -- randomized bags --------------------------------------------------------------------------
@@ -202,7 +227,8 @@ def test_batch_replay_of_randomized_bags_is_the_live_supervisors(tmp_path, seed)
     messages = random_messages(rng, config, scenarios, hostile)
     bag = tmp_path / 'bag'
     write_messages(bag, messages, storage=['sqlite3', 'mcap'][seed % 2])
-    batch = assert_same_replay(bag, config, 'messages' if hostile == 'order' else 'batch')
+    expected = 'messages' if hostile == 'order' else 'batch'
+    batch = assert_same_replay(bag, config, expected, piece=[1, 2, 3, 50][seed % 4])
     if hostile == 'order':
         assert 'stamp refused' in batch.fallback
     assert len(batch.rows) > 50
