@@ -186,7 +186,7 @@ def _groups(raws: Sequence[bytes]) -> list[tuple[np.ndarray, np.ndarray]]:
     """Return ``(message indices, (messages, length) uint8 matrix)`` per byte length."""
     lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
     out = []
-    for length in np.unique(lengths):
+    for length in sorted(set(lengths.tolist())):   # (np.unique would import numpy.ma)
         rows = np.flatnonzero(lengths == length)
         buf = b''.join([raws[i] for i in rows.tolist()])
         out.append((rows, np.frombuffer(buf, dtype=np.uint8).reshape(len(rows), int(length))))

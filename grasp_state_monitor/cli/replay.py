@@ -34,9 +34,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 import contextlib
-import multiprocessing
 import os
 from pathlib import Path
 import sys
@@ -154,6 +152,9 @@ def _executor(opts: argparse.Namespace, tasks: int) -> contextlib.AbstractContex
             raise ValueError(f'--scheduler {opts.scheduler}: cannot connect to the Dask '
                              f'scheduler: {exc}') from None
         return _DaskExecutor(client)
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing
+
     # 'spawn': workers start clean, even when the caller has threads (e.g. DDS ones).
     return ProcessPoolExecutor(max_workers=min(opts.jobs, tasks),
                                mp_context=multiprocessing.get_context('spawn'))

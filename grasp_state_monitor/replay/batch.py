@@ -361,7 +361,7 @@ def _piece(raw: RawBag, done: int, topics: TopicMap,
     if collector.first_s is None:
         collector.first_s = float(now[0])
     collector.last_s = float(now[-1])
-    collector._joint_names.update(joints.layouts[i][0] for i in np.unique(joints.layout))
+    collector._joint_names.update(joints.layouts[i][0] for i in set(joints.layout.tolist()))
     ordered = sorted((index, position, k) for (found, position) in parts
                      for k, (index, _) in enumerate(found))
     reports = {position: found for found, position in parts}

@@ -17,14 +17,16 @@ Times are bag seconds; lead times are ``contact_loss_s - first_warning_s`` (s).
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import as_completed, Executor, Future
 import csv
 import math
 import os
 from pathlib import Path
 import sys
 import tempfile
-from typing import Any
+from typing import Any, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from concurrent.futures import Executor, Future
 
 __all__ = [
     'BAG_FILES',
@@ -260,6 +262,8 @@ def run_tasks(executor: Executor, tasks: Sequence[Task],
     Each finished task's files are written on this machine, then ``done(result)`` is called,
     in completion order. A task that raises gives a :func:`failed_result`.
     """
+    from concurrent.futures import as_completed
+
     futures: dict[Future[Any], Task] = {
         executor.submit(analyse_bag_files, *task): task for task in tasks}
     for future in as_completed(futures):

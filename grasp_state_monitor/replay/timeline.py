@@ -67,8 +67,14 @@ def _number_cells(values: np.ndarray) -> list[str]:
     """
     if len(values) > 64:
         bits = np.ascontiguousarray(values, dtype=np.float64).view(np.int64)
-        distinct, inverse = np.unique(bits, return_inverse=True)
-        if 2 * len(distinct) < len(values):
+        order = np.argsort(bits, kind='stable')
+        ranked = bits[order]
+        first = np.ones(len(ranked), dtype=bool)
+        first[1:] = ranked[1:] != ranked[:-1]
+        distinct = ranked[first]
+        if 2 * len(distinct) < len(values):   # each position's value, by its rank
+            inverse = np.empty(len(values), dtype=np.int64)
+            inverse[order] = np.cumsum(first) - 1
             cells = np.array(list(map(repr, distinct.view(np.float64).tolist())), dtype=object)
             out: list[str] = cells[inverse].tolist()
             return out

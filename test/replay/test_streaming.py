@@ -9,6 +9,7 @@ writer is held to the :mod:`csv` module's own writing of the same rows.
 
 import csv
 import io
+import itertools
 import math
 from pathlib import Path
 import random
@@ -57,13 +58,13 @@ def random_rows(rng, n):
         row = []
         for c in TIMELINE_COLUMNS:
             if c in ('finger', 'outcome', 'message'):
-                row.append(rng.choice(texts + [f'x{rng.randint(0, 9)}']))
+                row.append(rng.choice([*texts, f'x{rng.randint(0, 9)}']))
             elif c == 'level':
                 row.append(rng.choice(['OK', 'WARN', 'ERROR', 'STALE']))
             elif c in ('proximal_contact', 'distal_contact'):
                 row.append(rng.randint(0, 1))
             else:
-                row.append(rng.choice(floats + [rng.uniform(-1e3, 1e3), rng.gauss(0, 1e-9)]))
+                row.append(rng.choice([*floats, rng.uniform(-1e3, 1e3), rng.gauss(0, 1e-9)]))
         out.append(tuple(row))
     return out
 
@@ -148,7 +149,7 @@ def test_a_bag_cut_at_awkward_places_replays_as_a_whole(slide):
 @pytest.mark.parametrize('piece', [1, 3, 1000])
 def test_the_files_are_the_whole_bags_wherever_the_pieces_are_cut(
         slide, tmp_path, piece, monkeypatch):
-    bag, config = slide
+    bag = slide[0]
     config_path = bag.parent / 'config.yaml'
     assert cli(bag, '--config', config_path, '--out', tmp_path / 'whole') == 0
     monkeypatch.setattr(batch, 'PIECE_MESSAGES', piece)
@@ -175,10 +176,12 @@ class Recorder:
         made.append(self)
 
     def feed(self, columns):
+        """Keep a piece."""
         assert set(columns) == set(TIMELINE_COLUMNS)
         self.pieces.append(columns)
 
     def finish(self):
+        """Count the calls."""
         self.finished += 1
 
 
@@ -216,8 +219,8 @@ def test_consumers_take_the_whole_timeline_in_pieces(slide, monkeypatch, method)
 
 def test_a_fallback_gives_the_timeline_to_fresh_consumers(tmp_path, monkeypatch):
     """A stamp older than its stream's last, late in the bag: the batch replay gives up."""
-    from test_batch import random_config, random_messages
     from grasp_state_monitor.bags.writer import write_messages
+    from test_batch import random_config, random_messages
 
     rng = random.Random(2)                      # seed 2: 'order', stamps that go back
     config, scenarios = random_config(tmp_path / 'config.yaml', tmp_path / 'cache', rng,
@@ -282,7 +285,7 @@ def test_a_short_timeline_is_drawn_from_every_row():
     assert len(kept.fingers['a'].series()['stamp_s']) == 200
     changes = kept.fingers['b'].levels.changes
     levels = [r[2] for r in rows if r[1] == 'b']
-    assert len(changes) == 1 + sum(x != y for x, y in zip(levels, levels[1:], strict=False))
+    assert len(changes) == 1 + sum(x != y for x, y in itertools.pairwise(levels))
     assert not kept.fingers['b'].levels.thinned
 
 
