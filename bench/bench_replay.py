@@ -1,105 +1,237 @@
-"""Throughput of the offline replay (messages/s) against rosbags' own read of the same bag.
+"""The offline replay as a user runs it, against rosbags' own read of the same bags.
 
-The bag: MuJoCo runs of the set-1 finger (``set1_equilibrium`` and ``set1_joint_limit``,
-point contact, as ``config/set1.yaml`` describes it) sampled at 500 Hz and repeated back to
-back until there are about 100 000 messages on the four topics (/clock, /joint_states and
-the two contact topics), written as sqlite3 and as mcap.
+The bags (``bench/recordings.py``): MuJoCo runs from random starts, back to back, with
+noise of 1e-5 rad on every joint angle and 1e-5 l1 on every contact: no state repeats, as
+in a recorded bag. Every number is measured in the same run as its baseline.
 
-Rows (all measured in the same run, best of ``REPEAT``):
+Rows:
 
-* ``replay_throughput[<storage>]``: :func:`grasp_state_monitor.replay.bag_replay.replay_bag`
-  as ``grasp-state-replay`` runs it (the batch replay, in columns), i.e. reading, decoding,
-  the integrity checks, the supervisor's reports, the timeline rows and the summary;
-  baseline: ``AnyReader.messages`` + ``deserialize`` of every message. Target ratio >= 0.8.
-* ``replay_messages_throughput[<storage>]``: the same, message by message
-  (``method='messages'``, ``--per-message``), as the node is fed.
-* ``replay_distinct_states[<storage>]``: the batch replay of the same bag with every joint
-  angle and contact location moved by a little noise (1e-4 rad, 1e-4 l2), so that no state
-  repeats (the benchmark bag repeats two runs, whose predictions the batch replay's kept
-  marches answer from the second repeat on); baseline: rosbags on that bag.
-* ``cdr_decode[<storage>]``: :mod:`grasp_state_monitor.bags.cdr` decoding the raw joint
-  states and contacts into columns; baseline: rosbags' ``deserialize`` of the same raw
-  messages (the ratio is the speed-up).
-* ``decode_analysed_topics[<storage>]``: rosbags' read + deserialize of the topics the
-  analysis reads (joint states and contacts, not /clock): what any replay that deserializes
-  with rosbags pays.
-* ``supervisor_update_cost``: wall time per supervisor update (us) of the per-message
-  replay beyond its reading; baseline: the per-update budget that a ratio of 0.8 leaves.
+* ``replay_process[<bag>]``: the whole command ``grasp-state-replay BAG --config CONFIG
+  --no-progress --no-report`` in its own process (start, imports, model, reading, the
+  analysis, ``timeline.csv`` and ``summary.json``), in messages/s; baseline: a process that
+  reads and deserializes every message of the bag with rosbags' ``AnyReader``
+  (:data:`ROSBAGS_READ`). Best of ``REPEAT``, the two interleaved. Target ratio >= 1.0.
+  Bags: set 2, 100k messages, sqlite3 and mcap; the 2F-85, 100k messages, mcap.
+* ``replay_peak_rss[<bag>]``: the peak resident memory (MB) of that command (``wait4``'s
+  ``ru_maxrss``), beside the rosbags process's on the same bag; set 2 in mcap, 100k and
+  1M messages, and 5M with ``GSM_BENCH_LONG=1`` (a few minutes more). Target <= 250 MB.
+* ``replay_rss_per_million[set2, mcap]``: the growth of that peak (MB) per million
+  messages, between the two largest bags; baseline: rosbags' growth. Target about 0.
+* ``replay_imports[--no-report]``: ``python -X importtime`` of that command, the sum of its
+  top-level imports (ms); baseline: the same of the rosbags process.
+* In this process, on the 100k set-2 mcap bag: ``replay_in_process`` (``replay_bag``, the
+  batch replay, without start and imports) and ``replay_messages_in_process``
+  (``method='messages'``, as the node is fed), against rosbags' read in this process;
+  ``cdr_decode`` (the package's decoder against rosbags' deserialize of the same raw
+  messages).
 
-Run: ``python bench/bench_replay.py``.
+Run: ``python bench/bench_replay.py`` (``GSM_BENCH_LONG=1`` adds the 5M-message bag).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from pathlib import Path
+import re
+import subprocess
+import sys
 import tempfile
 import time
+from typing import Any
 
-import numpy as np
+REPEAT = 3
+TARGET_RATIO = 1.0
+TARGET_RSS_MB = 250.0
+ROOT = Path(__file__).resolve().parent.parent
+SET2 = ROOT / 'config' / 'set2.yaml'
+ROBOTIQ = ROOT / 'config' / 'robotiq_2f85.yaml'
+#: rosbags' read + deserialize of every message of a bag, as a user's script does it.
+ROSBAGS_READ = """
+import sys
+from pathlib import Path
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
-REPEAT = 2
-RATE_HZ = 500.0
-TARGET_MESSAGES = 100_000
-TARGET_RATIO = 0.8
-SCENARIOS = ('set1_equilibrium', 'set1_joint_limit')
-CONFIG = Path(__file__).resolve().parent.parent / 'config' / 'set1.yaml'
-
-
-def _tiled_samples() -> object:
-    """Return runs of SCENARIOS back to back (0.1 s apart), TARGET_MESSAGES / 4 samples."""
-    from grasp_state_monitor.sim import CATALOGUE, simulate
-
-    runs = [simulate(CATALOGUE[name], rate=RATE_HZ).samples for name in SCENARIOS]
-    parts, t0, n = [], 0.0, 0
-    while n * 4 < TARGET_MESSAGES:
-        for s in runs:
-            parts.append((s, t0))
-            t0 += float(s.t[-1]) + 0.1
-            n += len(s)
-    first = runs[0]
-    fields = {}
-    for f in dataclasses.fields(first):
-        value = getattr(first, f.name)
-        if isinstance(value, np.ndarray):
-            if f.name == 't':
-                fields[f.name] = np.concatenate([s.t + off for s, off in parts])
-            else:
-                fields[f.name] = np.concatenate([getattr(s, f.name) for s, _ in parts])
-        else:
-            fields[f.name] = value
-    return type(first)(**fields)
+with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as r:
+    deserialize = r.deserialize
+    for connection, _, raw in r.messages():
+        deserialize(raw, connection.msgtype)
+"""
 
 
-def _distinct_states(samples: object) -> object:
-    """Return the samples with a little noise on every angle and contact (no state repeats)."""
-    rng = np.random.default_rng(7)
+def _recordings() -> Any:
+    import importlib.util
 
-    def noisy(a: np.ndarray, scale: float) -> np.ndarray:
-        return a + rng.normal(0.0, scale, a.shape)
-
-    l2 = 1.0   # set 1
-    k1 = np.clip(noisy(samples.k1, 1e-4), 0.0, l2)
-    k2 = np.clip(noisy(samples.k2, 1e-4), 0.0, l2)
-    return dataclasses.replace(samples, theta1=noisy(samples.theta1, 1e-4),
-                               theta2=noisy(samples.theta2, 1e-4), k1=k1, k2=k2)
+    spec = importlib.util.spec_from_file_location(
+        'recordings_loader', Path(__file__).with_name('recordings.py'))
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.load()
 
 
-def _rosbags_read(bag: Path, topics: set[str] | None = None) -> tuple[int, float]:
-    """Read and deserialize every message (of ``topics`` if given) with rosbags."""
+def _command(bag: Path, config: Path, out: Path) -> list[str]:
+    """Return the replay command as a user runs it (the console script of this Python)."""
+    script = Path(sys.executable).with_name('grasp-state-replay')
+    head = [str(script)] if script.exists() else [sys.executable, '-m',
+                                                  'grasp_state_monitor.cli.replay']
+    return [*head, str(bag), '--config', str(config), '--no-progress', '--no-report',
+            '--out', str(out)]
+
+
+#: Runs a command in a process of its own and prints its peak resident memory (kB): a small
+#: launcher forks it, so that the peak is the command's own, not that of the process that
+#: started it (a child's ``ru_maxrss`` counts the pages it had before its ``exec``).
+LAUNCH = """
+import os, sys, time
+start = time.perf_counter()
+pid = os.fork()
+if pid == 0:
+    os.execv(sys.argv[1], sys.argv[1:])
+_, status, usage = os.wait4(pid, 0)
+print(time.perf_counter() - start, usage.ru_maxrss, file=sys.stderr)
+sys.exit(os.waitstatus_to_exitcode(status))
+"""
+
+
+def _process(args: list[str], env: dict[str, str]) -> tuple[float, float]:
+    """Run a command; return its wall time (s) and peak resident memory (MB)."""
+    out = subprocess.run([sys.executable, '-S', '-c', LAUNCH, *args], env=env,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    if out.returncode != 0:
+        raise RuntimeError(f'{args[0]} exited {out.returncode}: {out.stderr[-400:]}')
+    wall, rss = out.stderr.split()[-2:]
+    return float(wall), int(rss) / 1024.0
+
+
+def _both(bag: Path, config: Path, out: Path, env: dict[str, str], repeat: int
+          ) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Return (best wall, peak RSS) of the replay and of the rosbags read, interleaved."""
+    ours, theirs = [], []
+    for _ in range(repeat):
+        ours.append(_process(_command(bag, config, out), env))
+        theirs.append(_process([sys.executable, '-c', ROSBAGS_READ, str(bag)], env))
+    return ((min(w for w, _ in ours), max(m for _, m in ours)),
+            (min(w for w, _ in theirs), max(m for _, m in theirs)))
+
+
+def _imports(args: list[str], env: dict[str, str]) -> float:
+    """Return the sum of the top-level imports (ms) of a Python process under -X importtime."""
+    out = subprocess.run([sys.executable, '-X', 'importtime', *args], env=env,
+                         capture_output=True, text=True, check=True)
+    total = 0
+    for line in out.stderr.splitlines():
+        m = re.match(r'import time:\s+\d+ \|\s+(\d+) \| (\S)', line)
+        if m:
+            total += int(m.group(1))
+    return total / 1000.0
+
+
+def _row(name: str, value: float, unit: str, baseline: str, baseline_value: float,
+         target: str) -> dict[str, Any]:
+    ratio = value / baseline_value if baseline_value else float('nan')
+    return {'name': name, 'value': round(value, 1), 'unit': unit, 'baseline': baseline,
+            'baseline_value': round(baseline_value, 1), 'ratio': round(ratio, 3),
+            'target': target}
+
+
+def _process_rows(root: Path, env: dict[str, str], rec: Any) -> list[dict[str, Any]]:
+    """Return the whole-process throughput rows (100k messages: set 2 twice, the 2F-85)."""
+    rows = []
+    bags = [('set2 100k noisy, sqlite3', rec.set2_samples, 'sqlite3', SET2),
+            ('set2 100k noisy, mcap', rec.set2_samples, 'mcap', SET2),
+            ('2F-85 100k noisy, mcap', rec.robotiq_samples, 'mcap', ROBOTIQ)]
+    made: dict[Any, Any] = {}
+    for label, make, storage, config in bags:
+        samples = made.setdefault(make, make(100_000))
+        bag = root / label.replace(' ', '_').replace(',', '')
+        n = rec.write(samples, bag, storage)
+        _process(_command(bag, config, root / 'warm'), env)     # the plane's cache, warm
+        (wall, rss), (base_wall, base_rss) = _both(bag, config, root / 'out', env, REPEAT)
+        rows.append(_row(f'replay_process[{label}]', n / wall, 'msg/s',
+                         'rosbags AnyReader read + deserialize, whole process', n / base_wall,
+                         f'ratio >= {TARGET_RATIO}'))
+        if label == 'set2 100k noisy, mcap':
+            rows.append(_row(f'replay_peak_rss[{label}]', rss, 'MB',
+                             'rosbags read + deserialize, whole process', base_rss,
+                             f'<= {TARGET_RSS_MB:g}'))
+    return rows
+
+
+def _memory_rows(root: Path, env: dict[str, str], rec: Any, first: dict[str, Any]
+                 ) -> list[dict[str, Any]]:
+    """Peak RSS on 1M (and 5M) messages, and its growth per million messages."""
+    sizes = [1_000_000] + ([5_000_000] if os.environ.get('GSM_BENCH_LONG') == '1' else [])
+    points = [(100_000, first['value'], first['baseline_value'])]
+    rows = []
+    for size in sizes:
+        bag = root / f'set2_{size}'
+        n = rec.write(rec.set2_samples(size, seed=size), bag, 'mcap')
+        (_, rss), (_, base_rss) = _both(bag, SET2, root / 'out', env, 1)
+        label = f'set2 {size // 1_000_000}M noisy, mcap'
+        rows.append(_row(f'replay_peak_rss[{label}]', rss, 'MB',
+                         'rosbags read + deserialize, whole process', base_rss,
+                         f'<= {TARGET_RSS_MB:g}'))
+        points.append((n, rss, base_rss))
+        subprocess.run(['rm', '-rf', str(bag)], check=True)
+    (n0, r0, b0), (n1, r1, b1) = points[-2], points[-1]
+    per = 1e6 / (n1 - n0)
+    rows.append({'name': 'replay_rss_per_million[set2, mcap]',
+                 'value': round((r1 - r0) * per, 1), 'unit': 'MB per 1M messages',
+                 'baseline': "rosbags' growth, whole process",
+                 'baseline_value': round((b1 - b0) * per, 1), 'ratio': '',
+                 'target': 'about 0'})
+    return rows
+
+
+def _in_process_rows(bag: Path) -> list[dict[str, Any]]:
+    """Return the rows of the batch and per-message replays and the decoder, here."""
+    from grasp_state_monitor.replay.bag_replay import (
+        build_supervisor,
+        load_config,
+        replay_bag,
+        topic_map,
+    )
+
+    config = load_config(SET2)
+    topics = topic_map(config)
+    supervisor = build_supervisor(config, topics)
+    base = min(_rosbags_read(bag) for _ in range(REPEAT))
+    rows = []
+    for method, name in (('batch', 'replay_in_process'),
+                         ('messages', 'replay_messages_in_process')):
+        best = None
+        for _ in range(REPEAT if method == 'batch' else 1):
+            start = time.perf_counter()
+            result = replay_bag(bag, config, topics, supervisor=supervisor, method=method,
+                                keep_rows=False)
+            wall = time.perf_counter() - start
+            if result.method != method or result.error:
+                raise RuntimeError(f'{bag}: {result.method} {result.fallback} {result.error}')
+            best = wall if best is None else min(best, wall)
+        assert best is not None
+        rows.append(_row(f'{name}[set2 100k noisy, mcap]', result.messages / best, 'msg/s',
+                         'rosbags AnyReader read + deserialize, this process',
+                         result.messages / base, ''))
+    ours, theirs = _decode(bag, {t for t in topics.expected() if t != topics.clock})
+    rows.append({'name': 'cdr_decode[set2 100k noisy, mcap]', 'value': round(ours * 1e3, 1),
+                 'unit': 'ms', 'baseline': "rosbags' deserialize of the same raw messages",
+                 'baseline_value': round(theirs * 1e3, 1), 'ratio': round(theirs / ours, 2),
+                 'target': ''})
+    return rows
+
+
+def _rosbags_read(bag: Path) -> float:
+    """Return the time (s) of rosbags' read + deserialize of every message, in this process."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore, Stores
 
     start = time.perf_counter()
-    n = 0
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         deserialize = reader.deserialize
-        conns = [c for c in reader.connections if topics is None or c.topic in topics]
-        for conn, _, raw in reader.messages(connections=conns):
+        for conn, _, raw in reader.messages():
             deserialize(raw, conn.msgtype)
-            n += 1
-    return n, time.perf_counter() - start
+    return time.perf_counter() - start
 
 
 def _decode(bag: Path, topics: set[str]) -> tuple[float, float]:
@@ -126,94 +258,29 @@ def _decode(bag: Path, topics: set[str]) -> tuple[float, float]:
     return ours, theirs
 
 
-def _best_replay(bag: Path, config: object, topics: object, supervisor: object,
-                 method: str = 'batch') -> tuple[float, object]:
-    from grasp_state_monitor.replay.bag_replay import replay_bag
-
-    best = None
-    for _ in range(REPEAT):
-        start = time.perf_counter()
-        result = replay_bag(bag, config, topics, supervisor=supervisor, method=method)
-        if result.method != method:
-            raise RuntimeError(f'{bag}: replayed {result.method}: {result.fallback}')
-        wall = time.perf_counter() - start
-        if result.error:
-            raise RuntimeError(result.error)
-        if best is None or wall < best[0]:
-            best = (wall, result)
-    assert best is not None
-    return best
-
-
-def run() -> list[dict]:
+def run() -> list[dict[str, Any]]:
     """Return the benchmark rows (see the module docstring)."""
-    from grasp_state_monitor.bags.writer import write_bag
-    from grasp_state_monitor.replay.bag_replay import build_supervisor, load_config, topic_map
-
-    rows: list[dict] = []
+    rec = _recordings()
     with tempfile.TemporaryDirectory(prefix='bench-replay-') as tmp:
         root = Path(tmp)
-        samples = _tiled_samples()
-        distinct = _distinct_states(samples)
-        config = load_config(CONFIG, {'plane.cache_dir': str(root / 'cache')})
-        topics = topic_map(config)
-        analysed = {t for t in topics.expected() if t != topics.clock}
-        supervisor = build_supervisor(config)
-        update_costs = []
-        for storage in ('sqlite3', 'mcap'):
-            bag = root / storage
-            write_bag(samples, bag, storage=storage)
-            base = min((_rosbags_read(bag) for _ in range(REPEAT)), key=lambda r: r[1])
-            decode = min((_rosbags_read(bag, analysed) for _ in range(REPEAT)),
-                         key=lambda r: r[1])
-            wall, result = _best_replay(bag, config, topics, supervisor)
-            per_wall, per_result = _best_replay(bag, config, topics, supervisor, 'messages')
-            cdr = min((_decode(bag, analysed) for _ in range(REPEAT)), key=lambda r: r[0])
-            base_rate = base[0] / base[1]
-            rows.append(_row(f'replay_throughput[{storage}]', result.messages / wall, 'msg/s',
-                             'rosbags AnyReader.messages + deserialize', base_rate,
-                             f'ratio >= {TARGET_RATIO}'))
-            rows.append(_row(f'replay_messages_throughput[{storage}]',
-                             per_result.messages / per_wall, 'msg/s',
-                             'rosbags AnyReader.messages + deserialize', base_rate, ''))
-            other = root / f'{storage}-distinct'
-            write_bag(distinct, other, storage=storage)
-            other_base = min((_rosbags_read(other) for _ in range(REPEAT)), key=lambda r: r[1])
-            other_wall, other_result = _best_replay(other, config, topics, supervisor)
-            rows.append(_row(f'replay_distinct_states[{storage}]',
-                             other_result.messages / other_wall, 'msg/s',
-                             'rosbags AnyReader.messages + deserialize',
-                             other_base[0] / other_base[1], ''))
-            rows.append({'name': f'cdr_decode[{storage}]', 'value': round(cdr[0] * 1e3, 1),
-                         'unit': 'ms', 'baseline': "rosbags' deserialize of the same messages",
-                         'baseline_value': round(cdr[1] * 1e3, 1),
-                         'ratio': round(cdr[1] / cdr[0], 2), 'target': ''})
-            rows.append(_row(f'decode_analysed_topics[{storage}]', decode[1] * 1e3, 'ms',
-                             'rosbags AnyReader.messages + deserialize, all topics',
-                             base[1] * 1e3, ''))
-            updates = len(per_result.rows)
-            update_costs.append(((per_wall - decode[1]) / updates,
-                                 (per_result.messages / (TARGET_RATIO * base_rate)
-                                  - decode[1]) / updates, updates, per_result.messages))
-        cost, budget, updates, messages = min(update_costs)
-        rows.append({'name': 'supervisor_update_cost', 'value': round(cost * 1e6, 1),
-                     'unit': f'us/update, per message ({updates} updates, {messages} messages)',
-                     'baseline': 'per-update budget left by a replay ratio of 0.8',
-                     'baseline_value': round(budget * 1e6, 1),
-                     'ratio': round(budget / cost, 3), 'target': ''})
+        env = dict(os.environ)
+        env.setdefault('GRASP_STATE_CACHE', str(root / 'cache'))
+        os.environ.setdefault('GRASP_STATE_CACHE', env['GRASP_STATE_CACHE'])
+        rows = _process_rows(root, env, rec)
+        bag = root / 'set2_100k_noisy_mcap'
+        ours = _imports(['-m', 'grasp_state_monitor.cli.replay',
+                         *_command(bag, SET2, root / 'out')[-7:]], env)
+        theirs = _imports(['-c', ROSBAGS_READ, str(bag)], env)
+        rows.append(_row('replay_imports[--no-report]', ours, 'ms',
+                         'rosbags read + deserialize process, -X importtime', theirs, ''))
+        rows += _in_process_rows(bag)
+        first = next(r for r in rows if r['name'].startswith('replay_peak_rss'))
+        rows += _memory_rows(root, env, rec, first)
     return rows
 
 
-def _row(name: str, value: float, unit: str, baseline: str, baseline_value: float,
-         target: str) -> dict:
-    return {'name': name, 'value': round(value, 1), 'unit': unit, 'baseline': baseline,
-            'baseline_value': round(baseline_value, 1), 'ratio': round(value / baseline_value, 3),
-            'target': target}
-
-
 if __name__ == '__main__':
-    os.environ.setdefault('GRASP_STATE_CACHE', tempfile.mkdtemp(prefix='bench-plane-'))
     for row in run():
-        print(f"{row['name']:<34} {row['value']:>10} {row['unit']:<12} (baseline "
+        print(f"{row['name']:<46} {row['value']:>10} {row['unit']:<10} (baseline "
               f"{row['baseline']}: {row['baseline_value']}; ratio {row['ratio']}, "
               f"target {row['target']})")

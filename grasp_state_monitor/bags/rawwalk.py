@@ -182,20 +182,24 @@ def _sqlite3_walk(storage: Any, ids: dict[int, int], problem: str | None, size: 
 
 
 def _clusters(chunks: list[Any]) -> list[list[int]]:
-    """Group index chunks whose log times overlap; return their offsets, in reading order.
+    """Group index chunks whose messages interleave; return their offsets, in reading order.
 
-    rosbags merges the chunks by (log time, chunk offset): a chunk that starts after every
-    earlier chunk ended (in the order of their start) begins a new group, whose messages
-    all come after the group before.
+    rosbags merges the chunks by (log time, chunk offset): taken in the order of their
+    start, a chunk begins a new group when it starts after every chunk of the group ended,
+    or at the very time the group ends while it lies after them in the file (its messages
+    of that time come after theirs). Each group's messages then all come after those of
+    the group before.
     """
     groups: list[list[int]] = []
-    reach = None
+    reach = last = -1
     for info in sorted(chunks, key=lambda c: (c.message_start_time, c.chunk_start_offset)):
-        if reach is None or info.message_start_time > reach:
+        start, offset = info.message_start_time, info.chunk_start_offset
+        if not groups or start > reach or (start == reach and offset > last):
             groups.append([])
-            reach = info.message_end_time
-        groups[-1].append(info.chunk_start_offset)
-        reach = max(reach, info.message_end_time)
+        groups[-1].append(offset)
+        reach = max(reach, info.message_end_time) if len(groups[-1]) > 1 else (
+            info.message_end_time)
+        last = max(last, offset) if len(groups[-1]) > 1 else offset
     return groups
 
 

@@ -157,7 +157,7 @@ class FingerSummary:
 
 
 #: Reports gathered before they are handed on to the timeline's consumers as one piece.
-PIECE_REPORTS = 8192
+PIECE_REPORTS = 4096
 
 
 class BagReplay:

@@ -100,7 +100,7 @@ __all__ = ['PIECE_MESSAGES', 'Collector', 'RawBag', 'raw_pieces', 'replay_column
 #: Event kinds of a finger: a joint state naming both its joints, a proximal or distal contact.
 _JOINT, _PROXIMAL, _DISTAL = 0, 1, 2
 #: Messages of the bag analysed at a time (a piece): the memory of a replay is set by it.
-PIECE_MESSAGES = 1 << 16
+PIECE_MESSAGES = 1 << 14
 #: Messages between two runs of the cyclic garbage collector, paused during a replay.
 _COLLECT_EVERY = 1 << 16
 

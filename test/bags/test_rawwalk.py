@@ -13,6 +13,7 @@ import struct
 from grasp_state_monitor.bags import mcap
 from grasp_state_monitor.bags.integrity import message_count_problem
 from grasp_state_monitor.bags.rawwalk import (
+    _clusters,
     COUNTS_DIFFER,
     mcap_pieces,
     RawPiece,
@@ -83,6 +84,22 @@ def walk(bag: Path, size: int = 5000, kind=None):
     return (ours, refusal, sizes), theirs
 
 
+def write_in_order(path: Path) -> Path:
+    """Write COUNT messages in time order, three at each instant (1 kHz), as a recorder does."""
+    def messages():
+        for i in range(COUNT):
+            t = EPOCH_NS + i // 3 * 1_000_000
+            topic = ('/joint_states', '/finger/contact/proximal', '/finger/contact/distal')[i % 3]
+            if i % 3 == 0:
+                yield topic, JOINT, t, joint_state(t, ['finger_joint_1', 'finger_joint_2'],
+                                                   [0.1, i * 1e-6], [0.0, 0.0], [0.0, 0.0])
+            else:
+                yield topic, POINT, t, point_stamped(t, 'frame', i * 1e-6)
+
+    write_messages(path, messages(), storage='mcap')
+    return path
+
+
 @pytest.fixture(scope='module', params=['sqlite3', 'mcap'])
 def shuffled(request, tmp_path_factory):
     return write_shuffled(tmp_path_factory.mktemp(request.param) / 'bag', request.param)
@@ -115,6 +132,19 @@ def test_the_mcap_bag_has_chunks_that_overlap_in_time(tmp_path_factory):
     assert spans[1][0] < spans[0][1]
     assert found.counts == mcap.topic_counts(file.read_bytes()) == mcap.topic_counts(file)
     assert sum(found.counts.values()) == COUNT
+
+
+def test_chunks_that_meet_at_one_instant_are_walked_one_at_a_time(tmp_path):
+    """An instant's messages split between two chunks: each chunk is still a group alone."""
+    bag = write_in_order(tmp_path / 'bag')
+    with AnyReader([bag]) as reader:
+        chunks = reader.readers[0].storage.storages[0].chunks
+        assert len(chunks) >= 2
+        assert any(a.message_end_time == b.message_start_time
+                   for a, b in zip(chunks, chunks[1:], strict=False))
+        assert _clusters(chunks) == [[c.chunk_start_offset] for c in chunks]
+    walked, theirs = walk(bag, 1000)
+    assert walked is not None and walked[0] == theirs and walked[1] is None
 
 
 @pytest.mark.parametrize('field', ['total', 'file', 'topic'])
