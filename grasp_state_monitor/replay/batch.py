@@ -86,6 +86,7 @@ from grasp_state_monitor.supervision.join import (
     ContactSample,
     HISTORY,
     join_columns,
+    Joined,
     JointSample,
     MISSING_SAMPLE,
     stale_columns,
@@ -610,11 +611,13 @@ class _Decider:
         assert reason is not None, 'an instant the column join finds STALE is not'
         return sup.stale_instant(now_s, reason, newest[0] if newest else None)
 
+    def _instant(self, e: int) -> tuple[Joined, tuple[float, float] | None]:
+        """Return the joined samples and the effort the finger gets at message ``e``."""
+        t, kj, kp, kd, ke = self.picks[self.position[e]]
+        return ((t, self.jsamples[kj],
+                 _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
+                 _contact(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
+                self.effort[ke])
+
     def _joined(self, e: int) -> FingerReport | None:
-        i = self.position[e]
-        t, kj, kp, kd, ke = self.picks[i]
-        return self.sup.joined_instant(
-            self.t_now[e], (t, self.jsamples[kj],
-                            _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
-                            _contact(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
-            self.effort[ke])
+        return self.sup.joined_instant(self.t_now[e], *self._instant(e))
