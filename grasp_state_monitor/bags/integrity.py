@@ -3,7 +3,8 @@
 * :func:`storage_crc_problems`: the chunks (and data sections) of a bag's mcap files that
   fail their CRC-32;
 * :func:`message_count_problem`: the message counts that ``metadata.yaml`` states (total,
-  per storage file, per topic) against the messages the storage files hold.
+  per storage file, per topic) against the messages the storage files hold;
+* :class:`Damage`: a damaged byte range that the recovery of a bag found.
 
 Both read an mcap file one record at a time (the memory is set by its largest chunk).
 
@@ -12,12 +13,14 @@ Floor 3 of the package (the storage formats; PyYAML for metadata.yaml).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from grasp_state_monitor.bags import mcap
 
 __all__ = [
+    'Damage',
     'counts_problem',
     'declared_counts',
     'message_count_problem',
@@ -25,6 +28,28 @@ __all__ = [
     'storage_files',
     'storage_topic_counts',
 ]
+
+
+@dataclass(frozen=True)
+class Damage:
+    """A damaged byte range of a storage file, as the recovery of a bag found it.
+
+    Attributes:
+        file: The storage file's name.
+        start: First damaged byte (offset in the file).
+        stop: The byte after the last damaged one.
+        what: What is wrong there, in words ('the chunk fails its CRC', ...).
+        read_before: Messages the recovery had read before it.
+        read_in: Messages the recovery read from within it (those of a chunk that fails
+            its CRC: they may be wrong).
+    """
+
+    file: str
+    start: int
+    stop: int
+    what: str
+    read_before: int
+    read_in: int = 0
 
 
 def storage_crc_problems(bag: Path) -> list[str]:

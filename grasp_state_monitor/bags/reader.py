@@ -15,7 +15,7 @@ Times are in seconds (float) at this interface; bag timestamps are nanoseconds.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 import contextlib
 from dataclasses import dataclass, field
 import os
@@ -187,16 +187,26 @@ def _jazzy() -> Any:
 
 
 def samples_from_cdr(messages: Iterable[tuple[str, str, int, bytes]], topics: TopicMap,
-                     bag: str | Path) -> Iterator[Sample]:
+                     bag: str | Path,
+                     undecodable: Callable[[str, float], None] | None = None
+                     ) -> Iterator[Sample]:
     """Decode raw rosbag2 messages ``(topic, msgtype, timestamp_ns, cdr)`` into samples.
 
     For messages read from a storage file without rosbags' reader (the readable part of a
     truncated bag); they are deserialized by rosbags with the ROS 2 Jazzy typestore.
     Messages of other topics are skipped.
 
+    Args:
+        messages: The raw messages.
+        topics: The topics to decode.
+        bag: The bag, named in errors.
+        undecodable: Called with the topic and bag time (s) of a message that cannot be
+            decoded, which is then left out (the damaged messages of a recovered bag);
+            None: such a message raises.
+
     Raises:
-        BagError: naming the bag, if a mapped topic has another type or a message cannot be
-            decoded.
+        BagError: naming the bag, if a mapped topic has another type or (without
+            ``undecodable``) a message cannot be decoded.
     """
     expected = topics.expected()
     convert = _Samples(topics)
@@ -209,10 +219,14 @@ def samples_from_cdr(messages: Iterable[tuple[str, str, int, bytes]], topics: To
                            f'{expected[topic]}')
         try:
             msg = store.deserialize_cdr(raw, msgtype)
+            sample = convert(topic, msg, t_ns * 1e-9)
         except Exception as exc:
-            raise BagError(f'{bag}: message {index} on {topic} at {t_ns * 1e-9:.6f} s cannot '
-                           f'be decoded ({msgtype}): {exc}') from exc
-        yield convert(topic, msg, t_ns * 1e-9)
+            if undecodable is None:
+                raise BagError(f'{bag}: message {index} on {topic} at {t_ns * 1e-9:.6f} s '
+                               f'cannot be decoded ({msgtype}): {exc}') from exc
+            undecodable(topic, t_ns * 1e-9)
+            continue
+        yield sample
 
 
 #: First bytes of a ROS 1 bag (format 2.0).

@@ -6,6 +6,7 @@ reader yields, and its count check with
 :func:`~grasp_state_monitor.bags.integrity.message_count_problem`.
 """
 
+import itertools
 from pathlib import Path
 import shutil
 import struct
@@ -141,7 +142,7 @@ def test_chunks_that_meet_at_one_instant_are_walked_one_at_a_time(tmp_path):
         chunks = reader.readers[0].storage.storages[0].chunks
         assert len(chunks) >= 2
         assert any(a.message_end_time == b.message_start_time
-                   for a, b in zip(chunks, chunks[1:], strict=False))
+                   for a, b in itertools.pairwise(chunks))
         assert _clusters(chunks) == [[c.chunk_start_offset] for c in chunks]
     walked, theirs = walk(bag, 1000)
     assert walked is not None and walked[0] == theirs and walked[1] is None

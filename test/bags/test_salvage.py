@@ -1,16 +1,26 @@
 """Recovery of the readable part of damaged rosbag2 bags (sqlite3 and mcap), byte by byte.
 
-Bags are written with the package's writer (real rosbags bags) and damaged on disk; what is
-recovered is compared with what rosbags reads from the intact bag.
+Bags are written with the package's writer (real rosbags bags) and damaged on disk (cut
+short, a zeroed 4 kB block as a bad sector leaves, scattered random bytes, a destroyed
+chunk index); what is recovered is compared with what rosbags reads from the intact bag,
+and the error must say which bytes are damaged and how many messages were read on either
+side.
 """
 
 from pathlib import Path
+import random
+import re
 import struct
 import zlib
 
 from grasp_state_monitor.bags import mcap
 from grasp_state_monitor.bags.reader import BagError, ContactSample, read_samples, TopicMap
-from grasp_state_monitor.bags.salvage import iter_bag_samples, salvage_messages
+from grasp_state_monitor.bags.salvage import (
+    BagDamageError,
+    iter_bag_samples,
+    Recovery,
+    salvage_messages,
+)
 from grasp_state_monitor.bags.writer import EPOCH_NS, joint_state, point_stamped, write_messages
 import pytest
 from rosbags.highlevel import AnyReader
@@ -23,13 +33,13 @@ JOINT = 'sensor_msgs/msg/JointState'
 COUNT = 3000
 
 
-def write_points(path: Path, storage: str) -> Path:
-    """Write COUNT messages: at 1 kHz a joint state, a proximal and a distal contact.
+def write_points(path: Path, storage: str, count: int = COUNT) -> Path:
+    """Write ``count`` messages: at 1 kHz a joint state, a proximal and a distal contact.
 
-    The distal contact of instant i is at x = i * 1e-5 m; the bag holds COUNT messages.
+    The distal contact of instant i is at x = i * 1e-5 m; the bag holds ``count`` messages.
     """
     def messages():
-        for i in range(COUNT // 3):
+        for i in range(count // 3):
             t = EPOCH_NS + i * 1_000_000
             yield ('/joint_states', JOINT, t,
                    joint_state(t, ['finger_joint_1', 'finger_joint_2'], [0.1, 0.2], [0.0, 0.0],
@@ -90,7 +100,9 @@ def test_reading_falls_back_on_the_recovery_and_says_so(intact, tmp_path):
     bag, _ = intact
     damaged = copy_damaged(bag, tmp_path / 'bag', 0.6)
     got = []
-    with pytest.raises(BagError, match='more messages recovered from the readable part') as info:
+    with pytest.raises(BagDamageError, match=r'is damaged at bytes \d+ to \d+ \(.*cut short.*\): '
+                                             r'\d+ messages were read before the damage; '
+                                             f'\\d+ of {COUNT} are lost$') as info:
         for sample in iter_bag_samples(damaged, TOPICS):
             got.append(sample)
     assert str(info.value).startswith(f'{damaged}: ')
@@ -144,14 +156,15 @@ def test_a_changed_byte_in_an_mcap_chunk_fails_its_crc(tmp_path):
     at = data.index(struct.pack('<d', 500 * 1e-5))         # the x of instant 500
     data[at + 3] ^= 0x01
     file.write_bytes(bytes(data))
-    with pytest.raises(BagError, match=r'chunk at byte \d+ .* fails its CRC, so the messages '
-                                       'read from it may be wrong$') as info:
+    with pytest.raises(BagDamageError, match=r'is damaged at bytes \d+ to \d+ \(the chunk fails '
+                                             r'its CRC\): no message was read before the '
+                                             f'damage, {COUNT} within it \\(they may be '
+                                             'wrong\\)$') as info:
         got = []
         for sample in iter_bag_samples(bag, TOPICS):
             got.append(sample)
     assert len(got) == COUNT                      # what can be read is still read
-    assert str(info.value).startswith(f'{bag}: ')
-    assert f'; {file.name}: chunk at byte ' in str(info.value)
+    assert str(info.value).startswith(f'{bag}: {file.name} is damaged at bytes ')
 
 
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
@@ -190,3 +203,149 @@ def test_sqlite3_recovery_goes_on_after_damaged_pages(tmp_path):
     position = {m: i for i, m in enumerate(expected)}
     kept = [position[m] for m in got if m in position]
     assert kept == sorted(kept) and len(got) - len(kept) <= 3
+
+
+# -- damage in the middle: a bad sector, scattered bytes, a destroyed chunk index ----------
+
+#: A bad sector: 4 kB of zeros.
+BLOCK = 4096
+
+
+def read_through(bag: Path) -> tuple[list, str | None]:
+    """Return the samples read from a bag (with the recovery) and the error, None if none."""
+    got = []
+    try:
+        for sample in iter_bag_samples(bag, TOPICS):
+            got.append(sample)
+    except BagError as exc:
+        return got, str(exc)
+    return got, None
+
+
+def said_ranges(error: str) -> list[tuple[int, int]]:
+    """Return the byte ranges ``(first, last)`` an error names."""
+    return [(int(a), int(b)) for a, b in re.findall(r'at bytes (\d+) to (\d+)', error)]
+
+
+def distal_x(samples: list) -> list[float]:
+    return [s.x for s in samples if isinstance(s, ContactSample) and s.which == 'distal']
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_a_zeroed_block_loses_only_the_messages_it_held(tmp_path, storage):
+    bag = copy_bag(write_points(tmp_path / 'src', storage), tmp_path / 'bag')
+    file = storage_file(bag)
+    data = bytearray(file.read_bytes())
+    start = len(data) // 2 // BLOCK * BLOCK
+    data[start:start + BLOCK] = bytes(BLOCK)
+    file.write_bytes(bytes(data))
+    got, error = read_through(bag)
+    per_message = len(data) / COUNT
+    assert len(got) >= COUNT - 2 * BLOCK / per_message        # before: 0.6 COUNT (mcap)
+    x = distal_x(got)
+    assert x == sorted(x) and len(set(x)) == len(x)           # in order, none doubled
+    assert set(x) <= {i * 1e-5 for i in range(COUNT // 3)}
+    assert error is not None and error.startswith(f'{bag}: {file.name} is damaged at bytes ')
+    (first, last), *_ = said_ranges(error)
+    assert first <= start and start + BLOCK - 1 <= last < first + 2 * BLOCK
+    before, after = (int(n) for n in re.search(
+        r'(\d+) messages were read before the damage and (\d+) after it', error).groups())
+    left = re.search(r'\((\d+) of them cannot be decoded', error)
+    assert before + after - (int(left.group(1)) if left else 0) == len(got)
+    assert before > 0.3 * COUNT and after > 0.3 * COUNT
+    assert error.endswith(f'; {COUNT - len(got)} of {COUNT} are lost')
+    assert 'Error' not in error and 'after 0 messages' not in error
+
+
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+@pytest.mark.parametrize('seed', [11, 12])
+def test_scattered_random_bytes_lose_little_and_are_said(tmp_path, storage, seed):
+    bag = copy_bag(write_points(tmp_path / 'src', storage), tmp_path / 'bag')
+    file = storage_file(bag)
+    data = bytearray(file.read_bytes())
+    rng = random.Random(seed)
+    for at in rng.sample(range(len(data) // 4, 3 * len(data) // 4), 24):
+        data[at] = rng.randrange(256)
+    file.write_bytes(bytes(data))
+    got, error = read_through(bag)
+    assert len(got) >= 0.97 * COUNT
+    assert error is not None and error.startswith(f'{bag}: ')
+    if storage == 'mcap':
+        assert 'fails its CRC' in error           # the damaged chunk is named
+    assert 'Error' not in error
+
+
+def chunk_offsets(bag: Path) -> list[tuple[int, int]]:
+    """Return ``(offset, end)`` of the chunks of a bag's mcap file (from its index)."""
+    with AnyReader([bag]) as reader:
+        chunks = reader.readers[0].storage.storages[0].chunks
+        return [(c.chunk_start_offset, c.chunk_start_offset + c.chunk_length) for c in chunks]
+
+
+@pytest.mark.parametrize('index', ['intact', 'destroyed'])
+def test_a_damaged_chunk_loses_only_its_own_messages(tmp_path, index):
+    """The chunk index locates every chunk; without it, the walk finds the next chunk."""
+    src = write_points(tmp_path / 'src', 'mcap', 12_000)
+    expected = raw_messages(src)
+    chunks = chunk_offsets(src)
+    assert len(chunks) >= 2
+    bag = copy_bag(src, tmp_path / 'bag')
+    file = storage_file(bag)
+    data = bytearray(file.read_bytes())
+    offset = chunks[1][0]
+    data[offset:offset + 64] = bytes(64)                     # its header: it cannot be read
+    if index == 'destroyed':
+        data[chunks[-1][1] + 64:-16] = bytes(len(data) - 16 - chunks[-1][1] - 64)
+    file.write_bytes(bytes(data))
+    recovery = Recovery(bag)
+    got = list(recovery)
+    lost = len(expected) - len(got)
+    assert 0 < lost < len(expected) // 2
+    found = set(got)
+    kept = [m for m in expected if m in found]
+    assert kept == got                                      # the others, in order, intact
+    said = recovery.describe()
+    assert said is not None and said.startswith(f'{file.name} is damaged at bytes {offset} ')
+    assert f'{lost} of {len(expected)} are lost' in said
+
+
+def test_a_damaged_compressed_chunk_is_lost_whole_and_alone(tmp_path):
+    """Compressed (zstd) chunks, as rosbags' storage compression writes them."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+    from rosbags.typesys import get_typestore, Stores
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    src = tmp_path / 'zstd'
+    writer = Writer(src, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    with writer:
+        conn = writer.add_connection(TOPIC, TYPE, typestore=store)
+        for i in range(16_000):
+            t = EPOCH_NS + i * 1_000_000
+            writer.write(conn, t, store.serialize_cdr(point_stamped(t, 'f', i * 1e-5), TYPE))
+    mcap.write_crcs(storage_file(src))          # as rosbag2 does (rosbags writes none)
+    expected = raw_messages(src)
+    chunks = chunk_offsets(src)
+    assert len(chunks) >= 2
+    bag = copy_bag(src, tmp_path / 'bag')
+    file = storage_file(bag)
+    data = bytearray(file.read_bytes())
+    offset, end = chunks[0]
+    middle = (offset + end) // 2
+    data[middle:middle + 256] = bytes(256)
+    file.write_bytes(bytes(data))
+    recovery = Recovery(bag)
+    got = list(recovery)
+    error = recovery.describe()
+    with AnyReader([src]) as reader:
+        info = next(c for c in reader.readers[0].storage.storages[0].chunks
+                    if c.chunk_start_offset == offset)
+        in_second = sum(info.channel_count.values())
+    found = set(got)
+    assert got == [m for m in expected if m in found]
+    assert len(got) == len(expected) - in_second             # that chunk, and only it
+    assert error is not None and re.search(
+        f'is damaged at bytes {offset} to {end - 1} \\(the (compressed )?chunk (cannot be '
+        'decompressed|fails its CRC)\\)', error)
+    assert error.endswith(f'; {in_second} of {len(expected)} are lost')

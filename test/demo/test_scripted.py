@@ -48,7 +48,7 @@ print(' '.join(ours), '|', ' '.join(others))
 @pytest.mark.parametrize('module, floors, libraries', [
     ('grasp_state_monitor.demo.scripted', 'core demo errors supervision', ''),
     ('grasp_state_monitor.supervision.analysis', 'conventions core errors supervision', ''),
-    ('grasp_state_monitor.bags.salvage', 'bags errors', 'rosbags'),
+    ('grasp_state_monitor.bags.salvage', 'bags errors', ''),
 ])
 def test_moved_modules_load_only_the_floors_below_them(module, floors, libraries):
     out = subprocess.run([sys.executable, '-c', FLOOR_SCRIPT, module], capture_output=True,

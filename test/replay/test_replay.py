@@ -12,6 +12,7 @@ import math
 import os
 from pathlib import Path
 import pty
+import re
 import shutil
 import sqlite3
 import struct
@@ -394,8 +395,10 @@ def test_damaged_bags_keep_the_results_of_their_readable_part(scenarios, tmp_pat
     intact = read_timeline(out / names[0] / 'timeline.csv')
     assert json.loads((out / names[0] / 'summary.json').read_text())['error'] is None
     assert len(intact) > 500
-    problems = {'truncated_sqlite3': 'cannot open bag', 'corrupt_sqlite3': 'cannot open bag',
-                'truncated_mcap': 'cannot open bag', 'corrupt_mcap': 'truncated or corrupt',
+    problems = {'truncated_sqlite3': 'missing: the file is cut short',
+                'corrupt_sqlite3': '(the page cannot be read)',
+                'truncated_mcap': '(the file is cut short in it)',
+                'corrupt_mcap': '(the records cannot be read); the chunk around it',
                 'custom_type': 'topic /finger/contact/distal has type '
                                'acme_msgs/msg/TactileContact, expected '
                                'geometry_msgs/msg/PointStamped'}
@@ -408,20 +411,22 @@ def test_damaged_bags_keep_the_results_of_their_readable_part(scenarios, tmp_pat
         assert problems[kind] in summary['error']
         assert summary['updates'] == len(rows)
         assert (out / name / 'report.png').stat().st_size > 10_000
-        if kind == 'corrupt_sqlite3':
-            # The rows after the damaged pages are recovered too: the timeline matches the
-            # intact one up to the damage (at 60 % of the file) and goes on to its end.
+        if kind in ('corrupt_sqlite3', 'corrupt_mcap'):
+            # The rows after the damaged page or records are recovered too: the timeline
+            # matches the intact one up to the damage (at 50-60 % of the file) and goes on
+            # to its end.
             assert rows_equal(rows[:len(intact) // 2], intact[:len(intact) // 2])
             assert len(rows) > 0.95 * len(intact)
             assert rows[-1]['stamp_s'] == pytest.approx(intact[-1]['stamp_s'], abs=0.01)
-            assert 'more messages recovered from the readable part' in summary['error']
+            assert 'messages were read before the damage and' in summary['error']
             continue
         assert rows_equal(rows, intact[:len(rows)])
         if kind == 'custom_type':
             assert rows == []                  # refused before the first message
         else:
             assert 0.2 * len(intact) < len(rows) < len(intact)
-            assert 'more messages recovered from the readable part' in summary['error']
+            assert re.search(r'is damaged at bytes \d+ to \d+ .*: \d+ messages were read '
+                             r'before the damage', summary['error'])
 
 
 def test_unknown_topic_from_topics_file_names_the_bag_and_keeps_going(
