@@ -8,17 +8,23 @@ feeds it), for one 2 s cycle. The cost per instant is the best of several interl
 passes, over the whole cycle and over the slide alone (HOLD_S..HOLD_S + SLIDE_S, every
 instant a distal-only state whose prediction marches). The 2F-85 runs frictionless (every
 slide state marches to the locus) and with its pads' friction (0.6: the state is held).
-The baseline is set 2 in the same run.
+The baseline is set 2 in the same run. Every angle and contact location carries sensor
+noise (:data:`NOISE` rad, :data:`NOISE` l1, seeded): no two instants are the same state
+and none lies on another's contact trajectory, as in a recorded grasp (a noise-free slide
+along one trajectory would let the prediction reuse its march).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 import sys
 import tempfile
 import time
 from typing import Any
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -42,6 +48,8 @@ CONFIG_2F85 = ROOT / 'config' / 'robotiq_2f85.yaml'
 RATE_HZ = 200.0
 PASSES = 5
 PLANE = {'plane.k2_steps': 40, 'plane.theta2_steps': 40, 'plane.theta1_step': 0.3}
+NOISE = 1e-5
+SEED = 5
 
 
 def _case(path: Path, cache: str, overrides: dict[str, Any]) -> tuple[Any, list[tuple]]:
@@ -55,9 +63,11 @@ def _case(path: Path, cache: str, overrides: dict[str, Any]) -> tuple[Any, list[
     else:
         stream = PlanarStream(planar, s.shape.radius if s.shape.kind == 'circle' else 0.0)
     messages = []
+    rng = np.random.default_rng(SEED)
+    finger = s.finger
     for i in range(round(CYCLE_S * RATE_HZ)):
         t = 1.0 + i / RATE_HZ
-        x = stream.sample(t - 1.0)
+        x = _noisy(stream.sample(t - 1.0), rng, finger.l1, finger.l2)
         if isinstance(stream, PlanarStream):
             names = [s.actuator_joint, s.proximal_joint, s.distal_joint]
             joints = JointStateRecord(names, [stream.input_angle(x.theta1, x.theta2),
@@ -70,6 +80,16 @@ def _case(path: Path, cache: str, overrides: dict[str, Any]) -> tuple[Any, list[
         messages.append((t, s.name, ContactRecord(t, x.x1, s.frame('proximal')),
                          ContactRecord(t, x.x2, s.frame('distal')), joints))
     return config.monitor, messages
+
+
+def _noisy(x: Any, rng: Any, l1: float, l2: float) -> Any:
+    """Return a sample of the stream with :data:`NOISE` on its angles and contacts."""
+    def moved(value: float, scale: float) -> float:
+        return value + float(rng.normal(0.0, scale))
+
+    return dataclasses.replace(x, theta1=moved(x.theta1, NOISE), theta2=moved(x.theta2, NOISE),
+                               x1=moved(x.x1, NOISE * l1),
+                               x2=min(max(moved(x.x2, NOISE * l1), 0.0), l2))
 
 
 def _pass(monitor: Any, messages: list[tuple]) -> list[float]:
