@@ -1,17 +1,19 @@
-"""Replay a bag as a whole, in columns: the same reports as message by message, faster.
+"""Replay a bag in columns, a piece at a time: the same reports as message by message.
 
 The per-message replay (:class:`~grasp_state_monitor.replay.bag_replay.BagReplay`) gives
 every message of a bag to the supervisor as the node's callbacks do. This module reaches
-the same reports with the work spread differently:
+the same reports with the work spread differently, on pieces of :data:`PIECE_MESSAGES`
+consecutive messages, so that the memory is set by the piece and not by the bag:
 
-1. **Decode in columns.** The raw messages of the analysed topics (and /clock, only
-   counted) are read in rosbags' order, in one walk of the storage that also makes the
-   integrity checks (:mod:`~grasp_state_monitor.bags.rawwalk`: for one sqlite3 file, rosbags'
-   own query in one call and the message counts its reader made on opening; for one clean
-   mcap file, one pass over the records for the CRCs, the counts and the raw bytes);
-   :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint
-   states and contacts straight into numpy arrays (about 10 times faster than rosbags'
-   deserialization of the same messages, which builds one Python object per message).
+1. **Read in pieces, decode in columns.** The raw messages of the analysed topics (and
+   /clock, only counted) are read in rosbags' order, in one walk of the storage that also
+   makes the integrity checks (:mod:`~grasp_state_monitor.bags.rawwalk`: for one sqlite3
+   file, rosbags' own query fetched a piece at a time and the message counts its reader
+   made on opening; for one mcap file, one pass over its records for the CRCs, the counts
+   and the raw bytes, holding only the chunks whose log times interleave);
+   :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint states and contacts
+   straight into numpy arrays (about 15 times faster than rosbags' deserialization of the
+   same messages, which builds one Python object per message).
 2. **Check in columns.** The input checks of
    :mod:`~grasp_state_monitor.supervision.checks` run over whole arrays
    (``joints_accepted``, ``contacts_accepted``, ``stamps_accepted``). A bag with any
@@ -19,41 +21,49 @@ the same reports with the work spread differently:
    wrong frame, a stamp older than its stream's last or ahead of the clock), a joint state
    naming one joint of a finger but not the other, unequal arrays, a ROS 1 bag, or a bag
    that rosbags or the integrity checks do not read cleanly is replayed message by message
-   instead: those paths are rare, and the per-message replay says exactly what was wrong.
+   instead, afresh (the caller renews the supervisor and the timeline's consumers, even
+   after pieces were replayed): those paths are rare, and the per-message replay says
+   exactly what was wrong.
 3. **Join in columns.** :func:`~grasp_state_monitor.supervision.join.stale_columns` and
    :func:`~grasp_state_monitor.supervision.join.join_columns` give, for every message of a
    finger, whether it is STALE and which sample of each stream the join picks, as the node's
    buffers would hold them then (history span, :data:`HISTORY`, sample-and-hold, lost
-   streams).
+   streams). What the buffers hold at a piece's start is carried from the piece before
+   (:class:`_Carry`): the newest :data:`HISTORY` accepted samples of each stream (the most
+   a buffer keeps, so every sample the join can pick), the joint rate's last sample and the
+   newest effort. The finger's supervisor carries its own state (memo, advice, problem
+   counts), the collector the analysis' (loss watch, outcome watch, summaries).
 4. **Decide per instant, once.** Every instant whose joined samples differ from the last
    one's is handed to the finger's own supervisor
    (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.joined_instant`, or
    :meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.stale_instant`): the
    live torque, the memo of joined samples, the forces and exact prediction, level, time to
-   event, throttled recommendation and wording are the node's code, not a copy. The finger's
-   predictor keeps its marches and answers (:meth:`FingerSupervisor.keep_marches`), so a
-   state seen before with the same kept march costs a dictionary look-up, with the same
-   answer. A field added to the reports reaches the batch timeline with no change here.
+   event, throttled recommendation and wording are the node's code, not a copy. A field
+   added to the reports reaches the batch timeline with no change here.
+5. **Hand the timeline on.** Each piece's reports go to the collector in timeline order
+   (:meth:`Collector.timeline`), which hands them on in columns to the timeline's
+   consumers (``timeline.csv``, the figure's sample, any other
+   :class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`) and keeps no row
+   unless asked to.
 
-Why this design (measured on the 100 k-message benchmark bag, ``bench/bench_replay.py``):
-message by message, rosbags' deserialization alone takes 75-90 % of its own read +
-deserialize baseline and the supervisor's cheapest path (join, report, row) 12-34 us per
-instant, so no per-message replay reaches 0.8 of the baseline (0.14-0.18 measured). Here
-the raw read with the integrity checks costs about a sixth of the baseline (it was 30-45 %
-while rosbags' message generators and two separate integrity walks read the storage two or
-three times), the decode (16 times faster than rosbags') and the join cost tens of ms, and
-Python work is left only for the instants that change (about one message in four), about
-25 us each. The cyclic garbage collector is paused while a bag is replayed: the
-reports, rows and kept answers live to the end, and the collector would walk them again
-and again and free none. A compiled kernel (numba, on the package index) was not used: it
-would be a second implementation of the decisions to keep equal to the node's, or would
-put a compiler on the node's hot path. The vectorised checks and join are written next to
+Why this design (``bench/bench_replay.py``, whole processes on noisy set-2 bags): reading
+the whole bag first held every raw message, decoded column, report and row to the end,
+about 1.25 kB a message (100k messages: 176-215 MB, 1M: 1.31 GB). In pieces, the peak is
+the process's own (about 50 MB) plus one piece's working set: 76 MB on 100k messages and
+78 MB on 1M (2.3 MB per million; rosbags' read of the same bags: 48-49 MB, 1.2 MB per
+million), with pieces of 16 384 messages (4 096: 78 MB, 65 536: 148 MB, on 1M, for about
+the same speed). The cost per piece is small: a piece of one message gives the same files,
+only slower, which the tests use to cut a bag at every message. Message by message,
+rosbags' deserialization alone takes 75-90 % of its own read + deserialize baseline and the
+supervisor's cheapest path (join, report, row) 12-34 us per instant; here the read, the
+decode, the join and the timeline's CSV cost about a third of a second per 100k messages,
+and the rest is the supervisor's instants, most of it the exact march of every distal-only
+state. The cyclic garbage collector is paused while a bag is replayed (it would walk the
+long-lived objects again and again and free none), and run every 65 536 messages so that a
+cycle made on the way is still freed. The vectorised checks and join are written next to
 the scalar ones they mirror, and the equality suite (``test/replay/test_batch.py``) holds
 them to the per-message replay, report for report, on the catalogue and on randomized
-bags. What is left: the supervisor's instants are now most of the time (about four fifths);
-a bag where no state repeats needs an exact march for every distal-only state (0.25-0.45
-of the baseline); marching many such states at once and fewer Python steps per report
-would be next.
+bags, with pieces from one message to the default.
 
 Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 """
