@@ -1,8 +1,9 @@
 """Many bags on a Dask cluster: wall time of ``grasp-state-replay`` with 1 and 2 workers.
 
-The bags: ``BAGS`` MuJoCo runs of the set-1 finger (``set1_equilibrium``, point contact,
-sampled at 1 kHz and repeated back to back, about 12 000 messages a bag), as
-``config/set1.yaml`` describes it. Each row runs the whole command (replay, the three files
+The bags: ``BAGS`` bags of about 12 000 messages of the set-2 finger (``bench/recordings.py``:
+MuJoCo runs from random starts at 1 kHz, back to back, noise of 1e-5 on every angle and
+contact, no state repeated; each bag its own starts), as ``config/set2.yaml`` describes
+it. Each row runs the whole command (replay, the three files
 of every bag, ``fleet.csv`` and ``fleet.png``) on a ``LocalCluster`` on 127.0.0.1 with one
 worker process (one thread each), then with two; the baseline is the same command without
 a cluster (``--jobs 1``, in this process), in the same run. Best of ``REPEAT``.
@@ -15,33 +16,28 @@ Run: ``python bench/bench_fleet.py``.
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 import tempfile
 import time
 
-import numpy as np
-
 BAGS = 8
 REPEAT = 2
-RATE_HZ = 1000.0
-TILES = 4
-CONFIG = Path(__file__).resolve().parent.parent / 'config' / 'set1.yaml'
+MESSAGES = 12_000
+CONFIG = Path(__file__).resolve().parent.parent / 'config' / 'set2.yaml'
 
 
 def _bags(root: Path) -> list[str]:
-    from grasp_state_monitor.bags import write_bag
-    from grasp_state_monitor.sim import CATALOGUE, simulate
+    import importlib.util
 
-    run = simulate(CATALOGUE['set1_equilibrium'], rate=RATE_HZ).samples
-    span = float(run.t[-1]) + 0.1
-    tiled = {f.name: (np.concatenate([run.t + i * span for i in range(TILES)])
-                      if f.name == 't' else np.tile(getattr(run, f.name), TILES))
-             for f in dataclasses.fields(run) if isinstance(getattr(run, f.name), np.ndarray)}
-    samples = dataclasses.replace(run, **tiled)
+    spec = importlib.util.spec_from_file_location(
+        'recordings_loader', Path(__file__).with_name('recordings.py'))
+    assert spec is not None and spec.loader is not None
+    loader = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(loader)
+    recordings = loader.load()
     paths = []
     for i in range(BAGS):
-        write_bag(samples, root / f'bag{i}')
+        recordings.write(recordings.set2_samples(MESSAGES, seed=i), root / f'bag{i}', 'sqlite3')
         paths.append(str(root / f'bag{i}'))
     return paths
 
