@@ -24,8 +24,6 @@ import tempfile
 import time
 from typing import Any
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_node import (  # noqa: E402, RUF100 (bench/ on the path first)
@@ -62,6 +60,8 @@ def _case(path: Path, cache: str, overrides: dict[str, Any]) -> tuple[Any, list[
         stream: GraspStream | PlanarStream = GraspStream(s.finger, s.shape)
     else:
         stream = PlanarStream(planar, s.shape.radius if s.shape.kind == 'circle' else 0.0)
+    import numpy as np
+
     messages = []
     rng = np.random.default_rng(SEED)
     finger = s.finger

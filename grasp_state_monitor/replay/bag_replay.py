@@ -401,18 +401,15 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
             messages and at the end.
         progress_every: Messages between two progress calls.
         method: 'batch': the bag in columns, piece by piece
-            (:mod:`~grasp_state_monitor.replay.batch`; a bag it does not take is replayed
-            message by message); 'messages': message by message, as the node is fed. Both
-            give the same results.
+            (:mod:`~grasp_state_monitor.replay.batch`, which gives a bag it does not take
+            to the messages); 'messages': as the node is fed. Both give the same results.
         keep_reports: Keep the supervisor's reports in :attr:`ReplayResult.reports`.
-        keep_rows: Keep the timeline rows in :attr:`ReplayResult.rows` (False: the
-            replay's memory does not grow with the bag; the consumers take the timeline).
-        consumers: Makes the timeline's consumers
-            (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`), which take
-            the timeline piece by piece. It is called again, for a fresh set, when the
-            batch replay falls back on the messages (the first set is then dropped, never
-            finished); the set that took the whole timeline is
-            :attr:`ReplayResult.consumers`.
+        keep_rows: Keep the timeline's rows in :attr:`ReplayResult.rows` (False: the memory
+            does not grow with the bag).
+        consumers: Makes the timeline's consumers, which take it piece by piece
+            (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`); called again
+            for a fresh set if the batch replay falls back on the messages (the first set
+            is dropped unfinished). The set that took the timeline is in the result.
 
     Raises:
         ValueError: for an unknown ``method``.
@@ -425,22 +422,8 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
     if supervisor is None:
         supervisor = build_supervisor(config, topics)
 
-    def fresh() -> BagReplay:
-        supervisor.restart()
-        return BagReplay(supervisor, keep_rows=keep_rows, keep_reports=keep_reports,
-                         consumers=consumers() if consumers is not None else ())
-
-    replay, error, used, why = None, None, 'messages', ''
-    if method == 'batch':
-        from grasp_state_monitor.replay.batch import replay_columns
-
-        replay = fresh()
-        why = replay_columns(Path(bag), topics, supervisor, replay, progress) or ''
-        used = 'batch' if not why else 'messages'
-    if used == 'messages':
-        replay = fresh()
-        error = _feed_messages(replay, bag, topics, progress, progress_every)
-    assert replay is not None
+    replay, error, why = _replay(bag, topics, supervisor, method, (progress, progress_every),
+                                 (keep_rows, keep_reports, consumers))
     fingers = replay.finish()
     name = os.fspath(bag)
     problems = [error] if error else []
@@ -449,8 +432,41 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
                         replay.first_s, replay.last_s, '; '.join(problems) or None,
                         time.perf_counter() - start,
                         [f'{name}: {w}' for w in replay.input_warnings()],
-                        method=used, fallback=why, reports=replay.reports,
-                        updates=replay.updates, consumers=replay.consumers)
+                        method='messages' if why or method == 'messages' else 'batch',
+                        fallback=why, reports=replay.reports, updates=replay.updates,
+                        consumers=replay.consumers)
+
+
+def _replay(bag: str | os.PathLike[str], topics: TopicMap, supervisor: Supervisor,
+            method: str, progress: tuple[Callable[[int], None] | None, int],
+            keep: tuple[bool, bool, Callable[[], Sequence[TimelineConsumer]] | None]
+            ) -> tuple[BagReplay, str | None, str]:
+    """Replay a bag in columns, or message by message if asked or if the columns refuse it.
+
+    ``keep``: ``replay_bag``'s ``keep_rows``, ``keep_reports`` and ``consumers``.
+
+    Returns:
+        The collector that took the bag, the bag's error (None if none) and why the batch
+        replay gave the bag to the messages ('' if it did not).
+    """
+    keep_rows, keep_reports, consumers = keep
+
+    def fresh() -> BagReplay:
+        supervisor.restart()
+        return BagReplay(supervisor, keep_rows=keep_rows, keep_reports=keep_reports,
+                         consumers=consumers() if consumers is not None else ())
+
+    if method == 'batch':
+        from grasp_state_monitor.replay.batch import replay_columns
+
+        replay = fresh()
+        why = replay_columns(Path(bag), topics, supervisor, replay, progress[0]) or ''
+        if not why:
+            return replay, None, ''
+    else:
+        why = ''
+    replay = fresh()
+    return replay, _feed_messages(replay, bag, topics, *progress), why
 
 
 def _feed_messages(replay: BagReplay, bag: str | os.PathLike[str], topics: TopicMap,
