@@ -282,16 +282,21 @@ def chunk_offsets(bag: Path) -> list[tuple[int, int]]:
         return [(c.chunk_start_offset, c.chunk_start_offset + c.chunk_length) for c in chunks]
 
 
-@pytest.mark.parametrize('index', ['intact', 'destroyed'])
-def test_a_damaged_chunk_loses_only_its_own_messages(tmp_path, index):
-    """The chunk index locates every chunk; without it, the walk finds the next chunk."""
-    src = write_points(tmp_path / 'src', 'mcap', 12_000)
+def copy_chunked(src: Path, dst: Path) -> tuple[list, list, Path, bytearray]:
+    """Copy an mcap bag of several chunks; return its messages, chunks, copy and bytes."""
     expected = raw_messages(src)
     chunks = chunk_offsets(src)
     assert len(chunks) >= 2
-    bag = copy_bag(src, tmp_path / 'bag')
+    bag = copy_bag(src, dst)
+    return expected, chunks, bag, bytearray(storage_file(bag).read_bytes())
+
+
+@pytest.mark.parametrize('index', ['intact', 'destroyed'])
+def test_a_damaged_chunk_loses_only_its_own_messages(tmp_path, index):
+    """The chunk index locates every chunk; without it, the walk finds the next chunk."""
+    expected, chunks, bag, data = copy_chunked(write_points(tmp_path / 'src', 'mcap', 12_000),
+                                               tmp_path / 'bag')
     file = storage_file(bag)
-    data = bytearray(file.read_bytes())
     offset = chunks[1][0]
     data[offset:offset + 64] = bytes(64)                     # its header: it cannot be read
     if index == 'destroyed':
@@ -325,12 +330,8 @@ def test_a_damaged_compressed_chunk_is_lost_whole_and_alone(tmp_path):
             t = EPOCH_NS + i * 1_000_000
             writer.write(conn, t, store.serialize_cdr(point_stamped(t, 'f', i * 1e-5), TYPE))
     mcap.write_crcs(storage_file(src))          # as rosbag2 does (rosbags writes none)
-    expected = raw_messages(src)
-    chunks = chunk_offsets(src)
-    assert len(chunks) >= 2
-    bag = copy_bag(src, tmp_path / 'bag')
+    expected, chunks, bag, data = copy_chunked(src, tmp_path / 'bag')
     file = storage_file(bag)
-    data = bytearray(file.read_bytes())
     offset, end = chunks[0]
     middle = (offset + end) // 2
     data[middle:middle + 256] = bytes(256)
