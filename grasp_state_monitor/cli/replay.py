@@ -169,6 +169,13 @@ class _DaskExecutor(contextlib.AbstractContextManager[Any]):
     def __enter__(self) -> Any:
         return self.client.get_executor(pure=False)
 
+    def pinned(self, worker: str) -> Callable[..., Any]:
+        """Return the ``submit`` of tasks that run on the worker at address ``worker``."""
+        executor = self.client.get_executor(pure=False, workers=[worker],
+                                            allow_other_workers=False)
+        submit: Callable[..., Any] = executor.submit
+        return submit
+
     def __exit__(self, *exc: object) -> None:
         self.client.close()
 
@@ -194,8 +201,9 @@ def _run(opts: argparse.Namespace, tasks: list[Task], done: Callable[[dict[str, 
             bar.update(1)
 
     try:
-        with _executor(opts, len(tasks)) as executor:
-            run_tasks(executor, tasks, finished)
+        manager = _executor(opts, len(tasks))
+        with manager as executor:
+            run_tasks(executor, tasks, finished, getattr(manager, 'pinned', None))
     finally:
         if bar is not None:
             bar.close()

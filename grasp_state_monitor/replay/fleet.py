@@ -1,10 +1,12 @@
 """Many bags at once: run the replay of each bag locally or on a Dask cluster, and sum up.
 
-A bag is analysed by one task (:func:`analyse_bag_files`): it replays the bag, draws its files
-into a scratch directory on the machine that runs it and returns their bytes with a short
-result. The caller writes the files (:func:`write_bag_files`), so that only the bags need to
-be readable where the tasks run; the outputs land on the caller's machine. The same task runs
-in a local process pool (``--jobs``) and on a ``dask.distributed`` cluster
+A bag is analysed by one task (:func:`analyse_bag`): it replays the bag, draws its files into
+a scratch directory on the machine that runs it and returns a short result and where the
+files are. The caller brings the files over (:func:`fetch_bag_files`: copied from a local
+process pool's task, read a part of :data:`PART_BYTES` at a time by tasks sent to the Dask
+worker that made them), so that only the bags need to be readable where the tasks run, the
+outputs land on the caller's machine, and neither side holds a whole timeline. The same task
+runs in a local process pool (``--jobs``) and on a ``dask.distributed`` cluster
 (``--scheduler``), so both give the same files, byte for byte.
 
 The fleet files sum the results up, one row per bag and finger (:data:`FLEET_COLUMNS`):
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 import csv
+from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
@@ -32,12 +35,18 @@ __all__ = [
     'BAG_FILES',
     'FLEET_COLUMNS',
     'LEVELS',
+    'PART_BYTES',
+    'BagFiles',
+    'analyse_bag',
     'analyse_bag_files',
     'failed_result',
+    'fetch_bag_files',
     'fleet_rows',
     'late_or_missing',
     'process_bag',
     'progress_bar',
+    'read_part',
+    'remove_scratch',
     'run_tasks',
     'timeline_consumers',
     'write_bag_files',
@@ -212,28 +221,137 @@ def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dic
     }
 
 
+#: Bytes of a part of a bag's file sent back from the machine of its task (each side holds
+#: one part at a time: a worker's memory is set by the replay's piece, not by the bag).
+PART_BYTES = 8 << 20
+
+
+@dataclass(frozen=True)
+class BagFiles:
+    """Where a task left the files of one bag's analysis: a scratch directory of its machine.
+
+    Attributes:
+        host: The name of the machine that ran the task.
+        worker: The address of the Dask worker that ran it ('' outside a Dask cluster).
+        scratch: The directory.
+        sizes: The size (bytes) of each file, by name.
+    """
+
+    host: str
+    worker: str
+    scratch: str
+    sizes: dict[str, int]
+
+
+def _worker_address() -> str:
+    """Return the address of the Dask worker running this task, '' outside one."""
+    if 'distributed' not in sys.modules:
+        return ''
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except ValueError:       # not in a worker
+        return ''
+
+
+def analyse_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
+                topics_override: dict[str, Any], report: bool = True,
+                method: str = 'batch') -> tuple[dict[str, Any], BagFiles]:
+    """Analyse one bag where the task runs; leave its files in a scratch directory there.
+
+    The task needs no access to ``out_dir`` (it only names the result); bring the files
+    over with :func:`fetch_bag_files`, a part at a time.
+
+    Returns:
+        ``(result, files)``, ``result`` as :func:`process_bag` returns it, with ``out`` =
+        ``out_dir``.
+    """
+    import socket
+
+    scratch = tempfile.mkdtemp(prefix='grasp-state-replay-')
+    result = process_bag(bag, scratch, config_path, params, topics_override, report=report,
+                         method=method)
+    sizes = {name: (Path(scratch) / name).stat().st_size for name in BAG_FILES
+             if (Path(scratch) / name).is_file()}
+    result['out'] = out_dir
+    if result.get('error'):
+        result['error'] = result['error'].replace(scratch, out_dir)
+    return result, BagFiles(socket.gethostname(), _worker_address(), scratch, sizes)
+
+
+def read_part(path: str, offset: int, size: int) -> bytes:
+    """Return ``size`` bytes of a file from ``offset`` on (a task on the file's machine)."""
+    with open(path, 'rb') as fh:
+        fh.seek(offset)
+        return fh.read(size)
+
+
+def remove_scratch(scratch: str) -> None:
+    """Remove a task's scratch directory (a task on its machine)."""
+    import shutil
+
+    shutil.rmtree(scratch, ignore_errors=True)
+
+
+#: Runs a function where a Dask worker (by address) left a bag's files: ``submit(address)``
+#: gives that worker's ``submit``.
+Pinned = Callable[[str], Callable[..., 'Future[Any]']]
+
+
+def fetch_bag_files(files: BagFiles, out_dir: str | os.PathLike[str],
+                    pinned: Pinned | None = None) -> list[str]:
+    """Write a task's files into ``out_dir``, a part at a time; remove its scratch directory.
+
+    Files on this machine (a local process pool's task) are copied; those of a Dask worker
+    are read there, :data:`PART_BYTES` at a time, by tasks that ``pinned`` sends to it.
+
+    Returns:
+        The problems, if any.
+    """
+    import shutil
+    import socket
+
+    out = Path(out_dir)
+    here = not files.worker and files.host == socket.gethostname()
+    run = (lambda fn, *args: fn(*args)) if here or pinned is None else (
+        lambda fn, *args: pinned(files.worker)(fn, *args).result())
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for name in BAG_FILES:
+            if name not in files.sizes:
+                continue
+            source = os.path.join(files.scratch, name)
+            if here:
+                shutil.copyfile(source, out / name)
+                continue
+            with (out / name).open('wb') as fh:
+                for offset in range(0, files.sizes[name], PART_BYTES):
+                    fh.write(run(read_part, source, offset, PART_BYTES))
+    except OSError as exc:
+        return [f'{out}: cannot write the results: {exc}']
+    finally:
+        run(remove_scratch, files.scratch)
+    return []
+
+
 def analyse_bag_files(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
                       topics_override: dict[str, Any], report: bool = True,
                       method: str = 'batch') -> tuple[dict[str, Any], dict[str, bytes]]:
     """Analyse one bag where the task runs; return its result and the bytes of its files.
 
-    The files are drawn into a scratch directory and read back, so the task needs no
-    access to ``out_dir`` (it only names the result); write them with
-    :func:`write_bag_files`.
+    :func:`analyse_bag` with the files read back whole (for small bags; the fleet run
+    brings them over a part at a time instead); write them with :func:`write_bag_files`.
 
     Returns:
         ``(result, {file name: bytes})``, ``result`` as :func:`process_bag` returns it, with
         ``out`` = ``out_dir``.
     """
-    with tempfile.TemporaryDirectory(prefix='grasp-state-replay-') as scratch:
-        result = process_bag(bag, scratch, config_path, params, topics_override,
-                             report=report, method=method)
-        files = {name: (Path(scratch) / name).read_bytes() for name in BAG_FILES
-                 if (Path(scratch) / name).is_file()}
-    result['out'] = out_dir
-    if result.get('error'):
-        result['error'] = result['error'].replace(scratch, out_dir)
-    return result, files
+    result, files = analyse_bag(bag, out_dir, config_path, params, topics_override, report,
+                                method)
+    data = {name: Path(files.scratch, name).read_bytes() for name in files.sizes}
+    remove_scratch(files.scratch)
+    return result, data
 
 
 def write_bag_files(out_dir: str | os.PathLike[str], files: Mapping[str, bytes]) -> list[str]:
@@ -256,24 +374,25 @@ def failed_result(bag: str, out_dir: str, exc: BaseException) -> dict[str, Any]:
 
 
 def run_tasks(executor: Executor, tasks: Sequence[Task],
-              done: Callable[[dict[str, Any]], None]) -> None:
+              done: Callable[[dict[str, Any]], None], pinned: Pinned | None = None) -> None:
     """Run bag tasks on ``executor`` (a process pool or a Dask executor) as they complete.
 
-    Each finished task's files are written on this machine, then ``done(result)`` is called,
-    in completion order. A task that raises gives a :func:`failed_result`.
+    Each finished task's files are brought to this machine (:func:`fetch_bag_files`, with
+    ``pinned`` for a Dask cluster's workers), then ``done(result)`` is called, in
+    completion order. A task that raises gives a :func:`failed_result`.
     """
     from concurrent.futures import as_completed
 
     futures: dict[Future[Any], Task] = {
-        executor.submit(analyse_bag_files, *task): task for task in tasks}
+        executor.submit(analyse_bag, *task): task for task in tasks}
     for future in as_completed(futures):
         bag, out_dir = futures[future][:2]
         try:
             result, files = future.result()
+            problems = fetch_bag_files(files, out_dir, pinned)
         except Exception as exc:
             done(failed_result(bag, out_dir, exc))
             continue
-        problems = write_bag_files(out_dir, files)
         if problems:
             result['error'] = '; '.join([*filter(None, [result.get('error')]), *problems])
         done(result)

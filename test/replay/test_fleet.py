@@ -3,9 +3,11 @@
 import csv
 import json
 from pathlib import Path
+import tempfile
 
 from grasp_state_monitor.bags import write_bag
 from grasp_state_monitor.cli.replay import main as replay_main
+from grasp_state_monitor.replay import fleet
 from grasp_state_monitor.replay.fleet import FLEET_COLUMNS, fleet_rows, late_or_missing
 from grasp_state_monitor.sim import CATALOGUE, simulate
 import pytest
@@ -102,21 +104,34 @@ def test_unreadable_bag_is_a_fleet_row_with_its_error(bags, tmp_path):
 
 def test_local_jobs_give_the_serial_results(bags, tmp_path):
     assert replay(bags, tmp_path / 'serial') == 0
+    before = scratch_dirs()
     assert replay(bags, tmp_path / 'pool', '--jobs', '2') == 0
     assert tree(tmp_path / 'pool') == tree(tmp_path / 'serial')
+    assert scratch_dirs() <= before
+
+
+def scratch_dirs():
+    """Return the replay tasks' scratch directories left in the temporary directory."""
+    return set(Path(tempfile.gettempdir()).glob('grasp-state-replay-*'))
 
 
 @pytest.mark.slow
-def test_dask_cluster_gives_the_local_results(bags, tmp_path):
+def test_dask_cluster_gives_the_local_results(bags, tmp_path, monkeypatch):
+    """The files come back from the workers in parts (of 1 kB here), scratch removed."""
     distributed = pytest.importorskip('distributed')
     assert replay(bags, tmp_path / 'local') == 0
+    before = scratch_dirs()
+    monkeypatch.setattr(fleet, 'PART_BYTES', 1000)
     # Scheduler, workers and their http servers on loopback only, ports chosen by the OS.
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host='127.0.0.1',
                                   dashboard_address='127.0.0.1:0', processes=True) as cluster:
         address = cluster.scheduler_address
         assert address.startswith('tcp://127.0.0.1:')
         assert replay(bags, tmp_path / 'dask', '--scheduler', address) == 0
-    assert tree(tmp_path / 'dask') == tree(tmp_path / 'local')
+    files = tree(tmp_path / 'dask')
+    assert files == tree(tmp_path / 'local')
+    assert max(len(data) for data in files.values()) > 10 * 1000     # several parts each
+    assert scratch_dirs() <= before
 
 
 def test_unreachable_scheduler_is_a_usage_error(bags, tmp_path, capsys):
