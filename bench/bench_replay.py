@@ -11,7 +11,8 @@ Rows:
   analysis, ``timeline.csv`` and ``summary.json``), in messages/s; baseline: a process that
   reads and deserializes every message of the bag with rosbags' ``AnyReader``
   (:data:`ROSBAGS_READ`). Best of ``REPEAT``, the two interleaved. Target ratio >= 1.0.
-  Bags: set 2, 100k messages, sqlite3 and mcap; the 2F-85, 100k messages, mcap.
+  Bags: set 2, 100k messages, sqlite3 and mcap; the 2F-85, 100k messages, mcap; set 2,
+  1M (and 5M) messages, mcap, once (the process's start spread over ten times the work).
 * ``replay_peak_rss[<bag>]``: the peak resident memory (MB) of that command (``wait4``'s
   ``ru_maxrss``), beside the rosbags process's on the same bag; set 2 in mcap, 100k and
   1M messages, and 5M with ``GSM_BENCH_LONG=1`` (a few minutes more). Target <= 250 MB.
@@ -167,8 +168,11 @@ def _memory_rows(root: Path, env: dict[str, str], rec: Any, first: dict[str, Any
     for size in sizes:
         bag = root / f'set2_{size}'
         n = rec.write(rec.set2_samples(size, seed=size), bag, 'mcap')
-        (_, rss), (_, base_rss) = _both(bag, SET2, root / 'out', env, 1)
+        (wall, rss), (base_wall, base_rss) = _both(bag, SET2, root / 'out', env, 1)
         label = f'set2 {size // 1_000_000}M noisy, mcap'
+        rows.append(_row(f'replay_process[{label}]', n / wall, 'msg/s',
+                         'rosbags AnyReader read + deserialize, whole process', n / base_wall,
+                         f'ratio >= {TARGET_RATIO}'))
         rows.append(_row(f'replay_peak_rss[{label}]', rss, 'MB',
                          'rosbags read + deserialize, whole process', base_rss,
                          f'<= {TARGET_RSS_MB:g}'))
