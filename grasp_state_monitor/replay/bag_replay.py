@@ -359,14 +359,18 @@ class ReplayResult:
         """Whether the whole bag was read."""
         return self.error is None
 
+    @property
+    def update_count(self) -> int:
+        """Reports (timeline rows) of all fingers, kept as rows or not."""
+        return len(self.rows) if self.updates is None else self.updates
+
     def summary(self) -> dict[str, Any]:
         """Return the ``summary.json`` mapping (NaN and inf become null)."""
         duration = (self.end_s - self.start_s if self.start_s is not None
                     and self.end_s is not None else None)
         return _finite({
             'bag': self.bag, 'config': self.config, 'error': self.error,
-            'messages': self.messages,
-            'updates': len(self.rows) if self.updates is None else self.updates,
+            'messages': self.messages, 'updates': self.update_count,
             'start_s': self.start_s, 'end_s': self.end_s, 'duration_s': duration,
             'wall_time_s': self.wall_time_s, 'warnings': list(self.warnings),
             'fingers': {n: asdict(s) for n, s in self.fingers.items()},

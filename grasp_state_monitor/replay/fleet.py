@@ -211,7 +211,7 @@ def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dic
     """Return what :func:`process_bag` returns of a replay result."""
     return {
         'bag': bag, 'out': out_dir, 'error': '; '.join(errors) or None,
-        'messages': result.messages, 'updates': len(result.rows),
+        'messages': result.messages, 'updates': result.update_count,
         'wall_time_s': result.wall_time_s, 'warnings': list(result.warnings),
         'fingers': {n: {'predicted_outcome': s.predicted_outcome,
                         'first_warning_s': s.first_warning_s,

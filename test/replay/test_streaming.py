@@ -10,6 +10,7 @@ writer is held to the :mod:`csv` module's own writing of the same rows.
 import csv
 import io
 import itertools
+import json
 import math
 from pathlib import Path
 import random
@@ -296,3 +297,14 @@ def test_the_replay_keeps_nothing_of_the_whole_bag_without_rows(slide):
     assert result.summary()['updates'] == sum(
         sum(f.level_counts.values()) for f in result.fingers.values()) > 100
     assert Path(bag).is_dir()
+
+
+def test_the_fleet_task_counts_the_reports_it_did_not_keep(slide, tmp_path):
+    from grasp_state_monitor.replay.fleet import process_bag
+
+    bag = slide[0]
+    result = process_bag(str(bag), str(tmp_path / 'out'), str(bag.parent / 'config.yaml'),
+                         {}, {}, report=False)
+    summary = json.loads((tmp_path / 'out' / 'summary.json').read_text())
+    rows = (tmp_path / 'out' / 'timeline.csv').read_text().count('\n') - 1
+    assert result['updates'] == summary['updates'] == rows > 100
