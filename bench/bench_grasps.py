@@ -7,7 +7,9 @@ noise on every value, so that no state repeats:
   (``config/set2.yaml``) at 1 kHz, noise 0.002 rad (contacts 0.002 l1), holds released by
   the hand, slides to the locus released, closing ejections, back to back until about
   100 000 messages. The value is the time of the segmentation of the replay's timeline
-  (:meth:`~grasp_state_monitor.replay.bag_replay.BagReplay.segment`: the columns and the
+  (the replay's pieces of :data:`~grasp_state_monitor.replay.bag_replay.PIECE_REPORTS`
+  reports made into columns, as
+  :attr:`~grasp_state_monitor.replay.bag_replay.BagReplay.segmenter` is fed them, and the
   segmenter) over the time of the whole replay (:func:`replay_bag`, which includes it).
   Target < 5 %.
 * ``fleet_no_report[...]`` and ``fleet_reports[...]``: ``grasp-state-replay BAG... --jobs 1``
@@ -175,25 +177,32 @@ def fleet_rows(label: str, bags: list[str], config: Path, out: Path) -> list[dic
 def segmentation_row(bag: Path) -> dict:
     """Return the share of the segmentation in the replay of the long shift."""
     from grasp_state_monitor.replay.bag_replay import (
-        BagReplay,
         build_supervisor,
         load_config,
+        PIECE_REPORTS,
         replay_bag,
         topic_map,
     )
+    from grasp_state_monitor.supervision.fields import timeline_columns
+    from grasp_state_monitor.supervision.grasps import GraspSegmenter
 
     config = load_config(SET2)
     topics = topic_map(config)
     sup = build_supervisor(config, topics)
     replays, segments = [], []
     for _ in range(REPEAT):
-        result = replay_bag(bag, config, topics, supervisor=sup)
+        result = replay_bag(bag, config, topics, supervisor=sup, keep_rows=False,
+                            keep_reports=True)
         replays.append(result.wall_time_s)
-        again = BagReplay(sup)
-        again.rows, again.last_s = result.rows, result.end_s
+        reports = result.reports or []
         start = time.perf_counter()
-        again.segment()
+        seg = GraspSegmenter(list(sup.fingers), config.monitor.contact_timeout)
+        for lo in range(0, len(reports), PIECE_REPORTS):
+            seg.feed(timeline_columns(reports[lo:lo + PIECE_REPORTS]))
+        seg.finish(result.end_s)
         segments.append(time.perf_counter() - start)
+        if sorted(seg.grasps, key=lambda g: (g.start_s, g.finger)) != result.grasps:
+            raise RuntimeError("the segmentation timed is not the replay's")
     replay, segment = min(replays), min(segments)
     return {'name': f'segmentation_share[set2 shift, {result.messages} messages, '
                     f'{len(result.grasps)} grasps]',

@@ -40,9 +40,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 import contextlib
-import multiprocessing
 import os
 from pathlib import Path
 import sys
@@ -164,6 +162,9 @@ def _executor(opts: argparse.Namespace, tasks: int) -> contextlib.AbstractContex
             raise ValueError(f'--scheduler {opts.scheduler}: cannot connect to the Dask '
                              f'scheduler: {exc}') from None
         return _DaskExecutor(client)
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing
+
     # 'spawn': workers start clean, even when the caller has threads (e.g. DDS ones).
     return ProcessPoolExecutor(max_workers=min(opts.jobs, tasks),
                                mp_context=multiprocessing.get_context('spawn'))
@@ -177,6 +178,13 @@ class _DaskExecutor(contextlib.AbstractContextManager[Any]):
 
     def __enter__(self) -> Any:
         return self.client.get_executor(pure=False)
+
+    def pinned(self, worker: str) -> Callable[..., Any]:
+        """Return the ``submit`` of tasks that run on the worker at address ``worker``."""
+        executor = self.client.get_executor(pure=False, workers=[worker],
+                                            allow_other_workers=False)
+        submit: Callable[..., Any] = executor.submit
+        return submit
 
     def __exit__(self, *exc: object) -> None:
         self.client.close()
@@ -203,8 +211,9 @@ def _run(opts: argparse.Namespace, tasks: list[Task], done: Callable[[dict[str, 
             bar.update(1)
 
     try:
-        with _executor(opts, len(tasks)) as executor:
-            run_tasks(executor, tasks, finished)
+        manager = _executor(opts, len(tasks))
+        with manager as executor:
+            run_tasks(executor, tasks, finished, getattr(manager, 'pinned', None))
     finally:
         if bar is not None:
             bar.close()

@@ -1,10 +1,12 @@
 """Many bags at once: run the replay of each bag locally or on a Dask cluster, and sum up.
 
-A bag is analysed by one task (:func:`analyse_bag_files`): it replays the bag, draws its files
-into a scratch directory on the machine that runs it and returns their bytes with a short
-result. The caller writes the files (:func:`write_bag_files`), so that only the bags need to
-be readable where the tasks run; the outputs land on the caller's machine. The same task runs
-in a local process pool (``--jobs``) and on a ``dask.distributed`` cluster
+A bag is analysed by one task (:func:`analyse_bag`): it replays the bag, draws its files into
+a scratch directory on the machine that runs it and returns a short result and where the
+files are. The caller brings the files over (:func:`fetch_bag_files`: copied from a local
+process pool's task, read a part of :data:`PART_BYTES` at a time by tasks sent to the Dask
+worker that made them), so that only the bags need to be readable where the tasks run, the
+outputs land on the caller's machine, and neither side holds a whole timeline. The same task
+runs in a local process pool (``--jobs``) and on a ``dask.distributed`` cluster
 (``--scheduler``), so both give the same files, byte for byte.
 
 The fleet files sum the results up, one row per bag and finger (:data:`FLEET_COLUMNS`):
@@ -20,14 +22,17 @@ Times are bag seconds; a lead time is a lost grasp's end minus its first loss wa
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from concurrent.futures import as_completed, Executor, Future
 import csv
+from dataclasses import dataclass
 import math
 import os
 from pathlib import Path
 import sys
 import tempfile
-from typing import Any
+from typing import Any, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from concurrent.futures import Executor, Future
 
 from grasp_state_monitor.supervision.grasps import Grasp, grasp_tally, TALLY_FIELDS, tally_text
 
@@ -35,18 +40,23 @@ __all__ = [
     'BAG_FILES',
     'FLEET_COLUMNS',
     'LEVELS',
+    'PART_BYTES',
     'REPORTS',
-    'analyse_bag_files',
+    'BagFiles',
+    'analyse_bag',
     'configured',
     'failed_result',
+    'fetch_bag_files',
     'fleet_grasps',
     'fleet_rows',
     'fleet_text',
     'late_or_missing',
     'process_bag',
     'progress_bar',
+    'read_part',
+    'remove_scratch',
     'run_tasks',
-    'write_bag_files',
+    'timeline_consumers',
     'write_fleet_csv',
 ]
 
@@ -121,7 +131,11 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
 
     Runs in the task's process (a local worker with ``--jobs``, a Dask worker with
     ``--scheduler``). The configuration is read and its finger models are built once per
-    process (:func:`configured`); each bag gets a fresh supervisor on them.
+    process (:func:`configured`); each bag gets a fresh supervisor on them. The timeline is
+    written as the replay makes it, its grasps are cut from the same pieces, and the figure
+    is drawn from a bounded part of it (:func:`timeline_consumers`), so the memory is set by
+    the replay's piece, not by the bag. Under 'flagged', that part is kept for every bag and
+    the figure drawn once the grasps say the bag is flagged.
 
     Args:
         bag: The bag (a rosbag2 directory or a ROS 1 file).
@@ -145,32 +159,48 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     """
     from grasp_state_monitor.replay.bag_replay import build_supervisor, replay_bag
 
+    rule = _report_rule(report)
     config, topics, models = configured(config_path, params, topics_override)
     supervisor = build_supervisor(config, topics, models)
+    out = Path(out_dir)
     bar = progress_bar(progress, _message_total(bag) if progress else None,
                        os.path.basename(os.path.normpath(bag)), 'msg')
     try:
         result = replay_bag(bag, config, topics, supervisor=supervisor,
-                            config_path=config_path, progress=_ticker(bar), method=method)
+                            config_path=config_path, progress=_ticker(bar), method=method,
+                            keep_rows=False,
+                            consumers=lambda: timeline_consumers(out, supervisor,
+                                                                 rule != 'none'))
     finally:
         if bar is not None:
             bar.close()
     errors = [result.error] if result.error else []
-    draw = _draws(report, result)
-    errors += _write_files(result, supervisor, Path(out_dir), draw)
+    draw = _draws(rule, result)
+    errors += _write_files(result, supervisor, out, draw)
     short = _short_result(bag, out_dir, result, errors)
     short['report'] = draw
     return short
 
 
-def _draws(report: bool | str, result: Any) -> bool:
-    """Whether a bag's report.png is drawn under the ``report`` rule (:data:`REPORTS`)."""
-    which = {True: 'all', False: 'none'}.get(report, report) if isinstance(report, bool) \
-        else report
+def _report_rule(report: bool | str) -> str:
+    """Return the :data:`REPORTS` rule of ``report`` (True is 'all', False 'none').
+
+    >>> _report_rule(True), _report_rule('flagged')
+    ('all', 'flagged')
+
+    Raises:
+        ValueError: for a rule that is not one of :data:`REPORTS`.
+    """
+    which = ({True: 'all', False: 'none'}[report] if isinstance(report, bool) else report)
     if which not in REPORTS:
         raise ValueError(f'report must be one of {", ".join(REPORTS)} (got {report!r})')
-    if which != 'flagged':
-        return which == 'all'
+    return which
+
+
+def _draws(rule: str, result: Any) -> bool:
+    """Whether a bag's report.png is drawn under ``rule`` (:data:`REPORTS`), once replayed."""
+    if rule != 'flagged':
+        return rule == 'all'
     return bool(result.error) or any(g.lost or g.warned for g in result.grasps)
 
 
@@ -207,6 +237,26 @@ def configured(config_path: str, params: dict[str, Any], topics_override: dict[s
     return kept
 
 
+def timeline_consumers(out: Path, supervisor: Any, report: bool) -> list[Any]:
+    """Return what takes a bag's timeline as the replay makes it, in ``out``.
+
+    ``timeline.csv`` (:class:`~grasp_state_monitor.replay.timeline.TimelineWriter`), first,
+    and with ``report`` (a figure may be drawn) the part of the timeline ``report.png`` is
+    drawn from (:class:`~grasp_state_monitor.viz.report.ReportTimeline`). A further consumer
+    of the timeline's columns (``feed(columns)``, ``finish()``) is one more item here. (The
+    grasps are cut from the same pieces by every replay:
+    :attr:`~grasp_state_monitor.replay.bag_replay.BagReplay.segmenter`.)
+    """
+    from grasp_state_monitor.replay.timeline import TimelineWriter
+
+    consumers: list[Any] = [TimelineWriter(out / 'timeline.csv')]
+    if report:
+        from grasp_state_monitor.viz.report import ReportTimeline
+
+        consumers.append(ReportTimeline(list(supervisor.fingers)))
+    return consumers
+
+
 def _ticker(bar: Any) -> Callable[[int], None] | None:
     """Return the replay's progress callback that moves ``bar`` (None without a bar)."""
     if bar is None:
@@ -221,12 +271,18 @@ def _ticker(bar: Any) -> Callable[[int], None] | None:
 
 
 def _write_files(result: Any, supervisor: Any, out: Path, report: bool) -> list[str]:
-    """Write ``timeline.csv``, ``summary.json`` and ``report.png``; return the problems."""
-    from grasp_state_monitor.replay.bag_replay import write_grasps, write_summary, write_timeline
+    """Write ``summary.json``, ``grasps.csv`` and ``report.png`` (the timeline was written).
+
+    Returns:
+        The problems, if any.
+    """
+    from grasp_state_monitor.replay.bag_replay import write_grasps, write_summary
 
     errors = []
+    written = result.consumers[0].error
     try:
-        write_timeline(result.rows, out / 'timeline.csv')
+        if written is not None:
+            raise written
         write_summary(result, out / 'summary.json')
         write_grasps(result.grasps, out / 'grasps.csv')
     except OSError as exc:
@@ -236,7 +292,7 @@ def _write_files(result: Any, supervisor: Any, out: Path, report: bool) -> list[
             from grasp_state_monitor.viz.report import write_report
 
             planes = {name: sup.model.plane for name, sup in supervisor.fingers.items()}
-            write_report(result.rows, result.summary(), planes, out / 'report.png')
+            write_report(result.consumers[1], result.summary(), planes, out / 'report.png')
         except Exception as exc:  # a figure problem must not lose the other results
             errors.append(f'{out / "report.png"}: cannot draw the report: '
                           f'{type(exc).__name__}: {exc}')
@@ -247,7 +303,7 @@ def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dic
     """Return what :func:`process_bag` returns of a replay result."""
     return {
         'bag': bag, 'out': out_dir, 'error': '; '.join(errors) or None,
-        'messages': result.messages, 'updates': len(result.rows),
+        'messages': result.messages, 'updates': result.update_count,
         'wall_time_s': result.wall_time_s, 'warnings': list(result.warnings),
         'fingers': {n: {'predicted_outcome': s.predicted_outcome,
                         'first_warning_s': s.first_warning_s,
@@ -260,40 +316,117 @@ def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dic
     }
 
 
-def analyse_bag_files(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
-                      topics_override: dict[str, Any], report: bool | str = True,
-                      method: str = 'batch') -> tuple[dict[str, Any], dict[str, bytes]]:
-    """Analyse one bag where the task runs; return its result and the bytes of its files.
+#: Bytes of a part of a bag's file sent back from the machine of its task (each side holds
+#: one part at a time: a worker's memory is set by the replay's piece, not by the bag).
+PART_BYTES = 8 << 20
 
-    The files are drawn into a scratch directory and read back, so the task needs no
-    access to ``out_dir`` (it only names the result); write them with
-    :func:`write_bag_files`.
+
+@dataclass(frozen=True)
+class BagFiles:
+    """Where a task left the files of one bag's analysis: a scratch directory of its machine.
+
+    Attributes:
+        host: The name of the machine that ran the task.
+        worker: The address of the Dask worker that ran it ('' outside a Dask cluster).
+        scratch: The directory.
+        sizes: The size (bytes) of each file, by name.
+    """
+
+    host: str
+    worker: str
+    scratch: str
+    sizes: dict[str, int]
+
+
+def _worker_address() -> str:
+    """Return the address of the Dask worker running this task, '' outside one."""
+    if 'distributed' not in sys.modules:
+        return ''
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except ValueError:       # not in a worker
+        return ''
+
+
+def analyse_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
+                topics_override: dict[str, Any], report: bool | str = True,
+                method: str = 'batch') -> tuple[dict[str, Any], BagFiles]:
+    """Analyse one bag where the task runs; leave its files in a scratch directory there.
+
+    The task needs no access to ``out_dir`` (it only names the result); bring the files
+    over with :func:`fetch_bag_files`, a part at a time.
 
     Returns:
-        ``(result, {file name: bytes})``, ``result`` as :func:`process_bag` returns it, with
-        ``out`` = ``out_dir``.
+        ``(result, files)``, ``result`` as :func:`process_bag` returns it, with ``out`` =
+        ``out_dir``.
     """
-    with tempfile.TemporaryDirectory(prefix='grasp-state-replay-') as scratch:
-        result = process_bag(bag, scratch, config_path, params, topics_override,
-                             report=report, method=method)
-        files = {name: (Path(scratch) / name).read_bytes() for name in BAG_FILES
-                 if (Path(scratch) / name).is_file()}
+    import socket
+
+    scratch = tempfile.mkdtemp(prefix='grasp-state-replay-')
+    result = process_bag(bag, scratch, config_path, params, topics_override, report=report,
+                         method=method)
+    sizes = {name: (Path(scratch) / name).stat().st_size for name in BAG_FILES
+             if (Path(scratch) / name).is_file()}
     result['out'] = out_dir
     if result.get('error'):
         result['error'] = result['error'].replace(scratch, out_dir)
-    return result, files
+    return result, BagFiles(socket.gethostname(), _worker_address(), scratch, sizes)
 
 
-def write_bag_files(out_dir: str | os.PathLike[str], files: Mapping[str, bytes]) -> list[str]:
-    """Write the files of one bag's analysis into ``out_dir``; return the problems, if any."""
+def read_part(path: str, offset: int, size: int) -> bytes:
+    """Return ``size`` bytes of a file from ``offset`` on (a task on the file's machine)."""
+    with open(path, 'rb') as fh:
+        fh.seek(offset)
+        return fh.read(size)
+
+
+def remove_scratch(scratch: str) -> None:
+    """Remove a task's scratch directory (a task on its machine)."""
+    import shutil
+
+    shutil.rmtree(scratch, ignore_errors=True)
+
+
+#: Runs a function where a Dask worker (by address) left a bag's files: ``submit(address)``
+#: gives that worker's ``submit``.
+Pinned = Callable[[str], Callable[..., 'Future[Any]']]
+
+
+def fetch_bag_files(files: BagFiles, out_dir: str | os.PathLike[str],
+                    pinned: Pinned | None = None) -> list[str]:
+    """Write a task's files into ``out_dir``, a part at a time; remove its scratch directory.
+
+    Files on this machine (a local process pool's task) are copied; those of a Dask worker
+    are read there, :data:`PART_BYTES` at a time, by tasks that ``pinned`` sends to it.
+
+    Returns:
+        The problems, if any.
+    """
+    import shutil
+    import socket
+
     out = Path(out_dir)
+    here = not files.worker and files.host == socket.gethostname()
+    run = (lambda fn, *args: fn(*args)) if here or pinned is None else (
+        lambda fn, *args: pinned(files.worker)(fn, *args).result())
     try:
         out.mkdir(parents=True, exist_ok=True)
         for name in BAG_FILES:
-            if name in files:
-                (out / name).write_bytes(files[name])
+            if name not in files.sizes:
+                continue
+            source = os.path.join(files.scratch, name)
+            if here:
+                shutil.copyfile(source, out / name)
+                continue
+            with (out / name).open('wb') as fh:
+                for offset in range(0, files.sizes[name], PART_BYTES):
+                    fh.write(run(read_part, source, offset, PART_BYTES))
     except OSError as exc:
         return [f'{out}: cannot write the results: {exc}']
+    finally:
+        run(remove_scratch, files.scratch)
     return []
 
 
@@ -304,22 +437,25 @@ def failed_result(bag: str, out_dir: str, exc: BaseException) -> dict[str, Any]:
 
 
 def run_tasks(executor: Executor, tasks: Sequence[Task],
-              done: Callable[[dict[str, Any]], None]) -> None:
+              done: Callable[[dict[str, Any]], None], pinned: Pinned | None = None) -> None:
     """Run bag tasks on ``executor`` (a process pool or a Dask executor) as they complete.
 
-    Each finished task's files are written on this machine, then ``done(result)`` is called,
-    in completion order. A task that raises gives a :func:`failed_result`.
+    Each finished task's files are brought to this machine (:func:`fetch_bag_files`, with
+    ``pinned`` for a Dask cluster's workers), then ``done(result)`` is called, in
+    completion order. A task that raises gives a :func:`failed_result`.
     """
+    from concurrent.futures import as_completed
+
     futures: dict[Future[Any], Task] = {
-        executor.submit(analyse_bag_files, *task): task for task in tasks}
+        executor.submit(analyse_bag, *task): task for task in tasks}
     for future in as_completed(futures):
         bag, out_dir = futures[future][:2]
         try:
             result, files = future.result()
+            problems = fetch_bag_files(files, out_dir, pinned)
         except Exception as exc:
             done(failed_result(bag, out_dir, exc))
             continue
-        problems = write_bag_files(out_dir, files)
         if problems:
             result['error'] = '; '.join([*filter(None, [result.get('error')]), *problems])
         done(result)

@@ -206,6 +206,14 @@ class FingerSupervisor:
             assert self.estimator is not None
             self.estimator.reset()
 
+    def restart(self) -> None:
+        """Start afresh, as a new supervisor: forget every sample and every problem counted."""
+        with self._lock:
+            self.reset()
+            self._problem_count = 0
+            self._last_problem = ''
+            self._texts = None
+
     # -- inputs --------------------------------------------------------------------------------
 
     def _problem(self, source: str, problem: Problem) -> list[InputProblem]:

@@ -1,12 +1,15 @@
 """The grasps of a recording: each one's span, end and warnings, from the timeline's columns.
 
 A bag of real work holds many grasps per finger. :class:`GraspSegmenter` cuts a finger's
-reports (the rows of ``timeline.csv``, all fingers mixed, fed piece by piece in time order:
+reports (the rows of ``timeline.csv``, all fingers mixed, fed piece by piece in time order
+as the replay's timeline columns:
+:func:`~grasp_state_monitor.supervision.fields.timeline_columns`,
 :meth:`GraspSegmenter.feed` then :meth:`GraspSegmenter.finish`) into grasps, and classifies
 how each one ended **from the recorded signals** (the contacts, theta1 and the actuator's
 effort), never from the prediction. The state is carried from one piece to the next, so
-that any cutting of the rows gives the same grasps; it holds the open grasps' running sums
-and the last :data:`RELEASE_WINDOW_S` of rows, not the rows of the recording.
+that any cutting of the rows gives the same grasps, value for value (the running sums are
+added row by row, in order, whatever the cuts); it holds the open grasps' running sums and
+the last :data:`RELEASE_WINDOW_S` of rows, not the rows of the recording.
 
 The rules (times are the reports' ``stamp_s``, s; contact locations as ``k2_over_l2``):
 
@@ -95,6 +98,8 @@ _OUTCOMES = sorted(GRASP_OUTCOMES)
 _OUTCOME_CODE = {o: i for i, o in enumerate(_OUTCOMES)}
 _TWO_CONTACT = 'STABLE_TWO_CONTACT'
 FloatArray = NDArray[np.float64]
+#: A column of the timeline as the segmenter takes it: a numpy array or a sequence.
+Column = Sequence[Any] | np.ndarray
 
 
 @dataclass(frozen=True)
@@ -226,17 +231,22 @@ class GraspSegmenter:
         #: Every grasp ended so far: piece by piece, finger by finger in a piece.
         self.grasps: list[Grasp] = []
 
-    def feed(self, columns: Mapping[str, Sequence[Any]]) -> list[Grasp]:
+    def feed(self, columns: Mapping[str, Column]) -> list[Grasp]:
         """Take the next rows (the :data:`INPUT_COLUMNS` of the timeline, all fingers mixed).
+
+        Args:
+            columns: One array (or sequence) per column name, one entry per row, as
+                :func:`~grasp_state_monitor.supervision.fields.timeline_columns` gives
+                them (other columns are ignored; flags may be bools or 0/1).
 
         Returns:
             The grasps that ended in these rows.
         """
         done: list[Grasp] = []
-        finger = list(columns['finger'])
+        finger = np.asarray(columns['finger'], dtype=object)
         for name, state in self._fingers.items():
-            index = [i for i, f in enumerate(finger) if f == name]
-            if index:
+            index = np.flatnonzero(finger == name)
+            if len(index):
                 done += self._feed_finger(state, _piece(columns, index))
         self.grasps += done
         return done
@@ -324,7 +334,7 @@ class GraspSegmenter:
             g.warning = (float(p.t[i]), p.outcome[i])
         g.level = max(g.level, int(p.level[a:b].max()))
         shares = np.where(p.alone[a:b], p.duration[a:b], 0.0)
-        g.distal_only_s += float(np.nansum(shares))
+        g.distal_only_s = _added(g.distal_only_s, shares[np.isfinite(shares)])
         distal = np.flatnonzero(p.distal[a:b])
         if len(distal):
             i = a + int(distal[-1])
@@ -332,8 +342,8 @@ class GraspSegmenter:
             g.last_distal = (float(p.t[i]), float(p.k2[i]))
             g.last_distal_share = float(np.nan_to_num(shares[i - a]))
         effort = p.effort[a:b]
-        finite = np.isfinite(effort)
-        g.effort = [g.effort[0] + float(effort[finite].sum()), g.effort[1] + int(finite.sum())]
+        effort = effort[np.isfinite(effort)]
+        g.effort = [_added(g.effort[0], effort), g.effort[1] + len(effort)]
         state.last_contact_s = float(p.t[b - 1])
 
     def _absence(self, state: _Finger, p: _Piece, a: int, b: int) -> None:
@@ -348,8 +358,7 @@ class GraspSegmenter:
         effort = p.effort[a:b][window]
         th1, effort = th1[np.isfinite(th1)], effort[np.isfinite(effort)]
         s = g.after
-        g.after = [s[0] + float(th1.sum()), s[1] + len(th1), s[2] + float(effort.sum()),
-                   s[3] + len(effort)]
+        g.after = [_added(s[0], th1), s[1] + len(th1), _added(s[2], effort), s[3] + len(effort)]
 
     def _close(self, state: _Finger, end: str | None = None,
                end_s: float = math.nan) -> Grasp:
@@ -386,6 +395,19 @@ class GraspSegmenter:
         th1 = np.concatenate([state.recent[1], p.theta1])
         keep = t >= t[-1] - RELEASE_WINDOW_S
         state.recent = (t[keep], th1[keep])
+
+
+def _added(total: float, values: FloatArray) -> float:
+    """Return ``total`` plus each value in turn, in order (not pairwise, as ``sum`` adds).
+
+    A running sum carried over pieces then does not depend on where the pieces are cut.
+
+    >>> _added(1.0, np.array([1e-16] * 10)) == 1.0
+    True
+    """
+    if not len(values):
+        return total
+    return float(np.add.accumulate(np.concatenate(([total], values)))[-1])
 
 
 def _opened(g: _Open) -> bool:
@@ -425,15 +447,16 @@ def _segments(p: _Piece, expired: NDArray[np.bool_]) -> list[tuple[int, int]]:
     return list(zip(starts, [*starts[1:], n], strict=True))
 
 
-def _column(columns: Mapping[str, Sequence[Any]], name: str, index: list[int]) -> list[Any]:
-    values = columns[name]
-    return [values[i] for i in index]
+def _column(columns: Mapping[str, Column], name: str, index: NDArray[np.intp]) -> list[Any]:
+    """Return the entries ``index`` of a column, as a list."""
+    values: list[Any] = np.asarray(columns[name], dtype=object)[index].tolist()
+    return values
 
 
-def _piece(columns: Mapping[str, Sequence[Any]], index: list[int]) -> _Piece:
+def _piece(columns: Mapping[str, Column], index: NDArray[np.intp]) -> _Piece:
     """Return one finger's rows (``index`` into the columns) as arrays."""
     def numbers(name: str) -> FloatArray:
-        return np.array(_column(columns, name, index), dtype=np.float64)
+        return np.asarray(columns[name], dtype=np.float64)[index]
 
     t = numbers('stamp_s')
     prox = numbers('proximal_contact') > 0.5

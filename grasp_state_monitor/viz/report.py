@@ -12,14 +12,24 @@ One row of panels per finger:
   outcome and the level as coloured bands; each grasp's first loss warning (red dashed) and
   each loss (black) marked on every time panel.
 
+Input: the timeline, and the summary mapping of
+:meth:`~grasp_state_monitor.replay.bag_replay.ReplayResult.summary` (its ``grasps``). The
+timeline is read by column name, as rows of
+:data:`~grasp_state_monitor.supervision.fields.TIMELINE_COLUMNS` or, in bounded memory,
+piece by piece as a replay makes it (:class:`ReportTimeline`, a consumer of the replay's
+timeline columns): the figure keeps, per finger, at most :data:`MAX_POINTS` rows of the
+path and time series (every ``stride``-th row, the stride a power of two, and the last
+row: a long timeline is drawn from a decimated path, which is split at the grasps'
+boundaries by time, so that no segment joins two grasps) and every change of outcome and
+level for the bands (at most :data:`MAX_CHANGES`; beyond, every second change is dropped
+and the figure says the bands are thinned). The figure does not depend on where the
+timeline was cut into pieces.
+
 A fleet draws one figure per bag, so the figure is made cheap: the axes sit at fixed places
 (no layout engine, which took a third of the time), and the plane with its labels and
 legend, the same for every bag of a configuration, is drawn once per process and model and
 placed as pixels (:func:`plane_image`); only the grasps are drawn over it. matplotlib is
-imported only here (Agg canvas, no pyplot state). Input: the rows of
-:data:`~grasp_state_monitor.supervision.fields.TIMELINE_COLUMNS`, read by column name, and
-the summary mapping of
-:meth:`~grasp_state_monitor.replay.bag_replay.ReplayResult.summary` (its ``grasps``).
+imported only here (Agg canvas, no pyplot state).
 """
 
 from __future__ import annotations
@@ -33,14 +43,20 @@ from typing import Any
 from grasp_state_monitor.conventions import GRASP_ENDS, LOSS_ENDS
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.plane import GraspPlane
-from grasp_state_monitor.supervision.fields import timeline_value
+from grasp_state_monitor.supervision.fields import row_columns
 from grasp_state_monitor.viz.plotting import OUTCOME_COLOURS, OUTCOME_LABELS, plot_plane
 import numpy as np
 
-__all__ = ['END_COLOURS', 'MAX_POINTS', 'plane_image', 'write_report']
+__all__ = ['END_COLOURS', 'MAX_CHANGES', 'MAX_POINTS', 'ReportTimeline', 'plane_image',
+           'write_report']
 
-#: Largest number of timeline points drawn per finger (longer timelines are thinned evenly).
+#: Largest number of timeline points drawn per finger (longer timelines are decimated).
 MAX_POINTS = 4000
+#: Largest number of changes of outcome (and of level) kept per finger for the bands.
+MAX_CHANGES = 20000
+#: The columns of the path and time series.
+_SERIES = ('stamp_s', 'k2_over_l2', 'theta2_rad', 'f1_N', 'f2_N', 'final_k2_over_l2',
+           'final_theta2_rad')
 #: Colour of a grasp's path and bar by its end.
 END_COLOURS = {'released': '#1f4e9c', 'lost_tip': '#111111', 'lost_separated': '#8c510a',
                'bag_end': '#7f7f7f'}
@@ -78,40 +94,122 @@ def _outcome_label(outcome: str) -> str:
         return outcome
 
 
-def _runs(t: np.ndarray, labels: Sequence[str], t_end: float) -> list[tuple[str, float, float]]:
-    """``(label, start, width)`` of the runs of equal consecutive labels (each to the next)."""
-    out: list[tuple[str, float, float]] = []
-    if not len(labels):
-        return out
-    start, current = float(t[0]), labels[0]
-    for i in range(1, len(labels)):
-        if labels[i] != current:
-            out.append((current, start, float(t[i]) - start))
-            start, current = float(t[i]), labels[i]
-    out.append((current, start, max(t_end - start, 0.0)))
+def _runs(changes: Sequence[tuple[str, float]], t_end: float
+          ) -> list[tuple[str, float, float]]:
+    """``(label, start, width)`` of the runs that begin at ``changes`` (each to the next)."""
+    out = [(label, start, changes[i + 1][1] - start)
+           for i, (label, start) in enumerate(changes[:-1])]
+    if changes:
+        label, start = changes[-1]
+        out.append((label, start, max(t_end - start, 0.0)))
     return out
 
 
-def _thin(n: int) -> np.ndarray:
-    """Return the indices of at most MAX_POINTS evenly spread rows (first and last kept)."""
-    if n <= MAX_POINTS:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, MAX_POINTS).round().astype(int))
+class _Changes:
+    """The changes ``(label, time (s))`` of a label along a finger's timeline, bounded."""
+
+    def __init__(self) -> None:
+        self.changes: list[tuple[str, float]] = []
+        self.last: str | None = None
+        self.thinned = False
+
+    def feed(self, labels: list[str], t: np.ndarray) -> None:
+        """Take the labels of the next rows and their times (s)."""
+        if not labels:
+            return
+        first = np.array([labels[0] != self.last] if self.last is not None else [True])
+        marks = np.concatenate([first, np.array(labels[1:], dtype=object)
+                                != np.array(labels[:-1], dtype=object)])
+        for i in np.flatnonzero(marks).tolist():
+            self.changes.append((labels[i], float(t[i])))
+            if len(self.changes) > MAX_CHANGES:
+                self.changes = self.changes[::2]
+                self.thinned = True
+        self.last = labels[-1]
 
 
-def _columns(rows: Sequence[Any], names: Sequence[str]) -> dict[str, np.ndarray]:
-    """Return the timeline columns ``names`` of ``rows`` as float arrays, by column name."""
-    return {c: np.array([float(timeline_value(r, c)) for r in rows]) for c in names}
+class _FingerTimeline:
+    """What ``report.png`` draws of one finger's timeline (see :class:`ReportTimeline`)."""
+
+    def __init__(self) -> None:
+        self.rows = 0
+        self.stride = 1
+        self.kept: dict[str, list[np.ndarray]] = {c: [] for c in _SERIES}
+        self.last: dict[str, np.ndarray] = {}
+        self.outcomes, self.levels = _Changes(), _Changes()
+        self.level_names: set[str] = set()
+
+    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Take the finger's rows of a piece (all of the same finger)."""
+        n = len(columns['stamp_s'])
+        if not n:
+            return
+        j = self.rows + np.arange(n)
+        keep = j % self.stride == 0
+        for c in _SERIES:
+            self.kept[c].append(np.asarray(columns[c], dtype=np.float64)[keep])
+            self.last[c] = np.asarray(columns[c][-1:], dtype=np.float64)
+        self.rows += n
+        while sum(len(a) for a in self.kept['stamp_s']) > MAX_POINTS:
+            self.stride *= 2
+            for c in _SERIES:
+                whole = np.concatenate(self.kept[c])
+                self.kept[c] = [whole[::2]]
+        t = np.asarray(columns['stamp_s'], dtype=np.float64)
+        levels = list(columns['level'])
+        self.outcomes.feed(list(columns['outcome']), t)
+        self.levels.feed(levels, t)
+        self.level_names.update(levels)
+
+    def series(self) -> dict[str, np.ndarray]:
+        """Return the rows kept, with the last row (always drawn), by column."""
+        out = {c: np.concatenate(self.kept[c]) if self.kept[c] else np.zeros(0)
+               for c in _SERIES}
+        if self.rows and (self.rows - 1) % self.stride:
+            out = {c: np.concatenate([out[c], self.last[c]]) for c in _SERIES}
+        return out
 
 
-def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]], summary: Mapping[str, Any],
-                 planes: Mapping[str, GraspPlane], path: str | os.PathLike[str], *,
-                 dpi: int = 80, trajectories: int = 5) -> Path:
+class ReportTimeline:
+    """The part of a replay's timeline that ``report.png`` draws, in bounded memory.
+
+    A consumer of the replay's timeline columns
+    (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`): per finger, at most
+    :data:`MAX_POINTS` rows of the path and time series and :data:`MAX_CHANGES` changes of
+    outcome and level (see the module docstring).
+
+    Args:
+        fingers: The fingers drawn (rows of other fingers are not kept).
+    """
+
+    def __init__(self, fingers: Sequence[str]) -> None:
+        self.fingers = {name: _FingerTimeline() for name in fingers}
+        self.first_s: float | None = None
+
+    def feed(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Take the next piece of the timeline (all fingers mixed)."""
+        finger = np.asarray(columns['finger'], dtype=object)
+        if self.first_s is None and len(finger):
+            self.first_s = float(columns['stamp_s'][0])
+        for name, kept in self.fingers.items():
+            mine = np.flatnonzero(finger == name)
+            if len(mine):
+                kept.feed({c: columns[c][mine] for c in (*_SERIES, 'outcome', 'level')})
+
+    def finish(self) -> None:
+        """Nothing to complete: the figure is drawn by :func:`write_report`."""
+
+
+def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]] | ReportTimeline,
+                 summary: Mapping[str, Any], planes: Mapping[str, GraspPlane],
+                 path: str | os.PathLike[str], *, dpi: int = 80,
+                 trajectories: int = 5) -> Path:
     """Draw ``report.png`` for a replayed bag.
 
     Args:
-        rows: Timeline rows, all fingers mixed: tuples in ``TIMELINE_COLUMNS`` order or
-            mappings of column names (as read back from ``timeline.csv``).
+        rows: The timeline, all fingers mixed: rows (tuples in ``TIMELINE_COLUMNS`` order
+            or mappings of column names, as read back from ``timeline.csv``), or what a
+            :class:`ReportTimeline` kept of it.
         summary: The summary mapping (bag, start_s, end_s, error, fingers, grasps).
         planes: Grasp-state plane of each finger to draw.
         path: PNG file to write.
@@ -125,12 +223,16 @@ def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]], summary: Map
     from matplotlib.figure import Figure
 
     fingers = list(planes)
+    timeline = rows
+    if not isinstance(timeline, ReportTimeline):
+        timeline = ReportTimeline(fingers)
+        timeline.feed(row_columns(rows))   # type: ignore[arg-type]
     height = _ROW_IN * max(len(fingers), 1) + _TITLE_IN
     fig = Figure(figsize=(_WIDTH_IN, height), dpi=dpi)
     FigureCanvasAgg(fig)
     t0 = summary.get('start_s')
     t0 = float(t0) if t0 is not None else (
-        float(timeline_value(rows[0], 'stamp_s')) if rows else 0.0)
+        timeline.first_s if timeline.first_s is not None else 0.0)
     t_end = summary.get('end_s')
     t_end = float(t_end) if t_end is not None else t0
     title = f"grasp-state replay of {summary.get('bag', '')}  (t = 0 at bag time {t0:.3f} s)"
@@ -141,10 +243,10 @@ def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]], summary: Map
     finger_info = summary.get('fingers', {})
     grasps = summary.get('grasps') or []
     for fi, name in enumerate(fingers):
-        mine = [r for r in rows if timeline_value(r, 'finger') == name]
         top = 1.0 - (_TITLE_IN + fi * _ROW_IN) / height
         box = (top - _ROW_IN / height, _ROW_IN / height)
-        _draw_finger(fig, box, name, mine, planes[name], finger_info.get(name, {}),
+        _draw_finger(fig, box, name, timeline.fingers.get(name) or _FingerTimeline(),
+                     planes[name], finger_info.get(name, {}),
                      [g for g in grasps if g.get('finger') == name], (t0, t_end),
                      trajectories)
     path = Path(path)
@@ -176,16 +278,14 @@ def _axes(fig: Any, box: tuple[float, float]) -> tuple[Any, Any, Any, Any]:
     return ax_plane, ax_ang, ax_f, ax_o
 
 
-def _draw_finger(fig: Any, box: tuple[float, float], name: str, mine: Sequence[Any],
+def _draw_finger(fig: Any, box: tuple[float, float], name: str, mine: _FingerTimeline,
                  plane: GraspPlane, info: Mapping[str, Any],
                  grasps: Sequence[Mapping[str, Any]], span: tuple[float, float],
                  trajectories: int) -> None:
     """Draw the panels of one finger: its plane and grasp paths, and its time series."""
     t0, t_end = span
     ax_plane, ax_ang, ax_f, ax_o = _axes(fig, box)
-    sel = [mine[i] for i in _thin(len(mine))]
-    col = _columns(sel, ('stamp_s', 'k2_over_l2', 'theta2_rad', 'f1_N', 'f2_N',
-                         'final_k2_over_l2', 'final_theta2_rad'))
+    col = mine.series()
     t = col['stamp_s'] - t0
     image, limits = plane_image(plane, name, trajectories, int(fig.dpi))
     fig.figimage(image, 0, round(box[0] * fig.bbox.height), origin='upper', zorder=-1)
@@ -194,9 +294,8 @@ def _draw_finger(fig: Any, box: tuple[float, float], name: str, mine: Sequence[A
     ax_plane.set_ylim(*limits[1])
     _draw_paths(ax_plane, col, grasps)
     _draw_series(ax_ang, ax_f, col, t)
-    full_t = _columns(mine, ('stamp_s',))['stamp_s'] - t0
-    end = max(t_end - t0, float(full_t[-1]) if len(full_t) else 0.0)
-    _draw_bands(ax_o, mine, full_t, end, grasps, t0)
+    end = max(t_end - t0, float(t[-1]) if len(t) else 0.0)   # the last row is always kept
+    _draw_bands(ax_o, mine, end, grasps, t0)
     _mark_grasps((ax_ang, ax_f, ax_o), grasps, t0)
     predicted = info.get('predicted_outcome')
     ax_ang.set_title(info.get('grasps_text') or f'predicted outcome: {predicted}', fontsize=9)
@@ -304,21 +403,19 @@ def _draw_series(ax_ang: Any, ax_f: Any, col: Mapping[str, np.ndarray], t: np.nd
     ax_f.grid(alpha=0.3)
 
 
-def _draw_bands(ax_o: Any, mine: Sequence[Any], full_t: np.ndarray, end: float,
+def _draw_bands(ax_o: Any, mine: _FingerTimeline, end: float,
                 grasps: Sequence[Mapping[str, Any]], t0: float) -> None:
     """Draw the grasp, outcome and level bands, with their legend."""
     from matplotlib.patches import Patch
 
     seen: dict[str, Any] = {}
-    outcomes = [timeline_value(r, 'outcome') for r in mine]
-    levels = [timeline_value(r, 'level') for r in mine]
-    runs = _runs(full_t, outcomes, end)
+    runs = _runs([(o, t - t0) for o, t in mine.outcomes.changes], end)
     for label, _, _ in runs:
         seen.setdefault(label, _outcome_colour(label))
     # One collection per band: a call per run costs a collection and an autoscale each.
     ax_o.broken_barh([(a, w) for _, a, w in runs], (1.1, 0.8),
                      facecolors=[seen[label] for label, _, _ in runs], edgecolors='none')
-    runs = _runs(full_t, levels, end)
+    runs = _runs([(lv, t - t0) for lv, t in mine.levels.changes], end)
     ax_o.broken_barh([(a, w) for _, a, w in runs], (0.1, 0.8),
                      facecolors=[_LEVEL_COLOURS.get(label, '#ffffff') for label, _, _ in runs],
                      edgecolors='none')
@@ -328,10 +425,12 @@ def _draw_bands(ax_o: Any, mine: Sequence[Any], full_t: np.ndarray, end: float,
                      linewidth=0.4)
     ax_o.set_yticks([0.5, 1.5, 2.5], ['level', 'outcome', 'grasps'])
     ax_o.set_ylim(0.0, 3.0)
-    ax_o.set_xlabel('time since bag start (s)')
+    thinned = mine.outcomes.thinned or mine.levels.thinned
+    ax_o.set_xlabel('time since bag start (s)' + ('  (bands thinned: too many changes to '
+                                                  'draw each)' if thinned else ''))
     handles = [Patch(color=c, label=_outcome_label(o)) for o, c in seen.items()]
     handles += [Patch(color=_LEVEL_COLOURS[lv], label=f'level {lv}')
-                for lv in _LEVEL_COLOURS if lv in levels]
+                for lv in _LEVEL_COLOURS if lv in mine.level_names]
     ax_o.legend(handles=handles, loc='upper center', bbox_to_anchor=(0.5, -0.45),
                 ncol=5, fontsize=7, framealpha=0.95)
 

@@ -23,7 +23,7 @@ from grasp_state_monitor.sim import CATALOGUE
 from grasp_state_monitor.sim.scenarios import circle_pose_for_two_contact
 from grasp_state_monitor.sim.shift import record_shift, simulate_grasp
 from grasp_state_monitor.sim.simulate import ClosingStart
-from grasp_state_monitor.supervision.fields import timeline_columns
+from grasp_state_monitor.supervision.fields import row_columns
 from grasp_state_monitor.supervision.grasps import GRASP_COLUMNS, GraspSegmenter, INPUT_COLUMNS
 import numpy as np
 import pytest
@@ -114,7 +114,7 @@ def test_losses_are_warned_and_holds_raise_no_alarm(shifts):
 
 def test_any_cutting_of_a_replayed_timeline_gives_its_grasps(shifts):
     _, _, _, result = shifts['set1_wide', 'noisy']
-    cols = timeline_columns(result.rows, INPUT_COLUMNS)
+    cols = {c: v for c, v in row_columns(result.rows).items() if c in INPUT_COLUMNS}
     n = len(result.rows)
     rng = np.random.default_rng(5)
     for pieces in (2, 7, 50, n):
@@ -133,6 +133,36 @@ def test_message_by_message_replay_finds_the_same_grasps(shifts):
     node = load_config(config)
     messages = replay_bag(bag, node, topic_map(node), method='messages')
     assert messages.grasps == result.grasps
+
+
+def summary_without_time(result):
+    return {k: v for k, v in result.summary().items() if k != 'wall_time_s'}
+
+
+@pytest.mark.parametrize('piece', [1, 7, 'whole'])
+def test_the_grasps_do_not_depend_on_the_pieces_nor_on_the_method(
+        shifts, tmp_path, monkeypatch, piece):
+    """Batch pieces of 1, 7 and all messages, message by message, rows kept or not."""
+    from grasp_state_monitor.replay import bag_replay, batch
+    from grasp_state_monitor.replay.bag_replay import write_grasps
+
+    bag, config, _, kept = shifts['set1_wide', 'noisy']      # every end, noisy
+    size = 1 << 30 if piece == 'whole' else piece
+    monkeypatch.setattr(batch, 'PIECE_MESSAGES', size)
+    monkeypatch.setattr(bag_replay, 'PIECE_REPORTS', size)
+    node = load_config(config)
+    runs = {method: replay_bag(bag, node, topic_map(node), method=method, keep_rows=False)
+            for method in ('batch', 'messages')}
+    assert [r.method for r in runs.values()] == ['batch', 'messages']
+    assert kept.rows and kept.grasps and [g.end for g in kept.grasps] == EXPECTED['set1_wide']
+    expected = summary_without_time(kept)
+    write_grasps(kept.grasps, tmp_path / 'kept.csv')
+    for method, result in runs.items():
+        assert result.rows == [] and result.grasps == kept.grasps, method
+        assert summary_without_time(result) == expected, method
+        write_grasps(result.grasps, tmp_path / f'{method}.csv')
+        assert (tmp_path / f'{method}.csv').read_bytes() == (
+            tmp_path / 'kept.csv').read_bytes(), method
 
 
 def cli(*args):
