@@ -99,7 +99,6 @@ class FingerSupervisor:
     _memo: _Memo | None
     _predictor: LivePredictor | None
     _planar_predictor: PlanarLivePredictor | None
-    _forces: dict[tuple[Any, ...], tuple[float, float]] | None
 
     def __init__(self, settings: FingerSettings, monitor: MonitorSettings,
                  model: FingerModel) -> None:
@@ -110,7 +109,6 @@ class FingerSupervisor:
         self.estimator: FingerEstimator | None = None
         self._renew_estimator()
         self._pending_model = False
-        self._cache_marches = False
         self._lock = threading.Lock()
         self._advice = AdviceMemo()
         self.reset()
@@ -169,7 +167,6 @@ class FingerSupervisor:
                 self._pending_model = False
             self._advice.drop()
             self._predictor = self._planar_predictor = None
-            self._forces = None
             self._renew_estimator()
 
     def _renew_estimator(self) -> None:
@@ -200,7 +197,6 @@ class FingerSupervisor:
         self._imu_s: float | None = None
         self._memo = None
         self._predictor = self._planar_predictor = None
-        self._forces = None
         self._advice.forget()
         if getattr(self, 'estimator', None) is not None:
             assert self.estimator is not None
@@ -530,9 +526,9 @@ class FingerSupervisor:
         planar = model.planar
         if known is None:
             if planar is None:
-                predictor = self._live_predictor(model)   # renews the kept forces with it
+                predictor = self._live_predictor(model)
                 known = forces_and_prediction(finger, predictor, k1, k2, joints.theta2,
-                                              torque[0], self._forces)
+                                              torque[0])
             else:
                 live = self._planar_live(model, planar)
                 known = planar_forces_and_prediction(planar, live.radius, k1, k2, joints.theta1,
@@ -569,11 +565,8 @@ class FingerSupervisor:
         """Return the predictor of the model's finger and shape (renewed with the model)."""
         predictor = self._predictor
         if predictor is None or predictor.finger is not model.finger or (
-                predictor.shape is not model.shape) or predictor.cache != self._cache_marches:
-            predictor = self._predictor = LivePredictor(model.finger, model.shape,
-                                                        self._cache_marches)
-            # The forces of the states seen, kept with the marches (for this finger).
-            self._forces = {} if self._cache_marches else None
+                predictor.shape is not model.shape):
+            predictor = self._predictor = LivePredictor(model.finger, model.shape)
         return predictor
 
     def _sigma_outcome(self, planar: PlanarFinger, radius: float, k1: float | None,
@@ -605,18 +598,6 @@ class FingerSupervisor:
         if predictor is None or predictor.finger is not planar or predictor.radius != radius:
             predictor = self._planar_predictor = PlanarLivePredictor(planar, radius)
         return predictor
-
-    def keep_marches(self, keep: bool) -> None:
-        """Keep every march of the predictor (a bounded run that sees states again).
-
-        The answers stay the same, value for value (see
-        :class:`~grasp_state_monitor.core.prediction.LivePredictor`); the memory grows with
-        the states seen, so a live node does not keep them. The predictor starts afresh.
-        """
-        with self._lock:
-            self._cache_marches = keep
-            self._predictor = None
-            self._forces = None
 
 
 def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None,
