@@ -26,7 +26,9 @@ Rows:
   ``cdr_decode`` (the package's decoder against rosbags' deserialize of the same raw
   messages).
 
-Run: ``python bench/bench_replay.py`` (``GSM_BENCH_LONG=1`` adds the 5M-message bag).
+Run: ``python bench/bench_replay.py`` (``GSM_BENCH_LONG=1`` adds the 5M-message bag);
+``--quick``: only the 100k set-2 mcap bag's ``replay_process`` and ``replay_peak_rss`` rows,
+with their baselines from the same run (``--help``).
 """
 
 from __future__ import annotations
@@ -136,12 +138,18 @@ def _row(name: str, value: float, unit: str, baseline: str, baseline_value: floa
             'target': target}
 
 
-def _process_rows(root: Path, env: dict[str, str], rec: Any) -> list[dict[str, Any]]:
-    """Return the whole-process throughput rows (100k messages: set 2 twice, the 2F-85)."""
+def _process_rows(root: Path, env: dict[str, str], rec: Any, quick: bool = False
+                  ) -> list[dict[str, Any]]:
+    """Return the whole-process throughput rows (100k messages: set 2 twice, the 2F-85).
+
+    ``quick``: the set-2 mcap bag only.
+    """
     rows = []
     bags = [('set2 100k noisy, sqlite3', rec.set2_samples, 'sqlite3', SET2),
             ('set2 100k noisy, mcap', rec.set2_samples, 'mcap', SET2),
             ('2F-85 100k noisy, mcap', rec.robotiq_samples, 'mcap', ROBOTIQ)]
+    if quick:
+        bags = bags[1:2]
     made: dict[Any, Any] = {}
     for label, make, storage, config in bags:
         samples = made.setdefault(make, make(100_000))
@@ -262,15 +270,17 @@ def _decode(bag: Path, topics: set[str]) -> tuple[float, float]:
     return ours, theirs
 
 
-def run() -> list[dict[str, Any]]:
-    """Return the benchmark rows (see the module docstring)."""
+def run(quick: bool = False) -> list[dict[str, Any]]:
+    """Return the benchmark rows (see the module docstring; ``quick``: ``--quick``'s)."""
     rec = _recordings()
     with tempfile.TemporaryDirectory(prefix='bench-replay-') as tmp:
         root = Path(tmp)
         env = dict(os.environ)
         env.setdefault('GRASP_STATE_CACHE', str(root / 'cache'))
         os.environ.setdefault('GRASP_STATE_CACHE', env['GRASP_STATE_CACHE'])
-        rows = _process_rows(root, env, rec)
+        rows = _process_rows(root, env, rec, quick)
+        if quick:
+            return rows
         bag = root / 'set2_100k_noisy_mcap'
         ours = _imports(['-m', 'grasp_state_monitor.cli.replay',
                          *_command(bag, SET2, root / 'out')[-7:]], env)
@@ -284,7 +294,13 @@ def run() -> list[dict[str, Any]]:
 
 
 if __name__ == '__main__':
-    for row in run():
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.partition('\n')[0])
+    parser.add_argument('--quick', action='store_true',
+                        help='only the 100k-message set-2 mcap bag: the whole process '
+                             "against rosbags' and the peak RSS of both, in one run")
+    for row in run(parser.parse_args().quick):
         print(f"{row['name']:<46} {row['value']:>10} {row['unit']:<10} (baseline "
               f"{row['baseline']}: {row['baseline_value']}; ratio {row['ratio']}, "
               f"target {row['target']})")
