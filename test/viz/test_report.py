@@ -112,18 +112,21 @@ def test_report_with_no_rows_at_all(plane, tmp_path):
     assert pixels(path, TIP) == 0
 
 
-def test_each_grasp_is_drawn_apart_in_the_colour_of_its_end(plane, tmp_path):
-    """Two grasps far apart on the plane: no segment joins them, each in its end's colour."""
+def two_grasps(n: int) -> tuple[list[list], list[dict]]:
+    """Rows of two grasps far apart on the plane (n / 2 rows each), and the two grasps."""
+    near = slide(n=n)[:n // 2]
+    for r in near:
+        r[TIMELINE_COLUMNS.index('k2_over_l2')] -= 0.4      # k2/l2 from 0.10 to 0.32
+    far = slide(n=n)[n // 2:]                                # from 0.71 to 0.95
+    t = TIMELINE_COLUMNS.index('stamp_s')
+    return near + far, [grasp(100.0, near[-1][t], 'released'),
+                        grasp(far[0][t], far[-1][t], 'lost_tip')]
+
+
+def assert_drawn_apart(path, plane) -> None:
+    """Both grasps' colours, and none of them on the plane between their paths."""
     from grasp_state_monitor.viz.report import plane_image
 
-    near = slide(n=20)[:10]
-    for r in near:
-        r[TIMELINE_COLUMNS.index('k2_over_l2')] -= 0.4      # k2/l2 from 0.10 to 0.19
-    far = slide(n=20)[10:]                                   # from 0.71 to 0.95
-    rows = near + far
-    grasps = [grasp(100.0, 100.09, 'released'), grasp(100.1, 100.19, 'lost_tip')]
-    path = write_report(rows, summary(grasps=grasps), {'finger': plane}, tmp_path / 'g.png',
-                        dpi=DPI, trajectories=0)
     assert pixels(path, RELEASED) > 10 and pixels(path, TIP) > 10
     # The pixels of the plane between the two paths, along theta2 = 0.3 rad.
     (x0, x1), (y0, y1) = plane_image(plane, 'finger', 0, DPI)[1]
@@ -137,3 +140,32 @@ def test_each_grasp_is_drawn_apart_in_the_colour_of_its_end(plane, tmp_path):
         assert not np.all(between == colour, axis=-1).any()
     assert np.all(rgb[row - 3:row + 4, round(left + (0.85 - x0) / (x1 - x0) * w) - 40:
                       round(left + (0.85 - x0) / (x1 - x0) * w) + 40] == TIP, axis=-1).any()
+
+
+def test_each_grasp_is_drawn_apart_in_the_colour_of_its_end(plane, tmp_path):
+    """Two grasps far apart on the plane: no segment joins them, each in its end's colour."""
+    rows, grasps = two_grasps(20)
+    assert [t for g in grasps for t in (g['start_s'], g['end_s'])] == pytest.approx(
+        [100.0, 100.09, 100.1, 100.19])
+    path = write_report(rows, summary(grasps=grasps), {'finger': plane}, tmp_path / 'g.png',
+                        dpi=DPI, trajectories=0)
+    assert_drawn_apart(path, plane)
+
+
+def test_grasps_stay_apart_on_a_decimated_path(plane, tmp_path, monkeypatch):
+    """A long timeline is drawn from every 16th row: the path is still split at the grasps."""
+    from grasp_state_monitor.supervision.fields import row_columns
+    from grasp_state_monitor.viz import report as report_module
+
+    monkeypatch.setattr(report_module, 'MAX_POINTS', 16)
+    rows, grasps = two_grasps(200)
+    kept = report_module.ReportTimeline(['finger'])
+    kept.feed(row_columns(rows))
+    series = kept.fingers['finger'].series()['stamp_s']
+    assert kept.fingers['finger'].stride == 16 and len(series) == 14
+    # The last kept row of the first grasp and the first of the second: a path drawn whole
+    # would join them across the plane.
+    assert series[6] <= grasps[0]['end_s'] < grasps[1]['start_s'] <= series[7]
+    path = write_report(kept, summary(grasps=grasps), {'finger': plane}, tmp_path / 'd.png',
+                        dpi=DPI, trajectories=0)
+    assert_drawn_apart(path, plane)
