@@ -196,7 +196,7 @@ def segmentation_row(bag: Path) -> dict:
         replays.append(result.wall_time_s)
         reports = result.reports or []
         start = time.perf_counter()
-        seg = GraspSegmenter(list(sup.fingers), config.monitor.contact_timeout)
+        seg = GraspSegmenter(list(sup.fingers), sup.config.monitor.contact_timeout)
         for lo in range(0, len(reports), PIECE_REPORTS):
             seg.feed(timeline_columns(reports[lo:lo + PIECE_REPORTS]))
         seg.finish(result.end_s)
