@@ -2,9 +2,9 @@ r"""``grasp-state-plane``: compute a finger's grasp-state plane and export it.
 
 Reads a finger from a ROS 2 parameter file with the node's reader
 (:func:`~grasp_state_monitor.supervision.parameters.config_from_files`), computes (or loads
-from the cache) its plane (:class:`~grasp_state_monitor.core.plane.GraspPlane`) and writes it
-as CSV (one row per grid state), as a figure (PNG) or as a JSON summary on stdout; without an
-output option it prints a short table::
+from the cache) its plane (:class:`~grasp_state_monitor.core.plane.plane.GraspPlane`) and
+writes it as CSV (one row per grid state), as a figure (PNG) or as a JSON summary on stdout;
+without an output option it prints a short table::
 
     grasp-state-plane --config config/set2.yaml --json
     grasp-state-plane --config config/set1.yaml --theta2-min -1.2 --theta2-max 3 --png set1.png

@@ -10,16 +10,20 @@ There is no second implementation of the grasp analysis here: this module only c
 the supervisor reports.
 
 :func:`replay_bag` does this message by message with ``method='messages'``; by default
-(``method='batch'``) it has :mod:`~grasp_state_monitor.replay.batch` analyse the bag as a
-whole, in columns, which hands the same instants to the same finger supervisors and fills
-the same :class:`BagReplay` (same timeline, same summary), and falls back on the messages for
-a bag it does not take.
+(``method='batch'``) it has :mod:`~grasp_state_monitor.replay.batch` analyse the bag in
+columns, a piece at a time, which hands the same instants to the same finger supervisors and
+fills the same :class:`BagReplay` (same timeline, same grasps, same summary), and falls back
+on the messages for a bag it does not take.
 
 Per bag it produces:
 
-* the timeline: one row per finger report (:data:`TIMELINE_COLUMNS`);
+* the timeline: one row per finger report (:data:`TIMELINE_COLUMNS`), handed on in pieces
+  of columns as it grows to the timeline's consumers
+  (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`: ``timeline.csv``, the
+  figure's sample of it) and kept as rows only if asked;
 * its grasps, one per contact onset of a finger, each with its end, first warning and lead
-  time (:mod:`~grasp_state_monitor.supervision.grasps`, fed with the timeline's columns);
+  time (:mod:`~grasp_state_monitor.supervision.grasps`, a consumer of the same pieces that
+  every replay has);
 * per finger: the events (level or outcome changes), the final predicted outcome, the first
   warning that predicted a loss of the object, the first grasp that lost it and that
   grasp's lead time, and the counts of its grasps (:class:`FingerSummary`);
@@ -28,7 +32,8 @@ Per bag it produces:
 The modules it orchestrates: :mod:`~grasp_state_monitor.replay.config` (the parameter file
 and the topics), :mod:`~grasp_state_monitor.bags.salvage` (reading, with the recovery of a
 damaged bag's readable part: the error is still reported) and
-:mod:`~grasp_state_monitor.supervision.analysis` (contact loss, first warning, lead time).
+:mod:`~grasp_state_monitor.supervision.analysis` (first warning) and
+:mod:`~grasp_state_monitor.supervision.grasps` (the grasps, their losses and lead times).
 
 Times are bag seconds (float) at this interface; lengths in the finger's unit (m), angles in
 rad, forces in N, torques in N m.
@@ -63,14 +68,17 @@ from grasp_state_monitor.replay.config import (
     ReplayError,
     topic_map,
 )
+from grasp_state_monitor.replay.timeline import (
+    read_timeline,
+    TimelineConsumer,
+    write_timeline,
+)
 from grasp_state_monitor.supervision.analysis import (
     ContactScaleWatch,
     LOSS_HOLD_S,
-    LossWatch,
     OutcomeWatch,
 )
 from grasp_state_monitor.supervision.fields import (
-    parse_timeline_cell,
     TIMELINE_COLUMNS,
     timeline_columns,
     timeline_row,
@@ -80,7 +88,6 @@ from grasp_state_monitor.supervision.grasps import (
     GRASP_COLUMNS,
     grasp_tally,
     GraspSegmenter,
-    INPUT_COLUMNS,
     tally_text,
 )
 from grasp_state_monitor.supervision.parameters import NodeConfig
@@ -185,29 +192,38 @@ class FingerSummary:
     grasps_text: str = ''
 
 
+#: Reports gathered before they are handed on to the timeline's consumers as one piece.
+PIECE_REPORTS = 4096
+
+
 class BagReplay:
-    """Feed samples to a supervisor as the node does and collect rows and events.
+    """Feed samples to a supervisor as the node does; collect the summary, grasps and timeline.
+
+    The timeline goes in pieces of columns, as it grows, to the grasp segmentation
+    (:attr:`segmenter`, always: the summary's loss fields come from the grasps) and to
+    ``consumers`` (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`); it is
+    also kept as rows (:attr:`rows`) unless ``keep_rows`` is False.
 
     Args:
         supervisor: The supervisor (fresh, or :meth:`~Supervisor.reset`).
-        keep_rows: Keep the timeline rows (False: only the summary is built).
+        keep_rows: Keep the timeline rows (False: the memory does not grow with the bag).
         keep_reports: Keep the reports too, in row order (:attr:`reports`).
+        consumers: What takes the timeline piece by piece.
     """
 
     def __init__(self, supervisor: Supervisor, keep_rows: bool = True,
-                 keep_reports: bool = False) -> None:
+                 keep_reports: bool = False,
+                 consumers: Sequence[TimelineConsumer] = ()) -> None:
         self.supervisor = supervisor
         self.keep_rows = keep_rows
         self.reports: list[FingerReport] | None = [] if keep_reports else None
         self.rows: list[tuple[Any, ...]] = []
+        self.consumers = list(consumers)
         self.messages = 0
         self.first_s: float | None = None
         self.last_s: float | None = None
         names = list(supervisor.fingers)
         self.summaries = {n: FingerSummary(n) for n in names}
-        # The distal contacts' own loss watch (the batch replay feeds it too); the summary
-        # takes its losses from the grasps, which this watch's rule cannot tell from a release.
-        self._watch = {n: LossWatch(supervisor.fingers[n].model.finger.l2) for n in names}
         self._outcomes = {n: OutcomeWatch() for n in names}
         self._scale = {n: ContactScaleWatch(supervisor.fingers[n].model.finger.l1,
                                             supervisor.fingers[n].model.finger.l2)
@@ -215,8 +231,17 @@ class BagReplay:
         self._joint_names: set[tuple[str, ...]] = set()
         self._last_key: dict[str, tuple[int, str]] = {}
         self._last: dict[str, FingerReport] = {}
-        #: The grasps found by :meth:`finish` (from the timeline rows), in the order they end.
+        self._piece: list[FingerReport] = []
+        #: Cuts the timeline's pieces into grasps
+        #: (:mod:`~grasp_state_monitor.supervision.grasps`).
+        self.segmenter = GraspSegmenter(names, supervisor.config.monitor.contact_timeout)
+        #: The grasps found, by start time (complete after :meth:`finish`).
         self.grasps: list[Grasp] = []
+
+    @property
+    def updates(self) -> int:
+        """Reports (timeline rows) so far, all fingers."""
+        return sum(s.reports for s in self.summaries.values())
 
     def feed(self, sample: Sample) -> None:
         """Feed one sample (a message of the bag) to the supervisor."""
@@ -232,11 +257,9 @@ class BagReplay:
                                  sample.efforts, sample.stamp), now)
         elif type(sample) is ContactSample:
             finger = sample.finger
-            if finger not in self._watch:
+            if finger not in self._scale:
                 return
             self._scale[finger].feed(sample.which, sample.x)
-            if sample.which == 'distal':
-                self._watch[finger].feed(now, sample.x)
             update = self.supervisor.on_contact(
                 finger, sample.which, ContactRecord(sample.stamp, sample.x, sample.frame_id),
                 now)
@@ -254,55 +277,68 @@ class BagReplay:
             return
         if update.reports:
             for name, report in update.reports.items():
-                self._note(name, report)
+                self.note_finger(name, report)
+                self.timeline([report])
 
     def _tactile(self, sample: TactileSample, now: float) -> Any:
-        """Feed a pad frame; watch the pad's contact for the loss (None: not a finger's)."""
+        """Feed a pad frame; return the update (None: not a finger read from a pad)."""
         finger = sample.finger
         sup = self.supervisor.fingers.get(finger)
         if sup is None or sup.estimator is None:
             return None
-        update = self.supervisor.on_tactile(finger, TactileRecord(
+        return self.supervisor.on_tactile(finger, TactileRecord(
             sample.stamp, sample.height, sample.width, sample.encoding, sample.is_bigendian,
             sample.step, sample.data, sample.frame_id), now)
-        contact = sup.estimator.contact
-        if not update.problems and contact is not None:
-            self._watch[finger].feed(now, contact.x)
-        return update
 
-    def _note(self, name: str, r: FingerReport) -> None:
+    def timeline(self, reports: Sequence[FingerReport]) -> None:
+        """Take the next reports of the timeline, in row order (all fingers mixed).
+
+        Their summaries are taken separately (:meth:`note_finger`).
+        """
         if self.keep_rows:
-            self.rows.append(self.row(r))
-        self.note_finger(name, r)
-
-    def row(self, r: FingerReport) -> tuple[Any, ...]:
-        """Return the timeline row of a report (and keep the report, if asked to)."""
+            self.rows.extend(map(timeline_row, reports))
         if self.reports is not None:
-            self.reports.append(r)
-        return timeline_row(r)
+            self.reports.extend(reports)
+        self._piece.extend(reports)
+        if len(self._piece) >= PIECE_REPORTS:
+            self._hand_on()
+
+    def _hand_on(self) -> None:
+        """Give the reports gathered to the segmentation and the consumers, as columns."""
+        columns = timeline_columns(self._piece)
+        self._piece = []
+        self.segmenter.feed(columns)
+        for consumer in self.consumers:
+            consumer.feed(columns)
 
     def note_finger(self, name: str, r: FingerReport) -> None:
-        """Take a report of finger ``name`` into its summary (events, outcome watch)."""
+        """Take a report of finger ``name`` into its summary (events, counts, outcome watch)."""
         s = self.summaries[name]
         s.reports += 1
+        level = _LEVEL_NAME[r.level]
+        s.level_counts[level] = s.level_counts.get(level, 0) + 1
         key = (int(r.level), r.outcome)
         if self._last_key.get(name) != key:
             self._last_key[name] = key
             s.event_count += 1
             if len(s.events) < MAX_EVENTS:
-                s.events.append({'stamp_s': r.now_s, 'level': r.level.name,
+                s.events.append({'stamp_s': r.now_s, 'level': level,
                                  'outcome': r.outcome, 'message': r.message})
-        self._outcomes[name].report(r.now_s, _LEVEL_NAME[r.level], r.outcome, r.message,
-                                    self._watch[name].loss_s)
+        self._outcomes[name].report(r.now_s, level, r.outcome, r.message)
         self._last[name] = r
 
     def finish(self) -> dict[str, FingerSummary]:
-        """Complete the per-finger summaries (grasps, loss, lead time, final level); return them.
+        """Complete the grasps, the timeline's consumers and the per-finger summaries.
 
-        The grasps are cut from the timeline rows (:meth:`segment`); without kept rows
-        (``keep_rows=False``) there are none and no loss is found.
+        The summaries get the grasps' counts, the first lost grasp (its end and lead time),
+        the final prediction and the final level. Returns them.
         """
-        segmenter = self.segment()
+        self._hand_on()
+        for consumer in self.consumers:
+            consumer.finish()
+        segmenter = self.segmenter
+        segmenter.finish(self.last_s)
+        self.grasps = sorted(segmenter.grasps, key=lambda g: (g.start_s, g.finger))
         for name, s in self.summaries.items():
             v = self._outcomes[name].verdict(None)
             predicted = segmenter.predicted(name)
@@ -322,24 +358,7 @@ class BagReplay:
                 s.final_level = last.level.name
                 s.final_outcome = last.outcome
                 s.input_problems = last.input_problems
-        if self.keep_rows:
-            counts: dict[str, dict[str, int]] = {n: {} for n in self.summaries}
-            for row in self.rows:
-                c = counts[row[1]]
-                c[row[2]] = c.get(row[2], 0) + 1
-            for name, c in counts.items():
-                self.summaries[name].level_counts = c
         return self.summaries
-
-    def segment(self) -> GraspSegmenter:
-        """Cut the timeline rows into grasps (:attr:`grasps`); return the segmenter."""
-        segmenter = GraspSegmenter(list(self.summaries),
-                                   self.supervisor.config.monitor.contact_timeout)
-        if self.rows:
-            segmenter.feed(timeline_columns(self.rows, INPUT_COLUMNS))
-        segmenter.finish(self.last_s)
-        self.grasps = sorted(segmenter.grasps, key=lambda g: (g.start_s, g.finger))
-        return segmenter
 
     def joint_problems(self) -> list[str]:
         """Return the fingers that never got a joint state, with the joints the bag has."""
@@ -389,7 +408,10 @@ class ReplayResult:
         fallback: Why a batch replay was made message by message ('' if it was not).
         reports: The supervisor's reports in row order, if kept (``keep_reports``).
         grasps: The grasps of every finger, by start time
-            (:mod:`~grasp_state_monitor.supervision.grasps`).
+            (:mod:`~grasp_state_monitor.supervision.grasps`), kept rows or not.
+        updates: Reports (timeline rows) of all fingers; None: ``len(rows)``.
+        consumers: The timeline's consumers that took the whole timeline (those of the
+            way the bag was replayed: after a fallback, the second set).
     """
 
     bag: str
@@ -406,11 +428,18 @@ class ReplayResult:
     fallback: str = ''
     reports: list[FingerReport] | None = None
     grasps: list[Grasp] = field(default_factory=list)
+    updates: int | None = None
+    consumers: list[TimelineConsumer] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
         """Whether the whole bag was read."""
         return self.error is None
+
+    @property
+    def update_count(self) -> int:
+        """Reports (timeline rows) of all fingers, kept as rows or not."""
+        return len(self.rows) if self.updates is None else self.updates
 
     def summary(self) -> dict[str, Any]:
         """Return the ``summary.json`` mapping (NaN and inf become null)."""
@@ -418,7 +447,7 @@ class ReplayResult:
                     and self.end_s is not None else None)
         return _finite({
             'bag': self.bag, 'config': self.config, 'error': self.error,
-            'messages': self.messages, 'updates': len(self.rows),
+            'messages': self.messages, 'updates': self.update_count,
             'start_s': self.start_s, 'end_s': self.end_s, 'duration_s': duration,
             'wall_time_s': self.wall_time_s, 'warnings': list(self.warnings),
             'fingers': {n: asdict(s) for n, s in self.fingers.items()},
@@ -429,13 +458,18 @@ class ReplayResult:
 #: How :func:`replay_bag` replays a bag: in columns (falling back on the messages), or
 #: message by message as the node is fed.
 METHODS = ('batch', 'messages')
+#: Why a bag with tactile pad frames is replayed message by message.
+TACTILE_FALLBACK = ('tactile pad frames are replayed message by message (the estimator '
+                    'follows the stream)')
 
 
 def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap, *,
                supervisor: Supervisor | None = None, config_path: str = '',
                progress: Callable[[int], None] | None = None,
                progress_every: int = 500, method: str = 'batch',
-               keep_reports: bool = False) -> ReplayResult:
+               keep_reports: bool = False, keep_rows: bool = True,
+               consumers: Callable[[], Sequence[TimelineConsumer]] | None = None
+               ) -> ReplayResult:
     """Replay one bag through the supervisor and collect the timeline and summary.
 
     Errors of the bag (truncated, corrupt, unknown topic, unknown type) do not raise: the
@@ -445,16 +479,22 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
         bag: A rosbag2 directory (sqlite3 or mcap) or a ROS 1 ``.bag`` file.
         config: The node configuration (:func:`load_config`).
         topics: The topics to read (:func:`topic_map`).
-        supervisor: A supervisor to reuse (it is reset first); built from ``config`` if None.
+        supervisor: A supervisor to reuse (it is restarted first: nothing of a run before
+            reaches this one); built from ``config`` if None.
         config_path: The parameter file's path, recorded in the summary.
         progress: Called with the number of messages read so far, every ``progress_every``
             messages and at the end.
         progress_every: Messages between two progress calls.
-        method: 'batch': the bag as a whole, in columns
-            (:mod:`~grasp_state_monitor.replay.batch`; a bag it does not take is replayed
-            message by message); 'messages': message by message, as the node is fed. Both
-            give the same results.
+        method: 'batch': the bag in columns, piece by piece
+            (:mod:`~grasp_state_monitor.replay.batch`, which gives a bag it does not take
+            to the messages); 'messages': as the node is fed. Both give the same results.
         keep_reports: Keep the supervisor's reports in :attr:`ReplayResult.reports`.
+        keep_rows: Keep the timeline's rows in :attr:`ReplayResult.rows` (False: the memory
+            does not grow with the bag).
+        consumers: Makes the timeline's consumers, which take it piece by piece
+            (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`); called again
+            for a fresh set if the batch replay falls back on the messages (the first set
+            is dropped unfinished). The set that took the timeline is in the result.
 
     Raises:
         ValueError: for an unknown ``method``.
@@ -466,22 +506,9 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
     start = time.perf_counter()
     if supervisor is None:
         supervisor = build_supervisor(config, topics)
-    replay, error, used, why = None, None, 'messages', ''
-    if method == 'batch' and topics.tactile:
-        why = ('tactile pad frames are replayed message by message (the estimator follows '
-               'the stream)')
-    elif method == 'batch':
-        from grasp_state_monitor.replay.batch import replay_columns
 
-        supervisor.reset()
-        replay = BagReplay(supervisor, keep_reports=keep_reports)
-        why = replay_columns(Path(bag), topics, supervisor, replay, progress) or ''
-        used = 'batch' if not why else 'messages'
-    if used == 'messages':
-        supervisor.reset()
-        replay = BagReplay(supervisor, keep_reports=keep_reports)
-        error = _feed_messages(replay, bag, topics, progress, progress_every)
-    assert replay is not None
+    replay, error, why = _replay(bag, topics, supervisor, method, (progress, progress_every),
+                                 (keep_rows, keep_reports, consumers))
     fingers = replay.finish()
     name = os.fspath(bag)
     problems = [error] if error else []
@@ -490,8 +517,42 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
                         replay.first_s, replay.last_s, '; '.join(problems) or None,
                         time.perf_counter() - start,
                         [f'{name}: {w}' for w in replay.input_warnings()],
-                        method=used, fallback=why, reports=replay.reports,
-                        grasps=replay.grasps)
+                        method='messages' if why or method == 'messages' else 'batch',
+                        fallback=why, reports=replay.reports, grasps=replay.grasps,
+                        updates=replay.updates, consumers=replay.consumers)
+
+
+def _replay(bag: str | os.PathLike[str], topics: TopicMap, supervisor: Supervisor,
+            method: str, progress: tuple[Callable[[int], None] | None, int],
+            keep: tuple[bool, bool, Callable[[], Sequence[TimelineConsumer]] | None]
+            ) -> tuple[BagReplay, str | None, str]:
+    """Replay a bag in columns, or message by message if asked or if the columns refuse it.
+
+    ``keep``: ``replay_bag``'s ``keep_rows``, ``keep_reports`` and ``consumers``.
+
+    Returns:
+        The collector that took the bag, the bag's error (None if none) and why the batch
+        replay gave the bag to the messages ('' if it did not).
+    """
+    keep_rows, keep_reports, consumers = keep
+
+    def fresh() -> BagReplay:
+        supervisor.restart()
+        return BagReplay(supervisor, keep_rows=keep_rows, keep_reports=keep_reports,
+                         consumers=consumers() if consumers is not None else ())
+
+    why = ''
+    if method == 'batch' and topics.tactile:
+        why = TACTILE_FALLBACK
+    elif method == 'batch':
+        from grasp_state_monitor.replay.batch import replay_columns
+
+        replay = fresh()
+        why = replay_columns(Path(bag), topics, supervisor, replay, progress[0]) or ''
+        if not why:
+            return replay, None, ''
+    replay = fresh()
+    return replay, _feed_messages(replay, bag, topics, *progress), why
 
 
 def _feed_messages(replay: BagReplay, bag: str | os.PathLike[str], topics: TopicMap,
@@ -528,27 +589,11 @@ def _finite(value: Any) -> Any:
 
 
 def _cell(value: Any) -> str:
+    """Return a float in full precision (``nan``, ``inf``, ``-inf``), anything else as text."""
     if isinstance(value, float):
         return repr(value) if value == value and value not in (math.inf, -math.inf) else (
             'nan' if value != value else ('inf' if value > 0 else '-inf'))
     return str(value)
-
-
-def write_timeline(rows: Sequence[tuple[Any, ...]], path: str | os.PathLike[str]) -> Path:
-    """Write timeline rows as CSV with the :data:`TIMELINE_COLUMNS` header.
-
-    Floats are written in full precision (``nan``, ``inf`` for missing and unbounded).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator='\n')
-    writer.writerow(TIMELINE_COLUMNS)
-    # The csv module writes a float as str(), which is _cell's full-precision repr (and
-    # 'nan', 'inf', '-inf'): the rows as they are, without a Python call per value.
-    writer.writerows(rows)
-    path.write_text(buf.getvalue(), encoding='utf-8')
-    return path
 
 
 def grasp_rows(grasps: Sequence[Grasp]) -> list[dict[str, Any]]:
@@ -570,16 +615,6 @@ def write_grasps(grasps: Sequence[Grasp], path: str | os.PathLike[str]) -> Path:
                       for v in g.row()] for g in grasps)
     path.write_text(buf.getvalue(), encoding='utf-8')
     return path
-
-
-def read_timeline(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """Read a ``timeline.csv`` back by column name: numbers as floats, flags as bools, text.
-
-    See :func:`~grasp_state_monitor.supervision.fields.parse_timeline_cell`.
-    """
-    with open(path, encoding='utf-8', newline='') as fh:
-        return [{key: parse_timeline_cell(key, value) for key, value in row.items()}
-                for row in csv.DictReader(fh)]
 
 
 def write_summary(result: ReplayResult, path: str | os.PathLike[str]) -> Path:
