@@ -295,6 +295,18 @@ def contact(c: Any, beta: float, dc: float, rad: float
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
+def joint_torques(c: Any, ta: float, ga1: float, ga2: float, th1: float, th2: float
+                  ) -> tuple[float, float]:  # pragma: no cover
+    """``tau = Ta grad theta_a + [T1, T2]`` (N m): paper eq. 9 by virtual work, the springs'."""
+    tau1, tau2 = ta * ga1, ta * ga2
+    if c[K1S] != 0.0:
+        tau1 = tau1 + c[K1S] * (c[R1S] - th1)
+    if c[K2S] != 0.0:
+        tau2 = tau2 + c[K2S] * (c[R2S] - th2)
+    return tau1, tau2
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
 def two_sided(x: float, lo: float, hi: float) -> float:  # pragma: no cover
     """Margin of x within [lo, hi]: ``min(x - lo, hi - x)`` (0 on a limit, exactly)."""
     return min(x - lo, hi - x)
@@ -318,11 +330,7 @@ def margins_into(c: Any, beta: float, dc: float, rad: float, phi: float, ta: flo
     k2, base, th2, e2r, e2i = contact(c, beta, dc, rad)
     th1 = phi - beta
     theta_a, ga1, ga2, gamma = transmission(c, th1, th2, e2r, e2i)
-    tau1, tau2 = ta * ga1, ta * ga2
-    if c[K1S] != 0.0:
-        tau1 = tau1 + c[K1S] * (c[R1S] - th1)
-    if c[K2S] != 0.0:
-        tau2 = tau2 + c[K2S] * (c[R2S] - th2)
+    tau1, tau2 = joint_torques(c, ta, ga1, ga2, th1, th2)
     d = tau1 - tau2
     g = k2 * d - c[L1] * e2r * tau2
     mu = c[MU]
@@ -816,11 +824,7 @@ def slide_rates(c: Any, dc: float, rad: float, phi: float, ta: float, betas: Any
         k2, _, th2, e2r, e2i = contact(c, beta, dc, rad)
         th1 = phi - beta
         _, ga1, ga2, _ = transmission(c, th1, th2, e2r, e2i)
-        tau1, tau2 = ta * ga1, ta * ga2
-        if c[K1S] != 0.0:
-            tau1 = tau1 + c[K1S] * (c[R1S] - th1)
-        if c[K2S] != 0.0:
-            tau2 = tau2 + c[K2S] * (c[R2S] - th2)
+        tau1, tau2 = joint_torques(c, ta, ga1, ga2, th1, th2)
         wr, wi = math.cos(beta) * dc - l1, math.sin(beta) * dc
         dth2 = (wr * (wr + l1) + wi * wi) / (wr * wr + wi * wi)
         if rad != 0.0 and k2 != 0.0:   # the circle's tangent turns with k2 (eq. 16-17)
