@@ -45,6 +45,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from grasp_state_monitor.core.march import cache as march_cache
+from grasp_state_monitor.core.plane.classify import warm_up
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
@@ -127,6 +128,8 @@ _TYPE_WORDS = {
 
 #: Longest wait of one executor turn (s): how soon a shut-down context is noticed.
 SPIN_TIMEOUT_S = 0.1
+#: Period (s) at which the node's start looks for a signal while the compiled code loads.
+COMPILE_POLL_S = 0.1
 
 #: Reliable, transient-local, depth 1: late joiners get the latest value.
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -255,6 +258,7 @@ class GraspStateMonitorNode(Node):
             self.declare_parameter(spec.name, config.values[spec.name],
                                    parameter_descriptor(spec), ignore_override=True)
         start = time.perf_counter()
+        _warm_up_compiled(self)
         self._sup = Supervisor(config.monitor)
         plane_time = time.perf_counter() - start
         self._worker = _PlaneWorker(self._sup, self)
@@ -645,6 +649,24 @@ def check_params_files(argv: Sequence[str]) -> str | None:
     except ParameterError as exc:
         return str(exc)
     return None
+
+
+def _warm_up_compiled(node: Node) -> None:
+    """Load the compiled march and plane code (a first start compiles it) in a worker thread.
+
+    This thread waits in short joins, so that Ctrl-C or SIGTERM stops a first start at once:
+    a signal that lands while numba's compiler runs Python from native code would be printed
+    as ignored and lost, and the start would go on compiling.
+
+    Raises:
+        ExternalShutdownException: if the context is shut down meanwhile.
+    """
+    worker = threading.Thread(target=warm_up, name='compile_march', daemon=True)
+    worker.start()
+    while worker.is_alive():
+        worker.join(COMPILE_POLL_S)
+        if not node.context.ok():
+            raise ExternalShutdownException()
 
 
 def _init(args: list[str] | None) -> str | None:

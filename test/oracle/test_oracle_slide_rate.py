@@ -28,9 +28,9 @@ PAPER = {
     'set2_friction': lambda: modified(load_finger('set2'), friction=0.4),
     'soft_gripper': lambda: load_finger('soft_gripper'),
 }
-FINGERS = {**PAPER, **{k: PLANAR[k] for k in ('robotiq_frictionless', 'robotiq_friction',
-                                             'offset_crank', 'random_crank_1',
-                                             'random_crank_2')}}
+PLANAR_NAMES = ('robotiq_frictionless', 'robotiq_friction', 'offset_crank', 'random_crank_1',
+                'random_crank_2')
+FINGERS = {**PAPER, **{k: PLANAR[k] for k in PLANAR_NAMES}}
 
 
 def _states(name, finger, count=40):

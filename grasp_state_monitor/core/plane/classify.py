@@ -21,15 +21,16 @@ Units: m, rad, N m.
 
 from __future__ import annotations
 
-from grasp_state_monitor.core.march import kernel
+from grasp_state_monitor.core.march import kernel, prediction
 from grasp_state_monitor.core.march.layout import vector
 from grasp_state_monitor.core.march.prediction import AnyFinger, event_codes, predict_many
 from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.model.planar import as_planar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['TABLE_SAMPLES', 'TABLE_TRAJECTORIES', 'classify']
+__all__ = ['TABLE_SAMPLES', 'TABLE_TRAJECTORIES', 'classify', 'warm_up']
 
 #: Fewest trajectories and samples of a trajectory table (more for a finer grid: as many
 #: as the grid's larger side).
@@ -78,3 +79,19 @@ def classify(finger: AnyFinger, shape: ContactShape, k2: ArrayLike, theta2: Arra
         rad = model.distal_surface.offset + (shape.radius if shape.kind == 'circle' else 0.0)
         kernel.classify_table(c, k2f, th2f, ta, rad, trajectories, samples, event, direction)
     return event_codes(event, direction, model.distal_surface.start).reshape(out_shape)
+
+
+def warm_up() -> None:
+    """Load (or compile) all the compiled code a plane and a live finger run.
+
+    The march's (:func:`~grasp_state_monitor.core.march.prediction.warm_up`) and the
+    tables' classification of a point (a circle's is the same code) and of a line contact,
+    on a 4 x 4 plane. From numba's cache a few ms; the first process after an install
+    compiles, 10-20 s (:mod:`~grasp_state_monitor.core.march.cache`).
+    """
+    prediction.warm_up()
+    finger = Finger.from_mapping({'l1': 1.0, 'l2': 1.0,
+                                  'transmission': {'type': 'tendon', 'r1': 1.0, 'r2': 0.5}})
+    k2, theta2 = np.meshgrid(np.linspace(0.2, 1.0, 4), np.linspace(-0.5, 1.0, 4))
+    for shape in (ContactShape.point(), ContactShape.line(0.1)):
+        classify(finger, shape, k2, theta2, 1.0)
