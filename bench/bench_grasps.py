@@ -10,8 +10,9 @@ noise on every value, so that no state repeats:
   (the replay's pieces of :data:`~grasp_state_monitor.replay.bag_replay.PIECE_REPORTS`
   reports made into columns, as
   :attr:`~grasp_state_monitor.replay.bag_replay.BagReplay.segmenter` is fed them, and the
-  segmenter) over the time of the whole replay (:func:`replay_bag`, which includes it).
-  Target < 5 %.
+  segmenter) over the time of the whole replay (:func:`replay_bag`, which includes it):
+  the segmenter alone (target < 5 %), and beside it the making of the columns, which the
+  replay does once per piece for all its consumers (``timeline.csv`` is written from them).
 * ``fleet_no_report[...]`` and ``fleet_reports[...]``: ``grasp-state-replay BAG... --jobs 1``
   run as a whole process (``python -m grasp_state_monitor.cli.replay``), without and with
   its default per-bag reports, beside a whole process that reads and deserializes the same
@@ -174,8 +175,13 @@ def fleet_rows(label: str, bags: list[str], config: Path, out: Path) -> list[dic
     ]
 
 
-def segmentation_row(bag: Path) -> dict:
-    """Return the share of the segmentation in the replay of the long shift."""
+def segmentation_rows(bag: Path) -> list[dict]:
+    """Return the shares of the segmentation and of the columns it reads in the replay.
+
+    The segmenter reads the pieces of columns the replay builds once for all its consumers
+    (``timeline.csv`` is written from them): the first row is the segmenter alone, the
+    second the columns' making.
+    """
     from grasp_state_monitor.replay.bag_replay import (
         build_supervisor,
         load_config,
@@ -189,33 +195,41 @@ def segmentation_row(bag: Path) -> dict:
     config = load_config(SET2)
     topics = topic_map(config)
     sup = build_supervisor(config, topics)
-    replays, segments = [], []
+    replays, segments, columns = [], [], []
     for _ in range(REPEAT):
         result = replay_bag(bag, config, topics, supervisor=sup, keep_rows=False,
                             keep_reports=True)
         replays.append(result.wall_time_s)
         reports = result.reports or []
         start = time.perf_counter()
+        pieces = [timeline_columns(reports[lo:lo + PIECE_REPORTS])
+                  for lo in range(0, len(reports), PIECE_REPORTS)]
+        made = time.perf_counter()
         seg = GraspSegmenter(list(sup.fingers), sup.config.monitor.contact_timeout)
-        for lo in range(0, len(reports), PIECE_REPORTS):
-            seg.feed(timeline_columns(reports[lo:lo + PIECE_REPORTS]))
+        for piece in pieces:
+            seg.feed(piece)
         seg.finish(result.end_s)
-        segments.append(time.perf_counter() - start)
+        segments.append(time.perf_counter() - made)
+        columns.append(made - start)
         if sorted(seg.grasps, key=lambda g: (g.start_s, g.finger)) != result.grasps:
             raise RuntimeError("the segmentation timed is not the replay's")
-    replay, segment = min(replays), min(segments)
-    return {'name': f'segmentation_share[set2 shift, {result.messages} messages, '
-                    f'{len(result.grasps)} grasps]',
-            'value': round(100 * segment / replay, 2), 'unit': '% of the replay',
-            'baseline': 'replay_bag (s)', 'baseline_value': round(replay, 3),
-            'ratio': round(segment / replay, 4)}
+    replay, segment, column = min(replays), min(segments), min(columns)
+    head = f'set2 shift, {result.messages} messages, {len(result.grasps)} grasps'
+    return [{'name': f'segmentation_share[{head}]',
+             'value': round(100 * segment / replay, 2), 'unit': '% of the replay',
+             'baseline': 'replay_bag (s)', 'baseline_value': round(replay, 3),
+             'ratio': round(segment / replay, 4)},
+            {'name': f'timeline_columns_share[{head}, shared with timeline.csv]',
+             'value': round(100 * column / replay, 2), 'unit': '% of the replay',
+             'baseline': 'replay_bag (s)', 'baseline_value': round(replay, 3),
+             'ratio': round(column / replay, 4)}]
 
 
 def run() -> list[dict]:
     """Return every row (module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        rows = [segmentation_row(long_shift(root))]
+        rows = segmentation_rows(long_shift(root))
         rows += fleet_rows('set2', set2_bags(root / 'set2'), SET2, root / 'out_set2')
         rows += fleet_rows('2F-85', gripper_bags(root / 'f2f85'), F2F85, root / 'out_2f85')
     return rows
