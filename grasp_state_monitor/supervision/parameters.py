@@ -286,11 +286,9 @@ def finger_specs(finger: str) -> list[ParamSpec]:
 def _tactile_specs(finger: str) -> list[ParamSpec]:
     """Return the specs of a finger read from its actuator angle and a tactile pad.
 
-    The defaults are those of :class:`~grasp_state_monitor.supervision.tactile.PadGeometry`
-    and :class:`~grasp_state_monitor.supervision.observer.ObserverSettings`.
+    Its inputs and the pad (:func:`_pad_specs`), then the observer (:func:`_observer_specs`).
     """
-    p, t, e = f'{finger}.', f'{finger}.tactile.', f'{finger}.estimator.'
-    pad, obs = PadGeometry(), ObserverSettings()
+    p = f'{finger}.'
     return [
         _str(f'{p}inputs', INPUTS[0], "What the finger reports: 'joints' (its joints and "
              "contacts) or 'driver_tactile' (its actuator joint alone and a tactile pad's "
@@ -301,6 +299,18 @@ def _tactile_specs(finger: str) -> list[ParamSpec]:
         _str(f'{p}topics.imu', '', "driver_tactile: topic of the pad's IMU (sensor_msgs/Imu: "
              "the gyroscope measures a fast free closing's flex); '' for a pad without one",
              read_only=True),
+        *_pad_specs(f'{finger}.tactile.'),
+        *_observer_specs(f'{finger}.estimator.'),
+    ]
+
+
+def _pad_specs(t: str) -> list[ParamSpec]:
+    """Return the specs of the tactile pad ``t`` (``<finger>.tactile.``).
+
+    The defaults are those of :class:`~grasp_state_monitor.supervision.tactile.PadGeometry`.
+    """
+    pad = PadGeometry()
+    return [
         ParamSpec(f'{t}gyro_axis', 'double_array', list(TactileSettings('').gyro_axis),
                   "driver_tactile: the joint axes in the IMU's frame (a vector, normalised), "
                   'positive where the distal phalanx flexes (theta1 + theta2 increasing)'),
@@ -318,6 +328,17 @@ def _tactile_specs(finger: str) -> list[ParamSpec]:
              'taxel (the frame is refused)', 1, 65535),
         _double(f'{t}interpolation_sigma', pad.interpolation_sigma, 'driver_tactile: '
                 'deviation (m) of a location interpolated between rows'),
+    ]
+
+
+def _observer_specs(e: str) -> list[ParamSpec]:
+    """Return the specs of the observer ``e`` (``<finger>.estimator.``).
+
+    The defaults are those of :class:`~grasp_state_monitor.supervision.observer.
+    ObserverSettings`.
+    """
+    obs = ObserverSettings()
+    return [
         _str(f'{e}precontact', obs.precontact, 'driver_tactile: the mode holding the finger '
              "rigid before contact: the coupler on the transmission's stop_max, or the "
              'distal joint on a limit', choices=PRECONTACT_MODES),
