@@ -24,7 +24,6 @@ theta_a turns back is followed continuously). PlanarFinger names used: ``theta_a
 from __future__ import annotations
 
 from bisect import bisect_right
-from collections.abc import Callable
 import math
 from typing import Any, NamedTuple
 
@@ -32,8 +31,8 @@ from grasp_state_monitor.core.model.planar import CrankTransmission, PlanarFinge
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['PRECONTACT_MODES', 'SAMPLES', 'Curve', 'Fit', 'contact_curve', 'level_theta2',
-           'precontact_curve', 'precontact_theta2', 'solve_theta2']
+__all__ = ['PRECONTACT_MODES', 'SAMPLES', 'Curve', 'Fit', 'contact_curve', 'contact_curves',
+           'level_theta2', 'precontact_curve', 'precontact_theta2', 'solve_theta2']
 
 FloatArray = NDArray[np.float64]
 
@@ -168,11 +167,11 @@ class Curve:
             if near.size == 0:
                 raise ValueError('no reachable state on the curve')
             start = int(near[np.argmin(np.abs(near - start))])
-        lo, hi = start, start
-        while lo > 0 and good[lo - 1]:
-            lo -= 1
-        while hi < good.size - 1 and good[hi + 1]:
-            hi += 1
+        # The run of good samples around start: between the bad ones on either side.
+        bad = np.flatnonzero(~good)
+        j = int(np.searchsorted(bad, start))
+        lo = int(bad[j - 1]) + 1 if j > 0 else 0
+        hi = int(bad[j]) - 1 if j < bad.size else good.size - 1
         self._ta = theta_a[lo:hi + 1].tolist()
         self._t1 = theta1[lo:hi + 1].tolist()
         self._t2 = theta2[lo:hi + 1].tolist()
@@ -181,6 +180,7 @@ class Curve:
                         else [math.inf] * (hi + 1 - lo))
         self._i = start - lo
         self.size = len(self._ta)
+        self._zeros = [0.0] * self.size
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -206,23 +206,6 @@ class Curve:
         return (self._t1[i] + u * (self._t1[i + 1] - self._t1[i]),
                 self._t2[i] + u * (self._t2[i + 1] - self._t2[i]), 0.0)
 
-    def _costs(self, theta_a: float, sigma_a: float, x: float, sigma_x: float
-               ) -> Callable[[int], float]:
-        """Return the squared normalised misfit of a sample to theta_a (rad) and x (m)."""
-        ta, k2 = self._ta, self._k2
-        wa = 1.0 / sigma_a
-        if x != x:
-            def cost_a(j: int) -> float:
-                da = (ta[j] - theta_a) * wa
-                return da * da
-            return cost_a
-        wx = 1.0 / sigma_x
-
-        def cost(j: int) -> float:
-            da, dx = (ta[j] - theta_a) * wa, (k2[j] - x) * wx
-            return da * da + dx * dx
-        return cost
-
     def fit(self, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> Fit:
         """Return the state on the curve that best fits theta_a (rad) and the pad's x (m).
 
@@ -230,22 +213,44 @@ class Curve:
         ``sigma_x`` (m) (x NaN: theta_a alone), over the curve's one parameter: found by
         walking downhill from the last place fitted (so that the fit follows the curve
         continuously), refined by a parabola through the three samples around the least
-        misfit, whose curvature gives the fit's deviation along the curve.
+        misfit, whose curvature gives the fit's deviation along the curve. The squared
+        normalised misfits are written out in scalar arithmetic (a fit is a hot path).
         """
         n = self.size
+        ta, wa = self._ta, 1.0 / sigma_a
+        if x != x:   # theta_a alone: the location's term is 0 (zeros at weight 0)
+            k2, x, wx = self._zeros, 0.0, 0.0
+        else:
+            k2, wx = self._k2, 1.0 / sigma_x
         i = self._i
-        cost = self._costs(theta_a, sigma_a, x, sigma_x)
-        here = cost(i)
-        while i > 0 and (c := cost(i - 1)) < here:
+        da, dx = (ta[i] - theta_a) * wa, (k2[i] - x) * wx
+        here = da * da + dx * dx
+        while i > 0:
+            da, dx = (ta[i - 1] - theta_a) * wa, (k2[i - 1] - x) * wx
+            c = da * da + dx * dx
+            if not c < here:
+                break
             i, here = i - 1, c
-        while i < n - 1 and (c := cost(i + 1)) < here:
+        while i < n - 1:
+            da, dx = (ta[i + 1] - theta_a) * wa, (k2[i + 1] - x) * wx
+            c = da * da + dx * dx
+            if not c < here:
+                break
             i, here = i + 1, c
         self._i = i
         if n < 3:
             return Fit(self._t1[i], self._t2[i], self._k2[i], here, (0.0, 0.0, 0.0), True,
                        self._margin[i])
         j = min(max(i, 1), n - 2)
-        c0, c1, c2 = cost(j - 1), (here if j == i else cost(j)), cost(j + 1)
+        da, dx = (ta[j - 1] - theta_a) * wa, (k2[j - 1] - x) * wx
+        c0 = da * da + dx * dx
+        da, dx = (ta[j + 1] - theta_a) * wa, (k2[j + 1] - x) * wx
+        c2 = da * da + dx * dx
+        if j == i:
+            c1 = here
+        else:
+            da, dx = (ta[j] - theta_a) * wa, (k2[j] - x) * wx
+            c1 = da * da + dx * dx
         return self._refined(i, j, (c0, c1, c2), here)
 
     def _refined(self, i: int, j: int, costs: tuple[float, float, float], here: float) -> Fit:
@@ -297,18 +302,45 @@ def contact_curve(finger: PlanarFinger, radius: float, theta1: float, k2: float,
     trajectory is sampled over the proximal joint range (``theta1 = phi - beta``, phi
     fixed) and kept where the state is reachable and the contact lies on the pad (from
     the distal surface's start to l2). Read from the given state first.
+
+    Raises:
+        ValueError: if no reachable state lies on it.
     """
+    curve = contact_curves(finger, radius, [(theta1, k2, theta2, samples)])[0]
+    if curve is None:
+        raise ValueError('no reachable state on the curve')
+    return curve
+
+
+def contact_curves(finger: PlanarFinger, radius: float,
+                   states: list[tuple[float, float, float, int]]) -> list[Curve | None]:
+    """Return :func:`contact_curve` of each ``(theta1, k2, theta2, samples)``, in one pass.
+
+    The trajectories' samples are built in one array (one construction of the chain for
+    all: a contact onset's nominal and perturbed trajectories); None for a trajectory
+    without a reachable state.
+    """
+    theta1, k2, theta2 = (np.array([st[i] for st in states], dtype=float) for i in range(3))
+    sizes = [st[3] for st in states]
     dc, beta0 = finger.trajectory(k2, theta2, radius)
-    phi = theta1 + float(beta0)
-    t1 = np.linspace(finger.theta1_min, finger.theta1_max, samples)
-    beta = phi - t1
-    k2s, t2s = finger.trajectory_state(dc, beta, radius)
+    phi = theta1 + np.asarray(beta0, dtype=float)
+    t1 = np.concatenate([np.linspace(finger.theta1_min, finger.theta1_max, n) for n in sizes])
+    k2s, t2s = finger.trajectory_state(np.repeat(dc, sizes), np.repeat(phi, sizes) - t1,
+                                       radius)
     k2s, t2s = np.asarray(k2s, dtype=float), np.asarray(t2s, dtype=float)
+    ta, input_margin, stop_margin, reachable = finger.limits(t1, t2s)
     with np.errstate(invalid='ignore'):
-        ta = np.asarray(finger.theta_a(t1, t2s), dtype=float)
-        usable = (np.asarray(finger.reachable(t1, t2s)) & np.isfinite(k2s)
-                  & (k2s >= 0.0) & (k2s <= finger.l2))
-        margin = np.minimum(np.asarray(finger.stop_margin(t1, t2s), dtype=float),
-                            np.asarray(finger.input_margin(t1, t2s), dtype=float))
-    start = int(np.argmin(np.abs(t1 - theta1)))
-    return Curve(ta, t1, t2s, k2s, start, usable, margin)
+        usable = reachable & np.isfinite(k2s) & (k2s >= 0.0) & (k2s <= finger.l2)
+    margin = np.minimum(stop_margin, input_margin)
+    out: list[Curve | None] = []
+    lo = 0
+    for st, n in zip(states, sizes, strict=True):
+        part = slice(lo, lo + n)
+        lo += n
+        start = int(np.argmin(np.abs(t1[part] - st[0])))
+        try:
+            out.append(Curve(ta[part], t1[part], t2s[part], k2s[part], start, usable[part],
+                             margin[part]))
+        except ValueError:
+            out.append(None)
+    return out

@@ -32,8 +32,10 @@ KAPPA = 1.0
 #: Deviations the state moves (or a quarter of a deviation changes) before the probability
 #: is propagated again.
 MOVE = 1.0
-#: Predicts the outcome of sigma point i's state (theta1 (rad), theta2 (rad), k2 (m)).
-Predict = Callable[[int, float, float, float], Outcome]
+#: Predicts the outcomes of the sigma points' states (theta1 (rad), theta2 (rad), k2 (m)),
+#: all in one call (one compiled call of the march: :func:`~grasp_state_monitor.core.march.
+#: prediction.outcomes`).
+Predict = Callable[[list[tuple[float, float, float]]], list[Outcome]]
 
 
 def sigma_points(state: tuple[float, float, float], sigma: tuple[float, float, float]
@@ -62,7 +64,9 @@ class EstimatedLoss:
 
     def __init__(self, torque_tolerance: float = 0.02) -> None:
         self.torque_tolerance = torque_tolerance
-        self._memo: tuple[tuple[float, ...], float] | None = None
+        # (theta1, theta2, k2, their deviations, Ta, the centre's stability, the loss).
+        self._memo: tuple[float, float, float, float, float, float, float, bool,
+                          float] | None = None
 
     def probability(self, estimate: Estimate, state: tuple[float, float, float],
                     torque: float, centre: Outcome, predict: Predict) -> float:
@@ -73,40 +77,42 @@ class EstimatedLoss:
             state: The joined (theta1, theta2, k2) (rad, rad, m) the monitor predicted.
             torque: Ta (N m).
             centre: The outcome predicted at ``state``.
-            predict: The monitor's prediction of sigma point i's state (its outcome): the
-                points keep their index while the state slides, so that a live predictor
-                per index follows its own trajectory.
+            predict: The monitor's prediction of the off-centre sigma points' states (their
+                outcomes, in the order of :func:`sigma_points`).
         """
         sigma = (estimate.sigma_theta1, estimate.sigma_theta2, estimate.sigma_k2)
-        key = (*state, *sigma, torque, float(centre.is_stable))
+        stable = centre.is_stable
         memo = self._memo
-        if memo is not None and _close(memo[0], key, self.torque_tolerance):
-            return memo[1]
-        loss = 0.0 if centre.is_stable else 1.0
+        if memo is not None and _close(memo, state, sigma, torque, stable,
+                                       self.torque_tolerance):
+            return memo[8]
         points = sigma_points(state, sigma)
-        total = 1.0 - sum(w for w, _ in points)
-        loss *= total
-        for i, (w, (t1, t2, k2)) in enumerate(points):
-            loss += 0.0 if predict(i, t1, t2, k2).is_stable else w
+        loss = 0.0 if stable else 1.0 - sum(w for w, _ in points)
+        found = predict([p for _, p in points]) if points else []
+        for (w, _), outcome in zip(points, found, strict=True):
+            if not outcome.is_stable:
+                loss += w
         loss = min(max(loss, 0.0), 1.0)
-        self._memo = (key, loss)
+        self._memo = (*state, *sigma, torque, stable, loss)
         return loss
 
 
-def _close(a: tuple[float, ...], b: tuple[float, ...], torque_tolerance: float) -> bool:
-    """Whether memo key ``b`` is within the memo's tolerances of ``a`` (module docstring)."""
-    if a[7] != b[7] or not abs(b[6] - a[6]) <= torque_tolerance * abs(a[6]):
+def _close(memo: tuple[float, float, float, float, float, float, float, bool, float],
+           state: tuple[float, float, float], sigma: tuple[float, float, float],
+           torque: float, stable: bool, torque_tolerance: float) -> bool:
+    """Whether a state is within the memo's tolerances of the memo's (module docstring)."""
+    if memo[7] != stable or not abs(torque - memo[6]) <= torque_tolerance * abs(memo[6]):
         return False
     for i in range(3):
-        d, e = a[3 + i], b[3 + i]
-        if math.isnan(d) or math.isnan(e):
-            if math.isnan(d) != math.isnan(e):
+        d, e = memo[3 + i], sigma[i]
+        if d != d or e != e:
+            if (d != d) != (e != e):
                 return False
             tolerance = 0.0
         elif abs(e - d) > 0.25 * d:
             return False
         else:
             tolerance = MOVE * d
-        if not abs(b[i] - a[i]) <= tolerance:
+        if not abs(state[i] - memo[i]) <= tolerance:
             return False
     return True

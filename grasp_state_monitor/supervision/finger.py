@@ -20,6 +20,7 @@ from typing import Any
 
 from grasp_state_monitor.core.march.prediction import (
     forces_and_prediction,
+    outcomes,
     predict_many,
     Prediction,
 )
@@ -536,7 +537,7 @@ class FingerSupervisor:
         if joints.estimate is not None and planar is not None:
             loss = self._estimated_loss.probability(
                 joints.estimate, (joints.theta1, joints.theta2, k2), torque[0], pred.outcome,
-                functools.partial(self._sigma_outcome, planar, model.shape, k1, torque[0]))
+                functools.partial(self._sigma_outcomes, planar, model.shape, k1, torque[0]))
         else:
             loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0],
                                             joints.theta1)
@@ -554,22 +555,22 @@ class FingerSupervisor:
                             (rec, memo.advice, memo.time_s), message, self._context(model),
                             ages, loss, recorded)
 
-    def _sigma_outcome(self, planar: PlanarFinger, shape: ContactShape, k1: float | None,
-                       torque: float, index: int, theta1: float, theta2: float,
-                       k2: float) -> Outcome:
-        """Return the outcome of sigma point ``index``'s state (rad, rad, m) at Ta (N m).
+    def _sigma_outcomes(self, planar: PlanarFinger, shape: ContactShape, k1: float | None,
+                        torque: float, points: list[tuple[float, float, float]]
+                        ) -> list[Outcome]:
+        """Return the outcomes of sigma points' states (rad, rad, m) at Ta (N m).
 
-        The point's state is predicted as the live state is (the compiled march, on the
-        model's contact shape; ``index`` is not needed for that). A point with its contact
-        off the pad (k2 outside (0, l2]) has lost it (DISTAL_CONTACT_LOST); its angles are
-        taken within the joint ranges.
+        The points are predicted as the live state is (the compiled march, on the model's
+        contact shape), in one call. A point with its contact off the pad (k2 outside (0,
+        l2]) has lost it (DISTAL_CONTACT_LOST); its angles are taken within the joint ranges.
         """
-        if not 0.0 < k2 <= planar.l2:
-            return Outcome.DISTAL_CONTACT_LOST
-        theta1 = min(max(theta1, planar.theta1_min), planar.theta1_max)
-        theta2 = min(max(theta2, planar.theta2_min), planar.theta2_max)
-        return forces_and_prediction(planar, shape, k1, k2, theta1, theta2,
-                                     torque)[2].outcome
+        lo1, hi1, lo2, hi2 = (planar.theta1_min, planar.theta1_max, planar.theta2_min,
+                              planar.theta2_max)
+        on = [(min(max(t1, lo1), hi1), min(max(t2, lo2), hi2), k2) for t1, t2, k2 in points
+              if 0.0 < k2 <= planar.l2]
+        found = iter(outcomes(planar, shape, k1, on, torque) if on else [])
+        return [next(found) if 0.0 < k2 <= planar.l2 else Outcome.DISTAL_CONTACT_LOST
+                for _, _, k2 in points]
 
     def predict_ahead(self, instants: list[tuple[Joined, tuple[float, float] | None]]) -> int:
         """Make the forces and predictions of many joined instants now, in one compiled call.

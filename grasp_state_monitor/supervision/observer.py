@@ -61,7 +61,7 @@ from typing import NamedTuple
 
 from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.supervision.curves import (
-    contact_curve,
+    contact_curves,
     Curve,
     Fit,
     FloatArray,
@@ -659,31 +659,19 @@ class JointObserver:
         flex). None (and no anchor) if no reachable state lies on its trajectory.
         """
         s, f = self.settings, self.finger
-        try:
-            nominal = contact_curve(f, s.radius, theta1, x, theta2, NOMINAL_SAMPLES)
-        except ValueError:
-            return None
-        ga1 = float(f.gradient(theta1, theta2)[0])
-        shifts = [(0.0, 0.0, sigma), (s.input_sigma / ga1 if ga1 else 0.0, 0.0, 0.0)]
+        ga1, ga2 = (float(g) for g in f.gradient(theta1, theta2))
+        shifts = [(0.0, 0.0, 0.0), (0.0, 0.0, sigma), (s.input_sigma / ga1 if ga1 else 0.0,
+                                                        0.0, 0.0)]
         if flex > 1e-6:
-            shifts.append(self._flex_shift(theta1, theta2, flex))
-        perturbed = []
-        for d1, d2, dx in shifts:
-            try:
-                perturbed.append(contact_curve(f, s.radius, theta1 + d1, x + dx, theta2 + d2,
-                                               PERTURBED_SAMPLES))
-            except ValueError:
-                continue
+            shifts.append((-flex, ga1 / ga2 * flex if ga2 != 0.0 else 0.0, 0.0))
+        curves = contact_curves(f, s.radius, [
+            (theta1 + d1, x + dx, theta2 + d2, PERTURBED_SAMPLES if i else NOMINAL_SAMPLES)
+            for i, (d1, d2, dx) in enumerate(shifts)])
+        nominal = curves[0]
+        if nominal is None:
+            return None
+        perturbed = [c for c in curves[1:] if c is not None]
         anchor = _Anchor(nominal, perturbed, sigma, flex > 1e-6 if flexed is None else flexed)
         self._anchor = anchor
         self._pad = (x, sigma)
         return anchor
-
-    def _flex_shift(self, theta1: float, theta2: float, flex: float
-                    ) -> tuple[float, float, float]:
-        """Return the shift (d1, d2, 0) of a state flexed by ``flex`` rad at the same theta_a.
-
-        The flexed state keeps theta_a: it moves along ``ga1 d theta1 + ga2 d theta2 = 0``.
-        """
-        ga1, ga2 = (float(g) for g in self.finger.gradient(theta1, theta2))
-        return -flex, (ga1 / ga2 * flex if ga2 != 0.0 else 0.0), 0.0

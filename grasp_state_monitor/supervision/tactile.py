@@ -162,13 +162,15 @@ def decode_frame(data: bytes, geometry: PadGeometry, big_endian: bool = False
 
 def row_profile(counts: Sequence[int], geometry: PadGeometry) -> list[float]:
     """Return the normal force on each row (N) of row-major counts, row 0 first."""
-    scale, width = geometry.force_scale, geometry.columns
-    return [scale * sum(counts[i:i + width]) for i in range(0, len(counts), width)]
+    scale, rows = geometry.force_scale, iter(counts)
+    return [scale * sum(row) for row in zip(*[rows] * geometry.columns, strict=True)]
 
 
-def _blobs(lit: list[bool]) -> int:
-    """Return the number of runs of lit rows separated by at least one unlit row."""
-    return sum(1 for i, on in enumerate(lit) if on and (i == 0 or not lit[i - 1]))
+def _separated(lit: list[bool]) -> bool:
+    """Whether the lit rows form two runs or more (an unlit row between two lit ones)."""
+    first = lit.index(True)
+    last = len(lit) - 1 - lit[::-1].index(True)
+    return False in lit[first:last + 1]
 
 
 def _location(profile: list[float], lit: list[bool], peak: int,
@@ -231,7 +233,7 @@ def pad_contact(counts: NDArray[np.uint16] | Sequence[int], geometry: PadGeometr
     top = max(profile)
     floor = geometry.blob_floor * top
     lit = [p > floor for p in profile]
-    if _blobs(lit) > 1:
+    if _separated(lit):
         where = ', '.join(str(i) for i, on in enumerate(lit) if on)
         return ('two_contacts', f'two separated pressure blobs (rows {where} lit): two '
                                 'contacts on one pad, not averaged')

@@ -14,9 +14,10 @@ def estimate(s1: float, s2: float = 0.0, sk: float = math.nan) -> Estimate:
 
 def frontier(calls):
     """Return a stand-in prediction: the object is lost beyond theta1 = 0.5 rad."""
-    def predict(index, theta1, theta2, k2):
-        calls.append(index)
-        return Outcome.EJECTION_CLOSING if theta1 > 0.5 else Outcome.STABLE_EQUILIBRIUM
+    def predict(points):
+        calls.extend(range(len(points)))
+        return [Outcome.EJECTION_CLOSING if theta1 > 0.5 else Outcome.STABLE_EQUILIBRIUM
+                for theta1, _, _ in points]
     return predict
 
 

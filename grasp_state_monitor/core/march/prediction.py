@@ -33,8 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ['AnyFinger', 'March', 'Prediction', 'Predictions', 'event_codes', 'event_outcome',
-           'forces_and_prediction', 'march_state', 'predict', 'predict_grasp', 'predict_many',
-           'predict_planar', 'warm_up']
+           'forces_and_prediction', 'march_state', 'outcomes', 'predict', 'predict_grasp',
+           'predict_many', 'predict_planar', 'warm_up']
 
 #: A finger of either description: the paper's or a planar one.
 AnyFinger = Finger | PlanarFinger
@@ -321,6 +321,31 @@ def predict_many(finger: AnyFinger, shape: ContactShape, k1: ArrayLike, k2: Arra
                        column(floats[:, 0]), column(floats[:, 1]), column(floats[:, 2]),
                        column(floats[:, 3]), column(floats[:, 4]), column(floats[:, 5]),
                        column(ints[:, 2]), column(ints[:, 3]), column(ints[:, 1]))
+
+
+def outcomes(finger: AnyFinger, shape: ContactShape, k1: float | None,
+             states: list[tuple[float, float, float]], torque: float) -> list[Outcome]:
+    """Return the outcomes of many states ``(theta1, theta2, k2)`` (rad, rad, m) at once.
+
+    One compiled call, at one proximal contact ``k1`` (m, None: none) and one Ta (N m):
+    the outcome that :func:`forces_and_prediction` gives for each, value for value (the
+    same compiled function), without its checks or its :class:`Prediction` (a few small
+    states, such as the sigma points of a live state, cost one call). The states must be
+    finite with k2 in (0, l2].
+    """
+    model = as_planar(finger)
+    n = len(states)
+    columns = np.array(states, dtype=np.float64).reshape(n, 3).T.copy()
+    ints = np.empty((n, 4), dtype=np.int64)
+    floats = np.empty((n, 6))
+    code, size = _shape(shape)
+    kernel.grasp_many(vector(model), np.full(n, math.nan if k1 is None else float(k1)),
+                      columns[2], columns[0], columns[1], np.full(n, float(torque)), code,
+                      size, ints, floats)
+    start = model.distal_surface.start
+    return [event_outcome(int(e), int(d), start) for e, d in zip(ints[:, 0].tolist(),
+                                                                 ints[:, 3].tolist(),
+                                                                 strict=True)]
 
 
 def warm_up() -> None:

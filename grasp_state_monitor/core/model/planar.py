@@ -262,6 +262,10 @@ class CrankTransmission:
     def theta_a(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
         """Return the input angle that closes the loop, in rad within (-pi, pi]; NaN if none."""
         _, _, p1, y0sq, _ = self.points(theta1, theta2)
+        return self._crank_angle(p1, y0sq)
+
+    def _crank_angle(self, p1: FloatArray, y0sq: FloatArray) -> FloatArray:
+        """Return theta_a (rad) of the crank pin P1 of :meth:`points`, NaN off assembly."""
         th = np.arctan2(p1[..., 1] - self.pivot_y, p1[..., 0] - self.pivot_x)
         return np.where(y0sq > 0.0, th, np.nan)
 
@@ -323,10 +327,17 @@ class CrankTransmission:
 
         The transmission's stop holds ``stop_min <= gamma <= stop_max``.
         """
+        return self.angles(theta1, theta2)[1]
+
+    def angles(self, theta1: ArrayLike, theta2: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Return ``(theta_a, gamma)`` (rad): :meth:`theta_a` and :meth:`coupler_angle` at once.
+
+        One construction of the chain; NaN where it does not assemble.
+        """
         _, c, p1, y0sq, _ = self.points(theta1, theta2)
-        crank = np.arctan2(p1[..., 1] - self.pivot_y, p1[..., 0] - self.pivot_x)
+        crank = self._crank_angle(p1, y0sq)
         coupler = np.arctan2(c[..., 1] - p1[..., 1], c[..., 0] - p1[..., 0])
-        return np.where(y0sq > 0.0, _wrap(coupler - crank), np.nan)
+        return crank, _wrap(coupler - crank)
 
     def coupler_angle_gradient(self, theta1: ArrayLike,
                                theta2: ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -825,26 +836,49 @@ class PlanarFinger:
 
     def input_margin(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
         """Distance (rad) of theta_a to its nearer travel limit; < 0 beyond the travel."""
-        th = self.theta_a(theta1, theta2)
+        return self._input_margin(self.theta_a(theta1, theta2))
+
+    def _input_margin(self, theta_a: FloatArray) -> FloatArray:
         tr = self.transmission
-        return np.minimum(th - tr.input_min, tr.input_max - th)
+        return np.minimum(theta_a - tr.input_min, tr.input_max - theta_a)
 
     def stop_margin(self, theta1: ArrayLike, theta2: ArrayLike) -> FloatArray:
         """Distance (rad) of the coupler angle to its nearer stop; ``inf`` without a stop."""
         tr = self.transmission
         if not isinstance(tr, CrankTransmission):
             return np.full(np.broadcast(np.asarray(theta1), np.asarray(theta2)).shape, np.inf)
-        gamma = tr.coupler_angle(theta1, theta2)
+        return self._stop_margin(tr.coupler_angle(theta1, theta2))
+
+    def _stop_margin(self, gamma: FloatArray) -> FloatArray:
+        tr = self.transmission
+        assert isinstance(tr, CrankTransmission)
         return np.minimum(gamma - tr.stop_min, tr.stop_max - gamma)
 
     def reachable(self, theta1: ArrayLike, theta2: ArrayLike) -> NDArray[np.bool_]:
         """Whether (theta1, theta2) is inside the joint limits, the input travel and the stop."""
+        return self.limits(theta1, theta2)[3]
+
+    def limits(self, theta1: ArrayLike, theta2: ArrayLike
+               ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+        """Return ``(theta_a, input margin, stop margin, reachable)`` in one construction.
+
+        :meth:`theta_a`, :meth:`input_margin`, :meth:`stop_margin` and :meth:`reachable` at
+        (theta1, theta2) (rad), the chain built once (a table of states costs one pass).
+        """
         t1, t2 = np.asarray(theta1, dtype=float), np.asarray(theta2, dtype=float)
-        inside = ((t1 >= self.theta1_min) & (t1 <= self.theta1_max)
-                  & (t2 >= self.theta2_min) & (t2 <= self.theta2_max))
+        tr = self.transmission
         with np.errstate(invalid='ignore'):
-            return (inside & (self.input_margin(t1, t2) >= -LIMIT_TOLERANCE)
-                    & (self.stop_margin(t1, t2) >= -LIMIT_TOLERANCE))
+            if isinstance(tr, CrankTransmission):
+                th, gamma = tr.angles(t1, t2)
+                stop = self._stop_margin(gamma)
+            else:
+                th = self.theta_a(t1, t2)
+                stop = np.full(np.broadcast(t1, t2).shape, np.inf)
+            margin = self._input_margin(th)
+            inside = ((t1 >= self.theta1_min) & (t1 <= self.theta1_max)
+                      & (t2 >= self.theta2_min) & (t2 <= self.theta2_max))
+            return (th, margin, stop, inside & (margin >= -LIMIT_TOLERANCE)
+                    & (stop >= -LIMIT_TOLERANCE))
 
 
 # -- validation ------------------------------------------------------------------------------
