@@ -239,6 +239,8 @@ class JointObserver:
         self.finger = finger
         self.settings = settings
         self._rigid = precontact_curve(finger, settings.precontact)
+        # The deviation (rad) of theta_a on a contact trajectory: quantisation and model.
+        self._sigma_a = math.hypot(settings.input_sigma, settings.model_sigma)
         self.reset()
 
     def reset(self) -> None:
@@ -380,7 +382,7 @@ class JointObserver:
         if not float(f.stop_margin(x, phi - x)) >= 0.0:
             x, phi = rigid1, rigid1 + rigid2
         det = abs(ga1 - ga2)
-        sigma_a = math.hypot(s.input_sigma, s.model_sigma)
+        sigma_a = self._sigma_a
         sigma_phi = math.hypot(math.sqrt(self._phi_var), self._phi_drift, s.model_sigma)
         return _Free(x, phi - x, math.hypot(sigma_a, ga2 * sigma_phi) / det,
                      math.hypot(sigma_a, ga1 * sigma_phi) / det, abs(x - rigid1), True,
@@ -461,24 +463,25 @@ class JointObserver:
         pad_x, pad_sigma = self._pad
         if anchor.flexed and self._stalled(stamp_s) and pad_x == pad_x:
             anchor = self._at_rest(anchor, stamp_s, theta_a, torque)
-        sigma_a = math.hypot(s.input_sigma, s.model_sigma)
+        sigma_a = self._sigma_a
         fit = anchor.nominal.fit(theta_a, sigma_a, pad_x, pad_sigma)
         spread = anchor.variances(fit, theta_a, sigma_a, pad_x, pad_sigma)
         model = s.model_sigma ** 2
-        var = [fit.sigma[0] ** 2 + model + spread[0], fit.sigma[1] ** 2 + model + spread[1],
-               fit.sigma[2] ** 2 + spread[2]]
+        d1, d2, dk = fit.sigma
+        v1, v2, vk = d1 * d1 + model + spread[0], d2 * d2 + model + spread[1], dk * dk + spread[2]
         residual = math.sqrt(fit.misfit)
         mode, reason = 'contact', 'object fixed at the first contact'
         if residual > s.residual_gate:
             gap = abs(pad_x - fit.k2)
-            var = [var[0] + (gap / self.finger.l2) ** 2, var[1] + (gap / self.finger.l2) ** 2,
-                   var[2] + gap * gap]
+            turn = (gap / self.finger.l2) ** 2
+            v1, v2, vk = v1 + turn, v2 + turn, vk + gap * gap
             mode = 'moving'
             reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - fit.k2):+.2f} '
                       'mm from the trajectory of the first contact')
-        proximal, source = self._proximal(stamp_s, fit, torque, math.sqrt(var[0]))
-        return Estimate(fit.theta1, fit.theta2, fit.k2, math.sqrt(var[0]), math.sqrt(var[1]),
-                        math.sqrt(var[2]), residual, mode, reason, proximal, source)
+        sigma1 = math.sqrt(v1)
+        proximal, source = self._proximal(stamp_s, fit, torque, sigma1)
+        return Estimate(fit.theta1, fit.theta2, fit.k2, sigma1, math.sqrt(v2), math.sqrt(vk),
+                        residual, mode, reason, proximal, source)
 
     def _at_rest(self, anchor: _Anchor, stamp_s: float, theta_a: float, torque: float
                  ) -> _Anchor:
@@ -629,7 +632,7 @@ class JointObserver:
         if last is None:
             return None
         s = self.settings
-        fit = last.nominal.fit(self._theta_a, math.hypot(s.input_sigma, s.model_sigma), x,
+        fit = last.nominal.fit(self._theta_a, self._sigma_a, x,
                                math.hypot(sigma, last.pad_sigma))
         if not fit.edge and math.sqrt(fit.misfit) <= s.residual_gate:
             self._anchor = last

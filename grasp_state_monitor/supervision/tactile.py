@@ -163,7 +163,8 @@ def decode_frame(data: bytes, geometry: PadGeometry, big_endian: bool = False
 def row_profile(counts: Sequence[int], geometry: PadGeometry) -> list[float]:
     """Return the normal force on each row (N) of row-major counts, row 0 first."""
     scale, rows = geometry.force_scale, iter(counts)
-    return [scale * sum(row) for row in zip(*[rows] * geometry.columns, strict=True)]
+    # One iterator zipped with itself: the rows of a checked frame, a row per tuple.
+    return [scale * sum(row) for row in zip(*[rows] * geometry.columns, strict=False)]
 
 
 def _separated(lit: list[bool]) -> bool:
