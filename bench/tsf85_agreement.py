@@ -37,6 +37,7 @@ def main() -> None:
             st.contact_driver, 3), 'torque': round(st.torque, 3), 'speed': st.speed,
             'fast': st.fast, 'shape': st.shape, 'friction': st.friction,
             'mujoco': c.run.outcome, 'loss_s': c.loss_s, 'returns': c.run.returns,
+            'pads_meet_s': c.run.pads_meet_s,
             'true': c.true.predicted_outcome, 'estimated': c.estimated.predicted_outcome,
             'true_warning_s': c.true.first_warning_s,
             'estimated_warning_s': c.estimated.first_warning_s,

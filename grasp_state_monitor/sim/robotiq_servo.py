@@ -54,6 +54,7 @@ next rising edge of rACT.
     servo.step()                           # one MuJoCo step (servo.dt s); or advance(s)
     servo.status()                         # ServoStatus: gPO, gCU, gOBJ, gSTA, gFLT, ...
     servo.pad_contacts('right')            # [PadContact(k, normal_force, point)], each pad
+    servo.pads_contacts('right')           # the same, of the other finger's pad on it
     servo.model, servo.data, servo.time    # the MjModel, MjData and simulated time (s)
     servo.joints('right')                  # theta1, theta2, driver, coupler (rad)
 
@@ -547,13 +548,27 @@ class RobotiqServo:
 
     def pad_contacts(self, side: str = 'right') -> list[PadContact]:
         """Return the object's contacts with one finger's pad, now (module docstring)."""
+        return self._contacts(side, {self._object_geom})
+
+    def pads_contacts(self, side: str = 'right') -> list[PadContact]:
+        """Return the contacts of one finger's pad with the other finger's pad, now.
+
+        Near full closure the two pads meet (their tips first), around a thin object or
+        before it: a contact of the other finger, which a one-finger monitor does not model
+        and a tactile pad feels as pressure. Located along ``side``'s pad (m).
+        """
+        other = self.pads['left' if side == 'right' else 'right'].geoms
+        return self._contacts(side, other)
+
+    def _contacts(self, side: str, others: set[int]) -> list[PadContact]:
+        """Return the contacts of ``side``'s pad with any of the geoms ``others``."""
         pad = self.pads[side]
         force = np.zeros(6)
         out = []
         for i in range(self.data.ncon):
             con = self.data.contact[i]
             pair = {int(con.geom1), int(con.geom2)}
-            if self._object_geom not in pair or not pair & pad.geoms:
+            if not pair & others or not pair & pad.geoms or pair <= others:
                 continue
             mujoco.mj_contactForce(self.model, self.data, i, force)
             point = np.array(con.pos, dtype=float)

@@ -39,7 +39,7 @@ from grasp_state_monitor.sim.robotiq_servo import (
 from grasp_state_monitor.sim.tsf85 import gpo_angle, SimulatedImu, SimulatedPad
 import numpy as np
 
-__all__ = ['RETURN_WINDOW', 'SensedRun', 'SensedStart', 'judge', 'rigid_state',
+__all__ = ['PADS_MEET_N', 'RETURN_WINDOW', 'SensedRun', 'SensedStart', 'judge', 'rigid_state',
            'run_sensed_grasp']
 
 #: A contact absent this long (s) is lost for good (a returning one comes back within it).
@@ -56,6 +56,8 @@ LIMIT_TOLERANCE = 2e-3
 #: model's own damping: at 0.05 N m s/rad a full-speed free closing would leave the coupler's
 #: stop by 0.19 rad (measured), at the model's own by 0.9 mrad.
 DAMPING, DAMPING_PER_TORQUE = 0.02, 0.1
+#: Normal force (N) between the two pads above which they touch.
+PADS_MEET_N = 0.01
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,9 @@ class SensedRun:
         gyro: The pad IMU's gyroscope, int16 counts in the follower's frame, ``(samples, 3)``
             (:class:`~grasp_state_monitor.sim.tsf85.SimulatedImu`).
         accel: Its accelerometer, int16 counts, ``(samples, 3)``.
+        pads_force: Normal force (N) of the other finger's pad on this one, per sample (0:
+            the pads apart; :meth:`~grasp_state_monitor.sim.robotiq_servo.RobotiqServo.
+            pads_contacts`).
     """
 
     start: SensedStart
@@ -127,6 +132,13 @@ class SensedRun:
     termination: str = field(default='')
     gyro: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
     accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
+    pads_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def pads_meet_s(self) -> float | None:
+        """Time (s) the two fingers' pads first touch (above :data:`PADS_MEET_N`), or None."""
+        meet = np.flatnonzero(self.pads_force > PADS_MEET_N)
+        return float(self.t[meet[0]]) if meet.size else None
 
 
 @functools.lru_cache(maxsize=1)
@@ -206,6 +218,7 @@ class _Log:
     imu_rng: np.random.Generator
     rows: list[tuple[float, ...]] = field(default_factory=list)
     frames: list[np.ndarray] = field(default_factory=list)
+    pads: list[float] = field(default_factory=list)
     imu: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     orientation: np.ndarray | None = None
     touched: bool = False
@@ -224,6 +237,7 @@ class _Log:
         self.rows.append((servo.time, gpo_angle(qd), servo.status().current, q1, q2, qd, qc,
                           k2, total))
         self.frames.append(pad.frame(contacts, rng))
+        self.pads.append(sum(c.normal_force for c in servo.pads_contacts('right')))
         now = SimulatedImu.orientation(servo, 'right')
         previous = self.orientation if self.orientation is not None else now
         period = servo.time - self.rows[-2][0] if len(self.rows) > 1 else 1.0
@@ -255,7 +269,8 @@ class _Log:
         return SensedRun(start, outcome, loss, self.returns, data[:, 0], data[:, 1],
                          data[:, 2], data[:, 3:7], data[:, 7], data[:, 8],
                          np.array(self.frames), rate, self.termination,
-                         np.array([g for g, _ in self.imu]), np.array([a for _, a in self.imu]))
+                         np.array([g for g, _ in self.imu]), np.array([a for _, a in self.imu]),
+                         np.array(self.pads))
 
 
 def _at_limit(servo: RobotiqServo, joint: int, q: float) -> bool:

@@ -90,8 +90,13 @@ class FingerEstimator:
         self.contact: PadContact | None = None
 
     def torque(self, effort: float | None, configured: float) -> float:
-        """Ta (N m): the effort through ``effort_to_torque`` while positive, else configured."""
-        if effort is not None and effort == effort and effort > 0.0:
+        """Ta (N m): a finite effort through ``effort_to_torque``, else the configured Ta.
+
+        An effort of 0 is a motor that draws no current (a position servo resting at its
+        goal, gCU 0): Ta 0, a finger that is not closing, as for measured joints; without
+        an effort (an empty array) the configured Ta stands in.
+        """
+        if effort is not None and math.isfinite(effort):
             return effort * self.settings.effort_to_torque
         return configured
 

@@ -268,7 +268,8 @@ class FingerSupervisor:
         """Accept the actuator joint's sample of a finger read from its actuator and pad.
 
         ``q`` is the actuator joint's position (rad), ``effort`` its effort (Ta through
-        ``effort_to_torque``; None or <= 0: the configured Ta). The observer
+        ``effort_to_torque``, 0 included: no current, no closing; None or NaN: the
+        configured Ta). The observer
         (:class:`~grasp_state_monitor.supervision.estimator.FingerEstimator`) estimates
         theta1 and theta2, which are then accepted as :meth:`on_joints` accepts measured
         ones (the same checks), with the estimate. Not observable: no joint sample (the
@@ -292,7 +293,8 @@ class FingerSupervisor:
         if estimate.mode == 'not_observable':
             return []
         q1, q2 = est.joints(estimate)
-        live = None if effort is None or not effort > 0.0 else torque / self._input_sign()
+        live = None if effort is None or not math.isfinite(effort) else (
+            torque / self._input_sign())
         return self.on_joints(stamp_s, q1, q2, None, live, now_s, estimate)
 
     def _input_sign(self) -> float:

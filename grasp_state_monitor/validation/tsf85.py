@@ -50,6 +50,7 @@ __all__ = [
     'catalogue',
     'compare',
     'estimated_samples',
+    'met',
     'near_closure_catalogue',
     'summarise',
     'true_samples',
@@ -293,4 +294,15 @@ def summarise(comparisons: list[Comparison]) -> dict[str, Any]:
         'told': sum(c.told for c in comparisons if c.loss_s is not None or c.run.returns),
         'fast': sum(c.run.start.fast for c in comparisons),
         'fast_agree': sum(c.agree for c in comparisons if c.run.start.fast),
+        # The grasps where the other finger's pad touches this one (outside the one-finger
+        # model): how many, and how many of the disagreements, losses and returns they hold.
+        'pads_meet': sum(met(c) for c in comparisons),
+        'pads_meet_disagree': sum(met(c) and not c.agree for c in comparisons),
+        'pads_meet_losses': sum(met(c) for c in losses),
+        'pads_meet_returns': sum(met(c) and bool(c.run.returns) for c in comparisons),
     }
+
+
+def met(c: Comparison) -> bool:
+    """Whether the two fingers' pads touched during the grasp (:attr:`SensedRun.pads_meet_s`)."""
+    return c.run.pads_meet_s is not None

@@ -108,3 +108,30 @@ def test_a_stream_that_starts_in_contact_is_stale_with_the_reason(grasp, tmp_pat
     message = result.rows[-1][TIMELINE_COLUMNS.index('message')]
     assert message.startswith('not observable') and 'no contact onset seen' in message
     assert result.rows[-1][TIMELINE_COLUMNS.index('estimate_mode')] == 'not_observable'
+
+
+def test_a_current_that_falls_to_zero_is_no_torque_on_the_estimated_side(grasp) -> None:
+    """A current of 0 (a servo resting at its goal) is Ta 0: NOT_CLOSING, as for joints.
+
+    Without an effort the configured Ta stands in.
+    """
+    from grasp_state_monitor.bags.reader import JointSample
+    from grasp_state_monitor.validation.tsf85 import TORQUE_PER_COUNT
+
+    overrides = {'right.contact.shape': 'circle', 'right.contact.radius': 0.01,
+                 'right.estimator.effort_to_torque': TORQUE_PER_COUNT}
+    sup = Supervisor(config_from_files([CONFIG], overrides).monitor)
+    after = float(grasp.t[np.flatnonzero(~np.isnan(grasp.k2))[0]]) + 0.2 + EPOCH_S
+
+    def outcomes(current):
+        sup.reset()
+        replay = BagReplay(sup, keep_reports=True)
+        for s in estimated_samples(grasp):
+            if type(s) is JointSample and s.stamp > after:
+                s = dataclasses.replace(s, efforts=current)   # from 0.2 s into the contact
+            replay.feed(s)
+        return [r.outcome for r in replay.reports if r.stamp_s > after]
+
+    assert set(outcomes((0.0,))) == {'NOT_CLOSING'}
+    configured = outcomes(())
+    assert configured and 'NOT_CLOSING' not in configured
