@@ -663,8 +663,8 @@ class JointObserver:
         """
         s, f = self.settings, self.finger
         ga1, ga2 = (float(g) for g in f.gradient(theta1, theta2))
-        shifts = [(0.0, 0.0, 0.0), (0.0, 0.0, sigma), (s.input_sigma / ga1 if ga1 else 0.0,
-                                                        0.0, 0.0)]
+        quantum = s.input_sigma / ga1 if ga1 else 0.0
+        shifts = [(0.0, 0.0, 0.0), (0.0, 0.0, sigma), (quantum, 0.0, 0.0)]
         if flex > 1e-6:
             shifts.append((-flex, ga1 / ga2 * flex if ga2 != 0.0 else 0.0, 0.0))
         curves = contact_curves(f, s.radius, [
