@@ -23,12 +23,17 @@ Design choices:
 * Layout. The monitor runs in its own process, exactly as deployed
   (``python -m grasp_state_monitor.ros.node --ros-args --params-file config/set2.yaml`` with an
   80 x 80 plane in a temporary cache). The pass-through runs in its own process too, from this
-  file (``python bench/bench_node.py --pass-through``): an rclpy node spun by ``rclpy.spin``
-  like the monitor, with the monitor's QoS (best effort in, reliable depth 10 out) and message
-  types; each input message is answered by one Float64MultiArray of 10 values (the monitor
-  answers each instant once, see Counting). The load generator and the probe share this
-  process: a paced loop publishes, a second thread spins the probe's subscriptions
-  (reliable, keep all). DDS is confined to 127.0.0.1
+  file (``python bench/bench_node.py --pass-through``): an rclpy node spun by the monitor's
+  own executor loop (:func:`grasp_state_monitor.ros.node.spin`, rclpy's ``EventsExecutor``),
+  with the monitor's QoS (best effort in, reliable depth 10 out) and message types; like the
+  monitor it answers each finger's instant once, with one Float64MultiArray of 10 values,
+  when the JointState and that finger's two contacts of one stamp are in
+  (:class:`InstantJoin`): the same inputs, executor and outputs as the monitor, without the
+  supervision. (Before, it echoed every input, 1 + 2 N outputs an instant, from
+  ``rclpy.spin``'s ``SingleThreadedExecutor``: with three fingers at 1 kHz that measured
+  the slower executor and seven publications an instant, and it lost half the instants.)
+  The load generator and the probe share this process: a paced loop publishes, a second
+  thread spins the probe's subscriptions (reliable, keep all). DDS is confined to 127.0.0.1
   (domain ``BENCH_NODE_DOMAIN_ID``, default 31) before anything creates a participant.
 * The two nodes are driven one at a time, on separate topics, in interleaved segments
   (pass-through, monitor, monitor, pass-through at 500 Hz, then the reverse at 1 kHz), so
@@ -50,8 +55,9 @@ Design choices:
   number (a change below 3e-10 rad). The monitor joins samples by stamp, so the first
   grasp_state carrying tick k is the one computed once the JointState and both contacts of
   instant k are in, whatever order the executor takes them in; before that its updates
-  report the previous instant. The pass-through echoes the kind and the header stamp of each
-  input; its tick k completes with the last of its three echoes. Both latencies are thus
+  report the previous instant. The pass-through answers with the finger and the header
+  stamp of the instant; its tick k completes with its last finger's answer. Both latencies
+  are thus
   "inputs of instant k published -> output reflecting all of them published".
 * Clocks. The node's publication time is the DDS source timestamp of the output sample
   (``MessageInfo``, CLOCK_REALTIME, stamped by the writer of the node); the receive time of
@@ -60,20 +66,22 @@ Design choices:
   latency uses ``time.perf_counter_ns()`` at both ends.
 * Counting. The monitor publishes one grasp_state each time the joined time of a finger
   advances (normally once per instant, when the last of its three inputs arrives); the
-  pass-through echoes every input. An instant counts as answered when an output reflecting
-  all three of its inputs arrived. The pass-through at the same rate, with a trivial
+  pass-through once per finger's instant. An instant counts as answered when an output
+  reflecting all three of its inputs arrived. The pass-through at the same rate, with a trivial
   callback, measures what transport and rclpy alone lose; the monitor's losses beyond that
-  rate are attributed to the node. (The ``in_lost`` column of the printed details still
-  compares inputs with outputs, which only means "lost" for the pass-through.)
+  rate are attributed to the node. (The ``in_lost`` column of the printed details compares
+  inputs with outputs, 1 + 2 N against N an instant for both nodes: it is not a loss.)
 
 Several fingers: ``--fingers N`` runs the monitor on N copies of the file's first finger
 (named ``finger``, ``finger_2``, ...; each copy's joints, frames and topics are the parameter
 table's defaults of its name), one JointState naming all their joints, each finger's two
 contacts, the fingers a part of the 2 s cycle apart; an instant is answered by the monitor
-when every finger has published an output reflecting it, by the pass-through (which then
-subscribes every finger's contacts) when it has echoed all 1 + 2 N inputs. The rows' names
-end in ``N fingers``. ``node_latency_p99[..., 1000 Hz]`` gives the tail at 1 kHz (target
-ratio <= 1.0).
+when every finger has published an output reflecting it, and by the pass-through (which then
+subscribes every finger's contacts) alike. The rows' names end in ``N fingers``.
+``node_latency_p99[..., 1000 Hz]`` gives the tail at 1 kHz of the instants each node
+answered; ``node_latency_p99[..., 1000 Hz, instants both answered]`` the tail of both over
+the measured instants that both answered (each node's k-th instant; target ratio <= 1.0),
+and ``instants_both_answered`` how many those are, with each node's count.
 
 Another finger: ``--config FILE`` (default ``config/set2.yaml``) runs the monitor on that
 parameter file; its first finger gives the joint names, the frames and the contact topics.
@@ -282,11 +290,57 @@ class PlanarStream:
 # -- the pass-through node (its own process) --------------------------------------------------
 
 
+class InstantJoin:
+    """The pass-through's join: which fingers an input completes (ROS-free).
+
+    A finger's instant is complete once the JointState and its two contacts of one header
+    stamp (ns) are in, in any order; each completes once. Only the latest
+    :attr:`KEPT` stamps are remembered (an input lost by the transport leaves its instant
+    incomplete).
+
+    >>> join = InstantJoin(2)
+    >>> join.contact(0, 5), join.contact(0, 5), join.joints(5), join.contact(1, 5)
+    ([], [], [0], [])
+    >>> join.contact(1, 5)
+    [1]
+    """
+
+    KEPT = 256
+
+    def __init__(self, fingers: int) -> None:
+        self.fingers = fingers
+        self._seen: dict[int, list[int]] = {}     # stamp -> inputs in, per finger
+
+    def _counts(self, stamp: int) -> list[int]:
+        counts = self._seen.get(stamp)
+        if counts is None:
+            counts = self._seen[stamp] = [0] * self.fingers
+            if len(self._seen) > self.KEPT:
+                del self._seen[next(iter(self._seen))]
+        return counts
+
+    def contact(self, finger: int, stamp: int) -> list[int]:
+        """Count a contact of ``finger``; return ``[finger]`` if it completes its instant."""
+        counts = self._counts(stamp)
+        counts[finger] += 1
+        return [finger] if counts[finger] == 3 else []
+
+    def joints(self, stamp: int) -> list[int]:
+        """Count the JointState (every finger's); return the fingers it completes."""
+        counts = self._counts(stamp)
+        done = []
+        for finger in range(self.fingers):
+            counts[finger] += 1
+            if counts[finger] == 3:
+                done.append(finger)
+        return done
+
+
 def pass_through_main(domain_id: int, prefix: str, fingers: int = 1) -> int:
     """Run the pass-through node of ``fingers`` fingers until SIGINT/SIGTERM (module doc)."""
     confine_dds_to_loopback(domain_id)
     from geometry_msgs.msg import PointStamped
-    from grasp_state_monitor.ros.node import INPUT_QOS, STREAM_QOS
+    from grasp_state_monitor.ros.node import INPUT_QOS, spin, STREAM_QOS
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
@@ -294,38 +348,44 @@ def pass_through_main(domain_id: int, prefix: str, fingers: int = 1) -> int:
     from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
     class PassThrough(Node):
-        """Subscribe like the monitor; answer each input with one Float64MultiArray."""
+        """Subscribe like the monitor; answer each finger's instant with one message."""
 
         def __init__(self) -> None:
             super().__init__('bench_pass_through')
             self._pub = self.create_publisher(Float64MultiArray, f'{prefix}/finger/grasp_state',
                                               STREAM_QOS)
             self._layout = MultiArrayLayout(
-                dim=[MultiArrayDimension(label='kind,stamp_sec,stamp_nanosec,value', size=10,
+                dim=[MultiArrayDimension(label='finger,stamp_sec,stamp_nanosec,value', size=10,
                                          stride=10)], data_offset=0)
+            self._join = InstantJoin(fingers)
             self.create_subscription(JointState, f'{prefix}/joint_states', self._on_joints,
                                      INPUT_QOS)
             for i in range(fingers):
-                for kind, which in ((KIND_PROXIMAL, 'proximal'), (KIND_DISTAL, 'distal')):
+                for which in ('proximal', 'distal'):
                     self.create_subscription(
                         PointStamped, f'{prefix}/{pass_finger(i)}/contact/{which}',
-                        lambda msg, k=kind: self._echo(k, msg.header.stamp, msg.point.x),
+                        lambda msg, f=i: self._answer(self._join.contact(f, _ns(msg)),
+                                                      msg.header.stamp, msg.point.x),
                         INPUT_QOS)
 
         def _on_joints(self, msg: JointState) -> None:
-            self._echo(KIND_JOINTS, msg.header.stamp, msg.position[1])
+            self._answer(self._join.joints(_ns(msg)), msg.header.stamp, msg.position[1])
 
-        def _echo(self, kind: float, stamp: Any, value: float) -> None:
-            self._pub.publish(Float64MultiArray(
-                layout=self._layout,
-                data=[kind, float(stamp.sec), float(stamp.nanosec), value, 0.0, 0.0, 0.0, 0.0,
-                      0.0, 0.0]))
+        def _answer(self, complete: list[int], stamp: Any, value: float) -> None:
+            for finger in complete:
+                self._pub.publish(Float64MultiArray(
+                    layout=self._layout,
+                    data=[float(finger), float(stamp.sec), float(stamp.nanosec), value, 0.0,
+                          0.0, 0.0, 0.0, 0.0, 0.0]))
+
+    def _ns(msg: Any) -> int:
+        return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
     node = None
     try:
         rclpy.init(args=sys.argv)
         node = PassThrough()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -700,6 +760,7 @@ class Result:
     published: int = 0
     received: int = 0
     answered: int = 0          # JointStates that produced an output
+    by_tick: dict[int, float] = field(default_factory=dict)   # measured tick -> latency us
     cpu_s: float = 0.0
     wall_s: float = 0.0
     late_ticks: int = 0
@@ -720,7 +781,8 @@ def _completions(node: str, segment: Segment,
     """Tick -> (probe ns, source ns, reception ns) of the output completing that tick.
 
     The monitor completes a tick with the first output reflecting it of its last finger;
-    the pass-through with the last of its echoes (a JointState and two contacts a finger).
+    the pass-through with the first answer of its last finger (each finger answers once,
+    see :class:`InstantJoin`).
     """
     done: dict[int, tuple[int, int, int]] = {}
     if node == GRASP:
@@ -734,12 +796,14 @@ def _completions(node: str, segment: Segment,
                     if len(got) == fingers:
                         done[tick] = (now, src, rcv)
         return done
-    seen: dict[int, int] = {}
-    for now, src, rcv, _, _, sec, nsec, _ in segment.records:
+    seen: dict[int, set[float]] = {}
+    for now, src, rcv, _, finger_code, sec, nsec, _ in segment.records:
         key = int(sec) * 1_000_000_000 + int(nsec)
-        seen[key] = seen.get(key, 0) + 1
-        if seen[key] == 1 + 2 * fingers:
-            done[key] = (now, src, rcv)
+        got = seen.setdefault(key, set())
+        if finger_code not in got:
+            got.add(finger_code)
+            if len(got) == fingers:
+                done[key] = (now, src, rcv)
     return done
 
 
@@ -780,6 +844,7 @@ def analyse(raw: dict[str, Any]) -> dict[tuple[str, float], Result]:
             if key in done:
                 now, src, _ = done[key]
                 res.latency_us.append((src - rt_ns) * 1e-3)
+                res.by_tick[k] = res.latency_us[-1]
                 res.probe_us.append((now - pc_ns) * 1e-3)
     return results
 
@@ -831,6 +896,7 @@ def _rows(results: dict[tuple[str, float], Result]) -> list[dict[str, Any]]:
          'baseline': f'{PASS} p99', 'baseline_value': p99_p, 'ratio': p99_g / p99_p,
          'target': f'ratio <= {P99_RATIO_TARGET_HIGH:g}'},
     ]
+    rows += _common_rows(gh, ph, hi)
     for name, res in ((PASS, ph), (GRASP, gh)):
         row = {'name': f'joint_states_answered[{name}, {hi:g} Hz]', 'value': res.answered,
                'unit': 'msgs', 'baseline': 'JointStates sent', 'baseline_value': res.ticks,
@@ -851,6 +917,31 @@ def _rows(results: dict[tuple[str, float], Result]) -> list[dict[str, Any]]:
     rows.append({'name': f'drops_dds[{GRASP}, {hi:g} Hz]', 'value': dds_drops,
                  'unit': 'instants', 'baseline': 'instants sent', 'baseline_value': gh.ticks})
     return rows
+
+
+def _common_rows(g: Result, p: Result, rate: float) -> list[dict[str, Any]]:
+    """Return the p99 of both nodes over the measured instants both answered, and shares.
+
+    Each node's ticks are numbered in its own stream, whose segments have the same lengths
+    in the same order: tick k is the k-th instant sent to either node. A node that loses
+    its slowest instants would otherwise have a p99 over an easier set.
+    """
+    common = sorted(g.by_tick.keys() & p.by_tick.keys())
+    p99_g = _pct([g.by_tick[k] for k in common], 99)
+    p99_p = _pct([p.by_tick[k] for k in common], 99)
+    shares = {name: len(r.by_tick) for name, r in ((PASS, p), (GRASP, g))}
+    measured = max(len(g.by_tick.keys() | p.by_tick.keys()), 1)
+    tag = f'{rate:g} Hz, instants both answered'
+    return [
+        {'name': f'node_latency_p99[{PASS}, {tag}]', 'value': p99_p, 'unit': 'us'},
+        {'name': f'node_latency_p99[{GRASP}, {tag}]', 'value': p99_g, 'unit': 'us',
+         'baseline': f'{PASS} p99, same instants', 'baseline_value': p99_p,
+         'ratio': p99_g / p99_p, 'target': f'ratio <= {P99_RATIO_TARGET_HIGH:g}'},
+        {'name': f'instants_both_answered[{rate:g} Hz]', 'value': len(common),
+         'unit': 'instants', 'baseline': f'measured instants answered by either '
+         f'({PASS} {shares[PASS]}, {GRASP} {shares[GRASP]})', 'baseline_value': measured,
+         'ratio': len(common) / measured},
+    ]
 
 
 def details(results: dict[tuple[str, float], Result]) -> str:
