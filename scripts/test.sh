@@ -3,12 +3,19 @@
 # documentation site with warnings as errors, run the whole test suite with the package's
 # doctests on two pytest-xdist workers. Extra arguments go to pytest, e.g.
 # `bash scripts/test.sh -k loopback`; `GSM_TEST_WORKERS=0` runs it in one process.
-# Exits non-zero if the setup, ruff, mypy, the docs build or any test fails, and also if
-# pytest collects no test.
+# Exits non-zero if the setup, ruff, mypy, the docs build, the compiled code's warm-up or any
+# test fails, and also if pytest collects no test.
 set -uo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 bash scripts/setup.sh || { echo '[test] setup failed' >&2; exit 1; }
+
+# numba's cache of the compiled code (grasp_state_monitor/core/march/__pycache__) is filled
+# (a fresh clone: compiled, 10-20 s of one core) or loaded while ruff, mypy and the docs run,
+# so that the two test workers and the processes the tests start load it instead of each
+# compiling the same code at once.
+.venv/bin/python -c 'from grasp_state_monitor.core.plane.classify import warm_up; warm_up()' &
+warm_pid=$!
 
 echo '[test] ruff check .'
 .venv/bin/ruff check .
@@ -30,6 +37,11 @@ docs_rc=$?
 echo "[test] docs built in $((SECONDS - docs_start)) s"
 rm -rf "$docs_out"
 
+warm_start=$SECONDS
+wait "$warm_pid"
+warm_rc=$?
+echo "[test] compiled code cached (waited $((SECONDS - warm_start)) s for it, exit $warm_rc)"
+
 # Two pytest-xdist workers (GSM_TEST_WORKERS), a test file each at a time (module fixtures
 # are built once); each worker on a ROS_DOMAIN_ID of its own (test/conftest.py).
 workers=${GSM_TEST_WORKERS:-2}
@@ -41,9 +53,9 @@ if [ "$pytest_rc" -eq 5 ]; then
 fi
 
 if [ "$ruff_rc" -ne 0 ] || [ "$mypy_rc" -ne 0 ] || [ "$docs_rc" -ne 0 ] \
-    || [ "$pytest_rc" -ne 0 ]; then
+    || [ "$warm_rc" -ne 0 ] || [ "$pytest_rc" -ne 0 ]; then
   echo "[test] FAILED (ruff exit $ruff_rc, mypy exit $mypy_rc, docs exit $docs_rc," \
-    "pytest exit $pytest_rc)" >&2
+    "compiled code exit $warm_rc, pytest exit $pytest_rc)" >&2
   exit 1
 fi
 echo '[test] all checks passed'
