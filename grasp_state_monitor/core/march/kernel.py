@@ -72,7 +72,9 @@ motion (lambda = 0) leaves it slides on with the input free; one whose motion le
 is resolved as above (:func:`input_limit_end`).
 
 Every njit function lives in this one file: numba's cache is keyed by the file that holds a
-function, so a change to any of them recompiles all of them, never a stale callee.
+function, so a change to any of them recompiles all of them, never a stale callee. numba
+itself is imported on the first call of any of them
+(:mod:`~grasp_state_monitor.core.march.loading`): importing this module costs no numba.
 
 Units: m, rad, N m.
 """
@@ -82,11 +84,12 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from grasp_state_monitor.core.march import cache
-from numba import njit
+from grasp_state_monitor.core.march.loading import Kernel
 import numpy as np
 
-cache.configure()
+#: numba on demand (:mod:`~grasp_state_monitor.core.march.loading`): the functions below
+#: become numba's dispatchers on the first call of any of them.
+njit = Kernel(globals()).njit
 
 __all__ = ['EVENTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table', 'forces',
            'grasp', 'grasp_many', 'line_rule', 'march', 'margins_into']
