@@ -114,8 +114,10 @@ def declared_counts(bag: Path) -> dict[str, int] | None:
     """
     import yaml
 
+    # libyaml's safe loader where PyYAML has it: the same documents, a tenth of the time.
+    loader = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
     try:
-        info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
+        info = yaml.load((bag / 'metadata.yaml').read_text(encoding='utf-8'), Loader=loader)
         return _declared_counts(info['rosbag2_bagfile_information'])
     except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError, ValueError):
         return None

@@ -158,21 +158,23 @@ def raw_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES
                ) -> Iterator[RawBag | str]:
     """Read the raw messages of a rosbag2 bag's mapped topics in rosbags' order, in pieces.
 
-    rosbags opens the bag (metadata, topics, types); a one-file sqlite3 or mcap bag is then
-    read with its checks in one walk (:mod:`~grasp_state_monitor.bags.rawwalk`), any other
-    with rosbags' messages and the separate integrity checks.
+    rosbags opens the bag (metadata, topics, types: those of definitions met before in the
+    process are reused, :mod:`~grasp_state_monitor.bags.opening`); a one-file sqlite3 or
+    mcap bag is then read with its checks in one walk
+    (:mod:`~grasp_state_monitor.bags.rawwalk`), any other with rosbags' messages and the
+    separate integrity checks.
 
     Yields:
         Pieces of ``size`` messages (the last one shorter), or, as the last item, why the
         bag is left to the per-message replay (a ROS 1 bag, a missing topic or another
         type, an error of rosbags or of the integrity checks).
     """
-    from rosbags.highlevel import AnyReader
+    from grasp_state_monitor.bags.opening import TypesOnceReader
 
     if not bag.is_dir() or not (bag / 'metadata.yaml').is_file():
         yield 'not a rosbag2 directory'
         return
-    reader = AnyReader([bag])
+    reader = TypesOnceReader([bag])
     try:
         reader.open()
     except Exception as exc:  # rosbags' and the storage plugins' own errors
