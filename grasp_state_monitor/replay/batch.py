@@ -578,16 +578,19 @@ class _Decider:
         """
         out: list[tuple[int, FingerReport]] = []
         what = calls.tolist()
-        # Every joined instant's forces and prediction at once, in one compiled call.
-        self.sup.predict_ahead([self._instant(e) for e in np.flatnonzero(calls == _JOINED)
-                                .tolist()])
+        # Every joined instant's forces and prediction at once, in one compiled call; the
+        # instants are then handed to the finger in the same order, as made for it.
+        instants = [self._instant(e) for e in np.flatnonzero(calls == _JOINED).tolist()]
+        self.sup.predict_ahead(instants)
+        joined = iter(instants)
         for count, e in enumerate(np.flatnonzero(calls).tolist()):
             if count % _TICK == 0:
                 tick(self.index[e])
             if what[e] == _REFUSED:
                 self._refused(e)
                 continue
-            report = self._stale(e) if what[e] == _STALE else self._joined(e)
+            report = (self._stale(e) if what[e] == _STALE
+                      else self.sup.joined_instant(self.t_now[e], *next(joined)))
             if report is not None:
                 collector.note_finger(name, report)
                 out.append((self.index[e], report))
@@ -624,6 +627,3 @@ class _Decider:
                  _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
                  _contact(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
                 self.effort[ke])
-
-    def _joined(self, e: int) -> FingerReport | None:
-        return self.sup.joined_instant(self.t_now[e], *self._instant(e))
