@@ -27,6 +27,12 @@ noise on every value, so that no state repeats:
   ``reports`` rows give the seconds per bag of the whole command with its default reports
   (target <= 0.3 s a bag) and of the reports alone (the difference from ``--no-report``).
 
+The package's bytecode is compiled first (:func:`compile_package`), as an installed package
+has it (pip and colcon compile it on install; a first run writes it): with
+``PYTHONDONTWRITEBYTECODE`` set, every process would otherwise compile the package's modules
+from source again (about 0.1 s a process here), which rosbags' process, installed compiled,
+does not.
+
 Best of ``REPEAT``. Run: ``python bench/bench_grasps.py``.
 """
 
@@ -225,8 +231,16 @@ def segmentation_rows(bag: Path) -> list[dict]:
              'ratio': round(column / replay, 4)}]
 
 
+def compile_package() -> None:
+    """Write the package's bytecode, as an install does (module docstring)."""
+    import compileall
+
+    compileall.compile_dir(ROOT / 'grasp_state_monitor', quiet=1)
+
+
 def run() -> list[dict]:
     """Return every row (module docstring)."""
+    compile_package()
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         rows = segmentation_rows(long_shift(root))

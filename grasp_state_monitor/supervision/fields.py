@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from operator import attrgetter
+from operator import attrgetter, itemgetter
 from typing import Any
 
 from grasp_state_monitor.supervision.level import Level
@@ -256,15 +256,22 @@ def timeline_columns(reports: Sequence[FingerReport]) -> dict[str, np.ndarray]:
 
     The columnar form of :func:`timeline_row`, one entry per report in order: a number
     column is float64 (NaN and inf included), a flag column bool, the level and the texts
-    object arrays of ``str`` (the level by its name).
+    object arrays of ``str`` (the level by its name). The fields are read from each
+    report's ``__dict__`` (a report is a dataclass without slots: every field is there),
+    which costs about half of reading them as attributes.
     """
     out: dict[str, np.ndarray] = {}
+    fields = [r.__dict__ for r in reports]
+    count = len(fields)
     for f in _COLUMNS:
-        values = list(map(attrgetter(f.attr), reports))
-        if f.kind == LEVEL:
-            values = list(map(_LEVEL_NAMES.__getitem__, values))
-        column: np.ndarray = np.empty(len(values), dtype=_COLUMN_DTYPE[f.kind])
-        column[:] = values
+        values = map(itemgetter(f.attr), fields)
+        column: np.ndarray
+        if f.kind in (NUMBER, FLAG):
+            column = np.fromiter(values, dtype=_COLUMN_DTYPE[f.kind], count=count)
+        else:
+            column = np.empty(count, dtype=object)
+            column[:] = list(map(_LEVEL_NAMES.__getitem__, values) if f.kind == LEVEL
+                             else values)
         out[f.column] = column
     return out
 
