@@ -41,22 +41,32 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 import contextlib
+import gc
 import os
 from pathlib import Path
 import sys
 from typing import Any
 
-from grasp_state_monitor.replay.fleet import (
-    fleet_grasps,
-    fleet_rows,
-    fleet_text,
-    late_or_missing,
-    process_bag,
-    progress_bar,
-    run_tasks,
-    Task,
-    write_fleet_csv,
-)
+# The replay's modules (numba's among them) are imported with the cyclic garbage collector
+# paused: their 120 000 objects live as long as the process, and its collections on the way
+# walked them again and again and freed none (a tenth of a 20-bag command's time).
+_COLLECTING = gc.isenabled()
+gc.disable()
+try:
+    from grasp_state_monitor.replay.fleet import (
+        fleet_grasps,
+        fleet_rows,
+        fleet_text,
+        late_or_missing,
+        process_bag,
+        progress_bar,
+        run_tasks,
+        Task,
+        write_fleet_csv,
+    )
+finally:
+    if _COLLECTING:
+        gc.enable()
 
 __all__ = ['build_parser', 'main', 'process_bag']
 

@@ -22,8 +22,10 @@ Times are bag seconds; a lead time is a lost grasp's end minus its first loss wa
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+import contextlib
 import csv
 from dataclasses import dataclass
+import gc
 import math
 import os
 from pathlib import Path
@@ -44,6 +46,7 @@ __all__ = [
     'REPORTS',
     'BagFiles',
     'analyse_bag',
+    'collector_paused',
     'configured',
     'failed_result',
     'fetch_bag_files',
@@ -210,15 +213,34 @@ _CONFIGURED: dict[tuple[Any, ...], tuple[Any, Any, dict[str, Any]]] = {}
 _KEPT_CONFIGURATIONS = 4
 
 
+@contextlib.contextmanager
+def collector_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector in the block (as it was after it).
+
+    For work that makes many objects that all live on (imports, a configuration's models
+    and planes): the collector would walk them again and again on the way and free none.
+    """
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if collecting:
+            gc.enable()
+
+
 def configured(config_path: str, params: dict[str, Any], topics_override: dict[str, Any]
                ) -> tuple[Any, Any, dict[str, Any]]:
     """Return the node configuration, topics and finger models of a parameter file.
 
     Read and built once per process and file (its path, size and modification time),
-    parameters and topic map: the planes are loaded once, not once per bag.
+    parameters and topic map: the planes are loaded once, not once per bag. Once built,
+    the objects of the process (the modules loaded, the configuration) are moved out of
+    the cyclic collector's way (:func:`gc.freeze`): they live as long as the process, and
+    every collection of the bags after, the last one at the exit included, walked them all
+    (about 120 000 objects); they are given back to it when the configurations kept are
+    dropped.
     """
-    from grasp_state_monitor.replay.bag_replay import build_supervisor, load_config, topic_map
-
     try:
         info = os.stat(config_path)
         stamp: tuple[Any, ...] = (info.st_mtime_ns, info.st_size)
@@ -228,13 +250,24 @@ def configured(config_path: str, params: dict[str, Any], topics_override: dict[s
            repr(topics_override))
     kept = _CONFIGURED.get(key)
     if kept is None:
-        config = load_config(config_path, params)
-        topics = topic_map(config, topics_override)
-        models = {n: f.model for n, f in build_supervisor(config, topics).fingers.items()}
         if len(_CONFIGURED) >= _KEPT_CONFIGURATIONS:
             _CONFIGURED.clear()
-        kept = _CONFIGURED[key] = (config, topics, models)
+            gc.unfreeze()
+        with collector_paused():
+            kept = _CONFIGURED[key] = _configuration(config_path, params, topics_override)
+        gc.freeze()
     return kept
+
+
+def _configuration(config_path: str, params: dict[str, Any], topics_override: dict[str, Any]
+                   ) -> tuple[Any, Any, dict[str, Any]]:
+    """Read a parameter file; build its configuration, topics and finger models."""
+    from grasp_state_monitor.replay.bag_replay import build_supervisor, load_config, topic_map
+
+    config = load_config(config_path, params)
+    topics = topic_map(config, topics_override)
+    models = {n: f.model for n, f in build_supervisor(config, topics).fingers.items()}
+    return config, topics, models
 
 
 def timeline_consumers(out: Path, supervisor: Any, report: bool) -> list[Any]:
