@@ -140,3 +140,39 @@ def test_unreachable_scheduler_is_a_usage_error(bags, tmp_path, capsys):
                   '--scheduler-timeout', '1') == 2
     err = capsys.readouterr().err
     assert '--scheduler tcp://127.0.0.1:9' in err and 'cannot connect' in err
+
+
+def test_the_collector_is_paused_in_its_block_and_restored_as_it_was():
+    import gc
+
+    was = gc.isenabled()
+    try:
+        for before in (True, False):
+            (gc.enable if before else gc.disable)()
+            with pytest.raises(RuntimeError), fleet.collector_paused():
+                assert not gc.isenabled()
+                raise RuntimeError('the block fails')
+            assert gc.isenabled() is before
+    finally:
+        (gc.enable if was else gc.disable)()
+
+
+def test_a_configuration_is_built_once_then_frozen_out_of_the_collectors_way(tmp_path):
+    import gc
+
+    fleet._CONFIGURED.clear()
+    gc.unfreeze()
+    assert gc.get_freeze_count() == 0
+    first = fleet.configured(str(CONFIG), {}, {})
+    frozen = gc.get_freeze_count()
+    assert frozen > 1000 and gc.isenabled()
+    assert fleet.configured(str(CONFIG), {}, {}) is first
+    assert gc.get_freeze_count() == frozen       # nothing built: nothing more frozen
+    for k in range(fleet._KEPT_CONFIGURATIONS - 1):
+        fleet.configured(str(CONFIG), {'contact_timeout': 0.05 + 0.01 * k}, {})
+    assert len(fleet._CONFIGURED) == fleet._KEPT_CONFIGURATIONS
+    other = fleet.configured(str(CONFIG), {'contact_timeout': 0.2}, {})
+    # the configurations kept were dropped and given back to the collector first
+    assert list(fleet._CONFIGURED.values()) == [other]
+    assert fleet._CONFIGURED and gc.get_freeze_count() > 0
+    assert fleet.configured(str(CONFIG), {}, {}) is not first
