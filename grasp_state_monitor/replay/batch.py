@@ -158,21 +158,23 @@ def raw_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES
                ) -> Iterator[RawBag | str]:
     """Read the raw messages of a rosbag2 bag's mapped topics in rosbags' order, in pieces.
 
-    rosbags opens the bag (metadata, topics, types); a one-file sqlite3 or mcap bag is then
-    read with its checks in one walk (:mod:`~grasp_state_monitor.bags.rawwalk`), any other
-    with rosbags' messages and the separate integrity checks.
+    rosbags opens the bag (metadata, topics, types: those of definitions met before in the
+    process are reused, :mod:`~grasp_state_monitor.bags.opening`); a one-file sqlite3 or
+    mcap bag is then read with its checks in one walk
+    (:mod:`~grasp_state_monitor.bags.rawwalk`), any other with rosbags' messages and the
+    separate integrity checks.
 
     Yields:
         Pieces of ``size`` messages (the last one shorter), or, as the last item, why the
         bag is left to the per-message replay (a ROS 1 bag, a missing topic or another
         type, an error of rosbags or of the integrity checks).
     """
-    from rosbags.highlevel import AnyReader
+    from grasp_state_monitor.bags.opening import TypesOnceReader
 
     if not bag.is_dir() or not (bag / 'metadata.yaml').is_file():
         yield 'not a rosbag2 directory'
         return
-    reader = AnyReader([bag])
+    reader = TypesOnceReader([bag])
     try:
         reader.open()
     except Exception as exc:  # rosbags' and the storage plugins' own errors
@@ -576,16 +578,19 @@ class _Decider:
         """
         out: list[tuple[int, FingerReport]] = []
         what = calls.tolist()
-        # Every joined instant's forces and prediction at once, in one compiled call.
-        self.sup.predict_ahead([self._instant(e) for e in np.flatnonzero(calls == _JOINED)
-                                .tolist()])
+        # Every joined instant's forces and prediction at once, in one compiled call; the
+        # instants are then handed to the finger in the same order, as made for it.
+        instants = [self._instant(e) for e in np.flatnonzero(calls == _JOINED).tolist()]
+        self.sup.predict_ahead(instants)
+        joined = iter(instants)
         for count, e in enumerate(np.flatnonzero(calls).tolist()):
             if count % _TICK == 0:
                 tick(self.index[e])
             if what[e] == _REFUSED:
                 self._refused(e)
                 continue
-            report = self._stale(e) if what[e] == _STALE else self._joined(e)
+            report = (self._stale(e) if what[e] == _STALE
+                      else self.sup.joined_instant(self.t_now[e], *next(joined)))
             if report is not None:
                 collector.note_finger(name, report)
                 out.append((self.index[e], report))
@@ -622,6 +627,3 @@ class _Decider:
                  _contact(self.pstamp[kp], self.px[kp]) if kp >= 0 else None,
                  _contact(self.dstamp[kd], self.dx[kd]) if kd >= 0 else None),
                 self.effort[ke])
-
-    def _joined(self, e: int) -> FingerReport | None:
-        return self.sup.joined_instant(self.t_now[e], *self._instant(e))
