@@ -30,8 +30,11 @@ written after it. Times are simulated s unless a name says wall.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
+import functools
 import math
+from multiprocessing.connection import Connection
 import threading
 import time
 from typing import Any
@@ -44,6 +47,7 @@ from grasp_state_monitor.demo.closed_loop_2f85 import (
     LIMITS,
     PLANE,
 )
+from grasp_state_monitor.demo.loop_process import ChildProcess, serve_nodes, spin_until
 from grasp_state_monitor.demo.scenario import default_config
 from grasp_state_monitor.sim.robotiq_device import RobotiqDevice
 from grasp_state_monitor.sim.robotiq_servo import (
@@ -54,7 +58,8 @@ from grasp_state_monitor.sim.robotiq_servo import (
 )
 from grasp_state_monitor.supervision import guard_policy, parameters
 
-__all__ = ['CURRENT_MAP', 'LoopResult', 'format_loop_table', 'run_loop']
+__all__ = ['CURRENT_MAP', 'HOPS', 'LAG_LIMIT_S', 'DeviceRun', 'LoopResult', 'format_loop_table',
+           'run_loop', 'serve_device', 'serve_guard', 'serve_monitor']
 
 #: The simulated device's gCU map, as calibrating it gives (gCU 80 counts per N m).
 CURRENT_MAP = {'current_counts': [0.0, 255.0], 'current_torques': [0.0, 255.0 / 80.0]}
@@ -66,6 +71,11 @@ REST_SPEED, REST_S, REST_AFTER_S = 1e-2, 0.05, 0.1
 READY_TIMEOUT_S = 30.0
 #: Guard decisions per second in the loop (Hz).
 CONTROL_RATE_HZ = 100.0
+#: A run whose gripper fell further behind its pace than this (simulated s) is invalid: its
+#: latencies in simulated time are then shorter than the loop's, by up to that much.
+LAG_LIMIT_S = SAMPLE_S
+#: The loop's hops, in order, as :attr:`LoopResult.hops` names them (module docstring).
+HOPS = ('warning', 'losing outcome', 'guard', 'bridge', 'write')
 
 
 @dataclass
@@ -84,7 +94,12 @@ class LoopResult:
         to_bridge_wall_s: Wall-clock s from the first warning's arrival to the bridge's
             receipt of the first command or regrasp (the monitor, the guard and DDS).
         writes: The register trace: (t, rPR, rSP, rFR) of each accepted request write.
-        realtime_factor: Simulated over wall time of the run.
+        realtime_factor: Simulated over wall time of the run, over ``rate`` (1: the pace).
+        max_lag_s: How far the gripper's clock fell behind its pace at worst (simulated s).
+        hops: Wall-clock s from the run's first sample to the first event of each hop
+            (:data:`HOPS`): the monitor's first WARN or ERROR on /diagnostics and its first
+            losing outcome at the harness, the guard's first command or regrasp (or the
+            naive ramp's) at the harness, its receipt by the bridge, the register write.
     """
 
     case: str
@@ -98,6 +113,13 @@ class LoopResult:
     to_bridge_wall_s: float | None = None
     writes: list[tuple[float, int, int, int]] = field(default_factory=list)
     realtime_factor: float = math.nan
+    max_lag_s: float = math.nan
+    hops: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def valid(self) -> bool:
+        """Whether the gripper kept its pace (:data:`LAG_LIMIT_S`)."""
+        return self.max_lag_s <= LAG_LIMIT_S
 
     @property
     def reaction_s(self) -> float | None:
@@ -155,6 +177,7 @@ class _Sampler:
         self.next_t = 0.0
         self.last_touch = 0.0
         self.touching: list[tuple[float, bool]] = []
+        self.clock: list[tuple[float, float]] = []
         self.still = 0.0
         self.ended = threading.Event()
         self.end = ''
@@ -164,6 +187,7 @@ class _Sampler:
         if t + 1e-9 < self.next_t or self.ended.is_set():
             return
         self.next_t = t + SAMPLE_S
+        self.clock.append((t, time.monotonic()))
         contacts = servo.pad_contacts('right')
         k2 = _weighted(contacts)
         self.touching.append((t, bool(contacts)))
@@ -203,11 +227,6 @@ class _Sampler:
         if self.end:
             self.ended.set()
 
-    def touched_at(self, t: float) -> bool:
-        """Whether the object touched the pad at the last sample at or before ``t``."""
-        before = [touching for ts, touching in self.touching if ts <= t + 1e-9]
-        return bool(before and before[-1])
-
 
 def _weighted(contacts: list[Any]) -> float:
     if not contacts:
@@ -219,147 +238,274 @@ def _weighted(contacts: list[Any]) -> float:
 
 
 class _Watcher:
-    """The monitor's level from /diagnostics; the naive policy's effort commands."""
+    """The harness's probes (wall times of the hops, :data:`HOPS`); the naive ramp."""
 
-    def __init__(self, node: Any, device: RobotiqDevice, naive: bool, start_torque: float
-                 ) -> None:
+    def __init__(self, node: Any, naive: bool, start_torque: float) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from std_msgs.msg import Float64MultiArray
+        from grasp_state_monitor.ros.guard import COMMAND_QOS
+        from grasp_state_monitor.ros.node import LATCHED_QOS
+        from std_msgs.msg import Float64MultiArray, String
 
-        self.device, self.naive = device, naive
-        self.first_warning: float | None = None
-        self.first_warning_wall: float | None = None
+        self.naive = naive
+        self.walls: dict[str, float] = {}
         self.command = start_torque
-        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
-        self.pub = node.create_publisher(Float64MultiArray, f'{FINGER}/effort_controller/'
-                                         'commands', 10)
-        if naive:
-            node.create_timer(1.0 / CONTROL_RATE_HZ, self._ramp)
         self.running = False
+        monitor = f'/{parameters.NODE_NAME}/{FINGER}'
+        topic = f'{FINGER}/effort_controller/commands'
+        node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diag, 50)
+        node.create_subscription(String, f'{monitor}/outcome', self._on_outcome, LATCHED_QOS)
+        if naive:
+            self.pub = node.create_publisher(Float64MultiArray, topic, COMMAND_QOS)
+            node.create_timer(1.0 / CONTROL_RATE_HZ, self._ramp)
+            return
+        guard = f'/{guard_policy.NODE_NAME}/{FINGER}/regrasp'
+        for kind, name in ((Float64MultiArray, topic), (String, guard)):
+            node.create_subscription(kind, name, lambda _: self._first('guard'), COMMAND_QOS)
+
+    def _first(self, hop: str) -> None:
+        if self.running and hop not in self.walls:
+            self.walls[hop] = time.monotonic()
 
     def _on_diag(self, msg: Any) -> None:
-        if not self.running or self.first_warning is not None:
-            return
         for status in msg.status:
             if status.name == f'{parameters.NODE_NAME}: {FINGER}' and status.level[0] in (1, 2):
-                self.first_warning = self.device.sim_time
-                self.first_warning_wall = time.monotonic()
+                self._first('warning')
+
+    def _on_outcome(self, msg: Any) -> None:
+        if msg.data in guard_policy.LOSING_OUTCOMES:
+            self._first('losing outcome')
 
     def _ramp(self) -> None:
         from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 
-        if self.first_warning is None or self.command >= LIMITS.torque_max:
+        if 'warning' not in self.walls or self.command >= LIMITS.torque_max:
             return
         self.command = guard_policy.ramp(self.command, LIMITS.torque_max, LIMITS.rate_limit,
                                          1.0 / CONTROL_RATE_HZ)
         layout = MultiArrayLayout(dim=[MultiArrayDimension(label=FINGER, size=1, stride=1)])
         self.pub.publish(Float64MultiArray(layout=layout, data=[self.command]))
+        self._first('guard')
 
 
-def _nodes(context: Any, case: GripperCase, policy: str, port: int, lock_dir: str
-           ) -> list[Any]:
-    from grasp_state_monitor.ros.guard import GraspStateGuardNode
+def _monitor_node(case: GripperCase, context: Any) -> list[Any]:
     from grasp_state_monitor.ros.node import GraspStateMonitorNode
-    from grasp_state_monitor.ros.robotiq import GraspStateRobotiqNode
-    from rclpy.logging import LoggingSeverity
+
+    _warm_up(case)
+    return [_quiet(GraspStateMonitorNode(context=context, parameter_overrides=_params(
+        _monitor_overrides(case))))]
+
+
+def _guard_node(case: GripperCase, enabled: bool, context: Any) -> list[Any]:
+    from grasp_state_monitor.ros.guard import GraspStateGuardNode
+
+    return [_quiet(GraspStateGuardNode(context=context, parameter_overrides=_params(
+        _guard_overrides(case, enabled))))]
+
+
+def _params(values: dict[str, Any]) -> list[Any]:
     from rclpy.parameter import Parameter
 
-    def params(values: dict[str, Any]) -> list[Any]:
-        return [Parameter(k, value=v) for k, v in values.items()]
+    return [Parameter(k, value=v) for k, v in values.items()]
 
-    monitor = GraspStateMonitorNode(context=context,
-                                    parameter_overrides=params(_monitor_overrides(case)))
-    monitor.get_logger().set_level(LoggingSeverity.ERROR)
-    nodes: list[Any] = [monitor]
-    if policy != 'naive':
-        guard = GraspStateGuardNode(context=context, parameter_overrides=params(
-            _guard_overrides(case, policy == 'guard')))
-        guard.get_logger().set_level(LoggingSeverity.ERROR)
-        nodes.append(guard)
-    bridge = GraspStateRobotiqNode(context=context, parameter_overrides=params(
-        {'tcp_port': port, 'lock_dir': lock_dir, **CURRENT_MAP}))
-    bridge.get_logger().set_level(LoggingSeverity.ERROR)
-    return [*nodes, bridge]
+
+def _quiet(node: Any) -> Any:
+    from rclpy.logging import LoggingSeverity
+
+    node.get_logger().set_level(LoggingSeverity.ERROR)
+    return node
+
+
+def serve_monitor(conn: Connection, case: GripperCase) -> None:
+    """Run the monitor's process (:func:`~grasp_state_monitor.demo.loop_process.serve_nodes`)."""
+    serve_nodes(conn, functools.partial(_monitor_node, case))
+
+
+def serve_guard(conn: Connection, case: GripperCase, enabled: bool) -> None:
+    """Run the guard's process (:func:`~grasp_state_monitor.demo.loop_process.serve_nodes`)."""
+    serve_nodes(conn, functools.partial(_guard_node, case, enabled))
+
+
+@dataclass(frozen=True)
+class DeviceRun:
+    """What the device's process saw of one run (simulated s; wall: ``time.monotonic()``).
+
+    Attributes:
+        end: 'lost', 'held', 'opened' or '' (the time ran out).
+        sim_time: The simulated clock at the end.
+        last_touch: Last sample with the contact.
+        clock: (simulated, wall) time of every sample.
+        touching: (simulated time, contact) of every sample.
+        writes: (simulated, wall, rPR, rSP, rFR) of every request written (code 23).
+    """
+
+    end: str
+    sim_time: float
+    last_touch: float
+    clock: list[tuple[float, float]]
+    touching: list[tuple[float, bool]]
+    writes: list[tuple[float, float, int, int, int]]
+
+    def sim_at(self, wall: float) -> float:
+        """Return the simulated time of the last sample computed at or before ``wall``."""
+        i = bisect.bisect_right([w for _, w in self.clock], wall)
+        return self.clock[i - 1][0] if i else self.clock[0][0] if self.clock else 0.0
+
+    def max_lag(self, rate: float) -> float:
+        """Largest delay of a sample behind the pace of ``rate`` (simulated s), >= 0."""
+        if not self.clock:
+            return math.nan
+        t0, w0 = self.clock[0]
+        return max(0.0, max((w - w0) * rate - (t - t0) for t, w in self.clock))
+
+    def touched_at(self, t: float) -> bool:
+        """Whether the object touched the pad at the last sample at or before ``t``."""
+        before = [touching for ts, touching in self.touching if ts <= t + 1e-9]
+        return bool(before and before[-1])
+
+
+def serve_device(conn: Connection, case: GripperCase, force: int, port: int, rate: float,
+                 seconds: float) -> None:
+    """Run the gripper's process: the Modbus device, MuJoCo and the simulator's topics.
+
+    Sends ``('ready', port)``; answers ``('subscribed',)`` (whether the monitor reads the
+    joint states), ``('run',)`` (the run, a :class:`DeviceRun`) and ``('stop',)``.
+    """
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node('robotiq_loop_sim', context=context)
+    device = RobotiqDevice(_servo(case, force), port, paused=True, rate=rate)
+    try:
+        sampler = _Sampler(_sim_publishers(node), node)
+        device._on_step = sampler  # the device's thread publishes the simulator's topics
+        device.start()
+        conn.send(('ready', device.port))
+        while (request := conn.recv()) != ('stop',):
+            if request == ('subscribed',):
+                conn.send(sampler.pubs[0].get_subscription_count() > 0)
+            elif request == ('run',):
+                conn.send(_device_run(device, sampler, seconds))
+    finally:
+        device.close()
+        node.destroy_node()
+        context.try_shutdown()
+    conn.send('stopped')
+
+
+def _sim_publishers(node: Any) -> tuple[Any, Any]:
+    from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import JointState
+
+    return (node.create_publisher(JointState, 'joint_states', 10),
+            {w: node.create_publisher(PointStamped, f'{FINGER}/contact/{w}', 10)
+             for w in ('proximal', 'distal')})
+
+
+def _device_run(device: RobotiqDevice, sampler: _Sampler, seconds: float) -> DeviceRun:
+    start_writes = len(device.writes)
+    device.resume()
+    _wait_end(device, sampler, seconds, start_writes)
+    device.pause()
+    writes = [(w.sim_time, w.wall_time, w.command.position, w.command.speed, w.command.force)
+              for w in device.writes[start_writes:] if w.function_code == 23]
+    return DeviceRun(sampler.end, device.sim_time, sampler.last_touch, list(sampler.clock),
+                     list(sampler.touching), writes)
 
 
 def run_loop(case: GripperCase, policy: str, port: int, lock_dir: str,
              seconds: float = 2.0, rate: float = 1.0) -> LoopResult:
     """Run one case with one policy through Modbus and DDS (module docstring).
 
-    The caller confines DDS to loopback and picks a free ``port``; ``lock_dir`` holds the
-    bridge's lock file. ``rate``: simulated s per wall s of the gripper (1: real time; 0.2
-    makes every latency of the nodes and the link count a fifth in simulated time).
+    The caller confines DDS to loopback (the processes inherit it) and picks a free
+    ``port``; ``lock_dir`` holds the bridge's lock file. ``rate``: simulated s per wall s of
+    the gripper (1: real time; 0.2 makes every latency of the nodes and the link count a
+    fifth in simulated time).
     """
     from grasp_state_monitor.robotiq.settings import config_from_overrides
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import MultiThreadedExecutor
 
     if policy not in ('open', 'guard', 'naive'):
         raise ValueError(f'policy: one of open, guard, naive (got {policy!r})')
     force = config_from_overrides({}).force.count(case.start.torque)
-    _warm_up(case)
+    children: list[ChildProcess] = []
+    try:
+        device = ChildProcess(serve_device, case, force, port, rate, seconds)
+        children.append(device)
+        children.append(ChildProcess(serve_monitor, case))
+        if policy != 'naive':
+            children.append(ChildProcess(serve_guard, case, policy == 'guard'))
+        return _run_with_bridge(case, policy, device, rate, lock_dir)
+    finally:
+        for child in reversed(children):
+            child.close()
+
+
+def _run_with_bridge(case: GripperCase, policy: str, device: ChildProcess, rate: float,
+                     lock_dir: str) -> LoopResult:
+    """Run the bridge and the harness's probes in this process, the run, the teardown."""
+    from grasp_state_monitor.ros.robotiq import GraspStateRobotiqNode
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import MultiThreadedExecutor
+
     context = Context()
     rclpy.init(context=context)
-    result = LoopResult(case.name, policy, rate)
-    device = RobotiqDevice(_servo(case, force), port, paused=True, rate=rate)
+    executor = MultiThreadedExecutor(num_threads=2, context=context)
     nodes: list[Any] = []
-    executor = MultiThreadedExecutor(num_threads=3, context=context)
+    stop = threading.Event()
+    spin = threading.Thread(target=spin_until, args=(executor, stop), daemon=True)
     try:
         harness = rclpy.create_node('robotiq_loop', context=context)
-        from geometry_msgs.msg import PointStamped
-        from sensor_msgs.msg import JointState
-
-        pubs = (harness.create_publisher(JointState, 'joint_states', 10),
-                {w: harness.create_publisher(PointStamped, f'{FINGER}/contact/{w}', 10)
-                 for w in ('proximal', 'distal')})
-        sampler = _Sampler(pubs, harness)
-        device._on_step = sampler  # the device's thread publishes the simulator's topics
-        device.start()
-        nodes = _nodes(context, case, policy, device.port, lock_dir)
-        watcher = _Watcher(harness, device, policy == 'naive', case.start.torque)
-        for node in [*nodes, harness]:
+        bridge = _quiet(GraspStateRobotiqNode(context=context, parameter_overrides=_params(
+            {'tcp_port': device.ready[1], 'lock_dir': lock_dir, **CURRENT_MAP})))
+        nodes = [harness, bridge]
+        watcher = _Watcher(harness, policy == 'naive', case.start.torque)
+        for node in nodes:
             executor.add_node(node)
-        spin = threading.Thread(target=_spin, args=(executor, context), daemon=True)
         spin.start()
-        bridge = nodes[-1]
-        deadline = time.monotonic() + READY_TIMEOUT_S
-        while not (bridge.health.connected and pubs[0].get_subscription_count() > 0):
-            if time.monotonic() > deadline:
-                raise RuntimeError('the loop did not come up within '
-                                   f'{READY_TIMEOUT_S:g} s')
-            time.sleep(0.01)
-        time.sleep(0.3)  # discovery of the guard's and the monitor's topics settles
-        start_writes = len(device.writes)
-        wall0 = time.monotonic()
+        _wait_ready(harness, bridge, device, policy)
         watcher.running = True
-        device.resume()
-        _wait_end(device, sampler, seconds, start_writes)
-        device.pause()
-        result.realtime_factor = device.sim_time / max(time.monotonic() - wall0, 1e-9) / rate
-        _finish(result, device, sampler, watcher, start_writes)
-        received = [t for t, _ in bridge.commands] + [t for t, _ in bridge.regrasps]
-        if received and watcher.first_warning_wall is not None:
-            result.to_bridge_wall_s = min(received) - watcher.first_warning_wall
+        run = device.ask('run', timeout=READY_TIMEOUT_S + 10.0 / rate)
+        return _finish(LoopResult(case.name, policy, rate), run, watcher, bridge)
     finally:
-        device.close()  # first: its thread publishes the simulator's topics
         for node in nodes:
             if hasattr(node, 'stop'):
-                node.stop()
-        context.try_shutdown()
-        executor.shutdown(timeout_sec=5.0)
+                node.stop()  # the bridge's link, before the device goes away
+        stop.set()
+        if spin.is_alive():
+            spin.join()
         for node in nodes:
+            executor.remove_node(node)
             node.destroy_node()
-    return result
+        executor.shutdown(timeout_sec=1.0)
+        context.try_shutdown()
 
 
-def _spin(executor: Any, context: Any) -> None:
-    while context.ok():
-        try:
-            executor.spin_once(timeout_sec=0.05)
-        except Exception:  # a callback racing the shutdown
-            if context.ok():
-                raise
+def _wait_ready(harness: Any, bridge: Any, device: ChildProcess, policy: str) -> None:
+    """Wait until the bridge is connected and every topic of the loop has its ends matched.
+
+    The nodes run in four processes: each pair must have discovered the other, or the
+    first samples of a run are lost (a run of 0.06 s is over before a late match).
+    """
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while not (bridge.health.connected and device.ask('subscribed')
+               and _matched(harness, policy)):
+        if time.monotonic() > deadline:
+            raise RuntimeError(f'the loop did not come up within {READY_TIMEOUT_S:g} s')
+        time.sleep(0.01)
+    time.sleep(0.3)  # the endpoints' matching settles
+
+
+def _matched(harness: Any, policy: str) -> bool:
+    monitor = f'/{parameters.NODE_NAME}/{FINGER}'
+    wanted = {f'{monitor}/outcome': (1, 1), '/diagnostics': (2, 1),
+              'joint_states': (2, 1), f'{FINGER}/effort_controller/commands': (1, 1)}
+    if policy != 'naive':
+        wanted[f'{monitor}/outcome'] = (1, 2)
+        wanted[f'/{guard_policy.NODE_NAME}/{FINGER}/regrasp'] = (1, 2)
+    return all(harness.count_publishers(t) >= p and harness.count_subscribers(t) >= n
+               for t, (p, n) in wanted.items())
 
 
 def _wait_end(device: RobotiqDevice, sampler: _Sampler, seconds: float,
@@ -374,42 +520,65 @@ def _wait_end(device: RobotiqDevice, sampler: _Sampler, seconds: float,
         time.sleep(0.002)
 
 
-def _finish(result: LoopResult, device: RobotiqDevice, sampler: _Sampler, watcher: _Watcher,
-            start_writes: int) -> None:
-    writes = [w for w in device.writes[start_writes:] if w.function_code == 23]
-    result.writes = [(round(w.sim_time, 4), w.command.position, w.command.speed,
-                      w.command.force) for w in writes]
-    result.first_warning = watcher.first_warning
-    if writes:
-        result.first_write = writes[0].sim_time
-        if watcher.first_warning_wall is not None:
-            result.first_write_wall_s = writes[0].wall_time - watcher.first_warning_wall
-    if sampler.end == 'opened':
-        opening = next(w for w in writes if w.command.position < 255)
-        result.outcome = 'released intact' if sampler.touched_at(opening.sim_time) else 'lost'
-    elif sampler.end:
-        result.outcome = sampler.end
-    elif sampler.touched_at(device.sim_time):
+def _finish(result: LoopResult, run: DeviceRun, watcher: _Watcher, bridge: Any
+            ) -> LoopResult:
+    result.writes = [(round(t, 4), p, s, f) for t, _, p, s, f in run.writes]
+    result.max_lag_s = run.max_lag(result.rate)
+    if len(run.clock) > 1:
+        (t0, w0), (t1, w1) = run.clock[0], run.clock[-1]
+        result.realtime_factor = (t1 - t0) / max(w1 - w0, 1e-9) / result.rate
+    received = [t for t, _ in bridge.commands] + [t for t, _ in bridge.regrasps]
+    walls = {**watcher.walls, 'bridge': min(received, default=math.nan),
+             'write': run.writes[0][1] if run.writes else math.nan}
+    start = run.clock[0][1] if run.clock else math.nan
+    result.hops = {k: w - start for k, w in walls.items() if math.isfinite(w)}
+    warned = watcher.walls.get('warning')
+    if warned is not None:
+        result.first_warning = run.sim_at(warned)
+        result.to_bridge_wall_s = walls['bridge'] - warned if received else None
+    if run.writes:
+        result.first_write = run.writes[0][0]
+        if warned is not None:
+            result.first_write_wall_s = run.writes[0][1] - warned
+    if run.end == 'opened':
+        opening = next(w for w in run.writes if w[2] < 255)
+        result.outcome = 'released intact' if run.touched_at(opening[0]) else 'lost'
+    elif run.end:
+        result.outcome = run.end
+    elif run.touched_at(run.sim_time):
         result.outcome = 'held'  # in contact, still creeping at the end (friction)
     if result.outcome == 'lost':
-        result.time_lost = sampler.last_touch
+        result.time_lost = run.last_touch
+    return result
 
 
 def format_loop_table(results: list[LoopResult]) -> str:
-    """Return the results as a table: outcome, reaction and the register trace per run."""
+    """Return the results as a table: outcome, reaction, hops and register trace per run.
+
+    ``lag`` is :attr:`LoopResult.max_lag_s` (ms simulated; a run over :data:`LAG_LIMIT_S`
+    says ``INVALID``); ``hops`` the wall ms from the first sample to each of :data:`HOPS`
+    (warning, losing outcome, guard, bridge, write).
+    """
     lines = [f"{'case':<22} {'policy':<6} {'rate':>4} {'outcome':<22} {'warn (s)':>8} "
-             f"{'write (s)':>9} {'react (ms)':>10} {'wall (ms)':>9} {'bridge (ms)':>11}  "
+             f"{'write (s)':>9} {'react (ms)':>10} {'wall (ms)':>9} {'bridge (ms)':>11} "
+             f"{'lag (ms)':>13} {'hops w/o/g/b/w (wall ms)':<25} "
              'register writes (t s: rPR rSP rFR)']
     for r in results:
         lost = f' {r.time_lost:.3f}' if r.time_lost is not None else ''
-        warn = '-' if r.first_warning is None else f'{r.first_warning:.3f}'
-        write = '-' if r.first_write is None else f'{r.first_write:.3f}'
-        react = '-' if r.reaction_s is None else f'{r.reaction_s * 1e3:.0f}'
-        wall = '-' if r.first_write_wall_s is None else f'{r.first_write_wall_s * 1e3:.0f}'
-        got = '-' if r.to_bridge_wall_s is None else f'{r.to_bridge_wall_s * 1e3:.0f}'
+        lag = f'{r.max_lag_s * 1e3:.1f}' + ('' if r.valid else ' INVALID')
+        hops = '/'.join(f'{r.hops[h] * 1e3:.0f}' if h in r.hops else '-' for h in HOPS)
         trace = ', '.join(f'{t:.3f}: {p} {s} {f} ({force_limit(f):.3g} N m)'
                           for t, p, s, f in r.writes[:6])
         more = f' ... ({len(r.writes)} writes)' if len(r.writes) > 6 else ''
-        lines.append(f'{r.case:<22} {r.policy:<6} {r.rate:>4g} {r.outcome + lost:<22} {warn:>8} '
-                     f'{write:>9} {react:>10} {wall:>9} {got:>11}  {trace or "none"}{more}')
+        lines.append(f'{r.case:<22} {r.policy:<6} {r.rate:>4g} {r.outcome + lost:<22} '
+                     f'{_opt(r.first_warning, 1.0, ".3f"):>8} '
+                     f'{_opt(r.first_write, 1.0, ".3f"):>9} '
+                     f'{_opt(r.reaction_s, 1e3, ".0f"):>10} '
+                     f'{_opt(r.first_write_wall_s, 1e3, ".0f"):>9} '
+                     f'{_opt(r.to_bridge_wall_s, 1e3, ".0f"):>11} {lag:>13} {hops:<25} '
+                     f'{trace or "none"}{more}')
     return '\n'.join(lines)
+
+
+def _opt(value: float | None, scale: float, spec: str) -> str:
+    return '-' if value is None else format(value * scale, spec)

@@ -223,12 +223,16 @@ class RobotiqDevice:
 
     async def _pace(self) -> None:
         """Step the servo so that simulated time follows the wall clock, in small chunks."""
-        last = time.monotonic()
+        last, behind = time.monotonic(), False
         while True:
-            await asyncio.sleep(PACE_S)
+            # Behind the clock: only let the requests waiting be answered, then go on
+            # stepping (a sleep of PACE_S per chunk capped the catch-up at MAX_CHUNK_S per
+            # wake-up: on a loaded machine, 5 ms of simulated time per 20 ms of wall time).
+            await asyncio.sleep(0.0 if behind else PACE_S)
             now = time.monotonic()
             wall, last = now - last, now
             if self._paused:
+                behind = False
                 continue
             self._wall_run += wall
             due = self._sim0 + self._wall_run * self.rate
@@ -237,6 +241,7 @@ class RobotiqDevice:
                 self.servo.step()
                 if self._on_step is not None:
                     self._on_step(self.servo)
+            behind = end < due
 
     # -- Modbus ----------------------------------------------------------------------------------
 
