@@ -13,9 +13,12 @@ Defaults, and why:
   to ``tcp_host:tcp_port`` (54321, what a UR controller's RS-485 tunnel serves);
 * ``poll_rate`` 200 Hz: what a 2F-85 at 115200 baud answers (a status read is about 5 ms
   there); 0 polls as fast as the link answers (about 10 000 reads/s on loopback);
-* ``max_write_rate`` 50 Hz: the bridge writes a new request at most this often (the guard
-  decides at 50 Hz); a command that changes faster is sent at the next slot, the latest
-  one only;
+* ``max_write_rate`` 200 Hz: the bridge writes a new request at most this often, what the
+  gripper accepts (its controller runs one cycle per request and updates its registers at
+  200 Hz; Robotiq's manual asks for at least 5 ms between two commands). A command that
+  changes faster is sent at the next slot, the latest one only. (At 50 Hz, a regrasp's
+  opening that came right after a torque command waited up to 20 ms for its slot, a third
+  of the time a slide off the 2F-85's pad takes.)
 * the position map: linear, gPO 0-255 over the driver's 0-0.8 rad (the 2F-85's travel);
 * the force map: rFR 0-255 over 0.213-2.5 N m of stall torque: the datasheet's grip force,
   20-235 N, linear in rFR, with 235 N taken as the Menagerie model's largest driver torque
@@ -92,7 +95,7 @@ def parameter_table() -> list[ParamSpec]:
                   '<finger>/effort_controller/commands', read_only=True),
         _d('poll_rate', 200.0, 'Status reads per second (Hz); 0 = as fast as the link '
            'answers', 0.0, 10000.0),
-        _d('max_write_rate', 50.0, 'Most request writes per second (Hz); a faster command '
+        _d('max_write_rate', 200.0, 'Most request writes per second (Hz); a faster command '
            'waits for the next slot, the latest one only', 0.0, 1000.0, gt=True),
         _d('reconnect_min', 0.1, 'First wait before reconnecting to a lost gripper (s); it '
            'doubles at each failure', 0.0, 60.0, gt=True),
