@@ -18,6 +18,13 @@ but publishes nothing; switching ``enabled`` on at runtime starts from ``initial
 (the hand's own setting). Every change of action, target or outcome is logged with its
 reason.
 
+It reads the monitor's outcome and its advice from the monitor's ``~/<finger>/advice`` array
+(:mod:`~grasp_state_monitor.supervision.advice_message`), which carries them in one message:
+a losing outcome without a recommendation is then answered at once (the regrasp), and each
+change of the array is decided on when it arrives, not at the next tick. From a monitor
+without that array it reads the four separate topics and waits
+:data:`~.guard_policy.ADVICE_GRACE_S` for a recommendation that may be on its way.
+
 Topics (``<monitor>`` is the parameter ``monitor``, ``~`` the guard's name): the table
 :data:`~grasp_state_monitor.ros.topics.GUARD_TOPICS` gives each with its type, QoS and
 meaning; the documentation's topic table is generated from it.
@@ -45,6 +52,7 @@ from typing import Any
 
 from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS, parameter_descriptor
 from grasp_state_monitor.supervision import guard_policy
+from grasp_state_monitor.supervision.advice_message import read_advice
 from grasp_state_monitor.supervision.guard_policy import (
     Action,
     Decision,
@@ -85,10 +93,11 @@ class _Inputs:
         self.stiffness = math.nan
         self.low_margin = math.nan
         self.outcome_time = -math.inf
+        self.atomic = False  # the advice array heard: the separate topics are not read
 
     def view(self, now: float) -> MonitorView:
         return MonitorView(self.outcome, self.torque, now - self.outcome_time, self.stiffness,
-                           self.low_margin)
+                           self.low_margin, self.atomic)
 
 
 class GraspStateGuardNode(Node):
@@ -124,6 +133,8 @@ class GraspStateGuardNode(Node):
         self._logged: dict[str, tuple[Any, ...]] = {}
         self._reset_commands()
         for fg in config.fingers:
+            self.create_subscription(Float64MultiArray, config.topic(fg.name, 'advice'),
+                                     functools.partial(self._on_advice, fg.name), LATCHED_QOS)
             self.create_subscription(String, config.topic(fg.name, 'outcome'),
                                      functools.partial(self._on_outcome, fg.name), LATCHED_QOS)
             self.create_subscription(
@@ -184,19 +195,41 @@ class GraspStateGuardNode(Node):
 
     # -- inputs and parameters ------------------------------------------------------------------
 
+    def _on_advice(self, finger: str, msg: Float64MultiArray) -> None:
+        """Take the outcome and its advice together, and decide at once on a change."""
+        label = msg.layout.dim[0].label if msg.layout.dim else ''
+        try:
+            advice = read_advice(label, list(msg.data))
+        except ValueError as exc:
+            self.get_logger().warning(f'{finger}: {exc}: ignored', throttle_duration_sec=5.0)
+            return
+        inputs = self._inputs[finger]
+        before = (inputs.outcome, inputs.torque, inputs.low_margin, inputs.stiffness)
+        inputs.outcome, inputs.torque = advice.outcome, advice.torque
+        inputs.low_margin, inputs.stiffness = advice.low_margin, advice.stiffness
+        inputs.outcome_time, inputs.atomic = self._now(), True
+        if repr(before) != repr((advice.outcome, advice.torque, advice.low_margin,
+                                 advice.stiffness)):
+            self._on_tick()  # not up to a control period later
+
     def _on_outcome(self, finger: str, msg: String) -> None:
         inputs = self._inputs[finger]
+        if inputs.atomic and msg.data != inputs.outcome:
+            return  # its advice array comes with it
         inputs.outcome = msg.data
         inputs.outcome_time = self._now()
 
     def _on_torque(self, finger: str, msg: Float64) -> None:
-        self._inputs[finger].torque = float(msg.data)
+        if not self._inputs[finger].atomic:
+            self._inputs[finger].torque = float(msg.data)
 
     def _on_low_margin(self, finger: str, msg: Float64) -> None:
-        self._inputs[finger].low_margin = float(msg.data)
+        if not self._inputs[finger].atomic:
+            self._inputs[finger].low_margin = float(msg.data)
 
     def _on_stiffness(self, finger: str, msg: Float64) -> None:
-        self._inputs[finger].stiffness = float(msg.data)
+        if not self._inputs[finger].atomic:
+            self._inputs[finger].stiffness = float(msg.data)
 
     def _reset_commands(self) -> None:
         """Start every finger from its initial torque, as the hand is when the guard starts."""

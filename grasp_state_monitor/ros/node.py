@@ -48,6 +48,11 @@ from grasp_state_monitor.core.march import cache as march_cache
 from grasp_state_monitor.core.plane.classify import warm_up
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision import parameters
+from grasp_state_monitor.supervision.advice_message import (
+    ADVICE_FIELDS,
+    ADVICE_LABEL,
+    advice_vector,
+)
 from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
 from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
 from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
@@ -266,6 +271,7 @@ class GraspStateMonitorNode(Node):
         self._shown: dict[str, tuple[int, str]] = {}
         self._outcome_sent: dict[str, str] = {}
         self._advice_sent: dict[str, tuple[str, str, str]] = {}
+        self._combined_sent: dict[str, tuple[str, tuple[str, str, str]]] = {}
         self._inputs_level = -1
         self._last_now_s = self._now_s()
 
@@ -275,6 +281,9 @@ class GraspStateMonitorNode(Node):
             dim=[MultiArrayDimension(label=GRASP_STATE_LABEL, size=GRASP_STATE_SIZE,
                                      stride=GRASP_STATE_SIZE)],
             data_offset=0)
+        self._advice_layout = MultiArrayLayout(
+            dim=[MultiArrayDimension(label=ADVICE_LABEL, size=len(ADVICE_FIELDS),
+                                     stride=len(ADVICE_FIELDS))], data_offset=0)
         self._subscribe(config)
         self._start_timers(config)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -301,6 +310,8 @@ class GraspStateMonitorNode(Node):
                 Float64, f'~/{name}/low_margin_actuator_torque', LATCHED_QOS),
             'state': self.create_publisher(Float64MultiArray, f'~/{name}/grasp_state',
                                            STREAM_QOS),
+            'advice': self.create_publisher(Float64MultiArray, f'~/{name}/advice',
+                                            LATCHED_QOS),
             'image': self.create_publisher(Image, f'~/{name}/grasp_plane', STREAM_QOS),
         }
 
@@ -470,9 +481,13 @@ class GraspStateMonitorNode(Node):
         advice = (repr(report.recommended_actuator_torque),
                   repr(report.recommended_spring_stiffness),
                   repr(report.low_margin_actuator_torque))
+        pubs = self._pubs[name]
+        if self._combined_sent.get(name) != (report.outcome, advice):  # first (the guard's)
+            self._combined_sent[name] = (report.outcome, advice)
+            pubs['advice'].publish(Float64MultiArray(layout=self._advice_layout,
+                                                     data=advice_vector(report)))
         if self._advice_sent.get(name) != advice:  # before the outcome that it goes with
             self._advice_sent[name] = advice
-            pubs = self._pubs[name]
             pubs['low_margin'].publish(Float64(data=report.low_margin_actuator_torque))
             pubs['torque'].publish(Float64(data=report.recommended_actuator_torque))
             pubs['stiffness'].publish(Float64(data=report.recommended_spring_stiffness))

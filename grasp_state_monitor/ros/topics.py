@@ -119,6 +119,11 @@ MONITOR_TOPICS: tuple[Topic, ...] = (
     Topic('~/<finger>/low_margin_actuator_torque', Float64, LATCHED_QOS, 'out',
           'when no setting meets the margin: the torque within limits predicted to hold '
           'with the largest margin (N m), flagged low-margin; NaN otherwise'),
+    Topic('~/<finger>/advice', Float64MultiArray, LATCHED_QOS, 'out',
+          'the outcome and its advice in one message, for a guard that decides on it without '
+          'waiting for the advice: [outcome_code, recommended Ta (N m), recommended K '
+          '(N m/rad), low-margin Ta (N m)], labelled by their names; on each change, before '
+          'the separate topics'),
     Topic('~/<finger>/grasp_state', Float64MultiArray, STREAM_QOS, 'out',
           'on every update: the fields of the `grasp_state` array (the label of '
           '`layout.dim[0]`); outcome_code = `Outcome.code`, -1 NO_CONTACT, -2 STALE'),
@@ -143,6 +148,10 @@ TACTILE_TOPICS: tuple[Topic, ...] = (
 
 #: The guard's topics (``grasp_state_guard``, :mod:`~grasp_state_monitor.ros.guard`).
 GUARD_TOPICS: tuple[Topic, ...] = (
+    Topic('<monitor>/<finger>/advice', Float64MultiArray, LATCHED_QOS, 'in',
+          "the monitor's outcome with its advice; once heard, the guard decides on it at once "
+          '(no wait for a recommendation still on its way) and reads the four topics below '
+          'only to refresh the outcome'),
     Topic('<monitor>/<finger>/outcome', String, LATCHED_QOS, 'in', "the monitor's outcome"),
     Topic('<monitor>/<finger>/recommended_actuator_torque', Float64, LATCHED_QOS, 'in',
           "the monitor's recommended Ta (N m), NaN = none"),

@@ -28,9 +28,11 @@ the time step. The rules, in this order:
    one outside ``[torque_min, torque_max]``, and no stiffness to follow: **regrasp**. The
    guard announces it once (``Decision.regrasp_started``) and ramps the command to
    ``open_torque``; the regrasp lasts until the monitor recommends a torque for a grasp
-   that is not losing. The outcome and its recommendation come on two topics: a losing
-   outcome younger than :data:`ADVICE_GRACE_S` with no recommendation yet is held, not a
-   regrasp, so that a recommendation that arrives a moment after its outcome is followed.
+   that is not losing. Where the outcome and its recommendation come on two topics, a
+   losing outcome younger than :data:`ADVICE_GRACE_S` with no recommendation yet is held,
+   not a regrasp, so that a recommendation that arrives a moment after its outcome is
+   followed; where they come in one message (``MonitorView.atomic``, the monitor's
+   advice array) there is nothing to wait for.
 6. A recommended torque: **ramp** to it, clamped to ``[torque_min, torque_max]``, at most
    ``rate_limit`` N m/s; **hold** once there. A recommendation within
    :data:`RELATIVE_DEADBAND` of the current command counts as reached: successive
@@ -96,7 +98,8 @@ NODE_NAME = 'grasp_state_guard'
 LOSING_OUTCOMES = frozenset(o.value for o in Outcome if not o.is_stable)
 #: A recommendation closer than this fraction of itself to the command counts as reached.
 RELATIVE_DEADBAND = 1e-3
-#: A losing outcome younger than this (s) without a recommendation waits for it (rule 4).
+#: A losing outcome younger than this (s) without a recommendation waits for it (rule 5;
+#: not one that came with its advice, in the monitor's advice array).
 ADVICE_GRACE_S = 0.03
 _FINGER_NAME = re.compile(r'^[A-Za-z][A-Za-z0-9_]*$')
 _RESERVED = ('enabled', 'monitor', 'control_rate', 'monitor_timeout', 'use_sim_time')
@@ -167,6 +170,8 @@ class MonitorView:
             (N m/rad), NaN when none helps or before the first.
         low_margin_torque: Latest ``~/<finger>/low_margin_actuator_torque`` (N m), NaN
             when there is none or before the first.
+        atomic: Whether the outcome and its advice came in one message (the monitor's
+            ``~/<finger>/advice`` array): then no advice can still be on its way.
     """
 
     outcome: str = ''
@@ -174,6 +179,7 @@ class MonitorView:
     age_s: float = math.inf
     recommended_stiffness: float = math.nan
     low_margin_torque: float = math.nan
+    atomic: bool = False
 
 
 @dataclass(frozen=True)
@@ -345,7 +351,7 @@ def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
         decision = _follow(replace(view, recommended_torque=low), state, limits, dt)
         return replace(decision, reason=f'low-margin advice: {decision.reason}')
     if losing and not math.isfinite(rec) and not state.regrasping and (
-            view.age_s < ADVICE_GRACE_S):
+            view.age_s < ADVICE_GRACE_S and not view.atomic):
         return Decision(Action.HOLD, current, current,
                         f'{view.outcome}: waiting for the recommendation: hold '
                         f'{_fmt(current)} N m')

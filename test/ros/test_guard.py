@@ -19,15 +19,23 @@ import threading
 import time
 from typing import Any
 
+from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.ros.guard import GraspStateGuardNode
 from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS
+from grasp_state_monitor.supervision.advice_message import ADVICE_LABEL
 from grasp_state_monitor.supervision.guard_policy import Action
 import pytest
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64, Float64MultiArray, String
+from std_msgs.msg import (
+    Float64,
+    Float64MultiArray,
+    MultiArrayDimension,
+    MultiArrayLayout,
+    String,
+)
 
 pytestmark = pytest.mark.ros
 
@@ -208,6 +216,30 @@ def test_ejection_that_no_torque_saves_opens_and_regrasps(harness_factory) -> No
     h.spin_for(0.2)
     assert len(h.regrasps['finger']) == 1
     assert h.guard.decision('finger').action is Action.REGRASP
+
+
+def _advice_array(outcome: str, torque: float) -> Float64MultiArray:
+    layout = MultiArrayLayout(dim=[MultiArrayDimension(label=ADVICE_LABEL, size=4, stride=4)])
+    return Float64MultiArray(layout=layout, data=[
+        float(Outcome(outcome).code), torque, math.nan, math.nan])
+
+
+def test_an_outcome_with_its_advice_in_one_array_is_decided_on_at_once(
+        harness_factory) -> None:
+    """No wait for advice on its way, nor for the next tick (one every 100 s here)."""
+    h = harness_factory({**ACTUATOR, 'enabled': True, 'control_rate': 0.01})
+    advice = h.io.create_publisher(Float64MultiArray, '/grasp_state_monitor/finger/advice',
+                                   LATCHED_QOS)
+    h.spin_for(0.2)
+    advice.publish(_advice_array('EJECTION_CLOSING', math.nan))
+    assert h.spin_until(lambda: bool(h.regrasps['finger']), timeout_s=5.0)
+    assert h.guard.decision('finger').action is Action.REGRASP
+    advice.publish(_advice_array('EJECTION_CLOSING', 0.03))  # a recommendation after all
+    assert h.spin_until(lambda: h.guard.decision('finger').action is Action.RAMP)
+    # A malformed array is ignored (logged), the last decision stands.
+    advice.publish(Float64MultiArray(data=[1.0]))
+    h.spin_for(0.1)
+    assert h.guard.decision('finger').action is Action.RAMP
 
 
 def test_disabled_guard_sends_nothing_then_starts_from_the_initial_torque(

@@ -324,6 +324,14 @@ def test_a_fresh_losing_outcome_waits_for_its_recommendation_before_a_regrasp() 
     assert going.action is Action.REGRASP
 
 
+def test_a_losing_outcome_that_came_with_its_advice_regrasps_at_once() -> None:
+    """The monitor's advice array: no recommendation can still be on its way."""
+    young = dataclasses.replace(view('EJECTION_CLOSING', age_s=0.0), atomic=True)
+    state, decision = step(young, GuardState(0.02), LIMITS, DT)
+    assert decision.action is Action.REGRASP and decision.regrasp_started
+    assert state.regrasping
+
+
 # -- low-margin advice (issue 17) ----------------------------------------------------------
 
 
