@@ -12,10 +12,13 @@ twice per policy (open, guard, naive), in the same run: first the direct effort 
 ``scripts/closed_loop_catalogue.py`` (the monitor's supervisor in this process, a torque on
 the driver, no DDS), then end to end through the gripper's protocol
 (``grasp_state_monitor.demo.robotiq_loop``: MuJoCo behind a simulated Modbus device, the
-bridge, the monitor and the guard over DDS on 127.0.0.1, in real time). The second table
-gives the outcome, the first warning and the first register write (simulated s), the
-reaction (simulated ms) and its wall-clock ms from the warning's arrival to the write and
-to the bridge's receipt of the guard's command, and the register trace.
+bridge, the monitor and the guard over DDS on 127.0.0.1, in real time, each in a process
+of its own). The second table gives the outcome, the first warning and the first register
+write (simulated s), the reaction (simulated ms) and its wall-clock ms from the warning's
+arrival to the write and to the bridge's receipt of the guard's command, how far the
+gripper fell behind its pace at worst (simulated ms; INVALID beyond one 5 ms sample), the
+wall ms from the run's first sample to each hop (warning, losing outcome, guard's command,
+bridge, register write), and the register trace.
 """
 
 from __future__ import annotations
@@ -52,7 +55,11 @@ def main(argv: list[str] | None = None) -> int:
     confine_dds_to_loopback(args.domain)
     from grasp_state_monitor.demo.closed_loop import format_table
     from grasp_state_monitor.demo.closed_loop_2f85 import GRIPPER_CASES, gripper_table
-    from grasp_state_monitor.demo.robotiq_loop import format_loop_table, run_loop
+    from grasp_state_monitor.demo.robotiq_loop import (
+        format_loop_summary,
+        format_loop_table,
+        run_loop,
+    )
 
     policies = tuple(p for p in args.policies.split(',') if p)
     cases = tuple(c for c in GRIPPER_CASES
@@ -68,6 +75,8 @@ def main(argv: list[str] | None = None) -> int:
     print('\nthrough Modbus (MuJoCo -> device -> bridge -> DDS -> monitor -> guard -> bridge '
           '-> device):')
     print(format_loop_table(results))
+    print('\noutcomes of the runs whose gripper kept its pace:')
+    print(format_loop_summary(results))
     if args.json:
         rows = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                  for k, v in asdict(r).items()} for r in results]

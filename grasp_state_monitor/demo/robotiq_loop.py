@@ -1,8 +1,12 @@
 """The 2F-85 closed loop through its own protocol: MuJoCo, Modbus, bridge, monitor, guard.
 
 One case of the 2F-85 closed-loop catalogue (:data:`~grasp_state_monitor.demo.
-closed_loop_2f85.GRIPPER_CASES`) run end to end, in one process, over DDS confined to
-loopback by the caller::
+closed_loop_2f85.GRIPPER_CASES`) run end to end over DDS confined to loopback by the
+caller, each piece in a process of its own as a user runs them (:mod:`~grasp_state_monitor.
+demo.loop_process`; in one process they shared one interpreter lock and the gripper ran
+at 0.07-0.21 of real time): the gripper (:func:`serve_device`: MuJoCo, the Modbus server
+and the simulator's topics), the monitor (:func:`serve_monitor`), the guard
+(:func:`serve_guard`), and the bridge with the harness's probes in the caller's::
 
     MuJoCo 2F-85 (sim/robotiq_servo.py) -> Modbus device (sim/robotiq_device.py, RTU over
     TCP on 127.0.0.1) -> grasp_state_robotiq (pyrobotiqgripper) -> /joint_states (the
@@ -25,7 +29,10 @@ WARN or ERROR on). A run ends when the object is lost (no contact for ``LOSS_HOL
 at a regrasp's opening write (released intact if the object still touched the pad then),
 at rest with the contact, or after ``seconds``. Its :class:`LoopResult` has the register
 trace (every accepted write, simulated time), the first warning and the first request
-written after it. Times are simulated s unless a name says wall.
+written after it, the wall time of each hop (:data:`HOPS`) and how far the gripper fell
+behind its pace (:attr:`LoopResult.max_lag_s`; a run beyond :data:`LAG_LIMIT_S` is
+invalid: the gripper did not see the loop's real latencies). Times are simulated s unless
+a name says wall.
 """
 
 from __future__ import annotations
@@ -58,8 +65,8 @@ from grasp_state_monitor.sim.robotiq_servo import (
 )
 from grasp_state_monitor.supervision import guard_policy, parameters
 
-__all__ = ['CURRENT_MAP', 'HOPS', 'LAG_LIMIT_S', 'DeviceRun', 'LoopResult', 'format_loop_table',
-           'run_loop', 'serve_device', 'serve_guard', 'serve_monitor']
+__all__ = ['CURRENT_MAP', 'HOPS', 'LAG_LIMIT_S', 'DeviceRun', 'LoopResult', 'format_loop_summary',
+           'format_loop_table', 'run_loop', 'serve_device', 'serve_guard', 'serve_monitor']
 
 #: The simulated device's gCU map, as calibrating it gives (gCU 80 counts per N m).
 CURRENT_MAP = {'current_counts': [0.0, 255.0], 'current_torques': [0.0, 255.0 / 80.0]}
@@ -582,3 +589,26 @@ def format_loop_table(results: list[LoopResult]) -> str:
 
 def _opt(value: float | None, scale: float, spec: str) -> str:
     return '-' if value is None else format(value * scale, spec)
+
+
+def format_loop_summary(results: list[LoopResult]) -> str:
+    """Return the outcomes of each rate, case and policy, counted over the valid runs.
+
+    >>> r = LoopResult('2f85_x', 'guard', outcome='released intact', max_lag_s=0.0)
+    >>> print(format_loop_summary([r, LoopResult('2f85_x', 'guard', outcome='lost')]))
+    rate 1 2f85_x guard: released intact 1 of 1 valid (1 invalid)
+    """
+    groups: dict[tuple[float, str, str], list[LoopResult]] = {}
+    for r in results:
+        groups.setdefault((r.rate, r.case, r.policy), []).append(r)
+    lines = []
+    for (rate, case, policy), runs in groups.items():
+        valid = [r for r in runs if r.valid]
+        counts: dict[str, int] = {}
+        for r in valid:
+            counts[r.outcome] = counts.get(r.outcome, 0) + 1
+        text = ', '.join(f'{k} {n} of {len(valid)}' for k, n in counts.items()) or 'none'
+        invalid = len(runs) - len(valid)
+        lines.append(f'rate {rate:g} {case} {policy}: {text} valid'
+                     + (f' ({invalid} invalid)' if invalid else ''))
+    return '\n'.join(lines)

@@ -14,7 +14,9 @@ clock (``now`` in s), when to write it:
   its torque towards its opening torque) do not change rFR: the sequence opens by position
   and closes with the force it began with. A command at or below 0 N m changes nothing
   either: the gripper opens by position, not by a negative torque. A regrasp asked while
-  one runs is ignored (logged), never started twice;
+  one runs is ignored (logged), never started twice. A regrasp asked before any effort
+  command (the guard's regrasp and its first command travel on two topics, in either
+  order) waits for that command and starts with its force;
 * nothing is written before the guard's first command (the gripper keeps what it has); when
   the guard goes silent the last request stays (the gripper holds it); after a reconnection
   the request in force is written once more, the device may have lost it;
@@ -74,6 +76,7 @@ class Commander:
     acknowledged: Request | None = None
     last_write: float = -math.inf
     clamps: dict[str, int] = field(default_factory=dict)
+    pending: str = ''
 
     def _force(self) -> int:
         return self.force.count(self.torque)
@@ -98,6 +101,9 @@ class Commander:
         note = self._clamp_note(torque)
         self.torque = torque
         self.wanted = self._request()
+        if self.pending:
+            reason, self.pending = self.pending, ''
+            return ' '.join(filter(None, (note, self.on_regrasp(reason))))
         return note
 
     def _clamp_note(self, torque: float) -> str:
@@ -118,7 +124,11 @@ class Commander:
         if self.phase is not Phase.IDLE:
             return f'regrasp asked during a regrasp ({self.phase.value}): ignored ({reason})'
         if math.isnan(self.torque):
-            return f'regrasp asked before any effort command: ignored ({reason})'
+            if self.pending:
+                return f'regrasp asked while one waits for a force: ignored ({reason})'
+            self.pending = reason
+            return ('regrasp asked before any effort command: it starts with the first one '
+                    f'({reason})')
         self.phase = Phase.OPENING
         self.wanted = self._request()
         return (f'regrasp: open to {self.regrasp_position:.3g} rad, then close again at '

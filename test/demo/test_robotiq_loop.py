@@ -13,6 +13,9 @@ def test_open_loop_writes_nothing_and_loses_at_the_direct_runs_time(tmp_path) ->
     result = run_loop(CASES['2f85_inner_end'], 'open', free_port(), str(tmp_path))
     assert result.outcome == 'lost' and result.writes == []
     assert result.time_lost == pytest.approx(0.061, abs=0.004)  # the direct loop: 0.061 s
+    # The gripper's clock was followed at every sample; the monitor warned and said why.
+    assert len(result.hops) >= 2 and 'warning' in result.hops and result.max_lag_s >= 0.0
+    assert 'bridge' not in result.hops and 'write' not in result.hops
 
 
 def test_the_guard_releases_the_object_through_modbus(tmp_path) -> None:
@@ -26,3 +29,7 @@ def test_the_guard_releases_the_object_through_modbus(tmp_path) -> None:
     assert rfr_for(0.8) <= opening[3] <= rfr_for(1.0)
     assert result.first_warning is not None and result.reaction_s is not None
     assert 0.0 < result.reaction_s < 0.06
+    # Every hop was seen, the write after its receipt by the bridge (one clock, four
+    # processes).
+    assert set(result.hops) == {'warning', 'losing outcome', 'guard', 'bridge', 'write'}
+    assert result.hops['bridge'] <= result.hops['write']

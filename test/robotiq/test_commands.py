@@ -105,10 +105,17 @@ def test_the_regrasp_opens_waits_and_closes_with_the_force() -> None:
     assert c.phase is Phase.IDLE
 
 
-def test_a_regrasp_needs_a_force() -> None:
+def test_a_regrasp_before_any_effort_command_starts_with_the_first_one() -> None:
+    """The guard's regrasp and its first command come on two topics, in either order."""
     c = commander()
-    assert 'before any effort command' in c.on_regrasp('x')
-    assert c.phase is Phase.IDLE and c.due(0.0) is None
+    assert 'starts with the first one' in c.on_regrasp('x')
+    assert c.phase is Phase.IDLE and c.due(0.0) is None  # no force to open with yet
+    assert 'waits for a force: ignored' in c.on_regrasp('y')  # never started twice
+    assert 'regrasp: open to' in c.on_effort(0.9)
+    assert c.phase is Phase.OPENING and c.pending == ''
+    assert write(c, 0.0) == Request(c.position.count(c.regrasp_position), 200,
+                                    FORCE.count(0.9))
+    assert 'during a regrasp' in c.on_regrasp('z')
 
 
 def test_another_master_is_detected() -> None:
