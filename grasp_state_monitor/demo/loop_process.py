@@ -23,7 +23,8 @@ from typing import Any
 
 from grasp_state_monitor.errors import GraspStateError
 
-__all__ = ['ChildProcess', 'LoopProcessError', 'serve_nodes', 'spin_until']
+__all__ = ['ChildProcess', 'LoopProcessError', 'Spinner', 'matched_publishers', 'serve_nodes',
+           'spin_until']
 
 _SPAWN = multiprocessing.get_context('spawn')
 #: Wall-clock s a child may take to stop before it is terminated.
@@ -101,38 +102,83 @@ def spin_until(executor: Any, stop: threading.Event) -> None:
         executor.spin_once(timeout_sec=0.05)
 
 
+def matched_publishers(nodes: list[Any]) -> dict[str, int]:
+    """Return, per topic the nodes subscribe to, the publishers DDS has matched (fewest).
+
+    A match, not the ROS graph: the graph names a subscription a moment before its
+    reader is matched with the writers, and a message sent in between is lost.
+    """
+    counts: dict[str, int] = {}
+    for node in nodes:
+        for sub in node.subscriptions:
+            n = sub.get_publisher_count()
+            counts[sub.topic_name] = min(n, counts.get(sub.topic_name, n))
+    return counts
+
+
+class Spinner:
+    """An rclpy context of its own, its nodes and an executor spinning them on a thread.
+
+    :meth:`close` stops the spinning first, then destroys the nodes, then shuts the context
+    down, so no callback meets a node being destroyed (the order whose absence printed
+    "The following exception was never retrieved: cannot use Destroyable because
+    destruction was requested" at every teardown).
+
+    Args:
+        executor_type: An rclpy executor class.
+        **kwargs: Its arguments besides the context.
+    """
+
+    def __init__(self, executor_type: Any, **kwargs: Any) -> None:
+        import rclpy
+        from rclpy.context import Context
+
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.executor = executor_type(context=self.context, **kwargs)
+        self.nodes: list[Any] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=spin_until, args=(self.executor, self._stop),
+                                        daemon=True)
+
+    def add(self, *nodes: Any) -> None:
+        """Spin these nodes too (they are destroyed by :meth:`close`)."""
+        for node in nodes:
+            self.nodes.append(node)
+            self.executor.add_node(node)
+
+    def start(self) -> None:
+        """Start spinning."""
+        self._thread.start()
+
+    def close(self) -> None:
+        """Stop spinning, destroy the nodes, shut the context down."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join()
+        for node in self.nodes:
+            self.executor.remove_node(node)
+            node.destroy_node()
+        self.executor.shutdown(timeout_sec=1.0)
+        self.context.try_shutdown()
+
+
 def serve_nodes(conn: Connection, make: Callable[[Any], list[Any]]) -> None:
     """Run the nodes ``make(context)`` builds, on a single-threaded executor, until stopped.
 
-    Sends ``'ready'`` once they spin; answers every request but ``('stop',)`` with None.
-    The teardown: the spinning stops first, then the nodes are destroyed, then the context
-    is shut down, so no callback meets a node being destroyed.
+    Sends ``'ready'`` once they spin; answers ``('matched',)`` with
+    :func:`matched_publishers` of the nodes and every other request but ``('stop',)`` with
+    None; tears down as :meth:`Spinner.close` does.
     """
-    import rclpy
-    from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
 
-    context = Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    nodes: list[Any] = []
-    stop = threading.Event()
-    spin = threading.Thread(target=spin_until, args=(executor, stop), daemon=True)
+    spinner = Spinner(SingleThreadedExecutor)
     try:
-        nodes = make(context)
-        for node in nodes:
-            executor.add_node(node)
-        spin.start()
+        spinner.add(*make(spinner.context))
+        spinner.start()
         conn.send('ready')
-        while conn.recv() != ('stop',):
-            conn.send(None)
+        while (request := conn.recv()) != ('stop',):
+            conn.send(matched_publishers(spinner.nodes) if request == ('matched',) else None)
     finally:
-        stop.set()
-        if spin.is_alive():
-            spin.join()
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown(timeout_sec=1.0)
-        context.try_shutdown()
+        spinner.close()
     conn.send('stopped')

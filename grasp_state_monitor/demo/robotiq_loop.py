@@ -54,7 +54,12 @@ from grasp_state_monitor.demo.closed_loop_2f85 import (
     LIMITS,
     PLANE,
 )
-from grasp_state_monitor.demo.loop_process import ChildProcess, serve_nodes, spin_until
+from grasp_state_monitor.demo.loop_process import (
+    ChildProcess,
+    matched_publishers,
+    serve_nodes,
+    Spinner,
+)
 from grasp_state_monitor.demo.scenario import default_config
 from grasp_state_monitor.sim.robotiq_device import RobotiqDevice
 from grasp_state_monitor.sim.robotiq_servo import (
@@ -391,7 +396,8 @@ def serve_device(conn: Connection, case: GripperCase, force: int, port: int, rat
         conn.send(('ready', device.port))
         while (request := conn.recv()) != ('stop',):
             if request == ('subscribed',):
-                conn.send(sampler.pubs[0].get_subscription_count() > 0)
+                conn.send(min(p.get_subscription_count() for p in (
+                    sampler.pubs[0], *sampler.pubs[1].values())) > 0)
             elif request == ('run',):
                 conn.send(_device_run(device, sampler, seconds))
     finally:
@@ -435,84 +441,79 @@ def run_loop(case: GripperCase, policy: str, port: int, lock_dir: str,
     if policy not in ('open', 'guard', 'naive'):
         raise ValueError(f'policy: one of open, guard, naive (got {policy!r})')
     force = config_from_overrides({}).force.count(case.start.torque)
-    children: list[ChildProcess] = []
+    children: dict[str, ChildProcess] = {}
     try:
-        device = ChildProcess(serve_device, case, force, port, rate, seconds)
-        children.append(device)
-        children.append(ChildProcess(serve_monitor, case))
+        children['device'] = ChildProcess(serve_device, case, force, port, rate, seconds)
+        children['monitor'] = ChildProcess(serve_monitor, case)
         if policy != 'naive':
-            children.append(ChildProcess(serve_guard, case, policy == 'guard'))
-        return _run_with_bridge(case, policy, device, rate, lock_dir)
+            children['guard'] = ChildProcess(serve_guard, case, policy == 'guard')
+        return _run_with_bridge(case, policy, children, rate, lock_dir)
     finally:
-        for child in reversed(children):
+        for child in reversed(children.values()):
             child.close()
 
 
-def _run_with_bridge(case: GripperCase, policy: str, device: ChildProcess, rate: float,
-                     lock_dir: str) -> LoopResult:
+def _run_with_bridge(case: GripperCase, policy: str, children: dict[str, ChildProcess],
+                     rate: float, lock_dir: str) -> LoopResult:
     """Run the bridge and the harness's probes in this process, the run, the teardown."""
     from grasp_state_monitor.ros.robotiq import GraspStateRobotiqNode
     import rclpy
-    from rclpy.context import Context
     from rclpy.executors import MultiThreadedExecutor
 
-    context = Context()
-    rclpy.init(context=context)
-    executor = MultiThreadedExecutor(num_threads=2, context=context)
-    nodes: list[Any] = []
-    stop = threading.Event()
-    spin = threading.Thread(target=spin_until, args=(executor, stop), daemon=True)
+    device = children['device']
+    nodes = {k: v for k, v in children.items() if k != 'device'}
+    spinner = Spinner(MultiThreadedExecutor, num_threads=2)
+    bridge: Any = None
     try:
-        harness = rclpy.create_node('robotiq_loop', context=context)
-        bridge = _quiet(GraspStateRobotiqNode(context=context, parameter_overrides=_params(
-            {'tcp_port': device.ready[1], 'lock_dir': lock_dir, **CURRENT_MAP})))
-        nodes = [harness, bridge]
+        harness = rclpy.create_node('robotiq_loop', context=spinner.context)
+        spinner.add(harness)
+        bridge = _quiet(GraspStateRobotiqNode(
+            context=spinner.context, parameter_overrides=_params(
+                {'tcp_port': device.ready[1], 'lock_dir': lock_dir, **CURRENT_MAP})))
+        spinner.add(bridge)
         watcher = _Watcher(harness, policy == 'naive', case.start.torque)
-        for node in nodes:
-            executor.add_node(node)
-        spin.start()
-        _wait_ready(harness, bridge, device, policy)
+        spinner.start()
+        _wait_ready(harness, bridge, device, nodes)
         watcher.running = True
         run = device.ask('run', timeout=READY_TIMEOUT_S + 10.0 / rate)
         return _finish(LoopResult(case.name, policy, rate), run, watcher, bridge)
     finally:
-        for node in nodes:
-            if hasattr(node, 'stop'):
-                node.stop()  # the bridge's link, before the device goes away
-        stop.set()
-        if spin.is_alive():
-            spin.join()
-        for node in nodes:
-            executor.remove_node(node)
-            node.destroy_node()
-        executor.shutdown(timeout_sec=1.0)
-        context.try_shutdown()
+        if bridge is not None:
+            bridge.stop()  # the bridge's link, before the device goes away
+        spinner.close()
 
 
-def _wait_ready(harness: Any, bridge: Any, device: ChildProcess, policy: str) -> None:
-    """Wait until the bridge is connected and every topic of the loop has its ends matched.
+def _wait_ready(harness: Any, bridge: Any, device: ChildProcess,
+                nodes: dict[str, ChildProcess]) -> None:
+    """Wait until the bridge is connected and DDS matched every reader of the loop.
 
-    The nodes run in four processes: each pair must have discovered the other, or the
-    first samples of a run are lost (a run of 0.06 s is over before a late match).
+    The pieces run in four processes; a reader not yet matched with its writer loses the
+    first samples of a run (a run of 0.06 s is over before a late match), and the ROS
+    graph names an endpoint before it is matched.
     """
     deadline = time.monotonic() + READY_TIMEOUT_S
     while not (bridge.health.connected and device.ask('subscribed')
-               and _matched(harness, policy)):
+               and _matched(harness, bridge, nodes)):
         if time.monotonic() > deadline:
             raise RuntimeError(f'the loop did not come up within {READY_TIMEOUT_S:g} s')
         time.sleep(0.01)
-    time.sleep(0.3)  # the endpoints' matching settles
+    time.sleep(0.1)  # the matches seen from the readers' side are seen from the writers'
 
 
-def _matched(harness: Any, policy: str) -> bool:
-    monitor = f'/{parameters.NODE_NAME}/{FINGER}'
-    wanted = {f'{monitor}/outcome': (1, 1), '/diagnostics': (2, 1),
-              'joint_states': (2, 1), f'{FINGER}/effort_controller/commands': (1, 1)}
-    if policy != 'naive':
-        wanted[f'{monitor}/outcome'] = (1, 2)
-        wanted[f'/{guard_policy.NODE_NAME}/{FINGER}/regrasp'] = (1, 2)
-    return all(harness.count_publishers(t) >= p and harness.count_subscribers(t) >= n
-               for t, (p, n) in wanted.items())
+def _matched(harness: Any, bridge: Any, nodes: dict[str, ChildProcess]) -> bool:
+    """Whether every reader of the loop has its writers (module docstring: the topics)."""
+    monitor, guard = f'/{parameters.NODE_NAME}/{FINGER}', f'/{guard_policy.NODE_NAME}/{FINGER}'
+    wanted = {'monitor': {'/joint_states': 2, f'/{FINGER}/contact/distal': 1},
+              'guard': {f'{monitor}/advice': 1, f'{monitor}/outcome': 1},
+              'here': {f'{monitor}/outcome': 1, '/diagnostics': 2,
+                       f'/{FINGER}/effort_controller/commands': 1}}
+    if 'guard' in nodes:
+        wanted['here'][f'{guard}/regrasp'] = 1
+    counts = {name: child.ask('matched') for name, child in nodes.items()}
+    counts['here'] = matched_publishers([harness, bridge])
+    return all(counts.get(name, {}).get(topic, 0) >= n
+               for name, topics in wanted.items() if name in counts
+               for topic, n in topics.items())
 
 
 def _wait_end(device: RobotiqDevice, sampler: _Sampler, seconds: float,

@@ -26,15 +26,8 @@ from dataclasses import dataclass
 import math
 
 from grasp_state_monitor.core.outcome import Outcome
-from grasp_state_monitor.supervision.report import (
-    FingerReport,
-    NO_CONTACT,
-    NO_CONTACT_CODE,
-    NOT_CLOSING,
-    NOT_CLOSING_CODE,
-    STALE,
-    STALE_CODE,
-)
+from grasp_state_monitor.supervision import report as report_mod
+from grasp_state_monitor.supervision.report import FingerReport
 
 __all__ = ['ADVICE_FIELDS', 'ADVICE_LABEL', 'Advice', 'advice_vector', 'outcome_name',
            'read_advice']
@@ -43,8 +36,9 @@ __all__ = ['ADVICE_FIELDS', 'ADVICE_LABEL', 'Advice', 'advice_vector', 'outcome_
 ADVICE_FIELDS = ('outcome_code', 'recommended_actuator_torque',
                  'recommended_spring_stiffness', 'low_margin_actuator_torque')
 ADVICE_LABEL = ','.join(ADVICE_FIELDS)
-_SUPERVISOR_CODES = {NO_CONTACT_CODE: NO_CONTACT, STALE_CODE: STALE,
-                     NOT_CLOSING_CODE: NOT_CLOSING}
+_SUPERVISOR_CODES = {report_mod.NO_CONTACT_CODE: report_mod.NO_CONTACT,
+                     report_mod.STALE_CODE: report_mod.STALE,
+                     report_mod.NOT_CLOSING_CODE: report_mod.NOT_CLOSING}
 
 
 @dataclass(frozen=True)
