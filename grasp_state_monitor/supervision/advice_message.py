@@ -87,6 +87,6 @@ def read_advice(label: str, data: Sequence[float]) -> Advice:
             outcome code names no outcome.
     """
     if label != ADVICE_LABEL or len(data) != len(ADVICE_FIELDS):
-        raise ValueError(f"advice: expected {len(ADVICE_FIELDS)} values labelled "
+        raise ValueError(f'advice: expected {len(ADVICE_FIELDS)} values labelled '
                          f"'{ADVICE_LABEL}' (got {len(data)} labelled '{label}')")
     return Advice(outcome_name(data[0]), float(data[1]), float(data[2]), float(data[3]))

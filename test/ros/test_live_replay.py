@@ -232,6 +232,7 @@ def test_recorded_bag_reads_back_with_topics_types_and_counts(ros_context, scena
         '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
         f'{prefix}/outcome': 'std_msgs/msg/String',
         f'{prefix}/grasp_state': 'std_msgs/msg/Float64MultiArray',
+        f'{prefix}/advice': 'std_msgs/msg/Float64MultiArray',
         f'{prefix}/recommended_actuator_torque': 'std_msgs/msg/Float64',
         f'{prefix}/recommended_spring_stiffness': 'std_msgs/msg/Float64',
         f'{prefix}/low_margin_actuator_torque': 'std_msgs/msg/Float64',

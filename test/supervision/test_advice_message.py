@@ -36,7 +36,7 @@ def test_an_array_reads_back_with_its_nans() -> None:
     (ADVICE_LABEL, [float(len(Outcome)), 1.0, 1.0, 1.0], 'names no outcome'),
     (ADVICE_LABEL, [-4.0, 1.0, 1.0, 1.0], 'names no outcome'),
 ])
-def test_a_malformed_array_is_refused_with_the_reason(label: str, data: list[float],
-                                                       message: str) -> None:
+def test_a_malformed_array_is_refused_with_the_reason(
+        label: str, data: list[float], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         read_advice(label, data)
