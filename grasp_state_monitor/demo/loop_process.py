@@ -120,7 +120,8 @@ class Spinner:
     """An rclpy context of its own, its nodes and an executor spinning them on a thread.
 
     :meth:`close` stops the spinning first, then destroys the nodes, then shuts the context
-    down, so no callback meets a node being destroyed (the order whose absence printed
+    down, so that with a single-threaded executor (whose callbacks run inside its
+    ``spin_once``) no callback meets a node being destroyed (the order whose absence printed
     "The following exception was never retrieved: cannot use Destroyable because
     destruction was requested" at every teardown).
 

@@ -458,11 +458,13 @@ def _run_with_bridge(case: GripperCase, policy: str, children: dict[str, ChildPr
     """Run the bridge and the harness's probes in this process, the run, the teardown."""
     from grasp_state_monitor.ros.robotiq import GraspStateRobotiqNode
     import rclpy
-    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
 
     device = children['device']
     nodes = {k: v for k, v in children.items() if k != 'device'}
-    spinner = Spinner(MultiThreadedExecutor, num_threads=2)
+    # Single-threaded: a callback runs inside spin_once, so none is left running when the
+    # spinning stops (a thread pool's was, and met its node destroyed).
+    spinner = Spinner(SingleThreadedExecutor)
     bridge: Any = None
     try:
         harness = rclpy.create_node('robotiq_loop', context=spinner.context)
