@@ -50,6 +50,7 @@ import math
 import sys
 from typing import Any
 
+from grasp_state_monitor.ros.executable import run_node
 from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS, parameter_descriptor
 from grasp_state_monitor.supervision import guard_policy
 from grasp_state_monitor.supervision.advice_message import read_advice
@@ -63,7 +64,6 @@ from grasp_state_monitor.supervision.parameters import ParameterError
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -339,23 +339,8 @@ def main(args: list[str] | None = None) -> int:
     Returns:
         0 after a clean shutdown, 1 if the parameters were refused.
     """
-    node: GraspStateGuardNode | None = None
-    try:
-        rclpy.init(args=args)
-        node = GraspStateGuardNode()
-        rclpy.spin(node)
-    except ConfigurationError:
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    rclpy.init(args=args)
+    return run_node(GraspStateGuardNode, refusals=(ConfigurationError,))
 
 
 if __name__ == '__main__':

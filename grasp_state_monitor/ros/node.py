@@ -47,6 +47,7 @@ from geometry_msgs.msg import PointStamped
 from grasp_state_monitor.core.march import cache as march_cache
 from grasp_state_monitor.core.plane.classify import warm_up
 from grasp_state_monitor.errors import GraspStateError
+from grasp_state_monitor.ros.executable import run_node
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.advice_message import (
     ADVICE_FIELDS,
@@ -755,24 +756,7 @@ def main(args: list[str] | None = None) -> int:
     problem = check_params_files(sys.argv if args is None else args) or _init(args)
     if problem is not None:
         return _refuse(problem)
-    node: GraspStateMonitorNode | None = None
-    try:
-        node = _create_node()
-        if node is None:
-            return 1
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # A signal shuts the context down asynchronously: a callback running at that moment
-        # may fail to publish. That is part of the shutdown, not an error.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(_create_node, spin)
 
 
 if __name__ == '__main__':

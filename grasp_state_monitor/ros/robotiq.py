@@ -68,11 +68,11 @@ from grasp_state_monitor.robotiq.settings import (
     NODE_NAME,
     parameter_table,
 )
+from grasp_state_monitor.ros.executable import run_node
 from grasp_state_monitor.ros.guard import COMMAND_QOS
 from grasp_state_monitor.ros.node import ConfigurationError, parameter_descriptor, STREAM_QOS
 from grasp_state_monitor.supervision.parameters import ParameterError
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -392,20 +392,8 @@ def main(args: list[str] | None = None) -> int:
     Returns:
         0 after a clean shutdown, 1 if it refused to start (parameters, a held gripper).
     """
-    node: GraspStateRobotiqNode | None = None
-    try:
-        rclpy.init(args=args)
-        node = GraspStateRobotiqNode()
-        rclpy.spin(node)
-    except ConfigurationError:
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    rclpy.init(args=args)
+    return run_node(GraspStateRobotiqNode, refusals=(ConfigurationError,))
 
 
 if __name__ == '__main__':

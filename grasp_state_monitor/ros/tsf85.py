@@ -32,6 +32,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3
+from grasp_state_monitor.ros.executable import run_node
 from grasp_state_monitor.tsf85.link import (
     ACCEL_SCALE,
     GYRO_SCALE,
@@ -41,7 +42,6 @@ from grasp_state_monitor.tsf85.link import (
     TactileLinkError,
 )
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Image, Imu
@@ -153,15 +153,5 @@ class Tsf85Node(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until Ctrl-C or SIGTERM; 0 after a clean shutdown."""
-    node: Tsf85Node | None = None
-    try:
-        rclpy.init(args=args)
-        node = Tsf85Node()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    rclpy.init(args=args)
+    return run_node(Tsf85Node)
