@@ -1,10 +1,29 @@
 """Build and install script of the grasp_state_monitor ament_python package."""
 
 from glob import glob
+import sys
 
 from setuptools import find_packages, setup
 
 package_name = 'grasp_state_monitor'
+
+
+def compiled_kernels():
+    """Return the ahead-of-time extension of the compiled march (numba's pycc; needs numba).
+
+    Without numba at build time the package is built without it and compiles the march on
+    demand at run time instead (grasp_state_monitor/core/march/aot.py).
+    """
+    sys.path.insert(0, '.')
+    try:
+        from grasp_state_monitor.core.march import aot
+        return [aot.extension()]
+    except ImportError as exc:
+        print(f'grasp_state_monitor: no ahead-of-time kernel ({exc})', file=sys.stderr)
+        return []
+    finally:
+        sys.path.pop(0)
+
 
 setup(
     name=package_name,
@@ -16,8 +35,9 @@ setup(
         ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
     ],
     package_data={package_name: ['ros/resources/*.xml']},
+    ext_modules=compiled_kernels(),
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,
     maintainer='grasp_state_monitor maintainers',
     maintainer_email='maintainers@example.com',
     description='Live grasp-state monitor for two-phalanx underactuated fingers.',

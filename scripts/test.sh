@@ -10,11 +10,14 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 bash scripts/setup.sh || { echo '[test] setup failed' >&2; exit 1; }
 
-# numba's cache of the compiled code (grasp_state_monitor/core/march/__pycache__) is filled
-# (a fresh clone: compiled, 10-20 s of one core) or loaded while ruff, mypy and the docs run,
-# so that the two test workers and the processes the tests start load it instead of each
-# compiling the same code at once.
-.venv/bin/python -c 'from grasp_state_monitor.core.plane.classify import warm_up; warm_up()' &
+# The package's processes call the ahead-of-time kernel that the setup built (pip install -e
+# .: grasp_state_monitor/core/march/aot.py). The tests that hold it to numba's compiled code,
+# and the reference oracle's, call numba's: its cache (grasp_state_monitor/core/march/
+# __pycache__) is filled (a fresh clone: compiled, 10-20 s of one core) or loaded while ruff,
+# mypy and the docs run, so that the two test workers load it instead of each compiling the
+# same code at once.
+GSM_KERNEL=jit .venv/bin/python -c \
+  'from grasp_state_monitor.core.plane.classify import warm_up; warm_up()' &
 warm_pid=$!
 
 echo '[test] ruff check .'

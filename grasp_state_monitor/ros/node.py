@@ -44,7 +44,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
-from grasp_state_monitor.core.march import cache as march_cache
+from grasp_state_monitor.core.march import aot as march_aot
 from grasp_state_monitor.core.plane.classify import warm_up
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.ros.executable import run_node
@@ -297,7 +297,7 @@ class GraspStateMonitorNode(Node):
         self.get_logger().info(
             f"ready: fingers {', '.join(config.fingers)}; joint states on "
             f"'{config.joint_states_topic}'; planes and compiled march ready in "
-            f'{plane_time:.2f} s (numba cache: {march_cache.location()})')
+            f'{plane_time:.2f} s (compiled march: {march_aot.status()})')
 
     def _finger_publishers(self, name: str) -> dict[str, Any]:
         """Create the output topics of finger ``name`` (module docstring, topic table)."""

@@ -1,11 +1,13 @@
-"""numba on demand: a process imports numba only when it first calls compiled code.
+"""numba on demand: a process imports numba only when it first calls numba's compiled code.
 
-The package's modules, its command-line tools and the supervision import without numba; the
-first prediction imports it and turns every kernel function into numba's dispatcher, whose
-compiled callers find their compiled callees.
+The package's modules, its command-line tools and the supervision import without numba.
+Without the ahead-of-time extension (``GSM_KERNEL=jit`` here; test_march_aot.py tests the
+extension), the first prediction imports it and turns every kernel function into numba's
+dispatcher, whose compiled callers find their compiled callees.
 """
 
 import json
+import os
 import subprocess
 import sys
 
@@ -32,7 +34,7 @@ print(json.dumps({'before': before, 'after': 'numba' in sys.modules,
 
 def test_the_tools_import_without_numba_and_the_first_prediction_loads_it():
     out = subprocess.run([sys.executable, '-c', SCRIPT], capture_output=True, text=True,
-                         timeout=600, check=True)
+                         timeout=600, check=True, env={**os.environ, 'GSM_KERNEL': 'jit'})
     got = json.loads(out.stdout.splitlines()[-1])
     assert got['before'] is False
     assert got['after'] is True

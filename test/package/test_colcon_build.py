@@ -143,3 +143,17 @@ def test_installed_node_starts_and_stops_on_sigint(prefix: Path):
     assert running, f'the node exited within 3 s (exit code {node.returncode}):\n{stderr}'
     assert node.returncode == 0, stdout + stderr
     assert 'Traceback' not in stderr, stderr
+
+
+def test_installed_package_predicts_with_its_own_ahead_of_time_kernel(prefix: Path):
+    out = _run_python(
+        'import json, sys\n'
+        'from grasp_state_monitor.core.march import aot\n'
+        'from grasp_state_monitor.core.plane.classify import warm_up\n'
+        'warm_up()\n'
+        "print(json.dumps([aot.status(), 'numba' in sys.modules]))\n",
+        prefix)
+    status, numba = json.loads(out)
+    kernel = prefix / SITE_PACKAGES / PACKAGE / 'core' / 'march'
+    assert status.startswith(f'ahead-of-time kernel {kernel}/_aot_kernel.'), status
+    assert numba is False

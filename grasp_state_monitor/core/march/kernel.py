@@ -88,11 +88,27 @@ from grasp_state_monitor.core.march.loading import Kernel
 import numpy as np
 
 #: numba on demand (:mod:`~grasp_state_monitor.core.march.loading`): the functions below
-#: become numba's dispatchers on the first call of any of them.
+#: become the ahead-of-time extension's (:mod:`~grasp_state_monitor.core.march.aot`) or
+#: numba's dispatchers on the first call of any of them.
 njit = Kernel(globals()).njit
 
-__all__ = ['EVENTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table', 'forces',
-           'grasp', 'grasp_many', 'line_rule', 'march', 'margins_into']
+#: The functions that Python calls, with numba's type of their result and the kinds of their
+#: arguments (:func:`~grasp_state_monitor.core.march.aot.numba_signature`): what the
+#: ahead-of-time extension exports. ``c`` is the finger's vector (f8[:]).
+EXPORTS = {
+    'grasp': ('Tuple((int64, int64, float64, float64, float64, float64, float64, float64, '
+              'int64, int64))', 'f8[:] f8 f8 f8 f8 f8 i8 f8'),
+    'grasp_many': ('none', 'f8[:] f8[:] f8[:] f8[:] f8[:] f8[:] i8 f8 i8[:,:]! f8[:,:]!'),
+    'march': ('Tuple((int64, float64, float64, float64, float64, int64, int64))',
+              'f8[:] f8 f8 f8 f8 f8'),
+    'slide_rates': ('none', 'f8[:] f8 f8 f8 f8 f8[:] f8 f8 f8[:]!'),
+    'classify_table': ('none', 'f8[:] f8[:] f8[:] f8 f8 i8 i8 i8[:]! i8[:]!'),
+    'classify_line_table': ('none', 'f8[:] f8[:] f8[:] f8 f8 i8 i8 i8[:]! i8[:]! i8[:]!'),
+    'line_rules': ('none', 'b1[:] i8[:] b1[:] b1[:] i8[:] i8[:]! i8[:]!'),
+}
+
+__all__ = ['EVENTS', 'EXPORTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table',
+           'forces', 'grasp', 'grasp_many', 'line_rule', 'march', 'margins_into']
 
 #: Positions of the finger's constants in its vector (numba reads module integers as
 #: compile-time constants).

@@ -1,0 +1,97 @@
+"""The cases on which the ahead-of-time kernel is held to numba's: inputs and their answers.
+
+:func:`inputs` makes the same random inputs in every process; :func:`answers` runs every
+exported kernel function on them with the kernel the process has (the extension, or numba's
+with ``GSM_KERNEL=jit``). ``python test/aot_cases.py OUT.npz`` writes the answers of a
+process, so that a test compares two processes' answers bit for bit.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from core_fixtures import load_finger, offset_crank, robotiq
+from grasp_state_monitor.core.march import kernel
+from grasp_state_monitor.core.march.layout import vector
+from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.planar import as_planar
+import numpy as np
+
+#: States per finger and shape.
+STATES = 300
+
+
+def fingers() -> dict[str, object]:
+    """Return the fingers of the cases: Table 1's, the 2F-85 (with friction), a crank."""
+    tendon = Finger.from_mapping({'l1': 1.0, 'l2': 1.0, 'friction': 0.2,
+                                  'transmission': {'type': 'tendon', 'r1': 1.0, 'r2': 0.5}})
+    return {'set1': load_finger('set1'), 'set2': load_finger('set2'), 'tendon': tendon,
+            'soft': load_finger('soft_gripper'), 'robotiq': robotiq(),
+            'robotiq_mu': robotiq(0.6), 'crank': offset_crank()}
+
+
+def inputs(name: str, finger: object) -> dict[str, np.ndarray]:
+    """Return a finger's random states (the same in every process: seeded by the name)."""
+    model = as_planar(finger)
+    rng = np.random.default_rng(sum(map(ord, name)))
+    n = STATES
+    return {'k1': np.where(rng.random(n) < 0.3, rng.uniform(0.0, model.l1, n), np.nan),
+            'k2': rng.uniform(-0.1, 1.1, n) * model.l2, 'theta1': rng.uniform(-0.1, 1.0, n),
+            'theta2': rng.uniform(-0.6, 1.6, n), 'ta': rng.uniform(0.2, 1.5, n)
+            * model.actuator.torque, 'betas': np.sort(rng.uniform(0.0, 1.0, 16)),
+            'bools': rng.random((3, n)) < 0.5, 'signs': rng.integers(-1, 2, (2, n))}
+
+
+def _one_finger(c: np.ndarray, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Every exported function on one finger's states."""
+    n, out = STATES, {}
+    for shape, size in ((kernel.SHAPE_POINT, 0.0), (kernel.SHAPE_CIRCLE, 0.01),
+                        (kernel.SHAPE_LINE, 0.01)):
+        ints, floats = np.empty((n, 4), np.int64), np.empty((n, 6))
+        kernel.grasp_many(c, x['k1'], x['k2'], x['theta1'], x['theta2'], x['ta'], shape, size,
+                          ints, floats)
+        out[f'many{shape}_i'], out[f'many{shape}_f'] = ints, floats
+        out[f'one{shape}'] = np.array([kernel.grasp(c, x['k1'][i], x['k2'][i], x['theta1'][i],
+                                                    x['theta2'][i], x['ta'][i], shape, size)
+                                       for i in range(0, n, 10)], dtype=float)
+    out['march'] = np.array([kernel.march(c, x['theta1'][i], x['k2'][i], x['theta2'][i],
+                                          x['ta'][i], 0.002) for i in range(0, n, 10)])
+    rates = np.empty(x['betas'].size)
+    kernel.slide_rates(c, 0.03, 0.0, 0.5, float(x['ta'][0]), x['betas'], 0.002, 0.001, rates)
+    out['rates'] = rates
+    return out
+
+
+def _tables(c: np.ndarray, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Classify states by the plane tables (the paper's fingers: ``theta1_free``)."""
+    k2, th2 = np.ascontiguousarray(x['k2'][:64]), np.ascontiguousarray(x['theta2'][:64])
+    event, direction, rule = (np.empty(64, np.int64) for _ in range(3))
+    kernel.classify_table(c, k2, th2, float(x['ta'][0]), 0.0, 40, 40, event, direction)
+    out = {'table_e': event.copy(), 'table_d': direction.copy()}
+    kernel.classify_line_table(c, k2, th2, float(x['ta'][0]), 0.05, 40, 40, event, direction,
+                               rule)
+    out.update(line_e=event, line_d=direction, line_r=rule)
+    return out
+
+
+def answers() -> dict[str, np.ndarray]:
+    """Return every case's answers, by ``finger/field``."""
+    got: dict[str, np.ndarray] = {}
+    for name, finger in fingers().items():
+        model, x = as_planar(finger), inputs(name, finger)
+        c = vector(model)
+        parts = _one_finger(c, x)
+        if model.theta1_free:     # the plane's tables: the paper's fingers
+            parts.update(_tables(c, x))
+        got.update({f'{name}/{k}': v for k, v in parts.items()})
+    x = inputs('rules', load_finger('set2'))
+    rule, decider = np.empty(STATES, np.int64), np.empty(STATES, np.int64)
+    b, s = x['bools'], x['signs']
+    kernel.line_rules(b[0].copy(), s[0].copy(), b[1].copy(), b[2].copy(), s[1].copy(), rule,
+                      decider)
+    got.update({'rules/rule': rule, 'rules/decider': decider})
+    return got
+
+
+if __name__ == '__main__':
+    np.savez(sys.argv[1], **answers())
