@@ -39,6 +39,7 @@ Best of ``REPEAT``. Run: ``python bench/bench_grasps.py``.
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 import subprocess
 import sys
@@ -135,17 +136,19 @@ def gripper_bags(root: Path) -> list[str]:
     return out
 
 
-def _process(args: list[str]) -> float:
+def _process(args: list[str], env: dict[str, str] | None = None) -> float:
     """Run a whole process; return its wall time (s)."""
     start = time.perf_counter()
-    subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                   env=env)
     return time.perf_counter() - start
 
 
-def _replay(bags: list[str], config: Path, out: Path, *extra: str) -> float:
+def _replay(bags: list[str], config: Path, out: Path, *extra: str,
+            env: dict[str, str] | None = None) -> float:
     return _process([sys.executable, '-m', 'grasp_state_monitor.cli.replay', *bags,
                      '--config', str(config), '--out', str(out), '--no-progress', '--jobs',
-                     '1', *extra])
+                     '1', *extra], env)
 
 
 def _messages(bags: list[str]) -> list[int]:
@@ -164,6 +167,9 @@ def fleet_rows(label: str, bags: list[str], config: Path, out: Path) -> list[dic
     read = min(_process([sys.executable, '-c', ROSBAGS_READ, *bags]) for _ in range(REPEAT))
     bare = min(_replay(bags, config, out / f'bare{i}', '--no-report') for i in range(REPEAT))
     full = min(_replay(bags, config, out / f'full{i}') for i in range(REPEAT))
+    jit_env = {**os.environ, 'GSM_KERNEL': 'jit'}
+    jit = min(_replay(bags, config, out / f'jit{i}', '--no-report', env=jit_env)
+              for i in range(REPEAT))
     drawn = len(list((out / 'full0').glob('*/report.png')))
     n = len(bags)
     counts = _messages(bags)
@@ -172,6 +178,9 @@ def fleet_rows(label: str, bags: list[str], config: Path, out: Path) -> list[dic
         {'name': f'fleet_no_report[{name}]', 'value': round(bare, 2), 'unit': 's',
          'baseline': 'rosbags read + deserialize (process)', 'baseline_value': round(read, 2),
          'ratio': round(read / bare, 3)},
+        {'name': f'fleet_no_report[{name}, numba JIT kernel]', 'value': round(jit, 2),
+         'unit': 's', 'baseline': 'rosbags read + deserialize (process)',
+         'baseline_value': round(read, 2), 'ratio': round(read / jit, 3)},
         {'name': f'fleet_reports_per_bag[{name}, {drawn} reports drawn]',
          'value': round(full / n, 3), 'unit': 's/bag', 'baseline': '--no-report per bag',
          'baseline_value': round(bare / n, 3), 'ratio': round(full / bare, 3)},

@@ -164,7 +164,19 @@ def _process_rows(root: Path, env: dict[str, str], rec: Any, quick: bool = False
             rows.append(_row(f'replay_peak_rss[{label}]', rss, 'MB',
                              'rosbags read + deserialize, whole process', base_rss,
                              f'<= {TARGET_RSS_MB:g}'))
+            rows += _jit_rows(label, bag, config, root, env, n)
     return rows
+
+
+def _jit_rows(label: str, bag: Path, config: Path, root: Path, env: dict[str, str], n: int
+              ) -> list[dict[str, Any]]:
+    """Return the replay with numba's kernel instead of the extension (``GSM_KERNEL=jit``)."""
+    jit = {**env, 'GSM_KERNEL': 'jit'}
+    (wall, rss), (base_wall, base_rss) = _both(bag, config, root / 'out_jit', jit, REPEAT)
+    return [_row(f'replay_process[{label}, numba JIT kernel]', n / wall, 'msg/s',
+                 'rosbags AnyReader read + deserialize, whole process', n / base_wall, ''),
+            _row(f'replay_peak_rss[{label}, numba JIT kernel]', rss, 'MB',
+                 'rosbags read + deserialize, whole process', base_rss, '')]
 
 
 def _memory_rows(root: Path, env: dict[str, str], rec: Any, first: dict[str, Any]

@@ -1,19 +1,20 @@
-"""Startup of the live node: time from its start to its first answer, numba's cache cold or warm.
+"""Startup of the live node: time from its start to its first answer, cold or warm.
 
 What is measured (the ``run()`` rows of ``bench/run_all.py``): the node's process is
 started as deployed (``python -m grasp_state_monitor.ros.node --ros-args --params-file
 config/set2.yaml``, its default 200 x 200 plane) while this process publishes a distal-only
 instant (the two contacts, then the JointState, one header stamp) every 10 ms; the time
 from the start of the process to the arrival here of its first ``~/finger/grasp_state``
-(an answered instant) is the row's value. Three starts, each in a process of its own:
+(an answered instant) is the row's value. Each start is a process of its own:
 
-* ``first_answer[cold]``: numba's cache empty (``NUMBA_CACHE_DIR`` a new folder: the node
-  compiles the march) and no plane cached (it computes the plane): the first start after
-  an install;
-* ``first_answer[warm march, cold plane]``: the march loaded from the cache the cold start
-  filled, the plane computed;
-* ``first_answer[warm]``: both cached, as every later start of the same configuration.
-  Target: 2 s.
+* ``first_answer[cold plane]``: no plane cached (the node computes it), the march the
+  ahead-of-time kernel that the install built (:mod:`grasp_state_monitor.core.march.aot`);
+* ``first_answer[warm]``: the plane cached, as every later start of the same
+  configuration. Target: 2 s;
+* the same with numba's kernel (``GSM_KERNEL=jit``), the baseline of the same run:
+  ``numba JIT, cold`` (numba's cache empty, ``NUMBA_CACHE_DIR`` a new folder: the node
+  compiles the march, as a package built without the extension does on its first start),
+  ``numba JIT, warm march, cold plane`` and ``numba JIT, warm``.
 
 The warm rows are the median of :data:`REPEAT` starts (all are listed: a start whose
 participants discover each other late, a DDS matter, waits up to about 3 s more). The
@@ -133,14 +134,16 @@ def run(domain_id: int = DOMAIN_ID) -> list[dict[str, Any]]:
         tmp = Path(name)
         numba_cache = tmp / 'numba'
         numba_cache.mkdir()
-        env = {'NUMBA_CACHE_DIR': str(numba_cache)}
+        jit = {'NUMBA_CACHE_DIR': str(numba_cache), 'GSM_KERNEL': 'jit'}
         runs: dict[str, list[tuple[float, float]]] = {}
-        runs['cold'] = [first_answer(env, _fresh(tmp), tmp)]
-        runs['warm march, cold plane'] = [first_answer(env, _fresh(tmp), tmp)
-                                          for _ in range(REPEAT)]
+        runs['numba JIT, cold'] = [first_answer(jit, _fresh(tmp), tmp)]
+        runs['numba JIT, warm march, cold plane'] = [first_answer(jit, _fresh(tmp), tmp)
+                                                     for _ in range(REPEAT)]
+        runs['cold plane'] = [first_answer({}, _fresh(tmp), tmp) for _ in range(REPEAT)]
         planes = _fresh(tmp)
-        first_answer(env, planes, tmp)   # caches the plane
-        runs['warm'] = [first_answer(env, planes, tmp) for _ in range(REPEAT)]
+        first_answer({}, planes, tmp)   # caches the plane
+        runs['numba JIT, warm'] = [first_answer(jit, planes, tmp) for _ in range(REPEAT)]
+        runs['warm'] = [first_answer({}, planes, tmp) for _ in range(REPEAT)]
     for label, found in runs.items():
         answers = sorted(a for a, _ in found)
         answer = answers[len(answers) // 2]

@@ -143,7 +143,7 @@ def _compiler() -> Any:
         dispatchers = importlib.import_module(module).njit.__self__.dispatchers()
         for name, (result, arguments) in _exports(module).items():
             cc.export(exported_name(module, name), numba_signature(result, arguments))(
-                _forwarder(dispatchers[name], len(_checks_all(arguments))))
+                _forwarder(dispatchers[name], len(_kinds(arguments))))
     cc.export(FINGERPRINT_FUNCTION, 'int64()')(_stamp(fingerprint()))
     return cc
 
@@ -251,7 +251,7 @@ def numba_signature(result: str, arguments: str) -> str:
     "none(Array(float64, 1, 'C', readonly=True), Array(int64, 1, 'C'), float64)"
     """
     parts = []
-    for dtype, dims, written in _checks_all(arguments):
+    for dtype, dims, written in _kinds(arguments):
         name = _DTYPES[dtype][0]
         if dims == 0:
             parts.append(name)
@@ -261,7 +261,7 @@ def numba_signature(result: str, arguments: str) -> str:
     return f'{result}({", ".join(parts)})'
 
 
-def _checks_all(arguments: str) -> list[tuple[str, int, bool]]:
+def _kinds(arguments: str) -> list[tuple[str, int, bool]]:
     """Return the parsed kinds of every argument of an export."""
     return [_parse(t) for t in arguments.replace(', ', ',').split()]
 
@@ -269,7 +269,7 @@ def _checks_all(arguments: str) -> list[tuple[str, int, bool]]:
 def _checks(arguments: str) -> tuple[tuple[int, str, int, bool], ...]:
     """Return ``(position, numpy's dtype string, dimensions, written)`` of each array."""
     return tuple((i, _DTYPES[d][1], n, w)
-                 for i, (d, n, w) in enumerate(_checks_all(arguments)) if n)
+                 for i, (d, n, w) in enumerate(_kinds(arguments)) if n)
 
 
 def _checked(func: Callable[..., Any], name: str, arguments: str) -> Callable[..., Any]:
@@ -282,7 +282,7 @@ def _checked(func: Callable[..., Any], name: str, arguments: str) -> Callable[..
         for i, char, dims, written in checks:
             a = args[i]
             if not (type(a) is np.ndarray and a.dtype.str == char and a.ndim == dims
-                    and a.flags.c_contiguous and (a.flags.writeable or not written)):
+                    and a.flags.c_contiguous and (not written or a.flags.writeable)):
                 raise TypeError(_refusal(name, i, a, char, dims, written))
         return func(*args)
 
