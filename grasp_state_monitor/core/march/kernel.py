@@ -20,7 +20,9 @@ as numpy does, never an exception):
 * :func:`classify_table`: the plane of a finger whose answers do not depend on theta1, from
   a table of its trajectories (O(trajectories x samples + states));
 * :func:`slide_rates`: the speed of a damped slide along its trajectory (the time to event
-  of :mod:`~grasp_state_monitor.core.advice.motion`).
+  of :mod:`~grasp_state_monitor.core.advice.motion`);
+* :func:`peel_time`: the time the springs take to peel the pad off once the input is on its
+  limit (the second phase of that time to event).
 
 A finger is one float vector (:mod:`~grasp_state_monitor.core.march.layout` builds it):
 the constants at the positions named below, then the transmission's tables. The
@@ -65,6 +67,16 @@ unknowns t and f2::
   (``DISTAL_CONTACT_LOST``). On the Robotiq 2F-85 this is the proximal spring's preload
   closing the spring link once the driver is fully closed, which peels the pad off.
 
+**How long the peel takes** (:func:`peel_time`, the second phase of the time to event of
+such a loss). Along that degree of freedom, ``u = (ga2, -ga1)`` up to its sign, the
+springs' generalised force is ``Q = T . u`` and the joints' damping ``M = c |u|^2`` (the
+locked input does not move: its damping does not act), so the quasi-static rate is ``ds/dt
+= Q / M``. The object is fixed; the gap between the pad and the object grows at ``d gap/ds =
+-(l1 cos phi2 + k2) u1 - k2 u2`` (phi2 = theta2 + angle2). A rigid contact is gone at once; a
+real one (MuJoCo's soft contact, a silicone pad) is pressed in by ``delta`` where the slide
+reaches the limit and lasts until the gap has grown by delta, so the peel takes
+``integral_0^delta dt/d gap d gap = integral_0^delta c |u|^2 / (Q d gap/ds) d gap``.
+
 With friction, the contact also carries a tangential force ``mu f2``, ``|mu| <= mu_s``
 (the balance takes J at mu): the finger rests if the balance holds with f2 >= 0 and lambda
 admissible for mu = 0, -mu_s or +mu_s. A state that starts on the limit and whose free
@@ -91,8 +103,15 @@ import numpy as np
 #: become numba's dispatchers on the first call of any of them.
 njit = Kernel(globals()).njit
 
-__all__ = ['EVENTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table', 'forces',
-           'grasp', 'grasp_many', 'line_rule', 'march', 'margins_into']
+__all__ = ['EVENTS', 'EXPORTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table',
+           'forces', 'grasp', 'grasp_many', 'line_rule', 'march', 'margins_into', 'peel_time']
+
+#: The functions that Python calls directly, with their numba signatures (the result's
+#: type; the arguments' types, an array written to marked ``!``).
+EXPORTS = {
+    'peel_time': ('f8', 'f8[:] f8 f8 f8 f8 f8 f8'),
+    'locked_peel': ('f8', 'f8[:] f8 f8 f8 f8 f8 f8'),
+}
 
 #: Positions of the finger's constants in its vector (numba reads module integers as
 #: compile-time constants).
@@ -841,6 +860,89 @@ def slide_rates(c: Any, dc: float, rad: float, phi: float, ta: float, betas: Any
         da = -ga1 + ga2 * dth2
         out[i] = q / (joint * (1.0 + dth2 * dth2) + actuator * da * da)
 
+
+# -- the input on its travel limit: the springs peel the pad off (the time to event) ---------
+
+#: Steps of the locked-input motion (:func:`peel_time`) over the contact's separation.
+PEEL_STEPS = 32
+#: Distance (rad) of theta_a to its travel limit within which a slide's end is on it (the
+#: march resolves the limit's crossing to :data:`BETA_TOLERANCE` of beta).
+INPUT_END_TOLERANCE = 1e-6
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def peel_slope(c: Any, th1: float, th2: float, k2: float, gap: float, rad: float,
+               sign: float, joint: float
+               ) -> tuple[float, float, float, float]:  # pragma: no cover
+    """Return d(theta1, theta2, k2, t)/d gap of the locked-input motion (rad/m, 1, s/m).
+
+    With the input locked the finger moves along ``u = sign (ga2, -ga1)`` (``grad theta_a . u
+    = 0``, module docstring), driven by the springs' generalised force ``Q = T . u`` and held
+    by the joints' damping ``M = joint |u|^2`` (N m s/rad; the input does not move, its
+    damping does not act): ``ds/dt = Q / M`` (virtual work, as :func:`slide_rates`). The
+    object is fixed; the gap between it and the pad (m) and the pad's point facing it, at k2
+    (m), change as ``d gap/ds = -(l1 cos phi2 + k2) u1 - k2 u2`` and ``d k2/ds = (rad + gap -
+    l1 sin phi2) u1 + (rad + gap) u2`` (phi2 = theta2 + angle2; ``rad`` the object's radius
+    plus the pad's offset, m). NaN where the springs do not drive the finger off the object.
+    """
+    phi2 = th2 + c[ANG2]
+    e2r, e2i = math.cos(phi2), math.sin(phi2)
+    _, ga1, ga2, _ = transmission(c, th1, th2, e2r, e2i)
+    u1, u2 = sign * ga2, -sign * ga1
+    q = -c[K1S] * (th1 - c[R1S]) * u1 - c[K2S] * (th2 - c[R2S]) * u2
+    dg = -(c[L1] * e2r + k2) * u1 - k2 * u2
+    if not (q > 0.0 and dg > 0.0):
+        return math.nan, math.nan, math.nan, math.nan
+    dk = (rad + gap - c[L1] * e2i) * u1 + (rad + gap) * u2
+    return u1 / dg, u2 / dg, dk / dg, joint * (u1 * u1 + u2 * u2) / (q * dg)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def peel_time(c: Any, th1: float, k2: float, th2: float, rad: float, joint: float,
+              separation: float) -> float:  # pragma: no cover
+    """Time (s) for the springs to peel the pad off the object, the input on its limit.
+
+    The second phase of :data:`EVENT_LOST` on the input's travel limit (module docstring):
+    :func:`locked_peel` from the end of the slide (theta1 (rad), k2 (m), theta2 (rad);
+    ``rad``: the object's radius plus the pad's offset, m). 0 without separation (m), joint
+    damping (N m s/rad) or input travel, and where theta_a is not on its travel limit
+    (within :data:`INPUT_END_TOLERANCE`).
+    """
+    if not (separation > 0.0 and joint > 0.0 and c[HAS_INPUT] != 0.0):
+        return 0.0
+    phi2 = th2 + c[ANG2]
+    theta_a = transmission(c, th1, th2, math.cos(phi2), math.sin(phi2))[0]
+    if not two_sided(theta_a, c[INPUT_MIN], c[INPUT_MAX]) <= INPUT_END_TOLERANCE:
+        return 0.0   # the slide did not end on the input's limit
+    return locked_peel(c, th1, k2, th2, rad, joint, separation)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def locked_peel(c: Any, th1: float, k2: float, th2: float, rad: float, joint: float,
+                separation: float) -> float:  # pragma: no cover
+    """Time (s) of the locked-input motion from (theta1, k2, theta2) until the contact is gone.
+
+    The finger moves with the input locked (:func:`peel_slope`) until the pad has left the
+    object by ``separation`` (m: the contact's compression where the slide ended, which the
+    rigid model does not hold), or the pad's point facing the object has left the pad (k2
+    outside [start, l2]). The time is ``integral of (dt/d gap) d gap`` by the midpoint rule
+    over :data:`PEEL_STEPS` equal steps; inf where the springs do not drive the finger off
+    the object. Angles rad, lengths m (``rad``: the object's radius plus the pad's offset),
+    ``joint`` N m s/rad.
+    """
+    sign = 1.0 if peel_slope(c, th1, th2, k2, 0.0, rad, 1.0, joint)[3] > 0.0 else -1.0
+    h = separation / PEEL_STEPS
+    total = gap = 0.0
+    for _ in range(PEEL_STEPS):
+        a1, a2, ak, _ = peel_slope(c, th1, th2, k2, gap, rad, sign, joint)
+        b1, b2, bk, bt = peel_slope(c, th1 + 0.5 * h * a1, th2 + 0.5 * h * a2,
+                                    k2 + 0.5 * h * ak, gap + 0.5 * h, rad, sign, joint)
+        if not bt > 0.0:
+            return math.inf
+        th1, th2, k2, gap, total = th1 + h * b1, th2 + h * b2, k2 + h * bk, gap + h, total + h * bt
+        if k2 < c[START] or k2 > c[L2]:
+            break
+    return total
 
 # -- the plane of a finger whose answers do not depend on theta1 ---------------------------
 
