@@ -21,7 +21,13 @@ With q = (theta1, theta2) and q' = dq/dbeta = (-1, theta2'), the input angle's d
 coaxial transmission ``ga1 = 1``, ``ga2 = -R``: ``theta_a' = -1 - R theta2'``), the
 generalised force ``Q = Ta theta_a' - T1 + T2 theta2'`` and the damping ``M = c (1 +
 theta2'^2) + c_a theta_a'^2``, so ``d beta/dt = Q / M`` and the time to the end is ``integral
-of d beta / |d beta/dt|`` along the predicted path. Every finger of the model is served: the
+of d beta / |d beta/dt|`` along the predicted path. A contact lost on the input's travel
+limit (``DISTAL_CONTACT_LOST`` of
+:func:`~grasp_state_monitor.core.march.kernel.input_limit_end`) adds a second phase: the
+springs then peel the pad off with the input locked, at the quasi-static rate ``ds/dt = T .
+u / (joint |u|^2)`` along ``u = (ga2, -ga1)``, until the pad has left the object by the
+contact's ``separation`` (m; :func:`~grasp_state_monitor.core.march.kernel.peel_time`, the
+equation in docs/motion_calibration.md). Every finger of the model is served: the
 paper's and the planar ones (their offset pads through the trajectory family of
 :meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.contact_family`). Units: m, rad,
 N m, N m s/rad, s.
@@ -39,10 +45,11 @@ from grasp_state_monitor.core.march.prediction import AnyFinger, Prediction
 from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.planar import as_planar
 from grasp_state_monitor.core.model.trajectory import ContactFamily
+from grasp_state_monitor.core.outcome import Outcome
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['CLOCK_DC_TOLERANCE', 'Damping', 'SlideClock', 'beta_rate', 'slide_time']
+__all__ = ['CLOCK_DC_TOLERANCE', 'Damping', 'SlideClock', 'beta_rate', 'peel_time', 'slide_time']
 
 FloatArray = NDArray[np.float64]
 
@@ -136,6 +143,22 @@ def slide_time(finger: AnyFinger, family: ContactFamily, dc: float, beta0: float
     return dist, times
 
 
+def peel_time(finger: AnyFinger, family: ContactFamily, damping: Damping, separation: float,
+              theta1: float, prediction: Prediction) -> float:
+    """Time (s) of the peel that ends a slide on the input's travel limit; 0 for other ends.
+
+    From the end of the slide (``theta1`` (rad), the prediction's final k2 and theta2) the
+    finger moves with the input locked until the pad has left the object by ``separation``
+    (m): :func:`~grasp_state_monitor.core.march.kernel.peel_time` (kernel docstring, the
+    virtual work of the locked finger along ``grad theta_a . u = 0``). The joint damping
+    alone holds that motion.
+    """
+    return float(kernel.peel_time(vector(as_planar(finger)), float(theta1),
+                                  float(prediction.final_k2), float(prediction.final_theta2),
+                                  float(family.radius), float(damping.joint),
+                                  float(separation)))
+
+
 #: Relative tolerance on the trajectory parameter dc (with l1 + dc as the scale) within
 #: which :class:`SlideClock` reads the time of a state from the kept slide's table. The time
 #: left is a smooth function of dc at a given travel left: a change of dc by this much moves
@@ -159,20 +182,25 @@ class SlideClock:
         damping: The finger's damping (see :class:`Damping`).
         tolerance: The relative tolerance on dc (and the tolerance on phi, rad) of a kept
             table (default :data:`CLOCK_DC_TOLERANCE`).
+        separation: How far (m) the pad must leave the object before the contact is gone:
+            the contact's compression where a slide reaches the input's travel limit; the
+            peel of a loss there is timed over it (:func:`peel_time`). 0: a rigid contact,
+            gone at once.
     """
 
     def __init__(self, finger: AnyFinger, shape: ContactShape, damping: Damping,
-                 tolerance: float = CLOCK_DC_TOLERANCE) -> None:
+                 tolerance: float = CLOCK_DC_TOLERANCE, separation: float = 0.0) -> None:
         self.finger = finger
         self.shape = shape
         self.damping = damping
         self.tolerance = tolerance
+        self.separation = separation
         self._model = as_planar(finger)
         self._radius = shape.radius if shape.kind == 'circle' else 0.0
-        # (torque, direction, stop, dc, travel left (ascending), time left, phi) of the kept
-        # slide.
-        self._kept: tuple[float, int, float, float, list[float], list[float],
-                          float] | None = None
+        # (torque, direction, stop, dc, travel left (ascending), time left, phi, outcome) of
+        # the kept slide.
+        self._kept: tuple[float, int, float, float, list[float], list[float], float,
+                          Outcome] | None = None
         #: Number of slides sampled.
         self.sampled = 0
 
@@ -212,11 +240,15 @@ class SlideClock:
         if (kept is not None and kept[0] == torque and kept[1] == direction
                 and kept[2] == stop and left <= kept[4][-1]
                 and abs(kept[3] - dc) <= self.tolerance * (self._model.l1 + dc)
-                and abs(kept[6] - phi) <= self.tolerance):
+                and abs(kept[6] - phi) <= self.tolerance and kept[7] is prediction.outcome):
             return float(np.interp(left, kept[4], kept[5]))
         dist, times = slide_time(self._model, fam, dc, beta0, direction, travel, stop, torque,
                                  self.damping, phi=phi)
+        peel = (peel_time(self._model, fam, self.damping, self.separation,
+                          phi - beta0 - direction * travel, prediction)
+                if prediction.outcome is Outcome.DISTAL_CONTACT_LOST and self.separation > 0.0
+                else 0.0)
         self.sampled += 1
         self._kept = (torque, direction, stop, dc, (dist[-1] - dist)[::-1].tolist(),
-                      (times[-1] - times)[::-1].tolist(), phi)
-        return float(times[-1])
+                      (times[-1] - times + peel)[::-1].tolist(), phi, prediction.outcome)
+        return float(times[-1] + peel)
