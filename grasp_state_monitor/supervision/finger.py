@@ -390,7 +390,7 @@ class FingerSupervisor:
 
     def _set_settings(self, settings: FingerSettings) -> None:
         self.settings = settings
-        self._outlook = Outlook(settings.damping, settings.noise)
+        self._outlook = Outlook(settings.damping, settings.noise, settings.contact_separation)
         self._estimated_loss = EstimatedLoss()
         self._joint_source = f'joint_states: finger {settings.name}'
         # (source named in problems, expected frame) of each contact stream.

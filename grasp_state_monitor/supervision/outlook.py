@@ -121,11 +121,14 @@ class Outlook:
     Args:
         damping: The finger's damping (N m s/rad).
         noise: The finger's sensor noise (m, rad).
+        separation: The contact's separation (m) of a loss on the input's travel limit
+            (:class:`~grasp_state_monitor.core.advice.motion.SlideClock`).
     """
 
-    def __init__(self, damping: Damping, noise: SensorNoise) -> None:
+    def __init__(self, damping: Damping, noise: SensorNoise, separation: float = 0.0) -> None:
         self.damping = damping
         self.noise = noise
+        self.separation = separation
         self._clock: SlideClock | None = None
         # The model and the loss map of each of its plane slices used so far.
         self._maps: tuple[FingerModel, dict[int, LossMap]] | None = None
@@ -148,10 +151,11 @@ class Outlook:
         clock = self._clock
         finger = model.model
         if clock is None or clock.finger is not finger or clock.shape is not model.shape:
-            clock = self._clock = (SlideClock(finger, model.shape, self.damping)
+            clock = self._clock = (SlideClock(finger, model.shape, self.damping,
+                                              separation=self.separation)
                                    if self.damping.known else
                                    SlideClock(finger, model.shape, UNIT_DAMPING,
-                                              UNIT_TOLERANCE))
+                                              UNIT_TOLERANCE, self.separation))
         raw = clock.time_to_event(k2, theta2, torque, prediction, rest_travel, theta1)
         if not self.damping.known and raw != 0.0:   # 0: at rest, whatever the damping
             raw = self._scaled(t, theta1, torque, prediction, raw)

@@ -426,6 +426,10 @@ def _outlook_specs(finger: str) -> list[ParamSpec]:
                 '0: sized online by each slide, unknown until the slide fixes it'),
         _double(f'{p}motion.actuator_damping', 0.0,
                 'Viscous damping at the actuator input (N m s/rad)'),
+        _double(f'{p}motion.contact_separation', 0.0,
+                'How far (m) the pad leaves the object before a contact lost on the '
+                "input's travel limit is gone (the contact's compression there): the time "
+                'to event adds the springs peeling the pad off over it; 0: at once'),
         _double(f'{p}noise.contact', 0.0,
                 'Standard deviation of the contact location noise (m) for loss_probability '
                 '(not read for a planar finger: 0 or 1)'),
@@ -908,7 +912,8 @@ def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
         topics['proximal'], topics['distal'], planar,
         Damping(values[f'{p}motion.joint_damping'], values[f'{p}motion.actuator_damping']),
         SensorNoise(values[f'{p}noise.contact'], values[f'{p}noise.joint']),
-        _tactile_settings(values, name, planar, radius))
+        _tactile_settings(values, name, planar, radius),
+        values[f'{p}motion.contact_separation'])
 
 
 def build_config(values: Mapping[str, Any]) -> NodeConfig:

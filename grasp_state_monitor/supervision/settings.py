@@ -52,6 +52,8 @@ class FingerSettings:
             (``inputs: driver_tactile``), how they are read
             (:mod:`~grasp_state_monitor.supervision.estimator`); None: measured joints and
             contacts.
+        contact_separation: How far (m) the pad leaves the object before a contact lost on
+            the input's travel limit is gone, for the time to event (0: at once).
     """
 
     name: str
@@ -68,6 +70,7 @@ class FingerSettings:
     damping: Damping = field(default_factory=Damping)
     noise: SensorNoise = field(default_factory=SensorNoise)
     tactile: TactileSettings | None = None
+    contact_separation: float = 0.0
 
     @classmethod
     def default(cls, name: str, finger: Finger,

@@ -66,13 +66,16 @@ def feed(sup: Supervisor, t: float, theta2: float, k2: float, rate: float | None
 def test_parameters_reach_the_settings_and_are_checked(cache_dir: str) -> None:
     sup = supervisor(cache_dir, **{'finger.motion.joint_damping': 0.04,
                                    'finger.motion.actuator_damping': 0.002,
+                                   'finger.motion.contact_separation': 2e-5,
                                    'finger.noise.contact': 0.005, 'finger.noise.joint': 0.01,
                                    'loss_warn_probability': 0.3})
     settings = sup.fingers['finger'].settings
     assert settings.damping == Damping(0.04, 0.002)
+    assert settings.contact_separation == 2e-5
     assert settings.noise == SensorNoise(0.005, 0.01)
     assert sup.fingers['finger'].monitor.loss_warn_probability == 0.3
     for name, value in (('finger.motion.joint_damping', -1.0), ('finger.noise.joint', -0.1),
+                        ('finger.motion.contact_separation', -1e-6),
                         ('loss_warn_probability', 1.5), ('loss_warn_probability', 0.0)):
         with pytest.raises(parameters.ParameterError, match=name.replace('.', r'\.')):
             supervisor(cache_dir, **{name: value})
