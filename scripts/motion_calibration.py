@@ -52,6 +52,8 @@ PAPER = {
 #: the chain's four joints in MuJoCo), moved along the pad (m) and in theta2 (rad).
 GRIPPER = ('robotiq_2f85_cylinder_equilibrium', 'robotiq_2f85_input_limit_peeled')
 GRIPPER_MOVES = [(dk, dth) for dk in (-0.002, 0.0, 0.002) for dth in (-0.03, 0.0, 0.03)]
+#: The Menagerie 2F-85's driver range ends at 0.8 rad (its travel limit).
+DRIVER_MAX = 0.8
 
 
 @dataclass
@@ -135,9 +137,13 @@ def _config(finger: str, root: Path) -> Path:
     return path
 
 
-def _gripper_runs(noise: float) -> list[tuple[str, Any, Any]]:
-    """Return (name, start, MuJoCo run) of the 2F-85 starts, with noise on the samples."""
-    from grasp_state_monitor.sim.gripper_runs import run_gripper
+def _gripper_runs(noise: float) -> list[tuple[str, Any, Any, float]]:
+    """Return (name, start, MuJoCo run, pad gap) of the 2F-85 starts, noise on the samples.
+
+    The pad gap (m) is MuJoCo's, noise-free, at the last sample before the driver reaches
+    its travel limit (negative: the pad pressed in), NaN for a run that does not reach it.
+    """
+    from grasp_state_monitor.sim.gripper_runs import pad_gap, run_gripper
     from grasp_state_monitor.sim.scenarios import GRIPPER_CATALOGUE
 
     rng = np.random.default_rng(2)
@@ -150,11 +156,27 @@ def _gripper_runs(noise: float) -> list[tuple[str, Any, Any]]:
             if run.outcome is None:
                 continue
             s = run.samples
+            on = np.flatnonzero(s.actuator_position >= DRIVER_MAX)
+            gap = (pad_gap(moved, s.theta1[on[0] - 1], s.theta2[on[0] - 1])
+                   if len(on) and on[0] > 0 else math.nan)
             scale = {'theta1': noise / 20, 'theta2': noise / 20, 'k2': noise / 200}
             noisy = replace(s, **{k: getattr(s, k) + rng.normal(0.0, v, len(s))
                                   for k, v in scale.items()})
-            out.append((f'{name}_{dk:+.3f}_{dth:+.2f}', moved, replace(run, samples=noisy)))
+            out.append((f'{name}_{dk:+.3f}_{dth:+.2f}', moved, replace(run, samples=noisy),
+                        gap))
     return out
+
+
+def _separation(items: list[Any]) -> float:
+    """Return the 2F-85's contact separation (m): the median pad gap of the training losses.
+
+    MuJoCo's soft contact presses the pad in by that much where the driver reaches its
+    limit; a contact lost there is gone once the peel has opened the gap by as much.
+    0 when no training run was lost there.
+    """
+    gaps = [-item[3] for item in items if _truth(item)[0] == 'DISTAL_CONTACT_LOST'
+            and math.isfinite(item[3])]
+    return float(np.median(gaps)) if gaps else 0.0
 
 
 def _truth(item: Any) -> tuple[str | None, float | None]:
@@ -167,7 +189,7 @@ def _truth(item: Any) -> tuple[str | None, float | None]:
     return run.outcome, run.time_lost
 
 
-def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, list[Timed]]:
+def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, float, list[Timed]]:
     """Calibrate ``finger`` on its training bags and time its test bags (module docstring)."""
     from grasp_state_monitor.bags import write_bag
     from grasp_state_monitor.bags.writer import EPOCH_NS
@@ -199,8 +221,11 @@ def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, list[Timed]]:
             mine = [r for r in result.reports or [] if r.finger == name]
             slides += observed_slides(mine, result.grasps, model.finger.l2, rest, bag.name)
     cal = calibrate(name, model.planar or model.finger, model.shape, slides, rest)
+    separation = _separation([item for _, item, train in bags if train]) if (
+        finger == '2f85') else 0.0
     fitted = load_config(config_path, {f'{name}.motion.joint_damping': cal.damping.joint,
-                                       f'{name}.motion.actuator_damping': cal.damping.actuator})
+                                       f'{name}.motion.actuator_damping': cal.damping.actuator,
+                                       f'{name}.motion.contact_separation': separation})
     timed_sup = build_supervisor(fitted, topics, {name: model})
     rows = []
     for bag, item, train in bags:
@@ -217,7 +242,7 @@ def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, list[Timed]]:
         row = _timed(item[0], str(outcome), t_end, timed.reports or [], plain.reports or [])
         if row is not None:
             rows.append(row)
-    return cal, rows
+    return cal, separation, rows
 
 
 def _warned(reports: list[Any], t_end: float) -> list[Any]:
@@ -251,12 +276,12 @@ def _pct(x: float) -> str:
     return '     inf' if x == math.inf else '   never'
 
 
-def table(finger: str, cal: Any, rows: list[Timed]) -> str:
+def table(finger: str, cal: Any, separation: float, rows: list[Timed]) -> str:
     """Return the rows of one finger and their medians and worst, as text."""
     s = cal.summary()
     out = [f'{finger}: fitted joint {s["joint_damping"]:.4g}, input {s["actuator_damping"]:.4g} '
            f'N m s/rad on {s["slides"]} training slides (residual {1e3 * s["residual_s"]:.2f} '
-           f'ms); {len(rows)} test bags',
+           f'ms), contact separation {1e6 * separation:.1f} um; {len(rows)} test bags',
            f'  {"bag":36s} {"outcome":20s} {"left s":>7s} {"calib.":>9s} {"worst":>9s} '
            f'{"obs.rate":>9s} {"uncal.":>9s} {"after s":>7s}']
     for r in rows:
@@ -292,8 +317,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         for finger in args.fingers.split(','):
-            cal, rows = evaluate(finger, args.noise, Path(tmp))
-            print(table(finger, cal, rows))
+            cal, separation, rows = evaluate(finger, args.noise, Path(tmp))
+            print(table(finger, cal, separation, rows))
             print()
     return 0
 

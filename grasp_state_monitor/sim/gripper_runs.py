@@ -53,7 +53,7 @@ import mujoco
 import numpy as np
 
 __all__ = ['FRAMES', 'JOINTS', 'GripperRun', 'GripperStart', 'gripper_geometry',
-           'object_centre', 'pad_start', 'run_gripper']
+           'object_centre', 'pad_gap', 'pad_start', 'run_gripper']
 
 #: The Menagerie 2F-85's right finger: proximal, distal and input joints.
 JOINTS = ('right_spring_link_joint', 'right_follower_joint', 'right_driver_joint')
@@ -181,6 +181,18 @@ def object_centre(start: GripperStart, path: str | None = None) -> np.ndarray:
     chain, geometry = gripper_geometry(path)
     _, u, n, base = _pad_frame(geometry, start.theta1, start.theta2)
     return chain.world(base + start.k2 * u + start.radius * n)
+
+
+def pad_gap(start: GripperStart, theta1: float, theta2: float,
+            path: str | None = None) -> float:
+    """Distance (m) from the distal pad's surface to the start's object at (theta1, theta2).
+
+    Negative while the pad is pressed into it (MuJoCo's soft contact); the contact is gone
+    once it is positive. Angles in rad.
+    """
+    chain, geometry = gripper_geometry(path)
+    _, _, n, base = _pad_frame(geometry, theta1, theta2)
+    return float((chain.plane(object_centre(start, path)) - base) @ n) - start.radius
 
 
 def _contact_k2(chain: PlanarChain, geometry: dict[str, Any], data: mujoco.MjData,
