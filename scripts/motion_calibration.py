@@ -64,6 +64,7 @@ class Timed:
     outcome: str
     duration: float          # s, from the first warning to MuJoCo's event
     calibrated: float        # relative error at the first warning
+    no_peel: float           # the same without the peel (contact separation 0)
     worst: float             # largest |relative error| from the first warning on
     observed_rate: float     # the travel / observed rate error at the first warning
     uncalibrated: float      # the uncalibrated monitor's error at its first known time
@@ -223,10 +224,11 @@ def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, float, list[Ti
     cal = calibrate(name, model.planar or model.finger, model.shape, slides, rest)
     separation = _separation([item for _, item, train in bags if train]) if (
         finger == '2f85') else 0.0
-    fitted = load_config(config_path, {f'{name}.motion.joint_damping': cal.damping.joint,
-                                       f'{name}.motion.actuator_damping': cal.damping.actuator,
-                                       f'{name}.motion.contact_separation': separation})
-    timed_sup = build_supervisor(fitted, topics, {name: model})
+    damping = {f'{name}.motion.joint_damping': cal.damping.joint,
+               f'{name}.motion.actuator_damping': cal.damping.actuator}
+    runs_of = [(c, build_supervisor(c, topics, {name: model})) for c in (
+        load_config(config_path, {**damping, f'{name}.motion.contact_separation': separation}),
+        load_config(config_path, damping))] + [(config, sup)]
     rows = []
     for bag, item, train in bags:
         if train:
@@ -236,10 +238,9 @@ def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, float, list[Ti
         t_end = _event_time(outcome, lost, s.theta1, s.t, rest)
         if t_end is None:
             continue
-        t_end += EPOCH_NS * 1e-9
-        timed = replay_bag(bag, fitted, topics, supervisor=timed_sup, keep_reports=True)
-        plain = replay_bag(bag, config, topics, supervisor=sup, keep_reports=True)
-        row = _timed(item[0], str(outcome), t_end, timed.reports or [], plain.reports or [])
+        timed, rigid, plain = (replay_bag(bag, c, topics, supervisor=u, keep_reports=True).reports
+                               or [] for c, u in runs_of)
+        row = _timed(item[0], str(outcome), t_end + EPOCH_NS * 1e-9, timed, rigid, plain)
         if row is not None:
             rows.append(row)
     return cal, separation, rows
@@ -250,11 +251,15 @@ def _warned(reports: list[Any], t_end: float) -> list[Any]:
             and r.now_s < t_end]
 
 
-def _timed(name: str, outcome: str, t_end: float, timed: list[Any], plain: list[Any]
-           ) -> Timed | None:
-    """Return the errors of one test bag (None if it was never warned before its end)."""
-    warned, bare = _warned(timed, t_end), _warned(plain, t_end)
-    if not warned or not bare or t_end - warned[0].now_s < WORST_FROM_S:
+def _timed(name: str, outcome: str, t_end: float, timed: list[Any], rigid: list[Any],
+           plain: list[Any]) -> Timed | None:
+    """Return the errors of one test bag (None if it was never warned before its end).
+
+    ``timed``, ``rigid`` and ``plain`` are the reports of the calibrated monitor, of the
+    same without the peel (contact separation 0) and of the uncalibrated one.
+    """
+    warned, bare, unpeeled = _warned(timed, t_end), _warned(plain, t_end), _warned(rigid, t_end)
+    if not warned or not bare or not unpeeled or t_end - warned[0].now_s < WORST_FROM_S:
         return None
     first = warned[0]
     left = t_end - first.now_s
@@ -266,7 +271,8 @@ def _timed(name: str, outcome: str, t_end: float, timed: list[Any], plain: list[
     unc, after = ((known.time_to_event / (t_end - known.now_s) - 1.0,
                    known.now_s - bare[0].now_s) if known is not None and
                   t_end - known.now_s > 0.0 else (math.nan, math.nan))
-    return Timed(name, outcome, left, first.time_to_event / left - 1.0,
+    rigid_error = unpeeled[0].time_to_event / (t_end - unpeeled[0].now_s) - 1.0
+    return Timed(name, outcome, left, first.time_to_event / left - 1.0, rigid_error,
                  max(abs(e) for e in errors) if errors else math.nan, observed, unc, after)
 
 
@@ -282,13 +288,14 @@ def table(finger: str, cal: Any, separation: float, rows: list[Timed]) -> str:
     out = [f'{finger}: fitted joint {s["joint_damping"]:.4g}, input {s["actuator_damping"]:.4g} '
            f'N m s/rad on {s["slides"]} training slides (residual {1e3 * s["residual_s"]:.2f} '
            f'ms), contact separation {1e6 * separation:.1f} um; {len(rows)} test bags',
-           f'  {"bag":36s} {"outcome":20s} {"left s":>7s} {"calib.":>9s} {"worst":>9s} '
-           f'{"obs.rate":>9s} {"uncal.":>9s} {"after s":>7s}']
+           f'  {"bag":36s} {"outcome":20s} {"left s":>7s} {"calib.":>9s} {"no peel":>9s} '
+           f'{"worst":>9s} {"obs.rate":>9s} {"uncal.":>9s} {"after s":>7s}']
     for r in rows:
         out.append(f'  {r.name:36s} {r.outcome:20s} {r.duration:7.3f} {_pct(r.calibrated)} '
-                   f'{_pct(r.worst)} {_pct(r.observed_rate)} {_pct(r.uncalibrated)} '
-                   f'{r.known_after:7.3f}')
+                   f'{_pct(r.no_peel)} {_pct(r.worst)} {_pct(r.observed_rate)} '
+                   f'{_pct(r.uncalibrated)} {r.known_after:7.3f}')
     for label, values in (('calibrated at the first warning', [r.calibrated for r in rows]),
+                          ('the same without the peel', [r.no_peel for r in rows]),
                           ('calibrated, worst from the first warning', [r.worst for r in rows]),
                           ('observed rate at the first warning', [r.observed_rate for r in rows]),
                           ('uncalibrated at its first known time',
