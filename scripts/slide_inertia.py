@@ -43,7 +43,7 @@ def _slope(finger: Any, dc: float, phi: float, beta: float, radius: float) -> li
 
 def slide(finger: Any, start: Any, prediction: Any, armature: list[float],
           damping: float) -> float:
-    """Return the time (s) from rest to the end of the predicted slide (module docstring)."""
+    """Return the time (s) from rest to the end of the predicted motion, as the module says."""
     from grasp_state_monitor.core.march import kernel
     from grasp_state_monitor.core.march.layout import vector
     from scipy.integrate import solve_ivp
