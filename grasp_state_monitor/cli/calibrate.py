@@ -139,7 +139,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         model = supervisor.fingers[name].model
         try:
             fitted[name] = calibrate(name, model.planar or model.finger, model.shape, found,
-                                     config.monitor.monitor.rest_travel)
+                                     config.monitor.monitor.rest_travel,
+                                     supervisor.fingers[name].settings.contact_separation)
         except ValueError as exc:
             errors.append(str(exc))
             continue

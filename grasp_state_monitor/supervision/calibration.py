@@ -261,16 +261,23 @@ class Calibration:
 
 
 def _time_to_end(finger: Finger | PlanarFinger, shape: ContactShape, slide: ObservedSlide,
-                 damping: Damping, rest_travel: float) -> float:
-    """Return the model's time (s) from a slide's first report to its predicted end."""
-    clock = SlideClock(finger, shape, damping)
+                 damping: Damping, rest_travel: float, separation: float) -> float:
+    """Return the model's time (s) from a slide's first report to its predicted end.
+
+    ``separation`` (m) is the contact's, for the peel of a loss on the input's limit.
+    """
+    clock = SlideClock(finger, shape, damping, separation=separation)
     return clock.time_to_event(float(slide.k2[0]), float(slide.theta2[0]), slide.torque,
                                slide.prediction(), rest_travel, float(slide.theta1[0]))
 
 
 def calibrate(name: str, finger: Finger | PlanarFinger, shape: ContactShape,
-              slides: Sequence[ObservedSlide], rest_travel: float) -> Calibration:
+              slides: Sequence[ObservedSlide], rest_travel: float,
+              separation: float = 0.0) -> Calibration:
     """Fit a finger's damping to its slides, and time each slide held out (module docstring).
+
+    ``separation`` (m): the finger's ``motion.contact_separation``, for the held-out times of
+    losses on the input's travel limit (not fitted).
 
     Raises:
         ValueError: without slides.
@@ -285,7 +292,7 @@ def calibrate(name: str, finger: Finger | PlanarFinger, shape: ContactShape,
         if s.end_s is None or len(slides) < 2:
             continue
         others, _ = fit_damping(b for j, b in enumerate(bases) if j != k)
-        predicted = _time_to_end(finger, shape, s, others, rest_travel)
+        predicted = _time_to_end(finger, shape, s, others, rest_travel, separation)
         result.held_out.append((s.source, s.outcome, predicted, s.end_s - float(s.t[0])))
     if has_spring(finger):
         result.torque_scale = torque_scale(finger, shape, slides)
