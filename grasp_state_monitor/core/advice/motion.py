@@ -197,10 +197,10 @@ class SlideClock:
         self.separation = separation
         self._model = as_planar(finger)
         self._radius = shape.radius if shape.kind == 'circle' else 0.0
-        # (torque, direction, stop, dc, travel left (ascending), time left, phi, outcome) of
-        # the kept slide.
+        # (torque, direction, stop, dc, travel left (ascending), time left, phi, whether
+        # it ends in a peel) of the kept slide.
         self._kept: tuple[float, int, float, float, list[float], list[float], float,
-                          Outcome] | None = None
+                          bool] | None = None
         #: Number of slides sampled.
         self.sampled = 0
 
@@ -236,19 +236,18 @@ class SlideClock:
         fam, dc, beta0 = self._start(k2, theta2, prediction)
         phi = 0.0 if self._model.theta1_free else theta1 + beta0
         left = travel - stop
+        peeled = prediction.outcome is Outcome.DISTAL_CONTACT_LOST and self.separation > 0.0
         kept = self._kept
         if (kept is not None and kept[0] == torque and kept[1] == direction
                 and kept[2] == stop and left <= kept[4][-1]
                 and abs(kept[3] - dc) <= self.tolerance * (self._model.l1 + dc)
-                and abs(kept[6] - phi) <= self.tolerance and kept[7] is prediction.outcome):
+                and abs(kept[6] - phi) <= self.tolerance and kept[7] == peeled):
             return float(np.interp(left, kept[4], kept[5]))
         dist, times = slide_time(self._model, fam, dc, beta0, direction, travel, stop, torque,
                                  self.damping, phi=phi)
         peel = (peel_time(self._model, fam, self.damping, self.separation,
-                          phi - beta0 - direction * travel, prediction)
-                if prediction.outcome is Outcome.DISTAL_CONTACT_LOST and self.separation > 0.0
-                else 0.0)
+                          phi - beta0 - direction * travel, prediction) if peeled else 0.0)
         self.sampled += 1
         self._kept = (torque, direction, stop, dc, (dist[-1] - dist)[::-1].tolist(),
-                      (times[-1] - times + peel)[::-1].tolist(), phi, prediction.outcome)
+                      (times[-1] - times + peel)[::-1].tolist(), phi, peeled)
         return float(times[-1] + peel)
