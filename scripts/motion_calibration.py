@@ -52,6 +52,8 @@ PAPER = {
 #: the chain's four joints in MuJoCo), moved along the pad (m) and in theta2 (rad).
 GRIPPER = ('robotiq_2f85_cylinder_equilibrium', 'robotiq_2f85_input_limit_peeled')
 GRIPPER_MOVES = [(dk, dth) for dk in (-0.002, 0.0, 0.002) for dth in (-0.03, 0.0, 0.03)]
+#: The Menagerie 2F-85's driver range ends at 0.8 rad (its travel limit).
+DRIVER_MAX = 0.8
 
 
 @dataclass
@@ -62,6 +64,7 @@ class Timed:
     outcome: str
     duration: float          # s, from the first warning to MuJoCo's event
     calibrated: float        # relative error at the first warning
+    no_peel: float           # the same without the peel (contact separation 0)
     worst: float             # largest |relative error| from the first warning on
     observed_rate: float     # the travel / observed rate error at the first warning
     uncalibrated: float      # the uncalibrated monitor's error at its first known time
@@ -135,9 +138,13 @@ def _config(finger: str, root: Path) -> Path:
     return path
 
 
-def _gripper_runs(noise: float) -> list[tuple[str, Any, Any]]:
-    """Return (name, start, MuJoCo run) of the 2F-85 starts, with noise on the samples."""
-    from grasp_state_monitor.sim.gripper_runs import run_gripper
+def _gripper_runs(noise: float) -> list[tuple[str, Any, Any, float]]:
+    """Return (name, start, MuJoCo run, pad gap) of the 2F-85 starts, noise on the samples.
+
+    The pad gap (m) is MuJoCo's, noise-free, at the last sample before the driver reaches
+    its travel limit (negative: the pad pressed in), NaN for a run that does not reach it.
+    """
+    from grasp_state_monitor.sim.gripper_runs import pad_gap, run_gripper
     from grasp_state_monitor.sim.scenarios import GRIPPER_CATALOGUE
 
     rng = np.random.default_rng(2)
@@ -150,11 +157,27 @@ def _gripper_runs(noise: float) -> list[tuple[str, Any, Any]]:
             if run.outcome is None:
                 continue
             s = run.samples
+            on = np.flatnonzero(s.actuator_position >= DRIVER_MAX)
+            gap = (pad_gap(moved, s.theta1[on[0] - 1], s.theta2[on[0] - 1])
+                   if len(on) and on[0] > 0 else math.nan)
             scale = {'theta1': noise / 20, 'theta2': noise / 20, 'k2': noise / 200}
             noisy = replace(s, **{k: getattr(s, k) + rng.normal(0.0, v, len(s))
                                   for k, v in scale.items()})
-            out.append((f'{name}_{dk:+.3f}_{dth:+.2f}', moved, replace(run, samples=noisy)))
+            out.append((f'{name}_{dk:+.3f}_{dth:+.2f}', moved, replace(run, samples=noisy),
+                        gap))
     return out
+
+
+def _separation(items: list[Any]) -> float:
+    """Return the 2F-85's contact separation (m): the median pad gap of the training losses.
+
+    MuJoCo's soft contact presses the pad in by that much where the driver reaches its
+    limit; a contact lost there is gone once the peel has opened the gap by as much.
+    0 when no training run was lost there.
+    """
+    gaps = [-item[3] for item in items if _truth(item)[0] == 'DISTAL_CONTACT_LOST'
+            and math.isfinite(item[3])]
+    return float(np.median(gaps)) if gaps else 0.0
 
 
 def _truth(item: Any) -> tuple[str | None, float | None]:
@@ -167,7 +190,7 @@ def _truth(item: Any) -> tuple[str | None, float | None]:
     return run.outcome, run.time_lost
 
 
-def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, list[Timed]]:
+def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, float, list[Timed]]:
     """Calibrate ``finger`` on its training bags and time its test bags (module docstring)."""
     from grasp_state_monitor.bags import write_bag
     from grasp_state_monitor.bags.writer import EPOCH_NS
@@ -199,9 +222,13 @@ def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, list[Timed]]:
             mine = [r for r in result.reports or [] if r.finger == name]
             slides += observed_slides(mine, result.grasps, model.finger.l2, rest, bag.name)
     cal = calibrate(name, model.planar or model.finger, model.shape, slides, rest)
-    fitted = load_config(config_path, {f'{name}.motion.joint_damping': cal.damping.joint,
-                                       f'{name}.motion.actuator_damping': cal.damping.actuator})
-    timed_sup = build_supervisor(fitted, topics, {name: model})
+    separation = _separation([item for _, item, train in bags if train]) if (
+        finger == '2f85') else 0.0
+    damping = {f'{name}.motion.joint_damping': cal.damping.joint,
+               f'{name}.motion.actuator_damping': cal.damping.actuator}
+    runs_of = [(c, build_supervisor(c, topics, {name: model})) for c in (
+        load_config(config_path, {**damping, f'{name}.motion.contact_separation': separation}),
+        load_config(config_path, damping))] + [(config, sup)]
     rows = []
     for bag, item, train in bags:
         if train:
@@ -211,13 +238,12 @@ def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, list[Timed]]:
         t_end = _event_time(outcome, lost, s.theta1, s.t, rest)
         if t_end is None:
             continue
-        t_end += EPOCH_NS * 1e-9
-        timed = replay_bag(bag, fitted, topics, supervisor=timed_sup, keep_reports=True)
-        plain = replay_bag(bag, config, topics, supervisor=sup, keep_reports=True)
-        row = _timed(item[0], str(outcome), t_end, timed.reports or [], plain.reports or [])
+        timed, rigid, plain = (replay_bag(bag, c, topics, supervisor=u, keep_reports=True).reports
+                               or [] for c, u in runs_of)
+        row = _timed(item[0], str(outcome), t_end + EPOCH_NS * 1e-9, timed, rigid, plain)
         if row is not None:
             rows.append(row)
-    return cal, rows
+    return cal, separation, rows
 
 
 def _warned(reports: list[Any], t_end: float) -> list[Any]:
@@ -225,11 +251,15 @@ def _warned(reports: list[Any], t_end: float) -> list[Any]:
             and r.now_s < t_end]
 
 
-def _timed(name: str, outcome: str, t_end: float, timed: list[Any], plain: list[Any]
-           ) -> Timed | None:
-    """Return the errors of one test bag (None if it was never warned before its end)."""
-    warned, bare = _warned(timed, t_end), _warned(plain, t_end)
-    if not warned or not bare or t_end - warned[0].now_s < WORST_FROM_S:
+def _timed(name: str, outcome: str, t_end: float, timed: list[Any], rigid: list[Any],
+           plain: list[Any]) -> Timed | None:
+    """Return the errors of one test bag (None if it was never warned before its end).
+
+    ``timed``, ``rigid`` and ``plain`` are the reports of the calibrated monitor, of the
+    same without the peel (contact separation 0) and of the uncalibrated one.
+    """
+    warned, bare, unpeeled = _warned(timed, t_end), _warned(plain, t_end), _warned(rigid, t_end)
+    if not warned or not bare or not unpeeled or t_end - warned[0].now_s < WORST_FROM_S:
         return None
     first = warned[0]
     left = t_end - first.now_s
@@ -241,7 +271,8 @@ def _timed(name: str, outcome: str, t_end: float, timed: list[Any], plain: list[
     unc, after = ((known.time_to_event / (t_end - known.now_s) - 1.0,
                    known.now_s - bare[0].now_s) if known is not None and
                   t_end - known.now_s > 0.0 else (math.nan, math.nan))
-    return Timed(name, outcome, left, first.time_to_event / left - 1.0,
+    rigid_error = unpeeled[0].time_to_event / (t_end - unpeeled[0].now_s) - 1.0
+    return Timed(name, outcome, left, first.time_to_event / left - 1.0, rigid_error,
                  max(abs(e) for e in errors) if errors else math.nan, observed, unc, after)
 
 
@@ -251,19 +282,20 @@ def _pct(x: float) -> str:
     return '     inf' if x == math.inf else '   never'
 
 
-def table(finger: str, cal: Any, rows: list[Timed]) -> str:
+def table(finger: str, cal: Any, separation: float, rows: list[Timed]) -> str:
     """Return the rows of one finger and their medians and worst, as text."""
     s = cal.summary()
     out = [f'{finger}: fitted joint {s["joint_damping"]:.4g}, input {s["actuator_damping"]:.4g} '
            f'N m s/rad on {s["slides"]} training slides (residual {1e3 * s["residual_s"]:.2f} '
-           f'ms); {len(rows)} test bags',
-           f'  {"bag":36s} {"outcome":20s} {"left s":>7s} {"calib.":>9s} {"worst":>9s} '
-           f'{"obs.rate":>9s} {"uncal.":>9s} {"after s":>7s}']
+           f'ms), contact separation {1e6 * separation:.1f} um; {len(rows)} test bags',
+           f'  {"bag":36s} {"outcome":20s} {"left s":>7s} {"calib.":>9s} {"no peel":>9s} '
+           f'{"worst":>9s} {"obs.rate":>9s} {"uncal.":>9s} {"after s":>7s}']
     for r in rows:
         out.append(f'  {r.name:36s} {r.outcome:20s} {r.duration:7.3f} {_pct(r.calibrated)} '
-                   f'{_pct(r.worst)} {_pct(r.observed_rate)} {_pct(r.uncalibrated)} '
-                   f'{r.known_after:7.3f}')
+                   f'{_pct(r.no_peel)} {_pct(r.worst)} {_pct(r.observed_rate)} '
+                   f'{_pct(r.uncalibrated)} {r.known_after:7.3f}')
     for label, values in (('calibrated at the first warning', [r.calibrated for r in rows]),
+                          ('the same without the peel', [r.no_peel for r in rows]),
                           ('calibrated, worst from the first warning', [r.worst for r in rows]),
                           ('observed rate at the first warning', [r.observed_rate for r in rows]),
                           ('uncalibrated at its first known time',
@@ -292,8 +324,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         for finger in args.fingers.split(','):
-            cal, rows = evaluate(finger, args.noise, Path(tmp))
-            print(table(finger, cal, rows))
+            cal, separation, rows = evaluate(finger, args.noise, Path(tmp))
+            print(table(finger, cal, separation, rows))
             print()
     return 0
 

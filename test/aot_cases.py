@@ -59,6 +59,10 @@ def _one_finger(c: np.ndarray, x: dict[str, np.ndarray]) -> dict[str, np.ndarray
     rates = np.empty(x['betas'].size)
     kernel.slide_rates(c, 0.03, 0.0, 0.5, float(x['ta'][0]), x['betas'], 0.002, 0.001, rates)
     out['rates'] = rates
+    out['peel'] = np.array([[kernel.peel_time(c, x['theta1'][i], x['k2'][i], x['theta2'][i],
+                                              0.002, 0.05, 2e-5),
+                             kernel.locked_peel(c, x['theta1'][i], x['k2'][i], x['theta2'][i],
+                                                0.002, 0.05, 2e-5)] for i in range(0, n, 10)])
     return out
 
 
