@@ -59,6 +59,11 @@ def _one_finger(c: np.ndarray, x: dict[str, np.ndarray]) -> dict[str, np.ndarray
     rates = np.empty(x['betas'].size)
     kernel.slide_rates(c, 0.03, 0.0, 0.5, float(x['ta'][0]), x['betas'], 0.002, 0.001, rates)
     out['rates'] = rates
+    times = np.empty(x['betas'].size)
+    inv = 1.0 / np.abs(rates)
+    kernel.inertial_times(x['betas'] - x['betas'][0], inv, 0.3 * inv, 0.002, 0.001, 1e-4, 3e-4,
+                          0.5, times)
+    out['inertial'] = times
     out['peel'] = np.array([[kernel.peel_time(c, x['theta1'][i], x['k2'][i], x['theta2'][i],
                                               0.002, 0.05, 2e-5),
                              kernel.locked_peel(c, x['theta1'][i], x['k2'][i], x['theta2'][i],

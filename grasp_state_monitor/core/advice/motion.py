@@ -49,7 +49,8 @@ from grasp_state_monitor.core.outcome import Outcome
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['CLOCK_DC_TOLERANCE', 'Damping', 'SlideClock', 'beta_rate', 'peel_time', 'slide_time']
+__all__ = ['CLOCK_DC_TOLERANCE', 'NO_INERTIA', 'Damping', 'Inertia', 'SlideClock', 'beta_rate',
+           'inertial_slide_time', 'path_times', 'peel_time', 'slide_time', 'unit_inverse_rates']
 
 FloatArray = NDArray[np.float64]
 
@@ -74,6 +75,31 @@ class Damping:
     def known(self) -> bool:
         """Whether any damping is given (else the motion model is not used)."""
         return self.joint > 0.0 or self.actuator > 0.0
+
+
+@dataclass(frozen=True)
+class Inertia:
+    """Inertia of the finger (kg m^2, in the finger's torque unit times s^2/rad).
+
+    Projected on the slide as the damping is (:func:`inertial_slide_time`).
+
+    Attributes:
+        joint: Inertia at each of the two finger joints (e.g. a joint's armature).
+        actuator: Inertia at the actuator input (the input link, the motor's reflected
+            inertia as seen by the actuator's angle).
+    """
+
+    joint: float = 0.0
+    actuator: float = 0.0
+
+    @property
+    def known(self) -> bool:
+        """Whether any inertia is given (else the slide is quasi-static)."""
+        return self.joint > 0.0 or self.actuator > 0.0
+
+
+#: No inertia: the quasi-static slide (the default of every configuration).
+NO_INERTIA = Inertia()
 
 
 def beta_rate(finger: AnyFinger, family: ContactFamily, dc: float, betas: FloatArray,
@@ -143,6 +169,59 @@ def slide_time(finger: AnyFinger, family: ContactFamily, dc: float, beta0: float
     return dist, times
 
 
+def inertial_slide_time(finger: AnyFinger, family: ContactFamily, dc: float, beta0: float,
+                        direction: int, travel: float, stop_before: float, torque: float,
+                        damping: Damping, inertia: Inertia, rate0: float,
+                        samples: int = PATH_SAMPLES,
+                        phi: float = 0.0) -> tuple[FloatArray, FloatArray]:
+    """:func:`slide_time` of a slide with inertia that starts at the rate ``rate0`` (rad/s).
+
+    ``I beta'' + C beta' = Q`` along the trajectory, with ``I = inertia.joint (1 + theta2'^2)
+    + inertia.actuator theta_a'^2`` and C the damping of the same projection (virtual work,
+    the module docstring), from ``|d beta/dt| = rate0`` (the state's observed rate along the
+    motion; NaN: the quasi-static rate there):
+    :func:`~grasp_state_monitor.core.march.kernel.inertial_times`.
+    """
+    dist = _progress(travel, stop_before, samples)
+    inv = unit_inverse_rates(finger, family, dc, beta0 + direction * dist, direction, torque,
+                             phi)
+    return dist, path_times(dist, inv, damping, inertia, rate0)
+
+
+def unit_inverse_rates(finger: AnyFinger, family: ContactFamily, dc: float, betas: FloatArray,
+                       direction: int, torque: float, phi: float = 0.0
+                       ) -> tuple[FloatArray, FloatArray]:
+    """Return ``(|q'|^2 / Q, theta_a'^2 / Q)`` (s/rad per N m s/rad) at ``betas`` (rad).
+
+    The inverse rates along the motion (``direction``, the sign of d beta/dt) of
+    :func:`beta_rate` at unit damping on the joints only and on the input only: the time
+    per rad of a quasi-static slide is ``joint |q'|^2 / Q + actuator theta_a'^2 / Q``.
+    """
+    with np.errstate(divide='ignore'):
+        joint, actuator = (np.ascontiguousarray(1.0 / (direction * beta_rate(
+            finger, family, dc, betas, torque, unit, phi)))
+            for unit in (Damping(1.0, 0.0), Damping(0.0, 1.0)))
+    return joint, actuator
+
+
+def path_times(dist: FloatArray, inverse: tuple[FloatArray, FloatArray], damping: Damping,
+               inertia: Inertia, rate0: float) -> FloatArray:
+    """Time (s) to each of ``dist`` (rad) of a slide with inertia from ``rate0`` (rad/s).
+
+    ``inverse``: :func:`unit_inverse_rates` at ``dist``;
+    :func:`~grasp_state_monitor.core.march.kernel.inertial_times`. ``rate0`` NaN (unknown):
+    the quasi-static rate there; negative (moving back): from rest.
+    """
+    if not rate0 >= 0.0:
+        quasi = 1.0 / (damping.joint * inverse[0][0] + damping.actuator * inverse[1][0])
+        rate0 = quasi if math.isnan(rate0) and quasi > 0.0 else 0.0
+    times: FloatArray = np.empty(len(dist))
+    kernel.inertial_times(np.ascontiguousarray(dist, dtype=float), inverse[0], inverse[1],
+                          float(damping.joint), float(damping.actuator), float(inertia.joint),
+                          float(inertia.actuator), float(rate0), times)
+    return times
+
+
 def peel_time(finger: AnyFinger, family: ContactFamily, damping: Damping, separation: float,
               theta1: float, prediction: Prediction) -> float:
     """Time (s) of the peel that ends a slide on the input's travel limit; 0 for other ends.
@@ -186,13 +265,18 @@ class SlideClock:
             the contact's compression where a slide reaches the input's travel limit; the
             peel of a loss there is timed over it (:func:`peel_time`). 0: a rigid contact,
             gone at once.
+        inertia: The finger's inertia (see :class:`Inertia`; default none: the quasi-static
+            slide). With inertia a state's time depends on its observed rate too, so every
+            state is timed afresh (:func:`inertial_slide_time`; no table is kept).
     """
 
     def __init__(self, finger: AnyFinger, shape: ContactShape, damping: Damping,
-                 tolerance: float = CLOCK_DC_TOLERANCE, separation: float = 0.0) -> None:
+                 tolerance: float = CLOCK_DC_TOLERANCE, separation: float = 0.0,
+                 inertia: Inertia = NO_INERTIA) -> None:
         self.finger = finger
         self.shape = shape
         self.damping = damping
+        self.inertia = inertia
         self.tolerance = tolerance
         self.separation = separation
         self._model = as_planar(finger)
@@ -219,14 +303,16 @@ class SlideClock:
         return model.contact_family(), float(dcs[i]), float(betas[i])
 
     def time_to_event(self, k2: float, theta2: float, torque: float, prediction: Prediction,
-                      rest_travel: float, theta1: float = math.nan) -> float:
+                      rest_travel: float, theta1: float = math.nan,
+                      rate: float = math.nan) -> float:
         """Time (s) until the predicted end of the slide of (k2 (m), theta2 (rad)) at Ta.
 
         A stable end counts as reached ``rest_travel`` rad of theta1 before it (where the
         level says "at rest"); an ejection, a contact loss or a degeneracy at the event. 0
         when there is no travel left by that rule, inf when the model has the finger stuck.
         ``theta1`` (rad) is the state's proximal angle, needed by a finger whose answers
-        depend on it (not read for the paper's finger).
+        depend on it (not read for the paper's finger); ``rate`` its observed d theta1/dt
+        (rad/s; NaN: unknown), the start of a slide with inertia (not read without).
         """
         travel = prediction.travel
         stop = rest_travel if prediction.outcome.is_stable else 0.0
@@ -237,6 +323,9 @@ class SlideClock:
         phi = 0.0 if self._model.theta1_free else theta1 + beta0
         left = travel - stop
         peeled = prediction.outcome is Outcome.DISTAL_CONTACT_LOST and self.separation > 0.0
+        if self.inertia.known:
+            return self._inertial(fam, dc, beta0, direction, travel, stop, torque, phi,
+                                  prediction, prediction.theta1_direction * rate, peeled)
         kept = self._kept
         if (kept is not None and kept[0] == torque and kept[1] == direction
                 and kept[2] == stop and left <= kept[4][-1]
@@ -250,4 +339,15 @@ class SlideClock:
         self.sampled += 1
         self._kept = (torque, direction, stop, dc, (dist[-1] - dist)[::-1].tolist(),
                       (times[-1] - times + peel)[::-1].tolist(), phi, peeled)
+        return float(times[-1] + peel)
+
+    def _inertial(self, fam: ContactFamily, dc: float, beta0: float, direction: int,
+                  travel: float, stop: float, torque: float, phi: float,
+                  prediction: Prediction, rate: float, peeled: bool) -> float:
+        """Time (s) to the end of a slide with inertia from its rate along the motion (rad/s)."""
+        _, times = inertial_slide_time(self._model, fam, dc, beta0, direction, travel, stop,
+                                       torque, self.damping, self.inertia, rate, phi=phi)
+        peel = (peel_time(self._model, fam, self.damping, self.separation,
+                          phi - beta0 - direction * travel, prediction) if peeled else 0.0)
+        self.sampled += 1
         return float(times[-1] + peel)

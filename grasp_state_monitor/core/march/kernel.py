@@ -21,6 +21,8 @@ as numpy does, never an exception):
   a table of its trajectories (O(trajectories x samples + states));
 * :func:`slide_rates`: the speed of a damped slide along its trajectory (the time to event
   of :mod:`~grasp_state_monitor.core.advice.motion`);
+* :func:`inertial_times`: the time along a damped slide with the finger's inertia, from
+  its observed rate;
 * :func:`peel_time`: the time the springs take to peel the pad off once the input is on its
   limit (the second phase of that time to event).
 
@@ -119,10 +121,12 @@ EXPORTS = {
     'line_rules': ('none', 'b1[:] i8[:] b1[:] b1[:] i8[:] i8[:]! i8[:]!'),
     'peel_time': ('f8', 'f8[:] f8 f8 f8 f8 f8 f8'),
     'locked_peel': ('f8', 'f8[:] f8 f8 f8 f8 f8 f8'),
+    'inertial_times': ('none', 'f8[:] f8[:] f8[:] f8 f8 f8 f8 f8 f8[:]!'),
 }
 
 __all__ = ['EVENTS', 'EXPORTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table',
-           'forces', 'grasp', 'grasp_many', 'line_rule', 'march', 'margins_into', 'peel_time']
+           'forces', 'grasp', 'grasp_many', 'inertial_times', 'line_rule', 'march',
+           'margins_into', 'peel_time']
 
 #: Positions of the finger's constants in its vector (numba reads module integers as
 #: compile-time constants).
@@ -870,6 +874,82 @@ def slide_rates(c: Any, dc: float, rad: float, phi: float, ta: float, betas: Any
             q = q * (max(g - band, 0.0) / max(g, 1e-300))
         da = -ga1 + ga2 * dth2
         out[i] = q / (joint * (1.0 + dth2 * dth2) + actuator * da * da)
+
+
+#: Newton steps of :func:`inertial_times` per interval (each kept in its bracket).
+INERTIAL_STEPS = 60
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def inertial_times(dist: Any, inv_joint: Any, inv_input: Any, joint: float, actuator: float,
+                   joint_inertia: float, actuator_inertia: float, rate0: float,
+                   out: Any) -> None:  # pragma: no cover
+    """Write the time (s) to reach each of ``dist`` of a slide with inertia, from ``rate0``.
+
+    Along the slide's trajectory (the one degree of freedom of the distal contact) the
+    motion is Lagrange's equation of one coordinate with viscous damping, ``I beta'' + C
+    beta' = Q``, the generalised inertia and damping by virtual work
+    (:func:`slide_rates`): ``I = joint_inertia |q'|^2 + actuator_inertia theta_a'^2``
+    (kg m^2), ``C = joint |q'|^2 + actuator theta_a'^2`` (N m s/rad). ``inv_joint`` and
+    ``inv_input`` are ``|q'|^2 / Q`` and ``theta_a'^2 / Q`` at the samples ``dist`` (rad of
+    beta from the state, ascending from 0, along the motion): the inverse rates of
+    :func:`slide_rates` at unit damping on the joints only and on the input only. Divided by
+    Q the equation is ``m v' + n v = 1`` (v = |d beta/dt|, rad/s) with ``m = I/Q``, ``n =
+    C/Q`` (``1/n`` the quasi-static rate). On each interval m and n are the means of their
+    ends' values and the equation is solved exactly: ``v(t) = u + (v0 - u) e^(-t/tau)``,
+    ``u = 1/n``, ``tau = m/n``, and the time to cover the interval is the root of
+    ``u t + (v0 - u) tau (1 - e^(-t/tau)) = d`` (Newton in its bracket). Without inertia
+    (m = 0) that is the trapezoidal rule of ``n`` that :mod:`~grasp_state_monitor.core.advice.
+    motion` applies. The term ``I'(beta) beta'^2 / 2`` of a varying inertia is left out.
+    ``rate0`` (rad/s, >= 0) is the state's rate along the motion. Where Q vanishes or
+    points the other way (an inverse rate not finite or not positive) the time is inf from
+    there on.
+    """
+    out[0] = 0.0
+    v = rate0
+    for i in range(dist.shape[0] - 1):
+        aj = (inv_joint[i] + inv_joint[i + 1]) * 0.5
+        aa = (inv_input[i] + inv_input[i + 1]) * 0.5
+        n = joint * aj + actuator * aa
+        m = joint_inertia * aj + actuator_inertia * aa
+        d = dist[i + 1] - dist[i]
+        if not (inv_joint[i] > 0.0 and inv_joint[i + 1] > 0.0 and math.isfinite(n)
+                and n > 0.0 and out[i] < math.inf):
+            out[i + 1] = math.inf
+            continue
+        if not m > 0.0:
+            out[i + 1], v = out[i] + d * n, 1.0 / n
+            continue
+        dt, v = interval_time(d, 1.0 / n, n / m, v)
+        out[i + 1] = out[i] + dt
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def interval_time(d: float, u: float, b: float, v0: float
+                  ) -> tuple[float, float]:  # pragma: no cover
+    """Time (s) and exit rate (rad/s) of ``v' = b (u - v)`` from ``v0`` over a distance d.
+
+    ``x(t) = u t + (v0 - u) (1 - e^(-b t)) / b`` grows with t (u > 0, v0 >= 0); its root
+    of ``x = d`` (rad) lies between ``d / max(u, v0)`` and ``d / u + 1/b``.
+    """
+    lo, hi = d / max(u, v0), d / u + (1.0 / b if v0 < u else 0.0)
+    t = min(max(d / u, lo), hi)
+    for _ in range(INERTIAL_STEPS):
+        decay = math.exp(-b * t)
+        f = u * t - (v0 - u) * math.expm1(-b * t) / b - d
+        if f > 0.0:
+            hi = t
+        else:
+            lo = t
+        rate = u + (v0 - u) * decay
+        step = t - f / rate if rate > 0.0 else 0.5 * (lo + hi)
+        if not lo < step < hi:
+            step = 0.5 * (lo + hi)
+        if abs(step - t) <= 1e-15 * max(t, 1e-300):
+            t = step
+            break
+        t = step
+    return t, u + (v0 - u) * math.exp(-b * t)
 
 
 # -- the input on its travel limit: the springs peel the pad off (the time to event) ---------
