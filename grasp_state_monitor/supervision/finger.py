@@ -390,7 +390,8 @@ class FingerSupervisor:
 
     def _set_settings(self, settings: FingerSettings) -> None:
         self.settings = settings
-        self._outlook = Outlook(settings.damping, settings.noise, settings.contact_separation)
+        self._outlook = Outlook(settings.damping, settings.noise, settings.contact_separation,
+                                settings.inertia)
         self._estimated_loss = EstimatedLoss()
         self._joint_source = f'joint_states: finger {settings.name}'
         # (source named in problems, expected frame) of each contact stream.
@@ -534,7 +535,7 @@ class FingerSupervisor:
         outlook = self._outlook
         a = a._replace(time_to_event=outlook.time_to_event(
             model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event,
-            joints.theta1))
+            joints.theta1, math.nan if joints.rate is None else joints.rate))
         planar = model.planar
         if joints.estimate is not None and planar is not None:
             loss = self._estimated_loss.probability(

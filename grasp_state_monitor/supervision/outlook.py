@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 
-from grasp_state_monitor.core.advice.motion import Damping, SlideClock
+from grasp_state_monitor.core.advice.motion import Damping, Inertia, NO_INERTIA, SlideClock
 from grasp_state_monitor.core.advice.probability import LossMap, SensorNoise
 from grasp_state_monitor.core.march.prediction import Prediction
 from grasp_state_monitor.core.outcome import Outcome
@@ -123,10 +123,15 @@ class Outlook:
         noise: The finger's sensor noise (m, rad).
         separation: The contact's separation (m) of a loss on the input's travel limit
             (:class:`~grasp_state_monitor.core.advice.motion.SlideClock`).
+        inertia: The finger's inertia (kg m^2): a calibrated finger's slide is timed from
+            its observed rate with it. Not used without damping (the online size of an
+            uncalibrated finger's damping is that of the quasi-static slide).
     """
 
-    def __init__(self, damping: Damping, noise: SensorNoise, separation: float = 0.0) -> None:
+    def __init__(self, damping: Damping, noise: SensorNoise, separation: float = 0.0,
+                 inertia: Inertia = NO_INERTIA) -> None:
         self.damping = damping
+        self.inertia = inertia
         self.noise = noise
         self.separation = separation
         self._clock: SlideClock | None = None
@@ -139,10 +144,12 @@ class Outlook:
 
     def time_to_event(self, model: FingerModel, t: float, k2: float, theta2: float,
                       torque: float, prediction: Prediction, rest_travel: float,
-                      observed: float, theta1: float = math.nan) -> float:
+                      observed: float, theta1: float = math.nan,
+                      rate: float = math.nan) -> float:
         """Time (s) to the predicted end from the motion model (module docstring).
 
-        ``t`` is the joined instant's stamp (s), ``theta1`` the proximal angle (rad);
+        ``t`` is the joined instant's stamp (s), ``theta1`` the proximal angle (rad),
+        ``rate`` its observed d theta1/dt (rad/s, NaN: unknown; read with inertia only);
         ``observed``, the assessment's time to event (travel over the observed rate), is
         not used (kept for the callers). NaN while an uncalibrated finger's slide is too
         short to be timed. The model's time of each state is
@@ -152,11 +159,12 @@ class Outlook:
         finger = model.model
         if clock is None or clock.finger is not finger or clock.shape is not model.shape:
             clock = self._clock = (SlideClock(finger, model.shape, self.damping,
-                                              separation=self.separation)
+                                              separation=self.separation,
+                                              inertia=self.inertia)
                                    if self.damping.known else
                                    SlideClock(finger, model.shape, UNIT_DAMPING,
                                               UNIT_TOLERANCE, self.separation))
-        raw = clock.time_to_event(k2, theta2, torque, prediction, rest_travel, theta1)
+        raw = clock.time_to_event(k2, theta2, torque, prediction, rest_travel, theta1, rate)
         if not self.damping.known and raw != 0.0:   # 0: at rest, whatever the damping
             raw = self._scaled(t, theta1, torque, prediction, raw)
         return self._filtered(t, raw, prediction.outcome)

@@ -37,7 +37,7 @@ import os
 import re
 from typing import Any
 
-from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.advice.motion import Damping, Inertia
 from grasp_state_monitor.core.advice.probability import SensorNoise
 from grasp_state_monitor.core.model.contact import ContactShape, MAX_SIZE_OVER_L2
 from grasp_state_monitor.core.model.finger import Finger
@@ -430,6 +430,12 @@ def _outlook_specs(finger: str) -> list[ParamSpec]:
                 'How far (m) the pad leaves the object before a contact lost on the '
                 "input's travel limit is gone (the contact's compression there): the time "
                 'to event adds the springs peeling the pad off over it; 0: at once'),
+        _double(f'{p}motion.joint_inertia', 0.0,
+                'Inertia at each finger joint (kg m^2, e.g. its armature) of the motion '
+                'model: the slide is timed from its observed rate with the inertia '
+                'projected as the damping is; 0 with actuator_inertia 0: quasi-static'),
+        _double(f'{p}motion.actuator_inertia', 0.0,
+                "Inertia at the actuator input (kg m^2, e.g. the motor's reflected inertia)"),
         _double(f'{p}noise.contact', 0.0,
                 'Standard deviation of the contact location noise (m) for loss_probability '
                 '(not read for a planar finger: 0 or 1)'),
@@ -913,7 +919,8 @@ def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
         Damping(values[f'{p}motion.joint_damping'], values[f'{p}motion.actuator_damping']),
         SensorNoise(values[f'{p}noise.contact'], values[f'{p}noise.joint']),
         _tactile_settings(values, name, planar, radius),
-        values[f'{p}motion.contact_separation'])
+        values[f'{p}motion.contact_separation'],
+        Inertia(values[f'{p}motion.joint_inertia'], values[f'{p}motion.actuator_inertia']))
 
 
 def build_config(values: Mapping[str, Any]) -> NodeConfig:

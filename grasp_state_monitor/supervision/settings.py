@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.advice.motion import Damping, Inertia
 from grasp_state_monitor.core.advice.probability import SensorNoise
 from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.finger import Finger
@@ -54,6 +54,8 @@ class FingerSettings:
             contacts.
         contact_separation: How far (m) the pad leaves the object before a contact lost on
             the input's travel limit is gone, for the time to event (0: at once).
+        inertia: Inertia of the joints and the actuator (kg m^2) of the motion model;
+            zero: the quasi-static slide.
     """
 
     name: str
@@ -71,6 +73,7 @@ class FingerSettings:
     noise: SensorNoise = field(default_factory=SensorNoise)
     tactile: TactileSettings | None = None
     contact_separation: float = 0.0
+    inertia: Inertia = field(default_factory=Inertia)
 
     @classmethod
     def default(cls, name: str, finger: Finger,
