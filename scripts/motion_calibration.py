@@ -65,6 +65,7 @@ class Timed:
     duration: float          # s, from the first warning to MuJoCo's event
     calibrated: float        # relative error at the first warning
     no_peel: float           # the same without the peel (contact separation 0)
+    quasi_static: float      # the quasi-static fit (no inertia) with the peel
     worst: float             # largest |relative error| from the first warning on
     observed_rate: float     # the travel / observed rate error at the first warning
     uncalibrated: float      # the uncalibrated monitor's error at its first known time
@@ -222,13 +223,19 @@ def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, float, list[Ti
             mine = [r for r in result.reports or [] if r.finger == name]
             slides += observed_slides(mine, result.grasps, model.finger.l2, rest, bag.name)
     cal = calibrate(name, model.planar or model.finger, model.shape, slides, rest)
+    quasi = calibrate(name, model.planar or model.finger, model.shape, slides, rest,
+                      inertia=False)
     separation = _separation([item for _, item, train in bags if train]) if (
         finger == '2f85') else 0.0
-    damping = {f'{name}.motion.joint_damping': cal.damping.joint,
-               f'{name}.motion.actuator_damping': cal.damping.actuator}
+    peel = {f'{name}.motion.contact_separation': separation}
+    motion, quasi_motion = ({f'{name}.motion.joint_damping': c.damping.joint,
+                             f'{name}.motion.actuator_damping': c.damping.actuator,
+                             f'{name}.motion.joint_inertia': c.inertia.joint,
+                             f'{name}.motion.actuator_inertia': c.inertia.actuator}
+                            for c in (cal, quasi))
     runs_of = [(c, build_supervisor(c, topics, {name: model})) for c in (
-        load_config(config_path, {**damping, f'{name}.motion.contact_separation': separation}),
-        load_config(config_path, damping))] + [(config, sup)]
+        load_config(config_path, {**motion, **peel}), load_config(config_path, motion),
+        load_config(config_path, {**quasi_motion, **peel}))] + [(config, sup)]
     rows = []
     for bag, item, train in bags:
         if train:
@@ -238,9 +245,10 @@ def evaluate(finger: str, noise: float, root: Path) -> tuple[Any, float, list[Ti
         t_end = _event_time(outcome, lost, s.theta1, s.t, rest)
         if t_end is None:
             continue
-        timed, rigid, plain = (replay_bag(bag, c, topics, supervisor=u, keep_reports=True).reports
-                               or [] for c, u in runs_of)
-        row = _timed(item[0], str(outcome), t_end + EPOCH_NS * 1e-9, timed, rigid, plain)
+        timed, rigid, still, plain = (replay_bag(bag, c, topics, supervisor=u,
+                                                 keep_reports=True).reports or []
+                                      for c, u in runs_of)
+        row = _timed(item[0], str(outcome), t_end + EPOCH_NS * 1e-9, timed, rigid, still, plain)
         if row is not None:
             rows.append(row)
     return cal, separation, rows
@@ -252,14 +260,17 @@ def _warned(reports: list[Any], t_end: float) -> list[Any]:
 
 
 def _timed(name: str, outcome: str, t_end: float, timed: list[Any], rigid: list[Any],
-           plain: list[Any]) -> Timed | None:
+           still: list[Any], plain: list[Any]) -> Timed | None:
     """Return the errors of one test bag (None if it was never warned before its end).
 
-    ``timed``, ``rigid`` and ``plain`` are the reports of the calibrated monitor, of the
-    same without the peel (contact separation 0) and of the uncalibrated one.
+    ``timed``, ``rigid``, ``still`` and ``plain`` are the reports of the calibrated monitor,
+    of the same without the peel (contact separation 0), of the quasi-static fit (no
+    inertia) and of the uncalibrated one.
     """
     warned, bare, unpeeled = _warned(timed, t_end), _warned(plain, t_end), _warned(rigid, t_end)
-    if not warned or not bare or not unpeeled or t_end - warned[0].now_s < WORST_FROM_S:
+    quasi = _warned(still, t_end)
+    if (not warned or not bare or not unpeeled or not quasi
+            or t_end - warned[0].now_s < WORST_FROM_S):
         return None
     first = warned[0]
     left = t_end - first.now_s
@@ -272,7 +283,8 @@ def _timed(name: str, outcome: str, t_end: float, timed: list[Any], rigid: list[
                    known.now_s - bare[0].now_s) if known is not None and
                   t_end - known.now_s > 0.0 else (math.nan, math.nan))
     rigid_error = unpeeled[0].time_to_event / (t_end - unpeeled[0].now_s) - 1.0
-    return Timed(name, outcome, left, first.time_to_event / left - 1.0, rigid_error,
+    quasi_error = quasi[0].time_to_event / (t_end - quasi[0].now_s) - 1.0
+    return Timed(name, outcome, left, first.time_to_event / left - 1.0, rigid_error, quasi_error,
                  max(abs(e) for e in errors) if errors else math.nan, observed, unc, after)
 
 
@@ -286,16 +298,21 @@ def table(finger: str, cal: Any, separation: float, rows: list[Timed]) -> str:
     """Return the rows of one finger and their medians and worst, as text."""
     s = cal.summary()
     out = [f'{finger}: fitted joint {s["joint_damping"]:.4g}, input {s["actuator_damping"]:.4g} '
-           f'N m s/rad on {s["slides"]} training slides (residual {1e3 * s["residual_s"]:.2f} '
-           f'ms), contact separation {1e6 * separation:.1f} um; {len(rows)} test bags',
+           f'N m s/rad, inertia joint {s["joint_inertia"]:.3g}, input '
+           f'{s["actuator_inertia"]:.3g} kg m^2 on {s["slides"]} training slides (residual '
+           f'{1e3 * s["residual_s"]:.2f} ms, quasi-static '
+           f'{1e3 * s["quasi_static_residual_s"]:.2f} ms), contact separation '
+           f'{1e6 * separation:.1f} um; {len(rows)} test bags',
            f'  {"bag":36s} {"outcome":20s} {"left s":>7s} {"calib.":>9s} {"no peel":>9s} '
-           f'{"worst":>9s} {"obs.rate":>9s} {"uncal.":>9s} {"after s":>7s}']
+           f'{"quasi-st":>9s} {"worst":>9s} {"obs.rate":>9s} {"uncal.":>9s} {"after s":>7s}']
     for r in rows:
         out.append(f'  {r.name:36s} {r.outcome:20s} {r.duration:7.3f} {_pct(r.calibrated)} '
-                   f'{_pct(r.no_peel)} {_pct(r.worst)} {_pct(r.observed_rate)} '
+                   f'{_pct(r.no_peel)} {_pct(r.quasi_static)} {_pct(r.worst)} '
+                   f'{_pct(r.observed_rate)} '
                    f'{_pct(r.uncalibrated)} {r.known_after:7.3f}')
     for label, values in (('calibrated at the first warning', [r.calibrated for r in rows]),
                           ('the same without the peel', [r.no_peel for r in rows]),
+                          ('quasi-static fit (no inertia)', [r.quasi_static for r in rows]),
                           ('calibrated, worst from the first warning', [r.worst for r in rows]),
                           ('observed rate at the first warning', [r.observed_rate for r in rows]),
                           ('uncalibrated at its first known time',

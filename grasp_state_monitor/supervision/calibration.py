@@ -29,13 +29,21 @@ Units: m, rad, N m, N m s/rad, s.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Any
 
 from grasp_state_monitor.conventions import LOSS_ENDS
 from grasp_state_monitor.core.advice.advisor import has_spring
-from grasp_state_monitor.core.advice.motion import Damping, slide_time, SlideClock
+from grasp_state_monitor.core.advice.motion import (
+    Damping,
+    Inertia,
+    NO_INERTIA,
+    PATH_SAMPLES,
+    path_times,
+    SlideClock,
+    unit_inverse_rates,
+)
 from grasp_state_monitor.core.march.prediction import Prediction
 from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.finger import Finger
@@ -49,8 +57,9 @@ from grasp_state_monitor.supervision.report import FingerReport
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['MIN_REPORTS', 'Calibration', 'ObservedSlide', 'calibrate', 'fit_damping',
-           'observed_slides', 'slide_basis', 'torque_scale']
+__all__ = ['MIN_REPORTS', 'Calibration', 'ObservedSlide', 'SlidePath', 'calibrate',
+           'fit_damping', 'fit_motion', 'observed_slides', 'slide_basis', 'slide_path',
+           'torque_scale']
 
 FloatArray = NDArray[np.float64]
 #: A slide is used with at least this many reports.
@@ -76,6 +85,8 @@ class ObservedSlide:
         end_s: Its observed end (s): the lost grasp's end, or when theta1 came within
             ``rest_travel`` of its rest; None if not observed.
         source: Where it came from (the bag), for the report.
+        rate: The observed d theta1/dt (rad/s) at its first report (NaN: unknown), where a
+            slide with inertia starts.
     """
 
     finger: str
@@ -89,6 +100,7 @@ class ObservedSlide:
     final: tuple[float, float]
     end_s: float | None
     source: str = ''
+    rate: float = math.nan
 
     @property
     def direction(self) -> int:
@@ -144,7 +156,7 @@ def _slide(run: list[FingerReport], reports: Sequence[FingerReport], grasps: Seq
         first.finger, t, np.array([r.theta1 for r in run]),
         np.array([r.k2_over_l2 * l2 for r in run]), np.array([r.theta2 for r in run]),
         float(np.median([r.actuator_torque for r in run])), first.outcome, first.travel,
-        (first.final_k2_over_l2 * l2, first.final_theta2), end, source)
+        (first.final_k2_over_l2 * l2, first.final_theta2), end, source, first.theta1_rate)
 
 
 def _rest_time(t0: float, reports: Sequence[FingerReport], grasp: Grasp | None,
@@ -173,28 +185,71 @@ def _family(finger: Finger | PlanarFinger, shape: ContactShape) -> tuple[Contact
     return model.contact_family(radius), model.distal_surface.angle
 
 
+@dataclass(frozen=True)
+class SlidePath:
+    """One observed slide along the model's path from its first state.
+
+    Attributes:
+        dist: Samples of the path (rad of beta from the first state, along the motion).
+        inverse: :func:`~grasp_state_monitor.core.advice.motion.unit_inverse_rates` there.
+        along: Each report's distance along the path (rad).
+        elapsed: Each report's time since the first (s).
+        rate: The first report's rate along the motion (rad/s of beta; NaN: unknown).
+    """
+
+    dist: FloatArray
+    inverse: tuple[FloatArray, FloatArray]
+    along: FloatArray
+    elapsed: FloatArray
+    rate: float
+
+    def times(self, damping: Damping, inertia: Inertia) -> FloatArray:
+        """Return the model's time (s) from the first state to each report's."""
+        return np.interp(self.along, self.dist,
+                         path_times(self.dist, self.inverse, damping, inertia, self.rate))
+
+    def basis(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Return :func:`slide_basis`'s ``(A, B, elapsed)`` of the path."""
+        step = np.diff(self.dist)
+        out = []
+        for inv in self.inverse:
+            inv = np.where(inv > 0.0, inv, np.inf)   # stuck or driven back from there on
+            times = np.zeros(len(self.dist))
+            with np.errstate(invalid='ignore'):
+                np.cumsum(0.5 * (inv[1:] + inv[:-1]) * step, out=times[1:])
+            out.append(np.interp(self.along, self.dist, times))
+        return out[0], out[1], self.elapsed
+
+
+def slide_path(finger: Finger | PlanarFinger, shape: ContactShape, slide: ObservedSlide
+               ) -> SlidePath:
+    """Return a slide's path from its first state (the first state's trajectory).
+
+    A line contact is timed as a point (its vertex).
+    """
+    family, angle = _family(finger, shape)
+    dc, beta = family.to_param(slide.k2, slide.theta2 + angle)
+    direction = 1 if beta[-1] >= beta[0] else -1
+    along = np.maximum(direction * (beta - beta[0]), 0.0)
+    dist = float(along.max()) * np.linspace(0.0, 1.0, PATH_SAMPLES)
+    inverse = unit_inverse_rates(finger, family, float(np.median(dc)),
+                                 float(beta[0]) + direction * dist, direction, slide.torque,
+                                 float(slide.theta1[0] + beta[0]))
+    # theta1 = phi - beta: beta's rate along the motion is -direction d theta1/dt
+    return SlidePath(dist, inverse, along, slide.t - slide.t[0], -direction * slide.rate)
+
+
 def slide_basis(finger: Finger | PlanarFinger, shape: ContactShape, slide: ObservedSlide
                 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Return ``(A, B, elapsed)``: the unit-damping times and the observed time, per report.
 
     ``A`` and ``B`` (s per N m s/rad) are the times from the slide's first state to each
     report's state at unit damping on the joints only and on the input only, along the
-    first state's trajectory; ``elapsed`` the observed times (s). A line contact is timed
-    as a point (its vertex).
+    first state's trajectory (the quasi-static slide: the trapezoidal rule of
+    :func:`~grasp_state_monitor.core.advice.motion.slide_time`); ``elapsed`` the observed
+    times (s).
     """
-    family, angle = _family(finger, shape)
-    dc, beta = family.to_param(slide.k2, slide.theta2 + angle)
-    direction = 1 if beta[-1] >= beta[0] else -1
-    along = np.maximum(direction * (beta - beta[0]), 0.0)
-    travel = float(along.max())
-    phi = float(slide.theta1[0] + beta[0])
-    out = []
-    for damping in (Damping(1.0, 0.0), Damping(0.0, 1.0)):
-        with np.errstate(divide='ignore', invalid='ignore'):
-            dist, times = slide_time(finger, family, float(np.median(dc)), float(beta[0]),
-                                     direction, travel, 0.0, slide.torque, damping, phi=phi)
-        out.append(np.interp(along, dist, times))
-    return out[0], out[1], slide.t - slide.t[0]
+    return slide_path(finger, shape, slide).basis()
 
 
 def fit_damping(bases: Iterable[tuple[FloatArray, FloatArray, FloatArray]]
@@ -223,6 +278,65 @@ def fit_damping(bases: Iterable[tuple[FloatArray, FloatArray, FloatArray]]
     return Damping(*best), rms
 
 
+#: Time constants (s) of the inertia over the damping that :func:`fit_motion` tries.
+TIME_CONSTANTS = tuple(float(x) for x in np.geomspace(2e-3, 0.2, 16))
+#: Gauss-Newton steps of the dampings at each time constant.
+GAUSS_NEWTON_STEPS = 8
+#: The inertia is fitted (else none) when it brings the residual below this fraction of
+#: the quasi-static fit's.
+INERTIA_GAIN = 0.9
+
+
+def fit_motion(paths: Sequence[SlidePath]) -> tuple[Damping, Inertia, float, float]:
+    """Fit dampings and inertias; return them, the RMS residual (s) and the quasi-static one.
+
+    The inertia is taken as the damping times a time constant tau, ``joint_inertia = tau
+    joint``, ``actuator_inertia = tau actuator`` (the timing does not tell the split of the
+    inertia any better than the damping's): tau runs over :data:`TIME_CONSTANTS` (a 1-D
+    search), and at each the dampings are fitted by Gauss-Newton from the quasi-static fit
+    (:func:`fit_damping`; with inertia the time is no longer linear in them). The best fit
+    is kept if its residual is below :data:`INERTIA_GAIN` of the quasi-static one, else the
+    quasi-static fit (no inertia).
+    """
+    start, quasi = fit_damping(p.basis() for p in paths)
+    best = (start, NO_INERTIA, quasi)
+    for tau in TIME_CONSTANTS:
+        damping, rms = _gauss_newton(paths, start, tau)
+        if rms < best[2]:
+            best = (damping, Inertia(tau * damping.joint, tau * damping.actuator), rms)
+    if not best[2] < INERTIA_GAIN * quasi:
+        best = (start, NO_INERTIA, quasi)
+    return best[0], best[1], best[2], quasi
+
+
+def _residuals(paths: Sequence[SlidePath], c: FloatArray, tau: float) -> FloatArray:
+    """Model minus observed times (s) of every report at dampings ``c`` and time constant tau."""
+    damping, inertia = Damping(c[0], c[1]), Inertia(tau * c[0], tau * c[1])
+    r = np.concatenate([p.times(damping, inertia) - p.elapsed for p in paths])
+    return np.where(np.isfinite(r), r, 0.0)
+
+
+def _gauss_newton(paths: Sequence[SlidePath], start: Damping, tau: float
+                  ) -> tuple[Damping, float]:
+    """Fit the dampings (>= 0) at time constant tau; return them and the RMS residual (s)."""
+    c = np.array([start.joint, start.actuator])
+    r = _residuals(paths, c, tau)
+    for _ in range(GAUSS_NEWTON_STEPS):
+        h = 1e-4 * np.maximum(c, 1e-3 * max(float(c.max()), 1e-300))
+        jac = np.column_stack([(_residuals(paths, c + h[k] * np.eye(2)[k], tau) - r) / h[k]
+                               for k in range(2)])
+        step = np.linalg.lstsq(jac, -r, rcond=None)[0]
+        for shrink in (1.0, 0.5, 0.25, 0.125):
+            trial = np.maximum(c + shrink * step, 0.0)
+            rt = _residuals(paths, trial, tau)
+            if rt @ rt < r @ r:
+                c, r = trial, rt
+                break
+        else:
+            break
+    return Damping(float(c[0]), float(c[1])), math.sqrt(float(r @ r) / max(len(r), 1))
+
+
 @dataclass
 class Calibration:
     """The result of :func:`calibrate` for one finger.
@@ -236,6 +350,8 @@ class Calibration:
             predicted time to its end at its first report (s), observed (s))``.
         torque_scale: The fitted effort-to-torque scale and whether the data fix it, or
             None when it was not fitted (no spring).
+        inertia: The fitted inertia (kg m^2; none: the quasi-static slide).
+        quasi_static_residual_s: The residual (s) of the quasi-static fit of the same slides.
     """
 
     finger: str
@@ -244,6 +360,8 @@ class Calibration:
     slides: list[ObservedSlide]
     held_out: list[tuple[str, str, float, float]] = field(default_factory=list)
     torque_scale: tuple[float, bool] | None = None
+    inertia: Inertia = NO_INERTIA
+    quasi_static_residual_s: float = math.nan
 
     def errors(self) -> FloatArray:
         """Return the held-out relative errors ``predicted / observed - 1``."""
@@ -254,6 +372,8 @@ class Calibration:
         err = self.errors()
         return {'finger': self.finger, 'joint_damping': self.damping.joint,
                 'actuator_damping': self.damping.actuator, 'residual_s': self.residual_s,
+                'joint_inertia': self.inertia.joint, 'actuator_inertia': self.inertia.actuator,
+                'quasi_static_residual_s': self.quasi_static_residual_s,
                 'slides': len(self.slides), 'held_out': len(self.held_out),
                 'median_error': float(np.median(err)) if len(err) else None,
                 'worst_error': float(err[np.argmax(np.abs(err))]) if len(err) else None,
@@ -261,23 +381,26 @@ class Calibration:
 
 
 def _time_to_end(finger: Finger | PlanarFinger, shape: ContactShape, slide: ObservedSlide,
-                 damping: Damping, rest_travel: float, separation: float) -> float:
+                 motion: tuple[Damping, Inertia], rest_travel: float, separation: float
+                 ) -> float:
     """Return the model's time (s) from a slide's first report to its predicted end.
 
     ``separation`` (m) is the contact's, for the peel of a loss on the input's limit.
     """
-    clock = SlideClock(finger, shape, damping, separation=separation)
+    clock = SlideClock(finger, shape, motion[0], separation=separation, inertia=motion[1])
     return clock.time_to_event(float(slide.k2[0]), float(slide.theta2[0]), slide.torque,
-                               slide.prediction(), rest_travel, float(slide.theta1[0]))
+                               slide.prediction(), rest_travel, float(slide.theta1[0]),
+                               slide.rate)
 
 
 def calibrate(name: str, finger: Finger | PlanarFinger, shape: ContactShape,
               slides: Sequence[ObservedSlide], rest_travel: float,
-              separation: float = 0.0) -> Calibration:
+              separation: float = 0.0, inertia: bool = True) -> Calibration:
     """Fit a finger's damping to its slides, and time each slide held out (module docstring).
 
     ``separation`` (m): the finger's ``motion.contact_separation``, for the held-out times of
-    losses on the input's travel limit (not fitted).
+    losses on the input's travel limit (not fitted). ``inertia``: fit the inertia beside the
+    damping (:func:`fit_motion`), else the quasi-static damping only (:func:`fit_damping`).
 
     Raises:
         ValueError: without slides.
@@ -285,18 +408,31 @@ def calibrate(name: str, finger: Finger | PlanarFinger, shape: ContactShape,
     if not slides:
         raise ValueError(f'finger {name!r}: no slide to fit (distal-only slides of at least '
                          f'{MIN_REPORTS} reports and {MIN_OBSERVED_TRAVEL:g} rad)')
-    bases = [slide_basis(finger, shape, s) for s in slides]
-    damping, rms = fit_damping(bases)
-    result = Calibration(name, damping, rms, list(slides))
+    paths = [slide_path(finger, shape, s) for s in slides]
+    fit = _fitter(inertia)
+    damping, fitted, rms, quasi = fit(paths)
+    result = Calibration(name, damping, rms, list(slides), inertia=fitted,
+                         quasi_static_residual_s=quasi)
     for k, s in enumerate(slides):
         if s.end_s is None or len(slides) < 2:
             continue
-        others, _ = fit_damping(b for j, b in enumerate(bases) if j != k)
+        others = fit([p for j, p in enumerate(paths) if j != k])[:2]
         predicted = _time_to_end(finger, shape, s, others, rest_travel, separation)
         result.held_out.append((s.source, s.outcome, predicted, s.end_s - float(s.t[0])))
     if has_spring(finger):
         result.torque_scale = torque_scale(finger, shape, slides)
     return result
+
+
+def _fitter(inertia: bool) -> Any:
+    """Return :func:`fit_motion`, or the quasi-static fit in its form."""
+    if inertia:
+        return fit_motion
+
+    def quasi_static(paths: Sequence[SlidePath]) -> tuple[Damping, Inertia, float, float]:
+        damping, rms = fit_damping(p.basis() for p in paths)
+        return damping, NO_INERTIA, rms, rms
+    return quasi_static
 
 
 #: Effort-to-torque scales tried by :func:`torque_scale` (a factor of two either way).
@@ -313,9 +449,7 @@ def torque_scale(finger: Finger | PlanarFinger, shape: ContactShape,
     """
     residual = []
     for scale in SCALES:
-        scaled = [ObservedSlide(s.finger, s.t, s.theta1, s.k2, s.theta2, s.torque * scale,
-                                s.outcome, s.travel, s.final, s.end_s, s.source)
-                  for s in slides]
+        scaled = [replace(s, torque=s.torque * scale) for s in slides]
         residual.append(fit_damping(slide_basis(finger, shape, s) for s in scaled)[1])
     best = int(np.argmin(residual))
     fixed = residual[best] < 0.8 * min(residual[0], residual[-1])
