@@ -48,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--topics-from', metavar='FILE', help='YAML file renaming topics')
     p.add_argument('-p', '--param', action='append', default=[], metavar='NAME=VALUE',
                    help='override a node parameter (YAML value)')
+    p.add_argument('--no-inertia', action='store_true',
+                   help='fit the quasi-static damping only (writes the inertias as 0)')
     return p
 
 
@@ -94,6 +96,8 @@ def _write(opts: argparse.Namespace, params: dict[str, Any], fitted: dict[str, A
     for name, cal in fitted.items():
         values[f'{name}.motion.joint_damping'] = float(cal.damping.joint)
         values[f'{name}.motion.actuator_damping'] = float(cal.damping.actuator)
+        values[f'{name}.motion.joint_inertia'] = float(cal.inertia.joint)
+        values[f'{name}.motion.actuator_inertia'] = float(cal.inertia.actuator)
         lines.append(f'# {_text(cal)}')
     out = Path(opts.out)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -109,6 +113,10 @@ def _text(cal: Any) -> str:
     text = (f"finger {s['finger']}: joint_damping {s['joint_damping']:.4g}, actuator_damping "
             f"{s['actuator_damping']:.4g} N m s/rad from {s['slides']} slides, residual "
             f"{s['residual_s'] * 1e3:.2f} ms")
+    if cal.inertia.known:
+        text += (f"; with inertia joint_inertia {s['joint_inertia']:.4g}, actuator_inertia "
+                 f"{s['actuator_inertia']:.4g} kg m^2 (quasi-static residual "
+                 f"{s['quasi_static_residual_s'] * 1e3:.2f} ms)")
     if s['held_out']:
         text += (f"; time to event from the first report, held out ({s['held_out']} slides): "
                  f"median {100 * s['median_error']:+.1f} %, worst {100 * s['worst_error']:+.1f} %")
@@ -140,7 +148,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             fitted[name] = calibrate(name, model.planar or model.finger, model.shape, found,
                                      config.monitor.monitor.rest_travel,
-                                     supervisor.fingers[name].settings.contact_separation)
+                                     supervisor.fingers[name].settings.contact_separation,
+                                     inertia=not opts.no_inertia)
         except ValueError as exc:
             errors.append(str(exc))
             continue

@@ -12,7 +12,7 @@ from pathlib import Path
 import sys
 from types import ModuleType
 
-from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.advice.motion import Damping, Inertia
 from grasp_state_monitor.core.advice.probability import (
     LossMap,
     sampled_loss_probability,
@@ -67,15 +67,20 @@ def test_parameters_reach_the_settings_and_are_checked(cache_dir: str) -> None:
     sup = supervisor(cache_dir, **{'finger.motion.joint_damping': 0.04,
                                    'finger.motion.actuator_damping': 0.002,
                                    'finger.motion.contact_separation': 2e-5,
+                                   'finger.motion.joint_inertia': 1e-3,
+                                   'finger.motion.actuator_inertia': 5e-3,
                                    'finger.noise.contact': 0.005, 'finger.noise.joint': 0.01,
                                    'loss_warn_probability': 0.3})
     settings = sup.fingers['finger'].settings
     assert settings.damping == Damping(0.04, 0.002)
     assert settings.contact_separation == 2e-5
+    assert settings.inertia == Inertia(1e-3, 5e-3)
     assert settings.noise == SensorNoise(0.005, 0.01)
     assert sup.fingers['finger'].monitor.loss_warn_probability == 0.3
     for name, value in (('finger.motion.joint_damping', -1.0), ('finger.noise.joint', -0.1),
                         ('finger.motion.contact_separation', -1e-6),
+                        ('finger.motion.joint_inertia', -1e-6),
+                        ('finger.motion.actuator_inertia', -1e-6),
                         ('loss_warn_probability', 1.5), ('loss_warn_probability', 0.0)):
         with pytest.raises(parameters.ParameterError, match=name.replace('.', r'\.')):
             supervisor(cache_dir, **{name: value})
