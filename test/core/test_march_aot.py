@@ -49,7 +49,7 @@ def test_the_setup_built_the_extension_and_this_process_uses_it():
 def test_every_export_gives_numbas_answers_to_the_bit(tmp_path):
     ahead, jit = _answers(tmp_path, 'aot'), _answers(tmp_path, 'jit')
     assert ahead.keys() == jit.keys()
-    assert len(ahead) == 106     # 7 fingers x 12 answers, 4 paper fingers x 5 tables, rules
+    assert len(ahead) == 113     # 7 fingers x 13 answers, 4 paper fingers x 5 tables, rules
     for key in ahead:
         assert np.array_equal(ahead[key], jit[key], equal_nan=True), key
     # the cases reach every kind of end, not one answer repeated
