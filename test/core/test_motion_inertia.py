@@ -36,8 +36,8 @@ def _slopes(finger, dc: float, phi: float, beta: float, radius: float) -> np.nda
     ends = []
     for b in (beta - STEP, beta + STEP):
         _, th2 = finger.trajectory_state(dc, b, radius)
-        ends.append((phi - b, float(th2), float(finger.transmission.angles(phi - b,
-                                                                          float(th2))[0])))
+        theta_a = finger.transmission.angles(phi - b, float(th2))[0]
+        ends.append((phi - b, float(th2), float(theta_a)))
     return (np.array(ends[1]) - np.array(ends[0])) / (2.0 * STEP)
 
 
@@ -123,23 +123,20 @@ def test_fit_motion_recovers_the_damping_and_inertia_of_scipys_slides() -> None:
     shape = ContactShape.circle(PEELED[4])
     truth = Damping(0.05, 0.02)
     tau = 0.04
+    inertia = Inertia(tau * truth.joint, tau * truth.actuator)
     paths = []
     for dk, dth in ((0.0, 0.0), (-0.002, 0.03), (0.002, 0.03), (0.002, -0.03)):
         start = (PEELED[0], PEELED[1] + dk, PEELED[2] + dth, PEELED[3], PEELED[4])
-        _, total = oracle(finger, start, truth, Inertia(tau * truth.joint,
-                                                        tau * truth.actuator), 0.0)
+        _, total = oracle(finger, start, truth, inertia, 0.0)
         t = np.linspace(0.0, 0.9 * total, 30)
-        _, _, (_, th1, k2, th2) = oracle(finger, start, truth,
-                                        Inertia(tau * truth.joint, tau * truth.actuator),
-                                        0.0, t)
+        _, _, (_, th1, k2, th2) = oracle(finger, start, truth, inertia, 0.0, t)
         slide = ObservedSlide('right', t, th1, k2, th2, PEELED[3], 'DISTAL_CONTACT_LOST',
                               0.0, (0.0, 0.0), None, rate=0.0)
         paths.append(slide_path(finger, shape, slide))
-    damping, inertia, rms, quasi = fit_motion(paths)
+    damping, fitted, rms, quasi = fit_motion(paths)
     assert rms < 0.1 * quasi and rms < 5e-4
-    assert inertia.joint / damping.joint == pytest.approx(tau, rel=0.2)
+    assert fitted.joint / damping.joint == pytest.approx(tau, rel=0.2)
     # The split of the damping is not fixed by the timing; the time of a slide is.
-    _, expected = oracle(finger, PEELED, truth, Inertia(tau * truth.joint,
-                                                        tau * truth.actuator), 0.0)
-    assert _clock_time(finger, PEELED, damping, inertia, 0.0) == pytest.approx(expected,
-                                                                               rel=0.02)
+    _, expected = oracle(finger, PEELED, truth, inertia, 0.0)
+    mine = _clock_time(finger, PEELED, damping, fitted, 0.0)
+    assert mine == pytest.approx(expected, rel=0.02)
