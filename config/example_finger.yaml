@@ -34,6 +34,8 @@ grasp_state_monitor:
       motion:                        # damping of the time to event's motion model; 0 and 0:
         joint_damping: 0.002         #   travel / observed rate. At each joint (N m s/rad)
         actuator_damping: 0.0001     # at the actuator input (N m s/rad)
+        joint_inertia: 0.0           # inertia at each joint (kg m^2); 0 and 0: quasi-static
+        actuator_inertia: 0.0        # at the actuator input (kg m^2, a motor's reflected one)
       noise:                         # sensor noise for loss_probability; 0: exact sensors
         contact: 0.0005              # standard deviation of the contact location (m)
         joint: 0.002                 # standard deviation of the joint angles (rad)

@@ -92,7 +92,7 @@ def test_the_clock_with_inertia_is_scipys_integration_of_the_motion(rate1: float
     p, expected = oracle(finger, PEELED, MUJOCO, ARMATURE, rate1)
     assert p.outcome is Outcome.DISTAL_CONTACT_LOST and p.theta1_direction == 1
     mine = _clock_time(finger, PEELED, MUJOCO, ARMATURE, rate1)
-    assert mine == pytest.approx(expected, rel=5e-3)
+    assert mine == pytest.approx(expected, rel=1e-3)
 
 
 def test_the_inertia_delays_a_slide_from_rest_by_about_its_time_constant() -> None:

@@ -8,7 +8,10 @@ theta2 = theta2(beta), paper eq. 14, 16-17). The model assumes:
 * the motion is quasi-static and overdamped: the phalanges' inertia is negligible against
   viscous damping at the joints, so the generalised force along the trajectory is balanced
   by damping at every instant (a 5 g phalanx of 50 mm has a time constant I/c of about 2 ms
-  against a slide of 0.1-1 s);
+  against a slide of 0.1-1 s). A finger given an :class:`Inertia` (a geared motor's
+  armature: the Menagerie 2F-85's I/C is 33-39 ms against slides of 35-140 ms) moves by
+  ``I beta'' + C beta' = Q`` instead, I projected as the damping is, from its observed rate
+  (:func:`inertial_slide_time`, docs/motion_calibration.md);
 * the damping is viscous, ``joint`` (N m s/rad) at each of the two finger joints and
   ``actuator`` (N m s/rad) at the actuator input theta_a;
 * the actuator applies the torque Ta, the springs T1 = -K1 (theta1 - rest1) and T2 = -K2
