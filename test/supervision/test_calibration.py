@@ -95,6 +95,7 @@ def test_the_written_file_is_what_the_replay_starts_on(bags, tmp_path, capsys):
     damping = config.monitor.fingers[0].damping
     assert damping.joint == pytest.approx(JOINT, rel=0.05)
     assert out.read_text().startswith('# Written by grasp-state-calibrate')
+    assert 'joint_inertia:' in out.read_text() and 'actuator_inertia:' in out.read_text()
     assert config.monitor.fingers[0].finger == load_config(config_path).monitor.fingers[0].finger
     # The calibrated replay times an ejection from its first warning; the plain one cannot.
     bag, run = runs[1]
@@ -177,3 +178,46 @@ def test_the_2f85_is_calibrated_from_its_slides_in_the_menagerie_model(tmp_path)
     assert cal.damping.joint + cal.damping.actuator > 0.0
     assert np.abs(cal.errors()).max() < 0.25
     assert cal.torque_scale is not None      # a spring: the scale was tried
+
+
+#: The 2F-85's motion fitted by ``scripts/motion_calibration.py`` on its 9 training bags:
+#: dampings (N m s/rad), inertias (kg m^2) and the contact separation (m).
+FITTED_2F85 = {'right.motion.joint_damping': 0.05419, 'right.motion.actuator_damping': 0.09099,
+               'right.motion.joint_inertia': 0.00126, 'right.motion.actuator_inertia': 0.00212,
+               'right.motion.contact_separation': 18.6e-6}
+
+
+def test_the_2f85s_short_loss_from_rest_is_timed_with_its_inertia(tmp_path):
+    """MuJoCo's 34 ms loss on the driver's limit, timed from the first warning.
+
+    With the fitted inertia the replay's first time to event is within 25 % of MuJoCo's;
+    the same dampings without the inertia say less than half of it (the slide from rest).
+    """
+    from grasp_state_monitor.sim.gripper_runs import run_gripper
+    from grasp_state_monitor.sim.scenarios import GRIPPER_CATALOGUE
+    from grasp_state_monitor.supervision.parameters import config_from_files
+
+    start = GRIPPER_CATALOGUE['robotiq_2f85_input_limit_peeled'].start
+    start = replace(start, k2=start.k2 + 0.002, theta2=start.theta2 + 0.03)
+    run = run_gripper(start, rate=200.0)
+    assert run.outcome == 'DISTAL_CONTACT_LOST' and run.time_lost is not None
+    write_bag(run.samples, tmp_path / 'bag')
+    end = run.time_lost + EPOCH_NS * 1e-9
+    first = {}
+    for inertial in (True, False):
+        overrides = {**FITTED_2F85, 'plane.cache_dir': str(tmp_path / 'cache'),
+                     'right.model.friction': 0.0, 'right.contact.shape': 'circle',
+                     'right.contact.radius': start.radius}
+        if not inertial:
+            overrides.update({'right.motion.joint_inertia': 0.0,
+                              'right.motion.actuator_inertia': 0.0})
+        config = config_from_files(
+            [Path(__file__).resolve().parents[2] / 'config' / 'robotiq_2f85.yaml'], overrides)
+        reports = replay_bag(tmp_path / 'bag', config, topic_map(config),
+                             keep_reports=True).reports
+        warned = next(r for r in reports if r.distal_contact
+                      and r.level.name in ('WARN', 'ERROR'))
+        first[inertial] = warned.time_to_event / (end - warned.now_s) - 1.0
+    print(f'\nfirst warning: {first}')
+    assert abs(first[True]) < 0.25
+    assert first[False] < -0.4
