@@ -188,7 +188,7 @@ FITTED_2F85 = {'right.motion.joint_damping': 0.05419, 'right.motion.actuator_dam
 
 
 def test_the_2f85s_short_loss_from_rest_is_timed_with_its_inertia(tmp_path):
-    """MuJoCo's 34 ms loss on the driver's limit, timed from the first warning.
+    """The 34 ms MuJoCo loss on the driver's limit, timed from the first warning.
 
     With the fitted inertia the replay's first time to event is within 25 % of MuJoCo's;
     the same dampings without the inertia say less than half of it (the slide from rest).
