@@ -2,8 +2,10 @@
 
 A MuJoCo run of ``set2_closing_ejection`` (200 Hz, its slide to the ejection) is fed to a
 supervisor, instant by instant (two contacts and a joint state, as the node and the replay
-feed it), four ways: the defaults (travel / observed rate, no noise: the baseline), with
-the finger's damping (``motion.*``), with sensor noise (``noise.*``) and with both. The
+feed it), five ways: the defaults (travel / observed rate, no noise: the baseline), with
+the finger's damping (``motion.*``), with its damping and an inertia (``motion.*_inertia``:
+each state timed afresh from its rate, no kept table), with sensor noise (``noise.*``) and
+with damping and noise. The
 cost per joined instant is the best of several interleaved passes, on clean samples (the
 slide's march and its time table are kept and reused) and on samples with 0.002 rad of
 noise (each state lies on another trajectory: marched afresh, its time table sampled
@@ -17,7 +19,7 @@ import tempfile
 import time
 from typing import Any
 
-from grasp_state_monitor.core.advice.motion import Damping
+from grasp_state_monitor.core.advice.motion import Damping, Inertia
 from grasp_state_monitor.core.advice.probability import SensorNoise
 from grasp_state_monitor.core.march.prediction import predict
 from grasp_state_monitor.core.model.contact import ContactShape
@@ -91,7 +93,9 @@ def run() -> list[dict[str, Any]]:
     base = finger_settings(finger, ContactShape.point())
     damping = Damping(0.04, 0.002)          # the MuJoCo finger's, in the finger's units
     noise = SensorNoise(0.002, 0.002)
+    inertia = Inertia(1e-4, 5e-6)           # tau = I / c = 2.5 ms
     configs = {'defaults': base, 'damping': replace(base, damping=damping),
+               'damping + inertia': replace(base, damping=damping, inertia=inertia),
                'noise': replace(base, noise=noise),
                'damping + noise': replace(base, damping=damping, noise=noise)}
     rows: list[dict[str, Any]] = []

@@ -41,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import functools
 import math
+from typing import Any
 
 from grasp_state_monitor.core.march import kernel
 from grasp_state_monitor.core.march.layout import vector
@@ -269,8 +270,10 @@ class SlideClock:
             peel of a loss there is timed over it (:func:`peel_time`). 0: a rigid contact,
             gone at once.
         inertia: The finger's inertia (see :class:`Inertia`; default none: the quasi-static
-            slide). With inertia a state's time depends on its observed rate too, so every
-            state is timed afresh (:func:`inertial_slide_time`; no table is kept).
+            slide). With inertia a state's time depends on its observed rate too: the kept
+            path holds the unit inverse rates (:func:`unit_inverse_rates`), and each state
+            is integrated from its rate over the part still ahead of it (:func:`path_times`,
+            the same motion as :func:`inertial_slide_time`).
     """
 
     def __init__(self, finger: AnyFinger, shape: ContactShape, damping: Damping,
@@ -288,6 +291,10 @@ class SlideClock:
         # it ends in a peel) of the kept slide.
         self._kept: tuple[float, int, float, float, list[float], list[float], float,
                           bool] | None = None
+        # With inertia, the same key with the travel left (ascending), the unit inverse
+        # rates there and the peel's time, of the kept path.
+        self._path: tuple[float, int, float, float, FloatArray,
+                          tuple[FloatArray, FloatArray], float, bool, float] | None = None
         #: Number of slides sampled.
         self.sampled = 0
 
@@ -330,10 +337,8 @@ class SlideClock:
             return self._inertial(fam, dc, beta0, direction, travel, stop, torque, phi,
                                   prediction, prediction.theta1_direction * rate, peeled)
         kept = self._kept
-        if (kept is not None and kept[0] == torque and kept[1] == direction
-                and kept[2] == stop and left <= kept[4][-1]
-                and abs(kept[3] - dc) <= self.tolerance * (self._model.l1 + dc)
-                and abs(kept[6] - phi) <= self.tolerance and kept[7] == peeled):
+        if kept is not None and self._fits(kept, (torque, direction, stop, dc, left, phi,
+                                                  peeled)):
             return float(np.interp(left, kept[4], kept[5]))
         dist, times = slide_time(self._model, fam, dc, beta0, direction, travel, stop, torque,
                                  self.damping, phi=phi)
@@ -344,13 +349,46 @@ class SlideClock:
                       (times[-1] - times + peel)[::-1].tolist(), phi, peeled)
         return float(times[-1] + peel)
 
+    def _fits(self, kept: tuple[Any, ...], key: tuple[float, int, float, float, float, float,
+                                                      bool]) -> bool:
+        """Whether a kept table (or path) serves a slide (the class docstring's tolerance).
+
+        ``key``: ``(torque, direction, stop, dc, travel left, phi, whether it ends in a
+        peel)``.
+        """
+        torque, direction, stop, dc, left, phi, peeled = key
+        return bool(kept[0] == torque and kept[1] == direction and kept[2] == stop
+                    and left <= kept[4][-1]
+                    and abs(kept[3] - dc) <= self.tolerance * (self._model.l1 + dc)
+                    and abs(kept[6] - phi) <= self.tolerance and kept[7] == peeled)
+
     def _inertial(self, fam: ContactFamily, dc: float, beta0: float, direction: int,
                   travel: float, stop: float, torque: float, phi: float,
                   prediction: Prediction, rate: float, peeled: bool) -> float:
-        """Time (s) to the end of a slide with inertia from its rate along the motion (rad/s)."""
-        _, times = inertial_slide_time(self._model, fam, dc, beta0, direction, travel, stop,
-                                       torque, self.damping, self.inertia, rate, phi=phi)
-        peel = (peel_time(self._model, fam, self.damping, self.separation,
-                          phi - beta0 - direction * travel, prediction) if peeled else 0.0)
-        self.sampled += 1
-        return float(times[-1] + peel)
+        """Time (s) to the end of a slide with inertia from its rate along the motion (rad/s).
+
+        The path's unit inverse rates are kept as the quasi-static table is; a later state
+        is integrated (:func:`path_times`) over the part of the kept path still ahead of it.
+        """
+        left = travel - stop
+        kept = self._path
+        if kept is None or not self._fits(kept, (torque, direction, stop, dc, left, phi,
+                                                 peeled)):
+            dist = _progress(travel, stop, PATH_SAMPLES)
+            inv = unit_inverse_rates(self._model, fam, dc, beta0 + direction * dist,
+                                     direction, torque, phi)
+            peel = (peel_time(self._model, fam, self.damping, self.separation,
+                              phi - beta0 - direction * travel, prediction) if peeled else 0.0)
+            self.sampled += 1
+            kept = self._path = (torque, direction, stop, dc, (dist[-1] - dist)[::-1],
+                                 (inv[0][::-1], inv[1][::-1]), phi, peeled, peel)
+        remaining, inverse = kept[4], kept[5]
+        ahead = int(np.searchsorted(remaining, left))     # the samples still ahead
+        path = np.concatenate(([0.0], left - remaining[ahead - 1::-1] if ahead else []))
+        joint, actuator = (np.ascontiguousarray(np.concatenate(
+            ([np.interp(left, remaining, r)], r[ahead - 1::-1] if ahead else [])))
+            for r in inverse)
+        if len(path) < 2:
+            return kept[8]
+        times = path_times(path, (joint, actuator), self.damping, self.inertia, rate)
+        return float(times[-1] + kept[8])

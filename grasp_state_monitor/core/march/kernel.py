@@ -876,8 +876,10 @@ def slide_rates(c: Any, dc: float, rad: float, phi: float, ta: float, betas: Any
         out[i] = q / (joint * (1.0 + dth2 * dth2) + actuator * da * da)
 
 
-#: Newton steps of :func:`inertial_times` per interval (each kept in its bracket).
+#: Newton steps of :func:`inertial_times` per interval (each kept in its bracket), and the
+#: relative change of the interval's time at which they stop.
 INERTIAL_STEPS = 60
+INERTIAL_TOLERANCE = 1e-12
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
@@ -945,7 +947,7 @@ def interval_time(d: float, u: float, b: float, v0: float
         step = t - f / rate if rate > 0.0 else 0.5 * (lo + hi)
         if not lo < step < hi:
             step = 0.5 * (lo + hi)
-        if abs(step - t) <= 1e-15 * max(t, 1e-300):
+        if abs(step - t) <= INERTIAL_TOLERANCE * t:
             t = step
             break
         t = step
