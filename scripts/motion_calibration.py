@@ -66,6 +66,7 @@ class Timed:
     calibrated: float        # relative error at the first warning
     no_peel: float           # the same without the peel (contact separation 0)
     quasi_static: float      # the quasi-static fit (no inertia) with the peel
+    quasi_worst: float       # its largest |relative error| from the first warning on
     worst: float             # largest |relative error| from the first warning on
     observed_rate: float     # the travel / observed rate error at the first warning
     uncalibrated: float      # the uncalibrated monitor's error at its first known time
@@ -274,8 +275,8 @@ def _timed(name: str, outcome: str, t_end: float, timed: list[Any], rigid: list[
         return None
     first = warned[0]
     left = t_end - first.now_s
-    errors = [r.time_to_event / (t_end - r.now_s) - 1.0 for r in warned
-              if t_end - r.now_s >= WORST_FROM_S]
+    errors, quasi_errors = ([r.time_to_event / (t_end - r.now_s) - 1.0 for r in reports
+                             if t_end - r.now_s >= WORST_FROM_S] for reports in (warned, quasi))
     rate = abs(bare[0].theta1_rate)
     observed = bare[0].travel / rate / left - 1.0 if rate > 0.0 else math.inf
     known = next((r for r in bare if math.isfinite(r.time_to_event)), None)
@@ -285,6 +286,7 @@ def _timed(name: str, outcome: str, t_end: float, timed: list[Any], rigid: list[
     rigid_error = unpeeled[0].time_to_event / (t_end - unpeeled[0].now_s) - 1.0
     quasi_error = quasi[0].time_to_event / (t_end - quasi[0].now_s) - 1.0
     return Timed(name, outcome, left, first.time_to_event / left - 1.0, rigid_error, quasi_error,
+                 max(abs(e) for e in quasi_errors) if quasi_errors else math.nan,
                  max(abs(e) for e in errors) if errors else math.nan, observed, unc, after)
 
 
@@ -302,7 +304,8 @@ def table(finger: str, cal: Any, separation: float, rows: list[Timed]) -> str:
            f'{s["actuator_inertia"]:.3g} kg m^2 on {s["slides"]} training slides (residual '
            f'{1e3 * s["residual_s"]:.2f} ms, quasi-static '
            f'{1e3 * s["quasi_static_residual_s"]:.2f} ms), contact separation '
-           f'{1e6 * separation:.1f} um; {len(rows)} test bags',
+           f"{1e6 * separation:.1f} um; {len(rows)} test bags; the fit's own held-out times "
+           f'(no peel): {_held_out(s)}',
            f'  {"bag":36s} {"outcome":20s} {"left s":>7s} {"calib.":>9s} {"no peel":>9s} '
            f'{"quasi-st":>9s} {"worst":>9s} {"obs.rate":>9s} {"uncal.":>9s} {"after s":>7s}']
     for r in rows:
@@ -314,11 +317,21 @@ def table(finger: str, cal: Any, separation: float, rows: list[Timed]) -> str:
                           ('the same without the peel', [r.no_peel for r in rows]),
                           ('quasi-static fit (no inertia)', [r.quasi_static for r in rows]),
                           ('calibrated, worst from the first warning', [r.worst for r in rows]),
+                          ('quasi-static fit, worst from the first warning',
+                           [r.quasi_worst for r in rows]),
                           ('observed rate at the first warning', [r.observed_rate for r in rows]),
                           ('uncalibrated at its first known time',
                            [r.uncalibrated for r in rows])):
         out.append(f'  {label:44s} {summary_text(values)}')
     return '\n'.join(out)
+
+
+def _held_out(s: dict[str, Any]) -> str:
+    """Return the held-out errors of a calibration's summary, as text."""
+    if not s['held_out']:
+        return 'none'
+    return (f"median {100 * s['median_error']:+.1f} %, worst {100 * s['worst_error']:+.1f} % "
+            f"({s['held_out']} slides)")
 
 
 def summary_text(values: list[float]) -> str:
