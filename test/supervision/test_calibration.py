@@ -15,6 +15,7 @@ from pathlib import Path
 from grasp_state_monitor.bags import write_bag
 from grasp_state_monitor.bags.writer import EPOCH_NS
 from grasp_state_monitor.cli.calibrate import main as calibrate_main
+from grasp_state_monitor.core.advice.motion import Inertia
 from grasp_state_monitor.replay.bag_replay import (
     build_supervisor,
     load_config,
@@ -107,6 +108,18 @@ def test_the_written_file_is_what_the_replay_starts_on(bags, tmp_path, capsys):
     assert first.time_to_event == pytest.approx(end - first.now_s, rel=0.15)
     bare = next(r for r in plain.reports if r.level.name == 'ERROR')
     assert math.isnan(bare.time_to_event) and UNKNOWN_TIME in bare.message
+
+
+def test_no_inertia_writes_the_quasi_static_fit(bags, tmp_path, capsys):
+    """--no-inertia: the linear fit's dampings, both inertias written as 0."""
+    config_path, runs = bags
+    out = tmp_path / 'quasi.yaml'
+    assert calibrate_main([*(str(b) for b, _ in runs), '--config', str(config_path),
+                           '--out', str(out), '--no-inertia',
+                           '-p', 'finger.motion.actuator_inertia=0.001']) == 0
+    assert 'with inertia' not in capsys.readouterr().out
+    finger = load_config(out).monitor.fingers[0]
+    assert finger.inertia == Inertia() and finger.damping.joint == pytest.approx(JOINT, rel=0.05)
 
 
 def test_a_bag_that_fails_or_gives_no_slide_is_reported(bags, tmp_path, capsys):
