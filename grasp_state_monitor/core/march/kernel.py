@@ -902,7 +902,8 @@ def inertial_times(dist: Any, inv_joint: Any, inv_input: Any, joint: float, actu
     ``u = 1/n``, ``tau = m/n``, and the time to cover the interval is the root of
     ``u t + (v0 - u) tau (1 - e^(-t/tau)) = d`` (Newton in its bracket). Without inertia
     (m = 0) that is the trapezoidal rule of ``n`` that :mod:`~grasp_state_monitor.core.advice.
-    motion` applies. The term ``I'(beta) beta'^2 / 2`` of a varying inertia is left out.
+    motion` applies. The term ``I'(beta) beta'^2 / 2`` of a varying inertia is left out
+    (-0.6 to -1.1 % of the time of the 2F-85's losses from rest, docs/motion_calibration.md).
     ``rate0`` (rad/s, >= 0) is the state's rate along the motion. Where Q vanishes or
     points the other way (an inverse rate not finite or not positive) the time is inf from
     there on.
