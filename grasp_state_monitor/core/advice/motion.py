@@ -8,7 +8,10 @@ theta2 = theta2(beta), paper eq. 14, 16-17). The model assumes:
 * the motion is quasi-static and overdamped: the phalanges' inertia is negligible against
   viscous damping at the joints, so the generalised force along the trajectory is balanced
   by damping at every instant (a 5 g phalanx of 50 mm has a time constant I/c of about 2 ms
-  against a slide of 0.1-1 s);
+  against a slide of 0.1-1 s). A finger given an :class:`Inertia` (a geared motor's
+  armature: the Menagerie 2F-85's I/C is 33-39 ms against slides of 35-140 ms) moves by
+  ``I beta'' + C beta' = Q`` instead, I projected as the damping is, from its observed rate
+  (:func:`inertial_slide_time`, docs/motion_calibration.md);
 * the damping is viscous, ``joint`` (N m s/rad) at each of the two finger joints and
   ``actuator`` (N m s/rad) at the actuator input theta_a;
 * the actuator applies the torque Ta, the springs T1 = -K1 (theta1 - rest1) and T2 = -K2
@@ -38,6 +41,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import functools
 import math
+from typing import Any
 
 from grasp_state_monitor.core.march import kernel
 from grasp_state_monitor.core.march.layout import vector
@@ -49,7 +53,8 @@ from grasp_state_monitor.core.outcome import Outcome
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['CLOCK_DC_TOLERANCE', 'Damping', 'SlideClock', 'beta_rate', 'peel_time', 'slide_time']
+__all__ = ['CLOCK_DC_TOLERANCE', 'NO_INERTIA', 'Damping', 'Inertia', 'SlideClock', 'beta_rate',
+           'inertial_slide_time', 'path_times', 'peel_time', 'slide_time', 'unit_inverse_rates']
 
 FloatArray = NDArray[np.float64]
 
@@ -74,6 +79,31 @@ class Damping:
     def known(self) -> bool:
         """Whether any damping is given (else the motion model is not used)."""
         return self.joint > 0.0 or self.actuator > 0.0
+
+
+@dataclass(frozen=True)
+class Inertia:
+    """Inertia of the finger (kg m^2, in the finger's torque unit times s^2/rad).
+
+    Projected on the slide as the damping is (:func:`inertial_slide_time`).
+
+    Attributes:
+        joint: Inertia at each of the two finger joints (e.g. a joint's armature).
+        actuator: Inertia at the actuator input (the input link, the motor's reflected
+            inertia as seen by the actuator's angle).
+    """
+
+    joint: float = 0.0
+    actuator: float = 0.0
+
+    @property
+    def known(self) -> bool:
+        """Whether any inertia is given (else the slide is quasi-static)."""
+        return self.joint > 0.0 or self.actuator > 0.0
+
+
+#: No inertia: the quasi-static slide (the default of every configuration).
+NO_INERTIA = Inertia()
 
 
 def beta_rate(finger: AnyFinger, family: ContactFamily, dc: float, betas: FloatArray,
@@ -143,6 +173,59 @@ def slide_time(finger: AnyFinger, family: ContactFamily, dc: float, beta0: float
     return dist, times
 
 
+def inertial_slide_time(finger: AnyFinger, family: ContactFamily, dc: float, beta0: float,
+                        direction: int, travel: float, stop_before: float, torque: float,
+                        damping: Damping, inertia: Inertia, rate0: float,
+                        samples: int = PATH_SAMPLES,
+                        phi: float = 0.0) -> tuple[FloatArray, FloatArray]:
+    """:func:`slide_time` of a slide with inertia that starts at the rate ``rate0`` (rad/s).
+
+    ``I beta'' + C beta' = Q`` along the trajectory, with ``I = inertia.joint (1 + theta2'^2)
+    + inertia.actuator theta_a'^2`` and C the damping of the same projection (virtual work,
+    the module docstring), from ``|d beta/dt| = rate0`` (the state's observed rate along the
+    motion; NaN: the quasi-static rate there):
+    :func:`~grasp_state_monitor.core.march.kernel.inertial_times`.
+    """
+    dist = _progress(travel, stop_before, samples)
+    inv = unit_inverse_rates(finger, family, dc, beta0 + direction * dist, direction, torque,
+                             phi)
+    return dist, path_times(dist, inv, damping, inertia, rate0)
+
+
+def unit_inverse_rates(finger: AnyFinger, family: ContactFamily, dc: float, betas: FloatArray,
+                       direction: int, torque: float, phi: float = 0.0
+                       ) -> tuple[FloatArray, FloatArray]:
+    """Return ``(|q'|^2 / Q, theta_a'^2 / Q)`` (s/rad per N m s/rad) at ``betas`` (rad).
+
+    The inverse rates along the motion (``direction``, the sign of d beta/dt) of
+    :func:`beta_rate` at unit damping on the joints only and on the input only: the time
+    per rad of a quasi-static slide is ``joint |q'|^2 / Q + actuator theta_a'^2 / Q``.
+    """
+    with np.errstate(divide='ignore'):
+        joint, actuator = (np.ascontiguousarray(1.0 / (direction * beta_rate(
+            finger, family, dc, betas, torque, unit, phi)))
+            for unit in (Damping(1.0, 0.0), Damping(0.0, 1.0)))
+    return joint, actuator
+
+
+def path_times(dist: FloatArray, inverse: tuple[FloatArray, FloatArray], damping: Damping,
+               inertia: Inertia, rate0: float) -> FloatArray:
+    """Time (s) to each of ``dist`` (rad) of a slide with inertia from ``rate0`` (rad/s).
+
+    ``inverse``: :func:`unit_inverse_rates` at ``dist``;
+    :func:`~grasp_state_monitor.core.march.kernel.inertial_times`. ``rate0`` NaN (unknown):
+    the quasi-static rate there; negative (moving back): from rest.
+    """
+    if not rate0 >= 0.0:
+        quasi = 1.0 / (damping.joint * inverse[0][0] + damping.actuator * inverse[1][0])
+        rate0 = quasi if math.isnan(rate0) and quasi > 0.0 else 0.0
+    times: FloatArray = np.empty(len(dist))
+    kernel.inertial_times(np.ascontiguousarray(dist, dtype=float), inverse[0], inverse[1],
+                          float(damping.joint), float(damping.actuator), float(inertia.joint),
+                          float(inertia.actuator), float(rate0), times)
+    return times
+
+
 def peel_time(finger: AnyFinger, family: ContactFamily, damping: Damping, separation: float,
               theta1: float, prediction: Prediction) -> float:
     """Time (s) of the peel that ends a slide on the input's travel limit; 0 for other ends.
@@ -186,13 +269,20 @@ class SlideClock:
             the contact's compression where a slide reaches the input's travel limit; the
             peel of a loss there is timed over it (:func:`peel_time`). 0: a rigid contact,
             gone at once.
+        inertia: The finger's inertia (see :class:`Inertia`; default none: the quasi-static
+            slide). With inertia a state's time depends on its observed rate too: the kept
+            path holds the unit inverse rates (:func:`unit_inverse_rates`), and each state
+            is integrated from its rate over the part still ahead of it (:func:`path_times`,
+            the same motion as :func:`inertial_slide_time`).
     """
 
     def __init__(self, finger: AnyFinger, shape: ContactShape, damping: Damping,
-                 tolerance: float = CLOCK_DC_TOLERANCE, separation: float = 0.0) -> None:
+                 tolerance: float = CLOCK_DC_TOLERANCE, separation: float = 0.0,
+                 inertia: Inertia = NO_INERTIA) -> None:
         self.finger = finger
         self.shape = shape
         self.damping = damping
+        self.inertia = inertia
         self.tolerance = tolerance
         self.separation = separation
         self._model = as_planar(finger)
@@ -201,6 +291,10 @@ class SlideClock:
         # it ends in a peel) of the kept slide.
         self._kept: tuple[float, int, float, float, list[float], list[float], float,
                           bool] | None = None
+        # With inertia, the same key with the travel left (ascending), the unit inverse
+        # rates there and the peel's time, of the kept path.
+        self._path: tuple[float, int, float, float, FloatArray,
+                          tuple[FloatArray, FloatArray], float, bool, float] | None = None
         #: Number of slides sampled.
         self.sampled = 0
 
@@ -219,14 +313,16 @@ class SlideClock:
         return model.contact_family(), float(dcs[i]), float(betas[i])
 
     def time_to_event(self, k2: float, theta2: float, torque: float, prediction: Prediction,
-                      rest_travel: float, theta1: float = math.nan) -> float:
+                      rest_travel: float, theta1: float = math.nan,
+                      rate: float = math.nan) -> float:
         """Time (s) until the predicted end of the slide of (k2 (m), theta2 (rad)) at Ta.
 
         A stable end counts as reached ``rest_travel`` rad of theta1 before it (where the
         level says "at rest"); an ejection, a contact loss or a degeneracy at the event. 0
         when there is no travel left by that rule, inf when the model has the finger stuck.
         ``theta1`` (rad) is the state's proximal angle, needed by a finger whose answers
-        depend on it (not read for the paper's finger).
+        depend on it (not read for the paper's finger); ``rate`` its observed d theta1/dt
+        (rad/s; NaN: unknown), the start of a slide with inertia (not read without).
         """
         travel = prediction.travel
         stop = rest_travel if prediction.outcome.is_stable else 0.0
@@ -237,11 +333,12 @@ class SlideClock:
         phi = 0.0 if self._model.theta1_free else theta1 + beta0
         left = travel - stop
         peeled = prediction.outcome is Outcome.DISTAL_CONTACT_LOST and self.separation > 0.0
+        if self.inertia.known:
+            return self._inertial(fam, dc, beta0, direction, travel, stop, torque, phi,
+                                  prediction, prediction.theta1_direction * rate, peeled)
         kept = self._kept
-        if (kept is not None and kept[0] == torque and kept[1] == direction
-                and kept[2] == stop and left <= kept[4][-1]
-                and abs(kept[3] - dc) <= self.tolerance * (self._model.l1 + dc)
-                and abs(kept[6] - phi) <= self.tolerance and kept[7] == peeled):
+        if kept is not None and self._fits(kept, (torque, direction, stop, dc, left, phi,
+                                                  peeled)):
             return float(np.interp(left, kept[4], kept[5]))
         dist, times = slide_time(self._model, fam, dc, beta0, direction, travel, stop, torque,
                                  self.damping, phi=phi)
@@ -251,3 +348,47 @@ class SlideClock:
         self._kept = (torque, direction, stop, dc, (dist[-1] - dist)[::-1].tolist(),
                       (times[-1] - times + peel)[::-1].tolist(), phi, peeled)
         return float(times[-1] + peel)
+
+    def _fits(self, kept: tuple[Any, ...], key: tuple[float, int, float, float, float, float,
+                                                      bool]) -> bool:
+        """Whether a kept table (or path) serves a slide (the class docstring's tolerance).
+
+        ``key``: ``(torque, direction, stop, dc, travel left, phi, whether it ends in a
+        peel)``.
+        """
+        torque, direction, stop, dc, left, phi, peeled = key
+        return bool(kept[0] == torque and kept[1] == direction and kept[2] == stop
+                    and left <= kept[4][-1]
+                    and abs(kept[3] - dc) <= self.tolerance * (self._model.l1 + dc)
+                    and abs(kept[6] - phi) <= self.tolerance and kept[7] == peeled)
+
+    def _inertial(self, fam: ContactFamily, dc: float, beta0: float, direction: int,
+                  travel: float, stop: float, torque: float, phi: float,
+                  prediction: Prediction, rate: float, peeled: bool) -> float:
+        """Time (s) to the end of a slide with inertia from its rate along the motion (rad/s).
+
+        The path's unit inverse rates are kept as the quasi-static table is; a later state
+        is integrated (:func:`path_times`) over the part of the kept path still ahead of it.
+        """
+        left = travel - stop
+        kept = self._path
+        if kept is None or not self._fits(kept, (torque, direction, stop, dc, left, phi,
+                                                 peeled)):
+            dist = _progress(travel, stop, PATH_SAMPLES)
+            inv = unit_inverse_rates(self._model, fam, dc, beta0 + direction * dist,
+                                     direction, torque, phi)
+            peel = (peel_time(self._model, fam, self.damping, self.separation,
+                              phi - beta0 - direction * travel, prediction) if peeled else 0.0)
+            self.sampled += 1
+            kept = self._path = (torque, direction, stop, dc, (dist[-1] - dist)[::-1],
+                                 (inv[0][::-1], inv[1][::-1]), phi, peeled, peel)
+        remaining, inverse = kept[4], kept[5]
+        ahead = int(np.searchsorted(remaining, left))     # the samples still ahead
+        path = np.concatenate(([0.0], left - remaining[ahead - 1::-1] if ahead else []))
+        joint, actuator = (np.ascontiguousarray(np.concatenate(
+            ([np.interp(left, remaining, r)], r[ahead - 1::-1] if ahead else [])))
+            for r in inverse)
+        if len(path) < 2:
+            return kept[8]
+        times = path_times(path, (joint, actuator), self.damping, self.inertia, rate)
+        return float(times[-1] + kept[8])
