@@ -28,6 +28,7 @@ import math
 from typing import Any, NamedTuple
 
 from grasp_state_monitor.core.model.planar import CrankTransmission, PlanarFinger
+from grasp_state_monitor.supervision.estimator_kernel import curve_fit, curve_table
 import numpy as np
 from numpy.typing import NDArray
 
@@ -181,6 +182,7 @@ class Curve:
         self._i = start - lo
         self.size = len(self._ta)
         self._zeros = [0.0] * self.size
+        self._table = curve_table([self._ta, self._t1, self._t2, self._k2, self._margin])
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -207,6 +209,17 @@ class Curve:
                 self._t2[i] + u * (self._t2[i + 1] - self._t2[i]), 0.0)
 
     def fit(self, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> Fit:
+        """Return :meth:`fit_reference`'s fit, in one compiled call.
+
+        :func:`~grasp_state_monitor.supervision.estimator_kernel.curve_fit` on the curve's
+        table: the same fit, value for value, and the same place to walk on from.
+        """
+        t1, t2, k2, misfit, s1, s2, sk, edge, margin, i = curve_fit(
+            self._table, self._i, theta_a, sigma_a, x, sigma_x)
+        self._i = int(i)
+        return Fit(t1, t2, k2, misfit, (s1, s2, sk), edge > 0.0, margin)
+
+    def fit_reference(self, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> Fit:
         """Return the state on the curve that best fits theta_a (rad) and the pad's x (m).
 
         Least squares of the two measurements, with deviations ``sigma_a`` (rad) and

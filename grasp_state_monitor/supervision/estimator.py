@@ -32,10 +32,10 @@ from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.supervision.observer import Estimate, JointObserver, ObserverSettings
 from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.tactile import (
-    decode_taxels,
+    frame_contact,
     frame_problem,
     FrameProblem,
-    pad_contact,
+    kernel_params,
     PadContact,
     PadGeometry,
 )
@@ -81,6 +81,7 @@ class FingerEstimator:
         self.finger = finger
         self.settings = settings
         self.observer = JointObserver(finger, settings.observer)
+        self._pad_params = kernel_params(settings.pad)
         self.reset()
 
     def reset(self) -> None:
@@ -136,8 +137,8 @@ class FingerEstimator:
                                 record.step, len(record.data))
         if problem is not None:
             return problem
-        found = pad_contact(decode_taxels(record.data, record.is_bigendian), pad,
-                            self._present)
+        found = frame_contact(record.data, record.is_bigendian, pad, self._pad_params,
+                              self._present)
         if not isinstance(found, PadContact):
             return found
         self._present = found.present

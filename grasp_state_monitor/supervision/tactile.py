@@ -36,12 +36,14 @@ import math
 import struct
 from typing import NamedTuple
 
+from grasp_state_monitor.supervision import estimator_kernel as kernel
 import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ['ENCODING', 'TSF85_COLUMNS', 'TSF85_ROWS', 'PadContact', 'PadGeometry',
-           'decode_frame', 'decode_taxels', 'frame_problem', 'pad_contact', 'row_profile',
-           'tsf85_rows']
+           'decode_frame', 'decode_taxels', 'frame_contact', 'frame_problem', 'kernel_params',
+           'pad_contact', 'row_profile', 'saturated_problem', 'tsf85_rows',
+           'two_contacts_problem']
 
 #: The frame's encoding: one unsigned 16-bit value per taxel.
 ENCODING = 'mono16'
@@ -201,6 +203,20 @@ def _location(profile: list[float], lit: list[bool], peak: int,
     return x, geometry.interpolation_sigma
 
 
+def saturated_problem(geometry: PadGeometry, index: int) -> FrameProblem:
+    """Return the ``saturated`` problem of the taxel at row-major ``index``."""
+    row, col = divmod(index, geometry.columns)
+    return ('saturated', f'taxel (row {row}, column {col}) is saturated '
+                         f'({geometry.saturation} counts): the force is not known')
+
+
+def two_contacts_problem(lit: Sequence[int]) -> FrameProblem:
+    """Return the ``two_contacts`` problem of a frame whose rows ``lit`` are lit."""
+    where = ', '.join(str(i) for i in lit)
+    return ('two_contacts', f'two separated pressure blobs (rows {where} lit): two '
+                            'contacts on one pad, not averaged')
+
+
 def pad_contact(counts: NDArray[np.uint16] | Sequence[int], geometry: PadGeometry,
                 was_present: bool) -> PadContact | FrameProblem:
     """Estimate the contact of one frame of taxel counts.
@@ -223,9 +239,7 @@ def pad_contact(counts: NDArray[np.uint16] | Sequence[int], geometry: PadGeometr
     """
     flat = counts.ravel().tolist() if isinstance(counts, np.ndarray) else counts
     if max(flat, default=0) >= geometry.saturation:
-        row, col = divmod(flat.index(max(flat)), geometry.columns)
-        return ('saturated', f'taxel (row {row}, column {col}) is saturated '
-                             f'({geometry.saturation} counts): the force is not known')
+        return saturated_problem(geometry, flat.index(max(flat)))
     profile = row_profile(flat, geometry)
     force = sum(profile)
     threshold = geometry.threshold_off if was_present else geometry.threshold_on
@@ -235,8 +249,35 @@ def pad_contact(counts: NDArray[np.uint16] | Sequence[int], geometry: PadGeometr
     floor = geometry.blob_floor * top
     lit = [p > floor for p in profile]
     if _separated(lit):
-        where = ', '.join(str(i) for i, on in enumerate(lit) if on)
-        return ('two_contacts', f'two separated pressure blobs (rows {where} lit): two '
-                                'contacts on one pad, not averaged')
+        return two_contacts_problem([i for i, on in enumerate(lit) if on])
     x, sigma = _location(profile, lit, profile.index(top), geometry)
     return PadContact(True, x, force, sigma)
+
+
+def kernel_params(geometry: PadGeometry) -> NDArray[np.float64]:
+    """Return the pad's geometry packed for :func:`frame_contact` (once per configuration)."""
+    return kernel.pad_params(geometry.rows, geometry.columns, geometry.force_scale,
+                             geometry.threshold_on, geometry.threshold_off,
+                             geometry.saturation, geometry.blob_floor,
+                             geometry.interpolation_sigma, geometry.pitch)
+
+
+def frame_contact(data: bytes, big_endian: bool, geometry: PadGeometry,
+                  params: NDArray[np.float64], was_present: bool
+                  ) -> PadContact | FrameProblem:
+    """:func:`pad_contact` of a checked frame's data, in one compiled call.
+
+    ``params`` is :func:`kernel_params` of ``geometry``. The same contact or problem, value
+    for value (:func:`~grasp_state_monitor.supervision.estimator_kernel.pad_frame`).
+    """
+    counts = np.frombuffer(data, dtype='>u2' if big_endian else '<u2')
+    if big_endian or counts.flags.writeable:   # native order, read-only: the signature's
+        counts = counts.astype(np.uint16)
+        counts.setflags(write=False)
+    status, present, x, force, sigma, detail = kernel.pad_frame(counts, params, was_present)
+    if status == kernel.PAD_OK:
+        return PadContact(present > 0.0, x, force, sigma)
+    if status == kernel.PAD_SATURATED:
+        return saturated_problem(geometry, int(detail))
+    mask = int(detail)
+    return two_contacts_problem([i for i in range(len(geometry.rows)) if mask >> i & 1])

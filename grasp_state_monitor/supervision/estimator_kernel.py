@@ -1,0 +1,220 @@
+"""The estimator's compiled steps: a pad frame to its contact, a fit on a curve's table.
+
+A finger read from its actuator angle and a tactile pad
+(:mod:`~grasp_state_monitor.supervision.estimator`) runs two steps on every sample: the
+pad's frame to its contact (:func:`~grasp_state_monitor.supervision.tactile.pad_contact`)
+and the observer's fit on the contact trajectory (:meth:`~grasp_state_monitor.supervision.
+curves.Curve.fit`). Both are written here once more in numba (``njit``, ``cache=True``,
+``error_model='numpy'``, ``nogil=True``, no fast-math: IEEE arithmetic in the order of the
+Python code, so the same floats), each one call with plain numbers and a float64 array in
+and a tuple of floats out, no Python object per frame. The Python versions stay the
+reference that the tests hold these to, value for value.
+
+The configuration's part is packed once (:func:`pad_params`, :func:`curve_table`: read-only
+C-contiguous float64 arrays), so that a frame passes its taxels and a flag, a fit its
+numbers. numba is imported on the first call (:mod:`~grasp_state_monitor.core.march.
+loading`). :data:`EXPORTS` gives each function that Python calls its one numba signature
+(the ahead-of-time build); the callers pass exactly those types.
+
+Units: m, rad, N (a taxel count is ``force_scale`` N).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from grasp_state_monitor.core.march.loading import Kernel
+import numpy as np
+from numpy.typing import NDArray
+
+#: numba on demand: the functions below become numba's dispatchers on the first call of any.
+njit = Kernel(globals()).njit
+
+__all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'curve_fit',
+           'curve_table', 'pad_frame', 'pad_params']
+
+#: The numba signature of every compiled function that Python calls (the AOT build).
+EXPORTS: dict[str, str] = {
+    'pad_frame': ("UniTuple(float64, 6)(Array(uint16, 1, 'C', readonly=True), "
+                  "Array(float64, 1, 'C', readonly=True), boolean)"),
+    'curve_fit': ("UniTuple(float64, 10)(Array(float64, 2, 'C', readonly=True), int64, "
+                  'float64, float64, float64, float64)'),
+}
+
+#: :func:`pad_frame`'s status: a contact (or none), a saturated taxel, two separated blobs.
+PAD_OK, PAD_SATURATED, PAD_TWO_CONTACTS = 0.0, 1.0, 2.0
+#: Positions in :func:`pad_params`'s array (the rows' centres follow).
+(P_COLUMNS, P_SCALE, P_ON, P_OFF, P_SATURATION, P_FLOOR, P_SIGMA, P_PITCH) = range(8)
+PARAMS = 8
+#: Rows of :func:`curve_table`'s array.
+C_TA, C_T1, C_T2, C_K2, C_MARGIN = range(5)
+
+
+def pad_params(rows: tuple[float, ...], columns: int, force_scale: float, threshold_on: float,
+               threshold_off: float, saturation: int, blob_floor: float,
+               interpolation_sigma: float, pitch: float) -> NDArray[np.float64]:
+    """Return a pad's geometry as :func:`pad_frame` reads it (read-only float64; m, N)."""
+    out = np.array([columns, force_scale, threshold_on, threshold_off, saturation, blob_floor,
+                    interpolation_sigma, pitch, *rows], dtype=np.float64)
+    out.setflags(write=False)
+    return out
+
+
+def curve_table(columns: list[list[float]]) -> NDArray[np.float64]:
+    """Return a curve's table (theta_a, theta1, theta2, k2, margin per sample; rad, m).
+
+    Read-only, C-contiguous, one row per quantity, as :func:`curve_fit` reads it.
+    """
+    out = np.ascontiguousarray(np.array(columns, dtype=np.float64))
+    out.setflags(write=False)
+    return out
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def _py_max(a: float, b: float) -> float:  # pragma: no cover
+    """Python's ``max(a, b)`` of two floats: b only if b > a (NaN as Python has it)."""
+    return b if b > a else a
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def _py_min(a: float, b: float) -> float:  # pragma: no cover
+    """Python's ``min(a, b)`` of two floats: b only if b < a."""
+    return b if b < a else a
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def _location(profile: Any, floor: float, peak: int, lit_count: int,
+              params: Any) -> tuple[float, float]:  # pragma: no cover
+    """Location (m) and deviation (m) of one blob: ``tactile._location``, step for step."""
+    nrows = profile.size
+    base = PARAMS
+    if lit_count == 1:
+        return params[base + peak], params[P_PITCH] / math.sqrt(12.0)
+    if (0 < peak < nrows - 1 and profile[peak - 1] > floor
+            and profile[peak + 1] > floor):
+        lo = math.log(profile[peak - 1])
+        mid = math.log(profile[peak])
+        hi = math.log(profile[peak + 1])
+        curvature = lo - 2.0 * mid + hi
+        if curvature < 0.0:
+            shift = _py_min(_py_max(0.5 * (lo - hi) / curvature, -0.5), 0.5)
+            here = params[base + peak]
+            if shift >= 0.0:
+                return here + shift * (params[base + peak + 1] - here), params[P_SIGMA]
+            return here + shift * (here - params[base + peak - 1]), params[P_SIGMA]
+    num = 0.0
+    den = 0.0
+    for r in range(nrows):
+        w = profile[r] if profile[r] > floor else 0.0
+        num += w * params[base + r]
+        den += w
+    return num / den, params[P_SIGMA]
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def pad_frame(counts: Any, params: Any, was_present: bool
+              ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
+    """One frame's contact: ``tactile.pad_contact`` on row-major counts, in one call.
+
+    Returns ``(status, present, x (m), force (N), sigma (m), detail)``: status
+    :data:`PAD_OK` (present 1 or 0; x, sigma NaN without a contact),
+    :data:`PAD_SATURATED` (detail: the row-major index of the first largest count) or
+    :data:`PAD_TWO_CONTACTS` (detail: the lit rows, bit i for row i).
+    """
+    nan = math.nan
+    columns = int(params[P_COLUMNS])
+    nrows = counts.size // columns
+    top_count = 0
+    top_index = 0
+    for i in range(counts.size):
+        if counts[i] > top_count:
+            top_count, top_index = counts[i], i
+    if top_count >= params[P_SATURATION]:
+        return PAD_SATURATED, 0.0, nan, nan, nan, float(top_index)
+    scale = params[P_SCALE]
+    profile = np.empty(nrows)
+    force = 0.0
+    for r in range(nrows):
+        total = 0
+        for c in range(columns):
+            total += int(counts[r * columns + c])
+        profile[r] = scale * float(total)
+        force += profile[r]
+    threshold = params[P_OFF] if was_present else params[P_ON]
+    if not force >= threshold:
+        return PAD_OK, 0.0, nan, force, nan, 0.0
+    peak = 0
+    for r in range(1, nrows):
+        if profile[r] > profile[peak]:
+            peak = r
+    floor = params[P_FLOOR] * profile[peak]
+    first, last, lit_count, mask = -1, -1, 0, 0
+    for r in range(nrows):
+        if profile[r] > floor:
+            if first < 0:
+                first = r
+            last, lit_count, mask = r, lit_count + 1, mask | (1 << r)
+    if last - first + 1 != lit_count:
+        return PAD_TWO_CONTACTS, 0.0, nan, force, nan, float(mask)
+    x, sigma = _location(profile, floor, peak, lit_count, params)
+    return PAD_OK, 1.0, x, force, sigma, 0.0
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def _cost(table: Any, i: int, theta_a: float, wa: float, x: float, wx: float,
+          located: bool) -> float:  # pragma: no cover
+    """Squared normalised misfit of sample i: theta_a's, and the location's if located."""
+    da = (table[C_TA, i] - theta_a) * wa
+    if not located:
+        return da * da + 0.0
+    dx = (table[C_K2, i] - x) * wx
+    return da * da + dx * dx
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def curve_fit(table: Any, start: int, theta_a: float, sigma_a: float, x: float,
+              sigma_x: float) -> tuple[float, float, float, float, float, float, float,
+                                       float, float, float]:  # pragma: no cover
+    """``Curve.fit`` on a curve's table from sample ``start``, in one call.
+
+    Returns ``(theta1, theta2, k2, misfit, sigma_theta1, sigma_theta2, sigma_k2, edge,
+    margin, index)`` (rad, m; edge 1 or 0, index the sample the walk ended on).
+    """
+    n = table.shape[1]
+    wa = 1.0 / sigma_a
+    located = x == x
+    wx = 1.0 / sigma_x if located else 0.0
+    i = start
+    here = _cost(table, i, theta_a, wa, x, wx, located)
+    while i > 0:
+        c = _cost(table, i - 1, theta_a, wa, x, wx, located)
+        if not c < here:
+            break
+        i, here = i - 1, c
+    while i < n - 1:
+        c = _cost(table, i + 1, theta_a, wa, x, wx, located)
+        if not c < here:
+            break
+        i, here = i + 1, c
+    if n < 3:
+        return (table[C_T1, i], table[C_T2, i], table[C_K2, i], here, 0.0, 0.0, 0.0, 1.0,
+                table[C_MARGIN, i], float(i))
+    j = min(max(i, 1), n - 2)
+    c0 = _cost(table, j - 1, theta_a, wa, x, wx, located)
+    c2 = _cost(table, j + 1, theta_a, wa, x, wx, located)
+    c1 = here if j == i else _cost(table, j, theta_a, wa, x, wx, located)
+    curvature = c0 - 2.0 * c1 + c2
+    u = _py_min(_py_max(0.5 * (c0 - c2) / curvature, -1.0), 1.0) if curvature > 0.0 else 0.0
+    spread = math.sqrt(2.0 / curvature) if curvature > 0.0 else float(n)
+    lo, hi = (j - 1, j) if u < 0.0 else (j, j + 1)
+    w = u + 1.0 if u < 0.0 else u
+    misfit = c1 - 0.25 * (c0 - c2) * u if curvature > 0.0 else here
+    out = np.empty(5)
+    for row in range(5):
+        out[row] = table[row, lo] + w * (table[row, hi] - table[row, lo])
+    return (out[C_T1], out[C_T2], out[C_K2], _py_max(misfit, 0.0),
+            0.5 * abs(table[C_T1, j + 1] - table[C_T1, j - 1]) * spread,
+            0.5 * abs(table[C_T2, j + 1] - table[C_T2, j - 1]) * spread,
+            0.5 * abs(table[C_K2, j + 1] - table[C_K2, j - 1]) * spread,
+            1.0 if i == 0 or i == n - 1 else 0.0, out[C_MARGIN], float(i))

@@ -1,0 +1,150 @@
+"""The estimator's compiled steps against their Python references, value for value.
+
+:func:`~grasp_state_monitor.supervision.tactile.frame_contact` (the compiled pad) against
+:func:`~grasp_state_monitor.supervision.tactile.pad_contact`, and :meth:`Curve.fit` (the
+compiled fit) against :meth:`Curve.fit_reference`, on random frames and random fits of the
+2F-85's contact trajectories; every signature of :data:`EXPORTS` is the one the callers use.
+"""
+
+import math
+
+from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.supervision import estimator_kernel
+from grasp_state_monitor.supervision.curves import contact_curve, precontact_curve
+from grasp_state_monitor.supervision.parameters import config_from_files
+from grasp_state_monitor.supervision.tactile import (
+    decode_taxels,
+    frame_contact,
+    kernel_params,
+    pad_contact,
+    PadGeometry,
+)
+import numpy as np
+import pytest
+
+PAD = PadGeometry()
+
+
+def same(a, b) -> bool:
+    """Whether two tuples hold the same values (NaN equal to NaN; nested tuples too)."""
+    if isinstance(a, tuple):
+        return len(a) == len(b) and all(same(u, v) for u, v in zip(a, b, strict=True))
+    if isinstance(a, float) and math.isnan(a):
+        return isinstance(b, float) and math.isnan(b)
+    return type(a) is type(b) and a == b
+
+
+def random_frame(rng: np.random.Generator, kind: int) -> np.ndarray:
+    """Return a frame (7 x 4 counts): noise, a Gaussian blob, two blobs, or a saturated taxel."""
+    if kind == 0:
+        return rng.integers(0, 120, (7, 4)).astype(np.uint16)
+    rows = np.array(PAD.rows)
+    x, spread = rng.uniform(-0.005, 0.05), rng.uniform(5e-4, 4e-3)
+    blob = rng.uniform(0.0, 3000.0) * np.exp(-0.5 * ((rows - x) / spread) ** 2)
+    frame = blob[:, None] * rng.uniform(0.5, 1.5, 4) + rng.normal(0.0, 6.0, (7, 4))
+    if kind == 2:
+        frame[int(rng.integers(0, 7))] += rng.uniform(100.0, 900.0)
+    if kind == 3:
+        frame[int(rng.integers(0, 7)), int(rng.integers(0, 4))] = 65535
+    return np.clip(frame, 0, 65535).astype(np.uint16)
+
+
+def test_the_compiled_pad_gives_the_reference_contact_of_random_frames() -> None:
+    rng = np.random.default_rng(16)
+    params = kernel_params(PAD)
+    kinds = {'contact': 0, 'none': 0, 'saturated': 0, 'two_contacts': 0}
+    for n in range(4000):
+        frame = random_frame(rng, n % 4)
+        little, big = frame.astype('<u2').tobytes(), frame.astype('>u2').tobytes()
+        for was in (False, True):
+            want = pad_contact(decode_taxels(little), PAD, was)
+            assert same(frame_contact(little, False, PAD, params, was), want), (frame, was)
+            assert same(frame_contact(big, True, PAD, params, was), want)
+            assert same(frame_contact(bytearray(little), False, PAD, params, was), want)
+            found = 'contact' if not isinstance(want[0], str) and want.present else 'none'
+            key = want[0] if isinstance(want[0], str) else found
+            kinds[key] += 1
+    assert min(kinds.values()) > 100, kinds      # every branch met, many times
+
+
+def test_the_compiled_pad_reads_another_geometry() -> None:
+    pad = PadGeometry(rows=(0.01, 0.02, 0.03), columns=2, force_scale=2e-3,
+                      threshold_on=0.05, threshold_off=0.01, saturation=4000)
+    params = kernel_params(pad)
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        counts = rng.integers(0, 4100, 6).astype('<u2')
+        data = counts.tobytes()
+        for was in (False, True):
+            assert same(frame_contact(data, False, pad, params, was),
+                        pad_contact(decode_taxels(data), pad, was))
+
+
+@pytest.fixture(scope='module')
+def f2f85() -> PlanarFinger:
+    return config_from_files(['config/robotiq_2f85.yaml']).monitor.fingers[0].planar
+
+
+def test_the_compiled_fit_gives_the_reference_fit_on_contact_trajectories(f2f85) -> None:
+    rng = np.random.default_rng(7)
+    rigid = precontact_curve(f2f85, 'coupler_stop')
+    lo, hi = rigid.bounds
+    checked = 0
+    for _ in range(40):
+        theta_a = rng.uniform(lo, hi)
+        t1, t2, _ = rigid.read(theta_a)
+        radius = float(rng.choice([0.0, 0.01]))
+        try:
+            curves = [contact_curve(f2f85, radius, t1, rng.uniform(0.01, 0.04), t2, n)
+                      for n in (601, 151)]
+        except ValueError:
+            continue
+        for curve in curves:
+            clone = _clone(curve)
+            a_lo, a_hi = curve.bounds
+            for _ in range(40):
+                args = (rng.uniform(a_lo - 0.02, a_hi + 0.02), rng.uniform(5e-4, 5e-3),
+                        rng.uniform(-0.01, 0.05) if rng.random() < 0.8 else math.nan,
+                        rng.uniform(1e-4, 2e-3))
+                assert same(curve.fit(*args), clone.fit_reference(*args)), args
+                assert curve._i == clone._i
+                checked += 1
+    assert checked > 2000
+
+
+def test_the_compiled_fit_of_short_curves_and_the_pre_contact_curve(f2f85) -> None:
+    rng = np.random.default_rng(11)
+    rigid = precontact_curve(f2f85, 'coupler_stop')
+    for curve in (rigid, precontact_curve(f2f85, 'coupler_stop', samples=2)):
+        clone = _clone(curve)
+        a_lo, a_hi = curve.bounds
+        for _ in range(300):
+            args = (rng.uniform(a_lo, a_hi), 2e-3, math.nan, 1.0)
+            assert same(curve.fit(*args), clone.fit_reference(*args))
+
+
+def _clone(curve):
+    """Return a copy of a curve that walks on its own (the same tables, its own place)."""
+    twin = object.__new__(type(curve))
+    twin.__dict__.update(curve.__dict__)
+    return twin
+
+
+def test_every_export_is_a_compiled_function_with_the_callers_signature() -> None:
+    from numba import typeof, types
+    from numba.core import sigutils
+
+    params = kernel_params(PAD)
+    counts = np.frombuffer(bytes(56), '<u2')
+    table = estimator_kernel.curve_table([[0.0, 1.0, 2.0]] * 5)
+    calls = {'pad_frame': (counts, params, False),
+             'curve_fit': (table, 1, 0.5, 1e-3, math.nan, 1.0)}
+    assert set(calls) == set(estimator_kernel.EXPORTS)
+    for name, signature in estimator_kernel.EXPORTS.items():
+        func = getattr(estimator_kernel, name)
+        args, ret = sigutils.normalize_signature(signature)
+        func(*calls[name])
+        assert tuple(typeof(a) for a in calls[name]) == tuple(args), name
+        # Every call so far (the tests above, in this process) had the export's types.
+        assert [tuple(s) for s in func.signatures] == [tuple(args)], name
+        assert isinstance(ret, types.BaseTuple)
