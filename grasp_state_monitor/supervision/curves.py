@@ -28,7 +28,7 @@ import math
 from typing import Any, NamedTuple
 
 from grasp_state_monitor.core.model.planar import CrankTransmission, PlanarFinger
-from grasp_state_monitor.supervision.estimator_kernel import curve_fit, curve_table
+from grasp_state_monitor.supervision import estimator_kernel as kernel
 import numpy as np
 from numpy.typing import NDArray
 
@@ -182,12 +182,26 @@ class Curve:
         self._i = start - lo
         self.size = len(self._ta)
         self._zeros = [0.0] * self.size
-        self._table = curve_table([self._ta, self._t1, self._t2, self._k2, self._margin])
+        self._table = kernel.curve_table([self._ta, self._t1, self._t2, self._k2, self._margin])
 
     @property
     def bounds(self) -> tuple[float, float]:
         """Smallest and largest theta_a (rad) on the curve's stretch."""
         return min(self._ta), max(self._ta)
+
+    @property
+    def table(self) -> FloatArray:
+        """Return the read-only table: theta_a, theta1, theta2, k2, margin per sample (rad, m)."""
+        return self._table
+
+    @property
+    def index(self) -> int:
+        """Return the sample the next fit walks from (the last one fitted)."""
+        return self._i
+
+    @index.setter
+    def index(self, i: int) -> None:
+        self._i = i
 
     def read(self, theta_a: float) -> tuple[float, float, float]:
         """Interpolated state ``(theta1, theta2, excess)`` at ``theta_a`` (rad).
@@ -214,7 +228,7 @@ class Curve:
         :func:`~grasp_state_monitor.supervision.estimator_kernel.curve_fit` on the curve's
         table: the same fit, value for value, and the same place to walk on from.
         """
-        t1, t2, k2, misfit, s1, s2, sk, edge, margin, i = curve_fit(
+        t1, t2, k2, misfit, s1, s2, sk, edge, margin, i = kernel.curve_fit(
             self._table, self._i, theta_a, sigma_a, x, sigma_x)
         self._i = int(i)
         return Fit(t1, t2, k2, misfit, (s1, s2, sk), edge > 0.0, margin)

@@ -32,10 +32,12 @@ from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.supervision.observer import Estimate, JointObserver, ObserverSettings
 from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.tactile import (
+    decode_taxels,
     frame_contact,
     frame_problem,
     FrameProblem,
     kernel_params,
+    pad_contact,
     PadContact,
     PadGeometry,
 )
@@ -75,12 +77,17 @@ class FingerEstimator:
     Args:
         finger: The planar finger.
         settings: Its tactile settings.
+        compiled: Whether the pad and the observer's contact step are the compiled ones
+            (:mod:`~grasp_state_monitor.supervision.estimator_kernel`) or their Python
+            references (the same floats; the tests compare the two).
     """
 
-    def __init__(self, finger: PlanarFinger, settings: TactileSettings) -> None:
+    def __init__(self, finger: PlanarFinger, settings: TactileSettings,
+                 compiled: bool = True) -> None:
         self.finger = finger
         self.settings = settings
-        self.observer = JointObserver(finger, settings.observer)
+        self.compiled = compiled
+        self.observer = JointObserver(finger, settings.observer, compiled)
         self._pad_params = kernel_params(settings.pad)
         self.reset()
 
@@ -137,8 +144,12 @@ class FingerEstimator:
                                 record.step, len(record.data))
         if problem is not None:
             return problem
-        found = frame_contact(record.data, record.is_bigendian, pad, self._pad_params,
-                              self._present)
+        if self.compiled:
+            found = frame_contact(record.data, record.is_bigendian, pad, self._pad_params,
+                                  self._present)
+        else:
+            found = pad_contact(decode_taxels(record.data, record.is_bigendian), pad,
+                                self._present)
         if not isinstance(found, PadContact):
             return found
         self._present = found.present

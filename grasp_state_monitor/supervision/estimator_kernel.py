@@ -31,8 +31,8 @@ from numpy.typing import NDArray
 #: numba on demand: the functions below become numba's dispatchers on the first call of any.
 njit = Kernel(globals()).njit
 
-__all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'curve_fit',
-           'curve_table', 'pad_frame', 'pad_params']
+__all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'contact_step',
+           'curve_fit', 'curve_table', 'pad_frame', 'pad_params']
 
 #: The numba signature of every compiled function that Python calls (the AOT build).
 EXPORTS: dict[str, str] = {
@@ -40,6 +40,9 @@ EXPORTS: dict[str, str] = {
                   "Array(float64, 1, 'C', readonly=True), boolean)"),
     'curve_fit': ("UniTuple(float64, 10)(Array(float64, 2, 'C', readonly=True), int64, "
                   'float64, float64, float64, float64)'),
+    'contact_step': ("UniTuple(float64, 16)(Array(float64, 2, 'C', readonly=True), int64, "
+                     'float64, float64, float64, float64, float64, UniTuple(float64, 3), '
+                     'float64, float64, float64, float64)'),
 }
 
 #: :func:`pad_frame`'s status: a contact (or none), a saturated taxel, two separated blobs.
@@ -218,3 +221,34 @@ def curve_fit(table: Any, start: int, theta_a: float, sigma_a: float, x: float,
             0.5 * abs(table[C_T2, j + 1] - table[C_T2, j - 1]) * spread,
             0.5 * abs(table[C_K2, j + 1] - table[C_K2, j - 1]) * spread,
             1.0 if i == 0 or i == n - 1 else 0.0, out[C_MARGIN], float(i))
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def contact_step(table: Any, start: int, theta_a: float, sigma_a: float, x: float,
+                 sigma_x: float, spread_at: float, spread: Any, model_var: float,
+                 gate: float, l2: float, repropagate: float
+                 ) -> tuple[float, ...]:  # pragma: no cover
+    """Step the observer on a contact trajectory: the fit, its deviations, the residual.
+
+    ``JointObserver._in_contact_reference`` from the fit to the deviations, in one call:
+    :func:`curve_fit`'s ten values, then ``(sigma_theta1, sigma_theta2, sigma_k2,
+    residual, moving, fresh)``. ``spread`` holds the perturbed trajectories' variances
+    (rad^2, rad^2, m^2) propagated at theta1 = ``spread_at``; ``fresh`` is 0 when the fit
+    lies :data:`~grasp_state_monitor.supervision.observer.REPROPAGATE` or more from it (the
+    deviations are then those of the old spread: propagate it anew and call again).
+    """
+    t1, t2, k2, misfit, d1, d2, dk, edge, margin, index = curve_fit(
+        table, start, theta_a, sigma_a, x, sigma_x)
+    fresh = 1.0 if abs(t1 - spread_at) < repropagate else 0.0
+    v1 = d1 * d1 + model_var + spread[0]
+    v2 = d2 * d2 + model_var + spread[1]
+    vk = dk * dk + spread[2]
+    residual = math.sqrt(misfit)
+    moving = 0.0
+    if residual > gate:
+        gap = abs(x - k2)
+        turn = (gap / l2) ** 2
+        v1, v2, vk = v1 + turn, v2 + turn, vk + gap * gap
+        moving = 1.0
+    return (t1, t2, k2, misfit, d1, d2, dk, edge, margin, index, math.sqrt(v1),
+            math.sqrt(v2), math.sqrt(vk), residual, moving, fresh)

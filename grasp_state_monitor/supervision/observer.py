@@ -60,6 +60,7 @@ import math
 from typing import NamedTuple
 
 from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.supervision import estimator_kernel as kernel
 from grasp_state_monitor.supervision.curves import (
     contact_curves,
     Curve,
@@ -213,13 +214,17 @@ class _Anchor:
         self.provisional = _NAN   # the onset's stamp (s) while its phi was extrapolated
 
     def variances(self, fit: Fit, theta_a: float, sigma_a: float, x: float,
-                  sigma_x: float) -> tuple[float, float, float]:
-        """Return the perturbed trajectories' variances at ``fit`` (see the class)."""
+                  sigma_x: float, reference: bool = False) -> tuple[float, float, float]:
+        """Return the perturbed trajectories' variances at ``fit`` (see the class).
+
+        ``reference``: fit them with :meth:`Curve.fit_reference` (Python).
+        """
         if abs(fit.theta1 - self.spread_at) < REPROPAGATE:
             return self.spread
         var = [0.0, 0.0, 0.0]
         for curve in self.perturbed:
-            other = curve.fit(theta_a, sigma_a, x, sigma_x)
+            fitted = curve.fit_reference if reference else curve.fit
+            other = fitted(theta_a, sigma_a, x, sigma_x)
             for i, d in enumerate((other.theta1 - fit.theta1, other.theta2 - fit.theta2,
                                    other.k2 - fit.k2)):
                 var[i] += d * d
@@ -233,14 +238,24 @@ class JointObserver:
     Args:
         finger: The finger (its transmission, joint ranges, pad).
         settings: How it is read.
+        compiled: Whether the step on a contact trajectory is the compiled one
+            (:func:`~grasp_state_monitor.supervision.estimator_kernel.contact_step`) or its
+            Python reference (the same floats; the tests compare the two).
     """
 
-    def __init__(self, finger: PlanarFinger, settings: ObserverSettings) -> None:
+    def __init__(self, finger: PlanarFinger, settings: ObserverSettings,
+                 compiled: bool = True) -> None:
         self.finger = finger
         self.settings = settings
+        self.compiled = compiled
         self._rigid = precontact_curve(finger, settings.precontact)
         # The deviation (rad) of theta_a on a contact trajectory: quantisation and model.
         self._sigma_a = math.hypot(settings.input_sigma, settings.model_sigma)
+        # What the steps read of the configuration, made once.
+        self._model_var = settings.model_sigma ** 2
+        # contact_step's last arguments: the model's variance, the gate, l2, REPROPAGATE.
+        self._step = (self._model_var, settings.residual_gate, finger.l2, REPROPAGATE)
+        self._rigid_reason = f'free closing in the pre-contact mode ({settings.precontact})'
         self.reset()
 
     def reset(self) -> None:
@@ -317,8 +332,7 @@ class JointObserver:
             return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'flexed',
                             f'closing at {abs(self.rate()):.2f} rad/s (rigid up to '
                             f'{s.rigid_rate_max:g}): the finger may flex in free space')
-        return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'rigid',
-                        f'free closing in the pre-contact mode ({s.precontact})')
+        return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'rigid', self._rigid_reason)
 
     def _stalled(self, stamp_s: float) -> bool:
         """Whether the actuator has stood still for ``stall_time`` at ``stamp_s`` (s).
@@ -342,7 +356,6 @@ class JointObserver:
         s = self.settings
         t1, t2, _ = self._rigid.read(theta_a)
         u1, u2, _ = self._rigid.read(theta_a + s.input_sigma)
-        rate = abs(self.rate())
         if (self._phi != self._phi and self._stalled(stamp_s)
                 and not self._holding(stamp_s)):
             self._set_phi(stamp_s, t1 + t2, 0.0)
@@ -353,7 +366,7 @@ class JointObserver:
         if self._gyro:
             return _Free(t1, t2, math.hypot(u1 - t1, s.model_sigma),
                          math.hypot(u2 - t2, s.model_sigma), 0.0, True)
-        flex = s.flex_per_rate * max(rate - s.rigid_rate_max, 0.0)
+        flex = s.flex_per_rate * max(abs(self.rate()) - s.rigid_rate_max, 0.0)
         return _Free(t1, t2, math.hypot(u1 - t1, s.model_sigma, flex),
                      math.hypot(u2 - t2, s.model_sigma, flex), flex, False, flex)
 
@@ -456,16 +469,46 @@ class JointObserver:
         self._phi, self._phi_s, self._phi_var, self._phi_drift = phi, stamp_s, variance, 0.0
 
     def _in_contact(self, stamp_s: float, theta_a: float, torque: float) -> Estimate:
-        """Estimate on the anchored trajectory, with its deviations and the residual."""
-        s = self.settings
+        """Estimate on the anchored trajectory, with its deviations and the residual.
+
+        :meth:`_in_contact_reference` with its arithmetic in one compiled call (twice when
+        the perturbed trajectories' variances are propagated anew).
+        """
         anchor = self._anchor
         assert anchor is not None
         pad_x, pad_sigma = self._pad
         if anchor.flexed and self._stalled(stamp_s) and pad_x == pad_x:
             anchor = self._at_rest(anchor, stamp_s, theta_a, torque)
+        if not self.compiled:
+            return self._in_contact_reference(stamp_s, theta_a, torque, anchor)
+        nominal = anchor.nominal
+        step = (nominal.table, nominal.index, theta_a, self._sigma_a, pad_x, pad_sigma)
+        found = kernel.contact_step(*step, anchor.spread_at, anchor.spread, *self._step)
+        fit = Fit(found[0], found[1], found[2], found[3], found[4:7], found[7] > 0.0,
+                  found[8])
+        if not found[15]:
+            spread = anchor.variances(fit, theta_a, self._sigma_a, pad_x, pad_sigma)
+            found = kernel.contact_step(*step, anchor.spread_at, spread, *self._step)
+        nominal.index = int(found[9])
+        sigma1, sigma2, sigma_k2, residual = found[10], found[11], found[12], found[13]
+        mode, reason = 'contact', 'object fixed at the first contact'
+        if found[14]:
+            mode = 'moving'
+            reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - fit.k2):+.2f} '
+                      'mm from the trajectory of the first contact')
+        proximal, source = self._proximal(stamp_s, fit, torque, sigma1)
+        return Estimate(fit.theta1, fit.theta2, fit.k2, sigma1, sigma2, sigma_k2, residual,
+                        mode, reason, proximal, source)
+
+    def _in_contact_reference(self, stamp_s: float, theta_a: float, torque: float,
+                              anchor: _Anchor) -> Estimate:
+        """Estimate on the anchor's trajectory in Python: the compiled step's reference."""
+        s = self.settings
+        pad_x, pad_sigma = self._pad
         sigma_a = self._sigma_a
-        fit = anchor.nominal.fit(theta_a, sigma_a, pad_x, pad_sigma)
-        spread = anchor.variances(fit, theta_a, sigma_a, pad_x, pad_sigma)
+        fit = anchor.nominal.fit_reference(theta_a, sigma_a, pad_x, pad_sigma)
+        spread = anchor.variances(fit, theta_a, sigma_a, pad_x, pad_sigma,
+                                  reference=True)
         model = s.model_sigma ** 2
         d1, d2, dk = fit.sigma
         v1, v2, vk = d1 * d1 + model + spread[0], d2 * d2 + model + spread[1], dk * dk + spread[2]

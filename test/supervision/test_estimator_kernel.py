@@ -8,10 +8,14 @@ compiled fit) against :meth:`Curve.fit_reference`, on random frames and random f
 
 import math
 
+from grasp_state_monitor.bags.reader import JointSample, TactileSample
 from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedStart
 from grasp_state_monitor.supervision import estimator_kernel
 from grasp_state_monitor.supervision.curves import contact_curve, precontact_curve
+from grasp_state_monitor.supervision.estimator import FingerEstimator
 from grasp_state_monitor.supervision.parameters import config_from_files
+from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.tactile import (
     decode_taxels,
     frame_contact,
@@ -19,6 +23,7 @@ from grasp_state_monitor.supervision.tactile import (
     pad_contact,
     PadGeometry,
 )
+from grasp_state_monitor.validation.tsf85 import estimated_samples
 import numpy as np
 import pytest
 
@@ -130,6 +135,44 @@ def _clone(curve):
     return twin
 
 
+def _feed(estimator, samples):
+    """Feed bag samples of one finger to an estimator; return what each one gave."""
+    out = []
+    for s in samples:
+        if isinstance(s, JointSample):
+            out.append(estimator.on_input(s.stamp, s.positions[0],
+                                          estimator.torque(s.efforts[0], 1.0)))
+        elif isinstance(s, TactileSample):
+            out.append(estimator.on_frame(s.stamp, TactileRecord(
+                s.stamp, s.height, s.width, s.encoding, s.is_bigendian, s.step, s.data)))
+        else:
+            out.append(estimator.on_imu(ImuRecord(s.stamp, s.angular_velocity,
+                                                  s.linear_acceleration)))
+    return out
+
+
+@pytest.mark.parametrize('start, imu', [
+    (SensedStart(0.02, 0.3, force=150, speed=100, radius=0.01, shape='cylinder'), True),
+    (SensedStart(0.02, 0.3, force=150, speed=100, radius=0.01, shape='cylinder'), False),
+    (SensedStart(0.02, 0.45, force=200, fast=True), True),
+])
+def test_the_compiled_estimator_gives_the_reference_estimates_of_a_sensed_grasp(
+        start, imu) -> None:
+    """Every estimate and contact of a MuJoCo grasp, compiled and in Python, value for value."""
+    cfg = config_from_files(['config/robotiq_2f85_tsf85.yaml'],
+                            {'right.contact.shape': 'circle', 'right.contact.radius': 0.01}
+                            ).monitor.fingers[0]
+    samples = list(estimated_samples(run_sensed_grasp(start), imu=imu))
+    compiled = FingerEstimator(cfg.planar, cfg.tactile)
+    reference = FingerEstimator(cfg.planar, cfg.tactile, compiled=False)
+    got, want = _feed(compiled, samples), _feed(reference, samples)
+    assert len(got) == len(samples)
+    for a, b in zip(got, want, strict=True):
+        assert same(a, b), (a, b)
+    modes = {e.mode for e in got if hasattr(e, 'mode')}
+    assert {'rigid', 'contact'} <= modes, modes        # both steps were met
+
+
 def test_every_export_is_a_compiled_function_with_the_callers_signature() -> None:
     from numba import typeof, types
     from numba.core import sigutils
@@ -138,7 +181,9 @@ def test_every_export_is_a_compiled_function_with_the_callers_signature() -> Non
     counts = np.frombuffer(bytes(56), '<u2')
     table = estimator_kernel.curve_table([[0.0, 1.0, 2.0]] * 5)
     calls = {'pad_frame': (counts, params, False),
-             'curve_fit': (table, 1, 0.5, 1e-3, math.nan, 1.0)}
+             'curve_fit': (table, 1, 0.5, 1e-3, math.nan, 1.0),
+             'contact_step': (table, 1, 0.5, 1e-3, 1.0, 1e-3, math.nan, (0.0, 0.0, 0.0),
+                              1e-6, 3.0, 0.05, 2e-3)}
     assert set(calls) == set(estimator_kernel.EXPORTS)
     for name, signature in estimator_kernel.EXPORTS.items():
         func = getattr(estimator_kernel, name)
