@@ -89,6 +89,7 @@ class FingerEstimator:
         self.compiled = compiled
         self.observer = JointObserver(finger, settings.observer, compiled)
         self._pad_params = kernel_params(settings.pad)
+        self._layout: tuple[int, int, str, int, int] | None = None   # of the last good frame
         self.reset()
 
     def reset(self) -> None:
@@ -119,7 +120,9 @@ class FingerEstimator:
         Returns the ``non_finite`` problem of a sample whose angular velocity is not finite.
         """
         w, a = record.angular_velocity, self.settings.gyro_axis
-        rate = w[0] * a[0] + w[1] * a[1] + w[2] * a[2]
+        # A Python float (the same value) whatever the sample's numbers: the observer's
+        # arithmetic on it runs per sample.
+        rate = float(w[0] * a[0] + w[1] * a[1] + w[2] * a[2])
         if not math.isfinite(rate):
             return 'non_finite', f'angular velocity {tuple(w)} rad/s is not finite'
         self.observer.on_gyro(record.stamp_s, rate)
@@ -140,10 +143,12 @@ class FingerEstimator:
         NaN is no contact.
         """
         pad = self.settings.pad
-        problem = frame_problem(pad, record.height, record.width, record.encoding,
-                                record.step, len(record.data))
-        if problem is not None:
-            return problem
+        layout = (record.height, record.width, record.encoding, record.step, len(record.data))
+        if layout != self._layout:      # checked once for the frames of one layout
+            problem = frame_problem(pad, *layout)
+            if problem is not None:
+                return problem
+            self._layout = layout
         if self.compiled:
             found = frame_contact(record.data, record.is_bigendian, pad, self._pad_params,
                                   self._present)

@@ -419,8 +419,11 @@ class JointObserver:
             self._phi_rate = rate
         if stamp_s > self._phi_s or self._phi_s != self._phi_s:
             self._phi_s = stamp_s
-        self._confirm_rigid(stamp_s)
-        self._confirm_onset(stamp_s)
+        anchor = self._anchor
+        if anchor is None:
+            self._confirm_rigid(stamp_s)
+        elif abs(stamp_s - anchor.provisional) <= SAME_INSTANT_S:
+            self._confirm_onset(stamp_s)
 
     def _confirm_onset(self, stamp_s: float) -> None:
         """Anchor the contact again from phi integrated to its onset's instant.
