@@ -24,6 +24,7 @@ theta_a turns back is followed continuously). PlanarFinger names used: ``theta_a
 from __future__ import annotations
 
 from bisect import bisect_right
+import functools
 import math
 from typing import Any, NamedTuple
 
@@ -173,16 +174,15 @@ class Curve:
         j = int(np.searchsorted(bad, start))
         lo = int(bad[j - 1]) + 1 if j > 0 else 0
         hi = int(bad[j]) - 1 if j < bad.size else good.size - 1
-        self._ta = theta_a[lo:hi + 1].tolist()
-        self._t1 = theta1[lo:hi + 1].tolist()
-        self._t2 = theta2[lo:hi + 1].tolist()
-        self._k2 = k2[lo:hi + 1].tolist()
-        self._margin = (margin[lo:hi + 1].tolist() if margin is not None
-                        else [math.inf] * (hi + 1 - lo))
+        part = slice(lo, hi + 1)
+        self._table = kernel.curve_table([
+            theta_a[part], theta1[part], theta2[part], k2[part],
+            margin[part] if margin is not None else np.full(hi + 1 - lo, math.inf)])
+        # The same samples as lists, for the scalar reads in Python.
+        self._ta, self._t1, self._t2, self._k2, self._margin = self._table.tolist()
         self._i = start - lo
         self.size = len(self._ta)
         self._zeros = [0.0] * self.size
-        self._table = kernel.curve_table([self._ta, self._t1, self._t2, self._k2, self._margin])
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -339,6 +339,17 @@ def contact_curve(finger: PlanarFinger, radius: float, theta1: float, k2: float,
     return curve
 
 
+@functools.lru_cache(maxsize=16)
+def _grid(low: float, high: float, sizes: tuple[int, ...]) -> FloatArray:
+    """Return the theta1 samples (rad) of trajectories of ``sizes`` samples over [low, high].
+
+    One array (read-only), made once for a finger's range and an onset's tables.
+    """
+    out = np.concatenate([np.linspace(low, high, n) for n in sizes])
+    out.setflags(write=False)
+    return out
+
+
 def contact_curves(finger: PlanarFinger, radius: float,
                    states: list[tuple[float, float, float, int]]) -> list[Curve | None]:
     """Return :func:`contact_curve` of each ``(theta1, k2, theta2, samples)``, in one pass.
@@ -351,7 +362,7 @@ def contact_curves(finger: PlanarFinger, radius: float,
     sizes = [st[3] for st in states]
     dc, beta0 = finger.trajectory(k2, theta2, radius)
     phi = theta1 + np.asarray(beta0, dtype=float)
-    t1 = np.concatenate([np.linspace(finger.theta1_min, finger.theta1_max, n) for n in sizes])
+    t1 = _grid(finger.theta1_min, finger.theta1_max, tuple(sizes))
     k2s, t2s = finger.trajectory_state(np.repeat(dc, sizes), np.repeat(phi, sizes) - t1,
                                        radius)
     k2s, t2s = np.asarray(k2s, dtype=float), np.asarray(t2s, dtype=float)

@@ -33,13 +33,14 @@ from grasp_state_monitor.supervision.observer import Estimate, JointObserver, Ob
 from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.tactile import (
     decode_taxels,
-    frame_contact,
     frame_problem,
+    frame_reading,
     FrameProblem,
     kernel_params,
     pad_contact,
     PadContact,
     PadGeometry,
+    Reading,
 )
 
 __all__ = ['INPUTS', 'FingerEstimator', 'TactileSettings']
@@ -96,7 +97,12 @@ class FingerEstimator:
         """Forget every sample (the observer's anchor and the pad's presence)."""
         self.observer.reset()
         self._present = False
-        self.contact: PadContact | None = None
+        self._reading: Reading | None = None
+
+    @property
+    def contact(self) -> PadContact | None:
+        """Return the last good frame's contact, None before one."""
+        return None if self._reading is None else PadContact(*self._reading)
 
     def torque(self, effort: float | None, configured: float) -> float:
         """Ta (N m): a finite effort through ``effort_to_torque``, else the configured Ta.
@@ -150,25 +156,25 @@ class FingerEstimator:
                 return problem
             self._layout = layout
         if self.compiled:
-            found = frame_contact(record.data, record.is_bigendian, pad, self._pad_params,
+            found = frame_reading(record.data, record.is_bigendian, pad, self._pad_params,
                                   self._present)
         else:
             found = pad_contact(decode_taxels(record.data, record.is_bigendian), pad,
                                 self._present)
-        if not isinstance(found, PadContact):
+        if len(found) == 2:
             return found
-        self._present = found.present
-        self.contact = found
+        present, x, _, sigma = self._reading = found
+        self._present = present
         obs = self.observer
-        obs.on_pad(stamp_s, found.present, found.x, found.sigma)
+        obs.on_pad(stamp_s, present, x, sigma)
         est = obs.estimate
-        if not found.present:
+        if not present:
             return math.nan, math.nan
         if est is None or est.mode in ('not_observable', 'rigid', 'flexed', 'lost') or not (
                 est.sigma_k2 > 0.0):
-            distal = found.x
+            distal = x
         else:
-            w_pad, w_geo = 1.0 / found.sigma ** 2, 1.0 / est.sigma_k2 ** 2
-            distal = (w_pad * found.x + w_geo * est.k2) / (w_pad + w_geo)
+            w_pad, w_geo = 1.0 / sigma ** 2, 1.0 / est.sigma_k2 ** 2
+            distal = (w_pad * x + w_geo * est.k2) / (w_pad + w_geo)
         proximal = 0.5 * self.finger.l1 if est is not None and est.proximal else math.nan
         return proximal, min(max(distal, 0.0), self.finger.l2)

@@ -21,6 +21,7 @@ Units: m, rad, N (a taxel count is ``force_scale`` N).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 import math
 from typing import Any
 
@@ -36,7 +37,7 @@ __all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'contact_st
 
 #: The numba signature of every compiled function that Python calls (the AOT build).
 EXPORTS: dict[str, str] = {
-    'pad_frame': ("UniTuple(float64, 6)(Array(uint16, 1, 'C', readonly=True), "
+    'pad_frame': ("UniTuple(float64, 6)(Bytes(uint8, 1, 'C', readonly=True), boolean, "
                   "Array(float64, 1, 'C', readonly=True), boolean)"),
     'curve_fit': ("UniTuple(float64, 10)(Array(float64, 2, 'C', readonly=True), int64, "
                   'float64, float64, float64, float64)'),
@@ -64,7 +65,8 @@ def pad_params(rows: tuple[float, ...], columns: int, force_scale: float, thresh
     return out
 
 
-def curve_table(columns: list[list[float]]) -> NDArray[np.float64]:
+def curve_table(columns: Sequence[Sequence[float] | NDArray[np.float64]]
+                ) -> NDArray[np.float64]:
     """Return a curve's table (theta_a, theta1, theta2, k2, margin per sample; rad, m).
 
     Read-only, C-contiguous, one row per quantity, as :func:`curve_fit` reads it.
@@ -116,10 +118,18 @@ def _location(profile: Any, floor: float, peak: int, lit_count: int,
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
-def pad_frame(counts: Any, params: Any, was_present: bool
-              ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
-    """One frame's contact: ``tactile.pad_contact`` on row-major counts, in one call.
+def _count(data: Any, i: int, big_endian: bool) -> int:  # pragma: no cover
+    """Return the i-th unsigned 16-bit count of a frame's bytes, in its byte order."""
+    lo, hi = int(data[2 * i]), int(data[2 * i + 1])
+    return (lo << 8) | hi if big_endian else (hi << 8) | lo
 
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def pad_frame(data: Any, big_endian: bool, params: Any, was_present: bool
+              ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
+    """One frame's contact: ``tactile.pad_contact`` on a checked frame's bytes, in one call.
+
+    ``data``: the frame's row-major uint16 counts (big-endian if ``big_endian``).
     Returns ``(status, present, x (m), force (N), sigma (m), detail)``: status
     :data:`PAD_OK` (present 1 or 0; x, sigma NaN without a contact),
     :data:`PAD_SATURATED` (detail: the row-major index of the first largest count) or
@@ -127,12 +137,14 @@ def pad_frame(counts: Any, params: Any, was_present: bool
     """
     nan = math.nan
     columns = int(params[P_COLUMNS])
-    nrows = counts.size // columns
+    size = len(data) // 2
+    nrows = size // columns
     top_count = 0
     top_index = 0
-    for i in range(counts.size):
-        if counts[i] > top_count:
-            top_count, top_index = counts[i], i
+    for i in range(size):
+        count = _count(data, i, big_endian)
+        if count > top_count:
+            top_count, top_index = count, i
     if top_count >= params[P_SATURATION]:
         return PAD_SATURATED, 0.0, nan, nan, nan, float(top_index)
     scale = params[P_SCALE]
@@ -141,7 +153,7 @@ def pad_frame(counts: Any, params: Any, was_present: bool
     for r in range(nrows):
         total = 0
         for c in range(columns):
-            total += int(counts[r * columns + c])
+            total += _count(data, r * columns + c, big_endian)
         profile[r] = scale * float(total)
         force += profile[r]
     threshold = params[P_OFF] if was_present else params[P_ON]

@@ -232,6 +232,12 @@ class _Anchor:
         return self.spread
 
 
+def _fit_of(found: tuple[float, ...]) -> Fit:
+    """Return the fit of ``curve_fit``'s values (the first nine of ``contact_step``'s)."""
+    return Fit(found[0], found[1], found[2], found[3], (found[4], found[5], found[6]),
+               found[7] > 0.0, found[8])
+
+
 class JointObserver:
     """Estimate a finger's joints from its actuator angle and its pad (module docstring).
 
@@ -253,6 +259,8 @@ class JointObserver:
         self._sigma_a = math.hypot(settings.input_sigma, settings.model_sigma)
         # What the steps read of the configuration, made once.
         self._model_var = settings.model_sigma ** 2
+        self._input_sigma = settings.input_sigma
+        self._infer = settings.proximal_contact == 'infer'
         # contact_step's last arguments: the model's variance, the gate, l2, REPROPAGATE.
         self._step = (self._model_var, settings.residual_gate, finger.l2, REPROPAGATE)
         self._rigid_reason = f'free closing in the pre-contact mode ({settings.precontact})'
@@ -355,7 +363,7 @@ class JointObserver:
         """
         s = self.settings
         t1, t2, _ = self._rigid.read(theta_a)
-        u1, u2, _ = self._rigid.read(theta_a + s.input_sigma)
+        u1, u2, _ = self._rigid.read(theta_a + self._input_sigma)
         if (self._phi != self._phi and self._stalled(stamp_s)
                 and not self._holding(stamp_s)):
             self._set_phi(stamp_s, t1 + t2, 0.0)
@@ -487,21 +495,21 @@ class JointObserver:
         nominal = anchor.nominal
         step = (nominal.table, nominal.index, theta_a, self._sigma_a, pad_x, pad_sigma)
         found = kernel.contact_step(*step, anchor.spread_at, anchor.spread, *self._step)
-        fit = Fit(found[0], found[1], found[2], found[3], found[4:7], found[7] > 0.0,
-                  found[8])
         if not found[15]:
-            spread = anchor.variances(fit, theta_a, self._sigma_a, pad_x, pad_sigma)
+            spread = anchor.variances(_fit_of(found), theta_a, self._sigma_a, pad_x,
+                                      pad_sigma)
             found = kernel.contact_step(*step, anchor.spread_at, spread, *self._step)
         nominal.index = int(found[9])
+        t1, t2, k2 = found[0], found[1], found[2]
         sigma1, sigma2, sigma_k2, residual = found[10], found[11], found[12], found[13]
         mode, reason = 'contact', 'object fixed at the first contact'
         if found[14]:
             mode = 'moving'
-            reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - fit.k2):+.2f} '
+            reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - k2):+.2f} '
                       'mm from the trajectory of the first contact')
-        proximal, source = self._proximal(stamp_s, fit, torque, sigma1)
-        return Estimate(fit.theta1, fit.theta2, fit.k2, sigma1, sigma2, sigma_k2, residual,
-                        mode, reason, proximal, source)
+        proximal, source = self._proximal(stamp_s, found[:9], torque, sigma1)
+        return Estimate(t1, t2, k2, sigma1, sigma2, sigma_k2, residual, mode, reason,
+                        proximal, source)
 
     def _in_contact_reference(self, stamp_s: float, theta_a: float, torque: float,
                               anchor: _Anchor) -> Estimate:
@@ -552,23 +560,26 @@ class JointObserver:
             return self._anchor
         return anchor
 
-    def _proximal(self, stamp_s: float, fit: Fit, torque: float,
+    def _proximal(self, stamp_s: float, fit: Fit | tuple[float, ...], torque: float,
                   sigma_theta1: float) -> tuple[bool, str]:
         """Whether a proximal contact is inferred, and the source's word (docstring).
 
-        Only from a confident estimate (theta1's deviation within
+        ``fit``: the fit, or :func:`~grasp_state_monitor.supervision.estimator_kernel.
+        contact_step`'s values (made a fit only where the forces are needed). Only from a
+        confident estimate (theta1's deviation within
         :data:`PROXIMAL_SIGMA_MAX`) off the trajectory's ends and the limits (by
         :data:`LIMIT_MARGIN` and three of theta1's deviations: a state that may lie on a stop
         rests there). The forces'
         verdict is kept while the fit stays within :data:`REPROPAGATE` (rad of theta1, and
         as much of l2 in k2) at the same Ta: a stalled finger is not re-solved per sample.
         """
-        s = self.settings
-        if s.proximal_contact != 'infer':
+        if not self._infer:
             return False, 'assumed absent'
-        if (fit.edge or sigma_theta1 > PROXIMAL_SIGMA_MAX
-                or not self._stalled(stamp_s)):
+        edge = fit.edge if isinstance(fit, Fit) else fit[7] > 0.0
+        if edge or sigma_theta1 > PROXIMAL_SIGMA_MAX or not self._stalled(stamp_s):
             return False, 'not inferred'
+        if not isinstance(fit, Fit):
+            fit = _fit_of(fit)
         if not fit.margin > max(LIMIT_MARGIN, 3.0 * sigma_theta1):
             return False, 'not inferred'
         kept = self._stall

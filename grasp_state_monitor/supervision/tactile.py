@@ -41,8 +41,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 __all__ = ['ENCODING', 'TSF85_COLUMNS', 'TSF85_ROWS', 'PadContact', 'PadGeometry',
-           'decode_frame', 'decode_taxels', 'frame_contact', 'frame_problem', 'kernel_params',
-           'pad_contact', 'row_profile', 'saturated_problem', 'tsf85_rows',
+           'decode_frame', 'decode_taxels', 'frame_contact', 'frame_problem', 'frame_reading',
+           'kernel_params', 'pad_contact', 'row_profile', 'saturated_problem', 'tsf85_rows',
            'two_contacts_problem']
 
 #: The frame's encoding: one unsigned 16-bit value per taxel.
@@ -55,6 +55,8 @@ PAD_FACE = (0.00702, 0.04452)
 
 #: A problem of a frame: ``(kind, message)``.
 FrameProblem = tuple[str, str]
+#: A frame's contact as plain values: ``(present, x (m), force (N), sigma (m))``.
+Reading = tuple[bool, float, float, float]
 
 
 def tsf85_rows(start: float = PAD_FACE[0], end: float = PAD_FACE[1],
@@ -262,22 +264,31 @@ def kernel_params(geometry: PadGeometry) -> NDArray[np.float64]:
                              geometry.interpolation_sigma, geometry.pitch)
 
 
-def frame_contact(data: bytes, big_endian: bool, geometry: PadGeometry,
-                  params: NDArray[np.float64], was_present: bool
-                  ) -> PadContact | FrameProblem:
-    """:func:`pad_contact` of a checked frame's data, in one compiled call.
+def frame_reading(data: bytes, big_endian: bool, geometry: PadGeometry,
+                  params: NDArray[np.float64], was_present: bool) -> Reading | FrameProblem:
+    """Return :func:`frame_contact`'s contact as a plain ``(present, x, force, sigma)``.
 
-    ``params`` is :func:`kernel_params` of ``geometry``. The same contact or problem, value
-    for value (:func:`~grasp_state_monitor.supervision.estimator_kernel.pad_frame`).
+    The estimator's path for every frame (no named tuple made); a problem as there.
     """
-    counts = np.frombuffer(data, dtype='>u2' if big_endian else '<u2')
-    if big_endian or counts.flags.writeable:   # native order, read-only: the signature's
-        counts = counts.astype(np.uint16)
-        counts.setflags(write=False)
-    status, present, x, force, sigma, detail = kernel.pad_frame(counts, params, was_present)
+    status, present, x, force, sigma, detail = kernel.pad_frame(
+        data if type(data) is bytes else bytes(data), big_endian, params, was_present)
     if status == kernel.PAD_OK:
-        return PadContact(present > 0.0, x, force, sigma)
+        return present > 0.0, x, force, sigma
     if status == kernel.PAD_SATURATED:
         return saturated_problem(geometry, int(detail))
     mask = int(detail)
     return two_contacts_problem([i for i in range(len(geometry.rows)) if mask >> i & 1])
+
+
+def frame_contact(data: bytes, big_endian: bool, geometry: PadGeometry,
+                  params: NDArray[np.float64], was_present: bool
+                  ) -> PadContact | FrameProblem:
+    """:func:`pad_contact` of a checked frame's data (its bytes), in one compiled call.
+
+    ``params`` is :func:`kernel_params` of ``geometry``. The same contact or problem, value
+    for value (:func:`~grasp_state_monitor.supervision.estimator_kernel.pad_frame`).
+    """
+    found = frame_reading(data, big_endian, geometry, params, was_present)
+    if len(found) == 2:
+        return found
+    return PadContact(*found)

@@ -178,9 +178,8 @@ def test_every_export_is_a_compiled_function_with_the_callers_signature() -> Non
     from numba.core import sigutils
 
     params = kernel_params(PAD)
-    counts = np.frombuffer(bytes(56), '<u2')
     table = estimator_kernel.curve_table([[0.0, 1.0, 2.0]] * 5)
-    calls = {'pad_frame': (counts, params, False),
+    calls = {'pad_frame': (bytes(56), False, params, False),
              'curve_fit': (table, 1, 0.5, 1e-3, math.nan, 1.0),
              'contact_step': (table, 1, 0.5, 1e-3, 1.0, 1e-3, math.nan, (0.0, 0.0, 0.0),
                               1e-6, 3.0, 0.05, 2e-3)}
