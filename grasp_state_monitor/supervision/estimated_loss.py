@@ -103,8 +103,7 @@ def _close(memo: tuple[float, float, float, float, float, float, float, bool, fl
     """Whether a state is within the memo's tolerances of the memo's (module docstring)."""
     if memo[7] != stable or not abs(torque - memo[6]) <= torque_tolerance * abs(memo[6]):
         return False
-    for i in range(3):
-        d, e = memo[3 + i], sigma[i]
+    for now, was, e, d in zip(state, memo[:3], sigma, memo[3:6], strict=True):
         if d != d or e != e:
             if (d != d) != (e != e):
                 return False
@@ -113,6 +112,6 @@ def _close(memo: tuple[float, float, float, float, float, float, float, bool, fl
             return False
         else:
             tolerance = MOVE * d
-        if not abs(state[i] - memo[i]) <= tolerance:
+        if not abs(now - was) <= tolerance:
             return False
     return True

@@ -42,7 +42,7 @@ EXPORTS: dict[str, str] = {
     'curve_fit': ("UniTuple(float64, 10)(Array(float64, 2, 'C', readonly=True), int64, "
                   'float64, float64, float64, float64)'),
     'contact_step': ("UniTuple(float64, 16)(Array(float64, 2, 'C', readonly=True), int64, "
-                     'float64, float64, float64, float64, float64, UniTuple(float64, 3), '
+                     'float64, float64, float64, float64, float64, float64, float64, float64, '
                      'float64, float64, float64, float64)'),
 }
 
@@ -237,24 +237,24 @@ def curve_fit(table: Any, start: int, theta_a: float, sigma_a: float, x: float,
 
 @njit(cache=True, error_model='numpy', nogil=True)
 def contact_step(table: Any, start: int, theta_a: float, sigma_a: float, x: float,
-                 sigma_x: float, spread_at: float, spread: Any, model_var: float,
-                 gate: float, l2: float, repropagate: float
-                 ) -> tuple[float, ...]:  # pragma: no cover
+                 sigma_x: float, spread_at: float, spread1: float, spread2: float,
+                 spread_k2: float, model_var: float, gate: float, l2: float,
+                 repropagate: float) -> tuple[float, ...]:  # pragma: no cover
     """Step the observer on a contact trajectory: the fit, its deviations, the residual.
 
     ``JointObserver._in_contact_reference`` from the fit to the deviations, in one call:
     :func:`curve_fit`'s ten values, then ``(sigma_theta1, sigma_theta2, sigma_k2,
-    residual, moving, fresh)``. ``spread`` holds the perturbed trajectories' variances
-    (rad^2, rad^2, m^2) propagated at theta1 = ``spread_at``; ``fresh`` is 0 when the fit
-    lies :data:`~grasp_state_monitor.supervision.observer.REPROPAGATE` or more from it (the
-    deviations are then those of the old spread: propagate it anew and call again).
+    residual, moving, fresh)``. ``spread1``, ``spread2``, ``spread_k2`` are the perturbed
+    trajectories' variances (rad^2, rad^2, m^2) propagated at theta1 = ``spread_at``;
+    ``fresh`` is 0 when the fit lies ``repropagate`` (rad) or more from it (the deviations
+    are then those of the old spread: propagate it anew and call again).
     """
     t1, t2, k2, misfit, d1, d2, dk, edge, margin, index = curve_fit(
         table, start, theta_a, sigma_a, x, sigma_x)
     fresh = 1.0 if abs(t1 - spread_at) < repropagate else 0.0
-    v1 = d1 * d1 + model_var + spread[0]
-    v2 = d2 * d2 + model_var + spread[1]
-    vk = dk * dk + spread[2]
+    v1 = d1 * d1 + model_var + spread1
+    v2 = d2 * d2 + model_var + spread2
+    vk = dk * dk + spread_k2
     residual = math.sqrt(misfit)
     moving = 0.0
     if residual > gate:

@@ -472,7 +472,7 @@ class JointObserver:
         s = self.settings
         phi = self._phi + self._phi_rate * max(stamp_s - self._phi_s, 0.0)
         sigma = math.hypot(math.sqrt(self._phi_var), self._phi_drift, s.model_sigma,
-                           s.input_sigma)
+                           self._input_sigma)
         return abs(phi - rigid) <= 3.0 * sigma
 
     def _set_phi(self, stamp_s: float, phi: float, variance: float) -> None:
@@ -494,11 +494,11 @@ class JointObserver:
             return self._in_contact_reference(stamp_s, theta_a, torque, anchor)
         nominal = anchor.nominal
         step = (nominal.table, nominal.index, theta_a, self._sigma_a, pad_x, pad_sigma)
-        found = kernel.contact_step(*step, anchor.spread_at, anchor.spread, *self._step)
+        found = kernel.contact_step(*step, anchor.spread_at, *anchor.spread, *self._step)
         if not found[15]:
             spread = anchor.variances(_fit_of(found), theta_a, self._sigma_a, pad_x,
                                       pad_sigma)
-            found = kernel.contact_step(*step, anchor.spread_at, spread, *self._step)
+            found = kernel.contact_step(*step, anchor.spread_at, *spread, *self._step)
         nominal.index = int(found[9])
         t1, t2, k2 = found[0], found[1], found[2]
         sigma1, sigma2, sigma_k2, residual = found[10], found[11], found[12], found[13]
@@ -720,7 +720,7 @@ class JointObserver:
         """
         s, f = self.settings, self.finger
         ga1, ga2 = (float(g) for g in f.gradient(theta1, theta2))
-        quantum = s.input_sigma / ga1 if ga1 else 0.0
+        quantum = self._input_sigma / ga1 if ga1 else 0.0
         shifts = [(0.0, 0.0, 0.0), (0.0, 0.0, sigma), (quantum, 0.0, 0.0)]
         if flex > 1e-6:
             shifts.append((-flex, ga1 / ga2 * flex if ga2 != 0.0 else 0.0, 0.0))

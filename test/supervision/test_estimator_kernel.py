@@ -181,7 +181,7 @@ def test_every_export_is_a_compiled_function_with_the_callers_signature() -> Non
     table = estimator_kernel.curve_table([[0.0, 1.0, 2.0]] * 5)
     calls = {'pad_frame': (bytes(56), False, params, False),
              'curve_fit': (table, 1, 0.5, 1e-3, math.nan, 1.0),
-             'contact_step': (table, 1, 0.5, 1e-3, 1.0, 1e-3, math.nan, (0.0, 0.0, 0.0),
+             'contact_step': (table, 1, 0.5, 1e-3, 1.0, 1e-3, math.nan, 0.0, 0.0, 0.0,
                               1e-6, 3.0, 0.05, 2e-3)}
     assert set(calls) == set(estimator_kernel.EXPORTS)
     for name, signature in estimator_kernel.EXPORTS.items():
