@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 import math
+from typing import Any
 
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.observer import Estimate
@@ -59,17 +60,21 @@ def sigma_points(state: tuple[float, float, float], sigma: tuple[float, float, f
     return out
 
 
+#: The memo: the state (theta1, theta2, k2), its deviations, Ta, the centre's stability and
+#: the loss probability they gave.
+Memo = tuple[tuple[float, float, float], tuple[float, float, float], float, bool, float]
+
+
 class EstimatedLoss:
     """The loss probability of one estimated finger, with its memo (module docstring)."""
 
     def __init__(self, torque_tolerance: float = 0.02) -> None:
         self.torque_tolerance = torque_tolerance
-        # (theta1, theta2, k2, their deviations, Ta, the centre's stability, the loss).
-        self._memo: tuple[float, float, float, float, float, float, float, bool,
-                          float] | None = None
+        self._memo: Memo | None = None
 
     def probability(self, estimate: Estimate, state: tuple[float, float, float],
-                    torque: float, centre: Outcome, predict: Predict) -> float:
+                    torque: float, centre: Outcome, predict: Callable[..., list[Outcome]],
+                    *context: Any) -> float:
         """Return the probability in [0, 1] that the grasp ends losing the object.
 
         Args:
@@ -78,32 +83,35 @@ class EstimatedLoss:
             torque: Ta (N m).
             centre: The outcome predicted at ``state``.
             predict: The monitor's prediction of the off-centre sigma points' states (their
-                outcomes, in the order of :func:`sigma_points`).
+                outcomes, in the order of :func:`sigma_points`; a :data:`Predict`).
+            context: Arguments passed to ``predict`` before the states, only when the
+                probability is propagated (none made for a sample the memo answers).
         """
         sigma = (estimate.sigma_theta1, estimate.sigma_theta2, estimate.sigma_k2)
         stable = centre.is_stable
         memo = self._memo
         if memo is not None and _close(memo, state, sigma, torque, stable,
                                        self.torque_tolerance):
-            return memo[8]
+            return memo[4]
         points = sigma_points(state, sigma)
         loss = 0.0 if stable else 1.0 - sum(w for w, _ in points)
-        found = predict([p for _, p in points]) if points else []
+        found = predict(*context, [p for _, p in points]) if points else []
         for (w, _), outcome in zip(points, found, strict=True):
             if not outcome.is_stable:
                 loss += w
         loss = min(max(loss, 0.0), 1.0)
-        self._memo = (*state, *sigma, torque, stable, loss)
+        self._memo = (state, sigma, torque, stable, loss)
         return loss
 
 
-def _close(memo: tuple[float, float, float, float, float, float, float, bool, float],
-           state: tuple[float, float, float], sigma: tuple[float, float, float],
+def _close(memo: Memo, state: tuple[float, float, float], sigma: tuple[float, float, float],
            torque: float, stable: bool, torque_tolerance: float) -> bool:
     """Whether a state is within the memo's tolerances of the memo's (module docstring)."""
-    if memo[7] != stable or not abs(torque - memo[6]) <= torque_tolerance * abs(memo[6]):
+    was_state, was_sigma, was_torque, was_stable, _ = memo
+    if was_stable != stable or not abs(torque - was_torque) <= torque_tolerance * abs(
+            was_torque):
         return False
-    for now, was, e, d in zip(state, memo[:3], sigma, memo[3:6], strict=True):
+    for now, was, e, d in zip(state, was_state, sigma, was_sigma, strict=True):
         if d != d or e != e:
             if (d != d) != (e != e):
                 return False

@@ -13,7 +13,6 @@ event, frontier test) -> :func:`~grasp_state_monitor.supervision.level.grasp_lev
 from __future__ import annotations
 
 from collections import deque
-import functools
 import math
 import threading
 from typing import Any
@@ -539,7 +538,7 @@ class FingerSupervisor:
         if joints.estimate is not None and planar is not None:
             loss = self._estimated_loss.probability(
                 joints.estimate, (joints.theta1, joints.theta2, k2), torque[0], pred.outcome,
-                functools.partial(self._sigma_outcomes, planar, model.shape, k1, torque[0]))
+                self._sigma_outcomes, planar, model.shape, k1, torque[0])
         else:
             loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0],
                                             joints.theta1)
