@@ -261,6 +261,8 @@ class JointObserver:
         self._model_var = settings.model_sigma ** 2
         self._input_sigma = settings.input_sigma
         self._infer = settings.proximal_contact == 'infer'
+        self._stall_k2 = REPROPAGATE * finger.l2
+        self._window, self._half_step = settings.rate_window, 0.5 * settings.input_step
         # contact_step's last arguments: the model's variance, the gate, l2, REPROPAGATE.
         self._step = (self._model_var, settings.residual_gate, finger.l2, REPROPAGATE)
         self._rigid_reason = f'free closing in the pre-contact mode ({settings.precontact})'
@@ -306,9 +308,10 @@ class JointObserver:
         """Take an actuator sample: theta_a (rad) at ``stamp_s`` (s), Ta (N m); estimate."""
         q = self._inputs
         q.append((stamp_s, theta_a))
-        while len(q) > 2 and q[0][0] < stamp_s - self.settings.rate_window:
+        oldest = stamp_s - self._window
+        while len(q) > 2 and q[0][0] < oldest:
             q.popleft()
-        if not abs(theta_a - self._theta_a) < 0.5 * self.settings.input_step:
+        if not abs(theta_a - self._theta_a) < self._half_step:
             self._moved_s = stamp_s
         self._theta_a = theta_a
         self._input_s = stamp_s
@@ -507,7 +510,8 @@ class JointObserver:
             mode = 'moving'
             reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - k2):+.2f} '
                       'mm from the trajectory of the first contact')
-        proximal, source = self._proximal(stamp_s, found[:9], torque, sigma1)
+        proximal, source = self._proximal(stamp_s, t1, t2, k2, found[7] > 0.0, found[8],
+                                          torque, sigma1)
         return Estimate(t1, t2, k2, sigma1, sigma2, sigma_k2, residual, mode, reason,
                         proximal, source)
 
@@ -533,7 +537,8 @@ class JointObserver:
             reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - fit.k2):+.2f} '
                       'mm from the trajectory of the first contact')
         sigma1 = math.sqrt(v1)
-        proximal, source = self._proximal(stamp_s, fit, torque, sigma1)
+        proximal, source = self._proximal(stamp_s, fit.theta1, fit.theta2, fit.k2, fit.edge,
+                                          fit.margin, torque, sigma1)
         return Estimate(fit.theta1, fit.theta2, fit.k2, sigma1, math.sqrt(v2), math.sqrt(vk),
                         residual, mode, reason, proximal, source)
 
@@ -560,52 +565,49 @@ class JointObserver:
             return self._anchor
         return anchor
 
-    def _proximal(self, stamp_s: float, fit: Fit | tuple[float, ...], torque: float,
+    def _proximal(self, stamp_s: float, theta1: float, theta2: float, k2: float,
+                  edge: bool, margin: float, torque: float,
                   sigma_theta1: float) -> tuple[bool, str]:
         """Whether a proximal contact is inferred, and the source's word (docstring).
 
-        ``fit``: the fit, or :func:`~grasp_state_monitor.supervision.estimator_kernel.
-        contact_step`'s values (made a fit only where the forces are needed). Only from a
-        confident estimate (theta1's deviation within
-        :data:`PROXIMAL_SIGMA_MAX`) off the trajectory's ends and the limits (by
-        :data:`LIMIT_MARGIN` and three of theta1's deviations: a state that may lie on a stop
-        rests there). The forces'
-        verdict is kept while the fit stays within :data:`REPROPAGATE` (rad of theta1, and
-        as much of l2 in k2) at the same Ta: a stalled finger is not re-solved per sample.
+        At the fit (theta1, theta2, k2) (rad, rad, m), its ``edge`` and ``margin`` (rad,
+        :class:`~grasp_state_monitor.supervision.curves.Fit`). Only from a confident
+        estimate (theta1's deviation within :data:`PROXIMAL_SIGMA_MAX`) off the
+        trajectory's ends and the limits (by :data:`LIMIT_MARGIN` and three of theta1's
+        deviations: a state that may lie on a stop rests there). The forces' verdict is
+        kept while the fit stays within :data:`REPROPAGATE` (rad of theta1, and as much of
+        l2 in k2) at the same Ta: a stalled finger is not re-solved per sample.
         """
         if not self._infer:
             return False, 'assumed absent'
-        edge = fit.edge if isinstance(fit, Fit) else fit[7] > 0.0
         if edge or sigma_theta1 > PROXIMAL_SIGMA_MAX or not self._stalled(stamp_s):
             return False, 'not inferred'
-        if not isinstance(fit, Fit):
-            fit = _fit_of(fit)
-        if not fit.margin > max(LIMIT_MARGIN, 3.0 * sigma_theta1):
+        if not margin > max(LIMIT_MARGIN, 3.0 * sigma_theta1):
             return False, 'not inferred'
         kept = self._stall
-        if (abs(fit.theta1 - kept[0]) < REPROPAGATE and abs(fit.k2 - kept[1]) < REPROPAGATE
-                * self.finger.l2 and torque == kept[2]):
+        if (abs(theta1 - kept[0]) < REPROPAGATE and abs(k2 - kept[1]) < self._stall_k2
+                and torque == kept[2]):
             return kept[3], ('inferred' if kept[3] else 'not inferred')
-        inferred = self._needs_proximal(fit, torque)
-        self._stall = (fit.theta1, fit.k2, torque, inferred)
+        inferred = self._needs_proximal(theta1, theta2, k2, torque)
+        self._stall = (theta1, k2, torque, inferred)
         return inferred, ('inferred' if inferred else 'not inferred')
 
-    def _needs_proximal(self, fit: Fit, torque: float) -> bool:
+    def _needs_proximal(self, theta1: float, theta2: float, k2: float, torque: float) -> bool:
         """Whether the distal contact alone cannot hold the stalled state (paper eq. 1-2).
 
-        f1 > ``proximal_force_ratio`` f2 with f2 > 0 (the distal contact alone would close
-        the proximal phalanx), for every friction ratio in the pad's cone
-        (``|mu| <= friction``): a state the friction band holds needs no proximal contact.
+        At (theta1, theta2, k2) (rad, rad, m): f1 > ``proximal_force_ratio`` f2 with f2 > 0
+        (the distal contact alone would close the proximal phalanx), for every friction
+        ratio in the pad's cone (``|mu| <= friction``): a state the friction band holds
+        needs no proximal contact.
         """
         f, ratio = self.finger, self.settings.proximal_force_ratio
-        f1, f2 = f.contact_forces_at(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, torque)
+        f1, f2 = f.contact_forces_at(0.5 * f.l1, k2, theta1, theta2, torque)
         if not (f2 > 0.0 and f1 > ratio * f2):
             return False
         if f.friction <= 0.0:
             return True
         mu = np.array([-f.friction, f.friction])
-        g1, g2 = f.contact_forces(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, mu,
-                                  torque=torque)
+        g1, g2 = f.contact_forces(0.5 * f.l1, k2, theta1, theta2, mu, torque=torque)
         return bool(np.all((np.asarray(g2) > 0.0) & (np.asarray(g1) > ratio * np.asarray(g2))))
 
     def _rest_state(self, theta_a: float, x: float, torque: float
