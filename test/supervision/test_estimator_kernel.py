@@ -10,10 +10,12 @@ import math
 
 from grasp_state_monitor.bags.reader import JointSample, TactileSample
 from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.sim.gripper_runs import GripperStart, run_gripper
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedStart
 from grasp_state_monitor.supervision import estimator_kernel
 from grasp_state_monitor.supervision.curves import contact_curve, precontact_curve
 from grasp_state_monitor.supervision.estimator import FingerEstimator
+from grasp_state_monitor.supervision.observer import JointObserver, ObserverSettings
 from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.tactile import (
@@ -23,7 +25,11 @@ from grasp_state_monitor.supervision.tactile import (
     pad_contact,
     PadGeometry,
 )
-from grasp_state_monitor.validation.tsf85 import estimated_samples
+from grasp_state_monitor.validation.tsf85 import (
+    catalogue,
+    estimated_samples,
+    near_closure_catalogue,
+)
 import numpy as np
 import pytest
 
@@ -155,6 +161,8 @@ def _feed(estimator, samples):
     (SensedStart(0.02, 0.3, force=150, speed=100, radius=0.01, shape='cylinder'), True),
     (SensedStart(0.02, 0.3, force=150, speed=100, radius=0.01, shape='cylinder'), False),
     (SensedStart(0.02, 0.45, force=200, fast=True), True),
+    (catalogue(80)[39], True),                # friction, fast: moving, a long rest
+    (near_closure_catalogue(8)[4], True),     # fast near full closure: a loss (mode lost)
 ])
 def test_the_compiled_estimator_gives_the_reference_estimates_of_a_sensed_grasp(
         start, imu) -> None:
@@ -170,7 +178,41 @@ def test_the_compiled_estimator_gives_the_reference_estimates_of_a_sensed_grasp(
     for a, b in zip(got, want, strict=True):
         assert same(a, b), (a, b)
     modes = {e.mode for e in got if hasattr(e, 'mode')}
-    assert {'rigid', 'contact'} <= modes, modes        # both steps were met
+    assert {'rigid', 'contact'} <= modes or {'rigid', 'moving'} <= modes, modes
+
+
+def _track_both(finger, settings, start, t, ta, k2, torque):
+    """Feed a compiled and a reference observer the same slide; return both estimates."""
+    out = []
+    for compiled in (True, False):
+        obs = JointObserver(finger, settings, compiled)
+        obs.on_input(float(t[0]), float(ta[0]), torque)
+        obs.anchor_at(*start, 3e-4)
+        rng = np.random.default_rng(1)
+        est = []
+        for i in range(len(t)):
+            if not math.isnan(k2[i]):
+                obs.on_pad(float(t[i]), True, float(k2[i] + rng.normal(0, 3e-4)), 3e-4)
+            est.append(obs.on_input(float(t[i]), float(ta[i]), torque))
+        out.append(est)
+    return out
+
+
+@pytest.mark.parametrize('start', [
+    GripperStart(0.3, 0.03, -0.1, 0.5),
+    GripperStart(0.2, 0.02, 0.2, 1.25, radius=0.01, shape='cylinder'),
+    GripperStart(0.5, 0.012, -0.3, 0.2),
+])
+def test_the_compiled_observer_follows_torque_driven_slides_as_the_reference(
+        f2f85, start) -> None:
+    s = run_gripper(start, seconds=1.5).samples
+    step = 0.8 / 255
+    ta = f2f85.input_map.angle(np.round(s.actuator_position / step) * step)
+    got, want = _track_both(f2f85, ObserverSettings(radius=start.radius),
+                            (start.theta1, start.theta2, start.k2), s.t, ta, s.k2,
+                            start.torque)
+    for a, b in zip(got, want, strict=True):
+        assert same(a, b), (a, b)
 
 
 def test_every_export_is_a_compiled_function_with_the_callers_signature() -> None:
