@@ -158,6 +158,11 @@ class Curve:
         usable: Which samples are reachable.
         margin: Distance (rad) of each sample to the nearer stop or travel limit (None:
             ``inf``), tabulated so that a fit reads it without a call into the model.
+
+    Attributes:
+        table: The stretch's samples (read-only, C-contiguous): theta_a, theta1, theta2,
+            k2 and the margin, one row each (rad, m), as the compiled fit reads them.
+        index: The sample the next fit walks from (the last one fitted).
     """
 
     def __init__(self, theta_a: FloatArray, theta1: FloatArray, theta2: FloatArray,
@@ -175,12 +180,12 @@ class Curve:
         lo = int(bad[j - 1]) + 1 if j > 0 else 0
         hi = int(bad[j]) - 1 if j < bad.size else good.size - 1
         part = slice(lo, hi + 1)
-        self._table = kernel.curve_table([
+        self.table = kernel.curve_table([
             theta_a[part], theta1[part], theta2[part], k2[part],
             margin[part] if margin is not None else np.full(hi + 1 - lo, math.inf)])
         # The same samples as lists, for the scalar reads in Python.
-        self._ta, self._t1, self._t2, self._k2, self._margin = self._table.tolist()
-        self._i = start - lo
+        self._ta, self._t1, self._t2, self._k2, self._margin = self.table.tolist()
+        self.index = start - lo
         self.size = len(self._ta)
         self._zeros = [0.0] * self.size
 
@@ -188,20 +193,6 @@ class Curve:
     def bounds(self) -> tuple[float, float]:
         """Smallest and largest theta_a (rad) on the curve's stretch."""
         return min(self._ta), max(self._ta)
-
-    @property
-    def table(self) -> FloatArray:
-        """Return the read-only table: theta_a, theta1, theta2, k2, margin per sample (rad, m)."""
-        return self._table
-
-    @property
-    def index(self) -> int:
-        """Return the sample the next fit walks from (the last one fitted)."""
-        return self._i
-
-    @index.setter
-    def index(self, i: int) -> None:
-        self._i = i
 
     def read(self, theta_a: float) -> tuple[float, float, float]:
         """Interpolated state ``(theta1, theta2, excess)`` at ``theta_a`` (rad).
@@ -229,8 +220,8 @@ class Curve:
         table: the same fit, value for value, and the same place to walk on from.
         """
         t1, t2, k2, misfit, s1, s2, sk, edge, margin, i = kernel.curve_fit(
-            self._table, self._i, theta_a, sigma_a, x, sigma_x)
-        self._i = int(i)
+            self.table, self.index, theta_a, sigma_a, x, sigma_x)
+        self.index = int(i)
         return Fit(t1, t2, k2, misfit, (s1, s2, sk), edge > 0.0, margin)
 
     def fit_reference(self, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> Fit:
@@ -249,7 +240,7 @@ class Curve:
             k2, x, wx = self._zeros, 0.0, 0.0
         else:
             k2, wx = self._k2, 1.0 / sigma_x
-        i = self._i
+        i = self.index
         da, dx = (ta[i] - theta_a) * wa, (k2[i] - x) * wx
         here = da * da + dx * dx
         while i > 0:
@@ -264,7 +255,7 @@ class Curve:
             if not c < here:
                 break
             i, here = i + 1, c
-        self._i = i
+        self.index = i
         if n < 3:
             return Fit(self._t1[i], self._t2[i], self._k2[i], here, (0.0, 0.0, 0.0), True,
                        self._margin[i])

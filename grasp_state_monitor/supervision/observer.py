@@ -247,6 +247,10 @@ class JointObserver:
         compiled: Whether the step on a contact trajectory is the compiled one
             (:func:`~grasp_state_monitor.supervision.estimator_kernel.contact_step`) or its
             Python reference (the same floats; the tests compare the two).
+
+    Attributes:
+        estimate: The latest estimate, None before the first actuator sample (read it;
+            the observer sets it).
     """
 
     def __init__(self, finger: PlanarFinger, settings: ObserverSettings,
@@ -280,7 +284,7 @@ class JointObserver:
         self._pad = (_NAN, _NAN)   # (location (m), deviation (m)) of the latest contact
         self._lost_s = _NAN
         self._lost_gap = 0.0
-        self._estimate: Estimate | None = None
+        self.estimate: Estimate | None = None
         self._input_s = _NAN
         self._stall = (_NAN, _NAN, _NAN, False)   # the last forces' (theta1, k2, Ta, verdict)
         self._gyro = False       # a gyroscope feeds phi = theta1 + theta2
@@ -289,11 +293,6 @@ class JointObserver:
         self._phi_var = 0.0
         self._phi_drift = 0.0
         self._phi_rate = 0.0     # the latest gyroscope rate (rad/s)
-
-    @property
-    def estimate(self) -> Estimate | None:
-        """Return the observer's latest estimate, or None before the first actuator sample."""
-        return self._estimate
 
     # -- the actuator -----------------------------------------------------------------------
 
@@ -322,7 +321,7 @@ class JointObserver:
             est = self._in_contact(stamp_s, theta_a, torque)
         else:
             est = self._free(stamp_s, theta_a)
-        self._estimate = est
+        self.estimate = est
         return est
 
     def _free(self, stamp_s: float, theta_a: float) -> Estimate:
@@ -392,7 +391,7 @@ class JointObserver:
         f, s = self.finger, self.settings
         ahead = max(stamp_s - self._phi_s, 0.0)
         phi = self._phi + self._phi_rate * ahead
-        last = self._estimate
+        last = self.estimate
         x = last.theta1 if last is not None and last.theta1 == last.theta1 else rigid1
         ga1 = ga2 = _NAN
         for _ in range(6):
@@ -636,7 +635,7 @@ class JointObserver:
             candidates.append(int(index[np.argmin(np.abs(stop[index]))]))
         if not candidates:
             return None
-        last = self._estimate
+        last = self.estimate
         near = last.theta1 if last is not None and last.theta1 == last.theta1 else 0.0
         i = min(candidates, key=lambda j: abs(t1[j] - near))
         return float(t1[i]), float(t2[i])
@@ -666,7 +665,7 @@ class JointObserver:
         """Take a pad frame: a contact at x (m, deviation ``sigma`` m) or none."""
         if not present:
             if self._anchor is not None:
-                last = self._estimate
+                last = self.estimate
                 if last is not None:
                     r1 = self._rigid.read(self._theta_a)[0]
                     self._lost_gap = abs(last.theta1 - r1)
@@ -680,7 +679,7 @@ class JointObserver:
             return
         if not self._free_seen or math.isnan(self._theta_a):
             self._unobservable = True
-            self._estimate = Estimate(_NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
+            self.estimate = Estimate(_NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
                                       'not_observable', NOT_OBSERVABLE)
             return
         self._anchor = self._resumed(x, sigma) or self._onset(x, sigma)

@@ -118,7 +118,7 @@ def test_the_compiled_fit_gives_the_reference_fit_on_contact_trajectories(f2f85)
                         rng.uniform(-0.01, 0.05) if rng.random() < 0.8 else math.nan,
                         rng.uniform(1e-4, 2e-3))
                 assert same(curve.fit(*args), clone.fit_reference(*args)), args
-                assert curve._i == clone._i
+                assert curve.index == clone.index
                 checked += 1
     assert checked > 2000
 
