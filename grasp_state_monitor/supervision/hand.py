@@ -256,11 +256,10 @@ class Supervisor:
 
     def on_imu(self, finger: str, record: ImuRecord, now_s: float) -> Update:
         """Accept a sample of ``finger``'s pad IMU (inputs driver_tactile): problems only."""
-        update = Update()
-        update.problems.extend(self.fingers[finger].on_imu(record, now_s))
-        if update.problems:
-            self._record(update.problems, now_s)
-        return update
+        problems = self.fingers[finger].on_imu(record, now_s)
+        if problems:
+            self._record(problems, now_s)
+        return Update(problems=problems)
 
     def tactile_route(self, topic: str) -> str | None:
         """Return the finger whose pad (frames or IMU) publishes on ``topic``, or None.
