@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 __all__ = ['PROBLEM_KINDS', 'ContactRecord', 'ImuRecord', 'InputProblem', 'JointStateRecord',
            'TactileRecord']
@@ -52,9 +53,8 @@ class ContactRecord:
     frame_id: str = ''
 
 
-@dataclass(frozen=True)
-class TactileRecord:
-    """A tactile pad's sensor_msgs/Image pressure frame as plain data.
+class TactileRecord(NamedTuple):
+    """A tactile pad's sensor_msgs/Image pressure frame as plain data (a named tuple).
 
     Attributes:
         stamp_s: Header stamp (s).
@@ -77,9 +77,8 @@ class TactileRecord:
     frame_id: str = ''
 
 
-@dataclass(frozen=True)
-class ImuRecord:
-    """A tactile pad's sensor_msgs/Imu sample as plain data.
+class ImuRecord(NamedTuple):
+    """A tactile pad's sensor_msgs/Imu sample as plain data (a named tuple).
 
     Attributes:
         stamp_s: Header stamp (s).
