@@ -9,12 +9,16 @@ observer), in the same run, the two replays alternating, REPEATS times (default 
 replay starts from a reset supervisor, so the estimator's contact onset (its trajectories'
 tables) is in every replay.
 
-Printed, per instant (a joint message and a frame, or a joint message and two contacts):
+Printed, per instant (a joint message, a frame and an IMU sample, or a joint message and
+two contacts):
 
 * ``best replay``: the fastest whole replay over the instants;
 * ``per message``: each message's fastest time over the repeats, summed, over the instants
   (what a replay costs without the other processes' preemptions, which on a shared machine
   add 4-8 ms to a message now and then, i.e. 20-40 us to an instant of a 2 s replay).
+
+``run()`` gives ``bench/run_all.py`` the two differences as rows, target <= 20 us (issue 16
+item 7).
 """
 
 from __future__ import annotations
@@ -51,9 +55,12 @@ def _replay(sup: Supervisor, samples: list[Any]) -> list[float]:
     return out
 
 
-def main() -> None:
-    """Print the cost per instant with and without the estimator."""
-    repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 15
+def measure(repeats: int = 15) -> tuple[int, dict[str, float], dict[str, float]]:
+    """Replay both sides ``repeats`` times, alternating; return the instants and the costs.
+
+    The costs are us an instant, per side: ``best`` (the fastest whole replay) and ``each``
+    (each message's fastest time, summed).
+    """
     run = run_sensed_grasp(SensedStart(0.02, 0.3, force=150, speed=100, radius=0.01,
                                        shape='cylinder'))
     n = len(run.t)
@@ -68,6 +75,24 @@ def main() -> None:
     best = {k: min(sum(t) for t in v) / n * 1e6 for k, v in times.items()}
     each = {k: sum(min(col) for col in zip(*v, strict=True)) / n * 1e6
             for k, v in times.items()}
+    return n, best, each
+
+
+def run() -> list[dict[str, Any]]:
+    """Return the rows of ``bench/run_all.py``: what the estimator adds to an instant."""
+    _, best, each = measure()
+    return [{'name': f'TSF-85 estimator added to a supervisor instant ({label})',
+             'value': costs['estimated'] - costs['true'], 'unit': 'us',
+             'baseline': 'the instant with true joints and contacts',
+             'baseline_value': costs['true'],
+             'ratio': costs['estimated'] / costs['true'], 'target': '<= 20'}
+            for label, costs in (('best replay', best), ('per message', each))]
+
+
+def main() -> None:
+    """Print the cost per instant with and without the estimator."""
+    repeats = int(sys.argv[1]) if len(sys.argv) > 1 else 15
+    n, best, each = measure(repeats)
     print(f'instants: {n} (noise on every taxel and gyroscope axis; gPO quantised), '
           f'{repeats} replays a side')
     print(f"{'us/instant':<44}{'best replay':>12}{'per message':>13}")
