@@ -90,6 +90,10 @@ class FingerEstimator:
         self.compiled = compiled
         self.observer = JointObserver(finger, settings.observer, compiled)
         self._pad_params = kernel_params(settings.pad)
+        # The joint maps' (sign, offset), read per sample.
+        m, p, d = finger.input_map, finger.proximal_map, finger.distal_map
+        self._input_map = (m.sign, m.offset)
+        self._joint_maps = ((p.sign, p.offset), (d.sign, d.offset))
         self._layout: tuple[int, int, str, int, int] | None = None   # of the last good frame
         self.reset()
 
@@ -117,8 +121,8 @@ class FingerEstimator:
 
     def on_input(self, stamp_s: float, q: float, torque: float) -> Estimate:
         """Take an actuator joint sample q (rad) at ``stamp_s`` (s) with Ta (N m)."""
-        m = self.finger.input_map
-        return self.observer.on_input(stamp_s, m.sign * q + m.offset, torque)
+        sign, offset = self._input_map
+        return self.observer.on_input(stamp_s, sign * q + offset, torque)
 
     def on_imu(self, record: ImuRecord) -> FrameProblem | None:
         """Take an IMU sample: its gyroscope along ``gyro_axis`` to the observer (rad/s).
@@ -126,9 +130,9 @@ class FingerEstimator:
         Returns the ``non_finite`` problem of a sample whose angular velocity is not finite.
         """
         w, a = record.angular_velocity, self.settings.gyro_axis
-        # A Python float (the same value) whatever the sample's numbers: the observer's
-        # arithmetic on it runs per sample.
-        rate = float(w[0] * a[0] + w[1] * a[1] + w[2] * a[2])
+        # Python floats (the same values) whatever the sample's numbers: the arithmetic
+        # here and the observer's on the rate runs per sample.
+        rate = float(w[0]) * a[0] + float(w[1]) * a[1] + float(w[2]) * a[2]
         if not math.isfinite(rate):
             return 'non_finite', f'angular velocity {tuple(w)} rad/s is not finite'
         self.observer.on_gyro(record.stamp_s, rate)
@@ -139,8 +143,8 @@ class FingerEstimator:
 
         The joint maps' ``theta = sign q + offset`` inverted in scalar arithmetic.
         """
-        p, d = self.finger.proximal_map, self.finger.distal_map
-        return (p.sign * (estimate.theta1 - p.offset), d.sign * (estimate.theta2 - d.offset))
+        (p_sign, p_offset), (d_sign, d_offset) = self._joint_maps
+        return p_sign * (estimate.theta1 - p_offset), d_sign * (estimate.theta2 - d_offset)
 
     def on_frame(self, stamp_s: float, record: TactileRecord
                  ) -> tuple[float, float] | FrameProblem:
