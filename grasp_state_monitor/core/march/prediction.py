@@ -33,8 +33,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ['AnyFinger', 'March', 'Prediction', 'Predictions', 'event_codes', 'event_outcome',
-           'forces_and_prediction', 'march_state', 'outcomes', 'predict', 'predict_grasp',
-           'predict_many', 'predict_planar', 'warm_up']
+           'forces_and_prediction', 'march_outcomes', 'march_state', 'outcomes', 'predict',
+           'predict_grasp', 'predict_many', 'predict_planar', 'warm_up']
 
 #: A finger of either description: the paper's or a planar one.
 AnyFinger = Finger | PlanarFinger
@@ -333,15 +333,26 @@ def outcomes(finger: AnyFinger, shape: ContactShape, k1: float | None,
     states, such as the sigma points of a live state, cost one call). The states must be
     finite with k2 in (0, l2].
     """
-    model = as_planar(finger)
     n = len(states)
     columns = np.array(states, dtype=np.float64).reshape(n, 3).T.copy()
-    ints = np.empty((n, 4), dtype=np.int64)
-    floats = np.empty((n, 6))
+    return march_outcomes(finger, shape, np.full(n, math.nan if k1 is None else float(k1)),
+                          columns[2], columns[0], columns[1], np.full(n, float(torque)),
+                          np.empty((n, 4), dtype=np.int64), np.empty((n, 6)))
+
+
+def march_outcomes(finger: AnyFinger, shape: ContactShape, k1: NDArray[np.float64],
+                   k2: NDArray[np.float64], theta1: NDArray[np.float64],
+                   theta2: NDArray[np.float64], torque: NDArray[np.float64],
+                   ints: NDArray[np.int64], floats: NDArray[np.float64]) -> list[Outcome]:
+    """Return :func:`outcomes` of states given as the march's columns (m, rad, N m).
+
+    Each a C-contiguous float64 array of the states' count (k1 NaN: no proximal contact);
+    ``ints`` (n x 4, int64) and ``floats`` (n x 6) receive the march's answers: a caller
+    that predicts a few states often keeps them (no array made per call).
+    """
+    model = as_planar(finger)
     code, size = _shape(shape)
-    kernel.grasp_many(vector(model), np.full(n, math.nan if k1 is None else float(k1)),
-                      columns[2], columns[0], columns[1], np.full(n, float(torque)), code,
-                      size, ints, floats)
+    kernel.grasp_many(vector(model), k1, k2, theta1, theta2, torque, code, size, ints, floats)
     start = model.distal_surface.start
     return [event_outcome(int(e), int(d), start) for e, d in zip(ints[:, 0].tolist(),
                                                                  ints[:, 3].tolist(),
