@@ -32,8 +32,8 @@ from numpy.typing import NDArray
 #: numba on demand: the functions below become numba's dispatchers on the first call of any.
 njit = Kernel(globals()).njit
 
-__all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'contact_step',
-           'curve_fit', 'curve_table', 'pad_frame', 'pad_params']
+__all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'S_FIELDS', 'contact_step',
+           'curve_fit', 'curve_table', 'pad_frame', 'pad_params', 'sigma_states']
 
 #: The numba signature of every compiled function that Python calls (the AOT build).
 EXPORTS: dict[str, str] = {
@@ -41,6 +41,9 @@ EXPORTS: dict[str, str] = {
                   "Array(float64, 1, 'C', readonly=True), boolean)"),
     'curve_fit': ("UniTuple(float64, 10)(Array(float64, 2, 'C', readonly=True), int64, "
                   'float64, float64, float64, float64)'),
+    'sigma_states': ('UniTuple(int64, 2)(float64, float64, float64, float64, float64, '
+                     "float64, Array(float64, 1, 'C'), Array(float64, 2, 'C'), "
+                     "Array(float64, 2, 'C'))"),
     'contact_step': ("UniTuple(float64, 16)(Array(float64, 2, 'C', readonly=True), int64, "
                      'float64, float64, float64, float64, float64, float64, float64, float64, '
                      'float64, float64, float64, float64)'),
@@ -53,6 +56,10 @@ PAD_OK, PAD_SATURATED, PAD_TWO_CONTACTS = 0.0, 1.0, 2.0
 PARAMS = 8
 #: Rows of :func:`curve_table`'s array.
 C_TA, C_T1, C_T2, C_K2, C_MARGIN = range(5)
+#: Positions in :func:`sigma_states`'s ``bounds``.
+S_FIELDS = ('theta1_min', 'theta1_max', 'theta2_min', 'theta2_max', 'l2', 'k1', 'torque',
+            'spread', 'weight')
+(S_T1MIN, S_T1MAX, S_T2MIN, S_T2MAX, S_L2, S_K1, S_TORQUE, S_SPREAD, S_WEIGHT) = range(9)
 
 
 def pad_params(rows: tuple[float, ...], columns: int, force_scale: float, threshold_on: float,
@@ -264,3 +271,47 @@ def contact_step(table: Any, start: int, theta_a: float, sigma_a: float, x: floa
         moving = 1.0
     return (t1, t2, k2, misfit, d1, d2, dk, edge, margin, index, math.sqrt(v1),
             math.sqrt(v2), math.sqrt(vk), residual, moving, fresh)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def sigma_states(theta1: float, theta2: float, k2: float, sigma1: float, sigma2: float,
+                 sigma_k2: float, bounds: Any, points: Any,
+                 march: Any) -> tuple[int, int]:  # pragma: no cover
+    """Make the off-centre sigma points of a state, and the march's inputs on the pad.
+
+    ``estimated_loss.sigma_points`` and the clamping of the monitor's prediction of them in
+    one call: for each coordinate with a positive deviation, in order, the state moved by
+    + and - ``bounds[S_SPREAD]`` deviations, each of weight ``bounds[S_WEIGHT]``.
+    ``bounds`` (:data:`S_FIELDS`) also holds theta1's and theta2's ranges (rad), l2 (m), k1
+    (m, NaN: none) and Ta (N m). Writes each point's weight and whether its contact lies
+    on the pad (k2 in (0, l2]) into ``points`` (rows 0, 1), and the march's columns of the
+    points on the pad (k1, k2, theta1 and theta2 within their ranges, Ta) into ``march``
+    (rows 0-4). Returns (points, points on the pad).
+    """
+    spread, weight = bounds[S_SPREAD], bounds[S_WEIGHT]
+    n = 0
+    m = 0
+    for i in range(3):
+        d = sigma1 if i == 0 else (sigma2 if i == 1 else sigma_k2)
+        if not d > 0.0:
+            continue
+        for sign in (1.0, -1.0):
+            t1, t2, x = theta1, theta2, k2
+            if i == 0:
+                t1 += sign * spread * d
+            elif i == 1:
+                t2 += sign * spread * d
+            else:
+                x += sign * spread * d
+            on = 0.0 < x <= bounds[S_L2]
+            points[0, n] = weight
+            points[1, n] = 1.0 if on else 0.0
+            n += 1
+            if on:
+                march[0, m] = bounds[S_K1]
+                march[1, m] = x
+                march[2, m] = _py_min(_py_max(t1, bounds[S_T1MIN]), bounds[S_T1MAX])
+                march[3, m] = _py_min(_py_max(t2, bounds[S_T2MIN]), bounds[S_T2MAX])
+                march[4, m] = bounds[S_TORQUE]
+                m += 1
+    return n, m

@@ -19,13 +19,10 @@ from typing import Any
 
 from grasp_state_monitor.core.march.prediction import (
     forces_and_prediction,
-    outcomes,
     predict_many,
     Prediction,
 )
-from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.planar import PlanarFinger
-from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
     actuator_torque,
@@ -536,9 +533,9 @@ class FingerSupervisor:
             joints.theta1))
         planar = model.planar
         if joints.estimate is not None and planar is not None:
-            loss = self._estimated_loss.probability(
+            loss = self._estimated_loss.probability_marched(
                 joints.estimate, (joints.theta1, joints.theta2, k2), torque[0], pred.outcome,
-                self._sigma_outcomes, planar, model.shape, k1, torque[0])
+                planar, model.shape, k1)
         else:
             loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0],
                                             joints.theta1)
@@ -555,23 +552,6 @@ class FingerSupervisor:
         return grasp_report(self.name, now_s, t, joints, a, raised, finger.l2, torque,
                             (rec, memo.advice, memo.time_s), message, self._context(model),
                             ages, loss, recorded)
-
-    def _sigma_outcomes(self, planar: PlanarFinger, shape: ContactShape, k1: float | None,
-                        torque: float, points: list[tuple[float, float, float]]
-                        ) -> list[Outcome]:
-        """Return the outcomes of sigma points' states (rad, rad, m) at Ta (N m).
-
-        The points are predicted as the live state is (the compiled march, on the model's
-        contact shape), in one call. A point with its contact off the pad (k2 outside (0,
-        l2]) has lost it (DISTAL_CONTACT_LOST); its angles are taken within the joint ranges.
-        """
-        lo1, hi1, lo2, hi2 = (planar.theta1_min, planar.theta1_max, planar.theta2_min,
-                              planar.theta2_max)
-        on = [(min(max(t1, lo1), hi1), min(max(t2, lo2), hi2), k2) for t1, t2, k2 in points
-              if 0.0 < k2 <= planar.l2]
-        found = iter(outcomes(planar, shape, k1, on, torque) if on else [])
-        return [next(found) if 0.0 < k2 <= planar.l2 else Outcome.DISTAL_CONTACT_LOST
-                for _, _, k2 in points]
 
     def predict_ahead(self, instants: list[tuple[Joined, tuple[float, float] | None]]) -> int:
         """Make the forces and predictions of many joined instants now, in one compiled call.

@@ -9,13 +9,16 @@ compiled fit) against :meth:`Curve.fit_reference`, on random frames and random f
 import math
 
 from grasp_state_monitor.bags.reader import JointSample, TactileSample
+from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.sim.gripper_runs import GripperStart, run_gripper
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp, SensedStart
 from grasp_state_monitor.supervision import estimator_kernel
 from grasp_state_monitor.supervision.curves import contact_curve, precontact_curve
+from grasp_state_monitor.supervision.estimated_loss import EstimatedLoss, predict_points
 from grasp_state_monitor.supervision.estimator import FingerEstimator
-from grasp_state_monitor.supervision.observer import JointObserver, ObserverSettings
+from grasp_state_monitor.supervision.observer import Estimate, JointObserver, ObserverSettings
 from grasp_state_monitor.supervision.parameters import config_from_files
 from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.tactile import (
@@ -215,6 +218,34 @@ def test_the_compiled_observer_follows_torque_driven_slides_as_the_reference(
         assert same(a, b), (a, b)
 
 
+def test_the_marched_loss_probability_is_the_reference_one(f2f85) -> None:
+    """Random states and deviations (some NaN, some off the pad or the joint ranges)."""
+    rng = np.random.default_rng(5)
+    shape = ContactShape.circle(0.01)
+    compiled, reference = EstimatedLoss(), EstimatedLoss()
+    centres = (Outcome.STABLE_EQUILIBRIUM, Outcome.EJECTION_CLOSING)
+    seen = set()
+    for n in range(300):
+        state = (rng.uniform(f2f85.theta1_min - 0.02, f2f85.theta1_max),
+                 rng.uniform(f2f85.theta2_min, f2f85.theta2_max + 0.02),
+                 rng.uniform(0.002, f2f85.l2))
+        sigma = [float(v) for v in rng.uniform(0.0, [0.03, 0.05, 0.004])]
+        if n % 5 == 0:
+            sigma[n % 3] = math.nan
+        est = Estimate(*state, *sigma, 0.0, 'contact', '')
+        k1 = None if n % 4 else 0.02
+        torque, centre = float(rng.uniform(0.2, 2.5)), centres[n % 2]
+        for memo in (False, True):      # a miss, then (often) the memo's answer
+            if not memo:
+                compiled, reference = EstimatedLoss(), EstimatedLoss()
+            got = compiled.probability_marched(est, state, torque, centre, f2f85, shape, k1)
+            want = reference.probability(est, state, torque, centre, predict_points, f2f85,
+                                         shape, k1, torque)
+            assert got == want, (state, sigma, k1, centre)
+            seen.add(round(got, 3))
+    assert len(seen) > 5, seen                  # losses of many values, not all 0 or 1
+
+
 def test_every_export_is_a_compiled_function_with_the_callers_signature() -> None:
     from numba import typeof, types
     from numba.core import sigutils
@@ -224,7 +255,10 @@ def test_every_export_is_a_compiled_function_with_the_callers_signature() -> Non
     calls = {'pad_frame': (bytes(56), False, params, False),
              'curve_fit': (table, 1, 0.5, 1e-3, math.nan, 1.0),
              'contact_step': (table, 1, 0.5, 1e-3, 1.0, 1e-3, math.nan, 0.0, 0.0, 0.0,
-                              1e-6, 3.0, 0.05, 2e-3)}
+                              1e-6, 3.0, 0.05, 2e-3),
+             'sigma_states': (0.5, 0.1, 0.02, 1e-3, 1e-3, 1e-4,
+                              np.zeros(len(estimator_kernel.S_FIELDS)), np.zeros((2, 6)),
+                              np.zeros((5, 6)))}
     assert set(calls) == set(estimator_kernel.EXPORTS)
     for name, signature in estimator_kernel.EXPORTS.items():
         func = getattr(estimator_kernel, name)
