@@ -680,7 +680,7 @@ class JointObserver:
         if not self._free_seen or math.isnan(self._theta_a):
             self._unobservable = True
             self.estimate = Estimate(_NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
-                                      'not_observable', NOT_OBSERVABLE)
+                                     'not_observable', NOT_OBSERVABLE)
             return
         self._anchor = self._resumed(x, sigma) or self._onset(x, sigma)
 
