@@ -56,6 +56,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+import functools
 import math
 from typing import NamedTuple
 
@@ -230,6 +231,10 @@ class _Anchor:
                 var[i] += d * d
         self.spread, self.spread_at = (var[0], var[1], var[2]), fit.theta1
         return self.spread
+
+
+#: An :class:`Estimate` of all its fields, in order (``tuple.__new__``: no Python frame).
+_new_estimate = functools.partial(tuple.__new__, Estimate)
 
 
 def _fit_of(found: tuple[float, ...]) -> Fit:
@@ -511,8 +516,9 @@ class JointObserver:
                       'mm from the trajectory of the first contact')
         proximal, source = self._proximal(stamp_s, t1, t2, k2, found[7] > 0.0, found[8],
                                           torque, sigma1)
-        return Estimate(t1, t2, k2, sigma1, sigma2, sigma_k2, residual, mode, reason,
-                        proximal, source)
+        # Every field given: the named tuple made without its Python-level constructor.
+        return _new_estimate((t1, t2, k2, sigma1, sigma2, sigma_k2, residual, mode, reason,
+                              proximal, source))
 
     def _in_contact_reference(self, stamp_s: float, theta_a: float, torque: float,
                               anchor: _Anchor) -> Estimate:
