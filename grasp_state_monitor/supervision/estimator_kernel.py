@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 njit = Kernel(globals()).njit
 
 __all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'S_FIELDS', 'contact_step',
-           'curve_fit', 'curve_table', 'pad_frame', 'pad_params', 'sigma_states']
+           'curve_fit', 'curve_table', 'pad_frame', 'pad_params', 'sigma_states', 'warm_up']
 
 #: The numba signature of every compiled function that Python calls (the AOT build).
 EXPORTS: dict[str, str] = {
@@ -315,3 +315,20 @@ def sigma_states(theta1: float, theta2: float, k2: float, sigma1: float, sigma2:
                 march[4, m] = bounds[S_TORQUE]
                 m += 1
     return n, m
+
+
+def warm_up() -> None:
+    """Load (or compile) the functions before the first sample: each called once.
+
+    With the types of its signature in :data:`EXPORTS` (about 20 ms from numba's cache; the
+    first process after an install compiles, a few seconds). The monitor's model build
+    calls it for a finger read from its actuator and pad, before any sample arrives.
+    """
+    params = pad_params((0.01, 0.02), 1, 1e-3, 0.2, 0.1, 65535, 0.05, 3e-4, 0.01)
+    pad_frame(bytes(4), False, params, False)
+    table = curve_table([[0.0, 1.0, 2.0]] * 5)
+    curve_fit(table, 1, 0.5, 1e-3, math.nan, 1.0)
+    contact_step(table, 1, 0.5, 1e-3, 1.0, 1e-3, math.nan, 0.0, 0.0, 0.0, 1e-6, 3.0, 0.05,
+                 2e-3)
+    sigma_states(0.5, 0.1, 0.02, 1e-3, 1e-3, 1e-4, np.zeros(len(S_FIELDS)),
+                 np.zeros((2, 6)), np.zeros((5, 6)))

@@ -246,25 +246,13 @@ def test_the_marched_loss_probability_is_the_reference_one(f2f85) -> None:
     assert len(seen) > 5, seen                  # losses of many values, not all 0 or 1
 
 
-def test_every_export_is_a_compiled_function_with_the_callers_signature() -> None:
-    from numba import typeof, types
+def test_every_export_has_the_one_signature_its_callers_use() -> None:
+    """warm_up calls each export once; every call so far (this file's) had those types."""
     from numba.core import sigutils
 
-    params = kernel_params(PAD)
-    table = estimator_kernel.curve_table([[0.0, 1.0, 2.0]] * 5)
-    calls = {'pad_frame': (bytes(56), False, params, False),
-             'curve_fit': (table, 1, 0.5, 1e-3, math.nan, 1.0),
-             'contact_step': (table, 1, 0.5, 1e-3, 1.0, 1e-3, math.nan, 0.0, 0.0, 0.0,
-                              1e-6, 3.0, 0.05, 2e-3),
-             'sigma_states': (0.5, 0.1, 0.02, 1e-3, 1e-3, 1e-4,
-                              np.zeros(len(estimator_kernel.S_FIELDS)), np.zeros((2, 6)),
-                              np.zeros((5, 6)))}
-    assert set(calls) == set(estimator_kernel.EXPORTS)
+    estimator_kernel.warm_up()
     for name, signature in estimator_kernel.EXPORTS.items():
         func = getattr(estimator_kernel, name)
         args, ret = sigutils.normalize_signature(signature)
-        func(*calls[name])
-        assert tuple(typeof(a) for a in calls[name]) == tuple(args), name
-        # Every call so far (the tests above, in this process) had the export's types.
         assert [tuple(s) for s in func.signatures] == [tuple(args)], name
-        assert isinstance(ret, types.BaseTuple)
+        assert func.nopython_signatures[0].return_type == ret, name
