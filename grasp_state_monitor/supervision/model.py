@@ -35,6 +35,7 @@ from grasp_state_monitor.core.plane.slices import (
     reference_theta1,
     theta1_slices,
 )
+from grasp_state_monitor.supervision import estimator_kernel
 from grasp_state_monitor.supervision.settings import FingerSettings, PlaneSettings
 import numpy as np
 from numpy.typing import NDArray
@@ -181,6 +182,8 @@ def build_model(settings: FingerSettings, plane: PlaneSettings) -> FingerModel:
     """
     start = time.perf_counter()
     warm_up()
+    if settings.tactile is not None:     # the estimator's compiled steps too
+        estimator_kernel.warm_up()
     planar = settings.planar
     cache = plane.cache_dir or None
     folder = os.path.expanduser(cache) if cache else None
