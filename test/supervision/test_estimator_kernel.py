@@ -35,6 +35,7 @@ from grasp_state_monitor.validation.tsf85 import (
 )
 import numpy as np
 import pytest
+from test_observer import track
 
 PAD = PadGeometry()
 
@@ -191,20 +192,14 @@ def _track_both(finger, settings, start, t, ta, k2, torque):
         obs = JointObserver(finger, settings, compiled)
         obs.on_input(float(t[0]), float(ta[0]), torque)
         obs.anchor_at(*start, 3e-4)
-        rng = np.random.default_rng(1)
-        est = []
-        for i in range(len(t)):
-            if not math.isnan(k2[i]):
-                obs.on_pad(float(t[i]), True, float(k2[i] + rng.normal(0, 3e-4)), 3e-4)
-            est.append(obs.on_input(float(t[i]), float(ta[i]), torque))
-        out.append(est)
+        out.append(track(obs, t, ta, k2, torque, np.random.default_rng(1)))
     return out
 
 
 @pytest.mark.parametrize('start', [
-    GripperStart(0.3, 0.03, -0.1, 0.5),
-    GripperStart(0.2, 0.02, 0.2, 1.25, radius=0.01, shape='cylinder'),
-    GripperStart(0.5, 0.012, -0.3, 0.2),
+    GripperStart(0.3, 0.03, -0.1, 2.0),
+    GripperStart(0.25, 0.025, 0.1, 0.8, radius=0.01, shape='cylinder'),
+    GripperStart(0.45, 0.015, 0.3, 1.5),
 ])
 def test_the_compiled_observer_follows_torque_driven_slides_as_the_reference(
         f2f85, start) -> None:
