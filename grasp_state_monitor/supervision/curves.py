@@ -183,11 +183,38 @@ class Curve:
         self.table = kernel.curve_table([
             theta_a[part], theta1[part], theta2[part], k2[part],
             margin[part] if margin is not None else np.full(hi + 1 - lo, math.inf)])
-        # The same samples as lists, for the scalar reads in Python.
-        self._ta, self._t1, self._t2, self._k2, self._margin = self.table.tolist()
         self.index = start - lo
-        self.size = len(self._ta)
-        self._zeros = [0.0] * self.size
+        self.size = int(self.table.shape[1])
+
+    # The samples as lists, for the scalar reads in Python (made on the first read: a
+    # contact trajectory that only the compiled fit reads never needs them).
+    @functools.cached_property
+    def _ta(self) -> list[float]:
+        return self._row(kernel.C_TA)
+
+    @functools.cached_property
+    def _t1(self) -> list[float]:
+        return self._row(kernel.C_T1)
+
+    @functools.cached_property
+    def _t2(self) -> list[float]:
+        return self._row(kernel.C_T2)
+
+    @functools.cached_property
+    def _k2(self) -> list[float]:
+        return self._row(kernel.C_K2)
+
+    @functools.cached_property
+    def _margin(self) -> list[float]:
+        return self._row(kernel.C_MARGIN)
+
+    @functools.cached_property
+    def _zeros(self) -> list[float]:
+        return [0.0] * self.size
+
+    def _row(self, row: int) -> list[float]:
+        values: list[float] = self.table[row].tolist()
+        return values
 
     @property
     def bounds(self) -> tuple[float, float]:
