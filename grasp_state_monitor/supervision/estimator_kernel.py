@@ -37,8 +37,8 @@ __all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'S_FIELDS',
 
 #: The numba signature of every compiled function that Python calls (the AOT build).
 EXPORTS: dict[str, str] = {
-    'pad_frame': ("UniTuple(float64, 6)(Bytes(uint8, 1, 'C', readonly=True), boolean, "
-                  "Array(float64, 1, 'C', readonly=True), boolean)"),
+    'pad_frame': ("UniTuple(float64, 6)(Array(int64, 1, 'C', readonly=True), int64, "
+                  "boolean, Array(float64, 1, 'C', readonly=True), boolean)"),
     'curve_fit': ("UniTuple(float64, 10)(Array(float64, 2, 'C', readonly=True), int64, "
                   'float64, float64, float64, float64)'),
     'sigma_states': ('UniTuple(int64, 2)(float64, float64, float64, float64, float64, '
@@ -125,18 +125,22 @@ def _location(profile: Any, floor: float, peak: int, lit_count: int,
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
-def _count(data: Any, i: int, big_endian: bool) -> int:  # pragma: no cover
-    """Return the i-th unsigned 16-bit count of a frame's bytes, in its byte order."""
-    lo, hi = int(data[2 * i]), int(data[2 * i + 1])
-    return (lo << 8) | hi if big_endian else (hi << 8) | lo
+def _count(words: Any, i: int, big_endian: bool) -> int:  # pragma: no cover
+    """Return the i-th unsigned 16-bit count of a frame's bytes, in its byte order.
+
+    ``words``: the bytes read as little-endian 64-bit words (four counts a word).
+    """
+    v = (words[i >> 2] >> (16 * (i & 3))) & 0xFFFF
+    return ((v & 0xFF) << 8) | (v >> 8) if big_endian else v
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
-def pad_frame(data: Any, big_endian: bool, params: Any, was_present: bool
+def pad_frame(words: Any, size: int, big_endian: bool, params: Any, was_present: bool
               ) -> tuple[float, float, float, float, float, float]:  # pragma: no cover
     """One frame's contact: ``tactile.pad_contact`` on a checked frame's bytes, in one call.
 
-    ``data``: the frame's row-major uint16 counts (big-endian if ``big_endian``).
+    ``words``: the frame's bytes (its ``size`` row-major uint16 counts, big-endian if
+    ``big_endian``) read as little-endian int64 words, zero-padded to a whole word.
     Returns ``(status, present, x (m), force (N), sigma (m), detail)``: status
     :data:`PAD_OK` (present 1 or 0; x, sigma NaN without a contact),
     :data:`PAD_SATURATED` (detail: the row-major index of the first largest count) or
@@ -144,12 +148,11 @@ def pad_frame(data: Any, big_endian: bool, params: Any, was_present: bool
     """
     nan = math.nan
     columns = int(params[P_COLUMNS])
-    size = len(data) // 2
     nrows = size // columns
     top_count = 0
     top_index = 0
     for i in range(size):
-        count = _count(data, i, big_endian)
+        count = _count(words, i, big_endian)
         if count > top_count:
             top_count, top_index = count, i
     if top_count >= params[P_SATURATION]:
@@ -160,7 +163,7 @@ def pad_frame(data: Any, big_endian: bool, params: Any, was_present: bool
     for r in range(nrows):
         total = 0
         for c in range(columns):
-            total += _count(data, r * columns + c, big_endian)
+            total += _count(words, r * columns + c, big_endian)
         profile[r] = scale * float(total)
         force += profile[r]
     threshold = params[P_OFF] if was_present else params[P_ON]
@@ -325,7 +328,7 @@ def warm_up() -> None:
     calls it for a finger read from its actuator and pad, before any sample arrives.
     """
     params = pad_params((0.01, 0.02), 1, 1e-3, 0.2, 0.1, 65535, 0.05, 3e-4, 0.01)
-    pad_frame(bytes(4), False, params, False)
+    pad_frame(np.frombuffer(bytes(8), dtype='<i8'), 2, False, params, False)
     table = curve_table([[0.0, 1.0, 2.0]] * 5)
     curve_fit(table, 1, 0.5, 1e-3, math.nan, 1.0)
     contact_step(table, 1, 0.5, 1e-3, 1.0, 1e-3, math.nan, 0.0, 0.0, 0.0, 1e-6, 3.0, 0.05,

@@ -270,8 +270,11 @@ def frame_reading(data: bytes, big_endian: bool, geometry: PadGeometry,
 
     The estimator's path for every frame (no named tuple made); a problem as there.
     """
+    size = len(data) // 2
+    if type(data) is not bytes or len(data) % 8:   # read-only, whole 64-bit words
+        data = bytes(data) + bytes(-len(data) % 8)
     status, present, x, force, sigma, detail = kernel.pad_frame(
-        data if type(data) is bytes else bytes(data), big_endian, params, was_present)
+        np.frombuffer(data, dtype='<i8'), size, big_endian, params, was_present)
     if status == kernel.PAD_OK:
         return present > 0.0, x, force, sigma
     if status == kernel.PAD_SATURATED:
