@@ -145,6 +145,22 @@ class Fit(NamedTuple):
     margin: float = math.inf
 
 
+class _Row:
+    """A row of a curve's table as a list, made on its first read and kept on the curve."""
+
+    def __init__(self, row: int) -> None:
+        self.row = row
+        self.name = ''
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, curve: Any, owner: type | None = None) -> list[float]:
+        values: list[float] = curve.table[self.row].tolist()
+        curve.__dict__[self.name] = values     # the curve's own attribute from now on
+        return values
+
+
 class Curve:
     """A table ``theta_a -> (theta1, theta2, k2)`` along one mode's curve, read locally.
 
@@ -188,33 +204,15 @@ class Curve:
 
     # The samples as lists, for the scalar reads in Python (made on the first read: a
     # contact trajectory that only the compiled fit reads never needs them).
-    @functools.cached_property
-    def _ta(self) -> list[float]:
-        return self._row(kernel.C_TA)
-
-    @functools.cached_property
-    def _t1(self) -> list[float]:
-        return self._row(kernel.C_T1)
-
-    @functools.cached_property
-    def _t2(self) -> list[float]:
-        return self._row(kernel.C_T2)
-
-    @functools.cached_property
-    def _k2(self) -> list[float]:
-        return self._row(kernel.C_K2)
-
-    @functools.cached_property
-    def _margin(self) -> list[float]:
-        return self._row(kernel.C_MARGIN)
+    _ta = _Row(kernel.C_TA)
+    _t1 = _Row(kernel.C_T1)
+    _t2 = _Row(kernel.C_T2)
+    _k2 = _Row(kernel.C_K2)
+    _margin = _Row(kernel.C_MARGIN)
 
     @functools.cached_property
     def _zeros(self) -> list[float]:
         return [0.0] * self.size
-
-    def _row(self, row: int) -> list[float]:
-        values: list[float] = self.table[row].tolist()
-        return values
 
     @property
     def bounds(self) -> tuple[float, float]:
