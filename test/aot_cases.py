@@ -8,6 +8,7 @@ process, so that a test compares two processes' answers bit for bit.
 
 from __future__ import annotations
 
+import math
 import sys
 
 from core_fixtures import load_finger, offset_crank, robotiq
@@ -99,7 +100,33 @@ def answers() -> dict[str, np.ndarray]:
     kernel.line_rules(b[0].copy(), s[0].copy(), b[1].copy(), b[2].copy(), s[1].copy(), rule,
                       decider)
     got.update({'rules/rule': rule, 'rules/decider': decider})
+    got.update(_estimator())
     return got
+
+
+def _estimator() -> dict[str, np.ndarray]:
+    """Run the TSF-85 estimator's kernel on random frames, fits, steps and sigma points."""
+    from grasp_state_monitor.supervision import estimator_kernel as ek
+
+    rng = np.random.default_rng(16)
+    params = ek.pad_params((0.01, 0.02), 1, 1e-3, 0.2, 0.1, 65535, 0.05, 3e-4, 0.01)
+    table = ek.curve_table([sorted(rng.uniform(0.0, 2.0, 3)) for _ in range(5)])
+    frames, fits, steps, sigmas = [], [], [], []
+    for _ in range(200):
+        words = np.frombuffer(rng.integers(0, 256, 8, dtype=np.uint8).tobytes(), dtype='<i8')
+        frames.append(ek.pad_frame(words, 2, bool(rng.random() < 0.5), params, False))
+        x = float(rng.uniform(0.0, 2.0))
+        fits.append(ek.curve_fit(table, 1, x, 1e-3, float(rng.uniform(0.0, 1.0)), 1.0))
+        steps.append(ek.contact_step(table, 1, x, 1e-3, 1.0, 1e-3, math.nan, 0.0, 0.0, 0.0,
+                                     1e-6, 3.0, 0.05, 2e-3))
+        fields, points, march = (rng.uniform(0.0, 1.0, len(ek.S_FIELDS)), np.zeros((2, 6)),
+                                 np.zeros((5, 6)))
+        counts = ek.sigma_states(*rng.uniform(0.0, 0.8, 3), *rng.uniform(0.0, 1e-2, 3), fields,
+                                 points, march)
+        sigmas.append(np.concatenate([np.asarray(counts, float), points.ravel(),
+                                      march.ravel()]))
+    return {'estimator/pad_frame': np.array(frames), 'estimator/curve_fit': np.array(fits),
+            'estimator/contact_step': np.array(steps), 'estimator/sigma_states': np.array(sigmas)}
 
 
 if __name__ == '__main__':

@@ -24,10 +24,12 @@ theta_a turns back is followed continuously). PlanarFinger names used: ``theta_a
 from __future__ import annotations
 
 from bisect import bisect_right
+import functools
 import math
 from typing import Any, NamedTuple
 
 from grasp_state_monitor.core.model.planar import CrankTransmission, PlanarFinger
+from grasp_state_monitor.supervision import estimator_kernel as kernel
 import numpy as np
 from numpy.typing import NDArray
 
@@ -143,6 +145,22 @@ class Fit(NamedTuple):
     margin: float = math.inf
 
 
+class _Row:
+    """A row of a curve's table as a list, made on its first read and kept on the curve."""
+
+    def __init__(self, row: int) -> None:
+        self.row = row
+        self.name = ''
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, curve: Any, owner: type | None = None) -> list[float]:
+        values: list[float] = curve.table[self.row].tolist()
+        curve.__dict__[self.name] = values     # the curve's own attribute from now on
+        return values
+
+
 class Curve:
     """A table ``theta_a -> (theta1, theta2, k2)`` along one mode's curve, read locally.
 
@@ -156,6 +174,11 @@ class Curve:
         usable: Which samples are reachable.
         margin: Distance (rad) of each sample to the nearer stop or travel limit (None:
             ``inf``), tabulated so that a fit reads it without a call into the model.
+
+    Attributes:
+        table: The stretch's samples (read-only, C-contiguous): theta_a, theta1, theta2,
+            k2 and the margin, one row each (rad, m), as the compiled fit reads them.
+        index: The sample the next fit walks from (the last one fitted).
     """
 
     def __init__(self, theta_a: FloatArray, theta1: FloatArray, theta2: FloatArray,
@@ -172,15 +195,24 @@ class Curve:
         j = int(np.searchsorted(bad, start))
         lo = int(bad[j - 1]) + 1 if j > 0 else 0
         hi = int(bad[j]) - 1 if j < bad.size else good.size - 1
-        self._ta = theta_a[lo:hi + 1].tolist()
-        self._t1 = theta1[lo:hi + 1].tolist()
-        self._t2 = theta2[lo:hi + 1].tolist()
-        self._k2 = k2[lo:hi + 1].tolist()
-        self._margin = (margin[lo:hi + 1].tolist() if margin is not None
-                        else [math.inf] * (hi + 1 - lo))
-        self._i = start - lo
-        self.size = len(self._ta)
-        self._zeros = [0.0] * self.size
+        part = slice(lo, hi + 1)
+        self.table = kernel.curve_table([
+            theta_a[part], theta1[part], theta2[part], k2[part],
+            margin[part] if margin is not None else np.full(hi + 1 - lo, math.inf)])
+        self.index = start - lo
+        self.size = int(self.table.shape[1])
+
+    # The samples as lists, for the scalar reads in Python (made on the first read: a
+    # contact trajectory that only the compiled fit reads never needs them).
+    _ta = _Row(kernel.C_TA)
+    _t1 = _Row(kernel.C_T1)
+    _t2 = _Row(kernel.C_T2)
+    _k2 = _Row(kernel.C_K2)
+    _margin = _Row(kernel.C_MARGIN)
+
+    @functools.cached_property
+    def _zeros(self) -> list[float]:
+        return [0.0] * self.size
 
     @property
     def bounds(self) -> tuple[float, float]:
@@ -207,6 +239,17 @@ class Curve:
                 self._t2[i] + u * (self._t2[i + 1] - self._t2[i]), 0.0)
 
     def fit(self, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> Fit:
+        """Return :meth:`fit_reference`'s fit, in one compiled call.
+
+        :func:`~grasp_state_monitor.supervision.estimator_kernel.curve_fit` on the curve's
+        table: the same fit, value for value, and the same place to walk on from.
+        """
+        t1, t2, k2, misfit, s1, s2, sk, edge, margin, i = kernel.curve_fit(
+            self.table, self.index, theta_a, sigma_a, x, sigma_x)
+        self.index = int(i)
+        return Fit(t1, t2, k2, misfit, (s1, s2, sk), edge > 0.0, margin)
+
+    def fit_reference(self, theta_a: float, sigma_a: float, x: float, sigma_x: float) -> Fit:
         """Return the state on the curve that best fits theta_a (rad) and the pad's x (m).
 
         Least squares of the two measurements, with deviations ``sigma_a`` (rad) and
@@ -222,7 +265,7 @@ class Curve:
             k2, x, wx = self._zeros, 0.0, 0.0
         else:
             k2, wx = self._k2, 1.0 / sigma_x
-        i = self._i
+        i = self.index
         da, dx = (ta[i] - theta_a) * wa, (k2[i] - x) * wx
         here = da * da + dx * dx
         while i > 0:
@@ -237,7 +280,7 @@ class Curve:
             if not c < here:
                 break
             i, here = i + 1, c
-        self._i = i
+        self.index = i
         if n < 3:
             return Fit(self._t1[i], self._t2[i], self._k2[i], here, (0.0, 0.0, 0.0), True,
                        self._margin[i])
@@ -312,6 +355,17 @@ def contact_curve(finger: PlanarFinger, radius: float, theta1: float, k2: float,
     return curve
 
 
+@functools.lru_cache(maxsize=16)
+def _grid(low: float, high: float, sizes: tuple[int, ...]) -> FloatArray:
+    """Return the theta1 samples (rad) of trajectories of ``sizes`` samples over [low, high].
+
+    One array (read-only), made once for a finger's range and an onset's tables.
+    """
+    out = np.concatenate([np.linspace(low, high, n) for n in sizes])
+    out.setflags(write=False)
+    return out
+
+
 def contact_curves(finger: PlanarFinger, radius: float,
                    states: list[tuple[float, float, float, int]]) -> list[Curve | None]:
     """Return :func:`contact_curve` of each ``(theta1, k2, theta2, samples)``, in one pass.
@@ -324,7 +378,7 @@ def contact_curves(finger: PlanarFinger, radius: float,
     sizes = [st[3] for st in states]
     dc, beta0 = finger.trajectory(k2, theta2, radius)
     phi = theta1 + np.asarray(beta0, dtype=float)
-    t1 = np.concatenate([np.linspace(finger.theta1_min, finger.theta1_max, n) for n in sizes])
+    t1 = _grid(finger.theta1_min, finger.theta1_max, tuple(sizes))
     k2s, t2s = finger.trajectory_state(np.repeat(dc, sizes), np.repeat(phi, sizes) - t1,
                                        radius)
     k2s, t2s = np.asarray(k2s, dtype=float), np.asarray(t2s, dtype=float)

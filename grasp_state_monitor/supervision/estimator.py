@@ -34,10 +34,13 @@ from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.tactile import (
     decode_taxels,
     frame_problem,
+    frame_reading,
     FrameProblem,
+    kernel_params,
     pad_contact,
     PadContact,
     PadGeometry,
+    Reading,
 )
 
 __all__ = ['INPUTS', 'FingerEstimator', 'TactileSettings']
@@ -75,19 +78,35 @@ class FingerEstimator:
     Args:
         finger: The planar finger.
         settings: Its tactile settings.
+        compiled: Whether the pad and the observer's contact step are the compiled ones
+            (:mod:`~grasp_state_monitor.supervision.estimator_kernel`) or their Python
+            references (the same floats; the tests compare the two).
     """
 
-    def __init__(self, finger: PlanarFinger, settings: TactileSettings) -> None:
+    def __init__(self, finger: PlanarFinger, settings: TactileSettings,
+                 compiled: bool = True) -> None:
         self.finger = finger
         self.settings = settings
-        self.observer = JointObserver(finger, settings.observer)
+        self.compiled = compiled
+        self.observer = JointObserver(finger, settings.observer, compiled)
+        self._pad_params = kernel_params(settings.pad)
+        # The joint maps' (sign, offset), read per sample.
+        m, p, d = finger.input_map, finger.proximal_map, finger.distal_map
+        self._input_map = (m.sign, m.offset)
+        self._joint_maps = ((p.sign, p.offset), (d.sign, d.offset))
+        self._layout: tuple[int, int, str, int, int] | None = None   # of the last good frame
         self.reset()
 
     def reset(self) -> None:
         """Forget every sample (the observer's anchor and the pad's presence)."""
         self.observer.reset()
         self._present = False
-        self.contact: PadContact | None = None
+        self._reading: Reading | None = None
+
+    @property
+    def contact(self) -> PadContact | None:
+        """Return the last good frame's contact, None before one."""
+        return None if self._reading is None else PadContact(*self._reading)
 
     def torque(self, effort: float | None, configured: float) -> float:
         """Ta (N m): a finite effort through ``effort_to_torque``, else the configured Ta.
@@ -102,8 +121,8 @@ class FingerEstimator:
 
     def on_input(self, stamp_s: float, q: float, torque: float) -> Estimate:
         """Take an actuator joint sample q (rad) at ``stamp_s`` (s) with Ta (N m)."""
-        m = self.finger.input_map
-        return self.observer.on_input(stamp_s, m.sign * q + m.offset, torque)
+        sign, offset = self._input_map
+        return self.observer.on_input(stamp_s, sign * q + offset, torque)
 
     def on_imu(self, record: ImuRecord) -> FrameProblem | None:
         """Take an IMU sample: its gyroscope along ``gyro_axis`` to the observer (rad/s).
@@ -111,7 +130,9 @@ class FingerEstimator:
         Returns the ``non_finite`` problem of a sample whose angular velocity is not finite.
         """
         w, a = record.angular_velocity, self.settings.gyro_axis
-        rate = w[0] * a[0] + w[1] * a[1] + w[2] * a[2]
+        # Python floats (the same values) whatever the sample's numbers: the arithmetic
+        # here and the observer's on the rate runs per sample.
+        rate = float(w[0]) * a[0] + float(w[1]) * a[1] + float(w[2]) * a[2]
         if not math.isfinite(rate):
             return 'non_finite', f'angular velocity {tuple(w)} rad/s is not finite'
         self.observer.on_gyro(record.stamp_s, rate)
@@ -122,8 +143,8 @@ class FingerEstimator:
 
         The joint maps' ``theta = sign q + offset`` inverted in scalar arithmetic.
         """
-        p, d = self.finger.proximal_map, self.finger.distal_map
-        return (p.sign * (estimate.theta1 - p.offset), d.sign * (estimate.theta2 - d.offset))
+        (p_sign, p_offset), (d_sign, d_offset) = self._joint_maps
+        return p_sign * (estimate.theta1 - p_offset), d_sign * (estimate.theta2 - d_offset)
 
     def on_frame(self, stamp_s: float, record: TactileRecord
                  ) -> tuple[float, float] | FrameProblem:
@@ -132,26 +153,32 @@ class FingerEstimator:
         NaN is no contact.
         """
         pad = self.settings.pad
-        problem = frame_problem(pad, record.height, record.width, record.encoding,
-                                record.step, len(record.data))
-        if problem is not None:
-            return problem
-        found = pad_contact(decode_taxels(record.data, record.is_bigendian), pad,
-                            self._present)
-        if not isinstance(found, PadContact):
+        layout = (record.height, record.width, record.encoding, record.step, len(record.data))
+        if layout != self._layout:      # checked once for the frames of one layout
+            problem = frame_problem(pad, *layout)
+            if problem is not None:
+                return problem
+            self._layout = layout
+        if self.compiled:
+            found = frame_reading(record.data, record.is_bigendian, pad, self._pad_params,
+                                  self._present)
+        else:
+            found = pad_contact(decode_taxels(record.data, record.is_bigendian), pad,
+                                self._present)
+        if len(found) == 2:
             return found
-        self._present = found.present
-        self.contact = found
+        present, x, _, sigma = self._reading = found
+        self._present = present
         obs = self.observer
-        obs.on_pad(stamp_s, found.present, found.x, found.sigma)
+        obs.on_pad(stamp_s, present, x, sigma)
         est = obs.estimate
-        if not found.present:
+        if not present:
             return math.nan, math.nan
         if est is None or est.mode in ('not_observable', 'rigid', 'flexed', 'lost') or not (
                 est.sigma_k2 > 0.0):
-            distal = found.x
+            distal = x
         else:
-            w_pad, w_geo = 1.0 / found.sigma ** 2, 1.0 / est.sigma_k2 ** 2
-            distal = (w_pad * found.x + w_geo * est.k2) / (w_pad + w_geo)
+            w_pad, w_geo = 1.0 / sigma ** 2, 1.0 / est.sigma_k2 ** 2
+            distal = (w_pad * x + w_geo * est.k2) / (w_pad + w_geo)
         proximal = 0.5 * self.finger.l1 if est is not None and est.proximal else math.nan
         return proximal, min(max(distal, 0.0), self.finger.l2)

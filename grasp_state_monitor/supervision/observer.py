@@ -56,10 +56,12 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
+import functools
 import math
 from typing import NamedTuple
 
 from grasp_state_monitor.core.model.planar import PlanarFinger
+from grasp_state_monitor.supervision import estimator_kernel as kernel
 from grasp_state_monitor.supervision.curves import (
     contact_curves,
     Curve,
@@ -213,18 +215,32 @@ class _Anchor:
         self.provisional = _NAN   # the onset's stamp (s) while its phi was extrapolated
 
     def variances(self, fit: Fit, theta_a: float, sigma_a: float, x: float,
-                  sigma_x: float) -> tuple[float, float, float]:
-        """Return the perturbed trajectories' variances at ``fit`` (see the class)."""
+                  sigma_x: float, reference: bool = False) -> tuple[float, float, float]:
+        """Return the perturbed trajectories' variances at ``fit`` (see the class).
+
+        ``reference``: fit them with :meth:`Curve.fit_reference` (Python).
+        """
         if abs(fit.theta1 - self.spread_at) < REPROPAGATE:
             return self.spread
         var = [0.0, 0.0, 0.0]
         for curve in self.perturbed:
-            other = curve.fit(theta_a, sigma_a, x, sigma_x)
+            fitted = curve.fit_reference if reference else curve.fit
+            other = fitted(theta_a, sigma_a, x, sigma_x)
             for i, d in enumerate((other.theta1 - fit.theta1, other.theta2 - fit.theta2,
                                    other.k2 - fit.k2)):
                 var[i] += d * d
         self.spread, self.spread_at = (var[0], var[1], var[2]), fit.theta1
         return self.spread
+
+
+#: An :class:`Estimate` of all its fields, in order (``tuple.__new__``: no Python frame).
+_new_estimate = functools.partial(tuple.__new__, Estimate)
+
+
+def _fit_of(found: tuple[float, ...]) -> Fit:
+    """Return the fit of ``curve_fit``'s values (the first nine of ``contact_step``'s)."""
+    return Fit(found[0], found[1], found[2], found[3], (found[4], found[5], found[6]),
+               found[7] > 0.0, found[8])
 
 
 class JointObserver:
@@ -233,14 +249,32 @@ class JointObserver:
     Args:
         finger: The finger (its transmission, joint ranges, pad).
         settings: How it is read.
+        compiled: Whether the step on a contact trajectory is the compiled one
+            (:func:`~grasp_state_monitor.supervision.estimator_kernel.contact_step`) or its
+            Python reference (the same floats; the tests compare the two).
+
+    Attributes:
+        estimate: The latest estimate, None before the first actuator sample (read it;
+            the observer sets it).
     """
 
-    def __init__(self, finger: PlanarFinger, settings: ObserverSettings) -> None:
+    def __init__(self, finger: PlanarFinger, settings: ObserverSettings,
+                 compiled: bool = True) -> None:
         self.finger = finger
         self.settings = settings
+        self.compiled = compiled
         self._rigid = precontact_curve(finger, settings.precontact)
         # The deviation (rad) of theta_a on a contact trajectory: quantisation and model.
         self._sigma_a = math.hypot(settings.input_sigma, settings.model_sigma)
+        # What the steps read of the configuration, made once.
+        self._model_var = settings.model_sigma ** 2
+        self._input_sigma = settings.input_sigma
+        self._infer = settings.proximal_contact == 'infer'
+        self._stall_k2 = REPROPAGATE * finger.l2
+        self._window, self._half_step = settings.rate_window, 0.5 * settings.input_step
+        # contact_step's last arguments: the model's variance, the gate, l2, REPROPAGATE.
+        self._step = (self._model_var, settings.residual_gate, finger.l2, REPROPAGATE)
+        self._rigid_reason = f'free closing in the pre-contact mode ({settings.precontact})'
         self.reset()
 
     def reset(self) -> None:
@@ -255,7 +289,7 @@ class JointObserver:
         self._pad = (_NAN, _NAN)   # (location (m), deviation (m)) of the latest contact
         self._lost_s = _NAN
         self._lost_gap = 0.0
-        self._estimate: Estimate | None = None
+        self.estimate: Estimate | None = None
         self._input_s = _NAN
         self._stall = (_NAN, _NAN, _NAN, False)   # the last forces' (theta1, k2, Ta, verdict)
         self._gyro = False       # a gyroscope feeds phi = theta1 + theta2
@@ -264,11 +298,6 @@ class JointObserver:
         self._phi_var = 0.0
         self._phi_drift = 0.0
         self._phi_rate = 0.0     # the latest gyroscope rate (rad/s)
-
-    @property
-    def estimate(self) -> Estimate | None:
-        """Return the observer's latest estimate, or None before the first actuator sample."""
-        return self._estimate
 
     # -- the actuator -----------------------------------------------------------------------
 
@@ -283,9 +312,10 @@ class JointObserver:
         """Take an actuator sample: theta_a (rad) at ``stamp_s`` (s), Ta (N m); estimate."""
         q = self._inputs
         q.append((stamp_s, theta_a))
-        while len(q) > 2 and q[0][0] < stamp_s - self.settings.rate_window:
+        oldest = stamp_s - self._window
+        while len(q) > 2 and q[0][0] < oldest:
             q.popleft()
-        if not abs(theta_a - self._theta_a) < 0.5 * self.settings.input_step:
+        if not abs(theta_a - self._theta_a) < self._half_step:
             self._moved_s = stamp_s
         self._theta_a = theta_a
         self._input_s = stamp_s
@@ -296,7 +326,7 @@ class JointObserver:
             est = self._in_contact(stamp_s, theta_a, torque)
         else:
             est = self._free(stamp_s, theta_a)
-        self._estimate = est
+        self.estimate = est
         return est
 
     def _free(self, stamp_s: float, theta_a: float) -> Estimate:
@@ -317,8 +347,7 @@ class JointObserver:
             return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'flexed',
                             f'closing at {abs(self.rate()):.2f} rad/s (rigid up to '
                             f'{s.rigid_rate_max:g}): the finger may flex in free space')
-        return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'rigid',
-                        f'free closing in the pre-contact mode ({s.precontact})')
+        return Estimate(t1, t2, _NAN, sig1, sig2, _NAN, _NAN, 'rigid', self._rigid_reason)
 
     def _stalled(self, stamp_s: float) -> bool:
         """Whether the actuator has stood still for ``stall_time`` at ``stamp_s`` (s).
@@ -341,8 +370,7 @@ class JointObserver:
         """
         s = self.settings
         t1, t2, _ = self._rigid.read(theta_a)
-        u1, u2, _ = self._rigid.read(theta_a + s.input_sigma)
-        rate = abs(self.rate())
+        u1, u2, _ = self._rigid.read(theta_a + self._input_sigma)
         if (self._phi != self._phi and self._stalled(stamp_s)
                 and not self._holding(stamp_s)):
             self._set_phi(stamp_s, t1 + t2, 0.0)
@@ -353,7 +381,7 @@ class JointObserver:
         if self._gyro:
             return _Free(t1, t2, math.hypot(u1 - t1, s.model_sigma),
                          math.hypot(u2 - t2, s.model_sigma), 0.0, True)
-        flex = s.flex_per_rate * max(rate - s.rigid_rate_max, 0.0)
+        flex = s.flex_per_rate * max(abs(self.rate()) - s.rigid_rate_max, 0.0)
         return _Free(t1, t2, math.hypot(u1 - t1, s.model_sigma, flex),
                      math.hypot(u2 - t2, s.model_sigma, flex), flex, False, flex)
 
@@ -368,7 +396,7 @@ class JointObserver:
         f, s = self.finger, self.settings
         ahead = max(stamp_s - self._phi_s, 0.0)
         phi = self._phi + self._phi_rate * ahead
-        last = self._estimate
+        last = self.estimate
         x = last.theta1 if last is not None and last.theta1 == last.theta1 else rigid1
         ga1 = ga2 = _NAN
         for _ in range(6):
@@ -406,8 +434,11 @@ class JointObserver:
             self._phi_rate = rate
         if stamp_s > self._phi_s or self._phi_s != self._phi_s:
             self._phi_s = stamp_s
-        self._confirm_rigid(stamp_s)
-        self._confirm_onset(stamp_s)
+        anchor = self._anchor
+        if anchor is None:
+            self._confirm_rigid(stamp_s)
+        elif abs(stamp_s - anchor.provisional) <= SAME_INSTANT_S:
+            self._confirm_onset(stamp_s)
 
     def _confirm_onset(self, stamp_s: float) -> None:
         """Anchor the contact again from phi integrated to its onset's instant.
@@ -448,7 +479,7 @@ class JointObserver:
         s = self.settings
         phi = self._phi + self._phi_rate * max(stamp_s - self._phi_s, 0.0)
         sigma = math.hypot(math.sqrt(self._phi_var), self._phi_drift, s.model_sigma,
-                           s.input_sigma)
+                           self._input_sigma)
         return abs(phi - rigid) <= 3.0 * sigma
 
     def _set_phi(self, stamp_s: float, phi: float, variance: float) -> None:
@@ -456,16 +487,48 @@ class JointObserver:
         self._phi, self._phi_s, self._phi_var, self._phi_drift = phi, stamp_s, variance, 0.0
 
     def _in_contact(self, stamp_s: float, theta_a: float, torque: float) -> Estimate:
-        """Estimate on the anchored trajectory, with its deviations and the residual."""
-        s = self.settings
+        """Estimate on the anchored trajectory, with its deviations and the residual.
+
+        :meth:`_in_contact_reference` with its arithmetic in one compiled call (twice when
+        the perturbed trajectories' variances are propagated anew).
+        """
         anchor = self._anchor
         assert anchor is not None
         pad_x, pad_sigma = self._pad
         if anchor.flexed and self._stalled(stamp_s) and pad_x == pad_x:
             anchor = self._at_rest(anchor, stamp_s, theta_a, torque)
+        if not self.compiled:
+            return self._in_contact_reference(stamp_s, theta_a, torque, anchor)
+        nominal = anchor.nominal
+        step = (nominal.table, nominal.index, theta_a, self._sigma_a, pad_x, pad_sigma)
+        found = kernel.contact_step(*step, anchor.spread_at, *anchor.spread, *self._step)
+        if not found[15]:
+            spread = anchor.variances(_fit_of(found), theta_a, self._sigma_a, pad_x,
+                                      pad_sigma)
+            found = kernel.contact_step(*step, anchor.spread_at, *spread, *self._step)
+        nominal.index = int(found[9])
+        t1, t2, k2 = found[0], found[1], found[2]
+        sigma1, sigma2, sigma_k2, residual = found[10], found[11], found[12], found[13]
+        mode, reason = 'contact', 'object fixed at the first contact'
+        if found[14]:
+            mode = 'moving'
+            reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - k2):+.2f} '
+                      'mm from the trajectory of the first contact')
+        proximal, source = self._proximal(stamp_s, t1, t2, k2, found[7] > 0.0, found[8],
+                                          torque, sigma1)
+        # Every field given: the named tuple made without its Python-level constructor.
+        return _new_estimate((t1, t2, k2, sigma1, sigma2, sigma_k2, residual, mode, reason,
+                              proximal, source))
+
+    def _in_contact_reference(self, stamp_s: float, theta_a: float, torque: float,
+                              anchor: _Anchor) -> Estimate:
+        """Estimate on the anchor's trajectory in Python: the compiled step's reference."""
+        s = self.settings
+        pad_x, pad_sigma = self._pad
         sigma_a = self._sigma_a
-        fit = anchor.nominal.fit(theta_a, sigma_a, pad_x, pad_sigma)
-        spread = anchor.variances(fit, theta_a, sigma_a, pad_x, pad_sigma)
+        fit = anchor.nominal.fit_reference(theta_a, sigma_a, pad_x, pad_sigma)
+        spread = anchor.variances(fit, theta_a, sigma_a, pad_x, pad_sigma,
+                                  reference=True)
         model = s.model_sigma ** 2
         d1, d2, dk = fit.sigma
         v1, v2, vk = d1 * d1 + model + spread[0], d2 * d2 + model + spread[1], dk * dk + spread[2]
@@ -479,7 +542,8 @@ class JointObserver:
             reason = (f'object moves: the pad puts the contact {1e3 * (pad_x - fit.k2):+.2f} '
                       'mm from the trajectory of the first contact')
         sigma1 = math.sqrt(v1)
-        proximal, source = self._proximal(stamp_s, fit, torque, sigma1)
+        proximal, source = self._proximal(stamp_s, fit.theta1, fit.theta2, fit.k2, fit.edge,
+                                          fit.margin, torque, sigma1)
         return Estimate(fit.theta1, fit.theta2, fit.k2, sigma1, math.sqrt(v2), math.sqrt(vk),
                         residual, mode, reason, proximal, source)
 
@@ -506,49 +570,49 @@ class JointObserver:
             return self._anchor
         return anchor
 
-    def _proximal(self, stamp_s: float, fit: Fit, torque: float,
+    def _proximal(self, stamp_s: float, theta1: float, theta2: float, k2: float,
+                  edge: bool, margin: float, torque: float,
                   sigma_theta1: float) -> tuple[bool, str]:
         """Whether a proximal contact is inferred, and the source's word (docstring).
 
-        Only from a confident estimate (theta1's deviation within
-        :data:`PROXIMAL_SIGMA_MAX`) off the trajectory's ends and the limits (by
-        :data:`LIMIT_MARGIN` and three of theta1's deviations: a state that may lie on a stop
-        rests there). The forces'
-        verdict is kept while the fit stays within :data:`REPROPAGATE` (rad of theta1, and
-        as much of l2 in k2) at the same Ta: a stalled finger is not re-solved per sample.
+        At the fit (theta1, theta2, k2) (rad, rad, m), its ``edge`` and ``margin`` (rad,
+        :class:`~grasp_state_monitor.supervision.curves.Fit`). Only from a confident
+        estimate (theta1's deviation within :data:`PROXIMAL_SIGMA_MAX`) off the
+        trajectory's ends and the limits (by :data:`LIMIT_MARGIN` and three of theta1's
+        deviations: a state that may lie on a stop rests there). The forces' verdict is
+        kept while the fit stays within :data:`REPROPAGATE` (rad of theta1, and as much of
+        l2 in k2) at the same Ta: a stalled finger is not re-solved per sample.
         """
-        s = self.settings
-        if s.proximal_contact != 'infer':
+        if not self._infer:
             return False, 'assumed absent'
-        if (fit.edge or sigma_theta1 > PROXIMAL_SIGMA_MAX
-                or not self._stalled(stamp_s)):
+        if edge or sigma_theta1 > PROXIMAL_SIGMA_MAX or not self._stalled(stamp_s):
             return False, 'not inferred'
-        if not fit.margin > max(LIMIT_MARGIN, 3.0 * sigma_theta1):
+        if not margin > max(LIMIT_MARGIN, 3.0 * sigma_theta1):
             return False, 'not inferred'
         kept = self._stall
-        if (abs(fit.theta1 - kept[0]) < REPROPAGATE and abs(fit.k2 - kept[1]) < REPROPAGATE
-                * self.finger.l2 and torque == kept[2]):
+        if (abs(theta1 - kept[0]) < REPROPAGATE and abs(k2 - kept[1]) < self._stall_k2
+                and torque == kept[2]):
             return kept[3], ('inferred' if kept[3] else 'not inferred')
-        inferred = self._needs_proximal(fit, torque)
-        self._stall = (fit.theta1, fit.k2, torque, inferred)
+        inferred = self._needs_proximal(theta1, theta2, k2, torque)
+        self._stall = (theta1, k2, torque, inferred)
         return inferred, ('inferred' if inferred else 'not inferred')
 
-    def _needs_proximal(self, fit: Fit, torque: float) -> bool:
+    def _needs_proximal(self, theta1: float, theta2: float, k2: float, torque: float) -> bool:
         """Whether the distal contact alone cannot hold the stalled state (paper eq. 1-2).
 
-        f1 > ``proximal_force_ratio`` f2 with f2 > 0 (the distal contact alone would close
-        the proximal phalanx), for every friction ratio in the pad's cone
-        (``|mu| <= friction``): a state the friction band holds needs no proximal contact.
+        At (theta1, theta2, k2) (rad, rad, m): f1 > ``proximal_force_ratio`` f2 with f2 > 0
+        (the distal contact alone would close the proximal phalanx), for every friction
+        ratio in the pad's cone (``|mu| <= friction``): a state the friction band holds
+        needs no proximal contact.
         """
         f, ratio = self.finger, self.settings.proximal_force_ratio
-        f1, f2 = f.contact_forces_at(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, torque)
+        f1, f2 = f.contact_forces_at(0.5 * f.l1, k2, theta1, theta2, torque)
         if not (f2 > 0.0 and f1 > ratio * f2):
             return False
         if f.friction <= 0.0:
             return True
         mu = np.array([-f.friction, f.friction])
-        g1, g2 = f.contact_forces(0.5 * f.l1, fit.k2, fit.theta1, fit.theta2, mu,
-                                  torque=torque)
+        g1, g2 = f.contact_forces(0.5 * f.l1, k2, theta1, theta2, mu, torque=torque)
         return bool(np.all((np.asarray(g2) > 0.0) & (np.asarray(g1) > ratio * np.asarray(g2))))
 
     def _rest_state(self, theta_a: float, x: float, torque: float
@@ -577,7 +641,7 @@ class JointObserver:
             candidates.append(int(index[np.argmin(np.abs(stop[index]))]))
         if not candidates:
             return None
-        last = self._estimate
+        last = self.estimate
         near = last.theta1 if last is not None and last.theta1 == last.theta1 else 0.0
         i = min(candidates, key=lambda j: abs(t1[j] - near))
         return float(t1[i]), float(t2[i])
@@ -607,7 +671,7 @@ class JointObserver:
         """Take a pad frame: a contact at x (m, deviation ``sigma`` m) or none."""
         if not present:
             if self._anchor is not None:
-                last = self._estimate
+                last = self.estimate
                 if last is not None:
                     r1 = self._rigid.read(self._theta_a)[0]
                     self._lost_gap = abs(last.theta1 - r1)
@@ -621,8 +685,8 @@ class JointObserver:
             return
         if not self._free_seen or math.isnan(self._theta_a):
             self._unobservable = True
-            self._estimate = Estimate(_NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
-                                      'not_observable', NOT_OBSERVABLE)
+            self.estimate = Estimate(_NAN, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN,
+                                     'not_observable', NOT_OBSERVABLE)
             return
         self._anchor = self._resumed(x, sigma) or self._onset(x, sigma)
 
@@ -663,7 +727,7 @@ class JointObserver:
         """
         s, f = self.settings, self.finger
         ga1, ga2 = (float(g) for g in f.gradient(theta1, theta2))
-        quantum = s.input_sigma / ga1 if ga1 else 0.0
+        quantum = self._input_sigma / ga1 if ga1 else 0.0
         shifts = [(0.0, 0.0, 0.0), (0.0, 0.0, sigma), (quantum, 0.0, 0.0)]
         if flex > 1e-6:
             shifts.append((-flex, ga1 / ga2 * flex if ga2 != 0.0 else 0.0, 0.0))

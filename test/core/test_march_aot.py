@@ -49,7 +49,8 @@ def test_the_setup_built_the_extension_and_this_process_uses_it():
 def test_every_export_gives_numbas_answers_to_the_bit(tmp_path):
     ahead, jit = _answers(tmp_path, 'aot'), _answers(tmp_path, 'jit')
     assert ahead.keys() == jit.keys()
-    assert len(ahead) == 113     # 7 fingers x 13 answers, 4 paper fingers x 5 tables, rules
+    # 7 fingers x 13 answers, 4 paper fingers x 5 tables, the line rules, the estimator's 4
+    assert len(ahead) == 117
     for key in ahead:
         assert np.array_equal(ahead[key], jit[key], equal_nan=True), key
     # the cases reach every kind of end, not one answer repeated
@@ -147,3 +148,12 @@ def test_a_wrong_array_is_refused_by_name_not_read_wrongly(bad, why):
     frozen.setflags(write=False)
     with pytest.raises(TypeError, match=r'argument 9 must be .*\(writable\)'):
         bind['grasp_many'](c, np.full(n, np.nan), good, good, good, good, 0, 0.0, ints, frozen)
+
+
+def test_a_float_for_an_integer_is_refused_not_truncated():
+    bind = aot.bindings('grasp_state_monitor.core.march.kernel')
+    assert bind is not None
+    c = vector(as_planar(_tendon()))
+    with pytest.raises(TypeError, match='grasp: argument 6 must be an integer, got float'):
+        bind['grasp'](c, np.nan, 0.5, 0.0, 0.3, 1.0, 0.0, 0.0)
+    assert bind['grasp'](c, np.nan, 0.5, 0.0, 0.3, 1.0, np.int64(0), 0.0)[0] >= 0

@@ -21,7 +21,8 @@ process imports in under a millisecond without numba.
   kernel falls back to numba (compiled on demand, or from numba's cache). The extension
   does not check its arguments' types as numba's dispatcher does, so each binding checks
   the arrays it is given (dtype, dimensions, C order, writable where the kernel writes) and
-  raises :class:`TypeError` naming the argument rather than read memory wrongly.
+  its integers, and raises :class:`TypeError` naming the argument rather than read memory
+  wrongly or truncate a float.
 * ``GSM_KERNEL`` chooses: ``auto`` (default: the extension when it matches, else numba),
   ``jit`` (numba always: for working on the kernel's code) or ``aot`` (the extension or an
   error).
@@ -42,8 +43,10 @@ from grasp_state_monitor.errors import GraspStateError
 __all__ = ['EXTENSION', 'MODULES', 'KernelBuildError', 'bindings', 'compile_extension',
            'extension', 'fingerprint', 'mode', 'status']
 
-#: The kernel modules whose ``EXPORTS`` the extension holds.
-MODULES = ('grasp_state_monitor.core.march.kernel',)
+#: The kernel modules whose ``EXPORTS`` the extension holds (the build imports them by name:
+#: the march, and the TSF-85 estimator's kernel of the supervision).
+MODULES = ('grasp_state_monitor.core.march.kernel',
+           'grasp_state_monitor.supervision.estimator_kernel')
 #: The extension's module name (a file ``_aot_kernel.<platform>.so`` next to this one).
 EXTENSION = 'grasp_state_monitor.core.march._aot_kernel'
 #: The environment variable that chooses the compiled code: auto, jit or aot.
@@ -267,27 +270,35 @@ def _kinds(arguments: str) -> list[tuple[str, int, bool]]:
 
 
 def _checks(arguments: str) -> tuple[tuple[int, str, int, bool], ...]:
-    """Return ``(position, numpy's dtype string, dimensions, written)`` of each array."""
+    """Return ``(position, numpy's dtype string, dimensions, written)`` of each array and int.
+
+    An integer (``i8``, 0 dimensions) is checked too: the extension would truncate a float.
+    """
     return tuple((i, _DTYPES[d][1], n, w)
-                 for i, (d, n, w) in enumerate(_kinds(arguments)) if n)
+                 for i, (d, n, w) in enumerate(_kinds(arguments)) if n or d == 'i8')
 
 
 def _checked(func: Callable[..., Any], name: str, arguments: str) -> Callable[..., Any]:
-    """Return ``func`` behind a check of its array arguments (the extension checks none)."""
+    """Return ``func`` behind a check of its arrays and integers (the extension checks none)."""
     import numpy as np
 
     checks = _checks(arguments)
+    integers = (int, np.integer)
 
     def call(*args: Any) -> Any:
         for i, char, dims, written in checks:
             a = args[i]
-            if not (type(a) is np.ndarray and a.dtype.str == char and a.ndim == dims
-                    and a.flags.c_contiguous and (not written or a.flags.writeable)):
+            if dims == 0:
+                if not isinstance(a, integers):
+                    raise TypeError(f'{name}: argument {i} must be an integer, got '
+                                    f'{type(a).__name__}')
+            elif not (type(a) is np.ndarray and a.dtype.str == char and a.ndim == dims
+                      and a.flags.c_contiguous and (not written or a.flags.writeable)):
                 raise TypeError(_refusal(name, i, a, char, dims, written))
         return func(*args)
 
     call.__name__ = call.__qualname__ = name
-    call.__doc__ = f'{name} of the ahead-of-time kernel (its arrays checked).'
+    call.__doc__ = f'{name} of the ahead-of-time kernel (its arrays and integers checked).'
     return call
 
 
