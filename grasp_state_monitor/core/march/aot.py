@@ -269,37 +269,46 @@ def _kinds(arguments: str) -> list[tuple[str, int, bool]]:
     return [_parse(t) for t in arguments.replace(', ', ',').split()]
 
 
-def _checks(arguments: str) -> tuple[tuple[int, str, int, bool], ...]:
-    """Return ``(position, numpy's dtype string, dimensions, written)`` of each array and int.
-
-    An integer (``i8``, 0 dimensions) is checked too: the extension would truncate a float.
-    """
-    return tuple((i, _DTYPES[d][1], n, w)
-                 for i, (d, n, w) in enumerate(_kinds(arguments)) if n or d == 'i8')
-
-
 def _checked(func: Callable[..., Any], name: str, arguments: str) -> Callable[..., Any]:
-    """Return ``func`` behind a check of its arrays and integers (the extension checks none)."""
+    """Return ``func`` behind a check of its arrays and integers (the extension checks none).
+
+    The check is written out for the export's arguments (one condition each, the dtype by
+    identity first: about 0.15 us an array), since a loop over them cost 1 us a call.
+    """
     import numpy as np
 
-    checks = _checks(arguments)
-    integers = (int, np.integer)
-
-    def call(*args: Any) -> Any:
-        for i, char, dims, written in checks:
-            a = args[i]
-            if dims == 0:
-                if not isinstance(a, integers):
-                    raise TypeError(f'{name}: argument {i} must be an integer, got '
-                                    f'{type(a).__name__}')
-            elif not (type(a) is np.ndarray and a.dtype.str == char and a.ndim == dims
-                      and a.flags.c_contiguous and (not written or a.flags.writeable)):
-                raise TypeError(_refusal(name, i, a, char, dims, written))
-        return func(*args)
-
+    kinds = _kinds(arguments)
+    names = [f'a{i}' for i in range(len(kinds))]
+    lines = [f'def call({", ".join(names)}):']
+    for i, (dtype, dims, written) in enumerate(kinds):
+        a = names[i]
+        if dims:
+            wrong = (f'type({a}) is not ndarray or ({a}.dtype is not D{i} and {a}.dtype != D{i})'
+                     f' or {a}.ndim != {dims} or not (f := {a}.flags).c_contiguous')
+            if written:
+                wrong += ' or not f.writeable'
+            lines.append(f'    if {wrong}:\n        refuse({i}, {a})')
+        elif dtype == 'i8':
+            lines.append(f'    if not isinstance({a}, integers):\n        refuse({i}, {a})')
+    lines.append(f'    return func({", ".join(names)})')
+    namespace: dict[str, Any] = {
+        'ndarray': np.ndarray, 'integers': (int, np.integer), 'func': func,
+        'refuse': lambda i, value: _refuse(name, i, value, kinds[i]),
+        **{f'D{i}': np.dtype(_DTYPES[d][1]) for i, (d, n, _) in enumerate(kinds) if n}}
+    exec('\n'.join(lines), namespace)
+    call: Callable[..., Any] = namespace['call']
     call.__name__ = call.__qualname__ = name
     call.__doc__ = f'{name} of the ahead-of-time kernel (its arrays and integers checked).'
     return call
+
+
+def _refuse(name: str, position: int, value: Any, kind: tuple[str, int, bool]) -> None:
+    """Raise the :class:`TypeError` of an argument that the kernel cannot take."""
+    dtype, dims, written = kind
+    if dims == 0:
+        raise TypeError(f'{name}: argument {position} must be an integer, got '
+                        f'{type(value).__name__}')
+    raise TypeError(_refusal(name, position, value, _DTYPES[dtype][1], dims, written))
 
 
 def _refusal(name: str, position: int, value: Any, char: str, dims: int, written: bool) -> str:
