@@ -9,16 +9,18 @@ package_name = 'grasp_state_monitor'
 
 
 def compiled_kernels():
-    """Return the ahead-of-time extension of the compiled march (numba's pycc; needs numba).
+    """Return the ahead-of-time extension of the compiled march (numba's pycc and a C compiler).
 
-    Without numba at build time the package is built without it and compiles the march on
-    demand at run time instead (grasp_state_monitor/core/march/aot.py).
+    Without numba or a C compiler at build time (pycc refuses to start), or if the extension
+    fails to build (it is optional), the package is built without it and compiles the march
+    on demand at run time instead (grasp_state_monitor/core/march/aot.py); the reason is
+    printed here, and the node's ready line says which kernel it uses.
     """
     sys.path.insert(0, '.')
     try:
         from grasp_state_monitor.core.march import aot
         return [aot.extension()]
-    except ImportError as exc:
+    except (ImportError, RuntimeError) as exc:
         print(f'grasp_state_monitor: no ahead-of-time kernel ({exc})', file=sys.stderr)
         return []
     finally:

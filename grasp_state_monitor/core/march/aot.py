@@ -167,7 +167,8 @@ def compile_extension(output_dir: str | os.PathLike[str] | None = None) -> Path:
 
 def extension() -> Any:
     """Give setuptools the ``Extension`` that builds the kernel (for ``setup.py``)."""
-    return _compiler().distutils_extension(depends=[str(_source(m)) for m in MODULES])
+    return _compiler().distutils_extension(depends=[str(_source(m)) for m in MODULES],
+                                           optional=True)
 
 
 # -- the run ---------------------------------------------------------------------------------
