@@ -31,11 +31,11 @@ process imports in under a millisecond without numba.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+import functools
 import hashlib
 import importlib
 import os
 from pathlib import Path
-import threading
 from typing import Any
 
 from grasp_state_monitor.errors import GraspStateError
@@ -54,9 +54,6 @@ MODE_VARIABLE = 'GSM_KERNEL'
 MODES = ('auto', 'jit', 'aot')
 #: The extension's function that returns the fingerprint it was built from.
 FINGERPRINT_FUNCTION = 'kernel_fingerprint'
-
-_lock = threading.Lock()
-_loaded: dict[str, Any] = {}
 
 
 class KernelBuildError(GraspStateError):
@@ -174,16 +171,12 @@ def extension() -> Any:
 # -- the run ---------------------------------------------------------------------------------
 
 
+@functools.cache
 def _module() -> tuple[Any | None, str]:
-    """Import the extension once: ``(module, description)``; ``(None, why not)``."""
-    with _lock:
-        if 'module' not in _loaded:
-            _loaded['module'], _loaded['why'] = _import_checked()
-        return _loaded['module'], _loaded['why']
+    """Import the extension once and check it was built from these sources.
 
-
-def _import_checked() -> tuple[Any | None, str]:
-    """Import the extension and check it was built from these sources."""
+    Returns ``(module, description)``, or ``(None, why not)``.
+    """
     try:
         ext = importlib.import_module(EXTENSION)
     except ImportError as exc:
@@ -304,25 +297,17 @@ def _checked(func: Callable[..., Any], name: str, arguments: str) -> Callable[..
 
 
 def _refuse(name: str, position: int, value: Any, kind: tuple[str, int, bool]) -> None:
-    """Raise the :class:`TypeError` of an argument that the kernel cannot take."""
-    dtype, dims, written = kind
-    if dims == 0:
-        raise TypeError(f'{name}: argument {position} must be an integer, got '
-                        f'{type(value).__name__}')
-    raise TypeError(_refusal(name, position, value, _DTYPES[dtype][1], dims, written))
-
-
-def _refusal(name: str, position: int, value: Any, char: str, dims: int, written: bool) -> str:
-    """Say which argument the ahead-of-time kernel refuses, and what it expected."""
+    """Raise the :class:`TypeError` that names an argument the kernel cannot take."""
     import numpy as np
 
-    want = f'a C-ordered {dims}-d {np.dtype(char).name} array'
+    dtype, dims, written = kind
+    want = 'an integer' if dims == 0 else f'a C-ordered {dims}-d {_DTYPES[dtype][0]} array'
     if written:
         want += ' (writable)'
     got = (f'{value.ndim}-d {value.dtype.name}, C-ordered: {value.flags.c_contiguous}, '
            f'writable: {value.flags.writeable}' if isinstance(value, np.ndarray)
            else type(value).__name__)
-    return f'{name}: argument {position} must be {want}, got {got}'
+    raise TypeError(f'{name}: argument {position} must be {want}, got {got}')
 
 
 def main() -> None:

@@ -68,13 +68,14 @@ class Kernel:
                 a matching extension.
         """
         with self._lock:
-            if self._compiled is None and self._dispatchers is None:
+            compiled = self._compiled
+            if compiled is None and self._dispatchers is None:
                 from grasp_state_monitor.core.march import aot
 
-                self._compiled = aot.bindings(self._namespace.get('__name__', '')) or {}
-                self._namespace.update(self._compiled)
-            if self._dispatchers is None and name in (self._compiled or {}):
-                return self._compiled[name]  # type: ignore[index]
+                compiled = self._compiled = aot.bindings(self._namespace.get('__name__', ''))
+                self._namespace.update(compiled or {})
+            if self._dispatchers is None and compiled and name in compiled:
+                return compiled[name]
         return self.dispatchers()[name]
 
     def dispatchers(self) -> dict[str, Any]:
