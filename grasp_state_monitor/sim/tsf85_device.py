@@ -149,20 +149,31 @@ class SimulatedTsf85:
             os.write(self._master, PacketParser.build_command(COMMAND_GET_VERSION, VERSION))
         return period
 
-    def _drained(self, longest_s: float = 5.0) -> None:
+    def _drained(self, longest_s: float = 5.0, settle_s: float = 0.1) -> None:
         """Wait (at most ``longest_s``) until the client has read every byte sent.
 
         A pseudo-terminal drops what its client has not read when the device side closes;
         the test of a vanishing device wants the samples sent before it (a real cable pull
-        may lose some).
+        may lose some). The kernel moves written bytes to the client's side on a work queue,
+        so an empty client queue means "all read" only once it has stayed empty for
+        ``settle_s`` (s).
         """
         deadline = time.monotonic() + longest_s
+        empty_since = None
         while time.monotonic() < deadline:
-            waiting = struct.unpack('i', fcntl.ioctl(self._slave, termios.FIONREAD,
-                                                     b'\0\0\0\0'))[0]
-            if waiting == 0:
+            now = time.monotonic()
+            if self._client_queue() > 0:
+                empty_since = None
+            elif empty_since is None:
+                empty_since = now
+            elif now - empty_since >= settle_s:
                 return
             time.sleep(0.005)
+
+    def _client_queue(self) -> int:
+        """Return the bytes waiting on the client's side of the pseudo-terminal."""
+        return int(struct.unpack('i', fcntl.ioctl(self._slave, termios.FIONREAD,
+                                                  b'\0\0\0\0'))[0])
 
     def _send_next(self) -> bool:
         """Send the next sample's packet; False once every sample is sent or it vanished."""
