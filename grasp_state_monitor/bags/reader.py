@@ -329,9 +329,6 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
     Raises:
         BagError: naming the bag and the problem; samples before it were already yielded.
     """
-    from rosbags.highlevel import AnyReader, AnyReaderError
-    from rosbags.typesys import get_typestore, Stores
-
     path = Path(bag)
     name = str(path)
     if not path.exists():
@@ -340,6 +337,31 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
     if problem is not None:
         raise BagError(f'{name}: {problem}')
     expected = topics.expected()
+    reader = _open_reader(path)
+    try:
+        _check_topics(reader, topics, expected, require_all, name)
+        wanted = [c for c in reader.connections if c.topic in expected]
+        convert = _Samples(topics)
+        fallback = _jazzy() if reader.is2 else None
+        for count, (conn, t_ns, raw) in enumerate(_raw_messages(reader, wanted, name)):
+            receive = t_ns * 1e-9
+            msg = _decoded(reader, fallback, conn, raw, (name, count, receive))
+            yield convert(conn.topic, msg, receive)
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagError(f'{name}: {type(exc).__name__}: {exc}') from exc
+    finally:
+        with contextlib.suppress(Exception):  # closing a corrupt bag may fail too
+            reader.close()
+
+
+def _open_reader(path: Path) -> Any:
+    """Return rosbags' ``AnyReader`` of ``path``, opened; a BagError names what failed."""
+    from rosbags.highlevel import AnyReader, AnyReaderError
+    from rosbags.typesys import get_typestore, Stores
+
+    name = str(path)
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY))
         reader.open()
@@ -350,54 +372,61 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
         raise BagError(f'{name}: cannot open bag: {exc}') from exc
     except Exception as exc:  # storage plugins raise their own types (sqlite3, mcap)
         raise BagError(f'{name}: cannot open bag: {type(exc).__name__}: {exc}') from exc
+    return reader
+
+
+def _check_topics(reader: Any, topics: TopicMap, expected: dict[str, str], require_all: bool,
+                  name: str) -> None:
+    """Raise a BagError for an input topic that is missing (where required) or mistyped."""
+    present = {c.topic: c for c in reader.connections}
+    for topic, msgtype in expected.items():
+        conn = present.get(topic)
+        if conn is None:
+            if topic == topics.clock or topic in topics.imu.values() or not require_all:
+                continue
+            raise BagError(f'{name}: no topic {topic} (the bag has: '
+                           f'{", ".join(sorted(present)) or "no topics"})')
+        got = _ALIASES.get(conn.msgtype, conn.msgtype)
+        if got != msgtype:
+            raise BagError(f'{name}: topic {topic} has type {conn.msgtype}, '
+                           f'expected {msgtype}')
+
+
+def _raw_messages(reader: Any, wanted: list[Any], name: str) -> Iterator[tuple[Any, int, Any]]:
+    """Yield ``(connection, receive time (ns), raw message)``; a storage failure is a BagError.
+
+    The error counts the messages yielded before it.
+    """
+    iterator = reader.messages(connections=wanted)
+    count = 0
+    while True:
+        try:
+            item = next(iterator)
+        except StopIteration:
+            return
+        except Exception as exc:
+            raise BagError(f'{name}: bag is truncated or corrupt after {count} messages: '
+                           f'{type(exc).__name__}: {exc}') from exc
+        count += 1
+        yield item
+
+
+def _decoded(reader: Any, fallback: Any, conn: Any, raw: Any,
+             where: tuple[str, int, float]) -> Any:
+    """Return the message ``raw`` deserialised, or raise a BagError naming where it lies.
+
+    ``where``: the bag's name, the message's index and its receive time (s). A rosbag2 bag
+    may lack the definition of a standard type: the Jazzy typestore (``fallback``) knows the
+    input types.
+    """
     try:
-        present = {c.topic: c for c in reader.connections}
-        for topic, msgtype in expected.items():
-            conn = present.get(topic)
-            if conn is None:
-                if topic == topics.clock or topic in topics.imu.values() or not require_all:
-                    continue
-                raise BagError(f'{name}: no topic {topic} (the bag has: '
-                               f'{", ".join(sorted(present)) or "no topics"})')
-            got = _ALIASES.get(conn.msgtype, conn.msgtype)
-            if got != msgtype:
-                raise BagError(f'{name}: topic {topic} has type {conn.msgtype}, '
-                               f'expected {msgtype}')
-        wanted = [c for c in reader.connections if c.topic in expected]
-        convert = _Samples(topics)
-        fallback = _jazzy() if reader.is2 else None
-        count = 0
-        iterator = reader.messages(connections=wanted)
-        while True:
-            try:
-                item = next(iterator)
-            except StopIteration:
-                break
-            except Exception as exc:
-                raise BagError(f'{name}: bag is truncated or corrupt after {count} messages: '
-                               f'{type(exc).__name__}: {exc}') from exc
-            conn, t_ns, raw = item
-            receive = t_ns * 1e-9
-            try:
-                msg = reader.deserialize(raw, conn.msgtype)
-            except Exception as exc:
-                # A rosbag2 bag may lack the definition of a standard type: the Jazzy
-                # typestore knows the three input types.
-                try:
-                    if fallback is None:
-                        raise
-                    msg = fallback.deserialize_cdr(raw, _ALIASES.get(conn.msgtype,
-                                                                     conn.msgtype))
-                except Exception:
-                    raise BagError(f'{name}: message {count} on {conn.topic} at '
-                                   f'{receive:.6f} s cannot be decoded ({conn.msgtype}): '
-                                   f'{exc}') from exc
-            count += 1
-            yield convert(conn.topic, msg, receive)
-    except BagError:
-        raise
+        return reader.deserialize(raw, conn.msgtype)
     except Exception as exc:
-        raise BagError(f'{name}: {type(exc).__name__}: {exc}') from exc
-    finally:
-        with contextlib.suppress(Exception):  # closing a corrupt bag may fail too
-            reader.close()
+        try:
+            if fallback is None:
+                raise
+            return fallback.deserialize_cdr(raw, _ALIASES.get(conn.msgtype, conn.msgtype))
+        except Exception:
+            name, count, receive = where
+            raise BagError(f'{name}: message {count} on {conn.topic} at {receive:.6f} s cannot '
+                           f'be decoded ({conn.msgtype}): {exc}') from exc
