@@ -1236,14 +1236,7 @@ def classify_table(c: Any, k2: Any, theta2: Any, ta: float, rad: float, trajecto
     Writes the EVENT_* code ending each state's slide into ``event`` and the sign of d
     theta2/dt at its end into ``direction`` (for an exit: +1 closing, -1 opening).
     """
-    n = k2.shape[0]
-    dcs = np.empty(n)
-    betas = np.empty(n)
-    for s in range(n):
-        phi2 = theta2[s] + c[ANG2]
-        cx = c[L1] + k2[s] * math.cos(phi2) - rad * math.sin(phi2)
-        cy = k2[s] * math.sin(phi2) + rad * math.cos(phi2)
-        dcs[s], betas[s] = math.hypot(cx, cy), math.atan2(cy, cx)
+    dcs, betas = family_coordinates(c, k2, theta2, rad)
     lo, hi = dcs.min(), dcs.max()
     span = max(hi - lo, 1e-12 * max(hi, 1.0))
     code = np.empty((trajectories, samples, 2), dtype=np.int8)
@@ -1252,55 +1245,83 @@ def classify_table(c: Any, k2: Any, theta2: Any, ta: float, rad: float, trajecto
     ends = np.empty((trajectories, 2), dtype=np.int8)
     fill_table(c, lo, span, rad, ta, code, nxt, prv, ends)
     scratch = np.empty(WIDTH)
-    for s in range(n):
+    for s in range(k2.shape[0]):
         margins_into(c, betas[s], dcs[s], rad, betas[s], ta, 1.0, scratch)
         g0 = -scratch[ROW_EQUILIBRIUM]
         start = start_event(c, 0.0, k2[s], theta2[s], scratch)
-        direction[s] = 0
         if start in (EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT):
             m = march(c, 0.0, k2[s], theta2[s], ta, rad)
             event[s], direction[s] = m[0], m[6]
-            continue
-        if start != EVENT_NONE or g0 == 0.0:
+        elif start != EVENT_NONE or g0 == 0.0:
             event[s] = EVENT_EQUILIBRIUM if start == EVENT_NONE else start
-            continue
-        j = round((dcs[s] - lo) / span * (trajectories - 1))
-        j = min(max(j, 0), trajectories - 1)
-        # The state's place along its own arc on the phalanx (beta_base to beta_limit), on
-        # the nearest trajectory of the table.
-        top, base = beta_limit(c, dcs[s], rad), beta_base(c, dcs[s], rad)
-        pos = (table_u(betas[s], base, top) + 1.0) * 0.5 * (samples - 1)
-        pos = min(max(pos, 0.0), samples - 1.0)
-        i_lo = math.floor(pos)
-        i_hi = min(i_lo + 1, samples - 1)
-        side = 0 if g0 < 0.0 else 1   # beta increasing, decreasing
-        if side == 0:
-            k = nxt[j, i_hi]
-            gone = k >= samples
+            direction[s] = 0
         else:
-            k = prv[j, i_lo]
-            gone = k < 0
-        direction[s] = ends[j, side]
-        # Samples from the state to the table's stop (or to the end of the trajectory).
-        ahead = ((samples if gone else k) - i_hi) if side == 0 else (i_lo - (-1 if gone else k))
-        if ahead <= LOCAL_STEPS:
-            # The table's stop is within a few samples: on the state's own trajectory (a
-            # neighbour's stop may lie on either side of the state) the event the state
-            # meets first within those samples, if any, is its end.
-            sb = 1.0 if side == 0 else -1.0
-            near = local_stop(c, dcs[s], rad, betas[s], sb, 2.0 * (top - base) / (samples - 1),
-                              ta)
-            if near != EVENT_NONE:
-                event[s] = near
-                continue
-        if gone:
-            event[s] = EVENT_EXIT
-        else:
-            hit = code[j, k, side]
-            # A stop where only g changes sign is the locus; with friction the band (|g| <=
-            # band, band >= 0) is always entered first, even where it is thinner than a step.
-            event[s] = hit if hit != EVENT_NONE else (
-                EVENT_FRICTION if c[MU] > 0.0 else EVENT_EQUILIBRIUM)
+            event[s], direction[s] = table_event(c, dcs[s], betas[s], g0 < 0.0, rad, ta, lo,
+                                                 span, code, nxt, prv, ends)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def family_coordinates(c: Any, k2: Any, theta2: Any, rad: float
+                       ) -> tuple[Any, Any]:  # pragma: no cover
+    """Return each distal-only state's trajectory dc (m) and its angle beta (rad) on it."""
+    n = k2.shape[0]
+    dcs = np.empty(n)
+    betas = np.empty(n)
+    for s in range(n):
+        phi2 = theta2[s] + c[ANG2]
+        cx = c[L1] + k2[s] * math.cos(phi2) - rad * math.sin(phi2)
+        cy = k2[s] * math.sin(phi2) + rad * math.cos(phi2)
+        dcs[s], betas[s] = math.hypot(cx, cy), math.atan2(cy, cx)
+    return dcs, betas
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def table_event(c: Any, dc: float, beta: float, rising: bool, rad: float, ta: float,
+                lo: float, span: float, code: Any, nxt: Any, prv: Any,
+                ends: Any) -> tuple[int, int]:  # pragma: no cover
+    """Return the event ending a slide from (dc, beta) and the sign of d theta2/dt there.
+
+    Read from :func:`fill_table`'s tables (dc from ``lo`` over ``span``, m): the state's
+    nearest trajectory and position, then the first stop in its direction of motion
+    (``rising``: beta increasing), or a stop on its own trajectory within
+    :data:`LOCAL_STEPS` samples of it.
+    """
+    trajectories, samples = nxt.shape
+    j = round((dc - lo) / span * (trajectories - 1))
+    j = min(max(j, 0), trajectories - 1)
+    # The state's place along its own arc on the phalanx (beta_base to beta_limit), on
+    # the nearest trajectory of the table.
+    top, base = beta_limit(c, dc, rad), beta_base(c, dc, rad)
+    pos = (table_u(beta, base, top) + 1.0) * 0.5 * (samples - 1)
+    pos = min(max(pos, 0.0), samples - 1.0)
+    i_lo = math.floor(pos)
+    i_hi = min(i_lo + 1, samples - 1)
+    side = 0 if rising else 1
+    if side == 0:
+        k = nxt[j, i_hi]
+        gone = k >= samples
+    else:
+        k = prv[j, i_lo]
+        gone = k < 0
+    direction = int(ends[j, side])
+    # Samples from the state to the table's stop (or to the end of the trajectory).
+    ahead = ((samples if gone else k) - i_hi) if side == 0 else (i_lo - (-1 if gone else k))
+    if ahead <= LOCAL_STEPS:
+        # The table's stop is within a few samples: on the state's own trajectory (a
+        # neighbour's stop may lie on either side of the state) the event the state
+        # meets first within those samples, if any, is its end.
+        sb = 1.0 if side == 0 else -1.0
+        near = local_stop(c, dc, rad, beta, sb, 2.0 * (top - base) / (samples - 1), ta)
+        if near != EVENT_NONE:
+            return int(near), direction
+    if gone:
+        return EVENT_EXIT, direction
+    hit = code[j, k, side]
+    # A stop where only g changes sign is the locus; with friction the band (|g| <=
+    # band, band >= 0) is always entered first, even where it is thinner than a step.
+    if hit != EVENT_NONE:
+        return int(hit), direction
+    return (EVENT_FRICTION if c[MU] > 0.0 else EVENT_EQUILIBRIUM), direction
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
