@@ -90,10 +90,9 @@ class FingerEstimator:
         self.compiled = compiled
         self.observer = JointObserver(finger, settings.observer, compiled)
         self._pad_params = kernel_params(settings.pad)
-        # The joint maps' (sign, offset), read per sample.
-        m, p, d = finger.input_map, finger.proximal_map, finger.distal_map
+        # The input joint's map (sign, offset), read per sample.
+        m = finger.input_map
         self._input_map = (m.sign, m.offset)
-        self._joint_maps = ((p.sign, p.offset), (d.sign, d.offset))
         self._layout: tuple[int, int, str, int, int] | None = None   # of the last good frame
         self.reset()
 
@@ -137,14 +136,6 @@ class FingerEstimator:
             return 'non_finite', f'angular velocity {tuple(w)} rad/s is not finite'
         self.observer.on_gyro(record.stamp_s, rate)
         return None
-
-    def joints(self, estimate: Estimate) -> tuple[float, float]:
-        """Return the robot joint coordinates (rad) of an estimate's theta1, theta2.
-
-        The joint maps' ``theta = sign q + offset`` inverted in scalar arithmetic.
-        """
-        (p_sign, p_offset), (d_sign, d_offset) = self._joint_maps
-        return p_sign * (estimate.theta1 - p_offset), d_sign * (estimate.theta2 - d_offset)
 
     def on_frame(self, stamp_s: float, record: TactileRecord
                  ) -> tuple[float, float] | FrameProblem:

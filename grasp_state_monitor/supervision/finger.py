@@ -242,6 +242,12 @@ class FingerSupervisor:
         if planar is not None:
             theta1, theta2, theta1_rate, effort = _paper_joints(
                 planar, theta1, theta2, theta1_rate, effort)
+        return self._accept_joints(stamp_s, theta1, theta2, theta1_rate, effort, now_s, estimate)
+
+    def _accept_joints(self, stamp_s: float, theta1: float, theta2: float,
+                       theta1_rate: float | None, torque: float | None, now_s: float | None,
+                       estimate: Estimate | None) -> list[InputProblem]:
+        """:meth:`on_joints` of the paper's angles (rad, rad/s) and Ta (N m): checked, kept."""
         stream = self._joints
         last = stream[-1] if stream else None
         if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
@@ -255,8 +261,8 @@ class FingerSupervisor:
         rate = estimate_rate(last, stamp_s, theta1, theta1_rate, self.monitor.joint_timeout)
         self._joints.append(JointSample(stamp_s, theta1, theta2, rate, estimate))
         trim(self._joints, history_span(self.monitor))
-        if effort is not None and math.isfinite(effort):
-            self._effort = (stamp_s, effort)
+        if torque is not None and math.isfinite(torque):
+            self._effort = (stamp_s, torque)
         return []
 
     def on_driver(self, stamp_s: float, q: float, effort: float | None = None,
@@ -288,14 +294,9 @@ class FingerSupervisor:
         estimate = est.on_input(stamp_s, q, torque)
         if estimate.mode == 'not_observable':
             return []
-        q1, q2 = est.joints(estimate)
-        live = None if effort is None or not math.isfinite(effort) else (
-            torque / self._input_sign())
-        return self.on_joints(stamp_s, q1, q2, None, live, now_s, estimate)
-
-    def _input_sign(self) -> float:
-        planar = self._model.planar
-        return planar.input_map.sign if planar is not None else 1.0
+        live = None if effort is None or not math.isfinite(effort) else torque
+        return self._accept_joints(stamp_s, estimate.theta1, estimate.theta2, None, live, now_s,
+                                   estimate)
 
     def on_tactile(self, record: TactileRecord, now_s: float | None = None
                    ) -> list[InputProblem]:
@@ -319,8 +320,27 @@ class FingerSupervisor:
             kind, message = found
             return self._problem(source, (str(kind), f'{source}: {message}'))
         proximal, distal = found
-        problems = self.on_contact('proximal', record.stamp_s, float(proximal), '', now_s)
-        problems += self.on_contact('distal', record.stamp_s, float(distal), '', now_s)
+        return self._accept_pad_contacts(record.stamp_s, float(proximal), float(distal), now_s)
+
+    def _accept_pad_contacts(self, stamp_s: float, proximal: float, distal: float,
+                             now_s: float | None) -> list[InputProblem]:
+        """Keep the contacts (m, NaN: none) that the estimator read from a frame at ``stamp_s``.
+
+        What :meth:`on_contact` checks holds by construction here (locations on their
+        phalanges, the frame's stamp checked against the distal stream in
+        :meth:`on_tactile`), except a proximal stream ahead of the frame, which
+        :meth:`on_contact` then judges.
+        """
+        span = history_span(self.monitor)
+        prox_buf, dist_buf = self._contacts['proximal'], self._contacts['distal']
+        problems: list[InputProblem] = []
+        if prox_buf and stamp_s < prox_buf[-1].stamp_s:
+            problems = self.on_contact('proximal', stamp_s, proximal, '', now_s)
+        else:
+            prox_buf.append(ContactSample(stamp_s, proximal))
+            trim(prox_buf, span)
+        dist_buf.append(ContactSample(stamp_s, distal))
+        trim(dist_buf, span)
         return problems
 
     def on_imu(self, record: ImuRecord, now_s: float | None = None) -> list[InputProblem]:
