@@ -450,7 +450,7 @@ def _start_nodes(ros: RosRun, consoles: list[Console]) -> _Nodes:
     from grasp_state_monitor.ros.guard import GraspStateGuardNode
     from grasp_state_monitor.ros.node import GraspStateMonitorNode
     import rclpy
-    from rclpy.executors import MultiThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.logging import LoggingSeverity
 
     driver = ros.add(rclpy.create_node('grasp_state_demo', context=ros.context))
@@ -461,7 +461,7 @@ def _start_nodes(ros: RosRun, consoles: list[Console]) -> _Nodes:
     driver.create_subscription(DiagnosticArray, '/diagnostics',
                                lambda msg: consoles[-1].on_diagnostics(msg), 50)
     wiring = _Wiring(driver)
-    executor = MultiThreadedExecutor(num_threads=2, context=ros.context)
+    executor = SingleThreadedExecutor(context=ros.context)
     for node in (monitor, guard, driver):
         executor.add_node(node)
     nodes = _Nodes(monitor, guard, wiring, ros.spin_in_thread(executor, 'demo_spin'))
