@@ -23,7 +23,8 @@ from grasp_state_monitor.supervision.fields import DIAGNOSTIC_KEYS as KEYS
 from grasp_state_monitor.supervision.supervisor import Level
 import numpy as np
 
-__all__ = ['Change', 'Console', 'format_stamp', 'print_line', 'print_png', 'print_verdict']
+__all__ = ['Change', 'Console', 'format_stamp', 'live_text', 'print_line', 'print_png',
+           'print_verdict']
 
 _LEVELS = tuple(level.name for level in Level)
 _TERMINATIONS = {'tip': 'the object left at the fingertip',
@@ -67,6 +68,27 @@ def print_line(text: str) -> None:
 def format_stamp(t: float | None) -> str:
     """Return the time column of a console line: ``[  1.234 s]``, or dashes if unknown."""
     return '[     -- s]' if t is None else f'[{t:7.3f} s]'
+
+
+
+def live_text(values: dict[str, str]) -> str:
+    """Return the live state of a diagnostics status's values, as the terminal shows it.
+
+    Without a distal contact (k2/l2 NaN) there is no grasp state: only theta2 (rad) is
+    shown; a time to event is shown where one is known.
+
+    >>> live_text({KEYS['k2_over_l2']: 'nan', KEYS['theta2']: '0.7456'})
+    'no contact, theta2 = 0.7456 rad'
+    >>> live_text({KEYS['k2_over_l2']: '0.5', KEYS['theta2']: '0.2',
+    ...            KEYS['time_to_event']: '0.14'})
+    'k2/l2 = 0.5, theta2 = 0.2 rad, time to event 0.14 s'
+    """
+    k2 = values.get(KEYS['k2_over_l2'], '?')
+    theta2 = f"theta2 = {values.get(KEYS['theta2'], '?')} rad"
+    if k2 == 'nan':
+        return f'no contact, {theta2}'
+    event = values.get(KEYS['time_to_event'], 'nan')
+    return f'k2/l2 = {k2}, {theta2}' + ('' if event == 'nan' else f', time to event {event} s')
 
 
 class Console:
@@ -113,9 +135,7 @@ class Console:
                     print_line(f'{head} {status.message}')
                 elif wall >= self._next_live:
                     self._next_live = wall + self.live_period_s
-                    print_line(f"{head}   live: k2/l2 = {values.get(KEYS['k2_over_l2'], '?')}, "
-                               f"theta2 = {values.get(KEYS['theta2'], '?')} rad, "
-                               f"time to event {values.get(KEYS['time_to_event'], '?')} s")
+                    print_line(f'{head}   live: {live_text(values)}')
                 self.outcome = outcome  # after its line: a reader sees it printed
 
     def on_image(self, msg: Any) -> None:

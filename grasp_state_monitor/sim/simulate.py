@@ -565,7 +565,7 @@ def simulate(scenario: Scenario, *, rate: float = 200.0, noise_std: float = 0.0,
     sim_time = run.sim_time
     if run.regrasp_time is not None:
         truth, rows, sim_time = _after_release(scenario, truth, rows, run, rate)
-    samples = _make_samples(rows, rate, lscale, tscale, finger.l1, noise_std,
+    samples = _make_samples(rows, rate, lscale, tscale, (finger.l1, finger.l2), noise_std,
                             contact_noise_std, dropout, seed)
     return SimResult(samples=samples, truth=truth, sim_time=sim_time, wall_time=wall)
 
@@ -814,11 +814,18 @@ def _frictionless_drift(finger: SimFinger, obj: SimObject, pose: ObjectPose, lsc
     return float(max(abs(engine.data.qpos[0] - qpos[0]), abs(engine.data.qpos[1] - qpos[1])))
 
 
-def _make_samples(rows: np.ndarray, rate: float, lscale: float, tscale: float, l1: float,
-                  noise_std: float, contact_noise_std: float | None, dropout: float,
-                  seed: int) -> Samples:
-    """Turn the recorded rows into Samples, adding seeded noise and dropouts."""
+def _make_samples(rows: np.ndarray, rate: float, lscale: float, tscale: float,
+                  lengths: tuple[float, float], noise_std: float,
+                  contact_noise_std: float | None, dropout: float, seed: int) -> Samples:
+    """Turn the recorded rows into Samples, adding seeded noise and dropouts.
+
+    Contacts are reported as a contact sensor on each phalanx reports them
+    (:func:`_on_phalanx`; ``lengths``: l1, l2 in config units).
+    """
+    l1, l2 = lengths
     cols = rows.T.copy()
+    for row, length in ((8, l1), (9, l2)):
+        cols[row] = _on_phalanx(cols[row], length, None)
     n = rows.shape[0]
     rng = np.random.default_rng(seed)
     cstd = noise_std * l1 if contact_noise_std is None else contact_noise_std
@@ -828,12 +835,26 @@ def _make_samples(rows: np.ndarray, rate: float, lscale: float, tscale: float, l
     if cstd > 0:
         cols[8] += rng.normal(0.0, cstd, n)          # NaN stays NaN
         cols[9] += rng.normal(0.0, cstd, n)
+        for row, length in ((8, l1), (9, l2)):
+            cols[row] = _on_phalanx(cols[row], length, cols[row])
     valid = rng.random((3, n)) >= dropout if dropout > 0 else np.ones((3, n), dtype=bool)
     return Samples(t=cols[0], theta1=cols[1], theta2=cols[2], omega1=cols[3], omega2=cols[4],
                    actuator_position=cols[5], actuator_velocity=cols[6], effort=cols[7],
                    k1=cols[8], k2=cols[9], f1=cols[10], f2=cols[11], joint_valid=valid[0],
                    proximal_valid=valid[1], distal_valid=valid[2], rate=float(rate),
                    length_scale=lscale, torque_scale=tscale)
+
+
+def _on_phalanx(x: np.ndarray, length: float, noisy: np.ndarray | None) -> np.ndarray:
+    """Return contact locations (config units) as a sensor along a phalanx of ``length`` reads.
+
+    ``noisy`` None: MuJoCo's locations, where one off the phalanx ([0, length]) is no
+    contact (NaN): the object touching the fingertip's rounded end, past l2, as it leaves.
+    Otherwise the noise added to locations on the phalanx is clipped to it (NaN stays).
+    """
+    if noisy is None:
+        return np.where((x >= 0.0) & (x <= length), x, np.nan)
+    return np.clip(noisy, 0.0, length)
 
 
 def measure_joint_torques(model: Mapping[str, Any], theta2: float, *, theta1: float = 0.0,

@@ -134,6 +134,10 @@ def test_default_demo_plays_mujoco_and_warns_before_the_ejection(tmp_path: Path)
     assert ('OK', 'NO_CONTACT') in [c[1:] for c in seen[alarm:]]  # the object is gone
     lives = [line for line in proc.stdout.splitlines() if 'live: k2/l2 = ' in line]
     assert len(lives) >= 3  # played at 0.1x: the state is shown while it slides
+    # Without a contact the live line says so (no NaN shown), and MuJoCo's contact on the
+    # fingertip's end, past l2, is no contact for the simulated sensor: no input problem.
+    assert not [line for line in proc.stdout.splitlines() if 'live:' in line and 'nan' in line]
+    assert 'outside the distal phalanx' not in proc.stdout + proc.stderr
     # The verdict: the monitor's prediction next to MuJoCo's ground truth.
     v = verdict(proc.stdout)
     assert v['verdict'] == 'the monitor agrees with MuJoCo'

@@ -275,13 +275,16 @@ def test_summary_follows_from_the_timeline_and_the_bag(scenarios, tmp_path):
     assert finger['first_warning_s'] == first['stamp_s']
     assert finger['first_warning_outcome'] == first['outcome'] == 'EJECTION_CLOSING'
     # Observed loss: the end of the lost grasp, its last report with the distal contact (at
-    # the fingertip within 1 % of l2), just before the first sample beyond the tip.
+    # the fingertip within 1 % of l2), just before the first sample off the phalanx (the
+    # object past the tip: the simulated sensor reads no contact).
     s = item['run'].samples
     l2 = item['scenario'].model['l2']
     last = [r for r in rows if r['distal_contact']][-1]
     assert last['k2_over_l2'] >= 0.99
     assert finger['contact_loss_s'] == last['stamp_s'] and finger['contact_loss_kind'] == 'tip'
-    tip = next(i for i in range(len(s)) if s.distal_valid[i] and s.k2[i] >= l2)
+    tip = next(i for i in range(len(s)) if s.distal_valid[i] and math.isnan(s.k2[i])
+               and s.t[i] + 1.0 > finger['contact_loss_s'])
+    assert s.k2[tip - 1] >= 0.99 * l2
     assert s.t[tip] + 1.0 - finger['contact_loss_s'] == pytest.approx(1.0 / RATE_HZ)
     # Final prediction: the last outcome predicted before the loss.
     before = [r for r in rows if r['stamp_s'] <= finger['contact_loss_s']
