@@ -70,7 +70,6 @@ def format_stamp(t: float | None) -> str:
     return '[     -- s]' if t is None else f'[{t:7.3f} s]'
 
 
-
 def live_text(values: dict[str, str]) -> str:
     """Return the live state of a diagnostics status's values, as the terminal shows it.
 
