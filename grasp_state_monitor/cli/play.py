@@ -30,6 +30,11 @@ from collections.abc import Sequence
 import os
 from pathlib import Path
 import sys
+from typing import Any, TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from grasp_state_monitor.ros.player import BagRecorder
+    from grasp_state_monitor.ros.run import RosRun
 
 __all__ = ['build_parser', 'main']
 
@@ -65,25 +70,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 1 failure, 2 usage)."""
-    parser = build_parser()
-    opts = parser.parse_args(argv)
-    if not opts.rate > 0.0:
-        parser.error('--rate must be > 0')
-    if not Path(opts.bag).exists():
-        parser.error(f'{opts.bag}: no such bag')
-    if opts.record and Path(opts.record).exists():
-        parser.error(f'--record {opts.record}: already exists')
-    domain = opts.domain_id if opts.domain_id is not None else int(
-        os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+    opts = _options(argv)
 
-    from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
-
-    try:
-        confine_dds_to_loopback(domain)
-    except ValueError as exc:
-        parser.error(str(exc))
-
-    from grasp_state_monitor.ros.player import BagPlayer, BagRecorder, node_output_topics
+    from grasp_state_monitor.ros.player import BagPlayer
     from grasp_state_monitor.ros.run import RosRun
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -98,22 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         ros.spin_in_thread(executor, 'player_spin')
         player = BagPlayer(node, opts.bag, rate=opts.rate, topics=opts.topics,
                            publish_clock=not opts.no_clock)
-        recorder: BagRecorder | None = None
-        if opts.record:
-            topics = node_output_topics(node, opts.node, opts.namespace, timeout_s=opts.wait)
-            recorder = BagRecorder(node, opts.record, topics, storage=opts.storage)
-
-            def finish_recording(recorder: BagRecorder = recorder) -> None:
-                counts = recorder.close()
-                print(f'{opts.record}: recorded {sum(counts.values())} messages on '
-                      f'{len(counts)} topics')
-                for topic, count in sorted(counts.items()):
-                    print(f'  {topic}: {count}')
-
-            ros.on_exit(finish_recording)  # what was recorded is kept, whatever happens
-            if not recorder.wait_for_publishers(opts.wait):
-                print(f'{PROG}: warning: not every output topic has a publisher yet',
-                      file=sys.stderr)
+        recorder = _recorder(ros, node, opts) if opts.record else None
         if not player.wait_for_subscribers(opts.wait, topics=list(player.topics)):
             print(f'{PROG}: warning: no subscriber on some played topics after '
                   f'{opts.wait:g} s; playing anyway', file=sys.stderr)
@@ -131,6 +105,55 @@ def main(argv: Sequence[str] | None = None) -> int:
         else:
             ros.completed = True
     return ros.exit_status
+
+
+def _options(argv: Sequence[str] | None) -> argparse.Namespace:
+    """Parse and check the command line; confine DDS to loopback on its domain.
+
+    A bad option exits with status 2 and says why.
+    """
+    parser = build_parser()
+    opts = parser.parse_args(argv)
+    if not opts.rate > 0.0:
+        parser.error('--rate must be > 0')
+    if not Path(opts.bag).exists():
+        parser.error(f'{opts.bag}: no such bag')
+    if opts.record and Path(opts.record).exists():
+        parser.error(f'--record {opts.record}: already exists')
+    domain = opts.domain_id if opts.domain_id is not None else int(
+        os.environ.get('ROS_DOMAIN_ID', '0') or 0)
+
+    from grasp_state_monitor.ros.loopback import confine_dds_to_loopback
+
+    try:
+        confine_dds_to_loopback(domain)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return opts
+
+
+def _recorder(ros: RosRun, node: Any, opts: argparse.Namespace) -> BagRecorder:
+    """Start recording the node's output topics into ``--record``; return the recorder.
+
+    What was recorded is written and counted when the run ends, whatever ends it.
+    """
+    from grasp_state_monitor.ros.player import BagRecorder, node_output_topics
+
+    topics = node_output_topics(node, opts.node, opts.namespace, timeout_s=opts.wait)
+    recorder = BagRecorder(node, opts.record, topics, storage=opts.storage)
+
+    def finish_recording() -> None:
+        counts = recorder.close()
+        print(f'{opts.record}: recorded {sum(counts.values())} messages on '
+              f'{len(counts)} topics')
+        for topic, count in sorted(counts.items()):
+            print(f'  {topic}: {count}')
+
+    ros.on_exit(finish_recording)
+    if not recorder.wait_for_publishers(opts.wait):
+        print(f'{PROG}: warning: not every output topic has a publisher yet',
+              file=sys.stderr)
+    return recorder
 
 
 if __name__ == '__main__':
