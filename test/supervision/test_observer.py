@@ -169,3 +169,33 @@ def test_a_fast_closing_is_measured_by_the_pad_gyroscope(f2f85) -> None:
     assert np.max(np.abs(errors[False][free])) > 0.1       # the rigid reading
     assert np.max(np.abs(errors[True][free])) < 0.02       # the gyroscope's
     assert abs(errors[False][-1]) > 5 * abs(errors[True][-1])
+
+
+def test_a_frame_keeps_its_contacts_and_a_proximal_stream_ahead_of_it_is_judged() -> None:
+    from grasp_state_monitor.supervision.hand import Supervisor
+    from grasp_state_monitor.supervision.records import TactileRecord
+
+    sup = Supervisor(config_from_files(['config/robotiq_2f85_tsf85.yaml']).monitor)
+    finger = sup.fingers['right']
+    frame = np.zeros((7, 4), '<u2')
+    frame[2:5] = [[300], [900], [400]]              # one blob around row 3 (mN)
+
+    def record(stamp: float) -> TactileRecord:
+        return TactileRecord(stamp, 7, 4, 'mono16', False, 8, frame.tobytes(), '')
+
+    # From open: the driver at rest, then a frame with a contact at each instant.
+    for i in range(30):
+        t = 0.01 * i
+        assert finger.on_driver(t, 0.3, None, t) == []
+        assert finger.on_tactile(record(t), t) == []
+    distal = finger._contacts['distal'][-1]
+    proximal = finger._contacts['proximal'][-1]
+    assert distal.stamp_s == proximal.stamp_s == pytest.approx(0.29)
+    assert 0.0 < distal.x < finger.model.finger.l2      # fused with the trajectory, on the pad
+    # A proximal sample from elsewhere, stamped ahead of the next frame: that frame's
+    # proximal contact is refused as older, as on_contact refuses it; its distal one is kept.
+    assert finger.on_contact('proximal', 0.305, math.nan, '', 0.305) == []
+    problems = finger.on_tactile(record(0.30), 0.31)
+    assert [p.kind for p in problems] == ['non_monotonic']
+    assert finger._contacts['distal'][-1].stamp_s == pytest.approx(0.30)
+    assert finger._contacts['proximal'][-1].stamp_s == pytest.approx(0.305)
