@@ -820,12 +820,12 @@ def _make_samples(rows: np.ndarray, rate: float, lscale: float, tscale: float,
     """Turn the recorded rows into Samples, adding seeded noise and dropouts.
 
     Contacts are reported as a contact sensor on each phalanx reports them
-    (:func:`_on_phalanx`; ``lengths``: l1, l2 in config units).
+    (:func:`_on_phalanx`; ``lengths``: l1, l2 in config units), the noise added to a
+    location clipped to its phalanx.
     """
     l1, l2 = lengths
     cols = rows.T.copy()
-    for row, length in ((8, l1), (9, l2)):
-        cols[row] = _on_phalanx(cols[row], length, None)
+    cols[8], cols[9] = _on_phalanx(cols[8], l1), _on_phalanx(cols[9], l2)
     n = rows.shape[0]
     rng = np.random.default_rng(seed)
     cstd = noise_std * l1 if contact_noise_std is None else contact_noise_std
@@ -835,8 +835,8 @@ def _make_samples(rows: np.ndarray, rate: float, lscale: float, tscale: float,
     if cstd > 0:
         cols[8] += rng.normal(0.0, cstd, n)          # NaN stays NaN
         cols[9] += rng.normal(0.0, cstd, n)
-        for row, length in ((8, l1), (9, l2)):
-            cols[row] = _on_phalanx(cols[row], length, cols[row])
+        np.clip(cols[8], 0.0, l1, out=cols[8])       # NaN stays NaN
+        np.clip(cols[9], 0.0, l2, out=cols[9])
     valid = rng.random((3, n)) >= dropout if dropout > 0 else np.ones((3, n), dtype=bool)
     return Samples(t=cols[0], theta1=cols[1], theta2=cols[2], omega1=cols[3], omega2=cols[4],
                    actuator_position=cols[5], actuator_velocity=cols[6], effort=cols[7],
@@ -845,16 +845,13 @@ def _make_samples(rows: np.ndarray, rate: float, lscale: float, tscale: float,
                    length_scale=lscale, torque_scale=tscale)
 
 
-def _on_phalanx(x: np.ndarray, length: float, noisy: np.ndarray | None) -> np.ndarray:
-    """Return contact locations (config units) as a sensor along a phalanx of ``length`` reads.
+def _on_phalanx(x: np.ndarray, length: float) -> np.ndarray:
+    """Return MuJoCo's contact locations (config units) as a skin along the phalanx reads them.
 
-    ``noisy`` None: MuJoCo's locations, where one off the phalanx ([0, length]) is no
-    contact (NaN): the object touching the fingertip's rounded end, past l2, as it leaves.
-    Otherwise the noise added to locations on the phalanx is clipped to it (NaN stays).
+    A location off the phalanx ([0, ``length``]) is no contact (NaN): the object touching
+    the fingertip's rounded end, past l2, as it leaves.
     """
-    if noisy is None:
-        return np.where((x >= 0.0) & (x <= length), x, np.nan)
-    return np.clip(noisy, 0.0, length)
+    return np.where((x >= 0.0) & (x <= length), x, np.nan)
 
 
 def measure_joint_torques(model: Mapping[str, Any], theta2: float, *, theta1: float = 0.0,
