@@ -187,15 +187,23 @@ def _close(memo: Memo, state: tuple[float, float, float], sigma: tuple[float, fl
     if was_stable != stable or not abs(torque - was_torque) <= torque_tolerance * abs(
             was_torque):
         return False
-    for now, was, e, d in zip(state, was_state, sigma, was_sigma, strict=True):
-        if d != d or e != e:
-            if (d != d) != (e != e):
-                return False
-            tolerance = 0.0
-        elif abs(e - d) > 0.25 * d:
-            return False
-        else:
-            tolerance = MOVE * d
-        if not abs(now - was) <= tolerance:
-            return False
-    return True
+    return (_near(state[0], was_state[0], sigma[0], was_sigma[0])
+            and _near(state[1], was_state[1], sigma[1], was_sigma[1])
+            and _near(state[2], was_state[2], sigma[2], was_sigma[2]))
+
+
+def _near(now: float, was: float, deviation: float, was_deviation: float) -> bool:
+    """Whether one coordinate and its deviation are within the memo's tolerances.
+
+    Within :data:`MOVE` of the memo's deviation, and the deviation within a quarter of it;
+    a coordinate without a deviation (NaN) only where the memo had none, at the same value.
+
+    >>> _near(1.0, 1.05, 0.1, 0.1), _near(1.0, 1.3, 0.1, 0.1), _near(1.0, 1.0, 0.2, 0.1)
+    (True, False, False)
+    >>> _near(1.0, 1.0, math.nan, math.nan), _near(1.0, 1.0, math.nan, 0.1)
+    (True, False)
+    """
+    if was_deviation != was_deviation or deviation != deviation:
+        return (was_deviation != was_deviation) == (deviation != deviation) and now == was
+    return (abs(deviation - was_deviation) <= 0.25 * was_deviation
+            and abs(now - was) <= MOVE * was_deviation)

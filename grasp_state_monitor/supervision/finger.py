@@ -246,16 +246,21 @@ class FingerSupervisor:
 
     def _accept_joints(self, stamp_s: float, theta1: float, theta2: float,
                        theta1_rate: float | None, torque: float | None, now_s: float | None,
-                       estimate: Estimate | None) -> list[InputProblem]:
-        """:meth:`on_joints` of the paper's angles (rad, rad/s) and Ta (N m): checked, kept."""
+                       estimate: Estimate | None, stamp_checked: bool = False
+                       ) -> list[InputProblem]:
+        """:meth:`on_joints` of the paper's angles (rad, rad/s) and Ta (N m): checked, kept.
+
+        ``stamp_checked``: the stamp was checked already (by :meth:`on_driver`, before the
+        observer).
+        """
         stream = self._joints
         last = stream[-1] if stream else None
         if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
             stream.clear()
             last = None
         problem = joint_problem(self.name, theta1, theta2, self._model.theta2_range) or (
-            stamp_problem(self._joint_source, stamp_s,
-                          last.stamp_s if last is not None else None, now_s))
+            None if stamp_checked else stamp_problem(
+                self._joint_source, stamp_s, last.stamp_s if last is not None else None, now_s))
         if problem is not None:
             return self._problem('joint_states', problem)
         rate = estimate_rate(last, stamp_s, theta1, theta1_rate, self.monitor.joint_timeout)
@@ -286,17 +291,19 @@ class FingerSupervisor:
                                                   f'({q} rad)'))
         stream = self._joints
         last = stream[-1] if stream else None
-        if last is not None and not (stamp_s < last.stamp_s and _far_ahead(last, now_s)):
-            late = stamp_problem(self._joint_source, stamp_s, last.stamp_s, now_s)
-            if late is not None:      # before the observer: a late sample must not move it
-                return self._problem('joint_states', late)
+        if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
+            last = None               # a stream restarted (_accept_joints clears it)
+        late = stamp_problem(self._joint_source, stamp_s,
+                             last.stamp_s if last is not None else None, now_s)
+        if late is not None:          # before the observer: a late sample must not move it
+            return self._problem('joint_states', late)
         torque = est.torque(effort, self._configured[0])
         estimate = est.on_input(stamp_s, q, torque)
         if estimate.mode == 'not_observable':
             return []
         live = None if effort is None or not math.isfinite(effort) else torque
         return self._accept_joints(stamp_s, estimate.theta1, estimate.theta2, None, live, now_s,
-                                   estimate)
+                                   estimate, stamp_checked=True)
 
     def on_tactile(self, record: TactileRecord, now_s: float | None = None
                    ) -> list[InputProblem]:

@@ -199,3 +199,22 @@ def test_a_frame_keeps_its_contacts_and_a_proximal_stream_ahead_of_it_is_judged(
     assert [p.kind for p in problems] == ['non_monotonic']
     assert finger._contacts['distal'][-1].stamp_s == pytest.approx(0.30)
     assert finger._contacts['proximal'][-1].stamp_s == pytest.approx(0.305)
+
+
+def test_a_driver_sample_from_the_future_or_the_past_does_not_move_the_observer() -> None:
+    from grasp_state_monitor.supervision.hand import Supervisor
+
+    sup = Supervisor(config_from_files(['config/robotiq_2f85_tsf85.yaml']).monitor)
+    finger = sup.fingers['right']
+    observer = finger.estimator.observer
+    # The first sample of the stream, an hour ahead of the clock: refused, before the
+    # observer takes it (no stream yet, so only the clock can tell).
+    problems = finger.on_driver(3600.0, 0.5, None, 1.0)
+    assert [p.kind for p in problems] == ['future_stamp']
+    assert observer.estimate is None and math.isnan(observer._input_s)
+    assert finger.on_driver(1.0, 0.3, None, 1.0) == []
+    before = observer.estimate
+    # Older than the last accepted one: refused, the observer keeps its estimate.
+    assert [p.kind for p in finger.on_driver(0.5, 0.6, None, 1.0)] == ['non_monotonic']
+    assert observer.estimate is before and observer._input_s == 1.0
+    assert len(finger._joints) == 1
