@@ -42,7 +42,8 @@ def main() -> None:
             'true_warning_s': c.true.first_warning_s,
             'estimated_warning_s': c.estimated.first_warning_s,
             'max_error': err, 'modes': c.modes, 'held_at_end': c.held_at_end,
-            'true_loss_s': c.true.contact_loss_s, 'estimated_loss_s': c.estimated.contact_loss_s}
+            'true_loss_s': c.true.contact_loss_s, 'estimated_loss_s': c.estimated.contact_loss_s,
+            'end_forces': [round(f, 3) for f in c.end_forces]}
         rows.append(row)
         print(json.dumps(row), flush=True)
     summary = summarise(comparisons)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from grasp_state_monitor.core.march.prediction import Prediction
+from grasp_state_monitor.core.march.prediction import HELD_ON_LIMIT, Prediction, rest_force
 from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.join import ContactSample, JointSample
@@ -161,8 +161,13 @@ class Assessment(NamedTuple):
 
 def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: float,
            theta2: float, forces: tuple[float, float, Prediction],
-           rate: float | None, theta1: float = math.nan) -> Assessment:
+           rate: float | None, theta1: float = math.nan,
+           torque: float = math.nan) -> Assessment:
     """Assess a grasp state from its forces and prediction (:func:`forces_and_prediction`).
+
+    A distal-only state at rest (within ``rest_travel``) on the transmission's stop or the
+    input's travel limit has the forces of that rest (:func:`~grasp_state_monitor.core.
+    march.prediction.rest_force`): f1 = 0, and the f2 that the limit's reaction leaves.
 
     Args:
         model: The finger model (plane of the frontier test).
@@ -170,11 +175,17 @@ def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: f
         k1: Proximal contact location (m), None without a proximal contact.
         k2: Distal contact location (m).
         theta2: Distal joint angle (rad).
-        forces: ``(f1 (N), f2 (N), prediction)``.
+        forces: ``(f1 (N), f2 (N), prediction)`` of the free finger at Ta.
         rate: d theta1/dt (rad/s), None if unknown.
         theta1: Proximal joint angle (rad): the plane slice of a planar finger.
+        torque: Ta (N m) of ``forces``; NaN keeps the free forces of a rest on a limit.
     """
     f1, f2, prediction = forces
+    if (k1 is None and prediction.outcome in HELD_ON_LIMIT
+            and prediction.travel <= monitor.rest_travel and torque == torque):
+        held = rest_force(model.model, prediction, theta1, torque, f1)
+        if held == held:
+            f1, f2 = 0.0, held
     held = k1 is not None and f1 >= 0.0 and f2 >= 0.0
     return _tuple_new(Assessment, (k1, k2, f1, f2, prediction, held,
                                    prediction.travel <= monitor.rest_travel,

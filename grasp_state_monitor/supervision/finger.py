@@ -553,7 +553,8 @@ class FingerSupervisor:
             if known is None:
                 known = forces_and_prediction(model.model, model.shape, *state)
             self._memo = (key, known)
-        a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate, joints.theta1)
+        a = assess(model, mon, k1, k2, joints.theta2, known, joints.rate, joints.theta1,
+                   torque[0])
         pred = a.prediction
         outlook = self._outlook
         a = a._replace(time_to_event=outlook.time_to_event(

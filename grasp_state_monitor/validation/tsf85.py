@@ -52,6 +52,7 @@ __all__ = [
     'estimated_samples',
     'met',
     'near_closure_catalogue',
+    'rest_forces',
     'summarise',
     'true_samples',
 ]
@@ -207,6 +208,9 @@ class Comparison:
         modes: Reports of the estimated side per estimate mode.
         held_at_end: Whether the estimated side's last report has a distal contact (the
             pad's): a contact that came back is held, a lost object is not.
+        end_forces: The normal force on the pad at the last sample (N): MuJoCo's, and the
+            distal force f2 of the true and of the estimated side's last report (NaN
+            without a distal contact).
     """
 
     run: SensedRun
@@ -215,6 +219,7 @@ class Comparison:
     errors: np.ndarray
     modes: dict[str, int] = field(default_factory=dict)
     held_at_end: bool = True
+    end_forces: tuple[float, float, float] = (math.nan, math.nan, math.nan)
 
     @property
     def told(self) -> bool:
@@ -264,18 +269,54 @@ def _errors(run: SensedRun, reports: list[FingerReport]) -> np.ndarray:
 def compare(start: SensedStart, seed: int = 0, imu: bool = True) -> Comparison:
     """Simulate one grasp and feed both monitors (module docstring); ``imu``: the pad's too."""
     run = run_sensed_grasp(start, seed=seed)
-    true, _ = _replay('config/robotiq_2f85.yaml', start, true_samples(run))
+    true, true_reports = _replay('config/robotiq_2f85.yaml', start, true_samples(run))
     est, reports = _replay('config/robotiq_2f85_tsf85.yaml', start,
                            estimated_samples(run, imu))
     modes: dict[str, int] = {}
     for r in reports:
         modes[r.estimate_mode] = modes.get(r.estimate_mode, 0) + 1
     held = bool(reports) and bool(reports[-1].distal_contact)
-    return Comparison(run, true, est, _errors(run, reports), modes, held)
+    forces = (float(run.force[-1]) if len(run.force) else math.nan,
+              _end_force(true_reports), _end_force(reports))
+    return Comparison(run, true, est, _errors(run, reports), modes, held, forces)
+
+
+def _end_force(reports: list[FingerReport]) -> float:
+    """f2 (N) of the last report, NaN without one or without a distal contact."""
+    return reports[-1].f2 if reports and reports[-1].distal_contact else math.nan
+
+
+#: MuJoCo's ends at rest whose contact force :func:`rest_forces` compares, by the judge's name.
+REST_ENDS = ('STABLE_TRANSMISSION_STOP', 'STABLE_INPUT_LIMIT', 'STABLE_EQUILIBRIUM',
+             'STABLE_FRICTION')
+#: MuJoCo's force (N) below which an end's ratio is not taken (a contact nearly gone).
+REST_FORCE_MIN = 0.5
+
+
+def rest_forces(comparisons: list[Comparison]) -> dict[str, dict[str, float]]:
+    """Return, per MuJoCo end at rest, the reported f2 over MuJoCo's force on the pad.
+
+    For each end of :data:`REST_ENDS` and each side: the grasps, the median ratio and the
+    worst ``|ratio - 1|``, over the grasps that end there with more than
+    :data:`REST_FORCE_MIN` N on the pad and a distal contact reported.
+    """
+    out: dict[str, dict[str, float]] = {}
+    for end in REST_ENDS:
+        row: dict[str, float] = {}
+        for side, i in (('true', 1), ('estimated', 2)):
+            ratios = np.array([c.end_forces[i] / c.end_forces[0] for c in comparisons
+                               if c.run.outcome == end and c.end_forces[0] > REST_FORCE_MIN
+                               and math.isfinite(c.end_forces[i])])
+            row[f'{side}_grasps'] = float(len(ratios))
+            row[f'{side}_median'] = float(np.median(ratios)) if len(ratios) else math.nan
+            row[f'{side}_worst'] = (float(np.max(np.abs(ratios - 1.0))) if len(ratios)
+                                    else math.nan)
+        out[end] = row
+    return out
 
 
 def summarise(comparisons: list[Comparison]) -> dict[str, Any]:
-    """Return the catalogue's numbers: agreement, losses warned, lead time lost, RMS errors."""
+    """Return the catalogue's numbers: agreement, losses warned, lead time, errors, forces."""
     n = len(comparisons)
     losses = [c for c in comparisons if c.loss_s is not None]
     lost = [c.lead_lost_s for c in losses if c.lead_lost_s is not None]
@@ -300,6 +341,7 @@ def summarise(comparisons: list[Comparison]) -> dict[str, Any]:
         'pads_meet_disagree': sum(met(c) and not c.agree for c in comparisons),
         'pads_meet_losses': sum(met(c) for c in losses),
         'pads_meet_returns': sum(met(c) and bool(c.run.returns) for c in comparisons),
+        'rest_forces': rest_forces(comparisons),
     }
 
 

@@ -49,13 +49,16 @@ def test_the_setup_built_the_extension_and_this_process_uses_it():
 def test_every_export_gives_numbas_answers_to_the_bit(tmp_path):
     ahead, jit = _answers(tmp_path, 'aot'), _answers(tmp_path, 'jit')
     assert ahead.keys() == jit.keys()
-    # 7 fingers x 13 answers, 4 paper fingers x 5 tables, the line rules, the estimator's 4
-    assert len(ahead) == 117
+    # 7 fingers x 14 answers, 4 paper fingers x 5 tables, the line rules, the estimator's 4
+    assert len(ahead) == 124
     for key in ahead:
         assert np.array_equal(ahead[key], jit[key], equal_nan=True), key
     # the cases reach every kind of end, not one answer repeated
     events = np.concatenate([v[:, 0] for k, v in ahead.items() if k.endswith('_i')])
     assert len(set(events.tolist())) >= 7
+    # rests on the 2F-85's limits, and states that none holds (NaN)
+    rest = ahead['robotiq/rest']
+    assert np.isfinite(rest).any() and np.isnan(rest).any()
 
 
 #: A process that predicts, draws a plane and reads the cache reports numba's absence.

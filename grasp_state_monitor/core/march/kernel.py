@@ -85,6 +85,26 @@ admissible for mu = 0, -mu_s or +mu_s. A state that starts on the limit and whos
 motion (lambda = 0) leaves it slides on with the input free; one whose motion leads into it
 is resolved as above (:func:`input_limit_end`).
 
+**The forces at rest on a limit** (:func:`rest_forces`). The contact forces of an observed
+state (:func:`forces`) are those of the free finger at Ta. A distal-only state at rest on the
+input's travel limit or on the transmission's stop is not free: the limit's reaction acts
+along the gradient n of what it limits (theta_a for the input, the coupler angle gamma for
+the stop), ``tau + lambda n = f2 (J21, J22)`` with ``tau = Ta grad theta_a + [T1, T2]``, two
+equations for f2 and lambda::
+
+    det    = n1 J22 - n2 J21
+    f2     = (n1 tau2 - n2 tau1) / det
+    lambda = (J21 tau2 - J22 tau1) / det
+
+(for n = grad theta_a, the balance above with t = Ta + lambda). The state rests with f1 = 0
+(no proximal contact) and this f2, where f2 >= 0 and lambda pushes back within the range
+(lambda <= 0 on the upper end, >= 0 on the lower one). With friction the rest is
+indeterminate within the band ``|mu| <= mu_s``; the slide that came to rest against the
+limit left the friction that resisted it at the band's end, so that end is tried first, then
+mu = 0, then the other end. The monitor reports these forces for a state whose slide ends on
+the limit within its ``rest_travel`` (:func:`~grasp_state_monitor.core.march.prediction.
+rest_force`). The stop's gradient is a central difference of gamma (:data:`STOP_STEP`).
+
 Every njit function lives in this one file: numba's cache is keyed by the file that holds a
 function, so a change to any of them recompiles all of them, never a stale callee. numba
 itself is imported on the first call of any of them
@@ -120,13 +140,14 @@ EXPORTS = {
     'classify_line_table': ('none', 'f8[:] f8[:] f8[:] f8 f8 i8 i8 i8[:]! i8[:]! i8[:]!'),
     'line_rules': ('none', 'b1[:] i8[:] b1[:] b1[:] i8[:] i8[:]! i8[:]!'),
     'peel_time': ('f8', 'f8[:] f8 f8 f8 f8 f8 f8'),
+    'rest_forces': ('f8', 'f8[:] f8 f8 f8 f8 i8 f8'),
     'locked_peel': ('f8', 'f8[:] f8 f8 f8 f8 f8 f8'),
     'inertial_times': ('none', 'f8[:] f8[:] f8[:] f8 f8 f8 f8 f8 f8[:]!'),
 }
 
 __all__ = ['EVENTS', 'EXPORTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table',
            'forces', 'grasp', 'grasp_many', 'inertial_times', 'line_rule', 'march',
-           'margins_into', 'peel_time']
+           'margins_into', 'peel_time', 'rest_forces']
 
 #: Positions of the finger's constants in its vector (numba reads module integers as
 #: compile-time constants).
@@ -166,6 +187,9 @@ ILLINOIS_STEPS = 60
 #: Step (rad of beta) over which the direction of theta2 is differenced, and that tells
 #: whether a state on a limit moves off it (its margin grows along the motion).
 DIRECTION_STEP = 1e-7
+#: Step (rad of theta1, theta2) of the central difference of the coupler angle gamma, the
+#: gradient of the stop's reaction (:func:`rest_forces`; about 1e-10 of it in error).
+STOP_STEP = 1e-6
 
 #: Table steps that :func:`local_stop` walks on a state's own trajectory.
 LOCAL_STEPS = 3
@@ -574,25 +598,74 @@ def input_limit_end(c: Any, ta: float, th1: float, k2: float,
     the admissible sign, for mu = 0, -mu_s or +mu_s; else its springs pull it off the object
     (:data:`EVENT_LOST`).
     """
+    f2 = rest_forces(c, ta, th1, k2, th2, EVENT_INPUT_LIMIT, 0.0)
+    return EVENT_INPUT_LIMIT if f2 == f2 else EVENT_LOST
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def limit_gradient(c: Any, th1: float, th2: float, event: int
+                   ) -> tuple[float, float, bool]:  # pragma: no cover
+    """``(n1, n2, upper)``: the gradient of what a limit limits, and which end is nearer.
+
+    theta_a's for :data:`EVENT_INPUT_LIMIT`, the coupler angle gamma's for
+    :data:`EVENT_STOP` (a central difference over :data:`STOP_STEP` rad); ``upper``: the
+    state lies nearer the range's upper end.
+    """
+    phi2 = th2 + c[ANG2]
+    theta_a, ga1, ga2, gamma = transmission(c, th1, th2, math.cos(phi2), math.sin(phi2))
+    if event == EVENT_INPUT_LIMIT:
+        return ga1, ga2, c[INPUT_MAX] - theta_a <= theta_a - c[INPUT_MIN]
+    h = STOP_STEP
+    p, q = phi2 + h, phi2 - h
+    n1 = (transmission(c, th1 + h, th2, math.cos(phi2), math.sin(phi2))[3]
+          - transmission(c, th1 - h, th2, math.cos(phi2), math.sin(phi2))[3]) / (2.0 * h)
+    n2 = (transmission(c, th1, th2 + h, math.cos(p), math.sin(p))[3]
+          - transmission(c, th1, th2 - h, math.cos(q), math.sin(q))[3]) / (2.0 * h)
+    return n1, n2, c[STOP_MAX] - gamma <= gamma - c[STOP_MIN]
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def band_mu(mu_s: float, lead: float, i: int) -> float:  # pragma: no cover
+    """Return the i-th friction ratio (of 3) that a rest on a limit tries in ``|mu| <= mu_s``.
+
+    ``lead`` (0 or +-mu_s) first, then 0, then the band's other end; with ``lead`` 0: 0,
+    -mu_s, +mu_s.
+    """
+    if lead == 0.0:
+        return 0.0 if i == 0 else (-mu_s if i == 1 else mu_s)
+    return lead if i == 0 else (0.0 if i == 1 else -lead)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def rest_forces(c: Any, ta: float, th1: float, k2: float, th2: float, event: int,
+                slide: float) -> float:  # pragma: no cover
+    """f2 (N) of a distal-only state resting on a limit, NaN where no balance holds it.
+
+    ``event``: :data:`EVENT_INPUT_LIMIT` or :data:`EVENT_STOP`. The balance with the limit's
+    reaction (the module docstring's "forces at rest on a limit"), with f2 >= 0 and the
+    reaction of the admissible sign, for mu = 0, -mu_s or +mu_s: with friction the rest is
+    indeterminate within that band, and the first mu tried is the one of a slide that came
+    to rest against the limit (``slide``: the sign of the free f1, the direction theta1
+    moved in; mu_s of that sign, the friction that resisted it, then 0, then the other end).
+    """
+    n1, n2, upper = limit_gradient(c, th1, th2, event)
     phi2 = th2 + c[ANG2]
     e2r, e2i = math.cos(phi2), math.sin(phi2)
-    theta_a, ga1, ga2, _ = transmission(c, th1, th2, e2r, e2i)
-    t1 = -c[K1S] * (th1 - c[R1S])
-    t2 = -c[K2S] * (th2 - c[R2S])
-    upper = c[INPUT_MAX] - theta_a <= theta_a - c[INPUT_MIN]
-    count = 3 if c[MU] > 0.0 else 1
-    for i in range(count):
-        mu = 0.0 if i == 0 else (-c[MU] if i == 1 else c[MU])
+    _, ga1, ga2, _ = transmission(c, th1, th2, e2r, e2i)
+    tau1, tau2 = joint_torques(c, ta, ga1, ga2, th1, th2)
+    lead = math.copysign(c[MU], slide) if slide != 0.0 else 0.0
+    for i in range(3 if c[MU] > 0.0 else 1):
+        mu = band_mu(c[MU], lead, i)
         j22 = k2 - mu * c[OFF2]
         j21 = j22 + c[L1] * (e2r + mu * e2i)
-        det = ga1 * j22 - ga2 * j21
+        det = n1 * j22 - n2 * j21
         if det == 0.0:
             continue
-        f2 = (ga1 * t2 - ga2 * t1) / det
-        reaction = (j21 * t2 - j22 * t1) / det - ta
+        f2 = (n1 * tau2 - n2 * tau1) / det
+        reaction = (j21 * tau2 - j22 * tau1) / det
         if f2 >= 0.0 and ((reaction <= 0.0) if upper else (reaction >= 0.0)):
-            return EVENT_INPUT_LIMIT
-    return EVENT_LOST
+            return f2
+    return math.nan
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
@@ -807,7 +880,8 @@ def grasp(c: Any, k1: float, k2: float, theta1: float, theta2: float, ta: float,
         direction, theta2 direction)``: the EVENT_* code (:data:`EVENT_NONE` for a two-contact
         grasp held with f1, f2 >= 0; ``EVENT_LOST`` at rest for f2 < 0), the line rule (-1
         for the other shapes), the forces (N; l1/2 stands in for a missing k1, only the sign
-        of f1 matters then) and the end of the slide as :func:`march` gives it.
+        of f1 matters then: the free finger's, see :func:`rest_forces` for a rest on a
+        limit) and the end of the slide as :func:`march` gives it.
     """
     two = k1 == k1
     f1, f2 = forces(c, k1 if two else 0.5 * c[L1], k2, theta1, theta2, ta)

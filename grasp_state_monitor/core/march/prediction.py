@@ -32,9 +32,10 @@ from grasp_state_monitor.core.outcome import Outcome
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['AnyFinger', 'March', 'Prediction', 'Predictions', 'event_codes', 'event_outcome',
-           'forces_and_prediction', 'march_outcomes', 'march_state', 'outcomes', 'predict',
-           'predict_grasp', 'predict_many', 'predict_planar', 'warm_up']
+__all__ = ['HELD_ON_LIMIT', 'AnyFinger', 'March', 'Prediction', 'Predictions', 'event_codes',
+           'event_outcome', 'forces_and_prediction', 'march_outcomes', 'march_state',
+           'outcomes', 'predict', 'predict_grasp', 'predict_many', 'predict_planar',
+           'rest_force', 'warm_up']
 
 #: A finger of either description: the paper's or a planar one.
 AnyFinger = Finger | PlanarFinger
@@ -179,6 +180,33 @@ def forces_and_prediction(finger: AnyFinger, shape: ContactShape, k1: float | No
     result = kernel.grasp(vector(model), math.nan if k1 is None else float(k1), k2, theta1,
                           theta2, _torque(model, torque), code, size)
     return result[2], result[3], _answer(model, result)
+
+
+#: The ends of a slide on a limit whose reaction holds the finger there (:func:`rest_force`),
+#: with the kernel's event of each.
+HELD_ON_LIMIT = {Outcome.STABLE_TRANSMISSION_STOP: kernel.EVENT_STOP,
+                 Outcome.STABLE_INPUT_LIMIT: kernel.EVENT_INPUT_LIMIT}
+
+
+def rest_force(finger: AnyFinger, prediction: Prediction, theta1: float, torque: float,
+               f1: float) -> float:
+    """Return f2 (N) of a distal-only slide at rest on a limit, NaN for any other end.
+
+    A slide that ends on the transmission's stop or the input's travel limit
+    (``STABLE_TRANSMISSION_STOP``, ``STABLE_INPUT_LIMIT``) rests there with the limit's
+    reaction in its balance (virtual work with the reaction as a Lagrange multiplier,
+    :func:`~grasp_state_monitor.core.march.kernel.rest_forces`): f1 = 0 and this f2, at the
+    end state (theta1 (rad) moved by the travel, the final k2 (m) and theta2 (rad)) at Ta =
+    ``torque`` (N m). ``f1`` is the free finger's (N; its sign is the slide's direction,
+    which sets the friction's share). NaN also where no balance with f2 >= 0 holds.
+    """
+    event = HELD_ON_LIMIT.get(prediction.outcome)
+    if event is None:
+        return math.nan
+    end = theta1 + prediction.theta1_direction * prediction.travel
+    return float(kernel.rest_forces(vector(as_planar(finger)), float(torque), end,
+                                    prediction.final_k2, prediction.final_theta2, event,
+                                    float(f1)))
 
 
 def predict_grasp(finger: AnyFinger, shape: ContactShape, k1: float | None,
