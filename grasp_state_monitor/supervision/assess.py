@@ -165,8 +165,8 @@ def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: f
            torque: float = math.nan) -> Assessment:
     """Assess a grasp state from its forces and prediction (:func:`forces_and_prediction`).
 
-    A distal-only state at rest (within ``rest_travel``) on the transmission's stop or the
-    input's travel limit has the forces of that rest (:func:`~grasp_state_monitor.core.
+    A distal-only state at rest (within ``rest_travel``) on a joint limit, the transmission's
+    stop or the input's travel limit has the forces of that rest (:func:`~grasp_state_monitor.core.
     march.prediction.rest_force`): f1 = 0, and the f2 that the limit's reaction leaves.
 
     Args:

@@ -63,7 +63,7 @@ class FingerReport:
         theta2: Distal joint angle (rad), NaN without joint state.
         f1: Proximal contact force (N), NaN without grasp state. Without a proximal contact,
             the free finger's at l1/2 (its sign is the slide's direction), or 0 at rest on
-            the transmission's stop or the input's travel limit.
+            a joint limit, the transmission's stop or the input's travel limit.
         f2: Distal contact force (N), NaN without grasp state; at rest on a limit, the
             rest's, with the limit's reaction in the balance.
         time_to_event: Time until the predicted end (s); 0 at rest (a stable end within

@@ -128,7 +128,7 @@ def test_the_end_state_is_where_the_slide_stops_not_where_it_starts():
 
 def test_other_ends_have_no_rest_force():
     finger = robotiq(0.0)
-    assert set(HELD_ON_LIMIT) == {STOP, INPUT}
+    assert set(HELD_ON_LIMIT) == {STOP, INPUT, Outcome.STABLE_JOINT_LIMIT}
     for outcome in Outcome:
         if outcome not in HELD_ON_LIMIT:
             assert math.isnan(rest_force(finger, _prediction(outcome, 0.02, 0.0), 0.3, 1.0,

@@ -86,23 +86,26 @@ motion (lambda = 0) leaves it slides on with the input free; one whose motion le
 is resolved as above (:func:`input_limit_end`).
 
 **The forces at rest on a limit** (:func:`rest_forces`). The contact forces of an observed
-state (:func:`forces`) are those of the free finger at Ta. A distal-only state at rest on the
-input's travel limit or on the transmission's stop is not free: the limit's reaction acts
-along the gradient n of what it limits (theta_a for the input, the coupler angle gamma for
-the stop), ``tau + lambda n = f2 (J21, J22)`` with ``tau = Ta grad theta_a + [T1, T2]``, two
-equations for f2 and lambda::
+state (:func:`forces`) are those of the free finger at Ta. A distal-only state at rest on a
+joint limit, on the input's travel limit or on the transmission's stop is not free: the
+limit's reaction acts along the gradient n of what it limits (theta1 or theta2 for a joint,
+theta_a for the input, the coupler angle gamma for the stop),
+``tau + lambda n = f2 (J21, J22)`` with ``tau = Ta grad theta_a + [T1, T2]``, two equations
+for f2 and lambda::
 
     det    = n1 J22 - n2 J21
     f2     = (n1 tau2 - n2 tau1) / det
     lambda = (J21 tau2 - J22 tau1) / det
 
-(for n = grad theta_a, the balance above with t = Ta + lambda). The state rests with f1 = 0
+(for n = grad theta_a, the balance above with t = Ta + lambda; on the distal joint's limit,
+n = (0, 1), the proximal joint's balance alone: f2 = tau1 / J21; on the proximal joint's,
+f2 = tau2 / J22, the free finger's). The state rests with f1 = 0
 (no proximal contact) and this f2, where f2 >= 0 and lambda pushes back within the range
 (lambda <= 0 on the upper end, >= 0 on the lower one). With friction the rest is
 indeterminate within the band ``|mu| <= mu_s``; the slide that came to rest against the
 limit left the friction that resisted it at the band's end, so that end is tried first, then
 mu = 0, then the other end. The monitor reports these forces for a state whose slide ends on
-the limit within its ``rest_travel`` (:func:`~grasp_state_monitor.core.march.prediction.
+a limit within its ``rest_travel`` (:func:`~grasp_state_monitor.core.march.prediction.
 rest_force`). The stop's gradient is a central difference of gamma (:data:`STOP_STEP`).
 
 Every njit function lives in this one file: numba's cache is keyed by the file that holds a
@@ -608,9 +611,14 @@ def limit_gradient(c: Any, th1: float, th2: float, event: int
     """``(n1, n2, upper)``: the gradient of what a limit limits, and which end is nearer.
 
     theta_a's for :data:`EVENT_INPUT_LIMIT`, the coupler angle gamma's for
-    :data:`EVENT_STOP` (a central difference over :data:`STOP_STEP` rad); ``upper``: the
-    state lies nearer the range's upper end.
+    :data:`EVENT_STOP` (a central difference over :data:`STOP_STEP` rad), theta2's or
+    theta1's for :data:`EVENT_LIMIT` (the joint nearer its limit, theta2 on a tie, as
+    :func:`finish` snaps it); ``upper``: the state lies nearer the range's upper end.
     """
+    if event == EVENT_LIMIT:
+        if two_sided(th2, c[T2MIN], c[T2MAX]) <= two_sided(th1, c[T1MIN], c[T1MAX]):
+            return 0.0, 1.0, c[T2MAX] - th2 <= th2 - c[T2MIN]
+        return 1.0, 0.0, c[T1MAX] - th1 <= th1 - c[T1MIN]
     phi2 = th2 + c[ANG2]
     theta_a, ga1, ga2, gamma = transmission(c, th1, th2, math.cos(phi2), math.sin(phi2))
     if event == EVENT_INPUT_LIMIT:
@@ -641,7 +649,8 @@ def rest_forces(c: Any, ta: float, th1: float, k2: float, th2: float, event: int
                 slide: float) -> float:  # pragma: no cover
     """f2 (N) of a distal-only state resting on a limit, NaN where no balance holds it.
 
-    ``event``: :data:`EVENT_INPUT_LIMIT` or :data:`EVENT_STOP`. The balance with the limit's
+    ``event``: :data:`EVENT_INPUT_LIMIT`, :data:`EVENT_STOP` or :data:`EVENT_LIMIT` (a
+    joint's). The balance with the limit's
     reaction (the module docstring's "forces at rest on a limit"), with f2 >= 0 and the
     reaction of the admissible sign, for mu = 0, -mu_s or +mu_s: with friction the rest is
     indeterminate within that band, and the first mu tried is the one of a slide that came

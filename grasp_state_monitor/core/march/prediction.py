@@ -184,7 +184,8 @@ def forces_and_prediction(finger: AnyFinger, shape: ContactShape, k1: float | No
 
 #: The ends of a slide on a limit whose reaction holds the finger there (:func:`rest_force`),
 #: with the kernel's event of each.
-HELD_ON_LIMIT = {Outcome.STABLE_TRANSMISSION_STOP: kernel.EVENT_STOP,
+HELD_ON_LIMIT = {Outcome.STABLE_JOINT_LIMIT: kernel.EVENT_LIMIT,
+                 Outcome.STABLE_TRANSMISSION_STOP: kernel.EVENT_STOP,
                  Outcome.STABLE_INPUT_LIMIT: kernel.EVENT_INPUT_LIMIT}
 
 
@@ -192,13 +193,14 @@ def rest_force(finger: AnyFinger, prediction: Prediction, theta1: float, torque:
                f1: float) -> float:
     """Return f2 (N) of a distal-only slide at rest on a limit, NaN for any other end.
 
-    A slide that ends on the transmission's stop or the input's travel limit
-    (``STABLE_TRANSMISSION_STOP``, ``STABLE_INPUT_LIMIT``) rests there with the limit's
-    reaction in its balance (virtual work with the reaction as a Lagrange multiplier,
-    :func:`~grasp_state_monitor.core.march.kernel.rest_forces`): f1 = 0 and this f2, at the
-    end state (theta1 (rad) moved by the travel, the final k2 (m) and theta2 (rad)) at Ta =
-    ``torque`` (N m). ``f1`` is the free finger's (N; its sign is the slide's direction,
-    which sets the friction's share). NaN also where no balance with f2 >= 0 holds.
+    A slide that ends on a joint limit, the transmission's stop or the input's travel limit
+    (``STABLE_JOINT_LIMIT``, ``STABLE_TRANSMISSION_STOP``, ``STABLE_INPUT_LIMIT``) rests there
+    with the limit's reaction in its balance (virtual work with the reaction as a Lagrange
+    multiplier, :func:`~grasp_state_monitor.core.march.kernel.rest_forces`): f1 = 0 and this
+    f2, at the end state (theta1 (rad) moved by the travel, the final k2 (m) and theta2
+    (rad)) at Ta = ``torque`` (N m). ``f1`` is the free finger's (N; its sign is the slide's
+    direction, which sets the friction's share). NaN also where no balance with f2 >= 0
+    holds.
     """
     event = HELD_ON_LIMIT.get(prediction.outcome)
     if event is None:
