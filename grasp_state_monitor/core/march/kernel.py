@@ -727,34 +727,67 @@ def march(c: Any, theta1: float, k2: float, theta2: float, ta: float,
     m0 = np.empty(WIDTH)
     m1 = np.empty(WIDTH)
     scratch = np.empty(WIDTH)
-    # The state's trajectory: the object's centre C = dc e^{i beta} in the proximal frame.
-    phi2 = theta2 + c[ANG2]
-    cx = c[L1] + k2 * math.cos(phi2) - rad * math.sin(phi2)
-    cy = k2 * math.sin(phi2) + rad * math.cos(phi2)
-    dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
-    path = (dc, rad, theta1 + beta0, ta)
-    margins_into(c, beta0, dc, rad, path[2], ta, 1.0, m0)
+    path, beta0 = state_path(c, theta1, k2, theta2, ta, rad)
+    margins_into(c, beta0, path[0], rad, path[2], ta, 1.0, m0)
     g0 = -m0[ROW_EQUILIBRIUM]
     sb = -1.0 if g0 > 0.0 else 1.0
     start = start_event(c, theta1, k2, theta2, m0)
     limit = start in (EVENT_LIMIT, EVENT_STOP, EVENT_INPUT_LIMIT)
     if g0 == 0.0 or not (start == EVENT_NONE or limit):
         return at_rest(EVENT_EQUILIBRIUM if start == EVENT_NONE else start, theta1, k2, theta2)
+    if limit and stays_on_limit(c, path, beta0, sb, start, theta1, theta2, m0, scratch):
+        if start == EVENT_INPUT_LIMIT:
+            return at_rest(input_limit_end(c, ta, theta1, k2, theta2), theta1, k2, theta2)
+        return at_rest(start, theta1, k2, theta2)
+    return slide(c, path, beta0, sb, start, theta1, m0, m1, scratch)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def state_path(c: Any, theta1: float, k2: float, theta2: float, ta: float,
+               rad: float) -> tuple[tuple[float, float, float, float], float]:  # pragma: no cover
+    """Return a state's trajectory ``(dc, rad, phi, ta)`` and its position beta0 on it.
+
+    The object's centre ``C = dc e^{i beta}`` in the proximal frame (paper eq. 14, 16-17),
+    theta1 = phi - beta.
+    """
+    phi2 = theta2 + c[ANG2]
+    cx = c[L1] + k2 * math.cos(phi2) - rad * math.sin(phi2)
+    cy = k2 * math.sin(phi2) + rad * math.cos(phi2)
+    dc, beta0 = math.hypot(cx, cy), math.atan2(cy, cx)
+    return (dc, rad, theta1 + beta0, ta), beta0
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def stays_on_limit(c: Any, path: Any, beta0: float, sb: float, start: int, theta1: float,
+                   theta2: float, m0: Any, scratch: Any) -> bool:  # pragma: no cover
+    """Whether a state on a limit or the stop (``start``) rests there.
+
+    It does unless its motion leaves the limit: its margin grows one :data:`DIRECTION_STEP`
+    along the motion.
+    """
+    row = 0
+    while EVENTS[row] != start:
+        row += 1
+    here = (min(two_sided(theta1, c[T1MIN], c[T1MAX]), two_sided(theta2, c[T2MIN], c[T2MAX]))
+            if row == ROW_LIMIT else m0[row])
+    first = margin(c, beta0 + sb * DIRECTION_STEP, path[0], path[1], path[2], path[3], sb,
+                   row, scratch)
+    return not first > (0.0 if here != here else here)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def slide(c: Any, path: Any, beta0: float, sb: float, start: int, theta1: float, m0: Any,
+          m1: Any, scratch: Any) -> tuple[int, float, float, float, float, int,
+                                          int]:  # pragma: no cover
+    """March's result of a state that slides: the first event of the first stopping interval.
+
+    ``m0`` holds the margins at beta0; the limit the state starts on (``start``) does not
+    stop it there.
+    """
+    dc, rad, ta = path[0], path[1], path[3]
     end, last = span_end(c, path, beta0, sb)
-    span = end - beta0
-    if limit:
-        # On a limit or the stop: at rest there unless the motion leaves it.
-        row = 0
-        while EVENTS[row] != start:
-            row += 1
-        here = (min(two_sided(theta1, c[T1MIN], c[T1MAX]), two_sided(theta2, c[T2MIN], c[T2MAX]))
-                if row == ROW_LIMIT else m0[row])
-        first = margin(c, beta0 + sb * DIRECTION_STEP, dc, rad, path[2], ta, sb, row, scratch)
-        if not first > (0.0 if here != here else here):
-            if start == EVENT_INPUT_LIMIT:
-                return at_rest(input_limit_end(c, ta, theta1, k2, theta2), theta1, k2, theta2)
-            return at_rest(start, theta1, k2, theta2)
-    kind, lo, hi, th_lo = stopping_interval(c, path, sb, beta0, span, SAMPLES, scratch)
+    kind, lo, hi, th_lo = stopping_interval(c, path, sb, beta0, end - beta0, SAMPLES,
+                                            scratch)
     if kind == 0:
         return finish(c, path, last, end, beta0, sb, theta1)
     if kind == 2:   # went round +-pi: the joint's limit there
