@@ -183,9 +183,9 @@ def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: f
     f1, f2, prediction = forces
     if (k1 is None and prediction.outcome in HELD_ON_LIMIT
             and prediction.travel <= monitor.rest_travel and torque == torque):
-        held = rest_force(model.model, prediction, theta1, torque, f1)
-        if held == held:
-            f1, f2 = 0.0, held
+        rest = rest_force(model.model, prediction, theta1, torque, f1)
+        if rest == rest:
+            f1, f2 = 0.0, rest
     held = k1 is not None and f1 >= 0.0 and f2 >= 0.0
     return _tuple_new(Assessment, (k1, k2, f1, f2, prediction, held,
                                    prediction.travel <= monitor.rest_travel,

@@ -650,12 +650,12 @@ def rest_forces(c: Any, ta: float, th1: float, k2: float, th2: float, event: int
     """f2 (N) of a distal-only state resting on a limit, NaN where no balance holds it.
 
     ``event``: :data:`EVENT_INPUT_LIMIT`, :data:`EVENT_STOP` or :data:`EVENT_LIMIT` (a
-    joint's). The balance with the limit's
-    reaction (the module docstring's "forces at rest on a limit"), with f2 >= 0 and the
-    reaction of the admissible sign, for mu = 0, -mu_s or +mu_s: with friction the rest is
-    indeterminate within that band, and the first mu tried is the one of a slide that came
-    to rest against the limit (``slide``: the sign of the free f1, the direction theta1
-    moved in; mu_s of that sign, the friction that resisted it, then 0, then the other end).
+    joint's). The balance with the limit's reaction (the module docstring's "forces at rest
+    on a limit"), with f2 >= 0 and the reaction of the admissible sign, for mu = 0, -mu_s or
+    +mu_s: with friction the rest is indeterminate within that band, and the first mu tried
+    is the one of a slide that came to rest against the limit (``slide``: the sign of the
+    free f1, the direction theta1 moved in; mu_s of that sign, the friction that resisted
+    it, then 0, then the other end).
     """
     n1, n2, upper = limit_gradient(c, th1, th2, event)
     phi2 = th2 + c[ANG2]
