@@ -71,7 +71,8 @@ def _one_finger(c: np.ndarray, x: dict[str, np.ndarray]) -> dict[str, np.ndarray
                                                 0.002, 0.05, 2e-5)] for i in range(0, n, 10)])
     out['rest'] = np.array([[kernel.rest_forces(c, x['ta'][i], x['theta1'][i], x['k2'][i],
                                                 x['theta2'][i], event, float(x['signs'][0, i]))
-                             for event in (kernel.EVENT_STOP, kernel.EVENT_INPUT_LIMIT)]
+                             for event in (kernel.EVENT_STOP, kernel.EVENT_INPUT_LIMIT,
+                                           kernel.EVENT_LIMIT, kernel.EVENT_FRICTION)]
                             for i in range(0, n, 10)])
     return out
 

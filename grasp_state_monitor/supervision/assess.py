@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from grasp_state_monitor.core.march.prediction import HELD_ON_LIMIT, Prediction, rest_force
+from grasp_state_monitor.core.march.prediction import HELD_AT_REST, Prediction, rest_force
 from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.join import ContactSample, JointSample
@@ -166,8 +166,9 @@ def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: f
     """Assess a grasp state from its forces and prediction (:func:`forces_and_prediction`).
 
     A distal-only state at rest (within ``rest_travel``) on a joint limit, the transmission's
-    stop or the input's travel limit has the forces of that rest (:func:`~grasp_state_monitor.core.
-    march.prediction.rest_force`): f1 = 0, and the f2 that the limit's reaction leaves.
+    stop or the input's travel limit, or held by friction, has the forces of that rest
+    (:func:`~grasp_state_monitor.core.march.prediction.rest_force`): f1 = 0, and the f2 that
+    the limit's reaction or the friction leaves.
 
     Args:
         model: The finger model (plane of the frontier test).
@@ -181,7 +182,7 @@ def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: f
         torque: Ta (N m) of ``forces``; NaN keeps the free forces of a rest on a limit.
     """
     f1, f2, prediction = forces
-    if (k1 is None and prediction.outcome in HELD_ON_LIMIT
+    if (k1 is None and prediction.outcome in HELD_AT_REST
             and prediction.travel <= monitor.rest_travel and torque == torque):
         rest = rest_force(model.model, prediction, theta1, torque, f1)
         if rest == rest:

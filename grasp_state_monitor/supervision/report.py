@@ -63,9 +63,11 @@ class FingerReport:
         theta2: Distal joint angle (rad), NaN without joint state.
         f1: Proximal contact force (N), NaN without grasp state. Without a proximal contact,
             the free finger's at l1/2 (its sign is the slide's direction), or 0 at rest on
-            a joint limit, the transmission's stop or the input's travel limit.
-        f2: Distal contact force (N), NaN without grasp state; at rest on a limit, the
-            rest's, with the limit's reaction in the balance.
+            a joint limit, the transmission's stop or the input's travel limit, or held by
+            friction.
+        f2: Distal contact force (N), NaN without grasp state; at rest on a limit or by
+            friction, the rest's, with the limit's reaction or the friction in the
+            balance.
         time_to_event: Time until the predicted end (s); 0 at rest (a stable end within
             ``rest_travel``), inf when the finger is not moving.
         final_k2_over_l2: Predicted final k2/l2, NaN without grasp state.

@@ -14,7 +14,7 @@ import math
 from core_fixtures import robotiq
 from grasp_state_monitor.core.march.prediction import (
     forces_and_prediction,
-    HELD_ON_LIMIT,
+    HELD_AT_REST,
     Prediction,
     rest_force,
 )
@@ -128,8 +128,42 @@ def test_the_end_state_is_where_the_slide_stops_not_where_it_starts():
 
 def test_other_ends_have_no_rest_force():
     finger = robotiq(0.0)
-    assert set(HELD_ON_LIMIT) == {STOP, INPUT, Outcome.STABLE_JOINT_LIMIT}
+    assert set(HELD_AT_REST) == {STOP, INPUT, Outcome.STABLE_JOINT_LIMIT,
+                                 Outcome.STABLE_FRICTION}
     for outcome in Outcome:
-        if outcome not in HELD_ON_LIMIT:
+        if outcome not in HELD_AT_REST:
             assert math.isnan(rest_force(finger, _prediction(outcome, 0.02, 0.0), 0.3, 1.0,
                                          -1.0))
+
+
+def test_a_rest_held_by_friction_carries_the_ratio_that_balances_it():
+    finger = robotiq(0.6)
+    held = nan_count = 0
+    for theta1 in (0.1, 0.3, 0.5):
+        for theta2 in (-0.3, 0.0, 0.3):
+            for k2 in (0.3 * finger.l2, 0.6 * finger.l2, 0.9 * finger.l2):
+                ta = 1.25
+                tau = [float(x) for x in finger.joint_torques(theta1, theta2, ta)]
+
+                def imbalance(mu, k2=k2, theta2=theta2, tau=tau):
+                    _, j21, j22 = (float(x) for x in finger.jacobian(0.0, k2, theta2, mu))
+                    return tau[0] * j22 - tau[1] * j21
+
+                got = rest_force(finger, _prediction(Outcome.STABLE_FRICTION, k2, theta2),
+                                 theta1, ta, 1.0)
+                if imbalance(-0.6) * imbalance(0.6) > 0.0:    # no ratio in the band holds it
+                    assert math.isnan(got)
+                    nan_count += 1
+                    continue
+                mu = brentq(imbalance, -0.6, 0.6, xtol=1e-15)
+                _, _, j22 = (float(x) for x in finger.jacobian(0.0, k2, theta2, mu))
+                expected = tau[1] / j22
+                if expected < 0.0:
+                    assert math.isnan(got)
+                    continue
+                assert got == pytest.approx(expected, rel=1e-9), (theta1, theta2, k2)
+                held += 1
+    assert held >= 3 and nan_count >= 3
+    # Frictionless, no ratio but 0: only a state on the equilibrium locus would rest.
+    assert math.isnan(rest_force(robotiq(0.0), _prediction(Outcome.STABLE_FRICTION, 0.02, 0.0),
+                                 0.3, 1.25, 1.0))

@@ -163,26 +163,29 @@ def test_catalogue_covers_every_outcome_class(scenarios):
             'example_proximal_loss'} <= set(scenarios)
 
 
-def test_a_rest_on_a_joint_limit_reports_mujocos_contact_force(scenarios):
-    """The distal joint's limit takes a share of the torque: f2 = tau1 / J21 at rest there."""
+def test_a_rest_on_a_joint_limit_or_by_friction_reports_mujocos_contact_force(scenarios):
+    """The rest's balance: the distal joint's limit leaves f2 = tau1 / J21, friction f1 = 0."""
     from grasp_state_monitor.core.march.prediction import forces_and_prediction
     from grasp_state_monitor.core.model.contact import ContactShape
     from grasp_state_monitor.core.model.finger import Finger
 
-    limited = {n: i for n, i in scenarios.items()
-               if i['run'].truth.outcome == 'STABLE_JOINT_LIMIT'}
-    assert len(limited) >= 3
-    for name, item in limited.items():
+    rests = {n: i for n, i in scenarios.items()
+             if i['run'].truth.outcome in ('STABLE_JOINT_LIMIT', 'STABLE_FRICTION')
+             and i['result'].fingers['finger'].predicted_outcome == i['run'].truth.outcome}
+    assert sum('joint_limit' in n for n in rests) >= 3 and sum(
+        'friction' in n for n in rests) >= 2
+    for name, item in rests.items():
         s = item['run'].samples
         force = float(s.f2[-1]) * s.length_scale / s.torque_scale   # N of the config's units
         last = dict(zip(TIMELINE_COLUMNS, item['result'].rows[-1], strict=True))
-        assert last['outcome'] == 'STABLE_JOINT_LIMIT' and last['f1_N'] == 0.0, name
+        assert last['outcome'] == item['run'].truth.outcome and last['f1_N'] == 0.0, name
         assert last['f2_N'] == pytest.approx(force, rel=0.01), name
-        free = forces_and_prediction(Finger.from_mapping(item['scenario'].model),
-                                     ContactShape.point(), None, float(s.k2[-1]),
-                                     float(s.theta1[-1]), float(s.theta2[-1]),
-                                     float(s.effort[-1]))[1]
-        assert abs(free / force - 1.0) > 0.15, name    # the free finger's balance is off
+        if item['run'].truth.outcome == 'STABLE_JOINT_LIMIT':
+            free = forces_and_prediction(Finger.from_mapping(item['scenario'].model),
+                                         ContactShape.point(), None, float(s.k2[-1]),
+                                         float(s.theta1[-1]), float(s.theta2[-1]),
+                                         float(s.effort[-1]))[1]
+            assert abs(free / force - 1.0) > 0.15, name    # the free finger's balance is off
 
 
 # -- warnings before the loss (from summary.json) -------------------------------------------

@@ -99,14 +99,17 @@ for f2 and lambda::
 
 (for n = grad theta_a, the balance above with t = Ta + lambda; on the distal joint's limit,
 n = (0, 1), the proximal joint's balance alone: f2 = tau1 / J21; on the proximal joint's,
-f2 = tau2 / J22, the free finger's). The state rests with f1 = 0
-(no proximal contact) and this f2, where f2 >= 0 and lambda pushes back within the range
-(lambda <= 0 on the upper end, >= 0 on the lower one). With friction the rest is
-indeterminate within the band ``|mu| <= mu_s``; the slide that came to rest against the
-limit left the friction that resisted it at the band's end, so that end is tried first, then
-mu = 0, then the other end. The monitor reports these forces for a state whose slide ends on
-a limit within its ``rest_travel`` (:func:`~grasp_state_monitor.core.march.prediction.
-rest_force`). The stop's gradient is a central difference of gamma (:data:`STOP_STEP`).
+f2 = tau2 / J22, the free finger's). The state rests with f1 = 0 (no proximal contact) and
+this f2, where f2 >= 0 and lambda pushes back within the range (lambda <= 0 on the upper end,
+>= 0 on the lower one). With friction the rest is indeterminate within the band
+``|mu| <= mu_s``; the slide that came to rest against the limit left the friction that
+resisted it at the band's end, so that end is tried first, then mu = 0, then the other end.
+A state held by friction alone (inside the band, on no limit) is determinate too: f1 = 0
+with the friction ratio as the second unknown, ``tau = f2 (J21(mu), J22(mu))``
+(:func:`friction_rest`). The monitor reports these forces for a state whose slide ends on a
+limit or in the band within its ``rest_travel``
+(:func:`~grasp_state_monitor.core.march.prediction.rest_force`). The stop's gradient is a
+central difference of gamma (:data:`STOP_STEP`).
 
 Every njit function lives in this one file: numba's cache is keyed by the file that holds a
 function, so a change to any of them recompiles all of them, never a stale callee. numba
@@ -193,6 +196,9 @@ DIRECTION_STEP = 1e-7
 #: Step (rad of theta1, theta2) of the central difference of the coupler angle gamma, the
 #: gradient of the stop's reaction (:func:`rest_forces`; about 1e-10 of it in error).
 STOP_STEP = 1e-6
+#: Relative tolerance on the friction band's edge (mu_s) of a rest held by friction: the
+#: end of a slide into the band lies on its edge to the crossing's rounding (about 1e-15).
+BAND_EDGE = 1e-9
 
 #: Table steps that :func:`local_stop` walks on a state's own trajectory.
 LOCAL_STEPS = 3
@@ -633,6 +639,28 @@ def limit_gradient(c: Any, th1: float, th2: float, event: int
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
+def friction_rest(c: Any, k2: float, e2r: float, e2i: float, tau1: float,
+                  tau2: float) -> float:  # pragma: no cover
+    """f2 (N) of a distal-only state held at rest by friction, NaN if the band cannot.
+
+    ``tau = f2 (J21, J22)`` at the friction ratio mu that the contact carries: two equations
+    for f2 and mu, ``mu = (tau2 (k2 + l1 cos phi2) - tau1 k2) / (offset2 (tau2 - tau1) -
+    tau2 l1 sin phi2)`` and ``f2 = tau2 / (k2 - mu offset2)``; a rest where |mu| <= mu_s
+    (within :data:`BAND_EDGE`: a slide into the band ends on its edge) and f2 >= 0
+    (``e^{i phi2}`` = ``(e2r, e2i)``, tau the joint torques, N m).
+    """
+    den = c[OFF2] * (tau2 - tau1) - tau2 * c[L1] * e2i
+    if den == 0.0:
+        return math.nan
+    mu = (tau2 * (k2 + c[L1] * e2r) - tau1 * k2) / den
+    if not abs(mu) <= c[MU] * (1.0 + BAND_EDGE):
+        return math.nan
+    mu = min(max(mu, -c[MU]), c[MU])
+    f2 = tau2 / (k2 - mu * c[OFF2])
+    return f2 if f2 >= 0.0 else math.nan
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
 def band_mu(mu_s: float, lead: float, i: int) -> float:  # pragma: no cover
     """Return the i-th friction ratio (of 3) that a rest on a limit tries in ``|mu| <= mu_s``.
 
@@ -650,18 +678,21 @@ def rest_forces(c: Any, ta: float, th1: float, k2: float, th2: float, event: int
     """f2 (N) of a distal-only state resting on a limit, NaN where no balance holds it.
 
     ``event``: :data:`EVENT_INPUT_LIMIT`, :data:`EVENT_STOP` or :data:`EVENT_LIMIT` (a
-    joint's). The balance with the limit's reaction (the module docstring's "forces at rest
+    joint's), or :data:`EVENT_FRICTION` (:func:`friction_rest`). The balance with the limit's
+    reaction (the module docstring's "forces at rest
     on a limit"), with f2 >= 0 and the reaction of the admissible sign, for mu = 0, -mu_s or
     +mu_s: with friction the rest is indeterminate within that band, and the first mu tried
     is the one of a slide that came to rest against the limit (``slide``: the sign of the
     free f1, the direction theta1 moved in; mu_s of that sign, the friction that resisted
     it, then 0, then the other end).
     """
-    n1, n2, upper = limit_gradient(c, th1, th2, event)
     phi2 = th2 + c[ANG2]
     e2r, e2i = math.cos(phi2), math.sin(phi2)
     _, ga1, ga2, _ = transmission(c, th1, th2, e2r, e2i)
     tau1, tau2 = joint_torques(c, ta, ga1, ga2, th1, th2)
+    if event == EVENT_FRICTION:
+        return friction_rest(c, k2, e2r, e2i, tau1, tau2)
+    n1, n2, upper = limit_gradient(c, th1, th2, event)
     lead = math.copysign(c[MU], slide) if slide != 0.0 else 0.0
     for i in range(3 if c[MU] > 0.0 else 1):
         mu = band_mu(c[MU], lead, i)

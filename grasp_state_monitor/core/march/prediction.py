@@ -32,7 +32,7 @@ from grasp_state_monitor.core.outcome import Outcome
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['HELD_ON_LIMIT', 'AnyFinger', 'March', 'Prediction', 'Predictions', 'event_codes',
+__all__ = ['HELD_AT_REST', 'AnyFinger', 'March', 'Prediction', 'Predictions', 'event_codes',
            'event_outcome', 'forces_and_prediction', 'march_outcomes', 'march_state',
            'outcomes', 'predict', 'predict_grasp', 'predict_many', 'predict_planar',
            'rest_force', 'warm_up']
@@ -182,27 +182,30 @@ def forces_and_prediction(finger: AnyFinger, shape: ContactShape, k1: float | No
     return result[2], result[3], _answer(model, result)
 
 
-#: The ends of a slide on a limit whose reaction holds the finger there (:func:`rest_force`),
-#: with the kernel's event of each.
-HELD_ON_LIMIT = {Outcome.STABLE_JOINT_LIMIT: kernel.EVENT_LIMIT,
-                 Outcome.STABLE_TRANSMISSION_STOP: kernel.EVENT_STOP,
-                 Outcome.STABLE_INPUT_LIMIT: kernel.EVENT_INPUT_LIMIT}
+#: The ends of a slide whose rest carries a force the free finger's balance does not: a
+#: limit's reaction or the friction that holds it (:func:`rest_force`), with the kernel's event
+#: of each.
+HELD_AT_REST = {Outcome.STABLE_JOINT_LIMIT: kernel.EVENT_LIMIT,
+                Outcome.STABLE_TRANSMISSION_STOP: kernel.EVENT_STOP,
+                Outcome.STABLE_INPUT_LIMIT: kernel.EVENT_INPUT_LIMIT,
+                Outcome.STABLE_FRICTION: kernel.EVENT_FRICTION}
 
 
 def rest_force(finger: AnyFinger, prediction: Prediction, theta1: float, torque: float,
                f1: float) -> float:
-    """Return f2 (N) of a distal-only slide at rest on a limit, NaN for any other end.
+    """Return f2 (N) of a distal-only slide at rest on a limit or by friction, else NaN.
 
     A slide that ends on a joint limit, the transmission's stop or the input's travel limit
     (``STABLE_JOINT_LIMIT``, ``STABLE_TRANSMISSION_STOP``, ``STABLE_INPUT_LIMIT``) rests there
     with the limit's reaction in its balance (virtual work with the reaction as a Lagrange
-    multiplier, :func:`~grasp_state_monitor.core.march.kernel.rest_forces`): f1 = 0 and this
-    f2, at the end state (theta1 (rad) moved by the travel, the final k2 (m) and theta2
+    multiplier); one held in the friction band (``STABLE_FRICTION``) with the friction ratio
+    that holds it (:func:`~grasp_state_monitor.core.march.kernel.rest_forces`): f1 = 0 and
+    this f2, at the end state (theta1 (rad) moved by the travel, the final k2 (m) and theta2
     (rad)) at Ta = ``torque`` (N m). ``f1`` is the free finger's (N; its sign is the slide's
     direction, which sets the friction's share). NaN also where no balance with f2 >= 0
     holds.
     """
-    event = HELD_ON_LIMIT.get(prediction.outcome)
+    event = HELD_AT_REST.get(prediction.outcome)
     if event is None:
         return math.nan
     end = theta1 + prediction.theta1_direction * prediction.travel
