@@ -1,10 +1,12 @@
-"""The forces of a distal-only state at rest on the transmission's stop or the input's limit.
+"""The forces of a distal-only state at rest: on the 2F-85's stop or travel end, or by friction.
 
 The compiled balance (``kernel.rest_forces`` through ``prediction.rest_force``) is held to a
 numpy solve of the same virtual-work balance built from the finger's own Python API: the
 joint torques, the contact Jacobian and the analytic gradient of what the limit limits
 (``CrankTransmission.coupler_angle_gradient``, the transmission's ``gradient``), with the
-limit's reaction as the second unknown.
+limit's reaction as the second unknown; held by friction, to scipy's root of the balance in
+the friction ratio. The paper fingers' rests on a joint limit are held to MuJoCo's force in
+``test/replay/test_replay.py``.
 """
 
 from __future__ import annotations
