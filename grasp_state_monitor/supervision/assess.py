@@ -182,14 +182,13 @@ def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: f
         torque: Ta (N m) of ``forces``; NaN keeps the free forces of a rest on a limit.
     """
     f1, f2, prediction = forces
-    if (k1 is None and prediction.outcome in HELD_AT_REST
-            and prediction.travel <= monitor.rest_travel and torque == torque):
+    at_rest = prediction.travel <= monitor.rest_travel
+    if k1 is None and at_rest and prediction.outcome in HELD_AT_REST and torque == torque:
         rest = rest_force(model.model, prediction, theta1, torque, f1)
         if rest == rest:
             f1, f2 = 0.0, rest
     held = k1 is not None and f1 >= 0.0 and f2 >= 0.0
-    return _tuple_new(Assessment, (k1, k2, f1, f2, prediction, held,
-                                   prediction.travel <= monitor.rest_travel,
+    return _tuple_new(Assessment, (k1, k2, f1, f2, prediction, held, at_rest,
                                    time_to_event(prediction, rate, monitor.rest_travel),
                                    near_frontier(model, prediction, held, k2, theta2, monitor,
                                                  theta1)))

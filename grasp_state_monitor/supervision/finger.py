@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections import deque
 import math
 import threading
-from typing import Any
+from typing import Any, TypeVar
 
 from grasp_state_monitor.core.march.prediction import (
     forces_and_prediction,
@@ -254,10 +254,9 @@ class FingerSupervisor:
         observer).
         """
         stream = self._joints
-        last = stream[-1] if stream else None
-        if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
+        last = _newest(stream, stamp_s, now_s)
+        if last is None:
             stream.clear()
-            last = None
         problem = joint_problem(self.name, theta1, theta2, self._model.theta2_range) or (
             None if stamp_checked else stamp_problem(
                 self._joint_source, stamp_s, last.stamp_s if last is not None else None, now_s))
@@ -289,10 +288,7 @@ class FingerSupervisor:
             return self._problem('joint_states', ('non_finite', f'joint_states: finger '
                                                   f'{self.name}: non-finite actuator position '
                                                   f'({q} rad)'))
-        stream = self._joints
-        last = stream[-1] if stream else None
-        if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
-            last = None               # a stream restarted (_accept_joints clears it)
+        last = _newest(self._joints, stamp_s, now_s)   # _accept_joints clears a restart
         late = stamp_problem(self._joint_source, stamp_s,
                              last.stamp_s if last is not None else None, now_s)
         if late is not None:          # before the observer: a late sample must not move it
@@ -399,10 +395,9 @@ class FingerSupervisor:
         finger = self._model.finger
         length = finger.l1 if which == 'proximal' else finger.l2
         stream = self._contacts[which]
-        last = stream[-1] if stream else None
-        if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
+        last = _newest(stream, stamp_s, now_s)
+        if last is None:
             stream.clear()
-            last = None
         problem = contact_problem(source, which, x, frame_id, expected, length) or (
             stamp_problem(source, stamp_s, last.stamp_s if last is not None else None, now_s))
         if problem is not None:
@@ -633,6 +628,22 @@ def _recorded_effort(effort: tuple[float, float] | None, t: float, timeout: floa
     if effort is None or abs(t - effort[0]) > timeout:
         return math.nan
     return effort[1]
+
+
+#: A sample of a joint or contact stream.
+_Sample = TypeVar('_Sample', JointSample, ContactSample)
+
+
+def _newest(stream: deque[_Sample], stamp_s: float, now_s: float | None) -> _Sample | None:
+    """Return a stream's newest sample, None if it is empty or restarts at ``stamp_s`` (s).
+
+    A sample older than a newest one stamped too far ahead of the clock (:func:`_far_ahead`)
+    starts the stream afresh: the caller clears it.
+    """
+    last = stream[-1] if stream else None
+    if last is not None and stamp_s < last.stamp_s and _far_ahead(last, now_s):
+        return None
+    return last
 
 
 def _far_ahead(sample: JointSample | ContactSample, now_s: float | None) -> bool:

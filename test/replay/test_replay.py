@@ -23,6 +23,9 @@ import termios
 from grasp_state_monitor.bags import write_bag
 from grasp_state_monitor.bags.writer import EPOCH_NS
 from grasp_state_monitor.cli.replay import main as replay_main
+from grasp_state_monitor.core.march.prediction import forces_and_prediction
+from grasp_state_monitor.core.model.contact import ContactShape
+from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.replay.bag_replay import (
     bag_output_names,
@@ -165,10 +168,6 @@ def test_catalogue_covers_every_outcome_class(scenarios):
 
 def test_a_rest_on_a_joint_limit_or_by_friction_reports_mujocos_contact_force(scenarios):
     """The rest's balance: the distal joint's limit leaves f2 = tau1 / J21, friction f1 = 0."""
-    from grasp_state_monitor.core.march.prediction import forces_and_prediction
-    from grasp_state_monitor.core.model.contact import ContactShape
-    from grasp_state_monitor.core.model.finger import Finger
-
     rests = {n: i for n, i in scenarios.items()
              if i['run'].truth.outcome in ('STABLE_JOINT_LIMIT', 'STABLE_FRICTION')
              and i['result'].fingers['finger'].predicted_outcome == i['run'].truth.outcome}
