@@ -35,6 +35,14 @@
 #   Friction: the pads have 0.7 (right_pad1) and 0.6 (right_pad2); mu_s is the smaller.
 #   Actuator: forcerange +-5 on the tendon `split`, coefficient 0.5 on the right driver:
 #   at most 2.5 N m on the input.
+#   Hand: the left finger mirrors the right one about the base's y = 0 plane, both driven
+#   by one motor. In the palm frame that plane's normal towards this finger is the base's
+#   y axis, (cos 49.94 deg, -sin 49.94 deg), and E lies 13.2 mm from it: hand.mirror_plane.
+#   Closed on nothing, the pads meet there, tips first (the pads are parallel to it in the
+#   rigid closing, the tip 1.1 mm nearer), and a tactile pad reads the other pad as a
+#   contact at its last row; touch_gap 1.5 mm covers the estimate's error of the tip's
+#   place (0.3-1.5 mm measured in such closings, sim/sensed_grasp.run_empty_closing) and
+#   touch_span 3 mm the last TSF-85 row's centre (2.7 mm inside the tip).
 # What follows from it (tests: test/core/test_planar.py, test/sim/test_mjcf_finger.py):
 #   d theta_a/d theta1 = 1.31..1.73 over the reachable states (joint ranges, driver travel,
 #   coupler stop), where the paper's linkage has 1; (d theta_a/d theta2)/(d theta_a/d theta1)
@@ -79,6 +87,8 @@ grasp_state_monitor:
           distal: {sign: 1, offset: 0.0}
           input: {sign: 1, offset: -1.00103483}
       contact: {shape: point, radius: 0.0, length: 0.0}
+      hand: {mirror_plane: [0.6435999, -0.7653621, 0.0132], touch_gap: 0.0015,
+             touch_span: 0.003}
       joints:
         proximal: right_spring_link_joint
         distal: right_follower_joint

@@ -49,6 +49,10 @@ grasp_state_monitor:
           distal: {sign: 1, offset: 0.0}
           input: {sign: 1, offset: -1.00103483}
       contact: {shape: point, radius: 0.0, length: 0.0}
+      # The pads meet in the hand's mid-plane when it closes on nothing: a contact there is
+      # the other pad, not an object (derivation: config/robotiq_2f85.yaml).
+      hand: {mirror_plane: [0.6435999, -0.7653621, 0.0132], touch_gap: 0.0015,
+             touch_span: 0.003}
       joints:
         actuator: right_driver_joint
       inputs: driver_tactile

@@ -18,8 +18,12 @@ the pad's inner end near full closure does, for 0.3-0.5 s) is not a loss. The ju
 (:func:`judge`): ``LOST`` (the object left the pad and did not come back; the time of the last
 touch is the loss), or the limit the finger rests on (``STABLE_TRANSMISSION_STOP``,
 ``STABLE_INPUT_LIMIT``, ``STABLE_JOINT_LIMIT``), else ``STABLE_EQUILIBRIUM`` (frictionless) or
-``STABLE_FRICTION``. This module does not import the numerical core. Lengths m, angles rad,
-torques N m, times s.
+``STABLE_FRICTION``.
+
+:func:`run_empty_closing` closes the gripper on nothing, with pads that feel each other: the
+frames hold the other pad's pressure, as a real TSF-85 measures it (the catalogue's frames
+hold the object's only). This module does not import the numerical core. Lengths m, angles
+rad, torques N m, times s.
 """
 
 from __future__ import annotations
@@ -39,8 +43,8 @@ from grasp_state_monitor.sim.robotiq_servo import (
 from grasp_state_monitor.sim.tsf85 import gpo_angle, SimulatedImu, SimulatedPad
 import numpy as np
 
-__all__ = ['PADS_MEET_N', 'RETURN_WINDOW', 'SensedRun', 'SensedStart', 'judge', 'rigid_state',
-           'run_sensed_grasp']
+__all__ = ['AWAY', 'PADS_MEET_N', 'RETURN_WINDOW', 'SensedRun', 'SensedStart', 'judge',
+           'rigid_state', 'run_empty_closing', 'run_sensed_grasp']
 
 #: A contact absent this long (s) is lost for good (a returning one comes back within it).
 RETURN_WINDOW = 1.0
@@ -180,13 +184,34 @@ def run_sensed_grasp(start: SensedStart, rate: float = 100.0, seconds: float = 5
     """Run one grasp from open and judge it (module docstring)."""
     theta1, theta2 = rigid_state(start.contact_driver)
     obj = object_on_pad(theta1, start.k2, theta2, start.radius, start.shape, start.friction)
-    servo = RobotiqServo(obj)
+    return _run(RobotiqServo(obj), start, rate, seconds, seed, felt_pads=False)
+
+
+#: Where :func:`run_empty_closing` puts the object: a metre away, out of the fingers' reach.
+AWAY = (0.0, 0.0, 1.0)
+
+
+def run_empty_closing(force: int = 128, speed: int = 255, fast: bool = False,
+                      rate: float = 100.0, seconds: float = 2.0, seed: int = 0) -> SensedRun:
+    """Close the gripper on nothing; the pad's frames feel the other pad (module docstring).
+
+    ``force``, ``speed`` and ``fast`` as in :class:`SensedStart`. The run ends after
+    ``seconds`` (judged ``TIMEOUT``: no object is met); its ``k2`` and ``force`` are NaN and
+    0 (no object), ``pads_force`` is the other pad's force on this one.
+    """
+    start = SensedStart(math.nan, math.nan, force, speed, fast)
+    return _run(RobotiqServo(GripperObject(AWAY)), start, rate, seconds, seed, felt_pads=True)
+
+
+def _run(servo: RobotiqServo, start: SensedStart, rate: float, seconds: float, seed: int,
+         felt_pads: bool) -> SensedRun:
+    """Run the servo's closing from open (``felt_pads``: the frames feel the other pad)."""
     servo.place(0.0, 0.0)
     servo.activate(instantly=True)
     pad = SimulatedPad.on_2f85(line=start.shape == 'cylinder')
     rng = np.random.default_rng(seed)
     imu = np.random.default_rng((seed, 1))     # its own stream: the pad's frames unchanged
-    log = _Log(imu_bias=SimulatedImu().bias(imu), imu_rng=imu)
+    log = _Log(imu_bias=SimulatedImu().bias(imu), imu_rng=imu, felt_pads=felt_pads)
     every = max(1, round(1.0 / (rate * servo.dt)))
     chain = servo.chains['right']
     joints = (chain.proximal, chain.distal, chain.actuator, chain.coupler)
@@ -227,6 +252,7 @@ class _Log:
     returns: list[tuple[float, float]] = field(default_factory=list)
     still: float = 0.0
     termination: str = 'timeout'
+    felt_pads: bool = False
 
     def sample(self, servo: RobotiqServo, contacts: list[PadContact], pad: SimulatedPad,
                rng: np.random.Generator) -> None:
@@ -236,8 +262,9 @@ class _Log:
         q1, q2, qd, qc = servo.joints('right')
         self.rows.append((servo.time, gpo_angle(qd), servo.status().current, q1, q2, qd, qc,
                           k2, total))
-        self.frames.append(pad.frame(contacts, rng))
-        self.pads.append(sum(c.normal_force for c in servo.pads_contacts('right')))
+        others = servo.pads_contacts('right')
+        self.frames.append(pad.frame([*contacts, *others] if self.felt_pads else contacts, rng))
+        self.pads.append(sum(c.normal_force for c in others))
         now = SimulatedImu.orientation(servo, 'right')
         previous = self.orientation if self.orientation is not None else now
         period = servo.time - self.rows[-2][0] if len(self.rows) > 1 else 1.0

@@ -166,7 +166,7 @@ class FingerEstimator:
         if not present:
             return math.nan, math.nan
         if est is None or est.mode in ('not_observable', 'rigid', 'flexed', 'lost') or not (
-                est.sigma_k2 > 0.0):
+                est.sigma_k2 > 0.0 and sigma > 0.0):
             distal = x
         else:
             w_pad, w_geo = 1.0 / sigma ** 2, 1.0 / est.sigma_k2 ** 2

@@ -22,6 +22,7 @@ from grasp_state_monitor.core.march.prediction import (
     predict_many,
     Prediction,
 )
+from grasp_state_monitor.core.model.mirror import pads_touch
 from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
@@ -65,7 +66,12 @@ from grasp_state_monitor.supervision.report import (
     Texts,
 )
 from grasp_state_monitor.supervision.settings import CONTACTS, FingerSettings, MonitorSettings
-from grasp_state_monitor.supervision.wording import describe, no_contact_text, not_closing_text
+from grasp_state_monitor.supervision.wording import (
+    describe,
+    no_contact_text,
+    not_closing_text,
+    pads_touch_text,
+)
 import numpy as np
 
 __all__ = ['FingerSupervisor']
@@ -515,12 +521,15 @@ class FingerSupervisor:
             if only_if_new:
                 return None
             known = memo[1]
-        if dist is None:
+        text = self._no_object(joints, prox, dist)
+        if text is not None:
             self._memo = (key, None)
             self._advice.leave_grasp()
-            return no_contact_report(self.name, now_s, t, joints, prox, torque,
-                                     _NO_CONTACT_TEXT[prox is not None], self._context(model),
-                                     recorded)
+            if dist is not None and joints.estimate is not None:
+                prox = None    # inferred from the stall that the other pad causes
+            return no_contact_report(self.name, now_s, t, joints, prox, torque, text,
+                                     self._context(model), recorded)
+        assert dist is not None
         if not closes(torque):
             self._memo = (key, None)
             self._advice.leave_grasp()
@@ -528,6 +537,22 @@ class FingerSupervisor:
                                       not_closing_text(torque[0]), self._context(model),
                                       recorded)
         return self._grasp(now_s, t, joints, prox, dist, (torque, recorded), key, known)
+
+    def _no_object(self, joints: JointSample, prox: ContactSample | None,
+                   dist: ContactSample | None) -> str | None:
+        """Return the message of an instant with no object on the distal pad, None with one.
+
+        No distal contact, or one that is the opposing finger's pad
+        (:func:`~grasp_state_monitor.core.model.mirror.pads_touch`).
+        """
+        if dist is None:
+            return _NO_CONTACT_TEXT[prox is not None]
+        touch, planar = self.settings.pads_touch, self._model.planar
+        if touch is None or planar is None:
+            return None
+        gap = pads_touch(planar, touch.plane, joints.theta1, joints.theta2, dist.x, touch.gap,
+                         touch.span)
+        return None if math.isnan(gap) else pads_touch_text(dist.x, gap)
 
     def _grasp(self, now_s: float, t: float, joints: JointSample,
                prox: ContactSample | None, dist: ContactSample,

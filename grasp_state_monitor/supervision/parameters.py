@@ -41,12 +41,14 @@ from grasp_state_monitor.core.advice.motion import Damping, Inertia
 from grasp_state_monitor.core.advice.probability import SensorNoise
 from grasp_state_monitor.core.model.contact import ContactShape, MAX_SIZE_OVER_L2
 from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.mirror import MirrorPlane
 from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.core.plane.slices import reference_theta1, slice_finger
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
 from grasp_state_monitor.supervision.curves import PRECONTACT_MODES, precontact_theta2
 from grasp_state_monitor.supervision.estimator import INPUTS, TactileSettings
 from grasp_state_monitor.supervision.observer import ObserverSettings, PROXIMAL_CONTACT
+from grasp_state_monitor.supervision.settings import PadsTouch
 from grasp_state_monitor.supervision.supervisor import (
     FingerSettings,
     MonitorConfig,
@@ -280,7 +282,40 @@ def finger_specs(finger: str) -> list[ParamSpec]:
     m = f'{finger}.model.'
     return [*_transmission_specs(m), *_spring_specs(f'{m}spring.'), *_limit_specs(m),
             *_planar_specs(m), *_io_specs(finger), *_outlook_specs(finger),
-            *_tactile_specs(finger)]
+            *_tactile_specs(finger), *_hand_specs(f'{finger}.hand.')]
+
+
+def _hand_specs(h: str) -> list[ParamSpec]:
+    """Return the specs of where the pad meets the opposing finger's (``<finger>.hand.``)."""
+    return [
+        ParamSpec(f'{h}mirror_plane', 'double_array', [0.0, 0.0, 0.0], 'Planar fingers of a '
+                  "parallel gripper: the hand's mid-plane in the palm frame, [n_x, n_y, d], "
+                  'the line n.p + d = 0 with n towards the finger and d > 0 (m); a distal '
+                  'contact where the pad meets it is the opposing pad: NO_CONTACT. '
+                  '[0, 0, 0] = no opposing finger'),
+        _double(f'{h}touch_gap', 0.0015, 'mirror_plane: largest distance (m) of the pad end '
+                'from the plane at which the pads touch (objects thinner than twice this at '
+                'that end are taken for the other pad)', 0.0, 0.1),
+        _double(f'{h}touch_span', 0.003, 'mirror_plane: largest distance (m) along the pad '
+                'of the contact from that end', 0.0, 1.0),
+    ]
+
+
+def _pads_touch(values: Mapping[str, Any], name: str,
+                planar: PlanarFinger | None) -> PadsTouch | None:
+    """Return where the finger's pad meets the opposing one's, None without a mirror plane."""
+    h = f'{name}.hand.'
+    raw = list(values[f'{h}mirror_plane'])
+    if raw == [0.0, 0.0, 0.0]:
+        return None
+    if planar is None:
+        raise ParameterError(f'{h}mirror_plane', 'needs a planar finger (crank or '
+                                                 'gradient_table transmission)')
+    try:
+        plane = MirrorPlane.from_values(raw)
+    except ValueError as exc:
+        raise ParameterError(f'{h}mirror_plane', str(exc)) from None
+    return PadsTouch(plane, values[f'{h}touch_gap'], values[f'{h}touch_span'])
 
 
 def _tactile_specs(finger: str) -> list[ParamSpec]:
@@ -327,7 +362,7 @@ def _pad_specs(t: str) -> list[ParamSpec]:
         _int(f'{t}saturation', pad.saturation, 'driver_tactile: taxel count of a saturated '
              'taxel (the frame is refused)', 1, 65535),
         _double(f'{t}interpolation_sigma', pad.interpolation_sigma, 'driver_tactile: '
-                'deviation (m) of a location interpolated between rows'),
+                'deviation (m) of a location interpolated between rows', gt=True),
     ]
 
 
@@ -920,7 +955,8 @@ def _finger_settings(values: Mapping[str, Any], name: str) -> FingerSettings:
         SensorNoise(values[f'{p}noise.contact'], values[f'{p}noise.joint']),
         _tactile_settings(values, name, planar, radius),
         values[f'{p}motion.contact_separation'],
-        Inertia(values[f'{p}motion.joint_inertia'], values[f'{p}motion.actuator_inertia']))
+        Inertia(values[f'{p}motion.joint_inertia'], values[f'{p}motion.actuator_inertia']),
+        _pads_touch(values, name, planar))
 
 
 def build_config(values: Mapping[str, Any]) -> NodeConfig:

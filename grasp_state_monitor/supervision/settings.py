@@ -13,10 +13,12 @@ from grasp_state_monitor.core.advice.motion import Damping, Inertia
 from grasp_state_monitor.core.advice.probability import SensorNoise
 from grasp_state_monitor.core.model.contact import ContactShape
 from grasp_state_monitor.core.model.finger import Finger
+from grasp_state_monitor.core.model.mirror import MirrorPlane
 from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.supervision.estimator import TactileSettings
 
-__all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PlaneSettings']
+__all__ = ['CONTACTS', 'FingerSettings', 'MonitorConfig', 'MonitorSettings', 'PadsTouch',
+           'PlaneSettings']
 
 #: Which contact: the proximal or the distal phalanx.
 CONTACTS = ('proximal', 'distal')
@@ -56,6 +58,8 @@ class FingerSettings:
             the input's travel limit is gone, for the time to event (0: at once).
         inertia: Inertia of the joints and the actuator (kg m^2) of the motion model;
             zero: the quasi-static slide.
+        pads_touch: For a finger of a parallel gripper, where its pad meets the opposing
+            finger's (:class:`PadsTouch`); None: no opposing finger.
     """
 
     name: str
@@ -74,6 +78,7 @@ class FingerSettings:
     tactile: TactileSettings | None = None
     contact_separation: float = 0.0
     inertia: Inertia = field(default_factory=Inertia)
+    pads_touch: PadsTouch | None = None
 
     @classmethod
     def default(cls, name: str, finger: Finger,
@@ -90,6 +95,24 @@ class FingerSettings:
     def topic(self, which: str) -> str:
         """Return the topic of the ``which`` ('proximal' or 'distal') contact."""
         return self.proximal_topic if which == 'proximal' else self.distal_topic
+
+
+@dataclass(frozen=True)
+class PadsTouch:
+    """Where a finger's pad meets the opposing finger's (see the core's ``mirror``).
+
+    A distal contact within ``span`` (m) of the pad's end nearest the hand's mid-plane,
+    while that end is within ``gap`` (m) of the plane (or past it), is the other pad.
+
+    Attributes:
+        plane: The hand's mid-plane in the finger's palm frame.
+        gap: Largest distance (m) of the pad's end from the plane at which the pads touch.
+        span: Largest distance (m) of the contact from that end.
+    """
+
+    plane: MirrorPlane
+    gap: float
+    span: float
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,8 @@ from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.assess import Assessment
 from grasp_state_monitor.supervision.outlook import MIN_OBSERVED_TRAVEL
 
-__all__ = ['UNKNOWN_TIME', 'describe', 'no_contact_text', 'not_closing_text', 'when']
+__all__ = ['UNKNOWN_TIME', 'describe', 'no_contact_text', 'not_closing_text', 'pads_touch_text',
+           'when']
 
 #: When an event comes that an uncalibrated finger's slide cannot time yet (a NaN time).
 UNKNOWN_TIME = (f'at a time not known yet (no calibrated damping: the slide is timed once '
@@ -63,6 +64,20 @@ def no_contact_text(proximal_contact: bool) -> str:
     if proximal_contact:
         text += ' at the distal phalanx (proximal contact only)'
     return text
+
+
+def pads_touch_text(k2: float, gap: float) -> str:
+    """Return the message of a distal contact that is the opposing finger's pad.
+
+    ``k2`` (m) is the contact's location, ``gap`` (m) the distance of the pad's end from
+    the hand's mid-plane (negative past it).
+
+    >>> pads_touch_text(0.0418, -0.0002)[22:76]
+    'the pads touch each other (the contact at k2 = 41.8 mm'
+    """
+    return (f'no object in contact: the pads touch each other (the contact at k2 = '
+            f"{k2 * 1e3:.1f} mm is the other finger's pad, this pad's end is "
+            f"{gap * 1e3:.1f} mm from the hand's mid-plane)")
 
 
 def not_closing_text(torque: float) -> str:
