@@ -130,22 +130,24 @@ def _readable_rows(conn: Any, unread: Callable[[], None]) -> Iterator[tuple[int,
     row after it (:func:`_next_readable_id`), and ``unread()`` is called.
     """
     start = -1 << 62
+    done = start - 1                      # the highest id yielded
     while True:
-        last: int | None = None
         try:
             for rid, tid, t_ns, data in conn.execute(
                     'SELECT id, topic_id, timestamp, data FROM messages WHERE id >= ? '
                     'ORDER BY id', (start,)):
-                last = rid
+                if rid <= done:           # a damaged index gives an id again, or behind
+                    continue
+                done = rid
                 yield tid, t_ns, data
             return
         except sqlite3.DatabaseError:
             pass
         unread()
-        resume = _next_readable_id(conn, start if last is None else last + 1)
+        resume = _next_readable_id(conn, max(start, done + 1))
         if resume is None:
             return
-        start = resume
+        start = max(resume, start + 1)    # always ahead: the damage is passed, once
 
 
 def _first_id_from(conn: Any, rid: int) -> int | None:

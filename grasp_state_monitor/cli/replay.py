@@ -119,7 +119,11 @@ def _parse_params(items: Sequence[str]) -> dict[str, Any]:
         name, sep, text = item.partition('=')
         if not sep or not name:
             raise ValueError(f'-p {item!r}: expected NAME=VALUE')
-        value = yaml.safe_load(text) if text else ''
+        try:
+            value = yaml.safe_load(text) if text else ''
+        except yaml.YAMLError as exc:
+            problem = getattr(exc, 'problem', None) or type(exc).__name__
+            raise ValueError(f'-p {item!r}: the value is not YAML ({problem})') from None
         if isinstance(value, str):
             # '1e-3' is a number for the ROS parameter parser, a string for YAML 1.1.
             with contextlib.suppress(ValueError):

@@ -473,9 +473,10 @@ def _outlook_specs(finger: str) -> list[ParamSpec]:
                 "Inertia at the actuator input (kg m^2, e.g. the motor's reflected inertia)"),
         _double(f'{p}noise.contact', 0.0,
                 'Standard deviation of the contact location noise (m) for loss_probability '
-                '(not read for a planar finger: 0 or 1)'),
+                '(not read for a planar finger: 0 or 1)', 0.0, 1.0),
         _double(f'{p}noise.joint', 0.0,
-                'Standard deviation of the joint angle noise (rad) for loss_probability'),
+                'Standard deviation of the joint angle noise (rad) for loss_probability',
+                0.0, math.pi),
     ]
 
 
@@ -1065,6 +1066,8 @@ def _load_yaml(name: str) -> Any:
                                    f'({exc.strerror or exc})') from None
     try:
         return yaml.load(text, Loader=_Loader)
+    except RecursionError:
+        raise ParameterError(name, 'YAML nested too deeply to read') from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
@@ -1136,7 +1139,11 @@ def read_parameters_file(path: str | os.PathLike[str], node_name: str = NODE_NAM
         if not isinstance(params, Mapping):
             raise ParameterError(name, f'{key}.ros__parameters: must be a mapping of parameter '
                                        f'names to values (got {_kind(params)})')
-        values.update(flatten_parameters(params))
+        try:
+            values.update(flatten_parameters(params))
+        except RecursionError:
+            raise ParameterError(name, f'{key}.ros__parameters: nested too deeply (a YAML '
+                                       'alias that refers to itself?)') from None
     for key, value in values.items():
         _check_list(name, key, value)
     return values

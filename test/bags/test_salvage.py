@@ -205,6 +205,26 @@ def test_sqlite3_recovery_goes_on_after_damaged_pages(tmp_path):
     assert kept == sorted(kept) and len(got) - len(kept) <= 3
 
 
+def test_a_damaged_index_that_gives_an_id_again_does_not_loop(tmp_path):
+    # 512 zero bytes in the b-tree of this bag made 'WHERE id >= 2' return the row of id 0
+    # first; the scan resumed behind itself and yielded the bag's messages without end.
+    from grasp_state_monitor.bags import write_bag
+    from grasp_state_monitor.sim import CATALOGUE, simulate
+
+    run = simulate(CATALOGUE['set2_closing_ejection'], rate=1000.0)
+    bag = tmp_path / 'bag'
+    written = sum(write_bag(run.samples, bag, storage='sqlite3').values())
+    file = storage_file(bag)
+    data = bytearray(file.read_bytes())
+    data[38369:38369 + 512] = bytes(512)
+    file.write_bytes(bytes(data))
+    got = []
+    for message in salvage_messages(bag):
+        got.append(message)
+        assert len(got) <= written, 'the recovery gives more messages than the bag holds'
+    assert len(got) > 0.99 * written
+
+
 # -- damage in the middle: a bad sector, scattered bytes, a destroyed chunk index ----------
 
 #: A bad sector: 4 kB of zeros.

@@ -508,6 +508,30 @@ def test_parameter_overrides_reach_the_supervisor(scenarios, tmp_path):
     assert {r['level'] for r in rows if r['outcome'] == 'STABLE_EQUILIBRIUM'} == {'OK'}
 
 
+def test_a_parameter_value_that_is_not_yaml_is_a_named_error(scenarios, tmp_path, capsys):
+    item = scenarios['set1_equilibrium']
+    assert cli(item['bag'], '--config', item['config'], '--out', tmp_path,
+               '-p', 'finger.model.l1=[1') == 2
+    err = capsys.readouterr().err
+    assert "-p 'finger.model.l1=[1': the value is not YAML" in err and 'Traceback' not in err
+
+
+def test_a_yaml_alias_that_refers_to_itself_is_a_named_error(tmp_path):
+    from grasp_state_monitor.supervision.parameters import config_from_files, ParameterError
+    looped = tmp_path / 'looped.yaml'
+    looped.write_text('grasp_state_monitor: &r {ros__parameters: {finger: *r}}\n')
+    with pytest.raises(ParameterError, match='nested too deeply'):
+        config_from_files([str(looped)])
+
+
+def test_sensor_noise_beyond_a_metre_or_pi_is_refused():
+    # a noise of 1e308 m overflowed the loss map's kernel (int of an infinite width)
+    from grasp_state_monitor.supervision.parameters import config_from_files, ParameterError
+    for name, value in (('finger.noise.contact', 1e308), ('finger.noise.joint', 4.0)):
+        with pytest.raises(ParameterError, match=f'{name}: must be <='):
+            config_from_files(['config/set2.yaml'], {name: value})
+
+
 # -- foreign bags: other topics, other joints, other units --------------------------------
 
 
