@@ -89,9 +89,16 @@ def point_gap(finger: PlanarFinger, plane: MirrorPlane, theta1: float, theta2: f
               k: float) -> float:
     """Return the signed distance (m) of the distal pad's point at ``k`` (m) from the plane.
 
-    Negative past it. Angles in rad.
+    Negative past it. The point is that of
+    :meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.contact_point`, in scalars:
+    the distal joint plus ``offset`` along the surface's normal and ``k`` along it, the
+    surface at ``theta1 + theta2 + angle``. Angles in rad.
     """
-    x, y = (float(v) for v in finger.contact_point(2, k, theta1, theta2))
+    surface = finger.distal_surface
+    phi = theta1 + theta2 + surface.angle
+    c, s = math.cos(phi), math.sin(phi)
+    x = finger.l1 * math.cos(theta1) - surface.offset * s + k * c
+    y = finger.l1 * math.sin(theta1) + surface.offset * c + k * s
     return plane.gap(x, y)
 
 
