@@ -173,6 +173,9 @@ def _sqlite3_walk(storage: Any, ids: dict[int, int], problem: str | None, size: 
         cursor = storage.dbconn.execute(_sqlite3_query(topic_ids), topic_ids)
         while rows := list(islice(cursor, size)):
             cids, times, raws = (list(col) for col in zip(*rows, strict=True))
+            if not all(type(t) is int for t in times):
+                yield 'a message row whose bag time is not an integer (a damaged row)'
+                return
             yield RawPiece(list(map(ids.__getitem__, cids)), times, raws)
     except apsw.Error as exc:   # a damaged file: rosbags' reader raises the same
         yield f'rosbags: {type(exc).__name__}'

@@ -328,6 +328,8 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
 
     Raises:
         BagError: naming the bag and the problem; samples before it were already yielded.
+            A message that cannot be read (its CDR, or its time in a damaged sqlite3 row)
+            is left out and the bag read on; the error then comes at the end.
     """
     path = Path(bag)
     name = str(path)
@@ -343,10 +345,22 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
         wanted = [c for c in reader.connections if c.topic in expected]
         convert = _Samples(topics)
         fallback = _jazzy() if reader.is2 else None
+        left_out: list[str] = []
         for count, (conn, t_ns, raw) in enumerate(_raw_messages(reader, wanted, name)):
+            if type(t_ns) is not int:   # a damaged sqlite3 row: its time cell is not one
+                left_out.append(f'message {count} on {conn.topic}: its bag time is not an '
+                                f'integer ({str(t_ns)[:40]})')
+                continue
             receive = t_ns * 1e-9
-            msg = _decoded(reader, fallback, conn, raw, (name, count, receive))
+            try:
+                msg = _decoded(reader, fallback, conn, raw, (name, count, receive))
+            except BagError as exc:
+                left_out.append(str(exc).removeprefix(f'{name}: '))
+                continue
             yield convert(conn.topic, msg, receive)
+        if left_out:
+            raise BagError(f'{name}: {len(left_out)} message(s) cannot be read and were left '
+                           f'out, the others were read; the first: {left_out[0]}')
     except BagError:
         raise
     except Exception as exc:

@@ -29,6 +29,10 @@ from grasp_state_monitor.bags.integrity import Damage
 
 __all__ = ['SqliteRecovery']
 
+#: What a read of damaged pages raises: sqlite's errors, and its NOMEM (a MemoryError) for a
+#: damaged record length that claims more bytes than there are.
+_ROW_ERRORS = (sqlite3.DatabaseError, MemoryError)
+
 #: What a file cut short misses.
 _CUT = 'missing: the file is cut short'
 #: Largest message id searched for rows after a damaged page.
@@ -61,7 +65,12 @@ class SqliteRecovery:
         """Yield the recovered messages (see the class docstring)."""
         with tempfile.TemporaryDirectory(prefix='grasp-replay-salvage-') as tmp:
             copy = Path(tmp) / self.path.name
-            shutil.copyfile(self.path, copy)
+            try:
+                shutil.copyfile(self.path, copy)
+            except OSError as exc:   # a directory or an unreadable file in the bag
+                self.damage.append(Damage(self.path.name, 0, 0, 'the file cannot be read '
+                                          f'({exc.strerror or exc})', 0))
+                return
             sizes = _set_page_count(copy, self.path.name, self.damage)
             if sizes is None:
                 return
@@ -87,12 +96,14 @@ class SqliteRecovery:
         try:
             topics = {tid: (name, msgtype) for tid, name, msgtype in
                       conn.execute('SELECT id, name, type FROM topics')}
-        except sqlite3.DatabaseError:
+        except _ROW_ERRORS:
             return
         for tid, t_ns, data in _readable_rows(conn, self._unread):
-            if tid in topics:
+            if type(t_ns) is not int or not isinstance(data, bytes):
+                self._unread()       # a damaged row: its cells are not of their types
+            elif tid in topics:
                 self.count += 1
-                yield topics[tid][0], topics[tid][1], int(t_ns), bytes(data)
+                yield topics[tid][0], topics[tid][1], t_ns, data
 
     def _unread(self) -> None:
         """Note that rows cannot be read after the messages read so far."""
@@ -141,7 +152,7 @@ def _readable_rows(conn: Any, unread: Callable[[], None]) -> Iterator[tuple[int,
                 done = rid
                 yield tid, t_ns, data
             return
-        except sqlite3.DatabaseError:
+        except _ROW_ERRORS:
             pass
         unread()
         resume = _next_readable_id(conn, max(start, done + 1))
@@ -155,7 +166,7 @@ def _first_id_from(conn: Any, rid: int) -> int | None:
     try:
         row = conn.execute('SELECT id, topic_id, timestamp, data FROM messages WHERE id >= ? '
                            'ORDER BY id LIMIT 1', (rid,)).fetchone()
-    except sqlite3.DatabaseError:
+    except _ROW_ERRORS:
         return None
     return None if row is None else int(row[0])
 
@@ -190,7 +201,7 @@ def _any_row_after(conn: Any, rid: int) -> bool | None:
     try:
         return conn.execute('SELECT 1 FROM messages WHERE id >= ? LIMIT 1',
                             (rid,)).fetchone() is not None
-    except sqlite3.DatabaseError:
+    except _ROW_ERRORS:
         return None
 
 
@@ -203,7 +214,7 @@ def _damaged_pages(conn: Any, copy: Path, page: int, declared: int) -> list[int]
     try:
         roots = [int(r) for (r,) in conn.execute(
             'SELECT rootpage FROM sqlite_master WHERE rootpage > 0')]
-    except sqlite3.DatabaseError:
+    except _ROW_ERRORS:
         return []
     with open(copy, 'rb') as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
         held = len(data) // page

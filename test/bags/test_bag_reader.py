@@ -269,10 +269,17 @@ def test_undecodable_message_names_the_bag_topic_and_type(run, tmp_path):
         for sample in read_samples(bag, TOPICS):
             got.append(sample)
     text = str(info.value)
-    assert text.startswith(f'{bag}: ') and 'cannot be decoded' in text
+    assert text.startswith(f'{bag}: 1 message(s) cannot be read') and 'cannot be decoded' in text
     assert '/finger/contact/distal' in text and 'geometry_msgs/msg/PointStamped' in text
-    assert got and all(not (type(s).__name__ == 'ContactSample' and s.which == 'distal')
-                       for s in got)
+    # the message is left out, and the bag read on: the error comes at its end
+    intact = list(read_samples(_intact(run, tmp_path), TOPICS))
+    assert len(got) == len(intact) - 1 and got[-1] == intact[-1]
+
+
+def _intact(run, tmp_path):
+    bag = tmp_path / 'intact'
+    write_bag(run.samples, bag)
+    return bag
 
 
 @pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])

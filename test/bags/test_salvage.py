@@ -205,24 +205,52 @@ def test_sqlite3_recovery_goes_on_after_damaged_pages(tmp_path):
     assert kept == sorted(kept) and len(got) - len(kept) <= 3
 
 
-def test_a_damaged_index_that_gives_an_id_again_does_not_loop(tmp_path):
-    # 512 zero bytes in the b-tree of this bag made 'WHERE id >= 2' return the row of id 0
-    # first; the scan resumed behind itself and yielded the bag's messages without end.
+def _ejection_bag(path: Path) -> tuple[Path, int]:
+    """Write the 1 kHz set-2 closing ejection as a sqlite3 bag; return it and its count."""
     from grasp_state_monitor.bags import write_bag
     from grasp_state_monitor.sim import CATALOGUE, simulate
 
     run = simulate(CATALOGUE['set2_closing_ejection'], rate=1000.0)
-    bag = tmp_path / 'bag'
-    written = sum(write_bag(run.samples, bag, storage='sqlite3').values())
+    return path, sum(write_bag(run.samples, path, storage='sqlite3').values())
+
+
+def _overwrite(bag: Path, at: int, data: bytes) -> None:
     file = storage_file(bag)
-    data = bytearray(file.read_bytes())
-    data[38369:38369 + 512] = bytes(512)
-    file.write_bytes(bytes(data))
+    content = bytearray(file.read_bytes())
+    content[at:at + len(data)] = data
+    file.write_bytes(bytes(content))
+
+
+def test_a_damaged_index_that_gives_an_id_again_does_not_loop(tmp_path):
+    # 512 zero bytes in the b-tree of this bag made 'WHERE id >= 2' return the row of id 0
+    # first; the scan resumed behind itself and yielded the bag's messages without end.
+    bag, written = _ejection_bag(tmp_path / 'bag')
+    _overwrite(bag, 38369, bytes(512))
     got = []
     for message in salvage_messages(bag):
         got.append(message)
         assert len(got) <= written, 'the recovery gives more messages than the bag holds'
     assert len(got) > 0.99 * written
+
+
+def test_a_record_length_that_claims_too_much_is_damage_not_an_error(tmp_path):
+    # 0xff bytes here make sqlite raise MemoryError (its NOMEM) for a record's length
+    bag, written = _ejection_bag(tmp_path / 'bag')
+    _overwrite(bag, 54097, b'\xff' * 256)
+    recovery = Recovery(bag)
+    got = list(recovery)
+    assert 0.99 * written < len(got) < written
+    assert any(d.what == 'the page cannot be read' for d in recovery.damage)
+
+
+def test_a_storage_file_that_is_a_directory_is_named(tmp_path):
+    bag, _ = _ejection_bag(tmp_path / 'bag')
+    file = storage_file(bag)
+    file.unlink()
+    file.mkdir()
+    recovery = Recovery(bag)
+    assert list(recovery) == []
+    assert [d.what for d in recovery.damage] == ['the file cannot be read (Is a directory)']
 
 
 # -- damage in the middle: a bad sector, scattered bytes, a destroyed chunk index ----------

@@ -508,6 +508,28 @@ def test_parameter_overrides_reach_the_supervisor(scenarios, tmp_path):
     assert {r['level'] for r in rows if r['outcome'] == 'STABLE_EQUILIBRIUM'} == {'OK'}
 
 
+def test_a_damaged_time_cell_loses_its_message_only_and_not_the_other_bags(
+        scenarios, tmp_path, capsys):
+    import shutil
+    import sqlite3
+
+    item = scenarios['set1_equilibrium']
+    bad, good = tmp_path / 'bad', tmp_path / 'good'
+    shutil.copytree(item['bag'], bad)
+    shutil.copytree(item['bag'], good)
+    with sqlite3.connect(next(bad.glob('*.db3'))) as conn:
+        conn.execute("UPDATE messages SET timestamp = CAST('' AS BLOB) WHERE id = 100")
+    result = replay_bag(bad, load_config(item['config']), topic_map(load_config(item['config'])))
+    assert result.messages == item['result'].messages - 1
+    assert 'its bag time is not an integer' in result.error
+    assert cli(bad, good, '--config', item['config'], '--out', tmp_path / 'out',
+               '--no-report') == 1
+    err = capsys.readouterr().err
+    assert f'{bad}: 1 message(s) cannot be read' in err and 'Traceback' not in err
+    for name in ('bad', 'good'):
+        assert (tmp_path / 'out' / name / 'summary.json').is_file()
+
+
 def test_a_parameter_value_that_is_not_yaml_is_a_named_error(scenarios, tmp_path, capsys):
     item = scenarios['set1_equilibrium']
     assert cli(item['bag'], '--config', item['config'], '--out', tmp_path,
