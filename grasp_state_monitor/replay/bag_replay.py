@@ -382,10 +382,14 @@ class BagReplay:
         return out if self._joint_names else []
 
     def input_warnings(self) -> list[str]:
-        """Return what is implausible about the inputs for each finger's size."""
-        return [f'finger {name!r}: {problem}: are the bag and the parameter file in the same '
-                'length unit?' for name, watch in self._scale.items()
-                for problem in watch.problems()]
+        """Return what is implausible in the inputs: for each finger's size, and refused.
+
+        The refused inputs are counted in one line (:func:`refused_inputs`).
+        """
+        return [*(f'finger {name!r}: {problem}: are the bag and the parameter file in the '
+                  'same length unit?' for name, watch in self._scale.items()
+                  for problem in watch.problems()),
+                *refused_inputs(self.supervisor)]
 
 
 @dataclass
@@ -520,6 +524,21 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
                         method='messages' if why or method == 'messages' else 'batch',
                         fallback=why, reports=replay.reports, grasps=replay.grasps,
                         updates=replay.updates, consumers=replay.consumers)
+
+
+def refused_inputs(supervisor: Supervisor) -> list[str]:
+    """Return the inputs the checks refused over a replay, counted by kind, in one line.
+
+    Empty if none was. A refused sample reaches no finger's report: a JointState whose
+    arrays differ in length, a stamp from the future, ... (``input_problems`` of the
+    summary names only those of the fingers).
+    """
+    counts, latest = supervisor.problem_counts, supervisor.latest_problem
+    if not counts or latest is None:
+        return []
+    kinds = ', '.join(f'{kind} {n}' for kind, n in sorted(counts.items()))
+    return [f'{sum(counts.values())} input samples were refused ({kinds}); the latest: '
+            f'{latest.message}']
 
 
 def _replay(bag: str | os.PathLike[str], topics: TopicMap, supervisor: Supervisor,

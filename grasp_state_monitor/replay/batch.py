@@ -107,6 +107,7 @@ from grasp_state_monitor.supervision.join import (
     stale_columns,
     stale_reason,
 )
+from grasp_state_monitor.supervision.records import InputProblem
 from grasp_state_monitor.supervision.report import FingerReport
 from grasp_state_monitor.supervision.supervisor import Supervisor
 import numpy as np
@@ -124,6 +125,7 @@ _COLLECT_EVERY = 1 << 16
 class Collector(Protocol):
     """What the batch replay fills: the per-message replay's collector (``BagReplay``)."""
 
+    supervisor: Supervisor
     messages: int
     first_s: float | None
     last_s: float | None
@@ -587,7 +589,7 @@ class _Decider:
             if count % _TICK == 0:
                 tick(self.index[e])
             if what[e] == _REFUSED:
-                self._refused(e)
+                collector.supervisor.record_problems(self._refused(e), self.t_now[e])
                 continue
             report = (self._stale(e) if what[e] == _STALE
                       else self.sup.joined_instant(self.t_now[e], *next(joined)))
@@ -596,8 +598,8 @@ class _Decider:
                 out.append((self.index[e], report))
         return out
 
-    def _refused(self, e: int) -> None:
-        """Give the finger a sample its checks refuse: it counts the problem."""
+    def _refused(self, e: int) -> list[InputProblem]:
+        """Give the finger a sample its checks refuse: it counts the problem; return it."""
         sup, k, st = self.sup, self.within[e], self.streams[self.kind[e]]
         now_s = self.t_now[e]
         if self.kind[e] == _JOINT:
@@ -608,6 +610,7 @@ class _Decider:
             problems = sup.on_contact(which, float(st.stamp[k]), float(st.values[0][k]),
                                       st.frames[k], now_s)
         assert problems, 'a sample the column checks refuse is accepted'
+        return problems
 
     def _stale(self, e: int) -> FingerReport:
         sup, now_s = self.sup, self.t_now[e]

@@ -150,8 +150,17 @@ class Supervisor:
     def _record(self, problems: list[InputProblem], now_s: float) -> None:
         for problem in problems:
             self._counts[problem.kind] = self._counts.get(problem.kind, 0) + 1
-            self._latest_problem = problem
-            self._latest_problem_s = now_s
+            if now_s >= self._latest_problem_s:
+                self._latest_problem = problem
+                self._latest_problem_s = now_s
+
+    def record_problems(self, problems: list[InputProblem], now_s: float) -> None:
+        """Count problems that a finger's checks found at clock time ``now_s`` (s).
+
+        For a caller that feeds a finger's supervisor itself (the batch replay); the latest
+        problem is the one of the latest ``now_s``, whatever the order of the calls.
+        """
+        self._record(problems, now_s)
 
     def on_joint_state(self, record: JointStateRecord, now_s: float) -> Update:
         """Split a joint-state message between the fingers and update those it names.
@@ -289,6 +298,11 @@ class Supervisor:
     def problem_counts(self) -> dict[str, int]:
         """Number of input problems of each kind that occurred since the start."""
         return {kind: n for kind, n in self._counts.items() if n}
+
+    @property
+    def latest_problem(self) -> InputProblem | None:
+        """The latest input problem since the start, None if none."""
+        return self._latest_problem
 
     def inputs_status(self, now_s: float, node_name: str = 'grasp_state_monitor') -> Status:
         """Return the ``'<node_name>: inputs'`` status.

@@ -231,6 +231,8 @@ def test_batch_replay_of_randomized_bags_is_the_live_supervisors(tmp_path, seed)
     batch = assert_same_replay(bag, config, expected, piece=[1, 2, 3, 50][seed % 4])
     if hostile == 'order':
         assert 'stamp refused' in batch.fallback
+    if hostile:   # what the checks refused reaches the summary, counted, both ways
+        assert any(' input samples were refused (' in w for w in batch.warnings)
     assert len(batch.rows) > 50
     levels = {row[2] for row in batch.rows}
     assert 'STALE' in levels and len(levels) >= 2

@@ -102,7 +102,21 @@ def test_unreadable_bag_is_a_fleet_row_with_its_error(bags, tmp_path):
     assert 'no_such_bag' in rows[1]['error']
 
 
-def test_local_jobs_give_the_serial_results(bags, tmp_path):
+@pytest.fixture
+def private_tmp(tmp_path, monkeypatch):
+    """Give this test, and the processes it starts, a temporary directory of their own.
+
+    So that the scratch directories it counts are its tasks', not those of a replay that
+    runs beside it on the machine.
+    """
+    scratch = tmp_path / 'scratch'
+    scratch.mkdir()
+    monkeypatch.setenv('TMPDIR', str(scratch))
+    monkeypatch.setattr(tempfile, 'tempdir', None)    # gettempdir() reads TMPDIR again
+    return scratch
+
+
+def test_local_jobs_give_the_serial_results(bags, tmp_path, private_tmp):
     assert replay(bags, tmp_path / 'serial') == 0
     before = scratch_dirs()
     assert replay(bags, tmp_path / 'pool', '--jobs', '2') == 0
@@ -116,7 +130,7 @@ def scratch_dirs():
 
 
 @pytest.mark.slow
-def test_dask_cluster_gives_the_local_results(bags, tmp_path, monkeypatch):
+def test_dask_cluster_gives_the_local_results(bags, tmp_path, monkeypatch, private_tmp):
     """The files come back from the workers in parts (of 1 kB here), scratch removed."""
     distributed = pytest.importorskip('distributed')
     assert replay(bags, tmp_path / 'local') == 0
