@@ -114,6 +114,9 @@ class TopicMap:
             if name in pads:
                 continue
             t = per.get(name) or {}
+            if not isinstance(t, Mapping):
+                raise BagError(f'topic map: fingers.{name} must be a mapping of proximal and '
+                               f'distal topics (got {t!r:.40})')
             contacts[name] = (_topic(t.get('proximal', f'/{name}/contact/proximal')),
                               _topic(t.get('distal', f'/{name}/contact/distal')))
         return cls(_topic(o.get('joint_states', '/joint_states')), contacts,
@@ -306,6 +309,8 @@ def _not_a_bag(path: Path) -> str | None:
         if not (path / 'metadata.yaml').is_file():
             return 'not a rosbag2 bag: the directory has no metadata.yaml'
         return None
+    if not path.is_file():     # a pipe or a device: reading it would wait for a writer
+        return 'not a bag: neither a rosbag2 directory nor a regular file'
     try:
         with open(path, 'rb') as fh:
             head = fh.read(len(ROS1_MAGIC))

@@ -157,7 +157,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     for error in errors:
         print(f'{PROG}: error: {error}', file=sys.stderr)
     if fitted:
-        print(f'{PROG}: wrote {_write(opts, params, fitted)}')
+        try:
+            print(f'{PROG}: wrote {_write(opts, params, fitted)}')
+        except OSError as exc:
+            print(f'{PROG}: error: cannot write {opts.out}: {exc.strerror or exc} (the fit '
+                  'above is not saved)', file=sys.stderr)
+            return 1
     return 1 if errors or not fitted else 0
 
 

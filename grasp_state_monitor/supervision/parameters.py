@@ -420,6 +420,10 @@ def _tactile_settings(values: Mapping[str, Any], name: str, planar: PlanarFinger
     rows = values[f'{t}rows']
     if any(b <= a for a, b in itertools.pairwise(rows)):
         raise ParameterError(f'{t}rows', f'must be strictly increasing (got {_got(rows)[4:]})')
+    if len(rows) < 2 or rows[0] < 0.0 or rows[-1] > planar.l2:
+        raise ParameterError(f'{t}rows', 'must be at least two row centres on the distal '
+                                         f'pad, within [0, l2 = {planar.l2:g}] m '
+                                         f'(got {_got(rows)[4:]})')
     if values[f'{t}threshold_off'] > values[f'{t}threshold_on']:
         raise ParameterError(f'{t}threshold_off', 'must be <= threshold_on (got '
                                                   f"{values[f'{t}threshold_off']:g})")
@@ -494,8 +498,10 @@ def _transmission_specs(m: str) -> list[ParamSpec]:
     tendon, table = (kind, 'tendon'), (kind, 'table')
     crank, gradient = (kind, 'crank'), (kind, 'gradient_table')
     return [
-        _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', gt=True, required=True),
-        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', gt=True, required=True),
+        _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', 0.0, LENGTH_MAX,
+                gt=True, required=True),
+        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', 0.0, LENGTH_MAX, gt=True,
+                required=True),
         ParamSpec(kind, 'string', 'linkage',
                   'Transmission: four-bar linkage, pulley-tendon or R table; planar finger: '
                   'crank (closed chain) or gradient_table',

@@ -189,10 +189,19 @@ def test_unknown_topic_names_the_bag_and_the_topics_it_has(bags):
     ({'joints': '/x'}, "unknown key 'joints'"),
     ({'fingers': {'thumb': {'distal': '/d'}}}, "finger 'thumb' is not in the configuration"),
     ({'joint_states': ''}, 'non-empty string'),
+    ({'fingers': {'finger': 5}}, 'fingers.finger must be a mapping of proximal and distal'),
 ])
 def test_topic_map_overrides_are_checked(overrides, words):
     with pytest.raises(BagError, match=words):
         TopicMap.for_fingers(['finger'], overrides)
+
+
+def test_a_pipe_is_not_read_as_a_bag(tmp_path):
+    import os
+    fifo = tmp_path / 'fifo'
+    os.mkfifo(fifo)      # opening it would wait for a writer, for ever
+    with pytest.raises(BagError, match='not a bag: neither a rosbag2 directory nor a regular'):
+        list(read_samples(fifo, TOPICS))
 
 
 def test_missing_bag_is_named(tmp_path):

@@ -85,6 +85,16 @@ def test_the_damping_of_the_mujoco_finger_is_found_and_times_held_out_slides(bag
     assert cal.torque_scale is None          # no spring: not fixed by the timing
 
 
+def test_an_out_that_cannot_be_written_is_a_named_error(bags, tmp_path, capsys):
+    config_path, runs = bags
+    out = tmp_path / 'a_directory'
+    out.mkdir()
+    assert calibrate_main([str(runs[0][0]), '--config', str(config_path),
+                           '--out', str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f'cannot write {out}: Is a directory (the fit above is not saved)' in err
+
+
 def test_the_written_file_is_what_the_replay_starts_on(bags, tmp_path, capsys):
     config_path, runs = bags
     out = tmp_path / 'calibrated.yaml'

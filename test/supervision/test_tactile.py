@@ -2,7 +2,7 @@
 
 import math
 
-from grasp_state_monitor.supervision.parameters import config_from_files
+from grasp_state_monitor.supervision.parameters import config_from_files, ParameterError
 from grasp_state_monitor.supervision.records import ImuRecord
 from grasp_state_monitor.supervision.supervisor import Supervisor
 from grasp_state_monitor.supervision.tactile import (
@@ -92,3 +92,9 @@ def test_bad_imu_samples_are_named_problems_and_good_ones_feed_the_observer() ->
     old = sup.on_imu('right', ImuRecord(0.5, (0.1, 0.0, 0.0), (0.0, 0.0, 0.0)), 1.02)
     assert [p.kind for p in old.problems] == ['non_monotonic']
     assert observer._phi_rate == 0.5                               # neither reached it
+
+
+@pytest.mark.parametrize('rows', [[1.0, 2.0, 3.0], [0.01], [-0.01, 0.0, 0.01]])
+def test_taxel_rows_off_the_pad_are_refused(rows) -> None:
+    with pytest.raises(ParameterError, match=r'right\.tactile\.rows: must be at least two row'):
+        config_from_files(['config/robotiq_2f85_tsf85.yaml'], {'right.tactile.rows': rows})
