@@ -405,7 +405,7 @@ def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, jo
     rate = joints.column(s.proximal_joint, joints.velocity)[rows]
     eff = (joints.column(s.actuator_joint, joints.effort) if s.actuator_joint
            else np.full(len(jsel), np.nan))
-    ok = joints_accepted(theta1, theta2, sup.model.theta2_range)
+    ok = joints_accepted(theta1, theta2, sup.model.theta2_range, sup.model.theta1_range)
     if not _stamps_ok(stamp[ok], now[index[ok]], carry.stamps[0]):
         return f'a joint state of finger {name} has a stamp refused'
     jstream = _Stream(index, stamp, ok, (theta1, theta2, rate, eff[rows]), [])

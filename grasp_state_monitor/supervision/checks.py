@@ -12,7 +12,8 @@ import math
 
 import numpy as np
 
-__all__ = ['JOINT_RANGE_TOLERANCE', 'LENGTH_TOLERANCE', 'STAMP_LEAD_TOLERANCE_S', 'Problem',
+__all__ = ['JOINT_RANGE_TOLERANCE', 'LENGTH_TOLERANCE', 'STAMP_LEAD_TOLERANCE_S', 'THETA1_BOUND',
+           'Problem',
            'contact_problem', 'contacts_accepted', 'frame_accepted', 'joint_problem',
            'joints_accepted', 'stamp_problem', 'stamps_accepted']
 
@@ -23,6 +24,9 @@ LENGTH_TOLERANCE = 1e-9
 #: f2 < 0 and the distal contact is lost), so the margin is a quarter turn: beyond it no
 #: distal phalanx can be, and the sample is a broken reading.
 JOINT_RANGE_TOLERANCE = math.pi / 2
+#: Where a proximal joint without limits (the paper's fingers) is bounded (rad): a half turn
+#: each way; with the tolerance, beyond it no proximal phalanx can be (a reading in degrees).
+THETA1_BOUND = math.pi
 #: A stamp more than this (s) ahead of the caller's clock is refused: one sample stamped in
 #: the future would otherwise hold back every later sample of its stream.
 STAMP_LEAD_TOLERANCE_S = 0.5
@@ -32,29 +36,42 @@ Problem = tuple[str, str]
 
 
 def joint_problem(finger: str, theta1: float, theta2: float,
-                  theta2_range: tuple[float, float]) -> Problem | None:
-    """Check the angles (rad) of a joint sample of ``finger``: finite, theta2 in its range.
+                  theta2_range: tuple[float, float],
+                  theta1_range: tuple[float, float] = (-math.inf, math.inf)) -> Problem | None:
+    """Check the angles (rad) of a joint sample of ``finger``: finite, each in its range.
 
-    ``theta2_range`` is the distal joint's ``(theta2_min, theta2_max)`` (rad); it is widened
-    by :data:`JOINT_RANGE_TOLERANCE`.
+    ``theta2_range`` is the distal joint's ``(theta2_min, theta2_max)`` (rad), ``theta1_range``
+    the proximal one's; each is widened by :data:`JOINT_RANGE_TOLERANCE`, and an infinite
+    limit of theta1 (the paper's fingers) stands at a half turn (:data:`THETA1_BOUND`).
 
     >>> joint_problem('f', 0.1, float('nan'), (0.0, 1.5))[0]
     'non_finite'
     >>> joint_problem('f', 0.1, 100.0, (0.0, 1.5))[0]
     'joint_out_of_range'
+    >>> joint_problem('f', 57.3, 0.2, (0.0, 1.5))[1][:48]   # degrees, not radians
+    'joint_states: finger f: theta1 = 57.3 rad lies o'
     >>> joint_problem('f', 0.1, -0.9, (0.0, 1.5)) is None
     True
     """
     if not (math.isfinite(theta1) and math.isfinite(theta2)):
         return ('non_finite', f'joint_states: finger {finger}: non-finite joint position '
                               f'(theta1 = {theta1}, theta2 = {theta2} rad)')
-    low, high = theta2_range
-    if not low - JOINT_RANGE_TOLERANCE <= theta2 <= high + JOINT_RANGE_TOLERANCE:
-        return ('joint_out_of_range',
-                f'joint_states: finger {finger}: theta2 = {theta2:.6g} rad lies outside the '
-                f'distal joint range [{low:.6g}, {high:.6g}] rad (tolerance '
-                f'{JOINT_RANGE_TOLERANCE:.4g} rad)')
+    for name, angle, (low, high), what in (('theta2', theta2, theta2_range, 'distal'),
+                                           ('theta1', theta1, _bounded(theta1_range),
+                                            'proximal')):
+        if not low - JOINT_RANGE_TOLERANCE <= angle <= high + JOINT_RANGE_TOLERANCE:
+            return ('joint_out_of_range',
+                    f'joint_states: finger {finger}: {name} = {angle:.6g} rad lies outside '
+                    f'the {what} joint range [{low:.6g}, {high:.6g}] rad (tolerance '
+                    f'{JOINT_RANGE_TOLERANCE:.4g} rad)')
     return None
+
+
+def _bounded(limits: tuple[float, float]) -> tuple[float, float]:
+    """Return a theta1 range (rad) with an infinite limit at :data:`THETA1_BOUND`."""
+    low, high = limits
+    return (low if math.isfinite(low) else -THETA1_BOUND,
+            high if math.isfinite(high) else THETA1_BOUND)
 
 
 def contact_problem(source: str, which: str, x: float, frame_id: str, expected_frame: str,
@@ -123,15 +140,19 @@ def stamp_problem(source: str, stamp_s: float, last_stamp_s: float | None,
 
 
 def joints_accepted(theta1: np.ndarray, theta2: np.ndarray,
-                    theta2_range: tuple[float, float]) -> np.ndarray:
+                    theta2_range: tuple[float, float],
+                    theta1_range: tuple[float, float] = (-math.inf, math.inf)) -> np.ndarray:
     """Return where :func:`joint_problem` finds no problem, for arrays of angles (rad).
 
-    >>> joints_accepted(np.array([0.1, 0.1, np.nan]), np.array([0.2, 9.0, 0.2]), (0.0, 1.5))
-    array([ True, False, False])
+    >>> joints_accepted(np.array([0.1, 0.1, np.nan, 9.0]), np.array([0.2, 9.0, 0.2, 0.2]),
+    ...                 (0.0, 1.5))
+    array([ True, False, False, False])
     """
-    low, high = theta2_range
-    return (np.isfinite(theta1) & np.isfinite(theta2)
-            & (low - JOINT_RANGE_TOLERANCE <= theta2) & (theta2 <= high + JOINT_RANGE_TOLERANCE))
+    accepted = np.isfinite(theta1) & np.isfinite(theta2)
+    for angle, (low, high) in ((theta2, theta2_range), (theta1, _bounded(theta1_range))):
+        accepted &= (low - JOINT_RANGE_TOLERANCE <= angle) & (
+            angle <= high + JOINT_RANGE_TOLERANCE)
+    return accepted
 
 
 def contacts_accepted(x: np.ndarray, frame_ok: np.ndarray, length: float) -> np.ndarray:

@@ -263,7 +263,9 @@ class FingerSupervisor:
         last = _newest(stream, stamp_s, now_s)
         if last is None:
             stream.clear()
-        problem = joint_problem(self.name, theta1, theta2, self._model.theta2_range) or (
+        model = self._model
+        problem = joint_problem(self.name, theta1, theta2, model.theta2_range,
+                                model.theta1_range) or (
             None if stamp_checked else stamp_problem(
                 self._joint_source, stamp_s, last.stamp_s if last is not None else None, now_s))
         if problem is not None:

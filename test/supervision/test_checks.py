@@ -8,10 +8,13 @@ from grasp_state_monitor.supervision.checks import (
     contact_problem,
     joint_problem,
     JOINT_RANGE_TOLERANCE,
+    joints_accepted,
     STAMP_LEAD_TOLERANCE_S,
     stamp_problem,
+    THETA1_BOUND,
 )
 from grasp_state_monitor.supervision.records import PROBLEM_KINDS
+import numpy as np
 
 RANGE = (0.0, 1.5)
 
@@ -28,6 +31,29 @@ def test_joint_problems() -> None:
     assert joint_problem('f', 0.1, 1.5 + JOINT_RANGE_TOLERANCE + 1e-9, RANGE)[0] == (
         'joint_out_of_range')
     assert joint_problem('f', 0.1, -1e307, RANGE)[0] == 'joint_out_of_range'
+
+
+def test_theta1_is_checked_against_its_range_or_a_half_turn() -> None:
+    robotiq = (-0.2967, 0.8)             # the 2F-85's spring link
+    assert joint_problem('f', 0.8 + JOINT_RANGE_TOLERANCE - 1e-9, 0.2, RANGE, robotiq) is None
+    assert joint_problem('f', 2.5, 0.2, RANGE, robotiq) == (
+        'joint_out_of_range', 'joint_states: finger f: theta1 = 2.5 rad lies outside the '
+                              'proximal joint range [-0.2967, 0.8] rad (tolerance 1.571 rad)')
+    # the paper's fingers have no theta1 limit: a half turn each way, and the tolerance
+    assert joint_problem('f', THETA1_BOUND + JOINT_RANGE_TOLERANCE - 1e-9, 0.2, RANGE) is None
+    for theta1 in (57.3, -50.0, 1e308):  # degrees, or a broken reading
+        assert joint_problem('f', theta1, 0.2, RANGE)[0] == 'joint_out_of_range'
+
+
+def test_the_column_checks_are_the_sample_checks() -> None:
+    rng = np.random.default_rng(3)
+    theta1, theta2 = rng.uniform(-8, 8, 2000), rng.uniform(-5, 6, 2000)
+    theta1[::97], theta2[::89] = np.nan, np.inf
+    for theta1_range in ((-math.inf, math.inf), (-0.2967, 0.8)):
+        columns = joints_accepted(theta1, theta2, RANGE, theta1_range)
+        one = [joint_problem('f', a, b, RANGE, theta1_range) is None
+               for a, b in zip(theta1.tolist(), theta2.tolist(), strict=True)]
+        assert columns.tolist() == one and 0 < columns.sum() < len(one)
 
 
 def test_stamp_problems() -> None:

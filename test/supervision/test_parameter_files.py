@@ -215,7 +215,7 @@ def test_required_fields_may_come_from_another_file_or_an_override(tmp_path: Pat
 
 def test_table_says_what_a_file_must_give():
     rows = {row[0]: row for row in parameters.table_rows()}
-    assert rows['<finger>.model.l1'][3] == '> 0; required in a parameter file'
+    assert rows['<finger>.model.l1'][3] == '> 0 and <= 1e+06; required in a parameter file'
     assert rows['<finger>.model.transmission.type'][3] == (
         'one of: linkage, tendon, table, crank, gradient_table; required in a parameter file')
     assert rows['<finger>.model.transmission.r1'][3] == (
