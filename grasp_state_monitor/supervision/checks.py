@@ -15,7 +15,7 @@ import numpy as np
 __all__ = ['JOINT_RANGE_TOLERANCE', 'LENGTH_TOLERANCE', 'STAMP_LEAD_TOLERANCE_S', 'THETA1_BOUND',
            'Problem',
            'contact_problem', 'contacts_accepted', 'frame_accepted', 'joint_problem',
-           'joints_accepted', 'stamp_problem', 'stamps_accepted']
+           'joints_accepted', 'stamp_problem', 'stamps_accepted', 'theta1_limits']
 
 #: Relative tolerance on the phalanx length when checking a contact location.
 LENGTH_TOLERANCE = 1e-9
@@ -37,12 +37,13 @@ Problem = tuple[str, str]
 
 def joint_problem(finger: str, theta1: float, theta2: float,
                   theta2_range: tuple[float, float],
-                  theta1_range: tuple[float, float] = (-math.inf, math.inf)) -> Problem | None:
+                  theta1_range: tuple[float, float] = (-THETA1_BOUND, THETA1_BOUND)
+                  ) -> Problem | None:
     """Check the angles (rad) of a joint sample of ``finger``: finite, each in its range.
 
     ``theta2_range`` is the distal joint's ``(theta2_min, theta2_max)`` (rad), ``theta1_range``
-    the proximal one's; each is widened by :data:`JOINT_RANGE_TOLERANCE`, and an infinite
-    limit of theta1 (the paper's fingers) stands at a half turn (:data:`THETA1_BOUND`).
+    the proximal one's, finite (:func:`theta1_limits`); each is widened by
+    :data:`JOINT_RANGE_TOLERANCE`.
 
     >>> joint_problem('f', 0.1, float('nan'), (0.0, 1.5))[0]
     'non_finite'
@@ -56,20 +57,32 @@ def joint_problem(finger: str, theta1: float, theta2: float,
     if not (math.isfinite(theta1) and math.isfinite(theta2)):
         return ('non_finite', f'joint_states: finger {finger}: non-finite joint position '
                               f'(theta1 = {theta1}, theta2 = {theta2} rad)')
-    for name, angle, (low, high), what in (('theta2', theta2, theta2_range, 'distal'),
-                                           ('theta1', theta1, _bounded(theta1_range),
-                                            'proximal')):
-        if not low - JOINT_RANGE_TOLERANCE <= angle <= high + JOINT_RANGE_TOLERANCE:
-            return ('joint_out_of_range',
-                    f'joint_states: finger {finger}: {name} = {angle:.6g} rad lies outside '
-                    f'the {what} joint range [{low:.6g}, {high:.6g}] rad (tolerance '
-                    f'{JOINT_RANGE_TOLERANCE:.4g} rad)')
+    low, high = theta2_range
+    if not low - JOINT_RANGE_TOLERANCE <= theta2 <= high + JOINT_RANGE_TOLERANCE:
+        return _out_of_range(finger, 'theta2', theta2, theta2_range, 'distal')
+    low, high = theta1_range
+    if not low - JOINT_RANGE_TOLERANCE <= theta1 <= high + JOINT_RANGE_TOLERANCE:
+        return _out_of_range(finger, 'theta1', theta1, theta1_range, 'proximal')
     return None
 
 
-def _bounded(limits: tuple[float, float]) -> tuple[float, float]:
-    """Return a theta1 range (rad) with an infinite limit at :data:`THETA1_BOUND`."""
+def _out_of_range(finger: str, name: str, angle: float, limits: tuple[float, float],
+                  what: str) -> Problem:
     low, high = limits
+    return ('joint_out_of_range',
+            f'joint_states: finger {finger}: {name} = {angle:.6g} rad lies outside the {what} '
+            f'joint range [{low:.6g}, {high:.6g}] rad (tolerance {JOINT_RANGE_TOLERANCE:.4g} '
+            'rad)')
+
+
+def theta1_limits(low: float, high: float) -> tuple[float, float]:
+    """Return the proximal joint's range (rad) as checked; an infinite limit at a half turn.
+
+    The paper's fingers have no theta1 limit: :data:`THETA1_BOUND` stands for it.
+
+    >>> theta1_limits(-math.inf, 0.8)
+    (-3.141592653589793, 0.8)
+    """
     return (low if math.isfinite(low) else -THETA1_BOUND,
             high if math.isfinite(high) else THETA1_BOUND)
 
@@ -141,7 +154,8 @@ def stamp_problem(source: str, stamp_s: float, last_stamp_s: float | None,
 
 def joints_accepted(theta1: np.ndarray, theta2: np.ndarray,
                     theta2_range: tuple[float, float],
-                    theta1_range: tuple[float, float] = (-math.inf, math.inf)) -> np.ndarray:
+                    theta1_range: tuple[float, float] = (-THETA1_BOUND, THETA1_BOUND)
+                    ) -> np.ndarray:
     """Return where :func:`joint_problem` finds no problem, for arrays of angles (rad).
 
     >>> joints_accepted(np.array([0.1, 0.1, np.nan, 9.0]), np.array([0.2, 9.0, 0.2, 0.2]),
@@ -149,7 +163,7 @@ def joints_accepted(theta1: np.ndarray, theta2: np.ndarray,
     array([ True, False, False, False])
     """
     accepted = np.isfinite(theta1) & np.isfinite(theta2)
-    for angle, (low, high) in ((theta2, theta2_range), (theta1, _bounded(theta1_range))):
+    for angle, (low, high) in ((theta2, theta2_range), (theta1, theta1_range)):
         accepted &= (low - JOINT_RANGE_TOLERANCE <= angle) & (
             angle <= high + JOINT_RANGE_TOLERANCE)
     return accepted

@@ -36,6 +36,7 @@ from grasp_state_monitor.core.plane.slices import (
     theta1_slices,
 )
 from grasp_state_monitor.supervision import estimator_kernel
+from grasp_state_monitor.supervision.checks import theta1_limits
 from grasp_state_monitor.supervision.settings import FingerSettings, PlaneSettings
 import numpy as np
 from numpy.typing import NDArray
@@ -97,8 +98,9 @@ class FingerModel:
         self._t0 = finger.theta2_min
         #: The distal joint range ``(theta2_min, theta2_max)`` (rad).
         self.theta2_range = (finger.theta2_min, finger.theta2_max)
-        #: The proximal joint range ``(theta1_min, theta1_max)`` (rad; infinite: none).
-        self.theta1_range = (self.model.theta1_min, self.model.theta1_max)
+        #: The proximal joint range ``(theta1_min, theta1_max)`` (rad) as the input checks
+        #: take it (:func:`~grasp_state_monitor.supervision.checks.theta1_limits`).
+        self.theta1_range = theta1_limits(self.model.theta1_min, self.model.theta1_max)
         self._tscale = self._m / (finger.theta2_max - finger.theta2_min)
         self._kscale = self._n / finger.l2
         self._masks: dict[tuple[int, int], list[bytes]] = {}

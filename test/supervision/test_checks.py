@@ -12,6 +12,7 @@ from grasp_state_monitor.supervision.checks import (
     STAMP_LEAD_TOLERANCE_S,
     stamp_problem,
     THETA1_BOUND,
+    theta1_limits,
 )
 from grasp_state_monitor.supervision.records import PROBLEM_KINDS
 import numpy as np
@@ -49,7 +50,7 @@ def test_the_column_checks_are_the_sample_checks() -> None:
     rng = np.random.default_rng(3)
     theta1, theta2 = rng.uniform(-8, 8, 2000), rng.uniform(-5, 6, 2000)
     theta1[::97], theta2[::89] = np.nan, np.inf
-    for theta1_range in ((-math.inf, math.inf), (-0.2967, 0.8)):
+    for theta1_range in (theta1_limits(-math.inf, math.inf), (-0.2967, 0.8)):
         columns = joints_accepted(theta1, theta2, RANGE, theta1_range)
         one = [joint_problem('f', a, b, RANGE, theta1_range) is None
                for a, b in zip(theta1.tolist(), theta2.tolist(), strict=True)]

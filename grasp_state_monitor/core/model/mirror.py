@@ -94,12 +94,20 @@ def point_gap(finger: PlanarFinger, plane: MirrorPlane, theta1: float, theta2: f
     the distal joint plus ``offset`` along the surface's normal and ``k`` along it, the
     surface at ``theta1 + theta2 + angle``. Angles in rad.
     """
+    at, along = _surface_gap(finger, plane, theta1, theta2)
+    return at + k * along
+
+
+def _surface_gap(finger: PlanarFinger, plane: MirrorPlane, theta1: float,
+                 theta2: float) -> tuple[float, float]:
+    """Return the gap (m) of the distal surface's point at k = 0 and its change per metre."""
     surface = finger.distal_surface
     phi = theta1 + theta2 + surface.angle
     c, s = math.cos(phi), math.sin(phi)
-    x = finger.l1 * math.cos(theta1) - surface.offset * s + k * c
-    y = finger.l1 * math.sin(theta1) + surface.offset * c + k * s
-    return plane.gap(x, y)
+    nx, ny = plane.normal_x, plane.normal_y
+    x = finger.l1 * math.cos(theta1) - surface.offset * s
+    y = finger.l1 * math.sin(theta1) + surface.offset * c
+    return nx * x + ny * y + plane.distance, nx * c + ny * s
 
 
 def pad_end_gap(finger: PlanarFinger, plane: MirrorPlane, theta1: float,
@@ -109,8 +117,9 @@ def pad_end_gap(finger: PlanarFinger, plane: MirrorPlane, theta1: float,
     The ends are the surface's ``start`` and its tip ``l2`` (module docstring); the gap is
     the signed distance of that end from the plane, negative past it. Angles in rad.
     """
-    ends = (finger.distal_surface.start, finger.l2)
-    return min((point_gap(finger, plane, theta1, theta2, k), k) for k in ends)
+    at, along = _surface_gap(finger, plane, theta1, theta2)
+    start, tip = finger.distal_surface.start, finger.l2
+    return (at + tip * along, tip) if along < 0.0 else (at + start * along, start)
 
 
 def pads_touch(finger: PlanarFinger, plane: MirrorPlane, theta1: float, theta2: float,
