@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 __all__ = ['JOINT_RANGE_TOLERANCE', 'LENGTH_TOLERANCE', 'STAMP_LEAD_TOLERANCE_S', 'THETA1_BOUND',
-           'Problem',
+           'Problem', 'actuator_problem',
            'contact_problem', 'contacts_accepted', 'frame_accepted', 'joint_problem',
            'joints_accepted', 'stamp_problem', 'stamps_accepted', 'theta1_limits']
 
@@ -73,6 +73,28 @@ def _out_of_range(finger: str, name: str, angle: float, limits: tuple[float, flo
             f'joint_states: finger {finger}: {name} = {angle:.6g} rad lies outside the {what} '
             f'joint range [{low:.6g}, {high:.6g}] rad (tolerance {JOINT_RANGE_TOLERANCE:.4g} '
             'rad)')
+
+
+def actuator_problem(finger: str, q: float, travel: tuple[float, float]) -> Problem | None:
+    """Check an actuator joint's position ``q`` (rad): finite, within its travel (rad).
+
+    The travel is widened by :data:`JOINT_RANGE_TOLERANCE`, as the joints' ranges are.
+
+    >>> actuator_problem('f', 5.0, (0.0, 0.8))[1][:58]
+    'joint_states: finger f: actuator position 5 rad lies outsi'
+    >>> actuator_problem('f', 0.85, (0.0, 0.8)) is None
+    True
+    """
+    if not math.isfinite(q):
+        return ('non_finite', f'joint_states: finger {finger}: non-finite actuator position '
+                              f'({q} rad)')
+    low, high = travel
+    if not low - JOINT_RANGE_TOLERANCE <= q <= high + JOINT_RANGE_TOLERANCE:
+        return ('joint_out_of_range',
+                f'joint_states: finger {finger}: actuator position {q:.6g} rad lies outside '
+                f'its travel [{low:.6g}, {high:.6g}] rad (tolerance '
+                f'{JOINT_RANGE_TOLERANCE:.4g} rad)')
+    return None
 
 
 def theta1_limits(low: float, high: float) -> tuple[float, float]:

@@ -34,6 +34,7 @@ from grasp_state_monitor.supervision.assess import (
     estimate_rate,
 )
 from grasp_state_monitor.supervision.checks import (
+    actuator_problem,
     contact_problem,
     joint_problem,
     Problem,
@@ -292,10 +293,9 @@ class FingerSupervisor:
         est = self.estimator
         if est is None:
             raise ValueError(f'finger {self.name}: on_driver needs inputs driver_tactile')
-        if not math.isfinite(q):
-            return self._problem('joint_states', ('non_finite', f'joint_states: finger '
-                                                  f'{self.name}: non-finite actuator position '
-                                                  f'({q} rad)'))
+        bad = actuator_problem(self.name, q, self._model.actuator_range)
+        if bad is not None:
+            return self._problem('joint_states', bad)
         last = _newest(self._joints, stamp_s, now_s)   # _accept_joints clears a restart
         late = stamp_problem(self._joint_source, stamp_s,
                              last.stamp_s if last is not None else None, now_s)

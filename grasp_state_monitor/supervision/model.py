@@ -101,6 +101,8 @@ class FingerModel:
         #: The proximal joint range ``(theta1_min, theta1_max)`` (rad) as the input checks
         #: take it (:func:`~grasp_state_monitor.supervision.checks.theta1_limits`).
         self.theta1_range = theta1_limits(self.model.theta1_min, self.model.theta1_max)
+        #: The actuator joint's travel in its own coordinate (rad; infinite: none).
+        self.actuator_range = _actuator_range(self.model)
         self._tscale = self._m / (finger.theta2_max - finger.theta2_min)
         self._kscale = self._n / finger.l2
         self._masks: dict[tuple[int, int], list[bytes]] = {}
@@ -204,3 +206,11 @@ def build_model(settings: FingerSettings, plane: PlaneSettings) -> FingerModel:
                                       plane.theta2_steps, cache_dir=folder)
     return FingerModel(settings.finger, settings.shape, grid, model_key(settings, plane),
                        time.perf_counter() - start)
+
+
+def _actuator_range(model: PlanarFinger) -> tuple[float, float]:
+    """Return the actuator joint's travel (rad), its input's limits mapped back to the joint."""
+    tr, jmap = model.transmission, model.input_map
+    ends = sorted(((tr.input_min - jmap.offset) / jmap.sign,
+                   (tr.input_max - jmap.offset) / jmap.sign))
+    return ends[0], ends[1]

@@ -16,6 +16,7 @@ from grasp_state_monitor.supervision.checks import (
 )
 from grasp_state_monitor.supervision.records import PROBLEM_KINDS
 import numpy as np
+import pytest
 
 RANGE = (0.0, 1.5)
 
@@ -87,3 +88,17 @@ def test_contact_problems() -> None:
                                                    'outside the distal phalanx [0, 0.04]')
     kinds = {check(0.02, 'other')[0], check(math.inf)[0], check(0.05)[0]}
     assert kinds <= set(PROBLEM_KINDS)
+
+
+def test_an_actuator_far_off_its_travel_is_refused_before_the_observer() -> None:
+    from grasp_state_monitor.supervision.parameters import config_from_files
+    from grasp_state_monitor.supervision.supervisor import Supervisor
+
+    sup = Supervisor(config_from_files(['config/robotiq_2f85_tsf85.yaml']).monitor)
+    finger = sup.fingers['right']
+    assert finger.model.actuator_range == pytest.approx((0.0, 0.8))   # the driver's 0..0.8
+    for q in (5.0, -3.0, 1e308, math.nan):
+        (problem,) = finger.on_driver(1.0, q, None, 1.0)
+        assert problem.kind in ('joint_out_of_range', 'non_finite')
+        assert 'actuator position' in problem.message
+    assert finger.on_driver(1.0, 0.3, None, 1.0) == []
