@@ -92,6 +92,7 @@ from grasp_state_monitor.bags.reader import TopicMap
 from grasp_state_monitor.supervision.assess import estimate_rate
 from grasp_state_monitor.supervision.checks import (
     contacts_accepted,
+    EFFORT_MAX,
     frame_accepted,
     joints_accepted,
     stamps_accepted,
@@ -408,6 +409,8 @@ def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, jo
     ok = joints_accepted(theta1, theta2, sup.model.theta2_range, sup.model.theta1_range)
     if not _stamps_ok(stamp[ok], now[index[ok]], carry.stamps[0]):
         return f'a joint state of finger {name} has a stamp refused'
+    if np.any(np.abs(eff[~np.isnan(eff)]) > EFFORT_MAX):
+        return f'a joint state of finger {name} has an effort refused'
     jstream = _Stream(index, stamp, ok, (theta1, theta2, rate, eff[rows]), [])
     # Efforts arrive with accepted finger joints, or alone in a message without them.
     accepted = np.zeros(len(jsel), dtype=bool)

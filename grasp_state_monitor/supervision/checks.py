@@ -12,10 +12,24 @@ import math
 
 import numpy as np
 
-__all__ = ['JOINT_RANGE_TOLERANCE', 'LENGTH_TOLERANCE', 'STAMP_LEAD_TOLERANCE_S', 'THETA1_BOUND',
-           'Problem', 'actuator_problem',
-           'contact_problem', 'contacts_accepted', 'frame_accepted', 'joint_problem',
-           'joints_accepted', 'stamp_problem', 'stamps_accepted', 'theta1_limits']
+__all__ = [
+    'EFFORT_MAX',
+    'JOINT_RANGE_TOLERANCE',
+    'LENGTH_TOLERANCE',
+    'STAMP_LEAD_TOLERANCE_S',
+    'THETA1_BOUND',
+    'Problem',
+    'actuator_problem',
+    'contact_problem',
+    'contacts_accepted',
+    'effort_problem',
+    'frame_accepted',
+    'joint_problem',
+    'joints_accepted',
+    'stamp_problem',
+    'stamps_accepted',
+    'theta1_limits',
+]
 
 #: Relative tolerance on the phalanx length when checking a contact location.
 LENGTH_TOLERANCE = 1e-9
@@ -27,6 +41,9 @@ JOINT_RANGE_TOLERANCE = math.pi / 2
 #: Where a proximal joint without limits (the paper's fingers) is bounded (rad): a half turn
 #: each way; with the tolerance, beyond it no proximal phalanx can be (a reading in degrees).
 THETA1_BOUND = math.pi
+#: Largest actuator effort taken (N m on the input): far beyond any finger's, far below an
+#: overflow of the forces (the parameters' largest torque).
+EFFORT_MAX = 1e6
 #: A stamp more than this (s) ahead of the caller's clock is refused: one sample stamped in
 #: the future would otherwise hold back every later sample of its stream.
 STAMP_LEAD_TOLERANCE_S = 0.5
@@ -95,6 +112,22 @@ def actuator_problem(finger: str, q: float, travel: tuple[float, float]) -> Prob
                 f'its travel [{low:.6g}, {high:.6g}] rad (tolerance '
                 f'{JOINT_RANGE_TOLERANCE:.4g} rad)')
     return None
+
+
+def effort_problem(finger: str, torque: float | None) -> Problem | None:
+    """Check an actuator effort, as a torque on the input (N m): NaN or None is none.
+
+    An infinite effort, or one beyond :data:`EFFORT_MAX`, is a broken reading: the sample is
+    refused.
+
+    >>> effort_problem('f', 1e308)[0], effort_problem('f', 0.5), effort_problem('f', None)
+    ('joint_out_of_range', None, None)
+    """
+    if torque is None or math.isnan(torque) or abs(torque) <= EFFORT_MAX:
+        return None
+    kind = 'non_finite' if math.isinf(torque) else 'joint_out_of_range'
+    return (kind, f'joint_states: finger {finger}: actuator effort {torque:.6g} N m is beyond '
+                  f'{EFFORT_MAX:g} N m (a broken reading)')
 
 
 def theta1_limits(low: float, high: float) -> tuple[float, float]:

@@ -36,6 +36,7 @@ from grasp_state_monitor.supervision.assess import (
 from grasp_state_monitor.supervision.checks import (
     actuator_problem,
     contact_problem,
+    effort_problem,
     joint_problem,
     Problem,
     STAMP_LEAD_TOLERANCE_S,
@@ -266,7 +267,7 @@ class FingerSupervisor:
             stream.clear()
         model = self._model
         problem = joint_problem(self.name, theta1, theta2, model.theta2_range,
-                                model.theta1_range) or (
+                                model.theta1_range) or effort_problem(self.name, torque) or (
             None if stamp_checked else stamp_problem(
                 self._joint_source, stamp_s, last.stamp_s if last is not None else None, now_s))
         if problem is not None:
@@ -383,7 +384,7 @@ class FingerSupervisor:
         planar = self._model.planar
         if planar is not None:
             effort = planar.input_map.sign * effort
-        if math.isfinite(effort):
+        if math.isfinite(effort) and effort_problem(self.name, effort) is None:
             self._effort = (stamp_s, effort)
 
     def on_contact(self, which: str, stamp_s: float, x: float, frame_id: str = '',

@@ -102,3 +102,16 @@ def test_an_actuator_far_off_its_travel_is_refused_before_the_observer() -> None
         assert problem.kind in ('joint_out_of_range', 'non_finite')
         assert 'actuator position' in problem.message
     assert finger.on_driver(1.0, 0.3, None, 1.0) == []
+
+
+def test_a_broken_effort_refuses_its_sample() -> None:
+    from grasp_state_monitor.supervision.parameters import config_from_files
+    from grasp_state_monitor.supervision.supervisor import Supervisor
+
+    finger = Supervisor(config_from_files(['config/robotiq_2f85.yaml']).monitor).fingers['right']
+    (huge,) = finger.on_joints(1.0, 0.3, -0.2, None, 1e308, 1.0)
+    (endless,) = finger.on_joints(1.01, 0.3, -0.2, None, math.inf, 1.01)
+    assert (huge.kind, endless.kind) == ('joint_out_of_range', 'non_finite')
+    assert 'actuator effort 1e+308 N m is beyond 1e+06 N m' in huge.message
+    assert finger.on_joints(1.02, 0.3, -0.2, None, math.nan, 1.02) == []   # NaN: no effort
+    assert finger.on_joints(1.03, 0.3, -0.2, None, 1.0, 1.03) == []
