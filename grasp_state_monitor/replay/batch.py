@@ -78,6 +78,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 import gc
+import math
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -499,7 +500,8 @@ def _finger(name: str, sup: FingerSupervisor,
                      for k, st in enumerate((jstream, prox, dist)))
     contact_x = tuple(np.concatenate([carry.contact_x[k], st.values[0][st.ok]])
                       for k, st in enumerate((prox, dist)))
-    stale = ok & stale_columns(sup.monitor, accepted[0], counts[0], counts[1], counts[2], t_now)
+    stale = ok & stale_columns(sup.monitor, (accepted[0], accepted[1], accepted[2]), counts[0],
+                               counts[1], counts[2], t_now)
     fresh = np.flatnonzero(ok & ~stale)
     t, kj, kp, kd = join_columns(
         (accepted[0], accepted[1], accepted[2]), (counts[0][fresh], counts[1][fresh],
@@ -619,10 +621,11 @@ class _Decider:
         sup, now_s = self.sup, self.t_now[e]
         cj = self.counts[0][e]
         newest = [self.jsamples[cj - 1]] if cj else []
-        reason = stale_reason(sup.settings, sup.monitor, newest,
-                              [None] * (self.counts[1][e] > 0),  # type: ignore[list-item]
-                              [None] * (self.counts[2][e] > 0),  # type: ignore[list-item]
-                              now_s)
+        prox, dist = (_contact(stamps[c - 1], math.nan) if c else None
+                      for stamps, c in ((self.pstamp, self.counts[1][e]),
+                                        (self.dstamp, self.counts[2][e])))
+        reason = stale_reason(sup.settings, sup.monitor, newest, [prox] if prox else [],
+                              [dist] if dist else [], now_s)
         assert reason is not None, 'an instant the column join finds STALE is not'
         return sup.stale_instant(now_s, reason, newest[0] if newest else None)
 

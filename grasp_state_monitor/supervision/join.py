@@ -117,7 +117,10 @@ def stale_reason(settings: FingerSettings, monitor: MonitorSettings,
     """Say why the finger is STALE at clock time ``now_s`` (s), or None if it is not.
 
     It is STALE without a joint state, when the newest one is more than ``joint_timeout``
-    older than ``now_s``, and before the first message on each contact stream.
+    older than ``now_s``, before the first message on each contact stream, and when a
+    contact stream's newest sample is more than ``contact_timeout`` older than ``now_s``:
+    a sensor that went silent (or whose frames are all refused) is not an object gone,
+    which the sensor says with a message of its own (NaN, or a pad without pressure).
     """
     tactile = settings.tactile
     if not joints:
@@ -132,6 +135,20 @@ def stale_reason(settings: FingerSettings, monitor: MonitorSettings,
             settings.topic(w) or w for w, buf in (('proximal', proximal), ('distal', distal))
             if not buf]
         return f"no input yet: no contact message on {', '.join(missing)}"
+    return _silent(settings, monitor, proximal[-1].stamp_s, distal[-1].stamp_s, now_s)
+
+
+def _silent(settings: FingerSettings, monitor: MonitorSettings, proximal_s: float,
+            distal_s: float, now_s: float) -> str | None:
+    """Say which contact stream went silent: newest stamp (s) ``contact_timeout`` behind."""
+    for which, stamp_s in (('proximal', proximal_s), ('distal', distal_s)):
+        age = now_s - stamp_s
+        if age > monitor.contact_timeout:
+            tactile = settings.tactile
+            what = (f'usable pressure frame on {tactile.topic}' if tactile is not None else
+                    f'contact message on {settings.topic(which) or which}')
+            return (f'no {what} for {age:.2f} s (contact_timeout '
+                    f'{monitor.contact_timeout:g} s)')
     return None
 
 
@@ -202,22 +219,27 @@ def _at_columns(stamps: np.ndarray, start: np.ndarray, newest: np.ndarray,
     return np.where(k >= start[safe], k, MISSING_SAMPLE)
 
 
-def stale_columns(monitor: MonitorSettings, joint_stamps: np.ndarray, joints: np.ndarray,
-                  proximal: np.ndarray, distal: np.ndarray, now: np.ndarray) -> np.ndarray:
+def stale_columns(monitor: MonitorSettings, stamps: tuple[np.ndarray, np.ndarray, np.ndarray],
+                  joints: np.ndarray, proximal: np.ndarray, distal: np.ndarray,
+                  now: np.ndarray) -> np.ndarray:
     """Return where :func:`stale_reason` finds the finger STALE, at each clock time ``now``.
 
     Args:
-        monitor: Timing (``joint_timeout``).
-        joint_stamps: Stamps (s) of the accepted joint samples, in order.
+        monitor: Timing (``joint_timeout``, ``contact_timeout``).
+        stamps: Stamps (s) of the accepted (joint, proximal, distal) samples, in order.
         joints: Number of joint samples accepted at each instant.
         proximal: Number of proximal contact samples accepted at each instant.
         distal: The same for the distal contacts.
         now: Clock time (s) of each instant.
     """
-    newest = joint_stamps[np.maximum(joints - 1, 0)] if len(joint_stamps) else np.zeros(
-        len(now))
-    return (joints == 0) | (now - newest > monitor.joint_timeout) | (proximal == 0) | (
-        distal == 0)
+    def newest(stream: np.ndarray, count: np.ndarray) -> np.ndarray:
+        return stream[np.maximum(count - 1, 0)] if len(stream) else np.full(len(now), now)
+
+    stale = (joints == 0) | (now - newest(stamps[0], joints) > monitor.joint_timeout) | (
+        proximal == 0) | (distal == 0)
+    for stream, count in ((stamps[1], proximal), (stamps[2], distal)):
+        stale |= (count > 0) & (now - newest(stream, count) > monitor.contact_timeout)
+    return stale
 
 
 def join_columns(stamps: tuple[np.ndarray, np.ndarray, np.ndarray],

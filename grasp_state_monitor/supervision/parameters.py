@@ -238,8 +238,10 @@ def node_specs() -> list[ParamSpec]:
              'Topic of sensor_msgs/JointState with the finger joints (theta1, theta2 in rad)',
              read_only=True),
         _double('contact_timeout', 0.25,
-                'A contact sample older than this (s) than the newest sample of its finger '
-                'counts as lost', 0.0, 3600.0, gt=True),
+                'A lost contact message is held this long (s); a contact stream with no '
+                'message for longer, by the node clock, makes the finger STALE (a silent '
+                'sensor is not an object gone: the sensor says that with NaN)', 0.0, 3600.0,
+                gt=True),
         _double('joint_timeout', 0.5,
                 'Joint states older than this (s), by the node clock, make the finger STALE',
                 0.0, 3600.0, gt=True),

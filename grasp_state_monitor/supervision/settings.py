@@ -120,7 +120,8 @@ class MonitorSettings:
     """Timing and decision thresholds shared by all fingers.
 
     Attributes:
-        contact_timeout: A contact older than this (s) than the finger's newest sample is lost.
+        contact_timeout: A lost contact message is held this long (s); a contact stream silent
+            for longer, by the clock, makes the finger STALE.
         joint_timeout: Joint states older than this (s) by the clock make the finger STALE.
         rest_travel: A stable slide shorter than this (rad of theta1) counts as at rest.
         frontier_margin: Plane cells around a resting state checked for non-stable outcomes.

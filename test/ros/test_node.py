@@ -383,10 +383,14 @@ def test_stable_two_contact_grasp_is_ok_then_stale(harness_factory, small_plane)
     assert label == GRASP_STATE_LABEL
     assert data[0] == pytest.approx(0.8) and data[1] == pytest.approx(0.5)
     assert data[7:] == [1.0, 1.0, float(Outcome.STABLE_TWO_CONTACT.code)]
-    # Stop publishing: STALE once the joint states are older than joint_timeout.
+    # Stop publishing: STALE once the contacts are silent for contact_timeout or the joint
+    # states older than joint_timeout (here 0.25 and 0.3 s: either comes first, at 5 Hz of
+    # diagnostics), then for the joint states' age.
     assert h.spin_until(lambda: h.latest().level == STALE, timeout_s=2.0)
     assert h.latest().values['outcome'] == 'STALE'
-    assert 'joint state is' in h.latest().message
+    assert h.latest().message.startswith(('no contact message on finger/contact/',
+                                          'joint state is'))
+    assert h.spin_until(lambda: 'joint state is' in h.latest().message, timeout_s=2.0)
 
 
 def test_lost_proximal_contact_gives_closing_ejection_before_the_tip(
@@ -453,7 +457,8 @@ def _inputs(h: Harness) -> Diag | None:
 
 def test_bad_messages_are_reported_and_the_node_keeps_answering(harness_factory,
                                                                 small_plane) -> None:
-    h = harness_factory([CONFIG / 'set1.yaml'], {**small_plane, 'joint_timeout': 5.0})
+    pause = {'joint_timeout': 5.0, 'contact_timeout': 5.0}   # the cases take seconds
+    h = harness_factory([CONFIG / 'set1.yaml'], {**small_plane, **pause})
     good = {'theta1': 0.4, 'theta2': 0.5, 'x1': 0.5, 'x2': 0.8 * L2}
     h.hold(0.2, **good)
     assert h.latest().level == OK

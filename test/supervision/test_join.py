@@ -69,7 +69,10 @@ def test_stale_reasons_name_what_is_missing() -> None:
         'no input yet: no contact message on finger/contact/proximal')
     assert stale_reason(SETTINGS, MONITOR, joints(1.0), none, none, 1.0) == (
         'no input yet: no contact message on finger/contact/proximal, finger/contact/distal')
-    assert stale_reason(SETTINGS, MONITOR, joints(1.0), one, one, 1.5) is None
+    assert stale_reason(SETTINGS, MONITOR, joints(1.0), one, one, 1.25) is None
+    # a contact stream silent beyond contact_timeout: a sensor gone quiet, not an object gone
+    assert stale_reason(SETTINGS, MONITOR, joints(1.4), one, contacts((1.4, 0.1)), 1.4) == (
+        'no contact message on finger/contact/proximal for 0.40 s (contact_timeout 0.25 s)')
 
 
 def test_join_needs_a_sample_of_every_stream_at_the_joined_time() -> None:

@@ -117,3 +117,25 @@ def test_contact_from_after_the_joint_sample_is_never_used(cache_dir: str) -> No
     report = sup.update_all(1.0 + 99 * DT)['finger']
     assert report.stamp_s == pytest.approx(1.0)
     assert report.k2_over_l2 == pytest.approx(0.5)  # the contact at 1.0 s, not 1.036 s
+
+
+def test_a_contact_stream_that_goes_silent_is_stale_not_an_object_gone(cache_dir: str) -> None:
+    sup = _supervisor(cache_dir)
+    l2 = sup.fingers['finger'].model.finger.l2
+    assert _stream(sup, l2, {})                        # a grasp, both contacts streaming
+    timeout = sup.fingers['finger'].monitor.contact_timeout
+    last = 1.0 + 9 * DT
+    _joints(sup, last + 0.5 * timeout, 0.3)            # the joints go on, the contacts not
+    held = sup.update_all(last + 0.5 * timeout)['finger']
+    assert held.distal_contact and held.outcome != 'STALE'
+    _joints(sup, last + 1.2 * timeout, 0.3)
+    silent = sup.update_all(last + 1.2 * timeout)['finger']
+    assert (silent.level.name, silent.outcome) == ('STALE', 'STALE')
+    assert silent.message == (f'no contact message on finger/contact/proximal for '
+                              f'{1.2 * timeout:.2f} s (contact_timeout {timeout:g} s)')
+    # the sensor's own "no contact" (NaN) is an object gone, not a stale stream
+    t = last + 1.3 * timeout
+    _contact(sup, 'proximal', t, math.nan)
+    _contact(sup, 'distal', t, math.nan)
+    _joints(sup, t, 0.3)
+    assert sup.update_all(t)['finger'].outcome == 'NO_CONTACT'

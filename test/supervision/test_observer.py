@@ -218,3 +218,32 @@ def test_a_driver_sample_from_the_future_or_the_past_does_not_move_the_observer(
     assert [p.kind for p in finger.on_driver(0.5, 0.6, None, 1.0)] == ['non_monotonic']
     assert observer.estimate is before and observer._input_s == 1.0
     assert len(finger._joints) == 1
+
+
+def test_a_pad_whose_frames_are_all_refused_is_stale_not_empty() -> None:
+    from grasp_state_monitor.supervision.hand import Supervisor
+    from grasp_state_monitor.supervision.records import TactileRecord
+
+    sup = Supervisor(config_from_files(['config/robotiq_2f85_tsf85.yaml']).monitor)
+    finger = sup.fingers['right']
+    frame = np.zeros((7, 4), '<u2')
+    frame[2:5] = [[300], [900], [400]]              # one blob around row 3 (mN)
+    empty = np.zeros((7, 4), '<u2')
+    for i in range(30):                             # free closing, then the contact
+        t = 0.01 * i
+        finger.on_driver(t, min(0.2 + 0.01 * i, 0.3), None, t)
+        pad = empty if i < 10 else frame
+        finger.on_tactile(TactileRecord(t, 7, 4, 'mono16', False, 8, pad.tobytes(), ''), t)
+    assert finger.update(0.29).distal_contact
+    squeezed = frame.copy()
+    squeezed[3, 0] = 65535                          # a saturated taxel: the frame refused
+    for i in range(30, 60):
+        t = 0.01 * i
+        finger.on_driver(t, 0.3, None, t)
+        problems = finger.on_tactile(TactileRecord(t, 7, 4, 'mono16', False, 8,
+                                                   squeezed.tobytes(), ''), t)
+        assert [p.kind for p in problems] == ['saturated']
+    report = finger.update(0.59)
+    assert (report.outcome, report.message) == (
+        'STALE', 'no usable pressure frame on right/tactile/pressure for 0.30 s '
+                 '(contact_timeout 0.25 s)')

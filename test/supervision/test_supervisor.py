@@ -72,7 +72,7 @@ def test_starts_stale_then_needs_every_input(cache_dir: str) -> None:
 
 
 def test_stale_after_joint_timeout_judged_by_clock(cache_dir: str) -> None:
-    sup = make_supervisor('set1', cache_dir, joint_timeout=0.5)
+    sup = make_supervisor('set1', cache_dir, joint_timeout=0.5, contact_timeout=1.0)
     feed(sup, 10.0, 0.5, 0.5, 0.5, 0.8 * 2 / 3)
     assert sup.update_all(10.49)['finger'].level == Level.OK
     report = sup.update_all(10.6)['finger']
@@ -82,7 +82,7 @@ def test_stale_after_joint_timeout_judged_by_clock(cache_dir: str) -> None:
     assert sup.update_all(10.0)['finger'].level == Level.OK
 
 
-def test_contact_older_than_timeout_counts_as_lost(cache_dir: str) -> None:
+def test_contacts_silent_beyond_the_timeout_make_the_finger_stale(cache_dir: str) -> None:
     sup = make_supervisor('set1', cache_dir, contact_timeout=0.25)
     l2 = sup.fingers['finger'].model.finger.l2
     feed(sup, 5.0, 0.5, 0.5, 0.5, 0.8 * l2)
@@ -93,8 +93,12 @@ def test_contact_older_than_timeout_counts_as_lost(cache_dir: str) -> None:
     assert sup.update_all(5.2)['finger'].contacts == 'proximal+distal'
     update = sup.on_joint_state(JointStateRecord([J1, J2], [0.5, 0.5], [], [], 5.3), 5.3)
     report = update.reports['finger']
-    assert report.contacts == 'none'
-    assert report.outcome == NO_CONTACT
+    assert (report.outcome, report.message) == (
+        'STALE', 'no contact message on finger/contact/proximal for 0.30 s (contact_timeout '
+                 '0.25 s)')
+    # the sensors' own "no contact" (NaN) is an object gone
+    feed(sup, 5.4, 0.5, 0.5, math.nan, math.nan)
+    assert sup.update_all(5.4)['finger'].outcome == NO_CONTACT
 
 
 # -- levels ----------------------------------------------------------------------------------
