@@ -106,6 +106,8 @@ MAX_VALUE_CHARS = 60
 MAX_REASON_CHARS = 300
 #: Largest magnitude of a planar finger's signed lengths (pivot, surface offsets; m).
 LENGTH_MAX = 1e6
+#: Largest static friction coefficient: far above any pad's (rubber on steel: about 1-2).
+FRICTION_MAX = 10.0
 #: Largest actuation torque (N m): far above any finger, far below an overflow of the forces.
 TORQUE_MAX = 1e6
 
@@ -619,7 +621,8 @@ def _limit_specs(m: str) -> list[ParamSpec]:
     """Return the specs of friction, joint limits and actuator torques (model prefix ``m``)."""
     a = f'{m}actuator.'
     return [
-        _double(f'{m}friction', 0.0, 'Static friction coefficient mu_s at the distal contact'),
+        _double(f'{m}friction', 0.0, 'Static friction coefficient mu_s at the distal contact',
+                0.0, FRICTION_MAX),
         _double(f'{m}theta2_min', 0.0, 'Lower distal joint limit (rad)', -math.pi, math.pi),
         _double(f'{m}theta2_max', math.pi / 2, 'Upper distal joint limit (rad)',
                 -math.pi, math.pi),
@@ -799,6 +802,20 @@ def unknown_parameter(name: str, known: Iterable[str]) -> ParameterError:
     return ParameterError(name, f'unknown parameter{hint}')
 
 
+def _not_a_finger(name: str, fingers: Sequence[str], known: set[str]) -> ParameterError | None:
+    """Return the error of a finger's parameter whose finger ``fingers`` does not name.
+
+    ``name`` is unknown; if it is a known finger parameter under another finger's name
+    (``thumb.model.l1`` with ``fingers: [index]``), say that, not "unknown parameter".
+    """
+    head, _, rest = name.partition('.')
+    other = fingers[0] if fingers else ''
+    if not rest or not other or f'{other}.{rest}' not in known:
+        return None
+    return ParameterError(name, f'finger {head!r} is not in fingers '
+                                f'({", ".join(fingers)}): add it there, or rename its section')
+
+
 def resolve_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
     """Complete and check a flat mapping of parameter values (e.g. from a parameter file).
 
@@ -817,7 +834,7 @@ def resolve_values(overrides: Mapping[str, Any]) -> dict[str, Any]:
     known = {spec.name for spec in table}
     for name in overrides:
         if name not in known and not _ignored(name):
-            raise unknown_parameter(name, known)
+            raise _not_a_finger(name, fingers, known) or unknown_parameter(name, known)
     if not isinstance(overrides.get('use_sim_time', False), bool):  # rclpy would raise
         raise ParameterError('use_sim_time',
                              f"must be true or false ({_got(overrides['use_sim_time'])})")
@@ -1049,7 +1066,22 @@ def nest_parameters(values: Mapping[str, Any]) -> dict[str, Any]:
 
 
 class _Loader(yaml.SafeLoader):
-    """Safe YAML loader reading ``1e-3`` as a float, like the ROS 2 parameter parser."""
+    """Safe YAML loader reading ``1e-3`` as a float, like the ROS 2 parameter parser.
+
+    A key given twice in one mapping is an error (PyYAML keeps the last one silently).
+    """
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        """Return the mapping of ``node``; refuse a key that it holds twice."""
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if isinstance(key, str | int | float | bool) and key in seen:
+                mark = key_node.start_mark
+                raise yaml.constructor.ConstructorError(
+                    None, None, f'key {key!r} is given twice in one mapping', mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _Loader.add_implicit_resolver(
@@ -1080,7 +1112,9 @@ def _load_yaml(name: str) -> Any:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
         problem = getattr(exc, 'problem', None) or str(exc)
-        raise ParameterError(name, f'YAML syntax error{where}: {problem}') from None
+        kind = 'YAML error' if isinstance(exc, yaml.constructor.ConstructorError) else (
+            'YAML syntax error')
+        raise ParameterError(name, f'{kind}{where}: {problem}') from None
 
 
 def fully_qualified_name(node_name: str = NODE_NAME, namespace: str = '/') -> str:

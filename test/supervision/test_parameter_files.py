@@ -254,6 +254,20 @@ def test_yaml_syntax_error_names_the_line(tmp_path: Path):
         config_from_files([path])
 
 
+def test_a_key_given_twice_is_an_error_not_the_last_one_silently(tmp_path: Path):
+    path = write(tmp_path, 'grasp_state_monitor:\n  ros__parameters:\n    finger:\n'
+                 '      model: {l1: 1.0, l1: -5.0}\n', name='twice.yaml')
+    with pytest.raises(ParameterError, match=r'twice\.yaml: YAML error at line 4, column 24: '
+                                             r"key 'l1' is given twice in one mapping"):
+        config_from_files([path])
+
+
+def test_a_section_of_a_finger_not_in_fingers_says_so():
+    with pytest.raises(ParameterError, match=r"finger\.model\.l1: finger 'finger' is not in "
+                                             r'fingers \(left\): add it there'):
+        config_from_files(['config/set2.yaml'], {'fingers': ['left']})
+
+
 def test_not_a_parameter_file(tmp_path: Path):
     path = write(tmp_path, '- 1\n- 2\n', name='list.yaml')
     with pytest.raises(ParameterError, match=r'list\.yaml: not a ROS 2 parameter file'):

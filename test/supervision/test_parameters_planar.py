@@ -143,3 +143,10 @@ def test_a_planar_finger_takes_no_line_contact(tmp_path: Path) -> None:
     rule = r'right\.contact\.shape: a planar finger .* takes .point. or .circle.'
     with pytest.raises(ParameterError, match=rule):
         config_from_files([path])
+
+
+def test_a_distal_surface_that_starts_past_the_tip_is_refused() -> None:
+    with pytest.raises(ParameterError, match=r'right\.model\.surfaces\.distal\.start: must be '
+                                             r'< l2 = 0\.04452 \(got 0\.05\)'):
+        config_from_files(['config/robotiq_2f85.yaml'],
+                          {'right.model.surfaces.distal.start': 0.05})

@@ -589,6 +589,9 @@ class PlanarFinger:
         springs.reject_unknown()
         surface1, surface2 = (_surface(surfaces.sub(w)) for w in ('proximal', 'distal'))
         surfaces.reject_unknown()
+        if not surface2.start < l2:   # the distal contact surface runs from start to l2
+            raise FingerConfigError(f'surfaces.distal.start: must be < l2 = {l2:g} (got '
+                                    f'{surface2.start:g})')
         jmaps = [_joint_map(maps.sub(w)) for w in ('proximal', 'distal', 'input')]
         maps.reject_unknown()
         actuator = _actuator(m.sub('actuator'))
