@@ -254,7 +254,9 @@ def node_specs() -> list[ParamSpec]:
                 0.0, 1000.0, read_only=True),
         _double('image_rate', 1.0, 'Rate of ~/<finger>/grasp_plane images (Hz); 0 disables',
                 0.0, 100.0, read_only=True),
-        _int('image_size', 320, 'Width and height of the grasp_plane images (pixels)', 16, 4096),
+        _int('image_size', 320, 'Width and height of the grasp_plane images (pixels); an '
+             "image is drawn on the node's executor (0.12 s at 1024: larger ones would hold "
+             'back its inputs, 2.2 s at 4096)', 16, 1024),
         _int('plane.k2_steps', 200, 'Grid cells of the precomputed plane along k2/l2 (at '
              f'{PLANE_STEPS_MAX} x {PLANE_STEPS_MAX}: about 3 s and 0.6 GB per finger)',
              2, PLANE_STEPS_MAX),

@@ -237,7 +237,7 @@ def test_yaml_file_becomes_node_parameters(harness_factory, small_plane) -> None
     descriptor = node.describe_parameter('finger.model.l2')
     assert descriptor.description == 'Distal phalanx length (m)'
     assert descriptor.floating_point_range[0].from_value == 0.0
-    assert node.describe_parameter('image_size').integer_range[0].to_value == 4096
+    assert node.describe_parameter('image_size').integer_range[0].to_value == 1024
     assert node.describe_parameter('fingers').read_only
     model = node.supervisor.fingers['finger'].model
     assert model.finger.friction == pytest.approx(0.5)

@@ -134,6 +134,7 @@ def test_integers_are_accepted_for_doubles() -> None:
     ({'finger.tactile.interpolation_sigma': 0.0},   # it weighs the pad's location
      'finger.tactile.interpolation_sigma: must be > 0 (got 0)'),
     ({'image_size': 8}, 'image_size: must be >= 16 (got 8)'),
+    ({'image_size': 4096}, 'image_size: must be <= 1024 (got 4096)'),
     ({'image_size': 320.0}, 'image_size: must be an integer (got 320.0)'),
     ({'frontier_margin': True}, 'frontier_margin: must be an integer (got True)'),
     ({'finger.model.theta2_max': 4.0}, 'finger.model.theta2_max: must be <= 3.14159'),
