@@ -597,7 +597,8 @@ class FingerSupervisor:
         memo = self._advice
         rec = memo.get(now_s, mon.recommendation_period, str(pred.outcome), model.model,
                        model.shape, k2, joints.theta2, torque[0], k1, joints.theta1)
-        message = describe(a, finger.l2, mon.frontier_margin, memo.advice)
+        message = describe(a, finger.l2, mon.frontier_margin, memo.advice,
+                           model.model.distal_surface.start)
         if raised is not level:
             message += probability_text(loss)
         ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)

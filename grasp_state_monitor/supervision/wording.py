@@ -90,7 +90,7 @@ def not_closing_text(torque: float) -> str:
             'prediction, the plane holds for a closing actuator')
 
 
-def describe(a: Assessment, l2: float, margin: int, advice: str) -> str:
+def describe(a: Assessment, l2: float, margin: int, advice: str, start: float = 0.0) -> str:
     """Say what happens next to a grasp, in words.
 
     Args:
@@ -99,12 +99,13 @@ def describe(a: Assessment, l2: float, margin: int, advice: str) -> str:
         margin: The frontier margin (plane cells), named when the frontier test fired.
         advice: The advisor's advice (:func:`~grasp_state_monitor.supervision.advice.advice_text`),
             appended for a non-stable outcome.
+        start: Where the distal pad's face starts (m; the 2F-85's: 7.02 mm; 0: at k2 = 0).
     """
     if a.held:
         return f'stable two-contact grasp: f1 = {a.f1:.3g} N, f2 = {a.f2:.3g} N'
     if a.prediction.outcome in _STABLE:
         return _stable_text(a, l2, margin)
-    return f'{_loss_text(a, l2)}; {advice}'
+    return f'{_loss_text(a, l2, start)}; {advice}'
 
 
 def _stable_text(a: Assessment, l2: float, margin: int) -> str:
@@ -124,8 +125,28 @@ def _stable_text(a: Assessment, l2: float, margin: int) -> str:
     return text
 
 
-def _loss_text(a: Assessment, l2: float) -> str:
-    """Words of a grasp that ends in an ejection, a lost distal contact or a degeneracy."""
+def _lost_now(a: Assessment, start: float) -> str:
+    """Words of a distal contact lost at once: below the pad's face (``start``, m), or f2 < 0.
+
+    >>> from grasp_state_monitor.supervision.assess import Assessment
+    >>> a = Assessment(None, 1e-9, 0.0, 5.0, None, False, False, 0.0, False)  # type: ignore
+    >>> _lost_now(a, 0.00702)[30:]
+    'it lies at k2 = 0.0 mm, below the pad face that starts at 7.0 mm'
+    """
+    if a.k2 < start:
+        return (f'distal contact is being lost: it lies at k2 = {a.k2 * 1e3:.1f} mm, below the '
+                f'pad face that starts at {start * 1e3:.1f} mm')
+    if a.f2 < 0.0:
+        return (f'distal contact is being lost: f2 = {a.f2:.3g} N < 0 '
+                '(hyperflexion or hyperextension)')
+    return f'distal contact is being lost (f2 = {a.f2:.3g} N)'
+
+
+def _loss_text(a: Assessment, l2: float, start: float = 0.0) -> str:
+    """Words of a grasp that ends in an ejection, a lost distal contact or a degeneracy.
+
+    ``start`` (m) is where the distal pad's face starts (0: at the joint's foot).
+    """
     pred = a.prediction
     outcome = pred.outcome
     tte = a.time_to_event
@@ -135,8 +156,7 @@ def _loss_text(a: Assessment, l2: float) -> str:
                 f'k2/l2 = {pred.final_k2 / l2:.2f}')
     if outcome is Outcome.DISTAL_CONTACT_LOST:
         if pred.travel == 0.0:
-            return (f'distal contact is being lost: f2 = {a.f2:.3g} N < 0 '
-                    '(hyperflexion or hyperextension)')
+            return _lost_now(a, start)
         return (f'distal contact will be lost (f2 < 0: hyperflexion or hyperextension) '
                 f'{when(tte)} at theta2 = {pred.final_theta2:.2f} rad')
     return (f'spring degeneracy {when(tte)} at theta2 = {pred.final_theta2:.2f} rad: '

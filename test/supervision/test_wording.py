@@ -60,3 +60,22 @@ def test_losses_end_with_the_advice() -> None:
     degenerate = assessment(Outcome.DEGENERATE, 0.3, tte=0.0)
     assert describe(degenerate, L2, 2, 'a') == (
         'spring degeneracy now at theta2 = 0.75 rad: no equilibrium can be reached; a')
+
+
+def test_a_contact_below_the_pads_face_says_so_not_a_negative_force() -> None:
+    from grasp_state_monitor.supervision.parameters import config_from_files
+    from grasp_state_monitor.supervision.supervisor import (
+        ContactRecord,
+        JointStateRecord,
+        Supervisor,
+    )
+
+    sup = Supervisor(config_from_files(['config/robotiq_2f85.yaml']).monitor)
+    for which in ('proximal', 'distal'):     # both at their phalanx's origin
+        sup.on_contact('right', which, ContactRecord(1.0, 0.0, ''), 1.0)
+    joints = ['right_spring_link_joint', 'right_follower_joint', 'right_driver_joint']
+    report = sup.on_joint_state(JointStateRecord(joints, [0.3, -0.2, 0.4], [], [0, 0, 1.0],
+                                                 1.0), 1.0).reports['right']
+    assert report.outcome == 'DISTAL_CONTACT_LOST' and report.f2 > 0.0
+    assert report.message.startswith('distal contact is being lost: it lies at k2 = 0.0 mm, '
+                                     'below the pad face that starts at 7.0 mm')
