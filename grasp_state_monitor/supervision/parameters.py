@@ -108,6 +108,10 @@ MAX_REASON_CHARS = 300
 LENGTH_MAX = 1e6
 #: Largest static friction coefficient: far above any pad's (rubber on steel: about 1-2).
 FRICTION_MAX = 10.0
+#: Largest spring stiffness (N m/rad), damping (N m s/rad) and inertia (kg m^2), and the
+#: largest pad force (N): far above any finger's, far below an overflow of the forces and
+#: times (1e308 leaked numpy's overflow warnings).
+STIFFNESS_MAX = MOTION_MAX = FORCE_MAX = 1e6
 #: Largest actuation torque (N m): far above any finger, far below an overflow of the forces.
 TORQUE_MAX = 1e6
 
@@ -360,11 +364,12 @@ def _pad_specs(t: str) -> list[ParamSpec]:
                   'first; the default is a stated geometry (7 rows over 7.02-44.52 mm)'),
         _int(f'{t}columns', pad.columns, 'driver_tactile: taxels per row', 1, 64),
         _double(f'{t}force_scale', pad.force_scale, 'driver_tactile: newtons per taxel '
-                'count (1e-3: mN)', gt=True),
+                'count (1e-3: mN)', 0.0, 10.0, gt=True),
         _double(f'{t}threshold_on', pad.threshold_on, 'driver_tactile: total pad force (N) '
-                'at which a contact appears', gt=True),
+                'at which a contact appears', 0.0, FORCE_MAX, gt=True),
         _double(f'{t}threshold_off', pad.threshold_off, 'driver_tactile: total pad force (N) '
-                'below which it disappears (<= threshold_on: the hysteresis)', gt=True),
+                'below which it disappears (<= threshold_on: the hysteresis)', 0.0, FORCE_MAX,
+                gt=True),
         _int(f'{t}saturation', pad.saturation, 'driver_tactile: taxel count of a saturated '
              'taxel (the frame is refused)', 1, 65535),
         _double(f'{t}interpolation_sigma', pad.interpolation_sigma, 'driver_tactile: '
@@ -468,9 +473,10 @@ def _outlook_specs(finger: str) -> list[ParamSpec]:
         _double(f'{p}motion.joint_damping', 0.0,
                 'Viscous damping at each finger joint (N m s/rad) of the motion model of '
                 'the time to event (grasp-state-calibrate fits it); 0 with actuator_damping '
-                '0: sized online by each slide, unknown until the slide fixes it'),
+                '0: sized online by each slide, unknown until the slide fixes it', 0.0,
+                MOTION_MAX),
         _double(f'{p}motion.actuator_damping', 0.0,
-                'Viscous damping at the actuator input (N m s/rad)'),
+                'Viscous damping at the actuator input (N m s/rad)', 0.0, MOTION_MAX),
         _double(f'{p}motion.contact_separation', 0.0,
                 'How far (m) the pad leaves the object before a contact lost on the '
                 "input's travel limit is gone (the contact's compression there): the time "
@@ -478,9 +484,11 @@ def _outlook_specs(finger: str) -> list[ParamSpec]:
         _double(f'{p}motion.joint_inertia', 0.0,
                 'Inertia at each finger joint (kg m^2, e.g. its armature) of the motion '
                 'model: the slide is timed from its observed rate with the inertia '
-                'projected as the damping is; 0 with actuator_inertia 0: quasi-static'),
+                'projected as the damping is; 0 with actuator_inertia 0: quasi-static', 0.0,
+                MOTION_MAX),
         _double(f'{p}motion.actuator_inertia', 0.0,
-                "Inertia at the actuator input (kg m^2, e.g. the motor's reflected inertia)"),
+                "Inertia at the actuator input (kg m^2, e.g. the motor's reflected inertia)",
+                0.0, MOTION_MAX),
         _double(f'{p}noise.contact', 0.0,
                 'Standard deviation of the contact location noise (m) for loss_probability '
                 '(not read for a planar finger: 0 or 1)', 0.0, 1.0),
@@ -567,7 +575,7 @@ def _planar_specs(m: str) -> list[ParamSpec]:
         s = f'{m}springs.{joint}.'
         specs += [
             _double(f'{s}stiffness', 0.0, f'Planar finger: {joint} spring stiffness '
-                    f'(N m/rad); {symbol}: T = -K (theta - rest_angle)'),
+                    f'(N m/rad); {symbol}: T = -K (theta - rest_angle)', 0.0, STIFFNESS_MAX),
             _double(f'{s}rest_angle', 0.0, f'Planar finger: {joint} spring rest angle (rad); '
                     'outside the joint range: a preload', -two_pi, two_pi),
         ]
@@ -602,13 +610,13 @@ def _spring_specs(s: str) -> list[ParamSpec]:
     return [
         _double(f'{s}stiffness', 0.0,
                 'Distal spring stiffness K (N m/rad); T2 = -K (theta2 - rest_angle); not read '
-                'for a planar finger (model.springs)'),
+                'for a planar finger (model.springs)', 0.0, STIFFNESS_MAX),
         _double(f'{s}rest_angle', 0.0, 'Spring rest angle (rad)', -two_pi, two_pi),
         _double(f'{s}stiffness_min', 0.0,
-                'Smallest stiffness the advisor may recommend (N m/rad)',
+                'Smallest stiffness the advisor may recommend (N m/rad)', 0.0, STIFFNESS_MAX,
                 default_from=f'{s}stiffness'),
         _double(f'{s}stiffness_max', 0.0,
-                'Largest stiffness the advisor may recommend (N m/rad)',
+                'Largest stiffness the advisor may recommend (N m/rad)', 0.0, STIFFNESS_MAX,
                 default_from=f'{s}stiffness'),
         ParamSpec(f'{s}rest_angle_adjustable', 'bool', False,
                   'Whether the advisor may recommend another spring rest angle'),

@@ -131,6 +131,11 @@ def test_integers_are_accepted_for_doubles() -> None:
     ({'contact_timeout': 0.0}, 'contact_timeout: must be > 0 (got 0)'),
     ({'finger.model.l2': 1e200}, 'finger.model.l2: must be <= 1e+06 (got 1e+200)'),
     ({'finger.model.friction': 50.0}, 'finger.model.friction: must be <= 10 (got 50)'),
+    ({'finger.model.spring.stiffness': 1e308},   # it leaked numpy's overflow warnings
+     'finger.model.spring.stiffness: must be <= 1e+06 (got 1e+308)'),
+    ({'finger.motion.joint_damping': 1e308},
+     'finger.motion.joint_damping: must be <= 1e+06 (got 1e+308)'),
+    ({'finger.tactile.force_scale': 1e308}, 'finger.tactile.force_scale: must be <= 10'),
     ({'finger.tactile.interpolation_sigma': 0.0},   # it weighs the pad's location
      'finger.tactile.interpolation_sigma: must be > 0 (got 0)'),
     ({'image_size': 8}, 'image_size: must be >= 16 (got 8)'),
