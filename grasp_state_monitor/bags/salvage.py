@@ -57,7 +57,8 @@ def _key(sample: Sample) -> tuple[Any, ...]:
 
 
 #: Parts of a reader error that mean the storage file is damaged (not a topic or type error).
-_STORAGE_DAMAGE = (': cannot open bag: ', ': bag is truncated or corrupt after ')
+_STORAGE_DAMAGE = (': cannot open bag: ', ': bag is truncated or corrupt after ',
+                   ': not a rosbag2 bag: the directory has no metadata.yaml')
 
 
 def iter_bag_samples(bag: str | os.PathLike[str], topics: TopicMap) -> Iterator[Sample]:

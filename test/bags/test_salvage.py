@@ -243,6 +243,19 @@ def test_a_record_length_that_claims_too_much_is_damage_not_an_error(tmp_path):
     assert any(d.what == 'the page cannot be read' for d in recovery.damage)
 
 
+@pytest.mark.parametrize('storage', ['sqlite3', 'mcap'])
+def test_a_bag_without_its_metadata_is_read_from_its_storage_file(tmp_path, storage):
+    bag = write_points(tmp_path / 'bag', storage)
+    intact = list(iter_bag_samples(bag, TOPICS))
+    (bag / 'metadata.yaml').unlink()
+    got = []
+    with pytest.raises(BagError, match=r'the directory has no metadata\.yaml; 3000 more '
+                                       r'messages recovered from the readable part'):
+        for sample in iter_bag_samples(bag, TOPICS):
+            got.append(sample)
+    assert [repr(s) for s in got] == [repr(s) for s in intact]     # NaN == NaN
+
+
 def test_a_storage_file_that_is_a_directory_is_named(tmp_path):
     bag, _ = _ejection_bag(tmp_path / 'bag')
     file = storage_file(bag)
