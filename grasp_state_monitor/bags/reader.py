@@ -346,6 +346,7 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
     expected = topics.expected()
     reader = _open_reader(path)
     try:
+        expected, clock = _without_a_mistyped_clock(reader, topics, expected)
         _check_topics(reader, topics, expected, require_all, name)
         wanted = [c for c in reader.connections if c.topic in expected]
         convert = _Samples(topics)
@@ -366,6 +367,8 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
         if left_out:
             raise BagError(f'{name}: {len(left_out)} message(s) cannot be read and were left '
                            f'out, the others were read; the first: {left_out[0]}')
+        if clock:
+            raise BagError(f'{name}: {clock}')
     except BagError:
         raise
     except Exception as exc:
@@ -392,6 +395,21 @@ def _open_reader(path: Path) -> Any:
     except Exception as exc:  # storage plugins raise their own types (sqlite3, mcap)
         raise BagError(f'{name}: cannot open bag: {type(exc).__name__}: {exc}') from exc
     return reader
+
+
+def _without_a_mistyped_clock(reader: Any, topics: TopicMap, expected: dict[str, str]
+                              ) -> tuple[dict[str, str], str]:
+    """Return the topics to read without a clock topic of another type, and what it is.
+
+    The clock is optional (the bag's receive times stand for it): a clock topic of another
+    type is not read, and said ('' if the clock is fine or absent).
+    """
+    conn = next((c for c in reader.connections if c.topic == topics.clock), None)
+    if not topics.clock or conn is None or _ALIASES.get(conn.msgtype, conn.msgtype) == CLOCK:
+        return expected, ''
+    return ({t: m for t, m in expected.items() if t != topics.clock},
+            f'topic {topics.clock} has type {conn.msgtype}, expected {CLOCK}: not read, the '
+            "bag's receive times stand for the clock; the other topics were read")
 
 
 def _check_topics(reader: Any, topics: TopicMap, expected: dict[str, str], require_all: bool,

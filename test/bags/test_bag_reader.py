@@ -157,6 +157,22 @@ def test_ros1_bag_has_ros1_connections_and_the_same_samples_as_rosbag2(bags):
     assert ros1 == plain(read_samples(bags['mcap'], TOPICS))
 
 
+def test_a_clock_of_another_type_is_not_read_and_the_rest_is(run, tmp_path):
+    from grasp_state_monitor.bags.writer import point_stamped
+
+    messages = [(t, m, ns, msg) if t != '/clock' else
+                (t, 'geometry_msgs/msg/PointStamped', ns, point_stamped(ns, '', 0.0))
+                for t, m, ns, msg in samples_to_messages(run.samples)]
+    write_messages(tmp_path / 'bag', iter(messages))
+    got = []
+    with pytest.raises(BagError, match='topic /clock has type geometry_msgs/msg/PointStamped, '
+                                       'expected rosgraph_msgs/msg/Clock: not read'):
+        for sample in read_samples(tmp_path / 'bag', TOPICS):
+            got.append(sample)
+    clocks = sum(t == '/clock' for t, *_ in messages)
+    assert clocks and len(got) == len(messages) - clocks      # every other message read
+
+
 def test_topic_and_joint_names_come_from_the_topic_map(run, tmp_path):
     rename = {'/joint_states': '/hand/joint_states', '/left/contact/proximal': '/tactile/a',
               '/left/contact/distal': '/tactile/b', '/clock': '/sim/clock'}
