@@ -19,9 +19,9 @@ consecutive messages, so that the memory is set by the piece and not by the bag:
    (``joints_accepted``, ``contacts_accepted``, ``stamps_accepted``). A bag with any
    sample the checks refuse (NaN or out-of-range angles, a contact beyond its phalanx, a
    wrong frame, a stamp older than its stream's last or ahead of the clock), a joint state
-   naming one joint of a finger but not the other, unequal arrays, a ROS 1 bag, or a bag
-   that rosbags or the integrity checks do not read cleanly is replayed message by message
-   instead, afresh (the caller renews the supervisor and the timeline's consumers, even
+   naming one joint of a finger but not the other or a joint twice, unequal arrays, a ROS 1
+   bag, or a bag that rosbags or the integrity checks do not read cleanly is replayed message
+   by message instead, afresh (the caller renews the supervisor and the timeline's consumers, even
    after pieces were replayed): those paths are rare, and the per-message replay says
    exactly what was wrong.
 3. **Join in columns.** :func:`~grasp_state_monitor.supervision.join.stale_columns` and
@@ -365,6 +365,8 @@ def _piece(raw: RawBag, done: int, topics: TopicMap,
     for names, npos, nvel, neff in joints.layouts:
         if npos != len(names) or nvel not in (0, len(names)) or neff not in (0, len(names)):
             return 'a joint state with unequal arrays'
+        if len(set(names)) != len(names):
+            return 'a joint state that names a joint twice'
     now = raw.receive
     parts = []
     every = len(fingers)

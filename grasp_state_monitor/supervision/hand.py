@@ -166,15 +166,17 @@ class Supervisor:
         """Split a joint-state message between the fingers and update those it names.
 
         A message whose position, velocity or effort array (when not empty) differs in length
-        from its names is dropped whole. A message naming one joint of a finger but not the
-        other is dropped for that finger; one naming neither is not for that finger (its
-        actuator effort, if named, is still used).
+        from its names, or that names a joint twice, is dropped whole. A message naming one
+        joint of a finger but not the other is dropped for that finger; one naming neither is
+        not for that finger (its actuator effort, if named, is still used).
         """
         update = Update()
         n = len(record.names)
         if len(record.positions) != n or len(record.velocities) not in (0, n) or len(
                 record.efforts) not in (0, n):
             update.problems.append(_unequal_arrays(record))
+        elif len(set(record.names)) != n:
+            update.problems.append(_duplicate_joint(record))
         else:
             for name, sup, i1, i2, ia in self._joint_indices(record.names):
                 self._feed_joints(update, record, now_s, name, sup, i1, i2, ia)
@@ -333,6 +335,15 @@ def _unequal_arrays(record: JointStateRecord) -> InputProblem:
         'unequal_arrays', 'joint_states',
         f'joint_states: {n} names but {lengths[0]} positions, {lengths[1]} velocities, '
         f'{lengths[2]} efforts (velocity and effort may be empty)')
+
+
+def _duplicate_joint(record: JointStateRecord) -> InputProblem:
+    """Return the problem of a joint-state message that names a joint twice."""
+    names = list(record.names)
+    twice = next(name for i, name in enumerate(names) if name in names[:i])
+    return InputProblem('duplicate_joint', 'joint_states',
+                        f'joint_states: joint {twice!r} is named twice (which position is '
+                        'it?): the message is dropped')
 
 
 def _missing_joint(record: JointStateRecord, sup: FingerSupervisor,

@@ -16,7 +16,7 @@ __all__ = ['PROBLEM_KINDS', 'ContactRecord', 'ImuRecord', 'InputProblem', 'Joint
 #: Kinds of input problem, as counted in the ``inputs`` status.
 PROBLEM_KINDS = ('non_finite', 'missing_joint', 'unequal_arrays', 'contact_out_of_range',
                  'frame_mismatch', 'non_monotonic', 'joint_out_of_range', 'future_stamp',
-                 'bad_frame', 'saturated', 'two_contacts')
+                 'bad_frame', 'saturated', 'two_contacts', 'duplicate_joint')
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from grasp_state_monitor.bags.cdr import decode_joint_states, decode_point_stamp
 from grasp_state_monitor.bags.reader import JOINT_STATE, POINT_STAMPED
 from grasp_state_monitor.bags.writer import (
     clock,
+    EPOCH_NS,
     jazzy_typestore,
     joint_state,
     point_stamped,
@@ -239,6 +240,28 @@ def test_batch_replay_of_randomized_bags_is_the_live_supervisors(tmp_path, seed)
 
 
 # -- fallbacks --------------------------------------------------------------------------------
+
+
+def test_a_joint_state_naming_a_joint_twice_is_refused_both_ways(tmp_path_factory, tmp_path):
+    item = catalogue(tmp_path_factory)['set1_equilibrium']
+    config = load_config(item['config'])
+
+    def messages():
+        for k in range(300):
+            t = EPOCH_NS + k * 5_000_000
+            names = ['finger_joint_1', 'finger_joint_2']
+            positions = [0.4, 0.5]
+            if k % 50 == 49:      # now and then a joint named twice
+                names, positions = [*names, 'finger_joint_2'], [*positions, 1.4]
+            yield '/joint_states', JOINT_STATE, t, joint_state(t, names, positions, [], [])
+            for which, x in (('proximal', 0.5), ('distal', 0.4)):
+                yield (f'/finger/contact/{which}', POINT_STAMPED, t,
+                       point_stamped(t, f'finger_{which}_link', x))
+
+    write_messages(tmp_path / 'bag', messages())
+    result = assert_same_replay(tmp_path / 'bag', config, 'messages')
+    assert 'names a joint twice' in result.fallback
+    assert any('6 input samples were refused (duplicate_joint 6)' in w for w in result.warnings)
 
 
 def test_bags_the_batch_does_not_take_are_replayed_message_by_message(tmp_path_factory,

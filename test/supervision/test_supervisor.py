@@ -307,6 +307,7 @@ def test_bad_samples_are_reported_and_dropped(cache_dir: str) -> None:
         'non_finite': JointStateRecord([J1, J2], [math.nan, 0.5], [], [], 10.1),
         'missing_joint': JointStateRecord([J1], [0.4], [], [], 10.1),
         'unequal_arrays': JointStateRecord([J1, J2], [0.4], [], [], 10.1),
+        'duplicate_joint': JointStateRecord([J1, J2, J2], [0.4, 0.5, 1.4], [], [], 10.1),
         'non_monotonic': JointStateRecord([J1, J2], [0.4, 0.5], [], [], 9.0),
     }
     for kind, record in bad_joints.items():
@@ -324,7 +325,8 @@ def test_bad_samples_are_reported_and_dropped(cache_dir: str) -> None:
         assert update.reports == {}
     counts = sup.problem_counts
     assert counts == {'non_finite': 2, 'missing_joint': 1, 'unequal_arrays': 1,
-                      'contact_out_of_range': 1, 'frame_mismatch': 1, 'non_monotonic': 1}
+                      'duplicate_joint': 1, 'contact_out_of_range': 1, 'frame_mismatch': 1,
+                      'non_monotonic': 1}
     status = sup.inputs_status(10.2)
     assert status.level == Level.WARN
     assert status.name == 'grasp_state_monitor: inputs'
