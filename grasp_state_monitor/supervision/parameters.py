@@ -246,8 +246,8 @@ def node_specs() -> list[ParamSpec]:
         _double('contact_timeout', 0.25,
                 'A lost contact message is held this long (s); a contact stream with no '
                 'message for longer, by the node clock, makes the finger STALE (a silent '
-                'sensor is not an object gone: the sensor says that with NaN)', 0.0, 3600.0,
-                gt=True),
+                'sensor is not an object gone: the sensor says that with NaN); at least 1 ms, '
+                "above the contacts' period", 0.001, 3600.0),
         _double('joint_timeout', 0.5,
                 'Joint states older than this (s), by the node clock, make the finger STALE',
                 0.0, 3600.0, gt=True),

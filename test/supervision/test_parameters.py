@@ -128,7 +128,8 @@ def test_integers_are_accepted_for_doubles() -> None:
     ({'finger.model.l1': math.nan}, 'finger.model.l1: must be finite'),
     ({'finger.model.transmission.type': 'gears'},
      'finger.model.transmission.type: must be one of linkage, tendon, table'),
-    ({'contact_timeout': 0.0}, 'contact_timeout: must be > 0 (got 0)'),
+    ({'contact_timeout': 0.0}, 'contact_timeout: must be >= 0.001 (got 0)'),
+    ({'contact_timeout': 1e-300}, 'contact_timeout: must be >= 0.001 (got 1e-300)'),
     ({'finger.model.l2': 1e200}, 'finger.model.l2: must be <= 1e+06 (got 1e+200)'),
     ({'finger.model.friction': 50.0}, 'finger.model.friction: must be <= 10 (got 50)'),
     ({'finger.model.spring.stiffness': 1e308},   # it leaked numpy's overflow warnings
@@ -236,7 +237,7 @@ def test_table_rows_for_docs() -> None:
     assert rows['<finger>.model.spring.stiffness_max'][2] == '= model.spring.stiffness'
     assert rows['<finger>.joints.proximal'][2] == "'<finger>_joint_1'"
     assert rows['fingers'][3] == 'read-only (set at start-up)'
-    assert rows['contact_timeout'][3] == '> 0 and <= 3600'
+    assert rows['contact_timeout'][3] == '>= 0.001 and <= 3600'
 
 
 def test_read_parameters_file(tmp_path: Path) -> None:
