@@ -30,9 +30,15 @@ import struct
 from grasp_state_monitor.bags.reader import BagError
 import numpy as np
 
-__all__ = ['ContactColumns', 'JointColumns', 'decode_joint_states', 'decode_point_stamped']
+__all__ = ['JOINTS_MAX', 'ContactColumns', 'JointColumns', 'decode_joint_states',
+           'decode_point_stamped']
 
 _NAN = float('nan')
+#: Most joints a JointState decoded in columns may name: far more than any hand. A wider one
+#: would make every message of its piece as wide (one of 2M names: 15 GB for 360 messages);
+#: :func:`decode_joint_states` refuses it, and the batch replay leaves the bag to the
+#: messages.
+JOINTS_MAX = 4096
 
 
 @dataclass(frozen=True)
@@ -242,7 +248,8 @@ def decode_joint_states(raws: Sequence[bytes]) -> JointColumns:
     """Decode raw CDR ``sensor_msgs/msg/JointState`` messages into columns.
 
     Raises:
-        BagError: if a message is not such a CDR message (too short, bad lengths).
+        BagError: if a message is not such a CDR message (too short, bad lengths), or names
+            more than :data:`JOINTS_MAX` joints.
     """
     n = len(raws)
     stamp = np.empty(n)
@@ -274,6 +281,9 @@ def decode_joint_states(raws: Sequence[bytes]) -> JointColumns:
             layout[i] = layout_of(names_i, arrays_i)
             singles.append((i, arrays_i))
     width = max((max(k[1:]) for k in layouts), default=0)
+    if width > JOINTS_MAX:    # the columns would pad every message of the piece to it
+        raise BagError(f'a JointState with {width} joints, more than {JOINTS_MAX}: not '
+                       'decoded in columns')
     matrices = [np.full((n, width), _NAN) for _ in range(3)]
     for good, values in parts:
         for m, v in zip(matrices, values, strict=True):

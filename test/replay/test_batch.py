@@ -264,6 +264,30 @@ def test_a_joint_state_naming_a_joint_twice_is_refused_both_ways(tmp_path_factor
     assert any('6 input samples were refused (duplicate_joint 6)' in w for w in result.warnings)
 
 
+def test_a_joint_state_wider_than_a_hand_is_left_to_the_messages(tmp_path_factory, tmp_path):
+    # decoded in columns, one JointState of N names made every message of its piece N wide
+    from grasp_state_monitor.bags.cdr import JOINTS_MAX
+
+    item = catalogue(tmp_path_factory)['set1_equilibrium']
+    config = load_config(item['config'])
+    wide = [f'other_{i}' for i in range(JOINTS_MAX + 1)]
+
+    def messages():
+        for k in range(100):
+            t = EPOCH_NS + k * 5_000_000
+            names, positions = ['finger_joint_1', 'finger_joint_2'], [0.4, 0.5]
+            if k == 50:
+                names, positions = [*names, *wide], [*positions, *([0.0] * len(wide))]
+            yield '/joint_states', JOINT_STATE, t, joint_state(t, names, positions, [], [])
+            for which, x in (('proximal', 0.5), ('distal', 0.4)):
+                yield (f'/finger/contact/{which}', POINT_STAMPED, t,
+                       point_stamped(t, f'finger_{which}_link', x))
+
+    write_messages(tmp_path / 'bag', messages())
+    result = assert_same_replay(tmp_path / 'bag', config, 'messages')
+    assert 'cannot be decoded' in result.fallback and result.error is None
+
+
 def test_bags_the_batch_does_not_take_are_replayed_message_by_message(tmp_path_factory,
                                                                       tmp_path):
     item = catalogue(tmp_path_factory)['set2_closing_ejection']
