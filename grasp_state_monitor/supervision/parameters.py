@@ -290,8 +290,8 @@ def node_specs() -> list[ParamSpec]:
 def finger_specs(finger: str) -> list[ParamSpec]:
     """Specs of the parameters of the finger called ``finger``, in declaration order."""
     m = f'{finger}.model.'
-    return [*_transmission_specs(m), *_spring_specs(f'{m}spring.'), *_limit_specs(m),
-            *_planar_specs(m), *_io_specs(finger), *_outlook_specs(finger),
+    return [*_length_specs(m), *_transmission_specs(m), *_spring_specs(f'{m}spring.'),
+            *_limit_specs(m), *_planar_specs(m), *_io_specs(finger), *_outlook_specs(finger),
             *_tactile_specs(finger), *_hand_specs(f'{finger}.hand.')]
 
 
@@ -498,8 +498,18 @@ def _outlook_specs(finger: str) -> list[ParamSpec]:
     ]
 
 
+def _length_specs(m: str) -> list[ParamSpec]:
+    """Return the specs of the phalanx lengths (model prefix ``m``)."""
+    return [
+        _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', 0.0, LENGTH_MAX,
+                gt=True, required=True),
+        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', 0.0, LENGTH_MAX, gt=True,
+                required=True),
+    ]
+
+
 def _transmission_specs(m: str) -> list[ParamSpec]:
-    """Return the specs of the phalanx lengths and the transmission (model prefix ``m``).
+    """Return the specs of the transmission (model prefix ``m``).
 
     The types ``crank`` and ``gradient_table`` describe a planar finger
     (:class:`~grasp_state_monitor.core.model.planar.PlanarFinger`); a crank shares the linkage's
@@ -512,10 +522,6 @@ def _transmission_specs(m: str) -> list[ParamSpec]:
     tendon, table = (kind, 'tendon'), (kind, 'table')
     crank, gradient = (kind, 'crank'), (kind, 'gradient_table')
     return [
-        _double(f'{m}l1', 0.05, 'Proximal phalanx length |O O1| (m)', 0.0, LENGTH_MAX,
-                gt=True, required=True),
-        _double(f'{m}l2', 0.04, 'Distal phalanx length (m)', 0.0, LENGTH_MAX, gt=True,
-                required=True),
         ParamSpec(kind, 'string', 'linkage',
                   'Transmission: four-bar linkage, pulley-tendon or R table; planar finger: '
                   'crank (closed chain) or gradient_table',

@@ -242,24 +242,31 @@ def test_batch_replay_of_randomized_bags_is_the_live_supervisors(tmp_path, seed)
 # -- fallbacks --------------------------------------------------------------------------------
 
 
-def test_a_joint_state_naming_a_joint_twice_is_refused_both_ways(tmp_path_factory, tmp_path):
-    item = catalogue(tmp_path_factory)['set1_equilibrium']
-    config = load_config(item['config'])
+def write_held_grasp(bag, instants, extra):
+    """Write ``instants`` of a held set-1 grasp at 200 Hz; ``extra(k)``: more joints at k.
 
+    ``extra`` returns the ``(names, positions)`` added to instant k's JointState.
+    """
     def messages():
-        for k in range(300):
+        for k in range(instants):
             t = EPOCH_NS + k * 5_000_000
-            names = ['finger_joint_1', 'finger_joint_2']
-            positions = [0.4, 0.5]
-            if k % 50 == 49:      # now and then a joint named twice
-                names, positions = [*names, 'finger_joint_2'], [*positions, 1.4]
-            yield '/joint_states', JOINT_STATE, t, joint_state(t, names, positions, [], [])
+            names, positions = extra(k)
+            yield '/joint_states', JOINT_STATE, t, joint_state(
+                t, ['finger_joint_1', 'finger_joint_2', *names], [0.4, 0.5, *positions], [], [])
             for which, x in (('proximal', 0.5), ('distal', 0.4)):
                 yield (f'/finger/contact/{which}', POINT_STAMPED, t,
                        point_stamped(t, f'finger_{which}_link', x))
 
-    write_messages(tmp_path / 'bag', messages())
-    result = assert_same_replay(tmp_path / 'bag', config, 'messages')
+    write_messages(bag, messages())
+    return bag
+
+
+def test_a_joint_state_naming_a_joint_twice_is_refused_both_ways(tmp_path_factory, tmp_path):
+    config = load_config(catalogue(tmp_path_factory)['set1_equilibrium']['config'])
+    # now and then a joint named twice
+    bag = write_held_grasp(tmp_path / 'bag', 300, lambda k: (
+        (['finger_joint_2'], [1.4]) if k % 50 == 49 else ([], [])))
+    result = assert_same_replay(bag, config, 'messages')
     assert 'names a joint twice' in result.fallback
     assert any('6 input samples were refused (duplicate_joint 6)' in w for w in result.warnings)
 
@@ -268,23 +275,11 @@ def test_a_joint_state_wider_than_a_hand_is_left_to_the_messages(tmp_path_factor
     # decoded in columns, one JointState of N names made every message of its piece N wide
     from grasp_state_monitor.bags.cdr import JOINTS_MAX
 
-    item = catalogue(tmp_path_factory)['set1_equilibrium']
-    config = load_config(item['config'])
+    config = load_config(catalogue(tmp_path_factory)['set1_equilibrium']['config'])
     wide = [f'other_{i}' for i in range(JOINTS_MAX + 1)]
-
-    def messages():
-        for k in range(100):
-            t = EPOCH_NS + k * 5_000_000
-            names, positions = ['finger_joint_1', 'finger_joint_2'], [0.4, 0.5]
-            if k == 50:
-                names, positions = [*names, *wide], [*positions, *([0.0] * len(wide))]
-            yield '/joint_states', JOINT_STATE, t, joint_state(t, names, positions, [], [])
-            for which, x in (('proximal', 0.5), ('distal', 0.4)):
-                yield (f'/finger/contact/{which}', POINT_STAMPED, t,
-                       point_stamped(t, f'finger_{which}_link', x))
-
-    write_messages(tmp_path / 'bag', messages())
-    result = assert_same_replay(tmp_path / 'bag', config, 'messages')
+    bag = write_held_grasp(tmp_path / 'bag', 100, lambda k: (
+        (wide, [0.0] * len(wide)) if k == 50 else ([], [])))
+    result = assert_same_replay(bag, config, 'messages')
     assert 'cannot be decoded' in result.fallback and result.error is None
 
 
