@@ -158,6 +158,14 @@ class Assessment(NamedTuple):
     time_to_event: float
     near_frontier: bool
 
+    def timed(self, time_to_event: float) -> Assessment:
+        """Return this assessment with another ``time_to_event`` (s).
+
+        ``_replace(time_to_event=...)`` without its keyword handling (one per joined
+        instant on the hot path).
+        """
+        return _tuple_new(Assessment, (*self[:7], time_to_event, self[8]))
+
 
 def assess(model: FingerModel, monitor: MonitorSettings, k1: float | None, k2: float,
            theta2: float, forces: tuple[float, float, Prediction],

@@ -580,7 +580,7 @@ class FingerSupervisor:
                    torque[0])
         pred = a.prediction
         outlook = self._outlook
-        a = a._replace(time_to_event=outlook.time_to_event(
+        a = a.timed(outlook.time_to_event(
             model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event,
             joints.theta1, math.nan if joints.rate is None else joints.rate))
         planar = model.planar
@@ -632,11 +632,13 @@ class FingerSupervisor:
             if not states:
                 return 0
             keys = list(states)
-            columns = [np.array([math.nan if v is None else v for v in col], dtype=float)
-                       for col in zip(*keys, strict=True)]
+            by_column = list(zip(*keys, strict=True))
+            columns = [np.array([math.nan if v is None else v for v in by_column[0]],
+                                dtype=float),
+                       *(np.array(col, dtype=float) for col in by_column[1:])]
             found = predict_many(model.model, model.shape, *columns)
-            self._ahead = {key: (float(found.f1[i]), float(found.f2[i]), found.at(i))
-                           for i, key in enumerate(keys)}
+            self._ahead = dict(zip(keys, zip(found.f1.tolist(), found.f2.tolist(),
+                                             found.predictions(), strict=True), strict=True))
             return len(keys)
 
 

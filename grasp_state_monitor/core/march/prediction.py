@@ -93,6 +93,9 @@ _EVENT_OUTCOME = {
 _OUTCOMES = tuple(_EVENT_OUTCOME[e] for e in range(len(_EVENT_OUTCOME)))
 _OUTCOME_CODES = np.array([o.code for o in _OUTCOMES], dtype=np.uint8)
 _RULES = tuple(LineRule)
+#: The fields of a :class:`Prediction`, in order.
+_PREDICTION_FIELDS = ('outcome', 'final_k2', 'final_theta2', 'travel', 'theta1_direction',
+                      'theta2_direction', 'rule')
 
 
 def event_outcome(event: int, theta2_direction: int, pad_start: float = 0.0) -> Outcome:
@@ -304,6 +307,24 @@ class Predictions(NamedTuple):
                           float(self.final_theta2[i]), float(self.travel[i]),
                           int(self.theta1_direction[i]), int(self.theta2_direction[i]),
                           None if rule < 0 else _RULES[rule])
+
+    def predictions(self) -> list[Prediction]:
+        """Return the :class:`Prediction` of every state, in order (:meth:`at` of each).
+
+        Built from the columns as lists, without the frozen dataclass's ``__init__`` (the
+        batch replay makes one per joined instant).
+        """
+        outcome = [Outcome.from_code(c) for c in self.outcome.ravel().tolist()]
+        rules = [None if r < 0 else _RULES[r] for r in self.rule.ravel().tolist()]
+        columns = (outcome, *(getattr(self, name).ravel().tolist() for name in (
+            'final_k2', 'final_theta2', 'travel', 'theta1_direction', 'theta2_direction')),
+            rules)
+        out = []
+        for values in zip(*columns, strict=True):
+            made = object.__new__(Prediction)
+            made.__dict__.update(zip(_PREDICTION_FIELDS, values, strict=True))
+            out.append(made)
+        return out
 
 
 def predict_many(finger: AnyFinger, shape: ContactShape, k1: ArrayLike, k2: ArrayLike,
