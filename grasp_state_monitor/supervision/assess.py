@@ -19,9 +19,13 @@ from grasp_state_monitor.supervision.join import ContactSample, JointSample
 from grasp_state_monitor.supervision.model import FingerModel
 from grasp_state_monitor.supervision.settings import MonitorSettings
 
-__all__ = ['RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess', 'closes',
-           'configured_torque', 'contact_locations', 'estimate_rate', 'near_frontier',
-           'time_to_event']
+__all__ = ['AXIS_FRACTION', 'RATE_SMOOTHING', 'Assessment', 'actuator_torque', 'assess',
+           'closes', 'configured_torque', 'contact_locations', 'estimate_rate', 'near_frontier',
+           'on_axis', 'time_to_event']
+
+#: A contact within this fraction of its phalanx's length of the joint lies on the joint's
+#: axis (:func:`on_axis`); a distal contact nearer is taken at this distance.
+AXIS_FRACTION = 1e-9
 
 #: Smoothing factor of the finite-difference rate (weight of the newest difference).
 RATE_SMOOTHING = 0.5
@@ -96,12 +100,28 @@ def configured_torque(finger: Finger) -> tuple[float, str]:
     return finger.actuator.torque, 'configured'
 
 
+def on_axis(finger: Finger, proximal: ContactSample | None) -> bool:
+    """Whether a proximal contact lies on the proximal joint's axis (x <= AXIS_FRACTION l1).
+
+    Its normal force passes through the joint: it does no work in any motion of the finger
+    (the row ``[k1, 0]`` of the contact Jacobian, paper eq. 1-2, vanishes), so it holds
+    nothing, and the finger moves as on its distal contact alone. The statics at such a k1
+    are singular (f1 grows as 1 / k1).
+    """
+    return proximal is not None and proximal.x <= AXIS_FRACTION * finger.l1
+
+
 def contact_locations(finger: Finger, proximal: ContactSample | None,
                       distal: ContactSample) -> tuple[float | None, float]:
-    """Return (k1, k2) (m) clamped into (0, l1] and (0, l2]; k1 is None without a contact."""
+    """Return (k1, k2) (m) clamped into (0, l1] and (0, l2].
+
+    k1 is None without a proximal contact, and for one on the joint's axis
+    (:func:`on_axis`), which carries no torque.
+    """
     l1, l2 = finger.l1, finger.l2
-    k2 = min(max(distal.x, 1e-9 * l2), l2)
-    k1 = min(max(proximal.x, 1e-9 * l1), l1) if proximal is not None else None
+    k2 = min(max(distal.x, AXIS_FRACTION * l2), l2)
+    k1 = (min(proximal.x, l1) if proximal is not None and proximal.x > AXIS_FRACTION * l1
+          else None)
     return k1, k2
 
 

@@ -72,6 +72,7 @@ from grasp_state_monitor.supervision.wording import (
     describe,
     no_contact_text,
     not_closing_text,
+    ON_AXIS_TEXT,
     pads_touch_text,
 )
 import numpy as np
@@ -601,10 +602,17 @@ class FingerSupervisor:
                            model.model.distal_surface.start)
         if raised is not level:
             message += probability_text(loss)
+        axis = prox is not None and k1 is None
+        if axis:
+            message += ON_AXIS_TEXT
         ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)
-        return grasp_report(self.name, now_s, t, joints, a, raised, finger.l2, torque,
-                            (rec, memo.advice, memo.time_s), message, self._context(model),
-                            ages, loss, recorded)
+        report = grasp_report(self.name, now_s, t, joints, a, raised, finger.l2, torque,
+                              (rec, memo.advice, memo.time_s), message, self._context(model),
+                              ages, loss, recorded)
+        if axis:   # the contact is there, and its force passes through the joint
+            assert prox is not None
+            report.__dict__.update(proximal_contact=True, k1=prox.x, f1=0.0)
+        return report
 
     def predict_ahead(self, instants: list[tuple[Joined, tuple[float, float] | None]]) -> int:
         """Make the forces and predictions of many joined instants now, in one compiled call.

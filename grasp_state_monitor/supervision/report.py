@@ -64,7 +64,9 @@ class FingerReport:
         f1: Proximal contact force (N), NaN without grasp state. Without a proximal contact,
             the free finger's at l1/2 (its sign is the slide's direction), or 0 at rest on
             a joint limit, the transmission's stop or the input's travel limit, or held by
-            friction.
+            friction; 0 for a proximal contact on the proximal joint's axis, which carries
+            no torque (the finger then moves as on the distal contact alone, see
+            :func:`~grasp_state_monitor.supervision.assess.on_axis`).
         f2: Distal contact force (N), NaN without grasp state; at rest on a limit or by
             friction, the rest's, with the limit's reaction or the friction in the
             balance.

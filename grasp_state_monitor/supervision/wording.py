@@ -13,9 +13,13 @@ from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.assess import Assessment
 from grasp_state_monitor.supervision.outlook import MIN_OBSERVED_TRAVEL
 
-__all__ = ['UNKNOWN_TIME', 'describe', 'no_contact_text', 'not_closing_text', 'pads_touch_text',
-           'when']
+__all__ = ['ON_AXIS_TEXT', 'UNKNOWN_TIME', 'describe', 'no_contact_text', 'not_closing_text',
+           'pads_touch_text', 'when']
 
+#: Appended to the message of a grasp whose proximal contact lies on the proximal joint's
+#: axis (:func:`~grasp_state_monitor.supervision.assess.on_axis`).
+ON_AXIS_TEXT = ("; the proximal contact lies on the proximal joint's axis (x = 0): it carries "
+                'no torque, so the finger moves as on the distal contact alone')
 #: When an event comes that an uncalibrated finger's slide cannot time yet (a NaN time).
 UNKNOWN_TIME = (f'at a time not known yet (no calibrated damping: the slide is timed once '
                 f'theta1 has moved {MIN_OBSERVED_TRAVEL:g} rad)')

@@ -19,6 +19,7 @@ from grasp_state_monitor.supervision.assess import (
     contact_locations,
     estimate_rate,
     near_frontier,
+    on_axis,
     RATE_SMOOTHING,
     time_to_event,
 )
@@ -63,8 +64,18 @@ def test_live_torque_needs_an_actuator_joint_a_finite_effort_and_a_near_stamp() 
 def test_contact_locations_are_clamped_onto_the_phalanges() -> None:
     l1, l2 = FINGER.l1, FINGER.l2
     assert contact_locations(FINGER, None, ContactSample(0.0, 2 * l2)) == (None, l2)
-    k1, k2 = contact_locations(FINGER, ContactSample(0.0, 0.0), ContactSample(0.0, 0.0))
-    assert k1 == pytest.approx(1e-9 * l1) and k2 == pytest.approx(1e-9 * l2)
+    k1, k2 = contact_locations(FINGER, ContactSample(0.0, 2 * l1), ContactSample(0.0, 0.0))
+    assert k1 == l1 and k2 == pytest.approx(1e-9 * l2)
+
+
+def test_a_proximal_contact_on_the_joint_axis_is_no_constraint() -> None:
+    l1 = FINGER.l1
+    on = ContactSample(0.0, 0.0)
+    assert on_axis(FINGER, on) and not on_axis(FINGER, None)
+    assert contact_locations(FINGER, on, ContactSample(0.0, 0.01)) == (None, 0.01)
+    off = ContactSample(0.0, 2e-9 * l1)
+    assert not on_axis(FINGER, off)
+    assert contact_locations(FINGER, off, ContactSample(0.0, 0.01))[0] == 2e-9 * l1
 
 
 def test_forces_and_prediction_are_those_of_the_core() -> None:

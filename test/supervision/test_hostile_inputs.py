@@ -7,6 +7,7 @@ freezes a finger.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from grasp_state_monitor.supervision.checks import STAMP_LEAD_TOLERANCE_S
 from grasp_state_monitor.supervision.supervisor import (
@@ -16,6 +17,7 @@ from grasp_state_monitor.supervision.supervisor import (
     NO_CONTACT,
     Supervisor,
 )
+from grasp_state_monitor.supervision.wording import ON_AXIS_TEXT
 import pytest
 from supervision_fixtures import DIST, J1, J2, make_supervisor, PROX
 
@@ -137,3 +139,34 @@ def test_before_the_clock_starts_no_stamp_is_too_far_ahead(cache_dir: str) -> No
     contact(sup, 'proximal', 1.0, math.nan, now=0.0)
     contact(sup, 'distal', 1.0, 0.5 * l2, now=0.0)
     assert not joints(sup, 1.0, 0.4, 0.5, now=0.0).problems
+
+
+@pytest.mark.parametrize('config', ['set2', 'robotiq_2f85'])
+def test_a_proximal_contact_on_the_joint_axis_holds_nothing(cache_dir: str, config: str) -> None:
+    # At x = 0 the contact's normal passes through the proximal joint: the statics there are
+    # singular (f1 grew as 1 / k1 to about 1e19 N). The finger moves as on its distal
+    # contact alone, and the report says why.
+    sup = make_supervisor(config, cache_dir)
+    name, finger = next(iter(sup.fingers.items()))
+    l1, l2 = finger.model.finger.l1, finger.model.finger.l2
+    j1, j2 = finger.settings.proximal_joint, finger.settings.distal_joint
+    prox, dist = finger.settings.frame('proximal'), finger.settings.frame('distal')
+
+    def instant(t: float, x1: float) -> Any:
+        sup.on_contact(name, 'proximal', ContactRecord(t, x1, prox), t)
+        sup.on_contact(name, 'distal', ContactRecord(t, 0.5 * l2, dist), t)
+        return sup.on_joint_state(JointStateRecord([j1, j2], [0.3, 0.6], [], [], t),
+                                  t).reports[name]
+
+    alone = instant(1.0, math.nan)
+    on_axis = instant(1.01, 0.0)
+    near = instant(1.02, 0.01 * l1)
+    assert on_axis.proximal_contact and on_axis.k1 == 0.0 and on_axis.f1 == 0.0
+    assert math.isfinite(on_axis.f2) and on_axis.f2 == alone.f2
+    assert (on_axis.outcome, on_axis.level) == (alone.outcome, alone.level)
+    assert on_axis.final_theta2 == alone.final_theta2
+    assert on_axis.message == alone.message + ON_AXIS_TEXT
+    assert "on the proximal joint's axis" in on_axis.message
+    # A contact off the axis carries its share: the two-contact statics, f1 ~ 1 / k1.
+    assert near.k1 == 0.01 * l1 and abs(near.f1) > 10.0 * abs(on_axis.f2)
+    assert ON_AXIS_TEXT not in near.message
