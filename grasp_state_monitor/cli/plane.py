@@ -308,9 +308,24 @@ def write_csv(plane: GraspPlane, path: str) -> int:
     return rows
 
 
+#: Angles listed one by one in the printed summary; more are summed up (count and span).
+LISTED_ANGLES = 8
+
+
 def _angles(values: list[float]) -> str:
+    """Return angles (rad) in words, or their count and span when there are many.
+
+    >>> _angles([0.5])
+    '0.5000 rad (28.6 deg)'
+    >>> _angles([0.001 * i for i in range(1, 1001)])
+    '1000 angles from 0.0010 to 1.0000 rad (0.1 to 57.3 deg)'
+    """
     if not values:
         return 'none'
+    if len(values) > LISTED_ANGLES:
+        lo, hi = min(values), max(values)
+        return (f'{len(values)} angles from {lo:.4f} to {hi:.4f} rad '
+                f'({math.degrees(lo):.1f} to {math.degrees(hi):.1f} deg)')
     rad = ', '.join(f'{a:.4f}' for a in values)
     deg = ', '.join(f'{math.degrees(a):.1f}' for a in values)
     return f'{rad} rad ({deg} deg)'

@@ -39,14 +39,18 @@ def load_config(path: str | os.PathLike[str],
             ``{'plane.k2_steps': 80}`` (like ``--ros-args -p``).
 
     Raises:
-        ReplayError: naming the file and the parameter rule that is broken.
+        ReplayError: naming the file and the parameter rule that is broken, or ``-p`` when
+            an override broke it (e.g. ``-p finger.model.l1: must be > 0 (got -1)``).
     """
     name = os.fspath(path)
     try:
         return config_from_files([name], overrides)
     except ParameterError as exc:
         text = str(exc)
-        raise ReplayError(text if text.startswith(name) else f'{name}: {text}') from None
+        if exc.path or text.startswith(name):
+            raise ReplayError(text) from None
+        given = exc.name.split('[', 1)[0] in (overrides or {})
+        raise ReplayError(f'-p {text}' if given else f'{name}: {text}') from None
 
 
 def build_supervisor(config: NodeConfig, topics: TopicMap | None = None,

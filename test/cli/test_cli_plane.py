@@ -482,3 +482,19 @@ def test_planar_finger_default_slice_is_the_middle_of_the_theta1_range(capsys):
 def test_planar_options_are_checked(capsys, args: tuple[str, ...], message: str):
     code, _, err = run(capsys, *args, *SMALL)
     assert code == 2 and message in err
+
+
+def test_a_finger_degenerate_everywhere_is_summed_up_not_listed(tmp_path, capsys):
+    # Equal pulleys without a spring: Ta (1 + R) = T2 = 0 at every theta2 (paper eq. 15), so
+    # the equilibrium locus is nowhere defined; the angles were printed one by one (57 kB).
+    doc = yaml.safe_load((CONFIG_DIR / 'soft_gripper.yaml').read_text())
+    doc['grasp_state_monitor']['ros__parameters']['finger']['model']['transmission']['r2'] = 1.0
+    path = tmp_path / 'equal_pulleys.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    code, out, _ = run(capsys, '--config', str(path), *GRID, '--no-cache')
+    assert code == 0
+    assert len(out) < 2000
+    line = next(row for row in out.splitlines() if 'spring degeneracy' in row)
+    count = int(line.split(': ')[1].split()[0])
+    assert count > 100 and 'angles from 0.0' in line and 'to 1.5708 rad' in line
+    assert 'DEGENERATE              100.00%' in out

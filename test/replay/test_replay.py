@@ -538,6 +538,21 @@ def test_a_parameter_value_that_is_not_yaml_is_a_named_error(scenarios, tmp_path
     assert "-p 'finger.model.l1=[1': the value is not YAML" in err and 'Traceback' not in err
 
 
+def test_a_rule_that_a_p_override_breaks_is_named_as_the_override(scenarios, tmp_path, capsys):
+    item = scenarios['set1_equilibrium']
+    config = str(item['config'])
+    for override, rule in (('finger.model.l1=-1', 'finger.model.l1: must be > 0 (got -1)'),
+                           ('finger.model.lx=1', 'finger.model.lx: unknown parameter')):
+        assert cli(item['bag'], '--config', config, '--out', tmp_path, '-p', override) == 2
+        err = capsys.readouterr().err
+        assert f'error: -p {rule}' in err and config not in err, err
+    # A value from the file is still named with the file.
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text(Path(config).read_text().replace('l1: ', 'l1: -', 1))
+    assert cli(item['bag'], '--config', bad, '--out', tmp_path) == 2
+    assert f'error: {bad}: finger.model.l1: must be > 0' in capsys.readouterr().err
+
+
 def test_a_yaml_alias_that_refers_to_itself_is_a_named_error(tmp_path):
     from grasp_state_monitor.supervision.parameters import config_from_files, ParameterError
     looped = tmp_path / 'looped.yaml'
