@@ -378,6 +378,25 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
             reader.close()
 
 
+#: What rosbags' words for a storage file it cannot open mean, for a user.
+_OPEN_WORDS = {
+    'File magic is invalid.': ('the file does not begin as an mcap file does: it is not an mcap '
+                               'file, or its first bytes are damaged'),
+    'File end magic is invalid.': ('the mcap file does not end as an mcap file does: it was '
+                                   'cut short, or its last bytes are damaged'),
+}
+
+
+def _open_words(exc: Exception) -> str:
+    """Return why rosbags cannot open a bag, in a user's words where rosbags' are terse.
+
+    >>> _open_words(ValueError('File end magic is invalid.'))[:40]
+    'the mcap file does not end as an mcap fi'
+    """
+    text = str(exc)
+    return _OPEN_WORDS.get(text, text)
+
+
 def _open_reader(path: Path) -> Any:
     """Return rosbags' ``AnyReader`` of ``path``, opened; a BagError names what failed."""
     from rosbags.highlevel import AnyReader, AnyReaderError
@@ -391,9 +410,12 @@ def _open_reader(path: Path) -> Any:
         raise BagError(f'{name}: cannot open bag: the bag is damaged or not a bag: a field that '
                        f'should be UTF-8 text is not ({exc.reason})') from exc
     except (AnyReaderError, OSError, ValueError, KeyError) as exc:
-        raise BagError(f'{name}: cannot open bag: {exc}') from exc
+        raise BagError(f'{name}: cannot open bag: {_open_words(exc)}') from exc
     except Exception as exc:  # storage plugins raise their own types (sqlite3, mcap)
-        raise BagError(f'{name}: cannot open bag: {type(exc).__name__}: {exc}') from exc
+        words = _open_words(exc)
+        if words == str(exc):
+            words = f'{type(exc).__name__}: {exc}'
+        raise BagError(f'{name}: cannot open bag: {words}') from exc
     return reader
 
 

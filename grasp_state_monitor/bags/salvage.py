@@ -127,15 +127,25 @@ def _read_with_recovery(bag: str | os.PathLike[str], topics: TopicMap) -> Iterat
         except BagError as inner:
             if extra == 0:
                 raise exc from None
-            raise BagError(f'{text}; {extra} more messages recovered from the readable '
-                           f'part, then: {inner}') from exc
+            raise BagError(f'{text}; {_recovered(extra, yielded)}, then: {inner}') from exc
         said = recovery.describe()
         if said is not None:
             raise BagDamageError(f'{bag}: {said}') from exc
         if extra == 0:
             raise
-        raise BagError(f'{text}; {extra} more messages recovered from the readable part'
-                       ) from exc
+        raise BagError(f'{text}; {_recovered(extra, yielded)}') from exc
+
+
+def _recovered(extra: int, yielded: int) -> str:
+    """Say how many messages the recovery read, after ``yielded`` read before the damage.
+
+    >>> _recovered(1436, 0)
+    '1436 messages recovered from the readable part'
+    >>> _recovered(10, 5)
+    '10 more messages recovered from the readable part'
+    """
+    more = ' more' if yielded else ''
+    return f'{extra}{more} messages recovered from the readable part'
 
 
 def _continued(recovered: Iterator[Sample], yielded: int, last: Sample | None

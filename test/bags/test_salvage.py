@@ -249,8 +249,8 @@ def test_a_bag_without_its_metadata_is_read_from_its_storage_file(tmp_path, stor
     intact = list(iter_bag_samples(bag, TOPICS))
     (bag / 'metadata.yaml').unlink()
     got = []
-    with pytest.raises(BagError, match=r'the directory has no metadata\.yaml; 3000 more '
-                                       r'messages recovered from the readable part'):
+    with pytest.raises(BagError, match=r'the directory has no metadata\.yaml; 3000 '
+                                       r'messages recovered from the readable part$'):
         for sample in iter_bag_samples(bag, TOPICS):
             got.append(sample)
     assert [repr(s) for s in got] == [repr(s) for s in intact]     # NaN == NaN
@@ -411,3 +411,24 @@ def test_a_damaged_compressed_chunk_is_lost_whole_and_alone(tmp_path):
         f'is damaged at bytes {offset} to {end - 1} \\(the (compressed )?chunk (cannot be '
         'decompressed|fails its CRC)\\)', error)
     assert error.endswith(f'; {in_second} of {len(expected)} are lost')
+
+
+def test_an_mcap_file_cut_at_its_end_or_head_says_so_in_words(tmp_path):
+    bag = write_points(tmp_path / 'intact', 'mcap')
+    data = storage_file(bag).read_bytes()
+    cut = copy_damaged(bag, tmp_path / 'cut', 1.0)
+    storage_file(cut).write_bytes(data[:-8])           # the closing magic is gone
+    got = []
+    with pytest.raises(BagError) as info:
+        for sample in iter_bag_samples(cut, TOPICS):
+            got.append(sample)
+    said = str(info.value)
+    assert len(got) == COUNT
+    assert said == (f'{cut}: cannot open bag: the mcap file does not end as an mcap file '
+                    'does: it was cut short, or its last bytes are damaged; '
+                    f'{COUNT} messages recovered from the readable part')
+    head = copy_damaged(bag, tmp_path / 'head', 1.0)
+    storage_file(head).write_bytes(b'XXXXXXXX' + data[8:])    # the opening magic is gone
+    with pytest.raises(BagError, match=r'the file does not begin as an mcap file does: it is '
+                                       r'not an mcap file, or its first bytes are damaged$'):
+        list(iter_bag_samples(head, TOPICS))
