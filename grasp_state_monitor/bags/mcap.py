@@ -433,22 +433,47 @@ def _chunk_messages(body: bytes, wanted: frozenset[int], channels: dict[int, str
     """
     view = memoryview(body)
     messages: list[Message] = []
+    append = messages.append
     unpack = struct.unpack_from
+    # Counted by channel id here, under their topics when a channel record or the end comes
+    # (a message before its channel's record counts under '', as in :func:`_count_message`).
+    by_channel: dict[int, int] = {}
+    topic_at: dict[int, str] = {}
     pos, end = 0, len(body)
-    while pos + 9 <= end:
-        op = body[pos]
-        (length,) = unpack('<Q', body, pos + 1)
-        start, pos = pos + 9, pos + 9 + length
-        if pos > end or op == OP_CHUNK:
-            return None
-        if op == OP_MESSAGE:
-            _count_message(view, start, length, channels, counts)
-            if length < 22:
+    try:
+        while pos + 9 <= end:
+            op = body[pos]
+            (length,) = unpack('<Q', body, pos + 1)
+            start, pos = pos + 9, pos + 9 + length
+            if pos > end or op == OP_CHUNK:
                 return None
-            channel, _, log_time = unpack('<HIQ', body, start)
-            if channel in wanted:
-                messages.append((channel, log_time, body[start + 22:pos]))
-        elif op == OP_CHANNEL:
-            sub = view[start:pos]
-            channels[unpack('<H', sub, 0)[0]] = read_string(sub, 4)[0]
+            if op == OP_MESSAGE:
+                if length < 2:
+                    raise struct.error('message record too short')
+                channel = body[start] | body[start + 1] << 8
+                if channel not in by_channel:
+                    by_channel[channel] = 0
+                    topic_at[channel] = channels.get(channel, '')
+                by_channel[channel] += 1
+                if length < 22:
+                    return None
+                (log_time,) = unpack('<Q', body, start + 6)
+                if channel in wanted:
+                    append((channel, log_time, body[start + 22:pos]))
+            elif op == OP_CHANNEL:
+                sub = view[start:pos]
+                _count_channels(by_channel, topic_at, counts)
+                channels[unpack('<H', sub, 0)[0]] = read_string(sub, 4)[0]
+    finally:
+        _count_channels(by_channel, topic_at, counts)
     return messages if pos == end else None
+
+
+def _count_channels(by_channel: dict[int, int], topic_at: dict[int, str],
+                    counts: dict[str, int]) -> None:
+    """Add the messages counted by channel to ``counts`` by topic; empty the channel counts."""
+    for channel, n in by_channel.items():
+        topic = topic_at[channel]
+        counts[topic] = counts.get(topic, 0) + n
+    by_channel.clear()
+    topic_at.clear()
