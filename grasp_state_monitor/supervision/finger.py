@@ -28,6 +28,7 @@ from grasp_state_monitor.supervision.advice import AdviceMemo
 from grasp_state_monitor.supervision.assess import (
     actuator_torque,
     assess,
+    Assessment,
     closes,
     configured_torque,
     contact_locations,
@@ -584,14 +585,7 @@ class FingerSupervisor:
         a = a.timed(outlook.time_to_event(
             model, t, k2, joints.theta2, torque[0], pred, mon.rest_travel, a.time_to_event,
             joints.theta1, math.nan if joints.rate is None else joints.rate))
-        planar = model.planar
-        if joints.estimate is not None and planar is not None:
-            loss = self._estimated_loss.probability_marched(
-                joints.estimate, (joints.theta1, joints.theta2, k2), torque[0], pred.outcome,
-                planar, model.shape, k1)
-        else:
-            loss = outlook.loss_probability(model, pred, a.held, k2, joints.theta2, torque[0],
-                                            joints.theta1)
+        loss = self._loss(joints, a, k2, torque[0])
         level = grasp_level(pred.outcome, a.held, pred.travel, a.near_frontier,
                             mon.rest_travel)
         raised = probability_level(level, pred.outcome, loss, mon.loss_warn_probability)
@@ -602,17 +596,33 @@ class FingerSupervisor:
                            model.model.distal_surface.start)
         if raised is not level:
             message += probability_text(loss)
-        axis = prox is not None and k1 is None
-        if axis:
+        on_axis = prox is not None and k1 is None
+        if on_axis:
             message += ON_AXIS_TEXT
         ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)
         report = grasp_report(self.name, now_s, t, joints, a, raised, finger.l2, torque,
                               (rec, memo.advice, memo.time_s), message, self._context(model),
                               ages, loss, recorded)
-        if axis:   # the contact is there, and its force passes through the joint
+        if on_axis:   # the contact is there, and its force passes through the joint
             assert prox is not None
             report.__dict__.update(proximal_contact=True, k1=prox.x, f1=0.0)
         return report
+
+    def _loss(self, joints: JointSample, a: Assessment, k2: float, torque: float) -> float:
+        """Return the loss probability of an assessed grasp state (k2 in m, Ta in N m).
+
+        Under the estimate's own deviations for an estimated planar finger, else under the
+        configured sensor noise (:meth:`Outlook.loss_probability
+        <grasp_state_monitor.supervision.outlook.Outlook.loss_probability>`).
+        """
+        model = self._model
+        planar = model.planar
+        if joints.estimate is not None and planar is not None:
+            return self._estimated_loss.probability_marched(
+                joints.estimate, (joints.theta1, joints.theta2, k2), torque,
+                a.prediction.outcome, planar, model.shape, a.k1)
+        return self._outlook.loss_probability(model, a.prediction, a.held, k2, joints.theta2,
+                                              torque, joints.theta1)
 
     def predict_ahead(self, instants: list[tuple[Joined, tuple[float, float] | None]]) -> int:
         """Make the forces and predictions of many joined instants now, in one compiled call.
