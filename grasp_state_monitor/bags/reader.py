@@ -387,13 +387,24 @@ _OPEN_WORDS = {
 }
 
 
-def _open_words(exc: Exception) -> str:
+#: How rosbags' refusals of a bag's ``metadata.yaml`` begin.
+_METADATA_REFUSED = ('Invalid bag metadata: ', 'A metadata key is missing')
+
+
+def _open_words(exc: Exception, path: Path | None = None) -> str:
     """Return why rosbags cannot open a bag, in a user's words where rosbags' are terse.
+
+    ``path`` is the bag, to tell an empty ``metadata.yaml`` from another one rosbags refuses.
 
     >>> _open_words(ValueError('File end magic is invalid.'))[:40]
     'the mcap file does not end as an mcap fi'
     """
     text = str(exc)
+    if text.startswith(_METADATA_REFUSED) and path is not None:
+        with contextlib.suppress(OSError):
+            if not (path / 'metadata.yaml').read_text(errors='replace').strip():
+                return 'its metadata.yaml is empty'
+        return f'its metadata.yaml is not rosbag2 metadata (rosbags: {text})'
     return _OPEN_WORDS.get(text, text)
 
 
@@ -410,9 +421,9 @@ def _open_reader(path: Path) -> Any:
         raise BagError(f'{name}: cannot open bag: the bag is damaged or not a bag: a field that '
                        f'should be UTF-8 text is not ({exc.reason})') from exc
     except (AnyReaderError, OSError, ValueError, KeyError) as exc:
-        raise BagError(f'{name}: cannot open bag: {_open_words(exc)}') from exc
+        raise BagError(f'{name}: cannot open bag: {_open_words(exc, path)}') from exc
     except Exception as exc:  # storage plugins raise their own types (sqlite3, mcap)
-        words = _open_words(exc)
+        words = _open_words(exc, path)
         if words == str(exc):
             words = f'{type(exc).__name__}: {exc}'
         raise BagError(f'{name}: cannot open bag: {words}') from exc

@@ -432,3 +432,21 @@ def test_an_mcap_file_cut_at_its_end_or_head_says_so_in_words(tmp_path):
     with pytest.raises(BagError, match=r'the file does not begin as an mcap file does: it is '
                                        r'not an mcap file, or its first bytes are damaged$'):
         list(iter_bag_samples(head, TOPICS))
+
+
+@pytest.mark.parametrize('text, said', [
+    ('', 'its metadata.yaml is empty'),
+    ('foo: 1\n', 'its metadata.yaml is not rosbag2 metadata (rosbags: A metadata key is '
+                 "missing KeyError('rosbag2_bagfile_information').)"),
+])
+def test_a_metadata_file_rosbags_refuses_is_named_and_the_storage_read(tmp_path, text, said):
+    bag = write_points(tmp_path / 'bag', 'sqlite3')
+    intact = list(iter_bag_samples(bag, TOPICS))
+    (bag / 'metadata.yaml').write_text(text)     # rosbags: "'NoneType' object is not ..."
+    got = []
+    with pytest.raises(BagError) as info:
+        for sample in iter_bag_samples(bag, TOPICS):
+            got.append(sample)
+    assert str(info.value) == (f'{bag}: cannot open bag: {said}; {COUNT} messages recovered '
+                               'from the readable part')
+    assert [repr(s) for s in got] == [repr(s) for s in intact]
