@@ -120,8 +120,7 @@ def contact_locations(finger: Finger, proximal: ContactSample | None,
     """
     l1, l2 = finger.l1, finger.l2
     k2 = min(max(distal.x, AXIS_FRACTION * l2), l2)
-    k1 = (min(proximal.x, l1) if proximal is not None and proximal.x > AXIS_FRACTION * l1
-          else None)
+    k1 = None if proximal is None or on_axis(finger, proximal) else min(proximal.x, l1)
     return k1, k2
 
 

@@ -33,6 +33,7 @@ from grasp_state_monitor.supervision.assess import (
     configured_torque,
     contact_locations,
     estimate_rate,
+    on_axis,
 )
 from grasp_state_monitor.supervision.checks import (
     actuator_problem,
@@ -596,14 +597,14 @@ class FingerSupervisor:
                            model.model.distal_surface.start)
         if raised is not level:
             message += probability_text(loss)
-        on_axis = prox is not None and k1 is None
-        if on_axis:
+        axis = on_axis(finger, prox)
+        if axis:
             message += ON_AXIS_TEXT
         ages = (t - prox.stamp_s if prox is not None else math.nan, t - dist.stamp_s)
         report = grasp_report(self.name, now_s, t, joints, a, raised, finger.l2, torque,
                               (rec, memo.advice, memo.time_s), message, self._context(model),
                               ages, loss, recorded)
-        if on_axis:   # the contact is there, and its force passes through the joint
+        if axis:   # the contact is there, and its force passes through the joint
             assert prox is not None
             report.__dict__.update(proximal_contact=True, k1=prox.x, f1=0.0)
         return report
