@@ -301,24 +301,23 @@ class Predictions(NamedTuple):
     rule: NDArray[np.int64]
 
     def at(self, i: int) -> Prediction:
-        """Return the :class:`Prediction` of state ``i``."""
-        rule = int(self.rule[i])
-        return Prediction(Outcome.from_code(int(self.outcome[i])), float(self.final_k2[i]),
-                          float(self.final_theta2[i]), float(self.travel[i]),
-                          int(self.theta1_direction[i]), int(self.theta2_direction[i]),
-                          None if rule < 0 else _RULES[rule])
+        """Return the :class:`Prediction` of state ``i`` (of one-dimensional columns)."""
+        return self._built(slice(i, i + 1))[0]
 
     def predictions(self) -> list[Prediction]:
-        """Return the :class:`Prediction` of every state, in order (:meth:`at` of each).
+        """Return the :class:`Prediction` of every state, in order (:meth:`at` of each)."""
+        return self._built(slice(None))
+
+    def _built(self, which: slice) -> list[Prediction]:
+        """Return the predictions of the states ``which`` of the flattened columns.
 
         Built from the columns as lists, without the frozen dataclass's ``__init__`` (the
-        batch replay makes one per joined instant).
+        batch replay makes one per joined instant): the same instances, equal and hashable.
         """
-        outcome = [Outcome.from_code(c) for c in self.outcome.ravel().tolist()]
-        rules = [None if r < 0 else _RULES[r] for r in self.rule.ravel().tolist()]
-        columns = (outcome, *(getattr(self, name).ravel().tolist() for name in (
-            'final_k2', 'final_theta2', 'travel', 'theta1_direction', 'theta2_direction')),
-            rules)
+        outcome = [Outcome.from_code(c) for c in self.outcome.ravel()[which].tolist()]
+        rules = [None if r < 0 else _RULES[r] for r in self.rule.ravel()[which].tolist()]
+        columns = (outcome, *(getattr(self, name).ravel()[which].tolist()
+                              for name in _PREDICTION_FIELDS[1:-1]), rules)
         out = []
         for values in zip(*columns, strict=True):
             made = object.__new__(Prediction)
