@@ -1,8 +1,9 @@
 """The 2F-85 with TSF-85 pads: the monitor on estimated inputs against true inputs.
 
-``python bench/tsf85_agreement.py [COUNT] [--near-closure N] [--json FILE]``: simulates
-COUNT (default 80) grasps of :func:`grasp_state_monitor.validation.tsf85.catalogue` from
-open under the position servo and N (default 16) met near full closure, feeds the monitor
+``python bench/tsf85_agreement.py [COUNT] [--near-closure N] [--seed S] [--json FILE]``:
+simulates COUNT (default 80) grasps of :func:`grasp_state_monitor.validation.tsf85.catalogue`
+from open under the position servo and N (default 16) met near full closure (drawn with
+seeds S and S + 1; default 7, the documented catalogue; another S gives a held-out one), feeds the monitor
 the true joints and contacts and, separately, the simulated gPO, TSF-85 frames and pad IMU
 through the observer, and prints one line per grasp and the catalogue's numbers
 (docs/robotiq_2f85_tsf85_agreement.md).
@@ -23,13 +24,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('count', nargs='?', type=int, default=80)
     parser.add_argument('--near-closure', type=int, default=16)
+    parser.add_argument('--seed', type=int, default=7,
+                        help='seed of the catalogue (7: the documented one)')
     parser.add_argument('--no-imu', action='store_true',
                         help="the estimated side without the pad's IMU (the baseline)")
     parser.add_argument('--json', default='')
     args = parser.parse_args()
     rows, comparisons = [], []
     start = time.perf_counter()
-    for i, st in enumerate(catalogue(args.count, near_closure=args.near_closure)):
+    for i, st in enumerate(catalogue(args.count, args.seed, args.near_closure)):
         c = compare(st, seed=i, imu=not args.no_imu)
         comparisons.append(c)
         err = np.abs(c.errors).max(axis=0).tolist() if len(c.errors) else [None] * 3
