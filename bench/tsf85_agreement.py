@@ -3,10 +3,10 @@
 ``python bench/tsf85_agreement.py [COUNT] [--near-closure N] [--seed S] [--json FILE]``:
 simulates COUNT (default 80) grasps of :func:`grasp_state_monitor.validation.tsf85.catalogue`
 from open under the position servo and N (default 16) met near full closure (drawn with
-seeds S and S + 1; default 7, the documented catalogue; another S gives a held-out one), feeds the monitor
-the true joints and contacts and, separately, the simulated gPO, TSF-85 frames and pad IMU
-through the observer, and prints one line per grasp and the catalogue's numbers
-(docs/robotiq_2f85_tsf85_agreement.md).
+seeds S and S + 1; default 7, the documented catalogue; another S gives a held-out one),
+feeds the monitor the true joints and contacts and, separately, the simulated gPO, TSF-85
+frames and pad IMU through the observer, and prints one line per grasp and the catalogue's
+numbers (docs/robotiq_2f85_tsf85_agreement.md).
 """
 
 from __future__ import annotations

@@ -14,9 +14,13 @@ its reason), and decides at ``control_rate`` Hz on the steady clock, or on the R
 (``/clock``) when the node starts with ``use_sim_time`` true, so that its rate limit and
 ``monitor_timeout`` are per simulated second next to a simulator. It is **off unless
 enabled**: with ``enabled`` false it makes the same decisions and logs them ("would ...")
-but publishes nothing; switching ``enabled`` on at runtime starts from ``initial_torque``
-(the hand's own setting). Every change of action, target or outcome is logged with its
-reason.
+but publishes nothing; switching ``enabled`` on at runtime starts from the last commands it
+sent, which the controller still holds (``initial_torque``, the hand's own setting, before
+any). Every change of action, target or outcome is logged with its reason. An outcome that
+the monitor never publishes, or an advice array that is malformed or holds an infinite
+value, is ignored (the last one stands) and warned of, counted, at most once per
+:data:`INPUT_WARNING_PERIOD_S` per kind and finger. Topic names that rclpy cannot resolve,
+and a stiffness command topic that is also an effort command topic, are refused at start.
 
 It reads the monitor's outcome and its advice from the monitor's ``~/<finger>/advice`` array
 (:mod:`~grasp_state_monitor.supervision.advice_message`), which carries them in one message:
@@ -48,16 +52,18 @@ from collections.abc import Sequence
 import functools
 import math
 import sys
+import time
 from typing import Any
 
 from grasp_state_monitor.ros.executable import run_node
 from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS, parameter_descriptor
 from grasp_state_monitor.supervision import guard_policy
-from grasp_state_monitor.supervision.advice_message import read_advice
+from grasp_state_monitor.supervision.advice_message import read_advice, read_outcome
 from grasp_state_monitor.supervision.guard_policy import (
     Action,
     Decision,
     GuardConfig,
+    GuardState,
     MonitorView,
 )
 from grasp_state_monitor.supervision.parameters import ParameterError
@@ -82,6 +88,8 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 #: A tick later than this many control periods moves a command by at most this many steps.
 MAX_TICK_PERIODS = 2.0
+#: Seconds between two warnings of the same kind of ignored input of one finger.
+INPUT_WARNING_PERIOD_S = 5.0
 
 
 class _Inputs:
@@ -122,7 +130,14 @@ class GraspStateGuardNode(Node):
             self.get_logger().fatal(f'refusing to start: {exc}')
             self.destroy_node()
             raise ConfigurationError(str(exc)) from None
+        try:
+            _check_topic_names(self, config)
+        except ParameterError as exc:
+            self.get_logger().fatal(f'refusing to start: {exc}')
+            self.destroy_node()
+            raise ConfigurationError(str(exc)) from None
         self._config = config
+        self._ignored: dict[tuple[str, str], list[float]] = {}  # (finger, kind): [count, last]
         self._table = {s.name: s for s in guard_policy.parameter_table(
             [f.name for f in config.fingers])}
         for spec in self._table.values():
@@ -201,7 +216,7 @@ class GraspStateGuardNode(Node):
         try:
             advice = read_advice(label, list(msg.data))
         except ValueError as exc:
-            self.get_logger().warning(f'{finger}: {exc}: ignored', throttle_duration_sec=5.0)
+            self._ignore(finger, exc)
             return
         inputs = self._inputs[finger]
         before = (inputs.outcome, inputs.torque, inputs.low_margin, inputs.stiffness)
@@ -216,8 +231,23 @@ class GraspStateGuardNode(Node):
         inputs = self._inputs[finger]
         if inputs.atomic and msg.data != inputs.outcome:
             return  # its advice array comes with it
-        inputs.outcome = msg.data
+        try:
+            inputs.outcome = read_outcome(msg.data)
+        except ValueError as exc:
+            self._ignore(finger, exc)
+            return
         inputs.outcome_time = self._now()
+
+    def _ignore(self, finger: str, exc: ValueError) -> None:
+        """Warn of an ignored input, at most once per kind and finger per period, counted."""
+        text = str(exc)
+        kind = text.split(':', 1)[0] + (':inf' if 'finite' in text else '')
+        seen = self._ignored.setdefault((finger, kind), [0, -math.inf])
+        seen[0] += 1
+        now = time.monotonic()
+        if now - seen[1] >= INPUT_WARNING_PERIOD_S:
+            seen[1] = now
+            self.get_logger().warning(f'{finger}: {text}: ignored ({int(seen[0])} so far)')
 
     def _on_torque(self, finger: str, msg: Float64) -> None:
         if not self._inputs[finger].atomic:
@@ -239,6 +269,20 @@ class GraspStateGuardNode(Node):
         self._sent_stiffness = {topic: [self._states[n].stiffness for n in names]
                                 for topic, names in self._config.stiffness_groups().items()}
 
+    def _resume_commands(self) -> None:
+        """Start every finger from its last command sent: the controller holds it still.
+
+        The decisions made while disabled moved only the guard's own states; before any
+        command was sent, the last ones are the initial torques (:meth:`_reset_commands`).
+        """
+        for topic, names in self._config.command_groups().items():
+            for name, command in zip(names, self._sent[topic], strict=True):
+                self._states[name] = GuardState(command, False, self._states[name].stiffness)
+        for topic, names in self._config.stiffness_groups().items():
+            for name, stiffness in zip(names, self._sent_stiffness[topic], strict=True):
+                state = self._states[name]
+                self._states[name] = GuardState(state.command, False, stiffness)
+
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         ours = [p for p in params if p.name in self._table]
         if not ours:
@@ -255,9 +299,10 @@ class GraspStateGuardNode(Node):
         changes = ', '.join(f'{p.name} = {p.value!r}' for p in ours)
         self.get_logger().info(f'parameters changed: {changes}')
         if config.enabled and not was_enabled:
-            self._reset_commands()
+            self._resume_commands()
             self._logged.clear()
-            self.get_logger().info('enabled: commands start from the initial torques')
+            self.get_logger().info('enabled: commands start from the last ones sent (the '
+                                   'initial torques before any)')
         elif was_enabled and not config.enabled:
             self.get_logger().info('disabled: the last commands stay with the controller')
         return SetParametersResult(successful=True)
@@ -286,7 +331,7 @@ class GraspStateGuardNode(Node):
 
     def _log(self, finger: str, decision: Decision) -> None:
         key = (decision.action, decision.target, decision.stiffness_target,
-               self._inputs[finger].outcome, decision.regrasp_started)
+               self._inputs[finger].outcome)
         if self._logged.get(finger) == key:
             return
         self._logged[finger] = key
@@ -317,6 +362,37 @@ class GraspStateGuardNode(Node):
                 dim=[MultiArrayDimension(label=','.join(names), size=len(names), stride=1)],
                 data_offset=0)
             pubs[topic].publish(Float64MultiArray(layout=layout, data=commands))
+
+
+def _check_topic_names(node: Node, config: GuardConfig) -> None:
+    """Check every topic name of the parameters as rclpy would expand it for ``node``.
+
+    Raises:
+        ParameterError: naming the parameter whose topic is not a valid ROS name.
+    """
+    named = [('monitor', config.topic(f.name, 'advice')) for f in config.fingers]
+    for f in config.fingers:
+        named.append((f'{f.name}.command_topic', f.command_topic))
+        if f.stiffness_topic:
+            named.append((f'{f.name}.stiffness_command_topic', f.stiffness_topic))
+    for name, topic in named:
+        try:
+            node.resolve_topic_name(topic)
+        except Exception as exc:   # rclpy's RCLError, which rclpy does not export
+            raise ParameterError(name, f'{topic!r} is not a valid ROS topic name '
+                                       f'({_rcl_reason(exc)})') from None
+
+
+def _rcl_reason(exc: Exception) -> str:
+    """Return the rule of an rcl name error, without its prefix and source location.
+
+    >>> _rcl_reason(RuntimeError("failed to resolve name: topic name must not contain "
+    ...                          "repeated '/', at /project/src/rcl/node_resolve_name.c:102"))
+    "topic name must not contain repeated '/'"
+    """
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    text = text.removeprefix('failed to resolve name: ')
+    return text.split(', at /', 1)[0]
 
 
 def _decision_clock(node: Node) -> Clock:

@@ -29,8 +29,16 @@ from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision import report as report_mod
 from grasp_state_monitor.supervision.report import FingerReport
 
-__all__ = ['ADVICE_FIELDS', 'ADVICE_LABEL', 'Advice', 'advice_vector', 'outcome_name',
-           'read_advice']
+__all__ = [
+    'ADVICE_FIELDS',
+    'ADVICE_LABEL',
+    'KNOWN_OUTCOMES',
+    'Advice',
+    'advice_vector',
+    'outcome_name',
+    'read_advice',
+    'read_outcome',
+]
 
 #: The array's fields, in order (the label of its one layout dimension joins them).
 ADVICE_FIELDS = ('outcome_code', 'recommended_actuator_torque',
@@ -39,6 +47,10 @@ ADVICE_LABEL = ','.join(ADVICE_FIELDS)
 _SUPERVISOR_CODES = {report_mod.NO_CONTACT_CODE: report_mod.NO_CONTACT,
                      report_mod.STALE_CODE: report_mod.STALE,
                      report_mod.NOT_CLOSING_CODE: report_mod.NOT_CLOSING}
+#: Every outcome the monitor publishes: the :class:`Outcome` values and the supervisor's own.
+KNOWN_OUTCOMES = frozenset(o.value for o in Outcome) | frozenset(_SUPERVISOR_CODES.values())
+#: Characters of an unknown outcome that a message quotes.
+_QUOTED_CHARS = 60
 
 
 @dataclass(frozen=True)
@@ -88,5 +100,34 @@ def read_advice(label: str, data: Sequence[float]) -> Advice:
     """
     if label != ADVICE_LABEL or len(data) != len(ADVICE_FIELDS):
         raise ValueError(f'advice: expected {len(ADVICE_FIELDS)} values labelled '
-                         f"'{ADVICE_LABEL}' (got {len(data)} labelled '{label}')")
-    return Advice(outcome_name(data[0]), float(data[1]), float(data[2]), float(data[3]))
+                         f"'{ADVICE_LABEL}' (got {len(data)} labelled {_quoted(label)})")
+    values = [float(v) for v in data[1:]]
+    for name, v in zip(ADVICE_FIELDS[1:], values, strict=True):
+        if math.isinf(v):
+            raise ValueError(f'advice: {name} must be finite, or NaN for none (got {v!r})')
+    return Advice(outcome_name(data[0]), *values)
+
+
+def read_outcome(text: str) -> str:
+    """Return an outcome read from the monitor's ``~/<finger>/outcome`` topic.
+
+    Raises:
+        ValueError: for a text that is not one of :data:`KNOWN_OUTCOMES` (quoted, clipped).
+
+    >>> read_outcome('STALE')
+    'STALE'
+    >>> read_outcome('stale ')
+    Traceback (most recent call last):
+    ...
+    ValueError: outcome: 'stale ' is not an outcome of the monitor
+    """
+    if text not in KNOWN_OUTCOMES:
+        raise ValueError(f'outcome: {_quoted(text)} is not an outcome of the monitor')
+    return text
+
+
+def _quoted(text: str) -> str:
+    """Return ``repr(text)`` clipped to :data:`_QUOTED_CHARS` characters of the text."""
+    if len(text) <= _QUOTED_CHARS:
+        return repr(text)
+    return f'{text[:_QUOTED_CHARS]!r}... ({len(text)} characters)'

@@ -7,7 +7,9 @@ finger whose spring can change at runtime (:class:`StiffnessLimits`). Every deci
 here, by pure functions:
 :func:`decide` gives the next command of one finger from what the guard knows of the monitor
 (:class:`MonitorView`), the current command, the finger's limits (:class:`GuardLimits`) and
-the time step. The rules, in this order:
+the time step. First, a command outside the limits (``torque_max`` or ``torque_min`` changed
+at runtime below or above it; below ``torque_min`` is allowed in a regrasp, which opens to
+``open_torque``) is **ramped** into them at ``rate_limit``. Then the rules, in this order:
 
 1. No output of the monitor yet: **wait** (no command).
 2. No outcome message for longer than ``monitor_timeout``, or outcome ``STALE``: **hold** the
@@ -65,6 +67,8 @@ from grasp_state_monitor.supervision.parameters import (
     ParameterError,
     ParamSpec,
     spec_rows,
+    STIFFNESS_MAX,
+    TORQUE_MAX,
 )
 from grasp_state_monitor.supervision.supervisor import STALE
 
@@ -316,6 +320,17 @@ def _follow(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float
     return _toward(Action.RAMP, current, target, limits, dt, reason)
 
 
+def _into_limits(command: float, regrasping: bool, limits: GuardLimits) -> float:
+    """Return the nearest command within the limits (N m; a regrasp may open below them).
+
+    >>> lim = GuardLimits(0.0, 0.025, 0.5, -0.01)
+    >>> _into_limits(0.03, False, lim), _into_limits(-0.01, True, lim)
+    (0.025, -0.01)
+    """
+    low = min(limits.torque_min, limits.open_torque) if regrasping else limits.torque_min
+    return min(max(command, low), limits.torque_max)
+
+
 def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
            monitor_timeout: float = 0.0) -> Decision:
     """Decide the next command of one finger (the rules of the module docstring).
@@ -332,6 +347,11 @@ def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
         The decision; its ``command`` is the next command.
     """
     current = state.command
+    inside = _into_limits(current, state.regrasping, limits)
+    if inside != current:
+        return _toward(Action.RAMP, current, inside, limits, dt,
+                       f'Ta {_fmt(current)} N m lies outside [{_fmt(limits.torque_min)}, '
+                       f'{_fmt(limits.torque_max)}] N m: ramp to {_fmt(inside)} N m')
     if not view.outcome:
         return Decision(Action.WAIT, current, current, 'no output of the monitor yet')
     if monitor_timeout > 0.0 and view.age_s > monitor_timeout:
@@ -409,7 +429,7 @@ def node_specs() -> list[ParamSpec]:
                   read_only=True),
         ParamSpec('control_rate', 'double', 50.0,
                   'Rate of the decisions (Hz); each may move a command by rate_limit / rate',
-                  0.0, 1000.0, exclusive_min=True, read_only=True),
+                  1e-6, 1000.0, read_only=True),
         ParamSpec('monitor_timeout', 'double', 3.0,
                   'Hold the commands when the monitor has sent no outcome for this long (s); '
                   '0 = never', 0.0, 3600.0),
@@ -423,18 +443,19 @@ def finger_specs(finger: str) -> list[ParamSpec]:
         ParamSpec(f'{p}command_topic', 'string', f'{finger}/effort_controller/commands',
                   'Topic of the std_msgs/Float64MultiArray effort command (N m); fingers '
                   'sharing a topic share one array, in the order of fingers', read_only=True),
-        ParamSpec(f'{p}torque_min', 'double', 0.0, 'Smallest torque command (N m)', None,
-                  None),
-        ParamSpec(f'{p}torque_max', 'double', 1.0, 'Largest torque command (N m)', None, None),
+        ParamSpec(f'{p}torque_min', 'double', 0.0, 'Smallest torque command (N m)',
+                  -TORQUE_MAX, TORQUE_MAX),
+        ParamSpec(f'{p}torque_max', 'double', 1.0, 'Largest torque command (N m)',
+                  -TORQUE_MAX, TORQUE_MAX),
         ParamSpec(f'{p}rate_limit', 'double', 0.5,
                   'Largest change of the torque command (N m/s)', 0.0, None,
                   exclusive_min=True),
         ParamSpec(f'{p}initial_torque', 'double', 0.0,
                   'Torque the hand applies before the guard acts (N m); ramps start there',
-                  None, None, default_from=f'{p}torque_min'),
+                  -TORQUE_MAX, TORQUE_MAX, default_from=f'{p}torque_min'),
         ParamSpec(f'{p}open_torque', 'double', 0.0,
                   'Torque command that opens the finger for a regrasp (N m); may be below '
-                  'torque_min', None, None),
+                  'torque_min', -TORQUE_MAX, TORQUE_MAX),
         ParamSpec(f'{p}low_margin', 'string', 'follow',
                   "A losing grasp that no torque saves with the monitor's margin, but one "
                   'holds with a low margin: follow that torque, or regrasp',
@@ -444,15 +465,15 @@ def finger_specs(finger: str) -> list[ParamSpec]:
                   "(N m/rad) of a spring that changes at runtime; '' = the guard does not "
                   'command the spring', read_only=True),
         ParamSpec(f'{p}stiffness_min', 'double', 0.0,
-                  'Smallest spring stiffness command (N m/rad)', 0.0, None),
+                  'Smallest spring stiffness command (N m/rad)', 0.0, STIFFNESS_MAX),
         ParamSpec(f'{p}stiffness_max', 'double', 1.0,
-                  'Largest spring stiffness command (N m/rad)', 0.0, None),
+                  'Largest spring stiffness command (N m/rad)', 0.0, STIFFNESS_MAX),
         ParamSpec(f'{p}stiffness_rate_limit', 'double', 0.01,
                   'Largest change of the spring stiffness command (N m/rad/s)', 0.0, None,
                   exclusive_min=True),
         ParamSpec(f'{p}initial_stiffness', 'double', 0.0,
                   'Spring stiffness before the guard acts (N m/rad); ramps start there',
-                  0.0, None, default_from=f'{p}stiffness_min'),
+                  0.0, STIFFNESS_MAX, default_from=f'{p}stiffness_min'),
     ]
 
 
@@ -614,15 +635,30 @@ def _stiffness_limits(values: Mapping[str, Any], p: str) -> tuple[StiffnessLimit
     return StiffnessLimits(lo, hi, values[f'{p}stiffness_rate_limit']), topic
 
 
+def _check_command_topics(fingers: Sequence[FingerGuard]) -> None:
+    """Refuse a stiffness command topic that is also an effort command topic.
+
+    The effort controller would take the spring stiffnesses (N m/rad) for torques (N m).
+    """
+    efforts = {f.command_topic for f in fingers}
+    for f in fingers:
+        if f.stiffness_topic in efforts:
+            raise ParameterError(f'{f.name}.stiffness_command_topic',
+                                 f'must differ from every command_topic (got '
+                                 f'{f.stiffness_topic!r}: the effort controller would take '
+                                 'spring stiffnesses for torques)')
+
+
 def build_config(values: Mapping[str, Any]) -> GuardConfig:
     """Build the guard's configuration from complete, checked values (:func:`resolve_values`).
 
     Raises:
         ParameterError: naming the parameter and the rule (torque_max <= torque_min, an
             initial torque outside the limits, an open torque above torque_max, an empty
-            topic or monitor name).
+            topic or monitor name, a stiffness command topic that is an effort one).
     """
     fingers = tuple(_finger_guard(values, n) for n in _check_fingers(values['fingers']))
+    _check_command_topics(fingers)
     monitor = values['monitor']
     if not monitor.strip('/'):
         raise ParameterError('monitor', f'must name the monitor node (got {monitor!r})')

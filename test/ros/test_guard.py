@@ -321,6 +321,93 @@ def test_bad_parameters_are_refused_in_process_and_at_runtime(harness_factory) -
     assert 'N m/s' in descriptor.description and descriptor.additional_constraints == '> 0'
 
 
+def _refusal(overrides: dict[str, Any]) -> str:
+    """Return the reason a guard made with ``overrides`` refuses to start."""
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ConfigurationError) as info:
+            GraspStateGuardNode(context=context, parameter_overrides=[
+                Parameter(k, value=v) for k, v in overrides.items()])
+    finally:
+        context.try_shutdown()
+    return str(info.value)
+
+
+@pytest.mark.parametrize(('overrides', 'reason'), [
+    ({'finger.stiffness_command_topic': 'finger/effort_controller/commands'},
+     'finger.stiffness_command_topic: must differ from every command_topic (got '
+     "'finger/effort_controller/commands': the effort controller would take spring "
+     'stiffnesses for torques)'),
+    ({'finger.command_topic': 'bad topic!'},
+     "finger.command_topic: 'bad topic!' is not a valid ROS topic name (topic name must not "
+     "contain characters other than alphanumerics, '_', '~', '{', or '}')"),
+    ({'finger.command_topic': '/a//b'}, "repeated '/'"),
+    ({'finger.stiffness_command_topic': '1abc'},
+     "finger.stiffness_command_topic: '1abc' is not a valid ROS topic name (topic name "
+     'token must not start with a number)'),
+    ({'monitor': '/bad-name'}, "monitor: '/bad-name/finger/advice' is not a valid ROS topic"),
+    ({'control_rate': 1e-300}, 'control_rate: must be >= 1e-06 (got 1e-300)'),
+    ({'finger.torque_max': 1e300}, 'finger.torque_max: must be <= 1e+06'),
+])
+def test_a_guard_with_unusable_names_or_values_refuses_to_start_naming_them(
+        overrides: dict[str, Any], reason: str) -> None:
+    """A topic rclpy cannot name, an unbounded value or a clash of topics: no traceback."""
+    assert reason in _refusal(overrides)
+
+
+def test_unknown_outcomes_are_ignored_and_counted(harness_factory) -> None:
+    """An outcome string the monitor never sends is not acted on; the last one stands."""
+    h = harness_factory({**ACTUATOR, 'enabled': True})
+    h.advise('STABLE_EQUILIBRIUM', 0.03)
+    assert h.spin_until(lambda: h.sent()[-1:] == [0.03], timeout_s=5.0)
+    for text in ('FOO', 'STALE ', 'ejection_closing', 'STABLE_EQUILIBRIUM\n[FATAL] x',
+                 'x' * 1_000_000):
+        h.outcome['finger'].publish(String(data=text))
+        h.spin_for(0.1)   # a latched topic of depth 1: one at a time
+    assert h.guard.monitor_outcome('finger') == 'STABLE_EQUILIBRIUM'
+    assert h.guard.decision('finger').reason.startswith('STABLE_EQUILIBRIUM: at the recomm')
+    assert h.guard._ignored[('finger', 'outcome')][0] == 5
+
+
+def test_non_finite_advice_is_malformed(harness_factory) -> None:
+    """+inf is not 'no torque' (NaN): the array is ignored, not read as a regrasp."""
+    h = harness_factory({**ACTUATOR, 'enabled': True, 'control_rate': 0.01})
+    advice = h.io.create_publisher(Float64MultiArray, '/grasp_state_monitor/finger/advice',
+                                   LATCHED_QOS)
+    h.spin_for(0.2)
+    advice.publish(_advice_array('EJECTION_CLOSING', math.inf))
+    h.spin_for(0.3)
+    assert h.regrasps['finger'] == [] and h.guard.decision('finger') is None
+    assert h.guard._ignored[('finger', 'advice:inf')][0] == 1
+
+
+def test_enabled_again_the_guard_resumes_from_its_last_command(harness_factory) -> None:
+    """Disabled, the controller keeps the last command: enabled again, ramps start there."""
+    h = harness_factory({**ACTUATOR, 'enabled': True})
+    h.advise('STABLE_EQUILIBRIUM', 0.04)
+    assert h.spin_until(lambda: h.sent()[-1:] == [0.04], timeout_s=5.0)
+    assert h.guard.set_parameters([Parameter('enabled', value=False)])[0].successful
+    h.advise('STABLE_EQUILIBRIUM', 0.03)
+    h.spin_for(0.3)
+    sent = len(h.sent())
+    assert h.guard.set_parameters([Parameter('enabled', value=True)])[0].successful
+    assert h.spin_until(lambda: h.sent()[-1:] == [0.03], timeout_s=5.0)
+    _assert_ramp(h.sent()[sent:], 0.04, 0.03)   # not a step to 0.02, the initial torque
+
+
+def test_a_lowered_torque_max_brings_a_held_command_inside(harness_factory) -> None:
+    h = harness_factory({**ACTUATOR, 'enabled': True})
+    h.advise('STABLE_EQUILIBRIUM', 0.03)
+    assert h.spin_until(lambda: h.sent()[-1:] == [0.03], timeout_s=5.0)
+    h.advise('NO_CONTACT', math.nan)   # hold
+    h.spin_for(0.1)
+    assert h.guard.set_parameters([Parameter('finger.torque_max', value=0.025)])[0].successful
+    assert h.spin_until(lambda: h.sent()[-1:] == [0.025], timeout_s=5.0)
+    assert 'lies outside [0.002, 0.025] N m' in h.guard.decision('finger').reason \
+        or h.guard.decision('finger').action is Action.HOLD
+
+
 def _env() -> dict[str, str]:
     env = dict(os.environ)  # conftest.py confined DDS to loopback in this environment
     env['PYTHONPATH'] = os.pathsep.join(p for p in (str(REPO), env.get('PYTHONPATH')) if p)

@@ -187,7 +187,7 @@ def test_initial_torque_defaults_to_torque_min() -> None:
     ({'finger.torque_max': 0.04, 'finger.open_torque': 0.05},
      r'finger.open_torque: must be <= torque_max = 0.04 \(got 0.05\)'),
     ({'finger.rate_limit': 0.0}, 'finger.rate_limit: must be > 0'),
-    ({'control_rate': 0.0}, 'control_rate: must be > 0'),
+    ({'control_rate': 0.0}, 'control_rate: must be >= 1e-06 \\(got 0\\)'),
     ({'monitor_timeout': -1.0}, 'monitor_timeout: must be >= 0'),
     ({'enabled': 'yes'}, 'enabled: must be true or false'),
     ({'monitor': '/'}, r"monitor: must name the monitor node \(got '/'\)"),
@@ -210,7 +210,7 @@ def test_every_parameter_has_a_description_and_the_table_documents_it() -> None:
     assert rows['<finger>.initial_torque'][2] == '= torque_min'
     assert rows['<finger>.rate_limit'][3] == '> 0'
     assert rows['enabled'][2] == 'False'
-    assert rows['control_rate'][3] == '> 0 and <= 1000; read-only (set at start-up)'
+    assert rows['control_rate'][3] == '>= 1e-06 and <= 1000; read-only (set at start-up)'
 
 
 # -- the spring stiffness lever ---------------------------------------------------------------
