@@ -221,6 +221,10 @@ class GripperLink:
                 self._gripper = _Gripper(self._timeout, **self._kwargs)
         except (rq.RobotiqGripperError, ModbusException, OSError) as exc:
             raise LinkLostError(f'cannot connect: {exc}') from None
+        except (AttributeError, IndexError, TypeError) as exc:
+            # pyrobotiqgripper reads the status when it opens; a reply too short for it
+            raise LinkLostError('cannot connect: the reply to the status read is unusable '
+                                f'({type(exc).__name__}: {exc})') from None
         return self.read()
 
     def close(self) -> None:
@@ -236,6 +240,11 @@ class GripperLink:
             raise LinkLostError('not connected')
         try:
             getattr(gripper, fn)(*args, **kwargs)
+        except rq.GripperFaultError as exc:
+            if fn != 'move':
+                raise LinkRefusedError(f'{type(exc).__name__}: {exc}') from None
+            # Raised from the reply to the write, once its status is kept: the write went
+            # out, and the status read next carries the fault (gFLT) to the diagnostics.
         except rq.GripperCommunicationError as exc:
             raise LinkRefusedError(f'the gripper refused the request ({exc})') from None
         except ModbusIOException as exc:

@@ -191,7 +191,7 @@ class GraspStateRobotiqNode(Node):
 
     def _finger_value(self, msg: Float64MultiArray) -> float | None:
         data = list(msg.data)
-        labels = msg.layout.dim[0].label.split(',') if msg.layout.dim else []
+        labels = [x for x in msg.layout.dim[0].label.split(',') if x] if msg.layout.dim else []
         finger = self.config['finger']
         if finger in labels and labels.index(finger) < len(data):
             return float(data[labels.index(finger)])
@@ -214,16 +214,30 @@ class GraspStateRobotiqNode(Node):
     def _run(self) -> None:
         wait = self.config['reconnect_min']
         while not self._stop.is_set():
-            if self._link.connected:
-                self._cycle()
-                continue
-            if self._connect():
-                wait = self.config['reconnect_min']
-            else:
+            try:
+                wait = self._step(wait)
+            except Exception as exc:   # the link's thread never dies of a reply it did not expect
+                self._link.close()
+                reason = f'unexpected {type(exc).__name__} from the link: {exc}'
+                with self._guard:
+                    self.health.connected, self.health.lost_reason = False, reason
+                self.get_logger().error(f'{self.config.link_key}: {reason}; reconnecting')
+                self._publish_diagnostics()
                 self._stop.wait(wait)
                 wait = min(2.0 * wait, self.config['reconnect_max'])
-                with self._guard:
-                    self.health.retry_in = wait
+
+    def _step(self, wait: float) -> float:
+        """One exchange, or one connection attempt; return the next reconnection wait (s)."""
+        if self._link.connected:
+            self._cycle()
+            return wait
+        if self._connect():
+            return float(self.config['reconnect_min'])
+        self._stop.wait(wait)
+        wait = min(2.0 * wait, self.config['reconnect_max'])
+        with self._guard:
+            self.health.retry_in = wait
+        return wait
 
     def _connect(self) -> bool:
         """Connect (and activate); return whether the link is up."""

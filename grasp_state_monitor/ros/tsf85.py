@@ -18,7 +18,11 @@ pad's inner end, ``header.stamp`` the host's time at the packet. The Imu carries
 gyroscope (rad/s) and accelerometer (m/s^2) in the IMU's frame (``frame_id``
 ``<finger>_tsf85``), no orientation (its covariance[0] is -1). A port that cannot be
 opened, or disappears, is an ERROR on ``/diagnostics`` naming it; the node keeps running
-and opens it again every ``reopen_period`` s.
+and opens it again every ``reopen_period`` s. An open port from which no sample has come for
+:data:`SILENCE_S` s (or 20 sensor periods, whichever is longer) is a WARN: a device that is
+not the sensor's hub, or a sensor that does not stream. A ``period_ms`` outside 0-255 is
+refused at start (exit code 1); fingertip ids beyond the names in ``fingers`` are not
+published (the hub has two pads: a third name is warned of at start).
 
 Parameters: ``port`` (/dev/ttyUSB0), ``fingers`` ([right, left]), ``period_ms`` (10),
 ``pressure_scale`` (1.0), ``gyro_scale`` and ``accel_scale`` (the stated full scales of
@@ -28,11 +32,13 @@ Parameters: ``port`` (/dev/ttyUSB0), ``fingers`` ([right, left]), ``period_ms`` 
 from __future__ import annotations
 
 from collections.abc import Sequence
+import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3
 from grasp_state_monitor.ros.executable import run_node
+from grasp_state_monitor.ros.node import ConfigurationError
 from grasp_state_monitor.tsf85.link import (
     ACCEL_SCALE,
     GYRO_SCALE,
@@ -53,6 +59,10 @@ SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
 STATUS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 #: Period (s) of the timer that drains the serial port.
 READ_PERIOD_S = 0.002
+#: Shortest silence (s) of an open port that is reported (WARN): no sample from the sensor.
+SILENCE_S = 1.0
+#: Fingertips of the sensor's hub.
+HUB_FINGERS = 2
 
 
 class Tsf85Node(Node):
@@ -60,19 +70,30 @@ class Tsf85Node(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        self.link: TactileLink | None = None
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ('port', '/dev/ttyUSB0'), ('fingers', ['right', 'left']), ('period_ms', 10),
             ('pressure_scale', 1.0), ('gyro_scale', GYRO_SCALE), ('accel_scale', ACCEL_SCALE),
             ('reopen_period', 1.0))}
+        if not 0 <= int(p['period_ms']) <= 255:
+            message = f"period_ms: must be in [0, 255] (got {p['period_ms']})"
+            self.get_logger().fatal(f'refusing to start: {message}')
+            self.destroy_node()
+            raise ConfigurationError(message)
         self.settings = LinkSettings(str(p['port']), int(p['period_ms']),
                                      float(p['pressure_scale']), float(p['gyro_scale']),
                                      float(p['accel_scale']))
         self.fingers: Sequence[str] = list(p['fingers'])
+        if len(self.fingers) > HUB_FINGERS:
+            self.get_logger().warning(
+                f'fingers: the hub has {HUB_FINGERS} pads; {list(self.fingers[HUB_FINGERS:])} '
+                'will receive nothing')
+        self._silence_s = max(SILENCE_S, 20e-3 * int(p['period_ms']))
+        self._last_sample = time.monotonic()
         self._pubs = {name: (self.create_publisher(Image, f'{name}/tactile/pressure', SENSOR_QOS),
                              self.create_publisher(Imu, f'{name}/tactile/imu', SENSOR_QOS))
                       for name in self.fingers if name}
         self._status = self.create_publisher(DiagnosticArray, '/diagnostics', STATUS_QOS)
-        self.link: TactileLink | None = None
         self.published = 0
         self.problem = ''
         self._reopen()
@@ -86,6 +107,7 @@ class Tsf85Node(Node):
             try:
                 link.connect()
                 self.link, self.problem = link, ''
+                self._last_sample = time.monotonic()
             except TactileLinkError as exc:
                 self._fail(str(exc))
         self._report()
@@ -97,9 +119,15 @@ class Tsf85Node(Node):
 
     def _report(self) -> None:
         level = DiagnosticStatus.ERROR if self.problem else DiagnosticStatus.OK
+        message = self.problem or f'streaming, {self.published} samples published'
+        silent = time.monotonic() - self._last_sample
+        if not self.problem and silent > self._silence_s:
+            level = DiagnosticStatus.WARN
+            message = (f'no sample from the sensor for {silent:.3g} s on {self.settings.port}: '
+                       'is it the TSF-85 hub, and does it stream? '
+                       f'({self.published} samples published)')
         status = DiagnosticStatus(level=level, name=f'{NODE_NAME}: link', hardware_id=(
-            f'TSF-85 on {self.settings.port}'), message=self.problem or (
-            f'streaming, {self.published} samples published'))
+            f'TSF-85 on {self.settings.port}'), message=message)
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self._status.publish(msg)
@@ -115,6 +143,7 @@ class Tsf85Node(Node):
             self._report()
             return
         for sample in samples:
+            self._last_sample = time.monotonic()
             self._publish(sample)
 
     def _publish(self, sample: PadSample) -> None:
@@ -141,6 +170,8 @@ class Tsf85Node(Node):
             imu.header.stamp.sec, imu.header.stamp.nanosec = sec, nsec
             imu.header.frame_id = f'{name}_tsf85'
             imus.publish(imu)
+        elif sample.pressure_mn is None:
+            return   # neither a frame nor an IMU sample: nothing published
         self.published += 1
 
     def destroy_node(self) -> None:
@@ -152,6 +183,6 @@ class Tsf85Node(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the node until Ctrl-C or SIGTERM; 0 after a clean shutdown."""
+    """Run the node until Ctrl-C or SIGTERM; 0 after a clean shutdown, 1 after a refusal."""
     rclpy.init(args=args)
-    return run_node(Tsf85Node)
+    return run_node(Tsf85Node, refusals=(ConfigurationError,))

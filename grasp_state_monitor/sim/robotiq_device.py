@@ -21,7 +21,8 @@ and can start paused (a grasp set up, waiting for the loop to be ready).
 
 What a test can do to it (each recorded): set gFLT (:meth:`RobotiqDevice.set_fault`), refuse
 the next writes with a Modbus exception (:meth:`~RobotiqDevice.refuse_writes`), send
-malformed replies (:meth:`~RobotiqDevice.corrupt_replies`: the CRC of the frame broken),
+malformed replies (:meth:`~RobotiqDevice.corrupt_replies`: the CRC of the frame broken;
+:meth:`~RobotiqDevice.short_replies`: a status read answered with one register),
 disappear (:meth:`~RobotiqDevice.disappear`: the server closed, its connections dropped)
 and come back (:meth:`~RobotiqDevice.reappear`, on the same port). Every accepted write is
 logged with the simulated and the wall time (:attr:`RobotiqDevice.writes`), and the open
@@ -43,6 +44,7 @@ from typing import Any
 from grasp_state_monitor.sim.robotiq_servo import RobotiqServo, ServoCommand, ServoStatus
 from pymodbus.constants import ExcCodes
 from pymodbus.framer import FramerType
+from pymodbus.framer.rtu import FramerRTU
 from pymodbus.server import ModbusTcpServer
 from pymodbus.simulator import DataType, SimData, SimDevice
 
@@ -138,6 +140,8 @@ class RobotiqDevice:
         self._on_step = on_step
         self._refuse: list[ExcCodes] = []
         self._corrupt = 0
+        self._short = 0
+        self.shortened = 0
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, daemon=True,
                                         name=f'robotiq-device-{port}')
@@ -275,6 +279,10 @@ class RobotiqDevice:
         return None
 
     def _trace_packet(self, sending: bool, data: bytes) -> bytes:
+        if sending and self._short > 0 and len(data) > 5 and data[1] == 4:
+            self._short -= 1
+            self.shortened += 1
+            return _short_reply(data)
         if sending and self._corrupt > 0 and data:
             self._corrupt -= 1
             self.corrupted += 1
@@ -300,6 +308,15 @@ class RobotiqDevice:
             self._corrupt += count
         self._loop.call_soon_threadsafe(arm)
 
+    def short_replies(self, count: int = 1) -> None:
+        """Answer the next ``count`` status reads with one register instead of three.
+
+        A well-formed frame (its CRC is right) that is too short for the status.
+        """
+        def arm() -> None:
+            self._short += count
+        self._loop.call_soon_threadsafe(arm)
+
     def disappear(self) -> None:
         """Close the server and drop its connections; the gripper itself goes on."""
         self._call(self._shutdown())
@@ -313,6 +330,13 @@ class RobotiqDevice:
         async def wrapped() -> Any:
             return fn()
         return self._call(wrapped())
+
+
+def _short_reply(frame: bytes) -> bytes:
+    """Return an RTU read reply cut to its first register, with its CRC made again."""
+    body = frame[:2] + bytes([2]) + frame[3:5]
+    crc = FramerRTU.compute_CRC(body)
+    return body + bytes([crc >> 8, crc & 0xFF])
 
 
 def serve(port: int, device_id: int = 9, theta1: float = 0.0, theta2: float = 0.0) -> int:

@@ -217,6 +217,37 @@ def test_malformed_reply_is_a_warning_and_the_link_stays(tmp_path: Any) -> None:
         assert b.node.health.connected
 
 
+def test_short_status_replies_lose_the_link_and_the_bridge_connects_again(
+        tmp_path: Any) -> None:
+    """A reply too short for the status, mid-run and while connecting: no dead link thread."""
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path) as b:
+        dev.short_replies(5)   # 3 in a row lose the link; the next 2 are its reconnections
+        assert wait_for(lambda: dev.shortened == 5)
+        assert wait_for(b.level_seen(3, 'the reply to the status read is unusable'))
+        joints = len(b.joints)
+        assert wait_for(lambda: b.node.health.connected and len(b.joints) > joints + 5)
+        assert b.node._thread.is_alive()
+
+
+def test_a_write_under_a_blocking_fault_is_written_once(tmp_path: Any) -> None:
+    """The library raises on the fault in the reply to a write: the write went out."""
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path) as b:
+        dev.set_fault(14)
+        assert wait_for(b.level_seen(2, 'gFLT 14'))
+        b.command(0.8)
+        assert wait_for(lambda: forces(dev) == [rfr_for(0.8)])
+        time.sleep(0.3)
+        assert forces(dev) == [rfr_for(0.8)]   # not written again at every slot
+        assert 'refused' not in b.node.health.errors
+
+
+def test_an_effort_command_with_an_empty_label_is_its_one_value(tmp_path: Any) -> None:
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path) as b:
+        layout = MultiArrayLayout(dim=[MultiArrayDimension(label='', size=1, stride=1)])
+        b.effort.publish(Float64MultiArray(layout=layout, data=[0.8]))
+        assert wait_for(lambda: forces(dev) == [rfr_for(0.8)])
+
+
 def test_a_second_bridge_on_the_device_is_refused(tmp_path: Any) -> None:
     with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path):
         context = Context()

@@ -83,3 +83,42 @@ def test_the_node_publishes_the_frames_and_reports_a_vanished_device(ros_context
     assert imus[0].orientation_covariance[0] == -1.0
     error = next(s for s in statuses if s.level == DiagnosticStatus.ERROR)
     assert f'TSF-85 on {device.port}' in error.message and 'disappeared' in error.message
+
+
+def test_a_port_that_sends_nothing_is_a_warning_until_the_sensor_streams(ros_context) -> None:
+    """The port opens, but no packet comes (not the hub, or no autosend): WARN, then OK."""
+    gate = threading.Event()
+    with SimulatedTsf85(samples(20), gate=gate) as device:
+        node = Tsf85Node(context=ros_context, parameter_overrides=[
+            Parameter('port', value=device.port), Parameter('period_ms', value=2),
+            Parameter('reopen_period', value=0.2)])
+        listener = rclpy.create_node('tsf85_listener', context=ros_context)
+        statuses = []
+        listener.create_subscription(DiagnosticArray, '/diagnostics',
+                                     lambda m: statuses.extend(m.status), 100)
+        executor = SingleThreadedExecutor(context=ros_context)
+        executor.add_node(node)
+        executor.add_node(listener)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread.start()
+        try:
+            assert wait(lambda: any(s.level == DiagnosticStatus.WARN for s in statuses))
+            warn = next(s for s in statuses if s.level == DiagnosticStatus.WARN)
+            assert 'no sample from the sensor for' in warn.message
+            assert device.port in warn.message
+            gate.set()
+            assert wait(lambda: device.done.is_set())
+            seen = len(statuses)
+            assert wait(lambda: any(s.level == DiagnosticStatus.OK and 'streaming' in s.message
+                                    for s in statuses[seen:]))
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            listener.destroy_node()
+            thread.join(timeout=5)
+
+
+def test_a_period_out_of_the_sensor_range_is_refused_at_start(ros_context) -> None:
+    from grasp_state_monitor.ros.node import ConfigurationError
+    with pytest.raises(ConfigurationError, match=r'period_ms: must be in \[0, 255\] \(got 300\)'):
+        Tsf85Node(context=ros_context, parameter_overrides=[Parameter('period_ms', value=300)])
