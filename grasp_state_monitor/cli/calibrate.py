@@ -18,7 +18,9 @@ spring, the effort-to-torque scale that fits best and whether the data fix it (t
 does not apply a scale: it is reported for the torque map of the gripper's driver).
 
 Exit status: 0, 1 when a bag could not be read or a finger had no slide (the others are
-calibrated), 2 for bad options or configuration.
+calibrated), 2 for bad options or configuration (also an ``--out`` that is a directory or
+the ``--config`` file itself, and a bag given twice: its slides would be both fitted and held
+out), 130 when interrupted (nothing written).
 """
 
 from __future__ import annotations
@@ -127,14 +129,43 @@ def _text(cal: Any) -> str:
     return text
 
 
+def _refused(opts: argparse.Namespace) -> str | None:
+    """Return why the command cannot run as asked (``--out``, repeated bags), None if it can."""
+    from grasp_state_monitor.cli.out_path import out_file_problem
+    from grasp_state_monitor.cli.replay import _repeated
+
+    unusable = out_file_problem(opts.out, [opts.config])
+    if unusable:
+        return f'--out: {unusable}'
+    repeated = _repeated(opts.bags)
+    if repeated:
+        return (f'{repeated[0]} is given more than once: its slides would be fitted and held '
+                'out at once')
+    return None
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 1 a bag or finger failed, 2 usage)."""
+    opts = build_parser().parse_args(argv)
+    refused = _refused(opts)
+    if refused:
+        print(f'{PROG}: error: {refused}', file=sys.stderr)
+        return 2
+    try:
+        return _fit_and_write(opts)
+    except KeyboardInterrupt:
+        print(f'{PROG}: interrupted: nothing written (the fit takes the slides of every bag)',
+              file=sys.stderr)
+        return 130
+
+
+def _fit_and_write(opts: argparse.Namespace) -> int:
+    """Replay the bags, fit each finger, write the file; return the exit status."""
     from grasp_state_monitor.bags.reader import BagError
     from grasp_state_monitor.cli.replay import _parse_params, _read_topics
     from grasp_state_monitor.replay.bag_replay import ReplayError
     from grasp_state_monitor.supervision.calibration import calibrate
 
-    opts = build_parser().parse_args(argv)
     try:
         params = _parse_params(opts.param)
         (config, supervisor), slides, errors = _slides(opts, params,

@@ -22,8 +22,10 @@ feasibility and reason), ``front.csv`` (the Pareto front), ``summary.json`` and
 ``design.png`` (:mod:`grasp_state_monitor.design.outputs`,
 :mod:`grasp_state_monitor.viz.design_plot`).
 
-Exit status: 0 done, 1 no feasible design (the files are written, without best.yaml),
-2 bad input (the message names the option, or the file and the parameter).
+Exit status: 0 done, 1 no feasible design (the files are written, without best.yaml, and
+an earlier run's best.yaml is removed), 2 bad input (the message names the option, or the
+file and the parameter; an ``--out`` that cannot hold the files is refused before the
+search), 130 interrupted (Ctrl-C: the files hold the designs evaluated before it).
 """
 
 from __future__ import annotations
@@ -39,6 +41,8 @@ from grasp_state_monitor.errors import GraspStateError
 __all__ = ['build_parser', 'main']
 
 PROG = 'grasp-state-design'
+#: The files written into ``--out``.
+OUTPUT_FILES = ('designs.csv', 'front.csv', 'best.yaml', 'summary.json', 'design.png')
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -132,12 +136,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         opts = parser.parse_args(argv)
     except SystemExit as exc:  # argparse has printed its message on stderr
         return exc.code if isinstance(exc.code, int) else 2
+    from grasp_state_monitor.cli.out_path import out_dir_problem
     from grasp_state_monitor.design.job import prepare, write_outputs
+    from grasp_state_monitor.design.space import DesignError
 
     try:
         _check_numbers(opts)
         job = prepare(opts)
-        summary = write_outputs(job, _search(opts, job), opts.out)
+        unusable = out_dir_problem(opts.out, OUTPUT_FILES)
+        if unusable:
+            raise DesignError(f'--out: {unusable}')
+        result = _search(opts, job)
+        summary = write_outputs(job, result, opts.out)
     except (GraspStateError, ValueError) as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
@@ -145,6 +155,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'{PROG}: error: cannot write {opts.out}: {exc}', file=sys.stderr)
         return 2
     print(_report(summary))
+    if result.interrupted:
+        print(f"{PROG}: interrupted after {summary['evaluations']} designs: the files hold "
+              'them', file=sys.stderr)
+        return 130
     if summary['best'] is None:
         print(f"{PROG}: error: no feasible design among {summary['evaluations']}: the bounds "
               '(--vary) and constraints (--constraint) admit none; designs.csv gives each '

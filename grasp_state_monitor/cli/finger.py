@@ -88,10 +88,19 @@ def parameter_document(model_path: Path, proximal: str, distal: str, actuator: s
 
 def main(args: list[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 1 unsupported model, 2 usage)."""
-    opts = build_parser().parse_args(args)
+    parser = build_parser()
+    opts = parser.parse_args(args)
+    from grasp_state_monitor.cli.out_path import out_file_problem
     from grasp_state_monitor.errors import FingerConfigError
     from grasp_state_monitor.sim.mjcf_finger import ModelFingerError
+    from grasp_state_monitor.supervision.parameters import finger_name_problem
     import yaml
+
+    refused = finger_name_problem(opts.finger)
+    refused = f'--finger: {refused}' if refused else None
+    unusable = out_file_problem(str(opts.out), [str(opts.mjcf)])
+    if refused or unusable:
+        parser.error(refused or f'--out: {unusable}')
 
     try:
         document = parameter_document(opts.mjcf, opts.proximal, opts.distal, opts.actuator,

@@ -27,7 +27,11 @@ warned, leads 0.77-0.90 s; 0 false alarms``, and of several bags one more line t
 them all (``60 bags, 120 grasps: ...``). A bag that cannot be read to its end (truncated,
 corrupt, a missing topic or message type) is reported with its name and the problem; the
 files are still written for the part that was read, the summary says ``"error"``, the other
-bags are processed and the exit status is 1. Bad options or configuration exit with 2.
+bags are processed and the exit status is 1. Bad options or configuration exit with 2 (an
+``--out`` that cannot hold the results is refused before any bag is replayed). Ctrl-C
+writes ``fleet.csv`` of the bags done and exits with 130. A bag given twice is warned of
+(it is replayed twice); output directories stay distinct (``bag``, ``bag_1``, and
+``bag_2`` for a repeat when another bag is called ``bag_1``).
 
 ``OUT/fleet.csv`` and ``OUT/fleet.png`` sum up all bags, one row per bag and finger
 (:mod:`grasp_state_monitor.replay.fleet`). ``--jobs N`` analyses bags in N local processes;
@@ -218,8 +222,14 @@ def _run(opts: argparse.Namespace, tasks: list[Task], done: Callable[[dict[str, 
             bar.close()
         return
     bar = progress_bar(show, len(tasks), 'bags', 'bag')
+    given: dict[str, str] = {}
+    if opts.scheduler:   # a worker has another working directory: absolute paths, shown as given
+        given = {os.path.abspath(t[0]): t[0] for t in tasks}
+        tasks = [(os.path.abspath(bag), out, os.path.abspath(config), params, topics, report,
+                  method) for bag, out, config, params, topics, report, method in tasks]
 
     def finished(result: dict[str, Any]) -> None:
+        result['bag'] = given.get(result['bag'], result['bag'])
         done(result)
         if bar is not None:
             bar.update(1)
@@ -251,6 +261,18 @@ def _write_fleet(out_dir: str, results: list[dict[str, Any]], figure: bool) -> l
     return []
 
 
+def _repeated(bags: Sequence[str]) -> list[str]:
+    """Return the bags (as given) that name a path given before (links resolved)."""
+    seen: set[str] = set()
+    out = []
+    for bag in bags:
+        real = os.path.realpath(bag)
+        if real in seen:
+            out.append(bag)
+        seen.add(real)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 1 a bag failed, 2 usage)."""
     parser = build_parser()
@@ -275,6 +297,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, ReplayError, BagError) as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
+    from grasp_state_monitor.cli.out_path import out_dir_problem
+
+    unusable = out_dir_problem(opts.out, ('fleet.csv', 'fleet.png'))
+    if unusable:
+        print(f'{PROG}: error: --out: {unusable}', file=sys.stderr)
+        return 2
+    for bag in _repeated(opts.bags):
+        print(f'{PROG}: warning: {bag} is given more than once: it is replayed, and its '
+              'grasps counted, once per time', file=sys.stderr)
     outs = [os.path.join(opts.out, n) for n in bag_output_names(opts.bags)]
     method = 'messages' if opts.per_message else 'batch'
     report = 'none' if opts.no_report else (
@@ -291,17 +322,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         if result['error']:
             print(f"{PROG}: error: {result['error']}", file=sys.stderr, flush=True)
 
+    interrupted = False
     try:
         _run(opts, tasks, done, not opts.no_progress and sys.stderr.isatty())
     except ValueError as exc:
         print(f'{PROG}: error: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:   # keep the bags done: their table is written below
+        interrupted = True
     ordered = [results[out] for out in outs if out in results]
     if len(ordered) > 1:
         print(fleet_text(ordered), flush=True)
     problems = _write_fleet(opts.out, ordered, report != 'none')
     for problem in problems:
         print(f'{PROG}: error: {problem}', file=sys.stderr)
+    if interrupted:
+        print(f'{PROG}: interrupted: {len(ordered)} of {len(tasks)} bags done, in '
+              f"{os.path.join(opts.out, 'fleet.csv')}", file=sys.stderr)
+        return 130
     return 1 if problems or any(r['error'] for r in ordered) else 0
 
 

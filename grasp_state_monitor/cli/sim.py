@@ -16,6 +16,7 @@ Each scenario NAME gives ``DIR/NAME/bag/`` (the rosbag2 bag) and
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 import sys
 from typing import Any
@@ -56,6 +57,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _number_problem(opts: argparse.Namespace) -> str | None:
+    """Return what is wrong with the numbers and the finger name of the options, or None."""
+    from grasp_state_monitor.supervision.parameters import finger_name_problem
+
+    if not (math.isfinite(opts.rate) and opts.rate > 0):
+        return f'--rate must be a finite number > 0 (got {opts.rate!r})'
+    if not 0.0 <= opts.dropout < 1.0:
+        return '--dropout must be in [0, 1)'
+    if not (math.isfinite(opts.noise) and opts.noise >= 0):
+        return f'--noise must be a finite number >= 0 (got {opts.noise!r})'
+    if opts.seed < 0:
+        return f'--seed must be >= 0 (got {opts.seed})'
+    name = finger_name_problem(opts.finger)
+    return f'--finger: {name}' if name else None
+
+
 def main(args: list[str] | None = None) -> int:
     """Run the command line; return the exit status (0 ok, 1 failure, 2 usage)."""
     parser = build_parser()
@@ -82,12 +99,9 @@ def main(args: list[str] | None = None) -> int:
         parser.error(f'unknown scenario(s): {", ".join(unknown)} (see --list)')
     if opts.out is None:
         parser.error('--out DIR is required to write bags')
-    if not opts.rate > 0:
-        parser.error('--rate must be > 0')
-    if not 0.0 <= opts.dropout < 1.0:
-        parser.error('--dropout must be in [0, 1)')
-    if opts.noise < 0:
-        parser.error('--noise must be >= 0')
+    problem = _number_problem(opts)
+    if problem:
+        parser.error(problem)
 
     from grasp_state_monitor.bags.writer import BagWriteError, write_bag, write_ground_truth
     from grasp_state_monitor.sim.mjcf import SimConfigError
@@ -105,7 +119,7 @@ def main(args: list[str] | None = None) -> int:
             counts = write_bag(result.samples, target / 'bag', storage=opts.storage,
                                finger=opts.finger)
             truth_path = write_ground_truth(result.truth, target / 'ground_truth.json')
-        except (SimConfigError, BagWriteError) as exc:
+        except (SimConfigError, BagWriteError, ValueError) as exc:
             print(f'{name}: error: {exc}', file=sys.stderr)
             status = 1
             continue

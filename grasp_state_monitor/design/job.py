@@ -232,6 +232,8 @@ def write_outputs(job: DesignJob, result: SearchResult, out_dir: str | os.PathLi
         outputs.write_best_yaml(job.config, {v.full_name(job.problem.finger): x for v, x in
                                              zip(variables, best_values, strict=True)},
                                 out / 'best.yaml', _header(job, best))
+    else:   # no feasible design: no best.yaml, not even an earlier run's
+        (out / 'best.yaml').unlink(missing_ok=True)
     data = _summary(job, result, best, out)
     (out / 'summary.json').write_text(json.dumps(data, indent=2, allow_nan=False) + '\n',
                                       encoding='utf-8')

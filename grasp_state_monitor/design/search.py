@@ -47,11 +47,14 @@ class SearchResult:
             each with its ``design`` index and ``generation``.
         best: Index of the best design, None if no design is feasible.
         front: Indices of the Pareto front (empty if no design is feasible).
+        interrupted: Whether Ctrl-C stopped the search: the records are the generations
+            evaluated before it.
     """
 
     records: list[dict[str, Any]]
     best: int | None
     front: list[int]
+    interrupted: bool = False
 
 
 def population_size(budget: int) -> int:
@@ -129,6 +132,18 @@ def run_search(variables: Sequence[Variable], objectives: Sequence[str], budget:
         raise DesignError(f'--budget: must be >= 1 (got {budget})')
     algorithm = _algorithm(variables, objectives, budget, seed, start)
     records: list[dict[str, Any]] = []
+    try:
+        _generations(algorithm, objectives, budget, mapper, tick, records)
+    except KeyboardInterrupt:   # keep what was evaluated: the caller writes it
+        return SearchResult(records, best_index(records, objectives),
+                            front_indices(records, objectives), interrupted=True)
+    return SearchResult(records, best_index(records, objectives),
+                        front_indices(records, objectives))
+
+
+def _generations(algorithm: Any, objectives: Sequence[str], budget: int, mapper: Mapper,
+                 tick: Callable[[], None], records: list[dict[str, Any]]) -> None:
+    """Ask, evaluate and tell generations until ``records`` holds ``budget`` designs."""
     generation = 0
     while len(records) < budget:
         offspring = algorithm.ask()
@@ -143,8 +158,6 @@ def run_search(variables: Sequence[Variable], objectives: Sequence[str], budget:
         algorithm.evaluator.n_eval += len(batch)
         algorithm.tell(infills=offspring)
         generation += 1
-    return SearchResult(records, best_index(records, objectives),
-                        front_indices(records, objectives))
 
 
 def best_index(records: Sequence[dict[str, Any]], objectives: Sequence[str]) -> int | None:

@@ -672,10 +672,26 @@ def bag_output_names(bags: Sequence[str | os.PathLike[str]]) -> list[str]:
         if not changed:
             break
         names = [name(p, d) for p, d in zip(paths, depth, strict=True)]
-    seen: dict[str, int] = {}
+    return _counted(names)
+
+
+def _counted(names: Sequence[str]) -> list[str]:
+    """Return the names with a counter on each repeat, unique against every other name too.
+
+    >>> _counted(['bag', 'bag', 'bag_1'])
+    ['bag', 'bag_2', 'bag_1']
+    """
+    taken = set(names)
+    seen: set[str] = set()
     out = []
     for n in names:
-        k = seen.get(n, 0)
-        seen[n] = k + 1
-        out.append(n if k == 0 else f'{n}_{k}')
+        if n not in seen:
+            seen.add(n)
+            out.append(n)
+            continue
+        k = 1
+        while f'{n}_{k}' in taken:
+            k += 1
+        taken.add(f'{n}_{k}')
+        out.append(f'{n}_{k}')
     return out

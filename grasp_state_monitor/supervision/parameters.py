@@ -72,6 +72,7 @@ __all__ = [
     'clip',
     'config_from_files',
     'config_from_overrides',
+    'finger_name_problem',
     'finger_specs',
     'flatten_parameters',
     'fully_qualified_name',
@@ -786,6 +787,20 @@ def check_value(spec: ParamSpec, value: Any) -> Any:
     return out
 
 
+def finger_name_problem(name: str) -> str | None:
+    """Return why ``name`` cannot name a finger (its parameters' prefix), None if it can.
+
+    >>> finger_name_problem('right') is None, finger_name_problem('plane')
+    (True, "finger name 'plane' is reserved")
+    """
+    if not _FINGER_NAME.match(name):
+        return (f'finger name {name!r} must start with a letter and contain only letters, '
+                'digits and underscores')
+    if name in _RESERVED_FINGER_NAMES:
+        return f'finger name {name!r} is reserved'
+    return None
+
+
 def _check_fingers(value: Any) -> list[str]:
     spec = node_specs()[0]
     fingers = check_value(spec, value)
@@ -793,12 +808,9 @@ def _check_fingers(value: Any) -> list[str]:
         raise ParameterError('fingers', 'must name at least one finger (got [])')
     seen: set[str] = set()
     for name in fingers:
-        if not _FINGER_NAME.match(name):
-            raise ParameterError(
-                'fingers', f'finger name {name!r} must start with a letter and contain only '
-                           'letters, digits and underscores')
-        if name in _RESERVED_FINGER_NAMES:
-            raise ParameterError('fingers', f'finger name {name!r} is reserved')
+        problem = finger_name_problem(name)
+        if problem:
+            raise ParameterError('fingers', problem)
         if name in seen:
             raise ParameterError('fingers', f'finger name {name!r} appears twice')
         seen.add(name)

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_state_monitor.conventions import GRASP_ENDS, LOSS_ENDS
+from grasp_state_monitor.viz.figure_file import write_png
 
 __all__ = ['MAX_LISTED', 'write_fleet_figure']
 
@@ -119,7 +120,4 @@ def write_fleet_figure(rows: Sequence[Mapping[str, str]], path: str | os.PathLik
     bags = len({row['bag'] for row in rows})
     fig.suptitle(f'{bags} bags, {sum(1 for r in rows if r["finger"])} fingers, '
                  f'{len(grasps)} grasps')
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
-    return out
+    return write_png(fig, path, dpi=90)

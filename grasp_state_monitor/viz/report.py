@@ -44,6 +44,7 @@ from grasp_state_monitor.conventions import GRASP_ENDS, LOSS_ENDS
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.plane.plane import GraspPlane
 from grasp_state_monitor.supervision.fields import row_columns
+from grasp_state_monitor.viz.figure_file import write_png
 from grasp_state_monitor.viz.plotting import OUTCOME_COLOURS, OUTCOME_LABELS, plot_plane
 import numpy as np
 
@@ -249,10 +250,7 @@ def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]] | ReportTimel
                      planes[name], finger_info.get(name, {}),
                      [g for g in grasps if g.get('finger') == name], (t0, t_end),
                      trajectories)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(os.fspath(path), format='png')
-    return path
+    return write_png(fig, path)
 
 
 def _axes(fig: Any, box: tuple[float, float]) -> tuple[Any, Any, Any, Any]:

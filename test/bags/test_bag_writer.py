@@ -151,3 +151,25 @@ def test_cli_writes_bag_and_truth(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         sim_main(['no_such_scenario', '--out', str(tmp_path)])
     assert exc.value.code == 2
+
+
+@pytest.mark.parametrize(('extra', 'message'), [
+    (['--rate', 'inf'], '--rate must be a finite number > 0 (got inf)'),
+    (['--noise', 'nan'], '--noise must be a finite number >= 0 (got nan)'),
+    (['--noise', 'inf'], '--noise must be a finite number >= 0 (got inf)'),
+    (['--seed', '-1'], '--seed must be >= 0 (got -1)'),
+    (['--finger', 'a b'], "--finger: finger name 'a b' must start with a letter"),
+    (['--finger', ''], "--finger: finger name '' must start with a letter"),
+])
+def test_sim_refuses_numbers_and_names_that_make_no_bag(tmp_path, capsys, extra, message):
+    """Usage errors naming the option, before any simulation: no traceback, no bag."""
+    with pytest.raises(SystemExit) as info:
+        sim_main(['set2_equilibrium', '--out', str(tmp_path), *extra])
+    assert info.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
+
+
+def test_sim_reports_a_rate_beyond_its_time_step_without_a_traceback(tmp_path, capsys):
+    assert sim_main(['set2_equilibrium', '--out', str(tmp_path), '--rate', '10000']) == 1
+    assert 'set2_equilibrium: error: rate: must be in (0, 5000] Hz' in capsys.readouterr().err

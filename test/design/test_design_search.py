@@ -307,3 +307,39 @@ def test_best_document_writes_into_dotted_keys_and_the_last_section(tmp_path):
     assert values['finger.model.transmission.a'] == 0.9
     assert values['finger.model.transmission.b'] == 1.2
     assert values['finger.model.spring.stiffness'] == 0.01
+
+
+def test_a_run_without_a_feasible_design_removes_an_earlier_best_yaml(tmp_path, capsys):
+    """The directory then holds this run's files only: no best design of another search."""
+    assert design(tmp_path, '--budget', '3') == 0
+    assert (tmp_path / 'out' / 'best.yaml').exists()
+    assert design(tmp_path, '--budget', '3', '--constraint', 'stable_share>=1.5') == 1
+    assert not (tmp_path / 'out' / 'best.yaml').exists()
+
+
+def test_an_out_that_cannot_hold_the_files_is_refused_before_the_search(tmp_path, capsys):
+    (tmp_path / 'a_file').write_text('x')
+    assert design(tmp_path, '--budget', '200', out='a_file') == 2
+    err = capsys.readouterr().err
+    assert f'--out: {tmp_path / "a_file"}: it exists and is not a directory' in err
+    (tmp_path / 'out' / 'designs.csv').mkdir(parents=True)
+    assert design(tmp_path, '--budget', '200') == 2
+    assert 'designs.csv: is a directory, where an output file goes' in capsys.readouterr().err
+
+
+def test_an_interrupted_search_keeps_the_generations_evaluated():
+    """Ctrl-C during a generation: the search returns those before it, flagged."""
+    problem = set2_problem(steps=20)
+    calls = []
+
+    def mapper(batch, tick):
+        calls.append(len(batch))
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return [evaluate(problem, x) for x in batch]
+
+    start = [0.6667, 1.0, 0.3333, 1.5708]
+    result = run_search(problem.variables, ['stable_share'], 30, 0, start, mapper)
+    assert result.interrupted
+    assert len(result.records) == calls[0] == 10
+    assert result.best is not None and result.best < 10

@@ -6,6 +6,7 @@ command-line tool is run in-process on real bags: timelines, summaries, figures,
 unknown topics and types, several formats and parallel jobs.
 """
 
+import csv
 import fcntl
 import json
 import math
@@ -381,6 +382,37 @@ def test_output_names_stay_unique():
     assert bag_output_names(['a/set1/bag', 'a/set2/bag', 'x.bag']) == [
         'set1_bag', 'set2_bag', 'x']
     assert bag_output_names(['r/bag', 'r/bag']) == ['bag', 'bag_1']
+    # A repeat does not take the name of another bag called bag_1.
+    assert bag_output_names(['r/bag', 'r/bag', 'c/bag_1']) == ['bag', 'bag_2', 'bag_1']
+
+
+def test_a_repeated_bag_keeps_every_bag_its_own_row_and_directory(
+        scenarios, tmp_path, capsys):
+    """The same bag twice next to another bag called bag_1: three rows, three outcomes."""
+    eject = scenarios['set2_closing_ejection']
+    other = tmp_path / 'collide' / 'bag_1'
+    other.parent.mkdir()
+    shutil.copytree(scenarios['set2_two_contact']['bag'], other)
+    out = tmp_path / 'out'
+    assert cli(eject['bag'], eject['bag'], other, '--config', eject['config'], '--out', out,
+               '--no-report') == 0
+    captured = capsys.readouterr()
+    assert 'is given more than once' in captured.err
+    with open(out / 'fleet.csv', newline='', encoding='utf-8') as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r['bag'] for r in rows] == [str(eject['bag']), str(eject['bag']), str(other)]
+    assert rows[0]['predicted_outcome'] == rows[1]['predicted_outcome'] == 'EJECTION_CLOSING'
+    assert rows[2]['predicted_outcome'] == 'STABLE_TWO_CONTACT'
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ['bag', 'bag_1', 'bag_2']
+
+
+def test_an_out_that_is_a_file_is_refused_before_any_bag(scenarios, tmp_path, capsys):
+    item = scenarios['set2_closing_ejection']
+    (tmp_path / 'f').write_text('x')
+    assert cli(item['bag'], '--config', item['config'], '--out', tmp_path / 'f') == 2
+    captured = capsys.readouterr()
+    assert f"--out: {tmp_path / 'f'}: it exists and is not a directory" in captured.err
+    assert captured.out == ''
 
 
 # -- damaged bags, unknown topics and types -----------------------------------------------

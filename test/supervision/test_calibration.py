@@ -85,14 +85,30 @@ def test_the_damping_of_the_mujoco_finger_is_found_and_times_held_out_slides(bag
     assert cal.torque_scale is None          # no spring: not fixed by the timing
 
 
-def test_an_out_that_cannot_be_written_is_a_named_error(bags, tmp_path, capsys):
+def test_an_out_that_cannot_be_written_is_refused_before_the_fit(bags, tmp_path, capsys):
     config_path, runs = bags
     out = tmp_path / 'a_directory'
     out.mkdir()
     assert calibrate_main([str(runs[0][0]), '--config', str(config_path),
-                           '--out', str(out)]) == 1
+                           '--out', str(out)]) == 2
     err = capsys.readouterr().err
-    assert f'cannot write {out}: Is a directory (the fit above is not saved)' in err
+    assert f'--out: {out}: is a directory, where the output file goes' in err
+    assert 'joint_damping' not in capsys.readouterr().out   # refused before any replay
+
+
+def test_the_config_itself_and_a_bag_twice_are_refused(bags, tmp_path, capsys):
+    """Writing over --config would lose it; a bag twice would be fitted and held out."""
+    config_path, runs = bags
+    before = config_path.read_text()
+    assert calibrate_main([str(runs[0][0]), '--config', str(config_path),
+                           '--out', str(config_path)]) == 2
+    assert f'is the input file {config_path}' in capsys.readouterr().err
+    assert config_path.read_text() == before
+    link = tmp_path / 'same_bag'
+    link.symlink_to(runs[0][0])
+    assert calibrate_main([str(runs[0][0]), str(link), '--config', str(config_path),
+                           '--out', str(tmp_path / 'c.yaml')]) == 2
+    assert f'{link} is given more than once' in capsys.readouterr().err
 
 
 def test_the_written_file_is_what_the_replay_starts_on(bags, tmp_path, capsys):
