@@ -45,6 +45,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Sequence
 import contextlib
+import functools
 import gc
 import os
 from pathlib import Path
@@ -199,10 +200,16 @@ class _DaskExecutor(contextlib.AbstractContextManager[Any]):
 
     def pinned(self, worker: str) -> Callable[..., Any]:
         """Return the ``submit`` of tasks that run on the worker at address ``worker``."""
-        executor = self.client.get_executor(pure=False, workers=[worker],
-                                            allow_other_workers=False)
-        submit: Callable[..., Any] = executor.submit
+        # Before the bags queued on that worker (priority): its files are fetched as it
+        # finishes each bag, not once it has replayed all of its queue.
+        submit: Callable[..., Any] = functools.partial(
+            self.client.submit, workers=[worker], allow_other_workers=False, pure=False,
+            priority=1)
         return submit
+
+    def alive(self, worker: str) -> bool:
+        """Whether the worker at address ``worker`` is still in the cluster."""
+        return worker in self.client.scheduler_info().get('workers', {})
 
     def __exit__(self, *exc: object) -> None:
         self.client.close()
@@ -237,7 +244,8 @@ def _run(opts: argparse.Namespace, tasks: list[Task], done: Callable[[dict[str, 
     try:
         manager = _executor(opts, len(tasks))
         with manager as executor:
-            run_tasks(executor, tasks, finished, getattr(manager, 'pinned', None))
+            run_tasks(executor, tasks, finished, getattr(manager, 'pinned', None),
+                      getattr(manager, 'alive', None))
     finally:
         if bar is not None:
             bar.close()
@@ -303,9 +311,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unusable:
         print(f'{PROG}: error: --out: {unusable}', file=sys.stderr)
         return 2
-    for bag in _repeated(opts.bags):
-        print(f'{PROG}: warning: {bag} is given more than once: it is replayed, and its '
-              'grasps counted, once per time', file=sys.stderr)
+    repeated = _repeated(opts.bags)
+    if repeated:
+        named = ', '.join(repeated[:3]) + (f' and {len(repeated) - 3} more' if len(repeated) > 3
+                                           else '')
+        print(f'{PROG}: warning: {named} repeat a bag given before (the same path or a link '
+              'to it): each is replayed, and its grasps counted, once per time',
+              file=sys.stderr)
     outs = [os.path.join(opts.out, n) for n in bag_output_names(opts.bags)]
     method = 'messages' if opts.per_message else 'batch'
     report = 'none' if opts.no_report else (

@@ -40,11 +40,14 @@ from grasp_state_monitor.supervision.grasps import Grasp, grasp_tally, TALLY_FIE
 
 __all__ = [
     'BAG_FILES',
+    'FETCH_POLL_S',
     'FLEET_COLUMNS',
     'LEVELS',
+    'LOST_WORKER_RETRIES',
     'PART_BYTES',
     'REPORTS',
     'BagFiles',
+    'WorkerLostError',
     'analyse_bag',
     'collector_paused',
     'configured',
@@ -352,6 +355,11 @@ def _short_result(bag: str, out_dir: str, result: Any, errors: list[str]) -> dic
 #: Bytes of a part of a bag's file sent back from the machine of its task (each side holds
 #: one part at a time: a worker's memory is set by the replay's piece, not by the bag).
 PART_BYTES = 8 << 20
+#: How often (s) a wait for a part of a bag's files asks the scheduler whether the worker that
+#: holds them is still there (a worker busy with a long bag answers late, a lost one never).
+FETCH_POLL_S = 1.0
+#: Times a bag whose worker left with its files is replayed again before it is an error row.
+LOST_WORKER_RETRIES = 1
 
 
 @dataclass(frozen=True)
@@ -427,8 +435,17 @@ def remove_scratch(scratch: str) -> None:
 Pinned = Callable[[str], Callable[..., 'Future[Any]']]
 
 
+#: Whether a Dask worker (by address) is still in the cluster.
+Alive = Callable[[str], bool]
+
+
+class WorkerLostError(Exception):
+    """The worker that holds a bag's files has left the cluster: the files are lost."""
+
+
 def fetch_bag_files(files: BagFiles, out_dir: str | os.PathLike[str],
-                    pinned: Pinned | None = None) -> list[str]:
+                    pinned: Pinned | None = None, alive: Alive | None = None,
+                    poll_s: float = FETCH_POLL_S) -> list[str]:
     """Write a task's files into ``out_dir``, a part at a time; remove its scratch directory.
 
     Files on this machine (a local process pool's task) are copied; those of a Dask worker
@@ -436,14 +453,30 @@ def fetch_bag_files(files: BagFiles, out_dir: str | os.PathLike[str],
 
     Returns:
         The problems, if any.
+
+    Raises:
+        WorkerLostError: if ``alive`` says that the worker has left while a part is awaited
+            (asked every ``poll_s`` s; without ``alive`` the wait has no end).
     """
     import shutil
     import socket
 
     out = Path(out_dir)
     here = not files.worker and files.host == socket.gethostname()
-    run = (lambda fn, *args: fn(*args)) if here or pinned is None else (
-        lambda fn, *args: pinned(files.worker)(fn, *args).result())
+
+    def remote(fn: Callable[..., Any], *args: Any) -> Any:
+        assert pinned is not None
+        future = pinned(files.worker)(fn, *args)
+        while True:
+            try:
+                return future.result(timeout=poll_s)
+            except TimeoutError:
+                if alive is not None and not alive(files.worker):
+                    raise WorkerLostError(f'the worker {files.worker} that replayed it has '
+                                          'left the cluster: its files are lost') from None
+
+    run = (lambda fn, *args: fn(*args)) if here or pinned is None else remote
+    answering = True
     try:
         out.mkdir(parents=True, exist_ok=True)
         for name in BAG_FILES:
@@ -453,13 +486,19 @@ def fetch_bag_files(files: BagFiles, out_dir: str | os.PathLike[str],
             if here:
                 shutil.copyfile(source, out / name)
                 continue
-            with (out / name).open('wb') as fh:
-                for offset in range(0, files.sizes[name], PART_BYTES):
-                    fh.write(run(read_part, source, offset, PART_BYTES))
+            try:
+                with (out / name).open('wb') as fh:
+                    for offset in range(0, files.sizes[name], PART_BYTES):
+                        fh.write(run(read_part, source, offset, PART_BYTES))
+            except WorkerLostError:
+                (out / name).unlink(missing_ok=True)   # no file cut short under its name
+                answering = False
+                raise
     except OSError as exc:
         return [f'{out}: cannot write the results: {exc}']
     finally:
-        run(remove_scratch, files.scratch)
+        if answering:
+            run(remove_scratch, files.scratch)
     return []
 
 
@@ -470,28 +509,57 @@ def failed_result(bag: str, out_dir: str, exc: BaseException) -> dict[str, Any]:
 
 
 def run_tasks(executor: Executor, tasks: Sequence[Task],
-              done: Callable[[dict[str, Any]], None], pinned: Pinned | None = None) -> None:
+              done: Callable[[dict[str, Any]], None], pinned: Pinned | None = None,
+              alive: Alive | None = None) -> None:
     """Run bag tasks on ``executor`` (a process pool or a Dask executor) as they complete.
 
     Each finished task's files are brought to this machine (:func:`fetch_bag_files`, with
-    ``pinned`` for a Dask cluster's workers), then ``done(result)`` is called, in
-    completion order. A task that raises gives a :func:`failed_result`.
+    ``pinned`` and ``alive`` for a Dask cluster's workers), then ``done(result)`` is called,
+    in completion order. A task that raises gives a :func:`failed_result`. A task whose
+    worker has left before its files came (:class:`WorkerLostError`) is submitted again
+    (:data:`LOST_WORKER_RETRIES` times: the cluster runs it on a worker still there), then
+    gives a :func:`failed_result`.
     """
-    from concurrent.futures import as_completed
+    from concurrent.futures import FIRST_COMPLETED, wait
 
-    futures: dict[Future[Any], Task] = {
-        executor.submit(analyse_bag, *task): task for task in tasks}
-    for future in as_completed(futures):
-        bag, out_dir = futures[future][:2]
-        try:
-            result, files = future.result()
-            problems = fetch_bag_files(files, out_dir, pinned)
-        except Exception as exc:
-            done(failed_result(bag, out_dir, exc))
-            continue
-        if problems:
-            result['error'] = '; '.join([*filter(None, [result.get('error')]), *problems])
-        done(result)
+    pending: dict[Future[Any], tuple[Task, int]] = {
+        executor.submit(analyse_bag, *task): (task, 0) for task in tasks}
+    lost: set[str] = set()   # workers that left the cluster: their files are not waited for
+    while pending:
+        finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+        for future in finished:
+            task, tries = pending.pop(future)
+            try:
+                result = _fetched(future, task[1], pinned, alive, lost)
+            except WorkerLostError as exc:
+                if tries < LOST_WORKER_RETRIES:   # replayed again, on a worker still there
+                    pending[executor.submit(analyse_bag, *task)] = (task, tries + 1)
+                    continue
+                result = failed_result(task[0], task[1], exc)
+            except Exception as exc:
+                result = failed_result(task[0], task[1], exc)
+            done(result)
+
+
+def _fetched(future: Future[Any], out_dir: str, pinned: Pinned | None, alive: Alive | None,
+             lost: set[str]) -> dict[str, Any]:
+    """Return a finished task's result with its files fetched (problems in its error).
+
+    Raises:
+        WorkerLostError: if the worker that holds its files has left (added to ``lost``).
+    """
+    result, files = future.result()
+    try:
+        if files.worker in lost:
+            raise WorkerLostError(f'the worker {files.worker} that replayed it has left '
+                                  'the cluster: its files are lost')
+        problems = fetch_bag_files(files, out_dir, pinned, alive)
+    except WorkerLostError:
+        lost.add(files.worker)
+        raise
+    if problems:
+        result['error'] = '; '.join([*filter(None, [result.get('error')]), *problems])
+    return dict(result)
 
 
 def _number(value: Any) -> str:

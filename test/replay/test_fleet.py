@@ -1,6 +1,7 @@
 """Many bags: the fleet table and figure, and the same results on a real Dask cluster."""
 
 import csv
+import functools
 import json
 from pathlib import Path
 import tempfile
@@ -190,3 +191,26 @@ def test_a_configuration_is_built_once_then_frozen_out_of_the_collectors_way(tmp
     assert list(fleet._CONFIGURED.values()) == [other]
     assert fleet._CONFIGURED and gc.get_freeze_count() > 0
     assert fleet.configured(str(CONFIG), {}, {}) is not first
+
+
+@pytest.mark.slow
+def test_files_on_a_worker_that_does_not_answer_are_an_error_not_a_hang(tmp_path):
+    """A bag whose worker has left: WorkerLostError, not an endless wait; no file cut short."""
+    distributed = pytest.importorskip('distributed')
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, host='127.0.0.1',
+                                  dashboard_address='127.0.0.1:0', processes=True) as cluster, \
+            distributed.Client(cluster) as client:
+        def pinned(worker):   # as grasp-state-replay --scheduler pins its fetches
+            return functools.partial(client.submit, workers=[worker],
+                                     allow_other_workers=False, pure=False, priority=1)
+
+        gone = fleet.BagFiles('another-host', 'tcp://127.0.0.1:9', str(tmp_path / 'scratch'),
+                              {'timeline.csv': 10})
+
+        def alive(worker):   # as grasp-state-replay --scheduler asks the scheduler
+            return worker in client.scheduler_info().get('workers', {})
+
+        with pytest.raises(fleet.WorkerLostError) as info:
+            fleet.fetch_bag_files(gone, tmp_path / 'out', pinned, alive, poll_s=0.2)
+        assert 'tcp://127.0.0.1:9 that replayed it has left the cluster' in str(info.value)
+        assert not (tmp_path / 'out' / 'timeline.csv').exists()

@@ -397,7 +397,7 @@ def test_a_repeated_bag_keeps_every_bag_its_own_row_and_directory(
     assert cli(eject['bag'], eject['bag'], other, '--config', eject['config'], '--out', out,
                '--no-report') == 0
     captured = capsys.readouterr()
-    assert 'is given more than once' in captured.err
+    assert f"{eject['bag']} repeat a bag given before" in captured.err
     with open(out / 'fleet.csv', newline='', encoding='utf-8') as fh:
         rows = list(csv.DictReader(fh))
     assert [r['bag'] for r in rows] == [str(eject['bag']), str(eject['bag']), str(other)]
