@@ -137,11 +137,16 @@ class Commander:
     def on_status(self, status: GripperStatus) -> str:
         """Follow the gripper's status (the regrasp's progress, another master); log line."""
         ours = self.acknowledged
+        if status.activation == 0:   # reset: it echoes no request, and takes none until active
+            return ''
         if ours is not None and ours == self.wanted and status.request_echo != ours.position:
             note = (f"gPR {status.request_echo} is not this bridge's rPR {ours.position}: "
-                    'another master writes to the gripper')
+                    'another master writes to the gripper, or it did not take the request')
             changed, self.foreign = note != self.foreign, note
             return note if changed else ''
+        if self.foreign and ours is not None and status.request_echo == ours.position:
+            self.foreign = ''   # one glitched read, or the other master gone: not sticky
+            return f"gPR {status.request_echo} is this bridge's rPR again"
         if self.phase is Phase.OPENING and ours is not None and ours == self.wanted and (
                 status.stopped and status.request_echo == ours.position):
             self.phase = Phase.CLOSING
@@ -153,10 +158,14 @@ class Commander:
             return 'regrasp: closing written; done'
         return ''
 
-    def due(self, now: float) -> Request | None:
-        """Return the request to write now, or None (nothing new, or too soon)."""
+    def due(self, now: float, activated: bool = True) -> Request | None:
+        """Return the request to write now, or None (nothing new, or too soon).
+
+        Nothing either for a gripper that is not ``activated``: it refuses every motion
+        request until it is.
+        """
         wanted = self.wanted
-        if wanted is None or wanted == self.acknowledged:
+        if wanted is None or wanted == self.acknowledged or not activated:
             return None
         if now - self.last_write < 1.0 / self.max_write_rate:
             return None

@@ -4,10 +4,12 @@
 level of its ``/diagnostics`` status, in this order:
 
 * STALE: no connection (the reason and the next attempt's delay);
-* ERROR: gFLT set (its code and the Robotiq manual's text), another master writing, or the
-  gripper not activated while the bridge does not activate it;
+* ERROR: gFLT set (its code and the Robotiq manual's text), the gripper not activated while
+  the bridge does not activate it, or another master writing (in this order: a gripper that
+  lost its activation echoes no request, which is not another master);
 * WARN: an activation in progress, or a refused or unanswered request in the last
-  :data:`RECENT_S` s (what and how many);
+  :data:`RECENT_S` s (what; the counts are the status's values, so that a device that
+  refuses every request does not change the message, and with it the status, at each one);
 * OK: activated, with gOBJ in words.
 
 Times s.
@@ -70,14 +72,14 @@ def assess(health: LinkHealth, now: float) -> tuple[int, str]:
                        f'next attempt in {health.retry_in:.2g} s')
     if status.fault:
         return ERROR, f'gFLT {status.fault}: {fault_name(status.fault)}'
-    if health.foreign:
-        return ERROR, health.foreign
     if status.activation != ACTIVATED:
         if not health.activating:
-            return ERROR, f'not activated (gSTA {status.activation}) and activate is false'
+            return ERROR, (f'not activated (gSTA {status.activation}) and activate is false: '
+                           'activate the gripper (a power loss or a reset deactivates it)')
         return WARN, f'activating (gSTA {status.activation})'
+    if health.foreign:
+        return ERROR, health.foreign
     words, when = health.last_error
     if now - when < RECENT_S:
-        counts = ', '.join(f'{k} {v}' for k, v in sorted(health.errors.items()))
-        return WARN, f'{words} ({counts} so far)'
+        return WARN, words
     return OK, f'activated; {OBJECT_WORDS[status.object_status]}; gPO {status.position}'

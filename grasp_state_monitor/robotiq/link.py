@@ -220,7 +220,10 @@ class GripperLink:
                 warnings.simplefilter('ignore', UserWarning)  # its empty history at start
                 self._gripper = _Gripper(self._timeout, **self._kwargs)
         except (rq.RobotiqGripperError, ModbusException, OSError) as exc:
-            raise LinkLostError(f'cannot connect: {exc}') from None
+            hint = '' if 'No response' not in str(exc) else (
+                f" (nothing answers as device id {self._kwargs['device_id']}: check "
+                'device_id, the wiring and the baud rate)')
+            raise LinkLostError(f'cannot connect: {exc}{hint}') from None
         except (AttributeError, IndexError, TypeError) as exc:
             # pyrobotiqgripper reads the status when it opens; a reply too short for it
             raise LinkLostError('cannot connect: the reply to the status read is unusable '

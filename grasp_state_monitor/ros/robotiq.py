@@ -82,6 +82,8 @@ __all__ = ['MALFORMED_LIMIT', 'GraspStateRobotiqNode', 'main']
 
 #: Unanswered requests in a row after which the link counts as lost (and is reconnected).
 MALFORMED_LIMIT = 3
+#: Seconds between two log lines of refused or malformed exchanges (each one is counted).
+FAILURE_LOG_PERIOD_S = 1.0
 #: Writes and status reads kept for inspection (tests, benchmarks).
 LOG_LENGTH = 10000
 
@@ -245,6 +247,9 @@ class GraspStateRobotiqNode(Node):
             status = self._link.connect()
             if self.config['activate'] and status.activation != ACTIVATED:
                 self.get_logger().info('activating the gripper')
+                with self._guard:   # WARN "activating" meanwhile, not "not connected"
+                    self.health.connected, self.health.status = True, status
+                self._publish_diagnostics()
                 status = self._link.activate()
         except LinkError as exc:
             self._link.close()
@@ -269,7 +274,8 @@ class GraspStateRobotiqNode(Node):
         """One exchange with the gripper (a due write, else a status read), then the wait."""
         now = time.monotonic()
         with self._guard:
-            request = self.commander.due(now)
+            status = self.health.status
+            request = self.commander.due(now, status is None or status.activation == ACTIVATED)
         try:
             status = self._link.write(request) if request else self._link.read()
         except LinkError as exc:
@@ -304,11 +310,17 @@ class GraspStateRobotiqNode(Node):
             if request is not None:
                 self.commander.failed(time.monotonic())
             self.health.failed(kind, f'{what} {kind}: {exc}', now)
-        self.get_logger().warning(f'{what} {kind}: {exc}; '
-                                  f"{'written again at the next slot' if request else 'skipped'}")
-        self._publish_diagnostics()
+        self.get_logger().warning(
+            f'{what} {kind}: {exc}; '
+            f"{'written again at the next slot' if request else 'skipped'} "
+            f'({self.health.errors.get(kind, 0)} {kind} so far)',
+            throttle_duration_sec=FAILURE_LOG_PERIOD_S)
+        self._publish_diagnostics(only_on_change=True)
 
     def _on_status(self, status: GripperStatus) -> None:
+        before = self.health.status
+        if before is not None and before.activation == ACTIVATED and status.activation == 0:
+            self._deactivated()
         with self._guard:
             note = self.commander.on_status(status)
             self.health.status, self.health.foreign = status, self.commander.foreign
@@ -320,6 +332,23 @@ class GraspStateRobotiqNode(Node):
         self.samples.append(sample)
         self._publish_joint(sample)
         self._publish_diagnostics(only_on_change=True)
+
+    def _deactivated(self) -> None:
+        """Answer gSTA 0 on a live link: a power loss or a reset deactivated the gripper.
+
+        With ``activate`` the link is closed, so that the reconnection activates it again (a
+        full opening and closing); without, the status says so (ERROR) and nothing is written
+        until it is activated.
+        """
+        reason = ('the gripper lost its activation (gSTA 0) on a live link: a power loss or '
+                  'a reset')
+        if not self.config['activate']:
+            self.get_logger().error(f'{reason}; activate it (activate is false)')
+            return
+        self.get_logger().error(f'{reason}; reconnecting to activate it again')
+        self._link.close()
+        with self._guard:
+            self.health.connected, self.health.lost_reason = False, reason
 
     def _pause(self, since: float) -> None:
         """Wait for the next poll, a new command or the next write slot, whichever is first.

@@ -298,6 +298,10 @@ class RobotiqDevice:
         """Set gFLT (see :meth:`RobotiqServo.set_fault`)."""
         self._loop.call_soon_threadsafe(self.servo.set_fault, code)
 
+    def power_cycle(self) -> None:
+        """Cut the gripper's power for a moment; the link stays (RobotiqServo.power_cycle)."""
+        self._loop.call_soon_threadsafe(self.servo.power_cycle)
+
     def refuse_writes(self, count: int = 1, code: ExcCodes = ExcCodes.DEVICE_BUSY) -> None:
         """Answer the next ``count`` writes with the Modbus exception ``code``, unapplied."""
         self._loop.call_soon_threadsafe(self._refuse.extend, [code] * count)

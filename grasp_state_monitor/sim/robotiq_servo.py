@@ -458,6 +458,15 @@ class RobotiqServo:
             self._fault = FAULT_ACTION_DELAYED if self._sta == 1 else FAULT_NOT_ACTIVATED
         self._retarget(ramped)
 
+    def power_cycle(self) -> None:
+        """Lose the power for a moment: every command register back to 0, gSTA 0, no fault.
+
+        The fingers stay where they are (the motor is off until activated again).
+        """
+        self._command, self._sta, self._active_at, self._fault = (
+            ServoCommand(), 0, math.inf, 0)
+        self._retarget(False)
+
     def set_fault(self, code: int) -> None:
         """Set gFLT (a test's fault injection); a major fault (>= 10) stops the motor."""
         if not 0 <= code <= 15:

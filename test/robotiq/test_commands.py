@@ -1,5 +1,7 @@
 """What the bridge writes and when (robotiq/commands.py), at a clock the test gives."""
 
+from dataclasses import replace
+
 from grasp_state_monitor.robotiq.commands import Commander, Phase
 from grasp_state_monitor.robotiq.link import GripperStatus, Request
 from grasp_state_monitor.robotiq.maps import TableMap
@@ -131,3 +133,16 @@ def test_another_master_is_detected() -> None:
     c.on_effort(1.2)
     write(c, 1.0)
     assert c.foreign == ''
+
+
+def test_a_glitched_echo_is_not_another_master_for_good() -> None:
+    """An echo back at the bridge's rPR clears the trace; a reset gripper (gSTA 0) is none."""
+    c = commander()
+    c.on_effort(1.0)
+    write(c, 0.0)
+    assert 'another master' in c.on_status(status(17))
+    assert c.on_status(status(255)) == "gPR 255 is this bridge's rPR again"
+    assert c.foreign == ''
+    reset = replace(status(0), activation=0)
+    assert c.on_status(reset) == '' and c.foreign == ''
+    assert c.due(2.0, activated=False) is None

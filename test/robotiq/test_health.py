@@ -20,7 +20,7 @@ def test_levels_in_order() -> None:
     assert assess(h, 0.0) == (0, 'activated; stopped on an object while closing; gPO 80')
     h.failed('refused', 'write refused: busy', 10.0)
     level, message = assess(h, 10.5)
-    assert level == 1 and message == 'write refused: busy (refused 1 so far)'
+    assert level == 1 and message == 'write refused: busy'   # the counts are in the values
     assert assess(h, 11.5)[0] == 0
     h.status = status(activation=1)
     assert assess(h, 20.0) == (1, 'activating (gSTA 1)')
@@ -31,3 +31,5 @@ def test_levels_in_order() -> None:
     assert level == 2 and message.startswith('gFLT 14: Major faults') and 'Overcurrent' in message
     h.status, h.foreign = status(), 'another master writes to the gripper'
     assert assess(h, 20.0) == (2, 'another master writes to the gripper')
+    h.status, h.activating = status(activation=0), False   # reset: it echoes no request
+    assert assess(h, 20.0)[1].startswith('not activated (gSTA 0) and activate is false')

@@ -248,6 +248,33 @@ def test_an_effort_command_with_an_empty_label_is_its_one_value(tmp_path: Any) -
         assert wait_for(lambda: forces(dev) == [rfr_for(0.8)])
 
 
+def test_a_gripper_that_loses_its_activation_is_activated_again(tmp_path: Any) -> None:
+    """A power blip behind a live link: not another master; the reconnection activates it."""
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path) as b:
+        b.command(0.8)
+        assert wait_for(lambda: forces(dev) == [rfr_for(0.8)])
+        dev.power_cycle()
+        assert wait_for(b.level_seen(3, 'lost its activation (gSTA 0)'))
+        assert wait_for(lambda: dev.servo.status().activation == 3)
+        assert wait_for(lambda: forces(dev)[-1:] == [rfr_for(0.8)] and len(forces(dev)) == 2)
+        assert not any('another master' in m for _, m in b.diagnostics)
+
+
+def test_without_activate_a_reset_gripper_is_an_error_and_no_write_floods(
+        tmp_path: Any) -> None:
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path, activate=False) as b:
+        dev.servo.activate(instantly=True)
+        assert wait_for(lambda: b.node.health.status is not None
+                        and b.node.health.status.activation == 3)
+        seen = len(b.diagnostics)
+        dev.power_cycle()
+        assert wait_for(lambda: any(lv == 2 and 'not activated (gSTA 0) and activate is false'
+                                    in m for lv, m in b.diagnostics[seen:]))
+        b.command(0.8)
+        time.sleep(0.5)
+        assert requests(dev) == [] and 'refused' not in b.node.health.errors
+
+
 def test_a_second_bridge_on_the_device_is_refused(tmp_path: Any) -> None:
     with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path):
         context = Context()
