@@ -36,6 +36,7 @@ from typing import Any, TYPE_CHECKING
 if TYPE_CHECKING:
     from concurrent.futures import Executor, Future
 
+from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.supervision.grasps import Grasp, grasp_tally, TALLY_FIELDS, tally_text
 
 __all__ = [
@@ -439,7 +440,7 @@ Pinned = Callable[[str], Callable[..., 'Future[Any]']]
 Alive = Callable[[str], bool]
 
 
-class WorkerLostError(Exception):
+class WorkerLostError(GraspStateError):
     """The worker that holds a bag's files has left the cluster: the files are lost."""
 
 

@@ -56,7 +56,12 @@ import time
 from typing import Any
 
 from grasp_state_monitor.ros.executable import run_node
-from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS, parameter_descriptor
+from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS
+from grasp_state_monitor.ros.node_parameters import (
+    naming_the_change,
+    parameter_descriptor,
+    ScreenedNode,
+)
 from grasp_state_monitor.supervision import guard_policy
 from grasp_state_monitor.supervision.advice_message import read_advice, read_outcome
 from grasp_state_monitor.supervision.guard_policy import (
@@ -90,6 +95,8 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 MAX_TICK_PERIODS = 2.0
 #: Seconds between two warnings of the same kind of ignored input of one finger.
 INPUT_WARNING_PERIOD_S = 5.0
+#: Period (s) of the check that one monitor publishes each finger's advice.
+GRAPH_CHECK_PERIOD_S = 1.0
 
 
 class _Inputs:
@@ -108,7 +115,7 @@ class _Inputs:
                            self.low_margin, self.atomic)
 
 
-class GraspStateGuardNode(Node):
+class GraspStateGuardNode(ScreenedNode):
     """ROS 2 node that follows the monitor and commands the actuators (module docstring).
 
     Args:
@@ -174,6 +181,9 @@ class GraspStateGuardNode(Node):
         self._tick_clock = _decision_clock(self)
         self._last_tick = self._now()
         self.create_timer(1.0 / config.control_rate, self._on_tick, clock=self._tick_clock)
+        self._publishers_seen: dict[str, int] = {}
+        self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_monitors,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         groups = '; '.join(f"{t} <- [{', '.join(n)}]"
                            for t, n in (config.command_groups()
@@ -195,6 +205,10 @@ class GraspStateGuardNode(Node):
     def last_tick_s(self) -> float:
         """The guard's clock time of its latest decision (s; see :func:`_decision_clock`)."""
         return self._last_tick
+
+    def advice_publishers(self, finger: str) -> int:
+        """Return the publishers of ``finger``'s advice at the last check (1 before one)."""
+        return self._publishers_seen.get(self._config.topic(finger, 'advice'), 1)
 
     def monitor_outcome(self, finger: str) -> str:
         """Return the latest outcome received from the monitor for ``finger`` ('' before one)."""
@@ -237,6 +251,24 @@ class GraspStateGuardNode(Node):
             self._ignore(finger, exc)
             return
         inputs.outcome_time = self._now()
+
+    def _check_monitors(self) -> None:
+        """Warn when a finger's advice has more publishers than one monitor (or again one).
+
+        Two monitors of the same name in the domain publish contradicting advice, and the
+        guard would follow whichever changed last.
+        """
+        for fg in self._config.fingers:
+            topic = self._config.topic(fg.name, 'advice')
+            count = self.count_publishers(topic)
+            before = self._publishers_seen.get(topic, 1)
+            self._publishers_seen[topic] = count
+            if count > 1 and count != before:
+                self.get_logger().warning(
+                    f'{fg.name}: {count} publishers of {topic}: two monitors of the same name? '
+                    'The guard follows whichever advice changed last')
+            elif count <= 1 < before:
+                self.get_logger().info(f'{fg.name}: one publisher of {topic} again')
 
     def _ignore(self, finger: str, exc: ValueError) -> None:
         """Warn of an ignored input, at most once per kind and finger per period, counted."""
@@ -292,8 +324,7 @@ class GraspStateGuardNode(Node):
         try:
             config = guard_policy.build_config(guard_policy.resolve_values(values))
         except ParameterError as exc:
-            self.get_logger().warning(f'parameter change rejected: {exc}')
-            return SetParametersResult(successful=False, reason=str(exc))
+            return self._reject(naming_the_change(exc, ours))
         was_enabled = self._config.enabled
         self._config = config
         changes = ', '.join(f'{p.name} = {p.value!r}' for p in ours)

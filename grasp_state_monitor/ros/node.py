@@ -48,6 +48,12 @@ from grasp_state_monitor.core.march import aot as march_aot
 from grasp_state_monitor.core.plane.classify import warm_up
 from grasp_state_monitor.errors import GraspStateError
 from grasp_state_monitor.ros.executable import run_node
+from grasp_state_monitor.ros.node_parameters import (
+    naming_the_change,
+    parameter_descriptor,
+    plain,
+    ScreenedNode,
+)
 from grasp_state_monitor.supervision import parameters
 from grasp_state_monitor.supervision.advice_message import (
     ADVICE_FIELDS,
@@ -55,7 +61,7 @@ from grasp_state_monitor.supervision.advice_message import (
     advice_vector,
 )
 from grasp_state_monitor.supervision.fields import GRASP_STATE_SIZE
-from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError, ParamSpec
+from grasp_state_monitor.supervision.parameters import NodeConfig, ParameterError
 from grasp_state_monitor.supervision.records import ImuRecord, TactileRecord
 from grasp_state_monitor.supervision.supervisor import (
     build_model,
@@ -73,12 +79,7 @@ from grasp_state_monitor.supervision.supervisor import (
     Update,
 )
 import numpy as np
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import NameValidationException, ParameterException
@@ -105,32 +106,12 @@ import yaml
 RCLError = _rclpy.RCLError
 
 __all__ = ['ConfigurationError', 'GraspStateMonitorNode', 'RosArgs', 'check_params_files', 'main',
-           'parameter_descriptor', 'ros_args', 'spin']
+           'ros_args', 'spin']
 
 #: Seconds between two log lines about input problems.
 PROBLEM_LOG_PERIOD_S = 2.0
 #: A ROS time step back larger than this (s) resets the inputs (e.g. a bag replay looping).
 CLOCK_JUMP_BACK_S = 1.0
-
-_PARAMETER_TYPES = {
-    'bool': Parameter.Type.BOOL,
-    'integer': Parameter.Type.INTEGER,
-    'double': Parameter.Type.DOUBLE,
-    'string': Parameter.Type.STRING,
-    'double_array': Parameter.Type.DOUBLE_ARRAY,
-    'string_array': Parameter.Type.STRING_ARRAY,
-}
-
-#: The parameter types in words, for rejection reasons (by table type and rclpy type name).
-_TYPE_WORDS = {
-    'bool': 'true or false', 'integer': 'an integer',
-    'double': 'a double (a number with a decimal point)', 'string': 'a string',
-    'double_array': 'a list of doubles', 'string_array': 'a list of strings',
-    'NOT_SET': 'no value', 'BOOL': 'true or false', 'INTEGER': 'an integer', 'DOUBLE': 'a double',
-    'STRING': 'a string', 'BYTE_ARRAY': 'a byte array', 'BOOL_ARRAY': 'a list of bools',
-    'INTEGER_ARRAY': 'a list of integers', 'DOUBLE_ARRAY': 'a list of doubles',
-    'STRING_ARRAY': 'a list of strings',
-}
 
 #: Longest wait of one executor turn (s): how soon a shut-down context is noticed.
 SPIN_TIMEOUT_S = 0.1
@@ -153,36 +134,6 @@ STREAM_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
 
 class ConfigurationError(GraspStateError, RuntimeError):
     """The node's parameters break a rule; the node refuses to start."""
-
-
-def parameter_descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """Return the ROS descriptor of a table entry: type, description, range, read-only."""
-    descriptor = ParameterDescriptor(
-        name=spec.name, type=_PARAMETER_TYPES[spec.param_type].value,
-        description=spec.description, additional_constraints=spec.constraints,
-        read_only=spec.read_only)
-    if spec.minimum is not None:
-        if spec.param_type == 'double':
-            top = math.inf if spec.maximum is None else float(spec.maximum)
-            descriptor.floating_point_range = [
-                FloatingPointRange(from_value=float(spec.minimum), to_value=top, step=0.0)]
-        elif spec.param_type == 'integer':
-            top_int = 2 ** 62 if spec.maximum is None else int(spec.maximum)
-            descriptor.integer_range = [
-                IntegerRange(from_value=int(spec.minimum), to_value=top_int, step=1)]
-    return descriptor
-
-
-def _plain(value: Any) -> Any:
-    """Return a parameter value as plain Python (rclpy gives arrays as array.array)."""
-    return value.tolist() if hasattr(value, 'tolist') else value
-
-
-def _type_error(param: Parameter, expected: str) -> ParameterError:
-    """Return the error for a value of the wrong type, naming the parameter and the types."""
-    got = parameters.clip(repr(_plain(param.value)), parameters.MAX_VALUE_CHARS)
-    kind = _TYPE_WORDS.get(param.type_.name, param.type_.name)
-    return ParameterError(param.name, f'must be {expected} (got {kind} {got})')
 
 
 def _stamp_s(msg: Any, now_s: float) -> float:
@@ -238,7 +189,7 @@ class _PlaneWorker:
             thread.join(max(0.0, deadline - time.monotonic()))
 
 
-class GraspStateMonitorNode(Node):
+class GraspStateMonitorNode(ScreenedNode):
     """ROS 2 node that supervises the grasps of one hand (see the module docstring).
 
     Args:
@@ -369,47 +320,6 @@ class GraspStateMonitorNode(Node):
         """Return the latest report published for ``finger`` (None before the first)."""
         return self._latest.get(finger)
 
-    def set_parameters_atomically(self, parameter_list: list[Parameter]) -> SetParametersResult:
-        """Set parameters as rclpy does, first refusing unknown names and wrong types.
-
-        rclpy's own reasons for those do not name the parameter, and an empty name passes
-        its check on undeclared names; here the reason names the parameter (clipped).
-        """
-        refused = self._screen(parameter_list)
-        if refused is not None:
-            return refused
-        return super().set_parameters_atomically(parameter_list)
-
-    def set_parameters(self, parameter_list: list[Parameter]) -> list[SetParametersResult]:
-        """Set parameters one by one (see :meth:`set_parameters_atomically`)."""
-        return [self.set_parameters_atomically([param]) for param in parameter_list]
-
-    def _screen(self, params: Sequence[Parameter]) -> SetParametersResult | None:
-        table = getattr(self, '_table', None)
-        if table is None:
-            return None
-        for param in params:
-            spec = table.get(param.name)
-            if spec is None:
-                if not (param.name and self.has_parameter(param.name)):
-                    return self._reject(parameters.unknown_parameter(param.name, table))
-                current = self.get_parameter(param.name).type_  # rclpy's own: use_sim_time...
-                if (param.type_ != current
-                        and not self.describe_parameter(param.name).dynamic_typing):
-                    return self._reject(_type_error(param, _TYPE_WORDS[current.name]))
-                continue
-            if param.type_ != _PARAMETER_TYPES[spec.param_type]:
-                return self._reject(_type_error(param, _TYPE_WORDS[spec.param_type]))
-            try:
-                parameters.check_value(spec, param.value)
-            except ParameterError as exc:
-                return self._reject(exc)
-        return None
-
-    def _reject(self, exc: ParameterError) -> SetParametersResult:
-        self.get_logger().warning(f'parameter change rejected: {exc}')
-        return SetParametersResult(successful=False, reason=str(exc))
-
     def _on_set_parameters(self, params: Sequence[Parameter]) -> SetParametersResult:
         ours = [p for p in params if p.name in self._table]
         if not ours:
@@ -420,12 +330,12 @@ class GraspStateMonitorNode(Node):
         try:
             config = parameters.build_config(parameters.resolve_values(values))
         except ParameterError as exc:
-            return self._reject(_naming_the_change(exc, ours))
+            return self._reject(naming_the_change(exc, ours))
         self._config = config
         for name in self._sup.apply_config(config.monitor):
             self._worker.submit(config.monitor.finger(name), config.monitor.plane)
         changes = ', '.join(
-            f'{p.name} = {parameters.clip(repr(_plain(p.value)), parameters.MAX_VALUE_CHARS)}'
+            f'{p.name} = {parameters.clip(repr(plain(p.value)), parameters.MAX_VALUE_CHARS)}'
             for p in ours)
         self.get_logger().info(f'parameters changed: {changes}')
         return SetParametersResult(successful=True)
@@ -627,22 +537,6 @@ def _yaml_value(text: str) -> Any:
         return yaml.safe_load(text)
     except yaml.YAMLError:
         return text
-
-
-def _naming_the_change(exc: ParameterError, changed: Sequence[Parameter]) -> ParameterError:
-    """Return the error of a rule between parameters, naming the changes that broke it.
-
-    Such a rule names the field it checks (``finger.contact.length: must be ... > 0 for a
-    line contact``), which may not be the one that was set (``finger.contact.shape``): the
-    reason then ends with ``(setting finger.contact.shape)``.
-    """
-    names = [p.name for p in changed if p.name != exc.name]
-    if not names:
-        return exc
-    suffix = f" (setting {parameters.clip(', '.join(names), parameters.MAX_NAME_CHARS)})"
-    # Room for the suffix within the reason's length limit (clip() adds ~25 characters).
-    rule = parameters.clip(exc.rule, parameters.MAX_REASON_CHARS - len(suffix) - 30)
-    return ParameterError(exc.name, rule + suffix, exc.path)
 
 
 def _refuse(message: str) -> int:

@@ -70,7 +70,8 @@ from grasp_state_monitor.robotiq.settings import (
 )
 from grasp_state_monitor.ros.executable import run_node
 from grasp_state_monitor.ros.guard import COMMAND_QOS
-from grasp_state_monitor.ros.node import ConfigurationError, parameter_descriptor, STREAM_QOS
+from grasp_state_monitor.ros.node import ConfigurationError, STREAM_QOS
+from grasp_state_monitor.ros.node_parameters import parameter_descriptor
 from grasp_state_monitor.supervision.parameters import ParameterError
 import rclpy
 from rclpy.node import Node

@@ -30,7 +30,9 @@ at runtime below or above it; below ``torque_min`` is allowed in a regrasp, whic
    one outside ``[torque_min, torque_max]``, and no stiffness to follow: **regrasp**. The
    guard announces it once (``Decision.regrasp_started``) and ramps the command to
    ``open_torque``; the regrasp lasts until the monitor recommends a torque for a grasp
-   that is not losing. Where the outcome and its recommendation come on two topics, a
+   that is not losing, or a torque that the guard follows (a losing grasp's recommendation
+   that came after the regrasp began: rules 4 and 6); a regrasp after that is a new one,
+   announced again. Where the outcome and its recommendation come on two topics, a
    losing outcome younger than :data:`ADVICE_GRACE_S` with no recommendation yet is held,
    not a regrasp, so that a recommendation that arrives a moment after its outcome is
    followed; where they come in one message (``MonitorView.atomic``, the monitor's
@@ -213,6 +215,8 @@ class Decision:
         regrasp_started: Whether a regrasp starts with this decision (announce it).
         stiffness: The next spring stiffness command (N m/rad), NaN without the lever.
         stiffness_target: Where the stiffness command is heading (N m/rad).
+        follows: Whether it follows a recommended torque (rules 4 and 6): a regrasp in
+            progress ends with it.
     """
 
     action: Action
@@ -222,6 +226,7 @@ class Decision:
     regrasp_started: bool = False
     stiffness: float = math.nan
     stiffness_target: float = math.nan
+    follows: bool = False
 
 
 def ramp(current: float, target: float, rate_limit: float, dt: float) -> float:
@@ -312,12 +317,13 @@ def _follow(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float
     current = state.command
     if _reached(target, current):
         return Decision(Action.HOLD, current, target,
-                        f'{view.outcome}: at the recommended torque {_fmt(target)} N m{clamp}')
+                        f'{view.outcome}: at the recommended torque {_fmt(target)} N m{clamp}',
+                        follows=True)
     seconds = abs(target - current) / limits.rate_limit
     verb = 'raise' if target > current else 'lower'
     reason = (f'{view.outcome}: {verb} Ta from {_fmt(current)} to {_fmt(target)} N m at '
               f'{_fmt(limits.rate_limit)} N m/s ({seconds:.3g} s){clamp}')
-    return _toward(Action.RAMP, current, target, limits, dt, reason)
+    return replace(_toward(Action.RAMP, current, target, limits, dt, reason), follows=True)
 
 
 def _into_limits(command: float, regrasping: bool, limits: GuardLimits) -> float:
@@ -405,9 +411,12 @@ def step(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
                            stiffness_target=state.stiffness)
     if decision.action is Action.REGRASP:
         regrasping = True
-    elif decision.action in (Action.RAMP, Action.HOLD) and math.isfinite(
-            view.recommended_torque) and view.outcome not in LOSING_OUTCOMES:
-        regrasping = False  # a grasp that is not losing, with advice: the regrasp is over
+    elif decision.follows or (decision.action in (Action.RAMP, Action.HOLD) and math.isfinite(
+            view.recommended_torque) and view.outcome not in LOSING_OUTCOMES):
+        # A recommended torque followed (even a losing grasp's, come after the regrasp
+        # began), or a grasp that is not losing with advice: the regrasp is over, and a
+        # later one is announced again.
+        regrasping = False
     else:
         regrasping = state.regrasping
     return GuardState(decision.command, regrasping, decision.stiffness), decision

@@ -527,3 +527,53 @@ def test_guard_follows_the_real_monitor_to_a_held_grasp(harness_factory, tmp_pat
     finally:
         h.executor.remove_node(monitor)
         monitor.destroy_node()
+
+
+@pytest.mark.parametrize(('param', 'reason'), [
+    (Parameter('finger.torque_max', value='x'),
+     "finger.torque_max: must be a double (a number with a decimal point) (got a string 'x')"),
+    (Parameter('finger.torque_mx', value=0.1),
+     'finger.torque_mx: unknown parameter (did you mean finger.torque_max?)'),
+    (Parameter('', value=0.1), "'': a parameter name must not be empty"),
+    (Parameter('finger.rate_limit', value=math.nan), 'finger.rate_limit: must be'),
+    (Parameter('finger.torque_min', value=0.05),
+     'finger.torque_max: must be > torque_min (0.04 <= 0.05) (setting finger.torque_min)'),
+])
+def test_runtime_changes_are_refused_naming_the_parameter(harness_factory, param,
+                                                          reason) -> None:
+    """As the monitor refuses them: the reason names the parameter, and the change it broke."""
+    h = harness_factory(ACTUATOR)
+    result = h.guard.set_parameters([param])[0]
+    assert not result.successful
+    assert reason in result.reason
+    assert h.guard.config.fingers[0].limits.torque_max == 0.04
+
+
+def test_two_monitors_of_one_name_are_noticed(harness_factory) -> None:
+    """Two publishers of a finger's advice: two monitors answer, the guard says so."""
+    h = harness_factory(ACTUATOR)
+    topic = '/grasp_state_monitor/finger/advice'
+    h.io.create_publisher(Float64MultiArray, topic, LATCHED_QOS)
+    assert h.spin_until(lambda: h.guard.advice_publishers('finger') == 1 and
+                        h.guard.count_publishers(topic) == 1, timeout_s=5.0)
+    other = rclpy.create_node('second_monitor', context=h.context)
+    try:
+        other.create_publisher(Float64MultiArray, topic, LATCHED_QOS)
+        assert h.spin_until(lambda: h.guard.advice_publishers('finger') == 2, timeout_s=10.0)
+    finally:
+        other.destroy_node()
+
+
+def test_a_regrasp_given_up_for_a_recommendation_is_announced_again(harness_factory) -> None:
+    """Regrasp, a late recommendation followed, then no torque again: a second announcement."""
+    h = harness_factory({**ACTUATOR, 'enabled': True, 'control_rate': 0.01})
+    advice = h.io.create_publisher(Float64MultiArray, '/grasp_state_monitor/finger/advice',
+                                   LATCHED_QOS)
+    h.spin_for(0.2)
+    advice.publish(_advice_array('EJECTION_CLOSING', math.nan))
+    assert h.spin_until(lambda: len(h.regrasps['finger']) == 1, timeout_s=5.0)
+    advice.publish(_advice_array('EJECTION_CLOSING', 0.03))
+    assert h.spin_until(lambda: h.guard.decision('finger').action is Action.RAMP)
+    advice.publish(_advice_array('EJECTION_CLOSING', math.nan))
+    assert h.spin_until(lambda: len(h.regrasps['finger']) == 2, timeout_s=5.0)
+    assert h.guard.decision('finger').action is Action.REGRASP
