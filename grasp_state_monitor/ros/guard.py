@@ -361,14 +361,15 @@ class GraspStateGuardNode(ScreenedNode):
             self._publish_commands()
 
     def _log(self, finger: str, decision: Decision) -> None:
+        silent = decision.reason.startswith('no outcome from the monitor')
         key = (decision.action, decision.target, decision.stiffness_target,
-               self._inputs[finger].outcome)
+               self._inputs[finger].outcome, silent)
         if self._logged.get(finger) == key:
             return
         self._logged[finger] = key
         prefix = '' if self._config.enabled else 'disabled, would '
         text = f'{finger}: {prefix}{decision.action.value}: {decision.reason}'
-        if decision.action is Action.REGRASP:
+        if decision.action is Action.REGRASP or silent:
             self.get_logger().warning(text)
         else:
             self.get_logger().info(text)

@@ -7,6 +7,8 @@ SetParameters service call) goes through :class:`ScreenedNode` first: rclpy's ow
 an unknown name or a wrong type name neither the parameter nor the types, and an empty name
 passes its check on undeclared names; here the reason names the parameter (clipped), and a
 rule between parameters that a change broke names the change (:func:`naming_the_change`).
+``use_sim_time`` cannot change at runtime: the node's clock, timers and stamps are chosen
+with it at start.
 """
 
 from __future__ import annotations
@@ -114,6 +116,12 @@ class ScreenedNode(Node):
                 if (param.type_ != current
                         and not self.describe_parameter(param.name).dynamic_typing):
                     return self._reject(_type_error(param, _TYPE_WORDS[current.name]))
+                if param.name == 'use_sim_time' and (
+                        param.value != self.get_parameter('use_sim_time').value):
+                    return self._reject(ParameterError(
+                        'use_sim_time', 'is chosen when the node starts (its clock, its '
+                                        'timers and the stamps it compares): restart the '
+                                        'node with the other value'))
                 continue
             if param.type_ != _PARAMETER_TYPES[spec.param_type]:
                 return self._reject(_type_error(param, _TYPE_WORDS[spec.param_type]))

@@ -577,3 +577,11 @@ def test_a_regrasp_given_up_for_a_recommendation_is_announced_again(harness_fact
     advice.publish(_advice_array('EJECTION_CLOSING', math.nan))
     assert h.spin_until(lambda: len(h.regrasps['finger']) == 2, timeout_s=5.0)
     assert h.guard.decision('finger').action is Action.REGRASP
+
+
+def test_use_sim_time_is_not_changed_at_runtime(harness_factory) -> None:
+    h = harness_factory(ACTUATOR)
+    result = h.guard.set_parameters([Parameter('use_sim_time', value=True)])[0]
+    assert not result.successful
+    assert result.reason.startswith('use_sim_time: is chosen when the node starts')
+    assert h.guard.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
