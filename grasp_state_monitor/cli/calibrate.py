@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+import math
 import os
 from pathlib import Path
 import sys
@@ -35,6 +36,10 @@ from typing import Any
 __all__ = ['build_parser', 'main']
 
 PROG = 'grasp-state-calibrate'
+#: A fit whose residual is this share of the median slide's duration or more is warned of.
+RESIDUAL_WARN_SHARE = 0.05
+#: A fit whose held-out slides' time to event is off by more than this (median) is warned of.
+HELD_OUT_WARN_ERROR = 0.5
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -107,6 +112,27 @@ def _write(opts: argparse.Namespace, params: dict[str, Any], fitted: dict[str, A
                           sort_keys=False)
     out.write_text('\n'.join(lines) + '\n' + body, encoding='utf-8')
     return out
+
+
+def _unexplained(cal: Any) -> str:
+    """Return a warning when the model does not explain the slides, '' when it does.
+
+    The fit's residual is :data:`RESIDUAL_WARN_SHARE` of the median slide's duration or
+    more, or the time to event of the held-out slides is off by more than
+    :data:`HELD_OUT_WARN_ERROR` (median; infinite: an end the model never reaches): a bag of
+    another finger, or another configuration.
+    """
+    why = ''
+    durations = sorted(s.end_s - float(s.t[0]) for s in cal.slides if s.end_s is not None)
+    median = float(durations[len(durations) // 2]) if durations else math.nan
+    if median > 0.0 and cal.residual_s >= RESIDUAL_WARN_SHARE * median:
+        why = (f'the residual ({cal.residual_s * 1e3:.3g} ms) is '
+               f'{100 * cal.residual_s / median:.0f} % of a slide ({median:.3g} s)')
+    error = cal.summary()['median_error']
+    if not why and error is not None and not abs(error) <= HELD_OUT_WARN_ERROR:
+        why = f"the held-out slides' time to event is off by {100 * error:+.0f} % (median)"
+    return (f'finger {cal.finger}: {why}: the model does not explain these slides (a bag of '
+            'another finger, or another configuration?)') if why else ''
 
 
 def _text(cal: Any) -> str:
@@ -185,6 +211,9 @@ def _fit_and_write(opts: argparse.Namespace) -> int:
             errors.append(str(exc))
             continue
         print(_text(fitted[name]), flush=True)
+        unexplained = _unexplained(fitted[name])
+        if unexplained:
+            print(f'{PROG}: warning: {unexplained}', file=sys.stderr)
     for error in errors:
         print(f'{PROG}: error: {error}', file=sys.stderr)
     if fitted:

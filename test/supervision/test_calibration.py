@@ -260,3 +260,19 @@ def test_the_2f85s_short_loss_from_rest_is_timed_with_its_inertia(tmp_path):
     print(f'\nfirst warning: {first}')
     assert abs(first[True]) < 0.25
     assert first[False] < -0.4
+
+
+def test_slides_the_model_does_not_explain_are_warned_of(bags, tmp_path, capsys):
+    """Fitted against another linkage, the slides are warned of; against their own, not."""
+    config_path, runs = bags
+    argv = [*(str(b) for b, _ in runs[:3]), '--config', str(config_path)]
+    assert calibrate_main([*argv, '--out', str(tmp_path / 'a.yaml')]) == 0
+    assert 'does not explain' not in capsys.readouterr().err
+    calibrate_main([*argv, '--out', str(tmp_path / 'b.yaml'),
+                    '-p', 'finger.model.transmission.a=0.5'])
+    err = capsys.readouterr().err
+    assert '% of a slide' in err and 'the model does not explain these slides' in err
+    calibrate_main([*argv, '--out', str(tmp_path / 'c.yaml'),
+                    '-p', 'finger.model.transmission.c=0.25', '-p', 'finger.model.l2=0.8'])
+    err = capsys.readouterr().err   # a residual of nothing, but the held-out ends never come
+    assert "held-out slides' time to event is off by +inf %" in err
