@@ -20,7 +20,9 @@ gyroscope (rad/s) and accelerometer (m/s^2) in the IMU's frame (``frame_id``
 opened, or disappears, is an ERROR on ``/diagnostics`` naming it; the node keeps running
 and opens it again every ``reopen_period`` s. An open port from which no sample has come for
 :data:`SILENCE_S` s (or 20 sensor periods, whichever is longer) is a WARN: a device that is
-not the sensor's hub, or a sensor that does not stream. A ``period_ms`` outside 0-255 is
+not the sensor's hub, or a sensor that does not stream. Malformed packets (bytes lost or
+damaged on the line: :func:`~grasp_state_monitor.tsf85.link.packet_problem`) are dropped,
+and a report that follows some is a WARN that counts them. A ``period_ms`` outside 0-255 is
 refused at start (exit code 1); fingertip ids beyond the names in ``fingers`` are not
 published (the hub has two pads: a third name is warned of at start).
 
@@ -90,6 +92,7 @@ class Tsf85Node(Node):
                 'will receive nothing')
         self._silence_s = max(SILENCE_S, 20e-3 * int(p['period_ms']))
         self._last_sample = time.monotonic()
+        self._malformed_seen = 0
         self._pubs = {name: (self.create_publisher(Image, f'{name}/tactile/pressure', SENSOR_QOS),
                              self.create_publisher(Imu, f'{name}/tactile/imu', SENSOR_QOS))
                       for name in self.fingers if name}
@@ -108,6 +111,7 @@ class Tsf85Node(Node):
                 link.connect()
                 self.link, self.problem = link, ''
                 self._last_sample = time.monotonic()
+                self._malformed_seen = 0
             except TactileLinkError as exc:
                 self._fail(str(exc))
         self._report()
@@ -120,6 +124,14 @@ class Tsf85Node(Node):
     def _report(self) -> None:
         level = DiagnosticStatus.ERROR if self.problem else DiagnosticStatus.OK
         message = self.problem or f'streaming, {self.published} samples published'
+        malformed = self.link.malformed if self.link is not None else self._malformed_seen
+        if not self.problem and malformed > self._malformed_seen:
+            level = DiagnosticStatus.WARN
+            assert self.link is not None
+            message = (f'{malformed - self._malformed_seen} malformed packets dropped since the '
+                       f'last report ({malformed} in all; the latest: {self.link.last_problem}); '
+                       f'{self.published} samples published')
+        self._malformed_seen = malformed
         silent = time.monotonic() - self._last_sample
         if not self.problem and silent > self._silence_s:
             level = DiagnosticStatus.WARN

@@ -20,7 +20,7 @@ int16 x 3, accel int16 x 3)``. This module does not import the numerical core.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 import contextlib
 import fcntl
 import os
@@ -82,16 +82,20 @@ class SimulatedTsf85:
         garbage: Bytes written before every packet (must not hold 0x9A).
         vanish_after: Packets after which the device closes its side (None: never).
         gate: The stream starts once this event is set (None: at the autosend command).
+        damage: Changes packet ``i``'s bytes before they are sent (``damage(i, packet)``:
+            bytes damaged or lost on the line), None to send them as they are.
     """
 
     def __init__(self, samples: Sequence[Sequence[FingerCounts]], garbage: bytes = b'',
-                 vanish_after: int | None = None, gate: threading.Event | None = None) -> None:
+                 vanish_after: int | None = None, gate: threading.Event | None = None,
+                 damage: Callable[[int, bytes], bytes] | None = None) -> None:
         if 0x9A in garbage:
             raise ValueError('garbage: must not hold the start byte 0x9A')
         self.samples = list(samples)
         self.garbage = garbage
         self.vanish_after = vanish_after
         self.gate = gate
+        self.damage = damage
         self.sent = 0
         self.commands: list[int] = []
         self.done = threading.Event()
@@ -186,6 +190,9 @@ class SimulatedTsf85:
         if self.sent >= len(self.samples):
             self.done.set()
             return False
-        os.write(self._master, self.garbage + sensor_packet(self.samples[self.sent], self.sent))
+        packet = sensor_packet(self.samples[self.sent], self.sent)
+        if self.damage is not None:
+            packet = self.damage(self.sent, packet)
+        os.write(self._master, self.garbage + packet)
         self.sent += 1
         return True

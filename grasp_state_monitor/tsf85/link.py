@@ -18,9 +18,13 @@ packet carried a field of gives one :class:`PadSample`:
 * ``stamp_s``: the host's clock when the packet was parsed (s), ``sensor_stamp`` the
   sensor's own counter.
 
-A port that cannot be opened, or that disappears (the USB cable pulled: pyserial's read
-fails or returns no data on a ready port), raises :class:`TactileLinkError` naming the
-port; the samples read before it were already returned.
+A packet whose fields do not fill it exactly, or name a field type or fingertip the sensor
+does not send (:func:`packet_problem`: bytes lost or damaged on the line), is dropped and
+counted (:attr:`TactileLink.malformed`); the protocol has no checksum, so a damaged value
+inside a well-formed packet cannot be told. A port that cannot be opened, or that
+disappears (the USB cable pulled: pyserial's read fails or returns no data on a ready
+port), raises :class:`TactileLinkError` naming the port; the samples read before it were
+already returned.
 """
 
 from __future__ import annotations
@@ -36,8 +40,20 @@ import numpy as np
 from numpy.typing import NDArray
 from pyrobotiqtactile import RobotiqTactileSensor  # type: ignore[import-untyped]
 from pyrobotiqtactile.protocol import (  # type: ignore[import-untyped]
+    COMMAND_AUTOSEND_ASYNC,
+    COMMAND_AUTOSEND_SYNC,
+    COMMAND_READ_SENSORS,
+    HEADER_SIZE,
+    SENSOR_ACCELEROMETER,
+    SENSOR_DYNAMIC_TACTILE,
+    SENSOR_GYROSCOPE,
+    SENSOR_MAGNETOMETER,
+    SENSOR_STATIC_TACTILE,
+    SENSOR_TEMPERATURE,
+    SENSOR_TIMESTAMP,
     STATIC_TACTILE_COLS,
     STATIC_TACTILE_ROWS,
+    STATIC_TACTILE_SIZE,
 )
 
 __all__ = [
@@ -47,6 +63,7 @@ __all__ = [
     'PadSample',
     'TactileLink',
     'TactileLinkError',
+    'packet_problem',
 ]
 
 #: Default rad/s per gyroscope count: int16 over +-2000 deg/s (a stated MEMS full scale;
@@ -56,6 +73,45 @@ GYRO_SCALE = math.radians(2000.0) / 32768.0
 ACCEL_SCALE = 16.0 * 9.80665 / 32768.0
 #: A frame's full scale (counts; the monitor refuses a saturated taxel).
 FULL_SCALE = 65535
+#: The commands of the packets that carry sensor fields.
+DATA_COMMANDS = (COMMAND_READ_SENSORS, COMMAND_AUTOSEND_SYNC, COMMAND_AUTOSEND_ASYNC)
+#: Bytes of each field's values after its type-and-finger byte, by field type.
+FIELD_BYTES = {SENSOR_STATIC_TACTILE: 2 * STATIC_TACTILE_SIZE, SENSOR_DYNAMIC_TACTILE: 2,
+               SENSOR_ACCELEROMETER: 6, SENSOR_GYROSCOPE: 6, SENSOR_MAGNETOMETER: 6,
+               SENSOR_TEMPERATURE: 2, SENSOR_TIMESTAMP: 8}
+
+
+def packet_problem(packet: bytes, fingers: int = 2) -> str | None:
+    """Return why a sensor-data packet is malformed, None if its fields fill it exactly.
+
+    The protocol's CRC byte is a placeholder, so a damaged value cannot be told; a damaged
+    field byte or length can: every field must be of a type the sensor sends, for one of
+    ``fingers`` fingertips, and the fields must end where the packet's length says.
+
+    >>> packet_problem(bytes([0x9A, 0, 0x58, 7, 0x40, 0, 1, 0, 2, 0, 3]))
+    >>> packet_problem(bytes([0x9A, 0, 0x58, 3, 0x40, 0, 1]))
+    'a gyroscope field at byte 4 needs 6 bytes, the packet holds 2'
+    """
+    data, at = packet[HEADER_SIZE:], 0
+    while at < len(data):
+        head = data[at]
+        size = FIELD_BYTES.get(head & 0xF0)
+        where = HEADER_SIZE + at
+        if size is None:
+            return f'byte {where} (0x{head:02X}) is no field the sensor sends'
+        if (head >> 2) & 0x03 >= fingers:
+            return f'byte {where} (0x{head:02X}) names fingertip {(head >> 2) & 0x03}'
+        if at + 1 + size > len(data):
+            return (f'a {_FIELD_NAMES[head & 0xF0]} field at byte {where} needs {size} bytes, '
+                    f'the packet holds {len(data) - at - 1}')
+        at += 1 + size
+    return None
+
+
+_FIELD_NAMES = {SENSOR_STATIC_TACTILE: 'static tactile', SENSOR_DYNAMIC_TACTILE: 'dynamic',
+                SENSOR_ACCELEROMETER: 'accelerometer', SENSOR_GYROSCOPE: 'gyroscope',
+                SENSOR_MAGNETOMETER: 'magnetometer', SENSOR_TEMPERATURE: 'temperature',
+                SENSOR_TIMESTAMP: 'timestamp'}
 
 
 class TactileLinkError(GraspStateError, RuntimeError):
@@ -110,6 +166,9 @@ class TactileLink:
         self._clock = clock
         self._sensor: Any = None
         self._seen: list[tuple[Any, Any, Any, int]] = []
+        #: Malformed packets dropped (:func:`packet_problem`), and the latest one's problem.
+        self.malformed = 0
+        self.last_problem = ''
 
     def __enter__(self) -> TactileLink:
         self.connect()
@@ -158,6 +217,13 @@ class TactileLink:
                                    f'({type(exc).__name__}: {exc})') from exc
         out: list[PadSample] = []
         for packet in sensor.parser.feed(data):
+            if packet[2] not in DATA_COMMANDS:
+                continue   # an answer (the version), not sensor fields
+            problem = packet_problem(packet, self.settings.fingers)
+            if problem is not None:
+                self.malformed += 1
+                self.last_problem = problem
+                continue
             updated = sensor.parser.parse_sensor_packet(packet)
             stamp = self._clock()
             for finger, flag in enumerate(updated):

@@ -122,3 +122,34 @@ def test_a_period_out_of_the_sensor_range_is_refused_at_start(ros_context) -> No
     from grasp_state_monitor.ros.node import ConfigurationError
     with pytest.raises(ConfigurationError, match=r'period_ms: must be in \[0, 255\] \(got 300\)'):
         Tsf85Node(context=ros_context, parameter_overrides=[Parameter('period_ms', value=300)])
+
+
+def test_damaged_packets_are_a_warning_that_counts_them(ros_context) -> None:
+    def damage(i, packet):   # every other packet's first field byte: no field the hub sends
+        return packet if i % 2 else packet[:4] + bytes([packet[4] ^ 0x80]) + packet[5:]
+
+    with SimulatedTsf85(samples(40), damage=damage) as device:
+        node = Tsf85Node(context=ros_context, parameter_overrides=[
+            Parameter('port', value=device.port), Parameter('period_ms', value=2),
+            Parameter('reopen_period', value=0.2)])
+        listener = rclpy.create_node('tsf85_listener', context=ros_context)
+        statuses = []
+        listener.create_subscription(DiagnosticArray, '/diagnostics',
+                                     lambda m: statuses.extend(m.status), 100)
+        executor = SingleThreadedExecutor(context=ros_context)
+        executor.add_node(node)
+        executor.add_node(listener)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread.start()
+        try:
+            assert wait(lambda: device.done.is_set() and node.link is not None
+                        and node.link.malformed == 20)
+            assert wait(lambda: any(s.level == DiagnosticStatus.WARN and 'malformed packets '
+                                    'dropped' in s.message for s in statuses))
+            warn = next(s for s in statuses if 'malformed' in s.message)
+            assert 'is no field the sensor sends' in warn.message
+        finally:
+            executor.shutdown()
+            node.destroy_node()
+            listener.destroy_node()
+            thread.join(timeout=5)

@@ -102,3 +102,33 @@ def test_a_port_that_cannot_be_opened_is_a_named_error(tmp_path) -> None:
     with pytest.raises(TactileLinkError, match=f'TSF-85 on {port}: cannot open the serial '
                                                'link'):
         TactileLink(LinkSettings(port)).connect()
+
+
+def _flip_field_byte(i, packet):
+    """Damage every fifth packet's first field byte up to 35 (a static field: type 0x90)."""
+    if i % 5 != 4 or i > 35:
+        return packet
+    return packet[:4] + bytes([packet[4] ^ 0x80]) + packet[5:]
+
+
+def _cut_short(i, packet):
+    """Lose the last 10 bytes of packet 7; its length byte still says the whole."""
+    return packet[:-10] if i == 7 else packet
+
+
+def test_damaged_packets_are_dropped_and_counted_not_read_as_frames(grasp) -> None:
+    """A damaged field byte, or a packet cut short (it swallows the next one): dropped."""
+    samples = device_samples(grasp)[:40]
+    with SimulatedTsf85(samples, damage=_flip_field_byte) as device, TactileLink(
+            LinkSettings(device.port, period_ms=1)) as link:
+        got = [s for s in read_all(link, 2 * 33) if s.finger == 0]
+    assert link.malformed == 7
+    assert link.last_problem == 'byte 4 (0x90) is no field the sensor sends'
+    assert [s.sensor_stamp for s in got] == [i for i in range(40) if i % 5 != 4 or i > 35]
+    for s in got:
+        np.testing.assert_array_equal(s.pressure_mn, grasp.frames[s.sensor_stamp])
+    with SimulatedTsf85(samples, damage=_cut_short) as device, TactileLink(
+            LinkSettings(device.port, period_ms=1)) as link:
+        got = [s for s in read_all(link, 2 * 38) if s.finger == 0]
+    assert link.malformed == 1
+    assert [s.sensor_stamp for s in got] == [i for i in range(40) if i not in (7, 8)]
