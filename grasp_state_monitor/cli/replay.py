@@ -157,13 +157,16 @@ def _read_topics(path: str | None) -> dict[str, Any]:
 
 def _line(result: dict[str, Any]) -> str:
     """Return the terminal line of a replayed bag: its grasps per finger (module docstring)."""
+    if result['error'] and not result['messages']:   # the error follows on stderr
+        return f"{result['bag']}: not read (no message) -> {result['out']}"
     fingers = result['fingers']
     parts = []
     for name, f in fingers.items():
         text = f.get('grasps_text') or 'no grasps'
         parts.append(f'{name}: {text}' if len(fingers) > 1 else text)
+    read = '; read in part, up to an error' if result['error'] else ''
     return (f"{result['bag']}: {'; '.join(parts) or 'no fingers'} ({result['messages']} "
-            f"messages, {result['wall_time_s']:.2f} s) -> {result['out']}")
+            f"messages{read}, {result['wall_time_s']:.2f} s) -> {result['out']}")
 
 
 def _executor(opts: argparse.Namespace, tasks: int) -> contextlib.AbstractContextManager[Any]:

@@ -578,7 +578,8 @@ def fleet_rows(results: Iterable[Mapping[str, Any]]) -> Iterator[dict[str, str]]
     Missing values are empty cells; times keep every digit (``repr``).
     """
     for result in results:
-        fingers = result.get('fingers') or {'': {}}
+        unread = result.get('error') and not result.get('messages')
+        fingers = {'': {}} if unread or not result.get('fingers') else result['fingers']
         for name, finger in fingers.items():
             counts = finger.get('level_counts') or {}
             row = {
@@ -607,7 +608,9 @@ def fleet_text(results: Sequence[Mapping[str, Any]]) -> str:
     """Say the grasps of every bag and finger in one line, e.g. '60 bags, 120 grasps: ...'."""
     grasps = [Grasp('', 0, 0.0, 0.0, end, '', None, '', lead, warned, '', 0.0)
               for end, warned, lead in fleet_grasps(results)]
-    return f'{len(results)} bags, {tally_text(grasp_tally(grasps))}'
+    unread = sum(1 for r in results if r.get('error') and not r.get('messages'))
+    bags = f'{len(results)} bags' + (f' ({unread} not read)' if unread else '')
+    return f'{bags}, {tally_text(grasp_tally(grasps))}'
 
 
 def write_fleet_csv(rows: Iterable[Mapping[str, str]], path: str | os.PathLike[str]) -> Path:

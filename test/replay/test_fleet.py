@@ -101,6 +101,15 @@ def test_unreadable_bag_is_a_fleet_row_with_its_error(bags, tmp_path):
     assert [r['bag'] for r in rows] == [bags[0], missing]
     assert rows[0]['error'] == ''
     assert 'no_such_bag' in rows[1]['error']
+    assert rows[1]['finger'] == '' and rows[1]['predicted_outcome'] == ''   # not read at all
+
+
+def test_the_lines_of_a_bag_not_read_say_so(bags, tmp_path, capsys):
+    missing = str(tmp_path / 'no_such_bag')
+    assert replay([bags[0], missing], tmp_path / 'out', '--no-report') == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[1] == f"{missing}: not read (no message) -> {tmp_path / 'out' / 'no_such_bag'}"
+    assert out[2].startswith('2 bags (1 not read), ')
 
 
 @pytest.fixture
