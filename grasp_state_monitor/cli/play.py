@@ -98,8 +98,13 @@ def main(argv: Sequence[str] | None = None) -> int:
               f'{stats.max_lag_s * 1e3:.1f} ms)')
         if recorder is not None and not stats.stopped:
             updates = [t for t in recorder.topics if t.endswith('/grasp_state')]
-            recorder.wait_quiet(opts.quiet, timeout_s=max(10.0, 2 * opts.quiet),
-                                topic=updates or None)
+            got = recorder.wait_quiet(opts.quiet, timeout_s=max(10.0, 2 * opts.quiet),
+                                      topic=updates or None)
+            if updates and not got:
+                print(f'{PROG}: warning: the node published no grasp_state while the bag '
+                      'played: it refused every input, or none is for its fingers (a bag '
+                      'played again into a running node is older than what it has accepted: '
+                      'restart the node)', file=sys.stderr)
         if stats.stopped:
             ros.stopped()
         else:
@@ -116,6 +121,9 @@ def _options(argv: Sequence[str] | None) -> argparse.Namespace:
     opts = parser.parse_args(argv)
     if not opts.rate > 0.0:
         parser.error('--rate must be > 0')
+    for name in ('wait', 'quiet'):
+        if not getattr(opts, name) >= 0.0:
+            parser.error(f'--{name} must be >= 0 (got {getattr(opts, name)!r})')
     if not Path(opts.bag).exists():
         parser.error(f'{opts.bag}: no such bag')
     if opts.record and Path(opts.record).exists():

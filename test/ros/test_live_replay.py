@@ -332,6 +332,21 @@ def test_play_command_records_the_node_outputs(scenarios, tmp_path):
     compare('set1_opening_ejection (grasp-state-play)', item['result'], recorded)
 
 
+def test_a_bag_played_again_into_a_running_node_is_warned_of(scenarios, tmp_path):
+    """Its stamps are older than what the node accepted: no grasp_state, and a warning."""
+    item = scenarios['set1_opening_ejection']
+    env = {**os.environ, 'ROS_LOG_DIR': str(tmp_path / 'log')}
+    with monitor_node(item['config'], tmp_path / 'log'):
+        runs = [subprocess.run(play_command(item['bag'], tmp_path / f'live{i}', 1),
+                               capture_output=True, text=True, timeout=120, env=env)
+                for i in range(2)]
+    assert [r.returncode for r in runs] == [0, 0]
+    assert 'published no grasp_state' not in runs[0].stderr
+    assert 'the node published no grasp_state while the bag played' in runs[1].stderr
+    assert STATE_TOPIC not in read_bag(tmp_path / 'live1') or not read_bag(
+        tmp_path / 'live1')[STATE_TOPIC][1]
+
+
 @pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
 def test_play_command_stopped_by_a_signal_keeps_the_recording(scenarios, tmp_path, sig):
     """A signal while the bag plays: exit 1, no traceback, the recording so far reads back."""
