@@ -150,6 +150,19 @@ def _coupler_and_equality(model: mujoco.MjModel, distal: int, actuator: int) -> 
         'distal body by an <equality connect>')
 
 
+def _check_carried(model: mujoco.MjModel, proximal: int, distal: int) -> None:
+    """Refuse a distal joint whose body does not hang on the proximal joint's (two fingers)."""
+    root, body = int(model.jnt_bodyid[proximal]), int(model.jnt_bodyid[distal])
+    while body not in (root, 0):
+        body = int(model.body_parentid[body])
+    if body != root:
+        names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in (distal,
+                                                                                  proximal)]
+        raise ModelFingerError(f'distal joint {names[0]!r}: its body does not hang on the '
+                               f'proximal joint {names[1]!r} (they are not the phalanges of '
+                               'one finger)')
+
+
 def _check_single_input(model: mujoco.MjModel, chain_joints: tuple[int, ...],
                         actuator: int) -> None:
     """No actuator may act on a chain joint other than the input (one input per finger)."""
@@ -183,6 +196,7 @@ def planar_chain(model: mujoco.MjModel, proximal: str, distal: str,
     """
     ids = (_joint(model, proximal, 'proximal'), _joint(model, distal, 'distal'),
            _joint(model, actuator, 'actuator'))
+    _check_carried(model, ids[0], ids[1])
     coupler, eq = _coupler_and_equality(model, ids[1], ids[2])
     joints = (*ids, coupler)
     _check_single_input(model, joints, ids[2])
