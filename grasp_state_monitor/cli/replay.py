@@ -290,6 +290,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     opts = parser.parse_args(argv)
     if opts.jobs < 1:
         parser.error('--jobs must be >= 1')
+    if opts.scheduler and opts.jobs != 1:
+        parser.error('--jobs and --scheduler exclude each other: a cluster runs a task per '
+                     'worker thread')
     if not opts.scheduler_timeout > 0:
         parser.error('--scheduler-timeout must be > 0')
     from grasp_state_monitor.bags.reader import BagError

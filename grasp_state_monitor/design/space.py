@@ -195,6 +195,10 @@ def parse_constraint(text: str) -> Constraint:
     ('transmission_angle', True, 0.5236)
     >>> parse_constraint('R<=-0.1').measure
     'R_max'
+    >>> parse_constraint('stable_share>=30deg')  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    grasp_state_monitor.design.space.DesignError: ...: stable_share is not an angle: ...
     """
     match = _CONSTRAINT.match(text)
     option = f'--constraint {text}'
@@ -202,6 +206,9 @@ def parse_constraint(text: str) -> Constraint:
         raise DesignError(f'{option}: expected NAME>=VALUE or NAME<=VALUE, e.g. '
                           'transmission_angle>=30deg or R<=-0.1')
     name, op, number, deg = match.groups()
+    if deg and not MEASURES.get(name, '').endswith('(rad)'):
+        raise DesignError(f'{option}: {name} is not an angle: deg applies to an angle '
+                          '(transmission_angle)')
     bound = math.radians(float(number)) if deg else float(number)
     lower = op == '>='
     if name == 'R':

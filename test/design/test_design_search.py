@@ -72,7 +72,8 @@ def test_bad_variables_name_the_option(text, match):
 
 @pytest.mark.parametrize(('text', 'match'), [
     ('angle>=3', "unknown name 'angle'"), ('R=0', 'expected NAME>=VALUE'),
-    ('transmission_angle>=thirty', 'expected NAME>=VALUE')])
+    ('transmission_angle>=thirty', 'expected NAME>=VALUE'),
+    ('stable_share>=30deg', 'stable_share is not an angle')])
 def test_bad_constraints_name_the_option(text, match):
     with pytest.raises(DesignError, match=f'--constraint .*{match}'):
         parse_constraint(text)

@@ -223,3 +223,10 @@ def test_files_on_a_worker_that_does_not_answer_are_an_error_not_a_hang(tmp_path
             fleet.fetch_bag_files(gone, tmp_path / 'out', pinned, alive, poll_s=0.2)
         assert 'tcp://127.0.0.1:9 that replayed it has left the cluster' in str(info.value)
         assert not (tmp_path / 'out' / 'timeline.csv').exists()
+
+
+def test_jobs_and_a_scheduler_exclude_each_other(bags, tmp_path, capsys):
+    with pytest.raises(SystemExit) as info:
+        replay(bags[:1], tmp_path, '--scheduler', 'tcp://127.0.0.1:9', '--jobs', '2')
+    assert info.value.code == 2
+    assert '--jobs and --scheduler exclude each other' in capsys.readouterr().err
