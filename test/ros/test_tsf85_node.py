@@ -6,6 +6,7 @@ publishes the monitor's pad topics. Then the device vanishes: the node reports a
 naming the port on /diagnostics and keeps running.
 """
 
+import contextlib
 import threading
 import time
 
@@ -85,37 +86,44 @@ def test_the_node_publishes_the_frames_and_reports_a_vanished_device(ros_context
     assert f'TSF-85 on {device.port}' in error.message and 'disappeared' in error.message
 
 
+@contextlib.contextmanager
+def streaming_node(ros_context, device):
+    """Run the node on ``device`` (2 ms period); yield it and the /diagnostics statuses."""
+    node = Tsf85Node(context=ros_context, parameter_overrides=[
+        Parameter('port', value=device.port), Parameter('period_ms', value=2),
+        Parameter('reopen_period', value=0.2)])
+    listener = rclpy.create_node('tsf85_listener', context=ros_context)
+    statuses = []
+    listener.create_subscription(DiagnosticArray, '/diagnostics',
+                                 lambda m: statuses.extend(m.status), 100)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    executor.add_node(listener)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    try:
+        yield node, statuses
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        listener.destroy_node()
+        thread.join(timeout=5)
+
+
 def test_a_port_that_sends_nothing_is_a_warning_until_the_sensor_streams(ros_context) -> None:
     """The port opens, but no packet comes (not the hub, or no autosend): WARN, then OK."""
     gate = threading.Event()
-    with SimulatedTsf85(samples(20), gate=gate) as device:
-        node = Tsf85Node(context=ros_context, parameter_overrides=[
-            Parameter('port', value=device.port), Parameter('period_ms', value=2),
-            Parameter('reopen_period', value=0.2)])
-        listener = rclpy.create_node('tsf85_listener', context=ros_context)
-        statuses = []
-        listener.create_subscription(DiagnosticArray, '/diagnostics',
-                                     lambda m: statuses.extend(m.status), 100)
-        executor = SingleThreadedExecutor(context=ros_context)
-        executor.add_node(node)
-        executor.add_node(listener)
-        thread = threading.Thread(target=executor.spin, daemon=True)
-        thread.start()
-        try:
-            assert wait(lambda: any(s.level == DiagnosticStatus.WARN for s in statuses))
-            warn = next(s for s in statuses if s.level == DiagnosticStatus.WARN)
-            assert 'no sample from the sensor for' in warn.message
-            assert device.port in warn.message
-            gate.set()
-            assert wait(lambda: device.done.is_set())
-            seen = len(statuses)
-            assert wait(lambda: any(s.level == DiagnosticStatus.OK and 'streaming' in s.message
-                                    for s in statuses[seen:]))
-        finally:
-            executor.shutdown()
-            node.destroy_node()
-            listener.destroy_node()
-            thread.join(timeout=5)
+    with SimulatedTsf85(samples(20), gate=gate) as device, streaming_node(
+            ros_context, device) as (_, statuses):
+        assert wait(lambda: any(s.level == DiagnosticStatus.WARN for s in statuses))
+        warn = next(s for s in statuses if s.level == DiagnosticStatus.WARN)
+        assert 'no sample from the sensor for' in warn.message
+        assert device.port in warn.message
+        gate.set()
+        assert wait(lambda: device.done.is_set())
+        seen = len(statuses)
+        assert wait(lambda: any(s.level == DiagnosticStatus.OK and 'streaming' in s.message
+                                for s in statuses[seen:]))
 
 
 def test_a_period_out_of_the_sensor_range_is_refused_at_start(ros_context) -> None:
@@ -128,28 +136,11 @@ def test_damaged_packets_are_a_warning_that_counts_them(ros_context) -> None:
     def damage(i, packet):   # every other packet's first field byte: no field the hub sends
         return packet if i % 2 else packet[:4] + bytes([packet[4] ^ 0x80]) + packet[5:]
 
-    with SimulatedTsf85(samples(40), damage=damage) as device:
-        node = Tsf85Node(context=ros_context, parameter_overrides=[
-            Parameter('port', value=device.port), Parameter('period_ms', value=2),
-            Parameter('reopen_period', value=0.2)])
-        listener = rclpy.create_node('tsf85_listener', context=ros_context)
-        statuses = []
-        listener.create_subscription(DiagnosticArray, '/diagnostics',
-                                     lambda m: statuses.extend(m.status), 100)
-        executor = SingleThreadedExecutor(context=ros_context)
-        executor.add_node(node)
-        executor.add_node(listener)
-        thread = threading.Thread(target=executor.spin, daemon=True)
-        thread.start()
-        try:
-            assert wait(lambda: device.done.is_set() and node.link is not None
-                        and node.link.malformed == 20)
-            assert wait(lambda: any(s.level == DiagnosticStatus.WARN and 'malformed packets '
-                                    'dropped' in s.message for s in statuses))
-            warn = next(s for s in statuses if 'malformed' in s.message)
-            assert 'is no field the sensor sends' in warn.message
-        finally:
-            executor.shutdown()
-            node.destroy_node()
-            listener.destroy_node()
-            thread.join(timeout=5)
+    with SimulatedTsf85(samples(40), damage=damage) as device, streaming_node(
+            ros_context, device) as (node, statuses):
+        assert wait(lambda: device.done.is_set() and node.link is not None
+                    and node.link.malformed == 20)
+        assert wait(lambda: any(s.level == DiagnosticStatus.WARN and 'malformed packets '
+                                'dropped' in s.message for s in statuses))
+        warn = next(s for s in statuses if 'malformed' in s.message)
+        assert 'is no field the sensor sends' in warn.message
