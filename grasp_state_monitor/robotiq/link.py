@@ -130,6 +130,17 @@ class _Gripper(rq.RobotiqGripper):  # type: ignore[misc]
         self._reply_timeout = reply_timeout
         super().__init__(**kwargs)
 
+    def reopen(self) -> None:
+        """Close the Modbus connection and open it again, dropping what is on its way in.
+
+        RTU framing has no transaction id: a reply later than the timeout would be read as
+        the next request's. On a new connection (a new socket, a serial port opened again)
+        it is not.
+        """
+        with contextlib.suppress(ModbusException, OSError):
+            self._client.close()
+            self._client.connect()
+
     def _create_modbus_client(self) -> ModbusTcpClient | ModbusSerialClient:
         if self.connection_type == rq.GRIPPER_MODE_RTU_VIA_TCP:
             return ModbusTcpClient(self.tcp_host, port=self.tcp_port, framer=FramerType.RTU,
@@ -251,8 +262,10 @@ class GripperLink:
         except rq.GripperCommunicationError as exc:
             raise LinkRefusedError(f'the gripper refused the request ({exc})') from None
         except ModbusIOException as exc:
+            gripper.reopen()   # a late reply must not answer the next request
             raise LinkMalformedError(
-                f'no valid reply within {self._timeout:g} s ({exc})') from None
+                f'no valid reply within {self._timeout:g} s ({exc}); the connection is opened '
+                'again, so that a late reply is not read as the next one') from None
         except (ConnectionException, rq.GripperConnectionError, OSError) as exc:
             raise LinkLostError(f'connection lost: {exc}') from None
         except ModbusException as exc:

@@ -22,7 +22,8 @@ and can start paused (a grasp set up, waiting for the loop to be ready).
 What a test can do to it (each recorded): set gFLT (:meth:`RobotiqDevice.set_fault`), refuse
 the next writes with a Modbus exception (:meth:`~RobotiqDevice.refuse_writes`), send
 malformed replies (:meth:`~RobotiqDevice.corrupt_replies`: the CRC of the frame broken;
-:meth:`~RobotiqDevice.short_replies`: a status read answered with one register),
+:meth:`~RobotiqDevice.short_replies`: a status read answered with one register;
+:meth:`~RobotiqDevice.late_replies`: replies sent late),
 disappear (:meth:`~RobotiqDevice.disappear`: the server closed, its connections dropped)
 and come back (:meth:`~RobotiqDevice.reappear`, on the same port). Every accepted write is
 logged with the simulated and the wall time (:attr:`RobotiqDevice.writes`), and the open
@@ -142,6 +143,8 @@ class RobotiqDevice:
         self._corrupt = 0
         self._short = 0
         self.shortened = 0
+        self._late, self._late_s = 0, 0.0
+        self.delayed = 0
         self._loop = asyncio.new_event_loop()
         self._thread = threading.Thread(target=self._loop.run_forever, daemon=True,
                                         name=f'robotiq-device-{port}')
@@ -279,6 +282,13 @@ class RobotiqDevice:
         return None
 
     def _trace_packet(self, sending: bool, data: bytes) -> bytes:
+        if sending and self._late > 0 and data:
+            self._late -= 1
+            self.delayed += 1
+            time.sleep(self._late_s)   # the server's loop waits: the reply goes out late
+        return self._shaped(sending, data)
+
+    def _shaped(self, sending: bool, data: bytes) -> bytes:
         if sending and self._short > 0 and len(data) > 5 and data[1] == 4:
             self._short -= 1
             self.shortened += 1
@@ -310,6 +320,12 @@ class RobotiqDevice:
         """Break the CRC of the next ``count`` replies."""
         def arm() -> None:
             self._corrupt += count
+        self._loop.call_soon_threadsafe(arm)
+
+    def late_replies(self, seconds: float, count: int = 1) -> None:
+        """Send the next ``count`` replies ``seconds`` late (s; the device meanwhile stops)."""
+        def arm() -> None:
+            self._late, self._late_s = self._late + count, seconds
         self._loop.call_soon_threadsafe(arm)
 
     def short_replies(self, count: int = 1) -> None:

@@ -275,6 +275,33 @@ def test_without_activate_a_reset_gripper_is_an_error_and_no_write_floods(
         assert requests(dev) == [] and 'refused' not in b.node.health.errors
 
 
+def test_a_late_reply_reopens_the_connection_and_the_link_goes_on(tmp_path: Any) -> None:
+    """A reply later than reply_timeout: counted, and not read as the next request's."""
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path, reply_timeout=0.1) as b:
+        dev.late_replies(0.15, 1)
+        assert wait_for(lambda: dev.delayed == 1)
+        assert wait_for(b.level_seen(1, 'the connection is opened again'))
+        joints = len(b.joints)
+        assert wait_for(lambda: len(b.joints) > joints + 20)
+        b.command(0.8)
+        assert wait_for(lambda: forces(dev) == [rfr_for(0.8)])
+        time.sleep(0.3)
+        # The requests while the device stalls fail; none answered by a stale reply after it
+        # (read as the next request's, late replies had made the link count as lost)
+        assert b.node.health.errors.keys() == {'malformed'}
+        assert b.node.health.errors['malformed'] <= 2
+        assert b.node.health.connected and not b.node.health.foreign
+
+
+def test_a_device_whose_replies_all_come_late_is_not_a_working_link(tmp_path: Any) -> None:
+    """Every reply after reply_timeout: a lost link (STALE), not one working a reply behind."""
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path, reply_timeout=0.1) as b:
+        seen = len(b.diagnostics)
+        dev.late_replies(0.15, 12)
+        assert wait_for(lambda: any(lv == 3 for lv, _ in b.diagnostics[seen:]))
+        assert b.node.health.errors.get('lost', 0) >= 1
+
+
 def test_a_second_bridge_on_the_device_is_refused(tmp_path: Any) -> None:
     with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path):
         context = Context()
