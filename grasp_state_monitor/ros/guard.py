@@ -55,8 +55,9 @@ import sys
 import time
 from typing import Any
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_state_monitor.ros.executable import run_node
-from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS
+from grasp_state_monitor.ros.node import ConfigurationError, LATCHED_QOS, STREAM_QOS
 from grasp_state_monitor.ros.node_parameters import (
     naming_the_change,
     parameter_descriptor,
@@ -93,9 +94,12 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 #: A tick later than this many control periods moves a command by at most this many steps.
 MAX_TICK_PERIODS = 2.0
+#: Diagnostic levels (diagnostic_msgs/DiagnosticStatus), as bytes.
+OK, WARN = DiagnosticStatus.OK, DiagnosticStatus.WARN
 #: Seconds between two warnings of the same kind of ignored input of one finger.
 INPUT_WARNING_PERIOD_S = 5.0
-#: Period (s) of the check that one monitor publishes each finger's advice.
+#: Period (s) of the check that one monitor publishes each finger's advice, and of the
+#: guard's /diagnostics.
 GRAPH_CHECK_PERIOD_S = 1.0
 
 
@@ -182,7 +186,8 @@ class GraspStateGuardNode(ScreenedNode):
         self._last_tick = self._now()
         self.create_timer(1.0 / config.control_rate, self._on_tick, clock=self._tick_clock)
         self._publishers_seen: dict[str, int] = {}
-        self.create_timer(GRAPH_CHECK_PERIOD_S, self._check_monitors,
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', STREAM_QOS)
+        self.create_timer(GRAPH_CHECK_PERIOD_S, self._on_second,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         groups = '; '.join(f"{t} <- [{', '.join(n)}]"
@@ -251,6 +256,34 @@ class GraspStateGuardNode(ScreenedNode):
             self._ignore(finger, exc)
             return
         inputs.outcome_time = self._now()
+
+    def _on_second(self) -> None:
+        self._check_monitors()
+        self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        """Publish one status per finger: its decision, and why (the topic table's words)."""
+        msg = DiagnosticArray(status=[self._finger_status(f.name) for f in self._config.fingers])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(msg)
+
+    def _finger_status(self, finger: str) -> DiagnosticStatus:
+        decision = self._decisions.get(finger)
+        if decision is None:
+            level, message, values = WARN, 'no decision yet', []
+        else:
+            silent = decision.reason.startswith('no outcome from the monitor')
+            warn = (decision.action is Action.REGRASP or silent or not self._config.enabled
+                    or self._inputs[finger].outcome == guard_policy.STALE)
+            level = WARN if warn else OK
+            prefix = '' if self._config.enabled else 'disabled, would '
+            message = f'{prefix}{decision.action.value}: {decision.reason}'
+            values = [KeyValue(key='Command (N m)', value=f'{decision.command:.4g}'),
+                      KeyValue(key='Target (N m)', value=f'{decision.target:.4g}'),
+                      KeyValue(key='Monitor outcome', value=self._inputs[finger].outcome)]
+        values.append(KeyValue(key='Enabled', value=str(self._config.enabled).lower()))
+        return DiagnosticStatus(level=level, name=f'{self.get_name()}: {finger}',
+                                hardware_id=finger, message=message, values=values)
 
     def _check_monitors(self) -> None:
         """Warn when a finger's advice has more publishers than one monitor (or again one).
@@ -367,6 +400,7 @@ class GraspStateGuardNode(ScreenedNode):
         if self._logged.get(finger) == key:
             return
         self._logged[finger] = key
+        self._publish_diagnostics()
         prefix = '' if self._config.enabled else 'disabled, would '
         text = f'{finger}: {prefix}{decision.action.value}: {decision.reason}'
         if decision.action is Action.REGRASP or silent:

@@ -171,6 +171,11 @@ GUARD_TOPICS: tuple[Topic, ...] = (
           'by default', '<finger>.stiffness_command_topic'),
     Topic('~/<finger>/regrasp', String, COMMAND_QOS, 'out',
           'the reason, once when a regrasp starts'),
+    Topic('/diagnostics', DiagnosticArray, STREAM_QOS, 'out',
+          "one status per finger (`grasp_state_guard: <finger>`): the decision's reason, "
+          'WARN while it regrasps or holds for a STALE or silent monitor, or is disabled '
+          '(logging only), OK otherwise; its command, target and the outcome as values; '
+          'every second and on each change of decision'),
 )
 
 #: The Robotiq bridge's topics (``grasp_state_robotiq``, :mod:`~grasp_state_monitor.ros.robotiq`).

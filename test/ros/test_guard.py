@@ -585,3 +585,22 @@ def test_use_sim_time_is_not_changed_at_runtime(harness_factory) -> None:
     assert not result.successful
     assert result.reason.startswith('use_sim_time: is chosen when the node starts')
     assert h.guard.set_parameters([Parameter('use_sim_time', value=False)])[0].successful
+
+
+def test_each_finger_s_decision_is_on_diagnostics(harness_factory) -> None:
+    """A regrasp is a WARN status naming it; following a recommendation is OK."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    h = harness_factory({**ACTUATOR, 'enabled': True})
+    seen = []
+    h.io.create_subscription(DiagnosticArray, '/diagnostics',
+                             lambda m: seen.extend(s for s in m.status
+                                                   if s.name == 'grasp_state_guard: finger'), 50)
+    h.advise('EJECTION_CLOSING', math.nan)
+    assert h.spin_until(lambda: any(s.level == b'\x01' and 'regrasp' in s.message
+                                    for s in seen), timeout_s=5.0)
+    h.advise('STABLE_EQUILIBRIUM', 0.03)
+    assert h.spin_until(lambda: seen[-1].level == b'\x00' and seen[-1].message.startswith(
+        ('ramp: STABLE_EQUILIBRIUM', 'hold: STABLE_EQUILIBRIUM')), timeout_s=5.0)
+    values = {kv.key: kv.value for kv in seen[-1].values}
+    assert values['Monitor outcome'] == 'STABLE_EQUILIBRIUM' and values['Enabled'] == 'true'
