@@ -90,15 +90,15 @@ def _slides(opts: argparse.Namespace, params: dict[str, Any],
 
 
 def _write(opts: argparse.Namespace, params: dict[str, Any], fitted: dict[str, Any]) -> Path:
-    """Write the parameter file of ``--config`` and ``-p`` with the fitted damping."""
-    from grasp_state_monitor.supervision.parameters import (
-        nest_parameters,
-        NODE_NAME,
-        read_parameters_file,
-    )
+    """Write ``--config`` with the ``-p`` values and the fitted motion parameters written in.
+
+    Into the last section of the file that applies to the node, as the design tool writes
+    its best design: the file's other sections (another node's, a ``/**`` one) stay.
+    """
+    from grasp_state_monitor.design.outputs import best_document
     import yaml
 
-    values = {**read_parameters_file(opts.config), **params}
+    values = dict(params)
     lines = [f'# Written by {PROG} from {opts.config} and {len(opts.bags)} bag(s).']
     for name, cal in fitted.items():
         values[f'{name}.motion.joint_damping'] = float(cal.damping.joint)
@@ -108,8 +108,7 @@ def _write(opts: argparse.Namespace, params: dict[str, Any], fitted: dict[str, A
         lines.append(f'# {_text(cal)}')
     out = Path(opts.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    body = yaml.safe_dump({NODE_NAME: {'ros__parameters': nest_parameters(values)}},
-                          sort_keys=False)
+    body = yaml.safe_dump(best_document(opts.config, values), sort_keys=False)
     out.write_text('\n'.join(lines) + '\n' + body, encoding='utf-8')
     return out
 

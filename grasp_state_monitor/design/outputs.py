@@ -96,7 +96,7 @@ def summary(baseline: Mapping[str, Any], best: Mapping[str, Any] | None,
             **fields}
 
 
-def _set_dotted(tree: dict[str, Any], dotted: str, value: float) -> None:
+def _set_dotted(tree: dict[str, Any], dotted: str, value: Any) -> None:
     """Set a parameter in a nested ``ros__parameters`` mapping, as ROS 2 reads it.
 
     A key may hold several name parts (``model.l1: ...`` under the finger): the longest key
@@ -118,13 +118,14 @@ def _set_dotted(tree: dict[str, Any], dotted: str, value: float) -> None:
         parts = parts[n:]
 
 
-def best_document(base: str | os.PathLike[str], values: Mapping[str, float],
+def best_document(base: str | os.PathLike[str], values: Mapping[str, Any],
                   node_name: str = parameters.NODE_NAME) -> dict[str, Any]:
     """Return the base parameter file's document with ``values`` (full names) written in.
 
     Each value goes into the last section of the file that applies to the node
     (:func:`~grasp_state_monitor.supervision.parameters.section_applies`), so it overrides
-    whatever an earlier section says, as ROS 2 reads the file.
+    whatever an earlier section says, as ROS 2 reads the file; the other sections (another
+    node's) stay as they are. Numbers are written as floats; other values as they are.
     """
     with open(base, encoding='utf-8') as fh:
         document = copy.deepcopy(yaml.load(fh, Loader=parameters._Loader))
@@ -132,7 +133,8 @@ def best_document(base: str | os.PathLike[str], values: Mapping[str, float],
     keys = [k for k in document if parameters.section_applies(str(k), fqn)]
     section = document[keys[-1]]['ros__parameters']
     for name, value in values.items():
-        _set_dotted(section, name, float(value))
+        number = isinstance(value, (int, float)) and not isinstance(value, bool)
+        _set_dotted(section, name, float(value) if number else value)
     return dict(document)
 
 

@@ -276,3 +276,20 @@ def test_slides_the_model_does_not_explain_are_warned_of(bags, tmp_path, capsys)
                     '-p', 'finger.model.transmission.c=0.25', '-p', 'finger.model.l2=0.8'])
     err = capsys.readouterr().err   # a residual of nothing, but the held-out ends never come
     assert "held-out slides' time to event is off by +inf %" in err
+
+
+def test_the_written_file_keeps_the_other_nodes_sections(bags, tmp_path, capsys):
+    """A file shared with the guard: its section stays; the fit goes into the monitor's."""
+    import yaml
+
+    config_path, runs = bags
+    document = yaml.safe_load(config_path.read_text())
+    document['grasp_state_guard'] = {'ros__parameters': {'enabled': True}}
+    shared = tmp_path / 'shared.yaml'
+    shared.write_text(yaml.safe_dump(document))
+    out = tmp_path / 'calibrated.yaml'
+    assert calibrate_main([str(runs[0][0]), '--config', str(shared), '--out', str(out)]) == 0
+    written = yaml.safe_load(out.read_text())
+    assert written['grasp_state_guard'] == {'ros__parameters': {'enabled': True}}
+    monitor = next(v for k, v in written.items() if k != 'grasp_state_guard')
+    assert monitor['ros__parameters']['finger']['motion']['joint_damping'] > 0.0
