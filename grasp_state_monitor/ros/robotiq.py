@@ -46,7 +46,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from grasp_state_monitor.robotiq import health as health_mod
-from grasp_state_monitor.robotiq.commands import Commander
+from grasp_state_monitor.robotiq.commands import Commander, Phase
 from grasp_state_monitor.robotiq.health import LinkHealth
 from grasp_state_monitor.robotiq.joint import DriverJoint, DriverSample
 from grasp_state_monitor.robotiq.link import (
@@ -85,6 +85,8 @@ __all__ = ['MALFORMED_LIMIT', 'GraspStateRobotiqNode', 'main']
 MALFORMED_LIMIT = 3
 #: Seconds between two log lines of refused or malformed exchanges (each one is counted).
 FAILURE_LOG_PERIOD_S = 1.0
+#: A regrasp's opening that has not ended after this long (s) is a WARN on /diagnostics.
+REGRASP_OPENING_WARN_S = 5.0
 #: Writes and status reads kept for inspection (tests, benchmarks).
 LOG_LENGTH = 10000
 
@@ -123,6 +125,7 @@ class GraspStateRobotiqNode(Node):
                                    config['max_write_rate'])
         self.health = LinkHealth(config.link_key, activating=config['activate'])
         self._joint = DriverJoint(config.position, config.current, config['velocity_window'])
+        self._phase_seen: tuple[Phase, float] = (Phase.IDLE, time.monotonic())
         self._link = GripperLink(config['port'], config['tcp_host'], config['tcp_port'],
                                  config['device_id'], config['baudrate'],
                                  config['reply_timeout'])
@@ -392,6 +395,7 @@ class GraspStateRobotiqNode(Node):
         with self._guard:
             level, message = health_mod.assess(self.health, now)
             s, c, h = self.health.status, self.commander, self.health
+            level, message = self._regrasp_overdue(level, message, now)
             values = [('Link', self.config.link_key),
                       ('Status rate (Hz)', f'{self.status_rate(now):.0f}'),
                       ('Writes', str(len(self.writes))),
@@ -407,6 +411,24 @@ class GraspStateRobotiqNode(Node):
                            ('gFLT', str(s.fault)), ('gPO', str(s.position)),
                            ('gCU', str(s.current))]
         return level, message, values
+
+    def _regrasp_overdue(self, level: int, message: str, now: float) -> tuple[int, str]:
+        """Return the status raised to WARN for a regrasp's opening that does not end.
+
+        The sequence waits for the gripper to report its motion's end (gOBJ not 0); one that
+        never comes (a jam, a device that never reports it) is said after
+        :data:`REGRASP_OPENING_WARN_S`, the sequence still waiting.
+        """
+        phase = self.commander.phase
+        if phase is not self._phase_seen[0]:
+            self._phase_seen = (phase, now)
+        since = now - self._phase_seen[1]
+        if phase is not Phase.OPENING or since < REGRASP_OPENING_WARN_S or level > 1:
+            return level, message
+        gobj = 'no status' if self.health.status is None else (
+            f'gOBJ {self.health.status.object_status}')
+        return 1, (f'regrasp: opening for {since:.3g} s and the gripper has not reported its '
+                   f'end ({gobj}); still waiting')
 
     def _publish_diagnostics(self, only_on_change: bool = False) -> None:
         level, message, values = self.diagnostic()

@@ -15,7 +15,9 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
+from grasp_state_monitor.robotiq.commands import Phase
 from grasp_state_monitor.robotiq.link import Request
+from grasp_state_monitor.ros import robotiq as robotiq_node
 from grasp_state_monitor.ros.guard import COMMAND_QOS
 from grasp_state_monitor.ros.node import ConfigurationError
 from grasp_state_monitor.ros.robotiq import GraspStateRobotiqNode, main
@@ -167,6 +169,18 @@ def test_regrasp_opens_waits_for_the_stop_and_closes_with_the_force(tmp_path: An
         opened = next(w for w in dev.writes if w.command.position == 32)
         closed = dev.writes[-1]
         assert closed.sim_time - opened.sim_time > 0.1  # it waited for the opening to end
+
+
+def test_a_regrasp_whose_opening_does_not_end_is_a_warning(tmp_path: Any,
+                                                           monkeypatch: Any) -> None:
+    """The sequence waits for gOBJ; an opening longer than the limit is said on diagnostics."""
+    monkeypatch.setattr(robotiq_node, 'REGRASP_OPENING_WARN_S', 0.01)
+    with device(activation_s=0.2) as dev, bridge(dev, tmp_path, regrasp_position=0.1) as b:
+        b.command(1.5)
+        assert wait_for(lambda: dev.servo.status().object_status == 2)
+        b.regrasp.publish(String(data='EJECTION_OPENING: open and regrasp'))
+        assert wait_for(b.level_seen(1, 'the gripper has not reported its end (gOBJ 0)'))
+        assert wait_for(lambda: b.node.commander.phase is Phase.IDLE)   # it still ends
 
 
 def test_device_disappears_mid_grasp_stale_then_resumes(tmp_path: Any) -> None:
