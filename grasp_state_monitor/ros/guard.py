@@ -282,8 +282,10 @@ class GraspStateGuardNode(ScreenedNode):
                       KeyValue(key='Target (N m)', value=f'{decision.target:.4g}'),
                       KeyValue(key='Monitor outcome', value=self._inputs[finger].outcome)]
         values.append(KeyValue(key='Enabled', value=str(self._config.enabled).lower()))
+        # hardware_id: the actuator it commands (the finger's id is the monitor's status).
+        topic = next(f.command_topic for f in self._config.fingers if f.name == finger)
         return DiagnosticStatus(level=level, name=f'{self.get_name()}: {finger}',
-                                hardware_id=finger, message=message, values=values)
+                                hardware_id=topic, message=message, values=values)
 
     def _check_monitors(self) -> None:
         """Warn when a finger's advice has more publishers than one monitor (or again one).

@@ -172,7 +172,8 @@ GUARD_TOPICS: tuple[Topic, ...] = (
     Topic('~/<finger>/regrasp', String, COMMAND_QOS, 'out',
           'the reason, once when a regrasp starts'),
     Topic('/diagnostics', DiagnosticArray, STREAM_QOS, 'out',
-          "one status per finger (`grasp_state_guard: <finger>`): the decision's reason, "
+          'one status per finger (`grasp_state_guard: <finger>`, `hardware_id` its command '
+          "topic): the decision's reason, "
           'WARN while it regrasps or holds for a STALE or silent monitor, or is disabled '
           '(logging only), OK otherwise; its command, target and the outcome as values; '
           'every second and on each change of decision'),

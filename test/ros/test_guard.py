@@ -604,3 +604,5 @@ def test_each_finger_s_decision_is_on_diagnostics(harness_factory) -> None:
         ('ramp: STABLE_EQUILIBRIUM', 'hold: STABLE_EQUILIBRIUM')), timeout_s=5.0)
     values = {kv.key: kv.value for kv in seen[-1].values}
     assert values['Monitor outcome'] == 'STABLE_EQUILIBRIUM' and values['Enabled'] == 'true'
+    # Not the finger's id: that is the monitor's status of the finger (consoles key on it).
+    assert seen[-1].hardware_id == 'finger/effort_controller/commands'
