@@ -134,17 +134,28 @@ def _unexplained(cal: Any) -> str:
             'another finger, or another configuration?)') if why else ''
 
 
+def _count(n: int, noun: str) -> str:
+    """Return ``n`` with ``noun``, plural unless one.
+
+    >>> _count(1, 'slide'), _count(3, 'slide')
+    ('1 slide', '3 slides')
+    """
+    return f'{n} {noun}' if n == 1 else f'{n} {noun}s'
+
+
 def _text(cal: Any) -> str:
     """Say a finger's calibration in one line."""
     s = cal.summary()
     text = (f"finger {s['finger']}: joint_damping {s['joint_damping']:.4g}, actuator_damping "
-            f"{s['actuator_damping']:.4g} N m s/rad from {s['slides']} slides, residual "
+            f"{s['actuator_damping']:.4g} N m s/rad from {_count(s['slides'], 'slide')}, residual "
             f"{s['residual_s'] * 1e3:.2f} ms")
     if cal.inertia.known:
         text += (f"; with inertia joint_inertia {s['joint_inertia']:.4g}, actuator_inertia "
                  f"{s['actuator_inertia']:.4g} kg m^2 (quasi-static residual "
                  f"{s['quasi_static_residual_s'] * 1e3:.2f} ms)")
-    if s['held_out']:
+    if not s['held_out']:
+        text += '; no held-out check (it needs two slides or more)'
+    else:
         text += (f"; time to event from the first report, held out ({s['held_out']} slides): "
                  f"median {100 * s['median_error']:+.1f} %, worst {100 * s['worst_error']:+.1f} %")
     if cal.torque_scale is not None:

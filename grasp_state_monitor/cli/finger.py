@@ -106,7 +106,9 @@ def main(args: list[str] | None = None) -> int:
         document = parameter_document(opts.mjcf, opts.proximal, opts.distal, opts.actuator,
                                       opts.finger)
     except (ModelFingerError, FingerConfigError) as exc:
-        print(f'grasp-state-finger: {opts.mjcf}: {exc}', file=sys.stderr)
+        said = str(exc)   # a message that already names the file is not prefixed again
+        where = '' if said.startswith(f'{opts.mjcf}:') else f'{opts.mjcf}: '
+        print(f'grasp-state-finger: {where}{said}', file=sys.stderr)
         return 1
     header = (f'# Finger {opts.finger!r} of {opts.mjcf.name}, written by grasp-state-finger '
               "from MuJoCo's kinematics at qpos0\n# (derivation: "

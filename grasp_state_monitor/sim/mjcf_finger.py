@@ -73,6 +73,8 @@ def load_model(path: str | Path) -> mujoco.MjModel:
     Raises:
         ModelFingerError: if MuJoCo cannot load it.
     """
+    if Path(path).is_dir():
+        raise ModelFingerError(f'{path}: is a directory, not an MJCF file')
     try:
         return mujoco.MjModel.from_xml_path(str(path))
     except (ValueError, OSError) as exc:

@@ -567,6 +567,9 @@ class GuardConfig:
 
 
 def _check_fingers(value: Any) -> list[str]:
+    if value is None:   # `-p fingers:=[]`: rclpy cannot type an empty list, it reads none
+        raise ParameterError('fingers', 'must name at least one finger (got no value: an '
+                                        'empty list?)')
     fingers = check_value(node_specs()[0], value)
     if not fingers:
         raise ParameterError('fingers', 'must name at least one finger (got [])')

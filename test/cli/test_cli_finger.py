@@ -102,3 +102,14 @@ def test_joints_of_two_fingers_are_refused_naming_the_joint(tmp_path, capsys):
     assert ("distal joint 'right_follower_joint': its body does not hang on the proximal "
             "joint 'left_spring_link_joint'") in capsys.readouterr().err
     assert not (tmp_path / 'f.yaml').exists()
+
+
+def test_a_directory_or_a_missing_file_is_named_once(tmp_path, capsys):
+    assert main(['--mjcf', str(tmp_path), *RIGHT, '--out', str(tmp_path / 'f.yaml')]) == 1
+    assert f'grasp-state-finger: {tmp_path}: is a directory, not an MJCF file' in (
+        capsys.readouterr().err)
+    missing = tmp_path / 'nofile.xml'
+    assert main(['--mjcf', str(missing), *RIGHT, '--out', str(tmp_path / 'f.yaml')]) == 1
+    err = capsys.readouterr().err
+    assert f'{missing}: {missing}:' not in err   # the file is named once before the reason
+    assert err.startswith(f'grasp-state-finger: {missing}: MuJoCo cannot load the model')

@@ -349,6 +349,8 @@ def _refusal(overrides: dict[str, Any]) -> str:
     ({'monitor': '/bad-name'}, "monitor: '/bad-name/finger/advice' is not a valid ROS topic"),
     ({'control_rate': 1e-300}, 'control_rate: must be >= 1e-06 (got 1e-300)'),
     ({'finger.torque_max': 1e300}, 'finger.torque_max: must be <= 1e+06'),
+    ({'fingers': None}, 'fingers: must name at least one finger (got no value: an empty '
+                        'list?)'),
 ])
 def test_a_guard_with_unusable_names_or_values_refuses_to_start_naming_them(
         overrides: dict[str, Any], reason: str) -> None:

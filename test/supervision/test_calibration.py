@@ -293,3 +293,12 @@ def test_the_written_file_keeps_the_other_nodes_sections(bags, tmp_path, capsys)
     assert written['grasp_state_guard'] == {'ros__parameters': {'enabled': True}}
     monitor = next(v for k, v in written.items() if k != 'grasp_state_guard')
     assert monitor['ros__parameters']['finger']['motion']['joint_damping'] > 0.0
+
+
+def test_one_slide_says_it_has_no_held_out_check(bags, tmp_path, capsys):
+    config_path, runs = bags
+    assert calibrate_main([str(runs[0][0]), '--config', str(config_path),
+                           '--out', str(tmp_path / 'one.yaml')]) == 0
+    out = capsys.readouterr().out
+    assert 'N m s/rad from 1 slide, residual' in out
+    assert 'no held-out check (it needs two slides or more)' in out
