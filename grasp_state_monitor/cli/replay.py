@@ -284,10 +284,8 @@ def _repeated(bags: Sequence[str]) -> list[str]:
     return out
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; return the exit status (0 ok, 1 a bag failed, 2 usage)."""
-    parser = build_parser()
-    opts = parser.parse_args(argv)
+def _check_options(parser: argparse.ArgumentParser, opts: argparse.Namespace) -> None:
+    """Exit with a usage error (status 2) for options that cannot go together."""
     if opts.jobs < 1:
         parser.error('--jobs must be >= 1')
     if opts.scheduler and opts.jobs != 1:
@@ -295,7 +293,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                      'worker thread')
     if not opts.scheduler_timeout > 0:
         parser.error('--scheduler-timeout must be > 0')
+
+
+def _tasks(opts: argparse.Namespace) -> tuple[list[Task], str]:
+    """Return the bag tasks of the options and the report they ask for.
+
+    Raises:
+        ValueError: for bad parameters, topics, configuration or ``--out`` (its message).
+    """
     from grasp_state_monitor.bags.reader import BagError
+    from grasp_state_monitor.cli.out_path import out_dir_problem
     from grasp_state_monitor.replay.bag_replay import (
         bag_output_names,
         load_config,
@@ -306,17 +313,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         params = _parse_params(opts.param)
         topics_override = _read_topics(opts.topics_from)
-        config = load_config(opts.config, params)
-        topic_map(config, topics_override)
-    except (ValueError, ReplayError, BagError) as exc:
-        print(f'{PROG}: error: {exc}', file=sys.stderr)
-        return 2
-    from grasp_state_monitor.cli.out_path import out_dir_problem
-
+        topic_map(load_config(opts.config, params), topics_override)
+    except (ReplayError, BagError) as exc:
+        raise ValueError(str(exc)) from None
     unusable = out_dir_problem(opts.out, ('fleet.csv', 'fleet.png'))
     if unusable:
-        print(f'{PROG}: error: --out: {unusable}', file=sys.stderr)
-        return 2
+        raise ValueError(f'--out: {unusable}')
     repeated = _repeated(opts.bags)
     if repeated:
         named = ', '.join(repeated[:3]) + (f' and {len(repeated) - 3} more' if len(repeated) > 3
@@ -328,37 +330,57 @@ def main(argv: Sequence[str] | None = None) -> int:
     method = 'messages' if opts.per_message else 'batch'
     report = 'none' if opts.no_report else (
         opts.report or ('all' if len(opts.bags) == 1 else 'flagged'))
-    tasks: list[Task] = [(bag, out, opts.config, params, topics_override, report, method)
-                         for bag, out in zip(opts.bags, outs, strict=True)]
-    results: dict[str, dict[str, Any]] = {}
+    return [(bag, out, opts.config, params, topics_override, report, method)
+            for bag, out in zip(opts.bags, outs, strict=True)], report
 
-    def done(result: dict[str, Any]) -> None:
-        results[result['out']] = result
-        print(_line(result), flush=True)
-        for warning in result.get('warnings', []):
-            print(f'{PROG}: warning: {warning}', file=sys.stderr, flush=True)
-        if result['error']:
-            print(f"{PROG}: error: {result['error']}", file=sys.stderr, flush=True)
 
-    interrupted = False
-    try:
-        _run(opts, tasks, done, not opts.no_progress and sys.stderr.isatty())
-    except ValueError as exc:
-        print(f'{PROG}: error: {exc}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:   # keep the bags done: their table is written below
-        interrupted = True
-    ordered = [results[out] for out in outs if out in results]
+def _done(results: dict[str, dict[str, Any]], result: dict[str, Any]) -> None:
+    """Keep a bag's result and print its line, its warnings and its error."""
+    results[result['out']] = result
+    print(_line(result), flush=True)
+    for warning in result.get('warnings', []):
+        print(f'{PROG}: warning: {warning}', file=sys.stderr, flush=True)
+    if result['error']:
+        print(f"{PROG}: error: {result['error']}", file=sys.stderr, flush=True)
+
+
+def _finish(opts: argparse.Namespace, ordered: list[dict[str, Any]], tasks: int,
+            report: str, interrupted: bool) -> int:
+    """Print the fleet's line, write its files; return the exit status."""
     if len(ordered) > 1:
         print(fleet_text(ordered), flush=True)
     problems = _write_fleet(opts.out, ordered, report != 'none')
     for problem in problems:
         print(f'{PROG}: error: {problem}', file=sys.stderr)
     if interrupted:
-        print(f'{PROG}: interrupted: {len(ordered)} of {len(tasks)} bags done, in '
+        print(f'{PROG}: interrupted: {len(ordered)} of {tasks} bags done, in '
               f"{os.path.join(opts.out, 'fleet.csv')}", file=sys.stderr)
         return 130
     return 1 if problems or any(r['error'] for r in ordered) else 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit status (0 ok, 1 a bag failed, 2 usage)."""
+    parser = build_parser()
+    opts = parser.parse_args(argv)
+    _check_options(parser, opts)
+    try:
+        tasks, report = _tasks(opts)
+    except ValueError as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 2
+    results: dict[str, dict[str, Any]] = {}
+    interrupted = False
+    try:
+        _run(opts, tasks, functools.partial(_done, results),
+             not opts.no_progress and sys.stderr.isatty())
+    except ValueError as exc:
+        print(f'{PROG}: error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:   # keep the bags done: their table is written below
+        interrupted = True
+    ordered = [results[task[1]] for task in tasks if task[1] in results]
+    return _finish(opts, ordered, len(tasks), report, interrupted)
 
 
 if __name__ == '__main__':

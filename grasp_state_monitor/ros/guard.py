@@ -133,20 +133,7 @@ class GraspStateGuardNode(ScreenedNode):
 
     def __init__(self, node_name: str = guard_policy.NODE_NAME, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        raw = getattr(self, '_parameter_overrides', {})
-        try:
-            config = guard_policy.config_from_overrides(
-                {name: p.value for name, p in raw.items()})
-        except ParameterError as exc:
-            self.get_logger().fatal(f'refusing to start: {exc}')
-            self.destroy_node()
-            raise ConfigurationError(str(exc)) from None
-        try:
-            _check_topic_names(self, config)
-        except ParameterError as exc:
-            self.get_logger().fatal(f'refusing to start: {exc}')
-            self.destroy_node()
-            raise ConfigurationError(str(exc)) from None
+        config = self._configured()
         self._config = config
         self._ignored: dict[tuple[str, str], list[float]] = {}  # (finger, kind): [count, last]
         self._table = {s.name: s for s in guard_policy.parameter_table(
@@ -158,35 +145,12 @@ class GraspStateGuardNode(ScreenedNode):
         self._decisions: dict[str, Decision] = {}
         self._logged: dict[str, tuple[Any, ...]] = {}
         self._reset_commands()
-        for fg in config.fingers:
-            self.create_subscription(Float64MultiArray, config.topic(fg.name, 'advice'),
-                                     functools.partial(self._on_advice, fg.name), LATCHED_QOS)
-            self.create_subscription(String, config.topic(fg.name, 'outcome'),
-                                     functools.partial(self._on_outcome, fg.name), LATCHED_QOS)
-            self.create_subscription(
-                Float64, config.topic(fg.name, 'recommended_actuator_torque'),
-                functools.partial(self._on_torque, fg.name), LATCHED_QOS)
-            self.create_subscription(
-                Float64, config.topic(fg.name, 'low_margin_actuator_torque'),
-                functools.partial(self._on_low_margin, fg.name), LATCHED_QOS)
-            if fg.stiffness_topic:
-                self.create_subscription(
-                    Float64, config.topic(fg.name, 'recommended_spring_stiffness'),
-                    functools.partial(self._on_stiffness, fg.name), LATCHED_QOS)
-        self._command_pubs = {topic: self.create_publisher(Float64MultiArray, topic,
-                                                           COMMAND_QOS)
-                              for topic in config.command_groups()}
-        self._stiffness_pubs = {topic: self.create_publisher(Float64MultiArray, topic,
-                                                             COMMAND_QOS)
-                                for topic in config.stiffness_groups()}
-        self._regrasp_pubs = {f.name: self.create_publisher(String, f'~/{f.name}/regrasp',
-                                                            COMMAND_QOS)
-                              for f in config.fingers}
+        self._subscribe(config)
+        self._create_publishers(config)
         self._tick_clock = _decision_clock(self)
         self._last_tick = self._now()
         self.create_timer(1.0 / config.control_rate, self._on_tick, clock=self._tick_clock)
         self._publishers_seen: dict[str, int] = {}
-        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', STREAM_QOS)
         self.create_timer(GRAPH_CHECK_PERIOD_S, self._on_second,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -196,6 +160,50 @@ class GraspStateGuardNode(ScreenedNode):
         self.get_logger().info(
             f"{'enabled' if config.enabled else 'disabled (logging only)'}: following "
             f"{config.monitor} for {', '.join(self._inputs)}; commands: {groups}")
+
+    def _configured(self) -> GuardConfig:
+        """Return the configuration of the node's parameters and topic names.
+
+        Raises:
+            ConfigurationError: naming the parameter that breaks a rule (logged ``fatal``).
+        """
+        raw = getattr(self, '_parameter_overrides', {})
+        try:
+            config = guard_policy.config_from_overrides(
+                {name: p.value for name, p in raw.items()})
+            _check_topic_names(self, config)
+        except ParameterError as exc:
+            self.get_logger().fatal(f'refusing to start: {exc}')
+            self.destroy_node()
+            raise ConfigurationError(str(exc)) from None
+        return config
+
+    def _subscribe(self, config: GuardConfig) -> None:
+        """Subscribe to each finger's advice from the monitor (the topic table's inputs)."""
+        for fg in config.fingers:
+            inputs: list[tuple[Any, str, Any]] = [
+                (Float64MultiArray, 'advice', self._on_advice),
+                (String, 'outcome', self._on_outcome),
+                (Float64, 'recommended_actuator_torque', self._on_torque),
+                (Float64, 'low_margin_actuator_torque', self._on_low_margin)]
+            if fg.stiffness_topic:
+                inputs.append((Float64, 'recommended_spring_stiffness', self._on_stiffness))
+            for msg_type, output, callback in inputs:
+                self.create_subscription(msg_type, config.topic(fg.name, output),
+                                         functools.partial(callback, fg.name), LATCHED_QOS)
+
+    def _create_publishers(self, config: GuardConfig) -> None:
+        """Create the command, regrasp and diagnostics publishers (the topic table's outputs)."""
+        self._command_pubs = {topic: self.create_publisher(Float64MultiArray, topic,
+                                                           COMMAND_QOS)
+                              for topic in config.command_groups()}
+        self._stiffness_pubs = {topic: self.create_publisher(Float64MultiArray, topic,
+                                                             COMMAND_QOS)
+                                for topic in config.stiffness_groups()}
+        self._regrasp_pubs = {f.name: self.create_publisher(String, f'~/{f.name}/regrasp',
+                                                            COMMAND_QOS)
+                              for f in config.fingers}
+        self._diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', STREAM_QOS)
 
     @property
     def config(self) -> GuardConfig:
