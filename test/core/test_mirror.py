@@ -9,7 +9,14 @@ from __future__ import annotations
 
 import math
 
-from grasp_state_monitor.core.model.mirror import MirrorPlane, pad_end_gap, pads_touch, point_gap
+from grasp_state_monitor.core.model.mirror import (
+    _gap_gradient,
+    MirrorPlane,
+    pad_end_gap,
+    pads_touch,
+    point_gap,
+    wall_balance,
+)
 from grasp_state_monitor.supervision.parameters import config_from_files, ParameterError
 import pytest
 
@@ -100,3 +107,70 @@ def test_a_paper_finger_takes_no_mirror_plane() -> None:
 def test_without_a_plane_no_contact_is_the_other_pad() -> None:
     monitor = config_from_files([CONFIG], {'right.hand.mirror_plane': [0.0, 0.0, 0.0]}).monitor
     assert monitor.fingers[0].pads_touch is None
+
+
+STATES = [(0.0, 0.0), (0.3, -0.2), (0.6, -0.5), (0.779, -0.753), (0.5, 0.2)]
+
+
+@pytest.mark.parametrize('theta1, theta2', STATES)
+def test_the_gap_gradient_is_that_of_the_gap(hand, theta1, theta2) -> None:
+    planar, touch = hand
+    h = 1e-6
+    for k in (planar.distal_surface.start, 0.02, planar.l2):
+        d1 = (point_gap(planar, touch.plane, theta1 + h, theta2, k)
+              - point_gap(planar, touch.plane, theta1 - h, theta2, k)) / (2 * h)
+        d2 = (point_gap(planar, touch.plane, theta1, theta2 + h, k)
+              - point_gap(planar, touch.plane, theta1, theta2 - h, k)) / (2 * h)
+        assert _gap_gradient(planar, touch.plane, theta1, theta2, k) == pytest.approx(
+            (d1, d2), abs=1e-8)
+
+
+def _pad_normal(planar, theta1: float, theta2: float) -> tuple[float, float]:
+    """Return the distal surface's normal, away from the phalanx (the way an object resists)."""
+    phi = theta1 + theta2 + planar.distal_surface.angle
+    return -math.sin(phi), math.cos(phi)
+
+
+@pytest.mark.parametrize('theta1, theta2', STATES[1:])
+@pytest.mark.parametrize('k2', [0.012, 0.025])
+def test_the_two_contacts_balance_the_joint_torques_by_virtual_work(hand, theta1, theta2,
+                                                                    k2) -> None:
+    """Check tau . d theta = f2 (dp . n) - w d gap for small motions (virtual work).
+
+    The contact point and the gap come from their own code, not from the balance's Jacobians.
+    """
+    planar, touch = hand
+    ta = 1.7
+    f2, w = wall_balance(planar, touch.plane, theta1, theta2, k2, planar.l2, ta)
+    assert math.isfinite(f2) and math.isfinite(w)
+    tau = [float(t) for t in planar.joint_torques(theta1, theta2, ta)]
+    nx, ny = _pad_normal(planar, theta1, theta2)
+    h = 1e-6
+    for d1, d2 in ((h, 0.0), (0.0, h), (h, -h)):
+        x0, y0 = (float(v) for v in planar.contact_point(2, k2, theta1, theta2))
+        x1, y1 = (float(v) for v in planar.contact_point(2, k2, theta1 + d1, theta2 + d2))
+        dgap = (point_gap(planar, touch.plane, theta1 + d1, theta2 + d2, planar.l2)
+                - point_gap(planar, touch.plane, theta1, theta2, planar.l2))
+        work = f2 * ((x1 - x0) * nx + (y1 - y0) * ny) - w * dgap
+        assert work == pytest.approx(tau[0] * d1 + tau[1] * d2, rel=1e-4, abs=1e-9)
+
+
+def test_on_the_locus_the_other_pad_carries_nothing(hand) -> None:
+    planar, touch = hand
+    theta1, theta2, ta = 0.5, -0.3, 1.0
+    k2 = float(planar.equilibrium_locus(theta1, theta2, torque=ta))
+    assert planar.distal_surface.start < k2 < planar.l2
+    f2, w = wall_balance(planar, touch.plane, theta1, theta2, k2, planar.l2, ta)
+    assert w == pytest.approx(0.0, abs=1e-9)
+    assert f2 == pytest.approx(float(planar.contact_forces(0.0, k2, theta1, theta2,
+                                                           torque=ta)[1]))
+
+
+def test_no_balance_where_both_contacts_push_alike(hand) -> None:
+    """The other pad parallel to this one and at the object's place: one force, two unknowns."""
+    planar, _ = hand
+    theta1, theta2, k2 = 0.6, -0.5, 0.02
+    nx, ny = _pad_normal(planar, theta1, theta2)
+    parallel = MirrorPlane.from_values([-nx, -ny, 0.05])
+    f2, _ = wall_balance(planar, parallel, theta1, theta2, k2, k2, 1.0)
+    assert math.isnan(f2) or abs(f2) > 1e9

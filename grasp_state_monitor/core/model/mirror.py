@@ -13,7 +13,9 @@ the finger's side and ``d > 0`` its distance from the proximal joint axis. The d
 surface is straight, so of all its points the one nearest the mid-plane is one of its ends
 (where it begins, ``start``, or its tip, ``l2``): that is where the pads meet first.
 :func:`pad_end_gap` gives that end and its distance to the plane, :func:`pads_touch` whether
-a contact is the other pad. Lengths m, angles rad.
+a contact is the other pad, and :func:`wall_balance` the forces of an object and of the
+other pad on one distal pad, by the virtual work of both contacts. Lengths m, angles rad,
+forces N, torques N m.
 
 Example (the 2F-85's right finger as in ``config/robotiq_2f85.yaml``: open, its pad lies
 42.7 mm from the mid-plane; closed on nothing, its tip is on it):
@@ -42,7 +44,7 @@ import math
 
 from grasp_state_monitor.core.model.planar import PlanarFinger
 
-__all__ = ['MirrorPlane', 'pad_end_gap', 'pads_touch', 'point_gap']
+__all__ = ['MirrorPlane', 'pad_end_gap', 'pads_touch', 'point_gap', 'wall_balance']
 
 
 @dataclass(frozen=True)
@@ -134,3 +136,65 @@ def pads_touch(finger: PlanarFinger, plane: MirrorPlane, theta1: float, theta2: 
     """
     end_gap, end = pad_end_gap(finger, plane, theta1, theta2)
     return end_gap if end_gap <= gap and abs(k2 - end) <= span else math.nan
+
+
+def _gap_gradient(finger: PlanarFinger, plane: MirrorPlane, theta1: float, theta2: float,
+                  k: float) -> tuple[float, float]:
+    """Return ``(d gap/d theta1, d gap/d theta2)`` (m/rad) of the distal pad's point at ``k``.
+
+    The derivatives of :func:`point_gap`: the point is ``l1 (cos theta1, sin theta1) +
+    offset v + k u``, u and v the surface's direction and normal at ``theta1 + theta2 +
+    angle``.
+    """
+    surface = finger.distal_surface
+    phi = theta1 + theta2 + surface.angle
+    c, s = math.cos(phi), math.sin(phi)
+    nx, ny = plane.normal_x, plane.normal_y
+    d2 = nx * (-surface.offset * c - k * s) + ny * (-surface.offset * s + k * c)
+    return nx * -finger.l1 * math.sin(theta1) + ny * finger.l1 * math.cos(theta1) + d2, d2
+
+
+def wall_balance(finger: PlanarFinger, plane: MirrorPlane, theta1: float, theta2: float,
+                 k2: float, k_wall: float, torque: float | None = None) -> tuple[float, float]:
+    """Return ``(f2, w)`` (N): the object's force at ``k2``, the other pad's at ``k_wall``.
+
+    A distal pad touching a fixed object at ``k2`` (m) and the other finger's pad at
+    ``k_wall`` (m) (no proximal contact) cannot move: the virtual work of both contacts
+    balances the joint torques ``tau`` of
+    :meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.joint_torques` (paper eq. 1-2
+    with a second distal contact), two equations for the two forces::
+
+        tau1 = J21 f2 + Jw1 w,   tau2 = J22 f2 + Jw2 w
+
+    with the object's ``J21``, ``J22`` of
+    :meth:`~grasp_state_monitor.core.model.planar.PlanarFinger.jacobian` (frictionless) and
+    the other pad's ``Jw = -d gap/d theta``: the other pad is the frictionless wall of the
+    mirror plane (module docstring), its force along the plane's normal. A negative ``w``:
+    the pads would part, and the finger is that of one contact; a negative ``f2`` with a
+    positive ``w``: the other pad pushes this one off the object. NaN where the two
+    contacts do not hold the finger (the same moment arms). Angles rad, Ta in N m (the
+    configured Ta if None).
+
+    Example: a state on the equilibrium locus (f1 = 0) needs no second contact, ``w`` = 0,
+    and the object's force is that of one contact:
+
+        >>> from grasp_state_monitor.core.model.planar import CoaxialTransmission, PlanarFinger
+        >>> from grasp_state_monitor.core.model.transmission import TendonTransmission
+        >>> finger = PlanarFinger(0.1, 0.1, CoaxialTransmission(TendonTransmission(0.01, 0.005)))
+        >>> plane = MirrorPlane.from_values([0.0, -1.0, 0.12])
+        >>> k2 = float(finger.equilibrium_locus(0.4, 0.5, torque=1.0))
+        >>> round(k2, 4)
+        0.0878
+        >>> [round(f, 2) + 0.0 for f in wall_balance(finger, plane, 0.4, 0.5, k2, 0.1, 1.0)]
+        [5.7, 0.0]
+        >>> round(float(finger.contact_forces(0.0, k2, 0.4, 0.5, torque=1.0)[1]), 2)
+        5.7
+    """
+    tau1, tau2 = (float(t) for t in finger.joint_torques(theta1, theta2, torque))
+    _, j21, j22 = (float(j) for j in finger.jacobian(0.0, k2, theta2))
+    g1, g2 = _gap_gradient(finger, plane, theta1, theta2, k_wall)
+    jw1, jw2 = -g1, -g2
+    det = j21 * jw2 - j22 * jw1
+    if det == 0.0 or not math.isfinite(det):
+        return math.nan, math.nan
+    return (tau1 * jw2 - jw1 * tau2) / det, (j21 * tau2 - j22 * tau1) / det
