@@ -14,7 +14,13 @@ acts on:
 
 Every request writes the three command registers at once with rACT and rGTO set (function
 code 23, which also reads the status back), so a write never depends on what the gripper
-held before. Times are ``time.monotonic()`` s.
+held before.
+
+The activation is the library's (``activate``: the rising edge of rACT, then status reads
+until gSTA 3), with its status reads paced at :data:`ACTIVATION_POLL_S`: the library reads
+again as soon as a reply comes (3,500-8,000 requests a second on loopback, for an
+activation that takes seconds), and gives up after :data:`ACTIVATION_TIMEOUT_S`. Times are
+``time.monotonic()`` s.
 """
 
 from __future__ import annotations
@@ -43,6 +49,13 @@ __all__ = ['DeviceLock', 'GripperLink', 'GripperStatus', 'LinkBusyError', 'LinkE
 MOVING, STOPPED_OPENING, STOPPED_CLOSING, AT_POSITION = 0, 1, 2, 3
 #: gSTA of a completed activation.
 ACTIVATED = 3
+#: Period of the status reads while the gripper activates (s): its end is seen within it.
+ACTIVATION_POLL_S = 0.02
+#: Longest wait for an activation to complete (s; the library's own default).
+ACTIVATION_TIMEOUT_S = 5.0
+#: gSTA in words (the Robotiq manual; 2 is not used).
+ACTIVATION_WORDS = {0: 'in reset: the activation did not start', 1: 'activation in progress',
+                    2: 'not used', 3: 'activation completed'}
 
 
 class LinkError(GraspStateError):
@@ -63,6 +76,10 @@ class LinkMalformedError(LinkError):
 
 class LinkBusyError(LinkError):
     """Another bridge holds the gripper."""
+
+
+class _TimedOutError(LinkRefusedError):
+    """The library gave up waiting for the gripper (its activation)."""
 
 
 def fault_name(code: int) -> str:
@@ -124,11 +141,29 @@ class GripperStatus:
 
 
 class _Gripper(rq.RobotiqGripper):  # type: ignore[misc]
-    """``RobotiqGripper`` whose Modbus client has the bridge's timeout and no retries."""
+    """``RobotiqGripper`` whose Modbus client has the bridge's timeout and no retries.
+
+    Its status reads can be paced (:attr:`pace_s`): the library's loops read again as soon
+    as a reply comes.
+    """
 
     def __init__(self, reply_timeout: float, **kwargs: Any) -> None:
         self._reply_timeout = reply_timeout
+        #: Least time between two status reads (s; 0: none).
+        self.pace_s = 0.0
+        #: Status reads (a count the caller may reset).
+        self.reads = 0
+        self._last_read = -float('inf')
         super().__init__(**kwargs)
+
+    def readStatus(self, raiseOnFault: bool = True) -> None:  # noqa: N802, N803 (the library's)
+        """Read the status as the library does, :attr:`pace_s` after the previous read."""
+        delay = self._last_read + self.pace_s - time.monotonic()
+        if delay > 0.0:
+            time.sleep(delay)
+        self._last_read = time.monotonic()
+        self.reads += 1
+        super().readStatus(raiseOnFault=raiseOnFault)
 
     def reopen(self) -> None:
         """Close the Modbus connection and open it again, dropping what is on its way in.
@@ -273,7 +308,9 @@ class GripperLink:
         except (AttributeError, IndexError, TypeError) as exc:
             # pyrobotiqgripper reads `.registers` of a reply that has none
             raise LinkMalformedError(f'unusable reply: {exc}') from None
-        except rq.RobotiqGripperError as exc:  # not activated, a fault, an activation time-out
+        except rq.GripperTimeoutError as exc:
+            raise _TimedOutError(f'{type(exc).__name__}: {exc}') from None
+        except rq.RobotiqGripperError as exc:  # not activated, a fault
             raise LinkRefusedError(f'{type(exc).__name__}: {exc}') from None
 
     def _status(self) -> GripperStatus:
@@ -292,13 +329,33 @@ class GripperLink:
         self._call('readStatus', raiseOnFault=False)
         return self._status()
 
-    def activate(self) -> GripperStatus:
-        """Activate the gripper unless it is (rACT rising edge; waits up to 5 s for gSTA 3).
+    def activate(self, poll_s: float = ACTIVATION_POLL_S,
+                 timeout_s: float = ACTIVATION_TIMEOUT_S) -> GripperStatus:
+        """Activate the gripper unless it is (the library's rACT rising edge, then gSTA 3).
+
+        Args:
+            poll_s: Period of the status reads meanwhile (s).
+            timeout_s: Longest wait for gSTA 3 (s).
 
         Raises:
-            LinkError: of the kind of the failure, LinkRefusedError on a fault or a time-out.
+            LinkError: of the kind of the failure, LinkRefusedError on a fault or when the
+                activation has not completed within ``timeout_s`` (its last gSTA named).
         """
-        self._call('activate', reset=False, start=True)
+        gripper = self._gripper
+        if gripper is None:
+            raise LinkLostError('not connected')
+        gripper.pace_s, gripper.timeOut, gripper.reads = poll_s, timeout_s, 0
+        try:
+            self._call('activate', reset=False, start=True)
+        except _TimedOutError:
+            sta = int(gripper.status(refreshStatus=False)['gSTA'])
+            raise LinkRefusedError(
+                f'the activation did not complete within {timeout_s:g} s (gSTA {sta}: '
+                f'{ACTIVATION_WORDS.get(sta, "not a gSTA")}, after {gripper.reads} status '
+                f'reads {poll_s * 1e3:g} ms apart); a 2F-85 opens and closes fully to '
+                'activate: check that nothing stops its fingers') from None
+        finally:
+            gripper.pace_s = 0.0
         return self.read()
 
     def write(self, request: Request) -> GripperStatus:

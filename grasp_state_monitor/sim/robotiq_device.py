@@ -26,8 +26,9 @@ malformed replies (:meth:`~RobotiqDevice.corrupt_replies`: the CRC of the frame 
 :meth:`~RobotiqDevice.late_replies`: replies sent late),
 disappear (:meth:`~RobotiqDevice.disappear`: the server closed, its connections dropped)
 and come back (:meth:`~RobotiqDevice.reappear`, on the same port). Every accepted write is
-logged with the simulated and the wall time (:attr:`RobotiqDevice.writes`), and the open
-connections are counted (a second master on the line shows there).
+logged with the simulated and the wall time (:attr:`RobotiqDevice.writes`), the requests
+that reach it are counted (:attr:`RobotiqDevice.requests`, whatever their answer), and so are
+the open connections (a second master on the line shows there).
 
 ``grasp-state-sim --robotiq-device --port N`` runs one alone (:func:`serve`). Times in s.
 """
@@ -46,6 +47,7 @@ from grasp_state_monitor.sim.robotiq_servo import RobotiqServo, ServoCommand, Se
 from pymodbus.constants import ExcCodes
 from pymodbus.framer import FramerType
 from pymodbus.framer.rtu import FramerRTU
+from pymodbus.pdu import ModbusPDU
 from pymodbus.server import ModbusTcpServer
 from pymodbus.simulator import DataType, SimData, SimDevice
 
@@ -133,6 +135,7 @@ class RobotiqDevice:
         self.port = port
         self.device_id = device_id
         self.writes: list[RegisterWrite] = []
+        self.requests = 0
         self.reads = 0
         self.refused = 0
         self.corrupted = 0
@@ -196,6 +199,7 @@ class RobotiqDevice:
         self._server = ModbusTcpServer(device, framer=FramerType.RTU,
                                        address=('127.0.0.1', self.port),
                                        trace_packet=self._trace_packet,
+                                       trace_pdu=self._trace_pdu,
                                        trace_connect=self._trace_connect)
         await self._server.serve_forever(background=True)
 
@@ -280,6 +284,11 @@ class RobotiqDevice:
         self.writes.append(RegisterWrite(self.servo.time, time.monotonic(), command,
                                          function_code))
         return None
+
+    def _trace_pdu(self, sending: bool, pdu: ModbusPDU) -> ModbusPDU:
+        if not sending:
+            self.requests += 1
+        return pdu
 
     def _trace_packet(self, sending: bool, data: bytes) -> bytes:
         if sending and self._late > 0 and data:
