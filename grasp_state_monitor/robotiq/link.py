@@ -7,7 +7,7 @@ acts on:
 
 * :class:`LinkLostError`: no connection (refused, dropped, the device gone);
 * :class:`LinkRefusedError`: the device answered a request with a Modbus exception (it did not
-  apply it);
+  apply it; the exception's code and name are said, :func:`modbus_exception_name`);
 * :class:`LinkMalformedError`: no valid reply within the timeout (a corrupt frame is dropped by
   the client's CRC check, so a malformed reply and a missing one look alike);
 * :class:`LinkBusyError`: another bridge holds this gripper (:class:`DeviceLock`).
@@ -38,12 +38,15 @@ import warnings
 
 from grasp_state_monitor.errors import GraspStateError
 from pymodbus.client import ModbusSerialClient, ModbusTcpClient
+from pymodbus.constants import ExcCodes
 from pymodbus.exceptions import ConnectionException, ModbusException, ModbusIOException
 from pymodbus.framer import FramerType
+from pymodbus.pdu import ExceptionResponse, ModbusPDU
 import pyrobotiqgripper as rq  # type: ignore[import-untyped]
 
 __all__ = ['DeviceLock', 'GripperLink', 'GripperStatus', 'LinkBusyError', 'LinkError',
-           'LinkLostError', 'LinkMalformedError', 'LinkRefusedError', 'Request', 'fault_name']
+           'LinkLostError', 'LinkMalformedError', 'LinkRefusedError', 'Request', 'fault_name',
+           'modbus_exception_name']
 
 #: gOBJ values (the Robotiq manual).
 MOVING, STOPPED_OPENING, STOPPED_CLOSING, AT_POSITION = 0, 1, 2, 3
@@ -56,6 +59,20 @@ ACTIVATION_TIMEOUT_S = 5.0
 #: gSTA in words (the Robotiq manual; 2 is not used).
 ACTIVATION_WORDS = {0: 'in reset: the activation did not start', 1: 'activation in progress',
                     2: 'not used', 3: 'activation completed'}
+#: The Modbus exception codes in words (the names of the Modbus application protocol
+#: specification V1.1b3, section 7; pymodbus's codes as keys).
+MODBUS_EXCEPTIONS: dict[int, str] = {
+    ExcCodes.ILLEGAL_FUNCTION: 'illegal function',
+    ExcCodes.ILLEGAL_ADDRESS: 'illegal data address',
+    ExcCodes.ILLEGAL_VALUE: 'illegal data value',
+    ExcCodes.DEVICE_FAILURE: 'server device failure',
+    ExcCodes.ACKNOWLEDGE: 'acknowledge: accepted, still being processed',
+    ExcCodes.DEVICE_BUSY: 'server device busy',
+    ExcCodes.NEGATIVE_ACKNOWLEDGE: 'negative acknowledge',
+    ExcCodes.MEMORY_PARITY_ERROR: 'memory parity error',
+    ExcCodes.GATEWAY_PATH_UNAVIABLE: 'gateway path unavailable',
+    ExcCodes.GATEWAY_NO_RESPONSE: 'gateway target device failed to respond',
+}
 
 
 class LinkError(GraspStateError):
@@ -90,6 +107,40 @@ def fault_name(code: int) -> str:
     """
     text = rq.REGISTER_DIC['gFLT'].get(code, code)
     return text if isinstance(text, str) else f'fault code {code}'
+
+
+def modbus_exception_name(code: int) -> str:
+    """Return the Modbus specification's name of an exception code.
+
+    >>> modbus_exception_name(2)
+    'illegal data address'
+    >>> modbus_exception_name(9)
+    'not an exception code of the Modbus specification'
+    """
+    return MODBUS_EXCEPTIONS.get(code, 'not an exception code of the Modbus specification')
+
+
+class _Replies:
+    """The Modbus exception of the latest reply, if it was one (a pymodbus ``trace_pdu``).
+
+    ``pyrobotiqgripper`` turns an exception response into 'Read failed' or 'Write failed';
+    this keeps its code.
+    """
+
+    def __init__(self) -> None:
+        self.exception: int | None = None
+
+    def __call__(self, sending: bool, pdu: ModbusPDU) -> ModbusPDU:
+        if not sending:
+            self.exception = pdu.exception_code if isinstance(pdu, ExceptionResponse) else None
+        return pdu
+
+    def words(self) -> str:
+        """Return the latest reply's exception in words, or '' if it was none."""
+        code = self.exception
+        if code is None:
+            return ''
+        return f'the device answered Modbus exception {code} ({modbus_exception_name(code)})'
 
 
 @dataclass(frozen=True)
@@ -147,8 +198,9 @@ class _Gripper(rq.RobotiqGripper):  # type: ignore[misc]
     as a reply comes.
     """
 
-    def __init__(self, reply_timeout: float, **kwargs: Any) -> None:
+    def __init__(self, reply_timeout: float, replies: _Replies, **kwargs: Any) -> None:
         self._reply_timeout = reply_timeout
+        self._replies = replies
         #: Least time between two status reads (s; 0: none).
         self.pace_s = 0.0
         #: Status reads (a count the caller may reset).
@@ -179,10 +231,11 @@ class _Gripper(rq.RobotiqGripper):  # type: ignore[misc]
     def _create_modbus_client(self) -> ModbusTcpClient | ModbusSerialClient:
         if self.connection_type == rq.GRIPPER_MODE_RTU_VIA_TCP:
             return ModbusTcpClient(self.tcp_host, port=self.tcp_port, framer=FramerType.RTU,
-                                   timeout=self._reply_timeout, retries=0)
+                                   timeout=self._reply_timeout, retries=0,
+                                   trace_pdu=self._replies)
         return ModbusSerialClient(self.com_port, baudrate=self.baudrate, parity='N',
                                   stopbits=1, bytesize=8, timeout=self._reply_timeout,
-                                  retries=0)
+                                  retries=0, trace_pdu=self._replies)
 
 
 class DeviceLock:
@@ -247,6 +300,7 @@ class GripperLink:
             'tcp_host': tcp_host, 'tcp_port': tcp_port, 'baudrate': baudrate,
             'connection_type': rq.GRIPPER_MODE_RTU if port else rq.GRIPPER_MODE_RTU_VIA_TCP}
         self._timeout = reply_timeout
+        self._replies = _Replies()
         self._gripper: _Gripper | None = None
 
     @property
@@ -261,15 +315,17 @@ class GripperLink:
             LinkLostError: if the gripper cannot be reached.
         """
         self.close()
+        self._replies.exception = None
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter('ignore', UserWarning)  # its empty history at start
-                self._gripper = _Gripper(self._timeout, **self._kwargs)
+                self._gripper = _Gripper(self._timeout, self._replies, **self._kwargs)
         except (rq.RobotiqGripperError, ModbusException, OSError) as exc:
             hint = '' if 'No response' not in str(exc) else (
                 f" (nothing answers as device id {self._kwargs['device_id']}: check "
                 'device_id, the wiring and the baud rate)')
-            raise LinkLostError(f'cannot connect: {exc}{hint}') from None
+            answer = self._replies.words()
+            raise LinkLostError(f'cannot connect: {answer or exc}{hint}') from None
         except (AttributeError, IndexError, TypeError) as exc:
             # pyrobotiqgripper reads the status when it opens; a reply too short for it
             raise LinkLostError('cannot connect: the reply to the status read is unusable '
@@ -287,6 +343,7 @@ class GripperLink:
         gripper = self._gripper
         if gripper is None:
             raise LinkLostError('not connected')
+        self._replies.exception = None
         try:
             getattr(gripper, fn)(*args, **kwargs)
         except rq.GripperFaultError as exc:
@@ -295,7 +352,8 @@ class GripperLink:
             # Raised from the reply to the write, once its status is kept: the write went
             # out, and the status read next carries the fault (gFLT) to the diagnostics.
         except rq.GripperCommunicationError as exc:
-            raise LinkRefusedError(f'the gripper refused the request ({exc})') from None
+            answer = self._replies.words()   # the library says 'Read failed', 'Write failed'
+            raise LinkRefusedError(answer or f'the gripper refused the request ({exc})') from None
         except ModbusIOException as exc:
             gripper.reopen()   # a late reply must not answer the next request
             raise LinkMalformedError(
@@ -306,7 +364,10 @@ class GripperLink:
         except ModbusException as exc:
             raise LinkMalformedError(f'unusable reply: {exc}') from None
         except (AttributeError, IndexError, TypeError) as exc:
-            # pyrobotiqgripper reads `.registers` of a reply that has none
+            # pyrobotiqgripper reads `.registers` of a reply that has none (an exception's
+            # too, where it does not check for one)
+            if self._replies.exception is not None:
+                raise LinkRefusedError(self._replies.words()) from None
             raise LinkMalformedError(f'unusable reply: {exc}') from None
         except rq.GripperTimeoutError as exc:
             raise _TimedOutError(f'{type(exc).__name__}: {exc}') from None

@@ -20,7 +20,8 @@ how far a loaded machine lags),
 and can start paused (a grasp set up, waiting for the loop to be ready).
 
 What a test can do to it (each recorded): set gFLT (:meth:`RobotiqDevice.set_fault`), refuse
-the next writes with a Modbus exception (:meth:`~RobotiqDevice.refuse_writes`), send
+the next writes or status reads with a Modbus exception (:meth:`~RobotiqDevice.refuse_writes`,
+:meth:`~RobotiqDevice.refuse_reads`), send
 malformed replies (:meth:`~RobotiqDevice.corrupt_replies`: the CRC of the frame broken;
 :meth:`~RobotiqDevice.short_replies`: a status read answered with one register;
 :meth:`~RobotiqDevice.late_replies`: replies sent late),
@@ -143,6 +144,7 @@ class RobotiqDevice:
         self._paused = paused
         self._on_step = on_step
         self._refuse: list[ExcCodes] = []
+        self._refuse_reads: list[ExcCodes] = []
         self._corrupt = 0
         self._short = 0
         self.shortened = 0
@@ -264,6 +266,9 @@ class RobotiqDevice:
         if values is not None:
             return self._write(function_code, start_address, address, registers,
                                [int(v) for v in values])
+        if self._refuse_reads and function_code in (3, 4):
+            self.refused += 1
+            return self._refuse_reads.pop(0)
         self.reads += 1
         registers[status:status + 3] = status_registers(self.servo.status())
         return None
@@ -324,6 +329,13 @@ class RobotiqDevice:
     def refuse_writes(self, count: int = 1, code: ExcCodes = ExcCodes.DEVICE_BUSY) -> None:
         """Answer the next ``count`` writes with the Modbus exception ``code``, unapplied."""
         self._loop.call_soon_threadsafe(self._refuse.extend, [code] * count)
+
+    def refuse_reads(self, count: int = 1, code: ExcCodes = ExcCodes.DEVICE_BUSY) -> None:
+        """Answer the next ``count`` status reads (function codes 3, 4) with ``code``.
+
+        A read and write in one request (23) is not refused: its write would be applied.
+        """
+        self._loop.call_soon_threadsafe(self._refuse_reads.extend, [code] * count)
 
     def corrupt_replies(self, count: int = 1) -> None:
         """Break the CRC of the next ``count`` replies."""

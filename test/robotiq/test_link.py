@@ -2,10 +2,19 @@
 
 from collections.abc import Iterator
 import contextlib
+import re
 import time
 
-from grasp_state_monitor.robotiq.link import ACTIVATION_POLL_S, GripperLink, LinkRefusedError
+from grasp_state_monitor.robotiq.link import (
+    ACTIVATION_POLL_S,
+    GripperLink,
+    LinkLostError,
+    LinkRefusedError,
+    modbus_exception_name,
+    Request,
+)
 from grasp_state_monitor.sim.robotiq_device import RobotiqDevice
+from pymodbus.constants import ExcCodes
 import pytest
 from robotiq_fixtures import device, FAR
 
@@ -40,3 +49,42 @@ def test_an_activation_that_does_not_complete_is_named() -> None:
                 r'progress, after \d+ status reads 20 ms apart\)')):
             link.activate(timeout_s=0.3)
         assert dev.requests - before <= 3 + (time.monotonic() - start) / ACTIVATION_POLL_S + 2
+
+
+def test_a_refused_status_read_names_the_modbus_exception() -> None:
+    """The library says 'Read failed' alone."""
+    with device(FAR) as dev, linked(dev) as link:
+        dev.refuse_reads(1, ExcCodes.ILLEGAL_ADDRESS)
+        with pytest.raises(LinkRefusedError, match=re.escape(
+                'the device answered Modbus exception 2 (illegal data address)')):
+            link.read()
+        assert dev.refused == 1
+        assert link.read().activation == 0   # the next read is answered
+
+
+def test_a_refused_write_names_the_modbus_exception() -> None:
+    with device(FAR, activation_s=0.05) as dev, linked(dev) as link:
+        link.activate()
+        dev.refuse_writes(1, ExcCodes.DEVICE_BUSY)
+        with pytest.raises(LinkRefusedError, match=re.escape(
+                'the device answered Modbus exception 6 (server device busy)')):
+            link.write(Request(255, 255, 10))
+        assert link.write(Request(255, 255, 10)).request_echo == 255
+
+
+def test_a_refused_status_read_while_connecting_is_named() -> None:
+    with device(FAR) as dev:
+        dev.refuse_reads(1, ExcCodes.DEVICE_FAILURE)
+        link = GripperLink('', '127.0.0.1', dev.port, dev.device_id)
+        with pytest.raises(LinkLostError, match=re.escape(
+                'cannot connect: the device answered Modbus exception 4 (server device '
+                'failure)')):
+            link.connect()
+        assert not link.connected
+
+
+@pytest.mark.parametrize(('code', 'name'), [(1, 'illegal function'), (3, 'illegal data value'),
+                                            (11, 'gateway target device failed to respond'),
+                                            (9, 'not an exception code')])
+def test_modbus_exception_names(code: int, name: str) -> None:
+    assert modbus_exception_name(code).startswith(name)

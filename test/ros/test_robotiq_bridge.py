@@ -23,6 +23,7 @@ from grasp_state_monitor.ros.node import ConfigurationError
 from grasp_state_monitor.ros.robotiq import GraspStateRobotiqNode, main
 from grasp_state_monitor.sim.robotiq_device import RobotiqDevice
 from grasp_state_monitor.sim.robotiq_servo import force_limit
+from pymodbus.constants import ExcCodes
 import pytest
 import rclpy
 from rclpy.context import Context
@@ -216,9 +217,20 @@ def test_refused_request_is_written_again_once(tmp_path: Any) -> None:
         assert wait_for(lambda: forces(dev) == [rfr_for(0.8)])
         assert dev.refused == 1
         assert b.node.health.errors == {'refused': 1}
-        assert wait_for(b.level_seen(1, 'refused'))
+        assert wait_for(b.level_seen(1, 'write refused: the device answered Modbus exception '
+                                        '6 (server device busy)'))
         time.sleep(0.2)
         assert forces(dev) == [rfr_for(0.8)]  # exactly once
+
+
+def test_a_refused_status_read_names_the_modbus_exception(tmp_path: Any) -> None:
+    """The library says 'Read failed' alone; the diagnostics name the device's answer."""
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path) as b:
+        dev.refuse_reads(1, ExcCodes.ILLEGAL_ADDRESS)
+        assert wait_for(b.level_seen(1, 'status read refused: the device answered Modbus '
+                                        'exception 2 (illegal data address)'))
+        assert b.node.health.errors == {'refused': 1}
+        assert wait_for(lambda: b.diagnostics[-1][0] == 0)   # OK again, the link kept
 
 
 def test_malformed_reply_is_a_warning_and_the_link_stays(tmp_path: Any) -> None:
