@@ -10,7 +10,15 @@ level of its ``/diagnostics`` status, in this order:
 * WARN: an activation in progress, or a refused or unanswered request in the last
   :data:`RECENT_S` s (what; the counts are the status's values, so that a device that
   refuses every request does not change the message, and with it the status, at each one);
+* WARN: kFLT set (the fault of the optional controller between the bridge and the gripper,
+  the fault byte's upper nibble; :func:`controller_fault_words`);
 * OK: activated, with gOBJ in words.
+
+A kFLT set is said in every message but STALE's: first when it is what makes the level
+WARN, after the message of a worse or an equal level otherwise. It is a WARN, not an ERROR:
+its codes are the controller's own (the 2F-85 manual leaves them to that controller's), and
+while gFLT is 0 and gSTA 3 the gripper still carries out the requests; a fault that stops
+it shows as gFLT, a lost link or a request not echoed, each at its own level.
 
 Times s.
 """
@@ -22,7 +30,7 @@ import math
 
 from grasp_state_monitor.robotiq.link import ACTIVATED, fault_name, GripperStatus
 
-__all__ = ['OBJECT_WORDS', 'RECENT_S', 'LinkHealth', 'assess']
+__all__ = ['OBJECT_WORDS', 'RECENT_S', 'LinkHealth', 'assess', 'controller_fault_words']
 
 #: A refused or unanswered request this recent (s) keeps the status at WARN.
 RECENT_S = 1.0
@@ -64,8 +72,27 @@ class LinkHealth:
         self.last_error = (words, now)
 
 
+def controller_fault_words(code: int) -> str:
+    """Return a kFLT code in words (the bridge knows no controller's texts).
+
+    >>> controller_fault_words(9)
+    "kFLT 9: the gripper's controller reports a fault (its manual names the code)"
+    """
+    return f"kFLT {code}: the gripper's controller reports a fault (its manual names the code)"
+
+
 def assess(health: LinkHealth, now: float) -> tuple[int, str]:
     """Return the level (0 OK, 1 WARN, 2 ERROR, 3 STALE) and the message (module doc)."""
+    level, message = _assess_gripper(health, now)
+    status = health.status
+    if level == STALE or status is None or not status.controller_fault:
+        return level, message
+    words = controller_fault_words(status.controller_fault)
+    return (WARN, f'{words}; {message}') if level == OK else (level, f'{message}; {words}')
+
+
+def _assess_gripper(health: LinkHealth, now: float) -> tuple[int, str]:
+    """Return the level and the message without kFLT (module doc)."""
     status = health.status
     if not health.connected or status is None:
         return STALE, (f'no link to the gripper at {health.link}: {health.lost_reason}; '

@@ -169,7 +169,9 @@ class GripperStatus:
         activation: gSTA (3: activated).
         object_status: gOBJ (0 moving, 1/2 stopped on an object opening/closing, 3 at the
             request).
-        fault: gFLT.
+        fault: gFLT, the gripper's fault (the fault byte's lower nibble).
+        controller_fault: kFLT, the fault of the optional controller between the bridge and
+            the gripper (the fault byte's upper nibble; its codes are that controller's).
         request_echo: gPR.
         position: gPO.
         current: gCU.
@@ -181,6 +183,7 @@ class GripperStatus:
     activation: int
     object_status: int
     fault: int
+    controller_fault: int
     request_echo: int
     position: int
     current: int
@@ -378,8 +381,8 @@ class GripperLink:
         assert self._gripper is not None
         s = self._gripper.status(refreshStatus=False)
         return GripperStatus(time.monotonic(), bool(s['gACT']), bool(s['gGTO']),
-                             int(s['gSTA']), int(s['gOBJ']), int(s['gFLT']), int(s['gPR']),
-                             int(s['gPO']), int(s['gCU']))
+                             int(s['gSTA']), int(s['gOBJ']), int(s['gFLT']), int(s['kFLT']),
+                             int(s['gPR']), int(s['gPO']), int(s['gCU']))
 
     def read(self) -> GripperStatus:
         """Read the status registers.

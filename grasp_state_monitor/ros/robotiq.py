@@ -33,7 +33,7 @@ effort command's value for ``finger`` is found by the layout's label (the guard'
 ``'<finger>,<finger>,...'``), or is the single value of an unlabelled message.
 ``/diagnostics`` has one status, ``<node>: <finger> gripper``
 (:mod:`~grasp_state_monitor.robotiq.health`: STALE while disconnected, ERROR on gFLT with the
-fault named), at ``diagnostics_rate`` and on each change.
+fault named, WARN on kFLT), at ``diagnostics_rate`` and on each change.
 """
 
 from __future__ import annotations
@@ -408,7 +408,8 @@ class GraspStateRobotiqNode(Node):
                                f'{self.config.force.value(c.acknowledged.force):.4g}'))
             if s is not None:
                 values += [('gSTA', str(s.activation)), ('gOBJ', str(s.object_status)),
-                           ('gFLT', str(s.fault)), ('gPO', str(s.position)),
+                           ('gFLT', str(s.fault)), ('kFLT', str(s.controller_fault)),
+                           ('gPO', str(s.position)),
                            ('gCU', str(s.current))]
         return level, message, values
 

@@ -10,7 +10,7 @@ Robotiq manual (bit fields of each 16-bit register, ``+`` joining them)::
      reg   command (written)                          reg   status (read)
     1000   rARD<<13 + rATR<<12 + rGTO<<11 + rACT<<8   2000  gOBJ<<14 + gSTA<<12 + gGTO<<11
                                                             + gACT<<8
-    1001   rPR (low byte)                             2001  gFLT<<8 + gPR
+    1001   rPR (low byte)                             2001  kFLT<<12 + gFLT<<8 + gPR
     1002   rSP<<8 + rFR                               2002  gPO<<8 + gCU
 
 A write takes effect at once (the servo's :meth:`~RobotiqServo.set_command`); the status is
@@ -19,7 +19,11 @@ clock's pace, or at a fraction ``rate`` of it (:attr:`RobotiqDevice.realtime_fac
 how far a loaded machine lags),
 and can start paused (a grasp set up, waiting for the loop to be ready).
 
-What a test can do to it (each recorded): set gFLT (:meth:`RobotiqDevice.set_fault`), refuse
+kFLT is the fault of an optional controller between the master and the gripper; the device
+reports 0 unless a test sets one (:meth:`RobotiqDevice.set_controller_fault`).
+
+What a test can do to it (each recorded): set gFLT (:meth:`RobotiqDevice.set_fault`) or kFLT
+(:meth:`~RobotiqDevice.set_controller_fault`), refuse
 the next writes or status reads with a Modbus exception (:meth:`~RobotiqDevice.refuse_writes`,
 :meth:`~RobotiqDevice.refuse_reads`), send
 malformed replies (:meth:`~RobotiqDevice.corrupt_replies`: the CRC of the frame broken;
@@ -86,11 +90,12 @@ def decode_command(registers: list[int]) -> ServoCommand:
                         speed_force >> 8 & 0xFF, speed_force & 0xFF)
 
 
-def status_registers(status: ServoStatus) -> list[int]:
-    """Return registers 2000-2002 reporting a status."""
+def status_registers(status: ServoStatus, controller_fault: int = 0) -> list[int]:
+    """Return registers 2000-2002 reporting a status, and kFLT ``controller_fault`` (0-15)."""
     return [(status.object_status << 14) | (status.activation << 12)
             | (int(status.going) << 11) | (int(status.activated) << 8),
-            ((status.fault & 0x0F) << 8) | (status.request_echo & 0xFF),
+            ((controller_fault & 0x0F) << 12) | ((status.fault & 0x0F) << 8)
+            | (status.request_echo & 0xFF),
             ((status.position & 0xFF) << 8) | (status.current & 0xFF)]
 
 
@@ -145,6 +150,7 @@ class RobotiqDevice:
         self._on_step = on_step
         self._refuse: list[ExcCodes] = []
         self._refuse_reads: list[ExcCodes] = []
+        self._controller_fault = 0
         self._corrupt = 0
         self._short = 0
         self.shortened = 0
@@ -270,7 +276,8 @@ class RobotiqDevice:
             self.refused += 1
             return self._refuse_reads.pop(0)
         self.reads += 1
-        registers[status:status + 3] = status_registers(self.servo.status())
+        registers[status:status + 3] = status_registers(self.servo.status(),
+                                                        self._controller_fault)
         return None
 
     def _write(self, function_code: int, start_address: int, address: int,
@@ -321,6 +328,21 @@ class RobotiqDevice:
     def set_fault(self, code: int) -> None:
         """Set gFLT (see :meth:`RobotiqServo.set_fault`)."""
         self._loop.call_soon_threadsafe(self.servo.set_fault, code)
+
+    def set_controller_fault(self, code: int) -> None:
+        """Set kFLT, the fault of the controller between the master and the gripper (0-15).
+
+        The gripper goes on as it was (a controller's fault codes are its own).
+
+        Raises:
+            ValueError: for a code that is not 0-15.
+        """
+        if not 0 <= code <= 15:
+            raise ValueError(f'kFLT: a fault code is 0-15 (got {code})')
+
+        def arm() -> None:
+            self._controller_fault = code
+        self._loop.call_soon_threadsafe(arm)
 
     def power_cycle(self) -> None:
         """Cut the gripper's power for a moment; the link stays (RobotiqServo.power_cycle)."""

@@ -15,7 +15,7 @@ def commander() -> Commander:
 
 
 def status(echo: int, position: int = 80, obj: int = 2, t: float = 0.0) -> GripperStatus:
-    return GripperStatus(t, True, True, 3, obj, 0, echo, position, 40)
+    return GripperStatus(t, True, True, 3, obj, 0, 0, echo, position, 40)
 
 
 def write(c: Commander, now: float) -> Request | None:

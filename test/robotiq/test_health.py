@@ -5,10 +5,10 @@ from grasp_state_monitor.robotiq.link import GripperStatus
 
 
 def status(**kw: int) -> GripperStatus:
-    values = {'activation': 3, 'object_status': 2, 'fault': 0}
+    values = {'activation': 3, 'object_status': 2, 'fault': 0, 'controller_fault': 0}
     values.update(kw)
     return GripperStatus(0.0, True, True, values['activation'], values['object_status'],
-                         values['fault'], 255, 80, 40)
+                         values['fault'], values['controller_fault'], 255, 80, 40)
 
 
 def test_levels_in_order() -> None:
@@ -33,3 +33,19 @@ def test_levels_in_order() -> None:
     assert assess(h, 20.0) == (2, 'another master writes to the gripper')
     h.status, h.activating = status(activation=0), False   # reset: it echoes no request
     assert assess(h, 20.0)[1].startswith('not activated (gSTA 0) and activate is false')
+
+
+def test_a_controller_fault_is_a_warning_said_in_every_message() -> None:
+    """kFLT, the fault byte's upper nibble: the optional controller's, its codes its own."""
+    h = LinkHealth('127.0.0.1:15020#9', connected=True, status=status(controller_fault=9))
+    kflt = "kFLT 9: the gripper's controller reports a fault"
+    level, message = assess(h, 0.0)
+    assert level == 1 and message.startswith(kflt) and message.endswith('gPO 80')
+    h.failed('refused', 'write refused: busy', 10.0)
+    level, message = assess(h, 10.5)
+    assert level == 1 and message.startswith('write refused: busy; ' + kflt)
+    h.status = status(fault=14, controller_fault=9)
+    level, message = assess(h, 20.0)
+    assert level == 2 and message.startswith('gFLT 14: Major faults') and kflt in message
+    h.connected = False
+    assert kflt not in assess(h, 20.0)[1]   # STALE: no status to speak of

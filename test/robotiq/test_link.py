@@ -16,7 +16,7 @@ from grasp_state_monitor.robotiq.link import (
 from grasp_state_monitor.sim.robotiq_device import RobotiqDevice
 from pymodbus.constants import ExcCodes
 import pytest
-from robotiq_fixtures import device, FAR
+from robotiq_fixtures import device, FAR, wait_for
 
 
 @contextlib.contextmanager
@@ -49,6 +49,15 @@ def test_an_activation_that_does_not_complete_is_named() -> None:
                 r'progress, after \d+ status reads 20 ms apart\)')):
             link.activate(timeout_s=0.3)
         assert dev.requests - before <= 3 + (time.monotonic() - start) / ACTIVATION_POLL_S + 2
+
+
+def test_the_status_carries_kflt_apart_from_gflt() -> None:
+    with device(FAR) as dev, linked(dev) as link:
+        dev.set_controller_fault(9)
+        dev.set_fault(14)
+        assert wait_for(lambda: link.read().controller_fault == 9)
+        status = link.read()
+        assert (status.fault, status.controller_fault) == (14, 9)
 
 
 def test_a_refused_status_read_names_the_modbus_exception() -> None:

@@ -210,6 +210,19 @@ def test_fault_register_is_an_error_naming_the_fault(tmp_path: Any) -> None:
         assert b.node.health.connected  # a fault is not a lost link
 
 
+def test_a_controller_fault_is_a_warning_with_its_key(tmp_path: Any) -> None:
+    """kFLT, the optional controller's fault: WARN, said in the message, the link going on."""
+    with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path) as b:
+        assert ('kFLT', '0') in b.node.diagnostic()[2]
+        dev.set_controller_fault(9)
+        assert wait_for(b.level_seen(1, "kFLT 9: the gripper's controller reports a fault"))
+        assert ('kFLT', '9') in b.node.diagnostic()[2]
+        b.command(0.8)
+        assert wait_for(lambda: forces(dev) == [rfr_for(0.8)])   # requests still written
+        dev.set_controller_fault(0)
+        assert wait_for(lambda: b.diagnostics[-1][0] == 0)
+
+
 def test_refused_request_is_written_again_once(tmp_path: Any) -> None:
     with device(FAR, activation_s=0.2) as dev, bridge(dev, tmp_path) as b:
         dev.refuse_writes(1)

@@ -26,6 +26,8 @@ def test_register_layout_round_trips() -> None:
     assert decode_command(command_registers(cmd)) == cmd
     regs = status_registers(ServoStatus(True, True, 3, 2, 14, 255, 81, 40))
     assert regs == [0xB900, 0x0EFF, 0x5128]
+    # kFLT: the fault byte's upper nibble, gFLT its lower one
+    assert status_registers(ServoStatus(True, True, 3, 2, 14, 255, 81, 40), 9)[1] == 0x9EFF
 
 
 def test_activate_close_and_read_with_pyrobotiqgripper() -> None:
@@ -60,6 +62,31 @@ def test_fault_register_reaches_the_client() -> None:
         with pytest.raises(rq.GripperFaultError, match='Overcurrent'):
             gripper.readStatus()
         assert gripper.status(refreshStatus=False)['gFLT'] == 14
+        gripper.disconnect()
+
+
+def test_controller_fault_reaches_the_client_and_the_gripper_goes_on() -> None:
+    with device(FAR) as dev:
+        gripper = client(dev)
+        gripper.activate()
+        dev.set_controller_fault(9)
+        assert wait_for(lambda: gripper.status()['kFLT'] == 9)
+        assert gripper.status(refreshStatus=False)['gFLT'] == 0
+        gripper.move(100, 255, 10, wait=False)
+        assert dev.writes[-1].command.position == 100
+        with pytest.raises(ValueError, match='0-15'):
+            dev.set_controller_fault(16)
+        gripper.disconnect()
+
+
+def test_refused_status_reads_are_errors_for_the_client() -> None:
+    with device(FAR) as dev:
+        gripper = client(dev)
+        dev.refuse_reads(1)
+        with pytest.raises(rq.GripperCommunicationError, match='Read failed'):
+            gripper.readStatus()
+        assert dev.refused == 1
+        assert gripper.status()['gSTA'] == 0   # the next one is answered
         gripper.disconnect()
 
 
