@@ -413,11 +413,12 @@ class GripperLink:
             self._call('activate', reset=False, start=True)
         except _TimedOutError:
             sta = int(gripper.status(refreshStatus=False)['gSTA'])
+            hint = ('; a 2F-85 opens and closes fully to activate: check that nothing stops '
+                    'its fingers') if sta == 1 else ''
             raise LinkRefusedError(
                 f'the activation did not complete within {timeout_s:g} s (gSTA {sta}: '
                 f'{ACTIVATION_WORDS.get(sta, "not a gSTA")}, after {gripper.reads} status '
-                f'reads {poll_s * 1e3:g} ms apart); a 2F-85 opens and closes fully to '
-                'activate: check that nothing stops its fingers') from None
+                f'reads {poll_s * 1e3:g} ms apart){hint}') from None
         finally:
             gripper.pace_s = 0.0
         return self.read()

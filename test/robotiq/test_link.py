@@ -46,7 +46,8 @@ def test_an_activation_that_does_not_complete_is_named() -> None:
         before, start = dev.requests, time.monotonic()
         with pytest.raises(LinkRefusedError, match=(
                 r'the activation did not complete within 0.3 s \(gSTA 1: activation in '
-                r'progress, after \d+ status reads 20 ms apart\)')):
+                r'progress, after \d+ status reads 20 ms apart\); a 2F-85 opens and closes '
+                r'fully to activate: check that nothing stops its fingers')):
             link.activate(timeout_s=0.3)
         assert dev.requests - before <= 3 + (time.monotonic() - start) / ACTIVATION_POLL_S + 2
 
