@@ -305,6 +305,8 @@ class GripperLink:
         self._timeout = reply_timeout
         self._replies = _Replies()
         self._gripper: _Gripper | None = None
+        #: Whether the last activation timed out (the next one resets the gripper first).
+        self._timed_out = False
 
     @property
     def connected(self) -> bool:
@@ -397,6 +399,9 @@ class GripperLink:
                  timeout_s: float = ACTIVATION_TIMEOUT_S) -> GripperStatus:
         """Activate the gripper unless it is (the library's rACT rising edge, then gSTA 3).
 
+        After an activation that timed out, the next one resets the gripper first (rACT 0,
+        the library's ``reset``), so that rACT rises again and the gripper starts anew.
+
         Args:
             poll_s: Period of the status reads meanwhile (s).
             timeout_s: Longest wait for gSTA 3 (s).
@@ -410,8 +415,11 @@ class GripperLink:
             raise LinkLostError('not connected')
         gripper.pace_s, gripper.timeOut, gripper.reads = poll_s, timeout_s, 0
         try:
-            self._call('activate', reset=False, start=True)
+            # After one that timed out rACT is still set: only a reset (rACT 0) lets the
+            # next write of rACT start the activation again.
+            self._call('activate', reset=self._timed_out, start=True)
         except _TimedOutError:
+            self._timed_out = True
             sta = int(gripper.status(refreshStatus=False)['gSTA'])
             hint = ('; a 2F-85 opens and closes fully to activate: check that nothing stops '
                     'its fingers') if sta == 1 else ''
@@ -421,6 +429,7 @@ class GripperLink:
                 f'reads {poll_s * 1e3:g} ms apart){hint}') from None
         finally:
             gripper.pace_s = 0.0
+        self._timed_out = False
         return self.read()
 
     def write(self, request: Request) -> GripperStatus:

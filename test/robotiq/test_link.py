@@ -98,3 +98,13 @@ def test_a_refused_status_read_while_connecting_is_named() -> None:
                                             (9, 'not an exception code')])
 def test_modbus_exception_names(code: int, name: str) -> None:
     assert modbus_exception_name(code).startswith(name)
+
+
+def test_an_activation_after_one_that_timed_out_starts_anew() -> None:
+    """After a time-out rACT stays set: without a reset, no rising edge, no new activation."""
+    with device(FAR, activation_s=1e9) as dev, linked(dev) as link:
+        with pytest.raises(LinkRefusedError, match=r'did not complete within 0\.2 s'):
+            link.activate(timeout_s=0.2)
+        dev.servo.activation_s = 0.05      # whatever held it is gone
+        status = link.activate(timeout_s=2.0)
+    assert status.activation == 3
