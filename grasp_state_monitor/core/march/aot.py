@@ -223,21 +223,25 @@ def bindings(module: str) -> dict[str, Callable[..., Any]] | None:
 
 #: The argument kinds of ``EXPORTS`` (numba's names of the dtypes): a scalar, or a
 #: C-ordered array that the kernel reads (readonly allowed) or writes (suffix ``!``).
-_DTYPES = {'f8': ('float64', '<f8'), 'i8': ('int64', '<i8'), 'b1': ('boolean', '|b1')}
+_DTYPES = {'f8': ('float64', '<f8'), 'i8': ('int64', '<i8'), 'b1': ('boolean', '|b1'),
+           'i4': ('int32', '<i4'), 'i1': ('int8', '|i1')}
+#: The kinds of arrays only (the plane's tables of small integers).
+_ARRAY_ONLY = ('i4', 'i1')
 
 
 def _parse(token: str) -> tuple[str, int, bool]:
     """Return ``(dtype, dimensions, written)`` of an argument kind such as ``f8[:, :]!``.
 
-    >>> _parse('f8'), _parse('i8[:, :]!'), _parse('b1[:]')
-    (('f8', 0, False), ('i8', 2, True), ('b1', 1, False))
+    >>> _parse('f8'), _parse('i8[:, :]!'), _parse('b1[:]'), _parse('i1[:,:,:]')
+    (('f8', 0, False), ('i8', 2, True), ('b1', 1, False), ('i1', 3, False))
     """
     written = token.endswith('!')
     body = token.rstrip('!')
     dtype, _, dims = body.partition('[')
-    if dtype not in _DTYPES or (not dims and written):
-        raise KernelBuildError(f'kernel argument kind {token!r}: expected f8, i8 or b1, '
-                               'with [:] or [:, :] and ! for an array the kernel writes')
+    if dtype not in _DTYPES or (not dims and (written or dtype in _ARRAY_ONLY)):
+        raise KernelBuildError(f'kernel argument kind {token!r}: expected f8, i8 or b1, or an '
+                               'array of i4 or i1, with [:], [:, :] or [:, :, :] and ! for an '
+                               'array the kernel writes')
     return dtype, dims.count(':'), written
 
 
