@@ -16,6 +16,7 @@ from grasp_state_monitor.core.march import kernel
 from grasp_state_monitor.core.march.layout import vector
 from grasp_state_monitor.core.model.finger import Finger
 from grasp_state_monitor.core.model.planar import as_planar
+from grasp_state_monitor.core.plane.classify import line_table_events, table_events
 import numpy as np
 
 #: States per finger and shape.
@@ -78,13 +79,17 @@ def _one_finger(c: np.ndarray, x: dict[str, np.ndarray]) -> dict[str, np.ndarray
 
 
 def _tables(c: np.ndarray, x: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Classify states by the plane tables (the paper's fingers: ``theta1_free``)."""
+    """Classify states by the plane tables (the paper's fingers: ``theta1_free``).
+
+    A few trajectories and states a compiled call (ranges that do not divide the table nor
+    the states), as a large plane is computed.
+    """
     k2, th2 = np.ascontiguousarray(x['k2'][:64]), np.ascontiguousarray(x['theta2'][:64])
-    event, direction, rule = (np.empty(64, np.int64) for _ in range(3))
-    kernel.classify_table(c, k2, th2, float(x['ta'][0]), 0.0, 40, 40, event, direction)
-    out = {'table_e': event.copy(), 'table_d': direction.copy()}
-    kernel.classify_line_table(c, k2, th2, float(x['ta'][0]), 0.05, 40, 40, event, direction,
-                               rule)
+    ta = float(x['ta'][0])
+    event, direction = table_events(c, k2, th2, ta, 0.0, 40, 40, rows=7, states=10)
+    out = {'table_e': event, 'table_d': direction}
+    event, direction, rule = line_table_events(c, k2, th2, ta, 0.05, 40, 40, rows=7,
+                                               states=10)
     out.update(line_e=event, line_d=direction, line_r=rule)
     return out
 

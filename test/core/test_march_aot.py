@@ -160,3 +160,20 @@ def test_a_float_for_an_integer_is_refused_not_truncated():
     with pytest.raises(TypeError, match='grasp: argument 6 must be an integer, got float'):
         bind['grasp'](c, np.nan, 0.5, 0.0, 0.3, 1.0, 0.0, 0.0)
     assert bind['grasp'](c, np.nan, 0.5, 0.0, 0.3, 1.0, np.int64(0), 0.0)[0] >= 0
+
+
+def test_a_table_of_the_wrong_integers_is_refused_by_name():
+    bind = aot.bindings('grasp_state_monitor.core.march.kernel')
+    assert bind is not None
+    c = vector(as_planar(_tendon()))
+    code = np.zeros((4, 5, 2), np.int8)
+    nxt, prv = np.zeros((4, 5), np.int32), np.zeros((4, 5), np.int32)
+    ends = np.zeros((4, 2), np.int8)
+    with pytest.raises(TypeError, match=r'fill_table: argument 7 must be a C-ordered 3-d int8 '
+                                        r'array \(writable\), got 3-d int64'):
+        bind['fill_table'](c, 0.5, 0.5, 0.0, 1.0, 0, 4, code.astype(np.int64), nxt, prv, ends)
+    with pytest.raises(TypeError, match='fill_table: argument 8 must be a C-ordered 2-d int32 '
+                                        'array'):
+        bind['fill_table'](c, 0.5, 0.5, 0.0, 1.0, 0, 4, code, nxt.astype(np.int64), prv, ends)
+    bind['fill_table'](c, 0.5, 0.5, 0.0, 1.0, 0, 4, code, nxt, prv, ends)
+    assert set(np.unique(ends).tolist()) <= {-1, 0, 1}

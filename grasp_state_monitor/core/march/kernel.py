@@ -17,8 +17,11 @@ as numpy does, never an exception):
   one of any shape (point, circle, line by its two vertices, paper sect. 4.3.1);
 * :func:`grasp_many`: :func:`grasp` of many states in one call (the replay, the planes of
   fingers whose answers depend on theta1);
-* :func:`classify_table`: the plane of a finger whose answers do not depend on theta1, from
-  a table of its trajectories (O(trajectories x samples + states));
+* :func:`fill_table` and :func:`table_states`: the plane of a finger whose answers do not
+  depend on theta1, from a table of its trajectories (O(trajectories x samples + states)),
+  a range of trajectories and a range of states a call (:func:`line_states` decides a line
+  contact from its two vertices classified so), so that no call holds Python's lock long
+  (:func:`~grasp_state_monitor.core.plane.classify.classify` takes them in chunks);
 * :func:`slide_rates`: the speed of a damped slide along its trajectory (the time to event
   of :mod:`~grasp_state_monitor.core.advice.motion`);
 * :func:`inertial_times`: the time along a damped slide with the finger's inertia, from
@@ -142,8 +145,11 @@ EXPORTS = {
     'march': ('Tuple((int64, float64, float64, float64, float64, int64, int64))',
               'f8[:] f8 f8 f8 f8 f8'),
     'slide_rates': ('none', 'f8[:] f8 f8 f8 f8 f8[:] f8 f8 f8[:]!'),
-    'classify_table': ('none', 'f8[:] f8[:] f8[:] f8 f8 i8 i8 i8[:]! i8[:]!'),
-    'classify_line_table': ('none', 'f8[:] f8[:] f8[:] f8 f8 i8 i8 i8[:]! i8[:]! i8[:]!'),
+    'family_coordinates': ('none', 'f8[:] f8[:] f8[:] f8 i8 i8 f8[:]! f8[:]!'),
+    'fill_table': ('none', 'f8[:] f8 f8 f8 f8 i8 i8 i1[:,:,:]! i4[:,:]! i4[:,:]! i1[:,:]!'),
+    'table_states': ('none', 'f8[:] f8[:] f8[:] f8[:] f8[:] f8 f8 f8 f8 i1[:,:,:] i4[:,:] '
+                     'i4[:,:] i1[:,:] i8 i8 i8[:]! i8[:]!'),
+    'line_states': ('none', 'f8[:] f8[:] f8[:] f8 f8 i8[:] i8[:] i8 i8 i8[:]! i8[:]! i8[:]!'),
     'line_rules': ('none', 'b1[:] i8[:] b1[:] b1[:] i8[:] i8[:]! i8[:]!'),
     'peel_time': ('f8', 'f8[:] f8 f8 f8 f8 f8 f8'),
     'rest_forces': ('f8', 'f8[:] f8 f8 f8 f8 i8 f8'),
@@ -151,9 +157,9 @@ EXPORTS = {
     'inertial_times': ('none', 'f8[:] f8[:] f8[:] f8 f8 f8 f8 f8 f8[:]!'),
 }
 
-__all__ = ['EVENTS', 'EXPORTS', 'HEADER', 'SAMPLES', 'classify_line_table', 'classify_table',
-           'forces', 'grasp', 'grasp_many', 'inertial_times', 'line_rule', 'march',
-           'margins_into', 'peel_time', 'rest_forces']
+__all__ = ['EVENTS', 'EXPORTS', 'HEADER', 'SAMPLES', 'family_coordinates', 'fill_table',
+           'forces', 'grasp', 'grasp_many', 'inertial_times', 'line_rule', 'line_states',
+           'march', 'margins_into', 'peel_time', 'rest_forces', 'table_states']
 
 #: Positions of the finger's constants in its vector (numba reads module integers as
 #: compile-time constants).
@@ -1311,18 +1317,38 @@ def local_stop(c: Any, dc: float, rad: float, beta0: float, sb: float, step: flo
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
-def fill_table(c: Any, lo: float, span: float, rad: float, ta: float, code: Any, nxt: Any,
-               prv: Any, ends: Any) -> None:  # pragma: no cover
-    """Tabulate trajectories and their stops (see :func:`classify_table`).
+def family_coordinates(c: Any, k2: Any, theta2: Any, rad: float, s0: int, s1: int, dcs: Any,
+                       betas: Any) -> None:  # pragma: no cover
+    """Write the trajectory dc (m) and the angle beta (rad) on it of the states s0 to s1 - 1.
 
-    ``code[j, i, 0]`` is the event that stops a motion with beta increasing at sample i of
-    trajectory j, ``code[j, i, 1]`` one with beta decreasing: the same but where several
-    events are reached at a sample next to one that reaches none, where each is the event
-    crossed first coming from that side (:func:`first_crossed`).
+    The object's centre seen from the proximal joint, ``l1 + (k2 - i rad) e^{i phi2}`` (paper
+    eq. 14, 16-17), is ``dc e^{i beta}``.
+    """
+    for s in range(s0, s1):
+        phi2 = theta2[s] + c[ANG2]
+        cx = c[L1] + k2[s] * math.cos(phi2) - rad * math.sin(phi2)
+        cy = k2[s] * math.sin(phi2) + rad * math.cos(phi2)
+        dcs[s], betas[s] = math.hypot(cx, cy), math.atan2(cy, cx)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def fill_table(c: Any, lo: float, span: float, rad: float, ta: float, j0: int, j1: int,
+               code: Any, nxt: Any, prv: Any, ends: Any) -> None:  # pragma: no cover
+    """Tabulate the trajectories j0 to j1 - 1 and their stops (see :func:`table_states`).
+
+    Trajectory j of the table's ``trajectories`` has ``dc = lo + span j / (trajectories -
+    1)`` (m); each is tabulated on its own, so the table can be filled a range of rows at a
+    time. ``code[j, i, 0]`` is the event that stops a motion with beta increasing at sample
+    i of trajectory j, ``code[j, i, 1]`` one with beta decreasing: the same but where
+    several events are reached at a sample next to one that reaches none, where each is the
+    event crossed first coming from that side (:func:`first_crossed`). ``nxt[j, i]``
+    (``prv[j, i]``) is the first sample at or after (at or before) i where a motion with
+    beta increasing (decreasing) stops, ``samples`` (-1) if none; ``ends[j, 0]`` and
+    ``ends[j, 1]`` are the signs of d theta2/dt leaving the trajectory's two ends.
     """
     trajectories, samples = nxt.shape
     scratch = np.empty(WIDTH)
-    for j in range(trajectories):
+    for j in range(j0, j1):
         dc = lo + span * (j / (trajectories - 1))
         top, base = beta_limit(c, dc, rad), beta_base(c, dc, rad)
         prev_th2 = prev_beta = 0.0
@@ -1368,31 +1394,26 @@ def fill_table(c: Any, lo: float, span: float, rad: float, ta: float, code: Any,
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
-def classify_table(c: Any, k2: Any, theta2: Any, ta: float, rad: float, trajectories: int,
-                   samples: int, event: Any, direction: Any) -> None:  # pragma: no cover
-    """Classify many distal-only states of a finger whose answers do not depend on theta1.
+def table_states(c: Any, k2: Any, theta2: Any, dcs: Any, betas: Any, ta: float, rad: float,
+                 lo: float, span: float, code: Any, nxt: Any, prv: Any, ends: Any, s0: int,
+                 s1: int, event: Any, direction: Any) -> None:  # pragma: no cover
+    """Classify the states s0 to s1 - 1 of a finger whose answers do not depend on theta1.
 
-    Every state lies on one trajectory (dc) of the object's family. The events are
-    computed once on ``trajectories`` x ``samples`` states spanning the states' dc
+    Every distal-only state lies on one trajectory of the object's family (``dcs``,
+    ``betas``: :func:`family_coordinates`). The events are computed once on a table of
+    trajectories x samples spanning the states' dc from ``lo`` over ``span`` (m)
     (:func:`fill_table`); each state is mapped to its nearest trajectory and position, and
-    the first stop in its direction of motion is read from cumulative index tables. A
-    state that starts on an event is that event; one on a joint limit whose motion leaves
-    it is marched (:func:`march`). Near a frontier the answer may differ from the exact
-    march by about one table step.
+    the first stop in its direction of motion is read from cumulative index tables
+    (:func:`table_event`). A state that starts on an event is that event; one on a joint
+    limit whose motion leaves it is marched (:func:`march`). Near a frontier the answer may
+    differ from the exact march by about one table step. Each state is classified on its
+    own, so the states can be taken a range at a time.
 
     Writes the EVENT_* code ending each state's slide into ``event`` and the sign of d
     theta2/dt at its end into ``direction`` (for an exit: +1 closing, -1 opening).
     """
-    dcs, betas = family_coordinates(c, k2, theta2, rad)
-    lo, hi = dcs.min(), dcs.max()
-    span = max(hi - lo, 1e-12 * max(hi, 1.0))
-    code = np.empty((trajectories, samples, 2), dtype=np.int8)
-    nxt = np.empty((trajectories, samples), dtype=np.int32)
-    prv = np.empty((trajectories, samples), dtype=np.int32)
-    ends = np.empty((trajectories, 2), dtype=np.int8)
-    fill_table(c, lo, span, rad, ta, code, nxt, prv, ends)
     scratch = np.empty(WIDTH)
-    for s in range(k2.shape[0]):
+    for s in range(s0, s1):
         margins_into(c, betas[s], dcs[s], rad, betas[s], ta, 1.0, scratch)
         g0 = -scratch[ROW_EQUILIBRIUM]
         start = start_event(c, 0.0, k2[s], theta2[s], scratch)
@@ -1405,21 +1426,6 @@ def classify_table(c: Any, k2: Any, theta2: Any, ta: float, rad: float, trajecto
         else:
             event[s], direction[s] = table_event(c, dcs[s], betas[s], g0 < 0.0, rad, ta, lo,
                                                  span, code, nxt, prv, ends)
-
-
-@njit(cache=True, error_model='numpy', nogil=True)
-def family_coordinates(c: Any, k2: Any, theta2: Any, rad: float
-                       ) -> tuple[Any, Any]:  # pragma: no cover
-    """Return each distal-only state's trajectory dc (m) and its angle beta (rad) on it."""
-    n = k2.shape[0]
-    dcs = np.empty(n)
-    betas = np.empty(n)
-    for s in range(n):
-        phi2 = theta2[s] + c[ANG2]
-        cx = c[L1] + k2[s] * math.cos(phi2) - rad * math.sin(phi2)
-        cy = k2[s] * math.sin(phi2) + rad * math.cos(phi2)
-        dcs[s], betas[s] = math.hypot(cx, cy), math.atan2(cy, cx)
-    return dcs, betas
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
@@ -1472,36 +1478,33 @@ def table_event(c: Any, dc: float, beta: float, rising: bool, rad: float, ta: fl
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
-def classify_line_table(c: Any, k2: Any, theta2: Any, ta: float, length: float,
-                        trajectories: int, samples: int, event: Any, direction: Any,
-                        rule: Any) -> None:  # pragma: no cover
-    """Classify line contacts as :func:`classify_table` does points, vertex by vertex.
+def line_states(c: Any, vertex_k2: Any, theta2: Any, ta: float, length: float,
+                vertex_event: Any, vertex_direction: Any, s0: int, s1: int, event: Any,
+                direction: Any, rule: Any) -> None:  # pragma: no cover
+    """Decide the line contacts s0 to s1 - 1 from their vertices (paper sect. 4.3.1).
 
-    Both vertices are classified on one table, then the rules of :func:`line_rule` decide
-    (a held line: :data:`EVENT_EQUILIBRIUM`, direction 0).
+    Of ``n`` line contacts of length ``length`` (m) at ``theta2``, ``vertex_k2`` holds the
+    ``n`` vertices 1 (k2, m), then the ``n`` vertices 2 (k2 + length, at most l2; on the
+    phalanx if k2 + length <= l2), and ``vertex_event`` and ``vertex_direction`` their ends
+    as points classified on one table (:func:`table_states`). The rules of
+    :func:`line_rule` decide; writes the rule into ``rule`` and the end into ``event`` and
+    ``direction`` (a held line: :data:`EVENT_EQUILIBRIUM`, direction 0).
     """
-    n = k2.shape[0]
+    n = theta2.shape[0]
     rad = c[OFF2]
-    both_k2 = np.empty(2 * n)
-    both_th2 = np.empty(2 * n)
-    for s in range(n):
-        both_k2[s], both_k2[n + s] = k2[s], min(k2[s] + length, c[L2])
-        both_th2[s] = both_th2[n + s] = theta2[s]
-    ev = np.empty(2 * n, dtype=np.int64)
-    dr = np.empty(2 * n, dtype=np.int64)
-    classify_table(c, both_k2, both_th2, ta, rad, trajectories, samples, ev, dr)
-    for s in range(n):
-        d1 = start_direction(c, both_k2[s], theta2[s], ta, rad)
-        d2 = start_direction(c, both_k2[n + s], theta2[s], ta, rad)
-        on = k2[s] + length <= c[L2]
-        r, decider = line_rule(stable(c, ev[s]), d1, on, stable(c, ev[n + s]), d2)
+    for s in range(s0, s1):
+        d1 = start_direction(c, vertex_k2[s], theta2[s], ta, rad)
+        d2 = start_direction(c, vertex_k2[n + s], theta2[s], ta, rad)
+        on = vertex_k2[s] + length <= c[L2]
+        r, decider = line_rule(stable(c, vertex_event[s]), d1, on,
+                               stable(c, vertex_event[n + s]), d2)
         rule[s] = r
         if decider == HELD:
             event[s], direction[s] = EVENT_EQUILIBRIUM, 0
         elif decider == VERTEX1:
-            event[s], direction[s] = ev[s], dr[s]
+            event[s], direction[s] = vertex_event[s], vertex_direction[s]
         else:
-            event[s], direction[s] = ev[n + s], dr[n + s]
+            event[s], direction[s] = vertex_event[n + s], vertex_direction[n + s]
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
