@@ -327,7 +327,7 @@ def node_output_topics(node: Any, node_name: str, namespace: str = '/', *,
     Args:
         node: Any rclpy node of the same context (used to query the graph).
         node_name: Name of the node whose publications are wanted.
-        namespace: Its namespace.
+        namespace: Its namespace (``arm``, ``/arm`` and ``/arm/`` name the same).
         timeout_s: Longest wait (s) for the node (and the ``expect`` topics) to show up.
         expect: Topics that must be among its publications before returning.
         settle_s: Time (s) the set of publications must stay the same.
@@ -339,6 +339,7 @@ def node_output_topics(node: Any, node_name: str, namespace: str = '/', *,
     Raises:
         BagError: if the node or an expected topic does not show up in time.
     """
+    namespace = '/' + namespace.strip('/')
     deadline = time.monotonic() + timeout_s
     found: dict[str, str] = {}
     since = time.monotonic()
@@ -355,11 +356,23 @@ def node_output_topics(node: Any, node_name: str, namespace: str = '/', *,
         if time.monotonic() > deadline:
             if found and set(expect) <= set(found):
                 return found
-            missing = sorted(set(expect) - set(found))
-            what = f'topics {", ".join(missing)}' if found else 'any publication'
-            raise BagError(f'node {namespace.rstrip("/")}/{node_name}: no {what} '
-                           f'after {timeout_s:g} s')
+            raise BagError(_not_published(node, node_name, namespace, expect, found,
+                                          timeout_s))
         time.sleep(0.05)
+
+
+def _not_published(node: Any, node_name: str, namespace: str, expect: Collection[str],
+                   found: Mapping[str, str], timeout_s: float) -> str:
+    """Say what :func:`node_output_topics` did not find: the node, any topic, or some."""
+    name = f'{namespace.rstrip("/")}/{node_name}'
+    after = f'after {timeout_s:g} s'
+    if (node_name, namespace) not in node.get_node_names_and_namespaces():
+        return (f'node {name}: not found {after} (is it running, on the same '
+                'ROS_DOMAIN_ID?)')
+    if not found:
+        return f'node {name}: publishes no topic {after}'
+    missing = sorted(set(expect) - set(found))
+    return f'node {name}: does not publish {", ".join(missing)} {after}'
 
 
 def _matching_qos(node: Any, topic: str, depth: int) -> Any:

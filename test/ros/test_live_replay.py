@@ -370,3 +370,28 @@ def test_play_command_stopped_by_a_signal_keeps_the_recording(scenarios, tmp_pat
     states = recorded[STATE_TOPIC][1]
     assert len(states) > 0
     assert {outcome_name(m.data[9]) for _, m in states} <= _OUTCOMES | {'NO_CONTACT', 'STALE'}
+
+
+def test_what_a_recording_does_not_find_is_said(ros_context):
+    """No such node, a node that publishes nothing, a node without an expected topic."""
+    from grasp_state_monitor.bags.reader import BagError
+    from std_msgs.msg import String
+
+    with driver(ros_context) as node:
+        silent = rclpy.create_node('silent_node', context=ros_context)
+        talker = rclpy.create_node('talker_node', namespace='/arm', context=ros_context)
+        talker.create_publisher(String, 'chatter', 10)
+        try:
+            cases = [('no_such_node', '/', (),
+                      'node /no_such_node: not found after 1 s (is it running, on the same '
+                      'ROS_DOMAIN_ID?)'),
+                     ('silent_node', '/', (), 'node /silent_node: publishes no topic after 1 s'),
+                     ('talker_node', '/arm/', ('/arm/outcome',),
+                      'node /arm/talker_node: does not publish /arm/outcome after 1 s')]
+            for name, namespace, expect, message in cases:
+                with pytest.raises(BagError) as info:
+                    node_output_topics(node, name, namespace, timeout_s=1.0, expect=expect)
+                assert str(info.value) == message
+        finally:
+            silent.destroy_node()
+            talker.destroy_node()
