@@ -76,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--seed', type=int, default=0, metavar='S', help='search seed (default: 0)')
     run = p.add_mutually_exclusive_group()
     run.add_argument('--jobs', type=int, default=1, metavar='N',
-                     help='evaluate in N local processes (default: 1)')
+                     help='evaluate in N local processes, at most one per CPU (default: 1)')
     run.add_argument('--scheduler', metavar='ADDRESS',
                      help='evaluate on this dask.distributed scheduler, e.g. tcp://127.0.0.1:8786')
     p.add_argument('--scheduler-timeout', type=float, default=10.0, metavar='S',
@@ -92,6 +92,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _check_numbers(opts: argparse.Namespace) -> None:
+    """Refuse numbers out of range; lower a ``--jobs`` above the usable CPUs, with a note."""
+    from grasp_state_monitor.cli.jobs import capped_jobs
     from grasp_state_monitor.design.space import DesignError
     from grasp_state_monitor.supervision.parameters import PLANE_STEPS_MAX
 
@@ -99,6 +101,9 @@ def _check_numbers(opts: argparse.Namespace) -> None:
         raise DesignError(f'--budget: must be >= 1 (got {opts.budget})')
     if opts.jobs < 1:
         raise DesignError(f'--jobs: must be >= 1 (got {opts.jobs})')
+    opts.jobs, note = capped_jobs(opts.jobs)
+    if note:
+        print(f'{PROG}: note: {note}', file=sys.stderr)
     if not 2 <= opts.grid <= PLANE_STEPS_MAX:
         raise DesignError(f'--grid: must lie in [2, {PLANE_STEPS_MAX}] (got {opts.grid})')
     if opts.theta1_slices < 1:

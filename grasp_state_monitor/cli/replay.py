@@ -34,7 +34,8 @@ writes ``fleet.csv`` of the bags done and exits with 130. A bag given twice is w
 ``bag_2`` for a repeat when another bag is called ``bag_1``).
 
 ``OUT/fleet.csv`` and ``OUT/fleet.png`` sum up all bags, one row per bag and finger
-(:mod:`grasp_state_monitor.replay.fleet`). ``--jobs N`` analyses bags in N local processes;
+(:mod:`grasp_state_monitor.replay.fleet`). ``--jobs N`` analyses bags in N local processes
+(at most one per usable CPU: a larger N is lowered, with a note);
 ``--scheduler ADDRESS`` on an existing ``dask.distributed`` cluster, whose workers must read
 the bags at the same paths (a shared file system); the files are written by this command, so
 ``OUT`` needs to exist here only. Every way gives the same files.
@@ -95,7 +96,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--out', default='replay', metavar='DIR',
                    help='output directory (default: ./replay)')
     p.add_argument('--jobs', type=int, default=1, metavar='N',
-                   help='bags analysed in parallel local processes (default: 1)')
+                   help='bags analysed in parallel local processes, at most one per CPU '
+                        '(default: 1)')
     p.add_argument('--scheduler', metavar='ADDRESS',
                    help='run the bags on this dask.distributed scheduler, e.g. '
                         'tcp://10.0.0.5:8786 (the workers must read the bags at the same '
@@ -285,7 +287,13 @@ def _repeated(bags: Sequence[str]) -> list[str]:
 
 
 def _check_options(parser: argparse.ArgumentParser, opts: argparse.Namespace) -> None:
-    """Exit with a usage error (status 2) for options that cannot go together."""
+    """Exit with a usage error (status 2) for options that cannot go together.
+
+    A ``--jobs`` above the usable CPUs is lowered to them, with a note
+    (:func:`~grasp_state_monitor.cli.jobs.capped_jobs`).
+    """
+    from grasp_state_monitor.cli.jobs import capped_jobs
+
     if opts.jobs < 1:
         parser.error('--jobs must be >= 1')
     if opts.scheduler and opts.jobs != 1:
@@ -293,6 +301,9 @@ def _check_options(parser: argparse.ArgumentParser, opts: argparse.Namespace) ->
                      'worker thread')
     if not opts.scheduler_timeout > 0:
         parser.error('--scheduler-timeout must be > 0')
+    opts.jobs, note = capped_jobs(opts.jobs)
+    if note:
+        print(f'{PROG}: note: {note}', file=sys.stderr)
 
 
 def _tasks(opts: argparse.Namespace) -> tuple[list[Task], str]:

@@ -176,6 +176,16 @@ def test_budget_below_one_is_refused():
 
 # -- the command line --------------------------------------------------------------------------
 
+def test_jobs_beyond_the_cpus_are_lowered_to_them_with_a_note(tmp_path, capsys):
+    from grasp_state_monitor.cli.jobs import usable_cpus
+
+    assert design(tmp_path, '--budget', '4', '--jobs', '99') == 0
+    cpus = usable_cpus()
+    assert (f'{PROG}: note: --jobs 99: this machine has {cpus} usable CPUs: {cpus} processes '
+            'run') in capsys.readouterr().err.splitlines()
+    assert len(read_csv(tmp_path / 'out' / 'designs.csv')) == 4
+
+
 def test_set2_search_writes_every_file(tmp_path, capsys):
     assert design(tmp_path, '--objective', 'stable', '--objective', 'transmission_angle',
                   '--budget', '30', '--seed', '1', '--region', '0:0.7,0:1.5708') == 0

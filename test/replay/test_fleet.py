@@ -134,6 +134,19 @@ def test_local_jobs_give_the_serial_results(bags, tmp_path, private_tmp):
     assert scratch_dirs() <= before
 
 
+def test_jobs_beyond_the_cpus_are_lowered_to_them_with_a_note(
+        bags, tmp_path, capsys, private_tmp):
+    from grasp_state_monitor.cli.jobs import usable_cpus
+
+    assert replay(bags, tmp_path / 'serial', '--no-report') == 0
+    capsys.readouterr()
+    assert replay(bags, tmp_path / 'pool', '--jobs', '99', '--no-report') == 0
+    cpus = usable_cpus()
+    assert (f'grasp-state-replay: note: --jobs 99: this machine has {cpus} usable CPUs: '
+            f'{cpus} processes run') in capsys.readouterr().err.splitlines()
+    assert tree(tmp_path / 'pool') == tree(tmp_path / 'serial')
+
+
 def scratch_dirs():
     """Return the replay tasks' scratch directories left in the temporary directory."""
     return set(Path(tempfile.gettempdir()).glob('grasp-state-replay-*'))
