@@ -32,6 +32,7 @@ __all__ = [
     'JointSample',
     'TactileSample',
     'TopicMap',
+    'missing_bag',
     'read_samples',
     'samples_from_cdr',
 ]
@@ -322,6 +323,12 @@ def _not_a_bag(path: Path) -> str | None:
     return None
 
 
+def missing_bag(bag: str | os.PathLike[str]) -> str | None:
+    """Return ``'<bag>: no such bag'`` if the path ``bag`` does not exist, else None."""
+    path = Path(bag)
+    return None if path.exists() else f'{path}: no such bag'
+
+
 def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: bool = True
                  ) -> Iterator[Sample]:
     """Yield the grasp inputs of a bag in recording order.
@@ -338,8 +345,9 @@ def read_samples(bag: str | os.PathLike[str], topics: TopicMap, *, require_all: 
     """
     path = Path(bag)
     name = str(path)
-    if not path.exists():
-        raise BagError(f'{name}: no such bag')
+    missing = missing_bag(path)
+    if missing is not None:
+        raise BagError(missing)
     problem = _not_a_bag(path)
     if problem is not None:
         raise BagError(f'{name}: {problem}')

@@ -9,16 +9,20 @@ after the work.
 from __future__ import annotations
 
 from collections.abc import Sequence
+import errno
 import os
 from pathlib import Path
 
 __all__ = ['out_dir_problem', 'out_file_problem']
 
 
-def out_dir_problem(path: str, files: Sequence[str] = ()) -> str | None:
+def out_dir_problem(path: str, files: Sequence[str] = (), *, create: bool = True
+                    ) -> str | None:
     """Return why directory ``path`` cannot hold the outputs ``files``, None if it can.
 
-    The directory is created (with its parents) if it does not exist.
+    The directory is created (with its parents) if it does not exist; with ``create``
+    false it is left to the first output, and only its nearest existing parent is checked
+    (a directory this process may write into).
 
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as d:
@@ -36,6 +40,8 @@ def out_dir_problem(path: str, files: Sequence[str] = ()) -> str | None:
     folder = Path(path or '.')
     if folder.exists() and not folder.is_dir():
         return f'{folder}: it exists and is not a directory'
+    if not create and not folder.exists():
+        return _creatable(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -45,6 +51,18 @@ def out_dir_problem(path: str, files: Sequence[str] = ()) -> str | None:
     for name in files:
         if (folder / name).is_dir():
             return f'{folder / name}: is a directory, where an output file goes'
+    return None
+
+
+def _creatable(folder: Path) -> str | None:
+    """Return why ``folder`` (which does not exist) cannot be created, None if it can be."""
+    parent = folder.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        return f'cannot create {folder}: {os.strerror(errno.ENOTDIR)}'
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f'cannot create {folder}: {os.strerror(errno.EACCES)}'
     return None
 
 

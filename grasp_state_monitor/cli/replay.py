@@ -27,7 +27,10 @@ warned, leads 0.77-0.90 s; 0 false alarms``, and of several bags one more line t
 them all (``60 bags, 120 grasps: ...``). A bag that cannot be read to its end (truncated,
 corrupt, a missing topic or message type) is reported with its name and the problem; the
 files are still written for the part that was read, the summary says ``"error"``, the other
-bags are processed and the exit status is 1. Bad options or configuration exit with 2 (an
+bags are processed and the exit status is 1. A bag that does not exist is reported the same
+way, but nothing is written for it (its line says ``not read, nothing written``;
+``fleet.csv`` has its row); where no bag exists, nothing is written at all, not even
+``OUT``. Bad options or configuration exit with 2 (an
 ``--out`` that cannot hold the results is refused before any bag is replayed). Ctrl-C
 writes ``fleet.csv`` of the bags done and exits with 130. A bag given twice is warned of
 (it is replayed twice); output directories stay distinct (``bag``, ``bag_1``, and
@@ -159,7 +162,9 @@ def _read_topics(path: str | None) -> dict[str, Any]:
 
 def _line(result: dict[str, Any]) -> str:
     """Return the terminal line of a replayed bag: its grasps per finger (module docstring)."""
-    if result['error'] and not result['messages']:   # the error follows on stderr
+    if not result.get('written'):   # the error follows on stderr
+        return f"{result['bag']}: not read, nothing written"
+    if result['error'] and not result['messages']:
         return f"{result['bag']}: not read (no message) -> {result['out']}"
     fingers = result['fingers']
     parts = []
@@ -327,7 +332,7 @@ def _tasks(opts: argparse.Namespace) -> tuple[list[Task], str]:
         topic_map(load_config(opts.config, params), topics_override)
     except (ReplayError, BagError) as exc:
         raise ValueError(str(exc)) from None
-    unusable = out_dir_problem(opts.out, ('fleet.csv', 'fleet.png'))
+    unusable = out_dir_problem(opts.out, ('fleet.csv', 'fleet.png'), create=False)
     if unusable:
         raise ValueError(f'--out: {unusable}')
     repeated = _repeated(opts.bags)
@@ -357,10 +362,16 @@ def _done(results: dict[str, dict[str, Any]], result: dict[str, Any]) -> None:
 
 def _finish(opts: argparse.Namespace, ordered: list[dict[str, Any]], tasks: int,
             report: str, interrupted: bool) -> int:
-    """Print the fleet's line, write its files; return the exit status."""
+    """Print the fleet's line, write its files; return the exit status.
+
+    Where no bag's files were written (no bag exists, or every task failed), the fleet's
+    are not either, unless the run was interrupted.
+    """
     if len(ordered) > 1:
         print(fleet_text(ordered), flush=True)
-    problems = _write_fleet(opts.out, ordered, report != 'none')
+    unwritten = bool(ordered) and not any(r.get('written') for r in ordered)
+    problems = ([] if unwritten and not interrupted
+                else _write_fleet(opts.out, ordered, report != 'none'))
     for problem in problems:
         print(f'{PROG}: error: {problem}', file=sys.stderr)
     if interrupted:

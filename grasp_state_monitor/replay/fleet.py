@@ -64,6 +64,7 @@ __all__ = [
     'remove_scratch',
     'run_tasks',
     'timeline_consumers',
+    'unwritten_result',
     'write_fleet_csv',
 ]
 
@@ -137,7 +138,8 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     """Replay one bag and write its files into ``out_dir``; return a short result.
 
     Runs in the task's process (a local worker with ``--jobs``, a Dask worker with
-    ``--scheduler``). The configuration is read and its finger models are built once per
+    ``--scheduler``). A bag that does not exist is refused: nothing is written for it, not
+    even ``out_dir``. The configuration is read and its finger models are built once per
     process (:func:`configured`); each bag gets a fresh supervisor on them. The timeline is
     written as the replay makes it, its grasps are cut from the same pieces, and the figure
     is drawn from a bounded part of it (:func:`timeline_consumers`), so the memory is set by
@@ -159,14 +161,19 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     Returns:
         The result as a dict with the keys ``'bag'``, ``'out'``, ``'error'``,
         ``'messages'``, ``'updates'``, ``'wall_time_s'``, ``'warnings'``, ``'report'``
-        (whether report.png was drawn) and ``'fingers'``, which maps each finger to its
+        (whether report.png was drawn), ``'written'`` (whether the bag's files were: not
+        for a bag that does not exist) and ``'fingers'``, which maps each finger to its
         ``predicted_outcome``, ``first_warning_s``, ``contact_loss_s``, ``lead_time_s``,
         ``level_counts``, ``grasp_tally``, ``grasps_text`` and ``grasps`` (each grasp's
         ``[end, warned, lead_time_s]``).
     """
+    from grasp_state_monitor.bags.reader import missing_bag
     from grasp_state_monitor.replay.bag_replay import build_supervisor, replay_bag
 
     rule = _report_rule(report)
+    missing = missing_bag(bag)
+    if missing is not None:
+        return unwritten_result(bag, out_dir, missing)
     config, topics, models = configured(config_path, params, topics_override)
     supervisor = build_supervisor(config, topics, models)
     out = Path(out_dir)
@@ -186,6 +193,7 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     errors += _write_files(result, supervisor, out, draw)
     short = _short_result(bag, out_dir, result, errors)
     short['report'] = draw
+    short['written'] = True
     return short
 
 
@@ -479,7 +487,8 @@ def fetch_bag_files(files: BagFiles, out_dir: str | os.PathLike[str],
     run = (lambda fn, *args: fn(*args)) if here or pinned is None else remote
     answering = True
     try:
-        out.mkdir(parents=True, exist_ok=True)
+        if files.sizes:   # a bag refused has none: no directory for it
+            out.mkdir(parents=True, exist_ok=True)
         for name in BAG_FILES:
             if name not in files.sizes:
                 continue
@@ -505,8 +514,14 @@ def fetch_bag_files(files: BagFiles, out_dir: str | os.PathLike[str],
 
 def failed_result(bag: str, out_dir: str, exc: BaseException) -> dict[str, Any]:
     """Return the result of a bag whose task itself failed (e.g. a lost worker)."""
-    return {'bag': bag, 'out': out_dir, 'messages': 0, 'updates': 0, 'wall_time_s': 0.0,
-            'fingers': {}, 'error': f'{bag}: {type(exc).__name__}: {exc}'}
+    return unwritten_result(bag, out_dir, f'{bag}: {type(exc).__name__}: {exc}')
+
+
+def unwritten_result(bag: str, out_dir: str, error: str) -> dict[str, Any]:
+    """Return the result of a bag for which nothing was written, with the reason."""
+    return {'bag': bag, 'out': out_dir, 'error': error, 'messages': 0, 'updates': 0,
+            'wall_time_s': 0.0, 'warnings': [], 'report': False, 'written': False,
+            'fingers': {}}
 
 
 def run_tasks(executor: Executor, tasks: Sequence[Task],

@@ -104,12 +104,31 @@ def test_unreadable_bag_is_a_fleet_row_with_its_error(bags, tmp_path):
     assert rows[1]['finger'] == '' and rows[1]['predicted_outcome'] == ''   # not read at all
 
 
-def test_the_lines_of_a_bag_not_read_say_so(bags, tmp_path, capsys):
+@pytest.mark.parametrize('jobs', ['1', '2'])
+def test_a_bag_that_does_not_exist_gets_no_directory(bags, tmp_path, capsys, jobs):
     missing = str(tmp_path / 'no_such_bag')
-    assert replay([bags[0], missing], tmp_path / 'out', '--no-report') == 1
-    out = capsys.readouterr().out.splitlines()
-    assert out[1] == f"{missing}: not read (no message) -> {tmp_path / 'out' / 'no_such_bag'}"
-    assert out[2].startswith('2 bags (1 not read), ')
+    assert replay([bags[0], missing], tmp_path / 'out', '--no-report', '--jobs', jobs) == 1
+    captured = capsys.readouterr()
+    out = captured.out.splitlines()
+    assert f'{missing}: not read, nothing written' in out
+    assert out[-1].startswith('2 bags (1 not read), ')
+    assert f'grasp-state-replay: error: {missing}: no such bag' in captured.err.splitlines()
+    assert sorted(p.name for p in (tmp_path / 'out').iterdir()) == [
+        'fleet.csv', Path(bags[0]).name]
+
+
+def test_a_replay_of_bags_that_do_not_exist_creates_nothing(tmp_path, capsys):
+    missing = [str(tmp_path / 'no_such_bag'), str(tmp_path / 'nor_this_one')]
+    out = tmp_path / 'new' / 'out'
+    assert replay(missing, out) == 1
+    captured = capsys.readouterr()
+    assert captured.out.splitlines() == [f'{missing[0]}: not read, nothing written',
+                                         f'{missing[1]}: not read, nothing written',
+                                         '2 bags (2 not read), 0 grasps: none lost; 0 false '
+                                         'alarms']
+    assert [f'grasp-state-replay: error: {m}: no such bag' for m in missing] == \
+        captured.err.splitlines()
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
 @pytest.fixture

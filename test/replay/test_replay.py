@@ -415,6 +415,15 @@ def test_an_out_that_is_a_file_is_refused_before_any_bag(scenarios, tmp_path, ca
     assert captured.out == ''
 
 
+def test_an_out_below_a_file_is_refused_before_any_bag(scenarios, tmp_path, capsys):
+    item = scenarios['set2_closing_ejection']
+    (tmp_path / 'f').write_text('x')
+    out = tmp_path / 'f' / 'out'
+    assert cli(item['bag'], '--config', item['config'], '--out', out) == 2
+    assert f'--out: cannot create {out}: Not a directory' in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['f']
+
+
 # -- damaged bags, unknown topics and types -----------------------------------------------
 
 
