@@ -25,7 +25,8 @@ feasibility and reason), ``front.csv`` (the Pareto front), ``summary.json`` and
 Exit status: 0 done, 1 no feasible design (the files are written, without best.yaml, and
 an earlier run's best.yaml is removed), 2 bad input (the message names the option, or the
 file and the parameter; an ``--out`` that cannot hold the files is refused before the
-search), 130 interrupted (Ctrl-C: the files hold the designs evaluated before it).
+search), 130 interrupted (Ctrl-C during the search: the files hold the designs evaluated
+before it; before the search, or while the files are written, some of them are missing).
 """
 
 from __future__ import annotations
@@ -159,6 +160,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f'{PROG}: error: cannot write {opts.out}: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:   # before the search, or while its files were written
+        print(f'{PROG}: interrupted before the files of {opts.out} were all written',
+              file=sys.stderr)
+        return 130
     print(_report(summary))
     if result.interrupted:
         print(f"{PROG}: interrupted after {summary['evaluations']} designs: the files hold "

@@ -370,8 +370,11 @@ def _finish(opts: argparse.Namespace, ordered: list[dict[str, Any]], tasks: int,
     if len(ordered) > 1:
         print(fleet_text(ordered), flush=True)
     unwritten = bool(ordered) and not any(r.get('written') for r in ordered)
-    problems = ([] if unwritten and not interrupted
-                else _write_fleet(opts.out, ordered, report != 'none'))
+    try:
+        problems = ([] if unwritten and not interrupted
+                    else _write_fleet(opts.out, ordered, report != 'none'))
+    except KeyboardInterrupt:   # while fleet.png was drawn: fleet.csv is written
+        problems, interrupted = [], True
     for problem in problems:
         print(f'{PROG}: error: {problem}', file=sys.stderr)
     if interrupted:

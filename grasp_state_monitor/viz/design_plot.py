@@ -18,6 +18,7 @@ from typing import Any
 
 from grasp_state_monitor.core.design import loss_mask, Region
 from grasp_state_monitor.core.plane.plane import GraspPlane
+from grasp_state_monitor.viz.figure_file import drawn_whole
 from grasp_state_monitor.viz.plotting import plot_plane
 import numpy as np
 
@@ -60,6 +61,7 @@ def _front_panel(ax: Any, points: Mapping[str, Any], labels: Sequence[str]) -> N
     ax.legend(fontsize=8)
 
 
+@drawn_whole
 def write_design_figure(baseline: GraspPlane, best: GraspPlane | None,
                         path: str | os.PathLike[str], titles: Sequence[str],
                         region: Region | None = None,

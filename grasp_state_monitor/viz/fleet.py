@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from grasp_state_monitor.conventions import GRASP_ENDS, LOSS_ENDS
-from grasp_state_monitor.viz.figure_file import write_png
+from grasp_state_monitor.viz.figure_file import drawn_whole, write_png
 
 __all__ = ['MAX_LISTED', 'write_fleet_figure']
 
@@ -92,6 +92,7 @@ def _late_list(ax: Any, rows: Sequence[Mapping[str, str]],
     ax.set_axis_off()
 
 
+@drawn_whole
 def write_fleet_figure(rows: Sequence[Mapping[str, str]], path: str | os.PathLike[str],
                        late_or_missing: Callable[[Mapping[str, str]], str | None],
                        grasps: Sequence[FleetGrasp] = ()) -> Path:

@@ -44,7 +44,7 @@ from grasp_state_monitor.conventions import GRASP_ENDS, LOSS_ENDS
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.core.plane.plane import GraspPlane
 from grasp_state_monitor.supervision.fields import row_columns
-from grasp_state_monitor.viz.figure_file import write_png
+from grasp_state_monitor.viz.figure_file import drawn_whole, write_png
 from grasp_state_monitor.viz.plotting import OUTCOME_COLOURS, OUTCOME_LABELS, plot_plane
 import numpy as np
 
@@ -201,6 +201,7 @@ class ReportTimeline:
         """Nothing to complete: the figure is drawn by :func:`write_report`."""
 
 
+@drawn_whole
 def write_report(rows: Sequence[Sequence[Any] | Mapping[str, Any]] | ReportTimeline,
                  summary: Mapping[str, Any], planes: Mapping[str, GraspPlane],
                  path: str | os.PathLike[str], *, dpi: int = 80,

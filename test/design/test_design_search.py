@@ -354,3 +354,16 @@ def test_an_interrupted_search_keeps_the_generations_evaluated():
     assert result.interrupted
     assert len(result.records) == calls[0] == 10
     assert result.best is not None and result.best < 10
+
+
+def test_ctrl_c_while_design_png_is_drawn_stops_the_command(tmp_path):
+    """Ctrl-C in matplotlib (which would turn it into a ValueError) stops the command."""
+    from interrupts import interrupted_while_drawing
+
+    out = tmp_path / 'out'
+    run = interrupted_while_drawing('write_design_figure', 'grasp_state_monitor.cli.design', [
+        '--config', SET2, '--out', out, *FAST, '--budget', '4', '--vary', SET2_VARY[0]])
+    assert run.returncode == 130, run.stdout + run.stderr
+    assert run.stderr.splitlines() == [
+        f'{PROG}: interrupted before the files of {out} were all written']
+    assert (out / 'design.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'   # drawn whole

@@ -262,3 +262,29 @@ def test_jobs_and_a_scheduler_exclude_each_other(bags, tmp_path, capsys):
         replay(bags[:1], tmp_path, '--scheduler', 'tcp://127.0.0.1:9', '--jobs', '2')
     assert info.value.code == 2
     assert '--jobs and --scheduler exclude each other' in capsys.readouterr().err
+
+
+def test_ctrl_c_while_a_report_is_drawn_stops_the_fleet(bags, tmp_path):
+    """Ctrl-C in matplotlib (which would turn it into a ValueError) stops the command."""
+    from interrupts import interrupted_while_drawing
+
+    out = tmp_path / 'out'
+    run = interrupted_while_drawing('write_report', 'grasp_state_monitor.cli.replay', [
+        *bags[:2], '--config', CONFIG, '--out', out, '--report', 'all', '--no-progress'])
+    assert run.returncode == 130, run.stdout + run.stderr
+    assert run.stderr.splitlines() == [
+        f"grasp-state-replay: interrupted: 0 of 2 bags done, in {out / 'fleet.csv'}"]
+    assert read_fleet(out) == []
+    assert not (out / Path(bags[1]).name).exists()   # the fleet stopped at the first bag
+
+
+def test_ctrl_c_while_the_fleet_figure_is_drawn_keeps_the_table(bags, tmp_path):
+    from interrupts import interrupted_while_drawing
+
+    out = tmp_path / 'out'
+    run = interrupted_while_drawing('write_fleet_figure', 'grasp_state_monitor.cli.replay', [
+        *bags[:2], '--config', CONFIG, '--out', out, '--no-progress'])
+    assert run.returncode == 130, run.stdout + run.stderr
+    assert run.stderr.splitlines() == [
+        f"grasp-state-replay: interrupted: 2 of 2 bags done, in {out / 'fleet.csv'}"]
+    assert [Path(r['bag']).name for r in read_fleet(out)] == [Path(b).name for b in bags[:2]]

@@ -16,3 +16,22 @@ def test_a_figure_is_written_whole_or_not_at_all(tmp_path):
     with pytest.raises(ValueError):
         write_png(fig, tmp_path / 'sub' / 'g.png')
     assert sorted(p.name for p in path.parent.iterdir()) == ['f.png']
+
+
+def test_outside_the_main_thread_sigint_is_left_alone():
+    """A Dask worker's thread cannot set a signal handler: the drawing runs as it is."""
+    import signal
+    import threading
+
+    from grasp_state_monitor.viz.figure_file import interrupt_held
+
+    seen = []
+
+    def draw():
+        with interrupt_held():
+            seen.append(signal.getsignal(signal.SIGINT))
+
+    thread = threading.Thread(target=draw)
+    thread.start()
+    thread.join()
+    assert seen == [signal.getsignal(signal.SIGINT)]
