@@ -152,6 +152,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         unusable = out_dir_problem(opts.out, OUTPUT_FILES)
         if unusable:
             raise DesignError(f'--out: {unusable}')
+        for warning in job.warnings:
+            print(f'{PROG}: warning: {warning}', file=sys.stderr)
         result = _search(opts, job)
         summary = write_outputs(job, result, opts.out)
     except (GraspStateError, ValueError) as exc:

@@ -8,6 +8,15 @@ and that every objective and constraint is defined for it, and measures the base
 ``design.png``. Every refusal is a
 :class:`~grasp_state_monitor.design.space.DesignError` (or the parameter file's
 :class:`~grasp_state_monitor.supervision.parameters.ParameterError`) naming the option.
+
+It also warns (:attr:`DesignJob.warnings`, naming the variable) of a variable that the
+search cannot choose, as far as a few designs show: one that no measure of the search
+(objectives, constraints) changes with, over its bounds, with the other variables at their
+base values and at the middle of their bounds (a limit of the advice, such as
+``model.actuator.torque_max``, shapes no plane); and of a bound that fights a parameter the
+file fixes: the node refuses the design there whatever those other variables, by a rule
+that names a parameter (``model.spring.stiffness_min`` above a fixed stiffness, a torque
+outside fixed limits), so the designs toward it are infeasible.
 """
 
 from __future__ import annotations
@@ -55,6 +64,7 @@ class DesignJob:
         seed: Search seed.
         start: The base file's value of each variable.
         baseline: The base design's record, with its plane's outcome ``fractions``.
+        warnings: What the checks found doubtful in the variables (module docstring).
     """
 
     config: str
@@ -64,6 +74,7 @@ class DesignJob:
     seed: int
     start: tuple[float, ...]
     baseline: dict[str, Any]
+    warnings: tuple[str, ...] = ()
 
 
 def _finger_name(config: parameters.NodeConfig, finger: str | None) -> str:
@@ -86,20 +97,99 @@ def _description(settings: FingerSettings) -> str:
                       sort_keys=True, default=str)
 
 
+def _at(values: Sequence[float], index: int, value: float) -> list[float]:
+    """Return ``values`` with the ``index``-th one replaced by ``value``."""
+    out = list(values)
+    out[index] = value
+    return out
+
+
+def _middle(variable: Variable) -> float:
+    return 0.5 * (variable.low + variable.high)
+
+
 def _check_read(problem: DesignProblem, variable: Variable, start: Sequence[float]) -> None:
     """Refuse a variable the finger does not read: its bounds build the same finger."""
     index = problem.variables.index(variable)
     seen = set()
-    for value in (variable.low, variable.high, 0.5 * (variable.low + variable.high)):
-        x = list(start)
-        x[index] = value
+    for value in (variable.low, variable.high, _middle(variable)):
         try:
-            seen.add(_description(finger_settings(problem.overrides(x), problem.finger)))
+            seen.add(_description(finger_settings(problem.overrides(_at(start, index, value)),
+                                                  problem.finger)))
         except parameters.ParameterError:
             return
     if len(seen) == 1:
         raise DesignError(f'--vary {variable.name}: this finger does not read it (a '
                           'parameter of another transmission type or finger kind)')
+
+
+def _contexts(problem: DesignProblem, start: Sequence[float]) -> list[list[float]]:
+    """Return the designs a variable is checked from: the base, and the bounds' middles."""
+    middles = [_middle(v) for v in problem.variables]
+    return [list(start)] + ([middles] if len(middles) > 1 else [])
+
+
+def _refusal(problem: DesignProblem, values: Sequence[float]) -> parameters.ParameterError | None:
+    """Return why the node refuses the design ``values``, None if it builds the finger."""
+    try:
+        finger_settings(problem.overrides(values), problem.finger)
+    except parameters.ParameterError as exc:
+        return exc
+    return None
+
+
+def _fought_bounds(problem: DesignProblem, variable: Variable, start: Sequence[float],
+                   config: str) -> list[str]:
+    """Warn of a bound the node refuses in every context by a rule naming a parameter.
+
+    A rule of the linkage's geometry (it does not assemble) names no parameter: finding the
+    designs that assemble is the search's work.
+    """
+    index = problem.variables.index(variable)
+    named = {spec.name for spec in parameters.finger_specs(problem.finger)}
+    out = []
+    for bound in (variable.low, variable.high):
+        refusals = [_refusal(problem, _at(x, index, bound)) for x in _contexts(problem, start)]
+        first = refusals[0]
+        if (first is not None and first.name in named
+                and all(r is not None for r in refusals)):
+            out.append(f'--vary {variable.name}={variable.low:g}:{variable.high:g}: the bounds '
+                       f'fight a parameter fixed in {config}: at {variable.name} = {bound:g} '
+                       f'the node refuses the design ({first}); designs toward that bound '
+                       'are infeasible')
+    return out
+
+
+def _unmeasured(problem: DesignProblem, variable: Variable, start: Sequence[float],
+                baseline: dict[str, Any], keys: Sequence[str]) -> list[str]:
+    """Warn of a variable that no measure of the search (``keys``) changes with.
+
+    Measured at its bounds and at its value in each context (:func:`_contexts`: its base
+    value, then the middle of its bounds, only if the first shows no change), among the
+    designs the node builds.
+    """
+    index = problem.variables.index(variable)
+    same: tuple[Any, ...] | None = None
+    for k, context in enumerate(_contexts(problem, start)):
+        values = sorted({context[index], variable.low, variable.high})
+        records = [baseline if k == 0 and x == start[index]
+                   else evaluate(problem, _at(context, index, x)) for x in values]
+        built = [tuple(r['measures'][key] for key in keys) for r in records
+                 if any(v is not None for v in r['measures'].values())]
+        if len({repr(m) for m in built}) > 1:
+            return []
+        if len(built) > 1 and same is None:
+            same = built[0]
+    if same is None:   # the node builds too few of them to tell
+        return []
+    measured = ', '.join(f'{key} = {_shown(v)}' for key, v in zip(keys, same, strict=True))
+    return [f'--vary {variable.name}={variable.low:g}:{variable.high:g}: no measure of the '
+            f'search reads it ({measured} from {variable.low:g} to {variable.high:g}): the '
+            'search cannot choose it']
+
+
+def _shown(value: float | None) -> str:
+    return 'undefined' if value is None else f'{value:.4g}'
 
 
 def _variables(texts: Sequence[str], finger: str) -> tuple[Variable, ...]:
@@ -150,9 +240,13 @@ def prepare(opts: Any) -> DesignJob:
     objectives = parse_objectives(opts.objective)
     baseline = evaluate(problem, start)
     _check_defined(baseline, objectives, problem)
+    keys = list(dict.fromkeys([*objectives, *(c.measure for c in problem.constraints)]))
+    warnings = [w for v in variables for w in (
+        *_fought_bounds(problem, v, start, opts.config),
+        *_unmeasured(problem, v, start, baseline, keys))]
     baseline['fractions'] = fractions(problem, start)
     return DesignJob(opts.config, problem, objectives, opts.budget, opts.seed, start,
-                     baseline)
+                     baseline, tuple(warnings))
 
 
 def _samples(problem: DesignProblem, values: Sequence[float]) -> list[PlaneSample]:

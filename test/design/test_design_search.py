@@ -367,3 +367,32 @@ def test_ctrl_c_while_design_png_is_drawn_stops_the_command(tmp_path):
     assert run.stderr.splitlines() == [
         f'{PROG}: interrupted before the files of {out} were all written']
     assert (out / 'design.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'   # drawn whole
+
+
+def test_a_variable_that_no_measure_reads_is_warned_of(tmp_path, capsys):
+    """The spring's stiffness limits bound the advice: no plane, no measure changes."""
+    assert design(tmp_path, '--budget', '4', vary=['model.spring.stiffness_max=0:10']) == 0
+    share = json.loads((tmp_path / 'out' / 'summary.json').read_text())['baseline']
+    assert capsys.readouterr().err.splitlines() == [
+        f'{PROG}: warning: --vary model.spring.stiffness_max=0:10: no measure of the search '
+        f"reads it (stable_share = {share['stable_share']:.4g} from 0 to 10): the search "
+        'cannot choose it']
+
+
+def test_bounds_that_fight_a_fixed_parameter_are_warned_of(tmp_path, capsys):
+    """set2.yaml fixes the stiffness at 0: a stiffness_min above it is refused by the node."""
+    assert design(tmp_path, '--budget', '4', vary=['model.spring.stiffness_min=0:10']) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        f'{PROG}: warning: --vary model.spring.stiffness_min=0:10: the bounds fight a parameter '
+        f'fixed in {SET2}: at model.spring.stiffness_min = 10 the node refuses the design '
+        '(finger.model.spring.stiffness: must lie within [stiffness_min, stiffness_max] (got 0 '
+        'outside [10, 0])); designs toward that bound are infeasible']
+
+
+@pytest.mark.parametrize('vary', [SET2_VARY,
+                                  ['model.spring.stiffness=0:1', 'model.spring.rest_angle=-1:1'],
+                                  ['model.transmission.a=0.001:100']])
+def test_variables_the_search_can_choose_are_not_warned_of(tmp_path, capsys, vary):
+    """A rest angle acts once the stiffness varies; a linkage the search can avoid."""
+    assert design(tmp_path, '--budget', '4', vary=vary) == 0
+    assert 'warning' not in capsys.readouterr().err
