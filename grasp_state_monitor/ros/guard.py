@@ -22,6 +22,13 @@ value, is ignored (the last one stands) and warned of, counted, at most once per
 :data:`INPUT_WARNING_PERIOD_S` per kind and finger. Topic names that rclpy cannot resolve,
 and a stiffness command topic that is also an effort command topic, are refused at start.
 
+``monitor_timeout`` takes the monitor's outcome for its heartbeat: the monitor repeats it at
+its ``outcome_rate``. Once the monitor's parameter service answers (and again after the
+monitor has left and come back), the guard reads that rate and warns when it is too slow
+for ``monitor_timeout`` (:func:`~.guard_policy.heartbeat_problem`; at 0 the monitor sends
+its outcome on change only, and every steady grasp would be held as for a silent monitor);
+a hold for a silent monitor then says so in its reason.
+
 It reads the monitor's outcome and its advice from the monitor's ``~/<finger>/advice`` array
 (:mod:`~grasp_state_monitor.supervision.advice_message`), which carries them in one message:
 a losing outcome without a recommendation is then answered at once (the regrasp), and each
@@ -49,6 +56,7 @@ finger's command to ``open_torque``.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 import functools
 import math
 import sys
@@ -73,7 +81,8 @@ from grasp_state_monitor.supervision.guard_policy import (
     MonitorView,
 )
 from grasp_state_monitor.supervision.parameters import ParameterError
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterType, SetParametersResult
+from rcl_interfaces.srv import GetParameters
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -147,6 +156,11 @@ class GraspStateGuardNode(ScreenedNode):
         self._reset_commands()
         self._subscribe(config)
         self._create_publishers(config)
+        self._outcome_rate: float | None = None   # the monitor's, once it has answered
+        self._heartbeat: str | None = None        # why that rate cannot keep monitor_timeout
+        self._rate_asked = False
+        self._rate_client = self.create_client(
+            GetParameters, f"{config.monitor.rstrip('/')}/get_parameters")
         self._tick_clock = _decision_clock(self)
         self._last_tick = self._now()
         self.create_timer(1.0 / config.control_rate, self._on_tick, clock=self._tick_clock)
@@ -223,6 +237,16 @@ class GraspStateGuardNode(ScreenedNode):
         """Return the publishers of ``finger``'s advice at the last check (1 before one)."""
         return self._publishers_seen.get(self._config.topic(finger, 'advice'), 1)
 
+    @property
+    def monitor_outcome_rate(self) -> float | None:
+        """The monitor's ``outcome_rate`` (Hz) once it answered; NaN if it has none."""
+        return self._outcome_rate
+
+    @property
+    def heartbeat_problem(self) -> str | None:
+        """Why the monitor's outcome_rate cannot keep ``monitor_timeout``, None if it can."""
+        return self._heartbeat
+
     def monitor_outcome(self, finger: str) -> str:
         """Return the latest outcome received from the monitor for ``finger`` ('' before one)."""
         return self._inputs[finger].outcome
@@ -267,7 +291,55 @@ class GraspStateGuardNode(ScreenedNode):
 
     def _on_second(self) -> None:
         self._check_monitors()
+        self._ask_outcome_rate()
         self._publish_diagnostics()
+
+    def _ask_outcome_rate(self) -> None:
+        """Ask the monitor for its ``outcome_rate`` once its parameter service is there."""
+        if (self._outcome_rate is not None or self._rate_asked
+                or not self._rate_client.service_is_ready()):
+            return
+        self._rate_asked = True
+        future = self._rate_client.call_async(GetParameters.Request(names=['outcome_rate']))
+        future.add_done_callback(self._on_outcome_rate)
+
+    def _on_outcome_rate(self, future: Any) -> None:
+        """Take the monitor's answer (asked again later if there is none) and check it."""
+        self._rate_asked = False
+        response = None if future.exception() is not None else future.result()
+        if response is None:
+            return
+        values = list(response.values)
+        double = bool(values) and values[0].type == ParameterType.PARAMETER_DOUBLE
+        self._outcome_rate = values[0].double_value if double else math.nan  # NaN: none
+        self._check_heartbeat()
+
+    def _check_heartbeat(self) -> None:
+        """Warn when the monitor's outcome_rate is too slow for ``monitor_timeout``."""
+        rate, timeout = self._outcome_rate, self._config.monitor_timeout
+        if rate is None or math.isnan(rate):
+            return
+        problem = guard_policy.heartbeat_problem(rate, timeout)
+        if problem == self._heartbeat:
+            return
+        self._heartbeat = problem
+        if problem is not None:
+            self.get_logger().warning(f'{self._config.monitor} {problem}')
+        elif timeout > 0.0:   # a problem before, not now
+            self.get_logger().info(
+                f'monitor_timeout {timeout:g} s: {self._config.monitor} sends its outcome '
+                f'{guard_policy.outcome_period(rate)}, in time')
+        else:
+            self.get_logger().info('monitor_timeout 0: no hold for a silent monitor')
+
+    def _silence_note(self, decision: Decision) -> Decision:
+        """Add to a hold for a silent monitor that the monitor's outcome_rate explains it."""
+        rate = self._outcome_rate
+        if (self._heartbeat is None or rate is None
+                or not decision.reason.startswith('no outcome from the monitor')):
+            return decision
+        return replace(decision, reason=f'{decision.reason}; {self._config.monitor} sends its '
+                                        f'outcome {guard_policy.outcome_period(rate)}')
 
     def _publish_diagnostics(self) -> None:
         """Publish one status per finger: its decision, and why (the topic table's words)."""
@@ -312,6 +384,8 @@ class GraspStateGuardNode(ScreenedNode):
                     'The guard follows whichever advice changed last')
             elif count <= 1 < before:
                 self.get_logger().info(f'{fg.name}: one publisher of {topic} again')
+            if count == 0 < before:   # the monitor has left: ask the next one its rate
+                self._outcome_rate, self._heartbeat = None, None
 
     def _ignore(self, finger: str, exc: ValueError) -> None:
         """Warn of an ignored input, at most once per kind and finger per period, counted."""
@@ -372,6 +446,7 @@ class GraspStateGuardNode(ScreenedNode):
         self._config = config
         changes = ', '.join(f'{p.name} = {p.value!r}' for p in ours)
         self.get_logger().info(f'parameters changed: {changes}')
+        self._check_heartbeat()
         if config.enabled and not was_enabled:
             self._resume_commands()
             self._logged.clear()
@@ -395,6 +470,7 @@ class GraspStateGuardNode(ScreenedNode):
             state, decision = guard_policy.step(self._inputs[fg.name].view(now),
                                                 self._states[fg.name], fg.limits, dt,
                                                 config.monitor_timeout)
+            decision = self._silence_note(decision)
             self._states[fg.name] = state
             self._decisions[fg.name] = decision
             self._log(fg.name, decision)

@@ -13,7 +13,9 @@ at runtime below or above it; below ``torque_min`` is allowed in a regrasp, whic
 
 1. No output of the monitor yet: **wait** (no command).
 2. No outcome message for longer than ``monitor_timeout``, or outcome ``STALE``: **hold** the
-   current command.
+   current command. The monitor repeats its outcome at its ``outcome_rate``: one that
+   sends it less often than ``monitor_timeout`` (at 0, on change only) is held during
+   every steady grasp, which :func:`heartbeat_problem` says.
 3. The torque does not help (no recommended torque, NaN, or one outside ``[torque_min,
    torque_max]``, or one the command already has) and the finger's spring is a lever (its
    limits are given) with a recommended stiffness (N m/rad; for a losing outcome, within
@@ -90,7 +92,9 @@ __all__ = [
     'config_from_overrides',
     'decide',
     'finger_specs',
+    'heartbeat_problem',
     'node_specs',
+    'outcome_period',
     'parameter_table',
     'ramp',
     'resolve_values',
@@ -398,6 +402,39 @@ def decide(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
                     f'{view.outcome}: no torque to follow: hold {_fmt(current)} N m')
 
 
+def outcome_period(outcome_rate: float) -> str:
+    """Say how often a monitor with ``outcome_rate`` (Hz, its parameter) sends its outcome.
+
+    >>> outcome_period(0.0), outcome_period(0.25)
+    ('on change only (outcome_rate 0)', 'every 4 s (outcome_rate 0.25 Hz)')
+    """
+    if outcome_rate <= 0.0:
+        return 'on change only (outcome_rate 0)'
+    return f'every {1.0 / outcome_rate:.3g} s (outcome_rate {outcome_rate:g} Hz)'
+
+
+def heartbeat_problem(outcome_rate: float, monitor_timeout: float) -> str | None:
+    """Return why a monitor's outcome cannot keep the guard's ``monitor_timeout``; None if it can.
+
+    Rule 2 holds a finger whose outcome is older than ``monitor_timeout``: a monitor that
+    sends its steady outcome less often than that (its ``outcome_rate``, Hz; 0 = on change
+    only) is taken for a silent one during every steady grasp.
+
+    >>> heartbeat_problem(0.0, 3.0)  # doctest: +NORMALIZE_WHITESPACE
+    "sends its outcome on change only (outcome_rate 0): a steady grasp looks like a silent
+    monitor, and the guard holds after monitor_timeout 3 s; set the monitor's outcome_rate
+    above 0.333 Hz, or monitor_timeout to 0"
+    >>> heartbeat_problem(1.0, 3.0) is None, heartbeat_problem(0.0, 0.0) is None
+    (True, True)
+    """
+    if monitor_timeout <= 0.0 or outcome_rate * monitor_timeout > 1.0:
+        return None
+    return (f'sends its outcome {outcome_period(outcome_rate)}: a steady grasp looks like a '
+            f'silent monitor, and the guard holds after monitor_timeout {monitor_timeout:g} '
+            f"s; set the monitor's outcome_rate above {1.0 / monitor_timeout:.3g} Hz, or "
+            'monitor_timeout to 0')
+
+
 def step(view: MonitorView, state: GuardState, limits: GuardLimits, dt: float,
          monitor_timeout: float = 0.0) -> tuple[GuardState, Decision]:
     """Decide (:func:`decide`) and return the finger's next state with the decision.
@@ -441,7 +478,10 @@ def node_specs() -> list[ParamSpec]:
                   1e-6, 1000.0, read_only=True),
         ParamSpec('monitor_timeout', 'double', 3.0,
                   'Hold the commands when the monitor has sent no outcome for this long (s); '
-                  '0 = never', 0.0, 3600.0),
+                  "0 = never. The monitor's outcome_rate must send it more often (above 1 / "
+                  'monitor_timeout Hz; 1 Hz by default): the guard reads it and warns '
+                  'otherwise (at 0, on change only, a steady grasp would be held)',
+                  0.0, 3600.0),
     ]
 
 

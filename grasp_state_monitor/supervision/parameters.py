@@ -255,7 +255,9 @@ def node_specs() -> list[ParamSpec]:
         _double('diagnostics_rate', 5.0, 'Rate of /diagnostics (Hz); also sent on each change',
                 0.0, 1000.0, gt=True, read_only=True),
         _double('outcome_rate', 1.0,
-                'Rate of ~/<finger>/outcome (Hz), also sent on change; 0 = on change only',
+                'Rate of ~/<finger>/outcome (Hz), also sent on change; 0 = on change only. '
+                "It is the grasp guard's heartbeat: with a monitor_timeout, the guard needs "
+                'it above 1 / monitor_timeout (and warns otherwise)',
                 0.0, 1000.0, read_only=True),
         _double('image_rate', 1.0, 'Rate of ~/<finger>/grasp_plane images (Hz); 0 disables',
                 0.0, 100.0, read_only=True),

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections import defaultdict
 from collections.abc import Callable, Iterator
+import contextlib
 import math
 import os
 from pathlib import Path
@@ -468,50 +469,69 @@ def test_guard_process_with_bad_parameters_exits_1() -> None:
     assert 'Traceback' not in output
 
 
-def test_guard_follows_the_real_monitor_to_a_held_grasp(harness_factory, tmp_path: Path) -> None:
-    """The monitor (issue 11's finger) and the guard over DDS, the effort echoing the command."""
+#: Issue 11's finger (l1 = 0.05 m) as the monitor's parameters, its actuator joint wired.
+L1 = 0.05
+ISSUE_11_MONITOR = {
+    **{f'finger.model.{k}': v for k, v in {
+        'l1': L1, 'l2': L1 * 2 / 3, 'transmission.a': L1 * 2 / 3, 'transmission.b': L1,
+        'transmission.c': L1 / 3, 'transmission.psi': math.pi / 2, 'spring.stiffness': 0.001,
+        'actuator.torque': 0.02, 'actuator.torque_min': 0.002,
+        'actuator.torque_max': 0.04}.items()},
+    'finger.joints.actuator': 'finger_actuator', 'plane.k2_steps': 60,
+    'plane.theta2_steps': 60, 'image_rate': 0.0}
+
+
+@contextlib.contextmanager
+def real_monitor(h: Harness, tmp_path: Path, **overrides: Any) -> Iterator[Callable[..., None]]:
+    """Run the monitor (issue 11's finger) beside the guard; yield what feeds it a grasp.
+
+    The grasp: a distal contact at 0.93 l2, theta = (0.3, 0.2) rad, and the actuator's
+    effort ``effort()`` (N m; the configured torque if None).
+    """
     from geometry_msgs.msg import PointStamped
     from grasp_state_monitor.ros.node import GraspStateMonitorNode
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import JointState
 
-    h = harness_factory({**ACTUATOR, 'enabled': True})
-    l1 = 0.05
-    model = {'l1': l1, 'l2': l1 * 2 / 3, 'transmission.a': l1 * 2 / 3, 'transmission.b': l1,
-             'transmission.c': l1 / 3, 'transmission.psi': math.pi / 2,
-             'spring.stiffness': 0.001, 'actuator.torque': 0.02,
-             'actuator.torque_min': 0.002, 'actuator.torque_max': 0.04}
-    overrides = {f'finger.model.{k}': v for k, v in model.items()}
-    overrides.update({'finger.joints.actuator': 'finger_actuator', 'plane.k2_steps': 60,
-                      'plane.theta2_steps': 60, 'plane.cache_dir': str(tmp_path),
-                      'image_rate': 0.0})
+    values = {**ISSUE_11_MONITOR, 'plane.cache_dir': str(tmp_path), **overrides}
     monitor = GraspStateMonitorNode(
         context=h.context,
-        parameter_overrides=[Parameter(k, value=v) for k, v in overrides.items()])
+        parameter_overrides=[Parameter(k, value=v) for k, v in values.items()])
     h.executor.add_node(monitor)
     joints = h.io.create_publisher(JointState, 'joint_states', 10)
     contacts = {w: h.io.create_publisher(PointStamped, f'finger/contact/{w}',
                                          qos_profile_sensor_data) for w in ('proximal', 'distal')}
-    k2 = 0.93 * l1 * 2 / 3
 
-    def publish() -> None:
+    def publish(effort: Callable[[], float] | None = None) -> None:
         stamp = h.io.get_clock().now().to_msg()
-        for which, x in (('proximal', math.nan), ('distal', k2)):
+        for which, x in (('proximal', math.nan), ('distal', 0.93 * L1 * 2 / 3)):
             msg = PointStamped()
             msg.header.stamp = stamp
             msg.header.frame_id = f'finger_{which}_link'
             msg.point.x = x
             contacts[which].publish(msg)
-        effort = h.guard.command('finger')  # the hand applies what the guard commands
-        msg = JointState(name=['finger_joint_1', 'finger_joint_2', 'finger_actuator'],
-                         position=[0.3, 0.2, 0.0], effort=[0.0, 0.0, effort])
+        names = ['finger_joint_1', 'finger_joint_2']
+        msg = JointState(name=names, position=[0.3, 0.2])
+        if effort is not None:
+            msg = JointState(name=[*names, 'finger_actuator'], position=[0.3, 0.2, 0.0],
+                             effort=[0.0, 0.0, effort()])
         msg.header.stamp = stamp
         joints.publish(msg)
 
     try:
+        yield publish
+    finally:
+        h.executor.remove_node(monitor)
+        monitor.destroy_node()
+
+
+def test_guard_follows_the_real_monitor_to_a_held_grasp(harness_factory, tmp_path: Path) -> None:
+    """The monitor (issue 11's finger) and the guard over DDS, the effort echoing the command."""
+    h = harness_factory({**ACTUATOR, 'enabled': True})
+    with real_monitor(h, tmp_path) as publish:
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
-            publish()
+            publish(lambda: h.guard.command('finger'))  # the hand applies what it commands
             h.spin_for(0.02)
             decision = h.guard.decision('finger')
             if h.sent() and decision is not None and decision.action is Action.HOLD:
@@ -526,9 +546,36 @@ def test_guard_follows_the_real_monitor_to_a_held_grasp(harness_factory, tmp_pat
         _assert_ramp(values, 0.02, values[-1])
         assert h.guard.decision('finger').reason.startswith('STABLE_EQUILIBRIUM: at the '
                                                             'recommended torque')
-    finally:
-        h.executor.remove_node(monitor)
-        monitor.destroy_node()
+        # The monitor's outcome, once a second by default, keeps monitor_timeout's 3 s.
+        assert h.spin_until(lambda: h.guard.monitor_outcome_rate is not None, timeout_s=10.0)
+        assert h.guard.monitor_outcome_rate == 1.0
+        assert h.guard.heartbeat_problem is None
+
+
+def test_a_monitor_that_sends_its_outcome_on_change_only_is_warned_of(harness_factory,
+                                                                      tmp_path: Path) -> None:
+    """outcome_rate 0: a steady grasp's outcome is not repeated, and monitor_timeout ends."""
+    h = harness_factory({**ACTUATOR, 'enabled': True, 'monitor_timeout': 0.5})
+    with real_monitor(h, tmp_path, outcome_rate=0.0) as publish:
+        assert h.spin_until(lambda: h.guard.monitor_outcome_rate is not None, timeout_s=10.0)
+        assert h.guard.monitor_outcome_rate == 0.0
+        assert h.guard.heartbeat_problem == (
+            'sends its outcome on change only (outcome_rate 0): a steady grasp looks like a '
+            'silent monitor, and the guard holds after monitor_timeout 0.5 s; set the '
+            "monitor's outcome_rate above 2 Hz, or monitor_timeout to 0")
+
+        def held_for_silence() -> bool:
+            publish()   # a steady grasp: the monitor is fed, its outcome does not change
+            h.spin_for(0.02)
+            decision = h.guard.decision('finger')
+            return decision is not None and decision.reason.startswith('no outcome from')
+
+        assert h.spin_until(held_for_silence, timeout_s=20.0)
+        assert h.guard.decision('finger').action is Action.HOLD
+        assert h.guard.decision('finger').reason.endswith(
+            '; /grasp_state_monitor sends its outcome on change only (outcome_rate 0)')
+        assert h.guard.set_parameters([Parameter('monitor_timeout', value=0.0)])[0].successful
+        assert h.guard.heartbeat_problem is None
 
 
 @pytest.mark.parametrize(('param', 'reason'), [
