@@ -73,6 +73,7 @@ class Tsf85Node(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self.link: TactileLink | None = None
+        self._closing = False     # destroy_node under way: a failing read is its doing
         p = {name: self.declare_parameter(name, default).value for name, default in (
             ('port', '/dev/ttyUSB0'), ('fingers', ['right', 'left']), ('period_ms', 10),
             ('pressure_scale', 1.0), ('gyro_scale', GYRO_SCALE), ('accel_scale', ACCEL_SCALE),
@@ -151,6 +152,8 @@ class Tsf85Node(Node):
             samples = self.link.read()
         except TactileLinkError as exc:
             self.link = None
+            if self._closing:     # the port closed under the read by destroy_node
+                return
             self._fail(str(exc))
             self._report()
             return
@@ -188,6 +191,7 @@ class Tsf85Node(Node):
 
     def destroy_node(self) -> None:
         """Close the serial link, then destroy the node."""
+        self._closing = True
         if self.link is not None:
             self.link.close()
             self.link = None
