@@ -536,8 +536,11 @@ class RobotiqServo:
     def status(self) -> ServoStatus:
         """Return the status registers now (module docstring)."""
         cmd = self._command
-        sta = 3 if self._sta == 1 and self._activated() else self._sta
-        return ServoStatus(cmd.act, cmd.go, sta, self._object_status(), self._fault,
+        done = self._sta == 1 and self._activated()   # what the next step() completes
+        sta = 3 if done else self._sta
+        delayed = self._fault in (FAULT_ACTION_DELAYED, FAULT_NOT_ACTIVATED)
+        fault = 0 if done and delayed else self._fault
+        return ServoStatus(cmd.act, cmd.go, sta, self._object_status(), fault,
                            cmd.position, position_count(self._driver()),
                            current_count(self.driver_torque()))
 
