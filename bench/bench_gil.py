@@ -21,6 +21,11 @@ Rows (the ``run()`` contract of ``bench/run_all.py``), for a point contact on pl
 * ``plane_gil_build[...]``: the build's wall time (s), median of the same builds. Baseline:
   the builds in one call a step. Target: ratio at most 1.1 (the calls cost no time).
 
+The 2F-85's plane (``config/robotiq_2f85.yaml``, :data:`PLANAR_SIDES`) is its theta1
+slices, each cell marched on its own trajectory (``CALL_MARCHES`` cells a call), each build
+in an empty cache: rows ``plane_gil_gap[robotiq_2f85, slices, ...]`` and
+``plane_gil_build[...]``, with a theta1 slice a call as baseline.
+
 Timings on a shared host vary; the median of the builds is reported and each build's gap is
 printed by ``python bench/bench_gil.py``. The compiled code is the process's
 (:func:`~grasp_state_monitor.core.march.aot.status`: the ahead-of-time extension when it
@@ -30,9 +35,11 @@ is built; numba's own dispatcher releases the lock and shows no gap).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from pathlib import Path
 import statistics
 import sys
+import tempfile
 import threading
 import time
 from typing import Any
@@ -46,11 +53,14 @@ from grasp_state_monitor.core.model.contact import ContactShape  # noqa: E402
 from grasp_state_monitor.core.model.finger import Finger  # noqa: E402
 from grasp_state_monitor.core.plane import classify  # noqa: E402
 from grasp_state_monitor.core.plane.plane import GraspPlane  # noqa: E402
+from grasp_state_monitor.supervision.model import build_model  # noqa: E402
 from grasp_state_monitor.supervision.parameters import config_from_files  # noqa: E402
 
 #: The planes: (grid side (cells), contact).
 CASES = ((400, ContactShape.point()), (1000, ContactShape.point()),
          (1000, ContactShape.line(0.02)))
+#: The 2F-85's planes (grid side (cells)): theta1 slices, each state marched.
+PLANAR_SIDES = (200, 400)
 #: Builds of each plane and way (interleaved); the median is reported.
 REPEAT = 3
 #: The main thread's sleep between wake-ups (s).
@@ -66,7 +76,7 @@ def _finger(name: str) -> Finger:
 @contextlib.contextmanager
 def _one_call_a_step() -> Any:
     """Set the chunk sizes of the plane's compiled calls beyond the plane's (then restore)."""
-    names = ('CALL_SAMPLES', 'CALL_STATES', 'CALL_LINES')
+    names = ('CALL_SAMPLES', 'CALL_STATES', 'CALL_LINES', 'CALL_MARCHES')
     saved = {n: getattr(classify, n) for n in names}
     try:
         for n in names:
@@ -106,11 +116,23 @@ def gap_while(build: Any) -> tuple[float, float]:
 def measure(finger: Finger, shape: ContactShape, side: int,
             repeat: int = REPEAT) -> dict[str, list[tuple[float, float]]]:
     """Return each build's (gap, time) of one plane, chunked and in one call a step."""
-    got: dict[str, list[tuple[float, float]]] = {'chunked': [], 'whole': []}
+    return _measured(lambda: GraspPlane.compute(finger, shape, side, side), repeat)
+
+
+def _planar_build(side: int) -> Any:
+    """Return a build of the 2F-85's sliced plane of ``side`` cells, each in an empty cache."""
+    config = config_from_files([ROOT / 'config' / 'robotiq_2f85.yaml']).monitor
+    plane = dataclasses.replace(config.plane, k2_steps=side, theta2_steps=side)
 
     def build() -> None:
-        GraspPlane.compute(finger, shape, side, side)
+        with tempfile.TemporaryDirectory() as empty:
+            build_model(config.fingers[0], dataclasses.replace(plane, cache_dir=empty))
+    return build
 
+
+def _measured(build: Any, repeat: int) -> dict[str, list[tuple[float, float]]]:
+    """Return each ``build()``'s (gap, time), chunked and in one call a step, interleaved."""
+    got: dict[str, list[tuple[float, float]]] = {'chunked': [], 'whole': []}
     for _ in range(repeat):
         got['chunked'].append(gap_while(build))
         with _one_call_a_step():
@@ -124,9 +146,12 @@ def run() -> list[dict[str, Any]]:
     classify.warm_up()
     GraspPlane.compute(finger, ContactShape.point(), 40, 40)
     rows = []
-    for side, shape in CASES:
-        got = measure(finger, shape, side)
-        label = f'set2, {shape.kind}, {side}x{side}'
+    builds = [(f'set2, {shape.kind}, {side}x{side}', lambda f=finger, sh=shape, n=side:
+               measure(f, sh, n)) for side, shape in CASES]
+    builds += [(f'robotiq_2f85, slices, {side}x{side}',
+                lambda n=side: _measured(_planar_build(n), REPEAT)) for side in PLANAR_SIDES]
+    for label, measured in builds:
+        got = measured()
         gap = statistics.median(g for g, _ in got['chunked']) * 1e3
         gap0 = statistics.median(g for g, _ in got['whole']) * 1e3
         took = statistics.median(t for _, t in got['chunked'])

@@ -155,3 +155,44 @@ def test_a_line_plane_decides_its_lines_a_chunk_a_call(monkeypatch):
     assert calls.check('table_states', 2 * lines, classify.CALL_STATES) > 1
     assert calls.check('fill_table', 2 * side, classify.CALL_SAMPLES // 400) > 1
     assert not calls.ranges
+
+
+def _robotiq_states():
+    """Return (the 2F-85's planar finger, theta1, flat reachable k2 (m), theta2 (rad))."""
+    from grasp_state_monitor.supervision.parameters import config_from_files
+
+    planar = config_from_files(['config/robotiq_2f85.yaml']).monitor.fingers[0].planar
+    theta1 = 0.3
+    k2, theta2 = np.meshgrid(np.linspace(0.008, planar.l2, 61),
+                             np.linspace(planar.theta2_min, planar.theta2_max, 67))
+    keep = planar.reachable(np.full(theta2.shape, theta1), theta2) & (
+        k2 >= planar.distal_surface.start)
+    return planar, theta1, np.ascontiguousarray(k2[keep]), np.ascontiguousarray(theta2[keep])
+
+
+@pytest.mark.parametrize('kind', ['point', 'circle'])
+def test_marched_states_a_chunk_a_call_give_the_answers_of_one_call(kind):
+    """A finger whose answers depend on theta1 (the 2F-85's crank): each state marched."""
+    planar, theta1, k2, theta2 = _robotiq_states()
+    shape, ta = SHAPES[kind], planar.actuator.torque
+    whole = classify.marched_outcomes(planar, shape, k2, theta2, ta, theta1, states=WHOLE)
+    assert whole.size > 1000 and len(np.unique(whole)) >= 2
+    for states in (None, 97):
+        got = classify.marched_outcomes(planar, shape, k2, theta2, ta, theta1, states)
+        assert np.array_equal(got, whole)
+    assert np.array_equal(classify.classify(planar, shape, k2, theta2, ta, theta1), whole)
+
+
+def test_a_planar_slice_is_marched_in_calls_of_at_most_its_chunk(monkeypatch):
+    planar, theta1, k2, theta2 = _robotiq_states()
+    sizes = []
+    original = classify.predict_many
+
+    def recorded(finger, shape, k1, k2s, *rest):
+        sizes.append(np.asarray(k2s).size)
+        return original(finger, shape, k1, k2s, *rest)
+
+    monkeypatch.setattr(classify, 'predict_many', recorded)
+    classify.classify(planar, ContactShape.point(), k2, theta2, None, theta1)
+    assert sum(sizes) == k2.size and len(sizes) == -(-k2.size // classify.CALL_MARCHES) > 1
+    assert max(sizes) <= classify.CALL_MARCHES

@@ -12,8 +12,8 @@ contact of any shape, by the compiled march's margins
   cell may differ from the exact march of its centre by about one table step (0.02-0.04 %
   of the cells of a 400 x 400 plane of Table 1's fingers);
 * any other finger's states each lie on a trajectory of their own (dc and phi = theta1 +
-  beta): each is marched (:func:`~grasp_state_monitor.core.march.prediction.predict_many`,
-  exact).
+  beta): each is marched (:func:`marched_outcomes`, exact), :data:`CALL_MARCHES` states a
+  compiled call.
 
 The ahead-of-time extension holds Python's lock while a compiled call runs, so the table is
 filled a few trajectories a call and the states are classified a few thousand a call
@@ -44,8 +44,9 @@ from grasp_state_monitor.core.model.planar import as_planar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ['CALL_LINES', 'CALL_SAMPLES', 'CALL_STATES', 'TABLE_SAMPLES', 'TABLE_TRAJECTORIES',
-           'classify', 'line_table_events', 'table_events', 'warm_up']
+__all__ = ['CALL_LINES', 'CALL_MARCHES', 'CALL_SAMPLES', 'CALL_STATES', 'TABLE_SAMPLES',
+           'TABLE_TRAJECTORIES', 'classify', 'line_table_events', 'marched_outcomes',
+           'table_events', 'warm_up']
 
 #: Fewest trajectories and samples of a trajectory table (more for a finer grid: as many
 #: as the grid's larger side).
@@ -63,6 +64,11 @@ CALL_STATES = 8192
 #: (:func:`~grasp_state_monitor.core.march.kernel.line_states`: about 1.9 ms a call there,
 #: 0.47 us a line).
 CALL_LINES = 4096
+#: States that one compiled call marches on their own trajectories (a finger whose answers
+#: depend on theta1, :func:`marched_outcomes`): 2-20 us a state on the 2F-85 (the longer
+#: marches near its limits), so 1-10 ms a call; its whole theta1 slice of 200 x 200 cells
+#: in one call held the lock 10-25 ms, 40-100 ms at 400 x 400.
+CALL_MARCHES = 512
 
 
 def classify(finger: AnyFinger, shape: ContactShape, k2: ArrayLike, theta2: ArrayLike,
@@ -88,8 +94,7 @@ def classify(finger: AnyFinger, shape: ContactShape, k2: ArrayLike, theta2: Arra
     out_shape = k2a.shape
     k2f, th2f = np.ascontiguousarray(k2a.ravel()), np.ascontiguousarray(th2a.ravel())
     if not model.theta1_free:
-        return predict_many(model, shape, np.nan, k2f, theta1, th2f, ta).outcome.reshape(
-            out_shape)
+        return marched_outcomes(model, shape, k2f, th2f, ta, theta1).reshape(out_shape)
     c = vector(model)
     # Twice the grid's trajectories: a cell takes the answer of the nearest one, and the
     # frontiers' cells are those it tips (400 x 400 plane of set 2: 28 cells of 160 000
@@ -193,6 +198,23 @@ def line_table_events(c: NDArray[np.float64], k2: NDArray[np.float64],
         kernel.line_states(c, vertex_k2, theta2, ta, length, vertex_event, vertex_direction,
                            s0, s1, event, direction, rule)
     return event, direction, rule
+
+
+def marched_outcomes(finger: AnyFinger, shape: ContactShape, k2: NDArray[np.float64],
+                     theta2: NDArray[np.float64], ta: float, theta1: float,
+                     states: int | None = None) -> NDArray[np.uint8]:
+    """Return the :attr:`Outcome.code` of each distal-only state, each marched on its own.
+
+    :func:`~grasp_state_monitor.core.march.prediction.predict_many` over ``states`` states a
+    call (:data:`CALL_MARCHES` if None): the states are independent, so the answers do not
+    depend on the ranges. ``k2`` (m) and ``theta2`` (rad) are 1-d; ``theta1`` (rad) and Ta
+    (N m) those of every state.
+    """
+    out = np.empty(k2.shape[0], dtype=np.uint8)
+    for s0, s1 in _ranges(k2.shape[0], CALL_MARCHES if states is None else states):
+        out[s0:s1] = predict_many(finger, shape, np.nan, k2[s0:s1], theta1, theta2[s0:s1],
+                                  ta).outcome
+    return out
 
 
 def warm_up() -> None:
