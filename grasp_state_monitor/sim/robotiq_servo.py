@@ -411,6 +411,20 @@ class RobotiqServo:
              for j in (chain.proximal, chain.distal, chain.actuator, chain.coupler)]
         return q[0], q[1], q[2], q[3]
 
+    def pad_line(self, side: str, frame: str = 'right') -> tuple[np.ndarray, np.ndarray]:
+        """Return ``side``'s pad contact surface in ``frame``'s palm plane, now.
+
+        ``(point, direction)``: the surface's point at k = 0 (m) and its unit direction (k
+        increasing), in the palm frame of ``config/robotiq_2f85.yaml`` of the finger
+        ``frame`` (its plane, origin at its proximal joint at qpos0). The other finger's
+        pad, seen from this one, is where the two pads can meet.
+        """
+        chain, pad = self.chains[frame], self.pads[side]
+        rot, pos = self.data.xmat[pad.body].reshape(3, 3), self.data.xpos[pad.body]
+        u = rot @ pad.u
+        direction = np.array([float(u @ chain.ex), float(u @ chain.ey)])
+        return chain.plane(rot @ pad.base + pos), direction / np.linalg.norm(direction)
+
     def place(self, theta1: float, theta2: float) -> None:
         """Put both fingers at rest at (theta1, theta2) (rad), their loops closed.
 

@@ -119,6 +119,9 @@ class SensedRun:
         pads_force: Normal force (N) of the other finger's pad on this one, per sample (0:
             the pads apart; :meth:`~grasp_state_monitor.sim.robotiq_servo.RobotiqServo.
             pads_contacts`).
+        other_pad: The other finger's pad surface in this finger's palm frame, per sample:
+            its point at k = 0 (x, y, m) and unit direction (x, y)
+            (:meth:`~grasp_state_monitor.sim.robotiq_servo.RobotiqServo.pad_line`).
     """
 
     start: SensedStart
@@ -137,6 +140,7 @@ class SensedRun:
     gyro: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
     accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
     pads_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    other_pad: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
 
     @property
     def pads_meet_s(self) -> float | None:
@@ -244,6 +248,7 @@ class _Log:
     rows: list[tuple[float, ...]] = field(default_factory=list)
     frames: list[np.ndarray] = field(default_factory=list)
     pads: list[float] = field(default_factory=list)
+    other_pad: list[tuple[float, ...]] = field(default_factory=list)
     imu: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
     orientation: np.ndarray | None = None
     touched: bool = False
@@ -265,6 +270,8 @@ class _Log:
         others = servo.pads_contacts('right')
         self.frames.append(pad.frame([*contacts, *others] if self.felt_pads else contacts, rng))
         self.pads.append(sum(c.normal_force for c in others))
+        point, direction = servo.pad_line('left', 'right')
+        self.other_pad.append((*point, *direction))
         now = SimulatedImu.orientation(servo, 'right')
         previous = self.orientation if self.orientation is not None else now
         period = servo.time - self.rows[-2][0] if len(self.rows) > 1 else 1.0
@@ -297,7 +304,7 @@ class _Log:
                          data[:, 2], data[:, 3:7], data[:, 7], data[:, 8],
                          np.array(self.frames), rate, self.termination,
                          np.array([g for g, _ in self.imu]), np.array([a for _, a in self.imu]),
-                         np.array(self.pads))
+                         np.array(self.pads), np.array(self.other_pad).reshape(-1, 4))
 
 
 def _at_limit(servo: RobotiqServo, joint: int, q: float) -> bool:

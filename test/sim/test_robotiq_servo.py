@@ -170,3 +170,35 @@ def test_a_major_fault_stops_the_motor_until_reactivation() -> None:
 def test_shape_is_checked() -> None:
     with pytest.raises(ValueError, match="'sphere' or 'cylinder'"):
         RobotiqServo(GripperObject((1.0, 1.0, 1.0), 0.01, 'cube'))
+
+
+@pytest.mark.parametrize('theta1, theta2', [(0.0, 0.0), (0.4, -0.3)])
+def test_the_pads_lines_are_the_configured_pad_and_its_mirror_image(theta1, theta2) -> None:
+    """Check both pads' lines as MuJoCo has them, seen from the right finger.
+
+    Its own is the planar model's surface; placed alike, the other pad is its image in the
+    configured mirror plane.
+    """
+    from grasp_state_monitor.supervision.parameters import config_from_files
+    import numpy as np
+
+    settings = config_from_files(['config/robotiq_2f85.yaml']).monitor.fingers[0]
+    planar, touch = settings.planar, settings.pads_touch
+    assert planar is not None and touch is not None
+    servo = RobotiqServo(FAR)
+    servo.place(theta1, theta2)
+    q1, q2, _, _ = servo.joints('right')
+    t1 = planar.proximal_map.sign * q1 + planar.proximal_map.offset
+    t2 = planar.distal_map.sign * q2 + planar.distal_map.offset
+    point, direction = servo.pad_line('right', 'right')
+    for k in (planar.distal_surface.start, planar.l2):
+        expected = np.array([float(v) for v in planar.contact_point(2, k, t1, t2)])
+        assert point + k * direction == pytest.approx(expected, abs=2e-4)
+    other, other_dir = servo.pad_line('left', 'right')
+    n = np.array([touch.plane.normal_x, touch.plane.normal_y])
+
+    def mirrored(p):
+        return p - 2.0 * (n @ p + touch.plane.distance) * n
+
+    assert other == pytest.approx(mirrored(point), abs=3e-4)
+    assert other_dir == pytest.approx(direction - 2.0 * (n @ direction) * n, abs=5e-3)
