@@ -28,7 +28,7 @@ rad, torques N m, times s.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import functools
 import math
 
@@ -62,6 +62,8 @@ LIMIT_TOLERANCE = 2e-3
 DAMPING, DAMPING_PER_TORQUE = 0.02, 0.1
 #: Normal force (N) between the two pads above which they touch.
 PADS_MEET_N = 0.01
+#: The finger whose frames and IMU are recorded besides the monitored (right) one's.
+OTHER = 'left'
 
 
 @dataclass(frozen=True)
@@ -122,6 +124,11 @@ class SensedRun:
         other_pad: The other finger's pad surface in this finger's palm frame, per sample:
             its point at k = 0 (x, y, m) and unit direction (x, y)
             (:meth:`~grasp_state_monitor.sim.robotiq_servo.RobotiqServo.pad_line`).
+        other_joints: The other finger's true joints, as ``joints``.
+        other_frames: The other finger's TSF-85 frames, as ``frames``: what touches its pad
+            (this finger's pad, an object), with noise of its own.
+        other_gyro: The other finger's pad IMU, as ``gyro`` (a bias and noise of its own).
+        other_accel: Its accelerometer, as ``accel``.
     """
 
     start: SensedStart
@@ -141,6 +148,23 @@ class SensedRun:
     accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
     pads_force: np.ndarray = field(default_factory=lambda: np.zeros(0))
     other_pad: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    other_joints: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    other_frames: np.ndarray = field(default_factory=lambda: np.zeros((0, 7, 4), np.uint16))
+    other_gyro: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
+    other_accel: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int16))
+
+    def other_finger(self) -> SensedRun:
+        """Return the run as the other finger records it: its joints, frames and IMU.
+
+        The driver (gPO, gCU) is the same; ``k2`` is unknown (NaN) and ``force`` is the
+        pads' force (this finger's pad is what presses the other one); ``other_*`` are this
+        finger's.
+        """
+        return replace(self, joints=self.other_joints, frames=self.other_frames,
+                       gyro=self.other_gyro, accel=self.other_accel,
+                       k2=np.full(len(self.t), math.nan), force=self.pads_force,
+                       other_joints=self.joints, other_frames=self.frames,
+                       other_gyro=self.gyro, other_accel=self.accel)
 
     @property
     def pads_meet_s(self) -> float | None:
@@ -215,7 +239,8 @@ def _run(servo: RobotiqServo, start: SensedStart, rate: float, seconds: float, s
     pad = SimulatedPad.on_2f85(line=start.shape == 'cylinder')
     rng = np.random.default_rng(seed)
     imu = np.random.default_rng((seed, 1))     # its own stream: the pad's frames unchanged
-    log = _Log(imu_bias=SimulatedImu().bias(imu), imu_rng=imu, felt_pads=felt_pads)
+    log = _Log(imu_bias=SimulatedImu().bias(imu), imu_rng=imu, felt_pads=felt_pads,
+               other=_OtherLog.seeded(seed))
     every = max(1, round(1.0 / (rate * servo.dt)))
     chain = servo.chains['right']
     joints = (chain.proximal, chain.distal, chain.actuator, chain.coupler)
@@ -240,6 +265,37 @@ def _run(servo: RobotiqServo, start: SensedStart, rate: float, seconds: float, s
 
 
 @dataclass
+class _OtherLog:
+    """What the other finger records: its joints, its pad's frames and IMU (own noise)."""
+
+    rng: np.random.Generator
+    imu_rng: np.random.Generator
+    imu_bias: np.ndarray
+    joints: list[tuple[float, ...]] = field(default_factory=list)
+    frames: list[np.ndarray] = field(default_factory=list)
+    imu: list[tuple[np.ndarray, np.ndarray]] = field(default_factory=list)
+    orientation: np.ndarray | None = None
+
+    @classmethod
+    def seeded(cls, seed: int) -> _OtherLog:
+        """Return a log whose noise streams are the run's ``seed``'s own (not this finger's)."""
+        imu = np.random.default_rng((seed, 3))
+        return cls(np.random.default_rng((seed, 2)), imu, SimulatedImu().bias(imu))
+
+    def sample(self, servo: RobotiqServo, pad: SimulatedPad, period: float) -> None:
+        """Record the other finger's joints, frame and IMU now (``period``: since the last, s)."""
+        side = OTHER
+        self.joints.append(servo.joints(side))
+        self.frames.append(pad.frame([*servo.pad_contacts(side), *servo.pads_contacts(side)],
+                                     self.rng))
+        now = SimulatedImu.orientation(servo, side)
+        previous = self.orientation if self.orientation is not None else now
+        self.imu.append(SimulatedImu().read(servo, side, previous, period, self.imu_bias,
+                                            self.imu_rng))
+        self.orientation = now
+
+
+@dataclass
 class _Log:
     """The samples and the contact's history of one run."""
 
@@ -258,6 +314,7 @@ class _Log:
     still: float = 0.0
     termination: str = 'timeout'
     felt_pads: bool = False
+    other: _OtherLog | None = None
 
     def sample(self, servo: RobotiqServo, contacts: list[PadContact], pad: SimulatedPad,
                rng: np.random.Generator) -> None:
@@ -278,6 +335,8 @@ class _Log:
         self.imu.append(SimulatedImu().read(servo, 'right', previous, period, self.imu_bias,
                                             self.imu_rng))
         self.orientation = now
+        if self.other is not None:
+            self.other.sample(servo, pad, period)
 
     def done(self, t: float, speed: float, touching: bool, dt: float) -> bool:
         """Track the contact; whether the run ends now (rest on the object, or lost)."""
@@ -304,7 +363,17 @@ class _Log:
                          data[:, 2], data[:, 3:7], data[:, 7], data[:, 8],
                          np.array(self.frames), rate, self.termination,
                          np.array([g for g, _ in self.imu]), np.array([a for _, a in self.imu]),
-                         np.array(self.pads), np.array(self.other_pad).reshape(-1, 4))
+                         np.array(self.pads), np.array(self.other_pad).reshape(-1, 4),
+                         *self._other_arrays())
+
+    def _other_arrays(self) -> tuple[np.ndarray, ...]:
+        """Return the other finger's joints, frames, gyroscope and accelerometer arrays."""
+        o = self.other
+        if o is None:
+            return (np.zeros((0, 4)), np.zeros((0, 7, 4), np.uint16),
+                    np.zeros((0, 3), np.int16), np.zeros((0, 3), np.int16))
+        return (np.array(o.joints).reshape(-1, 4), np.array(o.frames),
+                np.array([g for g, _ in o.imu]), np.array([a for _, a in o.imu]))
 
 
 def _at_limit(servo: RobotiqServo, joint: int, q: float) -> bool:

@@ -13,7 +13,12 @@ other pad where MuJoCo has it tells them apart (beyond its tip; a balance that w
 
 from grasp_state_monitor.sim.sensed_grasp import run_sensed_grasp
 from grasp_state_monitor.supervision.parameters import config_from_files
-from grasp_state_monitor.validation.pads_balance import balance, last_both, PadsBalance
+from grasp_state_monitor.validation.pads_balance import (
+    balance,
+    last_both,
+    other_finger_estimates,
+    PadsBalance,
+)
 from grasp_state_monitor.validation.tsf85 import catalogue
 import numpy as np
 import pytest
@@ -47,6 +52,25 @@ def test_the_two_contact_balance_is_mujocos_split(i) -> None:
     assert abs(b.gap) <= SETTINGS.pads_touch.gap
     # the other pad where MuJoCo has it: touching, within its pad
     assert abs(b.other_gap) < 1e-4 and 0.007 < b.other_along < 0.0455
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('i', [56, 80, 81, 89])
+def test_the_other_fingers_observer_gives_the_split_but_not_the_contact(i) -> None:
+    """Check the other finger observed on its own pad, IMU and the shared driver.
+
+    Its pad gives the balance of MuJoCo's within 0.5 N, while its place is up to 3.6 mm off
+    (i = 56).
+    """
+    start = catalogue(80, near_closure=16)[i]
+    run = run_sensed_grasp(start, seed=i)
+    j = last_both(run)
+    assert j is not None and SETTINGS.planar is not None and SETTINGS.pads_touch is not None
+    estimated = other_finger_estimates(run)[round(float(run.t[j]), 9)]
+    b = balance(SETTINGS.planar, SETTINGS.pads_touch.plane, run, j, estimated)
+    assert b.estimated_object_force == pytest.approx(b.mujoco_object, abs=0.5)
+    assert b.estimated_pads_force == pytest.approx(b.mujoco_pads, abs=0.5)
+    assert abs(b.estimated_gap) < 0.004
 
 
 @pytest.mark.slow
