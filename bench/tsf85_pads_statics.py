@@ -14,7 +14,8 @@ simulated. MuJoCo's forces are put next to the balances of
 * ``f2'``, ``w'``, ``gap'``, ``along'``: the same with the other pad where MuJoCo has it,
   ``along'`` the place of this pad's end along the other pad (mm, the pad spans 7.0-44.5);
 * ``f2"``, ``w"``, ``gap"``, ``along"``: the same with the other pad where the other
-  finger's own observer puts it (its frames, IMU and the shared driver).
+  finger's own observer puts it (its frames, IMU and the shared driver); ``p"``: the force
+  (N) that the other pad's taxels measure within a row of ``along"``.
 
 First table: the grasps where the object and the other pad both press the pad, at the last
 such sample (the rest, or the last before a loss). Second: the rests (the last sample with
@@ -43,7 +44,8 @@ import numpy as np
 CONFIG = 'config/robotiq_2f85.yaml'
 HEAD = (f"{'i':>3} {'outcome':<25}{'F':>6}{'pads':>6}{'one':>7}{'f2':>7}{'w':>7}{'gap':>7}"
         f"{'f2_':>7}{'w_':>7}{'gap_':>7}{'along_':>7}"
-        f"{'f2=':>7}{'w=':>7}{'gap=':>7}{'along=':>7}").replace('_', "'").replace('=', '"')
+        f"{'f2=':>7}{'w=':>7}{'gap=':>7}{'along=':>7}{'p=':>6}").replace('_', "'").replace(
+            '=', '"')
 
 
 def _line(i: int, outcome: str, b: PadsBalance) -> str:
@@ -52,7 +54,7 @@ def _line(i: int, outcome: str, b: PadsBalance) -> str:
             f'{b.other_object_force:7.1f}{b.other_pads_force:7.1f}{1e3 * b.other_gap:7.2f}'
             f'{1e3 * b.other_along:7.1f}{b.estimated_object_force:7.1f}'
             f'{b.estimated_pads_force:7.1f}{1e3 * b.estimated_gap:7.2f}'
-            f'{1e3 * b.estimated_along:7.1f}')
+            f'{1e3 * b.estimated_along:7.1f}{b.estimated_pressure:6.1f}')
 
 
 def _balance(planar: PlanarFinger, plane: MirrorPlane, run: SensedRun, j: int) -> PadsBalance:

@@ -27,6 +27,7 @@ from typing import NamedTuple
 from grasp_state_monitor.core.model.mirror import MirrorPlane, pad_end_gap, wall_balance
 from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.sim.sensed_grasp import SensedRun
+from grasp_state_monitor.supervision.tactile import PadGeometry
 from grasp_state_monitor.validation.tsf85 import (
     _replay,
     EPOCH_S,
@@ -36,11 +37,11 @@ from grasp_state_monitor.validation.tsf85 import (
 import numpy as np
 
 __all__ = ['ESTIMATED_CONFIG', 'PadsBalance', 'balance', 'last_both', 'mirrored_wall',
-           'other_finger_estimates', 'other_pad_wall']
+           'other_finger_estimates', 'other_pad_wall', 'pressure_near']
 
 #: The observer's configuration, run on the other finger's records.
 ESTIMATED_CONFIG = 'config/robotiq_2f85_tsf85.yaml'
-_NAN4 = (math.nan,) * 4
+_NAN4 = (math.nan, math.nan, math.nan, math.nan)
 
 
 class PadsBalance(NamedTuple):
@@ -82,6 +83,9 @@ class PadsBalance(NamedTuple):
     """f2 of the balance with that pad (N)."""
     estimated_pads_force: float = math.nan
     """w of that balance (N)."""
+    estimated_pressure: float = math.nan
+    """The force (N) on the other pad's taxel rows within a row's pitch of
+    :attr:`estimated_along`: what the other pad measures where this one would touch it."""
 
 
 def last_both(run: SensedRun) -> int | None:
@@ -141,8 +145,23 @@ def other_finger_estimates(run: SensedRun) -> dict[float, tuple[float, float]]:
             if math.isfinite(r.theta1) and math.isfinite(r.theta2)}
 
 
+def pressure_near(frame: np.ndarray, k: float, pad: PadGeometry | None = None) -> float:
+    """Return the force (N) of a pad's frame on its rows within one pitch of ``k`` (m).
+
+    ``frame``: taxel counts, rows x columns (:attr:`PadGeometry.rows`, row 0 the inner
+    end; the TSF-85's default geometry if ``pad`` is None); the pitch is the rows' mean
+    spacing.
+    """
+    pad = PadGeometry() if pad is None else pad
+    rows = np.asarray(pad.rows)
+    pitch = float(np.mean(np.diff(rows)))
+    near = np.abs(rows - k) <= pitch
+    return float(frame[near].sum()) * pad.force_scale
+
+
 def _against(planar: PlanarFinger, theta1: float, theta2: float, k2: float, ta: float,
-             wall: tuple[MirrorPlane, np.ndarray, np.ndarray]) -> tuple[float, ...]:
+             wall: tuple[MirrorPlane, np.ndarray, np.ndarray]
+             ) -> tuple[float, float, float, float]:
     """Return (gap, along, f2, w) of this pad against the pad surface ``wall`` (m, N)."""
     plane, point, direction = wall
     gap, end = pad_end_gap(planar, plane, theta1, theta2)
@@ -168,5 +187,9 @@ def balance(planar: PlanarFinger, plane: MirrorPlane, run: SensedRun, j: int,
     other = _against(planar, theta1, theta2, k2, ta, other_pad_wall(run, j))
     mine = _NAN4 if estimated is None else _against(
         planar, theta1, theta2, k2, ta, mirrored_wall(planar, plane, *estimated))
+    felt = math.nan if estimated is None else pressure_near(run.other_frames[j], mine[1])
     return PadsBalance(float(run.t[j]), k2, float(run.force[j]), float(run.pads_force[j]), one,
-                       f2, w, pad_end_gap(planar, plane, theta1, theta2)[0], *other, *mine)
+                       f2, w, pad_end_gap(planar, plane, theta1, theta2)[0], other[0],
+                       other[1], other[2], other[3], estimated_gap=mine[0],
+                       estimated_along=mine[1], estimated_object_force=mine[2],
+                       estimated_pads_force=mine[3], estimated_pressure=felt)

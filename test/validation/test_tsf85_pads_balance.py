@@ -18,6 +18,7 @@ from grasp_state_monitor.validation.pads_balance import (
     last_both,
     other_finger_estimates,
     PadsBalance,
+    pressure_near,
 )
 from grasp_state_monitor.validation.tsf85 import catalogue
 import numpy as np
@@ -71,6 +72,31 @@ def test_the_other_fingers_observer_gives_the_split_but_not_the_contact(i) -> No
     assert b.estimated_object_force == pytest.approx(b.mujoco_object, abs=0.5)
     assert b.estimated_pads_force == pytest.approx(b.mujoco_pads, abs=0.5)
     assert abs(b.estimated_gap) < 0.004
+    # where this pad's end would touch it, the other pad measures a force
+    assert b.estimated_pressure > 1.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('i', [92, 95])
+def test_where_the_pads_are_apart_the_other_pad_measures_nothing_there(i) -> None:
+    start = catalogue(80, near_closure=16)[i]
+    run = run_sensed_grasp(start, seed=i)
+    j = int(np.flatnonzero((run.force > 0.0) & np.isfinite(run.k2))[-1])
+    assert run.pads_force[j] == 0.0
+    assert SETTINGS.planar is not None and SETTINGS.pads_touch is not None
+    estimated = other_finger_estimates(run)[round(float(run.t[j]), 9)]
+    b = balance(SETTINGS.planar, SETTINGS.pads_touch.plane, run, j, estimated)
+    assert b.estimated_pressure < 0.5
+
+
+def test_the_pressure_near_a_place_is_that_of_the_rows_within_a_pitch() -> None:
+    frame = np.zeros((7, 4), dtype=np.uint16)
+    frame[6] = 1000                   # 4 N on the last row (44.52 - 2.68 mm)
+    frame[2] = 250                    # 1 N on row 2
+    assert pressure_near(frame, 0.044) == pytest.approx(4.0)
+    assert pressure_near(frame, 0.0385) == pytest.approx(4.0)   # rows 5 and 6
+    assert pressure_near(frame, 0.020) == pytest.approx(1.0)
+    assert pressure_near(frame, 0.060) == 0.0
 
 
 @pytest.mark.slow
