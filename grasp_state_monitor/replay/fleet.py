@@ -25,6 +25,7 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 import contextlib
 import csv
 from dataclasses import dataclass
+import functools
 import gc
 import math
 import os
@@ -182,12 +183,18 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     try:
         result = replay_bag(bag, config, topics, supervisor=supervisor,
                             config_path=config_path, progress=_ticker(bar), method=method,
-                            keep_rows=False,
-                            consumers=lambda: timeline_consumers(out, supervisor,
-                                                                 rule != 'none'))
+                            keep_rows=False, consumers=functools.partial(
+                                timeline_consumers, out, supervisor, rule != 'none'))
     finally:
         if bar is not None:
             bar.close()
+    return _finished(bag, out_dir, result, supervisor, rule)
+
+
+def _finished(bag: str, out_dir: str, result: Any, supervisor: Any,
+              rule: str) -> dict[str, Any]:
+    """Write a replayed bag's files (``report.png`` under ``rule``); return its short result."""
+    out = Path(out_dir)
     errors = [result.error] if result.error else []
     draw = _draws(rule, result)
     errors += _write_files(result, supervisor, out, draw)

@@ -264,11 +264,7 @@ class BagPlayer:
                     t0_ns = t_ns
                     wall0 = time.monotonic()
                 due = wall0 + (t_ns - t0_ns) * 1e-9 / self.rate
-                while True:
-                    wait = due - time.monotonic()
-                    if wait <= 0.0 or self._stop.is_set():
-                        break
-                    time.sleep(min(wait, _SLEEP_SLICE_S))
+                self._wait_until(due)
                 # Stopped, or the context was shut down (e.g. by a signal: rclpy's handler
                 # does not run the context's on_shutdown callbacks).
                 if self._stop.is_set() or not context.ok():
@@ -276,11 +272,7 @@ class BagPlayer:
                     break
                 stats.max_lag_s = max(stats.max_lag_s, time.monotonic() - due)
                 if self._clock_pub is not None and t_ns != last_clock_ns:
-                    sec, nsec = divmod(t_ns, 1_000_000_000)
-                    msg = self._clock_cls()
-                    msg.clock.sec = sec
-                    msg.clock.nanosec = nsec
-                    self._clock_pub.publish(msg)
+                    self.publish_clock_at(t_ns)
                     counts[CLOCK_TOPIC] = counts.get(CLOCK_TOPIC, 0) + 1
                     last_clock_ns = t_ns
                 self._publishers[topic].publish(data)
@@ -293,6 +285,14 @@ class BagPlayer:
             if t0_ns is not None:
                 stats.bag_duration_s = (last_ns - t0_ns) * 1e-9
         return stats
+
+    def _wait_until(self, due: float) -> None:
+        """Sleep until ``due`` (``time.monotonic()`` s), or until :meth:`stop`."""
+        while not self._stop.is_set():
+            wait = due - time.monotonic()
+            if wait <= 0.0:
+                return
+            time.sleep(min(wait, _SLEEP_SLICE_S))
 
     def publish_clock_at(self, t_ns: int) -> None:
         """Publish one ``/clock`` message at bag time ``t_ns`` (ns), e.g. to flush timers."""
