@@ -10,6 +10,9 @@ plane of 1000 x 1000 cells is computed in many calls, none over more than its ch
 test times anything: ``bench/bench_gil.py`` measures the lock's gaps.
 """
 
+import threading
+import time
+
 from core_fixtures import load_finger
 from grasp_state_monitor.core.march import kernel
 from grasp_state_monitor.core.march.layout import vector
@@ -196,3 +199,40 @@ def test_a_planar_slice_is_marched_in_calls_of_at_most_its_chunk(monkeypatch):
     classify.classify(planar, ContactShape.point(), k2, theta2, None, theta1)
     assert sum(sizes) == k2.size and len(sizes) == -(-k2.size // classify.CALL_MARCHES) > 1
     assert max(sizes) <= classify.CALL_MARCHES
+
+
+def _in_worker(work):
+    """Return what ``work()`` returns, run in a thread of its own (as the node's worker)."""
+    out = []
+    thread = threading.Thread(target=lambda: out.append(work()))
+    thread.start()
+    thread.join()
+    return out[0]
+
+
+def test_a_worker_thread_marches_the_states_of_the_main_thread_to_the_bit():
+    """Off the main thread the calls hand Python's lock over; the answers do not change."""
+    planar, theta1, k2, theta2 = _robotiq_states()
+    shape, ta = SHAPES['point'], planar.actuator.torque
+    main = classify.marched_outcomes(planar, shape, k2, theta2, ta, theta1, 53)
+    assert np.array_equal(_in_worker(lambda: classify.marched_outcomes(
+        planar, shape, k2, theta2, ta, theta1, 53)), main)
+
+
+def test_a_worker_hands_the_lock_over_once_a_period_of_work_has_passed():
+    """The hand-over sleeps only once :data:`YIELD_PERIOD_S` of work has passed."""
+    now = time.perf_counter()
+    assert classify._hand_over(now) == now
+    past = now - 2.0 * classify.YIELD_PERIOD_S
+    handed = classify._hand_over(past)
+    assert handed >= now + classify.YIELD_SLEEP_S
+
+
+def test_ranges_hand_over_only_off_the_main_thread(monkeypatch):
+    """The main thread (offline tools) never sleeps; a worker does, between ranges only."""
+    slept = []
+    monkeypatch.setattr(classify, 'YIELD_PERIOD_S', 0.0)
+    monkeypatch.setattr(classify.time, 'sleep', slept.append)
+    assert list(classify._ranges(7, 3)) == [(0, 3), (3, 6), (6, 7)] and slept == []
+    assert _in_worker(lambda: list(classify._ranges(7, 3))) == [(0, 3), (3, 6), (6, 7)]
+    assert slept == [classify.YIELD_SLEEP_S] * 2

@@ -17,16 +17,20 @@ contact of any shape, by the compiled march's margins
 
 The ahead-of-time extension holds Python's lock while a compiled call runs, so the table is
 filled a few trajectories a call and the states are classified a few thousand a call
-(:data:`CALL_SAMPLES`, :data:`CALL_STATES`, :data:`CALL_LINES`: about 2 ms a call), and
-Python hands the lock to the other threads between calls (once they have waited its switch
-interval, 5 ms). While a worker thread computes a plane of set 2, another thread that
-sleeps 1 ms at a time waits at most 8-15 ms at 400 x 400 and at 1000 x 1000 cells, point or
-line contact (``bench/bench_gil.py``, a shared 2-core host; up to about 25 ms when other
-processes load both cores and preempt the worker within a call), where the plane in one
-compiled call held it 0.09-0.22 s at 400 x 400, 0.55-0.85 s at 1000 x 1000 and 1.3-2.2 s
-for a line contact there; the plane takes the same time (0.11-0.13 s, 0.61-0.77 s,
-1.3-1.6 s). Each row of the table and each state is computed on its own, so the answers are
-those of one call over all of them, to the bit.
+(:data:`CALL_SAMPLES`, :data:`CALL_STATES`, :data:`CALL_LINES`: about 2 ms a call; the
+2F-85's marches :data:`CALL_MARCHES` a call, 1-4 ms). Off the main thread the lock is
+handed over between calls every :data:`YIELD_PERIOD_S` by a short sleep: Python's own
+switch does not happen there (:func:`_hand_over`), and a thread waiting for the lock while
+the 2F-85's 400 x 400 plane was computed waited 30-93 ms, through 20-60 calls. While a
+worker thread computes a plane, another thread that sleeps 1 ms at a time waits at most
+7-18 ms: set 2 at 400 x 400 and at 1000 x 1000 cells, point or line contact, and the
+2F-85 at 200 x 200 and 400 x 400 (``bench/bench_gil.py``, a shared 2-core host; up to
+about 25 ms when other processes load both cores and preempt the worker within a call).
+The plane in one compiled call a step held it 0.09-0.22 s at 400 x 400, 0.55-0.85 s at
+1000 x 1000 and 1.3-2.2 s for a line contact there (the 2F-85, a theta1 slice a call:
+28-33 ms at 200 x 200, 100-105 ms at 400 x 400); the plane takes about the same time. Each
+row of the table and each state is computed on its own, so the answers are those of one
+call over all of them, to the bit.
 
 Units: m, rad, N m.
 """
@@ -34,6 +38,8 @@ Units: m, rad, N m.
 from __future__ import annotations
 
 from collections.abc import Iterator
+import threading
+import time
 
 from grasp_state_monitor.core.march import kernel, prediction
 from grasp_state_monitor.core.march.layout import vector
@@ -45,8 +51,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ['CALL_LINES', 'CALL_MARCHES', 'CALL_SAMPLES', 'CALL_STATES', 'TABLE_SAMPLES',
-           'TABLE_TRAJECTORIES', 'classify', 'line_table_events', 'marched_outcomes',
-           'table_events', 'warm_up']
+           'TABLE_TRAJECTORIES', 'YIELD_PERIOD_S', 'YIELD_SLEEP_S', 'classify',
+           'line_table_events', 'marched_outcomes', 'table_events', 'warm_up']
 
 #: Fewest trajectories and samples of a trajectory table (more for a finer grid: as many
 #: as the grid's larger side).
@@ -69,6 +75,10 @@ CALL_LINES = 4096
 #: marches near its limits), so 1-10 ms a call; its whole theta1 slice of 200 x 200 cells
 #: in one call held the lock 10-25 ms, 40-100 ms at 400 x 400.
 CALL_MARCHES = 512
+#: Work (s) a plane computed off the main thread does between two hand-overs of Python's
+#: lock (:func:`_hand_over`), and the sleep (s) that hands it over.
+YIELD_PERIOD_S = 0.004
+YIELD_SLEEP_S = 0.0001
 
 
 def classify(finger: AnyFinger, shape: ContactShape, k2: ArrayLike, theta2: ArrayLike,
@@ -113,12 +123,34 @@ def classify(finger: AnyFinger, shape: ContactShape, k2: ArrayLike, theta2: Arra
 def _ranges(count: int, size: int) -> Iterator[tuple[int, int]]:
     """Yield ``(start, stop)`` of consecutive ranges of at most ``size`` of ``count`` items.
 
+    Off the main thread, Python's lock is handed over between ranges every
+    :data:`YIELD_PERIOD_S` (:func:`_hand_over`).
+
     >>> list(_ranges(7, 3))
     [(0, 3), (3, 6), (6, 7)]
     """
     size = max(int(size), 1)
+    worker = threading.current_thread() is not threading.main_thread()
+    last = time.perf_counter()
     for start in range(0, count, size):
+        if worker and start:
+            last = _hand_over(last)
         yield start, min(start + size, count)
+
+
+def _hand_over(last: float) -> float:
+    """Sleep :data:`YIELD_SLEEP_S` if :data:`YIELD_PERIOD_S` passed since ``last`` (s).
+
+    Returns the time of the last hand-over. Between compiled calls the worker runs numpy on
+    a few hundred values, which releases and retakes the lock for microseconds: each release
+    restarts the switch interval of a thread waiting for the lock, which then never asks
+    for it. A sleep hands it over.
+    """
+    now = time.perf_counter()
+    if now - last < YIELD_PERIOD_S:
+        return last
+    time.sleep(YIELD_SLEEP_S)
+    return time.perf_counter()
 
 
 def table_events(c: NDArray[np.float64], k2: NDArray[np.float64],
