@@ -70,6 +70,10 @@ grasp_state_monitor:
         threshold_off: 0.1       # ... and disappears below this (hysteresis)
         saturation: 65535
         interpolation_sigma: 0.0003
+        # m: a point contact's pressure along the pad (the elastomer's spread). A STATED
+        # value, the simulated pad's: calibrate it by pressing at known places near a row's
+        # edge (the ratio of two rows' forces gives it).
+        spread: 0.002
         # The joint axes in the IMU's frame, positive where the fingertip flexes: the
         # simulated pad's (its frame is the follower's). A STATED axis: take the IMU's
         # orientation in the fingertip from the sensor's drawing, or calibrate it (the

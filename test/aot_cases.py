@@ -119,7 +119,7 @@ def _estimator() -> dict[str, np.ndarray]:
     from grasp_state_monitor.supervision import estimator_kernel as ek
 
     rng = np.random.default_rng(16)
-    params = ek.pad_params((0.01, 0.02), 1, 1e-3, 0.2, 0.1, 65535, 0.05, 3e-4, 0.01)
+    params = ek.pad_params((0.01, 0.02), 1, 1e-3, 0.2, 0.1, 65535, 0.05, 3e-4, 0.01, 0.002)
     table = ek.curve_table([sorted(rng.uniform(0.0, 2.0, 3)) for _ in range(5)])
     frames, fits, steps, sigmas = [], [], [], []
     for _ in range(200):

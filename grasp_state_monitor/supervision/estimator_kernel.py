@@ -32,8 +32,9 @@ from numpy.typing import NDArray
 #: numba on demand: the functions below become numba's dispatchers on the first call of any.
 njit = Kernel(globals()).njit
 
-__all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'S_FIELDS', 'contact_step',
-           'curve_fit', 'curve_table', 'pad_frame', 'pad_params', 'sigma_states', 'warm_up']
+__all__ = ['EXPORTS', 'PAD_OK', 'PAD_SATURATED', 'PAD_TWO_CONTACTS', 'PAIR_STEPS', 'S_FIELDS',
+           'contact_step', 'curve_fit', 'curve_table', 'pad_frame', 'pad_params',
+           'sigma_states', 'warm_up']
 
 #: The functions that Python calls, with numba's type of their result and the kinds of their
 #: arguments (:func:`~grasp_state_monitor.core.march.aot.numba_signature`): what the
@@ -48,8 +49,12 @@ EXPORTS: dict[str, tuple[str, str]] = {
 #: :func:`pad_frame`'s status: a contact (or none), a saturated taxel, two separated blobs.
 PAD_OK, PAD_SATURATED, PAD_TWO_CONTACTS = 0.0, 1.0, 2.0
 #: Positions in :func:`pad_params`'s array (the rows' centres follow).
-(P_COLUMNS, P_SCALE, P_ON, P_OFF, P_SATURATION, P_FLOOR, P_SIGMA, P_PITCH) = range(8)
-PARAMS = 8
+(P_COLUMNS, P_SCALE, P_ON, P_OFF, P_SATURATION, P_FLOOR, P_SIGMA, P_PITCH,
+ P_SPREAD) = range(9)
+PARAMS = 9
+#: Bisection steps of a pad's location from two rows (``tactile.pair_location``, and
+#: :func:`_pair_offset` here): a row's width over 2^32, about 1e-12 m.
+PAIR_STEPS = 32
 #: Rows of :func:`curve_table`'s array.
 C_TA, C_T1, C_T2, C_K2, C_MARGIN = range(5)
 #: Positions in :func:`sigma_states`'s ``bounds``.
@@ -60,10 +65,11 @@ S_FIELDS = ('theta1_min', 'theta1_max', 'theta2_min', 'theta2_max', 'l2', 'k1', 
 
 def pad_params(rows: tuple[float, ...], columns: int, force_scale: float, threshold_on: float,
                threshold_off: float, saturation: int, blob_floor: float,
-               interpolation_sigma: float, pitch: float) -> NDArray[np.float64]:
+               interpolation_sigma: float, pitch: float, spread: float
+               ) -> NDArray[np.float64]:
     """Return a pad's geometry as :func:`pad_frame` reads it (read-only float64; m, N)."""
     out = np.array([columns, force_scale, threshold_on, threshold_off, saturation, blob_floor,
-                    interpolation_sigma, pitch, *rows], dtype=np.float64)
+                    interpolation_sigma, pitch, spread, *rows], dtype=np.float64)
     out.setflags(write=False)
     return out
 
@@ -92,15 +98,73 @@ def _py_min(a: float, b: float) -> float:  # pragma: no cover
 
 
 @njit(cache=True, error_model='numpy', nogil=True)
+def _normal_cdf(z: float) -> float:  # pragma: no cover
+    """``tactile._normal_cdf``."""
+    return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def _pair_ratio(u: float, half: float, spread: float) -> float:  # pragma: no cover
+    """``tactile._pair_ratio``, step for step."""
+    at = _normal_cdf(-u / spread)
+    return (_normal_cdf((2.0 * half - u) / spread) - at) / (
+        at - _normal_cdf((-2.0 * half - u) / spread))
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def _pair_offset(ratio: float, half: float, spread: float) -> float:  # pragma: no cover
+    """``tactile._pair_offset``, step for step."""
+    lo = 0.0
+    hi = 2.0 * half
+    if not _pair_ratio(hi, half, spread) > ratio:
+        return hi
+    for _ in range(PAIR_STEPS):
+        mid = 0.5 * (lo + hi)
+        if _pair_ratio(mid, half, spread) < ratio:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def _pair_location(peak: float, near: float, peak_force: float, near_force: float,
+                   spread: float) -> float:  # pragma: no cover
+    """``tactile.pair_location``, step for step."""
+    half = 0.5 * abs(peak - near)
+    toward = 1.0 if peak > near else -1.0
+    return near + toward * (half + _pair_offset(peak_force / near_force, half, spread))
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
+def _end_row_location(end: float, near: float, params: Any
+                      ) -> tuple[float, float]:  # pragma: no cover
+    """``tactile.end_row_location``, step for step."""
+    half = 0.5 * abs(end - near)
+    toward = 1.0 if end > near else -1.0
+    floor = params[P_FLOOR]
+    offset = (_pair_offset(1.0 / floor, half, params[P_SPREAD]) if floor > 0.0
+              else 2.0 * half)
+    width = 2.0 * half - offset
+    return (near + toward * (half + offset + 0.5 * width),
+            _py_max(width / math.sqrt(12.0), params[P_SIGMA]))
+
+
+@njit(cache=True, error_model='numpy', nogil=True)
 def _location(profile: Any, floor: float, peak: int, lit_count: int,
               params: Any) -> tuple[float, float]:  # pragma: no cover
     """Location (m) and deviation (m) of one blob: ``tactile._location``, step for step."""
     nrows = profile.size
     base = PARAMS
+    end = nrows - 1
     if lit_count == 1:
+        if (peak == 0 or peak == end) and end > 0:
+            near = 1 if peak == 0 else end - 1
+            return _end_row_location(params[base + peak], params[base + near], params)
         return params[base + peak], params[P_PITCH] / math.sqrt(12.0)
-    if (0 < peak < nrows - 1 and profile[peak - 1] > floor
-            and profile[peak + 1] > floor):
+    below = peak > 0 and profile[peak - 1] > floor
+    above = peak < end and profile[peak + 1] > floor
+    if below and above:
         lo = math.log(profile[peak - 1])
         mid = math.log(profile[peak])
         hi = math.log(profile[peak + 1])
@@ -111,6 +175,10 @@ def _location(profile: Any, floor: float, peak: int, lit_count: int,
             if shift >= 0.0:
                 return here + shift * (params[base + peak + 1] - here), params[P_SIGMA]
             return here + shift * (here - params[base + peak - 1]), params[P_SIGMA]
+    elif below or above:
+        near = peak - 1 if below else peak + 1
+        return (_pair_location(params[base + peak], params[base + near], profile[peak],
+                               profile[near], params[P_SPREAD]), params[P_SIGMA])
     num = 0.0
     den = 0.0
     for r in range(nrows):
@@ -323,7 +391,7 @@ def warm_up() -> None:
     first process after an install compiles, a few seconds). The monitor's model build
     calls it for a finger read from its actuator and pad, before any sample arrives.
     """
-    params = pad_params((0.01, 0.02), 1, 1e-3, 0.2, 0.1, 65535, 0.05, 3e-4, 0.01)
+    params = pad_params((0.01, 0.02), 1, 1e-3, 0.2, 0.1, 65535, 0.05, 3e-4, 0.01, 0.002)
     pad_frame(np.frombuffer(bytes(8), dtype='<i8'), 2, False, params, False)
     table = curve_table([[0.0, 1.0, 2.0]] * 5)
     curve_fit(table, 1, 0.5, 1e-3, math.nan, 1.0)

@@ -377,6 +377,10 @@ def _pad_specs(t: str) -> list[ParamSpec]:
              'taxel (the frame is refused)', 1, 65535),
         _double(f'{t}interpolation_sigma', pad.interpolation_sigma, 'driver_tactile: '
                 'deviation (m) of a location interpolated between rows', gt=True),
+        _double(f'{t}spread', pad.spread, "driver_tactile: deviation (m) of a point contact's "
+                'pressure along the pad (the elastomer): locates a contact whose peak row '
+                'has one lit neighbour, or that lights an end row alone; the default is the '
+                "simulated pad's", 1e-5, 0.05),
     ]
 
 
@@ -444,7 +448,7 @@ def _tactile_settings(values: Mapping[str, Any], name: str, planar: PlanarFinger
     pad = PadGeometry(tuple(rows), values[f'{t}columns'], values[f'{t}force_scale'],
                       values[f'{t}threshold_on'], values[f'{t}threshold_off'],
                       values[f'{t}saturation'], interpolation_sigma=values[
-                          f'{t}interpolation_sigma'])
+                          f'{t}interpolation_sigma'], spread=values[f'{t}spread'])
     obs = ObserverSettings(
         values[f'{e}precontact'], radius, values[f'{e}input_step'],
         values[f'{e}rigid_rate_max'], values[f'{e}flex_per_rate'],

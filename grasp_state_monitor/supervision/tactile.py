@@ -40,10 +40,10 @@ from grasp_state_monitor.supervision import estimator_kernel as kernel
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ['ENCODING', 'TSF85_COLUMNS', 'TSF85_ROWS', 'PadContact', 'PadGeometry',
-           'decode_frame', 'decode_taxels', 'frame_contact', 'frame_problem', 'frame_reading',
-           'kernel_params', 'pad_contact', 'row_profile', 'saturated_problem', 'tsf85_rows',
-           'two_contacts_problem']
+__all__ = ['ENCODING', 'TSF85_COLUMNS', 'TSF85_ROWS', 'PadContact',
+           'PadGeometry', 'decode_frame', 'decode_taxels', 'end_row_location', 'frame_contact',
+           'frame_problem', 'frame_reading', 'kernel_params', 'pad_contact', 'pair_location',
+           'row_profile', 'saturated_problem', 'tsf85_rows', 'two_contacts_problem']
 
 #: The frame's encoding: one unsigned 16-bit value per taxel.
 ENCODING = 'mono16'
@@ -87,6 +87,9 @@ class PadGeometry:
             location and the test of two blobs.
         interpolation_sigma: Standard deviation (m) of an interpolated location (two or more
             rows lit); one lit row gives ``pitch / sqrt(12)``.
+        spread: Standard deviation (m) of a point contact's pressure along the pad (the
+            elastomer's spread): locates a blob whose peak is on an end row
+            (:func:`edge_location`).
     """
 
     rows: tuple[float, ...] = tsf85_rows()
@@ -97,6 +100,7 @@ class PadGeometry:
     saturation: int = 65535
     blob_floor: float = 0.05
     interpolation_sigma: float = 3e-4
+    spread: float = 2e-3
 
     @property
     def pitch(self) -> float:
@@ -182,13 +186,21 @@ def _location(profile: list[float], lit: list[bool], peak: int,
               geometry: PadGeometry) -> tuple[float, float]:
     """Location (m) and its standard deviation (m) of one blob of the row profile (N).
 
-    ``peak`` is the row of the largest force. Scalar arithmetic over the rows (a frame is a
-    few dozen taxels: no numpy call).
+    ``peak`` is the row of the largest force. Three lit rows about it: the three-point
+    Gaussian interpolation; the peak and one lit neighbour (a peak on an end row has one
+    neighbour only): :func:`pair_location`; the peak alone, on an end row:
+    :func:`end_row_location`, elsewhere its centre. Scalar arithmetic over the rows (a frame
+    is a few dozen taxels: no numpy call).
     """
     rows = geometry.rows
+    end = len(rows) - 1
     if lit.count(True) == 1:
+        if peak in (0, end) and end > 0:
+            return end_row_location(rows[peak], rows[1 if peak == 0 else end - 1], geometry)
         return rows[peak], geometry.pitch / math.sqrt(12.0)
-    if 0 < peak < len(rows) - 1 and lit[peak - 1] and lit[peak + 1]:
+    below = peak > 0 and lit[peak - 1]
+    above = peak < end and lit[peak + 1]
+    if below and above:
         lo, mid, hi = (math.log(profile[peak - 1]), math.log(profile[peak]),
                        math.log(profile[peak + 1]))
         curvature = lo - 2.0 * mid + hi
@@ -200,9 +212,92 @@ def _location(profile: list[float], lit: list[bool], peak: int,
             else:
                 x = rows[peak] + shift * (rows[peak] - rows[peak - 1])
             return x, geometry.interpolation_sigma
+    elif below or above:
+        near = peak - 1 if below else peak + 1
+        return (pair_location(rows[peak], rows[near], profile[peak], profile[near],
+                              geometry.spread), geometry.interpolation_sigma)
     weights = [p if on else 0.0 for p, on in zip(profile, lit, strict=True)]
     x = sum(w * r for w, r in zip(weights, rows, strict=True)) / sum(weights)
     return x, geometry.interpolation_sigma
+
+
+def _normal_cdf(z: float) -> float:
+    """Return the standard normal distribution function at ``z``."""
+    return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
+
+
+def _pair_ratio(u: float, half: float, spread: float) -> float:
+    """Return the peak row's force over its neighbour's, a contact ``u`` (m) past their boundary.
+
+    Each row takes the Gaussian of ``spread`` (m) about the contact over its extent: the
+    peak row ``[0, 2 half]``, its neighbour ``[-2 half, 0]`` (m from their boundary, towards
+    the peak row); what lies beyond the peak row (the next row, or beyond the pad's end) is
+    in neither.
+    """
+    at = _normal_cdf(-u / spread)
+    return (_normal_cdf((2.0 * half - u) / spread) - at) / (
+        at - _normal_cdf((-2.0 * half - u) / spread))
+
+
+def _pair_offset(ratio: float, half: float, spread: float) -> float:
+    """Return the distance (m) past the rows' boundary where :func:`_pair_ratio` is ``ratio``.
+
+    ``ratio`` >= 1; by bisection between the boundary and the peak row's far edge, in
+    ``PAIR_STEPS`` of :mod:`~grasp_state_monitor.supervision.estimator_kernel` steps.
+    """
+    lo, hi = 0.0, 2.0 * half
+    if not _pair_ratio(hi, half, spread) > ratio:
+        return hi
+    for _ in range(kernel.PAIR_STEPS):
+        mid = 0.5 * (lo + hi)
+        if _pair_ratio(mid, half, spread) < ratio:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def pair_location(peak: float, near: float, peak_force: float, near_force: float,
+                  spread: float) -> float:
+    """Locate (m) a blob on its peak row and one lit neighbour, from the two rows' forces.
+
+    The three-point interpolation needs a lit row on each side of the peak; without one,
+    the centroid of the rows is drawn towards the neighbour, and on an end row it cannot lie
+    beyond the row's centre. Each row holds the elastomer's Gaussian spread of the contact
+    (``spread``, m) over its extent, the boundary halfway between the centres and the peak
+    row as wide on its far side (on an end row, to the pad's end): the ratio of the two
+    forces grows with the contact's distance past the boundary, and is solved for it
+    (:func:`_pair_offset`). Row centres m, forces N (``peak_force >= near_force > 0``).
+
+    >>> round(pair_location(0.04184, 0.03648, 20.0, 1.0, 0.002) * 1e3, 2)
+    42.68
+    >>> round(pair_location(0.04184, 0.03648, 1.0, 1.0, 0.002) * 1e3, 2)  # the boundary
+    39.16
+    """
+    half = 0.5 * abs(peak - near)
+    toward = 1.0 if peak > near else -1.0
+    return near + toward * (half + _pair_offset(peak_force / near_force, half, spread))
+
+
+def end_row_location(end: float, near: float, geometry: PadGeometry) -> tuple[float, float]:
+    """Locate (m, with its deviation) a contact that lights only an end row of the pad.
+
+    Its neighbour then holds at most ``blob_floor`` of its force, so the contact lies beyond
+    where :func:`pair_location` would put that share, up to the pad's end: the middle of
+    that span, its deviation that of a uniform spread over it (at least
+    ``interpolation_sigma``).
+
+    >>> x, sigma = end_row_location(0.04184, 0.03648, PadGeometry())
+    >>> round(x * 1e3, 2), round(sigma * 1e3, 2)
+    (43.6, 0.53)
+    """
+    half = 0.5 * abs(end - near)
+    toward = 1.0 if end > near else -1.0
+    floor = geometry.blob_floor
+    offset = _pair_offset(1.0 / floor, half, geometry.spread) if floor > 0.0 else 2.0 * half
+    width = 2.0 * half - offset
+    return (near + toward * (half + offset + 0.5 * width),
+            max(width / math.sqrt(12.0), geometry.interpolation_sigma))
 
 
 def saturated_problem(geometry: PadGeometry, index: int) -> FrameProblem:
@@ -261,7 +356,7 @@ def kernel_params(geometry: PadGeometry) -> NDArray[np.float64]:
     return kernel.pad_params(geometry.rows, geometry.columns, geometry.force_scale,
                              geometry.threshold_on, geometry.threshold_off,
                              geometry.saturation, geometry.blob_floor,
-                             geometry.interpolation_sigma, geometry.pitch)
+                             geometry.interpolation_sigma, geometry.pitch, geometry.spread)
 
 
 def frame_reading(data: bytes, big_endian: bool, geometry: PadGeometry,

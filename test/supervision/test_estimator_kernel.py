@@ -71,7 +71,7 @@ def random_frame(rng: np.random.Generator, kind: int) -> np.ndarray:
 def test_the_compiled_pad_gives_the_reference_contact_of_random_frames() -> None:
     rng = np.random.default_rng(16)
     params = kernel_params(PAD)
-    kinds = {'contact': 0, 'none': 0, 'saturated': 0, 'two_contacts': 0}
+    kinds = {'contact': 0, 'none': 0, 'saturated': 0, 'two_contacts': 0, 'beyond_end_rows': 0}
     for n in range(4000):
         frame = random_frame(rng, n % 4)
         little, big = frame.astype('<u2').tobytes(), frame.astype('>u2').tobytes()
@@ -83,6 +83,9 @@ def test_the_compiled_pad_gives_the_reference_contact_of_random_frames() -> None
             found = 'contact' if not isinstance(want[0], str) and want.present else 'none'
             key = want[0] if isinstance(want[0], str) else found
             kinds[key] += 1
+            # Beyond an end row's centre: a peak there with its neighbour, or alone.
+            kinds['beyond_end_rows'] += found == 'contact' and not (
+                PAD.rows[0] <= want.x <= PAD.rows[-1])
     assert min(kinds.values()) > 100, kinds      # every branch met, many times
 
 

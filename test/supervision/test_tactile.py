@@ -42,6 +42,40 @@ def test_location_between_rows_is_sub_taxel(x) -> None:
     assert contact.force == pytest.approx(5.0, rel=0.01)
 
 
+@pytest.mark.parametrize('x', [0.0092, 0.0110, 0.0400, 0.0415, 0.0425])
+def test_a_peak_on_an_end_row_is_located_from_it_and_its_neighbour(x) -> None:
+    """No three rows bracket it; the centroid of its rows stayed inside the row's centre."""
+    frame = gaussian_frame(x, 5.0)
+    rows = np.array(PAD.rows)
+    assert int(np.argmax(frame.sum(axis=1))) in (0, 6)
+    contact = pad_contact(frame, PAD, False)
+    assert contact.x == pytest.approx(x, abs=1e-4)
+    assert contact.sigma == PAD.interpolation_sigma
+    if x > 0.0418 or x < 0.0097:        # beyond the end row's centre, where it used to stay
+        assert abs(contact.x - rows[6 if x > 0.02 else 0]) > 5e-4
+
+
+@pytest.mark.parametrize('x', [0.0436, 0.0440, 0.0445, 0.00705, 0.0080])
+def test_a_contact_that_lights_an_end_row_alone_lies_between_its_floor_and_the_end(x) -> None:
+    frame = gaussian_frame(x, 5.0)
+    lit = frame.sum(axis=1) > PAD.blob_floor * frame.sum(axis=1).max()
+    assert lit.sum() == 1
+    contact = pad_contact(frame, PAD, False)
+    low, high = (0.04268, 0.04452) if x > 0.02 else (0.00702, 0.00886)
+    assert contact.x == pytest.approx(0.5 * (low + high), abs=2e-5)
+    assert contact.sigma == pytest.approx((high - low) / math.sqrt(12.0), rel=0.02)
+    assert abs(contact.x - x) <= math.sqrt(3.0) * contact.sigma   # the truth in the span
+
+
+@pytest.mark.parametrize('x', [0.0225, 0.0240, 0.0285])
+def test_a_narrow_contact_on_two_rows_is_located_from_their_ratio(x) -> None:
+    """A contact that lights its row and one neighbour (a stiff elastomer): their ratio."""
+    pad = PadGeometry(spread=0.0008)
+    frame = gaussian_frame(x, 5.0, sigma=0.0008)
+    assert (frame.sum(axis=1) > pad.blob_floor * frame.sum(axis=1).max()).sum() == 2
+    assert pad_contact(frame, pad, False).x == pytest.approx(x, abs=1e-4)
+
+
 def test_presence_has_hysteresis() -> None:
     weak = gaussian_frame(0.02, 0.15)
     assert not pad_contact(weak, PAD, False).present       # below threshold_on 0.2 N
