@@ -107,8 +107,10 @@ def _normal_cdf(z: float) -> float:  # pragma: no cover
 def _pair_ratio(u: float, half: float, spread: float) -> float:  # pragma: no cover
     """``tactile._pair_ratio``, step for step."""
     at = _normal_cdf(-u / spread)
-    return (_normal_cdf((2.0 * half - u) / spread) - at) / (
-        at - _normal_cdf((-2.0 * half - u) / spread))
+    near = at - _normal_cdf((-2.0 * half - u) / spread)
+    if not near > 0.0:
+        return math.inf
+    return (_normal_cdf((2.0 * half - u) / spread) - at) / near
 
 
 @njit(cache=True, error_model='numpy', nogil=True)

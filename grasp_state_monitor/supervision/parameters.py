@@ -45,6 +45,7 @@ from grasp_state_monitor.core.model.mirror import MirrorPlane
 from grasp_state_monitor.core.model.planar import PlanarFinger
 from grasp_state_monitor.core.plane.slices import reference_theta1, slice_finger
 from grasp_state_monitor.errors import FingerConfigError, GraspStateError
+from grasp_state_monitor.supervision.checks import LENGTH_TOLERANCE
 from grasp_state_monitor.supervision.curves import PRECONTACT_MODES, precontact_theta2
 from grasp_state_monitor.supervision.estimator import INPUTS, TactileSettings
 from grasp_state_monitor.supervision.observer import ObserverSettings, PROXIMAL_CONTACT
@@ -442,6 +443,13 @@ def _tactile_settings(values: Mapping[str, Any], name: str, planar: PlanarFinger
         raise ParameterError(f'{t}rows', 'must be at least two row centres on the distal '
                                          f'pad, within [0, l2 = {planar.l2:g}] m '
                                          f'(got {_got(rows)[4:]})')
+    # A contact is located up to an end row's far edge (tactile.end_row_location).
+    inner, outer = 1.5 * rows[0] - 0.5 * rows[1], 1.5 * rows[-1] - 0.5 * rows[-2]
+    if not inner > 0.0 or outer > planar.l2 * (1.0 + LENGTH_TOLERANCE):
+        raise ParameterError(f'{t}rows', 'the end rows (each as wide beyond its centre as '
+                                         'to the boundary with its neighbour) must lie on '
+                                         f'the distal pad, within (0, l2 = {planar.l2:g}] '
+                                         f'm (they span {inner:.6g} to {outer:.6g} m)')
     if values[f'{t}threshold_off'] > values[f'{t}threshold_on']:
         raise ParameterError(f'{t}threshold_off', 'must be <= threshold_on (got '
                                                   f"{values[f'{t}threshold_off']:g})")

@@ -232,11 +232,14 @@ def _pair_ratio(u: float, half: float, spread: float) -> float:
     Each row takes the Gaussian of ``spread`` (m) about the contact over its extent: the
     peak row ``[0, 2 half]``, its neighbour ``[-2 half, 0]`` (m from their boundary, towards
     the peak row); what lies beyond the peak row (the next row, or beyond the pad's end) is
-    in neither.
+    in neither. Infinite where the neighbour's share is below what a float holds (a spread
+    far narrower than the rows).
     """
     at = _normal_cdf(-u / spread)
-    return (_normal_cdf((2.0 * half - u) / spread) - at) / (
-        at - _normal_cdf((-2.0 * half - u) / spread))
+    near = at - _normal_cdf((-2.0 * half - u) / spread)
+    if not near > 0.0:
+        return math.inf
+    return (_normal_cdf((2.0 * half - u) / spread) - at) / near
 
 
 def _pair_offset(ratio: float, half: float, spread: float) -> float:

@@ -89,9 +89,10 @@ def test_the_compiled_pad_gives_the_reference_contact_of_random_frames() -> None
     assert min(kinds.values()) > 100, kinds      # every branch met, many times
 
 
-def test_the_compiled_pad_reads_another_geometry() -> None:
+@pytest.mark.parametrize('spread', [2e-3, 1e-5])
+def test_the_compiled_pad_reads_another_geometry(spread) -> None:
     pad = PadGeometry(rows=(0.01, 0.02, 0.03), columns=2, force_scale=2e-3,
-                      threshold_on=0.05, threshold_off=0.01, saturation=4000)
+                      threshold_on=0.05, threshold_off=0.01, saturation=4000, spread=spread)
     params = kernel_params(pad)
     rng = np.random.default_rng(3)
     for _ in range(500):

@@ -76,6 +76,16 @@ def test_a_narrow_contact_on_two_rows_is_located_from_their_ratio(x) -> None:
     assert pad_contact(frame, pad, False).x == pytest.approx(x, abs=1e-4)
 
 
+@pytest.mark.parametrize('spread', [1e-5, 1e-4, 5e-4, 0.05])
+def test_a_spread_far_from_the_rows_pitch_still_locates_within_the_rows(spread) -> None:
+    """A narrow spread leaves the neighbour's share below what a float holds: no division."""
+    pad = PadGeometry(spread=spread)
+    for x in (0.0253, 0.0400, 0.0440, 0.0080):
+        contact = pad_contact(gaussian_frame(x, 5.0), pad, False)
+        # Within the end rows' far edges, the pad face (to rounding).
+        assert 0.00702 - 1e-12 <= contact.x <= 0.04452 + 1e-12 and contact.sigma > 0.0
+
+
 def test_presence_has_hysteresis() -> None:
     weak = gaussian_frame(0.02, 0.15)
     assert not pad_contact(weak, PAD, False).present       # below threshold_on 0.2 N
@@ -132,3 +142,19 @@ def test_bad_imu_samples_are_named_problems_and_good_ones_feed_the_observer() ->
 def test_taxel_rows_off_the_pad_are_refused(rows) -> None:
     with pytest.raises(ParameterError, match=r'right\.tactile\.rows: must be at least two row'):
         config_from_files(['config/robotiq_2f85_tsf85.yaml'], {'right.tactile.rows': rows})
+
+
+@pytest.mark.parametrize('rows', [[0.01, 0.02, 0.03, 0.04], [0.004, 0.012, 0.02]])
+def test_taxel_rows_whose_end_rows_reach_off_the_pad_are_refused(rows) -> None:
+    """A contact is located up to an end row's far edge: that edge must be on the phalanx."""
+    with pytest.raises(ParameterError, match=r'right\.tactile\.rows: the end rows .* must lie '
+                                             r'on the distal pad.*they span'):
+        config_from_files(['config/robotiq_2f85_tsf85.yaml'], {'right.tactile.rows': rows})
+
+
+def test_the_stated_rows_reach_the_pad_face_exactly() -> None:
+    rows = config_from_files(['config/robotiq_2f85_tsf85.yaml']).monitor.fingers[0].tactile
+    assert rows is not None
+    r = rows.pad.rows
+    assert 1.5 * r[0] - 0.5 * r[1] == pytest.approx(0.00702, abs=1e-7)
+    assert 1.5 * r[-1] - 0.5 * r[-2] == pytest.approx(0.04452, abs=1e-7)
