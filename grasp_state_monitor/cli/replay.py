@@ -229,10 +229,13 @@ def _run(opts: argparse.Namespace, tasks: list[Task], done: Callable[[dict[str, 
          show: bool) -> None:
     """Run the bag tasks in this process, in a local pool or on the Dask cluster."""
     if not opts.scheduler and (opts.jobs == 1 or len(tasks) == 1):
+        from grasp_state_monitor.replay.pipeline import can_fork
+
         bar = progress_bar(show and len(tasks) > 1, len(tasks), 'bags', 'bag')
+        fork = can_fork()   # one bag at a time: its reading and writing on the other core
         for bag, out, config_path, params, topics, report, method in tasks:
             done(process_bag(bag, out, config_path, params, topics, report=report,
-                             progress=show and len(tasks) == 1, method=method))
+                             progress=show and len(tasks) == 1, method=method, fork=fork))
             if bar is not None:
                 bar.update(1)
         if bar is not None:

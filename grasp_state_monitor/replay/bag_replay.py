@@ -327,6 +327,13 @@ class BagReplay:
         self._outcomes[name].report(r.now_s, level, r.outcome, r.message)
         self._last[name] = r
 
+    def discard(self) -> None:
+        """Tell the timeline's consumers that they are dropped unfinished (if they ask)."""
+        for consumer in self.consumers:
+            discard = getattr(consumer, 'discard', None)
+            if discard is not None:
+                discard()
+
     def finish(self) -> dict[str, FingerSummary]:
         """Complete the grasps, the timeline's consumers and the per-finger summaries.
 
@@ -472,8 +479,8 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
                progress: Callable[[int], None] | None = None,
                progress_every: int = 500, method: str = 'batch',
                keep_reports: bool = False, keep_rows: bool = True,
-               consumers: Callable[[], Sequence[TimelineConsumer]] | None = None
-               ) -> ReplayResult:
+               consumers: Callable[[], Sequence[TimelineConsumer]] | None = None,
+               fork: bool = False) -> ReplayResult:
     """Replay one bag through the supervisor and collect the timeline and summary.
 
     Errors of the bag (truncated, corrupt, unknown topic, unknown type) do not raise: the
@@ -498,7 +505,11 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
         consumers: Makes the timeline's consumers, which take it piece by piece
             (:class:`~grasp_state_monitor.replay.timeline.TimelineConsumer`); called again
             for a fresh set if the batch replay falls back on the messages (the first set
-            is dropped unfinished). The set that took the timeline is in the result.
+            is dropped unfinished, and a consumer with a ``discard()`` is told so). The set
+            that took the timeline is in the result.
+        fork: Read and decode the bag in a forked process of its own while the batch
+            replay supervises (:mod:`~grasp_state_monitor.replay.pipeline`; the same
+            results).
 
     Raises:
         ValueError: for an unknown ``method``.
@@ -512,7 +523,7 @@ def replay_bag(bag: str | os.PathLike[str], config: NodeConfig, topics: TopicMap
         supervisor = build_supervisor(config, topics)
 
     replay, error, why = _replay(bag, topics, supervisor, method, (progress, progress_every),
-                                 (keep_rows, keep_reports, consumers))
+                                 (keep_rows, keep_reports, consumers), fork)
     fingers = replay.finish()
     name = os.fspath(bag)
     problems = [error] if error else []
@@ -543,11 +554,12 @@ def refused_inputs(supervisor: Supervisor) -> list[str]:
 
 def _replay(bag: str | os.PathLike[str], topics: TopicMap, supervisor: Supervisor,
             method: str, progress: tuple[Callable[[int], None] | None, int],
-            keep: tuple[bool, bool, Callable[[], Sequence[TimelineConsumer]] | None]
-            ) -> tuple[BagReplay, str | None, str]:
+            keep: tuple[bool, bool, Callable[[], Sequence[TimelineConsumer]] | None],
+            fork: bool) -> tuple[BagReplay, str | None, str]:
     """Replay a bag in columns, or message by message if asked or if the columns refuse it.
 
-    ``keep``: ``replay_bag``'s ``keep_rows``, ``keep_reports`` and ``consumers``.
+    ``keep``: ``replay_bag``'s ``keep_rows``, ``keep_reports`` and ``consumers``; ``fork``
+    its ``fork``.
 
     Returns:
         The collector that took the bag, the bag's error (None if none) and why the batch
@@ -567,9 +579,11 @@ def _replay(bag: str | os.PathLike[str], topics: TopicMap, supervisor: Superviso
         from grasp_state_monitor.replay.batch import replay_columns
 
         replay = fresh()
-        why = replay_columns(Path(bag), topics, supervisor, replay, progress[0]) or ''
+        why = replay_columns(Path(bag), topics, supervisor, replay, progress[0],
+                             fork=fork) or ''
         if not why:
             return replay, None, ''
+        replay.discard()
     replay = fresh()
     return replay, _feed_messages(replay, bag, topics, *progress), why
 

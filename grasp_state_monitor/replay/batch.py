@@ -75,14 +75,21 @@ Times: bag seconds (float); lengths in the finger's unit (m), angles in rad.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Iterator, Sequence
+import contextlib
 from dataclasses import dataclass, field
+import functools
 import gc
 import math
 from pathlib import Path
 from typing import Any, Protocol
 
-from grasp_state_monitor.bags.cdr import decode_joint_states, decode_point_stamped
+from grasp_state_monitor.bags.cdr import (
+    ContactColumns,
+    decode_joint_states,
+    decode_point_stamped,
+    JointColumns,
+)
 from grasp_state_monitor.bags.rawwalk import (
     mcap_pieces,
     RawPiece,
@@ -90,6 +97,7 @@ from grasp_state_monitor.bags.rawwalk import (
     sqlite3_pieces,
 )
 from grasp_state_monitor.bags.reader import TopicMap
+from grasp_state_monitor.replay.pipeline import forked_items
 from grasp_state_monitor.supervision.assess import estimate_rate
 from grasp_state_monitor.supervision.checks import (
     contacts_accepted,
@@ -233,7 +241,7 @@ def _raws(raw: RawBag, index: np.ndarray) -> list[bytes]:
     return [raws[i] for i in index.tolist()]
 
 
-def _select(raw: RawBag, topic: str) -> np.ndarray:
+def _select(raw: RawBag | DecodedBag, topic: str) -> np.ndarray:
     """Return the message indices of ``topic``."""
     if topic not in raw.topics:
         return np.zeros(0, dtype=np.int64)
@@ -301,7 +309,7 @@ def _stamps_ok(stamp: np.ndarray, now: np.ndarray, carried: np.ndarray) -> bool:
 
 def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collector: Collector,
                    progress: Callable[[int], None] | None = None,
-                   piece: int | None = None) -> str | None:
+                   piece: int | None = None, fork: bool = False) -> str | None:
     """Replay a bag in columns, piece by piece, into a fresh ``collector`` (module docstring).
 
     Args:
@@ -313,6 +321,8 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
             with the total at the end.
         piece: Messages analysed at a time (any number gives the same results; None:
             :data:`PIECE_MESSAGES`).
+        fork: Read and decode the pieces in a forked process of their own, one piece ahead
+            (:func:`~grasp_state_monitor.replay.pipeline.forked_items`; the same results).
 
     Returns:
         None when done; else why the bag must be replayed message by message (the
@@ -324,24 +334,36 @@ def replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collecto
     gc.disable()
     try:
         return _replay_columns(bag, topics, supervisor, collector, progress,
-                               piece or PIECE_MESSAGES)
+                               piece or PIECE_MESSAGES, fork)
     finally:
         if collecting:
             gc.enable()
 
 
 def _replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collector: Collector,
-                    progress: Callable[[int], None] | None, piece: int) -> str | None:
+                    progress: Callable[[int], None] | None, piece: int, fork: bool
+                    ) -> str | None:
     """:func:`replay_columns`, with the cyclic garbage collector left to the caller."""
     fingers = [(name, sup, _Carry()) for name, sup in supervisor.fingers.items()]
+    pieces: Generator[DecodedBag | str, None, None] = (
+        forked_items(functools.partial(decoded_pieces, bag, topics, piece), str) if fork
+        else decoded_pieces(bag, topics, piece))
+    with contextlib.closing(pieces):
+        return _pieces(pieces, topics, fingers, collector, progress)
+
+
+def _pieces(pieces: Iterator[DecodedBag | str], topics: TopicMap,
+            fingers: list[tuple[str, FingerSupervisor, _Carry]], collector: Collector,
+            progress: Callable[[int], None] | None) -> str | None:
+    """Replay the decoded pieces in turn (:func:`replay_columns`)."""
     done = collected = 0
-    for raw in raw_pieces(bag, topics, piece):
-        if isinstance(raw, str):
-            return raw
-        why = _piece(raw, done, topics, fingers, collector, progress)
+    for decoded in pieces:
+        if isinstance(decoded, str):
+            return decoded
+        why = _piece(decoded, done, topics, fingers, collector, progress)
         if why is not None:
             return why
-        done += len(raw.receive)
+        done += len(decoded.receive)
         if done - collected >= _COLLECT_EVERY:
             gc.collect()
             collected = done
@@ -350,18 +372,55 @@ def _replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collect
     return None
 
 
-def _piece(raw: RawBag, done: int, topics: TopicMap,
+@dataclass
+class DecodedBag:
+    """A piece of the bag, decoded: a :class:`RawBag` less its raw messages.
+
+    The raw messages are not needed once the joint states and contacts are decoded.
+
+    Attributes:
+        receive: Bag time (s) of every message read (clock included).
+        topic: Topic index (into ``topics``) of every message.
+        topics: The topics read.
+        joints: The joint states, decoded.
+        contacts: The contacts of each contact topic, decoded.
+    """
+
+    receive: np.ndarray
+    topic: np.ndarray
+    topics: list[str]
+    joints: JointColumns
+    contacts: dict[str, ContactColumns]
+
+
+def decoded_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES
+                   ) -> Generator[DecodedBag | str, None, None]:
+    """Yield the pieces of :func:`raw_pieces`, decoded; or, as the last item, a refusal.
+
+    A message that cannot be decoded is a refusal (rosbags would refuse it too: its error
+    is then the reader's).
+    """
+    for raw in raw_pieces(bag, topics, size):
+        if isinstance(raw, str):
+            yield raw
+            return
+        try:
+            yield DecodedBag(raw.receive, raw.topic, raw.topics,
+                             decode_joint_states(_raws(raw, _select(raw, topics.joint_states))),
+                             {t: decode_point_stamped(_raws(raw, _select(raw, t)))
+                              for pair in topics.contacts.values() for t in pair})
+        except Exception as exc:  # a message rosbags would refuse too
+            yield f'a message cannot be decoded ({type(exc).__name__})'
+            return
+
+
+def _piece(raw: DecodedBag, done: int, topics: TopicMap,
            fingers: list[tuple[str, FingerSupervisor, _Carry]], collector: Collector,
            progress: Callable[[int], None] | None) -> str | None:
     """Replay one piece of the bag (``done`` messages came before); None, or a refusal."""
     n = len(raw.receive)
     jsel = _select(raw, topics.joint_states)
-    try:
-        joints = decode_joint_states(_raws(raw, jsel))
-        contacts = {t: decode_point_stamped(_raws(raw, _select(raw, t)))
-                    for pair in topics.contacts.values() for t in pair}
-    except Exception as exc:  # a message rosbags would refuse too: its error is the reader's
-        return f'a message cannot be decoded ({type(exc).__name__})'
+    joints, contacts = raw.joints, raw.contacts
     for names, npos, nvel, neff in joints.layouts:
         if npos != len(names) or nvel not in (0, len(names)) or neff not in (0, len(names)):
             return 'a joint state with unequal arrays'
@@ -392,7 +451,7 @@ def _piece(raw: RawBag, done: int, topics: TopicMap,
     return None
 
 
-def _streams(raw: RawBag, topics: TopicMap, name: str, sup: FingerSupervisor, joints: Any,
+def _streams(raw: DecodedBag, topics: TopicMap, name: str, sup: FingerSupervisor, joints: Any,
              jsel: np.ndarray, contacts: dict[str, Any], carry: _Carry
              ) -> tuple[_Stream, _Stream, _Stream, _Stream] | str:
     """Return the finger's joint, proximal, distal and effort streams, or a refusal."""

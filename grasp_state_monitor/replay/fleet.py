@@ -135,7 +135,8 @@ REPORTS = ('all', 'flagged', 'none')
 
 def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any],
                 topics_override: dict[str, Any], *, report: bool | str = True,
-                progress: bool = False, method: str = 'batch') -> dict[str, Any]:
+                progress: bool = False, method: str = 'batch', fork: bool = False
+                ) -> dict[str, Any]:
     """Replay one bag and write its files into ``out_dir``; return a short result.
 
     Runs in the task's process (a local worker with ``--jobs``, a Dask worker with
@@ -158,6 +159,10 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
             error only.
         progress: Show a progress bar of the bag's messages.
         method: 'batch' or 'messages' (:func:`~grasp_state_monitor.replay.bag_replay.replay_bag`).
+        fork: Read the bag and write its timeline in forked processes of their own while
+            this one supervises (:mod:`~grasp_state_monitor.replay.pipeline`: the same
+            files; for a process that replays one bag at a time on a machine with a core to
+            spare, not for the fleet's workers).
 
     Returns:
         The result as a dict with the keys ``'bag'``, ``'out'``, ``'error'``,
@@ -183,8 +188,8 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     try:
         result = replay_bag(bag, config, topics, supervisor=supervisor,
                             config_path=config_path, progress=_ticker(bar), method=method,
-                            keep_rows=False, consumers=functools.partial(
-                                timeline_consumers, out, supervisor, rule != 'none'))
+                            keep_rows=False, fork=fork, consumers=functools.partial(
+                                timeline_consumers, out, supervisor, rule != 'none', fork))
     finally:
         if bar is not None:
             bar.close()
@@ -289,10 +294,13 @@ def _configuration(config_path: str, params: dict[str, Any], topics_override: di
     return config, topics, models
 
 
-def timeline_consumers(out: Path, supervisor: Any, report: bool) -> list[Any]:
+def timeline_consumers(out: Path, supervisor: Any, report: bool, fork: bool = False
+                       ) -> list[Any]:
     """Return what takes a bag's timeline as the replay makes it, in ``out``.
 
-    ``timeline.csv`` (:class:`~grasp_state_monitor.replay.timeline.TimelineWriter`), first,
+    ``timeline.csv`` (:class:`~grasp_state_monitor.replay.timeline.TimelineWriter`, in a
+    forked process of its own with ``fork``:
+    :class:`~grasp_state_monitor.replay.pipeline.ForkedConsumer`), first,
     and with ``report`` (a figure may be drawn) the part of the timeline ``report.png`` is
     drawn from (:class:`~grasp_state_monitor.viz.report.ReportTimeline`). A further consumer
     of the timeline's columns (``feed(columns)``, ``finish()``) is one more item here. (The
@@ -301,7 +309,12 @@ def timeline_consumers(out: Path, supervisor: Any, report: bool) -> list[Any]:
     """
     from grasp_state_monitor.replay.timeline import TimelineWriter
 
-    consumers: list[Any] = [TimelineWriter(out / 'timeline.csv')]
+    writer: Any = TimelineWriter(out / 'timeline.csv')
+    if fork:
+        from grasp_state_monitor.replay.pipeline import ForkedConsumer
+
+        writer = ForkedConsumer(writer)
+    consumers: list[Any] = [writer]
     if report:
         from grasp_state_monitor.viz.report import ReportTimeline
 
