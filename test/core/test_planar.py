@@ -264,6 +264,21 @@ def test_trajectory_keeps_the_object_fixed(name, radius):
         np.testing.assert_allclose(centre(k_new, th1 - step, th_new), start, atol=1e-12)
 
 
+@pytest.mark.parametrize('radius', [0.0, 0.01])
+@pytest.mark.parametrize('name', ['offset_crank', 'robotiq_2f85'])
+def test_one_states_trajectory_is_the_arrays_bit_for_bit(name, radius):
+    """point_trajectory (floats, for one live state) gives trajectory's values exactly."""
+    finger = FINGERS[name]()
+    rng = np.random.default_rng(9)
+    k2 = rng.uniform(1e-4, finger.l2, 2000)
+    th2 = rng.uniform(finger.theta2_min - 1.0, finger.theta2_max + 1.0, 2000)
+    dc, beta = finger.trajectory(k2, th2, radius)
+    states = zip(k2.tolist(), th2.tolist(), strict=True)
+    one = [finger.point_trajectory(k, t, radius) for k, t in states]
+    assert all(type(d) is float and type(b) is float for d, b in one)
+    np.testing.assert_array_equal(np.array(one), np.column_stack([dc, beta]))
+
+
 def test_coaxial_trajectories_are_the_papers():
     finger = load_finger('set2')
     planar = PlanarFinger.from_finger(finger)

@@ -289,7 +289,7 @@ class SlideClock:
         self._radius = shape.radius if shape.kind == 'circle' else 0.0
         # (torque, direction, stop, dc, travel left (ascending), time left, phi, whether
         # it ends in a peel) of the kept slide.
-        self._kept: tuple[float, int, float, float, list[float], list[float], float,
+        self._kept: tuple[float, int, float, float, FloatArray, FloatArray, float,
                           bool] | None = None
         # With inertia, the same key with the travel left (ascending), the unit inverse
         # rates there and the peel's time, of the kept path.
@@ -303,8 +303,8 @@ class SlideClock:
         """Return the family, dc and beta of the contact whose slide was predicted."""
         model = self._model
         if self.shape.kind != 'line':
-            dc, beta = model.trajectory(k2, theta2, self._radius)
-            return model.contact_family(self._radius), float(dc), float(beta)
+            dc, beta = model.point_trajectory(k2, theta2, self._radius)
+            return model.contact_family(self._radius), dc, beta
         # A line slides on one of its vertices: the one on the end state's trajectory.
         ends = model.trajectory(prediction.final_k2, prediction.final_theta2)
         k2b = min(k2 + self.shape.length, model.l2)
@@ -345,8 +345,9 @@ class SlideClock:
         peel = (peel_time(self._model, fam, self.damping, self.separation,
                           phi - beta0 - direction * travel, prediction) if peeled else 0.0)
         self.sampled += 1
-        self._kept = (torque, direction, stop, dc, (dist[-1] - dist)[::-1].tolist(),
-                      (times[-1] - times + peel)[::-1].tolist(), phi, peeled)
+        self._kept = (torque, direction, stop, dc,
+                      np.ascontiguousarray((dist[-1] - dist)[::-1]),
+                      np.ascontiguousarray((times[-1] - times + peel)[::-1]), phi, peeled)
         return float(times[-1] + peel)
 
     def _fits(self, kept: tuple[Any, ...], key: tuple[float, int, float, float, float, float,

@@ -828,6 +828,11 @@ class PlanarFinger:
         phi = np.asarray(theta2, dtype=float) + self.distal_surface.angle
         return self.contact_family(radius).to_param(np.asarray(k2, dtype=float), phi)
 
+    def point_trajectory(self, k2: float, theta2: float, radius: float = 0.0
+                         ) -> tuple[float, float]:
+        """Return :meth:`trajectory` of one state (m, rad) as floats, value for value."""
+        return self.contact_family(radius).point_param(k2, theta2 + self.distal_surface.angle)
+
     def trajectory_state(self, dc: ArrayLike, beta: ArrayLike,
                          radius: float = 0.0) -> tuple[FloatArray, FloatArray]:
         """Return ``(k2, theta2)`` (m, rad) at position ``beta`` of trajectory ``dc``."""

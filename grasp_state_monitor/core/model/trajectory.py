@@ -50,6 +50,17 @@ class ContactFamily:
         cy = k2 * s + self.radius * c
         return np.hypot(cx, cy), np.arctan2(cy, cx)
 
+    def point_param(self, k2: float, theta2: float) -> tuple[float, float]:
+        """Return ``(dc, beta)`` of one state ``(k2, theta2)`` (m, rad), as floats.
+
+        :meth:`to_param` of a single state, value for value (the same operations and
+        ufuncs), without its arrays: about a third of its time on one state.
+        """
+        c, s = float(np.cos(theta2)), float(np.sin(theta2))
+        cx = self.l1 + k2 * c - self.radius * s
+        cy = k2 * s + self.radius * c
+        return float(np.hypot(cx, cy)), float(np.arctan2(cy, cx))
+
     def to_state(self, dc: FloatArray | float, beta: FloatArray
                  ) -> tuple[FloatArray, FloatArray]:
         """Return ``(k2, theta2)`` on trajectory ``dc`` at parameter ``beta`` (m, rad).
