@@ -14,8 +14,13 @@ Rows:
   Bags: set 2, 100k messages, sqlite3 and mcap; the 2F-85, 100k messages, mcap; set 2,
   1M (and 5M) messages, mcap, once (the process's start spread over ten times the work).
 * ``replay_peak_rss[<bag>]``: the peak resident memory (MB) of that command (``wait4``'s
-  ``ru_maxrss``), beside the rosbags process's on the same bag; set 2 in mcap, 100k and
-  1M messages, and 5M with ``GSM_BENCH_LONG=1`` (a few minutes more). Target <= 250 MB.
+  ``ru_maxrss``: its largest process), beside the rosbags process's on the same bag; set 2
+  in mcap, 100k and 1M messages, and 5M with ``GSM_BENCH_LONG=1`` (a few minutes more).
+  Target <= 250 MB.
+* ``replay_peak_pss[<bag>, all N processes]``: the peak of the summed proportional set
+  size of the command's processes (a replay of one bag reads and writes in forked
+  processes of its own: :mod:`grasp_state_monitor.replay.pipeline`), sampled from
+  ``/proc`` in a run of its own, beside the rosbags process's the same way.
 * ``replay_rss_per_million[set2, mcap]``: the growth of that peak (MB) per million
   messages, between the two largest bags; baseline: rosbags' growth. Target about 0.
 * ``replay_imports[--no-report]``: ``python -X importtime`` of that command, the sum of its
@@ -107,6 +112,62 @@ def _process(args: list[str], env: dict[str, str]) -> tuple[float, float]:
     return float(wall), int(rss) / 1024.0
 
 
+def _children(pid: int) -> list[int]:
+    """Return the pids of a process's children (all its threads'), [] once it is gone."""
+    out: list[int] = []
+    try:
+        for task in os.listdir(f'/proc/{pid}/task'):
+            with open(f'/proc/{pid}/task/{task}/children') as fh:
+                out += [int(c) for c in fh.read().split()]
+    except OSError:
+        pass
+    return out
+
+
+def _pss_kb(pid: int) -> int:
+    """Return a process's proportional set size (kB; shared pages split), 0 once gone."""
+    try:
+        with open(f'/proc/{pid}/smaps_rollup') as fh:
+            for line in fh:
+                if line.startswith('Pss:'):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def _tree_memory(args: list[str], env: dict[str, str]) -> tuple[float, int]:
+    """Run a command; return the peak of its processes' summed PSS (MB) and their count.
+
+    Sampled every 10 ms from ``/proc`` (a replay forks its reading and its writing: the
+    largest process's ``ru_maxrss`` alone would not show them), in a run of its own: the
+    sampling costs CPU, so no time is taken from it.
+    """
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    peak = most = 0
+    while proc.poll() is None:
+        tree = [proc.pid]
+        for pid in tree:
+            tree += _children(pid)
+        peak = max(peak, sum(map(_pss_kb, tree)))
+        most = max(most, len(tree))
+        time.sleep(0.01)
+    if proc.returncode != 0:
+        raise RuntimeError(f'{args[0]} exited {proc.returncode}')
+    return peak / 1024.0, most
+
+
+def _tree_rows(label: str, bag: Path, config: Path, out: Path, env: dict[str, str]
+               ) -> list[dict[str, Any]]:
+    """Return the row of the replay's memory over all its processes (:func:`_tree_memory`)."""
+    pss, count = _tree_memory(_command(bag, config, out), env)
+    base, _ = _tree_memory([sys.executable, '-c', ROSBAGS_READ, str(bag)], env)
+    return [_row(f'replay_peak_pss[{label}, all {count} processes]', pss, 'MB',
+                 'rosbags read + deserialize, whole process', base,
+                 f'<= {TARGET_RSS_MB:g}')]
+
+
 def _both(bag: Path, config: Path, out: Path, env: dict[str, str], repeat: int
           ) -> tuple[tuple[float, float], tuple[float, float]]:
     """Return (best wall, peak RSS) of the replay and of the rosbags read, interleaved."""
@@ -164,6 +225,7 @@ def _process_rows(root: Path, env: dict[str, str], rec: Any, quick: bool = False
             rows.append(_row(f'replay_peak_rss[{label}]', rss, 'MB',
                              'rosbags read + deserialize, whole process', base_rss,
                              f'<= {TARGET_RSS_MB:g}'))
+            rows += _tree_rows(label, bag, config, root / 'out', env)
             rows += _jit_rows(label, bag, config, root, env, n)
     return rows
 
@@ -196,6 +258,7 @@ def _memory_rows(root: Path, env: dict[str, str], rec: Any, first: dict[str, Any
         rows.append(_row(f'replay_peak_rss[{label}]', rss, 'MB',
                          'rosbags read + deserialize, whole process', base_rss,
                          f'<= {TARGET_RSS_MB:g}'))
+        rows += _tree_rows(label, bag, SET2, root / 'out', env)
         points.append((n, rss, base_rss))
         subprocess.run(['rm', '-rf', str(bag)], check=True)
     (n0, r0, b0), (n1, r1, b1) = points[-2], points[-1]

@@ -13,7 +13,9 @@ consecutive messages, so that the memory is set by the piece and not by the bag:
    and the raw bytes, holding only the chunks whose log times interleave);
    :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint states and contacts
    straight into numpy arrays (about 15 times faster than rosbags' deserialization of the
-   same messages, which builds one Python object per message).
+   same messages, which builds one Python object per message). With ``fork`` this step
+   runs in a forked process of its own, one piece ahead of the others
+   (:mod:`~grasp_state_monitor.replay.pipeline`): it reads the bag alone.
 2. **Check in columns.** The input checks of
    :mod:`~grasp_state_monitor.supervision.checks` run over whole arrays
    (``joints_accepted``, ``contacts_accepted``, ``stamps_accepted``). A bag with any

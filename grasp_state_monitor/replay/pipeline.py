@@ -18,13 +18,17 @@ columns out):
   and takes back the consumer as it ended (its ``rows``, its ``error``), which the proxy
   then answers for.
 
-The outputs are those of the replay in one process, byte for byte (the same code, the same
-order of pieces); the tests hold them to it. What does not fork: a process without a second
-usable CPU or without the ``fork`` start method (:func:`can_fork`), and the fleet's workers,
-which already run one bag per CPU. A child that fails or dies is a refusal for the reader
-(the replay falls back on the messages, which reads the bag again and names its problem)
-and an ``error`` for the writer; a child never outlives the replay (:meth:`ForkedConsumer.
-discard`, and the children are daemons).
+The children run :data:`CHILD_NICENESS` nicer than the replay's process: the supervision is
+the longest stage, and with three busy processes on two cores each would otherwise get two
+thirds of a core. The outputs are those of the replay in one process, byte for byte (the
+same code, the same order of pieces); the tests hold them to it.
+
+What does not fork: a process without a second usable CPU or without the ``fork`` start
+method (:func:`can_fork`), and the fleet's workers, which already run one bag per CPU. A
+child that fails or dies is a refusal for the reader (the replay falls back on the
+messages, which reads the bag again and names its problem) and an ``error`` for the
+writer; a child never outlives the replay (:meth:`ForkedConsumer.discard`, and the
+children are daemons).
 """
 
 from __future__ import annotations
@@ -36,7 +40,7 @@ import os
 import pickle
 from typing import Any, TypeVar
 
-__all__ = ['ForkedConsumer', 'can_fork', 'forked_items']
+__all__ = ['CHILD_NICENESS', 'ForkedConsumer', 'can_fork', 'forked_items']
 
 _Item = TypeVar('_Item')
 #: Message kinds through the pipes.
@@ -63,6 +67,7 @@ def _context() -> Any:
 
 def _produce(make: Callable[[], Iterator[Any]], conn: Any) -> None:
     """Send every item of ``make()``, then the end or the failure (the reading child)."""
+    _yield_to_parent()
     try:
         for item in make():
             conn.send_bytes(pickle.dumps((_ITEM, item), pickle.HIGHEST_PROTOCOL))
@@ -70,9 +75,33 @@ def _produce(make: Callable[[], Iterator[Any]], conn: Any) -> None:
     except BrokenPipeError:    # the replay stopped reading: nothing to tell it
         pass
     except BaseException as exc:   # anything: the parent is told, and falls back
-        conn.send_bytes(pickle.dumps((_FAILED, f'{type(exc).__name__}: {exc}')))
-    finally:
-        conn.close()
+        with contextlib.suppress(OSError):
+            conn.send_bytes(pickle.dumps((_FAILED, f'{type(exc).__name__}: {exc}')))
+    conn.close()
+    _leave()
+
+
+#: How much nicer than the replay's process its children run (``os.nice``).
+CHILD_NICENESS = 10
+
+
+def _yield_to_parent() -> None:
+    """Lower this child's priority, so that the replay's own process keeps a core.
+
+    The supervision is the pipeline's longest stage; with three busy processes on two
+    cores, the scheduler would otherwise give each two thirds of a core.
+    """
+    with contextlib.suppress(OSError):
+        os.nice(CHILD_NICENESS)
+
+
+def _leave() -> None:
+    """End a child at once: no exit handlers or stream flushes inherited from the parent.
+
+    They are the parent's to run (a lock that another of its threads held at the fork
+    would never be released here).
+    """
+    os._exit(0)
 
 
 def forked_items(make: Callable[[], Iterator[_Item]], failed: Callable[[str], _Item]
@@ -114,6 +143,7 @@ def forked_items(make: Callable[[], Iterator[_Item]], failed: Callable[[str], _I
 
 def _consume(consumer: Any, conn: Any) -> None:
     """Feed every piece to ``consumer``; at the end, send it back (the writing child)."""
+    _yield_to_parent()
     try:
         while True:
             kind, value = pickle.loads(conn.recv_bytes())
@@ -127,8 +157,8 @@ def _consume(consumer: Any, conn: Any) -> None:
     except BaseException as exc:   # anything: the parent is told at the end
         with contextlib.suppress(OSError):
             conn.send_bytes(pickle.dumps((_FAILED, f'{type(exc).__name__}: {exc}')))
-    finally:
-        conn.close()
+    conn.close()
+    _leave()
 
 
 class ForkedConsumer:

@@ -17,7 +17,12 @@ from grasp_state_monitor.bags.writer import write_messages
 from grasp_state_monitor.replay import batch as batch_module
 from grasp_state_monitor.replay.bag_replay import load_config, replay_bag, topic_map
 from grasp_state_monitor.replay.fleet import timeline_consumers
-from grasp_state_monitor.replay.pipeline import can_fork, forked_items, ForkedConsumer
+from grasp_state_monitor.replay.pipeline import (
+    can_fork,
+    CHILD_NICENESS,
+    forked_items,
+    ForkedConsumer,
+)
 from grasp_state_monitor.replay.timeline import TimelineWriter
 from grasp_state_monitor.supervision.fields import (
     REPORT_FIELDS,
@@ -43,6 +48,16 @@ def test_the_items_come_in_order_from_the_child():
     got = list(forked_items(lambda: numbers(50), str))
     assert [g['i'] for g in got] == list(range(50))
     assert all(np.array_equal(g['values'], np.arange(g['i'], dtype=float)) for g in got)
+
+
+def niceness():
+    yield os.nice(0)
+
+
+def test_the_children_yield_the_cpu_to_the_supervision():
+    """The reading child runs CHILD_NICENESS nicer than this process (the supervision)."""
+    mine = os.nice(0)
+    assert list(forked_items(niceness, str)) == [min(mine + CHILD_NICENESS, 19)]
 
 
 def test_a_failure_in_the_child_is_the_last_item_naming_it():
