@@ -41,13 +41,19 @@ class TypesOnceReader(AnyReader):
     """:class:`~rosbags.highlevel.AnyReader` that builds the types of a set of definitions once.
 
     The first bag of a set of definitions is opened by rosbags as usual (its readers are
-    opened a second time for it); a later bag with the same definitions gets the typestore
-    built then. A bag whose types rosbags refuses raises as with rosbags, every time.
+    opened a second time for it, to compare its definitions with those kept, unless none
+    are kept yet); a later bag with the same definitions gets the typestore built then. A
+    bag whose types rosbags refuses raises as with rosbags, every time.
     """
 
     def _open(self) -> None:
         """Open the readers; reuse the typestore of the same definitions if there is one."""
         assert self.stack is not None
+        if not _TYPESTORES:   # none to reuse: rosbags' own open, once, and keep its types
+            super()._open()
+            _TYPESTORES[definitions_key(self.connections, self.is2,
+                                        self.default_typestore)] = self.typestore
+            return
         for reader in self.readers:
             self.stack.enter_context(reader)
         connections = [c for reader in self.readers for c in reader.connections]

@@ -41,8 +41,8 @@ from grasp_state_monitor.bags.integrity import (
     storage_files,
 )
 
-__all__ = ['COUNTS_DIFFER', 'Pieces', 'RawPiece', 'mcap_pieces', 'rosbags_pieces',
-           'sqlite3_pieces']
+__all__ = ['COUNTS_DIFFER', 'PieceSizes', 'Pieces', 'RawPiece', 'mcap_pieces',
+           'rosbags_pieces', 'sqlite3_pieces']
 
 #: Why a walk stops when the storage holds other message counts than ``metadata.yaml`` says.
 COUNTS_DIFFER = 'message counts differ from metadata.yaml'
@@ -69,6 +69,33 @@ class RawPiece:
 
 #: A walk: pieces of messages; a string (the last item) says why the walk stopped short.
 Pieces = Iterator[RawPiece | str]
+
+
+class PieceSizes:
+    """The sizes (messages) of a walk's successive pieces.
+
+    ``size`` each; with ``first``, a ramp before: ``first``, twice that, ... while below
+    ``size`` (a reader that waits for the first piece gets one sooner).
+
+    >>> sizes = PieceSizes(20, first=4)
+    >>> [sizes.advance() for _ in range(5)]
+    [4, 8, 16, 20, 20]
+    """
+
+    def __init__(self, size: int, first: int | None = None) -> None:
+        self.size = size
+        #: The size of the next piece.
+        self.current = size if first is None else min(first, size)
+
+    def advance(self) -> int:
+        """Return the size of the next piece, and move on to the one after it."""
+        current = self.current
+        self.current = min(2 * current, self.size)
+        return current
+
+
+def _sizes(size: int | PieceSizes) -> PieceSizes:
+    return size if isinstance(size, PieceSizes) else PieceSizes(size)
 
 
 def _connmap(storage: Any, wanted: Collection[Any]) -> dict[int, Any]:
@@ -135,15 +162,15 @@ def _sqlite3_query(ids: Collection[int]) -> str:
                      'ORDER BY timestamp'])
 
 
-def sqlite3_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int
-                   ) -> Pieces | None:
+def sqlite3_pieces(bag: Path, reader: Any, wanted: Collection[Any],
+                   size: int | PieceSizes) -> Pieces | None:
     """Return the walk of an open one-file sqlite3 bag, None for another bag.
 
     Args:
         bag: The rosbag2 directory.
         reader: rosbags' open ``rosbags.rosbag2.Reader`` of it.
         wanted: The bag-level connections to read.
-        size: Messages per piece.
+        size: Messages per piece (or the sizes of the pieces in turn).
     """
     from rosbags.rosbag2.storage_sqlite3 import Sqlite3Reader
 
@@ -158,8 +185,8 @@ def sqlite3_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int
                          problem, size)
 
 
-def _sqlite3_walk(storage: Any, ids: dict[int, int], problem: str | None, size: int
-                  ) -> Pieces:
+def _sqlite3_walk(storage: Any, ids: dict[int, int], problem: str | None,
+                  size: int | PieceSizes) -> Pieces:
     """Fetch the rows of the storage's connections ``ids`` (storage id -> bag-level id)."""
     if problem is not None:
         yield COUNTS_DIFFER
@@ -171,7 +198,8 @@ def _sqlite3_walk(storage: Any, ids: dict[int, int], problem: str | None, size: 
     topic_ids = tuple(set(ids))
     try:
         cursor = storage.dbconn.execute(_sqlite3_query(topic_ids), topic_ids)
-        while rows := list(islice(cursor, size)):
+        sizes = _sizes(size)
+        while rows := list(islice(cursor, sizes.advance())):
             cids, times, raws = (list(col) for col in zip(*rows, strict=True))
             if not all(type(t) is int for t in times):
                 yield 'a message row whose bag time is not an integer (a damaged row)'
@@ -207,17 +235,18 @@ def _clusters(chunks: list[Any]) -> list[list[int]]:
 
 
 class _Pieces:
-    """Gather messages ``(channel, time, raw)`` into pieces of ``size``."""
+    """Gather messages ``(channel, time, raw)`` into pieces of ``size`` (or its sizes)."""
 
-    def __init__(self, ids: dict[int, int], size: int) -> None:
-        self.ids, self.size = ids, size
+    def __init__(self, ids: dict[int, int], size: int | PieceSizes) -> None:
+        self.ids, self.sizes = ids, _sizes(size)
         self.held: list[tuple[int, int, bytes]] = []
 
     def add(self, messages: list[tuple[int, int, bytes]]) -> Iterator[RawPiece]:
         """Take messages; yield the pieces that are full."""
         self.held.extend(messages)
-        while len(self.held) >= self.size:
-            piece, self.held = self.held[:self.size], self.held[self.size:]
+        while len(self.held) >= self.sizes.current:
+            size = self.sizes.advance()
+            piece, self.held = self.held[:size], self.held[size:]
             yield self._piece(piece)
 
     def rest(self) -> Iterator[RawPiece]:
@@ -232,7 +261,8 @@ class _Pieces:
                         [m[2] for m in messages])
 
 
-def mcap_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int) -> Pieces | None:
+def mcap_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int | PieceSizes
+                ) -> Pieces | None:
     """Return the walk of an open one-file mcap bag with a chunk index, None for another bag.
 
     rosbags reads the chunks of the summary's chunk index that hold a wanted channel (by
@@ -244,7 +274,7 @@ def mcap_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int) -> P
         bag: The rosbag2 directory.
         reader: rosbags' open ``rosbags.rosbag2.Reader`` of it.
         wanted: The bag-level connections to read.
-        size: Messages per piece.
+        size: Messages per piece (or the sizes of the pieces in turn).
     """
     from rosbags.rosbag2.storage_mcap import McapReader
 
@@ -256,8 +286,8 @@ def mcap_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int) -> P
     return _mcap_walk(bag, Path(storage.path), list(storage.chunks), ids, size)
 
 
-def _mcap_walk(bag: Path, file: Path, chunks: list[Any], ids: dict[int, int], size: int
-               ) -> Pieces:
+def _mcap_walk(bag: Path, file: Path, chunks: list[Any], ids: dict[int, int],
+               size: int | PieceSizes) -> Pieces:
     """Walk an mcap file (see :func:`mcap_pieces`); ``ids``: channel id -> bag-level id."""
     index = {info.chunk_start_offset: info for info in chunks}
     if len(index) != len(chunks):
@@ -319,7 +349,8 @@ def _mcap_counts(bag: Path, name: str, counts: dict[str, int]) -> Iterator[str]:
 # -- any other bag -------------------------------------------------------------------------------
 
 
-def rosbags_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int) -> Pieces:
+def rosbags_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int | PieceSizes
+                   ) -> Pieces:
     """Walk a bag with rosbags' own reader of it, then make the integrity checks.
 
     Args:
@@ -327,18 +358,20 @@ def rosbags_pieces(bag: Path, reader: Any, wanted: Collection[Any], size: int) -
         reader: rosbags' open ``rosbags.rosbag2.Reader`` of it (one bag: it yields
             AnyReader's order, without its merge).
         wanted: The bag-level connections to read.
-        size: Messages per piece.
+        size: Messages per piece (or the sizes of the pieces in turn).
     """
     if storage_crc_problems(bag):
         yield 'an mcap CRC fails'
         return
     piece = RawPiece([], [], [])
+    sizes = _sizes(size)
     try:
         for conn, t_ns, raw in reader.messages(connections=wanted):
             piece.conn_ids.append(conn.id)
             piece.times.append(t_ns)
             piece.raws.append(raw)
-            if len(piece) >= size:
+            if len(piece) >= sizes.current:
+                sizes.advance()
                 yield piece
                 piece = RawPiece([], [], [])
     except Exception as exc:  # rosbags' and the storage plugins' own errors

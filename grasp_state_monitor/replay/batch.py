@@ -94,6 +94,7 @@ from grasp_state_monitor.bags.cdr import (
 )
 from grasp_state_monitor.bags.rawwalk import (
     mcap_pieces,
+    PieceSizes,
     RawPiece,
     rosbags_pieces,
     sqlite3_pieces,
@@ -130,6 +131,9 @@ __all__ = ['PIECE_MESSAGES', 'Collector', 'RawBag', 'raw_pieces', 'replay_column
 _JOINT, _PROXIMAL, _DISTAL = 0, 1, 2
 #: Messages of the bag analysed at a time (a piece): the memory of a replay is set by it.
 PIECE_MESSAGES = 1 << 14
+#: Messages of the first piece read in a process of its own (the pieces after it double up
+#: to :data:`PIECE_MESSAGES`): the supervision waits that long before it starts.
+FIRST_PIECE = 1 << 10
 #: Messages between two runs of the cyclic garbage collector, paused during a replay.
 _COLLECT_EVERY = 1 << 16
 
@@ -168,8 +172,8 @@ class RawBag:
     raws: list[bytes]
 
 
-def raw_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES
-               ) -> Iterator[RawBag | str]:
+def raw_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES,
+               first: int | None = None) -> Iterator[RawBag | str]:
     """Read the raw messages of a rosbag2 bag's mapped topics in rosbags' order, in pieces.
 
     rosbags opens the bag (metadata, topics, types: those of definitions met before in the
@@ -179,9 +183,11 @@ def raw_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES
     separate integrity checks.
 
     Yields:
-        Pieces of ``size`` messages (the last one shorter), or, as the last item, why the
-        bag is left to the per-message replay (a ROS 1 bag, a missing topic or another
-        type, an error of rosbags or of the integrity checks).
+        Pieces of ``size`` messages (the last one shorter; with ``first``, the pieces
+        before grow from ``first`` messages: :class:`~grasp_state_monitor.bags.rawwalk.
+        PieceSizes`), or, as the last item, why the bag is left to the per-message replay
+        (a ROS 1 bag, a missing topic or another type, an error of rosbags or of the
+        integrity checks).
     """
     from grasp_state_monitor.bags.opening import TypesOnceReader
 
@@ -195,12 +201,13 @@ def raw_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES
         yield f'rosbags: {type(exc).__name__}'
         return
     try:
-        yield from _walk(bag, topics, reader, size)
+        yield from _walk(bag, topics, reader, PieceSizes(size, first))
     finally:
         reader.close()
 
 
-def _walk(bag: Path, topics: TopicMap, reader: Any, size: int) -> Iterator[RawBag | str]:
+def _walk(bag: Path, topics: TopicMap, reader: Any, size: PieceSizes
+          ) -> Iterator[RawBag | str]:
     """Yield the pieces of a bag open in rosbags' ``reader`` (see :func:`raw_pieces`)."""
     if not reader.is2:
         yield 'not a rosbag2 bag'
@@ -348,7 +355,8 @@ def _replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collect
     """:func:`replay_columns`, with the cyclic garbage collector left to the caller."""
     fingers = [(name, sup, _Carry()) for name, sup in supervisor.fingers.items()]
     pieces: Generator[DecodedBag | str, None, None] = (
-        forked_items(functools.partial(decoded_pieces, bag, topics, piece), str) if fork
+        forked_items(functools.partial(decoded_pieces, bag, topics, piece, FIRST_PIECE), str)
+        if fork
         else decoded_pieces(bag, topics, piece))
     with contextlib.closing(pieces):
         return _pieces(pieces, topics, fingers, collector, progress)
@@ -395,14 +403,14 @@ class DecodedBag:
     contacts: dict[str, ContactColumns]
 
 
-def decoded_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES
-                   ) -> Generator[DecodedBag | str, None, None]:
+def decoded_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES,
+                   first: int | None = None) -> Generator[DecodedBag | str, None, None]:
     """Yield the pieces of :func:`raw_pieces`, decoded; or, as the last item, a refusal.
 
     A message that cannot be decoded is a refusal (rosbags would refuse it too: its error
     is then the reader's).
     """
-    for raw in raw_pieces(bag, topics, size):
+    for raw in raw_pieces(bag, topics, size, first):
         if isinstance(raw, str):
             yield raw
             return
@@ -547,8 +555,7 @@ def _finger(name: str, sup: FingerSupervisor,
     jstream, prox, dist, efforts = streams
     scale = collector._scale[name]
     for stream, which in ((prox, 'proximal'), (dist, 'distal')):
-        for x in stream.values[0].tolist():
-            scale.feed(which, x)
+        scale.feed_many(which, stream.values[0])
     # The finger's messages in reading order, each of one stream.
     index = np.concatenate([st.index for st in (jstream, prox, dist)])
     kind = np.concatenate([np.full(len(st.index), k)

@@ -31,6 +31,8 @@ import math
 from grasp_state_monitor.conventions import LOSS_HOLD_S
 from grasp_state_monitor.core.outcome import Outcome
 from grasp_state_monitor.supervision.supervisor import Level
+import numpy as np
+from numpy.typing import NDArray
 
 __all__ = [
     'GRASP_OUTCOMES',
@@ -165,6 +167,27 @@ class ContactScaleWatch:
                 self._max[which] = x
             if x < self._min[which]:
                 self._min[which] = x
+
+    def feed_many(self, which: str, xs: NDArray[np.float64]) -> None:
+        """Feed contact locations ``xs`` (m, NaN = none) in turn: :meth:`feed` of each.
+
+        >>> watch = ContactScaleWatch(0.05, 0.04)
+        >>> watch.feed_many('distal', np.array([0.01, math.nan, -0.0, 0.03]))
+        >>> watch._n['distal'], watch._min['distal'], watch._max['distal']
+        (3, -0.0, 0.03)
+        """
+        if which not in self._n:
+            return
+        values = xs[~np.isnan(xs)]
+        if not len(values):
+            return
+        self._n[which] += len(values)
+        # The first of equal extremes, as one by one (-0.0 and 0.0 are equal).
+        top, bottom = float(values[np.argmax(values)]), float(values[np.argmin(values)])
+        if top > self._max[which]:
+            self._max[which] = top
+        if bottom < self._min[which]:
+            self._min[which] = bottom
 
     def problems(self) -> list[str]:
         """Return what is implausible about the contacts fed so far (empty if nothing)."""

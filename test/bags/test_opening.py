@@ -72,3 +72,26 @@ def test_a_bag_whose_type_hash_is_wrong_is_refused_every_time(tmp_path):
             TypesOnceReader([bad]).open()
         assert str(info.value) == str(rosbags_error.value)
     assert opened(TypesOnceReader, good)[:3] == opened(AnyReader, good)[:3]
+
+
+def test_the_first_bag_of_a_process_is_opened_once(tmp_path, monkeypatch):
+    """Nothing kept yet: rosbags' own open, once; a later bag is opened twice, to compare."""
+    from grasp_state_monitor.bags import opening
+    from rosbags.rosbag2.reader import Reader
+
+    first = write_small(tmp_path / 'first')
+    second = write_small(tmp_path / 'second', offset=0.5)
+    opens = []
+    real = Reader.open
+
+    def counted(self):
+        opens.append(self)
+        return real(self)
+
+    monkeypatch.setattr(opening, '_TYPESTORES', {})
+    monkeypatch.setattr(Reader, 'open', counted)
+    got1 = opened(TypesOnceReader, first)
+    assert len(opens) == 1
+    got2 = opened(TypesOnceReader, second)
+    assert len(opens) == 2 and got2[4] is got1[4]
+    assert got1[:3] == opened(AnyReader, first)[:3]

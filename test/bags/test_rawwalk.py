@@ -17,6 +17,7 @@ from grasp_state_monitor.bags.rawwalk import (
     _clusters,
     COUNTS_DIFFER,
     mcap_pieces,
+    PieceSizes,
     RawPiece,
     rosbags_pieces,
     sqlite3_pieces,
@@ -121,6 +122,16 @@ def test_rosbags_own_walk_reads_the_same_in_pieces(shuffled):
     walked, theirs = walk(shuffled, 4096, kind='rosbags')
     assert walked is not None and walked[0] == theirs and walked[1] is None
     assert walked[2] == [4096] * (COUNT // 4096) + [COUNT % 4096]
+
+
+@pytest.mark.parametrize('kind', [None, 'rosbags'])
+def test_the_first_pieces_grow_from_a_short_one(shuffled, kind):
+    """PieceSizes(5000, first=300): 300, 600, 1200, 2400, 4800, then 5000; the same messages."""
+    walked, theirs = walk(shuffled, PieceSizes(5000, first=300), kind)
+    assert walked is not None and walked[0] == theirs and walked[1] is None
+    ramp = [300, 600, 1200, 2400, 4800]
+    rest = COUNT - sum(ramp)
+    assert walked[2] == ramp + [5000] * (rest // 5000) + [rest % 5000]
 
 
 def test_the_mcap_bag_has_chunks_that_overlap_in_time(tmp_path_factory):

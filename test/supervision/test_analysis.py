@@ -8,6 +8,7 @@ from pathlib import Path
 from grasp_state_monitor import conventions
 from grasp_state_monitor.supervision import analysis
 from grasp_state_monitor.supervision.analysis import (
+    ContactScaleWatch,
     is_loss_warning,
     judge,
     lead_time,
@@ -16,6 +17,7 @@ from grasp_state_monitor.supervision.analysis import (
     LossWatch,
     OutcomeWatch,
 )
+import numpy as np
 import pytest
 
 NAN = math.nan
@@ -107,3 +109,24 @@ def test_the_mujoco_judge_takes_the_loss_hold_from_the_one_shared_definition():
         names += [n.module or '' for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
         assert not [n for n in names if n.startswith(('grasp_state_monitor.core',
                                                       'grasp_state_monitor.supervision'))], path
+
+
+def test_contacts_fed_in_columns_are_watched_as_one_by_one():
+    """feed_many is feed of each value: counts, extremes (-0.0 against 0.0 too), problems."""
+    rng = np.random.default_rng(3)
+    for trial in range(200):
+        one, many = ContactScaleWatch(0.05, 0.04), ContactScaleWatch(0.05, 0.04)
+        for _ in range(int(rng.integers(1, 4))):
+            xs = rng.choice([math.nan, 0.0, -0.0, 1e-4, 0.002, 0.03, 0.05, math.inf],
+                            size=int(rng.integers(0, 30)))
+            xs = xs * (0.01 if trial % 3 == 0 else 1.0)
+            which = ['proximal', 'distal', 'elsewhere'][int(rng.integers(0, 3))]
+            for x in xs.tolist():
+                one.feed(which, x)
+            many.feed_many(which, xs)
+        for which in ('proximal', 'distal'):
+            assert one._n[which] == many._n[which]
+            for a, b in ((one._max[which], many._max[which]),
+                         (one._min[which], many._min[which])):
+                assert a == b and math.copysign(1.0, a) == math.copysign(1.0, b)
+        assert one.problems() == many.problems()
