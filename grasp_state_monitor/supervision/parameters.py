@@ -30,7 +30,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-import difflib
 import itertools
 import math
 import os
@@ -839,6 +838,8 @@ def unknown_parameter(name: str, known: Iterable[str]) -> ParameterError:
     """Return the error for a name not in the table, with the closest known name."""
     if not name:
         return ParameterError("''", 'a parameter name must not be empty')
+    import difflib  # only for a name that is not known (10 ms of import)
+
     close = difflib.get_close_matches(name[:MAX_NAME_CHARS], sorted(known), n=1, cutoff=0.75)
     hint = f' (did you mean {close[0]}?)' if close else ''
     return ParameterError(name, f'unknown parameter{hint}')
