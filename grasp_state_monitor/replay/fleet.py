@@ -160,9 +160,10 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
         progress: Show a progress bar of the bag's messages.
         method: 'batch' or 'messages' (:func:`~grasp_state_monitor.replay.bag_replay.replay_bag`).
         fork: Read the bag and write its timeline in forked processes of their own while
-            this one supervises (:mod:`~grasp_state_monitor.replay.pipeline`: the same
-            files; for a process that replays one bag at a time on a machine with a core to
-            spare, not for the fleet's workers).
+            this one supervises, if the bag is long enough for it to pay
+            (:mod:`~grasp_state_monitor.replay.pipeline`: the same files; for a process
+            that replays one bag at a time on a machine with a core to spare, not for the
+            fleet's workers).
 
     Returns:
         The result as a dict with the keys ``'bag'``, ``'out'``, ``'error'``,
@@ -180,6 +181,10 @@ def process_bag(bag: str, out_dir: str, config_path: str, params: dict[str, Any]
     missing = missing_bag(bag)
     if missing is not None:
         return unwritten_result(bag, out_dir, missing)
+    if fork:
+        from grasp_state_monitor.replay.pipeline import worth_forking
+
+        fork = worth_forking(bag)
     config, topics, models = configured(config_path, params, topics_override)
     supervisor = build_supervisor(config, topics, models)
     out = Path(out_dir)

@@ -24,7 +24,9 @@ thirds of a core. The outputs are those of the replay in one process, byte for b
 same code, the same order of pieces); the tests hold them to it.
 
 What does not fork: a process without a second usable CPU or without the ``fork`` start
-method (:func:`can_fork`), and the fleet's workers, which already run one bag per CPU. A
+method (:func:`can_fork`), a bag shorter than :data:`FORK_MIN_BYTES` (:func:`worth_forking`:
+the children's start would cost more than they save), and the fleet's workers, which
+already run one bag per CPU. A
 child that fails or dies is a refusal for the reader (the replay falls back on the
 messages, which reads the bag again and names its problem) and an ``error`` for the
 writer; a child never outlives the replay (:meth:`ForkedConsumer.discard`, and the
@@ -37,14 +39,37 @@ from collections.abc import Callable, Generator, Iterator
 import contextlib
 import multiprocessing
 import os
+from pathlib import Path
 import pickle
 from typing import Any, TypeVar
 
-__all__ = ['CHILD_NICENESS', 'ForkedConsumer', 'can_fork', 'forked_items']
+__all__ = ['CHILD_NICENESS', 'FORK_MIN_BYTES', 'ForkedConsumer', 'can_fork', 'forked_items',
+           'worth_forking']
 
 _Item = TypeVar('_Item')
 #: Message kinds through the pipes.
 _ITEM, _END, _FAILED = 0, 1, 2
+
+
+#: Storage bytes from which a bag is worth forking for (about 60 000 set-2 messages). Below,
+#: the children's start (a process, rosbags' import, the bag's types) outweighs the reading
+#: and writing they take off the supervision.
+FORK_MIN_BYTES = 8 << 20
+
+
+def worth_forking(bag: str | os.PathLike[str]) -> bool:
+    """Whether a bag is long enough for its reading and writing to go to processes of their own.
+
+    Its storage files (a rosbag2 directory's ``.db3`` and ``.mcap``, or a ROS 1 file) hold
+    at least :data:`FORK_MIN_BYTES`; False for a path that is neither.
+    """
+    path = Path(bag)
+    try:
+        files = ([p for p in path.iterdir() if p.suffix in ('.db3', '.mcap')]
+                 if path.is_dir() else [path])
+        return sum(p.stat().st_size for p in files) >= FORK_MIN_BYTES
+    except OSError:
+        return False
 
 
 def can_fork() -> bool:

@@ -20,8 +20,10 @@ from grasp_state_monitor.replay.fleet import timeline_consumers
 from grasp_state_monitor.replay.pipeline import (
     can_fork,
     CHILD_NICENESS,
+    FORK_MIN_BYTES,
     forked_items,
     ForkedConsumer,
+    worth_forking,
 )
 from grasp_state_monitor.replay.timeline import TimelineWriter
 from grasp_state_monitor.supervision.fields import (
@@ -202,3 +204,47 @@ def test_a_bag_the_reading_child_cannot_open_is_left_to_the_messages(tmp_path):
     result = replay_bag(bag, config, topic_map(config), fork=True)
     assert result.method == 'messages' and result.fallback.startswith('rosbags: ')
     assert result.error
+
+
+def test_a_bag_is_worth_forking_from_its_storage_size(tmp_path):
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    (bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}')
+    with (bag / 'bag_0.mcap').open('wb') as fh:
+        fh.truncate(FORK_MIN_BYTES - 1)
+    assert not worth_forking(bag)
+    with (bag / 'bag_1.db3').open('wb') as fh:
+        fh.truncate(1)
+    assert worth_forking(bag)
+    ros1 = tmp_path / 'run.bag'
+    with ros1.open('wb') as fh:
+        fh.truncate(FORK_MIN_BYTES)
+    assert worth_forking(ros1) and not worth_forking(tmp_path / 'nothing')
+
+
+def test_the_command_forks_for_a_long_bag_and_writes_the_files_of_one_process(
+        tmp_path_factory, tmp_path, monkeypatch):
+    """Every bag long enough here: the command's files equal the per-message replay's."""
+    from grasp_state_monitor.replay import pipeline
+    from test_replay import cli
+
+    bag, _ = noisy_bag(tmp_path_factory, 'set1_proximal_loss')
+    path = bag.parent / 'config.yaml'
+    made = []
+    real = pipeline.ForkedConsumer.__init__
+
+    def counted(self, consumer):
+        made.append(consumer)
+        real(self, consumer)
+
+    monkeypatch.setattr(pipeline, 'FORK_MIN_BYTES', 0)
+    monkeypatch.setattr(pipeline.ForkedConsumer, '__init__', counted)
+    assert cli(bag, '--config', path, '--out', tmp_path / 'a', '--no-report') == 0
+    assert len(made) == 1
+    monkeypatch.setattr(pipeline, 'FORK_MIN_BYTES', 1 << 62)
+    assert cli(bag, '--config', path, '--out', tmp_path / 'b', '--no-report') == 0
+    assert len(made) == 1
+    for name in ('timeline.csv', 'grasps.csv', 'summary.json'):
+        one, two = ([x for x in (tmp_path / d / 'bag' / name).read_text().splitlines()
+                     if 'wall_time_s' not in x] for d in 'ab')
+        assert one == two and len(one) >= 2
