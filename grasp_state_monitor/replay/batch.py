@@ -13,9 +13,7 @@ consecutive messages, so that the memory is set by the piece and not by the bag:
    and the raw bytes, holding only the chunks whose log times interleave);
    :mod:`~grasp_state_monitor.bags.cdr` decodes the CDR of the joint states and contacts
    straight into numpy arrays (about 15 times faster than rosbags' deserialization of the
-   same messages, which builds one Python object per message). With ``fork`` this step
-   runs in a forked process of its own, one piece ahead of the others
-   (:mod:`~grasp_state_monitor.replay.pipeline`): it reads the bag alone.
+   same messages, which builds one Python object per message).
 2. **Check in columns.** The input checks of
    :mod:`~grasp_state_monitor.supervision.checks` run over whole arrays
    (``joints_accepted``, ``contacts_accepted``, ``stamps_accepted``). A bag with any
@@ -47,6 +45,15 @@ consecutive messages, so that the memory is set by the piece and not by the bag:
    (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.predict_ahead`, the
    same values as one by one). A field added to the reports reaches the batch timeline with
    no change here.
+
+   Steps 1-3 and those predictions read the bag and the supervisor's settings and models,
+   never its state: they make each piece ready (:func:`prepared_pieces`, a
+   :class:`Prepared` piece of :class:`FingerPiece` parts, the states to predict taken in
+   columns, :func:`_ahead_states`), and with ``fork`` they run in a forked process of
+   their own, one piece ahead of the decisions
+   (:mod:`~grasp_state_monitor.replay.pipeline`). The decisions are made here, in order.
+   A state the preparation did not predict is predicted by its instant (none is, the
+   tests hold it).
 5. **Hand the timeline on.** Each piece's reports go to the collector in timeline order
    (:meth:`Collector.timeline`), which hands them on in columns to the timeline's
    consumers (``timeline.csv``, the figure's sample, any other
@@ -100,8 +107,13 @@ from grasp_state_monitor.bags.rawwalk import (
     sqlite3_pieces,
 )
 from grasp_state_monitor.bags.reader import TopicMap
+from grasp_state_monitor.core.march.prediction import Predictions
 from grasp_state_monitor.replay.pipeline import forked_items
-from grasp_state_monitor.supervision.assess import estimate_rate
+from grasp_state_monitor.supervision.assess import (
+    AXIS_FRACTION,
+    configured_torque,
+    estimate_rate,
+)
 from grasp_state_monitor.supervision.checks import (
     contacts_accepted,
     EFFORT_MAX,
@@ -353,27 +365,27 @@ def _replay_columns(bag: Path, topics: TopicMap, supervisor: Supervisor, collect
                     progress: Callable[[int], None] | None, piece: int, fork: bool
                     ) -> str | None:
     """:func:`replay_columns`, with the cyclic garbage collector left to the caller."""
-    fingers = [(name, sup, _Carry()) for name, sup in supervisor.fingers.items()]
-    pieces: Generator[DecodedBag | str, None, None] = (
-        forked_items(functools.partial(decoded_pieces, bag, topics, piece, FIRST_PIECE), str)
-        if fork
-        else decoded_pieces(bag, topics, piece))
+    make = functools.partial(prepared_pieces, bag, topics, supervisor, piece,
+                             FIRST_PIECE if fork else None)
+    pieces: Generator[Prepared | str, None, None] = forked_items(make, str) if fork else make()
+    held = {name: _Carry() for name in supervisor.fingers}
     with contextlib.closing(pieces):
-        return _pieces(pieces, topics, fingers, collector, progress)
+        return _pieces(pieces, supervisor, held, collector, progress)
 
 
-def _pieces(pieces: Iterator[DecodedBag | str], topics: TopicMap,
-            fingers: list[tuple[str, FingerSupervisor, _Carry]], collector: Collector,
-            progress: Callable[[int], None] | None) -> str | None:
-    """Replay the decoded pieces in turn (:func:`replay_columns`)."""
+def _pieces(pieces: Iterator[Prepared | str], supervisor: Supervisor, held: dict[str, _Carry],
+            collector: Collector, progress: Callable[[int], None] | None) -> str | None:
+    """Decide the prepared pieces in turn (:func:`replay_columns`).
+
+    ``held``: each finger's joint samples and effort carried from piece to piece here (the
+    preparation carries its own: it may run in another process).
+    """
     done = collected = 0
-    for decoded in pieces:
-        if isinstance(decoded, str):
-            return decoded
-        why = _piece(decoded, done, topics, fingers, collector, progress)
-        if why is not None:
-            return why
-        done += len(decoded.receive)
+    for prepared in pieces:
+        if isinstance(prepared, str):
+            return prepared
+        _decide(prepared, done, supervisor, held, collector, progress)
+        done += prepared.messages
         if done - collected >= _COLLECT_EVERY:
             gc.collect()
             collected = done
@@ -424,11 +436,47 @@ def decoded_pieces(bag: Path, topics: TopicMap, size: int = PIECE_MESSAGES,
             return
 
 
-def _piece(raw: DecodedBag, done: int, topics: TopicMap,
-           fingers: list[tuple[str, FingerSupervisor, _Carry]], collector: Collector,
-           progress: Callable[[int], None] | None) -> str | None:
-    """Replay one piece of the bag (``done`` messages came before); None, or a refusal."""
-    n = len(raw.receive)
+@dataclass
+class Prepared:
+    """A piece made ready for the decisions from the bag's inputs alone (steps 1-3).
+
+    Attributes:
+        messages: Messages in the piece (clock included).
+        first_s: Bag time (s) of its first message.
+        last_s: Bag time (s) of its last message.
+        joint_names: The joint name lists of its joint states.
+        fingers: Each finger's part, in the supervisor's order.
+    """
+
+    messages: int
+    first_s: float
+    last_s: float
+    joint_names: list[tuple[str, ...]]
+    fingers: list[FingerPiece]
+
+
+def prepared_pieces(bag: Path, topics: TopicMap, supervisor: Supervisor,
+                    size: int = PIECE_MESSAGES, first: int | None = None
+                    ) -> Generator[Prepared | str, None, None]:
+    """Yield the pieces of :func:`decoded_pieces` made ready; or, as the last item, a refusal.
+
+    Each finger's input checks, join and the predictions of its joined states are made
+    here (:func:`_finger_piece`), with the samples carried from the pieces before; only
+    the supervisor's settings and models are read, never its state, so this may run in a
+    process of its own.
+    """
+    carries = {name: _Carry() for name in supervisor.fingers}
+    for decoded in decoded_pieces(bag, topics, size, first):
+        prepared = (decoded if isinstance(decoded, str)
+                    else _prepare(decoded, topics, supervisor, carries))
+        yield prepared
+        if isinstance(prepared, str):
+            return
+
+
+def _prepare(raw: DecodedBag, topics: TopicMap, supervisor: Supervisor,
+             carries: dict[str, _Carry]) -> Prepared | str:
+    """Make one decoded piece ready (:func:`prepared_pieces`); or a refusal."""
     jsel = _select(raw, topics.joint_states)
     joints, contacts = raw.joints, raw.contacts
     for names, npos, nvel, neff in joints.layouts:
@@ -436,29 +484,49 @@ def _piece(raw: DecodedBag, done: int, topics: TopicMap,
             return 'a joint state with unequal arrays'
         if len(set(names)) != len(names):
             return 'a joint state that names a joint twice'
-    now = raw.receive
-    parts = []
-    every = len(fingers)
-    for position, (name, sup, carry) in enumerate(fingers):
-        streams = _streams(raw, topics, name, sup, joints, jsel, contacts, carry)
+    fingers = []
+    for name, sup in supervisor.fingers.items():
+        streams = _streams(raw, topics, name, sup, joints, jsel, contacts, carries[name])
         if isinstance(streams, str):
             return streams
+        fingers.append(_finger_piece(sup, streams, raw.receive, carries[name]))
+    now = raw.receive
+    return Prepared(len(now), float(now[0]), float(now[-1]),
+                    [joints.layouts[i][0] for i in set(joints.layout.tolist())], fingers)
 
+
+def _decide(prepared: Prepared, done: int, supervisor: Supervisor, held: dict[str, _Carry],
+            collector: Collector, progress: Callable[[int], None] | None) -> None:
+    """Decide one prepared piece (``done`` messages came before) into ``collector``."""
+    n = prepared.messages
+    parts = []
+    every = len(prepared.fingers)
+    fingers = zip(supervisor.fingers.items(), prepared.fingers, strict=True)
+    for position, ((name, sup), piece) in enumerate(fingers):
         def tick(index: int, position: int = position) -> None:
             if progress is not None:   # messages analysed, counted over the fingers
                 progress(done + (position * n + index) // every)
 
-        parts.append((_finger(name, sup, streams, now, collector, tick, carry), position))
+        parts.append((_finger(name, sup, piece, collector, tick, held[name]), position))
     collector.messages += n
     if collector.first_s is None:
-        collector.first_s = float(now[0])
-    collector.last_s = float(now[-1])
-    collector._joint_names.update(joints.layouts[i][0] for i in set(joints.layout.tolist()))
-    ordered = sorted((index, position, k) for (found, position) in parts
-                     for k, (index, _) in enumerate(found))
-    reports = {position: found for found, position in parts}
-    collector.timeline([reports[position][k][1] for _, position, k in ordered])
-    return None
+        collector.first_s = prepared.first_s
+    collector.last_s = prepared.last_s
+    collector._joint_names.update(prepared.joint_names)
+    collector.timeline(_in_timeline_order([found for found, _ in parts]))
+
+
+def _in_timeline_order(parts: list[list[tuple[int, FingerReport]]]) -> list[FingerReport]:
+    """Merge the fingers' ``(message index, report)`` lists (each in message order).
+
+    By message index, the fingers of one message in the supervisor's order (a stable sort
+    of the lists laid end to end).
+    """
+    if len(parts) == 1:
+        return [report for _, report in parts[0]]
+    flat = [item for found in parts for item in found]
+    order = np.argsort(np.array([index for index, _ in flat], dtype=np.int64), kind='stable')
+    return [flat[i][1] for i in order.tolist()]
 
 
 def _streams(raw: DecodedBag, topics: TopicMap, name: str, sup: FingerSupervisor, joints: Any,
@@ -542,20 +610,75 @@ def _joint_samples(sup: FingerSupervisor, jstream: _Stream, last: JointSample | 
     return out
 
 
-def _finger(name: str, sup: FingerSupervisor,
-            streams: tuple[_Stream, _Stream, _Stream, _Stream], now: np.ndarray,
-            collector: Collector, tick: Callable[[int], None], carry: _Carry
-            ) -> list[tuple[int, FingerReport]]:
-    """Replay one finger's piece; return its reports with their message index.
+@dataclass
+class FingerPiece:
+    """A finger's part of a prepared piece: what its decisions need, in columns.
+
+    Attributes:
+        streams: Its joint, proximal, distal and effort streams (:class:`_Stream`).
+        index: Message index (in the piece's reading order) of each of its messages, in
+            reading order, each of one stream (joint, proximal, distal).
+        kind: The stream of each (``_JOINT``, ``_PROXIMAL``, ``_DISTAL``).
+        within: Its position within its own stream's messages of the piece.
+        t_now: Its bag time (s).
+        counts: Accepted samples of each stream up to each message (those carried
+            included).
+        picks: ``(t, joint, proximal, distal, effort)`` that the join picks at each fresh
+            message (indices into the samples carried and accepted; effort 0: the one
+            carried).
+        position: Index into ``picks`` of each message, -1 where it is not fresh.
+        calls: What the supervisor is asked at each message (``_REFUSED``, ...; 0: nothing).
+        stamps: Stamps (s) of the accepted (joint, proximal, distal) samples, those carried
+            first.
+        contact_x: Locations (m) of the accepted (proximal, distal) samples, likewise.
+        rates: d theta1/dt (rad/s) of each of the piece's accepted joint samples, NaN where
+            unknown (a rate is otherwise finite).
+        states: The distinct states that the joined instants predict
+            (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.ahead_states`).
+        predictions: Their forces and predictions, None if none.
+    """
+
+    streams: tuple[_Stream, _Stream, _Stream, _Stream]
+    index: np.ndarray
+    kind: np.ndarray
+    within: np.ndarray
+    t_now: np.ndarray
+    counts: list[np.ndarray]
+    picks: tuple[np.ndarray, ...]
+    position: np.ndarray
+    calls: np.ndarray
+    stamps: tuple[np.ndarray, ...]
+    contact_x: tuple[np.ndarray, ...]
+    rates: np.ndarray
+    states: list[tuple[float | None, float, float, float, float]] = field(default_factory=list)
+    predictions: Predictions | None = None
+    #: Where the piece is decided in the process that prepared it: the joint samples made
+    #: there (not sent to another process, which makes its own from ``rates``).
+    local: list[JointSample] | None = field(default=None, compare=False, repr=False)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without :attr:`local`."""
+        return {**self.__dict__, 'local': None}
+
+
+def _joint_samples_of(jstream: _Stream, rates: np.ndarray) -> list[JointSample]:
+    """Return the accepted joint samples of a stream with their rates (NaN: None)."""
+    ok = jstream.ok
+    stamp = jstream.stamp[ok].tolist()
+    theta1, theta2 = (v[ok].tolist() for v in jstream.values[:2])
+    return [_joint(st, t1, t2, None if r != r else r)
+            for st, t1, t2, r in zip(stamp, theta1, theta2, rates.tolist(), strict=True)]
+
+
+def _finger_piece(sup: FingerSupervisor, streams: tuple[_Stream, _Stream, _Stream, _Stream],
+                  now: np.ndarray, carry: _Carry) -> FingerPiece:
+    """Make one finger's part of a piece ready: the STALE test, the join, the predictions.
 
     The samples carried from the pieces before come first in each stream, so that the
     join, the STALE test and the joint rates see the streams as the node's buffers hold
     them; ``carry`` then takes the newest samples for the next piece.
     """
     jstream, prox, dist, efforts = streams
-    scale = collector._scale[name]
-    for stream, which in ((prox, 'proximal'), (dist, 'distal')):
-        scale.feed_many(which, stream.values[0])
     # The finger's messages in reading order, each of one stream.
     index = np.concatenate([st.index for st in (jstream, prox, dist)])
     kind = np.concatenate([np.full(len(st.index), k)
@@ -563,6 +686,7 @@ def _finger(name: str, sup: FingerSupervisor,
     ok = np.concatenate([st.ok for st in (jstream, prox, dist)])
     order = np.argsort(index, kind='stable')
     index, kind, ok = index[order], kind[order], ok[order]
+    within = np.concatenate([np.arange(len(st.index)) for st in (jstream, prox, dist)])[order]
     counts = [len(carry.stamps[k]) + np.cumsum((kind == k) & ok)
               for k in (_JOINT, _PROXIMAL, _DISTAL)]
     t_now = now[index]
@@ -590,11 +714,91 @@ def _finger(name: str, sup: FingerSupervisor,
     calls[~ok] = _REFUSED
     calls[stale] = _STALE
     calls[fresh[np.flatnonzero(joined)[~same]]] = _JOINED
-    decider = _Decider(sup, streams, (index, kind, order, t_now), counts,
-                       (t, kj, kp, kd, ke + 1), fresh, carry, (accepted, contact_x))
-    out = decider.run(calls, collector, name, tick)
-    decider.carry_on(carry)
-    return out
+    position = np.full(len(index), -1, dtype=np.int64)
+    position[fresh] = np.arange(len(fresh))
+    made = _joint_samples(sup, jstream, carry.joints[-1] if carry.joints else None)
+    piece = FingerPiece(streams, index, kind, within, t_now, counts, (t, kj, kp, kd, ke + 1),
+                        position, calls, accepted, contact_x,
+                        np.array([math.nan if j.rate is None else j.rate for j in made]))
+    piece.states = _ahead_states(sup, piece, carry, made)
+    piece.predictions = sup.predict_states(piece.states)
+    piece.local = made
+    _carry_on(carry, piece, made)
+    return piece
+
+
+def _carry_on(carry: _Carry, piece: FingerPiece, made: list[JointSample]) -> None:
+    """Give ``carry`` the newest samples and effort of a piece (``made``: its joint samples)."""
+    stamps, contact_x, efforts = piece.stamps, piece.contact_x, piece.streams[3]
+    carry.stamps = (stamps[0][-HISTORY:], stamps[1][-HISTORY:], stamps[2][-HISTORY:])
+    carry.joints = (carry.joints + made)[-HISTORY:]
+    carry.contact_x = (contact_x[0][-HISTORY:], contact_x[1][-HISTORY:])
+    if len(efforts.stamp):
+        carry.effort = (float(efforts.stamp[-1]), float(efforts.values[0][-1]))
+
+
+def _ahead_states(sup: FingerSupervisor, piece: FingerPiece, carry: _Carry,
+                  made: list[JointSample]) -> list[tuple[float | None, float, float, float,
+                                                         float]]:
+    """Return the distinct states that the piece's joined instants will predict, in order.
+
+    :meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.ahead_states` of the
+    instants, in columns: the contact locations clamped as
+    :func:`~grasp_state_monitor.supervision.assess.contact_locations` clamps them, the live
+    torque as :func:`~grasp_state_monitor.supervision.assess.actuator_torque` takes it, the
+    instants whose actuator does not close left out (:func:`~grasp_state_monitor.
+    supervision.assess.closes`). A state that differs from the instant's own (which the
+    tests rule out) would only be predicted again there.
+    """
+    fresh = piece.position[piece.calls == _JOINED]
+    t, kj, kp, kd, ke = (a[fresh] for a in piece.picks)
+    model, mon, s = sup.model, sup.monitor, sup.settings
+    finger = model.finger
+    joints = carry.joints + made
+    theta1 = np.array([j.theta1 for j in joints])[kj] if len(kj) else np.zeros(0)
+    theta2 = np.array([j.theta2 for j in joints])[kj] if len(kj) else np.zeros(0)
+    efforts = piece.streams[3]
+    e_stamp = np.concatenate([[math.nan if carry.effort is None else carry.effort[0]],
+                              efforts.stamp])[ke]
+    e_value = np.concatenate([[math.nan if carry.effort is None else carry.effort[1]],
+                              efforts.values[0]])[ke]
+    no_effort = (ke == 0) & (carry.effort is None)
+    live = (~no_effort & bool(s.actuator_joint) & np.isfinite(e_value)
+            & (np.abs(t - e_stamp) <= mon.joint_timeout))
+    torque = np.where(live, e_value, configured_torque(finger)[0])
+    keep = (kd >= 0) & (torque > 0.0)
+    px, dx = piece.contact_x
+    l1, l2 = finger.l1, finger.l2
+    k2 = np.minimum(np.maximum(dx[kd], AXIS_FRACTION * l2), l2)
+    x1 = px[kp]
+    has_k1 = (kp >= 0) & ~(x1 <= AXIS_FRACTION * l1)
+    k1 = np.minimum(x1, l1)
+    states: dict[tuple[float | None, float, float, float, float], None] = {}
+    for a, b, c, d, e, h in zip(k1[keep].tolist(), k2[keep].tolist(), theta1[keep].tolist(),
+                                theta2[keep].tolist(), torque[keep].tolist(),
+                                has_k1[keep].tolist(), strict=True):
+        states[(a if h else None, b, c, d, e)] = None
+    return list(states)
+
+
+def _finger(name: str, sup: FingerSupervisor, piece: FingerPiece, collector: Collector,
+            tick: Callable[[int], None], held: _Carry) -> list[tuple[int, FingerReport]]:
+    """Decide one finger's part of a piece; return its reports with their message index.
+
+    ``held`` carries the finger's joint samples and effort from the piece before, and
+    takes this piece's for the next one, where the piece was prepared in another process
+    (in this one, the preparation's decider serves).
+    """
+    scale = collector._scale[name]
+    for stream, which in ((piece.streams[1], 'proximal'), (piece.streams[2], 'distal')):
+        scale.feed_many(which, stream.values[0])
+    if piece.local is not None:    # prepared in this process: its joint samples
+        made, piece.local = piece.local, None
+    else:
+        made = _joint_samples_of(piece.streams[0], piece.rates)
+    decider = _Decider(sup, piece, held, made)
+    _carry_on(held, piece, made)
+    return decider.run(collector, name, tick, decider.instants())
 
 
 #: What the finger's supervisor is asked at a message: nothing, a refused sample, a STALE
@@ -607,58 +811,45 @@ _TICK = 512
 class _Decider:
     """Hand a finger's messages of a piece that may change its report to its supervisor."""
 
-    def __init__(self, sup: FingerSupervisor,
-                 streams: tuple[_Stream, _Stream, _Stream, _Stream],
-                 messages: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
-                 counts: list[np.ndarray], picks: tuple[np.ndarray, ...],
-                 fresh: np.ndarray, carry: _Carry,
-                 samples: tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]) -> None:
-        jstream, prox, dist, efforts = streams
-        index, kind, order, t_now = messages
+    def __init__(self, sup: FingerSupervisor, piece: FingerPiece, carry: _Carry,
+                 samples: list[JointSample]) -> None:
+        jstream, prox, dist, efforts = piece.streams
         self.sup = sup
-        self.index, self.kind = index.tolist(), kind.tolist()
-        self.t_now = t_now.tolist()
-        # Position of each message in its own stream (within the piece).
-        sizes = [len(st.index) for st in (jstream, prox, dist)]
-        within = np.concatenate([np.arange(k) for k in sizes])[order]
-        self.within = within.tolist()
+        self.piece = piece
+        self.index, self.kind = piece.index.tolist(), piece.kind.tolist()
+        self.t_now = piece.t_now.tolist()
+        self.within = piece.within.tolist()
         self.streams = (jstream, prox, dist)
-        self.counts = [c.tolist() for c in counts]
+        self.counts = [c.tolist() for c in piece.counts]
         # The samples the join picks from: those carried, then the piece's accepted ones.
-        self.stamps, contact_x = samples
-        self.contact_x = contact_x
-        self.jsamples = carry.joints + _joint_samples(
-            sup, jstream, carry.joints[-1] if carry.joints else None)
-        self.px, self.dx = contact_x[0].tolist(), contact_x[1].tolist()
+        self.stamps, self.contact_x = piece.stamps, piece.contact_x
+        self.jsamples = carry.joints + samples
+        self.px, self.dx = self.contact_x[0].tolist(), self.contact_x[1].tolist()
         self.pstamp, self.dstamp = self.stamps[1].tolist(), self.stamps[2].tolist()
         self.effort = [carry.effort, *zip(efforts.stamp.tolist(), efforts.values[0].tolist(),
                                           strict=True)]
         # (t, joint, proximal, distal, effort) picked at each fresh instant.
-        self.picks = list(zip(*(a.tolist() for a in picks), strict=True))
-        position = np.full(len(index), -1, dtype=np.int64)
-        position[fresh] = np.arange(len(fresh))
-        self.position = position.tolist()
+        self.picks = list(zip(*(a.tolist() for a in piece.picks), strict=True))
+        self.position = piece.position.tolist()
 
-    def carry_on(self, carry: _Carry) -> None:
-        """Give ``carry`` the newest samples and effort, for the next piece."""
-        carry.stamps = (self.stamps[0][-HISTORY:], self.stamps[1][-HISTORY:],
-                        self.stamps[2][-HISTORY:])
-        carry.joints = self.jsamples[-HISTORY:]
-        carry.contact_x = (self.contact_x[0][-HISTORY:], self.contact_x[1][-HISTORY:])
-        carry.effort = self.effort[-1]
+    def instants(self) -> list[tuple[Joined, tuple[float, float] | None]]:
+        """Return the joined samples and effort of every instant asked of the supervisor."""
+        return [self._instant(e) for e in np.flatnonzero(self.piece.calls == _JOINED).tolist()]
 
-    def run(self, calls: np.ndarray, collector: Collector, name: str,
-            tick: Callable[[int], None]) -> list[tuple[int, FingerReport]]:
+    def run(self, collector: Collector, name: str, tick: Callable[[int], None],
+            instants: list[tuple[Joined, tuple[float, float] | None]]
+            ) -> list[tuple[int, FingerReport]]:
         """Return the reports with their message index; take each into its summary.
 
-        ``tick`` is called with the message index reached, every :data:`_TICK` instants.
+        ``instants``: :meth:`instants`. ``tick`` is called with the message index reached,
+        every :data:`_TICK` instants.
         """
         out: list[tuple[int, FingerReport]] = []
+        calls = self.piece.calls
         what = calls.tolist()
-        # Every joined instant's forces and prediction at once, in one compiled call; the
-        # instants are then handed to the finger in the same order, as made for it.
-        instants = [self._instant(e) for e in np.flatnonzero(calls == _JOINED).tolist()]
-        self.sup.predict_ahead(instants)
+        # Every joined instant's forces and prediction were made at once, in one compiled
+        # call; the instants are handed to the finger in the same order, as made for it.
+        self.sup.take_ahead(self.piece.states, self.piece.predictions)
         joined = iter(instants)
         for count, e in enumerate(np.flatnonzero(calls).tolist()):
             if count % _TICK == 0:

@@ -1,14 +1,14 @@
 """The replay of one bag as a pipeline of processes: read, supervise, write, side by side.
 
 A batch replay (:mod:`~grasp_state_monitor.replay.batch`) does three kinds of work on each
-piece of a bag: it reads and decodes the piece's messages, it supervises them (the join,
-the predictions and every finger's reports, in the order of the messages), and it writes
-the timeline's rows into ``timeline.csv``. Only the supervision carries state from message
-to message that the outputs depend on; the reading depends on the bag alone, and the
-writing on the rows alone. So on a machine with a second core the reading and the writing
-run in processes of their own, forked from the replay's once it is set up, while it
-supervises (each piece goes through pipes, pickled: the decoded columns in, the timeline's
-columns out):
+piece of a bag: it makes the piece ready (reads and decodes its messages, checks and joins
+them in columns, predicts the joined states), it decides them (every finger's reports, in
+the order of the messages), and it writes the timeline's rows into ``timeline.csv``. Only
+the decisions carry a state made of what was decided before; the preparation depends on
+the bag alone, and the writing on the rows alone. So on a machine with a second core the
+preparation and the writing run in processes of their own, forked from the replay's once
+it is set up, while it decides (each piece goes through pipes, pickled: the prepared
+columns in, the timeline's columns out):
 
 * :func:`forked_items` runs a generator (the pieces of the bag, decoded) in a child process
   and yields its items here, one piece ahead at most (a pipe holds one piece in flight, so

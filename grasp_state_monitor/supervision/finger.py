@@ -21,6 +21,7 @@ from grasp_state_monitor.core.march.prediction import (
     forces_and_prediction,
     predict_many,
     Prediction,
+    Predictions,
 )
 from grasp_state_monitor.core.model.mirror import pads_touch
 from grasp_state_monitor.core.model.planar import PlanarFinger
@@ -633,7 +634,19 @@ class FingerSupervisor:
         :func:`~grasp_state_monitor.core.march.prediction.predict_many`, which gives what the
         instant would compute itself, value for value; the answers are kept until the next
         call (or the next model or reset), and :meth:`joined_instant` takes its own from
-        them. Returns the number of states predicted.
+        them. Returns the number of states predicted. The same as :meth:`ahead_states`,
+        :meth:`predict_states` and :meth:`take_ahead` in turn (which a replay may split
+        between processes).
+        """
+        states = self.ahead_states(instants)
+        return self.take_ahead(states, self.predict_states(states))
+
+    def ahead_states(self, instants: list[tuple[Joined, tuple[float, float] | None]]
+                     ) -> list[tuple[float | None, float, float, float, float]]:
+        """Return the distinct states ``(k1, k2, theta1, theta2, Ta)`` of these instants.
+
+        Those that :meth:`joined_instant` would predict (a distal contact, a closing
+        actuator), in order of first appearance (m, rad, N m; k1 None: none).
         """
         with self._lock:
             model, mon = self._model, self.monitor
@@ -647,18 +660,34 @@ class FingerSupervisor:
                     continue
                 k1, k2 = contact_locations(model.finger, prox, dist)
                 states[(k1, k2, joints.theta1, joints.theta2, torque[0])] = None
-            self._ahead = {}
-            if not states:
-                return 0
-            keys = list(states)
-            by_column = list(zip(*keys, strict=True))
-            columns = [np.array([math.nan if v is None else v for v in by_column[0]],
-                                dtype=float),
-                       *(np.array(col, dtype=float) for col in by_column[1:])]
-            found = predict_many(model.model, model.shape, *columns)
-            self._ahead = dict(zip(keys, zip(found.f1.tolist(), found.f2.tolist(),
-                                             found.predictions(), strict=True), strict=True))
-            return len(keys)
+            return list(states)
+
+    def predict_states(self, states: list[tuple[float | None, float, float, float, float]]
+                       ) -> Predictions | None:
+        """Return the forces and predictions of states of :meth:`ahead_states` (None: none).
+
+        One compiled call (:func:`~grasp_state_monitor.core.march.prediction.predict_many`)
+        on this finger's model.
+        """
+        if not states:
+            return None
+        model = self._model
+        by_column = list(zip(*states, strict=True))
+        columns = [np.array([math.nan if v is None else v for v in by_column[0]], dtype=float),
+                   *(np.array(col, dtype=float) for col in by_column[1:])]
+        return predict_many(model.model, model.shape, *columns)
+
+    def take_ahead(self, states: list[tuple[float | None, float, float, float, float]],
+                   found: Predictions | None) -> int:
+        """Keep ``found`` (:meth:`predict_states` of ``states``) for the coming instants.
+
+        Until the next call (or the next model or reset); returns the number of states.
+        """
+        with self._lock:
+            self._ahead = {} if found is None else dict(zip(
+                states, zip(found.f1.tolist(), found.f2.tolist(), found.predictions(),
+                            strict=True), strict=True))
+            return len(self._ahead)
 
 
 def _paper_joints(planar: PlanarFinger, q1: float, q2: float, rate: float | None,

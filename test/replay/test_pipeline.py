@@ -248,3 +248,32 @@ def test_the_command_forks_for_a_long_bag_and_writes_the_files_of_one_process(
         one, two = ([x for x in (tmp_path / d / 'bag' / name).read_text().splitlines()
                      if 'wall_time_s' not in x] for d in 'ab')
         assert one == two and len(one) >= 2
+
+
+@pytest.mark.parametrize('seed', [0, 1, 3, 4])
+def test_every_joined_state_is_predicted_ahead_of_its_instant(tmp_path, seed, monkeypatch):
+    """The preparation's states are the instants' own: no instant predicts for itself.
+
+    Randomized bags (two fingers, efforts in and out of their timeout, NaN contacts,
+    contacts on the joint's axis, refused samples), in this process and forked.
+    """
+    from grasp_state_monitor.supervision import finger as finger_module
+
+    rng = random.Random(seed)
+    config, scenarios = random_config(tmp_path / 'config.yaml', tmp_path / 'cache', rng,
+                                      two_fingers=seed % 2 == 1)
+    bag = tmp_path / 'bag'
+    write_messages(bag, random_messages(rng, config, scenarios, seed % 3 == 1),
+                   storage=['sqlite3', 'mcap'][seed % 2])
+    real = finger_module.forces_and_prediction
+    own = []
+
+    def counted(*args, **kwargs):
+        own.append(args)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(finger_module, 'forces_and_prediction', counted)
+    for fork in (False, True):
+        result = replay_bag(bag, config, topic_map(config), keep_reports=True, fork=fork)
+        assert result.method == 'batch' and len(result.reports) > 50
+        assert own == []
