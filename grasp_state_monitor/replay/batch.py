@@ -42,9 +42,10 @@ consecutive messages, so that the memory is set by the piece and not by the bag:
    event, throttled recommendation and wording are the node's code, not a copy. The forces
    and predictions of all a finger's joined instants of a piece are made first, in one
    compiled call
-   (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.predict_ahead`, the
-   same values as one by one). A field added to the reports reaches the batch timeline with
-   no change here.
+   (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.predict_states`, the
+   same values as one by one, kept with
+   :meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.take_ahead`). A field
+   added to the reports reaches the batch timeline with no change here.
 
    Steps 1-3 and those predictions read the bag and the supervisor's settings and models,
    never its state: they make each piece ready (:func:`prepared_pieces`, a
@@ -633,8 +634,8 @@ class FingerPiece:
         contact_x: Locations (m) of the accepted (proximal, distal) samples, likewise.
         rates: d theta1/dt (rad/s) of each of the piece's accepted joint samples, NaN where
             unknown (a rate is otherwise finite).
-        states: The distinct states that the joined instants predict
-            (:meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.ahead_states`).
+        states: The distinct states ``(k1, k2, theta1, theta2, Ta)`` that the joined
+            instants predict (:func:`_ahead_states`).
         predictions: Their forces and predictions, None if none.
     """
 
@@ -742,8 +743,9 @@ def _ahead_states(sup: FingerSupervisor, piece: FingerPiece, carry: _Carry,
                                                          float]]:
     """Return the distinct states that the piece's joined instants will predict, in order.
 
-    :meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.ahead_states` of the
-    instants, in columns: the contact locations clamped as
+    Taken in columns as :meth:`~grasp_state_monitor.supervision.finger.FingerSupervisor.
+    joined_instant` takes each instant's (m, rad, N m; k1 None: none): the contact
+    locations clamped as
     :func:`~grasp_state_monitor.supervision.assess.contact_locations` clamps them, the live
     torque as :func:`~grasp_state_monitor.supervision.assess.actuator_torque` takes it, the
     instants whose actuator does not close left out (:func:`~grasp_state_monitor.

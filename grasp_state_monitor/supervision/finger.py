@@ -626,48 +626,14 @@ class FingerSupervisor:
         return self._outlook.loss_probability(model, a.prediction, a.held, k2, joints.theta2,
                                               torque, joints.theta1)
 
-    def predict_ahead(self, instants: list[tuple[Joined, tuple[float, float] | None]]) -> int:
-        """Make the forces and predictions of many joined instants now, in one compiled call.
-
-        ``instants`` are ``(joined samples, effort)`` as :meth:`joined_instant` will get them
-        (the batch replay knows them in advance). Each distal-contact state is predicted with
-        :func:`~grasp_state_monitor.core.march.prediction.predict_many`, which gives what the
-        instant would compute itself, value for value; the answers are kept until the next
-        call (or the next model or reset), and :meth:`joined_instant` takes its own from
-        them. Returns the number of states predicted. The same as :meth:`ahead_states`,
-        :meth:`predict_states` and :meth:`take_ahead` in turn (which a replay may split
-        between processes).
-        """
-        states = self.ahead_states(instants)
-        return self.take_ahead(states, self.predict_states(states))
-
-    def ahead_states(self, instants: list[tuple[Joined, tuple[float, float] | None]]
-                     ) -> list[tuple[float | None, float, float, float, float]]:
-        """Return the distinct states ``(k1, k2, theta1, theta2, Ta)`` of these instants.
-
-        Those that :meth:`joined_instant` would predict (a distal contact, a closing
-        actuator), in order of first appearance (m, rad, N m; k1 None: none).
-        """
-        with self._lock:
-            model, mon = self._model, self.monitor
-            states: dict[tuple[float | None, float, float, float, float], None] = {}
-            for (t, joints, prox, dist), effort in instants:
-                if dist is None:
-                    continue
-                torque = self._configured if effort is None else actuator_torque(
-                    model.finger, effort, self.settings.actuator_joint, t, mon.joint_timeout)
-                if not closes(torque):   # not predicted: the finger is not closing
-                    continue
-                k1, k2 = contact_locations(model.finger, prox, dist)
-                states[(k1, k2, joints.theta1, joints.theta2, torque[0])] = None
-            return list(states)
-
     def predict_states(self, states: list[tuple[float | None, float, float, float, float]]
                        ) -> Predictions | None:
-        """Return the forces and predictions of states of :meth:`ahead_states` (None: none).
+        """Return the forces and predictions of states ``(k1, k2, theta1, theta2, Ta)``.
 
-        One compiled call (:func:`~grasp_state_monitor.core.march.prediction.predict_many`)
-        on this finger's model.
+        The states of joined instants that :meth:`joined_instant` will get (m, rad, N m; k1
+        None: no proximal contact), made in one compiled call
+        (:func:`~grasp_state_monitor.core.march.prediction.predict_many`) on this finger's
+        model: what each instant would compute itself, value for value. None for no states.
         """
         if not states:
             return None
@@ -681,7 +647,9 @@ class FingerSupervisor:
                    found: Predictions | None) -> int:
         """Keep ``found`` (:meth:`predict_states` of ``states``) for the coming instants.
 
-        Until the next call (or the next model or reset); returns the number of states.
+        :meth:`joined_instant` takes an instant's forces and prediction from them (and
+        makes its own for a state not among them), until the next call, model or reset.
+        Returns the number of states kept.
         """
         with self._lock:
             self._ahead = {} if found is None else dict(zip(
