@@ -33,7 +33,10 @@ has it (pip and colcon compile it on install; a first run writes it): with
 from source again (about 0.1 s a process here), which rosbags' process, installed compiled,
 does not.
 
-Best of ``REPEAT``. Run: ``python bench/bench_grasps.py``.
+Best of ``REPEAT``. Run: ``python bench/bench_grasps.py``. ``--bags N`` runs only a fleet
+of N set-2 bags (a thousand is a user's scale: about 4.4M messages, 15 minutes here), one
+run of each command, with the peak resident memory of each process and its growth per 100
+bags (:func:`many_bags_rows`).
 """
 
 from __future__ import annotations
@@ -95,13 +98,13 @@ def long_shift(root: Path) -> Path:
     return root / 'long'
 
 
-def set2_bags(root: Path) -> list[str]:
-    """Write the 60 short set-2 bags (two grasps each); return them."""
+def set2_bags(root: Path, count: int = SET2_BAGS) -> list[str]:
+    """Write ``count`` short set-2 bags (two grasps each, their own noise); return them."""
     from grasp_state_monitor.bags import write_bag
     from grasp_state_monitor.sim.shift import record_shift
 
     out = []
-    for i in range(SET2_BAGS):
+    for i in range(count):
         runs = _set2_runs(1000.0, 10 * i)
         pick = [runs[i % 3], runs[(i + 1) % 3]]
         samples, _ = record_shift(pick, 0.15, noise_std=0.002, seed=i)
@@ -247,6 +250,50 @@ def compile_package() -> None:
     compileall.compile_dir(ROOT / 'grasp_state_monitor', quiet=1)
 
 
+def many_bags_rows(count: int, root: Path) -> list[dict]:
+    """Return the rows of ``--bags``: a fleet of ``count`` set-2 bags in one process.
+
+    One run of each command, interleaved: rosbags' read, ``--no-report`` and the default
+    reports, each a whole process with its peak resident memory (``wait4``); and the
+    ``--no-report`` run of the first tenth of the bags, for the memory's growth per 100
+    bags.
+    """
+    from bench_replay import wall_and_rss
+
+    bags = set2_bags(root / 'set2', count)
+    out, env = root / 'out', dict(os.environ)
+    replay = [sys.executable, '-m', 'grasp_state_monitor.cli.replay', '--config', str(SET2),
+              '--no-progress', '--jobs', '1']
+    _replay(bags[:1], SET2, out / 'warm')     # the plane cache, as a user's second run
+    read, read_rss = wall_and_rss([sys.executable, '-c', ROSBAGS_READ, *bags], env)
+    bare, bare_rss = wall_and_rss([*replay, '--out', str(out / 'bare'), '--no-report', *bags],
+                                  env)
+    tenth = bags[:max(1, count // 10)]
+    _, tenth_rss = wall_and_rss([*replay, '--out', str(out / 'tenth'), '--no-report', *tenth],
+                                env)
+    full, full_rss = wall_and_rss([*replay, '--out', str(out / 'full'), *bags], env)
+    counts = _messages(bags)
+    name = f'set2, {count} bags of {min(counts)}-{max(counts)} messages, {sum(counts)} in all'
+    growth = (bare_rss - tenth_rss) / (count - len(tenth)) * 100
+    return [
+        {'name': f'fleet_no_report[{name}]', 'value': round(bare, 2), 'unit': 's',
+         'baseline': 'rosbags read + deserialize (process)', 'baseline_value': round(read, 2),
+         'ratio': round(read / bare, 3)},
+        {'name': f'fleet_peak_rss[{name}, --no-report]', 'value': round(bare_rss, 1),
+         'unit': 'MB', 'baseline': 'rosbags read + deserialize (process)',
+         'baseline_value': round(read_rss, 1), 'ratio': round(bare_rss / read_rss, 3)},
+        {'name': f'fleet_rss_growth[{name}, --no-report]', 'value': round(growth, 2),
+         'unit': 'MB per 100 bags', 'baseline': f'peak RSS on the first {len(tenth)} bags',
+         'baseline_value': round(tenth_rss, 1), 'ratio': ''},
+        {'name': f'fleet_reports_per_bag[{name}]', 'value': round(full / count, 3),
+         'unit': 's/bag', 'baseline': '--no-report per bag',
+         'baseline_value': round(bare / count, 3), 'ratio': round(full / bare, 3)},
+        {'name': f'fleet_peak_rss[{name}, default reports]', 'value': round(full_rss, 1),
+         'unit': 'MB', 'baseline': 'rosbags read + deserialize (process)',
+         'baseline_value': round(read_rss, 1), 'ratio': round(full_rss / read_rss, 3)},
+    ]
+
+
 def run() -> list[dict]:
     """Return every row (module docstring)."""
     compile_package()
@@ -259,6 +306,19 @@ def run() -> list[dict]:
 
 
 if __name__ == '__main__':
-    for row in run():
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.partition('\n')[0])
+    parser.add_argument('--bags', type=int, metavar='N',
+                        help='only a fleet of N short set-2 bags (e.g. 1000): time and peak '
+                             'memory, one run each, against rosbags (many_bags_rows)')
+    count = parser.parse_args().bags
+    if count is not None:
+        compile_package()
+        with tempfile.TemporaryDirectory() as tmp:
+            rows = many_bags_rows(count, Path(tmp))
+    else:
+        rows = run()
+    for row in rows:
         print(f"{row['name']:<78} {row['value']:>8} {row['unit']}  "
               f"(baseline {row.get('baseline_value', '-')}, ratio {row.get('ratio', '-')})")

@@ -33,7 +33,9 @@ Rows:
 
 Run: ``python bench/bench_replay.py`` (``GSM_BENCH_LONG=1`` adds the 5M-message bag);
 ``--quick``: only the 100k set-2 mcap bag's ``replay_process`` and ``replay_peak_rss`` rows,
-with their baselines from the same run (``--help``).
+with their baselines from the same run; ``--hour``: only the memory rows, on 1M messages and
+on :data:`HOUR_MESSAGES` (an hour of one finger at 1 kHz, about 1.6 GB of mcap, 25 minutes
+here), the growth per million between the two (``--help``).
 """
 
 from __future__ import annotations
@@ -50,6 +52,9 @@ from typing import Any
 REPEAT = 3
 TARGET_RATIO = 1.0
 TARGET_RSS_MB = 250.0
+#: Messages of an hour of one finger at 1 kHz (a /clock, a JointState and two contacts a
+#: millisecond), the ``--hour`` bag.
+HOUR_MESSAGES = 14_400_000
 ROOT = Path(__file__).resolve().parent.parent
 SET2 = ROOT / 'config' / 'set2.yaml'
 ROBOTIQ = ROOT / 'config' / 'robotiq_2f85.yaml'
@@ -102,7 +107,7 @@ sys.exit(os.waitstatus_to_exitcode(status))
 """
 
 
-def _process(args: list[str], env: dict[str, str]) -> tuple[float, float]:
+def wall_and_rss(args: list[str], env: dict[str, str]) -> tuple[float, float]:
     """Run a command; return its wall time (s) and peak resident memory (MB)."""
     out = subprocess.run([sys.executable, '-S', '-c', LAUNCH, *args], env=env,
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -173,8 +178,8 @@ def _both(bag: Path, config: Path, out: Path, env: dict[str, str], repeat: int
     """Return (best wall, peak RSS) of the replay and of the rosbags read, interleaved."""
     ours, theirs = [], []
     for _ in range(repeat):
-        ours.append(_process(_command(bag, config, out), env))
-        theirs.append(_process([sys.executable, '-c', ROSBAGS_READ, str(bag)], env))
+        ours.append(wall_and_rss(_command(bag, config, out), env))
+        theirs.append(wall_and_rss([sys.executable, '-c', ROSBAGS_READ, str(bag)], env))
     return ((min(w for w, _ in ours), max(m for _, m in ours)),
             (min(w for w, _ in theirs), max(m for _, m in theirs)))
 
@@ -216,7 +221,7 @@ def _process_rows(root: Path, env: dict[str, str], rec: Any, quick: bool = False
         samples = made.setdefault(make, make(100_000))
         bag = root / label.replace(' ', '_').replace(',', '')
         n = rec.write(samples, bag, storage)
-        _process(_command(bag, config, root / 'warm'), env)     # the plane's cache, warm
+        wall_and_rss(_command(bag, config, root / 'warm'), env)     # the plane's cache, warm
         (wall, rss), (base_wall, base_rss) = _both(bag, config, root / 'out', env, REPEAT)
         rows.append(_row(f'replay_process[{label}]', n / wall, 'msg/s',
                          'rosbags AnyReader read + deserialize, whole process', n / base_wall,
@@ -241,17 +246,23 @@ def _jit_rows(label: str, bag: Path, config: Path, root: Path, env: dict[str, st
                  'rosbags read + deserialize, whole process', base_rss, '')]
 
 
-def _memory_rows(root: Path, env: dict[str, str], rec: Any, first: dict[str, Any]
+def _memory_rows(root: Path, env: dict[str, str], rec: Any, first: dict[str, Any] | None
                  ) -> list[dict[str, Any]]:
-    """Peak RSS on 1M (and 5M) messages, and its growth per million messages."""
-    sizes = [1_000_000] + ([5_000_000] if os.environ.get('GSM_BENCH_LONG') == '1' else [])
-    points = [(100_000, first['value'], first['baseline_value'])]
+    """Peak RSS on 1M (and 5M) messages, and its growth per million messages.
+
+    ``first``: the 100k bag's RSS row; None for ``--hour`` (1M messages and an hour).
+    """
+    if first is None:
+        sizes, points = [1_000_000, HOUR_MESSAGES], []
+    else:
+        sizes = [1_000_000] + ([5_000_000] if os.environ.get('GSM_BENCH_LONG') == '1' else [])
+        points = [(100_000, first['value'], first['baseline_value'])]
     rows = []
     for size in sizes:
         bag = root / f'set2_{size}'
         n = rec.write(rec.set2_samples(size, seed=size), bag, 'mcap')
         (wall, rss), (base_wall, base_rss) = _both(bag, SET2, root / 'out', env, 1)
-        label = f'set2 {size // 1_000_000}M noisy, mcap'
+        label = f'set2 {size / 1e6:g}M noisy, mcap'
         rows.append(_row(f'replay_process[{label}]', n / wall, 'msg/s',
                          'rosbags AnyReader read + deserialize, whole process', n / base_wall,
                          f'ratio >= {TARGET_RATIO}'))
@@ -345,14 +356,16 @@ def _decode(bag: Path, topics: set[str]) -> tuple[float, float]:
     return ours, theirs
 
 
-def run(quick: bool = False) -> list[dict[str, Any]]:
-    """Return the benchmark rows (see the module docstring; ``quick``: ``--quick``'s)."""
+def run(quick: bool = False, hour: bool = False) -> list[dict[str, Any]]:
+    """Return the benchmark rows (see the module docstring; ``--quick``'s, ``--hour``'s)."""
     rec = _recordings()
     with tempfile.TemporaryDirectory(prefix='bench-replay-') as tmp:
         root = Path(tmp)
         env = dict(os.environ)
         env.setdefault('GRASP_STATE_CACHE', str(root / 'cache'))
         os.environ.setdefault('GRASP_STATE_CACHE', env['GRASP_STATE_CACHE'])
+        if hour:
+            return _memory_rows(root, env, rec, None)
         rows = _process_rows(root, env, rec, quick)
         if quick:
             return rows
@@ -375,7 +388,11 @@ if __name__ == '__main__':
     parser.add_argument('--quick', action='store_true',
                         help='only the 100k-message set-2 mcap bag: the whole process '
                              "against rosbags' and the peak RSS of both, in one run")
-    for row in run(parser.parse_args().quick):
+    parser.add_argument('--hour', action='store_true',
+                        help='only the memory rows, on 1M messages and on an hour of one '
+                             'finger at 1 kHz (14.4M messages)')
+    args = parser.parse_args()
+    for row in run(args.quick, args.hour):
         print(f"{row['name']:<46} {row['value']:>10} {row['unit']:<10} (baseline "
               f"{row['baseline']}: {row['baseline_value']}; ratio {row['ratio']}, "
               f"target {row['target']})")
