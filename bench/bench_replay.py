@@ -34,8 +34,9 @@ Rows:
 Run: ``python bench/bench_replay.py`` (``GSM_BENCH_LONG=1`` adds the 5M-message bag);
 ``--quick``: only the 100k set-2 mcap bag's ``replay_process`` and ``replay_peak_rss`` rows,
 with their baselines from the same run; ``--hour``: only the memory rows, on 1M messages and
-on :data:`HOUR_MESSAGES` (an hour of one finger at 1 kHz, about 1.6 GB of mcap, 25 minutes
-here), the growth per million between the two (``--help``).
+on :data:`HOUR_MESSAGES` (an hour of one finger at 1 kHz: 2.9 GB of mcap, 16 minutes here,
+and about 6 GB of memory in this process while it makes the bag), the growth per million
+between the two (``--help``).
 """
 
 from __future__ import annotations
