@@ -77,7 +77,10 @@ Several fingers: ``--fingers N`` runs the monitor on N copies of the file's firs
 table's defaults of its name), one JointState naming all their joints, each finger's two
 contacts, the fingers a part of the 2 s cycle apart; an instant is answered by the monitor
 when every finger has published an output reflecting it, and by the pass-through (which then
-subscribes every finger's contacts) alike. The rows' names end in ``N fingers``.
+subscribes every finger's contacts) alike. The rows' names end in ``N fingers``. With
+``--process-per-finger`` the monitor runs as N processes of one finger each (the same node
+name, so the same topics; their CPU summed), the pass-through as one: the rows' names end in
+``N fingers, a monitor process each``.
 ``node_latency_p99[..., 1000 Hz]`` gives the tail at 1 kHz of the instants each node
 answered; ``node_latency_p99[..., 1000 Hz, instants both answered]`` the tail of both over
 the measured instants that both answered (each node's k-th instant; target ratio <= 1.0),
@@ -421,7 +424,7 @@ class Target:
     """The probe's side of one node under test: publishers, sends, received outputs."""
 
     name: str
-    pid: int
+    pids: tuple[int, ...]
     pubs: dict[str, Any]
     sends: dict[int, tuple[int, int]] = field(default_factory=dict)  # tick -> (rt ns, pc ns)
     tick: int = 0
@@ -489,11 +492,14 @@ def spin_until_shutdown(executor: Any, context: Any) -> None:
         pass
 
 
-def process_cpu_s(pid: int) -> float:
-    """User + system CPU time (s) of a process so far."""
-    with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
-        fields = fh.read().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+def process_cpu_s(*pids: int) -> float:
+    """User + system CPU time (s) of processes so far, summed."""
+    total = 0
+    for pid in pids:
+        with open(f'/proc/{pid}/stat', encoding='ascii') as fh:
+            fields = fh.read().rsplit(')', 1)[1].split()
+        total += int(fields[11]) + int(fields[12])
+    return total / os.sysconf('SC_CLK_TCK')
 
 
 def _schedule() -> list[Segment]:
@@ -511,9 +517,11 @@ class Bench:
 
     def __init__(self, domain_id: int = DOMAIN_ID, node_cmd: list[str] | None = None,
                  log: Callable[[str], None] | None = None, config_file: Path = CONFIG,
-                 fingers: int = 1) -> None:
+                 fingers: int = 1, per_finger: bool = False) -> None:
         self.domain_id = domain_id
         self.fingers = fingers
+        #: One monitor process per finger (each with a parameter file of its finger alone).
+        self.per_finger = per_finger and fingers > 1
         self.node_cmd = node_cmd or [sys.executable, '-m', 'grasp_state_monitor.ros.node']
         self.log = log or (lambda text: print(text, file=sys.stderr, flush=True))
         self.config_path = Path(config_file).resolve()
@@ -532,9 +540,9 @@ class Bench:
         self.segments = _schedule()
 
     # processes
-    def _params_file(self, tmp: Path) -> Path:
-        """Return the monitor's parameter file: the configured one, its finger copied."""
-        if self.fingers == 1:
+    def _params_file(self, tmp: Path, names: Sequence[str]) -> Path:
+        """Return a parameter file of the monitor's fingers ``names``: copies of the first."""
+        if list(names) == self.names[:1]:
             return self.config_path
         import copy
 
@@ -542,28 +550,36 @@ class Bench:
 
         document = yaml.safe_load(self.config_path.read_text())
         values = next(iter(document.values()))['ros__parameters']
-        first = values[self.names[0]]
-        values['fingers'] = list(self.names)
-        for name in self.names[1:]:
+        first = values.pop(self.names[0])
+        values['fingers'] = list(names)
+        for name in names:
             values[name] = copy.deepcopy(first)
-        path = tmp / 'fingers.yaml'
+        path = tmp / f'fingers_{"_".join(names)}.yaml'
         path.write_text(yaml.safe_dump(document))
         return path
+
+    def _monitor_cmds(self, tmp: Path, cache: Path) -> dict[str, list[str]]:
+        """Return the monitor's command lines: one, or one per finger (``per_finger``)."""
+        groups = [[n] for n in self.names] if self.per_finger else [self.names]
+        cmds = {}
+        for group in groups:
+            cmd = [*self.node_cmd, '--ros-args', '--params-file',
+                   str(self._params_file(tmp, group)),
+                   '-p', f'plane.k2_steps:={PLANE_STEPS}',
+                   '-p', f'plane.theta2_steps:={PLANE_STEPS}',
+                   '-p', f'plane.cache_dir:={cache}']
+            if isinstance(self.stream, PlanarStream):
+                cmd += ['-p', f'{group[0]}.model.friction:=0.0']     # see PlanarStream
+            cmds[GRASP if len(groups) == 1 else f'{GRASP}-{group[0]}'] = cmd
+        return cmds
 
     def _start(self, tmp: Path) -> dict[str, subprocess.Popen[bytes]]:
         cache = tmp / 'plane_cache'
         cache.mkdir()
-        name = self.settings.name
-        grasp_cmd = [*self.node_cmd, '--ros-args', '--params-file', str(self._params_file(tmp)),
-                     '-p', f'plane.k2_steps:={PLANE_STEPS}',
-                     '-p', f'plane.theta2_steps:={PLANE_STEPS}',
-                     '-p', f'plane.cache_dir:={cache}']
-        if isinstance(self.stream, PlanarStream):
-            grasp_cmd += ['-p', f'{name}.model.friction:=0.0']     # see PlanarStream
         pass_cmd = [sys.executable, str(Path(__file__).resolve()), '--pass-through',
                     '--domain-id', str(self.domain_id), '--fingers', str(self.fingers)]
         procs = {}
-        for key, cmd in ((GRASP, grasp_cmd), (PASS, pass_cmd)):
+        for key, cmd in (*self._monitor_cmds(tmp, cache).items(), (PASS, pass_cmd)):
             out = open(tmp / f'{key}.log', 'wb')  # noqa: SIM115 (closed with the process)
             procs[key] = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT,
                                           cwd=str(ROOT), env=os.environ.copy())
@@ -622,7 +638,8 @@ class Bench:
                 for which in ('proximal', 'distal'):
                     pubs[(which, i)] = node.create_publisher(PointStamped, topics[(which, i)],
                                                              qos_profile_sensor_data)
-            target = Target(key, procs[key].pid, pubs)
+            target = Target(key, tuple(p.pid for k, p in procs.items()
+                                       if k.partition('-')[0] == key), pubs)
 
             def on_output(msg: Any, info: dict[str, Any], t: Target = target,
                           finger: int = 0) -> None:
@@ -697,7 +714,7 @@ class Bench:
             count = lead + round(segment.duration_s * segment.rate_hz)
             segment.first_tick = target.tick
             segment.measured_tick = target.tick + lead
-            cpu0, wall0 = process_cpu_s(target.pid), time.perf_counter_ns()
+            cpu0, wall0 = process_cpu_s(*target.pids), time.perf_counter_ns()
             pubs, sends = target.pubs, target.sends
             next_ns = time.perf_counter_ns()
             for _ in range(count):
@@ -738,7 +755,7 @@ class Bench:
                 sends[tick] = (rt_ns, pc_ns)
             segment.end_tick = target.tick
             time.sleep(DRAIN_S)
-            segment.cpu_s = process_cpu_s(target.pid) - cpu0
+            segment.cpu_s = process_cpu_s(*target.pids) - cpu0
             segment.wall_s = (time.perf_counter_ns() - wall0) * 1e-9
             target.current = None
             self.log(f'  {segment.node:<20} {segment.rate_hz:6.0f} Hz  '
@@ -854,12 +871,13 @@ def _pct(values: list[float], q: float) -> float:
 
 
 def rows_from(results: dict[tuple[str, float], Result],
-              fingers: int = 1) -> list[dict[str, Any]]:
+              fingers: int = 1, per_finger: bool = False) -> list[dict[str, Any]]:
     """Return the benchmark rows (see the module docstring); names tell several fingers."""
     rows = _rows(results)
     if fingers > 1:
+        tag = f'{fingers} fingers' + (', a monitor process each' if per_finger else '')
         for row in rows:
-            row['name'] = row['name'].replace(' Hz]', f' Hz, {fingers} fingers]')
+            row['name'] = row['name'].replace(' Hz]', f' Hz, {tag}]')
     return rows
 
 
@@ -976,6 +994,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--fingers', type=int, default=1, metavar='N',
                         help="fingers of the monitor (copies of the file's first; 1 kHz of "
                              'each, one JointState naming them all) and of the pass-through')
+    parser.add_argument('--process-per-finger', action='store_true',
+                        help='with --fingers N: N monitor processes, one finger each (the '
+                             "node's name and topics unchanged), against one pass-through")
     parser.add_argument('--config', type=Path, default=CONFIG, metavar='FILE',
                         help='parameter file of the monitor (default: config/set2.yaml); its '
                              'first finger gives the joint names and contact topics')
@@ -984,11 +1005,13 @@ def main(argv: list[str] | None = None) -> int:
         return pass_through_main(args.domain_id, PASS_PREFIX, args.fingers)
     from run_all import print_report
 
-    bench = Bench(args.domain_id, args.node_cmd, config_file=args.config, fingers=args.fingers)
+    bench = Bench(args.domain_id, args.node_cmd, config_file=args.config, fingers=args.fingers,
+                  per_finger=args.process_per_finger)
     print(f'bench_node: {args.config.name}, slide outcome {bench.stream.slide_outcome}, '
           f'DDS on 127.0.0.1 domain {args.domain_id}', file=sys.stderr, flush=True)
     results = analyse(bench.run())
-    print_report(rows_from(results, args.fingers), details(results), args.json)
+    print_report(rows_from(results, args.fingers, bench.per_finger), details(results),
+                 args.json)
     return 0
 
 
