@@ -178,19 +178,25 @@ def fleet_rows(label: str, bags: list[str], config: Path, out: Path) -> list[dic
     counts = _messages(bags)
     name = f'{label}, {n} bags of {min(counts)}-{max(counts)} messages'
     return [
-        {'name': f'fleet_no_report[{name}]', 'value': round(bare, 2), 'unit': 's',
-         'baseline': 'rosbags read + deserialize (process)', 'baseline_value': round(read, 2),
-         'ratio': round(read / bare, 3)},
-        {'name': f'fleet_no_report[{name}, numba JIT kernel]', 'value': round(jit, 2),
-         'unit': 's', 'baseline': 'rosbags read + deserialize (process)',
-         'baseline_value': round(read, 2), 'ratio': round(read / jit, 3)},
-        {'name': f'fleet_reports_per_bag[{name}, {drawn} reports drawn]',
-         'value': round(full / n, 3), 'unit': 's/bag', 'baseline': '--no-report per bag',
-         'baseline_value': round(bare / n, 3), 'ratio': round(full / bare, 3)},
-        {'name': f'fleet_reports_alone_per_bag[{name}]', 'value': round((full - bare) / n, 3),
-         'unit': 's/bag', 'baseline': 'target', 'baseline_value': 0.3,
-         'ratio': round((full - bare) / n / 0.3, 3)},
+        _row(f'fleet_no_report[{name}]', bare, 's', _ROSBAGS, read, read / bare),
+        _row(f'fleet_no_report[{name}, numba JIT kernel]', jit, 's', _ROSBAGS, read, read / jit),
+        _row(f'fleet_reports_per_bag[{name}, {drawn} reports drawn]', full / n, 's/bag',
+             '--no-report per bag', bare / n, full / bare),
+        _row(f'fleet_reports_alone_per_bag[{name}]', (full - bare) / n, 's/bag', 'target', 0.3,
+             (full - bare) / n / 0.3),
     ]
+
+
+#: The baseline of the fleet rows.
+_ROSBAGS = 'rosbags read + deserialize (process)'
+
+
+def _row(name: str, value: float, unit: str, baseline: str, baseline_value: float,
+         ratio: float | None) -> dict:
+    """Return one row: the value and the baseline rounded to 3 decimals, the ratio too."""
+    return {'name': name, 'value': round(value, 3), 'unit': unit, 'baseline': baseline,
+            'baseline_value': round(baseline_value, 3),
+            'ratio': '' if ratio is None else round(ratio, 3)}
 
 
 def segmentation_rows(bag: Path) -> list[dict]:
@@ -276,21 +282,15 @@ def many_bags_rows(count: int, root: Path) -> list[dict]:
     name = f'set2, {count} bags of {min(counts)}-{max(counts)} messages, {sum(counts)} in all'
     growth = (bare_rss - tenth_rss) / (count - len(tenth)) * 100
     return [
-        {'name': f'fleet_no_report[{name}]', 'value': round(bare, 2), 'unit': 's',
-         'baseline': 'rosbags read + deserialize (process)', 'baseline_value': round(read, 2),
-         'ratio': round(read / bare, 3)},
-        {'name': f'fleet_peak_rss[{name}, --no-report]', 'value': round(bare_rss, 1),
-         'unit': 'MB', 'baseline': 'rosbags read + deserialize (process)',
-         'baseline_value': round(read_rss, 1), 'ratio': round(bare_rss / read_rss, 3)},
-        {'name': f'fleet_rss_growth[{name}, --no-report]', 'value': round(growth, 2),
-         'unit': 'MB per 100 bags', 'baseline': f'peak RSS on the first {len(tenth)} bags',
-         'baseline_value': round(tenth_rss, 1), 'ratio': ''},
-        {'name': f'fleet_reports_per_bag[{name}]', 'value': round(full / count, 3),
-         'unit': 's/bag', 'baseline': '--no-report per bag',
-         'baseline_value': round(bare / count, 3), 'ratio': round(full / bare, 3)},
-        {'name': f'fleet_peak_rss[{name}, default reports]', 'value': round(full_rss, 1),
-         'unit': 'MB', 'baseline': 'rosbags read + deserialize (process)',
-         'baseline_value': round(read_rss, 1), 'ratio': round(full_rss / read_rss, 3)},
+        _row(f'fleet_no_report[{name}]', bare, 's', _ROSBAGS, read, read / bare),
+        _row(f'fleet_peak_rss[{name}, --no-report]', bare_rss, 'MB', _ROSBAGS, read_rss,
+             bare_rss / read_rss),
+        _row(f'fleet_rss_growth[{name}, --no-report]', growth, 'MB per 100 bags',
+             f'peak RSS on the first {len(tenth)} bags', tenth_rss, None),
+        _row(f'fleet_reports_per_bag[{name}]', full / count, 's/bag', '--no-report per bag',
+             bare / count, full / bare),
+        _row(f'fleet_peak_rss[{name}, default reports]', full_rss, 'MB', _ROSBAGS, read_rss,
+             full_rss / read_rss),
     ]
 
 
