@@ -80,7 +80,9 @@ when every finger has published an output reflecting it, and by the pass-through
 subscribes every finger's contacts) alike. The rows' names end in ``N fingers``. With
 ``--process-per-finger`` the monitor runs as N processes of one finger each (the same node
 name, so the same topics; their CPU summed), the pass-through as one: the rows' names end in
-``N fingers, a monitor process each``.
+``N fingers, a monitor process each``. ``--high-seconds 600`` makes the 1 kHz segments a
+10-minute soak of each node (the same rows; the pass-through's and the monitor's alternate
+in 300 s segments).
 ``node_latency_p99[..., 1000 Hz]`` gives the tail at 1 kHz of the instants each node
 answered; ``node_latency_p99[..., 1000 Hz, instants both answered]`` the tail of both over
 the measured instants that both answered (each node's k-th instant; target ratio <= 1.0),
@@ -502,8 +504,8 @@ def process_cpu_s(*pids: int) -> float:
     return total / os.sysconf('SC_CLK_TCK')
 
 
-def _schedule() -> list[Segment]:
-    low, high = LOW_S / 2, HIGH_S / 2
+def _schedule(high_s: float = HIGH_S) -> list[Segment]:
+    low, high = LOW_S / 2, high_s / 2
     return [Segment(PASS, RATE_LOW_HZ, WARMUP_S, False),
             Segment(GRASP, RATE_LOW_HZ, WARMUP_S, False),
             Segment(PASS, RATE_LOW_HZ, low, True), Segment(GRASP, RATE_LOW_HZ, low, True),
@@ -517,7 +519,7 @@ class Bench:
 
     def __init__(self, domain_id: int = DOMAIN_ID, node_cmd: list[str] | None = None,
                  log: Callable[[str], None] | None = None, config_file: Path = CONFIG,
-                 fingers: int = 1, per_finger: bool = False) -> None:
+                 fingers: int = 1, per_finger: bool = False, high_s: float = HIGH_S) -> None:
         self.domain_id = domain_id
         self.fingers = fingers
         #: One monitor process per finger (each with a parameter file of its finger alone).
@@ -537,7 +539,7 @@ class Bench:
             GraspStream(self.settings.finger, shape) if planar is None else
             PlanarStream(planar, shape.radius if shape.kind == 'circle' else 0.0))
         self.joint_topic = '/' + config.joint_states_topic.lstrip('/')
-        self.segments = _schedule()
+        self.segments = _schedule(high_s)
 
     # processes
     def _params_file(self, tmp: Path, names: Sequence[str]) -> Path:
@@ -997,6 +999,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--process-per-finger', action='store_true',
                         help='with --fingers N: N monitor processes, one finger each (the '
                              "node's name and topics unchanged), against one pass-through")
+    parser.add_argument('--high-seconds', type=float, default=HIGH_S, metavar='S',
+                        help='seconds of the 1 kHz stream for each node, in two segments '
+                             f'(default {HIGH_S:g}; 600: a 10-minute soak of each)')
     parser.add_argument('--config', type=Path, default=CONFIG, metavar='FILE',
                         help='parameter file of the monitor (default: config/set2.yaml); its '
                              'first finger gives the joint names and contact topics')
@@ -1006,7 +1011,7 @@ def main(argv: list[str] | None = None) -> int:
     from run_all import print_report
 
     bench = Bench(args.domain_id, args.node_cmd, config_file=args.config, fingers=args.fingers,
-                  per_finger=args.process_per_finger)
+                  per_finger=args.process_per_finger, high_s=args.high_seconds)
     print(f'bench_node: {args.config.name}, slide outcome {bench.stream.slide_outcome}, '
           f'DDS on 127.0.0.1 domain {args.domain_id}', file=sys.stderr, flush=True)
     results = analyse(bench.run())
